@@ -1,0 +1,62 @@
+cmake_minimum_required(VERSION 3.25)
+project(fairmesh VERSION 0.1.0
+  DESCRIPTION "Non-iterative global mesh optimization: fair, feature-preserving mesh processing for glTF pipelines"
+  LANGUAGES C CXX)
+
+# ---------------------------------------------------------------- options
+option(FAIRMESH_BUILD_TESTS "Build the test suite" ${PROJECT_IS_TOP_LEVEL})
+option(FAIRMESH_BUILD_TOOLS "Build the fairmesh command-line tool" ${PROJECT_IS_TOP_LEVEL})
+option(FAIRMESH_BUILD_SAMPLES "Build the sample programs" ${PROJECT_IS_TOP_LEVEL})
+option(FAIRMESH_BUILD_BENCHMARKS "Build the benchmark programs" ${PROJECT_IS_TOP_LEVEL})
+option(FAIRMESH_BUILD_C_API "Build the C API shared library (libfairmesh_c)" ON)
+option(FAIRMESH_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(FAIRMESH_WERROR "Treat compiler warnings as errors" OFF)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(GNUInstallDirs)
+include(FairmeshTargetOptions)
+
+# ---------------------------------------------------------------- dependencies
+find_package(Eigen3 3.3 REQUIRED CONFIG)
+find_package(OpenMesh REQUIRED CONFIG)  # no version file: do not ask for one
+find_package(TinyGLTF REQUIRED CONFIG)
+find_package(nlohmann_json 3.10 REQUIRED CONFIG)
+find_package(OpenSubdiv 3.4 REQUIRED MODULE)
+find_package(CHOLMOD REQUIRED MODULE)
+find_package(METIS REQUIRED MODULE)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(Threads REQUIRED)
+
+add_subdirectory(lib)
+if(FAIRMESH_BUILD_TOOLS)
+  find_package(CLI11 2.1 REQUIRED CONFIG)
+  add_subdirectory(tools)
+endif()
+if(FAIRMESH_BUILD_SAMPLES)
+  add_subdirectory(samples)
+endif()
+add_subdirectory(plugins)
+if(FAIRMESH_BUILD_TESTS)
+  enable_testing()
+  find_package(doctest 2.4 REQUIRED CONFIG)
+  add_subdirectory(tests)
+endif()
+
+# ---------------------------------------------------------------- package export
+include(CMakePackageConfigHelpers)
+set(FAIRMESH_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/fairmesh")
+install(EXPORT fairmeshTargets NAMESPACE fairmesh:: DESTINATION "${FAIRMESH_CMAKE_DIR}")
+configure_package_config_file(cmake/fairmeshConfig.cmake.in
+  "${CMAKE_CURRENT_BINARY_DIR}/fairmeshConfig.cmake"
+  INSTALL_DESTINATION "${FAIRMESH_CMAKE_DIR}")
+write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/fairmeshConfigVersion.cmake"
+  COMPATIBILITY SameMinorVersion)
+install(FILES
+  "${CMAKE_CURRENT_BINARY_DIR}/fairmeshConfig.cmake"
+  "${CMAKE_CURRENT_BINARY_DIR}/fairmeshConfigVersion.cmake"
+  cmake/FindOpenSubdiv.cmake cmake/FindCHOLMOD.cmake cmake/FindMETIS.cmake
+  DESTINATION "${FAIRMESH_CMAKE_DIR}")

@@ -1,0 +1,16 @@
+# Per-target build settings (no global flags): warnings and sanitizers.
+function(fairmesh_target_options target)
+  target_compile_features(${target} PUBLIC cxx_std_20)
+  if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    # -Wmissing-field-initializers is off: GCC 12 flags designated initialisers
+    # that leave members at their defaults, which is the intended call-site style
+    # for fairmesh's options structs.
+    target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-missing-field-initializers
+      $<$<BOOL:${FAIRMESH_WERROR}>:-Werror>)
+    if(FAIRMESH_SANITIZE)
+      target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer
+        -fno-sanitize-recover=undefined)
+      target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+    endif()
+  endif()
+endfunction()

@@ -1,0 +1,42 @@
+# libfairmesh: the C++ library. Public headers live in include/fairmesh/ and are
+# the only ones installed; everything in src/ is private.
+
+configure_file(src/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/fairmesh/version.hpp" @ONLY)
+
+add_library(fairmesh
+  src/scene.cpp
+  src/version.cpp
+)
+add_library(fairmesh::fairmesh ALIAS fairmesh)
+fairmesh_target_options(fairmesh)
+set_target_properties(fairmesh PROPERTIES
+  POSITION_INDEPENDENT_CODE ON
+  VERSION ${PROJECT_VERSION}
+  SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+target_include_directories(fairmesh
+  PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE
+    ${CMAKE_CURRENT_SOURCE_DIR}/src)
+# Eigen and OpenMesh appear in public headers; everything else is private.
+target_link_libraries(fairmesh
+  PUBLIC Eigen3::Eigen OpenMeshCore
+  PRIVATE OpenMeshTools TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
+          OpenSubdiv::osdCPU SuiteSparse::CHOLMOD METIS::METIS
+          OpenMP::OpenMP_CXX Threads::Threads ${CMAKE_DL_LIBS})
+# OpenMesh's headers trigger -Wextra noise; treat them as system headers.
+get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
+if(_om_inc)
+  target_include_directories(fairmesh SYSTEM PUBLIC ${_om_inc})
+endif()
+target_compile_definitions(fairmesh PUBLIC _USE_MATH_DEFINES)
+
+install(TARGETS fairmesh EXPORT fairmeshTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/fairmesh DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(FILES "${CMAKE_CURRENT_BINARY_DIR}/generated/fairmesh/version.hpp"
+  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/fairmesh)

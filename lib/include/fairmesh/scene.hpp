@@ -1,0 +1,136 @@
+#pragma once
+// The in-memory scene model: meshes made of primitives with decoded attribute
+// streams and morph targets. It is deliberately independent of any file format:
+// glTF specifics (nodes, materials, animations, extensions, images, ...) are kept
+// opaque in Scene::source and written back untouched by write_scene().
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace fairmesh {
+
+/// Storage type of an attribute stream's components (glTF componentType codes).
+enum class ComponentType : int {
+  i8 = 5120,
+  u8 = 5121,
+  i16 = 5122,
+  u16 = 5123,
+  u32 = 5125,
+  f32 = 5126,
+};
+
+/// Size in bytes of one component.
+std::size_t component_size(ComponentType t);
+
+/// One vertex attribute: POSITION, NORMAL, TANGENT, TEXCOORD_n, COLOR_n, JOINTS_n,
+/// WEIGHTS_n, or a custom "_NAME" attribute.
+struct AttributeStream {
+  std::string name;
+  /// Components per vertex: 1 (SCALAR), 2, 3, 4 (VEC2..VEC4), 4/9/16 for MAT2/3/4
+  /// (then `matrix` is true).
+  int components = 3;
+  bool matrix = false;
+  /// How the stream is stored when written; values are always decoded.
+  ComponentType component_type = ComponentType::f32;
+  /// Integer storage normalised to [0,1] (unsigned) or [-1,1] (signed).
+  bool normalized = false;
+  /// count() * components decoded values, vertex-major. Normalised integers are
+  /// stored here as their normalised floating-point value.
+  std::vector<double> values;
+
+  [[nodiscard]] std::size_t count() const {
+    return components > 0 ? values.size() / static_cast<std::size_t>(components) : 0;
+  }
+  [[nodiscard]] double at(std::size_t vertex, int component) const {
+    return values[vertex * static_cast<std::size_t>(components) + static_cast<std::size_t>(component)];
+  }
+};
+
+/// A morph target: displacements (POSITION, NORMAL, TANGENT, ...) per vertex.
+struct MorphTarget {
+  std::string name;  ///< from mesh.extras.targetNames when present
+  std::vector<AttributeStream> attributes;
+
+  [[nodiscard]] const AttributeStream* find(std::string_view attribute) const;
+  [[nodiscard]] AttributeStream* find(std::string_view attribute);
+};
+
+/// glTF primitive topology modes.
+enum class PrimitiveMode : int {
+  points = 0,
+  lines = 1,
+  line_loop = 2,
+  line_strip = 3,
+  triangles = 4,
+  triangle_strip = 5,
+  triangle_fan = 6,
+};
+
+/// A primitive: one set of vertices with attribute streams and a face list.
+///
+/// Triangle strips and fans are converted to triangle lists on reading, so a
+/// processed primitive is `triangles`. Mesh files (OBJ/OFF/PLY) may hold polygons:
+/// then `face_sizes` lists the number of corners of each face and `indices` their
+/// concatenated corners; an empty `face_sizes` means every face is a triangle.
+struct Primitive {
+  PrimitiveMode mode = PrimitiveMode::triangles;
+  std::vector<AttributeStream> attributes;
+  /// Vertex indices (always filled for triangle primitives, also when the source
+  /// was non-indexed; `source_indexed` remembers which).
+  std::vector<std::uint32_t> indices;
+  std::vector<std::uint32_t> face_sizes;
+  bool source_indexed = true;
+  std::vector<MorphTarget> targets;
+  /// Material index in the source document (-1: none). Informational; the
+  /// material itself stays in the opaque source document.
+  int material = -1;
+  /// Index of this primitive in its source mesh (-1: created by processing).
+  int source_primitive = -1;
+
+  [[nodiscard]] const AttributeStream* find(std::string_view attribute) const;
+  [[nodiscard]] AttributeStream* find(std::string_view attribute);
+  /// Number of vertices (the POSITION stream's count; 0 if there is none).
+  [[nodiscard]] std::size_t vertex_count() const;
+  /// Number of faces (triangles, or polygons when face_sizes is set).
+  [[nodiscard]] std::size_t face_count() const;
+  /// True for primitives the stages process (triangles, or polygon faces).
+  [[nodiscard]] bool is_surface() const { return mode == PrimitiveMode::triangles; }
+  /// True when every face is a triangle.
+  [[nodiscard]] bool is_triangulated() const;
+};
+
+struct Mesh {
+  std::string name;
+  std::vector<Primitive> primitives;
+  /// Default morph weights (glTF mesh.weights).
+  std::vector<double> weights;
+  /// Index of this mesh in the source document (-1: created by processing).
+  int source_mesh = -1;
+  /// Number of scene nodes that instance this mesh (glTF); 1 for mesh files.
+  int instance_count = 1;
+};
+
+/// File formats fairmesh reads and writes.
+enum class FileFormat { gltf, glb, obj, ply, off, stl };
+
+/// Everything from the source file that the mesh model does not represent
+/// (glTF JSON, buffers, images, ...). Opaque; kept so write_scene() can reproduce
+/// it losslessly.
+struct SourceDocument;
+
+struct Scene {
+  std::vector<Mesh> meshes;
+  /// Format the scene was read from.
+  FileFormat source_format = FileFormat::gltf;
+  /// Path the scene was read from (empty for scenes built in code).
+  std::string source_path;
+  /// Opaque source data (null for scenes built in code).
+  std::shared_ptr<const SourceDocument> source;
+};
+
+}  // namespace fairmesh

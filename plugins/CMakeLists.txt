@@ -1,0 +1,1 @@
+# Host integrations (C API consumers such as the Blender add-on).

@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# Installs what fairmesh needs to build and test, and nothing that is already
+# there. Idempotent. Debian 12 packages via apt (as root, or prints the one
+# command to run), and the Khronos glTF validator from npm into .tools/.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+
+PACKAGES=(
+  build-essential cmake ninja-build pkg-config
+  libeigen3-dev libopenmesh-dev libosd-dev libtinygltf-dev libstb-dev
+  libsuitesparse-dev libmetis-dev libopenblas-dev
+  doctest-dev libcli11-dev nlohmann-json3-dev libfast-float-dev
+)
+# Node.js and npm run the glTF validator. A machine may already have Node.js from
+# another source (e.g. nodesource, whose nodejs package conflicts with Debian's
+# npm): only ask for Debian's packages when the commands are missing.
+if ! command -v npm >/dev/null 2>&1; then
+  PACKAGES+=(nodejs npm)
+fi
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if ((${#missing[@]})); then
+  echo "setup: installing ${missing[*]}"
+  if [[ $(id -u) -eq 0 ]]; then
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -qq
+    apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  elif command -v sudo >/dev/null && sudo -n true 2>/dev/null; then
+    sudo apt-get update -qq
+    sudo DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  else
+    echo "setup: missing Debian packages. Run:" >&2
+    echo "  sudo apt-get install --no-install-recommends ${missing[*]}" >&2
+    exit 1
+  fi
+fi
+
+# Khronos glTF validator (used by the tests to validate every glTF we write).
+VALIDATOR_DIR="$ROOT/.tools/gltf-validator"
+if [[ ! -f "$VALIDATOR_DIR/node_modules/gltf-validator/package.json" ]]; then
+  if command -v npm >/dev/null; then
+    echo "setup: installing gltf-validator into .tools/"
+    mkdir -p "$VALIDATOR_DIR"
+    (cd "$VALIDATOR_DIR" && { [[ -f package.json ]] || echo '{"private": true}' > package.json; } &&
+      npm install --no-audit --no-fund --loglevel=error gltf-validator@2.0.0-dev.3.10) ||
+      echo "setup: warning: could not install gltf-validator; validator tests will be skipped" >&2
+  fi
+fi

@@ -1,0 +1,15 @@
+# The fairmesh command-line tool. CLI11 is used in main.cpp only (it is costly
+# to compile); each subcommand lives in its own cmd_*.cpp.
+add_executable(fairmesh_cli
+  fairmesh/main.cpp
+  fairmesh/common.cpp
+)
+set_target_properties(fairmesh_cli PROPERTIES OUTPUT_NAME fairmesh)
+fairmesh_target_options(fairmesh_cli)
+target_include_directories(fairmesh_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/fairmesh)
+target_link_libraries(fairmesh_cli PRIVATE fairmesh::fairmesh CLI11::CLI11 nlohmann_json::nlohmann_json)
+install(TARGETS fairmesh_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+if(FAIRMESH_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,1 @@
+# Benchmark programs: each prints timings and writes a Markdown table (docs/).

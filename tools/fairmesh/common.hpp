@@ -1,0 +1,31 @@
+#pragma once
+// Shared helpers of the fairmesh CLI: exit codes, messages, error mapping.
+
+#include <functional>
+#include <string>
+
+namespace fairmesh::cli {
+
+/// Documented exit codes (also in --help and README.md).
+enum ExitCode : int {
+  exit_ok = 0,
+  exit_usage = 1,       ///< bad command line or options (InvalidArgument)
+  exit_input = 2,       ///< unreadable or invalid input (InputError)
+  exit_processing = 3,  ///< processing failed (ProcessingError, SolverError)
+  exit_output = 4,      ///< the output could not be written (OutputError)
+  exit_cancelled = 130  ///< interrupted (Ctrl-C)
+};
+
+struct GlobalFlags {
+  bool quiet = false;
+  bool json = false;
+};
+
+/// Runs `body`, mapping fairmesh exceptions to one-line messages on stderr and
+/// to exit codes.
+int guarded(const std::function<int()>& body);
+
+/// Prints an informational line on stderr unless --quiet.
+void log_line(const GlobalFlags& flags, const std::string& line);
+
+}  // namespace fairmesh::cli

@@ -1,0 +1,49 @@
+// fairmesh command-line tool. All CLI11 option definitions live in this file;
+// each subcommand's work is in its own cmd_*.cpp.
+
+#include <CLI/CLI.hpp>
+#include <iostream>
+
+#include "common.hpp"
+#include "fairmesh/version.hpp"
+
+namespace {
+
+constexpr const char* exit_codes_help =
+    "Exit codes: 0 success, 1 usage error, 2 input error, 3 processing error,\n"
+    "4 output error, 130 cancelled.";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace fairmesh::cli;
+  CLI::App app{"fairmesh: non-iterative global mesh optimization for glTF and mesh files"};
+  app.footer(exit_codes_help);
+  app.require_subcommand(0, 1);
+  GlobalFlags flags;
+  bool show_version = false;
+  app.add_flag("--version", show_version, "Print the version and exit");
+  app.add_flag("-q,--quiet", flags.quiet, "No progress or log output");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "fairmesh: usage error: " << e.what() << "\n";
+    std::cerr << "Run 'fairmesh --help' for usage.\n";
+    return exit_usage;
+  }
+  if (show_version) {
+    std::cout << "fairmesh " << fairmesh::version_string << " (" << fairmesh::dependency_versions()
+              << ")\n";
+    return exit_ok;
+  }
+  if (app.get_subcommands().empty()) {
+    std::cout << app.help();
+    return exit_usage;
+  }
+  return exit_ok;
+}
