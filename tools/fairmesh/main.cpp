@@ -1,17 +1,17 @@
-// fairmesh command-line tool. All CLI11 option definitions live in this file;
-// each subcommand's work is in its own cmd_*.cpp.
+// fairmesh command-line tool: global flags, subcommand registration, exit codes.
+// Each subcommand lives in its own cmd_*.cpp.
 
 #include <CLI/CLI.hpp>
 #include <iostream>
 
-#include "common.hpp"
+#include "commands.hpp"
 #include "fairmesh/version.hpp"
 
 namespace {
 
 constexpr const char* exit_codes_help =
-    "Exit codes: 0 success, 1 usage error, 2 input error, 3 processing error,\n"
-    "4 output error, 130 cancelled.";
+    "\nExit codes: 0 success, 1 usage error, 2 input error, 3 processing error,\n"
+    "4 output error, 130 cancelled (Ctrl-C).";
 
 }  // namespace
 
@@ -20,10 +20,13 @@ int main(int argc, char** argv) {
   CLI::App app{"fairmesh: non-iterative global mesh optimization for glTF and mesh files"};
   app.footer(exit_codes_help);
   app.require_subcommand(0, 1);
-  GlobalFlags flags;
+  app.fallthrough();
+  CommandContext ctx;
   bool show_version = false;
   app.add_flag("--version", show_version, "Print the version and exit");
-  app.add_flag("-q,--quiet", flags.quiet, "No progress or log output");
+  app.add_flag("-q,--quiet", ctx.flags.quiet, "No progress or log output");
+
+  // Subcommands (one line each, in the order they appear in --help).
 
   try {
     app.parse(argc, argv);
@@ -37,13 +40,13 @@ int main(int argc, char** argv) {
     return exit_usage;
   }
   if (show_version) {
-    std::cout << "fairmesh " << fairmesh::version_string << " (" << fairmesh::dependency_versions()
-              << ")\n";
+    std::cout << "fairmesh " << fairmesh::version_string << " ("
+              << fairmesh::dependency_versions() << ")\n";
     return exit_ok;
   }
   if (app.get_subcommands().empty()) {
     std::cout << app.help();
     return exit_usage;
   }
-  return exit_ok;
+  return ctx.exit_code;
 }

@@ -1,0 +1,36 @@
+#pragma once
+// Private interfaces between the format dispatcher (io.cpp) and the readers and
+// writers of each format.
+
+#include <filesystem>
+#include <functional>
+
+#include "fairmesh/io.hpp"
+
+namespace fairmesh::detail {
+
+/// glTF 2.0 (.gltf / .glb), io_gltf.cpp.
+Scene read_gltf(const std::filesystem::path& path, const ReadOptions& options);
+void write_gltf(const Scene& scene, const std::filesystem::path& path, FileFormat format,
+                const WriteOptions& options);
+
+/// OBJ / PLY / OFF / STL, io_meshfile.cpp.
+Scene read_mesh_file(const std::filesystem::path& path, FileFormat format,
+                     const ReadOptions& options);
+void write_mesh_file(const Scene& scene, const std::filesystem::path& path, FileFormat format,
+                     const WriteOptions& options);
+
+/// Writes a file atomically: `write` is called with a temporary path in the
+/// destination's folder; on success the temporary file is renamed to `path`, on
+/// any exception it is removed and the exception propagates (as OutputError if
+/// it was not a fairmesh error already). An existing file at `path` is left
+/// untouched on failure.
+void write_atomically(const std::filesystem::path& path,
+                      const std::function<void(const std::filesystem::path& tmp)>& write);
+
+/// Reads a whole file into memory; throws InputError naming the file when it is
+/// missing, a directory, unreadable, or larger than `max_bytes`.
+std::string read_file_bytes(const std::filesystem::path& path,
+                            std::size_t max_bytes = std::size_t{1} << 34);
+
+}  // namespace fairmesh::detail

@@ -1,0 +1,19 @@
+#pragma once
+// Registration of the CLI's subcommands. Each cmd_*.cpp defines one add_*_command
+// that declares its options on a CLI11 subcommand and sets ctx.exit_code when it
+// runs.
+
+#include "common.hpp"
+
+namespace CLI {
+class App;
+}
+
+namespace fairmesh::cli {
+
+struct CommandContext {
+  GlobalFlags flags;
+  int exit_code = exit_ok;
+};
+
+}  // namespace fairmesh::cli
