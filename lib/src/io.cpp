@@ -56,10 +56,14 @@ void write_scene(const Scene& scene, const fs::path& path, const WriteOptions& o
       throw OutputError(path.string() +
                         ": refusing to overwrite the input file (use --in-place to allow it)");
   }
-  if (format == FileFormat::gltf || format == FileFormat::glb)
+  if (format == FileFormat::gltf || format == FileFormat::glb) {
     detail::write_gltf(scene, path, format, options);
-  else
+  } else if (scene.source && (scene.source_format == FileFormat::gltf ||
+                              scene.source_format == FileFormat::glb)) {
+    detail::write_mesh_file(detail::flatten_instances(scene), path, format, options);
+  } else {
     detail::write_mesh_file(scene, path, format, options);
+  }
 }
 
 namespace detail {

@@ -14,6 +14,12 @@ Scene read_gltf(const std::filesystem::path& path, const ReadOptions& options);
 void write_gltf(const Scene& scene, const std::filesystem::path& path, FileFormat format,
                 const WriteOptions& options);
 
+/// For writing a glTF scene to a mesh file: a scene with one mesh holding every
+/// surface primitive of every mesh instance of the default scene, transformed to
+/// world space (node transforms baked in; normals transformed accordingly).
+/// io_gltf.cpp.
+Scene flatten_instances(const Scene& scene);
+
 /// OBJ / PLY / OFF / STL, io_meshfile.cpp.
 Scene read_mesh_file(const std::filesystem::path& path, FileFormat format,
                      const ReadOptions& options);
