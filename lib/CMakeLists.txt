@@ -4,10 +4,20 @@
 configure_file(src/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/fairmesh/version.hpp" @ONLY)
 
 add_library(fairmesh
+  src/baselines.cpp
+  src/closest_point.cpp
   src/io.cpp
+  src/metrics.cpp
+  src/noise.cpp
+  src/random.cpp
   src/scene.cpp
   src/version.cpp
 )
+# Seeded noise must be bit-identical across compilers and targets: no fused
+# multiply-add contraction in the code that computes it.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(src/random.cpp src/noise.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+endif()
 add_library(fairmesh::fairmesh ALIAS fairmesh)
 fairmesh_target_options(fairmesh)
 set_target_properties(fairmesh PROPERTIES

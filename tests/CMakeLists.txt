@@ -5,6 +5,10 @@ add_library(fairmesh_test_main OBJECT test_main.cpp)
 target_link_libraries(fairmesh_test_main PUBLIC doctest::doctest)
 
 add_executable(fairmesh_tests
+  test_baselines.cpp
+  test_closest_point.cpp
+  test_metrics.cpp
+  test_noise.cpp
   test_scene.cpp
 )
 fairmesh_target_options(fairmesh_tests)

@@ -1,0 +1,230 @@
+#pragma once
+// Mesh fixtures generated in code, shared by the test files: icosphere, UV
+// sphere, cube with subdivided faces (sharp creases), flat grid, torus, plus
+// conversions between TriMesh and (V, F) matrices. All closed generators give
+// consistently outward-oriented (counter-clockwise seen from outside) faces.
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
+#include <cmath>
+#include <map>
+#include <stdexcept>
+#include <utility>
+#include <vector>
+
+#include "fairmesh/mesh.hpp"
+
+namespace fairmesh::test {
+
+using Faces = std::vector<std::array<int, 3>>;
+using Points = std::vector<Eigen::Vector3d>;
+
+/// A TriMesh from positions and triangles (throws if OpenMesh rejects a face).
+inline TriMesh make_mesh(const Points& V, const Faces& F) {
+  TriMesh m;
+  std::vector<TriMesh::VertexHandle> vh;
+  vh.reserve(V.size());
+  for (const auto& p : V) vh.push_back(m.add_vertex(TriMesh::Point(p.x(), p.y(), p.z())));
+  for (const auto& f : F) {
+    const auto fh =
+        m.add_face(vh[static_cast<std::size_t>(f[0])], vh[static_cast<std::size_t>(f[1])],
+                   vh[static_cast<std::size_t>(f[2])]);
+    if (!fh.is_valid()) throw std::runtime_error("fixtures: OpenMesh rejected a face");
+  }
+  return m;
+}
+
+/// #V by 3 positions and #F by 3 faces of a TriMesh (non-deleted faces).
+inline void to_matrices(const TriMesh& m, Eigen::MatrixXd& V, Eigen::MatrixXi& F) {
+  V.resize(static_cast<Eigen::Index>(m.n_vertices()), 3);
+  for (std::size_t i = 0; i < m.n_vertices(); ++i) {
+    const auto& p = m.point(m.vertex_handle(static_cast<int>(i)));
+    V.row(static_cast<Eigen::Index>(i)) << p[0], p[1], p[2];
+  }
+  std::vector<std::array<int, 3>> f;
+  for (const auto fh : m.faces()) {
+    std::array<int, 3> c{};
+    int k = 0;
+    for (const auto v : m.fv_range(fh)) c[static_cast<std::size_t>(k++)] = v.idx();
+    f.push_back(c);
+  }
+  F.resize(static_cast<Eigen::Index>(f.size()), 3);
+  for (std::size_t i = 0; i < f.size(); ++i)
+    F.row(static_cast<Eigen::Index>(i)) << f[i][0], f[i][1], f[i][2];
+}
+
+/// Applies x -> A x + t to every vertex.
+inline TriMesh transformed(TriMesh m, const Eigen::Matrix3d& A,
+                           const Eigen::Vector3d& t = Eigen::Vector3d::Zero()) {
+  for (const auto vh : m.vertices()) {
+    const auto& p = m.point(vh);
+    const Eigen::Vector3d q = A * Eigen::Vector3d(p[0], p[1], p[2]) + t;
+    m.set_point(vh, TriMesh::Point(q.x(), q.y(), q.z()));
+  }
+  return m;
+}
+
+inline TriMesh translated(const TriMesh& m, const Eigen::Vector3d& t) {
+  return transformed(m, Eigen::Matrix3d::Identity(), t);
+}
+
+/// Reverses the winding of every face (normals point inward afterwards).
+inline TriMesh reversed(const TriMesh& m) {
+  Points V;
+  for (const auto vh : m.vertices()) {
+    const auto& p = m.point(vh);
+    V.emplace_back(p[0], p[1], p[2]);
+  }
+  Faces F;
+  for (const auto fh : m.faces()) {
+    std::array<int, 3> c{};
+    int k = 0;
+    for (const auto v : m.fv_range(fh)) c[static_cast<std::size_t>(k++)] = v.idx();
+    F.push_back({c[0], c[2], c[1]});
+  }
+  return make_mesh(V, F);
+}
+
+/// Icosahedron refined `subdivisions` times by 1-to-4 splits, vertices projected
+/// onto the sphere of `radius` around `center`. 10 * 4^n + 2 vertices.
+inline TriMesh icosphere(int subdivisions, double radius = 1.0,
+                         const Eigen::Vector3d& center = Eigen::Vector3d::Zero()) {
+  const double t = (1.0 + std::sqrt(5.0)) / 2.0;
+  Points V = {{-1, t, 0},  {1, t, 0},  {-1, -t, 0}, {1, -t, 0}, {0, -1, t},  {0, 1, t},
+              {0, -1, -t}, {0, 1, -t}, {t, 0, -1},  {t, 0, 1},  {-t, 0, -1}, {-t, 0, 1}};
+  for (auto& p : V) p.normalize();
+  Faces F = {{0, 11, 5},  {0, 5, 1},  {0, 1, 7},  {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+             {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
+             {3, 8, 9},   {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
+  for (int s = 0; s < subdivisions; ++s) {
+    std::map<std::pair<int, int>, int> mid;
+    auto midpoint = [&](int a, int b) {
+      const auto key = std::minmax(a, b);
+      auto it = mid.find(key);
+      if (it != mid.end()) return it->second;
+      V.push_back((V[static_cast<std::size_t>(a)] + V[static_cast<std::size_t>(b)]).normalized());
+      const int id = static_cast<int>(V.size()) - 1;
+      mid.emplace(key, id);
+      return id;
+    };
+    Faces G;
+    G.reserve(F.size() * 4);
+    for (const auto& f : F) {
+      const int ab = midpoint(f[0], f[1]), bc = midpoint(f[1], f[2]), ca = midpoint(f[2], f[0]);
+      G.push_back({f[0], ab, ca});
+      G.push_back({f[1], bc, ab});
+      G.push_back({f[2], ca, bc});
+      G.push_back({ab, bc, ca});
+    }
+    F.swap(G);
+  }
+  // Orient outward whatever the table's winding.
+  for (auto& f : F) {
+    const auto& a = V[static_cast<std::size_t>(f[0])];
+    const auto& b = V[static_cast<std::size_t>(f[1])];
+    const auto& c = V[static_cast<std::size_t>(f[2])];
+    if ((b - a).cross(c - a).dot(a + b + c) < 0.0) std::swap(f[1], f[2]);
+  }
+  for (auto& p : V) p = center + radius * p;
+  return make_mesh(V, F);
+}
+
+/// Latitude-longitude sphere: `rings` latitude bands (>= 2), `segments` meridians
+/// (>= 3), two poles. (rings - 1) * segments + 2 vertices.
+inline TriMesh uv_sphere(int rings, int segments, double radius = 1.0) {
+  Points V;
+  V.emplace_back(0, 0, radius);
+  for (int i = 1; i < rings; ++i) {
+    const double th = M_PI * i / rings;
+    for (int j = 0; j < segments; ++j) {
+      const double ph = 2.0 * M_PI * j / segments;
+      V.emplace_back(radius * std::sin(th) * std::cos(ph), radius * std::sin(th) * std::sin(ph),
+                     radius * std::cos(th));
+    }
+  }
+  V.emplace_back(0, 0, -radius);
+  const int south = static_cast<int>(V.size()) - 1;
+  auto ring = [&](int i, int j) { return 1 + (i - 1) * segments + (j % segments); };
+  Faces F;
+  for (int j = 0; j < segments; ++j) F.push_back({0, ring(1, j), ring(1, j + 1)});
+  for (int i = 1; i + 1 < rings; ++i)
+    for (int j = 0; j < segments; ++j) {
+      F.push_back({ring(i, j), ring(i + 1, j), ring(i + 1, j + 1)});
+      F.push_back({ring(i, j), ring(i + 1, j + 1), ring(i, j + 1)});
+    }
+  for (int j = 0; j < segments; ++j)
+    F.push_back({ring(rings - 1, j), south, ring(rings - 1, j + 1)});
+  return make_mesh(V, F);
+}
+
+/// The cube [0, size]^3 with each face an n by n grid of quads split into two
+/// triangles; vertices are shared along the 12 sharp crease edges and 8 corners.
+/// 6 n^2 + 2 vertices, 12 n^2 faces.
+inline TriMesh cube(int n = 1, double size = 1.0) {
+  const int m = n + 1;
+  std::map<int, int> index;
+  Points V;
+  auto vertex = [&](const Eigen::Vector3i& q) {
+    const int key = (q.x() * m + q.y()) * m + q.z();
+    auto it = index.find(key);
+    if (it != index.end()) return it->second;
+    V.push_back(q.cast<double>() * (size / n));
+    index.emplace(key, static_cast<int>(V.size()) - 1);
+    return static_cast<int>(V.size()) - 1;
+  };
+  const Eigen::Vector3i X(1, 0, 0), Y(0, 1, 0), Z(0, 0, 1), O(0, 0, 0);
+  // origin, du, dv with du x dv = outward normal
+  const std::array<std::array<Eigen::Vector3i, 3>, 6> sides = {
+      {{O, Z, Y}, {X * n, Y, Z}, {O, X, Z}, {Y * n, Z, X}, {O, Y, X}, {Z * n, X, Y}}};
+  Faces F;
+  for (const auto& s : sides)
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) {
+        const int p00 = vertex(s[0] + s[1] * i + s[2] * j);
+        const int p10 = vertex(s[0] + s[1] * (i + 1) + s[2] * j);
+        const int p11 = vertex(s[0] + s[1] * (i + 1) + s[2] * (j + 1));
+        const int p01 = vertex(s[0] + s[1] * i + s[2] * (j + 1));
+        F.push_back({p00, p10, p11});
+        F.push_back({p00, p11, p01});
+      }
+  return make_mesh(V, F);
+}
+
+/// Flat grid in the plane z = 0 over [0, width] x [0, height], nx by ny quads
+/// split along one diagonal, faces facing +z. (nx + 1)(ny + 1) vertices.
+inline TriMesh grid(int nx, int ny, double width = 1.0, double height = 1.0) {
+  Points V;
+  for (int j = 0; j <= ny; ++j)
+    for (int i = 0; i <= nx; ++i) V.emplace_back(width * i / nx, height * j / ny, 0.0);
+  auto id = [&](int i, int j) { return j * (nx + 1) + i; };
+  Faces F;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      F.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+      F.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+    }
+  return make_mesh(V, F);
+}
+
+/// Torus around the z axis: major radius R, minor radius r, nu segments around
+/// the axis and nv around the tube. nu * nv vertices.
+inline TriMesh torus(double R, double r, int nu, int nv) {
+  Points V;
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      const double u = 2.0 * M_PI * i / nu, v = 2.0 * M_PI * j / nv;
+      V.emplace_back((R + r * std::cos(v)) * std::cos(u), (R + r * std::cos(v)) * std::sin(u),
+                     r * std::sin(v));
+    }
+  auto id = [&](int i, int j) { return (i % nu) * nv + (j % nv); };
+  Faces F;
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      F.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+      F.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+    }
+  return make_mesh(V, F);
+}
+
+}  // namespace fairmesh::test
