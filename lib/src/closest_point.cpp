@@ -221,18 +221,18 @@ ClosestPointTree::ClosestPointTree(const TriMesh& mesh, const ClosestPointTreeOp
 
 namespace {
 
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
 struct Box {
-  double lo[3] = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
-                  std::numeric_limits<double>::infinity()};
-  double hi[3] = {-std::numeric_limits<double>::infinity(),
-                  -std::numeric_limits<double>::infinity(),
-                  -std::numeric_limits<double>::infinity()};
+  double lo[3] = {kInf, kInf, kInf};
+  double hi[3] = {-kInf, -kInf, -kInf};
   void grow(const double* l, const double* h) {
     for (int k = 0; k < 3; ++k) {
       lo[k] = std::min(lo[k], l[k]);
       hi[k] = std::max(hi[k], h[k]);
     }
   }
+  void grow(const Box& b) { grow(b.lo, b.hi); }
   [[nodiscard]] double half_area() const {
     const double dx = hi[0] - lo[0], dy = hi[1] - lo[1], dz = hi[2] - lo[2];
     if (!(dx >= 0.0)) return 0.0;  // empty
@@ -240,8 +240,33 @@ struct Box {
   }
 };
 
+// Build record of one triangle; the records themselves are partitioned (not an
+// index array into them) so that every pass over a node's range is sequential.
+struct Prim {
+  double lo[3], hi[3], c[3];
+  std::uint32_t id;
+};
+
 constexpr int kBins = 16;
 constexpr int kMaxSahDepth = 96;  // beyond: median splits, which bound the depth
+
+struct Bin {
+  Box box, cbox;  // triangle bounds and centroid bounds
+  std::uint32_t count = 0;
+};
+
+inline int bin_of(double c, double lo, double scale, int bins) {
+  return std::clamp(static_cast<int>((c - lo) * scale), 0, bins - 1);
+}
+
+void range_bounds(const Prim* p, std::size_t n, Box& box, Box& cbox) {
+  box = Box{};
+  cbox = Box{};
+  for (std::size_t i = 0; i < n; ++i) {
+    box.grow(p[i].lo, p[i].hi);
+    cbox.grow(p[i].c, p[i].c);
+  }
+}
 
 }  // namespace
 
@@ -252,45 +277,41 @@ void ClosestPointTree::build(const ClosestPointTreeOptions& options) {
   const auto leaf = static_cast<std::uint32_t>(options.max_leaf_size);
   const std::size_t n = tri_face_.size();
 
-  // Per-triangle boxes and centroids.
-  std::vector<double> tbox(n * 6);
-  std::vector<double> cen(n * 3);
+  std::vector<Prim> prims(n);
   for (std::size_t t = 0; t < n; ++t) {
     const double* c = &tri_[9 * t];
+    Prim& p = prims[t];
     for (int k = 0; k < 3; ++k) {
-      const double lo = std::min({c[k], c[3 + k], c[6 + k]});
-      const double hi = std::max({c[k], c[3 + k], c[6 + k]});
-      tbox[6 * t + k] = lo;
-      tbox[6 * t + 3 + k] = hi;
-      cen[3 * t + k] = 0.5 * (lo + hi);
+      p.lo[k] = std::min({c[k], c[3 + k], c[6 + k]});
+      p.hi[k] = std::max({c[k], c[3 + k], c[6 + k]});
+      p.c[k] = 0.5 * (p.lo[k] + p.hi[k]);
     }
+    p.id = static_cast<std::uint32_t>(t);
   }
-  std::vector<std::uint32_t> idx(n);
-  for (std::size_t t = 0; t < n; ++t) idx[t] = static_cast<std::uint32_t>(t);
 
   struct Task {
     std::uint32_t node, begin, end;
     int depth;
+    Box box, cbox;
   };
   std::vector<Task> tasks;
   nodes_.clear();
   nodes_.reserve(2 * (n / std::max<std::uint32_t>(1, leaf / 2) + 1));
   nodes_.push_back({});
-  tasks.push_back({0, 0, static_cast<std::uint32_t>(n), 0});
+  {
+    Task root{0, 0, static_cast<std::uint32_t>(n), 0, {}, {}};
+    range_bounds(prims.data(), n, root.box, root.cbox);
+    tasks.push_back(root);
+  }
   depth_ = 0;
+  Bin bins[3][kBins];  // reset per node, only the bins in use
 
   while (!tasks.empty()) {
     const Task task = tasks.back();
     tasks.pop_back();
-    Box box, cbox;
-    for (std::uint32_t i = task.begin; i < task.end; ++i) {
-      const std::uint32_t t = idx[i];
-      box.grow(&tbox[6 * t], &tbox[6 * t + 3]);
-      cbox.grow(&cen[3 * t], &cen[3 * t]);
-    }
     Node& node = nodes_[task.node];
-    std::copy(box.lo, box.lo + 3, node.lo);
-    std::copy(box.hi, box.hi + 3, node.hi);
+    std::copy(task.box.lo, task.box.lo + 3, node.lo);
+    std::copy(task.box.hi, task.box.hi + 3, node.hi);
     const std::uint32_t count = task.end - task.begin;
     if (count <= leaf) {
       node.first = task.begin;
@@ -298,81 +319,97 @@ void ClosestPointTree::build(const ClosestPointTreeOptions& options) {
       depth_ = std::max(depth_, task.depth);
       continue;
     }
+    Prim* const range = prims.data() + task.begin;
+    const Box& cb = task.cbox;
 
-    // Binned surface-area heuristic over the centroid box.
+    // Binned surface-area heuristic, all three axes in one pass.
     int best_axis = -1, best_split = -1;
-    double best_cost = std::numeric_limits<double>::infinity();
+    double best_cost = kInf;
+    // Fewer bins for small nodes: initialising 3 x 16 bins costs more than
+    // binning a handful of triangles.
+    const int nb =
+        static_cast<int>(std::min<std::uint32_t>(kBins, std::max<std::uint32_t>(4, count)));
+    double scale[3] = {0.0, 0.0, 0.0};
     if (task.depth < kMaxSahDepth) {
-      for (int axis = 0; axis < 3; ++axis) {
-        const double extent = cbox.hi[axis] - cbox.lo[axis];
-        if (!(extent > 0.0)) continue;
-        const double scale = kBins / extent;
-        Box bins[kBins];
-        std::uint32_t counts[kBins] = {};
-        for (std::uint32_t i = task.begin; i < task.end; ++i) {
-          const std::uint32_t t = idx[i];
-          const int b =
-              std::min(kBins - 1, static_cast<int>((cen[3 * t + axis] - cbox.lo[axis]) * scale));
-          ++counts[b];
-          bins[b].grow(&tbox[6 * t], &tbox[6 * t + 3]);
+      for (auto& axis_bins : bins)
+        for (int b = 0; b < nb; ++b) axis_bins[b] = Bin{};
+      for (int a = 0; a < 3; ++a) {
+        const double extent = cb.hi[a] - cb.lo[a];
+        scale[a] = extent > 0.0 ? nb / extent : 0.0;
+      }
+      for (std::uint32_t i = 0; i < count; ++i) {
+        const Prim& p = range[i];
+        for (int a = 0; a < 3; ++a) {
+          Bin& b = bins[a][bin_of(p.c[a], cb.lo[a], scale[a], nb)];
+          ++b.count;
+          b.box.grow(p.lo, p.hi);
+          b.cbox.grow(p.c, p.c);
         }
+      }
+      for (int a = 0; a < 3; ++a) {
+        if (!(scale[a] > 0.0)) continue;
         double right_area[kBins];
         std::uint32_t right_count[kBins];
         Box acc;
         std::uint32_t cnt = 0;
-        for (int b = kBins - 1; b > 0; --b) {
-          acc.grow(bins[b].lo, bins[b].hi);
-          cnt += counts[b];
+        for (int b = nb - 1; b > 0; --b) {
+          acc.grow(bins[a][b].box);
+          cnt += bins[a][b].count;
           right_area[b] = acc.half_area();
           right_count[b] = cnt;
         }
         acc = Box{};
         cnt = 0;
-        for (int b = 0; b < kBins - 1; ++b) {
-          acc.grow(bins[b].lo, bins[b].hi);
-          cnt += counts[b];
+        for (int b = 0; b < nb - 1; ++b) {
+          acc.grow(bins[a][b].box);
+          cnt += bins[a][b].count;
           if (cnt == 0 || right_count[b + 1] == 0) continue;
           const double cost = acc.half_area() * cnt + right_area[b + 1] * right_count[b + 1];
           if (cost < best_cost) {
             best_cost = cost;
-            best_axis = axis;
+            best_axis = a;
             best_split = b;
           }
         }
       }
     }
 
-    std::uint32_t mid = task.begin;
+    Task left{0, task.begin, task.begin, task.depth + 1, {}, {}};
+    Task right{0, task.begin, task.end, task.depth + 1, {}, {}};
     if (best_axis >= 0) {
-      const double lo = cbox.lo[best_axis];
-      const double scale = kBins / (cbox.hi[best_axis] - lo);
-      const int axis = best_axis, split = best_split;
-      auto it =
-          std::partition(idx.begin() + task.begin, idx.begin() + task.end, [&](std::uint32_t t) {
-            return std::min(kBins - 1, static_cast<int>((cen[3 * t + axis] - lo) * scale)) <= split;
-          });
-      mid = static_cast<std::uint32_t>(it - idx.begin());
-    }
-    if (mid == task.begin || mid == task.end) {
+      const int a = best_axis, split = best_split;
+      const double lo = cb.lo[a], s = scale[a];
+      Prim* mid = std::partition(range, range + count,
+                                 [&](const Prim& p) { return bin_of(p.c[a], lo, s, nb) <= split; });
+      left.end = right.begin = task.begin + static_cast<std::uint32_t>(mid - range);
+      for (int b = 0; b < nb; ++b) {
+        Task& side = b <= split ? left : right;
+        side.box.grow(bins[a][b].box);
+        side.cbox.grow(bins[a][b].cbox);
+      }
+    } else {
       // No usable SAH split (coincident centroids, or too deep): median split on
-      // the longest centroid axis.
-      int axis = 0;
+      // the longest centroid axis; child bounds by one more pass.
+      int a = 0;
       for (int k = 1; k < 3; ++k)
-        if (cbox.hi[k] - cbox.lo[k] > cbox.hi[axis] - cbox.lo[axis]) axis = k;
-      mid = task.begin + count / 2;
-      std::nth_element(idx.begin() + task.begin, idx.begin() + mid, idx.begin() + task.end,
-                       [&](std::uint32_t x, std::uint32_t y) {
-                         const double cx = cen[3 * x + axis], cy = cen[3 * y + axis];
-                         return cx < cy || (cx == cy && x < y);
-                       });
+        if (cb.hi[k] - cb.lo[k] > cb.hi[a] - cb.lo[a]) a = k;
+      const std::uint32_t half = count / 2;
+      std::nth_element(range, range + half, range + count, [&](const Prim& x, const Prim& y) {
+        return x.c[a] < y.c[a] || (x.c[a] == y.c[a] && x.id < y.id);
+      });
+      left.end = right.begin = task.begin + half;
+      range_bounds(range, half, left.box, left.cbox);
+      range_bounds(range + half, count - half, right.box, right.cbox);
     }
-    const auto left = static_cast<std::uint32_t>(nodes_.size());
-    nodes_[task.node].first = left;
-    nodes_[task.node].count = 0;
+    const auto first = static_cast<std::uint32_t>(nodes_.size());
+    node.first = first;
+    node.count = 0;
+    left.node = first;
+    right.node = first + 1;
+    nodes_.push_back({});  // invalidates `node`
     nodes_.push_back({});
-    nodes_.push_back({});
-    tasks.push_back({left + 1, mid, task.end, task.depth + 1});
-    tasks.push_back({left, task.begin, mid, task.depth + 1});
+    tasks.push_back(right);
+    tasks.push_back(left);
   }
 
   // Triangles in leaf order.
@@ -380,7 +417,7 @@ void ClosestPointTree::build(const ClosestPointTreeOptions& options) {
   std::vector<std::int32_t> face(n);
   tri_degenerate_.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const std::uint32_t t = idx[i];
+    const std::uint32_t t = prims[i].id;
     std::copy(&tri_[9 * t], &tri_[9 * t] + 9, &tri[9 * i]);
     face[i] = tri_face_[t];
     tri_degenerate_[i] =

@@ -1,0 +1,239 @@
+// Closest-point tree benchmark: build time and query throughput on a generated
+// 1M-triangle mesh and on a real scan, for near-surface queries (the projection
+// use case) and for random queries in the bounding box, with 1 and 2 threads.
+// Also verifies a sample of answers against brute force.
+//
+//   bench_closest_point [--scan PATH] [--out docs/benchmarks/closest_point.md]
+//
+// Without --scan, /work/shared/data/meshes/scan/bunny00.off is used if present.
+
+#include <omp.h>
+
+#include <OpenMesh/Core/IO/MeshIO.hh>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "fairmesh/closest_point.hpp"
+#include "fairmesh/mesh.hpp"
+#include "fairmesh/random.hpp"
+
+using namespace fairmesh;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// A bumpy torus: nu * nv vertices, 2 nu nv triangles.
+void bumpy_torus(int nu, int nv, Eigen::MatrixXd& V, Eigen::MatrixXi& F) {
+  V.resize(static_cast<Eigen::Index>(nu) * nv, 3);
+  F.resize(2 * static_cast<Eigen::Index>(nu) * nv, 3);
+  const double R = 3.0, r = 1.0;
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      const double u = 2 * M_PI * i / nu, v = 2 * M_PI * j / nv;
+      const double rr = r * (1.0 + 0.1 * std::sin(7 * u) * std::sin(5 * v));
+      V.row(static_cast<Eigen::Index>(i) * nv + j) << (R + rr * std::cos(v)) * std::cos(u),
+          (R + rr * std::cos(v)) * std::sin(u), rr * std::sin(v);
+    }
+  Eigen::Index f = 0;
+  auto id = [&](int i, int j) { return (i % nu) * nv + (j % nv); };
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      F.row(f++) << id(i, j), id(i + 1, j), id(i + 1, j + 1);
+      F.row(f++) << id(i, j), id(i + 1, j + 1), id(i, j + 1);
+    }
+}
+
+struct Row {
+  std::string mesh;
+  std::size_t triangles = 0;
+  double build_s = 0;
+  std::size_t nodes = 0;
+  int depth = 0;
+  std::string queries;
+  std::size_t count = 0;
+  double qps1 = 0, qps2 = 0;
+  int checked = 0, mismatches = 0;
+};
+
+double median_of(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+void run(const std::string& name, const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+         std::vector<Row>& rows) {
+  std::vector<double> builds;
+  std::unique_ptr<ClosestPointTree> tree;
+  for (int rep = 0; rep < 3; ++rep) {
+    const auto t0 = Clock::now();
+    tree = std::make_unique<ClosestPointTree>(V, F);
+    builds.push_back(seconds_since(t0));
+  }
+  const double build = median_of(builds);
+  const auto box = tree->bounds();
+  const double diag = box.diagonal().norm();
+  Random rng(2024);
+
+  const std::size_t nq = 1000000;
+  Eigen::MatrixXd near(static_cast<Eigen::Index>(nq), 3), far(static_cast<Eigen::Index>(nq), 3);
+  for (std::size_t i = 0; i < nq; ++i) {
+    // near-surface: a random vertex moved by ~0.2% of the diagonal
+    const auto v = static_cast<Eigen::Index>(rng.below(static_cast<std::uint64_t>(V.rows())));
+    near.row(static_cast<Eigen::Index>(i)) =
+        V.row(v) + 0.002 * diag * Eigen::RowVector3d(rng.normal(), rng.normal(), rng.normal());
+    for (int k = 0; k < 3; ++k)
+      far(static_cast<Eigen::Index>(i), k) = rng.uniform(box.min()[k], box.max()[k]);
+  }
+  for (const auto& [label, P] :
+       {std::pair<const char*, const Eigen::MatrixXd*>{"near surface", &near},
+        std::pair<const char*, const Eigen::MatrixXd*>{"random in box", &far}}) {
+    Row row;
+    row.mesh = name;
+    row.triangles = tree->triangle_count();
+    row.build_s = build;
+    row.nodes = tree->node_count();
+    row.depth = tree->depth();
+    row.queries = label;
+    row.count = nq;
+    std::vector<ClosestPoint> r1, r2;
+    {
+      const auto t0 = Clock::now();
+      r1 = tree->closest_batch(*P, {.threads = 1});
+      row.qps1 = static_cast<double>(nq) / seconds_since(t0);
+    }
+    {
+      const auto t0 = Clock::now();
+      r2 = tree->closest_batch(*P, {.threads = 2});
+      row.qps2 = static_cast<double>(nq) / seconds_since(t0);
+    }
+    // determinism and a brute-force spot check
+    for (std::size_t i = 0; i < nq; ++i)
+      if (r1[i].face != r2[i].face || r1[i].squared_distance != r2[i].squared_distance) {
+        std::cerr << "thread-count mismatch at query " << i << "\n";
+        std::exit(1);
+      }
+    for (int s = 0; s < 20; ++s) {
+      const auto i = static_cast<Eigen::Index>(rng.below(nq));
+      const Eigen::Vector3d p = P->row(i).transpose();
+      double best = std::numeric_limits<double>::infinity();
+      for (Eigen::Index f = 0; f < F.rows(); ++f)
+        best = std::min(
+            best, closest_point_on_triangle(p, V.row(F(f, 0)).transpose(),
+                                            V.row(F(f, 1)).transpose(), V.row(F(f, 2)).transpose())
+                      .squared_distance);
+      ++row.checked;
+      if (std::abs(best - r1[static_cast<std::size_t>(i)].squared_distance) > 1e-12 * diag * diag)
+        ++row.mismatches;
+    }
+    std::printf(
+        "%-28s %9zu tris  build %.3f s  %-14s 1 thread %.3g q/s  2 threads %.3g q/s  (%d/%d "
+        "brute-force checks ok)\n",
+        name.c_str(), row.triangles, build, label, row.qps1, row.qps2, row.checked - row.mismatches,
+        row.checked);
+    rows.push_back(row);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string scan = "/work/shared/data/meshes/scan/bunny00.off";
+  std::string out;
+#ifdef FAIRMESH_SOURCE_DIR
+  out = std::string(FAIRMESH_SOURCE_DIR) + "/docs/benchmarks/closest_point.md";
+#endif
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i];
+    if (a == "--scan")
+      scan = argv[i + 1];
+    else if (a == "--out")
+      out = argv[i + 1];
+    else {
+      std::cerr << "usage: bench_closest_point [--scan PATH] [--out FILE.md]\n";
+      return 1;
+    }
+  }
+  std::vector<Row> rows;
+  {
+    Eigen::MatrixXd V;
+    Eigen::MatrixXi F;
+    bumpy_torus(1000, 500, V, F);
+    run("bumpy torus (generated)", V, F, rows);
+  }
+  bool have_scan = std::filesystem::exists(scan);
+  if (have_scan) {
+    TriMesh mesh;
+    if (!OpenMesh::IO::read_mesh(mesh, scan)) {
+      std::cerr << "cannot read " << scan << "\n";
+      return 2;
+    }
+    Eigen::MatrixXd V(static_cast<Eigen::Index>(mesh.n_vertices()), 3);
+    for (const auto vh : mesh.vertices()) {
+      const auto& p = mesh.point(vh);
+      V.row(vh.idx()) << p[0], p[1], p[2];
+    }
+    Eigen::MatrixXi F(static_cast<Eigen::Index>(mesh.n_faces()), 3);
+    for (const auto fh : mesh.faces()) {
+      int k = 0;
+      for (const auto vh : mesh.fv_range(fh)) F(fh.idx(), k++) = vh.idx();
+    }
+    run(std::filesystem::path(scan).filename().string(), V, F, rows);
+  } else {
+    std::cerr << "note: " << scan << " not found, skipping the scan\n";
+  }
+
+  if (!out.empty()) {
+    std::string load = "unknown";
+    {
+      std::ifstream la("/proc/loadavg");
+      double l1 = 0;
+      if (la >> l1) load = std::to_string(l1).substr(0, 4);
+    }
+    std::ostringstream md;
+    md << "# Closest-point tree benchmark\n\n"
+       << "Produced by `build/release/tools/bench/bench_closest_point` "
+          "(tools/bench/bench_closest_point.cpp).\n"
+       << "Release build, GCC, " << omp_get_num_procs() << " logical cores; 1-minute load average "
+       << load << " when the run ended.\n"
+       << "The machine is shared: with a load above the core count, wall-clock numbers are\n"
+       << "pessimistic and only indicative (the 2-thread column especially).\n\n"
+       << "Build time is the median of 3 builds. Each row runs 1,000,000 queries: *near surface* "
+          "=\n"
+       << "a random vertex displaced by a Gaussian of 0.2% of the bounding-box diagonal (the\n"
+       << "projection use case), *random in box* = uniform in the mesh's bounding box. Results "
+          "with\n"
+       << "1 and 2 threads were checked to be identical, and 20 queries per row against brute\n"
+       << "force.\n\n"
+       << "| mesh | triangles | build (s) | nodes | depth | queries | 1 thread (queries/s) | 2 "
+          "threads (queries/s) | brute-force checks |\n"
+       << "|---|---:|---:|---:|---:|---|---:|---:|---:|\n";
+    char buf[512];
+    for (const auto& r : rows) {
+      std::snprintf(buf, sizeof buf, "| %s | %zu | %.3f | %zu | %d | %s | %.3g | %.3g | %d/%d |\n",
+                    r.mesh.c_str(), r.triangles, r.build_s, r.nodes, r.depth, r.queries.c_str(),
+                    r.qps1, r.qps2, r.checked - r.mismatches, r.checked);
+      md << buf;
+    }
+    std::ofstream f(out);
+    f << md.str();
+    if (!f) {
+      std::cerr << "cannot write " << out << "\n";
+      return 4;
+    }
+    std::cout << "wrote " << out << "\n";
+  }
+  return 0;
+}
