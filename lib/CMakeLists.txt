@@ -5,7 +5,11 @@ configure_file(src/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/fairmes
 
 add_library(fairmesh
   src/io.cpp
+  src/laplacian.cpp
+  src/mesh.cpp
   src/scene.cpp
+  src/solver.cpp
+  src/solver_backends.cpp
   src/version.cpp
 )
 add_library(fairmesh::fairmesh ALIAS fairmesh)

@@ -5,7 +5,9 @@ add_library(fairmesh_test_main OBJECT test_main.cpp)
 target_link_libraries(fairmesh_test_main PUBLIC doctest::doctest)
 
 add_executable(fairmesh_tests
+  test_laplacian.cpp
   test_scene.cpp
+  test_solver.cpp
 )
 fairmesh_target_options(fairmesh_tests)
 target_link_libraries(fairmesh_tests PRIVATE fairmesh_test_main fairmesh::fairmesh doctest::doctest)

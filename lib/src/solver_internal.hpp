@@ -1,0 +1,65 @@
+#pragma once
+// Private: the linear-algebra backends behind fairmesh::Optimizer. Each factors
+// (or prepares) the symmetric positive definite normal matrix M = A_F^T A_F once
+// and solves M X = B for k right-hand sides.
+
+#include <Eigen/SparseCore>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "fairmesh/progress.hpp"
+#include "fairmesh/solver.hpp"
+
+namespace fairmesh::detail {
+
+/// Both triangles stored, column-major (equal to its CSR since symmetric).
+using SymmetricMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+
+struct BackendStats {
+  std::size_t nnz_factor = 0;
+  double flops = 0;
+  bool supernodal = false;
+  std::size_t memory_bytes = 0;
+  double analysis_seconds = 0;
+  double factorization_seconds = 0;
+};
+
+struct BackendSolve {
+  int iterations = 0;
+  bool converged = true;
+};
+
+class Backend {
+ public:
+  virtual ~Backend() = default;
+  /// Symbolic analysis + numeric factorization of M (kept by reference: M must
+  /// outlive the backend and keep its pattern).
+  virtual void factor(const SymmetricMatrix& M, const Progress& progress) = 0;
+  /// Numeric refactorization after M's values changed (same pattern).
+  virtual void refactor(const SymmetricMatrix& M, const Progress& progress) = 0;
+  /// Solves M X = B; B and X are n by k column-major (X holds the initial guess
+  /// for iterative backends on entry).
+  virtual BackendSolve solve(const Eigen::MatrixXd& B, Eigen::MatrixXd& X, const Progress& progress) = 0;
+  [[nodiscard]] virtual bool direct() const = 0;
+  [[nodiscard]] const BackendStats& stats() const { return stats_; }
+
+ protected:
+  BackendStats stats_;
+};
+
+std::unique_ptr<Backend> make_cholmod_backend(const SolverOptions& options);
+std::unique_ptr<Backend> make_eigen_ldlt_backend(const SolverOptions& options);
+std::unique_ptr<Backend> make_cg_backend(const SolverOptions& options);
+
+/// Y = M X for a symmetric matrix with both triangles stored (parallel,
+/// deterministic).
+void symmetric_multiply(const SymmetricMatrix& M, const Eigen::MatrixXd& X, Eigen::MatrixXd& Y, int threads);
+
+/// Sets the BLAS thread count when the BLAS in use is OpenBLAS (looked up at run
+/// time); returns false when it is not.
+bool set_blas_threads(int threads);
+/// The BLAS thread count when the BLAS is OpenBLAS, 0 otherwise.
+int blas_threads();
+
+}  // namespace fairmesh::detail
