@@ -120,7 +120,7 @@ SparseMatrix laplacian(const Positions& V, const Triangles& F, const LaplacianOp
   std::vector<int> merged(static_cast<std::size_t>(n), 0);
   std::vector<std::size_t> fallback(static_cast<std::size_t>(n), 0), negative(static_cast<std::size_t>(n), 0);
   const bool curve = options.boundary == BoundaryRows::curve;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n > detail::parallel_threshold)
   for (int i = 0; i < n; ++i) {
     Entry* b = entries.data() + start[static_cast<std::size_t>(i)];
     Entry* e = entries.data() + start[static_cast<std::size_t>(i) + 1];
@@ -188,7 +188,7 @@ SparseMatrix laplacian(const Positions& V, const Triangles& F, const LaplacianOp
   std::copy(outer.begin(), outer.end(), L.outerIndexPtr());
   int* inner = L.innerIndexPtr();
   double* values = L.valuePtr();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n > detail::parallel_threshold)
   for (int i = 0; i < n; ++i) {
     const int m = merged[static_cast<std::size_t>(i)];
     if (m == 0) continue;

@@ -22,13 +22,18 @@ inline int resolve_threads(int requested) {
 /// Fixed chunk size for deterministic reductions (independent of thread count).
 inline constexpr std::ptrdiff_t reduction_chunk = 4096;
 
+/// Loops shorter than this run serially: an OpenMP region costs a barrier, and
+/// on a loaded machine (other processes on the cores) a barrier can cost
+/// milliseconds.
+inline constexpr std::ptrdiff_t parallel_threshold = 32768;
+
 /// Deterministic parallel sum of f(i) over [0, n): partial sums over fixed
 /// chunks, added in chunk order.
 template <class F>
 double deterministic_sum(std::ptrdiff_t n, int threads, F&& f) {
   const std::ptrdiff_t chunks = (n + reduction_chunk - 1) / reduction_chunk;
   std::vector<double> partial(static_cast<std::size_t>(std::max<std::ptrdiff_t>(chunks, 1)), 0.0);
-#pragma omp parallel for schedule(static) num_threads(threads) if (chunks > 1)
+#pragma omp parallel for schedule(static) num_threads(threads) if (n > parallel_threshold)
   for (std::ptrdiff_t c = 0; c < chunks; ++c) {
     double s = 0.0;
     const std::ptrdiff_t end = std::min(n, (c + 1) * reduction_chunk);

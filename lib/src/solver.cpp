@@ -332,7 +332,7 @@ void Optimizer::Impl::assemble_normal_matrix() {
   const int nf = static_cast<int>(vertex_of.size());
   // Contiguous blocks of columns per thread; each column's entries depend only on
   // A, so the result is independent of the partition.
-  const int blocks = std::max(1, std::min(threads, nf / 1024 + 1));
+  const int blocks = nf > detail::parallel_threshold ? threads : 1;
   std::vector<std::vector<int>> blk_rows(static_cast<std::size_t>(blocks));
   std::vector<std::vector<double>> blk_vals(static_cast<std::size_t>(blocks));
   std::vector<int> col_count(static_cast<std::size_t>(nf), 0);
@@ -651,7 +651,7 @@ std::vector<SolveResult> Optimizer::solve(const std::vector<Targets>& targets, c
                 s.a_val[k] * pins[t].row(s.pin_slot[static_cast<std::size_t>(s.a_col[k])]);
     }
     const auto col0 = static_cast<Eigen::Index>(3 * t);
-#pragma omp parallel for schedule(static) num_threads(s.threads)
+#pragma omp parallel for schedule(static) num_threads(s.threads) if (nf > detail::parallel_threshold)
     for (Eigen::Index j = 0; j < nf; ++j) {
       double acc[3] = {0, 0, 0};
       for (std::size_t q = s.at_outer[static_cast<std::size_t>(j)]; q < s.at_outer[static_cast<std::size_t>(j) + 1]; ++q) {

@@ -217,111 +217,193 @@ class EigenLdltBackend final : public Backend {
 };
 
 // ------------------------------------------------------------------ conjugate gradient
+// Jacobi-preconditioned CG on k right-hand sides at once (one pass over M per
+// iteration for all of them). Vectors are stored interleaved (n by k, row-major)
+// for locality; every reduction goes over fixed chunks of rows in a fixed order,
+// so the iterates are bit-identical for any thread count. Three parallel passes
+// per iteration: M p with p.q, the x/r/z update with r.z and r.r, and p = z + beta p.
 class CgBackend final : public Backend {
  public:
   explicit CgBackend(const SolverOptions& options) : options_(options) {}
 
-  void factor(const SymmetricMatrix& M, const Progress& progress) override {
-    M_ = &M;
-    refactor(M, progress);
-  }
+  void factor(const SymmetricMatrix& M, const Progress& progress) override { refactor(M, progress); }
   void refactor(const SymmetricMatrix& M, const Progress&) override {
     M_ = &M;
     const Eigen::Index n = M.rows();
-    inv_diag_.resize(n);
+    inv_diag_.resize(static_cast<std::size_t>(n));
     for (Eigen::Index j = 0; j < n; ++j) {
       const double d = M.coeff(j, j);
       if (!(d > 0.0))
         throw SolverError("the system has a zero diagonal at unknown " + std::to_string(j) +
                           ": a vertex is not constrained");
-      inv_diag_(j) = 1.0 / d;
+      inv_diag_[static_cast<std::size_t>(j)] = 1.0 / d;
     }
-    stats_.memory_bytes = static_cast<std::size_t>(n) * sizeof(double) * 16;
+    stats_.memory_bytes = static_cast<std::size_t>(n) * sizeof(double) * 14;
   }
 
   BackendSolve solve(const Eigen::MatrixXd& B, Eigen::MatrixXd& X, const Progress& progress) override {
     const int threads = resolve_threads(options_.threads);
-    const Eigen::Index n = B.rows(), k = B.cols();
-    const auto N = static_cast<std::ptrdiff_t>(n);
-    if (X.rows() != n || X.cols() != k) X = Eigen::MatrixXd::Zero(n, k);
-    Eigen::MatrixXd R(n, k), Z(n, k), P(n, k), Q(n, k);
-    symmetric_multiply(*M_, X, Q, threads);
-    R = B - Q;
-    std::vector<double> bnorm(static_cast<std::size_t>(k)), rz(static_cast<std::size_t>(k));
-    std::vector<bool> done(static_cast<std::size_t>(k), false);
-    for (Eigen::Index c = 0; c < k; ++c) {
-      const double* b = B.col(c).data();
-      bnorm[static_cast<std::size_t>(c)] = std::sqrt(deterministic_sum(N, threads, [&](std::ptrdiff_t i) { return b[i] * b[i]; }));
+    const std::ptrdiff_t n = B.rows();
+    const int k = static_cast<int>(B.cols());
+    const auto sz = static_cast<std::size_t>(n) * static_cast<std::size_t>(k);
+    std::vector<double> x(sz), r(sz), z(sz), p(sz), q(sz);
+    const bool warm = X.rows() == B.rows() && X.cols() == B.cols();
+    for (std::ptrdiff_t i = 0; i < n; ++i)
+      for (int c = 0; c < k; ++c) x[static_cast<std::size_t>(i * k + c)] = warm ? X(i, c) : 0.0;
+    const std::ptrdiff_t chunks = (n + reduction_chunk - 1) / reduction_chunk;
+    const bool par = n > parallel_threshold;
+    std::vector<double> part(static_cast<std::size_t>(chunks * k * 2));
+    const int* outer = M_->outerIndexPtr();
+    const int* inner = M_->innerIndexPtr();
+    const double* val = M_->valuePtr();
+
+    // sums over chunks, in chunk order, of part[(chunk*k + c)*2 + slot]
+    auto total = [&](int c, int slot) {
+      double s = 0.0;
+      for (std::ptrdiff_t ch = 0; ch < chunks; ++ch) s += part[static_cast<std::size_t>((ch * k + c) * 2 + slot)];
+      return s;
+    };
+    // q = M v, and part slot 0 = v.q per chunk
+    auto multiply = [&](const std::vector<double>& v) {
+#pragma omp parallel for schedule(static) num_threads(threads) if (par)
+      for (std::ptrdiff_t ch = 0; ch < chunks; ++ch) {
+        const std::ptrdiff_t begin = ch * reduction_chunk, end = std::min(n, (ch + 1) * reduction_chunk);
+        for (std::ptrdiff_t j = begin; j < end; ++j) {
+          double* qj = q.data() + j * k;
+          for (int c = 0; c < k; ++c) qj[c] = 0.0;
+          for (int e = outer[j]; e < outer[j + 1]; ++e) {
+            const double a = val[e];
+            const double* vc = v.data() + static_cast<std::ptrdiff_t>(inner[e]) * k;
+            for (int c = 0; c < k; ++c) qj[c] += a * vc[c];
+          }
+        }
+        for (int c = 0; c < k; ++c) {
+          double acc = 0.0;
+          for (std::ptrdiff_t j = begin; j < end; ++j) acc += v[static_cast<std::size_t>(j * k + c)] * q[static_cast<std::size_t>(j * k + c)];
+          part[static_cast<std::size_t>((ch * k + c) * 2)] = acc;
+        }
+      }
+    };
+
+    // r = b - M x; z = D^-1 r; p = z
+    multiply(x);
+    std::vector<double> bnorm(static_cast<std::size_t>(k), 0.0), rz(static_cast<std::size_t>(k), 0.0),
+        rr(static_cast<std::size_t>(k), 0.0), alpha(static_cast<std::size_t>(k), 0.0), beta(static_cast<std::size_t>(k), 0.0);
+#pragma omp parallel for schedule(static) num_threads(threads) if (par)
+    for (std::ptrdiff_t ch = 0; ch < chunks; ++ch) {
+      const std::ptrdiff_t end = std::min(n, (ch + 1) * reduction_chunk);
+      for (int c = 0; c < k; ++c) {
+        double s_rz = 0.0, s_bb = 0.0;
+        for (std::ptrdiff_t j = ch * reduction_chunk; j < end; ++j) {
+          const auto idx = static_cast<std::size_t>(j * k + c);
+          const double bj = B(j, c);
+          r[idx] = bj - q[idx];
+          z[idx] = inv_diag_[static_cast<std::size_t>(j)] * r[idx];
+          p[idx] = z[idx];
+          s_rz += r[idx] * z[idx];
+          s_bb += bj * bj;
+        }
+        part[static_cast<std::size_t>((ch * k + c) * 2)] = s_rz;
+        part[static_cast<std::size_t>((ch * k + c) * 2 + 1)] = s_bb;
+      }
     }
-    auto precondition = [&] {
-#pragma omp parallel for schedule(static) num_threads(threads)
-      for (std::ptrdiff_t i = 0; i < N; ++i)
-        for (Eigen::Index c = 0; c < k; ++c) Z(i, c) = inv_diag_(i) * R(i, c);
-    };
-    auto dot = [&](const Eigen::MatrixXd& U, const Eigen::MatrixXd& W, Eigen::Index c) {
-      const double* u = U.col(c).data();
-      const double* w = W.col(c).data();
-      return deterministic_sum(N, threads, [&](std::ptrdiff_t i) { return u[i] * w[i]; });
-    };
-    auto converged = [&](Eigen::Index c) {
-      const double rn = std::sqrt(dot(R, R, c));
+    for (int c = 0; c < k; ++c) {
+      rz[static_cast<std::size_t>(c)] = total(c, 0);
+      bnorm[static_cast<std::size_t>(c)] = std::sqrt(total(c, 1));
+    }
+    // initial residual norms
+    std::vector<char> done(static_cast<std::size_t>(k), 0);
+    for (int c = 0; c < k; ++c) {
+      double s = 0.0;
+      for (std::ptrdiff_t j = 0; j < n; ++j) s += r[static_cast<std::size_t>(j * k + c)] * r[static_cast<std::size_t>(j * k + c)];
+      rr[static_cast<std::size_t>(c)] = s;
+    }
+    auto converged = [&](int c) {
+      const double rn = std::sqrt(rr[static_cast<std::size_t>(c)]);
       const double bn = bnorm[static_cast<std::size_t>(c)];
       return bn == 0.0 ? rn == 0.0 : rn <= options_.cg_tolerance * bn;
     };
-    precondition();
-    P = Z;
-    for (Eigen::Index c = 0; c < k; ++c) {
-      rz[static_cast<std::size_t>(c)] = dot(R, Z, c);
-      done[static_cast<std::size_t>(c)] = converged(c);
-    }
-    BackendSolve result;
-    auto all_done = [&] {
-      for (bool d : done)
-        if (!d) return false;
-      return true;
-    };
+    int active = 0;
+    for (int c = 0; c < k; ++c) active += !(done[static_cast<std::size_t>(c)] = converged(c));
+
     const double log_target = std::log(std::max(options_.cg_tolerance, 1e-300));
     int it = 0;
-    while (!all_done() && it < options_.cg_max_iterations) {
+    while (active > 0 && it < options_.cg_max_iterations) {
       ++it;
-      symmetric_multiply(*M_, P, Q, threads);
+      multiply(p);
+      for (int c = 0; c < k; ++c) {
+        const auto cs = static_cast<std::size_t>(c);
+        const double pq = total(c, 0);
+        if (done[cs] || !(pq > 0.0)) {
+          if (!done[cs]) {  // breakdown: the direction carries no energy
+            done[cs] = 1;
+            --active;
+          }
+          alpha[cs] = 0.0;
+        } else {
+          alpha[cs] = rz[cs] / pq;
+        }
+      }
+#pragma omp parallel for schedule(static) num_threads(threads) if (par)
+      for (std::ptrdiff_t ch = 0; ch < chunks; ++ch) {
+        const std::ptrdiff_t end = std::min(n, (ch + 1) * reduction_chunk);
+        for (int c = 0; c < k; ++c) {
+          const double a = alpha[static_cast<std::size_t>(c)];
+          double s_rz = 0.0, s_rr = 0.0;
+          if (a != 0.0) {
+            for (std::ptrdiff_t j = ch * reduction_chunk; j < end; ++j) {
+              const auto idx = static_cast<std::size_t>(j * k + c);
+              x[idx] += a * p[idx];
+              r[idx] -= a * q[idx];
+              z[idx] = inv_diag_[static_cast<std::size_t>(j)] * r[idx];
+              s_rz += r[idx] * z[idx];
+              s_rr += r[idx] * r[idx];
+            }
+          }
+          part[static_cast<std::size_t>((ch * k + c) * 2)] = s_rz;
+          part[static_cast<std::size_t>((ch * k + c) * 2 + 1)] = s_rr;
+        }
+      }
       double worst = 0.0;
-      for (Eigen::Index c = 0; c < k; ++c) {
+      for (int c = 0; c < k; ++c) {
         const auto cs = static_cast<std::size_t>(c);
+        beta[cs] = 0.0;
         if (done[cs]) continue;
-        const double pq = dot(P, Q, c);
-        if (!(pq > 0.0)) {  // exact solution reached or breakdown
-          done[cs] = true;
-          continue;
-        }
-        const double alpha = rz[cs] / pq;
-        X.col(c) += alpha * P.col(c);
-        R.col(c) -= alpha * Q.col(c);
-      }
-      precondition();
-      for (Eigen::Index c = 0; c < k; ++c) {
-        const auto cs = static_cast<std::size_t>(c);
-        if (done[cs]) continue;
+        const double rz_new = total(c, 0);
+        rr[cs] = total(c, 1);
         if (converged(c)) {
-          done[cs] = true;
+          done[cs] = 1;
+          --active;
+          alpha[cs] = 0.0;
           continue;
         }
-        const double rz_new = dot(R, Z, c);
-        const double beta = rz_new / rz[cs];
+        beta[cs] = rz_new / rz[cs];
         rz[cs] = rz_new;
-        P.col(c) = Z.col(c) + beta * P.col(c);
         const double bn = bnorm[cs] > 0 ? bnorm[cs] : 1.0;
-        worst = std::max(worst, std::sqrt(dot(R, R, c)) / bn);
+        worst = std::max(worst, std::sqrt(rr[cs]) / bn);
       }
+      if (active == 0) break;
+#pragma omp parallel for schedule(static) num_threads(threads) if (par)
+      for (std::ptrdiff_t j = 0; j < n; ++j)
+        for (int c = 0; c < k; ++c) {
+          if (done[static_cast<std::size_t>(c)]) continue;
+          const auto idx = static_cast<std::size_t>(j * k + c);
+          p[idx] = z[idx] + beta[static_cast<std::size_t>(c)] * p[idx];
+        }
       if (it % 8 == 0) {
         progress.check();
         if (worst > 0.0)
-          progress.report("conjugate gradient",
-                          std::clamp(std::log(worst) / log_target, 0.0, 1.0));
+          progress.report("conjugate gradient", std::clamp(std::log(worst) / log_target, 0.0, 1.0));
       }
     }
+    X.resize(n, k);
+    for (std::ptrdiff_t i = 0; i < n; ++i)
+      for (int c = 0; c < k; ++c) X(i, c) = x[static_cast<std::size_t>(i * k + c)];
+    BackendSolve result;
     result.iterations = it;
-    result.converged = all_done();
+    result.converged = active == 0;
+    for (int c = 0; c < k; ++c)
+      if (!converged(c)) result.converged = false;
     return result;
   }
   [[nodiscard]] bool direct() const override { return false; }
@@ -329,7 +411,7 @@ class CgBackend final : public Backend {
  private:
   SolverOptions options_;
   const SymmetricMatrix* M_ = nullptr;
-  Eigen::VectorXd inv_diag_;
+  std::vector<double> inv_diag_;
 };
 
 }  // namespace
@@ -341,7 +423,7 @@ void symmetric_multiply(const SymmetricMatrix& M, const Eigen::MatrixXd& X, Eige
   const int* inner = M.innerIndexPtr();
   const double* val = M.valuePtr();
   // Column j of a symmetric matrix equals row j: y_j = sum_i M_ij x_i.
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(static) num_threads(threads) if (n > parallel_threshold)
   for (Eigen::Index j = 0; j < n; ++j) {
     for (Eigen::Index c = 0; c < k; ++c) {
       double s = 0.0;
