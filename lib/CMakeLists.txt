@@ -7,10 +7,14 @@ add_library(fairmesh
   src/baselines.cpp
   src/closest_point.cpp
   src/io.cpp
+  src/laplacian.cpp
+  src/mesh.cpp
   src/metrics.cpp
   src/noise.cpp
   src/random.cpp
   src/scene.cpp
+  src/solver.cpp
+  src/solver_backends.cpp
   src/version.cpp
 )
 # Seeded noise must be bit-identical across compilers and targets: no fused

@@ -7,9 +7,11 @@ target_link_libraries(fairmesh_test_main PUBLIC doctest::doctest)
 add_executable(fairmesh_tests
   test_baselines.cpp
   test_closest_point.cpp
+  test_laplacian.cpp
   test_metrics.cpp
   test_noise.cpp
   test_scene.cpp
+  test_solver.cpp
 )
 fairmesh_target_options(fairmesh_tests)
 target_link_libraries(fairmesh_tests PRIVATE fairmesh_test_main fairmesh::fairmesh doctest::doctest)
