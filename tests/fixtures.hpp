@@ -36,22 +36,9 @@ inline TriMesh make_mesh(const Points& V, const Faces& F) {
 }
 
 /// #V by 3 positions and #F by 3 faces of a TriMesh (non-deleted faces).
-inline void to_matrices(const TriMesh& m, Eigen::MatrixXd& V, Eigen::MatrixXi& F) {
-  V.resize(static_cast<Eigen::Index>(m.n_vertices()), 3);
-  for (std::size_t i = 0; i < m.n_vertices(); ++i) {
-    const auto& p = m.point(m.vertex_handle(static_cast<int>(i)));
-    V.row(static_cast<Eigen::Index>(i)) << p[0], p[1], p[2];
-  }
-  std::vector<std::array<int, 3>> f;
-  for (const auto fh : m.faces()) {
-    std::array<int, 3> c{};
-    int k = 0;
-    for (const auto v : m.fv_range(fh)) c[static_cast<std::size_t>(k++)] = v.idx();
-    f.push_back(c);
-  }
-  F.resize(static_cast<Eigen::Index>(f.size()), 3);
-  for (std::size_t i = 0; i < f.size(); ++i)
-    F.row(static_cast<Eigen::Index>(i)) << f[i][0], f[i][1], f[i][2];
+inline void to_matrices(const TriMesh& m, Positions& V, Triangles& F) {
+  V = positions(m);
+  F = triangles(m);
 }
 
 /// Applies x -> A x + t to every vertex.

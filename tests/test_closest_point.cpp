@@ -19,7 +19,7 @@ Vector3d random_point(Random& rng, const Eigen::AlignedBox3d& box, double margin
 }
 
 // Brute force over all faces with the same triangle kernel.
-ClosestPoint brute_force(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Vector3d& p) {
+ClosestPoint brute_force(const Positions& V, const Triangles& F, const Vector3d& p) {
   ClosestPoint best;
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     ClosestPoint c = closest_point_on_triangle(
@@ -33,8 +33,8 @@ ClosestPoint brute_force(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, con
 }
 
 // Checks a tree result against brute force and for internal consistency.
-void check_against_brute_force(const ClosestPointTree& tree, const Eigen::MatrixXd& V,
-                               const Eigen::MatrixXi& F, const Vector3d& p, double scale) {
+void check_against_brute_force(const ClosestPointTree& tree, const Positions& V, const Triangles& F,
+                               const Vector3d& p, double scale) {
   const ClosestPoint t = tree.closest(p);
   const ClosestPoint b = brute_force(V, F, p);
   REQUIRE(t.found());
@@ -131,8 +131,8 @@ TEST_CASE("ClosestPointTree equals brute force on random queries") {
                       test::translated(test::uv_sphere(12, 20), Vector3d(1e5, -2e5, 3e5)));
   for (const auto& [name, mesh] : meshes) {
     CAPTURE(name);
-    Eigen::MatrixXd V;
-    Eigen::MatrixXi F;
+    Positions V;
+    Triangles F;
     test::to_matrices(mesh, V, F);
     for (const int leaf : {1, 4, 13}) {
       const ClosestPointTree tree(V, F, {.max_leaf_size = leaf});
@@ -205,7 +205,7 @@ TEST_CASE("ClosestPointTree batched queries: identical for any thread count") {
   const TriMesh mesh = test::torus(2.0, 0.7, 64, 32);
   const ClosestPointTree tree(mesh);
   Random rng(9);
-  Eigen::MatrixXd P(20000, 3);
+  Positions P(20000, 3);
   for (Eigen::Index i = 0; i < P.rows(); ++i)
     P.row(i) = random_point(rng, tree.bounds(), 1.0).transpose();
   const auto r1 = tree.closest_batch(P, {.threads = 1});
@@ -283,12 +283,10 @@ TEST_CASE("ClosestPointTree: invalid input throws InvalidArgument") {
   Eigen::MatrixXd nan = V;
   nan(1, 1) = std::numeric_limits<double>::quiet_NaN();
   CHECK_THROWS_AS(ClosestPointTree(nan, F), InvalidArgument);
-  CHECK_THROWS_AS(ClosestPointTree(Eigen::MatrixXd(3, 2), F), InvalidArgument);
   CHECK_THROWS_AS(ClosestPointTree(V, F, {.max_leaf_size = 0}), InvalidArgument);
   CHECK_THROWS_AS(ClosestPointTree(TriMesh{}), InvalidArgument);
   const ClosestPointTree tree(V, F);
   CHECK_THROWS_AS((void)tree.closest(Vector3d(0, 0, 0), -1.0), InvalidArgument);
-  CHECK_THROWS_AS((void)tree.closest_batch(Eigen::MatrixXd(2, 2)), InvalidArgument);
   CHECK_THROWS_AS((void)tree.closest_batch(Eigen::MatrixXd(2, 3), {.threads = -1}),
                   InvalidArgument);
 }

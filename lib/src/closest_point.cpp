@@ -152,14 +152,8 @@ ClosestPoint closest_point_on_triangle(const Eigen::Vector3d& p, const Eigen::Ve
 
 // ------------------------------------------------------------------ construction
 
-ClosestPointTree::ClosestPointTree(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+ClosestPointTree::ClosestPointTree(const Positions& V, const Triangles& F,
                                    const ClosestPointTreeOptions& options) {
-  if (F.rows() > 0 && F.cols() != 3)
-    throw InvalidArgument("closest-point tree: F must have 3 columns, it has " +
-                          std::to_string(F.cols()));
-  if (V.rows() > 0 && V.cols() != 3)
-    throw InvalidArgument("closest-point tree: V must have 3 columns, it has " +
-                          std::to_string(V.cols()));
   if (F.rows() == 0) throw InvalidArgument("closest-point tree: the mesh has no faces");
   if (F.rows() >= (Eigen::Index{1} << 31) - 1)
     throw InvalidArgument("closest-point tree: too many faces");
@@ -533,10 +527,7 @@ ClosestPoint ClosestPointTree::closest(const Eigen::Vector3d& p, double max_dist
 }
 
 std::vector<ClosestPoint> ClosestPointTree::closest_batch(
-    const Eigen::MatrixXd& P, const ClosestPointQueryOptions& options) const {
-  if (P.rows() > 0 && P.cols() != 3)
-    throw InvalidArgument("closest-point query: P must have 3 columns, it has " +
-                          std::to_string(P.cols()));
+    const Positions& P, const ClosestPointQueryOptions& options) const {
   const double max_d2 = checked_max_d2(options.max_distance);
   const int threads = thread_count(options.threads);
   std::vector<ClosestPoint> out(static_cast<std::size_t>(P.rows()));

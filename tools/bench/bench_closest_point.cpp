@@ -36,7 +36,7 @@ double seconds_since(Clock::time_point t0) {
 }
 
 // A bumpy torus: nu * nv vertices, 2 nu nv triangles.
-void bumpy_torus(int nu, int nv, Eigen::MatrixXd& V, Eigen::MatrixXi& F) {
+void bumpy_torus(int nu, int nv, Positions& V, Triangles& F) {
   V.resize(static_cast<Eigen::Index>(nu) * nv, 3);
   F.resize(2 * static_cast<Eigen::Index>(nu) * nv, 3);
   const double R = 3.0, r = 1.0;
@@ -73,8 +73,7 @@ double median_of(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-void run(const std::string& name, const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
-         std::vector<Row>& rows) {
+void run(const std::string& name, const Positions& V, const Triangles& F, std::vector<Row>& rows) {
   std::vector<double> builds;
   std::unique_ptr<ClosestPointTree> tree;
   for (int rep = 0; rep < 3; ++rep) {
@@ -88,7 +87,7 @@ void run(const std::string& name, const Eigen::MatrixXd& V, const Eigen::MatrixX
   Random rng(2024);
 
   const std::size_t nq = 1000000;
-  Eigen::MatrixXd near(static_cast<Eigen::Index>(nq), 3), far(static_cast<Eigen::Index>(nq), 3);
+  Positions near(static_cast<Eigen::Index>(nq), 3), far(static_cast<Eigen::Index>(nq), 3);
   for (std::size_t i = 0; i < nq; ++i) {
     // near-surface: a random vertex moved by ~0.2% of the diagonal
     const auto v = static_cast<Eigen::Index>(rng.below(static_cast<std::uint64_t>(V.rows())));
@@ -97,9 +96,8 @@ void run(const std::string& name, const Eigen::MatrixXd& V, const Eigen::MatrixX
     for (int k = 0; k < 3; ++k)
       far(static_cast<Eigen::Index>(i), k) = rng.uniform(box.min()[k], box.max()[k]);
   }
-  for (const auto& [label, P] :
-       {std::pair<const char*, const Eigen::MatrixXd*>{"near surface", &near},
-        std::pair<const char*, const Eigen::MatrixXd*>{"random in box", &far}}) {
+  for (const auto& [label, P] : {std::pair<const char*, const Positions*>{"near surface", &near},
+                                 std::pair<const char*, const Positions*>{"random in box", &far}}) {
     Row row;
     row.mesh = name;
     row.triangles = tree->triangle_count();
@@ -168,8 +166,8 @@ int main(int argc, char** argv) {
   }
   std::vector<Row> rows;
   {
-    Eigen::MatrixXd V;
-    Eigen::MatrixXi F;
+    Positions V;
+    Triangles F;
     bumpy_torus(1000, 500, V, F);
     run("bumpy torus (generated)", V, F, rows);
   }
@@ -180,12 +178,12 @@ int main(int argc, char** argv) {
       std::cerr << "cannot read " << scan << "\n";
       return 2;
     }
-    Eigen::MatrixXd V(static_cast<Eigen::Index>(mesh.n_vertices()), 3);
+    Positions V(static_cast<Eigen::Index>(mesh.n_vertices()), 3);
     for (const auto vh : mesh.vertices()) {
       const auto& p = mesh.point(vh);
       V.row(vh.idx()) << p[0], p[1], p[2];
     }
-    Eigen::MatrixXi F(static_cast<Eigen::Index>(mesh.n_faces()), 3);
+    Triangles F(static_cast<Eigen::Index>(mesh.n_faces()), 3);
     for (const auto fh : mesh.faces()) {
       int k = 0;
       for (const auto vh : mesh.fv_range(fh)) F(fh.idx(), k++) = vh.idx();

@@ -71,9 +71,9 @@ ClosestPoint closest_point_on_triangle(const Eigen::Vector3d& p, const Eigen::Ve
 class ClosestPointTree {
  public:
   /// Builds over positions V (#V by 3) and faces F (#F by 3, indices into V).
-  /// Throws InvalidArgument if F is empty, a column count is not 3, an index is
-  /// out of range, or a used position is not finite.
-  ClosestPointTree(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+  /// Throws InvalidArgument if F is empty, an index is out of range, or a used
+  /// position is not finite.
+  ClosestPointTree(const Positions& V, const Triangles& F,
                    const ClosestPointTreeOptions& options = {});
   /// Builds over the faces of a TriMesh (deleted faces are skipped; face indices
   /// in results are FaceHandle::idx()). Same exceptions.
@@ -88,7 +88,7 @@ class ClosestPointTree {
 
   /// Batched queries: one result per row of P (#P by 3), OpenMP-parallel.
   [[nodiscard]] std::vector<ClosestPoint> closest_batch(
-      const Eigen::MatrixXd& P, const ClosestPointQueryOptions& options = {}) const;
+      const Positions& P, const ClosestPointQueryOptions& options = {}) const;
   /// Batched queries over `count` points stored xyz-interleaved at `points`
   /// (e.g. TriMesh::points()); writes `count` results to `out`.
   void closest_batch(const double* points, std::size_t count, ClosestPoint* out,
