@@ -46,11 +46,11 @@ int resolve_threads(int threads, const char* what) {
 }
 
 // x_i += factor * U(x_i) for all moving vertices, from the positions in `x`.
+// `next` must hold the same positions as `x` for the vertices that do not move.
 void umbrella_step(const Stencil& s, std::vector<double>& x, std::vector<double>& next,
                    double factor, int threads) {
   const auto n = static_cast<std::int64_t>(s.vertex.size());
-  next = x;
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(static) num_threads(threads) if (n > 8192)
   for (std::int64_t k = 0; k < n; ++k) {
     const auto i = static_cast<std::size_t>(s.vertex[static_cast<std::size_t>(k)]);
     double avg[3] = {0.0, 0.0, 0.0};
@@ -78,6 +78,7 @@ SmoothingResult run(TriMesh& mesh, const double* factors, int nfactors, int iter
     for (int d = 0; d < 3; ++d) x[3 * i + d] = p[d];
   }
   const std::vector<double> x0 = x;
+  next = x;
   SmoothingResult r;
   r.moving_vertices = s.vertex.size();
   auto write_back = [&] {

@@ -532,7 +532,7 @@ std::vector<ClosestPoint> ClosestPointTree::closest_batch(
   const int threads = thread_count(options.threads);
   std::vector<ClosestPoint> out(static_cast<std::size_t>(P.rows()));
   const auto n = static_cast<std::int64_t>(P.rows());
-#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads) if (n > 2048)
   for (std::int64_t i = 0; i < n; ++i) {
     const double p[3] = {P(i, 0), P(i, 1), P(i, 2)};
     query_one(p, max_d2, out[static_cast<std::size_t>(i)]);
@@ -545,7 +545,7 @@ void ClosestPointTree::closest_batch(const double* points, std::size_t count, Cl
   const double max_d2 = checked_max_d2(options.max_distance);
   const int threads = thread_count(options.threads);
   const auto n = static_cast<std::int64_t>(count);
-#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads) if (n > 2048)
   for (std::int64_t i = 0; i < n; ++i) query_one(points + 3 * i, max_d2, out[i]);
 }
 
