@@ -7,6 +7,11 @@ function(fairmesh_target_options target)
     # for fairmesh's options structs.
     target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-missing-field-initializers
       $<$<BOOL:${FAIRMESH_WERROR}>:-Werror>)
+    # GCC 12 reports -Wrestrict false positives inside libstdc++'s std::string
+    # concatenation at -O2/-O3 (GCC bug 105329); the warning is unreliable there.
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+      target_compile_options(${target} PRIVATE -Wno-restrict)
+    endif()
     if(FAIRMESH_SANITIZE)
       target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer
         -fno-sanitize-recover=undefined)

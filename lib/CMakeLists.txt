@@ -7,9 +7,11 @@ add_library(fairmesh
   src/io.cpp
   src/laplacian.cpp
   src/mesh.cpp
+  src/pipeline.cpp
   src/scene.cpp
   src/solver.cpp
   src/solver_backends.cpp
+  src/stages_builtin.cpp
   src/version.cpp
 )
 add_library(fairmesh::fairmesh ALIAS fairmesh)

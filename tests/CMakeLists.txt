@@ -6,11 +6,12 @@ target_link_libraries(fairmesh_test_main PUBLIC doctest::doctest)
 
 add_executable(fairmesh_tests
   test_laplacian.cpp
+  test_pipeline.cpp
   test_scene.cpp
   test_solver.cpp
 )
 fairmesh_target_options(fairmesh_tests)
-target_link_libraries(fairmesh_tests PRIVATE fairmesh_test_main fairmesh::fairmesh doctest::doctest)
+target_link_libraries(fairmesh_tests PRIVATE fairmesh_test_main fairmesh::fairmesh doctest::doctest nlohmann_json::nlohmann_json)
 target_include_directories(fairmesh_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(fairmesh_tests PRIVATE
   FAIRMESH_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"

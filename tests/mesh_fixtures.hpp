@@ -37,8 +37,9 @@ inline VF grid(int nx, int ny, double sx = 1.0, double sy = 1.0) {
 /// Icosphere of radius r with `level` 1-to-4 subdivisions (10*4^level + 2 vertices).
 inline VF icosphere(int level, double r = 1.0) {
   const double t = (1.0 + std::sqrt(5.0)) / 2.0;
-  std::vector<Eigen::Vector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                                    {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+  std::vector<Eigen::Vector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0},
+                                    {0, -1, t}, {0, 1, t}, {0, -1, -t}, {0, 1, -t},
+                                    {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
   std::vector<std::array<int, 3>> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
                                        {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
                                        {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
@@ -65,9 +66,11 @@ inline VF icosphere(int level, double r = 1.0) {
   }
   VF m;
   m.V.resize(static_cast<Eigen::Index>(v.size()), 3);
-  for (std::size_t i = 0; i < v.size(); ++i) m.V.row(static_cast<Eigen::Index>(i)) = r * v[i].transpose();
+  for (std::size_t i = 0; i < v.size(); ++i)
+    m.V.row(static_cast<Eigen::Index>(i)) = r * v[i].transpose();
   m.F.resize(static_cast<Eigen::Index>(f.size()), 3);
-  for (std::size_t i = 0; i < f.size(); ++i) m.F.row(static_cast<Eigen::Index>(i)) << f[i][0], f[i][1], f[i][2];
+  for (std::size_t i = 0; i < f.size(); ++i)
+    m.F.row(static_cast<Eigen::Index>(i)) << f[i][0], f[i][1], f[i][2];
   return m;
 }
 
@@ -78,7 +81,8 @@ inline VF cube(int n, double h = 1.0) {
   std::vector<Eigen::Vector3d> pts;
   std::vector<std::array<int, 3>> tris;
   auto vertex = [&](const Eigen::Vector3d& p) {
-    std::array<long, 3> key{std::lround(p.x() * 1e6), std::lround(p.y() * 1e6), std::lround(p.z() * 1e6)};
+    std::array<long, 3> key{std::lround(p.x() * 1e6), std::lround(p.y() * 1e6),
+                            std::lround(p.z() * 1e6)};
     auto it = index.find(key);
     if (it != index.end()) return it->second;
     pts.push_back(p);
@@ -98,8 +102,8 @@ inline VF cube(int n, double h = 1.0) {
         }
       for (int j = 0; j < n; ++j)
         for (int i = 0; i < n; ++i) {
-          const int a = ids[j * (n + 1) + i], b = ids[j * (n + 1) + i + 1], c = ids[(j + 1) * (n + 1) + i],
-                    d = ids[(j + 1) * (n + 1) + i + 1];
+          const int a = ids[j * (n + 1) + i], b = ids[j * (n + 1) + i + 1],
+                    c = ids[(j + 1) * (n + 1) + i], d = ids[(j + 1) * (n + 1) + i + 1];
           if (side > 0) {
             tris.push_back({a, b, d});
             tris.push_back({a, d, c});
@@ -110,9 +114,11 @@ inline VF cube(int n, double h = 1.0) {
         }
     }
   m.V.resize(static_cast<Eigen::Index>(pts.size()), 3);
-  for (std::size_t i = 0; i < pts.size(); ++i) m.V.row(static_cast<Eigen::Index>(i)) = pts[i].transpose();
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    m.V.row(static_cast<Eigen::Index>(i)) = pts[i].transpose();
   m.F.resize(static_cast<Eigen::Index>(tris.size()), 3);
-  for (std::size_t i = 0; i < tris.size(); ++i) m.F.row(static_cast<Eigen::Index>(i)) << tris[i][0], tris[i][1], tris[i][2];
+  for (std::size_t i = 0; i < tris.size(); ++i)
+    m.F.row(static_cast<Eigen::Index>(i)) << tris[i][0], tris[i][1], tris[i][2];
   return m;
 }
 

@@ -11,9 +11,12 @@ using namespace fairmesh;
 namespace {
 
 const LaplacianWeights all_schemes[] = {LaplacianWeights::uniform, LaplacianWeights::cotangent,
-                                        LaplacianWeights::inverse_distance, LaplacianWeights::mean_value};
+                                        LaplacianWeights::inverse_distance,
+                                        LaplacianWeights::mean_value};
 
-double max_abs(const Eigen::MatrixXd& M) { return M.size() ? M.cwiseAbs().maxCoeff() : 0.0; }
+double max_abs(const Eigen::MatrixXd& M) {
+  return M.size() ? M.cwiseAbs().maxCoeff() : 0.0;
+}
 
 }  // namespace
 
@@ -61,10 +64,12 @@ TEST_CASE("uniform and cotangent weights on a regular grid match the analytic va
   for (double scale : {1.0, 1e-6, 1e6}) {
     const Positions V = scale * m.V;
     const SparseMatrix U = laplacian(V, m.F, {.weights = LaplacianWeights::uniform});
-    for (int j : {right, left, up, down, diag_up, diag_down}) CHECK(U.coeff(c, j) == doctest::Approx(-1.0 / 6.0));
+    for (int j : {right, left, up, down, diag_up, diag_down})
+      CHECK(U.coeff(c, j) == doctest::Approx(-1.0 / 6.0));
     CHECK(U.row(c).nonZeros() == 7);
     const SparseMatrix C = laplacian(V, m.F, {.weights = LaplacianWeights::cotangent});
-    for (int j : {right, left, up, down}) CHECK(C.coeff(c, j) == doctest::Approx(-0.25).epsilon(1e-12));
+    for (int j : {right, left, up, down})
+      CHECK(C.coeff(c, j) == doctest::Approx(-0.25).epsilon(1e-12));
     for (int j : {diag_up, diag_down}) CHECK(std::abs(C.coeff(c, j)) < 1e-12);
   }
 }

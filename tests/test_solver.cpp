@@ -27,16 +27,20 @@ double energy(const Problem& p, const Targets& t, const Positions& X) {
   }
   for (std::size_t k = 0; k < p.vertices.size(); ++k) {
     const auto& c = p.vertices[k];
-    const Eigen::RowVector3d target = t.vertex_targets.rows() ? Eigen::RowVector3d(t.vertex_targets.row(k)) : Eigen::RowVector3d(R.row(c.vertex));
+    const Eigen::RowVector3d target = t.vertex_targets.rows()
+                                          ? Eigen::RowVector3d(t.vertex_targets.row(k))
+                                          : Eigen::RowVector3d(R.row(c.vertex));
     e += c.weight * c.weight * (X.row(c.vertex) - target).squaredNorm();
   }
   for (const auto& c : p.faces) {
     const auto [a, b, d] = c.vertices;
-    e += c.weight * c.weight * ((X.row(a) + X.row(b) + X.row(d)) - (R.row(a) + R.row(b) + R.row(d))).squaredNorm();
+    e += c.weight * c.weight *
+         ((X.row(a) + X.row(b) + X.row(d)) - (R.row(a) + R.row(b) + R.row(d))).squaredNorm();
   }
   for (const auto& c : p.edges) {
     const auto [a, b] = c.vertices;
-    e += c.weight * c.weight * (0.5 * (X.row(a) + X.row(b)) - 0.5 * (R.row(a) + R.row(b))).squaredNorm();
+    e += c.weight * c.weight *
+         (0.5 * (X.row(a) + X.row(b)) - 0.5 * (R.row(a) + R.row(b))).squaredNorm();
   }
   for (const auto& c : p.rings) {
     Eigen::RowVector3d sx = Eigen::RowVector3d::Zero(), sr = Eigen::RowVector3d::Zero();
@@ -59,9 +63,12 @@ double energy(const Problem& p, const Targets& t, const Positions& X) {
   return e;
 }
 
-double bbox_diagonal(const Positions& V) { return (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm(); }
+double bbox_diagonal(const Positions& V) {
+  return (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
+}
 
-Problem fairing_problem(const fixtures::VF& m, double lambda, LaplacianWeights w = LaplacianWeights::uniform) {
+Problem fairing_problem(const fixtures::VF& m, double lambda,
+                        LaplacianWeights w = LaplacianWeights::uniform) {
   Problem p;
   p.vertex_count = static_cast<int>(m.V.rows());
   p.laplacian = laplacian(m.V, m.F, {.weights = w});
@@ -81,7 +88,8 @@ TEST_CASE("vertex constraints on every vertex give the closed-form low-pass filt
     for (int i = 0; i < p.vertex_count; ++i) p.vertices.push_back({i, mu});
     const SolveResult r = optimize(p, {.reference = X0}, {.backend = SolverBackend::cholmod});
     const Eigen::MatrixXd L(p.laplacian);
-    const Eigen::MatrixXd A = Eigen::MatrixXd::Identity(L.rows(), L.cols()) + (L.transpose() * L) / (mu * mu);
+    const Eigen::MatrixXd A =
+        Eigen::MatrixXd::Identity(L.rows(), L.cols()) + (L.transpose() * L) / (mu * mu);
     const Eigen::MatrixXd expected = A.ldlt().solve(Eigen::MatrixXd(X0));
     CHECK((r.positions - expected).cwiseAbs().maxCoeff() < 1e-9);
     CHECK(r.residual < 1e-10);
@@ -94,7 +102,8 @@ TEST_CASE("the solution minimises the energy: random perturbations never lower i
   p.vertices.push_back({5, 3.0});
   p.edges.push_back({{0, 11}, 2.0});
   p.rings.push_back({20, 1.5});
-  p.rows.push_back({{{1, 0.5}, {2, -0.25}, {3, 0.75}}, 2.0, Eigen::RowVector3d(0.1, 0.2, 0.3), false});
+  p.rows.push_back(
+      {{{1, 0.5}, {2, -0.25}, {3, 0.75}}, 2.0, Eigen::RowVector3d(0.1, 0.2, 0.3), false});
   p.pinned = {7, 8};
   Targets t{.reference = fixtures::noisy(m.V, 0.05, 3)};
   t.laplacian_targets = Positions::Constant(m.V.rows(), 3, 0.01);
@@ -123,7 +132,8 @@ TEST_CASE("planes stay planar: a flat grid with fixed boundary stays in its plan
   const auto boundary = boundary_vertex_mask(p.vertex_count, m.F);
   p.laplacian_weights = Eigen::VectorXd::Ones(p.vertex_count);
   for (int i = 0; i < p.vertex_count; ++i)
-    if (boundary[static_cast<std::size_t>(i)]) p.laplacian_weights(i) = 0.0;  // harmonic: interior rows only
+    if (boundary[static_cast<std::size_t>(i)])
+      p.laplacian_weights(i) = 0.0;  // harmonic: interior rows only
   for (Eigen::Index i = 0; i < X0.rows(); ++i) {
     if (boundary[static_cast<std::size_t>(i)]) continue;
     X0(i, 0) += 0.01 * g();
@@ -138,7 +148,8 @@ TEST_CASE("planes stay planar: a flat grid with fixed boundary stays in its plan
   // (it is harmonic for this triangulation). L^T L squares the condition number.
   double worst = 0.0;
   for (Eigen::Index i = 0; i < X0.rows(); ++i)
-    if (!boundary[static_cast<std::size_t>(i)]) worst = std::max(worst, (r.positions.row(i) - m.V.row(i)).norm());
+    if (!boundary[static_cast<std::size_t>(i)])
+      worst = std::max(worst, (r.positions.row(i) - m.V.row(i)).norm());
   CHECK(worst < 1e-10);
 }
 
@@ -152,7 +163,8 @@ TEST_CASE("hard pins are met exactly and soft pins approach their targets as mu 
   t.pin_targets.row(1) << -1.1, 0.25, 0.5;
   t.pin_targets.row(2) = m.V.row(40) * 1.2;
   const SolveResult r = optimize(p, t);
-  for (int k = 0; k < 3; ++k) CHECK((r.positions.row(p.pinned[k]) - t.pin_targets.row(k)).norm() == 0.0);
+  for (int k = 0; k < 3; ++k)
+    CHECK((r.positions.row(p.pinned[k]) - t.pin_targets.row(k)).norm() == 0.0);
 
   double previous = 1e30;
   const Eigen::RowVector3d target(0.0, 0.0, 2.0);
@@ -169,10 +181,12 @@ TEST_CASE("hard pins are met exactly and soft pins approach their targets as mu 
   CHECK(previous < 1e-3);
 }
 
-TEST_CASE("face barycenter constraints keep a noisy sphere's volume; explicit smoothing shrinks it") {
+TEST_CASE(
+    "face barycenter constraints keep a noisy sphere's volume; explicit smoothing shrinks it") {
   const auto m = fixtures::icosphere(4);
   double mean_edge = 0.0;
-  for (Eigen::Index f = 0; f < m.F.rows(); ++f) mean_edge += (m.V.row(m.F(f, 0)) - m.V.row(m.F(f, 1))).norm();
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
+    mean_edge += (m.V.row(m.F(f, 0)) - m.V.row(m.F(f, 1))).norm();
   mean_edge /= static_cast<double>(m.F.rows());
   const Positions X0 = fixtures::noisy(m.V, 0.3 * mean_edge, 42);
   const double v0 = fixtures::volume(X0, m.F);
@@ -201,7 +215,8 @@ TEST_CASE("face barycenter constraints keep a noisy sphere's volume; explicit sm
   CHECK(err_global < 0.5 * err_noisy);
 }
 
-TEST_CASE("backends agree, a reused factorization equals a fresh one, threads do not change results") {
+TEST_CASE(
+    "backends agree, a reused factorization equals a fresh one, threads do not change results") {
   const auto m = fixtures::icosphere(3);
   Problem p = fairing_problem(m, 0.5, LaplacianWeights::cotangent);
   p.vertices.push_back({0, 2.0});
@@ -209,9 +224,11 @@ TEST_CASE("backends agree, a reused factorization equals a fresh one, threads do
   const double diag = bbox_diagonal(m.V);
 
   std::vector<Positions> results;
-  for (auto backend : {SolverBackend::cholmod, SolverBackend::eigen_ldlt, SolverBackend::conjugate_gradient}) {
+  for (auto backend :
+       {SolverBackend::cholmod, SolverBackend::eigen_ldlt, SolverBackend::conjugate_gradient}) {
     CAPTURE(to_string(backend));
-    const SolveResult r = optimize(p, {.reference = X1}, {.backend = backend, .cg_tolerance = 1e-13});
+    const SolveResult r =
+        optimize(p, {.reference = X1}, {.backend = backend, .cg_tolerance = 1e-13});
     CHECK(r.residual < 1e-10);
     CHECK(r.converged);
     results.push_back(r.positions);
@@ -223,7 +240,8 @@ TEST_CASE("backends agree, a reused factorization equals a fresh one, threads do
   opt.precompute();
   const Positions a1 = opt.solve({.reference = X1}).positions;
   const Positions a2 = opt.solve({.reference = X2}).positions;
-  const Positions f2 = optimize(p, {.reference = X2}, {.backend = SolverBackend::cholmod}).positions;
+  const Positions f2 =
+      optimize(p, {.reference = X2}, {.backend = SolverBackend::cholmod}).positions;
   CHECK((a1 - results[0]).cwiseAbs().maxCoeff() == 0.0);
   CHECK((a2 - f2).cwiseAbs().maxCoeff() == 0.0);
 
@@ -235,8 +253,10 @@ TEST_CASE("backends agree, a reused factorization equals a fresh one, threads do
 
   for (auto backend : {SolverBackend::cholmod, SolverBackend::conjugate_gradient}) {
     CAPTURE(to_string(backend));
-    const Positions t1 = optimize(p, {.reference = X1}, {.backend = backend, .threads = 1}).positions;
-    const Positions t2 = optimize(p, {.reference = X1}, {.backend = backend, .threads = 2}).positions;
+    const Positions t1 =
+        optimize(p, {.reference = X1}, {.backend = backend, .threads = 1}).positions;
+    const Positions t2 =
+        optimize(p, {.reference = X1}, {.backend = backend, .threads = 2}).positions;
     CHECK((t1 - t2).cwiseAbs().maxCoeff() == 0.0);
   }
 }
@@ -289,7 +309,8 @@ TEST_CASE("unconstrained components give the documented error, or weak anchors o
   // the weakly anchored sphere and the isolated vertex keep their place (no other term pulls them)
   CHECK((r.positions.row(2 * n) - m.V.row(2 * n)).norm() < 1e-12);
   // the anchors fix its translation only: it may contract, but stays where it was
-  CHECK((r.positions.bottomRows(n + 1).colwise().mean() - m.V.bottomRows(n + 1).colwise().mean()).norm() < 1e-6);
+  CHECK((r.positions.bottomRows(n + 1).colwise().mean() - m.V.bottomRows(n + 1).colwise().mean())
+            .norm() < 1e-6);
 }
 
 TEST_CASE("degenerate input gives no NaN") {
@@ -297,7 +318,8 @@ TEST_CASE("degenerate input gives no NaN") {
   V << 0, 0, 0, 1, 0, 0, 2, 0, 0, 0, 1, 0, 1, 0, 0, 1, 1, 0;
   Triangles F(4, 3);
   F << 0, 1, 2, 0, 1, 3, 1, 4, 5, 1, 5, 3;
-  for (auto w : {LaplacianWeights::uniform, LaplacianWeights::cotangent, LaplacianWeights::mean_value}) {
+  for (auto w :
+       {LaplacianWeights::uniform, LaplacianWeights::cotangent, LaplacianWeights::mean_value}) {
     Problem p;
     p.vertex_count = 6;
     p.laplacian = laplacian(V, F, {.weights = w});

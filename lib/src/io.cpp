@@ -1,3 +1,4 @@
+#include <unistd.h>
 #include <algorithm>
 #include <atomic>
 #include <cctype>
@@ -6,7 +7,6 @@
 #include <random>
 #include <sstream>
 #include <system_error>
-#include <unistd.h>
 
 #include "fairmesh/error.hpp"
 #include "fairmesh/io.hpp"
@@ -58,8 +58,8 @@ void write_scene(const Scene& scene, const fs::path& path, const WriteOptions& o
   }
   if (format == FileFormat::gltf || format == FileFormat::glb) {
     detail::write_gltf(scene, path, format, options);
-  } else if (scene.source && (scene.source_format == FileFormat::gltf ||
-                              scene.source_format == FileFormat::glb)) {
+  } else if (scene.source &&
+             (scene.source_format == FileFormat::gltf || scene.source_format == FileFormat::glb)) {
     detail::write_mesh_file(detail::flatten_instances(scene), path, format, options);
   } else {
     detail::write_mesh_file(scene, path, format, options);
@@ -68,15 +68,13 @@ void write_scene(const Scene& scene, const fs::path& path, const WriteOptions& o
 
 namespace detail {
 
-void write_atomically(const fs::path& path,
-                      const std::function<void(const fs::path& tmp)>& write) {
+void write_atomically(const fs::path& path, const std::function<void(const fs::path& tmp)>& write) {
   static std::atomic<unsigned> counter{0};
   const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
   std::error_code ec;
   if (!fs::is_directory(dir, ec))
     throw OutputError(path.string() + ": output folder '" + dir.string() + "' does not exist");
-  if (fs::is_directory(path, ec))
-    throw OutputError(path.string() + ": is a directory");
+  if (fs::is_directory(path, ec)) throw OutputError(path.string() + ": is a directory");
   std::ostringstream name;
   name << "." << path.filename().string() << ".fairmesh-" << ::getpid() << "-" << counter++
        << ".tmp";

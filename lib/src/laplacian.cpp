@@ -14,7 +14,7 @@ namespace {
 
 struct Entry {
   int col;
-  int faces;     // number of triangles contributing (1 per face containing the edge)
+  int faces;      // number of triangles contributing (1 per face containing the edge)
   double weight;  // accumulated scheme-specific weight
 };
 
@@ -78,7 +78,8 @@ SparseMatrix laplacian(const Positions& V, const Triangles& F, const LaplacianOp
     throw InvalidArgument("laplacian: cotangent_clamp must be positive");
   const Eigen::Index nf = F.rows();
   const LaplacianWeights scheme = options.weights;
-  const bool geometric = scheme == LaplacianWeights::cotangent || scheme == LaplacianWeights::mean_value;
+  const bool geometric =
+      scheme == LaplacianWeights::cotangent || scheme == LaplacianWeights::mean_value;
 
   // 1. Scatter two entries per face corner into per-row segments.
   std::vector<int> start(static_cast<std::size_t>(n) + 1, 0);
@@ -118,7 +119,8 @@ SparseMatrix laplacian(const Positions& V, const Triangles& F, const LaplacianOp
 
   // 2. Per row: sort by column, merge duplicates, compute normalised weights.
   std::vector<int> merged(static_cast<std::size_t>(n), 0);
-  std::vector<std::size_t> fallback(static_cast<std::size_t>(n), 0), negative(static_cast<std::size_t>(n), 0);
+  std::vector<std::size_t> fallback(static_cast<std::size_t>(n), 0),
+      negative(static_cast<std::size_t>(n), 0);
   const bool curve = options.boundary == BoundaryRows::curve;
 #pragma omp parallel for schedule(static) if (n > detail::parallel_threshold)
   for (int i = 0; i < n; ++i) {
@@ -170,7 +172,7 @@ SparseMatrix laplacian(const Positions& V, const Triangles& F, const LaplacianOp
     for (int k = 0; k < m; ++k) sum += b[k].weight;
     double abs_sum = 0.0;
     for (int k = 0; k < m; ++k) abs_sum += std::abs(b[k].weight);
-    if (m > 0 && !(sum > 1e-12 * std::max(abs_sum, 1e-300)) ) {
+    if (m > 0 && !(sum > 1e-12 * std::max(abs_sum, 1e-300))) {
       for (int k = 0; k < m; ++k) b[k].weight = 1.0;
       fallback[static_cast<std::size_t>(i)] = 1;
     }
@@ -181,7 +183,8 @@ SparseMatrix laplacian(const Positions& V, const Triangles& F, const LaplacianOp
   std::vector<int> outer(static_cast<std::size_t>(n) + 1, 0);
   for (int i = 0; i < n; ++i) {
     const int m = merged[static_cast<std::size_t>(i)];
-    outer[static_cast<std::size_t>(i) + 1] = outer[static_cast<std::size_t>(i)] + (m > 0 ? m + 1 : 0);
+    outer[static_cast<std::size_t>(i) + 1] =
+        outer[static_cast<std::size_t>(i)] + (m > 0 ? m + 1 : 0);
   }
   SparseMatrix L(n, n);
   L.resizeNonZeros(outer.back());
@@ -220,7 +223,8 @@ SparseMatrix laplacian(const Positions& V, const Triangles& F, const LaplacianOp
   return L;
 }
 
-SparseMatrix laplacian(const TriMesh& mesh, const LaplacianOptions& options, LaplacianStats* stats) {
+SparseMatrix laplacian(const TriMesh& mesh, const LaplacianOptions& options,
+                       LaplacianStats* stats) {
   return laplacian(positions(mesh), triangles(mesh), options, stats);
 }
 

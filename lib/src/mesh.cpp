@@ -25,8 +25,9 @@ Triangles triangles(const TriMesh& mesh) {
       if (k < 3) F(row, k) = v.idx();
       ++k;
     }
-    if (k != 3) throw InvalidArgument("triangles(): face " + std::to_string(f.idx()) + " has " +
-                                      std::to_string(k) + " corners");
+    if (k != 3)
+      throw InvalidArgument("triangles(): face " + std::to_string(f.idx()) + " has " +
+                            std::to_string(k) + " corners");
     ++row;
   }
   F.conservativeResize(row, 3);

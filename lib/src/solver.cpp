@@ -25,30 +25,36 @@ double seconds_since(Clock::time_point t0) {
 
 enum Term { t_laplacian, t_vertex, t_face, t_edge, t_ring, t_rows, t_anchor, t_count };
 
-bool valid_weight(double w) { return std::isfinite(w) && w >= 0.0; }
+bool valid_weight(double w) {
+  return std::isfinite(w) && w >= 0.0;
+}
 
 void validate(const Problem& p) {
   const int n = p.vertex_count;
   if (n < 0) throw InvalidArgument("problem: negative vertex count");
   const bool has_l = p.laplacian.rows() != 0 || p.laplacian.cols() != 0;
   if (has_l && (p.laplacian.rows() != n || p.laplacian.cols() != n))
-    throw InvalidArgument("problem: the Laplacian is " + std::to_string(p.laplacian.rows()) + " by " +
-                          std::to_string(p.laplacian.cols()) + " for " + std::to_string(n) + " vertices");
+    throw InvalidArgument("problem: the Laplacian is " + std::to_string(p.laplacian.rows()) +
+                          " by " + std::to_string(p.laplacian.cols()) + " for " +
+                          std::to_string(n) + " vertices");
   if (p.laplacian_weights.size() != 0 && p.laplacian_weights.size() != n)
     throw InvalidArgument("problem: " + std::to_string(p.laplacian_weights.size()) +
                           " Laplacian weights for " + std::to_string(n) + " vertices");
   for (Eigen::Index i = 0; i < p.laplacian_weights.size(); ++i)
     if (!valid_weight(p.laplacian_weights(i)))
-      throw InvalidArgument("problem: Laplacian weight " + std::to_string(i) + " is negative or not finite");
+      throw InvalidArgument("problem: Laplacian weight " + std::to_string(i) +
+                            " is negative or not finite");
   if (has_l) {
     const double* v = p.laplacian.valuePtr();
     for (Eigen::Index k = 0; k < p.laplacian.nonZeros(); ++k)
-      if (!std::isfinite(v[k])) throw InvalidArgument("problem: the Laplacian has a non-finite entry");
+      if (!std::isfinite(v[k]))
+        throw InvalidArgument("problem: the Laplacian has a non-finite entry");
   }
   auto check_vertex = [n](int v, const char* what, std::size_t k) {
     if (v < 0 || v >= n)
-      throw InvalidArgument(std::string("problem: ") + what + " " + std::to_string(k) + " references vertex " +
-                            std::to_string(v) + " (problem has " + std::to_string(n) + " vertices)");
+      throw InvalidArgument(std::string("problem: ") + what + " " + std::to_string(k) +
+                            " references vertex " + std::to_string(v) + " (problem has " +
+                            std::to_string(n) + " vertices)");
   };
   auto check_weight = [](double w, const char* what, std::size_t k) {
     if (!valid_weight(w))
@@ -68,7 +74,8 @@ void validate(const Problem& p) {
     check_weight(p.edges[k].weight, "edge constraint", k);
   }
   if (!p.rings.empty() && !has_l)
-    throw InvalidArgument("problem: one-ring constraints need a Laplacian (it defines the one-rings)");
+    throw InvalidArgument(
+        "problem: one-ring constraints need a Laplacian (it defines the one-rings)");
   for (std::size_t k = 0; k < p.rings.size(); ++k) {
     check_vertex(p.rings[k].vertex, "ring constraint", k);
     check_weight(p.rings[k].weight, "ring constraint", k);
@@ -76,11 +83,13 @@ void validate(const Problem& p) {
   for (std::size_t k = 0; k < p.rows.size(); ++k) {
     check_weight(p.rows[k].weight, "linear constraint", k);
     if (!p.rows[k].target.allFinite())
-      throw InvalidArgument("problem: linear constraint " + std::to_string(k) + " has a non-finite target");
+      throw InvalidArgument("problem: linear constraint " + std::to_string(k) +
+                            " has a non-finite target");
     for (const auto& [v, a] : p.rows[k].terms) {
       check_vertex(v, "linear constraint", k);
       if (!std::isfinite(a))
-        throw InvalidArgument("problem: linear constraint " + std::to_string(k) + " has a non-finite coefficient");
+        throw InvalidArgument("problem: linear constraint " + std::to_string(k) +
+                              " has a non-finite coefficient");
     }
   }
   std::vector<char> seen(static_cast<std::size_t>(n), 0);
@@ -96,7 +105,9 @@ void validate(const Problem& p) {
 /// Union-find with path halving.
 struct DisjointSets {
   std::vector<int> parent;
-  explicit DisjointSets(int n) : parent(static_cast<std::size_t>(n)) { std::iota(parent.begin(), parent.end(), 0); }
+  explicit DisjointSets(int n) : parent(static_cast<std::size_t>(n)) {
+    std::iota(parent.begin(), parent.end(), 0);
+  }
   int find(int x) {
     while (parent[static_cast<std::size_t>(x)] != x) {
       auto& p = parent[static_cast<std::size_t>(x)];
@@ -121,14 +132,14 @@ struct Optimizer::Impl {
 
   // A in CSR over all vertex columns; rows grouped by term.
   std::vector<std::size_t> a_outer;
-  std::vector<int> a_col;      // vertex index
-  std::vector<int> a_free;     // free index of the column, or -1 for a pinned vertex
+  std::vector<int> a_col;   // vertex index
+  std::vector<int> a_free;  // free index of the column, or -1 for a pinned vertex
   std::vector<double> a_val;
   std::size_t term_begin[t_count + 1] = {};
   std::vector<int> lap_row_vertex;  // vertex of each Laplacian row
   std::vector<int> anchor_vertices;
 
-  std::vector<int> free_of;   // vertex -> free index or -1
+  std::vector<int> free_of;    // vertex -> free index or -1
   std::vector<int> vertex_of;  // free index -> vertex
   std::vector<int> pin_slot;   // vertex -> index into problem.pinned, or -1
 
@@ -152,8 +163,8 @@ struct Optimizer::Impl {
 
 namespace {
 std::size_t expected_rows(const Problem& p) {
-  return static_cast<std::size_t>(p.vertex_count) + p.vertices.size() + p.faces.size() + p.edges.size() +
-         p.rings.size() + p.rows.size();
+  return static_cast<std::size_t>(p.vertex_count) + p.vertices.size() + p.faces.size() +
+         p.edges.size() + p.rings.size() + p.rows.size();
 }
 }  // namespace
 
@@ -168,8 +179,8 @@ void Optimizer::Impl::build_rows() {
   a_outer.push_back(0);
   auto end_row = [&] { a_outer.push_back(a_col.size()); };
   const bool has_l = p.laplacian.rows() == n && n > 0 && p.laplacian.nonZeros() > 0;
-  std::size_t nnz_guess = (has_l ? static_cast<std::size_t>(p.laplacian.nonZeros()) : 0) + p.vertices.size() +
-                          3 * p.faces.size() + 2 * p.edges.size();
+  std::size_t nnz_guess = (has_l ? static_cast<std::size_t>(p.laplacian.nonZeros()) : 0) +
+                          p.vertices.size() + 3 * p.faces.size() + 2 * p.edges.size();
   a_col.reserve(nnz_guess);
   a_val.reserve(nnz_guess);
 
@@ -246,7 +257,8 @@ void Optimizer::Impl::build_rows() {
   term_begin[t_count] = a_outer.size() - 1;
 
   a_free.resize(a_col.size());
-  for (std::size_t k = 0; k < a_col.size(); ++k) a_free[k] = free_of[static_cast<std::size_t>(a_col[k])];
+  for (std::size_t k = 0; k < a_col.size(); ++k)
+    a_free[k] = free_of[static_cast<std::size_t>(a_col[k])];
 }
 
 void Optimizer::Impl::check_components() {
@@ -274,7 +286,8 @@ void Optimizer::Impl::check_components() {
       abs_sum += std::abs(a_val[k]);
       any = a_free[k];
     }
-    if (any >= 0 && std::abs(sum) > 1e-10 * abs_sum) anchored[static_cast<std::size_t>(sets.find(any))] = 1;
+    if (any >= 0 && std::abs(sum) > 1e-10 * abs_sum)
+      anchored[static_cast<std::size_t>(sets.find(any))] = 1;
   }
   int components = 0;
   std::vector<int> free_roots;
@@ -291,20 +304,23 @@ void Optimizer::Impl::check_components() {
   if (free_roots.empty()) return;
   if (problem.free_components == FreeComponents::error) {
     const int r = free_roots.front();
-    throw ProcessingError(std::to_string(free_roots.size()) + " of " + std::to_string(components) +
-                          " connected components carry no constraint (e.g. the component of vertex " +
-                          std::to_string(vertex_of[static_cast<std::size_t>(r)]) + ", " +
-                          std::to_string(size[static_cast<std::size_t>(r)]) +
-                          " vertices): the solution is not unique; add constraints or allow weak anchors");
+    throw ProcessingError(
+        std::to_string(free_roots.size()) + " of " + std::to_string(components) +
+        " connected components carry no constraint (e.g. the component of vertex " +
+        std::to_string(vertex_of[static_cast<std::size_t>(r)]) + ", " +
+        std::to_string(size[static_cast<std::size_t>(r)]) +
+        " vertices): the solution is not unique; add constraints or allow weak anchors");
   }
   std::vector<char> is_free_root(static_cast<std::size_t>(nf), 0);
   for (int r : free_roots) is_free_root[static_cast<std::size_t>(r)] = 1;
   anchor_vertices.clear();
   for (int f = 0; f < nf; ++f)
-    if (is_free_root[static_cast<std::size_t>(sets.find(f))]) anchor_vertices.push_back(vertex_of[static_cast<std::size_t>(f)]);
+    if (is_free_root[static_cast<std::size_t>(sets.find(f))])
+      anchor_vertices.push_back(vertex_of[static_cast<std::size_t>(f)]);
   report.anchored_components = static_cast<int>(free_roots.size());
   report.warnings.push_back(std::to_string(free_roots.size()) + " unconstrained component(s) (" +
-                            std::to_string(anchor_vertices.size()) + " vertices) anchored weakly to the reference");
+                            std::to_string(anchor_vertices.size()) +
+                            " vertices) anchored weakly to the reference");
   build_rows();  // append the anchor rows
 }
 
@@ -349,7 +365,8 @@ void Optimizer::Impl::assemble_normal_matrix() {
     vals_out.reserve(static_cast<std::size_t>(j1 - j0) * 20);
     for (int j = j0; j < j1; ++j) {
       touched.clear();
-      for (std::size_t q = at_outer[static_cast<std::size_t>(j)]; q < at_outer[static_cast<std::size_t>(j) + 1]; ++q) {
+      for (std::size_t q = at_outer[static_cast<std::size_t>(j)];
+           q < at_outer[static_cast<std::size_t>(j) + 1]; ++q) {
         const auto r = static_cast<std::size_t>(at_row[q]);
         const double arj = at_val[q];
         for (std::size_t k = a_outer[r]; k < a_outer[r + 1]; ++k) {
@@ -395,14 +412,15 @@ void Optimizer::Impl::compute_rhs(const Targets& t, Eigen::MatrixXd& b, Position
   const int n = p.vertex_count;
   const Positions& R = t.reference;
   if (R.rows() != n)
-    throw InvalidArgument("targets: reference has " + std::to_string(R.rows()) + " rows for " + std::to_string(n) +
-                          " vertices");
+    throw InvalidArgument("targets: reference has " + std::to_string(R.rows()) + " rows for " +
+                          std::to_string(n) + " vertices");
   if (!R.allFinite()) throw InvalidArgument("targets: the reference positions contain NaN or Inf");
   auto check_rows = [](const Positions& P, std::size_t expect, const char* what) {
     if (P.rows() != 0 && static_cast<std::size_t>(P.rows()) != expect)
       throw InvalidArgument(std::string("targets: ") + what + " has " + std::to_string(P.rows()) +
                             " rows, expected " + std::to_string(expect));
-    if (!P.allFinite()) throw InvalidArgument(std::string("targets: ") + what + " contains NaN or Inf");
+    if (!P.allFinite())
+      throw InvalidArgument(std::string("targets: ") + what + " contains NaN or Inf");
   };
   check_rows(t.vertex_targets, p.vertices.size(), "vertex_targets");
   check_rows(t.pin_targets, p.pinned.size(), "pin_targets");
@@ -421,8 +439,10 @@ void Optimizer::Impl::compute_rhs(const Targets& t, Eigen::MatrixXd& b, Position
   for (std::size_t k = 0; k < p.vertices.size(); ++k) {
     const auto& c = p.vertices[k];
     const auto row = static_cast<Eigen::Index>(term_begin[t_vertex] + k);
-    b.row(row) = c.weight * (t.vertex_targets.rows() ? Eigen::RowVector3d(t.vertex_targets.row(static_cast<Eigen::Index>(k)))
-                                                     : Eigen::RowVector3d(R.row(c.vertex)));
+    b.row(row) =
+        c.weight * (t.vertex_targets.rows()
+                        ? Eigen::RowVector3d(t.vertex_targets.row(static_cast<Eigen::Index>(k)))
+                        : Eigen::RowVector3d(R.row(c.vertex)));
   }
   for (std::size_t k = 0; k < p.faces.size(); ++k) {
     const auto& c = p.faces[k];
@@ -442,18 +462,22 @@ void Optimizer::Impl::compute_rhs(const Targets& t, Eigen::MatrixXd& b, Position
   }
   for (std::size_t k = 0; k < p.rows.size(); ++k) {
     const auto& c = p.rows[k];
-    Eigen::RowVector3d target = t.row_targets.rows() ? Eigen::RowVector3d(t.row_targets.row(static_cast<Eigen::Index>(k))) : c.target;
+    Eigen::RowVector3d target =
+        t.row_targets.rows() ? Eigen::RowVector3d(t.row_targets.row(static_cast<Eigen::Index>(k)))
+                             : c.target;
     if (c.relative)
       for (const auto& [v, a] : c.terms) target += a * R.row(v);
     b.row(static_cast<Eigen::Index>(term_begin[t_rows] + k)) = c.weight * target;
   }
   for (std::size_t k = 0; k < anchor_vertices.size(); ++k)
-    b.row(static_cast<Eigen::Index>(term_begin[t_anchor] + k)) = p.anchor_weight * R.row(anchor_vertices[k]);
+    b.row(static_cast<Eigen::Index>(term_begin[t_anchor] + k)) =
+        p.anchor_weight * R.row(anchor_vertices[k]);
 
   pins.resize(static_cast<Eigen::Index>(p.pinned.size()), 3);
   for (std::size_t k = 0; k < p.pinned.size(); ++k)
     pins.row(static_cast<Eigen::Index>(k)) =
-        t.pin_targets.rows() ? Eigen::RowVector3d(t.pin_targets.row(static_cast<Eigen::Index>(k))) : Eigen::RowVector3d(R.row(p.pinned[k]));
+        t.pin_targets.rows() ? Eigen::RowVector3d(t.pin_targets.row(static_cast<Eigen::Index>(k)))
+                             : Eigen::RowVector3d(R.row(p.pinned[k]));
 }
 
 Energies Optimizer::Impl::energies(const Eigen::MatrixXd& b, const Positions& X) const {
@@ -477,8 +501,10 @@ Optimizer::Optimizer(Problem problem, SolverOptions options) : impl_(std::make_u
   validate(problem);
   if (options.cg_tolerance <= 0 || !std::isfinite(options.cg_tolerance))
     throw InvalidArgument("solver: cg_tolerance must be positive");
-  if (options.cg_max_iterations < 1) throw InvalidArgument("solver: cg_max_iterations must be at least 1");
-  if (options.threads < 0) throw InvalidArgument("solver: threads must be 0 (all cores) or positive");
+  if (options.cg_max_iterations < 1)
+    throw InvalidArgument("solver: cg_max_iterations must be at least 1");
+  if (options.threads < 0)
+    throw InvalidArgument("solver: threads must be 0 (all cores) or positive");
   impl_->problem = std::move(problem);
   impl_->options = options;
   impl_->threads = detail::resolve_threads(options.threads);
@@ -488,10 +514,18 @@ Optimizer::~Optimizer() = default;
 Optimizer::Optimizer(Optimizer&&) noexcept = default;
 Optimizer& Optimizer::operator=(Optimizer&&) noexcept = default;
 
-bool Optimizer::precomputed() const { return impl_->ready; }
-const PrecomputeReport& Optimizer::precompute_report() const { return impl_->report; }
-const Problem& Optimizer::problem() const { return impl_->problem; }
-const SolverOptions& Optimizer::options() const { return impl_->options; }
+bool Optimizer::precomputed() const {
+  return impl_->ready;
+}
+const PrecomputeReport& Optimizer::precompute_report() const {
+  return impl_->report;
+}
+const Problem& Optimizer::problem() const {
+  return impl_->problem;
+}
+const SolverOptions& Optimizer::options() const {
+  return impl_->options;
+}
 
 const PrecomputeReport& Optimizer::precompute(const Progress& progress) {
   Impl& s = *impl_;
@@ -504,7 +538,8 @@ const PrecomputeReport& Optimizer::precompute(const Progress& progress) {
 
   s.free_of.assign(static_cast<std::size_t>(n), 0);
   s.pin_slot.assign(static_cast<std::size_t>(n), -1);
-  for (std::size_t k = 0; k < p.pinned.size(); ++k) s.pin_slot[static_cast<std::size_t>(p.pinned[k])] = static_cast<int>(k);
+  for (std::size_t k = 0; k < p.pinned.size(); ++k)
+    s.pin_slot[static_cast<std::size_t>(p.pinned[k])] = static_cast<int>(k);
   s.vertex_of.clear();
   for (int v = 0; v < n; ++v) {
     if (s.pin_slot[static_cast<std::size_t>(v)] >= 0) {
@@ -540,10 +575,12 @@ const PrecomputeReport& Optimizer::precompute(const Progress& progress) {
       const std::size_t lap_end = s.term_begin[t_vertex];
       for (std::size_t j = 0; j < nf; ++j)
         for (std::size_t q = s.at_outer[j]; q < s.at_outer[j + 1]; ++q)
-          (static_cast<std::size_t>(s.at_row[q]) < lap_end ? lap[j] : con[j]) += s.at_val[q] * s.at_val[q];
+          (static_cast<std::size_t>(s.at_row[q]) < lap_end ? lap[j] : con[j]) +=
+              s.at_val[q] * s.at_val[q];
       std::size_t good = 0;
       for (std::size_t j = 0; j < nf; ++j) good += con[j] >= 0.05 * lap[j];
-      if (static_cast<double>(good) >= 0.99 * static_cast<double>(nf)) chosen = SolverBackend::conjugate_gradient;
+      if (static_cast<double>(good) >= 0.99 * static_cast<double>(nf))
+        chosen = SolverBackend::conjugate_gradient;
     }
   }
   switch (chosen) {
@@ -566,19 +603,22 @@ const PrecomputeReport& Optimizer::precompute(const Progress& progress) {
   s.report.nnz_factor = st.nnz_factor;
   s.report.factor_flops = st.flops;
   s.report.supernodal = st.supernodal;
-  const std::size_t system_bytes = static_cast<std::size_t>(s.M.nonZeros()) * (sizeof(double) + sizeof(int)) +
-                                   s.a_col.size() * (2 * sizeof(double) + 3 * sizeof(int));
+  const std::size_t system_bytes =
+      static_cast<std::size_t>(s.M.nonZeros()) * (sizeof(double) + sizeof(int)) +
+      s.a_col.size() * (2 * sizeof(double) + 3 * sizeof(int));
   s.report.peak_memory_bytes = system_bytes + st.memory_bytes;
   s.ready = true;
   return s.report;
 }
 
-const PrecomputeReport& Optimizer::update_weights(const Problem& problem, const Progress& progress) {
+const PrecomputeReport& Optimizer::update_weights(const Problem& problem,
+                                                  const Progress& progress) {
   Impl& s = *impl_;
   validate(problem);
   const Problem& old = s.problem;
   auto same = [&] {
-    if (problem.vertex_count != old.vertex_count || problem.vertices.size() != old.vertices.size() ||
+    if (problem.vertex_count != old.vertex_count ||
+        problem.vertices.size() != old.vertices.size() ||
         problem.faces.size() != old.faces.size() || problem.edges.size() != old.edges.size() ||
         problem.rings.size() != old.rings.size() || problem.rows.size() != old.rows.size() ||
         problem.pinned != old.pinned)
@@ -591,7 +631,9 @@ const PrecomputeReport& Optimizer::update_weights(const Problem& problem, const 
       if (problem.edges[k].vertices != old.edges[k].vertices) return false;
     return true;
   };
-  if (!same()) throw InvalidArgument("update_weights: the constraint structure differs; build a new Optimizer");
+  if (!same())
+    throw InvalidArgument(
+        "update_weights: the constraint structure differs; build a new Optimizer");
   const bool had_factor = s.ready && s.backend;
   detail::SymmetricMatrix previous = s.M;
   s.problem = problem;
@@ -611,8 +653,10 @@ const PrecomputeReport& Optimizer::update_weights(const Problem& problem, const 
   s.report.nnz_system = static_cast<std::size_t>(s.M.nonZeros());
   const bool same_pattern =
       previous.nonZeros() == s.M.nonZeros() &&
-      std::equal(previous.outerIndexPtr(), previous.outerIndexPtr() + previous.outerSize() + 1, s.M.outerIndexPtr()) &&
-      std::equal(previous.innerIndexPtr(), previous.innerIndexPtr() + previous.nonZeros(), s.M.innerIndexPtr());
+      std::equal(previous.outerIndexPtr(), previous.outerIndexPtr() + previous.outerSize() + 1,
+                 s.M.outerIndexPtr()) &&
+      std::equal(previous.innerIndexPtr(), previous.innerIndexPtr() + previous.nonZeros(),
+                 s.M.innerIndexPtr());
   if (s.report.unknowns > 0) {
     if (same_pattern)
       s.backend->refactor(s.M, progress);
@@ -627,7 +671,8 @@ const PrecomputeReport& Optimizer::update_weights(const Problem& problem, const 
   return s.report;
 }
 
-std::vector<SolveResult> Optimizer::solve(const std::vector<Targets>& targets, const Progress& progress) {
+std::vector<SolveResult> Optimizer::solve(const std::vector<Targets>& targets,
+                                          const Progress& progress) {
   Impl& s = *impl_;
   if (!s.ready) precompute(progress);
   const auto t_rhs = Clock::now();
@@ -636,7 +681,8 @@ std::vector<SolveResult> Optimizer::solve(const std::vector<Targets>& targets, c
   const auto nf = static_cast<Eigen::Index>(s.vertex_of.size());
   std::vector<Eigen::MatrixXd> b(sets);
   std::vector<Positions> pins(sets);
-  Eigen::MatrixXd B(nf, static_cast<Eigen::Index>(3 * sets)), X0(nf, static_cast<Eigen::Index>(3 * sets));
+  Eigen::MatrixXd B(nf, static_cast<Eigen::Index>(3 * sets)),
+      X0(nf, static_cast<Eigen::Index>(3 * sets));
   for (std::size_t t = 0; t < sets; ++t) {
     s.compute_rhs(targets[t], b[t], pins[t]);
     // b' = b - A_P x_P, then B = A_F^T b'
@@ -651,10 +697,12 @@ std::vector<SolveResult> Optimizer::solve(const std::vector<Targets>& targets, c
                 s.a_val[k] * pins[t].row(s.pin_slot[static_cast<std::size_t>(s.a_col[k])]);
     }
     const auto col0 = static_cast<Eigen::Index>(3 * t);
-#pragma omp parallel for schedule(static) num_threads(s.threads) if (nf > detail::parallel_threshold)
+#pragma omp parallel for schedule(static) \
+    num_threads(s.threads) if (nf > detail::parallel_threshold)
     for (Eigen::Index j = 0; j < nf; ++j) {
       double acc[3] = {0, 0, 0};
-      for (std::size_t q = s.at_outer[static_cast<std::size_t>(j)]; q < s.at_outer[static_cast<std::size_t>(j) + 1]; ++q) {
+      for (std::size_t q = s.at_outer[static_cast<std::size_t>(j)];
+           q < s.at_outer[static_cast<std::size_t>(j) + 1]; ++q) {
         const double a = s.at_val[q];
         const Eigen::Index r = s.at_row[q];
         acc[0] += a * bp(r, 0);
@@ -663,7 +711,8 @@ std::vector<SolveResult> Optimizer::solve(const std::vector<Targets>& targets, c
       }
       for (int c = 0; c < 3; ++c) B(j, col0 + c) = acc[c];
       const auto& ref = targets[t].reference;
-      for (int c = 0; c < 3; ++c) X0(j, col0 + c) = ref(s.vertex_of[static_cast<std::size_t>(j)], c);
+      for (int c = 0; c < 3; ++c)
+        X0(j, col0 + c) = ref(s.vertex_of[static_cast<std::size_t>(j)], c);
     }
   }
   const double rhs_seconds = seconds_since(t_rhs);
@@ -700,7 +749,9 @@ std::vector<SolveResult> Optimizer::solve(const std::vector<Targets>& targets, c
     SolveResult& res = results[t];
     res.positions.resize(n, 3);
     for (Eigen::Index j = 0; j < nf; ++j)
-      for (int c = 0; c < 3; ++c) res.positions(s.vertex_of[static_cast<std::size_t>(j)], c) = X(j, static_cast<Eigen::Index>(3 * t) + c);
+      for (int c = 0; c < 3; ++c)
+        res.positions(s.vertex_of[static_cast<std::size_t>(j)], c) =
+            X(j, static_cast<Eigen::Index>(3 * t) + c);
     for (std::size_t k = 0; k < s.problem.pinned.size(); ++k)
       res.positions.row(s.problem.pinned[k]) = pins[t].row(static_cast<Eigen::Index>(k));
     double residual = 0.0;

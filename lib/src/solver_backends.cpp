@@ -180,7 +180,9 @@ class EigenLdltBackend final : public Backend {
     progress.check();
     numeric(M, progress);
   }
-  void refactor(const SymmetricMatrix& M, const Progress& progress) override { numeric(M, progress); }
+  void refactor(const SymmetricMatrix& M, const Progress& progress) override {
+    numeric(M, progress);
+  }
 
   BackendSolve solve(const Eigen::MatrixXd& B, Eigen::MatrixXd& X, const Progress&) override {
     X = ldlt_.solve(B);
@@ -204,8 +206,9 @@ class EigenLdltBackend final : public Backend {
         break;
       }
     if (bad >= 0)
-      throw SolverError("the system is not positive definite (pivot " + std::to_string(bad) +
-                        "): a part of the mesh is not constrained, or the constraints are degenerate");
+      throw SolverError(
+          "the system is not positive definite (pivot " + std::to_string(bad) +
+          "): a part of the mesh is not constrained, or the constraints are degenerate");
     stats_.factorization_seconds = seconds_since(t0);
     stats_.nnz_factor = static_cast<std::size_t>(ldlt_.matrixL().nestedExpression().nonZeros()) +
                         static_cast<std::size_t>(M.rows());
@@ -226,7 +229,9 @@ class CgBackend final : public Backend {
  public:
   explicit CgBackend(const SolverOptions& options) : options_(options) {}
 
-  void factor(const SymmetricMatrix& M, const Progress& progress) override { refactor(M, progress); }
+  void factor(const SymmetricMatrix& M, const Progress& progress) override {
+    refactor(M, progress);
+  }
   void refactor(const SymmetricMatrix& M, const Progress&) override {
     M_ = &M;
     const Eigen::Index n = M.rows();
@@ -241,7 +246,8 @@ class CgBackend final : public Backend {
     stats_.memory_bytes = static_cast<std::size_t>(n) * sizeof(double) * 14;
   }
 
-  BackendSolve solve(const Eigen::MatrixXd& B, Eigen::MatrixXd& X, const Progress& progress) override {
+  BackendSolve solve(const Eigen::MatrixXd& B, Eigen::MatrixXd& X,
+                     const Progress& progress) override {
     const int threads = resolve_threads(options_.threads);
     const std::ptrdiff_t n = B.rows();
     const int k = static_cast<int>(B.cols());
@@ -260,14 +266,16 @@ class CgBackend final : public Backend {
     // sums over chunks, in chunk order, of part[(chunk*k + c)*2 + slot]
     auto total = [&](int c, int slot) {
       double s = 0.0;
-      for (std::ptrdiff_t ch = 0; ch < chunks; ++ch) s += part[static_cast<std::size_t>((ch * k + c) * 2 + slot)];
+      for (std::ptrdiff_t ch = 0; ch < chunks; ++ch)
+        s += part[static_cast<std::size_t>((ch * k + c) * 2 + slot)];
       return s;
     };
     // q = M v, and part slot 0 = v.q per chunk
     auto multiply = [&](const std::vector<double>& v) {
 #pragma omp parallel for schedule(static) num_threads(threads) if (par)
       for (std::ptrdiff_t ch = 0; ch < chunks; ++ch) {
-        const std::ptrdiff_t begin = ch * reduction_chunk, end = std::min(n, (ch + 1) * reduction_chunk);
+        const std::ptrdiff_t begin = ch * reduction_chunk,
+                             end = std::min(n, (ch + 1) * reduction_chunk);
         for (std::ptrdiff_t j = begin; j < end; ++j) {
           double* qj = q.data() + j * k;
           for (int c = 0; c < k; ++c) qj[c] = 0.0;
@@ -279,7 +287,8 @@ class CgBackend final : public Backend {
         }
         for (int c = 0; c < k; ++c) {
           double acc = 0.0;
-          for (std::ptrdiff_t j = begin; j < end; ++j) acc += v[static_cast<std::size_t>(j * k + c)] * q[static_cast<std::size_t>(j * k + c)];
+          for (std::ptrdiff_t j = begin; j < end; ++j)
+            acc += v[static_cast<std::size_t>(j * k + c)] * q[static_cast<std::size_t>(j * k + c)];
           part[static_cast<std::size_t>((ch * k + c) * 2)] = acc;
         }
       }
@@ -287,8 +296,9 @@ class CgBackend final : public Backend {
 
     // r = b - M x; z = D^-1 r; p = z
     multiply(x);
-    std::vector<double> bnorm(static_cast<std::size_t>(k), 0.0), rz(static_cast<std::size_t>(k), 0.0),
-        rr(static_cast<std::size_t>(k), 0.0), alpha(static_cast<std::size_t>(k), 0.0), beta(static_cast<std::size_t>(k), 0.0);
+    std::vector<double> bnorm(static_cast<std::size_t>(k), 0.0),
+        rz(static_cast<std::size_t>(k), 0.0), rr(static_cast<std::size_t>(k), 0.0),
+        alpha(static_cast<std::size_t>(k), 0.0), beta(static_cast<std::size_t>(k), 0.0);
 #pragma omp parallel for schedule(static) num_threads(threads) if (par)
     for (std::ptrdiff_t ch = 0; ch < chunks; ++ch) {
       const std::ptrdiff_t end = std::min(n, (ch + 1) * reduction_chunk);
@@ -315,7 +325,8 @@ class CgBackend final : public Backend {
     std::vector<char> done(static_cast<std::size_t>(k), 0);
     for (int c = 0; c < k; ++c) {
       double s = 0.0;
-      for (std::ptrdiff_t j = 0; j < n; ++j) s += r[static_cast<std::size_t>(j * k + c)] * r[static_cast<std::size_t>(j * k + c)];
+      for (std::ptrdiff_t j = 0; j < n; ++j)
+        s += r[static_cast<std::size_t>(j * k + c)] * r[static_cast<std::size_t>(j * k + c)];
       rr[static_cast<std::size_t>(c)] = s;
     }
     auto converged = [&](int c) {
@@ -406,7 +417,9 @@ class CgBackend final : public Backend {
       if (!converged(c)) result.converged = false;
     return result;
   }
-  [[nodiscard]] bool direct() const override { return false; }
+  [[nodiscard]] bool direct() const override {
+    return false;
+  }
 
  private:
   SolverOptions options_;
@@ -416,7 +429,8 @@ class CgBackend final : public Backend {
 
 }  // namespace
 
-void symmetric_multiply(const SymmetricMatrix& M, const Eigen::MatrixXd& X, Eigen::MatrixXd& Y, int threads) {
+void symmetric_multiply(const SymmetricMatrix& M, const Eigen::MatrixXd& X, Eigen::MatrixXd& Y,
+                        int threads) {
   const Eigen::Index n = M.rows(), k = X.cols();
   Y.resize(n, k);
   const int* outer = M.outerIndexPtr();
@@ -454,8 +468,14 @@ bool set_blas_threads(int threads) {
   return true;
 }
 
-std::unique_ptr<Backend> make_cholmod_backend(const SolverOptions& o) { return std::make_unique<CholmodBackend>(o); }
-std::unique_ptr<Backend> make_eigen_ldlt_backend(const SolverOptions& o) { return std::make_unique<EigenLdltBackend>(o); }
-std::unique_ptr<Backend> make_cg_backend(const SolverOptions& o) { return std::make_unique<CgBackend>(o); }
+std::unique_ptr<Backend> make_cholmod_backend(const SolverOptions& o) {
+  return std::make_unique<CholmodBackend>(o);
+}
+std::unique_ptr<Backend> make_eigen_ldlt_backend(const SolverOptions& o) {
+  return std::make_unique<EigenLdltBackend>(o);
+}
+std::unique_ptr<Backend> make_cg_backend(const SolverOptions& o) {
+  return std::make_unique<CgBackend>(o);
+}
 
 }  // namespace fairmesh::detail

@@ -40,7 +40,8 @@ class Backend {
   virtual void refactor(const SymmetricMatrix& M, const Progress& progress) = 0;
   /// Solves M X = B; B and X are n by k column-major (X holds the initial guess
   /// for iterative backends on entry).
-  virtual BackendSolve solve(const Eigen::MatrixXd& B, Eigen::MatrixXd& X, const Progress& progress) = 0;
+  virtual BackendSolve solve(const Eigen::MatrixXd& B, Eigen::MatrixXd& X,
+                             const Progress& progress) = 0;
   [[nodiscard]] virtual bool direct() const = 0;
   [[nodiscard]] const BackendStats& stats() const { return stats_; }
 
@@ -54,7 +55,8 @@ std::unique_ptr<Backend> make_cg_backend(const SolverOptions& options);
 
 /// Y = M X for a symmetric matrix with both triangles stored (parallel,
 /// deterministic).
-void symmetric_multiply(const SymmetricMatrix& M, const Eigen::MatrixXd& X, Eigen::MatrixXd& Y, int threads);
+void symmetric_multiply(const SymmetricMatrix& M, const Eigen::MatrixXd& X, Eigen::MatrixXd& Y,
+                        int threads);
 
 /// Sets the BLAS thread count when the BLAS in use is OpenBLAS (looked up at run
 /// time); returns false when it is not.

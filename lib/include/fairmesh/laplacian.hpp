@@ -55,11 +55,11 @@ struct LaplacianOptions {
 };
 
 struct LaplacianStats {
-  std::size_t clamped_cotangents = 0;   ///< cotangents limited by cotangent_clamp
-  std::size_t degenerate_corners = 0;   ///< corners skipped because their triangle is degenerate
-  std::size_t negative_weights = 0;     ///< edge weights that were negative (clamped if asked)
+  std::size_t clamped_cotangents = 0;     ///< cotangents limited by cotangent_clamp
+  std::size_t degenerate_corners = 0;     ///< corners skipped because their triangle is degenerate
+  std::size_t negative_weights = 0;       ///< edge weights that were negative (clamped if asked)
   std::size_t uniform_fallback_rows = 0;  ///< rows whose weights summed to ~0, made uniform
-  std::size_t isolated_vertices = 0;    ///< zero rows
+  std::size_t isolated_vertices = 0;      ///< zero rows
 };
 
 /// The Laplacian of a triangle mesh: #V by #V, rows sum to zero, diagonal 1

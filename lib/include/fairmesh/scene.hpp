@@ -47,7 +47,8 @@ struct AttributeStream {
     return components > 0 ? values.size() / static_cast<std::size_t>(components) : 0;
   }
   [[nodiscard]] double at(std::size_t vertex, int component) const {
-    return values[vertex * static_cast<std::size_t>(components) + static_cast<std::size_t>(component)];
+    return values[vertex * static_cast<std::size_t>(components) +
+                  static_cast<std::size_t>(component)];
   }
 };
 

@@ -61,21 +61,23 @@ struct SolverOptions {
 /// Energy of each term of E(X) (see constraints.hpp), summed over x, y, z.
 struct Energies {
   double laplacian = 0, vertex = 0, face = 0, edge = 0, ring = 0, rows = 0, anchor = 0;
-  [[nodiscard]] double total() const { return laplacian + vertex + face + edge + ring + rows + anchor; }
+  [[nodiscard]] double total() const {
+    return laplacian + vertex + face + edge + ring + rows + anchor;
+  }
 };
 
 struct PrecomputeReport {
   SolverBackend backend = SolverBackend::cholmod;  ///< the backend actually used
-  int unknowns = 0;         ///< free vertices (#V minus pins)
-  std::size_t rows = 0;     ///< rows of A (per coordinate)
-  std::size_t nnz_a = 0;    ///< non-zeros of A
-  std::size_t nnz_system = 0;  ///< non-zeros of A^T A (both triangles)
-  std::size_t nnz_factor = 0;  ///< non-zeros of the Cholesky factor (direct backends)
-  double factor_flops = 0;     ///< floating-point operations of the factorization
-  bool supernodal = false;     ///< CHOLMOD chose the supernodal method
+  int unknowns = 0;                                ///< free vertices (#V minus pins)
+  std::size_t rows = 0;                            ///< rows of A (per coordinate)
+  std::size_t nnz_a = 0;                           ///< non-zeros of A
+  std::size_t nnz_system = 0;                      ///< non-zeros of A^T A (both triangles)
+  std::size_t nnz_factor = 0;         ///< non-zeros of the Cholesky factor (direct backends)
+  double factor_flops = 0;            ///< floating-point operations of the factorization
+  bool supernodal = false;            ///< CHOLMOD chose the supernodal method
   std::size_t peak_memory_bytes = 0;  ///< estimate: system + factor (+ CHOLMOD workspace)
-  int components = 0;          ///< connected components of the unknowns
-  int anchored_components = 0;  ///< components given weak anchors (FreeComponents::anchor)
+  int components = 0;                 ///< connected components of the unknowns
+  int anchored_components = 0;        ///< components given weak anchors (FreeComponents::anchor)
   double assembly_seconds = 0, analysis_seconds = 0, factorization_seconds = 0;
   std::vector<std::string> warnings;
 };
@@ -84,8 +86,8 @@ struct SolveResult {
   Positions positions;  ///< #V by 3 (pins at their targets)
   /// |A^T A X - A^T b| / |A^T b| (max over x, y, z; 0 when A^T b = 0).
   double residual = 0;
-  int iterations = 0;     ///< conjugate gradient iterations (0 for direct)
-  bool converged = true;  ///< false if conjugate gradient stopped at the limit
+  int iterations = 0;      ///< conjugate gradient iterations (0 for direct)
+  bool converged = true;   ///< false if conjugate gradient stopped at the limit
   Energies energy_before;  ///< at the reference positions
   Energies energy_after;   ///< at the solution
   double rhs_seconds = 0, solve_seconds = 0;
@@ -114,7 +116,8 @@ class Optimizer {
   SolveResult solve(const Targets& targets, const Progress& progress = {});
   /// Solves for several target sets with one factorization (right-hand sides
   /// batched: 3 per target set).
-  std::vector<SolveResult> solve(const std::vector<Targets>& targets, const Progress& progress = {});
+  std::vector<SolveResult> solve(const std::vector<Targets>& targets,
+                                 const Progress& progress = {});
 
   [[nodiscard]] const Problem& problem() const;
   [[nodiscard]] const SolverOptions& options() const;
@@ -130,8 +133,8 @@ class Optimizer {
 };
 
 /// One-shot: Optimizer(problem, options).solve(targets).
-SolveResult optimize(const Problem& problem, const Targets& targets, const SolverOptions& options = {},
-                     const Progress& progress = {});
+SolveResult optimize(const Problem& problem, const Targets& targets,
+                     const SolverOptions& options = {}, const Progress& progress = {});
 
 /// Human-readable backend name ("cholmod", "eigen_ldlt", "conjugate_gradient", "automatic").
 const char* to_string(SolverBackend backend);

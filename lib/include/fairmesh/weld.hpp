@@ -30,12 +30,12 @@ struct FaceSource {
 };
 
 struct WeldStats {
-  std::size_t input_vertices = 0;       ///< sum over processed primitives
-  std::size_t welded_vertices = 0;      ///< distinct positions
-  std::size_t degenerate_faces = 0;     ///< faces with repeated welded corners (dropped)
-  std::size_t duplicate_faces = 0;      ///< faces with the same corners as an earlier face (dropped)
-  std::size_t nonmanifold_splits = 0;   ///< vertices duplicated so OpenMesh could hold the mesh
-  std::size_t isolated_vertices = 0;    ///< welded vertices used by no face
+  std::size_t input_vertices = 0;      ///< sum over processed primitives
+  std::size_t welded_vertices = 0;     ///< distinct positions
+  std::size_t degenerate_faces = 0;    ///< faces with repeated welded corners (dropped)
+  std::size_t duplicate_faces = 0;     ///< faces with the same corners as an earlier face (dropped)
+  std::size_t nonmanifold_splits = 0;  ///< vertices duplicated so OpenMesh could hold the mesh
+  std::size_t isolated_vertices = 0;   ///< welded vertices used by no face
 };
 
 struct WeldedMesh {
