@@ -2,7 +2,9 @@
 # to compile); each subcommand lives in its own cmd_*.cpp.
 add_executable(fairmesh_cli
   fairmesh/main.cpp
+  fairmesh/cmd_stages.cpp
   fairmesh/common.cpp
+  fairmesh/progress_display.cpp
 )
 set_target_properties(fairmesh_cli PROPERTIES OUTPUT_NAME fairmesh)
 fairmesh_target_options(fairmesh_cli)

@@ -16,4 +16,7 @@ struct CommandContext {
   int exit_code = exit_ok;
 };
 
+void add_run_command(CLI::App& app, CommandContext& ctx);
+void add_stages_command(CLI::App& app, CommandContext& ctx);
+
 }  // namespace fairmesh::cli

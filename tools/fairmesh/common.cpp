@@ -1,6 +1,10 @@
 #include "common.hpp"
 
+#include <unistd.h>
+
 #include <exception>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <new>
 
@@ -40,6 +44,52 @@ int guarded(const std::function<int()>& body) {
 
 void log_line(const GlobalFlags& flags, const std::string& line) {
   if (!flags.quiet) std::cerr << line << "\n";
+}
+
+std::string read_text_file(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw InputError(path + ": no such file");
+  if (fs::is_directory(path, ec)) throw InputError(path + ": is a directory, not a file");
+  if (fs::file_size(path, ec) > (std::uintmax_t{64} << 20))
+    throw InputError(path + ": file is too large (over 64 MiB)");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open file for reading");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return text;
+}
+
+void write_text_file(const std::string& path, const std::string& text) {
+  namespace fs = std::filesystem;
+  const fs::path target(path);
+  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    throw OutputError(path + ": output folder '" + dir.string() + "' does not exist");
+  const fs::path tmp =
+      dir / ("." + target.filename().string() + ".fairmesh-" + std::to_string(::getpid()) + ".tmp");
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    out << text;
+    out.flush();
+    if (!out) {
+      fs::remove(tmp, ec);
+      throw OutputError(path + ": cannot write file");
+    }
+  }
+  fs::rename(tmp, target, ec);
+  if (ec) {
+    std::error_code ec2;
+    fs::remove(tmp, ec2);
+    throw OutputError(path + ": cannot write file (" + ec.message() + ")");
+  }
+}
+
+void check_not_input(const std::string& input, const std::string& output, bool in_place) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!in_place && fs::exists(output, ec) && fs::equivalent(input, output, ec))
+    throw InvalidArgument(output + ": is the input file; pass --in-place to overwrite it");
 }
 
 }  // namespace fairmesh::cli

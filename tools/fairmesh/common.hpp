@@ -28,4 +28,14 @@ int guarded(const std::function<int()>& body);
 /// Prints an informational line on stderr unless --quiet.
 void log_line(const GlobalFlags& flags, const std::string& line);
 
+/// Reads a whole text file (a pipeline file, ...); throws InputError naming it.
+std::string read_text_file(const std::string& path);
+
+/// Writes a text file (e.g. a JSON report) atomically; throws OutputError.
+void write_text_file(const std::string& path, const std::string& text);
+
+/// Throws InvalidArgument when `output` is the same file as `input` and
+/// `in_place` was not given (the input file is never modified by accident).
+void check_not_input(const std::string& input, const std::string& output, bool in_place);
+
 }  // namespace fairmesh::cli
