@@ -4,6 +4,7 @@
 configure_file(src/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/fairmesh/version.hpp" @ONLY)
 
 add_library(fairmesh
+  src/constraints.cpp
   src/io.cpp
   src/laplacian.cpp
   src/mesh.cpp

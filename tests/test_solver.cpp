@@ -368,3 +368,39 @@ TEST_CASE("cancellation stops the solve with Cancelled") {
   optimize(fairing_problem(m, 0.5), {.reference = m.V}, {}, counting);
   CHECK(calls >= 4);
 }
+
+TEST_CASE(
+    "boundary modes: fixed pins the boundary, smooth fairs it as a curve, free lets it contract") {
+  auto m = fixtures::grid(12, 12);
+  const Positions X0 = fixtures::noisy(m.V, 0.01, 17);
+  const auto mask = boundary_vertex_mask(static_cast<int>(m.V.rows()), m.F);
+  auto boundary_shift = [&](const Positions& X) {
+    double s = 0.0;
+    for (Eigen::Index i = 0; i < X.rows(); ++i)
+      if (mask[static_cast<std::size_t>(i)]) s = std::max(s, (X.row(i) - X0.row(i)).norm());
+    return s;
+  };
+  auto solve = [&](BoundaryMode mode) {
+    Problem p = make_problem(m.V, m.F, {}, mode);
+    add_face_constraints(p, m.F, 0.3);
+    return optimize(p, {.reference = X0}).positions;
+  };
+  const Positions fixed = solve(BoundaryMode::fixed), free = solve(BoundaryMode::free),
+                  smooth = solve(BoundaryMode::smooth);
+  CHECK(boundary_shift(fixed) == 0.0);
+  CHECK(boundary_shift(free) > 0.0);
+  CHECK(boundary_shift(smooth) > 0.0);
+  // the smoothed boundary is a smoother curve than the noisy input: its
+  // curve Laplacian shrinks
+  const SparseMatrix Lc = laplacian(m.V, m.F, {.boundary = BoundaryRows::curve});
+  auto curve_roughness = [&](const Positions& X) {
+    const Positions LX = Lc * X;
+    double s = 0.0;
+    for (Eigen::Index i = 0; i < X.rows(); ++i)
+      if (mask[static_cast<std::size_t>(i)]) s += LX.row(i).squaredNorm();
+    return s;
+  };
+  CHECK(curve_roughness(smooth) < 0.5 * curve_roughness(X0));
+  Problem pf = make_problem(m.V, m.F, {}, BoundaryMode::fixed);
+  CHECK(pf.pinned.size() == 48);
+}

@@ -804,15 +804,4 @@ const char* to_string(SolverBackend backend) {
   return "unknown";
 }
 
-void add_face_constraints(Problem& problem, const Triangles& F, double lambda) {
-  problem.faces.reserve(problem.faces.size() + static_cast<std::size_t>(F.rows()));
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    problem.faces.push_back({{F(f, 0), F(f, 1), F(f, 2)}, lambda});
-}
-
-void add_vertex_constraints(Problem& problem, const std::vector<int>& vertices, double mu) {
-  problem.vertices.reserve(problem.vertices.size() + vertices.size());
-  for (int v : vertices) problem.vertices.push_back({v, mu});
-}
-
 }  // namespace fairmesh

@@ -22,6 +22,7 @@
 #include <utility>
 #include <vector>
 
+#include "fairmesh/laplacian.hpp"
 #include "fairmesh/mesh.hpp"
 
 namespace fairmesh {
@@ -111,6 +112,24 @@ struct Targets {
   /// Targets of Problem::rows, #rows by 3 (empty: each row's own target).
   Positions row_targets;
 };
+
+/// How a problem treats the mesh boundary (edges with one incident triangle).
+enum class BoundaryMode {
+  /// boundary vertices are hard-pinned to their targets and their Laplacian
+  /// rows dropped (the interior is harmonic with respect to the boundary)
+  fixed,
+  /// boundary vertices are unknowns like any other, with full one-ring rows
+  /// (the boundary contracts unless other constraints hold it)
+  free,
+  /// boundary vertices' rows use only their boundary-curve neighbours: the
+  /// boundary is faired as a curve, independently of the interior
+  smooth,
+};
+
+/// A Problem over the mesh (V, F) with its Laplacian built per `laplacian`
+/// and the boundary treated per `boundary`; add constraints to it.
+Problem make_problem(const Positions& V, const Triangles& F, const LaplacianOptions& laplacian = {},
+                     BoundaryMode boundary = BoundaryMode::free);
 
 /// Adds one FaceConstraint per triangle of F with weight `lambda`.
 void add_face_constraints(Problem& problem, const Triangles& F, double lambda);
