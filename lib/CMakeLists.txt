@@ -6,15 +6,18 @@ configure_file(src/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/fairmes
 add_library(fairmesh
   src/baselines.cpp
   src/closest_point.cpp
+  src/constraints.cpp
   src/io.cpp
   src/laplacian.cpp
   src/mesh.cpp
   src/metrics.cpp
   src/noise.cpp
+  src/pipeline.cpp
   src/random.cpp
   src/scene.cpp
   src/solver.cpp
   src/solver_backends.cpp
+  src/stages_builtin.cpp
   src/version.cpp
 )
 # Seeded noise must be bit-identical across compilers and targets: no fused
