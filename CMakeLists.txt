@@ -30,6 +30,7 @@ find_package(CHOLMOD REQUIRED MODULE)
 find_package(METIS REQUIRED MODULE)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)  # gzip-compressed mesh files (.ply.gz, ...)
 
 add_subdirectory(lib)
 if(FAIRMESH_BUILD_TOOLS)

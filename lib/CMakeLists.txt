@@ -5,8 +5,15 @@ configure_file(src/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/fairmes
 
 add_library(fairmesh
   src/io.cpp
+  src/io_meshfile.cpp
+  src/io_obj.cpp
+  src/io_off.cpp
+  src/io_ply.cpp
+  src/io_stl.cpp
   src/scene.cpp
+  src/topology.cpp
   src/version.cpp
+  src/weld.cpp
 )
 add_library(fairmesh::fairmesh ALIAS fairmesh)
 fairmesh_target_options(fairmesh)
@@ -26,7 +33,7 @@ target_link_libraries(fairmesh
   PUBLIC Eigen3::Eigen OpenMeshCore
   PRIVATE OpenMeshTools TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
           OpenSubdiv::osdCPU SuiteSparse::CHOLMOD METIS::METIS
-          OpenMP::OpenMP_CXX Threads::Threads ${CMAKE_DL_LIBS})
+          OpenMP::OpenMP_CXX Threads::Threads ZLIB::ZLIB ${CMAKE_DL_LIBS})
 # OpenMesh's headers trigger -Wextra noise; treat them as system headers.
 get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
 if(_om_inc)

@@ -9,7 +9,7 @@ PACKAGES=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libopenmesh-dev libosd-dev libtinygltf-dev libstb-dev
   libsuitesparse-dev libmetis-dev libopenblas-dev
-  doctest-dev libcli11-dev nlohmann-json3-dev libfast-float-dev
+  doctest-dev libcli11-dev nlohmann-json3-dev libfast-float-dev zlib1g-dev
 )
 # Node.js and npm run the glTF validator. A machine may already have Node.js from
 # another source (e.g. nodesource, whose nodejs package conflicts with Debian's

@@ -3,6 +3,8 @@
 add_executable(fairmesh_cli
   fairmesh/main.cpp
   fairmesh/common.cpp
+  fairmesh/cmd_convert.cpp
+  fairmesh/cmd_info.cpp
 )
 set_target_properties(fairmesh_cli PROPERTIES OUTPUT_NAME fairmesh)
 fairmesh_target_options(fairmesh_cli)

@@ -1,3 +1,4 @@
+#include <unistd.h>
 #include <algorithm>
 #include <atomic>
 #include <cctype>
@@ -6,7 +7,6 @@
 #include <random>
 #include <sstream>
 #include <system_error>
-#include <unistd.h>
 
 #include "fairmesh/error.hpp"
 #include "fairmesh/io.hpp"
@@ -16,18 +16,36 @@ namespace fs = std::filesystem;
 
 namespace fairmesh {
 
-FileFormat format_from_path(const fs::path& path) {
+namespace {
+std::string lower_extension(const fs::path& path) {
   std::string ext = path.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext;
+}
+}  // namespace
+
+FileFormat format_from_path(const fs::path& path) {
+  std::string ext = lower_extension(path);
+  if (ext == ".gz") {
+    // Mesh files may be gzip-compressed: name.ply.gz, name.obj.gz, ...
+    const std::string inner = lower_extension(path.stem());
+    if (inner == ".obj") return FileFormat::obj;
+    if (inner == ".ply") return FileFormat::ply;
+    if (inner == ".off") return FileFormat::off;
+    if (inner == ".stl") return FileFormat::stl;
+    throw InvalidArgument(path.string() + ": unknown file extension '" + inner + ext +
+                          "' (gzip is supported for .obj.gz, .ply.gz, .off.gz and .stl.gz)");
+  }
   if (ext == ".gltf") return FileFormat::gltf;
   if (ext == ".glb") return FileFormat::glb;
   if (ext == ".obj") return FileFormat::obj;
   if (ext == ".ply") return FileFormat::ply;
   if (ext == ".off") return FileFormat::off;
   if (ext == ".stl") return FileFormat::stl;
-  throw InvalidArgument(path.string() + ": unknown file extension '" + ext +
-                        "' (expected .gltf, .glb, .obj, .ply, .off or .stl)");
+  throw InvalidArgument(
+      path.string() + ": unknown file extension '" + ext +
+      "' (expected .gltf, .glb, .obj, .ply, .off or .stl, optionally .gz for mesh files)");
 }
 
 Scene read_scene(const fs::path& path, const ReadOptions& options) {
@@ -58,8 +76,8 @@ void write_scene(const Scene& scene, const fs::path& path, const WriteOptions& o
   }
   if (format == FileFormat::gltf || format == FileFormat::glb) {
     detail::write_gltf(scene, path, format, options);
-  } else if (scene.source && (scene.source_format == FileFormat::gltf ||
-                              scene.source_format == FileFormat::glb)) {
+  } else if (scene.source &&
+             (scene.source_format == FileFormat::gltf || scene.source_format == FileFormat::glb)) {
     detail::write_mesh_file(detail::flatten_instances(scene), path, format, options);
   } else {
     detail::write_mesh_file(scene, path, format, options);
@@ -68,15 +86,13 @@ void write_scene(const Scene& scene, const fs::path& path, const WriteOptions& o
 
 namespace detail {
 
-void write_atomically(const fs::path& path,
-                      const std::function<void(const fs::path& tmp)>& write) {
+void write_atomically(const fs::path& path, const std::function<void(const fs::path& tmp)>& write) {
   static std::atomic<unsigned> counter{0};
   const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
   std::error_code ec;
   if (!fs::is_directory(dir, ec))
     throw OutputError(path.string() + ": output folder '" + dir.string() + "' does not exist");
-  if (fs::is_directory(path, ec))
-    throw OutputError(path.string() + ": is a directory");
+  if (fs::is_directory(path, ec)) throw OutputError(path.string() + ": is a directory");
   std::ostringstream name;
   name << "." << path.filename().string() << ".fairmesh-" << ::getpid() << "-" << counter++
        << ".tmp";

@@ -16,4 +16,9 @@ struct CommandContext {
   int exit_code = exit_ok;
 };
 
+/// fairmesh info (cmd_info.cpp)
+void add_info_command(CLI::App& app, CommandContext& ctx);
+/// fairmesh convert (cmd_convert.cpp)
+void add_convert_command(CLI::App& app, CommandContext& ctx);
+
 }  // namespace fairmesh::cli

@@ -27,6 +27,8 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", ctx.flags.quiet, "No progress or log output");
 
   // Subcommands (one line each, in the order they appear in --help).
+  add_info_command(app, ctx);
+  add_convert_command(app, ctx);
 
   try {
     app.parse(argc, argv);
@@ -40,8 +42,8 @@ int main(int argc, char** argv) {
     return exit_usage;
   }
   if (show_version) {
-    std::cout << "fairmesh " << fairmesh::version_string << " ("
-              << fairmesh::dependency_versions() << ")\n";
+    std::cout << "fairmesh " << fairmesh::version_string << " (" << fairmesh::dependency_versions()
+              << ")\n";
     return exit_ok;
   }
   if (app.get_subcommands().empty()) {

@@ -47,7 +47,8 @@ struct AttributeStream {
     return components > 0 ? values.size() / static_cast<std::size_t>(components) : 0;
   }
   [[nodiscard]] double at(std::size_t vertex, int component) const {
-    return values[vertex * static_cast<std::size_t>(components) + static_cast<std::size_t>(component)];
+    return values[vertex * static_cast<std::size_t>(components) +
+                  static_cast<std::size_t>(component)];
   }
 };
 
@@ -131,6 +132,9 @@ struct Scene {
   std::string source_path;
   /// Opaque source data (null for scenes built in code).
   std::shared_ptr<const SourceDocument> source;
+  /// Non-fatal problems found while reading (a missing image file, a required
+  /// extension fairmesh does not interpret, ...), one line each, naming the file.
+  std::vector<std::string> warnings;
 };
 
 }  // namespace fairmesh
