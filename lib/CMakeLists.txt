@@ -10,7 +10,13 @@ add_library(fairmesh
   src/io_off.cpp
   src/io_ply.cpp
   src/io_stl.cpp
+  src/laplacian.cpp
+  src/mesh.cpp
+  src/pipeline.cpp
   src/scene.cpp
+  src/solver.cpp
+  src/solver_backends.cpp
+  src/stages_builtin.cpp
   src/topology.cpp
   src/version.cpp
   src/weld.cpp

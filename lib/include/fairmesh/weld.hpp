@@ -37,17 +37,25 @@ struct FaceSource {
 };
 
 struct WeldStats {
-  std::size_t input_vertices = 0;         ///< sum over processed primitives
-  std::size_t input_faces = 0;            ///< faces (triangles or polygons) of processed primitives
-  std::size_t triangulated_polygons = 0;  ///< faces with more than 3 corners, fan-triangulated
-  std::size_t welded_vertices = 0;        ///< distinct positions (before non-manifold splits)
-  std::size_t degenerate_faces = 0;       ///< triangles with repeated welded corners (dropped)
-  std::size_t duplicate_faces = 0;  ///< triangles with the same three welded corners as an earlier
-                                    ///< one, in either orientation (dropped)
-  std::size_t flipped_faces =
-      0;  ///< triangles added with reversed orientation (see FaceSource::flipped)
-  std::size_t nonmanifold_splits = 0;  ///< vertices duplicated so OpenMesh could hold the mesh
-  std::size_t isolated_vertices = 0;   ///< welded vertices used by no face (kept)
+  /// Sum of the vertex counts of the processed primitives.
+  std::size_t input_vertices = 0;
+  /// Faces (triangles or polygons) of the processed primitives.
+  std::size_t input_faces = 0;
+  /// Faces with more than 3 corners, fan-triangulated.
+  std::size_t triangulated_polygons = 0;
+  /// Distinct positions (before non-manifold splits).
+  std::size_t welded_vertices = 0;
+  /// Triangles with repeated welded corners (dropped).
+  std::size_t degenerate_faces = 0;
+  /// Triangles with the same three welded corners as an earlier one, in either
+  /// orientation (dropped).
+  std::size_t duplicate_faces = 0;
+  /// Triangles added with reversed orientation (see FaceSource::flipped).
+  std::size_t flipped_faces = 0;
+  /// Vertices duplicated so OpenMesh could hold the mesh.
+  std::size_t nonmanifold_splits = 0;
+  /// Welded vertices used by no face (kept).
+  std::size_t isolated_vertices = 0;
 };
 
 struct WeldedMesh {
