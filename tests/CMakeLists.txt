@@ -5,10 +5,14 @@ add_library(fairmesh_test_main OBJECT test_main.cpp)
 target_link_libraries(fairmesh_test_main PUBLIC doctest::doctest)
 
 add_executable(fairmesh_tests
+  test_cli.cpp
+  test_io_meshfile.cpp
   test_laplacian.cpp
   test_pipeline.cpp
   test_scene.cpp
   test_solver.cpp
+  test_topology.cpp
+  test_weld.cpp
 )
 fairmesh_target_options(fairmesh_tests)
 target_link_libraries(fairmesh_tests PRIVATE fairmesh_test_main fairmesh::fairmesh doctest::doctest nlohmann_json::nlohmann_json)
@@ -18,4 +22,7 @@ target_compile_definitions(fairmesh_tests PRIVATE
   FAIRMESH_SAMPLES_DIR="${PROJECT_SOURCE_DIR}/samples"
   FAIRMESH_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp"
   $<$<TARGET_EXISTS:fairmesh_cli>:FAIRMESH_CLI="$<TARGET_FILE:fairmesh_cli>">)
+if(TARGET fairmesh_cli)
+  add_dependencies(fairmesh_tests fairmesh_cli)  # test_cli.cpp runs the binary
+endif()
 doctest_discover_tests(fairmesh_tests)

@@ -218,6 +218,10 @@ class PlyReader {
     fail(file_, where + ": " + msg);
   }
   void finish_vertex(std::uint64_t i, const double* v, std::size_t line);
+  [[noreturn]] void fail_truncated(const Element& e, std::uint64_t i) const {
+    fail(file_, "truncated: element '" + e.name + "' declares " + std::to_string(e.count) +
+                    " entries but the file ends after " + std::to_string(i));
+  }
   [[noreturn]] void fail_line(std::size_t line, const std::string& msg) const {
     if (line) fail_at(file_, line, msg);
     fail(file_, msg);
@@ -602,6 +606,7 @@ void PlyReader::read_ascii() {
       begin_vertices(e);
       double v[r_count] = {};
       for (std::uint64_t i = 0; i < e.count; ++i) {
+        if (!tok.skip_ws()) fail_truncated(e, i);
         const std::size_t line = tok.line();
         for (const Prop& pr : e.props) {
           if (pr.list) {
@@ -627,6 +632,7 @@ void PlyReader::read_ascii() {
       sizes_.reserve(sizes_.size() + static_cast<std::size_t>(e.count));
     }
     for (std::uint64_t i = 0; i < e.count; ++i) {
+      if (!tok.skip_ws() && !e.props.empty()) fail_truncated(e, i);
       const std::size_t line = tok.line();
       for (const Prop& pr : e.props) {
         if (!pr.list) {

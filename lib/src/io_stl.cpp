@@ -121,6 +121,7 @@ Scene read_ascii(const std::string& file, const std::string& bytes, const ReadOp
     if (!iequals(t, "facet"))
       fail_at(file, tok.line(),
               "expected 'facet' or 'endsolid', found '" + std::string(t.substr(0, 32)) + "'");
+    const std::size_t facet_line = tok.line();
     expect("normal");
     for (int k = 0; k < 3; ++k) tok.number("a normal component");
     expect("outer");
@@ -139,7 +140,7 @@ Scene read_ascii(const std::string& file, const std::string& bytes, const ReadOp
     }
     expect("endfacet");
     if (corners < 3)
-      fail_at(file, tok.line(), "facet " + std::to_string(facets) + " has fewer than 3 vertices");
+      fail_at(file, facet_line, "facet " + std::to_string(facets) + " has fewer than 3 vertices");
     if (corners > 3) {
       // A polygon facet: fan-triangulate it.
       std::vector<double> poly(pos.begin() + static_cast<std::ptrdiff_t>(first), pos.end());

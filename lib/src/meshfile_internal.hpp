@@ -167,7 +167,8 @@ class TextTokens {
 
   /// Next token as a finite double; throws InputError naming `what` otherwise.
   double number(const char* what) {
-    if (!skip_ws()) fail_at(file_, line_, std::string("unexpected end of file, expected ") + what);
+    if (!skip_ws())
+      fail_at(file_, line_, std::string("unexpected end of file (truncated?), expected ") + what);
     double v;
     const char* q = parse_double(p_, end_, v);
     if (q == nullptr || (q < end_ && !is_space(*q) && *q != comment_)) bad_token(what);
@@ -179,7 +180,8 @@ class TextTokens {
   }
   /// Next token as an integer; throws InputError naming `what` otherwise.
   std::int64_t integer(const char* what) {
-    if (!skip_ws()) fail_at(file_, line_, std::string("unexpected end of file, expected ") + what);
+    if (!skip_ws())
+      fail_at(file_, line_, std::string("unexpected end of file (truncated?), expected ") + what);
     std::int64_t v;
     const char* q = parse_int(p_, end_, v);
     if (q == nullptr || (q < end_ && !is_space(*q) && *q != comment_)) bad_token(what);

@@ -198,7 +198,9 @@ class FaceAdder {
   /// A new copy of vertex v (of its root), at the same position.
   int split(int v) {
     const int root = parent_[static_cast<std::size_t>(v)];
-    const auto h = mesh_.add_vertex(mesh_.point(TriMesh::VertexHandle(root)));
+    // a copy: add_vertex may reallocate the point array
+    const TriMesh::Point p = mesh_.point(TriMesh::VertexHandle(root));
+    const auto h = mesh_.add_vertex(p);
     const int c = h.idx();
     parent_.push_back(root);
     copies_[root].push_back(c);
