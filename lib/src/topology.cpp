@@ -119,16 +119,29 @@ TopologyReport analyze(const Input& in) {
 
   // edges
   std::vector<HalfEdge> he;
-  he.reserve(nf * 3);
-  for (std::size_t f = 0; f < nf; ++f)
-    for (std::uint8_t k = 0; k < 3; ++k) {
-      const std::uint32_t a = in.faces[f][k], b = in.faces[f][(k + 1) % 3];
-      const std::uint64_t lo = std::min(a, b), hi = std::max(a, b);
-      he.push_back({lo << 32 | hi, static_cast<std::uint32_t>(f), k, a < b});
-    }
-  std::sort(he.begin(), he.end(), [](const HalfEdge& x, const HalfEdge& y) {
-    return x.key != y.key ? x.key < y.key : x.face < y.face;
-  });
+  {
+    // Counting sort by the lower vertex, then a small sort within each bucket:
+    // linear in the face count, unlike one global sort.
+    std::vector<std::uint32_t> start(nv + 1, 0);
+    for (const auto& f : in.faces)
+      for (int k = 0; k < 3; ++k)
+        ++start[std::min(f[static_cast<std::size_t>(k)], f[static_cast<std::size_t>((k + 1) % 3)]) +
+                1];
+    for (std::size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
+    he.resize(nf * 3);
+    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t f = 0; f < nf; ++f)
+      for (std::uint8_t k = 0; k < 3; ++k) {
+        const std::uint32_t a = in.faces[f][k], b = in.faces[f][(k + 1) % 3];
+        const std::uint64_t lo = std::min(a, b), hi = std::max(a, b);
+        he[fill[lo]++] = {lo << 32 | hi, static_cast<std::uint32_t>(f), k, a < b};
+      }
+    for (std::size_t v = 0; v < nv; ++v)
+      std::sort(he.begin() + start[v], he.begin() + start[v + 1],
+                [](const HalfEdge& x, const HalfEdge& y) {
+                  return x.key != y.key ? x.key < y.key : x.face < y.face;
+                });
+  }
 
   // components: faces connected through shared vertices
   UnionFind uf(nv);

@@ -100,6 +100,50 @@ class FlatIndex {
   std::size_t size_ = 0;
 };
 
+/// Open-addressing table of 32-bit ids whose keys live elsewhere (the caller
+/// compares): 4 bytes per slot, fixed capacity for `expected` entries.
+class IdTable {
+ public:
+  explicit IdTable(std::size_t expected) {
+    std::size_t cap = 16;
+    while (cap < expected * 2) cap <<= 1;
+    slots_.assign(cap, empty);
+    mask_ = cap - 1;
+  }
+  /// The id equal to the key (eq(id) is true), or `candidate` after inserting it.
+  template <class Eq>
+  std::uint32_t find_or_insert(std::uint64_t hash, std::uint32_t candidate, Eq&& eq,
+                               bool& inserted) {
+    std::size_t h = static_cast<std::size_t>(hash) & mask_;
+    while (true) {
+      const std::uint32_t s = slots_[h];
+      if (s == empty) {
+        slots_[h] = candidate;
+        inserted = true;
+        return candidate;
+      }
+      if (eq(s)) {
+        inserted = false;
+        return s;
+      }
+      h = (h + 1) & mask_;
+    }
+  }
+  static constexpr std::uint32_t empty = 0xffffffffu;
+
+ private:
+  std::vector<std::uint32_t> slots_;
+  std::size_t mask_ = 0;
+};
+
+std::array<int, 3> sorted(const int* v) {
+  std::array<int, 3> k{v[0], v[1], v[2]};
+  if (k[0] > k[1]) std::swap(k[0], k[1]);
+  if (k[1] > k[2]) std::swap(k[1], k[2]);
+  if (k[0] > k[1]) std::swap(k[0], k[1]);
+  return k;
+}
+
 std::uint64_t bits(double v) {
   v += 0.0;  // -0 -> +0
   std::uint64_t b;
@@ -234,7 +278,8 @@ WeldedMesh weld(const Mesh& mesh, const WeldOptions& options) {
   std::vector<double> points;  // welded positions, 3 per vertex
   points.reserve(total * 3);
   const bool tol = options.tolerance > 0.0;
-  FlatIndex<4> exact(tol ? 0 : total);
+  IdTable exact(tol ? 0 : total);
+  std::vector<std::uint32_t> island_of;  // per welded vertex, only without across_primitives
   FlatIndex<3> grid(tol ? total : 0);
   std::vector<int> cell_next;  // linked lists of welded vertices per grid cell (-1 ends)
   std::vector<int> cell_head;
@@ -268,9 +313,21 @@ WeldedMesh weld(const Mesh& mesh, const WeldOptions& options) {
       const auto next = static_cast<std::uint32_t>(points.size() / 3);
       std::uint32_t id;
       if (!tol) {
+        const std::uint64_t b[3] = {bits(x[0]), bits(x[1]), bits(x[2])};
+        const std::uint64_t h = mix(b[0] ^ mix(b[1] ^ mix(b[2] + island)));
         bool inserted;
-        id = exact.get_or_insert({bits(x[0]), bits(x[1]), bits(x[2]), island}, next, inserted);
-        if (inserted) points.insert(points.end(), x, x + 3);
+        id = exact.find_or_insert(
+            h, next,
+            [&](std::uint32_t w) {
+              const double* y = &points[static_cast<std::size_t>(w) * 3];
+              return bits(y[0]) == b[0] && bits(y[1]) == b[1] && bits(y[2]) == b[2] &&
+                     (island_of.empty() || island_of[w] == island);
+            },
+            inserted);
+        if (inserted) {
+          points.insert(points.end(), x, x + 3);
+          if (!options.across_primitives) island_of.push_back(static_cast<std::uint32_t>(island));
+        }
       } else {
         std::int64_t c[3];
         cell_of(x, c);
@@ -319,7 +376,7 @@ WeldedMesh weld(const Mesh& mesh, const WeldOptions& options) {
   for (const Primitive& p : mesh.primitives)
     if (processed(p)) expected += p.face_sizes.empty() ? p.indices.size() / 3 : p.indices.size();
   tris.reserve(expected);
-  FlatIndex<2> seen(expected);
+  IdTable seen(expected);
   for (std::size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
     const Primitive& prim = mesh.primitives[pi];
     if (!processed(prim)) continue;
@@ -358,12 +415,13 @@ WeldedMesh weld(const Mesh& mesh, const WeldOptions& options) {
           ++out.stats.degenerate_faces;
           continue;
         }
-        std::array<std::uint64_t, 3> key{static_cast<std::uint64_t>(t.v[0]),
-                                         static_cast<std::uint64_t>(t.v[1]),
-                                         static_cast<std::uint64_t>(t.v[2])};
-        std::sort(key.begin(), key.end());
+        const std::array<int, 3> key = sorted(t.v);
         bool inserted;
-        seen.get_or_insert({key[0] | (key[1] << 32), key[2]}, 0, inserted);
+        seen.find_or_insert(
+            mix((static_cast<std::uint64_t>(key[0]) << 32 ^ static_cast<std::uint64_t>(key[1])) +
+                mix(static_cast<std::uint64_t>(key[2]))),
+            static_cast<std::uint32_t>(tris.size()),
+            [&](std::uint32_t o) { return sorted(tris[o].v) == key; }, inserted);
         if (!inserted) {
           ++out.stats.duplicate_faces;
           continue;
