@@ -86,6 +86,43 @@ TEST_CASE("topology: an open disk has one boundary loop") {
   CHECK(a.components[0].genus == 0);
 }
 
+TEST_CASE("topology: boundary loops around pinch vertices follow the face fans") {
+  // 4 x 4 cells, cells (1,1) and (2,2) removed: they share grid vertex (2,2),
+  // where each of the two remaining fans is one triangle bordered by both holes.
+  // Split into one copy per fan, the holes form a single loop.
+  fixtures::VF g = fixtures::grid(4, 4);
+  std::vector<int> keep;
+  for (Eigen::Index f = 0; f < g.F.rows(); ++f) {
+    const int cell = static_cast<int>(f / 2), i = cell % 4, j = cell / 4;
+    if (!((i == 1 && j == 1) || (i == 2 && j == 2))) keep.push_back(static_cast<int>(f));
+  }
+  fixtures::VF h = g;
+  h.F.resize(static_cast<Eigen::Index>(keep.size()), 3);
+  for (std::size_t f = 0; f < keep.size(); ++f)
+    h.F.row(static_cast<Eigen::Index>(f)) = g.F.row(keep[f]);
+  const TopologyReport t = analyze(fixtures::mesh(h));
+  CHECK(t.boundary_loops == 2);  // the outline and the joined holes
+  CHECK(t.boundary_edges == 16 + 8);
+  CHECK(t.nonmanifold_vertices == 1);
+  CHECK(t.components[0].genus == -1);
+
+  // Two annuli in perpendicular planes that touch at one inner-border vertex
+  // (stored twice, welded by position): each fan at the pinch is bordered by
+  // one hole only, so all four borders stay separate loops.
+  const fixtures::VF d = fixtures::disk(3, 12);
+  fixtures::VF ann = d;
+  ann.F = d.F.bottomRows(d.F.rows() - 12);  // drop the centre fan
+  fixtures::VF other = ann;
+  for (Eigen::Index i = 0; i < other.V.rows(); ++i)
+    other.V.row(i) << 1.0 / 3.0, ann.V(i, 1), ann.V(i, 0) - 1.0 / 3.0;
+  REQUIRE(ann.V(1, 0) == 1.0 / 3.0);  // inner ring vertex 0 lies on the shared point
+  const TopologyReport two = analyze(fixtures::mesh(concat(ann, other)));
+  CHECK(two.components.size() == 1);
+  CHECK(two.nonmanifold_vertices == 1);
+  CHECK(two.boundary_loops == 4);
+  CHECK(two.isolated_vertices == 2);  // the two unused centre vertices
+}
+
 TEST_CASE("topology: two components are counted separately") {
   const fixtures::VF both =
       concat(fixtures::icosphere(2), translated(fixtures::torus(16, 8), 10.0));

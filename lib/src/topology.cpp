@@ -180,14 +180,30 @@ TopologyReport analyze(const Input& in) {
   adj.reserve(nf * 3 / 2);
   struct BoundaryEdge {
     std::uint32_t from, to, face;  // boundary direction: opposite to the face's
+    std::uint32_t edge;
   };
   std::vector<BoundaryEdge> bnd;
   std::vector<char> nm_vertex(nv, 0);
+  // per face corner k: the edge from corner k to k+1; per edge: face count, first
+  // two faces, boundary-edge index
+  std::vector<std::uint32_t> edge_of(nf * 3);
+  std::vector<std::uint32_t> edge_nfaces, edge_face0, edge_face1, edge_bnd;
+  edge_nfaces.reserve(nf * 3 / 2 + 3);
+  edge_face0.reserve(nf * 3 / 2 + 3);
+  edge_face1.reserve(nf * 3 / 2 + 3);
+  edge_bnd.reserve(nf * 3 / 2 + 3);
   double length_sum = 0.0;
   for (std::size_t i = 0; i < he.size();) {
     std::size_t j = i + 1;
     while (j < he.size() && he[j].key == he[i].key) ++j;
     const std::size_t k = j - i;
+    const auto eid = static_cast<std::uint32_t>(edge_nfaces.size());
+    for (std::size_t q = i; q < j; ++q)
+      edge_of[static_cast<std::size_t>(he[q].face) * 3 + he[q].corner] = eid;
+    edge_nfaces.push_back(static_cast<std::uint32_t>(k));
+    edge_face0.push_back(he[i].face);
+    edge_face1.push_back(k > 1 ? he[i + 1].face : he[i].face);
+    edge_bnd.push_back(k == 1 ? static_cast<std::uint32_t>(bnd.size()) : 0xffffffffu);
     const auto lo = static_cast<std::uint32_t>(he[i].key >> 32);
     const auto hi = static_cast<std::uint32_t>(he[i].key & 0xffffffffu);
     ++r.edges;
@@ -202,7 +218,7 @@ TopologyReport analyze(const Input& in) {
       const auto& h = he[i];
       const std::uint32_t from = in.faces[h.face][h.corner],
                           to = in.faces[h.face][(h.corner + 1) % 3];
-      bnd.push_back({to, from, h.face});
+      bnd.push_back({to, from, h.face, eid});
     } else if (k == 2) {
       const bool same = he[i].forward == he[i + 1].forward;
       if (same) {
@@ -248,7 +264,10 @@ TopologyReport analyze(const Input& in) {
     }
   }
 
-  // boundary loops: walk boundary edges, preferring their direction
+  // boundary loops: from a boundary edge arriving at vertex u, the next one is
+  // found by turning around u through the faces of the same fan (so loops that
+  // touch at a pinch vertex stay separate); where that fails (non-manifold
+  // edges) any unused boundary edge at u is taken.
   {
     const std::size_t nb = bnd.size();
     std::vector<std::uint32_t> start(nv + 1, 0);
@@ -263,26 +282,47 @@ TopologyReport analyze(const Input& in) {
       inc[fill[bnd[e].from]++] = static_cast<std::uint32_t>(e);
       inc[fill[bnd[e].to]++] = static_cast<std::uint32_t>(e);
     }
+    constexpr std::uint32_t none = 0xffffffffu;
+    auto corner_of = [&](std::uint32_t f, std::uint32_t v) {
+      const auto& c = in.faces[f];
+      return c[0] == v ? 0u : (c[1] == v ? 1u : 2u);
+    };
+    // The boundary edge that follows boundary edge `b` at vertex u, by the fan.
+    auto fan_next = [&](std::uint32_t b, std::uint32_t u) {
+      std::uint32_t f = bnd[b].face;
+      std::uint32_t came = bnd[b].edge;
+      for (std::size_t steps = 0; steps <= nf; ++steps) {
+        const std::uint32_t k = corner_of(f, u);
+        const std::uint32_t e1 = edge_of[f * 3 + k], e2 = edge_of[f * 3 + (k + 2) % 3];
+        const std::uint32_t out = e1 == came ? e2 : e1;
+        if (edge_nfaces[out] == 1) return edge_bnd[out];
+        if (edge_nfaces[out] != 2) return none;
+        f = edge_face0[out] == f ? edge_face1[out] : edge_face0[out];
+        came = out;
+      }
+      return none;
+    };
     std::vector<char> used(nb, 0);
     for (std::size_t e0 = 0; e0 < nb; ++e0) {
       if (used[e0]) continue;
       used[e0] = 1;
-      const std::uint32_t s = bnd[e0].from;
+      auto b = static_cast<std::uint32_t>(e0);
       std::uint32_t cur = bnd[e0].to;
-      while (cur != s) {
-        std::uint32_t next = 0xffffffffu;
-        for (std::uint32_t i = start[cur]; i < start[cur + 1]; ++i) {
-          const std::uint32_t e = inc[i];
-          if (used[e]) continue;
-          if (bnd[e].from == cur) {
-            next = e;
-            break;
-          }
-          if (next == 0xffffffffu) next = e;
+      while (true) {
+        std::uint32_t next = fan_next(b, cur);
+        if (next == e0) break;  // closed
+        if (next == none || used[next]) {
+          next = none;
+          for (std::uint32_t i = start[cur]; i < start[cur + 1]; ++i)
+            if (!used[inc[i]]) {
+              next = inc[i];
+              break;
+            }
         }
-        if (next == 0xffffffffu) break;  // open chain (inconsistent input): counted as a loop
+        if (next == none) break;  // closed at a pinch, or an open chain (inconsistent input)
         used[next] = 1;
         cur = bnd[next].from == cur ? bnd[next].to : bnd[next].from;
+        b = next;
       }
       ++r.boundary_loops;
       ++r.components[static_cast<std::size_t>(face_comp[bnd[e0].face])].boundary_loops;

@@ -43,8 +43,12 @@ struct TopologyReport {
   std::size_t faces = 0;     ///< triangles
   std::size_t edges = 0;     ///< distinct undirected edges
   std::size_t boundary_edges = 0;  ///< edges with exactly one face
-  /// Closed chains of boundary edges. Two holes touching at one vertex may be
-  /// traced as one loop.
+  /// Closed chains of boundary edges (holes and outer borders), traced through
+  /// the faces around each vertex: the boundary loops of the surface you get by
+  /// splitting every pinch vertex into one copy per fan. Two holes of a file that
+  /// only touch because welding merged a vertex of each stay two loops; where one
+  /// fan's two border edges belong to different holes, the holes join into one
+  /// loop. Around non-manifold edges the continuation is arbitrary.
   std::size_t boundary_loops = 0;
   std::size_t nonmanifold_edges = 0;  ///< edges with more than two faces
   /// Vertices whose faces do not form a single fan (disk or half-disk): pinch
