@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -28,14 +29,27 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
+double cpu_now() {
+  timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + static_cast<double>(t.tv_nsec) * 1e-9;
+}
+
+double last_cpu = 0;  // median CPU time of the last median_seconds() call
+
+/// Median wall-clock seconds of `runs` calls; the median CPU time goes to last_cpu.
 double median_seconds(int runs, const std::function<void()>& body) {
-  std::vector<double> t;
+  std::vector<double> t, c;
   for (int i = 0; i < runs; ++i) {
+    const double c0 = cpu_now();
     const auto a = Clock::now();
     body();
     t.push_back(std::chrono::duration<double>(Clock::now() - a).count());
+    c.push_back(cpu_now() - c0);
   }
   std::sort(t.begin(), t.end());
+  std::sort(c.begin(), c.end());
+  last_cpu = c[c.size() / 2];
   return t[t.size() / 2];
 }
 
@@ -59,6 +73,7 @@ struct Row {
   std::string what;
   double seconds;
   std::string note;
+  double cpu = last_cpu;
 };
 
 }  // namespace
@@ -86,7 +101,9 @@ int main(int argc, char** argv) {
   std::ostringstream md;
   md << "# Mesh-file IO benchmark\n\n"
      << "Written by `tools/bench/bench_io.cpp` (`build/release/tools/bench/bench_io --runs " << runs
-     << " FILE...`). Median of " << runs << " runs per row, wall-clock, one thread.\n\n"
+     << " FILE...`). Median of " << runs
+     << " runs per row, wall-clock and process CPU time, one thread; "
+        "the machine is shared, so CPU time is the steadier figure.\n\n"
      << "- machine: " << cpu_model() << ", " << std::thread::hardware_concurrency()
      << " hardware threads (shared with other jobs)\n"
      << "- compiler: GCC " << __VERSION__ << ", fairmesh " << fairmesh::version_string
@@ -170,12 +187,13 @@ int main(int argc, char** argv) {
          << " degenerate and " << welded.stats.duplicate_faces << " duplicate dropped, "
          << welded.stats.nonmanifold_splits << " non-manifold splits); " << topo.components.size()
          << " components, " << topo.boundary_loops << " boundary loops.\n\n"
-         << "| step | median | note |\n|---|---:|---|\n";
+         << "| step | wall (median) | CPU (median) | note |\n|---|---:|---:|---|\n";
     std::cout << "\n" << head.str();
     md << head.str();
     for (const Row& r : rows) {
       std::ostringstream line;
-      line << "| " << r.what << " | " << ms(r.seconds) << " | " << r.note << " |\n";
+      line << "| " << r.what << " | " << ms(r.seconds) << " | " << ms(r.cpu) << " | " << r.note
+           << " |\n";
       std::cout << line.str();
       md << line.str();
     }
