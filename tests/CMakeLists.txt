@@ -5,9 +5,13 @@ add_library(fairmesh_test_main OBJECT test_main.cpp)
 target_link_libraries(fairmesh_test_main PUBLIC doctest::doctest)
 
 add_executable(fairmesh_tests
+  test_baselines.cpp
   test_cli.cpp
+  test_closest_point.cpp
   test_io_meshfile.cpp
   test_laplacian.cpp
+  test_metrics.cpp
+  test_noise.cpp
   test_pipeline.cpp
   test_scene.cpp
   test_solver.cpp

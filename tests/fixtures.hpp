@@ -1,160 +1,217 @@
 #pragma once
-// Scene-model fixtures generated in code: fairmesh::Mesh / Primitive builders on
-// top of mesh_fixtures.hpp (grids, icospheres, cubes), plus tori, disks, a
-// UV-seamed cube, and temporary-file helpers. Header-only, deterministic.
+// Mesh fixtures generated in code, shared by the test files: icosphere, UV
+// sphere, cube with subdivided faces (sharp creases), flat grid, torus, plus
+// conversions between TriMesh and (V, F) matrices. All closed generators give
+// consistently outward-oriented (counter-clockwise seen from outside) faces.
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
 #include <cmath>
-#include <cstdint>
-#include <filesystem>
-#include <fstream>
-#include <iterator>
-#include <string>
+#include <map>
+#include <stdexcept>
+#include <utility>
 #include <vector>
 
-#include "fairmesh/scene.hpp"
-#include "mesh_fixtures.hpp"
+#include "fairmesh/mesh.hpp"
 
-namespace fixtures {
+namespace fairmesh::test {
 
-/// A triangle primitive with POSITION from a VF.
-inline fairmesh::Primitive primitive(const VF& m) {
-  fairmesh::Primitive p;
-  fairmesh::AttributeStream pos{.name = "POSITION", .components = 3};
-  for (Eigen::Index i = 0; i < m.V.rows(); ++i)
-    for (int k = 0; k < 3; ++k) pos.values.push_back(m.V(i, k));
-  p.attributes.push_back(pos);
-  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
-    for (int k = 0; k < 3; ++k) p.indices.push_back(static_cast<std::uint32_t>(m.F(f, k)));
-  p.source_primitive = 0;
-  return p;
-}
+using Faces = std::vector<std::array<int, 3>>;
+using Points = std::vector<Eigen::Vector3d>;
 
-/// A one-primitive mesh from a VF.
-inline fairmesh::Mesh mesh(const VF& m, std::string name = "fixture") {
-  fairmesh::Mesh out;
-  out.name = std::move(name);
-  out.primitives.push_back(primitive(m));
-  out.source_mesh = 0;
-  return out;
-}
-
-/// A mesh from raw positions (3 per vertex) and triangle indices.
-inline fairmesh::Mesh raw_mesh(std::vector<double> positions, std::vector<std::uint32_t> indices) {
-  fairmesh::Mesh out;
-  out.name = "raw";
-  fairmesh::Primitive p;
-  p.attributes.push_back({.name = "POSITION", .components = 3, .values = std::move(positions)});
-  p.indices = std::move(indices);
-  out.primitives.push_back(std::move(p));
-  return out;
-}
-
-/// Torus with major radius R, minor radius r, n x m quads split into triangles
-/// (closed, genus 1).
-inline VF torus(int n, int m, double R = 2.0, double r = 0.5) {
-  VF t;
-  t.V.resize(n * m, 3);
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < m; ++j) {
-      const double u = 2 * M_PI * i / n, v = 2 * M_PI * j / m;
-      t.V.row(i * m + j) << (R + r * std::cos(v)) * std::cos(u),
-          (R + r * std::cos(v)) * std::sin(u), r * std::sin(v);
-    }
-  t.F.resize(2 * n * m, 3);
-  int f = 0;
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < m; ++j) {
-      const int a = i * m + j, b = ((i + 1) % n) * m + j, c = ((i + 1) % n) * m + (j + 1) % m,
-                d = i * m + (j + 1) % m;
-      t.F.row(f++) << a, b, c;
-      t.F.row(f++) << a, c, d;
-    }
-  return t;
-}
-
-/// Flat disk of radius 1: a centre vertex and `rings` rings of `segments`
-/// vertices (open, one boundary loop).
-inline VF disk(int rings, int segments) {
-  VF d;
-  d.V.resize(1 + rings * segments, 3);
-  d.V.row(0) << 0, 0, 0;
-  for (int r = 1; r <= rings; ++r)
-    for (int s = 0; s < segments; ++s) {
-      const double a = 2 * M_PI * s / segments, rad = static_cast<double>(r) / rings;
-      d.V.row(1 + (r - 1) * segments + s) << rad * std::cos(a), rad * std::sin(a), 0;
-    }
-  std::vector<std::array<int, 3>> tris;
-  for (int s = 0; s < segments; ++s) tris.push_back({0, 1 + s, 1 + (s + 1) % segments});
-  for (int r = 1; r < rings; ++r)
-    for (int s = 0; s < segments; ++s) {
-      const int a = 1 + (r - 1) * segments + s, b = 1 + (r - 1) * segments + (s + 1) % segments;
-      const int c = a + segments, e = b + segments;
-      tris.push_back({a, c, e});
-      tris.push_back({a, e, b});
-    }
-  d.F.resize(static_cast<Eigen::Index>(tris.size()), 3);
-  for (std::size_t i = 0; i < tris.size(); ++i)
-    d.F.row(static_cast<Eigen::Index>(i)) << tris[i][0], tris[i][1], tris[i][2];
-  return d;
-}
-
-/// Unit cube [0,1]^3 as glTF exporters write it: 24 vertices (4 per side, so
-/// positions repeat along the UV and normal seams), NORMAL and TEXCOORD_0, 12
-/// triangles, outward orientation.
-inline fairmesh::Mesh seamed_cube() {
-  fairmesh::Primitive p;
-  fairmesh::AttributeStream pos{.name = "POSITION", .components = 3};
-  fairmesh::AttributeStream nrm{.name = "NORMAL", .components = 3};
-  fairmesh::AttributeStream uv{.name = "TEXCOORD_0", .components = 2};
-  for (int axis = 0; axis < 3; ++axis)
-    for (int side = 0; side <= 1; ++side) {
-      const int u = (axis + 1) % 3, w = (axis + 2) % 3;
-      const auto base = static_cast<std::uint32_t>(pos.count());
-      const double corners[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
-      for (const auto& c : corners) {
-        double x[3];
-        x[axis] = side;
-        x[u] = c[0];
-        x[w] = c[1];
-        pos.values.insert(pos.values.end(), x, x + 3);
-        double n[3] = {0, 0, 0};
-        n[axis] = side ? 1 : -1;
-        nrm.values.insert(nrm.values.end(), n, n + 3);
-        // a distinct UV island per side
-        uv.values.push_back((c[0] + axis) / 3.0);
-        uv.values.push_back((c[1] + side) / 2.0);
-      }
-      // (u, w, axis) is right-handed: counter-clockwise in (u, w) faces +axis
-      if (side)
-        p.indices.insert(p.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
-      else
-        p.indices.insert(p.indices.end(), {base, base + 2, base + 1, base, base + 3, base + 2});
-    }
-  p.attributes = {pos, nrm, uv};
-  p.source_primitive = 0;
-  fairmesh::Mesh m;
-  m.name = "cube";
-  m.primitives.push_back(std::move(p));
-  m.source_mesh = 0;
+/// A TriMesh from positions and triangles (throws if OpenMesh rejects a face).
+inline TriMesh make_mesh(const Points& V, const Faces& F) {
+  TriMesh m;
+  std::vector<TriMesh::VertexHandle> vh;
+  vh.reserve(V.size());
+  for (const auto& p : V) vh.push_back(m.add_vertex(TriMesh::Point(p.x(), p.y(), p.z())));
+  for (const auto& f : F) {
+    const auto fh =
+        m.add_face(vh[static_cast<std::size_t>(f[0])], vh[static_cast<std::size_t>(f[1])],
+                   vh[static_cast<std::size_t>(f[2])]);
+    if (!fh.is_valid()) throw std::runtime_error("fixtures: OpenMesh rejected a face");
+  }
   return m;
 }
 
-/// A fresh empty folder under the build tree's test temporary folder.
-inline std::filesystem::path temp_dir(const std::string& name) {
-  const std::filesystem::path d = std::filesystem::path(FAIRMESH_TEST_TMP_DIR) / name;
-  std::filesystem::remove_all(d);
-  std::filesystem::create_directories(d);
-  return d;
+/// #V by 3 positions and #F by 3 faces of a TriMesh (non-deleted faces).
+inline void to_matrices(const TriMesh& m, Positions& V, Triangles& F) {
+  V = positions(m);
+  F = triangles(m);
 }
 
-inline void write_text(const std::filesystem::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  out << text;
+/// Applies x -> A x + t to every vertex.
+inline TriMesh transformed(TriMesh m, const Eigen::Matrix3d& A,
+                           const Eigen::Vector3d& t = Eigen::Vector3d::Zero()) {
+  for (const auto vh : m.vertices()) {
+    const auto& p = m.point(vh);
+    const Eigen::Vector3d q = A * Eigen::Vector3d(p[0], p[1], p[2]) + t;
+    m.set_point(vh, TriMesh::Point(q.x(), q.y(), q.z()));
+  }
+  return m;
 }
 
-inline std::string read_text(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+inline TriMesh translated(const TriMesh& m, const Eigen::Vector3d& t) {
+  return transformed(m, Eigen::Matrix3d::Identity(), t);
 }
 
-}  // namespace fixtures
+/// Reverses the winding of every face (normals point inward afterwards).
+inline TriMesh reversed(const TriMesh& m) {
+  Points V;
+  for (const auto vh : m.vertices()) {
+    const auto& p = m.point(vh);
+    V.emplace_back(p[0], p[1], p[2]);
+  }
+  Faces F;
+  for (const auto fh : m.faces()) {
+    std::array<int, 3> c{};
+    int k = 0;
+    for (const auto v : m.fv_range(fh)) c[static_cast<std::size_t>(k++)] = v.idx();
+    F.push_back({c[0], c[2], c[1]});
+  }
+  return make_mesh(V, F);
+}
+
+/// Icosahedron refined `subdivisions` times by 1-to-4 splits, vertices projected
+/// onto the sphere of `radius` around `center`. 10 * 4^n + 2 vertices.
+inline TriMesh icosphere(int subdivisions, double radius = 1.0,
+                         const Eigen::Vector3d& center = Eigen::Vector3d::Zero()) {
+  const double t = (1.0 + std::sqrt(5.0)) / 2.0;
+  Points V = {{-1, t, 0},  {1, t, 0},  {-1, -t, 0}, {1, -t, 0}, {0, -1, t},  {0, 1, t},
+              {0, -1, -t}, {0, 1, -t}, {t, 0, -1},  {t, 0, 1},  {-t, 0, -1}, {-t, 0, 1}};
+  for (auto& p : V) p.normalize();
+  Faces F = {{0, 11, 5},  {0, 5, 1},  {0, 1, 7},  {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+             {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
+             {3, 8, 9},   {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
+  for (int s = 0; s < subdivisions; ++s) {
+    std::map<std::pair<int, int>, int> mid;
+    auto midpoint = [&](int a, int b) {
+      const auto key = std::minmax(a, b);
+      auto it = mid.find(key);
+      if (it != mid.end()) return it->second;
+      V.push_back((V[static_cast<std::size_t>(a)] + V[static_cast<std::size_t>(b)]).normalized());
+      const int id = static_cast<int>(V.size()) - 1;
+      mid.emplace(key, id);
+      return id;
+    };
+    Faces G;
+    G.reserve(F.size() * 4);
+    for (const auto& f : F) {
+      const int ab = midpoint(f[0], f[1]), bc = midpoint(f[1], f[2]), ca = midpoint(f[2], f[0]);
+      G.push_back({f[0], ab, ca});
+      G.push_back({f[1], bc, ab});
+      G.push_back({f[2], ca, bc});
+      G.push_back({ab, bc, ca});
+    }
+    F.swap(G);
+  }
+  // Orient outward whatever the table's winding.
+  for (auto& f : F) {
+    const auto& a = V[static_cast<std::size_t>(f[0])];
+    const auto& b = V[static_cast<std::size_t>(f[1])];
+    const auto& c = V[static_cast<std::size_t>(f[2])];
+    if ((b - a).cross(c - a).dot(a + b + c) < 0.0) std::swap(f[1], f[2]);
+  }
+  for (auto& p : V) p = center + radius * p;
+  return make_mesh(V, F);
+}
+
+/// Latitude-longitude sphere: `rings` latitude bands (>= 2), `segments` meridians
+/// (>= 3), two poles. (rings - 1) * segments + 2 vertices.
+inline TriMesh uv_sphere(int rings, int segments, double radius = 1.0) {
+  Points V;
+  V.emplace_back(0, 0, radius);
+  for (int i = 1; i < rings; ++i) {
+    const double th = M_PI * i / rings;
+    for (int j = 0; j < segments; ++j) {
+      const double ph = 2.0 * M_PI * j / segments;
+      V.emplace_back(radius * std::sin(th) * std::cos(ph), radius * std::sin(th) * std::sin(ph),
+                     radius * std::cos(th));
+    }
+  }
+  V.emplace_back(0, 0, -radius);
+  const int south = static_cast<int>(V.size()) - 1;
+  auto ring = [&](int i, int j) { return 1 + (i - 1) * segments + (j % segments); };
+  Faces F;
+  for (int j = 0; j < segments; ++j) F.push_back({0, ring(1, j), ring(1, j + 1)});
+  for (int i = 1; i + 1 < rings; ++i)
+    for (int j = 0; j < segments; ++j) {
+      F.push_back({ring(i, j), ring(i + 1, j), ring(i + 1, j + 1)});
+      F.push_back({ring(i, j), ring(i + 1, j + 1), ring(i, j + 1)});
+    }
+  for (int j = 0; j < segments; ++j)
+    F.push_back({ring(rings - 1, j), south, ring(rings - 1, j + 1)});
+  return make_mesh(V, F);
+}
+
+/// The cube [0, size]^3 with each face an n by n grid of quads split into two
+/// triangles; vertices are shared along the 12 sharp crease edges and 8 corners.
+/// 6 n^2 + 2 vertices, 12 n^2 faces.
+inline TriMesh cube(int n = 1, double size = 1.0) {
+  const int m = n + 1;
+  std::map<int, int> index;
+  Points V;
+  auto vertex = [&](const Eigen::Vector3i& q) {
+    const int key = (q.x() * m + q.y()) * m + q.z();
+    auto it = index.find(key);
+    if (it != index.end()) return it->second;
+    V.push_back(q.cast<double>() * (size / n));
+    index.emplace(key, static_cast<int>(V.size()) - 1);
+    return static_cast<int>(V.size()) - 1;
+  };
+  const Eigen::Vector3i X(1, 0, 0), Y(0, 1, 0), Z(0, 0, 1), O(0, 0, 0);
+  // origin, du, dv with du x dv = outward normal
+  const std::array<std::array<Eigen::Vector3i, 3>, 6> sides = {
+      {{O, Z, Y}, {X * n, Y, Z}, {O, X, Z}, {Y * n, Z, X}, {O, Y, X}, {Z * n, X, Y}}};
+  Faces F;
+  for (const auto& s : sides)
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) {
+        const int p00 = vertex(s[0] + s[1] * i + s[2] * j);
+        const int p10 = vertex(s[0] + s[1] * (i + 1) + s[2] * j);
+        const int p11 = vertex(s[0] + s[1] * (i + 1) + s[2] * (j + 1));
+        const int p01 = vertex(s[0] + s[1] * i + s[2] * (j + 1));
+        F.push_back({p00, p10, p11});
+        F.push_back({p00, p11, p01});
+      }
+  return make_mesh(V, F);
+}
+
+/// Flat grid in the plane z = 0 over [0, width] x [0, height], nx by ny quads
+/// split along one diagonal, faces facing +z. (nx + 1)(ny + 1) vertices.
+inline TriMesh grid(int nx, int ny, double width = 1.0, double height = 1.0) {
+  Points V;
+  for (int j = 0; j <= ny; ++j)
+    for (int i = 0; i <= nx; ++i) V.emplace_back(width * i / nx, height * j / ny, 0.0);
+  auto id = [&](int i, int j) { return j * (nx + 1) + i; };
+  Faces F;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      F.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+      F.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+    }
+  return make_mesh(V, F);
+}
+
+/// Torus around the z axis: major radius R, minor radius r, nu segments around
+/// the axis and nv around the tube. nu * nv vertices.
+inline TriMesh torus(double R, double r, int nu, int nv) {
+  Points V;
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      const double u = 2.0 * M_PI * i / nu, v = 2.0 * M_PI * j / nv;
+      V.emplace_back((R + r * std::cos(v)) * std::cos(u), (R + r * std::cos(v)) * std::sin(u),
+                     r * std::sin(v));
+    }
+  auto id = [&](int i, int j) { return (i % nu) * nv + (j % nv); };
+  Faces F;
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      F.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+      F.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+    }
+  return make_mesh(V, F);
+}
+
+}  // namespace fairmesh::test

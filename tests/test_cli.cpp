@@ -13,7 +13,7 @@
 #include <sstream>
 
 #include "fairmesh/io.hpp"
-#include "fixtures.hpp"
+#include "scene_fixtures.hpp"
 
 using namespace fairmesh;
 namespace fs = std::filesystem;

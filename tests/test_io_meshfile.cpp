@@ -8,7 +8,7 @@
 
 #include "fairmesh/error.hpp"
 #include "fairmesh/io.hpp"
-#include "fixtures.hpp"
+#include "scene_fixtures.hpp"
 
 using namespace fairmesh;
 namespace fs = std::filesystem;

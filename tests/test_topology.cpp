@@ -7,7 +7,7 @@
 #include "fairmesh/io.hpp"
 #include "fairmesh/topology.hpp"
 #include "fairmesh/weld.hpp"
-#include "fixtures.hpp"
+#include "scene_fixtures.hpp"
 
 using namespace fairmesh;
 

@@ -8,7 +8,7 @@
 #include "fairmesh/error.hpp"
 #include "fairmesh/topology.hpp"
 #include "fairmesh/weld.hpp"
-#include "fixtures.hpp"
+#include "scene_fixtures.hpp"
 
 using namespace fairmesh;
 
