@@ -130,7 +130,7 @@ int main(int argc, char** argv) {
     rows.push_back({"fairmesh weld",
                     median_seconds(runs, [&] { welded = fairmesh::weld(scene.meshes[0]); }), ""});
     rows.push_back({"fairmesh read + weld (TriMesh)", rows[0].seconds + rows[1].seconds,
-                    "sum of the two rows above"});
+                    "sum of the two rows above", rows[0].cpu + rows[1].cpu});
     fairmesh::TopologyReport topo;
     rows.push_back({"fairmesh analyze_topology",
                     median_seconds(runs, [&] { topo = fairmesh::analyze_topology(welded); }), ""});
