@@ -4,6 +4,8 @@ add_executable(fairmesh_cli
   fairmesh/main.cpp
   fairmesh/cmd_stages.cpp
   fairmesh/common.cpp
+  fairmesh/cmd_convert.cpp
+  fairmesh/cmd_info.cpp
   fairmesh/progress_display.cpp
 )
 set_target_properties(fairmesh_cli PROPERTIES OUTPUT_NAME fairmesh)

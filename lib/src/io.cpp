@@ -16,18 +16,36 @@ namespace fs = std::filesystem;
 
 namespace fairmesh {
 
-FileFormat format_from_path(const fs::path& path) {
+namespace {
+std::string lower_extension(const fs::path& path) {
   std::string ext = path.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext;
+}
+}  // namespace
+
+FileFormat format_from_path(const fs::path& path) {
+  std::string ext = lower_extension(path);
+  if (ext == ".gz") {
+    // Mesh files may be gzip-compressed: name.ply.gz, name.obj.gz, ...
+    const std::string inner = lower_extension(path.stem());
+    if (inner == ".obj") return FileFormat::obj;
+    if (inner == ".ply") return FileFormat::ply;
+    if (inner == ".off") return FileFormat::off;
+    if (inner == ".stl") return FileFormat::stl;
+    throw InvalidArgument(path.string() + ": unknown file extension '" + inner + ext +
+                          "' (gzip is supported for .obj.gz, .ply.gz, .off.gz and .stl.gz)");
+  }
   if (ext == ".gltf") return FileFormat::gltf;
   if (ext == ".glb") return FileFormat::glb;
   if (ext == ".obj") return FileFormat::obj;
   if (ext == ".ply") return FileFormat::ply;
   if (ext == ".off") return FileFormat::off;
   if (ext == ".stl") return FileFormat::stl;
-  throw InvalidArgument(path.string() + ": unknown file extension '" + ext +
-                        "' (expected .gltf, .glb, .obj, .ply, .off or .stl)");
+  throw InvalidArgument(
+      path.string() + ": unknown file extension '" + ext +
+      "' (expected .gltf, .glb, .obj, .ply, .off or .stl, optionally .gz for mesh files)");
 }
 
 Scene read_scene(const fs::path& path, const ReadOptions& options) {

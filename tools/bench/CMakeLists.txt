@@ -1,5 +1,9 @@
 # Benchmark programs: each prints timings and writes a Markdown table (docs/).
 
+add_executable(bench_io bench_io.cpp)
+fairmesh_target_options(bench_io)
+target_link_libraries(bench_io PRIVATE fairmesh::fairmesh OpenMeshCore)
+
 add_executable(bench_closest_point bench_closest_point.cpp)
 fairmesh_target_options(bench_closest_point)
 target_link_libraries(bench_closest_point PRIVATE fairmesh::fairmesh OpenMP::OpenMP_CXX)

@@ -132,6 +132,9 @@ struct Scene {
   std::string source_path;
   /// Opaque source data (null for scenes built in code).
   std::shared_ptr<const SourceDocument> source;
+  /// Non-fatal problems found while reading (a missing image file, a required
+  /// extension fairmesh does not interpret, ...), one line each, naming the file.
+  std::vector<std::string> warnings;
 };
 
 }  // namespace fairmesh
