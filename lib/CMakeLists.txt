@@ -4,7 +4,12 @@
 configure_file(src/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/fairmesh/version.hpp" @ONLY)
 
 add_library(fairmesh
+  src/gltf_accessor.cpp
+  src/gltf_schema.cpp
+  src/gltf_scene.cpp
+  src/gltf_write.cpp
   src/io.cpp
+  src/io_gltf.cpp
   src/scene.cpp
   src/version.cpp
 )

@@ -5,14 +5,33 @@ add_library(fairmesh_test_main OBJECT test_main.cpp)
 target_link_libraries(fairmesh_test_main PUBLIC doctest::doctest)
 
 add_executable(fairmesh_tests
+  test_gltf_io.cpp
   test_scene.cpp
 )
 fairmesh_target_options(fairmesh_tests)
-target_link_libraries(fairmesh_tests PRIVATE fairmesh_test_main fairmesh::fairmesh doctest::doctest)
-target_include_directories(fairmesh_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# tinygltf is the independent decoder the glTF tests compare against; lib/src
+# gives white-box access to detail:: functions (flatten_instances).
+target_link_libraries(fairmesh_tests PRIVATE fairmesh_test_main fairmesh::fairmesh doctest::doctest
+  TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
+target_include_directories(fairmesh_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+  ${PROJECT_SOURCE_DIR}/lib/src)
 target_compile_definitions(fairmesh_tests PRIVATE
   FAIRMESH_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   FAIRMESH_SAMPLES_DIR="${PROJECT_SOURCE_DIR}/samples"
   FAIRMESH_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp"
   $<$<TARGET_EXISTS:fairmesh_cli>:FAIRMESH_CLI="$<TARGET_FILE:fairmesh_cli>">)
 doctest_discover_tests(fairmesh_tests)
+
+# Every glTF fairmesh writes from a valid input must pass the Khronos validator
+# with 0 errors: one test case writes the outputs, this test validates them
+# (skipped when Node.js or the validator is missing; see scripts/setup.sh).
+find_program(FAIRMESH_NODE node)
+add_test(NAME gltf_validator_outputs
+  COMMAND fairmesh_tests "--test-case=glTF outputs for the Khronos validator")
+set_tests_properties(gltf_validator_outputs PROPERTIES FIXTURES_SETUP gltf_outputs)
+add_test(NAME gltf_validator
+  COMMAND ${CMAKE_COMMAND} -DNODE=${FAIRMESH_NODE} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+    -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/tmp/gltf-validate
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/run_gltf_validator.cmake)
+set_tests_properties(gltf_validator PROPERTIES FIXTURES_REQUIRED gltf_outputs
+  SKIP_REGULAR_EXPRESSION "SKIP: ")

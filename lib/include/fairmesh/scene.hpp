@@ -4,6 +4,7 @@
 // glTF specifics (nodes, materials, animations, extensions, images, ...) are kept
 // opaque in Scene::source and written back untouched by write_scene().
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -47,7 +48,8 @@ struct AttributeStream {
     return components > 0 ? values.size() / static_cast<std::size_t>(components) : 0;
   }
   [[nodiscard]] double at(std::size_t vertex, int component) const {
-    return values[vertex * static_cast<std::size_t>(components) + static_cast<std::size_t>(component)];
+    return values[vertex * static_cast<std::size_t>(components) +
+                  static_cast<std::size_t>(component)];
   }
 };
 
@@ -131,6 +133,29 @@ struct Scene {
   std::string source_path;
   /// Opaque source data (null for scenes built in code).
   std::shared_ptr<const SourceDocument> source;
+  /// Non-fatal problems found while reading (a missing image file, a required
+  /// extension fairmesh does not interpret, ...), one line each, naming the file.
+  std::vector<std::string> warnings;
 };
+
+/// One placement of a mesh in the default scene (glTF node instancing).
+struct MeshInstance {
+  /// Index into Scene::meshes.
+  std::size_t mesh = 0;
+  /// Node index in the source document (-1 for scenes built in code).
+  int node = -1;
+  /// Skin index of the node in the source document (-1: not skinned).
+  int skin = -1;
+  /// Node-to-world transform, 4 by 4, column-major (glTF's order): the product
+  /// of the local transforms from the scene root down to the node.
+  std::array<double, 16> world = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+};
+
+/// Every mesh instance of the default scene (the document's `scene`, else its
+/// first scene, else every root node), in depth-first node order. A scene
+/// without a source document (built in code, read from a mesh file) has one
+/// instance per mesh with the identity transform. Meshes of the source document
+/// that are no longer in Scene::meshes are skipped.
+std::vector<MeshInstance> mesh_instances(const Scene& scene);
 
 }  // namespace fairmesh

@@ -1,0 +1,1237 @@
+// glTF reading and writing: lossless round trips (checked against an independent
+// decoder built on tinygltf), in-place and appended accessors, strip/fan
+// conversion, quantised/sparse/interleaved data, broken inputs, atomic output,
+// flattening of node instances.
+
+#include <doctest/doctest.h>
+#include <tiny_gltf.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "fairmesh/error.hpp"
+#include "fairmesh/io.hpp"
+#include "fairmesh/scene.hpp"
+#include "io_internal.hpp"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using namespace fairmesh;
+
+namespace {
+
+const fs::path samples = fs::path(FAIRMESH_SAMPLES_DIR) / "data" / "gltf";
+const fs::path bad_dir = fs::path(FAIRMESH_TEST_DATA_DIR) / "gltf-bad";
+
+fs::path tmp_dir(const std::string& name) {
+  const fs::path d = fs::path(FAIRMESH_TEST_TMP_DIR) / "gltf" / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+void spit(const fs::path& p, const std::string& data) {
+  std::ofstream out(p, std::ios::binary);
+  out.write(data.data(), static_cast<std::streamsize>(data.size()));
+}
+
+std::uint32_t u32_at(const std::string& s, std::size_t at) {
+  std::uint32_t v;
+  std::memcpy(&v, s.data() + at, 4);
+  return v;
+}
+
+void put_u32(std::string& s, std::size_t at, std::uint32_t v) {
+  std::memcpy(s.data() + at, &v, 4);
+}
+
+// The JSON of a .gltf or .glb file.
+json file_json(const fs::path& p) {
+  const std::string bytes = slurp(p);
+  if (bytes.size() >= 20 && bytes.compare(0, 4, "glTF") == 0)
+    return json::parse(bytes.substr(20, u32_at(bytes, 12)));
+  return json::parse(bytes);
+}
+
+// ------------------------------------------------------------ independent oracle
+// tinygltf resolves buffers and images; accessors are decoded here, independently
+// of fairmesh's decoder.
+
+bool keep_image_bytes(tinygltf::Image* image, const int, std::string*, std::string*, int, int,
+                      const unsigned char* bytes, int size, void*) {
+  image->image.assign(bytes, bytes + size);
+  return true;
+}
+
+struct Oracle {
+  tinygltf::Model model;
+  json doc;
+
+  explicit Oracle(const fs::path& p) {
+    tinygltf::TinyGLTF loader;
+    loader.SetImageLoader(keep_image_bytes, nullptr);
+    std::string err, warn;
+    const bool glb = p.extension() == ".glb";
+    const bool ok = glb ? loader.LoadBinaryFromFile(&model, &err, &warn, p.string())
+                        : loader.LoadASCIIFromFile(&model, &err, &warn, p.string());
+    INFO(p.string(), ": ", err);
+    REQUIRE(ok);
+    doc = file_json(p);
+  }
+
+  [[nodiscard]] std::vector<double> decode(int index) const {
+    const tinygltf::Accessor& a = model.accessors[static_cast<std::size_t>(index)];
+    const int comps = tinygltf::GetNumComponentsInType(static_cast<std::uint32_t>(a.type));
+    const int csize =
+        tinygltf::GetComponentSizeInBytes(static_cast<std::uint32_t>(a.componentType));
+    std::vector<double> out(a.count * static_cast<std::size_t>(comps), 0.0);
+    auto component = [&](const unsigned char* p, int type) -> double {
+      switch (type) {
+        case 5120: {
+          std::int8_t v;
+          std::memcpy(&v, p, 1);
+          return a.normalized ? std::max(v / 127.0, -1.0) : v;
+        }
+        case 5121:
+          return a.normalized ? *p / 255.0 : *p;
+        case 5122: {
+          std::int16_t v;
+          std::memcpy(&v, p, 2);
+          return a.normalized ? std::max(v / 32767.0, -1.0) : v;
+        }
+        case 5123: {
+          std::uint16_t v;
+          std::memcpy(&v, p, 2);
+          return a.normalized ? v / 65535.0 : v;
+        }
+        case 5125: {
+          std::uint32_t v;
+          std::memcpy(&v, p, 4);
+          return v;
+        }
+        default: {
+          float v;
+          std::memcpy(&v, p, 4);
+          return v;
+        }
+      }
+    };
+    if (a.bufferView >= 0) {
+      const tinygltf::BufferView& v = model.bufferViews[static_cast<std::size_t>(a.bufferView)];
+      const unsigned char* base = model.buffers[static_cast<std::size_t>(v.buffer)].data.data() +
+                                  v.byteOffset + a.byteOffset;
+      const std::size_t stride =
+          v.byteStride ? v.byteStride : static_cast<std::size_t>(comps * csize);
+      for (std::size_t i = 0; i < a.count; ++i)
+        for (int c = 0; c < comps; ++c)
+          out[i * static_cast<std::size_t>(comps) + static_cast<std::size_t>(c)] =
+              component(base + i * stride + static_cast<std::size_t>(c * csize), a.componentType);
+    }
+    if (a.sparse.isSparse) {
+      const auto& iv = model.bufferViews[static_cast<std::size_t>(a.sparse.indices.bufferView)];
+      const auto& vv = model.bufferViews[static_cast<std::size_t>(a.sparse.values.bufferView)];
+      const unsigned char* ib = model.buffers[static_cast<std::size_t>(iv.buffer)].data.data() +
+                                iv.byteOffset +
+                                static_cast<std::size_t>(a.sparse.indices.byteOffset);
+      const unsigned char* vb = model.buffers[static_cast<std::size_t>(vv.buffer)].data.data() +
+                                vv.byteOffset +
+                                static_cast<std::size_t>(a.sparse.values.byteOffset);
+      const int isize = tinygltf::GetComponentSizeInBytes(
+          static_cast<std::uint32_t>(a.sparse.indices.componentType));
+      for (int s = 0; s < a.sparse.count; ++s) {
+        const double target = component(ib + s * isize, a.sparse.indices.componentType);
+        for (int c = 0; c < comps; ++c)
+          out[static_cast<std::size_t>(target) * static_cast<std::size_t>(comps) +
+              static_cast<std::size_t>(c)] =
+              component(vb + (s * comps + c) * csize, a.componentType);
+      }
+    }
+    return out;
+  }
+
+  [[nodiscard]] const std::vector<unsigned char>& image(std::size_t i) const {
+    return model.images[i].image;
+  }
+
+  // The document with its data layout normalised away: every accessor reference
+  // replaced by the accessor's description and decoded data, images by their
+  // bytes, and accessors / bufferViews / buffers removed. Everything else
+  // (scenes, nodes, materials, animations, skins, extras, extensions, asset) is
+  // compared as it is.
+  [[nodiscard]] json canonical() const {
+    json j = doc;
+    auto desc = [&](const json& index) {
+      json d = doc["accessors"][index.get<std::size_t>()];
+      d.erase("bufferView");
+      d.erase("byteOffset");
+      d.erase("sparse");
+      d["data"] = decode(index.get<int>());
+      return d;
+    };
+    if (j.contains("meshes"))
+      for (json& m : j["meshes"])
+        for (json& p : m["primitives"]) {
+          for (auto& [k, v] : p["attributes"].items()) v = desc(v);
+          if (p.contains("indices")) p["indices"] = desc(p["indices"]);
+          if (p.contains("targets"))
+            for (json& t : p["targets"])
+              for (auto& [k, v] : t.items()) v = desc(v);
+        }
+    if (j.contains("animations"))
+      for (json& a : j["animations"])
+        for (json& s : a["samplers"]) {
+          s["input"] = desc(s["input"]);
+          s["output"] = desc(s["output"]);
+        }
+    if (j.contains("skins"))
+      for (json& s : j["skins"])
+        if (s.contains("inverseBindMatrices"))
+          s["inverseBindMatrices"] = desc(s["inverseBindMatrices"]);
+    if (j.contains("images"))
+      for (std::size_t i = 0; i < j["images"].size(); ++i) {
+        json& im = j["images"][i];
+        im.erase("uri");
+        im.erase("bufferView");
+        im.erase("mimeType");
+        const auto& bytes = image(i);
+        std::uint64_t h = 1469598103934665603ull;  // FNV-1a
+        for (const unsigned char b : bytes) h = (h ^ b) * 1099511628211ull;
+        im["bytes"] = {bytes.size(), h};
+      }
+    j.erase("accessors");
+    j.erase("bufferViews");
+    j.erase("buffers");
+    return j;
+  }
+};
+
+// Scene-level equality of decoded data.
+void check_same_meshes(const Scene& a, const Scene& b) {
+  REQUIRE(a.meshes.size() == b.meshes.size());
+  for (std::size_t m = 0; m < a.meshes.size(); ++m) {
+    const Mesh& ma = a.meshes[m];
+    const Mesh& mb = b.meshes[m];
+    CHECK(ma.name == mb.name);
+    CHECK(ma.weights == mb.weights);
+    CHECK(ma.instance_count == mb.instance_count);
+    REQUIRE(ma.primitives.size() == mb.primitives.size());
+    for (std::size_t p = 0; p < ma.primitives.size(); ++p) {
+      const Primitive& pa = ma.primitives[p];
+      const Primitive& pb = mb.primitives[p];
+      CHECK(pa.mode == pb.mode);
+      CHECK(pa.indices == pb.indices);
+      CHECK(pa.material == pb.material);
+      REQUIRE(pa.attributes.size() == pb.attributes.size());
+      for (std::size_t s = 0; s < pa.attributes.size(); ++s) {
+        CHECK(pa.attributes[s].name == pb.attributes[s].name);
+        CHECK(pa.attributes[s].component_type == pb.attributes[s].component_type);
+        CHECK(pa.attributes[s].values == pb.attributes[s].values);
+      }
+      REQUIRE(pa.targets.size() == pb.targets.size());
+      for (std::size_t t = 0; t < pa.targets.size(); ++t) {
+        CHECK(pa.targets[t].name == pb.targets[t].name);
+        REQUIRE(pa.targets[t].attributes.size() == pb.targets[t].attributes.size());
+        for (std::size_t s = 0; s < pa.targets[t].attributes.size(); ++s)
+          CHECK(pa.targets[t].attributes[s].values == pb.targets[t].attributes[s].values);
+      }
+    }
+  }
+}
+
+// ------------------------------------------------------------ generated documents
+
+struct Builder {
+  json j = {{"asset", {{"version", "2.0"}}}};
+  std::string bin;
+
+  template <class T>
+  int view(const std::vector<T>& data, int target = 0, int stride = 0) {
+    while (bin.size() % 4) bin += '\0';
+    json v = {{"buffer", 0}, {"byteOffset", bin.size()}, {"byteLength", data.size() * sizeof(T)}};
+    if (target) v["target"] = target;
+    if (stride) v["byteStride"] = stride;
+    bin.append(reinterpret_cast<const char*>(data.data()), data.size() * sizeof(T));
+    j["bufferViews"].push_back(v);
+    return static_cast<int>(j["bufferViews"].size() - 1);
+  }
+  int accessor(json a) {
+    j["accessors"].push_back(std::move(a));
+    return static_cast<int>(j["accessors"].size() - 1);
+  }
+  int floats(const std::vector<float>& v, const char* type, int comps, bool bounds = false) {
+    json a = {{"bufferView", view(v, 34962)},
+              {"componentType", 5126},
+              {"count", v.size() / static_cast<std::size_t>(comps)},
+              {"type", type}};
+    if (bounds) {
+      std::vector<float> lo(static_cast<std::size_t>(comps), INFINITY), hi(lo.size(), -INFINITY);
+      for (std::size_t i = 0; i < v.size(); ++i) {
+        lo[i % lo.size()] = std::min(lo[i % lo.size()], v[i]);
+        hi[i % lo.size()] = std::max(hi[i % lo.size()], v[i]);
+      }
+      a["min"] = lo;
+      a["max"] = hi;
+    }
+    return accessor(a);
+  }
+  void write(const fs::path& gltf) {
+    if (!bin.empty()) {
+      const std::string name = gltf.stem().string() + ".bin";
+      j["buffers"] = json::array({{{"byteLength", bin.size()}, {"uri", name}}});
+      spit(gltf.parent_path() / name, bin);
+    }
+    spit(gltf, j.dump(1));
+  }
+};
+
+// A unit square made of two triangles in one primitive with POSITION and NORMAL.
+Builder square_document(int mesh_nodes = 1) {
+  Builder b;
+  const int pos = b.floats({0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0}, "VEC3", 3, true);
+  const int nrm = b.floats({0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1}, "VEC3", 3);
+  const int idx =
+      b.accessor({{"bufferView", b.view(std::vector<std::uint16_t>{0, 1, 2, 0, 2, 3}, 34963)},
+                  {"componentType", 5123},
+                  {"count", 6},
+                  {"type", "SCALAR"}});
+  b.j["meshes"] = json::array(
+      {{{"name", "square"},
+        {"primitives", json::array({{{"attributes", {{"POSITION", pos}, {"NORMAL", nrm}}},
+                                     {"indices", idx}}})}}});
+  b.j["nodes"] = json::array();
+  b.j["scenes"] = json::array({{{"nodes", json::array()}}});
+  for (int n = 0; n < mesh_nodes; ++n) {
+    b.j["nodes"].push_back({{"mesh", 0}});
+    b.j["scenes"][0]["nodes"].push_back(n);
+  }
+  b.j["scene"] = 0;
+  return b;
+}
+
+// Six vertices drawn as a strip, a fan, an indexed strip with a degenerate join,
+// and lines.
+Builder strip_document() {
+  Builder b;
+  const int pos = b.floats({0, 0, 0, 0, 1, 0, 1, 0, 0, 1, 1, 0, 2, 0, 0, 2, 1, 0}, "VEC3", 3, true);
+  const int strip_idx =
+      b.accessor({{"bufferView", b.view(std::vector<std::uint8_t>{0, 1, 2, 2, 3, 4, 5}, 34963)},
+                  {"componentType", 5121},
+                  {"count", 7},
+                  {"type", "SCALAR"}});
+  const int line_idx =
+      b.accessor({{"bufferView", b.view(std::vector<std::uint16_t>{0, 5, 1, 4}, 34963)},
+                  {"componentType", 5123},
+                  {"count", 4},
+                  {"type", "SCALAR"}});
+  b.j["meshes"] = json::array(
+      {{{"primitives",
+         json::array(
+             {{{"attributes", {{"POSITION", pos}}}, {"mode", 5}},                          // strip
+              {{"attributes", {{"POSITION", pos}}}, {"mode", 6}},                          // fan
+              {{"attributes", {{"POSITION", pos}}}, {"indices", strip_idx}, {"mode", 5}},  // joined
+                                                                                           // strip
+              {{"attributes", {{"POSITION", pos}}}, {"indices", line_idx}, {"mode", 1}}})}}});
+  b.j["nodes"] = json::array({{{"mesh", 0}}});
+  b.j["scenes"] = json::array({{{"nodes", {0}}}});
+  return b;
+}
+
+struct Quantised {
+  Builder builder;
+  int pos = -1, target = -1, idx = -1;
+};
+
+// KHR_mesh_quantization: interleaved i16 positions and i8 normalised normals,
+// u16 normalised UVs, a sparse morph target without bufferView, u32 indices.
+Quantised quantised_document() {
+  Quantised out;
+  Builder& b = out.builder;
+  b.j["extensionsUsed"] = {"KHR_mesh_quantization"};
+  b.j["extensionsRequired"] = {"KHR_mesh_quantization"};
+  // Interleaved: position i16 x3 (+2 padding) and normal i8 normalised x3 (+1) per vertex.
+  struct Vertex {
+    std::int16_t p[3];
+    std::int16_t pad;
+    std::int8_t n[3];
+    std::int8_t pad2;
+  };
+  static_assert(sizeof(Vertex) == 12);
+  const std::vector<Vertex> verts = {{{0, 0, 0}, 0, {0, 0, 127}, 0},
+                                     {{100, 0, 0}, 0, {0, 0, 127}, 0},
+                                     {{100, 200, -300}, 0, {-128, 0, 0}, 0},
+                                     {{0, 200, 0}, 0, {0, 127, 0}, 0}};
+  const int view = b.view(verts, 34962, 12);
+  const int pos = b.accessor({{"bufferView", view},
+                              {"componentType", 5122},
+                              {"count", 4},
+                              {"type", "VEC3"},
+                              {"min", {0, 0, -300}},
+                              {"max", {100, 200, 0}}});
+  const int nrm = b.accessor({{"bufferView", view},
+                              {"byteOffset", 8},
+                              {"componentType", 5120},
+                              {"normalized", true},
+                              {"count", 4},
+                              {"type", "VEC3"}});
+  const int uv = b.accessor(
+      {{"bufferView",
+        b.view(std::vector<std::uint16_t>{0, 0, 65535, 0, 65535, 65535, 0, 32768}, 34962)},
+       {"componentType", 5123},
+       {"normalized", true},
+       {"count", 4},
+       {"type", "VEC2"}});
+  // A sparse morph target without a base bufferView: zeros except vertex 2.
+  const int sparse_idx = b.view(std::vector<std::uint8_t>{2, 0, 0, 0});
+  const int sparse_val = b.view(std::vector<float>{0.5f, -0.25f, 1.0f});
+  const int target =
+      b.accessor({{"componentType", 5126},
+                  {"count", 4},
+                  {"type", "VEC3"},
+                  {"min", {0.0, -0.25, 0.0}},
+                  {"max", {0.5, 0.0, 1.0}},
+                  {"sparse",
+                   {{"count", 1},
+                    {"indices", {{"bufferView", sparse_idx}, {"componentType", 5121}}},
+                    {"values", {{"bufferView", sparse_val}}}}}});
+  const int idx =
+      b.accessor({{"bufferView", b.view(std::vector<std::uint32_t>{0, 1, 2, 0, 2, 3}, 34963)},
+                  {"componentType", 5125},
+                  {"count", 6},
+                  {"type", "SCALAR"}});
+  b.j["meshes"] = json::array(
+      {{{"primitives",
+         json::array({{{"attributes", {{"POSITION", pos}, {"NORMAL", nrm}, {"TEXCOORD_0", uv}}},
+                       {"indices", idx},
+                       {"targets", json::array({{{"POSITION", target}}})}}})},
+        {"weights", {0.5}},
+        {"extras", {{"targetNames", {"bulge"}}}}}});
+  b.j["nodes"] = json::array({{{"mesh", 0}, {"scale", {0.01, 0.01, 0.01}}}});
+  b.j["scenes"] = json::array({{{"nodes", {0}}}});
+  out.pos = pos;
+  out.target = target;
+  out.idx = idx;
+  return out;
+}
+
+// A scene built in code: a quad and a non-convex hexagon, with a custom attribute.
+Scene cage_scene() {
+  Scene s;
+  Mesh m;
+  m.name = "cage";
+  Primitive p;
+  AttributeStream pos{.name = "POSITION", .components = 3};
+  // A quad and a non-convex (L-shaped) hexagon in the z = 0 plane.
+  pos.values = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0,                     // quad 0-3
+                2, 0, 0, 4, 0, 0, 4, 1, 0, 3, 1, 0, 3, 2, 0, 2, 2, 0};  // L 4-9
+  p.attributes.push_back(pos);
+  p.indices = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9};
+  p.face_sizes = {4, 6};
+  AttributeStream color{
+      .name = "color", .components = 3, .component_type = ComponentType::u8, .normalized = true};
+  color.values.assign(30, 1.0);
+  p.attributes.push_back(color);
+  m.primitives.push_back(p);
+  s.meshes.push_back(m);
+  return s;
+}
+
+std::string error_of(const fs::path& p) {
+  try {
+    (void)read_scene(p);
+  } catch (const InputError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    return std::string("WRONG EXCEPTION TYPE: ") + e.what();
+  }
+  return "NO ERROR";
+}
+
+struct Sample {
+  const char* name;
+  fs::path path;
+};
+
+std::vector<Sample> all_samples() {
+  return {{"BoxTextured .gltf+.bin", samples / "BoxTextured-glTF/BoxTextured.gltf"},
+          {"BoxTextured .glb", samples / "BoxTextured-glTF-Binary/BoxTextured.glb"},
+          {"BoxTextured embedded", samples / "BoxTextured-glTF-Embedded/BoxTextured.gltf"},
+          {"AnimatedMorphCube", samples / "AnimatedMorphCube-glTF/AnimatedMorphCube.gltf"},
+          {"simple_skin", samples / "simple_skin/simple_skin.gltf"},
+          {"suzanne (Blender 3.4.1)", samples / "suzanne_blender341.glb"}};
+}
+
+}  // namespace
+
+TEST_CASE("the reader decodes every mesh accessor like an independent decoder") {
+  for (const Sample& s : all_samples()) {
+    CAPTURE(s.name);
+    const Scene scene = read_scene(s.path);
+    const Oracle oracle(s.path);
+    CHECK(scene.warnings.empty());
+    REQUIRE(scene.meshes.size() == oracle.doc["meshes"].size());
+    for (std::size_t m = 0; m < scene.meshes.size(); ++m) {
+      const json& jm = oracle.doc["meshes"][m];
+      for (std::size_t p = 0; p < scene.meshes[m].primitives.size(); ++p) {
+        const Primitive& prim = scene.meshes[m].primitives[p];
+        const json& jp = jm["primitives"][p];
+        CHECK(prim.source_primitive == static_cast<int>(p));
+        for (const AttributeStream& a : prim.attributes)
+          CHECK(a.values == oracle.decode(jp["attributes"][a.name].get<int>()));
+        const std::vector<double> idx = oracle.decode(jp["indices"].get<int>());
+        CHECK(std::vector<double>(prim.indices.begin(), prim.indices.end()) == idx);
+        CHECK(prim.mode == PrimitiveMode::triangles);
+        CHECK(prim.source_indexed);
+      }
+    }
+  }
+}
+
+TEST_CASE("AnimatedMorphCube: morph targets, names and weights are read") {
+  const Scene s = read_scene(samples / "AnimatedMorphCube-glTF/AnimatedMorphCube.gltf");
+  REQUIRE(s.meshes.size() == 1);
+  const Primitive& p = s.meshes[0].primitives[0];
+  REQUIRE(p.targets.size() == 2);
+  // This asset has no mesh.extras.targetNames (names are tested on generated data).
+  CHECK(p.targets[0].name.empty());
+  REQUIRE(p.targets[0].find("POSITION") != nullptr);
+  CHECK(p.targets[0].find("POSITION")->count() == 24);
+  CHECK(s.meshes[0].weights == std::vector<double>{0.0, 0.0});
+  CHECK(s.meshes[0].instance_count == 1);
+}
+
+TEST_CASE("pure round trips keep the document, every accessor's data and the images") {
+  struct Out {
+    const char* name;
+    const char* file;
+    bool embed;
+  };
+  const Out outs[] = {{".gltf + .bin", "out.gltf", false},
+                      {".glb", "out.glb", false},
+                      {".gltf with data URIs", "out.gltf", true}};
+  int n = 0;
+  for (const Sample& s : all_samples()) {
+    for (const Out& o : outs) {
+      CAPTURE(s.name);
+      CAPTURE(o.name);
+      const fs::path dir = tmp_dir("roundtrip" + std::to_string(n++));
+      const Scene in = read_scene(s.path);
+      const fs::path out = dir / o.file;
+      write_scene(in, out, WriteOptions{.embed_buffers = o.embed});
+      const Scene back = read_scene(out);
+      check_same_meshes(in, back);
+      CHECK(back.warnings.empty());
+      const Oracle a(s.path), b(out);
+      CHECK(a.canonical() == b.canonical());
+      // Accessor indices are never renumbered.
+      CHECK(a.doc["accessors"].size() == b.doc["accessors"].size());
+      for (std::size_t k = 0; k < a.doc["accessors"].size(); ++k)
+        CHECK(a.decode(static_cast<int>(k)) == b.decode(static_cast<int>(k)));
+      REQUIRE(a.model.images.size() == b.model.images.size());
+      for (std::size_t k = 0; k < a.model.images.size(); ++k) {
+        CHECK(!a.image(k).empty());
+        CHECK(a.image(k) == b.image(k));
+      }
+      // The output is self-contained: one buffer, embedded or beside the file.
+      const json j = file_json(out);
+      if (j.contains("buffers")) {
+        REQUIRE(j["buffers"].size() == 1);
+        if (o.embed) CHECK(j["buffers"][0]["uri"].get<std::string>().rfind("data:", 0) == 0);
+        if (std::string(o.file) == "out.glb") CHECK_FALSE(j["buffers"][0].contains("uri"));
+      }
+      if (std::string(o.file) == "out.glb" && j.contains("images"))
+        for (const json& im : j["images"]) {
+          CHECK(im.contains("bufferView"));
+          CHECK(im.contains("mimeType"));
+        }
+    }
+  }
+}
+
+TEST_CASE("an unchanged single-buffer .gltf gets its buffer back byte for byte") {
+  const fs::path dir = tmp_dir("identical_bin");
+  const Scene in = read_scene(samples / "BoxTextured-glTF/BoxTextured.gltf");
+  write_scene(in, dir / "box.gltf");
+  CHECK(slurp(dir / "box.bin") == slurp(samples / "BoxTextured-glTF/BoxTextured0.bin"));
+  // The image was copied next to the output, byte for byte, under its own name.
+  CHECK(slurp(dir / "CesiumLogoFlat.png") ==
+        slurp(samples / "BoxTextured-glTF/CesiumLogoFlat.png"));
+  CHECK(file_json(dir / "box.gltf")["images"][0]["uri"] == "CesiumLogoFlat.png");
+}
+
+TEST_CASE(".gltf -> .glb -> .gltf keeps everything") {
+  const fs::path dir = tmp_dir("chain");
+  for (const Sample& s : all_samples()) {
+    CAPTURE(s.name);
+    write_scene(read_scene(s.path), dir / "a.glb");
+    write_scene(read_scene(dir / "a.glb"), dir / "b.gltf");
+    write_scene(read_scene(dir / "b.gltf"), dir / "c.glb");
+    const Oracle src(s.path), b(dir / "b.gltf"), c(dir / "c.glb");
+    CHECK(src.canonical() == b.canonical());
+    CHECK(src.canonical() == c.canonical());
+  }
+}
+
+TEST_CASE("the canonical comparison catches lost extras, extensions, material properties, nodes") {
+  const fs::path dir = tmp_dir("negative_control");
+  json base = json::parse(slurp(samples / "BoxTextured-glTF/BoxTextured.gltf"));
+  base["materials"][0]["extras"] = {{"studio", "kept"}};
+  base["nodes"][0]["extensions"] = {{"VENDOR_custom", {{"value", 7}}}};
+  base["extensionsUsed"] = {"VENDOR_custom"};
+  fs::copy_file(samples / "BoxTextured-glTF/BoxTextured0.bin", dir / "BoxTextured0.bin");
+  fs::copy_file(samples / "BoxTextured-glTF/CesiumLogoFlat.png", dir / "CesiumLogoFlat.png");
+  spit(dir / "base.gltf", base.dump());
+  // Our writer keeps all of it ...
+  write_scene(read_scene(dir / "base.gltf"), dir / "out.glb");
+  const json ref = Oracle(dir / "base.gltf").canonical();
+  CHECK(Oracle(dir / "out.glb").canonical() == ref);
+  CHECK(file_json(dir / "out.glb")["materials"][0]["extras"]["studio"] == "kept");
+  CHECK(file_json(dir / "out.glb")["nodes"][0]["extensions"]["VENDOR_custom"]["value"] == 7);
+  // ... and the comparison would notice each kind of loss.
+  auto changed = [&](auto mutate) {
+    json j = base;
+    mutate(j);
+    spit(dir / "mutated.gltf", j.dump());
+    return Oracle(dir / "mutated.gltf").canonical() != ref;
+  };
+  CHECK(changed([](json& j) { j["materials"][0].erase("extras"); }));
+  CHECK(changed([](json& j) { j["nodes"][0].erase("extensions"); }));
+  CHECK(
+      changed([](json& j) { j["materials"][0]["pbrMetallicRoughness"].erase("metallicFactor"); }));
+  CHECK(changed([](json& j) {
+    j["nodes"].erase(1);
+    j["nodes"][0].erase("children");
+  }));
+  CHECK(changed([](json& j) { j["asset"]["generator"] = "other"; }));
+}
+
+TEST_CASE("modified positions are written back with correct bounds; other accessors stay") {
+  for (const char* name :
+       {"AnimatedMorphCube-glTF/AnimatedMorphCube.gltf", "simple_skin/simple_skin.gltf"}) {
+    CAPTURE(name);
+    const fs::path dir = tmp_dir("modified");
+    Scene s = read_scene(samples / name);
+    const json before = file_json(samples / name);
+    const int pos_accessor =
+        before["meshes"][0]["primitives"][0]["attributes"]["POSITION"].get<int>();
+    AttributeStream* pos = s.meshes[0].primitives[0].find("POSITION");
+    REQUIRE(pos);
+    for (std::size_t k = 0; k < pos->values.size(); ++k)
+      pos->values[k] = pos->values[k] * 2.0 + (k % 3 == 0 ? 0.25 : -0.5);
+    const std::vector<double> expected = pos->values;
+    write_scene(s, dir / "out.gltf");
+    const Scene back = read_scene(dir / "out.gltf");
+    const std::vector<double>& got = back.meshes[0].primitives[0].find("POSITION")->values;
+    REQUIRE(got.size() == expected.size());
+    for (std::size_t k = 0; k < got.size(); ++k)
+      CHECK(got[k] == static_cast<double>(static_cast<float>(expected[k])));
+    const json after = file_json(dir / "out.gltf");
+    // The only slot using the POSITION accessor changed: overwritten in place.
+    CHECK(after["meshes"][0]["primitives"][0]["attributes"]["POSITION"] == pos_accessor);
+    const json& acc = after["accessors"][static_cast<std::size_t>(pos_accessor)];
+    for (int c = 0; c < 3; ++c) {
+      double lo = INFINITY, hi = -INFINITY;
+      for (std::size_t v = 0; v < got.size() / 3; ++v) {
+        lo = std::min(lo, got[v * 3 + static_cast<std::size_t>(c)]);
+        hi = std::max(hi, got[v * 3 + static_cast<std::size_t>(c)]);
+      }
+      CHECK(acc["min"][static_cast<std::size_t>(c)].get<double>() == lo);
+      CHECK(acc["max"][static_cast<std::size_t>(c)].get<double>() == hi);
+    }
+    // Every other accessor keeps its description and data, at the same index.
+    const Oracle a(samples / name), b(dir / "out.gltf");
+    REQUIRE(a.doc["accessors"].size() == b.doc["accessors"].size());
+    for (std::size_t k = 0; k < a.doc["accessors"].size(); ++k) {
+      if (static_cast<int>(k) == pos_accessor) continue;
+      CAPTURE(k);
+      json da = a.doc["accessors"][k], db = b.doc["accessors"][k];
+      for (json* d : {&da, &db}) d->erase("bufferView"), d->erase("byteOffset");
+      CHECK(da == db);
+      CHECK(a.decode(static_cast<int>(k)) == b.decode(static_cast<int>(k)));
+    }
+    CHECK(a.doc["animations"] == b.doc["animations"]);
+    if (a.doc.contains("skins")) CHECK(a.doc["skins"] == b.doc["skins"]);
+    // The old POSITION data is no longer referenced: its bufferView was dropped.
+    CHECK(b.doc["bufferViews"].size() == a.doc["bufferViews"].size());
+  }
+}
+
+TEST_CASE("a shared accessor is overwritten in place only when every user gets the same data") {
+  const fs::path dir = tmp_dir("shared");
+  Builder b = square_document();
+  json prim = b.j["meshes"][0]["primitives"][0];
+  b.j["meshes"][0]["primitives"].push_back(prim);  // both primitives share all accessors
+  b.write(dir / "shared.gltf");
+  const std::size_t accessors = b.j["accessors"].size();
+
+  SUBCASE("same new data for both users: in place") {
+    Scene s = read_scene(dir / "shared.gltf");
+    for (Primitive& p : s.meshes[0].primitives) p.find("POSITION")->values[0] = -1.0;
+    write_scene(s, dir / "same.gltf");
+    const json j = file_json(dir / "same.gltf");
+    CHECK(j["accessors"].size() == accessors);
+    CHECK(j["meshes"][0]["primitives"][0]["attributes"]["POSITION"] == 0);
+    CHECK(j["meshes"][0]["primitives"][1]["attributes"]["POSITION"] == 0);
+    CHECK(j["accessors"][0]["min"][0] == -1.0);
+  }
+  SUBCASE("one user changed: it gets a new accessor, the other keeps the original") {
+    Scene s = read_scene(dir / "shared.gltf");
+    s.meshes[0].primitives[1].find("POSITION")->values[0] = -1.0;
+    write_scene(s, dir / "one.gltf");
+    const json j = file_json(dir / "one.gltf");
+    CHECK(j["accessors"].size() == accessors + 1);
+    CHECK(j["meshes"][0]["primitives"][0]["attributes"]["POSITION"] == 0);
+    CHECK(j["meshes"][0]["primitives"][1]["attributes"]["POSITION"] == accessors);
+    CHECK(j["accessors"][0]["min"][0] == 0.0);
+    const Scene back = read_scene(dir / "one.gltf");
+    CHECK(back.meshes[0].primitives[0].find("POSITION")->values[0] == 0.0);
+    CHECK(back.meshes[0].primitives[1].find("POSITION")->values[0] == -1.0);
+  }
+  SUBCASE("different new data for both users: two new accessors, the original stays valid") {
+    Scene s = read_scene(dir / "shared.gltf");
+    s.meshes[0].primitives[0].find("POSITION")->values[0] = -1.0;
+    s.meshes[0].primitives[1].find("POSITION")->values[0] = -2.0;
+    write_scene(s, dir / "two.gltf");
+    const json j = file_json(dir / "two.gltf");
+    CHECK(j["accessors"].size() == accessors + 2);
+    const Scene back = read_scene(dir / "two.gltf");
+    CHECK(back.meshes[0].primitives[0].find("POSITION")->values[0] == -1.0);
+    CHECK(back.meshes[0].primitives[1].find("POSITION")->values[0] == -2.0);
+  }
+}
+
+TEST_CASE("triangle strips and fans become triangle lists; lines pass through") {
+  const fs::path dir = tmp_dir("strips");
+  Builder b = strip_document();
+  b.write(dir / "strips.gltf");
+
+  Scene s = read_scene(dir / "strips.gltf");
+  const auto& prims = s.meshes[0].primitives;
+  REQUIRE(prims.size() == 4);
+  // Strip over 6 vertices: p_i = {v_i, v_{i+1+i%2}, v_{i+2-i%2}}.
+  CHECK(prims[0].mode == PrimitiveMode::triangles);
+  CHECK(prims[0].indices == std::vector<std::uint32_t>{0, 1, 2, 1, 3, 2, 2, 3, 4, 3, 5, 4});
+  CHECK_FALSE(prims[0].source_indexed);
+  // Fan: p_i = {v_{i+1}, v_{i+2}, v_0}.
+  CHECK(prims[1].mode == PrimitiveMode::triangles);
+  CHECK(prims[1].indices == std::vector<std::uint32_t>{1, 2, 0, 2, 3, 0, 3, 4, 0, 4, 5, 0});
+  // Indexed strip with repeated vertices: the degenerate joining triangles are dropped.
+  // {0,1,2} {1,2,2}x {2,2,3}x {2,4,3} {3,4,5}
+  CHECK(prims[2].indices == std::vector<std::uint32_t>{0, 1, 2, 2, 4, 3, 3, 4, 5});
+  CHECK(prims[2].source_indexed);
+  // Lines keep their mode and indices.
+  CHECK(prims[3].mode == PrimitiveMode::lines);
+  CHECK(prims[3].indices == std::vector<std::uint32_t>{0, 5, 1, 4});
+  CHECK_FALSE(prims[3].is_surface());
+
+  // Unchanged: the strips are written back as they were.
+  write_scene(s, dir / "same.gltf");
+  const json same = file_json(dir / "same.gltf");
+  CHECK(same["meshes"] == b.j["meshes"]);
+
+  // Changed connectivity: a triangle list with the smallest index type.
+  s.meshes[0].primitives[0].indices = {0, 2, 1, 1, 2, 3};
+  write_scene(s, dir / "changed.gltf");
+  const json changed = file_json(dir / "changed.gltf");
+  const json& p0 = changed["meshes"][0]["primitives"][0];
+  CHECK(p0["mode"] == 4);
+  REQUIRE(p0.contains("indices"));
+  CHECK(changed["accessors"][p0["indices"].get<std::size_t>()]["componentType"] == 5121);
+  CHECK(changed["meshes"][0]["primitives"][3] == b.j["meshes"][0]["primitives"][3]);
+  const Scene back = read_scene(dir / "changed.gltf");
+  CHECK(back.meshes[0].primitives[0].indices == std::vector<std::uint32_t>{0, 2, 1, 1, 2, 3});
+  CHECK(back.meshes[0].primitives[1].indices == prims[1].indices);
+}
+
+TEST_CASE("quantised, interleaved, sparse and bufferView-less accessors") {
+  const fs::path dir = tmp_dir("quantised");
+  const Quantised doc = quantised_document();
+  Builder b = doc.builder;
+  const int pos = doc.pos, target = doc.target, idx = doc.idx;
+  b.write(dir / "q.gltf");
+
+  Scene s = read_scene(dir / "q.gltf");
+  const Primitive& p = s.meshes[0].primitives[0];
+  const AttributeStream* P = p.find("POSITION");
+  const AttributeStream* N = p.find("NORMAL");
+  const AttributeStream* T = p.find("TEXCOORD_0");
+  REQUIRE((P && N && T));
+  CHECK(P->component_type == ComponentType::i16);
+  CHECK_FALSE(P->normalized);
+  CHECK(P->values == std::vector<double>{0, 0, 0, 100, 0, 0, 100, 200, -300, 0, 200, 0});
+  CHECK(N->component_type == ComponentType::i8);
+  CHECK(N->normalized);
+  CHECK(N->at(0, 2) == 1.0);
+  CHECK(N->at(2, 0) == -1.0);  // -128 clamps to -1
+  CHECK(N->at(3, 1) == 1.0);
+  CHECK(T->at(3, 1) == 32768.0 / 65535.0);
+  REQUIRE(p.targets.size() == 1);
+  CHECK(p.targets[0].name == "bulge");
+  CHECK(p.targets[0].find("POSITION")->values ==
+        std::vector<double>{0, 0, 0, 0, 0, 0, 0.5, -0.25, 1.0, 0, 0, 0});
+
+  // Unchanged: every accessor is kept, including the interleaved view.
+  write_scene(s, dir / "same.gltf");
+  const json same = file_json(dir / "same.gltf");
+  CHECK(same["accessors"] == b.j["accessors"]);
+  CHECK(same["meshes"] == b.j["meshes"]);
+
+  // Changed: re-quantised exactly in the stream's own format.
+  AttributeStream* Pm = s.meshes[0].primitives[0].find("POSITION");
+  Pm->values[0] = 7.4;  // rounds to 7 in i16
+  AttributeStream* Nm = s.meshes[0].primitives[0].find("NORMAL");
+  Nm->values[1] = 0.6;  // i8 normalised: round(76.2) = 76 -> 76/127
+  Nm->values[2] = 0.8;  // round(101.6) = 102
+  s.meshes[0].primitives[0].targets[0].attributes[0].values[0] = 0.125;
+  write_scene(s, dir / "changed.gltf");
+  const Scene back = read_scene(dir / "changed.gltf");
+  const Primitive& q = back.meshes[0].primitives[0];
+  CHECK(q.find("POSITION")->values[0] == 7.0);
+  CHECK(q.find("POSITION")->component_type == ComponentType::i16);
+  CHECK(q.find("NORMAL")->values[1] == 76.0 / 127.0);
+  CHECK(q.find("NORMAL")->values[2] == 102.0 / 127.0);
+  CHECK(q.find("NORMAL")->values[3] == N->values[3]);
+  CHECK(q.find("TEXCOORD_0")->values == T->values);
+  CHECK(q.targets[0].find("POSITION")->values[0] == 0.125);
+  CHECK(q.targets[0].name == "bulge");
+  const json changed = file_json(dir / "changed.gltf");
+  // Bounds of an integer accessor are raw integers.
+  CHECK(changed["accessors"][pos]["min"] == json({0, 0, -300}));
+  CHECK(changed["accessors"][pos]["max"] == json({100, 200, 0}));
+  CHECK(changed["accessors"][pos]["min"][0].is_number_integer());
+  // Positions of 6 bytes are padded to a 4-byte aligned stride.
+  const json& pv =
+      changed["bufferViews"][changed["accessors"][pos]["bufferView"].get<std::size_t>()];
+  CHECK(pv["byteStride"] == 8);
+  // The sparse target was rewritten dense, with bounds.
+  CHECK_FALSE(changed["accessors"][target].contains("sparse"));
+  CHECK(changed["accessors"][target]["min"] == json({0.0, -0.25, 0.0}));
+  CHECK(changed["accessors"][target]["max"] == json({0.5, 0.0, 1.0}));
+  // The unchanged index accessor (u32) was kept as it is; only its bufferView was
+  // renumbered, because the views nobody references any more were dropped.
+  json kept = changed["accessors"][idx], orig = b.j["accessors"][idx];
+  kept.erase("bufferView");
+  orig.erase("bufferView");
+  CHECK(kept == orig);
+  CHECK(Oracle(dir / "changed.gltf").decode(idx) == std::vector<double>{0, 1, 2, 0, 2, 3});
+  // Kept: the UV and index views; new: position, normal, target. The interleaved
+  // view and the two sparse views were dropped.
+  CHECK(changed["bufferViews"].size() == 2 + 3);
+  for (const json& v : changed["bufferViews"]) CHECK(v.value("byteStride", 0) != 12);
+
+  // A value the integer type cannot hold is stored as float rather than clamped.
+  Pm->values[0] = 40000.5;
+  write_scene(s, dir / "promoted.gltf");
+  const Scene promoted = read_scene(dir / "promoted.gltf");
+  CHECK(promoted.meshes[0].primitives[0].find("POSITION")->component_type == ComponentType::f32);
+  CHECK(promoted.meshes[0].primitives[0].find("POSITION")->values[0] == 40000.5);
+}
+
+TEST_CASE("each file of tests/data/gltf-bad gives an InputError naming the file and the problem") {
+  struct Case {
+    const char* file;
+    std::vector<const char*> words;
+  };
+  const Case cases[] = {
+      {"BoxWithInfinites-glTF-Binary/BoxWithInfinites.glb", {"POSITION", "non-finite"}},
+      {"IndexOutOfRange/AllIndicesOutOfRange.gltf", {"/indices", "index 65535", "out of range"}},
+      {"IndexOutOfRange/IndexOutOfRange.gltf",
+       {"/indices", "index 255", "out of range", "24 vertices"}},
+      {"MissingBin/BoxTextured.gltf", {"/buffers/0/uri", "BoxTextured0.bin", "not found"}},
+      {"wrongTypes/badArray.gltf", {"/meshes/0/primitives", "expected an array"}},
+      {"wrongTypes/badExtension.gltf", {"KHR_texture_transform", "expected an object"}},
+      {"wrongTypes/badNumber.gltf", {"/materials/0/normalTexture", "'index' is missing"}},
+      {"wrongTypes/badObject.gltf", {"/materials/0/pbrMetallicRoughness", "expected an object"}},
+      {"wrongTypes/badString.gltf", {"/scenes/0/name", "expected a string"}},
+      {"wrongTypes/badUint.gltf", {"baseColorTexture/index", "invalid index -1"}},
+  };
+  std::size_t tested = 0;
+  for (const Case& c : cases) {
+    const fs::path p = bad_dir / c.file;
+    const std::string msg = error_of(p);
+    CAPTURE(msg);
+    CHECK(msg.find(p.string()) == 0);
+    CHECK(msg.find('\n') == std::string::npos);
+    for (const char* w : c.words) CHECK(msg.find(w) != std::string::npos);
+    ++tested;
+  }
+  // Every bad file is covered.
+  std::size_t files = 0;
+  for (const auto& e : fs::recursive_directory_iterator(bad_dir))
+    if (e.path().extension() == ".gltf" || e.path().extension() == ".glb") ++files;
+  CHECK(files == tested);
+}
+
+TEST_CASE("broken containers and documents give InputError, never a crash") {
+  const fs::path dir = tmp_dir("broken");
+  const std::string glb = slurp(samples / "BoxTextured-glTF-Binary/BoxTextured.glb");
+  const std::string gltf = slurp(samples / "BoxTextured-glTF/BoxTextured.gltf");
+  fs::copy_file(samples / "BoxTextured-glTF/BoxTextured0.bin", dir / "BoxTextured0.bin");
+  auto expect = [&](const std::string& name, const std::string& data,
+                    std::vector<const char*> words) {
+    const fs::path p = dir / name;
+    spit(p, data);
+    const std::string msg = error_of(p);
+    CAPTURE(name);
+    CAPTURE(msg);
+    CHECK(msg.find(p.string()) == 0);
+    for (const char* w : words) CHECK(msg.find(w) != std::string::npos);
+  };
+  expect("empty.glb", "", {"empty"});
+  expect("empty.gltf", "", {"empty"});
+  expect("short.glb", glb.substr(0, 7), {"truncated", "12"});
+  expect("truncated.glb", glb.substr(0, glb.size() / 2), {"truncated", "header declares"});
+  {
+    std::string g = glb;
+    g[0] = 'x';
+    expect("magic.glb", g, {"not a GLB", "magic"});
+  }
+  {
+    std::string g = glb;
+    put_u32(g, 4, 1);
+    expect("version.glb", g, {"version 1"});
+  }
+  {
+    std::string g = glb;
+    put_u32(g, 12, u32_at(g, 12) + 1000000);
+    expect("chunk.glb", g, {"chunk 0", "declares"});
+  }
+  {
+    std::string g = glb;
+    const std::size_t bin_at = 20 + u32_at(g, 12);
+    put_u32(g, bin_at, u32_at(g, bin_at) + 8);
+    expect("binchunk.glb", g, {"chunk 1", "declares"});
+  }
+  {
+    std::string g = glb;
+    put_u32(g, 16, 0x12345678);
+    expect("firstchunk.glb", g, {"first GLB chunk"});
+  }
+  expect("json.gltf", gltf.substr(0, gltf.size() / 2), {"invalid JSON", "line"});
+  expect("notobject.gltf", "[1, 2, 3]", {"not an object"});
+  expect("noasset.gltf", "{}", {"'asset' is missing"});
+  expect("version1.gltf", R"({"asset": {"version": "1.0"}})", {"unsupported glTF version"});
+  {
+    json j = json::parse(gltf);
+    j["accessors"][2]["count"] = 1000;
+    expect("pastend.gltf", j.dump(), {"/accessors/2", "needs", "bufferView 1"});
+  }
+  {
+    json j = json::parse(gltf);
+    j["bufferViews"][1]["byteLength"] = 100000;
+    expect("viewpastend.gltf", j.dump(), {"/bufferViews/1", "exceeds"});
+  }
+  {
+    json j = json::parse(gltf);
+    j["buffers"][0]["byteLength"] = 841;
+    expect("buffersize.gltf", j.dump(), {"/buffers/0", "840 bytes", "841"});
+  }
+  {
+    json j = json::parse(gltf);
+    j["accessors"][1]["count"] = 20;
+    expect("countmismatch.gltf", j.dump(),
+           {"/meshes/0/primitives/0/attributes/NORMAL", "20 elements"});
+  }
+  {
+    json j = json::parse(gltf);
+    j["nodes"][1]["children"] = {0};
+    expect("cycle.gltf", j.dump(), {"cycle"});
+  }
+  {
+    json j = json::parse(gltf);
+    j["buffers"][0]["uri"] = "data:application/octet-stream;base64,AAAA";
+    expect("datauri.gltf", j.dump(), {"/buffers/0/uri", "data URI"});
+  }
+  {
+    // Draco-compressed primitive without fallback data.
+    json j = json::parse(gltf);
+    j["extensionsUsed"] = {"KHR_draco_mesh_compression"};
+    j["meshes"][0]["primitives"][0]["extensions"] = {
+        {"KHR_draco_mesh_compression", {{"bufferView", 0}, {"attributes", {{"POSITION", 0}}}}}};
+    j["accessors"][2].erase("bufferView");
+    expect("draco.gltf", j.dump(), {"KHR_draco_mesh_compression", "/meshes/0/primitives/0"});
+    j["extensionsRequired"] = {"KHR_draco_mesh_compression"};
+    expect("draco_required.gltf", j.dump(), {"requires KHR_draco_mesh_compression"});
+  }
+  {
+    json j = json::parse(gltf);
+    j["extensionsUsed"] = {"EXT_meshopt_compression"};
+    j["extensionsRequired"] = {"EXT_meshopt_compression"};
+    expect("meshopt.gltf", j.dump(), {"EXT_meshopt_compression"});
+  }
+  {
+    ReadOptions small{.max_elements = 10};
+    CHECK_THROWS_AS(read_scene(samples / "BoxTextured-glTF/BoxTextured.gltf", small), InputError);
+  }
+}
+
+TEST_CASE("a Draco primitive with uncompressed fallback is read from the fallback") {
+  const fs::path dir = tmp_dir("draco_fallback");
+  Builder b = square_document();
+  b.j["extensionsUsed"] = {"KHR_draco_mesh_compression"};
+  const int compressed = b.view(std::vector<std::uint8_t>{1, 2, 3, 4});
+  b.j["meshes"][0]["primitives"][0]["extensions"] = {
+      {"KHR_draco_mesh_compression",
+       {{"bufferView", compressed}, {"attributes", {{"POSITION", 0}, {"NORMAL", 1}}}}}};
+  b.write(dir / "d.gltf");
+  Scene s = read_scene(dir / "d.gltf");
+  CHECK(s.meshes[0].primitives[0].find("POSITION")->values[3] == 1.0);
+  // Unchanged: the compressed copy stays valid and is kept.
+  write_scene(s, dir / "same.gltf");
+  json j = file_json(dir / "same.gltf");
+  CHECK(j["meshes"][0]["primitives"][0]["extensions"].contains("KHR_draco_mesh_compression"));
+  CHECK(j["bufferViews"].size() == b.j["bufferViews"].size());
+  // Changed: the stale compressed copy and its declaration are dropped.
+  s.meshes[0].primitives[0].find("POSITION")->values[0] = 0.5;
+  write_scene(s, dir / "changed.gltf");
+  j = file_json(dir / "changed.gltf");
+  CHECK_FALSE(j["meshes"][0]["primitives"][0].contains("extensions"));
+  CHECK_FALSE(j.contains("extensionsUsed"));
+  CHECK(j["bufferViews"].size() == b.j["bufferViews"].size() - 1);
+  CHECK(read_scene(dir / "changed.gltf").meshes[0].primitives[0].find("POSITION")->values[0] ==
+        0.5);
+}
+
+TEST_CASE("a missing image is a warning; the reference is kept") {
+  const fs::path dir = tmp_dir("missing_image");
+  json j = json::parse(slurp(samples / "BoxTextured-glTF/BoxTextured.gltf"));
+  fs::copy_file(samples / "BoxTextured-glTF/BoxTextured0.bin", dir / "BoxTextured0.bin");
+  spit(dir / "box.gltf", j.dump());
+  const Scene s = read_scene(dir / "box.gltf");
+  REQUIRE(s.warnings.size() == 1);
+  CHECK(s.warnings[0].find("CesiumLogoFlat.png") != std::string::npos);
+  write_scene(s, dir / "out.glb");
+  CHECK(file_json(dir / "out.glb")["images"][0]["uri"] == "CesiumLogoFlat.png");
+}
+
+TEST_CASE("images: copied next to a .gltf written elsewhere, embedded in a .glb") {
+  const fs::path dir = tmp_dir("images");
+  fs::create_directories(dir / "src" / "tex");
+  json j = json::parse(slurp(samples / "BoxTextured-glTF/BoxTextured.gltf"));
+  j["images"][0]["uri"] = "tex/Cesium%20Logo.png";
+  fs::copy_file(samples / "BoxTextured-glTF/BoxTextured0.bin", dir / "src" / "BoxTextured0.bin");
+  fs::copy_file(samples / "BoxTextured-glTF/CesiumLogoFlat.png",
+                dir / "src" / "tex" / "Cesium Logo.png");
+  spit(dir / "src" / "box.gltf", j.dump());
+  const std::string png = slurp(samples / "BoxTextured-glTF/CesiumLogoFlat.png");
+  const Scene s = read_scene(dir / "src" / "box.gltf");
+  fs::create_directories(dir / "out");
+  write_scene(s, dir / "out" / "box.gltf");
+  CHECK(slurp(dir / "out" / "tex" / "Cesium Logo.png") == png);
+  CHECK(file_json(dir / "out" / "box.gltf")["images"][0]["uri"] == "tex/Cesium%20Logo.png");
+  // A different file already there is not overwritten.
+  fs::create_directories(dir / "out2" / "tex");
+  spit(dir / "out2" / "tex" / "Cesium Logo.png", "something else");
+  write_scene(s, dir / "out2" / "box.gltf");
+  CHECK(slurp(dir / "out2" / "tex" / "Cesium Logo.png") == "something else");
+  const std::string uri = file_json(dir / "out2" / "box.gltf")["images"][0]["uri"];
+  CHECK(uri == "tex/Cesium%20Logo_1.png");
+  CHECK(slurp(dir / "out2" / "tex" / "Cesium Logo_1.png") == png);
+  // GLB: the image moves into a bufferView with its media type, bytes unchanged.
+  write_scene(s, dir / "out" / "box.glb");
+  const Oracle g(dir / "out" / "box.glb");
+  CHECK(g.doc["images"][0]["mimeType"] == "image/png");
+  CHECK(std::string(g.image(0).begin(), g.image(0).end()) == png);
+}
+
+TEST_CASE("failed writes leave no partial files") {
+  const fs::path dir = tmp_dir("atomic");
+  const Scene s = read_scene(samples / "BoxTextured-glTF/BoxTextured.gltf");
+  CHECK_THROWS_AS(write_scene(s, dir / "missing" / "out.gltf"), OutputError);
+  CHECK_FALSE(fs::exists(dir / "missing"));
+  // The .bin cannot be written (a folder is in the way): neither file appears.
+  fs::create_directories(dir / "out.bin");
+  CHECK_THROWS_AS(write_scene(s, dir / "out.gltf"), OutputError);
+  CHECK_FALSE(fs::exists(dir / "out.gltf"));
+  std::size_t entries = 0;
+  for (const auto& e : fs::directory_iterator(dir)) entries += e.path().filename() != "out.bin";
+  CHECK(entries == 0);
+  // An existing output is left untouched on failure.
+  spit(dir / "out.gltf", "old");
+  CHECK_THROWS_AS(write_scene(s, dir / "out.gltf"), OutputError);
+  CHECK(slurp(dir / "out.gltf") == "old");
+  // Inconsistent scenes are refused before anything is written.
+  Scene broken = s;
+  broken.meshes[0].primitives[0].find("NORMAL")->values.pop_back();
+  CHECK_THROWS_AS(write_scene(broken, dir / "broken.glb"), OutputError);
+  Scene nan = s;
+  nan.meshes[0].primitives[0].find("POSITION")->values[4] = NAN;
+  CHECK_THROWS_AS(write_scene(nan, dir / "nan.glb"), OutputError);
+  CHECK_FALSE(fs::exists(dir / "broken.glb"));
+  CHECK_FALSE(fs::exists(dir / "nan.glb"));
+}
+
+TEST_CASE("scenes built in code become a minimal valid glTF") {
+  const fs::path dir = tmp_dir("built");
+  const Scene s = cage_scene();
+  write_scene(s, dir / "built.gltf");
+  const json j = file_json(dir / "built.gltf");
+  CHECK(j["asset"]["version"] == "2.0");
+  CHECK(j["asset"]["generator"].get<std::string>().rfind("fairmesh ", 0) == 0);
+  CHECK(j["scene"] == 0);
+  CHECK(j["scenes"][0]["nodes"] == json({0}));
+  CHECK(j["nodes"][0]["mesh"] == 0);
+  CHECK(j["nodes"][0]["name"] == "cage");
+  // Not a valid glTF semantic: written as an application-specific attribute.
+  CHECK(j["meshes"][0]["primitives"][0]["attributes"].contains("_color"));
+  const Scene back = read_scene(dir / "built.gltf");
+  const Primitive& q = back.meshes[0].primitives[0];
+  REQUIRE(q.indices.size() == 3 * (2 + 4));
+  // The triangles cover the polygons exactly (area 1 + 3) with consistent +z winding.
+  double area = 0;
+  for (std::size_t t = 0; t < q.indices.size(); t += 3) {
+    const auto* P = q.find("POSITION");
+    const double ax = P->at(q.indices[t], 0), ay = P->at(q.indices[t], 1);
+    const double bx = P->at(q.indices[t + 1], 0), by = P->at(q.indices[t + 1], 1);
+    const double cx = P->at(q.indices[t + 2], 0), cy = P->at(q.indices[t + 2], 1);
+    const double a = 0.5 * ((bx - ax) * (cy - ay) - (by - ay) * (cx - ax));
+    CHECK(a > 0);
+    area += a;
+  }
+  CHECK(area == doctest::Approx(4.0));
+  CHECK(q.find("_color")->component_type == ComponentType::u8);
+  CHECK(q.find("_color")->values == std::vector<double>(30, 1.0));
+}
+
+TEST_CASE("mesh instances and flattening bake node transforms, morph weights and mirroring") {
+  const fs::path dir = tmp_dir("flatten");
+  Builder b = square_document(0);
+  b.j["meshes"][0]["weights"] = {0.5};
+  const int target = b.floats({0, 0, 2, 0, 0, 2, 0, 0, 2, 0, 0, 2}, "VEC3", 3, true);
+  b.j["meshes"][0]["primitives"][0]["targets"] = json::array({{{"POSITION", target}}});
+  b.j["nodes"] = json::array({{{"mesh", 0}, {"translation", {10, 0, 0}}},
+                              {{"scale", {-1, 1, 1}}, {"children", {2}}},
+                              {{"mesh", 0}, {"weights", {0.0}}, {"translation", {0, 5, 0}}},
+                              {{"mesh", 0}}});  // not in the scene
+  b.j["scenes"] = json::array({{{"nodes", {0, 1}}}});
+  b.j["scene"] = 0;
+  b.write(dir / "inst.gltf");
+  const Scene s = read_scene(dir / "inst.gltf");
+  CHECK(s.meshes[0].instance_count == 3);
+  const std::vector<MeshInstance> inst = mesh_instances(s);
+  REQUIRE(inst.size() == 2);
+  CHECK(inst[0].node == 0);
+  CHECK(inst[0].world[12] == 10.0);
+  CHECK(inst[1].node == 2);
+  CHECK(inst[1].world[0] == -1.0);
+  CHECK(inst[1].world[13] == 5.0);
+
+  // write_scene() flattens like this when a glTF scene goes to a mesh file.
+  const Scene flat = detail::flatten_instances(s);
+  REQUIRE(flat.meshes.size() == 1);
+  REQUIRE(flat.meshes[0].primitives.size() == 2);
+  const Primitive& a = flat.meshes[0].primitives[0];
+  const Primitive& c = flat.meshes[0].primitives[1];
+  CHECK(a.targets.empty());
+  // Node 0: translated by 10 in x, the mesh's default weight 0.5 moves z by 0.5 * 2.
+  CHECK(a.find("POSITION")->values == std::vector<double>{10, 0, 1, 11, 0, 1, 11, 1, 1, 10, 1, 1});
+  CHECK(a.indices == std::vector<std::uint32_t>{0, 1, 2, 0, 2, 3});
+  // Node 2: mirrored by its parent (x -> -x), moved up by 5, its own weight 0.
+  CHECK(c.find("POSITION")->values == std::vector<double>{0, 5, 0, -1, 5, 0, -1, 6, 0, 0, 6, 0});
+  // The winding is flipped so the faces still point along their normals (+z).
+  CHECK(c.indices == std::vector<std::uint32_t>{0, 2, 1, 0, 3, 2});
+  CHECK(c.find("NORMAL")->values == std::vector<double>{0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1});
+  for (std::size_t t = 0; t < c.indices.size(); t += 3) {
+    const AttributeStream* P = c.find("POSITION");
+    const std::uint32_t i = c.indices[t], j = c.indices[t + 1], k = c.indices[t + 2];
+    const double z = (P->at(j, 0) - P->at(i, 0)) * (P->at(k, 1) - P->at(i, 1)) -
+                     (P->at(j, 1) - P->at(i, 1)) * (P->at(k, 0) - P->at(i, 0));
+    CHECK(z > 0);
+  }
+}
+
+TEST_CASE("flattening a skinned mesh applies the rest pose of its joints") {
+  const Scene s = read_scene(samples / "simple_skin/simple_skin.gltf");
+  const Scene flat = detail::flatten_instances(s);
+  REQUIRE(flat.meshes.size() == 1);
+  const Primitive& p = flat.meshes[0].primitives[0];
+  // Both joints sit at world (0, 1, 0) with inverse bind matrices translating by
+  // (-0.5, -1, 0): every vertex moves by (-0.5, 0, 0).
+  const AttributeStream* src = s.meshes[0].primitives[0].find("POSITION");
+  const AttributeStream* got = p.find("POSITION");
+  REQUIRE(got->values.size() == src->values.size());
+  for (std::size_t v = 0; v < src->count(); ++v) {
+    CHECK(got->at(v, 0) == doctest::Approx(src->at(v, 0) - 0.5));
+    CHECK(got->at(v, 1) == doctest::Approx(src->at(v, 1)));
+    CHECK(got->at(v, 2) == doctest::Approx(src->at(v, 2)));
+  }
+  CHECK(p.find("JOINTS_0") == nullptr);
+  CHECK(p.find("WEIGHTS_0") == nullptr);
+}
+
+// Writes a representative set of outputs into <tmp>/gltf-validate; the CTest
+// test gltf_validator (tests/CMakeLists.txt) runs the Khronos validator on them.
+TEST_CASE("glTF outputs for the Khronos validator") {
+  const fs::path dir = fs::path(FAIRMESH_TEST_TMP_DIR) / "gltf-validate";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path in = tmp_dir("validate-inputs");
+  int n = 0;
+  auto out = [&](const std::string& name) {
+    const fs::path d = dir / std::to_string(n++);
+    fs::create_directories(d);
+    return d / name;
+  };
+  for (const Sample& s : all_samples()) {
+    const Scene scene = read_scene(s.path);
+    const std::string stem = s.path.stem().string();
+    write_scene(scene, out(stem + ".gltf"));
+    write_scene(scene, out(stem + ".glb"));
+    write_scene(scene, out(stem + "-embedded.gltf"), WriteOptions{.embed_buffers = true});
+    Scene moved = scene;
+    for (Mesh& m : moved.meshes)
+      for (Primitive& p : m.primitives)
+        for (double& v : p.find("POSITION")->values) v = v * 1.5 + 0.125;
+    write_scene(moved, out(stem + "-moved.glb"));
+    write_scene(moved, out(stem + "-moved.gltf"));
+  }
+  {
+    Builder b = strip_document();
+    b.write(in / "strips.gltf");
+    Scene s = read_scene(in / "strips.gltf");
+    write_scene(s, out("strips-same.gltf"));
+    s.meshes[0].primitives[0].indices = {0, 2, 1, 1, 2, 3};
+    write_scene(s, out("strips-changed.glb"));
+  }
+  {
+    Quantised q = quantised_document();
+    q.builder.write(in / "q.gltf");
+    Scene s = read_scene(in / "q.gltf");
+    write_scene(s, out("quantised-same.gltf"));
+    s.meshes[0].primitives[0].find("POSITION")->values[0] = 7.4;
+    s.meshes[0].primitives[0].find("NORMAL")->values[1] = 0.6;
+    s.meshes[0].primitives[0].find("NORMAL")->values[2] = 0.8;
+    s.meshes[0].primitives[0].targets[0].attributes[0].values[0] = 0.125;
+    write_scene(s, out("quantised-changed.gltf"));
+    s.meshes[0].primitives[0].find("POSITION")->values[0] = 40000.5;
+    write_scene(s, out("quantised-promoted.glb"));
+  }
+  {
+    const Scene s = cage_scene();
+    write_scene(s, out("cage.gltf"));
+    write_scene(s, out("cage.glb"));
+  }
+  {
+    Builder b = square_document();
+    json prim = b.j["meshes"][0]["primitives"][0];
+    b.j["meshes"][0]["primitives"].push_back(prim);
+    b.write(in / "shared.gltf");
+    Scene s = read_scene(in / "shared.gltf");
+    s.meshes[0].primitives[1].find("POSITION")->values[0] = -1.0;
+    write_scene(s, out("shared-one-changed.gltf"));
+  }
+  std::size_t files = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    files += e.path().extension() == ".gltf" || e.path().extension() == ".glb";
+  CHECK(files == 6 * 5 + 2 + 3 + 2 + 1);
+}
