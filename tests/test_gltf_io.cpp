@@ -1235,3 +1235,39 @@ TEST_CASE("glTF outputs for the Khronos validator") {
     files += e.path().extension() == ".gltf" || e.path().extension() == ".glb";
   CHECK(files == 6 * 5 + 2 + 3 + 2 + 1);
 }
+
+TEST_CASE("EXT_mesh_gpu_instancing: each instance is a mesh instance") {
+  const fs::path dir = tmp_dir("gpu_instancing");
+  Builder b = square_document();
+  const int t = b.floats({0, 0, 0, 0, 0, 3}, "VEC3", 3);
+  const int r = b.floats({0, 0, 0, 1, 0, 0, 1, 0}, "VEC4", 4);  // identity, 180 deg about z
+  b.j["extensionsUsed"] = {"EXT_mesh_gpu_instancing"};
+  b.j["nodes"][0]["translation"] = {1, 0, 0};
+  b.j["nodes"][0]["extensions"] = {
+      {"EXT_mesh_gpu_instancing", {{"attributes", {{"TRANSLATION", t}, {"ROTATION", r}}}}}};
+  b.write(dir / "inst.gltf");
+  const Scene s = read_scene(dir / "inst.gltf");
+  const std::vector<MeshInstance> inst = mesh_instances(s);
+  REQUIRE(inst.size() == 2);
+  // world = node (translate x by 1) * instance (T * R).
+  CHECK(inst[0].world[12] == 1.0);
+  CHECK(inst[0].world[14] == 0.0);
+  CHECK(inst[1].world[0] == doctest::Approx(-1.0));
+  CHECK(inst[1].world[5] == doctest::Approx(-1.0));
+  CHECK(inst[1].world[12] == 1.0);
+  CHECK(inst[1].world[14] == 3.0);
+  const Scene flat = detail::flatten_instances(s);
+  REQUIRE(flat.meshes[0].primitives.size() == 2);
+  const AttributeStream* p1 = flat.meshes[0].primitives[1].find("POSITION");
+  // Vertex (1, 1, 0) rotated by 180 degrees about z, then moved by (1, 0, 3).
+  CHECK(p1->at(2, 0) == doctest::Approx(0.0));
+  CHECK(p1->at(2, 1) == doctest::Approx(-1.0));
+  CHECK(p1->at(2, 2) == doctest::Approx(3.0));
+  // The writer keeps the instancing accessors when positions change.
+  Scene moved = s;
+  moved.meshes[0].primitives[0].find("POSITION")->values[0] = 0.5;
+  write_scene(moved, dir / "moved.gltf");
+  const json j = file_json(dir / "moved.gltf");
+  CHECK(j["nodes"][0]["extensions"] == b.j["nodes"][0]["extensions"]);
+  CHECK(Oracle(dir / "moved.gltf").decode(t) == std::vector<double>{0, 0, 0, 0, 0, 3});
+}

@@ -148,7 +148,7 @@ std::vector<Matrix4> gpu_instances(const SourceDocument& doc, const Json& node,
   std::size_t count = 0;
   auto load = [&](const char* name, std::vector<double>& v, int comps) {
     const auto it = attrs.find(name);
-    if (it == attrs.end() || !it->is_number_integer()) return;
+    if (it == attrs.end() || !it->is_number()) return;
     const auto index = it->get<std::size_t>();
     if (!doc.json.contains("accessors") || index >= doc.json["accessors"].size()) return;
     DecodedAccessor d = decode_accessor(doc, index, file);

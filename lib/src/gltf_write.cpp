@@ -16,6 +16,7 @@
 // fairmesh does not know, which might reference views in its own way).
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -44,6 +45,14 @@ namespace {
 
 constexpr int target_array_buffer = 34962;
 constexpr int target_element_array_buffer = 34963;
+
+// An index value (JSON integer, or a float with an integral value).
+bool is_index(const Json& v) {
+  if (v.is_number_unsigned() || (v.is_number_integer() && v.get<std::int64_t>() >= 0)) return true;
+  if (!v.is_number_float()) return false;
+  const double d = v.get<double>();
+  return d >= 0 && std::floor(d) == d;
+}
 
 bool bits_equal(const std::vector<double>& a, const std::vector<double>& b) {
   return a.size() == b.size() &&
@@ -326,6 +335,7 @@ class Writer {
   std::vector<bool> rewritten_;                // JSON mesh rewritten from the Scene
   std::vector<std::vector<int>> prim_source_;  // [scene mesh][prim] -> source primitive or -1
   std::vector<std::vector<bool>> topology_kept_;
+  std::vector<std::vector<bool>> skipped_;  // empty primitives, not written
   std::vector<ViewData> new_views_;
   std::size_t old_view_count_ = 0;
   std::vector<std::pair<fs::path, const Bytes*>> extra_files_;
@@ -359,6 +369,7 @@ void Writer::map_meshes() {
   json_mesh_.assign(scene_.meshes.size(), -1);
   prim_source_.resize(scene_.meshes.size());
   topology_kept_.resize(scene_.meshes.size());
+  skipped_.resize(scene_.meshes.size());
   std::size_t next = json_meshes;
   for (std::size_t i = 0; i < scene_.meshes.size(); ++i) {
     const Mesh& m = scene_.meshes[i];
@@ -368,6 +379,7 @@ void Writer::map_meshes() {
     if (from_doc) rewritten_[static_cast<std::size_t>(s)] = true;
     prim_source_[i].assign(m.primitives.size(), -1);
     topology_kept_[i].assign(m.primitives.size(), false);
+    skipped_[i].assign(m.primitives.size(), false);
     if (!from_doc) continue;
     const std::size_t count = json_["meshes"][s]["primitives"].size();
     std::vector<bool> used(count, false);
@@ -396,8 +408,17 @@ void Writer::collect_slots() {
         orig = &original(jm, static_cast<std::size_t>(sp));
       }
       const std::size_t vertices = prim.attributes.empty() ? 0 : prim.attributes[0].count();
-      if (prim.attributes.empty())
-        throw OutputError(file_ + ": " + what + ": a glTF primitive needs at least one attribute");
+      // Topology: kept as it is (mode and indices untouched) when unchanged.
+      const bool kept = orig && prim.face_sizes.empty() && prim.mode == orig->mode &&
+                        prim.indices == orig->indices;
+      topology_kept_[i][p] = kept;
+      std::vector<std::uint32_t> tri;
+      if (!kept) tri = prim.is_surface() ? triangulate(prim) : prim.indices;
+      // glTF cannot hold an empty primitive (accessors need count >= 1): drop it.
+      if (vertices == 0 || (!kept && prim.is_surface() && tri.empty())) {
+        skipped_[i][p] = true;
+        continue;
+      }
       std::set<std::string> names;
       for (const AttributeStream& s : prim.attributes) {
         const std::string name = valid_semantic(s.name) ? s.name : "_" + s.name;
@@ -421,12 +442,7 @@ void Writer::collect_slots() {
           }
         slots_.push_back(std::move(slot));
       }
-      // Topology: kept as it is (mode and indices untouched) when unchanged.
-      const bool kept = orig && prim.face_sizes.empty() && prim.mode == orig->mode &&
-                        prim.indices == orig->indices;
-      topology_kept_[i][p] = kept;
       if (!kept) {
-        std::vector<std::uint32_t> tri = prim.is_surface() ? triangulate(prim) : prim.indices;
         for (const std::uint32_t v : tri)
           if (v >= vertices)
             throw OutputError(file_ + ": " + what + ": index " + std::to_string(v) +
@@ -434,7 +450,7 @@ void Writer::collect_slots() {
         if (prim.is_surface() && tri.size() % 3 != 0)
           throw OutputError(file_ + ": " + what + ": " + std::to_string(tri.size()) +
                             " triangle indices (not a multiple of 3)");
-        if (!tri.empty() || prim.is_surface()) {
+        if (!tri.empty()) {
           Slot slot;
           slot.kind = Slot::Kind::indices;
           slot.mesh = i;
@@ -497,14 +513,13 @@ void Writer::resolve_accessors() {
   // skins, GPU instancing.
   std::vector<int> fixed_refs(accessor_count, 0);
   auto ref = [&](const Json& v) {
-    if (v.is_number_integer() && v.get<std::size_t>() < accessor_count)
-      ++fixed_refs[v.get<std::size_t>()];
+    if (is_index(v) && v.get<std::size_t>() < accessor_count) ++fixed_refs[v.get<std::size_t>()];
   };
   for (const Slot& s : slots_)
     if (s.unchanged) ++fixed_refs[static_cast<std::size_t>(s.original)];
   for (std::size_t i = 0; i < scene_.meshes.size(); ++i)
     for (std::size_t p = 0; p < scene_.meshes[i].primitives.size(); ++p)
-      if (topology_kept_[i][p]) {
+      if (topology_kept_[i][p] && !skipped_[i][p]) {
         const Json& oj = json_["meshes"][json_mesh_[i]]["primitives"][prim_source_[i][p]];
         if (oj.contains("indices")) ref(oj["indices"]);
       }
@@ -639,13 +654,10 @@ void Writer::build_meshes() {
     const auto jm = static_cast<std::size_t>(json_mesh_[i]);
     const bool from_doc = jm < json_["meshes"].size();
     Json jmesh = from_doc ? json_["meshes"][jm] : Json::object();
-    if (mesh.primitives.empty())
-      throw OutputError(file_ + ": mesh " + std::to_string(i) +
-                        (mesh.name.empty() ? "" : " '" + mesh.name + "'") +
-                        " has no primitives (glTF needs at least one)");
     Json prims = Json::array();
     std::size_t target_count = 0;
     for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
+      if (skipped_[i][p]) continue;
       const Primitive& prim = mesh.primitives[p];
       const int sp = prim_source_[i][p];
       Json jp = sp >= 0 ? jmesh["primitives"][static_cast<std::size_t>(sp)] : Json::object();
@@ -696,6 +708,10 @@ void Writer::build_meshes() {
       }
       prims.push_back(std::move(jp));
     }
+    if (prims.empty())
+      throw OutputError(file_ + ": mesh " + std::to_string(i) +
+                        (mesh.name.empty() ? "" : " '" + mesh.name + "'") +
+                        " has no vertices or faces (a glTF mesh needs a non-empty primitive)");
     jmesh["primitives"] = std::move(prims);
     if (!mesh.name.empty()) {
       jmesh["name"] = mesh.name;
@@ -892,7 +908,7 @@ void for_each_view_ref(Json& j, const std::function<void(Json&)>& f) {
   if (j.is_object()) {
     for (auto it = j.begin(); it != j.end(); ++it) {
       if (it.key() == "extras") continue;
-      if (it.key() == "bufferView" && it.value().is_number_integer()) {
+      if (it.key() == "bufferView" && is_index(it.value())) {
         f(it.value());
       } else {
         for_each_view_ref(it.value(), f);
@@ -1005,47 +1021,50 @@ Bytes Writer::layout_buffers() {
   return buffer;
 }
 
-void write_bytes(const fs::path& tmp, const std::uint8_t* data, std::size_t size,
-                 const std::string& file) {
+using Span = std::pair<const std::uint8_t*, std::size_t>;
+
+void write_spans(const fs::path& tmp, const std::vector<Span>& spans, const std::string& file) {
   std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
   if (!out) throw OutputError(file + ": cannot open '" + tmp.string() + "' for writing");
-  out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
+  for (const auto& [data, size] : spans)
+    out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
   out.close();
   if (!out) throw OutputError(file + ": write error (disk full?)");
 }
 
 void Writer::write_files(const Bytes& buffer) {
-  // (path, data) of every file; the main file comes first and is renamed last.
-  std::vector<std::pair<fs::path, std::pair<const std::uint8_t*, std::size_t>>> files;
+  // Every file as a list of byte ranges; the main file comes first and is renamed last.
+  struct File {
+    fs::path path;
+    std::vector<Span> spans;
+  };
+  std::vector<File> files;
   std::string text;
-  Bytes glb;
+  std::array<std::uint32_t, 5> header{};
+  std::array<std::uint32_t, 2> bin_header{};
+  static const std::uint8_t zeros[4] = {0, 0, 0, 0};
+  auto bytes_of = [](const auto& a) {
+    return Span{reinterpret_cast<const std::uint8_t*>(a.data()), a.size() * sizeof(a[0])};
+  };
   if (format_ == FileFormat::glb) {
     if (!buffer.empty()) json_["buffers"][0].erase("uri");
     text = json_.dump(options_.pretty ? 2 : -1);
-    while (text.size() % 4 != 0) text += ' ';
+    while (text.size() % 4 != 0) text += ' ';  // the JSON chunk is padded with spaces
     const std::size_t bin_padded = (buffer.size() + 3) / 4 * 4;
     const std::size_t total = 12 + 8 + text.size() + (buffer.empty() ? 0 : 8 + bin_padded);
     if (total > 0xFFFFFFFFull)
       throw OutputError(file_ + ": the GLB would be " + std::to_string(total) +
                         " bytes, more than the format's 4 GiB limit (write .gltf instead)");
-    auto put32 = [&](std::uint32_t v) {
-      const auto* p = reinterpret_cast<const std::uint8_t*>(&v);
-      glb.insert(glb.end(), p, p + 4);
-    };
-    glb.reserve(total);
-    put32(0x46546C67);
-    put32(2);
-    put32(static_cast<std::uint32_t>(total));
-    put32(static_cast<std::uint32_t>(text.size()));
-    put32(0x4E4F534A);
-    glb.insert(glb.end(), text.begin(), text.end());
+    header = {0x46546C67, 2, static_cast<std::uint32_t>(total),
+              static_cast<std::uint32_t>(text.size()), 0x4E4F534A};
+    File f{path_, {bytes_of(header), bytes_of(text)}};
     if (!buffer.empty()) {
-      put32(static_cast<std::uint32_t>(bin_padded));
-      put32(0x004E4942);
-      glb.insert(glb.end(), buffer.begin(), buffer.end());
-      glb.resize(total, 0);
+      bin_header = {static_cast<std::uint32_t>(bin_padded), 0x004E4942};
+      f.spans.push_back(bytes_of(bin_header));
+      f.spans.push_back(bytes_of(buffer));
+      f.spans.push_back({zeros, bin_padded - buffer.size()});  // BIN is padded with zeros
     }
-    files.push_back({path_, {glb.data(), glb.size()}});
+    files.push_back(std::move(f));
   } else {
     fs::path bin_path = path_;
     bin_path.replace_extension(".bin");
@@ -1059,11 +1078,10 @@ void Writer::write_files(const Bytes& buffer) {
     }
     text = json_.dump(options_.pretty ? 2 : -1);
     if (options_.pretty) text += '\n';
-    files.push_back({path_, {reinterpret_cast<const std::uint8_t*>(text.data()), text.size()}});
-    if (!buffer.empty() && !options_.embed_buffers)
-      files.push_back({bin_path, {buffer.data(), buffer.size()}});
+    files.push_back({path_, {bytes_of(text)}});
+    if (!buffer.empty() && !options_.embed_buffers) files.push_back({bin_path, {bytes_of(buffer)}});
   }
-  for (const auto& [p, bytes] : extra_files_) files.push_back({p, {bytes->data(), bytes->size()}});
+  for (const auto& [p, bytes] : extra_files_) files.push_back({p, {bytes_of(*bytes)}});
 
   // Image copies may go to subfolders of the output folder (never the folder itself).
   std::error_code ec;
@@ -1076,15 +1094,15 @@ void Writer::write_files(const Bytes& buffer) {
       throw OutputError(file_ + ": cannot create folder '" + p.parent_path().string() + "' (" +
                         ec.message() + ")");
   }
+  // Nested atomic writes: all temporary files are complete before any rename.
   std::vector<fs::path> tmps(files.size());
   std::function<void(std::size_t)> level = [&](std::size_t i) {
     if (i == files.size()) {
       for (std::size_t k = 0; k < files.size(); ++k)
-        write_bytes(tmps[k], files[k].second.first, files[k].second.second,
-                    files[k].first.string());
+        write_spans(tmps[k], files[k].spans, files[k].path.string());
       return;
     }
-    write_atomically(files[i].first, [&](const fs::path& tmp) {
+    write_atomically(files[i].path, [&](const fs::path& tmp) {
       tmps[i] = tmp;
       level(i + 1);
     });
