@@ -1271,3 +1271,48 @@ TEST_CASE("EXT_mesh_gpu_instancing: each instance is a mesh instance") {
   CHECK(j["nodes"][0]["extensions"] == b.j["nodes"][0]["extensions"]);
   CHECK(Oracle(dir / "moved.gltf").decode(t) == std::vector<double>{0, 0, 0, 0, 0, 3});
 }
+
+TEST_CASE("bytes no accessor reads any more are dropped from shared views") {
+  const fs::path dir = tmp_dir("compact");
+  Builder b;
+  // POSITION and NORMAL one after the other in one view, as COLLADA2GLTF writes.
+  const std::vector<float> data = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0,   // positions
+                                   0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1};  // normals
+  const int view = b.view(data, 34962);
+  b.accessor({{"bufferView", view},
+              {"componentType", 5126},
+              {"count", 4},
+              {"type", "VEC3"},
+              {"min", {0, 0, 0}},
+              {"max", {1, 1, 0}}});
+  b.accessor({{"bufferView", view},
+              {"byteOffset", 48},
+              {"componentType", 5126},
+              {"count", 4},
+              {"type", "VEC3"}});
+  const int idx =
+      b.accessor({{"bufferView", b.view(std::vector<std::uint16_t>{0, 1, 2, 0, 2, 3}, 34963)},
+                  {"componentType", 5123},
+                  {"count", 6},
+                  {"type", "SCALAR"}});
+  b.j["meshes"] = json::array(
+      {{{"primitives",
+         json::array({{{"attributes", {{"POSITION", 0}, {"NORMAL", 1}}}, {"indices", idx}}})}}});
+  b.j["nodes"] = json::array({{{"mesh", 0}}});
+  b.j["scenes"] = json::array({{{"nodes", {0}}}});
+  b.write(dir / "shared_view.gltf");
+  Scene s = read_scene(dir / "shared_view.gltf");
+  for (double& v : s.meshes[0].primitives[0].find("POSITION")->values) v += 1.0;
+  write_scene(s, dir / "out.gltf");
+  const json j = file_json(dir / "out.gltf");
+  // The normals' view now holds only the normals; the normal accessor moved to offset 0.
+  const json& normal = j["accessors"][1];
+  CHECK(normal.value("byteOffset", 0) == 0);
+  CHECK(j["bufferViews"][normal["bufferView"].get<std::size_t>()]["byteLength"] == 48);
+  // Old view (48 of 96 bytes kept) + indices + new positions: no dead bytes.
+  CHECK(j["buffers"][0]["byteLength"] == 48 + 12 + 48);
+  const Scene back = read_scene(dir / "out.gltf");
+  CHECK(back.meshes[0].primitives[0].find("NORMAL")->values ==
+        std::vector<double>(data.begin() + 12, data.end()));
+  CHECK(back.meshes[0].primitives[0].find("POSITION")->values[0] == 1.0);
+}

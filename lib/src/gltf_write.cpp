@@ -295,13 +295,20 @@ void settle_payload(Payload& p, const std::string& file, const std::string& what
   }
 }
 
+// A byte range of a source view that is still read, and where it goes.
+struct Segment {
+  std::size_t start = 0, end = 0;  // in the source view
+  std::size_t new_start = 0;       // in the output view
+};
+
 struct ViewData {
   Bytes bytes;                    // owned data, or
   const Bytes* source = nullptr;  // a range of a source buffer
   std::size_t offset = 0;
   std::size_t length = 0;
-  std::size_t align_mod = 0;  // output offset must be congruent to this modulo 4
-  bool old = false;           // a view of the source document
+  std::size_t align_mod = 0;      // output offset must be congruent to this modulo 4
+  bool old = false;               // a view of the source document
+  std::vector<Segment> segments;  // compacted source view: the ranges kept
   std::size_t source_buffer = 0;
   Json json;
 };
@@ -360,6 +367,7 @@ class Writer {
   void update_extensions();
   void embed_or_copy_images();
   Bytes layout_buffers();
+  void compact_views(std::vector<ViewData>& layout, const std::vector<std::int64_t>& slot);
   void write_files(const Bytes& buffer);
 };
 
@@ -936,6 +944,83 @@ bool all_extensions_known(const Json& root) {
   return true;
 }
 
+// Views read only by accessors lose the byte ranges no accessor reads any more
+// (positions rewritten out of a view they shared with normals, say); the
+// accessors' byteOffsets follow. Offsets keep their value modulo 4, so
+// alignment is unchanged. Views referenced by anything else are kept whole.
+void Writer::compact_views(std::vector<ViewData>& layout, const std::vector<std::int64_t>& slot) {
+  if (!json_.contains("accessors")) return;
+  std::vector<char> pinned(old_view_count_, 0);
+  auto pin = [&](Json& v) {
+    const auto k = v.get<std::size_t>();
+    if (k < pinned.size()) pinned[k] = 1;
+  };
+  for (auto it = json_.begin(); it != json_.end(); ++it)
+    if (it.key() != "accessors") for_each_view_ref(it.value(), pin);
+  struct Use {
+    std::size_t start, end;
+    Json* holder;  // the object whose byteOffset locates the range
+  };
+  std::vector<std::vector<Use>> uses(old_view_count_);
+  Json& views = json_["bufferViews"];
+  for (Json& a : json_["accessors"]) {
+    if (a.contains("extensions")) for_each_view_ref(a["extensions"], pin);
+    const std::string type = a["type"].get<std::string>();
+    const auto csize = component_size(static_cast<ComponentType>(a["componentType"].get<int>()));
+    const std::size_t elem = element_size(type_components(type), type.rfind("MAT", 0) == 0, csize);
+    const auto count = static_cast<std::size_t>(a["count"].get<double>());
+    auto use = [&](Json& holder, std::size_t bytes_per, std::size_t n, bool strided) {
+      if (!holder.contains("bufferView")) return;
+      const auto k = holder["bufferView"].get<std::size_t>();
+      if (k >= old_view_count_) return;
+      const auto off = static_cast<std::size_t>(holder.value("byteOffset", 0.0));
+      std::size_t stride = bytes_per;
+      if (strided && views[k].contains("byteStride"))
+        stride = static_cast<std::size_t>(views[k]["byteStride"].get<double>());
+      const std::size_t end = n == 0 ? off : off + stride * (n - 1) + bytes_per;
+      uses[k].push_back({off, end, &holder});
+    };
+    use(a, elem, count, true);
+    if (a.contains("sparse")) {
+      Json& sp = a["sparse"];
+      const auto n = static_cast<std::size_t>(sp["count"].get<double>());
+      const auto isize =
+          component_size(static_cast<ComponentType>(sp["indices"]["componentType"].get<int>()));
+      use(sp["indices"], isize, n, false);
+      use(sp["values"], elem, n, false);
+    }
+  }
+  for (std::size_t k = 0; k < old_view_count_; ++k) {
+    if (pinned[k] || slot[k] < 0 || uses[k].empty()) continue;
+    ViewData& d = layout[static_cast<std::size_t>(slot[k])];
+    std::vector<Use>& u = uses[k];
+    std::sort(u.begin(), u.end(), [](const Use& a, const Use& b) { return a.start < b.start; });
+    std::vector<Segment> segs;
+    for (const Use& x : u) {
+      if (!segs.empty() && x.start <= segs.back().end) {
+        segs.back().end = std::max(segs.back().end, x.end);
+      } else {
+        segs.push_back({x.start, x.end, 0});
+      }
+    }
+    if (segs.size() == 1 && segs[0].start == 0 && segs[0].end >= d.length) continue;
+    std::size_t pos = 0;
+    for (Segment& g : segs) {
+      g.new_start = pos + (g.start % 4 + 4 - pos % 4) % 4;
+      pos = g.new_start + (g.end - g.start);
+    }
+    for (const Use& x : u) {
+      const Segment& g = *std::find_if(segs.begin(), segs.end(), [&](const Segment& s) {
+        return x.start >= s.start && x.start < std::max(s.end, s.start + 1);
+      });
+      const std::size_t moved = x.start - g.start + g.new_start;
+      if (moved != 0 || x.holder->contains("byteOffset")) (*x.holder)["byteOffset"] = moved;
+    }
+    d.segments = std::move(segs);
+    d.length = pos;
+  }
+}
+
 Bytes Writer::layout_buffers() {
   Json empty_views = Json::array();
   Json& views = json_.contains("bufferViews") ? json_["bufferViews"] : empty_views;
@@ -964,6 +1049,7 @@ Bytes Writer::layout_buffers() {
     remap[k] = static_cast<std::int64_t>(layout.size());
     layout.push_back(std::move(d));
   }
+  if (drop_unused) compact_views(layout, remap);
   for (std::size_t k = 0; k < new_views_.size(); ++k) {
     remap[old_view_count_ + k] = static_cast<std::int64_t>(layout.size());
     layout.push_back(std::move(new_views_[k]));
@@ -993,6 +1079,12 @@ Bytes Writer::layout_buffers() {
   Bytes buffer(total, 0);
   for (const std::size_t k : order) {
     const ViewData& d = layout[k];
+    if (!d.segments.empty()) {
+      for (const Segment& g : d.segments)
+        std::memcpy(buffer.data() + at[k] + g.new_start, d.source->data() + d.offset + g.start,
+                    g.end - g.start);
+      continue;
+    }
     const std::uint8_t* from = d.source ? d.source->data() + d.offset : d.bytes.data();
     if (d.length) std::memcpy(buffer.data() + at[k], from, d.length);
   }
