@@ -28,10 +28,11 @@ doctest_discover_tests(fairmesh_tests)
 find_program(FAIRMESH_NODE node)
 add_test(NAME gltf_validator_outputs
   COMMAND fairmesh_tests "--test-case=glTF outputs for the Khronos validator")
-set_tests_properties(gltf_validator_outputs PROPERTIES FIXTURES_SETUP gltf_outputs)
+set_tests_properties(gltf_validator_outputs PROPERTIES FIXTURES_SETUP gltf_outputs
+  ENVIRONMENT "FAIRMESH_GLTF_VALIDATE_DIR=${CMAKE_CURRENT_BINARY_DIR}/tmp/gltf-validate")
 add_test(NAME gltf_validator
   COMMAND ${CMAKE_COMMAND} -DNODE=${FAIRMESH_NODE} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
-    -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/tmp/gltf-validate
+    -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/tmp/gltf-validate/outputs
     -P ${CMAKE_CURRENT_SOURCE_DIR}/run_gltf_validator.cmake)
 set_tests_properties(gltf_validator PROPERTIES FIXTURES_REQUIRED gltf_outputs
   SKIP_REGULAR_EXPRESSION "SKIP: ")

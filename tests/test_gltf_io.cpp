@@ -7,6 +7,7 @@
 #include <tiny_gltf.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -1169,13 +1170,17 @@ TEST_CASE("flattening a skinned mesh applies the rest pose of its joints") {
   CHECK(p.find("WEIGHTS_0") == nullptr);
 }
 
-// Writes a representative set of outputs into <tmp>/gltf-validate; the CTest
-// test gltf_validator (tests/CMakeLists.txt) runs the Khronos validator on them.
+// Writes a representative set of outputs into $FAIRMESH_GLTF_VALIDATE_DIR/outputs
+// (set by the CTest fixture gltf_validator_outputs; the test gltf_validator then
+// runs the Khronos validator on them), or below <tmp> when run on its own.
 TEST_CASE("glTF outputs for the Khronos validator") {
-  const fs::path dir = fs::path(FAIRMESH_TEST_TMP_DIR) / "gltf-validate";
-  fs::remove_all(dir);
+  const char* env = std::getenv("FAIRMESH_GLTF_VALIDATE_DIR");
+  const fs::path base = env ? fs::path(env) : fs::path(FAIRMESH_TEST_TMP_DIR) / "gltf" / "validate";
+  const fs::path dir = base / "outputs";
+  const fs::path in = base / "inputs";
+  fs::remove_all(base);
   fs::create_directories(dir);
-  const fs::path in = tmp_dir("validate-inputs");
+  fs::create_directories(in);
   int n = 0;
   auto out = [&](const std::string& name) {
     const fs::path d = dir / std::to_string(n++);
@@ -1315,4 +1320,30 @@ TEST_CASE("bytes no accessor reads any more are dropped from shared views") {
   CHECK(back.meshes[0].primitives[0].find("NORMAL")->values ==
         std::vector<double>(data.begin() + 12, data.end()));
   CHECK(back.meshes[0].primitives[0].find("POSITION")->values[0] == 1.0);
+}
+
+TEST_CASE("EXT_meshopt_compression with fallback data: read and written uncompressed") {
+  const fs::path dir = tmp_dir("meshopt_fallback");
+  Builder b = square_document();
+  b.j["extensionsUsed"] = {"EXT_meshopt_compression"};
+  b.j["bufferViews"][0]["extensions"] = {{"EXT_meshopt_compression",
+                                          {{"buffer", 1},
+                                           {"byteLength", 4},
+                                           {"byteStride", 12},
+                                           {"count", 4},
+                                           {"mode", "ATTRIBUTES"}}}};
+  b.write(dir / "m.gltf");
+  json j = json::parse(slurp(dir / "m.gltf"));
+  j["buffers"].push_back({{"byteLength", 4}, {"uri", "compressed.bin"}});
+  spit(dir / "compressed.bin", "abcd");
+  spit(dir / "m.gltf", j.dump());
+  const Scene s = read_scene(dir / "m.gltf");
+  CHECK(s.meshes[0].primitives[0].find("POSITION")->values ==
+        std::vector<double>{0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0});
+  write_scene(s, dir / "out.glb");
+  const json o = file_json(dir / "out.glb");
+  CHECK_FALSE(o.contains("extensionsUsed"));
+  for (const json& v : o["bufferViews"]) CHECK_FALSE(v.contains("extensions"));
+  CHECK(o["buffers"].size() == 1);
+  check_same_meshes(s, read_scene(dir / "out.glb"));
 }
