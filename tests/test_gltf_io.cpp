@@ -971,6 +971,18 @@ TEST_CASE("broken containers and documents give InputError, never a crash") {
     expect("meshopt.gltf", j.dump(), {"EXT_meshopt_compression"});
   }
   {
+    std::string deep = R"({"asset": {"version": "2.0"}, "extras": )";
+    deep += std::string(100000, '[') + std::string(100000, ']') + "}";
+    expect("deep.gltf", deep, {"nested deeper than 512"});
+  }
+  {
+    // A bufferView-less accessor may not claim more elements than any stored one.
+    json j = json::parse(gltf);
+    j["accessors"].push_back({{"componentType", 5126}, {"count", 1u << 28}, {"type", "MAT4"}});
+    j["meshes"][0]["primitives"][0]["targets"] = {{{"POSITION", j["accessors"].size() - 1}}};
+    expect("hugezeros.gltf", j.dump(), {"/accessors/4/count", "without a bufferView"});
+  }
+  {
     ReadOptions small{.max_elements = 10};
     CHECK_THROWS_AS(read_scene(samples / "BoxTextured-glTF/BoxTextured.gltf", small), InputError);
   }
@@ -1346,4 +1358,84 @@ TEST_CASE("EXT_meshopt_compression with fallback data: read and written uncompre
   for (const json& v : o["bufferViews"]) CHECK_FALSE(v.contains("extensions"));
   CHECK(o["buffers"].size() == 1);
   check_same_meshes(s, read_scene(dir / "out.glb"));
+}
+
+namespace {
+
+// Every leaf of a JSON document, as pointers into it.
+void leaves(json& j, std::vector<json*>& out) {
+  if (j.is_object() || j.is_array()) {
+    for (auto& v : j) leaves(v, out);
+  } else {
+    out.push_back(&j);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("random corruptions give InputError or a readable scene, never a crash") {
+  const fs::path dir = tmp_dir("corrupt");
+  std::uint64_t state = 0x9E3779B97F4A7C15ull;  // fixed seed: reproducible
+  auto next = [&] {
+    state ^= state << 13;
+    state ^= state >> 7;
+    state ^= state << 17;
+    return state;
+  };
+  const json replacements[] = {
+      -1,   0,   1,   2,      3,       255,  65536,         4294967296.0,  1e300,
+      -0.5, 3.5, "x", "VEC3", nullptr, true, json::array(), json::object()};
+  std::size_t read_ok = 0, rejected = 0;
+  auto attempt = [&](const fs::path& p) {
+    Scene s;
+    try {
+      s = read_scene(p);
+    } catch (const InputError&) {
+      ++rejected;
+      return;
+    }
+    ++read_ok;
+    try {
+      write_scene(s, dir / "out.glb");
+    } catch (const OutputError&) {
+    }
+  };
+  // Structural mutations of the JSON: one leaf replaced by a value of another kind.
+  for (const char* name :
+       {"BoxTextured-glTF/BoxTextured.gltf", "AnimatedMorphCube-glTF/AnimatedMorphCube.gltf",
+        "simple_skin/simple_skin.gltf"}) {
+    const fs::path src = samples / name;
+    for (const auto& e : fs::directory_iterator(src.parent_path()))
+      if (e.path().extension() != ".gltf")
+        fs::copy_file(e.path(), dir / e.path().filename(), fs::copy_options::overwrite_existing);
+    const json original = json::parse(slurp(src));
+    for (int i = 0; i < 150; ++i) {
+      json j = original;
+      for (int k = 0; k < 1 + static_cast<int>(next() % 3); ++k) {
+        std::vector<json*> l;
+        leaves(j, l);
+        *l[next() % l.size()] = replacements[next() % std::size(replacements)];
+      }
+      spit(dir / "mutated.gltf", j.dump());
+      attempt(dir / "mutated.gltf");
+    }
+  }
+  // Byte flips and truncations of binary containers.
+  for (const char* name : {"BoxTextured-glTF-Binary/BoxTextured.glb", "suzanne_blender341.glb"}) {
+    const std::string original = slurp(samples / name);
+    for (int i = 0; i < 150; ++i) {
+      std::string g = original;
+      if (i % 5 == 0) {
+        g.resize(next() % g.size());
+      } else {
+        for (int k = 0; k < 1 + static_cast<int>(next() % 8); ++k)
+          g[next() % g.size()] = static_cast<char>(next());
+      }
+      spit(dir / "mutated.glb", g);
+      attempt(dir / "mutated.glb");
+    }
+  }
+  MESSAGE("corrupted inputs: ", read_ok, " still readable, ", rejected, " rejected");
+  CHECK(rejected > 0);
+  CHECK(read_ok + rejected == 3 * 150 + 2 * 150);
 }

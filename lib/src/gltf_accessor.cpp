@@ -176,6 +176,13 @@ void check_buffer_ranges(const SourceDocument& doc, const std::string& file,
   }
   const auto accessors = root.find("accessors");
   if (accessors == root.end()) return;
+  // Accessors without a bufferView (zeros, maybe with sparse values) cost memory
+  // without costing file size; in real files they describe data of stored
+  // accessors (sparse morph targets of a stored POSITION, ...), so their count
+  // is bounded by the largest stored count.
+  u64 largest_stored = 1;
+  for (const Json& a : *accessors)
+    if (a.contains("bufferView")) largest_stored = std::max(largest_stored, get_u64(a, "count"));
   for (std::size_t i = 0; i < accessors->size(); ++i) {
     const Json& a = (*accessors)[i];
     const std::string where = ptr("accessors", i);
@@ -217,8 +224,15 @@ void check_buffer_ranges(const SourceDocument& doc, const std::string& file,
                  std::to_string(l.element) + " bytes, stride " + std::to_string(stride) +
                  ") but bufferView " + std::to_string(view) + " has only " +
                  std::to_string(view_length[view]));
-    } else if (a.contains("byteOffset") && get_u64(a, "byteOffset") != 0) {
-      fail(file, where + "/byteOffset", "byteOffset is set but bufferView is not");
+    } else {
+      if (a.contains("byteOffset") && get_u64(a, "byteOffset") != 0)
+        fail(file, where + "/byteOffset", "byteOffset is set but bufferView is not");
+      if (count > largest_stored)
+        fail(file, where + "/count",
+             "count " + std::to_string(count) +
+                 " without a bufferView exceeds every stored "
+                 "accessor's count (at most " +
+                 std::to_string(largest_stored) + ")");
     }
     if (auto sp = a.find("sparse"); sp != a.end()) {
       const u64 scount = get_u64(*sp, "count");

@@ -110,9 +110,21 @@ GlbParts parse_glb(const std::string& bytes, const std::string& file) {
   return parts;
 }
 
+// Deeper JSON would make recursive walks (serialisation, reference scans)
+// exhaust the stack; real glTF documents stay far below this.
+constexpr int max_json_depth = 512;
+
+struct TooDeep {};
+
 Json parse_json(std::string_view text, const std::string& file) {
   try {
-    return Json::parse(text.begin(), text.end());
+    return Json::parse(text.begin(), text.end(), [](int depth, Json::parse_event_t, Json&) {
+      if (depth > max_json_depth) throw TooDeep{};
+      return true;
+    });
+  } catch (const TooDeep&) {
+    throw InputError(file + ": JSON nested deeper than " + std::to_string(max_json_depth) +
+                     " levels");
   } catch (const Json::parse_error& e) {
     std::string what = e.what();
     // "[json.exception.parse_error.101] parse error at line 3, ..." -> "parse error at line 3, ..."
