@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -20,6 +21,10 @@
 #include "fairmesh/scene.hpp"
 
 namespace fairmesh {
+
+namespace detail {
+struct MeshFileSource;  // defined by the mesh-file module (io_meshfile)
+}
 
 using Json = nlohmann::ordered_json;
 using Bytes = std::vector<std::uint8_t>;
@@ -36,9 +41,14 @@ struct SourceImage {
   std::string mime_type;
 };
 
+/// Everything a read file held beyond the scene model. For glTF: the JSON, the
+/// buffers and the images; for OBJ / PLY / OFF / STL: `mesh_file`.
 struct SourceDocument {
-  Json json;
   FileFormat format = FileFormat::gltf;
+  /// OBJ / PLY / OFF / STL: what the file held beyond the scene model (null for glTF).
+  std::shared_ptr<const detail::MeshFileSource> mesh_file;
+  /// glTF: the document as read (an object), key order kept.
+  Json json;
   /// Absolute path of the source file and the folder relative URIs resolve against.
   std::filesystem::path path;
   std::filesystem::path base_dir;
@@ -49,6 +59,15 @@ struct SourceDocument {
 };
 
 namespace detail {
+
+/// The scene's source document if it is a glTF document, else null (scenes built
+/// in code or read from mesh files).
+inline const SourceDocument* gltf_document(const Scene& scene) {
+  const SourceDocument* d = scene.source.get();
+  if (!d || (d->format != FileFormat::gltf && d->format != FileFormat::glb) || !d->json.is_object())
+    return nullptr;
+  return d;
+}
 
 /// Short name used in messages: the file name as given by the caller.
 std::string display_name(const std::filesystem::path& path);

@@ -211,8 +211,8 @@ std::vector<MeshInstance> mesh_instances(const Scene& scene) {
   using namespace detail;
   std::vector<MeshInstance> out;
   std::vector<char> placed(scene.meshes.size(), 0);
-  if (scene.source) {
-    const SourceDocument& doc = *scene.source;
+  if (const SourceDocument* source = gltf_document(scene)) {
+    const SourceDocument& doc = *source;
     const Json& root = doc.json;
     std::vector<int> scene_mesh;  // JSON mesh -> Scene mesh (-1: gone)
     if (const auto meshes = root.find("meshes"); meshes != root.end())
@@ -273,7 +273,7 @@ Scene flatten_instances(const Scene& scene) {
   Mesh flat;
   flat.name = scene.source_path.empty() ? std::string("scene")
                                         : std::filesystem::path(scene.source_path).stem().string();
-  const SourceDocument* doc = scene.source.get();
+  const SourceDocument* doc = gltf_document(scene);
   Hierarchy h;
   if (doc) h = build_hierarchy(doc->json);
 

@@ -1218,8 +1218,8 @@ void Writer::run() {
 
 void write_gltf(const Scene& scene, const fs::path& path, FileFormat format,
                 const WriteOptions& options) {
-  if (scene.source) {
-    Writer(scene, *scene.source, path, format, options).run();
+  if (const SourceDocument* doc = gltf_document(scene)) {
+    Writer(scene, *doc, path, format, options).run();
     return;
   }
   SourceDocument empty;
