@@ -7,7 +7,12 @@ add_library(fairmesh
   src/baselines.cpp
   src/closest_point.cpp
   src/constraints.cpp
+  src/gltf_accessor.cpp
+  src/gltf_scene.cpp
+  src/gltf_schema.cpp
+  src/gltf_write.cpp
   src/io.cpp
+  src/io_gltf.cpp
   src/io_meshfile.cpp
   src/io_obj.cpp
   src/io_off.cpp

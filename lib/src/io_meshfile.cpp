@@ -9,7 +9,7 @@
 #include <fstream>
 
 #include "meshfile_internal.hpp"
-#include "source_document.hpp"
+#include "gltf_document.hpp"
 
 namespace fs = std::filesystem;
 
