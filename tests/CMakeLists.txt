@@ -5,8 +5,15 @@ add_library(fairmesh_test_main OBJECT test_main.cpp)
 target_link_libraries(fairmesh_test_main PUBLIC doctest::doctest)
 
 add_executable(fairmesh_tests
+  test_baselines.cpp
+  test_closest_point.cpp
   test_gltf_io.cpp
+  test_laplacian.cpp
+  test_metrics.cpp
+  test_noise.cpp
+  test_pipeline.cpp
   test_scene.cpp
+  test_solver.cpp
 )
 fairmesh_target_options(fairmesh_tests)
 # tinygltf is the independent decoder the glTF tests compare against; lib/src
