@@ -44,6 +44,13 @@ std::string cpu_model() {
   return "unknown CPU";
 }
 
+std::string load_average() {
+  std::ifstream in("/proc/loadavg");
+  std::string one;
+  in >> one;
+  return one.empty() ? std::string("unknown") : one;
+}
+
 std::string ms(double s) {
   std::ostringstream o;
   o.setf(std::ios::fixed);
@@ -82,7 +89,8 @@ int main(int argc, char** argv) {
      << "Written by `tools/bench/bench_gltf_io.cpp` (`bench_gltf_io --runs " << runs
      << " FILE...`). Median of " << runs << " runs, wall-clock milliseconds, one thread.\n\n"
      << "- machine: " << cpu_model() << ", " << std::thread::hardware_concurrency()
-     << " hardware threads (shared with other jobs)\n"
+     << " hardware threads (shared with other jobs; 1-minute load average " << load_average()
+     << " at the start)\n"
      << "- compiler: GCC " << __VERSION__ << ", fairmesh " << fairmesh::version_string
 #ifdef NDEBUG
      << ", release build\n"
