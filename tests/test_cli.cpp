@@ -3,6 +3,7 @@
 // the built binary, set by tests/CMakeLists.txt when the tool is built).
 
 #include <doctest/doctest.h>
+#include <unistd.h>
 
 #ifdef FAIRMESH_CLI
 
@@ -33,8 +34,10 @@ Run run(const std::string& args) {
   static int counter = 0;
   const fs::path dir = fs::path(FAIRMESH_TEST_TMP_DIR) / "cli_runs";
   fs::create_directories(dir);
-  const fs::path out = dir / ("out" + std::to_string(counter) + ".txt");
-  const fs::path err = dir / ("err" + std::to_string(counter++) + ".txt");
+  // CTest runs test cases as parallel processes: names must not collide
+  const std::string id = std::to_string(::getpid()) + "_" + std::to_string(counter++);
+  const fs::path out = dir / ("out" + id + ".txt");
+  const fs::path err = dir / ("err" + id + ".txt");
   const std::string cmd = std::string("'") + FAIRMESH_CLI + "' " + args + " >" + quote(out) +
                           " 2>" + quote(err) + " </dev/null";
   const int rc = std::system(cmd.c_str());
