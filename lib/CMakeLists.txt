@@ -8,7 +8,6 @@ add_library(fairmesh
   src/closest_point.cpp
   src/constraints.cpp
   src/gltf_accessor.cpp
-<<<<<<< HEAD
   src/gltf_scene.cpp
   src/gltf_schema.cpp
   src/gltf_write.cpp
@@ -19,13 +18,6 @@ add_library(fairmesh
   src/io_off.cpp
   src/io_ply.cpp
   src/io_stl.cpp
-=======
-  src/gltf_schema.cpp
-  src/gltf_scene.cpp
-  src/gltf_write.cpp
-  src/io.cpp
-  src/io_gltf.cpp
->>>>>>> gltf
   src/laplacian.cpp
   src/mesh.cpp
   src/metrics.cpp
