@@ -9,10 +9,7 @@ add_executable(fairmesh_tests
   test_cli.cpp
   test_closest_point.cpp
   test_gltf_io.cpp
-<<<<<<< HEAD
   test_io_meshfile.cpp
-=======
->>>>>>> gltf
   test_laplacian.cpp
   test_metrics.cpp
   test_noise.cpp
