@@ -2,10 +2,11 @@
 # to compile); each subcommand lives in its own cmd_*.cpp.
 add_executable(fairmesh_cli
   fairmesh/main.cpp
-  fairmesh/cmd_stages.cpp
-  fairmesh/common.cpp
   fairmesh/cmd_convert.cpp
   fairmesh/cmd_info.cpp
+  fairmesh/cmd_run.cpp
+  fairmesh/cmd_stages.cpp
+  fairmesh/common.cpp
   fairmesh/progress_display.cpp
 )
 set_target_properties(fairmesh_cli PROPERTIES OUTPUT_NAME fairmesh)

@@ -12,3 +12,7 @@ target_compile_definitions(bench_closest_point PRIVATE FAIRMESH_SOURCE_DIR="${PR
 add_executable(bench_gltf_io bench_gltf_io.cpp)
 fairmesh_target_options(bench_gltf_io)
 target_link_libraries(bench_gltf_io PRIVATE fairmesh::fairmesh)
+
+add_executable(bench_solver bench_solver.cpp)
+fairmesh_target_options(bench_solver)
+target_link_libraries(bench_solver PRIVATE fairmesh::fairmesh)

@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
   // Subcommands (one line each, in the order they appear in --help).
   add_info_command(app, ctx);
   add_convert_command(app, ctx);
+  add_run_command(app, ctx);
   add_stages_command(app, ctx);
 
   try {
