@@ -16,6 +16,8 @@ struct CommandContext {
   int exit_code = exit_ok;
 };
 
+void add_compare_command(CLI::App& app, CommandContext& ctx);
+void add_noise_command(CLI::App& app, CommandContext& ctx);
 void add_run_command(CLI::App& app, CommandContext& ctx);
 void add_stages_command(CLI::App& app, CommandContext& ctx);
 
