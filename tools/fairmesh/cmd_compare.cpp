@@ -114,13 +114,13 @@ std::string pct(double share) {
 
 void row(std::ostream& os, const std::string& label, const std::string& a, const std::string& b) {
   char buf[256];
-  std::snprintf(buf, sizeof buf, "  %-30s %-20s %s\n", label.c_str(), a.c_str(), b.c_str());
+  std::snprintf(buf, sizeof buf, "  %-34s %-20s %s\n", label.c_str(), a.c_str(), b.c_str());
   os << buf;
 }
 
 void row(std::ostream& os, const std::string& label, const std::string& value) {
   char buf[256];
-  std::snprintf(buf, sizeof buf, "  %-30s %s\n", label.c_str(), value.c_str());
+  std::snprintf(buf, sizeof buf, "  %-34s %s\n", label.c_str(), value.c_str());
   os << buf;
 }
 

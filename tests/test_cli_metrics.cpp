@@ -1,0 +1,176 @@
+// End-to-end tests of `fairmesh noise` and `fairmesh compare` (run the built CLI).
+#ifdef FAIRMESH_CLI
+
+#include <doctest/doctest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+#include "fairmesh/io.hpp"
+#include "fairmesh/metrics.hpp"
+#include "fairmesh/weld.hpp"
+#include "fixtures.hpp"
+
+using namespace fairmesh;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path tmp_dir() {
+  const fs::path d = fs::path(FAIRMESH_TEST_TMP_DIR) / "cli_metrics";
+  fs::create_directories(d);
+  return d;
+}
+
+void write_off(const TriMesh& m, const fs::path& path) {
+  std::ofstream out(path);
+  out.precision(17);
+  out << "OFF\n" << m.n_vertices() << " " << m.n_faces() << " 0\n";
+  for (const auto vh : m.vertices()) {
+    const auto& p = m.point(vh);
+    out << p[0] << " " << p[1] << " " << p[2] << "\n";
+  }
+  for (const auto fh : m.faces()) {
+    out << "3";
+    for (const auto vh : m.fv_range(fh)) out << " " << vh.idx();
+    out << "\n";
+  }
+}
+
+struct Run {
+  int code = -1;
+  std::string out, err;
+};
+
+Run cli(const std::string& args) {
+  const fs::path o = tmp_dir() / "stdout.txt", e = tmp_dir() / "stderr.txt";
+  const std::string cmd = std::string("\"") + FAIRMESH_CLI + "\" " + args + " >\"" + o.string() +
+                          "\" 2>\"" + e.string() + "\"";
+  Run r;
+  const int status = std::system(cmd.c_str());
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  auto slurp = [](const fs::path& p) {
+    std::ifstream in(p);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  };
+  r.out = slurp(o);
+  r.err = slurp(e);
+  return r;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+TriMesh welded(const fs::path& p) {
+  const Scene s = read_scene(p);
+  REQUIRE(s.meshes.size() == 1);
+  return weld(s.meshes[0]).mesh;
+}
+
+}  // namespace
+
+TEST_CASE("cli: noise is reproducible and keeps the connectivity") {
+  const fs::path in = tmp_dir() / "sphere.off";
+  write_off(test::icosphere(3), in);
+  const fs::path a = tmp_dir() / "noisy_a.off", b = tmp_dir() / "noisy_b.off",
+                 c = tmp_dir() / "noisy_c.off";
+  const Run ra =
+      cli("-q noise \"" + in.string() + "\" \"" + a.string() + "\" --sigma 0.2 --seed 7");
+  REQUIRE(ra.code == 0);
+  REQUIRE(
+      cli("-q noise \"" + in.string() + "\" \"" + b.string() + "\" --sigma 0.2 --seed 7").code ==
+      0);
+  REQUIRE(
+      cli("-q noise \"" + in.string() + "\" \"" + c.string() + "\" --sigma 0.2 --seed 8").code ==
+      0);
+  CHECK(slurp(a) == slurp(b));
+  CHECK(slurp(a) != slurp(c));
+
+  const TriMesh clean = welded(in), noisy = welded(a);
+  REQUIRE(same_connectivity(clean, noisy));
+  const auto cmp = compare_same_connectivity(clean, noisy);
+  const double h = mean_edge_length(clean);
+  CHECK(cmp.displacement_rms == doctest::Approx(0.2 * h).epsilon(0.1));
+
+  // isotropic, absolute
+  const fs::path d = tmp_dir() / "noisy_d.off";
+  REQUIRE(cli("-q noise \"" + in.string() + "\" \"" + d.string() +
+              "\" --sigma 0.01 --absolute --mode isotropic")
+              .code == 0);
+  const auto iso = compare_same_connectivity(clean, welded(d));
+  CHECK(iso.displacement_rms == doctest::Approx(0.01 * std::sqrt(3.0)).epsilon(0.1));
+}
+
+TEST_CASE("cli: compare reports distances, volume change and same-connectivity errors") {
+  const fs::path a = tmp_dir() / "cube.off", b = tmp_dir() / "cube_moved.off",
+                 c = tmp_dir() / "cube_coarse.off";
+  const TriMesh cube = test::cube(3);
+  write_off(cube, a);
+  write_off(test::translated(cube, Eigen::Vector3d(0.03, 0.0, 0.04)), b);
+  write_off(test::cube(1, 1.1), c);
+
+  const Run same = cli("compare \"" + a.string() + "\" \"" + a.string() + "\" --json");
+  REQUIRE(same.code == 0);
+  const auto js = nlohmann::json::parse(same.out);
+  REQUIRE(js["meshes"].size() == 1);
+  const auto& m0 = js["meshes"][0];
+  CHECK(m0["same_connectivity"] == true);
+  CHECK(m0["distance"]["hausdorff"].get<double>() < 1e-12);  // random samples: rounding only
+  CHECK(m0["volume_change_percent"].get<double>() == 0.0);
+  CHECK(m0["connectivity"]["normal_error_mean_deg"].get<double>() == 0.0);
+  CHECK(m0["a"]["volume"].get<double>() == doctest::Approx(1.0));
+  CHECK(m0["a"]["quality"]["min_angle_mean_deg"].get<double>() == doctest::Approx(45.0));
+
+  const Run moved = cli("compare \"" + a.string() + "\" \"" + b.string() + "\" --json");
+  REQUIRE(moved.code == 0);
+  const auto jm = nlohmann::json::parse(moved.out)["meshes"][0];
+  CHECK(jm["distance"]["hausdorff"].get<double>() == doctest::Approx(0.05));
+  CHECK(jm["distance"]["hausdorff_relative"].get<double>() ==
+        doctest::Approx(0.05 / std::sqrt(3.0)));
+  CHECK(jm["connectivity"]["displacement_max"].get<double>() == doctest::Approx(0.05));
+  CHECK(jm["connectivity"]["flipped_triangles"].get<int>() == 0);
+  CHECK(jm["volume_change_percent"].get<double>() == doctest::Approx(0.0).scale(1.0));
+
+  const Run other = cli("compare \"" + a.string() + "\" \"" + c.string() + "\" --json");
+  REQUIRE(other.code == 0);
+  const auto jo = nlohmann::json::parse(other.out)["meshes"][0];
+  CHECK(jo["same_connectivity"] == false);
+  CHECK(jo["connectivity"].is_null());
+  CHECK(jo["volume_change_percent"].get<double>() == doctest::Approx(100.0 * (1.331 - 1.0)));
+  CHECK(jo["distance"]["hausdorff"].get<double>() == doctest::Approx(0.1 * std::sqrt(3.0)));
+
+  // the table
+  const Run table = cli("compare \"" + a.string() + "\" \"" + b.string() + "\"");
+  REQUIRE(table.code == 0);
+  CHECK(table.out.find("Hausdorff") != std::string::npos);
+  CHECK(table.out.find("flipped triangles") != std::string::npos);
+}
+
+TEST_CASE("cli: noise and compare errors map to exit codes") {
+  const fs::path a = tmp_dir() / "grid.off";
+  write_off(test::grid(3, 3), a);
+  const fs::path out = tmp_dir() / "never_written.off";
+  fs::remove(out);
+  CHECK(cli("noise \"" + a.string() + "\" \"" + out.string() + "\" --sigma -1").code == 1);
+  CHECK(cli("noise \"" + a.string() + "\" \"" + out.string() + "\" --sigma 0.1 --mode sideways")
+            .code == 1);
+  CHECK(cli("noise \"" + a.string() + "\" \"" + a.string() + "\" --sigma 0.1").code ==
+        1);  // own input
+  CHECK(cli("noise missing.off \"" + out.string() + "\" --sigma 0.1").code == 2);
+  CHECK_FALSE(fs::exists(out));
+  const Run r = cli("compare \"" + a.string() + "\" missing.off");
+  CHECK(r.code == 2);
+  CHECK(r.err.find("missing.off") != std::string::npos);
+}
+
+#endif  // FAIRMESH_CLI
