@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <string>
 
 #include "closest_point_internal.hpp"
@@ -158,9 +159,13 @@ ClosestPointTree::ClosestPointTree(const Positions& V, const Triangles& F,
   if (F.rows() >= (Eigen::Index{1} << 31) - 1)
     throw InvalidArgument("closest-point tree: too many faces");
   const Eigen::Index nf = F.rows();
-  face_vertices_.resize(static_cast<std::size_t>(nf) * 3);
-  tri_.resize(static_cast<std::size_t>(nf) * 9);
-  tri_face_.resize(static_cast<std::size_t>(nf));
+  // Interleaved copy of the positions (much smaller than the 9 doubles per face
+  // the tree stores), checked for finiteness.
+  std::vector<double> xyz(static_cast<std::size_t>(V.rows()) * 3);
+  for (Eigen::Index v = 0; v < V.rows(); ++v)
+    for (int d = 0; d < 3; ++d) xyz[3 * static_cast<std::size_t>(v) + d] = V(v, d);
+  face_vertices_.reserve(static_cast<std::size_t>(nf) * 3);
+  tri_face_.reserve(static_cast<std::size_t>(nf));
   for (Eigen::Index f = 0; f < nf; ++f) {
     for (int k = 0; k < 3; ++k) {
       const int vi = F(f, k);
@@ -168,25 +173,21 @@ ClosestPointTree::ClosestPointTree(const Positions& V, const Triangles& F,
         throw InvalidArgument("closest-point tree: face " + std::to_string(f) +
                               " has vertex index " + std::to_string(vi) + " out of range [0, " +
                               std::to_string(V.rows()) + ")");
-      face_vertices_[3 * f + k] = vi;
-      for (int d = 0; d < 3; ++d) {
-        const double x = V(vi, d);
-        if (!std::isfinite(x))
-          throw InvalidArgument("closest-point tree: vertex " + std::to_string(vi) +
-                                " has a non-finite position");
-        tri_[9 * f + 3 * k + d] = x;
-      }
+      face_vertices_.push_back(vi);
+      const double* p = &xyz[3 * static_cast<std::size_t>(vi)];
+      if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2]))
+        throw InvalidArgument("closest-point tree: vertex " + std::to_string(vi) +
+                              " has a non-finite position");
     }
-    tri_face_[f] = static_cast<std::int32_t>(f);
+    tri_face_.push_back(static_cast<std::int32_t>(f));
   }
-  build(options);
+  build(options, xyz.data());
 }
 
 ClosestPointTree::ClosestPointTree(const TriMesh& mesh, const ClosestPointTreeOptions& options) {
   const std::size_t nf = mesh.n_faces();
   if (nf >= (std::size_t{1} << 31) - 1) throw InvalidArgument("closest-point tree: too many faces");
   face_vertices_.assign(nf * 3, -1);
-  tri_.reserve(nf * 9);
   tri_face_.reserve(nf);
   for (const auto fh : mesh.faces()) {  // skips deleted faces
     const int f = fh.idx();
@@ -195,14 +196,11 @@ ClosestPointTree::ClosestPointTree(const TriMesh& mesh, const ClosestPointTreeOp
       if (k == 3)
         throw InvalidArgument("closest-point tree: face " + std::to_string(f) +
                               " is not a triangle");
-      face_vertices_[3 * f + k] = vh.idx();
+      face_vertices_[3 * static_cast<std::size_t>(f) + k] = vh.idx();
       const auto& p = mesh.point(vh);
-      for (int d = 0; d < 3; ++d) {
-        if (!std::isfinite(p[d]))
-          throw InvalidArgument("closest-point tree: vertex " + std::to_string(vh.idx()) +
-                                " has a non-finite position");
-        tri_.push_back(p[d]);
-      }
+      if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2]))
+        throw InvalidArgument("closest-point tree: vertex " + std::to_string(vh.idx()) +
+                              " has a non-finite position");
       ++k;
     }
     if (k != 3)
@@ -210,7 +208,9 @@ ClosestPointTree::ClosestPointTree(const TriMesh& mesh, const ClosestPointTreeOp
     tri_face_.push_back(f);
   }
   if (tri_face_.empty()) throw InvalidArgument("closest-point tree: the mesh has no faces");
-  build(options);
+  // TriMesh stores its points contiguously as 3 doubles each.
+  static_assert(sizeof(TriMesh::Point) == 3 * sizeof(double));
+  build(options, mesh.points()[0].data());
 }
 
 namespace {
@@ -245,7 +245,7 @@ constexpr int kBins = 16;
 constexpr int kMaxSahDepth = 96;  // beyond: median splits, which bound the depth
 
 struct Bin {
-  Box box, cbox;  // triangle bounds and centroid bounds
+  Box box;  // triangle bounds
   std::uint32_t count = 0;
 };
 
@@ -264,20 +264,28 @@ void range_bounds(const Prim* p, std::size_t n, Box& box, Box& cbox) {
 
 }  // namespace
 
-void ClosestPointTree::build(const ClosestPointTreeOptions& options) {
+void ClosestPointTree::build(const ClosestPointTreeOptions& options, const double* xyz) {
   if (options.max_leaf_size < 1 || options.max_leaf_size > 32)
     throw InvalidArgument("closest-point tree: max_leaf_size must be in [1, 32], got " +
                           std::to_string(options.max_leaf_size));
   const auto leaf = static_cast<std::uint32_t>(options.max_leaf_size);
   const std::size_t n = tri_face_.size();
 
-  std::vector<Prim> prims(n);
+  // Default-initialised (not zeroed): every field is written below.
+  std::unique_ptr<Prim[]> prims(new Prim[n]);
+  // Corner k of triangle t (t indexes tri_face_).
+  auto corner = [&](std::size_t t, int k) {
+    const auto f = static_cast<std::size_t>(tri_face_[t]);
+    return xyz + 3 * static_cast<std::size_t>(face_vertices_[3 * f + static_cast<std::size_t>(k)]);
+  };
   for (std::size_t t = 0; t < n; ++t) {
-    const double* c = &tri_[9 * t];
+    const double* c0 = corner(t, 0);
+    const double* c1 = corner(t, 1);
+    const double* c2 = corner(t, 2);
     Prim& p = prims[t];
     for (int k = 0; k < 3; ++k) {
-      p.lo[k] = std::min({c[k], c[3 + k], c[6 + k]});
-      p.hi[k] = std::max({c[k], c[3 + k], c[6 + k]});
+      p.lo[k] = std::min({c0[k], c1[k], c2[k]});
+      p.hi[k] = std::max({c0[k], c1[k], c2[k]});
       p.c[k] = 0.5 * (p.lo[k] + p.hi[k]);
     }
     p.id = static_cast<std::uint32_t>(t);
@@ -294,7 +302,7 @@ void ClosestPointTree::build(const ClosestPointTreeOptions& options) {
   nodes_.push_back({});
   {
     Task root{0, 0, static_cast<std::uint32_t>(n), 0, {}, {}};
-    range_bounds(prims.data(), n, root.box, root.cbox);
+    range_bounds(prims.get(), n, root.box, root.cbox);
     tasks.push_back(root);
   }
   depth_ = 0;
@@ -313,7 +321,7 @@ void ClosestPointTree::build(const ClosestPointTreeOptions& options) {
       depth_ = std::max(depth_, task.depth);
       continue;
     }
-    Prim* const range = prims.data() + task.begin;
+    Prim* const range = prims.get() + task.begin;
     const Box& cb = task.cbox;
 
     // Binned surface-area heuristic, all three axes in one pass.
@@ -337,7 +345,6 @@ void ClosestPointTree::build(const ClosestPointTreeOptions& options) {
           Bin& b = bins[a][bin_of(p.c[a], cb.lo[a], scale[a], nb)];
           ++b.count;
           b.box.grow(p.lo, p.hi);
-          b.cbox.grow(p.c, p.c);
         }
       }
       for (int a = 0; a < 3; ++a) {
@@ -373,14 +380,29 @@ void ClosestPointTree::build(const ClosestPointTreeOptions& options) {
     if (best_axis >= 0) {
       const int a = best_axis, split = best_split;
       const double lo = cb.lo[a], s = scale[a];
-      Prim* mid = std::partition(range, range + count,
-                                 [&](const Prim& p) { return bin_of(p.c[a], lo, s, nb) <= split; });
-      left.end = right.begin = task.begin + static_cast<std::uint32_t>(mid - range);
-      for (int b = 0; b < nb; ++b) {
-        Task& side = b <= split ? left : right;
-        side.box.grow(bins[a][b].box);
-        side.cbox.grow(bins[a][b].cbox);
+      // Hoare partition that also gathers the children's centroid bounds (the
+      // triangle bounds come from the bins).
+      auto goes_left = [&](const Prim& p) { return bin_of(p.c[a], lo, s, nb) <= split; };
+      Prim* i = range;
+      Prim* j = range + count;
+      for (;;) {
+        while (i < j && goes_left(*i)) {
+          left.cbox.grow(i->c, i->c);
+          ++i;
+        }
+        while (i < j && !goes_left(*(j - 1))) {
+          --j;
+          right.cbox.grow(j->c, j->c);
+        }
+        if (i >= j) break;
+        --j;
+        std::swap(*i, *j);
+        left.cbox.grow(i->c, i->c);
+        right.cbox.grow(j->c, j->c);
+        ++i;
       }
+      left.end = right.begin = task.begin + static_cast<std::uint32_t>(i - range);
+      for (int b = 0; b < nb; ++b) (b <= split ? left : right).box.grow(bins[a][b].box);
     } else {
       // No usable SAH split (coincident centroids, or too deep): median split on
       // the longest centroid axis; child bounds by one more pass.
@@ -406,18 +428,24 @@ void ClosestPointTree::build(const ClosestPointTreeOptions& options) {
     tasks.push_back(left);
   }
 
-  // Triangles in leaf order.
-  std::vector<double> tri(n * 9);
-  std::vector<std::int32_t> face(n);
-  tri_degenerate_.resize(n);
+  // Triangle corners in leaf order (gathered: sequential writes).
+  tri_.clear();
+  tri_.reserve(n * 9);
+  std::vector<std::int32_t> face;
+  face.reserve(n);
+  tri_degenerate_.clear();
+  tri_degenerate_.reserve(n);
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint32_t t = prims[i].id;
-    std::copy(&tri_[9 * t], &tri_[9 * t] + 9, &tri[9 * i]);
-    face[i] = tri_face_[t];
-    tri_degenerate_[i] =
-        detail::triangle_is_degenerate(&tri[9 * i], &tri[9 * i + 3], &tri[9 * i + 6]) ? 1 : 0;
+    for (int k = 0; k < 3; ++k) {
+      const double* c = corner(t, k);
+      tri_.insert(tri_.end(), {c[0], c[1], c[2]});
+    }
+    face.push_back(tri_face_[t]);
+    const double* tc = &tri_[9 * i];
+    tri_degenerate_.push_back(detail::triangle_is_degenerate(tc, tc + 3, tc + 6) ? 1 : 0);
   }
-  tri_.swap(tri);
+  prims.reset();
   tri_face_.swap(face);
   nodes_.shrink_to_fit();
 }

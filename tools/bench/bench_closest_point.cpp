@@ -14,6 +14,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -30,6 +31,12 @@ using namespace fairmesh;
 using Clock = std::chrono::steady_clock;
 
 namespace {
+
+// Process CPU time (all threads): for single-threaded phases it measures the work
+// itself, much less disturbed than wall-clock time by other jobs on the cores.
+double cpu_seconds() {
+  return static_cast<double>(std::clock()) / CLOCKS_PER_SEC;
+}
 
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -59,12 +66,12 @@ void bumpy_torus(int nu, int nv, Positions& V, Triangles& F) {
 struct Row {
   std::string mesh;
   std::size_t triangles = 0;
-  double build_s = 0;
+  double build_s = 0, build_cpu_s = 0;
   std::size_t nodes = 0;
   int depth = 0;
   std::string queries;
   std::size_t count = 0;
-  double qps1 = 0, qps2 = 0;
+  double qps1 = 0, qps1_cpu = 0, qps2 = 0;
   int checked = 0, mismatches = 0;
 };
 
@@ -74,12 +81,14 @@ double median_of(std::vector<double> v) {
 }
 
 void run(const std::string& name, const Positions& V, const Triangles& F, std::vector<Row>& rows) {
-  std::vector<double> builds;
+  std::vector<double> builds, build_cpu;
   std::unique_ptr<ClosestPointTree> tree;
   for (int rep = 0; rep < 3; ++rep) {
     const auto t0 = Clock::now();
+    const double c0 = cpu_seconds();
     tree = std::make_unique<ClosestPointTree>(V, F);
     builds.push_back(seconds_since(t0));
+    build_cpu.push_back(cpu_seconds() - c0);
   }
   const double build = median_of(builds);
   const auto box = tree->bounds();
@@ -102,6 +111,7 @@ void run(const std::string& name, const Positions& V, const Triangles& F, std::v
     row.mesh = name;
     row.triangles = tree->triangle_count();
     row.build_s = build;
+    row.build_cpu_s = median_of(build_cpu);
     row.nodes = tree->node_count();
     row.depth = tree->depth();
     row.queries = label;
@@ -109,8 +119,10 @@ void run(const std::string& name, const Positions& V, const Triangles& F, std::v
     std::vector<ClosestPoint> r1, r2;
     {
       const auto t0 = Clock::now();
+      const double c0 = cpu_seconds();
       r1 = tree->closest_batch(*P, {.threads = 1});
       row.qps1 = static_cast<double>(nq) / seconds_since(t0);
+      row.qps1_cpu = static_cast<double>(nq) / (cpu_seconds() - c0);
     }
     {
       const auto t0 = Clock::now();
@@ -214,15 +226,19 @@ int main(int argc, char** argv) {
        << "projection use case), *random in box* = uniform in the mesh's bounding box. Results "
           "with\n"
        << "1 and 2 threads were checked to be identical, and 20 queries per row against brute\n"
-       << "force.\n\n"
-       << "| mesh | triangles | build (s) | nodes | depth | queries | 1 thread (queries/s) | 2 "
-          "threads (queries/s) | brute-force checks |\n"
-       << "|---|---:|---:|---:|---:|---|---:|---:|---:|\n";
+       << "force. CPU columns use process CPU time (for the single-threaded build and queries it\n"
+       << "measures the work itself, far less disturbed by other jobs than wall-clock time).\n\n"
+       << "| mesh | triangles | build wall (s) | build CPU (s) | nodes | depth | queries | 1 "
+          "thread "
+          "wall (q/s) | 1 thread CPU (q/s) | 2 threads wall (q/s) | brute-force checks |\n"
+       << "|---|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|\n";
     char buf[512];
     for (const auto& r : rows) {
-      std::snprintf(buf, sizeof buf, "| %s | %zu | %.3f | %zu | %d | %s | %.3g | %.3g | %d/%d |\n",
-                    r.mesh.c_str(), r.triangles, r.build_s, r.nodes, r.depth, r.queries.c_str(),
-                    r.qps1, r.qps2, r.checked - r.mismatches, r.checked);
+      std::snprintf(buf, sizeof buf,
+                    "| %s | %zu | %.3f | %.3f | %zu | %d | %s | %.3g | %.3g | %.3g | %d/%d |\n",
+                    r.mesh.c_str(), r.triangles, r.build_s, r.build_cpu_s, r.nodes, r.depth,
+                    r.queries.c_str(), r.qps1, r.qps1_cpu, r.qps2, r.checked - r.mismatches,
+                    r.checked);
       md << buf;
     }
     std::ofstream f(out);

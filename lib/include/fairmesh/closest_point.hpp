@@ -116,7 +116,8 @@ class ClosestPointTree {
     std::uint32_t count;  // 0 for internal nodes, else number of triangles
   };
 
-  void build(const ClosestPointTreeOptions& options);
+  // xyz: interleaved vertex positions indexed by face_vertices_.
+  void build(const ClosestPointTreeOptions& options, const double* xyz);
   void query_one(const double* p, double max_d2, ClosestPoint& out) const;
 
   std::vector<Node> nodes_;
