@@ -35,8 +35,8 @@ TEST_CASE("Taubin reduces the noise of a sphere and keeps its volume; Laplacian 
   MESSAGE("E_v noisy " << ev_noisy << ", taubin " << c_taubin.vertex_error << ", laplace "
                        << c_laplace.vertex_error << "; normal error noisy "
                        << c_noisy.normal_error_mean << ", taubin " << c_taubin.normal_error_mean
-                       << "; volume ratio taubin " << v_taubin / v0 << ", laplace "
-                       << v_laplace / v0);
+                       << "; volume ratio noisy " << measure(noisy).volume / v0 << ", taubin "
+                       << v_taubin / v0 << ", laplace " << v_laplace / v0);
   CHECK(c_taubin.vertex_error < 0.5 * ev_noisy);
   CHECK(c_taubin.normal_error_mean < 0.5 * c_noisy.normal_error_mean);
   CHECK(std::abs(v_taubin / v0 - 1.0) < 0.005);
