@@ -2,8 +2,10 @@
 # to compile); each subcommand lives in its own cmd_*.cpp.
 add_executable(fairmesh_cli
   fairmesh/main.cpp
+  fairmesh/cmd_compare.cpp
   fairmesh/cmd_convert.cpp
   fairmesh/cmd_info.cpp
+  fairmesh/cmd_noise.cpp
   fairmesh/cmd_run.cpp
   fairmesh/cmd_stages.cpp
   fairmesh/common.cpp
