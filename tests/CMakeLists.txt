@@ -51,3 +51,19 @@ add_test(NAME gltf_validator
     -P ${CMAKE_CURRENT_SOURCE_DIR}/run_gltf_validator.cmake)
 set_tests_properties(gltf_validator PROPERTIES FIXTURES_REQUIRED gltf_outputs
   SKIP_REGULAR_EXPRESSION "SKIP: ")
+
+# Every sample pipeline on the bundled glTF assets through the CLI, then the
+# Khronos validator on every output.
+if(TARGET fairmesh_cli)
+  add_test(NAME sample_pipelines
+    COMMAND ${CMAKE_COMMAND} -DFAIRMESH=$<TARGET_FILE:fairmesh_cli> -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+      -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/tmp/sample-pipelines
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/run_sample_pipelines.cmake)
+  set_tests_properties(sample_pipelines PROPERTIES FIXTURES_SETUP sample_pipeline_outputs)
+  add_test(NAME sample_pipelines_validator
+    COMMAND ${CMAKE_COMMAND} -DNODE=${FAIRMESH_NODE} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+      -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/tmp/sample-pipelines
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/run_gltf_validator.cmake)
+  set_tests_properties(sample_pipelines_validator PROPERTIES FIXTURES_REQUIRED sample_pipeline_outputs
+    SKIP_REGULAR_EXPRESSION "SKIP: ")
+endif()
