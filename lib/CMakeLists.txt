@@ -4,9 +4,12 @@
 configure_file(src/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/fairmesh/version.hpp" @ONLY)
 
 add_library(fairmesh
+  src/denoise.cpp
+  src/features.cpp
   src/io.cpp
   src/laplacian.cpp
   src/mesh.cpp
+  src/mesh_topology.cpp
   src/scene.cpp
   src/solver.cpp
   src/solver_backends.cpp

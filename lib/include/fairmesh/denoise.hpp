@@ -1,0 +1,176 @@
+#pragma once
+// Denoising (METHOD.md §3.1): one global least-squares solve removes noise while
+// keeping volume and sharp features.
+//
+//   pass 1 (the paper): uniform global Laplacian rows L X' = 0 on every vertex,
+//     face barycenter rows (weight lambda) on every face, positional rows
+//     (weight mu) on crease vertices, edge-midpoint rows along crease edges,
+//     hard pins on corners and (boundary = fixed) on boundary vertices. Crease
+//     vertices use a curve Laplacian along their crease, so a sharp crease is
+//     a zero-fairness configuration and is not rounded.
+//   pass 2 (normal-guided, optional): face normals are filtered on the noisy
+//     input (guided normal filtering, see features.hpp); then positions are
+//     solved so that every face edge lies in the plane of its filtered normal,
+//     with face barycenter fidelity. The system matrix does not depend on the
+//     normals, so it is factored once and re-solved a few times (targets only).
+//
+// See docs/denoise.md for the measured effect of each option.
+
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "fairmesh/features.hpp"
+#include "fairmesh/laplacian.hpp"
+#include "fairmesh/mesh.hpp"
+#include "fairmesh/progress.hpp"
+#include "fairmesh/scene.hpp"
+#include "fairmesh/solver.hpp"
+
+namespace fairmesh {
+
+/// What happens to boundary vertices (edges used by one face) and to vertices
+/// of non-manifold edges.
+enum class BoundaryMode {
+  /// pinned exactly at their input positions (holes and borders never move)
+  fixed,
+  /// treated like interior vertices (full one-ring rows, no extra constraint)
+  free,
+  /// smoothed as curves: curve Laplacian rows along the boundary plus a
+  /// positional constraint of weight DenoiseOptions::boundary_weight
+  smooth,
+};
+
+/// Automatic feature detection.
+enum class FeatureMode {
+  automatic,  ///< detect creases and corners (user-given features are added)
+  off,        ///< only user-given features (DenoiseOptions::crease_edges / corners)
+};
+
+/// The second, normal-guided pass.
+enum class NormalGuidedMode {
+  automatic,  ///< on when creases were found (CAD-like input), off otherwise
+  on,
+  off,
+};
+
+struct DenoiseOptions {
+  /// One knob in [0, 1]: 0 barely smooths, 1 smooths strongly. Maps to the
+  /// face barycenter weight lambda = 10^(log10(1.0) - 1.3 * strength)
+  /// (strength 0 -> lambda 1, 0.5 -> 0.22, 1 -> 0.05) and, for pass 2, to the
+  /// normal filter's iterations (see docs/denoise.md). Ignored for what
+  /// `lambda` overrides.
+  double strength = 0.5;
+  /// Face barycenter weight lambda (smaller = smoother); overrides strength.
+  std::optional<double> lambda;
+  /// Positional weight mu of crease vertices (relative to the unit Laplacian
+  /// rows); default 1.
+  std::optional<double> mu;
+  /// Edge-midpoint weight eta of crease edges; default 1.
+  double crease_edge_weight = 1.0;
+  /// Laplacian weights of pass 1 (uniform is robust on noise; cotangent weights
+  /// are computed from the noisy input and are guarded, see laplacian.hpp).
+  LaplacianWeights weights = LaplacianWeights::uniform;
+  BoundaryMode boundary = BoundaryMode::fixed;
+  /// BoundaryMode::smooth: positional weight of boundary vertices.
+  double boundary_weight = 1.0;
+
+  FeatureMode features = FeatureMode::automatic;
+  /// Detection parameters (feature_angle in degrees, chain clean-up, normal
+  /// filter). The CLI's --feature-angle sets feature_detection.feature_angle.
+  FeatureOptions feature_detection;
+  /// User-given crease edges (vertex index pairs of the welded mesh / of V).
+  std::vector<std::array<int, 2>> crease_edges;
+  /// User-given corner vertices (pinned).
+  std::vector<int> corners;
+  /// Pin detected corners exactly in pass 1 (otherwise they get 10 * mu).
+  bool pin_corners = true;
+
+  NormalGuidedMode normal_guided = NormalGuidedMode::automatic;
+  /// Pass 2: number of re-solves (targets from the current positions).
+  int normal_guided_iterations = 10;
+  /// Pass 2: face barycenter weight (fidelity to the input) relative to the
+  /// unit edge rows.
+  double normal_guided_lambda = 0.1;
+
+  SolverOptions solver;
+};
+
+/// Wall-clock seconds per phase.
+struct DenoiseTimings {
+  double topology = 0;       ///< adjacency, boundary detection
+  double features = 0;       ///< normal filtering + crease detection
+  double assembly = 0;       ///< both passes: rows, A^T A
+  double factorization = 0;  ///< both passes: analysis + numeric factorization
+  double solve = 0;          ///< pass 1 solves (all shapes)
+  double normal_guided = 0;  ///< pass 2 target updates and solves (without assembly/factor)
+  double attributes = 0;     ///< Mesh-level: normals, tangents, unweld
+  double total = 0;
+};
+
+struct DenoiseReport {
+  std::string mesh;  ///< mesh name (Mesh-level) or empty
+  int vertices = 0;  ///< welded vertices
+  int faces = 0;     ///< welded triangles
+  double lambda = 0, mu = 0;  ///< weights actually used
+  std::size_t crease_edges = 0, crease_vertices = 0, corners = 0;
+  std::size_t boundary_vertices = 0;
+  std::size_t pinned_vertices = 0;
+  bool closed = false;          ///< no boundary and no non-manifold edge
+  double volume_before = 0;     ///< closed meshes only
+  double volume_after = 0;
+  double mean_edge_length = 0;  ///< of the input
+  double mean_displacement = 0;  ///< mean |x' - x| over vertices
+  double max_displacement = 0;
+  bool normal_guided = false;   ///< pass 2 ran
+  int morph_targets = 0;        ///< morph targets denoised with the same factorization
+  PrecomputeReport solver;      ///< pass 1
+  double residual = 0;          ///< pass 1, max over shapes
+  int iterations = 0;           ///< pass 1 CG iterations (0 for direct)
+  PrecomputeReport normal_guided_solver;  ///< pass 2 (when it ran)
+  int normal_guided_cg_iterations = 0;    ///< pass 2, summed over re-solves
+  DenoiseTimings seconds;
+  std::vector<std::string> warnings;
+
+  /// Relative volume change (volume_after / volume_before - 1), 0 if not closed.
+  [[nodiscard]] double volume_change() const {
+    return closed && volume_before != 0 ? volume_after / volume_before - 1.0 : 0.0;
+  }
+};
+
+struct DenoiseResult {
+  Positions positions;  ///< #V by 3
+  /// Denoised extra shapes (DenoiseInput::shapes), same order.
+  std::vector<Positions> shapes;
+  Features features;  ///< the features used (detected + user-given)
+  DenoiseReport report;
+};
+
+/// Low-level denoising of positions V (#V by 3) with triangles F (#F by 3,
+/// consistently oriented). `shapes` are further position sets with the same
+/// connectivity (e.g. base + morph displacement) denoised with the same
+/// factorization and the base's features. Throws InvalidArgument for bad
+/// options or indices, ProcessingError/SolverError when the solve fails,
+/// Cancelled through `progress`.
+DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptions& options = {},
+                      const Progress& progress = {}, const std::vector<Positions>& shapes = {});
+
+/// Mesh-level denoising: welds the triangle primitives (weld.hpp), denoises,
+/// writes the positions back into every primitive, recomputes NORMAL keeping
+/// the input's hard edges, keeps TANGENT consistent, denoises POSITION morph
+/// targets with the same factorization, leaves every other stream untouched.
+/// Feature indices in `options` refer to the welded mesh and are ignored here.
+DenoiseReport denoise(Mesh& mesh, const DenoiseOptions& options = {},
+                      const Progress& progress = {});
+
+/// lambda for a strength in [0, 1] (the mapping documented at
+/// DenoiseOptions::strength).
+double lambda_for_strength(double strength);
+
+/// Human-readable names ("fixed", "free", "smooth", ...).
+const char* to_string(BoundaryMode mode);
+const char* to_string(FeatureMode mode);
+const char* to_string(NormalGuidedMode mode);
+
+}  // namespace fairmesh

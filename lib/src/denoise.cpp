@@ -1,0 +1,382 @@
+#include "fairmesh/denoise.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <string>
+
+#include "fairmesh/error.hpp"
+#include "features_internal.hpp"
+#include "mesh_topology.hpp"
+#include "parallel.hpp"
+
+namespace fairmesh {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+void validate(const Positions& V, const Triangles& F, const DenoiseOptions& o) {
+  auto finite_positive = [](double x) { return std::isfinite(x) && x > 0.0; };
+  auto finite_nonneg = [](double x) { return std::isfinite(x) && x >= 0.0; };
+  if (!(o.strength >= 0.0 && o.strength <= 1.0))
+    throw InvalidArgument("denoise: strength must be in [0, 1]");
+  if (o.lambda && !finite_positive(*o.lambda))
+    throw InvalidArgument("denoise: lambda must be positive");
+  if (o.mu && !finite_nonneg(*o.mu)) throw InvalidArgument("denoise: mu must be >= 0");
+  if (!finite_nonneg(o.crease_edge_weight))
+    throw InvalidArgument("denoise: crease_edge_weight must be >= 0");
+  if (!finite_nonneg(o.boundary_weight))
+    throw InvalidArgument("denoise: boundary_weight must be >= 0");
+  if (o.normal_guided_iterations < 0)
+    throw InvalidArgument("denoise: normal_guided_iterations must be >= 0");
+  if (!finite_positive(o.normal_guided_lambda))
+    throw InvalidArgument("denoise: normal_guided_lambda must be positive");
+  if (!V.allFinite()) throw InvalidArgument("denoise: positions contain NaN or Inf");
+  const auto n = V.rows();
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k)
+      if (F(f, k) < 0 || F(f, k) >= n)
+        throw InvalidArgument("denoise: face " + std::to_string(f) + " references vertex " +
+                              std::to_string(F(f, k)) + " (mesh has " + std::to_string(n) +
+                              " vertices)");
+}
+
+double signed_volume(const Positions& V, const Triangles& F) {
+  // Relative to the centroid: less cancellation for meshes far from the origin.
+  const Eigen::RowVector3d c = V.rows() ? Eigen::RowVector3d(V.colwise().mean()) : Eigen::RowVector3d::Zero();
+  double v = 0.0;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    v += (V.row(F(f, 0)) - c).dot((V.row(F(f, 1)) - c).cross(V.row(F(f, 2)) - c));
+  return v / 6.0;
+}
+
+/// Replaces the Laplacian rows of `curve_rows` vertices by uniform curve rows
+/// over the given neighbours (1 on the diagonal, -1/k off it).
+SparseMatrix with_curve_rows(const SparseMatrix& L, const std::vector<std::vector<int>>& curve) {
+  const int n = static_cast<int>(L.rows());
+  std::vector<int> outer(static_cast<std::size_t>(n) + 1, 0);
+  for (int i = 0; i < n; ++i) {
+    const auto& c = curve[static_cast<std::size_t>(i)];
+    outer[static_cast<std::size_t>(i) + 1] =
+        outer[static_cast<std::size_t>(i)] +
+        (c.empty() ? static_cast<int>(L.outerIndexPtr()[i + 1] - L.outerIndexPtr()[i])
+                   : static_cast<int>(c.size()) + 1);
+  }
+  SparseMatrix R(n, n);
+  R.resizeNonZeros(outer.back());
+  std::copy(outer.begin(), outer.end(), R.outerIndexPtr());
+  for (int i = 0; i < n; ++i) {
+    int pos = outer[static_cast<std::size_t>(i)];
+    const auto& c = curve[static_cast<std::size_t>(i)];
+    if (c.empty()) {
+      for (int k = L.outerIndexPtr()[i]; k < L.outerIndexPtr()[i + 1]; ++k) {
+        R.innerIndexPtr()[pos] = L.innerIndexPtr()[k];
+        R.valuePtr()[pos++] = L.valuePtr()[k];
+      }
+      continue;
+    }
+    std::vector<int> cols = c;
+    cols.push_back(i);
+    std::sort(cols.begin(), cols.end());
+    for (int j : cols) {
+      R.innerIndexPtr()[pos] = j;
+      R.valuePtr()[pos++] = j == i ? 1.0 : -1.0 / static_cast<double>(c.size());
+    }
+  }
+  return R;
+}
+
+}  // namespace
+
+double lambda_for_strength(double strength) {
+  if (!(strength >= 0.0 && strength <= 1.0))
+    throw InvalidArgument("denoise: strength must be in [0, 1]");
+  return std::pow(10.0, -1.3 * strength);
+}
+
+DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptions& o,
+                      const Progress& progress, const std::vector<Positions>& shapes) {
+  validate(V, F, o);
+  for (std::size_t s = 0; s < shapes.size(); ++s)
+    if (shapes[s].rows() != V.rows() || !shapes[s].allFinite())
+      throw InvalidArgument("denoise: shape " + std::to_string(s) + " has " +
+                            std::to_string(shapes[s].rows()) + " rows or non-finite values (expected " +
+                            std::to_string(V.rows()) + ")");
+  const auto t_total = Clock::now();
+  DenoiseResult out;
+  DenoiseReport& rep = out.report;
+  const int n = static_cast<int>(V.rows());
+  rep.vertices = n;
+  rep.faces = static_cast<int>(F.rows());
+  rep.lambda = o.lambda ? *o.lambda : lambda_for_strength(o.strength);
+  rep.mu = o.mu ? *o.mu : 1.0;
+  out.positions = V;
+  out.shapes = shapes;
+  if (n == 0 || F.rows() == 0) {
+    if (F.rows() == 0 && n > 0) rep.warnings.push_back("no triangles: nothing to denoise");
+    return out;
+  }
+
+  // ---------------------------------------------------------------- topology
+  auto t0 = Clock::now();
+  progress.report("denoise: topology", 0.0);
+  const detail::Topology topo = detail::build_topology(n, F);
+  std::vector<char> on_boundary(static_cast<std::size_t>(n), 0), used(static_cast<std::size_t>(n), 0);
+  std::size_t nonmanifold_edges = 0, boundary_edges = 0;
+  for (std::size_t e = 0; e < topo.edges.size(); ++e) {
+    const int c = topo.edge_face_count(static_cast<int>(e));
+    if (c == 2) continue;
+    (c == 1 ? boundary_edges : nonmanifold_edges)++;
+    on_boundary[static_cast<std::size_t>(topo.edges[e][0])] = 1;
+    on_boundary[static_cast<std::size_t>(topo.edges[e][1])] = 1;
+  }
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) used[static_cast<std::size_t>(F(f, k))] = 1;
+  rep.boundary_vertices = static_cast<std::size_t>(std::count(on_boundary.begin(), on_boundary.end(), 1));
+  rep.closed = boundary_edges == 0 && nonmanifold_edges == 0;
+  if (nonmanifold_edges)
+    rep.warnings.push_back(std::to_string(nonmanifold_edges) +
+                           " non-manifold edges: their vertices are handled as boundary vertices");
+  rep.mean_edge_length = detail::mean_edge_length(V, topo);
+  if (rep.closed) rep.volume_before = signed_volume(V, F);
+  rep.seconds.topology = seconds_since(t0);
+  progress.check();
+
+  // ---------------------------------------------------------------- features
+  t0 = Clock::now();
+  progress.report("denoise: features", 0.0);
+  Features feat;
+  if (o.features == FeatureMode::automatic) {
+    feat = detail::detect_features(V, F, topo, o.feature_detection);
+  }
+  if (!o.crease_edges.empty() || !o.corners.empty()) {
+    Features user = make_features(n, o.crease_edges, o.corners);
+    std::vector<std::array<int, 2>> edges = feat.crease_edges;
+    edges.insert(edges.end(), user.crease_edges.begin(), user.crease_edges.end());
+    std::vector<int> corners = feat.corners;
+    corners.insert(corners.end(), user.corners.begin(), user.corners.end());
+    Positions filtered = std::move(feat.filtered_normals);
+    const std::size_t seeds = feat.seed_edges, removed = feat.removed_edges;
+    const int chains = feat.chains;
+    feat = make_features(n, edges, corners);
+    feat.filtered_normals = std::move(filtered);
+    feat.seed_edges = seeds;
+    feat.removed_edges = removed;
+    feat.chains = chains;
+  }
+  // Creases never run along boundaries (those are handled by the boundary mode).
+  rep.crease_edges = feat.crease_edges.size();
+  rep.crease_vertices = feat.crease_vertices.size();
+  rep.corners = feat.corners.size();
+  rep.seconds.features = seconds_since(t0);
+  progress.check();
+
+  // ---------------------------------------------------------------- pass 1
+  t0 = Clock::now();
+  progress.report("denoise: assembly", 0.0);
+  std::vector<char> is_corner(static_cast<std::size_t>(n), 0), is_crease(static_cast<std::size_t>(n), 0);
+  for (int v : feat.corners) is_corner[static_cast<std::size_t>(v)] = 1;
+  for (int v : feat.crease_vertices) is_crease[static_cast<std::size_t>(v)] = 1;
+  std::vector<std::vector<int>> curve(static_cast<std::size_t>(n));
+  for (const auto& e : feat.crease_edges) {
+    curve[static_cast<std::size_t>(e[0])].push_back(e[1]);
+    curve[static_cast<std::size_t>(e[1])].push_back(e[0]);
+  }
+  for (int v = 0; v < n; ++v) {
+    auto& c = curve[static_cast<std::size_t>(v)];
+    // curve rows only where the crease passes through (two crease edges)
+    if (c.size() != 2 || is_corner[static_cast<std::size_t>(v)] || on_boundary[static_cast<std::size_t>(v)])
+      c.clear();
+  }
+
+  Problem p;
+  p.vertex_count = n;
+  p.free_components = FreeComponents::anchor;
+  {
+    LaplacianOptions lo;
+    lo.weights = o.weights;
+    lo.boundary = o.boundary == BoundaryMode::smooth ? BoundaryRows::curve : BoundaryRows::one_ring;
+    LaplacianStats ls;
+    SparseMatrix L = laplacian(V, F, lo, &ls);
+    if (ls.uniform_fallback_rows)
+      rep.warnings.push_back(std::to_string(ls.uniform_fallback_rows) +
+                             " Laplacian rows fell back to uniform weights (degenerate triangles)");
+    p.laplacian = feat.crease_edges.empty() ? std::move(L) : with_curve_rows(L, curve);
+  }
+  add_face_constraints(p, F, rep.lambda);
+  for (int v = 0; v < n; ++v) {
+    const auto i = static_cast<std::size_t>(v);
+    const bool pin = !used[i] || (on_boundary[i] && o.boundary == BoundaryMode::fixed) ||
+                     (is_corner[i] && o.pin_corners);
+    if (pin) {
+      p.pinned.push_back(v);
+      continue;
+    }
+    if (is_corner[i])
+      p.vertices.push_back({v, 10.0 * rep.mu});
+    else if (is_crease[i] && !on_boundary[i] && rep.mu > 0)
+      p.vertices.push_back({v, rep.mu});
+    else if (on_boundary[i] && o.boundary == BoundaryMode::smooth && o.boundary_weight > 0)
+      p.vertices.push_back({v, o.boundary_weight});
+  }
+  if (o.crease_edge_weight > 0)
+    for (const auto& e : feat.crease_edges) p.edges.push_back({e, o.crease_edge_weight});
+  rep.pinned_vertices = p.pinned.size();
+
+  std::vector<Targets> targets;
+  targets.push_back({.reference = V});
+  for (const auto& s : shapes) targets.push_back({.reference = s});
+  Optimizer opt(std::move(p), o.solver);
+  rep.solver = opt.precompute(progress);
+  // assembly = building the problem here + the solver's rows and A^T A
+  rep.seconds.assembly +=
+      seconds_since(t0) - rep.solver.analysis_seconds - rep.solver.factorization_seconds;
+  rep.seconds.factorization += rep.solver.analysis_seconds + rep.solver.factorization_seconds;
+  for (const auto& w : rep.solver.warnings) rep.warnings.push_back(w);
+  progress.check();
+  t0 = Clock::now();
+  std::vector<SolveResult> solved = opt.solve(targets, progress);
+  rep.seconds.solve = seconds_since(t0);
+  for (const auto& r : solved) {
+    rep.residual = std::max(rep.residual, r.residual);
+    rep.iterations = std::max(rep.iterations, r.iterations);
+    for (const auto& w : r.warnings) rep.warnings.push_back(w);
+  }
+  std::vector<Positions> X;
+  X.reserve(solved.size());
+  for (auto& r : solved) X.push_back(std::move(r.positions));
+  progress.check();
+
+  // ---------------------------------------------------------------- pass 2
+  const bool guided = o.normal_guided == NormalGuidedMode::on ||
+                      (o.normal_guided == NormalGuidedMode::automatic && !feat.crease_edges.empty());
+  if (guided && o.normal_guided_iterations > 0) {
+    rep.normal_guided = true;
+    t0 = Clock::now();
+    progress.report("denoise: normal-guided pass", 0.0);
+    // Filtered normals of each shape (the base's come from feature detection).
+    std::vector<Positions> normals(X.size());
+    for (std::size_t s = 0; s < X.size(); ++s) {
+      if (s == 0 && feat.filtered_normals.rows() == F.rows() &&
+          feat.filter_iterations == o.feature_detection.normal_filter.iterations)
+        normals[s] = feat.filtered_normals;
+      else
+        normals[s] = filter_face_normals(s == 0 ? V : shapes[s - 1], F, o.feature_detection.normal_filter);
+    }
+    rep.seconds.features += seconds_since(t0);
+    const auto t_asm = Clock::now();
+    Problem q;
+    q.vertex_count = n;
+    q.free_components = FreeComponents::anchor;
+    const auto nf = static_cast<std::size_t>(F.rows());
+    q.rows.reserve(4 * nf);
+    for (std::size_t f = 0; f < nf; ++f)
+      for (int k = 0; k < 3; ++k) {
+        LinearConstraint r;
+        r.terms = {{F(static_cast<Eigen::Index>(f), k), 1.0}, {F(static_cast<Eigen::Index>(f), (k + 1) % 3), -1.0}};
+        q.rows.push_back(std::move(r));
+      }
+    for (std::size_t f = 0; f < nf; ++f) {
+      LinearConstraint r;
+      r.weight = o.normal_guided_lambda;
+      for (int k = 0; k < 3; ++k) r.terms.push_back({F(static_cast<Eigen::Index>(f), k), 1.0});
+      q.rows.push_back(std::move(r));
+    }
+    for (int v = 0; v < n; ++v) {
+      const auto i = static_cast<std::size_t>(v);
+      if (!used[i] || (on_boundary[i] && o.boundary == BoundaryMode::fixed)) q.pinned.push_back(v);
+    }
+    Optimizer opt2(std::move(q), o.solver);
+    rep.normal_guided_solver = opt2.precompute(progress);
+    const auto& pr = rep.normal_guided_solver;
+    rep.seconds.factorization += pr.analysis_seconds + pr.factorization_seconds;
+    rep.seconds.assembly += seconds_since(t_asm) - pr.analysis_seconds - pr.factorization_seconds;
+    const auto t_iter = Clock::now();
+    const Problem& qp = opt2.problem();
+    std::vector<Targets> t2(X.size());
+    for (std::size_t s = 0; s < X.size(); ++s) {
+      const Positions& src = s == 0 ? V : shapes[s - 1];
+      t2[s].row_targets.resize(static_cast<Eigen::Index>(4 * nf), 3);
+      for (std::size_t f = 0; f < nf; ++f)
+        t2[s].row_targets.row(static_cast<Eigen::Index>(3 * nf + f)) =
+            src.row(F(static_cast<Eigen::Index>(f), 0)) + src.row(F(static_cast<Eigen::Index>(f), 1)) +
+            src.row(F(static_cast<Eigen::Index>(f), 2));
+      t2[s].pin_targets.resize(static_cast<Eigen::Index>(qp.pinned.size()), 3);
+      for (std::size_t k = 0; k < qp.pinned.size(); ++k) t2[s].pin_targets.row(static_cast<Eigen::Index>(k)) = src.row(qp.pinned[k]);
+    }
+    for (int it = 0; it < o.normal_guided_iterations; ++it) {
+      for (std::size_t s = 0; s < X.size(); ++s) {
+        const Positions& N = normals[s];
+        Positions& T = t2[s].row_targets;
+        const Positions& Xs = X[s];
+#pragma omp parallel for schedule(static) if (nf > static_cast<std::size_t>(detail::parallel_threshold))
+        for (std::ptrdiff_t f = 0; f < static_cast<std::ptrdiff_t>(nf); ++f) {
+          const Eigen::RowVector3d nrm = N.row(f);
+          for (int k = 0; k < 3; ++k) {
+            const Eigen::RowVector3d d = Xs.row(F(f, k)) - Xs.row(F(f, (k + 1) % 3));
+            T.row(3 * f + k) = d - nrm * nrm.dot(d);
+          }
+        }
+        t2[s].reference = Xs;  // warm start
+      }
+      std::vector<SolveResult> r2 = opt2.solve(t2, progress);
+      for (std::size_t s = 0; s < X.size(); ++s) {
+        X[s] = std::move(r2[s].positions);
+        for (const auto& w : r2[s].warnings) rep.warnings.push_back("normal-guided pass: " + w);
+      }
+      rep.normal_guided_cg_iterations += r2.empty() ? 0 : r2[0].iterations;
+      progress.report("denoise: normal-guided pass", static_cast<double>(it + 1) / o.normal_guided_iterations);
+      progress.check();
+    }
+    rep.seconds.normal_guided = seconds_since(t_iter);
+  }
+
+  out.positions = std::move(X[0]);
+  for (std::size_t s = 0; s < shapes.size(); ++s) out.shapes[s] = std::move(X[s + 1]);
+  if (rep.closed) rep.volume_after = signed_volume(out.positions, F);
+  double sum = 0.0;
+  for (int v = 0; v < n; ++v) {
+    const double d = (out.positions.row(v) - V.row(v)).norm();
+    sum += d;
+    rep.max_displacement = std::max(rep.max_displacement, d);
+  }
+  rep.mean_displacement = sum / n;
+  out.features = std::move(feat);
+  rep.seconds.total = seconds_since(t_total);
+  return out;
+}
+
+const char* to_string(BoundaryMode mode) {
+  switch (mode) {
+    case BoundaryMode::fixed:
+      return "fixed";
+    case BoundaryMode::free:
+      return "free";
+    case BoundaryMode::smooth:
+      return "smooth";
+  }
+  return "unknown";
+}
+
+const char* to_string(FeatureMode mode) {
+  return mode == FeatureMode::automatic ? "auto" : "off";
+}
+
+const char* to_string(NormalGuidedMode mode) {
+  switch (mode) {
+    case NormalGuidedMode::automatic:
+      return "auto";
+    case NormalGuidedMode::on:
+      return "on";
+    case NormalGuidedMode::off:
+      return "off";
+  }
+  return "unknown";
+}
+
+}  // namespace fairmesh
