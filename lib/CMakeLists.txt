@@ -4,17 +4,42 @@
 configure_file(src/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/fairmesh/version.hpp" @ONLY)
 
 add_library(fairmesh
+  src/baselines.cpp
+  src/closest_point.cpp
+  src/constraints.cpp
   src/denoise.cpp
   src/features.cpp
+  src/gltf_accessor.cpp
+  src/gltf_scene.cpp
+  src/gltf_schema.cpp
+  src/gltf_write.cpp
   src/io.cpp
+  src/io_gltf.cpp
+  src/io_meshfile.cpp
+  src/io_obj.cpp
+  src/io_off.cpp
+  src/io_ply.cpp
+  src/io_stl.cpp
   src/laplacian.cpp
   src/mesh.cpp
   src/mesh_topology.cpp
+  src/metrics.cpp
+  src/noise.cpp
+  src/pipeline.cpp
+  src/random.cpp
   src/scene.cpp
   src/solver.cpp
   src/solver_backends.cpp
+  src/stages_builtin.cpp
+  src/topology.cpp
   src/version.cpp
+  src/weld.cpp
 )
+# Seeded noise must be bit-identical across compilers and targets: no fused
+# multiply-add contraction in the code that computes it.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(src/random.cpp src/noise.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+endif()
 add_library(fairmesh::fairmesh ALIAS fairmesh)
 fairmesh_target_options(fairmesh)
 set_target_properties(fairmesh PROPERTIES
@@ -33,7 +58,7 @@ target_link_libraries(fairmesh
   PUBLIC Eigen3::Eigen OpenMeshCore
   PRIVATE OpenMeshTools TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
           OpenSubdiv::osdCPU SuiteSparse::CHOLMOD METIS::METIS
-          OpenMP::OpenMP_CXX Threads::Threads ${CMAKE_DL_LIBS})
+          OpenMP::OpenMP_CXX Threads::Threads ZLIB::ZLIB ${CMAKE_DL_LIBS})
 # OpenMesh's headers trigger -Wextra noise; treat them as system headers.
 get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
 if(_om_inc)

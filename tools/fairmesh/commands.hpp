@@ -16,4 +16,11 @@ struct CommandContext {
   int exit_code = exit_ok;
 };
 
+/// fairmesh info (cmd_info.cpp)
+void add_info_command(CLI::App& app, CommandContext& ctx);
+/// fairmesh convert (cmd_convert.cpp)
+void add_convert_command(CLI::App& app, CommandContext& ctx);
+void add_run_command(CLI::App& app, CommandContext& ctx);
+void add_stages_command(CLI::App& app, CommandContext& ctx);
+
 }  // namespace fairmesh::cli
