@@ -30,6 +30,7 @@ add_library(fairmesh
   src/scene.cpp
   src/solver.cpp
   src/solver_backends.cpp
+  src/stage_denoise.cpp
   src/stages_builtin.cpp
   src/topology.cpp
   src/version.cpp

@@ -7,7 +7,9 @@ target_link_libraries(fairmesh_test_main PUBLIC doctest::doctest)
 add_executable(fairmesh_tests
   test_baselines.cpp
   test_cli.cpp
+  test_cli_denoise.cpp
   test_closest_point.cpp
+  test_denoise.cpp
   test_gltf_io.cpp
   test_io_meshfile.cpp
   test_laplacian.cpp

@@ -5,8 +5,10 @@
 #include <cmath>
 #include <numeric>
 #include <string>
+#include <unordered_map>
 
 #include "fairmesh/error.hpp"
+#include "fairmesh/weld.hpp"
 #include "features_internal.hpp"
 #include "mesh_topology.hpp"
 #include "parallel.hpp"
@@ -21,6 +23,9 @@ double seconds_since(Clock::time_point t0) {
 }
 
 void validate(const Positions& V, const Triangles& F, const DenoiseOptions& o) {
+  if (V.rows() == 0 || F.rows() == 0)
+    throw InvalidArgument("denoise: empty mesh (" + std::to_string(V.rows()) + " vertices, " +
+                          std::to_string(F.rows()) + " triangles)");
   auto finite_positive = [](double x) { return std::isfinite(x) && x > 0.0; };
   auto finite_nonneg = [](double x) { return std::isfinite(x) && x >= 0.0; };
   if (!(o.strength >= 0.0 && o.strength <= 1.0))
@@ -48,11 +53,43 @@ void validate(const Positions& V, const Triangles& F, const DenoiseOptions& o) {
 
 double signed_volume(const Positions& V, const Triangles& F) {
   // Relative to the centroid: less cancellation for meshes far from the origin.
-  const Eigen::RowVector3d c = V.rows() ? Eigen::RowVector3d(V.colwise().mean()) : Eigen::RowVector3d::Zero();
+  const Eigen::RowVector3d c =
+      V.rows() ? Eigen::RowVector3d(V.colwise().mean()) : Eigen::RowVector3d::Zero();
   double v = 0.0;
   for (Eigen::Index f = 0; f < F.rows(); ++f)
     v += (V.row(F(f, 0)) - c).dot((V.row(F(f, 1)) - c).cross(V.row(F(f, 2)) - c));
   return v / 6.0;
+}
+
+/// Offsets the movable vertices of a closed mesh along their area-weighted
+/// normals by one common distance t so that the enclosed volume equals
+/// `target` (two Newton steps on V(t) ~ V + A t). Returns t.
+double restore_volume(Positions& X, const Triangles& F, const std::vector<char>& movable,
+                      double target) {
+  double total = 0.0;
+  for (int step = 0; step < 2; ++step) {
+    Positions N = Positions::Zero(X.rows(), 3);
+    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+      const Eigen::RowVector3d n =
+          (X.row(F(f, 1)) - X.row(F(f, 0))).cross(X.row(F(f, 2)) - X.row(F(f, 0)));
+      for (int k = 0; k < 3; ++k) N.row(F(f, k)) += n;
+    }
+    // dV/dt of moving vertex i by t * n_i (n_i unit) is sum over its faces of
+    // area/3 * (n_i . n_f): use |N_i| / 6 (N_i = sum of doubled-area normals).
+    double rate = 0.0;
+    for (Eigen::Index i = 0; i < X.rows(); ++i)
+      if (movable[static_cast<std::size_t>(i)]) rate += N.row(i).norm() / 6.0;
+    const double v = signed_volume(X, F);
+    if (!(rate > 0.0) || !std::isfinite(v)) break;
+    const double t = (target - v) / rate;
+    if (!std::isfinite(t) || t == 0.0) break;
+    for (Eigen::Index i = 0; i < X.rows(); ++i) {
+      const double len = N.row(i).norm();
+      if (movable[static_cast<std::size_t>(i)] && len > 0.0) X.row(i) += (t / len) * N.row(i);
+    }
+    total += t;
+  }
+  return total;
 }
 
 /// Replaces the Laplacian rows of `curve_rows` vertices by uniform curve rows
@@ -104,9 +141,9 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
   validate(V, F, o);
   for (std::size_t s = 0; s < shapes.size(); ++s)
     if (shapes[s].rows() != V.rows() || !shapes[s].allFinite())
-      throw InvalidArgument("denoise: shape " + std::to_string(s) + " has " +
-                            std::to_string(shapes[s].rows()) + " rows or non-finite values (expected " +
-                            std::to_string(V.rows()) + ")");
+      throw InvalidArgument(
+          "denoise: shape " + std::to_string(s) + " has " + std::to_string(shapes[s].rows()) +
+          " rows or non-finite values (expected " + std::to_string(V.rows()) + ")");
   const auto t_total = Clock::now();
   DenoiseResult out;
   DenoiseReport& rep = out.report;
@@ -117,16 +154,13 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
   rep.mu = o.mu ? *o.mu : 1.0;
   out.positions = V;
   out.shapes = shapes;
-  if (n == 0 || F.rows() == 0) {
-    if (F.rows() == 0 && n > 0) rep.warnings.push_back("no triangles: nothing to denoise");
-    return out;
-  }
 
   // ---------------------------------------------------------------- topology
   auto t0 = Clock::now();
   progress.report("denoise: topology", 0.0);
   const detail::Topology topo = detail::build_topology(n, F);
-  std::vector<char> on_boundary(static_cast<std::size_t>(n), 0), used(static_cast<std::size_t>(n), 0);
+  std::vector<char> on_boundary(static_cast<std::size_t>(n), 0),
+      used(static_cast<std::size_t>(n), 0);
   std::size_t nonmanifold_edges = 0, boundary_edges = 0;
   for (std::size_t e = 0; e < topo.edges.size(); ++e) {
     const int c = topo.edge_face_count(static_cast<int>(e));
@@ -137,7 +171,8 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
   }
   for (Eigen::Index f = 0; f < F.rows(); ++f)
     for (int k = 0; k < 3; ++k) used[static_cast<std::size_t>(F(f, k))] = 1;
-  rep.boundary_vertices = static_cast<std::size_t>(std::count(on_boundary.begin(), on_boundary.end(), 1));
+  rep.boundary_vertices =
+      static_cast<std::size_t>(std::count(on_boundary.begin(), on_boundary.end(), 1));
   rep.closed = boundary_edges == 0 && nonmanifold_edges == 0;
   if (nonmanifold_edges)
     rep.warnings.push_back(std::to_string(nonmanifold_edges) +
@@ -179,7 +214,8 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
   // ---------------------------------------------------------------- pass 1
   t0 = Clock::now();
   progress.report("denoise: assembly", 0.0);
-  std::vector<char> is_corner(static_cast<std::size_t>(n), 0), is_crease(static_cast<std::size_t>(n), 0);
+  std::vector<char> is_corner(static_cast<std::size_t>(n), 0),
+      is_crease(static_cast<std::size_t>(n), 0);
   for (int v : feat.corners) is_corner[static_cast<std::size_t>(v)] = 1;
   for (int v : feat.crease_vertices) is_crease[static_cast<std::size_t>(v)] = 1;
   std::vector<std::vector<int>> curve(static_cast<std::size_t>(n));
@@ -190,7 +226,8 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
   for (int v = 0; v < n; ++v) {
     auto& c = curve[static_cast<std::size_t>(v)];
     // curve rows only where the crease passes through (two crease edges)
-    if (c.size() != 2 || is_corner[static_cast<std::size_t>(v)] || on_boundary[static_cast<std::size_t>(v)])
+    if (c.size() != 2 || is_corner[static_cast<std::size_t>(v)] ||
+        on_boundary[static_cast<std::size_t>(v)])
       c.clear();
   }
 
@@ -227,6 +264,7 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
   if (o.crease_edge_weight > 0)
     for (const auto& e : feat.crease_edges) p.edges.push_back({e, o.crease_edge_weight});
   rep.pinned_vertices = p.pinned.size();
+  const std::vector<int> pass1_pins = p.pinned;
 
   std::vector<Targets> targets;
   targets.push_back({.reference = V});
@@ -253,8 +291,9 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
   progress.check();
 
   // ---------------------------------------------------------------- pass 2
-  const bool guided = o.normal_guided == NormalGuidedMode::on ||
-                      (o.normal_guided == NormalGuidedMode::automatic && !feat.crease_edges.empty());
+  const bool guided =
+      o.normal_guided == NormalGuidedMode::on ||
+      (o.normal_guided == NormalGuidedMode::automatic && !feat.crease_edges.empty());
   if (guided && o.normal_guided_iterations > 0) {
     rep.normal_guided = true;
     t0 = Clock::now();
@@ -266,7 +305,8 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
           feat.filter_iterations == o.feature_detection.normal_filter.iterations)
         normals[s] = feat.filtered_normals;
       else
-        normals[s] = filter_face_normals(s == 0 ? V : shapes[s - 1], F, o.feature_detection.normal_filter);
+        normals[s] =
+            filter_face_normals(s == 0 ? V : shapes[s - 1], F, o.feature_detection.normal_filter);
     }
     rep.seconds.features += seconds_since(t0);
     const auto t_asm = Clock::now();
@@ -278,7 +318,8 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
     for (std::size_t f = 0; f < nf; ++f)
       for (int k = 0; k < 3; ++k) {
         LinearConstraint r;
-        r.terms = {{F(static_cast<Eigen::Index>(f), k), 1.0}, {F(static_cast<Eigen::Index>(f), (k + 1) % 3), -1.0}};
+        r.terms = {{F(static_cast<Eigen::Index>(f), k), 1.0},
+                   {F(static_cast<Eigen::Index>(f), (k + 1) % 3), -1.0}};
         q.rows.push_back(std::move(r));
       }
     for (std::size_t f = 0; f < nf; ++f) {
@@ -287,9 +328,14 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
       for (int k = 0; k < 3; ++k) r.terms.push_back({F(static_cast<Eigen::Index>(f), k), 1.0});
       q.rows.push_back(std::move(r));
     }
+    // The same pins as pass 1 (unused vertices, fixed boundaries, corners), and
+    // crease vertices held near their pass-1 positions so the normal targets
+    // sharpen creases without sliding them.
+    q.pinned = pass1_pins;
     for (int v = 0; v < n; ++v) {
       const auto i = static_cast<std::size_t>(v);
-      if (!used[i] || (on_boundary[i] && o.boundary == BoundaryMode::fixed)) q.pinned.push_back(v);
+      if (is_crease[i] && !is_corner[i] && !on_boundary[i] && rep.mu > 0)
+        q.vertices.push_back({v, rep.mu});
     }
     Optimizer opt2(std::move(q), o.solver);
     rep.normal_guided_solver = opt2.precompute(progress);
@@ -304,17 +350,21 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
       t2[s].row_targets.resize(static_cast<Eigen::Index>(4 * nf), 3);
       for (std::size_t f = 0; f < nf; ++f)
         t2[s].row_targets.row(static_cast<Eigen::Index>(3 * nf + f)) =
-            src.row(F(static_cast<Eigen::Index>(f), 0)) + src.row(F(static_cast<Eigen::Index>(f), 1)) +
+            src.row(F(static_cast<Eigen::Index>(f), 0)) +
+            src.row(F(static_cast<Eigen::Index>(f), 1)) +
             src.row(F(static_cast<Eigen::Index>(f), 2));
       t2[s].pin_targets.resize(static_cast<Eigen::Index>(qp.pinned.size()), 3);
-      for (std::size_t k = 0; k < qp.pinned.size(); ++k) t2[s].pin_targets.row(static_cast<Eigen::Index>(k)) = src.row(qp.pinned[k]);
+      for (std::size_t k = 0; k < qp.pinned.size(); ++k)
+        t2[s].pin_targets.row(static_cast<Eigen::Index>(k)) = src.row(qp.pinned[k]);
     }
+    const std::vector<Positions> X1 = X;  // pass-1 results
     for (int it = 0; it < o.normal_guided_iterations; ++it) {
       for (std::size_t s = 0; s < X.size(); ++s) {
         const Positions& N = normals[s];
         Positions& T = t2[s].row_targets;
         const Positions& Xs = X[s];
-#pragma omp parallel for schedule(static) if (nf > static_cast<std::size_t>(detail::parallel_threshold))
+#pragma omp parallel for schedule( \
+    static) if (nf > static_cast <std::size_t>(detail::parallel_threshold))
         for (std::ptrdiff_t f = 0; f < static_cast<std::ptrdiff_t>(nf); ++f) {
           const Eigen::RowVector3d nrm = N.row(f);
           for (int k = 0; k < 3; ++k) {
@@ -323,6 +373,9 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
           }
         }
         t2[s].reference = Xs;  // warm start
+        t2[s].vertex_targets.resize(static_cast<Eigen::Index>(qp.vertices.size()), 3);
+        for (std::size_t k = 0; k < qp.vertices.size(); ++k)
+          t2[s].vertex_targets.row(static_cast<Eigen::Index>(k)) = X1[s].row(qp.vertices[k].vertex);
       }
       std::vector<SolveResult> r2 = opt2.solve(t2, progress);
       for (std::size_t s = 0; s < X.size(); ++s) {
@@ -330,7 +383,8 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
         for (const auto& w : r2[s].warnings) rep.warnings.push_back("normal-guided pass: " + w);
       }
       rep.normal_guided_cg_iterations += r2.empty() ? 0 : r2[0].iterations;
-      progress.report("denoise: normal-guided pass", static_cast<double>(it + 1) / o.normal_guided_iterations);
+      progress.report("denoise: normal-guided pass",
+                      static_cast<double>(it + 1) / o.normal_guided_iterations);
       progress.check();
     }
     rep.seconds.normal_guided = seconds_since(t_iter);
@@ -338,6 +392,16 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
 
   out.positions = std::move(X[0]);
   for (std::size_t s = 0; s < shapes.size(); ++s) out.shapes[s] = std::move(X[s + 1]);
+  if (rep.closed && o.preserve_volume && rep.volume_before != 0.0) {
+    std::vector<char> movable(static_cast<std::size_t>(n), 1);
+    for (int v : pass1_pins) movable[static_cast<std::size_t>(v)] = 0;
+    const double before = signed_volume(out.positions, F);
+    rep.volume_uncorrected = before;
+    rep.volume_offset = restore_volume(out.positions, F, movable, rep.volume_before);
+    // Shapes (morph targets) keep their own input volumes the same way.
+    for (std::size_t k = 0; k < out.shapes.size(); ++k)
+      restore_volume(out.shapes[k], F, movable, signed_volume(shapes[k], F));
+  }
   if (rep.closed) rep.volume_after = signed_volume(out.positions, F);
   double sum = 0.0;
   for (int v = 0; v < n; ++v) {
@@ -349,6 +413,212 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
   out.features = std::move(feat);
   rep.seconds.total = seconds_since(t_total);
   return out;
+}
+
+namespace {
+
+/// Triangles of a primitive as primitive-local corner triples in the
+/// primitive's winding (polygons fan-triangulated).
+template <class Fn>
+void for_each_triangle(const Primitive& prim, Fn&& fn) {
+  const auto& idx = prim.indices;
+  if (prim.face_sizes.empty()) {
+    for (std::size_t t = 0; t + 2 < idx.size(); t += 3) fn(idx[t], idx[t + 1], idx[t + 2]);
+    return;
+  }
+  std::size_t at = 0;
+  for (std::uint32_t n : prim.face_sizes) {
+    for (std::uint32_t k = 1; k + 1 < n; ++k) fn(idx[at], idx[at + k], idx[at + k + 1]);
+    at += n;
+  }
+}
+
+Eigen::Vector3d stream_vec3(const AttributeStream& s, std::size_t v) {
+  return {s.at(v, 0), s.at(v, 1), s.at(v, 2)};
+}
+
+/// Recomputes NORMAL (and adjusts TANGENT) of every processed primitive from
+/// its current positions. Corners that share a welded vertex and had the same
+/// input normal form one smoothing group whose normal is the area-weighted sum
+/// over all faces of the group (across primitives), so smooth seams (UV seams,
+/// primitive borders) stay smooth and the input's hard edges stay hard.
+void rebuild_normals(Mesh& mesh, const WeldedMesh& welded) {
+  struct Corner {
+    std::uint32_t prim, vertex;
+  };
+  // group id per primitive vertex
+  std::vector<std::vector<int>> group(mesh.primitives.size());
+  std::vector<Eigen::Vector3d> sum;
+  // welded vertex -> list of (group id, representative input normal)
+  std::unordered_map<int, std::vector<std::pair<int, Eigen::Vector3d>>> by_vertex;
+  for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
+    const Primitive& prim = mesh.primitives[p];
+    const AttributeStream* nrm = prim.find("NORMAL");
+    if (!nrm || nrm->components != 3 || p >= welded.vertex_map.size()) continue;
+    const auto& map = welded.vertex_map[p];
+    group[p].assign(prim.vertex_count(), -1);
+    for (std::size_t v = 0; v < prim.vertex_count() && v < map.size(); ++v) {
+      if (map[v] < 0) continue;
+      const Eigen::Vector3d n0 = stream_vec3(*nrm, v);
+      auto& list = by_vertex[map[v]];
+      int g = -1;
+      for (const auto& [id, rep] : list)
+        if ((rep - n0).squaredNorm() <= 1e-10 * std::max(1.0, rep.squaredNorm())) {
+          g = id;
+          break;
+        }
+      if (g < 0) {
+        g = static_cast<int>(sum.size());
+        sum.emplace_back(Eigen::Vector3d::Zero());
+        list.emplace_back(g, n0);
+      }
+      group[p][v] = g;
+    }
+  }
+  if (sum.empty()) return;
+  for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
+    if (group[p].empty()) continue;
+    const Primitive& prim = mesh.primitives[p];
+    const AttributeStream* pos = prim.find("POSITION");
+    if (!pos) continue;
+    for_each_triangle(prim, [&](std::uint32_t a, std::uint32_t b, std::uint32_t c) {
+      if (a >= group[p].size() || b >= group[p].size() || c >= group[p].size()) return;
+      const Eigen::Vector3d pa = stream_vec3(*pos, a), pb = stream_vec3(*pos, b),
+                            pc = stream_vec3(*pos, c);
+      const Eigen::Vector3d n = (pb - pa).cross(pc - pa);  // twice the area
+      for (std::uint32_t v : {a, b, c})
+        if (group[p][v] >= 0) sum[static_cast<std::size_t>(group[p][v])] += n;
+    });
+  }
+  for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
+    if (group[p].empty()) continue;
+    Primitive& prim = mesh.primitives[p];
+    AttributeStream* nrm = prim.find("NORMAL");
+    AttributeStream* tan = prim.find("TANGENT");
+    if (tan && (tan->components < 3 || tan->count() != nrm->count())) tan = nullptr;
+    for (std::size_t v = 0; v < group[p].size(); ++v) {
+      if (group[p][v] < 0) continue;
+      const Eigen::Vector3d s = sum[static_cast<std::size_t>(group[p][v])];
+      const double len = s.norm();
+      if (!(len > 0.0) || !std::isfinite(len)) continue;  // keep the input normal
+      const Eigen::Vector3d n1 = s / len;
+      const Eigen::Vector3d n0 = stream_vec3(*nrm, v);
+      for (int k = 0; k < 3; ++k) nrm->values[3 * v + static_cast<std::size_t>(k)] = n1[k];
+      if (!tan) continue;
+      // Rotate the tangent by the rotation taking the old normal to the new one,
+      // then re-orthogonalise (handedness w untouched).
+      const auto tc = static_cast<std::size_t>(tan->components);
+      Eigen::Vector3d t = stream_vec3(*tan, v);
+      if (n0.norm() > 0.0) {
+        const Eigen::Quaterniond q = Eigen::Quaterniond::FromTwoVectors(n0.normalized(), n1);
+        t = q * t;
+      }
+      t -= n1 * n1.dot(t);
+      if (t.norm() > 1e-12) {
+        t.normalize();
+        for (int k = 0; k < 3; ++k) tan->values[tc * v + static_cast<std::size_t>(k)] = t[k];
+      }
+    }
+  }
+}
+
+}  // namespace
+
+DenoiseReport denoise(Mesh& mesh, const DenoiseOptions& options, const Progress& progress) {
+  const auto t_total = Clock::now();
+  const std::string where = "mesh '" + mesh.name + "'";
+  DenoiseOptions o = options;
+  o.crease_edges.clear();
+  o.corners.clear();
+  WeldedMesh welded;
+  try {
+    welded = weld(mesh);
+  } catch (const Error& e) {
+    throw InputError(where + ": " + e.what());
+  }
+  const Positions V = positions(welded.mesh);
+  const Triangles F = triangles(welded.mesh);
+  const auto nv = static_cast<std::size_t>(V.rows());
+  if (F.rows() == 0) {
+    DenoiseReport rep;
+    rep.mesh = mesh.name;
+    rep.vertices = static_cast<int>(V.rows());
+    rep.warnings.push_back(where + ": no triangles, nothing to denoise");
+    rep.seconds.total = seconds_since(t_total);
+    return rep;
+  }
+
+  // Morph targets with POSITION displacements: welded shapes base + delta.
+  std::size_t target_count = 0;
+  for (const Primitive& prim : mesh.primitives)
+    if (prim.is_surface()) target_count = std::max(target_count, prim.targets.size());
+  std::vector<Positions> shapes;
+  std::vector<std::size_t> shape_target;  // target index of each shape
+  for (std::size_t t = 0; t < target_count; ++t) {
+    Positions S = V;
+    bool any = false;
+    for (std::size_t p = 0; p < mesh.primitives.size() && p < welded.vertex_map.size(); ++p) {
+      const Primitive& prim = mesh.primitives[p];
+      if (t >= prim.targets.size()) continue;
+      const AttributeStream* d = prim.targets[t].find("POSITION");
+      if (!d || d->components != 3) continue;
+      const auto& map = welded.vertex_map[p];
+      for (std::size_t v = 0; v < map.size() && v < d->count(); ++v)
+        if (map[v] >= 0) {
+          S.row(map[v]) = V.row(map[v]) + Eigen::RowVector3d(d->at(v, 0), d->at(v, 1), d->at(v, 2));
+          any = true;
+        }
+    }
+    if (!any) continue;
+    for (std::size_t w = 0; w < nv && w < welded.parent.size(); ++w)
+      if (welded.parent[w] != static_cast<int>(w))
+        S.row(static_cast<Eigen::Index>(w)) = S.row(welded.parent[w]);
+    shapes.push_back(std::move(S));
+    shape_target.push_back(t);
+  }
+
+  DenoiseResult r;
+  try {
+    r = denoise(V, F, o, progress, shapes);
+  } catch (const Cancelled&) {
+    throw;
+  } catch (const InvalidArgument& e) {
+    throw InvalidArgument(where + ": " + e.what());
+  } catch (const SolverError& e) {
+    throw SolverError(where + ": " + e.what());
+  } catch (const ProcessingError& e) {
+    throw ProcessingError(where + ": " + e.what());
+  }
+  const auto t_attr = Clock::now();
+  set_positions(welded.mesh, r.positions);
+  unweld_positions(welded, mesh);
+  // Morph targets: the displacement changes by (denoised shape - shape) minus
+  // (denoised base - base), so a target that is the base plus a pure offset of
+  // the noise keeps its offset.
+  for (std::size_t s = 0; s < shapes.size(); ++s) {
+    const std::size_t t = shape_target[s];
+    for (std::size_t p = 0; p < mesh.primitives.size() && p < welded.vertex_map.size(); ++p) {
+      Primitive& prim = mesh.primitives[p];
+      if (t >= prim.targets.size()) continue;
+      AttributeStream* d = prim.targets[t].find("POSITION");
+      if (!d || d->components != 3) continue;
+      const auto& map = welded.vertex_map[p];
+      for (std::size_t v = 0; v < map.size() && v < d->count(); ++v) {
+        const int w = map[v];
+        if (w < 0) continue;
+        const Eigen::RowVector3d change =
+            (r.shapes[s].row(w) - shapes[s].row(w)) - (r.positions.row(w) - V.row(w));
+        for (int k = 0; k < 3; ++k) d->values[3 * v + static_cast<std::size_t>(k)] += change[k];
+      }
+    }
+  }
+  rebuild_normals(mesh, welded);
+  DenoiseReport rep = std::move(r.report);
+  rep.mesh = mesh.name;
+  rep.morph_targets = static_cast<int>(shapes.size());
+  rep.seconds.attributes = seconds_since(t_attr);
+  rep.seconds.total = seconds_since(t_total);
+  return rep;
 }
 
 const char* to_string(BoundaryMode mode) {

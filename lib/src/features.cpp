@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
-#include <cstdint>
 #include <cstring>
 #include <functional>
 #include <limits>
@@ -50,11 +50,11 @@ inline double fast_exp(double x) {
   const double fl = std::floor(t);
   const double f = t - fl;  // [0, 1)
   // 2^f on [0, 1): minimax polynomial of degree 6
-  const double p =
-      1.0 + f * (0.6931471805599453 +
-                 f * (0.2402265069591007 +
-                      f * (0.0555041086648216 +
-                           f * (0.0096181291076285 + f * (0.0013333558146428 + f * 0.0001540353039338)))));
+  const double p = 1.0 + f * (0.6931471805599453 +
+                              f * (0.2402265069591007 +
+                                   f * (0.0555041086648216 +
+                                        f * (0.0096181291076285 +
+                                             f * (0.0013333558146428 + f * 0.0001540353039338)))));
   // scale by 2^fl through the exponent bits (fl >= -1010 here, so the result
   // stays a normal number or flushes towards zero harmlessly)
   const auto k = static_cast<std::int64_t>(fl);
@@ -93,7 +93,8 @@ FilterContext make_context(const Positions& V, const Triangles& F, const detail:
     const Vec3 n = (b - a).cross(d - a);
     const double len = n.norm();
     c.area[static_cast<std::size_t>(f)] = 0.5 * len;
-    c.N0[static_cast<std::size_t>(f)] = len > 0.0 && std::isfinite(len) ? Vec3(n / len) : Vec3::Zero();
+    c.N0[static_cast<std::size_t>(f)] =
+        len > 0.0 && std::isfinite(len) ? Vec3(n / len) : Vec3::Zero();
     C[static_cast<std::size_t>(f)] = (a + b + d) / 3.0;
   }
   c.adj.assign(3 * static_cast<std::size_t>(nf), -1);
@@ -102,7 +103,8 @@ FilterContext make_context(const Positions& V, const Triangles& F, const detail:
       const int e = topo.face_edges[3 * static_cast<std::size_t>(f) + static_cast<std::size_t>(k)];
       if (e < 0 || topo.edge_face_count(e) != 2) continue;
       const int b = topo.edge_face_begin[static_cast<std::size_t>(e)];
-      const int f0 = topo.edge_faces[static_cast<std::size_t>(b)], f1 = topo.edge_faces[static_cast<std::size_t>(b) + 1];
+      const int f0 = topo.edge_faces[static_cast<std::size_t>(b)],
+                f1 = topo.edge_faces[static_cast<std::size_t>(b) + 1];
       c.adj[3 * static_cast<std::size_t>(f) + static_cast<std::size_t>(k)] = f0 == f ? f1 : f0;
     }
   // spatial scale: mean distance between the centroids of edge-adjacent faces
@@ -122,7 +124,8 @@ FilterContext make_context(const Positions& V, const Triangles& F, const detail:
   c.spatial.resize(c.ring.size());
 #pragma omp parallel for schedule(static) if (nf > detail::parallel_threshold)
   for (int i = 0; i < nf; ++i)
-    for (int q = c.ring_begin[static_cast<std::size_t>(i)]; q < c.ring_begin[static_cast<std::size_t>(i) + 1]; ++q) {
+    for (int q = c.ring_begin[static_cast<std::size_t>(i)];
+         q < c.ring_begin[static_cast<std::size_t>(i) + 1]; ++q) {
       const auto j = static_cast<std::size_t>(c.ring[static_cast<std::size_t>(q)]);
       c.spatial[static_cast<std::size_t>(q)] =
           c.area[j] * fast_exp(-(C[static_cast<std::size_t>(i)] - C[j]).squaredNorm() * inv);
@@ -141,7 +144,8 @@ void guidance_normals(const FilterContext& c, const std::vector<Vec3>& N, std::v
   const int nf = c.faces;
 #pragma omp parallel for schedule(static) if (nf > detail::parallel_threshold)
   for (int p = 0; p < nf; ++p) {
-    const int b = c.ring_begin[static_cast<std::size_t>(p)], e = c.ring_begin[static_cast<std::size_t>(p) + 1];
+    const int b = c.ring_begin[static_cast<std::size_t>(p)],
+              e = c.ring_begin[static_cast<std::size_t>(p) + 1];
     const int* ring = c.ring.data();
     Vec3 m = Vec3::Zero();
     for (int q = b; q < e; ++q) {
@@ -156,7 +160,8 @@ void guidance_normals(const FilterContext& c, const std::vector<Vec3>& N, std::v
     // O(k) instead of O(k^2).
     const Vec3 mu = mean[static_cast<std::size_t>(p)];
     double D = 0.0;
-    for (int q = b; q < e; ++q) D = std::max(D, (N[static_cast<std::size_t>(ring[q])] - mu).squaredNorm());
+    for (int q = b; q < e; ++q)
+      D = std::max(D, (N[static_cast<std::size_t>(ring[q])] - mu).squaredNorm());
     D = std::sqrt(D);
     double phi_max = 0.0, phi_sum = 0.0;
     for (int q = b; q < e; ++q) {
@@ -175,7 +180,8 @@ void guidance_normals(const FilterContext& c, const std::vector<Vec3>& N, std::v
   for (int i = 0; i < nf; ++i) {
     int best = i;
     double best_h = H[static_cast<std::size_t>(i)];
-    for (int q = c.ring_begin[static_cast<std::size_t>(i)]; q < c.ring_begin[static_cast<std::size_t>(i) + 1]; ++q) {
+    for (int q = c.ring_begin[static_cast<std::size_t>(i)];
+         q < c.ring_begin[static_cast<std::size_t>(i) + 1]; ++q) {
       const int p = c.ring[static_cast<std::size_t>(q)];
       if (H[static_cast<std::size_t>(p)] < best_h) {
         best_h = H[static_cast<std::size_t>(p)];
@@ -188,8 +194,9 @@ void guidance_normals(const FilterContext& c, const std::vector<Vec3>& N, std::v
 
 /// Runs the filter; `checkpoint(iteration, N)` is called after each iteration
 /// and stops the filter early by returning false.
-std::vector<Vec3> run_filter(const FilterContext& c, const NormalFilterOptions& o,
-                             const std::function<bool(int, const std::vector<Vec3>&)>& checkpoint = {}) {
+std::vector<Vec3> run_filter(
+    const FilterContext& c, const NormalFilterOptions& o,
+    const std::function<bool(int, const std::vector<Vec3>&)>& checkpoint = {}) {
   std::vector<Vec3> N = c.N0, next(N.size()), G, mean;
   std::vector<double> H;
   const bool guided = o.method == NormalFilterMethod::guided;
@@ -207,9 +214,12 @@ std::vector<Vec3> run_filter(const FilterContext& c, const NormalFilterOptions& 
     for (int i = 0; i < nf; ++i) {
       Vec3 s = Vec3::Zero();
       const Vec3& gi = guide[static_cast<std::size_t>(i)];
-      for (int q = c.ring_begin[static_cast<std::size_t>(i)]; q < c.ring_begin[static_cast<std::size_t>(i) + 1]; ++q) {
+      for (int q = c.ring_begin[static_cast<std::size_t>(i)];
+           q < c.ring_begin[static_cast<std::size_t>(i) + 1]; ++q) {
         const auto j = static_cast<std::size_t>(c.ring[static_cast<std::size_t>(q)]);
-        s += (c.spatial[static_cast<std::size_t>(q)] * fast_exp(-(gi - guide[j]).squaredNorm() * inv_r)) * N[j];
+        s += (c.spatial[static_cast<std::size_t>(q)] *
+              fast_exp(-(gi - guide[j]).squaredNorm() * inv_r)) *
+             N[j];
       }
       const double len = s.norm();
       next[static_cast<std::size_t>(i)] = len > 0 ? Vec3(s / len) : N[static_cast<std::size_t>(i)];
@@ -248,7 +258,8 @@ std::vector<signed char> edge_orientation(const detail::Topology& topo, const Tr
   for (std::size_t e = 0; e < topo.edges.size(); ++e) {
     if (topo.edge_face_count(static_cast<int>(e)) != 2) continue;
     const int b = topo.edge_face_begin[e];
-    const int f0 = topo.edge_faces[static_cast<std::size_t>(b)], f1 = topo.edge_faces[static_cast<std::size_t>(b) + 1];
+    const int f0 = topo.edge_faces[static_cast<std::size_t>(b)],
+              f1 = topo.edge_faces[static_cast<std::size_t>(b) + 1];
     const auto [u, v] = topo.edges[e];
     auto forward = [&](int f) {  // does f traverse u -> v?
       for (int k = 0; k < 3; ++k)
@@ -290,7 +301,6 @@ double intermediate_ratio(const std::vector<double>& angle, double feature_angle
     else if (a >= 0.25 * feature_angle && a < 0.5 * feature_angle)
       ++middle;
   }
-  if (std::getenv("FM_DEBUG")) std::fprintf(stderr, "ratio: strong %zu middle %zu of %zu\n", strong, middle, angle.size());
   if (strong == 0) return middle ? std::numeric_limits<double>::infinity() : 0.0;
   return static_cast<double>(middle) / static_cast<double>(strong);
 }
@@ -308,12 +318,18 @@ struct Incidence {
     inc.resize(static_cast<std::size_t>(begin.back()));
     std::vector<int> fill(begin.begin(), begin.end() - 1);
     for (std::size_t e = 0; e < edges.size(); ++e) {
-      inc[static_cast<std::size_t>(fill[static_cast<std::size_t>(edges[e][0])]++)] = static_cast<int>(e);
-      inc[static_cast<std::size_t>(fill[static_cast<std::size_t>(edges[e][1])]++)] = static_cast<int>(e);
+      inc[static_cast<std::size_t>(fill[static_cast<std::size_t>(edges[e][0])]++)] =
+          static_cast<int>(e);
+      inc[static_cast<std::size_t>(fill[static_cast<std::size_t>(edges[e][1])]++)] =
+          static_cast<int>(e);
     }
   }
-  [[nodiscard]] const int* first(int v) const { return inc.data() + begin[static_cast<std::size_t>(v)]; }
-  [[nodiscard]] const int* last(int v) const { return inc.data() + begin[static_cast<std::size_t>(v) + 1]; }
+  [[nodiscard]] const int* first(int v) const {
+    return inc.data() + begin[static_cast<std::size_t>(v)];
+  }
+  [[nodiscard]] const int* last(int v) const {
+    return inc.data() + begin[static_cast<std::size_t>(v) + 1];
+  }
 };
 
 struct Chain {
@@ -334,8 +350,9 @@ std::vector<int> crease_degrees(int n, const std::vector<std::array<int, 2>>& ed
 }
 
 /// Maximal crease paths through vertices of crease degree 2.
-std::vector<Chain> extract_chains(const std::vector<std::array<int, 2>>& edges, const Incidence& inc,
-                                  const std::vector<char>& crease, const std::vector<int>& degree) {
+std::vector<Chain> extract_chains(const std::vector<std::array<int, 2>>& edges,
+                                  const Incidence& inc, const std::vector<char>& crease,
+                                  const std::vector<int>& degree) {
   std::vector<Chain> chains;
   std::vector<char> visited(edges.size(), 0);
   auto other_crease_edge = [&](int v, int e) {
@@ -422,9 +439,11 @@ void check_feature_options(const FeatureOptions& options) {
 /// ratio only decreases further; if it is already twice the limit the surface
 /// is organic and the rest of the filter is skipped. Returns the normals and
 /// sets `ratio` (of the final or the half-way normals) and `iterations`.
-std::vector<Vec3> filter_with_test(const Positions& V, const Triangles& F, const detail::Topology& topo,
-                                   const std::vector<signed char>& sign, const FeatureOptions& options,
-                                   double& ratio, int& iterations, bool& stopped) {
+std::vector<Vec3> filter_with_test(const Positions& V, const Triangles& F,
+                                   const detail::Topology& topo,
+                                   const std::vector<signed char>& sign,
+                                   const FeatureOptions& options, double& ratio, int& iterations,
+                                   bool& stopped) {
   const FilterContext c = make_context(V, F, topo, options.normal_filter.sigma_spatial);
   const double strong = options.feature_angle * deg;
   const int half = options.normal_filter.iterations / 2;
@@ -440,8 +459,8 @@ std::vector<Vec3> filter_with_test(const Positions& V, const Triangles& F, const
   std::vector<Vec3> N = run_filter(c, options.normal_filter, checkpoint);
   iterations = stopped ? half : options.normal_filter.iterations;
   if (!stopped)
-    ratio = intermediate_ratio(edge_angles(topo, sign, [&](int f) { return N[static_cast<std::size_t>(f)]; }),
-                               strong);
+    ratio = intermediate_ratio(
+        edge_angles(topo, sign, [&](int f) { return N[static_cast<std::size_t>(f)]; }), strong);
   return N;
 }
 
@@ -465,9 +484,11 @@ double sampled_ratio(const Positions& V, const Triangles& F, const detail::Topol
       faces.push_back(f);
       ++count;
       for (int k = 0; k < 3; ++k) {
-        const int e = topo.face_edges[3 * static_cast<std::size_t>(f) + static_cast<std::size_t>(k)];
+        const int e =
+            topo.face_edges[3 * static_cast<std::size_t>(f) + static_cast<std::size_t>(k)];
         if (e < 0) continue;
-        for (int q = topo.edge_face_begin[static_cast<std::size_t>(e)]; q < topo.edge_face_begin[static_cast<std::size_t>(e) + 1]; ++q) {
+        for (int q = topo.edge_face_begin[static_cast<std::size_t>(e)];
+             q < topo.edge_face_begin[static_cast<std::size_t>(e) + 1]; ++q) {
           const int g = topo.edge_faces[static_cast<std::size_t>(q)];
           if (!in[static_cast<std::size_t>(g)]) {
             in[static_cast<std::size_t>(g)] = 1;
@@ -490,7 +511,8 @@ double sampled_ratio(const Positions& V, const Triangles& F, const detail::Topol
     }
   Positions Vs(nv, 3);
   for (Eigen::Index v = 0; v < V.rows(); ++v)
-    if (vmap[static_cast<std::size_t>(v)] >= 0) Vs.row(vmap[static_cast<std::size_t>(v)]) = V.row(v);
+    if (vmap[static_cast<std::size_t>(v)] >= 0)
+      Vs.row(vmap[static_cast<std::size_t>(v)]) = V.row(v);
   const detail::Topology ts = detail::build_topology(nv, Fs);
   const std::vector<signed char> sign = edge_orientation(ts, Fs);
   double ratio = 0.0;
@@ -514,9 +536,9 @@ Features detect_features(const Positions& V, const Triangles& F, const Topology&
   // Big meshes: the organic test on sampled patches first, so that organic
   // scans do not pay for filtering every face.
   if (options.filter_normals && options.max_intermediate_ratio > 0 &&
-      F.rows() > organic_sample_min_faces && !std::getenv("FM_NOSAMPLE")) {
-    out.intermediate_ratio = sampled_ratio(V, F, topo, options, organic_sample_regions,
-                                           organic_sample_region_faces);
+      F.rows() > organic_sample_min_faces) {
+    out.intermediate_ratio =
+        sampled_ratio(V, F, topo, options, organic_sample_regions, organic_sample_region_faces);
     if (out.intermediate_ratio > options.max_intermediate_ratio) {
       out.organic = true;
       out.organic_test_sampled = true;
@@ -527,8 +549,8 @@ Features detect_features(const Positions& V, const Triangles& F, const Topology&
   std::vector<double> angle;
   if (options.filter_normals) {
     bool stopped = false;
-    const std::vector<Vec3> N =
-        filter_with_test(V, F, topo, sign, options, out.intermediate_ratio, out.filter_iterations, stopped);
+    const std::vector<Vec3> N = filter_with_test(V, F, topo, sign, options, out.intermediate_ratio,
+                                                 out.filter_iterations, stopped);
     out.filtered_normals = to_positions(N);
     if (stopped) {
       out.organic = true;
@@ -542,7 +564,8 @@ Features detect_features(const Positions& V, const Triangles& F, const Topology&
     angle = edge_angles(topo, sign, [&](int f) { return Vec3(N.row(f).transpose()); });
     out.intermediate_ratio = intermediate_ratio(angle, strong);
   }
-  if (options.max_intermediate_ratio > 0 && out.intermediate_ratio > options.max_intermediate_ratio) {
+  if (options.max_intermediate_ratio > 0 &&
+      out.intermediate_ratio > options.max_intermediate_ratio) {
     out.organic = true;
     return out;
   }
@@ -605,13 +628,15 @@ Features detect_features(const Positions& V, const Triangles& F, const Topology&
     Eigen::RowVector3d dir[2];
     for (int s = 0; s < 2; ++s) {
       int e = e2[s];
-      int w = topo.edges[static_cast<std::size_t>(e)][0] == v ? topo.edges[static_cast<std::size_t>(e)][1]
-                                                              : topo.edges[static_cast<std::size_t>(e)][0];
+      int w = topo.edges[static_cast<std::size_t>(e)][0] == v
+                  ? topo.edges[static_cast<std::size_t>(e)][1]
+                  : topo.edges[static_cast<std::size_t>(e)][0];
       for (int hop = 1; hop < 3; ++hop) {
         const int g = step(w, e);
         if (g < 0) break;
-        const int x = topo.edges[static_cast<std::size_t>(g)][0] == w ? topo.edges[static_cast<std::size_t>(g)][1]
-                                                                      : topo.edges[static_cast<std::size_t>(g)][0];
+        const int x = topo.edges[static_cast<std::size_t>(g)][0] == w
+                          ? topo.edges[static_cast<std::size_t>(g)][1]
+                          : topo.edges[static_cast<std::size_t>(g)][0];
         if (x == v) break;  // tiny loop
         e = g;
         w = x;

@@ -27,7 +27,8 @@ Topology build_topology(int vertex_count, const Triangles& F) {
   std::vector<int> bucket(static_cast<std::size_t>(vertex_count) + 1, 0);
   for (std::size_t f = 0; f < nf; ++f)
     for (int k = 0; k < 3; ++k) {
-      const int a = F(static_cast<Eigen::Index>(f), k), b = F(static_cast<Eigen::Index>(f), (k + 1) % 3);
+      const int a = F(static_cast<Eigen::Index>(f), k),
+                b = F(static_cast<Eigen::Index>(f), (k + 1) % 3);
       if (a != b) ++bucket[static_cast<std::size_t>(std::min(a, b)) + 1];
     }
   std::partial_sum(bucket.begin(), bucket.end(), bucket.begin());
@@ -40,7 +41,8 @@ Topology build_topology(int vertex_count, const Triangles& F) {
     std::vector<int> fill(bucket.begin(), bucket.end() - 1);
     for (std::size_t f = 0; f < nf; ++f)
       for (int k = 0; k < 3; ++k) {
-        const int a = F(static_cast<Eigen::Index>(f), k), b = F(static_cast<Eigen::Index>(f), (k + 1) % 3);
+        const int a = F(static_cast<Eigen::Index>(f), k),
+                  b = F(static_cast<Eigen::Index>(f), (k + 1) % 3);
         if (a == b) continue;
         halves[static_cast<std::size_t>(fill[static_cast<std::size_t>(std::min(a, b))]++)] = {
             std::max(a, b), static_cast<int>(3 * f) + k};
@@ -56,7 +58,8 @@ Topology build_topology(int vertex_count, const Triangles& F) {
     for (Half* i = first + 1; i < last; ++i) {
       const Half x = *i;
       Half* j = i;
-      while (j > first && ((j - 1)->other > x.other || ((j - 1)->other == x.other && (j - 1)->h > x.h))) {
+      while (j > first &&
+             ((j - 1)->other > x.other || ((j - 1)->other == x.other && (j - 1)->h > x.h))) {
         *j = *(j - 1);
         --j;
       }
@@ -96,8 +99,9 @@ Topology build_topology(int vertex_count, const Triangles& F) {
       const int v = F(static_cast<Eigen::Index>(f), k);
       bool repeated = false;
       for (int q = 0; q < k; ++q) repeated |= F(static_cast<Eigen::Index>(f), q) == v;
-      if (!repeated) t.vertex_faces[static_cast<std::size_t>(fill[static_cast<std::size_t>(v)]++)] =
-          static_cast<int>(f);
+      if (!repeated)
+        t.vertex_faces[static_cast<std::size_t>(fill[static_cast<std::size_t>(v)]++)] =
+            static_cast<int>(f);
     }
   return t;
 }

@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "fairmesh/constraints.hpp"
 #include "fairmesh/features.hpp"
 #include "fairmesh/laplacian.hpp"
 #include "fairmesh/mesh.hpp"
@@ -30,17 +31,11 @@
 
 namespace fairmesh {
 
-/// What happens to boundary vertices (edges used by one face) and to vertices
-/// of non-manifold edges.
-enum class BoundaryMode {
-  /// pinned exactly at their input positions (holes and borders never move)
-  fixed,
-  /// treated like interior vertices (full one-ring rows, no extra constraint)
-  free,
-  /// smoothed as curves: curve Laplacian rows along the boundary plus a
-  /// positional constraint of weight DenoiseOptions::boundary_weight
-  smooth,
-};
+// Boundary vertices (edges used by one face) and vertices of non-manifold edges
+// follow fairmesh::BoundaryMode (constraints.hpp): fixed pins them at their
+// input positions, free treats them like interior vertices, smooth fairs them as
+// curves (curve Laplacian rows) with a positional constraint of weight
+// DenoiseOptions::boundary_weight.
 
 /// Automatic feature detection.
 enum class FeatureMode {
@@ -94,6 +89,14 @@ struct DenoiseOptions {
   /// unit edge rows.
   double normal_guided_lambda = 0.1;
 
+  /// Closed meshes: after the solve, offset every non-pinned vertex along its
+  /// normal by one common distance so that the enclosed volume equals the
+  /// input's (Desbrun et al. 1999 restore volume by scaling; a uniform normal
+  /// offset keeps flat faces flat and creases straight). The offset is
+  /// reported (DenoiseReport::volume_offset) and is a small fraction of the
+  /// mean edge length; the solve alone already changes volume little.
+  bool preserve_volume = true;
+
   SolverOptions solver;
 };
 
@@ -110,24 +113,29 @@ struct DenoiseTimings {
 };
 
 struct DenoiseReport {
-  std::string mesh;  ///< mesh name (Mesh-level) or empty
-  int vertices = 0;  ///< welded vertices
-  int faces = 0;     ///< welded triangles
+  std::string mesh;           ///< mesh name (Mesh-level) or empty
+  int vertices = 0;           ///< welded vertices
+  int faces = 0;              ///< welded triangles
   double lambda = 0, mu = 0;  ///< weights actually used
   std::size_t crease_edges = 0, crease_vertices = 0, corners = 0;
   std::size_t boundary_vertices = 0;
   std::size_t pinned_vertices = 0;
-  bool closed = false;          ///< no boundary and no non-manifold edge
-  double volume_before = 0;     ///< closed meshes only
+  bool closed = false;       ///< no boundary and no non-manifold edge
+  double volume_before = 0;  ///< closed meshes only
   double volume_after = 0;
-  double mean_edge_length = 0;  ///< of the input
+  /// Closed meshes: volume after the solve, before the volume correction
+  /// (DenoiseOptions::preserve_volume), and the correction's normal offset
+  /// (mesh units; positive = outwards).
+  double volume_uncorrected = 0;
+  double volume_offset = 0;
+  double mean_edge_length = 0;   ///< of the input
   double mean_displacement = 0;  ///< mean |x' - x| over vertices
   double max_displacement = 0;
-  bool normal_guided = false;   ///< pass 2 ran
-  int morph_targets = 0;        ///< morph targets denoised with the same factorization
-  PrecomputeReport solver;      ///< pass 1
-  double residual = 0;          ///< pass 1, max over shapes
-  int iterations = 0;           ///< pass 1 CG iterations (0 for direct)
+  bool normal_guided = false;             ///< pass 2 ran
+  int morph_targets = 0;                  ///< morph targets denoised with the same factorization
+  PrecomputeReport solver;                ///< pass 1
+  double residual = 0;                    ///< pass 1, max over shapes
+  int iterations = 0;                     ///< pass 1 CG iterations (0 for direct)
   PrecomputeReport normal_guided_solver;  ///< pass 2 (when it ran)
   int normal_guided_cg_iterations = 0;    ///< pass 2, summed over re-solves
   DenoiseTimings seconds;
@@ -151,8 +159,8 @@ struct DenoiseResult {
 /// consistently oriented). `shapes` are further position sets with the same
 /// connectivity (e.g. base + morph displacement) denoised with the same
 /// factorization and the base's features. Throws InvalidArgument for bad
-/// options or indices, ProcessingError/SolverError when the solve fails,
-/// Cancelled through `progress`.
+/// options or indices, NaN/Inf positions or an empty mesh, ProcessingError/SolverError when the
+/// solve fails, Cancelled through `progress`.
 DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptions& options = {},
                       const Progress& progress = {}, const std::vector<Positions>& shapes = {});
 
@@ -161,6 +169,7 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
 /// the input's hard edges, keeps TANGENT consistent, denoises POSITION morph
 /// targets with the same factorization, leaves every other stream untouched.
 /// Feature indices in `options` refer to the welded mesh and are ignored here.
+/// A mesh without triangles is left as it is (a warning in the report).
 DenoiseReport denoise(Mesh& mesh, const DenoiseOptions& options = {},
                       const Progress& progress = {});
 
@@ -168,7 +177,7 @@ DenoiseReport denoise(Mesh& mesh, const DenoiseOptions& options = {},
 /// DenoiseOptions::strength).
 double lambda_for_strength(double strength);
 
-/// Human-readable names ("fixed", "free", "smooth", ...).
+/// Human-readable names ("fixed", "free", "smooth", "auto", "on", "off").
 const char* to_string(BoundaryMode mode);
 const char* to_string(FeatureMode mode);
 const char* to_string(NormalGuidedMode mode);

@@ -113,7 +113,8 @@ struct Features {
 /// Detects creases and corners. Throws InvalidArgument for out-of-range options
 /// or face indices. Boundary and non-manifold edges are never creases (they are
 /// handled as boundaries by the stages).
-Features detect_features(const Positions& V, const Triangles& F, const FeatureOptions& options = {});
+Features detect_features(const Positions& V, const Triangles& F,
+                         const FeatureOptions& options = {});
 
 /// Builds a Features set from user-given crease edges and corner vertices
 /// (e.g. from a DCC's "sharp edge" flags): crease vertices are the edges'
