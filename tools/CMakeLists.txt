@@ -3,6 +3,7 @@
 add_executable(fairmesh_cli
   fairmesh/main.cpp
   fairmesh/cmd_convert.cpp
+  fairmesh/cmd_denoise.cpp
   fairmesh/cmd_info.cpp
   fairmesh/cmd_run.cpp
   fairmesh/cmd_stages.cpp

@@ -22,5 +22,7 @@ void add_info_command(CLI::App& app, CommandContext& ctx);
 void add_convert_command(CLI::App& app, CommandContext& ctx);
 void add_run_command(CLI::App& app, CommandContext& ctx);
 void add_stages_command(CLI::App& app, CommandContext& ctx);
+/// fairmesh denoise (cmd_denoise.cpp)
+void add_denoise_command(CLI::App& app, CommandContext& ctx);
 
 }  // namespace fairmesh::cli

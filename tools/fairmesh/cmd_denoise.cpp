@@ -1,0 +1,120 @@
+// fairmesh denoise IN OUT [options]: the 'denoise' stage on every mesh of a
+// scene, through the same pipeline runner as `fairmesh run --stage denoise`.
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <optional>
+
+#include "commands.hpp"
+#include "fairmesh/error.hpp"
+#include "fairmesh/io.hpp"
+#include "fairmesh/pipeline.hpp"
+#include "progress_display.hpp"
+
+namespace fairmesh::cli {
+
+namespace {
+
+struct DenoiseArgs {
+  std::string in, out;
+  std::optional<double> strength, lambda, mu, crease_weight, feature_angle;
+  std::optional<int> normal_guided_iterations;
+  std::string features, normal_guided, boundary, weights;
+  std::vector<std::string> meshes;
+  int threads = 0;
+  std::string report;
+  bool in_place = false;
+  bool no_volume = false;
+};
+
+int run(const DenoiseArgs& a, const GlobalFlags& flags) {
+  const StageRegistry registry = StageRegistry::builtin();
+  StageOptions given;
+  auto num = [&](const char* name, const std::optional<double>& v) {
+    if (v) given[name] = *v;
+  };
+  auto text = [&](const char* name, const std::string& v) {
+    if (!v.empty()) given[name] = v;
+  };
+  num("strength", a.strength);
+  num("lambda", a.lambda);
+  num("mu", a.mu);
+  num("crease_weight", a.crease_weight);
+  num("feature_angle", a.feature_angle);
+  if (a.normal_guided_iterations)
+    given["normal_guided_iterations"] = static_cast<long long>(*a.normal_guided_iterations);
+  text("features", a.features);
+  text("normal_guided", a.normal_guided);
+  text("boundary", a.boundary);
+  text("weights", a.weights);
+  if (a.no_volume) given["preserve_volume"] = false;
+  PipelineSpec spec;
+  spec.steps.push_back({"denoise", registry.validate("denoise", given, "fairmesh denoise")});
+  if (a.threads < 0) throw InvalidArgument("--threads must be 0 (all cores) or positive");
+  check_not_input(a.in, a.out, a.in_place);
+  format_from_path(a.out);  // unknown output extension: usage error before any work
+
+  ProgressDisplay display(flags.quiet);
+  Progress hooks = display.hooks();
+  Scene scene = read_scene(a.in);
+  PipelineOptions po;
+  po.threads = a.threads;
+  po.meshes = a.meshes;
+  const PipelineReport report = run_pipeline(scene, spec, registry, po, hooks);
+  display.finish();
+  hooks.check();
+  write_scene(scene, a.out, {.allow_overwrite_input = a.in_place});
+  if (!a.report.empty()) write_text_file(a.report, report.to_json() + "\n");
+  for (const auto& m : report.meshes) {
+    if (!m.processed || m.stages.empty()) continue;
+    const StageReport& s = m.stages.front();
+    std::string line = "fairmesh: denoised mesh " + std::to_string(m.mesh) + " '" + m.name + "'";
+    for (const auto& [k, v] : s.metrics)
+      if (k == "vertices" || k == "crease_edges" || k == "corners" ||
+          k == "volume_change_percent") {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, " %s=%.4g", k.c_str(), v);
+        line += buf;
+      }
+    line += " in " + std::to_string(s.seconds).substr(0, 5) + " s";
+    display.log(line);
+  }
+  display.log("fairmesh: wrote " + a.out);
+  return exit_ok;
+}
+
+}  // namespace
+
+void add_denoise_command(CLI::App& app, CommandContext& ctx) {
+  auto a = std::make_shared<DenoiseArgs>();
+  auto* sub = app.add_subcommand(
+      "denoise", "Remove noise while keeping volume and sharp features (one global solve)");
+  sub->footer(
+      "Same as: fairmesh run --stage denoise:strength=S,... IN OUT\n"
+      "Every triangle primitive of every mesh is denoised (welded per mesh, so seams stay\n"
+      "closed); NORMALs are recomputed keeping hard edges, other attributes are kept.");
+  sub->add_option("input", a->in, "Input scene or mesh file")->required();
+  sub->add_option("output", a->out, "Output file (.gltf .glb .obj .ply .off .stl)")->required();
+  sub->add_option("--strength", a->strength, "0 (barely) .. 1 (strongly), default 0.5");
+  sub->add_option("--lambda", a->lambda, "Face barycenter weight (overrides --strength)");
+  sub->add_option("--mu", a->mu, "Positional weight of crease vertices, default 1");
+  sub->add_option("--crease-weight", a->crease_weight,
+                  "Edge-midpoint weight on creases, default 1");
+  sub->add_option("--features", a->features, "auto (detect creases/corners) or off");
+  sub->add_option("--feature-angle", a->feature_angle, "Crease angle in degrees, default 35");
+  sub->add_option("--normal-guided", a->normal_guided, "Second normal-guided pass: auto, on, off");
+  sub->add_option("--normal-guided-iterations", a->normal_guided_iterations,
+                  "Re-solves of the normal-guided pass, default 10");
+  sub->add_option("--boundary", a->boundary, "Boundary vertices: fixed (default), free, smooth");
+  sub->add_option("--weights", a->weights,
+                  "Laplacian weights: uniform (default), cotangent, inverse_distance, mean_value");
+  sub->add_option("--mesh", a->meshes, "Only process this mesh (name or index); repeatable");
+  sub->add_option("--threads", a->threads, "Meshes processed in parallel (0 = all cores)");
+  sub->add_option("--report", a->report, "Write a JSON report (metrics and timings per mesh)");
+  sub->add_flag("--no-preserve-volume", a->no_volume,
+                "Closed meshes: skip the volume correction after the solve");
+  sub->add_flag("--in-place", a->in_place, "Allow OUTPUT to be the input file");
+  sub->callback([a, &ctx] { ctx.exit_code = guarded([&] { return run(*a, ctx.flags); }); });
+}
+
+}  // namespace fairmesh::cli
