@@ -16,3 +16,7 @@ target_link_libraries(bench_gltf_io PRIVATE fairmesh::fairmesh)
 add_executable(bench_solver bench_solver.cpp)
 fairmesh_target_options(bench_solver)
 target_link_libraries(bench_solver PRIVATE fairmesh::fairmesh)
+
+add_executable(bench_denoise bench_denoise.cpp)
+fairmesh_target_options(bench_denoise)
+target_link_libraries(bench_denoise PRIVATE fairmesh::fairmesh)

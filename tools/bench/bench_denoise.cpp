@@ -1,0 +1,297 @@
+// bench_denoise: fairmesh's denoise against iterative baselines on real meshes
+// with synthetic Gaussian noise (noise.hpp, along the vertex normals, sigma a
+// multiple of the mean edge length, seed 1).
+//
+//   bench_denoise [--data DIR] [--runs N] [--out FILE] [--no-dragon]
+//
+// For each mesh and sigma: fairmesh denoise (defaults), Taubin lambda|mu and
+// explicit Laplacian smoothing with their iteration count swept and the best
+// one kept (best = lowest mean normal error on CAD meshes, lowest RMS distance
+// on scans). Reports the area-weighted mean face-normal angle error against
+// the clean mesh, RMS and Hausdorff surface distance (relative to the bounding
+// box diagonal), volume change against the clean mesh and the wall-clock time
+// (median of N runs). Writes docs/benchmarks/denoise.md (or --out FILE).
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "bench_common.hpp"
+#include "fairmesh/baselines.hpp"
+#include "fairmesh/denoise.hpp"
+#include "fairmesh/io.hpp"
+#include "fairmesh/metrics.hpp"
+#include "fairmesh/noise.hpp"
+#include "fairmesh/weld.hpp"
+
+using namespace fairmesh;
+using namespace fairmesh::bench;
+
+namespace {
+
+struct Case {
+  std::string file;  // relative to --data
+  bool cad = false;  // choose baselines by normal error (else by RMS distance)
+  std::vector<double> sigmas;
+};
+
+struct Row {
+  std::string mesh;
+  int vertices = 0;
+  double sigma = 0;
+  std::string method;
+  double normal_error = 0, rms = 0, hausdorff = 0, volume_change = 0, seconds = 0;
+  std::string detail;
+};
+
+struct Eval {
+  double normal_error = 0, rms = 0, hausdorff = 0, volume_change = 0;
+};
+
+Eval evaluate(const TriMesh& clean, double clean_volume, const TriMesh& m, bool distances) {
+  Eval e;
+  const SameConnectivityComparison c = compare_same_connectivity(clean, m);
+  e.normal_error = c.normal_error_mean;
+  if (distances) {
+    const SurfaceDistance d = surface_distance(clean, m);
+    e.rms = d.rms_relative;
+    e.hausdorff = d.hausdorff_relative;
+  } else {
+    e.rms = c.vertex_error_relative;
+    e.hausdorff = c.displacement_max_relative;
+  }
+  const MeshMeasures mm = measure(m);
+  e.volume_change = mm.closed && clean_volume != 0 ? mm.volume / clean_volume - 1.0 : 0.0;
+  return e;
+}
+
+std::string fmt(double v, int prec) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(prec) << v;
+  return o.str();
+}
+
+std::string load_average() {
+  std::ifstream in("/proc/loadavg");
+  std::string a, b, c;
+  in >> a >> b >> c;
+  return a + " " + b + " " + c;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string data = "/work/shared/data/meshes";
+  std::string out = "docs/benchmarks/denoise.md";
+  int runs = 3;
+  bool dragon = true;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--data" && i + 1 < argc)
+      data = argv[++i];
+    else if (a == "--runs" && i + 1 < argc)
+      runs = std::max(1, std::atoi(argv[++i]));
+    else if (a == "--out" && i + 1 < argc)
+      out = argv[++i];
+    else if (a == "--no-dragon")
+      dragon = false;
+    else {
+      std::cerr << "usage: bench_denoise [--data DIR] [--runs N] [--out FILE] [--no-dragon]\n";
+      return 1;
+    }
+  }
+  const std::string load_before = load_average();
+  const std::vector<Case> cases = {
+      {"cad/fandisk.off", true, {0.2, 0.4}},
+      {"cad/cube-meshed.off", true, {0.2, 0.4}},
+      {"scan/bunny00.off", false, {0.2}},
+      {"scan/armadillo.off", false, {0.2}},
+  };
+  const std::vector<int> taubin_sweep = {1, 2, 5, 10, 20, 50, 100};
+  const std::vector<int> laplace_sweep = {1, 2, 3, 5, 10, 20};
+  std::vector<Row> rows;
+  auto print = [](const Row& r) {
+    std::cout << r.mesh << " sigma " << r.sigma << " " << r.method << ": normal "
+              << fmt(r.normal_error, 2) << " deg, rms " << std::scientific << std::setprecision(3)
+              << r.rms << ", hausdorff " << r.hausdorff << std::defaultfloat << ", volume "
+              << fmt(100 * r.volume_change, 3) << "%, " << fmt(r.seconds, 3) << " s " << r.detail
+              << std::endl;
+  };
+
+  for (const Case& c : cases) {
+    const std::string path = data + "/" + c.file;
+    Scene s;
+    try {
+      s = read_scene(path);
+    } catch (const std::exception& e) {
+      std::cerr << "bench_denoise: skipping " << path << ": " << e.what() << "\n";
+      continue;
+    }
+    const WeldedMesh w = weld(s.meshes.at(0));
+    const TriMesh& clean = w.mesh;
+    const double clean_volume = measure(clean).volume;
+    const std::string name = std::filesystem::path(c.file).stem().string();
+    for (double sigma : c.sigmas) {
+      TriMesh noisy = clean;
+      add_noise(noisy, {.sigma = sigma, .seed = 1});
+      const Positions V = positions(noisy);
+      const Triangles F = triangles(noisy);
+      auto base_row = [&](std::string method) {
+        Row r;
+        r.mesh = name;
+        r.vertices = static_cast<int>(V.rows());
+        r.sigma = sigma;
+        r.method = std::move(method);
+        return r;
+      };
+      {
+        Row r = base_row("noisy input");
+        const Eval e = evaluate(clean, clean_volume, noisy, true);
+        r.normal_error = e.normal_error;
+        r.rms = e.rms;
+        r.hausdorff = e.hausdorff;
+        r.volume_change = e.volume_change;
+        print(r);
+        rows.push_back(r);
+      }
+      // fairmesh
+      {
+        std::vector<double> t;
+        DenoiseResult res;
+        for (int k = 0; k < runs; ++k) {
+          const auto t0 = Clock::now();
+          res = denoise(V, F);
+          t.push_back(seconds_since(t0));
+        }
+        TriMesh m = noisy;
+        set_positions(m, res.positions);
+        const Eval e = evaluate(clean, clean_volume, m, true);
+        Row r = base_row("fairmesh denoise (defaults)");
+        r.normal_error = e.normal_error;
+        r.rms = e.rms;
+        r.hausdorff = e.hausdorff;
+        r.volume_change = e.volume_change;
+        r.seconds = median(t);
+        r.detail = std::to_string(res.report.crease_edges) + " crease edges, " +
+                   std::to_string(res.report.corners) + " corners, normal-guided " +
+                   (res.report.normal_guided ? "on" : "off") + ", λ " + fmt(res.report.lambda, 3);
+        print(r);
+        rows.push_back(r);
+      }
+      // baselines: sweep, keep the best, time the best median of runs
+      auto sweep = [&](const std::string& label, const std::vector<int>& its, auto&& smooth) {
+        int best_it = -1;
+        Eval best;
+        for (int it : its) {
+          TriMesh m = noisy;
+          smooth(m, it);
+          const Eval e = evaluate(clean, clean_volume, m, false);
+          const bool better =
+              best_it < 0 || (c.cad ? e.normal_error < best.normal_error : e.rms < best.rms);
+          if (better) {
+            best = e;
+            best_it = it;
+          }
+        }
+        std::vector<double> t;
+        TriMesh m = noisy;
+        for (int k = 0; k < runs; ++k) {
+          m = noisy;
+          const auto t0 = Clock::now();
+          smooth(m, best_it);
+          t.push_back(seconds_since(t0));
+        }
+        const Eval e = evaluate(clean, clean_volume, m, true);
+        Row r = base_row(label + " (best of sweep)");
+        r.normal_error = e.normal_error;
+        r.rms = e.rms;
+        r.hausdorff = e.hausdorff;
+        r.volume_change = e.volume_change;
+        r.seconds = median(t);
+        r.detail = std::to_string(best_it) + " iterations";
+        print(r);
+        rows.push_back(r);
+      };
+      sweep("Taubin λ=0.5 μ=-0.53", taubin_sweep, [](TriMesh& m, int it) {
+        taubin_smooth(m, {.lambda = 0.5, .mu = -0.53, .iterations = it});
+      });
+      sweep("Laplacian λ=0.5", laplace_sweep,
+            [](TriMesh& m, int it) { laplacian_smooth(m, {.lambda = 0.5, .iterations = it}); });
+    }
+  }
+
+  // Speed: the full Stanford dragon, end to end in the library (features,
+  // assembly, factorization, solves).
+  std::string dragon_line;
+  if (dragon) {
+    const std::string path = data + "/scan/dragon_vrip.ply.gz";
+    try {
+      const auto t_read = Clock::now();
+      Scene s = read_scene(path);
+      const WeldedMesh w = weld(s.meshes.at(0));
+      const double read_s = seconds_since(t_read);
+      TriMesh noisy = w.mesh;
+      add_noise(noisy, {.sigma = 0.2, .seed = 1});
+      const Positions V = positions(noisy);
+      const Triangles F = triangles(noisy);
+      std::vector<double> t;
+      DenoiseResult res;
+      for (int k = 0; k < runs; ++k) {
+        const auto t0 = Clock::now();
+        res = denoise(V, F);
+        t.push_back(seconds_since(t0));
+      }
+      const auto& sec = res.report.seconds;
+      std::ostringstream o;
+      o << "Stanford dragon (" << V.rows() << " vertices, " << F.rows()
+        << " faces, σ = 0.2): denoise() median " << fmt(median(t), 2) << " s (features "
+        << fmt(sec.features, 2) << ", assembly " << fmt(sec.assembly, 2) << ", factorization "
+        << fmt(sec.factorization, 2) << ", solve " << fmt(sec.solve, 2) << ", normal-guided "
+        << fmt(sec.normal_guided, 2) << "; backend " << to_string(res.report.solver.backend) << ", "
+        << res.report.crease_edges << " crease edges, organic test "
+        << (res.features.organic ? "organic" : "not organic") << "); reading + welding the .ply.gz "
+        << fmt(read_s, 2) << " s.";
+      dragon_line = o.str();
+      std::cout << dragon_line << std::endl;
+    } catch (const std::exception& e) {
+      std::cerr << "bench_denoise: dragon skipped: " << e.what() << "\n";
+    }
+  }
+
+  std::ofstream md(out);
+  md << "# Denoising benchmark\n\n"
+     << "Generated by `build/release/tools/bench/bench_denoise";
+  for (int i = 1; i < argc; ++i) md << " " << argv[i];
+  md << "` on " << today() << ".\n\n"
+     << "Machine: " << machine_description() << "; load average " << load_before
+     << " at the start, " << load_average()
+     << " at the end (the machine is shared: times are indicative, compare within the table). "
+     << "Times are medians of " << runs << " runs, wall clock, in seconds.\n\n"
+     << "Noise: `add_noise` along vertex normals, σ × mean edge length, seed 1. Errors against the "
+        "clean mesh: *normal* = area-weighted mean angle between face normals (degrees); *RMS* and "
+        "*Hausdorff* = two-sided surface distance relative to the bounding-box diagonal; *volume* "
+        "= change against the clean mesh. Baselines: iteration count swept (Taubin "
+     << "1, 2, 5, 10, 20, 50, 100 pairs; Laplacian 1, 2, 3, 5, 10, 20 steps), the best kept (by "
+        "normal error for CAD meshes, by area-weighted vertex error for scans). fairmesh runs with "
+        "its defaults, no tuning.\n\n"
+     << "| mesh | V | σ | method | normal ° | RMS | Hausdorff | volume % | time s | notes |\n"
+     << "|---|---:|---:|---|---:|---:|---:|---:|---:|---|\n";
+  for (const Row& r : rows) {
+    std::ostringstream rms, h;
+    rms << std::scientific << std::setprecision(2) << r.rms;
+    h << std::scientific << std::setprecision(2) << r.hausdorff;
+    md << "| " << r.mesh << " | " << r.vertices << " | " << r.sigma << " | " << r.method << " | "
+       << fmt(r.normal_error, 2) << " | " << rms.str() << " | " << h.str() << " | "
+       << fmt(100 * r.volume_change, 3) << " | "
+       << (r.method == "noisy input" ? "" : fmt(r.seconds, 3)) << " | " << r.detail << " |\n";
+  }
+  if (!dragon_line.empty()) md << "\n" << dragon_line << "\n";
+  std::cout << "wrote " << out << "\n";
+  return 0;
+}
