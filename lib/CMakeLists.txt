@@ -7,6 +7,8 @@ add_library(fairmesh
   src/baselines.cpp
   src/closest_point.cpp
   src/constraints.cpp
+  src/denoise.cpp
+  src/features.cpp
   src/gltf_accessor.cpp
   src/gltf_scene.cpp
   src/gltf_schema.cpp
@@ -20,6 +22,7 @@ add_library(fairmesh
   src/io_stl.cpp
   src/laplacian.cpp
   src/mesh.cpp
+  src/mesh_topology.cpp
   src/metrics.cpp
   src/noise.cpp
   src/pipeline.cpp
@@ -27,6 +30,7 @@ add_library(fairmesh
   src/scene.cpp
   src/solver.cpp
   src/solver_backends.cpp
+  src/stage_denoise.cpp
   src/stages_builtin.cpp
   src/topology.cpp
   src/version.cpp

@@ -8,7 +8,9 @@ add_executable(fairmesh_tests
   test_baselines.cpp
   test_cli.cpp
   test_cli_metrics.cpp
+  test_cli_denoise.cpp
   test_closest_point.cpp
+  test_denoise.cpp
   test_gltf_io.cpp
   test_io_meshfile.cpp
   test_laplacian.cpp

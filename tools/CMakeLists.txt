@@ -4,6 +4,7 @@ add_executable(fairmesh_cli
   fairmesh/main.cpp
   fairmesh/cmd_compare.cpp
   fairmesh/cmd_convert.cpp
+  fairmesh/cmd_denoise.cpp
   fairmesh/cmd_info.cpp
   fairmesh/cmd_noise.cpp
   fairmesh/cmd_run.cpp

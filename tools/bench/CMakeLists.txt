@@ -20,3 +20,7 @@ target_link_libraries(bench_solver PRIVATE fairmesh::fairmesh)
 add_executable(bench_pipeline bench_pipeline.cpp)
 fairmesh_target_options(bench_pipeline)
 target_link_libraries(bench_pipeline PRIVATE fairmesh::fairmesh)
+
+add_executable(bench_denoise bench_denoise.cpp)
+fairmesh_target_options(bench_denoise)
+target_link_libraries(bench_denoise PRIVATE fairmesh::fairmesh)

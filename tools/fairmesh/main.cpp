@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
   add_compare_command(app, ctx);
   add_run_command(app, ctx);
   add_stages_command(app, ctx);
+  add_denoise_command(app, ctx);
 
   try {
     app.parse(argc, argv);
