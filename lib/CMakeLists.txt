@@ -4,8 +4,11 @@
 configure_file(src/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/fairmesh/version.hpp" @ONLY)
 
 add_library(fairmesh
+  src/baselines_subdivision.cpp
   src/io.cpp
   src/scene.cpp
+  src/subdivision.cpp
+  src/subdivision_scene.cpp
   src/version.cpp
 )
 add_library(fairmesh::fairmesh ALIAS fairmesh)

@@ -6,9 +6,11 @@ target_link_libraries(fairmesh_test_main PUBLIC doctest::doctest)
 
 add_executable(fairmesh_tests
   test_scene.cpp
+  test_subdivision.cpp
 )
 fairmesh_target_options(fairmesh_tests)
-target_link_libraries(fairmesh_tests PRIVATE fairmesh_test_main fairmesh::fairmesh doctest::doctest)
+target_link_libraries(fairmesh_tests PRIVATE fairmesh_test_main fairmesh::fairmesh doctest::doctest
+  OpenSubdiv::osdCPU)  # test_subdivision.cpp checks against OpenSubdiv directly
 target_include_directories(fairmesh_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(fairmesh_tests PRIVATE
   FAIRMESH_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"

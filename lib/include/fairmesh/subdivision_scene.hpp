@@ -1,0 +1,128 @@
+#pragma once
+// Subdivision cages from the scene model and refined meshes back into it.
+//
+// A glTF or OBJ mesh stores a vertex once per distinct attribute combination, so
+// positions are duplicated along UV and normal seams and between primitives.
+// cage_from_mesh() welds bit-identical positions into one cage vertex (otherwise
+// the subdivision surface would tear open at every seam) and turns TEXCOORD_n and
+// COLOR_n into face-varying channels, so seams stay seams in the refined UVs.
+// refined_mesh() splits the fine mesh back into the source's primitives.
+//
+// Creases: glTF mesh.extras may carry
+//   "fairmesh_creases": {
+//     "edges":   [[a, b, sharpness], ...],
+//     "corners": [[v, sharpness], ...],
+//     "primitive": 0
+//   }
+// (or an array of such objects, one per primitive). a, b, v are indices into the
+// POSITION accessor of that primitive ("primitive" defaults to 0); all copies of a
+// position are the same cage vertex, so any copy may be named. Sharpness follows
+// OpenSubdiv: 0 smooth, 0..10 semi-sharp, >= 10 infinitely sharp; it may be given
+// as the string "inf". Edges must be edges of the welded cage.
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "fairmesh/scene.hpp"
+#include "fairmesh/subdivision.hpp"
+
+namespace fairmesh {
+
+struct CageOptions {
+  /// Merge bit-identical positions (across all surface primitives of the mesh)
+  /// into one cage vertex. Off: every primitive vertex is its own cage vertex.
+  bool weld = true;
+  /// Carry TEXCOORD_n and COLOR_n as face-varying channels.
+  bool face_varying = true;
+};
+
+/// A cage built from a Mesh plus the maps back to the source primitives.
+struct MeshCage {
+  Cage cage;
+  /// Per cage face: the source primitive (index into Mesh::primitives) and the
+  /// face index inside it.
+  std::vector<std::uint32_t> face_primitive;
+  std::vector<std::uint32_t> face_source;
+  /// Per cage face corner (parallel to cage.face_indices): the primitive-local vertex.
+  std::vector<std::uint32_t> corner_vertex;
+  /// vertex_map[p][v]: cage vertex of vertex v of primitive p; -1 when the
+  /// primitive is not a surface (points, lines) or the vertex is unused.
+  std::vector<std::vector<std::int64_t>> vertex_map;
+  /// Per cage vertex: one (primitive, local vertex) it came from, where its
+  /// vertex-interpolated data (skin weights, morph deltas) is read.
+  std::vector<std::uint32_t> vertex_primitive;
+  std::vector<std::uint32_t> vertex_source;
+  /// Per face-varying channel: the primitives that carry that attribute.
+  std::vector<std::vector<std::uint8_t>> channel_present;
+  /// Faces left out because welding made them degenerate (a repeated corner).
+  std::size_t degenerate_faces = 0;
+  std::vector<std::string> warnings;
+};
+
+/// Builds the cage of all surface primitives of `mesh`. Throws InputError naming
+/// the mesh and primitive for missing or non-3D POSITION, out-of-range indices,
+/// NaN/Inf positions, or a mesh without surface faces.
+MeshCage cage_from_mesh(const Mesh& mesh, const CageOptions& options = {});
+
+/// Convenience: the cage of a single primitive (same rules as cage_from_mesh).
+Cage cage_from_primitive(const Primitive& primitive, const CageOptions& options = {},
+                         const std::string& name = {});
+
+/// Crease tags keyed on primitive-local POSITION indices (see the schema above).
+struct CreaseTags {
+  struct Edge {
+    std::uint32_t primitive = 0;
+    std::uint32_t a = 0, b = 0;
+    double sharpness = infinitely_sharp;
+  };
+  struct Corner {
+    std::uint32_t primitive = 0;
+    std::uint32_t vertex = 0;
+    double sharpness = infinitely_sharp;
+  };
+  std::vector<Edge> edges;
+  std::vector<Corner> corners;
+  [[nodiscard]] bool empty() const { return edges.empty() && corners.empty(); }
+};
+
+/// Parses the JSON text of a glTF mesh.extras object and returns its
+/// "fairmesh_creases" tags (empty when absent). Throws InputError naming `where`
+/// (e.g. "scene.gltf: mesh 'Cube'") for a malformed value.
+CreaseTags parse_crease_extras(std::string_view extras_json, const std::string& where);
+
+/// Adds the tags to mc.cage (mapped through mc.vertex_map). Throws InputError
+/// naming `where` for indices that do not exist or edges the cage does not have.
+void apply_crease_tags(MeshCage& mc, const CreaseTags& tags, const std::string& where);
+
+/// Which positions and normals go into the refined mesh.
+struct RefinedMeshOptions {
+  /// Use the limit positions, normals and face-varying values (needs
+  /// SubdivisionOptions::compute_limit). Ignored when `positions` is given.
+  bool limit = false;
+  /// Custom fine positions (#fine by 3), e.g. from a global least-squares solve;
+  /// null: refined or limit positions. Normals are then recomputed from them.
+  const Eigen::MatrixXd* positions = nullptr;
+  /// The #fine by #cage map that vertex data (skin weights, morph deltas) follows;
+  /// null: S (or limit_S when `limit`).
+  const SparseMatrixRM* vertex_map = nullptr;
+  /// Write triangles (glTF needs them); false keeps the fine quads as polygon
+  /// faces (face_sizes), for OBJ / PLY / OFF.
+  bool triangulate = true;
+  /// Infinitely sharp crease edges split the normals (hard shading along them).
+  bool split_normals_at_creases = true;
+};
+
+/// Replaces the surface primitives of `source` by the refined ones (same order,
+/// material, mode triangles or polygons). Per output primitive: POSITION, NORMAL
+/// (recomputed, or the exact limit normals), the face-varying channels that
+/// primitive had (TEXCOORD_n, COLOR_n), JOINTS_n / WEIGHTS_n refined through the
+/// vertex map (largest weights kept, renormalised), morph-target POSITION and
+/// NORMAL deltas refined through the vertex map. TANGENT and other attributes
+/// cannot be refined meaningfully and are dropped (listed in `warnings`).
+/// Non-surface primitives are kept as they are.
+Mesh refined_mesh(const Mesh& source, const MeshCage& mc, const SubdivisionResult& result,
+                  const RefinedMeshOptions& options, std::vector<std::string>* warnings = nullptr);
+
+}  // namespace fairmesh
