@@ -7,6 +7,7 @@ target_link_libraries(fairmesh_test_main PUBLIC doctest::doctest)
 add_executable(fairmesh_tests
   test_scene.cpp
   test_subdivision.cpp
+  test_subdivision_scene.cpp
 )
 fairmesh_target_options(fairmesh_tests)
 target_link_libraries(fairmesh_tests PRIVATE fairmesh_test_main fairmesh::fairmesh doctest::doctest

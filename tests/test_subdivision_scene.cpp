@@ -1,0 +1,299 @@
+// Tests of subdivision_scene.hpp: cages from scene meshes, crease tags from glTF
+// extras, refined meshes back into primitives.
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <set>
+
+#include "fairmesh/error.hpp"
+#include "fairmesh/subdivision_scene.hpp"
+
+using namespace fairmesh;
+
+namespace {
+
+AttributeStream stream(const std::string& name, int comps, std::vector<double> values) {
+  AttributeStream s;
+  s.name = name;
+  s.components = comps;
+  s.values = std::move(values);
+  return s;
+}
+
+// The way glTF stores a textured cube: 4 vertices per face (24 in all), each
+// face with its own normal, tangent and UV square; quads as two triangles when
+// `triangles`, else as polygons (the OBJ way).
+Primitive gltf_cube(bool triangles) {
+  // corners of [-1,1]^3, faces counter-clockwise seen from outside
+  const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                           {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  const double normals[6][3] = {{0, 0, -1}, {0, 0, 1},  {0, -1, 0},
+                                {0, 1, 0},  {-1, 0, 0}, {1, 0, 0}};
+  std::vector<double> pos, nrm, tan, uv;
+  Primitive p;
+  for (int f = 0; f < 6; ++f) {
+    for (int k = 0; k < 4; ++k) {
+      const int i = quads[f][k];
+      pos.insert(pos.end(), {i & 1 ? 1.0 : -1.0, i & 2 ? 1.0 : -1.0, i & 4 ? 1.0 : -1.0});
+      nrm.insert(nrm.end(), {normals[f][0], normals[f][1], normals[f][2]});
+      tan.insert(tan.end(), {1, 0, 0, 1});
+      const double a = (k == 1 || k == 2) ? 1 : 0, b = (k >= 2) ? 1 : 0;
+      uv.insert(uv.end(), {(f % 3 + 0.1 + 0.8 * a) / 3.0, (f / 3 + 0.1 + 0.8 * b) / 2.0});
+    }
+    const auto v = static_cast<std::uint32_t>(4 * f);
+    if (triangles) {
+      p.indices.insert(p.indices.end(), {v, v + 1, v + 2, v, v + 2, v + 3});
+    } else {
+      p.indices.insert(p.indices.end(), {v, v + 1, v + 2, v + 3});
+      p.face_sizes.push_back(4);
+    }
+  }
+  p.attributes = {stream("POSITION", 3, pos), stream("NORMAL", 3, nrm), stream("TANGENT", 4, tan),
+                  stream("TEXCOORD_0", 2, uv)};
+  return p;
+}
+
+Mesh one_mesh(Primitive p, const std::string& name = "Cube") {
+  Mesh m;
+  m.name = name;
+  m.primitives.push_back(std::move(p));
+  return m;
+}
+
+}  // namespace
+
+TEST_CASE("cage_from_mesh welds seams and keeps UVs face-varying") {
+  const Mesh m = one_mesh(gltf_cube(false));
+  const MeshCage mc = cage_from_mesh(m);
+  CHECK(mc.cage.vertex_count() == 8);
+  CHECK(mc.cage.face_count() == 6);
+  REQUIRE(mc.cage.face_varying.size() == 1);
+  CHECK(mc.cage.face_varying[0].name == "TEXCOORD_0");
+  CHECK(mc.cage.face_varying[0].values.rows() == 24);
+  CHECK(mc.vertex_map[0].size() == 24);
+  std::set<std::int64_t> distinct(mc.vertex_map[0].begin(), mc.vertex_map[0].end());
+  CHECK(distinct.size() == 8);
+  CHECK(mc.corner_vertex.size() == 24);
+  CHECK(mc.degenerate_faces == 0);
+  // every cage corner's UV is the source vertex's UV
+  const AttributeStream* uv = m.primitives[0].find("TEXCOORD_0");
+  for (std::size_t c = 0; c < 24; ++c)
+    for (int d = 0; d < 2; ++d)
+      CHECK(mc.cage.face_varying[0].values(mc.cage.face_varying[0].indices[c], d) ==
+            uv->at(mc.corner_vertex[c], d));
+  // welding off: 24 cage vertices, the cube falls apart into 6 squares
+  CHECK(cage_from_mesh(m, {.weld = false}).cage.vertex_count() == 24);
+  CHECK(cage_from_mesh(m, {.face_varying = false}).cage.face_varying.empty());
+}
+
+TEST_CASE("copies of a vertex with equal UVs share one face-varying value") {
+  // two triangles of a quad whose shared edge is split by a normal seam only
+  Primitive p;
+  p.attributes = {stream("POSITION", 3, {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 0, 0, 1, 1, 0, 0, 1, 0}),
+                  stream("TEXCOORD_0", 2, {0, 0, 1, 0, 1, 1, 0, 0, 1, 1, 0, 1})};
+  p.indices = {0, 1, 2, 3, 4, 5};
+  const MeshCage mc = cage_from_mesh(one_mesh(p));
+  CHECK(mc.cage.vertex_count() == 4);
+  CHECK(mc.cage.face_varying[0].values.rows() == 4);  // no spurious UV seam
+}
+
+TEST_CASE("bad primitives give InputError naming the mesh") {
+  Primitive p = gltf_cube(true);
+  p.indices[5] = 99;
+  CHECK_THROWS_WITH_AS(cage_from_mesh(one_mesh(p)), doctest::Contains("mesh 'Cube' primitive 0"),
+                       InputError);
+  Primitive q = gltf_cube(true);
+  q.find("POSITION")->values[4] = std::nan("");
+  CHECK_THROWS_AS(cage_from_mesh(one_mesh(q)), InputError);
+  Primitive points;
+  points.mode = PrimitiveMode::points;
+  points.attributes = {stream("POSITION", 3, {0, 0, 0})};
+  CHECK_THROWS_WITH_AS(cage_from_mesh(one_mesh(points)), doctest::Contains("no surface faces"),
+                       InputError);
+}
+
+TEST_CASE("crease tags from glTF mesh extras") {
+  const Mesh m = one_mesh(gltf_cube(true));
+  MeshCage mc = cage_from_mesh(m);
+  // POSITION indices 0 and 1 are corners (-1,-1,-1) and (-1,1,-1) of face 0
+  const CreaseTags tags = parse_crease_extras(
+      R"({"other": 1, "fairmesh_creases": {"edges": [[0, 1, "inf"], [1, 2, 2.5], [8, 9], [3, 0, 1]], "corners": [[3, 4], 5]}})",
+      "test.gltf: mesh 'Cube'");
+  REQUIRE(tags.edges.size() == 4);
+  CHECK(tags.edges[0].sharpness == infinitely_sharp);
+  CHECK(tags.edges[1].sharpness == 2.5);
+  CHECK(tags.edges[2].sharpness == infinitely_sharp);
+  REQUIRE(tags.corners.size() == 2);
+  CHECK(tags.corners[1].vertex == 5);
+  apply_crease_tags(mc, tags, "test.gltf: mesh 'Cube'");
+  // POSITION 8 and 9 are cube corners 0 and 1, as are POSITION 0 and 3: one
+  // welded edge, named twice (the larger sharpness wins)
+  REQUIRE(mc.cage.creases.size() == 3);
+  int infinite = 0;
+  for (const auto& e : mc.cage.creases) infinite += e.sharpness == infinitely_sharp;
+  CHECK(infinite == 2);
+  CHECK(mc.cage.corners.size() == 2);
+  const auto r = subdivide(mc.cage, {.levels = 2});
+  CHECK(r.crease_edges.size() == 3 * 4);
+
+  CHECK(parse_crease_extras("", "x").empty());
+  CHECK(parse_crease_extras(R"({"name": "no creases"})", "x").empty());
+  CHECK_THROWS_AS(parse_crease_extras("{not json", "x"), InputError);
+  CHECK_THROWS_AS(parse_crease_extras(R"({"fairmesh_creases": {"edges": [[0]]}})", "x"),
+                  InputError);
+  CHECK_THROWS_AS(parse_crease_extras(R"({"fairmesh_creases": {"edges": [[0, 1, -2]]}})", "x"),
+                  InputError);
+  CHECK_THROWS_AS(parse_crease_extras(R"({"fairmesh_creases": {"edges": [[0, -1]]}})", "x"),
+                  InputError);
+  MeshCage mc2 = cage_from_mesh(m);
+  CHECK_THROWS_WITH_AS(
+      apply_crease_tags(
+          mc2, parse_crease_extras(R"({"fairmesh_creases": {"edges": [[1, 3]]}})", "f"), "f"),
+      doctest::Contains("is not an edge"), InputError);  // the diagonal not used by the triangles
+  CHECK_THROWS_AS(
+      apply_crease_tags(
+          mc2, parse_crease_extras(R"({"fairmesh_creases": {"edges": [[0, 99]]}})", "f"), "f"),
+      InputError);
+  CHECK_THROWS_AS(
+      apply_crease_tags(
+          mc2,
+          parse_crease_extras(R"({"fairmesh_creases": [{"primitive": 3, "corners": [0]}]})", "f"),
+          "f"),
+      InputError);
+}
+
+TEST_CASE("refined_mesh: a hard-creased textured cube stays a cube with flat shading") {
+  const Mesh m = one_mesh(gltf_cube(false));
+  MeshCage mc = cage_from_mesh(m);
+  // crease every edge of the cube through its POSITION indices (face-local quads)
+  CreaseTags tags;
+  for (std::uint32_t f = 0; f < 6; ++f)
+    for (std::uint32_t k = 0; k < 4; ++k)
+      tags.edges.push_back({0, 4 * f + k, 4 * f + (k + 1) % 4, infinitely_sharp});
+  apply_crease_tags(mc, tags, "cube");
+  CHECK(mc.cage.creases.size() == 12);
+  const int K = 2;
+  const auto r = subdivide(mc.cage, {.levels = K, .compute_limit = true});
+  std::vector<std::string> warnings;
+  const Mesh out = refined_mesh(m, mc, r, {.limit = true}, &warnings);
+  REQUIRE(out.primitives.size() == 1);
+  const Primitive& p = out.primitives[0];
+  CHECK(p.face_count() == 2 * 6 * (1u << (2 * K)));
+  CHECK(p.is_triangulated());
+  // every face is its own UV and normal island: 6 (2^K + 1)^2 output vertices
+  CHECK(p.vertex_count() == 6 * 25);
+  const AttributeStream* P = p.find("POSITION");
+  const AttributeStream* N = p.find("NORMAL");
+  const AttributeStream* T = p.find("TEXCOORD_0");
+  REQUIRE(N);
+  REQUIRE(T);
+  CHECK(p.find("TANGENT") == nullptr);
+  for (std::size_t v = 0; v < p.vertex_count(); ++v) {
+    // positions on the cube's surface, normals axis-aligned and outward
+    double maxabs = 0;
+    int axis = 0;
+    for (int k = 0; k < 3; ++k)
+      if (std::abs(N->at(v, k)) > maxabs) {
+        maxabs = std::abs(N->at(v, k));
+        axis = k;
+      }
+    CHECK(maxabs == doctest::Approx(1.0).epsilon(1e-12));
+    CHECK(P->at(v, axis) * N->at(v, axis) == doctest::Approx(1.0).epsilon(1e-12));
+  }
+  bool tangent_warned = false;
+  for (const auto& w : warnings)
+    tangent_warned = tangent_warned || w.find("TANGENT") != std::string::npos;
+  CHECK(tangent_warned);
+}
+
+TEST_CASE("refined_mesh: smooth normals, morph deltas and skin weights follow S") {
+  Primitive prim = gltf_cube(true);
+  const std::size_t n = prim.vertex_count();
+  // a morph target moving everything up by 0.5, and a skin binding x < 0 to joint 2, x > 0 to joint
+  // 5
+  MorphTarget up;
+  up.name = "up";
+  std::vector<double> d;
+  for (std::size_t i = 0; i < n; ++i) d.insert(d.end(), {0.0, 0.0, 0.5});
+  up.attributes.push_back(stream("POSITION", 3, d));
+  prim.targets.push_back(up);
+  std::vector<double> joints, weights;
+  const AttributeStream* P0 = prim.find("POSITION");
+  for (std::size_t i = 0; i < n; ++i) {
+    joints.insert(joints.end(), {P0->at(i, 0) < 0 ? 2.0 : 5.0, 0, 0, 0});
+    weights.insert(weights.end(), {1, 0, 0, 0});
+  }
+  prim.attributes.push_back(stream("JOINTS_0", 4, joints));
+  prim.attributes.back().component_type = ComponentType::u8;
+  prim.attributes.push_back(stream("WEIGHTS_0", 4, weights));
+  Mesh m = one_mesh(prim);
+  Primitive points;
+  points.mode = PrimitiveMode::points;
+  points.attributes = {stream("POSITION", 3, {0, 0, 0, 1, 1, 1})};
+  m.primitives.push_back(points);
+
+  const MeshCage mc = cage_from_mesh(m);
+  const auto r = subdivide(mc.cage, {.levels = 2});
+  const Mesh out = refined_mesh(m, mc, r, {});
+  REQUIRE(out.primitives.size() == 2);
+  CHECK(out.primitives[1].mode == PrimitiveMode::points);
+  CHECK(out.primitives[1].vertex_count() == 2);
+  const Primitive& p = out.primitives[0];
+  const AttributeStream* P = p.find("POSITION");
+  const AttributeStream* N = p.find("NORMAL");
+  const AttributeStream* J = p.find("JOINTS_0");
+  const AttributeStream* W = p.find("WEIGHTS_0");
+  REQUIRE(J);
+  REQUIRE(W);
+  CHECK(J->component_type == ComponentType::u8);
+  REQUIRE(p.targets.size() == 1);
+  CHECK(p.targets[0].name == "up");
+  const AttributeStream* D = p.targets[0].find("POSITION");
+  REQUIRE(D);
+  for (std::size_t v = 0; v < p.vertex_count(); ++v) {
+    double len = 0, dot = 0;
+    for (int k = 0; k < 3; ++k) {
+      len += N->at(v, k) * N->at(v, k);
+      dot += N->at(v, k) * P->at(v, k);
+    }
+    CHECK(len == doctest::Approx(1.0));
+    CHECK(dot > 0.0);
+    CHECK(D->at(v, 2) == doctest::Approx(0.5).epsilon(1e-12));
+    CHECK(std::abs(D->at(v, 0)) < 1e-12);
+    double wsum = 0;
+    for (int k = 0; k < 4; ++k) {
+      wsum += W->at(v, k);
+      if (W->at(v, k) > 0) {
+        const double j = J->at(v, k);
+        CHECK((j == 2.0 || j == 5.0));
+        // only vertices near the x = 0 plane blend both joints
+        if (j == 2.0 && W->at(v, k) == doctest::Approx(1.0)) CHECK(P->at(v, 0) < 0.0);
+      }
+    }
+    CHECK(wsum == doctest::Approx(1.0).epsilon(1e-12));
+  }
+  // smooth: the 98 fine vertices of a 2-level cube carry one normal each, split
+  // only by the UV seams of the 6 tiles
+  CHECK(p.vertex_count() > 98);
+}
+
+TEST_CASE("refined_mesh keeps quads for mesh files when asked") {
+  const Mesh m = one_mesh(gltf_cube(false));
+  const MeshCage mc = cage_from_mesh(m, {.face_varying = false});
+  const auto r = subdivide(mc.cage, {.levels = 1});
+  const Mesh out = refined_mesh(m, mc, r, {.triangulate = false});
+  const Primitive& p = out.primitives[0];
+  CHECK(p.face_sizes.size() == 24);
+  CHECK(p.indices.size() == 96);
+  CHECK_FALSE(p.is_triangulated());
+  // custom positions (e.g. from a global solve) replace the refined ones
+  Eigen::MatrixXd moved = r.positions * 2.0;
+  const Mesh out2 = refined_mesh(m, mc, r, {.positions = &moved});
+  double maxc = 0;
+  for (double x : out2.primitives[0].find("POSITION")->values) maxc = std::max(maxc, std::abs(x));
+  CHECK(maxc > 1.5);
+  Eigen::MatrixXd wrong(3, 3);
+  CHECK_THROWS_AS(refined_mesh(m, mc, r, {.positions = &wrong}), InvalidArgument);
+  CHECK_THROWS_AS(refined_mesh(m, mc, r, {.limit = true}), InvalidArgument);  // limit not computed
+}
