@@ -5,6 +5,7 @@ configure_file(src/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/fairmes
 
 add_library(fairmesh
   src/baselines_subdivision.cpp
+  src/fair_subdivision.cpp
   src/io.cpp
   src/laplacian.cpp
   src/mesh.cpp

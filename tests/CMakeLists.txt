@@ -5,6 +5,7 @@ add_library(fairmesh_test_main OBJECT test_main.cpp)
 target_link_libraries(fairmesh_test_main PUBLIC doctest::doctest)
 
 add_executable(fairmesh_tests
+  test_fair_subdivision.cpp
   test_laplacian.cpp
   test_scene.cpp
   test_solver.cpp

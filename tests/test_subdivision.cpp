@@ -147,9 +147,9 @@ struct Vtx {
   }
 };
 
-Eigen::MatrixXd osd_reference(const Cage& c, OpenSubdiv::Sdc::SchemeType scheme, int levels,
-                              OpenSubdiv::Sdc::Options::VtxBoundaryInterpolation boundary =
-                                  OpenSubdiv::Sdc::Options::VTX_BOUNDARY_EDGE_AND_CORNER) {
+Positions osd_reference(const Cage& c, OpenSubdiv::Sdc::SchemeType scheme, int levels,
+                        OpenSubdiv::Sdc::Options::VtxBoundaryInterpolation boundary =
+                            OpenSubdiv::Sdc::Options::VTX_BOUNDARY_EDGE_AND_CORNER) {
   namespace Far = OpenSubdiv::Far;
   std::vector<int> sizes(c.face_sizes.begin(), c.face_sizes.end());
   std::vector<int> idx(c.face_indices.begin(), c.face_indices.end());
@@ -183,7 +183,7 @@ Eigen::MatrixXd osd_reference(const Cage& c, OpenSubdiv::Sdc::SchemeType scheme,
     pr.Interpolate(l, src, dst);
     src.swap(dst);
   }
-  Eigen::MatrixXd out(static_cast<Eigen::Index>(src.size()), 3);
+  Positions out(static_cast<Eigen::Index>(src.size()), 3);
   for (std::size_t i = 0; i < src.size(); ++i)
     for (int k = 0; k < 3; ++k) out(static_cast<Eigen::Index>(i), k) = src[i].p[k];
   return out;
@@ -196,7 +196,7 @@ double distance_to_segment(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
   return (a + t * ab - p).norm();
 }
 
-Eigen::Vector3d row3(const Eigen::MatrixXd& m, Eigen::Index i) {
+Eigen::Vector3d row3(const Positions& m, Eigen::Index i) {
   return m.row(i).transpose();
 }
 
@@ -297,12 +297,12 @@ TEST_CASE("S rows sum to one and S * cage equals OpenSubdiv's own refinement") {
     REQUIRE(r.S.cols() == static_cast<long>(tc.cage.vertex_count()));
     const Eigen::VectorXd sums = r.S * Eigen::VectorXd::Ones(r.S.cols());
     CHECK((sums.array() - 1.0).abs().maxCoeff() < 1e-12);
-    const Eigen::MatrixXd ref = osd_reference(tc.cage, tc.osd, tc.levels);
+    const Positions ref = osd_reference(tc.cage, tc.osd, tc.levels);
     REQUIRE(ref.rows() == r.positions.rows());
     CHECK((ref - r.S * tc.cage.positions).cwiseAbs().maxCoeff() < 1e-12);
     CHECK((ref - r.positions).cwiseAbs().maxCoeff() < 1e-12);
     // S is linear in the cage: moved cages need no new refinement
-    const Eigen::MatrixXd moved = 2.0 * tc.cage.positions.array() + 0.5;
+    const Positions moved = 2.0 * tc.cage.positions.array() + 0.5;
     CHECK(((r.S * moved).array() - (2.0 * r.positions.array() + 0.5)).abs().maxCoeff() < 1e-12);
   }
 }
@@ -453,7 +453,7 @@ TEST_CASE("infinitely sharp creased cube keeps straight edges and exact corners"
   const int K = 3;
   const auto r = subdivide(c, {.levels = K, .compute_limit = true});
   CHECK(r.crease_edges.size() == 12u * (1u << K));
-  for (const Eigen::MatrixXd* P : {&r.positions, &r.limit_positions}) {
+  for (const Positions* P : {&r.positions, &r.limit_positions}) {
     for (std::size_t i = 0; i < 8; ++i)
       CHECK((row3(*P, r.control_vertices[i]) - row3(c.positions, static_cast<Eigen::Index>(i)))
                 .norm() < 1e-14);
@@ -720,7 +720,7 @@ TEST_CASE("triangulation keeps orientation and follows the diagonal rule") {
     CHECK(r.triangle_corners[6 * f + 4] == 4 * f + 2);
   }
   // shortest diagonal on a skewed quad picks 1-3
-  Eigen::MatrixXd P(4, 3);
+  Positions P(4, 3);
   P << 0, 0, 0, 1, 0, 0, 3, 1, 0, 2, 1, 0;
   const auto tris = triangulate_faces({4}, {0, 1, 2, 3}, P, QuadSplit::shortest_diagonal);
   CHECK(tris == std::vector<std::uint32_t>{0, 1, 3, 1, 2, 3});

@@ -288,12 +288,12 @@ TEST_CASE("refined_mesh keeps quads for mesh files when asked") {
   CHECK(p.indices.size() == 96);
   CHECK_FALSE(p.is_triangulated());
   // custom positions (e.g. from a global solve) replace the refined ones
-  Eigen::MatrixXd moved = r.positions * 2.0;
+  Positions moved = r.positions * 2.0;
   const Mesh out2 = refined_mesh(m, mc, r, {.positions = &moved});
   double maxc = 0;
   for (double x : out2.primitives[0].find("POSITION")->values) maxc = std::max(maxc, std::abs(x));
   CHECK(maxc > 1.5);
-  Eigen::MatrixXd wrong(3, 3);
+  Positions wrong = Positions::Zero(3, 3);
   CHECK_THROWS_AS(refined_mesh(m, mc, r, {.positions = &wrong}), InvalidArgument);
   CHECK_THROWS_AS(refined_mesh(m, mc, r, {.limit = true}), InvalidArgument);  // limit not computed
 }

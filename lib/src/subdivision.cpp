@@ -378,11 +378,16 @@ SubdivisionResult subdivide(const Cage& cage, const SubdivisionOptions& options,
   const int ne0 = coarse.GetNumEdges();
   r.cage_edges.resize(static_cast<std::size_t>(ne0));
   r.cage_edge_sharpness.resize(static_cast<std::size_t>(ne0));
+  r.cage_edge_boundary.resize(static_cast<std::size_t>(ne0));
   for (int e = 0; e < ne0; ++e) {
     const auto ev = coarse.GetEdgeVertices(e);
     r.cage_edges[static_cast<std::size_t>(e)] = {to_u32(ev[0]), to_u32(ev[1])};
     r.cage_edge_sharpness[static_cast<std::size_t>(e)] = coarse.GetEdgeSharpness(e);
+    r.cage_edge_boundary[static_cast<std::size_t>(e)] = coarse.IsEdgeBoundary(e) ? 1 : 0;
   }
+  r.cage_vertex_sharpness.resize(static_cast<std::size_t>(nv));
+  for (int v = 0; v < nv; ++v)
+    r.cage_vertex_sharpness[static_cast<std::size_t>(v)] = coarse.GetVertexSharpness(v);
 
   // ---- origins, tracked level by level through the parent -> child maps
   enum : std::uint8_t { kEdge = 0, kFace = 1 };
@@ -531,8 +536,8 @@ SubdivisionResult subdivide(const Cage& cage, const SubdivisionOptions& options,
       }
       outer[static_cast<std::size_t>(i) + 1] = static_cast<int>(inner.size());
     }
-    r.S = Eigen::Map<const SparseMatrixRM>(nfine, nv, static_cast<Eigen::Index>(inner.size()),
-                                           outer.data(), inner.data(), values.data());
+    r.S = Eigen::Map<const SparseMatrix>(nfine, nv, static_cast<Eigen::Index>(inner.size()),
+                                         outer.data(), inner.data(), values.data());
   }
   r.positions = r.S * cage.positions;
   progress.report("subdivide: attributes", 0.6);
@@ -575,7 +580,7 @@ SubdivisionResult subdivide(const Cage& cage, const SubdivisionOptions& options,
     triplets.reserve(static_cast<std::size_t>(nfine) * 9);
     MaskRows rows{&triplets};
     primvar.Limit(IndexSources{}, rows);
-    SparseMatrixRM limit_mask(nfine, nfine);
+    SparseMatrix limit_mask(nfine, nfine);
     limit_mask.setFromTriplets(triplets.begin(), triplets.end());
     r.limit_S = (limit_mask * r.S).pruned();
     r.limit_positions = r.limit_S * cage.positions;
@@ -650,7 +655,7 @@ SubdivisionResult subdivide(const Cage& cage, const SubdivisionOptions& options,
 
 std::vector<std::uint32_t> triangulate_faces(const std::vector<std::uint32_t>& face_sizes,
                                              const std::vector<std::uint32_t>& face_indices,
-                                             const Eigen::MatrixXd& positions, QuadSplit rule,
+                                             const Positions& positions, QuadSplit rule,
                                              std::vector<std::uint32_t>* corners) {
   std::vector<std::uint32_t> tris;
   std::size_t total = 0;

@@ -425,11 +425,11 @@ Mesh refined_mesh(const Mesh& source, const MeshCage& mc, const SubdivisionResul
   if (options.limit && r.limit_positions.rows() != nfine)
     throw InvalidArgument(who +
                           ": limit positions were requested but not computed (compute_limit)");
-  const Eigen::MatrixXd& P =
+  const Positions& P =
       options.positions ? *options.positions : (limit ? r.limit_positions : r.positions);
   if (P.rows() != nfine || P.cols() != 3)
     throw InvalidArgument(who + ": fine positions must be " + std::to_string(nfine) + " by 3");
-  const SparseMatrixRM& VM =
+  const SparseMatrix& VM =
       options.vertex_map ? *options.vertex_map : (options.limit ? r.limit_S : r.S);
   if (VM.rows() != nfine || VM.cols() != static_cast<Eigen::Index>(mc.cage.vertex_count()))
     throw InvalidArgument(who + ": the vertex map must be #fine by #cage");
@@ -554,7 +554,7 @@ Mesh refined_mesh(const Mesh& source, const MeshCage& mc, const SubdivisionResul
     std::map<std::uint32_t, double> acc;
     for (Eigen::Index i = 0; i < nfine; ++i) {
       acc.clear();
-      for (SparseMatrixRM::InnerIterator it(VM, i); it; ++it)
+      for (SparseMatrix::InnerIterator it(VM, i); it; ++it)
         for (const auto& [j, w] : cage_skin[static_cast<std::size_t>(it.col())])
           acc[j] += it.value() * w;
       Influences inf;

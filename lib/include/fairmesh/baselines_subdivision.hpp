@@ -21,7 +21,7 @@ enum class BaselineSubdivision {
 struct BaselineSubdivisionResult {
   /// #fine by 3. Rows 0..#cage-1 are the images of the cage vertices (OpenMesh
   /// appends new vertices, so control vertex i is fine vertex i).
-  Eigen::MatrixXd positions;
+  Positions positions;
   /// 3 vertex indices per fine triangle, counter-clockwise like the cage.
   std::vector<std::uint32_t> triangles;
   /// #levels + 1 entries (index 0: the cage).

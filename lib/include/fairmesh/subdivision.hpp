@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "fairmesh/mesh.hpp"
 #include "fairmesh/progress.hpp"
 
 namespace fairmesh {
@@ -106,7 +107,7 @@ struct FaceVaryingChannel {
 /// mixed), counter-clockwise seen from outside.
 struct Cage {
   std::string name;                              ///< used in error messages
-  Eigen::MatrixXd positions;                     ///< #V by 3
+  Positions positions;                           ///< #V by 3
   std::vector<std::uint32_t> face_sizes;         ///< #F corner counts (each >= 3)
   std::vector<std::uint32_t> face_indices;       ///< sum(face_sizes) vertex indices
   std::vector<CreaseEdge> creases;               ///< optional edge sharpness
@@ -159,11 +160,9 @@ struct RefinedFaceVaryingChannel {
   std::vector<std::uint32_t> indices;
 };
 
-using SparseMatrixRM = Eigen::SparseMatrix<double, Eigen::RowMajor>;
-
 struct SubdivisionResult {
   // ---- fine mesh (level K)
-  Eigen::MatrixXd positions;                ///< #fine by 3 refined positions (= S * cage)
+  Positions positions;                      ///< #fine by 3 refined positions (= S * cage)
   std::vector<std::uint32_t> face_sizes;    ///< fine faces: quads (catmark, bilinear) or
                                             ///< triangles (loop); n-gons only when K = 0
   std::vector<std::uint32_t> face_indices;  ///< concatenated corners of the fine faces
@@ -178,8 +177,9 @@ struct SubdivisionResult {
   /// Per fine edge: the cage edge it lies on, or -1 when it lies inside a cage face.
   std::vector<std::int32_t> edge_cage_edge;
   /// Fine edges (indices into `edges`) lying on cage edges with sharpness > 0: the
-  /// feature lines to constrain in a global solve. Boundary edges are not listed
-  /// unless creased explicitly (see boundary_vertices).
+  /// feature lines to constrain in a global solve. This includes the boundary
+  /// (OpenSubdiv sharpens boundary edges in every boundary mode; see
+  /// cage_edge_boundary to tell them apart).
   std::vector<std::uint32_t> crease_edges;
   /// Per fine vertex: on the mesh boundary (1) or not (0).
   std::vector<std::uint8_t> boundary_vertices;
@@ -190,20 +190,26 @@ struct SubdivisionResult {
   // ---- the cage as OpenSubdiv sees it
   /// #cage edges by 2 vertex indices (OpenSubdiv's level-0 edge numbering).
   std::vector<std::array<std::uint32_t, 2>> cage_edges;
-  /// Per cage edge: its sharpness (0 smooth, >= 10 infinitely sharp).
+  /// Per cage edge: its sharpness as OpenSubdiv applies it (0 smooth, >= 10
+  /// infinitely sharp; boundary edges are always infinitely sharp).
   std::vector<double> cage_edge_sharpness;
+  /// Per cage edge: 1 if it is a boundary edge (one incident face).
+  std::vector<std::uint8_t> cage_edge_boundary;
+  /// Per cage vertex: its sharpness as OpenSubdiv applies it (explicit corners;
+  /// with edge_and_corner also the boundary vertices of a single face).
+  std::vector<double> cage_vertex_sharpness;
   /// control_vertices[i]: the fine vertex that is the image of cage vertex i.
   std::vector<std::uint32_t> control_vertices;
 
   // ---- linear maps
   /// #fine by #cage, rows sum to 1: positions = S * cage.positions. Every other
   /// vertex-interpolated quantity (morph deltas, skin weights, ...) refines the same way.
-  SparseMatrixRM S;
+  SparseMatrix S;
   /// Limit surface at the fine vertices (compute_limit): #fine by 3 positions,
   /// #fine by 3 unit normals, and the #fine by #cage map limit_positions = limit_S * cage.
-  Eigen::MatrixXd limit_positions;
-  Eigen::MatrixXd limit_normals;
-  SparseMatrixRM limit_S;
+  Positions limit_positions;
+  Positions limit_normals;
+  SparseMatrix limit_S;
 
   // ---- attributes and bookkeeping
   std::vector<RefinedFaceVaryingChannel> face_varying;  ///< one per cage channel
@@ -225,7 +231,7 @@ SubdivisionResult subdivide(const Cage& cage, const SubdivisionOptions& options 
 /// corner.
 std::vector<std::uint32_t> triangulate_faces(const std::vector<std::uint32_t>& face_sizes,
                                              const std::vector<std::uint32_t>& face_indices,
-                                             const Eigen::MatrixXd& positions, QuadSplit rule,
+                                             const Positions& positions, QuadSplit rule,
                                              std::vector<std::uint32_t>* corners = nullptr);
 
 /// Parses scheme / boundary / face-varying names as used on the command line

@@ -103,10 +103,10 @@ struct RefinedMeshOptions {
   bool limit = false;
   /// Custom fine positions (#fine by 3), e.g. from a global least-squares solve;
   /// null: refined or limit positions. Normals are then recomputed from them.
-  const Eigen::MatrixXd* positions = nullptr;
+  const Positions* positions = nullptr;
   /// The #fine by #cage map that vertex data (skin weights, morph deltas) follows;
   /// null: S (or limit_S when `limit`).
-  const SparseMatrixRM* vertex_map = nullptr;
+  const SparseMatrix* vertex_map = nullptr;
   /// Write triangles (glTF needs them); false keeps the fine quads as polygon
   /// faces (face_sizes), for OBJ / PLY / OFF.
   bool triangulate = true;

@@ -1,0 +1,116 @@
+#pragma once
+// Geometric modelling with subdivision connectivity (METHOD.md §3.3): the cage is
+// refined K times for its connectivity only (subdivision.hpp), then the fine
+// positions come from ONE global least-squares solve of the fairness operator,
+//
+//   interpolate:  min sum_i |L_i X|^2   with the cage vertices' fine images pinned
+//                 to the cage positions (least-squares meshes, Sorkine & Cohen-Or
+//                 2004, on subdivision connectivity): a fair surface through the
+//                 control points;
+//   approximate:  min sum_i |L_i X|^2 + lambda^2 sum_f |mean_{v in f} x_v - b_f|^2
+//                 (+ optional soft rows): the fine vertices inside each cage face
+//                 f (Catmull-Clark level 1: its face point) keep that face's
+//                 barycenter b_f; the surface passes near, not through, the
+//                 control points.
+//
+// Feature lines (cage edges at least `feature_sharpness` sharp, and the boundary)
+// are solved first, as curves, and then held fixed in the surface solve, so
+// creases stay creases and the surface is faired between them:
+//   interpolate:  each feature line is the fair curve (least second differences
+//                 along the line) through the cage vertices on it; corners (sharp
+//                 cage vertices, ends and junctions of lines) are pinned;
+//   approximate:  the feature lines are OpenSubdiv's crease curves (cubic
+//                 B-splines of the crease polygon), i.e. the reference positions.
+// Everything is linear in the cage: FairSubdivisionSolver factors both systems
+// once and re-solves for moved cages.
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "fairmesh/laplacian.hpp"
+#include "fairmesh/solver.hpp"
+#include "fairmesh/subdivision.hpp"
+
+namespace fairmesh {
+
+enum class FairSubdivisionMode {
+  interpolate,  ///< pass through the cage vertices (pins or strong soft rows)
+  approximate,  ///< keep the cage faces' barycenters
+};
+
+struct FairSubdivisionOptions {
+  FairSubdivisionMode mode = FairSubdivisionMode::interpolate;
+  /// Fairness operator. uniform: umbrella over the fine mesh's own edges (4
+  /// neighbours on Catmull-Clark quads). Other schemes are built on the
+  /// triangulated fine mesh with the reference positions as geometry.
+  LaplacianWeights weights = LaplacianWeights::uniform;
+  /// interpolate: pin the cage vertices' images exactly (hard constraints). False:
+  /// soft rows of weight control_weight instead.
+  bool hard_pins = true;
+  /// Weight mu of soft control-vertex rows |x_c - cage_c| (interpolate with
+  /// hard_pins = false; approximate: extra pull towards the cage vertices, 0 = none).
+  double control_weight = 0.0;
+  /// approximate: weight lambda of the cage face barycenter rows.
+  double barycenter_weight = 1.0;
+  /// Weight of soft rows pulling every fine vertex towards the reference positions
+  /// (OpenSubdiv's limit or refined surface): 0 = pure fairness.
+  double reference_weight = 0.0;
+  /// Reference = the limit positions when the refinement has them, else refined.
+  bool limit_reference = true;
+  /// Cage edges with at least this sharpness are feature lines (curve rows).
+  double feature_sharpness = infinitely_sharp;
+  /// Boundary edges are feature lines too (otherwise boundary vertices keep
+  /// their one-sided surface rows and the boundary shrinks inwards).
+  bool boundary_features = true;
+  SolverOptions solver;
+};
+
+struct FairSubdivisionResult {
+  Positions positions;  ///< #fine by 3
+  /// Distance of the cage vertices' images from the cage vertices (max / RMS):
+  /// 0 for interpolate with hard pins.
+  double max_control_error = 0, rms_control_error = 0;
+  /// Distance of the fine vertices from the reference (OpenSubdiv) positions (max / RMS).
+  double max_reference_distance = 0, rms_reference_distance = 0;
+  std::size_t feature_vertices = 0;  ///< fine vertices on feature lines (held in the surface solve)
+  std::size_t feature_corners = 0;   ///< feature vertices without a curve row (corners, ends)
+  PrecomputeReport precompute;
+  double residual = 0;  ///< relative normal-equation residual of the solve
+  double solve_seconds = 0;
+  std::vector<std::string> warnings;
+};
+
+/// Builds the least-squares problem once (operator, constraint structure,
+/// factorization) and solves it for any cage positions of the same cage.
+class FairSubdivisionSolver {
+ public:
+  /// `refinement` must come from subdivide(cage, ...). Throws InvalidArgument for
+  /// inconsistent inputs or options.
+  FairSubdivisionSolver(const Cage& cage, const SubdivisionResult& refinement,
+                        const FairSubdivisionOptions& options = {});
+  ~FairSubdivisionSolver();
+  FairSubdivisionSolver(FairSubdivisionSolver&&) noexcept;
+  FairSubdivisionSolver& operator=(FairSubdivisionSolver&&) noexcept;
+
+  /// Assembly and factorization of the surface system (and of the feature
+  /// curves' system); called by solve() when needed. Returns the surface report.
+  const PrecomputeReport& precompute(const Progress& progress = {});
+  /// Fine positions for cage positions `cage_positions` (#cage by 3).
+  FairSubdivisionResult solve(const Positions& cage_positions, const Progress& progress = {});
+  /// The assembled surface problem (for inspection and tests).
+  [[nodiscard]] const Problem& problem() const;
+  /// Fine vertices on feature lines (pinned in the surface problem).
+  [[nodiscard]] const std::vector<std::uint32_t>& feature_vertices() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// One-shot: FairSubdivisionSolver(cage, refinement, options).solve(cage.positions).
+FairSubdivisionResult fair_subdivision(const Cage& cage, const SubdivisionResult& refinement,
+                                       const FairSubdivisionOptions& options = {},
+                                       const Progress& progress = {});
+
+}  // namespace fairmesh
