@@ -5,13 +5,16 @@ configure_file(src/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/fairmes
 
 add_library(fairmesh
   src/baselines_subdivision.cpp
+  src/constraints.cpp
   src/fair_subdivision.cpp
   src/io.cpp
   src/laplacian.cpp
   src/mesh.cpp
+  src/pipeline.cpp
   src/scene.cpp
   src/solver.cpp
   src/solver_backends.cpp
+  src/stages_builtin.cpp
   src/subdivision.cpp
   src/subdivision_scene.cpp
   src/version.cpp

@@ -7,13 +7,14 @@ target_link_libraries(fairmesh_test_main PUBLIC doctest::doctest)
 add_executable(fairmesh_tests
   test_fair_subdivision.cpp
   test_laplacian.cpp
+  test_pipeline.cpp
   test_scene.cpp
   test_solver.cpp
   test_subdivision.cpp
   test_subdivision_scene.cpp
 )
 fairmesh_target_options(fairmesh_tests)
-target_link_libraries(fairmesh_tests PRIVATE fairmesh_test_main fairmesh::fairmesh doctest::doctest
+target_link_libraries(fairmesh_tests PRIVATE fairmesh_test_main fairmesh::fairmesh doctest::doctest nlohmann_json::nlohmann_json
   OpenSubdiv::osdCPU)  # test_subdivision.cpp checks against OpenSubdiv directly
 target_include_directories(fairmesh_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(fairmesh_tests PRIVATE
