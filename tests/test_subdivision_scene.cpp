@@ -7,6 +7,7 @@
 #include <set>
 
 #include "fairmesh/error.hpp"
+#include "fairmesh/pipeline.hpp"
 #include "fairmesh/subdivision_scene.hpp"
 
 using namespace fairmesh;
@@ -296,4 +297,48 @@ TEST_CASE("refined_mesh keeps quads for mesh files when asked") {
   Positions wrong = Positions::Zero(3, 3);
   CHECK_THROWS_AS(refined_mesh(m, mc, r, {.positions = &wrong}), InvalidArgument);
   CHECK_THROWS_AS(refined_mesh(m, mc, r, {.limit = true}), InvalidArgument);  // limit not computed
+}
+
+TEST_CASE("subdivide_mesh picks the scheme and runs every mode") {
+  for (auto mode : {SubdivisionPositions::limit, SubdivisionPositions::refined,
+                    SubdivisionPositions::interpolate, SubdivisionPositions::approximate}) {
+    Mesh tri = one_mesh(gltf_cube(true));
+    const auto r = subdivide_mesh(tri, {.refinement = {.levels = 2}, .positions = mode});
+    CHECK(r.scheme == SubdivisionScheme::loop);  // glTF triangles
+    CHECK(r.cage_vertices == 8);
+    CHECK(r.fine_faces == 12 * 16);
+    CHECK(tri.primitives[0].face_count() == 12 * 16);
+    CHECK(r.fair.has_value() ==
+          (mode == SubdivisionPositions::interpolate || mode == SubdivisionPositions::approximate));
+    if (mode == SubdivisionPositions::interpolate) CHECK(r.fair->max_control_error == 0.0);
+    Mesh quad = one_mesh(gltf_cube(false));
+    const auto q = subdivide_mesh(
+        quad, {.refinement = {.levels = 1}, .positions = mode, .triangulate = false});
+    CHECK(q.scheme == SubdivisionScheme::catmark);
+    CHECK(quad.primitives[0].face_count() == 24);
+  }
+  CHECK(parse_subdivision_positions("interpolate") == SubdivisionPositions::interpolate);
+  CHECK_THROWS_AS(parse_subdivision_positions("smooth"), InvalidArgument);
+}
+
+TEST_CASE("the subdivide pipeline stage") {
+  const StageRegistry registry = StageRegistry::builtin();
+  REQUIRE(registry.find("subdivide"));
+  const PipelineStep step =
+      parse_step("subdivide:levels=1,mode=interpolate,scheme=catmark", registry);
+  auto stage = registry.create("subdivide", step.options);
+  CHECK(stage->changes_connectivity());
+  Mesh m = one_mesh(gltf_cube(false));
+  const Progress progress;
+  const StageReport rep = stage->run(m, {.progress = &progress});
+  CHECK(m.primitives[0].face_count() == 2 * 24);
+  bool found = false;
+  for (const auto& [name, value] : rep.metrics)
+    if (name == "max_control_error") {
+      found = true;
+      CHECK(value == 0.0);
+    }
+  CHECK(found);
+  CHECK_THROWS_AS(parse_step("subdivide:levels=9", registry), InvalidArgument);
+  CHECK_THROWS_AS(parse_step("subdivide:scheme=sqrt3", registry), InvalidArgument);
 }

@@ -2,11 +2,13 @@
 // adapter from validated StageOptions to the stage's library function.
 
 #include "fairmesh/pipeline.hpp"
+#include "stages_internal.hpp"
 
 namespace fairmesh {
 
 StageRegistry StageRegistry::builtin() {
   StageRegistry registry;
+  registry.add(detail::subdivide_stage_info());
   return registry;
 }
 

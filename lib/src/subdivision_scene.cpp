@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -765,6 +766,80 @@ Mesh refined_mesh(const Mesh& source, const MeshCage& mc, const SubdivisionResul
                    (name == "TANGENT" ? " (regenerate tangents, e.g. with MikkTSpace)" : ""));
   if (warnings) warnings->insert(warnings->end(), warn.begin(), warn.end());
   return out;
+}
+
+// ---------------------------------------------------------------- subdivide_mesh
+
+SubdivideMeshReport subdivide_mesh(Mesh& mesh, const SubdivideMeshOptions& options,
+                                   const Progress& progress) {
+  using clock = std::chrono::steady_clock;
+  const std::string who = mesh_label(mesh);
+  SubdivideMeshReport rep;
+  const auto t0 = clock::now();
+  MeshCage mc = cage_from_mesh(mesh, options.cage);
+  if (!options.creases.empty()) apply_crease_tags(mc, options.creases, who);
+  rep.warnings = mc.warnings;
+  SubdivisionOptions so = options.refinement;
+  if (options.scheme) {
+    so.scheme = *options.scheme;
+  } else {
+    const bool all_tris = std::all_of(mc.cage.face_sizes.begin(), mc.cage.face_sizes.end(),
+                                      [](std::uint32_t n) { return n == 3; });
+    so.scheme = all_tris ? SubdivisionScheme::loop : SubdivisionScheme::catmark;
+  }
+  const bool limit = options.positions == SubdivisionPositions::limit;
+  const bool fair = options.positions == SubdivisionPositions::interpolate ||
+                    options.positions == SubdivisionPositions::approximate;
+  if (limit) so.compute_limit = true;
+  if (fair && options.fair.limit_reference) so.compute_limit = true;
+  const SubdivisionResult r = subdivide(mc.cage, so, progress);
+  rep.refine_seconds = std::chrono::duration<double>(clock::now() - t0).count();
+  rep.scheme = so.scheme;
+  rep.cage_vertices = mc.cage.vertex_count();
+  rep.cage_faces = mc.cage.face_count();
+  rep.fine_vertices = static_cast<std::size_t>(r.positions.rows());
+  rep.fine_faces = r.face_sizes.size();
+  rep.levels = r.levels;
+  for (std::size_t e = 0; e < r.cage_edge_sharpness.size(); ++e)
+    rep.crease_edges += (r.cage_edge_sharpness[e] > 0.0 && !r.cage_edge_boundary[e]) ? 1 : 0;
+  rep.warnings.insert(rep.warnings.end(), r.warnings.begin(), r.warnings.end());
+  progress.check();
+
+  RefinedMeshOptions ro;
+  ro.limit = limit;
+  ro.triangulate = options.triangulate;
+  Positions solved;
+  if (fair) {
+    const auto t1 = clock::now();
+    FairSubdivisionOptions fo = options.fair;
+    fo.mode = options.positions == SubdivisionPositions::interpolate
+                  ? FairSubdivisionMode::interpolate
+                  : FairSubdivisionMode::approximate;
+    FairSubdivisionResult fr = fair_subdivision(mc.cage, r, fo, progress);
+    rep.solve_seconds = std::chrono::duration<double>(clock::now() - t1).count();
+    rep.warnings.insert(rep.warnings.end(), fr.warnings.begin(), fr.warnings.end());
+    solved = std::move(fr.positions);
+    rep.fair = std::move(fr);
+    ro.positions = &solved;
+    // vertex data (skins, morph deltas) follows the reference surface's map
+    ro.vertex_map = (fo.limit_reference && r.limit_S.rows() > 0) ? &r.limit_S : &r.S;
+  }
+  const auto t2 = clock::now();
+  Mesh out = refined_mesh(mesh, mc, r, ro, &rep.warnings);
+  rep.rebuild_seconds = std::chrono::duration<double>(clock::now() - t2).count();
+  for (const Primitive& p : out.primitives)
+    if (p.is_surface()) rep.output_vertices += p.vertex_count();
+  mesh = std::move(out);
+  return rep;
+}
+
+SubdivisionPositions parse_subdivision_positions(const std::string& name) {
+  if (name == "limit") return SubdivisionPositions::limit;
+  if (name == "refined") return SubdivisionPositions::refined;
+  if (name == "interpolate") return SubdivisionPositions::interpolate;
+  if (name == "approximate") return SubdivisionPositions::approximate;
+  throw InvalidArgument("unknown subdivision mode '" + name +
+                        "' (expected limit, refined, interpolate or approximate)");
 }
 
 }  // namespace fairmesh

@@ -21,10 +21,12 @@
 // as the string "inf". Edges must be edges of the welded cage.
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "fairmesh/fair_subdivision.hpp"
 #include "fairmesh/scene.hpp"
 #include "fairmesh/subdivision.hpp"
 
@@ -124,5 +126,52 @@ struct RefinedMeshOptions {
 /// Non-surface primitives are kept as they are.
 Mesh refined_mesh(const Mesh& source, const MeshCage& mc, const SubdivisionResult& result,
                   const RefinedMeshOptions& options, std::vector<std::string>* warnings = nullptr);
+
+// ---------------------------------------------------------------- one call per mesh
+
+/// Where the fine positions come from.
+enum class SubdivisionPositions {
+  limit,        ///< OpenSubdiv's limit surface at the fine vertices (exact limit normals)
+  refined,      ///< OpenSubdiv's level-K control points
+  interpolate,  ///< global least-squares solve through the cage vertices (fair_subdivision.hpp)
+  approximate,  ///< global least-squares solve keeping the cage face barycenters
+};
+
+struct SubdivideMeshOptions {
+  /// Scheme; empty: Loop when every cage face is a triangle, Catmull-Clark otherwise.
+  std::optional<SubdivisionScheme> scheme;
+  /// Levels, boundary, face-varying and crease rules (its `scheme` is replaced by
+  /// the one above; compute_limit is set when `positions` is limit).
+  SubdivisionOptions refinement;
+  SubdivisionPositions positions = SubdivisionPositions::limit;
+  /// interpolate / approximate (its `mode` follows `positions`).
+  FairSubdivisionOptions fair;
+  CageOptions cage;
+  /// Creases keyed on primitive-local POSITION indices (e.g. from glTF extras).
+  CreaseTags creases;
+  /// Output triangles (glTF) or keep the fine polygons (mesh files).
+  bool triangulate = true;
+};
+
+struct SubdivideMeshReport {
+  SubdivisionScheme scheme = SubdivisionScheme::catmark;
+  std::size_t cage_vertices = 0, cage_faces = 0, fine_vertices = 0, fine_faces = 0;
+  std::size_t output_vertices = 0;  ///< after splitting at UV / normal seams
+  std::size_t crease_edges = 0;     ///< cage edges with sharpness > 0 (without the boundary)
+  std::vector<SubdivisionLevelCounts> levels;
+  /// interpolate / approximate only
+  std::optional<FairSubdivisionResult> fair;
+  double refine_seconds = 0, solve_seconds = 0, rebuild_seconds = 0;
+  std::vector<std::string> warnings;
+};
+
+/// Subdivides every surface primitive of `mesh` as one welded cage and replaces
+/// them with the refined primitives (refined_mesh()). Throws like
+/// cage_from_mesh / subdivide / fair_subdivision.
+SubdivideMeshReport subdivide_mesh(Mesh& mesh, const SubdivideMeshOptions& options = {},
+                                   const Progress& progress = {});
+
+/// Parses "limit", "refined", "interpolate", "approximate"; throws InvalidArgument.
+SubdivisionPositions parse_subdivision_positions(const std::string& name);
 
 }  // namespace fairmesh
