@@ -6,6 +6,7 @@ configure_file(src/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/fairmes
 add_library(fairmesh
   src/baselines.cpp
   src/baselines_subdivision.cpp
+  src/cage_fitting.cpp
   src/closest_point.cpp
   src/constraints.cpp
   src/fair_subdivision.cpp

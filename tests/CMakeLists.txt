@@ -6,6 +6,7 @@ target_link_libraries(fairmesh_test_main PUBLIC doctest::doctest)
 
 add_executable(fairmesh_tests
   test_baselines.cpp
+  test_cage_fitting.cpp
   test_closest_point.cpp
   test_fair_subdivision.cpp
   test_laplacian.cpp

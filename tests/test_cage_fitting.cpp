@@ -1,0 +1,108 @@
+// Tests of cage_fitting.hpp.
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+
+#include "fairmesh/cage_fitting.hpp"
+#include "fairmesh/error.hpp"
+
+using namespace fairmesh;
+
+namespace {
+
+Cage cube_cage(double s = 1.0) {
+  Cage c;
+  c.name = "cube";
+  c.positions.resize(8, 3);
+  for (int i = 0; i < 8; ++i)
+    c.positions.row(i) << (i & 1 ? s : -s), (i & 2 ? s : -s), (i & 4 ? s : -s);
+  c.face_sizes = {4, 4, 4, 4, 4, 4};
+  c.face_indices = {0, 2, 3, 1, 4, 5, 7, 6, 0, 1, 5, 4, 2, 6, 7, 3, 0, 4, 6, 2, 1, 3, 7, 5};
+  return c;
+}
+
+Triangles to_triangles(const std::vector<std::uint32_t>& t) {
+  Triangles F(static_cast<Eigen::Index>(t.size() / 3), 3);
+  for (Eigen::Index i = 0; i < F.rows(); ++i)
+    for (int k = 0; k < 3; ++k) F(i, k) = static_cast<int>(t[static_cast<std::size_t>(3 * i + k)]);
+  return F;
+}
+
+}  // namespace
+
+TEST_CASE("cage fitting approaches a limit surface, whose own cage is a fixed point") {
+  // target: the dense limit surface of a skewed cube cage P*
+  Cage truth = cube_cage();
+  truth.positions(7, 0) = 1.6;
+  truth.positions(7, 2) = 1.3;
+  truth.positions(0, 1) = -0.6;
+  const auto dense = subdivide(truth, {.levels = 4, .compute_limit = true});
+  const Positions V = dense.limit_positions;
+  const Triangles F = to_triangles(dense.triangles);
+  // start from the plain cube, fit with level-2 limit stencils
+  const Cage start = cube_cage();
+  const auto r = subdivide(start, {.levels = 2, .compute_limit = true});
+  const auto fit = fit_cage(start, r, V, F, {.iterations = 100, .smoothness = 1e-3});
+  REQUIRE(fit.rms_distance.size() == static_cast<std::size_t>(fit.iterations) + 1);
+  CHECK(fit.rms_distance.back() < 0.02 * fit.rms_distance.front());
+  CHECK(fit.rms_distance.back() < 2e-3);
+  CHECK((fit.fine_positions - r.limit_S * fit.cage_positions).cwiseAbs().maxCoeff() < 1e-12);
+  // the distance never grows from one iteration to the next (each solve is optimal
+  // for the current targets, each projection can only shorten the distance)
+  for (std::size_t i = 1; i < fit.rms_distance.size(); ++i)
+    CHECK(fit.rms_distance[i] <= fit.rms_distance[i - 1] * (1 + 1e-9));
+  // the level-2 limit points of P* are level-4 limit points, so with the
+  // shape-keeping regulariser P* itself is the exact minimiser: nothing moves
+  const auto exact =
+      fit_cage(truth, r, V, F, {.iterations = 3, .smoothness = 0.5, .keep_cage_shape = true});
+  CHECK(exact.rms_distance.front() < 1e-12);
+  CHECK((exact.cage_positions - truth.positions).cwiseAbs().maxCoeff() < 1e-10);
+  CHECK(exact.converged);
+  // a smoothing regulariser makes the exact cage suboptimal: it moves
+  const auto smooth = fit_cage(truth, r, V, F, {.iterations = 3, .smoothness = 0.5});
+  CHECK((smooth.cage_positions - truth.positions).cwiseAbs().maxCoeff() > 1e-3);
+}
+
+TEST_CASE("cage fitting to a sphere: smoothness trades fit for a smoother cage") {
+  // target: a unit sphere (a finely refined, normalised octahedron)
+  Cage oct;
+  oct.positions.resize(6, 3);
+  oct.positions << 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1;
+  oct.face_sizes.assign(8, 3);
+  oct.face_indices = {0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4, 2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5};
+  const auto s = subdivide(oct, {.scheme = SubdivisionScheme::bilinear, .levels = 5});
+  Positions V = s.positions.rowwise().normalized();
+  const Triangles F = to_triangles(s.triangles);
+
+  const Cage start = cube_cage(0.3);
+  const auto r = subdivide(start, {.levels = 3, .compute_limit = true});
+  const auto tight = fit_cage(start, r, V, F, {.iterations = 30, .smoothness = 0.01});
+  const auto loose = fit_cage(start, r, V, F, {.iterations = 30, .smoothness = 1.0});
+  CHECK(tight.rms_distance.back() < 0.02);
+  CHECK(tight.rms_distance.back() < loose.rms_distance.back());
+  // symmetric problem: the fitted cage stays centred
+  CHECK(tight.cage_positions.colwise().mean().norm() < 1e-3);
+  // every fitted limit point is near the sphere
+  for (Eigen::Index i = 0; i < tight.fine_positions.rows(); ++i)
+    CHECK(std::abs(tight.fine_positions.row(i).norm() - 1.0) < 0.06);
+}
+
+TEST_CASE("cage fitting rejects bad input") {
+  const Cage c = cube_cage();
+  const auto r = subdivide(c, {.levels = 1});
+  Positions V(3, 3);
+  V << 0, 0, 0, 1, 0, 0, 0, 1, 0;
+  Triangles F(1, 3);
+  F << 0, 1, 2;
+  CHECK_THROWS_AS(fit_cage(c, r, V, F, {.iterations = 0}), InvalidArgument);
+  CHECK_THROWS_AS(fit_cage(c, r, V, F, {.smoothness = -1}), InvalidArgument);
+  CHECK_THROWS_AS(fit_cage(c, r, V, F, {.smoothness = 0}), InvalidArgument);
+  CHECK_THROWS_AS(fit_cage(c, r, Positions(), Triangles(), {}), InvalidArgument);
+  Cage other = c;
+  other.positions.conservativeResize(9, 3);
+  CHECK_THROWS_AS(fit_cage(other, r, V, F), InvalidArgument);
+  // no limit stencils: falls back to the refined positions and says so
+  const auto fit = fit_cage(c, r, V, F, {.iterations = 1});
+  CHECK(fit.warnings.size() == 1);
+}
