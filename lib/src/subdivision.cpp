@@ -295,6 +295,40 @@ std::uint32_t to_u32(Far::Index i) {
   return static_cast<std::uint32_t>(i);
 }
 
+// A * B for row-major sparse matrices with short rows (limit masks times
+// stencils): a dense accumulator and a marker per row, exact zeros dropped.
+// Eigen's pruned product was 20x slower here.
+SparseMatrix compose(const SparseMatrix& A, const SparseMatrix& B) {
+  const auto rows = A.rows(), cols = B.cols();
+  std::vector<int> outer(static_cast<std::size_t>(rows) + 1, 0), inner;
+  std::vector<int> marker(static_cast<std::size_t>(cols), -1), touched;
+  std::vector<double> values, acc(static_cast<std::size_t>(cols), 0.0);
+  inner.reserve(static_cast<std::size_t>(B.nonZeros()));
+  values.reserve(static_cast<std::size_t>(B.nonZeros()));
+  for (Eigen::Index i = 0; i < rows; ++i) {
+    touched.clear();
+    for (SparseMatrix::InnerIterator a(A, i); a; ++a)
+      for (SparseMatrix::InnerIterator b(B, a.col()); b; ++b) {
+        const auto c = static_cast<std::size_t>(b.col());
+        if (marker[c] != static_cast<int>(i)) {
+          marker[c] = static_cast<int>(i);
+          acc[c] = 0.0;
+          touched.push_back(static_cast<int>(c));
+        }
+        acc[c] += a.value() * b.value();
+      }
+    std::sort(touched.begin(), touched.end());
+    for (int c : touched)
+      if (acc[static_cast<std::size_t>(c)] != 0.0) {
+        inner.push_back(c);
+        values.push_back(acc[static_cast<std::size_t>(c)]);
+      }
+    outer[static_cast<std::size_t>(i) + 1] = static_cast<int>(inner.size());
+  }
+  return Eigen::Map<const SparseMatrix>(rows, cols, static_cast<Eigen::Index>(inner.size()),
+                                        outer.data(), inner.data(), values.data());
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------- subdivide
@@ -582,7 +616,7 @@ SubdivisionResult subdivide(const Cage& cage, const SubdivisionOptions& options,
     primvar.Limit(IndexSources{}, rows);
     SparseMatrix limit_mask(nfine, nfine);
     limit_mask.setFromTriplets(triplets.begin(), triplets.end());
-    r.limit_S = (limit_mask * r.S).pruned();
+    r.limit_S = compose(limit_mask, r.S);
     r.limit_positions = r.limit_S * cage.positions;
 
     RowBuffer fine_pos = to_buffer(r.positions);

@@ -4,3 +4,9 @@ add_executable(bench_closest_point bench_closest_point.cpp)
 fairmesh_target_options(bench_closest_point)
 target_link_libraries(bench_closest_point PRIVATE fairmesh::fairmesh OpenMP::OpenMP_CXX)
 target_compile_definitions(bench_closest_point PRIVATE FAIRMESH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(bench_subdivision bench_subdivision.cpp)
+fairmesh_target_options(bench_subdivision)
+# OpenSubdiv and OpenMesh's decimater are used directly to time their phases.
+target_link_libraries(bench_subdivision PRIVATE fairmesh::fairmesh OpenSubdiv::osdCPU OpenMeshTools)
+target_compile_definitions(bench_subdivision PRIVATE FAIRMESH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,336 @@
+// Benchmark of subdivision refinement: level-K uniform refinement and stencil
+// construction of ~5k-face cages (a generated quad sphere for Catmull-Clark and
+// the fandisk simplified to 5k triangles for Loop), OpenSubdiv's own phases
+// against fairmesh::subdivide() (which adds origins, features, S assembly,
+// triangulation and optionally limit stencils and normals), the OpenMesh
+// baselines, and the global solve of the interpolate / approximate modes.
+// A second table compares fairness (mean-curvature variation) of the
+// interpolating and approximating schemes on a coarse bunny cage.
+// Prints both tables and writes them to docs/benchmarks/subdivision.md.
+//
+//   bench_subdivision [--runs N] [--levels K] [--solve-levels K] [--out FILE]
+
+#include <opensubdiv/far/stencilTable.h>
+#include <opensubdiv/far/stencilTableFactory.h>
+#include <opensubdiv/far/topologyDescriptor.h>
+#include <OpenMesh/Tools/Decimater/DecimaterT.hh>
+#include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
+#include <array>
+#include <cstdlib>
+#include <fstream>
+#include <functional>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "bench_common.hpp"
+#include "fairmesh/baselines_subdivision.hpp"
+#include "fairmesh/fair_subdivision.hpp"
+#include "fairmesh/metrics.hpp"
+#include "fairmesh/subdivision.hpp"
+
+using namespace fairmesh;
+using namespace fairmesh::bench;
+
+namespace {
+
+// A cube with n x n quads per side projected onto the unit sphere (6 n^2 quads).
+Cage quad_sphere(int n) {
+  Cage c;
+  c.name = "quad sphere";
+  std::vector<Eigen::RowVector3d> pts;
+  std::map<std::array<long, 3>, std::uint32_t> ids;
+  auto vertex = [&](const Eigen::Vector3d& p) {
+    const std::array<long, 3> key{std::lround(p.x() * n), std::lround(p.y() * n),
+                                  std::lround(p.z() * n)};
+    auto [it, inserted] = ids.emplace(key, static_cast<std::uint32_t>(pts.size()));
+    if (inserted) pts.push_back(p.normalized().transpose());
+    return it->second;
+  };
+  for (int axis = 0; axis < 3; ++axis)
+    for (int side : {-1, 1}) {
+      const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+      for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) {
+          std::uint32_t q[4];
+          const int di[4] = {0, 1, 1, 0}, dj[4] = {0, 0, 1, 1};
+          for (int k = 0; k < 4; ++k) {
+            Eigen::Vector3d p;
+            p[axis] = side;
+            p[u] = -1.0 + 2.0 * (i + di[k]) / n;
+            p[v] = -1.0 + 2.0 * (j + dj[k]) / n;
+            q[k] = vertex(p);
+          }
+          c.face_sizes.push_back(4);
+          if (side > 0)
+            c.face_indices.insert(c.face_indices.end(), {q[0], q[1], q[2], q[3]});
+          else
+            c.face_indices.insert(c.face_indices.end(), {q[0], q[3], q[2], q[1]});
+        }
+    }
+  c.positions.resize(static_cast<Eigen::Index>(pts.size()), 3);
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    c.positions.row(static_cast<Eigen::Index>(i)) = pts[i];
+  return c;
+}
+
+// A real triangle mesh simplified to about `faces` triangles (OpenMesh quadric decimation).
+Cage simplified_triangle_cage(const std::string& path, std::size_t faces, const std::string& name) {
+  TriMesh mesh;
+  if (!OpenMesh::IO::read_mesh(mesh, path)) {
+    std::cerr << "cannot read " << path << "\n";
+    std::exit(2);
+  }
+  if (mesh.n_faces() > faces) {
+    OpenMesh::Decimater::DecimaterT<TriMesh> dec(mesh);
+    OpenMesh::Decimater::ModQuadricT<TriMesh>::Handle quadric;
+    dec.add(quadric);
+    dec.initialize();
+    dec.decimate_to_faces(0, faces);
+    mesh.garbage_collection();
+  }
+  Cage c;
+  c.name = name;
+  c.positions.resize(static_cast<Eigen::Index>(mesh.n_vertices()), 3);
+  for (auto v : mesh.vertices()) {
+    const auto& p = mesh.point(v);
+    c.positions.row(v.idx()) << p[0], p[1], p[2];
+  }
+  for (auto f : mesh.faces()) {
+    c.face_sizes.push_back(3);
+    for (auto v : mesh.fv_range(f)) c.face_indices.push_back(static_cast<std::uint32_t>(v.idx()));
+  }
+  return c;
+}
+
+double time_median(int runs, const std::function<void()>& f) {
+  std::vector<double> t;
+  for (int r = 0; r < runs; ++r) {
+    const auto t0 = Clock::now();
+    f();
+    t.push_back(seconds_since(t0));
+  }
+  return median(t);
+}
+
+// OpenSubdiv alone: topology + uniform refinement, then the stencil table.
+std::pair<double, double> osd_phases(const Cage& c, SubdivisionScheme scheme, int levels,
+                                     int runs) {
+  namespace Far = OpenSubdiv::Far;
+  namespace Sdc = OpenSubdiv::Sdc;
+  std::vector<int> sizes(c.face_sizes.begin(), c.face_sizes.end());
+  std::vector<int> idx(c.face_indices.begin(), c.face_indices.end());
+  Far::TopologyDescriptor d;
+  d.numVertices = static_cast<int>(c.positions.rows());
+  d.numFaces = static_cast<int>(sizes.size());
+  d.numVertsPerFace = sizes.data();
+  d.vertIndicesPerFace = idx.data();
+  Sdc::Options so;
+  so.SetVtxBoundaryInterpolation(Sdc::Options::VTX_BOUNDARY_EDGE_AND_CORNER);
+  const Sdc::SchemeType type =
+      scheme == SubdivisionScheme::loop ? Sdc::SCHEME_LOOP : Sdc::SCHEME_CATMARK;
+  using F = Far::TopologyRefinerFactory<Far::TopologyDescriptor>;
+  std::unique_ptr<Far::TopologyRefiner> ref;
+  const double topo = time_median(runs, [&] {
+    ref.reset(F::Create(d, F::Options(type, so)));
+    Far::TopologyRefiner::UniformOptions u(levels);
+    u.fullTopologyInLastLevel = true;
+    ref->RefineUniform(u);
+  });
+  const double stencils = time_median(runs, [&] {
+    Far::StencilTableFactoryReal<double>::Options o;
+    o.generateIntermediateLevels = false;
+    o.generateOffsets = true;
+    std::unique_ptr<const Far::StencilTableReal<double>> t(
+        Far::StencilTableFactoryReal<double>::Create(*ref, o));
+  });
+  return {topo, stencils};
+}
+
+TriMesh to_trimesh(const Positions& X, const std::vector<std::uint32_t>& tris) {
+  Triangles F(static_cast<Eigen::Index>(tris.size() / 3), 3);
+  for (Eigen::Index t = 0; t < F.rows(); ++t)
+    for (int k = 0; k < 3; ++k)
+      F(t, k) = static_cast<int>(tris[static_cast<std::size_t>(3 * t + k)]);
+  return make_trimesh(X, F);
+}
+
+std::string fmt(double x, int precision = 3) {
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(precision) << x;
+  return s.str();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int runs = 3, levels = 3, solve_levels = 2;
+  std::string out = "docs/benchmarks/subdivision.md";
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--runs" && i + 1 < argc)
+      runs = std::atoi(argv[++i]);
+    else if (a == "--levels" && i + 1 < argc)
+      levels = std::atoi(argv[++i]);
+    else if (a == "--solve-levels" && i + 1 < argc)
+      solve_levels = std::atoi(argv[++i]);
+    else if (a == "--out" && i + 1 < argc)
+      out = argv[++i];
+    else {
+      std::cerr
+          << "usage: bench_subdivision [--runs N] [--levels K] [--solve-levels K] [--out FILE]\n";
+      return 1;
+    }
+  }
+  const std::string meshes = std::string(FAIRMESH_SOURCE_DIR) + "/samples/data/meshes/";
+
+  struct Case {
+    Cage cage;
+    SubdivisionScheme scheme;
+    const char* scheme_name;
+  };
+  std::vector<Case> cases;
+  cases.push_back({quad_sphere(29), SubdivisionScheme::catmark, "catmark"});
+  cases.push_back({simplified_triangle_cage(meshes + "fandisk.off", 5000, "fandisk 5k"),
+                   SubdivisionScheme::loop, "loop"});
+
+  std::ostringstream table;
+  table << "| cage | scheme | cage V / F | fine V / F (level " << levels
+        << ") | OSD topology s | OSD stencils s | subdivide s | + limit s | nnz(S) | nnz/row | "
+           "OpenMesh Loop s | butterfly s |\n"
+        << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  std::ostringstream solve_table;
+  solve_table << "| cage | mode | level | fine V | unknowns | assembly s | analysis s | factor s | "
+                 "solve s | backend |\n"
+              << "|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& tc : cases) {
+    const Cage& c = tc.cage;
+    std::cerr << tc.cage.name << ": " << c.vertex_count() << " V, " << c.face_count() << " F\n";
+    const auto [topo, stencils] = osd_phases(c, tc.scheme, levels, runs);
+    SubdivisionResult r;
+    const double sub =
+        time_median(runs, [&] { r = subdivide(c, {.scheme = tc.scheme, .levels = levels}); });
+    SubdivisionResult rl;
+    const double lim = time_median(runs, [&] {
+      rl = subdivide(c, {.scheme = tc.scheme, .levels = levels, .compute_limit = true});
+    });
+    std::string om_loop = "-", om_bf = "-";
+    if (tc.scheme == SubdivisionScheme::loop) {
+      om_loop =
+          fmt(time_median(runs, [&] { subdivide_baseline(c, BaselineSubdivision::loop, levels); }));
+      om_bf = fmt(time_median(
+          runs, [&] { subdivide_baseline(c, BaselineSubdivision::modified_butterfly, levels); }));
+    }
+    const double nnz = static_cast<double>(r.S.nonZeros());
+    table << "| " << c.name << " | " << tc.scheme_name << " | " << c.vertex_count() << " / "
+          << c.face_count() << " | " << r.positions.rows() << " / " << r.face_sizes.size() << " | "
+          << fmt(topo) << " | " << fmt(stencils) << " | " << fmt(sub) << " | " << fmt(lim) << " | "
+          << static_cast<long>(nnz) << " | " << fmt(nnz / static_cast<double>(r.S.rows()), 1)
+          << " | " << om_loop << " | " << om_bf << " |\n";
+    std::cerr << "  refined in " << sub << " s (OSD " << topo << " + " << stencils << "), limit "
+              << lim << " s\n";
+
+    // the global solve on the level-`solve_levels` connectivity
+    const auto rs =
+        subdivide(c, {.scheme = tc.scheme, .levels = solve_levels, .compute_limit = true});
+    for (auto mode : {FairSubdivisionMode::interpolate, FairSubdivisionMode::approximate}) {
+      FairSubdivisionSolver solver(c, rs, {.mode = mode, .feature_sharpness = 1e9});
+      const PrecomputeReport pre = solver.precompute();
+      const auto fr = solver.solve(c.positions);
+      solve_table << "| " << c.name << " | "
+                  << (mode == FairSubdivisionMode::interpolate ? "interpolate" : "approximate")
+                  << " | " << solve_levels << " | " << rs.positions.rows() << " | " << pre.unknowns
+                  << " | " << fmt(pre.assembly_seconds) << " | " << fmt(pre.analysis_seconds)
+                  << " | " << fmt(pre.factorization_seconds) << " | " << fmt(fr.solve_seconds)
+                  << " | " << to_string(pre.backend) << " |\n";
+      std::cerr << "  "
+                << (mode == FairSubdivisionMode::interpolate ? "interpolate" : "approximate")
+                << ": factor " << pre.factorization_seconds << " s, solve " << fr.solve_seconds
+                << " s\n";
+    }
+  }
+
+  // ---- fairness on a coarse bunny cage
+  const int fair_levels = 3;
+  const Cage bunny = simplified_triangle_cage(meshes + "bunny_npm.obj", 1000, "bunny 1k");
+  const auto rb = subdivide(
+      bunny, {.scheme = SubdivisionScheme::loop, .levels = fair_levels, .compute_limit = true});
+  std::ostringstream fair_table;
+  fair_table << "| surface (" << bunny.name << ", " << bunny.face_count() << " triangles, level "
+             << fair_levels
+             << ") | passes through cage | max control error | RMS dist. to Loop limit | H std dev "
+                "| H jump RMS | normal change mean deg | normal change max deg |\n"
+             << "|---|---|---|---|---|---|---|---|\n";
+  const double diag =
+      (bunny.positions.colwise().maxCoeff() - bunny.positions.colwise().minCoeff()).norm();
+  auto add_row =
+      [&](const std::string& name, const Positions& X, const std::vector<std::uint32_t>& tris,
+          const std::vector<std::uint32_t>& control, bool interpolating, const Positions* limit) {
+        const TriMesh m = to_trimesh(X, tris);
+        const CurvatureVariation cv = curvature_variation(m);
+        double err = 0;
+        for (std::size_t i = 0; i < control.size(); ++i)
+          err = std::max(
+              err, (X.row(control[i]) - bunny.positions.row(static_cast<Eigen::Index>(i))).norm());
+        std::string ref = "-";
+        if (limit) ref = fmt(std::sqrt((X - *limit).rowwise().squaredNorm().mean()) / diag, 5);
+        fair_table << "| " << name << " | " << (interpolating ? "yes" : "no") << " | "
+                   << fmt(err / diag, 5) << " | " << ref << " | " << fmt(cv.std_dev * diag, 2)
+                   << " | " << fmt(cv.jump_rms * diag, 2) << " | " << fmt(cv.normal_change_mean, 3)
+                   << " | " << fmt(cv.normal_change_max, 2) << " |\n";
+      };
+  std::vector<std::uint32_t> identity(bunny.vertex_count());
+  for (std::size_t i = 0; i < identity.size(); ++i) identity[i] = static_cast<std::uint32_t>(i);
+  const auto bf = subdivide_baseline(bunny, BaselineSubdivision::modified_butterfly, fair_levels);
+  add_row("modified butterfly (OpenMesh)", bf.positions, bf.triangles, identity, true, nullptr);
+  const auto fi = fair_subdivision(bunny, rb, {.mode = FairSubdivisionMode::interpolate});
+  add_row("fairmesh interpolate (uniform L, pins)", fi.positions, rb.triangles, rb.control_vertices,
+          true, &rb.limit_positions);
+  const auto om = subdivide_baseline(bunny, BaselineSubdivision::loop, fair_levels);
+  add_row("Loop refined (OpenMesh)", om.positions, om.triangles, identity, false, nullptr);
+  add_row("Loop limit (OpenSubdiv)", rb.limit_positions, rb.triangles, rb.control_vertices, false,
+          &rb.limit_positions);
+  const auto fa = fair_subdivision(bunny, rb, {.mode = FairSubdivisionMode::approximate});
+  add_row("fairmesh approximate (barycenters)", fa.positions, rb.triangles, rb.control_vertices,
+          false, &rb.limit_positions);
+
+  std::ostringstream doc;
+  doc << "# Subdivision benchmark\n\n"
+      << "Generated by `tools/bench/bench_subdivision.cpp` "
+         "(`build/release/tools/bench/bench_subdivision";
+  for (int i = 1; i < argc; ++i) doc << " " << argv[i];
+  doc << "`) on " << today() << ", " << machine_description() << ". Median of " << runs
+      << " runs; the machine is shared, so treat small differences as noise.\n\n"
+      << "## Refinement and stencils (level " << levels << ")\n\n"
+      << "*OSD topology*: `TopologyRefinerFactory<TopologyDescriptor>::Create` + `RefineUniform`; "
+         "*OSD stencils*: `StencilTableFactoryReal<double>::Create` (fine level only, factorized). "
+         "*subdivide*: the whole `fairmesh::subdivide()` call (both OSD phases, origins and "
+         "feature "
+         "tracking, the sparse S, fine positions, triangulation); *+ limit*: the same with "
+         "`compute_limit` (limit stencils `limit_S`, limit positions and normals).\n\n"
+      << table.str() << "\n"
+      << "## Global solve on subdivision connectivity (level " << solve_levels << ")\n\n"
+      << "`FairSubdivisionSolver`: uniform Laplacian over the fine mesh's edges; interpolate pins "
+         "the "
+         "cage vertices, approximate adds one barycenter row per cage face.\n\n"
+      << solve_table.str() << "\n"
+      << "## Fairness: interpolating and approximating schemes\n\n"
+      << "Distances relative to the cage's bounding-box diagonal; curvature numbers (cotangent "
+         "mean "
+         "curvature H, metrics.hpp `curvature_variation`) multiplied by the diagonal, so they are "
+         "scale-free. Lower is fairer.\n\n"
+      << fair_table.str();
+  std::cout << doc.str();
+  std::ofstream md(out);
+  md << doc.str();
+  if (!md) {
+    std::cerr << "cannot write " << out << "\n";
+    return 4;
+  }
+  std::cerr << "wrote " << out << "\n";
+  return 0;
+}
