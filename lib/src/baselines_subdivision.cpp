@@ -51,7 +51,6 @@ BaselineSubdivisionResult subdivide_baseline(const Cage& cage, BaselineSubdivisi
                                              int levels) {
   check_levels(levels);
   const std::string who = label(cage);
-  if (cage.positions.cols() != 3) throw InvalidArgument(who + ": positions must be #V by 3");
   if (!cage.positions.allFinite()) throw InvalidArgument(who + ": positions contain NaN or Inf");
   const std::size_t nv = cage.vertex_count();
   std::size_t corners = 0;

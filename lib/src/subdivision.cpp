@@ -202,9 +202,6 @@ std::size_t validate(const Cage& cage, const SubdivisionOptions& o) {
   if (o.levels < 0 || o.levels > 10)
     throw InvalidArgument(who + ": subdivision levels must be in 0..10 (got " +
                           std::to_string(o.levels) + ")");
-  if (cage.positions.cols() != 3)
-    throw InvalidArgument(who + ": positions must be #V by 3 (got " +
-                          std::to_string(cage.positions.cols()) + " columns)");
   const std::size_t nv = cage.vertex_count();
   if (nv == 0 || cage.face_sizes.empty()) throw InvalidArgument(who + ": has no faces");
   if (nv > static_cast<std::size_t>(std::numeric_limits<int>::max() / 2))
