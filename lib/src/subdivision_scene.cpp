@@ -460,39 +460,44 @@ Mesh refined_mesh(const Mesh& source, const MeshCage& mc, const SubdivisionResul
     }
     face_normal.row(static_cast<Eigen::Index>(f)) = 0.5 * n.transpose();
   }
-  std::unordered_map<std::uint64_t, std::uint32_t> fine_edge;
-  fine_edge.reserve(r.edges.size());
-  for (std::size_t e = 0; e < r.edges.size(); ++e)
-    fine_edge.emplace(edge_key(r.edges[e][0], r.edges[e][1]), static_cast<std::uint32_t>(e));
-  auto is_hard = [&](std::uint32_t a, std::uint32_t b) {
-    if (!options.split_normals_at_creases) return false;
-    auto it = fine_edge.find(edge_key(a, b));
-    if (it == fine_edge.end()) return false;
-    const std::int32_t ce = r.edge_cage_edge[it->second];
-    return ce >= 0 && r.cage_edge_sharpness[static_cast<std::size_t>(ce)] >= infinitely_sharp;
-  };
-  DisjointSets groups(ncorners);
-  {
-    // first corner seen for each directed use of an edge: (corner at a, corner at b)
-    std::unordered_map<std::uint64_t, std::pair<std::uint32_t, std::uint32_t>> seen;
-    seen.reserve(ncorners);
-    for (std::size_t f = 0; f < nf; ++f) {
-      const std::uint32_t s = r.face_sizes[f];
-      for (std::uint32_t k = 0; k < s; ++k) {
-        const std::uint32_t ca = face_start[f] + k, cb = face_start[f] + (k + 1) % s;
-        std::uint32_t a = r.face_indices[ca], b = r.face_indices[cb];
-        std::uint32_t xa = ca, xb = cb;
-        if (a > b) {
-          std::swap(a, b);
-          std::swap(xa, xb);
-        }
-        auto [it, inserted] = seen.emplace(edge_key(a, b), std::make_pair(xa, xb));
-        if (!inserted && !is_hard(a, b)) {
-          groups.unite(it->second.first, xa);
-          groups.unite(it->second.second, xb);
-        }
-      }
+  // hard edges: fine edges on infinitely sharp (non-boundary) cage edges
+  std::vector<std::uint64_t> hard;
+  if (options.split_normals_at_creases)
+    for (std::size_t e = 0; e < r.edges.size(); ++e) {
+      const std::int32_t ce = r.edge_cage_edge[e];
+      if (ce >= 0 && !r.cage_edge_boundary[static_cast<std::size_t>(ce)] &&
+          r.cage_edge_sharpness[static_cast<std::size_t>(ce)] >= infinitely_sharp)
+        hard.push_back(edge_key(r.edges[e][0], r.edges[e][1]));
     }
+  std::sort(hard.begin(), hard.end());
+  // pair the uses of every edge by sorting (corner at the smaller vertex first)
+  struct EdgeUse {
+    std::uint64_t key;
+    std::uint32_t at_lo, at_hi;
+  };
+  std::vector<EdgeUse> uses;
+  uses.reserve(ncorners);
+  for (std::size_t f = 0; f < nf; ++f) {
+    const std::uint32_t s = r.face_sizes[f];
+    for (std::uint32_t k = 0; k < s; ++k) {
+      const std::uint32_t ca = face_start[f] + k, cb = face_start[f] + (k + 1) % s;
+      const std::uint32_t a = r.face_indices[ca], b = r.face_indices[cb];
+      uses.push_back(a < b ? EdgeUse{edge_key(a, b), ca, cb} : EdgeUse{edge_key(a, b), cb, ca});
+    }
+  }
+  std::sort(uses.begin(), uses.end(), [](const EdgeUse& x, const EdgeUse& y) {
+    return x.key != y.key ? x.key < y.key : x.at_lo < y.at_lo;
+  });
+  DisjointSets groups(ncorners);
+  for (std::size_t i = 0; i < uses.size();) {
+    std::size_t j = i + 1;
+    while (j < uses.size() && uses[j].key == uses[i].key) ++j;
+    if (j - i > 1 && !std::binary_search(hard.begin(), hard.end(), uses[i].key))
+      for (std::size_t k = i + 1; k < j; ++k) {
+        groups.unite(uses[i].at_lo, uses[k].at_lo);
+        groups.unite(uses[i].at_hi, uses[k].at_hi);
+      }
+    i = j;
   }
   // group normals; a group that spans every corner of its vertex may use the limit normal
   std::vector<std::uint32_t> corners_of_vertex(static_cast<std::size_t>(nfine), 0);
@@ -614,6 +619,9 @@ Mesh refined_mesh(const Mesh& source, const MeshCage& mc, const SubdivisionResul
     for (std::size_t f = 0; f < nf; ++f) tri_start[f + 1] += tri_start[f];
   }
 
+  std::vector<std::uint32_t> group_of(ncorners), corner_id(ncorners, 0);
+  for (std::size_t c = 0; c < ncorners; ++c)
+    group_of[c] = groups.find(static_cast<std::uint32_t>(c));
   std::map<std::string, int> dropped;
   Mesh out;
   out.name = source.name;
@@ -635,19 +643,36 @@ Mesh refined_mesh(const Mesh& source, const MeshCage& mc, const SubdivisionResul
     std::vector<std::size_t> chans;
     for (std::size_t ch = 0; ch < r.face_varying.size(); ++ch)
       if (mc.channel_present[ch][p]) chans.push_back(ch);
-    // output vertex = (fine vertex, normal group, fvar value per channel)
-    std::map<std::vector<std::uint32_t>, std::uint32_t> ids;
-    std::vector<std::uint32_t> out_corner_source;  // a representative fine corner per output vertex
-    std::vector<std::uint32_t> key(2 + chans.size());
-    auto vertex_of_corner = [&](std::uint32_t c) {
-      key[0] = r.face_indices[c];
-      key[1] = groups.find(c);
+    // output vertex = (fine vertex, normal group, fvar value per channel): sort
+    // the primitive's corners by that key and number the distinct keys
+    const std::size_t stride = 2 + chans.size();
+    std::vector<std::uint32_t> corners;
+    for (std::uint32_t f : prim_faces[p])
+      for (std::uint32_t c = face_start[f]; c < face_start[f + 1]; ++c) corners.push_back(c);
+    std::vector<std::uint32_t> keys(corners.size() * stride);
+    for (std::size_t i = 0; i < corners.size(); ++i) {
+      const std::uint32_t c = corners[i];
+      keys[i * stride] = r.face_indices[c];
+      keys[i * stride + 1] = group_of[c];
       for (std::size_t k = 0; k < chans.size(); ++k)
-        key[2 + k] = r.face_varying[chans[k]].indices[c];
-      auto [it, inserted] = ids.emplace(key, static_cast<std::uint32_t>(out_corner_source.size()));
-      if (inserted) out_corner_source.push_back(c);
-      return it->second;
+        keys[i * stride + 2 + k] = r.face_varying[chans[k]].indices[c];
+    }
+    std::vector<std::uint32_t> order(corners.size());
+    std::iota(order.begin(), order.end(), 0u);
+    auto key_less = [&](std::uint32_t a, std::uint32_t b) {
+      return std::lexicographical_compare(keys.begin() + static_cast<long>(a * stride),
+                                          keys.begin() + static_cast<long>((a + 1) * stride),
+                                          keys.begin() + static_cast<long>(b * stride),
+                                          keys.begin() + static_cast<long>((b + 1) * stride));
     };
+    std::sort(order.begin(), order.end(), key_less);
+    std::vector<std::uint32_t> out_corner_source;  // a representative fine corner per output vertex
+    for (std::size_t i = 0; i < order.size(); ++i) {
+      if (i == 0 || key_less(order[i - 1], order[i]))
+        out_corner_source.push_back(corners[order[i]]);
+      corner_id[corners[order[i]]] = static_cast<std::uint32_t>(out_corner_source.size() - 1);
+    }
+    auto vertex_of_corner = [&](std::uint32_t c) { return corner_id[c]; };
     Primitive prim;
     prim.mode = PrimitiveMode::triangles;
     prim.material = src.material;
@@ -681,7 +706,7 @@ Mesh refined_mesh(const Mesh& source, const MeshCage& mc, const SubdivisionResul
     for (std::size_t o = 0; o < nout; ++o) {
       const std::uint32_t c = out_corner_source[o];
       const std::uint32_t v = r.face_indices[c];
-      const std::uint32_t g = groups.find(c);
+      const std::uint32_t g = group_of[c];
       for (int k = 0; k < 3; ++k) {
         pos.values[3 * o + static_cast<std::size_t>(k)] = P(v, k);
         nrm.values[3 * o + static_cast<std::size_t>(k)] = group_normal(g, k);

@@ -32,6 +32,7 @@
 #include "fairmesh/fair_subdivision.hpp"
 #include "fairmesh/metrics.hpp"
 #include "fairmesh/subdivision.hpp"
+#include "fairmesh/subdivision_scene.hpp"
 
 using namespace fairmesh;
 using namespace fairmesh::bench;
@@ -105,6 +106,35 @@ Cage simplified_triangle_cage(const std::string& path, std::size_t faces, const 
     for (auto v : mesh.fv_range(f)) c.face_indices.push_back(static_cast<std::uint32_t>(v.idx()));
   }
   return c;
+}
+
+// The cage as a glTF exporter stores it: one vertex per face corner (positions
+// repeated), a per-corner UV (spherical), quads as two triangles.
+Mesh gltf_like_mesh(const Cage& c) {
+  Mesh m;
+  m.name = c.name;
+  Primitive p;
+  AttributeStream pos, uv;
+  pos.name = "POSITION";
+  pos.components = 3;
+  uv.name = "TEXCOORD_0";
+  uv.components = 2;
+  std::size_t k = 0;
+  for (std::uint32_t n : c.face_sizes) {
+    const auto base = static_cast<std::uint32_t>(pos.values.size() / 3);
+    for (std::uint32_t i = 0; i < n; ++i) {
+      const Eigen::RowVector3d x = c.positions.row(c.face_indices[k + i]);
+      pos.values.insert(pos.values.end(), {x[0], x[1], x[2]});
+      uv.values.insert(uv.values.end(), {0.5 + std::atan2(x[1], x[0]) / (2 * M_PI),
+                                         0.5 + std::asin(std::clamp(x[2], -1.0, 1.0)) / M_PI});
+    }
+    for (std::uint32_t i = 1; i + 1 < n; ++i)
+      p.indices.insert(p.indices.end(), {base, base + i, base + i + 1});
+    k += n;
+  }
+  p.attributes = {pos, uv};
+  m.primitives.push_back(p);
+  return m;
 }
 
 double time_median(int runs, const std::function<void()>& f) {
@@ -203,6 +233,10 @@ int main(int argc, char** argv) {
         << ") | OSD topology s | OSD stencils s | subdivide s | + limit s | nnz(S) | nnz/row | "
            "OpenMesh Loop s | butterfly s |\n"
         << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  std::ostringstream scene_table;
+  scene_table
+      << "| input | surface | output V / F | weld + refine s | rebuild primitives s | total s |\n"
+      << "|---|---|---|---|---|---|\n";
   std::ostringstream solve_table;
   solve_table << "| cage | mode | level | fine V | unknowns | assembly s | analysis s | factor s | "
                  "solve s | backend |\n"
@@ -233,6 +267,24 @@ int main(int argc, char** argv) {
           << " | " << om_loop << " | " << om_bf << " |\n";
     std::cerr << "  refined in " << sub << " s (OSD " << topo << " + " << stencils << "), limit "
               << lim << " s\n";
+
+    // the scene path: a glTF-like mesh (per-corner vertices, UVs) welded,
+    // refined (limit) and rebuilt into a triangle primitive
+    if (tc.scheme == SubdivisionScheme::catmark) {
+      const Mesh src = gltf_like_mesh(c);
+      SubdivideMeshReport rep;
+      Mesh work;
+      const double total = time_median(runs, [&] {
+        work = src;
+        rep = subdivide_mesh(work,
+                             {.scheme = SubdivisionScheme::loop, .refinement = {.levels = levels}});
+      });
+      scene_table << "| " << c.name << " as glTF triangles (" << src.primitives[0].vertex_count()
+                  << " vertices, " << src.primitives[0].face_count()
+                  << " triangles, TEXCOORD_0) | loop limit | " << rep.output_vertices << " / "
+                  << work.primitives[0].face_count() << " | " << fmt(rep.refine_seconds) << " | "
+                  << fmt(rep.rebuild_seconds) << " | " << fmt(total) << " |\n";
+    }
 
     // the global solve on the level-`solve_levels` connectivity
     const auto rs =
@@ -313,6 +365,10 @@ int main(int argc, char** argv) {
          "tracking, the sparse S, fine positions, triangulation); *+ limit*: the same with "
          "`compute_limit` (limit stencils `limit_S`, limit positions and normals).\n\n"
       << table.str() << "\n"
+      << "## Scene path (`subdivide_mesh`, what `fairmesh subdivide` runs per mesh)\n\n"
+      << "Welding the per-corner vertices, face-varying UVs, limit positions and normals, and "
+         "splitting the output back into glTF vertices at UV and normal seams.\n\n"
+      << scene_table.str() << "\n"
       << "## Global solve on subdivision connectivity (level " << solve_levels << ")\n\n"
       << "`FairSubdivisionSolver`: uniform Laplacian over the fine mesh's edges; interpolate pins "
          "the "
