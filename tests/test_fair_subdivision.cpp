@@ -213,3 +213,28 @@ TEST_CASE("fair subdivision rejects inconsistent inputs") {
   FairSubdivisionSolver s(c, r);
   CHECK_THROWS_AS(s.solve(Positions::Zero(3, 3)), InvalidArgument);
 }
+
+TEST_CASE("fair subdivision on a non-manifold fin and with an isolated cage vertex") {
+  Cage c;
+  c.name = "fin";
+  c.positions.resize(8, 3);
+  c.positions << 0, 0, 0, 0, 0, 1, 1, 0, 0, 1, 0, 1, -1, 0, 0, -1, 0, 1, 0, 1, 0, 0, 1, 1;
+  c.face_sizes = {4, 4, 4};
+  c.face_indices = {0, 2, 3, 1, 1, 5, 4, 0, 0, 6, 7, 1};
+  const auto r = subdivide(c, {.levels = 2});
+  const auto f = fair_subdivision(c, r);
+  CHECK(f.max_control_error == 0.0);
+  CHECK(f.positions.allFinite());
+  // the non-manifold edge is a boundary of none of the sheets: three open sheets
+  // share it; the boundary curves are straight lines between the pinned corners
+  CHECK(f.residual < 1e-10);
+
+  Cage lone = cube_cage();
+  lone.positions.conservativeResize(9, 3);
+  lone.positions.row(8) << 5, 5, 5;
+  const auto rl = subdivide(lone, {.levels = 1});
+  const auto fl = fair_subdivision(lone, rl);  // pinned: fine
+  CHECK((fl.positions.row(rl.control_vertices[8]) - lone.positions.row(8)).norm() == 0.0);
+  // approximate: nothing constrains the lone vertex, the solver says so
+  CHECK_THROWS_AS(fair_subdivision(lone, rl, {.mode = FairSubdivisionMode::approximate}), ProcessingError);
+}

@@ -756,3 +756,32 @@ TEST_CASE("OpenMesh baselines: butterfly interpolates the cage, Loop does not") 
   }
   CHECK_THROWS_AS(subdivide_baseline(cube(), BaselineSubdivision::loop, 1), InvalidArgument);
 }
+
+// ---------------------------------------------------------------- unusual topology
+
+TEST_CASE("non-manifold and isolated vertices do not break refinement") {
+  SUBCASE("three quads around one edge") {
+    Cage c;
+    c.name = "fin";
+    c.positions.resize(8, 3);
+    c.positions << 0, 0, 0, 0, 0, 1, 1, 0, 0, 1, 0, 1, -1, 0, 0, -1, 0, 1, 0, 1, 0, 0, 1, 1;
+    c.face_sizes = {4, 4, 4};
+    c.face_indices = {0, 2, 3, 1, 1, 5, 4, 0, 0, 6, 7, 1};
+    const auto r = subdivide(c, {.levels = 2, .compute_limit = true});
+    CHECK(r.levels[1].vertices == 8 + 10 + 3);
+    CHECK(r.limit_positions.allFinite());
+    const Eigen::VectorXd sums = r.S * Eigen::VectorXd::Ones(8);
+    CHECK((sums.array() - 1.0).abs().maxCoeff() < 1e-12);
+  }
+  SUBCASE("a vertex used by no face") {
+    Cage c = cube();
+    c.positions.conservativeResize(9, 3);
+    c.positions.row(8) << 5, 5, 5;
+    const auto r = subdivide(c, {.levels = 2, .compute_limit = true});
+    REQUIRE(r.control_vertices.size() == 9);
+    // it stays where it is, alone
+    CHECK((r.positions.row(r.control_vertices[8]) - c.positions.row(8)).norm() == 0.0);
+    CHECK((r.limit_positions.row(r.control_vertices[8]) - c.positions.row(8)).norm() == 0.0);
+    CHECK(r.levels[2].faces == 96);
+  }
+}
