@@ -2,6 +2,9 @@
 # to compile); each subcommand lives in its own cmd_*.cpp.
 add_executable(fairmesh_cli
   fairmesh/main.cpp
+  fairmesh/cmd_convert.cpp
+  fairmesh/cmd_info.cpp
+  fairmesh/cmd_run.cpp
   fairmesh/cmd_stages.cpp
   fairmesh/common.cpp
   fairmesh/progress_display.cpp

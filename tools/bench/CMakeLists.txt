@@ -1,5 +1,9 @@
 # Benchmark programs: each prints timings and writes a Markdown table (docs/).
 
+add_executable(bench_io bench_io.cpp)
+fairmesh_target_options(bench_io)
+target_link_libraries(bench_io PRIVATE fairmesh::fairmesh OpenMeshCore)
+
 add_executable(bench_closest_point bench_closest_point.cpp)
 fairmesh_target_options(bench_closest_point)
 target_link_libraries(bench_closest_point PRIVATE fairmesh::fairmesh OpenMP::OpenMP_CXX)
@@ -10,3 +14,11 @@ fairmesh_target_options(bench_subdivision)
 # OpenSubdiv and OpenMesh's decimater are used directly to time their phases.
 target_link_libraries(bench_subdivision PRIVATE fairmesh::fairmesh OpenSubdiv::osdCPU OpenMeshTools)
 target_compile_definitions(bench_subdivision PRIVATE FAIRMESH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(bench_gltf_io bench_gltf_io.cpp)
+fairmesh_target_options(bench_gltf_io)
+target_link_libraries(bench_gltf_io PRIVATE fairmesh::fairmesh)
+
+add_executable(bench_solver bench_solver.cpp)
+fairmesh_target_options(bench_solver)
+target_link_libraries(bench_solver PRIVATE fairmesh::fairmesh)
