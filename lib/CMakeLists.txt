@@ -30,6 +30,7 @@ add_library(fairmesh
   src/scene.cpp
   src/solver.cpp
   src/solver_backends.cpp
+  src/stage_fit.cpp
   src/stage_subdivide.cpp
   src/stages_builtin.cpp
   src/subdivision.cpp

@@ -236,5 +236,6 @@ TEST_CASE("fair subdivision on a non-manifold fin and with an isolated cage vert
   const auto fl = fair_subdivision(lone, rl);  // pinned: fine
   CHECK((fl.positions.row(rl.control_vertices[8]) - lone.positions.row(8)).norm() == 0.0);
   // approximate: nothing constrains the lone vertex, the solver says so
-  CHECK_THROWS_AS(fair_subdivision(lone, rl, {.mode = FairSubdivisionMode::approximate}), ProcessingError);
+  CHECK_THROWS_AS(fair_subdivision(lone, rl, {.mode = FairSubdivisionMode::approximate}),
+                  ProcessingError);
 }

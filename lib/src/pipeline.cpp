@@ -462,7 +462,7 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
           local.on_progress = [&](std::string_view p, double f) {
             emit(phase + ": " + std::string(p), f);
           };
-          const StageContext ctx{&local, reference.get(), threads > 1 ? 1 : 0, log};
+          const StageContext ctx{&local, reference.get(), threads > 1 ? 1 : 0, log, &scene};
           // a connectivity-changing stage's input is the reference of later stages
           std::unique_ptr<Mesh> next_reference;
           if (stage.changes_connectivity()) next_reference = std::make_unique<Mesh>(mesh);

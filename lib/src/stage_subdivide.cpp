@@ -1,5 +1,7 @@
 // The "subdivide" pipeline stage: validated options -> subdivide_mesh().
 
+#include <limits>
+
 #include "fairmesh/subdivision_scene.hpp"
 #include "stages_internal.hpp"
 
@@ -9,13 +11,18 @@ namespace {
 
 class SubdivideStage : public Stage {
  public:
-  explicit SubdivideStage(SubdivideMeshOptions options) : options_(std::move(options)) {}
+  SubdivideStage(SubdivideMeshOptions options, bool read_creases)
+      : options_(std::move(options)), read_creases_(read_creases) {}
   [[nodiscard]] std::string name() const override { return "subdivide"; }
   [[nodiscard]] bool changes_connectivity() const override { return true; }
 
   StageReport run(Mesh& mesh, const StageContext& context) const override {
     SubdivideMeshOptions o = options_;
     o.fair.solver.threads = context.threads;
+    // Crease tags name the source's vertices: only valid while no earlier stage
+    // of the pipeline changed the connectivity (then `reference` is set).
+    if (read_creases_ && context.scene && !context.reference)
+      o.creases = crease_tags_from_scene(*context.scene, mesh);
     static const Progress no_progress;
     const SubdivideMeshReport r =
         subdivide_mesh(mesh, o, context.progress ? *context.progress : no_progress);
@@ -30,12 +37,15 @@ class SubdivideStage : public Stage {
     rep.metric("fine_vertices", static_cast<double>(r.fine_vertices));
     rep.metric("fine_faces", static_cast<double>(r.fine_faces));
     rep.metric("output_vertices", static_cast<double>(r.output_vertices));
+    rep.metric("output_faces", static_cast<double>(output_faces(mesh)));
     rep.metric("refine_seconds", r.refine_seconds);
+    rep.metric("rebuild_seconds", r.rebuild_seconds);
     if (r.fair) {
       rep.metric("max_control_error", r.fair->max_control_error);
       rep.metric("rms_control_error", r.fair->rms_control_error);
       rep.metric("max_reference_distance", r.fair->max_reference_distance);
       rep.metric("residual", r.fair->residual);
+      rep.metric("feature_vertices", static_cast<double>(r.fair->feature_vertices));
       rep.metric("solve_seconds", r.solve_seconds);
       rep.note("solver", to_string(r.fair->precompute.backend));
     }
@@ -44,30 +54,15 @@ class SubdivideStage : public Stage {
   }
 
  private:
+  static std::size_t output_faces(const Mesh& mesh) {
+    std::size_t f = 0;
+    for (const auto& p : mesh.primitives)
+      if (p.is_surface()) f += p.face_count();
+    return f;
+  }
   SubdivideMeshOptions options_;
+  bool read_creases_ = true;
 };
-
-OptionSpec choice(std::string name, std::string help, std::string def,
-                  std::vector<std::string> choices) {
-  OptionSpec s;
-  s.name = std::move(name);
-  s.type = OptionType::choice;
-  s.help = std::move(help);
-  s.default_value = std::move(def);
-  s.choices = std::move(choices);
-  return s;
-}
-
-OptionSpec number(std::string name, std::string help, double def, double min, double max) {
-  OptionSpec s;
-  s.name = std::move(name);
-  s.type = OptionType::number;
-  s.help = std::move(help);
-  s.default_value = def;
-  s.min = min;
-  s.max = max;
-  return s;
-}
 
 }  // namespace
 
@@ -78,37 +73,49 @@ StageInfo subdivide_stage_info() {
       "refine every mesh as a subdivision cage (OpenSubdiv); positions from the limit or "
       "refined surface, or from a global fair solve through (interpolate) or near "
       "(approximate) the cage";
-  OptionSpec levels;
-  levels.name = "levels";
-  levels.type = OptionType::integer;
-  levels.help = "uniform refinement levels (each multiplies the faces by 4)";
-  levels.default_value = 2LL;
-  levels.min = 0;
-  levels.max = 8;
   info.options = {
-      levels,
-      choice("scheme", "subdivision scheme (auto: loop for all-triangle meshes, catmark otherwise)",
-             "auto", {"auto", "loop", "catmark", "bilinear"}),
-      choice("mode", "where the fine positions come from", "limit",
-             {"limit", "refined", "interpolate", "approximate"}),
-      choice("boundary", "boundary interpolation", "edge-and-corner",
-             {"none", "edge-only", "edge-and-corner"}),
-      choice("fvar", "face-varying (UV) interpolation", "corners-plus1",
-             {"none", "corners-only", "corners-plus1", "corners-plus2", "boundaries", "all"}),
-      choice("crease_method", "decay of semi-sharp creases", "uniform", {"uniform", "chaikin"}),
-      choice("weights", "interpolate/approximate: Laplacian weights", "uniform",
-             {"uniform", "cotangent", "inverse_distance", "mean_value"}),
-      number("barycenter_weight", "approximate: weight of the cage face barycenter rows", 1.0, 0.0,
-             1e6),
-      number("reference_weight", "interpolate/approximate: pull towards the limit surface", 0.0,
-             0.0, 1e6),
+      integer_option("levels", "uniform refinement levels (each multiplies the faces by 4)", 2, 0,
+                     8),
+      choice_option("scheme",
+                    "subdivision scheme (auto: loop for all-triangle meshes, catmark otherwise)",
+                    "auto", {"auto", "loop", "catmark", "bilinear"}),
+      choice_option("mode",
+                    "where the fine positions come from: OpenSubdiv's limit or refined surface, "
+                    "or a global fair solve through (interpolate) or near (approximate) the cage",
+                    "limit", {"limit", "refined", "interpolate", "approximate"}),
+      choice_option("boundary", "boundary interpolation", "edge-and-corner",
+                    {"none", "edge-only", "edge-and-corner"}),
+      choice_option(
+          "fvar", "face-varying (UV) interpolation", "corners-plus1",
+          {"none", "corners-only", "corners-plus1", "corners-plus2", "boundaries", "all"}),
+      choice_option("crease_method", "decay of semi-sharp creases", "uniform",
+                    {"uniform", "chaikin"}),
+      bool_option("smooth_triangles", "catmark: smooth-triangle weights on triangle faces", false),
+      bool_option("creases", "read crease tags from glTF mesh.extras.fairmesh_creases", true),
+      bool_option("weld", "merge bit-identical positions into one cage vertex (seams stay closed)",
+                  true),
+      integer_option("max_faces", "refuse refinements beyond this many fine faces per mesh",
+                     67108864, 1, 1e12),
+      choice_option("weights", "interpolate/approximate: Laplacian weights", "uniform",
+                    {"uniform", "cotangent", "inverse_distance", "mean_value"}),
+      choice_option(
+          "pins", "interpolate: the cage vertices are exact (hard) or weighted (soft) constraints",
+          "hard", {"hard", "soft"}),
+      number_option("control_weight",
+                    "weight of soft control-vertex rows (pins=soft: 0 means 10; approximate: "
+                    "extra pull towards the cage vertices)",
+                    0.0, 0.0, 1e6),
+      number_option("barycenter_weight", "approximate: weight of the cage face barycenter rows",
+                    1.0, 0.0, 1e6),
+      number_option("reference_weight",
+                    "interpolate/approximate: pull towards the limit surface (0: none)", 0.0, 0.0,
+                    1e6),
+      bool_option("feature_curves",
+                  "interpolate/approximate: solve sharp creases and the boundary first as curves",
+                  true),
+      bool_option("triangulate", "write triangles (false keeps the fine quads, for OBJ/PLY/OFF)",
+                  true),
   };
-  OptionSpec tri;
-  tri.name = "triangulate";
-  tri.type = OptionType::boolean;
-  tri.help = "write triangles (false keeps the fine quads, for OBJ/PLY/OFF)";
-  tri.default_value = true;
-  info.options.push_back(tri);
   info.create = [](const StageOptions& o) {
     SubdivideMeshOptions s;
     s.refinement.levels = static_cast<int>(option_integer(o, "levels"));
@@ -127,8 +134,20 @@ StageInfo subdivide_stage_info() {
                                                : LaplacianWeights::uniform;
     s.fair.barycenter_weight = option_number(o, "barycenter_weight");
     s.fair.reference_weight = option_number(o, "reference_weight");
+    s.fair.hard_pins = option_string(o, "pins") == "hard";
+    const double cw = option_number(o, "control_weight");
+    s.fair.control_weight = !s.fair.hard_pins && cw == 0.0 ? 10.0 : cw;
+    if (!option_bool(o, "feature_curves")) {
+      s.fair.feature_sharpness = std::numeric_limits<double>::infinity();
+      s.fair.boundary_features = false;
+    }
+    s.refinement.triangle_subdivision = option_bool(o, "smooth_triangles")
+                                            ? TriangleSubdivision::smooth
+                                            : TriangleSubdivision::catmark;
+    s.refinement.max_fine_faces = static_cast<std::size_t>(option_integer(o, "max_faces"));
+    s.cage.weld = option_bool(o, "weld");
     s.triangulate = option_bool(o, "triangulate");
-    return std::make_unique<SubdivideStage>(std::move(s));
+    return std::make_unique<SubdivideStage>(std::move(s), option_bool(o, "creases"));
   };
   return info;
 }

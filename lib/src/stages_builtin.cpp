@@ -9,6 +9,7 @@ namespace fairmesh {
 StageRegistry StageRegistry::builtin() {
   StageRegistry registry;
   registry.add(detail::subdivide_stage_info());
+  registry.add(detail::fit_stage_info());
   return registry;
 }
 

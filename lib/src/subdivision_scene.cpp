@@ -17,6 +17,7 @@
 #include <unordered_set>
 
 #include "fairmesh/error.hpp"
+#include "gltf_document.hpp"
 
 namespace fairmesh {
 
@@ -336,6 +337,7 @@ void parse_crease_object(const nlohmann::json& o, const std::string& where, Crea
 
 CreaseTags parse_crease_extras(std::string_view extras_json, const std::string& where) {
   CreaseTags tags;
+  tags.source = where;
   if (extras_json.empty()) return tags;
   nlohmann::json j = nlohmann::json::parse(extras_json.begin(), extras_json.end(), nullptr, false);
   if (j.is_discarded()) throw InputError(where + ": mesh extras are not valid JSON");
@@ -347,6 +349,24 @@ CreaseTags parse_crease_extras(std::string_view extras_json, const std::string& 
     parse_crease_object(c, where, tags);
   }
   return tags;
+}
+
+CreaseTags crease_tags_from_scene(const Scene& scene, const Mesh& mesh) {
+  const SourceDocument* doc = detail::gltf_document(scene);
+  if (!doc || mesh.source_mesh < 0) return {};
+  const auto meshes = doc->json.find("meshes");
+  if (meshes == doc->json.end() || !meshes->is_array() ||
+      static_cast<std::size_t>(mesh.source_mesh) >= meshes->size())
+    return {};
+  const auto& jm = (*meshes)[static_cast<std::size_t>(mesh.source_mesh)];
+  const auto extras = jm.find("extras");
+  if (extras == jm.end() || !extras->is_object() || !extras->contains("fairmesh_creases"))
+    return {};
+  const std::string file =
+      scene.source_path.empty() ? std::string("scene") : detail::display_name(scene.source_path);
+  const std::string name =
+      mesh.name.empty() ? "mesh " + std::to_string(mesh.source_mesh) : "mesh '" + mesh.name + "'";
+  return parse_crease_extras(extras->dump(), file + ": " + name);
 }
 
 void apply_crease_tags(MeshCage& mc, const CreaseTags& tags, const std::string& where) {
@@ -802,7 +822,9 @@ SubdivideMeshReport subdivide_mesh(Mesh& mesh, const SubdivideMeshOptions& optio
   SubdivideMeshReport rep;
   const auto t0 = clock::now();
   MeshCage mc = cage_from_mesh(mesh, options.cage);
-  if (!options.creases.empty()) apply_crease_tags(mc, options.creases, who);
+  if (!options.creases.empty())
+    apply_crease_tags(mc, options.creases,
+                      options.creases.source.empty() ? who : options.creases.source);
   rep.warnings = mc.warnings;
   SubdivisionOptions so = options.refinement;
   if (options.scheme) {

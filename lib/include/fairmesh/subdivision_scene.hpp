@@ -86,6 +86,8 @@ struct CreaseTags {
   };
   std::vector<Edge> edges;
   std::vector<Corner> corners;
+  /// Where the tags came from, for error messages (e.g. "scene.gltf: mesh 'Cube'").
+  std::string source;
   [[nodiscard]] bool empty() const { return edges.empty() && corners.empty(); }
 };
 
@@ -93,6 +95,12 @@ struct CreaseTags {
 /// "fairmesh_creases" tags (empty when absent). Throws InputError naming `where`
 /// (e.g. "scene.gltf: mesh 'Cube'") for a malformed value.
 CreaseTags parse_crease_extras(std::string_view extras_json, const std::string& where);
+
+/// The crease tags of `mesh` from the glTF mesh.extras of the scene's source
+/// document (the mesh Mesh::source_mesh names); empty when the scene was not read
+/// from glTF, the mesh was created by processing, or it has no tags. Throws
+/// InputError naming the file and mesh for a malformed value.
+CreaseTags crease_tags_from_scene(const Scene& scene, const Mesh& mesh);
 
 /// Adds the tags to mc.cage (mapped through mc.vertex_map). Throws InputError
 /// naming `where` for indices that do not exist or edges the cage does not have.
