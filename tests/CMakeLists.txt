@@ -8,6 +8,7 @@ add_executable(fairmesh_tests
   test_baselines.cpp
   test_cage_fitting.cpp
   test_cli.cpp
+  test_cli_subdivision.cpp
   test_closest_point.cpp
   test_fair_subdivision.cpp
   test_gltf_io.cpp

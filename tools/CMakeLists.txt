@@ -3,11 +3,14 @@
 add_executable(fairmesh_cli
   fairmesh/main.cpp
   fairmesh/cmd_convert.cpp
+  fairmesh/cmd_fit.cpp
   fairmesh/cmd_info.cpp
   fairmesh/cmd_run.cpp
   fairmesh/cmd_stages.cpp
+  fairmesh/cmd_subdivide.cpp
   fairmesh/common.cpp
   fairmesh/progress_display.cpp
+  fairmesh/stage_command.cpp
 )
 set_target_properties(fairmesh_cli PROPERTIES OUTPUT_NAME fairmesh)
 fairmesh_target_options(fairmesh_cli)

@@ -1,15 +1,16 @@
-// fairmesh subdivide IN OUT --levels K [...]: refine every mesh of a scene as a
-// subdivision cage (OpenSubdiv), positions from the limit / refined surface or
-// from the global least-squares modes (interpolate / approximate).
+// fairmesh subdivide IN OUT [--levels K --mode M --scheme S ...]: the 'subdivide'
+// stage run over every mesh of a scene (same stage and runner as
+// `fairmesh run --stage subdivide:...`).
 
 #include <CLI/CLI.hpp>
-#include <nlohmann/json.hpp>
+#include <algorithm>
+#include <cmath>
+#include <sstream>
 
 #include "commands.hpp"
 #include "fairmesh/error.hpp"
 #include "fairmesh/io.hpp"
-#include "fairmesh/subdivision_scene.hpp"
-#include "progress_display.hpp"
+#include "stage_command.hpp"
 
 namespace fairmesh::cli {
 
@@ -30,187 +31,137 @@ struct SubdivideArgs {
   bool soft_pins = false;
   double control_weight = 0.0;
   bool no_feature_curves = false;
+  bool no_creases = false;
   bool triangulate = false;
   bool quads = false;
   bool no_weld = false;
-  std::size_t max_faces = std::size_t{1} << 26;
+  long long max_faces = 67108864;
   std::vector<std::string> meshes;
+  int threads = 0;
   std::string report;
   bool in_place = false;
 };
 
-bool selected(const std::vector<std::string>& wanted, const Mesh& mesh, std::size_t index) {
-  if (wanted.empty()) return true;
-  for (const auto& w : wanted)
-    if (w == mesh.name || w == std::to_string(index)) return true;
-  return false;
-}
-
-const char* scheme_name(SubdivisionScheme s) {
-  switch (s) {
-    case SubdivisionScheme::loop:
-      return "loop";
-    case SubdivisionScheme::bilinear:
-      return "bilinear";
-    case SubdivisionScheme::catmark:
-      break;
-  }
-  return "catmark";
-}
-
-LaplacianWeights parse_weights(const std::string& w) {
-  if (w == "uniform") return LaplacianWeights::uniform;
-  if (w == "cotangent") return LaplacianWeights::cotangent;
-  if (w == "inverse-distance") return LaplacianWeights::inverse_distance;
-  if (w == "mean-value") return LaplacianWeights::mean_value;
-  throw InvalidArgument("unknown --weights '" + w +
-                        "' (expected uniform, cotangent, inverse-distance or mean-value)");
+std::string number(double v) {
+  std::ostringstream s;
+  s.precision(3);
+  s << v;
+  return s.str();
 }
 
 int run(const SubdivideArgs& a, const GlobalFlags& flags) {
-  // ---- options (all checked before any work)
-  if (a.levels < 0 || a.levels > 10) throw InvalidArgument("--levels must be in 0..10");
-  SubdivideMeshOptions o;
-  if (a.scheme != "auto") o.scheme = parse_subdivision_scheme(a.scheme);
-  o.positions = parse_subdivision_positions(a.mode);
-  o.refinement.levels = a.levels;
-  o.refinement.boundary = parse_boundary_interpolation(a.boundary);
-  o.refinement.face_varying = parse_fvar_interpolation(a.fvar);
-  if (a.crease_method != "uniform" && a.crease_method != "chaikin")
-    throw InvalidArgument("unknown --crease-method '" + a.crease_method + "' (expected uniform or chaikin)");
-  o.refinement.crease_method = a.crease_method == "chaikin" ? CreaseMethod::chaikin : CreaseMethod::uniform;
-  o.refinement.triangle_subdivision = a.smooth_triangles ? TriangleSubdivision::smooth : TriangleSubdivision::catmark;
-  o.refinement.max_fine_faces = a.max_faces;
-  o.fair.weights = parse_weights(a.weights);
-  if (a.barycenter_weight < 0 || a.reference_weight < 0 || a.control_weight < 0)
-    throw InvalidArgument("weights must be >= 0");
-  o.fair.barycenter_weight = a.barycenter_weight;
-  o.fair.reference_weight = a.reference_weight;
-  o.fair.hard_pins = !a.soft_pins;
-  o.fair.control_weight = a.soft_pins && a.control_weight == 0.0 ? 10.0 : a.control_weight;
-  if (a.no_feature_curves) {
-    o.fair.feature_sharpness = std::numeric_limits<double>::infinity();
-    o.fair.boundary_features = false;
-  }
-  o.cage.weld = !a.no_weld;
   if (a.triangulate && a.quads) throw InvalidArgument("give --triangulate or --quads, not both");
   const FileFormat out_format = format_from_path(a.out);
-  const bool gltf_out = out_format == FileFormat::gltf || out_format == FileFormat::glb;
-  if (a.quads && (gltf_out || out_format == FileFormat::stl))
+  const bool triangles_only = out_format == FileFormat::gltf || out_format == FileFormat::glb ||
+                              out_format == FileFormat::stl;
+  if (a.quads && triangles_only)
     throw InvalidArgument("--quads: " + a.out + " can only hold triangles");
-  // glTF and STL hold triangles; OBJ/PLY/OFF keep the fine quads unless asked
-  o.triangulate = gltf_out || out_format == FileFormat::stl || a.triangulate;
-  check_not_input(a.in, a.out, a.in_place);
+  std::string weights = a.weights;
+  std::replace(weights.begin(), weights.end(), '-', '_');
 
-  ProgressDisplay display(flags.quiet);
-  Progress hooks = display.hooks();
-  Scene scene = read_scene(a.in);
-  for (const auto& w : scene.warnings) display.log("fairmesh: warning: " + w);
-
-  nlohmann::json report = nlohmann::json::object();
-  report["input"] = a.in;
-  report["output"] = a.out;
-  report["levels"] = a.levels;
-  report["mode"] = a.mode;
-  report["meshes"] = nlohmann::json::array();
-  std::size_t processed = 0, faces_out = 0;
-  for (std::size_t m = 0; m < scene.meshes.size(); ++m) {
-    Mesh& mesh = scene.meshes[m];
-    const bool has_surface = std::any_of(mesh.primitives.begin(), mesh.primitives.end(),
-                                         [](const Primitive& p) { return p.is_surface() && p.face_count() > 0; });
-    if (!selected(a.meshes, mesh, m) || !has_surface) continue;
-    hooks.report("mesh " + std::to_string(m + 1) + "/" + std::to_string(scene.meshes.size()), 0.0);
-    SubdivideMeshOptions mo = o;
-    mo.creases = crease_tags_from_scene(scene, m);
-    const SubdivideMeshReport r = subdivide_mesh(mesh, mo, hooks);
-    ++processed;
-    std::size_t f = 0;
-    for (const auto& p : mesh.primitives)
-      if (p.is_surface()) f += p.face_count();
-    faces_out += f;
-    nlohmann::json jm = {{"mesh", m},
-                         {"name", mesh.name},
-                         {"scheme", scheme_name(r.scheme)},
-                         {"cage_vertices", r.cage_vertices},
-                         {"cage_faces", r.cage_faces},
-                         {"crease_edges", r.crease_edges},
-                         {"fine_vertices", r.fine_vertices},
-                         {"fine_faces", r.fine_faces},
-                         {"output_vertices", r.output_vertices},
-                         {"output_faces", f},
-                         {"refine_seconds", r.refine_seconds},
-                         {"rebuild_seconds", r.rebuild_seconds},
-                         {"warnings", r.warnings}};
-    if (r.fair) {
-      jm["solve_seconds"] = r.solve_seconds;
-      jm["solver"] = to_string(r.fair->precompute.backend);
-      jm["residual"] = r.fair->residual;
-      jm["max_control_error"] = r.fair->max_control_error;
-      jm["rms_control_error"] = r.fair->rms_control_error;
-      jm["max_reference_distance"] = r.fair->max_reference_distance;
-      jm["feature_vertices"] = r.fair->feature_vertices;
-    }
-    report["meshes"].push_back(jm);
-    for (const auto& w : r.warnings) display.log("fairmesh: warning: " + w);
-    std::string line = "fairmesh: " + (mesh.name.empty() ? "mesh " + std::to_string(m) : "'" + mesh.name + "'") +
-                       ": " + scheme_name(r.scheme) + ", " + std::to_string(r.cage_faces) + " -> " +
-                       std::to_string(f) + " faces";
-    if (r.fair)
-      line += ", " + a.mode + " solve " + std::to_string(r.solve_seconds).substr(0, 5) + " s, max control error " +
-              std::to_string(r.fair->max_control_error);
-    display.log(line);
-  }
-  display.finish();
-  hooks.check();
-  if (processed == 0)
-    throw InputError(a.in + (a.meshes.empty() ? ": has no surface meshes to subdivide"
-                                              : ": none of the --mesh names or indices matched a surface mesh"));
-  write_scene(scene, a.out, {.allow_overwrite_input = a.in_place});
-  if (!a.report.empty()) write_text_file(a.report, report.dump(2) + "\n");
-  display.log("fairmesh: subdivided " + std::to_string(processed) + " mesh(es), " + std::to_string(faces_out) +
-              " faces; wrote " + a.out);
-  return exit_ok;
+  StageCommand c;
+  c.stage = "subdivide";
+  c.options = {{"levels", static_cast<long long>(a.levels)},
+               {"scheme", a.scheme},
+               {"mode", a.mode},
+               {"boundary", a.boundary},
+               {"fvar", a.fvar},
+               {"crease_method", a.crease_method},
+               {"smooth_triangles", a.smooth_triangles},
+               {"creases", !a.no_creases},
+               {"weld", !a.no_weld},
+               {"max_faces", a.max_faces},
+               {"weights", weights},
+               {"pins", std::string(a.soft_pins ? "soft" : "hard")},
+               {"control_weight", a.control_weight},
+               {"barycenter_weight", a.barycenter_weight},
+               {"reference_weight", a.reference_weight},
+               {"feature_curves", !a.no_feature_curves},
+               // glTF and STL hold triangles; OBJ/PLY/OFF keep the fine quads unless asked
+               {"triangulate", triangles_only || a.triangulate}};
+  c.input = a.in;
+  c.output = a.out;
+  c.meshes = a.meshes;
+  c.threads = a.threads;
+  c.report = a.report;
+  c.in_place = a.in_place;
+  const std::string mode = a.mode;
+  c.summary = [mode](const MeshReport& m, const StageReport& r) {
+    std::string line =
+        "fairmesh: " + (m.name.empty() ? "mesh " + std::to_string(m.mesh) : "'" + m.name + "'") +
+        ": " + report_note(r, "scheme") + " " + mode + ", " +
+        number(report_metric(r, "cage_faces")) + " -> " +
+        std::to_string(static_cast<long long>(report_metric(r, "output_faces"))) + " faces";
+    const double crease = report_metric(r, "crease_edges");
+    if (crease > 0) line += ", " + number(crease) + " crease edges";
+    const double err = report_metric(r, "max_control_error");
+    if (!std::isnan(err))
+      line += ", solve " + number(report_metric(r, "solve_seconds")) + " s, max control error " +
+              number(err);
+    return line;
+  };
+  return run_stage_command(c, flags);
 }
 
 }  // namespace
 
 void add_subdivide_command(CLI::App& app, CommandContext& ctx) {
   auto a = std::make_shared<SubdivideArgs>();
-  auto* sub = app.add_subcommand("subdivide", "Refine meshes as subdivision cages (OpenSubdiv) or fair them on subdivision connectivity");
+  auto* sub = app.add_subcommand(
+      "subdivide",
+      "Refine meshes as subdivision cages (OpenSubdiv), optionally faired by one global solve");
   sub->footer(
       "Modes: limit (OpenSubdiv limit surface, exact normals), refined (level-K control points),\n"
       "interpolate (global least-squares surface through the cage vertices), approximate\n"
       "(least-squares surface keeping the cage face barycenters). Creases come from glTF\n"
-      "mesh.extras.fairmesh_creases (see docs/subdivision.md).\n"
-      "Example: fairmesh subdivide cage.obj smooth.glb --levels 3 --mode interpolate");
+      "mesh.extras.fairmesh_creases (see docs/subdivision.md). Same as\n"
+      "'fairmesh run --stage subdivide:levels=K,mode=M IN OUT'.\n"
+      "Example: fairmesh subdivide cage.glb smooth.glb --levels 3 --mode interpolate");
   sub->add_option("input", a->in, "Input scene or mesh file")->required();
   sub->add_option("output", a->out, "Output file (.gltf/.glb/.obj/.ply/.off/.stl)")->required();
-  sub->add_option("-l,--levels", a->levels, "Uniform refinement levels (faces x4 per level)")->capture_default_str();
-  sub->add_option("--scheme", a->scheme, "auto (loop for triangle cages, else catmark), loop, catmark, bilinear")
+  sub->add_option("-l,--levels", a->levels, "Uniform refinement levels 0..8 (faces x4 per level)")
       ->capture_default_str();
-  sub->add_option("--mode", a->mode, "limit, refined, interpolate or approximate")->capture_default_str();
-  sub->add_option("--boundary", a->boundary, "none, edge-only or edge-and-corner")->capture_default_str();
-  sub->add_option("--fvar", a->fvar, "UV interpolation: none, corners-only, corners-plus1, corners-plus2, boundaries, all")
+  sub->add_option("--scheme", a->scheme,
+                  "auto (loop for triangle cages, else catmark), loop, catmark, bilinear")
+      ->capture_default_str();
+  sub->add_option("--mode", a->mode, "limit, refined, interpolate or approximate")
+      ->capture_default_str();
+  sub->add_option("--boundary", a->boundary, "none, edge-only or edge-and-corner")
+      ->capture_default_str();
+  sub->add_option(
+         "--fvar", a->fvar,
+         "UV interpolation: none, corners-only, corners-plus1, corners-plus2, boundaries, all")
       ->capture_default_str();
   sub->add_option("--crease-method", a->crease_method, "uniform or chaikin")->capture_default_str();
-  sub->add_flag("--smooth-triangles", a->smooth_triangles, "Catmull-Clark: smooth-triangle weights");
-  sub->add_option("--weights", a->weights, "interpolate/approximate: uniform, cotangent, inverse-distance, mean-value")
+  sub->add_flag("--smooth-triangles", a->smooth_triangles,
+                "Catmull-Clark: smooth-triangle weights");
+  sub->add_option("--weights", a->weights,
+                  "interpolate/approximate: uniform, cotangent, inverse-distance, mean-value")
       ->capture_default_str();
-  sub->add_option("--barycenter-weight", a->barycenter_weight, "approximate: weight of the face barycenter rows")
+  sub->add_option("--barycenter-weight", a->barycenter_weight,
+                  "approximate: weight of the face barycenter rows")
       ->capture_default_str();
   sub->add_option("--reference-weight", a->reference_weight,
                   "interpolate/approximate: pull towards the limit surface (0: none)")
       ->capture_default_str();
-  sub->add_flag("--soft-pins", a->soft_pins, "interpolate: soft control rows instead of exact pins");
-  sub->add_option("--control-weight", a->control_weight, "weight of the soft control rows (default 10 with --soft-pins)");
-  sub->add_flag("--no-feature-curves", a->no_feature_curves,
-                "interpolate/approximate: treat creases and the boundary like the rest of the surface");
-  sub->add_flag("--triangulate", a->triangulate, "OBJ/PLY/OFF: write triangles instead of the fine quads");
-  sub->add_flag("--quads", a->quads, "OBJ/PLY/OFF: keep the fine quads (the default for these formats)");
+  sub->add_flag("--soft-pins", a->soft_pins,
+                "interpolate: soft control rows instead of exact pins");
+  sub->add_option("--control-weight", a->control_weight,
+                  "weight of the soft control rows (default 10 with --soft-pins)");
+  sub->add_flag(
+      "--no-feature-curves", a->no_feature_curves,
+      "interpolate/approximate: treat creases and the boundary like the rest of the surface");
+  sub->add_flag("--no-creases", a->no_creases, "Ignore glTF mesh.extras.fairmesh_creases");
+  sub->add_flag("--triangulate", a->triangulate,
+                "OBJ/PLY/OFF: write triangles instead of the fine quads");
+  sub->add_flag("--quads", a->quads,
+                "OBJ/PLY/OFF: keep the fine quads (the default for these formats)");
   sub->add_flag("--no-weld", a->no_weld, "Do not merge identical positions (seams then open up)");
-  sub->add_option("--max-faces", a->max_faces, "Refuse refinements beyond this many fine faces per mesh")
+  sub->add_option("--max-faces", a->max_faces,
+                  "Refuse refinements beyond this many fine faces per mesh")
       ->capture_default_str();
   sub->add_option("--mesh", a->meshes, "Only subdivide this mesh (name or index); repeatable");
+  sub->add_option("--threads", a->threads, "Meshes processed in parallel (0 = all cores)");
   sub->add_option("--report", a->report, "Write a JSON report (per mesh: counts, timings, errors)");
   sub->add_flag("--in-place", a->in_place, "Allow OUT to be the input file");
   sub->callback([a, &ctx] { ctx.exit_code = guarded([&] { return run(*a, ctx.flags); }); });

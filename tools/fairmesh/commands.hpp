@@ -22,5 +22,9 @@ void add_info_command(CLI::App& app, CommandContext& ctx);
 void add_convert_command(CLI::App& app, CommandContext& ctx);
 void add_run_command(CLI::App& app, CommandContext& ctx);
 void add_stages_command(CLI::App& app, CommandContext& ctx);
+/// fairmesh subdivide (cmd_subdivide.cpp)
+void add_subdivide_command(CLI::App& app, CommandContext& ctx);
+/// fairmesh fit (cmd_fit.cpp)
+void add_fit_command(CLI::App& app, CommandContext& ctx);
 
 }  // namespace fairmesh::cli

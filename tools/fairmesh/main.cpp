@@ -31,6 +31,8 @@ int main(int argc, char** argv) {
   add_convert_command(app, ctx);
   add_run_command(app, ctx);
   add_stages_command(app, ctx);
+  add_subdivide_command(app, ctx);
+  add_fit_command(app, ctx);
 
   try {
     app.parse(argc, argv);
