@@ -5,7 +5,8 @@
 // triangulation and optionally limit stencils and normals), the OpenMesh
 // baselines, and the global solve of the interpolate / approximate modes.
 // A second table compares fairness (mean-curvature variation) of the
-// interpolating and approximating schemes on a coarse bunny cage.
+// interpolating and approximating schemes on a coarse bunny cage; a third fits
+// cages to dense targets (fit_cage(), what `fairmesh fit` runs).
 // Prints both tables and writes them to docs/benchmarks/subdivision.md.
 //
 //   bench_subdivision [--runs N] [--levels K] [--solve-levels K] [--out FILE]
@@ -29,6 +30,8 @@
 
 #include "bench_common.hpp"
 #include "fairmesh/baselines_subdivision.hpp"
+#include "fairmesh/cage_fitting.hpp"
+#include "fairmesh/closest_point.hpp"
 #include "fairmesh/fair_subdivision.hpp"
 #include "fairmesh/metrics.hpp"
 #include "fairmesh/subdivision.hpp"
@@ -197,7 +200,57 @@ std::string fmt(double x, int precision = 3) {
 
 }  // namespace
 
+// A cage's faces fanned into triangles, #F by 3.
+Triangles fan_triangles(const Cage& c) {
+  std::vector<std::array<int, 3>> t;
+  std::size_t k = 0;
+  for (std::uint32_t n : c.face_sizes) {
+    for (std::uint32_t i = 1; i + 1 < n; ++i)
+      t.push_back({static_cast<int>(c.face_indices[k]), static_cast<int>(c.face_indices[k + i]),
+                   static_cast<int>(c.face_indices[k + i + 1])});
+    k += n;
+  }
+  Triangles F(static_cast<Eigen::Index>(t.size()), 3);
+  for (std::size_t i = 0; i < t.size(); ++i)
+    F.row(static_cast<Eigen::Index>(i)) << t[i][0], t[i][1], t[i][2];
+  return F;
+}
+
+// The RMS closest-point distance of the level-K limit surface of `c` scaled by
+// s about the origin, minimised over s by golden-section search: the best a
+// uniformly scaled cage can do.
+std::pair<double, double> best_uniform_scale(const Cage& c, const SubdivisionResult& r,
+                                             const ClosestPointTree& tree) {
+  const Positions base = r.limit_S * c.positions;
+  auto rms = [&](double s) {
+    const Positions X = s * base;
+    const auto cp = tree.closest_batch(X);
+    double sq = 0;
+    for (const auto& p : cp) sq += p.distance() * p.distance();
+    return std::sqrt(sq / static_cast<double>(cp.size()));
+  };
+  double a = 0.5, b = 2.5;
+  const double g = (std::sqrt(5.0) - 1) / 2;
+  for (int it = 0; it < 80; ++it) {
+    const double x1 = b - g * (b - a), x2 = a + g * (b - a);
+    if (rms(x1) < rms(x2))
+      b = x2;
+    else
+      a = x1;
+  }
+  return {0.5 * (a + b), rms(0.5 * (a + b))};
+}
+
+// The 1-minute load average (the machine is shared: timings depend on it).
+std::string load_average() {
+  std::ifstream in("/proc/loadavg");
+  std::string one;
+  in >> one;
+  return one.empty() ? std::string("unknown") : one;
+}
+
 int main(int argc, char** argv) {
+  const std::string load_before = load_average();
   int runs = 3, levels = 3, solve_levels = 2;
   std::string out = "docs/benchmarks/subdivision.md";
   for (int i = 1; i < argc; ++i) {
@@ -350,13 +403,79 @@ int main(int argc, char** argv) {
   add_row("fairmesh approximate (barycenters)", fa.positions, rb.triangles, rb.control_vertices,
           false, &rb.limit_positions);
 
+  // ---- cage fitting
+  std::ostringstream fit_table;
+  fit_table << "| cage | target | scheme, level | fitted vertices | RMS before | RMS after | "
+               "max after | iterations | reference | time s |\n"
+            << "|---|---|---|---|---|---|---|---|---|---|\n";
+  {
+    // a 6-quad cube cage fitted to a dense unit sphere (a 64x64-per-side quad
+    // sphere, triangulated: 49k triangles, chord error 1e-4)
+    Cage cube;
+    cube.name = "cube";
+    cube.positions.resize(8, 3);
+    for (int i = 0; i < 8; ++i)
+      cube.positions.row(i) << (i & 1 ? 1.0 : -1.0), (i & 2 ? 1.0 : -1.0), (i & 4 ? 1.0 : -1.0);
+    cube.face_sizes = {4, 4, 4, 4, 4, 4};
+    cube.face_indices = {0, 2, 3, 1, 4, 5, 7, 6, 0, 1, 5, 4, 2, 6, 7, 3, 0, 4, 6, 2, 1, 3, 7, 5};
+    const Cage sphere = quad_sphere(64);
+    const Triangles SF = fan_triangles(sphere);
+    const auto rc = subdivide(cube, {.levels = 3, .compute_limit = true});
+    CageFitResult fit;
+    const double t = time_median(runs, [&] { fit = fit_cage(cube, rc, sphere.positions, SF); });
+    const ClosestPointTree tree(sphere.positions, SF);
+    const auto [scale, best] = best_uniform_scale(cube, rc, tree);
+    fit_table << "| cube, 8 V / 6 quads | unit sphere, " << SF.rows()
+              << " triangles | catmark, 3 | " << rc.positions.rows() << " | "
+              << fmt(100 * fit.rms_distance.front(), 3) << "% of radius | "
+              << fmt(100 * fit.rms_distance.back(), 3) << "% | "
+              << fmt(100 * fit.max_distance.back(), 3) << "% | " << fit.iterations
+              << " | best uniformly scaled cube (x" << fmt(scale, 4) << "): " << fmt(100 * best, 3)
+              << "%, fit / best = " << fmt(fit.rms_distance.back() / best, 4) << " | " << fmt(t)
+              << " |\n";
+    std::cerr << "cube -> sphere: RMS " << fit.rms_distance.back() << " (best scaled cube " << best
+              << ") in " << t << " s\n";
+  }
+  for (std::size_t faces : {500, 2000}) {
+    // a simplified bunny fitted back to the dense bunny (Loop, level 2)
+    TriMesh dense;
+    OpenMesh::IO::read_mesh(dense, meshes + "bunny_npm.obj");
+    Positions DV(static_cast<Eigen::Index>(dense.n_vertices()), 3);
+    for (auto v : dense.vertices()) {
+      const auto& p = dense.point(v);
+      DV.row(v.idx()) << p[0], p[1], p[2];
+    }
+    Triangles DF(static_cast<Eigen::Index>(dense.n_faces()), 3);
+    for (auto f : dense.faces()) {
+      int k = 0;
+      for (auto v : dense.fv_range(f)) DF(f.idx(), k++) = v.idx();
+    }
+    const double ddiag = (DV.colwise().maxCoeff() - DV.colwise().minCoeff()).norm();
+    const Cage cage =
+        simplified_triangle_cage(meshes + "bunny_npm.obj", faces, "bunny " + std::to_string(faces));
+    const auto rbf =
+        subdivide(cage, {.scheme = SubdivisionScheme::loop, .levels = 2, .compute_limit = true});
+    CageFitResult fit;
+    const double t = time_median(runs, [&] { fit = fit_cage(cage, rbf, DV, DF); });
+    fit_table << "| " << cage.name << " (quadric simplification), " << cage.vertex_count()
+              << " V / " << cage.face_count() << " F | bunny_npm, " << DF.rows()
+              << " triangles | loop, 2 | " << rbf.positions.rows() << " | "
+              << fmt(100 * fit.rms_distance.front() / ddiag, 3) << "% of diagonal | "
+              << fmt(100 * fit.rms_distance.back() / ddiag, 3) << "% | "
+              << fmt(100 * fit.max_distance.back() / ddiag, 3) << "% | " << fit.iterations
+              << " | target: < 0.5% | " << fmt(t) << " |\n";
+    std::cerr << cage.name << " -> bunny: RMS " << fit.rms_distance.back() / ddiag
+              << " of the diagonal in " << t << " s\n";
+  }
+
   std::ostringstream doc;
   doc << "# Subdivision benchmark\n\n"
       << "Generated by `tools/bench/bench_subdivision.cpp` "
          "(`build/release/tools/bench/bench_subdivision";
   for (int i = 1; i < argc; ++i) doc << " " << argv[i];
   doc << "`) on " << today() << ", " << machine_description() << ". Median of " << runs
-      << " runs; the machine is shared, so treat small differences as noise.\n\n"
+      << " runs; the machine is shared (1-minute load average " << load_before << " at the start, "
+      << load_average() << " at the end), so treat small differences as noise.\n\n"
       << "## Refinement and stencils (level " << levels << ")\n\n"
       << "*OSD topology*: `TopologyRefinerFactory<TopologyDescriptor>::Create` + `RefineUniform`; "
          "*OSD stencils*: `StencilTableFactoryReal<double>::Create` (fine level only, factorized). "
@@ -379,7 +498,15 @@ int main(int argc, char** argv) {
          "mean "
          "curvature H, metrics.hpp `curvature_variation`) multiplied by the diagonal, so they are "
          "scale-free. Lower is fairer.\n\n"
-      << fair_table.str();
+      << fair_table.str() << "\n"
+      << "## Cage fitting (`fit_cage`, what `fairmesh fit` runs per mesh)\n\n"
+      << "Default options (smoothness 0.05, at most 20 iterations, limit surface). Distances are "
+         "the RMS / max closest-point distance of the fine vertices to the target, before the "
+         "first solve and after the last. A cube cage under the sphere's symmetry can only scale, "
+         "so the best uniformly scaled cube (golden-section search over the scale, same distance) "
+         "is the optimum to compare with. Time: the whole fit_cage() call (subdivision "
+         "excluded).\n\n"
+      << fit_table.str();
   std::cout << doc.str();
   std::ofstream md(out);
   md << doc.str();
