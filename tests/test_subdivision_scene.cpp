@@ -3,12 +3,15 @@
 
 #include <doctest/doctest.h>
 
+#include <array>
 #include <cmath>
+#include <map>
 #include <set>
 
 #include "fairmesh/error.hpp"
 #include "fairmesh/pipeline.hpp"
 #include "fairmesh/subdivision_scene.hpp"
+#include "scene_fixtures.hpp"
 
 using namespace fairmesh;
 
@@ -341,4 +344,71 @@ TEST_CASE("the subdivide pipeline stage") {
   CHECK(found);
   CHECK_THROWS_AS(parse_step("subdivide:levels=9", registry), InvalidArgument);
   CHECK_THROWS_AS(parse_step("subdivide:scheme=sqrt3", registry), InvalidArgument);
+}
+
+TEST_CASE("the fit stage: a seamed cube cage fitted to the pipeline's reference sphere") {
+  const StageRegistry registry = StageRegistry::builtin();
+  REQUIRE(registry.find("fit"));
+  // target: an icosphere of radius 1.2 as a glTF-like triangle mesh
+  const fixtures::VF ico = fixtures::icosphere(3, 1.2);
+  const Mesh target = fixtures::mesh(ico, "sphere");
+  const Progress progress;
+  auto stage = registry.create("fit", parse_step("fit:levels=2", registry).options);
+  CHECK(!stage->changes_connectivity());
+  Mesh cage = one_mesh(gltf_cube(false));  // 24 vertices, 6 quads, normals, UVs
+  CHECK_THROWS_WITH_AS(stage->run(cage, {.progress = &progress}),
+                       doctest::Contains("fit needs a target"), InvalidArgument);
+  const StageReport rep = stage->run(cage, {.progress = &progress, .reference = &target});
+  double before = -1, after = -1;
+  for (const auto& [name, value] : rep.metrics) {
+    if (name == "rms_before") before = value;
+    if (name == "rms_after") after = value;
+  }
+  REQUIRE(before > 0);
+  CHECK(after < 0.1 * before);
+  CHECK(after < 0.02 * 1.2);
+  const Primitive& p = cage.primitives[0];
+  CHECK(p.vertex_count() == 24);
+  CHECK(p.face_count() == 6);
+  const AttributeStream* pos = p.find("POSITION");
+  const AttributeStream* nrm = p.find("NORMAL");
+  REQUIRE(pos);
+  REQUIRE(nrm);
+  const Primitive original = gltf_cube(false);
+  std::map<std::array<double, 3>, Eigen::Vector3d> moved;  // original corner -> fitted position
+  for (std::size_t v = 0; v < 24; ++v) {
+    const Eigen::Vector3d x(pos->at(v, 0), pos->at(v, 1), pos->at(v, 2));
+    const Eigen::Vector3d n(nrm->at(v, 0), nrm->at(v, 1), nrm->at(v, 2));
+    const auto* op = original.find("POSITION");
+    const std::array<double, 3> key{op->at(v, 0), op->at(v, 1), op->at(v, 2)};
+    // every copy of a welded corner moved to the same place
+    if (const auto it = moved.find(key); it != moved.end())
+      CHECK((it->second - x).norm() == 0.0);
+    else
+      moved.emplace(key, x);
+    // nearly a scaled cube (the icosphere is not exactly cube-symmetric)
+    for (int k = 0; k < 3; ++k) CHECK(x[k] * key[static_cast<std::size_t>(k)] > 1.0);
+    CHECK(std::abs(std::abs(x.x()) - std::abs(x.y())) < 0.03 * std::abs(x.x()));
+    CHECK(std::abs(n.norm() - 1.0) < 1e-12);
+    CHECK(n.dot(x) > 0);  // recomputed face normals still point outwards
+  }
+  CHECK(moved.size() == 8);
+  // output=surface: the limit surface of the fitted cage
+  auto surface =
+      registry.create("fit", parse_step("fit:levels=2,output=surface", registry).options);
+  CHECK(surface->changes_connectivity());
+  Mesh s = one_mesh(gltf_cube(false));
+  surface->run(s, {.progress = &progress, .reference = &target});
+  CHECK(s.primitives[0].face_count() == 2 * 6 * 16);
+  const AttributeStream* sp = s.primitives[0].find("POSITION");
+  for (std::size_t v = 0; v < sp->count(); ++v) {
+    const double r = std::sqrt(sp->at(v, 0) * sp->at(v, 0) + sp->at(v, 1) * sp->at(v, 1) +
+                               sp->at(v, 2) * sp->at(v, 2));
+    CHECK(std::abs(r - 1.2) < 0.06 * 1.2);
+  }
+  CHECK_THROWS_AS(parse_step("fit:smoothness=0", registry), InvalidArgument);
+  CHECK_THROWS_AS(parse_step("fit:output=mesh", registry), InvalidArgument);
+  CHECK_THROWS_AS(
+      registry.create("fit", parse_step("fit:target=/nonexistent/x.glb", registry).options),
+      InputError);
 }
