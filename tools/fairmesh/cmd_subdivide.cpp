@@ -42,6 +42,10 @@ struct SubdivideArgs {
   bool in_place = false;
 };
 
+std::string count(double v) {
+  return std::to_string(static_cast<long long>(v));
+}
+
 std::string number(double v) {
   std::ostringstream s;
   s.precision(3);
@@ -90,10 +94,10 @@ int run(const SubdivideArgs& a, const GlobalFlags& flags) {
     std::string line =
         "fairmesh: " + (m.name.empty() ? "mesh " + std::to_string(m.mesh) : "'" + m.name + "'") +
         ": " + report_note(r, "scheme") + " " + mode + ", " +
-        number(report_metric(r, "cage_faces")) + " -> " +
+        count(report_metric(r, "cage_faces")) + " -> " +
         std::to_string(static_cast<long long>(report_metric(r, "output_faces"))) + " faces";
     const double crease = report_metric(r, "crease_edges");
-    if (crease > 0) line += ", " + number(crease) + " crease edges";
+    if (crease > 0) line += ", " + count(crease) + " crease edges";
     const double err = report_metric(r, "max_control_error");
     if (!std::isnan(err))
       line += ", solve " + number(report_metric(r, "solve_seconds")) + " s, max control error " +
