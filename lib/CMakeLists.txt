@@ -5,10 +5,13 @@ configure_file(src/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/fairmes
 
 add_library(fairmesh
   src/baselines.cpp
+  src/baselines_subdivision.cpp
+  src/cage_fitting.cpp
   src/closest_point.cpp
   src/constraints.cpp
   src/denoise.cpp
   src/features.cpp
+  src/fair_subdivision.cpp
   src/gltf_accessor.cpp
   src/gltf_scene.cpp
   src/gltf_schema.cpp
@@ -31,7 +34,11 @@ add_library(fairmesh
   src/solver.cpp
   src/solver_backends.cpp
   src/stage_denoise.cpp
+  src/stage_fit.cpp
+  src/stage_subdivide.cpp
   src/stages_builtin.cpp
+  src/subdivision.cpp
+  src/subdivision_scene.cpp
   src/topology.cpp
   src/version.cpp
   src/weld.cpp

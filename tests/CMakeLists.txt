@@ -6,11 +6,14 @@ target_link_libraries(fairmesh_test_main PUBLIC doctest::doctest)
 
 add_executable(fairmesh_tests
   test_baselines.cpp
+  test_cage_fitting.cpp
   test_cli.cpp
   test_cli_metrics.cpp
   test_cli_denoise.cpp
   test_closest_point.cpp
   test_denoise.cpp
+  test_cli_subdivision.cpp
+  test_fair_subdivision.cpp
   test_gltf_io.cpp
   test_io_meshfile.cpp
   test_laplacian.cpp
@@ -19,14 +22,17 @@ add_executable(fairmesh_tests
   test_pipeline.cpp
   test_scene.cpp
   test_solver.cpp
+  test_subdivision.cpp
+  test_subdivision_scene.cpp
   test_topology.cpp
   test_weld.cpp
 )
 fairmesh_target_options(fairmesh_tests)
-# tinygltf is the independent decoder the glTF tests compare against; lib/src
-# gives white-box access to detail:: functions (flatten_instances).
+# tinygltf is the independent decoder the glTF tests compare against; OpenSubdiv
+# is what test_subdivision.cpp checks against directly; lib/src gives white-box
+# access to detail:: functions (flatten_instances).
 target_link_libraries(fairmesh_tests PRIVATE fairmesh_test_main fairmesh::fairmesh doctest::doctest
-  TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
+  TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json OpenSubdiv::osdCPU)
 target_include_directories(fairmesh_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
   ${PROJECT_SOURCE_DIR}/lib/src)
 target_compile_definitions(fairmesh_tests PRIVATE

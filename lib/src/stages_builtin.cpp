@@ -3,12 +3,15 @@
 
 #include "fairmesh/pipeline.hpp"
 #include "stage_denoise.hpp"
+#include "stages_internal.hpp"
 
 namespace fairmesh {
 
 StageRegistry StageRegistry::builtin() {
   StageRegistry registry;
   registry.add(detail::denoise_stage_info());
+  registry.add(detail::subdivide_stage_info());
+  registry.add(detail::fit_stage_info());
   return registry;
 }
 

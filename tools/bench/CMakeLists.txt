@@ -9,6 +9,12 @@ fairmesh_target_options(bench_closest_point)
 target_link_libraries(bench_closest_point PRIVATE fairmesh::fairmesh OpenMP::OpenMP_CXX)
 target_compile_definitions(bench_closest_point PRIVATE FAIRMESH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+add_executable(bench_subdivision bench_subdivision.cpp)
+fairmesh_target_options(bench_subdivision)
+# OpenSubdiv and OpenMesh's decimater are used directly to time their phases.
+target_link_libraries(bench_subdivision PRIVATE fairmesh::fairmesh OpenSubdiv::osdCPU OpenMeshTools)
+target_compile_definitions(bench_subdivision PRIVATE FAIRMESH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
 add_executable(bench_gltf_io bench_gltf_io.cpp)
 fairmesh_target_options(bench_gltf_io)
 target_link_libraries(bench_gltf_io PRIVATE fairmesh::fairmesh)
