@@ -89,7 +89,7 @@ TEST_CASE(
   const double err = sphere_error(r.positions);
   MESSAGE("sphere: noisy " << err_noisy << ", denoised " << err << ", volume change "
                            << 100 * r.report.volume_change() << "%");
-  CHECK(err < err_noisy / 2.0);
+  CHECK(err < err_noisy / 2.0);  // measured 3.1x at the default strength
   CHECK(r.report.closed);
   CHECK(std::abs(r.report.volume_change()) < 0.005);
   CHECK(r.report.volume_before == doctest::Approx(fixtures::volume(noisy, clean.F)).epsilon(1e-9));
@@ -141,9 +141,9 @@ TEST_CASE("denoise: noisy cube keeps its creases and corners") {
   CHECK(true_corners >= 7);  // measured: 7 of 8 (one corner's crease ends are noisy)
   CHECK(r.report.corners <= 40);
   CHECK(r.report.crease_edges >= 12 * 12 * 9 / 10);
-  CHECK(dev < 10.0);  // measured 7.2 degrees
+  CHECK(dev < 10.0);
   CHECK(dev < dev_noisy / 2.0);
-  CHECK(corner_max < 1.0 * e);  // pinned corners keep their noise (0.2 e per axis)
+  CHECK(corner_max < 1.0 * e);
   CHECK(std::abs(r.report.volume_change()) < 0.005);
   CHECK(std::abs(r.report.volume_offset) < 0.05 * e);
 

@@ -217,6 +217,8 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
   std::vector<char> is_corner(static_cast<std::size_t>(n), 0),
       is_crease(static_cast<std::size_t>(n), 0);
   for (int v : feat.corners) is_corner[static_cast<std::size_t>(v)] = 1;
+  std::vector<char> user_corner(static_cast<std::size_t>(n), 0);
+  for (int v : o.corners) user_corner[static_cast<std::size_t>(v)] = 1;
   for (int v : feat.crease_vertices) is_crease[static_cast<std::size_t>(v)] = 1;
   std::vector<std::vector<int>> curve(static_cast<std::size_t>(n));
   for (const auto& e : feat.crease_edges) {
@@ -249,7 +251,7 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
   for (int v = 0; v < n; ++v) {
     const auto i = static_cast<std::size_t>(v);
     const bool pin = !used[i] || (on_boundary[i] && o.boundary == BoundaryMode::fixed) ||
-                     (is_corner[i] && o.pin_corners);
+                     (is_corner[i] && (o.pin_corners || user_corner[i]));
     if (pin) {
       p.pinned.push_back(v);
       continue;

@@ -97,6 +97,7 @@ DenoiseOptions denoise_options_from(const StageOptions& options) {
                                           {"inverse_distance", LaplacianWeights::inverse_distance},
                                           {"mean_value", LaplacianWeights::mean_value}});
   o.preserve_volume = option_bool(options, "preserve_volume");
+  o.pin_corners = option_bool(options, "pin_corners");
   return o;
 }
 
@@ -131,7 +132,7 @@ StageInfo denoise_stage_info() {
   info.options.push_back(number("strength",
                                 "0 barely smooths, 1 smooths strongly (sets lambda = 10^(-1.3 "
                                 "strength))",
-                                0.5, 0.0, 1.0));
+                                0.7, 0.0, 1.0));
   info.options.push_back(number(
       "lambda", "face barycenter weight (smaller = smoother); 0 = from strength", 0.0, 0.0, 1e6));
   info.options.push_back(
@@ -167,6 +168,13 @@ StageInfo denoise_stage_info() {
   pv.help = "closed meshes: restore the input volume by a common normal offset after the solve";
   pv.default_value = true;
   info.options.push_back(pv);
+  OptionSpec pc;
+  pc.name = "pin_corners";
+  pc.type = OptionType::boolean;
+  pc.help =
+      "pin detected corners at their input positions (false: placed by the normal-guided pass)";
+  pc.default_value = true;
+  info.options.push_back(pc);
   info.create = [](const StageOptions& options) -> std::unique_ptr<Stage> {
     return std::make_unique<DenoiseStage>(denoise_options_from(options));
   };

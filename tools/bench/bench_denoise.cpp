@@ -160,19 +160,20 @@ int main(int argc, char** argv) {
         print(r);
         rows.push_back(r);
       }
-      // fairmesh
-      {
+      // fairmesh: defaults, and (CAD meshes) corners placed by pass 2
+      for (int variant = 0; variant < (c.cad ? 2 : 1); ++variant) {
         std::vector<double> t;
         DenoiseResult res;
         for (int k = 0; k < runs; ++k) {
           const auto t0 = Clock::now();
-          res = denoise(V, F);
+          res = denoise(V, F, {.pin_corners = variant == 0});
           t.push_back(seconds_since(t0));
         }
         TriMesh m = noisy;
         set_positions(m, res.positions);
         const Eval e = evaluate(clean, clean_volume, m, true);
-        Row r = base_row("fairmesh denoise (defaults)");
+        Row r = base_row(variant == 0 ? "fairmesh denoise (defaults)"
+                                      : "fairmesh denoise --free-corners");
         r.normal_error = e.normal_error;
         r.rms = e.rms;
         r.hausdorff = e.hausdorff;

@@ -25,6 +25,7 @@ struct DenoiseArgs {
   std::string report;
   bool in_place = false;
   bool no_volume = false;
+  bool free_corners = false;
 };
 
 int run(const DenoiseArgs& a, const GlobalFlags& flags) {
@@ -48,6 +49,7 @@ int run(const DenoiseArgs& a, const GlobalFlags& flags) {
   text("boundary", a.boundary);
   text("weights", a.weights);
   if (a.no_volume) given["preserve_volume"] = false;
+  if (a.free_corners) given["pin_corners"] = false;
   PipelineSpec spec;
   spec.steps.push_back({"denoise", registry.validate("denoise", given, "fairmesh denoise")});
   if (a.threads < 0) throw InvalidArgument("--threads must be 0 (all cores) or positive");
@@ -95,7 +97,7 @@ void add_denoise_command(CLI::App& app, CommandContext& ctx) {
       "closed); NORMALs are recomputed keeping hard edges, other attributes are kept.");
   sub->add_option("input", a->in, "Input scene or mesh file")->required();
   sub->add_option("output", a->out, "Output file (.gltf .glb .obj .ply .off .stl)")->required();
-  sub->add_option("--strength", a->strength, "0 (barely) .. 1 (strongly), default 0.5");
+  sub->add_option("--strength", a->strength, "0 (barely) .. 1 (strongly), default 0.7");
   sub->add_option("--lambda", a->lambda, "Face barycenter weight (overrides --strength)");
   sub->add_option("--mu", a->mu, "Positional weight of crease vertices, default 1");
   sub->add_option("--crease-weight", a->crease_weight,
@@ -113,6 +115,8 @@ void add_denoise_command(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--report", a->report, "Write a JSON report (metrics and timings per mesh)");
   sub->add_flag("--no-preserve-volume", a->no_volume,
                 "Closed meshes: skip the volume correction after the solve");
+  sub->add_flag("--free-corners", a->free_corners,
+                "Do not pin detected corners: the normal-guided pass places them");
   sub->add_flag("--in-place", a->in_place, "Allow OUTPUT to be the input file");
   sub->callback([a, &ctx] { ctx.exit_code = guarded([&] { return run(*a, ctx.flags); }); });
 }

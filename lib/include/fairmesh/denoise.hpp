@@ -52,11 +52,12 @@ enum class NormalGuidedMode {
 
 struct DenoiseOptions {
   /// One knob in [0, 1]: 0 barely smooths, 1 smooths strongly. Maps to the
-  /// face barycenter weight lambda = 10^(log10(1.0) - 1.3 * strength)
-  /// (strength 0 -> lambda 1, 0.5 -> 0.22, 1 -> 0.05) and, for pass 2, to the
-  /// normal filter's iterations (see docs/denoise.md). Ignored for what
-  /// `lambda` overrides.
-  double strength = 0.5;
+  /// face barycenter weight of pass 1, lambda = 10^(-1.3 * strength)
+  /// (strength 0 -> lambda 1, 0.5 -> 0.22, 0.7 -> 0.12, 1 -> 0.05). Pass 2
+  /// (normal-guided) depends on the filtered normals, hardly on lambda.
+  /// Ignored when `lambda` is set. The default 0.7 was chosen on the meshes of
+  /// docs/benchmarks/denoise.md (noise of 0.2 mean edge lengths).
+  double strength = 0.7;
   /// Face barycenter weight lambda (smaller = smoother); overrides strength.
   std::optional<double> lambda;
   /// Positional weight mu of crease vertices (relative to the unit Laplacian
@@ -79,7 +80,14 @@ struct DenoiseOptions {
   std::vector<std::array<int, 2>> crease_edges;
   /// User-given corner vertices (pinned).
   std::vector<int> corners;
-  /// Pin detected corners exactly in pass 1 (otherwise they get 10 * mu).
+  /// Pin detected corners at their (noisy) input positions (default: they
+  /// never drift further than the noise). Off: they get a positional row of
+  /// weight 10 * mu in pass 1 and are placed by the normal-guided pass where
+  /// their creases' planes meet; better on real CAD meshes (cube-meshed at
+  /// sigma 0.4: Hausdorff 0.024 instead of 0.057 of the diagonal, no flipped
+  /// triangles instead of 4; see docs/benchmarks/denoise.md), worse where the
+  /// filtered normals around a corner are poor (the tests' coarse grid cube:
+  /// corners drift by half an edge). User-given corners are always pinned.
   bool pin_corners = true;
 
   NormalGuidedMode normal_guided = NormalGuidedMode::automatic;
