@@ -363,6 +363,40 @@ TEST_CASE("denoise(Mesh): the input's hard edges stay hard") {
   CHECK(worst > 0.95);  // averaged across the edge it would be ~0.71
 }
 
+TEST_CASE("denoise(Mesh): TANGENTs stay unit and orthogonal to the new normals, w kept") {
+  const fixtures::VF c = fixtures::icosphere(3);
+  const Positions noisy = fixtures::noisy(c.V, 0.02, 5);
+  Mesh m = fixtures::mesh({noisy, c.F}, "ball");
+  AttributeStream nrm{.name = "NORMAL", .components = 3};
+  AttributeStream tan{.name = "TANGENT", .components = 4};
+  for (Eigen::Index i = 0; i < c.V.rows(); ++i) {
+    const Eigen::Vector3d n = c.V.row(i).transpose().normalized();
+    Eigen::Vector3d t = Eigen::Vector3d::UnitZ().cross(n);
+    if (t.norm() < 1e-6) t = Eigen::Vector3d::UnitX();
+    t.normalize();
+    nrm.values.insert(nrm.values.end(), {n.x(), n.y(), n.z()});
+    tan.values.insert(tan.values.end(), {t.x(), t.y(), t.z(), i % 2 ? 1.0 : -1.0});
+  }
+  m.primitives[0].attributes.push_back(nrm);
+  m.primitives[0].attributes.push_back(tan);
+  const AttributeStream before = tan;
+  denoise(m, {});
+  const auto& N = *m.primitives[0].find("NORMAL");
+  const auto& T = *m.primitives[0].find("TANGENT");
+  double worst_dot = 0, worst_turn = 1;
+  for (std::size_t v = 0; v < T.count(); ++v) {
+    const Eigen::Vector3d n(N.at(v, 0), N.at(v, 1), N.at(v, 2)),
+        t(T.at(v, 0), T.at(v, 1), T.at(v, 2)),
+        t0(before.at(v, 0), before.at(v, 1), before.at(v, 2));
+    CHECK(t.norm() == doctest::Approx(1.0).epsilon(1e-9));
+    CHECK(T.at(v, 3) == before.at(v, 3));
+    worst_dot = std::max(worst_dot, std::abs(t.dot(n)));
+    worst_turn = std::min(worst_turn, t.dot(t0));
+  }
+  CHECK(worst_dot < 1e-9);
+  CHECK(worst_turn > 0.9);  // rotated with the normal, not regenerated arbitrarily
+}
+
 TEST_CASE("denoise stage: registered with validated options, runs through the pipeline") {
   const StageRegistry registry = StageRegistry::builtin();
   const StageInfo* info = registry.find("denoise");
@@ -370,6 +404,10 @@ TEST_CASE("denoise stage: registered with validated options, runs through the pi
   CHECK_THROWS_AS(parse_step("denoise:strength=2", registry), InvalidArgument);
   CHECK_THROWS_AS(parse_step("denoise:features=maybe", registry), InvalidArgument);
   CHECK_THROWS_AS(parse_step("denoise:feature_angle=0", registry), InvalidArgument);
+  const PipelineStep free_corners = parse_step("denoise:pin_corners=false,strength=0.3", registry);
+  CHECK(std::get<bool>(free_corners.options.at("pin_corners")) == false);
+  CHECK(std::get<double>(free_corners.options.at("strength")) == 0.3);
+  CHECK(std::get<bool>(free_corners.options.at("preserve_volume")) == true);  // default filled in
 
   const fixtures::VF clean = fixtures::cube(8);
   const Positions noisy = fixtures::noisy(clean.V, 0.2 * mean_edge(clean.V, clean.F), 2);

@@ -63,11 +63,11 @@ double signed_volume(const Positions& V, const Triangles& F) {
 
 /// Offsets the movable vertices of a closed mesh along their area-weighted
 /// normals by one common distance t so that the enclosed volume equals
-/// `target` (two Newton steps on V(t) ~ V + A t). Returns t.
+/// `target` (Newton steps on V(t) ~ V + A t, at most 6). Returns t.
 double restore_volume(Positions& X, const Triangles& F, const std::vector<char>& movable,
                       double target) {
   double total = 0.0;
-  for (int step = 0; step < 2; ++step) {
+  for (int step = 0; step < 6; ++step) {
     Positions N = Positions::Zero(X.rows(), 3);
     for (Eigen::Index f = 0; f < F.rows(); ++f) {
       const Eigen::RowVector3d n =
@@ -80,7 +80,8 @@ double restore_volume(Positions& X, const Triangles& F, const std::vector<char>&
     for (Eigen::Index i = 0; i < X.rows(); ++i)
       if (movable[static_cast<std::size_t>(i)]) rate += N.row(i).norm() / 6.0;
     const double v = signed_volume(X, F);
-    if (!(rate > 0.0) || !std::isfinite(v)) break;
+    if (!(rate > 0.0) || !std::isfinite(v) || std::abs(target - v) <= 1e-12 * std::abs(target))
+      break;
     const double t = (target - v) / rate;
     if (!std::isfinite(t) || t == 0.0) break;
     for (Eigen::Index i = 0; i < X.rows(); ++i) {
