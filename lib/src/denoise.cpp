@@ -63,11 +63,11 @@ double signed_volume(const Positions& V, const Triangles& F) {
 
 /// Offsets the movable vertices of a closed mesh along their area-weighted
 /// normals by one common distance t so that the enclosed volume equals
-/// `target` (two Newton steps on V(t) ~ V + A t). Returns t.
+/// `target` (Newton steps on V(t) ~ V + A t, at most 6). Returns t.
 double restore_volume(Positions& X, const Triangles& F, const std::vector<char>& movable,
                       double target) {
   double total = 0.0;
-  for (int step = 0; step < 2; ++step) {
+  for (int step = 0; step < 6; ++step) {
     Positions N = Positions::Zero(X.rows(), 3);
     for (Eigen::Index f = 0; f < F.rows(); ++f) {
       const Eigen::RowVector3d n =
@@ -80,7 +80,8 @@ double restore_volume(Positions& X, const Triangles& F, const std::vector<char>&
     for (Eigen::Index i = 0; i < X.rows(); ++i)
       if (movable[static_cast<std::size_t>(i)]) rate += N.row(i).norm() / 6.0;
     const double v = signed_volume(X, F);
-    if (!(rate > 0.0) || !std::isfinite(v)) break;
+    if (!(rate > 0.0) || !std::isfinite(v) || std::abs(target - v) <= 1e-12 * std::abs(target))
+      break;
     const double t = (target - v) / rate;
     if (!std::isfinite(t) || t == 0.0) break;
     for (Eigen::Index i = 0; i < X.rows(); ++i) {
@@ -217,6 +218,8 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
   std::vector<char> is_corner(static_cast<std::size_t>(n), 0),
       is_crease(static_cast<std::size_t>(n), 0);
   for (int v : feat.corners) is_corner[static_cast<std::size_t>(v)] = 1;
+  std::vector<char> user_corner(static_cast<std::size_t>(n), 0);
+  for (int v : o.corners) user_corner[static_cast<std::size_t>(v)] = 1;
   for (int v : feat.crease_vertices) is_crease[static_cast<std::size_t>(v)] = 1;
   std::vector<std::vector<int>> curve(static_cast<std::size_t>(n));
   for (const auto& e : feat.crease_edges) {
@@ -249,7 +252,7 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
   for (int v = 0; v < n; ++v) {
     const auto i = static_cast<std::size_t>(v);
     const bool pin = !used[i] || (on_boundary[i] && o.boundary == BoundaryMode::fixed) ||
-                     (is_corner[i] && o.pin_corners);
+                     (is_corner[i] && (o.pin_corners || user_corner[i]));
     if (pin) {
       p.pinned.push_back(v);
       continue;
