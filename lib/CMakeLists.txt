@@ -8,6 +8,7 @@ add_library(fairmesh
   src/laplacian.cpp
   src/mesh.cpp
   src/scene.cpp
+  src/simplify.cpp
   src/solver.cpp
   src/solver_backends.cpp
   src/version.cpp

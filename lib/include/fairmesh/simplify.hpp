@@ -1,0 +1,142 @@
+#pragma once
+// Simplification by quadric-error halfedge collapse (Garland & Heckbert 1997) on
+// OpenMesh's Decimater, attribute aware: a mesh made of glTF primitives with UV,
+// normal and material seams keeps every seam, every surviving vertex keeps its own
+// attribute values (halfedge collapse never moves or blends a vertex), and morph
+// targets keep the displacements of the surviving vertices.
+//
+// Two levels:
+//   - simplify(Mesh&, ...): welds the primitives, decimates, and rebuilds every
+//     primitive's vertex streams from the surviving original vertices.
+//   - simplify(V, F, ...): positions + triangles with optional per-corner
+//     attribute ids ("wedges") and vertex locks; returns the kept vertices and the
+//     new faces, each corner tagged with its wedge.
+//
+// Seams. Two corners of the same vertex belong to the same wedge when they carry
+// the same attribute values (same primitive, same UVs, normals, ...). An edge
+// whose two faces disagree on the wedge of either end is a seam edge; mesh
+// boundary edges are treated the same way when borders are not locked. A vertex
+// on exactly one seam curve (two seam edges) may collapse only along that curve,
+// so it never merges across it; seam end points and junctions are locked.
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "fairmesh/mesh.hpp"
+#include "fairmesh/progress.hpp"
+#include "fairmesh/scene.hpp"
+
+namespace fairmesh {
+
+/// What the decimation aims for.
+enum class SimplifyTarget {
+  ratio,  ///< keep SimplifyOptions::ratio of the faces
+  faces,  ///< reach SimplifyOptions::faces faces
+  error,  ///< collapse as long as the geometric error stays below SimplifyOptions::max_error
+};
+
+struct SimplifyOptions {
+  SimplifyTarget target = SimplifyTarget::ratio;
+  /// target ratio: share of the input faces to keep, 0 < ratio <= 1.
+  double ratio = 0.5;
+  /// target faces: number of faces to reach (>= 1; at most the input count).
+  std::size_t faces = 0;
+  /// target error: largest distance of a removed vertex to the simplified
+  /// surface, relative to the bounding-box diagonal (> 0). Enforced per collapse
+  /// on the removed original vertices (OpenMesh's ModHausdorffT); the reported
+  /// two-sided Hausdorff distance is measured on surface samples and can be
+  /// slightly larger.
+  double max_error = 0.01;
+  /// Lock mesh boundaries and the boundaries between primitives (no vertex on
+  /// them is removed). Off: they are simplified like seams (collapses only along
+  /// the boundary curve, with boundary-preserving quadrics).
+  bool lock_border = true;
+  /// Keep attribute seams (UV, normal, color, material): seam vertices collapse
+  /// only along their seam. Off: seams are ignored and corners take the
+  /// attributes of the surviving vertex's first wedge.
+  bool preserve_seams = true;
+  /// Largest change of a face normal caused by one collapse, degrees (0, 180].
+  /// Guards against fold-overs (OpenMesh's ModNormalFlippingT).
+  double max_normal_deviation = 60.0;
+  /// Reject collapses that create a triangle whose smallest angle is below this
+  /// (degrees, 0 = off) unless the worst triangle around the collapse improves.
+  double min_angle = 0.0;
+  /// Reject collapses that raise a vertex's valence above this (0 = off, else
+  /// >= 6) or leave an interior vertex with valence 3. Prevents the large fans
+  /// quadric simplification builds on flat regions, which no vertex placement
+  /// can turn into good triangles (see improve.hpp).
+  int max_valence = 0;
+  /// Weight of the boundary/seam planes added to the quadrics (Garland &
+  /// Heckbert's boundary preservation), relative to the face planes.
+  double seam_quadric_weight = 1.0;
+  /// Measure the two-sided Hausdorff distance of the result to the input
+  /// (surface sampling; costs about as much as the decimation).
+  bool measure_error = true;
+};
+
+struct SimplifyReport {
+  std::size_t input_vertices = 0, input_faces = 0;    ///< welded counts before
+  std::size_t output_vertices = 0, output_faces = 0;  ///< welded counts after
+  std::size_t target_faces = 0;  ///< the face count aimed for (0 for the error target)
+  bool target_reached = true;    ///< false when locks or guards stopped the decimation early
+  std::size_t collapses = 0;     ///< halfedge collapses performed
+  std::size_t locked_vertices =
+      0;  ///< vertices that could not be removed (borders, seam junctions, user locks)
+  std::size_t seam_edges = 0;  ///< attribute seam edges of the input
+  /// Two-sided Hausdorff distance between input and result (absolute, and over
+  /// the input's bounding-box diagonal); -1 when not measured.
+  double hausdorff = -1, hausdorff_relative = -1;
+  /// Root-mean-square two-sided surface distance (absolute, relative); -1 when not measured.
+  double rms = -1, rms_relative = -1;
+  double diagonal = 0;  ///< bounding-box diagonal of the input
+  double seconds = 0;   ///< wall time of the decimation (without measuring)
+  std::vector<std::string> warnings;
+};
+
+/// Constraints of the low-level simplify().
+struct SimplifyConstraints {
+  /// Attribute id of every face corner, #F by 3 (empty: no attributes, no seams).
+  /// Two corners of one vertex with equal ids share attribute values. Ids need
+  /// only be unique per vertex (e.g. a global index of the source vertex).
+  Triangles corner_wedges;
+  /// Vertices that must not be removed (#V, or empty).
+  std::vector<bool> locked;
+};
+
+struct SimplifyResult {
+  /// The kept vertices (at their input positions), #V' by 3.
+  Positions V;
+  /// Faces over V, #F' by 3 (the input's orientation).
+  Triangles F;
+  /// vertex_origin[i]: the input vertex that row i of V is.
+  std::vector<int> vertex_origin;
+  /// face_origin[f]: the input face that face f descends from (its material,
+  /// primitive, ...).
+  std::vector<int> face_origin;
+  /// Attribute id of every corner of F, #F' by 3: the input corner id whose
+  /// attribute values the corner carries (empty when no wedges were given).
+  Triangles corner_wedges;
+  SimplifyReport report;
+};
+
+/// Simplifies a triangle mesh given as positions (#V by 3) and faces (#F by 3).
+/// Faces OpenMesh cannot hold (non-manifold) are kept untouched and their
+/// vertices locked. Throws InvalidArgument for bad options or inconsistent
+/// constraint sizes.
+SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOptions& options = {},
+                        const SimplifyConstraints& constraints = {}, const Progress& progress = {});
+
+/// Simplifies every triangle primitive of `mesh` together (welded, so no crack
+/// opens between primitives), rebuilding each primitive's vertex streams and
+/// morph targets from the surviving vertices. Polygon faces are triangulated;
+/// point and line primitives are left untouched. Throws InvalidArgument for bad
+/// options, InputError for an unusable mesh.
+SimplifyReport simplify(Mesh& mesh, const SimplifyOptions& options = {},
+                        const Progress& progress = {});
+
+/// Checks the options (ranges, target values); throws InvalidArgument naming the
+/// bad field. Called by both simplify() overloads.
+void validate(const SimplifyOptions& options);
+
+}  // namespace fairmesh

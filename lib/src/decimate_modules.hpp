@@ -1,0 +1,273 @@
+#pragma once
+// Private OpenMesh Decimater modules of simplify.cpp:
+//   - ModWedgeT: binary module enforcing the seam/lock rules and carrying the
+//     per-corner attribute ids (wedges) through every halfedge collapse, plus an
+//     optional min-angle guard;
+//   - ModSeamQuadricT: the priority module, Garland-Heckbert quadrics with
+//     area-weighted face planes plus planes through constraint edges
+//     (boundaries, seams) perpendicular to their faces, so collapses along a
+//     seam or boundary curve keep the curve's shape.
+// Both read the shared properties in DecimateState (created by simplify.cpp).
+
+#include <OpenMesh/Core/Geometry/QuadricT.hh>
+#include <OpenMesh/Tools/Decimater/ModBaseT.hh>
+#include <array>
+#include <cmath>
+#include <utility>
+
+#include "fairmesh/mesh.hpp"
+
+namespace fairmesh::detail {
+
+/// Attribute id per face corner, keyed by the corner's vertex (vertices change
+/// under collapses, so the key is rewritten in preprocess_collapse).
+struct CornerWedges {
+  std::array<int, 3> vertex{-1, -1, -1};
+  std::array<int, 3> wedge{-1, -1, -1};
+
+  [[nodiscard]] int find(int v) const {
+    for (int k = 0; k < 3; ++k)
+      if (vertex[k] == v) return wedge[k];
+    return -1;
+  }
+  void replace(int v_old, int v_new, int w_new) {
+    for (int k = 0; k < 3; ++k)
+      if (vertex[k] == v_old) {
+        vertex[k] = v_new;
+        wedge[k] = w_new;
+      }
+  }
+};
+
+/// Properties shared by the modules and simplify.cpp.
+struct DecimateState {
+  OpenMesh::FPropHandleT<CornerWedges> wedges;  // only when has_wedges
+  OpenMesh::EPropHandleT<bool> constraint;      // boundary or seam edge
+  OpenMesh::VPropHandleT<bool> user_locked;     // locked by the caller / border / non-manifold
+  OpenMesh::VPropHandleT<int> degree;           // number of incident constraint edges
+  bool has_wedges = false;
+  bool preserve_seams = true;
+  double min_angle_cos = 2.0;  // cos of the min-angle guard (> 1: off)
+  int max_valence = 0;         // valence guard (0: off)
+  double seam_weight = 1.0;
+};
+
+inline int wedge_of(const TriMesh& mesh, const DecimateState& s, OpenMesh::FaceHandle f,
+                    OpenMesh::VertexHandle v) {
+  return mesh.property(s.wedges, f).find(v.idx());
+}
+
+/// Recomputes the constraint flag of edge e from the wedges of its faces.
+inline void update_constraint(TriMesh& mesh, const DecimateState& s, OpenMesh::EdgeHandle e) {
+  bool c = mesh.is_boundary(e);
+  if (!c && s.has_wedges && s.preserve_seams) {
+    const auto h0 = mesh.halfedge_handle(e, 0), h1 = mesh.halfedge_handle(e, 1);
+    const auto f0 = mesh.face_handle(h0), f1 = mesh.face_handle(h1);
+    const auto a = mesh.to_vertex_handle(h0), b = mesh.from_vertex_handle(h0);
+    c = wedge_of(mesh, s, f0, a) != wedge_of(mesh, s, f1, a) ||
+        wedge_of(mesh, s, f0, b) != wedge_of(mesh, s, f1, b);
+  }
+  mesh.property(s.constraint, e) = c;
+}
+
+/// Recomputes a vertex's constraint degree and lock status: a vertex can be
+/// removed when it is free (degree 0) or on exactly one constraint curve
+/// (degree 2, then only along the curve), has a single fan and is not locked by
+/// the caller.
+inline void update_vertex(TriMesh& mesh, const DecimateState& s, OpenMesh::VertexHandle v) {
+  int degree = 0, boundary_gaps = 0;
+  for (auto h : mesh.voh_range(v)) {
+    if (mesh.property(s.constraint, mesh.edge_handle(h))) ++degree;
+    if (mesh.is_boundary(h)) ++boundary_gaps;
+  }
+  mesh.property(s.degree, v) = degree;
+  const bool locked =
+      mesh.property(s.user_locked, v) || boundary_gaps > 1 || (degree != 0 && degree != 2);
+  mesh.status(v).set_locked(locked);
+}
+
+template <class MeshT>
+class ModWedgeT : public OpenMesh::Decimater::ModBaseT<MeshT> {
+ public:
+  DECIMATING_MODULE(ModWedgeT, MeshT, Wedge);
+
+  explicit ModWedgeT(MeshT& mesh) : Base(mesh, true) {}
+
+  void set_state(const DecimateState* state) { state_ = state; }
+
+  float collapse_priority(const CollapseInfo& ci) override {
+    const MeshT& m = Base::mesh();
+    const DecimateState& s = *state_;
+    if (m.status(ci.v0).locked()) return Base::ILLEGAL_COLLAPSE;
+    // A curve vertex moves only along its curve.
+    if (m.property(s.degree, ci.v0) != 0 && !m.property(s.constraint, m.edge_handle(ci.v0v1)))
+      return Base::ILLEGAL_COLLAPSE;
+    if (s.max_valence > 0 && !valence_ok(ci)) return Base::ILLEGAL_COLLAPSE;
+    if (s.min_angle_cos <= 1.0 && !angle_ok(ci)) return Base::ILLEGAL_COLLAPSE;
+    return Base::LEGAL_COLLAPSE;
+  }
+
+  void preprocess_collapse(const CollapseInfo& ci) override {
+    const DecimateState& s = *state_;
+    if (!s.has_wedges) return;
+    MeshT& m = Base::mesh();
+    const int v0 = ci.v0.idx(), v1 = ci.v1.idx();
+    // Faces around v0 fall into groups separated by constraint edges; each group
+    // takes the wedge v1 has in the removed face (fl or fr) of that group.
+    bool around = false;  // the left walk went all around v0 (a free vertex)
+    if (ci.fl.is_valid()) {
+      const int w = wedge_of(m, s, ci.fl, ci.v1);
+      auto out = ci.v0v1;  // outgoing from v0 in the current face
+      for (;;) {
+        const auto in = m.prev_halfedge_handle(out);  // incoming to v0, same face
+        if (m.property(s.constraint, m.edge_handle(in))) break;
+        out = m.opposite_halfedge_handle(in);
+        const auto f = m.face_handle(out);
+        if (!f.is_valid() || f == ci.fl) break;
+        if (f == ci.fr) {
+          around = true;
+          break;
+        }
+        m.property(s.wedges, f).replace(v0, v1, w);
+      }
+    }
+    if (ci.fr.is_valid() && !around) {
+      const int w = wedge_of(m, s, ci.fr, ci.v1);
+      auto in = ci.v1v0;  // incoming to v0 in the current face
+      for (;;) {
+        const auto out = m.next_halfedge_handle(in);  // outgoing from v0, same face
+        if (m.property(s.constraint, m.edge_handle(out))) break;
+        in = m.opposite_halfedge_handle(out);
+        const auto f = m.face_handle(in);
+        if (!f.is_valid() || f == ci.fl || f == ci.fr) break;
+        m.property(s.wedges, f).replace(v0, v1, w);
+      }
+    }
+  }
+
+  void postprocess_collapse(const CollapseInfo& ci) override {
+    const DecimateState& s = *state_;
+    MeshT& m = Base::mesh();
+    for (auto e : m.ve_range(ci.v1)) update_constraint(m, s, e);
+    update_vertex(m, s, ci.v1);
+    for (auto w : m.vv_range(ci.v1)) update_vertex(m, s, w);
+  }
+
+ private:
+  // Valence guard: the surviving vertex may not exceed max_valence (unless it
+  // already does and the collapse does not raise it), and vl / vr may not drop
+  // to valence 3 (interior).
+  bool valence_ok(const CollapseInfo& ci) {
+    const MeshT& m = Base::mesh();
+    const int d0 = static_cast<int>(m.valence(ci.v0)), d1 = static_cast<int>(m.valence(ci.v1));
+    const int after = d0 + d1 - (ci.vl.is_valid() && ci.vr.is_valid() ? 4 : 3);
+    if (after > state_->max_valence && after > d1) return false;
+    for (auto w : {ci.vl, ci.vr})
+      if (w.is_valid() && !m.is_boundary(w) && m.valence(w) <= 4) return false;
+    return true;
+  }
+  // Min-angle guard: the worst smallest angle around the collapse must stay above
+  // the threshold, or at least not get worse.
+  bool angle_ok(const CollapseInfo& ci) {
+    const MeshT& m = Base::mesh();
+    // Worst triangle as the largest cosine of a smallest angle (smaller is better).
+    double cos_before = -1.0, cos_after = -1.0;
+    for (auto f : m.vf_range(ci.v0)) {
+      std::array<typename MeshT::Point, 3> p;
+      std::array<typename MeshT::Point, 3> q;
+      int k = 0;
+      for (auto v : m.fv_range(f)) {
+        p[k] = m.point(v);
+        q[k] = v == ci.v0 ? ci.p1 : p[k];
+        ++k;
+      }
+      cos_before = std::max(cos_before, max_cos(p));
+      if (f != ci.fl && f != ci.fr) cos_after = std::max(cos_after, max_cos(q));
+    }
+    return cos_after <= state_->min_angle_cos || cos_after <= cos_before;
+  }
+  // Cosine of the smallest angle of a triangle (1 for degenerate ones).
+  static double max_cos(const std::array<typename MeshT::Point, 3>& p) {
+    double c = -1.0;
+    for (int k = 0; k < 3; ++k) {
+      auto a = p[(k + 1) % 3] - p[k], b = p[(k + 2) % 3] - p[k];
+      const double la = a.norm(), lb = b.norm();
+      if (la <= 0 || lb <= 0) return 1.0;
+      c = std::max(c, OpenMesh::dot(a, b) / (la * lb));
+    }
+    return c;
+  }
+
+  const DecimateState* state_ = nullptr;
+};
+
+template <class MeshT>
+class ModSeamQuadricT : public OpenMesh::Decimater::ModBaseT<MeshT> {
+ public:
+  DECIMATING_MODULE(ModSeamQuadricT, MeshT, SeamQuadric);
+  using Quadric = OpenMesh::Geometry::QuadricT<double>;
+
+  explicit ModSeamQuadricT(MeshT& mesh) : Base(mesh, false) {
+    Base::mesh().add_property(quadrics_);
+  }
+  ~ModSeamQuadricT() override { Base::mesh().remove_property(quadrics_); }
+
+  void set_state(const DecimateState* state) { state_ = state; }
+
+  void initialize() override {
+    MeshT& m = Base::mesh();
+    for (auto v : m.vertices()) m.property(quadrics_, v).clear();
+    for (auto f : m.faces()) {
+      auto fv = m.fv_range(f).begin();
+      const auto v0 = *fv, v1 = *++fv, v2 = *++fv;
+      const auto &p0 = m.point(v0), &p1 = m.point(v1), &p2 = m.point(v2);
+      auto n = (p1 - p0) % (p2 - p0);
+      const double twice_area = n.norm();
+      if (twice_area <= 0) continue;
+      n /= twice_area;
+      Quadric q(n[0], n[1], n[2], -OpenMesh::dot(n, p0));
+      q *= 0.5 * twice_area;
+      m.property(quadrics_, v0) += q;
+      m.property(quadrics_, v1) += q;
+      m.property(quadrics_, v2) += q;
+    }
+    if (state_ && state_->seam_weight > 0) {
+      for (auto e : m.edges()) {
+        if (!m.property(state_->constraint, e)) continue;
+        for (int side = 0; side < 2; ++side) {
+          const auto h = m.halfedge_handle(e, side);
+          const auto f = m.face_handle(h);
+          if (!f.is_valid()) continue;
+          const auto &a = m.point(m.from_vertex_handle(h)), &b = m.point(m.to_vertex_handle(h));
+          auto d = b - a;
+          const double len = d.norm();
+          auto fn = m.calc_face_normal(f);
+          auto n = d % fn;
+          const double nn = n.norm();
+          if (len <= 0 || nn <= 0) continue;
+          n /= nn;
+          Quadric q(n[0], n[1], n[2], -OpenMesh::dot(n, a));
+          q *= state_->seam_weight * len * len;
+          m.property(quadrics_, m.from_vertex_handle(h)) += q;
+          m.property(quadrics_, m.to_vertex_handle(h)) += q;
+        }
+      }
+    }
+  }
+
+  float collapse_priority(const CollapseInfo& ci) override {
+    Quadric q = Base::mesh().property(quadrics_, ci.v0);
+    q += Base::mesh().property(quadrics_, ci.v1);
+    return static_cast<float>(std::max(0.0, q(ci.p1)));
+  }
+
+  void postprocess_collapse(const CollapseInfo& ci) override {
+    Base::mesh().property(quadrics_, ci.v1) += Base::mesh().property(quadrics_, ci.v0);
+  }
+
+ private:
+  OpenMesh::VPropHandleT<Quadric> quadrics_;
+  const DecimateState* state_ = nullptr;
+};
+
+}  // namespace fairmesh::detail
