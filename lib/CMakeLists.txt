@@ -7,6 +7,7 @@ add_library(fairmesh
   src/baselines.cpp
   src/closest_point.cpp
   src/constraints.cpp
+  src/improve.cpp
   src/io.cpp
   src/laplacian.cpp
   src/mesh.cpp

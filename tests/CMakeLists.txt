@@ -7,11 +7,13 @@ target_link_libraries(fairmesh_test_main PUBLIC doctest::doctest)
 add_executable(fairmesh_tests
   test_baselines.cpp
   test_closest_point.cpp
+  test_improve.cpp
   test_laplacian.cpp
   test_metrics.cpp
   test_noise.cpp
   test_pipeline.cpp
   test_scene.cpp
+  test_simplify.cpp
   test_solver.cpp
 )
 fairmesh_target_options(fairmesh_tests)

@@ -98,7 +98,7 @@ ReferenceSurface::ReferenceSurface(Positions V, Triangles F) : V_(std::move(V)),
       hi = hi.cwiseMax(p);
     }
   diagonal_ = (hi - lo).norm();
-  tree_ = std::make_shared<const ClosestPointTree>(Eigen::MatrixXd(V_), Eigen::MatrixXi(F_));
+  tree_ = std::make_shared<const ClosestPointTree>(V_, F_);
 }
 
 void validate(const ImproveOptions& o) {
@@ -107,6 +107,8 @@ void validate(const ImproveOptions& o) {
   if (!(o.barycenter >= 0 && std::isfinite(o.barycenter))) bad("barycenter must be >= 0");
   if (!(o.fidelity > 0 || o.barycenter > 0))
     bad("fidelity or barycenter must be positive (nothing holds the shape)");
+  if (!(o.density >= 0 && o.density <= 1)) bad("density must be in [0, 1]");
+  if (o.density_smoothing < 0) bad("density_smoothing must be >= 0");
   if (!(o.curve_fidelity > 0 && std::isfinite(o.curve_fidelity))) bad("curve_fidelity must be > 0");
   if (!(o.feature_angle >= 0 && o.feature_angle <= 180))
     bad("feature_angle must be in [0, 180] degrees");
@@ -247,11 +249,19 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
   // --- vertex classes
   enum class Kind : unsigned char { free, curve, pinned };
   std::vector<Kind> kind(static_cast<std::size_t>(n), Kind::free);
+  const double cos_corner = std::cos(options.corner_angle * deg);
   for (int i = 0; i < n; ++i) {
     const auto u = static_cast<std::size_t>(i);
     const std::size_t d = curve[u].size();
     Kind k = d == 0 ? Kind::free : (d == 2 ? Kind::curve : Kind::pinned);
     if (k == Kind::curve && !options.slide_curves) k = Kind::pinned;
+    if (k == Kind::curve) {
+      // a corner of its curve (it turns by more than corner_angle) stays put
+      const Eigen::RowVector3d e0 = V.row(i) - V.row(curve[u][0]),
+                               e1 = V.row(curve[u][1]) - V.row(i);
+      const double l = e0.norm() * e1.norm();
+      if (!(l > 0) || e0.dot(e1) < cos_corner * l) k = Kind::pinned;
+    }
     if (!has_face[u] || (!constraints.pinned.empty() && constraints.pinned[u]) ||
         (options.lock_border && on_boundary[u]))
       k = Kind::pinned;
@@ -398,7 +408,7 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
   auto project = [&](Positions& X) {
     const auto tp = Clock::now();
     double worst = 0;
-    Eigen::MatrixXd P(static_cast<Eigen::Index>(free_ids.size()), 3);
+    Positions P(static_cast<Eigen::Index>(free_ids.size()), 3);
     for (std::size_t k = 0; k < free_ids.size(); ++k)
       P.row(static_cast<Eigen::Index>(k)) = X.row(free_ids[k]);
     const auto hits = surface->tree().closest_batch(P, {.threads = options.solver.threads});
@@ -465,15 +475,15 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
   // Two-sided sampled distance between (P, F) and the surface; marks the
   // vertices next to samples farther than `bound`.
   // Reference samples: its used vertices and face centroids.
-  const Eigen::MatrixXd reference_samples = [&] {
-    if (!surface) return Eigen::MatrixXd();
+  const Positions reference_samples = [&] {
+    if (!surface) return Positions();
     const Positions& RV = surface->positions();
     const Triangles& RF = surface->triangles();
     std::vector<bool> used(static_cast<std::size_t>(RV.rows()), false);
     for (Eigen::Index f = 0; f < RF.rows(); ++f)
       for (int k = 0; k < 3; ++k) used[static_cast<std::size_t>(RF(f, k))] = true;
     const auto nu = static_cast<Eigen::Index>(std::count(used.begin(), used.end(), true));
-    Eigen::MatrixXd R(nu + RF.rows(), 3);
+    Positions R(nu + RF.rows(), 3);
     Eigen::Index row = 0;
     for (Eigen::Index i = 0; i < RV.rows(); ++i)
       if (used[static_cast<std::size_t>(i)]) R.row(row++) = RV.row(i);
@@ -493,7 +503,7 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
         for (int v : vs) (*mark)[static_cast<std::size_t>(v)] = true;
     };
     // reference -> mesh
-    const ClosestPointTree mesh_tree{Eigen::MatrixXd(P), Eigen::MatrixXi(F)};
+    const ClosestPointTree mesh_tree{P, F};
     const auto to_mesh =
         mesh_tree.closest_batch(reference_samples, {.threads = options.solver.threads});
     for (const auto& c : to_mesh)
@@ -508,7 +518,7 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
       }
     // mesh -> reference: vertices, edge midpoints, face centroids
     const Eigen::Index ne = static_cast<Eigen::Index>(topo.edges.size());
-    Eigen::MatrixXd S(n + ne + F.rows(), 3);
+    Positions S(n + ne + F.rows(), 3);
     S.topRows(n) = P;
     for (Eigen::Index e = 0; e < ne; ++e) {
       const auto [a, b] = topo.edges[static_cast<std::size_t>(e)].v;

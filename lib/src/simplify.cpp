@@ -12,6 +12,7 @@
 
 #include "decimate_modules.hpp"
 #include "fairmesh/error.hpp"
+#include "fairmesh/metrics.hpp"
 
 namespace fairmesh {
 
@@ -266,6 +267,23 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
   report.output_vertices = static_cast<std::size_t>(count);
   report.output_faces = faces.size();
   report.seconds = seconds_since(t0);
+  if (options.measure_error && nf > 0 && !faces.empty()) {
+    progress.report("simplify: measuring", 0.0);
+    Triangles Fin(nf, 3);
+    Eigen::Index rows = 0;
+    for (Eigen::Index f = 0; f < nf; ++f)
+      if (F(f, 0) != F(f, 1) && F(f, 1) != F(f, 2) && F(f, 0) != F(f, 2))
+        Fin.row(rows++) = F.row(f);
+    Fin.conservativeResize(rows, 3);
+    const TriMesh a = make_trimesh(V, Fin), b = make_trimesh(result.V, result.F);
+    if (a.n_faces() > 0 && b.n_faces() > 0) {
+      const SurfaceDistance d = surface_distance(a, b);
+      report.hausdorff = d.hausdorff;
+      report.rms = d.rms;
+      report.hausdorff_relative = report.diagonal > 0 ? d.hausdorff / report.diagonal : 0.0;
+      report.rms_relative = report.diagonal > 0 ? d.rms / report.diagonal : 0.0;
+    }
+  }
   if (options.target != SimplifyTarget::error && report.output_faces > target_faces) {
     report.target_reached = false;
     report.warnings.push_back(

@@ -107,6 +107,9 @@ struct ImproveOptions {
   /// Connected crease chains with fewer edges than this are ignored (sharp
   /// dihedral angles of a coarse mesh of a bumpy surface are not features).
   int min_crease_edges = 4;
+  /// A curve vertex where its curve turns by more than this (degrees) is a
+  /// corner and stays pinned.
+  double corner_angle = 30.0;
   /// Pin boundary vertices (and, at the mesh level, primitive boundaries).
   /// Off: they slide along the boundary curve.
   bool lock_border = true;

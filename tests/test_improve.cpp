@@ -1,0 +1,273 @@
+#include <doctest/doctest.h>
+
+#include <cmath>
+
+#include "fairmesh/closest_point.hpp"
+#include "fairmesh/error.hpp"
+#include "fairmesh/improve.hpp"
+#include "fairmesh/metrics.hpp"
+#include "fairmesh/simplify.hpp"
+#include "fixtures.hpp"
+
+using namespace fairmesh;
+
+namespace {
+
+struct VF {
+  Positions V;
+  Triangles F;
+};
+
+VF matrices(const TriMesh& m) {
+  VF r;
+  test::to_matrices(m, r.V, r.F);
+  return r;
+}
+
+TriangleQuality quality(const Positions& V, const Triangles& F) {
+  return triangle_quality(make_trimesh(V, F));
+}
+
+std::size_t flips(const Positions& before, const Positions& after, const Triangles& F) {
+  return flipped_triangles(make_trimesh(before, F), make_trimesh(after, F)).flipped;
+}
+
+// A bumpy closed surface: a sphere with a smooth radial bump field, so that a
+// quadric simplification gives irregular triangles of varying size.
+VF bumpy_sphere(int level) {
+  VF s = matrices(test::icosphere(level));
+  for (Eigen::Index i = 0; i < s.V.rows(); ++i) {
+    const Eigen::Vector3d p = s.V.row(i).transpose();
+    const double r =
+        1.0 + 0.08 * std::sin(3 * p.x()) * std::sin(4 * p.y() + 1) * std::cos(2 * p.z());
+    s.V.row(i) = r * p.transpose();
+  }
+  return s;
+}
+
+// Moves every vertex by a deterministic pseudo-random offset inside the plane
+// of the given axis-aligned face of [-h, h]^3 it lies on (keeps it on the cube).
+Positions jitter_on_cube(const Positions& V, double h, double amount) {
+  Positions W = V;
+  for (Eigen::Index i = 0; i < V.rows(); ++i) {
+    int on = 0, axis = -1;
+    for (int c = 0; c < 3; ++c)
+      if (std::abs(std::abs(V(i, c)) - h) < 1e-12) {
+        ++on;
+        axis = c;
+      }
+    if (on != 1) continue;  // creases and corners stay
+    for (int c = 0; c < 3; ++c)
+      if (c != axis) W(i, c) += amount * std::sin(12.9898 * static_cast<double>(i) + 78.233 * c);
+  }
+  return W;
+}
+
+}  // namespace
+
+TEST_CASE("improve: a simplified surface gets regular triangles within the simplifier's error") {
+  const VF dense = bumpy_sphere(5);  // 20480 faces
+  const SimplifyResult s =
+      simplify(dense.V, dense.F, {.ratio = 0.05, .min_angle = 15, .max_valence = 8});
+  const ReferenceSurface reference(dense.V, dense.F);
+  const ImproveResult r = improve(s.V, s.F, {}, {}, &reference);
+
+  const TriangleQuality before = quality(s.V, s.F), after = quality(r.V, s.F);
+  MESSAGE("share < 30 deg: " << before.share_below_30 << " -> " << after.share_below_30
+                             << ", radius ratio: " << before.radius_ratio_mean << " -> "
+                             << after.radius_ratio_mean);
+  CHECK(after.share_below_30 <= 0.5 * before.share_below_30);
+  CHECK(after.radius_ratio_mean >= 0.85);
+  CHECK(after.min_angle_mean > before.min_angle_mean + 5);
+  CHECK(flips(s.V, r.V, s.F) == 0);
+  CHECK(r.report.bad_faces_final == 0);
+
+  // the error bound holds on its samples, and the measured two-sided Hausdorff
+  // distance to the dense surface grows by at most 10%
+  CHECK(r.report.output_error <= r.report.error_bound * (1 + 1e-9));
+  const TriMesh dense_mesh = make_trimesh(dense.V, dense.F);
+  const double h_before = surface_distance(dense_mesh, make_trimesh(s.V, s.F)).hausdorff;
+  const double h_after = surface_distance(dense_mesh, make_trimesh(r.V, s.F)).hausdorff;
+  MESSAGE("Hausdorff: " << h_before << " -> " << h_after);
+  CHECK(h_after <= 1.1 * h_before);
+  // vertices lie on the dense surface
+  const auto hits = reference.tree().closest_batch(r.V);
+  for (const auto& h : hits) CHECK(h.distance() < 1e-9);
+  CHECK(r.report.solver.unknowns > 0);
+}
+
+TEST_CASE("improve: cube creases and corners stay, face vertices stay on their faces") {
+  const double h = 1.0;
+  const TriMesh cube = test::cube(8, 2 * h);  // [0, 2]^3
+  VF c = matrices(cube);
+  for (Eigen::Index i = 0; i < c.V.rows(); ++i) c.V.row(i).array() -= h;  // [-1, 1]^3
+  const Positions noisy = jitter_on_cube(c.V, h, 0.06);
+  const ImproveResult r = improve(noisy, c.F, {.feature_angle = 45});
+  CHECK(r.report.crease_edges == 12 * 8);
+  CHECK(r.report.pinned == 8);
+  CHECK(r.report.curve_vertices == 12 * 7);
+  double corner_move = 0, crease_off = 0, face_off = 0;
+  for (Eigen::Index i = 0; i < c.V.rows(); ++i) {
+    int on = 0;
+    for (int k = 0; k < 3; ++k) on += std::abs(std::abs(c.V(i, k)) - h) < 1e-12 ? 1 : 0;
+    const Eigen::RowVector3d p = r.V.row(i);
+    if (on == 3) corner_move = std::max(corner_move, (p - c.V.row(i)).norm());
+    if (on == 2)  // the two fixed coordinates stay at +-h
+      for (int k = 0; k < 3; ++k)
+        if (std::abs(std::abs(c.V(i, k)) - h) < 1e-12)
+          crease_off = std::max(crease_off, std::abs(p(k) - c.V(i, k)));
+    // every vertex stays on the cube's surface
+    face_off = std::max(face_off, std::abs(p.cwiseAbs().maxCoeff() - h));
+  }
+  MESSAGE("corner " << corner_move << " crease " << crease_off << " surface " << face_off);
+  CHECK(corner_move == 0.0);
+  CHECK(crease_off < 1e-12);
+  CHECK(face_off < 1e-12);
+  const TriangleQuality before = quality(noisy, c.F), after = quality(r.V, c.F);
+  CHECK(after.share_below_30 <= 0.5 * before.share_below_30);
+  CHECK(after.radius_ratio_mean > before.radius_ratio_mean);
+  CHECK(flips(noisy, r.V, c.F) == 0);
+}
+
+TEST_CASE("improve: borders are pinned, or slide along the border with lock_border off") {
+  VF g = matrices(test::grid(16, 16));
+  // irregular interior and border spacing: a smooth warp of x and y
+  Positions warped = g.V;
+  for (Eigen::Index i = 0; i < g.V.rows(); ++i) {
+    const double x = g.V(i, 0), y = g.V(i, 1);
+    warped(i, 0) = x * x * (3 - 2 * x) * 0.7 + 0.3 * x;
+    warped(i, 1) = y + 0.25 * std::sin(M_PI * y) * std::sin(M_PI * x);
+  }
+  const ImproveResult locked = improve(warped, g.F, {});
+  const ImproveResult sliding = improve(warped, g.F, {.lock_border = false});
+  double locked_move = 0, off_border = 0, corner_move = 0;
+  int border_moved = 0;
+  for (Eigen::Index i = 0; i < g.V.rows(); ++i) {
+    const double x = g.V(i, 0), y = g.V(i, 1);
+    const bool border = x == 0 || y == 0 || x == 1 || y == 1;
+    if (!border) continue;
+    locked_move = std::max(locked_move, (locked.V.row(i) - warped.row(i)).norm());
+    const Eigen::RowVector3d p = sliding.V.row(i);
+    if ((p - warped.row(i)).norm() > 1e-6) ++border_moved;
+    // on the same side of the unit square as before
+    const double d = (x == 0 || x == 1) ? std::abs(p.x() - x) : std::abs(p.y() - y);
+    off_border = std::max(off_border, d + std::abs(p.z()));
+    if ((x == 0 || x == 1) && (y == 0 || y == 1))
+      corner_move = std::max(corner_move, (p - warped.row(i)).norm());
+  }
+  CHECK(locked_move == 0.0);
+  CHECK(border_moved > 20);
+  CHECK(off_border < 1e-12);
+  CHECK(corner_move == 0.0);  // corners of the border curve are pinned
+  const TriangleQuality before = quality(warped, g.F);
+  CHECK(quality(locked.V, g.F).radius_ratio_mean > before.radius_ratio_mean);
+  CHECK(quality(sliding.V, g.F).radius_ratio_mean > before.radius_ratio_mean);
+  // sliding evens out the spacing along the border (the bottom side y = 0)
+  auto spacing_spread = [&](const Positions& P) {
+    double lo = 1e9, hi = 0;
+    for (int i = 0; i < 16; ++i) {
+      const double l = (P.row(i + 1) - P.row(i)).norm();
+      lo = std::min(lo, l);
+      hi = std::max(hi, l);
+    }
+    return hi / lo;
+  };
+  MESSAGE("border spacing max/min: " << spacing_spread(warped) << " -> "
+                                     << spacing_spread(sliding.V));
+  CHECK(spacing_spread(sliding.V) < 0.7 * spacing_spread(warped));
+}
+
+TEST_CASE("improve: no flipped faces even when the unconstrained solve folds") {
+  // Weak fidelity, no projection and no error control on a strongly
+  // non-uniform simplified mesh: the raw solve folds some faces, the repair
+  // rounds must remove every fold.
+  const VF dense = bumpy_sphere(4);
+  const SimplifyResult s = simplify(dense.V, dense.F, {.ratio = 0.04});
+  ImproveOptions o{.shape = ShapeTargets::zero,
+                   .fidelity = 1e-3,
+                   .curve_fidelity = 1e-3,
+                   .projection = Projection::none,
+                   .max_normal_change = 30};
+  const ImproveResult r = improve(s.V, s.F, o);
+  MESSAGE("bad faces after the first solve: " << r.report.bad_faces_initial << ", rounds "
+                                              << r.report.repair_rounds << ", restored "
+                                              << r.report.restored_vertices);
+  CHECK(r.report.bad_faces_initial > 0);
+  CHECK(r.report.bad_faces_final == 0);
+  // no face turned by more than 30 degrees
+  const TriMesh a = make_trimesh(s.V, s.F), b = make_trimesh(r.V, s.F);
+  CHECK(flipped_triangles(a, b).flipped == 0);
+  for (Eigen::Index f = 0; f < s.F.rows(); ++f) {
+    const Eigen::Vector3d n0 =
+        (s.V.row(s.F(f, 1)) - s.V.row(s.F(f, 0))).cross(s.V.row(s.F(f, 2)) - s.V.row(s.F(f, 0)));
+    const Eigen::Vector3d n1 =
+        (r.V.row(s.F(f, 1)) - r.V.row(s.F(f, 0))).cross(r.V.row(s.F(f, 2)) - r.V.row(s.F(f, 0)));
+    CHECK(n0.dot(n1) > std::cos(30 * M_PI / 180) * n0.norm() * n1.norm());
+  }
+}
+
+TEST_CASE("improve: shape targets keep the shape, zero targets shrink it") {
+  const VF dense = bumpy_sphere(4);
+  const SimplifyResult s = simplify(dense.V, dense.F, {.ratio = 0.1});
+  ImproveOptions o{.projection = Projection::none};
+  o.shape = ShapeTargets::zero;
+  const ImproveResult zero = improve(s.V, s.F, o);
+  o.shape = ShapeTargets::uniform_normal;
+  const ImproveResult normal = improve(s.V, s.F, o);
+  o.shape = ShapeTargets::cotangent;
+  const ImproveResult cot = improve(s.V, s.F, o);
+  const double v0 = measure(make_trimesh(s.V, s.F)).volume;
+  const double vz = measure(make_trimesh(zero.V, s.F)).volume,
+               vn = measure(make_trimesh(normal.V, s.F)).volume,
+               vc = measure(make_trimesh(cot.V, s.F)).volume;
+  MESSAGE("volume " << v0 << ": zero " << vz << ", uniform_normal " << vn << ", cotangent " << vc);
+  CHECK(std::abs(vz / v0 - 1) > 0.01);
+  CHECK(std::abs(vn / v0 - 1) < 0.2 * std::abs(vz / v0 - 1));
+  CHECK(std::abs(vc / v0 - 1) < 0.35 * std::abs(vz / v0 - 1));
+}
+
+TEST_CASE("improve: the second solve with projected targets (project_and_resolve)") {
+  const VF dense = bumpy_sphere(5);
+  const SimplifyResult s =
+      simplify(dense.V, dense.F, {.ratio = 0.05, .min_angle = 15, .max_valence = 8});
+  const ReferenceSurface reference(dense.V, dense.F);
+  const ImproveResult once = improve(s.V, s.F, {.projection = Projection::project}, {}, &reference);
+  const ImproveResult twice =
+      improve(s.V, s.F, {.projection = Projection::project_and_resolve}, {}, &reference);
+  CHECK(twice.report.output_error <= twice.report.error_bound * (1 + 1e-9));
+  CHECK(quality(twice.V, s.F).radius_ratio_mean >= 0.85);
+  CHECK(flips(s.V, twice.V, s.F) == 0);
+  MESSAGE("radius ratio once " << quality(once.V, s.F).radius_ratio_mean << ", twice "
+                               << quality(twice.V, s.F).radius_ratio_mean);
+}
+
+TEST_CASE("improve: pinned vertices and extra curve edges") {
+  VF g = matrices(test::grid(10, 10));
+  Positions W = g.V;
+  for (Eigen::Index i = 0; i < W.rows(); ++i) W(i, 0) = std::pow(g.V(i, 0), 1.6);
+  std::vector<bool> pinned(static_cast<std::size_t>(W.rows()), false);
+  pinned[60] = true;
+  // the row y = 0.5 as a curve: its vertices slide along x only
+  std::vector<std::array<int, 2>> curve;
+  for (int i = 0; i < 10; ++i) curve.push_back({5 * 11 + i, 5 * 11 + i + 1});
+  const ImproveResult r = improve(W, g.F, {}, {.pinned = pinned, .curve_edges = curve});
+  CHECK((r.V.row(60) - W.row(60)).norm() == 0.0);
+  for (int i = 1; i < 10; ++i) CHECK(r.V(5 * 11 + i, 1) == doctest::Approx(0.5).epsilon(1e-12));
+  CHECK(r.report.curve_vertices >= 8);
+}
+
+TEST_CASE("improve: bad options and inputs are InvalidArgument") {
+  const VF s = matrices(test::icosphere(1));
+  CHECK_THROWS_AS(improve(s.V, s.F, {.fidelity = 0, .barycenter = 0}), InvalidArgument);
+  CHECK_THROWS_AS(improve(s.V, s.F, {.fidelity = -1}), InvalidArgument);
+  CHECK_THROWS_AS(improve(s.V, s.F, {.density = 2}), InvalidArgument);
+  CHECK_THROWS_AS(improve(s.V, s.F, {.feature_angle = 200}), InvalidArgument);
+  CHECK_THROWS_AS(improve(s.V, s.F, {.repair_factor = 1}), InvalidArgument);
+  CHECK_THROWS_AS(improve(s.V, s.F, {.max_error_growth = -1}), InvalidArgument);
+  CHECK_THROWS_AS(improve(s.V, s.F, {}, {.pinned = std::vector<bool>(2, false)}), InvalidArgument);
+  CHECK_THROWS_AS(improve(s.V, s.F, {}, {.curve_edges = {{0, 500}}}), InvalidArgument);
+  Triangles bad = s.F;
+  bad(1, 2) = -1;
+  CHECK_THROWS_AS(improve(s.V, bad, {}), InvalidArgument);
+  CHECK_THROWS_AS(ReferenceSurface(s.V, Triangles(0, 3)), InvalidArgument);
+}

@@ -1,0 +1,233 @@
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <set>
+
+#include "fairmesh/error.hpp"
+#include "fairmesh/metrics.hpp"
+#include "fairmesh/simplify.hpp"
+#include "fixtures.hpp"
+
+using namespace fairmesh;
+
+namespace {
+
+struct VF {
+  Positions V;
+  Triangles F;
+};
+
+VF matrices(const TriMesh& m) {
+  VF r;
+  test::to_matrices(m, r.V, r.F);
+  return r;
+}
+
+// A wavy height field over [0,1]^2 (n x n quads), so that quadric errors differ.
+VF wavy_grid(int n) {
+  VF g = matrices(test::grid(n, n));
+  for (Eigen::Index i = 0; i < g.V.rows(); ++i)
+    g.V(i, 2) = 0.05 * std::sin(6.0 * g.V(i, 0)) * std::cos(5.0 * g.V(i, 1));
+  return g;
+}
+
+long euler_characteristic(const Triangles& F, Eigen::Index vertices) {
+  std::set<std::pair<int, int>> edges;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int a = F(f, k), b = F(f, (k + 1) % 3);
+      edges.insert({std::min(a, b), std::max(a, b)});
+    }
+  return static_cast<long>(vertices) - static_cast<long>(edges.size()) +
+         static_cast<long>(F.rows());
+}
+
+}  // namespace
+
+TEST_CASE("simplify: ratio target on a sphere keeps input vertices, topology and a small error") {
+  const VF s = matrices(test::icosphere(4));  // 5120 faces
+  const SimplifyResult r = simplify(s.V, s.F, {.ratio = 0.1});
+  CHECK(r.report.input_faces == 5120);
+  CHECK(r.report.target_faces == 512);
+  CHECK(r.report.target_reached);
+  CHECK(r.report.output_faces <= 512);
+  CHECK(r.report.output_faces >= 510);
+  CHECK(r.F.rows() == static_cast<Eigen::Index>(r.report.output_faces));
+  CHECK(r.report.collapses == (5120 - r.report.output_faces) / 2);
+  // halfedge collapses never move a vertex
+  REQUIRE(r.vertex_origin.size() == static_cast<std::size_t>(r.V.rows()));
+  for (Eigen::Index i = 0; i < r.V.rows(); ++i)
+    CHECK((r.V.row(i) - s.V.row(r.vertex_origin[static_cast<std::size_t>(i)])).norm() == 0.0);
+  CHECK(euler_characteristic(r.F, r.V.rows()) == 2);
+  // two-sided Hausdorff distance, relative to the diagonal (2 sqrt 3)
+  CHECK(r.report.diagonal == doctest::Approx(2 * std::sqrt(3.0)).epsilon(1e-6));
+  CHECK(r.report.hausdorff_relative > 0);
+  CHECK(r.report.hausdorff_relative < 0.01);
+  // every face keeps its orientation: outward normals
+  for (Eigen::Index f = 0; f < r.F.rows(); ++f) {
+    const Eigen::Vector3d a = r.V.row(r.F(f, 0)), b = r.V.row(r.F(f, 1)), c = r.V.row(r.F(f, 2));
+    CHECK((b - a).cross(c - a).dot(a + b + c) > 0);
+  }
+}
+
+TEST_CASE("simplify: face-count and error targets") {
+  const VF s = matrices(test::icosphere(4));
+  const SimplifyResult r = simplify(s.V, s.F, {.target = SimplifyTarget::faces, .faces = 300});
+  CHECK(r.report.output_faces <= 300);
+  CHECK(r.report.output_faces >= 298);
+
+  // error target: coarser for a larger bound, and the measured distance near it
+  const SimplifyResult fine =
+      simplify(s.V, s.F, {.target = SimplifyTarget::error, .max_error = 0.002});
+  const SimplifyResult coarse =
+      simplify(s.V, s.F, {.target = SimplifyTarget::error, .max_error = 0.01});
+  CHECK(fine.report.output_faces < 5120);
+  CHECK(coarse.report.output_faces < fine.report.output_faces);
+  CHECK(fine.report.hausdorff_relative <= 0.002 * 1.5);
+  CHECK(coarse.report.hausdorff_relative <= 0.01 * 1.5);
+  CHECK(coarse.report.hausdorff_relative > fine.report.hausdorff_relative);
+}
+
+TEST_CASE("simplify: locked borders stay, free borders stay on the boundary curve") {
+  const VF g = wavy_grid(24);
+  std::vector<int> boundary;
+  for (Eigen::Index i = 0; i < g.V.rows(); ++i) {
+    const double x = g.V(i, 0), y = g.V(i, 1);
+    if (x == 0 || y == 0 || x == 1 || y == 1) boundary.push_back(static_cast<int>(i));
+  }
+  REQUIRE(boundary.size() == 96);
+  auto kept = [](const SimplifyResult& r) {
+    return std::set<int>(r.vertex_origin.begin(), r.vertex_origin.end());
+  };
+
+  const SimplifyResult locked = simplify(g.V, g.F, {.ratio = 0.2});
+  const auto k1 = kept(locked);
+  for (int v : boundary) CHECK(k1.count(v) == 1);
+  CHECK(locked.report.locked_vertices >= 96);
+
+  const SimplifyResult free = simplify(g.V, g.F, {.ratio = 0.2, .lock_border = false});
+  CHECK(free.report.output_faces <= locked.report.output_faces);
+  const auto k2 = kept(free);
+  int boundary_kept = 0;
+  for (int v : boundary) boundary_kept += static_cast<int>(k2.count(v));
+  CHECK(boundary_kept < 96);  // the border was simplified
+  // the four corners stay (the seam/boundary quadrics make cutting them costly)
+  for (int corner : {0, 24, 24 * 25, 25 * 25 - 1}) CHECK(k2.count(corner) == 1);
+  // boundary edges of the result lie on the square's sides
+  std::map<std::pair<int, int>, int> count;
+  for (Eigen::Index f = 0; f < free.F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int a = free.F(f, k), b = free.F(f, (k + 1) % 3);
+      ++count[{std::min(a, b), std::max(a, b)}];
+    }
+  int boundary_edges = 0;
+  for (const auto& [e, c] : count)
+    if (c == 1) {
+      ++boundary_edges;
+      const Eigen::RowVector3d a = free.V.row(e.first), b = free.V.row(e.second);
+      const bool same_side = (a.x() == 0 && b.x() == 0) || (a.x() == 1 && b.x() == 1) ||
+                             (a.y() == 0 && b.y() == 0) || (a.y() == 1 && b.y() == 1);
+      CHECK(same_side);
+    }
+  CHECK(boundary_edges >= 4);
+}
+
+TEST_CASE("simplify: user-locked vertices survive") {
+  const VF s = matrices(test::icosphere(3));
+  std::vector<bool> locked(static_cast<std::size_t>(s.V.rows()), false);
+  for (int v = 0; v < s.V.rows(); v += 7) locked[static_cast<std::size_t>(v)] = true;
+  const SimplifyResult r = simplify(s.V, s.F, {.ratio = 0.05}, {.locked = locked});
+  const std::set<int> kept(r.vertex_origin.begin(), r.vertex_origin.end());
+  for (int v = 0; v < s.V.rows(); v += 7) CHECK(kept.count(v) == 1);
+  CHECK_FALSE(r.report.target_reached);  // the locks stop it before 5%
+  CHECK_FALSE(r.report.warnings.empty());
+}
+
+TEST_CASE("simplify: attribute seams collapse only along the seam and keep both sides' wedges") {
+  // A UV seam along x = 0.5: the seam vertices have one wedge on each side
+  // (ids v and v + #V), every other corner has wedge v.
+  const VF g = wavy_grid(24);
+  const auto nv = static_cast<int>(g.V.rows());
+  Triangles W(g.F.rows(), 3);
+  int seam_vertices = 0;
+  for (Eigen::Index i = 0; i < g.V.rows(); ++i) seam_vertices += g.V(i, 0) == 0.5 ? 1 : 0;
+  REQUIRE(seam_vertices == 25);
+  for (Eigen::Index f = 0; f < g.F.rows(); ++f) {
+    const double cx = (g.V(g.F(f, 0), 0) + g.V(g.F(f, 1), 0) + g.V(g.F(f, 2), 0)) / 3.0;
+    for (int k = 0; k < 3; ++k) {
+      const int v = g.F(f, k);
+      W(f, k) = (g.V(v, 0) == 0.5 && cx > 0.5) ? v + nv : v;
+    }
+  }
+  const SimplifyResult r = simplify(g.V, g.F, {.ratio = 0.15}, {.corner_wedges = W});
+  CHECK(r.report.seam_edges == 24);
+  REQUIRE(r.corner_wedges.rows() == r.F.rows());
+  int seam_kept = 0;
+  for (Eigen::Index i = 0; i < r.V.rows(); ++i) seam_kept += r.V(i, 0) == 0.5 ? 1 : 0;
+  CHECK(seam_kept < 25);  // the seam was simplified along itself
+  CHECK(seam_kept >= 2);
+  for (Eigen::Index f = 0; f < r.F.rows(); ++f) {
+    double lo = 1, hi = 0, cx = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double x = r.V(r.F(f, k), 0);
+      lo = std::min(lo, x);
+      hi = std::max(hi, x);
+      cx += x / 3.0;
+    }
+    // no face straddles the seam: seam vertices never merged across it
+    CHECK((hi <= 0.5 || lo >= 0.5));
+    for (int k = 0; k < 3; ++k) {
+      const int original = r.vertex_origin[static_cast<std::size_t>(r.F(f, k))];
+      const bool on_seam = r.V(r.F(f, k), 0) == 0.5;
+      // the corner carries the wedge of its own side
+      CHECK(r.corner_wedges(f, k) == (on_seam && cx > 0.5 ? original + nv : original));
+    }
+  }
+}
+
+TEST_CASE("simplify: non-manifold faces are kept and their vertices locked") {
+  VF s = matrices(test::icosphere(2));
+  // a fin: a third face on the edge (F(0,0), F(0,1))
+  const auto extra = static_cast<int>(s.V.rows());
+  s.V.conservativeResize(extra + 1, 3);
+  s.V.row(extra) << 3, 3, 3;
+  s.F.conservativeResize(s.F.rows() + 1, 3);
+  s.F.row(s.F.rows() - 1) << s.F(0, 1), s.F(0, 0), extra;
+  const SimplifyResult r = simplify(s.V, s.F, {.ratio = 0.3});
+  const std::set<int> kept(r.vertex_origin.begin(), r.vertex_origin.end());
+  CHECK(kept.count(extra) == 1);
+  CHECK(std::find(r.face_origin.begin(), r.face_origin.end(), static_cast<int>(s.F.rows() - 1)) !=
+        r.face_origin.end());
+  CHECK_FALSE(r.report.warnings.empty());
+}
+
+TEST_CASE("simplify: bad options and inputs are InvalidArgument") {
+  const VF s = matrices(test::icosphere(1));
+  CHECK_THROWS_AS(simplify(s.V, s.F, {.ratio = 0.0}), InvalidArgument);
+  CHECK_THROWS_AS(simplify(s.V, s.F, {.ratio = 1.5}), InvalidArgument);
+  CHECK_THROWS_AS(simplify(s.V, s.F, {.ratio = -0.2}), InvalidArgument);
+  CHECK_THROWS_AS(simplify(s.V, s.F, {.target = SimplifyTarget::faces, .faces = 0}),
+                  InvalidArgument);
+  CHECK_THROWS_AS(simplify(s.V, s.F, {.target = SimplifyTarget::error, .max_error = -1}),
+                  InvalidArgument);
+  CHECK_THROWS_AS(simplify(s.V, s.F, {.max_normal_deviation = 0}), InvalidArgument);
+  CHECK_THROWS_AS(simplify(s.V, s.F, {.min_angle = 70}), InvalidArgument);
+  CHECK_THROWS_AS(simplify(s.V, s.F, {.max_valence = 3}), InvalidArgument);
+  CHECK_THROWS_AS(simplify(s.V, s.F, {}, {.corner_wedges = Triangles::Zero(2, 3)}),
+                  InvalidArgument);
+  CHECK_THROWS_AS(simplify(s.V, s.F, {}, {.locked = std::vector<bool>(3, false)}), InvalidArgument);
+  Triangles bad = s.F;
+  bad(0, 0) = 1000;
+  CHECK_THROWS_AS(simplify(s.V, bad, {}), InvalidArgument);
+  // ratio 1 keeps everything
+  const SimplifyResult all = simplify(s.V, s.F, {.ratio = 1.0});
+  CHECK(all.report.output_faces == static_cast<std::size_t>(s.F.rows()));
+  CHECK(all.report.collapses == 0);
+}
+
+TEST_CASE("simplify: cancellation") {
+  const VF s = matrices(test::icosphere(4));
+  Progress progress;
+  progress.cancel.cancel();
+  CHECK_THROWS_AS(simplify(s.V, s.F, {.ratio = 0.1}, {}, progress), Cancelled);
+}
