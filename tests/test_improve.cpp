@@ -86,8 +86,11 @@ TEST_CASE("improve: a simplified surface gets regular triangles within the simpl
   // distance to the dense surface grows by at most 10%
   CHECK(r.report.output_error <= r.report.error_bound * (1 + 1e-9));
   const TriMesh dense_mesh = make_trimesh(dense.V, dense.F);
-  const double h_before = surface_distance(dense_mesh, make_trimesh(s.V, s.F)).hausdorff;
-  const double h_after = surface_distance(dense_mesh, make_trimesh(r.V, s.F)).hausdorff;
+  const DistanceOptions dense_samples{.edge_midpoints = true, .face_centroids = true};
+  const double h_before =
+      surface_distance(dense_mesh, make_trimesh(s.V, s.F), dense_samples).hausdorff;
+  const double h_after =
+      surface_distance(dense_mesh, make_trimesh(r.V, s.F), dense_samples).hausdorff;
   MESSAGE("Hausdorff: " << h_before << " -> " << h_after);
   CHECK(h_after <= 1.1 * h_before);
   // vertices lie on the dense surface

@@ -45,7 +45,9 @@ struct DecimateState {
   OpenMesh::EPropHandleT<bool> constraint;      // boundary or seam edge
   OpenMesh::VPropHandleT<bool> user_locked;     // locked by the caller / border / non-manifold
   OpenMesh::VPropHandleT<int> degree;           // number of incident constraint edges
+  OpenMesh::FPropHandleT<int> group;            // only when has_groups
   bool has_wedges = false;
+  bool has_groups = false;
   bool preserve_seams = true;
   double min_angle_cos = 2.0;  // cos of the min-angle guard (> 1: off)
   int max_valence = 0;         // valence guard (0: off)
@@ -60,9 +62,10 @@ inline int wedge_of(const TriMesh& mesh, const DecimateState& s, OpenMesh::FaceH
 /// Recomputes the constraint flag of edge e from the wedges of its faces.
 inline void update_constraint(TriMesh& mesh, const DecimateState& s, OpenMesh::EdgeHandle e) {
   bool c = mesh.is_boundary(e);
+  const auto h0 = mesh.halfedge_handle(e, 0), h1 = mesh.halfedge_handle(e, 1);
+  const auto f0 = mesh.face_handle(h0), f1 = mesh.face_handle(h1);
+  if (!c && s.has_groups) c = mesh.property(s.group, f0) != mesh.property(s.group, f1);
   if (!c && s.has_wedges && s.preserve_seams) {
-    const auto h0 = mesh.halfedge_handle(e, 0), h1 = mesh.halfedge_handle(e, 1);
-    const auto f0 = mesh.face_handle(h0), f1 = mesh.face_handle(h1);
     const auto a = mesh.to_vertex_handle(h0), b = mesh.from_vertex_handle(h0);
     c = wedge_of(mesh, s, f0, a) != wedge_of(mesh, s, f1, a) ||
         wedge_of(mesh, s, f0, b) != wedge_of(mesh, s, f1, b);

@@ -474,7 +474,7 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
   };
   // Two-sided sampled distance between (P, F) and the surface; marks the
   // vertices next to samples farther than `bound`.
-  // Reference samples: its used vertices and face centroids.
+  // Reference samples: its used vertices, edge midpoints and face centroids.
   const Positions reference_samples = [&] {
     if (!surface) return Positions();
     const Positions& RV = surface->positions();
@@ -482,11 +482,13 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
     std::vector<bool> used(static_cast<std::size_t>(RV.rows()), false);
     for (Eigen::Index f = 0; f < RF.rows(); ++f)
       for (int k = 0; k < 3; ++k) used[static_cast<std::size_t>(RF(f, k))] = true;
+    const auto redges = unique_edges(RF);
     const auto nu = static_cast<Eigen::Index>(std::count(used.begin(), used.end(), true));
-    Positions R(nu + RF.rows(), 3);
+    Positions R(nu + static_cast<Eigen::Index>(redges.size()) + RF.rows(), 3);
     Eigen::Index row = 0;
     for (Eigen::Index i = 0; i < RV.rows(); ++i)
       if (used[static_cast<std::size_t>(i)]) R.row(row++) = RV.row(i);
+    for (const auto& [a, b] : redges) R.row(row++) = 0.5 * (RV.row(a) + RV.row(b));
     for (Eigen::Index f = 0; f < RF.rows(); ++f)
       R.row(row++) = (RV.row(RF(f, 0)) + RV.row(RF(f, 1)) + RV.row(RF(f, 2))) / 3.0;
     return R;

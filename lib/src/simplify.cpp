@@ -81,6 +81,11 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
   if (!constraints.locked.empty() && static_cast<Eigen::Index>(constraints.locked.size()) != nv)
     throw InvalidArgument("simplify: locked has " + std::to_string(constraints.locked.size()) +
                           " entries for " + std::to_string(nv) + " vertices");
+  if (!constraints.face_groups.empty() &&
+      static_cast<Eigen::Index>(constraints.face_groups.size()) != nf)
+    throw InvalidArgument("simplify: face_groups has " +
+                          std::to_string(constraints.face_groups.size()) + " entries for " +
+                          std::to_string(nf) + " faces");
   if (nf > 0 && (F.minCoeff() < 0 || F.maxCoeff() >= nv))
     throw InvalidArgument("simplify: a face references a vertex out of range");
   if (!V.allFinite()) throw InvalidArgument("simplify: positions contain NaN or infinity");
@@ -156,6 +161,14 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
       }
       m.property(state.wedges, f) = cw;
     }
+  }
+  if (!constraints.face_groups.empty()) {
+    state.has_groups = true;
+    m.add_property(state.group);
+    for (auto f : m.faces())
+      m.property(state.group, f) =
+          constraints
+              .face_groups[static_cast<std::size_t>(face_input[static_cast<std::size_t>(f.idx())])];
   }
   for (auto v : m.vertices()) {
     const auto i = static_cast<std::size_t>(v.idx());
@@ -277,7 +290,10 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
     Fin.conservativeResize(rows, 3);
     const TriMesh a = make_trimesh(V, Fin), b = make_trimesh(result.V, result.F);
     if (a.n_faces() > 0 && b.n_faces() > 0) {
-      const SurfaceDistance d = surface_distance(a, b);
+      // vertices, edge midpoints and centroids on both sides besides the random
+      // samples: the largest distances of coarse triangles sit at those points
+      const SurfaceDistance d =
+          surface_distance(a, b, {.edge_midpoints = true, .face_centroids = true});
       report.hausdorff = d.hausdorff;
       report.rms = d.rms;
       report.hausdorff_relative = report.diagonal > 0 ? d.hausdorff / report.diagonal : 0.0;

@@ -4,3 +4,8 @@ add_executable(bench_closest_point bench_closest_point.cpp)
 fairmesh_target_options(bench_closest_point)
 target_link_libraries(bench_closest_point PRIVATE fairmesh::fairmesh OpenMP::OpenMP_CXX)
 target_compile_definitions(bench_closest_point PRIVATE FAIRMESH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(bench_improve bench_improve.cpp)
+fairmesh_target_options(bench_improve)
+target_link_libraries(bench_improve PRIVATE fairmesh::fairmesh OpenMeshTools)
+target_compile_definitions(bench_improve PRIVATE FAIRMESH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -102,6 +102,10 @@ struct SimplifyConstraints {
   Triangles corner_wedges;
   /// Vertices that must not be removed (#V, or empty).
   std::vector<bool> locked;
+  /// Group of every face (#F, or empty), e.g. its material or primitive. Edges
+  /// between faces of different groups are always treated as seams, even with
+  /// preserve_seams off, so corners never take attributes across groups.
+  std::vector<int> face_groups;
 };
 
 struct SimplifyResult {

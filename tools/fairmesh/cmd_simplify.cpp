@@ -1,0 +1,121 @@
+// fairmesh simplify IN OUT (--ratio R | --faces N | --error E) [--improve] ...
+//
+// Runs the simplify stage through the stage registry (options validated exactly
+// like pipeline files). `--improve` makes it the pipeline simplify -> improve:
+// improve gets the mesh before simplification as its reference, as
+// `fairmesh run` does.
+
+#include <CLI/CLI.hpp>
+#include <iostream>
+#include <optional>
+#include <sstream>
+
+#include "commands.hpp"
+#include "fairmesh/error.hpp"
+#include "fairmesh/io.hpp"
+#include "fairmesh/pipeline.hpp"
+#include "progress_display.hpp"
+#include "stage_args.hpp"
+
+namespace fairmesh::cli {
+
+namespace {
+
+struct SimplifyArgs {
+  std::string in, out, report;
+  std::optional<double> ratio, error, max_normal_deviation, min_angle;
+  std::optional<long long> faces, max_valence;
+  bool lock_border = false, no_lock_border = false, ignore_seams = false, improve = false,
+       in_place = false;
+  ImproveArgs improve_args;
+};
+
+int run_simplify(const SimplifyArgs& a, const GlobalFlags& flags) {
+  const int targets = (a.ratio ? 1 : 0) + (a.faces ? 1 : 0) + (a.error ? 1 : 0);
+  if (targets == 0)
+    throw InvalidArgument("simplify: give one target: --ratio R, --faces N or --error E");
+  if (targets > 1) throw InvalidArgument("simplify: give only one of --ratio, --faces and --error");
+  if (a.ratio && !(*a.ratio > 0 && *a.ratio <= 1))
+    throw InvalidArgument("simplify: --ratio must be in (0, 1], got " + std::to_string(*a.ratio));
+  if (a.faces && *a.faces <= 0)
+    throw InvalidArgument("simplify: --faces must be a positive count, got " +
+                          std::to_string(*a.faces));
+  if (a.error && !(*a.error > 0))
+    throw InvalidArgument("simplify: --error must be a positive relative distance, got " +
+                          std::to_string(*a.error));
+  const std::optional<bool> lock = lock_choice(a.lock_border, a.no_lock_border);
+  check_not_input(a.in, a.out, a.in_place);
+  format_from_path(a.out);
+
+  const StageRegistry registry = StageRegistry::builtin();
+  StageOptions so;
+  if (a.ratio) so["ratio"] = *a.ratio;
+  if (a.faces) so["faces"] = *a.faces;
+  if (a.error) so["max_error"] = *a.error;
+  if (lock) so["lock_border"] = *lock;
+  if (a.ignore_seams) so["preserve_seams"] = false;
+  if (a.max_normal_deviation) so["max_normal_deviation"] = *a.max_normal_deviation;
+  if (a.min_angle) so["min_angle"] = *a.min_angle;
+  if (a.max_valence) so["max_valence"] = *a.max_valence;
+  PipelineSpec spec;
+  spec.steps.push_back({"simplify", registry.validate("simplify", so, "simplify: ")});
+  (void)registry.create("simplify", so);  // cross-option checks before reading the input
+  if (a.improve) {
+    const StageOptions io = a.improve_args.options(lock);
+    spec.steps.push_back({"improve", registry.validate("improve", io, "improve: ")});
+    (void)registry.create("improve", io);
+  }
+
+  ProgressDisplay display(flags.quiet);
+  Progress hooks = display.hooks();
+  Scene scene = read_scene(a.in);
+  const PipelineReport report = run_pipeline(scene, spec, registry, {}, hooks);
+  display.finish();
+  hooks.check();
+  write_scene(scene, a.out, {.allow_overwrite_input = a.in_place});
+  if (!a.report.empty()) write_text_file(a.report, report.to_json() + "\n");
+  log_reports(display, report);
+  display.log("fairmesh: wrote " + a.out);
+  return exit_ok;
+}
+
+}  // namespace
+
+void add_simplify_command(CLI::App& app, CommandContext& ctx) {
+  auto a = std::make_shared<SimplifyArgs>();
+  auto* sub = app.add_subcommand("simplify",
+                                 "Simplify by quadric edge collapse, keeping seams and attributes");
+  sub->footer(
+      "Examples:\n"
+      "  fairmesh simplify scan.ply lod1.ply --ratio 0.2\n"
+      "  fairmesh simplify asset.glb asset_lod.glb --faces 5000 --improve --report lod.json\n"
+      "Seams (UV, normal, material) collapse only along themselves; borders and primitive\n"
+      "boundaries are locked unless --no-lock-border. --improve runs `improve` on the result\n"
+      "with the input as the reference.");
+  sub->add_option("input", a->in, "Input file (glTF, GLB, OBJ, PLY, OFF, STL)")->required();
+  sub->add_option("output", a->out, "Output file (format from the extension)")->required();
+  sub->add_option("--ratio", a->ratio, "Share of the faces to keep, 0 < R <= 1");
+  sub->add_option("--faces", a->faces, "Target face count");
+  sub->add_option("--error", a->error,
+                  "Maximum geometric error relative to the bounding-box diagonal");
+  sub->add_flag("--lock-border", a->lock_border, "Keep borders and primitive boundaries (default)");
+  sub->add_flag("--no-lock-border", a->no_lock_border, "Simplify borders along themselves");
+  sub->add_flag("--ignore-seams", a->ignore_seams,
+                "Let seam vertices collapse across seams within a primitive");
+  sub->add_option("--max-normal-deviation", a->max_normal_deviation,
+                  "Largest face-normal change per collapse, degrees (default 60)");
+  sub->add_option("--min-angle", a->min_angle,
+                  "Reject collapses creating smaller angles, degrees (default 0)");
+  sub->add_option("--max-valence", a->max_valence,
+                  "Reject collapses raising a valence above this (default 0 = off)");
+  sub->add_flag("--improve", a->improve,
+                "Improve the triangles afterwards (see `fairmesh improve --help`)");
+  a->improve_args.add_to(sub);
+  sub->add_option("--report", a->report,
+                  "Write a JSON report (faces, Hausdorff error, timings, warnings)");
+  sub->add_flag("--in-place", a->in_place, "Allow OUT to be the input file");
+  sub->callback(
+      [a, &ctx] { ctx.exit_code = guarded([&] { return run_simplify(*a, ctx.flags); }); });
+}
+
+}  // namespace fairmesh::cli

@@ -1,0 +1,87 @@
+#pragma once
+// Options shared by `fairmesh simplify --improve` and `fairmesh improve`, and
+// report logging of both (header-only; CLI11 is only included by the commands).
+
+#include <CLI/CLI.hpp>
+#include <optional>
+#include <sstream>
+#include <string>
+
+#include "fairmesh/error.hpp"
+#include "fairmesh/pipeline.hpp"
+#include "progress_display.hpp"
+
+namespace fairmesh::cli {
+
+/// The improve stage's options as CLI flags (unset flags keep the stage defaults).
+struct ImproveArgs {
+  std::optional<double> fidelity, curve_fidelity, barycenter, density, feature_angle,
+      max_error_growth, max_deviation;
+  std::optional<long long> repair_rounds;
+  std::string shape, projection;
+  bool no_slide = false;
+
+  void add_to(CLI::App* sub) {
+    sub->add_option("--fidelity", fidelity,
+                    "Weight pulling vertices to their input positions (default 0.1)");
+    sub->add_option("--curve-fidelity", curve_fidelity,
+                    "The same on creases, seams and borders (default 0.1)");
+    sub->add_option("--barycenter", barycenter, "Weight of face barycenter rows (default 0)");
+    sub->add_option("--density", density,
+                    "Share of the input's vertex density kept, 0..1 (default 1)");
+    sub->add_option("--feature-angle", feature_angle,
+                    "Crease angle in degrees, 0 = no creases (default 45)");
+    sub->add_option(
+        "--max-error-growth", max_error_growth,
+        "Allowed growth of the distance to the reference (default 1 = none; 0 = unbounded)");
+    sub->add_option("--max-deviation", max_deviation,
+                    "Without a reference: allowed distance to the input, relative to its diagonal "
+                    "(default 0.001; 0 = unbounded)");
+    sub->add_option("--repair-rounds", repair_rounds,
+                    "Re-solve rounds at flips and error violations (default 12)");
+    sub->add_option("--shape", shape,
+                    "Laplacian targets: uniform_normal (default), cotangent, zero");
+    sub->add_option("--projection", projection, "none, project (default), project_and_resolve");
+    sub->add_flag("--no-slide", no_slide,
+                  "Pin crease, seam and border vertices instead of sliding them");
+  }
+  StageOptions options(std::optional<bool> lock_border) const {
+    StageOptions o;
+    if (fidelity) o["fidelity"] = *fidelity;
+    if (curve_fidelity) o["curve_fidelity"] = *curve_fidelity;
+    if (barycenter) o["barycenter"] = *barycenter;
+    if (density) o["density"] = *density;
+    if (feature_angle) o["feature_angle"] = *feature_angle;
+    if (max_error_growth) o["max_error_growth"] = *max_error_growth;
+    if (max_deviation) o["max_deviation"] = *max_deviation;
+    if (repair_rounds) o["repair_rounds"] = *repair_rounds;
+    if (!shape.empty()) o["shape"] = shape;
+    if (!projection.empty()) o["projection"] = projection;
+    if (no_slide) o["slide_curves"] = false;
+    if (lock_border) o["lock_border"] = *lock_border;
+    return o;
+  }
+};
+
+inline std::optional<bool> lock_choice(bool lock, bool no_lock) {
+  if (lock && no_lock) throw InvalidArgument("give --lock-border or --no-lock-border, not both");
+  if (lock) return true;
+  if (no_lock) return false;
+  return std::nullopt;
+}
+
+inline void log_reports(ProgressDisplay& display, const PipelineReport& report) {
+  for (const auto& m : report.meshes)
+    for (const auto& s : m.stages) {
+      std::ostringstream line;
+      line << "mesh " << m.mesh << " '" << m.name << "' " << s.stage << ":";
+      for (const auto& [k, v] : s.metrics)
+        if (k == "output_faces" || k == "input_faces" || k == "hausdorff_relative" ||
+            k == "output_error" || k == "restored_vertices")
+          line << " " << k << "=" << v;
+      display.log(line.str());
+      for (const auto& w : s.warnings) display.log("  warning: " + w);
+    }
+}
+
+}  // namespace fairmesh::cli
