@@ -3,8 +3,10 @@
 add_executable(fairmesh_cli
   fairmesh/main.cpp
   fairmesh/cmd_convert.cpp
+  fairmesh/cmd_improve.cpp
   fairmesh/cmd_info.cpp
   fairmesh/cmd_run.cpp
+  fairmesh/cmd_simplify.cpp
   fairmesh/cmd_stages.cpp
   fairmesh/common.cpp
   fairmesh/progress_display.cpp

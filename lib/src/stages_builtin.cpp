@@ -2,11 +2,14 @@
 // adapter from validated StageOptions to the stage's library function.
 
 #include "fairmesh/pipeline.hpp"
+#include "stages_internal.hpp"
 
 namespace fairmesh {
 
 StageRegistry StageRegistry::builtin() {
   StageRegistry registry;
+  registry.add(detail::simplify_stage_info());
+  registry.add(detail::improve_stage_info());
   return registry;
 }
 

@@ -21,6 +21,8 @@ void add_info_command(CLI::App& app, CommandContext& ctx);
 /// fairmesh convert (cmd_convert.cpp)
 void add_convert_command(CLI::App& app, CommandContext& ctx);
 void add_run_command(CLI::App& app, CommandContext& ctx);
+void add_simplify_command(CLI::App& app, CommandContext& ctx);
+void add_improve_command(CLI::App& app, CommandContext& ctx);
 void add_stages_command(CLI::App& app, CommandContext& ctx);
 
 }  // namespace fairmesh::cli

@@ -30,6 +30,8 @@ int main(int argc, char** argv) {
   add_info_command(app, ctx);
   add_convert_command(app, ctx);
   add_run_command(app, ctx);
+  add_simplify_command(app, ctx);
+  add_improve_command(app, ctx);
   add_stages_command(app, ctx);
 
   try {
