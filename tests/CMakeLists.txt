@@ -7,6 +7,7 @@ target_link_libraries(fairmesh_test_main PUBLIC doctest::doctest)
 add_executable(fairmesh_tests
   test_baselines.cpp
   test_cli.cpp
+  test_cli_simplify_improve.cpp
   test_closest_point.cpp
   test_gltf_io.cpp
   test_io_meshfile.cpp
@@ -17,6 +18,7 @@ add_executable(fairmesh_tests
   test_pipeline.cpp
   test_scene.cpp
   test_simplify.cpp
+  test_simplify_improve_mesh.cpp
   test_solver.cpp
   test_topology.cpp
   test_weld.cpp

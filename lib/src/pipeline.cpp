@@ -406,6 +406,9 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
       throw InvalidArgument("--mesh " + sel + ": no mesh with that name or index (the scene has " +
                             std::to_string(n) + " meshes)");
   }
+  if (options.reference && options.reference->meshes.size() != scene.meshes.size())
+    throw InvalidArgument("the reference has " + std::to_string(options.reference->meshes.size()) +
+                          " meshes, the scene " + std::to_string(scene.meshes.size()));
   std::vector<int> work;
   PipelineReport report;
   report.meshes.resize(static_cast<std::size_t>(n));
@@ -449,6 +452,8 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
       const int m = work[w];
       Mesh mesh = scene.meshes[static_cast<std::size_t>(m)];
       std::unique_ptr<Mesh> reference;
+      if (options.reference)
+        reference = std::make_unique<Mesh>(options.reference->meshes[static_cast<std::size_t>(m)]);
       const std::string label =
           "mesh " + std::to_string(m) + (mesh.name.empty() ? "" : " '" + mesh.name + "'");
       std::size_t s = 0;

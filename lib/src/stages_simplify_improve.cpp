@@ -104,7 +104,7 @@ class ImproveStage : public Stage {
     r.metric("restored_vertices", static_cast<double>(s.restored_vertices));
     r.metric("bad_faces_final", static_cast<double>(s.bad_faces_final));
     r.metric("residual", s.residual);
-    r.note("reference", ctx.reference ? "mesh before simplification" : "input surface");
+    r.note("reference", ctx.reference ? "reference mesh" : "input surface");
     add_warnings(r, s.warnings);
     return r;
   }
@@ -199,7 +199,10 @@ StageInfo improve_stage_info() {
       "mesh before simplification";
   info.options = {
       spec("shape", OptionType::choice, "Laplacian targets keeping the shape",
-           std::string("uniform_normal"), 0, 0, false, {"uniform_normal", "cotangent", "zero"}),
+           std::string(d.shape == ShapeTargets::cotangent ? "cotangent"
+                       : d.shape == ShapeTargets::zero    ? "zero"
+                                                          : "uniform_normal"),
+           0, 0, false, {"uniform_normal", "cotangent", "zero"}),
       spec("fidelity", OptionType::number, "weight pulling vertices to their input positions",
            d.fidelity, 0.0),
       spec("curve_fidelity", OptionType::number, "the same for vertices on creases, seams, borders",

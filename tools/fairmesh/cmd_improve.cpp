@@ -1,10 +1,10 @@
 // fairmesh improve IN OUT [--reference ORIGINAL] [--report R.json] [options]
 //
-// Runs the improve stage on every mesh of a scene; with --reference, mesh i of
-// the reference file is the surface mesh i is projected onto and bounded by.
+// A thin wrapper over the pipeline runner with the single stage `improve`
+// (options validated like pipeline files); with --reference, mesh i of the
+// reference file is the surface mesh i is projected onto and bounded by.
 
 #include <CLI/CLI.hpp>
-#include <chrono>
 #include <iostream>
 #include <optional>
 
@@ -22,6 +22,7 @@ namespace {
 struct ImproveCmdArgs {
   std::string in, out, reference, report;
   bool lock_border = false, no_lock_border = false, in_place = false;
+  int threads = 0;
   ImproveArgs args;
 };
 
@@ -31,7 +32,8 @@ int run_improve(const ImproveCmdArgs& a, const GlobalFlags& flags) {
   format_from_path(a.out);
   const StageRegistry registry = StageRegistry::builtin();
   const StageOptions io = a.args.options(lock);
-  const auto stage = registry.create("improve", io);
+  (void)registry.create("improve", io);  // cross-option checks before reading the input
+  if (a.threads < 0) throw InvalidArgument("--threads must be 0 (all cores) or positive");
 
   ProgressDisplay display(flags.quiet);
   Progress hooks = display.hooks();
@@ -44,47 +46,14 @@ int run_improve(const ImproveCmdArgs& a, const GlobalFlags& flags) {
                        std::to_string(reference->meshes.size()) + " meshes, " + a.in + " has " +
                        std::to_string(scene.meshes.size()));
   }
-  // Improve every mesh on a copy; the scene is only changed when all succeeded.
-  PipelineReport report;
-  std::vector<Mesh> results;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (std::size_t m = 0; m < scene.meshes.size(); ++m) {
-    Mesh mesh = scene.meshes[m];
-    MeshReport mr;
-    mr.mesh = static_cast<int>(m);
-    mr.name = mesh.name;
-    bool surface = false;
-    for (const auto& p : mesh.primitives) surface = surface || p.is_surface();
-    if (surface) {
-      Progress local = hooks;
-      const std::string phase =
-          "mesh " + std::to_string(m + 1) + "/" + std::to_string(scene.meshes.size());
-      local.on_progress = [&hooks, phase](std::string_view p, double f) {
-        hooks.report(phase + ": " + std::string(p), f);
-      };
-      const StageContext ctx{&local, reference ? &reference->meshes[m] : nullptr, 0, {}};
-      try {
-        mr.stages.push_back(stage->run(mesh, ctx));
-      } catch (const Cancelled&) {
-        throw;
-      } catch (const InvalidArgument& e) {
-        throw InvalidArgument("mesh " + std::to_string(m) + " '" + mesh.name + "': " + e.what());
-      } catch (const InputError& e) {
-        throw InputError("mesh " + std::to_string(m) + " '" + mesh.name + "': " + e.what());
-      } catch (const ProcessingError& e) {
-        throw ProcessingError("mesh " + std::to_string(m) + " '" + mesh.name + "': " + e.what());
-      }
-      mr.stages.back().stage = "improve";
-      mr.processed = true;
-    }
-    results.push_back(std::move(mesh));
-    report.meshes.push_back(std::move(mr));
-    hooks.check();
-  }
-  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  report.threads = 1;
+  PipelineSpec spec;
+  spec.steps.push_back({"improve", registry.validate("improve", io, "improve: ")});
+  PipelineOptions po;
+  po.threads = a.threads;
+  po.reference = reference ? &*reference : nullptr;
+  const PipelineReport report = run_pipeline(scene, spec, registry, po, hooks);
   display.finish();
-  for (std::size_t m = 0; m < results.size(); ++m) scene.meshes[m] = std::move(results[m]);
+  hooks.check();
   write_scene(scene, a.out, {.allow_overwrite_input = a.in_place});
   if (!a.report.empty()) write_text_file(a.report, report.to_json() + "\n");
   log_reports(display, report);
@@ -114,6 +83,7 @@ void add_improve_command(CLI::App& app, CommandContext& ctx) {
   a->args.add_to(sub);
   sub->add_option("--report", a->report,
                   "Write a JSON report (per mesh: error, repairs, warnings)");
+  sub->add_option("--threads", a->threads, "Meshes processed in parallel (0 = all cores)");
   sub->add_flag("--in-place", a->in_place, "Allow OUT to be the input file");
   sub->callback([a, &ctx] { ctx.exit_code = guarded([&] { return run_improve(*a, ctx.flags); }); });
 }

@@ -98,9 +98,11 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
       "OUT\n"
       "'fairmesh stages' lists every stage and its options.");
   sub->add_option("files", args->positionals, "[PIPELINE.json] IN OUT")->required()->expected(2, 3);
-  sub->add_option("--stage", args->stages,
-                  "Inline stage NAME or NAME:option=value,...; repeatable");
-  sub->add_option("--mesh", args->meshes, "Only process this mesh (name or index); repeatable");
+  // one value per occurrence, so that `--stage A --stage B IN OUT` leaves IN OUT positional
+  sub->add_option("--stage", args->stages, "Inline stage NAME or NAME:option=value,...; repeatable")
+      ->allow_extra_args(false);
+  sub->add_option("--mesh", args->meshes, "Only process this mesh (name or index); repeatable")
+      ->allow_extra_args(false);
   sub->add_option("--threads", args->threads, "Meshes processed in parallel (0 = all cores)");
   sub->add_option("--report", args->report,
                   "Write a JSON report (per mesh and stage: timings, metrics, warnings)");

@@ -27,6 +27,7 @@ struct SimplifyArgs {
   std::optional<long long> faces, max_valence;
   bool lock_border = false, no_lock_border = false, ignore_seams = false, improve = false,
        in_place = false;
+  int threads = 0;
   ImproveArgs improve_args;
 };
 
@@ -44,6 +45,7 @@ int run_simplify(const SimplifyArgs& a, const GlobalFlags& flags) {
     throw InvalidArgument("simplify: --error must be a positive relative distance, got " +
                           std::to_string(*a.error));
   const std::optional<bool> lock = lock_choice(a.lock_border, a.no_lock_border);
+  if (a.threads < 0) throw InvalidArgument("--threads must be 0 (all cores) or positive");
   check_not_input(a.in, a.out, a.in_place);
   format_from_path(a.out);
 
@@ -69,7 +71,9 @@ int run_simplify(const SimplifyArgs& a, const GlobalFlags& flags) {
   ProgressDisplay display(flags.quiet);
   Progress hooks = display.hooks();
   Scene scene = read_scene(a.in);
-  const PipelineReport report = run_pipeline(scene, spec, registry, {}, hooks);
+  PipelineOptions po;
+  po.threads = a.threads;
+  const PipelineReport report = run_pipeline(scene, spec, registry, po, hooks);
   display.finish();
   hooks.check();
   write_scene(scene, a.out, {.allow_overwrite_input = a.in_place});
@@ -113,6 +117,7 @@ void add_simplify_command(CLI::App& app, CommandContext& ctx) {
   a->improve_args.add_to(sub);
   sub->add_option("--report", a->report,
                   "Write a JSON report (faces, Hausdorff error, timings, warnings)");
+  sub->add_option("--threads", a->threads, "Meshes processed in parallel (0 = all cores)");
   sub->add_flag("--in-place", a->in_place, "Allow OUT to be the input file");
   sub->callback(
       [a, &ctx] { ctx.exit_code = guarded([&] { return run_simplify(*a, ctx.flags); }); });

@@ -19,7 +19,7 @@
 // Two levels: improve(V, F, ...) on positions + triangles, and improve(Mesh&, ...)
 // on a scene mesh (welded primitives; UVs, colors, morph-target displacements
 // re-evaluated where vertices moved, respecting seams; normals and tangents
-// rebuilt).
+// interpolated the same way and renormalised).
 
 #include <array>
 #include <cstddef>
@@ -82,7 +82,9 @@ enum class Projection {
 };
 
 struct ImproveOptions {
-  ShapeTargets shape = ShapeTargets::cotangent;
+  /// Laplacian targets. uniform_normal (the default, also of the `improve`
+  /// stage) kept volume and triangle quality best on the test fixtures.
+  ShapeTargets shape = ShapeTargets::uniform_normal;
   /// mu: weight of the positional rows pulling every moving vertex toward its
   /// input position (dimensionless, relative to the Laplacian rows). Smaller:
   /// more regular triangles, more tangential sliding. > 0 (or barycenter > 0).
@@ -201,7 +203,8 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
 /// pins), writes them back, re-evaluates TEXCOORD_n, COLOR_n and morph-target
 /// displacements at the new surface positions (barycentric interpolation on the
 /// input triangle under the vertex, on the vertex's own side of every seam) and
-/// recomputes NORMAL and TANGENT. `reference` (e.g. the mesh before
+/// does the same for NORMAL and TANGENT (renormalised; the authored shading is
+/// kept, not recomputed from the new faces). `reference` (e.g. the mesh before
 /// simplification) is the surface to project onto. Throws as above.
 ImproveReport improve(Mesh& mesh, const ImproveOptions& options = {},
                       const Mesh* reference = nullptr, const Progress& progress = {});

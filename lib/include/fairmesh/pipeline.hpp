@@ -140,6 +140,11 @@ struct PipelineOptions {
   std::vector<std::string> meshes;
   /// Log sink for progress lines (called under a lock).
   std::function<void(std::string_view)> log;
+  /// Initial reference meshes (e.g. the original file before an external
+  /// simplifier): mesh i of this scene is StageContext::reference for mesh i
+  /// until a connectivity-changing stage replaces it. Null: no reference. Must
+  /// have as many meshes as the processed scene (else InvalidArgument).
+  const Scene* reference = nullptr;
 };
 
 struct MeshReport {

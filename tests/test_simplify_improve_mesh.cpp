@@ -1,0 +1,294 @@
+// Mesh-level simplify/improve and the 'simplify' / 'improve' pipeline stages on
+// glTF-like meshes: several primitives, UV seams, normals; attributes kept by
+// simplify and re-evaluated by improve; no cracks, no flips, bounded error.
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <map>
+#include <set>
+#include <tuple>
+
+#include "fairmesh/error.hpp"
+#include "fairmesh/improve.hpp"
+#include "fairmesh/metrics.hpp"
+#include "fairmesh/pipeline.hpp"
+#include "fairmesh/simplify.hpp"
+#include "fairmesh/weld.hpp"
+#include "scene_fixtures.hpp"
+#include "uv_torus_fixture.hpp"
+
+using namespace fairmesh;
+using namespace fixtures::uv_torus;
+
+namespace {
+
+Eigen::Vector3d position(const Primitive& p, std::size_t v) {
+  const auto& s = *p.find("POSITION");
+  return {s.at(v, 0), s.at(v, 1), s.at(v, 2)};
+}
+
+// Distance between two UVs on the torus's periodic chart.
+double uv_distance(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  double d = 0;
+  for (int k = 0; k < 2; ++k) {
+    const double x = std::abs(a[k] - b[k]);
+    d += std::pow(std::min(x, 1 - x), 2);
+  }
+  return std::sqrt(d);
+}
+
+TriMesh welded_trimesh(const Mesh& m) {
+  return weld(m).mesh;
+}
+
+std::size_t faces(const Mesh& m) {
+  std::size_t n = 0;
+  for (const auto& p : m.primitives) n += p.face_count();
+  return n;
+}
+
+double hausdorff(const TriMesh& a, const TriMesh& b) {
+  return surface_distance(a, b, {.edge_midpoints = true, .face_centroids = true}).hausdorff;
+}
+
+}  // namespace
+
+TEST_CASE("simplify(Mesh): two primitives with UV seams reach the target without cracks") {
+  const Mesh input = seamed_torus();
+  REQUIRE(faces(input) == 2 * kN * kM);
+  Mesh mesh = input;
+  const SimplifyReport r = simplify(mesh, {.ratio = 0.2});
+  MESSAGE("faces " << r.input_faces << " -> " << r.output_faces << ", Hausdorff "
+                   << r.hausdorff_relative << ", seam edges " << r.seam_edges);
+  CHECK(r.input_faces == 2 * kN * kM);
+  CHECK(r.target_reached);
+  CHECK(r.output_faces == faces(mesh));
+  CHECK(static_cast<double>(r.output_faces) <= 0.2 * r.input_faces + 2);
+  CHECK(static_cast<double>(r.output_faces) >= 0.18 * r.input_faces);
+  CHECK(r.seam_edges >= static_cast<std::size_t>(2 * kN + kM));  // v seam, u seam, 2 borders
+  CHECK(r.hausdorff_relative > 0);
+  CHECK(r.hausdorff_relative < 0.02);
+
+  // every output vertex is an input vertex of its primitive with all its attributes
+  for (std::size_t p = 0; p < 2; ++p) {
+    const Primitive &in = input.primitives[p], &out = mesh.primitives[p];
+    std::set<std::vector<double>> known;
+    for (std::size_t v = 0; v < in.vertex_count(); ++v) {
+      std::vector<double> key;
+      for (const auto& s : in.attributes)
+        for (int c = 0; c < s.components; ++c) key.push_back(s.at(v, c));
+      known.insert(key);
+    }
+    std::size_t unknown = 0;
+    for (std::size_t v = 0; v < out.vertex_count(); ++v) {
+      std::vector<double> key;
+      for (const auto& s : out.attributes)
+        for (int c = 0; c < s.components; ++c) key.push_back(s.at(v, c));
+      unknown += known.count(key) == 0;
+    }
+    CHECK(unknown == 0);
+    CHECK(out.vertex_count() < in.vertex_count());
+  }
+
+  // the u seam survives inside primitive 1: every vertex with u = 0 has a twin
+  // at the same position with u = 1 and vice versa
+  const Primitive& p1 = mesh.primitives[1];
+  const auto& uv = *p1.find("TEXCOORD_0");
+  std::map<std::array<double, 3>, std::set<double>> us;
+  for (std::size_t v = 0; v < p1.vertex_count(); ++v) {
+    const Eigen::Vector3d x = position(p1, v);
+    us[{x.x(), x.y(), x.z()}].insert(uv.at(v, 0));
+  }
+  std::size_t seam_vertices = 0;
+  for (std::size_t v = 0; v < p1.vertex_count(); ++v) {
+    const double u = uv.at(v, 0);
+    if (u != 0 && u != 1) continue;
+    ++seam_vertices;
+    const Eigen::Vector3d x = position(p1, v);
+    CHECK(us[{x.x(), x.y(), x.z()}].count(1 - u) == 1);
+  }
+  CHECK(seam_vertices >= 4);
+
+  // locked primitive borders: every border vertex (major angle 0 and pi) survives
+  std::set<std::array<double, 3>> out_positions;
+  for (const auto& prim : mesh.primitives)
+    for (std::size_t v = 0; v < prim.vertex_count(); ++v) {
+      const Eigen::Vector3d x = position(prim, v);
+      out_positions.insert({x.x(), x.y(), x.z()});
+    }
+  const Primitive& p0 = input.primitives[0];
+  std::size_t border = 0, kept = 0;
+  for (std::size_t v = 0; v < p0.vertex_count(); ++v) {
+    const Eigen::Vector3d x = position(p0, v);
+    if (std::abs(x.y()) > 1e-12) continue;
+    ++border;
+    kept += out_positions.count({x.x(), x.y(), x.z()});
+  }
+  CHECK(border == 2 * (kM + 1));  // the v seam doubles one vertex per border
+  CHECK(kept == border);
+
+  // welded, the result is still a closed torus: no crack along seams or borders
+  const MeshMeasures mm = measure(welded_trimesh(mesh));
+  CHECK(mm.boundary_edges == 0);
+  CHECK(static_cast<long long>(mm.vertices) - static_cast<long long>(mm.edges) +
+            static_cast<long long>(mm.faces) ==
+        0);
+}
+
+TEST_CASE("improve(Mesh): regular triangles, no flips, bounded error, UVs re-evaluated") {
+  // 64 x 32 quads simplified to 20% with the quality guards; borders and seams
+  // are pinned / sliding curves, which limits how regular triangles can become
+  const Mesh dense = seamed_torus(64, 32);
+  Mesh simplified = dense;
+  simplify(simplified, {.ratio = 0.2, .min_angle = 15, .max_valence = 8});
+  Mesh improved = simplified;
+  const ImproveReport r = improve(improved, {}, &dense);
+
+  const TriMesh d = welded_trimesh(dense), s = welded_trimesh(simplified),
+                im = welded_trimesh(improved);
+  REQUIRE(same_connectivity(s, im));
+  const TriangleQuality qs = triangle_quality(s), qi = triangle_quality(im);
+  const double hs = hausdorff(d, s), hi = hausdorff(d, im);
+  MESSAGE("share < 30: " << qs.share_below_30 << " -> " << qi.share_below_30 << ", radius ratio "
+                         << qs.radius_ratio_mean << " -> " << qi.radius_ratio_mean << ", Hausdorff "
+                         << hs << " -> " << hi << ", restored " << r.restored_vertices);
+  CHECK(qi.share_below_30 <= 0.7 * qs.share_below_30);
+  CHECK(qi.radius_ratio_mean >= qs.radius_ratio_mean + 0.07);
+  CHECK(qi.min_angle_mean > qs.min_angle_mean + 3);
+  CHECK(flipped_triangles(s, im).flipped == 0);
+  CHECK(r.bad_faces_final == 0);
+  CHECK(r.output_error <= r.error_bound * (1 + 1e-9));
+  CHECK(hi <= 1.1 * hs);
+  CHECK(r.displacement_max > 0);
+
+  // no crack: welded, still closed
+  CHECK(measure(im).boundary_edges == 0);
+
+  // UVs follow the surface: for moved vertices the re-evaluated UV stays close to
+  // the torus's parametrisation at the new position, the stale UV would not
+  std::size_t moved = 0;
+  double fresh_max = 0, stale_max = 0;
+  for (std::size_t p = 0; p < 2; ++p) {
+    const Primitive &before = simplified.primitives[p], &after = improved.primitives[p];
+    REQUIRE(before.vertex_count() == after.vertex_count());
+    REQUIRE(before.indices == after.indices);
+    const auto &uv0 = *before.find("TEXCOORD_0"), &uv1 = *after.find("TEXCOORD_0");
+    const auto& n1 = *after.find("NORMAL");
+    for (std::size_t v = 0; v < after.vertex_count(); ++v) {
+      const Eigen::Vector3d x0 = position(before, v), x1 = position(after, v);
+      const Eigen::Vector2d t0(uv0.at(v, 0), uv0.at(v, 1)), t1(uv1.at(v, 0), uv1.at(v, 1));
+      CHECK(Eigen::Vector3d(n1.at(v, 0), n1.at(v, 1), n1.at(v, 2)).norm() ==
+            doctest::Approx(1.0).epsilon(1e-9));
+      // seam vertices keep their side of the seam
+      if (uv0.at(v, 0) == 0 || uv0.at(v, 0) == 1) CHECK(std::abs(t1[0] - t0[0]) < 1e-9);
+      if (uv0.at(v, 1) == 0 || uv0.at(v, 1) == 1) CHECK(std::abs(t1[1] - t0[1]) < 1e-9);
+      if ((x1 - x0).norm() < 1e-3) continue;
+      ++moved;
+      const Eigen::Vector2d truth = analytic_uv(x1, 64);
+      fresh_max = std::max(fresh_max, uv_distance(t1, truth));
+      stale_max = std::max(stale_max, uv_distance(t0, truth));
+    }
+  }
+  // the simplified mesh's own UV error (linear UVs on coarse triangles, at
+  // face centroids): re-evaluated UVs should not be worse than that
+  double inherent_max = 0;
+  for (const auto& prim : simplified.primitives) {
+    const auto& uv = *prim.find("TEXCOORD_0");
+    for (std::size_t f = 0; f < prim.face_count(); ++f) {
+      Eigen::Vector3d c = Eigen::Vector3d::Zero();
+      Eigen::Vector2d t = Eigen::Vector2d::Zero();
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t v = prim.indices[3 * f + static_cast<std::size_t>(k)];
+        c += position(prim, v) / 3;
+        t += Eigen::Vector2d(uv.at(v, 0), uv.at(v, 1)) / 3;
+      }
+      inherent_max = std::max(inherent_max, uv_distance(t, analytic_uv(c, 64)));
+    }
+  }
+  MESSAGE(moved << " moved vertices; UV error re-evaluated " << fresh_max << ", stale " << stale_max
+                << ", simplified mesh's own " << inherent_max);
+  CHECK(moved > 20);
+  CHECK(fresh_max < 0.25 * stale_max);
+  CHECK(fresh_max <= 1.1 * inherent_max);
+}
+
+TEST_CASE("pipeline: simplify then improve on every mesh, improve referenced to the dense mesh") {
+  const StageRegistry registry = StageRegistry::builtin();
+  REQUIRE(registry.find("simplify") != nullptr);
+  REQUIRE(registry.find("improve") != nullptr);
+  Scene scene;
+  scene.meshes.push_back(seamed_torus(64, 32));
+  scene.meshes.push_back(fixtures::mesh(fixtures::icosphere(4), "sphere"));
+  const Scene original = scene;
+
+  PipelineSpec spec;
+  spec.steps.push_back(parse_step("simplify:ratio=0.2,min_angle=15,max_valence=8", registry));
+  spec.steps.push_back(parse_step("improve", registry));
+  Scene two_threads = scene;
+  const PipelineReport report = run_pipeline(scene, spec, registry, {.threads = 1});
+  run_pipeline(two_threads, spec, registry, {.threads = 2});
+
+  REQUIRE(report.meshes.size() == 2);
+  for (std::size_t m = 0; m < 2; ++m) {
+    const MeshReport& mr = report.meshes[m];
+    CHECK(mr.processed);
+    REQUIRE(mr.stages.size() == 2);
+    CHECK(mr.stages[0].stage == "simplify");
+    CHECK(mr.stages[1].stage == "improve");
+    auto metric = [&](const StageReport& s, const std::string& name) {
+      for (const auto& [k, v] : s.metrics)
+        if (k == name) return v;
+      FAIL("missing metric " << name);
+      return 0.0;
+    };
+    const double in_faces = metric(mr.stages[0], "input_faces");
+    const double out_faces = metric(mr.stages[0], "output_faces");
+    CHECK(out_faces <= 0.2 * in_faces + 2);
+    CHECK(out_faces == static_cast<double>(faces(scene.meshes[m])));
+    CHECK(metric(mr.stages[1], "output_error") <= metric(mr.stages[1], "error_bound") * (1 + 1e-9));
+    CHECK(metric(mr.stages[1], "bad_faces_final") == 0);
+    bool referenced = false;
+    for (const auto& [k, v] : mr.stages[1].notes)
+      referenced = referenced || (k == "reference" && v == "reference mesh");
+    CHECK(referenced);
+
+    // the stage's simplification is the library's; improve kept its connectivity
+    Mesh direct = original.meshes[m];
+    simplify(direct, {.ratio = 0.2, .min_angle = 15, .max_valence = 8});
+    const TriMesh s = welded_trimesh(direct);
+    const TriMesh dense = welded_trimesh(original.meshes[m]), out = welded_trimesh(scene.meshes[m]);
+    REQUIRE(same_connectivity(s, out));
+    CHECK(flipped_triangles(s, out).flipped == 0);
+    CHECK(triangle_quality(out).share_below_30 <= 0.7 * triangle_quality(s).share_below_30);
+    CHECK(hausdorff(dense, out) <= 1.1 * hausdorff(dense, s));
+    // thread count does not change results
+    const auto& a = scene.meshes[m].primitives[0].find("POSITION")->values;
+    const auto& b = two_threads.meshes[m].primitives[0].find("POSITION")->values;
+    CHECK(a == b);
+  }
+}
+
+TEST_CASE("stages: bad simplify/improve options are InvalidArgument before any work") {
+  const StageRegistry registry = StageRegistry::builtin();
+  for (const char* bad :
+       {"simplify:ratio=0", "simplify:ratio=1.5", "simplify:ratio=-0.2", "simplify:faces=-3",
+        "simplify:ratio=0.3,faces=100", "simplify:faces=100,max_error=0.01",
+        "simplify:max_normal_deviation=0", "simplify:bogus=1", "improve:shape=round",
+        "improve:density=2", "improve:curve_fidelity=0", "improve:projection=sideways"}) {
+    CAPTURE(bad);
+    CHECK_THROWS_AS(
+        [&] {
+          const PipelineStep step = parse_step(bad, registry);
+          (void)registry.create(step.stage, step.options);
+        }(),
+        InvalidArgument);
+  }
+  // a face target on a mesh with fewer faces keeps it (and says so)
+  Scene scene;
+  scene.meshes.push_back(fixtures::mesh(fixtures::icosphere(1), "small"));
+  PipelineSpec spec;
+  spec.steps.push_back(parse_step("simplify:faces=1000", registry));
+  const PipelineReport r = run_pipeline(scene, spec, registry);
+  CHECK(faces(scene.meshes[0]) == 80);
+}
