@@ -8,6 +8,7 @@ add_executable(fairmesh_tests
   test_baselines.cpp
   test_cli.cpp
   test_cli_simplify_improve.cpp
+  test_cli_metrics.cpp
   test_closest_point.cpp
   test_gltf_io.cpp
   test_io_meshfile.cpp

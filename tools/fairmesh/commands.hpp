@@ -20,6 +20,10 @@ struct CommandContext {
 void add_info_command(CLI::App& app, CommandContext& ctx);
 /// fairmesh convert (cmd_convert.cpp)
 void add_convert_command(CLI::App& app, CommandContext& ctx);
+/// fairmesh compare (cmd_compare.cpp)
+void add_compare_command(CLI::App& app, CommandContext& ctx);
+/// fairmesh noise (cmd_noise.cpp)
+void add_noise_command(CLI::App& app, CommandContext& ctx);
 void add_run_command(CLI::App& app, CommandContext& ctx);
 void add_simplify_command(CLI::App& app, CommandContext& ctx);
 void add_improve_command(CLI::App& app, CommandContext& ctx);

@@ -29,6 +29,8 @@ int main(int argc, char** argv) {
   // Subcommands (one line each, in the order they appear in --help).
   add_info_command(app, ctx);
   add_convert_command(app, ctx);
+  add_noise_command(app, ctx);
+  add_compare_command(app, ctx);
   add_run_command(app, ctx);
   add_simplify_command(app, ctx);
   add_improve_command(app, ctx);
