@@ -16,6 +16,8 @@ add_library(fairmesh
   src/gltf_scene.cpp
   src/gltf_schema.cpp
   src/gltf_write.cpp
+  src/improve.cpp
+  src/improve_mesh.cpp
   src/io.cpp
   src/io_gltf.cpp
   src/io_meshfile.cpp
@@ -31,6 +33,8 @@ add_library(fairmesh
   src/pipeline.cpp
   src/random.cpp
   src/scene.cpp
+  src/simplify.cpp
+  src/simplify_mesh.cpp
   src/solver.cpp
   src/solver_backends.cpp
   src/stage_denoise.cpp
@@ -39,8 +43,10 @@ add_library(fairmesh
   src/stages_builtin.cpp
   src/subdivision.cpp
   src/subdivision_scene.cpp
+  src/stages_simplify_improve.cpp
   src/topology.cpp
   src/version.cpp
+  src/wedges.cpp
   src/weld.cpp
 )
 # Seeded noise must be bit-identical across compilers and targets: no fused

@@ -8,6 +8,7 @@ add_executable(fairmesh_tests
   test_baselines.cpp
   test_cage_fitting.cpp
   test_cli.cpp
+  test_cli_simplify_improve.cpp
   test_cli_metrics.cpp
   test_cli_denoise.cpp
   test_closest_point.cpp
@@ -16,11 +17,14 @@ add_executable(fairmesh_tests
   test_fair_subdivision.cpp
   test_gltf_io.cpp
   test_io_meshfile.cpp
+  test_improve.cpp
   test_laplacian.cpp
   test_metrics.cpp
   test_noise.cpp
   test_pipeline.cpp
   test_scene.cpp
+  test_simplify.cpp
+  test_simplify_improve_mesh.cpp
   test_solver.cpp
   test_subdivision.cpp
   test_subdivision_scene.cpp

@@ -6,9 +6,11 @@ add_executable(fairmesh_cli
   fairmesh/cmd_convert.cpp
   fairmesh/cmd_denoise.cpp
   fairmesh/cmd_fit.cpp
+  fairmesh/cmd_improve.cpp
   fairmesh/cmd_info.cpp
   fairmesh/cmd_noise.cpp
   fairmesh/cmd_run.cpp
+  fairmesh/cmd_simplify.cpp
   fairmesh/cmd_stages.cpp
   fairmesh/cmd_subdivide.cpp
   fairmesh/common.cpp

@@ -9,9 +9,11 @@ namespace fairmesh {
 
 StageRegistry StageRegistry::builtin() {
   StageRegistry registry;
-  registry.add(detail::denoise_stage_info());
   registry.add(detail::subdivide_stage_info());
   registry.add(detail::fit_stage_info());
+  registry.add(detail::simplify_stage_info());
+  registry.add(detail::improve_stage_info());
+  registry.add(detail::denoise_stage_info());
   return registry;
 }
 

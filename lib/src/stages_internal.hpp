@@ -11,6 +11,10 @@
 
 namespace fairmesh::detail {
 
+/// "simplify" and "improve" (stages_simplify_improve.cpp).
+StageInfo simplify_stage_info();
+StageInfo improve_stage_info();
+
 /// "subdivide": OpenSubdiv refinement (limit / refined) or the global
 /// least-squares modes on subdivision connectivity (stage_subdivide.cpp).
 StageInfo subdivide_stage_info();

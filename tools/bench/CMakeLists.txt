@@ -23,6 +23,11 @@ add_executable(bench_solver bench_solver.cpp)
 fairmesh_target_options(bench_solver)
 target_link_libraries(bench_solver PRIVATE fairmesh::fairmesh)
 
+add_executable(bench_improve bench_improve.cpp)
+fairmesh_target_options(bench_improve)
+target_link_libraries(bench_improve PRIVATE fairmesh::fairmesh OpenMeshTools)
+target_compile_definitions(bench_improve PRIVATE FAIRMESH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
 add_executable(bench_pipeline bench_pipeline.cpp)
 fairmesh_target_options(bench_pipeline)
 target_link_libraries(bench_pipeline PRIVATE fairmesh::fairmesh)

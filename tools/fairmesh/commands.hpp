@@ -25,6 +25,8 @@ void add_compare_command(CLI::App& app, CommandContext& ctx);
 /// fairmesh noise (cmd_noise.cpp)
 void add_noise_command(CLI::App& app, CommandContext& ctx);
 void add_run_command(CLI::App& app, CommandContext& ctx);
+void add_simplify_command(CLI::App& app, CommandContext& ctx);
+void add_improve_command(CLI::App& app, CommandContext& ctx);
 void add_stages_command(CLI::App& app, CommandContext& ctx);
 /// fairmesh denoise (cmd_denoise.cpp)
 void add_denoise_command(CLI::App& app, CommandContext& ctx);

@@ -33,9 +33,11 @@ int main(int argc, char** argv) {
   add_compare_command(app, ctx);
   add_run_command(app, ctx);
   add_stages_command(app, ctx);
-  add_denoise_command(app, ctx);
   add_subdivide_command(app, ctx);
   add_fit_command(app, ctx);
+  add_simplify_command(app, ctx);
+  add_improve_command(app, ctx);
+  add_denoise_command(app, ctx);
 
   try {
     app.parse(argc, argv);
