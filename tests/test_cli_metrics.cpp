@@ -10,6 +10,8 @@
 #include <sstream>
 #include <string>
 
+#include <unistd.h>
+
 #include "fairmesh/io.hpp"
 #include "fairmesh/metrics.hpp"
 #include "fairmesh/weld.hpp"
@@ -21,7 +23,9 @@ namespace fs = std::filesystem;
 namespace {
 
 fs::path tmp_dir() {
-  const fs::path d = fs::path(FAIRMESH_TEST_TMP_DIR) / "cli_metrics";
+  // One folder per process: CTest runs the test cases of this file in parallel.
+  const fs::path d =
+      fs::path(FAIRMESH_TEST_TMP_DIR) / ("cli_metrics_" + std::to_string(::getpid()));
   fs::create_directories(d);
   return d;
 }
