@@ -47,3 +47,55 @@ install(TARGETS fairmesh EXPORT fairmeshTargets
 install(DIRECTORY include/fairmesh DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(FILES "${CMAKE_CURRENT_BINARY_DIR}/generated/fairmesh/version.hpp"
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/fairmesh)
+
+# ---------------------------------------------------------------- C API
+# libfairmesh_c: a shared library exporting only the fm_* functions of
+# fairmesh.h. The C++ library is linked in privately; hidden visibility plus a
+# linker version script keep every C++ symbol (fairmesh, Eigen, OpenMesh
+# templates, libstdc++ inlines) local, so hosts never see clashing symbols.
+if(FAIRMESH_BUILD_C_API)
+  add_library(fairmesh_c SHARED
+    src/c_api.cpp
+  )
+  add_library(fairmesh::fairmesh_c ALIAS fairmesh_c)
+  fairmesh_target_options(fairmesh_c)
+  set_target_properties(fairmesh_c PROPERTIES
+    C_VISIBILITY_PRESET hidden
+    CXX_VISIBILITY_PRESET hidden
+    VISIBILITY_INLINES_HIDDEN ON
+    VERSION ${PROJECT_VERSION}
+    SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR}
+    LINK_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/c_api.map")
+  target_compile_definitions(fairmesh_c PRIVATE FM_BUILDING_C_API)
+  target_include_directories(fairmesh_c
+    PUBLIC
+      $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+      $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+    PRIVATE
+      ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_link_libraries(fairmesh_c PRIVATE fairmesh)
+  if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang" AND NOT APPLE)
+    target_link_options(fairmesh_c PRIVATE
+      "LINKER:--version-script=${CMAKE_CURRENT_SOURCE_DIR}/src/c_api.map"
+      "LINKER:--no-undefined")
+  endif()
+  install(TARGETS fairmesh_c EXPORT fairmeshTargets
+    LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+  # pkg-config file for C consumers: pkg-config --cflags --libs fairmesh
+  if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
+    set(FAIRMESH_PC_LIBDIR "${CMAKE_INSTALL_LIBDIR}")
+  else()
+    set(FAIRMESH_PC_LIBDIR "\${prefix}/${CMAKE_INSTALL_LIBDIR}")
+  endif()
+  if(IS_ABSOLUTE "${CMAKE_INSTALL_INCLUDEDIR}")
+    set(FAIRMESH_PC_INCLUDEDIR "${CMAKE_INSTALL_INCLUDEDIR}")
+  else()
+    set(FAIRMESH_PC_INCLUDEDIR "\${prefix}/${CMAKE_INSTALL_INCLUDEDIR}")
+  endif()
+  configure_file(fairmesh.pc.in "${CMAKE_CURRENT_BINARY_DIR}/fairmesh.pc" @ONLY)
+  install(FILES "${CMAKE_CURRENT_BINARY_DIR}/fairmesh.pc"
+    DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+endif()

@@ -19,3 +19,26 @@ target_compile_definitions(fairmesh_tests PRIVATE
   FAIRMESH_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp"
   $<$<TARGET_EXISTS:fairmesh_cli>:FAIRMESH_CLI="$<TARGET_FILE:fairmesh_cli>">)
 doctest_discover_tests(fairmesh_tests)
+
+# ---------------------------------------------------------------- C API
+# Tests of libfairmesh_c written in C99 (strict: -std=c99 -pedantic), one CTest
+# test per case of tests/c_api/test_c_api.c.
+if(TARGET fairmesh_c)
+  add_executable(test_c_api c_api/test_c_api.c)
+  set_target_properties(test_c_api PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+  if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(test_c_api PRIVATE -Wall -Wextra -pedantic
+      $<$<BOOL:${FAIRMESH_WERROR}>:-Werror>)
+    if(FAIRMESH_SANITIZE)
+      target_compile_options(test_c_api PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer)
+      target_link_options(test_c_api PRIVATE -fsanitize=address,undefined)
+    endif()
+  endif()
+  find_library(FAIRMESH_LIBM m)
+  target_link_libraries(test_c_api PRIVATE fairmesh::fairmesh_c Threads::Threads
+    $<$<BOOL:${FAIRMESH_LIBM}>:${FAIRMESH_LIBM}>)
+  foreach(case version mesh_roundtrip polygons mesh_errors fairing pins_multi_solve
+          constraint_kinds problem_errors threads)
+    add_test(NAME c_api.${case} COMMAND test_c_api ${case})
+  endforeach()
+endif()

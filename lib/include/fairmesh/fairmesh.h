@@ -1,0 +1,459 @@
+/*
+ * fairmesh C API: a flat C ABI over the fairmesh C++ library for DCC hosts
+ * (Blender, Maya, Houdini, game engines) and foreign-function interfaces
+ * (ctypes, cffi, P/Invoke). Plain C99; every symbol is prefixed fm_.
+ *
+ * Conventions
+ * - Every fallible function returns an fm_status (FM_OK = 0). On failure a
+ *   one-line message is available from fm_last_error_message() in the calling
+ *   thread until that thread's next fallible call; on success the message is
+ *   cleared. No C++ exception ever crosses this boundary.
+ * - Handles (fm_mesh, fm_problem) are opaque and owned by the caller; destroy
+ *   them with fm_mesh_destroy / fm_problem_destroy (NULL is a no-op).
+ * - Thread safety: different handles may be used concurrently from different
+ *   threads. One handle must not be used from two threads at the same time
+ *   (read-only queries included, unless no thread modifies it). Library calls
+ *   use worker threads internally (see fm_solver_options.threads).
+ * - Arrays are flat, row-major: positions are #V*3 values (x0 y0 z0 x1 ...),
+ *   UVs #*2. Output arrays are caller-provided; every function that writes an
+ *   array takes the number of elements (vertices, faces, corners, ...) the
+ *   buffer holds and fails with FM_ERROR_INVALID_ARGUMENT if it is too small.
+ *   Query the sizes first (fm_mesh_get_info).
+ * - Versioned structs: every options, report and target struct starts with a
+ *   `size` member, set to sizeof(struct) at the caller's compile time by its
+ *   fm_*_default() initialiser (static inline functions in this header). The
+ *   library reads/writes only the first `size` bytes, so a program compiled
+ *   against an older header keeps working when fields are appended; a newer
+ *   program running on an older library is accepted as long as the fields the
+ *   library does not know are left at zero. Always call the initialiser first.
+ * - Progress: long-running functions take an fm_progress_fn and a user
+ *   pointer (both may be NULL). The callback receives a phase name and a
+ *   fraction in [0, 1]; returning non-zero cancels the operation, which then
+ *   returns FM_ERROR_CANCELLED and leaves its handle unchanged. The callback
+ *   may be called from a worker thread, never concurrently for one call.
+ */
+#ifndef FAIRMESH_FAIRMESH_H
+#define FAIRMESH_FAIRMESH_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#if defined(_WIN32) || defined(__CYGWIN__)
+#if defined(FM_BUILDING_C_API)
+#define FM_API __declspec(dllexport)
+#else
+#define FM_API __declspec(dllimport)
+#endif
+#elif defined(__GNUC__) || defined(__clang__)
+#define FM_API __attribute__((visibility("default")))
+#else
+#define FM_API
+#endif
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ------------------------------------------------------------------ version */
+
+/** Version of the ABI described by this header. Incremented on incompatible
+ *  changes only (appending struct fields or functions is compatible). */
+#define FM_ABI_VERSION 1
+
+/** The library's version string ("0.1.0"); major/minor/patch may be NULL. */
+FM_API const char* fm_version(int* major, int* minor, int* patch);
+/** The ABI version the library was built with (compare with FM_ABI_VERSION). */
+FM_API int fm_abi_version(void);
+/** The stages this build of the library provides, comma separated
+ *  ("optimizer,denoise,..."). */
+FM_API const char* fm_capabilities(void);
+
+/* ------------------------------------------------------------------- errors */
+
+typedef enum fm_status {
+  FM_OK = 0,
+  /** A NULL handle or pointer, a wrong size, an out-of-range index or option. */
+  FM_ERROR_INVALID_ARGUMENT = 1,
+  /** The input data is unusable (NaN/Inf positions, degenerate topology, ...). */
+  FM_ERROR_INPUT = 2,
+  /** Processing failed (singular system, unconstrained component, solver failure). */
+  FM_ERROR_PROCESSING = 3,
+  /** An output could not be produced or written. */
+  FM_ERROR_OUTPUT = 4,
+  /** The progress callback asked to stop. */
+  FM_ERROR_CANCELLED = 5,
+  FM_ERROR_OUT_OF_MEMORY = 6,
+  /** The operation is not available in this build (see fm_capabilities). */
+  FM_ERROR_UNSUPPORTED = 7,
+  /** A bug in fairmesh (an unexpected exception); please report the message. */
+  FM_ERROR_INTERNAL = 8
+} fm_status;
+
+/** The calling thread's message for its last failed call ("" after success).
+ *  Valid until the thread's next fallible fm_ call. */
+FM_API const char* fm_last_error_message(void);
+/** A constant name for a status ("FM_ERROR_INPUT"). */
+FM_API const char* fm_status_string(fm_status status);
+
+/** Progress callback: return 0 to continue, non-zero to cancel. */
+typedef int (*fm_progress_fn)(const char* phase, double fraction, void* user_data);
+
+/* --------------------------------------------------------------------- mesh */
+
+/** A polygon mesh: positions (double precision), faces of 3 or more corners,
+ *  optional UV layers, optional normals, optional shapes (morph targets /
+ *  shape keys as absolute positions), optional vertex locks. Stages process it
+ *  in place. */
+typedef struct fm_mesh fm_mesh;
+
+/** Where per-element data lives. */
+typedef enum fm_domain {
+  FM_DOMAIN_VERTEX = 0, /**< one value per vertex */
+  FM_DOMAIN_CORNER = 1  /**< one value per face corner (Blender "loops"), in face order */
+} fm_domain;
+
+/** Creates a mesh from #V*3 positions and polygon faces: face_sizes[f] corners
+ *  each (>= 3), their vertex indices concatenated in `indices` (index_count =
+ *  sum of face_sizes). face_sizes may be NULL for a triangle mesh (then
+ *  index_count = 3 * face_count). Faces are counter-clockwise seen from
+ *  outside. Fails with FM_ERROR_INVALID_ARGUMENT for NULL pointers or
+ *  inconsistent counts and out-of-range or repeated corner indices, and with
+ *  FM_ERROR_INPUT for NaN/Inf positions. */
+FM_API fm_status fm_mesh_create(const double* positions, size_t vertex_count,
+                                const uint32_t* face_sizes, size_t face_count,
+                                const uint32_t* indices, size_t index_count, fm_mesh** out);
+/** The same with single-precision positions. */
+FM_API fm_status fm_mesh_create_f(const float* positions, size_t vertex_count,
+                                  const uint32_t* face_sizes, size_t face_count,
+                                  const uint32_t* indices, size_t index_count, fm_mesh** out);
+/** An independent copy. */
+FM_API fm_status fm_mesh_clone(const fm_mesh* mesh, fm_mesh** out);
+FM_API void fm_mesh_destroy(fm_mesh* mesh);
+
+typedef struct fm_mesh_info {
+  size_t size;
+  size_t vertex_count;
+  size_t face_count;
+  size_t index_count; /**< face corners (sum of face sizes) */
+  size_t uv_layer_count;
+  size_t shape_count;
+  int32_t triangulated;     /**< every face has 3 corners */
+  int32_t has_normals;      /**< normals were given (fm_mesh_set_normals) */
+  int32_t normal_domain;    /**< fm_domain of the given normals */
+  int32_t has_vertex_locks; /**< fm_mesh_set_vertex_locks was given a mask */
+  /** Number of connectivity-changing operations applied since creation
+   *  (simplify, subdivide); see fm_mesh_get_vertex_origin. */
+  int32_t connectivity_changes;
+} fm_mesh_info;
+FM_API fm_status fm_mesh_info_init(fm_mesh_info* info, size_t struct_size);
+static inline void fm_mesh_info_default(fm_mesh_info* info) {
+  fm_mesh_info_init(info, sizeof *info);
+}
+FM_API fm_status fm_mesh_get_info(const fm_mesh* mesh, fm_mesh_info* info);
+
+/** Replaces all positions (vertex_count must match the mesh). */
+FM_API fm_status fm_mesh_set_positions(fm_mesh* mesh, const double* positions, size_t vertex_count);
+FM_API fm_status fm_mesh_set_positions_f(fm_mesh* mesh, const float* positions,
+                                         size_t vertex_count);
+/** Copies the positions into `out` (room for `vertex_capacity` vertices). */
+FM_API fm_status fm_mesh_get_positions(const fm_mesh* mesh, double* out, size_t vertex_capacity);
+FM_API fm_status fm_mesh_get_positions_f(const fm_mesh* mesh, float* out, size_t vertex_capacity);
+/** Copies the faces: face sizes (room for `face_capacity`; may be NULL) and the
+ *  concatenated corner indices (room for `index_capacity`; may be NULL). */
+FM_API fm_status fm_mesh_get_faces(const fm_mesh* mesh, uint32_t* face_sizes, size_t face_capacity,
+                                   uint32_t* indices, size_t index_capacity);
+
+/** Adds a UV layer (count*2 values; count = #V for FM_DOMAIN_VERTEX, #corners
+ *  for FM_DOMAIN_CORNER). `index` (may be NULL) receives the layer number.
+ *  Stages that keep connectivity leave UVs unchanged unless documented
+ *  otherwise; simplify keeps each surviving corner's UV and treats UV seams as
+ *  curves it never collapses across; subdivide refines UVs face-varying. */
+FM_API fm_status fm_mesh_add_uvs(fm_mesh* mesh, const double* uvs, size_t count, fm_domain domain,
+                                 size_t* index);
+FM_API fm_status fm_mesh_add_uvs_f(fm_mesh* mesh, const float* uvs, size_t count, fm_domain domain,
+                                   size_t* index);
+/** Copies UV layer `layer` (in its own domain; `capacity` elements of 2 values). */
+FM_API fm_status fm_mesh_get_uvs(const fm_mesh* mesh, size_t layer, double* out, size_t capacity);
+FM_API fm_status fm_mesh_get_uvs_f(const fm_mesh* mesh, size_t layer, float* out, size_t capacity);
+/** Domain of UV layer `layer`. */
+FM_API fm_status fm_mesh_get_uv_domain(const fm_mesh* mesh, size_t layer, fm_domain* domain);
+
+/** Gives input normals (count*3 values, per vertex or per corner). Only their
+ *  grouping matters: fm_mesh_compute_normals keeps corners whose input normals
+ *  differ apart (hard edges). NULL removes them. */
+FM_API fm_status fm_mesh_set_normals(fm_mesh* mesh, const double* normals, size_t count,
+                                     fm_domain domain);
+/** Area-weighted unit normals of the current positions, per vertex or per
+ *  corner (`capacity` elements of 3 values). Per corner, the corners of a
+ *  vertex are averaged together unless the input normals (fm_mesh_set_normals,
+ *  per corner) separated them. Degenerate neighbourhoods give (0, 0, 0). */
+FM_API fm_status fm_mesh_compute_normals(const fm_mesh* mesh, fm_domain domain, double* out,
+                                         size_t capacity);
+
+/** Adds a shape (morph target / shape key) as #V*3 absolute positions of the
+ *  same vertices. Stages that support shapes process them with the same
+ *  factorization as the base positions (denoise); connectivity changes map
+ *  them like any vertex data. `index` (may be NULL) receives its number. */
+FM_API fm_status fm_mesh_add_shape(fm_mesh* mesh, const double* positions, size_t vertex_count,
+                                   size_t* index);
+FM_API fm_status fm_mesh_add_shape_f(fm_mesh* mesh, const float* positions, size_t vertex_count,
+                                     size_t* index);
+FM_API fm_status fm_mesh_get_shape(const fm_mesh* mesh, size_t shape, double* out,
+                                   size_t vertex_capacity);
+FM_API fm_status fm_mesh_get_shape_f(const fm_mesh* mesh, size_t shape, float* out,
+                                     size_t vertex_capacity);
+
+/** Vertex locks: locked[v] != 0 means vertex v must not move (and is never
+ *  removed by simplify). A DCC's "only selected" mode locks the unselected
+ *  vertices. NULL removes the mask. */
+FM_API fm_status fm_mesh_set_vertex_locks(fm_mesh* mesh, const uint8_t* locked,
+                                          size_t vertex_count);
+
+/** Origins after connectivity changes, relative to the mesh as created:
+ *  vertex_origin[v] is the created vertex that vertex v is (-1 for vertices
+ *  created by subdivision), face_origin[f] the created face that face f lies
+ *  in or descends from, corner_origin[c] the created corner whose per-corner
+ *  data corner c carries (-1 when there is none, e.g. after subdivision).
+ *  Before any connectivity change all three are the identity. */
+FM_API fm_status fm_mesh_get_vertex_origin(const fm_mesh* mesh, int32_t* out, size_t capacity);
+FM_API fm_status fm_mesh_get_face_origin(const fm_mesh* mesh, int32_t* out, size_t capacity);
+FM_API fm_status fm_mesh_get_corner_origin(const fm_mesh* mesh, int32_t* out, size_t capacity);
+/** Maps per-vertex data of the mesh as created (source_count = created vertex
+ *  count, `components` values per vertex, e.g. vertex-group weights or
+ *  colours) to the current vertices through the linear map of the
+ *  connectivity changes: surviving vertices keep their value, subdivision
+ *  vertices get the subdivision stencil's weighted average. */
+FM_API fm_status fm_mesh_transfer_vertex_data(const fm_mesh* mesh, const double* source,
+                                              size_t source_count, size_t components, double* out,
+                                              size_t capacity);
+FM_API fm_status fm_mesh_transfer_vertex_data_f(const fm_mesh* mesh, const float* source,
+                                                size_t source_count, size_t components, float* out,
+                                                size_t capacity);
+
+/* ---------------------------------------------------------------- optimizer */
+/* The global least-squares problem of fairmesh (see constraints.hpp):
+ *
+ *   E(X) = sum_i w_i^2 |L_i X - delta_i|^2 + sum_c mu_c^2 |x_c - t_c|^2
+ *        + face barycenter, edge midpoint, one-ring and linear rows,
+ *   subject to x_p = t_p for pinned vertices p,
+ *
+ * factored once and solved for any number of target sets. Interactive use:
+ * pin the handle vertices once, fm_problem_precompute, then call
+ * fm_problem_solve with new pin_targets on every mouse move: only the
+ * right-hand side changes, nothing is refactored. Adding constraints or pins,
+ * setting the Laplacian or the solver options invalidates the factorization
+ * (the next precompute/solve redoes it); fm_problem_set_weights keeps the
+ * symbolic analysis and refactors numerically. */
+
+typedef struct fm_problem fm_problem;
+
+typedef enum fm_laplacian_weights {
+  FM_LAPLACIAN_UNIFORM = 0,          /**< umbrella 1/d: regularises triangles, robust */
+  FM_LAPLACIAN_COTANGENT = 1,        /**< cot a + cot b, clamped: follows geometry */
+  FM_LAPLACIAN_INVERSE_DISTANCE = 2, /**< 1/|e| */
+  FM_LAPLACIAN_MEAN_VALUE = 3        /**< Floater's mean-value weights */
+} fm_laplacian_weights;
+
+typedef enum fm_boundary_rows {
+  FM_BOUNDARY_ROWS_ONE_RING = 0, /**< boundary rows use the full one-ring */
+  FM_BOUNDARY_ROWS_CURVE = 1     /**< boundary rows use the two boundary neighbours */
+} fm_boundary_rows;
+
+typedef struct fm_laplacian_options {
+  size_t size;
+  int32_t weights;        /**< fm_laplacian_weights (default uniform) */
+  int32_t boundary;       /**< fm_boundary_rows (default one-ring) */
+  double cotangent_clamp; /**< |cot| limit (default 1e3) */
+  int32_t clamp_negative; /**< cotangent: negative edge weights set to 0 (default 1) */
+} fm_laplacian_options;
+FM_API fm_status fm_laplacian_options_init(fm_laplacian_options* options, size_t struct_size);
+static inline void fm_laplacian_options_default(fm_laplacian_options* options) {
+  fm_laplacian_options_init(options, sizeof *options);
+}
+
+typedef enum fm_solver_backend {
+  FM_SOLVER_AUTOMATIC = 0,         /**< direct up to auto_direct_limit, CG beyond */
+  FM_SOLVER_CHOLMOD = 1,           /**< sparse Cholesky (CHOLMOD, METIS ordering) */
+  FM_SOLVER_EIGEN_LDLT = 2,        /**< Eigen simplicial LDL^T (no BLAS) */
+  FM_SOLVER_CONJUGATE_GRADIENT = 3 /**< Jacobi-preconditioned CG */
+} fm_solver_backend;
+
+typedef enum fm_ordering {
+  FM_ORDERING_METIS = 0,
+  FM_ORDERING_AMD = 1,
+  FM_ORDERING_AUTOMATIC = 2
+} fm_ordering;
+
+typedef struct fm_solver_options {
+  size_t size;
+  int32_t backend;           /**< fm_solver_backend (default automatic) */
+  int32_t ordering;          /**< fm_ordering (default METIS) */
+  int32_t threads;           /**< worker threads, 0 = all cores (results identical) */
+  int32_t auto_direct_limit; /**< automatic: largest direct system (unknowns, 200000) */
+  double cg_tolerance;       /**< CG relative residual (1e-10) */
+  int32_t cg_max_iterations; /**< CG iteration limit (20000) */
+  int32_t compute_energies;  /**< fill fm_solve_report energies (default 1) */
+} fm_solver_options;
+FM_API fm_status fm_solver_options_init(fm_solver_options* options, size_t struct_size);
+static inline void fm_solver_options_default(fm_solver_options* options) {
+  fm_solver_options_init(options, sizeof *options);
+}
+
+/** What to do with connected components that carry no constraint. */
+typedef enum fm_free_components {
+  FM_FREE_COMPONENTS_ERROR = 0, /**< fail with FM_ERROR_PROCESSING naming the component */
+  FM_FREE_COMPONENTS_ANCHOR = 1 /**< add weak vertex rows to the reference positions */
+} fm_free_components;
+
+/** Constraint kinds (for fm_problem_set_weights and the energy arrays). */
+typedef enum fm_term {
+  FM_TERM_LAPLACIAN = 0,
+  FM_TERM_VERTEX = 1,
+  FM_TERM_FACE = 2,
+  FM_TERM_EDGE = 3,
+  FM_TERM_RING = 4,
+  FM_TERM_LINEAR = 5,
+  FM_TERM_ANCHOR = 6,
+  FM_TERM_COUNT = 7
+} fm_term;
+
+/** An empty problem over `vertex_count` unknown vertices. */
+FM_API fm_status fm_problem_create(size_t vertex_count, fm_problem** out);
+FM_API void fm_problem_destroy(fm_problem* problem);
+
+/** Sets the fairness operator from a mesh with the problem's vertex count
+ *  (weights computed from its current positions; polygon faces are
+ *  fan-triangulated, except for uniform weights, which use the polygon edges).
+ *  `options` may be NULL for the defaults. */
+FM_API fm_status fm_problem_set_laplacian(fm_problem* problem, const fm_mesh* mesh,
+                                          const fm_laplacian_options* options);
+/** Removes the fairness operator (a pure fitting problem). */
+FM_API fm_status fm_problem_clear_laplacian(fm_problem* problem);
+
+/* Soft constraints. `weights` gives one weight per element, or is NULL to use
+ * `weight` for all. Constraints accumulate in call order, which is the order of
+ * their targets (fm_targets). Indices are vertex indices of the problem. */
+/** Vertex rows mu * |x_v - t|, t = vertex target (default: the reference). */
+FM_API fm_status fm_problem_add_vertex_constraints(fm_problem* problem, const uint32_t* vertices,
+                                                   size_t count, const double* weights,
+                                                   double weight);
+/** Face barycenter rows lambda * (x_a + x_b + x_c), 3 indices per triangle;
+ *  target: the same sum over the reference. */
+FM_API fm_status fm_problem_add_face_constraints(fm_problem* problem, const uint32_t* triangles,
+                                                 size_t count, const double* weights,
+                                                 double weight);
+/** One barycenter row per triangle of `mesh` (polygons fan-triangulated). */
+FM_API fm_status fm_problem_add_mesh_face_constraints(fm_problem* problem, const fm_mesh* mesh,
+                                                      double weight);
+/** Edge midpoint rows eta * (x_a + x_b)/2, 2 indices per edge. */
+FM_API fm_status fm_problem_add_edge_constraints(fm_problem* problem, const uint32_t* edges,
+                                                 size_t count, const double* weights,
+                                                 double weight);
+/** One-ring barycenter rows (needs a Laplacian: it defines the one-rings). */
+FM_API fm_status fm_problem_add_ring_constraints(fm_problem* problem, const uint32_t* vertices,
+                                                 size_t count, const double* weights,
+                                                 double weight);
+/** A general row weight * sum_j a_j x_{v_j} with target t (3 values, NULL =
+ *  0). relative != 0: target = sum_j a_j r_j + t over the reference r. */
+FM_API fm_status fm_problem_add_linear_constraint(fm_problem* problem, const uint32_t* vertices,
+                                                  const double* coefficients, size_t term_count,
+                                                  double weight, const double* target,
+                                                  int relative);
+/** Hard pins: x_p equals its pin target exactly (the unknown is eliminated).
+ *  Pins accumulate in call order (the order of fm_targets.pin_targets). */
+FM_API fm_status fm_problem_add_pins(fm_problem* problem, const uint32_t* vertices, size_t count);
+/** Removes all pins / all soft constraints (not the Laplacian). */
+FM_API fm_status fm_problem_clear_pins(fm_problem* problem);
+FM_API fm_status fm_problem_clear_constraints(fm_problem* problem);
+/** Per-row weights of the Laplacian (#V values; 0 drops a row); NULL resets to 1. */
+FM_API fm_status fm_problem_set_laplacian_weights(fm_problem* problem, const double* weights,
+                                                  size_t count);
+/** Replaces the weights of every constraint of one kind (FM_TERM_VERTEX,
+ *  FACE, EDGE, RING, LINEAR; `count` = number of such constraints) or the
+ *  Laplacian row weights (FM_TERM_LAPLACIAN). The structure is unchanged, so
+ *  the next precompute reuses the symbolic analysis (numeric refactor only). */
+FM_API fm_status fm_problem_set_weights(fm_problem* problem, fm_term term, const double* weights,
+                                        size_t count);
+FM_API fm_status fm_problem_set_free_components(fm_problem* problem, fm_free_components mode,
+                                                double anchor_weight);
+/** Solver settings (NULL: defaults). Invalidates the factorization. */
+FM_API fm_status fm_problem_set_solver_options(fm_problem* problem,
+                                               const fm_solver_options* options);
+
+typedef struct fm_precompute_report {
+  size_t size;
+  int32_t backend;             /**< fm_solver_backend actually used */
+  int32_t supernodal;          /**< CHOLMOD chose the supernodal method */
+  int32_t unknowns;            /**< free vertices (#V minus pins) */
+  int32_t components;          /**< connected components of the unknowns */
+  int32_t anchored_components; /**< components given anchors (FM_FREE_COMPONENTS_ANCHOR) */
+  int32_t factorizations;      /**< full (symbolic + numeric) factorizations so far */
+  int32_t refactorizations;    /**< numeric-only refactorizations so far (set_weights) */
+  size_t rows;                 /**< rows of A per coordinate */
+  size_t nnz_a, nnz_system, nnz_factor;
+  size_t peak_memory_bytes; /**< estimate: system + factor */
+  double factor_flops;
+  double assembly_seconds, analysis_seconds, factorization_seconds;
+} fm_precompute_report;
+FM_API fm_status fm_precompute_report_init(fm_precompute_report* report, size_t struct_size);
+static inline void fm_precompute_report_default(fm_precompute_report* report) {
+  fm_precompute_report_init(report, sizeof *report);
+}
+
+/** Assembly, ordering and factorization (done by the first solve otherwise).
+ *  Does nothing if the factorization is current. `report` may be NULL. */
+FM_API fm_status fm_problem_precompute(fm_problem* problem, fm_progress_fn progress,
+                                       void* user_data, fm_precompute_report* report);
+/** The report of the current factorization (zeros before the first one). */
+FM_API fm_status fm_problem_get_precompute_report(const fm_problem* problem,
+                                                  fm_precompute_report* report);
+
+/** Right-hand side data of one solve. Only `reference` is required; a NULL
+ *  member is derived from it (vertex and pin targets: reference positions;
+ *  Laplacian targets: 0; linear rows: their own targets). */
+typedef struct fm_targets {
+  size_t size;
+  const double* reference;         /**< #V*3 reference positions (required) */
+  size_t vertex_count;             /**< #V of `reference` (must equal the problem's) */
+  const double* vertex_targets;    /**< #vertex constraints * 3, or NULL */
+  const double* pin_targets;       /**< #pins * 3, or NULL */
+  const double* laplacian_targets; /**< #V * 3 (delta), or NULL */
+  const double* linear_targets;    /**< #linear constraints * 3, or NULL */
+} fm_targets;
+FM_API fm_status fm_targets_init(fm_targets* targets, size_t struct_size);
+static inline void fm_targets_default(fm_targets* targets) {
+  fm_targets_init(targets, sizeof *targets);
+}
+
+typedef struct fm_solve_report {
+  size_t size;
+  double residual;                     /**< |A^T A X - A^T b| / |A^T b| */
+  int32_t iterations;                  /**< CG iterations (0 for direct) */
+  int32_t converged;                   /**< 0 if CG stopped at its limit */
+  double energy_before[FM_TERM_COUNT]; /**< per fm_term, at the reference */
+  double energy_after[FM_TERM_COUNT];  /**< per fm_term, at the solution */
+  double rhs_seconds, solve_seconds;
+} fm_solve_report;
+FM_API fm_status fm_solve_report_init(fm_solve_report* report, size_t struct_size);
+static inline void fm_solve_report_default(fm_solve_report* report) {
+  fm_solve_report_init(report, sizeof *report);
+}
+
+/** Solves for one target set, writing #V*3 positions into `out` (room for
+ *  `vertex_capacity` vertices). Precomputes first if needed. */
+FM_API fm_status fm_problem_solve(fm_problem* problem, const fm_targets* targets, double* out,
+                                  size_t vertex_capacity, fm_progress_fn progress, void* user_data,
+                                  fm_solve_report* report);
+/** Solves `count` target sets with one factorization and batched right-hand
+ *  sides; solution k is written at out + k * vertex_capacity * 3. `reports`
+ *  (may be NULL) is an array of `count` reports, each initialised. */
+FM_API fm_status fm_problem_solve_batch(fm_problem* problem, const fm_targets* targets,
+                                        size_t count, double* out, size_t vertex_capacity,
+                                        fm_progress_fn progress, void* user_data,
+                                        fm_solve_report* reports);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* FAIRMESH_FAIRMESH_H */
