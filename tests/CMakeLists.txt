@@ -46,3 +46,38 @@ if(TARGET fairmesh_c)
     add_test(NAME c_api.${case} COMMAND test_c_api ${case})
   endforeach()
 endif()
+
+# ---------------------------------------------------------------- Blender add-on
+# The ctypes bindings with the system Python (skipped without numpy), and the
+# add-on zip in a headless Blender (skipped when Blender is not installed).
+if(TARGET blender_addon)
+  get_property(_fairmesh_blender_zip GLOBAL PROPERTY FAIRMESH_BLENDER_ZIP)
+  # A Python with numpy: the one CMake finds, else the system's (python3-numpy
+  # installs into /usr/bin/python3, which a pyenv or venv python3 may hide).
+  find_package(Python3 COMPONENTS Interpreter)
+  set(_numpy_python "")
+  foreach(_py IN ITEMS "${Python3_EXECUTABLE}" /usr/bin/python3)
+    if(_py AND NOT _numpy_python AND EXISTS "${_py}")
+      execute_process(COMMAND "${_py}" -c "import numpy" RESULT_VARIABLE _rc OUTPUT_QUIET ERROR_QUIET)
+      if(_rc EQUAL 0)
+        set(_numpy_python "${_py}")
+      endif()
+    endif()
+  endforeach()
+  if(NOT _numpy_python AND Python3_Interpreter_FOUND)
+    set(_numpy_python "${Python3_EXECUTABLE}")  # the test reports the skip
+  endif()
+  if(_numpy_python)
+    add_test(NAME blender.bindings
+      COMMAND ${_numpy_python} ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_bindings.py
+              $<TARGET_FILE:fairmesh_c> ${PROJECT_SOURCE_DIR}/plugins/blender)
+    set_tests_properties(blender.bindings PROPERTIES SKIP_RETURN_CODE 77)
+  endif()
+  set(_blender_home "${CMAKE_CURRENT_BINARY_DIR}/blender_home")
+  add_test(NAME blender.addon
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/blender/run_blender_test.sh ${_fairmesh_blender_zip})
+  set_tests_properties(blender.addon PROPERTIES
+    SKIP_RETURN_CODE 77
+    TIMEOUT 900
+    ENVIRONMENT "BLENDER_USER_SCRIPTS=${_blender_home}/scripts;BLENDER_USER_CONFIG=${_blender_home}/config;BLENDER_USER_DATAFILES=${_blender_home}/datafiles")
+endif()

@@ -1,0 +1,92 @@
+# The add-on's ctypes bindings (plugins/blender/fairmesh_blender/fmlib.py)
+# against libfairmesh_c, with the system Python (no Blender needed):
+#   python3 test_bindings.py LIBRARY PLUGIN_DIR
+# Checks that every struct mirrors fairmesh.h (defaults read back field by
+# field), errors arrive as exceptions with the C message, and a solve session
+# works. Exit status 0 pass, 1 failure, 77 skipped (no numpy).
+import os
+import sys
+
+try:
+    import numpy as np
+except ImportError:
+    print("SKIP: numpy missing (apt-get install python3-numpy)")
+    sys.exit(77)
+
+LIB, PLUGIN = sys.argv[1], sys.argv[2]
+# fmlib.py alone (the package's __init__ needs bpy)
+import importlib.util  # noqa: E402
+
+_spec = importlib.util.spec_from_file_location(
+    "fmlib", os.path.join(PLUGIN, "fairmesh_blender", "fmlib.py"))
+fmlib = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(fmlib)
+
+failures = []
+
+
+def check(cond, what):
+    if not cond:
+        failures.append(what)
+        print("FAILED:", what)
+
+
+fmlib.load(LIB)
+check(fmlib.library().fm_abi_version() == 1, "ABI version 1")
+check("optimizer" in fmlib.capabilities(), "optimizer capability")
+
+# struct layouts: defaults land in the right fields
+s = fmlib.SolverOptions.default()
+check(s.size == fmlib.ctypes.sizeof(fmlib.SolverOptions), "solver options size")
+check((s.backend, s.ordering, s.threads, s.auto_direct_limit) == (0, 0, 0, 200000),
+      "solver options integers %r" % ((s.backend, s.ordering, s.threads, s.auto_direct_limit),))
+check(s.cg_tolerance == 1e-10 and s.cg_max_iterations == 20000 and s.compute_energies == 1,
+      "solver options tail")
+lo = fmlib.LaplacianOptions.default()
+check((lo.weights, lo.boundary, lo.cotangent_clamp, lo.clamp_negative) == (0, 0, 1e3, 1),
+      "laplacian options %r" % (lo.as_dict(),))
+for cls in (fmlib.MeshInfo, fmlib.PrecomputeReport, fmlib.Targets, fmlib.SolveReport):
+    check(cls.default().size == fmlib.ctypes.sizeof(cls), "%s size" % cls.__name__)
+
+# a quad mesh round trip and a fairing session
+V = np.array([[x, y, 0.0] for y in range(5) for x in range(5)], float)
+quads = [[y * 5 + x, y * 5 + x + 1, (y + 1) * 5 + x + 1, (y + 1) * 5 + x]
+         for y in range(4) for x in range(4)]
+m = fmlib.Mesh(V, [4] * 16, np.array(quads).reshape(-1))
+info = m.info()
+check((info.vertex_count, info.face_count, info.index_count, info.triangulated) == (25, 16, 64, 0),
+      "mesh info %r" % (info.as_dict(),))
+sizes, idx = m.faces()
+check(list(sizes) == [4] * 16 and list(idx) == list(np.array(quads).reshape(-1)), "faces")
+check(np.array_equal(m.positions(), V), "positions")
+p = fmlib.Problem(25)
+p.set_laplacian(m)
+border = [i for i in range(25) if i % 5 in (0, 4) or i // 5 in (0, 4)]
+p.add_pins(border)
+lifted = V.copy()
+lifted[border, 2] = 1.0
+X, r = p.solve(V, pin_targets=lifted[border])
+# harmonic with the whole border at z = 1: the interior is at z = 1 too
+check(np.abs(X[:, 2] - 1.0).max() < 1e-12, "harmonic fill of a constant border")
+check(r.residual < 1e-10, "residual")
+rep = p.report()
+check(rep.factorizations == 1 and rep.unknowns == 9, "precompute report %r" % (rep.as_dict(),))
+
+# errors come back as exceptions with the C message
+try:
+    fmlib.Mesh(V, [4], [0, 1, 2, 99])
+    check(False, "out-of-range index raises")
+except fmlib.FairmeshError as e:
+    check(e.status == "FM_ERROR_INVALID_ARGUMENT" and "references vertex 99" in str(e), str(e))
+# cancel from Python
+try:
+    q = fmlib.Problem(25)
+    q.set_laplacian(m)
+    q.add_pins(border)
+    q.solve(V, progress=lambda phase, f: True)
+    check(False, "cancel raises")
+except fmlib.Cancelled as e:
+    check("cancelled" in str(e), str(e))
+
+print("%s" % ("OK" if not failures else "%d failures" % len(failures)))
+sys.exit(1 if failures else 0)
