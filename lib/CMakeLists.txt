@@ -95,7 +95,16 @@ if(FAIRMESH_BUILD_C_API)
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
     RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
-  # pkg-config file for C consumers: pkg-config --cflags --libs fairmesh
+  # pkg-config file for C consumers: pkg-config --cflags --libs fairmesh. The
+  # prefix is computed from the .pc file's own location (relocatable installs,
+  # cmake --install --prefix) unless the install dirs are absolute.
+  if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}" OR IS_ABSOLUTE "${CMAKE_INSTALL_INCLUDEDIR}")
+    set(FAIRMESH_PC_PREFIX "${CMAKE_INSTALL_PREFIX}")
+  else()
+    file(RELATIVE_PATH _pc_up "/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/")
+    string(REGEX REPLACE "/$" "" _pc_up "${_pc_up}")
+    set(FAIRMESH_PC_PREFIX "\${pcfiledir}/${_pc_up}")
+  endif()
   if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
     set(FAIRMESH_PC_LIBDIR "${CMAKE_INSTALL_LIBDIR}")
   else()

@@ -11,6 +11,13 @@ PACKAGES=(
   libsuitesparse-dev libmetis-dev libopenblas-dev
   doctest-dev libcli11-dev nlohmann-json3-dev libfast-float-dev
 )
+# Blender (headless) and numpy run the Blender add-on tests (tests/blender). On
+# Debian 12 this is ~124 packages / 79 MB: ~4.5 minutes of apt on 2 cores
+# (measured: apt-get update 14 s, install 255 s). FAIRMESH_NO_BLENDER=1 skips
+# them; the Blender tests then report "skipped".
+if [[ "${FAIRMESH_NO_BLENDER:-0}" != 1 ]]; then
+  PACKAGES+=(blender python3-numpy)
+fi
 # Node.js and npm run the glTF validator. A machine may already have Node.js from
 # another source (e.g. nodesource, whose nodejs package conflicts with Debian's
 # npm): only ask for Debian's packages when the commands are missing.

@@ -45,6 +45,11 @@ if(TARGET fairmesh_c)
           constraint_kinds problem_errors threads)
     add_test(NAME c_api.${case} COMMAND test_c_api ${case})
   endforeach()
+  if(CMAKE_NM AND NOT APPLE AND NOT WIN32)
+    add_test(NAME c_api.exports
+      COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DLIBRARY=$<TARGET_FILE:fairmesh_c>
+              -P ${CMAKE_CURRENT_SOURCE_DIR}/c_api/check_exports.cmake)
+  endif()
 endif()
 
 # ---------------------------------------------------------------- Blender add-on
