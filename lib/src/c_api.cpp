@@ -292,6 +292,8 @@ FM_API const char* fm_status_string(fm_status status) {
       return "FM_ERROR_UNSUPPORTED";
     case FM_ERROR_INTERNAL:
       return "FM_ERROR_INTERNAL";
+    case FM_STATUS_MAX_ENUM:
+      break;
   }
   return "FM_ERROR_UNKNOWN";
 }
@@ -1305,5 +1307,3 @@ FM_API fm_status fm_problem_solve_batch(fm_problem* problem, const fm_targets* t
       }
   });
 }
-
-

@@ -19,6 +19,8 @@
  *   array takes the number of elements (vertices, faces, corners, ...) the
  *   buffer holds and fails with FM_ERROR_INVALID_ARGUMENT if it is too small.
  *   Query the sizes first (fm_mesh_get_info).
+ * - Enumerations end with a *_MAX_ENUM = 0x7fffffff member so they are 32-bit
+ *   in C and C++ alike; enum-typed struct fields are int32_t.
  * - Versioned structs: every options, report and target struct starts with a
  *   `size` member, set to sizeof(struct) at the caller's compile time by its
  *   fm_*_default() initialiser (static inline functions in this header). The
@@ -86,7 +88,8 @@ typedef enum fm_status {
   /** The operation is not available in this build (see fm_capabilities). */
   FM_ERROR_UNSUPPORTED = 7,
   /** A bug in fairmesh (an unexpected exception); please report the message. */
-  FM_ERROR_INTERNAL = 8
+  FM_ERROR_INTERNAL = 8,
+  FM_STATUS_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
 } fm_status;
 
 /** The calling thread's message for its last failed call ("" after success).
@@ -109,7 +112,8 @@ typedef struct fm_mesh fm_mesh;
 /** Where per-element data lives. */
 typedef enum fm_domain {
   FM_DOMAIN_VERTEX = 0, /**< one value per vertex */
-  FM_DOMAIN_CORNER = 1  /**< one value per face corner (Blender "loops"), in face order */
+  FM_DOMAIN_CORNER = 1 /**< one value per face corner (Blender "loops"), in face order */,
+  FM_DOMAIN_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
 } fm_domain;
 
 /** Creates a mesh from #V*3 positions and polygon faces: face_sizes[f] corners
@@ -251,12 +255,14 @@ typedef enum fm_laplacian_weights {
   FM_LAPLACIAN_UNIFORM = 0,          /**< umbrella 1/d: regularises triangles, robust */
   FM_LAPLACIAN_COTANGENT = 1,        /**< cot a + cot b, clamped: follows geometry */
   FM_LAPLACIAN_INVERSE_DISTANCE = 2, /**< 1/|e| */
-  FM_LAPLACIAN_MEAN_VALUE = 3        /**< Floater's mean-value weights */
+  FM_LAPLACIAN_MEAN_VALUE = 3 /**< Floater's mean-value weights */,
+  FM_LAPLACIAN_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
 } fm_laplacian_weights;
 
 typedef enum fm_boundary_rows {
   FM_BOUNDARY_ROWS_ONE_RING = 0, /**< boundary rows use the full one-ring */
-  FM_BOUNDARY_ROWS_CURVE = 1     /**< boundary rows use the two boundary neighbours */
+  FM_BOUNDARY_ROWS_CURVE = 1 /**< boundary rows use the two boundary neighbours */,
+  FM_BOUNDARY_ROWS_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
 } fm_boundary_rows;
 
 typedef struct fm_laplacian_options {
@@ -272,16 +278,18 @@ static inline void fm_laplacian_options_default(fm_laplacian_options* options) {
 }
 
 typedef enum fm_solver_backend {
-  FM_SOLVER_AUTOMATIC = 0,         /**< direct up to auto_direct_limit, CG beyond */
-  FM_SOLVER_CHOLMOD = 1,           /**< sparse Cholesky (CHOLMOD, METIS ordering) */
-  FM_SOLVER_EIGEN_LDLT = 2,        /**< Eigen simplicial LDL^T (no BLAS) */
-  FM_SOLVER_CONJUGATE_GRADIENT = 3 /**< Jacobi-preconditioned CG */
+  FM_SOLVER_AUTOMATIC = 0,  /**< direct up to auto_direct_limit, CG beyond */
+  FM_SOLVER_CHOLMOD = 1,    /**< sparse Cholesky (CHOLMOD, METIS ordering) */
+  FM_SOLVER_EIGEN_LDLT = 2, /**< Eigen simplicial LDL^T (no BLAS) */
+  FM_SOLVER_CONJUGATE_GRADIENT = 3 /**< Jacobi-preconditioned CG */,
+  FM_SOLVER_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
 } fm_solver_backend;
 
 typedef enum fm_ordering {
   FM_ORDERING_METIS = 0,
   FM_ORDERING_AMD = 1,
-  FM_ORDERING_AUTOMATIC = 2
+  FM_ORDERING_AUTOMATIC = 2,
+  FM_ORDERING_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
 } fm_ordering;
 
 typedef struct fm_solver_options {
@@ -302,7 +310,8 @@ static inline void fm_solver_options_default(fm_solver_options* options) {
 /** What to do with connected components that carry no constraint. */
 typedef enum fm_free_components {
   FM_FREE_COMPONENTS_ERROR = 0, /**< fail with FM_ERROR_PROCESSING naming the component */
-  FM_FREE_COMPONENTS_ANCHOR = 1 /**< add weak vertex rows to the reference positions */
+  FM_FREE_COMPONENTS_ANCHOR = 1 /**< add weak vertex rows to the reference positions */,
+  FM_FREE_COMPONENTS_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
 } fm_free_components;
 
 /** Constraint kinds (for fm_problem_set_weights and the energy arrays). */
@@ -314,7 +323,8 @@ typedef enum fm_term {
   FM_TERM_RING = 4,
   FM_TERM_LINEAR = 5,
   FM_TERM_ANCHOR = 6,
-  FM_TERM_COUNT = 7
+  FM_TERM_COUNT = 7,
+  FM_TERM_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
 } fm_term;
 
 /** An empty problem over `vertex_count` unknown vertices. */
