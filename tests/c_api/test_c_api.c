@@ -919,10 +919,9 @@ static void test_threads(void) {
     memset(&args[i], 0, sizeof args[i]);
     args[i].t = &t;
     args[i].noisy = noisy;
-    args[i].out = (double*)malloc(t.nv * 3 * sizeof(double));
+    args[i].out = i == 0 ? sequential : (double*)malloc(t.nv * 3 * sizeof(double));
     args[i].fail_first = i % 2;
   }
-  args[0].out = sequential;
   worker(&args[0]);
   CHECK(args[0].status == FM_OK);
   args[0].out = (double*)malloc(t.nv * 3 * sizeof(double));
