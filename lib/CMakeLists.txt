@@ -7,7 +7,17 @@ add_library(fairmesh
   src/baselines.cpp
   src/closest_point.cpp
   src/constraints.cpp
+  src/gltf_accessor.cpp
+  src/gltf_scene.cpp
+  src/gltf_schema.cpp
+  src/gltf_write.cpp
   src/io.cpp
+  src/io_gltf.cpp
+  src/io_meshfile.cpp
+  src/io_obj.cpp
+  src/io_off.cpp
+  src/io_ply.cpp
+  src/io_stl.cpp
   src/laplacian.cpp
   src/mesh.cpp
   src/metrics.cpp
@@ -18,7 +28,9 @@ add_library(fairmesh
   src/solver.cpp
   src/solver_backends.cpp
   src/stages_builtin.cpp
+  src/topology.cpp
   src/version.cpp
+  src/weld.cpp
 )
 # Seeded noise must be bit-identical across compilers and targets: no fused
 # multiply-add contraction in the code that computes it.
@@ -43,7 +55,7 @@ target_link_libraries(fairmesh
   PUBLIC Eigen3::Eigen OpenMeshCore
   PRIVATE OpenMeshTools TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
           OpenSubdiv::osdCPU SuiteSparse::CHOLMOD METIS::METIS
-          OpenMP::OpenMP_CXX Threads::Threads ${CMAKE_DL_LIBS})
+          OpenMP::OpenMP_CXX Threads::Threads ZLIB::ZLIB ${CMAKE_DL_LIBS})
 # OpenMesh's headers trigger -Wextra noise; treat them as system headers.
 get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
 if(_om_inc)

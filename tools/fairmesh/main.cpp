@@ -27,6 +27,9 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", ctx.flags.quiet, "No progress or log output");
 
   // Subcommands (one line each, in the order they appear in --help).
+  add_info_command(app, ctx);
+  add_convert_command(app, ctx);
+  add_run_command(app, ctx);
   add_stages_command(app, ctx);
 
   try {
