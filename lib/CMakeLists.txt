@@ -79,6 +79,9 @@ install(FILES "${CMAKE_CURRENT_BINARY_DIR}/generated/fairmesh/version.hpp"
 if(FAIRMESH_BUILD_C_API)
   add_library(fairmesh_c SHARED
     src/c_api.cpp
+    src/c_api_denoise.cpp
+    src/c_api_improve.cpp
+    src/c_api_simplify.cpp
   )
   add_library(fairmesh::fairmesh_c ALIAS fairmesh_c)
   fairmesh_target_options(fairmesh_c)

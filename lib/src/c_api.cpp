@@ -114,19 +114,25 @@ std::vector<std::size_t> face_offsets(const fm_mesh& mesh) {
   return offsets;
 }
 
-Triangles triangulate(const fm_mesh& mesh, std::vector<int>* triangle_face) {
+Triangles triangulate(const fm_mesh& mesh, std::vector<int>* triangle_face,
+                      Triangles* triangle_corners) {
   std::size_t count = 0;
   for (auto n : mesh.face_sizes) count += n - 2;
   Triangles F(static_cast<Eigen::Index>(count), 3);
   if (triangle_face) triangle_face->assign(count, 0);
+  if (triangle_corners) triangle_corners->resize(static_cast<Eigen::Index>(count), 3);
   std::size_t t = 0, corner = 0;
   for (std::size_t f = 0; f < mesh.face_count(); ++f) {
     const std::uint32_t n = mesh.face_sizes[f];
     for (std::uint32_t k = 1; k + 1 < n; ++k, ++t) {
-      F.row(static_cast<Eigen::Index>(t)) << static_cast<int>(mesh.indices[corner]),
+      const auto row = static_cast<Eigen::Index>(t);
+      F.row(row) << static_cast<int>(mesh.indices[corner]),
           static_cast<int>(mesh.indices[corner + k]),
           static_cast<int>(mesh.indices[corner + k + 1]);
       if (triangle_face) (*triangle_face)[t] = static_cast<int>(f);
+      if (triangle_corners)
+        triangle_corners->row(row) << static_cast<int>(corner), static_cast<int>(corner + k),
+            static_cast<int>(corner + k + 1);
     }
     corner += n;
   }
@@ -234,12 +240,107 @@ void record_connectivity_change(fm_mesh& mesh, const SparseMatrix& step,
   ++mesh.connectivity_changes;
 }
 
+void replace_with_subset(fm_mesh& mesh, Positions V, const Triangles& F,
+                         const std::vector<int>& vertex_origin,
+                         const std::vector<std::int32_t>& face_from,
+                         const std::vector<std::int32_t>& corner_from) {
+  const std::size_t nv = static_cast<std::size_t>(V.rows());
+  const std::size_t nf = static_cast<std::size_t>(F.rows());
+  if (vertex_origin.size() != nv || face_from.size() != nf || corner_from.size() != 3 * nf)
+    throw ProcessingError("internal: inconsistent origin maps after a connectivity change");
+  auto pick_rows = [](const fm_attribute& a, const auto& from) {
+    fm_attribute out;
+    out.domain = a.domain;
+    out.values.setZero(static_cast<Eigen::Index>(from.size()), a.values.cols());
+    for (std::size_t i = 0; i < from.size(); ++i)
+      if (from[i] >= 0) out.values.row(static_cast<Eigen::Index>(i)) = a.values.row(from[i]);
+    return out;
+  };
+  auto remap = [&](const fm_attribute& a) {
+    return a.domain == FM_DOMAIN_VERTEX ? pick_rows(a, vertex_origin) : pick_rows(a, corner_from);
+  };
+  std::vector<fm_attribute> uvs;
+  for (const auto& uv : mesh.uvs) uvs.push_back(remap(uv));
+  std::optional<fm_attribute> normals;
+  if (mesh.normals) normals = remap(*mesh.normals);
+  std::vector<Positions> shapes;
+  for (const auto& s : mesh.shapes) {
+    Positions S(static_cast<Eigen::Index>(nv), 3);
+    for (std::size_t i = 0; i < nv; ++i)
+      S.row(static_cast<Eigen::Index>(i)) = s.row(vertex_origin[i]);
+    shapes.push_back(std::move(S));
+  }
+  std::vector<std::uint8_t> locks;
+  if (!mesh.locks.empty())
+    for (int o : vertex_origin) locks.push_back(mesh.locks[static_cast<std::size_t>(o)]);
+  std::vector<std::int32_t> groups;
+  if (!mesh.face_groups.empty())
+    for (std::int32_t f : face_from)
+      groups.push_back(f >= 0 ? mesh.face_groups[static_cast<std::size_t>(f)] : 0);
+  const SparseMatrix step = selection_step(vertex_origin, mesh.vertex_count());
+  const std::size_t pv = mesh.vertex_count(), pf = mesh.face_count(), pc = mesh.corner_count();
+  // Commit (nothing above modified the mesh).
+  mesh.V = std::move(V);
+  mesh.face_sizes.assign(nf, 3);
+  mesh.indices.resize(3 * nf);
+  for (std::size_t f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k)
+      mesh.indices[3 * f + static_cast<std::size_t>(k)] =
+          static_cast<std::uint32_t>(F(static_cast<Eigen::Index>(f), k));
+  mesh.uvs = std::move(uvs);
+  mesh.normals = std::move(normals);
+  mesh.shapes = std::move(shapes);
+  mesh.locks = std::move(locks);
+  mesh.face_groups = std::move(groups);
+  record_connectivity_change(mesh, step, face_from, corner_from, pv, pf, pc);
+}
+
 void map_shapes(fm_mesh& mesh, const SparseMatrix& step, const Positions& previous_base) {
   for (auto& shape : mesh.shapes) {
     Positions d = shape - previous_base;
     Positions mapped = mesh.V + step * d;
     shape = std::move(mapped);
   }
+}
+
+void unsupported(const char* function, const char* stage) {
+  throw Unsupported(std::string(function) + ": this build of libfairmesh_c has no " + stage +
+                    " stage (see fm_capabilities())");
+}
+
+void commit_positions(fm_mesh& mesh, Positions V, std::vector<Positions>* shapes) {
+  if (V.rows() != mesh.V.rows())
+    throw ProcessingError("internal: a stage returned " + str(static_cast<std::size_t>(V.rows())) +
+                          " positions for " + str(mesh.vertex_count()) + " vertices");
+  std::vector<Positions> new_shapes;
+  new_shapes.reserve(mesh.shapes.size());
+  for (std::size_t k = 0; k < mesh.shapes.size(); ++k) {
+    if (shapes)
+      new_shapes.push_back(std::move((*shapes)[k]));
+    else
+      new_shapes.push_back(mesh.shapes[k] + (V - mesh.V));
+  }
+  for (int v : locked_vertices(mesh)) {
+    V.row(v) = mesh.V.row(v);
+    for (std::size_t k = 0; k < new_shapes.size(); ++k)
+      new_shapes[k].row(v) = mesh.shapes[k].row(v);
+  }
+  mesh.V = std::move(V);
+  mesh.shapes = std::move(new_shapes);
+}
+
+std::vector<int> locked_vertices(const fm_mesh& mesh) {
+  std::vector<int> out;
+  for (std::size_t v = 0; v < mesh.locks.size(); ++v)
+    if (mesh.locks[v]) out.push_back(static_cast<int>(v));
+  return out;
+}
+
+void check_enum(std::int32_t value, std::int32_t lo, std::int32_t hi, const char* function,
+                const char* what) {
+  if (value < lo || value > hi)
+    throw InvalidArgument(std::string(function) + ": unknown " + what + " " +
+                          std::to_string(value));
 }
 
 }  // namespace fairmesh::capi
@@ -265,7 +366,17 @@ FM_API int fm_abi_version(void) {
 }
 
 FM_API const char* fm_capabilities(void) {
-  return "optimizer";
+  return "optimizer"
+#ifdef FM_CAPI_HAS_DENOISE
+         ",denoise"
+#endif
+#ifdef FM_CAPI_HAS_SIMPLIFY
+         ",simplify"
+#endif
+#ifdef FM_CAPI_HAS_IMPROVE
+         ",improve"
+#endif
+      ;
 }
 
 FM_API const char* fm_last_error_message(void) {
@@ -704,6 +815,21 @@ FM_API fm_status fm_mesh_set_vertex_locks(fm_mesh* mesh, const uint8_t* locked,
       throw InvalidArgument(std::string(fn) + ": " + str(vertex_count) + " locks for " +
                             str(mesh->vertex_count()) + " vertices");
     mesh->locks.assign(locked, locked + vertex_count);
+  });
+}
+
+FM_API fm_status fm_mesh_set_face_groups(fm_mesh* mesh, const int32_t* groups, size_t face_count) {
+  return guard([&] {
+    const char* fn = "fm_mesh_set_face_groups";
+    require(mesh, fn, "mesh");
+    if (groups == nullptr) {
+      mesh->face_groups.clear();
+      return;
+    }
+    if (face_count != mesh->face_count())
+      throw InvalidArgument(std::string(fn) + ": " + str(face_count) + " groups for " +
+                            str(mesh->face_count()) + " faces");
+    mesh->face_groups.assign(groups, groups + face_count);
   });
 }
 

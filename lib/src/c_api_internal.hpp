@@ -21,6 +21,19 @@
 #include "fairmesh/progress.hpp"
 #include "fairmesh/solver.hpp"
 
+// Stages are wrapped when their C++ header is part of the library; without it
+// the C functions exist and return FM_ERROR_UNSUPPORTED (fm_capabilities()
+// lists what is there).
+#if __has_include("fairmesh/denoise.hpp")
+#define FM_CAPI_HAS_DENOISE 1
+#endif
+#if __has_include("fairmesh/simplify.hpp")
+#define FM_CAPI_HAS_SIMPLIFY 1
+#endif
+#if __has_include("fairmesh/improve.hpp")
+#define FM_CAPI_HAS_IMPROVE 1
+#endif
+
 /// Per-vertex or per-corner attribute values (#elements by components).
 struct fm_attribute {
   fm_domain domain = FM_DOMAIN_VERTEX;
@@ -35,6 +48,7 @@ struct fm_mesh {
   std::optional<fm_attribute> normals;      // 3 components, only their grouping is used
   std::vector<fairmesh::Positions> shapes;  // #V by 3 absolute positions each
   std::vector<std::uint8_t> locks;          // #V or empty
+  std::vector<std::int32_t> face_groups;    // #F or empty
 
   // Bookkeeping of connectivity changes, relative to the mesh as created.
   int connectivity_changes = 0;
@@ -60,6 +74,15 @@ struct fm_problem {
 
 namespace fairmesh::capi {
 
+/// A stage missing from this build (mapped to FM_ERROR_UNSUPPORTED).
+class Unsupported : public Error {
+ public:
+  using Error::Error;
+};
+
+/// Throws the FM_ERROR_UNSUPPORTED error for a stage this build lacks.
+[[noreturn]] void unsupported(const char* function, const char* stage);
+
 /// Sets the calling thread's error message.
 void set_error(const std::string& message);
 void clear_error();
@@ -71,6 +94,9 @@ fm_status guard(F&& body) noexcept {
   try {
     body();
     return FM_OK;
+  } catch (const Unsupported& e) {
+    set_error(e.what());
+    return FM_ERROR_UNSUPPORTED;
   } catch (const Cancelled& e) {
     set_error(e.what());
     return FM_ERROR_CANCELLED;
@@ -202,8 +228,10 @@ void check_capacity(std::size_t capacity, std::size_t needed, const char* functi
                     const char* what);
 
 /// The mesh's faces split into triangles (fans from corner 0), #T by 3, and for
-/// each triangle the face it came from.
-Triangles triangulate(const fm_mesh& mesh, std::vector<int>* triangle_face = nullptr);
+/// each triangle the face it came from and the mesh corner of each of its
+/// corners (#T by 3).
+Triangles triangulate(const fm_mesh& mesh, std::vector<int>* triangle_face = nullptr,
+                      Triangles* triangle_corners = nullptr);
 /// Undirected polygon edges (a < b), sorted, each once.
 std::vector<std::array<int, 2>> polygon_edges(const fm_mesh& mesh);
 /// Offset of each face's first corner in mesh.indices (#F + 1 entries).
@@ -225,8 +253,33 @@ void record_connectivity_change(fm_mesh& mesh, const SparseMatrix& step,
                                 std::size_t previous_vertices, std::size_t previous_faces,
                                 std::size_t previous_corners);
 
+/// Replaces the mesh's connectivity after a stage that kept some vertices
+/// (`vertex_origin`: previous vertex of each new one) and built new triangles
+/// F (#F' by 3) from previous faces `face_from` and previous corners
+/// `corner_from` (one per new corner, row-major over F; -1 for none). Maps
+/// UVs, normals, shapes (survivors keep theirs), locks and face groups, and
+/// records the change.
+void replace_with_subset(fm_mesh& mesh, Positions V, const Triangles& F,
+                         const std::vector<int>& vertex_origin,
+                         const std::vector<std::int32_t>& face_from,
+                         const std::vector<std::int32_t>& corner_from);
+
 /// A selection matrix step: row i has a single 1 at column origin[i] (#new by previous).
 SparseMatrix selection_step(const std::vector<int>& origin, std::size_t previous_vertices);
+
+/// Commits new positions of a stage that keeps connectivity. `shapes` are the
+/// stage's own results for the mesh's shapes (same order), or null when the
+/// stage has no morph-target support: then every shape keeps its displacement
+/// from the base. Locked vertices are restored exactly (a guarantee of the C
+/// API, also for stages whose passes only approximately honour pins).
+void commit_positions(fm_mesh& mesh, Positions V, std::vector<Positions>* shapes = nullptr);
+
+/// Locked vertex indices (empty without locks).
+std::vector<int> locked_vertices(const fm_mesh& mesh);
+
+/// Throws InvalidArgument unless lo <= value <= hi (enumerations in options).
+void check_enum(std::int32_t value, std::int32_t lo, std::int32_t hi, const char* function,
+                const char* what);
 
 /// Reads an fm_solver_options (NULL: defaults) into SolverOptions, checking ranges.
 SolverOptions read_solver_options(const fm_solver_options* options, const char* function);

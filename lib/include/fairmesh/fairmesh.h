@@ -213,6 +213,12 @@ FM_API fm_status fm_mesh_get_shape_f(const fm_mesh* mesh, size_t shape, float* o
 FM_API fm_status fm_mesh_set_vertex_locks(fm_mesh* mesh, const uint8_t* locked,
                                           size_t vertex_count);
 
+/** Face groups (#F values, e.g. material indices; NULL removes them): edges
+ *  between faces of different groups are treated like attribute seams
+ *  (simplify never merges across them, improve slides their vertices only
+ *  along them). Connectivity changes carry each face's group. */
+FM_API fm_status fm_mesh_set_face_groups(fm_mesh* mesh, const int32_t* groups, size_t face_count);
+
 /** Origins after connectivity changes, relative to the mesh as created:
  *  vertex_origin[v] is the created vertex that vertex v is (-1 for vertices
  *  created by subdivision), face_origin[f] the created face that face f lies
@@ -461,6 +467,198 @@ FM_API fm_status fm_problem_solve_batch(fm_problem* problem, const fm_targets* t
                                         size_t count, double* out, size_t vertex_capacity,
                                         fm_progress_fn progress, void* user_data,
                                         fm_solve_report* reports);
+
+/* ------------------------------------------------------------------- stages */
+/* Stage functions process an fm_mesh in place. Each takes its options struct
+ * (NULL: defaults), a progress callback and an optional report. On failure or
+ * cancellation the mesh is unchanged. Vertex locks (fm_mesh_set_vertex_locks)
+ * are honoured by every stage: locked vertices do not move (simplify: are
+ * not removed either). */
+
+/** What happens to boundary vertices (edges used by one face). */
+typedef enum fm_boundary_mode {
+  FM_BOUNDARY_FIXED = 0, /**< pinned at their input positions */
+  FM_BOUNDARY_FREE = 1,  /**< treated like interior vertices */
+  FM_BOUNDARY_SMOOTH = 2 /**< smoothed as curves, held by a positional weight */,
+  FM_BOUNDARY_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
+} fm_boundary_mode;
+
+/** Three-way switches. */
+typedef enum fm_switch {
+  FM_AUTO = 0,
+  FM_ON = 1,
+  FM_OFF = 2,
+  FM_SWITCH_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
+} fm_switch;
+
+/* ---- denoise: one global solve with face barycenter fidelity, sharp
+ * features kept (detected creases and corners), optional normal-guided pass.
+ * Connectivity, UVs and normals' grouping are kept; shapes are denoised with
+ * the same factorization; polygons are processed as fan triangles. */
+#define FM_HAVE_DENOISE 1
+
+typedef struct fm_denoise_options {
+  size_t size;
+  double strength;  /**< smoothing in [0, 1] (0.5): lambda = 10^(-1.3 strength) */
+  double lambda;    /**< face barycenter weight (> 0) overriding strength; 0 = from strength */
+  double mu;        /**< positional weight of crease vertices; < 0 = default (1) */
+  int32_t weights;  /**< fm_laplacian_weights (uniform) */
+  int32_t boundary; /**< fm_boundary_mode (fixed) */
+  double boundary_weight; /**< FM_BOUNDARY_SMOOTH: positional weight (1) */
+  int32_t features;       /**< FM_AUTO: detect creases and corners; FM_OFF: none */
+  double feature_angle;   /**< crease detection: dihedral angle in degrees (35) */
+  int32_t normal_guided;  /**< second, normal-guided pass: FM_AUTO (when creases were found), FM_ON,
+                             FM_OFF */
+  int32_t normal_guided_iterations; /**< re-solves of that pass (10) */
+  int32_t threads;                  /**< worker threads, 0 = all cores */
+} fm_denoise_options;
+FM_API fm_status fm_denoise_options_init(fm_denoise_options* options, size_t struct_size);
+static inline void fm_denoise_options_default(fm_denoise_options* options) {
+  fm_denoise_options_init(options, sizeof *options);
+}
+
+typedef struct fm_denoise_report {
+  size_t size;
+  double lambda, mu; /**< weights used */
+  size_t crease_edges, crease_vertices;
+  size_t corners; /**< detected corners plus locked vertices (both pinned) */
+  size_t boundary_vertices, pinned_vertices;
+  int32_t closed;                     /**< no boundary and no non-manifold edge */
+  int32_t normal_guided;              /**< the second pass ran */
+  int32_t shapes;                     /**< shapes denoised with the same factorization */
+  double volume_before, volume_after; /**< closed meshes */
+  double mean_displacement, max_displacement;
+  double residual; /**< of the first pass */
+  double seconds;
+} fm_denoise_report;
+FM_API fm_status fm_denoise_report_init(fm_denoise_report* report, size_t struct_size);
+static inline void fm_denoise_report_default(fm_denoise_report* report) {
+  fm_denoise_report_init(report, sizeof *report);
+}
+
+FM_API fm_status fm_denoise(fm_mesh* mesh, const fm_denoise_options* options,
+                            fm_progress_fn progress, void* user_data, fm_denoise_report* report);
+
+/* ---- simplify: quadric-error halfedge collapse, attribute aware. The
+ * surviving vertices keep their positions and data; UV (and per-corner
+ * normal) seams and face-group borders are curves the decimation never
+ * collapses across. The result is a triangle mesh; the origin maps
+ * (fm_mesh_get_vertex_origin, ...) tell what each element came from. Shapes
+ * keep the surviving vertices' positions. */
+#define FM_HAVE_SIMPLIFY 1
+
+typedef enum fm_simplify_target {
+  FM_SIMPLIFY_RATIO = 0, /**< keep `ratio` of the faces */
+  FM_SIMPLIFY_FACES = 1, /**< reach `faces` faces */
+  FM_SIMPLIFY_ERROR = 2, /**< collapse while the error stays below `max_error` */
+  FM_SIMPLIFY_TARGET_MAX_ENUM = 0x7fffffff
+} fm_simplify_target;
+
+typedef struct fm_simplify_options {
+  size_t size;
+  int32_t target;         /**< fm_simplify_target (ratio) */
+  double ratio;           /**< share of the faces to keep, (0, 1] (0.5) */
+  size_t faces;           /**< FM_SIMPLIFY_FACES: faces to reach (>= 1) */
+  double max_error;       /**< FM_SIMPLIFY_ERROR: relative to the bounding-box diagonal (0.01) */
+  int32_t lock_border;    /**< keep open boundaries (1) */
+  int32_t preserve_seams; /**< keep UV / normal seams and face-group borders (1) */
+  double max_normal_deviation; /**< largest face normal change per collapse, degrees (60) */
+  double min_angle;            /**< refuse collapses creating smaller angles, degrees (0 = off) */
+  int32_t max_valence;         /**< refuse collapses raising a valence above this (0 = off) */
+  int32_t measure_error;       /**< measure the Hausdorff / RMS distance (1) */
+} fm_simplify_options;
+FM_API fm_status fm_simplify_options_init(fm_simplify_options* options, size_t struct_size);
+static inline void fm_simplify_options_default(fm_simplify_options* options) {
+  fm_simplify_options_init(options, sizeof *options);
+}
+
+typedef struct fm_simplify_report {
+  size_t size;
+  size_t input_vertices, input_faces; /**< of the triangulated input */
+  size_t output_vertices, output_faces;
+  size_t target_faces;    /**< aimed for (0 for the error target) */
+  int32_t target_reached; /**< 0 when locks or guards stopped early */
+  size_t collapses, locked_vertices, seam_edges;
+  double hausdorff, hausdorff_relative; /**< two-sided; -1 when not measured */
+  double rms, rms_relative;             /**< -1 when not measured */
+  double diagonal;                      /**< bounding-box diagonal of the input */
+  double seconds;
+} fm_simplify_report;
+FM_API fm_status fm_simplify_report_init(fm_simplify_report* report, size_t struct_size);
+static inline void fm_simplify_report_default(fm_simplify_report* report) {
+  fm_simplify_report_init(report, sizeof *report);
+}
+
+FM_API fm_status fm_simplify(fm_mesh* mesh, const fm_simplify_options* options,
+                             fm_progress_fn progress, void* user_data, fm_simplify_report* report);
+
+/* ---- improve: regular triangles from one global solve of the uniform
+ * Laplacian with shape-keeping targets and fidelity rows, projected back onto
+ * a reference surface (the mesh before simplification, or the input itself).
+ * Boundaries, creases, UV seams and face-group borders are curves their
+ * vertices slide along. Connectivity is kept; per-corner UVs and the shapes'
+ * displacements are re-evaluated where vertices moved (barycentric on the
+ * input triangle under the vertex, on the vertex's own side of every seam). */
+#define FM_HAVE_IMPROVE 1
+
+typedef enum fm_shape_targets {
+  FM_SHAPE_COTANGENT = 0,      /**< the input's cotangent Laplacian (keeps curvature) */
+  FM_SHAPE_UNIFORM_NORMAL = 1, /**< normal part of the input's uniform Laplacian */
+  FM_SHAPE_ZERO = 2,           /**< none: plain fairing (shrinks) */
+  FM_SHAPE_MAX_ENUM = 0x7fffffff
+} fm_shape_targets;
+
+typedef enum fm_projection {
+  FM_PROJECTION_NONE = 0,
+  FM_PROJECTION_PROJECT = 1,             /**< closest points on the reference */
+  FM_PROJECTION_PROJECT_AND_RESOLVE = 2, /**< project, re-solve, project */
+  FM_PROJECTION_MAX_ENUM = 0x7fffffff
+} fm_projection;
+
+typedef struct fm_improve_options {
+  size_t size;
+  int32_t shape;         /**< fm_shape_targets (cotangent) */
+  double fidelity;       /**< positional weight toward the input (0.1) */
+  double density;        /**< 0..1: how much of the input's vertex density is kept (1) */
+  double barycenter;     /**< face barycenter weight (0 = none) */
+  double curve_fidelity; /**< positional weight of curve vertices (0.1) */
+  double feature_angle;  /**< crease detection, degrees (45; 0 = none) */
+  int32_t lock_border;   /**< pin open boundaries (1); 0: they slide */
+  int32_t slide_curves;  /**< curve vertices slide along their curve (1); 0: pinned */
+  int32_t projection;    /**< fm_projection (project) */
+  double
+      max_error_growth; /**< with a reference: error bound relative to the input's (1; 0 = off) */
+  double
+      max_deviation; /**< without: bound relative to the bounding-box diagonal (0.001; 0 = off) */
+  int32_t repair_rounds; /**< flip / error repair rounds (12) */
+  int32_t threads;       /**< worker threads, 0 = all cores */
+} fm_improve_options;
+FM_API fm_status fm_improve_options_init(fm_improve_options* options, size_t struct_size);
+static inline void fm_improve_options_default(fm_improve_options* options) {
+  fm_improve_options_init(options, sizeof *options);
+}
+
+typedef struct fm_improve_report {
+  size_t size;
+  size_t pinned, curve_vertices, crease_edges;
+  size_t bad_faces_initial, bad_faces_final, restored_vertices;
+  int32_t repair_rounds;
+  double displacement_mean, displacement_max; /**< absolute */
+  double projection_distance_max;             /**< absolute */
+  double input_error, output_error;           /**< sampled two-sided distance to the reference */
+  double residual;
+  double seconds;
+} fm_improve_report;
+FM_API fm_status fm_improve_report_init(fm_improve_report* report, size_t struct_size);
+static inline void fm_improve_report_default(fm_improve_report* report) {
+  fm_improve_report_init(report, sizeof *report);
+}
+
+/** `reference` (may be NULL: the input surface) is the surface to project on
+ *  and to bound the error against, e.g. a clone taken before fm_simplify. */
+FM_API fm_status fm_improve(fm_mesh* mesh, const fm_mesh* reference,
+                            const fm_improve_options* options, fm_progress_fn progress,
+                            void* user_data, fm_improve_report* report);
 
 #ifdef __cplusplus
 }

@@ -32,8 +32,9 @@ class MeshData:
         self.positions = None  # float64 #V x 3 before processing
 
 
-def read_mesh(obj, with_uvs=True, with_shapes=True, lock_unselected=False):
-    """Reads obj.data (object mode) into an fmlib.Mesh."""
+def read_mesh(obj, with_uvs=True, with_shapes=True, lock_unselected=False, face_groups=False):
+    """Reads obj.data (object mode) into an fmlib.Mesh. face_groups: the
+    material indices become face groups (their borders are seams)."""
     me = obj.data
     d = MeshData()
     nv, nl, npoly = len(me.vertices), len(me.loops), len(me.polygons)
@@ -74,6 +75,10 @@ def read_mesh(obj, with_uvs=True, with_shapes=True, lock_unselected=False):
             kb.data.foreach_get("co", s)
             d.fm.add_shape(s.reshape(-1, 3))
             d.shape_names.append(kb.name)
+    if face_groups and npoly:
+        groups = np.empty(npoly, np.int32)
+        me.polygons.foreach_get("material_index", groups)
+        d.fm.set_face_groups(groups)
     sel = np.empty(nv, bool)
     me.vertices.foreach_get("select", sel)
     d.selected = sel
@@ -99,6 +104,18 @@ def write_positions(obj, d, positions=None, shapes=None):
                 kb[name].data.foreach_set("co", np.asarray(S, np.float32).reshape(-1))
     me.update()
     return V
+
+
+def write_uvs(obj, d):
+    """Connectivity unchanged, UVs re-evaluated by the stage (improve)."""
+    me = obj.data
+    for i, name in enumerate(d.uv_names):
+        if name not in me.uv_layers:
+            continue
+        uv = d.fm.uvs(i)
+        loops = np.empty((len(me.loops), 2), np.float32)
+        loops[d.corner_to_loop] = uv
+        me.uv_layers[name].data.foreach_set("uv", loops.reshape(-1))
 
 
 # ------------------------------------------------------------------ rebuild
@@ -148,21 +165,23 @@ def _read_attributes(me):
     return out
 
 
-def rebuild_mesh(obj, d, refined_uvs=False):
+def rebuild_mesh(obj, d, uvs_from_fm=True):
     """Connectivity changed: rebuilds obj.data from d.fm (see the module notes).
-    `refined_uvs`: the stage produced its own UV layers (subdivide), in the
-    order of d.uv_names; otherwise UVs follow the corner origins."""
+    `uvs_from_fm`: the UV layers read into d.fm (d.uv_names) are taken from it
+    (the stages carried or re-evaluated them); otherwise, and for layers not
+    read, UVs follow the corner origins."""
     me = obj.data
     fm = d.fm
     old_nv = d.vertex_count
     # Everything that clear_geometry() drops, read first.
     old_uvs = {}
-    if not refined_uvs:
-        nl = len(me.loops)
-        for layer in me.uv_layers:
-            uv = np.empty(nl * 2, np.float32)
-            layer.data.foreach_get("uv", uv)
-            old_uvs[layer.name] = uv.reshape(-1, 2)
+    nl = len(me.loops)
+    for layer in me.uv_layers:
+        if uvs_from_fm and layer.name in d.uv_names:
+            continue
+        uv = np.empty(nl * 2, np.float32)
+        layer.data.foreach_get("uv", uv)
+        old_uvs[layer.name] = uv.reshape(-1, 2)
     uv_names = [layer.name for layer in me.uv_layers]
     active_uv = me.uv_layers.active.name if me.uv_layers.active else None
     npoly = len(me.polygons)
@@ -172,6 +191,9 @@ def rebuild_mesh(obj, d, refined_uvs=False):
     me.polygons.foreach_get("use_smooth", smooth)
     attributes = _read_attributes(me)
     weights = _vertex_group_weights(obj)
+    # Since Blender 3.0 the group names live in the mesh: clear_geometry drops them.
+    groups = [(g.name, g.lock_weight) for g in obj.vertex_groups]
+    active_group = obj.vertex_groups.active_index
     shape_keys = []
     if me.shape_keys is not None:
         ref = me.shape_keys.reference_key.name
@@ -213,8 +235,8 @@ def rebuild_mesh(obj, d, refined_uvs=False):
     # UV maps.
     for i, name in enumerate(uv_names):
         layer = me.uv_layers.new(name=name)
-        if refined_uvs:
-            uv = fm.uvs(d.uv_names.index(name)) if name in d.uv_names else np.zeros((nc, 2))
+        if name not in old_uvs:
+            uv = fm.uvs(d.uv_names.index(name))
         else:
             src = old_uvs[name]
             uv = np.where((loop_origin >= 0)[:, None], src[np.maximum(loop_origin, 0)], 0.0)
@@ -241,10 +263,18 @@ def rebuild_mesh(obj, d, refined_uvs=False):
         a.data.foreach_set(prop, np.ascontiguousarray(new, _numpy_type(data_type)).reshape(-1))
 
     # Vertex groups (weights interpolated; 0 = not assigned).
-    for g, group in enumerate(obj.vertex_groups):
+    for name, lock in groups:
+        if name not in obj.vertex_groups:
+            obj.vertex_groups.new(name=name)
+        obj.vertex_groups[name].lock_weight = lock
+    for g, (name, _lock) in enumerate(groups):
+        group = obj.vertex_groups[name]
         column = new_weights[:, g] if new_weights.size else np.zeros(nv)
         for w in np.unique(column[column > 0]):
             group.add(np.nonzero(column == w)[0].tolist(), float(w), "REPLACE")
+
+    if groups:
+        obj.vertex_groups.active_index = active_group
 
     # Shape keys: the basis is the new mesh, the others as the stage mapped them.
     if shape_keys:

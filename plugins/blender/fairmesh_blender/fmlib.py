@@ -174,6 +174,138 @@ class SolveReport(_Versioned):
     ]
 
 
+# ---- stages
+
+BOUNDARY_MODES = {"fixed": 0, "free": 1, "smooth": 2}
+SWITCH = {"auto": 0, "on": 1, "off": 2}
+
+
+class DenoiseOptions(_Versioned):
+    _init = "fm_denoise_options_init"
+    _fields_ = [
+        ("size", _size_t),
+        ("strength", _dbl),
+        ("lambda_", _dbl),
+        ("mu", _dbl),
+        ("weights", _i32),
+        ("boundary", _i32),
+        ("boundary_weight", _dbl),
+        ("features", _i32),
+        ("feature_angle", _dbl),
+        ("normal_guided", _i32),
+        ("normal_guided_iterations", _i32),
+        ("threads", _i32),
+    ]
+
+
+class DenoiseReport(_Versioned):
+    _init = "fm_denoise_report_init"
+    _fields_ = [
+        ("size", _size_t),
+        ("lambda_", _dbl),
+        ("mu", _dbl),
+        ("crease_edges", _size_t),
+        ("crease_vertices", _size_t),
+        ("corners", _size_t),
+        ("boundary_vertices", _size_t),
+        ("pinned_vertices", _size_t),
+        ("closed", _i32),
+        ("normal_guided", _i32),
+        ("shapes", _i32),
+        ("volume_before", _dbl),
+        ("volume_after", _dbl),
+        ("mean_displacement", _dbl),
+        ("max_displacement", _dbl),
+        ("residual", _dbl),
+        ("seconds", _dbl),
+    ]
+
+
+SIMPLIFY_TARGETS = {"ratio": 0, "faces": 1, "error": 2}
+SHAPE_TARGETS = {"cotangent": 0, "uniform_normal": 1, "zero": 2}
+PROJECTIONS = {"none": 0, "project": 1, "project_and_resolve": 2}
+
+
+class SimplifyOptions(_Versioned):
+    _init = "fm_simplify_options_init"
+    _fields_ = [
+        ("size", _size_t),
+        ("target", _i32),
+        ("ratio", _dbl),
+        ("faces", _size_t),
+        ("max_error", _dbl),
+        ("lock_border", _i32),
+        ("preserve_seams", _i32),
+        ("max_normal_deviation", _dbl),
+        ("min_angle", _dbl),
+        ("max_valence", _i32),
+        ("measure_error", _i32),
+    ]
+
+
+class SimplifyReport(_Versioned):
+    _init = "fm_simplify_report_init"
+    _fields_ = [
+        ("size", _size_t),
+        ("input_vertices", _size_t),
+        ("input_faces", _size_t),
+        ("output_vertices", _size_t),
+        ("output_faces", _size_t),
+        ("target_faces", _size_t),
+        ("target_reached", _i32),
+        ("collapses", _size_t),
+        ("locked_vertices", _size_t),
+        ("seam_edges", _size_t),
+        ("hausdorff", _dbl),
+        ("hausdorff_relative", _dbl),
+        ("rms", _dbl),
+        ("rms_relative", _dbl),
+        ("diagonal", _dbl),
+        ("seconds", _dbl),
+    ]
+
+
+class ImproveOptions(_Versioned):
+    _init = "fm_improve_options_init"
+    _fields_ = [
+        ("size", _size_t),
+        ("shape", _i32),
+        ("fidelity", _dbl),
+        ("density", _dbl),
+        ("barycenter", _dbl),
+        ("curve_fidelity", _dbl),
+        ("feature_angle", _dbl),
+        ("lock_border", _i32),
+        ("slide_curves", _i32),
+        ("projection", _i32),
+        ("max_error_growth", _dbl),
+        ("max_deviation", _dbl),
+        ("repair_rounds", _i32),
+        ("threads", _i32),
+    ]
+
+
+class ImproveReport(_Versioned):
+    _init = "fm_improve_report_init"
+    _fields_ = [
+        ("size", _size_t),
+        ("pinned", _size_t),
+        ("curve_vertices", _size_t),
+        ("crease_edges", _size_t),
+        ("bad_faces_initial", _size_t),
+        ("bad_faces_final", _size_t),
+        ("restored_vertices", _size_t),
+        ("repair_rounds", _i32),
+        ("displacement_mean", _dbl),
+        ("displacement_max", _dbl),
+        ("projection_distance_max", _dbl),
+        ("input_error", _dbl),
+        ("output_error", _dbl),
+        ("residual", _dbl),
+        ("seconds", _dbl),
+    ]
+
+
 # ------------------------------------------------------------------ library
 
 _lib = None
@@ -205,6 +337,7 @@ _SIGNATURES = [
     ("fm_mesh_add_shape", _i32, [_ptr, _ptr, _size_t, ctypes.POINTER(_size_t)]),
     ("fm_mesh_get_shape", _i32, [_ptr, _size_t, _ptr, _size_t]),
     ("fm_mesh_set_vertex_locks", _i32, [_ptr, _ptr, _size_t]),
+    ("fm_mesh_set_face_groups", _i32, [_ptr, _ptr, _size_t]),
     ("fm_mesh_get_vertex_origin", _i32, [_ptr, _ptr, _size_t]),
     ("fm_mesh_get_face_origin", _i32, [_ptr, _ptr, _size_t]),
     ("fm_mesh_get_corner_origin", _i32, [_ptr, _ptr, _size_t]),
@@ -232,7 +365,17 @@ _SIGNATURES = [
 ]
 
 # Stage functions: optional (an older library may lack some); see has_stage().
-_STAGE_SIGNATURES = []
+_STAGE_SIGNATURES = [
+    ("fm_denoise_options_init", _i32, [_ptr, _size_t]),
+    ("fm_denoise_report_init", _i32, [_ptr, _size_t]),
+    ("fm_denoise", _i32, [_ptr, _ptr, PROGRESS_FN, _ptr, _ptr]),
+    ("fm_simplify_options_init", _i32, [_ptr, _size_t]),
+    ("fm_simplify_report_init", _i32, [_ptr, _size_t]),
+    ("fm_simplify", _i32, [_ptr, _ptr, PROGRESS_FN, _ptr, _ptr]),
+    ("fm_improve_options_init", _i32, [_ptr, _size_t]),
+    ("fm_improve_report_init", _i32, [_ptr, _size_t]),
+    ("fm_improve", _i32, [_ptr, _ptr, _ptr, PROGRESS_FN, _ptr, _ptr]),
+]
 
 
 def candidate_paths(explicit=None):
@@ -481,6 +624,13 @@ class Mesh:
         L = np.ascontiguousarray(locked, dtype=np.uint8)
         check(library().fm_mesh_set_vertex_locks(self._h, _p(L), len(L)))
 
+    def set_face_groups(self, groups):
+        if groups is None:
+            check(library().fm_mesh_set_face_groups(self._h, None, 0))
+            return
+        g = np.ascontiguousarray(groups, dtype=np.int32)
+        check(library().fm_mesh_set_face_groups(self._h, _p(g), len(g)))
+
     def _origin(self, fn, count):
         out = np.empty(count, np.int32)
         check(getattr(library(), fn)(self._h, _p(out), count))
@@ -505,6 +655,46 @@ class Mesh:
         check(library().fm_mesh_transfer_vertex_data(self._h, _p(src), created_vertex_count,
                                                      components, _p(out), n))
         return out.reshape(-1) if src.ndim == 1 else out
+
+
+def _apply(struct, values):
+    for key, value in (values or {}).items():
+        name = key + "_" if key == "lambda" else key
+        if not hasattr(struct, name):
+            raise KeyError("unknown option %r of %s" % (key, type(struct).__name__))
+        setattr(struct, name, value)
+    return struct
+
+
+def _call_stage(fn, mesh, options, report, progress, *extra):
+    pr = Progress(progress)
+    status = getattr(library(), fn)(mesh.handle, *extra, ctypes.byref(options), pr.c, None,
+                                    ctypes.byref(report))
+    if pr.error is not None:
+        raise pr.error
+    check(status)
+    return report
+
+
+def denoise(mesh, progress=None, **options):
+    """Denoises `mesh` in place; options are fm_denoise_options fields (e.g.
+    strength=0.5, boundary=BOUNDARY_MODES["fixed"]). Returns the report."""
+    o = _apply(DenoiseOptions.default(), options)
+    return _call_stage("fm_denoise", mesh, o, DenoiseReport.default(), progress)
+
+
+def simplify(mesh, progress=None, **options):
+    """Simplifies `mesh` in place (fm_simplify_options fields, e.g. ratio=0.25)."""
+    o = _apply(SimplifyOptions.default(), options)
+    return _call_stage("fm_simplify", mesh, o, SimplifyReport.default(), progress)
+
+
+def improve(mesh, reference=None, progress=None, **options):
+    """Improves `mesh` in place; `reference` (an fmlib.Mesh or None) is the
+    surface to stay on, e.g. a clone taken before simplify()."""
+    o = _apply(ImproveOptions.default(), options)
+    ref = reference.handle if reference is not None else None
+    return _call_stage("fm_improve", mesh, o, ImproveReport.default(), progress, ref)
 
 
 # ------------------------------------------------------------------ optimizer
