@@ -79,9 +79,7 @@ install(FILES "${CMAKE_CURRENT_BINARY_DIR}/generated/fairmesh/version.hpp"
 if(FAIRMESH_BUILD_C_API)
   add_library(fairmesh_c SHARED
     src/c_api.cpp
-    src/c_api_denoise.cpp
-    src/c_api_improve.cpp
-    src/c_api_simplify.cpp
+    src/c_api_stages.cpp
   )
   add_library(fairmesh::fairmesh_c ALIAS fairmesh_c)
   fairmesh_target_options(fairmesh_c)
@@ -99,7 +97,7 @@ if(FAIRMESH_BUILD_C_API)
       $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
     PRIVATE
       ${CMAKE_CURRENT_SOURCE_DIR}/src)
-  target_link_libraries(fairmesh_c PRIVATE fairmesh)
+  target_link_libraries(fairmesh_c PRIVATE fairmesh nlohmann_json::nlohmann_json)
   if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang" AND NOT APPLE)
     target_link_options(fairmesh_c PRIVATE
       "LINKER:--version-script=${CMAKE_CURRENT_SOURCE_DIR}/src/c_api.map"

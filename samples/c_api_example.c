@@ -5,7 +5,8 @@
  *      barycenter rows), printing how far it is from the clean sphere;
  *   2. starts an interactive-style session: pins three handle vertices and
  *      re-solves for several dragged handle positions without refactoring;
- *   3. runs the denoise stage when this build of the library has it.
+ *   3. lists the registered stages and their options, and runs denoise
+ *      (defaults) through fm_run_stage when this build has it.
  *
  * Reads no files. Build: cc c_api_example.c $(pkg-config --cflags --libs fairmesh) -lm */
 #include <math.h>
@@ -185,20 +186,31 @@ int main(void) {
   }
   fm_problem_destroy(problem);
 
-  /* 3. the denoise stage, when built in */
-  if (strstr(fm_capabilities(), "denoise") != NULL) {
-#ifdef FM_HAVE_DENOISE
-    fm_denoise_options options;
-    fm_denoise_report dr;
-    fm_denoise_options_default(&options);
-    options.strength = 0.5;
-    fm_denoise_report_default(&dr);
-    CALL(fm_denoise(mesh, &options, print_progress, NULL, &dr));
-    CALL(fm_mesh_get_positions(mesh, X, nv));
-    sphere_distance(X, nv, &mean, &max);
-    printf("denoise (strength 0.5, lambda %.3f): distance mean %.5f max %.5f\n", dr.lambda, mean,
-           max);
-#endif
+  /* 3. the registered stages: list them with their options; run denoise
+   * through the generic runner when this build has it */
+  {
+    size_t i, k, n = fm_stage_count();
+    printf("stages in this build: %zu (%s)\n", n, fm_capabilities());
+    for (i = 0; i < n; ++i) {
+      const char* name = NULL;
+      fm_stage_info info;
+      fm_stage_info_default(&info);
+      CALL(fm_stage_name(i, &name));
+      CALL(fm_stage_get_info(name, &info));
+      printf("  %s: %s\n", name, info.summary);
+      for (k = 0; k < info.option_count; ++k) {
+        fm_option_spec spec;
+        fm_option_spec_default(&spec);
+        CALL(fm_stage_option(name, k, &spec));
+        printf("    %s = %s  %s\n", spec.name, spec.default_value, spec.help);
+      }
+    }
+    if (strstr(fm_capabilities(), ",denoise") != NULL) {
+      CALL(fm_run_stage(mesh, "denoise", NULL, print_progress, NULL));
+      CALL(fm_mesh_get_positions(mesh, X, nv));
+      sphere_distance(X, nv, &mean, &max);
+      printf("denoise (defaults): distance mean %.5f max %.5f\n", mean, max);
+    }
   }
 
   fm_mesh_destroy(mesh);

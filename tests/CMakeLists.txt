@@ -69,7 +69,8 @@ if(TARGET fairmesh_c)
   target_link_libraries(test_c_api PRIVATE fairmesh::fairmesh_c Threads::Threads
     $<$<BOOL:${FAIRMESH_LIBM}>:${FAIRMESH_LIBM}>)
   foreach(case version mesh_roundtrip polygons mesh_errors fairing pins_multi_solve
-          constraint_kinds problem_errors threads denoise simplify improve)
+          constraint_kinds problem_errors threads stage_registry run_stage
+          run_stage_connectivity)
     add_test(NAME c_api.${case} COMMAND test_c_api ${case})
   endforeach()
   if(CMAKE_NM AND NOT APPLE AND NOT WIN32)

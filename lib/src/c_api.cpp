@@ -1,5 +1,5 @@
 // The C API (fairmesh.h): errors, version, the fm_mesh handle and the
-// optimizer (fm_problem). Stage wrappers live in c_api_<stage>.cpp.
+// optimizer (fm_problem). Stages run through the registry in c_api_stages.cpp.
 
 #include <algorithm>
 #include <array>
@@ -303,11 +303,6 @@ void map_shapes(fm_mesh& mesh, const SparseMatrix& step, const Positions& previo
   }
 }
 
-void unsupported(const char* function, const char* stage) {
-  throw Unsupported(std::string(function) + ": this build of libfairmesh_c has no " + stage +
-                    " stage (see fm_capabilities())");
-}
-
 void commit_positions(fm_mesh& mesh, Positions V, std::vector<Positions>* shapes) {
   if (V.rows() != mesh.V.rows())
     throw ProcessingError("internal: a stage returned " + str(static_cast<std::size_t>(V.rows())) +
@@ -365,20 +360,6 @@ FM_API int fm_abi_version(void) {
   return FM_ABI_VERSION;
 }
 
-FM_API const char* fm_capabilities(void) {
-  return "optimizer"
-#ifdef FM_CAPI_HAS_DENOISE
-         ",denoise"
-#endif
-#ifdef FM_CAPI_HAS_SIMPLIFY
-         ",simplify"
-#endif
-#ifdef FM_CAPI_HAS_IMPROVE
-         ",improve"
-#endif
-      ;
-}
-
 FM_API const char* fm_last_error_message(void) {
   return t_error.c_str();
 }
@@ -414,12 +395,11 @@ FM_API const char* fm_status_string(fm_status status) {
 namespace {
 
 template <class T>
-fm_status create_mesh(const T* positions, std::size_t vertex_count, const std::uint32_t* face_sizes,
-                      std::size_t face_count, const std::uint32_t* indices, std::size_t index_count,
-                      fm_mesh** out, const char* fn) {
-  return guard([&] {
-    require(out, fn, "out");
-    *out = nullptr;
+std::unique_ptr<fm_mesh> make_mesh_impl(const T* positions, std::size_t vertex_count,
+                                        const std::uint32_t* face_sizes, std::size_t face_count,
+                                        const std::uint32_t* indices, std::size_t index_count,
+                                        const char* fn) {
+  {
     if (vertex_count > static_cast<std::size_t>(std::numeric_limits<int>::max()))
       throw InvalidArgument(std::string(fn) + ": " + str(vertex_count) +
                             " vertices exceed the supported 2^31 - 1");
@@ -464,7 +444,19 @@ fm_status create_mesh(const T* positions, std::size_t vertex_count, const std::u
     m->created_vertices = vertex_count;
     m->created_faces = face_count;
     m->created_corners = index_count;
-    *out = m.release();
+    return m;
+  }
+}
+
+template <class T>
+fm_status create_mesh(const T* positions, std::size_t vertex_count, const std::uint32_t* face_sizes,
+                      std::size_t face_count, const std::uint32_t* indices, std::size_t index_count,
+                      fm_mesh** out, const char* fn) {
+  return guard([&] {
+    require(out, fn, "out");
+    *out = nullptr;
+    *out = make_mesh_impl(positions, vertex_count, face_sizes, face_count, indices, index_count, fn)
+               .release();
   });
 }
 
@@ -591,6 +583,16 @@ fm_status get_origin(const fm_mesh* mesh, std::int32_t* out, std::size_t capacit
 }
 
 }  // namespace
+
+std::unique_ptr<fm_mesh> fairmesh::capi::make_mesh(const double* positions,
+                                                   std::size_t vertex_count,
+                                                   const std::uint32_t* face_sizes,
+                                                   std::size_t face_count,
+                                                   const std::uint32_t* indices,
+                                                   std::size_t index_count, const char* function) {
+  return make_mesh_impl(positions, vertex_count, face_sizes, face_count, indices, index_count,
+                        function);
+}
 
 FM_API fm_status fm_mesh_create(const double* positions, size_t vertex_count,
                                 const uint32_t* face_sizes, size_t face_count,

@@ -9,9 +9,11 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <memory>
 #include <optional>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "fairmesh/constraints.hpp"
@@ -20,19 +22,6 @@
 #include "fairmesh/mesh.hpp"
 #include "fairmesh/progress.hpp"
 #include "fairmesh/solver.hpp"
-
-// Stages are wrapped when their C++ header is part of the library; without it
-// the C functions exist and return FM_ERROR_UNSUPPORTED (fm_capabilities()
-// lists what is there).
-#if __has_include("fairmesh/denoise.hpp")
-#define FM_CAPI_HAS_DENOISE 1
-#endif
-#if __has_include("fairmesh/simplify.hpp")
-#define FM_CAPI_HAS_SIMPLIFY 1
-#endif
-#if __has_include("fairmesh/improve.hpp")
-#define FM_CAPI_HAS_IMPROVE 1
-#endif
 
 /// Per-vertex or per-corner attribute values (#elements by components).
 struct fm_attribute {
@@ -55,6 +44,10 @@ struct fm_mesh {
   std::size_t created_vertices = 0, created_faces = 0, created_corners = 0;
   std::vector<std::int32_t> vertex_origin, face_origin, corner_origin;  // empty: identity
   fairmesh::SparseMatrix transfer;  // #V by created_vertices; unused while no change
+
+  // Report of the last fm_run_stage (JSON) and its metrics.
+  std::string stage_report;
+  std::vector<std::pair<std::string, double>> stage_metrics;
 
   [[nodiscard]] std::size_t vertex_count() const { return static_cast<std::size_t>(V.rows()); }
   [[nodiscard]] std::size_t face_count() const { return face_sizes.size(); }
@@ -80,8 +73,11 @@ class Unsupported : public Error {
   using Error::Error;
 };
 
-/// Throws the FM_ERROR_UNSUPPORTED error for a stage this build lacks.
-[[noreturn]] void unsupported(const char* function, const char* stage);
+/// Builds a mesh from flat arrays (the checks of fm_mesh_create); throws.
+std::unique_ptr<fm_mesh> make_mesh(const double* positions, std::size_t vertex_count,
+                                   const std::uint32_t* face_sizes, std::size_t face_count,
+                                   const std::uint32_t* indices, std::size_t index_count,
+                                   const char* function);
 
 /// Sets the calling thread's error message.
 void set_error(const std::string& message);

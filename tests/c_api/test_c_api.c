@@ -951,451 +951,423 @@ static void test_threads(void) {
 
 /* ------------------------------------------------------------ stages */
 
-/* A stage this build lacks must say so: FM_ERROR_UNSUPPORTED with a message
- * (and the mesh untouched). Returns 1 when the stage is present. */
-static int stage_present(const char* name, fm_status status) {
-  if (strstr(fm_capabilities(), name) != NULL) return 1;
-  ++g_checks;
-  if (status != FM_ERROR_UNSUPPORTED || strstr(fm_last_error_message(), name) == NULL) {
-    ++g_failures;
-    fprintf(stderr, "%s: missing stage did not report FM_ERROR_UNSUPPORTED (%s: %s)\n", name,
-            fm_status_string(status), fm_last_error_message());
-  }
-  printf("%s: not part of this build (FM_ERROR_UNSUPPORTED checked)\n", name);
-  return 0;
-}
-
-/* Denoise: a noisy sphere gets closer to the clean one, locked vertices stay
- * exactly, shapes are denoised consistently, errors and cancel. */
-static void test_denoise(void) {
-  trimesh t = icosphere(4);
-  double* noisy = radial_noise(t.V, t.nv, 0.02);
-  double* X = (double*)malloc(t.nv * 3 * sizeof(double));
-  double* S = (double*)malloc(t.nv * 3 * sizeof(double));
-  uint8_t* locks = (uint8_t*)calloc(t.nv, 1);
-  fm_mesh* mesh = make_mesh(&t, noisy);
-  fm_denoise_options o;
-  fm_denoise_report r;
-  progress_state ps;
-  size_t i;
-  double e0, e1;
-
-  if (!stage_present("denoise", fm_denoise(mesh, NULL, NULL, NULL, NULL))) {
-    fm_mesh_destroy(mesh);
-    free(noisy);
-    free(X);
-    free(S);
-    free(locks);
-    trimesh_free(&t);
-    return;
-  }
-  /* a shape: the noisy sphere scaled by 2 (denoising is scale-equivariant
-   * for uniform weights: the denoised shape is 2x the denoised base) */
-  for (i = 0; i < t.nv * 3; ++i) S[i] = 2.0 * noisy[i];
-  CHECK_OK(fm_mesh_add_shape(mesh, S, t.nv, NULL));
-  fm_denoise_options_default(&o);
-  CHECK(o.size == sizeof o && o.strength == 0.5 && o.lambda == 0.0 &&
-        o.boundary == FM_BOUNDARY_FIXED);
-  fm_denoise_report_default(&r);
-  CHECK_OK(fm_denoise(mesh, &o, NULL, NULL, &r));
-  CHECK_OK(fm_mesh_get_positions(mesh, X, t.nv));
-  e0 = sphere_error(noisy, t.nv);
-  e1 = sphere_error(X, t.nv);
-  printf(
-      "denoise: distance to the sphere %.5f -> %.5f (lambda %.3f, %zu corners, %zu crease edges), "
-      "volume %+.3f%%, %.3f s\n",
-      e0, e1, r.lambda, r.corners, r.crease_edges, 100.0 * (r.volume_after / r.volume_before - 1.0),
-      r.seconds);
-  CHECK(e1 < 0.5 * e0);
-  CHECK(r.closed == 1 && r.shapes == 1);
-  CHECK(fabs(r.volume_after / r.volume_before - 1.0) < 0.01);
-  CHECK(r.max_displacement > 0 && r.max_displacement < 0.05);
-  CHECK_OK(fm_mesh_get_shape(mesh, 0, S, t.nv));
-  {
-    double worst = 0;
-    for (i = 0; i < t.nv * 3; ++i) worst = fmax(worst, fabs(S[i] - 2.0 * X[i]));
-    CHECK(worst < 1e-9);
-  }
-
-  /* locked vertices (a cap) stay bit for bit, the rest is denoised */
-  CHECK_OK(fm_mesh_set_positions(mesh, noisy, t.nv));
-  for (i = 0; i < t.nv; ++i) locks[i] = noisy[3 * i + 2] > 0.5;
-  CHECK_OK(fm_mesh_set_vertex_locks(mesh, locks, t.nv));
-  CHECK_OK(fm_denoise(mesh, &o, NULL, NULL, NULL));
-  CHECK_OK(fm_mesh_get_positions(mesh, X, t.nv));
-  {
-    int locked_same = 1, free_moved = 0;
-    for (i = 0; i < t.nv; ++i) {
-      const int same = memcmp(X + 3 * i, noisy + 3 * i, 3 * sizeof(double)) == 0;
-      if (locks[i])
-        locked_same &= same;
-      else
-        free_moved += !same;
-    }
-    CHECK(locked_same);
-    CHECK(free_moved > (int)t.nv / 2);
-  }
-  CHECK_OK(fm_mesh_set_vertex_locks(mesh, NULL, 0));
-
-  /* errors: the mesh is left unchanged */
-  CHECK_OK(fm_mesh_set_positions(mesh, noisy, t.nv));
-  o.strength = 2.0;
-  CHECK_ERROR(fm_denoise(mesh, &o, NULL, NULL, NULL), FM_ERROR_INVALID_ARGUMENT, "strength");
-  fm_denoise_options_default(&o);
-  o.boundary = 7;
-  CHECK_ERROR(fm_denoise(mesh, &o, NULL, NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
-              "unknown boundary mode 7");
-  fm_denoise_options_default(&o);
-  o.size = 16;
-  CHECK_ERROR(fm_denoise(mesh, &o, NULL, NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
-              "options has size 16");
-  fm_denoise_options_default(&o);
-  r.size = 1;
-  CHECK_ERROR(fm_denoise(mesh, &o, NULL, NULL, &r), FM_ERROR_INVALID_ARGUMENT, "report has size 1");
-  CHECK_ERROR(fm_denoise(NULL, &o, NULL, NULL, NULL), FM_ERROR_INVALID_ARGUMENT, "mesh is NULL");
-  memset(&ps, 0, sizeof ps);
-  ps.cancel_at = 1;
-  CHECK_ERROR(fm_denoise(mesh, &o, on_progress, &ps, NULL), FM_ERROR_CANCELLED, "cancelled");
-  CHECK(ps.calls >= 1);
-  CHECK_OK(fm_mesh_get_positions(mesh, X, t.nv));
-  CHECK(max_abs_diff(X, noisy, t.nv * 3) == 0.0);
-  /* NULL options: the defaults, same result as the first run */
-  CHECK_OK(fm_denoise(mesh, NULL, NULL, NULL, NULL));
-  CHECK_OK(fm_mesh_get_positions(mesh, X, t.nv));
-  CHECK(sphere_error(X, t.nv) == e1);
-
-  fm_mesh_destroy(mesh);
-  free(noisy);
-  free(X);
-  free(S);
-  free(locks);
-  trimesh_free(&t);
-}
-
-/* Per-corner spherical UVs with a seam along the -x half of the xz-plane: u in
- * [0, 1) from atan2, corners of triangles straddling the cut get u + 1 where
- * needed, so a vertex on the cut has two UVs (a real seam). */
-static double* sphere_corner_uvs(const double* V, const uint32_t* F, size_t nf) {
-  double* uv = (double*)malloc(nf * 3 * 2 * sizeof(double));
-  size_t f;
-  int k;
-  for (f = 0; f < nf; ++f) {
-    double u[3], umax = -1, umin = 2;
-    for (k = 0; k < 3; ++k) {
-      const double* p = V + 3 * F[3 * f + k];
-      u[k] = atan2(p[1], p[0]) / (2 * M_PI) + 0.5;
-      umax = fmax(umax, u[k]);
-      umin = fmin(umin, u[k]);
-    }
-    for (k = 0; k < 3; ++k) {
-      const double* p = V + 3 * F[3 * f + k];
-      if (umax - umin > 0.5 && u[k] < 0.5) u[k] += 1.0;
-      uv[6 * f + 2 * k] = u[k];
-      uv[6 * f + 2 * k + 1] =
-          acos(fmax(-1.0, fmin(1.0, p[2] / sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2])))) / M_PI;
-    }
-  }
-  return uv;
-}
-
-/* Smallest angle of every triangle, averaged, and the minimum (degrees). */
-static void min_angles(const double* V, const uint32_t* F, size_t nf, double* mean, double* worst) {
-  size_t f;
-  int k;
-  *mean = 0;
-  *worst = 180;
-  for (f = 0; f < nf; ++f) {
-    double m = 180;
-    for (k = 0; k < 3; ++k) {
-      const double* a = V + 3 * F[3 * f + k];
-      const double* b = V + 3 * F[3 * f + (k + 1) % 3];
-      const double* c = V + 3 * F[3 * f + (k + 2) % 3];
-      double u[3], w[3], dot = 0, nu = 0, nw = 0;
-      int d;
-      for (d = 0; d < 3; ++d) {
-        u[d] = b[d] - a[d];
-        w[d] = c[d] - a[d];
-        dot += u[d] * w[d];
-        nu += u[d] * u[d];
-        nw += w[d] * w[d];
-      }
-      m = fmin(m, acos(fmax(-1.0, fmin(1.0, dot / sqrt(nu * nw)))) * 180 / M_PI);
-    }
-    *mean += m;
-    *worst = fmin(*worst, m);
-  }
-  *mean /= (double)nf;
-}
-
-/* Simplify: face count reached, surviving vertices keep positions, UVs and
- * shapes exactly (through the origin maps), seams are never crossed, locked
- * vertices survive, vertex data transfers. */
-static void test_simplify(void) {
-  trimesh t = icosphere(4);
-  double* uv = sphere_corner_uvs(t.V, t.F, t.nf);
-  double* S = (double*)malloc(t.nv * 3 * sizeof(double));
-  double* weight = (double*)malloc(t.nv * sizeof(double));
-  uint8_t* locks = (uint8_t*)calloc(t.nv, 1);
-  fm_mesh* mesh = make_mesh(&t, NULL);
-  fm_simplify_options o;
-  fm_simplify_report r;
+/* A host stage: scales positions by `factor` along `axis` (x, y, z or all);
+ * with fail=true it fails with FM_ERROR_INPUT. */
+static fm_status scale_stage(fm_mesh* mesh, const fm_stage_args* args, void* user_data) {
   fm_mesh_info info;
-  size_t i, locked_count = 0;
-  progress_state ps;
+  double factor = 0, *V;
+  const char* axis = NULL;
+  int32_t fail = 0;
+  size_t i;
+  int k;
+  fm_status s;
+  ++*(int*)user_data;
+  if ((s = fm_stage_get_number(args, "factor", &factor)) != FM_OK) return s;
+  if ((s = fm_stage_get_string(args, "axis", &axis)) != FM_OK) return s;
+  if ((s = fm_stage_get_bool(args, "fail", &fail)) != FM_OK) return s;
+  if (fail) {
+    fm_stage_set_error(args, "test_scale: asked to fail");
+    return FM_ERROR_INPUT;
+  }
+  if ((s = fm_stage_report_progress(args, "scaling", 0.5)) != FM_OK) return s;
+  fm_mesh_info_default(&info);
+  fm_mesh_get_info(mesh, &info);
+  V = (double*)malloc(info.vertex_count * 3 * sizeof(double));
+  fm_mesh_get_positions(mesh, V, info.vertex_count);
+  for (i = 0; i < info.vertex_count; ++i)
+    for (k = 0; k < 3; ++k)
+      if (strcmp(axis, "all") == 0 || axis[0] - 'x' == k) V[3 * i + k] *= factor;
+  s = fm_mesh_set_positions(mesh, V, info.vertex_count);
+  free(V);
+  if (s != FM_OK) return s;
+  fm_stage_add_metric(args, "scaled_vertices", (double)info.vertex_count);
+  return fm_stage_report_progress(args, "scaling", 1.0);
+}
 
-  if (!stage_present("simplify", fm_simplify(mesh, NULL, NULL, NULL, NULL))) {
-    fm_mesh_destroy(mesh);
-    free(uv);
-    free(S);
-    free(weight);
-    free(locks);
-    trimesh_free(&t);
-    return;
+/* A host stage changing connectivity: every triangle is split 1-to-3 at its
+ * centroid (the old vertices keep their exact positions). */
+static fm_status split_stage(fm_mesh* mesh, const fm_stage_args* args, void* user_data) {
+  fm_mesh_info info;
+  double* V;
+  uint32_t *F, *G;
+  size_t i, nv, nf;
+  fm_status s;
+  (void)args, (void)user_data;
+  fm_mesh_info_default(&info);
+  fm_mesh_get_info(mesh, &info);
+  nv = info.vertex_count;
+  nf = info.face_count;
+  if (!info.triangulated) {
+    fm_stage_set_error(args, "test_split: triangles only");
+    return FM_ERROR_INPUT;
   }
-  for (i = 0; i < t.nv * 3; ++i) S[i] = 2.0 * t.V[i];
-  for (i = 0; i < t.nv; ++i) {
-    weight[i] = t.V[3 * i + 2];
-    locks[i] = i % 97 == 0;
-    locked_count += locks[i];
+  V = (double*)malloc((nv + nf) * 3 * sizeof(double));
+  F = (uint32_t*)malloc(nf * 3 * sizeof(uint32_t));
+  G = (uint32_t*)malloc(nf * 9 * sizeof(uint32_t));
+  fm_mesh_get_positions(mesh, V, nv);
+  fm_mesh_get_faces(mesh, NULL, 0, F, nf * 3);
+  for (i = 0; i < nf; ++i) {
+    uint32_t a = F[3 * i], b = F[3 * i + 1], c = F[3 * i + 2], m = (uint32_t)(nv + i);
+    int k;
+    for (k = 0; k < 3; ++k) V[3 * m + k] = (V[3 * a + k] + V[3 * b + k] + V[3 * c + k]) / 3.0;
+    G[9 * i + 0] = a, G[9 * i + 1] = b, G[9 * i + 2] = m;
+    G[9 * i + 3] = b, G[9 * i + 4] = c, G[9 * i + 5] = m;
+    G[9 * i + 6] = c, G[9 * i + 7] = a, G[9 * i + 8] = m;
   }
-  CHECK_OK(fm_mesh_add_uvs(mesh, uv, 3 * t.nf, FM_DOMAIN_CORNER, NULL));
-  CHECK_OK(fm_mesh_add_shape(mesh, S, t.nv, NULL));
+  s = fm_mesh_set_faces(mesh, V, nv + nf, NULL, 3 * nf, G, 9 * nf);
+  free(V);
+  free(F);
+  free(G);
+  return s;
+}
+
+static int g_scale_calls = 0;
+
+static void register_test_stages(void) {
+  static int done = 0;
+  fm_option_spec o[3];
+  fm_stage_definition d;
+  if (done) return;
+  done = 1;
+  fm_option_spec_default(&o[0]);
+  o[0].name = "factor";
+  o[0].help = "scale factor";
+  o[0].default_value = "2";
+  o[0].min = 0;
+  o[0].min_exclusive = 1;
+  fm_option_spec_default(&o[1]);
+  o[1].name = "axis";
+  o[1].type = FM_OPTION_CHOICE;
+  o[1].default_value = "all";
+  o[1].choices = "x,y,z,all";
+  fm_option_spec_default(&o[2]);
+  o[2].name = "fail";
+  o[2].type = FM_OPTION_BOOLEAN;
+  o[2].default_value = "false";
+  fm_stage_definition_default(&d);
+  d.name = "test_scale";
+  d.summary = "scales the mesh (test)";
+  d.options = o;
+  d.option_count = 3;
+  d.run = scale_stage;
+  d.user_data = &g_scale_calls;
+  CHECK_OK(fm_register_stage(&d));
+  fm_stage_definition_default(&d);
+  d.name = "test_split";
+  d.changes_connectivity = 1;
+  d.run = split_stage;
+  CHECK_OK(fm_register_stage(&d));
+  d.name = "test_sneaky_split"; /* changes connectivity without saying so */
+  d.changes_connectivity = 0;
+  CHECK_OK(fm_register_stage(&d));
+}
+
+static int cancel_at_once(const char* phase, double fraction, void* user_data) {
+  (void)phase, (void)fraction;
+  ++*(int*)user_data;
+  return 1;
+}
+
+/* Registry listing, stage info and registration errors. */
+static void test_stage_registry(void) {
+  size_t n0 = fm_stage_count(), i, n;
+  const char* name = NULL;
+  fm_stage_info info;
+  fm_option_spec spec;
+  fm_stage_definition d;
+  fm_option_spec bad;
+  int found = 0;
+  register_test_stages();
+  n = fm_stage_count();
+  CHECK(n >= 2);
+  CHECK(n0 == n || n0 + 3 == n);
+  for (i = 0; i < n; ++i) {
+    CHECK_OK(fm_stage_name(i, &name));
+    CHECK(name != NULL && strstr(fm_capabilities(), name) != NULL);
+    found += strcmp(name, "test_scale") == 0;
+  }
+  CHECK(found == 1);
+  CHECK_ERROR(fm_stage_name(n, &name), FM_ERROR_INVALID_ARGUMENT, "does not exist");
+  CHECK(strncmp(fm_capabilities(), "optimizer", 9) == 0);
+
+  fm_stage_info_default(&info);
+  CHECK_OK(fm_stage_get_info("test_scale", &info));
+  CHECK(strcmp(info.name, "test_scale") == 0);
+  CHECK(strcmp(info.summary, "scales the mesh (test)") == 0);
+  CHECK(info.option_count == 3);
+  CHECK(info.changes_connectivity == 0);
+  CHECK_OK(fm_stage_get_info("test_split", &info));
+  CHECK(info.changes_connectivity == 1 && info.option_count == 0);
+  CHECK_ERROR(fm_stage_get_info("nope", &info), FM_ERROR_UNSUPPORTED, "unknown stage 'nope'");
+  CHECK_ERROR(fm_stage_get_info("nope", &info), FM_ERROR_UNSUPPORTED, "test_scale");
+  CHECK_ERROR(fm_stage_get_info(NULL, &info), FM_ERROR_INVALID_ARGUMENT, "stage is NULL");
+
+  fm_option_spec_default(&spec);
+  CHECK_OK(fm_stage_option("test_scale", 0, &spec));
+  CHECK(strcmp(spec.name, "factor") == 0 && spec.type == FM_OPTION_NUMBER);
+  CHECK(strcmp(spec.default_value, "2") == 0 && strcmp(spec.help, "scale factor") == 0);
+  CHECK(spec.min == 0 && spec.min_exclusive == 1 && spec.max == HUGE_VAL);
+  CHECK_OK(fm_stage_option("test_scale", 1, &spec));
+  CHECK(spec.type == FM_OPTION_CHOICE && strcmp(spec.choices, "x,y,z,all") == 0);
+  CHECK(strcmp(spec.default_value, "all") == 0);
+  CHECK_OK(fm_stage_option("test_scale", 2, &spec));
+  CHECK(spec.type == FM_OPTION_BOOLEAN && strcmp(spec.default_value, "false") == 0);
+  CHECK_ERROR(fm_stage_option("test_scale", 3, &spec), FM_ERROR_INVALID_ARGUMENT, "no option 3");
+  spec.size = 1;
+  CHECK_ERROR(fm_stage_option("test_scale", 0, &spec), FM_ERROR_INVALID_ARGUMENT,
+              "spec has size 1");
+
+  /* registration errors */
+  fm_stage_definition_default(&d);
+  d.name = "test_scale";
+  d.run = scale_stage;
+  d.user_data = &g_scale_calls;
+  CHECK_ERROR(fm_register_stage(&d), FM_ERROR_INVALID_ARGUMENT, "test_scale");
+  d.name = "Bad Name";
+  CHECK_ERROR(fm_register_stage(&d), FM_ERROR_INVALID_ARGUMENT, "must be lower-case");
+  d.name = "test_norun";
+  d.run = NULL;
+  CHECK_ERROR(fm_register_stage(&d), FM_ERROR_INVALID_ARGUMENT, "run is NULL");
+  d.run = scale_stage;
+  fm_option_spec_default(&bad);
+  bad.name = "w";
+  bad.default_value = "-1";
+  bad.min = 0;
+  d.options = &bad;
+  d.option_count = 1;
+  CHECK_ERROR(fm_register_stage(&d), FM_ERROR_INVALID_ARGUMENT, "w");
+  bad.default_value = "abc";
+  CHECK_ERROR(fm_register_stage(&d), FM_ERROR_INVALID_ARGUMENT, "is not a number");
+  bad.default_value = "1";
+  bad.type = 99;
+  CHECK_ERROR(fm_register_stage(&d), FM_ERROR_INVALID_ARGUMENT, "unknown type 99");
+  bad.type = FM_OPTION_CHOICE;
+  CHECK_ERROR(fm_register_stage(&d), FM_ERROR_INVALID_ARGUMENT, "lists no choices");
+  bad.type = FM_OPTION_NUMBER;
+  bad.default_value = NULL;
+  CHECK_ERROR(fm_register_stage(&d), FM_ERROR_INVALID_ARGUMENT, "has no default_value");
+  d.options = NULL;
+  CHECK_ERROR(fm_register_stage(&d), FM_ERROR_INVALID_ARGUMENT, "options is NULL");
+  CHECK_ERROR(fm_register_stage(NULL), FM_ERROR_INVALID_ARGUMENT, "definition is NULL");
+  CHECK(fm_stage_count() == n);
+}
+
+/* fm_run_stage on a stage that keeps connectivity: exact results, UVs, shapes,
+ * locks and face groups kept, every error path leaves the mesh unchanged. */
+static void test_run_stage(void) {
+  trimesh t = icosphere(2);
+  fm_mesh* mesh;
+  double *uv, *uv_out, *shape, *shape_out, *out, *expect, metric = 0;
+  size_t i, length = 0, nc;
+  int32_t* groups;
+  uint8_t* locks;
+  char small[4], *report;
+  int cancel_calls = 0, calls_before;
+  fm_mesh_info info;
+  register_test_stages();
+  mesh = make_mesh(&t, NULL);
+  nc = 3 * t.nf;
+  /* a per-corner UV layer with seams (u depends on the face), a vertex UV
+   * layer, a shape, two face groups and one locked vertex */
+  uv = (double*)malloc(nc * 2 * sizeof(double));
+  for (i = 0; i < nc; ++i) {
+    uv[2 * i] = (double)(i / 3 % 7) + 0.25 * (double)(i % 3);
+    uv[2 * i + 1] = t.V[3 * t.F[i] + 1];
+  }
+  CHECK_OK(fm_mesh_add_uvs(mesh, uv, nc, FM_DOMAIN_CORNER, NULL));
+  CHECK_OK(fm_mesh_add_uvs(mesh, t.V, t.nv, FM_DOMAIN_VERTEX, NULL)); /* t.V read as 2-vectors */
+  shape = (double*)malloc(t.nv * 3 * sizeof(double));
+  for (i = 0; i < t.nv * 3; ++i) shape[i] = t.V[i] + (i % 3 == 2 ? 0.5 : 0.0);
+  CHECK_OK(fm_mesh_add_shape(mesh, shape, t.nv, NULL));
+  groups = (int32_t*)malloc(t.nf * sizeof(int32_t));
+  for (i = 0; i < t.nf; ++i) groups[i] = i < t.nf / 2 ? 7 : 3;
+  CHECK_OK(fm_mesh_set_face_groups(mesh, groups, t.nf));
+  locks = (uint8_t*)calloc(t.nv, 1);
+  locks[5] = 1;
   CHECK_OK(fm_mesh_set_vertex_locks(mesh, locks, t.nv));
-  fm_simplify_options_default(&o);
-  CHECK(o.target == FM_SIMPLIFY_RATIO && o.ratio == 0.5 && o.lock_border == 1);
-  o.ratio = 0.25;
-  fm_simplify_report_default(&r);
-  CHECK_OK(fm_simplify(mesh, &o, NULL, NULL, &r));
+
+  /* before any run the report is empty */
+  CHECK_OK(fm_mesh_get_stage_report(mesh, NULL, 0, &length));
+  CHECK(length == 0);
+
+  calls_before = g_scale_calls;
+  CHECK_OK(fm_run_stage(mesh, "test_scale", " factor = 3 , axis=all", NULL, NULL));
+  CHECK(g_scale_calls == calls_before + 1);
+  out = (double*)malloc(t.nv * 3 * sizeof(double));
+  expect = (double*)malloc(t.nv * 3 * sizeof(double));
+  CHECK_OK(fm_mesh_get_positions(mesh, out, t.nv));
+  for (i = 0; i < t.nv * 3; ++i) expect[i] = i / 3 == 5 ? t.V[i] : 3.0 * t.V[i];
+  CHECK(max_abs_diff(out, expect, t.nv * 3) == 0.0); /* exact, locked vertex 5 kept */
   fm_mesh_info_default(&info);
   CHECK_OK(fm_mesh_get_info(mesh, &info));
-  printf(
-      "simplify: %zu -> %zu faces (%zu vertices), %zu seam edges, Hausdorff %.4f of the diagonal, "
-      "%.3f s\n",
-      r.input_faces, r.output_faces, r.output_vertices, r.seam_edges, r.hausdorff_relative,
-      r.seconds);
-  CHECK(r.input_faces == 5120 && r.output_faces == info.face_count);
-  CHECK(r.output_faces <= 1280 + 8 && r.output_faces >= 1280 - 8);
-  CHECK(info.vertex_count == r.output_vertices && info.triangulated == 1);
-  CHECK(info.connectivity_changes == 1 && info.uv_layer_count == 1 && info.shape_count == 1);
-  CHECK(r.seam_edges > 0);
-  CHECK(r.hausdorff_relative > 0 && r.hausdorff_relative < 0.02);
-  {
-    const size_t nv = info.vertex_count, nf = info.face_count;
-    double* V = (double*)malloc(nv * 3 * sizeof(double));
-    double* S2 = (double*)malloc(nv * 3 * sizeof(double));
-    double* uv2 = (double*)malloc(nf * 3 * 2 * sizeof(double));
-    double* w2 = (double*)malloc(nv * sizeof(double));
-    uint32_t* F = (uint32_t*)malloc(nf * 3 * sizeof(uint32_t));
-    int32_t* vo = (int32_t*)malloc(nv * sizeof(int32_t));
-    int32_t* fo = (int32_t*)malloc(nf * sizeof(int32_t));
-    int32_t* co = (int32_t*)malloc(nf * 3 * sizeof(int32_t));
-    int ok_pos = 1, ok_shape = 1, ok_uv = 1, ok_span = 1, ok_w = 1, ok_faces = 1,
-        ok_corner_vertex = 1;
-    size_t kept_locked = 0;
-    double input_span = 0;
-    for (i = 0; i < t.nf; ++i) {
-      const double a = fmin(uv[6 * i], fmin(uv[6 * i + 2], uv[6 * i + 4]));
-      const double b = fmax(uv[6 * i], fmax(uv[6 * i + 2], uv[6 * i + 4]));
-      input_span = fmax(input_span, b - a);
-    }
-    CHECK_OK(fm_mesh_get_positions(mesh, V, nv));
-    CHECK_OK(fm_mesh_get_shape(mesh, 0, S2, nv));
-    CHECK_OK(fm_mesh_get_uvs(mesh, 0, uv2, nf * 3));
-    CHECK_OK(fm_mesh_get_faces(mesh, NULL, 0, F, nf * 3));
-    CHECK_OK(fm_mesh_get_vertex_origin(mesh, vo, nv));
-    CHECK_OK(fm_mesh_get_face_origin(mesh, fo, nf));
-    CHECK_OK(fm_mesh_get_corner_origin(mesh, co, nf * 3));
-    CHECK_OK(fm_mesh_transfer_vertex_data(mesh, weight, t.nv, 1, w2, nv));
-    for (i = 0; i < nv; ++i) {
-      CHECK(vo[i] >= 0 && (size_t)vo[i] < t.nv);
-      ok_pos &= memcmp(V + 3 * i, t.V + 3 * vo[i], 3 * sizeof(double)) == 0;
-      ok_shape &= memcmp(S2 + 3 * i, S + 3 * vo[i], 3 * sizeof(double)) == 0;
-      ok_w &= w2[i] == weight[vo[i]];
-      kept_locked += locks[vo[i]];
-    }
-    for (i = 0; i < nf; ++i) {
-      double umin = 2, umax = -1;
-      int k;
-      ok_faces &= fo[i] >= 0 && (size_t)fo[i] < t.nf;
-      for (k = 0; k < 3; ++k) {
-        const int32_t c = co[3 * i + k];
-        ok_uv &= c >= 0 && memcmp(uv2 + 2 * (3 * i + k), uv + 2 * c, 2 * sizeof(double)) == 0;
-        /* the corner carries data of a corner of the same vertex */
-        ok_corner_vertex &= c >= 0 && t.F[c] == (uint32_t)vo[F[3 * i + k]];
-        umin = fmin(umin, uv2[2 * (3 * i + k)]);
-        umax = fmax(umax, uv2[2 * (3 * i + k)]);
-      }
-      /* no triangle spans more of u than the input triangles do: none was
-       * collapsed across the seam */
-      ok_span &= umax - umin <= input_span;
-    }
-    CHECK(ok_pos);
-    CHECK(ok_shape);
-    CHECK(ok_uv);
-    CHECK(ok_corner_vertex);
-    CHECK(ok_span);
-    CHECK(ok_w);
-    CHECK(ok_faces);
-    CHECK(kept_locked == locked_count);
-    free(V);
-    free(S2);
-    free(uv2);
-    free(w2);
-    free(F);
-    free(vo);
-    free(fo);
-    free(co);
+  CHECK(info.vertex_count == t.nv && info.face_count == t.nf && info.uv_layer_count == 2);
+  CHECK(info.shape_count == 1 && info.connectivity_changes == 0);
+  uv_out = (double*)malloc(nc * 2 * sizeof(double));
+  CHECK_OK(fm_mesh_get_uvs(mesh, 0, uv_out, nc));
+  CHECK(max_abs_diff(uv_out, uv, nc * 2) == 0.0);
+  CHECK_OK(fm_mesh_get_uvs(mesh, 1, uv_out, t.nv));
+  for (i = 0; i < t.nv; ++i) {
+    CHECK(uv_out[2 * i] == t.V[2 * i] && uv_out[2 * i + 1] == t.V[2 * i + 1]);
   }
-  /* errors leave the mesh unchanged */
-  fm_simplify_options_default(&o);
-  o.ratio = 0.0;
-  CHECK_ERROR(fm_simplify(mesh, &o, NULL, NULL, NULL), FM_ERROR_INVALID_ARGUMENT, "ratio");
-  fm_simplify_options_default(&o);
-  o.target = 9;
-  CHECK_ERROR(fm_simplify(mesh, &o, NULL, NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
-              "unknown simplify target 9");
-  memset(&ps, 0, sizeof ps);
-  ps.cancel_at = 1;
-  fm_simplify_options_default(&o);
-  CHECK_ERROR(fm_simplify(mesh, &o, on_progress, &ps, NULL), FM_ERROR_CANCELLED, "cancelled");
-  {
-    fm_mesh_info after;
-    fm_mesh_info_default(&after);
-    CHECK_OK(fm_mesh_get_info(mesh, &after));
-    CHECK(after.face_count == info.face_count && after.connectivity_changes == 1);
-  }
-  fm_mesh_destroy(mesh);
+  /* shapes are absolute positions in an fm_mesh: the host stage moved only
+   * the base, so the shape stays where it was (through its displacement) */
+  shape_out = (double*)malloc(t.nv * 3 * sizeof(double));
+  CHECK_OK(fm_mesh_get_shape(mesh, 0, shape_out, t.nv));
+  CHECK(max_abs_diff(shape_out, shape, t.nv * 3) <= 1e-15);
+  /* report and metric */
+  CHECK_OK(fm_mesh_get_stage_metric(mesh, "scaled_vertices", &metric));
+  CHECK(metric == (double)t.nv);
+  CHECK_ERROR(fm_mesh_get_stage_metric(mesh, "nope", &metric), FM_ERROR_INVALID_ARGUMENT,
+              "no metric 'nope'");
+  CHECK_OK(fm_mesh_get_stage_report(mesh, NULL, 0, &length));
+  CHECK(length > 20);
+  report = (char*)malloc(length + 1);
+  CHECK_OK(fm_mesh_get_stage_report(mesh, report, length + 1, NULL));
+  CHECK(strlen(report) == length);
+  CHECK(strstr(report, "\"stage\":\"test_scale\"") != NULL);
+  CHECK(strstr(report, "\"scaled_vertices\":") != NULL);
+  CHECK_ERROR(fm_mesh_get_stage_report(mesh, small, sizeof small, NULL), FM_ERROR_INVALID_ARGUMENT,
+              "has room for 4");
+  free(report);
+
+  /* one axis; defaults (factor 2) */
+  CHECK_OK(fm_run_stage(mesh, "test_scale", "axis=y", NULL, NULL));
+  CHECK_OK(fm_mesh_get_positions(mesh, expect, t.nv));
+  for (i = 0; i < t.nv * 3; ++i)
+    if (i / 3 != 5) CHECK(expect[i] == (i % 3 == 1 ? 2.0 : 1.0) * out[i]);
+
+  /* errors: the mesh is unchanged after each */
+  memcpy(out, expect, t.nv * 3 * sizeof(double));
+  calls_before = g_scale_calls;
+  CHECK_ERROR(fm_run_stage(mesh, "denoise_typo", NULL, NULL, NULL), FM_ERROR_UNSUPPORTED,
+              "unknown stage 'denoise_typo'");
+  CHECK_ERROR(fm_run_stage(mesh, "test_scale", "factor=-1", NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
+              "factor");
+  CHECK_ERROR(fm_run_stage(mesh, "test_scale", "factor=abc", NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
+              "factor");
+  CHECK_ERROR(fm_run_stage(mesh, "test_scale", "nope=1", NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
+              "unknown option 'nope' (accepted: factor, axis, fail)");
+  CHECK_ERROR(fm_run_stage(mesh, "test_scale", "factor", NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
+              "expected name=value");
+  CHECK_ERROR(fm_run_stage(mesh, "test_scale", "factor=1,factor=2", NULL, NULL),
+              FM_ERROR_INVALID_ARGUMENT, "given twice");
+  CHECK_ERROR(fm_run_stage(mesh, "test_scale", "axis=w", NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
+              "axis");
+  CHECK(g_scale_calls == calls_before); /* options are checked before the stage runs */
+  CHECK_ERROR(fm_run_stage(mesh, "test_scale", "fail=yes", NULL, NULL), FM_ERROR_INPUT,
+              "test_scale: asked to fail");
+  CHECK_ERROR(fm_run_stage(mesh, "test_scale", NULL, cancel_at_once, &cancel_calls),
+              FM_ERROR_CANCELLED, "");
+  CHECK(cancel_calls >= 1);
+  CHECK_ERROR(fm_run_stage(NULL, "test_scale", NULL, NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
+              "mesh is NULL");
+  CHECK_ERROR(fm_run_stage(mesh, NULL, NULL, NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
+              "stage is NULL");
+  /* a stage that changes connectivity without saying so is an error */
+  CHECK_ERROR(fm_run_stage(mesh, "test_sneaky_split", NULL, NULL, NULL), FM_ERROR_PROCESSING,
+              "changed the connectivity but was registered without");
+  CHECK_OK(fm_mesh_get_positions(mesh, expect, t.nv));
+  CHECK(max_abs_diff(out, expect, t.nv * 3) == 0.0);
+  CHECK_OK(fm_mesh_get_info(mesh, &info));
+  CHECK(info.connectivity_changes == 0);
+
   free(uv);
-  free(S);
-  free(weight);
+  free(uv_out);
+  free(shape);
+  free(shape_out);
+  free(out);
+  free(expect);
+  free(groups);
   free(locks);
+  fm_mesh_destroy(mesh);
   trimesh_free(&t);
 }
 
-/* Improve after simplify: better triangles, still on the sphere, UVs
- * re-evaluated at the moved vertices, locked vertices exact. */
-static void test_improve(void) {
-  trimesh t = icosphere(4);
-  double* uv = sphere_corner_uvs(t.V, t.F, t.nf);
-  fm_mesh* mesh = make_mesh(&t, NULL);
-  fm_mesh* dense = NULL;
-  fm_simplify_options so;
-  fm_improve_options o;
-  fm_improve_report r;
+/* fm_run_stage on a stage that changes connectivity: the mesh is rebuilt,
+ * vertices at unchanged positions keep their origin, lock, shape offset and
+ * transferred data. */
+static void test_run_stage_connectivity(void) {
+  trimesh t = icosphere(1);
+  fm_mesh* mesh;
   fm_mesh_info info;
-  size_t nv, nf, i;
-  double *V0, *V1, *uv0, *uv1, *S1;
+  double *V, *shape, *S, *data, *moved;
   uint32_t* F;
+  int32_t* origin;
   uint8_t* locks;
-  double mean0, worst0, mean1, worst1;
-
-  if (!stage_present("improve", fm_improve(mesh, NULL, NULL, NULL, NULL, NULL)) ||
-      !stage_present("simplify", fm_simplify(mesh, NULL, NULL, NULL, NULL))) {
-    fm_mesh_destroy(mesh);
-    free(uv);
-    trimesh_free(&t);
-    return;
-  }
-  CHECK_OK(fm_mesh_add_uvs(mesh, uv, 3 * t.nf, FM_DOMAIN_CORNER, NULL));
-  CHECK_OK(fm_mesh_clone(mesh, &dense));
-  fm_simplify_options_default(&so);
-  so.ratio = 0.2;
-  CHECK_OK(fm_simplify(mesh, &so, NULL, NULL, NULL));
+  size_t i, traced = 0, nv, nf;
+  register_test_stages();
+  mesh = make_mesh(&t, NULL);
+  shape = (double*)malloc(t.nv * 3 * sizeof(double));
+  for (i = 0; i < t.nv * 3; ++i) shape[i] = 2.0 * t.V[i];
+  CHECK_OK(fm_mesh_add_shape(mesh, shape, t.nv, NULL));
+  locks = (uint8_t*)calloc(t.nv, 1);
+  locks[0] = locks[7] = 1;
+  CHECK_OK(fm_mesh_set_vertex_locks(mesh, locks, t.nv));
+  CHECK_OK(fm_run_stage(mesh, "test_split", NULL, NULL, NULL));
   fm_mesh_info_default(&info);
   CHECK_OK(fm_mesh_get_info(mesh, &info));
   nv = info.vertex_count;
   nf = info.face_count;
-  V0 = (double*)malloc(nv * 3 * sizeof(double));
-  V1 = (double*)malloc(nv * 3 * sizeof(double));
-  S1 = (double*)malloc(nv * 3 * sizeof(double));
-  uv0 = (double*)malloc(nf * 3 * 2 * sizeof(double));
-  uv1 = (double*)malloc(nf * 3 * 2 * sizeof(double));
+  CHECK(nv == t.nv + t.nf);
+  CHECK(nf == 3 * t.nf);
+  CHECK(info.connectivity_changes == 1 && info.shape_count == 1 && info.has_vertex_locks);
+  V = (double*)malloc(nv * 3 * sizeof(double));
+  S = (double*)malloc(nv * 3 * sizeof(double));
   F = (uint32_t*)malloc(nf * 3 * sizeof(uint32_t));
-  locks = (uint8_t*)calloc(nv, 1);
-  CHECK_OK(fm_mesh_get_positions(mesh, V0, nv));
+  origin = (int32_t*)malloc(nv * sizeof(int32_t));
+  data = (double*)malloc(nv * sizeof(double));
+  CHECK_OK(fm_mesh_get_positions(mesh, V, nv));
+  CHECK_OK(fm_mesh_get_shape(mesh, 0, S, nv));
   CHECK_OK(fm_mesh_get_faces(mesh, NULL, 0, F, nf * 3));
-  CHECK_OK(fm_mesh_get_uvs(mesh, 0, uv0, nf * 3));
-  for (i = 0; i < nv * 3; ++i) S1[i] = 2.0 * V0[i];
-  CHECK_OK(fm_mesh_add_shape(mesh, S1, nv, NULL));
-  for (i = 0; i < nv; ++i) locks[i] = V0[3 * i + 2] > 0.8;
-  CHECK_OK(fm_mesh_set_vertex_locks(mesh, locks, nv));
-  min_angles(V0, F, nf, &mean0, &worst0);
-
-  fm_improve_options_default(&o);
-  CHECK(o.shape == FM_SHAPE_COTANGENT && o.fidelity == 0.1 &&
-        o.projection == FM_PROJECTION_PROJECT);
-  fm_improve_report_default(&r);
-  CHECK_OK(fm_improve(mesh, dense, &o, NULL, NULL, &r));
-  CHECK_OK(fm_mesh_get_positions(mesh, V1, nv));
-  CHECK_OK(fm_mesh_get_uvs(mesh, 0, uv1, nf * 3));
-  CHECK_OK(fm_mesh_get_shape(mesh, 0, S1, nv));
-  min_angles(V1, F, nf, &mean1, &worst1);
-  printf(
-      "improve: min angle mean %.2f -> %.2f, worst %.2f -> %.2f degrees; moved mean %.4f max %.4f; "
-      "error %.5f -> %.5f, %.3f s\n",
-      mean0, mean1, worst0, worst1, r.displacement_mean, r.displacement_max, r.input_error,
-      r.output_error, r.seconds);
-  CHECK(mean1 > mean0 + 1.0);
-  CHECK(r.bad_faces_final == 0);
-  CHECK(r.displacement_max > 0);
-  CHECK(sphere_error(V1, nv) < 0.01);
-  {
-    int locked_same = 1;
-    double uv_err = 0, stale_err = 0, shape_err = 0;
-    size_t moved = 0, f;
-    int k;
-    for (i = 0; i < nv; ++i)
-      if (locks[i]) locked_same &= memcmp(V1 + 3 * i, V0 + 3 * i, 3 * sizeof(double)) == 0;
-    CHECK(locked_same);
-    /* UVs of moved corners follow the surface: compare with the spherical
-     * coordinates of the new position (away from the seam and the poles) */
-    for (f = 0; f < nf; ++f)
-      for (k = 0; k < 3; ++k) {
-        const uint32_t v = F[3 * f + k];
-        const double* p = V1 + 3 * v;
-        double u = atan2(p[1], p[0]) / (2 * M_PI) + 0.5, w;
-        if (memcmp(p, V0 + 3 * v, 3 * sizeof(double)) == 0) continue;
-        if (fabs(p[2]) > 0.9 || fabs(p[1]) < 0.2) continue;
-        w = acos(p[2] / sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2])) / M_PI;
-        uv_err =
-            fmax(uv_err, fmax(fabs(uv1[2 * (3 * f + k)] - u), fabs(uv1[2 * (3 * f + k) + 1] - w)));
-        stale_err = fmax(stale_err,
-                         fmax(fabs(uv0[2 * (3 * f + k)] - u), fabs(uv0[2 * (3 * f + k) + 1] - w)));
-        ++moved;
-      }
-    for (i = 0; i < nv * 3; ++i) shape_err = fmax(shape_err, fabs(S1[i] - 2.0 * V1[i]));
-    printf(
-        "improve: %zu moved corners, UV error %.2e (UVs left unchanged: %.2e), shape error %.2e\n",
-        moved, uv_err, stale_err, shape_err);
-    CHECK(moved > 100);
-    /* interpolated on the input triangles: the error of a linear UV map on
-     * them, far below that of UVs left at the old positions */
-    CHECK(uv_err < 5e-3 && uv_err < 0.25 * stale_err);
-    CHECK(shape_err < 2e-2);
+  CHECK_OK(fm_mesh_get_vertex_origin(mesh, origin, nv));
+  for (i = 0; i < nv; ++i) {
+    if (origin[i] >= 0) {
+      const double* p = t.V + 3 * origin[i];
+      ++traced;
+      CHECK(V[3 * i] == p[0] && V[3 * i + 1] == p[1] && V[3 * i + 2] == p[2]);
+      CHECK(S[3 * i] == 2.0 * p[0] && S[3 * i + 2] == 2.0 * p[2]); /* offset kept */
+    } else {
+      CHECK(S[3 * i] == V[3 * i] && S[3 * i + 2] == V[3 * i + 2]); /* new: no offset */
+    }
   }
-  /* errors */
-  fm_improve_options_default(&o);
-  o.projection = 5;
-  CHECK_ERROR(fm_improve(mesh, NULL, &o, NULL, NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
-              "unknown projection 5");
-  fm_improve_options_default(&o);
-  o.fidelity = -1;
-  CHECK_ERROR(fm_improve(mesh, NULL, &o, NULL, NULL, NULL), FM_ERROR_INVALID_ARGUMENT, "fidelity");
-
-  fm_mesh_destroy(mesh);
-  fm_mesh_destroy(dense);
-  free(uv);
-  free(V0);
-  free(V1);
-  free(S1);
-  free(uv0);
-  free(uv1);
+  CHECK(traced == t.nv);
+  /* transferred per-vertex data: traced vertices get theirs, new ones 0 */
+  {
+    double* src = (double*)malloc(t.nv * sizeof(double));
+    for (i = 0; i < t.nv; ++i) src[i] = (double)i + 1.0;
+    CHECK_OK(fm_mesh_transfer_vertex_data(mesh, src, t.nv, 1, data, nv));
+    for (i = 0; i < nv; ++i) CHECK(data[i] == (origin[i] >= 0 ? (double)origin[i] + 1.0 : 0.0));
+    free(src);
+  }
+  /* locks follow the traced vertices: a later stage keeps them in place */
+  moved = (double*)malloc(nv * 3 * sizeof(double));
+  CHECK_OK(fm_run_stage(mesh, "test_scale", "factor=2", NULL, NULL));
+  CHECK_OK(fm_mesh_get_positions(mesh, moved, nv));
+  for (i = 0; i < nv; ++i) {
+    int locked = origin[i] == 0 || origin[i] == 7;
+    CHECK(moved[3 * i] == (locked ? 1.0 : 2.0) * V[3 * i]);
+  }
+  /* a polygon mesh is refused by this stage: its error comes through */
+  {
+    static const double Q[] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
+    static const uint32_t sizes[] = {4}, idx[] = {0, 1, 2, 3};
+    fm_mesh* quad = NULL;
+    CHECK_OK(fm_mesh_create(Q, 4, sizes, 1, idx, 4, &quad));
+    CHECK_ERROR(fm_run_stage(quad, "test_split", NULL, NULL, NULL), FM_ERROR_INPUT,
+                "test_split: triangles only");
+    fm_mesh_destroy(quad);
+  }
+  free(V);
+  free(S);
   free(F);
+  free(origin);
+  free(data);
+  free(moved);
+  free(shape);
   free(locks);
+  fm_mesh_destroy(mesh);
   trimesh_free(&t);
 }
-
-/* ------------------------------------------------------------ main */
 
 typedef struct {
   const char* name;
@@ -1412,9 +1384,9 @@ static const test_case g_tests[] = {
     {"constraint_kinds", test_constraint_kinds},
     {"problem_errors", test_problem_errors_and_cancel},
     {"threads", test_threads},
-    {"denoise", test_denoise},
-    {"simplify", test_simplify},
-    {"improve", test_improve},
+    {"stage_registry", test_stage_registry},
+    {"run_stage", test_run_stage},
+    {"run_stage_connectivity", test_run_stage_connectivity},
 };
 
 int main(int argc, char** argv) {

@@ -66,8 +66,8 @@ extern "C" {
 FM_API const char* fm_version(int* major, int* minor, int* patch);
 /** The ABI version the library was built with (compare with FM_ABI_VERSION). */
 FM_API int fm_abi_version(void);
-/** The stages this build of the library provides, comma separated
- *  ("optimizer,denoise,..."). */
+/** "optimizer" followed by the registered stages (fm_stage_count), comma
+ *  separated ("optimizer,denoise,..."); valid while the library is loaded. */
 FM_API const char* fm_capabilities(void);
 
 /* ------------------------------------------------------------------- errors */
@@ -469,196 +469,157 @@ FM_API fm_status fm_problem_solve_batch(fm_problem* problem, const fm_targets* t
                                         fm_solve_report* reports);
 
 /* ------------------------------------------------------------------- stages */
-/* Stage functions process an fm_mesh in place. Each takes its options struct
- * (NULL: defaults), a progress callback and an optional report. On failure or
- * cancellation the mesh is unchanged. Vertex locks (fm_mesh_set_vertex_locks)
- * are honoured by every stage: locked vertices do not move (simplify: are
- * not removed either). */
+/* Stages (denoise, simplify, improve, subdivide, ... whatever this build's
+ * pipeline registry holds, plus stages a host registers itself) run on an
+ * fm_mesh through one generic entry point, fm_run_stage, with the same option
+ * names, defaults, ranges and messages as `fairmesh run --stage NAME:opt=v`
+ * and pipeline files. fm_stage_count/fm_stage_name/fm_stage_option list what
+ * is there, so a host can build its user interface from the registry.
+ *
+ * Strings returned by these functions (names, help texts, defaults) stay valid
+ * until the library is unloaded. */
 
-/** What happens to boundary vertices (edges used by one face). */
-typedef enum fm_boundary_mode {
-  FM_BOUNDARY_FIXED = 0, /**< pinned at their input positions */
-  FM_BOUNDARY_FREE = 1,  /**< treated like interior vertices */
-  FM_BOUNDARY_SMOOTH = 2 /**< smoothed as curves, held by a positional weight */,
-  FM_BOUNDARY_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
-} fm_boundary_mode;
+/** Number of registered stages (built-in ones and fm_register_stage ones). */
+FM_API size_t fm_stage_count(void);
+/** Name of stage `index` (0 <= index < fm_stage_count()). */
+FM_API fm_status fm_stage_name(size_t index, const char** name);
 
-/** Three-way switches. */
-typedef enum fm_switch {
-  FM_AUTO = 0,
-  FM_ON = 1,
-  FM_OFF = 2,
-  FM_SWITCH_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
-} fm_switch;
+typedef enum fm_option_type {
+  FM_OPTION_BOOLEAN = 0, /**< "true"/"false" (also 1/0, yes/no, on/off) */
+  FM_OPTION_INTEGER = 1,
+  FM_OPTION_NUMBER = 2,
+  FM_OPTION_CHOICE = 3, /**< one of `choices` */
+  FM_OPTION_TEXT = 4,
+  FM_OPTION_TYPE_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
+} fm_option_type;
 
-/* ---- denoise: one global solve with face barycenter fidelity, sharp
- * features kept (detected creases and corners), optional normal-guided pass.
- * Connectivity, UVs and normals' grouping are kept; shapes are denoised with
- * the same factorization; polygons are processed as fan triangles. */
-#define FM_HAVE_DENOISE 1
-
-typedef struct fm_denoise_options {
+/** One option of a stage (read with fm_stage_option; given to fm_register_stage). */
+typedef struct fm_option_spec {
   size_t size;
-  double strength;  /**< smoothing in [0, 1] (0.5): lambda = 10^(-1.3 strength) */
-  double lambda;    /**< face barycenter weight (> 0) overriding strength; 0 = from strength */
-  double mu;        /**< positional weight of crease vertices; < 0 = default (1) */
-  int32_t weights;  /**< fm_laplacian_weights (uniform) */
-  int32_t boundary; /**< fm_boundary_mode (fixed) */
-  double boundary_weight; /**< FM_BOUNDARY_SMOOTH: positional weight (1) */
-  int32_t features;       /**< FM_AUTO: detect creases and corners; FM_OFF: none */
-  double feature_angle;   /**< crease detection: dihedral angle in degrees (35) */
-  int32_t normal_guided;  /**< second, normal-guided pass: FM_AUTO (when creases were found), FM_ON,
-                             FM_OFF */
-  int32_t normal_guided_iterations; /**< re-solves of that pass (10) */
-  int32_t threads;                  /**< worker threads, 0 = all cores */
-} fm_denoise_options;
-FM_API fm_status fm_denoise_options_init(fm_denoise_options* options, size_t struct_size);
-static inline void fm_denoise_options_default(fm_denoise_options* options) {
-  fm_denoise_options_init(options, sizeof *options);
+  const char* name;
+  int32_t type;              /**< fm_option_type (FM_OPTION_NUMBER) */
+  const char* help;          /**< one line, may be NULL when registering */
+  const char* default_value; /**< as text: "0.5", "true", "uniform" (required when registering) */
+  double min, max;           /**< integer/number: inclusive range (-HUGE_VAL, HUGE_VAL) */
+  int32_t min_exclusive;     /**< number: `min` itself is not allowed */
+  const char* choices;       /**< FM_OPTION_CHOICE: accepted strings, comma separated */
+} fm_option_spec;
+FM_API fm_status fm_option_spec_init(fm_option_spec* spec, size_t struct_size);
+static inline void fm_option_spec_default(fm_option_spec* spec) {
+  fm_option_spec_init(spec, sizeof *spec);
 }
 
-typedef struct fm_denoise_report {
+typedef struct fm_stage_info {
   size_t size;
-  double lambda, mu; /**< weights used */
-  size_t crease_edges, crease_vertices;
-  size_t corners; /**< detected corners plus locked vertices (both pinned) */
-  size_t boundary_vertices, pinned_vertices;
-  int32_t closed;                     /**< no boundary and no non-manifold edge */
-  int32_t normal_guided;              /**< the second pass ran */
-  int32_t shapes;                     /**< shapes denoised with the same factorization */
-  double volume_before, volume_after; /**< closed meshes */
-  double mean_displacement, max_displacement;
-  double residual; /**< of the first pass */
-  double seconds;
-} fm_denoise_report;
-FM_API fm_status fm_denoise_report_init(fm_denoise_report* report, size_t struct_size);
-static inline void fm_denoise_report_default(fm_denoise_report* report) {
-  fm_denoise_report_init(report, sizeof *report);
+  const char* name;
+  const char* summary;          /**< one line */
+  size_t option_count;          /**< options, read them with fm_stage_option */
+  int32_t changes_connectivity; /**< the stage makes new vertices/faces (simplify, subdivide) */
+} fm_stage_info;
+FM_API fm_status fm_stage_info_init(fm_stage_info* info, size_t struct_size);
+static inline void fm_stage_info_default(fm_stage_info* info) {
+  fm_stage_info_init(info, sizeof *info);
 }
+/** Describes stage `stage`; FM_ERROR_UNSUPPORTED for a name this build lacks. */
+FM_API fm_status fm_stage_get_info(const char* stage, fm_stage_info* info);
+/** Option `index` of stage `stage` (0 <= index < info.option_count). */
+FM_API fm_status fm_stage_option(const char* stage, size_t index, fm_option_spec* spec);
 
-FM_API fm_status fm_denoise(fm_mesh* mesh, const fm_denoise_options* options,
-                            fm_progress_fn progress, void* user_data, fm_denoise_report* report);
+/** Runs stage `stage` on the mesh in place. `options` is "name=value,..."
+ *  (NULL or "" for the defaults), checked like the CLI's
+ *  `--stage NAME:name=value,...`: an unknown option, a wrong type or an
+ *  out-of-range value fails with FM_ERROR_INVALID_ARGUMENT and a message
+ *  listing what is accepted; an unknown stage fails with
+ *  FM_ERROR_UNSUPPORTED and a message listing the stages of this build.
+ *  Stage errors map to FM_ERROR_INPUT / FM_ERROR_PROCESSING / ... with the
+ *  stage's message. On failure or cancellation the mesh is unchanged.
+ *
+ *  What is kept: UV layers (per vertex and per corner) and shapes are passed
+ *  to the stage as glTF-like attribute streams and morph targets and read
+ *  back; face groups become separate primitives (material borders). When the
+ *  stage keeps connectivity, positions, shapes and UVs are read back per
+ *  vertex/corner and locked vertices (fm_mesh_set_vertex_locks) are restored
+ *  exactly afterwards: a stage does not see the locks, so their neighbours
+ *  may move as if they were free. When the stage changes connectivity the
+ *  mesh is rebuilt from its output (coincident vertices merged); a new vertex
+ *  at the bit-identical position of an old one keeps its origin
+ *  (fm_mesh_get_vertex_origin), its lock and its shape offsets, other vertices
+ *  get origin -1; face and corner origins are -1, face groups come from the
+ *  primitives, per-vertex normals given with fm_mesh_set_normals are dropped.
+ *  The stage's report is kept in the mesh (fm_mesh_get_stage_report). */
+FM_API fm_status fm_run_stage(fm_mesh* mesh, const char* stage, const char* options,
+                              fm_progress_fn progress, void* user_data);
 
-/* ---- simplify: quadric-error halfedge collapse, attribute aware. The
- * surviving vertices keep their positions and data; UV (and per-corner
- * normal) seams and face-group borders are curves the decimation never
- * collapses across. The result is a triangle mesh; the origin maps
- * (fm_mesh_get_vertex_origin, ...) tell what each element came from. Shapes
- * keep the surviving vertices' positions. */
-#define FM_HAVE_SIMPLIFY 1
+/** The report of the last successful fm_run_stage on this mesh as JSON:
+ *  {"stage": NAME, "seconds": S, "metrics": {NAME: NUMBER, ...}, "notes":
+ *  {NAME: TEXT, ...}, "warnings": [TEXT, ...]} ("" before the first run).
+ *  Writes at most `capacity` bytes including the terminating NUL into `out`
+ *  (may be NULL with capacity 0); `length` (may be NULL) receives the full
+ *  length without the NUL, so a host can size its buffer first. Fails with
+ *  FM_ERROR_INVALID_ARGUMENT when the buffer is too small (nothing written). */
+FM_API fm_status fm_mesh_get_stage_report(const fm_mesh* mesh, char* out, size_t capacity,
+                                          size_t* length);
+/** One metric of that report; FM_ERROR_INVALID_ARGUMENT when it has none of that name. */
+FM_API fm_status fm_mesh_get_stage_metric(const fm_mesh* mesh, const char* name, double* value);
 
-typedef enum fm_simplify_target {
-  FM_SIMPLIFY_RATIO = 0, /**< keep `ratio` of the faces */
-  FM_SIMPLIFY_FACES = 1, /**< reach `faces` faces */
-  FM_SIMPLIFY_ERROR = 2, /**< collapse while the error stays below `max_error` */
-  FM_SIMPLIFY_TARGET_MAX_ENUM = 0x7fffffff
-} fm_simplify_target;
+/* ---- host stages: a host registers its own stage (e.g. a DCC-specific
+ * operation), which then runs through fm_run_stage like a built-in one and
+ * is listed by fm_stage_count / fm_stage_name. */
 
-typedef struct fm_simplify_options {
+/** Options and reporting of one run of a host stage (valid during the call). */
+typedef struct fm_stage_args fm_stage_args;
+/** A host stage: processes `mesh` in place (it may replace connectivity with
+ *  fm_mesh_set_faces). Return FM_OK, or an error status after
+ *  fm_stage_set_error. Called from the thread that called fm_run_stage or a
+ *  worker thread; must be callable concurrently on different meshes. */
+typedef fm_status (*fm_stage_fn)(fm_mesh* mesh, const fm_stage_args* args, void* user_data);
+
+typedef struct fm_stage_definition {
   size_t size;
-  int32_t target;         /**< fm_simplify_target (ratio) */
-  double ratio;           /**< share of the faces to keep, (0, 1] (0.5) */
-  size_t faces;           /**< FM_SIMPLIFY_FACES: faces to reach (>= 1) */
-  double max_error;       /**< FM_SIMPLIFY_ERROR: relative to the bounding-box diagonal (0.01) */
-  int32_t lock_border;    /**< keep open boundaries (1) */
-  int32_t preserve_seams; /**< keep UV / normal seams and face-group borders (1) */
-  double max_normal_deviation; /**< largest face normal change per collapse, degrees (60) */
-  double min_angle;            /**< refuse collapses creating smaller angles, degrees (0 = off) */
-  int32_t max_valence;         /**< refuse collapses raising a valence above this (0 = off) */
-  int32_t measure_error;       /**< measure the Hausdorff / RMS distance (1) */
-} fm_simplify_options;
-FM_API fm_status fm_simplify_options_init(fm_simplify_options* options, size_t struct_size);
-static inline void fm_simplify_options_default(fm_simplify_options* options) {
-  fm_simplify_options_init(options, sizeof *options);
+  const char* name;    /**< [a-z0-9_]+, not taken yet */
+  const char* summary; /**< one line (may be NULL) */
+  const fm_option_spec* options;
+  size_t option_count;
+  int32_t changes_connectivity; /**< the stage may replace the faces */
+  fm_stage_fn run;
+  void* user_data; /**< passed to `run` */
+} fm_stage_definition;
+FM_API fm_status fm_stage_definition_init(fm_stage_definition* definition, size_t struct_size);
+static inline void fm_stage_definition_default(fm_stage_definition* definition) {
+  fm_stage_definition_init(definition, sizeof *definition);
 }
+/** Registers a host stage (strings are copied). FM_ERROR_INVALID_ARGUMENT for
+ *  a taken or malformed name, an unknown option type or a default value that
+ *  does not satisfy its own spec. Registered stages stay for the lifetime of
+ *  the library. Thread safe. */
+FM_API fm_status fm_register_stage(const fm_stage_definition* definition);
 
-typedef struct fm_simplify_report {
-  size_t size;
-  size_t input_vertices, input_faces; /**< of the triangulated input */
-  size_t output_vertices, output_faces;
-  size_t target_faces;    /**< aimed for (0 for the error target) */
-  int32_t target_reached; /**< 0 when locks or guards stopped early */
-  size_t collapses, locked_vertices, seam_edges;
-  double hausdorff, hausdorff_relative; /**< two-sided; -1 when not measured */
-  double rms, rms_relative;             /**< -1 when not measured */
-  double diagonal;                      /**< bounding-box diagonal of the input */
-  double seconds;
-} fm_simplify_report;
-FM_API fm_status fm_simplify_report_init(fm_simplify_report* report, size_t struct_size);
-static inline void fm_simplify_report_default(fm_simplify_report* report) {
-  fm_simplify_report_init(report, sizeof *report);
-}
+/** Validated option values of the current run (defaults filled in). Integers
+ *  are accepted for number options; a mistyped or unknown name fails with
+ *  FM_ERROR_INVALID_ARGUMENT. Strings stay valid during the call. */
+FM_API fm_status fm_stage_get_bool(const fm_stage_args* args, const char* name, int32_t* value);
+FM_API fm_status fm_stage_get_integer(const fm_stage_args* args, const char* name, int64_t* value);
+FM_API fm_status fm_stage_get_number(const fm_stage_args* args, const char* name, double* value);
+FM_API fm_status fm_stage_get_string(const fm_stage_args* args, const char* name,
+                                     const char** value);
+/** Reports progress; returns FM_ERROR_CANCELLED when the run was cancelled
+ *  (the stage should then return that status). */
+FM_API fm_status fm_stage_report_progress(const fm_stage_args* args, const char* phase,
+                                          double fraction);
+/** Adds a metric to the run's report. */
+FM_API fm_status fm_stage_add_metric(const fm_stage_args* args, const char* name, double value);
+/** Sets the message of the error the stage is about to return. */
+FM_API fm_status fm_stage_set_error(const fm_stage_args* args, const char* message);
 
-FM_API fm_status fm_simplify(fm_mesh* mesh, const fm_simplify_options* options,
-                             fm_progress_fn progress, void* user_data, fm_simplify_report* report);
-
-/* ---- improve: regular triangles from one global solve of the uniform
- * Laplacian with shape-keeping targets and fidelity rows, projected back onto
- * a reference surface (the mesh before simplification, or the input itself).
- * Boundaries, creases, UV seams and face-group borders are curves their
- * vertices slide along. Connectivity is kept; per-corner UVs and the shapes'
- * displacements are re-evaluated where vertices moved (barycentric on the
- * input triangle under the vertex, on the vertex's own side of every seam). */
-#define FM_HAVE_IMPROVE 1
-
-typedef enum fm_shape_targets {
-  FM_SHAPE_COTANGENT = 0,      /**< the input's cotangent Laplacian (keeps curvature) */
-  FM_SHAPE_UNIFORM_NORMAL = 1, /**< normal part of the input's uniform Laplacian */
-  FM_SHAPE_ZERO = 2,           /**< none: plain fairing (shrinks) */
-  FM_SHAPE_MAX_ENUM = 0x7fffffff
-} fm_shape_targets;
-
-typedef enum fm_projection {
-  FM_PROJECTION_NONE = 0,
-  FM_PROJECTION_PROJECT = 1,             /**< closest points on the reference */
-  FM_PROJECTION_PROJECT_AND_RESOLVE = 2, /**< project, re-solve, project */
-  FM_PROJECTION_MAX_ENUM = 0x7fffffff
-} fm_projection;
-
-typedef struct fm_improve_options {
-  size_t size;
-  int32_t shape;         /**< fm_shape_targets (cotangent) */
-  double fidelity;       /**< positional weight toward the input (0.1) */
-  double density;        /**< 0..1: how much of the input's vertex density is kept (1) */
-  double barycenter;     /**< face barycenter weight (0 = none) */
-  double curve_fidelity; /**< positional weight of curve vertices (0.1) */
-  double feature_angle;  /**< crease detection, degrees (45; 0 = none) */
-  int32_t lock_border;   /**< pin open boundaries (1); 0: they slide */
-  int32_t slide_curves;  /**< curve vertices slide along their curve (1); 0: pinned */
-  int32_t projection;    /**< fm_projection (project) */
-  double
-      max_error_growth; /**< with a reference: error bound relative to the input's (1; 0 = off) */
-  double
-      max_deviation; /**< without: bound relative to the bounding-box diagonal (0.001; 0 = off) */
-  int32_t repair_rounds; /**< flip / error repair rounds (12) */
-  int32_t threads;       /**< worker threads, 0 = all cores */
-} fm_improve_options;
-FM_API fm_status fm_improve_options_init(fm_improve_options* options, size_t struct_size);
-static inline void fm_improve_options_default(fm_improve_options* options) {
-  fm_improve_options_init(options, sizeof *options);
-}
-
-typedef struct fm_improve_report {
-  size_t size;
-  size_t pinned, curve_vertices, crease_edges;
-  size_t bad_faces_initial, bad_faces_final, restored_vertices;
-  int32_t repair_rounds;
-  double displacement_mean, displacement_max; /**< absolute */
-  double projection_distance_max;             /**< absolute */
-  double input_error, output_error;           /**< sampled two-sided distance to the reference */
-  double residual;
-  double seconds;
-} fm_improve_report;
-FM_API fm_status fm_improve_report_init(fm_improve_report* report, size_t struct_size);
-static inline void fm_improve_report_default(fm_improve_report* report) {
-  fm_improve_report_init(report, sizeof *report);
-}
-
-/** `reference` (may be NULL: the input surface) is the surface to project on
- *  and to bound the error against, e.g. a clone taken before fm_simplify. */
-FM_API fm_status fm_improve(fm_mesh* mesh, const fm_mesh* reference,
-                            const fm_improve_options* options, fm_progress_fn progress,
-                            void* user_data, fm_improve_report* report);
+/** Replaces the mesh's positions and faces (#V*3 positions; faces as in
+ *  fm_mesh_create), checked like fm_mesh_create. Per-vertex data (vertex UV
+ *  layers, shapes, locks) is kept when the vertex count is unchanged,
+ *  per-corner data when the face sizes are unchanged, face groups when the
+ *  face count is; otherwise it is dropped (all UV layers, if any layer
+ *  cannot be kept). Meant for host stages that change connectivity. */
+FM_API fm_status fm_mesh_set_faces(fm_mesh* mesh, const double* positions, size_t vertex_count,
+                                   const uint32_t* face_sizes, size_t face_count,
+                                   const uint32_t* indices, size_t index_count);
 
 #ifdef __cplusplus
 }
