@@ -281,6 +281,7 @@ struct FromScene {
   std::vector<int> primitives;                       // surface primitive indices used
   std::vector<std::vector<int>> vertex_of;           // per used primitive: its vertices' fm vertex
   std::vector<std::vector<std::int64_t>> corner_of;  // per used primitive corner: fm corner or -1
+  std::vector<int> face_slot;  // per fm face: its primitive (index into `primitives`)
 };
 
 FromScene from_scene(const Mesh& mesh) {
@@ -345,6 +346,7 @@ FromScene from_scene(const Mesh& mesh) {
       if (ok && n >= 3) {
         m.face_sizes.push_back(static_cast<std::uint32_t>(n));
         if (out.primitives.size() > 1) m.face_groups.push_back(static_cast<std::int32_t>(slot));
+        out.face_slot.push_back(static_cast<int>(slot));
         for (std::size_t k = 0; k < n; ++k) {
           corners[c0 + k] = static_cast<std::int64_t>(m.indices.size());
           m.indices.push_back(static_cast<std::uint32_t>(map[p.indices[c0 + k]]));
@@ -487,7 +489,8 @@ void read_back_same(fm_mesh& m, const Mesh& result, const std::vector<PrimitiveL
 
 /// Replaces `m` by a rebuilt result (new connectivity), tracing vertices at
 /// bit-identical positions back to the old ones.
-void read_back_rebuilt(fm_mesh& m, const Mesh& result, bool had_groups) {
+void read_back_rebuilt(fm_mesh& m, const Mesh& result, const std::vector<PrimitiveLayout>& layout) {
+  const bool had_groups = !m.face_groups.empty();
   FromScene rebuilt = from_scene(result);
   fm_mesh& n = rebuilt.mesh;
   if (n.face_count() == 0) throw ProcessingError("the stage produced no faces");
@@ -538,8 +541,15 @@ void read_back_rebuilt(fm_mesh& m, const Mesh& result, bool had_groups) {
   next.normals.reset();
   next.shapes = std::move(n.shapes);
   next.locks = std::move(locks);
-  next.face_groups = had_groups ? std::move(n.face_groups) : std::vector<std::int32_t>{};
-  if (had_groups && next.face_groups.empty()) next.face_groups.assign(next.face_count(), 0);
+  next.face_groups.clear();
+  if (had_groups) {
+    // the group of each output primitive: the input primitive's group when
+    // the stage kept the primitives, else the primitive's index
+    const bool same_primitives = rebuilt.primitives.size() == layout.size();
+    for (int slot : rebuilt.face_slot)
+      next.face_groups.push_back(same_primitives ? layout[static_cast<std::size_t>(slot)].group
+                                                 : static_cast<std::int32_t>(slot));
+  }
   record_connectivity_change(next, step, face_from, corner_from, pv, pf, pc);
   m = std::move(next);
 }
@@ -870,7 +880,7 @@ FM_API fm_status fm_run_stage(fm_mesh* mesh, const char* stage, const char* opti
     if (kept_connectivity(result, input))
       read_back_same(next, result, layout);
     else
-      read_back_rebuilt(next, result, !mesh->face_groups.empty());
+      read_back_rebuilt(next, result, layout);
     const StageReport& r = report.meshes.at(0).stages.at(0);
     next.stage_report = report_json(r);
     next.stage_metrics = r.metrics;
@@ -1039,6 +1049,17 @@ FM_API fm_status fm_stage_set_error(const fm_stage_args* args, const char* messa
     require(args, "fm_stage_set_error", "args");
     require(message, "fm_stage_set_error", "message");
     const_cast<fm_stage_args*>(args)->error = message;
+  });
+}
+
+FM_API fm_status fm_mesh_get_face_groups(const fm_mesh* mesh, int32_t* out, size_t capacity) {
+  return guard([&] {
+    const char* fn = "fm_mesh_get_face_groups";
+    require(mesh, fn, "mesh");
+    require(out, fn, "out");
+    check_capacity(capacity, mesh->face_count(), fn, "out");
+    for (std::size_t f = 0; f < mesh->face_count(); ++f)
+      out[f] = mesh->face_groups.empty() ? 0 : mesh->face_groups[f];
   });
 }
 

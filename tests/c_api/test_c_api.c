@@ -990,6 +990,7 @@ static fm_status split_stage(fm_mesh* mesh, const fm_stage_args* args, void* use
   fm_mesh_info info;
   double* V;
   uint32_t *F, *G;
+  int32_t* groups;
   size_t i, nv, nf;
   fm_status s;
   (void)args, (void)user_data;
@@ -1006,6 +1007,8 @@ static fm_status split_stage(fm_mesh* mesh, const fm_stage_args* args, void* use
   G = (uint32_t*)malloc(nf * 9 * sizeof(uint32_t));
   fm_mesh_get_positions(mesh, V, nv);
   fm_mesh_get_faces(mesh, NULL, 0, F, nf * 3);
+  groups = (int32_t*)malloc(nf * sizeof(int32_t));
+  fm_mesh_get_face_groups(mesh, groups, nf);
   for (i = 0; i < nf; ++i) {
     uint32_t a = F[3 * i], b = F[3 * i + 1], c = F[3 * i + 2], m = (uint32_t)(nv + i);
     int k;
@@ -1015,6 +1018,16 @@ static fm_status split_stage(fm_mesh* mesh, const fm_stage_args* args, void* use
     G[9 * i + 6] = c, G[9 * i + 7] = a, G[9 * i + 8] = m;
   }
   s = fm_mesh_set_faces(mesh, V, nv + nf, NULL, 3 * nf, G, 9 * nf);
+  if (s == FM_OK) { /* each new face inherits its triangle's group */
+    int32_t* g = (int32_t*)malloc(nf * 3 * sizeof(int32_t));
+    CHECK(fm_mesh_get_face_groups(mesh, g, 3 * nf) == FM_OK); /* dropped by set_faces */
+    for (i = 0; i < 3 * nf; ++i) CHECK(g[i] == 0);
+    memcpy(g, groups, nf * sizeof(int32_t));
+    for (i = nf; i-- > 0;) g[3 * i] = g[3 * i + 1] = g[3 * i + 2] = g[i];
+    s = fm_mesh_set_face_groups(mesh, g, 3 * nf);
+    free(g);
+  }
+  free(groups);
   free(V);
   free(F);
   free(G);
@@ -1303,6 +1316,12 @@ static void test_run_stage_connectivity(void) {
   locks = (uint8_t*)calloc(t.nv, 1);
   locks[0] = locks[7] = 1;
   CHECK_OK(fm_mesh_set_vertex_locks(mesh, locks, t.nv));
+  {
+    int32_t* g = (int32_t*)malloc(t.nf * sizeof(int32_t));
+    for (i = 0; i < t.nf; ++i) g[i] = i % 4 == 0 ? 4 : 9; /* 20 of 80 faces in group 4 */
+    CHECK_OK(fm_mesh_set_face_groups(mesh, g, t.nf));
+    free(g);
+  }
   CHECK_OK(fm_run_stage(mesh, "test_split", NULL, NULL, NULL));
   fm_mesh_info_default(&info);
   CHECK_OK(fm_mesh_get_info(mesh, &info));
@@ -1331,6 +1350,17 @@ static void test_run_stage_connectivity(void) {
     }
   }
   CHECK(traced == t.nv);
+  /* face groups follow the split faces: 3 x 20 in group 4, 3 x 60 in group 9 */
+  {
+    int32_t* g = (int32_t*)malloc(nf * sizeof(int32_t));
+    size_t four = 0, nine = 0;
+    CHECK_OK(fm_mesh_get_face_groups(mesh, g, nf));
+    for (i = 0; i < nf; ++i) four += g[i] == 4, nine += g[i] == 9;
+    CHECK(four == 3 * (t.nf / 4) && nine == 3 * (t.nf - t.nf / 4));
+    CHECK_ERROR(fm_mesh_get_face_groups(mesh, g, nf - 1), FM_ERROR_INVALID_ARGUMENT,
+                "has room for");
+    free(g);
+  }
   /* transferred per-vertex data: traced vertices get theirs, new ones 0 */
   {
     double* src = (double*)malloc(t.nv * sizeof(double));

@@ -218,6 +218,9 @@ FM_API fm_status fm_mesh_set_vertex_locks(fm_mesh* mesh, const uint8_t* locked,
  *  (simplify never merges across them, improve slides their vertices only
  *  along them). Connectivity changes carry each face's group. */
 FM_API fm_status fm_mesh_set_face_groups(fm_mesh* mesh, const int32_t* groups, size_t face_count);
+/** Copies the face groups (room for `capacity` faces; 0 for every face when
+ *  none were set). */
+FM_API fm_status fm_mesh_get_face_groups(const fm_mesh* mesh, int32_t* out, size_t capacity);
 
 /** Origins after connectivity changes, relative to the mesh as created:
  *  vertex_origin[v] is the created vertex that vertex v is (-1 for vertices

@@ -1,6 +1,7 @@
-# fairmesh for Blender: global least-squares mesh optimization (denoise,
-# improve, simplify + improve, subdivide, fit cage, fair) on the active mesh,
-# through the fairmesh C API (libfairmesh_c) and ctypes.
+# fairmesh for Blender: global least-squares mesh optimization on the active
+# mesh through the fairmesh C API (libfairmesh_c) and ctypes: Fair (the core
+# solver), plus one operator per stage the library provides (denoise,
+# improve, simplify, subdivide, ... as they are part of the build).
 
 bl_info = {
     "name": "fairmesh",
@@ -55,7 +56,7 @@ class FAIRMESH_MT_menu(bpy.types.Menu):
 
     def draw(self, context):
         layout = self.layout
-        for op in operators.OPERATORS:
+        for op in operators.OPERATORS + _STAGE_OPERATORS:
             layout.operator(op.bl_idname)
 
 
@@ -64,10 +65,23 @@ def _menu(self, context):
 
 
 _CLASSES = [FAIRMESH_AddonPreferences, FAIRMESH_MT_menu] + list(operators.OPERATORS)
+# One operator per stage of the loaded library, made at registration (after
+# changing the library path, disable and enable the add-on to refresh them).
+_STAGE_OPERATORS = []
+
+
+def _library_path():
+    prefs = bpy.context.preferences.addons.get(__package__)
+    if prefs is not None and prefs.preferences.library_path:
+        return bpy.path.abspath(prefs.preferences.library_path)
+    return None
 
 
 def register():
     for cls in _CLASSES:
+        bpy.utils.register_class(cls)
+    _STAGE_OPERATORS[:] = operators.stage_operators(_library_path())
+    for cls in _STAGE_OPERATORS:
         bpy.utils.register_class(cls)
     bpy.types.VIEW3D_MT_object.append(_menu)
     bpy.types.VIEW3D_MT_edit_mesh.append(_menu)
@@ -76,5 +90,8 @@ def register():
 def unregister():
     bpy.types.VIEW3D_MT_edit_mesh.remove(_menu)
     bpy.types.VIEW3D_MT_object.remove(_menu)
+    for cls in reversed(_STAGE_OPERATORS):
+        bpy.utils.unregister_class(cls)
+    _STAGE_OPERATORS.clear()
     for cls in reversed(_CLASSES):
         bpy.utils.unregister_class(cls)

@@ -174,135 +174,34 @@ class SolveReport(_Versioned):
     ]
 
 
-# ---- stages
+# ---- stages (generic: every stage of the library's registry)
 
-BOUNDARY_MODES = {"fixed": 0, "free": 1, "smooth": 2}
-SWITCH = {"auto": 0, "on": 1, "off": 2}
+OPTION_TYPES = {0: "boolean", 1: "integer", 2: "number", 3: "choice", 4: "text"}
 
 
-class DenoiseOptions(_Versioned):
-    _init = "fm_denoise_options_init"
+class OptionSpec(_Versioned):
+    _init = "fm_option_spec_init"
     _fields_ = [
         ("size", _size_t),
-        ("strength", _dbl),
-        ("lambda_", _dbl),
-        ("mu", _dbl),
-        ("weights", _i32),
-        ("boundary", _i32),
-        ("boundary_weight", _dbl),
-        ("features", _i32),
-        ("feature_angle", _dbl),
-        ("normal_guided", _i32),
-        ("normal_guided_iterations", _i32),
-        ("threads", _i32),
+        ("name", ctypes.c_char_p),
+        ("type", _i32),
+        ("help", ctypes.c_char_p),
+        ("default_value", ctypes.c_char_p),
+        ("min", _dbl),
+        ("max", _dbl),
+        ("min_exclusive", _i32),
+        ("choices", ctypes.c_char_p),
     ]
 
 
-class DenoiseReport(_Versioned):
-    _init = "fm_denoise_report_init"
+class StageInfo(_Versioned):
+    _init = "fm_stage_info_init"
     _fields_ = [
         ("size", _size_t),
-        ("lambda_", _dbl),
-        ("mu", _dbl),
-        ("crease_edges", _size_t),
-        ("crease_vertices", _size_t),
-        ("corners", _size_t),
-        ("boundary_vertices", _size_t),
-        ("pinned_vertices", _size_t),
-        ("closed", _i32),
-        ("normal_guided", _i32),
-        ("shapes", _i32),
-        ("volume_before", _dbl),
-        ("volume_after", _dbl),
-        ("mean_displacement", _dbl),
-        ("max_displacement", _dbl),
-        ("residual", _dbl),
-        ("seconds", _dbl),
-    ]
-
-
-SIMPLIFY_TARGETS = {"ratio": 0, "faces": 1, "error": 2}
-SHAPE_TARGETS = {"cotangent": 0, "uniform_normal": 1, "zero": 2}
-PROJECTIONS = {"none": 0, "project": 1, "project_and_resolve": 2}
-
-
-class SimplifyOptions(_Versioned):
-    _init = "fm_simplify_options_init"
-    _fields_ = [
-        ("size", _size_t),
-        ("target", _i32),
-        ("ratio", _dbl),
-        ("faces", _size_t),
-        ("max_error", _dbl),
-        ("lock_border", _i32),
-        ("preserve_seams", _i32),
-        ("max_normal_deviation", _dbl),
-        ("min_angle", _dbl),
-        ("max_valence", _i32),
-        ("measure_error", _i32),
-    ]
-
-
-class SimplifyReport(_Versioned):
-    _init = "fm_simplify_report_init"
-    _fields_ = [
-        ("size", _size_t),
-        ("input_vertices", _size_t),
-        ("input_faces", _size_t),
-        ("output_vertices", _size_t),
-        ("output_faces", _size_t),
-        ("target_faces", _size_t),
-        ("target_reached", _i32),
-        ("collapses", _size_t),
-        ("locked_vertices", _size_t),
-        ("seam_edges", _size_t),
-        ("hausdorff", _dbl),
-        ("hausdorff_relative", _dbl),
-        ("rms", _dbl),
-        ("rms_relative", _dbl),
-        ("diagonal", _dbl),
-        ("seconds", _dbl),
-    ]
-
-
-class ImproveOptions(_Versioned):
-    _init = "fm_improve_options_init"
-    _fields_ = [
-        ("size", _size_t),
-        ("shape", _i32),
-        ("fidelity", _dbl),
-        ("density", _dbl),
-        ("barycenter", _dbl),
-        ("curve_fidelity", _dbl),
-        ("feature_angle", _dbl),
-        ("lock_border", _i32),
-        ("slide_curves", _i32),
-        ("projection", _i32),
-        ("max_error_growth", _dbl),
-        ("max_deviation", _dbl),
-        ("repair_rounds", _i32),
-        ("threads", _i32),
-    ]
-
-
-class ImproveReport(_Versioned):
-    _init = "fm_improve_report_init"
-    _fields_ = [
-        ("size", _size_t),
-        ("pinned", _size_t),
-        ("curve_vertices", _size_t),
-        ("crease_edges", _size_t),
-        ("bad_faces_initial", _size_t),
-        ("bad_faces_final", _size_t),
-        ("restored_vertices", _size_t),
-        ("repair_rounds", _i32),
-        ("displacement_mean", _dbl),
-        ("displacement_max", _dbl),
-        ("projection_distance_max", _dbl),
-        ("input_error", _dbl),
-        ("output_error", _dbl),
-        ("residual", _dbl),
-        ("seconds", _dbl),
+        ("name", ctypes.c_char_p),
+        ("summary", ctypes.c_char_p),
+        ("option_count", _size_t),
+        ("changes_connectivity", _i32),
     ]
 
 
@@ -362,21 +261,16 @@ _SIGNATURES = [
     ("fm_problem_get_precompute_report", _i32, [_ptr, _ptr]),
     ("fm_problem_solve", _i32, [_ptr, _ptr, _ptr, _size_t, PROGRESS_FN, _ptr, _ptr]),
     ("fm_problem_solve_batch", _i32, [_ptr, _ptr, _size_t, _ptr, _size_t, PROGRESS_FN, _ptr, _ptr]),
+    ("fm_stage_count", _size_t, []),
+    ("fm_stage_name", _i32, [_size_t, ctypes.POINTER(ctypes.c_char_p)]),
+    ("fm_option_spec_init", _i32, [_ptr, _size_t]),
+    ("fm_stage_info_init", _i32, [_ptr, _size_t]),
+    ("fm_stage_get_info", _i32, [ctypes.c_char_p, _ptr]),
+    ("fm_stage_option", _i32, [ctypes.c_char_p, _size_t, _ptr]),
+    ("fm_run_stage", _i32, [_ptr, ctypes.c_char_p, ctypes.c_char_p, PROGRESS_FN, _ptr]),
+    ("fm_mesh_get_stage_report", _i32, [_ptr, ctypes.c_char_p, _size_t, ctypes.POINTER(_size_t)]),
+    ("fm_mesh_get_stage_metric", _i32, [_ptr, ctypes.c_char_p, ctypes.POINTER(_dbl)]),
 ]
-
-# Stage functions: optional (an older library may lack some); see has_stage().
-_STAGE_SIGNATURES = [
-    ("fm_denoise_options_init", _i32, [_ptr, _size_t]),
-    ("fm_denoise_report_init", _i32, [_ptr, _size_t]),
-    ("fm_denoise", _i32, [_ptr, _ptr, PROGRESS_FN, _ptr, _ptr]),
-    ("fm_simplify_options_init", _i32, [_ptr, _size_t]),
-    ("fm_simplify_report_init", _i32, [_ptr, _size_t]),
-    ("fm_simplify", _i32, [_ptr, _ptr, PROGRESS_FN, _ptr, _ptr]),
-    ("fm_improve_options_init", _i32, [_ptr, _size_t]),
-    ("fm_improve_report_init", _i32, [_ptr, _size_t]),
-    ("fm_improve", _i32, [_ptr, _ptr, _ptr, PROGRESS_FN, _ptr, _ptr]),
-]
-
 
 def candidate_paths(explicit=None):
     """Where the library is looked for, in order."""
@@ -417,11 +311,6 @@ def load(explicit=None):
             fn = getattr(lib, name)
             fn.restype = restype
             fn.argtypes = argtypes
-        for name, restype, argtypes in _STAGE_SIGNATURES:
-            fn = getattr(lib, name, None)
-            if fn is not None:
-                fn.restype = restype
-                fn.argtypes = argtypes
         _lib, _lib_path = lib, path
         return lib
     raise OSError("fairmesh: cannot load %s; tried: %s" % (LIBRARY_NAME, "; ".join(tried)))
@@ -447,13 +336,6 @@ def version():
 
 def capabilities():
     return library().fm_capabilities().decode().split(",")
-
-
-def has_stage(name):
-    try:
-        return name in capabilities()
-    except OSError:
-        return False
 
 
 def check(status):
@@ -657,44 +539,77 @@ class Mesh:
         return out.reshape(-1) if src.ndim == 1 else out
 
 
-def _apply(struct, values):
-    for key, value in (values or {}).items():
-        name = key + "_" if key == "lambda" else key
-        if not hasattr(struct, name):
-            raise KeyError("unknown option %r of %s" % (key, type(struct).__name__))
-        setattr(struct, name, value)
-    return struct
+def _text(b):
+    return b.decode() if b is not None else ""
 
 
-def _call_stage(fn, mesh, options, report, progress, *extra):
+def stages():
+    """The library's stages, in registry order: a list of dicts with name,
+    summary, changes_connectivity and options (each: name, type, help,
+    default (as text), min, max, min_exclusive, choices (list))."""
+    lib = library()
+    out = []
+    for i in range(lib.fm_stage_count()):
+        name = ctypes.c_char_p()
+        check(lib.fm_stage_name(i, ctypes.byref(name)))
+        info = StageInfo.default()
+        check(lib.fm_stage_get_info(name.value, ctypes.byref(info)))
+        options = []
+        for k in range(info.option_count):
+            spec = OptionSpec.default()
+            check(lib.fm_stage_option(name.value, k, ctypes.byref(spec)))
+            options.append(dict(
+                name=_text(spec.name), type=OPTION_TYPES.get(spec.type, "text"),
+                help=_text(spec.help), default=_text(spec.default_value), min=spec.min,
+                max=spec.max, min_exclusive=bool(spec.min_exclusive),
+                choices=[c for c in _text(spec.choices).split(",") if c]))
+        out.append(dict(name=_text(info.name), summary=_text(info.summary),
+                        changes_connectivity=bool(info.changes_connectivity), options=options))
+    return out
+
+
+def has_stage(name):
+    """True when the library provides stage `name` ("optimizer" is the core solver)."""
+    try:
+        return name in capabilities()
+    except OSError:
+        return False
+
+
+def format_options(options):
+    """{"strength": 0.3, "keep": True} -> "strength=0.3,keep=true" (fm_run_stage syntax)."""
+    items = []
+    for key, value in (options or {}).items():
+        if isinstance(value, bool):
+            value = "true" if value else "false"
+        elif isinstance(value, float):
+            value = repr(value)
+        value = str(value)
+        if "," in value or "=" in value:
+            raise ValueError("option %s: the value %r may not contain ',' or '='" % (key, value))
+        items.append("%s=%s" % (key, value))
+    return ",".join(items)
+
+
+def run_stage(mesh, stage, progress=None, **options):
+    """Runs registered stage `stage` on `mesh` in place with the given options
+    (checked by the library: unknown names, types and ranges raise
+    FairmeshError). Returns the stage's report as a dict (stage, seconds,
+    metrics, notes, warnings)."""
+    import json
+
+    lib = library()
     pr = Progress(progress)
-    status = getattr(library(), fn)(mesh.handle, *extra, ctypes.byref(options), pr.c, None,
-                                    ctypes.byref(report))
+    status = lib.fm_run_stage(mesh.handle, stage.encode(), format_options(options).encode(),
+                              pr.c, None)
     if pr.error is not None:
         raise pr.error
     check(status)
-    return report
-
-
-def denoise(mesh, progress=None, **options):
-    """Denoises `mesh` in place; options are fm_denoise_options fields (e.g.
-    strength=0.5, boundary=BOUNDARY_MODES["fixed"]). Returns the report."""
-    o = _apply(DenoiseOptions.default(), options)
-    return _call_stage("fm_denoise", mesh, o, DenoiseReport.default(), progress)
-
-
-def simplify(mesh, progress=None, **options):
-    """Simplifies `mesh` in place (fm_simplify_options fields, e.g. ratio=0.25)."""
-    o = _apply(SimplifyOptions.default(), options)
-    return _call_stage("fm_simplify", mesh, o, SimplifyReport.default(), progress)
-
-
-def improve(mesh, reference=None, progress=None, **options):
-    """Improves `mesh` in place; `reference` (an fmlib.Mesh or None) is the
-    surface to stay on, e.g. a clone taken before simplify()."""
-    o = _apply(ImproveOptions.default(), options)
-    ref = reference.handle if reference is not None else None
-    return _call_stage("fm_improve", mesh, o, ImproveReport.default(), progress, ref)
+    n = _size_t()
+    check(lib.fm_mesh_get_stage_report(mesh.handle, None, 0, ctypes.byref(n)))
+    buf = ctypes.create_string_buffer(n.value + 1)
+    check(lib.fm_mesh_get_stage_report(mesh.handle, buf, n.value + 1, None))
+    return json.loads(buf.value.decode()) if n.value else {}
 
 
 # ------------------------------------------------------------------ optimizer

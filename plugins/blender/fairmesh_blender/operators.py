@@ -1,6 +1,7 @@
 # The operators. Each works on the active mesh object, in object or edit mode
 # (edit mode is left for the duration and restored), supports undo and the redo
-# panel, and with "Only Selected" pins the unselected vertices.
+# panel, and with "Only Selected" locks the unselected vertices (Fair pins them
+# in its solve; stages get them as fm_mesh vertex locks, restored exactly).
 
 import time
 
@@ -130,138 +131,116 @@ class FAIRMESH_OT_fair(_Operator, bpy.types.Operator):
             nv, int(pinned.sum()), len(d.shape_names), moved, reports[0].residual)
 
 
-# ------------------------------------------------------------------ denoise
-
-_BOUNDARY_ITEMS = [
-    ("fixed", "Fixed", "Boundary vertices do not move"),
-    ("free", "Free", "Boundary vertices are smoothed like interior ones (the boundary shrinks)"),
-    ("smooth", "Smooth", "Boundaries are smoothed as curves"),
-]
-_SWITCH_ITEMS = [
-    ("auto", "Auto", "On when sharp creases were found (CAD-like meshes)"),
-    ("on", "On", ""),
-    ("off", "Off", ""),
-]
+# ------------------------------------------------------------------ stages
+#
+# One operator per stage of the library's registry (fm_stage_count/...),
+# generated when the add-on is registered: denoise, improve, simplify,
+# subdivide, ... appear as soon as the loaded libfairmesh_c has them, with the
+# stage's own options (names, defaults, ranges, help) in the redo panel. They
+# all run through fm_run_stage. Stages that keep connectivity write positions
+# (and shape keys, and UVs the stage re-evaluated) back in place; stages that
+# change connectivity rebuild the mesh (bridge.rebuild_mesh).
 
 
-class FAIRMESH_OT_denoise(_Operator, bpy.types.Operator):
-    """Remove noise with one global least-squares solve: no shrinkage, sharp
-    creases and corners kept; shape keys are denoised with the same
-    factorization"""
-
-    bl_idname = "fairmesh.denoise"
-    bl_label = "Denoise"
-    stage = "denoise"
-
-    strength: bpy.props.FloatProperty(
-        name="Strength", description="0 barely smooths, 1 smooths strongly", default=0.5,
-        min=0.0, max=1.0)
-    boundary: bpy.props.EnumProperty(name="Boundary", items=_BOUNDARY_ITEMS, default="fixed")
-    features: bpy.props.BoolProperty(
-        name="Keep Sharp Features", description="Detect creases and corners and keep them",
-        default=True)
-    feature_angle: bpy.props.FloatProperty(
-        name="Feature Angle", description="Dihedral angle from which an edge is a crease",
-        default=35.0, min=1.0, max=179.0, subtype="NONE")
-    normal_guided: bpy.props.EnumProperty(
-        name="Normal-Guided Pass", items=_SWITCH_ITEMS, default="auto",
-        description="Second pass aligning faces with filtered normals (flat regions, creases)")
-
-    def run(self, context, obj):
-        d = bridge.read_mesh(obj, with_uvs=False, lock_unselected=self.only_selected)
-        if d.vertex_count == 0:
-            return "empty mesh"
-        r = fmlib.denoise(
-            d.fm, progress=self.progress(context), strength=self.strength,
-            boundary=fmlib.BOUNDARY_MODES[self.boundary],
-            features=fmlib.SWITCH["auto"] if self.features else fmlib.SWITCH["off"],
-            feature_angle=self.feature_angle, normal_guided=fmlib.SWITCH[self.normal_guided])
-        bridge.write_positions(obj, d)
-        text = "denoised %d vertices (lambda %.3g, %d crease edges, %d corners, %d shapes)" % (
-            d.vertex_count, r.lambda_, r.crease_edges, r.corners, r.shapes)
-        if r.closed and r.volume_before:
-            text += ", volume %+.3f%%" % (100.0 * (r.volume_after / r.volume_before - 1.0))
-        return text
+def _title(name):
+    return name.replace("_", " ").title()
 
 
-# ------------------------------------------------------------------ improve
+def _property(option):
+    """A bpy property for one fm_option_spec (as a dict from fmlib.stages())."""
+    kind, name, help_ = option["type"], _title(option["name"]), option["help"]
+    default = option["default"]
+    lo, hi = option["min"], option["max"]
+    finite = {}
+    if kind in ("integer", "number"):
+        if lo != float("-inf"):
+            finite["min"] = int(lo) if kind == "integer" else lo
+        if hi != float("inf"):
+            finite["max"] = int(hi) if kind == "integer" else hi
+    if kind == "boolean":
+        return bpy.props.BoolProperty(name=name, description=help_,
+                                      default=default in ("true", "1", "yes", "on"))
+    if kind == "integer":
+        return bpy.props.IntProperty(name=name, description=help_, default=int(default),
+                                     **finite)
+    if kind == "number":
+        if option["min_exclusive"] and "min" in finite:
+            finite["min"] = finite["min"] + max(1e-6, abs(finite["min"]) * 1e-6)
+        return bpy.props.FloatProperty(name=name, description=help_, default=float(default),
+                                       precision=4, **finite)
+    if kind == "choice":
+        items = [(c, _title(c), "") for c in option["choices"]]
+        return bpy.props.EnumProperty(name=name, description=help_, items=items, default=default)
+    return bpy.props.StringProperty(name=name, description=help_, default=default)
 
 
-class _ImproveProps:
-    fidelity: bpy.props.FloatProperty(
-        name="Fidelity", description="Pull toward the input positions (smaller: more regular "
-        "triangles, more sliding)", default=0.1, min=0.001, soft_max=2.0)
-    density: bpy.props.FloatProperty(
-        name="Keep Density", description="0: equal edge lengths everywhere; 1: keep the input's "
-        "vertex density (denser where curved)", default=1.0, min=0.0, max=1.0)
-    feature_angle: bpy.props.FloatProperty(
-        name="Crease Angle", description="Edges sharper than this are creases vertices slide "
-        "along (0: none)", default=45.0, min=0.0, max=180.0)
-    lock_border: bpy.props.BoolProperty(
-        name="Lock Boundary", description="Pin open boundaries (off: they slide along "
-        "themselves)", default=True)
+class _StageOperator(_Operator):
+    """Runs one registered stage (see make_stage_operator)."""
 
-    def improve_options(self):
-        return dict(fidelity=self.fidelity, density=self.density,
-                    feature_angle=self.feature_angle, lock_border=int(self.lock_border))
+    options = ()  # option names of the stage, in registry order
+    changes_connectivity = False
 
-
-class FAIRMESH_OT_improve(_ImproveProps, _Operator, bpy.types.Operator):
-    """Make triangles regular with one global solve while staying on the
-    surface: boundaries, creases, UV seams and material borders are curves
-    their vertices slide along; UVs and shape keys follow the surface"""
-
-    bl_idname = "fairmesh.improve"
-    bl_label = "Improve Triangles"
-    stage = "improve"
+    def stage_options(self):
+        out = {}
+        for name in self.options:
+            value = getattr(self, name)
+            # Blender floats are single precision: send the shortest text that
+            # round-trips, not the float32 bit pattern's 17 digits
+            out[name] = float("%.7g" % value) if isinstance(value, float) else value
+        return out
 
     def run(self, context, obj):
         d = bridge.read_mesh(obj, lock_unselected=self.only_selected, face_groups=True)
         if d.vertex_count == 0:
             return "empty mesh"
-        r = fmlib.improve(d.fm, None, progress=self.progress(context), **self.improve_options())
-        bridge.write_positions(obj, d)
-        bridge.write_uvs(obj, d)
-        return "improved %d vertices (moved mean %.3g max %.3g, %d sliding on curves, %d pinned)" % (
-            d.vertex_count, r.displacement_mean, r.displacement_max, r.curve_vertices, r.pinned)
-
-
-class FAIRMESH_OT_simplify(_ImproveProps, _Operator, bpy.types.Operator):
-    """Simplify (quadric edge collapse, UV seams and material borders kept),
-    then improve the triangles against the original surface. Vertex groups,
-    shape keys, UV maps, attributes and materials are carried over"""
-
-    bl_idname = "fairmesh.simplify"
-    bl_label = "Simplify + Improve"
-    stage = "simplify"
-
-    ratio: bpy.props.FloatProperty(
-        name="Ratio", description="Share of the faces to keep", default=0.5, min=0.001, max=1.0)
-    preserve_seams: bpy.props.BoolProperty(
-        name="Keep Seams", description="Never collapse across UV seams and material borders",
-        default=True)
-    improve: bpy.props.BoolProperty(
-        name="Improve", description="Improve the triangles after simplifying", default=True)
-
-    def run(self, context, obj):
-        if self.improve and not fmlib.has_stage("improve"):
-            raise fmlib.FairmeshError(7, "this library has no improve stage")
-        d = bridge.read_mesh(obj, lock_unselected=self.only_selected, face_groups=True)
-        if d.vertex_count == 0:
-            return "empty mesh"
-        before = len(obj.data.polygons)
-        dense = d.fm.clone() if self.improve else None
-        r = fmlib.simplify(d.fm, progress=self.progress(context), ratio=self.ratio,
-                           lock_border=int(self.lock_border),
-                           preserve_seams=int(self.preserve_seams))
-        text = "simplified %d -> %d faces (Hausdorff %.3g%% of the size)" % (
-            before, r.output_faces, 100.0 * max(r.hausdorff_relative, 0.0))
-        if self.improve:
-            ir = fmlib.improve(d.fm, dense, progress=self.progress(context),
-                               **self.improve_options())
-            text += ", improved (moved mean %.3g)" % ir.displacement_mean
-        bridge.rebuild_mesh(obj, d)
+        before = d.fm.info().connectivity_changes
+        nf0 = len(obj.data.polygons)
+        report = fmlib.run_stage(d.fm, self.stage, progress=self.progress(context),
+                                 **self.stage_options())
+        if d.fm.info().connectivity_changes != before:
+            bridge.rebuild_mesh(obj, d)
+            text = "%s: %d -> %d faces" % (self.stage, nf0, len(obj.data.polygons))
+        else:
+            bridge.write_positions(obj, d)
+            bridge.write_uvs(obj, d)
+            moved = float(np.abs(d.fm.positions() - d.positions).max())
+            text = "%s: %d vertices, max move %.4g" % (self.stage, d.vertex_count, moved)
+        metrics = report.get("metrics", {})
+        if metrics:
+            text += " (" + ", ".join("%s %.4g" % (k, v) for k, v in list(metrics.items())[:4]
+                                     if isinstance(v, (int, float))) + ")"
         return text
+
+
+def make_stage_operator(stage):
+    """An operator class for one stage dict of fmlib.stages()."""
+    name = stage["name"]
+    annotations = {}
+    for option in stage["options"]:
+        if option["name"] in ("only_selected", "stage", "options"):
+            continue  # would shadow the operator's own members
+        annotations[option["name"]] = _property(option)
+    cls = type("FAIRMESH_OT_stage_" + name, (_StageOperator, bpy.types.Operator), {
+        "__doc__": stage["summary"] or ("Runs the fairmesh stage " + name),
+        "__annotations__": annotations,
+        "bl_idname": "fairmesh.stage_" + name,
+        "bl_label": _title(name),
+        "stage": name,
+        "options": tuple(annotations),
+        "changes_connectivity": stage["changes_connectivity"],
+    })
+    return cls
+
+
+def stage_operators(library_path=None):
+    """Operator classes for every stage of the library (empty when it cannot
+    be loaded: the preferences then show why)."""
+    try:
+        fmlib.load(library_path)
+        return [make_stage_operator(s) for s in fmlib.stages()]
+    except (OSError, fmlib.FairmeshError) as e:
+        print("fairmesh: no stage operators:", e)
+        return []
 
 
 def _boundary_vertices(me):
@@ -282,4 +261,5 @@ def _boundary_vertices(me):
     return mask
 
 
-OPERATORS = [FAIRMESH_OT_denoise, FAIRMESH_OT_improve, FAIRMESH_OT_simplify, FAIRMESH_OT_fair]
+# Operators that do not depend on the library's stage list.
+OPERATORS = [FAIRMESH_OT_fair]
