@@ -1,9 +1,9 @@
 # Headless Blender test of the fairmesh add-on:
 #   blender -b --factory-startup --python tests/blender/test_addon.py -- fairmesh_blender.zip
 # Installs the zip like a user would, builds a noisy ico sphere with a UV map,
-# a vertex group and shape keys, runs every operator the bundled library
-# supports and checks vertex counts, distances, undo, and that UVs, vertex
-# groups and shape keys survive. Exit status: 0 pass, 1 failure, 77 skipped.
+# a vertex group and shape keys, runs Fair and the operator of every stage the
+# bundled library has, and checks vertex counts, distances, undo, and that UVs,
+# vertex groups, materials and shape keys survive. Exit status: 0 pass, 1 failure, 77 skipped.
 
 import math
 import os
@@ -220,10 +220,18 @@ def install():
     print("installed into", installed, "in %.2f s" % (time.perf_counter() - t0))
     check(installed.startswith(os.path.abspath(scripts)), "the add-on is the installed copy")
     check(hasattr(bpy.ops.fairmesh, "fair"), "operators registered")
-    # every operator the add-on ships must find its stage in the bundled library
-    for op in fairmesh_blender.operators.OPERATORS:
-        check(op.stage in fmlib.capabilities(), "%s: stage %s in the library" % (op.bl_idname, op.stage))
     fmlib.load()
+    # one operator per stage of the bundled library, with the stage's options
+    stages = fmlib.stages()
+    for s in stages:
+        op = getattr(bpy.types, "FAIRMESH_OT_stage_" + s["name"], None)
+        check(op is not None and hasattr(bpy.ops.fairmesh, "stage_" + s["name"]),
+              "operator for stage %s" % s["name"])
+        if op is not None:
+            check(set(op.stage_option_names) == {o["name"] for o in s["options"]},
+                  "%s: the operator has the stage's options" % s["name"])
+            check("UNDO" in op.bl_options, "%s supports undo" % s["name"])
+    check(len(fairmesh_blender._STAGE_OPERATORS) == len(stages), "no operator without a stage")
     print("library", fmlib.library_path(), "fairmesh", fmlib.version(), "stages",
           fmlib.capabilities())
     check(fmlib.library_path().startswith(installed), "the bundled library is used")
@@ -282,135 +290,108 @@ def test_fair(fmlib):
     check(np.abs(V2 - V1).max() < 1e-5, "refairing a faired region changes nothing")
 
 
-def test_denoise(fmlib):
-    reset_scene()
-    obj = noisy_sphere()
-    V0, uv0, w0 = positions(obj), uvs(obj), group_weights(obj)
-    e0 = sphere_error(V0)
-    check("UNDO" in bpy.types.FAIRMESH_OT_denoise.bl_options, "denoise supports undo")
-    undo_point("denoise")
-    run_op(bpy.ops.fairmesh.denoise, strength=0.5)
-    V1 = positions(obj)
-    e1 = sphere_error(V1)
-    print("  denoise: mean distance to the sphere %.5f -> %.5f" % (e0, e1))
-    check(len(V1) == 2562, "vertex count kept")
-    check(e1 < 0.5 * e0, "denoising brings the noisy sphere closer to the sphere")
-    vol0 = (4.0 / 3.0) * math.pi * np.mean(np.linalg.norm(V0, axis=1)) ** 3
-    vol1 = (4.0 / 3.0) * math.pi * np.mean(np.linalg.norm(V1, axis=1)) ** 3
-    near(vol1 / vol0, 1.0, 0.01, "no shrinkage (mean radius cubed)")
-    check(np.array_equal(uvs(obj), uv0), "UVs unchanged")
-    check(np.array_equal(group_weights(obj), w0), "vertex group weights unchanged")
-    check(np.abs(positions(obj, "Basis") - V1).max() < 1e-6, "basis follows the mesh")
-    # shape keys are denoised with the same (linear) solve
-    check(np.abs(positions(obj, "Inflate") - 1.2 * V1).max() < 1e-5, "Inflate = 1.2 x denoised")
-    check(np.abs(positions(obj, "Shift") - (V1 + [0.1, 0, 0])).max() < 1e-5,
-          "Shift = denoised + (0.1, 0, 0)")
-    # stronger smoothing gets closer still (redo with another strength)
-    obj = undo_to_before("denoise")
-    check(np.array_equal(positions(obj), V0), "undo restores the noisy sphere")
-    undo_point("strong")
-    run_op(bpy.ops.fairmesh.denoise, strength=1.0)
-    e2 = sphere_error(positions(obj))
-    print("  denoise strength 1: %.5f" % e2)
-    check(e2 < e1, "strength 1 smooths more than 0.5")
-    # only selected
-    obj = undo_to_before("strong")
-    check(np.array_equal(positions(obj), V0), "undo restores the noisy sphere again")
-    cap = V0[:, 2] > 0.3
-    select_vertices(obj, cap)
-    run_op(bpy.ops.fairmesh.denoise, strength=0.5, only_selected=True)
-    V3 = positions(obj)
-    check(np.array_equal(V3[~cap], V0[~cap]), "unselected vertices do not move")
-    check(sphere_error(V3[cap]) < 0.7 * sphere_error(V0[cap]), "the selection is denoised")
+_HOST_STAGE = []  # keeps the ctypes callback alive
 
 
-def test_simplify_improve(fmlib):
-    reset_scene()
-    obj = noisy_sphere(noise=0.0)
-    add_materials(obj)
-    span0 = uv_span(obj)
-    nf0 = len(obj.data.polygons)
-    check("UNDO" in bpy.types.FAIRMESH_OT_simplify.bl_options, "simplify supports undo")
-    # without improve first, as the baseline of triangle quality
-    undo_point("plain simplify")
-    run_op(bpy.ops.fairmesh.simplify, ratio=0.25, improve=False)
-    q_plain = min_angle_mean(obj)
-    obj = undo_to_before("plain simplify")
-    check(len(obj.data.polygons) == nf0 and len(obj.data.materials) == 2,
-          "undo restores the dense mesh")
-    run_op(bpy.ops.fairmesh.simplify, ratio=0.25, improve=True)
-    me = obj.data
-    V = positions(obj)
-    nf = len(me.polygons)
-    q = min_angle_mean(obj)
-    print("  simplify + improve: %d -> %d faces, %d vertices; min angle mean %.2f (plain %.2f), "
-          "distance to the sphere %.5f" % (nf0, nf, len(V), q, q_plain, sphere_error(V)))
-    check(abs(nf - nf0 / 4) <= 8, "a quarter of the faces")
-    check(q > q_plain + 1.0, "improve makes better triangles than plain simplification")
-    check(sphere_error(V) < 0.01, "still on the sphere")
-    check("UVMap" in me.uv_layers and uv_span(obj) <= span0 + 1e-6, "UVs kept, seam not crossed")
-    check(len(me.materials) == 2, "materials kept")
-    mat = np.empty(nf, np.int32)
-    me.polygons.foreach_get("material_index", mat)
-    cx = np.array([p.center.x for p in me.polygons])
-    check(np.all(mat[cx > 0.1] == 1) and np.all(mat[cx < -0.1] == 0), "material indices follow")
-    # vertex groups: each survivor keeps its weight (= its original z, moved a little)
-    w = group_weights(obj)
-    check(np.abs(w - np.maximum(V[:, 2], 0))[np.abs(V[:, 2]) > 0.1].max() < 0.1,
-          "vertex group weights carried")
-    check(me.shape_keys is not None and [k.name for k in me.shape_keys.key_blocks] ==
-          ["Basis", "Inflate", "Shift"], "shape keys recreated in order")
-    check(np.abs(positions(obj, "Basis") - V).max() < 1e-6, "basis = mesh")
-    check(np.abs(positions(obj, "Inflate") - 1.2 * V).max() < 0.02, "Inflate follows (1.2 x)")
-    check(np.abs(positions(obj, "Shift") - (V + [0.1, 0, 0])).max() < 0.02, "Shift follows")
-    check(me.shape_keys.key_blocks["Inflate"].relative_key.name == "Basis", "relative key kept")
+def register_python_stage(fmlib):
+    """A host stage written in Python through fm_register_stage ("py_scale":
+    scales about the origin), so the generated-operator path runs even when
+    the library has no built-in stages yet."""
+    import ctypes
+
+    lib = fmlib.library()
+    STAGE_FN = ctypes.CFUNCTYPE(ctypes.c_int32, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p)
+
+    class Definition(ctypes.Structure):
+        _fields_ = [("size", ctypes.c_size_t), ("name", ctypes.c_char_p),
+                    ("summary", ctypes.c_char_p), ("options", ctypes.c_void_p),
+                    ("option_count", ctypes.c_size_t), ("changes_connectivity", ctypes.c_int32),
+                    ("run", STAGE_FN), ("user_data", ctypes.c_void_p)]
+
+    def run(handle, args, _user):
+        factor = ctypes.c_double()
+        if lib.fm_stage_get_number(ctypes.c_void_p(args), b"factor", ctypes.byref(factor)) != 0:
+            return 1
+        mesh = fmlib.Mesh(None, None, None, _handle=ctypes.c_void_p(handle))
+        try:
+            mesh.set_positions(mesh.positions() * factor.value)
+        finally:
+            mesh._h = None  # borrowed handle: not ours to destroy
+        return 0
+
+    lib.fm_stage_get_number.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_void_p]
+    lib.fm_stage_get_number.restype = ctypes.c_int32
+    lib.fm_register_stage.argtypes = [ctypes.c_void_p]
+    lib.fm_register_stage.restype = ctypes.c_int32
+    spec = fmlib.OptionSpec.default()
+    spec.name, spec.help, spec.default_value = b"factor", b"scale factor", b"1.01"
+    spec.min, spec.min_exclusive = 0.0, 1
+    d = Definition()
+    lib.fm_stage_definition_init(ctypes.byref(d), ctypes.sizeof(d))
+    d.name, d.summary = b"py_scale", b"Scales the mesh (a host stage in Python)"
+    d.options, d.option_count = ctypes.addressof(spec), 1
+    d.run = STAGE_FN(run)
+    _HOST_STAGE.extend([d, spec])
+    fmlib.check(lib.fm_register_stage(ctypes.byref(d)))
+    # the add-on makes its stage operators when it is enabled
+    bpy.ops.preferences.addon_disable(module="fairmesh_blender")
+    bpy.ops.preferences.addon_enable(module="fairmesh_blender")
+    check(hasattr(bpy.ops.fairmesh, "stage_py_scale"), "operator of the Python host stage")
 
 
-def test_improve(fmlib):
-    reset_scene()
-    obj = noisy_sphere(noise=0.0)
-    run_op(bpy.ops.fairmesh.simplify, ratio=0.25, improve=False)
-    V0 = positions(obj)
-    q0 = min_angle_mean(obj)
-    uv0 = uvs(obj)
-    check("UNDO" in bpy.types.FAIRMESH_OT_improve.bl_options, "improve supports undo")
-    undo_point("improve")
-    run_op(bpy.ops.fairmesh.improve)
-    V1 = positions(obj)
-    q1 = min_angle_mean(obj)
-    uv1 = uvs(obj)
-    print("  improve: min angle mean %.2f -> %.2f, moved max %.4f" % (q0, q1, np.abs(V1 - V0).max()))
-    check(len(V1) == len(V0), "vertex count kept")
-    check(q1 > q0 + 1.0, "triangles improved")
-    check(sphere_error(V1) < 0.01, "still on the sphere")
-    # UVs follow the surface: compare with the spherical coordinates of the
-    # new positions, away from the seam and the poles
-    me = obj.data
-    lv = np.empty(len(me.loops), np.int32)
-    me.loops.foreach_get("vertex_index", lv)
-    p = V1[lv]
-    moved = np.abs(V1 - V0).max(axis=1)[lv] > 1e-4
-    ok = moved & (np.abs(p[:, 2]) < 0.9) & (np.abs(p[:, 1]) > 0.2)
-    u = np.arctan2(p[:, 1], p[:, 0]) / (2 * math.pi) + 0.5
-    err_new = np.abs(uv1[ok, 0] - u[ok]).max()
-    err_old = np.abs(uv0[ok, 0] - u[ok]).max()
-    print("  improve: UV error %.2e (left unchanged it would be %.2e) over %d corners"
-          % (err_new, err_old, int(ok.sum())))
-    check(ok.sum() > 100 and err_new < 0.25 * err_old, "UVs re-evaluated on the surface")
-    check(np.abs(positions(obj, "Inflate") - 1.2 * V1).max() < 0.02, "shape keys follow")
-    # only selected
-    obj = undo_to_before("improve")
-    check(np.array_equal(positions(obj), V0), "undo restores the simplified mesh")
-    cap = V0[:, 2] > 0.3
-    select_vertices(obj, cap)
-    run_op(bpy.ops.fairmesh.improve, only_selected=True)
-    V2 = positions(obj)
-    check(np.array_equal(V2[~cap], V0[~cap]), "unselected vertices do not move")
-    check(np.abs(V2[cap] - V0[cap]).max() > 1e-3, "selected vertices move")
+def test_stages(fmlib):
+    """Every stage of the bundled library through its generated operator,
+    with its defaults: the mesh stays valid, UVs, vertex groups, materials and
+    shape keys survive, undo restores, Only Selected keeps the rest in place
+    (for stages that keep connectivity)."""
+    fmlib.library().fm_stage_definition_init.argtypes = [fmlib.ctypes.c_void_p, fmlib.ctypes.c_size_t]
+    register_python_stage(fmlib)
+    stages = fmlib.stages()
+    print("  stages:", [s["name"] for s in stages])
+    for s in stages:
+        name = s["name"]
+        reset_scene()
+        obj = noisy_sphere()
+        add_materials(obj)
+        V0 = positions(obj)
+        nf0 = len(obj.data.polygons)
+        op = getattr(bpy.ops.fairmesh, "stage_" + name)
+        undo_point(name)
+        t0 = time.perf_counter()
+        run_op(op)
+        me = obj.data
+        V1 = positions(obj)
+        print("  %s: %d -> %d vertices, %d -> %d faces, mean distance to the sphere %.5f -> "
+              "%.5f (%.2f s)" % (name, len(V0), len(V1), nf0, len(me.polygons), sphere_error(V0),
+                                 sphere_error(V1), time.perf_counter() - t0))
+        check(np.isfinite(V1).all() and len(me.polygons) > 0, "%s: a valid mesh" % name)
+        check(sphere_error(V1) < 0.05, "%s: still close to the sphere" % name)
+        check("UVMap" in me.uv_layers, "%s: UV map kept" % name)
+        check(len(me.materials) == 2, "%s: materials kept" % name)
+        check(me.shape_keys is not None and [k.name for k in me.shape_keys.key_blocks] ==
+              ["Basis", "Inflate", "Shift"], "%s: shape keys kept in order" % name)
+        check(np.abs(positions(obj, "Basis") - V1).max() < 1e-6, "%s: basis = mesh" % name)
+        check("top" in obj.vertex_groups, "%s: vertex group kept" % name)
+        if name == "py_scale":
+            check(np.abs(V1 - 1.01 * V0).max() < 1e-6, "py_scale: 1.01 x the input")
+            check(np.abs(positions(obj, "Inflate") - 1.2 * V0).max() < 1e-6,
+                  "py_scale: shape keys are absolute, the host stage left them")
+        if not s["changes_connectivity"]:
+            check(len(V1) == len(V0), "%s: vertex count kept" % name)
+        if not s["changes_connectivity"] and name != "py_scale":
+            check(np.abs(positions(obj, "Shift") - (V1 + [0.1, 0, 0])).max() < 0.02,
+                  "%s: Shift key follows" % name)
+        obj = undo_to_before(name)
+        check(np.array_equal(positions(obj), V0), "%s: undo restores the mesh" % name)
+        if not s["changes_connectivity"]:
+            cap = V0[:, 2] > 0.3
+            select_vertices(obj, cap)
+            run_op(op, only_selected=True)
+            V2 = positions(obj)
+            check(np.array_equal(V2[~cap], V0[~cap]), "%s: unselected vertices do not move" % name)
 
 
-TESTS = [("fair", test_fair), ("denoise", test_denoise), ("simplify_improve", test_simplify_improve),
-         ("improve", test_improve)]
+TESTS = [("fair", test_fair), ("stages", test_stages)]
 
 
 def main():

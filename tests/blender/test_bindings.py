@@ -88,5 +88,40 @@ try:
 except fmlib.Cancelled as e:
     check("cancelled" in str(e), str(e))
 
+# stages: the registry listing, option checking, errors of unknown stages
+for cls in (fmlib.OptionSpec, fmlib.StageInfo):
+    check(cls.default().size == fmlib.ctypes.sizeof(cls), "%s size" % cls.__name__)
+st = fmlib.stages()
+check([s["name"] for s in st] == fmlib.capabilities()[1:], "stages() matches capabilities()")
+check(fmlib.library().fm_stage_count() == len(st), "stage count")
+check(fmlib.format_options({"a": 0.25, "b": True, "c": 3, "d": "x"}) == "a=0.25,b=true,c=3,d=x",
+      "format_options")
+try:
+    fmlib.format_options({"a": "x,y"})
+    check(False, "a ',' in a value is refused")
+except ValueError:
+    pass
+try:
+    fmlib.run_stage(m, "no_such_stage")
+    check(False, "unknown stage raises")
+except fmlib.FairmeshError as e:
+    check(e.status == "FM_ERROR_UNSUPPORTED" and "unknown stage 'no_such_stage'" in str(e), str(e))
+check(np.array_equal(m.positions(), V), "the mesh is unchanged after the failed run")
+check(list(m.face_groups()) == [0] * 16, "no face groups: zeros")
+m.set_face_groups(np.arange(16, dtype=np.int32) % 3)
+check(list(m.face_groups()) == [i % 3 for i in range(16)], "face groups round trip")
+# every stage of this build runs with its defaults on a triangulated grid
+tris = np.array([[q[0], q[1], q[2], q[0], q[2], q[3]] for q in quads]).reshape(-1)
+for s in st:
+    t = fmlib.Mesh(V + np.random.RandomState(1).uniform(-0.05, 0.05, V.shape) * [0, 0, 1], None,
+                   tris)
+    try:
+        r = fmlib.run_stage(t, s["name"])
+        check(r.get("stage") == s["name"], "%s: report names the stage" % s["name"])
+        check(np.isfinite(t.positions()).all(), "%s: finite positions" % s["name"])
+    except fmlib.FairmeshError as e:
+        check(False, "%s with defaults: %s" % (s["name"], e))
+print("stages in this build:", [s["name"] for s in st] or "none")
+
 print("%s" % ("OK" if not failures else "%d failures" % len(failures)))
 sys.exit(1 if failures else 0)

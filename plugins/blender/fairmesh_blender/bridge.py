@@ -30,6 +30,7 @@ class MeshData:
         self.reference_key = None
         self.selected = None  # bool per vertex
         self.positions = None  # float64 #V x 3 before processing
+        self.face_groups = False  # material indices were given as face groups
 
 
 def read_mesh(obj, with_uvs=True, with_shapes=True, lock_unselected=False, face_groups=False):
@@ -79,6 +80,7 @@ def read_mesh(obj, with_uvs=True, with_shapes=True, lock_unselected=False, face_
         groups = np.empty(npoly, np.int32)
         me.polygons.foreach_get("material_index", groups)
         d.fm.set_face_groups(groups)
+        d.face_groups = True
     sel = np.empty(nv, bool)
     me.vertices.foreach_get("select", sel)
     d.selected = sel
@@ -228,8 +230,13 @@ def rebuild_mesh(obj, d, uvs_from_fm=True):
     me.polygons.foreach_set("loop_total", sizes.astype(np.int32))
     fo = np.maximum(face_origin, 0)
     if npoly:
-        me.polygons.foreach_set("material_index", mat_index[fo])
-        me.polygons.foreach_set("use_smooth", smooth[fo])
+        if d.face_groups and (face_origin < 0).all():
+            # a generic stage: faces carry their material as face group
+            me.polygons.foreach_set("material_index", fm.face_groups().astype(np.int32))
+            me.polygons.foreach_set("use_smooth", np.full(nf, bool(smooth.any())))
+        else:
+            me.polygons.foreach_set("material_index", mat_index[fo])
+            me.polygons.foreach_set("use_smooth", smooth[fo])
     me.update(calc_edges=True)
 
     # UV maps.

@@ -237,6 +237,7 @@ _SIGNATURES = [
     ("fm_mesh_get_shape", _i32, [_ptr, _size_t, _ptr, _size_t]),
     ("fm_mesh_set_vertex_locks", _i32, [_ptr, _ptr, _size_t]),
     ("fm_mesh_set_face_groups", _i32, [_ptr, _ptr, _size_t]),
+    ("fm_mesh_get_face_groups", _i32, [_ptr, _ptr, _size_t]),
     ("fm_mesh_get_vertex_origin", _i32, [_ptr, _ptr, _size_t]),
     ("fm_mesh_get_face_origin", _i32, [_ptr, _ptr, _size_t]),
     ("fm_mesh_get_corner_origin", _i32, [_ptr, _ptr, _size_t]),
@@ -512,6 +513,11 @@ class Mesh:
             return
         g = np.ascontiguousarray(groups, dtype=np.int32)
         check(library().fm_mesh_set_face_groups(self._h, _p(g), len(g)))
+
+    def face_groups(self):
+        out = np.empty(self.info().face_count, np.int32)
+        check(library().fm_mesh_get_face_groups(self._h, _p(out), len(out)))
+        return out
 
     def _origin(self, fn, count):
         out = np.empty(count, np.int32)

@@ -177,12 +177,12 @@ def _property(option):
 class _StageOperator(_Operator):
     """Runs one registered stage (see make_stage_operator)."""
 
-    options = ()  # option names of the stage, in registry order
+    stage_option_names = ()  # option names of the stage, in registry order (not "options": Operator has that)
     changes_connectivity = False
 
     def stage_options(self):
         out = {}
-        for name in self.options:
+        for name in self.stage_option_names:
             value = getattr(self, name)
             # Blender floats are single precision: send the shortest text that
             # round-trips, not the float32 bit pattern's 17 digits
@@ -217,7 +217,7 @@ def make_stage_operator(stage):
     name = stage["name"]
     annotations = {}
     for option in stage["options"]:
-        if option["name"] in ("only_selected", "stage", "options"):
+        if option["name"] in ("only_selected", "stage", "stage_option_names", "options"):
             continue  # would shadow the operator's own members
         annotations[option["name"]] = _property(option)
     cls = type("FAIRMESH_OT_stage_" + name, (_StageOperator, bpy.types.Operator), {
@@ -226,7 +226,7 @@ def make_stage_operator(stage):
         "bl_idname": "fairmesh.stage_" + name,
         "bl_label": _title(name),
         "stage": name,
-        "options": tuple(annotations),
+        "stage_option_names": tuple(annotations),
         "changes_connectivity": stage["changes_connectivity"],
     })
     return cls
