@@ -12,9 +12,10 @@ PACKAGES=(
   doctest-dev libcli11-dev nlohmann-json3-dev libfast-float-dev zlib1g-dev
 )
 # Blender (headless) and numpy run the Blender add-on tests (tests/blender). On
-# Debian 12 this is ~124 packages / 79 MB: ~4.5 minutes of apt on 2 cores
-# (measured: apt-get update 14 s, install 255 s). FAIRMESH_NO_BLENDER=1 skips
-# them; the Blender tests then report "skipped".
+# Debian 12 this is ~124 packages / 79 MB download, ~4.5 minutes of apt on 2
+# cores (apt-get update 14 s, install 255 s), at most 631 MiB installed; the
+# test itself takes ~30 s (docs/blender.md). FAIRMESH_NO_BLENDER=1 skips the
+# install, and the Blender test then reports "skipped".
 if [[ "${FAIRMESH_NO_BLENDER:-0}" != 1 ]]; then
   PACKAGES+=(blender python3-numpy)
 fi
