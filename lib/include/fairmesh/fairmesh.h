@@ -146,7 +146,7 @@ typedef struct fm_mesh_info {
   int32_t normal_domain;    /**< fm_domain of the given normals */
   int32_t has_vertex_locks; /**< fm_mesh_set_vertex_locks was given a mask */
   /** Number of connectivity-changing operations applied since creation
-   *  (simplify, subdivide); see fm_mesh_get_vertex_origin. */
+   *  (stages that make new faces); see fm_mesh_get_vertex_origin. */
   int32_t connectivity_changes;
 } fm_mesh_info;
 FM_API fm_status fm_mesh_info_init(fm_mesh_info* info, size_t struct_size);
@@ -195,9 +195,10 @@ FM_API fm_status fm_mesh_compute_normals(const fm_mesh* mesh, fm_domain domain, 
                                          size_t capacity);
 
 /** Adds a shape (morph target / shape key) as #V*3 absolute positions of the
- *  same vertices. Stages that support shapes process them with the same
- *  factorization as the base positions (denoise); connectivity changes map
- *  them like any vertex data. `index` (may be NULL) receives its number. */
+ *  same vertices. fm_run_stage passes shapes to the stage as morph targets
+ *  (displacements from the base): a stage that processes morph targets
+ *  updates them, otherwise a shape keeps its displacement from the moved
+ *  base. `index` (may be NULL) receives its number. */
 FM_API fm_status fm_mesh_add_shape(fm_mesh* mesh, const double* positions, size_t vertex_count,
                                    size_t* index);
 FM_API fm_status fm_mesh_add_shape_f(fm_mesh* mesh, const float* positions, size_t vertex_count,
@@ -207,35 +208,37 @@ FM_API fm_status fm_mesh_get_shape(const fm_mesh* mesh, size_t shape, double* ou
 FM_API fm_status fm_mesh_get_shape_f(const fm_mesh* mesh, size_t shape, float* out,
                                      size_t vertex_capacity);
 
-/** Vertex locks: locked[v] != 0 means vertex v must not move (and is never
- *  removed by simplify). A DCC's "only selected" mode locks the unselected
- *  vertices. NULL removes the mask. */
+/** Vertex locks: locked[v] != 0 means vertex v must not move: fm_run_stage
+ *  restores locked vertices exactly after the stage (and keeps the locks on
+ *  vertices traced through connectivity changes). A DCC's "only selected"
+ *  mode locks the unselected vertices. NULL removes the mask. */
 FM_API fm_status fm_mesh_set_vertex_locks(fm_mesh* mesh, const uint8_t* locked,
                                           size_t vertex_count);
 
-/** Face groups (#F values, e.g. material indices; NULL removes them): edges
- *  between faces of different groups are treated like attribute seams
- *  (simplify never merges across them, improve slides their vertices only
- *  along them). Connectivity changes carry each face's group. */
+/** Face groups (#F values, e.g. material indices; NULL removes them).
+ *  fm_run_stage hands each group to the stage as its own primitive, so group
+ *  borders are material borders for the stage; connectivity changes carry
+ *  each face's group. */
 FM_API fm_status fm_mesh_set_face_groups(fm_mesh* mesh, const int32_t* groups, size_t face_count);
 /** Copies the face groups (room for `capacity` faces; 0 for every face when
  *  none were set). */
 FM_API fm_status fm_mesh_get_face_groups(const fm_mesh* mesh, int32_t* out, size_t capacity);
 
 /** Origins after connectivity changes, relative to the mesh as created:
- *  vertex_origin[v] is the created vertex that vertex v is (-1 for vertices
- *  created by subdivision), face_origin[f] the created face that face f lies
- *  in or descends from, corner_origin[c] the created corner whose per-corner
- *  data corner c carries (-1 when there is none, e.g. after subdivision).
- *  Before any connectivity change all three are the identity. */
+ *  vertex_origin[v] is the created vertex that vertex v is, or -1;
+ *  face_origin[f] the created face that face f lies in or descends from, or
+ *  -1; corner_origin[c] the created corner whose per-corner data corner c
+ *  carries, or -1. Before any connectivity change all three are the identity.
+ *  fm_run_stage traces a new vertex to an old one at the bit-identical
+ *  position (e.g. simplify's survivors) and sets every other entry to -1. */
 FM_API fm_status fm_mesh_get_vertex_origin(const fm_mesh* mesh, int32_t* out, size_t capacity);
 FM_API fm_status fm_mesh_get_face_origin(const fm_mesh* mesh, int32_t* out, size_t capacity);
 FM_API fm_status fm_mesh_get_corner_origin(const fm_mesh* mesh, int32_t* out, size_t capacity);
 /** Maps per-vertex data of the mesh as created (source_count = created vertex
  *  count, `components` values per vertex, e.g. vertex-group weights or
  *  colours) to the current vertices through the linear map of the
- *  connectivity changes: surviving vertices keep their value, subdivision
- *  vertices get the subdivision stencil's weighted average. */
+ *  connectivity changes: traced vertices keep their value, untraced ones
+ *  (origin -1) get 0. */
 FM_API fm_status fm_mesh_transfer_vertex_data(const fm_mesh* mesh, const double* source,
                                               size_t source_count, size_t components, double* out,
                                               size_t capacity);
