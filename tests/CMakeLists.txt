@@ -73,6 +73,13 @@ if(TARGET fairmesh_c)
           run_stage_connectivity)
     add_test(NAME c_api.${case} COMMAND test_c_api ${case})
   endforeach()
+  # the generic stage runner against the C++ pipeline (links both libraries)
+  add_executable(test_c_api_stages test_c_api_stages.cpp)
+  fairmesh_target_options(test_c_api_stages)
+  target_link_libraries(test_c_api_stages PRIVATE fairmesh_test_main fairmesh::fairmesh_c
+    fairmesh::fairmesh doctest::doctest)
+  target_include_directories(test_c_api_stages PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  doctest_discover_tests(test_c_api_stages TEST_PREFIX "c_api_cpp.")
   if(CMAKE_NM AND NOT APPLE AND NOT WIN32)
     add_test(NAME c_api.exports
       COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DLIBRARY=$<TARGET_FILE:fairmesh_c>

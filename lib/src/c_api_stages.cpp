@@ -199,6 +199,14 @@ Mesh to_scene(const fm_mesh& m, std::vector<PrimitiveLayout>& layout) {
     Primitive p;
     p.mode = PrimitiveMode::triangles;
     std::vector<std::size_t> key_of_vertex;  // primitive vertex -> key
+    if (wedges.empty() && group_ids.size() == 1) {
+      // one primitive without splits: keep the vertex order (and isolated vertices)
+      for (std::size_t v = 0; v < m.vertex_count(); ++v) {
+        local[v] = static_cast<int>(v);
+        pl.vertex_src.push_back(static_cast<int>(v));
+        key_of_vertex.push_back(v);
+      }
+    }
     bool polygons = false;
     for (std::size_t f : group_faces[g]) {
       const std::uint32_t n = m.face_sizes[f];

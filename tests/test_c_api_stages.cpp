@@ -1,0 +1,126 @@
+// The C API's generic stage runner against the C++ pipeline: for every stage
+// fairmesh ships (StageRegistry::builtin()), fm_run_stage on an fm_mesh must
+// give the same result as run_pipeline on the equivalent scene mesh (1e-12),
+// and the C API must list exactly the built-in stages with their options.
+// Links libfairmesh_c (C API, C++ hidden inside) and the C++ library.
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "fairmesh/fairmesh.h"
+#include "fairmesh/pipeline.hpp"
+#include "mesh_fixtures.hpp"
+
+using namespace fairmesh;
+
+namespace {
+
+/// The scene mesh fm_run_stage builds for a plain triangle mesh: one primitive.
+Mesh scene_mesh(const Positions& V, const Triangles& F) {
+  Mesh mesh;
+  mesh.name = "fm_mesh";
+  Primitive p;
+  AttributeStream pos;
+  pos.name = "POSITION";
+  pos.components = 3;
+  for (Eigen::Index v = 0; v < V.rows(); ++v)
+    for (int k = 0; k < 3; ++k) pos.values.push_back(V(v, k));
+  p.attributes.push_back(pos);
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) p.indices.push_back(static_cast<std::uint32_t>(F(f, k)));
+  p.source_primitive = 0;
+  mesh.primitives.push_back(p);
+  return mesh;
+}
+
+}  // namespace
+
+TEST_CASE("c api: the stage listing is the C++ registry") {
+  const StageRegistry registry = StageRegistry::builtin();
+  // host stages registered by other tests would be listed too: this test
+  // binary registers none
+  REQUIRE(fm_stage_count() == registry.stages().size());
+  std::string caps = "optimizer";
+  for (std::size_t i = 0; i < registry.stages().size(); ++i) {
+    const StageInfo& info = registry.stages()[i];
+    caps += "," + info.name;
+    const char* name = nullptr;
+    REQUIRE(fm_stage_name(i, &name) == FM_OK);
+    CHECK(std::string(name) == info.name);
+    fm_stage_info si;
+    fm_stage_info_default(&si);
+    REQUIRE(fm_stage_get_info(name, &si) == FM_OK);
+    CHECK(si.option_count == info.options.size());
+    CHECK(std::string(si.summary) == info.summary);
+    for (std::size_t k = 0; k < info.options.size(); ++k) {
+      fm_option_spec spec;
+      fm_option_spec_default(&spec);
+      REQUIRE(fm_stage_option(name, k, &spec) == FM_OK);
+      CHECK(std::string(spec.name) == info.options[k].name);
+      CHECK(spec.min == info.options[k].min);
+      CHECK(spec.max == info.options[k].max);
+    }
+  }
+  CHECK(std::string(fm_capabilities()) == caps);
+  fm_stage_info si;
+  fm_stage_info_default(&si);
+  CHECK(fm_stage_get_info("no_such_stage", &si) == FM_ERROR_UNSUPPORTED);
+  CHECK(std::string(fm_last_error_message()).find("unknown stage 'no_such_stage'") !=
+        std::string::npos);
+}
+
+TEST_CASE("c api: fm_run_stage equals run_pipeline for every built-in stage") {
+  const StageRegistry registry = StageRegistry::builtin();
+  const auto [V0, F] = fixtures::icosphere(3);
+  const Positions V = fixtures::noisy(V0, 0.01, 7);
+  std::vector<std::uint32_t> idx;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) idx.push_back(static_cast<std::uint32_t>(F(f, k)));
+  int compared = 0;
+  for (const StageInfo& info : registry.stages()) {
+    CAPTURE(info.name);
+    // C++: the pipeline on the scene mesh, defaults
+    Scene scene;
+    scene.meshes.push_back(scene_mesh(V, F));
+    PipelineSpec spec;
+    spec.steps.push_back({info.name, registry.validate(info.name, {})});
+    PipelineOptions po;
+    po.threads = 1;
+    run_pipeline(scene, spec, registry, po);
+    const Primitive& out = scene.meshes[0].primitives.at(0);
+    // C: the same through the C API
+    fm_mesh* mesh = nullptr;
+    std::vector<double> flat(static_cast<std::size_t>(V.rows()) * 3);
+    for (Eigen::Index v = 0; v < V.rows(); ++v)
+      for (int k = 0; k < 3; ++k) flat[static_cast<std::size_t>(3 * v + k)] = V(v, k);
+    REQUIRE(fm_mesh_create(flat.data(), static_cast<std::size_t>(V.rows()), nullptr,
+                           static_cast<std::size_t>(F.rows()), idx.data(), idx.size(),
+                           &mesh) == FM_OK);
+    REQUIRE_MESSAGE(fm_run_stage(mesh, info.name.c_str(), nullptr, nullptr, nullptr) == FM_OK,
+                    fm_last_error_message());
+    fm_mesh_info mi;
+    fm_mesh_info_default(&mi);
+    REQUIRE(fm_mesh_get_info(mesh, &mi) == FM_OK);
+    std::vector<double> got(mi.vertex_count * 3);
+    REQUIRE(fm_mesh_get_positions(mesh, got.data(), mi.vertex_count) == FM_OK);
+    if (mi.connectivity_changes == 0) {
+      const AttributeStream* pos = out.find("POSITION");
+      REQUIRE(pos != nullptr);
+      REQUIRE(pos->values.size() == got.size());
+      double diff = 0;
+      for (std::size_t i = 0; i < got.size(); ++i)
+        diff = std::max(diff, std::abs(got[i] - pos->values[i]));
+      CHECK(diff <= 1e-12);
+    } else {
+      CHECK(mi.face_count == out.face_count());
+    }
+    fm_mesh_destroy(mesh);
+    ++compared;
+  }
+  MESSAGE(compared << " built-in stages compared (C API vs C++ pipeline)");
+  CHECK(compared == static_cast<int>(registry.stages().size()));
+}
