@@ -108,6 +108,8 @@ if(TARGET fairmesh_c)
   target_link_libraries(test_c_api_stages PRIVATE fairmesh_test_main fairmesh::fairmesh_c
     fairmesh::fairmesh doctest::doctest)
   target_include_directories(test_c_api_stages PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(test_c_api_stages PRIVATE
+    FAIRMESH_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp")
   doctest_discover_tests(test_c_api_stages TEST_PREFIX "c_api_cpp.")
   if(CMAKE_NM AND NOT APPLE AND NOT WIN32)
     add_test(NAME c_api.exports

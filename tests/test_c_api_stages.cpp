@@ -6,8 +6,13 @@
 
 #include <doctest/doctest.h>
 
+#include <unistd.h>
+
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -16,6 +21,7 @@
 #include "mesh_fixtures.hpp"
 
 using namespace fairmesh;
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -86,8 +92,27 @@ TEST_CASE("c api: fm_run_stage equals run_pipeline for every built-in stage") {
     // C++: the pipeline on the scene mesh, defaults
     Scene scene;
     scene.meshes.push_back(scene_mesh(V, F));
+    // Stages that need an input besides the mesh get one: fit fits the cage to a
+    // target surface file (the clean sphere, written as OBJ).
+    StageOptions given;
+    std::string c_options;
+    const bool needs_target = std::any_of(info.options.begin(), info.options.end(),
+                                          [](const OptionSpec& o) { return o.name == "target"; });
+    if (needs_target) {
+      const fs::path target =
+          fs::path(FAIRMESH_TEST_TMP_DIR) / ("c_api_target_" + std::to_string(::getpid()) + ".obj");
+      fs::create_directories(target.parent_path());
+      std::ofstream obj(target);
+      obj.precision(17);
+      for (Eigen::Index v = 0; v < V0.rows(); ++v)
+        obj << "v " << V0(v, 0) << ' ' << V0(v, 1) << ' ' << V0(v, 2) << '\n';
+      for (Eigen::Index f = 0; f < F.rows(); ++f)
+        obj << "f " << F(f, 0) + 1 << ' ' << F(f, 1) + 1 << ' ' << F(f, 2) + 1 << '\n';
+      given["target"] = target.string();
+      c_options = "target=" + target.string();
+    }
     PipelineSpec spec;
-    spec.steps.push_back({info.name, registry.validate(info.name, {})});
+    spec.steps.push_back({info.name, registry.validate(info.name, given)});
     PipelineOptions po;
     po.threads = 1;
     run_pipeline(scene, spec, registry, po);
@@ -100,8 +125,10 @@ TEST_CASE("c api: fm_run_stage equals run_pipeline for every built-in stage") {
     REQUIRE(fm_mesh_create(flat.data(), static_cast<std::size_t>(V.rows()), nullptr,
                            static_cast<std::size_t>(F.rows()), idx.data(), idx.size(),
                            &mesh) == FM_OK);
-    REQUIRE_MESSAGE(fm_run_stage(mesh, info.name.c_str(), nullptr, nullptr, nullptr) == FM_OK,
-                    fm_last_error_message());
+    REQUIRE_MESSAGE(
+        fm_run_stage(mesh, info.name.c_str(), c_options.empty() ? nullptr : c_options.c_str(),
+                     nullptr, nullptr) == FM_OK,
+        fm_last_error_message());
     fm_mesh_info mi;
     fm_mesh_info_default(&mi);
     REQUIRE(fm_mesh_get_info(mesh, &mi) == FM_OK);

@@ -200,6 +200,15 @@ def undo_point(name):
     bpy.ops.ed.undo_push(message="before " + name)
 
 
+def write_obj(obj, path):
+    """The object's mesh as an OBJ file (positions and polygons)."""
+    me = obj.data
+    with open(path, "w") as f:
+        f.writelines("v %r %r %r\n" % tuple(v.co) for v in me.vertices)
+        f.writelines("f " + " ".join(str(i + 1) for i in p.vertices) + "\n" for p in me.polygons)
+    return path
+
+
 def run_op(op, **kw):
     result = op(**kw)
     check(result == {"FINISHED"}, "%s(%s) returned %s" % (op.idname_py(), kw, result))
@@ -357,8 +366,13 @@ def test_stages(fmlib):
         nf0 = len(obj.data.polygons)
         op = getattr(bpy.ops.fairmesh, "stage_" + name)
         undo_point(name)
+        # stages that need an input besides the mesh get one: fit fits the cage
+        # to a target surface file (here the sphere itself, written as OBJ)
+        extra = {}
+        if any(o["name"] == "target" for o in s["options"]):
+            extra["target"] = write_obj(obj, os.path.join(tempfile.mkdtemp(), "target.obj"))
         t0 = time.perf_counter()
-        run_op(op)
+        run_op(op, **extra)
         me = obj.data
         V1 = positions(obj)
         print("  %s: %d -> %d vertices, %d -> %d faces, mean distance to the sphere %.5f -> "
@@ -386,7 +400,7 @@ def test_stages(fmlib):
         if not s["changes_connectivity"]:
             cap = V0[:, 2] > 0.3
             select_vertices(obj, cap)
-            run_op(op, only_selected=True)
+            run_op(op, only_selected=True, **extra)
             V2 = positions(obj)
             check(np.array_equal(V2[~cap], V0[~cap]), "%s: unselected vertices do not move" % name)
 

@@ -5,6 +5,7 @@
 # field), errors arrive as exceptions with the C message, and a solve session
 # works. Exit status 0 pass, 1 failure, 77 skipped (no numpy).
 import os
+import tempfile
 import sys
 
 try:
@@ -115,8 +116,18 @@ tris = np.array([[q[0], q[1], q[2], q[0], q[2], q[3]] for q in quads]).reshape(-
 for s in st:
     t = fmlib.Mesh(V + np.random.RandomState(1).uniform(-0.05, 0.05, V.shape) * [0, 0, 1], None,
                    tris)
+    # stages that need an input besides the mesh get one: fit fits the cage to
+    # a target surface file (here the grid itself, written as OBJ)
+    extra = {}
+    if any(o["name"] == "target" for o in s["options"]):
+        target = os.path.join(tempfile.mkdtemp(), "target.obj")
+        with open(target, "w") as f:
+            f.writelines("v %r %r %r\n" % tuple(p) for p in V)
+            f.writelines("f %d %d %d\n" % tuple(1 + tris[3 * i:3 * i + 3])
+                         for i in range(len(tris) // 3))
+        extra["target"] = target
     try:
-        r = fmlib.run_stage(t, s["name"])
+        r = fmlib.run_stage(t, s["name"], **extra)
         check(r.get("stage") == s["name"], "%s: report names the stage" % s["name"])
         check(np.isfinite(t.positions()).all(), "%s: finite positions" % s["name"])
     except fmlib.FairmeshError as e:

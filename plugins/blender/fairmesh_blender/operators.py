@@ -157,6 +157,10 @@ def _property(option):
             finite["min"] = int(lo) if kind == "integer" else lo
         if hi != float("inf"):
             finite["max"] = int(hi) if kind == "integer" else hi
+        if kind == "integer":  # Blender's IntProperty is a signed 32-bit int
+            int_min, int_max = -2**31, 2**31 - 1
+            finite["min"] = max(finite.get("min", int_min), int_min)
+            finite["max"] = min(finite.get("max", int_max), int_max)
     if kind == "boolean":
         return bpy.props.BoolProperty(name=name, description=help_,
                                       default=default in ("true", "1", "yes", "on"))
