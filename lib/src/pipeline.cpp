@@ -421,6 +421,18 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
         std::any_of(prims.begin(), prims.end(), [](const Primitive& p) { return p.is_surface(); });
     if (selected[static_cast<std::size_t>(m)] && has_surface) work.push_back(m);
   }
+  // Largest meshes first (by face count; ties in mesh order): with meshes as
+  // the unit of parallel work this keeps the last thread from finishing alone on
+  // a big mesh. Results are stored per mesh, so the order does not affect them.
+  {
+    std::vector<std::size_t> cost(static_cast<std::size_t>(n), 0);
+    for (int m : work)
+      for (const auto& p : scene.meshes[static_cast<std::size_t>(m)].primitives)
+        if (p.is_surface()) cost[static_cast<std::size_t>(m)] += p.face_count();
+    std::stable_sort(work.begin(), work.end(), [&](int a, int b) {
+      return cost[static_cast<std::size_t>(a)] > cost[static_cast<std::size_t>(b)];
+    });
+  }
   const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int threads = std::max(
       1, std::min(options.threads > 0 ? options.threads : hw, static_cast<int>(work.size())));
@@ -498,7 +510,12 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
     for (auto& t : pool) t.join();
   }
   progress.check();
-  for (std::size_t w = 0; w < work.size(); ++w)
+  // The error of the lowest-numbered failing mesh, whatever the schedule was.
+  std::vector<std::size_t> by_mesh(work.size());
+  for (std::size_t w = 0; w < work.size(); ++w) by_mesh[w] = w;
+  std::sort(by_mesh.begin(), by_mesh.end(),
+            [&](std::size_t a, std::size_t b) { return work[a] < work[b]; });
+  for (std::size_t w : by_mesh)
     if (errors[w]) {
       const int m = work[w];
       const auto& name = scene.meshes[static_cast<std::size_t>(m)].name;

@@ -7,6 +7,7 @@
 #include <Eigen/SparseCholesky>
 #include <chrono>
 #include <cmath>
+#include <mutex>
 #include <string>
 
 #include "fairmesh/error.hpp"
@@ -73,7 +74,16 @@ class CholmodBackend final : public Backend {
     auto t0 = Clock::now();
     if (factor_) cholmod_free_factor(&factor_, &common_);
     progress.report("analysis", 0.0);
-    factor_ = cholmod_analyze(&A, &common_);
+    {
+      // METIS (through GKlib) keeps its random number generator in global state:
+      // concurrent orderings (meshes solved in parallel by a pipeline) race on it
+      // and may yield different permutations, hence results differing in the
+      // last bits between runs. One analysis at a time keeps every solve
+      // deterministic; the factorization itself runs concurrently.
+      static std::mutex analysis_mutex;
+      std::lock_guard lock(analysis_mutex);
+      factor_ = cholmod_analyze(&A, &common_);
+    }
     check("symbolic analysis");
     stats_.analysis_seconds = seconds_since(t0);
     progress.report("analysis", 1.0);
