@@ -434,3 +434,32 @@ TEST_CASE("denoise stage: registered with validated options, runs through the pi
     for (int c = 0; c < 3; ++c) X(i, c) = x[static_cast<std::size_t>(3 * i + c)];
   CHECK(cube_error(X, 1.0) < cube_error(noisy, 1.0) / 2.0);
 }
+
+TEST_CASE("denoise pipeline: meshes solved concurrently give the serial result, every run") {
+  // Regression: METIS keeps its random state in globals, so concurrent
+  // orderings raced and 2-thread runs differed from 1-thread runs in the last
+  // bits. Eight meshes of different sizes, solved serially once and
+  // concurrently three times, must agree bit for bit.
+  const StageRegistry registry = StageRegistry::builtin();
+  Scene input;
+  for (int k = 0; k < 8; ++k) {
+    const fixtures::VF s = fixtures::icosphere(2 + k % 3);
+    input.meshes.push_back(
+        fixtures::mesh({fixtures::noisy(s.V, 0.01, static_cast<std::uint64_t>(k + 1)), s.F},
+                       "ball" + std::to_string(k)));
+  }
+  PipelineSpec spec;
+  spec.steps.push_back(parse_step("denoise", registry));
+  Scene serial = input;
+  run_pipeline(serial, spec, registry, {.threads = 1});
+  for (int run = 0; run < 3; ++run) {
+    Scene parallel = input;
+    const PipelineReport rep = run_pipeline(parallel, spec, registry, {.threads = 2});
+    CHECK(rep.threads == 2);
+    for (std::size_t m = 0; m < input.meshes.size(); ++m) {
+      CAPTURE(m);
+      CHECK(parallel.meshes[m].primitives[0].find("POSITION")->values ==
+            serial.meshes[m].primitives[0].find("POSITION")->values);
+    }
+  }
+}

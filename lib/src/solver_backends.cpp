@@ -23,20 +23,42 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-// Sets the BLAS thread count for a scope and restores the previous one.
+// Runs BLAS single-threaded while any factorization of this process is in
+// flight, and restores the host's setting when the last one ends. Factorizations
+// may run concurrently (a pipeline solves meshes in parallel): a per-scope
+// save/restore would let one solve reset the thread count under another (and
+// OpenBLAS's setter is not safe to call while BLAS runs), so the scopes share
+// one count under a mutex. One BLAS thread keeps results bit-identical for any
+// thread count.
 class BlasThreadsGuard {
  public:
-  explicit BlasThreadsGuard(int threads) : previous_(blas_threads()) {
-    if (previous_ > 0) set_blas_threads(threads);
+  BlasThreadsGuard() {
+    std::lock_guard lock(mutex());
+    if (active()++ == 0) {
+      saved() = blas_threads();
+      if (saved() > 1) set_blas_threads(1);
+    }
   }
   ~BlasThreadsGuard() {
-    if (previous_ > 0) set_blas_threads(previous_);
+    std::lock_guard lock(mutex());
+    if (--active() == 0 && saved() > 1) set_blas_threads(saved());
   }
   BlasThreadsGuard(const BlasThreadsGuard&) = delete;
   BlasThreadsGuard& operator=(const BlasThreadsGuard&) = delete;
 
  private:
-  int previous_;
+  static std::mutex& mutex() {
+    static std::mutex m;
+    return m;
+  }
+  static int& active() {
+    static int n = 0;
+    return n;
+  }
+  static int& saved() {
+    static int n = 0;
+    return n;
+  }
 };
 
 // ------------------------------------------------------------------ CHOLMOD
@@ -107,7 +129,11 @@ class CholmodBackend final : public Backend {
     b.z = nullptr;
     b.xtype = CHOLMOD_REAL;
     b.dtype = CHOLMOD_DOUBLE;
-    cholmod_dense* x = cholmod_solve(CHOLMOD_A, factor_, &b, &common_);
+    cholmod_dense* x = nullptr;
+    {
+      const BlasThreadsGuard blas;  // supernodal solves run on BLAS too
+      x = cholmod_solve(CHOLMOD_A, factor_, &b, &common_);
+    }
     if (!x) check("solve");
     X.resize(B.rows(), B.cols());
     const double* xs = static_cast<const double*>(x->x);
@@ -148,7 +174,7 @@ class CholmodBackend final : public Backend {
     // SolverOptions::threads), concurrent factorizations from pipeline threads
     // must not oversubscribe, and on 2 cores a second BLAS thread measured no
     // gain (tools/bench/bench_solver). The host's setting is restored afterwards.
-    const BlasThreadsGuard blas(1);
+    const BlasThreadsGuard blas;
     cholmod_factorize(&A, factor_, &common_);
     check("factorization");
     if (common_.status == CHOLMOD_NOT_POSDEF)
