@@ -10,6 +10,7 @@ add_executable(fairmesh_tests
   test_cli.cpp
   test_cli_simplify_improve.cpp
   test_cli_metrics.cpp
+  test_cli_cancel.cpp
   test_cli_denoise.cpp
   test_closest_point.cpp
   test_denoise.cpp
