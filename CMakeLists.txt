@@ -11,9 +11,15 @@ option(FAIRMESH_BUILD_BENCHMARKS "Build the benchmark programs" ${PROJECT_IS_TOP
 option(FAIRMESH_BUILD_C_API "Build the C API shared library (libfairmesh_c)" ON)
 option(FAIRMESH_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(FAIRMESH_WERROR "Treat compiler warnings as errors" OFF)
+option(FAIRMESH_BUILD_FUZZERS "Build the libFuzzer targets in tests/fuzz (clang only; implies ASan + UBSan)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+if(FAIRMESH_BUILD_FUZZERS AND NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "FAIRMESH_BUILD_FUZZERS needs clang (libFuzzer); configure with "
+    "CMAKE_CXX_COMPILER=clang++, e.g. 'cmake --preset fuzz' (scripts/fuzz.sh does it)")
 endif()
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
@@ -48,6 +54,9 @@ add_subdirectory(plugins)
 if(FAIRMESH_BUILD_TESTS)
   find_package(doctest 2.4 REQUIRED CONFIG)
   add_subdirectory(tests)
+endif()
+if(FAIRMESH_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
 endif()
 
 # ---------------------------------------------------------------- package export

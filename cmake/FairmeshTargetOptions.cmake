@@ -12,7 +12,13 @@ function(fairmesh_target_options target)
     if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
       target_compile_options(${target} PRIVATE -Wno-restrict)
     endif()
-    if(FAIRMESH_SANITIZE)
+    if(FAIRMESH_BUILD_FUZZERS)
+      # Coverage instrumentation for libFuzzer on everything, sanitizers too;
+      # the fuzz binaries add -fsanitize=fuzzer (libFuzzer's main) at link time.
+      target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link,address,undefined
+        -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+      target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+    elseif(FAIRMESH_SANITIZE)
       target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer
         -fno-sanitize-recover=undefined)
       target_link_options(${target} PRIVATE -fsanitize=address,undefined)

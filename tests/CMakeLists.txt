@@ -14,10 +14,12 @@ add_executable(fairmesh_tests
   test_metrics.cpp
   test_noise.cpp
   test_pipeline.cpp
+  test_regressions.cpp
   test_scene.cpp
   test_solver.cpp
   test_topology.cpp
   test_weld.cpp
+  fuzz/fuzz_targets.cpp  # the fuzz target bodies, replayed on tests/data/regressions
 )
 fairmesh_target_options(fairmesh_tests)
 # tinygltf is the independent decoder the glTF tests compare against; lib/src

@@ -5,6 +5,7 @@
 // pointer of the offending value, like the Khronos validator does.
 
 #include <cmath>
+#include <cstdint>
 #include <initializer_list>
 #include <optional>
 #include <set>
@@ -40,11 +41,25 @@ std::string describe(const Json& v) {
   }
 }
 
-bool is_integer(const Json& v) {
-  if (v.is_number_integer()) return true;
+// Integers are accepted up to 2^53 in magnitude (what a JSON number holds
+// exactly as a double). Larger ones are refused as out of range: every later
+// use converts them to sizes and offsets, where they would overflow.
+constexpr double max_integer = 9007199254740992.0;  // 2^53
+
+bool is_integral(const Json& v) {
+  if (v.is_number_integer()) return true;  // also unsigned
   if (!v.is_number_float()) return false;
   const double d = v.get<double>();
-  return std::isfinite(d) && std::floor(d) == d && std::fabs(d) < 9007199254740992.0;
+  return std::isfinite(d) && std::floor(d) == d;
+}
+
+bool in_integer_range(const Json& v) {
+  if (v.is_number_unsigned()) return v.get<std::uint64_t>() <= std::uint64_t{1} << 53;
+  if (v.is_number_integer()) {
+    const std::int64_t i = v.get<std::int64_t>();
+    return i >= -(std::int64_t{1} << 53) && i <= std::int64_t{1} << 53;
+  }
+  return std::fabs(v.get<double>()) <= max_integer;
 }
 
 class Checker {
@@ -172,7 +187,8 @@ class Checker {
 
   std::optional<std::int64_t> integer_value(const Json& v, const std::string& p,
                                             std::int64_t min = 0) const {
-    if (!is_integer(v)) fail(p, "expected an integer, got " + describe(v));
+    if (!is_integral(v)) fail(p, "expected an integer, got " + describe(v));
+    if (!in_integer_range(v)) fail(p, "value " + v.dump() + " is out of range (above 2^53)");
     const auto i = static_cast<std::int64_t>(v.get<double>());
     if (i < min) fail(p, "value " + std::to_string(i) + " must be at least " + std::to_string(min));
     return i;
@@ -191,7 +207,8 @@ class Checker {
   }
 
   void index_value(const Json& v, const std::string& p, const char* array, std::size_t size) const {
-    if (!is_integer(v)) fail(p, "expected an index (integer), got " + describe(v));
+    if (!is_integral(v)) fail(p, "expected an index (integer), got " + describe(v));
+    if (!in_integer_range(v)) fail(p, "invalid index " + v.dump() + " into " + array);
     const auto i = static_cast<std::int64_t>(v.get<double>());
     if (i < 0 || static_cast<std::size_t>(i) >= size)
       fail(p, "invalid index " + std::to_string(i) + " into " + array +

@@ -349,6 +349,38 @@ std::vector<std::uint32_t> triangulate_strip(const std::vector<std::uint32_t>& v
   return out;
 }
 
+// Bytes the reader will allocate for the decoded streams of every primitive
+// (doubles per component, 4-byte indices plus their decoded doubles), summed in
+// 64 bits; the JSON has been checked, so every count is below 2^53.
+void check_decoded_size(const Json& root, const std::string& file, std::size_t max_bytes) {
+  const auto meshes = root.find("meshes");
+  if (meshes == root.end()) return;
+  const auto accessors_it = root.find("accessors");
+  if (accessors_it == root.end()) return;  // then no primitive references one
+  const Json& accessors = *accessors_it;
+  auto bytes_of = [&](const Json& index) -> long double {
+    const Json& a = accessors[index.get<std::size_t>()];
+    return static_cast<long double>(a["count"].get<double>()) *
+           type_components(a["type"].get<std::string>()) * sizeof(double);
+  };
+  long double total = 0;
+  for (const Json& mesh : *meshes)
+    for (const Json& prim : mesh["primitives"]) {
+      for (const auto& [name, index] : prim["attributes"].items()) total += bytes_of(index);
+      if (const auto idx = prim.find("indices"); idx != prim.end())
+        total += bytes_of(*idx) * (sizeof(double) + sizeof(std::uint32_t)) / sizeof(double);
+      if (const auto targets = prim.find("targets"); targets != prim.end())
+        for (const Json& t : *targets)
+          for (const auto& [name, index] : t.items()) total += bytes_of(index);
+    }
+  if (total > static_cast<long double>(max_bytes))
+    throw InputError(file + ": decoding the meshes would take " +
+                     std::to_string(static_cast<unsigned long long>(total)) +
+                     " bytes, more than the limit of " + std::to_string(max_bytes) +
+                     " (ReadOptions::max_decoded_bytes; accessors shared by many primitives are "
+                     "decoded once per primitive)");
+}
+
 }  // namespace
 
 Primitive decode_primitive(const SourceDocument& doc, std::size_t mesh, std::size_t index,
@@ -459,8 +491,11 @@ Primitive decode_primitive(const SourceDocument& doc, std::size_t mesh, std::siz
 }
 
 Scene read_gltf(const fs::path& path, const ReadOptions& options) {
+  return read_gltf_bytes(read_file_bytes(path), path, options);
+}
+
+Scene read_gltf_bytes(const std::string& bytes, const fs::path& path, const ReadOptions& options) {
   const std::string file = display_name(path);
-  const std::string bytes = read_file_bytes(path);
   if (bytes.empty()) throw InputError(file + ": file is empty (0 bytes)");
 
   auto doc = std::make_shared<SourceDocument>();
@@ -492,6 +527,8 @@ Scene read_gltf(const fs::path& path, const ReadOptions& options) {
   load_buffers(*doc, bin, file);
   check_buffer_ranges(*doc, file, options.max_elements);
   load_images(*doc, scene, file);
+
+  check_decoded_size(doc->json, file, options.max_decoded_bytes);
 
   std::vector<int> instances;
   if (const auto meshes = doc->json.find("meshes"); meshes != doc->json.end())

@@ -11,6 +11,10 @@ namespace fairmesh::detail {
 
 /// glTF 2.0 (.gltf / .glb), io_gltf.cpp.
 Scene read_gltf(const std::filesystem::path& path, const ReadOptions& options);
+/// The same from the file's bytes already in memory (the fuzz targets use it);
+/// `path` names the file in messages and relative URIs resolve against its folder.
+Scene read_gltf_bytes(const std::string& bytes, const std::filesystem::path& path,
+                      const ReadOptions& options);
 void write_gltf(const Scene& scene, const std::filesystem::path& path, FileFormat format,
                 const WriteOptions& options);
 

@@ -172,7 +172,8 @@ std::uint32_t ObjParser::resolve(std::int64_t idx, std::size_t count, const char
   }
   if (idx == 0)
     fail_at(file_, line_, std::string(what) + " index 0 is invalid (OBJ indices start at 1)");
-  if (static_cast<std::uint64_t>(-idx) > count)
+  // Negated in unsigned arithmetic: -INT64_MIN does not fit an int64.
+  if (std::uint64_t{0} - static_cast<std::uint64_t>(idx) > count)
     fail_at(file_, line_,
             std::string("relative ") + what + " index " + std::to_string(idx) +
                 " refers before the first " + what + " (" + std::to_string(count) +

@@ -14,6 +14,11 @@ struct ReadOptions {
   /// Refuse inputs whose headers claim more than this many vertices or faces
   /// (protects against hostile files that would exhaust memory).
   std::size_t max_elements = std::size_t{1} << 30;
+  /// glTF: refuse documents whose decoded vertex attributes, morph targets and
+  /// indices would take more than this many bytes (decoded values are doubles;
+  /// an accessor shared by several primitives is decoded once per primitive, so
+  /// a small file can describe a huge scene). Checked before anything is decoded.
+  std::size_t max_decoded_bytes = std::size_t{8} << 30;
 };
 
 struct WriteOptions {
