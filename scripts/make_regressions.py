@@ -208,6 +208,8 @@ def make_obj():
     put("obj/nonmanifold_edge.obj", TETRA_OBJ + "v 0.5 -1 0.5\nf 1 2 5\n")
     put("obj/isolated_vertex.obj", TETRA_OBJ + "v 5 5 5\n")
     put("obj/face_one_vertex.obj", TETRA_OBJ + "f 1\n")  # skipped with a warning
+    # Latin-1 object and material names (not UTF-8): glTF JSON and `info --json` must still be valid.
+    put("obj/invalid_utf8_names.obj", b"o caf\xe9\n" + TETRA_OBJ.replace("f 1 3 2", "usemtl m\xff\nf 1 3 2").encode("latin-1"))
 
 
 # ---------------------------------------------------------------- PLY

@@ -14,12 +14,10 @@ add_executable(fairmesh_tests
   test_metrics.cpp
   test_noise.cpp
   test_pipeline.cpp
-  test_regressions.cpp
   test_scene.cpp
   test_solver.cpp
   test_topology.cpp
   test_weld.cpp
-  fuzz/fuzz_targets.cpp  # the fuzz target bodies, replayed on tests/data/regressions
 )
 fairmesh_target_options(fairmesh_tests)
 # tinygltf is the independent decoder the glTF tests compare against; lib/src
@@ -37,6 +35,25 @@ if(TARGET fairmesh_cli)
   add_dependencies(fairmesh_tests fairmesh_cli)  # test_cli.cpp runs the binary
 endif()
 doctest_discover_tests(fairmesh_tests)
+
+# The bad-input corpus (tests/data/regressions) through the readers and the CLI,
+# and the fuzz target bodies on the corpus and on deterministic mutations of the
+# seeds: its own binary, so it can be run alone (e.g. under the asan preset).
+add_executable(fairmesh_regression_tests test_regressions.cpp
+  fuzz/fuzz_targets.cpp)
+fairmesh_target_options(fairmesh_regression_tests)
+target_link_libraries(fairmesh_regression_tests PRIVATE fairmesh_test_main fairmesh::fairmesh
+  doctest::doctest nlohmann_json::nlohmann_json)
+target_include_directories(fairmesh_regression_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+  ${PROJECT_SOURCE_DIR}/lib/src)
+target_compile_definitions(fairmesh_regression_tests PRIVATE
+  FAIRMESH_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  FAIRMESH_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp"
+  $<$<TARGET_EXISTS:fairmesh_cli>:FAIRMESH_CLI="$<TARGET_FILE:fairmesh_cli>">)
+if(TARGET fairmesh_cli)
+  add_dependencies(fairmesh_regression_tests fairmesh_cli)
+endif()
+doctest_discover_tests(fairmesh_regression_tests)
 
 # Every glTF fairmesh writes from a valid input must pass the Khronos validator
 # with 0 errors: one test case writes the outputs, this test validates them

@@ -21,6 +21,7 @@
 #include <cstring>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <map>
 #include <numeric>
 #include <set>
@@ -336,6 +337,12 @@ class Writer {
   const WriteOptions& options_;
   Json json_;
 
+  // Names from mesh files (OBJ `o`/`usemtl`, PLY comments) may be Latin-1 or
+  // other non-UTF-8 bytes: replaced by U+FFFD, glTF JSON must be UTF-8.
+  std::string dump_json() const {
+    return json_.dump(options_.pretty ? 2 : -1, ' ', false, Json::error_handler_t::replace);
+  }
+
   std::vector<Slot> slots_;
   std::map<std::pair<std::size_t, std::size_t>, Primitive> decoded_;
   std::vector<int> json_mesh_;                 // Scene mesh -> JSON mesh index
@@ -574,6 +581,17 @@ void Writer::resolve_accessors() {
     const bool vertex = !p.indices;
     // Vertex attribute elements start on 4-byte boundaries.
     const std::size_t stride = vertex && element % 4 != 0 ? (element + 3) / 4 * 4 : 0;
+    // A stage (or a mesh-file input) may hold values no 32-bit float can store:
+    // refuse them rather than write Inf and bounds that are not numbers.
+    if (p.type == ComponentType::f32)
+      for (std::size_t i = 0; i < p.values->size(); ++i)
+        if (!(std::fabs((*p.values)[i]) <= std::numeric_limits<float>::max()))
+          throw OutputError(
+              file_ + ": " + (p.indices ? std::string("indices") : p.semantic) +
+              (p.target ? " (morph target)" : "") + ": value " + std::to_string((*p.values)[i]) +
+              " at element " +
+              std::to_string(i / static_cast<std::size_t>(std::max(p.components, 1))) +
+              " is not a finite 32-bit float");
     ViewData view;
     view.bytes = encode_values(*p.values, p.components, p.matrix, p.type, p.normalized, stride);
     view.length = view.bytes.size();
@@ -1140,7 +1158,7 @@ void Writer::write_files(const Bytes& buffer) {
   };
   if (format_ == FileFormat::glb) {
     if (!buffer.empty()) json_["buffers"][0].erase("uri");
-    text = json_.dump(options_.pretty ? 2 : -1);
+    text = dump_json();
     while (text.size() % 4 != 0) text += ' ';  // the JSON chunk is padded with spaces
     const std::size_t bin_padded = (buffer.size() + 3) / 4 * 4;
     const std::size_t total = 12 + 8 + text.size() + (buffer.empty() ? 0 : 8 + bin_padded);
@@ -1168,7 +1186,7 @@ void Writer::write_files(const Bytes& buffer) {
         json_["buffers"][0]["uri"] = percent_encode_path(bin_path.filename().string());
       }
     }
-    text = json_.dump(options_.pretty ? 2 : -1);
+    text = dump_json();
     if (options_.pretty) text += '\n';
     files.push_back({path_, {bytes_of(text)}});
     if (!buffer.empty() && !options_.embed_buffers) files.push_back({bin_path, {bytes_of(buffer)}});

@@ -8,8 +8,8 @@
 #include <cctype>
 #include <fstream>
 
-#include "meshfile_internal.hpp"
 #include "gltf_document.hpp"
+#include "meshfile_internal.hpp"
 
 namespace fs = std::filesystem;
 
@@ -211,6 +211,16 @@ WriterInput collect_writer_input(const Scene& scene, const fs::path& path) {
         for (std::uint32_t i : prim.indices)
           if (i >= nv) throw OutputError(where + ": index " + std::to_string(i) + " out of range");
       }
+      // PLY, STL (and the float data of every reader) are 32-bit: a value no
+      // float holds would be written as Inf and not read back.
+      for (const AttributeStream& a : prim.attributes)
+        for (std::size_t i = 0; i < a.values.size(); ++i)
+          if (!(std::fabs(a.values[i]) <= std::numeric_limits<float>::max()))
+            throw OutputError(
+                where + ": attribute " + a.name + ": value " + std::to_string(a.values[i]) +
+                " at vertex " +
+                std::to_string(i / static_cast<std::size_t>(std::max(a.components, 1))) +
+                " is not a finite 32-bit float");
       for (const AttributeStream& a : prim.attributes)
         if (a.count() != nv &&
             (a.name == "NORMAL" || a.name == "TEXCOORD_0" || a.name == "COLOR_0"))

@@ -350,7 +350,7 @@ std::string to_json(const PipelineSpec& spec) {
     for (const auto& [k, v] : step.options) s[k] = to_json_value(v);
     stages.push_back(std::move(s));
   }
-  return json{{"stages", stages}}.dump(2);
+  return json{{"stages", stages}}.dump(2, ' ', false, json::error_handler_t::replace);
 }
 
 // ------------------------------------------------------------------ reports
@@ -372,7 +372,8 @@ std::string PipelineReport::to_json() const {
     meshes_j.push_back(
         {{"mesh", m.mesh}, {"name", m.name}, {"processed", m.processed}, {"stages", stages_j}});
   }
-  return json{{"seconds", seconds}, {"threads", threads}, {"meshes", meshes_j}}.dump(2);
+  return json{{"seconds", seconds}, {"threads", threads}, {"meshes", meshes_j}}.dump(
+      2, ' ', false, json::error_handler_t::replace);
 }
 
 // ------------------------------------------------------------------ runner

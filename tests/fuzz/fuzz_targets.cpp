@@ -3,6 +3,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
+#include <optional>
 #include <string_view>
 #include <system_error>
 
@@ -273,7 +275,8 @@ Outcome run_mesh_file(FileFormat format, const std::uint8_t* data, std::size_t s
   const fs::path dir = work_dir();
   const OutputsCleaner cleaner;
   if (auto back = write_and_reread(moved, dir / "out" / "moved.glb")) {
-    if (back->meshes.size() != 1 && !moved.meshes.empty() && back->meshes.size() != moved.meshes.size())
+    if (back->meshes.size() != 1 && !moved.meshes.empty() &&
+        back->meshes.size() != moved.meshes.size())
       oracle(file + " -> .glb: mesh count changed");
   }
   return Outcome::accepted;
@@ -283,8 +286,12 @@ Outcome run_pipeline(const std::uint8_t* data, std::size_t size) {
   static const StageRegistry registry = fuzz_registry();
   const std::string text = as_string(data, size);
   // Inline steps (--stage NAME:opt=value,...): the first line.
+  // --dry-run prints the parsed steps: any option text (not necessarily UTF-8)
+  // must serialize.
   try {
-    parse_step(std::string_view(text).substr(0, text.find('\n')), registry);
+    const PipelineStep step =
+        parse_step(std::string_view(text).substr(0, text.find('\n')), registry);
+    (void)to_json(PipelineSpec{.steps = {step}});
   } catch (const InvalidArgument&) {
   }
   PipelineSpec spec;

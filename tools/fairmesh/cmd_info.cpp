@@ -340,7 +340,8 @@ void add_info_command(CLI::App& app, CommandContext& ctx) {
         for (std::size_t i = 0; i < scene.meshes.size(); ++i)
           meshes.push_back(mesh_json(scene.meshes[i], i, reports[i]));
         j["meshes"] = meshes;
-        std::cout << j.dump(2) << "\n";
+        // names and warnings quote file bytes, which need not be UTF-8
+        std::cout << j.dump(2, ' ', false, Json::error_handler_t::replace) << "\n";
       } else {
         std::ostringstream o;
         print_text(o, scene, reports);
