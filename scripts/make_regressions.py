@@ -136,6 +136,9 @@ def make_gltf():
     d["accessors"][0]["count"] = 2**60  # above 2^53: would overflow size arithmetic
     put("gltf/count_above_2p53.gltf", gltf_text(d))
 
+    text = gltf_text(tetra_doc()[0]).replace('"count":4,', '"count":1e999,', 1)
+    put("gltf/number_overflow.gltf", text)  # valid JSON syntax, but no double holds it
+
     d, _ = tetra_doc()
     d["accessors"][0]["count"] = "four"
     put("gltf/wrong_type_count.gltf", gltf_text(d))
@@ -317,6 +320,7 @@ def make_pipeline():
     put("pipeline/unknown_stage.json", '{"stages": [{"stage": "no_such_stage"}]}\n')
     put("pipeline/stage_name_not_string.json", '{"stages": [{"stage": 42}]}\n')
     put("pipeline/empty.json", "")
+    put("pipeline/number_overflow.json", '{"stages": [{"stage": "fuzz_probe", "weight": 1e999}]}\n')
     # Wrong option types against the fuzz probe stage (tests/fuzz/fuzz_targets.cpp).
     put("pipeline/probe_wrong_types.json",
         '{"stages": [{"stage": "fuzz_probe", "count": "three", "weight": true, "flag": 1, "mode": 2}]}\n')

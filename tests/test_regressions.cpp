@@ -82,6 +82,7 @@ const std::vector<BadCase> bad_cases = {
     {"gltf/glb_bitflip_json.glb", {"invalid JSON", "column 21"}},
     {"gltf/glb_bin_chunk_short.glb", {"GLB chunk", "remain"}},
     {"gltf/bad_json.gltf", {"invalid JSON", "line 1"}},
+    {"gltf/number_overflow.gltf", {"invalid JSON", "number overflow", "1e999"}},
     {"gltf/not_an_object.gltf", {"root is an array"}},
     {"gltf/accessor_past_bufferview.gltf", {"/accessors/0", "needs 480 bytes", "has only 48"}},
     {"gltf/accessor_offset_past_bufferview.gltf", {"/accessors/0", "byteOffset 44", "has only 48"}},
@@ -179,6 +180,7 @@ const std::vector<BadCase> bad_pipelines = {
     {"pipeline/unknown_stage.json", {"stage 1", "unknown stage 'no_such_stage'"}},
     {"pipeline/stage_name_not_string.json", {"stage 1", "needs a \"stage\" name"}},
     {"pipeline/empty.json", {"invalid JSON"}},
+    {"pipeline/number_overflow.json", {"invalid JSON", "number overflow"}},
 };
 // clang-format on
 

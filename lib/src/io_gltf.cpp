@@ -125,7 +125,7 @@ Json parse_json(std::string_view text, const std::string& file) {
   } catch (const TooDeep&) {
     throw InputError(file + ": JSON nested deeper than " + std::to_string(max_json_depth) +
                      " levels");
-  } catch (const Json::parse_error& e) {
+  } catch (const Json::exception& e) {  // parse_error, also out_of_range (a number like 1e999)
     std::string what = e.what();
     // "[json.exception.parse_error.101] parse error at line 3, ..." -> "parse error at line 3, ..."
     if (const auto pos = what.find("] ");

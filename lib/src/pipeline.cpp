@@ -283,9 +283,12 @@ PipelineSpec parse_pipeline(std::string_view text, const StageRegistry& registry
   json doc;
   try {
     doc = json::parse(text.begin(), text.end());
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, also out_of_range (a number like 1e999)
     std::string msg = e.what();
-    if (auto p = msg.find("parse error"); p != std::string::npos) msg = msg.substr(p);
+    if (auto p = msg.find("parse error"); p != std::string::npos)
+      msg = msg.substr(p);
+    else if (auto q = msg.find("] "); q != std::string::npos)
+      msg = msg.substr(q + 2);
     throw InvalidArgument(src + "invalid JSON: " + msg);
   }
   if (!doc.is_object())
