@@ -6,24 +6,37 @@ target_link_libraries(fairmesh_test_main PUBLIC doctest::doctest)
 
 add_executable(fairmesh_tests
   test_baselines.cpp
+  test_cage_fitting.cpp
   test_cli.cpp
+  test_cli_simplify_improve.cpp
+  test_cli_metrics.cpp
+  test_cli_denoise.cpp
   test_closest_point.cpp
+  test_denoise.cpp
+  test_cli_subdivision.cpp
+  test_fair_subdivision.cpp
   test_gltf_io.cpp
   test_io_meshfile.cpp
+  test_improve.cpp
   test_laplacian.cpp
   test_metrics.cpp
   test_noise.cpp
   test_pipeline.cpp
   test_scene.cpp
+  test_simplify.cpp
+  test_simplify_improve_mesh.cpp
   test_solver.cpp
+  test_subdivision.cpp
+  test_subdivision_scene.cpp
   test_topology.cpp
   test_weld.cpp
 )
 fairmesh_target_options(fairmesh_tests)
-# tinygltf is the independent decoder the glTF tests compare against; lib/src
-# gives white-box access to detail:: functions (flatten_instances).
+# tinygltf is the independent decoder the glTF tests compare against; OpenSubdiv
+# is what test_subdivision.cpp checks against directly; lib/src gives white-box
+# access to detail:: functions (flatten_instances).
 target_link_libraries(fairmesh_tests PRIVATE fairmesh_test_main fairmesh::fairmesh doctest::doctest
-  TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
+  TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json OpenSubdiv::osdCPU)
 target_include_directories(fairmesh_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
   ${PROJECT_SOURCE_DIR}/lib/src)
 target_compile_definitions(fairmesh_tests PRIVATE
@@ -69,3 +82,92 @@ add_test(NAME gltf_validator
     -P ${CMAKE_CURRENT_SOURCE_DIR}/run_gltf_validator.cmake)
 set_tests_properties(gltf_validator PROPERTIES FIXTURES_REQUIRED gltf_outputs
   SKIP_REGULAR_EXPRESSION "SKIP: ")
+
+# Every sample pipeline on the bundled glTF assets through the CLI, then the
+# Khronos validator on every output.
+if(TARGET fairmesh_cli)
+  add_test(NAME sample_pipelines
+    COMMAND ${CMAKE_COMMAND} -DFAIRMESH=$<TARGET_FILE:fairmesh_cli> -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+      -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/tmp/sample-pipelines
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/run_sample_pipelines.cmake)
+  set_tests_properties(sample_pipelines PROPERTIES FIXTURES_SETUP sample_pipeline_outputs)
+  add_test(NAME sample_pipelines_validator
+    COMMAND ${CMAKE_COMMAND} -DNODE=${FAIRMESH_NODE} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+      -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/tmp/sample-pipelines
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/run_gltf_validator.cmake)
+  set_tests_properties(sample_pipelines_validator PROPERTIES FIXTURES_REQUIRED sample_pipeline_outputs
+    SKIP_REGULAR_EXPRESSION "SKIP: ")
+endif()
+
+# ---------------------------------------------------------------- C API
+# Tests of libfairmesh_c written in C99 (strict: -std=c99 -pedantic), one CTest
+# test per case of tests/c_api/test_c_api.c.
+if(TARGET fairmesh_c)
+  add_executable(test_c_api c_api/test_c_api.c)
+  set_target_properties(test_c_api PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+  if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(test_c_api PRIVATE -Wall -Wextra -pedantic
+      $<$<BOOL:${FAIRMESH_WERROR}>:-Werror>)
+    if(FAIRMESH_SANITIZE)
+      target_compile_options(test_c_api PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer)
+      target_link_options(test_c_api PRIVATE -fsanitize=address,undefined)
+    endif()
+  endif()
+  find_library(FAIRMESH_LIBM m)
+  target_link_libraries(test_c_api PRIVATE fairmesh::fairmesh_c Threads::Threads
+    $<$<BOOL:${FAIRMESH_LIBM}>:${FAIRMESH_LIBM}>)
+  foreach(case version mesh_roundtrip polygons mesh_errors fairing pins_multi_solve
+          constraint_kinds problem_errors threads stage_registry run_stage
+          run_stage_connectivity)
+    add_test(NAME c_api.${case} COMMAND test_c_api ${case})
+  endforeach()
+  # the generic stage runner against the C++ pipeline (links both libraries)
+  add_executable(test_c_api_stages test_c_api_stages.cpp)
+  fairmesh_target_options(test_c_api_stages)
+  target_link_libraries(test_c_api_stages PRIVATE fairmesh_test_main fairmesh::fairmesh_c
+    fairmesh::fairmesh doctest::doctest)
+  target_include_directories(test_c_api_stages PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(test_c_api_stages PRIVATE
+    FAIRMESH_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+  doctest_discover_tests(test_c_api_stages TEST_PREFIX "c_api_cpp.")
+  if(CMAKE_NM AND NOT APPLE AND NOT WIN32)
+    add_test(NAME c_api.exports
+      COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DLIBRARY=$<TARGET_FILE:fairmesh_c>
+              -P ${CMAKE_CURRENT_SOURCE_DIR}/c_api/check_exports.cmake)
+  endif()
+endif()
+
+# ---------------------------------------------------------------- Blender add-on
+# The ctypes bindings with the system Python (skipped without numpy), and the
+# add-on zip in a headless Blender (skipped when Blender is not installed).
+if(TARGET blender_addon)
+  get_property(_fairmesh_blender_zip GLOBAL PROPERTY FAIRMESH_BLENDER_ZIP)
+  # A Python with numpy: the one CMake finds, else the system's (python3-numpy
+  # installs into /usr/bin/python3, which a pyenv or venv python3 may hide).
+  find_package(Python3 COMPONENTS Interpreter)
+  set(_numpy_python "")
+  foreach(_py IN ITEMS "${Python3_EXECUTABLE}" /usr/bin/python3)
+    if(_py AND NOT _numpy_python AND EXISTS "${_py}")
+      execute_process(COMMAND "${_py}" -c "import numpy" RESULT_VARIABLE _rc OUTPUT_QUIET ERROR_QUIET)
+      if(_rc EQUAL 0)
+        set(_numpy_python "${_py}")
+      endif()
+    endif()
+  endforeach()
+  if(NOT _numpy_python AND Python3_Interpreter_FOUND)
+    set(_numpy_python "${Python3_EXECUTABLE}")  # the test reports the skip
+  endif()
+  if(_numpy_python)
+    add_test(NAME blender.bindings
+      COMMAND ${_numpy_python} ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_bindings.py
+              $<TARGET_FILE:fairmesh_c> ${PROJECT_SOURCE_DIR}/plugins/blender)
+    set_tests_properties(blender.bindings PROPERTIES SKIP_RETURN_CODE 77)
+  endif()
+  set(_blender_home "${CMAKE_CURRENT_BINARY_DIR}/blender_home")
+  add_test(NAME blender.addon
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/blender/run_blender_test.sh ${_fairmesh_blender_zip})
+  set_tests_properties(blender.addon PROPERTIES
+    SKIP_RETURN_CODE 77
+    TIMEOUT 900
+    ENVIRONMENT "BLENDER_USER_SCRIPTS=${_blender_home}/scripts;BLENDER_USER_CONFIG=${_blender_home}/config;BLENDER_USER_DATAFILES=${_blender_home}/datafiles")
+endif()

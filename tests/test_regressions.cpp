@@ -200,6 +200,20 @@ std::size_t count_lines(const std::string& s) {
 }
 
 #ifdef FAIRMESH_CLI
+// Registered stages that run with their default options (a stage needing an
+// option, e.g. a target file, is a usage error before any input is read).
+std::vector<std::string> runnable_stages() {
+  std::vector<std::string> out;
+  const fs::path good = fs::path(FAIRMESH_TEST_DATA_DIR) / "regressions/obj/isolated_vertex.obj";
+  const fs::path dry = fs::path(FAIRMESH_TEST_TMP_DIR) / "regressions_dry_run.glb";
+  for (const std::string& stage : StageRegistry::builtin().names())
+    if (fixtures::run_cli("-q run --dry-run --stage " + stage + " " + fixtures::quote(good) + " " +
+                          fixtures::quote(dry))
+            .code == 0)
+      out.push_back(stage);
+  return out;
+}
+
 // A fresh, empty output folder per case: nothing may appear in it on failure.
 fs::path output_dir(const std::string& name) {
   fs::path d = fs::path(FAIRMESH_TEST_TMP_DIR) / "regressions_cli" / name;
@@ -295,8 +309,8 @@ TEST_CASE("regression corpus: broken pipeline files are refused naming the file"
 TEST_CASE("regression corpus: the CLI exits 2 with one line, writes nothing, leaves the input") {
   using fixtures::quote;
   using fixtures::run_cli;
-  const std::vector<std::string> stages = StageRegistry::builtin().names();
-  MESSAGE(stages.size(), " registered stage(s) also run on each file");
+  const std::vector<std::string> stages = runnable_stages();
+  MESSAGE(stages.size(), " registered stage(s) runnable with defaults, also run on each file");
   std::size_t runs = 0;
   for (const BadCase& c : bad_cases) {
     const fs::path in = corpus() / c.file;
@@ -339,7 +353,7 @@ TEST_CASE("regression corpus: the CLI exits 2 with one line, writes nothing, lea
 TEST_CASE("regression corpus: the CLI converts awkward files and info reports the defect") {
   using fixtures::quote;
   using fixtures::run_cli;
-  const std::vector<std::string> stages = StageRegistry::builtin().names();
+  const std::vector<std::string> stages = runnable_stages();
   for (const AwkwardCase& c : awkward_cases) {
     const fs::path in = corpus() / c.file;
     CAPTURE(c.file);

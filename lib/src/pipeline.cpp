@@ -410,6 +410,9 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
       throw InvalidArgument("--mesh " + sel + ": no mesh with that name or index (the scene has " +
                             std::to_string(n) + " meshes)");
   }
+  if (options.reference && options.reference->meshes.size() != scene.meshes.size())
+    throw InvalidArgument("the reference has " + std::to_string(options.reference->meshes.size()) +
+                          " meshes, the scene " + std::to_string(scene.meshes.size()));
   std::vector<int> work;
   PipelineReport report;
   report.meshes.resize(static_cast<std::size_t>(n));
@@ -421,6 +424,18 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
     const bool has_surface =
         std::any_of(prims.begin(), prims.end(), [](const Primitive& p) { return p.is_surface(); });
     if (selected[static_cast<std::size_t>(m)] && has_surface) work.push_back(m);
+  }
+  // Largest meshes first (by face count; ties in mesh order): with meshes as
+  // the unit of parallel work this keeps the last thread from finishing alone on
+  // a big mesh. Results are stored per mesh, so the order does not affect them.
+  {
+    std::vector<std::size_t> cost(static_cast<std::size_t>(n), 0);
+    for (int m : work)
+      for (const auto& p : scene.meshes[static_cast<std::size_t>(m)].primitives)
+        if (p.is_surface()) cost[static_cast<std::size_t>(m)] += p.face_count();
+    std::stable_sort(work.begin(), work.end(), [&](int a, int b) {
+      return cost[static_cast<std::size_t>(a)] > cost[static_cast<std::size_t>(b)];
+    });
   }
   const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int threads = std::max(
@@ -453,6 +468,8 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
       const int m = work[w];
       Mesh mesh = scene.meshes[static_cast<std::size_t>(m)];
       std::unique_ptr<Mesh> reference;
+      if (options.reference)
+        reference = std::make_unique<Mesh>(options.reference->meshes[static_cast<std::size_t>(m)]);
       const std::string label =
           "mesh " + std::to_string(m) + (mesh.name.empty() ? "" : " '" + mesh.name + "'");
       std::size_t s = 0;
@@ -466,7 +483,7 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
           local.on_progress = [&](std::string_view p, double f) {
             emit(phase + ": " + std::string(p), f);
           };
-          const StageContext ctx{&local, reference.get(), threads > 1 ? 1 : 0, log};
+          const StageContext ctx{&local, reference.get(), threads > 1 ? 1 : 0, log, &scene};
           // a connectivity-changing stage's input is the reference of later stages
           std::unique_ptr<Mesh> next_reference;
           if (stage.changes_connectivity()) next_reference = std::make_unique<Mesh>(mesh);
@@ -497,7 +514,12 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
     for (auto& t : pool) t.join();
   }
   progress.check();
-  for (std::size_t w = 0; w < work.size(); ++w)
+  // The error of the lowest-numbered failing mesh, whatever the schedule was.
+  std::vector<std::size_t> by_mesh(work.size());
+  for (std::size_t w = 0; w < work.size(); ++w) by_mesh[w] = w;
+  std::sort(by_mesh.begin(), by_mesh.end(),
+            [&](std::size_t a, std::size_t b) { return work[a] < work[b]; });
+  for (std::size_t w : by_mesh)
     if (errors[w]) {
       const int m = work[w];
       const auto& name = scene.meshes[static_cast<std::size_t>(m)].name;

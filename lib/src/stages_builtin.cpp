@@ -2,11 +2,18 @@
 // adapter from validated StageOptions to the stage's library function.
 
 #include "fairmesh/pipeline.hpp"
+#include "stage_denoise.hpp"
+#include "stages_internal.hpp"
 
 namespace fairmesh {
 
 StageRegistry StageRegistry::builtin() {
   StageRegistry registry;
+  registry.add(detail::subdivide_stage_info());
+  registry.add(detail::fit_stage_info());
+  registry.add(detail::simplify_stage_info());
+  registry.add(detail::improve_stage_info());
+  registry.add(detail::denoise_stage_info());
   return registry;
 }
 

@@ -20,7 +20,19 @@ struct CommandContext {
 void add_info_command(CLI::App& app, CommandContext& ctx);
 /// fairmesh convert (cmd_convert.cpp)
 void add_convert_command(CLI::App& app, CommandContext& ctx);
+/// fairmesh compare (cmd_compare.cpp)
+void add_compare_command(CLI::App& app, CommandContext& ctx);
+/// fairmesh noise (cmd_noise.cpp)
+void add_noise_command(CLI::App& app, CommandContext& ctx);
 void add_run_command(CLI::App& app, CommandContext& ctx);
+void add_simplify_command(CLI::App& app, CommandContext& ctx);
+void add_improve_command(CLI::App& app, CommandContext& ctx);
 void add_stages_command(CLI::App& app, CommandContext& ctx);
+/// fairmesh denoise (cmd_denoise.cpp)
+void add_denoise_command(CLI::App& app, CommandContext& ctx);
+/// fairmesh subdivide (cmd_subdivide.cpp)
+void add_subdivide_command(CLI::App& app, CommandContext& ctx);
+/// fairmesh fit (cmd_fit.cpp)
+void add_fit_command(CLI::App& app, CommandContext& ctx);
 
 }  // namespace fairmesh::cli

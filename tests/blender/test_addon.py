@@ -1,0 +1,431 @@
+# Headless Blender test of the fairmesh add-on:
+#   blender -b --factory-startup --python tests/blender/test_addon.py -- fairmesh_blender.zip
+# Installs the zip like a user would, builds a noisy ico sphere with a UV map,
+# a vertex group and shape keys, runs Fair and the operator of every stage the
+# bundled library has, and checks vertex counts, distances, undo, and that UVs,
+# vertex groups, materials and shape keys survive. Exit status: 0 pass, 1 failure, 77 skipped.
+
+import math
+import os
+import sys
+import tempfile
+import time
+import traceback
+
+import bpy
+
+try:
+    import numpy as np
+except ImportError:
+    print("SKIP: numpy is not available to Blender's Python (apt-get install python3-numpy)")
+    sys.exit(77)
+
+ARGS = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+if not ARGS:
+    print("usage: blender -b --factory-startup --python test_addon.py -- ZIP")
+    sys.exit(2)
+ZIP = os.path.abspath(ARGS[0])
+
+FAILURES = []
+CHECKS = [0]
+
+
+def check(cond, what):
+    CHECKS[0] += 1
+    if not cond:
+        FAILURES.append(what)
+        print("  FAILED:", what)
+
+
+def near(a, b, tol, what):
+    check(abs(a - b) <= tol, "%s: %.9g vs %.9g (tol %g)" % (what, a, b, tol))
+
+
+# ------------------------------------------------------------------ fixtures
+
+
+def reset_scene():
+    """Removes every object and mesh (reading the factory settings would also
+    reset the preferences and so disable the add-on)."""
+    if bpy.context.object is not None and bpy.context.object.mode != "OBJECT":
+        bpy.ops.object.mode_set(mode="OBJECT")
+    for obj in list(bpy.data.objects):
+        bpy.data.objects.remove(obj)
+    for me in list(bpy.data.meshes):
+        bpy.data.meshes.remove(me)
+
+
+def spherical_uvs(me, co):
+    """Per-loop spherical coordinates with a real seam where u wraps (-x side):
+    corners of a face straddling the cut get u + 1, so vertices on the cut
+    carry two UVs."""
+    lv = np.empty(len(me.loops), np.int32)
+    me.loops.foreach_get("vertex_index", lv)
+    p = co[lv]
+    u = np.arctan2(p[:, 1], p[:, 0]) / (2 * math.pi) + 0.5
+    v = np.arccos(np.clip(p[:, 2] / np.linalg.norm(p, axis=1), -1, 1)) / math.pi
+    starts = np.empty(len(me.polygons), np.int32)
+    me.polygons.foreach_get("loop_start", starts)
+    span = np.maximum.reduceat(u, starts) - np.minimum.reduceat(u, starts)
+    face_of_loop = np.repeat(np.arange(len(starts)), np.diff(np.append(starts, len(u))))
+    u = np.where((span[face_of_loop] > 0.5) & (u < 0.5), u + 1.0, u)
+    return np.stack([u, v], 1)
+
+
+def uv_span(obj):
+    """Largest u extent of a face."""
+    me = obj.data
+    uv = uvs(obj)
+    starts = np.empty(len(me.polygons), np.int32)
+    me.polygons.foreach_get("loop_start", starts)
+    return float(np.max(np.maximum.reduceat(uv[:, 0], starts) - np.minimum.reduceat(uv[:, 0], starts)))
+
+
+def min_angle_mean(obj):
+    """Mean over triangles of the smallest angle (degrees)."""
+    me = obj.data
+    V = positions(obj)
+    lv = np.empty(len(me.loops), np.int32)
+    me.loops.foreach_get("vertex_index", lv)
+    T = lv.reshape(-1, 3)
+    angles = []
+    for k in range(3):
+        a, b, c = V[T[:, k]], V[T[:, (k + 1) % 3]], V[T[:, (k + 2) % 3]]
+        u, w = b - a, c - a
+        cos = np.sum(u * w, 1) / (np.linalg.norm(u, axis=1) * np.linalg.norm(w, axis=1))
+        angles.append(np.degrees(np.arccos(np.clip(cos, -1, 1))))
+    return float(np.mean(np.min(angles, axis=0)))
+
+
+def add_materials(obj):
+    """Two materials: faces with centroid x > 0 use the second."""
+    me = obj.data
+    for name in ("Left", "Right"):
+        me.materials.append(bpy.data.materials.get(name) or bpy.data.materials.new(name))
+    c = np.array([p.center.x for p in me.polygons])
+    me.polygons.foreach_set("material_index", (c > 0).astype(np.int32))
+
+
+def noisy_sphere(name="Sphere", subdivisions=5, noise=0.02, seed=7):
+    """Ico sphere (radius 1) with radial noise, a UV map, vertex group 'top'
+    (weight = z for z > 0) and shape keys 'Inflate' (x1.2) and 'Shift' (+0.1 x)."""
+    bpy.ops.mesh.primitive_ico_sphere_add(subdivisions=subdivisions, radius=1.0)
+    obj = bpy.context.active_object
+    obj.name = name
+    me = obj.data
+    n = len(me.vertices)
+    co = np.empty(n * 3, np.float32)
+    me.vertices.foreach_get("co", co)
+    co = co.reshape(-1, 3).astype(np.float64)
+    co /= np.linalg.norm(co, axis=1)[:, None]
+    rng = np.random.RandomState(seed)
+    co *= (1.0 + noise * rng.uniform(-1.0, 1.0, n))[:, None]
+    me.vertices.foreach_set("co", co.astype(np.float32).reshape(-1))
+    # UV map: spherical coordinates of each corner's vertex
+    for uv in list(me.uv_layers):
+        me.uv_layers.remove(uv)
+    layer = me.uv_layers.new(name="UVMap")
+    lv = np.empty(len(me.loops), np.int32)
+    me.loops.foreach_get("vertex_index", lv)
+    layer.data.foreach_set("uv", spherical_uvs(me, co).astype(np.float32).reshape(-1))
+    group = obj.vertex_groups.new(name="top")
+    for i in range(n):
+        if co[i, 2] > 0:
+            group.add([i], float(co[i, 2]), "REPLACE")
+    obj.shape_key_add(name="Basis", from_mix=False)
+    inflate = obj.shape_key_add(name="Inflate", from_mix=False)
+    inflate.data.foreach_set("co", (1.2 * co).astype(np.float32).reshape(-1))
+    shift = obj.shape_key_add(name="Shift", from_mix=False)
+    shift.data.foreach_set("co", (co + [0.1, 0.0, 0.0]).astype(np.float32).reshape(-1))
+    me.update()
+    return obj
+
+
+def positions(obj, key=None):
+    me = obj.data
+    data = me.vertices if key is None else me.shape_keys.key_blocks[key].data
+    co = np.empty(len(data) * 3, np.float32)
+    data.foreach_get("co", co)
+    return co.reshape(-1, 3).astype(np.float64)
+
+
+def uvs(obj, name="UVMap"):
+    me = obj.data
+    uv = np.empty(len(me.loops) * 2, np.float32)
+    me.uv_layers[name].data.foreach_get("uv", uv)
+    return uv.reshape(-1, 2)
+
+
+def group_weights(obj, name="top"):
+    g = obj.vertex_groups[name].index
+    w = np.zeros(len(obj.data.vertices))
+    for v in obj.data.vertices:
+        for e in v.groups:
+            if e.group == g:
+                w[v.index] = e.weight
+    return w
+
+
+def sphere_error(V):
+    return float(np.mean(np.abs(np.linalg.norm(V, axis=1) - 1.0)))
+
+
+def select_vertices(obj, mask):
+    """Selects exactly the vertices in `mask`, with edges and faces whose
+    vertices are all selected (as edit mode's vertex select mode would)."""
+    me = obj.data
+    mask = np.asarray(mask, bool)
+    me.vertices.foreach_set("select", mask)
+    ev = np.empty(len(me.edges) * 2, np.int32)
+    me.edges.foreach_get("vertices", ev)
+    me.edges.foreach_set("select", mask[ev.reshape(-1, 2)].all(axis=1))
+    lv = np.empty(len(me.loops), np.int32)
+    me.loops.foreach_get("vertex_index", lv)
+    starts = np.empty(len(me.polygons), np.int32)
+    me.polygons.foreach_get("loop_start", starts)
+    me.polygons.foreach_set("select", np.logical_and.reduceat(mask[lv], starts))
+    me.update()
+
+
+def undo_to_before(name):
+    """Background mode has no window, so operators do not push undo steps
+    themselves: the tests push around them as the UI would. Call
+    undo_point(name) before an operator and undo_to_before(name) after it."""
+    bpy.ops.ed.undo_push(message="after " + name)
+    bpy.ops.ed.undo()
+    return bpy.data.objects["Sphere"]
+
+
+def undo_point(name):
+    bpy.ops.ed.undo_push(message="before " + name)
+
+
+def write_obj(obj, path):
+    """The object's mesh as an OBJ file (positions and polygons)."""
+    me = obj.data
+    with open(path, "w") as f:
+        f.writelines("v %r %r %r\n" % tuple(v.co) for v in me.vertices)
+        f.writelines("f " + " ".join(str(i + 1) for i in p.vertices) + "\n" for p in me.polygons)
+    return path
+
+
+def run_op(op, **kw):
+    result = op(**kw)
+    check(result == {"FINISHED"}, "%s(%s) returned %s" % (op.idname_py(), kw, result))
+    return result
+
+
+# ------------------------------------------------------------------ install
+
+
+def install():
+    t0 = time.perf_counter()
+    bpy.ops.preferences.addon_install(filepath=ZIP, overwrite=True)
+    bpy.ops.preferences.addon_enable(module="fairmesh_blender")
+    import fairmesh_blender
+    from fairmesh_blender import fmlib
+    installed = os.path.dirname(os.path.abspath(fairmesh_blender.__file__))
+    scripts = bpy.utils.user_resource("SCRIPTS")
+    print("installed into", installed, "in %.2f s" % (time.perf_counter() - t0))
+    check(installed.startswith(os.path.abspath(scripts)), "the add-on is the installed copy")
+    check(hasattr(bpy.ops.fairmesh, "fair"), "operators registered")
+    fmlib.load()
+    # one operator per stage of the bundled library, with the stage's options
+    stages = fmlib.stages()
+    for s in stages:
+        op = getattr(bpy.types, "FAIRMESH_OT_stage_" + s["name"], None)
+        check(op is not None and hasattr(bpy.ops.fairmesh, "stage_" + s["name"]),
+              "operator for stage %s" % s["name"])
+        if op is not None:
+            check(set(op.stage_option_names) == {o["name"] for o in s["options"]},
+                  "%s: the operator has the stage's options" % s["name"])
+            check("UNDO" in op.bl_options, "%s supports undo" % s["name"])
+    check(len(fairmesh_blender._STAGE_OPERATORS) == len(stages), "no operator without a stage")
+    print("library", fmlib.library_path(), "fairmesh", fmlib.version(), "stages",
+          fmlib.capabilities())
+    check(fmlib.library_path().startswith(installed), "the bundled library is used")
+    return fmlib
+
+
+# ------------------------------------------------------------------ tests
+
+
+def test_fair(fmlib):
+    reset_scene()
+    obj = noisy_sphere()
+    V0 = positions(obj)
+    uv0 = uvs(obj)
+    w0 = group_weights(obj)
+    e0 = sphere_error(V0)
+    undo_point("fair")
+    run_op(bpy.ops.fairmesh.fair, fidelity=0.3)
+    V1 = positions(obj)
+    e1 = sphere_error(V1)
+    print("  fair: mean distance to the sphere %.5f -> %.5f" % (e0, e1))
+    check(len(V1) == len(V0) == 2562, "vertex count kept (2562)")
+    check(e1 < 0.6 * e0, "fairing brings the noisy sphere closer to the sphere")
+    check(np.array_equal(uvs(obj), uv0), "UVs unchanged")
+    check(np.array_equal(group_weights(obj), w0), "vertex group weights unchanged")
+    basis = positions(obj, "Basis")
+    check(np.abs(basis - V1).max() < 1e-6, "the basis shape key follows the mesh")
+    # fairing is linear: the scaled and shifted keys are faired consistently
+    check(np.abs(positions(obj, "Inflate") - 1.2 * V1).max() < 1e-5, "Inflate = 1.2 x faired")
+    check(np.abs(positions(obj, "Shift") - (V1 + [0.1, 0, 0])).max() < 1e-5,
+          "Shift = faired + (0.1, 0, 0)")
+
+    # undo restores the noisy sphere
+    check("UNDO" in bpy.types.FAIRMESH_OT_fair.bl_options, "fair supports undo")
+    obj = undo_to_before("fair")
+    check(np.array_equal(positions(obj), V0), "undo restores the positions")
+
+    # only selected: the cap z > 0.3 moves, the rest is pinned bit for bit
+    obj = bpy.data.objects["Sphere"]
+    bpy.context.view_layer.objects.active = obj
+    V0 = positions(obj)
+    cap = V0[:, 2] > 0.3
+    select_vertices(obj, cap)
+    run_op(bpy.ops.fairmesh.fair, fidelity=0.0, only_selected=True)
+    V1 = positions(obj)
+    check(np.array_equal(V1[~cap], V0[~cap]), "unselected vertices do not move")
+    check(np.abs(V1[cap] - V0[cap]).max() > 1e-3, "selected vertices move")
+    # the same in edit mode
+    bpy.ops.object.mode_set(mode="EDIT")
+    run_op(bpy.ops.fairmesh.fair, fidelity=0.0, only_selected=True)
+    check(obj.mode == "EDIT", "edit mode restored")
+    bpy.ops.object.mode_set(mode="OBJECT")
+    V2 = positions(obj)
+    check(np.array_equal(V2[~cap], V0[~cap]), "edit mode: unselected vertices do not move")
+    # a harmonic fill is idempotent (same solve on its own output)
+    check(np.abs(V2 - V1).max() < 1e-5, "refairing a faired region changes nothing")
+
+
+_HOST_STAGE = []  # keeps the ctypes callback alive
+
+
+def register_python_stage(fmlib):
+    """A host stage written in Python through fm_register_stage ("py_scale":
+    scales about the origin), so the generated-operator path runs even when
+    the library has no built-in stages yet."""
+    import ctypes
+
+    lib = fmlib.library()
+    STAGE_FN = ctypes.CFUNCTYPE(ctypes.c_int32, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p)
+
+    class Definition(ctypes.Structure):
+        _fields_ = [("size", ctypes.c_size_t), ("name", ctypes.c_char_p),
+                    ("summary", ctypes.c_char_p), ("options", ctypes.c_void_p),
+                    ("option_count", ctypes.c_size_t), ("changes_connectivity", ctypes.c_int32),
+                    ("run", STAGE_FN), ("user_data", ctypes.c_void_p)]
+
+    def run(handle, args, _user):
+        factor = ctypes.c_double()
+        if lib.fm_stage_get_number(ctypes.c_void_p(args), b"factor", ctypes.byref(factor)) != 0:
+            return 1
+        mesh = fmlib.Mesh(None, None, None, _handle=ctypes.c_void_p(handle))
+        try:
+            mesh.set_positions(mesh.positions() * factor.value)
+        finally:
+            mesh._h = None  # borrowed handle: not ours to destroy
+        return 0
+
+    lib.fm_stage_get_number.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_void_p]
+    lib.fm_stage_get_number.restype = ctypes.c_int32
+    lib.fm_register_stage.argtypes = [ctypes.c_void_p]
+    lib.fm_register_stage.restype = ctypes.c_int32
+    spec = fmlib.OptionSpec.default()
+    spec.name, spec.help, spec.default_value = b"factor", b"scale factor", b"1.01"
+    spec.min, spec.min_exclusive = 0.0, 1
+    d = Definition()
+    lib.fm_stage_definition_init(ctypes.byref(d), ctypes.sizeof(d))
+    d.name, d.summary = b"py_scale", b"Scales the mesh (a host stage in Python)"
+    d.options, d.option_count = ctypes.addressof(spec), 1
+    d.run = STAGE_FN(run)
+    _HOST_STAGE.extend([d, spec])
+    fmlib.check(lib.fm_register_stage(ctypes.byref(d)))
+    # the add-on makes its stage operators when it is enabled
+    bpy.ops.preferences.addon_disable(module="fairmesh_blender")
+    bpy.ops.preferences.addon_enable(module="fairmesh_blender")
+    check(hasattr(bpy.ops.fairmesh, "stage_py_scale"), "operator of the Python host stage")
+
+
+def test_stages(fmlib):
+    """Every stage of the bundled library through its generated operator,
+    with its defaults: the mesh stays valid, UVs, vertex groups, materials and
+    shape keys survive, undo restores, Only Selected keeps the rest in place
+    (for stages that keep connectivity)."""
+    fmlib.library().fm_stage_definition_init.argtypes = [fmlib.ctypes.c_void_p, fmlib.ctypes.c_size_t]
+    register_python_stage(fmlib)
+    stages = fmlib.stages()
+    print("  stages:", [s["name"] for s in stages])
+    for s in stages:
+        name = s["name"]
+        reset_scene()
+        obj = noisy_sphere()
+        add_materials(obj)
+        V0 = positions(obj)
+        nf0 = len(obj.data.polygons)
+        op = getattr(bpy.ops.fairmesh, "stage_" + name)
+        undo_point(name)
+        # stages that need an input besides the mesh get one: fit fits the cage
+        # to a target surface file (here the sphere itself, written as OBJ)
+        extra = {}
+        if any(o["name"] == "target" for o in s["options"]):
+            extra["target"] = write_obj(obj, os.path.join(tempfile.mkdtemp(), "target.obj"))
+        t0 = time.perf_counter()
+        run_op(op, **extra)
+        me = obj.data
+        V1 = positions(obj)
+        print("  %s: %d -> %d vertices, %d -> %d faces, mean distance to the sphere %.5f -> "
+              "%.5f (%.2f s)" % (name, len(V0), len(V1), nf0, len(me.polygons), sphere_error(V0),
+                                 sphere_error(V1), time.perf_counter() - t0))
+        check(np.isfinite(V1).all() and len(me.polygons) > 0, "%s: a valid mesh" % name)
+        check(sphere_error(V1) < 0.05, "%s: still close to the sphere" % name)
+        check("UVMap" in me.uv_layers, "%s: UV map kept" % name)
+        check(len(me.materials) == 2, "%s: materials kept" % name)
+        check(me.shape_keys is not None and [k.name for k in me.shape_keys.key_blocks] ==
+              ["Basis", "Inflate", "Shift"], "%s: shape keys kept in order" % name)
+        check(np.abs(positions(obj, "Basis") - V1).max() < 1e-6, "%s: basis = mesh" % name)
+        check("top" in obj.vertex_groups, "%s: vertex group kept" % name)
+        if name == "py_scale":
+            check(np.abs(V1 - 1.01 * V0).max() < 1e-6, "py_scale: 1.01 x the input")
+            check(np.abs(positions(obj, "Inflate") - 1.2 * V0).max() < 1e-6,
+                  "py_scale: shape keys are absolute, the host stage left them")
+        if not s["changes_connectivity"]:
+            check(len(V1) == len(V0), "%s: vertex count kept" % name)
+        if not s["changes_connectivity"] and name != "py_scale":
+            check(np.abs(positions(obj, "Shift") - (V1 + [0.1, 0, 0])).max() < 0.02,
+                  "%s: Shift key follows" % name)
+        obj = undo_to_before(name)
+        check(np.array_equal(positions(obj), V0), "%s: undo restores the mesh" % name)
+        if not s["changes_connectivity"]:
+            cap = V0[:, 2] > 0.3
+            select_vertices(obj, cap)
+            run_op(op, only_selected=True, **extra)
+            V2 = positions(obj)
+            check(np.array_equal(V2[~cap], V0[~cap]), "%s: unselected vertices do not move" % name)
+
+
+TESTS = [("fair", test_fair), ("stages", test_stages)]
+
+
+def main():
+    print("fairmesh add-on test, zip", ZIP)
+    try:
+        fmlib = install()
+    except Exception:
+        traceback.print_exc()
+        return 1
+    for name, fn in TESTS:
+        print("[%s]" % name)
+        t0 = time.perf_counter()
+        try:
+            fn(fmlib)
+        except Exception:
+            traceback.print_exc()
+            FAILURES.append("%s raised" % name)
+        print("  %.2f s" % (time.perf_counter() - t0))
+    print("%d checks, %d failures" % (CHECKS[0], len(FAILURES)))
+    return 1 if FAILURES else 0
+
+
+sys.exit(main())
