@@ -283,9 +283,12 @@ PipelineSpec parse_pipeline(std::string_view text, const StageRegistry& registry
   json doc;
   try {
     doc = json::parse(text.begin(), text.end());
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, also out_of_range (a number like 1e999)
     std::string msg = e.what();
-    if (auto p = msg.find("parse error"); p != std::string::npos) msg = msg.substr(p);
+    if (auto p = msg.find("parse error"); p != std::string::npos)
+      msg = msg.substr(p);
+    else if (auto q = msg.find("] "); q != std::string::npos)
+      msg = msg.substr(q + 2);
     throw InvalidArgument(src + "invalid JSON: " + msg);
   }
   if (!doc.is_object())
@@ -350,7 +353,7 @@ std::string to_json(const PipelineSpec& spec) {
     for (const auto& [k, v] : step.options) s[k] = to_json_value(v);
     stages.push_back(std::move(s));
   }
-  return json{{"stages", stages}}.dump(2);
+  return json{{"stages", stages}}.dump(2, ' ', false, json::error_handler_t::replace);
 }
 
 // ------------------------------------------------------------------ reports
@@ -372,7 +375,8 @@ std::string PipelineReport::to_json() const {
     meshes_j.push_back(
         {{"mesh", m.mesh}, {"name", m.name}, {"processed", m.processed}, {"stages", stages_j}});
   }
-  return json{{"seconds", seconds}, {"threads", threads}, {"meshes", meshes_j}}.dump(2);
+  return json{{"seconds", seconds}, {"threads", threads}, {"meshes", meshes_j}}.dump(
+      2, ' ', false, json::error_handler_t::replace);
 }
 
 // ------------------------------------------------------------------ runner
