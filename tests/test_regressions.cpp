@@ -10,6 +10,7 @@
 // Run under the asan preset to catch memory errors and undefined behaviour.
 
 #include <doctest/doctest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstdint>
@@ -205,9 +206,12 @@ std::size_t count_lines(const std::string& s) {
 std::vector<std::string> runnable_stages() {
   std::vector<std::string> out;
   const fs::path good = fs::path(FAIRMESH_TEST_DATA_DIR) / "regressions/obj/isolated_vertex.obj";
-  const fs::path dry = fs::path(FAIRMESH_TEST_TMP_DIR) / "regressions_dry_run.glb";
+  const fs::path dry = fs::path(FAIRMESH_TEST_TMP_DIR) /
+                       ("regressions_stage_probe_" + std::to_string(::getpid()) + ".glb");
   for (const std::string& stage : StageRegistry::builtin().names())
-    if (fixtures::run_cli("-q run --dry-run --stage " + stage + " " + fixtures::quote(good) + " " +
+    // Stages that run with their defaults on a valid file (fit needs a target
+    // and is left out); a real run, not --dry-run, which only validates options.
+    if (fixtures::run_cli("-q run --stage " + stage + " " + fixtures::quote(good) + " " +
                           fixtures::quote(dry))
             .code == 0)
       out.push_back(stage);
