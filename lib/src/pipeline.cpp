@@ -441,6 +441,12 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
   const int threads = std::max(
       1, std::min(options.threads > 0 ? options.threads : hw, static_cast<int>(work.size())));
   report.threads = threads;
+  // Threads inside each stage: the share of the requested threads left per
+  // concurrently processed mesh (0 = all cores when the caller did not limit
+  // them and meshes run one at a time).
+  const int stage_threads = options.threads > 0 ? std::max(1, options.threads / threads)
+                            : threads > 1       ? 1
+                                                : 0;
 
   // Progress: each (mesh, stage) is one unit of work.
   std::mutex mutex;
@@ -483,7 +489,7 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
           local.on_progress = [&](std::string_view p, double f) {
             emit(phase + ": " + std::string(p), f);
           };
-          const StageContext ctx{&local, reference.get(), threads > 1 ? 1 : 0, log, &scene};
+          const StageContext ctx{&local, reference.get(), stage_threads, log, &scene};
           // a connectivity-changing stage's input is the reference of later stages
           std::unique_ptr<Mesh> next_reference;
           if (stage.changes_connectivity()) next_reference = std::make_unique<Mesh>(mesh);

@@ -64,7 +64,9 @@ struct StageContext {
   /// pipeline (e.g. the dense mesh before `simplify`), or null. `improve` uses
   /// it as the reference surface.
   const Mesh* reference = nullptr;
-  /// Threads the stage may use (1 when the pipeline runs meshes in parallel).
+  /// Threads the stage may use (0 = all cores): PipelineOptions::threads divided
+  /// by the meshes processed concurrently, at least 1; 1 when meshes run in
+  /// parallel on all cores.
   int threads = 0;
   /// Log sink (thread-safe); may be empty.
   std::function<void(std::string_view)> log;
@@ -139,7 +141,9 @@ PipelineStep parse_step(std::string_view text, const StageRegistry& registry);
 std::string to_json(const PipelineSpec& spec);
 
 struct PipelineOptions {
-  /// Meshes processed concurrently (0 = all cores). Results do not depend on it.
+  /// Threads in all (0 = all cores): up to this many meshes are processed
+  /// concurrently, and a stage gets the threads left per mesh (a single mesh
+  /// gets them all). 1 runs everything on one thread. Results do not depend on it.
   int threads = 0;
   /// Restrict work to these meshes (names or decimal indices); empty = all.
   std::vector<std::string> meshes;
