@@ -5,9 +5,10 @@
 //
 //   bench_closest_point [--scan PATH] [--out docs/benchmarks/closest_point.md]
 //
-// Without --scan, /work/shared/data/meshes/scan/bunny00.off is used if present.
+// Without --scan, $FAIRMESH_BENCH_DATA/scan/bunny00.off is used if present.
 
 #include <omp.h>
+#include <cstdlib>
 
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <algorithm>
@@ -160,7 +161,9 @@ void run(const std::string& name, const Positions& V, const Triangles& F, std::v
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string scan = "/work/shared/data/meshes/scan/bunny00.off";
+  std::string scan = std::getenv("FAIRMESH_BENCH_DATA")
+                         ? std::string(std::getenv("FAIRMESH_BENCH_DATA")) + "/scan/bunny00.off"
+                         : std::string();
   std::string out;
 #ifdef FAIRMESH_SOURCE_DIR
   out = std::string(FAIRMESH_SOURCE_DIR) + "/docs/benchmarks/closest_point.md";

@@ -87,7 +87,9 @@ std::string load_average() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string data = "/work/shared/data/meshes";
+  // Meshes: a folder with cad/ and scan/ (fandisk, cube-meshed, bunny00,
+  // armadillo, dragon_vrip.ply.gz), from --data or FAIRMESH_BENCH_DATA.
+  std::string data = std::getenv("FAIRMESH_BENCH_DATA") ? std::getenv("FAIRMESH_BENCH_DATA") : "";
   std::string out = "docs/benchmarks/denoise.md";
   int runs = 3;
   bool dragon = true;
@@ -105,6 +107,11 @@ int main(int argc, char** argv) {
       std::cerr << "usage: bench_denoise [--data DIR] [--runs N] [--out FILE] [--no-dragon]\n";
       return 1;
     }
+  }
+  if (data.empty()) {
+    std::cerr << "bench_denoise: give --data DIR or set FAIRMESH_BENCH_DATA (a folder with cad/ "
+                 "and scan/ meshes)\n";
+    return 1;
   }
   const std::string load_before = load_average();
   const std::vector<Case> cases = {

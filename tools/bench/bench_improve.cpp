@@ -122,7 +122,8 @@ std::string fixed(double v, int digits) {
 int main(int argc, char** argv) {
   int runs = 3;
   fs::path out = fs::path(FAIRMESH_SOURCE_DIR) / "docs/benchmarks/improve.md";
-  fs::path data = "/work/shared/data/meshes";
+  // Meshes: a folder with scan/ and cad/ meshes, from --data or FAIRMESH_BENCH_DATA.
+  fs::path data = std::getenv("FAIRMESH_BENCH_DATA") ? std::getenv("FAIRMESH_BENCH_DATA") : "";
   std::string meshlab;
   std::vector<fs::path> meshes;
   std::vector<double> ratios = {0.05, 0.2};
@@ -142,6 +143,11 @@ int main(int argc, char** argv) {
       return 0;
     } else
       meshes.emplace_back(a);
+  }
+  if (meshes.empty() && data.empty()) {
+    std::cerr << "bench_improve: give MESH files, --data DIR or FAIRMESH_BENCH_DATA (a folder "
+                 "with scan/ and cad/ meshes)\n";
+    return 1;
   }
   if (meshes.empty())
     meshes = {data / "scan/bunny00.off", data / "scan/armadillo.off", data / "cad/fandisk.off"};
