@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "cli_run.hpp"
 #include "fairmesh/io.hpp"
 #include "scene_fixtures.hpp"
 
@@ -21,31 +22,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Run {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string quote(const fs::path& p) {
-  return "'" + p.string() + "'";
-}
-
+// The CLI runner shared by the CLI tests (cli_run.hpp).
+using Run = fixtures::CliRun;
+using fixtures::quote;
 Run run(const std::string& args) {
-  static int counter = 0;
-  const fs::path dir = fs::path(FAIRMESH_TEST_TMP_DIR) / "cli_runs";
-  fs::create_directories(dir);
-  // CTest runs test cases as parallel processes: names must not collide
-  const std::string id = std::to_string(::getpid()) + "_" + std::to_string(counter++);
-  const fs::path out = dir / ("out" + id + ".txt");
-  const fs::path err = dir / ("err" + id + ".txt");
-  const std::string cmd = std::string("'") + FAIRMESH_CLI + "' " + args + " >" + quote(out) +
-                          " 2>" + quote(err) + " </dev/null";
-  const int rc = std::system(cmd.c_str());
-  Run r;
-  r.code = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  r.out = fixtures::read_text(out);
-  r.err = fixtures::read_text(err);
-  return r;
+  return fixtures::run_cli(args);
 }
 
 std::size_t lines(const std::string& s) {

@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <nlohmann/json.hpp>
 
+#include "cli_run.hpp"
 #include "fairmesh/io.hpp"
 #include "mesh_fixtures.hpp"
 #include "scene_fixtures.hpp"
@@ -20,30 +21,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Run {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string quote(const fs::path& p) {
-  return "'" + p.string() + "'";
-}
-
+// The CLI runner shared by the CLI tests (cli_run.hpp).
+using Run = fixtures::CliRun;
+using fixtures::quote;
 Run run(const std::string& args) {
-  static int counter = 0;
-  const fs::path dir = fs::path(FAIRMESH_TEST_TMP_DIR) / "cli_denoise_runs";
-  fs::create_directories(dir);
-  const std::string id = std::to_string(::getpid()) + "_" + std::to_string(counter++);
-  const fs::path out = dir / ("out" + id + ".txt");
-  const fs::path err = dir / ("err" + id + ".txt");
-  const std::string cmd = std::string("'") + FAIRMESH_CLI + "' " + args + " >" + quote(out) +
-                          " 2>" + quote(err) + " </dev/null";
-  const int rc = std::system(cmd.c_str());
-  Run r;
-  r.code = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  r.out = fixtures::read_text(out);
-  r.err = fixtures::read_text(err);
-  return r;
+  return fixtures::run_cli(args);
 }
 
 const std::vector<double>& positions_of(const Scene& s) {

@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <nlohmann/json.hpp>
 
+#include "cli_run.hpp"
 #include "fairmesh/io.hpp"
 #include "fairmesh/metrics.hpp"
 #include "fairmesh/weld.hpp"
@@ -24,25 +25,13 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Run {
-  int code = -1;
-  std::string out, err;
-};
-
+// The CLI runner shared by the CLI tests (cli_run.hpp).
+using Run = fixtures::CliRun;
 std::string q(const fs::path& p) {
-  return "'" + p.string() + "'";
+  return fixtures::quote(p);
 }
-
 Run run(const std::string& args) {
-  static int counter = 0;
-  const fs::path dir = fs::path(FAIRMESH_TEST_TMP_DIR) / "cli_si_runs";
-  fs::create_directories(dir);
-  const std::string id = std::to_string(::getpid()) + "_" + std::to_string(counter++);
-  const fs::path out = dir / ("out" + id + ".txt"), err = dir / ("err" + id + ".txt");
-  const std::string cmd = std::string("'") + FAIRMESH_CLI + "' " + args + " >" + q(out) + " 2>" +
-                          q(err) + " </dev/null";
-  const int rc = std::system(cmd.c_str());
-  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, fixtures::read_text(out), fixtures::read_text(err)};
+  return fixtures::run_cli(args);
 }
 
 std::size_t faces(const Mesh& m) {

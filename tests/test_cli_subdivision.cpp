@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "cli_run.hpp"
 #include "fairmesh/io.hpp"
 #include "scene_fixtures.hpp"
 
@@ -22,30 +23,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Run {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string quote(const fs::path& p) {
-  return "'" + p.string() + "'";
-}
-
+// The CLI runner shared by the CLI tests (cli_run.hpp).
+using Run = fixtures::CliRun;
+using fixtures::quote;
 Run run(const std::string& args) {
-  static int counter = 0;
-  const fs::path dir = fs::path(FAIRMESH_TEST_TMP_DIR) / "cli_subdiv_runs";
-  fs::create_directories(dir);
-  const std::string id = std::to_string(::getpid()) + "_" + std::to_string(counter++);
-  const fs::path out = dir / ("out" + id + ".txt");
-  const fs::path err = dir / ("err" + id + ".txt");
-  const std::string cmd = std::string("'") + FAIRMESH_CLI + "' " + args + " >" + quote(out) +
-                          " 2>" + quote(err) + " </dev/null";
-  const int rc = std::system(cmd.c_str());
-  Run r;
-  r.code = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  r.out = fixtures::read_text(out);
-  r.err = fixtures::read_text(err);
-  return r;
+  return fixtures::run_cli(args);
 }
 
 // All surface positions of a scene, one row per vertex.
@@ -260,7 +242,7 @@ TEST_CASE("cli fit: a cube cage fitted to a dense sphere, distance decreasing pe
   CHECK(scene_faces(fitted) == 6);
   const Positions P = scene_positions(fitted);
   REQUIRE(P.rows() == 8);
-  CHECK(P.colwise().mean().norm() < 1e-4);  // float32 target, symmetric fit
+  CHECK(P.colwise().mean().norm() < 1e-4);     // float32 target, symmetric fit
   CHECK(P.rowwise().norm().minCoeff() > 1.0);  // a cube cage of a sphere is larger than it
 
   // --write surface: the subdivision surface of the fitted cage, on the sphere
