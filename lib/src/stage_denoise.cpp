@@ -2,6 +2,7 @@
 // fairmesh::denoise(Mesh&) (denoise.hpp).
 
 #include "stage_denoise.hpp"
+#include "stages_internal.hpp"
 
 #include <string>
 
@@ -107,74 +108,36 @@ StageInfo denoise_stage_info() {
   info.summary =
       "Feature-preserving, non-shrinking smoothing: one global solve (Laplacian fairness + face "
       "barycenter fidelity), creases and corners detected on filtered normals and constrained";
-  auto number = [](std::string name, std::string help, double def, double lo, double hi,
-                   bool lo_exclusive = false) {
-    OptionSpec s;
-    s.name = std::move(name);
-    s.type = OptionType::number;
-    s.help = std::move(help);
-    s.default_value = def;
-    s.min = lo;
-    s.max = hi;
-    s.min_exclusive = lo_exclusive;
-    return s;
+  info.options = {
+      number_option("strength",
+                    "0 barely smooths, 1 smooths strongly (sets lambda = 10^(-1.3 strength))", 0.7,
+                    0.0, 1.0),
+      number_option("lambda", "face barycenter weight (smaller = smoother); 0 = from strength", 0.0,
+                    0.0, 1e6),
+      number_option("mu", "positional weight of crease vertices (corners get 10 mu unless pinned)",
+                    1.0, 0.0, 1e6),
+      number_option("crease_weight", "edge-midpoint weight along crease edges", 1.0, 0.0, 1e6),
+      choice_option("features", "automatic crease/corner detection", "auto", {"auto", "off"}),
+      number_option("feature_angle",
+                    "dihedral angle (degrees, between filtered normals) from which an edge is a "
+                    "crease",
+                    35.0, 0.0, 180.0, true),
+      choice_option("normal_guided", "second, normal-guided pass (auto: when creases were found)",
+                    "auto", {"auto", "on", "off"}),
+      integer_option("normal_guided_iterations", "re-solves of the normal-guided pass", 10, 0, 100),
+      choice_option("boundary", "boundary vertices: fixed (pinned), free, smooth (as curves)",
+                    "fixed", {"fixed", "free", "smooth"}),
+      choice_option("weights", "Laplacian weights", "uniform",
+                    {"uniform", "cotangent", "inverse_distance", "mean_value"}),
+      bool_option("preserve_volume",
+                  "closed meshes: restore the input volume by a common normal offset after the "
+                  "solve",
+                  true),
+      bool_option("pin_corners",
+                  "pin detected corners at their input positions (false: placed by the "
+                  "normal-guided pass)",
+                  true),
   };
-  auto choice = [](std::string name, std::string help, std::string def,
-                   std::vector<std::string> choices) {
-    OptionSpec s;
-    s.name = std::move(name);
-    s.type = OptionType::choice;
-    s.help = std::move(help);
-    s.default_value = std::move(def);
-    s.choices = std::move(choices);
-    return s;
-  };
-  info.options.push_back(number("strength",
-                                "0 barely smooths, 1 smooths strongly (sets lambda = 10^(-1.3 "
-                                "strength))",
-                                0.7, 0.0, 1.0));
-  info.options.push_back(number(
-      "lambda", "face barycenter weight (smaller = smoother); 0 = from strength", 0.0, 0.0, 1e6));
-  info.options.push_back(
-      number("mu", "positional weight of crease vertices (corners get 10 mu unless pinned)", 1.0,
-             0.0, 1e6));
-  info.options.push_back(
-      number("crease_weight", "edge-midpoint weight along crease edges", 1.0, 0.0, 1e6));
-  info.options.push_back(
-      choice("features", "automatic crease/corner detection", "auto", {"auto", "off"}));
-  info.options.push_back(number("feature_angle",
-                                "dihedral angle (degrees, between filtered normals) from which an "
-                                "edge is a crease",
-                                35.0, 0.0, 180.0, true));
-  info.options.push_back(choice("normal_guided",
-                                "second, normal-guided pass (auto: when creases were found)",
-                                "auto", {"auto", "on", "off"}));
-  OptionSpec it;
-  it.name = "normal_guided_iterations";
-  it.type = OptionType::integer;
-  it.help = "re-solves of the normal-guided pass";
-  it.default_value = 10LL;
-  it.min = 0;
-  it.max = 100;
-  info.options.push_back(it);
-  info.options.push_back(choice("boundary",
-                                "boundary vertices: fixed (pinned), free, smooth (as curves)",
-                                "fixed", {"fixed", "free", "smooth"}));
-  info.options.push_back(choice("weights", "Laplacian weights", "uniform",
-                                {"uniform", "cotangent", "inverse_distance", "mean_value"}));
-  OptionSpec pv;
-  pv.name = "preserve_volume";
-  pv.type = OptionType::boolean;
-  pv.help = "closed meshes: restore the input volume by a common normal offset after the solve";
-  pv.default_value = true;
-  info.options.push_back(pv);
-  OptionSpec pc;
-  pc.name = "pin_corners";
-  pc.type = OptionType::boolean;
-  pc.help =
-      "pin detected corners at their input positions (false: placed by the normal-guided pass)";
-  pc.default_value = true;
-  info.options.push_back(pc);
   info.create = [](const StageOptions& options) -> std::unique_ptr<Stage> {
     return std::make_unique<DenoiseStage>(denoise_options_from(options));
   };
