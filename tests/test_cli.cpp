@@ -204,3 +204,14 @@ TEST_CASE("cli: info, human-readable and JSON") {
 }
 
 #endif  // FAIRMESH_CLI
+
+TEST_CASE("cli: stages lists every stage with its options and untruncated bounds") {
+  const Run r = run("stages");
+  CHECK(r.code == 0);
+  for (const char* stage : {"subdivide:", "fit:", "simplify:", "improve:", "denoise:"})
+    CHECK(r.out.find(stage) != std::string::npos);
+  // denoise's lambda is bounded by 1e6: printed whole, not cut to "100000"
+  const auto at = r.out.find("    lambda = 0");
+  REQUIRE(at != std::string::npos);
+  CHECK(r.out.substr(at, r.out.find('\n', at) - at) == "    lambda = 0  (>= 0, <= 1e+06)");
+}

@@ -2,6 +2,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 #include <sstream>
 
@@ -9,6 +10,15 @@
 #include "fairmesh/pipeline.hpp"
 
 namespace fairmesh::cli {
+
+namespace {
+// Shortest readable form of a bound: 0, 0.5, 180, 1e+06 (never truncated digits).
+std::string format_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+}  // namespace
 
 namespace {
 
@@ -42,10 +52,10 @@ int list_stages() {
         line << ")";
       } else if (std::isfinite(o.min) || std::isfinite(o.max)) {
         line << "  (" << (std::isfinite(o.min) ? (o.min_exclusive ? "> " : ">= ") : "")
-             << (std::isfinite(o.min) ? std::to_string(o.min).substr(0, 6) : "")
+             << (std::isfinite(o.min) ? format_number(o.min) : "")
              << (std::isfinite(o.min) && std::isfinite(o.max) ? ", " : "")
              << (std::isfinite(o.max) ? "<= " : "")
-             << (std::isfinite(o.max) ? std::to_string(o.max).substr(0, 6) : "") << ")";
+             << (std::isfinite(o.max) ? format_number(o.max) : "") << ")";
       }
       std::cout << line.str() << "\n        " << o.help << "\n";
     }
