@@ -43,4 +43,18 @@ void write_atomically(const std::filesystem::path& path,
 std::string read_file_bytes(const std::filesystem::path& path,
                             std::size_t max_bytes = std::size_t{1} << 34);
 
+/// Fills a single-primitive mesh file's faces: the corner indices and, unless
+/// every face is a triangle, the face sizes; a file without faces becomes a
+/// non-indexed POINTS primitive.
+inline void set_faces_or_points(Primitive& prim, std::vector<std::uint32_t>&& indices,
+                                std::vector<std::uint32_t>&& sizes, bool triangles_only) {
+  if (sizes.empty()) {
+    prim.mode = PrimitiveMode::points;
+    prim.source_indexed = false;
+  } else {
+    prim.indices = std::move(indices);
+    if (!triangles_only) prim.face_sizes = std::move(sizes);
+  }
+}
+
 }  // namespace fairmesh::detail

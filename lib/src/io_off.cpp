@@ -169,13 +169,7 @@ Scene read_off(const std::string& file, const std::string& bytes, const ReadOpti
       scene.warnings.push_back(file + ": " + std::to_string(colorless) +
                                " vertices without a colour are white");
   }
-  if (sizes.empty()) {
-    prim.mode = PrimitiveMode::points;
-    prim.source_indexed = false;
-  } else {
-    prim.indices = std::move(indices);
-    if (!triangles_only) prim.face_sizes = std::move(sizes);
-  }
+  set_faces_or_points(prim, std::move(indices), std::move(sizes), triangles_only);
   prim.source_primitive = 0;
   mesh.primitives.push_back(std::move(prim));
   scene.meshes.push_back(std::move(mesh));

@@ -692,13 +692,7 @@ Scene PlyReader::read() {
     }
     prim.attributes.push_back(std::move(c));
   }
-  if (sizes_.empty()) {
-    prim.mode = PrimitiveMode::points;
-    prim.source_indexed = false;
-  } else {
-    prim.indices = std::move(indices_);
-    if (!triangles_only_) prim.face_sizes = std::move(sizes_);
-  }
+  set_faces_or_points(prim, std::move(indices_), std::move(sizes_), triangles_only_);
   prim.source_primitive = 0;
   mesh.primitives.push_back(std::move(prim));
   scene.meshes.push_back(std::move(mesh));
