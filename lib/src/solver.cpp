@@ -345,26 +345,58 @@ void Optimizer::Impl::build_transpose() {
 }
 
 void Optimizer::Impl::assemble_normal_matrix() {
+  // Two passes over the columns of M = A_F^T A_F (Gustavson's row-by-row
+  // product, by columns since M is symmetric): the first counts each column's
+  // entries, the second writes the sorted entries straight into M's arrays at
+  // their final offsets. No triplets, no intermediate per-thread buffers, no
+  // copies. Each column depends only on A, so the result is independent of the
+  // thread count and of the partition.
   const int nf = static_cast<int>(vertex_of.size());
-  // Contiguous blocks of columns per thread; each column's entries depend only on
-  // A, so the result is independent of the partition.
   const int blocks = nf > detail::parallel_threshold ? threads : 1;
-  std::vector<std::vector<int>> blk_rows(static_cast<std::size_t>(blocks));
-  std::vector<std::vector<double>> blk_vals(static_cast<std::size_t>(blocks));
-  std::vector<int> col_count(static_cast<std::size_t>(nf), 0);
-#pragma omp parallel for schedule(static, 1) num_threads(blocks)
-  for (int b = 0; b < blocks; ++b) {
-    const int j0 = static_cast<int>(static_cast<long long>(nf) * b / blocks);
-    const int j1 = static_cast<int>(static_cast<long long>(nf) * (b + 1) / blocks);
+  M = detail::SymmetricMatrix(nf, nf);
+  int* outer = M.outerIndexPtr();
+  outer[0] = 0;
+  std::size_t nnz = 0;
+  {
+    std::vector<int> count(static_cast<std::size_t>(nf), 0);
+#pragma omp parallel num_threads(blocks)
+    {
+      std::vector<int> mark(static_cast<std::size_t>(nf), -1);
+#pragma omp for schedule(static, 2048)
+      for (int j = 0; j < nf; ++j) {
+        int c_j = 0;
+        for (std::size_t q = at_outer[static_cast<std::size_t>(j)];
+             q < at_outer[static_cast<std::size_t>(j) + 1]; ++q) {
+          const auto r = static_cast<std::size_t>(at_row[q]);
+          for (std::size_t k = a_outer[r]; k < a_outer[r + 1]; ++k) {
+            const int c = a_free[k];
+            if (c >= 0 && mark[static_cast<std::size_t>(c)] != j) {
+              mark[static_cast<std::size_t>(c)] = j;
+              ++c_j;
+            }
+          }
+        }
+        count[static_cast<std::size_t>(j)] = c_j;
+      }
+    }
+    for (int j = 0; j < nf; ++j) {
+      nnz += static_cast<std::size_t>(count[static_cast<std::size_t>(j)]);
+      if (nnz > static_cast<std::size_t>(std::numeric_limits<int>::max()))
+        throw SolverError("the system has more than 2^31 non-zeros");
+      outer[j + 1] = static_cast<int>(nnz);
+    }
+  }
+  M.resizeNonZeros(static_cast<Eigen::Index>(nnz));
+  int* inner = M.innerIndexPtr();
+  double* value = M.valuePtr();
+#pragma omp parallel num_threads(blocks)
+  {
     std::vector<int> mark(static_cast<std::size_t>(nf), -1);
-    std::vector<double> acc(static_cast<std::size_t>(nf), 0.0);
-    std::vector<int> touched;
-    auto& rows_out = blk_rows[static_cast<std::size_t>(b)];
-    auto& vals_out = blk_vals[static_cast<std::size_t>(b)];
-    rows_out.reserve(static_cast<std::size_t>(j1 - j0) * 20);
-    vals_out.reserve(static_cast<std::size_t>(j1 - j0) * 20);
-    for (int j = j0; j < j1; ++j) {
-      touched.clear();
+    std::vector<double> acc(static_cast<std::size_t>(nf));
+#pragma omp for schedule(static, 2048)
+    for (int j = 0; j < nf; ++j) {
+      int* rows = inner + outer[j];
+      int used = 0;
       for (std::size_t q = at_outer[static_cast<std::size_t>(j)];
            q < at_outer[static_cast<std::size_t>(j) + 1]; ++q) {
         const auto r = static_cast<std::size_t>(at_row[q]);
@@ -375,35 +407,15 @@ void Optimizer::Impl::assemble_normal_matrix() {
           if (mark[static_cast<std::size_t>(c)] != j) {
             mark[static_cast<std::size_t>(c)] = j;
             acc[static_cast<std::size_t>(c)] = 0.0;
-            touched.push_back(c);
+            rows[used++] = c;
           }
           acc[static_cast<std::size_t>(c)] += arj * a_val[k];
         }
       }
-      std::sort(touched.begin(), touched.end());
-      for (int c : touched) {
-        rows_out.push_back(c);
-        vals_out.push_back(acc[static_cast<std::size_t>(c)]);
-      }
-      col_count[static_cast<std::size_t>(j)] = static_cast<int>(touched.size());
+      std::sort(rows, rows + used);
+      double* vals = value + outer[j];
+      for (int e = 0; e < used; ++e) vals[e] = acc[static_cast<std::size_t>(rows[e])];
     }
-  }
-  std::size_t nnz = 0;
-  for (const auto& r : blk_rows) nnz += r.size();
-  if (nnz > static_cast<std::size_t>(std::numeric_limits<int>::max()))
-    throw SolverError("the system has more than 2^31 non-zeros");
-  M = detail::SymmetricMatrix(nf, nf);
-  M.resizeNonZeros(static_cast<Eigen::Index>(nnz));
-  int* outer = M.outerIndexPtr();
-  outer[0] = 0;
-  for (int j = 0; j < nf; ++j) outer[j + 1] = outer[j] + col_count[static_cast<std::size_t>(j)];
-  std::size_t pos = 0;
-  for (int b = 0; b < blocks; ++b) {
-    const auto& r = blk_rows[static_cast<std::size_t>(b)];
-    const auto& v = blk_vals[static_cast<std::size_t>(b)];
-    std::copy(r.begin(), r.end(), M.innerIndexPtr() + pos);
-    std::copy(v.begin(), v.end(), M.valuePtr() + pos);
-    pos += r.size();
   }
 }
 

@@ -1,5 +1,8 @@
 # Benchmark programs: each prints timings and writes a Markdown table (docs/).
 
+# tools/huge_pages.hpp (start-up helper shared with the CLI)
+include_directories(${CMAKE_CURRENT_SOURCE_DIR}/..)
+
 add_executable(bench_io bench_io.cpp)
 fairmesh_target_options(bench_io)
 target_link_libraries(bench_io PRIVATE fairmesh::fairmesh OpenMeshCore)

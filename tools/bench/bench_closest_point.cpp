@@ -27,6 +27,7 @@
 #include "fairmesh/closest_point.hpp"
 #include "fairmesh/mesh.hpp"
 #include "fairmesh/random.hpp"
+#include "huge_pages.hpp"
 
 using namespace fairmesh;
 using Clock = std::chrono::steady_clock;
@@ -161,6 +162,7 @@ void run(const std::string& name, const Positions& V, const Triangles& F, std::v
 }  // namespace
 
 int main(int argc, char** argv) {
+  fairmesh::tools::use_huge_pages(argv);
   std::string scan = std::getenv("FAIRMESH_BENCH_DATA")
                          ? std::string(std::getenv("FAIRMESH_BENCH_DATA")) + "/scan/bunny00.off"
                          : std::string();

@@ -29,6 +29,7 @@
 #include "fairmesh/metrics.hpp"
 #include "fairmesh/noise.hpp"
 #include "fairmesh/weld.hpp"
+#include "huge_pages.hpp"
 
 using namespace fairmesh;
 using namespace fairmesh::bench;
@@ -87,6 +88,7 @@ std::string load_average() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  fairmesh::tools::use_huge_pages(argv);
   // Meshes: a folder with cad/ and scan/ (fandisk, cube-meshed, bunny00,
   // armadillo, dragon_vrip.ply.gz), from --data or FAIRMESH_BENCH_DATA.
   std::string data = std::getenv("FAIRMESH_BENCH_DATA") ? std::getenv("FAIRMESH_BENCH_DATA") : "";

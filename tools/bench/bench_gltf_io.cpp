@@ -19,6 +19,7 @@
 #include "fairmesh/error.hpp"
 #include "fairmesh/io.hpp"
 #include "fairmesh/version.hpp"
+#include "huge_pages.hpp"
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
@@ -62,6 +63,7 @@ std::string ms(double s) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  fairmesh::tools::use_huge_pages(argv);
   int runs = 5;
   std::string out_path = "docs/benchmarks/gltf_io.md";
   std::vector<std::string> files;

@@ -33,6 +33,7 @@
 #include "fairmesh/improve.hpp"
 #include "fairmesh/metrics.hpp"
 #include "fairmesh/simplify.hpp"
+#include "huge_pages.hpp"
 
 using namespace fairmesh;
 using namespace fairmesh::bench;
@@ -120,6 +121,7 @@ std::string fixed(double v, int digits) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  fairmesh::tools::use_huge_pages(argv);
   int runs = 3;
   fs::path out = fs::path(FAIRMESH_SOURCE_DIR) / "docs/benchmarks/improve.md";
   // Meshes: a folder with scan/ and cad/ meshes, from --data or FAIRMESH_BENCH_DATA.

@@ -23,6 +23,7 @@
 #include "fairmesh/topology.hpp"
 #include "fairmesh/version.hpp"
 #include "fairmesh/weld.hpp"
+#include "huge_pages.hpp"
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
@@ -79,6 +80,7 @@ struct Row {
 }  // namespace
 
 int main(int argc, char** argv) {
+  fairmesh::tools::use_huge_pages(argv);
   int runs = 5;
   std::string out_path = "docs/benchmarks/io.md";
   std::vector<std::string> files;

@@ -21,6 +21,7 @@
 #include "fairmesh/error.hpp"
 #include "fairmesh/io.hpp"
 #include "fairmesh/pipeline.hpp"
+#include "huge_pages.hpp"
 
 using namespace fairmesh;
 using namespace fairmesh::bench;
@@ -79,6 +80,7 @@ bool same_positions(const Scene& a, const Scene& b) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  fairmesh::tools::use_huge_pages(argv);
   int runs = 3, threads = 2;
   std::string out = "docs/benchmarks/pipeline.md";
   std::vector<std::string> args;

@@ -22,6 +22,7 @@
 #include "fairmesh/laplacian.hpp"
 #include "fairmesh/solver.hpp"
 #include "fairmesh/weld.hpp"
+#include "huge_pages.hpp"
 
 using namespace fairmesh;
 using namespace fairmesh::bench;
@@ -130,16 +131,21 @@ std::string fmt(double s) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  fairmesh::tools::use_huge_pages(argv);
   int runs = 3;
   int max_vertices = 1100000;
   std::string out = "docs/benchmarks/solver.md";
   std::vector<std::string> files;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--runs" && i + 1 < argc) runs = std::atoi(argv[++i]);
-    else if (a == "--max-vertices" && i + 1 < argc) max_vertices = std::atoi(argv[++i]);
-    else if (a == "--out" && i + 1 < argc) out = argv[++i];
-    else files.push_back(a);
+    if (a == "--runs" && i + 1 < argc)
+      runs = std::atoi(argv[++i]);
+    else if (a == "--max-vertices" && i + 1 < argc)
+      max_vertices = std::atoi(argv[++i]);
+    else if (a == "--out" && i + 1 < argc)
+      out = argv[++i];
+    else
+      files.push_back(a);
   }
   std::vector<BenchMesh> meshes;
   for (int n : {99, 315, 999, 1999})
@@ -160,15 +166,17 @@ int main(int argc, char** argv) {
   std::vector<Row> rows;
   for (const auto& m : meshes) {
     for (Kind kind : {Kind::denoise, Kind::mu_all}) {
-      std::vector<SolverBackend> backends = {SolverBackend::cholmod, SolverBackend::conjugate_gradient};
+      std::vector<SolverBackend> backends = {SolverBackend::cholmod,
+                                             SolverBackend::conjugate_gradient};
       if (m.V.rows() <= 120000) backends.push_back(SolverBackend::eigen_ldlt);
       for (auto b : backends) {
         const int r = m.V.rows() > 1500000 ? 1 : runs;
         Row row = run(m, kind, b, r);
-        std::cout << row.mesh << " | " << row.problem << " | " << row.backend << " | lap " << fmt(row.laplacian)
-                  << " asm " << fmt(row.assembly) << " an " << fmt(row.analysis) << " fac " << fmt(row.factor)
-                  << " solve " << fmt(row.solve) << " extra " << fmt(row.extra) << " res " << row.residual
-                  << " it " << row.iterations << std::endl;
+        std::cout << row.mesh << " | " << row.problem << " | " << row.backend << " | lap "
+                  << fmt(row.laplacian) << " asm " << fmt(row.assembly) << " an "
+                  << fmt(row.analysis) << " fac " << fmt(row.factor) << " solve " << fmt(row.solve)
+                  << " extra " << fmt(row.extra) << " res " << row.residual << " it "
+                  << row.iterations << std::endl;
         rows.push_back(row);
       }
     }
@@ -179,20 +187,24 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) md << " " << argv[i];
   md << "` on " << today() << ".\n\n"
      << "Machine: " << machine_description() << ". Times in seconds, medians of " << runs
-     << " runs (1 run above 1.5M vertices). The machine is shared: compare ratios within this table.\n\n"
-     << "Problem rows: uniform Laplacian plus either a face-barycenter row per triangle (λ = 0.5, the "
+     << " runs (1 run above 1.5M vertices). The machine is shared: compare ratios within this "
+        "table.\n\n"
+     << "Problem rows: uniform Laplacian plus either a face-barycenter row per triangle (λ = 0.5, "
+        "the "
         "denoise system) or a positional row on every vertex (μ = 1). *solve* is the first solve "
         "including the right-hand side (x, y, z together); *extra rhs* is a second solve with new "
-        "targets reusing the factorization. Memory is the optimizer's estimate (system + factor).\n\n"
-     << "| mesh | vertices | problem | backend | Laplacian | assembly | analysis | factorization | solve | extra rhs | "
+        "targets reusing the factorization. Memory is the optimizer's estimate (system + "
+        "factor).\n\n"
+     << "| mesh | vertices | problem | backend | Laplacian | assembly | analysis | factorization | "
+        "solve | extra rhs | "
         "CG iterations | nnz(AᵀA) | nnz(factor) | memory MB | residual |\n"
      << "|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   for (const auto& r : rows)
-    md << "| " << r.mesh << " | " << r.vertices << " | " << r.problem << " | " << r.backend << " | " << fmt(r.laplacian)
-       << " | " << fmt(r.assembly) << " | " << fmt(r.analysis) << " | " << fmt(r.factor) << " | " << fmt(r.solve)
-       << " | " << fmt(r.extra) << " | " << r.iterations << " | " << r.nnz_system << " | " << r.nnz_factor << " | "
-       << r.memory / 1000000 << " | " << std::scientific << std::setprecision(1) << r.residual << std::defaultfloat
-       << " |\n";
+    md << "| " << r.mesh << " | " << r.vertices << " | " << r.problem << " | " << r.backend << " | "
+       << fmt(r.laplacian) << " | " << fmt(r.assembly) << " | " << fmt(r.analysis) << " | "
+       << fmt(r.factor) << " | " << fmt(r.solve) << " | " << fmt(r.extra) << " | " << r.iterations
+       << " | " << r.nnz_system << " | " << r.nnz_factor << " | " << r.memory / 1000000 << " | "
+       << std::scientific << std::setprecision(1) << r.residual << std::defaultfloat << " |\n";
   std::cout << "wrote " << out << "\n";
   return 0;
 }

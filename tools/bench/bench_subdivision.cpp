@@ -36,6 +36,7 @@
 #include "fairmesh/metrics.hpp"
 #include "fairmesh/subdivision.hpp"
 #include "fairmesh/subdivision_scene.hpp"
+#include "huge_pages.hpp"
 
 using namespace fairmesh;
 using namespace fairmesh::bench;
@@ -250,6 +251,7 @@ std::string load_average() {
 }
 
 int main(int argc, char** argv) {
+  fairmesh::tools::use_huge_pages(argv);
   const std::string load_before = load_average();
   int runs = 3, levels = 3, solve_levels = 2;
   std::string out = "docs/benchmarks/subdivision.md";
