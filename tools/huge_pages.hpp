@@ -12,9 +12,13 @@
 // heap and large blocks (tunable glibc.malloc.hugetlb=1), but tunables are read
 // only at process start; so, when the kernel offers transparent huge pages and
 // the tunable is not set, the executable re-executes itself once with it set.
-// FAIRMESH_HUGE_PAGES=0 turns this off. The output does not depend on it.
+// Then the process keeps the memory it frees (no mmap for large blocks, no
+// trimming) so that later phases reuse pages instead of having the kernel map
+// and clear new ones: a run of fairmesh is one job whose peak memory is needed
+// anyway. FAIRMESH_HUGE_PAGES=0 turns both off. The output does not depend on it.
 
 #include <gnu/libc-version.h>
+#include <malloc.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -25,9 +29,12 @@
 
 namespace fairmesh::tools {
 
-inline void use_huge_pages(char** argv) {
+inline void tune_malloc(char** argv) {
   if (const char* opt = std::getenv("FAIRMESH_HUGE_PAGES"); opt && std::strcmp(opt, "0") == 0)
     return;
+  mallopt(M_MMAP_MAX, 0);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  mallopt(M_TOP_PAD, 64 << 20);
   const char* old = std::getenv("GLIBC_TUNABLES");
   std::string tunables = old ? old : "";
   if (tunables.find("glibc.malloc.hugetlb") != std::string::npos) return;  // set, or re-executed

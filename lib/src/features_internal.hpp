@@ -12,7 +12,7 @@ namespace fairmesh::detail {
 /// organic_sample_region_faces faces each): a clearly organic scan then skips
 /// the full normal filter.
 inline constexpr Eigen::Index organic_sample_min_faces = 200000;
-inline constexpr int organic_sample_regions = 48;
+inline constexpr int organic_sample_regions = 24;
 inline constexpr int organic_sample_region_faces = 2000;
 
 /// detect_features() with a prebuilt topology of (V, F); F is not re-checked.

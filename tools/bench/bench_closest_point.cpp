@@ -162,7 +162,7 @@ void run(const std::string& name, const Positions& V, const Triangles& F, std::v
 }  // namespace
 
 int main(int argc, char** argv) {
-  fairmesh::tools::use_huge_pages(argv);
+  fairmesh::tools::tune_malloc(argv);
   std::string scan = std::getenv("FAIRMESH_BENCH_DATA")
                          ? std::string(std::getenv("FAIRMESH_BENCH_DATA")) + "/scan/bunny00.off"
                          : std::string();

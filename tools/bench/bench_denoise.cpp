@@ -88,7 +88,7 @@ std::string load_average() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  fairmesh::tools::use_huge_pages(argv);
+  fairmesh::tools::tune_malloc(argv);
   // Meshes: a folder with cad/ and scan/ (fandisk, cube-meshed, bunny00,
   // armadillo, dragon_vrip.ply.gz), from --data or FAIRMESH_BENCH_DATA.
   std::string data = std::getenv("FAIRMESH_BENCH_DATA") ? std::getenv("FAIRMESH_BENCH_DATA") : "";

@@ -63,7 +63,7 @@ std::string ms(double s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  fairmesh::tools::use_huge_pages(argv);
+  fairmesh::tools::tune_malloc(argv);
   int runs = 5;
   std::string out_path = "docs/benchmarks/gltf_io.md";
   std::vector<std::string> files;

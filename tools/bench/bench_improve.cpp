@@ -121,7 +121,7 @@ std::string fixed(double v, int digits) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  fairmesh::tools::use_huge_pages(argv);
+  fairmesh::tools::tune_malloc(argv);
   int runs = 3;
   fs::path out = fs::path(FAIRMESH_SOURCE_DIR) / "docs/benchmarks/improve.md";
   // Meshes: a folder with scan/ and cad/ meshes, from --data or FAIRMESH_BENCH_DATA.

@@ -80,7 +80,7 @@ struct Row {
 }  // namespace
 
 int main(int argc, char** argv) {
-  fairmesh::tools::use_huge_pages(argv);
+  fairmesh::tools::tune_malloc(argv);
   int runs = 5;
   std::string out_path = "docs/benchmarks/io.md";
   std::vector<std::string> files;

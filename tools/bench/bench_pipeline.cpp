@@ -80,7 +80,7 @@ bool same_positions(const Scene& a, const Scene& b) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  fairmesh::tools::use_huge_pages(argv);
+  fairmesh::tools::tune_malloc(argv);
   int runs = 3, threads = 2;
   std::string out = "docs/benchmarks/pipeline.md";
   std::vector<std::string> args;

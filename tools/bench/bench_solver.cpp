@@ -131,7 +131,7 @@ std::string fmt(double s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  fairmesh::tools::use_huge_pages(argv);
+  fairmesh::tools::tune_malloc(argv);
   int runs = 3;
   int max_vertices = 1100000;
   std::string out = "docs/benchmarks/solver.md";

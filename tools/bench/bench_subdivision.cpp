@@ -251,7 +251,7 @@ std::string load_average() {
 }
 
 int main(int argc, char** argv) {
-  fairmesh::tools::use_huge_pages(argv);
+  fairmesh::tools::tune_malloc(argv);
   const std::string load_before = load_average();
   int runs = 3, levels = 3, solve_levels = 2;
   std::string out = "docs/benchmarks/subdivision.md";

@@ -17,7 +17,7 @@ constexpr const char* exit_codes_help =
 }  // namespace
 
 int main(int argc, char** argv) {
-  fairmesh::tools::use_huge_pages(argv);
+  fairmesh::tools::tune_malloc(argv);
   using namespace fairmesh::cli;
   CLI::App app{"fairmesh: non-iterative global mesh optimization for glTF and mesh files"};
   app.footer(exit_codes_help);

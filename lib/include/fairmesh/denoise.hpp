@@ -105,7 +105,16 @@ struct DenoiseOptions {
   /// mean edge length; the solve alone already changes volume little.
   bool preserve_volume = true;
 
-  SolverOptions solver;
+  /// Solver settings. Denoising defaults the conjugate-gradient tolerance
+  /// (used by the automatic backend above 200k unknowns) to 1e-6 instead of
+  /// SolverOptions' 1e-10: on the Stanford dragon (sigma 0.2) the positions then
+  /// lie within 1e-3 mean edge lengths of the exact solution, far below the
+  /// noise removed, in half the iterations (14 instead of 27).
+  SolverOptions solver = [] {
+    SolverOptions s;
+    s.cg_tolerance = 1e-6;
+    return s;
+  }();
 };
 
 /// Wall-clock seconds per phase.
