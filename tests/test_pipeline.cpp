@@ -1,6 +1,7 @@
 #include <doctest/doctest.h>
 
 #include <atomic>
+#include <mutex>
 #include <nlohmann/json.hpp>
 
 #include "fairmesh/error.hpp"
@@ -50,6 +51,17 @@ class Affine : public Stage {
   std::string name_;
   double scale_, shift_;
   std::atomic<int>* calls_;
+};
+
+// Reports two phases that each run from 0 to 1, as the real stages do.
+class Phases : public Stage {
+ public:
+  std::string name() const override { return "phases"; }
+  StageReport run(Mesh&, const StageContext& ctx) const override {
+    for (const char* phase : {"first", "second"})
+      for (double f : {0.0, 0.3, 0.7, 1.0}) ctx.progress->report(phase, f);
+    return {};
+  }
 };
 
 class Fail : public Stage {
@@ -120,6 +132,7 @@ StageRegistry test_registry() {
              return std::make_unique<Fail>();
            }});
   reg.add({"drop_face", "", {}, [](const StageOptions&) { return std::make_unique<DropFace>(); }});
+  reg.add({"phases", "", {}, [](const StageOptions&) { return std::make_unique<Phases>(); }});
   reg.add({"check_reference", "", {}, [](const StageOptions&) {
              return std::make_unique<CheckReference>();
            }});
@@ -302,4 +315,26 @@ TEST_CASE("non-triangle meshes pass through, progress reaches 1") {
   CHECK(!r.meshes[1].processed);
   CHECK(s.meshes[1].primitives[0].find("POSITION")->values[3] == 11.0);  // untouched
   CHECK(last == doctest::Approx(1.0));
+}
+
+TEST_CASE("progress never steps back: stages with several phases, meshes in parallel") {
+  const auto reg = test_registry();
+  const auto spec =
+      parse_pipeline(R"({"stages": [{"stage": "phases"}, {"stage": "phases"}]})", reg, "x");
+  for (int threads : {1, 3}) {
+    Scene s = scene_of(5);
+    std::vector<double> seen;
+    std::mutex m;
+    Progress p;
+    p.on_progress = [&](std::string_view, double f) {
+      std::lock_guard lock(m);
+      seen.push_back(f);
+    };
+    PipelineOptions o;
+    o.threads = threads;
+    run_pipeline(s, spec, reg, o, p);
+    REQUIRE(seen.size() >= 5 * 2 * 8);
+    for (std::size_t i = 1; i < seen.size(); ++i) CHECK(seen[i] >= seen[i - 1]);
+    CHECK(seen.back() == doctest::Approx(1.0));
+  }
 }

@@ -452,10 +452,31 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
   std::mutex mutex;
   const double units = static_cast<double>(work.size() * stages.size());
   double done_units = 0.0;
-  auto emit = [&](const std::string& phase, double local) {
+  // Progress of the running (mesh, stage) unit of each work item. Stages report
+  // a sequence of named phases (topology, assembly, solve, ...), each going from
+  // 0 to 1, without knowing their share of the stage. Each new phase is given
+  // half of what remains of the unit, so the unit's fraction grows with every
+  // report, never reaches 1 before the stage returns, and the overall fraction
+  // (finished units plus the running ones) never steps back, also with meshes
+  // in parallel.
+  struct Running {
+    std::string phase;
+    double fraction = 0.0, base = 0.0, span = 0.0;
+  };
+  std::vector<Running> running(work.size());
+  auto emit = [&](std::size_t w, const std::string& phase, std::string_view sub, double local) {
     if (!progress.on_progress) return;
     std::lock_guard lock(mutex);
-    progress.report(phase, units > 0 ? std::min(1.0, (done_units + local) / units) : 1.0);
+    Running& r = running[w];
+    if (sub != r.phase) {
+      r.phase = sub;
+      r.base = r.fraction;
+      r.span = 0.5 * (1.0 - r.fraction);
+    }
+    r.fraction = std::max(r.fraction, r.base + r.span * std::clamp(local, 0.0, 1.0));
+    double sum = done_units;
+    for (const Running& u : running) sum += u.fraction;
+    progress.report(phase, units > 0 ? std::min(1.0, sum / units) : 1.0);
   };
   auto log = [&](std::string_view line) {
     if (!options.log) return;
@@ -487,7 +508,7 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
           Progress local;
           local.cancel = progress.cancel;
           local.on_progress = [&](std::string_view p, double f) {
-            emit(phase + ": " + std::string(p), f);
+            emit(w, phase + ": " + std::string(p), p, f);
           };
           const StageContext ctx{&local, reference.get(), stage_threads, log, &scene};
           // a connectivity-changing stage's input is the reference of later stages
@@ -501,6 +522,7 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
           {
             std::lock_guard lock(mutex);
             done_units += 1.0;
+            running[w] = {};
             report.meshes[static_cast<std::size_t>(m)].stages.push_back(std::move(r));
           }
           log(phase + " done");
@@ -539,7 +561,7 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
     report.meshes[static_cast<std::size_t>(work[w])].processed = true;
   }
   report.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-  emit("done", 0.0);
+  if (progress.on_progress) progress.report("done", 1.0);
   return report;
 }
 

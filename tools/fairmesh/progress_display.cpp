@@ -69,15 +69,15 @@ void ProgressDisplay::update(std::string_view phase, double fraction) {
     std::fflush(stderr);
     drawn_ = true;
   } else {
-    // plain lines: on each new phase prefix (mesh and stage) and every 10%
+    // plain lines (logs, CI): when a (mesh, stage) starts and at every further
+    // 10% of the whole run; sub-phases within a stage print no lines of their own
     std::string prefix(phase);
     if (auto p = prefix.rfind(": "); p != std::string::npos) prefix = prefix.substr(0, p);
     const int decile = static_cast<int>(fraction * 10);
-    if (prefix != last_phase_ || decile != last_decile_) {
+    if (seen_phases_.insert(prefix).second || decile > last_decile_) {
       std::fprintf(stderr, "fairmesh: %3d%% %s (%s)\n", static_cast<int>(fraction * 100 + 0.5),
                    std::string(phase).c_str(), clock_text(elapsed).c_str());
-      last_phase_ = prefix;
-      last_decile_ = decile;
+      last_decile_ = std::max(last_decile_, decile);
     }
   }
 }

@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <mutex>
+#include <set>
 #include <string>
 #include <string_view>
 
@@ -33,7 +34,7 @@ class ProgressDisplay {
   bool tty_;
   std::mutex mutex_;
   std::chrono::steady_clock::time_point start_, last_draw_;
-  std::string last_phase_;
+  std::set<std::string> seen_phases_;  // (mesh, stage) prefixes already logged
   int last_decile_ = -1;
   bool drawn_ = false;
   CancelToken cancel_;
