@@ -698,8 +698,11 @@ std::vector<SolveResult> Optimizer::solve(const std::vector<Targets>& targets,
   for (std::size_t t = 0; t < sets; ++t) {
     s.compute_rhs(targets[t], b[t], pins[t]);
     // b' = b - A_P x_P, then B = A_F^T b'
-    Eigen::MatrixXd& bt = b[t];
-    Eigen::MatrixXd bp = bt;
+    // (a copy only when there are pins to move to the right-hand side)
+    const Eigen::MatrixXd& bt = b[t];
+    Eigen::MatrixXd pinned_b;
+    if (!s.problem.pinned.empty()) pinned_b = bt;
+    Eigen::MatrixXd& bp = s.problem.pinned.empty() ? b[t] : pinned_b;
     if (!s.problem.pinned.empty()) {
       const std::size_t m = s.a_outer.size() - 1;
       for (std::size_t r = 0; r < m; ++r)
