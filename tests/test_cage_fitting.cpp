@@ -106,3 +106,67 @@ TEST_CASE("cage fitting rejects bad input") {
   const auto fit = fit_cage(c, r, V, F, {.iterations = 1});
   CHECK(fit.warnings.size() == 1);
 }
+
+namespace {
+
+// RMS of |p| - 1 over the rows of X (the radial error to the unit sphere).
+double radial_rms(const Positions& X) {
+  return std::sqrt((X.rowwise().norm().array() - 1.0).square().mean());
+}
+
+// The best radial RMS of s * X over the scale s (closed form: the RMS of
+// s r_i - 1 is minimal at s = sum r_i / sum r_i^2).
+std::pair<double, double> best_scale(const Positions& X) {
+  const Eigen::VectorXd r = X.rowwise().norm();
+  const double s = r.sum() / r.squaredNorm();
+  return {s, radial_rms(s * X)};
+}
+
+}  // namespace
+
+TEST_CASE("a cube cage fitted to a unit sphere reaches the best the scheme allows") {
+  // issue #6 target: the 6-face cube at Catmull-Clark level 3 comes within 5% of
+  // the best RMS radial error, about 0.75% of the radius for the level-3 refined
+  // vertices (the best uniformly scaled cube). Target: a normalised level-6
+  // octahedron, 32768 triangles (chord error below 1e-4 of the radius).
+  Cage oct;
+  oct.positions.resize(6, 3);
+  oct.positions << 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1;
+  oct.face_sizes.assign(8, 3);
+  oct.face_indices = {0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4, 2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5};
+  const auto s = subdivide(oct, {.scheme = SubdivisionScheme::bilinear, .levels = 6});
+  const Positions V = s.positions.rowwise().normalized();
+  const Triangles F = to_triangles(s.triangles);
+
+  const Cage cube = cube_cage();
+  const auto r = subdivide(cube, {.levels = 3, .compute_limit = true});
+  REQUIRE(r.positions.rows() == 386);
+
+  SUBCASE("refined level-3 vertices") {
+    const auto [scale, best] = best_scale(r.S * cube.positions);
+    // the issue's reference number, computed here rather than assumed
+    CHECK(best > 0.0075);
+    CHECK(best < 0.0076);
+    CHECK(scale == doctest::Approx(1.1551).epsilon(1e-3));
+    const auto fit = fit_cage(cube, r, V, F, {.iterations = 60, .fit_limit = false});
+    CHECK(fit.converged);
+    CHECK(fit.rms_distance.front() > 0.1);
+    const double err = radial_rms(fit.fine_positions);
+    CHECK(err <= 1.05 * 0.0075);  // the issue's target: within 5% of 0.75%
+    // a cube is a special cage: the fit must not be worse than the best scaled
+    // cube (the free-cage optimum is that cube, up to rotations and the modes
+    // S cannot see); the regulariser and the tessellated target cost < 0.1%
+    CHECK(err <= 1.001 * best);
+    CHECK(fit.cage_positions.colwise().mean().norm() < 1e-6);
+  }
+  SUBCASE("limit positions of the level-3 vertices") {
+    // the limit surface is farther from a sphere: its best scaled cube leaves 0.815%
+    const auto [scale, best] = best_scale(r.limit_S * cube.positions);
+    CHECK(best > 0.0081);
+    CHECK(best < 0.0082);
+    CHECK(scale == doctest::Approx(1.1677).epsilon(1e-3));
+    const auto fit = fit_cage(cube, r, V, F, {.iterations = 60});
+    CHECK(fit.converged);
+    CHECK(radial_rms(fit.fine_positions) <= 1.001 * best);
+  }
+}
