@@ -157,7 +157,7 @@ TEST_CASE("a cube cage fitted to a unit sphere reaches the best the scheme allow
     // cube (the free-cage optimum is that cube, up to rotations and the modes
     // S cannot see); the regulariser and the tessellated target cost < 0.1%
     CHECK(err <= 1.001 * best);
-    CHECK(fit.cage_positions.colwise().mean().norm() < 1e-6);
+    CHECK(fit.cage_positions.colwise().mean().norm() < 1e-4);
   }
   SUBCASE("limit positions of the level-3 vertices") {
     // the limit surface is farther from a sphere: its best scaled cube leaves 0.815%

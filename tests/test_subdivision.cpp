@@ -4,6 +4,7 @@
 #include <doctest/doctest.h>
 
 #include <opensubdiv/far/primvarRefiner.h>
+#include <opensubdiv/far/stencilTableFactory.h>
 #include <opensubdiv/far/topologyDescriptor.h>
 #include <Eigen/Geometry>
 #include <cmath>
@@ -189,6 +190,43 @@ Positions osd_reference(const Cage& c, OpenSubdiv::Sdc::SchemeType scheme, int l
   return out;
 }
 
+// The fine-level stencils of Far::StencilTableFactory as a dense #fine by #cage matrix.
+Eigen::MatrixXd osd_stencils(const Cage& c, OpenSubdiv::Sdc::SchemeType scheme, int levels) {
+  namespace Far = OpenSubdiv::Far;
+  std::vector<int> sizes(c.face_sizes.begin(), c.face_sizes.end());
+  std::vector<int> idx(c.face_indices.begin(), c.face_indices.end());
+  std::vector<int> pairs;
+  std::vector<float> sharp;
+  for (const auto& e : c.creases) {
+    pairs.insert(pairs.end(), {static_cast<int>(e.v0), static_cast<int>(e.v1)});
+    sharp.push_back(static_cast<float>(e.sharpness));
+  }
+  Far::TopologyDescriptor d;
+  d.numVertices = static_cast<int>(c.positions.rows());
+  d.numFaces = static_cast<int>(sizes.size());
+  d.numVertsPerFace = sizes.data();
+  d.vertIndicesPerFace = idx.data();
+  d.numCreases = static_cast<int>(sharp.size());
+  d.creaseVertexIndexPairs = pairs.data();
+  d.creaseWeights = sharp.data();
+  OpenSubdiv::Sdc::Options so;
+  so.SetVtxBoundaryInterpolation(OpenSubdiv::Sdc::Options::VTX_BOUNDARY_EDGE_AND_CORNER);
+  using F = Far::TopologyRefinerFactory<Far::TopologyDescriptor>;
+  std::unique_ptr<Far::TopologyRefiner> ref(F::Create(d, F::Options(scheme, so)));
+  ref->RefineUniform(Far::TopologyRefiner::UniformOptions(levels));
+  Far::StencilTableFactoryReal<double>::Options o;
+  o.generateIntermediateLevels = false;
+  o.generateOffsets = true;
+  std::unique_ptr<const Far::StencilTableReal<double>> t(
+      Far::StencilTableFactoryReal<double>::Create(*ref, o));
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(t->GetNumStencils(), d.numVertices);
+  for (int i = 0; i < t->GetNumStencils(); ++i) {
+    const auto st = t->GetStencil(i);
+    for (int k = 0; k < st.GetSize(); ++k) S(i, st.GetVertexIndices()[k]) += st.GetWeights()[k];
+  }
+  return S;
+}
+
 double distance_to_segment(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
                            const Eigen::Vector3d& b) {
   const Eigen::Vector3d ab = b - a;
@@ -301,6 +339,10 @@ TEST_CASE("S rows sum to one and S * cage equals OpenSubdiv's own refinement") {
     REQUIRE(ref.rows() == r.positions.rows());
     CHECK((ref - r.S * tc.cage.positions).cwiseAbs().maxCoeff() < 1e-12);
     CHECK((ref - r.positions).cwiseAbs().maxCoeff() < 1e-12);
+    // S itself equals OpenSubdiv's factorized stencil table of the fine level
+    const Eigen::MatrixXd table = osd_stencils(tc.cage, tc.osd, tc.levels);
+    REQUIRE(table.rows() == r.S.rows());
+    CHECK((table - Eigen::MatrixXd(r.S)).cwiseAbs().maxCoeff() < 1e-12);
     // S is linear in the cage: moved cages need no new refinement
     const Positions moved = 2.0 * tc.cage.positions.array() + 0.5;
     CHECK(((r.S * moved).array() - (2.0 * r.positions.array() + 0.5)).abs().maxCoeff() < 1e-12);

@@ -1,13 +1,11 @@
 // Uniform refinement with OpenSubdiv's Far API: TopologyDescriptor ->
-// TopologyRefiner -> RefineUniform, stencils from StencilTableFactoryReal<double>,
+// TopologyRefiner -> RefineUniform, stencils composed from PrimvarRefinerReal<double> weights,
 // limit masks and face-varying data through PrimvarRefinerReal<double>.
 
 #include "fairmesh/subdivision.hpp"
 
 #include <opensubdiv/far/error.h>
 #include <opensubdiv/far/primvarRefiner.h>
-#include <opensubdiv/far/stencilTable.h>
-#include <opensubdiv/far/stencilTableFactory.h>
 #include <opensubdiv/far/topologyDescriptor.h>
 #include <opensubdiv/far/topologyRefinerFactory.h>
 #include <Eigen/Geometry>
@@ -128,6 +126,77 @@ struct MaskRows {
   std::vector<Eigen::Triplet<double>>* out;
   MaskRow operator[](int i) const { return {out, i}; }
 };
+
+// Records one level of PrimvarRefiner::Interpolate as sparse rows: each child
+// vertex is a weighted sum of parent vertices and, for Catmull-Clark edge and
+// vertex points, of child face points computed earlier in the same level
+// (those references are expanded into their parent weights). PrimvarRefiner
+// writes one child vertex at a time (Clear, then its weights), so the rows are
+// appended to one flat buffer.
+struct LevelRows {
+  std::vector<std::pair<int, double>> entries;
+  std::vector<std::size_t> begin, end;  // per child vertex
+  int current = -1;
+  bool interleaved = false;  // a row written after another row was started
+  void start(int row) {
+    current = row;
+    begin[static_cast<std::size_t>(row)] = end[static_cast<std::size_t>(row)] = entries.size();
+  }
+  void add(int row, int col, double w) {
+    if (row != current) interleaved = true;
+    entries.emplace_back(col, w);
+    end[static_cast<std::size_t>(row)] = entries.size();
+  }
+};
+struct LevelRow {
+  LevelRows* s;
+  int row;
+  void Clear() const { s->start(row); }
+  void AddWithWeight(const IndexSource& src, double w) const {
+    if (w != 0.0) s->add(row, src.index, w);
+  }
+  void AddWithWeight(const LevelRow& other, double w) const {
+    if (w == 0.0) return;
+    const auto o = static_cast<std::size_t>(other.row);
+    for (std::size_t k = s->begin[o]; k < s->end[o]; ++k) {
+      const auto [c, x] = s->entries[k];  // a copy: add() may reallocate
+      s->add(row, c, w * x);
+    }
+  }
+};
+struct LevelRowsRef {
+  LevelRows* s;
+  LevelRow operator[](int i) const { return {s, i}; }
+};
+
+// The rows as a compressed row-major matrix: columns sorted, repeats summed.
+SparseMatrix to_sparse(LevelRows& level, Eigen::Index cols) {
+  const std::size_t rows = level.begin.size();
+  SparseMatrix M(static_cast<Eigen::Index>(rows), cols);
+  M.resizeNonZeros(static_cast<Eigen::Index>(level.entries.size()));
+  int* outer = M.outerIndexPtr();
+  int* inner = M.innerIndexPtr();
+  double* values = M.valuePtr();
+  int n = 0;
+  outer[0] = 0;
+  for (std::size_t i = 0; i < rows; ++i) {
+    auto* b = level.entries.data() + level.begin[i];
+    auto* e = level.entries.data() + level.end[i];
+    std::sort(b, e, [](const auto& x, const auto& y) { return x.first < y.first; });
+    for (auto* p = b; p < e; ++p) {
+      if (p > b && p->first == p[-1].first) {
+        values[n - 1] += p->second;
+      } else {
+        inner[n] = p->first;
+        values[n] = p->second;
+        ++n;
+      }
+    }
+    outer[i + 1] = n;
+  }
+  M.resizeNonZeros(n);
+  return M;
+}
 
 // ---------------------------------------------------------------- option mapping
 
@@ -297,11 +366,16 @@ std::uint32_t to_u32(Far::Index i) {
 // Eigen's pruned product was 20x slower here.
 SparseMatrix compose(const SparseMatrix& A, const SparseMatrix& B) {
   const auto rows = A.rows(), cols = B.cols();
-  std::vector<int> outer(static_cast<std::size_t>(rows) + 1, 0), inner;
   std::vector<int> marker(static_cast<std::size_t>(cols), -1), touched;
-  std::vector<double> values, acc(static_cast<std::size_t>(cols), 0.0);
-  inner.reserve(static_cast<std::size_t>(B.nonZeros()));
-  values.reserve(static_cast<std::size_t>(B.nonZeros()));
+  std::vector<double> acc(static_cast<std::size_t>(cols), 0.0);
+  // Written straight into the result's storage (no copy of the large arrays):
+  // estimate, each row of A mixes a few rows of B, which overlap.
+  const double per_row = B.rows() > 0 ? static_cast<double>(B.nonZeros()) / B.rows() : 0.0;
+  Eigen::Index capacity = static_cast<Eigen::Index>(2.0 * per_row * rows) + 16;
+  SparseMatrix M(rows, cols);
+  M.resizeNonZeros(capacity);
+  Eigen::Index n = 0;
+  M.outerIndexPtr()[0] = 0;
   for (Eigen::Index i = 0; i < rows; ++i) {
     touched.clear();
     for (SparseMatrix::InnerIterator a(A, i); a; ++a)
@@ -315,15 +389,22 @@ SparseMatrix compose(const SparseMatrix& A, const SparseMatrix& B) {
         acc[c] += a.value() * b.value();
       }
     std::sort(touched.begin(), touched.end());
+    if (n + static_cast<Eigen::Index>(touched.size()) > capacity) {
+      capacity = 2 * capacity + static_cast<Eigen::Index>(touched.size());
+      M.resizeNonZeros(capacity);  // keeps the entries written so far
+    }
+    int* inner = M.innerIndexPtr();
+    double* values = M.valuePtr();
     for (int c : touched)
       if (acc[static_cast<std::size_t>(c)] != 0.0) {
-        inner.push_back(c);
-        values.push_back(acc[static_cast<std::size_t>(c)]);
+        inner[n] = c;
+        values[n] = acc[static_cast<std::size_t>(c)];
+        ++n;
       }
-    outer[static_cast<std::size_t>(i) + 1] = static_cast<int>(inner.size());
+    M.outerIndexPtr()[i + 1] = static_cast<int>(n);
   }
-  return Eigen::Map<const SparseMatrix>(rows, cols, static_cast<Eigen::Index>(inner.size()),
-                                        outer.data(), inner.data(), values.data());
+  M.resizeNonZeros(n);
+  return M;
 }
 
 }  // namespace
@@ -521,61 +602,39 @@ SubdivisionResult subdivide(const Cage& cage, const SubdivisionOptions& options,
   progress.check();
 
   // ---- stencils: S is #fine by #cage
+  // The product of the per-level refinement matrices R_K ... R_1, each recorded
+  // from PrimvarRefiner's own weights (so creases, corners and boundary rules are
+  // OpenSubdiv's). Far::StencilTableFactory computes the same factorized
+  // stencils, but its StencilBuilder spent 3-4 s on a 5k-quad cage at level 3
+  // (allocation and copying); composing short sparse rows takes a fraction.
+  Far::PrimvarRefinerReal<double> primvar(*refiner);
   r.S.resize(nfine, nv);
   if (K == 0) {
     r.S.setIdentity();
   } else {
-    using StencilFactory = Far::StencilTableFactoryReal<double>;
-    StencilFactory::Options so;
-    so.interpolationMode = StencilFactory::INTERPOLATE_VERTEX;
-    so.generateOffsets = true;
-    so.generateControlVerts = false;
-    so.generateIntermediateLevels = false;
-    so.factorizeIntermediateLevels = true;
-    so.maxLevel = static_cast<unsigned>(K);
-    std::unique_ptr<const Far::StencilTableReal<double>> table(
-        StencilFactory::Create(*refiner, so));
-    if (!table || table->GetNumStencils() != nfine)
-      throw ProcessingError(
-          who + ": OpenSubdiv produced no stencil table for the fine level" +
-          (osd_messages.messages().empty() ? std::string() : " (" + osd_messages.joined() + ")"));
-    const auto& sizes = table->GetSizes();
-    const auto& offsets = table->GetOffsets();
-    const auto& idx = table->GetControlIndices();
-    const auto& w = table->GetWeights();
-    // Compressed row-major arrays filled directly: columns sorted per row,
-    // repeated control indices merged.
-    std::vector<int> outer(static_cast<std::size_t>(nfine) + 1, 0), inner;
-    std::vector<double> values;
-    inner.reserve(w.size());
-    values.reserve(w.size());
-    std::vector<std::pair<int, double>> row;
-    for (int i = 0; i < nfine; ++i) {
-      const auto off = static_cast<std::size_t>(offsets[static_cast<std::size_t>(i)]);
-      row.clear();
-      for (int k = 0; k < sizes[static_cast<std::size_t>(i)]; ++k)
-        row.emplace_back(idx[off + static_cast<std::size_t>(k)],
-                         w[off + static_cast<std::size_t>(k)]);
-      std::sort(row.begin(), row.end());
-      for (std::size_t k = 0; k < row.size(); ++k) {
-        if (k > 0 && row[k].first == row[k - 1].first) {
-          values.back() += row[k].second;
-        } else {
-          inner.push_back(row[k].first);
-          values.push_back(row[k].second);
-        }
-      }
-      outer[static_cast<std::size_t>(i) + 1] = static_cast<int>(inner.size());
+    for (int l = 1; l <= K; ++l) {
+      progress.check();
+      LevelRows level;
+      const auto nchild = static_cast<std::size_t>(refiner->GetLevel(l).GetNumVertices());
+      level.begin.assign(nchild, 0);
+      level.end.assign(nchild, 0);
+      level.entries.reserve(nchild * 8);
+      LevelRowsRef out{&level};
+      primvar.Interpolate(l, IndexSources{}, out);
+      if (level.interleaved)
+        throw ProcessingError(who + ": unexpected OpenSubdiv refinement order at level " +
+                              std::to_string(l));
+      SparseMatrix R = to_sparse(level, refiner->GetLevel(l - 1).GetNumVertices());
+      r.S = l == 1 ? std::move(R) : compose(R, r.S);
     }
-    r.S = Eigen::Map<const SparseMatrix>(nfine, nv, static_cast<Eigen::Index>(inner.size()),
-                                         outer.data(), inner.data(), values.data());
+    if (r.S.rows() != nfine || r.S.cols() != nv)
+      throw ProcessingError(who + ": OpenSubdiv's refinement weights do not match the fine level");
   }
   r.positions = r.S * cage.positions;
   progress.report("subdivide: attributes", 0.6);
   progress.check();
 
   // ---- face-varying channels
-  Far::PrimvarRefinerReal<double> primvar(*refiner);
   for (std::size_t c = 0; c < cage.face_varying.size(); ++c) {
     const int channel = static_cast<int>(c);
     RowBuffer src = to_buffer(cage.face_varying[c].values);
