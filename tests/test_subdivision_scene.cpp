@@ -9,6 +9,7 @@
 #include <set>
 
 #include "fairmesh/error.hpp"
+#include "fairmesh/io.hpp"
 #include "fairmesh/pipeline.hpp"
 #include "fairmesh/subdivision_scene.hpp"
 #include "scene_fixtures.hpp"
@@ -411,4 +412,118 @@ TEST_CASE("the fit stage: a seamed cube cage fitted to the pipeline's reference 
   CHECK_THROWS_AS(
       registry.create("fit", parse_step("fit:target=/nonexistent/x.glb", registry).options),
       InputError);
+}
+
+namespace {
+
+// The unit cube as 6 OBJ quads (v lines 0..7 = the corners, 0-based), followed by `tags`.
+std::string cube_obj(const std::string& tags, bool with_uvs = false) {
+  std::string t;
+  for (int i = 0; i < 8; ++i)
+    t += "v " + std::to_string(i & 1) + " " + std::to_string((i >> 1) & 1) + " " +
+         std::to_string((i >> 2) & 1) + "\n";
+  const int f[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                       {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  if (with_uvs) t += "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n";
+  for (int k = 0; k < 6; ++k) {
+    if (with_uvs && k == 3) t += "usemtl second\n";
+    t += "f";
+    for (int j = 0; j < 4; ++j)
+      t += " " + std::to_string(f[k][j] + 1) + (with_uvs ? "/" + std::to_string(j + 1) : "");
+    t += "\n";
+  }
+  return t + tags;
+}
+
+}  // namespace
+
+TEST_CASE("OBJ t crease / t corner tags become crease tags and are written back") {
+  const auto dir = fixtures::temp_dir("obj_crease_tags");
+  SUBCASE("one primitive, vertex i is v line i") {
+    fixtures::write_text(dir / "tags.obj", cube_obj("t crease 2/1 0 1 10\n"
+                                                    "t crease 4/2 1 3 3 2 2.5 0.5\n"
+                                                    "t corner 1/1 7 4\n"
+                                                    "t interpolateboundary 1/0 1\n"));
+    const Scene s = read_scene(dir / "tags.obj");
+    const CreaseTags tags = crease_tags_from_scene(s, s.meshes[0]);
+    REQUIRE(tags.edges.size() == 3);
+    CHECK(tags.edges[0].a == 0);
+    CHECK(tags.edges[0].b == 1);
+    CHECK(tags.edges[0].sharpness == 10.0);
+    CHECK(tags.edges[1].sharpness == 2.5);
+    CHECK(tags.edges[2].a == 3);
+    CHECK(tags.edges[2].b == 2);
+    CHECK(tags.edges[2].sharpness == 0.5);
+    REQUIRE(tags.corners.size() == 1);
+    CHECK(tags.corners[0].vertex == 7);
+    CHECK(tags.corners[0].sharpness == 4.0);
+    bool warned = false;
+    for (const auto& w : s.warnings)
+      warned = warned || w.find("'t interpolateboundary'") != std::string::npos;
+    CHECK(warned);
+    // the subdivision honours them
+    MeshCage mc = cage_from_mesh(s.meshes[0]);
+    apply_crease_tags(mc, tags, tags.source);
+    CHECK(mc.cage.creases.size() == 3);
+    CHECK(mc.cage.corners.size() == 1);
+    // written back unchanged by a round trip, one tag per edge
+    write_scene(s, dir / "back.obj");
+    const std::string text = fixtures::read_text(dir / "back.obj");
+    CHECK(text.find("t crease 2/1 0 1 10\n") != std::string::npos);
+    CHECK(text.find("t crease 2/1 1 3 2.5\n") != std::string::npos);
+    CHECK(text.find("t crease 2/1 3 2 0.5\n") != std::string::npos);
+    CHECK(text.find("t corner 1/1 7 4\n") != std::string::npos);
+    const Scene again = read_scene(dir / "back.obj");
+    CHECK(crease_tags_from_scene(again, again.meshes[0]).edges.size() == 3);
+  }
+  SUBCASE("two materials and UVs: tags follow the v lines") {
+    fixtures::write_text(dir / "uv.obj", cube_obj("t crease 2/1 2 3 inf_is_not_a_number\n", true));
+    CHECK_THROWS_AS(read_scene(dir / "uv.obj"), InputError);
+    fixtures::write_text(dir / "uv.obj", cube_obj("t crease 2/1 2 3 10\n", true));
+    const Scene s = read_scene(dir / "uv.obj");
+    REQUIRE(s.meshes[0].primitives.size() == 2);
+    const CreaseTags tags = crease_tags_from_scene(s, s.meshes[0]);
+    REQUIRE(tags.edges.size() == 1);
+    MeshCage mc = cage_from_mesh(s.meshes[0]);
+    apply_crease_tags(mc, tags, tags.source);
+    REQUIRE(mc.cage.creases.size() == 1);
+    // the welded cage vertices of the tagged edge sit at the v lines' positions
+    const auto& e = mc.cage.creases[0];
+    CHECK((mc.cage.positions.row(e.v0) - Eigen::RowVector3d(0, 1, 0)).norm() == 0.0);
+    CHECK((mc.cage.positions.row(e.v1) - Eigen::RowVector3d(1, 1, 0)).norm() == 0.0);
+    write_scene(s, dir / "uv_back.obj");
+    CHECK(fixtures::read_text(dir / "uv_back.obj").find("t crease 2/1 2 3 10\n") !=
+          std::string::npos);
+  }
+  SUBCASE("bad tags: one-line InputError naming the file and line") {
+    const std::pair<const char*, const char*> bad[] = {
+        {"t crease 2/1 0 8 10\n", "names vertex 8 but the file has 8 vertices"},
+        {"t crease 3/1 0 1 2 10\n", "pairs"},
+        {"t crease 2/1 0 1 -1\n", "must be finite and >= 0"},
+        {"t crease 2/2 0 1 1\n", "expects 2 sharpness values"},
+        {"t crease 2/1 0 0 1\n", "to itself"},
+        {"t crease x/1 0 1 1\n", "tag counts"},
+        {"t corner 1/1 -3 1\n", "out of range"},
+    };
+    for (const auto& [tag, message] : bad) {
+      CAPTURE(tag);
+      fixtures::write_text(dir / "bad.obj", cube_obj(tag));
+      try {
+        (void)read_scene(dir / "bad.obj");
+        FAIL("no error");
+      } catch (const InputError& e) {
+        const std::string what = e.what();
+        CHECK(what.find("bad.obj") != std::string::npos);
+        CHECK(what.find(":15") != std::string::npos);  // the tag's line
+        CHECK(what.find(message) != std::string::npos);
+        CHECK(what.find('\n') == std::string::npos);
+      }
+    }
+    // an edge the faces do not have (a face diagonal) fails when it is applied
+    fixtures::write_text(dir / "diag.obj", cube_obj("t crease 2/1 0 3 10\n"));
+    const Scene s = read_scene(dir / "diag.obj");
+    MeshCage mc = cage_from_mesh(s.meshes[0]);
+    CHECK_THROWS_AS(apply_crease_tags(mc, crease_tags_from_scene(s, s.meshes[0]), "diag.obj"),
+                    InputError);
+  }
 }

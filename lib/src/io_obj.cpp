@@ -5,6 +5,14 @@
 // primitive per material, mtllib is remembered; g/o/s/mg are tolerated, l/p and
 // free-form statements are skipped and reported in Scene::warnings.
 //
+// Subdivision tags in OpenSubdiv's shape-file syntax, `t NAME NINT/NFLOAT[/NSTRING]
+// ints... floats... [strings...]` with 0-based vertex indices: `t crease` (int
+// pairs a b, one sharpness for all pairs or one per pair) and `t corner` (vertices,
+// one sharpness or one each) are kept in MeshFileSource and become the cage's
+// edge / vertex sharpness in `fairmesh subdivide` and `fit`; other tags (hole,
+// interpolateboundary, ...) are skipped with a warning. The writer writes the
+// tags back while the mesh still has the file's vertices and the tagged edges.
+//
 // Vertex layout: when the file has one material group and no face uses vt or vn,
 // vertex i of the primitive is `v` line i (unreferenced vertices kept). Otherwise
 // the vertices of a primitive are its distinct (v, vt, vn) corners in order of
@@ -15,7 +23,9 @@
 // reading and back on writing.
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <memory>
 
@@ -93,6 +103,7 @@ class ObjParser {
   void statement(const char* b, const char* e);
   void parse_vertex(const char* p, const char* e);
   void parse_face(const char* p, const char* e);
+  void parse_tag(const char* p, const char* e);
   int numbers(const char* p, const char* e, double* out, int max, const char* what);
   std::uint32_t resolve(std::int64_t idx, std::size_t count, const char* what);
   void check_count(std::size_t n, const char* what) {
@@ -134,6 +145,9 @@ class ObjParser {
   std::vector<std::string> mtllibs_;
   std::vector<std::string> object_names_;
   std::vector<std::string> comments_;
+  std::vector<MeshFileSource::ObjCrease> creases_;
+  std::vector<MeshFileSource::ObjCorner> corners_;
+  std::vector<std::size_t> crease_lines_, corner_lines_;  // for range errors in build()
 
   std::size_t skipped_lines_ = 0, skipped_points_ = 0, short_faces_ = 0;
   std::map<std::string, std::size_t> unsupported_;
@@ -258,6 +272,94 @@ void ObjParser::parse_face(const char* p, const char* e) {
   g.sizes.push_back(static_cast<std::uint32_t>(n));
 }
 
+void ObjParser::parse_tag(const char* p, const char* e) {
+  auto token = [&]() {
+    while (p < e && is_blank(*p)) ++p;
+    const char* b = p;
+    while (p < e && !is_blank(*p)) ++p;
+    return std::string_view(b, static_cast<std::size_t>(p - b));
+  };
+  const std::string_view name = token();
+  const std::string_view counts = token();
+  if (name.empty() || counts.empty())
+    fail_at(file_, line_, "a 't' tag needs a name and NINT/NFLOAT counts");
+  // NINT/NFLOAT[/NSTRING]
+  std::int64_t n[3] = {0, 0, 0};
+  int parts = 0;
+  const char* c = counts.data();
+  const char* ce = c + counts.size();
+  while (c < ce && parts < 3) {
+    const char* q = parse_int(c, ce, n[parts]);
+    if (q == nullptr || n[parts] < 0 || n[parts] > 1 << 24 || (q < ce && *q != '/'))
+      fail_at(file_, line_,
+              "cannot parse tag counts '" + std::string(counts) + "' (expected NINT/NFLOAT)");
+    ++parts;
+    c = q < ce ? q + 1 : q;
+  }
+  if (parts < 2 || c < ce)
+    fail_at(file_, line_,
+            "cannot parse tag counts '" + std::string(counts) + "' (expected NINT/NFLOAT)");
+  const bool crease = name == "crease", corner = name == "corner";
+  if (!crease && !corner) {
+    ++unsupported_["t " + std::string(name.substr(0, 32))];
+    return;
+  }
+  std::vector<std::uint32_t> ints;
+  for (std::int64_t i = 0; i < n[0]; ++i) {
+    const std::string_view t = token();
+    std::int64_t v = 0;
+    const char* q = t.empty() ? nullptr : parse_int(t.data(), t.data() + t.size(), v);
+    if (q != t.data() + t.size() || t.empty())
+      fail_at(file_, line_,
+              "tag '" + std::string(name) + "' expects " + std::to_string(n[0]) +
+                  " vertex indices, found '" + std::string(t) + "'");
+    if (v < 0 || v > static_cast<std::int64_t>(std::numeric_limits<std::uint32_t>::max() - 1))
+      fail_at(file_, line_,
+              "tag '" + std::string(name) + "' vertex index " + std::to_string(v) +
+                  " is out of range (0-based indices)");
+    ints.push_back(static_cast<std::uint32_t>(v));
+  }
+  std::vector<double> floats;
+  for (std::int64_t i = 0; i < n[1]; ++i) {
+    const std::string_view t = token();
+    double v = 0;
+    const char* q = t.empty() ? nullptr : parse_double(t.data(), t.data() + t.size(), v);
+    if (q != t.data() + t.size() || t.empty())
+      fail_at(file_, line_,
+              "tag '" + std::string(name) + "' expects " + std::to_string(n[1]) +
+                  " sharpness values, found '" + std::string(t) + "'");
+    if (!std::isfinite(v) || v < 0)
+      fail_at(file_, line_,
+              "tag '" + std::string(name) + "' sharpness " + std::string(t) +
+                  " must be finite and >= 0");
+    floats.push_back(v);
+  }
+  const std::size_t items = crease ? ints.size() / 2 : ints.size();
+  if ((crease && ints.size() % 2 != 0) || items == 0)
+    fail_at(file_, line_,
+            crease ? "a 't crease' tag needs vertex index pairs (NINT even, > 0)"
+                   : "a 't corner' tag needs at least one vertex index");
+  if (floats.size() != 1 && floats.size() != items)
+    fail_at(file_, line_,
+            "tag '" + std::string(name) + "' needs one sharpness, or one per " +
+                (crease ? "edge" : "vertex") + ", found " + std::to_string(floats.size()));
+  check_count(creases_.size() + corners_.size() + items, "tags");
+  for (std::size_t i = 0; i < items; ++i) {
+    const double s = floats.size() == 1 ? floats[0] : floats[i];
+    if (crease) {
+      if (ints[2 * i] == ints[2 * i + 1])
+        fail_at(file_, line_,
+                "a 't crease' edge joins vertex " + std::to_string(ints[2 * i]) + " to itself");
+      creases_.push_back({ints[2 * i], ints[2 * i + 1], s});
+      crease_lines_.push_back(line_);
+    } else {
+      corners_.push_back({ints[i], s});
+      corner_lines_.push_back(line_);
+    }
+  }
+  // string arguments (none for crease / corner) are ignored
+}
+
 void ObjParser::statement(const char* b, const char* e) {
   while (b < e && is_blank(*b)) ++b;
   while (e > b && is_space(e[-1])) --e;
@@ -316,6 +418,8 @@ void ObjParser::statement(const char* b, const char* e) {
   } else if (key == "g" || key == "s" || key == "mg" || key == "lod" || key == "usemap" ||
              key == "maplib" || key == "shadow_obj" || key == "trace_obj") {
     // grouping / smoothing / display attributes: no geometry
+  } else if (key == "t") {
+    parse_tag(rest, e);
   } else if (key == "l") {
     ++skipped_lines_;
   } else if (key == "p") {
@@ -379,6 +483,18 @@ Scene ObjParser::build() {
   doc->obj_vt_count = nvt_;
   doc->obj_vn_count = nvn_;
   doc->obj_color_components = col_.empty() ? 0 : color_components_;
+  for (std::size_t i = 0; i < creases_.size(); ++i)
+    if (std::max(creases_[i].a, creases_[i].b) >= nv_)
+      fail_at(file_, crease_lines_[i],
+              "'t crease' names vertex " + std::to_string(std::max(creases_[i].a, creases_[i].b)) +
+                  " but the file has " + std::to_string(nv_) + " vertices (0-based indices)");
+  for (std::size_t i = 0; i < corners_.size(); ++i)
+    if (corners_[i].v >= nv_)
+      fail_at(file_, corner_lines_[i],
+              "'t corner' names vertex " + std::to_string(corners_[i].v) + " but the file has " +
+                  std::to_string(nv_) + " vertices (0-based indices)");
+  doc->obj_creases = std::move(creases_);
+  doc->obj_corners = std::move(corners_);
 
   Mesh mesh;
   mesh.name = object_names_.size() == 1 && !object_names_[0].empty() ? object_names_[0]
@@ -748,6 +864,51 @@ std::string write_obj(const Scene& scene, const WriterInput& in, const WriteOpti
         write_corner(out, pl.v[i], pl.has_vt ? pl.vt[i] : 0, pl.has_vn ? pl.vn[i] : 0, pl.has_vt,
                      pl.has_vn);
       }
+      out.put('\n');
+    }
+  }
+
+  // Subdivision tags, while the vertices are still the file's (v line i is the
+  // line the tag names) and only for edges the written faces still have.
+  const bool same_vertices =
+      use_map || (doc && doc->obj_vertices.empty() && scene.meshes.size() == 1 &&
+                  in.parts.size() == 1 && in.parts[0].primitive->source_primitive == 0 &&
+                  in.parts[0].primitive->vertex_count() == doc->obj_v_count);
+  if (doc && same_vertices && (!doc->obj_creases.empty() || !doc->obj_corners.empty())) {
+    std::vector<std::uint64_t> edges;
+    for (std::size_t k = 0; k < in.parts.size(); ++k) {
+      const Primitive& prim = *in.parts[k].primitive;
+      if (prim.mode != PrimitiveMode::triangles) continue;
+      std::size_t c = 0;
+      for (std::size_t f = 0, nf = prim.face_count(); f < nf; ++f) {
+        const std::uint32_t n = face_size(prim, f);
+        for (std::uint32_t j = 0; j < n; ++j) {
+          std::uint64_t a = lines[k].v[prim.indices[c + j]];
+          std::uint64_t b = lines[k].v[prim.indices[c + (j + 1) % n]];
+          if (a > b) std::swap(a, b);
+          edges.push_back(a << 32 | b);
+        }
+        c += n;
+      }
+    }
+    std::sort(edges.begin(), edges.end());
+    for (const auto& t : doc->obj_creases) {
+      const std::uint64_t a = std::min(t.a, t.b), b = std::max(t.a, t.b);
+      if (!std::binary_search(edges.begin(), edges.end(), a << 32 | b)) continue;
+      out.put("t crease 2/1 ");
+      out.uint(t.a);
+      out.put(' ');
+      out.uint(t.b);
+      out.put(' ');
+      out.num(t.sharpness);
+      out.put('\n');
+    }
+    for (const auto& t : doc->obj_corners) {
+      if (t.v >= vtab.size()) continue;
+      out.put("t corner 1/1 ");
+      out.uint(t.v);
+      out.put(' ');
+      out.num(t.sharpness);
       out.put('\n');
     }
   }

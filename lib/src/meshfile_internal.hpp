@@ -59,6 +59,18 @@ struct MeshFileSource {
   };
   std::vector<ObjLooseVertex> obj_unreferenced;
   int obj_color_components = 0;  ///< 0, 3 or 4 numbers after xyz on `v` lines
+  /// OpenSubdiv shape-file tags `t crease 2/1 a b s` and `t corner 1/1 v s`:
+  /// 0-based `v` line indices, sharpness >= 0 (OpenSubdiv's scale, >= 10 sharp).
+  struct ObjCrease {
+    std::uint32_t a = 0, b = 0;
+    double sharpness = 0;
+  };
+  struct ObjCorner {
+    std::uint32_t v = 0;
+    double sharpness = 0;
+  };
+  std::vector<ObjCrease> obj_creases;
+  std::vector<ObjCorner> obj_corners;
 };
 
 /// The mesh-file source data of a scene, or null (built in code, or glTF).

@@ -91,7 +91,7 @@ StageInfo subdivide_stage_info() {
       choice_option("crease_method", "decay of semi-sharp creases", "uniform",
                     {"uniform", "chaikin"}),
       bool_option("smooth_triangles", "catmark: smooth-triangle weights on triangle faces", false),
-      bool_option("creases", "read crease tags from glTF mesh.extras.fairmesh_creases", true),
+      bool_option("creases", "read crease tags (glTF mesh.extras.fairmesh_creases, OBJ t crease/corner)", true),
       bool_option("weld", "merge bit-identical positions into one cage vertex (seams stay closed)",
                   true),
       integer_option("max_faces", "refuse refinements beyond this many fine faces per mesh",

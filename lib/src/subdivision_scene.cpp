@@ -13,11 +13,13 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <numeric>
+#include <optional>
 #include <unordered_map>
 #include <unordered_set>
 
 #include "fairmesh/error.hpp"
 #include "gltf_document.hpp"
+#include "meshfile_internal.hpp"
 
 namespace fairmesh {
 
@@ -351,7 +353,72 @@ CreaseTags parse_crease_extras(std::string_view extras_json, const std::string& 
   return tags;
 }
 
+namespace {
+
+// OBJ `t crease` / `t corner` tags (0-based v lines) as primitive-local tags,
+// while the mesh still has the file's vertex layout; empty otherwise.
+CreaseTags obj_crease_tags(const Scene& scene, const detail::MeshFileSource& doc,
+                           const Mesh& mesh) {
+  CreaseTags tags;
+  if (doc.obj_creases.empty() && doc.obj_corners.empty()) return tags;
+  if (mesh.source_mesh != 0 || scene.meshes.size() != 1) return tags;
+  // v line -> the (primitive, vertex) copies of it
+  std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> copies(doc.obj_v_count);
+  if (doc.obj_vertices.empty()) {
+    if (mesh.primitives.size() != 1 || mesh.primitives[0].vertex_count() != doc.obj_v_count)
+      return tags;
+    for (std::uint32_t v = 0; v < doc.obj_v_count; ++v) copies[v].push_back({0, v});
+  } else {
+    for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
+      const int sp = mesh.primitives[p].source_primitive;
+      if (sp < 0 || static_cast<std::size_t>(sp) >= doc.obj_vertices.size() ||
+          doc.obj_vertices[static_cast<std::size_t>(sp)].v.size() !=
+              mesh.primitives[p].vertex_count())
+        return tags;  // the primitives were changed: the tags no longer apply
+      const auto& src = doc.obj_vertices[static_cast<std::size_t>(sp)].v;
+      for (std::size_t i = 0; i < src.size(); ++i)
+        if (src[i] < copies.size())
+          copies[src[i]].push_back({static_cast<std::uint32_t>(p), static_cast<std::uint32_t>(i)});
+    }
+  }
+  const std::string where =
+      (scene.source_path.empty() ? std::string("scene") : detail::display_name(scene.source_path)) +
+      ": mesh '" + mesh.name + "'";
+  tags.source = where;
+  auto unused = [&](std::uint32_t v) {
+    return InputError(where + ": OBJ tag names vertex " + std::to_string(v) +
+                      " (0-based), which no face uses");
+  };
+  for (const auto& t : doc.obj_creases) {
+    if (t.a >= copies.size() || t.b >= copies.size() || copies[t.a].empty()) throw unused(t.a);
+    if (copies[t.b].empty()) throw unused(t.b);
+    // a primitive holding both ends (the primitive of a face with that edge)
+    std::optional<CreaseTags::Edge> e;
+    for (const auto& [pa, va] : copies[t.a]) {
+      for (const auto& [pb, vb] : copies[t.b])
+        if (pa == pb) {
+          e = CreaseTags::Edge{pa, va, vb, t.sharpness};
+          break;
+        }
+      if (e) break;
+    }
+    if (!e)
+      throw InputError(where + ": OBJ 't crease' " + std::to_string(t.a) + " " +
+                       std::to_string(t.b) + " is not an edge of the mesh");
+    tags.edges.push_back(*e);
+  }
+  for (const auto& t : doc.obj_corners) {
+    if (t.v >= copies.size() || copies[t.v].empty()) throw unused(t.v);
+    tags.corners.push_back({copies[t.v][0].first, copies[t.v][0].second, t.sharpness});
+  }
+  return tags;
+}
+
+}  // namespace
+
 CreaseTags crease_tags_from_scene(const Scene& scene, const Mesh& mesh) {
+  if (const detail::MeshFileSource* mf = detail::mesh_file_source(scene))
+    return mf->format == FileFormat::obj ? obj_crease_tags(scene, *mf, mesh) : CreaseTags{};
   const SourceDocument* doc = detail::gltf_document(scene);
   if (!doc || mesh.source_mesh < 0) return {};
   const auto meshes = doc->json.find("meshes");

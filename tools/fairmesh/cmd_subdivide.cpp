@@ -118,7 +118,8 @@ void add_subdivide_command(CLI::App& app, CommandContext& ctx) {
       "Modes: limit (OpenSubdiv limit surface, exact normals), refined (level-K control points),\n"
       "interpolate (global least-squares surface through the cage vertices), approximate\n"
       "(least-squares surface keeping the cage face barycenters). Creases come from glTF\n"
-      "mesh.extras.fairmesh_creases (see docs/subdivision.md). Same as\n"
+      "mesh.extras.fairmesh_creases or OBJ 't crease' / 't corner' tags (see\n"
+      "docs/subdivision.md). Same as\n"
       "'fairmesh run --stage subdivide:levels=K,mode=M IN OUT'.\n"
       "Example: fairmesh subdivide cage.glb smooth.glb --levels 3 --mode interpolate");
   sub->add_option("input", a->in, "Input scene or mesh file")->required();
@@ -155,7 +156,8 @@ void add_subdivide_command(CLI::App& app, CommandContext& ctx) {
   sub->add_flag(
       "--no-feature-curves", a->no_feature_curves,
       "interpolate/approximate: treat creases and the boundary like the rest of the surface");
-  sub->add_flag("--no-creases", a->no_creases, "Ignore glTF mesh.extras.fairmesh_creases");
+  sub->add_flag("--no-creases", a->no_creases,
+                "Ignore crease tags (glTF fairmesh_creases, OBJ t crease/corner)");
   sub->add_flag("--triangulate", a->triangulate,
                 "OBJ/PLY/OFF: write triangles instead of the fine quads");
   sub->add_flag("--quads", a->quads,

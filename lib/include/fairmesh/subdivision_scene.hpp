@@ -96,7 +96,8 @@ struct CreaseTags {
 /// (e.g. "scene.gltf: mesh 'Cube'") for a malformed value.
 CreaseTags parse_crease_extras(std::string_view extras_json, const std::string& where);
 
-/// The crease tags of `mesh` from the glTF mesh.extras of the scene's source
+/// The crease tags of `mesh`: OBJ `t crease` / `t corner` tags (while the mesh
+/// still has the file's vertices) or the glTF mesh.extras of the scene's source
 /// document (the mesh Mesh::source_mesh names); empty when the scene was not read
 /// from glTF, the mesh was created by processing, or it has no tags. Throws
 /// InputError naming the file and mesh for a malformed value.
