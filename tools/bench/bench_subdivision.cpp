@@ -16,6 +16,7 @@
 #include <opensubdiv/far/topologyDescriptor.h>
 #include <OpenMesh/Tools/Decimater/DecimaterT.hh>
 #include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
+#include <algorithm>
 #include <array>
 #include <cstdlib>
 #include <fstream>
@@ -24,15 +25,19 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include <Eigen/Dense>
 
 #include "bench_common.hpp"
 #include "fairmesh/baselines_subdivision.hpp"
 #include "fairmesh/cage_fitting.hpp"
 #include "fairmesh/closest_point.hpp"
 #include "fairmesh/fair_subdivision.hpp"
+#include "fairmesh/io.hpp"
 #include "fairmesh/metrics.hpp"
 #include "fairmesh/subdivision.hpp"
 #include "fairmesh/subdivision_scene.hpp"
@@ -216,29 +221,83 @@ Triangles fan_triangles(const Cage& c) {
   return F;
 }
 
-// The RMS closest-point distance of the level-K limit surface of `c` scaled by
-// s about the origin, minimised over s by golden-section search: the best a
-// uniformly scaled cage can do.
-std::pair<double, double> best_uniform_scale(const Cage& c, const SubdivisionResult& r,
-                                             const ClosestPointTree& tree) {
-  const Positions base = r.limit_S * c.positions;
-  auto rms = [&](double s) {
-    const Positions X = s * base;
-    const auto cp = tree.closest_batch(X);
-    double sq = 0;
-    for (const auto& p : cp) sq += p.distance() * p.distance();
-    return std::sqrt(sq / static_cast<double>(cp.size()));
+// RMS of |p| - 1 over the rows of X: the radial error to the unit sphere.
+double radial_rms(const Positions& X) {
+  return std::sqrt((X.rowwise().norm().array() - 1.0).square().mean());
+}
+
+// The best uniformly scaled copy of the fine vertices X = M * cube (closed form:
+// the RMS of s r_i - 1 is smallest at s = sum r_i / sum r_i^2): {scale, RMS}.
+std::pair<double, double> best_uniform_scale(const Positions& X) {
+  const Eigen::VectorXd r = X.rowwise().norm();
+  const double s = r.sum() / r.squaredNorm();
+  return {s, radial_rms(s * X)};
+}
+
+// Levenberg-Marquardt on sum_i (|(M P)_i| - 1)^2 over all cage coordinates (dense:
+// for the 8-vertex cube only): the best any cage can do on the unit sphere.
+Positions free_cage_optimum(const SparseMatrix& M, Positions P, int iterations = 100) {
+  const Eigen::MatrixXd D = M;
+  const Eigen::Index n = D.rows(), m = D.cols();
+  auto cost = [&](const Positions& Q) {
+    return ((D * Q).rowwise().norm().array() - 1.0).square().sum();
   };
-  double a = 0.5, b = 2.5;
-  const double g = (std::sqrt(5.0) - 1) / 2;
-  for (int it = 0; it < 80; ++it) {
-    const double x1 = b - g * (b - a), x2 = a + g * (b - a);
-    if (rms(x1) < rms(x2))
-      b = x2;
-    else
-      a = x1;
+  double lambda = 1e-3;
+  for (int it = 0; it < iterations; ++it) {
+    const Positions X = D * P;
+    Eigen::MatrixXd J(n, 3 * m);
+    Eigen::VectorXd res(n);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double r = X.row(i).norm();
+      res(i) = r - 1.0;
+      const Eigen::RowVector3d u = X.row(i) / r;
+      for (Eigen::Index c = 0; c < m; ++c)
+        for (int k = 0; k < 3; ++k) J(i, 3 * c + k) = D(i, c) * u(k);
+    }
+    const Eigen::MatrixXd H = J.transpose() * J;
+    const Eigen::VectorXd g = J.transpose() * res;
+    const double before = cost(P);
+    for (int tries = 0; tries < 30; ++tries) {
+      Eigen::MatrixXd A = H;
+      A.diagonal().array() += lambda * (1.0 + H.diagonal().array());
+      const Eigen::VectorXd d = A.ldlt().solve(-g);
+      Positions Q = P;
+      for (Eigen::Index c = 0; c < m; ++c)
+        for (int k = 0; k < 3; ++k) Q(c, k) += d(3 * c + k);
+      if (cost(Q) < before) {
+        P = Q;
+        lambda *= 0.3;
+        break;
+      }
+      lambda *= 10.0;
+    }
   }
-  return {0.5 * (a + b), rms(0.5 * (a + b))};
+  return P;
+}
+
+// A cage read from a mesh file through the scene path `fairmesh subdivide` uses.
+Cage cage_from_file(const std::string& path, const std::string& name) {
+  const Scene scene = read_scene(path);
+  MeshCage mc = cage_from_mesh(scene.meshes.at(0));
+  mc.cage.name = name;
+  return mc.cage;
+}
+
+// The cage's faces fanned into a triangle cage (for the triangle-only schemes).
+Cage fan_triangulated(const Cage& c) {
+  Cage t;
+  t.name = c.name + " (fan-triangulated)";
+  t.positions = c.positions;
+  std::size_t k = 0;
+  for (std::uint32_t n : c.face_sizes) {
+    for (std::uint32_t i = 1; i + 1 < n; ++i) {
+      t.face_sizes.push_back(3);
+      t.face_indices.insert(t.face_indices.end(),
+                            {c.face_indices[k], c.face_indices[k + i], c.face_indices[k + i + 1]});
+    }
+    k += n;
+  }
+  return t;
 }
 
 // The 1-minute load average (the machine is shared: timings depend on it).
@@ -251,7 +310,7 @@ std::string load_average() {
 
 int main(int argc, char** argv) {
   const std::string load_before = load_average();
-  int runs = 3, levels = 3, solve_levels = 2;
+  int runs = 3, levels = 3, solve_levels = 3;
   std::string out = "docs/benchmarks/subdivision.md";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -291,9 +350,10 @@ int main(int argc, char** argv) {
       << "| input | surface | output V / F | weld + refine s | rebuild primitives s | total s |\n"
       << "|---|---|---|---|---|---|\n";
   std::ostringstream solve_table;
-  solve_table << "| cage | mode | level | fine V | unknowns | assembly s | analysis s | factor s | "
-                 "solve s | backend |\n"
-              << "|---|---|---|---|---|---|---|---|---|---|\n";
+  solve_table
+      << "| cage | mode | level | fine V | unknowns | nnz(factor) | refine s | assembly s | "
+         "analysis s | factor s | solve s | total s | backend |\n"
+      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& tc : cases) {
     const Cage& c = tc.cage;
     std::cerr << tc.cage.name << ": " << c.vertex_count() << " V, " << c.face_count() << " F\n";
@@ -339,69 +399,132 @@ int main(int argc, char** argv) {
                   << fmt(rep.rebuild_seconds) << " | " << fmt(total) << " |\n";
     }
 
-    // the global solve on the level-`solve_levels` connectivity
-    const auto rs =
-        subdivide(c, {.scheme = tc.scheme, .levels = solve_levels, .compute_limit = true});
+    // refinement + the global solve on the level-`solve_levels` connectivity,
+    // what `fairmesh subdivide --mode interpolate|approximate` runs per mesh
     for (auto mode : {FairSubdivisionMode::interpolate, FairSubdivisionMode::approximate}) {
-      FairSubdivisionSolver solver(c, rs, {.mode = mode, .feature_sharpness = 1e9});
-      const PrecomputeReport pre = solver.precompute();
-      const auto fr = solver.solve(c.positions);
-      solve_table << "| " << c.name << " | "
-                  << (mode == FairSubdivisionMode::interpolate ? "interpolate" : "approximate")
-                  << " | " << solve_levels << " | " << rs.positions.rows() << " | " << pre.unknowns
-                  << " | " << fmt(pre.assembly_seconds) << " | " << fmt(pre.analysis_seconds)
-                  << " | " << fmt(pre.factorization_seconds) << " | " << fmt(fr.solve_seconds)
-                  << " | " << to_string(pre.backend) << " |\n";
-      std::cerr << "  "
-                << (mode == FairSubdivisionMode::interpolate ? "interpolate" : "approximate")
-                << ": factor " << pre.factorization_seconds << " s, solve " << fr.solve_seconds
-                << " s\n";
+      std::vector<double> refine, assembly, analysis, factor, solve, total;
+      PrecomputeReport pre;
+      std::size_t fine_vertices = 0;
+      for (int run = 0; run < runs; ++run) {
+        const auto t0 = Clock::now();
+        const auto rs = subdivide(c, {.scheme = tc.scheme, .levels = solve_levels});
+        refine.push_back(seconds_since(t0));
+        FairSubdivisionSolver solver(c, rs, {.mode = mode, .feature_sharpness = 1e9});
+        pre = solver.precompute();
+        const auto fr = solver.solve(c.positions);
+        total.push_back(seconds_since(t0));
+        assembly.push_back(pre.assembly_seconds);
+        analysis.push_back(pre.analysis_seconds);
+        factor.push_back(pre.factorization_seconds);
+        solve.push_back(fr.solve_seconds);
+        fine_vertices = static_cast<std::size_t>(rs.positions.rows());
+      }
+      const char* mname = mode == FairSubdivisionMode::interpolate ? "interpolate" : "approximate";
+      solve_table << "| " << c.name << " (" << c.face_count() << " F) | " << mname << " | "
+                  << solve_levels << " | " << fine_vertices << " | " << pre.unknowns << " | "
+                  << pre.nnz_factor << " | " << fmt(median(refine)) << " | "
+                  << fmt(median(assembly)) << " | " << fmt(median(analysis)) << " | "
+                  << fmt(median(factor)) << " | " << fmt(median(solve)) << " | "
+                  << fmt(median(total)) << " | " << to_string(pre.backend) << " |\n";
+      std::cerr << "  " << mname << " level " << solve_levels << ": refine " << median(refine)
+                << " s, factor " << median(factor) << " s, total " << median(total) << " s\n";
     }
   }
 
-  // ---- fairness on a coarse bunny cage
+  // ---- fairness: interpolating and approximating schemes on three cages
   const int fair_levels = 3;
-  const Cage bunny = simplified_triangle_cage(meshes + "bunny_npm.obj", 1000, "bunny 1k");
-  const auto rb = subdivide(
-      bunny, {.scheme = SubdivisionScheme::loop, .levels = fair_levels, .compute_limit = true});
-  std::ostringstream fair_table;
-  fair_table << "| surface (" << bunny.name << ", " << bunny.face_count() << " triangles, level "
-             << fair_levels
-             << ") | passes through cage | max control error | RMS dist. to Loop limit | H std dev "
-                "| H jump RMS | normal change mean deg | normal change max deg |\n"
-             << "|---|---|---|---|---|---|---|---|\n";
-  const double diag =
-      (bunny.positions.colwise().maxCoeff() - bunny.positions.colwise().minCoeff()).norm();
-  auto add_row =
-      [&](const std::string& name, const Positions& X, const std::vector<std::uint32_t>& tris,
-          const std::vector<std::uint32_t>& control, bool interpolating, const Positions* limit) {
-        const TriMesh m = to_trimesh(X, tris);
-        const CurvatureVariation cv = curvature_variation(m);
-        double err = 0;
-        for (std::size_t i = 0; i < control.size(); ++i)
-          err = std::max(
-              err, (X.row(control[i]) - bunny.positions.row(static_cast<Eigen::Index>(i))).norm());
-        std::string ref = "-";
-        if (limit) ref = fmt(std::sqrt((X - *limit).rowwise().squaredNorm().mean()) / diag, 5);
-        fair_table << "| " << name << " | " << (interpolating ? "yes" : "no") << " | "
-                   << fmt(err / diag, 5) << " | " << ref << " | " << fmt(cv.std_dev * diag, 2)
-                   << " | " << fmt(cv.jump_rms * diag, 2) << " | " << fmt(cv.normal_change_mean, 3)
-                   << " | " << fmt(cv.normal_change_max, 2) << " |\n";
-      };
-  std::vector<std::uint32_t> identity(bunny.vertex_count());
-  for (std::size_t i = 0; i < identity.size(); ++i) identity[i] = static_cast<std::uint32_t>(i);
-  const auto bf = subdivide_baseline(bunny, BaselineSubdivision::modified_butterfly, fair_levels);
-  add_row("modified butterfly (OpenMesh)", bf.positions, bf.triangles, identity, true, nullptr);
-  const auto fi = fair_subdivision(bunny, rb, {.mode = FairSubdivisionMode::interpolate});
-  add_row("fairmesh interpolate (uniform L, pins)", fi.positions, rb.triangles, rb.control_vertices,
-          true, &rb.limit_positions);
-  const auto om = subdivide_baseline(bunny, BaselineSubdivision::loop, fair_levels);
-  add_row("Loop refined (OpenMesh)", om.positions, om.triangles, identity, false, nullptr);
-  add_row("Loop limit (OpenSubdiv)", rb.limit_positions, rb.triangles, rb.control_vertices, false,
-          &rb.limit_positions);
-  const auto fa = fair_subdivision(bunny, rb, {.mode = FairSubdivisionMode::approximate});
-  add_row("fairmesh approximate (barycenters)", fa.positions, rb.triangles, rb.control_vertices,
-          false, &rb.limit_positions);
+  std::ostringstream fair_table, verdict_table;
+  fair_table << "| cage | surface (level " << fair_levels
+             << ") | passes through cage | max control error | RMS dist. to own limit | H std "
+                "dev | H jump RMS | normal change mean deg | normal change max deg |\n"
+             << "|---|---|---|---|---|---|---|---|---|\n";
+  verdict_table << "| cage | H std dev: interpolate / butterfly | H jump RMS: interpolate / "
+                   "butterfly | fairer than butterfly |\n"
+                << "|---|---|---|---|\n";
+  auto fairness = [&](const Cage& cage) {
+    const double diag =
+        (cage.positions.colwise().maxCoeff() - cage.positions.colwise().minCoeff()).norm();
+    std::map<std::string, CurvatureVariation> by_name;
+    auto add_row =
+        [&](const std::string& name, const Positions& X, const std::vector<std::uint32_t>& tris,
+            const std::vector<std::uint32_t>& control, bool interpolating, const Positions* limit) {
+          const TriMesh m = to_trimesh(X, tris);
+          const CurvatureVariation cv = curvature_variation(m);
+          by_name[name] = cv;
+          double err = 0;
+          for (std::size_t i = 0; i < control.size(); ++i)
+            err = std::max(
+                err, (X.row(control[i]) - cage.positions.row(static_cast<Eigen::Index>(i))).norm());
+          std::string ref = "-";
+          if (limit) ref = fmt(std::sqrt((X - *limit).rowwise().squaredNorm().mean()) / diag, 5);
+          fair_table << "| " << cage.name << " | " << name << " | "
+                     << (interpolating ? "yes" : "no") << " | " << fmt(err / diag, 5) << " | "
+                     << ref << " | " << fmt(cv.std_dev * diag, 2) << " | "
+                     << fmt(cv.jump_rms * diag, 2) << " | " << fmt(cv.normal_change_mean, 3)
+                     << " | " << fmt(cv.normal_change_max, 2) << " |\n";
+        };
+    const bool triangles = std::all_of(cage.face_sizes.begin(), cage.face_sizes.end(),
+                                       [](std::uint32_t n) { return n == 3; });
+    const Cage tri = triangles ? cage : fan_triangulated(cage);
+    std::vector<std::uint32_t> identity(cage.vertex_count());
+    for (std::size_t i = 0; i < identity.size(); ++i) identity[i] = static_cast<std::uint32_t>(i);
+    const std::string on_tri = triangles ? "" : ", fan-triangulated cage";
+    // interpolating: OpenMesh's modified butterfly vs the global solve (Loop connectivity
+    // of the same triangles: the same fine mesh as butterfly)
+    const auto bf = subdivide_baseline(tri, BaselineSubdivision::modified_butterfly, fair_levels);
+    add_row("modified butterfly (OpenMesh" + on_tri + ")", bf.positions, bf.triangles, identity,
+            true, nullptr);
+    const auto rl = subdivide(
+        tri, {.scheme = SubdivisionScheme::loop, .levels = fair_levels, .compute_limit = true});
+    const auto fil = fair_subdivision(tri, rl, {.mode = FairSubdivisionMode::interpolate});
+    add_row("fairmesh interpolate (Loop connectivity" + on_tri + ")", fil.positions, rl.triangles,
+            rl.control_vertices, true, &rl.limit_positions);
+    const std::string interp_name = "fairmesh interpolate (Loop connectivity" + on_tri + ")";
+    std::string interp_cc;
+    std::optional<SubdivisionResult> rc;
+    if (!triangles) {
+      rc = subdivide(
+          cage,
+          {.scheme = SubdivisionScheme::catmark, .levels = fair_levels, .compute_limit = true});
+      const auto fic = fair_subdivision(cage, *rc, {.mode = FairSubdivisionMode::interpolate});
+      interp_cc = "fairmesh interpolate (Catmull-Clark connectivity)";
+      add_row(interp_cc, fic.positions, rc->triangles, rc->control_vertices, true,
+              &rc->limit_positions);
+    }
+    // approximating: OpenSubdiv's limit surfaces and the barycenter mode
+    if (triangles) {
+      const auto om = subdivide_baseline(tri, BaselineSubdivision::loop, fair_levels);
+      add_row("Loop refined (OpenMesh)", om.positions, om.triangles, identity, false, nullptr);
+    }
+    add_row("Loop limit (OpenSubdiv" + on_tri + ")", rl.limit_positions, rl.triangles,
+            rl.control_vertices, false, &rl.limit_positions);
+    if (rc) {
+      add_row("Catmull-Clark limit (OpenSubdiv)", rc->limit_positions, rc->triangles,
+              rc->control_vertices, false, &rc->limit_positions);
+      const auto fa = fair_subdivision(cage, *rc, {.mode = FairSubdivisionMode::approximate});
+      add_row("fairmesh approximate (barycenters, Catmull-Clark)", fa.positions, rc->triangles,
+              rc->control_vertices, false, &rc->limit_positions);
+    } else {
+      const auto fa = fair_subdivision(tri, rl, {.mode = FairSubdivisionMode::approximate});
+      add_row("fairmesh approximate (barycenters)", fa.positions, rl.triangles, rl.control_vertices,
+              false, &rl.limit_positions);
+    }
+    const auto& b = by_name.at("modified butterfly (OpenMesh" + on_tri + ")");
+    for (const std::string& n : {interp_name, interp_cc}) {
+      if (n.empty()) continue;
+      const auto& f = by_name.at(n);
+      const bool fairer = f.std_dev < b.std_dev && f.jump_rms < b.jump_rms;
+      verdict_table << "| " << cage.name << ", " << n.substr(std::string("fairmesh ").size())
+                    << " | " << fmt(f.std_dev / b.std_dev, 3) << " | "
+                    << fmt(f.jump_rms / b.jump_rms, 3) << " | " << (fairer ? "yes" : "**no**")
+                    << " |\n";
+      std::cerr << cage.name << ": " << n << " H std " << f.std_dev * diag << " vs butterfly "
+                << b.std_dev * diag << (fairer ? " (fairer)" : " (NOT fairer)") << "\n";
+    }
+  };
+  fairness(simplified_triangle_cage(meshes + "bunny_npm.obj", 1000, "bunny 1k"));
+  fairness(cage_from_file(meshes + "cube_quad.off", "cube_quad"));
+  fairness(cage_from_file(meshes + "double-torus-example.off", "double-torus-example"));
 
   // ---- cage fitting
   std::ostringstream fit_table;
@@ -421,20 +544,31 @@ int main(int argc, char** argv) {
     const Cage sphere = quad_sphere(64);
     const Triangles SF = fan_triangles(sphere);
     const auto rc = subdivide(cube, {.levels = 3, .compute_limit = true});
-    CageFitResult fit;
-    const double t = time_median(runs, [&] { fit = fit_cage(cube, rc, sphere.positions, SF); });
-    const ClosestPointTree tree(sphere.positions, SF);
-    const auto [scale, best] = best_uniform_scale(cube, rc, tree);
-    fit_table << "| cube, 8 V / 6 quads | unit sphere, " << SF.rows()
-              << " triangles | catmark, 3 | " << rc.positions.rows() << " | "
-              << fmt(100 * fit.rms_distance.front(), 3) << "% of radius | "
-              << fmt(100 * fit.rms_distance.back(), 3) << "% | "
-              << fmt(100 * fit.max_distance.back(), 3) << "% | " << fit.iterations
-              << " | best uniformly scaled cube (x" << fmt(scale, 4) << "): " << fmt(100 * best, 3)
-              << "%, fit / best = " << fmt(fit.rms_distance.back() / best, 4) << " | " << fmt(t)
-              << " |\n";
-    std::cerr << "cube -> sphere: RMS " << fit.rms_distance.back() << " (best scaled cube " << best
-              << ") in " << t << " s\n";
+    for (bool limit : {false, true}) {
+      CageFitResult fit;
+      const double t = time_median(
+          runs, [&] { fit = fit_cage(cube, rc, sphere.positions, SF, {.fit_limit = limit}); });
+      const SparseMatrix& M = limit ? rc.limit_S : rc.S;
+      const auto [scale, best] = best_uniform_scale(M * cube.positions);
+      const double err = radial_rms(fit.fine_positions);
+      // the free-cage optimum of the same radial objective, from a perturbed cube
+      Positions start = cube.positions;
+      for (Eigen::Index i = 0; i < start.rows(); ++i)
+        for (int k = 0; k < 3; ++k) start(i, k) *= 1.0 + 0.05 * std::sin(7.0 * i + 3.0 * k + 1.0);
+      const double free_best = radial_rms(M * free_cage_optimum(M, start));
+      fit_table << "| cube, 8 V / 6 quads | unit sphere, " << SF.rows()
+                << " triangles | catmark, 3, " << (limit ? "limit" : "refined") << " | "
+                << rc.positions.rows() << " | " << fmt(100 * radial_rms(M * cube.positions), 3)
+                << "% of radius (radial) | " << fmt(100 * err, 4) << "% radial, "
+                << fmt(100 * fit.rms_distance.back(), 4) << "% closest-point | "
+                << fmt(100 * fit.max_distance.back(), 3) << "% | " << fit.iterations
+                << " | best uniformly scaled cube (x" << fmt(scale, 4)
+                << "): " << fmt(100 * best, 4) << "%, fit / best = " << fmt(err / best, 4)
+                << "; free 24-coordinate optimum: " << fmt(100 * free_best, 4) << "%"
+                << (limit ? "" : "; issue target <= 0.7875%") << " | " << fmt(t) << " |\n";
+      std::cerr << "cube -> sphere (" << (limit ? "limit" : "refined") << "): radial RMS " << err
+                << " (best scaled cube " << best << ") in " << t << " s\n";
+    }
   }
   for (std::size_t faces : {500, 2000}) {
     // a simplified bunny fitted back to the dense bunny (Loop, level 2)
@@ -488,24 +622,38 @@ int main(int argc, char** argv) {
       << "Welding the per-corner vertices, face-varying UVs, limit positions and normals, and "
          "splitting the output back into glTF vertices at UV and normal seams.\n\n"
       << scene_table.str() << "\n"
-      << "## Global solve on subdivision connectivity (level " << solve_levels << ")\n\n"
-      << "`FairSubdivisionSolver`: uniform Laplacian over the fine mesh's edges; interpolate pins "
-         "the "
-         "cage vertices, approximate adds one barycenter row per cage face.\n\n"
+      << "## Refinement + global solve (level " << solve_levels << ")\n\n"
+      << "What `fairmesh subdivide --mode interpolate|approximate` does per mesh: `subdivide()` "
+         "(*refine*), then `FairSubdivisionSolver` (uniform Laplacian over the fine mesh's edges; "
+         "interpolate pins the cage vertices, approximate adds one barycenter row per cage face): "
+         "*assembly*, *analysis* (fill-reducing ordering), *factor*, *solve*; *total* is the "
+         "wall time of all of it. Medians of the runs; default solver options. Issue #6 target: "
+         "level-3 refinement and interpolate solve of a 5k-face cage in under 2 s.\n\n"
       << solve_table.str() << "\n"
       << "## Fairness: interpolating and approximating schemes\n\n"
       << "Distances relative to the cage's bounding-box diagonal; curvature numbers (cotangent "
          "mean "
          "curvature H, metrics.hpp `curvature_variation`) multiplied by the diagonal, so they are "
-         "scale-free. Lower is fairer.\n\n"
+         "scale-free. Lower is fairer. Triangle-only schemes (butterfly, Loop) run on the "
+         "fan-triangulated polygon cages; *own limit*: the OpenSubdiv limit surface of the same "
+         "connectivity. Cages: `bunny_npm` simplified to 1000 triangles (quadric), `cube_quad` "
+         "(8 V / 6 quads) and `double-torus-example` (genus 2, quads with 5-, 6- and 7-sided "
+         "faces), both from samples/data/meshes.\n\n"
       << fair_table.str() << "\n"
+      << "Interpolating schemes compared (ratios below 1: the global solve is fairer than "
+         "butterfly on both measures):\n\n"
+      << verdict_table.str() << "\n"
       << "## Cage fitting (`fit_cage`, what `fairmesh fit` runs per mesh)\n\n"
-      << "Default options (smoothness 0.05, at most 20 iterations, limit surface). Distances are "
-         "the RMS / max closest-point distance of the fine vertices to the target, before the "
-         "first solve and after the last. A cube cage under the sphere's symmetry can only scale, "
-         "so the best uniformly scaled cube (golden-section search over the scale, same distance) "
-         "is the optimum to compare with. Time: the whole fit_cage() call (subdivision "
-         "excluded).\n\n"
+      << "Default options (smoothness 0.05, at most 20 iterations; limit surface unless the row "
+         "says *refined*, `fit_limit = false`, `--surface refined`). Distances: RMS / max "
+         "closest-point distance of the fine vertices to the target, before the first solve and "
+         "after the last; for the sphere also the radial error |p| - 1 of the fitted vertices "
+         "(exact, independent of the tessellated target). The reference for the cube is the best "
+         "uniformly scaled cube over the same vertices (closed form for the scale). A free cage "
+         "does not beat it: *free optimum* is Levenberg-Marquardt on the radial error over all 24 "
+         "cage coordinates, from a perturbed cube. Issue #6's \"about 0.75%\" is the "
+         "level-3 *refined* vertices; the limit surface of a cube is farther from a sphere "
+         "(0.815%, at any level). Time: the whole fit_cage() call (subdivision excluded).\n\n"
       << fit_table.str();
   std::cout << doc.str();
   std::ofstream md(out);
