@@ -192,6 +192,60 @@ TEST_CASE("cli subdivide: crease extras keep a cube a cube") {
   CHECK(off_cube(scene_positions(read_scene(dir / "run.glb"))) < 1e-9);
 }
 
+TEST_CASE("cli subdivide: OBJ t crease tags keep a cube a cube") {
+  const fs::path dir = fixtures::temp_dir("cli_subdivide_obj_crease");
+  // the unit cube as 6 quads; its 12 edges tagged infinitely sharp in OpenSubdiv's
+  // shape syntax (0-based v lines): one tag of 8 pairs with one sharpness, and
+  // four single-pair tags
+  std::string text;
+  for (int i = 0; i < 8; ++i)
+    text += "v " + std::to_string(i & 1) + " " + std::to_string((i >> 1) & 1) + " " +
+            std::to_string((i >> 2) & 1) + "\n";
+  text += "f 1 3 4 2\nf 5 6 8 7\nf 1 2 6 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n";
+  text += "t crease 16/1 0 1 1 3 3 2 2 0 4 5 5 7 7 6 6 4 10\n";
+  text += "t crease 2/1 0 4 10\nt crease 2/1 1 5 10\nt crease 2/1 2 6 10\nt crease 2/1 3 7 10\n";
+  fixtures::write_text(dir / "creased.obj", text);
+  for (const std::string mode : {"limit", "interpolate"}) {
+    CAPTURE(mode);
+    const fs::path out = dir / (mode + ".obj");
+    Run r = run("subdivide " + quote(dir / "creased.obj") + " " + quote(out) +
+                " --levels 2 --mode " + mode);
+    REQUIRE_MESSAGE(r.code == 0, r.err);
+    CHECK(r.err.find("12 crease edges") != std::string::npos);
+    const Positions P = scene_positions(read_scene(out));
+    CHECK(off_cube(P) < 1e-9);
+    for (int c = 0; c < 8; ++c) CHECK(nearest(P, cube_corner(c)) < 1e-12);
+    // the refined mesh has other vertices: the cage's tags are not written to it
+    CHECK(fixtures::read_text(out).find("t crease") == std::string::npos);
+    // without the tags the cube is rounded off
+    const fs::path soft = dir / (mode + "_soft.obj");
+    r = run("subdivide " + quote(dir / "creased.obj") + " " + quote(soft) +
+            " --levels 2 --no-creases --mode " + mode);
+    REQUIRE_MESSAGE(r.code == 0, r.err);
+    CHECK(off_cube(scene_positions(read_scene(soft))) > 0.01);
+  }
+  // a conversion keeps the tags (one line per edge), and they still work
+  Run r = run("convert " + quote(dir / "creased.obj") + " " + quote(dir / "copy.obj"));
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  const std::string copy = fixtures::read_text(dir / "copy.obj");
+  std::size_t tags = 0;
+  for (std::size_t at = copy.find("t crease 2/1 "); at != std::string::npos;
+       at = copy.find("t crease 2/1 ", at + 1))
+    ++tags;
+  CHECK(tags == 12);
+  r = run("subdivide " + quote(dir / "copy.obj") + " " + quote(dir / "copy_sub.obj") +
+          " --levels 2 --mode limit");
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  CHECK(off_cube(scene_positions(read_scene(dir / "copy_sub.obj"))) < 1e-9);
+  // a tag naming a vertex the file does not have: exit 2, one line with file:line
+  fixtures::write_text(dir / "bad.obj", text + "t corner 1/1 12 3\n");
+  r = run("subdivide " + quote(dir / "bad.obj") + " " + quote(dir / "bad_out.obj"));
+  CHECK(r.code == 2);
+  CHECK(r.err.find("bad.obj:20") != std::string::npos);
+  CHECK(r.err.find("names vertex 12") != std::string::npos);
+  CHECK(!fs::exists(dir / "bad_out.obj"));
+}
+
 TEST_CASE("cli subdivide: bad options and inputs exit with one line, no output") {
   const fs::path dir = fixtures::temp_dir("cli_subdivide_bad");
   const fs::path in = write_cube_gltf(dir, "cube.gltf", false);
