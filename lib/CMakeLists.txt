@@ -97,6 +97,7 @@ if(FAIRMESH_BUILD_C_API)
   add_library(fairmesh_c SHARED
     src/c_api.cpp
     src/c_api_stages.cpp
+    src/c_api_typed.cpp
   )
   add_library(fairmesh::fairmesh_c ALIAS fairmesh_c)
   fairmesh_target_options(fairmesh_c)

@@ -20,6 +20,7 @@
 #include "fairmesh/error.hpp"
 #include "fairmesh/fairmesh.h"
 #include "fairmesh/mesh.hpp"
+#include "fairmesh/pipeline.hpp"
 #include "fairmesh/progress.hpp"
 #include "fairmesh/solver.hpp"
 
@@ -279,6 +280,25 @@ void check_enum(std::int32_t value, std::int32_t lo, std::int32_t hi, const char
 
 /// Reads an fm_solver_options (NULL: defaults) into SolverOptions, checking ranges.
 SolverOptions read_solver_options(const fm_solver_options* options, const char* function);
+
+/// A copy of the registration of `stage` (built-in or host stage); throws
+/// Unsupported naming the stages of this build.
+StageInfo find_stage_info(const char* stage, const char* fn);
+
+/// Checks options against the stage's specs and fills in defaults (messages
+/// start with "<fn>: "); throws InvalidArgument.
+StageOptions validate_stage_options(const StageInfo& info, const StageOptions& given,
+                                    const char* fn);
+
+/// Runs stages[i] with validated options[i] on the mesh as one pipeline (a
+/// later stage sees the mesh before an earlier connectivity change as its
+/// reference, e.g. improve after simplify) and commits the result only on
+/// success. `reference` (may be null) is the initial pipeline reference
+/// (improve's reference surface, fit's target). Stage errors are rethrown as
+/// "<fn>: <stage>: <message>". The mesh's stage report covers every stage.
+void run_stages(fm_mesh& mesh, const std::vector<StageInfo>& stages,
+                const std::vector<StageOptions>& options, const fm_mesh* reference,
+                const Progress& progress, const char* fn);
 
 /// Maps the shapes through `step` (#new by #previous) as displacements from the
 /// base: shape' = V' + step * (shape - previous_base), with mesh.V already the new

@@ -835,64 +835,117 @@ FM_API fm_status fm_stage_option(const char* stage, size_t index, fm_option_spec
   });
 }
 
+namespace fairmesh::capi {
+
+StageInfo find_stage_info(const char* stage, const char* fn) {
+  return *find_stage(stage, fn);
+}
+
+StageOptions validate_stage_options(const StageInfo& info, const StageOptions& given,
+                                    const char* fn) {
+  StageRegistry one;
+  one.add(info);
+  return one.validate(info.name, given, std::string(fn) + ": ");
+}
+
+void run_stages(fm_mesh& mesh, const std::vector<StageInfo>& stages,
+                const std::vector<StageOptions>& options, const fm_mesh* reference,
+                const Progress& progress, const char* fn) {
+  const std::string where = std::string(fn) + ": ";
+  StageRegistry registry;
+  PipelineSpec spec;
+  std::string names;
+  for (std::size_t i = 0; i < stages.size(); ++i) {
+    if (!registry.find(stages[i].name)) registry.add(stages[i]);
+    spec.steps.push_back({stages[i].name, options[i]});
+    names += (names.empty() ? "" : "+") + stages[i].name;
+  }
+  if (mesh.face_count() == 0) throw InputError(where + names + ": the mesh has no faces");
+  std::vector<PrimitiveLayout> layout;
+  Scene scene;
+  scene.meshes.push_back(to_scene(mesh, layout));
+  const Mesh input = scene.meshes[0];
+  Scene reference_scene;
+  PipelineOptions po;
+  po.threads = 1;
+  if (reference != nullptr) {
+    if (reference->face_count() == 0)
+      throw InputError(where + names + ": the reference mesh has no faces");
+    std::vector<PrimitiveLayout> unused;
+    reference_scene.meshes.push_back(to_scene(*reference, unused));
+    po.reference = &reference_scene;
+  }
+  PipelineReport report;
+  try {
+    report = run_pipeline(scene, spec, registry, po, progress);
+  } catch (const Cancelled&) {
+    throw;
+  } catch (const Error& e) {
+    // "mesh 0 'fm_mesh', stage X: ..." -> "fm_run_stage: X: ..."
+    std::string message = e.what();
+    const std::string prefix = "mesh 0 'fm_mesh', stage ";
+    if (message.rfind(prefix, 0) == 0) message = message.substr(prefix.size());
+    message = where + message;
+    try {
+      std::rethrow_exception(std::current_exception());
+    } catch (const Unsupported&) {
+      throw Unsupported(message);
+    } catch (const InvalidArgument&) {
+      throw InvalidArgument(message);
+    } catch (const InputError&) {
+      throw InputError(message);
+    } catch (const OutputError&) {
+      throw OutputError(message);
+    } catch (const Error&) {
+      throw ProcessingError(message);
+    }
+  }
+  progress.check();
+  const Mesh& result = scene.meshes[0];
+  fm_mesh next = mesh;  // commit only when everything succeeded
+  if (kept_connectivity(result, input))
+    read_back_same(next, result, layout);
+  else
+    read_back_rebuilt(next, result, layout);
+  const std::vector<StageReport>& reports = report.meshes.at(0).stages;
+  if (reports.size() == 1) {
+    next.stage_report = report_json(reports[0]);
+    next.stage_metrics = reports[0].metrics;
+  } else {
+    // one report for the whole call: every stage's metrics, notes and
+    // warnings together, plus each stage's own report
+    StageReport all;
+    all.stage = names;
+    nlohmann::json each = nlohmann::json::array();
+    for (const StageReport& r : reports) {
+      all.seconds += r.seconds;
+      all.metrics.insert(all.metrics.end(), r.metrics.begin(), r.metrics.end());
+      all.notes.insert(all.notes.end(), r.notes.begin(), r.notes.end());
+      all.warnings.insert(all.warnings.end(), r.warnings.begin(), r.warnings.end());
+      each.push_back(nlohmann::json::parse(report_json(r)));
+    }
+    nlohmann::json j = nlohmann::json::parse(report_json(all));
+    j["stages"] = std::move(each);
+    next.stage_report = j.dump();
+    next.stage_metrics = all.metrics;
+  }
+  mesh = std::move(next);
+}
+
+}  // namespace fairmesh::capi
+
 FM_API fm_status fm_run_stage(fm_mesh* mesh, const char* stage, const char* options,
                               fm_progress_fn progress, void* user_data) {
   return guard([&] {
     const char* fn = "fm_run_stage";
     require(mesh, fn, "mesh");
-    StageInfo info = *find_stage(stage, fn);
-    StageRegistry one;
-    one.add(std::move(info));
+    StageInfo info = find_stage_info(stage, fn);
     const std::string where = std::string(fn) + ": ";
-    PipelineStep step{stage,
-                      one.validate(stage, parse_options(options, where + stage + ": "), where)};
-    if (mesh->face_count() == 0)
-      throw InputError(std::string(fn) + ": " + stage + ": the mesh has no faces");
-    std::vector<PrimitiveLayout> layout;
-    Scene scene;
-    scene.meshes.push_back(to_scene(*mesh, layout));
-    const Mesh input = scene.meshes[0];
-    PipelineSpec spec;
-    spec.steps.push_back(std::move(step));
-    PipelineOptions po;
-    po.threads = 1;
-    const Progress pr = make_progress(progress, user_data);
-    PipelineReport report;
-    try {
-      report = run_pipeline(scene, spec, one, po, pr);
-    } catch (const Cancelled&) {
-      throw;
-    } catch (const Error& e) {
-      // "mesh 0 'fm_mesh', stage X: ..." -> "fm_run_stage: X: ..."
-      std::string message = e.what();
-      const std::string prefix = "mesh 0 'fm_mesh', stage " + std::string(stage) + ": ";
-      if (message.rfind(prefix, 0) == 0) message = message.substr(prefix.size());
-      message = where + stage + ": " + message;
-      try {
-        std::rethrow_exception(std::current_exception());
-      } catch (const Unsupported&) {
-        throw Unsupported(message);
-      } catch (const InvalidArgument&) {
-        throw InvalidArgument(message);
-      } catch (const InputError&) {
-        throw InputError(message);
-      } catch (const OutputError&) {
-        throw OutputError(message);
-      } catch (const Error&) {
-        throw ProcessingError(message);
-      }
-    }
-    pr.check();
-    const Mesh& result = scene.meshes[0];
-    fm_mesh next = *mesh;  // commit only when everything succeeded
-    if (kept_connectivity(result, input))
-      read_back_same(next, result, layout);
-    else
-      read_back_rebuilt(next, result, layout);
-    const StageReport& r = report.meshes.at(0).stages.at(0);
-    next.stage_report = report_json(r);
-    next.stage_metrics = r.metrics;
-    *mesh = std::move(next);
+    StageRegistry one;
+    one.add(info);
+    StageOptions validated =
+        one.validate(stage, parse_options(options, where + stage + ": "), where);
+    run_stages(*mesh, {info}, {validated}, nullptr, make_progress(progress, user_data), fn);
   });
 }
 

@@ -1399,6 +1399,700 @@ static void test_run_stage_connectivity(void) {
   trimesh_free(&t);
 }
 
+/* ------------------------------------------------------------ typed stage calls */
+
+/* The registered default of `option` of `stage` as text ("" if missing). */
+static const char* registered_default(const char* stage, const char* option) {
+  fm_stage_info info;
+  fm_option_spec spec;
+  size_t i;
+  fm_stage_info_default(&info);
+  if (fm_stage_get_info(stage, &info) != FM_OK) return "";
+  for (i = 0; i < info.option_count; ++i) {
+    fm_option_spec_default(&spec);
+    if (fm_stage_option(stage, i, &spec) == FM_OK && strcmp(spec.name, option) == 0)
+      return spec.default_value;
+  }
+  return "";
+}
+
+static size_t g_defaults_checked = 0;
+
+/* A number/integer/boolean member against the registered default. */
+static void check_default_number(const char* stage, const char* option, double value) {
+  const char* d = registered_default(stage, option);
+  double expected;
+  ++g_defaults_checked;
+  if (strcmp(d, "true") == 0)
+    expected = 1;
+  else if (strcmp(d, "false") == 0)
+    expected = 0;
+  else
+    expected = strtod(d, NULL);
+  ++g_checks;
+  if (d[0] == '\0' || value != expected) {
+    ++g_failures;
+    fprintf(stderr, "default of %s.%s: struct %.17g, registry '%s'\n", stage, option, value, d);
+  }
+}
+
+/* An enumeration member: names[value] must be the registered default. */
+static void check_default_choice(const char* stage, const char* option, int32_t value,
+                                 const char* const* names, int count) {
+  const char* d = registered_default(stage, option);
+  ++g_defaults_checked;
+  ++g_checks;
+  if (value < 0 || value >= count || strcmp(names[value], d) != 0) {
+    ++g_failures;
+    fprintf(stderr, "default of %s.%s: struct %d, registry '%s'\n", stage, option, (int)value, d);
+  }
+}
+
+static size_t option_count(const char* stage) {
+  fm_stage_info info;
+  fm_stage_info_default(&info);
+  return fm_stage_get_info(stage, &info) == FM_OK ? info.option_count : 0;
+}
+
+static const char* const k_laplacian[] = {"uniform", "cotangent", "inverse_distance", "mean_value"};
+static const char* const k_scheme[] = {"auto", "loop", "catmark", "bilinear"};
+static const char* const k_boundary[] = {"none", "edge-only", "edge-and-corner"};
+
+/* fm_*_options_default fills exactly the registered defaults (`fairmesh
+ * stages`), every option of each stage has a member (subdivide's glTF-only
+ * `creases` excepted), and the C enumerations map to the registered choices
+ * in order. */
+static void test_typed_defaults(void) {
+  static const char* const features[] = {"auto", "off"};
+  static const char* const guided[] = {"auto", "on", "off"};
+  static const char* const dboundary[] = {"fixed", "free", "smooth"};
+  static const char* const shape[] = {"uniform_normal", "cotangent", "zero"};
+  static const char* const projection[] = {"none", "project", "project_and_resolve"};
+  static const char* const mode[] = {"limit", "refined", "interpolate", "approximate"};
+  static const char* const fvar[] = {"none",          "corners-only", "corners-plus1",
+                                     "corners-plus2", "boundaries",   "all"};
+  static const char* const crease[] = {"uniform", "chaikin"};
+  static const char* const pins[] = {"hard", "soft"};
+  static const char* const surface[] = {"limit", "refined"};
+  static const char* const output[] = {"cage", "surface"};
+  fm_denoise_options d;
+  fm_simplify_options s;
+  fm_improve_options im;
+  fm_subdivide_options sd;
+  fm_fit_options f;
+  size_t before;
+
+  memset(&d, 0xAB, sizeof d);
+  fm_denoise_options_default(&d);
+  CHECK(d.size == sizeof d);
+  before = g_defaults_checked;
+  check_default_number("denoise", "strength", d.strength);
+  check_default_number("denoise", "lambda", d.lambda);
+  check_default_number("denoise", "mu", d.mu);
+  check_default_number("denoise", "crease_weight", d.crease_weight);
+  check_default_choice("denoise", "features", d.features, features, 2);
+  check_default_number("denoise", "feature_angle", d.feature_angle);
+  check_default_choice("denoise", "normal_guided", d.normal_guided, guided, 3);
+  check_default_number("denoise", "normal_guided_iterations", d.normal_guided_iterations);
+  check_default_choice("denoise", "boundary", d.boundary, dboundary, 3);
+  check_default_choice("denoise", "weights", d.weights, k_laplacian, 4);
+  check_default_number("denoise", "preserve_volume", d.preserve_volume);
+  check_default_number("denoise", "pin_corners", d.pin_corners);
+  CHECK(g_defaults_checked - before == option_count("denoise"));
+  CHECK(d.strength == 0.7 && d.boundary == FM_DENOISE_BOUNDARY_FIXED); /* docs say so */
+
+  fm_simplify_options_default(&s);
+  CHECK(s.size == sizeof s);
+  before = g_defaults_checked;
+  check_default_number("simplify", "ratio", s.ratio);
+  check_default_number("simplify", "faces", (double)s.faces);
+  check_default_number("simplify", "max_error", s.max_error);
+  check_default_number("simplify", "lock_border", s.lock_border);
+  check_default_number("simplify", "preserve_seams", s.preserve_seams);
+  check_default_number("simplify", "max_normal_deviation", s.max_normal_deviation);
+  check_default_number("simplify", "min_angle", s.min_angle);
+  check_default_number("simplify", "max_valence", s.max_valence);
+  CHECK(g_defaults_checked - before == option_count("simplify"));
+
+  fm_improve_options_default(&im);
+  CHECK(im.size == sizeof im);
+  before = g_defaults_checked;
+  check_default_choice("improve", "shape", im.shape, shape, 3);
+  check_default_number("improve", "fidelity", im.fidelity);
+  check_default_number("improve", "curve_fidelity", im.curve_fidelity);
+  check_default_number("improve", "barycenter", im.barycenter);
+  check_default_number("improve", "density", im.density);
+  check_default_number("improve", "feature_angle", im.feature_angle);
+  check_default_number("improve", "lock_border", im.lock_border);
+  check_default_number("improve", "slide_curves", im.slide_curves);
+  check_default_choice("improve", "projection", im.projection, projection, 3);
+  check_default_number("improve", "max_error_growth", im.max_error_growth);
+  check_default_number("improve", "max_deviation", im.max_deviation);
+  check_default_number("improve", "repair_rounds", im.repair_rounds);
+  CHECK(g_defaults_checked - before == option_count("improve"));
+
+  fm_subdivide_options_default(&sd);
+  CHECK(sd.size == sizeof sd);
+  before = g_defaults_checked;
+  check_default_number("subdivide", "levels", sd.levels);
+  check_default_choice("subdivide", "scheme", sd.scheme, k_scheme, 4);
+  check_default_choice("subdivide", "mode", sd.mode, mode, 4);
+  check_default_choice("subdivide", "boundary", sd.boundary, k_boundary, 3);
+  check_default_choice("subdivide", "fvar", sd.fvar, fvar, 6);
+  check_default_choice("subdivide", "crease_method", sd.crease_method, crease, 2);
+  check_default_number("subdivide", "smooth_triangles", sd.smooth_triangles);
+  check_default_number("subdivide", "weld", sd.weld);
+  check_default_number("subdivide", "max_faces", (double)sd.max_faces);
+  check_default_choice("subdivide", "weights", sd.weights, k_laplacian, 4);
+  check_default_choice("subdivide", "pins", sd.pins, pins, 2);
+  check_default_number("subdivide", "control_weight", sd.control_weight);
+  check_default_number("subdivide", "barycenter_weight", sd.barycenter_weight);
+  check_default_number("subdivide", "reference_weight", sd.reference_weight);
+  check_default_number("subdivide", "feature_curves", sd.feature_curves);
+  check_default_number("subdivide", "triangulate", sd.triangulate);
+  CHECK(g_defaults_checked - before + 1 == option_count("subdivide")); /* + creases */
+
+  fm_fit_options_default(&f);
+  CHECK(f.size == sizeof f);
+  before = g_defaults_checked;
+  CHECK(f.target_file == NULL && strcmp(registered_default("fit", "target"), "") == 0);
+  check_default_number("fit", "levels", f.levels);
+  check_default_choice("fit", "scheme", f.scheme, k_scheme, 4);
+  check_default_choice("fit", "boundary", f.boundary, k_boundary, 3);
+  check_default_choice("fit", "surface", f.surface, surface, 2);
+  check_default_number("fit", "smoothness", f.smoothness);
+  check_default_number("fit", "keep_shape", f.keep_shape);
+  check_default_number("fit", "iterations", f.iterations);
+  check_default_number("fit", "tolerance", f.tolerance);
+  check_default_number("fit", "max_distance", f.max_distance);
+  check_default_choice("fit", "output", f.output, output, 2);
+  CHECK(g_defaults_checked - before + 1 == option_count("fit")); /* + target */
+
+  /* init errors */
+  CHECK_ERROR(fm_denoise_options_init(NULL, sizeof d), FM_ERROR_INVALID_ARGUMENT,
+              "options is NULL");
+  CHECK_ERROR(fm_denoise_options_init(&d, 0), FM_ERROR_INVALID_ARGUMENT,
+              "struct_size 0 is smaller than the size member");
+  CHECK_ERROR(fm_fit_options_init(&f, 3), FM_ERROR_INVALID_ARGUMENT, "sizeof(fm_fit_options)");
+}
+
+/* Positions of a mesh (malloc'ed, #V*3). */
+static double* mesh_positions(const fm_mesh* mesh, size_t* nv) {
+  fm_mesh_info info;
+  double* V;
+  fm_mesh_info_default(&info);
+  CHECK_OK(fm_mesh_get_info(mesh, &info));
+  V = (double*)malloc(info.vertex_count * 3 * sizeof(double) + 1);
+  CHECK_OK(fm_mesh_get_positions(mesh, V, info.vertex_count));
+  if (nv) *nv = info.vertex_count;
+  return V;
+}
+
+static size_t mesh_faces(const fm_mesh* mesh) {
+  fm_mesh_info info;
+  fm_mesh_info_default(&info);
+  CHECK_OK(fm_mesh_get_info(mesh, &info));
+  return info.face_count;
+}
+
+/* Mean over triangles of the smallest angle, degrees. */
+static double mean_min_angle(const fm_mesh* mesh) {
+  fm_mesh_info info;
+  double *V, sum = 0;
+  uint32_t* F;
+  size_t f;
+  fm_mesh_info_default(&info);
+  CHECK_OK(fm_mesh_get_info(mesh, &info));
+  V = mesh_positions(mesh, NULL);
+  F = (uint32_t*)malloc(info.index_count * sizeof(uint32_t));
+  CHECK_OK(fm_mesh_get_faces(mesh, NULL, 0, F, info.index_count));
+  for (f = 0; f < info.face_count; ++f) {
+    double smallest = 180;
+    int k;
+    for (k = 0; k < 3; ++k) {
+      const double* a = V + 3 * F[3 * f + k];
+      const double* b = V + 3 * F[3 * f + (k + 1) % 3];
+      const double* c = V + 3 * F[3 * f + (k + 2) % 3];
+      double u[3], w[3], uu = 0, ww = 0, uw = 0, angle;
+      int j;
+      for (j = 0; j < 3; ++j) {
+        u[j] = b[j] - a[j];
+        w[j] = c[j] - a[j];
+        uu += u[j] * u[j];
+        ww += w[j] * w[j];
+        uw += u[j] * w[j];
+      }
+      angle = acos(uw / sqrt(uu * ww)) * 180.0 / M_PI;
+      if (angle < smallest) smallest = angle;
+    }
+    sum += smallest;
+  }
+  free(V);
+  free(F);
+  return sum / (double)info.face_count;
+}
+
+static int g_progress_calls = 0;
+static int count_progress(const char* phase, double fraction, void* user_data) {
+  (void)phase;
+  (void)user_data;
+  CHECK(fraction >= 0.0 && fraction <= 1.0);
+  ++g_progress_calls;
+  return 0;
+}
+
+/* fm_denoise on a noisy sphere: the same result as fm_run_stage with the same
+ * values; progress, cancellation. */
+static void test_typed_denoise(void) {
+  trimesh t = icosphere(3);
+  double* noisy = radial_noise(t.V, t.nv, 0.03);
+  fm_mesh *a = make_mesh(&t, noisy), *b = make_mesh(&t, noisy);
+  fm_denoise_options o;
+  double *Va, *Vb, e0 = sphere_error(noisy, t.nv), e1, metric = -1;
+  size_t nv = 0;
+  int cancel_calls = 0;
+
+  g_progress_calls = 0;
+  CHECK_OK(fm_denoise(a, NULL, count_progress, NULL));
+  CHECK(g_progress_calls > 0);
+  CHECK_OK(fm_run_stage(b, "denoise", NULL, NULL, NULL));
+  Va = mesh_positions(a, &nv);
+  Vb = mesh_positions(b, NULL);
+  CHECK(nv == t.nv && mesh_faces(a) == t.nf);
+  e1 = sphere_error(Va, nv);
+  printf("  denoise: %zu vertices, distance to the sphere %.5f -> %.5f\n", nv, e0, e1);
+  CHECK(e1 < 0.5 * e0);
+  CHECK(max_abs_diff(Va, Vb, nv * 3) == 0.0); /* the same stage, bit for bit */
+  CHECK_OK(fm_mesh_get_stage_metric(a, "pinned_vertices", &metric));
+  CHECK(metric == 0.0); /* closed: nothing pinned by the boundary rule */
+  free(Va);
+  free(Vb);
+
+  /* non-default values: again equal to the generic path with the same text */
+  fm_mesh_destroy(a);
+  fm_mesh_destroy(b);
+  a = make_mesh(&t, noisy);
+  b = make_mesh(&t, noisy);
+  fm_denoise_options_default(&o);
+  o.strength = 0.2;
+  o.weights = FM_LAPLACIAN_COTANGENT;
+  o.normal_guided = FM_DENOISE_NORMAL_GUIDED_OFF;
+  o.preserve_volume = 0;
+  CHECK_OK(fm_denoise(a, &o, NULL, NULL));
+  CHECK_OK(fm_run_stage(b, "denoise",
+                        "strength=0.2,weights=cotangent,normal_guided=off,preserve_volume=false",
+                        NULL, NULL));
+  Va = mesh_positions(a, NULL);
+  Vb = mesh_positions(b, NULL);
+  CHECK(max_abs_diff(Va, Vb, nv * 3) == 0.0);
+  CHECK(max_abs_diff(Va, noisy, nv * 3) > 1e-3); /* it did move */
+  CHECK(sphere_error(Va, nv) > e1);              /* weaker than the default strength */
+  free(Va);
+
+  /* cancelled: status, message, mesh unchanged */
+  CHECK_ERROR(fm_denoise(b, &o, cancel_at_once, &cancel_calls), FM_ERROR_CANCELLED, "cancel");
+  CHECK(cancel_calls >= 1);
+  Va = mesh_positions(b, NULL);
+  CHECK(max_abs_diff(Va, Vb, nv * 3) == 0.0);
+  free(Va);
+  free(Vb);
+  fm_mesh_destroy(a);
+  fm_mesh_destroy(b);
+  free(noisy);
+  trimesh_free(&t);
+}
+
+/* fm_simplify (face counts), fm_improve (against a reference) and
+ * fm_simplify_improve (one call, improve against the pre-simplification mesh). */
+static void test_typed_simplify_improve(void) {
+  trimesh t = icosphere(4); /* 2562 vertices, 5120 faces */
+  fm_mesh *dense = make_mesh(&t, NULL), *a, *b, *c;
+  fm_simplify_options s;
+  fm_improve_options im;
+  double *V, angle_simplified, angle_improved, metric = 0;
+  size_t nv, i, length = 0;
+  char* report;
+
+  /* a face-count target is reached exactly on a closed sphere */
+  CHECK_OK(fm_mesh_clone(dense, &a));
+  fm_simplify_options_default(&s);
+  s.faces = 1000;
+  CHECK_OK(fm_simplify(a, &s, NULL, NULL));
+  CHECK(mesh_faces(a) == 1000);
+  CHECK_OK(fm_mesh_get_stage_metric(a, "output_faces", &metric));
+  CHECK(metric == 1000.0);
+  fm_mesh_destroy(a);
+
+  /* ratio 0.25 */
+  CHECK_OK(fm_mesh_clone(dense, &a));
+  fm_simplify_options_default(&s);
+  s.ratio = 0.25;
+  CHECK_OK(fm_simplify(a, &s, NULL, NULL));
+  printf("  simplify ratio 0.25: %zu -> %zu faces\n", t.nf, mesh_faces(a));
+  CHECK(mesh_faces(a) == t.nf / 4);
+  angle_simplified = mean_min_angle(a);
+
+  /* improve against the dense mesh: same connectivity, better triangles, on
+   * the sphere */
+  CHECK_OK(fm_mesh_clone(a, &b));
+  fm_improve_options_default(&im);
+  CHECK_OK(fm_improve(b, dense, &im, NULL, NULL));
+  CHECK(mesh_faces(b) == t.nf / 4);
+  angle_improved = mean_min_angle(b);
+  V = mesh_positions(b, &nv);
+  printf("  improve: mean smallest angle %.2f -> %.2f deg, distance to the sphere %.5f\n",
+         angle_simplified, angle_improved, sphere_error(V, nv));
+  CHECK(angle_improved > angle_simplified + 2.0);
+  CHECK(sphere_error(V, nv) < 2e-3);
+  free(V);
+  CHECK_OK(fm_mesh_get_stage_report(b, NULL, 0, &length));
+  report = (char*)malloc(length + 1);
+  CHECK_OK(fm_mesh_get_stage_report(b, report, length + 1, NULL));
+  CHECK(strstr(report, "\"reference\":\"reference mesh\"") != NULL);
+  free(report);
+
+  /* the combined call: one commit, same face count, improved triangles */
+  CHECK_OK(fm_mesh_clone(dense, &c));
+  CHECK_OK(fm_simplify_improve(c, &s, &im, NULL, NULL));
+  CHECK(mesh_faces(c) == t.nf / 4);
+  CHECK(mean_min_angle(c) > angle_simplified + 2.0);
+  V = mesh_positions(c, &nv);
+  CHECK(sphere_error(V, nv) < 2e-3);
+  /* every vertex still lies near the unit sphere (error bounded) */
+  for (i = 0; i < nv; ++i) {
+    double r =
+        sqrt(V[3 * i] * V[3 * i] + V[3 * i + 1] * V[3 * i + 1] + V[3 * i + 2] * V[3 * i + 2]);
+    if (fabs(r - 1.0) > 0.01) {
+      CHECK(fabs(r - 1.0) <= 0.01);
+      break;
+    }
+  }
+  free(V);
+  /* its report has both stages' metrics */
+  CHECK_OK(fm_mesh_get_stage_metric(c, "output_faces", &metric));
+  CHECK(metric == (double)(t.nf / 4));
+  CHECK_OK(fm_mesh_get_stage_metric(c, "displacement_max", &metric));
+  CHECK(metric > 0.0);
+  CHECK_OK(fm_mesh_get_stage_report(c, NULL, 0, &length));
+  report = (char*)malloc(length + 1);
+  CHECK_OK(fm_mesh_get_stage_report(c, report, length + 1, NULL));
+  CHECK(strstr(report, "\"stage\":\"simplify+improve\"") != NULL);
+  CHECK(strstr(report, "\"reference\":\"reference mesh\"") != NULL);
+  free(report);
+  /* NULL options: the defaults (ratio 0.5) */
+  fm_mesh_destroy(c);
+  CHECK_OK(fm_mesh_clone(dense, &c));
+  CHECK_OK(fm_simplify_improve(c, NULL, NULL, NULL, NULL));
+  CHECK(mesh_faces(c) == t.nf / 2);
+
+  /* errors name the struct the bad member is in; nothing changes */
+  fm_simplify_options_default(&s);
+  s.ratio = 0.0;
+  CHECK_ERROR(fm_simplify_improve(c, &s, NULL, NULL, NULL), FM_ERROR_INVALID_ARGUMENT, "ratio");
+  fm_improve_options_default(&im);
+  im.projection = 3;
+  CHECK_ERROR(fm_simplify_improve(c, NULL, &im, NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
+              "fm_simplify_improve: improve->projection is 3");
+  fm_simplify_options_default(&s);
+  s.faces = 100;
+  s.max_error = 0.01;
+  CHECK_ERROR(fm_simplify(c, &s, NULL, NULL), FM_ERROR_INVALID_ARGUMENT, "give one target");
+  CHECK(mesh_faces(c) == t.nf / 2);
+
+  fm_mesh_destroy(a);
+  fm_mesh_destroy(b);
+  fm_mesh_destroy(c);
+  fm_mesh_destroy(dense);
+  trimesh_free(&t);
+}
+
+/* fm_subdivide: face and vertex counts of loop and catmark refinement. */
+static void test_typed_subdivide(void) {
+  trimesh t = icosphere(1); /* 42 vertices, 80 faces */
+  fm_mesh* mesh = make_mesh(&t, NULL);
+  fm_subdivide_options o;
+  fm_mesh_info info;
+  double* V;
+  size_t nv, i;
+  uint32_t* sizes;
+  int quads = 1;
+
+  fm_subdivide_options_default(&o);
+  CHECK_OK(fm_subdivide(mesh, &o, NULL, NULL)); /* loop, 2 levels, limit */
+  fm_mesh_info_default(&info);
+  CHECK_OK(fm_mesh_get_info(mesh, &info));
+  CHECK(info.face_count == 80 * 16 && info.vertex_count == 642 && info.connectivity_changes == 1);
+  V = mesh_positions(mesh, &nv);
+  /* the loop limit surface of the inscribed polyhedron lies inside the sphere */
+  for (i = 0; i < nv; ++i) {
+    double r =
+        sqrt(V[3 * i] * V[3 * i] + V[3 * i + 1] * V[3 * i + 1] + V[3 * i + 2] * V[3 * i + 2]);
+    if (!(r > 0.85 && r < 1.0)) {
+      CHECK(r > 0.85 && r < 1.0);
+      break;
+    }
+  }
+  free(V);
+  fm_mesh_destroy(mesh);
+
+  /* catmark, one level, quads kept: every triangle becomes 3 quads */
+  mesh = make_mesh(&t, NULL);
+  o.scheme = FM_SCHEME_CATMARK;
+  o.levels = 1;
+  o.triangulate = 0;
+  o.mode = FM_SUBDIVIDE_INTERPOLATE;
+  CHECK_OK(fm_subdivide(mesh, &o, NULL, NULL));
+  CHECK_OK(fm_mesh_get_info(mesh, &info));
+  CHECK(info.face_count == 3 * 80 && info.vertex_count == 42 + 120 + 80);
+  sizes = (uint32_t*)malloc(info.face_count * sizeof(uint32_t));
+  CHECK_OK(fm_mesh_get_faces(mesh, sizes, info.face_count, NULL, 0));
+  for (i = 0; i < info.face_count; ++i) quads &= sizes[i] == 4;
+  CHECK(quads);
+  free(sizes);
+  /* interpolate: the cage vertices are kept exactly (traced origins) */
+  {
+    int32_t* origin = (int32_t*)malloc(info.vertex_count * sizeof(int32_t));
+    size_t traced = 0;
+    CHECK_OK(fm_mesh_get_vertex_origin(mesh, origin, info.vertex_count));
+    for (i = 0; i < info.vertex_count; ++i) traced += origin[i] >= 0;
+    CHECK(traced == 42);
+    free(origin);
+  }
+  o.levels = 9;
+  CHECK_ERROR(fm_subdivide(mesh, &o, NULL, NULL), FM_ERROR_INVALID_ARGUMENT, "levels");
+  fm_mesh_destroy(mesh);
+  trimesh_free(&t);
+}
+
+/* fm_fit: a shrunken, noisy icosahedral cage fitted to the unit sphere given
+ * as a mesh and as a file; errors when the target is missing or doubled. */
+static void test_typed_fit(void) {
+  trimesh cage = icosphere(1), target = icosphere(3);
+  double *shrunk = (double*)malloc(cage.nv * 3 * sizeof(double)), *V, *W;
+  fm_mesh *mesh, *file_mesh, *goal = make_mesh(&target, NULL);
+  fm_fit_options o;
+  double before = 0, after = 0;
+  size_t i, nv;
+  char path[512];
+  FILE* out;
+
+  for (i = 0; i < cage.nv * 3; ++i) shrunk[i] = 0.7 * cage.V[i];
+  mesh = make_mesh(&cage, shrunk);
+  fm_fit_options_default(&o);
+  o.levels = 2;
+  CHECK_OK(fm_fit(mesh, goal, &o, NULL, NULL));
+  CHECK_OK(fm_mesh_get_stage_metric(mesh, "rms_before", &before));
+  CHECK_OK(fm_mesh_get_stage_metric(mesh, "rms_after", &after));
+  printf("  fit: rms distance to the target %.5f -> %.5f\n", before, after);
+  CHECK(before > 0.2 && after < 0.01);
+  V = mesh_positions(mesh, &nv);
+  CHECK(nv == cage.nv && mesh_faces(mesh) == cage.nf); /* the cage moved, same connectivity */
+  CHECK(max_abs_diff(V, shrunk, nv * 3) > 0.2);
+
+  /* the same target as an OBJ file */
+  snprintf(path, sizeof path, "%s/fm_fit_target_%d.obj",
+           getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp", (int)(uniform01() * 1e6));
+  out = fopen(path, "w");
+  CHECK(out != NULL);
+  if (out) {
+    for (i = 0; i < target.nv; ++i)
+      fprintf(out, "v %.17g %.17g %.17g\n", target.V[3 * i], target.V[3 * i + 1],
+              target.V[3 * i + 2]);
+    for (i = 0; i < target.nf; ++i)
+      fprintf(out, "f %u %u %u\n", target.F[3 * i] + 1, target.F[3 * i + 1] + 1,
+              target.F[3 * i + 2] + 1);
+    fclose(out);
+    file_mesh = make_mesh(&cage, shrunk);
+    o.target_file = path;
+    CHECK_OK(fm_fit(file_mesh, NULL, &o, NULL, NULL));
+    W = mesh_positions(file_mesh, NULL);
+    CHECK(max_abs_diff(V, W, nv * 3) <= 1e-12);
+    free(W);
+    /* both, or neither: an error, nothing changes */
+    CHECK_ERROR(fm_fit(file_mesh, goal, &o, NULL, NULL), FM_ERROR_INVALID_ARGUMENT, "not both");
+    remove(path);
+    fm_mesh_destroy(file_mesh);
+  }
+  o.target_file = NULL;
+  CHECK_ERROR(fm_fit(mesh, NULL, &o, NULL, NULL), FM_ERROR_INVALID_ARGUMENT, "no target");
+  /* a missing file is an input error naming it (a C++ exception, mapped) */
+  o.target_file = "/nonexistent/fairmesh_target.obj";
+  CHECK_ERROR(fm_fit(mesh, NULL, &o, NULL, NULL), FM_ERROR_INPUT, "fairmesh_target.obj");
+  o.target_file = NULL;
+  o.smoothness = 0.0; /* the range is (0, 1e6] */
+  CHECK_ERROR(fm_fit(mesh, goal, &o, NULL, NULL), FM_ERROR_INVALID_ARGUMENT, "smoothness");
+  W = mesh_positions(mesh, NULL);
+  CHECK(max_abs_diff(V, W, nv * 3) == 0.0);
+  free(W);
+  free(V);
+  free(shrunk);
+  fm_mesh_destroy(mesh);
+  fm_mesh_destroy(goal);
+  trimesh_free(&cage);
+  trimesh_free(&target);
+}
+
+/* A caller with an older, smaller struct (only the first members): the rest
+ * takes the defaults, whatever lies beyond its size. */
+typedef struct {
+  size_t size;
+  double strength;
+} denoise_options_v0; /* a hypothetical first version: strength only */
+
+typedef struct {
+  fm_denoise_options current;
+  double appended; /* a member a newer header might add */
+} denoise_options_next;
+
+static void test_typed_versioning(void) {
+  trimesh t = icosphere(2);
+  double* noisy = radial_noise(t.V, t.nv, 0.03);
+  fm_mesh *a = make_mesh(&t, noisy), *b = make_mesh(&t, noisy);
+  fm_denoise_options o;
+  denoise_options_v0 old;
+  denoise_options_next next;
+  double *Va, *Vb;
+  unsigned char buffer[sizeof(fm_denoise_options)];
+  size_t i, nv = t.nv, cut = offsetof(fm_denoise_options, lambda);
+  int untouched = 1;
+
+  /* init with an old size writes only those bytes */
+  memset(buffer, 0xAB, sizeof buffer);
+  CHECK_OK(fm_denoise_options_init((fm_denoise_options*)(void*)buffer, sizeof old));
+  memcpy(&old, buffer, sizeof old);
+  CHECK(old.size == sizeof old && old.strength == 0.7);
+  for (i = sizeof old; i < sizeof buffer; ++i) untouched &= buffer[i] == 0xAB;
+  CHECK(untouched);
+  CHECK(sizeof old == cut); /* the layout this test relies on */
+
+  /* an old caller: strength given, the rest are defaults even though the
+   * bytes after its struct are garbage */
+  memset(&o, 0x7F, sizeof o);
+  memcpy(&o, buffer, sizeof old);
+  o.strength = 0.25;
+  o.boundary = 12345; /* beyond size: never read */
+  CHECK_OK(fm_denoise(a, &o, NULL, NULL));
+  CHECK_OK(fm_run_stage(b, "denoise", "strength=0.25", NULL, NULL));
+  Va = mesh_positions(a, NULL);
+  Vb = mesh_positions(b, NULL);
+  CHECK(max_abs_diff(Va, Vb, nv * 3) == 0.0);
+  CHECK(max_abs_diff(Va, noisy, nv * 3) > 1e-3);
+  free(Va);
+
+  /* a size in the middle of a member: that member takes its default */
+  fm_mesh_destroy(a);
+  a = make_mesh(&t, noisy);
+  fm_denoise_options_default(&o);
+  o.strength = 0.25;
+  o.lambda = 5.0; /* cut off: lambda stays 0 (from strength) */
+  o.size = cut + 4;
+  CHECK_OK(fm_denoise(a, &o, NULL, NULL));
+  Va = mesh_positions(a, NULL);
+  CHECK(max_abs_diff(Va, Vb, nv * 3) == 0.0);
+  free(Va);
+  free(Vb);
+
+  /* a newer caller: larger struct, accepted while the unknown bytes are 0 */
+  memset(&next, 0, sizeof next);
+  CHECK_OK(fm_denoise_options_init(&next.current, sizeof next));
+  CHECK(next.current.size == sizeof next && next.appended == 0.0);
+  CHECK_OK(fm_denoise(a, &next.current, NULL, NULL));
+  next.appended = 1.5;
+  CHECK_ERROR(fm_denoise(a, &next.current, NULL, NULL), FM_ERROR_INVALID_ARGUMENT, "does not know");
+
+  /* uninitialised or impossible sizes */
+  fm_denoise_options_default(&o);
+  o.size = 0;
+  CHECK_ERROR(fm_denoise(a, &o, NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
+              "fm_denoise: options->size is 0 (initialise it with fm_denoise_options_default)");
+  o.size = 4;
+  CHECK_ERROR(fm_denoise(a, &o, NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
+              "smaller than its size member");
+  {
+    fm_subdivide_options sd;
+    fm_subdivide_options_default(&sd);
+    sd.size = 0;
+    CHECK_ERROR(fm_subdivide(a, &sd, NULL, NULL), FM_ERROR_INVALID_ARGUMENT, "size is 0");
+  }
+  fm_mesh_destroy(a);
+  fm_mesh_destroy(b);
+  free(noisy);
+  trimesh_free(&t);
+}
+
+#ifdef HAVE_PTHREAD
+typedef struct {
+  fm_mesh* mesh;
+  fm_status status;
+  char message[256]; /* copied: the thread's message dies with the thread */
+} typed_error_args;
+
+static void* typed_error_worker(void* arg) {
+  typed_error_args* a = (typed_error_args*)arg;
+  fm_denoise_options o;
+  fm_denoise_options_default(&o);
+  o.strength = 2.0;
+  a->status = fm_denoise(a->mesh, &o, NULL, NULL);
+  strncpy(a->message, fm_last_error_message(), sizeof a->message - 1);
+  a->message[sizeof a->message - 1] = '\0';
+  return NULL;
+}
+#endif
+
+/* Out-of-range values, unknown enumeration values, NaN, NULL handles: the
+ * status, a message naming the member, the mesh unchanged; messages are per
+ * thread. */
+static void test_typed_errors(void) {
+  trimesh t = icosphere(2);
+  fm_mesh* mesh = make_mesh(&t, NULL);
+  fm_denoise_options o;
+  fm_improve_options im;
+  double* V;
+
+  fm_denoise_options_default(&o);
+  o.strength = 1.5;
+  CHECK_ERROR(fm_denoise(mesh, &o, NULL, NULL), FM_ERROR_INVALID_ARGUMENT, "strength");
+  fm_denoise_options_default(&o);
+  o.boundary = 7;
+  CHECK_ERROR(fm_denoise(mesh, &o, NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
+              "fm_denoise: options->boundary is 7 (accepted: FM_DENOISE_BOUNDARY_FIXED = 0");
+  o.boundary = -1;
+  CHECK_ERROR(fm_denoise(mesh, &o, NULL, NULL), FM_ERROR_INVALID_ARGUMENT, "boundary is -1");
+  fm_denoise_options_default(&o);
+  o.feature_angle = NAN;
+  CHECK_ERROR(fm_denoise(mesh, &o, NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
+              "options->feature_angle is NaN");
+  fm_denoise_options_default(&o);
+  o.normal_guided_iterations = 1000;
+  CHECK_ERROR(fm_denoise(mesh, &o, NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
+              "normal_guided_iterations");
+  fm_improve_options_default(&im);
+  im.density = -0.5;
+  CHECK_ERROR(fm_improve(mesh, NULL, &im, NULL, NULL), FM_ERROR_INVALID_ARGUMENT, "density");
+  CHECK_ERROR(fm_denoise(NULL, NULL, NULL, NULL), FM_ERROR_INVALID_ARGUMENT, "mesh is NULL");
+  CHECK_ERROR(fm_fit(NULL, mesh, NULL, NULL, NULL), FM_ERROR_INVALID_ARGUMENT, "mesh is NULL");
+  V = mesh_positions(mesh, NULL);
+  CHECK(max_abs_diff(V, t.V, t.nv * 3) == 0.0);
+  free(V);
+  CHECK_OK(fm_denoise(mesh, NULL, NULL, NULL)); /* clears the message */
+  CHECK(fm_last_error_message()[0] == '\0');
+#ifdef HAVE_PTHREAD
+  {
+    pthread_t thread;
+    typed_error_args args;
+    memset(&args, 0, sizeof args);
+    args.mesh = make_mesh(&t, NULL);
+    CHECK(pthread_create(&thread, NULL, typed_error_worker, &args) == 0);
+    CHECK(pthread_join(thread, NULL) == 0);
+    CHECK(args.status == FM_ERROR_INVALID_ARGUMENT && strstr(args.message, "strength") != NULL);
+    CHECK(fm_last_error_message()[0] == '\0'); /* this thread's message is still empty */
+    fm_mesh_destroy(args.mesh);
+  }
+#endif
+  fm_mesh_destroy(mesh);
+  trimesh_free(&t);
+}
+
 typedef struct {
   const char* name;
   void (*run)(void);
@@ -1417,6 +2111,13 @@ static const test_case g_tests[] = {
     {"stage_registry", test_stage_registry},
     {"run_stage", test_run_stage},
     {"run_stage_connectivity", test_run_stage_connectivity},
+    {"typed_defaults", test_typed_defaults},
+    {"typed_versioning", test_typed_versioning},
+    {"typed_errors", test_typed_errors},
+    {"typed_denoise", test_typed_denoise},
+    {"typed_simplify_improve", test_typed_simplify_improve},
+    {"typed_subdivide", test_typed_subdivide},
+    {"typed_fit", test_typed_fit},
 };
 
 int main(int argc, char** argv) {

@@ -627,6 +627,278 @@ FM_API fm_status fm_mesh_set_faces(fm_mesh* mesh, const double* positions, size_
                                    const uint32_t* face_sizes, size_t face_count,
                                    const uint32_t* indices, size_t index_count);
 
+/* ------------------------------------------------------- typed stage calls */
+/* fm_denoise, fm_simplify, fm_improve, fm_simplify_improve, fm_subdivide and
+ * fm_fit run the built-in stages of the same names with typed option structs
+ * instead of fm_run_stage's "name=value" text. They are the same stages
+ * (same code path, results identical to fm_run_stage with the same values):
+ * same defaults, ranges and messages, the same handling of UVs, shapes, face
+ * groups and vertex locks, the stage report in fm_mesh_get_stage_report.
+ * Each returns FM_ERROR_UNSUPPORTED when this build lacks the stage.
+ *
+ * Options structs follow the versioning rule of this header, per member:
+ * - initialise with fm_<stage>_options_default (or _init with your sizeof),
+ *   which fills the defaults of the stage's registered options (the values
+ *   `fairmesh stages` lists), then change members;
+ * - the library reads only the members lying entirely within the first
+ *   `size` bytes; the others take their defaults. A program compiled against
+ *   an older, smaller struct keeps working when members are appended;
+ * - `size` 0 (an uninitialised struct) or smaller than the `size` member
+ *   fails with FM_ERROR_INVALID_ARGUMENT; a `size` beyond this library's
+ *   struct is accepted only when the unknown bytes are zero (a newer program
+ *   that left the newer members at the defaults of this library's init),
+ *   else FM_ERROR_INVALID_ARGUMENT;
+ * - enumerations are int32_t members holding the constants below; booleans
+ *   are int32_t (0 = false, any other value = true). Out-of-range numbers and
+ *   unknown enumeration values fail with FM_ERROR_INVALID_ARGUMENT naming the
+ *   member; the mesh is then unchanged.
+ * A NULL options pointer means all defaults. */
+
+/** Denoise: feature detection. */
+typedef enum fm_denoise_features {
+  FM_DENOISE_FEATURES_AUTO = 0, /**< detect creases and corners */
+  FM_DENOISE_FEATURES_OFF = 1,
+  FM_DENOISE_FEATURES_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
+} fm_denoise_features;
+
+/** Denoise: the second, normal-guided pass. */
+typedef enum fm_denoise_normal_guided {
+  FM_DENOISE_NORMAL_GUIDED_AUTO = 0, /**< when creases were found */
+  FM_DENOISE_NORMAL_GUIDED_ON = 1,
+  FM_DENOISE_NORMAL_GUIDED_OFF = 2,
+  FM_DENOISE_NORMAL_GUIDED_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
+} fm_denoise_normal_guided;
+
+/** Denoise: boundary vertices. */
+typedef enum fm_denoise_boundary {
+  FM_DENOISE_BOUNDARY_FIXED = 0,            /**< pinned */
+  FM_DENOISE_BOUNDARY_FREE = 1,             /**< like interior vertices */
+  FM_DENOISE_BOUNDARY_SMOOTH = 2,           /**< smoothed as curves */
+  FM_DENOISE_BOUNDARY_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
+} fm_denoise_boundary;
+
+/** Options of fm_denoise (the "denoise" stage; defaults in brackets). */
+typedef struct fm_denoise_options {
+  size_t size;
+  double strength;       /**< 0 barely smooths, 1 smooths strongly [0.7], in [0, 1] */
+  double lambda;         /**< face barycenter weight, smaller = smoother; 0 = from strength [0] */
+  double mu;             /**< positional weight of crease vertices [1] */
+  double crease_weight;  /**< edge-midpoint weight along crease edges [1] */
+  int32_t features;      /**< fm_denoise_features [AUTO] */
+  double feature_angle;  /**< crease dihedral angle, degrees, in (0, 180] [35] */
+  int32_t normal_guided; /**< fm_denoise_normal_guided [AUTO] */
+  int32_t normal_guided_iterations; /**< re-solves of the normal-guided pass [10] */
+  int32_t boundary;                 /**< fm_denoise_boundary [FIXED] */
+  int32_t weights;                  /**< fm_laplacian_weights [UNIFORM] */
+  int32_t preserve_volume;          /**< closed meshes: restore the volume [1] */
+  int32_t pin_corners;              /**< pin detected corners [1] */
+} fm_denoise_options;
+FM_API fm_status fm_denoise_options_init(fm_denoise_options* options, size_t struct_size);
+static inline void fm_denoise_options_default(fm_denoise_options* options) {
+  fm_denoise_options_init(options, sizeof *options);
+}
+/** Feature-preserving, non-shrinking smoothing in place (connectivity kept). */
+FM_API fm_status fm_denoise(fm_mesh* mesh, const fm_denoise_options* options,
+                            fm_progress_fn progress, void* user_data);
+
+/** Options of fm_simplify (the "simplify" stage). Give one target: ratio, or
+ *  faces > 0, or max_error > 0 (ratio then stays at its default). */
+typedef struct fm_simplify_options {
+  size_t size;
+  double ratio;                /**< share of the faces to keep, in (0, 1] [0.5] */
+  int64_t faces;               /**< target face count instead (0 = unused) [0] */
+  double max_error;            /**< collapse while the error, relative to the bounding-box
+                                    diagonal, stays below this (0 = unused) [0] */
+  int32_t lock_border;         /**< keep boundaries and face-group borders [1] */
+  int32_t preserve_seams;      /**< collapse seam vertices only along their seam [1] */
+  double max_normal_deviation; /**< largest face-normal change per collapse, degrees [60] */
+  double min_angle;            /**< reject collapses making smaller angles, degrees (0 = off) [0] */
+  int32_t max_valence;         /**< reject collapses raising a valence above this (0 = off) [0] */
+} fm_simplify_options;
+FM_API fm_status fm_simplify_options_init(fm_simplify_options* options, size_t struct_size);
+static inline void fm_simplify_options_default(fm_simplify_options* options) {
+  fm_simplify_options_init(options, sizeof *options);
+}
+/** Quadric edge-collapse simplification (new connectivity, see fm_run_stage
+ *  for what is traced). */
+FM_API fm_status fm_simplify(fm_mesh* mesh, const fm_simplify_options* options,
+                             fm_progress_fn progress, void* user_data);
+
+/** Improve: Laplacian targets that keep the shape. */
+typedef enum fm_improve_shape {
+  FM_IMPROVE_SHAPE_UNIFORM_NORMAL = 0,
+  FM_IMPROVE_SHAPE_COTANGENT = 1,
+  FM_IMPROVE_SHAPE_ZERO = 2,
+  FM_IMPROVE_SHAPE_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
+} fm_improve_shape;
+
+/** Improve: projection onto the reference. */
+typedef enum fm_improve_projection {
+  FM_IMPROVE_PROJECTION_NONE = 0,
+  FM_IMPROVE_PROJECTION_PROJECT = 1,
+  FM_IMPROVE_PROJECTION_PROJECT_AND_RESOLVE = 2,
+  FM_IMPROVE_PROJECTION_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
+} fm_improve_projection;
+
+/** Options of fm_improve (the "improve" stage). */
+typedef struct fm_improve_options {
+  size_t size;
+  int32_t shape;         /**< fm_improve_shape [UNIFORM_NORMAL] */
+  double fidelity;       /**< weight pulling vertices to their input positions [0.1] */
+  double curve_fidelity; /**< the same on creases, seams, borders, > 0 [0.1] */
+  double barycenter;     /**< weight of face barycenter rows (0 = none) [0] */
+  double density;        /**< input vertex density to keep, in [0, 1] [1] */
+  double feature_angle;  /**< crease detection angle, degrees (0 = none) [45] */
+  int32_t lock_border;   /**< pin boundaries and face-group borders [1] */
+  int32_t slide_curves;  /**< creases, seams, borders slide along themselves [1] */
+  int32_t projection;    /**< fm_improve_projection [PROJECT] */
+  double
+      max_error_growth;  /**< allowed growth of the distance to the reference (0 = no bound) [1] */
+  double max_deviation;  /**< no reference: allowed distance to the input, relative [0.001] */
+  int32_t repair_rounds; /**< rounds of raising weights at flips and error violations [12] */
+} fm_improve_options;
+FM_API fm_status fm_improve_options_init(fm_improve_options* options, size_t struct_size);
+static inline void fm_improve_options_default(fm_improve_options* options) {
+  fm_improve_options_init(options, sizeof *options);
+}
+/** Regular triangles by one global solve, connectivity kept. `reference`
+ *  (may be NULL) is the surface the error is bounded against and projected
+ *  onto, e.g. the mesh before an external simplifier; NULL: the input. */
+FM_API fm_status fm_improve(fm_mesh* mesh, const fm_mesh* reference,
+                            const fm_improve_options* options, fm_progress_fn progress,
+                            void* user_data);
+/** fm_simplify then fm_improve against the mesh before simplification (what
+ *  the pipeline "simplify, improve" does), committed together: on failure or
+ *  cancellation the mesh is unchanged. Either options pointer may be NULL. The
+ *  stage report holds both stages' metrics (and "stages": [each report]). */
+FM_API fm_status fm_simplify_improve(fm_mesh* mesh, const fm_simplify_options* simplify,
+                                     const fm_improve_options* improve, fm_progress_fn progress,
+                                     void* user_data);
+
+/** Subdivision schemes (subdivide, fit). */
+typedef enum fm_subdivision_scheme {
+  FM_SCHEME_AUTO = 0, /**< loop for all-triangle meshes, catmark otherwise */
+  FM_SCHEME_LOOP = 1,
+  FM_SCHEME_CATMARK = 2,
+  FM_SCHEME_BILINEAR = 3,
+  FM_SCHEME_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
+} fm_subdivision_scheme;
+
+/** Boundary interpolation (subdivide, fit). */
+typedef enum fm_subdivision_boundary {
+  FM_SUBDIVISION_BOUNDARY_NONE = 0,
+  FM_SUBDIVISION_BOUNDARY_EDGE_ONLY = 1,
+  FM_SUBDIVISION_BOUNDARY_EDGE_AND_CORNER = 2,
+  FM_SUBDIVISION_BOUNDARY_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
+} fm_subdivision_boundary;
+
+/** Subdivide: where the fine positions come from. */
+typedef enum fm_subdivide_mode {
+  FM_SUBDIVIDE_LIMIT = 0,                 /**< OpenSubdiv's limit surface */
+  FM_SUBDIVIDE_REFINED = 1,               /**< the level-K refined points */
+  FM_SUBDIVIDE_INTERPOLATE = 2,           /**< global fair solve through the cage vertices */
+  FM_SUBDIVIDE_APPROXIMATE = 3,           /**< global fair solve near the cage */
+  FM_SUBDIVIDE_MODE_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
+} fm_subdivide_mode;
+
+/** Subdivide: face-varying (UV) interpolation. */
+typedef enum fm_fvar_interpolation {
+  FM_FVAR_NONE = 0,
+  FM_FVAR_CORNERS_ONLY = 1,
+  FM_FVAR_CORNERS_PLUS1 = 2,
+  FM_FVAR_CORNERS_PLUS2 = 3,
+  FM_FVAR_BOUNDARIES = 4,
+  FM_FVAR_ALL = 5,
+  FM_FVAR_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
+} fm_fvar_interpolation;
+
+/** Subdivide: decay of semi-sharp creases. */
+typedef enum fm_crease_method {
+  FM_CREASE_UNIFORM = 0,
+  FM_CREASE_CHAIKIN = 1,
+  FM_CREASE_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
+} fm_crease_method;
+
+/** Subdivide (interpolate): how the cage vertices constrain the solve. */
+typedef enum fm_subdivide_pins {
+  FM_SUBDIVIDE_PINS_HARD = 0,             /**< exact */
+  FM_SUBDIVIDE_PINS_SOFT = 1,             /**< weighted (control_weight) */
+  FM_SUBDIVIDE_PINS_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
+} fm_subdivide_pins;
+
+/** Options of fm_subdivide (the "subdivide" stage). */
+typedef struct fm_subdivide_options {
+  size_t size;
+  int32_t levels;           /**< uniform refinement levels, each x4 faces [2] */
+  int32_t scheme;           /**< fm_subdivision_scheme [AUTO] */
+  int32_t mode;             /**< fm_subdivide_mode [LIMIT] */
+  int32_t boundary;         /**< fm_subdivision_boundary [EDGE_AND_CORNER] */
+  int32_t fvar;             /**< fm_fvar_interpolation [CORNERS_PLUS1] */
+  int32_t crease_method;    /**< fm_crease_method [UNIFORM] */
+  int32_t smooth_triangles; /**< catmark: smooth-triangle weights on triangles [0] */
+  int32_t weld;             /**< merge bit-identical positions into one cage vertex [1] */
+  int64_t max_faces;        /**< refuse refinements beyond this many fine faces [2^26] */
+  int32_t weights;          /**< interpolate/approximate: fm_laplacian_weights [UNIFORM] */
+  int32_t pins;             /**< interpolate: fm_subdivide_pins [HARD] */
+  double control_weight;    /**< weight of soft control-vertex rows (pins soft: 0 = 10) [0] */
+  double barycenter_weight; /**< approximate: weight of the cage face barycenter rows [1] */
+  double reference_weight;  /**< interpolate/approximate: pull to the limit surface [0] */
+  int32_t feature_curves;   /**< interpolate/approximate: creases and boundary first [1] */
+  int32_t triangulate;      /**< write triangles (0 keeps the fine quads) [1] */
+} fm_subdivide_options;
+FM_API fm_status fm_subdivide_options_init(fm_subdivide_options* options, size_t struct_size);
+static inline void fm_subdivide_options_default(fm_subdivide_options* options) {
+  fm_subdivide_options_init(options, sizeof *options);
+}
+/** Refines the mesh as a subdivision cage (new connectivity; UVs refined
+ *  face-varying). */
+FM_API fm_status fm_subdivide(fm_mesh* mesh, const fm_subdivide_options* options,
+                              fm_progress_fn progress, void* user_data);
+
+/** Fit: which surface is fitted. */
+typedef enum fm_fit_surface {
+  FM_FIT_SURFACE_LIMIT = 0,            /**< the limit surface */
+  FM_FIT_SURFACE_REFINED = 1,          /**< the level-K points */
+  FM_FIT_SURFACE_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
+} fm_fit_surface;
+
+/** Fit: what the mesh becomes. */
+typedef enum fm_fit_output {
+  FM_FIT_OUTPUT_CAGE = 0,             /**< the fitted cage (connectivity kept) */
+  FM_FIT_OUTPUT_SURFACE = 1,          /**< its subdivision surface (new connectivity) */
+  FM_FIT_OUTPUT_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
+} fm_fit_output;
+
+/** Options of fm_fit (the "fit" stage). */
+typedef struct fm_fit_options {
+  size_t size;
+  /** Mesh file to fit to (its surface meshes, in their own coordinates) when
+   *  fm_fit gets no target mesh; NULL or "" otherwise [NULL]. */
+  const char* target_file;
+  int32_t levels;      /**< subdivision levels of the fitted surface [3] */
+  int32_t scheme;      /**< fm_subdivision_scheme [AUTO] */
+  int32_t boundary;    /**< fm_subdivision_boundary [EDGE_AND_CORNER] */
+  int32_t surface;     /**< fm_fit_surface [LIMIT] */
+  double smoothness;   /**< cage Laplacian weight against the data rows (> 0) [0.05] */
+  int32_t keep_shape;  /**< regularise towards the input cage's shape [0] */
+  int32_t iterations;  /**< closest-point / solve alternations, at most [20] */
+  double tolerance;    /**< stop when the cage moves less than this fraction of the
+                            target's diagonal [1e-7] */
+  double max_distance; /**< ignore closest points farther than this fraction of the
+                            target's diagonal (0 = no limit) [0] */
+  int32_t output;      /**< fm_fit_output [CAGE] */
+} fm_fit_options;
+FM_API fm_status fm_fit_options_init(fm_fit_options* options, size_t struct_size);
+static inline void fm_fit_options_default(fm_fit_options* options) {
+  fm_fit_options_init(options, sizeof *options);
+}
+/** Moves the mesh's vertices, as a subdivision cage, so that its subdivision
+ *  surface fits `target` (an fm_mesh in the same coordinates; its faces are
+ *  the target surface) or, when `target` is NULL, the file
+ *  options->target_file. Neither: FM_ERROR_INVALID_ARGUMENT. */
+FM_API fm_status fm_fit(fm_mesh* mesh, const fm_mesh* target, const fm_fit_options* options,
+                        fm_progress_fn progress, void* user_data);
+
 #ifdef __cplusplus
 }
 #endif
