@@ -16,8 +16,13 @@
 #include <string>
 #include <vector>
 
+#include "fairmesh/cage_fitting.hpp"
+#include "fairmesh/denoise.hpp"
 #include "fairmesh/fairmesh.h"
+#include "fairmesh/improve.hpp"
 #include "fairmesh/pipeline.hpp"
+#include "fairmesh/simplify.hpp"
+#include "fairmesh/subdivision_scene.hpp"
 #include "mesh_fixtures.hpp"
 
 using namespace fairmesh;
@@ -150,4 +155,87 @@ TEST_CASE("c api: fm_run_stage equals run_pipeline for every built-in stage") {
   }
   MESSAGE(compared << " built-in stages compared (C API vs C++ pipeline)");
   CHECK(compared == static_cast<int>(registry.stages().size()));
+}
+
+// The typed C options structs start from the registered stage defaults (the
+// C test checks that against fm_stage_option); here the same values against
+// the C++ options structs the stage adapters fill, where a member maps to one
+// C++ field that the stage leaves at its C++ default.
+TEST_CASE("c api: typed option defaults are the C++ defaults") {
+  fm_denoise_options d;
+  fm_denoise_options_default(&d);
+  const DenoiseOptions dc;
+  CHECK(d.strength == dc.strength);
+  CHECK(d.lambda == 0.0);  // unset lambda: from strength
+  CHECK(!dc.lambda.has_value());
+  CHECK(d.crease_weight == dc.crease_edge_weight);
+  CHECK(d.feature_angle == dc.feature_detection.feature_angle);
+  CHECK(d.normal_guided_iterations == dc.normal_guided_iterations);
+  CHECK(d.weights == static_cast<int>(dc.weights));
+  CHECK(d.boundary == static_cast<int>(dc.boundary));
+  CHECK((d.features == FM_DENOISE_FEATURES_AUTO) == (dc.features == FeatureMode::automatic));
+  CHECK((d.normal_guided == FM_DENOISE_NORMAL_GUIDED_AUTO) ==
+        (dc.normal_guided == NormalGuidedMode::automatic));
+  CHECK(d.preserve_volume == (dc.preserve_volume ? 1 : 0));
+  CHECK(d.pin_corners == (dc.pin_corners ? 1 : 0));
+
+  fm_simplify_options s;
+  fm_simplify_options_default(&s);
+  const SimplifyOptions sc;
+  CHECK(s.ratio == sc.ratio);
+  CHECK(s.lock_border == (sc.lock_border ? 1 : 0));
+  CHECK(s.preserve_seams == (sc.preserve_seams ? 1 : 0));
+  CHECK(s.max_normal_deviation == sc.max_normal_deviation);
+  CHECK(s.min_angle == sc.min_angle);
+  CHECK(s.max_valence == sc.max_valence);
+
+  fm_improve_options i;
+  fm_improve_options_default(&i);
+  const ImproveOptions ic;
+  // the C constants follow the registered choices, not the C++ enum order
+  const ShapeTargets shapes[] = {ShapeTargets::uniform_normal, ShapeTargets::cotangent,
+                                 ShapeTargets::zero};
+  REQUIRE(i.shape >= 0);
+  REQUIRE(i.shape < 3);
+  CHECK(shapes[i.shape] == ic.shape);
+  CHECK(i.fidelity == ic.fidelity);
+  CHECK(i.curve_fidelity == ic.curve_fidelity);
+  CHECK(i.barycenter == ic.barycenter);
+  CHECK(i.density == ic.density);
+  CHECK(i.feature_angle == ic.feature_angle);
+  CHECK(i.lock_border == (ic.lock_border ? 1 : 0));
+  CHECK(i.slide_curves == (ic.slide_curves ? 1 : 0));
+  CHECK(i.projection == static_cast<int>(ic.projection));
+  CHECK(i.max_error_growth == ic.max_error_growth);
+  CHECK(i.max_deviation == ic.max_deviation);
+  CHECK(i.repair_rounds == ic.repair_rounds);
+
+  fm_subdivide_options sd;
+  fm_subdivide_options_default(&sd);
+  const SubdivideMeshOptions sdc;
+  CHECK(sd.levels == sdc.refinement.levels);
+  CHECK(sd.boundary == static_cast<int>(sdc.refinement.boundary));
+  CHECK(sd.fvar == static_cast<int>(sdc.refinement.face_varying));
+  CHECK(sd.crease_method == static_cast<int>(sdc.refinement.crease_method));
+  CHECK(static_cast<std::size_t>(sd.max_faces) == sdc.refinement.max_fine_faces);
+  CHECK(sd.mode == FM_SUBDIVIDE_LIMIT);
+  CHECK(sdc.positions == SubdivisionPositions::limit);
+  CHECK(sd.weights == static_cast<int>(sdc.fair.weights));
+  CHECK(sd.pins == (sdc.fair.hard_pins ? FM_SUBDIVIDE_PINS_HARD : FM_SUBDIVIDE_PINS_SOFT));
+  CHECK(sd.control_weight == sdc.fair.control_weight);
+  CHECK(sd.barycenter_weight == sdc.fair.barycenter_weight);
+  CHECK(sd.reference_weight == sdc.fair.reference_weight);
+  CHECK(sd.weld == (sdc.cage.weld ? 1 : 0));
+  CHECK(sd.triangulate == (sdc.triangulate ? 1 : 0));
+
+  fm_fit_options f;
+  fm_fit_options_default(&f);
+  const CageFitOptions fc;
+  CHECK(f.smoothness == fc.smoothness);
+  CHECK(f.iterations == fc.iterations);
+  CHECK(f.tolerance == fc.tolerance);
+  CHECK(f.keep_shape == (fc.keep_cage_shape ? 1 : 0));
+  CHECK((f.surface == FM_FIT_SURFACE_LIMIT) == fc.fit_limit);
+  CHECK(f.max_distance == 0.0);  // 0 = no limit (C++: infinity)
+  CHECK(std::isinf(fc.max_distance));
 }
