@@ -134,5 +134,64 @@ for s in st:
         check(False, "%s with defaults: %s" % (s["name"], e))
 print("stages in this build:", [s["name"] for s in st] or "none")
 
+# typed stage calls: each struct mirrors the header (its size, and the
+# defaults read back member by member equal the registered defaults), and a
+# typed call equals fm_run_stage with the same values
+TYPED = [("denoise", fmlib.DenoiseOptions), ("simplify", fmlib.SimplifyOptions),
+         ("improve", fmlib.ImproveOptions), ("subdivide", fmlib.SubdivideOptions),
+         ("fit", fmlib.FitOptions)]
+if fmlib.has_typed():
+    by_name = {s["name"]: s for s in st}
+    for stage, cls in TYPED:
+        o = cls.default()
+        check(o.size == fmlib.ctypes.sizeof(cls), "%s size %d" % (cls.__name__, o.size))
+        if stage not in by_name:
+            continue
+        for opt in by_name[stage]["options"]:
+            member = {"target": "target_file"}.get(opt["name"], opt["name"])
+            if not hasattr(o, member):
+                check(stage == "subdivide" and member == "creases", "%s.%s" % (stage, member))
+                continue
+            value = getattr(o, member)
+            if opt["type"] == "choice":
+                value = cls.CHOICES[member][value]
+            elif opt["type"] == "boolean":
+                value = "true" if value else "false"
+            elif opt["type"] == "text":
+                value = (value or b"").decode()
+            else:
+                value = float(value)
+            expected = float(opt["default"]) if opt["type"] in ("number", "integer") \
+                else opt["default"]
+            check(value == expected, "%s.%s default %r, registry %r" % (stage, member, value,
+                                                                        expected))
+    noisy = V + np.random.RandomState(2).uniform(-0.05, 0.05, V.shape) * [0, 0, 1]
+    a, b = fmlib.Mesh(noisy, None, tris), fmlib.Mesh(noisy, None, tris)
+    ra = fmlib.denoise(a, strength=0.3, boundary="free", preserve_volume=False)
+    fmlib.run_stage(b, "denoise", strength=0.3, boundary="free", preserve_volume=False)
+    check(np.array_equal(a.positions(), b.positions()), "fm_denoise equals fm_run_stage")
+    check(ra.get("stage") == "denoise", "typed report")
+    c = fmlib.Mesh(noisy, None, tris)
+    r = fmlib.simplify_improve(c, simplify={"faces": 16}, improve={"fidelity": 0.2})
+    check(c.info().face_count == 16 and r["stage"] == "simplify+improve",
+          "simplify_improve: %d faces" % c.info().face_count)
+    try:
+        fmlib.denoise(a, boundary=5)
+        check(False, "a bad enumeration value raises")
+    except fmlib.FairmeshError as e:
+        check(e.status == "FM_ERROR_INVALID_ARGUMENT" and "options->boundary is 5" in str(e),
+              str(e))
+    try:
+        fmlib.denoise(a, strength=3.0)
+        check(False, "an out-of-range value raises")
+    except fmlib.FairmeshError as e:
+        print("  message:", e)
+        check(e.status == "FM_ERROR_INVALID_ARGUMENT" and "strength" in str(e), str(e))
+    try:
+        fmlib.typed_options(fmlib.DenoiseOptions, {"strenght": 1})
+        check(False, "a misspelt member raises")
+    except ValueError as e:
+        check("strenght" in str(e), str(e))
+
 print("%s" % ("OK" if not failures else "%d failures" % len(failures)))
 sys.exit(1 if failures else 0)

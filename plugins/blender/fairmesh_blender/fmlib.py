@@ -205,6 +205,165 @@ class StageInfo(_Versioned):
     ]
 
 
+# ---- typed stage calls (fm_denoise, fm_simplify, ...; fairmesh.h "typed
+# stage calls"). Enumeration members take the option's choice names here
+# (CHOICES: name -> the C constant, in the header's order).
+
+_i64 = ctypes.c_int64
+
+
+class DenoiseOptions(_Versioned):
+    _init = "fm_denoise_options_init"
+    _fields_ = [
+        ("size", _size_t),
+        ("strength", _dbl),
+        ("lambda", _dbl),
+        ("mu", _dbl),
+        ("crease_weight", _dbl),
+        ("features", _i32),
+        ("feature_angle", _dbl),
+        ("normal_guided", _i32),
+        ("normal_guided_iterations", _i32),
+        ("boundary", _i32),
+        ("weights", _i32),
+        ("preserve_volume", _i32),
+        ("pin_corners", _i32),
+    ]
+    CHOICES = {
+        "features": ["auto", "off"],
+        "normal_guided": ["auto", "on", "off"],
+        "boundary": ["fixed", "free", "smooth"],
+        "weights": ["uniform", "cotangent", "inverse_distance", "mean_value"],
+    }
+    BOOLEANS = ("preserve_volume", "pin_corners")
+
+
+class SimplifyOptions(_Versioned):
+    _init = "fm_simplify_options_init"
+    _fields_ = [
+        ("size", _size_t),
+        ("ratio", _dbl),
+        ("faces", _i64),
+        ("max_error", _dbl),
+        ("lock_border", _i32),
+        ("preserve_seams", _i32),
+        ("max_normal_deviation", _dbl),
+        ("min_angle", _dbl),
+        ("max_valence", _i32),
+    ]
+    CHOICES = {}
+    BOOLEANS = ("lock_border", "preserve_seams")
+
+
+class ImproveOptions(_Versioned):
+    _init = "fm_improve_options_init"
+    _fields_ = [
+        ("size", _size_t),
+        ("shape", _i32),
+        ("fidelity", _dbl),
+        ("curve_fidelity", _dbl),
+        ("barycenter", _dbl),
+        ("density", _dbl),
+        ("feature_angle", _dbl),
+        ("lock_border", _i32),
+        ("slide_curves", _i32),
+        ("projection", _i32),
+        ("max_error_growth", _dbl),
+        ("max_deviation", _dbl),
+        ("repair_rounds", _i32),
+    ]
+    CHOICES = {
+        "shape": ["uniform_normal", "cotangent", "zero"],
+        "projection": ["none", "project", "project_and_resolve"],
+    }
+    BOOLEANS = ("lock_border", "slide_curves")
+
+
+_SCHEMES = ["auto", "loop", "catmark", "bilinear"]
+_BOUNDARIES = ["none", "edge-only", "edge-and-corner"]
+
+
+class SubdivideOptions(_Versioned):
+    _init = "fm_subdivide_options_init"
+    _fields_ = [
+        ("size", _size_t),
+        ("levels", _i32),
+        ("scheme", _i32),
+        ("mode", _i32),
+        ("boundary", _i32),
+        ("fvar", _i32),
+        ("crease_method", _i32),
+        ("smooth_triangles", _i32),
+        ("weld", _i32),
+        ("max_faces", _i64),
+        ("weights", _i32),
+        ("pins", _i32),
+        ("control_weight", _dbl),
+        ("barycenter_weight", _dbl),
+        ("reference_weight", _dbl),
+        ("feature_curves", _i32),
+        ("triangulate", _i32),
+    ]
+    CHOICES = {
+        "scheme": _SCHEMES,
+        "mode": ["limit", "refined", "interpolate", "approximate"],
+        "boundary": _BOUNDARIES,
+        "fvar": ["none", "corners-only", "corners-plus1", "corners-plus2", "boundaries", "all"],
+        "crease_method": ["uniform", "chaikin"],
+        "weights": ["uniform", "cotangent", "inverse_distance", "mean_value"],
+        "pins": ["hard", "soft"],
+    }
+    BOOLEANS = ("smooth_triangles", "weld", "feature_curves", "triangulate")
+
+
+class FitOptions(_Versioned):
+    _init = "fm_fit_options_init"
+    _fields_ = [
+        ("size", _size_t),
+        ("target_file", ctypes.c_char_p),
+        ("levels", _i32),
+        ("scheme", _i32),
+        ("boundary", _i32),
+        ("surface", _i32),
+        ("smoothness", _dbl),
+        ("keep_shape", _i32),
+        ("iterations", _i32),
+        ("tolerance", _dbl),
+        ("max_distance", _dbl),
+        ("output", _i32),
+    ]
+    CHOICES = {
+        "scheme": _SCHEMES,
+        "boundary": _BOUNDARIES,
+        "surface": ["limit", "refined"],
+        "output": ["cage", "surface"],
+    }
+    BOOLEANS = ("keep_shape",)
+
+
+def typed_options(cls, options):
+    """A typed options struct: the library's defaults, then `options` (a dict;
+    enumerations by choice name or constant, booleans as bool). Unknown names
+    raise ValueError."""
+    o = cls.default()
+    names = {name for name, _ in cls._fields_} - {"size"}
+    for key, value in (options or {}).items():
+        if key not in names:
+            raise ValueError("%s has no member %r (members: %s)" % (
+                cls.__name__, key, ", ".join(sorted(names))))
+        if key in cls.CHOICES and isinstance(value, str):
+            if value not in cls.CHOICES[key]:
+                raise ValueError("%s.%s: %r is not one of %s" % (
+                    cls.__name__, key, value, ", ".join(cls.CHOICES[key])))
+            value = cls.CHOICES[key].index(value)
+        elif key in cls.BOOLEANS:
+            value = 1 if value else 0
+        elif isinstance(value, str):
+            value = value.encode()
+        setattr(o, key, value)
+    return o
+
+
 # ------------------------------------------------------------------ library
 
 _lib = None
@@ -273,6 +432,22 @@ _SIGNATURES = [
     ("fm_mesh_get_stage_metric", _i32, [_ptr, ctypes.c_char_p, ctypes.POINTER(_dbl)]),
 ]
 
+# The typed stage calls (libraries since the typed API; checked with has_typed()).
+_TYPED_SIGNATURES = [
+    ("fm_denoise_options_init", _i32, [_ptr, _size_t]),
+    ("fm_simplify_options_init", _i32, [_ptr, _size_t]),
+    ("fm_improve_options_init", _i32, [_ptr, _size_t]),
+    ("fm_subdivide_options_init", _i32, [_ptr, _size_t]),
+    ("fm_fit_options_init", _i32, [_ptr, _size_t]),
+    ("fm_denoise", _i32, [_ptr, _ptr, PROGRESS_FN, _ptr]),
+    ("fm_simplify", _i32, [_ptr, _ptr, PROGRESS_FN, _ptr]),
+    ("fm_improve", _i32, [_ptr, _ptr, _ptr, PROGRESS_FN, _ptr]),
+    ("fm_simplify_improve", _i32, [_ptr, _ptr, _ptr, PROGRESS_FN, _ptr]),
+    ("fm_subdivide", _i32, [_ptr, _ptr, PROGRESS_FN, _ptr]),
+    ("fm_fit", _i32, [_ptr, _ptr, _ptr, PROGRESS_FN, _ptr]),
+]
+
+
 def candidate_paths(explicit=None):
     """Where the library is looked for, in order."""
     paths = []
@@ -312,6 +487,11 @@ def load(explicit=None):
             fn = getattr(lib, name)
             fn.restype = restype
             fn.argtypes = argtypes
+        for name, restype, argtypes in _TYPED_SIGNATURES:
+            fn = getattr(lib, name, None)  # absent in libraries before the typed API
+            if fn is not None:
+                fn.restype = restype
+                fn.argtypes = argtypes
         _lib, _lib_path = lib, path
         return lib
     raise OSError("fairmesh: cannot load %s; tried: %s" % (LIBRARY_NAME, "; ".join(tried)))
@@ -597,13 +777,78 @@ def format_options(options):
     return ",".join(items)
 
 
+def has_typed():
+    """True when the library has the typed stage calls (fm_denoise, ...)."""
+    return hasattr(library(), "fm_simplify_improve")
+
+
+def stage_report(mesh):
+    """The last stage report of `mesh` as a dict ({} before any run)."""
+    import json
+
+    lib = library()
+    n = _size_t()
+    check(lib.fm_mesh_get_stage_report(mesh.handle, None, 0, ctypes.byref(n)))
+    buf = ctypes.create_string_buffer(n.value + 1)
+    check(lib.fm_mesh_get_stage_report(mesh.handle, buf, n.value + 1, None))
+    return json.loads(buf.value.decode()) if n.value else {}
+
+
+def _typed_call(fn, mesh, args, progress):
+    pr = Progress(progress)
+    status = fn(mesh.handle, *args, pr.c, None)
+    if pr.error is not None:
+        raise pr.error
+    check(status)
+    return stage_report(mesh)
+
+
+def denoise(mesh, progress=None, **options):
+    """fm_denoise with DenoiseOptions members as keywords; returns the report."""
+    o = typed_options(DenoiseOptions, options)
+    return _typed_call(library().fm_denoise, mesh, [ctypes.byref(o)], progress)
+
+
+def simplify(mesh, progress=None, **options):
+    o = typed_options(SimplifyOptions, options)
+    return _typed_call(library().fm_simplify, mesh, [ctypes.byref(o)], progress)
+
+
+def improve(mesh, reference=None, progress=None, **options):
+    """fm_improve; `reference` (an fmlib.Mesh or None) bounds the error."""
+    o = typed_options(ImproveOptions, options)
+    ref = reference.handle if reference is not None else None
+    return _typed_call(library().fm_improve, mesh, [ref, ctypes.byref(o)], progress)
+
+
+def simplify_improve(mesh, simplify=None, improve=None, progress=None):
+    """fm_simplify_improve: simplify (dict of SimplifyOptions members), then
+    improve (dict of ImproveOptions members) against the mesh before
+    simplification, committed together."""
+    s = typed_options(SimplifyOptions, simplify)
+    i = typed_options(ImproveOptions, improve)
+    return _typed_call(library().fm_simplify_improve, mesh, [ctypes.byref(s), ctypes.byref(i)],
+                       progress)
+
+
+def subdivide(mesh, progress=None, **options):
+    o = typed_options(SubdivideOptions, options)
+    return _typed_call(library().fm_subdivide, mesh, [ctypes.byref(o)], progress)
+
+
+def fit(mesh, target=None, progress=None, **options):
+    """fm_fit: fits the cage `mesh` to `target` (an fmlib.Mesh in the same
+    coordinates) or to the file target_file=PATH."""
+    o = typed_options(FitOptions, options)
+    t = target.handle if target is not None else None
+    return _typed_call(library().fm_fit, mesh, [t, ctypes.byref(o)], progress)
+
+
 def run_stage(mesh, stage, progress=None, **options):
     """Runs registered stage `stage` on `mesh` in place with the given options
     (checked by the library: unknown names, types and ranges raise
     FairmeshError). Returns the stage's report as a dict (stage, seconds,
     metrics, notes, warnings)."""
-    import json
-
     lib = library()
     pr = Progress(progress)
     status = lib.fm_run_stage(mesh.handle, stage.encode(), format_options(options).encode(),
@@ -611,11 +856,7 @@ def run_stage(mesh, stage, progress=None, **options):
     if pr.error is not None:
         raise pr.error
     check(status)
-    n = _size_t()
-    check(lib.fm_mesh_get_stage_report(mesh.handle, None, 0, ctypes.byref(n)))
-    buf = ctypes.create_string_buffer(n.value + 1)
-    check(lib.fm_mesh_get_stage_report(mesh.handle, buf, n.value + 1, None))
-    return json.loads(buf.value.decode()) if n.value else {}
+    return stage_report(mesh)
 
 
 # ------------------------------------------------------------------ optimizer
