@@ -232,7 +232,19 @@ def install():
     fmlib.load()
     # one operator per stage of the bundled library, with the stage's options
     stages = fmlib.stages()
+    typed = fmlib.has_typed()
     for s in stages:
+        if typed and s["name"] == "fit":
+            # the typed Fit operator replaces the generated one: a target
+            # object (or file) plus the stage's other options
+            op = getattr(bpy.types, "FAIRMESH_OT_fit", None)
+            check(op is not None and not hasattr(bpy.types, "FAIRMESH_OT_stage_fit"),
+                  "fit: the typed operator replaces the generated one")
+            if op is not None:
+                check(set(op.fit_names) | {"target"} == {o["name"] for o in s["options"]},
+                      "fit: the operator has the stage's options")
+                check("UNDO" in op.bl_options, "fit supports undo")
+            continue
         op = getattr(bpy.types, "FAIRMESH_OT_stage_" + s["name"], None)
         check(op is not None and hasattr(bpy.ops.fairmesh, "stage_" + s["name"]),
               "operator for stage %s" % s["name"])
@@ -240,7 +252,13 @@ def install():
             check(set(op.stage_option_names) == {o["name"] for o in s["options"]},
                   "%s: the operator has the stage's options" % s["name"])
             check("UNDO" in op.bl_options, "%s supports undo" % s["name"])
-    check(len(fairmesh_blender._STAGE_OPERATORS) == len(stages), "no operator without a stage")
+    names = {s["name"] for s in stages}
+    extra = (("simplify" in names and "improve" in names) + ("fit" in names) - ("fit" in names)
+             if typed else 0)
+    check(len(fairmesh_blender._STAGE_OPERATORS) == len(stages) + extra,
+          "one operator per stage (fit typed), plus Simplify + Improve")
+    if typed and "simplify" in names and "improve" in names:
+        check(hasattr(bpy.types, "FAIRMESH_OT_simplify_improve"), "Simplify + Improve operator")
     print("library", fmlib.library_path(), "fairmesh", fmlib.version(), "stages",
           fmlib.capabilities())
     check(fmlib.library_path().startswith(installed), "the bundled library is used")
@@ -364,13 +382,16 @@ def test_stages(fmlib):
         add_materials(obj)
         V0 = positions(obj)
         nf0 = len(obj.data.polygons)
-        op = getattr(bpy.ops.fairmesh, "stage_" + name)
+        typed_fit = name == "fit" and fmlib.has_typed()
+        op = bpy.ops.fairmesh.fit if typed_fit else getattr(bpy.ops.fairmesh, "stage_" + name)
         undo_point(name)
         # stages that need an input besides the mesh get one: fit fits the cage
         # to a target surface file (here the sphere itself, written as OBJ)
         extra = {}
         if any(o["name"] == "target" for o in s["options"]):
-            extra["target"] = write_obj(obj, os.path.join(tempfile.mkdtemp(), "target.obj"))
+            # the typed operator's file alternative is target_file
+            extra["target_file" if typed_fit else "target"] = write_obj(
+                obj, os.path.join(tempfile.mkdtemp(), "target.obj"))
         t0 = time.perf_counter()
         run_op(op, **extra)
         me = obj.data
@@ -405,7 +426,188 @@ def test_stages(fmlib):
             check(np.array_equal(V2[~cap], V0[~cap]), "%s: unselected vertices do not move" % name)
 
 
-TESTS = [("fair", test_fair), ("stages", test_stages)]
+def shape_names(obj):
+    me = obj.data
+    return [k.name for k in me.shape_keys.key_blocks] if me.shape_keys is not None else []
+
+
+def test_simplify_improve(fmlib):
+    """Simplify + Improve (fm_simplify_improve): the face count of the ratio,
+    better triangles than Simplify alone, close to the sphere, UVs with their
+    seam, materials, vertex group and shape keys kept, one undo step."""
+    if not hasattr(bpy.types, "FAIRMESH_OT_simplify_improve"):
+        print("  SKIP: the library has no typed calls or no simplify/improve stages")
+        return
+    # Simplify alone, for comparison
+    reset_scene()
+    obj = noisy_sphere()
+    add_materials(obj)
+    run_op(bpy.ops.fairmesh.stage_simplify, ratio=0.25)
+    angle_simplified = min_angle_mean(obj)
+    nf_simplified = len(obj.data.polygons)
+
+    reset_scene()
+    obj = noisy_sphere()
+    add_materials(obj)
+    V0 = positions(obj)
+    nf0 = len(obj.data.polygons)
+    span0 = uv_span(obj)
+    undo_point("simplify_improve")
+    t0 = time.perf_counter()
+    run_op(bpy.ops.fairmesh.simplify_improve, ratio=0.25)
+    from fairmesh_blender import operators
+    report = operators.LAST_RESULT["report"]
+    check(report["stage"] == "simplify+improve" and report["metrics"]["output_faces"] == 1280 and
+          report["notes"].get("reference") == "reference mesh",
+          "one call: simplify, then improve against the dense mesh")
+    me = obj.data
+    V1 = positions(obj)
+    angle = min_angle_mean(obj)
+    print("  simplify+improve: %d -> %d faces (simplify alone %d), mean smallest angle %.2f "
+          "(simplify alone %.2f), distance to the sphere %.5f -> %.5f, uv span %.3f (%.2f s)" % (
+              nf0, len(me.polygons), nf_simplified, angle, angle_simplified, sphere_error(V0),
+              sphere_error(V1), uv_span(obj), time.perf_counter() - t0))
+    check(nf0 == 5120 and len(me.polygons) == nf_simplified, "the face count of Simplify")
+    check(abs(len(me.polygons) - 1280) <= 16, "ratio 0.25 of 5120 faces: %d" % len(me.polygons))
+    check(angle > angle_simplified + 2.0, "better triangles than Simplify alone")
+    check(sphere_error(V1) < 0.015, "still on the noisy sphere")
+    check(me.validate(verbose=False) is False, "a valid mesh")
+    # UVs: the map is there, one value per loop, in range, and faces across the
+    # seam kept their shifted u (a span < 0.5 means no face wraps around)
+    check("UVMap" in me.uv_layers, "UV map kept")
+    uv = uvs(obj)
+    check(len(uv) == len(me.loops) and np.isfinite(uv).all(), "one UV per loop")
+    # (faces near the poles span much of u: compare with the input's largest span)
+    check(uv[:, 0].min() >= -1e-6 and uv[:, 0].max() <= 1.5 and uv_span(obj) <= span0 + 1e-6,
+          "UVs in range, the seam kept (largest face span %.3f, input %.3f)" % (uv_span(obj),
+                                                                                span0))
+    check(np.abs(uv - uv.mean(axis=0)).max() > 0.2, "UVs are not collapsed")
+    check(len(me.materials) == 2 and set(np.unique([p.material_index for p in me.polygons])) ==
+          {0, 1}, "both materials used")
+    check(shape_names(obj) == ["Basis", "Inflate", "Shift"], "shape keys kept in order")
+    basis = positions(obj, "Basis")
+    check(np.abs(basis - V1).max() < 1e-6, "basis = mesh")
+    # the keys keep their offsets: Shift is the mesh + 0.1 x, Inflate ~1.2 x
+    check(np.abs(positions(obj, "Shift") - (V1 + [0.1, 0, 0])).max() < 0.03,
+          "Shift follows the mesh (%.4f)" % np.abs(positions(obj, "Shift") -
+                                                  (V1 + [0.1, 0, 0])).max())
+    r = np.linalg.norm(positions(obj, "Inflate"), axis=1) / np.linalg.norm(V1, axis=1)
+    check(np.abs(r - 1.2).max() < 0.05, "Inflate ~1.2 x the mesh (%.4f)" % np.abs(r - 1.2).max())
+    w = group_weights(obj)
+    check("top" in obj.vertex_groups and w.max() > 0.5 and w.min() >= 0, "vertex group kept")
+    # one undo step restores the dense mesh
+    obj = undo_to_before("simplify_improve")
+    check(len(obj.data.polygons) == 5120 and np.array_equal(positions(obj), V0),
+          "one undo restores the input")
+
+
+def sphere_object(name, subdivisions, radius, location, scale):
+    bpy.ops.mesh.primitive_ico_sphere_add(subdivisions=subdivisions, radius=radius,
+                                          location=location, scale=scale)
+    obj = bpy.context.active_object
+    obj.name = name
+    return obj
+
+
+def world_positions(obj):
+    V = positions(obj)
+    M = np.array(obj.matrix_world)
+    return V @ M[:3, :3].T + M[:3, 3]
+
+
+def test_fit_object(fmlib):
+    """Fit Cage to Target with a target mesh object: its evaluated mesh (a
+    Displace modifier applied) in the cage's space; UVs and shape keys kept;
+    the fitted surface on the target; undo; errors."""
+    if not hasattr(bpy.types, "FAIRMESH_OT_fit"):
+        print("  SKIP: the library has no typed calls or no fit stage")
+        return
+    reset_scene()
+    # target: unit sphere at (3, 0, 0), displaced along its normals by 0.25 by
+    # a modifier: the evaluated surface is a sphere of radius 1.25
+    target = sphere_object("Target", 4, 1.0, (3.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+    mod = target.modifiers.new("Displace", "DISPLACE")
+    mod.strength = 0.5  # (1 - mid level 0.5) * 0.5 = 0.25 along the normal
+    # cage: a coarse noisy sphere (UVs, group, shape keys) around the target,
+    # off its centre, rotated and scaled (the fit runs in the cage's space)
+    cage = noisy_sphere("Cage", subdivisions=2, noise=0.05)
+    cage.location = (3.1, 0.1, -0.05)
+    cage.rotation_euler = (0.3, 0.0, 0.5)
+    cage.scale = (1.3, 1.2, 1.25)
+    bpy.context.view_layer.update()
+    V0 = positions(cage)
+    uv0 = uvs(cage)
+    inflate0 = positions(cage, "Inflate") - V0
+    undo_point("fit")
+    t0 = time.perf_counter()
+    run_op(bpy.ops.fairmesh.fit, target="Target", levels=2)
+    V1 = positions(cage)
+    W = world_positions(cage)
+    c = W.mean(axis=0)
+    radii = np.linalg.norm(W - [3.0, 0.0, 0.0], axis=1)
+    print("  fit to object: %d cage vertices, world centre (%.3f, %.3f, %.3f), cage radii "
+          "%.3f..%.3f (%.2f s)" % (len(V1), c[0], c[1], c[2], radii.min(), radii.max(),
+                                  time.perf_counter() - t0))
+    from fairmesh_blender import operators
+    m = operators.LAST_RESULT["report"]["metrics"]
+    print("  fit report: rms distance %.5f -> %.5f, max %.5f -> %.5f, %d iterations" % (
+        m["rms_before"], m["rms_after"], m["max_before"], m["max_after"], m["iterations"]))
+    check(len(V1) == len(V0) == 42, "vertex count kept (42)")
+    # in the cage's space (scaled ~1.25): the limit surface moved onto the
+    # displaced target, and the cage vertices lie outside it
+    check(m["rms_before"] > 0.05 and m["rms_after"] < 0.01, "the fit closes the distance")
+    check(m["target_triangles"] == len(bpy.data.objects["Target"].data.polygons) == 1280,
+          "the target's faces were passed (%d)" % m["target_triangles"])
+    check(radii.min() > 1.25, "the cage lies outside its limit surface (radius 1.25)")
+    check(np.array_equal(uvs(cage), uv0), "UVs unchanged")
+    check(shape_names(cage) == ["Basis", "Inflate", "Shift"], "shape keys kept")
+    check(np.abs((positions(cage, "Inflate") - V1) - inflate0).max() < 1e-5,
+          "shape keys keep their offsets")
+    # one undo step back to the noisy cage
+    bpy.ops.ed.undo_push(message="after fit")
+    bpy.ops.ed.undo()
+    cage = bpy.data.objects["Cage"]
+    target = bpy.data.objects["Target"]
+    check(np.array_equal(positions(cage), V0), "undo restores the cage")
+    # its subdivision surface lies on the evaluated target (radius 1.25, not 1)
+    bpy.context.view_layer.objects.active = cage
+    run_op(bpy.ops.fairmesh.fit, target="Target", levels=2, output="surface")
+    R = np.linalg.norm(world_positions(cage) - [3.0, 0.0, 0.0], axis=1)
+    print("  fit surface: %d vertices, radius %.4f..%.4f" % (len(R), R.min(), R.max()))
+    check(len(cage.data.polygons) == 80 * 16, "output surface: 1280 faces")
+    check(np.abs(R - 1.25).max() < 0.02, "the fitted surface is on the displaced target")
+    check("UVMap" in cage.data.uv_layers and shape_names(cage) == ["Basis", "Inflate", "Shift"],
+          "UVs and shape keys survive the surface output")
+    bpy.ops.ed.undo_push(message="after fit surface")
+    bpy.ops.ed.undo()
+    cage = bpy.data.objects["Cage"]
+    target = bpy.data.objects["Target"]
+    # with the target selected and the cage active, the target is found
+    bpy.context.view_layer.objects.active = cage
+    for o in bpy.data.objects:
+        o.select_set(True)
+    run_op(bpy.ops.fairmesh.fit, levels=1)
+    check(operators.LAST_RESULT.get("target") == "Target" and
+          operators.LAST_RESULT["report"]["metrics"]["rms_after"] < 0.02,
+          "the selected target is used")
+    # errors: the cage itself, a missing object, nothing at all
+    for kw, text in ((dict(target="Cage"), "the cage itself"),
+                     (dict(target="Nope"), "no object named 'Nope'")):
+        try:
+            result = bpy.ops.fairmesh.fit(**kw)
+            check(result == {"CANCELLED"}, "%s cancels" % kw)
+        except RuntimeError as e:
+            check(text in str(e), "error %r names the problem: %s" % (kw, e))
+    target.select_set(False)
+    try:
+        result = bpy.ops.fairmesh.fit()
+        check(result == {"CANCELLED"}, "no target cancels")
+    except RuntimeError as e:
+        check("needs a target" in str(e), "no target: %s" % e)
+
+
+TESTS = [("fair", test_fair), ("stages", test_stages), ("simplify_improve", test_simplify_improve),
+         ("fit_object", test_fit_object)]
 
 
 def main():

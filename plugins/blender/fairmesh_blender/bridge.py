@@ -89,6 +89,32 @@ def read_mesh(obj, with_uvs=True, with_shapes=True, lock_unselected=False, face_
     return d
 
 
+def read_evaluated(context, obj, space_of):
+    """obj's evaluated mesh (modifiers applied) as an fmlib.Mesh in the local
+    coordinates of object `space_of`, or None without faces."""
+    depsgraph = context.evaluated_depsgraph_get()
+    ev = obj.evaluated_get(depsgraph)
+    me = ev.to_mesh()
+    try:
+        nv, nl, npoly = len(me.vertices), len(me.loops), len(me.polygons)
+        if npoly == 0:
+            return None
+        co = np.empty(nv * 3, np.float64)
+        me.vertices.foreach_get("co", co)
+        M = np.array(space_of.matrix_world.inverted() @ ev.matrix_world, np.float64)
+        co = co.reshape(-1, 3) @ M[:3, :3].T + M[:3, 3]
+        sizes = np.empty(npoly, np.int32)
+        starts = np.empty(npoly, np.int32)
+        me.polygons.foreach_get("loop_total", sizes)
+        me.polygons.foreach_get("loop_start", starts)
+        loop_vertex = np.empty(nl, np.int32)
+        me.loops.foreach_get("vertex_index", loop_vertex)
+        corners = np.concatenate([np.arange(s, s + n) for s, n in zip(starts, sizes)])
+        return fmlib.Mesh(co, sizes.astype(np.uint32), loop_vertex[corners].astype(np.uint32))
+    finally:
+        ev.to_mesh_clear()
+
+
 def write_positions(obj, d, positions=None, shapes=None):
     """Connectivity unchanged: new positions for the vertices, the reference
     shape key and every other shape key (from d.fm unless given)."""

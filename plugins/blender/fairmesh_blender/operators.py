@@ -19,17 +19,22 @@ def _load_library(context):
     return fmlib.load(path)
 
 
+# The stage report of the last typed operator run (a dict: operator, target,
+# report), for scripts and tests (the redo panel shows the message only).
+LAST_RESULT = {}
+
+
+class OperatorError(Exception):
+    """A problem with the operator's input (reported, the operator cancels)."""
+
+
 class _Operator:
     """Shared behaviour: poll, library loading, mode switching, error reports."""
 
     bl_options = {"REGISTER", "UNDO"}
     stage = None  # capability name required from the library
+    only_selected = False  # operators that can respect the selection declare the property
 
-    only_selected: bpy.props.BoolProperty(
-        name="Only Selected",
-        description="Move only the selected vertices (the unselected ones are pinned)",
-        default=False,
-    )
 
     @classmethod
     def poll(cls, context):
@@ -43,10 +48,11 @@ class _Operator:
         except OSError as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
-        if self.stage and not fmlib.has_stage(self.stage):
-            self.report({"ERROR"}, "fairmesh: this libfairmesh_c (%s) has no '%s' stage" %
-                        (fmlib.library_path(), self.stage))
-            return {"CANCELLED"}
+        for stage in (self.stage,) + tuple(getattr(self, "more_stages", ())):
+            if stage and not fmlib.has_stage(stage):
+                self.report({"ERROR"}, "fairmesh: this libfairmesh_c (%s) has no '%s' stage" %
+                            (fmlib.library_path(), stage))
+                return {"CANCELLED"}
         was_edit = obj.mode == "EDIT"
         if was_edit:
             bpy.ops.object.mode_set(mode="OBJECT")
@@ -55,7 +61,7 @@ class _Operator:
         wm.progress_begin(0, 100)
         try:
             message = self.run(context, obj)
-        except fmlib.FairmeshError as e:
+        except (fmlib.FairmeshError, OperatorError) as e:
             self.report({"ERROR"}, "fairmesh: %s" % e)
             return {"CANCELLED"}
         finally:
@@ -79,6 +85,13 @@ class _Operator:
 # ------------------------------------------------------------------ fair
 
 
+_ONLY_SELECTED = bpy.props.BoolProperty(
+    name="Only Selected",
+    description="Move only the selected vertices (the unselected ones are pinned)",
+    default=False,
+)
+
+
 class FAIRMESH_OT_fair(_Operator, bpy.types.Operator):
     """Global least-squares fairing: one sparse solve of the Laplacian with face
     barycenter fidelity (smaller fidelity = smoother); with Only Selected the
@@ -87,6 +100,8 @@ class FAIRMESH_OT_fair(_Operator, bpy.types.Operator):
     bl_idname = "fairmesh.fair"
     bl_label = "Fair"
     stage = "optimizer"
+
+    only_selected: _ONLY_SELECTED
 
     weights: bpy.props.EnumProperty(
         name="Weights",
@@ -199,8 +214,7 @@ class _StageOperator(_Operator):
             return "empty mesh"
         before = d.fm.info().connectivity_changes
         nf0 = len(obj.data.polygons)
-        report = fmlib.run_stage(d.fm, self.stage, progress=self.progress(context),
-                                 **self.stage_options())
+        report = run_stage_typed(d.fm, self.stage, self.stage_options(), self.progress(context))
         if d.fm.info().connectivity_changes != before:
             bridge.rebuild_mesh(obj, d)
             text = "%s: %d -> %d faces" % (self.stage, nf0, len(obj.data.polygons))
@@ -216,10 +230,56 @@ class _StageOperator(_Operator):
         return text
 
 
+# Stages with a typed C call: the generated operators use it (same stage, same
+# results; option names are the struct members). Options without a member
+# (subdivide's glTF-only "creases") keep their default.
+_TYPED_CALLS = {
+    "denoise": ("denoise", "DenoiseOptions"),
+    "simplify": ("simplify", "SimplifyOptions"),
+    "improve": ("improve", "ImproveOptions"),
+    "subdivide": ("subdivide", "SubdivideOptions"),
+}
+
+
+def run_stage_typed(fm, stage, options, progress):
+    """The stage through its typed call when the library has one, else fm_run_stage."""
+    if stage in _TYPED_CALLS and fmlib.has_typed():
+        fn, cls = _TYPED_CALLS[stage]
+        members = {n for n, _ in getattr(fmlib, cls)._fields_}
+        typed = {k: v for k, v in options.items() if k in members}
+        if len(typed) == len(options) or all(
+                options[k] == d for k, d in _defaults(stage).items() if k not in members):
+            return getattr(fmlib, fn)(fm, progress=progress, **typed)
+    return fmlib.run_stage(fm, stage, progress=progress, **options)
+
+
+_DEFAULTS = {}
+
+
+def _defaults(stage):
+    """Registered defaults of a stage as Python values (bool, int, float, str)."""
+    if stage not in _DEFAULTS:
+        out = {}
+        for s in fmlib.stages():
+            if s["name"] != stage:
+                continue
+            for o in s["options"]:
+                d = o["default"]
+                if o["type"] == "boolean":
+                    d = d in ("true", "1", "yes", "on")
+                elif o["type"] == "integer":
+                    d = int(d)
+                elif o["type"] == "number":
+                    d = float(d)
+                out[o["name"]] = d
+        _DEFAULTS[stage] = out
+    return _DEFAULTS[stage]
+
+
 def make_stage_operator(stage):
     """An operator class for one stage dict of fmlib.stages()."""
     name = stage["name"]
-    annotations = {}
+    annotations = {"only_selected": _ONLY_SELECTED}
     for option in stage["options"]:
         if option["name"] in ("only_selected", "stage", "stage_option_names", "options"):
             continue  # would shadow the operator's own members
@@ -230,18 +290,183 @@ def make_stage_operator(stage):
         "bl_idname": "fairmesh.stage_" + name,
         "bl_label": _title(name),
         "stage": name,
-        "stage_option_names": tuple(annotations),
+        "stage_option_names": tuple(k for k in annotations if k != "only_selected"),
         "changes_connectivity": stage["changes_connectivity"],
     })
     return cls
 
 
+# ------------------------------------------------------------------ typed operators
+#
+# Operators built on the typed C calls, made at registration like the stage
+# operators (their properties take the registered defaults, ranges and help):
+# Simplify + Improve (fm_simplify_improve: one call, one undo step) and Fit
+# Cage to Target (fm_fit with a target mesh object, or a file), which replaces
+# the generated "fit" operator.
+
+
+def _option(stages, stage, name):
+    for s in stages:
+        if s["name"] == stage:
+            for o in s["options"]:
+                if o["name"] == name:
+                    return o
+    raise KeyError("%s has no option %s" % (stage, name))
+
+
+def _plain(value):
+    """Blender floats are single precision: the shortest text that round-trips."""
+    return float("%.7g" % value) if isinstance(value, float) else value
+
+
+class _SimplifyImproveOperator(_Operator):
+    """Simplify the mesh (quadric edge collapses), then improve its triangles by one global
+    solve bounded against the mesh before simplification: one operation, one undo step"""
+
+    stage = "simplify"
+    more_stages = ("improve",)
+    simplify_names = ()
+    improve_names = ()
+
+    def run(self, context, obj):
+        d = bridge.read_mesh(obj, face_groups=True)
+        if d.vertex_count == 0:
+            return "empty mesh"
+        nf0 = len(obj.data.polygons)
+        simplify = {k: _plain(getattr(self, k)) for k in self.simplify_names}
+        improve = {k: _plain(getattr(self, k)) for k in self.improve_names}
+        report = fmlib.simplify_improve(d.fm, simplify=simplify, improve=improve,
+                                        progress=self.progress(context))
+        LAST_RESULT.clear()
+        LAST_RESULT.update(operator=self.bl_idname, report=report)
+        bridge.rebuild_mesh(obj, d)
+        m = report.get("metrics", {})
+        return "simplify+improve: %d -> %d faces, max displacement %.4g, error %.4g" % (
+            nf0, len(obj.data.polygons), m.get("displacement_max", 0.0),
+            m.get("output_error", 0.0))
+
+
+def make_simplify_improve_operator(stages):
+    simplify_names = ("ratio", "faces", "lock_border", "preserve_seams", "max_normal_deviation")
+    improve_names = ("fidelity", "density", "feature_angle", "projection", "max_error_growth",
+                     "repair_rounds")
+    annotations = {n: _property(_option(stages, "simplify", n)) for n in simplify_names}
+    annotations.update({n: _property(_option(stages, "improve", n)) for n in improve_names})
+    return type("FAIRMESH_OT_simplify_improve", (_SimplifyImproveOperator, bpy.types.Operator), {
+        "__doc__": _SimplifyImproveOperator.__doc__,
+        "__annotations__": annotations,
+        "bl_idname": "fairmesh.simplify_improve",
+        "bl_label": "Simplify + Improve",
+        "simplify_names": simplify_names,
+        # lock_border is one property for both stages
+        "improve_names": improve_names + ("lock_border",),
+    })
+
+
+class _FitOperator(_Operator):
+    """Move the vertices of the active mesh, as a subdivision cage, so that its subdivision
+    surface fits a target mesh object (its evaluated mesh, in this object's space) or a file"""
+
+    stage = "fit"
+    fit_names = ()
+
+    def invoke(self, context, event):
+        if not self.target and not self.target_file:
+            self.target = _other_selected_mesh(context)
+        return self.execute(context)
+
+    def draw(self, context):
+        layout = self.layout
+        layout.prop_search(self, "target", context.scene, "objects")
+        layout.prop(self, "target_file")
+        for name in self.fit_names:
+            layout.prop(self, name)
+        layout.prop(self, "only_selected")
+
+    def run(self, context, obj):
+        name = self.target or ("" if self.target_file else _other_selected_mesh(context))
+        target = None
+        if name:
+            tobj = bpy.data.objects.get(name)
+            if tobj is None:
+                raise OperatorError("no object named '%s' to fit to" % name)
+            if tobj.type != "MESH":
+                raise OperatorError("the target '%s' is not a mesh object" % name)
+            if tobj == obj:
+                raise OperatorError("the target '%s' is the cage itself" % name)
+            target = bridge.read_evaluated(context, tobj, obj)
+            if target is None:
+                raise OperatorError("the target '%s' has no faces" % name)
+        elif not self.target_file:
+            raise OperatorError("Fit needs a target: a mesh object (select it, then the cage "
+                                "as the active object) or a target file")
+        d = bridge.read_mesh(obj, lock_unselected=self.only_selected, face_groups=True)
+        if d.vertex_count == 0:
+            return "empty mesh"
+        options = {k: _plain(getattr(self, k)) for k in self.fit_names}
+        if target is None:
+            options["target_file"] = bpy.path.abspath(self.target_file)
+        before = d.fm.info().connectivity_changes
+        nf0 = len(obj.data.polygons)
+        report = fmlib.fit(d.fm, target, progress=self.progress(context), **options)
+        LAST_RESULT.clear()
+        LAST_RESULT.update(operator=self.bl_idname, target=name or options.get("target_file"),
+                           report=report)
+        m = report.get("metrics", {})
+        if d.fm.info().connectivity_changes != before:
+            bridge.rebuild_mesh(obj, d)
+            text = "fit: %d -> %d faces" % (nf0, len(obj.data.polygons))
+        else:
+            bridge.write_positions(obj, d)
+            text = "fit: %d cage vertices" % d.vertex_count
+        return "%s to %s, rms distance %.4g -> %.4g" % (
+            text, "'%s'" % name if name else self.target_file, m.get("rms_before", 0.0),
+            m.get("rms_after", 0.0))
+
+
+def _other_selected_mesh(context):
+    """The one selected mesh object besides the active one, or ""."""
+    active = context.active_object
+    others = [o for o in context.selected_objects if o.type == "MESH" and o != active]
+    return others[0].name if len(others) == 1 else ""
+
+
+def make_fit_operator(stages):
+    fit_names = tuple(o["name"] for s in stages if s["name"] == "fit" for o in s["options"]
+                      if o["name"] != "target")
+    annotations = {n: _property(_option(stages, "fit", n)) for n in fit_names}
+    annotations["target"] = bpy.props.StringProperty(
+        name="Target",
+        description="Mesh object to fit to (its evaluated mesh, modifiers applied, in the cage "
+                    "object's space); empty: the other selected mesh object, else Target File")
+    annotations["target_file"] = bpy.props.StringProperty(
+        name="Target File", subtype="FILE_PATH",
+        description=_option(stages, "fit", "target")["help"] + " (used without a Target)")
+    annotations["only_selected"] = _ONLY_SELECTED
+    return type("FAIRMESH_OT_fit", (_FitOperator, bpy.types.Operator), {
+        "__doc__": _FitOperator.__doc__,
+        "__annotations__": annotations,
+        "bl_idname": "fairmesh.fit",
+        "bl_label": "Fit Cage to Target",
+        "fit_names": fit_names,
+    })
+
+
 def stage_operators(library_path=None):
-    """Operator classes for every stage of the library (empty when it cannot
-    be loaded: the preferences then show why)."""
+    """Operator classes for every stage of the library, plus the typed
+    operators when the library has the typed calls (empty when it cannot be
+    loaded: the preferences then show why)."""
     try:
         fmlib.load(library_path)
-        return [make_stage_operator(s) for s in fmlib.stages()]
+        stages = fmlib.stages()
+        names = {s["name"] for s in stages}
+        typed = fmlib.has_typed()
+        ops = [make_stage_operator(s) for s in stages if not (typed and s["name"] == "fit")]
+        if typed and {"simplify", "improve"} <= names:
+            ops.append(make_simplify_improve_operator(stages))
+        if typed and "fit" in names:
+            ops.append(make_fit_operator(stages))
+        return ops
     except (OSError, fmlib.FairmeshError) as e:
         print("fairmesh: no stage operators:", e)
         return []
