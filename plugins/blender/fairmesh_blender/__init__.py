@@ -1,7 +1,8 @@
 # fairmesh for Blender: global least-squares mesh optimization on the active
 # mesh through the fairmesh C API (libfairmesh_c) and ctypes: Fair (the core
-# solver), plus one operator per stage the library provides (denoise,
-# improve, simplify, subdivide, ... as they are part of the build).
+# solver), one operator per stage the library provides (denoise, improve,
+# simplify, subdivide, ... as they are part of the build), Simplify + Improve
+# and Fit Cage to Target (a target mesh object or file).
 
 bl_info = {
     "name": "fairmesh",
