@@ -6,7 +6,10 @@
  *   2. starts an interactive-style session: pins three handle vertices and
  *      re-solves for several dragged handle positions without refactoring;
  *   3. lists the registered stages and their options, and runs denoise
- *      (defaults) through fm_run_stage when this build has it.
+ *      (defaults) through fm_run_stage when this build has it;
+ *   4. simplifies the mesh to a quarter of its faces and improves the
+ *      triangles against the mesh before simplification with the typed call
+ *      fm_simplify_improve (options structs with their defaults, then set).
  *
  * Reads no files. Build: cc c_api_example.c $(pkg-config --cflags --libs fairmesh) -lm */
 #include <math.h>
@@ -210,6 +213,28 @@ int main(void) {
       CALL(fm_mesh_get_positions(mesh, X, nv));
       sphere_distance(X, nv, &mean, &max);
       printf("denoise (defaults): distance mean %.5f max %.5f\n", mean, max);
+    }
+    if (strstr(fm_capabilities(), ",simplify") != NULL &&
+        strstr(fm_capabilities(), ",improve") != NULL) {
+      fm_simplify_options so;
+      fm_improve_options io;
+      fm_mesh_info mi;
+      double* Y;
+      fm_simplify_options_default(&so); /* the registered defaults, size = sizeof so */
+      fm_improve_options_default(&io);
+      so.ratio = 0.25;
+      io.projection = FM_IMPROVE_PROJECTION_PROJECT_AND_RESOLVE;
+      CALL(fm_simplify_improve(mesh, &so, &io, NULL, NULL));
+      fm_mesh_info_default(&mi);
+      CALL(fm_mesh_get_info(mesh, &mi));
+      Y = (double*)malloc(mi.vertex_count * 3 * sizeof(double));
+      CALL(fm_mesh_get_positions(mesh, Y, mi.vertex_count));
+      sphere_distance(Y, mi.vertex_count, &mean, &max);
+      printf(
+          "simplify+improve (ratio 0.25): %zu faces, %zu vertices, distance mean %.5f max "
+          "%.5f\n",
+          mi.face_count, mi.vertex_count, mean, max);
+      free(Y);
     }
   }
 

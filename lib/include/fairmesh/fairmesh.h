@@ -895,7 +895,8 @@ static inline void fm_fit_options_default(fm_fit_options* options) {
 /** Moves the mesh's vertices, as a subdivision cage, so that its subdivision
  *  surface fits `target` (an fm_mesh in the same coordinates; its faces are
  *  the target surface) or, when `target` is NULL, the file
- *  options->target_file. Neither: FM_ERROR_INVALID_ARGUMENT. */
+ *  options->target_file (read like `fairmesh` reads files). Neither, or
+ *  both: FM_ERROR_INVALID_ARGUMENT; an unreadable file: FM_ERROR_INPUT. */
 FM_API fm_status fm_fit(fm_mesh* mesh, const fm_mesh* target, const fm_fit_options* options,
                         fm_progress_fn progress, void* user_data);
 
