@@ -44,15 +44,17 @@ constexpr std::size_t member_size(M T::*) {
   return sizeof(M);
 }
 
-#define FM_FIELD(T, member, kind)                                                      \
-  Field {                                                                              \
-#member, #member, Kind::kind, offsetof(T, member), member_size(&T::member), {}, {} \
-  }
-#define FM_CHOICE(T, member, option, choices, constants)                                  \
-  Field {                                                                                 \
-    option, #member, Kind::choice, offsetof(T, member), member_size(&T::member), choices, \
-        constants                                                                         \
-  }
+Field make_field(const char* option, const char* member, Kind kind, std::size_t offset,
+                 std::size_t size, std::vector<const char*> choices = {},
+                 std::vector<const char*> constants = {}) {
+  return Field{option, member, kind, offset, size, std::move(choices), std::move(constants)};
+}
+
+// A member named like its option; a choice member with its option value and
+// C constant name per constant.
+#define FM_FIELD(T, m, kind) make_field(#m, #m, Kind::kind, offsetof(T, m), member_size(&T::m))
+#define FM_CHOICE(T, m, option, choices, constants) \
+  make_field(option, #m, Kind::choice, offsetof(T, m), member_size(&T::m), choices, constants)
 
 using Names = std::vector<const char*>;
 const Names laplacian_choices{"uniform", "cotangent", "inverse_distance", "mean_value"};
