@@ -493,6 +493,18 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
       R.row(row++) = (RV.row(RF(f, 0)) + RV.row(RF(f, 1)) + RV.row(RF(f, 2))) / 3.0;
     return R;
   }();
+  // Spacing of the mesh-side samples: the reference's mean edge length (its
+  // samples are its vertices, edge midpoints and centroids, about that dense).
+  constexpr int max_grid = 64;
+  constexpr std::size_t max_mesh_samples = 4000000;
+  const double sample_spacing = [&] {
+    if (!surface) return 0.0;
+    const auto redges = unique_edges(surface->triangles());
+    double sum = 0;
+    for (const auto& [a, b] : redges)
+      sum += (surface->positions().row(a) - surface->positions().row(b)).norm();
+    return redges.empty() ? 0.0 : sum / static_cast<double>(redges.size());
+  }();
   // all_corners: blame every corner of the face nearest to a reference sample
   // (else only the nearest corner).
   auto measure = [&](const Positions& P, double bound, std::vector<bool>* mark,
@@ -518,29 +530,56 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
         else
           hit(c.distance(), {F(c.face, k)});
       }
-    // mesh -> reference: vertices, edge midpoints, face centroids
-    const Eigen::Index ne = static_cast<Eigen::Index>(topo.edges.size());
-    Positions S(n + ne + F.rows(), 3);
-    S.topRows(n) = P;
-    for (Eigen::Index e = 0; e < ne; ++e) {
-      const auto [a, b] = topo.edges[static_cast<std::size_t>(e)].v;
-      S.row(n + e) = 0.5 * (P.row(a) + P.row(b));
+    // mesh -> reference: the vertices, and every face sampled on a barycentric
+    // grid no coarser than the reference's own sample spacing (a coarse
+    // triangle's largest distance can sit anywhere inside it, not only at its
+    // midpoints and centroid); a grid sample blames the corners it depends on.
+    std::vector<int> grid(static_cast<std::size_t>(F.rows()), 1);
+    std::size_t count = static_cast<std::size_t>(n);
+    double spacing = sample_spacing;
+    for (int attempt = 0; attempt < 8; ++attempt, spacing *= 2) {
+      count = static_cast<std::size_t>(n);
+      for (Eigen::Index f = 0; f < F.rows(); ++f) {
+        double longest = 0;
+        for (int k = 0; k < 3; ++k)
+          longest = std::max(longest, (P.row(F(f, k)) - P.row(F(f, (k + 1) % 3))).norm());
+        const int g = spacing > 0 ? static_cast<int>(std::clamp(std::ceil(longest / spacing), 2.0,
+                                                                static_cast<double>(max_grid)))
+                                  : 2;
+        grid[static_cast<std::size_t>(f)] = g;
+        count += static_cast<std::size_t>((g + 1) * (g + 2) / 2 - 3);
+      }
+      if (count <= max_mesh_samples) break;
     }
-    for (Eigen::Index f = 0; f < F.rows(); ++f)
-      S.row(n + ne + f) = (P.row(F(f, 0)) + P.row(F(f, 1)) + P.row(F(f, 2))) / 3.0;
+    Positions S(static_cast<Eigen::Index>(count), 3);
+    std::vector<std::array<int, 3>> blame;  // per non-vertex sample: corners (-1 = none)
+    blame.reserve(count - static_cast<std::size_t>(n));
+    S.topRows(n) = P;
+    Eigen::Index row = n;
+    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+      const int g = grid[static_cast<std::size_t>(f)];
+      const Eigen::RowVector3d p0 = P.row(F(f, 0)), p1 = P.row(F(f, 1)), p2 = P.row(F(f, 2));
+      for (int i = 0; i <= g; ++i)
+        for (int j = 0; i + j <= g; ++j) {
+          const int k = g - i - j;
+          if (i == g || j == g || k == g) continue;  // a corner: sampled as a vertex
+          S.row(row++) = (i * p0 + j * p1 + k * p2) / g;
+          blame.push_back({i > 0 ? F(f, 0) : -1, j > 0 ? F(f, 1) : -1, k > 0 ? F(f, 2) : -1});
+        }
+    }
     const auto to_ref = surface->tree().closest_batch(S, {.threads = options.solver.threads});
     for (Eigen::Index k = 0; k < S.rows(); ++k) {
       const auto& c = to_ref[static_cast<std::size_t>(k)];
       if (!c.found()) continue;
       if (k < n) {
         if (has_face[static_cast<std::size_t>(k)]) hit(c.distance(), {static_cast<int>(k)});
-      } else if (k < n + ne) {
-        const auto [a, b] = topo.edges[static_cast<std::size_t>(k - n)].v;
-        hit(c.distance(), {a, b});
-      } else {
-        const Eigen::Index f = k - n - ne;
-        hit(c.distance(), {F(f, 0), F(f, 1), F(f, 2)});
+        continue;
       }
+      const double d = c.distance();
+      worst = std::max(worst, d);
+      if (mark && d > bound)
+        for (int v : blame[static_cast<std::size_t>(k - n)])
+          if (v >= 0) (*mark)[static_cast<std::size_t>(v)] = true;
     }
     report.projection_seconds += seconds_since(tp);
     return worst;

@@ -120,9 +120,11 @@ struct ImproveOptions {
   Projection projection = Projection::project;
   /// Error control (needs a projection). With a reference, the largest
   /// two-sided distance between the result and the reference, sampled at the
-  /// reference's vertices and at the result's vertices, edge midpoints and face
-  /// centroids, may not exceed max_error_growth times the same distance of the
-  /// input (0 = no control). Without a reference, the distance to the input
+  /// reference's vertices, edge midpoints and face centroids and at the
+  /// result's vertices plus a barycentric grid on every face with a spacing no
+  /// larger than the reference's mean edge length (denser than the benchmarks'
+  /// random samples), may not exceed max_error_growth times the same distance
+  /// of the input (0 = no control). Without a reference, the distance to the input
   /// surface may not exceed max_deviation times its bounding-box diagonal
   /// (0 = no control). Where a sample exceeds the bound, the positional weights
   /// of the vertices next to it are raised (see repair_rounds); vertices still
