@@ -5,6 +5,7 @@
 #include <OpenMesh/Tools/Decimater/ModNormalFlippingT.hh>
 #include <OpenMesh/Tools/Decimater/Observer.hh>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -42,6 +43,97 @@ class ProgressObserver : public OpenMesh::Decimater::Observer {
   std::size_t expected_;
 };
 
+// Smallest angle of triangle (p, q, r), radians (0 for degenerate ones).
+double smallest_angle(const TriMesh::Point& p, const TriMesh::Point& q, const TriMesh::Point& r) {
+  const TriMesh::Point c[3] = {p, q, r};
+  double best = M_PI;
+  for (int k = 0; k < 3; ++k) {
+    const auto u = c[(k + 1) % 3] - c[k], v = c[(k + 2) % 3] - c[k];
+    const double s = OpenMesh::cross(u, v).norm();
+    if (!(s > 0)) return 0.0;
+    best = std::min(best, std::atan2(s, OpenMesh::dot(u, v)));
+  }
+  return best;
+}
+
+// Flat-region post-pass (SimplifyOptions::flip_angle): flips interior, non-seam
+// edges between faces whose normals differ by at most `max_angle` when the
+// flip raises the smaller of the pair's smallest angles, moves the surface by
+// at most `tolerance` (distance between the quad's diagonals), keeps every
+// valence >= 3 (and <= max_valence when set) and folds no face. Each flip
+// strictly raises the pair's worst angle, so the passes end; they are capped
+// anyway. Corner wedges follow their vertices. Returns the flips done.
+std::size_t flip_flat_edges(TriMesh& m, detail::DecimateState& s, double max_angle,
+                            double tolerance, int max_valence) {
+  const double cos_max = std::cos(max_angle * M_PI / 180.0);
+  auto unit_normal = [&](const TriMesh::Point& a, const TriMesh::Point& b, const TriMesh::Point& c,
+                         TriMesh::Point& n) {
+    n = OpenMesh::cross(b - a, c - a);
+    const double l = n.norm();
+    if (!(l > 0)) return false;
+    n /= l;
+    return true;
+  };
+  std::size_t total = 0;
+  for (int pass = 0; pass < 50; ++pass) {
+    std::size_t flips = 0;
+    for (auto e : m.edges()) {
+      if (m.status(e).deleted() || m.is_boundary(e) || m.property(s.constraint, e)) continue;
+      const auto h0 = m.halfedge_handle(e, 0), h1 = m.halfedge_handle(e, 1);
+      // h0: c -> a in face (c, a, b); h1: a -> c in face (a, c, d)
+      const auto a = m.to_vertex_handle(h0), c = m.to_vertex_handle(h1);
+      const auto b = m.to_vertex_handle(m.next_halfedge_handle(h0)),
+                 d = m.to_vertex_handle(m.next_halfedge_handle(h1));
+      if (b == d || m.valence(a) <= 3 || m.valence(c) <= 3 || !m.is_flip_ok(e)) continue;
+      if (max_valence > 0 && (static_cast<int>(m.valence(b)) >= max_valence ||
+                              static_cast<int>(m.valence(d)) >= max_valence))
+        continue;
+      const auto &pa = m.point(a), &pb = m.point(b), &pc = m.point(c), &pd = m.point(d);
+      TriMesh::Point n0, n1, m0, m1;
+      if (!unit_normal(pc, pa, pb, n0) || !unit_normal(pa, pc, pd, n1)) continue;
+      if (OpenMesh::dot(n0, n1) < cos_max) continue;
+      // the new faces (a, b, d) and (b, c, d) keep the orientation
+      if (!unit_normal(pa, pb, pd, m0) || !unit_normal(pb, pc, pd, m1)) continue;
+      if (OpenMesh::dot(m0, m1) < cos_max || OpenMesh::dot(m0, n0) < cos_max ||
+          OpenMesh::dot(m0, n1) < cos_max || OpenMesh::dot(m1, n0) < cos_max ||
+          OpenMesh::dot(m1, n1) < cos_max)
+        continue;
+      const double before = std::min(smallest_angle(pc, pa, pb), smallest_angle(pa, pc, pd));
+      const double after = std::min(smallest_angle(pa, pb, pd), smallest_angle(pb, pc, pd));
+      if (!(after > before + 1e-9)) continue;
+      // how far the flip moves the surface: the distance between the diagonals
+      const auto x = OpenMesh::cross(pc - pa, pd - pb);
+      const double xl = x.norm();
+      if (!(xl > 0) || std::abs(OpenMesh::dot(pb - pa, x)) / xl > tolerance) continue;
+      std::array<int, 4> wedge{-1, -1, -1, -1};  // of a, b, c, d
+      const auto f0 = m.face_handle(h0), f1 = m.face_handle(h1);
+      if (s.has_wedges) {
+        wedge = {detail::wedge_of(m, s, f0, a), detail::wedge_of(m, s, f0, b),
+                 detail::wedge_of(m, s, f0, c), detail::wedge_of(m, s, f1, d)};
+      }
+      m.flip(e);
+      if (s.has_wedges) {
+        const std::array<TriMesh::VertexHandle, 4> vs{a, b, c, d};
+        for (auto f : {m.face_handle(h0), m.face_handle(h1)}) {
+          detail::CornerWedges cw;
+          int k = 0;
+          for (auto v : m.fv_range(f)) {
+            cw.vertex[k] = v.idx();
+            for (int j = 0; j < 4; ++j)
+              if (vs[j] == v) cw.wedge[k] = wedge[j];
+            ++k;
+          }
+          m.property(s.wedges, f) = cw;
+        }
+      }
+      ++flips;
+    }
+    total += flips;
+    if (flips == 0) break;
+  }
+  return total;
+}
+
 }  // namespace
 
 void validate(const SimplifyOptions& o) {
@@ -65,6 +157,10 @@ void validate(const SimplifyOptions& o) {
     throw InvalidArgument("simplify: min_angle must be in [0, 60) degrees");
   if (o.max_valence != 0 && o.max_valence < 6)
     throw InvalidArgument("simplify: max_valence must be 0 (off) or at least 6");
+  if (!(o.flip_angle >= 0.0 && o.flip_angle < 90.0))
+    throw InvalidArgument("simplify: flip_angle must be in [0, 90) degrees");
+  if (!(o.flip_tolerance >= 0.0 && std::isfinite(o.flip_tolerance)))
+    throw InvalidArgument("simplify: flip_tolerance must be >= 0");
   if (!(o.seam_quadric_weight >= 0.0 && std::isfinite(o.seam_quadric_weight)))
     throw InvalidArgument("simplify: seam_quadric_weight must be >= 0");
 }
@@ -231,6 +327,12 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
     m.release_face_normals();
   }
   report.collapses = collapses;
+  if (options.flip_angle > 0 && mesh_faces > 0) {
+    progress.report("simplify: flipping", 0.0);
+    report.flips = flip_flat_edges(m, state, options.flip_angle,
+                                   options.flip_tolerance * report.diagonal, options.max_valence);
+    progress.check();
+  }
 
   // --- output over the kept vertices, in input order
   std::vector<int> new_index(static_cast<std::size_t>(nv), -1);

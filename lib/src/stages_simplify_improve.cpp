@@ -68,6 +68,7 @@ class SimplifyStage : public Stage {
     r.metric("input_vertices", static_cast<double>(s.input_vertices));
     r.metric("output_vertices", static_cast<double>(s.output_vertices));
     r.metric("collapses", static_cast<double>(s.collapses));
+    r.metric("flips", static_cast<double>(s.flips));
     r.metric("locked_vertices", static_cast<double>(s.locked_vertices));
     r.metric("seam_edges", static_cast<double>(s.seam_edges));
     r.metric("hausdorff_relative", s.hausdorff_relative);
@@ -158,6 +159,12 @@ StageInfo simplify_stage_info() {
            "reject collapses creating smaller angles (degrees, 0 = off)", 0.0, 0.0, 59.0),
       spec("max_valence", OptionType::integer,
            "reject collapses raising a valence above this (0 = off)", 0LL, 0.0),
+      spec("flip_angle", OptionType::number,
+           "flip edges of flat regions (faces within this many degrees) toward larger angles (0 "
+           "= off)",
+           0.0, 0.0, 89.0),
+      spec("flip_tolerance", OptionType::number,
+           "largest surface change of a flip, relative to the bounding-box diagonal", 1e-6, 0.0),
   };
   info.create = [](const StageOptions& o) {
     SimplifyOptions s =
@@ -167,6 +174,8 @@ StageInfo simplify_stage_info() {
     s.max_normal_deviation = number(o, "max_normal_deviation");
     s.min_angle = number(o, "min_angle");
     s.max_valence = static_cast<int>(integer(o, "max_valence"));
+    s.flip_angle = number(o, "flip_angle");
+    s.flip_tolerance = number(o, "flip_tolerance");
     validate(s);
     return std::make_unique<SimplifyStage>(s);
   };

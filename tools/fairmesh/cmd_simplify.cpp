@@ -23,7 +23,7 @@ namespace {
 
 struct SimplifyArgs {
   std::string in, out, report;
-  std::optional<double> ratio, error, max_normal_deviation, min_angle;
+  std::optional<double> ratio, error, max_normal_deviation, min_angle, flip_angle;
   std::optional<long long> faces, max_valence;
   bool lock_border = false, no_lock_border = false, ignore_seams = false, improve = false,
        in_place = false;
@@ -59,6 +59,7 @@ int run_simplify(const SimplifyArgs& a, const GlobalFlags& flags) {
   if (a.max_normal_deviation) so["max_normal_deviation"] = *a.max_normal_deviation;
   if (a.min_angle) so["min_angle"] = *a.min_angle;
   if (a.max_valence) so["max_valence"] = *a.max_valence;
+  if (a.flip_angle) so["flip_angle"] = *a.flip_angle;
   PipelineSpec spec;
   spec.steps.push_back({"simplify", registry.validate("simplify", so, "simplify: ")});
   (void)registry.create("simplify", so);  // cross-option checks before reading the input
@@ -112,6 +113,9 @@ void add_simplify_command(CLI::App& app, CommandContext& ctx) {
                   "Reject collapses creating smaller angles, degrees (default 0)");
   sub->add_option("--max-valence", a->max_valence,
                   "Reject collapses raising a valence above this (default 0 = off)");
+  sub->add_option("--flip-angle", a->flip_angle,
+                  "Flip edges of flat regions (faces within this many degrees) toward larger "
+                  "angles (default 0 = off; CAD meshes: 1)");
   sub->add_flag("--improve", a->improve,
                 "Improve the triangles afterwards (see `fairmesh improve --help`)");
   a->improve_args.add_to(sub);

@@ -67,6 +67,17 @@ struct SimplifyOptions {
   /// quadric simplification builds on flat regions, which no vertex placement
   /// can turn into good triangles (see improve.hpp).
   int max_valence = 0;
+  /// Post-pass on (nearly) flat regions, degrees (0 = off): an interior edge
+  /// whose two faces' normals differ by at most this is flipped when the flip
+  /// raises the smaller of the two faces' smallest angles (a Delaunay-like
+  /// pass). Quadric simplification triangulates flat CAD faces with long thin
+  /// triangles whose connectivity no vertex placement (improve) can fix.
+  /// Borders, seams, group boundaries and flips that would lower a valence
+  /// below 3, raise one above max_valence (when set) or fold a face are skipped.
+  double flip_angle = 0.0;
+  /// Largest distance between the two diagonals of a flipped quad (how far the
+  /// flip moves the surface), relative to the bounding-box diagonal.
+  double flip_tolerance = 1e-6;
   /// Weight of the boundary/seam planes added to the quadrics (Garland &
   /// Heckbert's boundary preservation), relative to the face planes.
   double seam_quadric_weight = 1.0;
@@ -81,6 +92,7 @@ struct SimplifyReport {
   std::size_t target_faces = 0;  ///< the face count aimed for (0 for the error target)
   bool target_reached = true;    ///< false when locks or guards stopped the decimation early
   std::size_t collapses = 0;     ///< halfedge collapses performed
+  std::size_t flips = 0;         ///< edge flips of the flat-region post-pass (flip_angle)
   std::size_t locked_vertices =
       0;  ///< vertices that could not be removed (borders, seam junctions, user locks)
   std::size_t seam_edges = 0;  ///< attribute seam edges of the input
