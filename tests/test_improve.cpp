@@ -1,6 +1,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "fairmesh/closest_point.hpp"
 #include "fairmesh/error.hpp"
@@ -273,4 +274,62 @@ TEST_CASE("improve: bad options and inputs are InvalidArgument") {
   bad(1, 2) = -1;
   CHECK_THROWS_AS(improve(s.V, bad, {}), InvalidArgument);
   CHECK_THROWS_AS(ReferenceSurface(s.V, Triangles(0, 3)), InvalidArgument);
+}
+
+TEST_CASE("improve: a simplified CAD-like box keeps creases and corners, halves the skinny share") {
+  // The box [0, 2] x [0, 1] x [0, 0.5] (flat faces, 12 sharp creases, 8
+  // corners), simplified with the quality guards and the flat-region flips.
+  Eigen::Matrix3d S = Eigen::Vector3d(2.0, 1.0, 0.5).asDiagonal();
+  const VF dense = matrices(test::transformed(test::cube(12), S));
+  const SimplifyResult s = simplify(
+      dense.V, dense.F, {.ratio = 0.2, .min_angle = 15, .max_valence = 8, .flip_angle = 1});
+  CHECK(s.report.flips > 0);
+  const ReferenceSurface reference(dense.V, dense.F);
+  const ImproveResult r = improve(s.V, s.F, {}, {}, &reference);
+  const TriangleQuality before = quality(s.V, s.F), after = quality(r.V, s.F);
+  MESSAGE("box: share < 30 deg " << before.share_below_30 << " -> " << after.share_below_30
+                                 << ", radius ratio " << before.radius_ratio_mean << " -> "
+                                 << after.radius_ratio_mean);
+  CHECK(after.share_below_30 <= 0.5 * before.share_below_30);
+  CHECK(after.radius_ratio_mean >= before.radius_ratio_mean + 0.05);
+  CHECK(flips(s.V, r.V, s.F) == 0);
+  CHECK(r.report.pinned == 8);
+  CHECK(r.report.curve_vertices > 0);
+  // corners exactly kept; crease vertices keep the two coordinates of their
+  // crease line and every vertex stays on the box surface (tolerance 1e-9 of
+  // the diagonal); at least one crease vertex slid along its crease
+  const Eigen::Vector3d hi(2.0, 1.0, 0.5);
+  const double tol = 1e-9 * hi.norm();
+  double corner_move = 0, crease_off = 0, surface_off = 0, crease_slide = 0;
+  int corners = 0;
+  for (Eigen::Index i = 0; i < s.V.rows(); ++i) {
+    int on = 0;
+    for (int k = 0; k < 3; ++k)
+      on += (std::abs(s.V(i, k)) < 1e-12 || std::abs(s.V(i, k) - hi(k)) < 1e-12) ? 1 : 0;
+    const Eigen::RowVector3d p = r.V.row(i);
+    if (on == 3) {
+      ++corners;
+      corner_move = std::max(corner_move, (p - s.V.row(i)).norm());
+    }
+    if (on == 2) {
+      for (int k = 0; k < 3; ++k)
+        if (std::abs(s.V(i, k)) < 1e-12 || std::abs(s.V(i, k) - hi(k)) < 1e-12)
+          crease_off = std::max(crease_off, std::abs(p(k) - s.V(i, k)));
+      crease_slide = std::max(crease_slide, (p - s.V.row(i)).norm());
+    }
+    double d = std::numeric_limits<double>::infinity();  // distance to the nearest side
+    for (int k = 0; k < 3; ++k) d = std::min({d, std::abs(p(k)), std::abs(p(k) - hi(k))});
+    surface_off = std::max(surface_off, d);
+  }
+  MESSAGE("corner " << corner_move << " crease " << crease_off << " surface " << surface_off
+                    << " crease slide " << crease_slide);
+  CHECK(corners == 8);
+  CHECK(corner_move == 0.0);
+  CHECK(crease_off < tol);
+  CHECK(surface_off < tol);
+  CHECK(crease_slide > 1e-3);
+  const double h = surface_distance(make_trimesh(dense.V, dense.F), make_trimesh(r.V, s.F),
+                                    {.edge_midpoints = true, .face_centroids = true})
+                       .hausdorff;
+  CHECK(h < tol);
 }

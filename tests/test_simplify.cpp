@@ -231,3 +231,72 @@ TEST_CASE("simplify: cancellation") {
   progress.cancel.cancel();
   CHECK_THROWS_AS(simplify(s.V, s.F, {.ratio = 0.1}, {}, progress), Cancelled);
 }
+
+TEST_CASE("simplify: the flat-region flip pass raises angles, keeps the surface and the seams") {
+  // A flat grid with a UV seam along x = 0.5 (wedges as in the seam test): QEM
+  // leaves long thin triangles on the flat parts; the flips may not cross the
+  // seam nor move the (planar) surface.
+  const VF g = matrices(test::grid(24, 24));
+  const auto nv = static_cast<int>(g.V.rows());
+  Triangles W(g.F.rows(), 3);
+  for (Eigen::Index f = 0; f < g.F.rows(); ++f) {
+    const double cx = (g.V(g.F(f, 0), 0) + g.V(g.F(f, 1), 0) + g.V(g.F(f, 2), 0)) / 3.0;
+    for (int k = 0; k < 3; ++k) {
+      const int v = g.F(f, k);
+      W(f, k) = (g.V(v, 0) == 0.5 && cx > 0.5) ? v + nv : v;
+    }
+  }
+  const SimplifyOptions plain{.ratio = 0.1, .lock_border = false};
+  SimplifyOptions flipping = plain;
+  flipping.flip_angle = 1.0;
+  const SimplifyResult a = simplify(g.V, g.F, plain, {.corner_wedges = W});
+  const SimplifyResult b = simplify(g.V, g.F, flipping, {.corner_wedges = W});
+  CHECK(a.report.flips == 0);
+  CHECK(b.report.flips > 0);
+  // the flips come after the collapses: same vertices, same face count
+  CHECK(a.vertex_origin == b.vertex_origin);
+  CHECK(a.F.rows() == b.F.rows());
+  CHECK(euler_characteristic(b.F, b.V.rows()) == 1);
+  const TriangleQuality qa = triangle_quality(make_trimesh(a.V, a.F)),
+                        qb = triangle_quality(make_trimesh(b.V, b.F));
+  MESSAGE("flips " << b.report.flips << ": min angle " << qa.min_angle_mean << " -> "
+                   << qb.min_angle_mean << ", < 30 deg " << qa.share_below_30 << " -> "
+                   << qb.share_below_30);
+  CHECK(qb.min_angle_mean > qa.min_angle_mean + 3);
+  CHECK(qb.share_below_30 < qa.share_below_30);
+  CHECK(b.report.hausdorff_relative < 1e-9);
+  REQUIRE(b.corner_wedges.rows() == b.F.rows());
+  for (Eigen::Index f = 0; f < b.F.rows(); ++f) {
+    double lo = 1, hi = 0, cx = 0;
+    Eigen::Vector3d p[3];
+    for (int k = 0; k < 3; ++k) {
+      p[k] = b.V.row(b.F(f, k)).transpose();
+      lo = std::min(lo, p[k].x());
+      hi = std::max(hi, p[k].x());
+      cx += p[k].x() / 3.0;
+    }
+    CHECK((hi <= 0.5 || lo >= 0.5));                      // no flip across the seam
+    CHECK((p[1] - p[0]).cross(p[2] - p[0]).z() > 1e-12);  // orientation kept, no fold
+    for (int k = 0; k < 3; ++k) {
+      const int original = b.vertex_origin[static_cast<std::size_t>(b.F(f, k))];
+      CHECK(b.corner_wedges(f, k) == (p[k].x() == 0.5 && cx > 0.5 ? original + nv : original));
+    }
+  }
+}
+
+TEST_CASE("simplify: flips skip bent edges (flip_angle, flip_tolerance)") {
+  // A wavy surface: no two faces are coplanar within 0.01 degrees.
+  const VF g = wavy_grid(24);
+  const SimplifyResult tight = simplify(g.V, g.F, {.ratio = 0.2, .flip_angle = 0.01});
+  CHECK(tight.report.flips == 0);
+  SimplifyOptions loose{.ratio = 0.2, .flip_angle = 20.0};
+  loose.flip_tolerance = 0;  // any surface change is too much
+  CHECK(simplify(g.V, g.F, loose).report.flips == 0);
+  loose.flip_tolerance = 1.0;
+  CHECK(simplify(g.V, g.F, loose).report.flips > 0);
+  CHECK_THROWS_AS(simplify(g.V, g.F, {.flip_angle = -1}), InvalidArgument);
+  CHECK_THROWS_AS(simplify(g.V, g.F, {.flip_angle = 90}), InvalidArgument);
+  SimplifyOptions bad{};
+  bad.flip_tolerance = -1;
+  CHECK_THROWS_AS(simplify(g.V, g.F, bad), InvalidArgument);
+}
