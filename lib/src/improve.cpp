@@ -475,27 +475,11 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
   // Two-sided sampled distance between (P, F) and the surface; marks the
   // vertices next to samples farther than `bound`.
   // Reference samples: its used vertices, edge midpoints and face centroids.
-  const Positions reference_samples = [&] {
-    if (!surface) return Positions();
-    const Positions& RV = surface->positions();
-    const Triangles& RF = surface->triangles();
-    std::vector<bool> used(static_cast<std::size_t>(RV.rows()), false);
-    for (Eigen::Index f = 0; f < RF.rows(); ++f)
-      for (int k = 0; k < 3; ++k) used[static_cast<std::size_t>(RF(f, k))] = true;
-    const auto redges = unique_edges(RF);
-    const auto nu = static_cast<Eigen::Index>(std::count(used.begin(), used.end(), true));
-    Positions R(nu + static_cast<Eigen::Index>(redges.size()) + RF.rows(), 3);
-    Eigen::Index row = 0;
-    for (Eigen::Index i = 0; i < RV.rows(); ++i)
-      if (used[static_cast<std::size_t>(i)]) R.row(row++) = RV.row(i);
-    for (const auto& [a, b] : redges) R.row(row++) = 0.5 * (RV.row(a) + RV.row(b));
-    for (Eigen::Index f = 0; f < RF.rows(); ++f)
-      R.row(row++) = (RV.row(RF(f, 0)) + RV.row(RF(f, 1)) + RV.row(RF(f, 2))) / 3.0;
-    return R;
-  }();
-  // Spacing of the mesh-side samples: the reference's mean edge length (its
-  // samples are its vertices, edge midpoints and centroids, about that dense).
-  constexpr int max_grid = 64;
+  // Spacing of the samples on both sides: the reference's mean edge length.
+  // Faces are sampled on even barycentric grids (edge midpoints included) plus
+  // their centroids: a coarse triangle's largest distance can sit anywhere in
+  // it, and so can the reference's (large flat CAD triangles).
+  constexpr int max_grid = 64;  // even
   constexpr std::size_t max_mesh_samples = 4000000;
   const double sample_spacing = [&] {
     if (!surface) return 0.0;
@@ -505,8 +489,76 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
       sum += (surface->positions().row(a) - surface->positions().row(b)).norm();
     return redges.empty() ? 0.0 : sum / static_cast<double>(redges.size());
   }();
+  auto grid_size = [&](const Positions& P, const Triangles& T, Eigen::Index f, double spacing) {
+    double longest = 0;
+    for (int k = 0; k < 3; ++k)
+      longest = std::max(longest, (P.row(T(f, k)) - P.row(T(f, (k + 1) % 3))).norm());
+    int g = spacing > 0 ? static_cast<int>(std::clamp(std::ceil(longest / spacing), 2.0,
+                                                      static_cast<double>(max_grid)))
+                        : 2;
+    return g + g % 2;
+  };
+  // Samples of face f on its grid g (corners excluded), with the corners each
+  // depends on.
+  auto face_samples = [](const Positions& P, const Triangles& T, Eigen::Index f, int g,
+                         auto&& add) {
+    const Eigen::RowVector3d p0 = P.row(T(f, 0)), p1 = P.row(T(f, 1)), p2 = P.row(T(f, 2));
+    for (int i = 0; i <= g; ++i)
+      for (int j = 0; i + j <= g; ++j) {
+        const int k = g - i - j;
+        if (i == g || j == g || k == g) continue;
+        add((i * p0 + j * p1 + k * p2) / g,
+            std::array<int, 3>{i > 0 ? T(f, 0) : -1, j > 0 ? T(f, 1) : -1, k > 0 ? T(f, 2) : -1});
+      }
+    if (g % 3) add((p0 + p1 + p2) / 3.0, std::array<int, 3>{T(f, 0), T(f, 1), T(f, 2)});
+  };
+  auto samples_per_face = [](int g) {
+    return static_cast<std::size_t>((g + 1) * (g + 2) / 2 - 3 + (g % 3 ? 1 : 0));
+  };
+  // Reference samples: its used vertices and its faces' grids, with the
+  // reference face of each (-1 for vertices) and each face's grid.
+  std::vector<int> reference_grid, reference_sample_face;
+  const Positions reference_samples = [&] {
+    if (!surface) return Positions();
+    const Positions& RV = surface->positions();
+    const Triangles& RF = surface->triangles();
+    std::vector<bool> used(static_cast<std::size_t>(RV.rows()), false);
+    for (Eigen::Index f = 0; f < RF.rows(); ++f)
+      for (int k = 0; k < 3; ++k) used[static_cast<std::size_t>(RF(f, k))] = true;
+    reference_grid.assign(static_cast<std::size_t>(RF.rows()), 2);
+    double spacing = sample_spacing;
+    std::size_t count = 0;
+    for (int attempt = 0; attempt < 8; ++attempt, spacing *= 2) {
+      count = static_cast<std::size_t>(std::count(used.begin(), used.end(), true));
+      for (Eigen::Index f = 0; f < RF.rows(); ++f) {
+        reference_grid[static_cast<std::size_t>(f)] = grid_size(RV, RF, f, spacing);
+        count += samples_per_face(reference_grid[static_cast<std::size_t>(f)]);
+      }
+      if (count <= max_mesh_samples) break;
+    }
+    Positions R(static_cast<Eigen::Index>(count), 3);
+    reference_sample_face.reserve(count);
+    Eigen::Index row = 0;
+    for (Eigen::Index i = 0; i < RV.rows(); ++i)
+      if (used[static_cast<std::size_t>(i)]) {
+        R.row(row++) = RV.row(i);
+        reference_sample_face.push_back(-1);
+      }
+    for (Eigen::Index f = 0; f < RF.rows(); ++f)
+      face_samples(RV, RF, f, reference_grid[static_cast<std::size_t>(f)],
+                   [&](const Eigen::RowVector3d& p, const std::array<int, 3>&) {
+                     R.row(row++) = p;
+                     reference_sample_face.push_back(static_cast<int>(f));
+                   });
+    return R;
+  }();
   // all_corners: blame every corner of the face nearest to a reference sample
   // (else only the nearest corner).
+  // The faces (of either side) whose samples come within half of the bound
+  // (or of the worst distance found) are sampled again on a grid 4x finer:
+  // distances this small vary within a face by more than the sample spacing
+  // allows to ignore, so the peaks are searched where they can matter.
+  constexpr int refine_factor = 4;
   auto measure = [&](const Positions& P, double bound, std::vector<bool>* mark,
                      bool all_corners = false) {
     const auto tp = Clock::now();
@@ -516,70 +568,110 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
       if (mark && d > bound)
         for (int v : vs) (*mark)[static_cast<std::size_t>(v)] = true;
     };
-    // reference -> mesh
+    const ClosestPointQueryOptions qo{.threads = options.solver.threads};
     const ClosestPointTree mesh_tree{P, F};
-    const auto to_mesh =
-        mesh_tree.closest_batch(reference_samples, {.threads = options.solver.threads});
-    for (const auto& c : to_mesh)
-      if (c.found()) {
-        // the corner nearest to the sample carries the blame
-        int k = 0;
-        c.barycentric.maxCoeff(&k);
-        if (all_corners)
-          hit(c.distance(), {F(c.face, 0), F(c.face, 1), F(c.face, 2)});
-        else
-          hit(c.distance(), {F(c.face, k)});
+    const Positions& RV = surface->positions();
+    const Triangles& RF = surface->triangles();
+    // reference -> mesh: the corner nearest to the sample carries the blame
+    auto reference_hit = [&](const ClosestPoint& c) {
+      if (!c.found()) return;
+      int k = 0;
+      c.barycentric.maxCoeff(&k);
+      if (all_corners)
+        hit(c.distance(), {F(c.face, 0), F(c.face, 1), F(c.face, 2)});
+      else
+        hit(c.distance(), {F(c.face, k)});
+    };
+    std::vector<double> reference_face_max(static_cast<std::size_t>(RF.rows()), 0.0);
+    {
+      const auto to_mesh = mesh_tree.closest_batch(reference_samples, qo);
+      for (std::size_t k = 0; k < to_mesh.size(); ++k) {
+        reference_hit(to_mesh[k]);
+        const int f = reference_sample_face[k];
+        if (f >= 0 && to_mesh[k].found())
+          reference_face_max[static_cast<std::size_t>(f)] =
+              std::max(reference_face_max[static_cast<std::size_t>(f)], to_mesh[k].distance());
       }
-    // mesh -> reference: the vertices, and every face sampled on a barycentric
-    // grid no coarser than the reference's own sample spacing (a coarse
-    // triangle's largest distance can sit anywhere inside it, not only at its
-    // midpoints and centroid); a grid sample blames the corners it depends on.
-    std::vector<int> grid(static_cast<std::size_t>(F.rows()), 1);
+    }
+    // mesh -> reference: the vertices and every face's grid; a grid sample
+    // blames the corners it depends on
+    std::vector<int> grid(static_cast<std::size_t>(F.rows()), 2);
     std::size_t count = static_cast<std::size_t>(n);
     double spacing = sample_spacing;
     for (int attempt = 0; attempt < 8; ++attempt, spacing *= 2) {
       count = static_cast<std::size_t>(n);
       for (Eigen::Index f = 0; f < F.rows(); ++f) {
-        double longest = 0;
-        for (int k = 0; k < 3; ++k)
-          longest = std::max(longest, (P.row(F(f, k)) - P.row(F(f, (k + 1) % 3))).norm());
-        const int g = spacing > 0 ? static_cast<int>(std::clamp(std::ceil(longest / spacing), 2.0,
-                                                                static_cast<double>(max_grid)))
-                                  : 2;
-        grid[static_cast<std::size_t>(f)] = g;
-        count += static_cast<std::size_t>((g + 1) * (g + 2) / 2 - 3);
+        grid[static_cast<std::size_t>(f)] = grid_size(P, F, f, spacing);
+        count += samples_per_face(grid[static_cast<std::size_t>(f)]);
       }
       if (count <= max_mesh_samples) break;
     }
-    Positions S(static_cast<Eigen::Index>(count), 3);
-    std::vector<std::array<int, 3>> blame;  // per non-vertex sample: corners (-1 = none)
-    blame.reserve(count - static_cast<std::size_t>(n));
-    S.topRows(n) = P;
-    Eigen::Index row = n;
-    for (Eigen::Index f = 0; f < F.rows(); ++f) {
-      const int g = grid[static_cast<std::size_t>(f)];
-      const Eigen::RowVector3d p0 = P.row(F(f, 0)), p1 = P.row(F(f, 1)), p2 = P.row(F(f, 2));
-      for (int i = 0; i <= g; ++i)
-        for (int j = 0; i + j <= g; ++j) {
-          const int k = g - i - j;
-          if (i == g || j == g || k == g) continue;  // a corner: sampled as a vertex
-          S.row(row++) = (i * p0 + j * p1 + k * p2) / g;
-          blame.push_back({i > 0 ? F(f, 0) : -1, j > 0 ? F(f, 1) : -1, k > 0 ? F(f, 2) : -1});
+    std::vector<double> mesh_face_max(static_cast<std::size_t>(F.rows()), 0.0);
+    auto mesh_to_reference = [&](const std::vector<Eigen::Index>& faces, const std::vector<int>& g,
+                                 bool with_vertices) {
+      std::size_t total = with_vertices ? static_cast<std::size_t>(n) : 0;
+      for (std::size_t i = 0; i < faces.size(); ++i) total += samples_per_face(g[i]);
+      Positions S(static_cast<Eigen::Index>(total), 3);
+      std::vector<std::array<int, 3>> blame;  // per sample: corners (-1 = none)
+      std::vector<Eigen::Index> owner;        // per sample: mesh face (-1 = a vertex)
+      blame.reserve(total);
+      owner.reserve(total);
+      Eigen::Index row = 0;
+      if (with_vertices)
+        for (int i = 0; i < n; ++i) {
+          S.row(row++) = P.row(i);
+          blame.push_back({has_face[static_cast<std::size_t>(i)] ? i : -1, -1, -1});
+          owner.push_back(-1);
         }
-    }
-    const auto to_ref = surface->tree().closest_batch(S, {.threads = options.solver.threads});
-    for (Eigen::Index k = 0; k < S.rows(); ++k) {
-      const auto& c = to_ref[static_cast<std::size_t>(k)];
-      if (!c.found()) continue;
-      if (k < n) {
-        if (has_face[static_cast<std::size_t>(k)]) hit(c.distance(), {static_cast<int>(k)});
-        continue;
+      for (std::size_t i = 0; i < faces.size(); ++i)
+        face_samples(P, F, faces[i], g[i],
+                     [&](const Eigen::RowVector3d& p, const std::array<int, 3>& corners) {
+                       S.row(row++) = p;
+                       blame.push_back(corners);
+                       owner.push_back(faces[i]);
+                     });
+      const auto to_ref = surface->tree().closest_batch(S, qo);
+      for (std::size_t k = 0; k < to_ref.size(); ++k) {
+        const auto& c = to_ref[k];
+        if (!c.found() || (owner[k] < 0 && blame[k][0] < 0)) continue;
+        const double d = c.distance();
+        worst = std::max(worst, d);
+        if (owner[k] >= 0)
+          mesh_face_max[static_cast<std::size_t>(owner[k])] =
+              std::max(mesh_face_max[static_cast<std::size_t>(owner[k])], d);
+        if (mark && d > bound)
+          for (int v : blame[k])
+            if (v >= 0) (*mark)[static_cast<std::size_t>(v)] = true;
       }
-      const double d = c.distance();
-      worst = std::max(worst, d);
-      if (mark && d > bound)
-        for (int v : blame[static_cast<std::size_t>(k - n)])
-          if (v >= 0) (*mark)[static_cast<std::size_t>(v)] = true;
+    };
+    {
+      std::vector<Eigen::Index> all(static_cast<std::size_t>(F.rows()));
+      std::iota(all.begin(), all.end(), Eigen::Index{0});
+      mesh_to_reference(all, grid, true);
+    }
+    // refinement where the coarse samples come close to the bound
+    const double threshold = 0.5 * std::max(bound, worst);
+    if (threshold > 0) {
+      std::vector<Eigen::Index> faces;
+      std::vector<int> g;
+      for (Eigen::Index f = 0; f < F.rows(); ++f)
+        if (mesh_face_max[static_cast<std::size_t>(f)] >= threshold) {
+          faces.push_back(f);
+          g.push_back(std::min(max_grid, refine_factor * grid[static_cast<std::size_t>(f)]));
+        }
+      mesh_to_reference(faces, g, false);
+      std::vector<ClosestPoint> hits;
+      Positions R(0, 3);
+      std::vector<Eigen::RowVector3d> pts;
+      for (Eigen::Index f = 0; f < RF.rows(); ++f)
+        if (reference_face_max[static_cast<std::size_t>(f)] >= threshold)
+          face_samples(
+              RV, RF, f,
+              std::min(max_grid, refine_factor * reference_grid[static_cast<std::size_t>(f)]),
+              [&](const Eigen::RowVector3d& p, const std::array<int, 3>&) { pts.push_back(p); });
+      R.resize(static_cast<Eigen::Index>(pts.size()), 3);
+      for (std::size_t k = 0; k < pts.size(); ++k) R.row(static_cast<Eigen::Index>(k)) = pts[k];
+      for (const auto& c : mesh_tree.closest_batch(R, qo)) reference_hit(c);
     }
     report.projection_seconds += seconds_since(tp);
     return worst;

@@ -119,12 +119,13 @@ struct ImproveOptions {
   bool slide_curves = true;
   Projection projection = Projection::project;
   /// Error control (needs a projection). With a reference, the largest
-  /// two-sided distance between the result and the reference, sampled at the
-  /// reference's vertices, edge midpoints and face centroids and at the
-  /// result's vertices plus a barycentric grid on every face with a spacing no
-  /// larger than the reference's mean edge length (denser than the benchmarks'
-  /// random samples), may not exceed max_error_growth times the same distance
-  /// of the input (0 = no control). Without a reference, the distance to the input
+  /// two-sided distance between the result and the reference may not exceed
+  /// max_error_growth times the same distance of the input (0 = no control).
+  /// Both are sampled at the vertices of both surfaces and on an even
+  /// barycentric grid (edge midpoints included) plus the centroid of every face
+  /// of both, spaced at most the reference's mean edge length; the faces whose
+  /// samples come within half of the bound are sampled again 4x finer, so the
+  /// peaks of distances much smaller than an edge are found. Without a reference, the distance to the input
   /// surface may not exceed max_deviation times its bounding-box diagonal
   /// (0 = no control). Where a sample exceeds the bound, the positional weights
   /// of the vertices next to it are raised (see repair_rounds); vertices still
