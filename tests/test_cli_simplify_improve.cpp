@@ -146,8 +146,10 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
   const std::size_t n = faces(input.meshes[0]);
 
   Run r = run("-q simplify " + q(suzanne) + " " + q(dir / "s.glb") + " --faces " +
-              std::to_string(n / 2) + " --improve --report " + q(dir / "s.json"));
+              std::to_string(n / 2) + " --flip-angle 1 --improve --report " + q(dir / "s.json"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
+  const auto s_report = nlohmann::json::parse(fixtures::read_text(dir / "s.json"));
+  CHECK(metric(s_report, 0, 0, "flips") >= 0);  // the flat-region pass ran and reported
   const Scene out = read_scene(dir / "s.glb");
   CHECK(faces(out.meshes[0]) <= n / 2 + 2);
   CHECK(faces(out.meshes[0]) >= n / 2 - 40);
@@ -158,7 +160,8 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
   for (const std::string bad :
        {"--ratio 0", "--ratio 1.5", "--ratio -1", "--faces 0", "", "--ratio 0.5 --faces 10",
         "--ratio 0.5 --lock-border --no-lock-border", "--ratio 0.5 --max-normal-deviation 0",
-        "--ratio 0.5 --improve --shape round"}) {
+        "--ratio 0.5 --improve --shape round", "--ratio 0.5 --flip-angle 90",
+        "--ratio 0.5 --flip-angle -1"}) {
     CAPTURE(bad);
     r = run("simplify " + q(suzanne) + " " + q(dir / "bad.glb") + " " + bad);
     CHECK(r.code == 1);
