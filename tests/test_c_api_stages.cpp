@@ -188,6 +188,8 @@ TEST_CASE("c api: typed option defaults are the C++ defaults") {
   CHECK(s.max_normal_deviation == sc.max_normal_deviation);
   CHECK(s.min_angle == sc.min_angle);
   CHECK(s.max_valence == sc.max_valence);
+  CHECK(s.flip_angle == sc.flip_angle);
+  CHECK(s.flip_tolerance == sc.flip_tolerance);
 
   fm_improve_options i;
   fm_improve_options_default(&i);

@@ -109,6 +109,8 @@ const TypedStage& simplify_table() {
                                 FM_FIELD(T, max_normal_deviation, number),
                                 FM_FIELD(T, min_angle, number),
                                 FM_FIELD(T, max_valence, int32),
+                                FM_FIELD(T, flip_angle, number),
+                                FM_FIELD(T, flip_tolerance, number),
                             }};
   return t;
 }

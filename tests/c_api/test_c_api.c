@@ -1512,6 +1512,8 @@ static void test_typed_defaults(void) {
   check_default_number("simplify", "max_normal_deviation", s.max_normal_deviation);
   check_default_number("simplify", "min_angle", s.min_angle);
   check_default_number("simplify", "max_valence", s.max_valence);
+  check_default_number("simplify", "flip_angle", s.flip_angle);
+  check_default_number("simplify", "flip_tolerance", s.flip_tolerance);
   CHECK(g_defaults_checked - before == option_count("simplify"));
 
   fm_improve_options_default(&im);

@@ -714,6 +714,11 @@ typedef struct fm_simplify_options {
   double max_normal_deviation; /**< largest face-normal change per collapse, degrees [60] */
   double min_angle;            /**< reject collapses making smaller angles, degrees (0 = off) [0] */
   int32_t max_valence;         /**< reject collapses raising a valence above this (0 = off) [0] */
+  double flip_angle;           /**< post-pass: flip edges between faces whose normals differ by at
+                                    most this, degrees, when that raises their smallest angle
+                                    (0 = off) [0] */
+  double flip_tolerance;       /**< post-pass: largest surface change per flip, relative to the
+                                    bounding-box diagonal [1e-6] */
 } fm_simplify_options;
 FM_API fm_status fm_simplify_options_init(fm_simplify_options* options, size_t struct_size);
 static inline void fm_simplify_options_default(fm_simplify_options* options) {

@@ -250,6 +250,8 @@ class SimplifyOptions(_Versioned):
         ("max_normal_deviation", _dbl),
         ("min_angle", _dbl),
         ("max_valence", _i32),
+        ("flip_angle", _dbl),
+        ("flip_tolerance", _dbl),
     ]
     CHOICES = {}
     BOOLEANS = ("lock_border", "preserve_seams")
