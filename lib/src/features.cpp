@@ -260,7 +260,8 @@ std::vector<signed char> edge_orientation(const detail::Topology& topo, const Tr
     const int b = topo.edge_face_begin[e];
     const int f0 = topo.edge_faces[static_cast<std::size_t>(b)],
               f1 = topo.edge_faces[static_cast<std::size_t>(b) + 1];
-    const auto [u, v] = topo.edges[e];
+    // Plain ints, not a structured binding: clang before 16 cannot capture one.
+    const int u = topo.edges[e][0], v = topo.edges[e][1];
     auto forward = [&](int f) {  // does f traverse u -> v?
       for (int k = 0; k < 3; ++k)
         if (F(f, k) == u && F(f, (k + 1) % 3) == v) return true;

@@ -223,7 +223,7 @@ StageOptions StageRegistry::validate(std::string_view stage, const StageOptions&
   StageOptions out;
   for (const auto& [name, value] : given) {
     auto it = std::find_if(info->options.begin(), info->options.end(),
-                           [&](const OptionSpec& o) { return o.name == name; });
+                           [&key = name](const OptionSpec& o) { return o.name == key; });
     if (it == info->options.end()) {
       std::vector<std::string> accepted;
       for (const auto& o : info->options) accepted.push_back(o.name);
