@@ -18,30 +18,18 @@ TARGETS=("$@")
 JOBS="${FAIRMESH_JOBS:-2}"
 
 # ------------------------------------------------------------------ tools
-PACKAGES=(clang-14 libclang-rt-14-dev libomp-14-dev)
-missing=()
-for p in "${PACKAGES[@]}"; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
-done
-if ((${#missing[@]})); then
-  echo "fuzz: installing ${missing[*]}"
-  if [[ $(id -u) -eq 0 ]]; then
-    export DEBIAN_FRONTEND=noninteractive
-    apt-get update -qq
-    apt-get install -y -qq --no-install-recommends "${missing[@]}"
-  elif command -v sudo >/dev/null && sudo -n true 2>/dev/null; then
-    sudo apt-get update -qq
-    sudo DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"
-  else
-    echo "fuzz: missing Debian packages. Run:" >&2
-    echo "  sudo apt-get install --no-install-recommends ${missing[*]}" >&2
-    exit 1
-  fi
-fi
+# shellcheck source-path=SCRIPTDIR source=lib/apt.sh
+source "$ROOT/scripts/lib/apt.sh"
+apt_install_missing fuzz clang-14 libclang-rt-14-dev libomp-14-dev || exit
 "$ROOT/scripts/setup.sh"
 
 # ------------------------------------------------------------------ build
-cmake --preset fuzz -S "$ROOT" >/dev/null
+# ccache when installed (the sanitizer build compiles every library source).
+launcher=()
+if command -v ccache >/dev/null; then
+  launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
+fi
+(cd "$ROOT" && cmake --preset fuzz "${launcher[@]}" >/dev/null)
 targets=()
 for t in "${TARGETS[@]}"; do targets+=("fuzz_$t"); done
 cmake --build "$ROOT/build/fuzz" -j "$JOBS" --target "${targets[@]}"
