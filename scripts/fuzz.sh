@@ -73,17 +73,23 @@ for t in "${TARGETS[@]}"; do
   # -rss_limit_mb / -malloc_limit_mb: an input that makes a reader allocate
   # more than 2 GiB is a finding (ReadOptions::max_elements and size checks
   # must stop it first). -timeout: an input that takes over 10 s is a hang.
-  TMPDIR="$ROOT/build/fuzz/tmp" "$ROOT/build/fuzz/tests/fuzz/fuzz_$t" "$corpus" \
-    -dict="$(dict_of "$t")" -max_total_time="$SECONDS_EACH" -timeout=10 \
-    -rss_limit_mb=2048 -malloc_limit_mb=2048 -max_len=65536 -print_final_stats=1 \
-    -artifact_prefix="$artifacts/" >"$log" 2>&1 < /dev/null
+  # One in-process worker (no -jobs/-workers): the machine is shared.
+  cmd=("$ROOT/build/fuzz/tests/fuzz/fuzz_$t" "$corpus"
+    -dict="$(dict_of "$t")" -max_total_time="$SECONDS_EACH" -timeout=10
+    -rss_limit_mb=2048 -malloc_limit_mb=2048 -max_len=65536 -print_final_stats=1
+    -artifact_prefix="$artifacts/")
+  { echo "# $(date -u +%FT%TZ) TMPDIR=$ROOT/build/fuzz/tmp ${cmd[*]}"; } >"$log"
+  TMPDIR="$ROOT/build/fuzz/tmp" "${cmd[@]}" >>"$log" 2>&1 < /dev/null
   rc=$?
   set -e
+  # Seconds actually run: libFuzzer's "Done N runs in S second(s)", absent when
+  # it stopped at a finding.
+  ran=$(grep -o 'Done [0-9]* runs in [0-9]* second' "$log" | grep -o 'in [0-9]*' | grep -o '[0-9]*' || true)
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || true)
   rate=$(grep -o 'stat::average_exec_per_sec: *[0-9]*' "$log" | grep -o '[0-9]*$' || true)
   cov=$(grep -o 'cov: [0-9]* ft: [0-9]*' "$log" | tail -1 || true)
   files=$(find "$corpus" -type f | wc -l)
-  line="fuzz_$t: ${SECONDS_EACH}s, ${execs:-?} execs, ${rate:-?} exec/s, ${cov:-cov: ?}, corpus $files"
+  line="fuzz_$t: ${ran:-?}s of ${SECONDS_EACH}s, ${execs:-?} execs, ${rate:-?} exec/s, ${cov:-cov: ?}, corpus $files"
   if ((rc != 0)); then
     line+=" -- FOUND A PROBLEM (exit $rc), see $log and $artifacts/"
     status=1
