@@ -3,6 +3,7 @@
 # for a bounded time. Opt-in: installs clang and its runtimes when missing,
 # which scripts/setup.sh does not.
 #   scripts/fuzz.sh [SECONDS] [TARGET...]   default: 60 s each, every target
+#   FAIRMESH_FUZZ_FLAGS="-len_control=0" scripts/fuzz.sh ...   extra libFuzzer flags
 # Targets: gltf obj ply off stl pipeline. Each runs on its working corpus in
 # build/fuzz/corpus/TARGET (seeded from tests/fuzz/seeds, samples/data and
 # tests/data, kept between runs); crashes, leaks, timeouts and out-of-memory
@@ -78,6 +79,10 @@ for t in "${TARGETS[@]}"; do
     -dict="$(dict_of "$t")" -max_total_time="$SECONDS_EACH" -timeout=10
     -rss_limit_mb=2048 -malloc_limit_mb=2048 -max_len=65536 -print_final_stats=1
     -artifact_prefix="$artifacts/")
+  # FAIRMESH_FUZZ_FLAGS: more libFuzzer flags, e.g. "-len_control=0" to try
+  # long inputs from the start (word-split on purpose).
+  # shellcheck disable=SC2206
+  cmd+=(${FAIRMESH_FUZZ_FLAGS:-})
   { echo "# $(date -u +%FT%TZ) TMPDIR=$ROOT/build/fuzz/tmp ${cmd[*]}"; } >"$log"
   TMPDIR="$ROOT/build/fuzz/tmp" "${cmd[@]}" >>"$log" 2>&1 < /dev/null
   rc=$?
