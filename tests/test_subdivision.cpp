@@ -148,17 +148,19 @@ struct Vtx {
   }
 };
 
-Positions osd_reference(const Cage& c, OpenSubdiv::Sdc::SchemeType scheme, int levels,
-                        OpenSubdiv::Sdc::Options::VtxBoundaryInterpolation boundary =
-                            OpenSubdiv::Sdc::Options::VTX_BOUNDARY_EDGE_AND_CORNER) {
+// OpenSubdiv's refiner for a cage (creases as edge sharpness), the reference
+// the tests compare fairmesh's refinement with.
+std::unique_ptr<OpenSubdiv::Far::TopologyRefiner> osd_refiner(
+    const Cage& c, OpenSubdiv::Sdc::SchemeType scheme,
+    OpenSubdiv::Sdc::Options::VtxBoundaryInterpolation boundary =
+        OpenSubdiv::Sdc::Options::VTX_BOUNDARY_EDGE_AND_CORNER) {
   namespace Far = OpenSubdiv::Far;
   std::vector<int> sizes(c.face_sizes.begin(), c.face_sizes.end());
   std::vector<int> idx(c.face_indices.begin(), c.face_indices.end());
   std::vector<int> pairs;
   std::vector<float> sharp;
   for (const auto& e : c.creases) {
-    pairs.push_back(static_cast<int>(e.v0));
-    pairs.push_back(static_cast<int>(e.v1));
+    pairs.insert(pairs.end(), {static_cast<int>(e.v0), static_cast<int>(e.v1)});
     sharp.push_back(static_cast<float>(e.sharpness));
   }
   Far::TopologyDescriptor d;
@@ -172,7 +174,14 @@ Positions osd_reference(const Cage& c, OpenSubdiv::Sdc::SchemeType scheme, int l
   OpenSubdiv::Sdc::Options so;
   so.SetVtxBoundaryInterpolation(boundary);
   using F = Far::TopologyRefinerFactory<Far::TopologyDescriptor>;
-  std::unique_ptr<Far::TopologyRefiner> ref(F::Create(d, F::Options(scheme, so)));
+  return std::unique_ptr<Far::TopologyRefiner>(F::Create(d, F::Options(scheme, so)));
+}
+
+Positions osd_reference(const Cage& c, OpenSubdiv::Sdc::SchemeType scheme, int levels,
+                        OpenSubdiv::Sdc::Options::VtxBoundaryInterpolation boundary =
+                            OpenSubdiv::Sdc::Options::VTX_BOUNDARY_EDGE_AND_CORNER) {
+  namespace Far = OpenSubdiv::Far;
+  std::unique_ptr<Far::TopologyRefiner> ref = osd_refiner(c, scheme, boundary);
   REQUIRE(ref);
   ref->RefineUniform(Far::TopologyRefiner::UniformOptions(levels));
   std::vector<Vtx> src(static_cast<std::size_t>(c.positions.rows()));
@@ -193,33 +202,14 @@ Positions osd_reference(const Cage& c, OpenSubdiv::Sdc::SchemeType scheme, int l
 // The fine-level stencils of Far::StencilTableFactory as a dense #fine by #cage matrix.
 Eigen::MatrixXd osd_stencils(const Cage& c, OpenSubdiv::Sdc::SchemeType scheme, int levels) {
   namespace Far = OpenSubdiv::Far;
-  std::vector<int> sizes(c.face_sizes.begin(), c.face_sizes.end());
-  std::vector<int> idx(c.face_indices.begin(), c.face_indices.end());
-  std::vector<int> pairs;
-  std::vector<float> sharp;
-  for (const auto& e : c.creases) {
-    pairs.insert(pairs.end(), {static_cast<int>(e.v0), static_cast<int>(e.v1)});
-    sharp.push_back(static_cast<float>(e.sharpness));
-  }
-  Far::TopologyDescriptor d;
-  d.numVertices = static_cast<int>(c.positions.rows());
-  d.numFaces = static_cast<int>(sizes.size());
-  d.numVertsPerFace = sizes.data();
-  d.vertIndicesPerFace = idx.data();
-  d.numCreases = static_cast<int>(sharp.size());
-  d.creaseVertexIndexPairs = pairs.data();
-  d.creaseWeights = sharp.data();
-  OpenSubdiv::Sdc::Options so;
-  so.SetVtxBoundaryInterpolation(OpenSubdiv::Sdc::Options::VTX_BOUNDARY_EDGE_AND_CORNER);
-  using F = Far::TopologyRefinerFactory<Far::TopologyDescriptor>;
-  std::unique_ptr<Far::TopologyRefiner> ref(F::Create(d, F::Options(scheme, so)));
+  std::unique_ptr<Far::TopologyRefiner> ref = osd_refiner(c, scheme);
   ref->RefineUniform(Far::TopologyRefiner::UniformOptions(levels));
   Far::StencilTableFactoryReal<double>::Options o;
   o.generateIntermediateLevels = false;
   o.generateOffsets = true;
   std::unique_ptr<const Far::StencilTableReal<double>> t(
       Far::StencilTableFactoryReal<double>::Create(*ref, o));
-  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(t->GetNumStencils(), d.numVertices);
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(t->GetNumStencils(), c.positions.rows());
   for (int i = 0; i < t->GetNumStencils(); ++i) {
     const auto st = t->GetStencil(i);
     for (int k = 0; k < st.GetSize(); ++k) S(i, st.GetVertexIndices()[k]) += st.GetWeights()[k];
