@@ -463,3 +463,156 @@ TEST_CASE("denoise pipeline: meshes solved concurrently give the serial result, 
     }
   }
 }
+
+namespace {
+
+/// Unit area-weighted vertex normals of a triangle primitive whose vertex v is
+/// at X(v) (every primitive vertex its own smoothing group).
+std::vector<Eigen::Vector3d> primitive_normals(const Primitive& p,
+                                               const std::vector<Eigen::Vector3d>& X) {
+  std::vector<Eigen::Vector3d> n(X.size(), Eigen::Vector3d::Zero());
+  for (std::size_t t = 0; t + 2 < p.indices.size(); t += 3) {
+    const std::uint32_t a = p.indices[t], b = p.indices[t + 1], c = p.indices[t + 2];
+    const Eigen::Vector3d f = (X[b] - X[a]).cross(X[c] - X[a]);
+    n[a] += f;
+    n[b] += f;
+    n[c] += f;
+  }
+  for (auto& v : n) v.normalize();
+  return n;
+}
+
+Eigen::Vector3d vec3(const AttributeStream& s, std::size_t v) {
+  return {s.at(v, 0), s.at(v, 1), s.at(v, 2)};
+}
+
+}  // namespace
+
+TEST_CASE("denoise(Mesh): morph NORMAL/TANGENT deltas follow the denoised displaced surface") {
+  const fixtures::VF clean = fixtures::icosphere(3);  // 642 vertices
+  const Positions noisy = fixtures::noisy(clean.V, 0.2 * mean_edge(clean.V, clean.F), 21);
+  const auto nv = static_cast<std::size_t>(clean.V.rows());
+  Mesh mesh = fixtures::mesh({noisy, clean.F}, "morphed sphere");
+  Primitive& p = mesh.primitives[0];
+  AttributeStream nrm{.name = "NORMAL", .components = 3};
+  AttributeStream tan{.name = "TANGENT", .components = 4};
+  // target 0 "bulge": a smooth non-uniform bump on the +x side, with NORMAL and
+  // TANGENT deltas (the input's, as an exporter would write them: here zero);
+  // target 1 "twist": POSITION only.
+  AttributeStream bulge{.name = "POSITION", .components = 3};
+  AttributeStream bulge_n{.name = "NORMAL", .components = 3};
+  AttributeStream bulge_t{.name = "TANGENT", .components = 3};
+  AttributeStream twist{.name = "POSITION", .components = 3};
+  for (std::size_t v = 0; v < nv; ++v) {
+    const Eigen::Vector3d c = clean.V.row(static_cast<Eigen::Index>(v)).transpose();
+    const Eigen::Vector3d n = c.normalized();
+    Eigen::Vector3d t = Eigen::Vector3d::UnitZ().cross(n);
+    if (t.norm() < 1e-6) t = Eigen::Vector3d::UnitX();
+    t.normalize();
+    const Eigen::Vector3d d = 0.4 * std::max(0.0, c.x()) * c.x() * n;
+    const Eigen::Vector3d w(-0.3 * c.y() * c.z(), 0.3 * c.x() * c.z(), 0.0);
+    for (int k = 0; k < 3; ++k) {
+      nrm.values.push_back(n[k]);
+      tan.values.push_back(t[k]);
+      bulge.values.push_back(d[k]);
+      bulge_n.values.push_back(0.0);
+      bulge_t.values.push_back(0.0);
+      twist.values.push_back(w[k]);
+    }
+    tan.values.push_back(1.0);
+  }
+  p.attributes.push_back(nrm);
+  p.attributes.push_back(tan);
+  p.targets.push_back({.name = "bulge", .attributes = {bulge, bulge_n, bulge_t}});
+  p.targets.push_back({.name = "twist", .attributes = {twist}});
+
+  const DenoiseReport rep = denoise(mesh, {});
+  CHECK(rep.morph_targets == 2);
+  CHECK(rep.morph_target_normals == 1);
+  const AttributeStream& X = *p.find("POSITION");
+  const AttributeStream& N = *p.find("NORMAL");
+  const AttributeStream& T = *p.find("TANGENT");
+
+  // target 0: base NORMAL + delta = the normals of base POSITION + delta
+  const MorphTarget& t0 = p.targets[0];
+  std::vector<Eigen::Vector3d> displaced(nv), base(nv);
+  for (std::size_t v = 0; v < nv; ++v) {
+    base[v] = vec3(X, v);
+    displaced[v] = base[v] + vec3(*t0.find("POSITION"), v);
+  }
+  const std::vector<Eigen::Vector3d> expect = primitive_normals(p, displaced);
+  const std::vector<Eigen::Vector3d> expect_base = primitive_normals(p, base);
+  double worst = 0, worst_base = 0, changed = 0, tangent_dot = 1, tangent_ortho = 0;
+  for (std::size_t v = 0; v < nv; ++v) {
+    const Eigen::Vector3d n = vec3(N, v) + vec3(*t0.find("NORMAL"), v);
+    worst = std::max(worst, (n - expect[v]).norm());
+    worst_base = std::max(worst_base, (vec3(N, v) - expect_base[v]).norm());
+    changed = std::max(changed, vec3(*t0.find("NORMAL"), v).norm());
+    const Eigen::Vector3d t = vec3(T, v) + vec3(*t0.find("TANGENT"), v);
+    CHECK(t.norm() == doctest::Approx(1.0).epsilon(1e-9));
+    tangent_ortho = std::max(tangent_ortho, std::abs(t.dot(n)));
+    // rotated, not regenerated: still close to the input tangent
+    tangent_dot = std::min(tangent_dot, t.dot(vec3(tan, v)));
+    CHECK(T.at(v, 3) == 1.0);  // handedness kept
+  }
+  MESSAGE("morph normals: worst |n - expected| "
+          << worst << " (base " << worst_base << "), largest normal delta " << changed
+          << ", tangent |t.n| max " << tangent_ortho << ", min t.t_input " << tangent_dot);
+  CHECK(worst < 1e-6);
+  CHECK(worst_base < 1e-6);
+  CHECK(changed > 0.05);  // the bulge really tilts normals (the stored zeros were stale)
+  CHECK(tangent_ortho < 1e-9);
+  CHECK(tangent_dot > 0.5);
+
+  // target 1 had no NORMAL/TANGENT deltas and gets none
+  CHECK(p.targets[1].attributes.size() == 1);
+  CHECK(p.targets[1].find("NORMAL") == nullptr);
+  CHECK(p.targets[1].find("TANGENT") == nullptr);
+}
+
+TEST_CASE("denoise: noise estimate and the noise-adaptive lambda") {
+  const fixtures::VF clean = fixtures::icosphere(4);  // 2562 vertices
+  const double e = mean_edge(clean.V, clean.F);
+  std::vector<double> lambdas;
+  for (double sigma : {0.1, 0.2, 0.4}) {
+    const Positions noisy = fixtures::noisy(clean.V, sigma * e, 5);
+    const DenoiseResult r = denoise(noisy, clean.F);
+    const double est = r.report.noise_sigma / (sigma * e);
+    MESSAGE("sigma " << sigma << " edge lengths: estimate " << est << " x sigma, signal umbrella "
+                     << r.report.signal_umbrella / e << " edge lengths, lambda "
+                     << r.report.lambda);
+    CHECK(r.report.lambda_adaptive);
+    CHECK(est > 0.85);
+    CHECK(est < 1.15);
+    // the surface part is the sphere's umbrella, whatever the noise
+    CHECK(r.report.signal_umbrella / e ==
+          doctest::Approx(0.036).epsilon(0.15));  // measured 0.036-0.037
+    lambdas.push_back(r.report.lambda);
+  }
+  // more noise, more smoothing: lambda ~ 1/sigma (the surface part is the same)
+  CHECK(lambdas[0] > 1.6 * lambdas[1]);
+  CHECK(lambdas[1] > 1.6 * lambdas[2]);
+  // strength scales the adaptive lambda by 10^(-1.3 (strength - 0.7)); fixed mapping on request
+  const Positions noisy = fixtures::noisy(clean.V, 0.2 * e, 5);
+  DenoiseOptions strong, fixed;
+  strong.strength = 0.9;
+  fixed.adaptive_lambda = false;
+  CHECK(denoise(noisy, clean.F, strong).report.lambda ==
+        doctest::Approx(lambdas[1] * std::pow(10.0, -1.3 * 0.2)));
+  const DenoiseResult rf = denoise(noisy, clean.F, fixed);
+  CHECK_FALSE(rf.report.lambda_adaptive);
+  CHECK(rf.report.lambda == doctest::Approx(lambda_for_strength(0.7)));
+  // a noise-free sphere: hardly any noise found, barely smoothed
+  const DenoiseResult r0 = denoise(clean.V, clean.F);
+  MESSAGE("clean sphere: noise estimate " << r0.report.noise_sigma / e << " edge lengths, lambda "
+                                          << r0.report.lambda);
+  CHECK(r0.report.noise_sigma < 0.03 * e);
+  CHECK(r0.report.lambda > 2.0 * lambdas[0]);
+  // creased (CAD) meshes keep the strength mapping
+  const fixtures::VF cube = fixtures::cube(12, 1.0);
+  const DenoiseResult rc =
+      denoise(fixtures::noisy(cube.V, 0.2 * mean_edge(cube.V, cube.F), 11), cube.F);
+  CHECK(rc.report.crease_edges > 0);
+  CHECK_FALSE(rc.report.lambda_adaptive);
+  CHECK(rc.report.lambda == doctest::Approx(lambda_for_strength(0.7)));
+}

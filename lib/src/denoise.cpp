@@ -1,9 +1,11 @@
 #include "fairmesh/denoise.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <numeric>
+#include <optional>
 #include <string>
 #include <unordered_map>
 
@@ -91,6 +93,75 @@ double restore_volume(Positions& X, const Triangles& F, const std::vector<char>&
     total += t;
   }
   return total;
+}
+
+/// lambda = adaptive_lambda_scale * s / sigma at the default strength
+/// (DenoiseOptions::adaptive_lambda; the idealised derivation gives 1/sqrt(18)).
+constexpr double adaptive_lambda_scale = 0.5;
+
+/// Method-of-moments estimate of the noise along the normals and of the
+/// noise-free surface's umbrella length (DenoiseReport::noise_sigma,
+/// signal_umbrella). With h_i = n_i . (x_i - mean of the d_i neighbours) and
+/// white noise of variance sigma^2 along the normals, E[h_i^2] = s^2 + sigma^2
+/// (1 + 1/d_i) and, for an edge ij with its two opposite vertices,
+/// E[h_i h_j] = s^2 + sigma^2 (2 / (d_i d_j) - 1/d_i - 1/d_j) when the surface's
+/// umbrellas vary slowly. Interior vertices and edges only.
+std::pair<double, double> estimate_noise(const Positions& V, const Triangles& F,
+                                         const detail::Topology& topo,
+                                         const std::vector<char>& on_boundary) {
+  const auto n = static_cast<std::size_t>(V.rows());
+  Positions N = Positions::Zero(V.rows(), 3), S = Positions::Zero(V.rows(), 3);
+  std::vector<int> deg(n, 0);
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Eigen::RowVector3d fn =
+        (V.row(F(f, 1)) - V.row(F(f, 0))).cross(V.row(F(f, 2)) - V.row(F(f, 0)));
+    for (int k = 0; k < 3; ++k) N.row(F(f, k)) += fn;
+  }
+  // Normals over the two-ring (own faces + the neighbours' faces): with one-ring
+  // normals, tangential noise projected onto the noisy normals of neighbouring
+  // vertices is correlated and inflates s (by 2x at isotropic noise of 0.4
+  // edge lengths).
+  Positions N2 = N;
+  for (const auto& e : topo.edges) {
+    S.row(e[0]) += V.row(e[1]);
+    S.row(e[1]) += V.row(e[0]);
+    N2.row(e[0]) += N.row(e[1]);
+    N2.row(e[1]) += N.row(e[0]);
+    ++deg[static_cast<std::size_t>(e[0])];
+    ++deg[static_cast<std::size_t>(e[1])];
+  }
+  N = std::move(N2);
+  std::vector<double> h(n, 0.0);
+  std::vector<char> ok(n, 0);
+  double m0 = 0, a0 = 0;
+  std::size_t c0 = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double len = N.row(static_cast<Eigen::Index>(i)).norm();
+    if (on_boundary[i] || deg[i] < 3 || !(len > 0.0)) continue;
+    const auto r = static_cast<Eigen::Index>(i);
+    h[i] = N.row(r).dot(V.row(r) - S.row(r) / deg[i]) / len;
+    ok[i] = 1;
+    m0 += h[i] * h[i];
+    a0 += 1.0 + 1.0 / deg[i];
+    ++c0;
+  }
+  double m1 = 0, a1 = 0;
+  std::size_t c1 = 0;
+  for (const auto& e : topo.edges) {
+    const auto a = static_cast<std::size_t>(e[0]), b = static_cast<std::size_t>(e[1]);
+    if (!ok[a] || !ok[b]) continue;
+    m1 += h[a] * h[b];
+    a1 += 2.0 / (deg[a] * deg[b]) - 1.0 / deg[a] - 1.0 / deg[b];
+    ++c1;
+  }
+  if (c0 == 0 || c1 == 0) return {0.0, 0.0};
+  m0 /= static_cast<double>(c0);
+  a0 /= static_cast<double>(c0);
+  m1 /= static_cast<double>(c1);
+  a1 /= static_cast<double>(c1);
+  const double sigma2 = std::max(0.0, (m0 - m1) / (a0 - a1));
+  const double s2 = std::max(0.0, m0 - a0 * sigma2);
+  return {std::sqrt(sigma2), std::sqrt(s2)};
 }
 
 /// Replaces the Laplacian rows of `curve_rows` vertices by uniform curve rows
@@ -206,6 +277,18 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
     feat.chains = chains;
   }
   // Creases never run along boundaries (those are handled by the boundary mode).
+  {
+    const auto [sigma, signal] = estimate_noise(V, F, topo, on_boundary);
+    rep.noise_sigma = sigma;
+    rep.signal_umbrella = signal;
+    if (o.adaptive_lambda && !o.lambda && feat.crease_edges.empty()) {
+      // lambda proportional to the signal-to-noise ratio, the Wiener filter's
+      // form under white curvature (DenoiseOptions::adaptive_lambda)
+      const double wiener = sigma > 0.0 ? adaptive_lambda_scale * signal / sigma : 1.0;
+      rep.lambda = std::clamp(wiener * std::pow(10.0, -1.3 * (o.strength - 0.7)), 0.02, 1.0);
+      rep.lambda_adaptive = true;
+    }
+  }
   rep.crease_edges = feat.crease_edges.size();
   rep.crease_vertices = feat.crease_vertices.size();
   rep.corners = feat.corners.size();
@@ -440,26 +523,28 @@ Eigen::Vector3d stream_vec3(const AttributeStream& s, std::size_t v) {
   return {s.at(v, 0), s.at(v, 1), s.at(v, 2)};
 }
 
-/// Recomputes NORMAL (and adjusts TANGENT) of every processed primitive from
-/// its current positions. Corners that share a welded vertex and had the same
-/// input normal form one smoothing group whose normal is the area-weighted sum
-/// over all faces of the group (across primitives), so smooth seams (UV seams,
-/// primitive borders) stay smooth and the input's hard edges stay hard.
-void rebuild_normals(Mesh& mesh, const WeldedMesh& welded) {
-  struct Corner {
-    std::uint32_t prim, vertex;
-  };
-  // group id per primitive vertex
-  std::vector<std::vector<int>> group(mesh.primitives.size());
-  std::vector<Eigen::Vector3d> sum;
+/// Smoothing groups of the input NORMALs: corners that share a welded vertex
+/// and had the same input normal form one group (across primitives), so smooth
+/// seams (UV seams, primitive borders) stay smooth and the input's hard edges
+/// stay hard. group[p][v] is -1 where primitive p has no usable NORMAL.
+struct NormalGroups {
+  std::vector<std::vector<int>> group;
+  std::size_t count = 0;
+};
+
+NormalGroups normal_groups(const Mesh& mesh, const WeldedMesh& welded) {
+  NormalGroups out;
+  out.group.resize(mesh.primitives.size());
   // welded vertex -> list of (group id, representative input normal)
   std::unordered_map<int, std::vector<std::pair<int, Eigen::Vector3d>>> by_vertex;
   for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
     const Primitive& prim = mesh.primitives[p];
     const AttributeStream* nrm = prim.find("NORMAL");
-    if (!nrm || nrm->components != 3 || p >= welded.vertex_map.size()) continue;
+    if (!nrm || nrm->components != 3 || p >= welded.vertex_map.size() ||
+        nrm->count() < prim.vertex_count())
+      continue;
     const auto& map = welded.vertex_map[p];
-    group[p].assign(prim.vertex_count(), -1);
+    out.group[p].assign(prim.vertex_count(), -1);
     for (std::size_t v = 0; v < prim.vertex_count() && v < map.size(); ++v) {
       if (map[v] < 0) continue;
       const Eigen::Vector3d n0 = stream_vec3(*nrm, v);
@@ -471,58 +556,152 @@ void rebuild_normals(Mesh& mesh, const WeldedMesh& welded) {
           break;
         }
       if (g < 0) {
-        g = static_cast<int>(sum.size());
-        sum.emplace_back(Eigen::Vector3d::Zero());
+        g = static_cast<int>(out.count++);
         list.emplace_back(g, n0);
       }
-      group[p][v] = g;
+      out.group[p][v] = g;
     }
   }
-  if (sum.empty()) return;
+  return out;
+}
+
+/// Area-weighted normal sums per group; `position(p, v)` gives the position of
+/// vertex v of primitive p.
+template <class PositionFn>
+std::vector<Eigen::Vector3d> group_normal_sums(const Mesh& mesh, const NormalGroups& groups,
+                                               PositionFn&& position) {
+  std::vector<Eigen::Vector3d> sum(groups.count, Eigen::Vector3d::Zero());
   for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
-    if (group[p].empty()) continue;
+    const auto& group = groups.group[p];
+    if (group.empty()) continue;
     const Primitive& prim = mesh.primitives[p];
-    const AttributeStream* pos = prim.find("POSITION");
-    if (!pos) continue;
     for_each_triangle(prim, [&](std::uint32_t a, std::uint32_t b, std::uint32_t c) {
-      if (a >= group[p].size() || b >= group[p].size() || c >= group[p].size()) return;
-      const Eigen::Vector3d pa = stream_vec3(*pos, a), pb = stream_vec3(*pos, b),
-                            pc = stream_vec3(*pos, c);
+      if (a >= group.size() || b >= group.size() || c >= group.size()) return;
+      const Eigen::Vector3d pa = position(p, a), pb = position(p, b), pc = position(p, c);
       const Eigen::Vector3d n = (pb - pa).cross(pc - pa);  // twice the area
       for (std::uint32_t v : {a, b, c})
-        if (group[p][v] >= 0) sum[static_cast<std::size_t>(group[p][v])] += n;
+        if (group[v] >= 0) sum[static_cast<std::size_t>(group[v])] += n;
     });
   }
+  return sum;
+}
+
+/// Unit normal of a group sum, or nullopt when it is degenerate.
+std::optional<Eigen::Vector3d> unit(const Eigen::Vector3d& s) {
+  const double len = s.norm();
+  if (!(len > 0.0) || !std::isfinite(len)) return std::nullopt;
+  return Eigen::Vector3d(s / len);
+}
+
+/// A tangent rotated by the rotation taking normal n0 to n1, re-orthogonalised
+/// against n1 and normalised; nullopt when it degenerates.
+std::optional<Eigen::Vector3d> rotate_tangent(Eigen::Vector3d t, const Eigen::Vector3d& n0,
+                                              const Eigen::Vector3d& n1) {
+  if (n0.norm() > 0.0) t = Eigen::Quaterniond::FromTwoVectors(n0.normalized(), n1) * t;
+  t -= n1 * n1.dot(t);
+  if (!(t.norm() > 1e-12)) return std::nullopt;
+  return Eigen::Vector3d(t.normalized());
+}
+
+/// Recomputes NORMAL (and adjusts TANGENT) of every processed primitive from
+/// its current positions, per smoothing group (normal_groups, computed from the
+/// input normals before this call).
+void rebuild_normals(Mesh& mesh, const NormalGroups& groups) {
+  if (groups.count == 0) return;
+  const std::vector<Eigen::Vector3d> sum =
+      group_normal_sums(mesh, groups, [&](std::size_t p, std::uint32_t v) {
+        return stream_vec3(*mesh.primitives[p].find("POSITION"), v);
+      });
   for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
-    if (group[p].empty()) continue;
+    if (groups.group[p].empty()) continue;
     Primitive& prim = mesh.primitives[p];
     AttributeStream* nrm = prim.find("NORMAL");
     AttributeStream* tan = prim.find("TANGENT");
     if (tan && (tan->components < 3 || tan->count() != nrm->count())) tan = nullptr;
-    for (std::size_t v = 0; v < group[p].size(); ++v) {
-      if (group[p][v] < 0) continue;
-      const Eigen::Vector3d s = sum[static_cast<std::size_t>(group[p][v])];
-      const double len = s.norm();
-      if (!(len > 0.0) || !std::isfinite(len)) continue;  // keep the input normal
-      const Eigen::Vector3d n1 = s / len;
+    for (std::size_t v = 0; v < groups.group[p].size(); ++v) {
+      if (groups.group[p][v] < 0) continue;
+      const auto n1 = unit(sum[static_cast<std::size_t>(groups.group[p][v])]);
+      if (!n1) continue;  // keep the input normal
       const Eigen::Vector3d n0 = stream_vec3(*nrm, v);
-      for (int k = 0; k < 3; ++k) nrm->values[3 * v + static_cast<std::size_t>(k)] = n1[k];
+      for (int k = 0; k < 3; ++k) nrm->values[3 * v + static_cast<std::size_t>(k)] = (*n1)[k];
       if (!tan) continue;
-      // Rotate the tangent by the rotation taking the old normal to the new one,
-      // then re-orthogonalise (handedness w untouched).
+      // handedness w untouched
       const auto tc = static_cast<std::size_t>(tan->components);
-      Eigen::Vector3d t = stream_vec3(*tan, v);
-      if (n0.norm() > 0.0) {
-        const Eigen::Quaterniond q = Eigen::Quaterniond::FromTwoVectors(n0.normalized(), n1);
-        t = q * t;
-      }
-      t -= n1 * n1.dot(t);
-      if (t.norm() > 1e-12) {
-        t.normalize();
-        for (int k = 0; k < 3; ++k) tan->values[tc * v + static_cast<std::size_t>(k)] = t[k];
-      }
+      if (const auto t = rotate_tangent(stream_vec3(*tan, v), n0, *n1))
+        for (int k = 0; k < 3; ++k) tan->values[tc * v + static_cast<std::size_t>(k)] = (*t)[k];
     }
   }
+}
+
+/// Morph targets with POSITION and NORMAL displacements: the target's normals
+/// are recomputed from its displaced (denoised) positions, base POSITION +
+/// target POSITION, with the base's smoothing groups, and stored as deltas to
+/// the new base normals; TANGENT deltas are rotated like the base tangents
+/// (the target's input tangent, base + delta, rotated by its normal change).
+/// `base_in` holds the input NORMAL and TANGENT values of each primitive.
+/// Targets without POSITION displacements (normal-only morphs) and targets
+/// without NORMAL deltas are left as they are. Returns the number of targets
+/// whose normals were updated.
+int rebuild_target_normals(Mesh& mesh, const NormalGroups& groups,
+                           const std::vector<std::array<std::vector<double>, 2>>& base_in) {
+  if (groups.count == 0) return 0;
+  std::size_t target_count = 0;
+  for (const Primitive& prim : mesh.primitives)
+    target_count = std::max(target_count, prim.targets.size());
+  auto usable = [&](const Primitive& prim, std::size_t t, const char* name) {
+    const AttributeStream* s = t < prim.targets.size() ? prim.targets[t].find(name) : nullptr;
+    return s && s->components == 3 && s->count() >= prim.vertex_count() ? s : nullptr;
+  };
+  int updated = 0;
+  for (std::size_t t = 0; t < target_count; ++t) {
+    bool moves = false, has_normals = false;
+    for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
+      if (groups.group[p].empty()) continue;
+      moves = moves || usable(mesh.primitives[p], t, "POSITION");
+      has_normals = has_normals || usable(mesh.primitives[p], t, "NORMAL");
+    }
+    if (!moves || !has_normals) continue;
+    const std::vector<Eigen::Vector3d> sum =
+        group_normal_sums(mesh, groups, [&](std::size_t p, std::uint32_t v) {
+          const Primitive& prim = mesh.primitives[p];
+          Eigen::Vector3d x = stream_vec3(*prim.find("POSITION"), v);
+          if (const AttributeStream* d = usable(prim, t, "POSITION")) x += stream_vec3(*d, v);
+          return x;
+        });
+    for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
+      if (groups.group[p].empty()) continue;
+      Primitive& prim = mesh.primitives[p];
+      AttributeStream* dn = prim.targets.size() > t ? prim.targets[t].find("NORMAL") : nullptr;
+      if (!dn || !usable(prim, t, "NORMAL")) continue;
+      AttributeStream* dt = prim.targets[t].find("TANGENT");
+      const AttributeStream* nrm = prim.find("NORMAL");
+      const AttributeStream* tan = prim.find("TANGENT");
+      const auto& [n_in, t_in] = base_in[p];
+      const bool tangents = dt && usable(prim, t, "TANGENT") && tan && tan->components >= 3 &&
+                            tan->count() == nrm->count() && t_in.size() == tan->values.size();
+      const auto tc = tangents ? static_cast<std::size_t>(tan->components) : 0;
+      for (std::size_t v = 0; v < groups.group[p].size(); ++v) {
+        if (groups.group[p][v] < 0) continue;
+        const auto n1 = unit(sum[static_cast<std::size_t>(groups.group[p][v])]);
+        if (!n1) continue;  // keep the input delta
+        const Eigen::Vector3d base = stream_vec3(*nrm, v);
+        const Eigen::Vector3d n0 =
+            Eigen::Vector3d(n_in[3 * v], n_in[3 * v + 1], n_in[3 * v + 2]) + stream_vec3(*dn, v);
+        for (int k = 0; k < 3; ++k)
+          dn->values[3 * v + static_cast<std::size_t>(k)] = (*n1)[k] - base[k];
+        if (!tangents) continue;
+        const Eigen::Vector3d t0 =
+            Eigen::Vector3d(t_in[tc * v], t_in[tc * v + 1], t_in[tc * v + 2]) + stream_vec3(*dt, v);
+        if (const auto t1 = rotate_tangent(t0, n0, *n1)) {
+          const Eigen::Vector3d tb = stream_vec3(*tan, v);
+          for (int k = 0; k < 3; ++k)
+            dt->values[3 * v + static_cast<std::size_t>(k)] = (*t1)[k] - tb[k];
+        }
+      }
+    }
+    ++updated;
+  }
+  return updated;
 }
 
 }  // namespace
@@ -615,8 +794,16 @@ DenoiseReport denoise(Mesh& mesh, const DenoiseOptions& options, const Progress&
       }
     }
   }
-  rebuild_normals(mesh, welded);
+  const NormalGroups groups = normal_groups(mesh, welded);
+  std::vector<std::array<std::vector<double>, 2>> base_in(mesh.primitives.size());
+  for (std::size_t p = 0; p < mesh.primitives.size(); ++p)
+    for (int k = 0; k < 2; ++k)
+      if (const AttributeStream* a = mesh.primitives[p].find(k == 0 ? "NORMAL" : "TANGENT"))
+        base_in[p][static_cast<std::size_t>(k)] = a->values;
+  rebuild_normals(mesh, groups);
+  const int target_normals = rebuild_target_normals(mesh, groups, base_in);
   DenoiseReport rep = std::move(r.report);
+  rep.morph_target_normals = target_normals;
   rep.mesh = mesh.name;
   rep.morph_targets = static_cast<int>(shapes.size());
   rep.seconds.attributes = seconds_since(t_attr);

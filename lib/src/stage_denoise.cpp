@@ -28,6 +28,11 @@ class DenoiseStage : public Stage {
     out.metric("vertices", r.vertices);
     out.metric("faces", r.faces);
     out.metric("lambda", r.lambda);
+    out.note("lambda_from", r.lambda_adaptive ? "noise estimate" : "strength");
+    out.metric("noise_estimate_edge_lengths",
+               r.mean_edge_length > 0 ? r.noise_sigma / r.mean_edge_length : 0.0);
+    out.metric("signal_umbrella_edge_lengths",
+               r.mean_edge_length > 0 ? r.signal_umbrella / r.mean_edge_length : 0.0);
     out.metric("mu", r.mu);
     out.metric("crease_edges", static_cast<double>(r.crease_edges));
     out.metric("corners", static_cast<double>(r.corners));
@@ -46,6 +51,7 @@ class DenoiseStage : public Stage {
     out.metric("max_displacement_edge_lengths", r.max_displacement / e);
     out.metric("residual", r.residual);
     out.metric("morph_targets", r.morph_targets);
+    out.metric("morph_target_normals", r.morph_target_normals);
     out.metric("features_seconds", r.seconds.features);
     out.metric("assembly_seconds", r.seconds.assembly);
     out.metric("factorization_seconds", r.seconds.factorization);
@@ -99,6 +105,7 @@ DenoiseOptions denoise_options_from(const StageOptions& options) {
                                           {"mean_value", LaplacianWeights::mean_value}});
   o.preserve_volume = option_bool(options, "preserve_volume");
   o.pin_corners = option_bool(options, "pin_corners");
+  o.adaptive_lambda = option_bool(options, "adaptive_lambda");
   return o;
 }
 
@@ -136,6 +143,10 @@ StageInfo denoise_stage_info() {
       bool_option("pin_corners",
                   "pin detected corners at their input positions (false: placed by the "
                   "normal-guided pass)",
+                  true),
+      bool_option("adaptive_lambda",
+                  "meshes without creases, lambda not given: lambda from the estimated "
+                  "signal-to-noise ratio (Wiener filter), scaled by strength",
                   true),
   };
   info.create = [](const StageOptions& options) -> std::unique_ptr<Stage> {

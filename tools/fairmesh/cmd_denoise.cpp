@@ -26,6 +26,7 @@ struct DenoiseArgs {
   bool in_place = false;
   bool no_volume = false;
   bool free_corners = false;
+  bool fixed_lambda = false;
 };
 
 int run(const DenoiseArgs& a, const GlobalFlags& flags) {
@@ -50,6 +51,7 @@ int run(const DenoiseArgs& a, const GlobalFlags& flags) {
   text("weights", a.weights);
   if (a.no_volume) given["preserve_volume"] = false;
   if (a.free_corners) given["pin_corners"] = false;
+  if (a.fixed_lambda) given["adaptive_lambda"] = false;
   PipelineSpec spec;
   spec.steps.push_back({"denoise", registry.validate("denoise", given, "fairmesh denoise")});
   if (a.threads < 0) throw InvalidArgument("--threads must be 0 (all cores) or positive");
@@ -117,6 +119,9 @@ void add_denoise_command(CLI::App& app, CommandContext& ctx) {
                 "Closed meshes: skip the volume correction after the solve");
   sub->add_flag("--free-corners", a->free_corners,
                 "Do not pin detected corners: the normal-guided pass places them");
+  sub->add_flag("--fixed-lambda", a->fixed_lambda,
+                "Meshes without creases: lambda from --strength alone, not from the noise "
+                "estimate");
   sub->add_flag("--in-place", a->in_place, "Allow OUTPUT to be the input file");
   sub->callback([a, &ctx] { ctx.exit_code = guarded([&] { return run(*a, ctx.flags); }); });
 }

@@ -60,6 +60,16 @@ struct DenoiseOptions {
   double strength = 0.7;
   /// Face barycenter weight lambda (smaller = smoother); overrides strength.
   std::optional<double> lambda;
+  /// Meshes without creases (scans, organic shapes; `lambda` not given): lambda
+  /// from the estimated signal-to-noise ratio instead of a fixed value. The
+  /// noise sigma and the noise-free surface's RMS umbrella length s are
+  /// estimated from the noisy mesh (DenoiseReport::noise_sigma,
+  /// signal_umbrella); lambda = s / (sigma sqrt(18)) * 10^(-1.3 (strength -
+  /// 0.7)), clamped to [0.02, 1]: the Wiener filter when the surface's
+  /// curvature is white (pass 1's response is 18 lambda^2 / (18 lambda^2 +
+  /// mu^2) at Laplacian eigenvalue mu). Creased (CAD) meshes keep the strength
+  /// mapping: their curvature sits in the creases, handled by the features.
+  bool adaptive_lambda = true;
   /// Positional weight mu of crease vertices (relative to the unit Laplacian
   /// rows); default 1.
   std::optional<double> mu;
@@ -130,10 +140,18 @@ struct DenoiseTimings {
 };
 
 struct DenoiseReport {
-  std::string mesh;           ///< mesh name (Mesh-level) or empty
-  int vertices = 0;           ///< welded vertices
-  int faces = 0;              ///< welded triangles
-  double lambda = 0, mu = 0;  ///< weights actually used
+  std::string mesh;              ///< mesh name (Mesh-level) or empty
+  int vertices = 0;              ///< welded vertices
+  int faces = 0;                 ///< welded triangles
+  double lambda = 0, mu = 0;     ///< weights actually used
+  bool lambda_adaptive = false;  ///< lambda came from the noise estimate (adaptive_lambda)
+  /// Estimated noise along the normals (standard deviation, mesh units) and RMS
+  /// normal component of the noise-free surface's umbrella vectors x_i - mean of
+  /// the neighbours (mesh units), from the noisy mesh by the method of moments:
+  /// white noise adds sigma^2 (1 + 1/d) to an umbrella's square and a known
+  /// negative amount to the product of neighbouring umbrellas, the smooth
+  /// surface adds s^2 to both. Interior vertices only; 0 when not estimated.
+  double noise_sigma = 0, signal_umbrella = 0;
   std::size_t crease_edges = 0, crease_vertices = 0, corners = 0;
   std::size_t boundary_vertices = 0;
   std::size_t pinned_vertices = 0;
@@ -148,8 +166,11 @@ struct DenoiseReport {
   double mean_edge_length = 0;   ///< of the input
   double mean_displacement = 0;  ///< mean |x' - x| over vertices
   double max_displacement = 0;
-  bool normal_guided = false;             ///< pass 2 ran
-  int morph_targets = 0;                  ///< morph targets denoised with the same factorization
+  bool normal_guided = false;  ///< pass 2 ran
+  int morph_targets = 0;       ///< morph targets denoised with the same factorization
+  /// Morph targets whose NORMAL (and TANGENT) deltas were recomputed from the
+  /// denoised displaced positions (Mesh-level denoise only).
+  int morph_target_normals = 0;
   PrecomputeReport solver;                ///< pass 1
   double residual = 0;                    ///< pass 1, max over shapes
   int iterations = 0;                     ///< pass 1 CG iterations (0 for direct)
@@ -184,7 +205,10 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
 /// Mesh-level denoising: welds the triangle primitives (weld.hpp), denoises,
 /// writes the positions back into every primitive, recomputes NORMAL keeping
 /// the input's hard edges, keeps TANGENT consistent, denoises POSITION morph
-/// targets with the same factorization, leaves every other stream untouched.
+/// targets with the same factorization and recomputes their NORMAL deltas from
+/// the denoised displaced positions (same smoothing groups as the base; TANGENT
+/// deltas rotated like the base tangents; targets without POSITION or without
+/// NORMAL deltas are left as they are), leaves every other stream untouched.
 /// Feature indices in `options` refer to the welded mesh and are ignored here.
 /// A mesh without triangles is left as it is (a warning in the report).
 DenoiseReport denoise(Mesh& mesh, const DenoiseOptions& options = {},
