@@ -287,6 +287,12 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
       const double wiener = sigma > 0.0 ? adaptive_lambda_scale * signal / sigma : 1.0;
       rep.lambda = std::clamp(wiener * std::pow(10.0, -1.3 * (o.strength - 0.7)), 0.02, 1.0);
       rep.lambda_adaptive = true;
+      // Meshes that the automatic backend solves by conjugate gradient: lambda
+      // is not lowered below the strength mapping, which keeps enough weight on
+      // the face rows for CG (below lambda ~0.1 the backend switches to a
+      // direct factorization: 12 s instead of 2.6 s on the Stanford dragon).
+      if (o.solver.backend == SolverBackend::automatic && n > o.solver.auto_direct_limit)
+        rep.lambda = std::max(rep.lambda, lambda_for_strength(o.strength));
     }
   }
   rep.crease_edges = feat.crease_edges.size();

@@ -69,6 +69,9 @@ struct DenoiseOptions {
   /// curvature is white (pass 1's response is 18 lambda^2 / (18 lambda^2 +
   /// mu^2) at Laplacian eigenvalue mu). Creased (CAD) meshes keep the strength
   /// mapping: their curvature sits in the creases, handled by the features.
+  /// Meshes above SolverOptions::auto_direct_limit vertices with the automatic
+  /// backend (solved by conjugate gradient) never get a lambda below the
+  /// strength mapping: CG needs the face rows' weight to converge quickly.
   bool adaptive_lambda = true;
   /// Positional weight mu of crease vertices (relative to the unit Laplacian
   /// rows); default 1.
