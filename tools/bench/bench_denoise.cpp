@@ -3,11 +3,14 @@
 // multiple of the mean edge length, seed 1).
 //
 //   bench_denoise [--data DIR] [--runs N] [--out FILE] [--no-dragon]
+//                 [--only NAME] [--no-baselines] [--lambda L] [--strength S] [--weights W]
+//   (--only: meshes whose name contains NAME, "dragon" for the speed run alone;
+//    --lambda/--strength/--weights: fairmesh options instead of the defaults)
 //
 // For each mesh and sigma: fairmesh denoise (defaults), Taubin lambda|mu and
 // explicit Laplacian smoothing with their iteration count swept and the best
-// one kept (best = lowest mean normal error on CAD meshes, lowest RMS distance
-// on scans). Reports the area-weighted mean face-normal angle error against
+// one kept (best = lowest mean normal error on CAD meshes, lowest two-sided RMS
+// surface distance on scans). Reports the area-weighted mean face-normal angle error against
 // the clean mesh, RMS and Hausdorff surface distance (relative to the bounding
 // box diagonal), volume change against the clean mesh and the wall-clock time
 // (median of N runs). Writes docs/benchmarks/denoise.md (or --out FILE).
@@ -95,6 +98,10 @@ int main(int argc, char** argv) {
   std::string out = "docs/benchmarks/denoise.md";
   int runs = 3;
   bool dragon = true;
+  bool baselines = true;
+  std::string only;     // substring filter on mesh names
+  DenoiseOptions user;  // --lambda / --strength / --weights (exploration)
+  std::string user_label;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--data" && i + 1 < argc)
@@ -105,8 +112,31 @@ int main(int argc, char** argv) {
       out = argv[++i];
     else if (a == "--no-dragon")
       dragon = false;
-    else {
-      std::cerr << "usage: bench_denoise [--data DIR] [--runs N] [--out FILE] [--no-dragon]\n";
+    else if (a == "--no-baselines")
+      baselines = false;
+    else if (a == "--only" && i + 1 < argc)
+      only = argv[++i];
+    else if (a == "--lambda" && i + 1 < argc) {
+      user.lambda = std::atof(argv[++i]);
+      user_label += std::string(" --lambda ") + argv[i];
+    } else if (a == "--strength" && i + 1 < argc) {
+      user.strength = std::atof(argv[++i]);
+      user_label += std::string(" --strength ") + argv[i];
+    } else if (a == "--weights" && i + 1 < argc) {
+      const std::string w = argv[++i];
+      user.weights = w == "cotangent"          ? LaplacianWeights::cotangent
+                     : w == "inverse_distance" ? LaplacianWeights::inverse_distance
+                     : w == "mean_value"       ? LaplacianWeights::mean_value
+                                               : LaplacianWeights::uniform;
+      user_label += " --weights " + w;
+    } else {
+      std::cerr << "usage: bench_denoise [--data DIR] [--runs N] [--out FILE] [--no-dragon]\n"
+                   "                     [--only NAME] [--no-baselines]\n"
+                   "                     [--lambda L] [--strength S] [--weights W]\n"
+                   "  --only NAME       only meshes whose name contains NAME\n"
+                   "  --no-baselines    skip the Taubin and Laplacian sweeps\n"
+                   "  --lambda, --strength, --weights: fairmesh options instead of the\n"
+                   "                    defaults (exploration; the rows say so)\n";
       return 1;
     }
   }
@@ -122,8 +152,8 @@ int main(int argc, char** argv) {
       {"scan/bunny00.off", false, {0.2}},
       {"scan/armadillo.off", false, {0.2}},
   };
-  const std::vector<int> taubin_sweep = {1, 2, 5, 10, 20, 50, 100};
-  const std::vector<int> laplace_sweep = {1, 2, 3, 5, 10, 20};
+  const std::vector<int> taubin_sweep = {1, 2, 3, 5, 7, 10, 15, 20, 30, 50, 100};
+  const std::vector<int> laplace_sweep = {1, 2, 3, 4, 5, 7, 10, 20};
   std::vector<Row> rows;
   auto print = [](const Row& r) {
     std::cout << r.mesh << " sigma " << r.sigma << " " << r.method << ": normal "
@@ -135,6 +165,7 @@ int main(int argc, char** argv) {
 
   for (const Case& c : cases) {
     const std::string path = data + "/" + c.file;
+    if (!only.empty() && c.file.find(only) == std::string::npos) continue;
     Scene s;
     try {
       s = read_scene(path);
@@ -175,14 +206,18 @@ int main(int argc, char** argv) {
         DenoiseResult res;
         for (int k = 0; k < runs; ++k) {
           const auto t0 = Clock::now();
-          res = denoise(V, F, {.pin_corners = variant == 0});
+          DenoiseOptions o = user;
+          o.pin_corners = variant == 0;
+          res = denoise(V, F, o);
           t.push_back(seconds_since(t0));
         }
         TriMesh m = noisy;
         set_positions(m, res.positions);
         const Eval e = evaluate(clean, clean_volume, m, true);
-        Row r = base_row(variant == 0 ? "fairmesh denoise (defaults)"
-                                      : "fairmesh denoise --free-corners");
+        Row r = base_row(
+            user_label.empty()
+                ? (variant == 0 ? "fairmesh denoise (defaults)" : "fairmesh denoise --free-corners")
+                : "fairmesh denoise" + user_label + (variant == 0 ? "" : " --free-corners"));
         r.normal_error = e.normal_error;
         r.rms = e.rms;
         r.hausdorff = e.hausdorff;
@@ -190,18 +225,22 @@ int main(int argc, char** argv) {
         r.seconds = median(t);
         r.detail = std::to_string(res.report.crease_edges) + " crease edges, " +
                    std::to_string(res.report.corners) + " corners, normal-guided " +
-                   (res.report.normal_guided ? "on" : "off") + ", λ " + fmt(res.report.lambda, 3);
+                   (res.report.normal_guided ? "on" : "off") + ", λ " + fmt(res.report.lambda, 3) +
+                   (res.report.lambda_adaptive ? " (adaptive)" : "") + ", noise estimate " +
+                   fmt(res.report.noise_sigma / res.report.mean_edge_length, 3) + " edge lengths";
         print(r);
         rows.push_back(r);
       }
       // baselines: sweep, keep the best, time the best median of runs
       auto sweep = [&](const std::string& label, const std::vector<int>& its, auto&& smooth) {
+        if (!baselines) return;
         int best_it = -1;
         Eval best;
         for (int it : its) {
           TriMesh m = noisy;
           smooth(m, it);
-          const Eval e = evaluate(clean, clean_volume, m, false);
+          // CAD: normal error; scans: the two-sided RMS surface distance itself
+          const Eval e = evaluate(clean, clean_volume, m, !c.cad);
           const bool better =
               best_it < 0 || (c.cad ? e.normal_error < best.normal_error : e.rms < best.rms);
           if (better) {
@@ -239,7 +278,7 @@ int main(int argc, char** argv) {
   // Speed: the full Stanford dragon, end to end in the library (features,
   // assembly, factorization, solves).
   std::string dragon_line;
-  if (dragon) {
+  if (dragon && (only.empty() || std::string("dragon").find(only) != std::string::npos)) {
     const std::string path = data + "/scan/dragon_vrip.ply.gz";
     try {
       const auto t_read = Clock::now();
@@ -254,7 +293,7 @@ int main(int argc, char** argv) {
       DenoiseResult res;
       for (int k = 0; k < runs; ++k) {
         const auto t0 = Clock::now();
-        res = denoise(V, F);
+        res = denoise(V, F, user);
         t.push_back(seconds_since(t0));
       }
       const auto& sec = res.report.seconds;
@@ -264,6 +303,9 @@ int main(int argc, char** argv) {
         << fmt(sec.features, 2) << ", assembly " << fmt(sec.assembly, 2) << ", factorization "
         << fmt(sec.factorization, 2) << ", solve " << fmt(sec.solve, 2) << ", normal-guided "
         << fmt(sec.normal_guided, 2) << "; backend " << to_string(res.report.solver.backend) << ", "
+        << res.report.iterations << " CG iterations, λ " << fmt(res.report.lambda, 3)
+        << (res.report.lambda_adaptive ? " (adaptive)" : "") << ", noise estimate "
+        << fmt(res.report.noise_sigma / res.report.mean_edge_length, 3) << " edge lengths, "
         << res.report.crease_edges << " crease edges, organic test "
         << (res.features.organic ? "organic" : "not organic") << "); reading + welding the .ply.gz "
         << fmt(read_s, 2) << " s.";
@@ -287,9 +329,9 @@ int main(int argc, char** argv) {
         "clean mesh: *normal* = area-weighted mean angle between face normals (degrees); *RMS* and "
         "*Hausdorff* = two-sided surface distance relative to the bounding-box diagonal; *volume* "
         "= change against the clean mesh. Baselines: iteration count swept (Taubin "
-     << "1, 2, 5, 10, 20, 50, 100 pairs; Laplacian 1, 2, 3, 5, 10, 20 steps), the best kept (by "
-        "normal error for CAD meshes, by area-weighted vertex error for scans). fairmesh runs with "
-        "its defaults, no tuning.\n\n"
+     << "1, 2, 3, 5, 7, 10, 15, 20, 30, 50, 100 pairs; Laplacian 1, 2, 3, 4, 5, 7, 10, 20 steps), "
+        "the best kept (by normal error for CAD meshes, by RMS surface distance for scans). "
+        "fairmesh runs with its defaults, no tuning.\n\n"
      << "| mesh | V | σ | method | normal ° | RMS | Hausdorff | volume % | time s | notes |\n"
      << "|---|---:|---:|---|---:|---:|---:|---:|---:|---|\n";
   for (const Row& r : rows) {
