@@ -178,6 +178,7 @@ TEST_CASE("c api: typed option defaults are the C++ defaults") {
         (dc.normal_guided == NormalGuidedMode::automatic));
   CHECK(d.preserve_volume == (dc.preserve_volume ? 1 : 0));
   CHECK(d.pin_corners == (dc.pin_corners ? 1 : 0));
+  CHECK(d.adaptive_lambda == (dc.adaptive_lambda ? 1 : 0));
 
   fm_simplify_options s;
   fm_simplify_options_default(&s);

@@ -91,6 +91,7 @@ const TypedStage& denoise_table() {
           FM_CHOICE(T, weights, "weights", laplacian_choices, laplacian_constants),
           FM_FIELD(T, preserve_volume, boolean),
           FM_FIELD(T, pin_corners, boolean),
+          FM_FIELD(T, adaptive_lambda, boolean),
       }};
   return t;
 }

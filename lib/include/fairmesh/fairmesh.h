@@ -692,6 +692,8 @@ typedef struct fm_denoise_options {
   int32_t weights;                  /**< fm_laplacian_weights [UNIFORM] */
   int32_t preserve_volume;          /**< closed meshes: restore the volume [1] */
   int32_t pin_corners;              /**< pin detected corners [1] */
+  int32_t adaptive_lambda;          /**< meshes without creases, lambda not given: lambda from
+                                         the noise level estimated from the mesh [1] */
 } fm_denoise_options;
 FM_API fm_status fm_denoise_options_init(fm_denoise_options* options, size_t struct_size);
 static inline void fm_denoise_options_default(fm_denoise_options* options) {

@@ -228,6 +228,7 @@ class DenoiseOptions(_Versioned):
         ("weights", _i32),
         ("preserve_volume", _i32),
         ("pin_corners", _i32),
+        ("adaptive_lambda", _i32),
     ]
     CHOICES = {
         "features": ["auto", "off"],
@@ -235,7 +236,7 @@ class DenoiseOptions(_Versioned):
         "boundary": ["fixed", "free", "smooth"],
         "weights": ["uniform", "cotangent", "inverse_distance", "mean_value"],
     }
-    BOOLEANS = ("preserve_volume", "pin_corners")
+    BOOLEANS = ("preserve_volume", "pin_corners", "adaptive_lambda")
 
 
 class SimplifyOptions(_Versioned):
