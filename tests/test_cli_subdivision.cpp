@@ -320,7 +320,14 @@ TEST_CASE("cli fit: a cube cage fitted to a dense sphere, distance decreasing pe
   CHECK(r.err.find("missing.glb") != std::string::npos);
   r = run("run --stage fit " + quote(cage) + " " + quote(dir / "y.obj"));
   CHECK(r.code == 1);
-  CHECK(r.err.find("fit needs a target") != std::string::npos);
+  CHECK(r.err.find("'fit' needs a reference surface") != std::string::npos);
+  // --dry-run finds it too, and a connectivity-changing stage before fit provides one
+  r = run("run --dry-run --stage fit " + quote(cage) + " " + quote(dir / "y.obj"));
+  CHECK(r.code == 1);
+  CHECK(r.err.find("'fit' needs a reference surface") != std::string::npos);
+  r = run("run --dry-run --stage subdivide:levels=1 --stage fit " + quote(cage) + " " +
+          quote(dir / "y.obj"));
+  CHECK(r.code == 0);
   r = run("fit " + quote(cage) + " " + quote(dir / "sphere.glb") + " " + quote(dir / "z.obj") +
           " --smoothness 0");
   CHECK(r.code == 1);

@@ -357,8 +357,22 @@ TEST_CASE("the fit stage: a seamed cube cage fitted to the pipeline's reference 
   auto stage = registry.create("fit", parse_step("fit:levels=2", registry).options);
   CHECK(!stage->changes_connectivity());
   Mesh cage = one_mesh(gltf_cube(false));  // 24 vertices, 6 quads, normals, UVs
+  CHECK(stage->needs_reference());
   CHECK_THROWS_WITH_AS(stage->run(cage, {.progress = &progress}),
                        doctest::Contains("fit needs a target"), InvalidArgument);
+  // the pipeline refuses it before any work, unless a reference is provided
+  PipelineSpec alone;
+  alone.steps.push_back(parse_step("fit:levels=2", registry));
+  CHECK_THROWS_WITH_AS(check_pipeline(alone, registry),
+                       doctest::Contains("stage 1 'fit' needs a reference surface"),
+                       InvalidArgument);
+  Scene reference_scene;
+  reference_scene.meshes.push_back(target);
+  CHECK_NOTHROW(check_pipeline(alone, registry, {.reference = &reference_scene}));
+  PipelineSpec after_subdivide;
+  after_subdivide.steps.push_back(parse_step("subdivide:levels=1", registry));
+  after_subdivide.steps.push_back(parse_step("fit:levels=2", registry));
+  CHECK_NOTHROW(check_pipeline(after_subdivide, registry));
   const StageReport rep = stage->run(cage, {.progress = &progress, .reference = &target});
   double before = -1, after = -1;
   for (const auto& [name, value] : rep.metrics) {

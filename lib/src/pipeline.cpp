@@ -381,14 +381,37 @@ std::string PipelineReport::to_json() const {
 
 // ------------------------------------------------------------------ runner
 
+namespace {
+std::vector<std::unique_ptr<Stage>> make_stages(const PipelineSpec& spec,
+                                                const StageRegistry& registry,
+                                                const PipelineOptions& options) {
+  std::vector<std::unique_ptr<Stage>> stages;
+  bool reference = options.reference != nullptr;
+  for (std::size_t i = 0; i < spec.steps.size(); ++i) {
+    auto stage = registry.create(spec.steps[i].stage, spec.steps[i].options);
+    if (stage->needs_reference() && !reference)
+      throw InvalidArgument("pipeline: stage " + std::to_string(i + 1) + " '" + stage->name() +
+                            "' needs a reference surface: give it one (e.g. target=FILE) or "
+                            "run it after a stage that changes the connectivity");
+    reference = reference || stage->changes_connectivity();
+    stages.push_back(std::move(stage));
+  }
+  return stages;
+}
+}  // namespace
+
+void check_pipeline(const PipelineSpec& spec, const StageRegistry& registry,
+                    const PipelineOptions& options) {
+  make_stages(spec, registry, options);
+}
+
 PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageRegistry& registry,
                             const PipelineOptions& options, const Progress& progress) {
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   if (options.threads < 0)
     throw InvalidArgument("pipeline: threads must be 0 (all cores) or positive");
-  std::vector<std::unique_ptr<Stage>> stages;
-  for (const auto& step : spec.steps) stages.push_back(registry.create(step.stage, step.options));
+  std::vector<std::unique_ptr<Stage>> stages = make_stages(spec, registry, options);
 
   // Which meshes: all, or those named / indexed by options.meshes.
   const int n = static_cast<int>(scene.meshes.size());

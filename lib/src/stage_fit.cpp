@@ -105,6 +105,7 @@ class FitStage : public Stage {
   explicit FitStage(Settings s) : s_(std::move(s)) {}
   [[nodiscard]] std::string name() const override { return "fit"; }
   [[nodiscard]] bool changes_connectivity() const override { return s_.output_surface; }
+  [[nodiscard]] bool needs_reference() const override { return !s_.target; }
 
   StageReport run(Mesh& mesh, const StageContext& context) const override {
     static const Progress no_progress;

@@ -37,4 +37,4 @@ target_link_libraries(bench_pipeline PRIVATE fairmesh::fairmesh)
 
 add_executable(bench_denoise bench_denoise.cpp)
 fairmesh_target_options(bench_denoise)
-target_link_libraries(bench_denoise PRIVATE fairmesh::fairmesh)
+target_link_libraries(bench_denoise PRIVATE fairmesh::fairmesh OpenMeshCore)

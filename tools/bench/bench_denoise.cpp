@@ -90,6 +90,42 @@ std::string load_average() {
 
 }  // namespace
 
+// MeshLab's "TwoStep Smooth" (Belyaev-Ohtake: normals averaged where they are
+// within normal_threshold degrees, then vertices fitted to the new normals;
+// the feature-preserving smoother MeshLab offers) through meshlabserver: writes
+// the noisy mesh, runs the filter, reads the positions back into a copy of it
+// (MeshLab keeps the vertex and face order of an OFF file). False when MeshLab
+// is not available or changed the connectivity.
+bool meshlab_two_step(const std::string& exe, const std::filesystem::path& dir,
+                      const TriMesh& noisy, int steps, double normal_threshold, TriMesh& out) {
+  namespace fs = std::filesystem;
+  const fs::path in = dir / "in.off", res = dir / "out.off", script = dir / "two_step.mlx";
+  if (!fs::exists(in) && !OpenMesh::IO::write_mesh(noisy, in.string(), {}, 17)) return false;
+  {
+    std::ofstream f(script);
+    f << "<!DOCTYPE FilterScript>\n<FilterScript>\n <filter name=\"TwoStep Smooth\">\n"
+      << "  <Param type=\"RichInt\" value=\"" << steps << "\" name=\"stepSmoothNum\"/>\n"
+      << "  <Param type=\"RichFloat\" value=\"" << normal_threshold << "\" name=\"normalThr\"/>\n"
+      << "  <Param type=\"RichInt\" value=\"20\" name=\"stepNormalNum\"/>\n"
+      << "  <Param type=\"RichInt\" value=\"20\" name=\"stepFitNum\"/>\n"
+      << "  <Param type=\"RichBool\" value=\"false\" name=\"Selected\"/>\n"
+      << " </filter>\n</FilterScript>\n";
+  }
+  fs::remove(res);
+  const std::string cmd = exe + " -i " + in.string() + " -o " + res.string() + " -s " +
+                          script.string() + " > /dev/null 2>&1";
+  if (std::system(cmd.c_str()) != 0 || !fs::exists(res)) return false;
+  TriMesh m;
+  OpenMesh::IO::Options opt;
+  if (!OpenMesh::IO::read_mesh(m, res.string(), opt) || m.n_vertices() != noisy.n_vertices() ||
+      m.n_faces() != noisy.n_faces())
+    return false;
+  if (triangles(m) != triangles(noisy)) return false;
+  out = noisy;
+  set_positions(out, positions(m));
+  return true;
+}
+
 int main(int argc, char** argv) {
   fairmesh::tools::tune_malloc(argv);
   // Meshes: a folder with cad/ and scan/ (fandisk, cube-meshed, bunny00,
@@ -99,6 +135,7 @@ int main(int argc, char** argv) {
   int runs = 3;
   bool dragon = true;
   bool baselines = true;
+  std::string meshlab;  // e.g. "xvfb-run -a meshlabserver"
   std::string only;     // substring filter on mesh names
   DenoiseOptions user;  // --lambda / --strength / --weights (exploration)
   std::string user_label;
@@ -114,6 +151,8 @@ int main(int argc, char** argv) {
       dragon = false;
     else if (a == "--no-baselines")
       baselines = false;
+    else if (a == "--meshlab" && i + 1 < argc)
+      meshlab = argv[++i];
     else if (a == "--only" && i + 1 < argc)
       only = argv[++i];
     else if (a == "--lambda" && i + 1 < argc) {
@@ -131,10 +170,12 @@ int main(int argc, char** argv) {
       user_label += " --weights " + w;
     } else {
       std::cerr << "usage: bench_denoise [--data DIR] [--runs N] [--out FILE] [--no-dragon]\n"
-                   "                     [--only NAME] [--no-baselines]\n"
+                   "                     [--only NAME] [--no-baselines] [--meshlab CMD]\n"
                    "                     [--lambda L] [--strength S] [--weights W]\n"
                    "  --only NAME       only meshes whose name contains NAME\n"
                    "  --no-baselines    skip the Taubin and Laplacian sweeps\n"
+                   "  --meshlab CMD     also sweep MeshLab's TwoStep Smooth through CMD\n"
+                   "                    (e.g. \"xvfb-run -a meshlabserver\")\n"
                    "  --lambda, --strength, --weights: fairmesh options instead of the\n"
                    "                    defaults (exploration; the rows say so)\n";
       return 1;
@@ -272,6 +313,43 @@ int main(int argc, char** argv) {
       });
       sweep("Laplacian λ=0.5", laplace_sweep,
             [](TriMesh& m, int it) { laplacian_smooth(m, {.lambda = 0.5, .iterations = it}); });
+      // the Debian peer: MeshLab's feature-preserving TwoStep Smooth, swept
+      if (!meshlab.empty()) {
+        const std::filesystem::path dir =
+            std::filesystem::temp_directory_path() / ("fairmesh_bench_denoise_" + name);
+        std::filesystem::remove_all(dir);
+        std::filesystem::create_directories(dir);
+        bool found = false;
+        Eval best;
+        Row best_row = base_row("MeshLab TwoStep Smooth (best of sweep)");
+        for (double threshold : {30.0, 60.0, 90.0})
+          for (int steps : {1, 2, 3, 5, 8, 12, 20}) {
+            TriMesh m;
+            const auto t0 = Clock::now();
+            if (!meshlab_two_step(meshlab, dir, noisy, steps, threshold, m)) continue;
+            const double t = seconds_since(t0);
+            const Eval e = evaluate(clean, clean_volume, m, true);
+            if (found && !(c.cad ? e.normal_error < best.normal_error : e.rms < best.rms)) continue;
+            found = true;
+            best = e;
+            best_row.seconds = t;
+            std::ostringstream d;
+            d << steps << " steps, feature angle " << threshold
+              << "°, 20 normal + 20 fitting iterations (time includes process start)";
+            best_row.detail = d.str();
+          }
+        std::filesystem::remove_all(dir);
+        if (found) {
+          best_row.normal_error = best.normal_error;
+          best_row.rms = best.rms;
+          best_row.hausdorff = best.hausdorff;
+          best_row.volume_change = best.volume_change;
+          print(best_row);
+          rows.push_back(best_row);
+        } else {
+          std::cerr << "bench_denoise: MeshLab (" << meshlab << ") did not run on " << name << "\n";
+        }
+      }
     }
   }
 
@@ -330,8 +408,14 @@ int main(int argc, char** argv) {
         "*Hausdorff* = two-sided surface distance relative to the bounding-box diagonal; *volume* "
         "= change against the clean mesh. Baselines: iteration count swept (Taubin "
      << "1, 2, 3, 5, 7, 10, 15, 20, 30, 50, 100 pairs; Laplacian 1, 2, 3, 4, 5, 7, 10, 20 steps), "
-        "the best kept (by normal error for CAD meshes, by RMS surface distance for scans). "
-        "fairmesh runs with its defaults, no tuning.\n\n"
+        "the best kept (by normal error for CAD meshes, by RMS surface distance for scans)"
+     << (meshlab.empty() ? std::string()
+                         : "; MeshLab's TwoStep Smooth (Belyaev-Ohtake, feature preserving) "
+                           "through `" +
+                               meshlab +
+                               "`, 1, 2, 3, 5, 8, 12, 20 steps at feature angles 30°, 60° and 90°, "
+                               "the best kept the same way")
+     << ". fairmesh runs with its defaults, no tuning.\n\n"
      << "| mesh | V | σ | method | normal ° | RMS | Hausdorff | volume % | time s | notes |\n"
      << "|---|---:|---:|---|---:|---:|---:|---:|---:|---|\n";
   for (const Row& r : rows) {

@@ -50,6 +50,7 @@ int run(const RunArgs& a, const GlobalFlags& flags) {
   format_from_path(out);  // unknown output extension: usage error before any work
 
   if (a.dry_run) {
+    check_pipeline(spec, registry);
     std::cout << to_json(spec) << "\n";
     Scene scene = read_scene(in);
     for (std::size_t m = 0; m < scene.meshes.size(); ++m) {

@@ -89,6 +89,10 @@ class Stage {
   /// True for stages whose output has new connectivity (the pipeline then keeps
   /// their input as the reference for later stages).
   [[nodiscard]] virtual bool changes_connectivity() const { return false; }
+  /// True for stages that cannot run without StageContext::reference (e.g. fit
+  /// without a target file): the pipeline refuses to start when no earlier
+  /// stage changes the connectivity and PipelineOptions::reference is unset.
+  [[nodiscard]] virtual bool needs_reference() const { return false; }
 };
 
 struct StageInfo {
@@ -170,6 +174,14 @@ struct PipelineReport {
   /// The report as JSON (stable structure, documented in docs/pipelines.md).
   [[nodiscard]] std::string to_json() const;
 };
+
+/// Checks what can be checked before any work: every stage can be created from
+/// its options, and every stage that needs a reference surface gets one (from
+/// options.reference or an earlier connectivity-changing stage). Throws
+/// InvalidArgument naming the stage. run_pipeline() calls it first; --dry-run
+/// calls it alone.
+void check_pipeline(const PipelineSpec& spec, const StageRegistry& registry,
+                    const PipelineOptions& options = {});
 
 /// Runs `spec` over the scene's meshes. Throws the first stage error (naming the
 /// mesh and stage) and leaves `scene` unchanged in that case; throws Cancelled
