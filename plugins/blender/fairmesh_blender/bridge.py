@@ -33,16 +33,10 @@ class MeshData:
         self.face_groups = False  # material indices were given as face groups
 
 
-def read_mesh(obj, with_uvs=True, with_shapes=True, lock_unselected=False, face_groups=False):
-    """Reads obj.data (object mode) into an fmlib.Mesh. face_groups: the
-    material indices become face groups (their borders are seams)."""
-    me = obj.data
-    d = MeshData()
-    nv, nl, npoly = len(me.vertices), len(me.loops), len(me.polygons)
-    d.vertex_count = nv
-    co = np.empty(nv * 3, np.float64)
-    me.vertices.foreach_get("co", co)
-    d.positions = co.reshape(-1, 3).copy()
+def _polygons(me):
+    """Polygon sizes, the corner -> loop map in polygon order, and the vertex of
+    every corner of a bpy Mesh."""
+    nl, npoly = len(me.loops), len(me.polygons)
     sizes = np.empty(npoly, np.int32)
     starts = np.empty(npoly, np.int32)
     me.polygons.foreach_get("loop_total", sizes)
@@ -58,8 +52,21 @@ def read_mesh(obj, with_uvs=True, with_shapes=True, lock_unselected=False, face_
     else:
         corner_to_loop = np.concatenate(
             [np.arange(s, s + n, dtype=np.int64) for s, n in zip(starts, sizes)])
+    return sizes, corner_to_loop, loop_vertex[corner_to_loop]
+
+
+def read_mesh(obj, with_uvs=True, with_shapes=True, lock_unselected=False, face_groups=False):
+    """Reads obj.data (object mode) into an fmlib.Mesh. face_groups: the
+    material indices become face groups (their borders are seams)."""
+    me = obj.data
+    d = MeshData()
+    nv, nl, npoly = len(me.vertices), len(me.loops), len(me.polygons)
+    d.vertex_count = nv
+    co = np.empty(nv * 3, np.float64)
+    me.vertices.foreach_get("co", co)
+    d.positions = co.reshape(-1, 3).copy()
+    sizes, corner_to_loop, indices = _polygons(me)
     d.corner_to_loop = corner_to_loop
-    indices = loop_vertex[corner_to_loop]
     d.fm = fmlib.Mesh(d.positions, sizes.astype(np.uint32), indices.astype(np.uint32))
     if with_uvs:
         for layer in me.uv_layers:
@@ -96,21 +103,15 @@ def read_evaluated(context, obj, space_of):
     ev = obj.evaluated_get(depsgraph)
     me = ev.to_mesh()
     try:
-        nv, nl, npoly = len(me.vertices), len(me.loops), len(me.polygons)
-        if npoly == 0:
+        nv = len(me.vertices)
+        if len(me.polygons) == 0:
             return None
         co = np.empty(nv * 3, np.float64)
         me.vertices.foreach_get("co", co)
         M = np.array(space_of.matrix_world.inverted() @ ev.matrix_world, np.float64)
         co = co.reshape(-1, 3) @ M[:3, :3].T + M[:3, 3]
-        sizes = np.empty(npoly, np.int32)
-        starts = np.empty(npoly, np.int32)
-        me.polygons.foreach_get("loop_total", sizes)
-        me.polygons.foreach_get("loop_start", starts)
-        loop_vertex = np.empty(nl, np.int32)
-        me.loops.foreach_get("vertex_index", loop_vertex)
-        corners = np.concatenate([np.arange(s, s + n) for s, n in zip(starts, sizes)])
-        return fmlib.Mesh(co, sizes.astype(np.uint32), loop_vertex[corners].astype(np.uint32))
+        sizes, _, indices = _polygons(me)
+        return fmlib.Mesh(co, sizes.astype(np.uint32), indices.astype(np.uint32))
     finally:
         ev.to_mesh_clear()
 
