@@ -12,10 +12,26 @@
 #include <string>
 #include <vector>
 
+#include "fairmesh/error.hpp"
+#include "fairmesh/io.hpp"
 #include "fairmesh/scene.hpp"
 #include "mesh_fixtures.hpp"
 
 namespace fixtures {
+
+/// The InputError message read_scene() gives for `path`; "NO ERROR" when it
+/// reads, "WRONG EXCEPTION TYPE: ..." for any other exception.
+inline std::string read_error(const std::filesystem::path& path,
+                              const fairmesh::ReadOptions& options = {}) {
+  try {
+    (void)fairmesh::read_scene(path, options);
+  } catch (const fairmesh::InputError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    return std::string("WRONG EXCEPTION TYPE: ") + e.what();
+  }
+  return "NO ERROR";
+}
 
 /// A triangle primitive with POSITION from a VF.
 inline fairmesh::Primitive primitive(const VF& m) {

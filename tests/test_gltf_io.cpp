@@ -20,6 +20,7 @@
 #include "fairmesh/io.hpp"
 #include "fairmesh/scene.hpp"
 #include "io_internal.hpp"
+#include "scene_fixtures.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -448,14 +449,7 @@ Scene cage_scene() {
 }
 
 std::string error_of(const fs::path& p) {
-  try {
-    (void)read_scene(p);
-  } catch (const InputError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("WRONG EXCEPTION TYPE: ") + e.what();
-  }
-  return "NO ERROR";
+  return fixtures::read_error(p);
 }
 
 struct Sample {

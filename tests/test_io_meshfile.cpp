@@ -21,12 +21,7 @@ namespace {
 const fs::path bad_dir = fs::path(FAIRMESH_TEST_DATA_DIR) / "meshes" / "bad";
 
 std::string error_of(const fs::path& p, const ReadOptions& o = {}) {
-  try {
-    read_scene(p, o);
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no error)";
+  return fixtures::read_error(p, o);
 }
 
 std::vector<std::string> lines_starting(const std::string& text, const std::string& prefix) {

@@ -30,6 +30,7 @@
 
 #ifdef FAIRMESH_CLI
 #include "cli_run.hpp"
+#include "scene_fixtures.hpp"
 #endif
 
 namespace fs = std::filesystem;
@@ -186,14 +187,7 @@ const std::vector<BadCase> bad_pipelines = {
 // clang-format on
 
 std::string library_error(const fs::path& p) {
-  try {
-    (void)read_scene(p);
-  } catch (const InputError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("WRONG EXCEPTION TYPE: ") + e.what();
-  }
-  return "NO ERROR";
+  return fixtures::read_error(p);
 }
 
 std::size_t count_lines(const std::string& s) {
