@@ -2,14 +2,10 @@
 // scene, through the same pipeline runner as `fairmesh run --stage denoise`.
 
 #include <CLI/CLI.hpp>
-#include <cstdio>
 #include <optional>
 
 #include "commands.hpp"
-#include "fairmesh/error.hpp"
-#include "fairmesh/io.hpp"
-#include "fairmesh/pipeline.hpp"
-#include "progress_display.hpp"
+#include "stage_command.hpp"
 
 namespace fairmesh::cli {
 
@@ -30,7 +26,6 @@ struct DenoiseArgs {
 };
 
 int run(const DenoiseArgs& a, const GlobalFlags& flags) {
-  const StageRegistry registry = StageRegistry::builtin();
   StageOptions given;
   auto num = [&](const char* name, const std::optional<double>& v) {
     if (v) given[name] = *v;
@@ -52,39 +47,16 @@ int run(const DenoiseArgs& a, const GlobalFlags& flags) {
   if (a.no_volume) given["preserve_volume"] = false;
   if (a.free_corners) given["pin_corners"] = false;
   if (a.fixed_lambda) given["adaptive_lambda"] = false;
-  PipelineSpec spec;
-  spec.steps.push_back({"denoise", registry.validate("denoise", given, "fairmesh denoise")});
-  if (a.threads < 0) throw InvalidArgument("--threads must be 0 (all cores) or positive");
-  check_not_input(a.in, a.out, a.in_place);
-  format_from_path(a.out);  // unknown output extension: usage error before any work
-
-  ProgressDisplay display(flags.quiet);
-  Progress hooks = display.hooks();
-  Scene scene = read_scene(a.in);
-  PipelineOptions po;
-  po.threads = a.threads;
-  po.meshes = a.meshes;
-  const PipelineReport report = run_pipeline(scene, spec, registry, po, hooks);
-  display.finish();
-  hooks.check();
-  write_scene(scene, a.out, {.allow_overwrite_input = a.in_place});
-  if (!a.report.empty()) write_text_file(a.report, report.to_json() + "\n");
-  for (const auto& m : report.meshes) {
-    if (!m.processed || m.stages.empty()) continue;
-    const StageReport& s = m.stages.front();
-    std::string line = "fairmesh: denoised mesh " + std::to_string(m.mesh) + " '" + m.name + "'";
-    for (const auto& [k, v] : s.metrics)
-      if (k == "vertices" || k == "crease_edges" || k == "corners" ||
-          k == "volume_change_percent") {
-        char buf[64];
-        std::snprintf(buf, sizeof buf, " %s=%.4g", k.c_str(), v);
-        line += buf;
-      }
-    line += " in " + std::to_string(s.seconds).substr(0, 5) + " s";
-    display.log(line);
-  }
-  display.log("fairmesh: wrote " + a.out);
-  return exit_ok;
+  StageCommand c;
+  c.name = "denoise";
+  add_step(c, "denoise", given, "fairmesh denoise");
+  c.input = a.in;
+  c.output = a.out;
+  c.meshes = a.meshes;
+  c.threads = a.threads;
+  c.report = a.report;
+  c.in_place = a.in_place;
+  return run_stage_command(c, flags);
 }
 
 }  // namespace

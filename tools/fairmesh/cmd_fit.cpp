@@ -50,13 +50,19 @@ std::vector<double> split(const std::string& list) {
 int run(const FitArgs& a, const GlobalFlags& flags) {
   if (a.target.empty()) throw InvalidArgument("fit: TARGET must name a mesh file");
   StageCommand c;
-  c.stage = "fit";
-  c.options = {{"target", a.target},         {"levels", static_cast<long long>(a.levels)},
-               {"scheme", a.scheme},         {"boundary", a.boundary},
-               {"surface", a.surface},       {"smoothness", a.smoothness},
-               {"keep_shape", a.keep_shape}, {"iterations", static_cast<long long>(a.iterations)},
-               {"tolerance", a.tolerance},   {"max_distance", a.max_distance},
-               {"output", a.output}};
+  c.name = "fit";
+  add_step(c, "fit",
+           {{"target", a.target},
+            {"levels", static_cast<long long>(a.levels)},
+            {"scheme", a.scheme},
+            {"boundary", a.boundary},
+            {"surface", a.surface},
+            {"smoothness", a.smoothness},
+            {"keep_shape", a.keep_shape},
+            {"iterations", static_cast<long long>(a.iterations)},
+            {"tolerance", a.tolerance},
+            {"max_distance", a.max_distance},
+            {"output", a.output}});
   c.input = a.cage;
   c.output = a.out;
   c.meshes = a.meshes;

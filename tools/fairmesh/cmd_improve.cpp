@@ -5,15 +5,10 @@
 // reference file is the surface mesh i is projected onto and bounded by.
 
 #include <CLI/CLI.hpp>
-#include <iostream>
-#include <optional>
 
 #include "commands.hpp"
-#include "fairmesh/error.hpp"
-#include "fairmesh/io.hpp"
-#include "fairmesh/pipeline.hpp"
-#include "progress_display.hpp"
 #include "stage_args.hpp"
+#include "stage_command.hpp"
 
 namespace fairmesh::cli {
 
@@ -27,38 +22,16 @@ struct ImproveCmdArgs {
 };
 
 int run_improve(const ImproveCmdArgs& a, const GlobalFlags& flags) {
-  const std::optional<bool> lock = lock_choice(a.lock_border, a.no_lock_border);
-  check_not_input(a.in, a.out, a.in_place);
-  format_from_path(a.out);
-  const StageRegistry registry = StageRegistry::builtin();
-  const StageOptions io = a.args.options(lock);
-  (void)registry.create("improve", io);  // cross-option checks before reading the input
-  if (a.threads < 0) throw InvalidArgument("--threads must be 0 (all cores) or positive");
-
-  ProgressDisplay display(flags.quiet);
-  Progress hooks = display.hooks();
-  Scene scene = read_scene(a.in);
-  std::optional<Scene> reference;
-  if (!a.reference.empty()) {
-    reference = read_scene(a.reference);
-    if (reference->meshes.size() != scene.meshes.size())
-      throw InputError(a.reference + ": the reference has " +
-                       std::to_string(reference->meshes.size()) + " meshes, " + a.in + " has " +
-                       std::to_string(scene.meshes.size()));
-  }
-  PipelineSpec spec;
-  spec.steps.push_back({"improve", registry.validate("improve", io, "improve: ")});
-  PipelineOptions po;
-  po.threads = a.threads;
-  po.reference = reference ? &*reference : nullptr;
-  const PipelineReport report = run_pipeline(scene, spec, registry, po, hooks);
-  display.finish();
-  hooks.check();
-  write_scene(scene, a.out, {.allow_overwrite_input = a.in_place});
-  if (!a.report.empty()) write_text_file(a.report, report.to_json() + "\n");
-  log_reports(display, report);
-  display.log("fairmesh: wrote " + a.out);
-  return exit_ok;
+  StageCommand c;
+  c.name = "improve";
+  add_step(c, "improve", a.args.options(lock_choice(a.lock_border, a.no_lock_border)), "improve: ");
+  c.input = a.in;
+  c.output = a.out;
+  c.reference = a.reference;
+  c.threads = a.threads;
+  c.report = a.report;
+  c.in_place = a.in_place;
+  return run_stage_command(c, flags);
 }
 
 }  // namespace

@@ -2,13 +2,10 @@
 // over every mesh of a scene.
 
 #include <CLI/CLI.hpp>
-#include <iostream>
 
 #include "commands.hpp"
 #include "fairmesh/error.hpp"
-#include "fairmesh/io.hpp"
-#include "fairmesh/pipeline.hpp"
-#include "progress_display.hpp"
+#include "stage_command.hpp"
 
 namespace fairmesh::cli {
 
@@ -25,65 +22,31 @@ struct RunArgs {
 };
 
 int run(const RunArgs& a, const GlobalFlags& flags) {
-  const StageRegistry registry = StageRegistry::builtin();
-  PipelineSpec spec;
-  std::string pipeline_file, in, out;
+  StageCommand c;
+  c.name = "run";
   if (a.positionals.size() == 3) {
     if (!a.stages.empty())
       throw InvalidArgument("give either a pipeline file or --stage options, not both");
-    pipeline_file = a.positionals[0];
-    in = a.positionals[1];
-    out = a.positionals[2];
-    const std::string text = read_text_file(pipeline_file);
-    spec = parse_pipeline(text, registry, pipeline_file);
+    const std::string& pipeline_file = a.positionals[0];
+    c.spec = parse_pipeline(read_text_file(pipeline_file), StageRegistry::builtin(), pipeline_file);
+    c.input = a.positionals[1];
+    c.output = a.positionals[2];
   } else if (a.positionals.size() == 2) {
     if (a.stages.empty())
       throw InvalidArgument("no stages: give a pipeline file or at least one --stage");
-    in = a.positionals[0];
-    out = a.positionals[1];
-    for (const auto& s : a.stages) spec.steps.push_back(parse_step(s, registry));
+    const StageRegistry registry = StageRegistry::builtin();
+    for (const auto& s : a.stages) c.spec.steps.push_back(parse_step(s, registry));
+    c.input = a.positionals[0];
+    c.output = a.positionals[1];
   } else {
     throw InvalidArgument("expected [PIPELINE.json] IN OUT");
   }
-  if (a.threads < 0) throw InvalidArgument("--threads must be 0 (all cores) or positive");
-  check_not_input(in, out, a.in_place);
-  format_from_path(out);  // unknown output extension: usage error before any work
-
-  if (a.dry_run) {
-    check_pipeline(spec, registry);
-    std::cout << to_json(spec) << "\n";
-    Scene scene = read_scene(in);
-    for (std::size_t m = 0; m < scene.meshes.size(); ++m) {
-      const auto& mesh = scene.meshes[m];
-      std::size_t tris = 0, faces = 0;
-      for (const auto& p : mesh.primitives)
-        if (p.is_surface()) {
-          ++tris;
-          faces += p.face_count();
-        }
-      std::cout << "mesh " << m << " '" << mesh.name << "': " << tris << " surface primitive(s), "
-                << faces << " faces" << (tris ? "" : " (passed through)") << "\n";
-    }
-    return exit_ok;
-  }
-
-  ProgressDisplay display(flags.quiet);
-  Progress hooks = display.hooks();
-  Scene scene = read_scene(in);
-  PipelineOptions po;
-  po.threads = a.threads;
-  po.meshes = a.meshes;
-  const PipelineReport report = run_pipeline(scene, spec, registry, po, hooks);
-  display.finish();
-  hooks.check();
-  write_scene(scene, out, {.allow_overwrite_input = a.in_place});
-  if (!a.report.empty()) write_text_file(a.report, report.to_json() + "\n");
-  int processed = 0;
-  for (const auto& m : report.meshes) processed += m.processed;
-  display.log("fairmesh: " + std::to_string(processed) + " mesh(es) processed in " +
-              std::to_string(report.seconds).substr(0, 5) + " s with " +
-              std::to_string(report.threads) + " thread(s); wrote " + out);
-  return exit_ok;
+  c.meshes = a.meshes;
+  c.threads = a.threads;
+  c.report = a.report;
+  c.in_place = a.in_place;
+  c.dry_run = a.dry_run;
+  return run_stage_command(c, flags);
 }
 
 }  // namespace

@@ -6,16 +6,12 @@
 // `fairmesh run` does.
 
 #include <CLI/CLI.hpp>
-#include <iostream>
 #include <optional>
-#include <sstream>
 
 #include "commands.hpp"
 #include "fairmesh/error.hpp"
-#include "fairmesh/io.hpp"
-#include "fairmesh/pipeline.hpp"
-#include "progress_display.hpp"
 #include "stage_args.hpp"
+#include "stage_command.hpp"
 
 namespace fairmesh::cli {
 
@@ -45,11 +41,6 @@ int run_simplify(const SimplifyArgs& a, const GlobalFlags& flags) {
     throw InvalidArgument("simplify: --error must be a positive relative distance, got " +
                           std::to_string(*a.error));
   const std::optional<bool> lock = lock_choice(a.lock_border, a.no_lock_border);
-  if (a.threads < 0) throw InvalidArgument("--threads must be 0 (all cores) or positive");
-  check_not_input(a.in, a.out, a.in_place);
-  format_from_path(a.out);
-
-  const StageRegistry registry = StageRegistry::builtin();
   StageOptions so;
   if (a.ratio) so["ratio"] = *a.ratio;
   if (a.faces) so["faces"] = *a.faces;
@@ -60,28 +51,17 @@ int run_simplify(const SimplifyArgs& a, const GlobalFlags& flags) {
   if (a.min_angle) so["min_angle"] = *a.min_angle;
   if (a.max_valence) so["max_valence"] = *a.max_valence;
   if (a.flip_angle) so["flip_angle"] = *a.flip_angle;
-  PipelineSpec spec;
-  spec.steps.push_back({"simplify", registry.validate("simplify", so, "simplify: ")});
-  (void)registry.create("simplify", so);  // cross-option checks before reading the input
-  if (a.improve) {
-    const StageOptions io = a.improve_args.options(lock);
-    spec.steps.push_back({"improve", registry.validate("improve", io, "improve: ")});
-    (void)registry.create("improve", io);
-  }
-
-  ProgressDisplay display(flags.quiet);
-  Progress hooks = display.hooks();
-  Scene scene = read_scene(a.in);
-  PipelineOptions po;
-  po.threads = a.threads;
-  const PipelineReport report = run_pipeline(scene, spec, registry, po, hooks);
-  display.finish();
-  hooks.check();
-  write_scene(scene, a.out, {.allow_overwrite_input = a.in_place});
-  if (!a.report.empty()) write_text_file(a.report, report.to_json() + "\n");
-  log_reports(display, report);
-  display.log("fairmesh: wrote " + a.out);
-  return exit_ok;
+  StageCommand c;
+  c.name = "simplify";
+  add_step(c, "simplify", so, "simplify: ");
+  // improve gets the mesh before simplification as its reference (pipeline runner)
+  if (a.improve) add_step(c, "improve", a.improve_args.options(lock), "improve: ");
+  c.input = a.in;
+  c.output = a.out;
+  c.threads = a.threads;
+  c.report = a.report;
+  c.in_place = a.in_place;
+  return run_stage_command(c, flags);
 }
 
 }  // namespace

@@ -64,25 +64,26 @@ int run(const SubdivideArgs& a, const GlobalFlags& flags) {
   std::replace(weights.begin(), weights.end(), '-', '_');
 
   StageCommand c;
-  c.stage = "subdivide";
-  c.options = {{"levels", static_cast<long long>(a.levels)},
-               {"scheme", a.scheme},
-               {"mode", a.mode},
-               {"boundary", a.boundary},
-               {"fvar", a.fvar},
-               {"crease_method", a.crease_method},
-               {"smooth_triangles", a.smooth_triangles},
-               {"creases", !a.no_creases},
-               {"weld", !a.no_weld},
-               {"max_faces", a.max_faces},
-               {"weights", weights},
-               {"pins", std::string(a.soft_pins ? "soft" : "hard")},
-               {"control_weight", a.control_weight},
-               {"barycenter_weight", a.barycenter_weight},
-               {"reference_weight", a.reference_weight},
-               {"feature_curves", !a.no_feature_curves},
-               // glTF and STL hold triangles; OBJ/PLY/OFF keep the fine quads unless asked
-               {"triangulate", triangles_only || a.triangulate}};
+  c.name = "subdivide";
+  add_step(c, "subdivide",
+           {{"levels", static_cast<long long>(a.levels)},
+            {"scheme", a.scheme},
+            {"mode", a.mode},
+            {"boundary", a.boundary},
+            {"fvar", a.fvar},
+            {"crease_method", a.crease_method},
+            {"smooth_triangles", a.smooth_triangles},
+            {"creases", !a.no_creases},
+            {"weld", !a.no_weld},
+            {"max_faces", a.max_faces},
+            {"weights", weights},
+            {"pins", std::string(a.soft_pins ? "soft" : "hard")},
+            {"control_weight", a.control_weight},
+            {"barycenter_weight", a.barycenter_weight},
+            {"reference_weight", a.reference_weight},
+            {"feature_curves", !a.no_feature_curves},
+            // glTF and STL hold triangles; OBJ/PLY/OFF keep the fine quads unless asked
+            {"triangulate", triangles_only || a.triangulate}});
   c.input = a.in;
   c.output = a.out;
   c.meshes = a.meshes;

@@ -1,15 +1,13 @@
 #pragma once
-// Options shared by `fairmesh simplify --improve` and `fairmesh improve`, and
-// report logging of both (header-only; CLI11 is only included by the commands).
+// Options shared by `fairmesh simplify --improve` and `fairmesh improve`
+// (header-only; CLI11 is only included by the commands).
 
 #include <CLI/CLI.hpp>
 #include <optional>
-#include <sstream>
 #include <string>
 
 #include "fairmesh/error.hpp"
 #include "fairmesh/pipeline.hpp"
-#include "progress_display.hpp"
 
 namespace fairmesh::cli {
 
@@ -68,20 +66,6 @@ inline std::optional<bool> lock_choice(bool lock, bool no_lock) {
   if (lock) return true;
   if (no_lock) return false;
   return std::nullopt;
-}
-
-inline void log_reports(ProgressDisplay& display, const PipelineReport& report) {
-  for (const auto& m : report.meshes)
-    for (const auto& s : m.stages) {
-      std::ostringstream line;
-      line << "mesh " << m.mesh << " '" << m.name << "' " << s.stage << ":";
-      for (const auto& [k, v] : s.metrics)
-        if (k == "output_faces" || k == "input_faces" || k == "hausdorff_relative" ||
-            k == "output_error" || k == "restored_vertices")
-          line << " " << k << "=" << v;
-      display.log(line.str());
-      for (const auto& w : s.warnings) display.log("  warning: " + w);
-    }
 }
 
 }  // namespace fairmesh::cli

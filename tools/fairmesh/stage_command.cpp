@@ -1,13 +1,67 @@
 #include "stage_command.hpp"
 
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
 #include <limits>
+#include <optional>
 
 #include "fairmesh/error.hpp"
 #include "fairmesh/io.hpp"
 #include "progress_display.hpp"
 
 namespace fairmesh::cli {
+
+namespace {
+
+std::string mesh_label(const MeshReport& m) {
+  return "mesh " + std::to_string(m.mesh) + (m.name.empty() ? "" : " '" + m.name + "'");
+}
+
+// The file's surface meshes; none: InputError naming the file (a point cloud,
+// a glTF of POINTS/LINES primitives: nothing a stage could process).
+void require_surface(const Scene& scene, const std::string& file) {
+  std::size_t other = 0;
+  for (const auto& mesh : scene.meshes)
+    for (const auto& p : mesh.primitives) {
+      if (p.is_surface()) return;
+      ++other;
+    }
+  throw InputError(file + ": no surface mesh to process (" +
+                   (other ? "only " + std::to_string(other) + " point/line primitive(s)"
+                          : std::string("no meshes")) +
+                   "); nothing written");
+}
+
+Scene read_reporting(const std::string& path, const std::function<void(std::string_view)>& log) {
+  Scene scene = read_scene(path);
+  for (const auto& w : scene.warnings) log("fairmesh: warning: " + w);
+  return scene;
+}
+
+int dry_run(const StageCommand& c, const StageRegistry& registry, const PipelineOptions& po,
+            const GlobalFlags& flags) {
+  check_pipeline(c.spec, registry, po);
+  std::cout << to_json(c.spec) << "\n";
+  const Scene scene =
+      read_reporting(c.input, [&](std::string_view line) { log_line(flags, std::string(line)); });
+  for (std::size_t m = 0; m < scene.meshes.size(); ++m) {
+    const auto& mesh = scene.meshes[m];
+    std::size_t surfaces = 0, faces = 0;
+    for (const auto& p : mesh.primitives)
+      if (p.is_surface()) {
+        ++surfaces;
+        faces += p.face_count();
+      }
+    std::cout << "mesh " << m << " '" << mesh.name << "': " << surfaces << " surface primitive(s), "
+              << faces << " faces" << (surfaces ? "" : " (passed through)") << "\n";
+  }
+  require_surface(scene, c.input);
+  return exit_ok;
+}
+
+}  // namespace
 
 double report_metric(const StageReport& report, const std::string& name) {
   for (const auto& [n, v] : report.metrics)
@@ -21,40 +75,89 @@ std::string report_note(const StageReport& report, const std::string& name) {
   return {};
 }
 
+std::string stage_summary(const MeshReport& m, const StageReport& s) {
+  static const char* const keys[] = {
+      "vertices",     "crease_edges",       "corners",      "volume_change_percent", "input_faces",
+      "output_faces", "hausdorff_relative", "output_error", "restored_vertices"};
+  std::string line = "fairmesh: " + mesh_label(m) + " " + s.stage + ":";
+  for (const char* key : keys) {
+    const double v = report_metric(s, key);
+    if (std::isnan(v)) continue;
+    char buf[96];
+    std::snprintf(buf, sizeof buf, " %s=%.4g", key, v);
+    line += buf;
+  }
+  char buf[48];
+  std::snprintf(buf, sizeof buf, " in %.3g s", s.seconds);
+  return line + buf;
+}
+
+void add_step(StageCommand& c, const std::string& stage, const StageOptions& given,
+              const std::string& context) {
+  const StageRegistry registry = StageRegistry::builtin();
+  c.spec.steps.push_back(
+      {stage, registry.validate(stage, given, context.empty() ? stage : context)});
+}
+
 int run_stage_command(const StageCommand& c, const GlobalFlags& flags) {
   const StageRegistry registry = StageRegistry::builtin();
-  // everything is checked before any work: options, threads, output format
-  PipelineSpec spec;
-  spec.steps.push_back({c.stage, registry.validate(c.stage, c.options, c.stage)});
+  // everything is checked before any work: options, threads, output format, report folder
+  if (c.spec.steps.empty()) throw InvalidArgument(c.name + ": no stages to run");
   if (c.threads < 0) throw InvalidArgument("--threads must be 0 (all cores) or positive");
   check_not_input(c.input, c.output, c.in_place);
   format_from_path(c.output);
-
-  ProgressDisplay display(flags.quiet);
-  Progress hooks = display.hooks();
-  Scene scene = read_scene(c.input);
-  for (const auto& w : scene.warnings) display.log("fairmesh: warning: " + w);
   PipelineOptions po;
   po.threads = c.threads;
   po.meshes = c.meshes;
-  const PipelineReport report = run_pipeline(scene, spec, registry, po, hooks);
+  // check_pipeline only asks whether there is a reference; the file is read below
+  const Scene placeholder;
+  po.reference = c.reference.empty() ? nullptr : &placeholder;
+  if (c.dry_run) return dry_run(c, registry, po, flags);
+  check_pipeline(c.spec, registry, po);  // cross-option checks of every stage
+  if (!c.report.empty()) {
+    const std::filesystem::path dir = std::filesystem::path(c.report).parent_path();
+    std::error_code ec;
+    if (!dir.empty() && !std::filesystem::is_directory(dir, ec))
+      throw OutputError(c.report + ": output folder '" + dir.string() + "' does not exist");
+  }
+
+  ProgressDisplay display(flags.quiet);
+  Progress hooks = display.hooks();
+  auto log = [&](std::string_view line) { display.log(line); };
+  Scene scene = read_reporting(c.input, log);
+  require_surface(scene, c.input);
+  std::optional<Scene> reference;
+  if (!c.reference.empty()) {
+    reference = read_reporting(c.reference, log);
+    if (reference->meshes.size() != scene.meshes.size())
+      throw InputError(c.reference + ": the reference has " +
+                       std::to_string(reference->meshes.size()) + " meshes, " + c.input + " has " +
+                       std::to_string(scene.meshes.size()));
+    po.reference = &*reference;
+  }
+  const PipelineReport report = run_pipeline(scene, c.spec, registry, po, hooks);
   display.finish();
   hooks.check();
   int processed = 0;
   for (const auto& m : report.meshes) {
-    if (!m.processed || m.stages.empty()) continue;
+    if (!m.processed) continue;
     ++processed;
-    for (const auto& w : m.stages.front().warnings) display.log("fairmesh: warning: " + w);
-    if (c.summary) display.log(c.summary(m, m.stages.front()));
+    for (const auto& s : m.stages) {
+      display.log(c.summary ? c.summary(m, s) : stage_summary(m, s));
+      // under the summary line, which names the mesh and the stage
+      for (const auto& w : s.warnings) display.log("fairmesh: warning: " + w);
+    }
   }
-  if (processed == 0)
-    throw InputError(c.input + (c.meshes.empty()
-                                    ? ": has no surface meshes"
-                                    : ": none of the --mesh names or indices is a surface mesh"));
+  if (processed == 0)  // surfaces exist, but --mesh selected none of them
+    throw InputError(c.input +
+                     ": no surface mesh to process among the --mesh names or indices; nothing "
+                     "written");
   write_scene(scene, c.output, {.allow_overwrite_input = c.in_place});
   if (!c.report.empty()) write_text_file(c.report, report.to_json() + "\n");
-  display.log("fairmesh: " + c.stage + ": " + std::to_string(processed) + " mesh(es) in " +
-              std::to_string(report.seconds).substr(0, 5) + " s; wrote " + c.output);
+  char seconds[32];
+  std::snprintf(seconds, sizeof seconds, "%.3g", report.seconds);
+  display.log("fairmesh: " + c.name + ": " + std::to_string(processed) + " mesh(es) in " + seconds +
+              " s with " + std::to_string(report.threads) + " thread(s); wrote " + c.output);
   return exit_ok;
 }
 

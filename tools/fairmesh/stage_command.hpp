@@ -1,7 +1,9 @@
 #pragma once
-// Shared by the subcommands that are one pipeline stage (subdivide, fit): build
-// the stage from validated options, run it with the pipeline runner over the
-// scene, write the output and the JSON report.
+// The one path of every subcommand that runs pipeline stages over a scene
+// (denoise, simplify, improve, subdivide, fit, run): options validated before
+// any work, the input read (reader warnings reported), a file without a surface
+// mesh to process refused, the stages run by the pipeline runner, the output
+// written atomically, one summary line per mesh and stage, the JSON report.
 
 #include <functional>
 #include <string>
@@ -13,19 +15,34 @@
 namespace fairmesh::cli {
 
 struct StageCommand {
-  std::string stage;     ///< registered stage name
-  StageOptions options;  ///< given options (validated against the stage's specs)
+  std::string name;   ///< command name in the final log line ("denoise", "run", ...)
+  PipelineSpec spec;  ///< validated steps (add_step(), or parse_pipeline() for `run`)
   std::string input, output;
+  /// Initial reference meshes (`improve --reference`): mesh i of this file is the
+  /// reference of mesh i of the input (the counts must match, else InputError).
+  std::string reference;
   std::vector<std::string> meshes;  ///< --mesh filters (names or indices)
   int threads = 0;
   std::string report;  ///< JSON report path (empty: none)
   bool in_place = false;
-  /// One summary line per processed mesh (after the run, before writing).
+  /// Print the resolved pipeline and the meshes it would process; write nothing.
+  bool dry_run = false;
+  /// The summary line(s) of one processed mesh after one stage (empty: stage_summary).
   std::function<std::string(const MeshReport&, const StageReport&)> summary;
 };
 
-/// Runs the command; returns exit_ok or throws fairmesh errors (for guarded()).
+/// Validates `given` against the stage's option specs (errors name `context`,
+/// default the stage) and appends the step to the command's pipeline.
+void add_step(StageCommand& command, const std::string& stage, const StageOptions& given,
+              const std::string& context = "");
+
+/// Runs the command; returns exit_ok or throws fairmesh errors (for guarded()):
+/// InputError (exit 2) naming the input when it has no surface mesh to process.
 int run_stage_command(const StageCommand& command, const GlobalFlags& flags);
+
+/// "fairmesh: mesh 0 'name' STAGE: key=value ... in S s" with the stage's main
+/// metrics (faces, errors, volume change, ...).
+std::string stage_summary(const MeshReport& mesh, const StageReport& stage);
 
 /// The named metric of a stage report, or NaN.
 double report_metric(const StageReport& report, const std::string& name);
