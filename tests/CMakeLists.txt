@@ -12,6 +12,7 @@ add_executable(fairmesh_tests
   test_cli_metrics.cpp
   test_cli_cancel.cpp
   test_cli_denoise.cpp
+  test_cli_stage_command.cpp
   test_closest_point.cpp
   test_denoise.cpp
   test_cli_subdivision.cpp

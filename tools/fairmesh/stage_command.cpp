@@ -1,5 +1,6 @@
 #include "stage_command.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -19,15 +20,40 @@ std::string mesh_label(const MeshReport& m) {
   return "mesh " + std::to_string(m.mesh) + (m.name.empty() ? "" : " '" + m.name + "'");
 }
 
-// The file's surface meshes; none: InputError naming the file (a point cloud,
-// a glTF of POINTS/LINES primitives: nothing a stage could process).
-void require_surface(const Scene& scene, const std::string& file) {
+// Whether --mesh FILTERS (names or decimal indices, as run_pipeline reads
+// them; empty: all) select mesh m.
+bool selected(const Scene& scene, std::size_t m, const std::vector<std::string>& filters) {
+  if (filters.empty()) return true;
+  for (const auto& f : filters) {
+    std::size_t index = 0;
+    const auto [end, ec] = std::from_chars(f.data(), f.data() + f.size(), index);
+    if ((ec == std::errc() && end == f.data() + f.size() && index == m) ||
+        scene.meshes[m].name == f)
+      return true;
+  }
+  return false;
+}
+
+// Refuses, before any work, a file without a surface mesh among the selected
+// ones (a point cloud, a glTF of POINTS/LINES primitives): InputError naming it.
+void require_surface(const Scene& scene, const std::string& file,
+                     const std::vector<std::string>& filters) {
+  // a filter naming no mesh is run_pipeline's usage error (exit 1)
+  for (const auto& f : filters) {
+    bool found = false;
+    for (std::size_t m = 0; m < scene.meshes.size() && !found; ++m) found = selected(scene, m, {f});
+    if (!found) return;
+  }
   std::size_t other = 0;
-  for (const auto& mesh : scene.meshes)
-    for (const auto& p : mesh.primitives) {
-      if (p.is_surface()) return;
-      ++other;
+  for (std::size_t m = 0; m < scene.meshes.size(); ++m)
+    for (const auto& p : scene.meshes[m].primitives) {
+      if (p.is_surface() && selected(scene, m, filters)) return;
+      other += !p.is_surface();
     }
+  if (!filters.empty())
+    throw InputError(file +
+                     ": no surface mesh to process among the --mesh names or indices; nothing "
+                     "written");
   throw InputError(file + ": no surface mesh to process (" +
                    (other ? "only " + std::to_string(other) + " point/line primitive(s)"
                           : std::string("no meshes")) +
@@ -57,7 +83,7 @@ int dry_run(const StageCommand& c, const StageRegistry& registry, const Pipeline
     std::cout << "mesh " << m << " '" << mesh.name << "': " << surfaces << " surface primitive(s), "
               << faces << " faces" << (surfaces ? "" : " (passed through)") << "\n";
   }
-  require_surface(scene, c.input);
+  require_surface(scene, c.input, {});
   return exit_ok;
 }
 
@@ -125,7 +151,7 @@ int run_stage_command(const StageCommand& c, const GlobalFlags& flags) {
   Progress hooks = display.hooks();
   auto log = [&](std::string_view line) { display.log(line); };
   Scene scene = read_reporting(c.input, log);
-  require_surface(scene, c.input);
+  require_surface(scene, c.input, c.meshes);
   std::optional<Scene> reference;
   if (!c.reference.empty()) {
     reference = read_reporting(c.reference, log);
@@ -148,10 +174,6 @@ int run_stage_command(const StageCommand& c, const GlobalFlags& flags) {
       for (const auto& w : s.warnings) display.log("fairmesh: warning: " + w);
     }
   }
-  if (processed == 0)  // surfaces exist, but --mesh selected none of them
-    throw InputError(c.input +
-                     ": no surface mesh to process among the --mesh names or indices; nothing "
-                     "written");
   write_scene(scene, c.output, {.allow_overwrite_input = c.in_place});
   if (!c.report.empty()) write_text_file(c.report, report.to_json() + "\n");
   char seconds[32];
