@@ -131,6 +131,16 @@ TEST_CASE("cli stage commands: no surface mesh is an input error, nothing writte
   CHECK(m.meshes[1].primitives.size() == 2);
   CHECK(m.meshes[1].primitives[1].indices == std::vector<std::uint32_t>{0, 1, 1, 2, 2, 3});
 
+  // --mesh takes one value per occurrence in every stage command (IN OUT stay positional)
+  for (const std::string cmd : {"denoise", "improve", "simplify --ratio 0.5", "subdivide"}) {
+    CAPTURE(cmd);
+    r = fixtures::run_cli("-q " + cmd + " --mesh ball " + quote(dir / "mixed.glb") + " " +
+                          quote(dir / "m2.glb"));
+    CHECK(r.code == 0);
+    CHECK(fs::exists(dir / "m2.glb"));
+    fs::remove(dir / "m2.glb");
+  }
+
   // usage errors still come first (exit 1), before the input is looked at
   r = fixtures::run_cli("denoise " + quote(dir / "cloud.ply") + " " + quote(dir / "x.ply") +
                         " --strength 3");

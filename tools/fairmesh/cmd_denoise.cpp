@@ -12,14 +12,10 @@ namespace fairmesh::cli {
 namespace {
 
 struct DenoiseArgs {
-  std::string in, out;
+  StageCommand command;  ///< files and the shared options
   std::optional<double> strength, lambda, mu, crease_weight, feature_angle;
   std::optional<int> normal_guided_iterations;
   std::string features, normal_guided, boundary, weights;
-  std::vector<std::string> meshes;
-  int threads = 0;
-  std::string report;
-  bool in_place = false;
   bool no_volume = false;
   bool free_corners = false;
   bool fixed_lambda = false;
@@ -47,15 +43,9 @@ int run(const DenoiseArgs& a, const GlobalFlags& flags) {
   if (a.no_volume) given["preserve_volume"] = false;
   if (a.free_corners) given["pin_corners"] = false;
   if (a.fixed_lambda) given["adaptive_lambda"] = false;
-  StageCommand c;
+  StageCommand c = a.command;
   c.name = "denoise";
   add_step(c, "denoise", given, "fairmesh denoise");
-  c.input = a.in;
-  c.output = a.out;
-  c.meshes = a.meshes;
-  c.threads = a.threads;
-  c.report = a.report;
-  c.in_place = a.in_place;
   return run_stage_command(c, flags);
 }
 
@@ -69,8 +59,9 @@ void add_denoise_command(CLI::App& app, CommandContext& ctx) {
       "Same as: fairmesh run --stage denoise:strength=S,... IN OUT\n"
       "Every triangle primitive of every mesh is denoised (welded per mesh, so seams stay\n"
       "closed); NORMALs are recomputed keeping hard edges, other attributes are kept.");
-  sub->add_option("input", a->in, "Input scene or mesh file")->required();
-  sub->add_option("output", a->out, "Output file (.gltf .glb .obj .ply .off .stl)")->required();
+  sub->add_option("input", a->command.input, "Input scene or mesh file")->required();
+  sub->add_option("output", a->command.output, "Output file (.gltf .glb .obj .ply .off .stl)")
+      ->required();
   sub->add_option("--strength", a->strength, "0 (barely) .. 1 (strongly), default 0.7");
   sub->add_option("--lambda", a->lambda, "Face barycenter weight (overrides --strength)");
   sub->add_option("--mu", a->mu, "Positional weight of crease vertices, default 1");
@@ -84,9 +75,7 @@ void add_denoise_command(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--boundary", a->boundary, "Boundary vertices: fixed (default), free, smooth");
   sub->add_option("--weights", a->weights,
                   "Laplacian weights: uniform (default), cotangent, inverse_distance, mean_value");
-  sub->add_option("--mesh", a->meshes, "Only process this mesh (name or index); repeatable");
-  sub->add_option("--threads", a->threads, "Meshes processed in parallel (0 = all cores)");
-  sub->add_option("--report", a->report, "Write a JSON report (metrics and timings per mesh)");
+  add_stage_options(sub, a->command, "Write a JSON report (metrics and timings per mesh)");
   sub->add_flag("--no-preserve-volume", a->no_volume,
                 "Closed meshes: skip the volume correction after the solve");
   sub->add_flag("--free-corners", a->free_corners,
@@ -94,7 +83,6 @@ void add_denoise_command(CLI::App& app, CommandContext& ctx) {
   sub->add_flag("--fixed-lambda", a->fixed_lambda,
                 "Meshes without creases: lambda from --strength alone, not from the noise "
                 "estimate");
-  sub->add_flag("--in-place", a->in_place, "Allow OUTPUT to be the input file");
   sub->callback([a, &ctx] { ctx.exit_code = guarded([&] { return run(*a, ctx.flags); }); });
 }
 

@@ -15,7 +15,8 @@ namespace fairmesh::cli {
 namespace {
 
 struct FitArgs {
-  std::string cage, target, out;
+  StageCommand command;  ///< CAGE (the input), OUT and the shared options
+  std::string target;
   int levels = 3;
   std::string scheme = "auto";
   std::string boundary = "edge-and-corner";
@@ -26,10 +27,6 @@ struct FitArgs {
   double tolerance = 1e-7;
   double max_distance = 0.0;
   std::string output = "cage";
-  std::vector<std::string> meshes;
-  int threads = 0;
-  std::string report;
-  bool in_place = false;
 };
 
 std::string number(double v, int precision = 4) {
@@ -49,7 +46,7 @@ std::vector<double> split(const std::string& list) {
 
 int run(const FitArgs& a, const GlobalFlags& flags) {
   if (a.target.empty()) throw InvalidArgument("fit: TARGET must name a mesh file");
-  StageCommand c;
+  StageCommand c = a.command;
   c.name = "fit";
   add_step(c, "fit",
            {{"target", a.target},
@@ -63,12 +60,6 @@ int run(const FitArgs& a, const GlobalFlags& flags) {
             {"tolerance", a.tolerance},
             {"max_distance", a.max_distance},
             {"output", a.output}});
-  c.input = a.cage;
-  c.output = a.out;
-  c.meshes = a.meshes;
-  c.threads = a.threads;
-  c.report = a.report;
-  c.in_place = a.in_place;
   c.summary = [](const MeshReport& m, const StageReport& r) {
     const double diag = report_metric(r, "target_diagonal");
     const std::vector<double> rms = split(report_note(r, "rms_per_step"));
@@ -102,10 +93,12 @@ void add_fit_command(CLI::App& app, CommandContext& ctx) {
       "closest points alternated with one factored least-squares solve. Prints the RMS and\n"
       "max distance per step. Same as 'fairmesh run --stage fit:target=TARGET CAGE OUT'.\n"
       "Example: fairmesh fit cage.obj scan.glb fitted.obj --levels 3");
-  sub->add_option("cage", a->cage, "Cage scene or mesh file (quads, triangles or polygons)")
+  sub->add_option("cage", a->command.input,
+                  "Cage scene or mesh file (quads, triangles or polygons)")
       ->required();
   sub->add_option("target", a->target, "Dense mesh to fit to")->required();
-  sub->add_option("output", a->out, "Output file (.gltf/.glb/.obj/.ply/.off/.stl)")->required();
+  sub->add_option("output", a->command.output, "Output file (.gltf/.glb/.obj/.ply/.off/.stl)")
+      ->required();
   sub->add_option("-l,--levels", a->levels, "Subdivision levels of the fitted surface (1..6)")
       ->capture_default_str();
   sub->add_option("--scheme", a->scheme,
@@ -131,11 +124,8 @@ void add_fit_command(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--write", a->output,
                   "cage (the fitted cage) or surface (its subdivision surface)")
       ->capture_default_str();
-  sub->add_option("--mesh", a->meshes, "Only fit this mesh (name or index); repeatable");
-  sub->add_option("--threads", a->threads, "Meshes processed in parallel (0 = all cores)");
-  sub->add_option("--report", a->report,
-                  "Write a JSON report (per mesh: distances per step, timings)");
-  sub->add_flag("--in-place", a->in_place, "Allow OUT to be the CAGE file");
+  add_stage_options(sub, a->command, "Write a JSON report (per mesh: distances per step, timings)",
+                    "Allow OUT to be the CAGE file");
   sub->callback([a, &ctx] { ctx.exit_code = guarded([&] { return run(*a, ctx.flags); }); });
 }
 

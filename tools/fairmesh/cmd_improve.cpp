@@ -15,22 +15,15 @@ namespace fairmesh::cli {
 namespace {
 
 struct ImproveCmdArgs {
-  std::string in, out, reference, report;
-  bool lock_border = false, no_lock_border = false, in_place = false;
-  int threads = 0;
+  StageCommand command;  ///< files (also --reference) and the shared options
+  bool lock_border = false, no_lock_border = false;
   ImproveArgs args;
 };
 
 int run_improve(const ImproveCmdArgs& a, const GlobalFlags& flags) {
-  StageCommand c;
+  StageCommand c = a.command;
   c.name = "improve";
   add_step(c, "improve", a.args.options(lock_choice(a.lock_border, a.no_lock_border)), "improve: ");
-  c.input = a.in;
-  c.output = a.out;
-  c.reference = a.reference;
-  c.threads = a.threads;
-  c.report = a.report;
-  c.in_place = a.in_place;
   return run_stage_command(c, flags);
 }
 
@@ -47,17 +40,14 @@ void add_improve_command(CLI::App& app, CommandContext& ctx) {
       "With --reference (the mesh before simplification; same meshes in the same order) the\n"
       "vertices are projected onto it and the distance to it does not grow; without, onto the\n"
       "input surface. UVs, colors and morph-target deltas are re-evaluated where vertices moved.");
-  sub->add_option("input", a->in, "Input file")->required();
-  sub->add_option("output", a->out, "Output file")->required();
-  sub->add_option("--reference", a->reference,
+  sub->add_option("input", a->command.input, "Input file")->required();
+  sub->add_option("output", a->command.output, "Output file")->required();
+  sub->add_option("--reference", a->command.reference,
                   "The original (dense) mesh to project onto and bound the error by");
   sub->add_flag("--lock-border", a->lock_border, "Pin borders and primitive boundaries (default)");
   sub->add_flag("--no-lock-border", a->no_lock_border, "Let borders slide along themselves");
   a->args.add_to(sub);
-  sub->add_option("--report", a->report,
-                  "Write a JSON report (per mesh: error, repairs, warnings)");
-  sub->add_option("--threads", a->threads, "Meshes processed in parallel (0 = all cores)");
-  sub->add_flag("--in-place", a->in_place, "Allow OUT to be the input file");
+  add_stage_options(sub, a->command, "Write a JSON report (per mesh: error, repairs, warnings)");
   sub->callback([a, &ctx] { ctx.exit_code = guarded([&] { return run_improve(*a, ctx.flags); }); });
 }
 

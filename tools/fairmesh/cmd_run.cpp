@@ -14,15 +14,11 @@ namespace {
 struct RunArgs {
   std::vector<std::string> positionals;  // [PIPELINE] IN OUT
   std::vector<std::string> stages;
-  std::vector<std::string> meshes;
-  int threads = 0;
-  std::string report;
-  bool dry_run = false;
-  bool in_place = false;
+  StageCommand command;  ///< the shared options (and --dry-run)
 };
 
 int run(const RunArgs& a, const GlobalFlags& flags) {
-  StageCommand c;
+  StageCommand c = a.command;
   c.name = "run";
   if (a.positionals.size() == 3) {
     if (!a.stages.empty())
@@ -41,11 +37,6 @@ int run(const RunArgs& a, const GlobalFlags& flags) {
   } else {
     throw InvalidArgument("expected [PIPELINE.json] IN OUT");
   }
-  c.meshes = a.meshes;
-  c.threads = a.threads;
-  c.report = a.report;
-  c.in_place = a.in_place;
-  c.dry_run = a.dry_run;
   return run_stage_command(c, flags);
 }
 
@@ -65,14 +56,10 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
   // one value per occurrence, so that `--stage A --stage B IN OUT` leaves IN OUT positional
   sub->add_option("--stage", args->stages, "Inline stage NAME or NAME:option=value,...; repeatable")
       ->allow_extra_args(false);
-  sub->add_option("--mesh", args->meshes, "Only process this mesh (name or index); repeatable")
-      ->allow_extra_args(false);
-  sub->add_option("--threads", args->threads, "Meshes processed in parallel (0 = all cores)");
-  sub->add_option("--report", args->report,
-                  "Write a JSON report (per mesh and stage: timings, metrics, warnings)");
-  sub->add_flag("--dry-run", args->dry_run,
+  add_stage_options(sub, args->command,
+                    "Write a JSON report (per mesh and stage: timings, metrics, warnings)");
+  sub->add_flag("--dry-run", args->command.dry_run,
                 "Validate, print the plan and the meshes it would process; write nothing");
-  sub->add_flag("--in-place", args->in_place, "Allow OUT to be the input file");
   sub->callback([args, &ctx] { ctx.exit_code = guarded([&] { return run(*args, ctx.flags); }); });
 }
 

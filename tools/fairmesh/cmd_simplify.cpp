@@ -18,12 +18,10 @@ namespace fairmesh::cli {
 namespace {
 
 struct SimplifyArgs {
-  std::string in, out, report;
+  StageCommand command;  ///< files and the shared options
   std::optional<double> ratio, error, max_normal_deviation, min_angle, flip_angle;
   std::optional<long long> faces, max_valence;
-  bool lock_border = false, no_lock_border = false, ignore_seams = false, improve = false,
-       in_place = false;
-  int threads = 0;
+  bool lock_border = false, no_lock_border = false, ignore_seams = false, improve = false;
   ImproveArgs improve_args;
 };
 
@@ -51,16 +49,11 @@ int run_simplify(const SimplifyArgs& a, const GlobalFlags& flags) {
   if (a.min_angle) so["min_angle"] = *a.min_angle;
   if (a.max_valence) so["max_valence"] = *a.max_valence;
   if (a.flip_angle) so["flip_angle"] = *a.flip_angle;
-  StageCommand c;
+  StageCommand c = a.command;
   c.name = "simplify";
   add_step(c, "simplify", so, "simplify: ");
   // improve gets the mesh before simplification as its reference (pipeline runner)
   if (a.improve) add_step(c, "improve", a.improve_args.options(lock), "improve: ");
-  c.input = a.in;
-  c.output = a.out;
-  c.threads = a.threads;
-  c.report = a.report;
-  c.in_place = a.in_place;
   return run_stage_command(c, flags);
 }
 
@@ -77,8 +70,10 @@ void add_simplify_command(CLI::App& app, CommandContext& ctx) {
       "Seams (UV, normal, material) collapse only along themselves; borders and primitive\n"
       "boundaries are locked unless --no-lock-border. --improve runs `improve` on the result\n"
       "with the input as the reference.");
-  sub->add_option("input", a->in, "Input file (glTF, GLB, OBJ, PLY, OFF, STL)")->required();
-  sub->add_option("output", a->out, "Output file (format from the extension)")->required();
+  sub->add_option("input", a->command.input, "Input file (glTF, GLB, OBJ, PLY, OFF, STL)")
+      ->required();
+  sub->add_option("output", a->command.output, "Output file (format from the extension)")
+      ->required();
   sub->add_option("--ratio", a->ratio, "Share of the faces to keep, 0 < R <= 1");
   sub->add_option("--faces", a->faces, "Target face count");
   sub->add_option("--error", a->error,
@@ -99,10 +94,8 @@ void add_simplify_command(CLI::App& app, CommandContext& ctx) {
   sub->add_flag("--improve", a->improve,
                 "Improve the triangles afterwards (see `fairmesh improve --help`)");
   a->improve_args.add_to(sub);
-  sub->add_option("--report", a->report,
-                  "Write a JSON report (faces, Hausdorff error, timings, warnings)");
-  sub->add_option("--threads", a->threads, "Meshes processed in parallel (0 = all cores)");
-  sub->add_flag("--in-place", a->in_place, "Allow OUT to be the input file");
+  add_stage_options(sub, a->command,
+                    "Write a JSON report (faces, Hausdorff error, timings, warnings)");
   sub->callback(
       [a, &ctx] { ctx.exit_code = guarded([&] { return run_simplify(*a, ctx.flags); }); });
 }

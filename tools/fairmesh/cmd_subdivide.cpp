@@ -17,7 +17,7 @@ namespace fairmesh::cli {
 namespace {
 
 struct SubdivideArgs {
-  std::string in, out;
+  StageCommand command;  ///< files and the shared options
   int levels = 2;
   std::string scheme = "auto";
   std::string mode = "limit";
@@ -36,10 +36,6 @@ struct SubdivideArgs {
   bool quads = false;
   bool no_weld = false;
   long long max_faces = 67108864;
-  std::vector<std::string> meshes;
-  int threads = 0;
-  std::string report;
-  bool in_place = false;
 };
 
 std::string count(double v) {
@@ -55,15 +51,15 @@ std::string number(double v) {
 
 int run(const SubdivideArgs& a, const GlobalFlags& flags) {
   if (a.triangulate && a.quads) throw InvalidArgument("give --triangulate or --quads, not both");
-  const FileFormat out_format = format_from_path(a.out);
+  const FileFormat out_format = format_from_path(a.command.output);
   const bool triangles_only = out_format == FileFormat::gltf || out_format == FileFormat::glb ||
                               out_format == FileFormat::stl;
   if (a.quads && triangles_only)
-    throw InvalidArgument("--quads: " + a.out + " can only hold triangles");
+    throw InvalidArgument("--quads: " + a.command.output + " can only hold triangles");
   std::string weights = a.weights;
   std::replace(weights.begin(), weights.end(), '-', '_');
 
-  StageCommand c;
+  StageCommand c = a.command;
   c.name = "subdivide";
   add_step(c, "subdivide",
            {{"levels", static_cast<long long>(a.levels)},
@@ -84,12 +80,6 @@ int run(const SubdivideArgs& a, const GlobalFlags& flags) {
             {"feature_curves", !a.no_feature_curves},
             // glTF and STL hold triangles; OBJ/PLY/OFF keep the fine quads unless asked
             {"triangulate", triangles_only || a.triangulate}});
-  c.input = a.in;
-  c.output = a.out;
-  c.meshes = a.meshes;
-  c.threads = a.threads;
-  c.report = a.report;
-  c.in_place = a.in_place;
   const std::string mode = a.mode;
   c.summary = [mode](const MeshReport& m, const StageReport& r) {
     std::string line =
@@ -123,8 +113,9 @@ void add_subdivide_command(CLI::App& app, CommandContext& ctx) {
       "docs/subdivision.md). Same as\n"
       "'fairmesh run --stage subdivide:levels=K,mode=M IN OUT'.\n"
       "Example: fairmesh subdivide cage.glb smooth.glb --levels 3 --mode interpolate");
-  sub->add_option("input", a->in, "Input scene or mesh file")->required();
-  sub->add_option("output", a->out, "Output file (.gltf/.glb/.obj/.ply/.off/.stl)")->required();
+  sub->add_option("input", a->command.input, "Input scene or mesh file")->required();
+  sub->add_option("output", a->command.output, "Output file (.gltf/.glb/.obj/.ply/.off/.stl)")
+      ->required();
   sub->add_option("-l,--levels", a->levels, "Uniform refinement levels 0..8 (faces x4 per level)")
       ->capture_default_str();
   sub->add_option("--scheme", a->scheme,
@@ -167,10 +158,7 @@ void add_subdivide_command(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--max-faces", a->max_faces,
                   "Refuse refinements beyond this many fine faces per mesh")
       ->capture_default_str();
-  sub->add_option("--mesh", a->meshes, "Only subdivide this mesh (name or index); repeatable");
-  sub->add_option("--threads", a->threads, "Meshes processed in parallel (0 = all cores)");
-  sub->add_option("--report", a->report, "Write a JSON report (per mesh: counts, timings, errors)");
-  sub->add_flag("--in-place", a->in_place, "Allow OUT to be the input file");
+  add_stage_options(sub, a->command, "Write a JSON report (per mesh: counts, timings, errors)");
   sub->callback([a, &ctx] { ctx.exit_code = guarded([&] { return run(*a, ctx.flags); }); });
 }
 

@@ -1,5 +1,6 @@
 #include "stage_command.hpp"
 
+#include <CLI/CLI.hpp>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -116,6 +117,16 @@ std::string stage_summary(const MeshReport& m, const StageReport& s) {
   char buf[48];
   std::snprintf(buf, sizeof buf, " in %.3g s", s.seconds);
   return line + buf;
+}
+
+void add_stage_options(CLI::App* sub, StageCommand& c, const std::string& report_help,
+                       const std::string& in_place_help) {
+  // one value per occurrence, so that `--mesh A IN OUT` leaves IN OUT positional
+  sub->add_option("--mesh", c.meshes, "Only process this mesh (name or index); repeatable")
+      ->allow_extra_args(false);
+  sub->add_option("--threads", c.threads, "Meshes processed in parallel (0 = all cores)");
+  sub->add_option("--report", c.report, report_help);
+  sub->add_flag("--in-place", c.in_place, in_place_help);
 }
 
 void add_step(StageCommand& c, const std::string& stage, const StageOptions& given,

@@ -12,6 +12,10 @@
 #include "common.hpp"
 #include "fairmesh/pipeline.hpp"
 
+namespace CLI {
+class App;
+}
+
 namespace fairmesh::cli {
 
 struct StageCommand {
@@ -30,6 +34,12 @@ struct StageCommand {
   /// The summary line(s) of one processed mesh after one stage (empty: stage_summary).
   std::function<std::string(const MeshReport&, const StageReport&)> summary;
 };
+
+/// Declares on `sub` the options every stage command shares, stored in `c`:
+/// --mesh (one name or index per occurrence, repeatable), --threads, --report
+/// (described by `report_help`) and --in-place (by `in_place_help`).
+void add_stage_options(CLI::App* sub, StageCommand& c, const std::string& report_help,
+                       const std::string& in_place_help = "Allow OUT to be the input file");
 
 /// Validates `given` against the stage's option specs (errors name `context`,
 /// default the stage) and appends the step to the command's pipeline.
