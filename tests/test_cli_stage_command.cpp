@@ -4,19 +4,13 @@
 // warnings reach stderr (not with -q), every command ends with the same summary.
 
 #include <doctest/doctest.h>
-#include <unistd.h>
 
 #ifdef FAIRMESH_CLI
 
-#include <sys/wait.h>
-
 #include <algorithm>
-#include <cstdlib>
 #include <nlohmann/json.hpp>
 
-#include "cli_run.hpp"
-#include "fairmesh/io.hpp"
-#include "scene_fixtures.hpp"
+#include "cli_run.hpp"  // also scene_fixtures.hpp, fairmesh/io.hpp
 
 using namespace fairmesh;
 namespace fs = std::filesystem;
