@@ -3,9 +3,13 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <limits>
+#include <string>
 
 #include "fairmesh/cage_fitting.hpp"
 #include "fairmesh/error.hpp"
+#include "fairmesh/simplify.hpp"
+#include "mesh_fixtures.hpp"
 
 using namespace fairmesh;
 
@@ -169,4 +173,99 @@ TEST_CASE("a cube cage fitted to a unit sphere reaches the best the scheme allow
     CHECK(fit.converged);
     CHECK(radial_rms(fit.fine_positions) <= 1.001 * best);
   }
+}
+
+TEST_CASE("cage fitting rejects non-finite and inconsistent targets and cages") {
+  const Cage c = cube_cage();
+  const auto r = subdivide(c, {.levels = 1});
+  Positions V(3, 3);
+  V << 0, 0, 0, 1, 0, 0, 0, 1, 0;
+  Triangles F(1, 3);
+  F << 0, 1, 2;
+  Positions bad = V;
+  bad(2, 1) = std::numeric_limits<double>::quiet_NaN();
+  CHECK_THROWS_WITH_AS(fit_cage(c, r, bad, F),
+                       "cage 'cube': fitting target vertex 2 has a non-finite coordinate",
+                       InvalidArgument);
+  Triangles out_of_range = F;
+  out_of_range(0, 2) = 3;
+  CHECK_THROWS_AS(fit_cage(c, r, V, out_of_range), InvalidArgument);
+  out_of_range(0, 2) = -1;
+  CHECK_THROWS_AS(fit_cage(c, r, V, out_of_range), InvalidArgument);
+  Cage nan_cage = c;
+  nan_cage.positions(5, 0) = std::numeric_limits<double>::infinity();
+  CHECK_THROWS_WITH_AS(fit_cage(nan_cage, r, V, F),
+                       "cage 'cube': cage vertex 5 has a non-finite coordinate", InvalidArgument);
+}
+
+TEST_CASE("cage fitting warns about non-manifold cage edges") {
+  // a tetrahedron, then the same with a fin: a third face on edge 0-1
+  Cage tet;
+  tet.name = "tet";
+  tet.positions.resize(5, 3);
+  tet.positions << 1, 1, 1, -1, -1, 1, -1, 1, -1, 1, -1, -1, 0, 0, 3;
+  tet.face_sizes = {3, 3, 3, 3};
+  tet.face_indices = {0, 1, 2, 0, 3, 1, 0, 2, 3, 1, 3, 2};
+  const auto target = fixtures::icosphere(3);
+  auto warned = [](const CageFitResult& f) {
+    for (const std::string& w : f.warnings)
+      if (w.find("non-manifold") != std::string::npos) return true;
+    return false;
+  };
+  {
+    // vertex 4 is unused: subdivide keeps it, fitting leaves it where it is
+    const auto r =
+        subdivide(tet, {.scheme = SubdivisionScheme::loop, .levels = 2, .compute_limit = true});
+    const auto fit = fit_cage(tet, r, target.V, target.F, {.iterations = 3});
+    CHECK_FALSE(warned(fit));
+  }
+  Cage fin = tet;
+  fin.face_sizes.push_back(3);
+  fin.face_indices.insert(fin.face_indices.end(), {0, 1, 4});
+  const auto r =
+      subdivide(fin, {.scheme = SubdivisionScheme::loop, .levels = 2, .compute_limit = true});
+  const auto fit = fit_cage(fin, r, target.V, target.F, {.iterations = 3});
+  CHECK(warned(fit));
+  CHECK(fit.cage_positions.allFinite());
+  CHECK(fit.rms_distance.back() < fit.rms_distance.front());
+}
+
+TEST_CASE(
+    "a simplified cage fitted back to its dense lumpy source: under 0.5% RMS, never worse per "
+    "step") {
+  // what `fairmesh simplify dense.off cage.obj --faces 300` then `fairmesh fit
+  // cage.obj dense.off out.obj --levels 2` does, on a generated star-shaped body
+  // with a protrusion (an "ear") and waves: 5120 triangles
+  auto dense = fixtures::icosphere(4);
+  for (Eigen::Index i = 0; i < dense.V.rows(); ++i) {
+    const Eigen::Vector3d n = dense.V.row(i).normalized();
+    const double r = 1.0 + 0.6 * std::exp(-6.0 * (n - Eigen::Vector3d(0, 0.6, 0.8)).squaredNorm()) +
+                     0.12 * std::sin(3.0 * n.x()) * std::cos(2.0 * n.y());
+    dense.V.row(i) = r * n.transpose();
+  }
+  const double diag = (dense.V.colwise().maxCoeff() - dense.V.colwise().minCoeff()).norm();
+  const SimplifyResult s =
+      simplify(dense.V, dense.F, {.target = SimplifyTarget::faces, .faces = 300});
+  REQUIRE(s.F.rows() == 300);
+  Cage cage;
+  cage.name = "lumpy 300";
+  cage.positions = s.V;
+  for (Eigen::Index f = 0; f < s.F.rows(); ++f) {
+    cage.face_sizes.push_back(3);
+    for (int k = 0; k < 3; ++k) cage.face_indices.push_back(static_cast<std::uint32_t>(s.F(f, k)));
+  }
+  const auto r =
+      subdivide(cage, {.scheme = SubdivisionScheme::loop, .levels = 2, .compute_limit = true});
+  const CageFitResult fit = fit_cage(cage, r, dense.V, dense.F);
+  REQUIRE(fit.iterations == 20);
+  CHECK(fit.warnings.empty());
+  CHECK(fit.ignored_rows == 0);
+  // the limit surface of the simplified cage shrinks away from the source (0.71%
+  // of the diagonal)...
+  CHECK(fit.rms_distance.front() > 0.005 * diag);
+  // ...the fit brings it well under the issue's 0.5% (0.043% when written)
+  CHECK(fit.rms_distance.back() < 0.001 * diag);
+  CHECK(fit.rms_distance.back() < 0.1 * fit.rms_distance.front());
+  for (std::size_t i = 1; i < fit.rms_distance.size(); ++i)
+    CHECK(fit.rms_distance[i] <= fit.rms_distance[i - 1] * (1 + 1e-9));
 }

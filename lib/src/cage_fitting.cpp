@@ -3,13 +3,50 @@
 
 #include "fairmesh/cage_fitting.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "fairmesh/closest_point.hpp"
 #include "fairmesh/error.hpp"
 #include "fairmesh/laplacian.hpp"
 
 namespace fairmesh {
+
+namespace {
+
+// The first row of X with a non-finite coordinate, or -1.
+Eigen::Index first_non_finite(const Positions& X) {
+  for (Eigen::Index i = 0; i < X.rows(); ++i)
+    if (!X.row(i).allFinite()) return i;
+  return -1;
+}
+
+// Undirected cage edges used by more than two faces (OpenSubdiv keeps them as
+// infinitely sharp creases; the fitted surface is not smooth across them).
+std::size_t nonmanifold_edges(const Cage& cage) {
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> e;
+  e.reserve(cage.face_indices.size());
+  std::size_t c = 0;
+  for (std::uint32_t n : cage.face_sizes) {
+    for (std::uint32_t k = 0; k < n; ++k) {
+      const std::uint32_t a = cage.face_indices[c + k], b = cage.face_indices[c + (k + 1) % n];
+      e.emplace_back(std::min(a, b), std::max(a, b));
+    }
+    c += n;
+  }
+  std::sort(e.begin(), e.end());
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < e.size();) {
+    std::size_t j = i;
+    while (j < e.size() && e[j] == e[i]) ++j;
+    if (j - i > 2) ++count;
+    i = j;
+  }
+  return count;
+}
+
+}  // namespace
 
 CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r, const Positions& V,
                        const Triangles& F, const CageFitOptions& options,
@@ -31,8 +68,23 @@ CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r, const Posit
     throw InvalidArgument(who + ": cage fitting max distance must be > 0");
   if (V.rows() == 0 || F.rows() == 0)
     throw InvalidArgument(who + ": the fitting target has no triangles");
+  if (V.cols() != 3 || F.cols() != 3)
+    throw InvalidArgument(who + ": the fitting target must be #V by 3 positions and #F by 3 faces");
+  if (const Eigen::Index i = first_non_finite(V); i >= 0)
+    throw InvalidArgument(who + ": fitting target vertex " + std::to_string(i) +
+                          " has a non-finite coordinate");
+  if (F.minCoeff() < 0 || F.maxCoeff() >= V.rows())
+    throw InvalidArgument(who + ": a fitting target face refers to a vertex outside 0.." +
+                          std::to_string(V.rows() - 1));
+  if (const Eigen::Index i = first_non_finite(cage.positions); i >= 0)
+    throw InvalidArgument(who + ": cage vertex " + std::to_string(i) +
+                          " has a non-finite coordinate");
 
   CageFitResult res;
+  if (const std::size_t nm = nonmanifold_edges(cage); nm > 0)
+    res.warnings.push_back(who + ": " + std::to_string(nm) +
+                           " non-manifold edge(s) (more than two faces): the fitted surface "
+                           "keeps them as sharp creases");
   const bool limit = options.fit_limit && r.limit_S.rows() == r.S.rows();
   if (options.fit_limit && !limit)
     res.warnings.push_back(who + ": no limit stencils; fitting the refined positions");

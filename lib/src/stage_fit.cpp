@@ -123,8 +123,14 @@ class FitStage : public Stage {
       target = std::move(t);
     }
     if (target->F.rows() == 0) throw InputError(who + ": the fit target has no surface faces");
+    if (!s_.target && !target->V.allFinite())
+      throw InputError(who +
+                       ": the fit target (the mesh before the last connectivity change) "
+                       "has a non-finite vertex position");
 
     MeshCage mc = cage_from_mesh(mesh, {.weld = true, .face_varying = false});
+    if (!mc.cage.positions.allFinite())
+      throw InputError(who + ": the cage has a non-finite vertex position");
     if (context.scene && !context.reference)
       if (const CreaseTags tags = crease_tags_from_scene(*context.scene, mesh); !tags.empty())
         apply_crease_tags(mc, tags, tags.source);
@@ -246,6 +252,11 @@ StageInfo fit_stage_info() {
       auto t = std::make_shared<TargetSurface>();
       for (const Mesh& m : scene.meshes) append_surface(m, *t);
       if (t->F.rows() == 0) throw InputError(path + ": has no surface faces to fit to");
+      for (Eigen::Index i = 0; i < t->V.rows(); ++i)
+        if (!t->V.row(i).allFinite())
+          throw InputError(path +
+                           ": the fit target has a non-finite vertex position (welded vertex " +
+                           std::to_string(i) + ")");
       s.target = std::move(t);
     }
     s.refinement.levels = static_cast<int>(option_integer(o, "levels"));
