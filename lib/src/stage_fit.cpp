@@ -252,11 +252,6 @@ StageInfo fit_stage_info() {
       auto t = std::make_shared<TargetSurface>();
       for (const Mesh& m : scene.meshes) append_surface(m, *t);
       if (t->F.rows() == 0) throw InputError(path + ": has no surface faces to fit to");
-      for (Eigen::Index i = 0; i < t->V.rows(); ++i)
-        if (!t->V.row(i).allFinite())
-          throw InputError(path +
-                           ": the fit target has a non-finite vertex position (welded vertex " +
-                           std::to_string(i) + ")");
       s.target = std::move(t);
     }
     s.refinement.levels = static_cast<int>(option_integer(o, "levels"));

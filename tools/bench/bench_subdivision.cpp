@@ -39,6 +39,7 @@
 #include "fairmesh/fair_subdivision.hpp"
 #include "fairmesh/io.hpp"
 #include "fairmesh/metrics.hpp"
+#include "fairmesh/simplify.hpp"
 #include "fairmesh/subdivision.hpp"
 #include "fairmesh/subdivision_scene.hpp"
 #include "huge_pages.hpp"
@@ -309,11 +310,197 @@ std::string load_average() {
   return one.empty() ? std::string("unknown") : one;
 }
 
+// ---- cage fitting: the whole "Cage fitting" section of the document.
+// `data`: the shared data folder holding meshes/scan/{bunny00,armadillo}.off
+// (empty: those rows are left out).
+std::string fit_section(int runs, const std::string& meshes, const std::string& data) {
+  const std::string load_before = load_average();
+  std::ostringstream fit_table;
+  fit_table << "| cage | target | scheme, level | fitted vertices | RMS before | RMS after | "
+               "max after | iterations | reference | time s |\n"
+            << "|---|---|---|---|---|---|---|---|---|---|\n";
+  {
+    // a 6-quad cube cage fitted to a dense unit sphere (a 64x64-per-side quad
+    // sphere, triangulated: 49k triangles, chord error 1e-4)
+    Cage cube;
+    cube.name = "cube";
+    cube.positions.resize(8, 3);
+    for (int i = 0; i < 8; ++i)
+      cube.positions.row(i) << (i & 1 ? 1.0 : -1.0), (i & 2 ? 1.0 : -1.0), (i & 4 ? 1.0 : -1.0);
+    cube.face_sizes = {4, 4, 4, 4, 4, 4};
+    cube.face_indices = {0, 2, 3, 1, 4, 5, 7, 6, 0, 1, 5, 4, 2, 6, 7, 3, 0, 4, 6, 2, 1, 3, 7, 5};
+    const Cage sphere = quad_sphere(64);
+    const Triangles SF = fan_triangles(sphere);
+    const auto rc = subdivide(cube, {.levels = 3, .compute_limit = true});
+    for (bool limit : {false, true}) {
+      CageFitResult fit;
+      const double t = time_median(
+          runs, [&] { fit = fit_cage(cube, rc, sphere.positions, SF, {.fit_limit = limit}); });
+      const SparseMatrix& M = limit ? rc.limit_S : rc.S;
+      const auto [scale, best] = best_uniform_scale(M * cube.positions);
+      const double err = radial_rms(fit.fine_positions);
+      // the free-cage optimum of the same radial objective, from a perturbed cube
+      Positions start = cube.positions;
+      for (Eigen::Index i = 0; i < start.rows(); ++i)
+        for (int k = 0; k < 3; ++k) start(i, k) *= 1.0 + 0.05 * std::sin(7.0 * i + 3.0 * k + 1.0);
+      const double free_best = radial_rms(M * free_cage_optimum(M, start));
+      fit_table << "| cube, 8 V / 6 quads | unit sphere, " << SF.rows()
+                << " triangles | catmark, 3, " << (limit ? "limit" : "refined") << " | "
+                << rc.positions.rows() << " | " << fmt(100 * radial_rms(M * cube.positions), 3)
+                << "% of radius (radial) | " << fmt(100 * err, 4) << "% radial, "
+                << fmt(100 * fit.rms_distance.back(), 4) << "% closest-point | "
+                << fmt(100 * fit.max_distance.back(), 3) << "% | " << fit.iterations
+                << " | best uniformly scaled cube (x" << fmt(scale, 4)
+                << "): " << fmt(100 * best, 4) << "%, fit / best = " << fmt(err / best, 4)
+                << "; free 24-coordinate optimum: " << fmt(100 * free_best, 4) << "%"
+                << (limit ? "" : "; issue target <= 0.7875%") << " | " << fmt(t) << " |\n";
+      std::cerr << "cube -> sphere (" << (limit ? "limit" : "refined") << "): radial RMS " << err
+                << " (best scaled cube " << best << ") in " << t << " s\n";
+    }
+  }
+  for (std::size_t faces : {500, 2000}) {
+    // a simplified bunny fitted back to the dense bunny (Loop, level 2)
+    TriMesh dense;
+    OpenMesh::IO::read_mesh(dense, meshes + "bunny_npm.obj");
+    Positions DV(static_cast<Eigen::Index>(dense.n_vertices()), 3);
+    for (auto v : dense.vertices()) {
+      const auto& p = dense.point(v);
+      DV.row(v.idx()) << p[0], p[1], p[2];
+    }
+    Triangles DF(static_cast<Eigen::Index>(dense.n_faces()), 3);
+    for (auto f : dense.faces()) {
+      int k = 0;
+      for (auto v : dense.fv_range(f)) DF(f.idx(), k++) = v.idx();
+    }
+    const double ddiag = (DV.colwise().maxCoeff() - DV.colwise().minCoeff()).norm();
+    const Cage cage =
+        simplified_triangle_cage(meshes + "bunny_npm.obj", faces, "bunny " + std::to_string(faces));
+    const auto rbf =
+        subdivide(cage, {.scheme = SubdivisionScheme::loop, .levels = 2, .compute_limit = true});
+    CageFitResult fit;
+    const double t = time_median(runs, [&] { fit = fit_cage(cage, rbf, DV, DF); });
+    fit_table << "| " << cage.name << " (quadric simplification), " << cage.vertex_count()
+              << " V / " << cage.face_count() << " F | bunny_npm, " << DF.rows()
+              << " triangles | loop, 2 | " << rbf.positions.rows() << " | "
+              << fmt(100 * fit.rms_distance.front() / ddiag, 3) << "% of diagonal | "
+              << fmt(100 * fit.rms_distance.back() / ddiag, 3) << "% | "
+              << fmt(100 * fit.max_distance.back() / ddiag, 3) << "% | " << fit.iterations
+              << " | target: < 0.5% | " << fmt(t) << " |\n";
+    std::cerr << cage.name << " -> bunny: RMS " << fit.rms_distance.back() / ddiag
+              << " of the diagonal in " << t << " s\n";
+  }
+
+  // Scans: the cage is what `fairmesh simplify SCAN cage.obj --faces 400` writes
+  // (simplify() of the whole mesh, default options), the target what `fairmesh
+  // fit` reads (the welded surface of every mesh of the file).
+  std::ostringstream scan_table;
+  scan_table
+      << "| target | cage (fairmesh simplify --faces 400) | loop level | fitted vertices | "
+         "RMS before | max before | RMS after | max after | compare: scan -> fit RMS / max | "
+         "compare: fit -> scan RMS / max | compare: two-sided RMS | iterations (converged) | "
+         "per-step RMS | simplify s | fit s |\n"
+      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  std::string scan_note;
+  if (!data.empty()) {
+    for (const char* name : {"bunny00", "armadillo"}) {
+      const std::string path = data + "/meshes/scan/" + name + ".off";
+      const Scene scene = read_scene(path);
+      const MeshCage dense =
+          cage_from_mesh(scene.meshes.at(0), {.weld = true, .face_varying = false});
+      const Positions& DV = dense.cage.positions;
+      const Triangles DF = fan_triangles(dense.cage);
+      const double ddiag = (DV.colwise().maxCoeff() - DV.colwise().minCoeff()).norm();
+      Mesh coarse;
+      SimplifyReport sr;
+      const double ts = time_median(runs, [&] {
+        coarse = scene.meshes.at(0);
+        sr = simplify(coarse, {.target = SimplifyTarget::faces, .faces = 400});
+      });
+      MeshCage mc = cage_from_mesh(coarse, {.weld = true, .face_varying = false});
+      mc.cage.name = name;
+      // level 2 and 3 with the default options, then level 2 with 100 iterations
+      // (20 do not converge: the fit keeps improving slowly)
+      for (const auto& [level, iterations] :
+           {std::pair{2, 20}, std::pair{3, 20}, std::pair{2, 100}}) {
+        const auto r = subdivide(
+            mc.cage, {.scheme = SubdivisionScheme::loop, .levels = level, .compute_limit = true});
+        CageFitResult fit;
+        const double t = time_median(
+            runs, [&] { fit = fit_cage(mc.cage, r, DV, DF, {.iterations = iterations}); });
+        // both directions as `fairmesh compare SCAN.off out_surface.obj` measures them
+        // (vertices plus area-uniform samples of each surface against the other)
+        Triangles FT(static_cast<Eigen::Index>(r.triangles.size() / 3), 3);
+        for (Eigen::Index i = 0; i < FT.rows(); ++i)
+          for (int k = 0; k < 3; ++k)
+            FT(i, k) = static_cast<int>(r.triangles[static_cast<std::size_t>(3 * i + k)]);
+        const SurfaceDistance sd =
+            surface_distance(make_trimesh(DV, DF), make_trimesh(fit.fine_positions, FT));
+        int rises = 0;
+        double worst_rise = 0;
+        for (std::size_t i = 1; i < fit.rms_distance.size(); ++i)
+          if (fit.rms_distance[i] > fit.rms_distance[i - 1]) {
+            ++rises;
+            worst_rise = std::max(worst_rise, fit.rms_distance[i] / fit.rms_distance[i - 1] - 1);
+          }
+        auto pc = [&](double x) { return fmt(100 * x / ddiag, 3) + "%"; };
+        scan_table << "| " << name << ", " << DF.rows() << " triangles | " << mc.cage.vertex_count()
+                   << " V / " << mc.cage.face_count() << " F | " << level << " | "
+                   << r.positions.rows() << " | " << pc(fit.rms_distance.front()) << " | "
+                   << pc(fit.max_distance.front()) << " | **" << pc(fit.rms_distance.back())
+                   << "** | " << pc(fit.max_distance.back()) << " | " << pc(sd.a_to_b.rms) << " / "
+                   << pc(sd.a_to_b.max) << " | " << pc(sd.b_to_a.rms) << " / " << pc(sd.b_to_a.max)
+                   << " | " << pc(sd.rms) << " | " << fit.iterations
+                   << (fit.converged ? " (yes)" : " (no)") << " | "
+                   << (rises == 0 ? std::string("decreasing")
+                                  : std::to_string(rises) + " rise(s), largest +" +
+                                        fmt(100 * worst_rise, 3) + "%")
+                   << " | " << fmt(ts) << " | " << fmt(t) << " |\n";
+        std::cerr << name << " level " << level << ": RMS " << fit.rms_distance.front() / ddiag
+                  << " -> " << fit.rms_distance.back() / ddiag << " of the diagonal, compare RMS "
+                  << sd.rms / ddiag << ", Hausdorff " << sd.hausdorff / ddiag << ", " << rises
+                  << " rises, in " << t << " s\n";
+      }
+    }
+  } else {
+    scan_note = "(Run with `--data /work/shared/data` for the scan rows.)\n";
+  }
+
+  std::ostringstream doc;
+  doc << "## Cage fitting (`fit_cage`, what `fairmesh fit` runs per mesh)\n\n"
+      << "Default options (smoothness 0.05, at most 20 iterations; limit surface unless the row "
+         "says *refined*, `fit_limit = false`, `--surface refined`). Distances: RMS / max "
+         "closest-point distance of the fine vertices to the target, before the first solve and "
+         "after the last; for the sphere also the radial error |p| - 1 of the fitted vertices "
+         "(exact, independent of the tessellated target). The reference for the cube is the best "
+         "uniformly scaled cube over the same vertices (closed form for the scale). A free cage "
+         "does not beat it: *free optimum* is Levenberg-Marquardt on the radial error over all 24 "
+         "cage coordinates, from a perturbed cube. Issue #6's \"about 0.75%\" is the "
+         "level-3 *refined* vertices; the limit surface of a cube is farther from a sphere "
+         "(0.815%, at any level). Time: the whole fit_cage() call (subdivision excluded).\n\n"
+      << fit_table.str() << "\n"
+      << "### Scans fitted back (issue #6: RMS under 0.5% of the bounding-box diagonal)\n\n"
+      << "The user's path: `fairmesh simplify SCAN.off cage.obj --faces 400` (quadric "
+         "simplification, default options), then `fairmesh fit cage.obj SCAN.off out.obj "
+         "--levels K` (Loop, limit surface, default fit options; the last row of each scan "
+         "`--iterations 100`). Distances relative to the target's bounding-box diagonal. "
+         "*RMS/max before/after*: the fitted (limit) vertices against the target, the quantity "
+         "fit_cage() minimises and `fairmesh fit` reports. *compare*: what `fairmesh compare "
+         "SCAN.off surface.obj` prints for the fitted subdivision surface (`fit --write "
+         "surface`): vertices plus area-uniform samples of each surface against the other "
+         "(RMS over the area samples); scan -> fit is where the cage does not reach (ear and "
+         "finger tips: the Hausdorff distance). *per-step RMS*: whether the "
+         "RMS after every iteration is below the one before. Times: medians of "
+      << runs << " runs; load average " << load_before << " at the start of this section, "
+      << load_average() << " at its end.\n\n"
+      << scan_note << (data.empty() ? "" : scan_table.str());
+  return doc.str();
+}
+
 int main(int argc, char** argv) {
   fairmesh::tools::tune_malloc(argv);
   const std::string load_before = load_average();
   int runs = 3, levels = 3, solve_levels = 3;
-  std::string out = "docs/benchmarks/subdivision.md";
+  std::string out = "docs/benchmarks/subdivision.md", data, only;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--runs" && i + 1 < argc)
@@ -324,13 +511,45 @@ int main(int argc, char** argv) {
       solve_levels = std::atoi(argv[++i]);
     else if (a == "--out" && i + 1 < argc)
       out = argv[++i];
+    else if (a == "--data" && i + 1 < argc)
+      data = argv[++i];
+    else if (a == "--only" && i + 1 < argc && std::string(argv[i + 1]) == "fit")
+      only = argv[++i];
     else {
-      std::cerr
-          << "usage: bench_subdivision [--runs N] [--levels K] [--solve-levels K] [--out FILE]\n";
+      std::cerr << "usage: bench_subdivision [--runs N] [--levels K] [--solve-levels K] [--out "
+                   "FILE] [--data DIR] [--only fit]\n"
+                   "  --data DIR: the shared data folder (meshes/scan/bunny00.off, armadillo.off) "
+                   "for the scan fitting rows\n"
+                   "  --only fit: regenerate only the cage-fitting section of FILE (the rest of "
+                   "FILE is kept)\n";
       return 1;
     }
   }
-  const std::string meshes = std::string(FAIRMESH_SOURCE_DIR) + "/samples/data/meshes/";
+  const std::string meshes_dir = std::string(FAIRMESH_SOURCE_DIR) + "/samples/data/meshes/";
+  if (only == "fit") {
+    // keep everything of FILE before the fitting section, replace the section
+    std::ifstream in(out);
+    std::stringstream old;
+    old << in.rdbuf();
+    std::string text = old.str();
+    const std::size_t at = text.find("## Cage fitting");
+    if (at != std::string::npos) text.resize(at);
+    std::string cmd = "build/release/tools/bench/bench_subdivision";
+    for (int i = 1; i < argc; ++i) cmd += std::string(" ") + argv[i];
+    const std::string section = fit_section(runs, meshes_dir, data);
+    text += section.substr(0, section.find("\n\n") + 2) + "Section regenerated by `" + cmd +
+            "` on " + today() + ".\n\n" + section.substr(section.find("\n\n") + 2);
+    std::cout << section;
+    std::ofstream md(out);
+    md << text;
+    if (!md) {
+      std::cerr << "cannot write " << out << "\n";
+      return 4;
+    }
+    std::cerr << "wrote the fitting section of " << out << "\n";
+    return 0;
+  }
+  const std::string& meshes = meshes_dir;
 
   struct Case {
     Cage cage;
@@ -528,82 +747,6 @@ int main(int argc, char** argv) {
   fairness(cage_from_file(meshes + "cube_quad.off", "cube_quad"));
   fairness(cage_from_file(meshes + "double-torus-example.off", "double-torus-example"));
 
-  // ---- cage fitting
-  std::ostringstream fit_table;
-  fit_table << "| cage | target | scheme, level | fitted vertices | RMS before | RMS after | "
-               "max after | iterations | reference | time s |\n"
-            << "|---|---|---|---|---|---|---|---|---|---|\n";
-  {
-    // a 6-quad cube cage fitted to a dense unit sphere (a 64x64-per-side quad
-    // sphere, triangulated: 49k triangles, chord error 1e-4)
-    Cage cube;
-    cube.name = "cube";
-    cube.positions.resize(8, 3);
-    for (int i = 0; i < 8; ++i)
-      cube.positions.row(i) << (i & 1 ? 1.0 : -1.0), (i & 2 ? 1.0 : -1.0), (i & 4 ? 1.0 : -1.0);
-    cube.face_sizes = {4, 4, 4, 4, 4, 4};
-    cube.face_indices = {0, 2, 3, 1, 4, 5, 7, 6, 0, 1, 5, 4, 2, 6, 7, 3, 0, 4, 6, 2, 1, 3, 7, 5};
-    const Cage sphere = quad_sphere(64);
-    const Triangles SF = fan_triangles(sphere);
-    const auto rc = subdivide(cube, {.levels = 3, .compute_limit = true});
-    for (bool limit : {false, true}) {
-      CageFitResult fit;
-      const double t = time_median(
-          runs, [&] { fit = fit_cage(cube, rc, sphere.positions, SF, {.fit_limit = limit}); });
-      const SparseMatrix& M = limit ? rc.limit_S : rc.S;
-      const auto [scale, best] = best_uniform_scale(M * cube.positions);
-      const double err = radial_rms(fit.fine_positions);
-      // the free-cage optimum of the same radial objective, from a perturbed cube
-      Positions start = cube.positions;
-      for (Eigen::Index i = 0; i < start.rows(); ++i)
-        for (int k = 0; k < 3; ++k) start(i, k) *= 1.0 + 0.05 * std::sin(7.0 * i + 3.0 * k + 1.0);
-      const double free_best = radial_rms(M * free_cage_optimum(M, start));
-      fit_table << "| cube, 8 V / 6 quads | unit sphere, " << SF.rows()
-                << " triangles | catmark, 3, " << (limit ? "limit" : "refined") << " | "
-                << rc.positions.rows() << " | " << fmt(100 * radial_rms(M * cube.positions), 3)
-                << "% of radius (radial) | " << fmt(100 * err, 4) << "% radial, "
-                << fmt(100 * fit.rms_distance.back(), 4) << "% closest-point | "
-                << fmt(100 * fit.max_distance.back(), 3) << "% | " << fit.iterations
-                << " | best uniformly scaled cube (x" << fmt(scale, 4)
-                << "): " << fmt(100 * best, 4) << "%, fit / best = " << fmt(err / best, 4)
-                << "; free 24-coordinate optimum: " << fmt(100 * free_best, 4) << "%"
-                << (limit ? "" : "; issue target <= 0.7875%") << " | " << fmt(t) << " |\n";
-      std::cerr << "cube -> sphere (" << (limit ? "limit" : "refined") << "): radial RMS " << err
-                << " (best scaled cube " << best << ") in " << t << " s\n";
-    }
-  }
-  for (std::size_t faces : {500, 2000}) {
-    // a simplified bunny fitted back to the dense bunny (Loop, level 2)
-    TriMesh dense;
-    OpenMesh::IO::read_mesh(dense, meshes + "bunny_npm.obj");
-    Positions DV(static_cast<Eigen::Index>(dense.n_vertices()), 3);
-    for (auto v : dense.vertices()) {
-      const auto& p = dense.point(v);
-      DV.row(v.idx()) << p[0], p[1], p[2];
-    }
-    Triangles DF(static_cast<Eigen::Index>(dense.n_faces()), 3);
-    for (auto f : dense.faces()) {
-      int k = 0;
-      for (auto v : dense.fv_range(f)) DF(f.idx(), k++) = v.idx();
-    }
-    const double ddiag = (DV.colwise().maxCoeff() - DV.colwise().minCoeff()).norm();
-    const Cage cage =
-        simplified_triangle_cage(meshes + "bunny_npm.obj", faces, "bunny " + std::to_string(faces));
-    const auto rbf =
-        subdivide(cage, {.scheme = SubdivisionScheme::loop, .levels = 2, .compute_limit = true});
-    CageFitResult fit;
-    const double t = time_median(runs, [&] { fit = fit_cage(cage, rbf, DV, DF); });
-    fit_table << "| " << cage.name << " (quadric simplification), " << cage.vertex_count()
-              << " V / " << cage.face_count() << " F | bunny_npm, " << DF.rows()
-              << " triangles | loop, 2 | " << rbf.positions.rows() << " | "
-              << fmt(100 * fit.rms_distance.front() / ddiag, 3) << "% of diagonal | "
-              << fmt(100 * fit.rms_distance.back() / ddiag, 3) << "% | "
-              << fmt(100 * fit.max_distance.back() / ddiag, 3) << "% | " << fit.iterations
-              << " | target: < 0.5% | " << fmt(t) << " |\n";
-    std::cerr << cage.name << " -> bunny: RMS " << fit.rms_distance.back() / ddiag
-              << " of the diagonal in " << t << " s\n";
-  }
-
   std::ostringstream doc;
   doc << "# Subdivision benchmark\n\n"
       << "Generated by `tools/bench/bench_subdivision.cpp` "
@@ -645,18 +788,7 @@ int main(int argc, char** argv) {
       << "Interpolating schemes compared (ratios below 1: the global solve is fairer than "
          "butterfly on both measures):\n\n"
       << verdict_table.str() << "\n"
-      << "## Cage fitting (`fit_cage`, what `fairmesh fit` runs per mesh)\n\n"
-      << "Default options (smoothness 0.05, at most 20 iterations; limit surface unless the row "
-         "says *refined*, `fit_limit = false`, `--surface refined`). Distances: RMS / max "
-         "closest-point distance of the fine vertices to the target, before the first solve and "
-         "after the last; for the sphere also the radial error |p| - 1 of the fitted vertices "
-         "(exact, independent of the tessellated target). The reference for the cube is the best "
-         "uniformly scaled cube over the same vertices (closed form for the scale). A free cage "
-         "does not beat it: *free optimum* is Levenberg-Marquardt on the radial error over all 24 "
-         "cage coordinates, from a perturbed cube. Issue #6's \"about 0.75%\" is the "
-         "level-3 *refined* vertices; the limit surface of a cube is farther from a sphere "
-         "(0.815%, at any level). Time: the whole fit_cage() call (subdivision excluded).\n\n"
-      << fit_table.str();
+      << fit_section(runs, meshes_dir, data);
   std::cout << doc.str();
   std::ofstream md(out);
   md << doc.str();
