@@ -192,6 +192,11 @@ TEST_CASE("cage fitting rejects non-finite and inconsistent targets and cages") 
   CHECK_THROWS_AS(fit_cage(c, r, V, out_of_range), InvalidArgument);
   out_of_range(0, 2) = -1;
   CHECK_THROWS_AS(fit_cage(c, r, V, out_of_range), InvalidArgument);
+  Positions collinear = V;
+  collinear.row(2) << 2, 0, 0;
+  CHECK_THROWS_WITH_AS(fit_cage(c, r, collinear, F),
+                       "cage 'cube': the fitting target has zero area (degenerate triangles only)",
+                       InvalidArgument);
   Cage nan_cage = c;
   nan_cage.positions(5, 0) = std::numeric_limits<double>::infinity();
   CHECK_THROWS_WITH_AS(fit_cage(nan_cage, r, V, F),

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <utility>
 
+#include "cage_fitting_internal.hpp"
 #include "fairmesh/closest_point.hpp"
 #include "fairmesh/error.hpp"
 #include "fairmesh/laplacian.hpp"
@@ -48,6 +49,15 @@ std::size_t nonmanifold_edges(const Cage& cage) {
 
 }  // namespace
 
+double detail::target_area(const Positions& V, const Triangles& F) {
+  double area = 0.0;
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+    area += 0.5 * (b - a).cross(c - a).norm();
+  }
+  return area;
+}
+
 CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r, const Positions& V,
                        const Triangles& F, const CageFitOptions& options,
                        const Progress& progress) {
@@ -68,14 +78,14 @@ CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r, const Posit
     throw InvalidArgument(who + ": cage fitting max distance must be > 0");
   if (V.rows() == 0 || F.rows() == 0)
     throw InvalidArgument(who + ": the fitting target has no triangles");
-  if (V.cols() != 3 || F.cols() != 3)
-    throw InvalidArgument(who + ": the fitting target must be #V by 3 positions and #F by 3 faces");
   if (const Eigen::Index i = first_non_finite(V); i >= 0)
     throw InvalidArgument(who + ": fitting target vertex " + std::to_string(i) +
                           " has a non-finite coordinate");
   if (F.minCoeff() < 0 || F.maxCoeff() >= V.rows())
     throw InvalidArgument(who + ": a fitting target face refers to a vertex outside 0.." +
                           std::to_string(V.rows() - 1));
+  if (detail::target_area(V, F) <= 0.0)
+    throw InvalidArgument(who + ": the fitting target has zero area (degenerate triangles only)");
   if (const Eigen::Index i = first_non_finite(cage.positions); i >= 0)
     throw InvalidArgument(who + ": cage vertex " + std::to_string(i) +
                           " has a non-finite coordinate");

@@ -10,6 +10,7 @@
 #include <optional>
 #include <sstream>
 
+#include "cage_fitting_internal.hpp"
 #include "fairmesh/cage_fitting.hpp"
 #include "fairmesh/error.hpp"
 #include "fairmesh/io.hpp"
@@ -252,6 +253,8 @@ StageInfo fit_stage_info() {
       auto t = std::make_shared<TargetSurface>();
       for (const Mesh& m : scene.meshes) append_surface(m, *t);
       if (t->F.rows() == 0) throw InputError(path + ": has no surface faces to fit to");
+      if (target_area(t->V, t->F) <= 0.0)
+        throw InputError(path + ": the fit target has zero area (degenerate triangles only)");
       s.target = std::move(t);
     }
     s.refinement.levels = static_cast<int>(option_integer(o, "levels"));

@@ -61,7 +61,9 @@ struct CageFitResult {
 
 /// Fits the cage to the target triangle surface (V: #V by 3, F: #F by 3),
 /// starting from cage.positions. `refinement` must come from subdivide(cage, ...).
-/// Throws InvalidArgument for inconsistent inputs, Cancelled through `progress`.
+/// Throws InvalidArgument for inconsistent inputs (no or zero-area target
+/// triangles, non-finite coordinates, face indices out of range), Cancelled
+/// through `progress`. A cage edge with more than two faces adds a warning.
 CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& refinement, const Positions& V,
                        const Triangles& F, const CageFitOptions& options = {},
                        const Progress& progress = {});
