@@ -10,6 +10,9 @@
 // Prints both tables and writes them to docs/benchmarks/subdivision.md.
 //
 //   bench_subdivision [--runs N] [--levels K] [--solve-levels K] [--out FILE]
+//                     [--data DIR] [--only fit]
+// --data DIR (the shared data folder) adds the scan fitting rows (bunny00 and
+// armadillo); --only fit regenerates only the cage-fitting section of FILE.
 
 #include <opensubdiv/far/stencilTable.h>
 #include <opensubdiv/far/stencilTableFactory.h>
@@ -444,7 +447,8 @@ std::string fit_section(int runs, const std::string& meshes, const std::string& 
           }
         auto pc = [&](double x) { return fmt(100 * x / ddiag, 3) + "%"; };
         scan_table << "| " << name << ", " << DF.rows() << " triangles | " << mc.cage.vertex_count()
-                   << " V / " << mc.cage.face_count() << " F | " << level << " | "
+                   << " V / " << mc.cage.face_count() << " F, Hausdorff "
+                   << fmt(100 * sr.hausdorff_relative, 2) << "% | " << level << " | "
                    << r.positions.rows() << " | " << pc(fit.rms_distance.front()) << " | "
                    << pc(fit.max_distance.front()) << " | **" << pc(fit.rms_distance.back())
                    << "** | " << pc(fit.max_distance.back()) << " | " << pc(sd.a_to_b.rms) << " / "
@@ -488,7 +492,8 @@ std::string fit_section(int runs, const std::string& meshes, const std::string& 
          "SCAN.off surface.obj` prints for the fitted subdivision surface (`fit --write "
          "surface`): vertices plus area-uniform samples of each surface against the other "
          "(RMS over the area samples); scan -> fit is where the cage does not reach (ear and "
-         "finger tips: the Hausdorff distance). *per-step RMS*: whether the "
+         "finger tips: the Hausdorff distance). The cage column gives the simplification's own "
+         "Hausdorff distance to the scan (the flat 400-face cage). *per-step RMS*: whether the "
          "RMS after every iteration is below the one before. Times: medians of "
       << runs << " runs; load average " << load_before << " at the start of this section, "
       << load_average() << " at its end.\n\n"
