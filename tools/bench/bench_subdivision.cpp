@@ -11,8 +11,9 @@
 //
 //   bench_subdivision [--runs N] [--levels K] [--solve-levels K] [--out FILE]
 //                     [--data DIR] [--only fit]
-// --data DIR (the shared data folder) adds the scan fitting rows (bunny00 and
-// armadillo); --only fit regenerates only the cage-fitting section of FILE.
+// --data DIR (the shared data folder) adds the scan fitting rows (bunny00,
+// armadillo and ChineseDragon-10kv, a scan with 2 holes); --only fit regenerates only the
+// cage-fitting section of FILE.
 
 #include <opensubdiv/far/stencilTable.h>
 #include <opensubdiv/far/stencilTableFactory.h>
@@ -314,7 +315,8 @@ std::string load_average() {
 }
 
 // ---- cage fitting: the whole "Cage fitting" section of the document.
-// `data`: the shared data folder holding meshes/scan/{bunny00,armadillo}.off
+// `data`: the shared data folder holding meshes/scan/{bunny00,armadillo,
+// ChineseDragon-10kv}.off
 // (empty: those rows are left out).
 std::string fit_section(int runs, const std::string& meshes, const std::string& data) {
   const std::string load_before = load_average();
@@ -405,7 +407,7 @@ std::string fit_section(int runs, const std::string& meshes, const std::string& 
       << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   std::string scan_note;
   if (!data.empty()) {
-    for (const char* name : {"bunny00", "armadillo"}) {
+    for (const char* name : {"bunny00", "armadillo", "ChineseDragon-10kv"}) {
       const std::string path = data + "/meshes/scan/" + name + ".off";
       const Scene scene = read_scene(path);
       const MeshCage dense =
@@ -492,7 +494,9 @@ std::string fit_section(int runs, const std::string& meshes, const std::string& 
          "SCAN.off surface.obj` prints for the fitted subdivision surface (`fit --write "
          "surface`): vertices plus area-uniform samples of each surface against the other "
          "(RMS over the area samples); scan -> fit is where the cage does not reach (ear and "
-         "finger tips: the Hausdorff distance). The cage column gives the simplification's own "
+         "finger tips: the Hausdorff distance). ChineseDragon-10kv has 2 small holes: "
+         "`simplify` keeps their borders, the fit uses edge-and-corner boundaries. The cage column "
+         "gives the simplification's own "
          "Hausdorff distance to the scan (the flat 400-face cage). *per-step RMS*: whether the "
          "RMS after every iteration is below the one before. Times: medians of "
       << runs << " runs; load average " << load_before << " at the start of this section, "
