@@ -37,6 +37,7 @@ add_library(fairmesh
   src/simplify_mesh.cpp
   src/solver.cpp
   src/solver_backends.cpp
+  src/solver_multigrid.cpp
   src/stage_denoise.cpp
   src/stage_fit.cpp
   src/stage_subdivide.cpp

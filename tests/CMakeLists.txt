@@ -28,6 +28,7 @@ add_executable(fairmesh_tests
   test_simplify_improve_mesh.cpp
   test_solver.cpp
   test_stages_all.cpp
+  test_solver_multigrid.cpp
   test_subdivision.cpp
   test_subdivision_scene.cpp
   test_topology.cpp

@@ -144,7 +144,11 @@ FairSubdivisionSolver::FairSubdivisionSolver(const Cage& cage, const Subdivision
         m.curve_soft_cage.push_back(c);
       }
     }
-    m.curves = std::make_unique<Optimizer>(std::move(cp), options.solver);
+    SolverOptions curve_solver = options.solver;
+    curve_solver.hierarchy.reset();  // the curves' unknowns are not the fine mesh
+    if (curve_solver.backend == SolverBackend::multigrid)
+      curve_solver.backend = SolverBackend::automatic;
+    m.curves = std::make_unique<Optimizer>(std::move(cp), curve_solver);
   } else {
     for (std::uint32_t v : m.features) m.feature_corners += is_corner(v) ? 1 : 0;
   }
@@ -233,7 +237,17 @@ FairSubdivisionSolver::FairSubdivisionSolver(const Cage& cage, const Subdivision
       p.rows.push_back(std::move(row));
     }
   }
-  m.surface = std::make_unique<Optimizer>(std::move(p), options.solver);
+  // The refinement levels are a ready-made multigrid hierarchy.
+  SolverOptions surface_solver = options.solver;
+  surface_solver.compute_energies = false;  // FairSubdivisionResult reports none
+  if (!surface_solver.hierarchy && !r.level_refinement.empty() &&
+      r.level_refinement.size() == r.level_vertex_child.size()) {
+    auto h = std::make_shared<MultigridHierarchy>();
+    h->prolongation = r.level_refinement;
+    h->vertex_child = r.level_vertex_child;
+    surface_solver.hierarchy = std::move(h);
+  }
+  m.surface = std::make_unique<Optimizer>(std::move(p), surface_solver);
 }
 
 FairSubdivisionSolver::~FairSubdivisionSolver() = default;
@@ -330,6 +344,7 @@ FairSubdivisionResult FairSubdivisionSolver::solve(const Positions& P, const Pro
   SolveResult s = m.surface->solve(t, progress);
   res.positions = std::move(s.positions);
   res.residual = s.residual;
+  res.iterations = s.iterations;
   res.warnings.insert(res.warnings.end(), res.precompute.warnings.begin(),
                       res.precompute.warnings.end());
   res.warnings.insert(res.warnings.end(), s.warnings.begin(), s.warnings.end());

@@ -577,6 +577,9 @@ const PrecomputeReport& Optimizer::precompute(const Progress& progress) {
 
   // Backend choice.
   SolverBackend chosen = s.options.backend;
+  if (chosen == SolverBackend::automatic && s.options.hierarchy &&
+      s.report.unknowns >= s.options.auto_multigrid_min)
+    chosen = SolverBackend::multigrid;
   if (chosen == SolverBackend::automatic) {
     chosen = SolverBackend::cholmod;
     if (s.report.unknowns > s.options.auto_direct_limit) {
@@ -601,6 +604,13 @@ const PrecomputeReport& Optimizer::precompute(const Progress& progress) {
       break;
     case SolverBackend::conjugate_gradient:
       s.backend = detail::make_cg_backend(s.options);
+      break;
+    case SolverBackend::multigrid:
+      if (!s.options.hierarchy)
+        throw InvalidArgument(
+            "the multigrid solver needs a mesh hierarchy (SolverOptions::hierarchy)");
+      s.backend = detail::make_multigrid_backend(
+          s.options, detail::reduce_hierarchy(*s.options.hierarchy, s.free_of));
       break;
     default:
       chosen = SolverBackend::cholmod;
@@ -815,6 +825,8 @@ const char* to_string(SolverBackend backend) {
       return "eigen_ldlt";
     case SolverBackend::conjugate_gradient:
       return "conjugate_gradient";
+    case SolverBackend::multigrid:
+      return "multigrid";
   }
   return "unknown";
 }

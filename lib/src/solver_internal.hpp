@@ -52,6 +52,16 @@ class Backend {
 std::unique_ptr<Backend> make_cholmod_backend(const SolverOptions& options);
 std::unique_ptr<Backend> make_eigen_ldlt_backend(const SolverOptions& options);
 std::unique_ptr<Backend> make_cg_backend(const SolverOptions& options);
+/// Multigrid-preconditioned CG; prolongations in unknown space, finest first
+/// (prolongations[0] is #unknowns by #unknowns of the next coarser level).
+std::unique_ptr<Backend> make_multigrid_backend(const SolverOptions& options,
+                                                std::vector<SparseMatrix> prolongations);
+/// The hierarchy's prolongations restricted to unknowns (free_of: vertex ->
+/// unknown or -1 for pinned, on the finest level), finest first; a coarse vertex
+/// is dropped when its image on the next level is pinned. Stops early when a
+/// level would not shrink the problem. Throws InvalidArgument on inconsistent sizes.
+std::vector<SparseMatrix> reduce_hierarchy(const MultigridHierarchy& hierarchy,
+                                           const std::vector<int>& free_of);
 
 /// Y = M X for a symmetric matrix with both triangles stored (parallel,
 /// deterministic).

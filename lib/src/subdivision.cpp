@@ -625,7 +625,13 @@ SubdivisionResult subdivide(const Cage& cage, const SubdivisionOptions& options,
         throw ProcessingError(who + ": unexpected OpenSubdiv refinement order at level " +
                               std::to_string(l));
       SparseMatrix R = to_sparse(level, refiner->GetLevel(l - 1).GetNumVertices());
-      r.S = l == 1 ? std::move(R) : compose(R, r.S);
+      r.S = l == 1 ? R : compose(R, r.S);
+      r.level_refinement.push_back(std::move(R));
+      const auto& parent = refiner->GetLevel(l - 1);
+      std::vector<std::uint32_t> child(static_cast<std::size_t>(parent.GetNumVertices()));
+      for (int v = 0; v < parent.GetNumVertices(); ++v)
+        child[static_cast<std::size_t>(v)] = to_u32(parent.GetVertexChildVertex(v));
+      r.level_vertex_child.push_back(std::move(child));
     }
     if (r.S.rows() != nfine || r.S.cols() != nv)
       throw ProcessingError(who + ": OpenSubdiv's refinement weights do not match the fine level");

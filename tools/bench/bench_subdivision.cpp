@@ -313,6 +313,9 @@ int main(int argc, char** argv) {
   fairmesh::tools::tune_malloc(argv);
   const std::string load_before = load_average();
   int runs = 3, levels = 3, solve_levels = 3;
+  bool solve_only = false;
+  int solve_threads = 0;
+  std::vector<SolverBackend> solve_backends = {SolverBackend::automatic, SolverBackend::cholmod};
   std::string out = "docs/benchmarks/subdivision.md";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -324,9 +327,31 @@ int main(int argc, char** argv) {
       solve_levels = std::atoi(argv[++i]);
     else if (a == "--out" && i + 1 < argc)
       out = argv[++i];
-    else {
-      std::cerr
-          << "usage: bench_subdivision [--runs N] [--levels K] [--solve-levels K] [--out FILE]\n";
+    else if (a == "--solve-only")
+      solve_only = true;
+    else if (a == "--threads" && i + 1 < argc)
+      solve_threads = std::atoi(argv[++i]);
+    else if (a == "--solve-backends" && i + 1 < argc) {
+      solve_backends.clear();
+      std::stringstream list(argv[++i]);
+      for (std::string b; std::getline(list, b, ',');) {
+        if (b == "automatic")
+          solve_backends.push_back(SolverBackend::automatic);
+        else if (b == "cholmod")
+          solve_backends.push_back(SolverBackend::cholmod);
+        else if (b == "multigrid")
+          solve_backends.push_back(SolverBackend::multigrid);
+        else if (b == "cg" || b == "conjugate_gradient")
+          solve_backends.push_back(SolverBackend::conjugate_gradient);
+        else {
+          std::cerr << "unknown backend " << b << "\n";
+          return 1;
+        }
+      }
+    } else {
+      std::cerr << "usage: bench_subdivision [--runs N] [--levels K] [--solve-levels K] "
+                   "[--solve-only] [--threads N] [--solve-backends automatic,cholmod,multigrid,cg] "
+                   "[--out FILE]\n";
       return 1;
     }
   }
@@ -354,83 +379,112 @@ int main(int argc, char** argv) {
   std::ostringstream solve_table;
   solve_table
       << "| cage | mode | level | fine V | unknowns | nnz(factor) | refine s | assembly s | "
-         "analysis s | factor s | solve s | total s | backend |\n"
-      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+         "analysis s | factor s | solve s | total s | backend | iterations | residual | "
+         "max diff |\n"
+      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& tc : cases) {
     const Cage& c = tc.cage;
     std::cerr << tc.cage.name << ": " << c.vertex_count() << " V, " << c.face_count() << " F\n";
-    const auto [topo, stencils] = osd_phases(c, tc.scheme, levels, runs);
-    SubdivisionResult r;
-    const double sub =
-        time_median(runs, [&] { r = subdivide(c, {.scheme = tc.scheme, .levels = levels}); });
-    SubdivisionResult rl;
-    const double lim = time_median(runs, [&] {
-      rl = subdivide(c, {.scheme = tc.scheme, .levels = levels, .compute_limit = true});
-    });
-    std::string om_loop = "-", om_bf = "-";
-    if (tc.scheme == SubdivisionScheme::loop) {
-      om_loop =
-          fmt(time_median(runs, [&] { subdivide_baseline(c, BaselineSubdivision::loop, levels); }));
-      om_bf = fmt(time_median(
-          runs, [&] { subdivide_baseline(c, BaselineSubdivision::modified_butterfly, levels); }));
-    }
-    const double nnz = static_cast<double>(r.S.nonZeros());
-    table << "| " << c.name << " | " << tc.scheme_name << " | " << c.vertex_count() << " / "
-          << c.face_count() << " | " << r.positions.rows() << " / " << r.face_sizes.size() << " | "
-          << fmt(topo) << " | " << fmt(stencils) << " | " << fmt(sub) << " | " << fmt(lim) << " | "
-          << static_cast<long>(nnz) << " | " << fmt(nnz / static_cast<double>(r.S.rows()), 1)
-          << " | " << om_loop << " | " << om_bf << " |\n";
-    std::cerr << "  refined in " << sub << " s (OSD " << topo << " + " << stencils << "), limit "
-              << lim << " s\n";
-
-    // the scene path: a glTF-like mesh (per-corner vertices, UVs) welded,
-    // refined (limit) and rebuilt into a triangle primitive
-    if (tc.scheme == SubdivisionScheme::catmark) {
-      const Mesh src = gltf_like_mesh(c);
-      SubdivideMeshReport rep;
-      Mesh work;
-      const double total = time_median(runs, [&] {
-        work = src;
-        rep = subdivide_mesh(work,
-                             {.scheme = SubdivisionScheme::loop, .refinement = {.levels = levels}});
+    if (!solve_only) {
+      const auto [topo, stencils] = osd_phases(c, tc.scheme, levels, runs);
+      SubdivisionResult r;
+      const double sub =
+          time_median(runs, [&] { r = subdivide(c, {.scheme = tc.scheme, .levels = levels}); });
+      SubdivisionResult rl;
+      const double lim = time_median(runs, [&] {
+        rl = subdivide(c, {.scheme = tc.scheme, .levels = levels, .compute_limit = true});
       });
-      scene_table << "| " << c.name << " as glTF triangles (" << src.primitives[0].vertex_count()
-                  << " vertices, " << src.primitives[0].face_count()
-                  << " triangles, TEXCOORD_0) | loop limit | " << rep.output_vertices << " / "
-                  << work.primitives[0].face_count() << " | " << fmt(rep.refine_seconds) << " | "
-                  << fmt(rep.rebuild_seconds) << " | " << fmt(total) << " |\n";
+      std::string om_loop = "-", om_bf = "-";
+      if (tc.scheme == SubdivisionScheme::loop) {
+        om_loop = fmt(
+            time_median(runs, [&] { subdivide_baseline(c, BaselineSubdivision::loop, levels); }));
+        om_bf = fmt(time_median(
+            runs, [&] { subdivide_baseline(c, BaselineSubdivision::modified_butterfly, levels); }));
+      }
+      const double nnz = static_cast<double>(r.S.nonZeros());
+      table << "| " << c.name << " | " << tc.scheme_name << " | " << c.vertex_count() << " / "
+            << c.face_count() << " | " << r.positions.rows() << " / " << r.face_sizes.size()
+            << " | " << fmt(topo) << " | " << fmt(stencils) << " | " << fmt(sub) << " | "
+            << fmt(lim) << " | " << static_cast<long>(nnz) << " | "
+            << fmt(nnz / static_cast<double>(r.S.rows()), 1) << " | " << om_loop << " | " << om_bf
+            << " |\n";
+      std::cerr << "  refined in " << sub << " s (OSD " << topo << " + " << stencils << "), limit "
+                << lim << " s\n";
+
+      // the scene path: a glTF-like mesh (per-corner vertices, UVs) welded,
+      // refined (limit) and rebuilt into a triangle primitive
+      if (tc.scheme == SubdivisionScheme::catmark) {
+        const Mesh src = gltf_like_mesh(c);
+        SubdivideMeshReport rep;
+        Mesh work;
+        const double total = time_median(runs, [&] {
+          work = src;
+          rep = subdivide_mesh(
+              work, {.scheme = SubdivisionScheme::loop, .refinement = {.levels = levels}});
+        });
+        scene_table << "| " << c.name << " as glTF triangles (" << src.primitives[0].vertex_count()
+                    << " vertices, " << src.primitives[0].face_count()
+                    << " triangles, TEXCOORD_0) | loop limit | " << rep.output_vertices << " / "
+                    << work.primitives[0].face_count() << " | " << fmt(rep.refine_seconds) << " | "
+                    << fmt(rep.rebuild_seconds) << " | " << fmt(total) << " |\n";
+      }
     }
 
     // refinement + the global solve on the level-`solve_levels` connectivity,
     // what `fairmesh subdivide --mode interpolate|approximate` runs per mesh
+    const double cage_diag =
+        (c.positions.colwise().maxCoeff() - c.positions.colwise().minCoeff()).norm();
     for (auto mode : {FairSubdivisionMode::interpolate, FairSubdivisionMode::approximate}) {
-      std::vector<double> refine, assembly, analysis, factor, solve, total;
-      PrecomputeReport pre;
-      std::size_t fine_vertices = 0;
-      for (int run = 0; run < runs; ++run) {
-        const auto t0 = Clock::now();
-        const auto rs = subdivide(c, {.scheme = tc.scheme, .levels = solve_levels});
-        refine.push_back(seconds_since(t0));
-        FairSubdivisionSolver solver(c, rs, {.mode = mode, .feature_sharpness = 1e9});
-        pre = solver.precompute();
-        const auto fr = solver.solve(c.positions);
-        total.push_back(seconds_since(t0));
-        assembly.push_back(pre.assembly_seconds);
-        analysis.push_back(pre.analysis_seconds);
-        factor.push_back(pre.factorization_seconds);
-        solve.push_back(fr.solve_seconds);
-        fine_vertices = static_cast<std::size_t>(rs.positions.rows());
+      Positions first;  // the first backend's result, what the others are compared with
+      for (SolverBackend backend : solve_backends) {
+        Positions X;
+        std::vector<double> refine, assembly, analysis, factor, solve, total;
+        PrecomputeReport pre;
+        std::size_t fine_vertices = 0;
+        int iterations = 0;
+        double residual = 0;
+        for (int run = 0; run < runs; ++run) {
+          const auto t0 = Clock::now();
+          const auto rs = subdivide(c, {.scheme = tc.scheme, .levels = solve_levels});
+          refine.push_back(seconds_since(t0));
+          FairSubdivisionOptions fo{.mode = mode, .feature_sharpness = 1e9};
+          fo.solver.backend = backend;
+          fo.solver.threads = solve_threads;
+          FairSubdivisionSolver solver(c, rs, fo);
+          pre = solver.precompute();
+          const auto fr = solver.solve(c.positions);
+          iterations = fr.iterations;
+          residual = fr.residual;
+          X = fr.positions;
+          total.push_back(seconds_since(t0));
+          assembly.push_back(pre.assembly_seconds);
+          analysis.push_back(pre.analysis_seconds);
+          factor.push_back(pre.factorization_seconds);
+          solve.push_back(fr.solve_seconds);
+          fine_vertices = static_cast<std::size_t>(rs.positions.rows());
+        }
+        const char* mname =
+            mode == FairSubdivisionMode::interpolate ? "interpolate" : "approximate";
+        solve_table << "| " << c.name << " (" << c.face_count() << " F) | " << mname << " | "
+                    << solve_levels << " | " << fine_vertices << " | " << pre.unknowns << " | "
+                    << pre.nnz_factor << " | " << fmt(median(refine)) << " | "
+                    << fmt(median(assembly)) << " | " << fmt(median(analysis)) << " | "
+                    << fmt(median(factor)) << " | " << fmt(median(solve)) << " | "
+                    << fmt(median(total)) << " | " << to_string(pre.backend) << " | " << iterations
+                    << " | " << std::scientific << std::setprecision(1) << residual << " | "
+                    << (first.rows() ? (X - first).rowwise().norm().maxCoeff() / cage_diag : 0.0)
+                    << std::defaultfloat << " |\n";
+        if (first.rows() == 0) first = X;
+        std::cerr << "  " << mname << " level " << solve_levels << " " << to_string(pre.backend)
+                  << ": refine " << median(refine) << " s, analysis " << median(analysis)
+                  << " s, factor " << median(factor) << " s, solve " << median(solve)
+                  << " s, total " << median(total) << " s, " << iterations << " iterations\n";
       }
-      const char* mname = mode == FairSubdivisionMode::interpolate ? "interpolate" : "approximate";
-      solve_table << "| " << c.name << " (" << c.face_count() << " F) | " << mname << " | "
-                  << solve_levels << " | " << fine_vertices << " | " << pre.unknowns << " | "
-                  << pre.nnz_factor << " | " << fmt(median(refine)) << " | "
-                  << fmt(median(assembly)) << " | " << fmt(median(analysis)) << " | "
-                  << fmt(median(factor)) << " | " << fmt(median(solve)) << " | "
-                  << fmt(median(total)) << " | " << to_string(pre.backend) << " |\n";
-      std::cerr << "  " << mname << " level " << solve_levels << ": refine " << median(refine)
-                << " s, factor " << median(factor) << " s, total " << median(total) << " s\n";
     }
+  }
+  if (solve_only) {
+    std::cout << solve_table.str();
+    return 0;
   }
 
   // ---- fairness: interpolating and approximating schemes on three cages

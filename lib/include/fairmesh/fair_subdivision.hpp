@@ -77,6 +77,7 @@ struct FairSubdivisionResult {
   std::size_t feature_corners = 0;   ///< feature vertices without a curve row (corners, ends)
   PrecomputeReport precompute;
   double residual = 0;  ///< relative normal-equation residual of the solve
+  int iterations = 0;   ///< iterations of the surface solve (0 for a direct solve)
   double solve_seconds = 0;
   std::vector<std::string> warnings;
 };

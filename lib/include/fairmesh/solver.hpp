@@ -12,6 +12,7 @@
 //
 // or in one call: Positions X = optimize(problem, {.reference = V}).positions;
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -32,6 +33,12 @@ enum class SolverBackend {
   /// Jacobi-preconditioned conjugate gradient on the assembled system, started
   /// from the reference positions. For very large, well-conditioned systems.
   conjugate_gradient,
+  /// Conjugate gradient preconditioned by a multigrid V-cycle over a nested mesh
+  /// hierarchy (SolverOptions::hierarchy, e.g. subdivision levels): Galerkin
+  /// coarse operators P^T M P, Gauss-Seidel smoothing, CHOLMOD on the coarsest
+  /// level. Converges in a few tens of iterations whatever the conditioning
+  /// (fairness-only systems such as subdivision interpolation). Needs a hierarchy.
+  multigrid,
 };
 
 /// Fill-reducing ordering for the direct backends.
@@ -39,6 +46,17 @@ enum class Ordering {
   metis,      ///< nested dissection (best for surface meshes beyond ~10k vertices)
   amd,        ///< approximate minimum degree (fast analysis, more fill)
   automatic,  ///< CHOLMOD's own choice (tries AMD, then METIS if the fill is high)
+};
+
+/// Nested levels of a mesh for SolverBackend::multigrid, coarsest first. The
+/// last level's vertices are the Problem's vertices.
+struct MultigridHierarchy {
+  /// prolongation[l]: #V_{l+1} by #V_l, vertex values of level l interpolated
+  /// to level l + 1 (for subdivision: the scheme's refinement weights).
+  std::vector<SparseMatrix> prolongation;
+  /// vertex_child[l][v]: the vertex of level l + 1 that vertex v of level l
+  /// becomes (a pin there also fixes v in the coarse correction).
+  std::vector<std::vector<std::uint32_t>> vertex_child;
 };
 
 struct SolverOptions {
@@ -49,9 +67,13 @@ struct SolverOptions {
   int threads = 0;
   /// automatic: largest number of unknowns always solved directly.
   int auto_direct_limit = 200000;
-  /// conjugate_gradient: relative residual |A^T A x - A^T b| / |A^T b| to reach.
+  /// A nested hierarchy of the problem's mesh (required by multigrid). With it,
+  /// automatic picks multigrid from `auto_multigrid_min` unknowns on.
+  std::shared_ptr<const MultigridHierarchy> hierarchy;
+  int auto_multigrid_min = 20000;
+  /// conjugate_gradient, multigrid: relative residual |A^T A x - A^T b| / |A^T b| to reach.
   double cg_tolerance = 1e-10;
-  /// conjugate_gradient: iteration limit (not converging is reported, not thrown).
+  /// conjugate_gradient, multigrid: iteration limit (not converging is reported, not thrown).
   int cg_max_iterations = 20000;
   /// Compute and report the energy of each term before and after the solve
   /// (one extra pass over A per solve).
@@ -136,7 +158,8 @@ class Optimizer {
 SolveResult optimize(const Problem& problem, const Targets& targets,
                      const SolverOptions& options = {}, const Progress& progress = {});
 
-/// Human-readable backend name ("cholmod", "eigen_ldlt", "conjugate_gradient", "automatic").
+/// Human-readable backend name ("cholmod", "eigen_ldlt", "conjugate_gradient", "multigrid",
+/// "automatic").
 const char* to_string(SolverBackend backend);
 
 }  // namespace fairmesh

@@ -210,6 +210,13 @@ struct SubdivisionResult {
   Positions limit_positions;
   Positions limit_normals;
   SparseMatrix limit_S;
+  /// The refinement one level at a time, for solvers that work on the hierarchy
+  /// (SolverBackend::multigrid): level_refinement[l] is #V_{l+1} by #V_l (level 0
+  /// = the cage, so S = level_refinement[K-1] * ... * level_refinement[0]), and
+  /// level_vertex_child[l][v] is the level-(l+1) vertex that vertex v of level l
+  /// becomes. K entries each (none for K = 0).
+  std::vector<SparseMatrix> level_refinement;
+  std::vector<std::vector<std::uint32_t>> level_vertex_child;
 
   // ---- attributes and bookkeeping
   std::vector<RefinedFaceVaryingChannel> face_varying;  ///< one per cage channel
