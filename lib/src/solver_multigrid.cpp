@@ -78,47 +78,30 @@ void apply(const SparseMatrix& R, const Block& X, Block& Y, int threads) {
   multiply_any(R, X, Y, threads);
 }
 
-// Rows per Gauss-Seidel block (see gauss_seidel_sweep); fixed, so the blocks
-// and hence the iterates do not depend on the thread count.
-constexpr Eigen::Index gs_block = 16384;
-
 // One Gauss-Seidel sweep on A x = b in place, rows in increasing (forward) or
-// decreasing order; K as in spmm (k <= 8 when K = 0). Systems larger than
-// parallel_threshold are cut into fixed blocks of consecutive rows swept in
-// parallel, each reading the other blocks' values from before the sweep
-// (hybrid Gauss-Seidel / block Jacobi). After the breadth-first renumbering a
-// block is a band of the mesh, so only its edge rows see old values; the
-// backward sweep is the forward one's adjoint, so the V-cycle stays symmetric.
+// decreasing order; K as in spmm (k <= 8 when K = 0).
 template <int K>
 void gauss_seidel_sweep(const SymmetricMatrix& A, const std::vector<double>& inv_diag,
-                        const Block& b, Block& x, bool forward, Block& before, int threads) {
+                        const Block& b, Block& x, bool forward) {
   const Eigen::Index n = A.rows(), k = K > 0 ? K : b.cols();
   const int* outer = A.outerIndexPtr();
   const int* inner = A.innerIndexPtr();
   const double* val = A.valuePtr();
   const double* bd = b.data();
   double* xd = x.data();
-  const Eigen::Index blocks = n > parallel_threshold ? (n + gs_block - 1) / gs_block : 1;
-  if (blocks > 1) before = x;
-  const double* od = blocks > 1 ? before.data() : xd;
-#pragma omp parallel for schedule(static) num_threads(threads) if (blocks > 1)
-  for (Eigen::Index blk = 0; blk < blocks; ++blk) {
-    const Eigen::Index lo = blk * gs_block, hi = blocks > 1 ? std::min(n, lo + gs_block) : n;
-    double s[K > 0 ? K : 8];
-    for (Eigen::Index step = lo; step < hi; ++step) {
-      const Eigen::Index j = forward ? step : hi - 1 - (step - lo);
-      for (Eigen::Index c = 0; c < k; ++c) s[c] = bd[j * k + c];
-      for (int p = outer[j]; p < outer[j + 1]; ++p) {
-        const double a = val[p];
-        const Eigen::Index i = inner[p];
-        const double* xi = (i >= lo && i < hi ? xd : od) + i * k;
-        for (Eigen::Index c = 0; c < k; ++c) s[c] -= a * xi[c];
-      }
-      // the loop above also took the diagonal term a_jj x_j away: add it back
-      const double d = inv_diag[static_cast<std::size_t>(j)];
-      double* xj = xd + j * k;
-      for (Eigen::Index c = 0; c < k; ++c) xj[c] += s[c] * d;
+  double s[K > 0 ? K : 8];
+  for (Eigen::Index step = 0; step < n; ++step) {
+    const Eigen::Index j = forward ? step : n - 1 - step;
+    for (Eigen::Index c = 0; c < k; ++c) s[c] = bd[j * k + c];
+    for (int p = outer[j]; p < outer[j + 1]; ++p) {
+      const double a = val[p];
+      const double* xi = xd + static_cast<Eigen::Index>(inner[p]) * k;
+      for (Eigen::Index c = 0; c < k; ++c) s[c] -= a * xi[c];
     }
+    // the loop above also took the diagonal term a_jj x_j away: add it back
+    const double d = inv_diag[static_cast<std::size_t>(j)];
+    double* xj = xd + j * k;
+    for (Eigen::Index c = 0; c < k; ++c) xj[c] += s[c] * d;
   }
 }
 
@@ -333,8 +316,8 @@ struct Level {
   SymmetricMatrix A_own;  // Galerkin operator (levels below the finest)
   const SymmetricMatrix* A = nullptr;
   std::vector<double> inv_diag;
-  SparseMatrix P, PT;        // to the next coarser level: #this by #coarser, and its transpose
-  Block x, b, r, t, before;  // V-cycle work vectors
+  SparseMatrix P, PT;  // to the next coarser level: #this by #coarser, and its transpose
+  Block x, b, r, t;    // V-cycle work vectors
 };
 
 class MultigridBackend final : public Backend {
@@ -520,11 +503,11 @@ class MultigridBackend final : public Backend {
         bytes + cs.memory_bytes + static_cast<std::size_t>(M.rows()) * sizeof(double) * 3 * 10;
   }
 
-  static void gauss_seidel(Level& v, const Block& b, Block& x, bool forward, int threads) {
+  static void gauss_seidel(const Level& v, const Block& b, Block& x, bool forward) {
     if (b.cols() == 3)
-      gauss_seidel_sweep<3>(*v.A, v.inv_diag, b, x, forward, v.before, threads);
+      gauss_seidel_sweep<3>(*v.A, v.inv_diag, b, x, forward);
     else
-      gauss_seidel_sweep<0>(*v.A, v.inv_diag, b, x, forward, v.before, threads);
+      gauss_seidel_sweep<0>(*v.A, v.inv_diag, b, x, forward);
   }
 
   // z = V-cycle approximation of A_l^-1 r (zero initial guess).
@@ -549,7 +532,7 @@ class MultigridBackend final : public Backend {
       return;
     }
     z.setZero(r.rows(), k);
-    gauss_seidel(v, r, z, true, threads);
+    gauss_seidel(v, r, z, true);
     multiply(*v.A, z, v.t, threads);
     v.r = r - v.t;
     Block rc, ec;
@@ -557,7 +540,7 @@ class MultigridBackend final : public Backend {
     vcycle(l + 1, rc, ec, threads);
     apply(v.P, ec, v.t, threads);
     z += v.t;
-    gauss_seidel(v, r, z, false, threads);
+    gauss_seidel(v, r, z, false);
   }
 
   SolverOptions options_;
