@@ -71,7 +71,7 @@ TEST_CASE("cli: denoise and run --stage denoise give the same glb; report; error
   CHECK(r.err.find("missing.glb") != std::string::npos);
   CHECK_FALSE(fs::exists(dir / "c.glb"));
   r = run("denoise " + quote(dir / "in.glb") + " " + quote(dir / "in.glb"));
-  CHECK(r.code == 1);  // never overwrites the input without --in-place
+  CHECK(r.code == 4);  // never overwrites the input without --in-place (output error)
 }
 
 #endif

@@ -89,7 +89,7 @@ void check_not_input(const std::string& input, const std::string& output, bool i
   namespace fs = std::filesystem;
   std::error_code ec;
   if (!in_place && fs::exists(output, ec) && fs::equivalent(input, output, ec))
-    throw InvalidArgument(output + ": is the input file; pass --in-place to overwrite it");
+    throw OutputError(output + ": is the input file; pass --in-place to overwrite it");
 }
 
 }  // namespace fairmesh::cli
