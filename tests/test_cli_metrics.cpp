@@ -169,7 +169,7 @@ TEST_CASE("cli: noise and compare errors map to exit codes") {
   CHECK(cli("noise \"" + a.string() + "\" \"" + out.string() + "\" --sigma 0.1 --mode sideways")
             .code == 1);
   CHECK(cli("noise \"" + a.string() + "\" \"" + a.string() + "\" --sigma 0.1").code ==
-        1);  // own input
+        4);  // own input: an output error, as in every command
   CHECK(cli("noise missing.off \"" + out.string() + "\" --sigma 0.1").code == 2);
   CHECK_FALSE(fs::exists(out));
   const Run r = cli("compare \"" + a.string() + "\" missing.off");
