@@ -45,6 +45,7 @@ struct FairSubdivisionSolver::Impl {
   std::size_t reference_rows = 0;               // then reference rows (fine vertex order)
   std::vector<std::uint32_t> reference_vertices;
   std::unique_ptr<Optimizer> surface;
+  bool displacement = false;  // Laplacian targets L * reference (FairnessOperator::displacement)
 };
 
 FairSubdivisionSolver::FairSubdivisionSolver(const Cage& cage, const SubdivisionResult& r,
@@ -150,17 +151,55 @@ FairSubdivisionSolver::FairSubdivisionSolver(const Cage& cage, const Subdivision
   }
 
   // ---- the surface's fairness operator
+  Triangles F(static_cast<Eigen::Index>(r.triangles.size() / 3), 3);
+  for (Eigen::Index t = 0; t < F.rows(); ++t)
+    for (int k = 0; k < 3; ++k)
+      F(t, k) = static_cast<int>(r.triangles[static_cast<std::size_t>(3 * t + k)]);
   SparseMatrix L;
-  if (options.weights == LaplacianWeights::uniform) {
+  Eigen::VectorXd row_weight = Eigen::VectorXd::Ones(nfine);
+  m.displacement = options.fairness == FairnessOperator::displacement;
+  if (m.displacement) {
+    // Thin-plate energy of the displacement d = x - reference on the fine mesh:
+    // sum_i A_i |Delta d|_i^2 with Delta_i ~ (L_i d) / A_i for the row-normalised
+    // cotangent Laplacian (signed weights: the Laplace-Beltrami operator, not a
+    // convex combination), so row i is weighted by 1 / sqrt(A_i). A_i is the cage
+    // area per fine vertex: the size the interpolating surface has there (the
+    // limit surface shrinks where the cage bends sharply).
+    LaplacianOptions lo;
+    lo.weights = LaplacianWeights::cotangent;
+    lo.clamp_negative = false;
+    L = laplacian(r.positions, F, lo);
+    std::vector<double> cage_area(cage.face_count(), 0.0), fine_faces(cage.face_count(), 0.0);
+    std::size_t c0 = 0;
+    for (std::size_t f = 0; f < cage.face_count(); ++f) {
+      const auto corner = [&](std::uint32_t i) -> Eigen::Vector3d {
+        return cage.positions.row(cage.face_indices[c0 + i]).transpose();
+      };
+      for (std::uint32_t i = 1; i + 1 < cage.face_sizes[f]; ++i)
+        cage_area[f] += 0.5 * (corner(i) - corner(0)).cross(corner(i + 1) - corner(0)).norm();
+      c0 += cage.face_sizes[f];
+    }
+    for (std::uint32_t parent : r.face_parent) fine_faces[parent] += 1.0;
+    Eigen::VectorXd area = Eigen::VectorXd::Zero(nfine);
+    std::size_t k0 = 0;
+    for (std::size_t f = 0; f < r.face_sizes.size(); ++f) {
+      const std::uint32_t parent = r.face_parent[f];
+      const double a = cage_area[parent] / (fine_faces[parent] * r.face_sizes[f]);
+      for (std::uint32_t i = 0; i < r.face_sizes[f]; ++i) area(r.face_indices[k0 + i]) += a;
+      k0 += r.face_sizes[f];
+    }
+    const double mean_area = area.mean();
+    if (!(mean_area > 0.0))
+      throw InvalidArgument(who + ": the cage has no area (all faces degenerate)");
+    // degenerate cage faces: floor the area so that no weight is infinite
+    for (Eigen::Index v = 0; v < nfine; ++v)
+      row_weight(v) = 1.0 / std::sqrt(std::max(area(v) / mean_area, 1e-6));
+  } else if (options.weights == LaplacianWeights::uniform) {
     std::vector<std::array<int, 2>> edges(r.edges.size());
     for (std::size_t e = 0; e < r.edges.size(); ++e)
       edges[e] = {static_cast<int>(r.edges[e][0]), static_cast<int>(r.edges[e][1])};
     L = uniform_laplacian(static_cast<int>(nfine), edges);
   } else {
-    Triangles F(static_cast<Eigen::Index>(r.triangles.size() / 3), 3);
-    for (Eigen::Index t = 0; t < F.rows(); ++t)
-      for (int k = 0; k < 3; ++k)
-        F(t, k) = static_cast<int>(r.triangles[static_cast<std::size_t>(3 * t + k)]);
     LaplacianOptions lo;
     lo.weights = options.weights;
     L = laplacian(use_limit ? r.limit_positions : r.positions, F, lo);
@@ -170,7 +209,7 @@ FairSubdivisionSolver::FairSubdivisionSolver(const Cage& cage, const Subdivision
   p.laplacian = std::move(L);
   // feature vertices are held by their curves: no surface row of their own
   // (a one-sided umbrella would pull the surface off the feature line)
-  p.laplacian_weights = Eigen::VectorXd::Ones(nfine);
+  p.laplacian_weights = std::move(row_weight);
   for (std::uint32_t v : m.features) p.laplacian_weights(v) = 0.0;
 
   // ---- surface constraints
@@ -289,6 +328,7 @@ FairSubdivisionResult FairSubdivisionSolver::solve(const Positions& P, const Pro
   const Problem& p = m.surface->problem();
   Targets t;
   t.reference = reference;
+  if (m.displacement) t.laplacian_targets = p.laplacian * reference;
   if (!p.pinned.empty()) {
     t.pin_targets.resize(static_cast<Eigen::Index>(p.pinned.size()), 3);
     for (std::size_t k = 0; k < p.pinned.size(); ++k) {

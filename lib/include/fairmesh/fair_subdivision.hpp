@@ -1,13 +1,16 @@
 #pragma once
 // Geometric modelling with subdivision connectivity (METHOD.md §3.3): the cage is
 // refined K times for its connectivity only (subdivision.hpp), then the fine
-// positions come from ONE global least-squares solve of the fairness operator,
+// positions come from ONE global least-squares solve of the fairness energy
+// E(X) = sum_i w_i^2 |L_i (X - R)|^2 (FairnessOperator::displacement, the default:
+// L the cotangent Laplacian of the fine mesh, w_i^2 = 1 / (cage area per fine
+// vertex), R the reference (limit) surface: a thin-plate displacement of the
+// limit surface) or E(X) = sum_i |L_i X|^2 (FairnessOperator::position, the
+// uniform umbrella of least-squares meshes, Sorkine & Cohen-Or 2004):
 //
-//   interpolate:  min sum_i |L_i X|^2   with the cage vertices' fine images pinned
-//                 to the cage positions (least-squares meshes, Sorkine & Cohen-Or
-//                 2004, on subdivision connectivity): a fair surface through the
-//                 control points;
-//   approximate:  min sum_i |L_i X|^2 + lambda^2 sum_f |mean_{v in f} x_v - b_f|^2
+//   interpolate:  min E(X)   with the cage vertices' fine images pinned to the
+//                 cage positions: a fair surface through the control points;
+//   approximate:  min E(X) + lambda^2 sum_f |mean_{v in f} x_v - b_f|^2
 //                 (+ optional soft rows): the fine vertices inside each cage face
 //                 f (Catmull-Clark level 1: its face point) keep that face's
 //                 barycenter b_f; the surface passes near, not through, the
@@ -34,6 +37,23 @@
 
 namespace fairmesh {
 
+/// What the surface solve makes fair.
+enum class FairnessOperator {
+  /// The displacement from the reference surface r (the limit surface by
+  /// default): min sum_i |L_i (x - r)|^2 / A_i with L the signed cotangent
+  /// Laplace-Beltrami operator of the level-K refined mesh (S * cage, rows
+  /// normalised) and A_i the cage area per fine vertex (each cage face's area
+  /// spread evenly over its fine faces, normalised to mean 1): a thin-plate
+  /// displacement field on the reference surface, which is the fairest surface
+  /// of the connectivity. `weights` is not used.
+  displacement,
+  /// The positions themselves: min sum_i |L_i x|^2 with `weights` and unit row
+  /// weights (least-squares meshes on the fine connectivity). With uniform
+  /// weights it is anisotropic on Catmull-Clark meshes (4 edge neighbours, no
+  /// diagonals) and blind to the cage's face sizes.
+  position,
+};
+
 enum class FairSubdivisionMode {
   interpolate,  ///< pass through the cage vertices (pins or strong soft rows)
   approximate,  ///< keep the cage faces' barycenters
@@ -41,9 +61,11 @@ enum class FairSubdivisionMode {
 
 struct FairSubdivisionOptions {
   FairSubdivisionMode mode = FairSubdivisionMode::interpolate;
-  /// Fairness operator. uniform: umbrella over the fine mesh's own edges (4
-  /// neighbours on Catmull-Clark quads). Other schemes are built on the
-  /// triangulated fine mesh with the reference positions as geometry.
+  /// What the surface solve makes fair (docs/subdivision.md, "Fairness").
+  FairnessOperator fairness = FairnessOperator::displacement;
+  /// Fairness operator of FairnessOperator::position. uniform: umbrella over the fine mesh's own
+  /// edges (4 neighbours on Catmull-Clark quads). Other schemes are built on the triangulated fine
+  /// mesh with the reference positions as geometry.
   LaplacianWeights weights = LaplacianWeights::uniform;
   /// interpolate: pin the cage vertices' images exactly (hard constraints). False:
   /// soft rows of weight control_weight instead.
