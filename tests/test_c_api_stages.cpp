@@ -230,6 +230,7 @@ TEST_CASE("c api: typed option defaults are the C++ defaults") {
   CHECK(sd.reference_weight == sdc.fair.reference_weight);
   CHECK(sd.weld == (sdc.cage.weld ? 1 : 0));
   CHECK(sd.triangulate == (sdc.triangulate ? 1 : 0));
+  CHECK(sd.fairness == static_cast<int>(sdc.fair.fairness));
 
   fm_fit_options f;
   fm_fit_options_default(&f);

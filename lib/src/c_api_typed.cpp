@@ -174,6 +174,9 @@ const TypedStage& subdivide_table() {
           FM_FIELD(T, reference_weight, number),
           FM_FIELD(T, feature_curves, boolean),
           FM_FIELD(T, triangulate, boolean),
+          FM_CHOICE(
+              T, fairness, "fairness", (Names{"displacement", "position"}),
+              (Names{"FM_SUBDIVIDE_FAIRNESS_DISPLACEMENT", "FM_SUBDIVIDE_FAIRNESS_POSITION"})),
       }};
   return t;
 }

@@ -91,12 +91,14 @@ StageInfo subdivide_stage_info() {
       choice_option("crease_method", "decay of semi-sharp creases", "uniform",
                     {"uniform", "chaikin"}),
       bool_option("smooth_triangles", "catmark: smooth-triangle weights on triangle faces", false),
-      bool_option("creases", "read crease tags (glTF mesh.extras.fairmesh_creases, OBJ t crease/corner)", true),
+      bool_option("creases",
+                  "read crease tags (glTF mesh.extras.fairmesh_creases, OBJ t crease/corner)",
+                  true),
       bool_option("weld", "merge bit-identical positions into one cage vertex (seams stay closed)",
                   true),
       integer_option("max_faces", "refuse refinements beyond this many fine faces per mesh",
                      67108864, 1, 1e12),
-      choice_option("weights", "interpolate/approximate: Laplacian weights", "uniform",
+      choice_option("weights", "fairness=position: Laplacian weights", "uniform",
                     {"uniform", "cotangent", "inverse_distance", "mean_value"}),
       choice_option(
           "pins", "interpolate: the cage vertices are exact (hard) or weighted (soft) constraints",
@@ -115,6 +117,11 @@ StageInfo subdivide_stage_info() {
                   true),
       bool_option("triangulate", "write triangles (false keeps the fine quads, for OBJ/PLY/OFF)",
                   true),
+      choice_option("fairness",
+                    "interpolate/approximate: what the solve makes fair: the displacement from "
+                    "the limit surface (thin plate, cotangent, area-weighted) or the positions "
+                    "(umbrella with `weights`)",
+                    "displacement", {"displacement", "position"}),
   };
   info.create = [](const StageOptions& o) {
     SubdivideMeshOptions s;
@@ -132,6 +139,8 @@ StageInfo subdivide_stage_info() {
                      : w == "inverse_distance" ? LaplacianWeights::inverse_distance
                      : w == "mean_value"       ? LaplacianWeights::mean_value
                                                : LaplacianWeights::uniform;
+    s.fair.fairness = option_string(o, "fairness") == "position" ? FairnessOperator::position
+                                                                 : FairnessOperator::displacement;
     s.fair.barycenter_weight = option_number(o, "barycenter_weight");
     s.fair.reference_weight = option_number(o, "reference_weight");
     s.fair.hard_pins = option_string(o, "pins") == "hard";

@@ -1473,6 +1473,7 @@ static void test_typed_defaults(void) {
                                      "corners-plus2", "boundaries",   "all"};
   static const char* const crease[] = {"uniform", "chaikin"};
   static const char* const pins[] = {"hard", "soft"};
+  static const char* const fairness[] = {"displacement", "position"};
   static const char* const surface[] = {"limit", "refined"};
   static const char* const output[] = {"cage", "surface"};
   fm_denoise_options d;
@@ -1553,6 +1554,7 @@ static void test_typed_defaults(void) {
   check_default_number("subdivide", "reference_weight", sd.reference_weight);
   check_default_number("subdivide", "feature_curves", sd.feature_curves);
   check_default_number("subdivide", "triangulate", sd.triangulate);
+  check_default_choice("subdivide", "fairness", sd.fairness, fairness, 2);
   CHECK(g_defaults_checked - before + 1 == option_count("subdivide")); /* + creases */
 
   fm_fit_options_default(&f);

@@ -833,6 +833,13 @@ typedef enum fm_subdivide_pins {
   FM_SUBDIVIDE_PINS_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
 } fm_subdivide_pins;
 
+/** Subdivide (interpolate/approximate): what the surface solve makes fair. */
+typedef enum fm_subdivide_fairness {
+  FM_SUBDIVIDE_FAIRNESS_DISPLACEMENT = 0, /**< thin-plate displacement of the limit surface */
+  FM_SUBDIVIDE_FAIRNESS_POSITION = 1,     /**< the positions, with `weights` */
+  FM_SUBDIVIDE_FAIRNESS_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
+} fm_subdivide_fairness;
+
 /** Options of fm_subdivide (the "subdivide" stage). */
 typedef struct fm_subdivide_options {
   size_t size;
@@ -845,13 +852,14 @@ typedef struct fm_subdivide_options {
   int32_t smooth_triangles; /**< catmark: smooth-triangle weights on triangles [0] */
   int32_t weld;             /**< merge bit-identical positions into one cage vertex [1] */
   int64_t max_faces;        /**< refuse refinements beyond this many fine faces [2^26] */
-  int32_t weights;          /**< interpolate/approximate: fm_laplacian_weights [UNIFORM] */
+  int32_t weights;          /**< fairness position: fm_laplacian_weights [UNIFORM] */
   int32_t pins;             /**< interpolate: fm_subdivide_pins [HARD] */
   double control_weight;    /**< weight of soft control-vertex rows (pins soft: 0 = 10) [0] */
   double barycenter_weight; /**< approximate: weight of the cage face barycenter rows [1] */
   double reference_weight;  /**< interpolate/approximate: pull to the limit surface [0] */
   int32_t feature_curves;   /**< interpolate/approximate: creases and boundary first [1] */
   int32_t triangulate;      /**< write triangles (0 keeps the fine quads) [1] */
+  int32_t fairness;         /**< interpolate/approximate: fm_subdivide_fairness [DISPLACEMENT] */
 } fm_subdivide_options;
 FM_API fm_status fm_subdivide_options_init(fm_subdivide_options* options, size_t struct_size);
 static inline void fm_subdivide_options_default(fm_subdivide_options* options) {

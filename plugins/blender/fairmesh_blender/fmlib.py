@@ -306,6 +306,7 @@ class SubdivideOptions(_Versioned):
         ("reference_weight", _dbl),
         ("feature_curves", _i32),
         ("triangulate", _i32),
+        ("fairness", _i32),
     ]
     CHOICES = {
         "scheme": _SCHEMES,
@@ -315,6 +316,7 @@ class SubdivideOptions(_Versioned):
         "crease_method": ["uniform", "chaikin"],
         "weights": ["uniform", "cotangent", "inverse_distance", "mean_value"],
         "pins": ["hard", "soft"],
+        "fairness": ["displacement", "position"],
     }
     BOOLEANS = ("smooth_triangles", "weld", "feature_curves", "triangulate")
 
