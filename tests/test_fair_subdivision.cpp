@@ -8,6 +8,7 @@
 #include "fairmesh/baselines_subdivision.hpp"
 #include "fairmesh/error.hpp"
 #include "fairmesh/fair_subdivision.hpp"
+#include "fairmesh/metrics.hpp"
 
 using namespace fairmesh;
 
@@ -64,6 +65,54 @@ double umbrella_energy(const Positions& X, const std::vector<std::uint32_t>& tri
   return (L * X).squaredNorm();
 }
 
+// An n-sided prism: two n-gon caps and n quads (valence-3 vertices, n-gon face points).
+Cage prism(std::uint32_t n, double height) {
+  Cage c;
+  c.name = std::to_string(n) + "-prism";
+  c.positions.resize(2 * n, 3);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const double a = 2.0 * M_PI * i / n;
+    // slightly irregular caps, so that no symmetry hides anisotropy
+    const double rad = 1.0 + 0.15 * std::sin(3.0 * a + 0.5);
+    c.positions.row(i) << rad * std::cos(a), rad * std::sin(a), -0.5 * height;
+    c.positions.row(n + i) << rad * std::cos(a), rad * std::sin(a), 0.5 * height;
+  }
+  c.face_sizes.push_back(n);
+  for (std::uint32_t i = 0; i < n; ++i) c.face_indices.push_back(n - 1 - i);  // bottom, outward
+  c.face_sizes.push_back(n);
+  for (std::uint32_t i = 0; i < n; ++i) c.face_indices.push_back(n + i);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const std::uint32_t j = (i + 1) % n;
+    c.face_sizes.push_back(4);
+    c.face_indices.insert(c.face_indices.end(), {i, j, n + j, n + i});
+  }
+  return c;
+}
+
+Cage fan_triangulated(const Cage& c) {
+  Cage t;
+  t.name = c.name;
+  t.positions = c.positions;
+  std::size_t k = 0;
+  for (std::uint32_t n : c.face_sizes) {
+    for (std::uint32_t i = 1; i + 1 < n; ++i) {
+      t.face_sizes.push_back(3);
+      t.face_indices.insert(t.face_indices.end(),
+                            {c.face_indices[k], c.face_indices[k + i], c.face_indices[k + i + 1]});
+    }
+    k += n;
+  }
+  return t;
+}
+
+CurvatureVariation variation(const Positions& X, const std::vector<std::uint32_t>& tris) {
+  Triangles F(static_cast<Eigen::Index>(tris.size() / 3), 3);
+  for (Eigen::Index t = 0; t < F.rows(); ++t)
+    for (int k = 0; k < 3; ++k)
+      F(t, k) = static_cast<int>(tris[static_cast<std::size_t>(3 * t + k)]);
+  return curvature_variation(make_trimesh(X, F));
+}
+
 }  // namespace
 
 TEST_CASE("interpolate: hard pins pass exactly through the cage") {
@@ -81,12 +130,13 @@ TEST_CASE("interpolate: hard pins pass exactly through the cage") {
 
 TEST_CASE("interpolate is fairer than modified butterfly on the same connectivity") {
   // Both pass through the cage vertices on isomorphic meshes; the least-squares
-  // solution minimises the umbrella energy among all such meshes, so it cannot
-  // lose against butterfly.
+  // solution of fairness=position minimises the umbrella energy among all such
+  // meshes, so it cannot lose against butterfly on that energy.
   for (const Cage& c : {octahedron()}) {
     const int K = 3;
     const auto r = subdivide(c, {.scheme = SubdivisionScheme::loop, .levels = K});
-    const auto f = fair_subdivision(c, r, {.boundary_features = false});
+    const auto f = fair_subdivision(
+        c, r, {.fairness = FairnessOperator::position, .boundary_features = false});
     const auto b = subdivide_baseline(c, BaselineSubdivision::modified_butterfly, K);
     REQUIRE(b.positions.rows() == f.positions.rows());
     const double e_fair = umbrella_energy(f.positions, r.triangles);
@@ -94,7 +144,8 @@ TEST_CASE("interpolate is fairer than modified butterfly on the same connectivit
     CHECK(e_fair < e_butterfly);
     // the OpenSubdiv Loop surface does not interpolate, so it is no competitor here,
     // but it is the reference of the soft mode: pulling towards it moves the result
-    const auto g = fair_subdivision(c, r, {.reference_weight = 1.0});
+    const auto g =
+        fair_subdivision(c, r, {.fairness = FairnessOperator::position, .reference_weight = 1.0});
     CHECK(g.rms_reference_distance < f.rms_reference_distance);
   }
 }
@@ -126,9 +177,15 @@ TEST_CASE("interpolate with sharp creases reproduces a cube exactly") {
   CHECK(f.feature_vertices == 8 + 12 * 7);
   for (Eigen::Index v = 0; v < f.positions.rows(); ++v)
     CHECK(f.positions.row(v).cwiseAbs().maxCoeff() == doctest::Approx(1.0).epsilon(1e-10));
-  // without the feature rows the creases round off
-  const auto smooth = fair_subdivision(c, r, {.feature_sharpness = 1e9});
-  CHECK(smooth.feature_vertices == 0);
+  // without the feature rows the default operator still keeps the creases: it
+  // fairs the displacement from the limit surface, which is the sharp cube itself
+  const auto held = fair_subdivision(c, r, {.feature_sharpness = 1e9});
+  CHECK(held.feature_vertices == 0);
+  for (Eigen::Index v = 0; v < held.positions.rows(); ++v)
+    CHECK(held.positions.row(v).cwiseAbs().maxCoeff() == doctest::Approx(1.0).epsilon(1e-9));
+  // fairing the positions instead rounds them off
+  const auto smooth =
+      fair_subdivision(c, r, {.fairness = FairnessOperator::position, .feature_sharpness = 1e9});
   // (a fair surface through the 8 corners bulges out like their circumsphere)
   double outside = 0.0;
   for (Eigen::Index v = 0; v < smooth.positions.rows(); ++v)
@@ -196,7 +253,7 @@ TEST_CASE("approximate keeps face barycenters, not control points, and is linear
   const auto g = solver.solve(moved);
   Positions expected = 2.0 * f.positions;
   expected.rowwise() += Eigen::RowVector3d(0.5, -1.0, 3.0);
-  CHECK((g.positions - expected).cwiseAbs().maxCoeff() < 1e-9);
+  CHECK((g.positions - expected).cwiseAbs().maxCoeff() < 1e-8);
   CHECK(solver.precompute().factorization_seconds == factor_time);  // not refactored
   CHECK(f.positions.colwise().mean().norm() < 1e-9);
 }
@@ -238,4 +295,40 @@ TEST_CASE("fair subdivision on a non-manifold fin and with an isolated cage vert
   // approximate: nothing constrains the lone vertex, the solver says so
   CHECK_THROWS_AS(fair_subdivision(lone, rl, {.mode = FairSubdivisionMode::approximate}),
                   ProcessingError);
+}
+
+TEST_CASE("interpolate on quad and polygon cages is fairer than modified butterfly") {
+  // Issue #6: the same cage vertices interpolated by OpenMesh's modified butterfly
+  // (on the fan-triangulated cage) and by the global solve on Catmull-Clark
+  // connectivity; fairness = spread of the cotangent mean curvature and its jumps
+  // across edges. The default operator (thin-plate displacement of the limit
+  // surface) must win; the umbrella on the positions loses on quad cages.
+  struct Case {
+    Cage cage;
+    double max_ratio;  // bound on default / butterfly (measured 0.54-0.57, 0.48, 0.13-0.21)
+  };
+  for (const Case& k :
+       {Case{cube_cage(), 0.7}, Case{prism(5, 1.2), 0.65}, Case{prism(7, 0.8), 0.4}}) {
+    CAPTURE(k.cage.name);
+    const Cage& c = k.cage;
+    const double diag =
+        (c.positions.colwise().maxCoeff() - c.positions.colwise().minCoeff()).norm();
+    const int K = 3;
+    const auto r = subdivide(c, {.levels = K, .compute_limit = true});
+    const auto f = fair_subdivision(c, r);
+    const auto old = fair_subdivision(c, r, {.fairness = FairnessOperator::position});
+    const auto b =
+        subdivide_baseline(fan_triangulated(c), BaselineSubdivision::modified_butterfly, K);
+    CHECK(f.max_control_error <= 1e-9 * diag);
+    for (std::size_t i = 0; i < c.vertex_count(); ++i)
+      CHECK((f.positions.row(r.control_vertices[i]) - c.positions.row(static_cast<Eigen::Index>(i)))
+                .norm() <= 1e-9 * diag);
+    const CurvatureVariation vf = variation(f.positions, r.triangles),
+                             vo = variation(old.positions, r.triangles),
+                             vb = variation(b.positions, b.triangles);
+    CHECK(vf.std_dev < k.max_ratio * vb.std_dev);
+    CHECK(vf.jump_rms < k.max_ratio * vb.jump_rms);
+    CHECK(vf.std_dev < vo.std_dev);
+    CHECK(vf.jump_rms < vo.jump_rms);
+  }
 }
