@@ -478,10 +478,18 @@ int main(int argc, char** argv) {
             true, nullptr);
     const auto rl = subdivide(
         tri, {.scheme = SubdivisionScheme::loop, .levels = fair_levels, .compute_limit = true});
+    // the default fairness (displacement from the limit surface) and the plain
+    // umbrella on the positions (fairness=position, the operator before issue #6)
+    const FairSubdivisionOptions position{.mode = FairSubdivisionMode::interpolate,
+                                          .fairness = FairnessOperator::position};
+    const std::string as_position = ", fairness=position";
     const auto fil = fair_subdivision(tri, rl, {.mode = FairSubdivisionMode::interpolate});
-    add_row("fairmesh interpolate (Loop connectivity" + on_tri + ")", fil.positions, rl.triangles,
-            rl.control_vertices, true, &rl.limit_positions);
     const std::string interp_name = "fairmesh interpolate (Loop connectivity" + on_tri + ")";
+    add_row(interp_name, fil.positions, rl.triangles, rl.control_vertices, true,
+            &rl.limit_positions);
+    const auto filp = fair_subdivision(tri, rl, position);
+    add_row(interp_name.substr(0, interp_name.size() - 1) + as_position + ")", filp.positions,
+            rl.triangles, rl.control_vertices, true, &rl.limit_positions);
     std::string interp_cc;
     std::optional<SubdivisionResult> rc;
     if (!triangles) {
@@ -492,6 +500,9 @@ int main(int argc, char** argv) {
       interp_cc = "fairmesh interpolate (Catmull-Clark connectivity)";
       add_row(interp_cc, fic.positions, rc->triangles, rc->control_vertices, true,
               &rc->limit_positions);
+      const auto ficp = fair_subdivision(cage, *rc, position);
+      add_row("fairmesh interpolate (Catmull-Clark connectivity" + as_position + ")",
+              ficp.positions, rc->triangles, rc->control_vertices, true, &rc->limit_positions);
     }
     // approximating: OpenSubdiv's limit surfaces and the barycenter mode
     if (triangles) {
@@ -506,13 +517,28 @@ int main(int argc, char** argv) {
       const auto fa = fair_subdivision(cage, *rc, {.mode = FairSubdivisionMode::approximate});
       add_row("fairmesh approximate (barycenters, Catmull-Clark)", fa.positions, rc->triangles,
               rc->control_vertices, false, &rc->limit_positions);
+      const auto fap = fair_subdivision(
+          cage, *rc,
+          {.mode = FairSubdivisionMode::approximate, .fairness = FairnessOperator::position});
+      add_row("fairmesh approximate (barycenters, Catmull-Clark" + as_position + ")", fap.positions,
+              rc->triangles, rc->control_vertices, false, &rc->limit_positions);
     } else {
       const auto fa = fair_subdivision(tri, rl, {.mode = FairSubdivisionMode::approximate});
       add_row("fairmesh approximate (barycenters)", fa.positions, rl.triangles, rl.control_vertices,
               false, &rl.limit_positions);
+      const auto fap = fair_subdivision(
+          tri, rl,
+          {.mode = FairSubdivisionMode::approximate, .fairness = FairnessOperator::position});
+      add_row("fairmesh approximate (barycenters" + as_position + ")", fap.positions, rl.triangles,
+              rl.control_vertices, false, &rl.limit_positions);
     }
     const auto& b = by_name.at("modified butterfly (OpenMesh" + on_tri + ")");
-    for (const std::string& n : {interp_name, interp_cc}) {
+    const std::string interp_cc_position =
+        interp_cc.empty() ? std::string()
+                          : "fairmesh interpolate (Catmull-Clark connectivity" + as_position + ")";
+    for (const std::string& n :
+         {interp_name, interp_name.substr(0, interp_name.size() - 1) + as_position + ")", interp_cc,
+          interp_cc_position}) {
       if (n.empty()) continue;
       const auto& f = by_name.at(n);
       const bool fairer = f.std_dev < b.std_dev && f.jump_rms < b.jump_rms;
@@ -626,7 +652,9 @@ int main(int argc, char** argv) {
       << scene_table.str() << "\n"
       << "## Refinement + global solve (level " << solve_levels << ")\n\n"
       << "What `fairmesh subdivide --mode interpolate|approximate` does per mesh: `subdivide()` "
-         "(*refine*), then `FairSubdivisionSolver` (uniform Laplacian over the fine mesh's edges; "
+         "(*refine*), then `FairSubdivisionSolver` (default fairness: signed cotangent Laplacian "
+         "of "
+         "the triangulated fine mesh, i.e. quad edges plus one diagonal on Catmull-Clark meshes; "
          "interpolate pins the cage vertices, approximate adds one barycenter row per cage face): "
          "*assembly*, *analysis* (fill-reducing ordering), *factor*, *solve*; *total* is the "
          "wall time of all of it. Medians of the runs; default solver options. Issue #6 target: "
@@ -640,7 +668,11 @@ int main(int argc, char** argv) {
          "fan-triangulated polygon cages; *own limit*: the OpenSubdiv limit surface of the same "
          "connectivity. Cages: `bunny_npm` simplified to 1000 triangles (quadric), `cube_quad` "
          "(8 V / 6 quads) and `double-torus-example` (genus 2, quads with 5-, 6- and 7-sided "
-         "faces), both from samples/data/meshes.\n\n"
+         "faces), both from samples/data/meshes. fairmesh rows use the default fairness "
+         "operator (`fairness=displacement`: thin-plate displacement of the limit surface, "
+         "signed cotangent Laplacian, rows weighted by 1/sqrt(cage area per vertex)); rows "
+         "marked *fairness=position* use the uniform umbrella on the positions instead (the "
+         "operator before).\n\n"
       << fair_table.str() << "\n"
       << "Interpolating schemes compared (ratios below 1: the global solve is fairer than "
          "butterfly on both measures):\n\n"
