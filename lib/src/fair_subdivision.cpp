@@ -188,12 +188,12 @@ FairSubdivisionSolver::FairSubdivisionSolver(const Cage& cage, const Subdivision
       for (std::uint32_t i = 0; i < r.face_sizes[f]; ++i) area(r.face_indices[k0 + i]) += a;
       k0 += r.face_sizes[f];
     }
+    // degenerate cage faces: floor the area so that no weight is infinite (a cage
+    // without any area keeps unit rows)
     const double mean_area = area.mean();
-    if (!(mean_area > 0.0))
-      throw InvalidArgument(who + ": the cage has no area (all faces degenerate)");
-    // degenerate cage faces: floor the area so that no weight is infinite
-    for (Eigen::Index v = 0; v < nfine; ++v)
-      row_weight(v) = 1.0 / std::sqrt(std::max(area(v) / mean_area, 1e-6));
+    if (mean_area > 0.0)
+      for (Eigen::Index v = 0; v < nfine; ++v)
+        row_weight(v) = 1.0 / std::sqrt(std::max(area(v) / mean_area, 1e-6));
   } else if (options.weights == LaplacianWeights::uniform) {
     std::vector<std::array<int, 2>> edges(r.edges.size());
     for (std::size_t e = 0; e < r.edges.size(); ++e)

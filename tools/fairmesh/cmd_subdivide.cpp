@@ -26,6 +26,7 @@ struct SubdivideArgs {
   std::string crease_method = "uniform";
   bool smooth_triangles = false;
   std::string weights = "uniform";
+  std::string fairness = "displacement";
   double barycenter_weight = 1.0;
   double reference_weight = 0.0;
   bool soft_pins = false;
@@ -76,6 +77,7 @@ int run(const SubdivideArgs& a, const GlobalFlags& flags) {
                {"weld", !a.no_weld},
                {"max_faces", a.max_faces},
                {"weights", weights},
+               {"fairness", a.fairness},
                {"pins", std::string(a.soft_pins ? "soft" : "hard")},
                {"control_weight", a.control_weight},
                {"barycenter_weight", a.barycenter_weight},
@@ -141,7 +143,11 @@ void add_subdivide_command(CLI::App& app, CommandContext& ctx) {
   sub->add_flag("--smooth-triangles", a->smooth_triangles,
                 "Catmull-Clark: smooth-triangle weights");
   sub->add_option("--weights", a->weights,
-                  "interpolate/approximate: uniform, cotangent, inverse-distance, mean-value")
+                  "fairness position: uniform, cotangent, inverse-distance, mean-value")
+      ->capture_default_str();
+  sub->add_option("--fairness", a->fairness,
+                  "interpolate/approximate: displacement (thin-plate displacement of the limit "
+                  "surface) or position (umbrella on the positions, --weights)")
       ->capture_default_str();
   sub->add_option("--barycenter-weight", a->barycenter_weight,
                   "approximate: weight of the face barycenter rows")
