@@ -835,8 +835,8 @@ typedef enum fm_subdivide_pins {
 
 /** Subdivide (interpolate/approximate): what the surface solve makes fair. */
 typedef enum fm_subdivide_fairness {
-  FM_SUBDIVIDE_FAIRNESS_DISPLACEMENT = 0, /**< thin-plate displacement of the limit surface */
-  FM_SUBDIVIDE_FAIRNESS_POSITION = 1,     /**< the positions, with `weights` */
+  FM_SUBDIVIDE_FAIRNESS_DISPLACEMENT = 0,     /**< thin-plate displacement of the limit surface */
+  FM_SUBDIVIDE_FAIRNESS_POSITION = 1,         /**< the positions, with `weights` */
   FM_SUBDIVIDE_FAIRNESS_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
 } fm_subdivide_fairness;
 
