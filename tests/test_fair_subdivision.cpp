@@ -332,3 +332,26 @@ TEST_CASE("interpolate on quad and polygon cages is fairer than modified butterf
     CHECK(vf.jump_rms < vo.jump_rms);
   }
 }
+
+TEST_CASE("interpolate (displacement) re-solves moved cages with one factorization") {
+  // the targets L * reference are linear in the cage: a similarity of the cage
+  // moves the result with it, without refactoring
+  const Cage c = prism(6, 1.0);
+  const auto r = subdivide(c, {.levels = 3, .compute_limit = true});
+  FairSubdivisionSolver solver(c, r);
+  const auto f = solver.solve(c.positions);
+  const auto factor_time = solver.precompute().factorization_seconds;
+  Eigen::Matrix3d R;
+  R = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized());
+  Positions moved = 1.5 * c.positions * R.transpose();
+  moved.rowwise() += Eigen::RowVector3d(-2.0, 0.5, 1.0);
+  const auto g = solver.solve(moved);
+  Positions expected = 1.5 * f.positions * R.transpose();
+  expected.rowwise() += Eigen::RowVector3d(-2.0, 0.5, 1.0);
+  CHECK((g.positions - expected).cwiseAbs().maxCoeff() < 1e-8);
+  CHECK(g.max_control_error < 1e-12);
+  CHECK(solver.precompute().factorization_seconds == factor_time);
+  // and it differs from the position umbrella (the option is honoured)
+  const auto old = fair_subdivision(c, r, {.fairness = FairnessOperator::position});
+  CHECK((old.positions - f.positions).cwiseAbs().maxCoeff() > 1e-3);
+}
