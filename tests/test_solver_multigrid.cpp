@@ -170,3 +170,23 @@ TEST_CASE("multigrid refuses a missing or inconsistent hierarchy") {
   t.reference = Positions::Zero(10, 3);
   CHECK_THROWS_WITH_AS(optimize(p, t, o), doctest::Contains("rows"), InvalidArgument);
 }
+
+TEST_CASE("multigrid hands strongly anisotropic systems to CHOLMOD") {
+  // a cage of long thin triangles: the cotangent weights of the default
+  // fairness are strongly anisotropic, which a point smoother cannot handle
+  Cage c = bumpy_triangle_cage();
+  c.positions.col(0) *= 60.0;
+  const SubdivisionResult r = subdivide(c, {.scheme = SubdivisionScheme::loop, .levels = 4});
+  const auto direct = solve_with(c, r, FairSubdivisionMode::interpolate, SolverBackend::cholmod);
+  const auto mg = solve_with(c, r, FairSubdivisionMode::interpolate, SolverBackend::multigrid);
+  // the slow convergence is detected early, not after hundreds of iterations
+  CHECK(mg.iterations >= 8);
+  CHECK(mg.iterations <= 30);
+  bool warned = false;
+  for (const auto& w : mg.warnings)
+    warned |= w.find("solved with CHOLMOD instead") != std::string::npos;
+  CHECK(warned);
+  const double diag = diagonal(c.positions);
+  CHECK((mg.positions - direct.positions).rowwise().norm().maxCoeff() <= 1e-8 * diag);
+  CHECK(mg.residual <= 1e-9);
+}

@@ -789,6 +789,7 @@ std::vector<SolveResult> Optimizer::solve(const std::vector<Targets>& targets,
     res.residual = residual;
     res.iterations = info.iterations;
     res.converged = info.converged;
+    if (!info.warning.empty()) res.warnings.push_back(info.warning);
     if (!info.converged)
       res.warnings.push_back("conjugate gradient stopped after " + std::to_string(info.iterations) +
                              " iterations at relative residual " + std::to_string(residual));

@@ -28,6 +28,7 @@ struct BackendStats {
 struct BackendSolve {
   int iterations = 0;
   bool converged = true;
+  std::string warning;  ///< passed on to SolveResult::warnings when not empty
 };
 
 class Backend {

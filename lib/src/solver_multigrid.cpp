@@ -312,6 +312,9 @@ Matrix permute(const Matrix& A, const std::vector<int>& row_of, const std::vecto
   return B;
 }
 
+// Predicted iteration count above which the V-cycle gives way to CHOLMOD.
+constexpr double max_multigrid_iterations = 60;
+
 struct Level {
   SymmetricMatrix A_own;  // Galerkin operator (levels below the finest)
   const SymmetricMatrix* A = nullptr;
@@ -363,11 +366,16 @@ class MultigridBackend final : public Backend {
       done[c] = converged(c) ? 1 : 0;
       active += done[c] ? 0 : 1;
     }
+    BackendSolve result;
+    if (active > 0 && direct_) return solve_direct(b, X, progress, 0, "");
     if (active > 0) {
       vcycle(0, r, z, threads);
       p = z;
       rz = column_dots(r, z, threads);
     }
+    double start = 0.0;  // relative residual at the start
+    for (std::size_t c = 0; c < ks; ++c)
+      if (!done[c]) start = std::max(start, std::sqrt(rr[c]) / (bnorm[c] > 0 ? bnorm[c] : 1.0));
     const double log_target = std::log(std::max(options_.cg_tolerance, 1e-300));
     const bool par = n > parallel_threshold;
     int it = 0;
@@ -409,6 +417,21 @@ class MultigridBackend final : public Backend {
         worst = std::max(worst, std::sqrt(rr[c]) / (bnorm[c] > 0 ? bnorm[c] : 1.0));
       }
       if (active == 0) break;
+      // A point smoother cannot damp the errors of strongly anisotropic
+      // operators (e.g. cotangent weights on long thin triangles), and the
+      // V-cycle then converges slowly: when the rate so far predicts more than
+      // max_multigrid_iterations, factor the system directly instead.
+      if (it >= 8 && worst > 0.0 && start > 0.0) {
+        const double rate = std::pow(worst / start, 1.0 / it);
+        const double predicted =
+            rate < 1.0 ? it + std::log(options_.cg_tolerance / worst) / std::log(rate) : 1e300;
+        if (predicted > max_multigrid_iterations)
+          return solve_direct(b, X, progress, it,
+                              "multigrid converged slowly (" + std::to_string(it) +
+                                  " iterations, about " +
+                                  std::to_string(static_cast<long long>(std::min(predicted, 1e9))) +
+                                  " needed): solved with CHOLMOD instead");
+      }
       vcycle(0, r, z, threads);
       const std::vector<double> rz_new = column_dots(r, z, threads);
       for (std::size_t c = 0; c < ks; ++c) {
@@ -432,7 +455,6 @@ class MultigridBackend final : public Backend {
     X.resize(n, k);
     for (Eigen::Index i = 0; i < n; ++i)
       for (Eigen::Index c = 0; c < k; ++c) X(perm_[static_cast<std::size_t>(i)], c) = x(i, c);
-    BackendSolve result;
     result.iterations = it;
     result.converged = true;
     for (std::size_t c = 0; c < ks; ++c)
@@ -445,6 +467,42 @@ class MultigridBackend final : public Backend {
   }
 
  private:
+  // The fallback: CHOLMOD on the (renumbered) finest level, kept for later solves.
+  BackendSolve solve_direct(const Block& b, Eigen::MatrixXd& X, const Progress& progress,
+                            int iterations, const std::string& warning) {
+    if (!direct_) {
+      direct_ = make_cholmod_backend(options_);
+      direct_->factor(*levels_[0].A, progress);
+      const BackendStats& ds = direct_->stats();
+      stats_.analysis_seconds += ds.analysis_seconds;
+      stats_.factorization_seconds += ds.factorization_seconds;
+      stats_.nnz_factor = ds.nnz_factor;
+      stats_.flops = ds.flops;
+      stats_.memory_bytes += ds.memory_bytes;
+    }
+    const Eigen::MatrixXd bp = b;
+    Eigen::MatrixXd xp;
+    direct_->solve(bp, xp, progress);
+    // one step of iterative refinement, as the Optimizer does for direct backends
+    Eigen::MatrixXd Ax;
+    symmetric_multiply(*levels_[0].A, xp, Ax, resolve_threads(options_.threads));
+    const Eigen::MatrixXd res = bp - Ax;
+    Eigen::MatrixXd d;
+    direct_->solve(res, d, progress);
+    xp += d;
+    const Eigen::Index n = bp.rows(), k = bp.cols();
+    X.resize(n, k);
+    for (Eigen::Index i = 0; i < n; ++i)
+      for (Eigen::Index c = 0; c < k; ++c) X(perm_[static_cast<std::size_t>(i)], c) = xp(i, c);
+    BackendSolve out;
+    out.iterations = iterations;
+    out.warning = warning.empty() ? std::string(
+                                        "multigrid: solved with CHOLMOD (an earlier solve "
+                                        "converged slowly)")
+                                  : warning;
+    return out;
+  }
+
   void setup(const SymmetricMatrix& M, const Progress& progress, bool) {
     const auto t0 = Clock::now();
     const int threads = resolve_threads(options_.threads);
@@ -494,6 +552,7 @@ class MultigridBackend final : public Backend {
       }
     }
     const double galerkin_seconds = seconds_since(t0);
+    direct_.reset();
     coarse_ = make_cholmod_backend(options_);
     coarse_->factor(*levels_.back().A, progress);
     const BackendStats& cs = coarse_->stats();
@@ -548,6 +607,7 @@ class MultigridBackend final : public Backend {
   std::vector<Level> levels_;
   std::vector<int> perm_;  // finest level: new -> old unknown
   std::unique_ptr<Backend> coarse_;
+  std::unique_ptr<Backend> direct_;  // set once multigrid converged too slowly
 };
 
 }  // namespace
