@@ -1,13 +1,16 @@
 #pragma once
 // Mesh fixtures generated in code, shared by the test files: icosphere, UV
-// sphere, cube with subdivided faces (sharp creases), flat grid, torus, plus
+// sphere, cube with subdivided faces (sharp creases), flat grid, torus, capped
+// cylinder, beveled box (narrow chamfer strips between creases), plus
 // conversions between TriMesh and (V, F) matrices. All closed generators give
 // consistently outward-oriented (counter-clockwise seen from outside) faces.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <stdexcept>
 #include <utility>
@@ -212,6 +215,94 @@ inline TriMesh torus(double R, double r, int nu, int nv) {
       F.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
     }
   return make_mesh(V, F);
+}
+
+/// Closed cylinder around the z axis, z in [0, height], with flat caps: the
+/// side is a `segments` by `rings` grid, each cap `cap_rings` concentric rings
+/// around a centre vertex (sharp creases along both rims). Outward faces.
+inline TriMesh capped_cylinder(double radius, double height, int segments, int rings,
+                               int cap_rings) {
+  Points V;
+  auto ring_point = [&](double r, int k, double z) {
+    const double a = 2.0 * M_PI * k / segments;
+    return Eigen::Vector3d(r * std::cos(a), r * std::sin(a), z);
+  };
+  // side rows j = 0..rings (row 0 is the bottom rim, row `rings` the top rim)
+  for (int j = 0; j <= rings; ++j)
+    for (int k = 0; k < segments; ++k) V.push_back(ring_point(radius, k, height * j / rings));
+  auto side = [&](int j, int k) { return j * segments + (k % segments); };
+  Faces F;
+  for (int j = 0; j < rings; ++j)
+    for (int k = 0; k < segments; ++k) {
+      F.push_back({side(j, k), side(j, k + 1), side(j + 1, k + 1)});
+      F.push_back({side(j, k), side(j + 1, k + 1), side(j + 1, k)});
+    }
+  // caps: ring c = 0 is the rim, c = cap_rings the centre
+  for (int top = 0; top < 2; ++top) {
+    const double z = top ? height : 0.0;
+    std::vector<int> prev(static_cast<std::size_t>(segments));
+    for (int k = 0; k < segments; ++k) prev[static_cast<std::size_t>(k)] = side(top ? rings : 0, k);
+    for (int c = 1; c <= cap_rings; ++c) {
+      std::vector<int> cur(static_cast<std::size_t>(segments));
+      if (c == cap_rings) {
+        V.emplace_back(0.0, 0.0, z);
+        std::fill(cur.begin(), cur.end(), static_cast<int>(V.size()) - 1);
+      } else {
+        for (int k = 0; k < segments; ++k) {
+          V.push_back(ring_point(radius * (cap_rings - c) / cap_rings, k, z));
+          cur[static_cast<std::size_t>(k)] = static_cast<int>(V.size()) - 1;
+        }
+      }
+      for (int k = 0; k < segments; ++k) {
+        const auto k0 = static_cast<std::size_t>(k),
+                   k1 = static_cast<std::size_t>((k + 1) % segments);
+        // bottom cap faces -z (clockwise seen from +z), top cap +z
+        auto tri = [&](int a, int b, int d) {
+          if (top)
+            F.push_back({a, b, d});
+          else
+            F.push_back({a, d, b});
+        };
+        if (c == cap_rings) {
+          tri(prev[k0], prev[k1], cur[k0]);
+        } else {
+          tri(prev[k0], prev[k1], cur[k1]);
+          tri(prev[k0], cur[k1], cur[k0]);
+        }
+      }
+      prev = cur;
+    }
+  }
+  return make_mesh(V, F);
+}
+
+/// The box [-a, a] x [-b, b] x [-c, c] with its 12 edges chamfered at 45
+/// degrees (narrow flat strips of width about `bevel` * sqrt(2) between the
+/// sides, sharp creases on both of their borders): cube(n) centred on the
+/// origin, scaled to the box and pushed radially onto the chamfered solid.
+/// `bevel` must be a multiple of every axis' grid spacing (2a/n, 2b/n, 2c/n)
+/// for the creases to lie on grid lines.
+inline TriMesh beveled_box(int n, const Eigen::Vector3d& half, double bevel) {
+  TriMesh m = cube(n, 2.0);
+  for (auto v : m.vertices()) {
+    const auto q = m.point(v);
+    Eigen::Vector3d p = Eigen::Vector3d(q[0] - 1.0, q[1] - 1.0, q[2] - 1.0).cwiseProduct(half);
+    // largest t with t p inside every bounding plane: the 6 sides and the 12
+    // chamfers s_i x_i / h_i + s_j x_j / h_j <= 2 - bevel / h (h per pair)
+    double t = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < 3; ++i)
+      if (std::abs(p(i)) > 0) t = std::min(t, half(i) / std::abs(p(i)));
+    for (int i = 0; i < 3; ++i)
+      for (int j = i + 1; j < 3; ++j) {
+        const double d = std::abs(p(i)) + std::abs(p(j));
+        const double lim = half(i) + half(j) - bevel;
+        // chamfer plane |x_i| + |x_j| = h_i + h_j - bevel (45 degrees)
+        if (d > 0) t = std::min(t, lim / d);
+      }
+    p *= t;
+    m.set_point(v, TriMesh::Point(p.x(), p.y(), p.z()));
+  }
+  return m;
 }
 
 }  // namespace fairmesh::test

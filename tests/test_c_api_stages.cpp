@@ -191,6 +191,7 @@ TEST_CASE("c api: typed option defaults are the C++ defaults") {
   CHECK(s.max_valence == sc.max_valence);
   CHECK(s.flip_angle == sc.flip_angle);
   CHECK(s.flip_tolerance == sc.flip_tolerance);
+  CHECK(s.flip_error_growth == sc.flip_error_growth);
 
   fm_improve_options i;
   fm_improve_options_default(&i);

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <string>
 
 #include "fairmesh/closest_point.hpp"
 #include "fairmesh/error.hpp"
@@ -332,4 +333,104 @@ TEST_CASE("improve: a simplified CAD-like box keeps creases and corners, halves 
                                     {.edge_midpoints = true, .face_centroids = true})
                        .hausdorff;
   CHECK(h < tol);
+}
+
+namespace {
+
+// simplify (guards, then the given flips) + improve against the dense mesh:
+// the quality and distance numbers of issue #5's targets
+struct CadRun {
+  TriangleQuality simplified, improved;
+  double h_simplified = 0, h_improved = 0;  // two-sided, relative to the diagonal
+  std::size_t flipped = 0, flips = 0;
+};
+
+CadRun cad_run(const VF& dense, double ratio, double flip_angle, double flip_error_growth) {
+  SimplifyOptions so{.ratio = ratio, .min_angle = 15, .max_valence = 8, .flip_angle = flip_angle};
+  so.flip_error_growth = flip_error_growth;
+  const SimplifyResult s = simplify(dense.V, dense.F, so);
+  const ReferenceSurface reference(dense.V, dense.F);
+  const ImproveResult r = improve(s.V, s.F, {}, {}, &reference);
+  const TriMesh original = make_trimesh(dense.V, dense.F);
+  const double diagonal = bounding_box_diagonal(original);
+  CadRun c;
+  c.simplified = quality(s.V, s.F);
+  c.improved = quality(r.V, s.F);
+  const DistanceOptions sd{.edge_midpoints = true, .face_centroids = true};
+  c.h_simplified = surface_distance(original, make_trimesh(s.V, s.F), sd).hausdorff / diagonal;
+  c.h_improved = surface_distance(original, make_trimesh(r.V, s.F), sd).hausdorff / diagonal;
+  c.flipped = flips(s.V, r.V, s.F);
+  c.flips = s.report.flips;
+  return c;
+}
+
+void report(const std::string& name, const CadRun& flat, const CadRun& bounded) {
+  MESSAGE(name << ": guards + flat flips: <30 " << flat.simplified.share_below_30 << " -> "
+               << flat.improved.share_below_30 << ", RR " << flat.improved.radius_ratio_mean
+               << ", H " << flat.h_simplified << " -> " << flat.h_improved << "; error-bounded ("
+               << bounded.flips << " flips): <30 " << bounded.simplified.share_below_30 << " -> "
+               << bounded.improved.share_below_30 << ", RR " << bounded.improved.radius_ratio_mean
+               << ", H " << bounded.h_simplified << " -> " << bounded.h_improved);
+}
+
+}  // namespace
+
+TEST_CASE("improve: CAD fixtures with error-bounded flips (box, capped cylinder, beveled box)") {
+  // Issue #5's targets after improve against the simplifier's output: the
+  // share under 30 degrees halved, a high mean radius ratio, no flipped face,
+  // the two-sided distance at most 10% above the simplifier's own.
+  const Eigen::Matrix3d S = Eigen::Vector3d(2.0, 1.0, 0.5).asDiagonal();
+  const VF box = matrices(test::transformed(test::cube(12), S));
+  const VF cylinder = matrices(test::capped_cylinder(0.5, 2.0, 64, 32, 12));
+  // chamfer strips 0.24 wide between sharp creases, sides 1 to 4 long
+  const VF beveled = matrices(test::beveled_box(24, Eigen::Vector3d(2.0, 1.0, 0.5), 4.0 / 24));
+  for (double ratio : {0.05, 0.2}) {
+    CAPTURE(ratio);
+    auto common = [](const CadRun& c) {
+      CHECK(c.flipped == 0);
+      CHECK(c.h_improved <= 1.1 * c.h_simplified + 1e-5);
+    };
+    {
+      // flat faces only: the simplifier's error is zero, so the error-bounded
+      // flips are the flat ones
+      const CadRun flat = cad_run(box, ratio, 1, 0), bounded = cad_run(box, ratio, 30, 1);
+      report("box", flat, bounded);
+      for (const CadRun* c : {&flat, &bounded}) {
+        common(*c);
+        CHECK(c->improved.share_below_30 <= 0.5 * c->simplified.share_below_30);
+        CHECK(c->improved.radius_ratio_mean >= 0.78);
+        CHECK(c->h_simplified < 1e-9);
+      }
+      CHECK(bounded.improved.share_below_30 == doctest::Approx(flat.improved.share_below_30));
+    }
+    {
+      // the side's anisotropic QEM strips: only the flips that reach curved
+      // faces fix them, within the decimation's own error
+      const CadRun flat = cad_run(cylinder, ratio, 1, 0), bounded = cad_run(cylinder, ratio, 30, 1);
+      report("capped cylinder", flat, bounded);
+      common(flat);
+      common(bounded);
+      CHECK(bounded.flips > flat.flips);
+      CHECK(bounded.h_simplified <= 1.1 * flat.h_simplified);
+      CHECK(bounded.simplified.share_below_30 < 0.75 * flat.simplified.share_below_30);
+      CHECK(bounded.improved.share_below_30 <= 0.5 * bounded.simplified.share_below_30);
+      CHECK(bounded.improved.share_below_30 <= 0.5 * flat.improved.share_below_30);
+      CHECK(bounded.improved.radius_ratio_mean >= (ratio < 0.1 ? 0.78 : 0.85));
+      CHECK(flat.improved.radius_ratio_mean < 0.7);  // what the flat flips leave
+    }
+    {
+      // narrow flat strips from crease to crease: zero error and no curved
+      // faces, so the flips change little; the crease vertices are spaced
+      // by the collapse order, not by the strip width, and improve cannot
+      // fatten a strip's triangles (known limit, docs/benchmarks/improve.md)
+      const CadRun flat = cad_run(beveled, ratio, 1, 0), bounded = cad_run(beveled, ratio, 30, 1);
+      report("beveled box", flat, bounded);
+      for (const CadRun* c : {&flat, &bounded}) {
+        common(*c);
+        CHECK(c->improved.share_below_30 <= 0.8 * c->simplified.share_below_30);
+        CHECK(c->improved.radius_ratio_mean >= 0.65);
+        CHECK(c->improved.radius_ratio_mean > c->simplified.radius_ratio_mean + 0.03);
+      }
+    }
+  }
 }

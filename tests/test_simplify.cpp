@@ -300,3 +300,37 @@ TEST_CASE("simplify: flips skip bent edges (flip_angle, flip_tolerance)") {
   bad.flip_tolerance = -1;
   CHECK_THROWS_AS(simplify(g.V, g.F, bad), InvalidArgument);
 }
+
+TEST_CASE("simplify: error-bounded flips reach curved faces within the decimation's error") {
+  // the wavy surface: no flat region, so the flat flips do nothing while the
+  // error-bounded ones (flip_error_growth) flip wherever the estimated local
+  // distance to the input stays under the decimation's peak
+  const VF g = wavy_grid(32);
+  SimplifyOptions o{.ratio = 0.1, .min_angle = 15, .max_valence = 8, .flip_angle = 30};
+  const SimplifyResult flat = simplify(g.V, g.F, o);
+  o.flip_error_growth = 1.0;
+  const SimplifyResult bounded = simplify(g.V, g.F, o);
+  CHECK(flat.report.flips == 0);
+  CHECK(flat.report.decimation_error == -1);
+  CHECK(bounded.report.flips > 0);
+  CHECK(bounded.report.decimation_error > 0);
+  CHECK(bounded.report.flip_bound == doctest::Approx(bounded.report.decimation_error));
+  CHECK(bounded.F.rows() == flat.F.rows());
+  CHECK(bounded.vertex_origin == flat.vertex_origin);
+  // the estimate is below the sampled two-sided distance, which the flips
+  // keep within 10%
+  CHECK(bounded.report.decimation_error <= flat.report.hausdorff * 1.001);
+  CHECK(bounded.report.hausdorff <= 1.1 * flat.report.hausdorff);
+  const TriangleQuality qa = triangle_quality(make_trimesh(flat.V, flat.F)),
+                        qb = triangle_quality(make_trimesh(bounded.V, bounded.F));
+  MESSAGE("error-bounded flips " << bounded.report.flips << ": < 30 deg " << qa.share_below_30
+                                 << " -> " << qb.share_below_30 << ", H " << flat.report.hausdorff
+                                 << " -> " << bounded.report.hausdorff);
+  CHECK(qb.share_below_30 < qa.share_below_30 - 0.02);
+  // growth 0.5 allows fewer flips than 1
+  o.flip_error_growth = 0.5;
+  CHECK(simplify(g.V, g.F, o).report.flips < bounded.report.flips);
+  SimplifyOptions bad{};
+  bad.flip_error_growth = -1;
+  CHECK_THROWS_AS(simplify(g.V, g.F, bad), InvalidArgument);
+}

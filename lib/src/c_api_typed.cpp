@@ -112,6 +112,7 @@ const TypedStage& simplify_table() {
                                 FM_FIELD(T, max_valence, int32),
                                 FM_FIELD(T, flip_angle, number),
                                 FM_FIELD(T, flip_tolerance, number),
+                                FM_FIELD(T, flip_error_growth, number),
                             }};
   return t;
 }

@@ -10,8 +10,10 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include "decimate_modules.hpp"
+#include "fairmesh/closest_point.hpp"
 #include "fairmesh/error.hpp"
 #include "fairmesh/metrics.hpp"
 
@@ -56,15 +58,24 @@ double smallest_angle(const TriMesh::Point& p, const TriMesh::Point& q, const Tr
   return best;
 }
 
-// Flat-region post-pass (SimplifyOptions::flip_angle): flips interior, non-seam
-// edges between faces whose normals differ by at most `max_angle` when the
-// flip raises the smaller of the pair's smallest angles, moves the surface by
-// at most `tolerance` (distance between the quad's diagonals), keeps every
-// valence >= 3 (and <= max_valence when set) and folds no face. Each flip
-// strictly raises the pair's worst angle, so the passes end; they are capped
-// anyway. Corner wedges follow their vertices. Returns the flips done.
+// Edge-flip post-pass (SimplifyOptions::flip_angle): flips interior, non-seam
+// edges between faces whose normals differ by at most `max_angle` (so never
+// across a sharper edge) when the flip raises the smaller of the pair's
+// smallest angles, keeps every valence >= 3 (and <= max_valence when set) and
+// folds no face. A flip moves the surface by about the distance between the
+// quad's diagonals (exactly so for a nearly planar quad: the gap between its
+// two triangulations is piecewise linear, zero at the corners and largest where
+// the diagonals cross); every face carries the motion accumulated by the flips
+// that made it, and a flip is done while the sum stays within `tolerance` (so
+// the flipped surface stays within `tolerance` of the decimated one however
+// many flips chain) or, with `error` (an estimate of every face's distance to
+// the input, grown by the same motions), while that stays within
+// `error_bound`. Each flip strictly raises the pair's worst angle, so the
+// passes end; they are capped anyway. Corner wedges follow their vertices.
+// Returns the flips done.
 std::size_t flip_flat_edges(TriMesh& m, detail::DecimateState& s, double max_angle,
-                            double tolerance, int max_valence) {
+                            double tolerance, int max_valence, std::vector<double> error,
+                            double error_bound) {
   const double cos_max = std::cos(max_angle * M_PI / 180.0);
   auto unit_normal = [&](const TriMesh::Point& a, const TriMesh::Point& b, const TriMesh::Point& c,
                          TriMesh::Point& n) {
@@ -74,6 +85,8 @@ std::size_t flip_flat_edges(TriMesh& m, detail::DecimateState& s, double max_ang
     n /= l;
     return true;
   };
+  // surface motion accumulated by the flips that made a face (face index)
+  std::vector<double> moved(m.n_faces(), 0.0);
   std::size_t total = 0;
   for (int pass = 0; pass < 50; ++pass) {
     std::size_t flips = 0;
@@ -104,14 +117,23 @@ std::size_t flip_flat_edges(TriMesh& m, detail::DecimateState& s, double max_ang
       // how far the flip moves the surface: the distance between the diagonals
       const auto x = OpenMesh::cross(pc - pa, pd - pb);
       const double xl = x.norm();
-      if (!(xl > 0) || std::abs(OpenMesh::dot(pb - pa, x)) / xl > tolerance) continue;
-      std::array<int, 4> wedge{-1, -1, -1, -1};  // of a, b, c, d
+      if (!(xl > 0)) continue;
       const auto f0 = m.face_handle(h0), f1 = m.face_handle(h1);
+      const auto i0 = static_cast<std::size_t>(f0.idx()), i1 = static_cast<std::size_t>(f1.idx());
+      const double step = std::abs(OpenMesh::dot(pb - pa, x)) / xl;
+      const double motion = std::max(moved[i0], moved[i1]) + step;
+      const double err = error.empty() ? 0.0 : std::max(error[i0], error[i1]) + step;
+      if (motion > tolerance && (error.empty() || err > error_bound)) continue;
+      std::array<int, 4> wedge{-1, -1, -1, -1};  // of a, b, c, d
       if (s.has_wedges) {
         wedge = {detail::wedge_of(m, s, f0, a), detail::wedge_of(m, s, f0, b),
                  detail::wedge_of(m, s, f0, c), detail::wedge_of(m, s, f1, d)};
       }
       m.flip(e);
+      for (auto f : {m.face_handle(h0), m.face_handle(h1)}) {
+        moved[static_cast<std::size_t>(f.idx())] = motion;
+        if (!error.empty()) error[static_cast<std::size_t>(f.idx())] = err;
+      }
       if (s.has_wedges) {
         const std::array<TriMesh::VertexHandle, 4> vs{a, b, c, d};
         for (auto f : {m.face_handle(h0), m.face_handle(h1)}) {
@@ -161,6 +183,8 @@ void validate(const SimplifyOptions& o) {
     throw InvalidArgument("simplify: flip_angle must be in [0, 90) degrees");
   if (!(o.flip_tolerance >= 0.0 && std::isfinite(o.flip_tolerance)))
     throw InvalidArgument("simplify: flip_tolerance must be >= 0");
+  if (!(o.flip_error_growth >= 0.0 && std::isfinite(o.flip_error_growth)))
+    throw InvalidArgument("simplify: flip_error_growth must be >= 0");
   if (!(o.seam_quadric_weight >= 0.0 && std::isfinite(o.seam_quadric_weight)))
     throw InvalidArgument("simplify: seam_quadric_weight must be >= 0");
 }
@@ -329,8 +353,57 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
   report.collapses = collapses;
   if (options.flip_angle > 0 && mesh_faces > 0) {
     progress.report("simplify: flipping", 0.0);
-    report.flips = flip_flat_edges(m, state, options.flip_angle,
-                                   options.flip_tolerance * report.diagonal, options.max_valence);
+    const double bound = options.flip_tolerance * report.diagonal;
+    std::vector<double> error;
+    if (options.flip_error_growth > 0) {
+      // every face's distance to the input, estimated from both sides: the
+      // input vertices whose closest point lies on the face, and the face's
+      // centroid and edge midpoints (its corners are input vertices)
+      error.assign(m.n_faces(), 0.0);
+      const ClosestPointTree decimated(m);
+      Positions P(nv, 3);
+      Eigen::Index rows = 0;
+      for (Eigen::Index i = 0; i < nv; ++i)
+        if (used[static_cast<std::size_t>(i)]) P.row(rows++) = V.row(i);
+      P.conservativeResize(rows, 3);
+      for (const auto& c : decimated.closest_batch(P))
+        if (c.found())
+          error[static_cast<std::size_t>(c.face)] =
+              std::max(error[static_cast<std::size_t>(c.face)], c.distance());
+      Triangles Fin(nf, 3);
+      rows = 0;
+      for (Eigen::Index f = 0; f < nf; ++f)
+        if (F(f, 0) != F(f, 1) && F(f, 1) != F(f, 2) && F(f, 0) != F(f, 2))
+          Fin.row(rows++) = F.row(f);
+      Fin.conservativeResize(rows, 3);
+      const ClosestPointTree input(V, Fin);
+      std::vector<TriMesh::FaceHandle> faces;
+      for (auto f : m.faces())
+        if (!m.status(f).deleted()) faces.push_back(f);
+      Positions S(static_cast<Eigen::Index>(4 * faces.size()), 3);
+      for (std::size_t k = 0; k < faces.size(); ++k) {
+        std::array<Eigen::Vector3d, 3> c;
+        int j = 0;
+        for (auto v : m.fv_range(faces[k])) {
+          const auto& p = m.point(v);
+          c[j++] = Eigen::Vector3d(p[0], p[1], p[2]);
+        }
+        const auto r = static_cast<Eigen::Index>(4 * k);
+        S.row(r) = (c[0] + c[1] + c[2]) / 3.0;
+        for (int e = 0; e < 3; ++e) S.row(r + 1 + e) = 0.5 * (c[e] + c[(e + 1) % 3]);
+      }
+      const auto near = input.closest_batch(S);
+      for (std::size_t k = 0; k < faces.size(); ++k)
+        for (std::size_t j = 0; j < 4; ++j)
+          error[static_cast<std::size_t>(faces[k].idx())] =
+              std::max(error[static_cast<std::size_t>(faces[k].idx())], near[4 * k + j].distance());
+      report.decimation_error = *std::max_element(error.begin(), error.end());
+    }
+    const double error_bound =
+        error.empty() ? 0.0 : options.flip_error_growth * report.decimation_error;
+    report.flip_bound = std::max(bound, error_bound);
+    report.flips = flip_flat_edges(m, state, options.flip_angle, bound, options.max_valence,
+                                   std::move(error), error_bound);
     progress.check();
   }
 

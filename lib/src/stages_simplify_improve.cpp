@@ -164,7 +164,11 @@ StageInfo simplify_stage_info() {
            "= off)",
            0.0, 0.0, 89.0),
       spec("flip_tolerance", OptionType::number,
-           "largest surface change of a flip, relative to the bounding-box diagonal", 1e-6, 0.0),
+           "largest surface change of the flips, relative to the bounding-box diagonal", 1e-6, 0.0),
+      spec("flip_error_growth", OptionType::number,
+           "also flip while the faces' distance to the input stays within this multiple of the "
+           "decimation's own error (0 = off)",
+           0.0, 0.0),
   };
   info.create = [](const StageOptions& o) {
     SimplifyOptions s =
@@ -176,6 +180,7 @@ StageInfo simplify_stage_info() {
     s.max_valence = static_cast<int>(integer(o, "max_valence"));
     s.flip_angle = number(o, "flip_angle");
     s.flip_tolerance = number(o, "flip_tolerance");
+    s.flip_error_growth = number(o, "flip_error_growth");
     validate(s);
     return std::make_unique<SimplifyStage>(s);
   };

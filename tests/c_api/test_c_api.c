@@ -1515,6 +1515,7 @@ static void test_typed_defaults(void) {
   check_default_number("simplify", "max_valence", s.max_valence);
   check_default_number("simplify", "flip_angle", s.flip_angle);
   check_default_number("simplify", "flip_tolerance", s.flip_tolerance);
+  check_default_number("simplify", "flip_error_growth", s.flip_error_growth);
   CHECK(g_defaults_checked - before == option_count("simplify"));
 
   fm_improve_options_default(&im);

@@ -159,6 +159,8 @@ int main(int argc, char** argv) {
       {"QEM + guards (min_angle 15, max_valence 8)", {.min_angle = 15, .max_valence = 8}},
       {"QEM + guards + flat flips (flip_angle 1)",
        {.min_angle = 15, .max_valence = 8, .flip_angle = 1}},
+      {"QEM + guards + error-bounded flips (flip_angle 30, flip_error_growth 1)",
+       {.min_angle = 15, .max_valence = 8, .flip_angle = 30, .flip_error_growth = 1}},
   };
   const fs::path tmp = fs::temp_directory_path() / "fairmesh_bench_improve";
   fs::create_directories(tmp);
@@ -294,11 +296,11 @@ int main(int argc, char** argv) {
   md << " (meshes: ";
   for (std::size_t i = 0; i < meshes.size(); ++i) md << (i ? ", " : "") << meshes[i].string();
   md << ").\n\n"
-     << "Each mesh is simplified to 5% and 20% of its faces with `simplify()` (three "
-        "configurations "
-        "of the "
-        "simplifier: plain QEM, with its quality guards, and with the guards plus the flat-region "
-        "edge flips), then `improve()` runs with its defaults and the original mesh as the "
+     << "Each mesh is simplified to 5% and 20% of its faces with `simplify()` (four "
+        "configurations of the simplifier: plain QEM, with its quality guards, with the guards "
+        "plus the flat-region edge flips, and with the guards plus the error-bounded flips that "
+        "also reach curved faces), then `improve()` runs with its defaults and the original mesh "
+        "as the "
         "reference. "
         "`<30`, `<20`: share of triangles with a minimum angle under 30 / 20 degrees; `min angle`: "
         "mean "

@@ -719,8 +719,11 @@ typedef struct fm_simplify_options {
   double flip_angle;           /**< post-pass: flip edges between faces whose normals differ by at
                                     most this, degrees, when that raises their smallest angle
                                     (0 = off) [0] */
-  double flip_tolerance;       /**< post-pass: largest surface change per flip, relative to the
-                                    bounding-box diagonal [1e-6] */
+  double flip_tolerance;       /**< post-pass: largest surface change of the flips (chains add
+                                    up), relative to the bounding-box diagonal [1e-6] */
+  double flip_error_growth;    /**< post-pass: also flip while the faces' estimated distance to
+                                    the input stays within this multiple of the decimation's
+                                    own error (0 = off) [0] */
 } fm_simplify_options;
 FM_API fm_status fm_simplify_options_init(fm_simplify_options* options, size_t struct_size);
 static inline void fm_simplify_options_default(fm_simplify_options* options) {

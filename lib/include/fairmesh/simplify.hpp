@@ -67,17 +67,33 @@ struct SimplifyOptions {
   /// quadric simplification builds on flat regions, which no vertex placement
   /// can turn into good triangles (see improve.hpp).
   int max_valence = 0;
-  /// Post-pass on (nearly) flat regions, degrees (0 = off): an interior edge
-  /// whose two faces' normals differ by at most this is flipped when the flip
-  /// raises the smaller of the two faces' smallest angles (a Delaunay-like
-  /// pass). Quadric simplification triangulates flat CAD faces with long thin
-  /// triangles whose connectivity no vertex placement (improve) can fix.
-  /// Borders, seams, group boundaries and flips that would lower a valence
-  /// below 3, raise one above max_valence (when set) or fold a face are skipped.
+  /// Edge-flip post-pass, degrees (0 = off): an interior edge whose two faces'
+  /// normals differ by at most this is flipped when the flip raises the smaller
+  /// of the two faces' smallest angles (a Delaunay-like pass). Quadric
+  /// simplification triangulates CAD faces with long thin triangles whose
+  /// connectivity no vertex placement (improve) can fix. Edges sharper than
+  /// this are never flipped (1 keeps to flat regions; up to 30 also reaches
+  /// the faces of coarse cylinders and cones while a crease of a CAD model,
+  /// usually above 30, stays). Borders, seams, group boundaries and flips that
+  /// would lower a valence below 3, raise one above max_valence (when set), fold
+  /// a face or move the surface too far (flip_tolerance, flip_error_growth) are
+  /// skipped.
   double flip_angle = 0.0;
-  /// Largest distance between the two diagonals of a flipped quad (how far the
-  /// flip moves the surface), relative to the bounding-box diagonal.
+  /// How far the flips may move the surface, relative to the bounding-box
+  /// diagonal: one flip moves it by the distance between the quad's diagonals,
+  /// and chains of flips add up (every face carries the sum of the flips that
+  /// made it), so the result stays this close to the decimated surface.
   double flip_tolerance = 1e-6;
+  /// Error-driven bound of the flips (0 = off, only flip_tolerance): a flip is
+  /// also done while the estimated distance of its two new faces to the input
+  /// stays within this multiple of the decimation's own error. Every face's
+  /// distance is estimated before flipping (from the input vertices whose
+  /// closest point lies on it and from its centroid and edge midpoints) and
+  /// grows by the motion of each flip that remakes it. 1 lets flips reach
+  /// curved faces (cylinders, fillets) wherever the local error is below the
+  /// decimation's peak, keeping the two-sided distance to the input about
+  /// where the decimation left it.
+  double flip_error_growth = 0.0;
   /// Weight of the boundary/seam planes added to the quadrics (Garland &
   /// Heckbert's boundary preservation), relative to the face planes.
   double seam_quadric_weight = 1.0;
@@ -92,7 +108,12 @@ struct SimplifyReport {
   std::size_t target_faces = 0;  ///< the face count aimed for (0 for the error target)
   bool target_reached = true;    ///< false when locks or guards stopped the decimation early
   std::size_t collapses = 0;     ///< halfedge collapses performed
-  std::size_t flips = 0;         ///< edge flips of the flat-region post-pass (flip_angle)
+  std::size_t flips = 0;         ///< edge flips of the post-pass (flip_angle)
+  /// Surface motion allowed to the flips (absolute; 0 when flip_angle is off).
+  double flip_bound = 0;
+  /// The decimation's own error estimated before the flips (absolute; the
+  /// largest per-face estimate, see flip_error_growth; -1 when not measured).
+  double decimation_error = -1;
   std::size_t locked_vertices =
       0;  ///< vertices that could not be removed (borders, seam junctions, user locks)
   std::size_t seam_edges = 0;  ///< attribute seam edges of the input

@@ -253,6 +253,7 @@ class SimplifyOptions(_Versioned):
         ("max_valence", _i32),
         ("flip_angle", _dbl),
         ("flip_tolerance", _dbl),
+        ("flip_error_growth", _dbl),
     ]
     CHOICES = {}
     BOOLEANS = ("lock_border", "preserve_seams")
