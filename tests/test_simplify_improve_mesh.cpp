@@ -292,3 +292,27 @@ TEST_CASE("stages: bad simplify/improve options are InvalidArgument before any w
   const PipelineReport r = run_pipeline(scene, spec, registry);
   CHECK(faces(scene.meshes[0]) == 80);
 }
+
+TEST_CASE("pipeline: simplify's error-bounded flips (flip_error_growth) through the stage") {
+  const StageRegistry registry = StageRegistry::builtin();
+  auto run = [&](const std::string& step) {
+    Scene scene;
+    scene.meshes.push_back(fixtures::mesh(fixtures::icosphere(4), "sphere"));
+    PipelineSpec spec;
+    spec.steps.push_back(parse_step(step, registry));
+    const PipelineReport report = run_pipeline(scene, spec, registry, {.threads = 1});
+    REQUIRE(report.meshes.size() == 1);
+    std::map<std::string, double> m;
+    for (const auto& [k, v] : report.meshes[0].stages.at(0).metrics) m[k] = v;
+    return m;
+  };
+  const auto flat = run("simplify:ratio=0.2,flip_angle=30");
+  const auto bounded = run("simplify:ratio=0.2,flip_angle=30,flip_error_growth=1");
+  CHECK(flat.at("decimation_error_relative") == -1.0);
+  CHECK(bounded.at("decimation_error_relative") > 0);
+  CHECK(bounded.at("decimation_error_relative") <= bounded.at("hausdorff_relative") * 1.001);
+  CHECK(bounded.at("flips") > flat.at("flips"));
+  CHECK(bounded.at("output_faces") == flat.at("output_faces"));
+  CHECK(bounded.at("hausdorff_relative") <= 1.1 * flat.at("hausdorff_relative"));
+  CHECK_THROWS_AS(parse_step("simplify:flip_error_growth=-1", registry), InvalidArgument);
+}

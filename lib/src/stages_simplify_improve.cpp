@@ -69,6 +69,8 @@ class SimplifyStage : public Stage {
     r.metric("output_vertices", static_cast<double>(s.output_vertices));
     r.metric("collapses", static_cast<double>(s.collapses));
     r.metric("flips", static_cast<double>(s.flips));
+    r.metric("decimation_error_relative",
+             s.decimation_error >= 0 && s.diagonal > 0 ? s.decimation_error / s.diagonal : -1.0);
     r.metric("locked_vertices", static_cast<double>(s.locked_vertices));
     r.metric("seam_edges", static_cast<double>(s.seam_edges));
     r.metric("hausdorff_relative", s.hausdorff_relative);
