@@ -69,6 +69,8 @@ class SimplifyStage : public Stage {
     r.metric("output_vertices", static_cast<double>(s.output_vertices));
     r.metric("collapses", static_cast<double>(s.collapses));
     r.metric("flips", static_cast<double>(s.flips));
+    r.metric("decimation_error_relative",
+             s.decimation_error >= 0 && s.diagonal > 0 ? s.decimation_error / s.diagonal : -1.0);
     r.metric("locked_vertices", static_cast<double>(s.locked_vertices));
     r.metric("seam_edges", static_cast<double>(s.seam_edges));
     r.metric("hausdorff_relative", s.hausdorff_relative);
@@ -164,7 +166,11 @@ StageInfo simplify_stage_info() {
            "= off)",
            0.0, 0.0, 89.0),
       spec("flip_tolerance", OptionType::number,
-           "largest surface change of a flip, relative to the bounding-box diagonal", 1e-6, 0.0),
+           "largest surface change of the flips, relative to the bounding-box diagonal", 1e-6, 0.0),
+      spec("flip_error_growth", OptionType::number,
+           "also flip while the faces' distance to the input stays within this multiple of the "
+           "decimation's own error (0 = off)",
+           0.0, 0.0),
   };
   info.create = [](const StageOptions& o) {
     SimplifyOptions s =
@@ -176,6 +182,7 @@ StageInfo simplify_stage_info() {
     s.max_valence = static_cast<int>(integer(o, "max_valence"));
     s.flip_angle = number(o, "flip_angle");
     s.flip_tolerance = number(o, "flip_tolerance");
+    s.flip_error_growth = number(o, "flip_error_growth");
     validate(s);
     return std::make_unique<SimplifyStage>(s);
   };
