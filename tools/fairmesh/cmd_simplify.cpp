@@ -19,7 +19,8 @@ namespace {
 
 struct SimplifyArgs {
   StageCommand command;  ///< files and the shared options
-  std::optional<double> ratio, error, max_normal_deviation, min_angle, flip_angle;
+  std::optional<double> ratio, error, max_normal_deviation, min_angle, flip_angle,
+      flip_error_growth;
   std::optional<long long> faces, max_valence;
   bool lock_border = false, no_lock_border = false, ignore_seams = false, improve = false;
   ImproveArgs improve_args;
@@ -49,6 +50,7 @@ int run_simplify(const SimplifyArgs& a, const GlobalFlags& flags) {
   if (a.min_angle) so["min_angle"] = *a.min_angle;
   if (a.max_valence) so["max_valence"] = *a.max_valence;
   if (a.flip_angle) so["flip_angle"] = *a.flip_angle;
+  if (a.flip_error_growth) so["flip_error_growth"] = *a.flip_error_growth;
   StageCommand c = a.command;
   c.name = "simplify";
   add_step(c, "simplify", so, "simplify: ");
@@ -91,6 +93,9 @@ void add_simplify_command(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--flip-angle", a->flip_angle,
                   "Flip edges of flat regions (faces within this many degrees) toward larger "
                   "angles (default 0 = off; CAD meshes: 1)");
+  sub->add_option("--flip-error-growth", a->flip_error_growth,
+                  "Also flip edges (not across --flip-angle creases) while the faces stay within "
+                  "this multiple of the decimation's own error (default 0 = off; CAD meshes: 1)");
   sub->add_flag("--improve", a->improve,
                 "Improve the triangles afterwards (see `fairmesh improve --help`)");
   a->improve_args.add_to(sub);
