@@ -609,11 +609,10 @@ int main(int argc, char** argv) {
       << "| input | surface | output V / F | weld + refine s | rebuild primitives s | total s |\n"
       << "|---|---|---|---|---|---|\n";
   std::ostringstream solve_table;
-  solve_table
-      << "| cage | mode | level | fine V | unknowns | nnz(factor) | refine s | assembly s | "
-         "analysis s | factor s | solve s | total s | backend | iterations | residual | "
-         "max diff |\n"
-      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  solve_table << "| cage | fairness | mode | level | fine V | unknowns | nnz(factor) | refine s | "
+                 "assembly s | analysis s | factor s | solve s | total s | backend | iterations | "
+                 "residual | max diff |\n"
+              << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& tc : cases) {
     const Cage& c = tc.cage;
     std::cerr << tc.cage.name << ": " << c.vertex_count() << " V, " << c.face_count() << " F\n";
@@ -666,53 +665,61 @@ int main(int argc, char** argv) {
     // what `fairmesh subdivide --mode interpolate|approximate` runs per mesh
     const double cage_diag =
         (c.positions.colwise().maxCoeff() - c.positions.colwise().minCoeff()).norm();
-    for (auto mode : {FairSubdivisionMode::interpolate, FairSubdivisionMode::approximate}) {
-      Positions first;  // the first backend's result, what the others are compared with
-      for (SolverBackend backend : solve_backends) {
-        Positions X;
-        std::vector<double> refine, assembly, analysis, factor, solve, total;
-        PrecomputeReport pre;
-        std::size_t fine_vertices = 0;
-        int iterations = 0;
-        double residual = 0;
-        for (int run = 0; run < runs; ++run) {
-          const auto t0 = Clock::now();
-          const auto rs = subdivide(c, {.scheme = tc.scheme, .levels = solve_levels});
-          refine.push_back(seconds_since(t0));
-          FairSubdivisionOptions fo{.mode = mode, .feature_sharpness = 1e9};
-          fo.solver.backend = backend;
-          fo.solver.threads = solve_threads;
-          FairSubdivisionSolver solver(c, rs, fo);
-          pre = solver.precompute();
-          const auto fr = solver.solve(c.positions);
-          iterations = fr.iterations;
-          residual = fr.residual;
-          X = fr.positions;
-          total.push_back(seconds_since(t0));
-          assembly.push_back(pre.assembly_seconds);
-          analysis.push_back(pre.analysis_seconds);
-          factor.push_back(pre.factorization_seconds);
-          solve.push_back(fr.solve_seconds);
-          fine_vertices = static_cast<std::size_t>(rs.positions.rows());
+    for (auto fairness : {FairnessOperator::displacement, FairnessOperator::position})
+      for (auto mode : {FairSubdivisionMode::interpolate, FairSubdivisionMode::approximate}) {
+        Positions first;  // the first backend's result, what the others are compared with
+        for (SolverBackend backend : solve_backends) {
+          bool fell_back = false;
+          Positions X;
+          std::vector<double> refine, assembly, analysis, factor, solve, total;
+          PrecomputeReport pre;
+          std::size_t fine_vertices = 0;
+          int iterations = 0;
+          double residual = 0;
+          for (int run = 0; run < runs; ++run) {
+            const auto t0 = Clock::now();
+            const auto rs = subdivide(c, {.scheme = tc.scheme, .levels = solve_levels});
+            refine.push_back(seconds_since(t0));
+            FairSubdivisionOptions fo{.mode = mode, .feature_sharpness = 1e9};
+            fo.fairness = fairness;
+            fo.solver.backend = backend;
+            fo.solver.threads = solve_threads;
+            FairSubdivisionSolver solver(c, rs, fo);
+            pre = solver.precompute();
+            const auto fr = solver.solve(c.positions);
+            iterations = fr.iterations;
+            residual = fr.residual;
+            for (const auto& w : fr.warnings)
+              fell_back = fell_back || w.find("solved with CHOLMOD") != std::string::npos;
+            X = fr.positions;
+            total.push_back(seconds_since(t0));
+            assembly.push_back(pre.assembly_seconds);
+            analysis.push_back(pre.analysis_seconds);
+            factor.push_back(pre.factorization_seconds);
+            solve.push_back(fr.solve_seconds);
+            fine_vertices = static_cast<std::size_t>(rs.positions.rows());
+          }
+          const char* mname =
+              mode == FairSubdivisionMode::interpolate ? "interpolate" : "approximate";
+          solve_table << "| " << c.name << " (" << c.face_count() << " F) | "
+                      << (fairness == FairnessOperator::displacement ? "displacement" : "position")
+                      << " | " << mname << " | " << solve_levels << " | " << fine_vertices << " | "
+                      << pre.unknowns << " | " << pre.nnz_factor << " | " << fmt(median(refine))
+                      << " | " << fmt(median(assembly)) << " | " << fmt(median(analysis)) << " | "
+                      << fmt(median(factor)) << " | " << fmt(median(solve)) << " | "
+                      << fmt(median(total)) << " | " << to_string(pre.backend)
+                      << (fell_back ? " (gave way to cholmod)" : "") << " | " << iterations << " | "
+                      << std::scientific << std::setprecision(1) << residual << " | "
+                      << (first.rows() ? (X - first).rowwise().norm().maxCoeff() / cage_diag : 0.0)
+                      << std::defaultfloat << " |\n";
+          if (first.rows() == 0) first = X;
+          std::cerr << "  " << mname << (fairness == FairnessOperator::position ? " position" : "")
+                    << " level " << solve_levels << " " << to_string(pre.backend) << ": refine "
+                    << median(refine) << " s, analysis " << median(analysis) << " s, factor "
+                    << median(factor) << " s, solve " << median(solve) << " s, total "
+                    << median(total) << " s, " << iterations << " iterations\n";
         }
-        const char* mname =
-            mode == FairSubdivisionMode::interpolate ? "interpolate" : "approximate";
-        solve_table << "| " << c.name << " (" << c.face_count() << " F) | " << mname << " | "
-                    << solve_levels << " | " << fine_vertices << " | " << pre.unknowns << " | "
-                    << pre.nnz_factor << " | " << fmt(median(refine)) << " | "
-                    << fmt(median(assembly)) << " | " << fmt(median(analysis)) << " | "
-                    << fmt(median(factor)) << " | " << fmt(median(solve)) << " | "
-                    << fmt(median(total)) << " | " << to_string(pre.backend) << " | " << iterations
-                    << " | " << std::scientific << std::setprecision(1) << residual << " | "
-                    << (first.rows() ? (X - first).rowwise().norm().maxCoeff() / cage_diag : 0.0)
-                    << std::defaultfloat << " |\n";
-        if (first.rows() == 0) first = X;
-        std::cerr << "  " << mname << " level " << solve_levels << " " << to_string(pre.backend)
-                  << ": refine " << median(refine) << " s, analysis " << median(analysis)
-                  << " s, factor " << median(factor) << " s, solve " << median(solve)
-                  << " s, total " << median(total) << " s, " << iterations << " iterations\n";
       }
-    }
   }
   std::ostringstream solve_doc;
   solve_doc
@@ -726,7 +733,9 @@ int main(int argc, char** argv) {
          "coarse operators, renumbering and the coarsest level's ordering), *factor* (cholmod: "
          "the whole system; multigrid: the coarsest level), *solve*; *total* is the wall time of "
          "all of it. *iterations*: multigrid-preconditioned CG iterations to the relative "
-         "residual 1e-10; *max diff*: largest distance to the first backend's solution over the "
+         "residual 1e-10 (*gave way to cholmod*: the convergence rate predicted more than 60 "
+         "iterations, so the system was factored directly; the factorization is then in *total* "
+         "only); *max diff*: largest distance to the first backend's solution over the "
          "cage's bounding-box diagonal. Medians of the runs; solver threads: "
       << (solve_threads > 0 ? std::to_string(solve_threads) : std::string("all"))
       << ". *automatic* is the default (multigrid from 20000 unknowns when the refinement "
