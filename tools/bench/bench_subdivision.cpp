@@ -725,9 +725,10 @@ int main(int argc, char** argv) {
   solve_doc
       << "## Refinement + global solve (level " << solve_levels << ")\n\n"
       << "What `fairmesh subdivide --mode interpolate|approximate` does per mesh: `subdivide()` "
-         "(*refine*), then `FairSubdivisionSolver` (default fairness: signed cotangent Laplacian "
-         "of the triangulated fine mesh, i.e. quad edges plus one diagonal on Catmull-Clark "
-         "meshes; "
+         "(*refine*), then `FairSubdivisionSolver` (*fairness* displacement, the default: the "
+         "signed cotangent Laplacian of the triangulated fine mesh, i.e. quad edges plus one "
+         "diagonal on Catmull-Clark meshes, applied to the displacement from the limit surface; "
+         "position: the uniform Laplacian of the positions; "
          "interpolate pins the cage vertices, approximate adds one barycenter row per cage face): "
          "*assembly* (A^T A), *analysis* (cholmod: fill-reducing ordering; multigrid: Galerkin "
          "coarse operators, renumbering and the coarsest level's ordering), *factor* (cholmod: "
