@@ -45,7 +45,7 @@ int run(const DenoiseArgs& a, const GlobalFlags& flags) {
   if (a.fixed_lambda) given["adaptive_lambda"] = false;
   StageCommand c = a.command;
   c.name = "denoise";
-  add_step(c, "denoise", given, "fairmesh denoise");
+  add_step(c, "denoise", given);
   return run_stage_command(c, flags);
 }
 

@@ -23,7 +23,7 @@ struct ImproveCmdArgs {
 int run_improve(const ImproveCmdArgs& a, const GlobalFlags& flags) {
   StageCommand c = a.command;
   c.name = "improve";
-  add_step(c, "improve", a.args.options(lock_choice(a.lock_border, a.no_lock_border)), "improve: ");
+  add_step(c, "improve", a.args.options(lock_choice(a.lock_border, a.no_lock_border)));
   return run_stage_command(c, flags);
 }
 

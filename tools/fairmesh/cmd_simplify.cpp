@@ -53,9 +53,9 @@ int run_simplify(const SimplifyArgs& a, const GlobalFlags& flags) {
   if (a.flip_error_growth) so["flip_error_growth"] = *a.flip_error_growth;
   StageCommand c = a.command;
   c.name = "simplify";
-  add_step(c, "simplify", so, "simplify: ");
+  add_step(c, "simplify", so);
   // improve gets the mesh before simplification as its reference (pipeline runner)
-  if (a.improve) add_step(c, "improve", a.improve_args.options(lock), "improve: ");
+  if (a.improve) add_step(c, "improve", a.improve_args.options(lock));
   return run_stage_command(c, flags);
 }
 

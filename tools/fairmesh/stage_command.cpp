@@ -132,8 +132,9 @@ void add_stage_options(CLI::App* sub, StageCommand& c, const std::string& report
 void add_step(StageCommand& c, const std::string& stage, const StageOptions& given,
               const std::string& context) {
   const StageRegistry registry = StageRegistry::builtin();
-  c.spec.steps.push_back(
-      {stage, registry.validate(stage, given, context.empty() ? stage : context)});
+  // validate() names the stage itself ("subdivide: option ..."); the context is
+  // only a prefix before it
+  c.spec.steps.push_back({stage, registry.validate(stage, given, context)});
 }
 
 int run_stage_command(const StageCommand& c, const GlobalFlags& flags) {

@@ -41,8 +41,8 @@ struct StageCommand {
 void add_stage_options(CLI::App* sub, StageCommand& c, const std::string& report_help,
                        const std::string& in_place_help = "Allow OUT to be the input file");
 
-/// Validates `given` against the stage's option specs (errors name `context`,
-/// default the stage) and appends the step to the command's pipeline.
+/// Validates `given` against the stage's option specs (errors read "<context><stage>:
+/// option ...") and appends the step to the command's pipeline.
 void add_step(StageCommand& command, const std::string& stage, const StageOptions& given,
               const std::string& context = "");
 
