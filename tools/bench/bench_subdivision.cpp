@@ -468,7 +468,9 @@ std::string fit_section(int runs, const std::string& meshes, const std::string& 
       }
     }
   } else {
-    scan_note = "(Run with `--data /work/shared/data` for the scan rows.)\n";
+    scan_note =
+        "(Run with `--data DIR`, DIR holding meshes/scan/bunny00.off and armadillo.off, for the "
+        "scan rows.)\n";
   }
 
   std::ostringstream doc;
