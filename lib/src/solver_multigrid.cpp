@@ -316,11 +316,11 @@ Matrix permute(const Matrix& A, const std::vector<int>& row_of, const std::vecto
 constexpr double max_multigrid_iterations = 60;
 
 struct Level {
-  SymmetricMatrix A_own;  // Galerkin operator (levels below the finest)
+  SymmetricMatrix A_own;  // this level's operator, renumbered (Galerkin below the finest)
   const SymmetricMatrix* A = nullptr;
   std::vector<double> inv_diag;
   SparseMatrix P, PT;  // to the next coarser level: #this by #coarser, and its transpose
-  Block x, b, r, t;    // V-cycle work vectors
+  Block r, t;          // V-cycle work vectors
 };
 
 class MultigridBackend final : public Backend {
@@ -328,12 +328,8 @@ class MultigridBackend final : public Backend {
   MultigridBackend(const SolverOptions& options, std::vector<SparseMatrix> prolongations)
       : options_(options), prolongations_(std::move(prolongations)) {}
 
-  void factor(const SymmetricMatrix& M, const Progress& progress) override {
-    setup(M, progress, false);
-  }
-  void refactor(const SymmetricMatrix& M, const Progress& progress) override {
-    setup(M, progress, true);
-  }
+  void factor(const SymmetricMatrix& M, const Progress& progress) override { setup(M, progress); }
+  void refactor(const SymmetricMatrix& M, const Progress& progress) override { setup(M, progress); }
 
   BackendSolve solve(const Eigen::MatrixXd& B, Eigen::MatrixXd& X,
                      const Progress& progress) override {
@@ -503,7 +499,7 @@ class MultigridBackend final : public Backend {
     return out;
   }
 
-  void setup(const SymmetricMatrix& M, const Progress& progress, bool) {
+  void setup(const SymmetricMatrix& M, const Progress& progress) {
     const auto t0 = Clock::now();
     const int threads = resolve_threads(options_.threads);
     // Every level is renumbered breadth-first (see bfs_order); the solve
