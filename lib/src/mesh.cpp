@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "fairmesh/error.hpp"
+#include "openmesh_quiet.hpp"
 
 namespace fairmesh {
 
@@ -54,11 +55,10 @@ TriMesh make_trimesh(const Positions& V, const Triangles& F, std::size_t* skippe
     handles.push_back(mesh.add_vertex(TriMesh::Point(V(i, 0), V(i, 1), V(i, 2))));
   std::size_t skipped = 0;
   // OpenMesh reports non-manifold faces on std::cerr; silence it while adding.
-  omerr().disable();
+  const detail::QuietOpenMesh quiet;
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     const int a = F(f, 0), b = F(f, 1), c = F(f, 2);
     if (a < 0 || b < 0 || c < 0 || a >= V.rows() || b >= V.rows() || c >= V.rows()) {
-      omerr().enable();
       throw InvalidArgument("make_trimesh(): face " + std::to_string(f) +
                             " references a vertex out of range");
     }
@@ -68,7 +68,6 @@ TriMesh make_trimesh(const Positions& V, const Triangles& F, std::size_t* skippe
              .is_valid())
       ++skipped;
   }
-  omerr().enable();
   if (skipped_faces) *skipped_faces = skipped;
   return mesh;
 }

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,7 @@
 #include "fairmesh/closest_point.hpp"
 #include "fairmesh/error.hpp"
 #include "fairmesh/metrics.hpp"
+#include "openmesh_quiet.hpp"
 
 namespace fairmesh {
 
@@ -228,7 +230,7 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
   std::vector<bool> used(static_cast<std::size_t>(nv), false),
       locked(static_cast<std::size_t>(nv), false);
   std::size_t degenerate = 0;
-  omerr().disable();
+  std::optional<detail::QuietOpenMesh> quiet(std::in_place);
   for (Eigen::Index f = 0; f < nf; ++f) {
     const int a = F(f, 0), b = F(f, 1), c = F(f, 2);
     if (a == b || b == c || a == c) {
@@ -244,7 +246,7 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
       for (int k = 0; k < 3; ++k) locked[static_cast<std::size_t>(F(f, k))] = true;
     }
   }
-  omerr().enable();
+  quiet.reset();
   if (degenerate)
     report.warnings.push_back(std::to_string(degenerate) + " faces with repeated corners dropped");
   if (!extra_faces.empty())

@@ -17,6 +17,7 @@
 #include <unordered_map>
 
 #include "fairmesh/error.hpp"
+#include "openmesh_quiet.hpp"
 
 namespace fairmesh {
 
@@ -159,20 +160,6 @@ bool processed(const Primitive& p) {
   const AttributeStream* pos = p.find("POSITION");
   return p.mode == PrimitiveMode::triangles && pos != nullptr && pos->components == 3;
 }
-
-/// Silences OpenMesh's error stream for the lifetime of the object.
-class MuteOpenMesh {
- public:
-  MuteOpenMesh() : was_enabled_(::omerr().is_enabled()) { ::omerr().disable(); }
-  ~MuteOpenMesh() {
-    if (was_enabled_) ::omerr().enable();
-  }
-  MuteOpenMesh(const MuteOpenMesh&) = delete;
-  MuteOpenMesh& operator=(const MuteOpenMesh&) = delete;
-
- private:
-  bool was_enabled_;
-};
 
 struct Tri {
   int v[3];
@@ -442,7 +429,7 @@ WeldedMesh weld(const Mesh& mesh, const WeldOptions& options) {
   out.parent.resize(nwelded);
   for (std::size_t v = 0; v < nwelded; ++v) out.parent[v] = static_cast<int>(v);
   {
-    MuteOpenMesh mute;
+    detail::QuietOpenMesh mute;
     FaceAdder adder(tm, out.parent, out.stats);
     out.faces.reserve(tris.size());
     for (Tri& t : tris) {
