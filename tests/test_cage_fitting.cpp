@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <utility>
 
 #include "fairmesh/cage_fitting.hpp"
 #include "fairmesh/error.hpp"
@@ -31,6 +32,15 @@ Triangles to_triangles(const std::vector<std::uint32_t>& t) {
   for (Eigen::Index i = 0; i < F.rows(); ++i)
     for (int k = 0; k < 3; ++k) F(i, k) = static_cast<int>(t[static_cast<std::size_t>(3 * i + k)]);
   return F;
+}
+
+// The smallest valid target: one right triangle in the plane z = 0.
+std::pair<Positions, Triangles> one_triangle() {
+  Positions V(3, 3);
+  V << 0, 0, 0, 1, 0, 0, 0, 1, 0;
+  Triangles F(1, 3);
+  F << 0, 1, 2;
+  return {V, F};
 }
 
 }  // namespace
@@ -95,10 +105,7 @@ TEST_CASE("cage fitting to a sphere: smoothness trades fit for a smoother cage")
 TEST_CASE("cage fitting rejects bad input") {
   const Cage c = cube_cage();
   const auto r = subdivide(c, {.levels = 1});
-  Positions V(3, 3);
-  V << 0, 0, 0, 1, 0, 0, 0, 1, 0;
-  Triangles F(1, 3);
-  F << 0, 1, 2;
+  const auto [V, F] = one_triangle();
   CHECK_THROWS_AS(fit_cage(c, r, V, F, {.iterations = 0}), InvalidArgument);
   CHECK_THROWS_AS(fit_cage(c, r, V, F, {.smoothness = -1}), InvalidArgument);
   CHECK_THROWS_AS(fit_cage(c, r, V, F, {.smoothness = 0}), InvalidArgument);
@@ -178,10 +185,7 @@ TEST_CASE("a cube cage fitted to a unit sphere reaches the best the scheme allow
 TEST_CASE("cage fitting rejects non-finite and inconsistent targets and cages") {
   const Cage c = cube_cage();
   const auto r = subdivide(c, {.levels = 1});
-  Positions V(3, 3);
-  V << 0, 0, 0, 1, 0, 0, 0, 1, 0;
-  Triangles F(1, 3);
-  F << 0, 1, 2;
+  const auto [V, F] = one_triangle();
   Positions bad = V;
   bad(2, 1) = std::numeric_limits<double>::quiet_NaN();
   CHECK_THROWS_WITH_AS(fit_cage(c, r, bad, F),

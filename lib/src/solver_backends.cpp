@@ -10,6 +10,7 @@
 #include <mutex>
 #include <string>
 
+#include "counted_override.hpp"
 #include "fairmesh/error.hpp"
 #include "parallel.hpp"
 #include "solver_internal.hpp"
@@ -24,42 +25,21 @@ double seconds_since(Clock::time_point t0) {
 }
 
 // Runs BLAS single-threaded while any factorization of this process is in
-// flight, and restores the host's setting when the last one ends. Factorizations
-// may run concurrently (a pipeline solves meshes in parallel): a per-scope
-// save/restore would let one solve reset the thread count under another (and
-// OpenBLAS's setter is not safe to call while BLAS runs), so the scopes share
-// one count under a mutex. One BLAS thread keeps results bit-identical for any
-// thread count.
-class BlasThreadsGuard {
- public:
-  BlasThreadsGuard() {
-    std::lock_guard lock(mutex());
-    if (active()++ == 0) {
-      saved() = blas_threads();
-      if (saved() > 1) set_blas_threads(1);
-    }
-  }
-  ~BlasThreadsGuard() {
-    std::lock_guard lock(mutex());
-    if (--active() == 0 && saved() > 1) set_blas_threads(saved());
-  }
-  BlasThreadsGuard(const BlasThreadsGuard&) = delete;
-  BlasThreadsGuard& operator=(const BlasThreadsGuard&) = delete;
-
- private:
-  static std::mutex& mutex() {
-    static std::mutex m;
-    return m;
-  }
-  static int& active() {
-    static int n = 0;
+// flight, and restores the host's setting when the last one ends (OpenBLAS's
+// setter is not safe to call while BLAS runs, and factorizations may run
+// concurrently). One BLAS thread keeps results bit-identical for any thread count.
+struct BlasSingleThreaded {
+  using Saved = int;  // the host's BLAS thread count
+  static int apply() {
+    const int n = blas_threads();
+    if (n > 1) set_blas_threads(1);
     return n;
   }
-  static int& saved() {
-    static int n = 0;
-    return n;
+  static void restore(int n) {
+    if (n > 1) set_blas_threads(n);
   }
 };
+using BlasThreadsGuard = CountedOverride<BlasSingleThreaded>;
 
 // ------------------------------------------------------------------ CHOLMOD
 class CholmodBackend final : public Backend {
