@@ -22,12 +22,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// The CLI runner shared by the CLI tests (cli_run.hpp).
 using Run = fixtures::CliRun;
 using fixtures::quote;
-Run run(const std::string& args) {
-  return fixtures::run_cli(args);
-}
+using fixtures::run_cli;
 
 std::size_t lines(const std::string& s) {
   std::size_t n = 0;
@@ -50,30 +47,30 @@ const fs::path samples = fs::path(FAIRMESH_SAMPLES_DIR) / "data" / "meshes";
 
 TEST_CASE("cli: input errors exit 2 with one line naming the file") {
   const fs::path dir = fixtures::temp_dir("cli_input");
-  Run r = run("info " + quote(dir / "missing.obj"));
+  Run r = run_cli("info " + quote(dir / "missing.obj"));
   CHECK(r.code == 2);
   CHECK(lines(r.err) == 1);
   CHECK(r.err == "fairmesh: error: " + (dir / "missing.obj").string() + ": no such file\n");
 
   fs::create_directories(dir / "folder.ply");
-  r = run("info " + quote(dir / "folder.ply"));
+  r = run_cli("info " + quote(dir / "folder.ply"));
   CHECK(r.code == 2);
   CHECK(r.err.find("folder.ply: is a directory") != std::string::npos);
 
   fixtures::write_text(dir / "a.xyz", "1 2 3\n");
-  r = run("convert " + quote(dir / "a.xyz") + " " + quote(dir / "b.ply"));
+  r = run_cli("convert " + quote(dir / "a.xyz") + " " + quote(dir / "b.ply"));
   CHECK(r.code == 2);
   CHECK(r.err.find("a.xyz: unknown file extension '.xyz'") != std::string::npos);
   CHECK_FALSE(fs::exists(dir / "b.ply"));
 
-  r = run("info " +
-          quote(fs::path(FAIRMESH_TEST_DATA_DIR) / "meshes" / "bad" / "assimp_malformed.obj"));
+  r = run_cli("info " +
+              quote(fs::path(FAIRMESH_TEST_DATA_DIR) / "meshes" / "bad" / "assimp_malformed.obj"));
   CHECK(r.code == 2);
   CHECK(lines(r.err) == 1);
   CHECK(r.err.find("assimp_malformed.obj:23: vertex index 12 is out of range") !=
         std::string::npos);
 
-  r = run("info");
+  r = run_cli("info");
   CHECK(r.code == 1);  // usage
 }
 
@@ -81,24 +78,24 @@ TEST_CASE("cli: output errors exit 4 and leave nothing behind") {
   const fs::path dir = fixtures::temp_dir("cli_output");
   const fs::path in = samples / "cube_quad.off";
   // the output folder does not exist / is a file
-  Run r = run("convert " + quote(in) + " " + quote(dir / "nope" / "out.ply"));
+  Run r = run_cli("convert " + quote(in) + " " + quote(dir / "nope" / "out.ply"));
   CHECK(r.code == 4);
   CHECK(lines(r.err) == 1);
   CHECK(r.err.find("out.ply: output folder") != std::string::npos);
   fixtures::write_text(dir / "file", "x");
-  r = run("convert " + quote(in) + " " + quote(dir / "file" / "out.ply"));
+  r = run_cli("convert " + quote(in) + " " + quote(dir / "file" / "out.ply"));
   CHECK(r.code == 4);
   CHECK(fs::is_regular_file(dir / "file"));
 
   // unknown output extension: a usage error, detected before reading
-  r = run("convert " + quote(in) + " " + quote(dir / "out.dae"));
+  r = run_cli("convert " + quote(in) + " " + quote(dir / "out.dae"));
   CHECK(r.code == 1);
 
   // an existing output is left intact when the conversion fails
   fixtures::write_text(dir / "keep.ply", "precious");
-  r = run("convert " +
-          quote(fs::path(FAIRMESH_TEST_DATA_DIR) / "meshes" / "bad" / "assimp_empty.off") + " " +
-          quote(dir / "keep.ply"));
+  r = run_cli("convert " +
+              quote(fs::path(FAIRMESH_TEST_DATA_DIR) / "meshes" / "bad" / "assimp_empty.off") +
+              " " + quote(dir / "keep.ply"));
   CHECK(r.code == 2);
   CHECK(fixtures::read_text(dir / "keep.ply") == "precious");
   fixtures::write_text(
@@ -106,7 +103,7 @@ TEST_CASE("cli: output errors exit 4 and leave nothing behind") {
       "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
       "property float z\nend_header\n0 0 0\n1 1 1\n");
   fixtures::write_text(dir / "keep.stl", "precious");
-  r = run("convert " + quote(dir / "points.ply") + " " + quote(dir / "keep.stl"));
+  r = run_cli("convert " + quote(dir / "points.ply") + " " + quote(dir / "keep.stl"));
   CHECK(r.code == 4);
   CHECK(r.err.find("keep.stl: nothing to write") != std::string::npos);
   CHECK(fixtures::read_text(dir / "keep.stl") == "precious");
@@ -114,11 +111,11 @@ TEST_CASE("cli: output errors exit 4 and leave nothing behind") {
   // refusing to overwrite the input without --in-place
   fs::copy_file(in, dir / "self.off");
   const std::string before = fixtures::read_text(dir / "self.off");
-  r = run("convert " + quote(dir / "self.off") + " " + quote(dir / "self.off"));
+  r = run_cli("convert " + quote(dir / "self.off") + " " + quote(dir / "self.off"));
   CHECK(r.code == 4);
   CHECK(r.err.find("use --in-place") != std::string::npos);
   CHECK(fixtures::read_text(dir / "self.off") == before);
-  r = run("-q convert --in-place " + quote(dir / "self.off") + " " + quote(dir / "self.off"));
+  r = run_cli("-q convert --in-place " + quote(dir / "self.off") + " " + quote(dir / "self.off"));
   CHECK(r.code == 0);
   CHECK(r.err.empty());
   CHECK(read_scene(dir / "self.off").meshes[0].primitives[0].face_count() == 6);
@@ -133,16 +130,18 @@ TEST_CASE("cli: output errors exit 4 and leave nothing behind") {
 TEST_CASE("cli: convert round trips") {
   const fs::path dir = fixtures::temp_dir("cli_convert");
   // OBJ -> OBJ keeps the vertex order exactly
-  Run r = run("convert " + quote(samples / "bunny_npm.obj") + " " + quote(dir / "bunny.obj"));
+  Run r = run_cli("convert " + quote(samples / "bunny_npm.obj") + " " + quote(dir / "bunny.obj"));
   REQUIRE(r.code == 0);
   CHECK(r.err.find("wrote") != std::string::npos);
   CHECK(v_lines(fixtures::read_text(dir / "bunny.obj")) ==
         v_lines(fixtures::read_text(samples / "bunny_npm.obj")));
 
   // OFF -> PLY (binary) -> PLY (ascii) -> PLY (binary): equal values
-  REQUIRE(run("convert " + quote(samples / "fandisk.off") + " " + quote(dir / "a.ply")).code == 0);
-  REQUIRE(run("convert --ascii " + quote(dir / "a.ply") + " " + quote(dir / "b.ply")).code == 0);
-  REQUIRE(run("convert " + quote(dir / "b.ply") + " " + quote(dir / "c.ply")).code == 0);
+  REQUIRE(run_cli("convert " + quote(samples / "fandisk.off") + " " + quote(dir / "a.ply")).code ==
+          0);
+  REQUIRE(run_cli("convert --ascii " + quote(dir / "a.ply") + " " + quote(dir / "b.ply")).code ==
+          0);
+  REQUIRE(run_cli("convert " + quote(dir / "b.ply") + " " + quote(dir / "c.ply")).code == 0);
   CHECK(fixtures::read_text(dir / "b.ply").find("format ascii 1.0") != std::string::npos);
   const Scene a = read_scene(dir / "a.ply"), b = read_scene(dir / "b.ply"),
               c = read_scene(dir / "c.ply");
@@ -154,30 +153,33 @@ TEST_CASE("cli: convert round trips") {
   CHECK(fixtures::read_text(dir / "a.ply") == fixtures::read_text(dir / "c.ply"));
 
   // OFF (polygons) -> OFF, -> STL (soup) -> OBJ
-  REQUIRE(run("convert " + quote(samples / "double-torus-example.off") + " " + quote(dir / "t.off"))
-              .code == 0);
+  REQUIRE(
+      run_cli("convert " + quote(samples / "double-torus-example.off") + " " + quote(dir / "t.off"))
+          .code == 0);
   const Scene t = read_scene(dir / "t.off");
   CHECK(t.meshes[0].primitives[0].face_sizes ==
         read_scene(samples / "double-torus-example.off").meshes[0].primitives[0].face_sizes);
-  REQUIRE(run("convert --ascii " + quote(dir / "t.off") + " " + quote(dir / "t.stl")).code == 0);
-  REQUIRE(run("convert " + quote(dir / "t.stl") + " " + quote(dir / "t.obj")).code == 0);
+  REQUIRE(run_cli("convert --ascii " + quote(dir / "t.off") + " " + quote(dir / "t.stl")).code ==
+          0);
+  REQUIRE(run_cli("convert " + quote(dir / "t.stl") + " " + quote(dir / "t.obj")).code == 0);
   const Scene soup_scene = read_scene(dir / "t.obj");
   const Primitive& soup = soup_scene.meshes[0].primitives[0];
   CHECK(soup.face_count() == 466);
   CHECK(soup.vertex_count() == 3 * 466);
 
   // gzip
-  REQUIRE(run("convert " + quote(samples / "joint.off") + " " + quote(dir / "j.ply.gz")).code == 0);
+  REQUIRE(run_cli("convert " + quote(samples / "joint.off") + " " + quote(dir / "j.ply.gz")).code ==
+          0);
   CHECK(read_scene(dir / "j.ply.gz").meshes[0].primitives[0].vertex_count() == 221);
 }
 
 TEST_CASE("cli: info, human-readable and JSON") {
-  Run r = run("info " + quote(samples / "joint.off"));
+  Run r = run_cli("info " + quote(samples / "joint.off"));
   REQUIRE(r.code == 0);
   CHECK(r.out.find("primitive 0: triangles, 221 vertices, 446 triangles") != std::string::npos);
   CHECK(r.out.find("genus: 2") != std::string::npos);
 
-  r = run("info --json " + quote(samples / "mesh_with_border.off"));
+  r = run_cli("info --json " + quote(samples / "mesh_with_border.off"));
   REQUIRE(r.code == 0);
   const auto j = nlohmann::json::parse(r.out);
   CHECK(j["info_version"] == 1);
@@ -195,7 +197,7 @@ TEST_CASE("cli: info, human-readable and JSON") {
   Scene cube;
   cube.meshes.push_back(fixtures::seamed_cube());
   write_scene(cube, dir / "cube.obj");
-  r = run("info --json " + quote(dir / "cube.obj"));
+  r = run_cli("info --json " + quote(dir / "cube.obj"));
   REQUIRE(r.code == 0);
   const auto c = nlohmann::json::parse(r.out);
   CHECK(c["meshes"][0]["primitives"][0]["vertices"] == 24);
@@ -206,7 +208,7 @@ TEST_CASE("cli: info, human-readable and JSON") {
 #endif  // FAIRMESH_CLI
 
 TEST_CASE("cli: stages lists every stage with its options and untruncated bounds") {
-  const Run r = run("stages");
+  const Run r = run_cli("stages");
   CHECK(r.code == 0);
   for (const char* stage : {"subdivide:", "fit:", "simplify:", "improve:", "denoise:"})
     CHECK(r.out.find(stage) != std::string::npos);

@@ -21,12 +21,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// The CLI runner shared by the CLI tests (cli_run.hpp).
 using Run = fixtures::CliRun;
 using fixtures::quote;
-Run run(const std::string& args) {
-  return fixtures::run_cli(args);
-}
+using fixtures::run_cli;
 
 const std::vector<double>& positions_of(const Scene& s) {
   return s.meshes.at(0).primitives.at(0).find("POSITION")->values;
@@ -41,11 +38,11 @@ TEST_CASE("cli: denoise and run --stage denoise give the same glb; report; error
   scene.meshes.push_back(fixtures::mesh({fixtures::noisy(cube.V, 0.03, 4), cube.F}, "cube"));
   write_scene(scene, dir / "in.glb");
 
-  Run r = run("-q denoise " + quote(dir / "in.glb") + " " + quote(dir / "a.glb") +
-              " --strength 0.6 --report " + quote(dir / "r.json"));
+  Run r = run_cli("-q denoise " + quote(dir / "in.glb") + " " + quote(dir / "a.glb") +
+                  " --strength 0.6 --report " + quote(dir / "r.json"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
-  r = run("-q run --stage denoise:strength=0.6 " + quote(dir / "in.glb") + " " +
-          quote(dir / "b.glb"));
+  r = run_cli("-q run --stage denoise:strength=0.6 " + quote(dir / "in.glb") + " " +
+              quote(dir / "b.glb"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const Scene in = read_scene(dir / "in.glb"), a = read_scene(dir / "a.glb"),
               b = read_scene(dir / "b.glb");
@@ -59,18 +56,19 @@ TEST_CASE("cli: denoise and run --stage denoise give the same glb; report; error
   CHECK(text.find("volume_change_percent") != std::string::npos);
   CHECK(text.find("\"denoise\"") != std::string::npos);
 
-  r = run("denoise " + quote(dir / "in.glb") + " " + quote(dir / "c.glb") + " --strength 3");
+  r = run_cli("denoise " + quote(dir / "in.glb") + " " + quote(dir / "c.glb") + " --strength 3");
   CHECK(r.code == 1);
   CHECK(r.err.find("strength") != std::string::npos);
   CHECK_FALSE(fs::exists(dir / "c.glb"));
-  r = run("denoise " + quote(dir / "in.glb") + " " + quote(dir / "c.glb") + " --features maybe");
+  r = run_cli("denoise " + quote(dir / "in.glb") + " " + quote(dir / "c.glb") +
+              " --features maybe");
   CHECK(r.code == 1);
   CHECK_FALSE(fs::exists(dir / "c.glb"));
-  r = run("denoise " + quote(dir / "missing.glb") + " " + quote(dir / "c.glb"));
+  r = run_cli("denoise " + quote(dir / "missing.glb") + " " + quote(dir / "c.glb"));
   CHECK(r.code == 2);
   CHECK(r.err.find("missing.glb") != std::string::npos);
   CHECK_FALSE(fs::exists(dir / "c.glb"));
-  r = run("denoise " + quote(dir / "in.glb") + " " + quote(dir / "in.glb"));
+  r = run_cli("denoise " + quote(dir / "in.glb") + " " + quote(dir / "in.glb"));
   CHECK(r.code == 4);  // never overwrites the input without --in-place (output error)
 }
 

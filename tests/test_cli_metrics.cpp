@@ -12,6 +12,7 @@
 
 #include <unistd.h>
 
+#include "cli_run.hpp"
 #include "fairmesh/io.hpp"
 #include "fairmesh/metrics.hpp"
 #include "fairmesh/weld.hpp"
@@ -45,27 +46,9 @@ void write_off(const TriMesh& m, const fs::path& path) {
   }
 }
 
-struct Run {
-  int code = -1;
-  std::string out, err;
-};
-
+using Run = fixtures::CliRun;
 Run cli(const std::string& args) {
-  const fs::path o = tmp_dir() / "stdout.txt", e = tmp_dir() / "stderr.txt";
-  const std::string cmd = std::string("\"") + FAIRMESH_CLI + "\" " + args + " >\"" + o.string() +
-                          "\" 2>\"" + e.string() + "\"";
-  Run r;
-  const int status = std::system(cmd.c_str());
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  auto slurp = [](const fs::path& p) {
-    std::ifstream in(p);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-  };
-  r.out = slurp(o);
-  r.err = slurp(e);
-  return r;
+  return fixtures::run_cli(args);
 }
 
 std::string slurp(const fs::path& p) {

@@ -25,14 +25,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// The CLI runner shared by the CLI tests (cli_run.hpp).
 using Run = fixtures::CliRun;
 std::string q(const fs::path& p) {
   return fixtures::quote(p);
 }
-Run run(const std::string& args) {
-  return fixtures::run_cli(args);
-}
+using fixtures::run_cli;
 
 std::size_t faces(const Mesh& m) {
   std::size_t n = 0;
@@ -63,7 +60,8 @@ TEST_CASE("cli: run --stage simplify --stage improve on a two-primitive glTF") {
   REQUIRE(dense_faces == 2 * 64 * 32);
 
   // simplify only: the target is reached, the report has the Hausdorff error
-  Run r = run("-q run --stage simplify:ratio=0.2,min_angle=15,max_valence=8 " +
+  Run r =
+      run_cli("-q run --stage simplify:ratio=0.2,min_angle=15,max_valence=8 " +
               q(dir / "torus.glb") + " " + q(dir / "lod.glb") + " --report " + q(dir / "lod.json"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const Scene lod = read_scene(dir / "lod.glb");
@@ -75,8 +73,8 @@ TEST_CASE("cli: run --stage simplify --stage improve on a two-primitive glTF") {
   CHECK(metric(lod_report, 0, 0, "hausdorff_relative") < 0.03);
 
   // the same simplification followed by improve, in one pipeline
-  r = run("-q run --stage simplify:ratio=0.2,min_angle=15,max_valence=8 --stage improve " +
-          q(dir / "torus.glb") + " " + q(dir / "run.glb") + " --report " + q(dir / "run.json"));
+  r = run_cli("-q run --stage simplify:ratio=0.2,min_angle=15,max_valence=8 --stage improve " +
+              q(dir / "torus.glb") + " " + q(dir / "run.glb") + " --report " + q(dir / "run.json"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const Scene improved = read_scene(dir / "run.glb");
   REQUIRE(improved.meshes[0].primitives.size() == 2);
@@ -102,8 +100,8 @@ TEST_CASE("cli: run --stage simplify --stage improve on a two-primitive glTF") {
         metric(run_report, 0, 1, "error_bound") * (1 + 1e-9));
 
   // `fairmesh simplify --improve` is the same pipeline
-  r = run("-q simplify " + q(dir / "torus.glb") + " " + q(dir / "cmd.glb") +
-          " --ratio 0.2 --min-angle 15 --max-valence 8 --improve");
+  r = run_cli("-q simplify " + q(dir / "torus.glb") + " " + q(dir / "cmd.glb") +
+              " --ratio 0.2 --min-angle 15 --max-valence 8 --improve");
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const Scene cmd = read_scene(dir / "cmd.glb");
   for (std::size_t p = 0; p < 2; ++p)
@@ -111,8 +109,8 @@ TEST_CASE("cli: run --stage simplify --stage improve on a two-primitive glTF") {
           improved.meshes[0].primitives[p].find("POSITION")->values);
 
   // `fairmesh improve --reference` on the simplified file: the same result
-  r = run("-q improve " + q(dir / "lod.glb") + " " + q(dir / "imp.glb") + " --reference " +
-          q(dir / "torus.glb") + " --report " + q(dir / "imp.json"));
+  r = run_cli("-q improve " + q(dir / "lod.glb") + " " + q(dir / "imp.glb") + " --reference " +
+              q(dir / "torus.glb") + " --report " + q(dir / "imp.json"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const Scene imp = read_scene(dir / "imp.glb");
   const TriMesh imw = weld(imp.meshes[0]).mesh;
@@ -125,8 +123,8 @@ TEST_CASE("cli: run --stage simplify --stage improve on a two-primitive glTF") {
   // improve without a reference keeps the result near its own input: the bound
   // (max_deviation 0.001 of the diagonal) holds on the control samples (vertices,
   // edge midpoints, face centroids); densely measured it may be exceeded a little
-  r = run("-q improve " + q(dir / "lod.glb") + " " + q(dir / "self.glb") + " --report " +
-          q(dir / "self.json"));
+  r = run_cli("-q improve " + q(dir / "lod.glb") + " " + q(dir / "self.glb") + " --report " +
+              q(dir / "self.json"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const TriMesh self = weld(read_scene(dir / "self.glb").meshes[0]).mesh;
   CHECK(flipped_triangles(s, self).flipped == 0);
@@ -145,7 +143,8 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
   const Scene input = read_scene(suzanne);
   const std::size_t n = faces(input.meshes[0]);
 
-  Run r = run("-q simplify " + q(suzanne) + " " + q(dir / "s.glb") + " --faces " +
+  Run r =
+      run_cli("-q simplify " + q(suzanne) + " " + q(dir / "s.glb") + " --faces " +
               std::to_string(n / 2) + " --flip-angle 1 --improve --report " + q(dir / "s.json"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const auto s_report = nlohmann::json::parse(fixtures::read_text(dir / "s.json"));
@@ -163,28 +162,28 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
         "--ratio 0.5 --improve --shape round", "--ratio 0.5 --flip-angle 90",
         "--ratio 0.5 --flip-angle -1"}) {
     CAPTURE(bad);
-    r = run("simplify " + q(suzanne) + " " + q(dir / "bad.glb") + " " + bad);
+    r = run_cli("simplify " + q(suzanne) + " " + q(dir / "bad.glb") + " " + bad);
     CHECK(r.code == 1);
     CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
     CHECK(!fs::exists(dir / "bad.glb"));
   }
-  r = run("run --stage simplify:ratio=0 " + q(suzanne) + " " + q(dir / "bad.glb"));
+  r = run_cli("run --stage simplify:ratio=0 " + q(suzanne) + " " + q(dir / "bad.glb"));
   CHECK(r.code == 1);
   CHECK(r.err.find("ratio") != std::string::npos);
-  r = run("improve " + q(suzanne) + " " + q(dir / "bad.glb") + " --density 3");
+  r = run_cli("improve " + q(suzanne) + " " + q(dir / "bad.glb") + " --density 3");
   CHECK(r.code == 1);
   CHECK(!fs::exists(dir / "bad.glb"));
 
   // input errors: exit 2 naming the file
-  r = run("simplify " + q(dir / "missing.glb") + " " + q(dir / "bad.glb") + " --ratio 0.5");
+  r = run_cli("simplify " + q(dir / "missing.glb") + " " + q(dir / "bad.glb") + " --ratio 0.5");
   CHECK(r.code == 2);
   CHECK(r.err.find("missing.glb") != std::string::npos);
   Scene two;
   two.meshes.push_back(fixtures::mesh(fixtures::icosphere(2), "a"));
   two.meshes.push_back(fixtures::mesh(fixtures::icosphere(2), "b"));
   write_scene(two, dir / "two.glb");
-  r = run("improve " + q(suzanne) + " " + q(dir / "bad.glb") + " --reference " +
-          q(dir / "two.glb"));
+  r = run_cli("improve " + q(suzanne) + " " + q(dir / "bad.glb") + " --reference " +
+              q(dir / "two.glb"));
   CHECK(r.code == 2);
   CHECK(r.err.find("two.glb") != std::string::npos);
   CHECK(!fs::exists(dir / "bad.glb"));

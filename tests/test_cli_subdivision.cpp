@@ -23,12 +23,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// The CLI runner shared by the CLI tests (cli_run.hpp).
 using Run = fixtures::CliRun;
 using fixtures::quote;
-Run run(const std::string& args) {
-  return fixtures::run_cli(args);
-}
+using fixtures::run_cli;
 
 // All surface positions of a scene, one row per vertex.
 Positions scene_positions(const Scene& s) {
@@ -105,8 +102,8 @@ Eigen::RowVector3d cube_corner(int i) {
 TEST_CASE("cli subdivide: a textured triangle cage, interpolate passes through the cage") {
   const fs::path dir = fixtures::temp_dir("cli_subdivide_tri");
   const fs::path in = write_cube_gltf(dir, "cube.gltf", false);
-  Run r = run("subdivide " + quote(in) + " " + quote(dir / "fair.glb") +
-              " --levels 2 --mode interpolate --report " + quote(dir / "report.json"));
+  Run r = run_cli("subdivide " + quote(in) + " " + quote(dir / "fair.glb") +
+                  " --levels 2 --mode interpolate --report " + quote(dir / "report.json"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
   CHECK(r.err.find("loop interpolate, 12 -> 192 faces") != std::string::npos);
   const Scene out = read_scene(dir / "fair.glb");
@@ -128,15 +125,15 @@ TEST_CASE("cli subdivide: a textured triangle cage, interpolate passes through t
   CHECK(metrics["fine_faces"].get<double>() == 192.0);
 
   // the same stage through `fairmesh run` writes the same positions
-  r = run("run --stage subdivide:levels=2,mode=interpolate " + quote(in) + " " +
-          quote(dir / "run.glb"));
+  r = run_cli("run --stage subdivide:levels=2,mode=interpolate " + quote(in) + " " +
+              quote(dir / "run.glb"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const Positions Q = scene_positions(read_scene(dir / "run.glb"));
   REQUIRE(Q.rows() == P.rows());
   CHECK((Q - P).cwiseAbs().maxCoeff() == 0.0);
 
   // limit mode does not pass through the corners (Loop shrinks the cube)
-  r = run("subdivide " + quote(in) + " " + quote(dir / "limit.glb") + " --levels 2");
+  r = run_cli("subdivide " + quote(in) + " " + quote(dir / "limit.glb") + " --levels 2");
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const Positions L = scene_positions(read_scene(dir / "limit.glb"));
   CHECK(nearest(L, cube_corner(7)) > 0.05);
@@ -145,8 +142,8 @@ TEST_CASE("cli subdivide: a textured triangle cage, interpolate passes through t
 TEST_CASE("cli subdivide: a quad cage keeps quads in OBJ and is triangulated for glTF") {
   const fs::path dir = fixtures::temp_dir("cli_subdivide_quad");
   const fs::path in = write_quad_cube(dir, "cage.obj", 1.0);
-  Run r = run("subdivide " + quote(in) + " " + quote(dir / "out.obj") +
-              " --levels 2 --mode interpolate");
+  Run r = run_cli("subdivide " + quote(in) + " " + quote(dir / "out.obj") +
+                  " --levels 2 --mode interpolate");
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const Scene quads = read_scene(dir / "out.obj");
   CHECK(scene_faces(quads) == 6 * 16);
@@ -158,11 +155,12 @@ TEST_CASE("cli subdivide: a quad cage keeps quads in OBJ and is triangulated for
     const Eigen::RowVector3d c = 2.0 * cube_corner(i) - Eigen::RowVector3d::Ones();
     CHECK(nearest(P, c) <= 1e-9 * 2 * std::sqrt(3.0));
   }
-  r = run("subdivide " + quote(in) + " " + quote(dir / "out.gltf") +
-          " --levels 3 --mode approximate");
+  r = run_cli("subdivide " + quote(in) + " " + quote(dir / "out.gltf") +
+              " --levels 3 --mode approximate");
   REQUIRE_MESSAGE(r.code == 0, r.err);
   CHECK(scene_faces(read_scene(dir / "out.gltf")) == 2 * 6 * 64);
-  r = run("subdivide " + quote(in) + " " + quote(dir / "tris.obj") + " --levels 1 --triangulate");
+  r = run_cli("subdivide " + quote(in) + " " + quote(dir / "tris.obj") +
+              " --levels 1 --triangulate");
   REQUIRE_MESSAGE(r.code == 0, r.err);
   CHECK(scene_faces(read_scene(dir / "tris.obj")) == 2 * 24);
 }
@@ -174,20 +172,20 @@ TEST_CASE("cli subdivide: crease extras keep a cube a cube") {
   for (const std::string mode : {"limit", "interpolate"}) {
     CAPTURE(mode);
     const fs::path out = dir / (mode + ".glb");
-    Run r = run("subdivide " + quote(in) + " " + quote(out) + " --levels 2 --mode " + mode);
+    Run r = run_cli("subdivide " + quote(in) + " " + quote(out) + " --levels 2 --mode " + mode);
     REQUIRE_MESSAGE(r.code == 0, r.err);
     CHECK(r.err.find("12 crease edges") != std::string::npos);
     CHECK(off_cube(scene_positions(read_scene(out))) < 1e-9);
     // ignoring the tags rounds the cube off
     const fs::path soft = dir / (mode + "_soft.glb");
-    r = run("subdivide " + quote(in) + " " + quote(soft) + " --levels 2 --no-creases --mode " +
-            mode);
+    r = run_cli("subdivide " + quote(in) + " " + quote(soft) + " --levels 2 --no-creases --mode " +
+                mode);
     REQUIRE_MESSAGE(r.code == 0, r.err);
     CHECK(off_cube(scene_positions(read_scene(soft))) > 0.01);
   }
   // the pipeline stage reads the same tags
-  Run r = run("run --stage subdivide:levels=2,mode=interpolate " + quote(in) + " " +
-              quote(dir / "run.glb"));
+  Run r = run_cli("run --stage subdivide:levels=2,mode=interpolate " + quote(in) + " " +
+                  quote(dir / "run.glb"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
   CHECK(off_cube(scene_positions(read_scene(dir / "run.glb"))) < 1e-9);
 }
@@ -208,8 +206,8 @@ TEST_CASE("cli subdivide: OBJ t crease tags keep a cube a cube") {
   for (const std::string mode : {"limit", "interpolate"}) {
     CAPTURE(mode);
     const fs::path out = dir / (mode + ".obj");
-    Run r = run("subdivide " + quote(dir / "creased.obj") + " " + quote(out) +
-                " --levels 2 --mode " + mode);
+    Run r = run_cli("subdivide " + quote(dir / "creased.obj") + " " + quote(out) +
+                    " --levels 2 --mode " + mode);
     REQUIRE_MESSAGE(r.code == 0, r.err);
     CHECK(r.err.find("12 crease edges") != std::string::npos);
     const Positions P = scene_positions(read_scene(out));
@@ -219,13 +217,13 @@ TEST_CASE("cli subdivide: OBJ t crease tags keep a cube a cube") {
     CHECK(fixtures::read_text(out).find("t crease") == std::string::npos);
     // without the tags the cube is rounded off
     const fs::path soft = dir / (mode + "_soft.obj");
-    r = run("subdivide " + quote(dir / "creased.obj") + " " + quote(soft) +
-            " --levels 2 --no-creases --mode " + mode);
+    r = run_cli("subdivide " + quote(dir / "creased.obj") + " " + quote(soft) +
+                " --levels 2 --no-creases --mode " + mode);
     REQUIRE_MESSAGE(r.code == 0, r.err);
     CHECK(off_cube(scene_positions(read_scene(soft))) > 0.01);
   }
   // a conversion keeps the tags (one line per edge), and they still work
-  Run r = run("convert " + quote(dir / "creased.obj") + " " + quote(dir / "copy.obj"));
+  Run r = run_cli("convert " + quote(dir / "creased.obj") + " " + quote(dir / "copy.obj"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const std::string copy = fixtures::read_text(dir / "copy.obj");
   std::size_t tags = 0;
@@ -233,13 +231,13 @@ TEST_CASE("cli subdivide: OBJ t crease tags keep a cube a cube") {
        at = copy.find("t crease 2/1 ", at + 1))
     ++tags;
   CHECK(tags == 12);
-  r = run("subdivide " + quote(dir / "copy.obj") + " " + quote(dir / "copy_sub.obj") +
-          " --levels 2 --mode limit");
+  r = run_cli("subdivide " + quote(dir / "copy.obj") + " " + quote(dir / "copy_sub.obj") +
+              " --levels 2 --mode limit");
   REQUIRE_MESSAGE(r.code == 0, r.err);
   CHECK(off_cube(scene_positions(read_scene(dir / "copy_sub.obj"))) < 1e-9);
   // a tag naming a vertex the file does not have: exit 2, one line with file:line
   fixtures::write_text(dir / "bad.obj", text + "t corner 1/1 12 3\n");
-  r = run("subdivide " + quote(dir / "bad.obj") + " " + quote(dir / "bad_out.obj"));
+  r = run_cli("subdivide " + quote(dir / "bad.obj") + " " + quote(dir / "bad_out.obj"));
   CHECK(r.code == 2);
   CHECK(r.err.find("bad.obj:20") != std::string::npos);
   CHECK(r.err.find("names vertex 12") != std::string::npos);
@@ -249,19 +247,19 @@ TEST_CASE("cli subdivide: OBJ t crease tags keep a cube a cube") {
 TEST_CASE("cli subdivide: bad options and inputs exit with one line, no output") {
   const fs::path dir = fixtures::temp_dir("cli_subdivide_bad");
   const fs::path in = write_cube_gltf(dir, "cube.gltf", false);
-  Run r = run("subdivide " + quote(in) + " " + quote(dir / "a.glb") + " --mode smooth");
+  Run r = run_cli("subdivide " + quote(in) + " " + quote(dir / "a.glb") + " --mode smooth");
   CHECK(r.code == 1);
   CHECK(r.err.find("mode") != std::string::npos);
-  r = run("subdivide " + quote(in) + " " + quote(dir / "a.glb") + " --levels 9");
+  r = run_cli("subdivide " + quote(in) + " " + quote(dir / "a.glb") + " --levels 9");
   CHECK(r.code == 1);
-  r = run("subdivide " + quote(in) + " " + quote(dir / "a.glb") + " --quads");
+  r = run_cli("subdivide " + quote(in) + " " + quote(dir / "a.glb") + " --quads");
   CHECK(r.code == 1);
   CHECK(!fs::exists(dir / "a.glb"));
   // a crease on an edge the cage does not have: input error naming the file and mesh
   nlohmann::json j = nlohmann::json::parse(fixtures::read_text(in));
   j["meshes"][0]["extras"] = {{"fairmesh_creases", {{"edges", {{0, 6}}}}}};
   fixtures::write_text(dir / "bad.gltf", j.dump());
-  r = run("subdivide " + quote(dir / "bad.gltf") + " " + quote(dir / "b.glb"));
+  r = run_cli("subdivide " + quote(dir / "bad.gltf") + " " + quote(dir / "b.glb"));
   CHECK(r.code == 2);
   CHECK(r.err.find("bad.gltf: mesh 'cube'") != std::string::npos);
   CHECK(r.err.find("is not an edge of the cage") != std::string::npos);
@@ -274,8 +272,8 @@ TEST_CASE("cli fit: a cube cage fitted to a dense sphere, distance decreasing pe
   sphere.meshes.push_back(fixtures::mesh(fixtures::icosphere(4), "sphere"));
   write_scene(sphere, dir / "sphere.glb");
   const fs::path cage = write_quad_cube(dir, "cage.obj", 1.0);
-  Run r = run("fit " + quote(cage) + " " + quote(dir / "sphere.glb") + " " +
-              quote(dir / "fitted.obj") + " --levels 3 --report " + quote(dir / "fit.json"));
+  Run r = run_cli("fit " + quote(cage) + " " + quote(dir / "sphere.glb") + " " +
+                  quote(dir / "fitted.obj") + " --levels 3 --report " + quote(dir / "fit.json"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
   CHECK(r.err.find("step 0: RMS") != std::string::npos);
   const auto report = nlohmann::json::parse(fixtures::read_text(dir / "fit.json"));
@@ -300,8 +298,8 @@ TEST_CASE("cli fit: a cube cage fitted to a dense sphere, distance decreasing pe
   CHECK(P.rowwise().norm().minCoeff() > 1.0);  // a cube cage of a sphere is larger than it
 
   // --write surface: the subdivision surface of the fitted cage, on the sphere
-  r = run("fit " + quote(cage) + " " + quote(dir / "sphere.glb") + " " +
-          quote(dir / "surface.glb") + " --levels 2 --write surface");
+  r = run_cli("fit " + quote(cage) + " " + quote(dir / "sphere.glb") + " " +
+              quote(dir / "surface.glb") + " --levels 2 --write surface");
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const Scene surf = read_scene(dir / "surface.glb");
   CHECK(scene_faces(surf) == 2 * 6 * 16);
@@ -309,27 +307,27 @@ TEST_CASE("cli fit: a cube cage fitted to a dense sphere, distance decreasing pe
   CHECK((S.rowwise().norm().array() - 1.0).abs().maxCoeff() < 0.06);
 
   // the same stage inline
-  r = run("run --stage fit:target=" + (dir / "sphere.glb").string() + ",levels=3 " + quote(cage) +
-          " " + quote(dir / "run.obj"));
+  r = run_cli("run --stage fit:target=" + (dir / "sphere.glb").string() + ",levels=3 " +
+              quote(cage) + " " + quote(dir / "run.obj"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
   CHECK((scene_positions(read_scene(dir / "run.obj")) - P).cwiseAbs().maxCoeff() < 1e-9);
 
   // errors: a missing target (input error), no target in a pipeline (usage error)
-  r = run("fit " + quote(cage) + " " + quote(dir / "missing.glb") + " " + quote(dir / "x.obj"));
+  r = run_cli("fit " + quote(cage) + " " + quote(dir / "missing.glb") + " " + quote(dir / "x.obj"));
   CHECK(r.code == 2);
   CHECK(r.err.find("missing.glb") != std::string::npos);
-  r = run("run --stage fit " + quote(cage) + " " + quote(dir / "y.obj"));
+  r = run_cli("run --stage fit " + quote(cage) + " " + quote(dir / "y.obj"));
   CHECK(r.code == 1);
   CHECK(r.err.find("'fit' needs a reference surface") != std::string::npos);
   // --dry-run finds it too, and a connectivity-changing stage before fit provides one
-  r = run("run --dry-run --stage fit " + quote(cage) + " " + quote(dir / "y.obj"));
+  r = run_cli("run --dry-run --stage fit " + quote(cage) + " " + quote(dir / "y.obj"));
   CHECK(r.code == 1);
   CHECK(r.err.find("'fit' needs a reference surface") != std::string::npos);
-  r = run("run --dry-run --stage subdivide:levels=1 --stage fit " + quote(cage) + " " +
-          quote(dir / "y.obj"));
+  r = run_cli("run --dry-run --stage subdivide:levels=1 --stage fit " + quote(cage) + " " +
+              quote(dir / "y.obj"));
   CHECK(r.code == 0);
-  r = run("fit " + quote(cage) + " " + quote(dir / "sphere.glb") + " " + quote(dir / "z.obj") +
-          " --smoothness 0");
+  r = run_cli("fit " + quote(cage) + " " + quote(dir / "sphere.glb") + " " + quote(dir / "z.obj") +
+              " --smoothness 0");
   CHECK(r.code == 1);
   CHECK(!fs::exists(dir / "x.obj"));
   CHECK(!fs::exists(dir / "y.obj"));
