@@ -3,6 +3,7 @@
 #include <atomic>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "fairmesh/error.hpp"
 #include "fairmesh/pipeline.hpp"
@@ -53,12 +54,13 @@ class Affine : public Stage {
   std::atomic<int>* calls_;
 };
 
-// Reports two phases that each run from 0 to 1, as the real stages do.
+// Reports two phases that each run from 0 to 1, as the real stages do (the
+// library's first phase carries the stage name, as denoise's "denoise: topology").
 class Phases : public Stage {
  public:
   std::string name() const override { return "phases"; }
   StageReport run(Mesh&, const StageContext& ctx) const override {
-    for (const char* phase : {"first", "second"})
+    for (const char* phase : {"phases: first", "second"})
       for (double f : {0.0, 0.3, 0.7, 1.0}) ctx.progress->report(phase, f);
     return {};
   }
@@ -326,14 +328,20 @@ TEST_CASE("progress never steps back: stages with several phases, meshes in para
     std::vector<double> seen;
     std::mutex m;
     Progress p;
-    p.on_progress = [&](std::string_view, double f) {
+    std::set<std::string> phases;
+    p.on_progress = [&](std::string_view phase, double f) {
       std::lock_guard lock(m);
       seen.push_back(f);
+      phases.emplace(phase);
     };
     PipelineOptions o;
     o.threads = threads;
     run_pipeline(s, spec, reg, o, p);
     REQUIRE(seen.size() >= 5 * 2 * 8);
+    // "mesh K 'name': STAGE: PHASE", the stage named once
+    CHECK(phases.count("mesh 0 'm0': phases: first") == 1);
+    CHECK(phases.count("mesh 4 'm4': phases: second") == 1);
+    for (const auto& ph : phases) CHECK(ph.find("phases: phases") == std::string::npos);
     for (std::size_t i = 1; i < seen.size(); ++i) CHECK(seen[i] >= seen[i - 1]);
     CHECK(seen.back() == doctest::Approx(1.0));
   }
