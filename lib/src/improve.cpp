@@ -759,21 +759,52 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
   // Last resort: restore the vertices still next to an error violation or a
   // bad face to their input positions (each pass restores at least one more
   // vertex, and a face whose corners are all restored is the input face).
+  // A violation blamed on vertices that are restored already (a reference
+  // sample whose nearest face is now a restored one while the face that covered
+  // it in the input moved away) grows the restored region by one ring around
+  // it per pass: with every vertex restored the mesh is the input, which is
+  // within the bound, so the loop ends within the bound.
   std::vector<bool> restored(static_cast<std::size_t>(n), false);
+  std::vector<bool> region(static_cast<std::size_t>(n), false);  // grows around violations
   for (;;) {
     std::vector<bool> mark(static_cast<std::size_t>(n), false);
     if (control) report.output_error = measure(X, report.error_bound, &mark, true);
     for (int f : bad)
       for (int k = 0; k < 3; ++k) mark[static_cast<std::size_t>(F(f, k))] = true;
-    bool changed = false;
-    for (int v = 0; v < n; ++v)
-      if (mark[static_cast<std::size_t>(v)] && !restored[static_cast<std::size_t>(v)] &&
-          (X.row(v) - V.row(v)).squaredNorm() > 0) {
-        X.row(v) = V.row(v);
-        restored[static_cast<std::size_t>(v)] = true;
-        ++report.restored_vertices;
-        changed = true;
+    auto restore_marked = [&] {
+      bool changed = false;
+      for (int v = 0; v < n; ++v)
+        if (mark[static_cast<std::size_t>(v)] && !restored[static_cast<std::size_t>(v)] &&
+            (X.row(v) - V.row(v)).squaredNorm() > 0) {
+          X.row(v) = V.row(v);
+          restored[static_cast<std::size_t>(v)] = true;
+          ++report.restored_vertices;
+          changed = true;
+        }
+      return changed;
+    };
+    bool changed = restore_marked();
+    const bool violated = control && report.output_error > report.error_bound;
+    if (!changed && violated) {
+      for (int v = 0; v < n; ++v)
+        region[static_cast<std::size_t>(v)] =
+            region[static_cast<std::size_t>(v)] || mark[static_cast<std::size_t>(v)];
+      // one ring around the region until something is left to restore
+      while (!changed) {
+        std::vector<bool> grown = region;
+        for (Eigen::Index f = 0; f < F.rows(); ++f) {
+          const bool touches = region[static_cast<std::size_t>(F(f, 0))] ||
+                               region[static_cast<std::size_t>(F(f, 1))] ||
+                               region[static_cast<std::size_t>(F(f, 2))];
+          if (touches)
+            for (int k = 0; k < 3; ++k) grown[static_cast<std::size_t>(F(f, k))] = true;
+        }
+        if (grown == region) break;  // the whole component is restored
+        region = std::move(grown);
+        mark = region;
+        changed = restore_marked();
       }
+    }
     if (!changed) break;  // nothing left to restore (the input itself is like that)
     bad = bad_faces(X);
   }
