@@ -107,6 +107,10 @@ class ImproveStage : public Stage {
     r.metric("restored_vertices", static_cast<double>(s.restored_vertices));
     r.metric("bad_faces_final", static_cast<double>(s.bad_faces_final));
     r.metric("residual", s.residual);
+    r.metric("repair_rounds", static_cast<double>(s.repair_rounds));
+    r.metric("error_rounds", static_cast<double>(s.error_rounds));
+    r.metric("solve_seconds", s.solve_seconds);
+    r.metric("projection_seconds", s.projection_seconds);
     r.note("reference", ctx.reference ? "reference mesh" : "input surface");
     add_warnings(r, s.warnings);
     return r;
