@@ -559,10 +559,36 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
   // distances this small vary within a face by more than the sample spacing
   // allows to ignore, so the peaks are searched where they can matter.
   constexpr int refine_factor = 4;
+  // Between the rounds of the error control most of the mesh moves little, so
+  // a sample whose distance is provably below half the bound is not queried
+  // again: for a reference sample, the point with the same barycentrics on its
+  // previous nearest face (moved) bounds its new distance from above; for a mesh
+  // face on the same grid, its previous largest sampled distance plus the
+  // largest displacement of its corners bounds its samples' (and likewise for a
+  // vertex). Blame and refinement only look at distances from half the bound
+  // up, so they are the exact measurement's; a worst distance below half the
+  // bound may come out as an upper bound (`exact` measures everything).
+  struct MeasureCache {
+    bool valid = false;
+    Positions P;                      // the positions measured last
+    std::vector<int> reference_face;  // per reference sample: its nearest mesh face
+    std::vector<std::array<float, 2>> reference_bary;  // and its first two barycentrics
+    std::vector<double> vertex_distance;  // per vertex: distance to the reference (or a bound)
+    std::vector<int> face_grid;           // per mesh face: its sampling grid at P
+    std::vector<double> face_max;         // its largest sampled distance (or a bound)
+  } cache;
   auto measure = [&](const Positions& P, double bound, std::vector<bool>* mark,
-                     bool all_corners = false) {
+                     bool all_corners = false, bool exact = false) {
     const auto tp = Clock::now();
     double worst = 0;
+    const double skip_below = exact ? 0.0 : 0.5 * bound;
+    const bool use_cache = cache.valid && skip_below > 0;
+    std::vector<double> moved;  // per vertex: displacement since the cached positions
+    if (use_cache) {
+      moved.resize(static_cast<std::size_t>(n));
+      for (int i = 0; i < n; ++i)
+        moved[static_cast<std::size_t>(i)] = (P.row(i) - cache.P.row(i)).norm();
+    }
     auto hit = [&](double d, std::initializer_list<int> vs) {
       worst = std::max(worst, d);
       if (mark && d > bound)
@@ -584,13 +610,51 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
     };
     std::vector<double> reference_face_max(static_cast<std::size_t>(RF.rows()), 0.0);
     {
-      const auto to_mesh = mesh_tree.closest_batch(reference_samples, qo);
-      for (std::size_t k = 0; k < to_mesh.size(); ++k) {
-        reference_hit(to_mesh[k]);
+      const auto nr = static_cast<std::size_t>(reference_samples.rows());
+      if (cache.reference_face.size() != nr) {
+        cache.reference_face.assign(nr, -1);
+        cache.reference_bary.assign(nr, {0.0f, 0.0f});
+      }
+      std::vector<double> distance(nr, -1.0);  // -1: nothing found
+      std::vector<Eigen::Index> query;
+      query.reserve(use_cache ? nr / 8 : nr);
+      for (std::size_t k = 0; k < nr; ++k) {
+        const int f = cache.reference_face[k];
+        if (use_cache && f >= 0) {
+          const double b0 = std::max(0.0f, cache.reference_bary[k][0]);
+          const double b1 = std::max(0.0f, cache.reference_bary[k][1]);
+          const double b2 = std::max(0.0, 1.0 - b0 - b1), sum = b0 + b1 + b2;
+          const Eigen::RowVector3d on_face =
+              (b0 * P.row(F(f, 0)) + b1 * P.row(F(f, 1)) + b2 * P.row(F(f, 2))) / sum;
+          const double bound_k =
+              (reference_samples.row(static_cast<Eigen::Index>(k)) - on_face).norm();
+          if (bound_k < skip_below) {
+            distance[k] = bound_k;
+            worst = std::max(worst, bound_k);
+            continue;
+          }
+        }
+        query.push_back(static_cast<Eigen::Index>(k));
+      }
+      Positions Q(static_cast<Eigen::Index>(query.size()), 3);
+      for (std::size_t i = 0; i < query.size(); ++i)
+        Q.row(static_cast<Eigen::Index>(i)) = reference_samples.row(query[i]);
+      const auto to_mesh = mesh_tree.closest_batch(Q, qo);
+      for (std::size_t i = 0; i < to_mesh.size(); ++i) {
+        const auto k = static_cast<std::size_t>(query[i]);
+        const ClosestPoint& c = to_mesh[i];
+        reference_hit(c);
+        if (!c.found()) continue;
+        distance[k] = c.distance();
+        cache.reference_face[k] = c.face;
+        cache.reference_bary[k] = {static_cast<float>(c.barycentric[0]),
+                                   static_cast<float>(c.barycentric[1])};
+      }
+      for (std::size_t k = 0; k < nr; ++k) {
         const int f = reference_sample_face[k];
-        if (f >= 0 && to_mesh[k].found())
+        if (f >= 0 && distance[k] >= 0)
           reference_face_max[static_cast<std::size_t>(f)] =
-              std::max(reference_face_max[static_cast<std::size_t>(f)], to_mesh[k].distance());
+              std::max(reference_face_max[static_cast<std::size_t>(f)], distance[k]);
       }
     }
     // mesh -> reference: the vertices and every face's grid; a grid sample
@@ -607,9 +671,10 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
       if (count <= max_mesh_samples) break;
     }
     std::vector<double> mesh_face_max(static_cast<std::size_t>(F.rows()), 0.0);
+    std::vector<double> vertex_distance(static_cast<std::size_t>(n), 0.0);
     auto mesh_to_reference = [&](const std::vector<Eigen::Index>& faces, const std::vector<int>& g,
-                                 bool with_vertices) {
-      std::size_t total = with_vertices ? static_cast<std::size_t>(n) : 0;
+                                 const std::vector<int>& vertices) {
+      std::size_t total = vertices.size();
       for (std::size_t i = 0; i < faces.size(); ++i) total += samples_per_face(g[i]);
       Positions S(static_cast<Eigen::Index>(total), 3);
       std::vector<std::array<int, 3>> blame;  // per sample: corners (-1 = none)
@@ -617,12 +682,11 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
       blame.reserve(total);
       owner.reserve(total);
       Eigen::Index row = 0;
-      if (with_vertices)
-        for (int i = 0; i < n; ++i) {
-          S.row(row++) = P.row(i);
-          blame.push_back({has_face[static_cast<std::size_t>(i)] ? i : -1, -1, -1});
-          owner.push_back(-1);
-        }
+      for (int i : vertices) {
+        S.row(row++) = P.row(i);
+        blame.push_back({has_face[static_cast<std::size_t>(i)] ? i : -1, -1, -1});
+        owner.push_back(-1);
+      }
       for (std::size_t i = 0; i < faces.size(); ++i)
         face_samples(P, F, faces[i], g[i],
                      [&](const Eigen::RowVector3d& p, const std::array<int, 3>& corners) {
@@ -639,15 +703,43 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
         if (owner[k] >= 0)
           mesh_face_max[static_cast<std::size_t>(owner[k])] =
               std::max(mesh_face_max[static_cast<std::size_t>(owner[k])], d);
+        else
+          vertex_distance[static_cast<std::size_t>(blame[k][0])] = d;
         if (mark && d > bound)
           for (int v : blame[k])
             if (v >= 0) (*mark)[static_cast<std::size_t>(v)] = true;
       }
     };
     {
-      std::vector<Eigen::Index> all(static_cast<std::size_t>(F.rows()));
-      std::iota(all.begin(), all.end(), Eigen::Index{0});
-      mesh_to_reference(all, grid, true);
+      std::vector<Eigen::Index> faces;
+      std::vector<int> g, vertices;
+      faces.reserve(static_cast<std::size_t>(F.rows()));
+      for (Eigen::Index f = 0; f < F.rows(); ++f) {
+        const auto u = static_cast<std::size_t>(f);
+        if (use_cache && cache.face_grid[u] == grid[u]) {
+          const double shift = std::max({moved[static_cast<std::size_t>(F(f, 0))],
+                                         moved[static_cast<std::size_t>(F(f, 1))],
+                                         moved[static_cast<std::size_t>(F(f, 2))]});
+          if (cache.face_max[u] + shift < skip_below) {
+            mesh_face_max[u] = cache.face_max[u] + shift;
+            worst = std::max(worst, mesh_face_max[u]);
+            continue;
+          }
+        }
+        faces.push_back(f);
+        g.push_back(grid[u]);
+      }
+      for (int i = 0; i < n; ++i) {
+        const auto u = static_cast<std::size_t>(i);
+        if (!has_face[u]) continue;
+        if (use_cache && cache.vertex_distance[u] + moved[u] < skip_below) {
+          vertex_distance[u] = cache.vertex_distance[u] + moved[u];
+          worst = std::max(worst, vertex_distance[u]);
+          continue;
+        }
+        vertices.push_back(i);
+      }
+      mesh_to_reference(faces, g, vertices);
     }
     // refinement where the coarse samples come close to the bound
     const double threshold = 0.5 * std::max(bound, worst);
@@ -659,7 +751,7 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
           faces.push_back(f);
           g.push_back(std::min(max_grid, refine_factor * grid[static_cast<std::size_t>(f)]));
         }
-      mesh_to_reference(faces, g, false);
+      mesh_to_reference(faces, g, {});
       std::vector<ClosestPoint> hits;
       Positions R(0, 3);
       std::vector<Eigen::RowVector3d> pts;
@@ -673,6 +765,11 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
       for (std::size_t k = 0; k < pts.size(); ++k) R.row(static_cast<Eigen::Index>(k)) = pts[k];
       for (const auto& c : mesh_tree.closest_batch(R, qo)) reference_hit(c);
     }
+    cache.P = P;
+    cache.face_grid = std::move(grid);
+    cache.face_max = std::move(mesh_face_max);
+    cache.vertex_distance = std::move(vertex_distance);
+    cache.valid = true;
     report.projection_seconds += seconds_since(tp);
     return worst;
   };
@@ -808,6 +905,9 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
     if (!changed) break;  // nothing left to restore (the input itself is like that)
     bad = bad_faces(X);
   }
+  // below half the bound the cached measurement may report an upper bound
+  if (control && report.output_error < 0.5 * report.error_bound)
+    report.output_error = measure(X, report.error_bound, nullptr, false, true);
   report.bad_faces_final = bad.size();
   if (report.restored_vertices)
     report.warnings.push_back(
