@@ -60,7 +60,7 @@ class Phases : public Stage {
  public:
   std::string name() const override { return "phases"; }
   StageReport run(Mesh&, const StageContext& ctx) const override {
-    for (const char* phase : {"phases: first", "second"})
+    for (const char* phase : {"phases: first", "second", "phases"})
       for (double f : {0.0, 0.3, 0.7, 1.0}) ctx.progress->report(phase, f);
     return {};
   }
@@ -337,10 +337,11 @@ TEST_CASE("progress never steps back: stages with several phases, meshes in para
     PipelineOptions o;
     o.threads = threads;
     run_pipeline(s, spec, reg, o, p);
-    REQUIRE(seen.size() >= 5 * 2 * 8);
+    REQUIRE(seen.size() >= 5 * 2 * 12);
     // "mesh K 'name': STAGE: PHASE", the stage named once
     CHECK(phases.count("mesh 0 'm0': phases: first") == 1);
     CHECK(phases.count("mesh 4 'm4': phases: second") == 1);
+    CHECK(phases.count("mesh 2 'm2': phases") == 1);  // a phase named as the stage
     for (const auto& ph : phases) CHECK(ph.find("phases: phases") == std::string::npos);
     for (std::size_t i = 1; i < seen.size(); ++i) CHECK(seen[i] >= seen[i - 1]);
     CHECK(seen.back() == doctest::Approx(1.0));

@@ -532,9 +532,10 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
           local.cancel = progress.cancel;
           const std::string own_prefix = stage.name() + ": ";
           local.on_progress = [&](std::string_view p, double f) {
-            // library phases may carry the stage's name already ("denoise: topology")
+            // library phases may carry the stage's name already ("denoise: topology",
+            // "simplify")
             if (p.substr(0, own_prefix.size()) == own_prefix) p.remove_prefix(own_prefix.size());
-            emit(w, phase + ": " + std::string(p), p, f);
+            emit(w, p == stage.name() ? phase : phase + ": " + std::string(p), p, f);
           };
           const StageContext ctx{&local, reference.get(), stage_threads, log, &scene};
           // a connectivity-changing stage's input is the reference of later stages
