@@ -345,9 +345,11 @@ struct CadRun {
   std::size_t flipped = 0, flips = 0;
 };
 
-CadRun cad_run(const VF& dense, double ratio, double flip_angle, double flip_error_growth) {
+CadRun cad_run(const VF& dense, double ratio, double flip_angle, double flip_error_growth,
+              bool crease_refine = false) {
   SimplifyOptions so{.ratio = ratio, .min_angle = 15, .max_valence = 8, .flip_angle = flip_angle};
   so.flip_error_growth = flip_error_growth;
+  so.crease_refine = crease_refine;
   const SimplifyResult s = simplify(dense.V, dense.F, so);
   const ReferenceSurface reference(dense.V, dense.F);
   const ImproveResult r = improve(s.V, s.F, {}, {}, &reference);
@@ -425,6 +427,9 @@ TEST_CASE("improve: CAD fixtures with error-bounded flips (box, capped cylinder,
       // fatten a strip's triangles (known limit, docs/benchmarks/improve.md)
       const CadRun flat = cad_run(beveled, ratio, 1, 0), bounded = cad_run(beveled, ratio, 30, 1);
       report("beveled box", flat, bounded);
+      const CadRun refined = cad_run(beveled, ratio, 30, 1, true);
+      report("beveled box refined", flat, refined);
+      MESSAGE("faces " << refined.simplified.triangles << " vs " << bounded.simplified.triangles);
       for (const CadRun* c : {&flat, &bounded}) {
         common(*c);
         CHECK(c->improved.share_below_30 <= 0.8 * c->simplified.share_below_30);

@@ -1,6 +1,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <map>
 #include <set>
 
 #include "fairmesh/error.hpp"
@@ -333,4 +334,129 @@ TEST_CASE("simplify: error-bounded flips reach curved faces within the decimatio
   SimplifyOptions bad{};
   bad.flip_error_growth = -1;
   CHECK_THROWS_AS(simplify(g.V, g.F, bad), InvalidArgument);
+}
+
+namespace {
+
+// Unit normal of input face f.
+Eigen::Vector3d face_normal(const Positions& V, const Triangles& F, Eigen::Index f) {
+  const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+  return (b - a).cross(c - a).normalized();
+}
+
+}  // namespace
+
+TEST_CASE("simplify: crease refinement keeps creases, corners, the face count and the seams") {
+  // Chamfer strips between sharp creases (45 degrees to both sides), with an
+  // attribute seam along every crease: corners of faces in different planes
+  // carry different wedge ids (vertex * 256 + plane).
+  const VF b = matrices(test::beveled_box(24, Eigen::Vector3d(2.0, 1.0, 0.5), 4.0 / 24));
+  std::vector<Eigen::Vector3d> planes;
+  std::vector<int> plane(static_cast<std::size_t>(b.F.rows()));
+  for (Eigen::Index f = 0; f < b.F.rows(); ++f) {
+    const Eigen::Vector3d n = face_normal(b.V, b.F, f);
+    int k = 0;
+    while (k < static_cast<int>(planes.size()) &&
+           planes[static_cast<std::size_t>(k)].dot(n) < 0.999)
+      ++k;
+    if (k == static_cast<int>(planes.size())) planes.push_back(n);
+    plane[static_cast<std::size_t>(f)] = k;
+  }
+  REQUIRE(planes.size() >= 6 + 12);  // sides, chamfers, the corners' facets
+  SimplifyConstraints c;
+  c.corner_wedges.resize(b.F.rows(), 3);
+  for (Eigen::Index f = 0; f < b.F.rows(); ++f)
+    for (int k = 0; k < 3; ++k)
+      c.corner_wedges(f, k) = b.F(f, k) * 256 + plane[static_cast<std::size_t>(f)];
+  // input crease vertices: on an edge between faces of different planes
+  std::map<std::pair<int, int>, std::vector<int>> edge_faces;
+  for (Eigen::Index f = 0; f < b.F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int x = b.F(f, k), y = b.F(f, (k + 1) % 3);
+      edge_faces[{std::min(x, y), std::max(x, y)}].push_back(static_cast<int>(f));
+    }
+  std::vector<int> crease_degree(static_cast<std::size_t>(b.V.rows()), 0);
+  for (const auto& [e, fs] : edge_faces)
+    if (fs.size() == 2 &&
+        plane[static_cast<std::size_t>(fs[0])] != plane[static_cast<std::size_t>(fs[1])]) {
+      ++crease_degree[static_cast<std::size_t>(e.first)];
+      ++crease_degree[static_cast<std::size_t>(e.second)];
+    }
+
+  for (double ratio : {0.05, 0.2}) {
+    CAPTURE(ratio);
+    SimplifyOptions o{.ratio = ratio, .min_angle = 15, .max_valence = 8, .flip_angle = 30};
+    o.flip_error_growth = 1;
+    const SimplifyResult off = simplify(b.V, b.F, o, c);
+    o.crease_refine = true;
+    o.crease_angle = 40;
+    const SimplifyResult on = simplify(b.V, b.F, o, c);
+    const TriangleQuality q_off = triangle_quality(make_trimesh(off.V, off.F)),
+                          q_on = triangle_quality(make_trimesh(on.V, on.F));
+    MESSAGE("beveled box " << ratio << ": " << on.report.crease_splits << " crease splits, "
+                           << on.report.crease_collapses << " collapses; <30 "
+                           << q_off.share_below_30 << " -> " << q_on.share_below_30 << ", RR "
+                           << q_off.radius_ratio_mean << " -> " << q_on.radius_ratio_mean << ", H "
+                           << off.report.hausdorff_relative << " -> "
+                           << on.report.hausdorff_relative);
+    CHECK(on.report.crease_splits > 0);
+    CHECK(on.report.crease_collapses >= on.report.crease_splits);
+    // the face count: the requested one, or (seams and locks stop the
+    // decimation short of it here) no more than without the pass
+    CHECK(on.report.output_faces <= off.report.output_faces);
+    CHECK((on.report.output_faces == off.report.output_faces || !off.report.target_reached));
+    // the strips' triangles: measured 0.604 -> 0.516 / 0.631 -> 0.584 under 30
+    // degrees and mean radius ratio +0.044 / +0.024 (5% / 20%)
+    CHECK(q_on.share_below_30 <= 0.95 * q_off.share_below_30);
+    CHECK(q_on.radius_ratio_mean >= q_off.radius_ratio_mean + 0.015);
+    // the distance to the input stays where the decimation left it
+    CHECK(on.report.hausdorff_relative <= 1.1 * off.report.hausdorff_relative + 1e-9);
+    // every kept vertex is an input vertex at its position; corners (crease
+    // degree 3) all survive; every output crease edge joins input crease vertices
+    std::set<int> kept(on.vertex_origin.begin(), on.vertex_origin.end());
+    for (Eigen::Index i = 0; i < on.V.rows(); ++i)
+      CHECK((on.V.row(i) - b.V.row(on.vertex_origin[static_cast<std::size_t>(i)])).norm() == 0.0);
+    for (Eigen::Index v = 0; v < b.V.rows(); ++v)
+      if (crease_degree[static_cast<std::size_t>(v)] >= 3)
+        CHECK(kept.count(static_cast<int>(v)) == 1);
+    std::map<std::pair<int, int>, std::vector<int>> out_edges;
+    for (Eigen::Index f = 0; f < on.F.rows(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        const int x = on.F(f, k), y = on.F(f, (k + 1) % 3);
+        out_edges[{std::min(x, y), std::max(x, y)}].push_back(static_cast<int>(f));
+      }
+    int bad_crease = 0;
+    for (const auto& [e, fs] : out_edges) {
+      REQUIRE(fs.size() == 2);  // closed and manifold
+      if (face_normal(on.V, on.F, fs[0]).dot(face_normal(on.V, on.F, fs[1])) >
+          std::cos(40 * M_PI / 180))
+        continue;
+      for (int v : {e.first, e.second})
+        if (crease_degree[static_cast<std::size_t>(
+                on.vertex_origin[static_cast<std::size_t>(v)])] == 0)
+          ++bad_crease;
+    }
+    CHECK(bad_crease == 0);
+    // no folded face, and every corner carries its own vertex's attributes of
+    // its face's plane (seams intact)
+    int folded = 0, wrong_wedge = 0;
+    for (Eigen::Index f = 0; f < on.F.rows(); ++f) {
+      const int src = on.face_origin[static_cast<std::size_t>(f)];
+      if (face_normal(on.V, on.F, f).dot(face_normal(b.V, b.F, src)) < 0.999) ++folded;
+      for (int k = 0; k < 3; ++k) {
+        const int w = on.corner_wedges(f, k);
+        if (w / 256 != on.vertex_origin[static_cast<std::size_t>(on.F(f, k))] ||
+            w % 256 != plane[static_cast<std::size_t>(src)])
+          ++wrong_wedge;
+      }
+    }
+    CHECK(folded == 0);
+    CHECK(wrong_wedge == 0);
+  }
+  SimplifyOptions bad;
+  bad.crease_angle = 0;
+  CHECK_THROWS_AS(validate(bad), InvalidArgument);
+  bad = {};
+  bad.crease_aspect = 1;
+  CHECK_THROWS_AS(validate(bad), InvalidArgument);
 }

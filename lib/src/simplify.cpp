@@ -158,6 +158,226 @@ std::size_t flip_flat_edges(TriMesh& m, detail::DecimateState& s, double max_ang
   return total;
 }
 
+// Input crease graph of crease_refine: for every input vertex, its neighbours
+// across input edges whose dihedral angle exceeds the crease angle.
+std::vector<std::vector<int>> crease_graph(const TriMesh& m, double angle_deg) {
+  std::vector<std::vector<int>> nbrs(m.n_vertices());
+  const double cos_c = std::cos(angle_deg * M_PI / 180.0);
+  for (auto e : m.edges()) {
+    if (m.is_boundary(e)) continue;
+    const auto h = m.halfedge_handle(e, 0);
+    auto n0 = m.calc_face_normal(m.face_handle(h));
+    auto n1 = m.calc_face_normal(m.face_handle(m.opposite_halfedge_handle(h)));
+    const double l0 = n0.norm(), l1 = n1.norm();
+    if (!(l0 > 0 && l1 > 0)) continue;
+    if (OpenMesh::dot(n0, n1) / (l0 * l1) >= cos_c) continue;
+    const int a = m.from_vertex_handle(h).idx(), b = m.to_vertex_handle(h).idx();
+    nbrs[static_cast<std::size_t>(a)].push_back(b);
+    nbrs[static_cast<std::size_t>(b)].push_back(a);
+  }
+  return nbrs;
+}
+
+// The input vertices strictly between a and c on an input crease chain from a
+// to c (through vertices of crease degree 2 only, at most max_length long), in
+// order from a; empty when there is none.
+std::vector<int> crease_path(const std::vector<std::vector<int>>& nbrs, const Positions& V, int a,
+                             int c, double max_length) {
+  for (int first : nbrs[static_cast<std::size_t>(a)]) {
+    std::vector<int> path;
+    int prev = a, cur = first;
+    double length = (V.row(a) - V.row(first)).norm();
+    bool ok = true;
+    while (cur != c) {
+      const auto& n = nbrs[static_cast<std::size_t>(cur)];
+      if (n.size() != 2 || length > max_length) {
+        ok = false;
+        break;
+      }
+      path.push_back(cur);
+      const int next = n[0] == prev ? n[1] : n[0];
+      length += (V.row(cur) - V.row(next)).norm();
+      prev = cur;
+      cur = next;
+    }
+    if (ok && !path.empty()) return path;
+  }
+  return {};
+}
+
+// Largest distance to the input of a few points of triangle (a, b, c): its
+// centroid and edge midpoints (its corners are input vertices).
+double triangle_error(const ClosestPointTree& input, const TriMesh::Point& a,
+                      const TriMesh::Point& b, const TriMesh::Point& c) {
+  const Eigen::Vector3d p(a[0], a[1], a[2]), q(b[0], b[1], b[2]), r(c[0], c[1], c[2]);
+  double e = 0;
+  for (const Eigen::Vector3d& x :
+       {Eigen::Vector3d((p + q + r) / 3.0), Eigen::Vector3d(0.5 * (p + q)),
+        Eigen::Vector3d(0.5 * (q + r)), Eigen::Vector3d(0.5 * (r + p))}) {
+    const ClosestPoint cp = input.closest(x);
+    if (cp.found()) e = std::max(e, cp.distance());
+  }
+  return e;
+}
+
+// What crease_refine needs of the input besides the TriMesh.
+struct CreaseInput {
+  const Positions& V;
+  const Triangles& F;
+  const Triangles* corner_wedges;                     // null without wedges
+  const std::vector<std::vector<int>>& crease;        // crease_graph()
+  const std::vector<std::vector<int>>* vertex_faces;  // input faces of every vertex (wedges only)
+  const ClosestPointTree& tree;                       // over the input
+  double error_bound;                                 // per new face
+};
+
+// One round of crease splits (SimplifyOptions::crease_refine): every crease
+// edge of the decimated mesh longer than `aspect` times the height of one of
+// its triangles is split at the input crease vertex (between its ends) that
+// maximises the smallest angle of the four new faces, when that raises the
+// pair's smallest angle and the new faces stay within the error bound. Edges
+// next to a face already changed in this round wait for the next one.
+// `face_input` and `error` (per face) grow with the new faces. Returns the splits.
+std::size_t split_crease_edges(TriMesh& m, detail::DecimateState& s, const CreaseInput& in,
+                               const std::vector<TriMesh::VertexHandle>& vh, double cos_crease,
+                               double aspect, std::vector<int>& face_input,
+                               std::vector<double>& error, std::size_t max_splits) {
+  struct Candidate {
+    double ratio;
+    TriMesh::EdgeHandle e;
+  };
+  std::vector<Candidate> cand;
+  for (auto e : m.edges()) {
+    if (m.status(e).deleted() || m.is_boundary(e)) continue;
+    const auto h0 = m.halfedge_handle(e, 0), h1 = m.halfedge_handle(e, 1);
+    const auto a = m.to_vertex_handle(h0), c = m.to_vertex_handle(h1);
+    if (in.crease[static_cast<std::size_t>(a.idx())].empty() ||
+        in.crease[static_cast<std::size_t>(c.idx())].empty())
+      continue;
+    auto n0 = m.calc_face_normal(m.face_handle(h0)), n1 = m.calc_face_normal(m.face_handle(h1));
+    const double l0 = n0.norm(), l1 = n1.norm();
+    if (!(l0 > 0 && l1 > 0) || OpenMesh::dot(n0, n1) / (l0 * l1) >= cos_crease) continue;
+    const auto b = m.to_vertex_handle(m.next_halfedge_handle(h0)),
+               d = m.to_vertex_handle(m.next_halfedge_handle(h1));
+    const auto ac = m.point(c) - m.point(a);
+    const double len = ac.norm();
+    if (!(len > 0)) continue;
+    const double hb = OpenMesh::cross(ac, m.point(b) - m.point(a)).norm() / len,
+                 hd = OpenMesh::cross(ac, m.point(d) - m.point(a)).norm() / len;
+    const double h = std::min(hb, hd);
+    if (!(h > 0) || len <= aspect * h) continue;
+    cand.push_back({len / h, e});
+  }
+  std::sort(cand.begin(), cand.end(),
+            [](const Candidate& x, const Candidate& y) { return x.ratio > y.ratio; });
+  std::vector<char> touched(m.n_faces(), 0);
+  std::size_t splits = 0;
+  for (const Candidate& k : cand) {
+    if (splits >= max_splits) break;
+    const auto e = k.e;
+    const auto h0 = m.halfedge_handle(e, 0), h1 = m.halfedge_handle(e, 1);
+    const auto f0 = m.face_handle(h0), f1 = m.face_handle(h1);
+    if (touched[static_cast<std::size_t>(f0.idx())] || touched[static_cast<std::size_t>(f1.idx())])
+      continue;
+    // h0: c -> a in face (c, a, b); h1: a -> c in face (a, c, d)
+    const auto a = m.to_vertex_handle(h0), c = m.to_vertex_handle(h1);
+    const auto b = m.to_vertex_handle(m.next_halfedge_handle(h0)),
+               d = m.to_vertex_handle(m.next_halfedge_handle(h1));
+    const auto &pa = m.point(a), &pb = m.point(b), &pc = m.point(c), &pd = m.point(d);
+    const std::vector<int> path =
+        crease_path(in.crease, in.V, a.idx(), c.idx(), 4.0 * (pc - pa).norm());
+    if (path.empty()) continue;
+    const double before = std::min(smallest_angle(pc, pa, pb), smallest_angle(pa, pc, pd));
+    const auto nf0 = m.calc_face_normal(f0), nf1 = m.calc_face_normal(f1);
+    // the split keeps the angles at a and c (p lies on the crease line when
+    // the crease is straight); it must not lower the pair's smallest angle
+    int best = -1;
+    double best_angle = before - 1e-9;
+    for (int v : path) {
+      const auto& vh_v = vh[static_cast<std::size_t>(v)];
+      if (!m.status(vh_v).deleted()) continue;  // a live vertex elsewhere: not this edge's
+      const TriMesh::Point p(in.V(v, 0), in.V(v, 1), in.V(v, 2));
+      // the new faces (c, p, b), (p, a, b), (a, p, d), (p, c, d) may not fold
+      const auto g0 = OpenMesh::cross(p - pc, pb - pc), g1 = OpenMesh::cross(pa - p, pb - p),
+                 g2 = OpenMesh::cross(p - pa, pd - pa), g3 = OpenMesh::cross(pc - p, pd - p);
+      if (OpenMesh::dot(g0, nf0) <= 0 || OpenMesh::dot(g1, nf0) <= 0 ||
+          OpenMesh::dot(g2, nf1) <= 0 || OpenMesh::dot(g3, nf1) <= 0)
+        continue;
+      const double q = std::min(std::min(smallest_angle(pc, p, pb), smallest_angle(p, pa, pb)),
+                                std::min(smallest_angle(pa, p, pd), smallest_angle(p, pc, pd)));
+      if (q > best_angle) {
+        best_angle = q;
+        best = v;
+      }
+    }
+    if (best < 0) continue;
+    const TriMesh::Point p(in.V(best, 0), in.V(best, 1), in.V(best, 2));
+    const double err =
+        std::max(std::max(triangle_error(in.tree, pc, p, pb), triangle_error(in.tree, p, pa, pb)),
+                 std::max(triangle_error(in.tree, pa, p, pd), triangle_error(in.tree, p, pc, pd)));
+    if (err > in.error_bound) continue;
+    // the split vertex's attribute id on each side: its corner in the input
+    // face of that side (the incident input face best aligned with the side)
+    int wedge_side[2] = {-1, -1};
+    detail::CornerWedges cw_side[2];
+    if (s.has_wedges) {
+      cw_side[0] = m.property(s.wedges, f0);
+      cw_side[1] = m.property(s.wedges, f1);
+      for (int side = 0; side < 2; ++side) {
+        const auto n = side == 0 ? nf0 : nf1;
+        double best_dot = -2;
+        for (int f : (*in.vertex_faces)[static_cast<std::size_t>(best)]) {
+          const Eigen::Vector3d x0 = in.V.row(in.F(f, 0)), x1 = in.V.row(in.F(f, 1)),
+                                x2 = in.V.row(in.F(f, 2));
+          Eigen::Vector3d fn = (x1 - x0).cross(x2 - x0);
+          if (!(fn.norm() > 0)) continue;
+          fn.normalize();
+          const double dot = fn.dot(Eigen::Vector3d(n[0], n[1], n[2]));
+          if (dot > best_dot) {
+            best_dot = dot;
+            for (int j = 0; j < 3; ++j)
+              if (in.F(f, j) == best) wedge_side[side] = (*in.corner_wedges)(f, j);
+          }
+        }
+      }
+    }
+    const int group_side[2] = {s.has_groups ? m.property(s.group, f0) : 0,
+                               s.has_groups ? m.property(s.group, f1) : 0};
+    const int input_side[2] = {face_input[static_cast<std::size_t>(f0.idx())],
+                               face_input[static_cast<std::size_t>(f1.idx())]};
+    const auto vm = vh[static_cast<std::size_t>(best)];
+    m.status(vm).set_deleted(false);
+    m.split(e, vm);
+    face_input.resize(m.n_faces(), -1);
+    error.resize(m.n_faces(), 0.0);
+    touched.resize(m.n_faces(), 0);
+    for (auto f : m.vf_range(vm)) {
+      int side = 0;
+      for (auto v : m.fv_range(f))
+        if (v == d) side = 1;
+      const auto fi = static_cast<std::size_t>(f.idx());
+      face_input[fi] = input_side[side];
+      error[fi] = err;
+      touched[fi] = 1;
+      if (s.has_groups) m.property(s.group, f) = group_side[side];
+      if (s.has_wedges) {
+        detail::CornerWedges cw;
+        int j = 0;
+        for (auto v : m.fv_range(f)) {
+          cw.vertex[j] = v.idx();
+          cw.wedge[j] = v == vm ? wedge_side[side] : cw_side[side].find(v.idx());
+          ++j;
+        }
+        m.property(s.wedges, f) = cw;
+      }
+      m.status(f).set_deleted(false);
+    }
+    for (auto x : m.ve_range(vm)) detail::update_constraint(m, s, x);
+    for (auto v : {vm, a, b, c, d}) detail::update_vertex(m, s, v);
+    ++splits;
+  }
+  return splits;
+}
 }  // namespace
 
 void validate(const SimplifyOptions& o) {
@@ -187,6 +407,10 @@ void validate(const SimplifyOptions& o) {
     throw InvalidArgument("simplify: flip_tolerance must be >= 0");
   if (!(o.flip_error_growth >= 0.0 && std::isfinite(o.flip_error_growth)))
     throw InvalidArgument("simplify: flip_error_growth must be >= 0");
+  if (!(o.crease_angle > 0.0 && o.crease_angle < 180.0))
+    throw InvalidArgument("simplify: crease_angle must be in (0, 180) degrees");
+  if (!(o.crease_aspect > 1.0 && std::isfinite(o.crease_aspect)))
+    throw InvalidArgument("simplify: crease_aspect must be > 1");
   if (!(o.seam_quadric_weight >= 0.0 && std::isfinite(o.seam_quadric_weight)))
     throw InvalidArgument("simplify: seam_quadric_weight must be >= 0");
 }
@@ -315,6 +539,69 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
     target_faces = options.faces;
   report.target_faces = target_faces;
 
+  // --- the input as a closest-point tree and the decimated faces' estimated
+  // distances to it (flip_error_growth, crease_refine)
+  const bool need_error = options.flip_angle > 0 && options.flip_error_growth > 0;
+  const bool refine = options.crease_refine && mesh_faces > 0;
+  std::optional<ClosestPointTree> input_tree;
+  if (need_error || refine) {
+    Triangles Fin(nf, 3);
+    Eigen::Index rows = 0;
+    for (Eigen::Index f = 0; f < nf; ++f)
+      if (F(f, 0) != F(f, 1) && F(f, 1) != F(f, 2) && F(f, 0) != F(f, 2))
+        Fin.row(rows++) = F.row(f);
+    Fin.conservativeResize(rows, 3);
+    input_tree.emplace(V, Fin);
+  }
+  // every face's distance to the input, estimated from both sides: the input
+  // vertices whose closest point lies on the face, and the face's centroid and
+  // edge midpoints (its corners are input vertices); indexed by face handle
+  auto estimate_errors = [&]() {
+    std::vector<double> error(m.n_faces(), 0.0);
+    const ClosestPointTree decimated(m);
+    Positions P(nv, 3);
+    Eigen::Index rows = 0;
+    for (Eigen::Index i = 0; i < nv; ++i)
+      if (used[static_cast<std::size_t>(i)]) P.row(rows++) = V.row(i);
+    P.conservativeResize(rows, 3);
+    for (const auto& c : decimated.closest_batch(P))
+      if (c.found())
+        error[static_cast<std::size_t>(c.face)] =
+            std::max(error[static_cast<std::size_t>(c.face)], c.distance());
+    std::vector<TriMesh::FaceHandle> faces;
+    for (auto f : m.faces())
+      if (!m.status(f).deleted()) faces.push_back(f);
+    Positions S(static_cast<Eigen::Index>(4 * faces.size()), 3);
+    for (std::size_t k = 0; k < faces.size(); ++k) {
+      std::array<Eigen::Vector3d, 3> c;
+      int j = 0;
+      for (auto v : m.fv_range(faces[k])) {
+        const auto& p = m.point(v);
+        c[j++] = Eigen::Vector3d(p[0], p[1], p[2]);
+      }
+      const auto r = static_cast<Eigen::Index>(4 * k);
+      S.row(r) = (c[0] + c[1] + c[2]) / 3.0;
+      for (int e = 0; e < 3; ++e) S.row(r + 1 + e) = 0.5 * (c[e] + c[(e + 1) % 3]);
+    }
+    const auto near = input_tree->closest_batch(S);
+    for (std::size_t k = 0; k < faces.size(); ++k)
+      for (std::size_t j = 0; j < 4; ++j)
+        error[static_cast<std::size_t>(faces[k].idx())] =
+            std::max(error[static_cast<std::size_t>(faces[k].idx())], near[4 * k + j].distance());
+    return error;
+  };
+  std::vector<std::vector<int>> crease, vertex_faces;
+  if (refine) {
+    crease = crease_graph(m, options.crease_angle);
+    if (has_wedges) {
+      vertex_faces.resize(static_cast<std::size_t>(nv));
+      for (Eigen::Index f = 0; f < nf; ++f)
+        for (int k = 0; k < 3; ++k)
+          vertex_faces[static_cast<std::size_t>(F(f, k))].push_back(static_cast<int>(f));
+    }
+  }
+  std::vector<double> error;  // per face, when estimated
+
   std::size_t collapses = 0;
   if (mesh_faces > 0) {
     m.request_face_normals();
@@ -350,60 +637,77 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
     decimater.set_observer(nullptr);
     progress.check();
     progress.report("simplify", 1.0);
+    if (need_error || refine) {
+      error = estimate_errors();
+      report.decimation_error = *std::max_element(error.begin(), error.end());
+    }
+    if (refine) {
+      // --- crease refinement: split crease edges of thin strips, re-diagonalise
+      // the flat quads around, then collapse non-crease vertices back to the target
+      progress.report("simplify: crease refinement", 0.0);
+      std::size_t live = 0;
+      for (auto f : m.faces()) live += m.status(f).deleted() ? 0 : 1;
+      const CreaseInput in{V,
+                           F,
+                           has_wedges ? &constraints.corner_wedges : nullptr,
+                           crease,
+                           has_wedges ? &vertex_faces : nullptr,
+                           *input_tree,
+                           report.decimation_error};
+      const double cos_crease = std::cos(options.crease_angle * M_PI / 180.0);
+      // at most as many splits as leave half the faces to the rest of the mesh
+      const std::size_t budget = live / 4;
+      for (int round = 0; round < 8 && report.crease_splits < budget; ++round) {
+        const std::size_t n =
+            split_crease_edges(m, state, in, vh, cos_crease, options.crease_aspect, face_input,
+                               error, budget - report.crease_splits);
+        if (n == 0) break;
+        report.crease_splits += n;
+        m.update_face_normals();
+        // the flips of the final pass (flip_angle, flip_error_growth) or flat ones
+        if (need_error)
+          report.crease_flips += flip_flat_edges(
+              m, state, options.flip_angle, options.flip_tolerance * report.diagonal,
+              options.max_valence, error, options.flip_error_growth * report.decimation_error);
+        else
+          report.crease_flips += flip_flat_edges(m, state, std::max(1.0, options.flip_angle),
+                                                 options.flip_tolerance * report.diagonal,
+                                                 options.max_valence, {}, 0.0);
+        m.update_face_normals();
+      }
+      if (report.crease_splits > 0 && options.target != SimplifyTarget::error) {
+        // crease vertices stay; the rest of the mesh pays for the splits
+        std::vector<char> was_locked(m.n_vertices(), 0);
+        for (auto v : m.vertices()) {
+          was_locked[static_cast<std::size_t>(v.idx())] = m.property(state.user_locked, v);
+          if (!m.status(v).deleted() && !crease[static_cast<std::size_t>(v.idx())].empty()) {
+            m.property(state.user_locked, v) = true;
+            detail::update_vertex(m, state, v);
+          }
+        }
+        std::size_t alive = 0;  // faces() skips the deleted ones
+        for (auto f : m.faces()) alive += m.status(f).deleted() ? 0 : 1;
+        const std::size_t deleted = m.n_faces() - alive;
+        report.crease_collapses = decimater.decimate_to_faces(0, goal + deleted);
+        collapses += report.crease_collapses;
+        for (auto v : m.vertices()) {
+          m.property(state.user_locked, v) = was_locked[static_cast<std::size_t>(v.idx())] != 0;
+          if (!m.status(v).deleted()) detail::update_vertex(m, state, v);
+        }
+        progress.check();
+      }
+      if (need_error) error = estimate_errors();
+    }
     m.release_face_normals();
   }
   report.collapses = collapses;
   if (options.flip_angle > 0 && mesh_faces > 0) {
     progress.report("simplify: flipping", 0.0);
     const double bound = options.flip_tolerance * report.diagonal;
-    std::vector<double> error;
-    if (options.flip_error_growth > 0) {
-      // every face's distance to the input, estimated from both sides: the
-      // input vertices whose closest point lies on the face, and the face's
-      // centroid and edge midpoints (its corners are input vertices)
-      error.assign(m.n_faces(), 0.0);
-      const ClosestPointTree decimated(m);
-      Positions P(nv, 3);
-      Eigen::Index rows = 0;
-      for (Eigen::Index i = 0; i < nv; ++i)
-        if (used[static_cast<std::size_t>(i)]) P.row(rows++) = V.row(i);
-      P.conservativeResize(rows, 3);
-      for (const auto& c : decimated.closest_batch(P))
-        if (c.found())
-          error[static_cast<std::size_t>(c.face)] =
-              std::max(error[static_cast<std::size_t>(c.face)], c.distance());
-      Triangles Fin(nf, 3);
-      rows = 0;
-      for (Eigen::Index f = 0; f < nf; ++f)
-        if (F(f, 0) != F(f, 1) && F(f, 1) != F(f, 2) && F(f, 0) != F(f, 2))
-          Fin.row(rows++) = F.row(f);
-      Fin.conservativeResize(rows, 3);
-      const ClosestPointTree input(V, Fin);
-      std::vector<TriMesh::FaceHandle> faces;
-      for (auto f : m.faces())
-        if (!m.status(f).deleted()) faces.push_back(f);
-      Positions S(static_cast<Eigen::Index>(4 * faces.size()), 3);
-      for (std::size_t k = 0; k < faces.size(); ++k) {
-        std::array<Eigen::Vector3d, 3> c;
-        int j = 0;
-        for (auto v : m.fv_range(faces[k])) {
-          const auto& p = m.point(v);
-          c[j++] = Eigen::Vector3d(p[0], p[1], p[2]);
-        }
-        const auto r = static_cast<Eigen::Index>(4 * k);
-        S.row(r) = (c[0] + c[1] + c[2]) / 3.0;
-        for (int e = 0; e < 3; ++e) S.row(r + 1 + e) = 0.5 * (c[e] + c[(e + 1) % 3]);
-      }
-      const auto near = input.closest_batch(S);
-      for (std::size_t k = 0; k < faces.size(); ++k)
-        for (std::size_t j = 0; j < 4; ++j)
-          error[static_cast<std::size_t>(faces[k].idx())] =
-              std::max(error[static_cast<std::size_t>(faces[k].idx())], near[4 * k + j].distance());
-      report.decimation_error = *std::max_element(error.begin(), error.end());
-    }
     const double error_bound =
         error.empty() ? 0.0 : options.flip_error_growth * report.decimation_error;
     report.flip_bound = std::max(bound, error_bound);
+    if (!need_error) error.clear();
     report.flips = flip_flat_edges(m, state, options.flip_angle, bound, options.max_valence,
                                    std::move(error), error_bound);
     progress.check();

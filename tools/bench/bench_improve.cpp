@@ -127,6 +127,7 @@ int main(int argc, char** argv) {
   // Meshes: a folder with scan/ and cad/ meshes, from --data or FAIRMESH_BENCH_DATA.
   fs::path data = std::getenv("FAIRMESH_BENCH_DATA") ? std::getenv("FAIRMESH_BENCH_DATA") : "";
   std::string meshlab;
+  std::vector<std::string> only;  // --config filters
   std::vector<fs::path> meshes;
   std::vector<double> ratios = {0.05, 0.2};
   for (int i = 1; i < argc; ++i) {
@@ -139,6 +140,8 @@ int main(int argc, char** argv) {
       data = argv[++i];
     else if (a == "--meshlab" && i + 1 < argc)
       meshlab = argv[++i];
+    else if (a == "--config" && i + 1 < argc)
+      only.emplace_back(argv[++i]);
     else if (a == "--help") {
       std::cout << "bench_improve [--runs N] [--out FILE] [--data DIR] [--meshlab meshlabserver] "
                    "[MESH...]\n";
@@ -154,14 +157,26 @@ int main(int argc, char** argv) {
   if (meshes.empty())
     meshes = {data / "scan/bunny00.off", data / "scan/armadillo.off", data / "cad/fandisk.off"};
 
-  const std::vector<Config> configs = {
+  std::vector<Config> configs = {
       {"QEM (defaults)", {}},
       {"QEM + guards (min_angle 15, max_valence 8)", {.min_angle = 15, .max_valence = 8}},
       {"QEM + guards + flat flips (flip_angle 1)",
        {.min_angle = 15, .max_valence = 8, .flip_angle = 1}},
       {"QEM + guards + error-bounded flips (flip_angle 30, flip_error_growth 1)",
        {.min_angle = 15, .max_valence = 8, .flip_angle = 30, .flip_error_growth = 1}},
+      {"QEM + guards + error-bounded flips + crease refinement (crease_refine)",
+       {.min_angle = 15,
+        .max_valence = 8,
+        .flip_angle = 30,
+        .flip_error_growth = 1,
+        .crease_refine = true}},
   };
+  if (!only.empty())  // --config: only the configurations whose name contains one of them
+    std::erase_if(configs, [&](const Config& c) {
+      return std::none_of(only.begin(), only.end(), [&](const std::string& o) {
+        return c.name.find(o) != std::string::npos;
+      });
+    });
   const fs::path tmp = fs::temp_directory_path() / "fairmesh_bench_improve";
   fs::create_directories(tmp);
   const fs::path mlx = tmp / "surface_preserving.mlx";
@@ -283,7 +298,9 @@ int main(int argc, char** argv) {
         }
         std::cerr << "  " << ratio << " " << cfg.name << ": <30 " << rs.q.share_below_30 << " -> "
                   << ri.q.share_below_30 << ", rr " << rs.q.radius_ratio_mean << " -> "
-                  << ri.q.radius_ratio_mean << ", H x" << ri.h_ratio << "\n";
+                  << ri.q.radius_ratio_mean << ", H x" << ri.h_ratio << ", flips " << s.report.flips
+                  << ", crease splits " << s.report.crease_splits << " / collapses "
+                  << s.report.crease_collapses << " / flips " << s.report.crease_flips << "\n";
       }
   }
 

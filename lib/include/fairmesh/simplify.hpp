@@ -94,6 +94,28 @@ struct SimplifyOptions {
   /// decimation's peak, keeping the two-sided distance to the input about
   /// where the decimation left it.
   double flip_error_growth = 0.0;
+  /// Crease refinement after the decimation (off by default). Quadric
+  /// simplification spaces the vertices of a sharp crease by its collapse order,
+  /// so a narrow strip between two creases (a chamfer, a thin flat face) ends up
+  /// spanned by long triangles whose corners all lie on creases, which no vertex
+  /// placement can repair. On: a crease edge longer than crease_aspect times the
+  /// height of one of its two triangles is split at an input vertex of the
+  /// input's crease polyline between its ends (so the crease keeps only input
+  /// vertices lying exactly on it), the flat quads around are re-diagonalised,
+  /// and as many collapses of non-crease vertices, in quadric-error order, bring
+  /// the face count back to the target. A split is done only when it raises the
+  /// smallest angle of the two faces and its four new faces stay within the
+  /// decimation's own estimated error of the input (see flip_error_growth).
+  /// Seams follow the rules above (a split vertex takes, on each side of the
+  /// crease, its own attribute values of that side); borders are never split.
+  bool crease_refine = false;
+  /// Dihedral angle (degrees, (0, 180)) above which an input edge is a crease
+  /// for crease_refine.
+  double crease_angle = 45.0;
+  /// crease_refine splits a crease edge longer than this times the height of
+  /// an adjacent triangle over it (> 1; 2 stops at about right-angled strip
+  /// triangles).
+  double crease_aspect = 2.0;
   /// Weight of the boundary/seam planes added to the quadrics (Garland &
   /// Heckbert's boundary preservation), relative to the face planes.
   double seam_quadric_weight = 1.0;
@@ -109,6 +131,10 @@ struct SimplifyReport {
   bool target_reached = true;    ///< false when locks or guards stopped the decimation early
   std::size_t collapses = 0;     ///< halfedge collapses performed
   std::size_t flips = 0;         ///< edge flips of the post-pass (flip_angle)
+  /// crease_refine: crease edges split, and collapses done afterwards to get back
+  /// to the target (also counted in collapses), flat flips between the splits
+  /// (not counted in flips).
+  std::size_t crease_splits = 0, crease_collapses = 0, crease_flips = 0;
   /// Surface motion allowed to the flips (absolute; 0 when flip_angle is off).
   double flip_bound = 0;
   /// The decimation's own error estimated before the flips (absolute; the
