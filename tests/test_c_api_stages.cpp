@@ -192,6 +192,9 @@ TEST_CASE("c api: typed option defaults are the C++ defaults") {
   CHECK(s.flip_angle == sc.flip_angle);
   CHECK(s.flip_tolerance == sc.flip_tolerance);
   CHECK(s.flip_error_growth == sc.flip_error_growth);
+  CHECK(s.crease_refine == (sc.crease_refine ? 1 : 0));
+  CHECK(s.crease_angle == sc.crease_angle);
+  CHECK(s.crease_aspect == sc.crease_aspect);
 
   fm_improve_options i;
   fm_improve_options_default(&i);

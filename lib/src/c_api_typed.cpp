@@ -113,6 +113,9 @@ const TypedStage& simplify_table() {
                                 FM_FIELD(T, flip_angle, number),
                                 FM_FIELD(T, flip_tolerance, number),
                                 FM_FIELD(T, flip_error_growth, number),
+                                FM_FIELD(T, crease_refine, boolean),
+                                FM_FIELD(T, crease_angle, number),
+                                FM_FIELD(T, crease_aspect, number),
                             }};
   return t;
 }

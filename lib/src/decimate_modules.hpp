@@ -14,6 +14,7 @@
 #include <array>
 #include <cmath>
 #include <utility>
+#include <vector>
 
 #include "fairmesh/mesh.hpp"
 
@@ -271,6 +272,71 @@ class ModSeamQuadricT : public OpenMesh::Decimater::ModBaseT<MeshT> {
  private:
   OpenMesh::VPropHandleT<Quadric> quadrics_;
   const DecimateState* state_ = nullptr;
+};
+
+/// Binary module of crease_refine's second decimation (inactive before): a
+/// vertex on an input crease chain (crease degree 2) collapses only along a
+/// crease edge of the decimated mesh, and only while the merged crease edge
+/// stays at most `aspect` times as long as the heights of the triangles over
+/// it, so crease vertices thin out where they are denser than the strips
+/// beside them need, and nowhere else. Crease corners and ends are locked by
+/// the caller (user_locked).
+template <class MeshT>
+class ModCreaseT : public OpenMesh::Decimater::ModBaseT<MeshT> {
+ public:
+  DECIMATING_MODULE(ModCreaseT, MeshT, Crease);
+
+  explicit ModCreaseT(MeshT& mesh) : Base(mesh, true) {}
+
+  /// crease[v]: the input crease neighbours of vertex v.
+  void activate(const std::vector<std::vector<int>>* crease, double cos_crease, double aspect) {
+    crease_ = crease;
+    cos_crease_ = cos_crease;
+    aspect_ = aspect;
+  }
+
+  float collapse_priority(const CollapseInfo& ci) override {
+    if (!crease_ || (*crease_)[static_cast<std::size_t>(ci.v0.idx())].empty())
+      return Base::LEGAL_COLLAPSE;
+    const MeshT& m = Base::mesh();
+    if (!is_crease(m.edge_handle(ci.v0v1))) return Base::ILLEGAL_COLLAPSE;
+    // the other crease edge at v0: it becomes (v1, w)
+    typename MeshT::HalfedgeHandle other;
+    int count = 0;
+    for (auto h : m.voh_range(ci.v0))
+      if (h != ci.v0v1 && is_crease(m.edge_handle(h))) {
+        other = h;
+        ++count;
+      }
+    if (count != 1) return Base::ILLEGAL_COLLAPSE;
+    const auto w = m.to_vertex_handle(other);
+    const auto& p1 = ci.p1;
+    const auto& pw = m.point(w);
+    const auto d = pw - p1;
+    const double len = d.norm();
+    if (!(len > 0)) return Base::ILLEGAL_COLLAPSE;
+    for (auto h : {other, m.opposite_halfedge_handle(other)}) {
+      if (m.is_boundary(h)) return Base::ILLEGAL_COLLAPSE;
+      const auto x = m.to_vertex_handle(m.next_halfedge_handle(h));
+      if (x == ci.v1) return Base::ILLEGAL_COLLAPSE;
+      const double height = OpenMesh::cross(d, m.point(x) - p1).norm() / len;
+      if (len > aspect_ * height) return Base::ILLEGAL_COLLAPSE;
+    }
+    return Base::LEGAL_COLLAPSE;
+  }
+
+ private:
+  bool is_crease(typename MeshT::EdgeHandle e) {
+    const MeshT& m = Base::mesh();
+    if (m.is_boundary(e)) return false;
+    const auto h = m.halfedge_handle(e, 0);
+    const auto n0 = m.normal(m.face_handle(h)),
+               n1 = m.normal(m.face_handle(m.opposite_halfedge_handle(h)));
+    return OpenMesh::dot(n0, n1) < cos_crease_;
+  }
+
+  const std::vector<std::vector<int>>* crease_ = nullptr;
+  double cos_crease_ = 1.0, aspect_ = 2.0;
 };
 
 }  // namespace fairmesh::detail

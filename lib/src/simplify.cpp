@@ -617,6 +617,8 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
     decimater.module(h_quadric).set_state(&state);
     decimater.add(h_normal);
     decimater.module(h_normal).set_max_normal_deviation(options.max_normal_deviation);
+    detail::ModCreaseT<TriMesh>::Handle h_crease;  // crease_refine's second decimation
+    if (refine) decimater.add(h_crease);
     if (options.target == SimplifyTarget::error) {
       decimater.add(h_hausdorff);
       decimater.module(h_hausdorff).set_tolerance(options.max_error * report.diagonal);
@@ -655,47 +657,63 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
                            *input_tree,
                            report.decimation_error};
       const double cos_crease = std::cos(options.crease_angle * M_PI / 180.0);
-      // at most as many splits as leave half the faces to the rest of the mesh
+      // at most as many splits per pass as leave half the faces to the rest
       const std::size_t budget = live / 4;
-      for (int round = 0; round < 8 && report.crease_splits < budget; ++round) {
-        const std::size_t n =
-            split_crease_edges(m, state, in, vh, cos_crease, options.crease_aspect, face_input,
-                               error, budget - report.crease_splits);
-        if (n == 0) break;
-        report.crease_splits += n;
-        m.update_face_normals();
-        // the flips of the final pass (flip_angle, flip_error_growth) or flat ones
-        if (need_error)
-          report.crease_flips += flip_flat_edges(
-              m, state, options.flip_angle, options.flip_tolerance * report.diagonal,
-              options.max_valence, error, options.flip_error_growth * report.decimation_error);
-        else
-          report.crease_flips += flip_flat_edges(m, state, std::max(1.0, options.flip_angle),
-                                                 options.flip_tolerance * report.diagonal,
-                                                 options.max_valence, {}, 0.0);
-        m.update_face_normals();
-      }
-      if (report.crease_splits > 0 && options.target != SimplifyTarget::error) {
-        // crease vertices stay; the rest of the mesh pays for the splits
-        std::vector<char> was_locked(m.n_vertices(), 0);
+      const bool compensate = options.target != SimplifyTarget::error;
+      // while compensating: crease corners and ends stay, chain vertices
+      // collapse only along their crease where it is denser than the strips
+      // beside it need (ModCreaseT)
+      std::vector<char> was_locked(m.n_vertices(), 0);
+      if (compensate) {
         for (auto v : m.vertices()) {
           was_locked[static_cast<std::size_t>(v.idx())] = m.property(state.user_locked, v);
-          if (!m.status(v).deleted() && !crease[static_cast<std::size_t>(v.idx())].empty()) {
+          const std::size_t degree = crease[static_cast<std::size_t>(v.idx())].size();
+          if (degree != 0 && degree != 2) {
             m.property(state.user_locked, v) = true;
             detail::update_vertex(m, state, v);
           }
         }
+        decimater.module(h_crease).activate(&crease, cos_crease, options.crease_aspect);
+      }
+      // two passes of splits and compensation: the second finds what the
+      // first one's collapses left (measured: rarely anything on fandisk)
+      for (int pass = 0; pass < 2; ++pass) {
+        std::size_t pass_splits = 0;
+        for (int round = 0; round < 8 && pass_splits < budget; ++round) {
+          const std::size_t n =
+              split_crease_edges(m, state, in, vh, cos_crease, options.crease_aspect, face_input,
+                                 error, budget - pass_splits);
+          if (n == 0) break;
+          pass_splits += n;
+          m.update_face_normals();
+          // the flips of the final pass (flip_angle, flip_error_growth) or flat ones
+          if (need_error)
+            report.crease_flips += flip_flat_edges(
+                m, state, options.flip_angle, options.flip_tolerance * report.diagonal,
+                options.max_valence, error, options.flip_error_growth * report.decimation_error);
+          else
+            report.crease_flips += flip_flat_edges(m, state, std::max(1.0, options.flip_angle),
+                                                   options.flip_tolerance * report.diagonal,
+                                                   options.max_valence, {}, 0.0);
+          m.update_face_normals();
+        }
+        report.crease_splits += pass_splits;
+        if (pass_splits == 0 || !compensate) break;
+        // the rest of the mesh pays for the splits
         std::size_t alive = 0;  // faces() skips the deleted ones
         for (auto f : m.faces()) alive += m.status(f).deleted() ? 0 : 1;
         const std::size_t deleted = m.n_faces() - alive;
-        report.crease_collapses = decimater.decimate_to_faces(0, goal + deleted);
-        collapses += report.crease_collapses;
+        const std::size_t n = decimater.decimate_to_faces(0, goal + deleted);
+        report.crease_collapses += n;
+        collapses += n;
+        progress.check();
+        if (need_error) error = estimate_errors();
+      }
+      if (compensate)
         for (auto v : m.vertices()) {
           m.property(state.user_locked, v) = was_locked[static_cast<std::size_t>(v.idx())] != 0;
           if (!m.status(v).deleted()) detail::update_vertex(m, state, v);
         }
-        progress.check();
-      }
       if (need_error) error = estimate_errors();
     }
     m.release_face_normals();

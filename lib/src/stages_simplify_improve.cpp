@@ -69,6 +69,8 @@ class SimplifyStage : public Stage {
     r.metric("output_vertices", static_cast<double>(s.output_vertices));
     r.metric("collapses", static_cast<double>(s.collapses));
     r.metric("flips", static_cast<double>(s.flips));
+    r.metric("crease_splits", static_cast<double>(s.crease_splits));
+    r.metric("crease_collapses", static_cast<double>(s.crease_collapses));
     r.metric("decimation_error_relative",
              s.decimation_error >= 0 && s.diagonal > 0 ? s.decimation_error / s.diagonal : -1.0);
     r.metric("locked_vertices", static_cast<double>(s.locked_vertices));
@@ -171,6 +173,16 @@ StageInfo simplify_stage_info() {
            "also flip while the faces' distance to the input stays within this multiple of the "
            "decimation's own error (0 = off)",
            0.0, 0.0),
+      spec("crease_refine", OptionType::boolean,
+           "split crease edges of thin strips at input crease vertices, collapse elsewhere back "
+           "to the target",
+           false),
+      spec("crease_angle", OptionType::number,
+           "dihedral angle above which an input edge is a crease for crease_refine (degrees)", 45.0,
+           0.0, 180.0, true),
+      spec("crease_aspect", OptionType::number,
+           "crease_refine splits crease edges longer than this times their triangles' height", 2.0,
+           1.0, std::numeric_limits<double>::infinity(), true),
   };
   info.create = [](const StageOptions& o) {
     SimplifyOptions s =
@@ -183,6 +195,9 @@ StageInfo simplify_stage_info() {
     s.flip_angle = number(o, "flip_angle");
     s.flip_tolerance = number(o, "flip_tolerance");
     s.flip_error_growth = number(o, "flip_error_growth");
+    s.crease_refine = flag(o, "crease_refine");
+    s.crease_angle = number(o, "crease_angle");
+    s.crease_aspect = number(o, "crease_aspect");
     validate(s);
     return std::make_unique<SimplifyStage>(s);
   };

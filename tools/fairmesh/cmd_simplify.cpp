@@ -20,9 +20,10 @@ namespace {
 struct SimplifyArgs {
   StageCommand command;  ///< files and the shared options
   std::optional<double> ratio, error, max_normal_deviation, min_angle, flip_angle,
-      flip_error_growth;
+      flip_error_growth, crease_angle;
   std::optional<long long> faces, max_valence;
-  bool lock_border = false, no_lock_border = false, ignore_seams = false, improve = false;
+  bool lock_border = false, no_lock_border = false, ignore_seams = false, improve = false,
+       crease_refine = false;
   ImproveArgs improve_args;
 };
 
@@ -51,6 +52,8 @@ int run_simplify(const SimplifyArgs& a, const GlobalFlags& flags) {
   if (a.max_valence) so["max_valence"] = *a.max_valence;
   if (a.flip_angle) so["flip_angle"] = *a.flip_angle;
   if (a.flip_error_growth) so["flip_error_growth"] = *a.flip_error_growth;
+  if (a.crease_refine) so["crease_refine"] = true;
+  if (a.crease_angle) so["crease_angle"] = *a.crease_angle;
   StageCommand c = a.command;
   c.name = "simplify";
   add_step(c, "simplify", so);
@@ -96,6 +99,12 @@ void add_simplify_command(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--flip-error-growth", a->flip_error_growth,
                   "Also flip edges (not across --flip-angle creases) while the faces stay within "
                   "this multiple of the decimation's own error (default 0 = off; CAD meshes: 1)");
+  sub->add_flag("--crease-refine", a->crease_refine,
+                "Split crease edges of thin strips between creases (CAD) at input crease "
+                "vertices, collapsing elsewhere back to the target (default off)");
+  sub->add_option("--crease-angle", a->crease_angle,
+                  "Dihedral angle above which an edge is a crease for --crease-refine, degrees "
+                  "(default 45)");
   sub->add_flag("--improve", a->improve,
                 "Improve the triangles afterwards (see `fairmesh improve --help`)");
   a->improve_args.add_to(sub);

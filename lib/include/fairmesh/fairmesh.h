@@ -724,6 +724,12 @@ typedef struct fm_simplify_options {
   double flip_error_growth;    /**< post-pass: also flip while the faces' estimated distance to
                                     the input stays within this multiple of the decimation's
                                     own error (0 = off) [0] */
+  int32_t crease_refine;       /**< split crease edges of thin strips at input crease vertices
+                                    and collapse elsewhere back to the target [0] */
+  double crease_angle;         /**< crease_refine: dihedral angle above which an input edge is
+                                    a crease, degrees, in (0, 180) [45] */
+  double crease_aspect;        /**< crease_refine: split crease edges longer than this times
+                                    their triangles' height, > 1 [2] */
 } fm_simplify_options;
 FM_API fm_status fm_simplify_options_init(fm_simplify_options* options, size_t struct_size);
 static inline void fm_simplify_options_default(fm_simplify_options* options) {

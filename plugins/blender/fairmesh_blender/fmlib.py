@@ -254,9 +254,12 @@ class SimplifyOptions(_Versioned):
         ("flip_angle", _dbl),
         ("flip_tolerance", _dbl),
         ("flip_error_growth", _dbl),
+        ("crease_refine", _i32),
+        ("crease_angle", _dbl),
+        ("crease_aspect", _dbl),
     ]
     CHOICES = {}
-    BOOLEANS = ("lock_border", "preserve_seams")
+    BOOLEANS = ("lock_border", "preserve_seams", "crease_refine")
 
 
 class ImproveOptions(_Versioned):
