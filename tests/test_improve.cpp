@@ -346,10 +346,11 @@ struct CadRun {
 };
 
 CadRun cad_run(const VF& dense, double ratio, double flip_angle, double flip_error_growth,
-              bool crease_refine = false) {
+               bool crease_refine = false) {
   SimplifyOptions so{.ratio = ratio, .min_angle = 15, .max_valence = 8, .flip_angle = flip_angle};
   so.flip_error_growth = flip_error_growth;
   so.crease_refine = crease_refine;
+  so.crease_angle = 40;  // the beveled box's chamfers meet the sides at 45 degrees
   const SimplifyResult s = simplify(dense.V, dense.F, so);
   const ReferenceSurface reference(dense.V, dense.F);
   const ImproveResult r = improve(s.V, s.F, {}, {}, &reference);
@@ -428,8 +429,20 @@ TEST_CASE("improve: CAD fixtures with error-bounded flips (box, capped cylinder,
       const CadRun flat = cad_run(beveled, ratio, 1, 0), bounded = cad_run(beveled, ratio, 30, 1);
       report("beveled box", flat, bounded);
       const CadRun refined = cad_run(beveled, ratio, 30, 1, true);
-      report("beveled box refined", flat, refined);
-      MESSAGE("faces " << refined.simplified.triangles << " vs " << bounded.simplified.triangles);
+      report("beveled box, crease refinement", flat, refined);
+      common(refined);
+      // the guards stop the compensating collapses a few faces short (5%: 354
+      // for 346), and the pass costs distance on the curved corners (5%: H
+      // 0.0070 -> 0.0096 of the diagonal; docs/simplify-improve.md)
+      CHECK(refined.simplified.triangles <= 1.05 * bounded.simplified.triangles);
+      CHECK(refined.h_simplified <= 1.4 * bounded.h_simplified + 1e-9);
+      if (ratio < 0.1) {  // measured: <30 0.321 -> 0.155, RR 0.739 -> 0.815
+        CHECK(refined.improved.share_below_30 <= 0.6 * bounded.improved.share_below_30);
+        CHECK(refined.improved.radius_ratio_mean >= bounded.improved.radius_ratio_mean + 0.05);
+      } else {  // measured: <30 0.475 -> 0.460, RR 0.675 -> 0.693
+        CHECK(refined.improved.share_below_30 <= bounded.improved.share_below_30);
+        CHECK(refined.improved.radius_ratio_mean >= bounded.improved.radius_ratio_mean + 0.01);
+      }
       for (const CadRun* c : {&flat, &bounded}) {
         common(*c);
         CHECK(c->improved.share_below_30 <= 0.8 * c->simplified.share_below_30);

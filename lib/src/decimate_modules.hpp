@@ -13,9 +13,11 @@
 #include <OpenMesh/Tools/Decimater/ModBaseT.hh>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <utility>
 #include <vector>
 
+#include "fairmesh/closest_point.hpp"
 #include "fairmesh/mesh.hpp"
 
 namespace fairmesh::detail {
@@ -288,16 +290,22 @@ class ModCreaseT : public OpenMesh::Decimater::ModBaseT<MeshT> {
 
   explicit ModCreaseT(MeshT& mesh) : Base(mesh, true) {}
 
-  /// crease[v]: the input crease neighbours of vertex v.
-  void activate(const std::vector<std::vector<int>>* crease, double cos_crease, double aspect) {
+  /// crease[v]: the input crease neighbours of vertex v; every collapse keeps
+  /// the faces it changes within `bound` of the input surface `tree` (their
+  /// centroids and edge midpoints, and the removed vertex).
+  void activate(const std::vector<std::vector<int>>* crease, double cos_crease, double aspect,
+                const ClosestPointTree* tree, double bound) {
     crease_ = crease;
     cos_crease_ = cos_crease;
     aspect_ = aspect;
+    tree_ = tree;
+    bound_ = bound;
   }
 
   float collapse_priority(const CollapseInfo& ci) override {
-    if (!crease_ || (*crease_)[static_cast<std::size_t>(ci.v0.idx())].empty())
-      return Base::LEGAL_COLLAPSE;
+    if (!crease_) return Base::LEGAL_COLLAPSE;
+    if (!error_ok(ci)) return Base::ILLEGAL_COLLAPSE;
+    if ((*crease_)[static_cast<std::size_t>(ci.v0.idx())].empty()) return Base::LEGAL_COLLAPSE;
     const MeshT& m = Base::mesh();
     if (!is_crease(m.edge_handle(ci.v0v1))) return Base::ILLEGAL_COLLAPSE;
     // the other crease edge at v0: it becomes (v1, w)
@@ -326,6 +334,29 @@ class ModCreaseT : public OpenMesh::Decimater::ModBaseT<MeshT> {
   }
 
  private:
+  static Eigen::Vector3d vec(const typename MeshT::Point& p) { return {p[0], p[1], p[2]}; }
+  // the faces around v0 after the collapse stay within the bound
+  bool error_ok(const CollapseInfo& ci) {
+    if (!tree_) return true;
+    MeshT& m = Base::mesh();
+    const Eigen::Vector3d p0 = vec(ci.p0);
+    double removed = std::numeric_limits<double>::infinity();
+    for (auto f : m.vf_range(ci.v0)) {
+      if (f == ci.fl || f == ci.fr) continue;
+      std::array<Eigen::Vector3d, 3> c;
+      int k = 0;
+      for (auto v : m.fv_range(f)) c[k++] = v == ci.v0 ? vec(ci.p1) : vec(m.point(v));
+      removed = std::min(removed, closest_point_on_triangle(p0, c[0], c[1], c[2]).distance());
+      for (const Eigen::Vector3d& x :
+           {Eigen::Vector3d((c[0] + c[1] + c[2]) / 3.0), Eigen::Vector3d(0.5 * (c[0] + c[1])),
+            Eigen::Vector3d(0.5 * (c[1] + c[2])), Eigen::Vector3d(0.5 * (c[2] + c[0]))}) {
+        const ClosestPoint cp = tree_->closest(x);
+        if (cp.found() && cp.distance() > bound_) return false;
+      }
+    }
+    return !(removed > bound_);
+  }
+
   bool is_crease(typename MeshT::EdgeHandle e) {
     const MeshT& m = Base::mesh();
     if (m.is_boundary(e)) return false;
@@ -337,6 +368,8 @@ class ModCreaseT : public OpenMesh::Decimater::ModBaseT<MeshT> {
 
   const std::vector<std::vector<int>>* crease_ = nullptr;
   double cos_crease_ = 1.0, aspect_ = 2.0;
+  const ClosestPointTree* tree_ = nullptr;
+  double bound_ = 0;
 };
 
 }  // namespace fairmesh::detail

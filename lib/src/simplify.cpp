@@ -673,7 +673,8 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
             detail::update_vertex(m, state, v);
           }
         }
-        decimater.module(h_crease).activate(&crease, cos_crease, options.crease_aspect);
+        decimater.module(h_crease).activate(&crease, cos_crease, options.crease_aspect,
+                                            &*input_tree, report.decimation_error);
       }
       // two passes of splits and compensation: the second finds what the
       // first one's collapses left (measured: rarely anything on fandisk)
