@@ -156,12 +156,29 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
   for (const auto& name : {"NORMAL", "TEXCOORD_0"})
     CHECK(out.meshes[0].primitives[0].find(name) != nullptr);
 
+  // the crease refinement on a textured asset with UV and normal seams
+  r = run("-q simplify " + q(suzanne) + " " + q(dir / "c.glb") + " --faces " +
+          std::to_string(n / 4) +
+          " --min-angle 15 --max-valence 8 --flip-angle 30 --flip-error-growth 1 --crease-refine "
+          "--crease-angle 40 --improve --report " +
+          q(dir / "c.json"));
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  const auto c_report = nlohmann::json::parse(fixtures::read_text(dir / "c.json"));
+  MESSAGE("suzanne crease refinement: " << metric(c_report, 0, 0, "crease_splits") << " splits, "
+                                        << metric(c_report, 0, 0, "crease_collapses")
+                                        << " collapses");
+  CHECK(metric(c_report, 0, 0, "crease_collapses") >= 0);
+  const Scene c_out = read_scene(dir / "c.glb");
+  CHECK(faces(c_out.meshes[0]) <= n / 4 + 40);
+  for (const auto& name : {"NORMAL", "TEXCOORD_0"})
+    CHECK(c_out.meshes[0].primitives[0].find(name) != nullptr);
+
   // usage errors: exit 1, one line, no output file
   for (const std::string bad :
        {"--ratio 0", "--ratio 1.5", "--ratio -1", "--faces 0", "", "--ratio 0.5 --faces 10",
         "--ratio 0.5 --lock-border --no-lock-border", "--ratio 0.5 --max-normal-deviation 0",
         "--ratio 0.5 --improve --shape round", "--ratio 0.5 --flip-angle 90",
-        "--ratio 0.5 --flip-angle -1"}) {
+        "--ratio 0.5 --flip-angle -1", "--ratio 0.5 --crease-refine --crease-angle 0"}) {
     CAPTURE(bad);
     r = run("simplify " + q(suzanne) + " " + q(dir / "bad.glb") + " " + bad);
     CHECK(r.code == 1);

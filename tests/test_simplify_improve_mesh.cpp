@@ -316,3 +316,31 @@ TEST_CASE("pipeline: simplify's error-bounded flips (flip_error_growth) through 
   CHECK(bounded.at("hausdorff_relative") <= 1.1 * flat.at("hausdorff_relative"));
   CHECK_THROWS_AS(parse_step("simplify:flip_error_growth=-1", registry), InvalidArgument);
 }
+
+TEST_CASE("pipeline: simplify's crease refinement through the stage (inert without creases)") {
+  const StageRegistry registry = StageRegistry::builtin();
+  auto run = [&](const std::string& step) {
+    Scene scene;
+    scene.meshes.push_back(fixtures::mesh(fixtures::icosphere(4), "sphere"));
+    PipelineSpec spec;
+    spec.steps.push_back(parse_step(step, registry));
+    const PipelineReport report = run_pipeline(scene, spec, registry, {.threads = 1});
+    REQUIRE(report.meshes.size() == 1);
+    std::map<std::string, double> m;
+    for (const auto& [k, v] : report.meshes[0].stages.at(0).metrics) m[k] = v;
+    return m;
+  };
+  // a sphere has no crease: the pass finds nothing to split and changes nothing
+  const auto off = run("simplify:ratio=0.2,flip_angle=30,flip_error_growth=1");
+  const auto on =
+      run("simplify:ratio=0.2,flip_angle=30,flip_error_growth=1,crease_refine=true,crease_angle=40,"
+          "crease_aspect=3");
+  CHECK(off.at("crease_splits") == 0);
+  CHECK(on.at("crease_splits") == 0);
+  CHECK(on.at("crease_collapses") == 0);
+  CHECK(on.at("output_faces") == off.at("output_faces"));
+  CHECK(on.at("flips") == off.at("flips"));
+  CHECK(on.at("hausdorff_relative") == off.at("hausdorff_relative"));
+  CHECK_THROWS_AS(parse_step("simplify:crease_angle=0", registry), InvalidArgument);
+  CHECK_THROWS_AS(parse_step("simplify:crease_aspect=1", registry), InvalidArgument);
+}

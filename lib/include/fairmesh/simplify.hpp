@@ -94,20 +94,26 @@ struct SimplifyOptions {
   /// decimation's peak, keeping the two-sided distance to the input about
   /// where the decimation left it.
   double flip_error_growth = 0.0;
-  /// Crease refinement after the decimation (off by default). Quadric
-  /// simplification spaces the vertices of a sharp crease by its collapse order,
-  /// so a narrow strip between two creases (a chamfer, a thin flat face) ends up
-  /// spanned by long triangles whose corners all lie on creases, which no vertex
-  /// placement can repair. On: a crease edge longer than crease_aspect times the
-  /// height of one of its two triangles is split at an input vertex of the
-  /// input's crease polyline between its ends (so the crease keeps only input
-  /// vertices lying exactly on it), the flat quads around are re-diagonalised,
-  /// and as many collapses of non-crease vertices, in quadric-error order, bring
-  /// the face count back to the target. A split is done only when it raises the
-  /// smallest angle of the two faces and its four new faces stay within the
-  /// decimation's own estimated error of the input (see flip_error_growth).
-  /// Seams follow the rules above (a split vertex takes, on each side of the
-  /// crease, its own attribute values of that side); borders are never split.
+  /// Crease refinement after the decimation (off by default; for CAD meshes).
+  /// Quadric simplification spaces the vertices of a sharp crease by its
+  /// collapse order, so a narrow strip between two creases (a chamfer, a thin
+  /// face) ends up spanned by long triangles whose corners all lie on creases,
+  /// which no vertex placement (improve) can repair. On: a crease edge longer
+  /// than crease_aspect times the height of one of its two triangles is split
+  /// at an input vertex of the input's crease chain between its ends (so every
+  /// crease vertex stays an input vertex exactly on the crease), when that does
+  /// not lower the pair's smallest angle and the four new faces stay within the
+  /// decimation's own estimated error (see flip_error_growth); the flip pass
+  /// (flip_angle, flip_error_growth; flat flips when off) runs between split
+  /// rounds. Then the decimation continues back to the target face count, each
+  /// collapse kept within that error estimate, with crease corners and ends
+  /// locked and crease-chain vertices collapsing only along their crease and
+  /// only where the merged crease edge stays within crease_aspect of the
+  /// triangles beside it (crease vertices thin out where they are denser than
+  /// the strips need). Seams follow the rules above (a split vertex takes, on
+  /// each side of the crease, its attribute values of that side); borders are
+  /// never split. Scans (no sharp crease chains) are left as they are. With
+  /// the error target the splits are done and not compensated.
   bool crease_refine = false;
   /// Dihedral angle (degrees, (0, 180)) above which an input edge is a crease
   /// for crease_refine.
