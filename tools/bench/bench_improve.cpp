@@ -313,10 +313,11 @@ int main(int argc, char** argv) {
   md << " (meshes: ";
   for (std::size_t i = 0; i < meshes.size(); ++i) md << (i ? ", " : "") << meshes[i].string();
   md << ").\n\n"
-     << "Each mesh is simplified to 5% and 20% of its faces with `simplify()` (four "
+     << "Each mesh is simplified to 5% and 20% of its faces with `simplify()` (five "
         "configurations of the simplifier: plain QEM, with its quality guards, with the guards "
-        "plus the flat-region edge flips, and with the guards plus the error-bounded flips that "
-        "also reach curved faces), then `improve()` runs with its defaults and the original mesh "
+        "plus the flat-region edge flips, with the guards plus the error-bounded flips that "
+        "also reach curved faces, and with those plus the crease refinement `crease_refine`), "
+        "then `improve()` runs with its defaults and the original mesh "
         "as the "
         "reference. "
         "`<30`, `<20`: share of triangles with a minimum angle under 30 / 20 degrees; `min angle`: "
