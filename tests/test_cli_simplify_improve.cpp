@@ -156,11 +156,11 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
     CHECK(out.meshes[0].primitives[0].find(name) != nullptr);
 
   // the crease refinement on a textured asset with UV and normal seams
-  r = run("-q simplify " + q(suzanne) + " " + q(dir / "c.glb") + " --faces " +
-          std::to_string(n / 4) +
-          " --min-angle 15 --max-valence 8 --flip-angle 30 --flip-error-growth 1 --crease-refine "
-          "--crease-angle 40 --improve --report " +
-          q(dir / "c.json"));
+  r = run_cli(
+      "-q simplify " + q(suzanne) + " " + q(dir / "c.glb") + " --faces " + std::to_string(n / 4) +
+      " --min-angle 15 --max-valence 8 --flip-angle 30 --flip-error-growth 1 --crease-refine "
+      "--crease-angle 40 --improve --report " +
+      q(dir / "c.json"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const auto c_report = nlohmann::json::parse(fixtures::read_text(dir / "c.json"));
   MESSAGE("suzanne crease refinement: " << metric(c_report, 0, 0, "crease_splits") << " splits, "
