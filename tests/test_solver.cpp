@@ -261,6 +261,37 @@ TEST_CASE(
   }
 }
 
+TEST_CASE("the METIS ordering (fairmesh's call, 2 refinement passes) equals the other orderings") {
+  // a pinned cotangent bi-Laplacian, the pattern of subdivision interpolation
+  const auto m = fixtures::icosphere(5);  // 10242 vertices
+  Problem p;
+  p.vertex_count = static_cast<int>(m.V.rows());
+  p.laplacian = laplacian(m.V, m.F, {.weights = LaplacianWeights::cotangent});
+  for (int v = 0; v < p.vertex_count; v += 97) p.pinned.push_back(v);
+  const Positions X0 = fixtures::noisy(m.V, 0.05, 7);
+  const double diag = bbox_diagonal(m.V);
+  std::vector<Positions> results;
+  std::vector<std::size_t> fill;
+  for (auto ordering : {Ordering::metis, Ordering::amd, Ordering::automatic}) {
+    Optimizer opt(p, {.backend = SolverBackend::cholmod, .ordering = ordering});
+    const PrecomputeReport& rep = opt.precompute();
+    const SolveResult r = opt.solve({.reference = X0});
+    CHECK(r.residual < 1e-10);
+    results.push_back(r.positions);
+    fill.push_back(rep.nnz_factor);
+  }
+  CHECK((results[0] - results[1]).rowwise().norm().maxCoeff() < 1e-9 * diag);
+  CHECK((results[0] - results[2]).rowwise().norm().maxCoeff() < 1e-9 * diag);
+  // nested dissection beats minimum degree on a 10k-vertex surface; a wrong
+  // permutation convention would give several times the fill
+  CHECK(fill[0] < fill[1]);
+  CHECK(static_cast<double>(fill[0]) <= 1.1 * static_cast<double>(fill[2]));
+  // deterministic: the same factor and solution again
+  Optimizer again(p, {.backend = SolverBackend::cholmod});
+  CHECK(again.precompute().nnz_factor == fill[0]);
+  CHECK((again.solve({.reference = X0}).positions - results[0]).cwiseAbs().maxCoeff() == 0.0);
+}
+
 TEST_CASE("update_weights refactors and matches a fresh optimizer") {
   const auto m = fixtures::icosphere(2);
   Problem p = fairing_problem(m, 0.5);

@@ -180,7 +180,7 @@ TEST_CASE("multigrid hands strongly anisotropic systems to CHOLMOD") {
   const auto direct = solve_with(c, r, FairSubdivisionMode::interpolate, SolverBackend::cholmod);
   const auto mg = solve_with(c, r, FairSubdivisionMode::interpolate, SolverBackend::multigrid);
   // the slow convergence is detected early, not after hundreds of iterations
-  CHECK(mg.iterations >= 8);
+  CHECK(mg.iterations >= 5);
   CHECK(mg.iterations <= 30);
   bool warned = false;
   for (const auto& w : mg.warnings)

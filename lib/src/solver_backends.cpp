@@ -3,12 +3,14 @@
 
 #include <cholmod.h>
 #include <dlfcn.h>
+#include <metis.h>
 
 #include <Eigen/SparseCholesky>
 #include <chrono>
 #include <cmath>
 #include <mutex>
 #include <string>
+#include <vector>
 
 #include "counted_override.hpp"
 #include "fairmesh/error.hpp"
@@ -84,7 +86,15 @@ class CholmodBackend final : public Backend {
       // deterministic; the factorization itself runs concurrently.
       static std::mutex analysis_mutex;
       std::lock_guard lock(analysis_mutex);
-      factor_ = cholmod_analyze(&A, &common_);
+      std::vector<int> perm;
+      if (options_.ordering == Ordering::metis) perm = metis_ordering(M);
+      if (!perm.empty()) {
+        common_.method[0].ordering = CHOLMOD_GIVEN;
+        factor_ = cholmod_analyze_p(&A, perm.data(), nullptr, 0, &common_);
+        common_.method[0].ordering = CHOLMOD_METIS;
+      } else {
+        factor_ = cholmod_analyze(&A, &common_);
+      }
     }
     check("symbolic analysis");
     stats_.analysis_seconds = seconds_since(t0);
@@ -144,6 +154,36 @@ class CholmodBackend final : public Backend {
     A.sorted = 1;
     A.packed = 1;
     return A;
+  }
+
+  // METIS nested dissection of M's graph (new -> old), called directly rather
+  // than through cholmod_analyze to set its options: 2 refinement passes per
+  // uncoarsening level instead of 10 order fandisk's level-3 bi-Laplacian
+  // (157500 unknowns, 2.8M off-diagonals) about 20% faster with no more fill
+  // (tools/bench/bench_subdivision). Empty when METIS fails: CHOLMOD's own
+  // ordering then runs.
+  static std::vector<int> metis_ordering(const SymmetricMatrix& M) {
+    const auto n = static_cast<idx_t>(M.rows());
+    if (n < 2) return {};
+    const int* outer = M.outerIndexPtr();
+    const int* inner = M.innerIndexPtr();
+    std::vector<idx_t> xadj(static_cast<std::size_t>(n) + 1, 0), adjncy;
+    adjncy.reserve(static_cast<std::size_t>(M.nonZeros()));
+    for (idx_t j = 0; j < n; ++j) {
+      for (int p = outer[j]; p < outer[j + 1]; ++p)
+        if (inner[p] != j) adjncy.push_back(inner[p]);
+      xadj[static_cast<std::size_t>(j) + 1] = static_cast<idx_t>(adjncy.size());
+    }
+    if (adjncy.empty()) return {};
+    idx_t options[METIS_NOPTIONS];
+    METIS_SetDefaultOptions(options);
+    options[METIS_OPTION_NITER] = 2;
+    std::vector<idx_t> perm(static_cast<std::size_t>(n)), iperm(static_cast<std::size_t>(n));
+    idx_t nv = n;
+    if (METIS_NodeND(&nv, xadj.data(), adjncy.data(), nullptr, options, perm.data(),
+                     iperm.data()) != METIS_OK)
+      return {};
+    return {perm.begin(), perm.end()};
   }
 
   void numeric(cholmod_sparse& A, const Progress& progress) {

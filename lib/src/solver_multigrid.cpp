@@ -312,8 +312,15 @@ Matrix permute(const Matrix& A, const std::vector<int>& row_of, const std::vecto
   return B;
 }
 
-// Predicted iteration count above which the V-cycle gives way to CHOLMOD.
+// Predicted iteration count above which the V-cycle gives way to CHOLMOD, the
+// iterations after which the prediction is made, and the window of the recent
+// rate. The average rate from the start is optimistic (the first iterations
+// remove the errors the V-cycle handles well; fandisk's level-3 displacement
+// system, predicted 63 iterations from the average after 8, needs over 2000),
+// so the slower of it and the rate over the last iterations decides.
 constexpr double max_multigrid_iterations = 60;
+constexpr int min_iterations_to_predict = 5;
+constexpr int recent_iterations = 3;
 
 struct Level {
   SymmetricMatrix A_own;  // this level's operator, renumbered (Galerkin below the finest)
@@ -374,6 +381,7 @@ class MultigridBackend final : public Backend {
       if (!done[c]) start = std::max(start, std::sqrt(rr[c]) / (bnorm[c] > 0 ? bnorm[c] : 1.0));
     const double log_target = std::log(std::max(options_.cg_tolerance, 1e-300));
     const bool par = n > parallel_threshold;
+    std::vector<double> history{start};  // worst relative residual per iteration
     int it = 0;
     while (active > 0 && it < options_.cg_max_iterations) {
       ++it;
@@ -415,10 +423,15 @@ class MultigridBackend final : public Backend {
       if (active == 0) break;
       // A point smoother cannot damp the errors of strongly anisotropic
       // operators (e.g. cotangent weights on long thin triangles), and the
-      // V-cycle then converges slowly: when the rate so far predicts more than
+      // V-cycle then converges slowly: when the rate so far (the slower of the
+      // average and the last recent_iterations' rate) predicts more than
       // max_multigrid_iterations, factor the system directly instead.
-      if (it >= 8 && worst > 0.0 && start > 0.0) {
-        const double rate = std::pow(worst / start, 1.0 / it);
+      history.push_back(worst);
+      if (it >= min_iterations_to_predict && worst > 0.0 && start > 0.0) {
+        const double recent = history[static_cast<std::size_t>(it - recent_iterations)];
+        const double rate =
+            std::max(std::pow(worst / start, 1.0 / it),
+                     recent > 0.0 ? std::pow(worst / recent, 1.0 / recent_iterations) : 0.0);
         const double predicted =
             rate < 1.0 ? it + std::log(options_.cg_tolerance / worst) / std::log(rate) : 1e300;
         if (predicted > max_multigrid_iterations)
