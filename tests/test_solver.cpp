@@ -261,7 +261,7 @@ TEST_CASE(
   }
 }
 
-TEST_CASE("the METIS ordering (fairmesh's call, 2 refinement passes) equals the other orderings") {
+TEST_CASE("the METIS ordering (fairmesh's call, 1 refinement pass) equals the other orderings") {
   // a pinned cotangent bi-Laplacian, the pattern of subdivision interpolation
   const auto m = fixtures::icosphere(5);  // 10242 vertices
   Problem p;

@@ -157,11 +157,11 @@ class CholmodBackend final : public Backend {
   }
 
   // METIS nested dissection of M's graph (new -> old), called directly rather
-  // than through cholmod_analyze to set its options: 2 refinement passes per
-  // uncoarsening level instead of 10 order fandisk's level-3 bi-Laplacian
-  // (157500 unknowns, 2.8M off-diagonals) about 20% faster with no more fill
-  // (tools/bench/bench_subdivision). Empty when METIS fails: CHOLMOD's own
-  // ordering then runs.
+  // than through cholmod_analyze to set its options: one refinement pass per
+  // uncoarsening level instead of 10 orders fandisk's level-3 bi-Laplacian
+  // (157500 unknowns, 2.8M off-diagonals) with ~19 % less CPU time for 0.6 %
+  // more fill (1.4 % more factorization flops); METIS is ~80 % of CHOLMOD's
+  // analysis there. Empty when METIS fails: CHOLMOD's own ordering then runs.
   static std::vector<int> metis_ordering(const SymmetricMatrix& M) {
     const auto n = static_cast<idx_t>(M.rows());
     if (n < 2) return {};
@@ -177,7 +177,7 @@ class CholmodBackend final : public Backend {
     if (adjncy.empty()) return {};
     idx_t options[METIS_NOPTIONS];
     METIS_SetDefaultOptions(options);
-    options[METIS_OPTION_NITER] = 2;
+    options[METIS_OPTION_NITER] = 1;
     std::vector<idx_t> perm(static_cast<std::size_t>(n)), iperm(static_cast<std::size_t>(n));
     idx_t nv = n;
     if (METIS_NodeND(&nv, xadj.data(), adjncy.data(), nullptr, options, perm.data(),
