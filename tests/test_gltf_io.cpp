@@ -1176,6 +1176,159 @@ TEST_CASE("flattening a skinned mesh applies the rest pose of its joints") {
   CHECK(p.find("WEIGHTS_0") == nullptr);
 }
 
+// ---------------------------------------------------- files from other exporters
+// Variants seen in Blender / gltf-transform / gltfpack / DCC exporter outputs.
+
+namespace {
+
+// The GLB container around a document and an optional BIN chunk.
+std::string glb_of(const json& j, const std::string& bin) {
+  std::string text = j.dump();
+  while (text.size() % 4) text += ' ';
+  std::string padded = bin;
+  while (padded.size() % 4) padded += '\0';
+  std::string out(12, '\0');
+  out.replace(0, 4, "glTF");
+  put_u32(out, 4, 2);
+  std::string chunk(8, '\0');
+  put_u32(chunk, 0, static_cast<std::uint32_t>(text.size()));
+  chunk.replace(4, 4, "JSON");
+  out += chunk + text;
+  if (!bin.empty()) {
+    put_u32(chunk, 0, static_cast<std::uint32_t>(padded.size()));
+    chunk.replace(4, 4, std::string("BIN\0", 4));
+    out += chunk + padded;
+  }
+  put_u32(out, 8, static_cast<std::uint32_t>(out.size()));
+  return out;
+}
+
+// A square whose vertex data uses every KHR_mesh_quantization / colour storage
+// exporters write: u16 positions (not normalised, scaled by the node), i8
+// normalised normals, u8 and u16 normalised UVs, unorm8 VEC4 and unorm16 VEC3
+// colours (padded to 4-byte strides), float VEC3 colours, u8 indices.
+Builder quantised_colours_document() {
+  Builder b;
+  b.j["extensionsUsed"] = {"KHR_mesh_quantization"};
+  b.j["extensionsRequired"] = {"KHR_mesh_quantization"};
+  auto acc = [&](int view, int ctype, const char* type, bool normalized, int count = 4) {
+    json a = {{"bufferView", view}, {"componentType", ctype}, {"count", count}, {"type", type}};
+    if (normalized) a["normalized"] = true;
+    return b.accessor(a);
+  };
+  const int pos = acc(b.view(std::vector<std::uint16_t>{0, 0, 0, 0, 1000, 0, 0, 0, 1000, 1000, 10,
+                                                        0, 0, 1000, 0, 0},
+                             34962, 8),
+                      5123, "VEC3", false);
+  b.j["accessors"][pos]["min"] = {0, 0, 0};
+  b.j["accessors"][pos]["max"] = {1000, 1000, 10};
+  const int nrm =
+      acc(b.view(std::vector<std::int8_t>{0, 0, 127, 0, 0, 0, 127, 0, 0, 0, 127, 0, 0, 0, 127, 0},
+                 34962, 4),
+          5120, "VEC3", true);
+  const int uv8 =
+      acc(b.view(std::vector<std::uint8_t>{0, 0, 0, 0, 255, 0, 0, 0, 255, 255, 0, 0, 0, 255, 0, 0},
+                 34962, 4),
+          5121, "VEC2", true);
+  const int uv16 =
+      acc(b.view(std::vector<std::uint16_t>{0, 0, 65535, 0, 65535, 65535, 0, 32768}, 34962), 5123,
+          "VEC2", true);
+  const int c8 = acc(b.view(std::vector<std::uint8_t>{255, 0, 0, 255, 0, 255, 0, 255, 0, 0, 255,
+                                                      128, 51, 102, 153, 204},
+                            34962),
+                     5121, "VEC4", true);
+  const int c16 = acc(b.view(std::vector<std::uint16_t>{65535, 0, 0, 0, 0, 65535, 0, 0, 0, 0, 65535,
+                                                        0, 13107, 26214, 39321, 0},
+                             34962, 8),
+                      5123, "VEC3", true);
+  const int cf = b.floats({1, 0, 0, 0, 1, 0, 0, 0, 1, 0.25f, 0.5f, 0.75f}, "VEC3", 3);
+  const int idx =
+      acc(b.view(std::vector<std::uint8_t>{0, 1, 2, 0, 2, 3}, 34963), 5121, "SCALAR", false, 6);
+  b.j["meshes"] = json::array({{{"name", "quantised"},
+                                {"primitives", json::array({{{"attributes",
+                                                              {{"POSITION", pos},
+                                                               {"NORMAL", nrm},
+                                                               {"TEXCOORD_0", uv8},
+                                                               {"TEXCOORD_1", uv16},
+                                                               {"COLOR_0", c8},
+                                                               {"COLOR_1", c16},
+                                                               {"COLOR_2", cf}}},
+                                                             {"indices", idx}}})}}});
+  b.j["nodes"] = json::array({{{"mesh", 0}, {"scale", {0.001, 0.001, 0.001}}}});
+  b.j["scenes"] = json::array({{{"nodes", {0}}}});
+  b.j["scene"] = 0;
+  return b;
+}
+
+// square_document() with what material-heavy exporters add: KHR_materials_*,
+// KHR_texture_transform, KHR_materials_variants (root and primitive), an
+// unknown vendor extension, a texture in a data URI.
+Builder materials_document() {
+  Builder b = square_document(1);
+  b.j["images"] = json::array(
+      {{{"uri",
+         "data:image/"
+         "png;base64,iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mP8z8BQDwAEh"
+         "QGAhKmMIQAAAABJRU5ErkJggg=="}}});
+  b.j["textures"] = json::array({{{"source", 0}}});
+  b.j["materials"] =
+      json::array({{{"name", "coat"},
+                    {"pbrMetallicRoughness",
+                     {{"baseColorTexture",
+                       {{"index", 0},
+                        {"extensions",
+                         {{"KHR_texture_transform",
+                           {{"offset", {0.5, 0.25}}, {"rotation", 0.3}, {"scale", {2, 2}}}}}}}}}},
+                    {"extensions",
+                     {{"KHR_materials_clearcoat", {{"clearcoatFactor", 0.5}}},
+                      {"KHR_materials_transmission", {{"transmissionFactor", 0.25}}},
+                      {"KHR_materials_ior", {{"ior", 1.4}}},
+                      {"KHR_materials_sheen", {{"sheenColorFactor", {1, 0, 0}}}}}}},
+                   {{"name", "plain"}, {"extensions", {{"KHR_materials_unlit", json::object()}}}}});
+  json& prim = b.j["meshes"][0]["primitives"][0];
+  prim["attributes"]["TEXCOORD_0"] = b.floats({0, 0, 1, 0, 1, 1, 0, 1}, "VEC2", 2);
+  prim["material"] = 0;
+  prim["extensions"] = {{"KHR_materials_variants",
+                         {{"mappings", json::array({{{"material", 1}, {"variants", {0}}},
+                                                    {{"material", 0}, {"variants", {1}}}})}}},
+                        {"VENDOR_primitive_tag", {{"id", 7}}}};
+  b.j["extensions"] = {{"KHR_materials_variants",
+                        {{"variants", json::array({{{"name", "plain"}}, {{"name", "coated"}}})}}}};
+  b.j["extensionsUsed"] = {"KHR_texture_transform",      "KHR_materials_clearcoat",
+                           "KHR_materials_transmission", "KHR_materials_ior",
+                           "KHR_materials_sheen",        "KHR_materials_unlit",
+                           "KHR_materials_variants",     "VENDOR_primitive_tag"};
+  return b;
+}
+
+// square_document() with one morph target, mesh and node weights and an
+// animation of the node's weights.
+Builder morph_document() {
+  Builder b = square_document(1);
+  const int t = b.floats({0, 0, 0.5f, 0, 0, 0, 0, 0, 0, 0, 0, 0}, "VEC3", 3, true);
+  b.j["meshes"][0]["primitives"][0]["targets"] = json::array({{{"POSITION", t}}});
+  b.j["meshes"][0]["weights"] = {0.5};
+  b.j["nodes"][0]["weights"] = {0.25};
+  // Animation data: views without a vertex-buffer target.
+  const int in = b.accessor({{"bufferView", b.view(std::vector<float>{0, 1})},
+                             {"componentType", 5126},
+                             {"count", 2},
+                             {"type", "SCALAR"},
+                             {"min", {0.0}},
+                             {"max", {1.0}}});
+  const int out = b.accessor({{"bufferView", b.view(std::vector<float>{0, 1})},
+                              {"componentType", 5126},
+                              {"count", 2},
+                              {"type", "SCALAR"}});
+  b.j["animations"] = json::array(
+      {{{"samplers", json::array({{{"input", in}, {"output", out}}})},
+        {"channels",
+         json::array({{{"sampler", 0}, {"target", {{"node", 0}, {"path", "weights"}}}}})}}});
+  return b;
+}
+
+}  // namespace
+
 // Writes a representative set of outputs into $FAIRMESH_GLTF_VALIDATE_DIR/outputs
 // (set by the CTest fixture gltf_validator_outputs; the test gltf_validator then
 // runs the Khronos validator on them), or below <tmp> when run on its own.
@@ -1241,10 +1394,28 @@ TEST_CASE("glTF outputs for the Khronos validator") {
     s.meshes[0].primitives[1].find("POSITION")->values[0] = -1.0;
     write_scene(s, out("shared-one-changed.gltf"));
   }
+  {
+    // Exporter variants (see the "compat:" test cases), changed geometry.
+    quantised_colours_document().write(in / "qc.gltf");
+    Scene s = read_scene(in / "qc.gltf");
+    s.meshes[0].primitives[0].find("POSITION")->values[2] = 5.0;
+    s.meshes[0].primitives[0].find("COLOR_0")->values[1] = 0.5;
+    s.meshes[0].primitives[0].find("TEXCOORD_0")->values[0] = 0.1;
+    write_scene(s, out("quantised-colours.glb"));
+    materials_document().write(in / "materials.gltf");
+    Scene m = read_scene(in / "materials.gltf");
+    m.meshes[0].primitives[0].find("POSITION")->values[2] = 0.5;
+    write_scene(m, out("materials.gltf"));
+    morph_document().write(in / "morph.gltf");
+    Scene t = read_scene(in / "morph.gltf");
+    t.meshes[0].primitives[0].find("POSITION")->values[2] = 0.5;
+    t.meshes[0].primitives[0].targets[0].attributes[0].values[5] = 0.25;
+    write_scene(t, out("morph.glb"));
+  }
   std::size_t files = 0;
   for (const auto& e : fs::recursive_directory_iterator(dir))
     files += e.path().extension() == ".gltf" || e.path().extension() == ".glb";
-  CHECK(files == 6 * 5 + 2 + 3 + 2 + 1);
+  CHECK(files == 6 * 5 + 2 + 3 + 2 + 1 + 3);
 }
 
 TEST_CASE("EXT_mesh_gpu_instancing: each instance is a mesh instance") {
@@ -1432,4 +1603,225 @@ TEST_CASE("random corruptions give InputError or a readable scene, never a crash
   MESSAGE("corrupted inputs: ", read_ok, " still readable, ", rejected, " rejected");
   CHECK(rejected > 0);
   CHECK(read_ok + rejected == 3 * 150 + 2 * 150);
+}
+
+TEST_CASE("compat: quantised positions, normals, UVs and unorm8/16 colours") {
+  const fs::path dir = tmp_dir("compat_quantised");
+  Builder b = quantised_colours_document();
+  b.write(dir / "q.gltf");
+  Scene s = read_scene(dir / "q.gltf");
+  REQUIRE(s.meshes.size() == 1);
+  const Primitive& p = s.meshes[0].primitives[0];
+  CHECK(p.find("POSITION")->component_type == ComponentType::u16);
+  CHECK(p.find("POSITION")->values ==
+        std::vector<double>{0, 0, 0, 1000, 0, 0, 1000, 1000, 10, 0, 1000, 0});
+  CHECK(p.find("NORMAL")->at(1, 2) == 1.0);
+  CHECK(p.find("TEXCOORD_0")->at(1, 0) == 1.0);
+  CHECK(p.find("TEXCOORD_1")->at(3, 1) == doctest::Approx(32768.0 / 65535.0).epsilon(1e-15));
+  const AttributeStream* c8 = p.find("COLOR_0");
+  const AttributeStream* c16 = p.find("COLOR_1");
+  REQUIRE((c8 && c16 && p.find("COLOR_2")));
+  CHECK(c8->components == 4);
+  CHECK(c8->component_type == ComponentType::u8);
+  CHECK(c8->normalized);
+  CHECK(c8->at(3, 0) == 51.0 / 255.0);
+  CHECK(c8->at(2, 3) == 128.0 / 255.0);
+  CHECK(c16->components == 3);
+  CHECK(c16->at(3, 1) == 26214.0 / 65535.0);
+  CHECK(p.find("COLOR_2")->at(3, 2) == 0.75);
+  // The world-space positions follow the node's dequantisation scale.
+  const auto inst = mesh_instances(s);
+  REQUIRE(inst.size() == 1);
+  CHECK(inst[0].world[0] == doctest::Approx(0.001));
+
+  // Unchanged: the .bin comes back byte for byte, the accessors untouched.
+  write_scene(s, dir / "same.gltf");
+  CHECK(slurp(dir / "same.bin") == b.bin);
+  CHECK(file_json(dir / "same.gltf")["accessors"] == b.j["accessors"]);
+
+  // Changed: every stream stays in its storage format, values re-quantised.
+  Primitive& m = s.meshes[0].primitives[0];
+  m.find("POSITION")->values[2] = 12.4;   // -> 12
+  m.find("COLOR_0")->values[1] = 0.5;     // round(127.5) = 128
+  m.find("COLOR_1")->values[2] = 0.25;    // round(16383.75) = 16384
+  m.find("TEXCOORD_0")->values[0] = 0.1;  // round(25.5) = 26
+  write_scene(s, dir / "changed.glb");
+  const Scene back = read_scene(dir / "changed.glb");
+  const Primitive& q = back.meshes[0].primitives[0];
+  CHECK(q.find("POSITION")->component_type == ComponentType::u16);
+  CHECK(q.find("POSITION")->values[2] == 12.0);
+  CHECK(q.find("COLOR_0")->component_type == ComponentType::u8);
+  CHECK(q.find("COLOR_0")->normalized);
+  CHECK(q.find("COLOR_0")->values[1] == 128.0 / 255.0);
+  CHECK(q.find("COLOR_1")->component_type == ComponentType::u16);
+  CHECK(q.find("COLOR_1")->values[2] == 16384.0 / 65535.0);
+  CHECK(q.find("TEXCOORD_0")->values[0] == 26.0 / 255.0);
+  CHECK(q.find("NORMAL")->values == p.find("NORMAL")->values);
+  const json j = file_json(dir / "changed.glb");
+  CHECK(j["extensionsRequired"] == json({"KHR_mesh_quantization"}));
+  CHECK(j["nodes"] == b.j["nodes"]);
+  const json& pa =
+      j["accessors"][j["meshes"][0]["primitives"][0]["attributes"]["POSITION"].get<std::size_t>()];
+  CHECK(pa["max"] == json({1000, 1000, 12}));
+  CHECK(pa["min"] == json({0, 0, 0}));
+}
+
+TEST_CASE("compat: material extensions, texture transforms and variants survive a change") {
+  const fs::path dir = tmp_dir("compat_materials");
+  Builder b = materials_document();
+  b.write(dir / "m.gltf");
+  Scene s = read_scene(dir / "m.gltf");
+  for (double& v : s.meshes[0].primitives[0].find("POSITION")->values) v *= 2.0;
+  for (const char* name : {"out.gltf", "out.glb"}) {
+    write_scene(s, dir / name);
+    const json j = file_json(dir / name);
+    CHECK(j["materials"] == b.j["materials"]);
+    CHECK(j["extensions"] == b.j["extensions"]);
+    CHECK(j["extensionsUsed"] == b.j["extensionsUsed"]);
+    CHECK(j["textures"] == b.j["textures"]);
+    const json& prim = j["meshes"][0]["primitives"][0];
+    CHECK(prim["extensions"] == b.j["meshes"][0]["primitives"][0]["extensions"]);
+    CHECK(prim["material"] == 0);
+    const Scene back = read_scene(dir / name);
+    CHECK(back.meshes[0].primitives[0].find("POSITION")->values[3] == 2.0);
+  }
+}
+
+TEST_CASE("compat: GLB files without a BIN chunk") {
+  const fs::path dir = tmp_dir("compat_glb_nobin");
+  {
+    // The buffer as a data URI inside the GLB (some converters do this).
+    Builder b = square_document(1);
+    static const char* b64 = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::string uri = "data:application/octet-stream;base64,";
+    for (std::size_t i = 0; i < b.bin.size(); i += 3) {
+      std::uint32_t n = static_cast<unsigned char>(b.bin[i]) << 16;
+      if (i + 1 < b.bin.size()) n |= static_cast<unsigned char>(b.bin[i + 1]) << 8;
+      if (i + 2 < b.bin.size()) n |= static_cast<unsigned char>(b.bin[i + 2]);
+      uri += b64[(n >> 18) & 63];
+      uri += b64[(n >> 12) & 63];
+      uri += i + 1 < b.bin.size() ? b64[(n >> 6) & 63] : '=';
+      uri += i + 2 < b.bin.size() ? b64[n & 63] : '=';
+    }
+    b.j["buffers"] = json::array({{{"byteLength", b.bin.size()}, {"uri", uri}}});
+    spit(dir / "datauri.glb", glb_of(b.j, ""));
+    Scene s = read_scene(dir / "datauri.glb");
+    REQUIRE(s.meshes.size() == 1);
+    CHECK(s.meshes[0].primitives[0].find("POSITION")->values[3] == 1.0);
+    s.meshes[0].primitives[0].find("POSITION")->values[3] = 3.0;
+    write_scene(s, dir / "datauri-out.glb");
+    CHECK(read_scene(dir / "datauri-out.glb").meshes[0].primitives[0].find("POSITION")->values[3] ==
+          3.0);
+    // The output keeps its data in the BIN chunk, not a data URI.
+    CHECK_FALSE(file_json(dir / "datauri-out.glb")["buffers"][0].contains("uri"));
+  }
+  {
+    // No buffers at all: nodes only.
+    const json j = {{"asset", {{"version", "2.0"}}},
+                    {"nodes", json::array({{{"name", "empty"}}})},
+                    {"scenes", json::array({{{"nodes", {0}}}})},
+                    {"scene", 0}};
+    spit(dir / "nodes.glb", glb_of(j, ""));
+    const Scene s = read_scene(dir / "nodes.glb");
+    CHECK(s.meshes.empty());
+    write_scene(s, dir / "nodes-out.glb");
+    const json back = file_json(dir / "nodes-out.glb");
+    CHECK(back["nodes"] == j["nodes"]);
+    CHECK_FALSE(back.contains("buffers"));
+  }
+}
+
+TEST_CASE("compat: morph targets stay consistent with node weights and animations") {
+  const fs::path dir = tmp_dir("compat_morph");
+  Builder b = morph_document();
+  b.write(dir / "m.gltf");
+  {
+    Scene s = read_scene(dir / "m.gltf");
+    REQUIRE(s.meshes[0].primitives[0].targets.size() == 1);
+    for (double& v : s.meshes[0].primitives[0].find("POSITION")->values) v += 0.5;
+    write_scene(s, dir / "moved.gltf");
+    const json j = file_json(dir / "moved.gltf");
+    CHECK(j["nodes"] == b.j["nodes"]);
+    CHECK(j["meshes"][0]["weights"] == json({0.5}));
+    CHECK(j["meshes"][0]["primitives"][0]["targets"].size() == 1);
+  }
+  {
+    // Targets dropped but the node's weights and the animation still expect one:
+    // refused (an output would be invalid), nothing written.
+    Scene s = read_scene(dir / "m.gltf");
+    s.meshes[0].primitives[0].targets.clear();
+    s.meshes[0].weights.clear();
+    try {
+      write_scene(s, dir / "dropped.gltf");
+      FAIL("no OutputError");
+    } catch (const OutputError& e) {
+      const std::string what = e.what();
+      CHECK(what.find("dropped.gltf") != std::string::npos);
+      CHECK(what.find("0 morph targets but node 0 has 1 weights") != std::string::npos);
+    }
+    CHECK_FALSE(fs::exists(dir / "dropped.gltf"));
+    // Without the node weights the animation is still in the way.
+    Builder nb = b;
+    nb.j["nodes"][0].erase("weights");
+    nb.write(dir / "anim.gltf");
+    Scene a = read_scene(dir / "anim.gltf");
+    a.meshes[0].primitives[0].targets.clear();
+    a.meshes[0].weights.clear();
+    CHECK_THROWS_WITH_AS(write_scene(a, dir / "anim-out.gltf"),
+                         doctest::Contains("animation 0 animates the weights of node 0"),
+                         OutputError);
+    // Without node weights and animations, dropping the targets is fine.
+    nb.j.erase("animations");
+    nb.write(dir / "plain.gltf");
+    Scene c = read_scene(dir / "plain.gltf");
+    c.meshes[0].primitives[0].targets.clear();
+    c.meshes[0].weights.clear();
+    write_scene(c, dir / "plain-out.gltf");
+    const json j = file_json(dir / "plain-out.gltf");
+    CHECK_FALSE(j["meshes"][0]["primitives"][0].contains("targets"));
+    CHECK_FALSE(j["meshes"][0].contains("weights"));
+  }
+  {
+    // Primitives with different target counts, or weights of the wrong length.
+    Scene s = read_scene(dir / "m.gltf");
+    Primitive copy = s.meshes[0].primitives[0];
+    copy.targets.clear();
+    copy.source_primitive = -1;
+    s.meshes[0].primitives.push_back(copy);
+    CHECK_THROWS_WITH_AS(write_scene(s, dir / "mixed.gltf"),
+                         doctest::Contains("primitive 1 has 0 morph targets but primitive 0 has 1"),
+                         OutputError);
+    s.meshes[0].primitives.pop_back();
+    s.meshes[0].weights = {0.1, 0.2};
+    CHECK_THROWS_WITH_AS(write_scene(s, dir / "weights.gltf"),
+                         doctest::Contains("2 morph weights for 1 morph targets"), OutputError);
+  }
+}
+
+TEST_CASE("compat: instanced meshes, matrix and TRS nodes, several scenes") {
+  const fs::path dir = tmp_dir("compat_instances");
+  Builder b = square_document(0);
+  b.j["nodes"] = json::array(
+      {{{"mesh", 0}, {"matrix", {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 2, 0, 0, 1}}},
+       {{"mesh", 0}, {"translation", {0, 2, 0}}, {"rotation", {0, 0, 0.7071068, 0.7071068}}},
+       {{"mesh", 0}, {"scale", {-1, 1, 1}}},
+       {{"children", {0, 1}}}});
+  b.j["scenes"] = json::array({{{"name", "A"}, {"nodes", {3}}}, {{"name", "B"}, {"nodes", {2}}}});
+  b.j["scene"] = 1;
+  b.write(dir / "i.gltf");
+  Scene s = read_scene(dir / "i.gltf");
+  REQUIRE(s.meshes.size() == 1);
+  CHECK(s.meshes[0].instance_count == 3);
+  // The default scene is "B": one mirrored instance.
+  const auto inst = mesh_instances(s);
+  REQUIRE(inst.size() == 1);
+  CHECK(inst[0].node == 2);
+  CHECK(inst[0].world[0] == -1.0);
+  s.meshes[0].primitives[0].find("POSITION")->values[0] = -0.5;
+  write_scene(s, dir / "out.glb");
+  const json j = file_json(dir / "out.glb");
+  CHECK(j["nodes"] == b.j["nodes"]);
+  CHECK(j["scenes"] == b.j["scenes"]);
+  CHECK(j["scene"] == 1);
+  CHECK(j["meshes"].size() == 1);
 }

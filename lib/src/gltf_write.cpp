@@ -371,6 +371,7 @@ class Writer {
   void collect_slots();
   void resolve_accessors();
   void build_meshes();
+  void check_morph_users(std::size_t jm, std::size_t count, const std::string& what) const;
   void update_extensions();
   void embed_or_copy_images();
   Bytes layout_buffers();
@@ -667,6 +668,37 @@ void Writer::resolve_accessors() {
   if (accessors.empty()) json_.erase("accessors");
 }
 
+// The morph target count of document mesh `jm` changed to `count`: the node
+// weights and "weights" animation channels sized for the old count would be
+// invalid, so they are refused (the caller must update or drop them).
+void Writer::check_morph_users(std::size_t jm, std::size_t count, const std::string& what) const {
+  if (!json_.contains("nodes")) return;
+  const Json& nodes = json_["nodes"];
+  std::vector<bool> uses(nodes.size(), false);
+  for (std::size_t n = 0; n < nodes.size(); ++n) {
+    const Json& node = nodes[n];
+    if (!node.contains("mesh") || !is_index(node["mesh"]) || node["mesh"].get<std::size_t>() != jm)
+      continue;
+    uses[n] = true;
+    if (node.contains("weights") && node["weights"].is_array() && node["weights"].size() != count)
+      throw OutputError(file_ + ": " + what + " now has " + std::to_string(count) +
+                        " morph targets but node " + std::to_string(n) + " has " +
+                        std::to_string(node["weights"].size()) + " weights for it");
+  }
+  if (!json_.contains("animations")) return;
+  for (std::size_t a = 0; a < json_["animations"].size(); ++a)
+    for (const Json& c : json_["animations"][a].value("channels", Json::array())) {
+      if (!c.contains("target") || !c["target"].is_object()) continue;
+      const Json& t = c["target"];
+      if (t.value("path", "") == "weights" && t.contains("node") && is_index(t["node"]) &&
+          t["node"].get<std::size_t>() < uses.size() && uses[t["node"].get<std::size_t>()])
+        throw OutputError(file_ + ": " + what + " now has " + std::to_string(count) +
+                          " morph targets but animation " + std::to_string(a) +
+                          " animates the weights of node " +
+                          std::to_string(t["node"].get<std::size_t>()) + " for the old count");
+    }
+}
+
 void Writer::build_meshes() {
   if (!json_.contains("meshes") && !scene_.meshes.empty()) json_["meshes"] = Json::array();
   // Slots by (mesh, prim), in order.
@@ -682,9 +714,28 @@ void Writer::build_meshes() {
     Json jmesh = from_doc ? json_["meshes"][jm] : Json::object();
     Json prims = Json::array();
     std::size_t target_count = 0;
+    const std::string mesh_what =
+        "mesh " + std::to_string(i) + (mesh.name.empty() ? "" : " '" + mesh.name + "'");
+    // glTF: every primitive of a mesh has the same number of morph targets, and
+    // the mesh's (and its nodes') weights have one value per target.
+    const std::size_t doc_targets =
+        from_doc && !jmesh["primitives"].empty() && jmesh["primitives"][0].contains("targets")
+            ? jmesh["primitives"][0]["targets"].size()
+            : 0;
+    std::ptrdiff_t first_written = -1;
     for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
       if (skipped_[i][p]) continue;
       const Primitive& prim = mesh.primitives[p];
+      if (first_written < 0) {
+        first_written = static_cast<std::ptrdiff_t>(p);
+      } else if (const Primitive& f = mesh.primitives[static_cast<std::size_t>(first_written)];
+                 f.targets.size() != prim.targets.size()) {
+        throw OutputError(file_ + ": " + mesh_what + ": primitive " + std::to_string(p) + " has " +
+                          std::to_string(prim.targets.size()) + " morph targets but primitive " +
+                          std::to_string(first_written) + " has " +
+                          std::to_string(f.targets.size()) +
+                          " (glTF needs the same number in every primitive of a mesh)");
+      }
       const int sp = prim_source_[i][p];
       Json jp = sp >= 0 ? jmesh["primitives"][static_cast<std::size_t>(sp)] : Json::object();
       const Json original = jp;
@@ -735,9 +786,12 @@ void Writer::build_meshes() {
       prims.push_back(std::move(jp));
     }
     if (prims.empty())
-      throw OutputError(file_ + ": mesh " + std::to_string(i) +
-                        (mesh.name.empty() ? "" : " '" + mesh.name + "'") +
+      throw OutputError(file_ + ": " + mesh_what +
                         " has no vertices or faces (a glTF mesh needs a non-empty primitive)");
+    if (!mesh.weights.empty() && mesh.weights.size() != target_count)
+      throw OutputError(file_ + ": " + mesh_what + ": " + std::to_string(mesh.weights.size()) +
+                        " morph weights for " + std::to_string(target_count) + " morph targets");
+    if (from_doc && target_count != doc_targets) check_morph_users(jm, target_count, mesh_what);
     jmesh["primitives"] = std::move(prims);
     if (!mesh.name.empty()) {
       jmesh["name"] = mesh.name;
