@@ -19,6 +19,7 @@
 #include "fairmesh/error.hpp"
 #include "fairmesh/io.hpp"
 #include "fairmesh/scene.hpp"
+#include "fairmesh/subdivision_scene.hpp"
 #include "io_internal.hpp"
 #include "scene_fixtures.hpp"
 
@@ -1641,10 +1642,12 @@ TEST_CASE("compat: quantised positions, normals, UVs and unorm8/16 colours") {
 
   // Changed: every stream stays in its storage format, values re-quantised.
   Primitive& m = s.meshes[0].primitives[0];
-  m.find("POSITION")->values[2] = 12.4;   // -> 12
-  m.find("COLOR_0")->values[1] = 0.5;     // round(127.5) = 128
-  m.find("COLOR_1")->values[2] = 0.25;    // round(16383.75) = 16384
-  m.find("TEXCOORD_0")->values[0] = 0.1;  // round(25.5) = 26
+  m.find("POSITION")->values[2] = 12.4;       // -> 12
+  m.find("COLOR_0")->values[1] = 0.5;         // round(127.5) = 128
+  m.find("COLOR_1")->values[2] = 0.25;        // round(16383.75) = 16384
+  m.find("TEXCOORD_0")->values[0] = 0.1;      // round(25.5) = 26
+  m.find("COLOR_0")->values[0] = 1.0 + 1e-9;  // rounds to 255: still unorm8
+  m.find("COLOR_1")->values[0] = -1e-9;       // rounds to 0
   write_scene(s, dir / "changed.glb");
   const Scene back = read_scene(dir / "changed.glb");
   const Primitive& q = back.meshes[0].primitives[0];
@@ -1653,6 +1656,8 @@ TEST_CASE("compat: quantised positions, normals, UVs and unorm8/16 colours") {
   CHECK(q.find("COLOR_0")->component_type == ComponentType::u8);
   CHECK(q.find("COLOR_0")->normalized);
   CHECK(q.find("COLOR_0")->values[1] == 128.0 / 255.0);
+  CHECK(q.find("COLOR_0")->values[0] == 1.0);
+  CHECK(q.find("COLOR_1")->values[0] == 0.0);
   CHECK(q.find("COLOR_1")->component_type == ComponentType::u16);
   CHECK(q.find("COLOR_1")->values[2] == 16384.0 / 65535.0);
   CHECK(q.find("TEXCOORD_0")->values[0] == 26.0 / 255.0);
@@ -1824,4 +1829,33 @@ TEST_CASE("compat: instanced meshes, matrix and TRS nodes, several scenes") {
   CHECK(j["scenes"] == b.j["scenes"]);
   CHECK(j["scene"] == 1);
   CHECK(j["meshes"].size() == 1);
+}
+
+TEST_CASE("compat: subdivision keeps unorm8/16 colours and normalised UVs in their storage") {
+  const fs::path dir = tmp_dir("compat_subdivide");
+  quantised_colours_document().write(dir / "q.gltf");
+  Scene s = read_scene(dir / "q.gltf");
+  const SubdivideMeshReport r = subdivide_mesh(s.meshes[0], SubdivideMeshOptions{});
+  CHECK(r.output_vertices > 4);
+  const Primitive& p = s.meshes[0].primitives[0];
+  for (const char* name : {"COLOR_0", "COLOR_1", "TEXCOORD_0", "TEXCOORD_1"}) {
+    INFO(name);
+    const AttributeStream* a = p.find(name);
+    REQUIRE(a);
+    CHECK(a->normalized);
+    CHECK(a->component_type != ComponentType::f32);
+    for (const double v : a->values) CHECK((v >= 0.0 && v <= 1.0 + 1e-12));
+  }
+  CHECK(p.find("COLOR_2")->component_type == ComponentType::f32);
+  write_scene(s, dir / "sub.glb");
+  const Scene back = read_scene(dir / "sub.glb");
+  const Primitive& q = back.meshes[0].primitives[0];
+  CHECK(q.find("COLOR_0")->component_type == ComponentType::u8);
+  CHECK(q.find("COLOR_1")->component_type == ComponentType::u16);
+  CHECK(q.find("TEXCOORD_0")->component_type == ComponentType::u8);
+  CHECK(q.find("TEXCOORD_1")->component_type == ComponentType::u16);
+  // Re-quantised to the nearest step of the storage type.
+  const AttributeStream* c = p.find("COLOR_0");
+  for (std::size_t k = 0; k < c->values.size(); ++k)
+    CHECK(q.find("COLOR_0")->values[k] == std::nearbyint(c->values[k] * 255.0) / 255.0);
 }

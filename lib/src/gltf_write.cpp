@@ -258,14 +258,19 @@ void settle_payload(Payload& p, const std::string& file, const std::string& what
     case ComponentType::f32:
       break;
   }
-  if (p.normalized) lo = lo < 0 ? -1 : 0, hi = 1;
+  // In range: what the encoder stores after rounding to the nearest step (a
+  // unorm colour at 1 + 1e-12 is 1, not a reason to store floats). Signed
+  // normalised values use [-max, max].
+  const double step_lo = p.normalized && lo < 0 ? -hi : lo, step_hi = hi;
+  const double scale = p.normalized ? hi : 1.0;
   for (const double v : *p.values) {
     if (!std::isfinite(v)) {
       finite = false;
       break;
     }
     if (p.type == ComponentType::f32) continue;
-    if (v < lo || v > hi) in_range = false;
+    const double stored = std::nearbyint(v * scale);
+    if (!(stored >= step_lo && stored <= step_hi)) in_range = false;
     if (!p.normalized && std::floor(v) != v) integral = false;
   }
   if (!finite)

@@ -808,6 +808,13 @@ Mesh refined_mesh(const Mesh& source, const MeshCage& mc, const SubdivisionResul
       const AttributeStream* sa = src.find(rc.name);
       const int comps = sa ? sa->components : static_cast<int>(vals.cols());
       AttributeStream s = make_stream(rc.name, comps);
+      // Normalised storage (unorm8/16 colours, quantised UVs) is kept: subdivision
+      // weights are convex, so the values stay in range (the writer stores any
+      // value the type cannot hold as float).
+      if (sa && sa->normalized) {
+        s.component_type = sa->component_type;
+        s.normalized = true;
+      }
       for (std::size_t o = 0; o < nout; ++o) {
         const std::uint32_t idx = rc.indices[out_corner_source[o]];
         for (int k = 0; k < comps; ++k)
