@@ -18,6 +18,7 @@
 
 #include "fairmesh/error.hpp"
 #include "fairmesh/io.hpp"
+#include "fairmesh/pipeline.hpp"
 #include "fairmesh/scene.hpp"
 #include "fairmesh/subdivision_scene.hpp"
 #include "io_internal.hpp"
@@ -1858,4 +1859,37 @@ TEST_CASE("compat: subdivision keeps unorm8/16 colours and normalised UVs in the
   const AttributeStream* c = p.find("COLOR_0");
   for (std::size_t k = 0; k < c->values.size(); ++k)
     CHECK(q.find("COLOR_0")->values[k] == std::nearbyint(c->values[k] * 255.0) / 255.0);
+}
+
+TEST_CASE("compat: a mesh with only degenerate triangles is left alone by the subdivide stage") {
+  // Exporters sometimes write placeholder primitives whose triangles repeat a
+  // corner; the other meshes of the file are still subdivided.
+  const fs::path dir = tmp_dir("compat_degenerate");
+  Builder b = square_document(1);
+  const int degenerate =
+      b.accessor({{"bufferView", b.view(std::vector<std::uint16_t>{1, 1, 1, 2, 3, 2}, 34963)},
+                  {"componentType", 5123},
+                  {"count", 6},
+                  {"type", "SCALAR"}});
+  json prim = b.j["meshes"][0]["primitives"][0];
+  prim["indices"] = degenerate;
+  b.j["meshes"].push_back({{"name", "placeholder"}, {"primitives", json::array({prim})}});
+  b.j["nodes"].push_back({{"mesh", 1}});
+  b.j["scenes"][0]["nodes"].push_back(1);
+  b.write(dir / "d.gltf");
+  Scene s = read_scene(dir / "d.gltf");
+  const StageRegistry& reg = StageRegistry::builtin();
+  const PipelineSpec spec =
+      parse_pipeline(R"({"stages": [{"stage": "subdivide", "levels": 1}]})", reg, "inline");
+  const PipelineReport r = run_pipeline(s, spec, reg);
+  REQUIRE(r.meshes.size() == 2);
+  CHECK(s.meshes[0].primitives[0].face_count() == 8);
+  CHECK(s.meshes[1].primitives[0].indices == std::vector<std::uint32_t>{1, 1, 1, 2, 3, 2});
+  bool warned = false;
+  for (const StageReport& st : r.meshes[1].stages)
+    for (const std::string& w : st.warnings)
+      warned = warned || w.find("no non-degenerate surface face") != std::string::npos;
+  CHECK(warned);
+  write_scene(s, dir / "out.glb");
+  CHECK(read_scene(dir / "out.glb").meshes.size() == 2);
 }

@@ -17,6 +17,20 @@ class SubdivideStage : public Stage {
   [[nodiscard]] bool changes_connectivity() const override { return true; }
 
   StageReport run(Mesh& mesh, const StageContext& context) const override {
+    if (!has_cage_face(mesh, options_.cage.weld)) {
+      // Only degenerate faces (e.g. an exporter's placeholder primitive): there
+      // is nothing to refine; the mesh is left as it is instead of failing the
+      // whole file.
+      StageReport rep;
+      rep.stage = name();
+      rep.note("scheme", "none");
+      rep.metric("cage_faces", 0.0);
+      rep.metric("cage_vertices", 0.0);
+      rep.metric("output_faces", static_cast<double>(output_faces(mesh)));
+      rep.warnings.push_back("mesh '" + mesh.name +
+                             "': no non-degenerate surface face to subdivide; left unchanged");
+      return rep;
+    }
     SubdivideMeshOptions o = options_;
     o.fair.solver.threads = context.threads;
     // Crease tags name the source's vertices: only valid while no earlier stage
@@ -54,6 +68,35 @@ class SubdivideStage : public Stage {
   }
 
  private:
+  // Whether some surface face has distinct corners (by index, and by exact
+  // position when the cage welds): the faces cage_from_mesh() keeps.
+  static bool has_cage_face(const Mesh& mesh, bool weld) {
+    for (const Primitive& p : mesh.primitives) {
+      if (!p.is_surface()) continue;
+      const AttributeStream* pos = p.find("POSITION");
+      if (!pos || pos->components != 3) continue;
+      auto same = [&](std::uint32_t a, std::uint32_t b) {
+        if (a == b) return true;
+        if (!weld || a >= pos->count() || b >= pos->count()) return false;
+        for (int k = 0; k < 3; ++k)
+          if (pos->at(a, k) != pos->at(b, k)) return false;
+        return true;
+      };
+      std::size_t c = 0;
+      const std::size_t faces = p.face_count();
+      for (std::size_t f = 0; f < faces && c < p.indices.size(); ++f) {
+        const std::size_t n = p.face_sizes.empty() ? 3 : p.face_sizes[f];
+        if (c + n > p.indices.size()) break;
+        bool distinct = n >= 3;
+        for (std::size_t i = 0; i < n && distinct; ++i)
+          for (std::size_t j = i + 1; j < n && distinct; ++j)
+            distinct = !same(p.indices[c + i], p.indices[c + j]);
+        if (distinct) return true;
+        c += n;
+      }
+    }
+    return false;
+  }
   static std::size_t output_faces(const Mesh& mesh) {
     std::size_t f = 0;
     for (const auto& p : mesh.primitives)
