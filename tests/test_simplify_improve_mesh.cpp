@@ -344,3 +344,124 @@ TEST_CASE("pipeline: simplify's crease refinement through the stage (inert witho
   CHECK_THROWS_AS(parse_step("simplify:crease_angle=0", registry), InvalidArgument);
   CHECK_THROWS_AS(parse_step("simplify:crease_aspect=1", registry), InvalidArgument);
 }
+
+namespace {
+
+// An icosphere as a flat-shaded exporter writes it: three vertices per
+// triangle, each with its face's NORMAL and a TANGENT; one morph target that
+// rotates the sphere by 90 degrees about z, with its NORMAL deltas.
+Mesh flat_shaded_sphere(int level) {
+  const fixtures::VF s = fixtures::icosphere(level);
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  Primitive p;
+  AttributeStream pos{.name = "POSITION"}, nrm{.name = "NORMAL"},
+      tan{.name = "TANGENT", .components = 4};
+  MorphTarget t{.name = "turn"};
+  AttributeStream dpos{.name = "POSITION"}, dnrm{.name = "NORMAL"};
+  for (Eigen::Index f = 0; f < s.F.rows(); ++f) {
+    const Eigen::Vector3d a = s.V.row(s.F(f, 0)), b = s.V.row(s.F(f, 1)), c = s.V.row(s.F(f, 2));
+    const Eigen::Vector3d n = (b - a).cross(c - a).normalized();
+    for (const Eigen::Vector3d& q : {a, b, c}) {
+      p.indices.push_back(static_cast<std::uint32_t>(pos.count()));
+      for (int k = 0; k < 3; ++k) {
+        pos.values.push_back(q[k]);
+        nrm.values.push_back(n[k]);
+        dpos.values.push_back((R * q - q)[k]);
+        dnrm.values.push_back((R * n - n)[k]);
+      }
+      const Eigen::Vector3d u = (b - a).normalized();
+      tan.values.insert(tan.values.end(), {u[0], u[1], u[2], 1.0});
+    }
+  }
+  p.attributes = {pos, nrm, tan};
+  t.attributes = {dpos, dnrm};
+  p.targets = {t};
+  Mesh m;
+  m.name = "flat";
+  m.primitives = {p};
+  m.weights = {0.0};
+  return m;
+}
+
+Eigen::Vector3d stream3(const AttributeStream& s, std::size_t v) {
+  return {s.at(v, 0), s.at(v, 1), s.at(v, 2)};
+}
+
+}  // namespace
+
+TEST_CASE(
+    "simplify(Mesh): flat-shaded input (every edge a normal seam) is simplified, normals rebuilt") {
+  const Mesh input = flat_shaded_sphere(3);  // 1280 triangles, 3840 vertices
+  SimplifyOptions o;
+  o.ratio = 0.25;
+
+  SUBCASE("keep: normal seams lock every vertex, nothing collapses") {
+    Mesh m = input;
+    o.normals = SimplifyNormals::keep;
+    const SimplifyReport r = simplify(m, o);
+    CHECK(!r.normals_recomputed);
+    CHECK(faces(m) == 1280);
+  }
+  SUBCASE("automatic: flat in, flat out, target reached, morph normals follow the target") {
+    Mesh m = input;
+    const SimplifyReport r = simplify(m, o);
+    CHECK(r.normals_recomputed);
+    CHECK(r.normal_angle == 0.0);
+    CHECK(faces(m) == doctest::Approx(320).epsilon(0.05));
+    const Primitive& p = m.primitives[0];
+    REQUIRE(p.find("NORMAL"));
+    CHECK(p.find("TANGENT") == nullptr);  // would not match the new normals
+    CHECK(std::any_of(r.warnings.begin(), r.warnings.end(), [](const std::string& w) {
+      return w.find("TANGENT dropped") != std::string::npos;
+    }));
+    REQUIRE(p.targets.size() == 1);
+    REQUIRE(p.targets[0].find("NORMAL"));
+    const auto& P = *p.find("POSITION");
+    const auto& N = *p.find("NORMAL");
+    const auto& DN = *p.targets[0].find("NORMAL");
+    const Eigen::Matrix3d R =
+        Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    double worst_face = 0, worst_morph = 0, worst_unit = 0;
+    for (std::size_t f = 0; f < p.indices.size() / 3; ++f) {
+      const Eigen::Vector3d a = stream3(P, p.indices[3 * f]), b = stream3(P, p.indices[3 * f + 1]),
+                            c = stream3(P, p.indices[3 * f + 2]);
+      const Eigen::Vector3d n = (b - a).cross(c - a).normalized();
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t v = p.indices[3 * f + static_cast<std::size_t>(k)];
+        const Eigen::Vector3d nv = stream3(N, v);
+        worst_unit = std::max(worst_unit, std::abs(nv.norm() - 1));
+        // a vertex may be shared by coplanar faces (within 0.5 degrees)
+        worst_face = std::max(worst_face, std::acos(std::min(1.0, nv.dot(n))));
+        worst_morph = std::max(worst_morph, (nv + stream3(DN, v) - R * nv).norm());
+      }
+    }
+    CHECK(worst_unit < 1e-12);
+    CHECK(worst_face < 0.5 * M_PI / 180 + 1e-9);
+    CHECK(worst_morph < 1e-9);  // the rotated surface's normals are the rotated normals
+    // flat shading: a vertex per corner except between faces within 0.5 degrees
+    CHECK(p.vertex_count() > 2.9 * static_cast<double>(faces(m)));
+  }
+  SUBCASE("recompute, 180 degrees: smooth, one vertex per position, normals near the radius") {
+    Mesh m = input;
+    o.normals = SimplifyNormals::recompute;
+    o.normal_angle = 180;
+    const SimplifyReport r = simplify(m, o);
+    CHECK(r.normals_recomputed);
+    const Primitive& p = m.primitives[0];
+    const auto welded = weld(m);
+    CHECK(p.vertex_count() == welded.mesh.n_vertices());
+    const auto& P = *p.find("POSITION");
+    const auto& N = *p.find("NORMAL");
+    double worst = 0;
+    for (std::size_t v = 0; v < p.vertex_count(); ++v)
+      worst =
+          std::max(worst, std::acos(std::min(1.0, stream3(N, v).dot(stream3(P, v).normalized()))));
+    CHECK(worst < 12.0 * M_PI / 180);
+  }
+  SUBCASE("bad normal_angle is InvalidArgument") {
+    Mesh m = input;
+    o.normal_angle = 181;
+    CHECK_THROWS_AS(simplify(m, o), InvalidArgument);
+  }
+}

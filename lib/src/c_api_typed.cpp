@@ -98,25 +98,30 @@ const TypedStage& denoise_table() {
 
 const TypedStage& simplify_table() {
   using T = fm_simplify_options;
-  static const TypedStage t{"simplify",
-                            "fm_simplify_options",
-                            sizeof(T),
-                            {
-                                FM_FIELD(T, ratio, number),
-                                FM_FIELD(T, faces, int64),
-                                FM_FIELD(T, max_error, number),
-                                FM_FIELD(T, lock_border, boolean),
-                                FM_FIELD(T, preserve_seams, boolean),
-                                FM_FIELD(T, max_normal_deviation, number),
-                                FM_FIELD(T, min_angle, number),
-                                FM_FIELD(T, max_valence, int32),
-                                FM_FIELD(T, flip_angle, number),
-                                FM_FIELD(T, flip_tolerance, number),
-                                FM_FIELD(T, flip_error_growth, number),
-                                FM_FIELD(T, crease_refine, boolean),
-                                FM_FIELD(T, crease_angle, number),
-                                FM_FIELD(T, crease_aspect, number),
-                            }};
+  static const TypedStage t{
+      "simplify",
+      "fm_simplify_options",
+      sizeof(T),
+      {
+          FM_FIELD(T, ratio, number),
+          FM_FIELD(T, faces, int64),
+          FM_FIELD(T, max_error, number),
+          FM_FIELD(T, lock_border, boolean),
+          FM_FIELD(T, preserve_seams, boolean),
+          FM_FIELD(T, max_normal_deviation, number),
+          FM_FIELD(T, min_angle, number),
+          FM_FIELD(T, max_valence, int32),
+          FM_FIELD(T, flip_angle, number),
+          FM_FIELD(T, flip_tolerance, number),
+          FM_FIELD(T, flip_error_growth, number),
+          FM_FIELD(T, crease_refine, boolean),
+          FM_FIELD(T, crease_angle, number),
+          FM_FIELD(T, crease_aspect, number),
+          FM_CHOICE(T, normals, "normals", (Names{"auto", "keep", "recompute"}),
+                    (Names{"FM_SIMPLIFY_NORMALS_AUTO", "FM_SIMPLIFY_NORMALS_KEEP",
+                           "FM_SIMPLIFY_NORMALS_RECOMPUTE"})),
+          FM_FIELD(T, normal_angle, number),
+      }};
   return t;
 }
 

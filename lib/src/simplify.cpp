@@ -411,6 +411,8 @@ void validate(const SimplifyOptions& o) {
     throw InvalidArgument("simplify: crease_angle must be in (0, 180) degrees");
   if (!(o.crease_aspect > 1.0 && std::isfinite(o.crease_aspect)))
     throw InvalidArgument("simplify: crease_aspect must be > 1");
+  if (!(o.normal_angle >= 0.0 && o.normal_angle <= 180.0))
+    throw InvalidArgument("simplify: normal_angle must be in [0, 180] degrees");
   if (!(o.seam_quadric_weight >= 0.0 && std::isfinite(o.seam_quadric_weight)))
     throw InvalidArgument("simplify: seam_quadric_weight must be >= 0");
 }

@@ -70,6 +70,7 @@ class SimplifyStage : public Stage {
     r.metric("collapses", static_cast<double>(s.collapses));
     r.metric("flips", static_cast<double>(s.flips));
     r.metric("crease_splits", static_cast<double>(s.crease_splits));
+    r.metric("normals_recomputed", s.normals_recomputed ? 1.0 : 0.0);
     r.metric("crease_collapses", static_cast<double>(s.crease_collapses));
     r.metric("decimation_error_relative",
              s.decimation_error >= 0 && s.diagonal > 0 ? s.decimation_error / s.diagonal : -1.0);
@@ -187,6 +188,13 @@ StageInfo simplify_stage_info() {
       spec("crease_aspect", OptionType::number,
            "crease_refine splits crease edges longer than this times their triangles' height", 2.0,
            1.0, std::numeric_limits<double>::infinity(), true),
+      spec("normals", OptionType::choice,
+           "NORMAL streams: keep (seams), recompute (rebuilt, hard above normal_angle, TANGENT "
+           "dropped), auto (recompute flat-shaded input as flat)",
+           std::string("auto"), 0, 0, false, {"auto", "keep", "recompute"}),
+      spec("normal_angle", OptionType::number,
+           "normals=recompute: hard-edge angle between face normals (degrees; 0 = flat)", 30.0, 0.0,
+           180.0),
   };
   info.create = [](const StageOptions& o) {
     SimplifyOptions s =
@@ -202,6 +210,11 @@ StageInfo simplify_stage_info() {
     s.crease_refine = flag(o, "crease_refine");
     s.crease_angle = number(o, "crease_angle");
     s.crease_aspect = number(o, "crease_aspect");
+    const std::string normals = text(o, "normals");
+    s.normals = normals == "keep"        ? SimplifyNormals::keep
+                : normals == "recompute" ? SimplifyNormals::recompute
+                                         : SimplifyNormals::automatic;
+    s.normal_angle = number(o, "normal_angle");
     validate(s);
     return std::make_unique<SimplifyStage>(s);
   };

@@ -1467,6 +1467,7 @@ static void test_typed_defaults(void) {
   static const char* const guided[] = {"auto", "on", "off"};
   static const char* const dboundary[] = {"fixed", "free", "smooth"};
   static const char* const shape[] = {"uniform_normal", "cotangent", "zero"};
+  static const char* const snormals[] = {"auto", "keep", "recompute"};
   static const char* const projection[] = {"none", "project", "project_and_resolve"};
   static const char* const mode[] = {"limit", "refined", "interpolate", "approximate"};
   static const char* const fvar[] = {"none",          "corners-only", "corners-plus1",
@@ -1517,7 +1518,13 @@ static void test_typed_defaults(void) {
   check_default_number("simplify", "flip_angle", s.flip_angle);
   check_default_number("simplify", "flip_tolerance", s.flip_tolerance);
   check_default_number("simplify", "flip_error_growth", s.flip_error_growth);
+  check_default_number("simplify", "crease_refine", s.crease_refine);
+  check_default_number("simplify", "crease_angle", s.crease_angle);
+  check_default_number("simplify", "crease_aspect", s.crease_aspect);
+  check_default_choice("simplify", "normals", s.normals, snormals, 3);
+  check_default_number("simplify", "normal_angle", s.normal_angle);
   CHECK(g_defaults_checked - before == option_count("simplify"));
+  CHECK(s.normals == FM_SIMPLIFY_NORMALS_AUTO && s.normal_angle == 30); /* docs say so */
 
   fm_improve_options_default(&im);
   CHECK(im.size == sizeof im);

@@ -703,6 +703,14 @@ static inline void fm_denoise_options_default(fm_denoise_options* options) {
 FM_API fm_status fm_denoise(fm_mesh* mesh, const fm_denoise_options* options,
                             fm_progress_fn progress, void* user_data);
 
+/** Simplify: what happens to NORMAL streams. */
+typedef enum fm_simplify_normals {
+  FM_SIMPLIFY_NORMALS_AUTO = 0,      /**< RECOMPUTE (flat) for flat-shaded input, else KEEP */
+  FM_SIMPLIFY_NORMALS_KEEP = 1,      /**< normal discontinuities are seams */
+  FM_SIMPLIFY_NORMALS_RECOMPUTE = 2, /**< rebuilt after simplification; TANGENT dropped */
+  FM_SIMPLIFY_NORMALS_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
+} fm_simplify_normals;
+
 /** Options of fm_simplify (the "simplify" stage). Give one target: ratio, or
  *  faces > 0, or max_error > 0 (ratio then stays at its default). */
 typedef struct fm_simplify_options {
@@ -730,6 +738,9 @@ typedef struct fm_simplify_options {
                                     a crease, degrees, in (0, 180) [45] */
   double crease_aspect;        /**< crease_refine: split crease edges longer than this times
                                     their triangles' height, > 1 [2] */
+  int32_t normals;             /**< fm_simplify_normals [AUTO] */
+  double normal_angle;         /**< normals = RECOMPUTE: hard-edge angle between face normals,
+                                    degrees, in [0, 180] (0 = flat) [30] */
 } fm_simplify_options;
 FM_API fm_status fm_simplify_options_init(fm_simplify_options* options, size_t struct_size);
 static inline void fm_simplify_options_default(fm_simplify_options* options) {

@@ -30,6 +30,22 @@
 namespace fairmesh {
 
 /// What the decimation aims for.
+/// What the mesh-level simplify() does with NORMAL streams.
+enum class SimplifyNormals {
+  /// recompute (flat) when every input corner normal is its face's normal (a
+  /// flat-shaded export: every edge is a normal seam, so nothing could
+  /// collapse), keep otherwise
+  automatic,
+  /// a normal discontinuity is a seam like a UV seam (collapses only along it);
+  /// surviving vertices keep their normals
+  keep,
+  /// normals do not constrain the decimation; afterwards they are rebuilt from
+  /// the simplified faces (area-weighted), split where two faces meet at more
+  /// than SimplifyOptions::normal_angle; morph-target NORMAL deltas likewise;
+  /// TANGENT streams are dropped (they would not match)
+  recompute,
+};
+
 enum class SimplifyTarget {
   ratio,  ///< keep SimplifyOptions::ratio of the faces
   faces,  ///< reach SimplifyOptions::faces faces
@@ -125,6 +141,12 @@ struct SimplifyOptions {
   /// Weight of the boundary/seam planes added to the quadrics (Garland &
   /// Heckbert's boundary preservation), relative to the face planes.
   double seam_quadric_weight = 1.0;
+  /// NORMAL streams of the mesh-level simplify() (see SimplifyNormals).
+  SimplifyNormals normals = SimplifyNormals::automatic;
+  /// normals = recompute: dihedral angle (degrees, [0, 180]) above which the
+  /// two faces of an edge get separate normals (0 = flat shading, 180 =
+  /// smooth everywhere). automatic recomputes flat input as flat.
+  double normal_angle = 30.0;
   /// Measure the two-sided Hausdorff distance of the result to the input
   /// (surface sampling; costs about as much as the decimation).
   bool measure_error = true;
@@ -156,6 +178,10 @@ struct SimplifyReport {
   double rms = -1, rms_relative = -1;
   double diagonal = 0;  ///< bounding-box diagonal of the input
   double seconds = 0;   ///< wall time of the decimation (without measuring)
+  /// The mesh-level simplify() rebuilt the normals (SimplifyNormals), and with
+  /// which hard-edge angle (degrees; 0 = flat).
+  bool normals_recomputed = false;
+  double normal_angle = 0;
   std::vector<std::string> warnings;
 };
 

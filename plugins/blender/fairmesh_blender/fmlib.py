@@ -257,8 +257,10 @@ class SimplifyOptions(_Versioned):
         ("crease_refine", _i32),
         ("crease_angle", _dbl),
         ("crease_aspect", _dbl),
+        ("normals", _i32),
+        ("normal_angle", _dbl),
     ]
-    CHOICES = {}
+    CHOICES = {"normals": ["auto", "keep", "recompute"]}
     BOOLEANS = ("lock_border", "preserve_seams", "crease_refine")
 
 
