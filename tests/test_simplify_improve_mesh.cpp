@@ -398,7 +398,7 @@ TEST_CASE(
 
   SUBCASE("keep: normal seams lock every vertex, nothing collapses") {
     Mesh m = input;
-    o.normals = SimplifyNormals::keep;
+    o.normals = NormalHandling::keep;
     const SimplifyReport r = simplify(m, o);
     CHECK(!r.normals_recomputed);
     CHECK(faces(m) == 1280);
@@ -444,7 +444,7 @@ TEST_CASE(
   }
   SUBCASE("recompute, 180 degrees: smooth, one vertex per position, normals near the radius") {
     Mesh m = input;
-    o.normals = SimplifyNormals::recompute;
+    o.normals = NormalHandling::recompute;
     o.normal_angle = 180;
     const SimplifyReport r = simplify(m, o);
     CHECK(r.normals_recomputed);
@@ -464,4 +464,66 @@ TEST_CASE(
     o.normal_angle = 181;
     CHECK_THROWS_AS(simplify(m, o), InvalidArgument);
   }
+}
+
+TEST_CASE("improve(Mesh): flat-shaded input moves (normals rebuilt flat), keep pins every vertex") {
+  Mesh dense = flat_shaded_sphere(3);
+  Mesh coarse = dense;
+  SimplifyOptions so;
+  so.ratio = 0.2;
+  simplify(coarse, so);
+  auto worst_flat = [](const Primitive& p) {
+    const auto& P = *p.find("POSITION");
+    const auto& N = *p.find("NORMAL");
+    double worst = 0;
+    for (std::size_t f = 0; f < p.indices.size() / 3; ++f) {
+      const Eigen::Vector3d a = stream3(P, p.indices[3 * f]), b = stream3(P, p.indices[3 * f + 1]),
+                            c = stream3(P, p.indices[3 * f + 2]);
+      const Eigen::Vector3d n = (b - a).cross(c - a).normalized();
+      for (int k = 0; k < 3; ++k)
+        worst = std::max(
+            worst, std::acos(std::min(
+                       1.0, stream3(N, p.indices[3 * f + static_cast<std::size_t>(k)]).dot(n))));
+    }
+    return worst;
+  };
+  auto min_angle_share = [](const Mesh& m) {
+    const TriMesh t = weld(m).mesh;
+    std::size_t skinny = 0;
+    for (auto fh : t.faces()) {
+      std::array<Eigen::Vector3d, 3> q;
+      int k = 0;
+      for (auto vh : t.fv_range(fh)) {
+        const auto p = t.point(vh);
+        q[static_cast<std::size_t>(k++)] = {p[0], p[1], p[2]};
+      }
+      double smallest = M_PI;
+      for (int i = 0; i < 3; ++i) {
+        const Eigen::Vector3d u = q[static_cast<std::size_t>((i + 1) % 3)] -
+                                  q[static_cast<std::size_t>(i)],
+                              v = q[static_cast<std::size_t>((i + 2) % 3)] -
+                                  q[static_cast<std::size_t>(i)];
+        smallest = std::min(smallest, std::acos(u.normalized().dot(v.normalized())));
+      }
+      skinny += smallest < M_PI / 6;
+    }
+    return static_cast<double>(skinny) / static_cast<double>(t.n_faces());
+  };
+  REQUIRE(worst_flat(coarse.primitives[0]) < 0.5 * M_PI / 180 + 1e-9);
+
+  Mesh kept = coarse;
+  ImproveOptions keep;
+  keep.normals = NormalHandling::keep;
+  const ImproveReport rk = improve(kept, keep, &dense);
+  CHECK(!rk.normals_recomputed);
+  CHECK(rk.displacement_max == 0.0);  // every edge a normal seam: all vertices pinned
+
+  Mesh moved = coarse;
+  const ImproveReport r = improve(moved, {}, &dense);
+  CHECK(r.normals_recomputed);
+  CHECK(r.displacement_max > 0.0);
+  CHECK(r.output_error <= r.error_bound);
+  CHECK(worst_flat(moved.primitives[0]) < 0.5 * M_PI / 180 + 1e-9);  // flat out
+  CHECK(faces(moved) == faces(coarse));
+  CHECK(min_angle_share(moved) < 0.8 * min_angle_share(coarse));
 }

@@ -118,8 +118,7 @@ const TypedStage& simplify_table() {
           FM_FIELD(T, crease_angle, number),
           FM_FIELD(T, crease_aspect, number),
           FM_CHOICE(T, normals, "normals", (Names{"auto", "keep", "recompute"}),
-                    (Names{"FM_SIMPLIFY_NORMALS_AUTO", "FM_SIMPLIFY_NORMALS_KEEP",
-                           "FM_SIMPLIFY_NORMALS_RECOMPUTE"})),
+                    (Names{"FM_NORMALS_AUTO", "FM_NORMALS_KEEP", "FM_NORMALS_RECOMPUTE"})),
           FM_FIELD(T, normal_angle, number),
       }};
   return t;
@@ -148,6 +147,9 @@ const TypedStage& improve_table() {
           FM_FIELD(T, max_error_growth, number),
           FM_FIELD(T, max_deviation, number),
           FM_FIELD(T, repair_rounds, int32),
+          FM_CHOICE(T, normals, "normals", (Names{"auto", "keep", "recompute"}),
+                    (Names{"FM_NORMALS_AUTO", "FM_NORMALS_KEEP", "FM_NORMALS_RECOMPUTE"})),
+          FM_FIELD(T, normal_angle, number),
       }};
   return t;
 }

@@ -105,6 +105,8 @@ void validate(const ImproveOptions& o) {
   auto bad = [](const std::string& what) { throw InvalidArgument("improve: " + what); };
   if (!(o.fidelity >= 0 && std::isfinite(o.fidelity))) bad("fidelity must be >= 0");
   if (!(o.barycenter >= 0 && std::isfinite(o.barycenter))) bad("barycenter must be >= 0");
+  if (!(o.normal_angle >= 0.0 && o.normal_angle <= 180.0))
+    bad("normal_angle must be in [0, 180] degrees");
   if (!(o.fidelity > 0 || o.barycenter > 0))
     bad("fidelity or barycenter must be positive (nothing holds the shape)");
   if (!(o.density >= 0 && o.density <= 1)) bad("density must be in [0, 1]");

@@ -13,6 +13,7 @@
 #include "fairmesh/error.hpp"
 #include "fairmesh/improve.hpp"
 #include "fairmesh/weld.hpp"
+#include "vertex_normals.hpp"
 #include "wedges.hpp"
 
 namespace fairmesh {
@@ -99,6 +100,19 @@ ImproveReport improve(Mesh& mesh, const ImproveOptions& options, const Mesh* ref
     empty.warnings.push_back(who + " has no triangles");
     return empty;
   }
+  // normals to rebuild afterwards: taken out before the wedges are built, so
+  // normal discontinuities are no seams
+  const bool recompute =
+      options.normals == NormalHandling::recompute ||
+      (options.normals == NormalHandling::automatic && detail::flat_shaded(mesh));
+  detail::TakenNormals taken;
+  if (recompute) {
+    std::vector<bool> process(mesh.primitives.size(), false);
+    for (std::size_t p = 0; p < mesh.primitives.size(); ++p)
+      process[p] = mesh.primitives[p].is_surface() && !welded.vertex_map[p].empty() &&
+                   welded.vertex_map[p][0] >= 0;
+    taken = detail::take_normals(mesh, process);
+  }
   const detail::WedgeMap wm = detail::build_wedges(mesh, welded);
   const Positions V = positions(welded.mesh);
   const Triangles F = triangles(welded.mesh);
@@ -160,6 +174,13 @@ ImproveReport improve(Mesh& mesh, const ImproveOptions& options, const Mesh* ref
   }
   set_positions(welded.mesh, r.V);
   unweld_positions(welded, mesh);
+  if (recompute) {
+    detail::rebuild_normals(
+        mesh, taken, options.normals == NormalHandling::recompute ? options.normal_angle : 0.0);
+    r.report.normals_recomputed = true;
+    if (taken.tangents_dropped)
+      r.report.warnings.push_back("TANGENT dropped (normals were recomputed)");
+  }
   for (auto& w : r.report.warnings) w = who + ": " + w;
   return r.report;
 }

@@ -110,6 +110,7 @@ class ImproveStage : public Stage {
     r.metric("restored_vertices", static_cast<double>(s.restored_vertices));
     r.metric("bad_faces_final", static_cast<double>(s.bad_faces_final));
     r.metric("residual", s.residual);
+    r.metric("normals_recomputed", s.normals_recomputed ? 1.0 : 0.0);
     r.metric("repair_rounds", static_cast<double>(s.repair_rounds));
     r.metric("error_rounds", static_cast<double>(s.error_rounds));
     r.metric("solve_seconds", s.solve_seconds);
@@ -211,9 +212,9 @@ StageInfo simplify_stage_info() {
     s.crease_angle = number(o, "crease_angle");
     s.crease_aspect = number(o, "crease_aspect");
     const std::string normals = text(o, "normals");
-    s.normals = normals == "keep"        ? SimplifyNormals::keep
-                : normals == "recompute" ? SimplifyNormals::recompute
-                                         : SimplifyNormals::automatic;
+    s.normals = normals == "keep"        ? NormalHandling::keep
+                : normals == "recompute" ? NormalHandling::recompute
+                                         : NormalHandling::automatic;
     s.normal_angle = number(o, "normal_angle");
     validate(s);
     return std::make_unique<SimplifyStage>(s);
@@ -273,6 +274,13 @@ StageInfo improve_stage_info() {
       spec("max_deviation", OptionType::number,
            "without reference: allowed distance to the input, relative (0 = none)", d.max_deviation,
            0.0),
+      spec("normals", OptionType::choice,
+           "NORMAL streams: keep (seams, re-evaluated), recompute (rebuilt, hard above "
+           "normal_angle, TANGENT dropped), auto (recompute flat-shaded input as flat)",
+           std::string("auto"), 0, 0, false, {"auto", "keep", "recompute"}),
+      spec("normal_angle", OptionType::number,
+           "normals=recompute: hard-edge angle between face normals (degrees; 0 = flat)",
+           d.normal_angle, 0.0, 180.0),
       spec("repair_rounds", OptionType::integer,
            "rounds of raising weights at flips and error violations",
            static_cast<long long>(d.repair_rounds), 0.0, 100.0),
@@ -288,6 +296,11 @@ StageInfo improve_stage_info() {
     s.lock_border = flag(o, "lock_border");
     s.slide_curves = flag(o, "slide_curves");
     s.projection = projection(text(o, "projection"));
+    const std::string normals = text(o, "normals");
+    s.normals = normals == "keep"        ? NormalHandling::keep
+                : normals == "recompute" ? NormalHandling::recompute
+                                         : NormalHandling::automatic;
+    s.normal_angle = number(o, "normal_angle");
     s.max_error_growth = number(o, "max_error_growth");
     s.max_deviation = number(o, "max_deviation");
     s.repair_rounds = static_cast<int>(integer(o, "repair_rounds"));

@@ -1524,7 +1524,7 @@ static void test_typed_defaults(void) {
   check_default_choice("simplify", "normals", s.normals, snormals, 3);
   check_default_number("simplify", "normal_angle", s.normal_angle);
   CHECK(g_defaults_checked - before == option_count("simplify"));
-  CHECK(s.normals == FM_SIMPLIFY_NORMALS_AUTO && s.normal_angle == 30); /* docs say so */
+  CHECK(s.normals == FM_NORMALS_AUTO && s.normal_angle == 30); /* docs say so */
 
   fm_improve_options_default(&im);
   CHECK(im.size == sizeof im);
@@ -1541,6 +1541,8 @@ static void test_typed_defaults(void) {
   check_default_number("improve", "max_error_growth", im.max_error_growth);
   check_default_number("improve", "max_deviation", im.max_deviation);
   check_default_number("improve", "repair_rounds", im.repair_rounds);
+  check_default_choice("improve", "normals", im.normals, snormals, 3);
+  check_default_number("improve", "normal_angle", im.normal_angle);
   CHECK(g_defaults_checked - before == option_count("improve"));
 
   fm_subdivide_options_default(&sd);

@@ -20,8 +20,7 @@ namespace {
 struct SimplifyArgs {
   StageCommand command;  ///< files and the shared options
   std::optional<double> ratio, error, max_normal_deviation, min_angle, flip_angle,
-      flip_error_growth, crease_angle, normal_angle;
-  std::optional<std::string> normals;
+      flip_error_growth, crease_angle;
   std::optional<long long> faces, max_valence;
   bool lock_border = false, no_lock_border = false, ignore_seams = false, improve = false,
        crease_refine = false;
@@ -55,8 +54,9 @@ int run_simplify(const SimplifyArgs& a, const GlobalFlags& flags) {
   if (a.flip_error_growth) so["flip_error_growth"] = *a.flip_error_growth;
   if (a.crease_refine) so["crease_refine"] = true;
   if (a.crease_angle) so["crease_angle"] = *a.crease_angle;
-  if (a.normals) so["normals"] = *a.normals;
-  if (a.normal_angle) so["normal_angle"] = *a.normal_angle;
+  // --normals / --normal-angle (ImproveArgs) apply to both stages
+  if (a.improve_args.normals) so["normals"] = *a.improve_args.normals;
+  if (a.improve_args.normal_angle) so["normal_angle"] = *a.improve_args.normal_angle;
   StageCommand c = a.command;
   c.name = "simplify";
   add_step(c, "simplify", so);
@@ -108,14 +108,6 @@ void add_simplify_command(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--crease-angle", a->crease_angle,
                   "Dihedral angle above which an edge is a crease for --crease-refine, degrees "
                   "(default 45)");
-  sub->add_option("--normals", a->normals,
-                  "NORMAL streams: keep (normal seams constrain the collapses), recompute (rebuilt "
-                  "afterwards, hard edges above --normal-angle, TANGENT dropped), auto (default: "
-                  "recompute flat-shaded input as flat, keep otherwise)")
-      ->check(CLI::IsMember({"auto", "keep", "recompute"}));
-  sub->add_option("--normal-angle", a->normal_angle,
-                  "With --normals recompute: edges whose faces differ by more than this get "
-                  "separate normals, degrees (default 30; 0 = flat, 180 = smooth)");
   sub->add_flag("--improve", a->improve,
                 "Improve the triangles afterwards (see `fairmesh improve --help`)");
   a->improve_args.add_to(sub);

@@ -16,6 +16,8 @@ struct ImproveArgs {
   std::optional<double> fidelity, curve_fidelity, barycenter, density, feature_angle,
       max_error_growth, max_deviation;
   std::optional<long long> repair_rounds;
+  std::optional<std::string> normals;
+  std::optional<double> normal_angle;
   std::string shape, projection;
   bool no_slide = false;
 
@@ -42,6 +44,14 @@ struct ImproveArgs {
     sub->add_option("--projection", projection, "none, project (default), project_and_resolve");
     sub->add_flag("--no-slide", no_slide,
                   "Pin crease, seam and border vertices instead of sliding them");
+    sub->add_option("--normals", normals,
+                    "NORMAL streams: keep (normal seams constrain the stage), recompute (rebuilt "
+                    "from the new faces, hard edges above --normal-angle, TANGENT dropped), auto "
+                    "(default: recompute flat-shaded input as flat, keep otherwise)")
+        ->check(CLI::IsMember({"auto", "keep", "recompute"}));
+    sub->add_option("--normal-angle", normal_angle,
+                    "With --normals recompute: edges whose faces differ by more than this get "
+                    "separate normals, degrees (default 30; 0 = flat, 180 = smooth)");
   }
   StageOptions options(std::optional<bool> lock_border) const {
     StageOptions o;
@@ -56,6 +66,8 @@ struct ImproveArgs {
     if (!shape.empty()) o["shape"] = shape;
     if (!projection.empty()) o["projection"] = projection;
     if (no_slide) o["slide_curves"] = false;
+    if (normals) o["normals"] = *normals;
+    if (normal_angle) o["normal_angle"] = *normal_angle;
     if (lock_border) o["lock_border"] = *lock_border;
     return o;
   }

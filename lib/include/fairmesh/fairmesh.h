@@ -703,13 +703,13 @@ static inline void fm_denoise_options_default(fm_denoise_options* options) {
 FM_API fm_status fm_denoise(fm_mesh* mesh, const fm_denoise_options* options,
                             fm_progress_fn progress, void* user_data);
 
-/** Simplify: what happens to NORMAL streams. */
-typedef enum fm_simplify_normals {
-  FM_SIMPLIFY_NORMALS_AUTO = 0,      /**< RECOMPUTE (flat) for flat-shaded input, else KEEP */
-  FM_SIMPLIFY_NORMALS_KEEP = 1,      /**< normal discontinuities are seams */
-  FM_SIMPLIFY_NORMALS_RECOMPUTE = 2, /**< rebuilt after simplification; TANGENT dropped */
-  FM_SIMPLIFY_NORMALS_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
-} fm_simplify_normals;
+/** Simplify and improve: what happens to NORMAL streams. */
+typedef enum fm_normal_handling {
+  FM_NORMALS_AUTO = 0,             /**< RECOMPUTE (flat) for flat-shaded input, else KEEP */
+  FM_NORMALS_KEEP = 1,             /**< normal discontinuities are seams */
+  FM_NORMALS_RECOMPUTE = 2,        /**< rebuilt from the new faces; TANGENT dropped */
+  FM_NORMALS_MAX_ENUM = 0x7fffffff /**< forces a 32-bit enum (do not use) */
+} fm_normal_handling;
 
 /** Options of fm_simplify (the "simplify" stage). Give one target: ratio, or
  *  faces > 0, or max_error > 0 (ratio then stays at its default). */
@@ -738,7 +738,7 @@ typedef struct fm_simplify_options {
                                     a crease, degrees, in (0, 180) [45] */
   double crease_aspect;        /**< crease_refine: split crease edges longer than this times
                                     their triangles' height, > 1 [2] */
-  int32_t normals;             /**< fm_simplify_normals [AUTO] */
+  int32_t normals;             /**< fm_normal_handling [AUTO] */
   double normal_angle;         /**< normals = RECOMPUTE: hard-edge angle between face normals,
                                     degrees, in [0, 180] (0 = flat) [30] */
 } fm_simplify_options;
@@ -783,6 +783,8 @@ typedef struct fm_improve_options {
       max_error_growth;  /**< allowed growth of the distance to the reference (0 = no bound) [1] */
   double max_deviation;  /**< no reference: allowed distance to the input, relative [0.001] */
   int32_t repair_rounds; /**< rounds of raising weights at flips and error violations [12] */
+  int32_t normals;       /**< fm_normal_handling [AUTO] */
+  double normal_angle;   /**< normals = RECOMPUTE: hard-edge angle, degrees, [0, 180] [30] */
 } fm_improve_options;
 FM_API fm_status fm_improve_options_init(fm_improve_options* options, size_t struct_size);
 static inline void fm_improve_options_default(fm_improve_options* options) {

@@ -125,11 +125,11 @@ struct ImproveOptions {
   /// barycentric grid (edge midpoints included) plus the centroid of every face
   /// of both, spaced at most the reference's mean edge length; the faces whose
   /// samples come within half of the bound are sampled again 4x finer, so the
-  /// peaks of distances much smaller than an edge are found. Without a reference, the distance to the input
-  /// surface may not exceed max_deviation times its bounding-box diagonal
-  /// (0 = no control). Where a sample exceeds the bound, the positional weights
-  /// of the vertices next to it are raised (see repair_rounds); vertices still
-  /// next to a violation after the last round are restored to the input.
+  /// peaks of distances much smaller than an edge are found. Without a reference, the distance to
+  /// the input surface may not exceed max_deviation times its bounding-box diagonal (0 = no
+  /// control). Where a sample exceeds the bound, the positional weights of the vertices next to it
+  /// are raised (see repair_rounds); vertices still next to a violation after the last round are
+  /// restored to the input.
   double max_error_growth = 1.0;
   double max_deviation = 0.001;
   /// Repair rounds: the positional weights of the vertices of flipped or
@@ -145,6 +145,16 @@ struct ImproveOptions {
   /// A face is degenerate when its smallest angle falls below this (degrees) while
   /// the input face's did not.
   double min_angle = 0.5;
+  /// NORMAL streams of the mesh-level improve() (see NormalHandling): keep =
+  /// normals are re-evaluated from the input surface where vertices moved, and
+  /// a normal discontinuity is a seam (its vertices slide along it);
+  /// recompute = normals are rebuilt from the moved faces (hard edges above
+  /// normal_angle); automatic = recompute flat-shaded input (where every edge
+  /// is a normal seam and nothing could move freely) as flat.
+  NormalHandling normals = NormalHandling::automatic;
+  /// normals = recompute: hard-edge angle between face normals (degrees,
+  /// [0, 180]; 0 = flat shading).
+  double normal_angle = 30.0;
   /// Solver settings of the global solve.
   SolverOptions solver{};
 };
@@ -159,6 +169,8 @@ struct ImproveConstraints {
 };
 
 struct ImproveReport {
+  /// The mesh-level improve() rebuilt the normals (NormalHandling).
+  bool normals_recomputed = false;
   std::size_t vertices = 0, faces = 0;
   std::size_t pinned = 0;          ///< vertices that could not move (borders, corners, user pins)
   std::size_t curve_vertices = 0;  ///< vertices sliding along a curve

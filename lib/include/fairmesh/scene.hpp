@@ -30,6 +30,21 @@ std::size_t component_size(ComponentType t);
 
 /// One vertex attribute: POSITION, NORMAL, TANGENT, TEXCOORD_n, COLOR_n, JOINTS_n,
 /// WEIGHTS_n, or a custom "_NAME" attribute.
+/// What a stage that moves vertices or changes connectivity does with NORMAL
+/// streams (SimplifyOptions::normals, ImproveOptions::normals).
+enum class NormalHandling {
+  /// recompute (flat) when the input is flat-shaded (every triangle has one
+  /// normal at its three corners), keep otherwise
+  automatic,
+  /// normals are attributes like UVs: a normal discontinuity is a seam
+  keep,
+  /// normals are rebuilt from the resulting faces (area-weighted), split where
+  /// two faces meet at more than the stage's normal_angle; morph-target NORMAL
+  /// deltas from the displaced surface; TANGENT streams are dropped (they
+  /// would not match the new normals)
+  recompute,
+};
+
 struct AttributeStream {
   std::string name;
   /// Components per vertex: 1 (SCALAR), 2, 3, 4 (VEC2..VEC4), 4/9/16 for MAT2/3/4

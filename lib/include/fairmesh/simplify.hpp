@@ -30,22 +30,6 @@
 namespace fairmesh {
 
 /// What the decimation aims for.
-/// What the mesh-level simplify() does with NORMAL streams.
-enum class SimplifyNormals {
-  /// recompute (flat) when every input corner normal is its face's normal (a
-  /// flat-shaded export: every edge is a normal seam, so nothing could
-  /// collapse), keep otherwise
-  automatic,
-  /// a normal discontinuity is a seam like a UV seam (collapses only along it);
-  /// surviving vertices keep their normals
-  keep,
-  /// normals do not constrain the decimation; afterwards they are rebuilt from
-  /// the simplified faces (area-weighted), split where two faces meet at more
-  /// than SimplifyOptions::normal_angle; morph-target NORMAL deltas likewise;
-  /// TANGENT streams are dropped (they would not match)
-  recompute,
-};
-
 enum class SimplifyTarget {
   ratio,  ///< keep SimplifyOptions::ratio of the faces
   faces,  ///< reach SimplifyOptions::faces faces
@@ -141,8 +125,12 @@ struct SimplifyOptions {
   /// Weight of the boundary/seam planes added to the quadrics (Garland &
   /// Heckbert's boundary preservation), relative to the face planes.
   double seam_quadric_weight = 1.0;
-  /// NORMAL streams of the mesh-level simplify() (see SimplifyNormals).
-  SimplifyNormals normals = SimplifyNormals::automatic;
+  /// NORMAL streams of the mesh-level simplify() (see NormalHandling): keep =
+  /// a normal discontinuity is a seam like a UV seam (collapses only along
+  /// it); recompute = normals do not constrain the decimation and are rebuilt
+  /// from the simplified faces; automatic = recompute flat-shaded input (where
+  /// every edge is a normal seam and nothing could collapse) as flat.
+  NormalHandling normals = NormalHandling::automatic;
   /// normals = recompute: dihedral angle (degrees, [0, 180]) above which the
   /// two faces of an edge get separate normals (0 = flat shading, 180 =
   /// smooth everywhere). automatic recomputes flat input as flat.

@@ -280,10 +280,13 @@ class ImproveOptions(_Versioned):
         ("max_error_growth", _dbl),
         ("max_deviation", _dbl),
         ("repair_rounds", _i32),
+        ("normals", _i32),
+        ("normal_angle", _dbl),
     ]
     CHOICES = {
         "shape": ["uniform_normal", "cotangent", "zero"],
         "projection": ["none", "project", "project_and_resolve"],
+        "normals": ["auto", "keep", "recompute"],
     }
     BOOLEANS = ("lock_border", "slide_curves")
 
