@@ -8,7 +8,9 @@
 #include <utility>
 
 #include "fairmesh/cage_fitting.hpp"
+#include "fairmesh/closest_point.hpp"
 #include "fairmesh/error.hpp"
+#include "fairmesh/metrics.hpp"
 #include "fairmesh/simplify.hpp"
 #include "mesh_fixtures.hpp"
 
@@ -57,24 +59,55 @@ TEST_CASE("cage fitting approaches a limit surface, whose own cage is a fixed po
   // start from the plain cube, fit with level-2 limit stencils
   const Cage start = cube_cage();
   const auto r = subdivide(start, {.levels = 2, .compute_limit = true});
-  const auto fit = fit_cage(start, r, V, F, {.iterations = 100, .smoothness = 1e-3});
-  REQUIRE(fit.rms_distance.size() == static_cast<std::size_t>(fit.iterations) + 1);
-  CHECK(fit.rms_distance.back() < 0.02 * fit.rms_distance.front());
-  CHECK(fit.rms_distance.back() < 2e-3);
-  CHECK((fit.fine_positions - r.limit_S * fit.cage_positions).cwiseAbs().maxCoeff() < 1e-12);
-  // the distance never grows from one iteration to the next (each solve is optimal
-  // for the current targets, each projection can only shorten the distance)
-  for (std::size_t i = 1; i < fit.rms_distance.size(); ++i)
-    CHECK(fit.rms_distance[i] <= fit.rms_distance[i - 1] * (1 + 1e-9));
-  // the level-2 limit points of P* are level-4 limit points, so with the
-  // shape-keeping regulariser P* itself is the exact minimiser: nothing moves
-  const auto exact =
-      fit_cage(truth, r, V, F, {.iterations = 3, .smoothness = 0.5, .keep_cage_shape = true});
-  CHECK(exact.rms_distance.front() < 1e-12);
-  CHECK((exact.cage_positions - truth.positions).cwiseAbs().maxCoeff() < 1e-10);
-  CHECK(exact.converged);
+  // the target is measured against the level-4 triangles (through limit points,
+  // like the target's own vertices)
+  const auto r4 = subdivide(start, {.levels = 4, .compute_limit = true});
+  // one-sided: 0.13% / 0.32% (fit -> target / target -> fit) after 100 steps,
+  // two-sided: 0.19% / 0.19%; the symmetric RMS is lower two-sided
+  double symmetric[2] = {0, 0};
+  for (const bool two_sided : {false, true}) {
+    CAPTURE(two_sided);
+    const auto fit = fit_cage(start, r, r4, V, F,
+                              {.iterations = 100, .smoothness = 1e-3, .two_sided = two_sided});
+    symmetric[two_sided] = std::hypot(fit.rms_distance.back(), fit.target_rms_distance.back());
+    CHECK(fit.two_sided == two_sided);
+    REQUIRE(fit.rms_distance.size() == static_cast<std::size_t>(fit.iterations) + 1);
+    REQUIRE(fit.target_rms_distance.size() == fit.rms_distance.size());
+    REQUIRE(fit.objective.size() == fit.rms_distance.size());
+    CHECK(fit.rms_distance.back() < 0.03 * fit.rms_distance.front());
+    CHECK(fit.rms_distance.back() < 2.5e-3);
+    CHECK(fit.target_rms_distance.back() < 0.05 * fit.target_rms_distance.front());
+    CHECK((fit.fine_positions - r.limit_S * fit.cage_positions).cwiseAbs().maxCoeff() < 1e-12);
+    // the objective never grows from one iteration to the next (each solve is
+    // optimal for the current correspondences, each closest-point update can only
+    // shorten the distances)
+    for (std::size_t i = 1; i < fit.objective.size(); ++i)
+      CHECK(fit.objective[i] <= fit.objective[i - 1] * (1 + 1e-9));
+    // one-sided, the objective is the mean squared distance plus the regulariser
+    if (!two_sided)
+      for (std::size_t i = 0; i < fit.objective.size(); ++i)
+        CHECK(fit.objective[i] >= fit.rms_distance[i] * fit.rms_distance[i] * (1 - 1e-12));
+  }
+  CHECK(symmetric[1] < 0.85 * symmetric[0]);
+  // the level-2 limit points of P* are level-4 limit points, and its level-4
+  // triangles are the target's, so with the shape-keeping regulariser P* itself
+  // is the exact minimiser, one- and two-sided: nothing moves
+  for (const bool two_sided : {false, true}) {
+    const auto exact = fit_cage(
+        truth, r, r4, V, F,
+        {.iterations = 3, .smoothness = 0.5, .keep_cage_shape = true, .two_sided = two_sided});
+    CHECK(exact.rms_distance.front() < 1e-12);
+    CHECK(exact.target_max_distance.front() < 1e-12);
+    CHECK((exact.cage_positions - truth.positions).cwiseAbs().maxCoeff() < 1e-10);
+    CHECK(exact.converged);
+  }
+  // (against the level-2 triangles the target's vertices are off the surface)
+  const auto chords =
+      fit_cage(truth, r, V, F, {.iterations = 1, .smoothness = 0.5, .keep_cage_shape = true});
+  CHECK(chords.target_max_distance.front() > 1e-3);
   // a smoothing regulariser makes the exact cage suboptimal: it moves
-  const auto smooth = fit_cage(truth, r, V, F, {.iterations = 3, .smoothness = 0.5});
+  const auto smooth =
+      fit_cage(truth, r, V, F, {.iterations = 3, .smoothness = 0.5, .two_sided = false});
   CHECK((smooth.cage_positions - truth.positions).cwiseAbs().maxCoeff() > 1e-3);
 }
 
@@ -159,7 +192,9 @@ TEST_CASE("a cube cage fitted to a unit sphere reaches the best the scheme allow
     CHECK(best > 0.0075);
     CHECK(best < 0.0076);
     CHECK(scale == doctest::Approx(1.1551).epsilon(1e-3));
-    const auto fit = fit_cage(cube, r, V, F, {.iterations = 60, .fit_limit = false});
+    // the issue's number is a vertex metric: the one-sided objective
+    const auto fit =
+        fit_cage(cube, r, V, F, {.iterations = 60, .fit_limit = false, .two_sided = false});
     CHECK(fit.converged);
     CHECK(fit.rms_distance.front() > 0.1);
     const double err = radial_rms(fit.fine_positions);
@@ -169,6 +204,12 @@ TEST_CASE("a cube cage fitted to a unit sphere reaches the best the scheme allow
     // S cannot see); the regulariser and the tessellated target cost < 0.1%
     CHECK(err <= 1.001 * best);
     CHECK(fit.cage_positions.colwise().mean().norm() < 1e-4);
+    // two-sided, the level-3 polyhedron itself (the refined surface) is fitted:
+    // its flat quads cut chords up to ~0.5% of the radius under the sphere, so
+    // the sphere's points pull it outwards: closer as a surface, farther at the
+    // vertices
+    const auto two = fit_cage(cube, r, V, F, {.iterations = 60, .fit_limit = false});
+    CHECK(two.target_rms_distance.back() < fit.target_rms_distance.back());
   }
   SUBCASE("limit positions of the level-3 vertices") {
     // the limit surface is farther from a sphere: its best scaled cube leaves 0.815%
@@ -176,9 +217,18 @@ TEST_CASE("a cube cage fitted to a unit sphere reaches the best the scheme allow
     CHECK(best > 0.0081);
     CHECK(best < 0.0082);
     CHECK(scale == doctest::Approx(1.1677).epsilon(1e-3));
-    const auto fit = fit_cage(cube, r, V, F, {.iterations = 60});
+    const auto fit = fit_cage(cube, r, V, F, {.iterations = 60, .two_sided = false});
     CHECK(fit.converged);
     CHECK(radial_rms(fit.fine_positions) <= 1.001 * best);
+    // two-sided against the level-5 triangles (chords 1/16 of level 3's): the
+    // surface is closer to the sphere's points, the vertices stay within 0.5%
+    // of the best (0.3% measured; 1% against level 4, 7.7% against level 3)
+    const auto deeper = subdivide(cube, {.levels = 5, .compute_limit = true});
+    const auto one = fit_cage(cube, r, deeper, V, F, {.iterations = 60, .two_sided = false});
+    const auto two = fit_cage(cube, r, deeper, V, F, {.iterations = 60});
+    CHECK(two.converged);
+    CHECK(radial_rms(two.fine_positions) <= 1.005 * best);
+    CHECK(two.target_rms_distance.back() < one.target_rms_distance.back());
   }
 }
 
@@ -265,16 +315,109 @@ TEST_CASE(
   }
   const auto r =
       subdivide(cage, {.scheme = SubdivisionScheme::loop, .levels = 2, .compute_limit = true});
-  const CageFitResult fit = fit_cage(cage, r, dense.V, dense.F);
-  REQUIRE(fit.iterations == 20);
-  CHECK(fit.warnings.empty());
-  CHECK(fit.ignored_rows == 0);
-  // the limit surface of the simplified cage shrinks away from the source (0.71%
-  // of the diagonal)...
-  CHECK(fit.rms_distance.front() > 0.005 * diag);
-  // ...the fit brings it well under the issue's 0.5% (0.043% when written)
-  CHECK(fit.rms_distance.back() < 0.001 * diag);
-  CHECK(fit.rms_distance.back() < 0.1 * fit.rms_distance.front());
-  for (std::size_t i = 1; i < fit.rms_distance.size(); ++i)
-    CHECK(fit.rms_distance[i] <= fit.rms_distance[i - 1] * (1 + 1e-9));
+  const auto r3 =
+      subdivide(cage, {.scheme = SubdivisionScheme::loop, .levels = 3, .compute_limit = true});
+  const CageFitResult one = fit_cage(cage, r, r3, dense.V, dense.F, {.two_sided = false});
+  const CageFitResult fit = fit_cage(cage, r, r3, dense.V, dense.F);
+  for (const CageFitResult* f : {&one, &fit}) {
+    REQUIRE(f->iterations == 20);
+    CHECK(f->warnings.empty());
+    CHECK(f->ignored_rows == 0);
+    CHECK(f->ignored_target_samples == 0);
+    // the limit surface of the simplified cage shrinks away from the source (0.71%
+    // of the diagonal)...
+    CHECK(f->rms_distance.front() > 0.005 * diag);
+    // ...the fit brings it well under the issue's 0.5% in both directions
+    CHECK(f->rms_distance.back() < 0.001 * diag);
+    CHECK(f->target_rms_distance.back() < 0.002 * diag);
+    CHECK(f->rms_distance.back() < 0.1 * f->rms_distance.front());
+    for (std::size_t i = 1; i < f->objective.size(); ++i)
+      CHECK(f->objective[i] <= f->objective[i - 1] * (1 + 1e-9));
+  }
+  // one-sided, the fit -> target RMS itself decreased at every step here
+  for (std::size_t i = 1; i < one.rms_distance.size(); ++i)
+    CHECK(one.rms_distance[i] <= one.rms_distance[i - 1] * (1 + 1e-9));
+  // two-sided is closer target -> fit
+  CHECK(fit.target_rms_distance.back() < one.target_rms_distance.back());
+}
+
+namespace {
+
+// The fine triangles of a refinement as a Triangles matrix.
+Triangles fine_triangles(const SubdivisionResult& r) {
+  return to_triangles(r.triangles);
+}
+
+Cage triangle_cage(const Positions& V, const Triangles& F, std::string name) {
+  Cage c;
+  c.name = std::move(name);
+  c.positions = V;
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    c.face_sizes.push_back(3);
+    for (int k = 0; k < 3; ++k) c.face_indices.push_back(static_cast<std::uint32_t>(F(f, k)));
+  }
+  return c;
+}
+
+}  // namespace
+
+TEST_CASE("two-sided cage fitting covers a protrusion the one-sided fit leaves out") {
+  // target: a unit sphere with a narrow spike (height 0.6, angular radius ~0.2)
+  // off every axis; cage: an 80-face icosahedral sphere that knows nothing of it
+  auto dense = fixtures::icosphere(4);
+  const Eigen::Vector3d axis = Eigen::Vector3d(0.3, 0.2, 1.0).normalized();
+  for (Eigen::Index i = 0; i < dense.V.rows(); ++i) {
+    const Eigen::Vector3d n = dense.V.row(i).normalized();
+    const double theta = std::acos(std::clamp(n.dot(axis), -1.0, 1.0));
+    dense.V.row(i) = (1.0 + 0.6 * std::exp(-theta * theta / 0.04)) * n.transpose();
+  }
+  const double diag = (dense.V.colwise().maxCoeff() - dense.V.colwise().minCoeff()).norm();
+  const auto ico = fixtures::icosphere(1);
+  const Cage cage = triangle_cage(ico.V, ico.F, "ico");
+  const auto r =
+      subdivide(cage, {.scheme = SubdivisionScheme::loop, .levels = 2, .compute_limit = true});
+  // the target -> fit direction against the level-3 triangles (what the fit stage
+  // does by default: one level deeper than the fitted vertices)
+  const auto r3 =
+      subdivide(cage, {.scheme = SubdivisionScheme::loop, .levels = 3, .compute_limit = true});
+  const CageFitResult one = fit_cage(cage, r, r3, dense.V, dense.F, {.two_sided = false});
+  const CageFitResult two = fit_cage(cage, r, r3, dense.V, dense.F);
+  CHECK_FALSE(one.two_sided);
+  CHECK(two.two_sided);
+  CHECK(one.target_samples == static_cast<std::size_t>(dense.V.rows()));
+  // one-sided leaves the spike uncovered: 1.5% / 12.8% of the diagonal (target
+  // -> fit RMS / max); two-sided closes more than two thirds of it (0.48% /
+  // 3.7%) and is no farther fit -> target (0.36% against 0.38%)
+  CHECK(one.target_rms_distance.back() > 0.01 * diag);
+  CHECK(one.target_max_distance.back() > 0.1 * diag);
+  CHECK(two.target_rms_distance.back() < one.target_rms_distance.back() / 3);
+  CHECK(two.target_max_distance.back() < one.target_max_distance.back() / 3);
+  CHECK(two.rms_distance.back() <= one.rms_distance.back());
+  CHECK(two.max_distance.back() < one.max_distance.back());
+  // the objective of each mode never grows
+  for (const CageFitResult* f : {&one, &two})
+    for (std::size_t i = 1; i < f->objective.size(); ++i)
+      CHECK(f->objective[i] <= f->objective[i - 1] * (1 + 1e-9));
+
+  // both directions as an independent metric measures them (metrics.hpp): the
+  // fine vertices against the target (exactly the reported numbers), and the
+  // target's vertices (max: exact) and area samples (RMS: a Monte-Carlo estimate
+  // of the same area mean) against the fine triangle surface
+  const TriMesh target_mesh = make_trimesh(dense.V, dense.F);
+  const ClosestPointTree target_tree(dense.V, dense.F);
+  for (const CageFitResult* f : {&one, &two}) {
+    const TriMesh fit_mesh = make_trimesh(f->fine_positions, fine_triangles(r));
+    const Positions surface = r3.limit_S * f->cage_positions;
+    const ClosestPointTree fit_tree(surface, fine_triangles(r3));
+    const OneSidedDistance fwd =
+        one_sided_distance(fit_mesh, target_tree, {.random_samples = 0, .vertices = true});
+    CHECK(fwd.rms == doctest::Approx(f->rms_distance.back()).epsilon(1e-9));
+    CHECK(fwd.max == doctest::Approx(f->max_distance.back()).epsilon(1e-9));
+    const OneSidedDistance at_vertices =
+        one_sided_distance(target_mesh, fit_tree, {.random_samples = 0, .vertices = true});
+    CHECK(at_vertices.max == doctest::Approx(f->target_max_distance.back()).epsilon(1e-9));
+    const OneSidedDistance area =
+        one_sided_distance(target_mesh, fit_tree, {.random_samples = 200000, .vertices = false});
+    CHECK(area.rms == doctest::Approx(f->target_rms_distance.back()).epsilon(0.05));
+  }
 }

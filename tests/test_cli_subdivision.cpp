@@ -11,6 +11,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -277,20 +278,54 @@ TEST_CASE("cli fit: a cube cage fitted to a dense sphere, distance decreasing pe
   Run r = run("fit " + quote(cage) + " " + quote(dir / "sphere.glb") + " " +
               quote(dir / "fitted.obj") + " --levels 3 --report " + quote(dir / "fit.json"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
-  CHECK(r.err.find("step 0: RMS") != std::string::npos);
+  // both directions per step, then a summary with both and the Hausdorff distance
+  CHECK(r.err.find("step 0: fit->target RMS") != std::string::npos);
+  CHECK(r.err.find("; target->fit RMS") != std::string::npos);
+  CHECK(r.err.find("two-sided catmark fit of 8 cage vertices") != std::string::npos);
+  CHECK(r.err.find("Hausdorff") != std::string::npos);
   const auto report = nlohmann::json::parse(fixtures::read_text(dir / "fit.json"));
   const auto& st = report["meshes"][0]["stages"][0];
-  const double before = st["metrics"]["rms_before"].get<double>();
-  const double after = st["metrics"]["rms_after"].get<double>();
-  CHECK(before > 0.1);  // the cube's limit surface sits well inside the unit sphere
-  CHECK(after < 0.02);  // fitted: within 2% of the radius
-  CHECK(after < 0.1 * before);
-  // RMS per step never increases
-  std::vector<double> steps;
-  std::stringstream list(st["notes"]["rms_per_step"].get<std::string>());
-  for (std::string item; std::getline(list, item, ',');) steps.push_back(std::stod(item));
+  CHECK(st["notes"]["mode"] == "two-sided");
+  for (const char* prefix : {"", "target_"}) {
+    CAPTURE(prefix);
+    const double before = st["metrics"][std::string(prefix) + "rms_before"].get<double>();
+    const double after = st["metrics"][std::string(prefix) + "rms_after"].get<double>();
+    CHECK(before > 0.1);  // the cube's limit surface sits well inside the unit sphere
+    CHECK(after < 0.02);  // fitted: within 2% of the radius
+    CHECK(after < 0.1 * before);
+    CHECK(st["metrics"][std::string(prefix) + "max_after"].get<double>() <=
+          st["metrics"]["hausdorff_after"].get<double>());
+  }
+  CHECK(st["metrics"]["surface_triangles"].get<double>() == 2 * 6 * 256);  // level 3 + 1
+  // the objective per step never increases
+  auto per_step = [&](const char* note) {
+    std::vector<double> steps;
+    std::stringstream list(st["notes"][note].get<std::string>());
+    for (std::string item; std::getline(list, item, ',');) steps.push_back(std::stod(item));
+    return steps;
+  };
+  const std::vector<double> steps = per_step("objective_per_step");
   REQUIRE(steps.size() >= 3);
+  CHECK(per_step("rms_per_step").size() == steps.size());
+  CHECK(per_step("target_rms_per_step").size() == steps.size());
+  CHECK(per_step("target_max_per_step").size() == steps.size());
   for (std::size_t i = 1; i < steps.size(); ++i) CHECK(steps[i] <= steps[i - 1] * (1 + 1e-9));
+
+  // --one-sided; a target whose reader warns: the warning is printed (naming it)
+  write_scene(sphere, dir / "sphere.obj");
+  {
+    std::ofstream extra(dir / "sphere.obj", std::ios::app);
+    extra << "bogus 1 2 3\n";
+  }
+  r = run("fit " + quote(cage) + " " + quote(dir / "sphere.obj") + " " + quote(dir / "one.obj") +
+          " --levels 2 --one-sided --report " + quote(dir / "one.json"));
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  CHECK(r.err.find("one-sided catmark fit") != std::string::npos);
+  CHECK(r.err.find("warning: " + (dir / "sphere.obj").string() +
+                   ": 1 unsupported 'bogus' statements skipped") != std::string::npos);
+  const auto one = nlohmann::json::parse(fixtures::read_text(dir / "one.json"));
+  CHECK(one["meshes"][0]["stages"][0]["notes"]["mode"] == "one-sided");
+  CHECK(one["meshes"][0]["stages"][0]["warnings"].size() == 1);
   // the output is the moved cage: same 8 vertices and 6 quads, symmetric about 0
   const Scene fitted = read_scene(dir / "fitted.obj");
   CHECK(scene_faces(fitted) == 6);

@@ -4,7 +4,10 @@
 #include "fairmesh/cage_fitting.hpp"
 
 #include <algorithm>
+#include <array>
+#include <chrono>
 #include <cmath>
+#include <optional>
 #include <utility>
 
 #include "cage_fitting_internal.hpp"
@@ -61,10 +64,18 @@ double detail::target_area(const Positions& V, const Triangles& F) {
 CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r, const Positions& V,
                        const Triangles& F, const CageFitOptions& options,
                        const Progress& progress) {
+  return fit_cage(cage, r, r, V, F, options, progress);
+}
+
+CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r,
+                       const SubdivisionResult& surface, const Positions& V, const Triangles& F,
+                       const CageFitOptions& options, const Progress& progress) {
   const std::string who = cage.name.empty() ? std::string("cage") : "cage '" + cage.name + "'";
   const auto ncage = static_cast<Eigen::Index>(cage.vertex_count());
   if (r.S.cols() != ncage || r.cage_edges.empty())
     throw InvalidArgument(who + ": the refinement does not belong to this cage");
+  if (surface.S.cols() != ncage || surface.cage_edges.size() != r.cage_edges.size())
+    throw InvalidArgument(who + ": the surface refinement does not belong to this cage");
   if (options.iterations < 1)
     throw InvalidArgument(who + ": cage fitting needs at least one iteration");
   // The refined surface does not see every cage mode (Catmull-Clark maps the
@@ -74,6 +85,8 @@ CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r, const Posit
     throw InvalidArgument(who + ": cage fitting smoothness must be finite and > 0");
   if (!(options.tolerance >= 0.0))
     throw InvalidArgument(who + ": cage fitting tolerance must be >= 0");
+  if (!std::isfinite(options.target_weight) || options.target_weight <= 0.0)
+    throw InvalidArgument(who + ": cage fitting target weight must be finite and > 0");
   if (!(options.max_distance > 0.0))
     throw InvalidArgument(who + ": cage fitting max distance must be > 0");
   if (V.rows() == 0 || F.rows() == 0)
@@ -100,6 +113,55 @@ CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r, const Posit
     res.warnings.push_back(who + ": no limit stencils; fitting the refined positions");
   const SparseMatrix& M = limit ? r.limit_S : r.S;
   const auto nfine = M.rows();
+  // the triangle surface the target samples are measured against and pulled to
+  const bool surface_limit = limit && surface.limit_S.rows() == surface.S.rows();
+  const SparseMatrix& MS = surface_limit ? surface.limit_S : surface.S;
+  if (limit && !surface_limit)
+    res.warnings.push_back(who +
+                           ": no limit stencils in the surface refinement; the target "
+                           "samples are measured against its refined positions");
+  if (surface.triangles.empty() || surface.triangles.size() % 3 != 0 ||
+      *std::max_element(surface.triangles.begin(), surface.triangles.end()) >= MS.rows())
+    throw InvalidArgument(who + ": the surface refinement has no triangles over its vertices");
+  Triangles FT(static_cast<Eigen::Index>(surface.triangles.size() / 3), 3);
+  for (Eigen::Index i = 0; i < FT.rows(); ++i)
+    for (int k = 0; k < 3; ++k)
+      FT(i, k) = static_cast<int>(surface.triangles[static_cast<std::size_t>(3 * i + k)]);
+
+  const bool two_sided = options.two_sided;
+  res.two_sided = two_sided;
+  // u, v: weights (squared) of the fit -> target and target -> fit rows
+  const double beta = options.target_weight;
+  const double u = two_sided ? 1.0 / (1.0 + beta) : 1.0;
+  const double v = two_sided ? beta / (1.0 + beta) : 0.0;
+
+  // Target samples: the vertices with faces (every k-th beyond the limit), each
+  // weighted by its vertex area (a third of its triangles'), normalised to sum 1.
+  std::vector<double> vertex_area(static_cast<std::size_t>(V.rows()), 0.0);
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+    const double third = (b - a).cross(c - a).norm() / 6.0;
+    for (int k = 0; k < 3; ++k) vertex_area[static_cast<std::size_t>(F(f, k))] += third;
+  }
+  std::vector<Eigen::Index> used;
+  for (Eigen::Index i = 0; i < V.rows(); ++i)
+    if (vertex_area[static_cast<std::size_t>(i)] > 0.0) used.push_back(i);
+  const std::size_t stride =
+      options.max_target_samples > 0 && used.size() > options.max_target_samples
+          ? (used.size() + options.max_target_samples - 1) / options.max_target_samples
+          : 1;
+  Positions samples(
+      (static_cast<Eigen::Index>(used.size()) + static_cast<Eigen::Index>(stride) - 1) /
+          static_cast<Eigen::Index>(stride),
+      3);
+  Eigen::VectorXd sample_weight(samples.rows());
+  for (Eigen::Index j = 0; j < samples.rows(); ++j) {
+    const Eigen::Index vi = used[static_cast<std::size_t>(j) * stride];
+    samples.row(j) = V.row(vi);
+    sample_weight[j] = vertex_area[static_cast<std::size_t>(vi)];
+  }
+  sample_weight /= sample_weight.sum();
+  res.target_samples = static_cast<std::size_t>(samples.rows());
 
   std::vector<std::array<int, 2>> edges(r.cage_edges.size());
   for (std::size_t e = 0; e < r.cage_edges.size(); ++e)
@@ -111,13 +173,22 @@ CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r, const Posit
   p.rows.resize(static_cast<std::size_t>(nfine));
   for (Eigen::Index i = 0; i < nfine; ++i) {
     auto& row = p.rows[static_cast<std::size_t>(i)];
+    row.weight = std::sqrt(u);
     for (SparseMatrix::InnerIterator it(M, i); it; ++it)
       row.terms.emplace_back(static_cast<int>(it.col()), it.value());
   }
   const Positions delta =
       options.keep_cage_shape ? Positions(p.laplacian * cage.positions) : Positions();
-  Optimizer optimizer(std::move(p), options.solver);
+  const SparseMatrix L = p.laplacian;
+  // one-sided: the system never changes, one factorization; two-sided: the
+  // target -> fit rows are appended per step (a new Problem, refactored)
+  std::optional<Optimizer> fixed;
+  if (!two_sided) fixed.emplace(p, options.solver);
 
+  using Clock = std::chrono::steady_clock;
+  auto seconds = [](Clock::time_point t0) {
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+  };
   progress.report("fit cage: closest-point tree", 0.0);
   const ClosestPointTree tree(V, F);
   const double diag = tree.bounds().diagonal().norm();
@@ -129,10 +200,21 @@ CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r, const Posit
 
   Positions P = cage.positions;
   Positions fine = M * P;
+  Positions dense_fit = MS * P;  // the surface refinement's vertices
   Positions targets(nfine, 3);
+  std::vector<ClosestPoint> on_fit;  // per target sample: its closest point on the fit
+  std::vector<std::array<int, 3>> on_fit_corners;
+  // Both directions at the current P: the targets of the next solve, the
+  // distances and the objective (the energy with these optimal correspondences).
   auto measure = [&] {
+    auto t0 = Clock::now();
+    const ClosestPointTree fine_tree(dense_fit, FT);
+    res.tree_seconds += seconds(t0);
+    t0 = Clock::now();
     const std::vector<ClosestPoint> cp = tree.closest_batch(fine, qo);
-    double sq = 0, mx = 0;
+    on_fit = fine_tree.closest_batch(samples, qo);
+    res.query_seconds += seconds(t0);
+    double sq = 0, mx = 0, used_sq = 0;
     res.ignored_rows = 0;
     for (Eigen::Index i = 0; i < nfine; ++i) {
       const ClosestPoint& c = cp[static_cast<std::size_t>(i)];
@@ -141,6 +223,7 @@ CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r, const Posit
       mx = std::max(mx, d);
       if (c.found() && d <= reach) {
         targets.row(i) = c.point.transpose();
+        used_sq += d * d;
       } else {
         targets.row(i) = fine.row(i);  // held where it is this iteration
         ++res.ignored_rows;
@@ -148,20 +231,90 @@ CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r, const Posit
     }
     res.rms_distance.push_back(std::sqrt(sq / static_cast<double>(nfine)));
     res.max_distance.push_back(mx);
+    double tsq = 0, tmx = 0, tused_sq = 0;
+    res.ignored_target_samples = 0;
+    on_fit_corners.resize(on_fit.size());
+    for (std::size_t j = 0; j < on_fit.size(); ++j) {
+      const double d2 = on_fit[j].squared_distance;
+      const double w = sample_weight[static_cast<Eigen::Index>(j)];
+      tsq += w * d2;
+      tmx = std::max(tmx, std::sqrt(d2));
+      on_fit_corners[j] = fine_tree.face_vertices(on_fit[j].face);
+      if (on_fit[j].found() && std::sqrt(d2) <= reach)
+        tused_sq += w * d2;
+      else
+        ++res.ignored_target_samples;
+    }
+    res.target_rms_distance.push_back(std::sqrt(tsq));
+    res.target_max_distance.push_back(tmx);
+    Positions lap = L * P;
+    if (options.keep_cage_shape) lap -= delta;
+    const double reg = options.smoothness * options.smoothness * lap.squaredNorm();
+    res.objective.push_back(u * used_sq / static_cast<double>(nfine) + v * tused_sq +
+                            reg / static_cast<double>(nfine));
   };
   measure();
-  res.precompute = optimizer.precompute(progress);
+  if (fixed) {
+    const auto t0 = Clock::now();
+    res.precompute = fixed->precompute(progress);
+    res.solve_seconds += seconds(t0);
+  }
   for (int it = 0; it < options.iterations; ++it) {
     progress.check();
     progress.report("fit cage", static_cast<double>(it) / options.iterations);
+    const auto t0 = Clock::now();
     Targets t;
     t.reference = P;
     t.row_targets = targets;
     if (options.keep_cage_shape) t.laplacian_targets = delta;
-    SolveResult s = optimizer.solve(t, progress);
+    SolveResult s;
+    if (fixed) {
+      s = fixed->solve(t, progress);
+    } else {
+      // the target -> fit rows of this step: sample j's closest fine point
+      // sum_k b_k fine_{c_k} = sum_k b_k (M P)_{c_k}, pulled to s_j
+      Problem q = p;
+      q.rows.reserve(q.rows.size() + on_fit.size());
+      std::vector<std::pair<int, double>> terms;
+      std::vector<Eigen::Index> kept;
+      for (std::size_t j = 0; j < on_fit.size(); ++j) {
+        if (!on_fit[j].found() || on_fit[j].distance() > reach) continue;
+        terms.clear();
+        for (int k = 0; k < 3; ++k) {
+          const double b = on_fit[j].barycentric[k];
+          if (b == 0.0) continue;
+          for (SparseMatrix::InnerIterator m(MS, on_fit_corners[j][static_cast<std::size_t>(k)]); m;
+               ++m)
+            terms.emplace_back(static_cast<int>(m.col()), b * m.value());
+        }
+        std::sort(terms.begin(), terms.end(),
+                  [](const auto& a, const auto& b) { return a.first < b.first; });
+        LinearConstraint row;
+        for (const auto& [c, a] : terms) {
+          if (!row.terms.empty() && row.terms.back().first == c)
+            row.terms.back().second += a;
+          else
+            row.terms.emplace_back(c, a);
+        }
+        row.weight =
+            std::sqrt(v * static_cast<double>(nfine) * sample_weight[static_cast<Eigen::Index>(j)]);
+        q.rows.push_back(std::move(row));
+        kept.push_back(static_cast<Eigen::Index>(j));
+      }
+      Positions row_targets(static_cast<Eigen::Index>(q.rows.size()), 3);
+      row_targets.topRows(nfine) = targets;
+      for (std::size_t k = 0; k < kept.size(); ++k)
+        row_targets.row(nfine + static_cast<Eigen::Index>(k)) = samples.row(kept[k]);
+      t.row_targets = std::move(row_targets);
+      Optimizer step(std::move(q), options.solver);
+      res.precompute = step.precompute(progress);
+      s = step.solve(t, progress);
+    }
+    res.solve_seconds += seconds(t0);
     const double move = std::sqrt((s.positions - P).squaredNorm() / static_cast<double>(ncage));
     P = std::move(s.positions);
     fine = M * P;
+    dense_fit = MS * P;
     ++res.iterations;
     measure();
     if (move <= options.tolerance * diag) {

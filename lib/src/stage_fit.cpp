@@ -24,6 +24,8 @@ namespace {
 struct TargetSurface {
   Positions V;
   Triangles F;
+  /// The target file's reader warnings (reported with every mesh fitted to it).
+  std::vector<std::string> warnings;
 };
 
 std::string mesh_label(const Mesh& mesh) {
@@ -101,6 +103,7 @@ class FitStage : public Stage {
     std::optional<SubdivisionScheme> scheme;
     SubdivisionOptions refinement;
     CageFitOptions fit;
+    int surface_levels = 1;
     bool output_surface = false;
   };
   explicit FitStage(Settings s) : s_(std::move(s)) {}
@@ -147,7 +150,17 @@ class FitStage : public Stage {
     const SubdivisionResult r = subdivide(mc.cage, so, progress);
     CageFitOptions fo = s_.fit;
     fo.solver.threads = context.threads;
-    const CageFitResult fr = fit_cage(mc.cage, r, target->V, target->F, fo, progress);
+    // the target -> fit direction is measured against a deeper triangulation of
+    // the limit surface (the level-K triangles cut chords under it); a refined
+    // fit's surface is the level-K polyhedron itself
+    std::optional<SubdivisionResult> deeper;
+    if (s_.fit.fit_limit && s_.surface_levels > 0) {
+      SubdivisionOptions ds = so;
+      ds.levels += s_.surface_levels;
+      deeper = subdivide(mc.cage, ds, progress);
+    }
+    const CageFitResult fr =
+        fit_cage(mc.cage, r, deeper ? *deeper : r, target->V, target->F, fo, progress);
 
     // Move every primitive vertex to its cage vertex's fitted position.
     for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
@@ -172,21 +185,42 @@ class FitStage : public Stage {
     rep.metric("cage_vertices", static_cast<double>(mc.cage.vertex_count()));
     rep.metric("cage_faces", static_cast<double>(mc.cage.face_count()));
     rep.metric("fine_vertices", static_cast<double>(r.positions.rows()));
+    rep.metric("surface_triangles",
+               static_cast<double>((deeper ? deeper->triangles : r.triangles).size() / 3));
     rep.metric("target_triangles", static_cast<double>(target->F.rows()));
     rep.metric("target_diagonal", diag);
     rep.metric("iterations", fr.iterations);
     rep.metric("converged", fr.converged ? 1.0 : 0.0);
+    // fit -> target (the fine vertices against the target) keeps the plain names
     rep.metric("rms_before", fr.rms_distance.front());
     rep.metric("rms_after", fr.rms_distance.back());
     rep.metric("max_before", fr.max_distance.front());
     rep.metric("max_after", fr.max_distance.back());
     rep.metric("rms_after_percent_of_diagonal",
                diag > 0 ? 100.0 * fr.rms_distance.back() / diag : 0.0);
+    // target -> fit (the target samples against the fine surface)
+    rep.metric("target_rms_before", fr.target_rms_distance.front());
+    rep.metric("target_rms_after", fr.target_rms_distance.back());
+    rep.metric("target_max_before", fr.target_max_distance.front());
+    rep.metric("target_max_after", fr.target_max_distance.back());
+    rep.metric("target_rms_after_percent_of_diagonal",
+               diag > 0 ? 100.0 * fr.target_rms_distance.back() / diag : 0.0);
+    rep.metric("hausdorff_after", std::max(fr.max_distance.back(), fr.target_max_distance.back()));
+    rep.metric("target_samples", static_cast<double>(fr.target_samples));
     rep.metric("ignored_rows", static_cast<double>(fr.ignored_rows));
+    rep.metric("ignored_target_samples", static_cast<double>(fr.ignored_target_samples));
+    rep.metric("tree_seconds", fr.tree_seconds);
+    rep.metric("query_seconds", fr.query_seconds);
+    rep.metric("solve_seconds", fr.solve_seconds);
+    rep.note("mode", fr.two_sided ? "two-sided" : "one-sided");
     rep.note("rms_per_step", join(fr.rms_distance));
     rep.note("max_per_step", join(fr.max_distance));
+    rep.note("target_rms_per_step", join(fr.target_rms_distance));
+    rep.note("target_max_per_step", join(fr.target_max_distance));
+    rep.note("objective_per_step", join(fr.objective));
     rep.note("solver", to_string(fr.precompute.backend));
-    rep.warnings = mc.warnings;
+    rep.warnings = s_.target ? s_.target->warnings : std::vector<std::string>{};
+    rep.warnings.insert(rep.warnings.end(), mc.warnings.begin(), mc.warnings.end());
     rep.warnings.insert(rep.warnings.end(), r.warnings.begin(), r.warnings.end());
     rep.warnings.insert(rep.warnings.end(), fr.warnings.begin(), fr.warnings.end());
 
@@ -242,6 +276,18 @@ StageInfo fit_stage_info() {
                     "ignore closest points farther than this fraction of the target's diagonal "
                     "(0: no limit)",
                     0.0, 0.0, 10.0),
+      bool_option("two_sided",
+                  "also pull the surface to the target points it does not reach (target -> fit "
+                  "rows); false: fit -> target only",
+                  true),
+      number_option("target_weight",
+                    "two-sided: weight of the target -> fit distances against the fit -> target "
+                    "ones (1: equal)",
+                    1.0, 0.0, 1e6, true),
+      integer_option("surface_levels",
+                     "limit fits: the target's points are measured against (and pulled to) the "
+                     "triangles of this many levels more than `levels` (finer chords)",
+                     1, 0, 3),
       choice_option("output", "write the fitted cage, or its subdivision surface", "cage",
                     {"cage", "surface"}),
   };
@@ -252,6 +298,7 @@ StageInfo fit_stage_info() {
       const Scene scene = read_scene(path);
       auto t = std::make_shared<TargetSurface>();
       for (const Mesh& m : scene.meshes) append_surface(m, *t);
+      t->warnings = scene.warnings;
       if (t->F.rows() == 0) throw InputError(path + ": has no surface faces to fit to");
       if (target_area(t->V, t->F) <= 0.0)
         throw InputError(path + ": the fit target has zero area (degenerate triangles only)");
@@ -267,6 +314,9 @@ StageInfo fit_stage_info() {
     s.fit.keep_cage_shape = option_bool(o, "keep_shape");
     s.fit.iterations = static_cast<int>(option_integer(o, "iterations"));
     s.fit.tolerance = option_number(o, "tolerance");
+    s.fit.two_sided = option_bool(o, "two_sided");
+    s.surface_levels = static_cast<int>(option_integer(o, "surface_levels"));
+    s.fit.target_weight = option_number(o, "target_weight");
     const double md = option_number(o, "max_distance");
     s.fit.max_distance = md > 0.0 ? md : std::numeric_limits<double>::infinity();
     s.output_surface = option_string(o, "output") == "surface";

@@ -26,6 +26,9 @@ struct FitArgs {
   int iterations = 20;
   double tolerance = 1e-7;
   double max_distance = 0.0;
+  bool one_sided = false;
+  double target_weight = 1.0;
+  int surface_levels = 1;
   std::string output = "cage";
 };
 
@@ -59,24 +62,45 @@ int run(const FitArgs& a, const GlobalFlags& flags) {
             {"iterations", static_cast<long long>(a.iterations)},
             {"tolerance", a.tolerance},
             {"max_distance", a.max_distance},
+            {"two_sided", !a.one_sided},
+            {"target_weight", a.target_weight},
+            {"surface_levels", static_cast<long long>(a.surface_levels)},
             {"output", a.output}});
   c.summary = [](const MeshReport& m, const StageReport& r) {
     const double diag = report_metric(r, "target_diagonal");
     const std::vector<double> rms = split(report_note(r, "rms_per_step"));
     const std::vector<double> mx = split(report_note(r, "max_per_step"));
+    const std::vector<double> trms = split(report_note(r, "target_rms_per_step"));
+    const std::vector<double> tmx = split(report_note(r, "target_max_per_step"));
+    const std::vector<double> obj = split(report_note(r, "objective_per_step"));
+    auto at = [](const std::vector<double>& v, std::size_t i) { return i < v.size() ? v[i] : NAN; };
+    auto both = [&](double rms_v, double max_v) {
+      return "RMS " + number(rms_v) + " (" + number(100.0 * rms_v / diag, 3) + "%), max " +
+             number(max_v) + " (" + number(100.0 * max_v / diag, 3) + "%)";
+    };
     std::string lines;
     for (std::size_t i = 0; i < rms.size(); ++i)
-      lines += "fairmesh:   step " + std::to_string(i) + ": RMS " + number(rms[i]) + " (" +
-               number(100.0 * rms[i] / diag, 3) + "% of diagonal), max " +
-               number(i < mx.size() ? mx[i] : NAN) + "\n";
+      lines += "fairmesh:   step " + std::to_string(i) + ": fit->target " +
+               both(rms[i], at(mx, i)) + "; target->fit " + both(at(trms, i), at(tmx, i)) +
+               "; objective " + number(at(obj, i)) + "\n";
     return lines +
            "fairmesh: " + (m.name.empty() ? "mesh " + std::to_string(m.mesh) : "'" + m.name + "'") +
-           ": " + report_note(r, "scheme") + " fit of " +
-           number(report_metric(r, "cage_vertices"), 10) + " cage vertices, RMS " +
+           ": " + report_note(r, "mode") + " " + report_note(r, "scheme") + " fit of " +
+           number(report_metric(r, "cage_vertices"), 10) + " cage vertices in " +
+           number(report_metric(r, "iterations"), 4) + " iterations" +
+           (report_metric(r, "converged") > 0 ? " (converged)" : "") +
+           " (% of the target diagonal " + number(diag) + "):\nfairmesh:   fit->target RMS " +
            number(report_metric(r, "rms_before")) + " -> " + number(report_metric(r, "rms_after")) +
-           " (" + number(report_metric(r, "rms_after_percent_of_diagonal"), 3) +
-           "% of the target diagonal) in " + number(report_metric(r, "iterations"), 4) +
-           " iterations" + (report_metric(r, "converged") > 0 ? " (converged)" : "");
+           " (" + number(report_metric(r, "rms_after_percent_of_diagonal"), 3) + "%), max " +
+           number(report_metric(r, "max_after")) + " (" +
+           number(100.0 * report_metric(r, "max_after") / diag, 3) +
+           "%)\nfairmesh:   target->fit RMS " + number(report_metric(r, "target_rms_before")) +
+           " -> " + number(report_metric(r, "target_rms_after")) + " (" +
+           number(report_metric(r, "target_rms_after_percent_of_diagonal"), 3) + "%), max " +
+           number(report_metric(r, "target_max_after")) + " (" +
+           number(100.0 * report_metric(r, "target_max_after") / diag, 3) + "%); Hausdorff " +
+           number(report_metric(r, "hausdorff_after")) + " (" +
+           number(100.0 * report_metric(r, "hausdorff_after") / diag, 3) + "%)";
   };
   return run_stage_command(c, flags);
 }
@@ -90,8 +114,11 @@ void add_fit_command(CLI::App& app, CommandContext& ctx) {
   sub->footer(
       "Each mesh of CAGE is a subdivision cage; its vertices move so that its level-K limit\n"
       "(or refined) surface fits the surface meshes of TARGET (in their own coordinates):\n"
-      "closest points alternated with one factored least-squares solve. Prints the RMS and\n"
-      "max distance per step. Same as 'fairmesh run --stage fit:target=TARGET CAGE OUT'.\n"
+      "closest points alternated with one least-squares solve. Two-sided by default: the\n"
+      "fine vertices are pulled to the target and the target's vertices pull their closest\n"
+      "surface points (so thin parts the surface did not reach are covered); --one-sided\n"
+      "drops the second kind. Prints RMS and max (Hausdorff) distance in both directions\n"
+      "per step. Same as 'fairmesh run --stage fit:target=TARGET CAGE OUT'.\n"
       "Example: fairmesh fit cage.obj scan.glb fitted.obj --levels 3");
   sub->add_option("cage", a->command.input,
                   "Cage scene or mesh file (quads, triangles or polygons)")
@@ -120,6 +147,16 @@ void add_fit_command(CLI::App& app, CommandContext& ctx) {
       ->capture_default_str();
   sub->add_option("--max-distance", a->max_distance,
                   "Ignore closest points farther than this fraction of the diagonal (0: no limit)")
+      ->capture_default_str();
+  sub->add_flag("--one-sided", a->one_sided,
+                "Only pull the fine vertices to the target (no target -> fit rows; one "
+                "factorization)");
+  sub->add_option("--target-weight", a->target_weight,
+                  "Two-sided: weight of the target -> fit distances against fit -> target (> 0)")
+      ->capture_default_str();
+  sub->add_option("--surface-levels", a->surface_levels,
+                  "Limit fits: measure the target against the triangles of this many more "
+                  "levels (0..3; finer chords)")
       ->capture_default_str();
   sub->add_option("--write", a->output,
                   "cage (the fitted cage) or surface (its subdivision surface)")
