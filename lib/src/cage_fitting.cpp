@@ -3,6 +3,7 @@
 
 #include "fairmesh/cage_fitting.hpp"
 
+#include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -184,6 +185,17 @@ CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r,
   // target -> fit rows are appended per step (a new Problem, refactored)
   std::optional<Optimizer> fixed;
   if (!two_sided) fixed.emplace(p, options.solver);
+  // two-sided: the step-independent part of the normal equations,
+  // u M^T M + alpha^2 L^T L (column-major copies for the sparse products)
+  using ColMatrix = Eigen::SparseMatrix<double>;
+  const double alpha2 = options.smoothness * options.smoothness;
+  ColMatrix Mc, MSc, Lc, fixed_normal;
+  if (two_sided) {
+    Mc = M;
+    MSc = MS;
+    Lc = L;
+    fixed_normal = u * ColMatrix(Mc.transpose() * Mc) + alpha2 * ColMatrix(Lc.transpose() * Lc);
+  }
 
   using Clock = std::chrono::steady_clock;
   auto seconds = [](Clock::time_point t0) {
@@ -257,6 +269,58 @@ CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r,
   if (fixed) {
     const auto t0 = Clock::now();
     res.precompute = fixed->precompute(progress);
+    res.solve_seconds += seconds(t0);
+  }
+  for (int it = 0; it < options.iterations; ++it) {
+    progress.check();
+    progress.report("fit cage", static_cast<double>(it) / options.iterations);
+    const auto t0 = Clock::now();
+    Targets t;
+    t.reference = P;
+    t.row_targets = targets;
+    if (options.keep_cage_shape) t.laplacian_targets = delta;
+    SolveResult s;
+    if (fixed) {
+      s = fixed->solve(t, progress);
+    } else {
+      // the target -> fit rows of this step: sample j's closest surface point
+      // sum_k b_k (MS P)_{c_k}, pulled to s_j with weight v #fine w_j. Their normal
+      // equations go through the surface vertices, MS^T (B^T W B) MS and
+      // MS^T (B^T W s), so the #cage-sized system is assembled from sparse
+      // products and factored directly (its pattern changes with every step).
+      std::vector<Eigen::Triplet<double>> gram;
+      gram.reserve(9 * on_fit.size());
+      Eigen::MatrixXd h = Eigen::MatrixXd::Zero(MS.rows(), 3);
+      for (std::size_t j = 0; j < on_fit.size(); ++j) {
+        if (!on_fit[j].found() || on_fit[j].distance() > reach) continue;
+        const double w =
+            v * static_cast<double>(nfine) * sample_weight[static_cast<Eigen::Index>(j)];
+        const auto& c = on_fit_corners[j];
+        const Eigen::Vector3d& b = on_fit[j].barycentric;
+        for (int x = 0; x < 3; ++x) {
+          h.row(c[static_cast<std::size_t>(x)]) +=
+              w * b[x] * samples.row(static_cast<Eigen::Index>(j));
+          for (int y = 0; y < 3; ++y)
+            gram.emplace_back(c[static_cast<std::size_t>(x)], c[static_cast<std::size_t>(y)],
+                              w * b[x] * b[y]);
+        }
+      }
+      ColMatrix G(MS.rows(), MS.rows());
+      G.setFromTriplets(gram.begin(), gram.end());
+      const ColMatrix N = fixed_normal + ColMatrix(MSc.transpose() * G * MSc);
+      Eigen::MatrixXd rhs = u * (Mc.transpose() * targets) + MSc.transpose() * h;
+      if (options.keep_cage_shape) rhs += alpha2 * (Lc.transpose() * delta);
+      Eigen::SimplicialLDLT<ColMatrix> ldlt(N);
+      if (ldlt.info() != Eigen::Success)
+        throw SolverError(who + ": the two-sided fitting system could not be factored");
+      s.positions = ldlt.solve(rhs);
+      if (ldlt.info() != Eigen::Success || !s.positions.allFinite())
+        throw SolverError(who + ": the two-sided fitting solve failed");
+      res.precompute.backend = SolverBackend::eigen_ldlt;
+      res.precompute.unknowns = static_cast<int>(ncage);
+      res.precompute.rows = static_cast<std::size_t>(nfine) + gram.size() / 9;
+      res.precompute.nnz_system = static_cast<std::size_t>(N.nonZeros());
+    }
     res.solve_seconds += seconds(t0);
   }
   for (int it = 0; it < options.iterations; ++it) {

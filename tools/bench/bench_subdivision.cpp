@@ -339,8 +339,9 @@ std::string fit_section(int runs, const std::string& meshes, const std::string& 
     const auto rc = subdivide(cube, {.levels = 3, .compute_limit = true});
     for (bool limit : {false, true}) {
       CageFitResult fit;
-      const double t = time_median(
-          runs, [&] { fit = fit_cage(cube, rc, sphere.positions, SF, {.fit_limit = limit}); });
+      const double t = time_median(runs, [&] {
+        fit = fit_cage(cube, rc, sphere.positions, SF, {.fit_limit = limit, .two_sided = false});
+      });
       const SparseMatrix& M = limit ? rc.limit_S : rc.S;
       const auto [scale, best] = best_uniform_scale(M * cube.positions);
       const double err = radial_rms(fit.fine_positions);
@@ -382,15 +383,19 @@ std::string fit_section(int runs, const std::string& meshes, const std::string& 
         simplified_triangle_cage(meshes + "bunny_npm.obj", faces, "bunny " + std::to_string(faces));
     const auto rbf =
         subdivide(cage, {.scheme = SubdivisionScheme::loop, .levels = 2, .compute_limit = true});
+    const auto rbf3 =
+        subdivide(cage, {.scheme = SubdivisionScheme::loop, .levels = 3, .compute_limit = true});
     CageFitResult fit;
-    const double t = time_median(runs, [&] { fit = fit_cage(cage, rbf, DV, DF); });
+    const double t = time_median(runs, [&] { fit = fit_cage(cage, rbf, rbf3, DV, DF); });
     fit_table << "| " << cage.name << " (quadric simplification), " << cage.vertex_count()
               << " V / " << cage.face_count() << " F | bunny_npm, " << DF.rows()
               << " triangles | loop, 2 | " << rbf.positions.rows() << " | "
               << fmt(100 * fit.rms_distance.front() / ddiag, 3) << "% of diagonal | "
               << fmt(100 * fit.rms_distance.back() / ddiag, 3) << "% | "
               << fmt(100 * fit.max_distance.back() / ddiag, 3) << "% | " << fit.iterations
-              << " | target: < 0.5% | " << fmt(t) << " |\n";
+              << " | two-sided (target -> fit "
+              << fmt(100 * fit.target_rms_distance.back() / ddiag, 3) << "%); target: < 0.5% | "
+              << fmt(t) << " |\n";
     std::cerr << cage.name << " -> bunny: RMS " << fit.rms_distance.back() / ddiag
               << " of the diagonal in " << t << " s\n";
   }
@@ -400,11 +405,13 @@ std::string fit_section(int runs, const std::string& meshes, const std::string& 
   // fit` reads (the welded surface of every mesh of the file).
   std::ostringstream scan_table;
   scan_table
-      << "| target | cage (fairmesh simplify --faces 400) | loop level | fitted vertices | "
-         "RMS before | max before | RMS after | max after | compare: scan -> fit RMS / max | "
-         "compare: fit -> scan RMS / max | compare: two-sided RMS | iterations (converged) | "
-         "per-step RMS | simplify s | fit s |\n"
-      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+      << "| target | cage (fairmesh simplify --faces 400) | loop level | mode, iterations "
+         "(converged) | fitted vertices | fit -> target RMS / max before | **fit -> target RMS** "
+         "/ max after | target -> fit RMS / max before | **target -> fit RMS** / max after | "
+         "Hausdorff after | compare: scan -> fit RMS / max | compare: fit -> scan RMS / max | "
+         "compare: two-sided RMS | objective per step | simplify s | fit s (trees / queries / "
+         "solves) |\n"
+      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   std::string scan_note;
   if (!data.empty()) {
     for (const char* name : {"bunny00", "armadillo", "ChineseDragon-10kv"}) {
@@ -423,15 +430,25 @@ std::string fit_section(int runs, const std::string& meshes, const std::string& 
       });
       MeshCage mc = cage_from_mesh(coarse, {.weld = true, .face_varying = false});
       mc.cage.name = name;
-      // level 2 and 3 with the default options, then level 2 with 100 iterations
-      // (20 do not converge: the fit keeps improving slowly)
-      for (const auto& [level, iterations] :
-           {std::pair{2, 20}, std::pair{3, 20}, std::pair{2, 100}}) {
+      // level 2 and 3, one- and two-sided, with the default options (two-sided:
+      // the target -> fit surface one level deeper, as the fit stage does), then
+      // level 2 two-sided with 100 iterations (20 do not converge)
+      struct Case {
+        int level, iterations;
+        bool two_sided;
+      };
+      for (const Case c : {Case{2, 20, false}, Case{2, 20, true}, Case{3, 20, false},
+                           Case{3, 20, true}, Case{2, 100, true}}) {
         const auto r = subdivide(
-            mc.cage, {.scheme = SubdivisionScheme::loop, .levels = level, .compute_limit = true});
+            mc.cage, {.scheme = SubdivisionScheme::loop, .levels = c.level, .compute_limit = true});
+        const auto deeper = subdivide(
+            mc.cage,
+            {.scheme = SubdivisionScheme::loop, .levels = c.level + 1, .compute_limit = true});
         CageFitResult fit;
-        const double t = time_median(
-            runs, [&] { fit = fit_cage(mc.cage, r, DV, DF, {.iterations = iterations}); });
+        const double t = time_median(runs, [&] {
+          fit = fit_cage(mc.cage, r, deeper, DV, DF,
+                         {.iterations = c.iterations, .two_sided = c.two_sided});
+        });
         // both directions as `fairmesh compare SCAN.off out_surface.obj` measures them
         // (vertices plus area-uniform samples of each surface against the other)
         Triangles FT(static_cast<Eigen::Index>(r.triangles.size() / 3), 3);
@@ -442,27 +459,34 @@ std::string fit_section(int runs, const std::string& meshes, const std::string& 
             surface_distance(make_trimesh(DV, DF), make_trimesh(fit.fine_positions, FT));
         int rises = 0;
         double worst_rise = 0;
-        for (std::size_t i = 1; i < fit.rms_distance.size(); ++i)
-          if (fit.rms_distance[i] > fit.rms_distance[i - 1]) {
+        for (std::size_t i = 1; i < fit.objective.size(); ++i)
+          if (fit.objective[i] > fit.objective[i - 1]) {
             ++rises;
-            worst_rise = std::max(worst_rise, fit.rms_distance[i] / fit.rms_distance[i - 1] - 1);
+            worst_rise = std::max(worst_rise, fit.objective[i] / fit.objective[i - 1] - 1);
           }
         auto pc = [&](double x) { return fmt(100 * x / ddiag, 3) + "%"; };
         scan_table << "| " << name << ", " << DF.rows() << " triangles | " << mc.cage.vertex_count()
                    << " V / " << mc.cage.face_count() << " F, Hausdorff "
-                   << fmt(100 * sr.hausdorff_relative, 2) << "% | " << level << " | "
-                   << r.positions.rows() << " | " << pc(fit.rms_distance.front()) << " | "
-                   << pc(fit.max_distance.front()) << " | **" << pc(fit.rms_distance.back())
-                   << "** | " << pc(fit.max_distance.back()) << " | " << pc(sd.a_to_b.rms) << " / "
-                   << pc(sd.a_to_b.max) << " | " << pc(sd.b_to_a.rms) << " / " << pc(sd.b_to_a.max)
-                   << " | " << pc(sd.rms) << " | " << fit.iterations
-                   << (fit.converged ? " (yes)" : " (no)") << " | "
+                   << fmt(100 * sr.hausdorff_relative, 2) << "% | " << c.level << " | "
+                   << (c.two_sided ? "two-sided, " : "one-sided, ") << fit.iterations
+                   << (fit.converged ? " (yes)" : " (no)") << " | " << r.positions.rows() << " | "
+                   << pc(fit.rms_distance.front()) << " / " << pc(fit.max_distance.front())
+                   << " | **" << pc(fit.rms_distance.back()) << "** / "
+                   << pc(fit.max_distance.back()) << " | " << pc(fit.target_rms_distance.front())
+                   << " / " << pc(fit.target_max_distance.front()) << " | **"
+                   << pc(fit.target_rms_distance.back()) << "** / "
+                   << pc(fit.target_max_distance.back()) << " | "
+                   << pc(std::max(fit.max_distance.back(), fit.target_max_distance.back())) << " | "
+                   << pc(sd.a_to_b.rms) << " / " << pc(sd.a_to_b.max) << " | " << pc(sd.b_to_a.rms)
+                   << " / " << pc(sd.b_to_a.max) << " | " << pc(sd.rms) << " | "
                    << (rises == 0 ? std::string("decreasing")
                                   : std::to_string(rises) + " rise(s), largest +" +
                                         fmt(100 * worst_rise, 3) + "%")
-                   << " | " << fmt(ts) << " | " << fmt(t) << " |\n";
-        std::cerr << name << " level " << level << ": RMS " << fit.rms_distance.front() / ddiag
-                  << " -> " << fit.rms_distance.back() / ddiag << " of the diagonal, compare RMS "
+                   << " | " << fmt(ts) << " | " << fmt(t) << " (" << fmt(fit.tree_seconds) << " / "
+                   << fmt(fit.query_seconds) << " / " << fmt(fit.solve_seconds) << ") |\n";
+        std::cerr << name << " level " << c.level << (c.two_sided ? " two" : " one")
+                  << "-sided: fit->target " << fit.rms_distance.back() / ddiag << ", target->fit "
+                  << fit.target_rms_distance.back() / ddiag << " of the diagonal, compare RMS "
                   << sd.rms / ddiag << ", Hausdorff " << sd.hausdorff / ddiag << ", " << rises
                   << " rises, in " << t << " s\n";
       }
@@ -476,7 +500,9 @@ std::string fit_section(int runs, const std::string& meshes, const std::string& 
   std::ostringstream doc;
   doc << "## Cage fitting (`fit_cage`, what `fairmesh fit` runs per mesh)\n\n"
       << "Default options (smoothness 0.05, at most 20 iterations; limit surface unless the row "
-         "says *refined*, `fit_limit = false`, `--surface refined`). Distances: RMS / max "
+         "says *refined*, `fit_limit = false`, `--surface refined`). The cube rows are one-sided "
+         "(the issue's sphere number is a vertex metric, what one-sided fitting minimises), the "
+         "bunny rows two-sided against the level-3 triangles. Distances: RMS / max "
          "closest-point distance of the fine vertices to the target, before the first solve and "
          "after the last; for the sphere also the radial error |p| - 1 of the fitted vertices "
          "(exact, independent of the tessellated target). The reference for the cube is the best "
@@ -491,16 +517,23 @@ std::string fit_section(int runs, const std::string& meshes, const std::string& 
          "simplification, default options), then `fairmesh fit cage.obj SCAN.off out.obj "
          "--levels K` (Loop, limit surface, default fit options; the last row of each scan "
          "`--iterations 100`). Distances relative to the target's bounding-box diagonal. "
-         "*RMS/max before/after*: the fitted (limit) vertices against the target, the quantity "
-         "fit_cage() minimises and `fairmesh fit` reports. *compare*: what `fairmesh compare "
+         "*fit -> target*: the fitted (limit) vertices against the target; *target -> fit*: "
+         "the target's vertices against the fitted surface (the triangles one level deeper, "
+         "through limit points; area-weighted RMS), both as fit_cage() and `fairmesh fit` report "
+         "them. *one-sided* (`--one-sided`) minimises the first only, *two-sided* (the default) "
+         "both, each an area-mean squared distance with weight 1/2. *compare*: what `fairmesh "
+         "compare "
          "SCAN.off surface.obj` prints for the fitted subdivision surface (`fit --write "
          "surface`): vertices plus area-uniform samples of each surface against the other "
          "(RMS over the area samples); scan -> fit is where the cage does not reach (ear and "
          "finger tips: the Hausdorff distance). ChineseDragon-10kv has 2 small holes: "
          "`simplify` keeps their borders, the fit uses edge-and-corner boundaries. The cage column "
          "gives the simplification's own "
-         "Hausdorff distance to the scan (the flat 400-face cage). *per-step RMS*: whether the "
-         "RMS after every iteration is below the one before. Times: medians of "
+         "Hausdorff distance to the scan (the flat 400-face cage). *objective per step*: whether "
+         "the minimised energy (CageFitResult::objective) after every iteration is below the one "
+         "before. Fit times split into fitted-surface tree builds, closest-point queries (both "
+         "directions) and assembly + factorization + solves (two-sided refactors every step). "
+         "Times: medians of "
       << runs << " runs; load average " << load_before << " at the start of this section, "
       << load_average() << " at its end.\n\n"
       << scan_note << (data.empty() ? "" : scan_table.str());
