@@ -3,7 +3,6 @@
 
 #include "fairmesh/cage_fitting.hpp"
 
-#include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -15,6 +14,7 @@
 #include "fairmesh/closest_point.hpp"
 #include "fairmesh/error.hpp"
 #include "fairmesh/laplacian.hpp"
+#include "solver_internal.hpp"
 
 namespace fairmesh {
 
@@ -287,7 +287,7 @@ CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r,
       // sum_k b_k (MS P)_{c_k}, pulled to s_j with weight v #fine w_j. Their normal
       // equations go through the surface vertices, MS^T (B^T W B) MS and
       // MS^T (B^T W s), so the #cage-sized system is assembled from sparse
-      // products and factored directly (its pattern changes with every step).
+      // products and factored directly.
       std::vector<Eigen::Triplet<double>> gram;
       gram.reserve(9 * on_fit.size());
       Eigen::MatrixXd h = Eigen::MatrixXd::Zero(MS.rows(), 3);
@@ -310,13 +310,18 @@ CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r,
       const ColMatrix N = fixed_normal + ColMatrix(MSc.transpose() * G * MSc);
       Eigen::MatrixXd rhs = u * (Mc.transpose() * targets) + MSc.transpose() * h;
       if (options.keep_cage_shape) rhs += alpha2 * (Lc.transpose() * delta);
-      Eigen::SimplicialLDLT<ColMatrix> ldlt(N);
-      if (ldlt.info() != Eigen::Success)
-        throw SolverError(who + ": the two-sided fitting system could not be factored");
-      s.positions = ldlt.solve(rhs);
-      if (ldlt.info() != Eigen::Success || !s.positions.allFinite())
-        throw SolverError(who + ": the two-sided fitting solve failed");
-      res.precompute.backend = SolverBackend::eigen_ldlt;
+      // CHOLMOD (supernodal with BLAS when it pays: larger cages give dense-ish
+      // factors); a new symbolic analysis per step, the pattern changes
+      const auto backend = detail::make_cholmod_backend(options.solver);
+      backend->factor(N, progress);
+      Eigen::MatrixXd X = P;
+      backend->solve(rhs, X, progress);
+      if (!X.allFinite())
+        throw SolverError(who + ": the two-sided fitting solve gave non-finite positions");
+      s.positions = X;
+      res.precompute.backend = SolverBackend::cholmod;
+      res.precompute.nnz_factor = backend->stats().nnz_factor;
+      res.precompute.supernodal = backend->stats().supernodal;
       res.precompute.unknowns = static_cast<int>(ncage);
       res.precompute.rows = static_cast<std::size_t>(nfine) + gram.size() / 9;
       res.precompute.nnz_system = static_cast<std::size_t>(N.nonZeros());
