@@ -208,6 +208,9 @@ const TypedStage& fit_table() {
           FM_FIELD(T, max_distance, number),
           FM_CHOICE(T, output, "output", (Names{"cage", "surface"}),
                     (Names{"FM_FIT_OUTPUT_CAGE", "FM_FIT_OUTPUT_SURFACE"})),
+          FM_FIELD(T, two_sided, boolean),
+          FM_FIELD(T, target_weight, number),
+          FM_FIELD(T, surface_levels, int32),
       }};
   return t;
 }

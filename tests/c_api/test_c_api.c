@@ -1572,6 +1572,9 @@ static void test_typed_defaults(void) {
   check_default_number("fit", "tolerance", f.tolerance);
   check_default_number("fit", "max_distance", f.max_distance);
   check_default_choice("fit", "output", f.output, output, 2);
+  check_default_number("fit", "two_sided", f.two_sided);
+  check_default_number("fit", "target_weight", f.target_weight);
+  check_default_number("fit", "surface_levels", f.surface_levels);
   CHECK(g_defaults_checked - before + 1 == option_count("fit")); /* + target */
 
   /* init errors */

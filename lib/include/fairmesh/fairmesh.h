@@ -905,6 +905,13 @@ typedef struct fm_fit_options {
   double max_distance; /**< ignore closest points farther than this fraction of the
                             target's diagonal (0 = no limit) [0] */
   int32_t output;      /**< fm_fit_output [CAGE] */
+  /* appended later: older callers pass a smaller struct_size */
+  int32_t two_sided;      /**< also pull the surface to the target points it does not
+                               reach (target -> fit rows); 0: fit -> target only [1] */
+  double target_weight;   /**< two-sided: weight of the target -> fit term against
+                               fit -> target (> 0) [1] */
+  int32_t surface_levels; /**< limit fits: the target is measured against the
+                               triangles of levels + this (0..3) [1] */
 } fm_fit_options;
 FM_API fm_status fm_fit_options_init(fm_fit_options* options, size_t struct_size);
 static inline void fm_fit_options_default(fm_fit_options* options) {

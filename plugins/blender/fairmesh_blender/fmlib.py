@@ -337,6 +337,9 @@ class FitOptions(_Versioned):
         ("tolerance", _dbl),
         ("max_distance", _dbl),
         ("output", _i32),
+        ("two_sided", _i32),
+        ("target_weight", _dbl),
+        ("surface_levels", _i32),
     ]
     CHOICES = {
         "scheme": _SCHEMES,
@@ -344,7 +347,7 @@ class FitOptions(_Versioned):
         "surface": ["limit", "refined"],
         "output": ["cage", "surface"],
     }
-    BOOLEANS = ("keep_shape",)
+    BOOLEANS = ("keep_shape", "two_sided")
 
 
 def typed_options(cls, options):
