@@ -171,8 +171,8 @@ CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r,
   p.vertex_count = static_cast<int>(ncage);
   p.laplacian = uniform_laplacian(static_cast<int>(ncage), edges);
   p.laplacian_weights = Eigen::VectorXd::Constant(ncage, options.smoothness);
-  p.rows.resize(static_cast<std::size_t>(nfine));
-  for (Eigen::Index i = 0; i < nfine; ++i) {
+  p.rows.resize(two_sided ? 0 : static_cast<std::size_t>(nfine));
+  for (Eigen::Index i = 0; i < static_cast<Eigen::Index>(p.rows.size()); ++i) {
     auto& row = p.rows[static_cast<std::size_t>(i)];
     row.weight = std::sqrt(u);
     for (SparseMatrix::InnerIterator it(M, i); it; ++it)
@@ -181,8 +181,8 @@ CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r,
   const Positions delta =
       options.keep_cage_shape ? Positions(p.laplacian * cage.positions) : Positions();
   const SparseMatrix L = p.laplacian;
-  // one-sided: the system never changes, one factorization; two-sided: the
-  // target -> fit rows are appended per step (a new Problem, refactored)
+  // one-sided: the system never changes, one factorization (the Optimizer,
+  // SolverOptions honoured); two-sided: a new system per step, see below
   std::optional<Optimizer> fixed;
   if (!two_sided) fixed.emplace(p, options.solver);
   // two-sided: the step-independent part of the normal equations,
@@ -325,59 +325,6 @@ CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r,
       res.precompute.unknowns = static_cast<int>(ncage);
       res.precompute.rows = static_cast<std::size_t>(nfine) + gram.size() / 9;
       res.precompute.nnz_system = static_cast<std::size_t>(N.nonZeros());
-    }
-    res.solve_seconds += seconds(t0);
-  }
-  for (int it = 0; it < options.iterations; ++it) {
-    progress.check();
-    progress.report("fit cage", static_cast<double>(it) / options.iterations);
-    const auto t0 = Clock::now();
-    Targets t;
-    t.reference = P;
-    t.row_targets = targets;
-    if (options.keep_cage_shape) t.laplacian_targets = delta;
-    SolveResult s;
-    if (fixed) {
-      s = fixed->solve(t, progress);
-    } else {
-      // the target -> fit rows of this step: sample j's closest fine point
-      // sum_k b_k fine_{c_k} = sum_k b_k (M P)_{c_k}, pulled to s_j
-      Problem q = p;
-      q.rows.reserve(q.rows.size() + on_fit.size());
-      std::vector<std::pair<int, double>> terms;
-      std::vector<Eigen::Index> kept;
-      for (std::size_t j = 0; j < on_fit.size(); ++j) {
-        if (!on_fit[j].found() || on_fit[j].distance() > reach) continue;
-        terms.clear();
-        for (int k = 0; k < 3; ++k) {
-          const double b = on_fit[j].barycentric[k];
-          if (b == 0.0) continue;
-          for (SparseMatrix::InnerIterator m(MS, on_fit_corners[j][static_cast<std::size_t>(k)]); m;
-               ++m)
-            terms.emplace_back(static_cast<int>(m.col()), b * m.value());
-        }
-        std::sort(terms.begin(), terms.end(),
-                  [](const auto& a, const auto& b) { return a.first < b.first; });
-        LinearConstraint row;
-        for (const auto& [c, a] : terms) {
-          if (!row.terms.empty() && row.terms.back().first == c)
-            row.terms.back().second += a;
-          else
-            row.terms.emplace_back(c, a);
-        }
-        row.weight =
-            std::sqrt(v * static_cast<double>(nfine) * sample_weight[static_cast<Eigen::Index>(j)]);
-        q.rows.push_back(std::move(row));
-        kept.push_back(static_cast<Eigen::Index>(j));
-      }
-      Positions row_targets(static_cast<Eigen::Index>(q.rows.size()), 3);
-      row_targets.topRows(nfine) = targets;
-      for (std::size_t k = 0; k < kept.size(); ++k)
-        row_targets.row(nfine + static_cast<Eigen::Index>(k)) = samples.row(kept[k]);
-      t.row_targets = std::move(row_targets);
-      Optimizer step(std::move(q), options.solver);
-      res.precompute = step.precompute(progress);
-      s = step.solve(t, progress);
     }
     res.solve_seconds += seconds(t0);
     const double move = std::sqrt((s.positions - P).squaredNorm() / static_cast<double>(ncage));
