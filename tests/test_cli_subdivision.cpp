@@ -315,8 +315,9 @@ TEST_CASE("cli fit: a cube cage fitted to a dense sphere, distance decreasing pe
     std::ofstream extra(dir / "sphere.obj", std::ios::app);
     extra << "bogus 1 2 3\n";
   }
-  r = run("fit " + quote(cage) + " " + quote(dir / "sphere.obj") + " " + quote(dir / "one.obj") +
-          " --levels 2 --one-sided --report " + quote(dir / "one.json"));
+  r = run_cli("fit " + quote(cage) + " " + quote(dir / "sphere.obj") + " " +
+              quote(dir / "one.obj") + " --levels 2 --one-sided --report " +
+              quote(dir / "one.json"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
   CHECK(r.err.find("one-sided catmark fit") != std::string::npos);
   CHECK(r.err.find("warning: " + (dir / "sphere.obj").string() +
