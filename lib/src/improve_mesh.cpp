@@ -102,17 +102,9 @@ ImproveReport improve(Mesh& mesh, const ImproveOptions& options, const Mesh* ref
   }
   // normals to rebuild afterwards: taken out before the wedges are built, so
   // normal discontinuities are no seams
-  const bool recompute =
-      options.normals == NormalHandling::recompute ||
-      (options.normals == NormalHandling::automatic && detail::flat_shaded(mesh));
   detail::TakenNormals taken;
-  if (recompute) {
-    std::vector<bool> process(mesh.primitives.size(), false);
-    for (std::size_t p = 0; p < mesh.primitives.size(); ++p)
-      process[p] = mesh.primitives[p].is_surface() && !welded.vertex_map[p].empty() &&
-                   welded.vertex_map[p][0] >= 0;
-    taken = detail::take_normals(mesh, process);
-  }
+  const std::optional<double> normal_angle =
+      detail::take_normals_for(mesh, welded, options.normals, options.normal_angle, taken);
   const detail::WedgeMap wm = detail::build_wedges(mesh, welded);
   const Positions V = positions(welded.mesh);
   const Triangles F = triangles(welded.mesh);
@@ -174,9 +166,8 @@ ImproveReport improve(Mesh& mesh, const ImproveOptions& options, const Mesh* ref
   }
   set_positions(welded.mesh, r.V);
   unweld_positions(welded, mesh);
-  if (recompute) {
-    detail::rebuild_normals(
-        mesh, taken, options.normals == NormalHandling::recompute ? options.normal_angle : 0.0);
+  if (normal_angle) {
+    detail::rebuild_normals(mesh, taken, *normal_angle);
     r.report.normals_recomputed = true;
     if (taken.tangents_dropped)
       r.report.warnings.push_back("TANGENT dropped (normals were recomputed)");

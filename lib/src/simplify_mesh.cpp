@@ -1,14 +1,9 @@
 // Mesh-level simplify(): weld, decimate with wedges, rebuild every primitive's
 // vertex streams from the surviving original vertices.
 
-#include <Eigen/Core>
 #include <algorithm>
-#include <cmath>
-#include <numeric>
-#include <string>
-#include <unordered_map>
-
 #include <optional>
+#include <string>
 
 #include "fairmesh/error.hpp"
 #include "fairmesh/simplify.hpp"
@@ -47,19 +42,9 @@ SimplifyReport simplify(Mesh& mesh, const SimplifyOptions& options, const Progre
   }
   // normals to rebuild afterwards: taken out before the wedges are built, so
   // normal discontinuities are no seams
-  const bool recompute =
-      options.normals == NormalHandling::recompute ||
-      (options.normals == NormalHandling::automatic && detail::flat_shaded(mesh));
-  const double normal_angle =
-      options.normals == NormalHandling::recompute ? options.normal_angle : 0.0;
   detail::TakenNormals taken;
-  if (recompute) {
-    std::vector<bool> process(mesh.primitives.size(), false);
-    for (std::size_t p = 0; p < mesh.primitives.size(); ++p)
-      process[p] = mesh.primitives[p].is_surface() && !welded.vertex_map[p].empty() &&
-                   welded.vertex_map[p][0] >= 0;  // what the rebuild below processes
-    taken = detail::take_normals(mesh, process);
-  }
+  const std::optional<double> normal_angle =
+      detail::take_normals_for(mesh, welded, options.normals, options.normal_angle, taken);
   const detail::WedgeMap wedges = detail::build_wedges(mesh, welded);
   const Positions V = positions(welded.mesh);
   const Triangles F = triangles(welded.mesh);
@@ -117,10 +102,10 @@ SimplifyReport simplify(Mesh& mesh, const SimplifyOptions& options, const Progre
     if (faces[p].empty())
       empty.warnings.push_back(who + ": primitive " + std::to_string(p) + " lost all its faces");
   }
-  if (recompute) detail::rebuild_normals(mesh, taken, normal_angle);
+  if (normal_angle) detail::rebuild_normals(mesh, taken, *normal_angle);
   SimplifyReport report = r.report;
-  report.normals_recomputed = recompute;
-  report.normal_angle = recompute ? normal_angle : 0.0;
+  report.normals_recomputed = normal_angle.has_value();
+  report.normal_angle = normal_angle.value_or(0.0);
   if (taken.tangents_dropped)
     report.warnings.push_back(who + ": TANGENT dropped (normals were recomputed)");
   for (auto& w : empty.warnings) report.warnings.push_back(std::move(w));

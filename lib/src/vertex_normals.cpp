@@ -198,6 +198,19 @@ void rebuild_normals(Primitive& prim, const AttributeStream& header, double angl
   prim.attributes.push_back(std::move(normal));
 }
 
+std::optional<double> take_normals_for(Mesh& mesh, const WeldedMesh& welded,
+                                       NormalHandling handling, double angle, TakenNormals& taken) {
+  const bool recompute = handling == NormalHandling::recompute ||
+                         (handling == NormalHandling::automatic && flat_shaded(mesh));
+  if (!recompute) return std::nullopt;
+  std::vector<bool> process(mesh.primitives.size(), false);
+  for (std::size_t p = 0; p < mesh.primitives.size(); ++p)
+    process[p] = mesh.primitives[p].is_surface() && p < welded.vertex_map.size() &&
+                 !welded.vertex_map[p].empty() && welded.vertex_map[p][0] >= 0;
+  taken = take_normals(mesh, process);
+  return handling == NormalHandling::recompute ? angle : 0.0;
+}
+
 void rebuild_normals(Mesh& mesh, const TakenNormals& taken, double angle_deg) {
   for (std::size_t p = 0; p < mesh.primitives.size() && p < taken.header.size(); ++p)
     if (taken.header[p])

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "fairmesh/scene.hpp"
+#include "fairmesh/weld.hpp"
 
 namespace fairmesh::detail {
 
@@ -39,6 +40,14 @@ TakenNormals take_normals(Mesh& mesh, const std::vector<bool>& process);
 /// the base's.
 void rebuild_normals(Primitive& prim, const AttributeStream& header, double angle_deg,
                      const std::vector<bool>& target_had_normal);
+
+/// The normals decision of a mesh-level stage (simplify, improve): with
+/// `handling` recompute, or automatic on flat-shaded input, the normals of the
+/// primitives the stage processes (surface primitives in `welded`) are taken
+/// out into `taken` and the hard-edge angle to rebuild them with is returned
+/// (`angle` for recompute, 0 = flat for automatic); nullopt: keep them.
+std::optional<double> take_normals_for(Mesh& mesh, const WeldedMesh& welded,
+                                       NormalHandling handling, double angle, TakenNormals& taken);
 
 /// rebuild_normals() for every primitive that take_normals() took a NORMAL from.
 void rebuild_normals(Mesh& mesh, const TakenNormals& taken, double angle_deg);
