@@ -52,6 +52,20 @@ double hausdorff(const TriMesh& a, const TriMesh& b) {
   return surface_distance(a, b, {.edge_midpoints = true, .face_centroids = true}).hausdorff;
 }
 
+// The metrics of one pipeline step run on an icosphere(4).
+std::map<std::string, double> sphere_stage_metrics(const StageRegistry& registry,
+                                                   const std::string& step) {
+  Scene scene;
+  scene.meshes.push_back(fixtures::mesh(fixtures::icosphere(4), "sphere"));
+  PipelineSpec spec;
+  spec.steps.push_back(parse_step(step, registry));
+  const PipelineReport report = run_pipeline(scene, spec, registry, {.threads = 1});
+  REQUIRE(report.meshes.size() == 1);
+  std::map<std::string, double> m;
+  for (const auto& [k, v] : report.meshes[0].stages.at(0).metrics) m[k] = v;
+  return m;
+}
+
 }  // namespace
 
 TEST_CASE("simplify(Mesh): two primitives with UV seams reach the target without cracks") {
@@ -295,17 +309,7 @@ TEST_CASE("stages: bad simplify/improve options are InvalidArgument before any w
 
 TEST_CASE("pipeline: simplify's error-bounded flips (flip_error_growth) through the stage") {
   const StageRegistry registry = StageRegistry::builtin();
-  auto run = [&](const std::string& step) {
-    Scene scene;
-    scene.meshes.push_back(fixtures::mesh(fixtures::icosphere(4), "sphere"));
-    PipelineSpec spec;
-    spec.steps.push_back(parse_step(step, registry));
-    const PipelineReport report = run_pipeline(scene, spec, registry, {.threads = 1});
-    REQUIRE(report.meshes.size() == 1);
-    std::map<std::string, double> m;
-    for (const auto& [k, v] : report.meshes[0].stages.at(0).metrics) m[k] = v;
-    return m;
-  };
+  auto run = [&](const std::string& step) { return sphere_stage_metrics(registry, step); };
   const auto flat = run("simplify:ratio=0.2,flip_angle=30");
   const auto bounded = run("simplify:ratio=0.2,flip_angle=30,flip_error_growth=1");
   CHECK(flat.at("decimation_error_relative") == -1.0);
@@ -319,17 +323,7 @@ TEST_CASE("pipeline: simplify's error-bounded flips (flip_error_growth) through 
 
 TEST_CASE("pipeline: simplify's crease refinement through the stage (inert without creases)") {
   const StageRegistry registry = StageRegistry::builtin();
-  auto run = [&](const std::string& step) {
-    Scene scene;
-    scene.meshes.push_back(fixtures::mesh(fixtures::icosphere(4), "sphere"));
-    PipelineSpec spec;
-    spec.steps.push_back(parse_step(step, registry));
-    const PipelineReport report = run_pipeline(scene, spec, registry, {.threads = 1});
-    REQUIRE(report.meshes.size() == 1);
-    std::map<std::string, double> m;
-    for (const auto& [k, v] : report.meshes[0].stages.at(0).metrics) m[k] = v;
-    return m;
-  };
+  auto run = [&](const std::string& step) { return sphere_stage_metrics(registry, step); };
   // a sphere has no crease: the pass finds nothing to split and changes nothing
   const auto off = run("simplify:ratio=0.2,flip_angle=30,flip_error_growth=1");
   const auto on =

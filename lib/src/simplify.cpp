@@ -545,15 +545,23 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
   // distances to it (flip_error_growth, crease_refine)
   const bool need_error = options.flip_angle > 0 && options.flip_error_growth > 0;
   const bool refine = options.crease_refine && mesh_faces > 0;
+  // the input's faces without repeated corners, built once for whoever needs them
+  std::optional<Triangles> proper_faces;
+  auto input_faces = [&]() -> const Triangles& {
+    if (!proper_faces) {
+      Triangles Fin(nf, 3);
+      Eigen::Index rows = 0;
+      for (Eigen::Index f = 0; f < nf; ++f)
+        if (F(f, 0) != F(f, 1) && F(f, 1) != F(f, 2) && F(f, 0) != F(f, 2))
+          Fin.row(rows++) = F.row(f);
+      Fin.conservativeResize(rows, 3);
+      proper_faces = std::move(Fin);
+    }
+    return *proper_faces;
+  };
   std::optional<ClosestPointTree> input_tree;
   if (need_error || refine) {
-    Triangles Fin(nf, 3);
-    Eigen::Index rows = 0;
-    for (Eigen::Index f = 0; f < nf; ++f)
-      if (F(f, 0) != F(f, 1) && F(f, 1) != F(f, 2) && F(f, 0) != F(f, 2))
-        Fin.row(rows++) = F.row(f);
-    Fin.conservativeResize(rows, 3);
-    input_tree.emplace(V, Fin);
+    input_tree.emplace(V, input_faces());
   }
   // every face's distance to the input, estimated from both sides: the input
   // vertices whose closest point lies on the face, and the face's centroid and
@@ -784,13 +792,7 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
   report.seconds = seconds_since(t0);
   if (options.measure_error && nf > 0 && !faces.empty()) {
     progress.report("simplify: measuring", 0.0);
-    Triangles Fin(nf, 3);
-    Eigen::Index rows = 0;
-    for (Eigen::Index f = 0; f < nf; ++f)
-      if (F(f, 0) != F(f, 1) && F(f, 1) != F(f, 2) && F(f, 0) != F(f, 2))
-        Fin.row(rows++) = F.row(f);
-    Fin.conservativeResize(rows, 3);
-    const TriMesh a = make_trimesh(V, Fin), b = make_trimesh(result.V, result.F);
+    const TriMesh a = make_trimesh(V, input_faces()), b = make_trimesh(result.V, result.F);
     if (a.n_faces() > 0 && b.n_faces() > 0) {
       // vertices, edge midpoints and centroids on both sides besides the random
       // samples: the largest distances of coarse triangles sit at those points
