@@ -39,6 +39,7 @@ add_library(fairmesh
   src/solver.cpp
   src/solver_backends.cpp
   src/solver_multigrid.cpp
+  src/solver_ordering.cpp
   src/stage_denoise.cpp
   src/stage_fit.cpp
   src/stage_subdivide.cpp

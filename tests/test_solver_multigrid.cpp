@@ -4,6 +4,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <vector>
 
 #include "fairmesh/error.hpp"
 #include "fairmesh/fair_subdivision.hpp"
@@ -189,4 +190,52 @@ TEST_CASE("multigrid hands strongly anisotropic systems to CHOLMOD") {
   const double diag = diagonal(c.positions);
   CHECK((mg.positions - direct.positions).rowwise().norm().maxCoeff() <= 1e-8 * diag);
   CHECK(mg.residual <= 1e-9);
+}
+
+TEST_CASE("the ordering computed on the coarser level gives CHOLMOD METIS's fill and solution") {
+  // SolverOptions::hierarchy_ordering: nested dissection of the next coarser
+  // level carried to the fine unknowns. Interpolate pins the cage vertices
+  // (their Laplacian rows still couple their neighbours); approximate adds one
+  // barycenter row per cage face (couplings the coarse mesh does not have; on
+  // the 6-face cube each covers a sixth of the mesh, a dense system either way).
+  struct Case {
+    Cage cage;
+    SubdivisionScheme scheme;
+    int levels;
+    std::vector<FairSubdivisionMode> modes;
+    double max_flops_ratio;  // measured: 1.01 / 0.88 on the icosphere, 1.37 on the cube
+  };
+  const Case cases[] = {
+      {bumpy_triangle_cage(),
+       SubdivisionScheme::loop,
+       4,
+       {FairSubdivisionMode::interpolate, FairSubdivisionMode::approximate},
+       1.15},
+      {creased_cube(), SubdivisionScheme::catmark, 6, {FairSubdivisionMode::interpolate}, 1.5}};
+  for (const auto& tc : cases) {
+    const SubdivisionResult r = subdivide(tc.cage, {.scheme = tc.scheme, .levels = tc.levels});
+    const double diag = diagonal(tc.cage.positions);
+    for (auto mode : tc.modes) {
+      CAPTURE(tc.cage.name);
+      CAPTURE(static_cast<int>(mode));
+      FairSubdivisionOptions o;
+      o.mode = mode;
+      o.solver.backend = SolverBackend::cholmod;
+      o.solver.hierarchy_ordering = false;
+      const auto fine = fair_subdivision(tc.cage, r, o);
+      o.solver.hierarchy_ordering = true;
+      const auto coarse = fair_subdivision(tc.cage, r, o);
+      const auto again = fair_subdivision(tc.cage, r, o);
+      REQUIRE(coarse.precompute.unknowns >= 20000);  // the size it is used from
+      // a different ordering: the factor's size changes, not by much
+      CHECK(coarse.precompute.nnz_factor != fine.precompute.nnz_factor);
+      CHECK(static_cast<double>(coarse.precompute.nnz_factor) <=
+            1.15 * static_cast<double>(fine.precompute.nnz_factor));
+      CHECK(coarse.precompute.factor_flops <= tc.max_flops_ratio * fine.precompute.factor_flops);
+      CHECK(coarse.residual <= 1e-10);
+      CHECK((coarse.positions - fine.positions).rowwise().norm().maxCoeff() <= 1e-9 * diag);
+      CHECK((again.positions - coarse.positions).cwiseAbs().maxCoeff() == 0.0);
+      CHECK(again.precompute.nnz_factor == coarse.precompute.nnz_factor);
+    }
+  }
 }

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <numeric>
 #include <string>
 
@@ -17,6 +18,10 @@
 namespace fairmesh {
 
 namespace {
+
+// From this many unknowns on, a problem with a refinement hierarchy is ordered
+// on its next coarser level.
+constexpr int refinement_ordering_min = 20000;
 
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) {
@@ -598,6 +603,18 @@ const PrecomputeReport& Optimizer::precompute(const Progress& progress) {
         chosen = SolverBackend::conjugate_gradient;
     }
   }
+  // With a refinement hierarchy, CHOLMOD's ordering is computed on the next
+  // coarser level (SolverOptions::hierarchy_ordering, refinement_constraints):
+  // METIS on the fine bi-Laplacian's 2-ring graph is most of the analysis.
+  auto hierarchy_ordering = [&s]() -> detail::ConstraintSets {
+    const SolverOptions& o = s.options;
+    if (o.ordering != Ordering::metis || !o.hierarchy_ordering || !o.hierarchy ||
+        o.hierarchy->prolongation.empty() || s.report.unknowns < refinement_ordering_min)
+      return {};
+    return [h = o.hierarchy, free_of = s.free_of, M = &s.M] {
+      return detail::refinement_constraints(h->prolongation.back(), free_of, *M);
+    };
+  };
   switch (chosen) {
     case SolverBackend::eigen_ldlt:
       s.backend = detail::make_eigen_ldlt_backend(s.options);
@@ -610,11 +627,12 @@ const PrecomputeReport& Optimizer::precompute(const Progress& progress) {
         throw InvalidArgument(
             "the multigrid solver needs a mesh hierarchy (SolverOptions::hierarchy)");
       s.backend = detail::make_multigrid_backend(
-          s.options, detail::reduce_hierarchy(*s.options.hierarchy, s.free_of));
+          s.options, detail::reduce_hierarchy(*s.options.hierarchy, s.free_of),
+          hierarchy_ordering());
       break;
     default:
       chosen = SolverBackend::cholmod;
-      s.backend = detail::make_cholmod_backend(s.options);
+      s.backend = detail::make_cholmod_backend(s.options, hierarchy_ordering());
       break;
   }
   s.report.backend = chosen;

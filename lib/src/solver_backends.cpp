@@ -3,7 +3,6 @@
 
 #include <cholmod.h>
 #include <dlfcn.h>
-#include <metis.h>
 
 #include <Eigen/SparseCholesky>
 #include <chrono>
@@ -46,7 +45,8 @@ using BlasThreadsGuard = CountedOverride<BlasSingleThreaded>;
 // ------------------------------------------------------------------ CHOLMOD
 class CholmodBackend final : public Backend {
  public:
-  explicit CholmodBackend(const SolverOptions& options) : options_(options) {
+  CholmodBackend(const SolverOptions& options, ConstraintSets constraints)
+      : options_(options), constraints_(std::move(constraints)) {
     cholmod_start(&common_);
     common_.print = 0;  // errors become exceptions, not stderr noise
     common_.error_handler = nullptr;
@@ -87,7 +87,16 @@ class CholmodBackend final : public Backend {
       static std::mutex analysis_mutex;
       std::lock_guard lock(analysis_mutex);
       std::vector<int> perm;
-      if (options_.ordering == Ordering::metis) perm = metis_ordering(M);
+      if (options_.ordering == Ordering::metis) {
+        const std::vector<int> constraints = constraints_ ? constraints_() : std::vector<int>{};
+        if (constraints.size() == static_cast<std::size_t>(M.rows())) {
+          perm.resize(constraints.size());
+          if (!cholmod_camd(&A, nullptr, 0, const_cast<int*>(constraints.data()), perm.data(),
+                            &common_))
+            perm.clear();
+        }
+        if (perm.empty()) perm = metis_ordering(M);
+      }
       if (!perm.empty()) {
         common_.method[0].ordering = CHOLMOD_GIVEN;
         factor_ = cholmod_analyze_p(&A, perm.data(), nullptr, 0, &common_);
@@ -156,36 +165,6 @@ class CholmodBackend final : public Backend {
     return A;
   }
 
-  // METIS nested dissection of M's graph (new -> old), called directly rather
-  // than through cholmod_analyze to set its options: one refinement pass per
-  // uncoarsening level instead of 10 orders fandisk's level-3 bi-Laplacian
-  // (157500 unknowns, 2.8M off-diagonals) with ~19 % less CPU time for 0.6 %
-  // more fill (1.4 % more factorization flops); METIS is ~80 % of CHOLMOD's
-  // analysis there. Empty when METIS fails: CHOLMOD's own ordering then runs.
-  static std::vector<int> metis_ordering(const SymmetricMatrix& M) {
-    const auto n = static_cast<idx_t>(M.rows());
-    if (n < 2) return {};
-    const int* outer = M.outerIndexPtr();
-    const int* inner = M.innerIndexPtr();
-    std::vector<idx_t> xadj(static_cast<std::size_t>(n) + 1, 0), adjncy;
-    adjncy.reserve(static_cast<std::size_t>(M.nonZeros()));
-    for (idx_t j = 0; j < n; ++j) {
-      for (int p = outer[j]; p < outer[j + 1]; ++p)
-        if (inner[p] != j) adjncy.push_back(inner[p]);
-      xadj[static_cast<std::size_t>(j) + 1] = static_cast<idx_t>(adjncy.size());
-    }
-    if (adjncy.empty()) return {};
-    idx_t options[METIS_NOPTIONS];
-    METIS_SetDefaultOptions(options);
-    options[METIS_OPTION_NITER] = 1;
-    std::vector<idx_t> perm(static_cast<std::size_t>(n)), iperm(static_cast<std::size_t>(n));
-    idx_t nv = n;
-    if (METIS_NodeND(&nv, xadj.data(), adjncy.data(), nullptr, options, perm.data(),
-                     iperm.data()) != METIS_OK)
-      return {};
-    return {perm.begin(), perm.end()};
-  }
-
   void numeric(cholmod_sparse& A, const Progress& progress) {
     auto t0 = Clock::now();
     progress.report("factorization", 0.0);
@@ -219,6 +198,7 @@ class CholmodBackend final : public Backend {
   }
 
   SolverOptions options_;
+  ConstraintSets constraints_;  // CAMD constraint sets replacing METIS on M
   cholmod_common common_{};
   cholmod_factor* factor_ = nullptr;
 };
@@ -524,8 +504,8 @@ bool set_blas_threads(int threads) {
   return true;
 }
 
-std::unique_ptr<Backend> make_cholmod_backend(const SolverOptions& o) {
-  return std::make_unique<CholmodBackend>(o);
+std::unique_ptr<Backend> make_cholmod_backend(const SolverOptions& o, ConstraintSets constraints) {
+  return std::make_unique<CholmodBackend>(o, std::move(constraints));
 }
 std::unique_ptr<Backend> make_eigen_ldlt_backend(const SolverOptions& o) {
   return std::make_unique<EigenLdltBackend>(o);

@@ -4,6 +4,7 @@
 // and solves M X = B for k right-hand sides.
 
 #include <Eigen/SparseCore>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -50,19 +51,39 @@ class Backend {
   BackendStats stats_;
 };
 
-std::unique_ptr<Backend> make_cholmod_backend(const SolverOptions& options);
+/// Computes CAMD constraint sets for the unknowns (one set per unknown, see
+/// refinement_constraints; empty: none). Called during the symbolic analysis,
+/// under the lock that keeps METIS calls one at a time.
+using ConstraintSets = std::function<std::vector<int>()>;
+
+/// `constraints`, when set and not empty, replace METIS on M as the ordering.
+std::unique_ptr<Backend> make_cholmod_backend(const SolverOptions& options,
+                                              ConstraintSets constraints = {});
 std::unique_ptr<Backend> make_eigen_ldlt_backend(const SolverOptions& options);
 std::unique_ptr<Backend> make_cg_backend(const SolverOptions& options);
 /// Multigrid-preconditioned CG; prolongations in unknown space, finest first
 /// (prolongations[0] is #unknowns by #unknowns of the next coarser level).
+/// direct_constraints: the ordering of the CHOLMOD fallback, in the
+/// numbering of the unknowns given to factor() (may be unset).
 std::unique_ptr<Backend> make_multigrid_backend(const SolverOptions& options,
-                                                std::vector<SparseMatrix> prolongations);
+                                                std::vector<SparseMatrix> prolongations,
+                                                ConstraintSets direct_constraints = {});
 /// The hierarchy's prolongations restricted to unknowns (free_of: vertex ->
 /// unknown or -1 for pinned, on the finest level), finest first; a coarse vertex
 /// is dropped when its image on the next level is pinned. Stops early when a
 /// level would not shrink the problem. Throws InvalidArgument on inconsistent sizes.
 std::vector<SparseMatrix> reduce_hierarchy(const MultigridHierarchy& hierarchy,
                                            const std::vector<int>& free_of);
+
+/// METIS nested dissection of M's graph (new -> old); empty when METIS fails.
+std::vector<int> metis_ordering(const SymmetricMatrix& M);
+/// CAMD constraint sets for the unknowns of a refined mesh (one per unknown;
+/// sets are eliminated in increasing order): a nested dissection computed on
+/// the next coarser level and carried to the fine unknowns. P: #fine by #coarse
+/// vertices (refinement weights), free_of: fine vertex -> unknown or -1. Empty
+/// when there is nothing to order.
+std::vector<int> refinement_constraints(const SparseMatrix& P, const std::vector<int>& free_of,
+                                        const SymmetricMatrix& M);
 
 /// Y = M X for a symmetric matrix with both triangles stored (parallel,
 /// deterministic).

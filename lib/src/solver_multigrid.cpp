@@ -332,8 +332,11 @@ struct Level {
 
 class MultigridBackend final : public Backend {
  public:
-  MultigridBackend(const SolverOptions& options, std::vector<SparseMatrix> prolongations)
-      : options_(options), prolongations_(std::move(prolongations)) {}
+  MultigridBackend(const SolverOptions& options, std::vector<SparseMatrix> prolongations,
+                   ConstraintSets direct_constraints)
+      : options_(options),
+        prolongations_(std::move(prolongations)),
+        direct_constraints_(std::move(direct_constraints)) {}
 
   void factor(const SymmetricMatrix& M, const Progress& progress) override { setup(M, progress); }
   void refactor(const SymmetricMatrix& M, const Progress& progress) override { setup(M, progress); }
@@ -480,7 +483,18 @@ class MultigridBackend final : public Backend {
   BackendSolve solve_direct(const Block& b, Eigen::MatrixXd& X, const Progress& progress,
                             int iterations, const std::string& warning) {
     if (!direct_) {
-      direct_ = make_cholmod_backend(options_);
+      // ordered as the Optimizer orders it, in this level's numbering
+      ConstraintSets constraints;
+      if (direct_constraints_)
+        constraints = [given = direct_constraints_, perm = perm_] {
+          const std::vector<int> sets = given();
+          if (sets.size() != perm.size()) return std::vector<int>{};
+          std::vector<int> out(sets.size());
+          for (std::size_t i = 0; i < perm.size(); ++i)
+            out[i] = sets[static_cast<std::size_t>(perm[i])];
+          return out;
+        };
+      direct_ = make_cholmod_backend(options_, std::move(constraints));
       direct_->factor(*levels_[0].A, progress);
       const BackendStats& ds = direct_->stats();
       stats_.analysis_seconds += ds.analysis_seconds;
@@ -613,6 +627,7 @@ class MultigridBackend final : public Backend {
 
   SolverOptions options_;
   std::vector<SparseMatrix> prolongations_;
+  ConstraintSets direct_constraints_;  // the fallback's ordering
   std::vector<Level> levels_;
   std::vector<int> perm_;  // finest level: new -> old unknown
   std::unique_ptr<Backend> coarse_;
@@ -677,8 +692,10 @@ std::vector<SparseMatrix> reduce_hierarchy(const MultigridHierarchy& h,
 }
 
 std::unique_ptr<Backend> make_multigrid_backend(const SolverOptions& options,
-                                                std::vector<SparseMatrix> prolongations) {
-  return std::make_unique<MultigridBackend>(options, std::move(prolongations));
+                                                std::vector<SparseMatrix> prolongations,
+                                                ConstraintSets direct_constraints) {
+  return std::make_unique<MultigridBackend>(options, std::move(prolongations),
+                                            std::move(direct_constraints));
 }
 
 }  // namespace fairmesh::detail

@@ -71,6 +71,12 @@ struct SolverOptions {
   /// automatic picks multigrid from `auto_multigrid_min` unknowns on.
   std::shared_ptr<const MultigridHierarchy> hierarchy;
   int auto_multigrid_min = 20000;
+  /// With a hierarchy and Ordering::metis, CHOLMOD's fill-reducing ordering is
+  /// a nested dissection of the next coarser level carried to the fine
+  /// unknowns (then ordered by CAMD within each part) instead of METIS on the
+  /// fine system: about the same fill (fandisk level 3: +2 % factor entries)
+  /// for a fifth of the analysis time. From 20000 unknowns on.
+  bool hierarchy_ordering = true;
   /// conjugate_gradient, multigrid: relative residual |A^T A x - A^T b| / |A^T b| to reach.
   double cg_tolerance = 1e-10;
   /// conjugate_gradient, multigrid: iteration limit (not converging is reported, not thrown).
