@@ -546,7 +546,10 @@ int main(int argc, char** argv) {
   int runs = 3, levels = 3, solve_levels = 3;
   bool solve_only = false;
   int solve_threads = 0;
-  std::vector<SolverBackend> solve_backends = {SolverBackend::automatic, SolverBackend::cholmod};
+  // backend, and whether CHOLMOD orders the fine system with METIS instead of
+  // the next coarser level (SolverOptions::hierarchy_ordering off)
+  std::vector<std::pair<SolverBackend, bool>> solve_backends = {{SolverBackend::automatic, false},
+                                                                {SolverBackend::cholmod, false}};
   std::string out = "docs/benchmarks/subdivision.md", data, only;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -571,13 +574,15 @@ int main(int argc, char** argv) {
       std::stringstream list(argv[++i]);
       for (std::string b; std::getline(list, b, ',');) {
         if (b == "automatic")
-          solve_backends.push_back(SolverBackend::automatic);
+          solve_backends.emplace_back(SolverBackend::automatic, false);
         else if (b == "cholmod")
-          solve_backends.push_back(SolverBackend::cholmod);
+          solve_backends.emplace_back(SolverBackend::cholmod, false);
+        else if (b == "cholmod-fine-metis")
+          solve_backends.emplace_back(SolverBackend::cholmod, true);
         else if (b == "multigrid")
-          solve_backends.push_back(SolverBackend::multigrid);
+          solve_backends.emplace_back(SolverBackend::multigrid, false);
         else if (b == "cg" || b == "conjugate_gradient")
-          solve_backends.push_back(SolverBackend::conjugate_gradient);
+          solve_backends.emplace_back(SolverBackend::conjugate_gradient, false);
         else {
           std::cerr << "unknown backend " << b << "\n";
           return 1;
@@ -593,8 +598,9 @@ int main(int argc, char** argv) {
                    "FILE is kept)\n"
                    "  --solve-only: regenerate only the refinement + solve section of FILE\n"
                    "  --threads N: solver threads of that table (0 = all)\n"
-                   "  --solve-backends LIST: comma-separated automatic, cholmod, multigrid, cg "
-                   "(default automatic,cholmod)\n";
+                   "  --solve-backends LIST: comma-separated automatic, cholmod, "
+                   "cholmod-fine-metis (METIS on the fine system instead of the coarser level's "
+                   "ordering), multigrid, cg (default automatic,cholmod)\n";
       return 1;
     }
   }
@@ -703,7 +709,7 @@ int main(int argc, char** argv) {
     for (auto fairness : {FairnessOperator::displacement, FairnessOperator::position})
       for (auto mode : {FairSubdivisionMode::interpolate, FairSubdivisionMode::approximate}) {
         Positions first;  // the first backend's result, what the others are compared with
-        for (SolverBackend backend : solve_backends) {
+        for (const auto& [backend, fine_metis] : solve_backends) {
           bool fell_back = false;
           Positions X;
           std::vector<double> refine, assembly, analysis, factor, solve, total;
@@ -718,6 +724,7 @@ int main(int argc, char** argv) {
             FairSubdivisionOptions fo{.mode = mode, .feature_sharpness = 1e9};
             fo.fairness = fairness;
             fo.solver.backend = backend;
+            fo.solver.hierarchy_ordering = !fine_metis;
             fo.solver.threads = solve_threads;
             FairSubdivisionSolver solver(c, rs, fo);
             pre = solver.precompute();
@@ -743,6 +750,7 @@ int main(int argc, char** argv) {
                       << " | " << fmt(median(assembly)) << " | " << fmt(median(analysis)) << " | "
                       << fmt(median(factor)) << " | " << fmt(median(solve)) << " | "
                       << fmt(median(total)) << " | " << to_string(pre.backend)
+                      << (fine_metis ? " (METIS on the fine system)" : "")
                       << (fell_back ? " (gave way to cholmod)" : "") << " | " << iterations << " | "
                       << std::scientific << std::setprecision(1) << residual << " | "
                       << (first.rows() ? (X - first).rowwise().norm().maxCoeff() / cage_diag : 0.0)
@@ -752,7 +760,8 @@ int main(int argc, char** argv) {
                     << " level " << solve_levels << " " << to_string(pre.backend) << ": refine "
                     << median(refine) << " s, analysis " << median(analysis) << " s, factor "
                     << median(factor) << " s, solve " << median(solve) << " s, total "
-                    << median(total) << " s, " << iterations << " iterations\n";
+                    << median(total) << " s, " << iterations << " iterations"
+                    << (fine_metis ? " (METIS on the fine system)" : "") << "\n";
         }
       }
   }
@@ -773,7 +782,10 @@ int main(int argc, char** argv) {
          "average convergence rate and that of the last 3 iterations predicted more than 60 "
          "iterations, so the system was factored directly; the factorization is then in *total* "
          "only); *max diff*: largest distance to the first backend's solution over the "
-         "cage's bounding-box diagonal. Medians of the runs; solver threads: "
+         "cage's bounding-box diagonal. CHOLMOD's fill-reducing ordering is a nested dissection "
+         "of the next coarser refinement level carried to the fine unknowns "
+         "(`SolverOptions::hierarchy_ordering`, the default), or METIS on the fine system where "
+         "the row says so. Medians of the runs; solver threads: "
       << (solve_threads > 0 ? std::to_string(solve_threads) : std::string("all"))
       << ". *automatic* is the default (multigrid from 20000 unknowns when the refinement "
          "hierarchy is known). Issue #6 target: level-3 refinement and interpolate solve of a "
