@@ -611,8 +611,8 @@ const PrecomputeReport& Optimizer::precompute(const Progress& progress) {
     if (o.ordering != Ordering::metis || !o.hierarchy_ordering || !o.hierarchy ||
         o.hierarchy->prolongation.empty() || s.report.unknowns < refinement_ordering_min)
       return {};
-    return [h = o.hierarchy, free_of = s.free_of, M = &s.M] {
-      return detail::refinement_constraints(h->prolongation.back(), free_of, *M);
+    return [h = o.hierarchy, free_of = s.free_of, outer = &s.a_outer, unknown = &s.a_free] {
+      return detail::refinement_constraints(h->prolongation.back(), free_of, {*outer, *unknown});
     };
   };
   switch (chosen) {

@@ -77,13 +77,21 @@ std::vector<SparseMatrix> reduce_hierarchy(const MultigridHierarchy& hierarchy,
 
 /// METIS nested dissection of M's graph (new -> old); empty when METIS fails.
 std::vector<int> metis_ordering(const SymmetricMatrix& M);
+/// The unknowns of each row of the least-squares system A (CSR: row r's
+/// entries are outer[r] .. outer[r + 1]; unknown -1 for a pinned vertex).
+struct RowPattern {
+  const std::vector<std::size_t>& outer;
+  const std::vector<int>& unknown;
+};
+
 /// CAMD constraint sets for the unknowns of a refined mesh (one per unknown;
 /// sets are eliminated in increasing order): a nested dissection computed on
-/// the next coarser level and carried to the fine unknowns. P: #fine by #coarse
-/// vertices (refinement weights), free_of: fine vertex -> unknown or -1. Empty
-/// when there is nothing to order.
+/// the next coarser level and carried to the fine unknowns. P: #fine by
+/// #coarse vertices (refinement weights), free_of: fine vertex -> unknown or
+/// -1, rows: the system's rows (for couplings the coarse mesh does not have).
+/// Empty when there is nothing to order.
 std::vector<int> refinement_constraints(const SparseMatrix& P, const std::vector<int>& free_of,
-                                        const SymmetricMatrix& M);
+                                        const RowPattern& rows);
 
 /// Y = M X for a symmetric matrix with both triangles stored (parallel,
 /// deterministic).

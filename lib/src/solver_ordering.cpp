@@ -200,7 +200,7 @@ class RefinementDissection {
 }  // namespace
 
 std::vector<int> refinement_constraints(const SparseMatrix& P, const std::vector<int>& free_of,
-                                        const SymmetricMatrix& M) {
+                                        const RowPattern& rows) {
   const auto nv = static_cast<std::size_t>(P.rows());
   const auto nc = static_cast<std::size_t>(P.cols());
   if (free_of.size() != nv || nc < 2) return {};
@@ -249,34 +249,51 @@ std::vector<int> refinement_constraints(const SparseMatrix& P, const std::vector
     std::sort(nb.begin(), nb.end());
     nb.erase(std::unique(nb.begin(), nb.end()), nb.end());
   }
-  // Couplings of M the coarse mesh does not explain (rows over many vertices,
-  // e.g. one barycenter row per cage face): unknowns whose parents neither
-  // coincide nor are neighbours make their parents neighbours.
-  if (M.rows() == static_cast<Eigen::Index>(nf)) {
+  // Rows the coarse mesh does not explain (rows over many vertices, e.g. one
+  // barycenter row per cage face): a row with two unknowns whose parents
+  // neither coincide nor are neighbours makes the parents of all its unknowns
+  // mutual neighbours (M couples every pair of a row's unknowns).
+  {
     auto neighbours = [&](int a, int b) {
       const auto& nb = adjacent[static_cast<std::size_t>(a)];
       return std::binary_search(nb.begin(), nb.end(), b);
     };
-    std::vector<std::pair<int, int>> added;
-    for (std::size_t u = 0; u < nf; ++u)
-      for (int q = M.outerIndexPtr()[u]; q < M.outerIndexPtr()[u + 1]; ++q) {
-        const auto v = static_cast<std::size_t>(M.innerIndexPtr()[q]);
-        if (v <= u) continue;
-        bool explained = false;
-        for (std::size_t a = parent_begin[u]; a < parent_begin[u + 1] && !explained; ++a)
-          for (std::size_t b = parent_begin[v]; b < parent_begin[v + 1] && !explained; ++b)
-            explained = parents[a] == parents[b] || neighbours(parents[a], parents[b]);
-        if (explained) continue;
-        for (std::size_t a = parent_begin[u]; a < parent_begin[u + 1]; ++a)
-          for (std::size_t b = parent_begin[v]; b < parent_begin[v + 1]; ++b)
-            added.emplace_back(parents[a], parents[b]);
-      }
-    for (const auto& [a, b] : added) {
-      adjacent[static_cast<std::size_t>(a)].push_back(b);
-      adjacent[static_cast<std::size_t>(b)].push_back(a);
+    auto explained = [&](std::size_t u, std::size_t v) {
+      for (std::size_t a = parent_begin[u]; a < parent_begin[u + 1]; ++a)
+        for (std::size_t b = parent_begin[v]; b < parent_begin[v + 1]; ++b)
+          if (parents[a] == parents[b] || neighbours(parents[a], parents[b])) return true;
+      return false;
+    };
+    std::vector<std::vector<int>> added(nc);
+    std::vector<int> terms, ps;
+    bool any = false;
+    for (std::size_t r = 0; r + 1 < rows.outer.size(); ++r) {
+      terms.clear();
+      for (std::size_t q = rows.outer[r]; q < rows.outer[r + 1]; ++q)
+        if (rows.unknown[q] >= 0 && static_cast<std::size_t>(rows.unknown[q]) < nf)
+          terms.push_back(rows.unknown[q]);
+      bool local = true;
+      for (std::size_t i = 0; i < terms.size() && local; ++i)
+        for (std::size_t j = i + 1; j < terms.size() && local; ++j)
+          local = explained(static_cast<std::size_t>(terms[i]), static_cast<std::size_t>(terms[j]));
+      if (local) continue;
+      ps.clear();
+      for (int t : terms)
+        for (std::size_t a = parent_begin[static_cast<std::size_t>(t)];
+             a < parent_begin[static_cast<std::size_t>(t) + 1]; ++a)
+          ps.push_back(parents[a]);
+      std::sort(ps.begin(), ps.end());
+      ps.erase(std::unique(ps.begin(), ps.end()), ps.end());
+      for (int a : ps)
+        for (int b : ps)
+          if (a != b) added[static_cast<std::size_t>(a)].push_back(b);
+      any = true;
     }
-    if (!added.empty())
-      for (auto& nb : adjacent) {
+    if (any)
+      for (std::size_t c = 0; c < nc; ++c) {
+        auto& nb = adjacent[c];
+        nb.insert(nb.end(), added[c].begin(), added[c].end());
+        std::vector<int>().swap(added[c]);
         std::sort(nb.begin(), nb.end());
         nb.erase(std::unique(nb.begin(), nb.end()), nb.end());
       }
