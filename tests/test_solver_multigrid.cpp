@@ -239,3 +239,29 @@ TEST_CASE("the ordering computed on the coarser level gives CHOLMOD METIS's fill
     }
   }
 }
+
+TEST_CASE("automatic backend solves strongly coupled subdivision systems directly") {
+  // The bumpy icosphere stretched 12x along x: long thin triangles, whose
+  // signed cotangent weights couple neighbours strongly; point Gauss-Seidel
+  // does not smooth that, and the V-cycle gives way to CHOLMOD when forced.
+  Cage c = bumpy_triangle_cage();
+  c.positions.col(0) *= 12.0;
+  const SubdivisionResult r = subdivide(c, {.scheme = SubdivisionScheme::loop, .levels = 4});
+  FairSubdivisionOptions o;
+  const auto automatic = fair_subdivision(c, r, o);
+  CHECK(automatic.precompute.backend == SolverBackend::cholmod);
+  CHECK(automatic.residual <= 1e-10);
+  o.solver.backend = SolverBackend::multigrid;
+  const auto forced = fair_subdivision(c, r, o);
+  CHECK(forced.precompute.backend == SolverBackend::multigrid);
+  bool gave_way = false;
+  for (const auto& w : forced.warnings)
+    gave_way = gave_way || w.find("solved with CHOLMOD") != std::string::npos;
+  CHECK(gave_way);
+  // with the share allowed, automatic tries multigrid again
+  o.solver.backend = SolverBackend::automatic;
+  o.solver.auto_multigrid_max_strong = 1.0;
+  CHECK(fair_subdivision(c, r, o).precompute.backend == SolverBackend::multigrid);
+  o.solver.auto_multigrid_max_strong = -1.0;
+  CHECK_THROWS_AS(fair_subdivision(c, r, o), InvalidArgument);
+}

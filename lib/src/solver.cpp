@@ -167,6 +167,23 @@ struct Optimizer::Impl {
 };
 
 namespace {
+// Share of the unknowns j of M with a coupling |m_ij| / sqrt(m_ii m_jj) above
+// 0.5 to some other unknown i.
+double strong_coupling_share(const detail::SymmetricMatrix& M) {
+  const Eigen::Index n = M.rows();
+  if (n == 0) return 0.0;
+  Eigen::VectorXd d(n);
+  for (Eigen::Index j = 0; j < n; ++j) d(j) = M.coeff(j, j);
+  std::size_t strong = 0;
+  for (Eigen::Index j = 0; j < n; ++j) {
+    bool s = false;
+    for (detail::SymmetricMatrix::InnerIterator it(M, j); it && !s; ++it)
+      s = it.row() != j && it.value() * it.value() > 0.25 * d(j) * d(it.row());
+    strong += s ? 1 : 0;
+  }
+  return static_cast<double>(strong) / static_cast<double>(n);
+}
+
 std::size_t expected_rows(const Problem& p) {
   return static_cast<std::size_t>(p.vertex_count) + p.vertices.size() + p.faces.size() +
          p.edges.size() + p.rings.size() + p.rows.size();
@@ -518,6 +535,9 @@ Optimizer::Optimizer(Problem problem, SolverOptions options) : impl_(std::make_u
   validate(problem);
   if (options.cg_tolerance <= 0 || !std::isfinite(options.cg_tolerance))
     throw InvalidArgument("solver: cg_tolerance must be positive");
+  if (!(options.auto_multigrid_max_strong >= 0.0) ||
+      !std::isfinite(options.auto_multigrid_max_strong))
+    throw InvalidArgument("solver: auto_multigrid_max_strong must be a finite share >= 0");
   if (options.cg_max_iterations < 1)
     throw InvalidArgument("solver: cg_max_iterations must be at least 1");
   if (options.threads < 0)
@@ -583,8 +603,17 @@ const PrecomputeReport& Optimizer::precompute(const Progress& progress) {
   // Backend choice.
   SolverBackend chosen = s.options.backend;
   if (chosen == SolverBackend::automatic && s.options.hierarchy &&
-      s.report.unknowns >= s.options.auto_multigrid_min)
+      s.report.unknowns >= s.options.auto_multigrid_min) {
     chosen = SolverBackend::multigrid;
+    // Point Gauss-Seidel cannot smooth the error between strongly coupled
+    // unknowns (long thin triangles under signed cotangent weights): where
+    // many unknowns have such a coupling, the V-cycle converges too slowly and
+    // gives way to CHOLMOD after its setup and 5-12 iterations, so the direct
+    // solve goes first (when it is in the direct range).
+    if (s.report.unknowns <= s.options.auto_direct_limit &&
+        strong_coupling_share(s.M) > s.options.auto_multigrid_max_strong)
+      chosen = SolverBackend::cholmod;
+  }
   if (chosen == SolverBackend::automatic) {
     chosen = SolverBackend::cholmod;
     if (s.report.unknowns > s.options.auto_direct_limit) {

@@ -71,6 +71,15 @@ struct SolverOptions {
   /// automatic picks multigrid from `auto_multigrid_min` unknowns on.
   std::shared_ptr<const MultigridHierarchy> hierarchy;
   int auto_multigrid_min = 20000;
+  /// automatic, with a hierarchy: largest share of unknowns with a coupling
+  /// |m_ij| / sqrt(m_ii m_jj) above 0.5 for which multigrid is tried; beyond it
+  /// (and up to `auto_direct_limit` unknowns) CHOLMOD solves directly. Point
+  /// Gauss-Seidel does not smooth such strongly coupled pairs: level-3
+  /// displacement systems of QEM-simplified 5k cages (shares: fandisk 0.37,
+  /// bunny 0.48, armadillo 0.45) gave way to CHOLMOD after 5-12 iterations; the
+  /// quad sphere's (0.13) and every position-operator system (0) converge in
+  /// 11-18.
+  double auto_multigrid_max_strong = 0.25;
   /// With a hierarchy and Ordering::metis, CHOLMOD's fill-reducing ordering is
   /// a nested dissection of the next coarser level carried to the fine
   /// unknowns (then ordered by CAMD within each part) instead of METIS on the
