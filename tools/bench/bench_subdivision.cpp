@@ -750,6 +750,7 @@ int main(int argc, char** argv) {
                       << " | " << fmt(median(assembly)) << " | " << fmt(median(analysis)) << " | "
                       << fmt(median(factor)) << " | " << fmt(median(solve)) << " | "
                       << fmt(median(total)) << " | " << to_string(pre.backend)
+                      << (backend == SolverBackend::automatic ? " (automatic)" : "")
                       << (fine_metis ? " (METIS on the fine system)" : "")
                       << (fell_back ? " (gave way to cholmod)" : "") << " | " << iterations << " | "
                       << std::scientific << std::setprecision(1) << residual << " | "
@@ -788,7 +789,9 @@ int main(int argc, char** argv) {
          "the row says so. Medians of the runs; solver threads: "
       << (solve_threads > 0 ? std::to_string(solve_threads) : std::string("all"))
       << ". *automatic* is the default (multigrid from 20000 unknowns when the refinement "
-         "hierarchy is known). Issue #6 target: level-3 refinement and interpolate solve of a "
+         "hierarchy is known, unless more than a quarter of the unknowns are strongly coupled, "
+         "`SolverOptions::auto_multigrid_max_strong`; *backend* shows the one it chose). Issue "
+         "#6 target: level-3 refinement and interpolate solve of a "
          "5k-face cage in under 2 s.\n\n"
       << solve_table.str() << "\n";
   const std::string solve_section = solve_doc.str();
