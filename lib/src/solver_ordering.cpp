@@ -207,22 +207,28 @@ std::vector<int> refinement_constraints(const SparseMatrix& P, const std::vector
   std::size_t nf = 0;
   for (int u : free_of) nf = std::max(nf, static_cast<std::size_t>(u + 1));
   if (nf < 2) return {};
-  // Each fine unknown's parents: the coarse vertices of its largest refinement
+  // Each fine vertex's parents: the coarse vertices of its largest refinement
   // weights (a vertex point: the vertex it moves; an edge point: the edge's two
-  // ends; a face point: the face's corners).
-  std::vector<std::size_t> parent_begin(nf + 1, 0);
-  std::vector<std::vector<int>> of(nf);
+  // ends; a face point: the face's corners). The coarse graph, pinned vertices
+  // included (their Laplacian rows still couple their neighbours): parents of
+  // one fine vertex are neighbours (the coarse mesh's edges and its polygons'
+  // diagonals).
+  std::vector<std::vector<int>> of(nf), adjacent(nc);
+  std::vector<int> ps;
   for (std::size_t v = 0; v < nv; ++v) {
-    const int u = free_of[v];
-    if (u < 0) continue;
+    ps.clear();
     double top = 0.0;
     for (SparseMatrix::InnerIterator it(P, static_cast<Eigen::Index>(v)); it; ++it)
       top = std::max(top, std::abs(it.value()));
     if (top > 0.0)
       for (SparseMatrix::InnerIterator it(P, static_cast<Eigen::Index>(v)); it; ++it)
-        if (std::abs(it.value()) >= 0.99 * top)
-          of[static_cast<std::size_t>(u)].push_back(static_cast<int>(it.col()));
+        if (std::abs(it.value()) >= 0.99 * top) ps.push_back(static_cast<int>(it.col()));
+    for (int a : ps)
+      for (int b : ps)
+        if (a != b) adjacent[static_cast<std::size_t>(a)].push_back(b);
+    if (free_of[v] >= 0) of[static_cast<std::size_t>(free_of[v])] = ps;
   }
+  std::vector<std::size_t> parent_begin(nf + 1, 0);
   std::vector<int> parents;
   parents.reserve(nf * 2);
   for (std::size_t u = 0; u < nf; ++u) {
@@ -230,21 +236,6 @@ std::vector<int> refinement_constraints(const SparseMatrix& P, const std::vector
     parent_begin[u + 1] = parents.size();
   }
   of.clear();
-  // The coarse graph, pinned vertices included (their Laplacian rows still
-  // couple their neighbours): parents of one fine vertex are neighbours (the
-  // coarse mesh's edges and its polygons' diagonals).
-  std::vector<std::vector<int>> adjacent(nc);
-  for (std::size_t v = 0; v < nv; ++v) {
-    std::vector<int> ps;
-    double top = 0.0;
-    for (SparseMatrix::InnerIterator it(P, static_cast<Eigen::Index>(v)); it; ++it)
-      top = std::max(top, std::abs(it.value()));
-    for (SparseMatrix::InnerIterator it(P, static_cast<Eigen::Index>(v)); it; ++it)
-      if (top > 0.0 && std::abs(it.value()) >= 0.99 * top) ps.push_back(static_cast<int>(it.col()));
-    for (int a : ps)
-      for (int b : ps)
-        if (a != b) adjacent[static_cast<std::size_t>(a)].push_back(b);
-  }
   for (auto& nb : adjacent) {
     std::sort(nb.begin(), nb.end());
     nb.erase(std::unique(nb.begin(), nb.end()), nb.end());
