@@ -35,6 +35,7 @@ add_library(fairmesh
   src/scene.cpp
   src/simplify.cpp
   src/simplify_mesh.cpp
+  src/simplify_remesh.cpp
   src/vertex_normals.cpp
   src/solver.cpp
   src/solver_backends.cpp

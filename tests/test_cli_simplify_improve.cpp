@@ -172,12 +172,37 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
   for (const auto& name : {"NORMAL", "TEXCOORD_0"})
     CHECK(c_out.meshes[0].primitives[0].find(name) != nullptr);
 
+  // the remeshing on the same asset: the seams' attributes survive, the face
+  // count is the target's, the distance stays near the decimation's
+  r = run_cli("-q simplify " + q(suzanne) + " " + q(dir / "m.glb") + " --faces " +
+              std::to_string(n / 4) + " --min-angle 15 --max-valence 8 --remesh 5 --report " +
+              q(dir / "m.json"));
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  const auto m_report = nlohmann::json::parse(fixtures::read_text(dir / "m.json"));
+  r = run_cli("-q simplify " + q(suzanne) + " " + q(dir / "m0.glb") + " --faces " +
+              std::to_string(n / 4) + " --min-angle 15 --max-valence 8 --report " +
+              q(dir / "m0.json"));
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  const auto m0_report = nlohmann::json::parse(fixtures::read_text(dir / "m0.json"));
+  MESSAGE("suzanne remeshing: " << metric(m_report, 0, 0, "remesh_moves") << " moves, "
+                                << metric(m_report, 0, 0, "remesh_splits") << " splits, H "
+                                << metric(m0_report, 0, 0, "hausdorff_relative") << " -> "
+                                << metric(m_report, 0, 0, "hausdorff_relative"));
+  CHECK(metric(m_report, 0, 0, "remesh_moves") > 0);
+  CHECK(metric(m_report, 0, 0, "output_faces") == metric(m0_report, 0, 0, "output_faces"));
+  CHECK(metric(m_report, 0, 0, "hausdorff_relative") <=
+        1.1 * metric(m0_report, 0, 0, "hausdorff_relative"));
+  const Scene m_out = read_scene(dir / "m.glb");
+  for (const auto& name : {"NORMAL", "TEXCOORD_0"})
+    CHECK(m_out.meshes[0].primitives[0].find(name) != nullptr);
+
   // usage errors: exit 1, one line, no output file
   for (const std::string bad :
        {"--ratio 0", "--ratio 1.5", "--ratio -1", "--faces 0", "", "--ratio 0.5 --faces 10",
         "--ratio 0.5 --lock-border --no-lock-border", "--ratio 0.5 --max-normal-deviation 0",
         "--ratio 0.5 --improve --shape round", "--ratio 0.5 --flip-angle 90",
-        "--ratio 0.5 --flip-angle -1", "--ratio 0.5 --crease-refine --crease-angle 0"}) {
+        "--ratio 0.5 --flip-angle -1", "--ratio 0.5 --crease-refine --crease-angle 0",
+        "--ratio 0.5 --remesh -1", "--ratio 0.5 --remesh 1000"}) {
     CAPTURE(bad);
     r = run_cli("simplify " + q(suzanne) + " " + q(dir / "bad.glb") + " " + bad);
     CHECK(r.code == 1);

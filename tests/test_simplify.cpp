@@ -460,3 +460,189 @@ TEST_CASE("simplify: crease refinement keeps creases, corners, the face count an
   bad.crease_aspect = 1;
   CHECK_THROWS_AS(validate(bad), InvalidArgument);
 }
+
+namespace {
+
+// Corners of a face that lie on the input's closest face with a reversed or
+// tilted normal (folds), and faces whose corners are not input vertices at
+// their input positions.
+struct RemeshChecks {
+  int not_input = 0, folded = 0;
+};
+RemeshChecks remesh_checks(const VF& in, const SimplifyResult& r, double min_dot) {
+  RemeshChecks c;
+  for (Eigen::Index i = 0; i < r.V.rows(); ++i)
+    if ((r.V.row(i) - in.V.row(r.vertex_origin[static_cast<std::size_t>(i)])).norm() != 0.0)
+      ++c.not_input;
+  for (Eigen::Index f = 0; f < r.F.rows(); ++f) {
+    const int src = r.face_origin[static_cast<std::size_t>(f)];
+    if (face_normal(r.V, r.F, f).dot(face_normal(in.V, in.F, src)) < min_dot) ++c.folded;
+  }
+  return c;
+}
+
+}  // namespace
+
+TEST_CASE("simplify: remeshing over the input vertices evens the triangles, keeps the seams") {
+  // the wavy grid with a UV seam along x = 0.5 (as above) and locked borders
+  const VF g = wavy_grid(40);
+  const auto nv = static_cast<int>(g.V.rows());
+  Triangles W(g.F.rows(), 3);
+  for (Eigen::Index f = 0; f < g.F.rows(); ++f) {
+    const double cx = (g.V(g.F(f, 0), 0) + g.V(g.F(f, 1), 0) + g.V(g.F(f, 2), 0)) / 3.0;
+    for (int k = 0; k < 3; ++k) {
+      const int v = g.F(f, k);
+      W(f, k) = (g.V(v, 0) == 0.5 && cx > 0.5) ? v + nv : v;
+    }
+  }
+  std::set<int> border;
+  for (Eigen::Index i = 0; i < g.V.rows(); ++i) {
+    const double x = g.V(i, 0), y = g.V(i, 1);
+    if (x == 0 || y == 0 || x == 1 || y == 1) border.insert(static_cast<int>(i));
+  }
+  // (the locked border holds 160 of the vertices: 5% would leave nothing to remesh)
+  for (double ratio : {0.2, 0.3}) {
+    CAPTURE(ratio);
+    SimplifyOptions o{.ratio = ratio, .min_angle = 15, .max_valence = 8};
+    const SimplifyResult off = simplify(g.V, g.F, o, {.corner_wedges = W});
+    o.remesh_iterations = 5;
+    const SimplifyResult on = simplify(g.V, g.F, o, {.corner_wedges = W});
+    const TriangleQuality q_off = triangle_quality(make_trimesh(off.V, off.F)),
+                          q_on = triangle_quality(make_trimesh(on.V, on.F));
+    MESSAGE("wavy grid " << ratio << ": " << on.report.remesh_splits << " splits, "
+                         << on.report.remesh_collapses << " collapses, " << on.report.remesh_flips
+                         << " flips, " << on.report.remesh_moves << " moves; <30 "
+                         << q_off.share_below_30 << " -> " << q_on.share_below_30 << ", RR "
+                         << q_off.radius_ratio_mean << " -> " << q_on.radius_ratio_mean << ", H "
+                         << off.report.hausdorff_relative << " -> "
+                         << on.report.hausdorff_relative);
+    CHECK(on.report.remesh_moves > 0);
+    // the face count: the target (or, when the decimation stopped short, no more)
+    CHECK(on.report.output_faces <= off.report.output_faces);
+    CHECK((on.report.output_faces == off.report.output_faces || !off.report.target_reached));
+    // measured: <30 0.494 -> 0.189, RR 0.697 -> 0.822 at 20%
+    CHECK(q_on.radius_ratio_mean >= q_off.radius_ratio_mean + 0.05);
+    CHECK(q_on.share_below_30 <= 0.6 * q_off.share_below_30);
+    CHECK(on.report.hausdorff_relative <= 1.1 * off.report.hausdorff_relative + 1e-9);
+    const RemeshChecks c = remesh_checks(g, on, 0.0);
+    CHECK(c.not_input == 0);
+    CHECK(c.folded == 0);
+    CHECK(euler_characteristic(on.F, on.V.rows()) == 1);
+    // the borders are locked: every border vertex is still there
+    std::set<int> kept(on.vertex_origin.begin(), on.vertex_origin.end());
+    for (int v : border) CHECK(kept.count(v) == 1);
+    // the seam: no face straddles it, and every corner carries its own side's wedge
+    int straddle = 0, wrong_wedge = 0, seam_kept = 0;
+    for (Eigen::Index i = 0; i < on.V.rows(); ++i) seam_kept += on.V(i, 0) == 0.5 ? 1 : 0;
+    for (Eigen::Index f = 0; f < on.F.rows(); ++f) {
+      double lo = 1, hi = 0, cx = 0;
+      for (int k = 0; k < 3; ++k) {
+        const double x = on.V(on.F(f, k), 0);
+        lo = std::min(lo, x);
+        hi = std::max(hi, x);
+        cx += x / 3.0;
+      }
+      if (!(hi <= 0.5 || lo >= 0.5)) ++straddle;
+      for (int k = 0; k < 3; ++k) {
+        const int original = on.vertex_origin[static_cast<std::size_t>(on.F(f, k))];
+        const bool on_seam = on.V(on.F(f, k), 0) == 0.5;
+        if (on.corner_wedges(f, k) != (on_seam && cx > 0.5 ? original + nv : original))
+          ++wrong_wedge;
+      }
+    }
+    CHECK(seam_kept >= 2);
+    CHECK(straddle == 0);
+    CHECK(wrong_wedge == 0);
+  }
+  SimplifyOptions bad;
+  bad.remesh_iterations = -1;
+  CHECK_THROWS_AS(validate(bad), InvalidArgument);
+  bad.remesh_iterations = 101;
+  CHECK_THROWS_AS(validate(bad), InvalidArgument);
+}
+
+TEST_CASE("simplify: remeshing keeps creases, crease corners and the crease seams of a CAD part") {
+  const VF b = matrices(test::beveled_box(24, Eigen::Vector3d(2.0, 1.0, 0.5), 4.0 / 24));
+  // a wedge id per face plane, so every crease is also an attribute seam
+  std::vector<Eigen::Vector3d> planes;
+  std::vector<int> plane(static_cast<std::size_t>(b.F.rows()));
+  for (Eigen::Index f = 0; f < b.F.rows(); ++f) {
+    const Eigen::Vector3d n = face_normal(b.V, b.F, f);
+    int k = 0;
+    while (k < static_cast<int>(planes.size()) &&
+           planes[static_cast<std::size_t>(k)].dot(n) < 0.999)
+      ++k;
+    if (k == static_cast<int>(planes.size())) planes.push_back(n);
+    plane[static_cast<std::size_t>(f)] = k;
+  }
+  for (bool seams : {false, true}) {
+    SimplifyConstraints c;
+    if (seams) {
+      c.corner_wedges.resize(b.F.rows(), 3);
+      for (Eigen::Index f = 0; f < b.F.rows(); ++f)
+        for (int k = 0; k < 3; ++k)
+          c.corner_wedges(f, k) = b.F(f, k) * 256 + plane[static_cast<std::size_t>(f)];
+    }
+    for (double ratio : {0.05, 0.2}) {
+      CAPTURE(seams);
+      CAPTURE(ratio);
+      SimplifyOptions o{.ratio = ratio, .min_angle = 15, .max_valence = 8, .flip_angle = 30};
+      o.flip_error_growth = 1;
+      o.crease_refine = true;
+      o.crease_angle = 40;
+      const SimplifyResult off = simplify(b.V, b.F, o, c);
+      o.remesh_iterations = 5;
+      const SimplifyResult on = simplify(b.V, b.F, o, c);
+      const TriangleQuality q_off = triangle_quality(make_trimesh(off.V, off.F)),
+                            q_on = triangle_quality(make_trimesh(on.V, on.F));
+      MESSAGE("beveled box " << ratio << std::string(seams ? " (seams)" : "") << ": "
+                             << on.report.remesh_splits << " splits, " << on.report.remesh_collapses
+                             << " collapses, " << on.report.remesh_flips << " flips, "
+                             << on.report.remesh_moves << " moves; <30 " << q_off.share_below_30
+                             << " -> " << q_on.share_below_30 << ", RR " << q_off.radius_ratio_mean
+                             << " -> " << q_on.radius_ratio_mean << ", H "
+                             << off.report.hausdorff_relative << " -> "
+                             << on.report.hausdorff_relative);
+      CHECK(on.report.output_faces <= off.report.output_faces);
+      CHECK((on.report.output_faces == off.report.output_faces || !off.report.target_reached));
+      // measured: RR +0.03..0.15, <30 0.77x..0.35x
+      CHECK(q_on.radius_ratio_mean >= q_off.radius_ratio_mean + 0.02);
+      CHECK(q_on.share_below_30 <= 0.9 * q_off.share_below_30);
+      CHECK(on.report.hausdorff_relative <= 1.1 * off.report.hausdorff_relative + 1e-9);
+      // no face folds; with the seams (or no error to spend: the faces of the
+      // 20% mesh are all in the box's planes) every face stays in its plane
+      const bool in_plane = seams || off.report.hausdorff_relative < 1e-9;
+      const RemeshChecks k = remesh_checks(b, on, in_plane ? 0.999 : 0.5);
+      CHECK(k.not_input == 0);
+      CHECK(k.folded == 0);
+      CHECK(euler_characteristic(on.F, on.V.rows()) == 2);
+      // the crease corners of the decimated mesh are all still there
+      std::set<int> kept_off(off.vertex_origin.begin(), off.vertex_origin.end()),
+          kept_on(on.vertex_origin.begin(), on.vertex_origin.end());
+      int lost = 0;
+      for (int v : kept_off) {
+        int planes_at_v = 0;
+        std::set<int> seen;
+        for (Eigen::Index f = 0; f < b.F.rows(); ++f)
+          for (int j = 0; j < 3; ++j)
+            if (b.F(f, j) == v && seen.insert(plane[static_cast<std::size_t>(f)]).second)
+              ++planes_at_v;
+        if (planes_at_v >= 3 && kept_on.count(v) == 0) ++lost;
+      }
+      CHECK(lost == 0);
+      if (seams) {
+        int wrong_wedge = 0;
+        for (Eigen::Index f = 0; f < on.F.rows(); ++f) {
+          const int src = on.face_origin[static_cast<std::size_t>(f)];
+          for (int j = 0; j < 3; ++j) {
+            const int w = on.corner_wedges(f, j);
+            if (w / 256 != on.vertex_origin[static_cast<std::size_t>(on.F(f, j))] ||
+                w % 256 != plane[static_cast<std::size_t>(src)])
+              ++wrong_wedge;
+          }
+        }
+        CHECK(wrong_wedge == 0);
+      }
+    }
+  }
+}

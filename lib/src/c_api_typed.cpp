@@ -120,6 +120,7 @@ const TypedStage& simplify_table() {
           FM_CHOICE(T, normals, "normals", (Names{"auto", "keep", "recompute"}),
                     (Names{"FM_NORMALS_AUTO", "FM_NORMALS_KEEP", "FM_NORMALS_RECOMPUTE"})),
           FM_FIELD(T, normal_angle, number),
+          FM_FIELD(T, remesh_iterations, int32),
       }};
   return t;
 }

@@ -18,10 +18,74 @@
 #include "fairmesh/error.hpp"
 #include "fairmesh/metrics.hpp"
 #include "openmesh_quiet.hpp"
+#include "simplify_internal.hpp"
 
 namespace fairmesh {
 
+namespace detail {
+
+// Smallest angle of triangle (p, q, r), radians (0 for degenerate ones).
+double smallest_angle(const TriMesh::Point& p, const TriMesh::Point& q, const TriMesh::Point& r) {
+  const TriMesh::Point c[3] = {p, q, r};
+  double best = M_PI;
+  for (int k = 0; k < 3; ++k) {
+    const auto u = c[(k + 1) % 3] - c[k], v = c[(k + 2) % 3] - c[k];
+    const double s = OpenMesh::cross(u, v).norm();
+    if (!(s > 0)) return 0.0;
+    best = std::min(best, std::atan2(s, OpenMesh::dot(u, v)));
+  }
+  return best;
+}
+
+// The input vertices strictly between a and c on an input crease chain from a
+// to c (through vertices of crease degree 2 only, at most max_length long), in
+// order from a; empty when there is none.
+std::vector<int> crease_path(const std::vector<std::vector<int>>& nbrs, const Positions& V, int a,
+                             int c, double max_length) {
+  for (int first : nbrs[static_cast<std::size_t>(a)]) {
+    std::vector<int> path;
+    int prev = a, cur = first;
+    double length = (V.row(a) - V.row(first)).norm();
+    bool ok = true;
+    while (cur != c) {
+      const auto& n = nbrs[static_cast<std::size_t>(cur)];
+      if (n.size() != 2 || length > max_length) {
+        ok = false;
+        break;
+      }
+      path.push_back(cur);
+      const int next = n[0] == prev ? n[1] : n[0];
+      length += (V.row(cur) - V.row(next)).norm();
+      prev = cur;
+      cur = next;
+    }
+    if (ok && !path.empty()) return path;
+  }
+  return {};
+}
+
+// Largest distance to the input of a few points of triangle (a, b, c): its
+// centroid and edge midpoints (its corners are input vertices).
+double triangle_error(const ClosestPointTree& input, const TriMesh::Point& a,
+                      const TriMesh::Point& b, const TriMesh::Point& c) {
+  const Eigen::Vector3d p(a[0], a[1], a[2]), q(b[0], b[1], b[2]), r(c[0], c[1], c[2]);
+  double e = 0;
+  for (const Eigen::Vector3d& x :
+       {Eigen::Vector3d((p + q + r) / 3.0), Eigen::Vector3d(0.5 * (p + q)),
+        Eigen::Vector3d(0.5 * (q + r)), Eigen::Vector3d(0.5 * (r + p))}) {
+    const ClosestPoint cp = input.closest(x);
+    if (cp.found()) e = std::max(e, cp.distance());
+  }
+  return e;
+}
+
+}  // namespace detail
+
 namespace {
+
+using detail::crease_path;
+using detail::smallest_angle;
+using detail::triangle_error;
 
 using Clock = std::chrono::steady_clock;
 
@@ -46,19 +110,6 @@ class ProgressObserver : public OpenMesh::Decimater::Observer {
   const Progress& progress_;
   std::size_t expected_;
 };
-
-// Smallest angle of triangle (p, q, r), radians (0 for degenerate ones).
-double smallest_angle(const TriMesh::Point& p, const TriMesh::Point& q, const TriMesh::Point& r) {
-  const TriMesh::Point c[3] = {p, q, r};
-  double best = M_PI;
-  for (int k = 0; k < 3; ++k) {
-    const auto u = c[(k + 1) % 3] - c[k], v = c[(k + 2) % 3] - c[k];
-    const double s = OpenMesh::cross(u, v).norm();
-    if (!(s > 0)) return 0.0;
-    best = std::min(best, std::atan2(s, OpenMesh::dot(u, v)));
-  }
-  return best;
-}
 
 // Edge-flip post-pass (SimplifyOptions::flip_angle): flips interior, non-seam
 // edges between faces whose normals differ by at most `max_angle` (so never
@@ -176,48 +227,6 @@ std::vector<std::vector<int>> crease_graph(const TriMesh& m, double angle_deg) {
     nbrs[static_cast<std::size_t>(b)].push_back(a);
   }
   return nbrs;
-}
-
-// The input vertices strictly between a and c on an input crease chain from a
-// to c (through vertices of crease degree 2 only, at most max_length long), in
-// order from a; empty when there is none.
-std::vector<int> crease_path(const std::vector<std::vector<int>>& nbrs, const Positions& V, int a,
-                             int c, double max_length) {
-  for (int first : nbrs[static_cast<std::size_t>(a)]) {
-    std::vector<int> path;
-    int prev = a, cur = first;
-    double length = (V.row(a) - V.row(first)).norm();
-    bool ok = true;
-    while (cur != c) {
-      const auto& n = nbrs[static_cast<std::size_t>(cur)];
-      if (n.size() != 2 || length > max_length) {
-        ok = false;
-        break;
-      }
-      path.push_back(cur);
-      const int next = n[0] == prev ? n[1] : n[0];
-      length += (V.row(cur) - V.row(next)).norm();
-      prev = cur;
-      cur = next;
-    }
-    if (ok && !path.empty()) return path;
-  }
-  return {};
-}
-
-// Largest distance to the input of a few points of triangle (a, b, c): its
-// centroid and edge midpoints (its corners are input vertices).
-double triangle_error(const ClosestPointTree& input, const TriMesh::Point& a,
-                      const TriMesh::Point& b, const TriMesh::Point& c) {
-  const Eigen::Vector3d p(a[0], a[1], a[2]), q(b[0], b[1], b[2]), r(c[0], c[1], c[2]);
-  double e = 0;
-  for (const Eigen::Vector3d& x :
-       {Eigen::Vector3d((p + q + r) / 3.0), Eigen::Vector3d(0.5 * (p + q)),
-        Eigen::Vector3d(0.5 * (q + r)), Eigen::Vector3d(0.5 * (r + p))}) {
-    const ClosestPoint cp = input.closest(x);
-    if (cp.found()) e = std::max(e, cp.distance());
-  }
-  return e;
 }
 
 // What crease_refine needs of the input besides the TriMesh.
@@ -415,6 +424,9 @@ void validate(const SimplifyOptions& o) {
     throw InvalidArgument("simplify: normal_angle must be in [0, 180] degrees");
   if (!(o.seam_quadric_weight >= 0.0 && std::isfinite(o.seam_quadric_weight)))
     throw InvalidArgument("simplify: seam_quadric_weight must be >= 0");
+  if (o.remesh_iterations < 0 || o.remesh_iterations > 100)
+    throw InvalidArgument("simplify: remesh_iterations must be in [0, 100], got " +
+                          std::to_string(o.remesh_iterations));
 }
 
 SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOptions& options,
@@ -545,6 +557,7 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
   // distances to it (flip_error_growth, crease_refine)
   const bool need_error = options.flip_angle > 0 && options.flip_error_growth > 0;
   const bool refine = options.crease_refine && mesh_faces > 0;
+  const bool remesh = options.remesh_iterations > 0 && mesh_faces > 0;
   // the input's faces without repeated corners, built once for whoever needs them
   std::optional<Triangles> proper_faces;
   auto input_faces = [&]() -> const Triangles& {
@@ -560,7 +573,7 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
     return *proper_faces;
   };
   std::optional<ClosestPointTree> input_tree;
-  if (need_error || refine) {
+  if (need_error || refine || remesh) {
     input_tree.emplace(V, input_faces());
   }
   // every face's distance to the input, estimated from both sides: the input
@@ -601,15 +614,29 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
     return error;
   };
   std::vector<std::vector<int>> crease, vertex_faces;
-  if (refine) {
+  std::vector<char> movable;  // input vertices the remeshing may insert or move to
+  if (refine || remesh) {
     crease = crease_graph(m, options.crease_angle);
-    if (has_wedges) {
+    if (has_wedges || remesh) {
       vertex_faces.resize(static_cast<std::size_t>(nv));
       for (Eigen::Index f = 0; f < nf; ++f)
         for (int k = 0; k < 3; ++k)
           vertex_faces[static_cast<std::size_t>(F(f, k))].push_back(static_cast<int>(f));
     }
+    if (remesh) {
+      // unconstrained (one wedge, one group), unlocked, off borders and creases
+      movable.assign(static_cast<std::size_t>(nv), 0);
+      for (auto v : m.vertices()) {
+        const auto i = static_cast<std::size_t>(v.idx());
+        movable[i] = used[i] && !m.status(v).locked() && !m.property(state.user_locked, v) &&
+                     !m.is_boundary(v) && m.property(state.degree, v) == 0 && crease[i].empty() &&
+                     !m.is_isolated(v);
+      }
+    }
   }
+  // origin[v]: the input vertex TriMesh vertex v stands for (the remeshing moves some)
+  std::vector<int> origin(static_cast<std::size_t>(nv));
+  for (Eigen::Index i = 0; i < nv; ++i) origin[static_cast<std::size_t>(i)] = static_cast<int>(i);
   std::vector<double> error;  // per face, when estimated
 
   std::size_t collapses = 0;
@@ -649,7 +676,7 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
     decimater.set_observer(nullptr);
     progress.check();
     progress.report("simplify", 1.0);
-    if (need_error || refine) {
+    if (need_error || refine || remesh) {
       error = estimate_errors();
       report.decimation_error = *std::max_element(error.begin(), error.end());
     }
@@ -727,6 +754,29 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
         }
       if (need_error) error = estimate_errors();
     }
+    if (remesh) {
+      // --- remeshing over the input vertices at the same face count
+      std::size_t live = 0;
+      for (auto f : m.faces()) live += m.status(f).deleted() ? 0 : 1;
+      const std::size_t remesh_goal = options.target == SimplifyTarget::error ? live : goal;
+      const detail::RemeshInput in{
+          V, F, has_wedges ? &constraints.corner_wedges : nullptr,
+          state.has_groups ? &constraints.face_groups : nullptr, crease, vertex_faces, movable,
+          *input_tree,
+          // at least flip_tolerance: a decimation at
+          // zero error leaves only rounding to spend
+          std::max(report.decimation_error, options.flip_tolerance * report.diagonal),
+          std::cos(options.crease_angle * M_PI / 180.0), options.crease_aspect,
+          options.max_normal_deviation, options.max_valence};
+      const detail::RemeshStats st = detail::remesh_over_input(
+          m, state, in, vh, origin, face_input, remesh_goal, options.remesh_iterations, progress);
+      report.remesh_splits = st.splits;
+      report.remesh_collapses = st.collapses;
+      report.remesh_flips = st.flips;
+      report.remesh_moves = st.moves;
+      collapses += st.collapses;
+      if (need_error) error = estimate_errors();
+    }
     m.release_face_normals();
   }
   report.collapses = collapses;
@@ -752,7 +802,7 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
     std::array<int, 3> w{-1, -1, -1};
     int k = 0;
     for (auto v : m.fv_range(f)) {
-      tri[k] = v.idx();
+      tri[k] = origin[static_cast<std::size_t>(v.idx())];
       if (has_wedges) w[k] = detail::wedge_of(m, state, f, v);
       ++k;
     }

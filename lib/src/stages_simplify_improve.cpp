@@ -72,6 +72,10 @@ class SimplifyStage : public Stage {
     r.metric("crease_splits", static_cast<double>(s.crease_splits));
     r.metric("normals_recomputed", s.normals_recomputed ? 1.0 : 0.0);
     r.metric("crease_collapses", static_cast<double>(s.crease_collapses));
+    r.metric("remesh_splits", static_cast<double>(s.remesh_splits));
+    r.metric("remesh_collapses", static_cast<double>(s.remesh_collapses));
+    r.metric("remesh_flips", static_cast<double>(s.remesh_flips));
+    r.metric("remesh_moves", static_cast<double>(s.remesh_moves));
     r.metric("decimation_error_relative",
              s.decimation_error >= 0 && s.diagonal > 0 ? s.decimation_error / s.diagonal : -1.0);
     r.metric("locked_vertices", static_cast<double>(s.locked_vertices));
@@ -189,6 +193,10 @@ StageInfo simplify_stage_info() {
       spec("crease_aspect", OptionType::number,
            "crease_refine splits crease edges longer than this times their triangles' height", 2.0,
            1.0, std::numeric_limits<double>::infinity(), true),
+      spec("remesh_iterations", OptionType::integer,
+           "remesh over the input vertices toward even edges at the same face count "
+           "(iterations, 0 = off)",
+           0LL, 0.0, 100.0),
       spec("normals", OptionType::choice,
            "NORMAL streams: keep (seams), recompute (rebuilt, hard above normal_angle, TANGENT "
            "dropped), auto (recompute flat-shaded input as flat)",
@@ -211,6 +219,7 @@ StageInfo simplify_stage_info() {
     s.crease_refine = flag(o, "crease_refine");
     s.crease_angle = number(o, "crease_angle");
     s.crease_aspect = number(o, "crease_aspect");
+    s.remesh_iterations = static_cast<int>(integer(o, "remesh_iterations"));
     const std::string normals = text(o, "normals");
     s.normals = normals == "keep"        ? NormalHandling::keep
                 : normals == "recompute" ? NormalHandling::recompute

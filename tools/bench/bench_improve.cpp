@@ -170,6 +170,13 @@ int main(int argc, char** argv) {
         .flip_angle = 30,
         .flip_error_growth = 1,
         .crease_refine = true}},
+      {"QEM + guards + error-bounded flips + crease refinement + remeshing (remesh_iterations 5)",
+       {.min_angle = 15,
+        .max_valence = 8,
+        .flip_angle = 30,
+        .flip_error_growth = 1,
+        .crease_refine = true,
+        .remesh_iterations = 5}},
   };
   if (!only.empty())  // --config: only the configurations whose name contains one of them
     std::erase_if(configs, [&](const Config& c) {
@@ -300,7 +307,10 @@ int main(int argc, char** argv) {
                   << ri.q.share_below_30 << ", rr " << rs.q.radius_ratio_mean << " -> "
                   << ri.q.radius_ratio_mean << ", H x" << ri.h_ratio << ", flips " << s.report.flips
                   << ", crease splits " << s.report.crease_splits << " / collapses "
-                  << s.report.crease_collapses << " / flips " << s.report.crease_flips << "\n";
+                  << s.report.crease_collapses << " / flips " << s.report.crease_flips
+                  << ", remesh splits " << s.report.remesh_splits << " / collapses "
+                  << s.report.remesh_collapses << " / flips " << s.report.remesh_flips
+                  << " / moves " << s.report.remesh_moves << "\n";
       }
   }
 
@@ -313,10 +323,11 @@ int main(int argc, char** argv) {
   md << " (meshes: ";
   for (std::size_t i = 0; i < meshes.size(); ++i) md << (i ? ", " : "") << meshes[i].string();
   md << ").\n\n"
-     << "Each mesh is simplified to 5% and 20% of its faces with `simplify()` (five "
+     << "Each mesh is simplified to 5% and 20% of its faces with `simplify()` (six "
         "configurations of the simplifier: plain QEM, with its quality guards, with the guards "
         "plus the flat-region edge flips, with the guards plus the error-bounded flips that "
-        "also reach curved faces, and with those plus the crease refinement `crease_refine`), "
+        "also reach curved faces, with those plus the crease refinement `crease_refine`, and "
+        "with those plus the remeshing over the input vertices `remesh_iterations`), "
         "then `improve()` runs with its defaults and the original mesh "
         "as the "
         "reference. "

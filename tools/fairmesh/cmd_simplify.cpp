@@ -21,7 +21,7 @@ struct SimplifyArgs {
   StageCommand command;  ///< files and the shared options
   std::optional<double> ratio, error, max_normal_deviation, min_angle, flip_angle,
       flip_error_growth, crease_angle;
-  std::optional<long long> faces, max_valence;
+  std::optional<long long> faces, max_valence, remesh;
   bool lock_border = false, no_lock_border = false, ignore_seams = false, improve = false,
        crease_refine = false;
   ImproveArgs improve_args;
@@ -54,6 +54,7 @@ int run_simplify(const SimplifyArgs& a, const GlobalFlags& flags) {
   if (a.flip_error_growth) so["flip_error_growth"] = *a.flip_error_growth;
   if (a.crease_refine) so["crease_refine"] = true;
   if (a.crease_angle) so["crease_angle"] = *a.crease_angle;
+  if (a.remesh) so["remesh_iterations"] = *a.remesh;
   // --normals / --normal-angle (ImproveArgs) apply to both stages
   if (a.improve_args.normals) so["normals"] = *a.improve_args.normals;
   if (a.improve_args.normal_angle) so["normal_angle"] = *a.improve_args.normal_angle;
@@ -108,6 +109,9 @@ void add_simplify_command(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--crease-angle", a->crease_angle,
                   "Dihedral angle above which an edge is a crease for --crease-refine, degrees "
                   "(default 45)");
+  sub->add_option("--remesh", a->remesh,
+                  "Remesh over the input vertices toward even edges at the same face count, "
+                  "within the decimation's error: iterations (default 0 = off; CAD meshes: 5)");
   sub->add_flag("--improve", a->improve,
                 "Improve the triangles afterwards (see `fairmesh improve --help`)");
   a->improve_args.add_to(sub);

@@ -741,6 +741,9 @@ typedef struct fm_simplify_options {
   int32_t normals;             /**< fm_normal_handling [AUTO] */
   double normal_angle;         /**< normals = RECOMPUTE: hard-edge angle between face normals,
                                     degrees, in [0, 180] (0 = flat) [30] */
+  int32_t remesh_iterations;   /**< remesh over the input vertices toward even edges at the same
+                                    face count, within the decimation's error: iterations, in
+                                    [0, 100] (0 = off) [0] */
 } fm_simplify_options;
 FM_API fm_status fm_simplify_options_init(fm_simplify_options* options, size_t struct_size);
 static inline void fm_simplify_options_default(fm_simplify_options* options) {

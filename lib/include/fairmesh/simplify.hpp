@@ -135,6 +135,25 @@ struct SimplifyOptions {
   /// two faces of an edge get separate normals (0 = flat shading, 180 =
   /// smooth everywhere). automatic recomputes flat input as flat.
   double normal_angle = 30.0;
+  /// Remeshing after the decimation (and crease_refine), iterations (0 = off,
+  /// e.g. 5): the decimated mesh is remeshed toward edges of one length at the
+  /// same face count (Botsch & Kobbelt's incremental remeshing: split edges
+  /// longer than 4/3 of it, collapse those shorter than 4/5, flip toward
+  /// valence 6 (4 on crease chains), relax every free vertex tangentially),
+  /// with every vertex still an input vertex: a split inserts the unused input
+  /// vertex nearest the edge's middle (on a crease, one of the input crease
+  /// chain between its ends), the relaxation moves a vertex to the unused input
+  /// vertex nearest its one-ring's centroid, and collapses are halfedge
+  /// collapses with the rules above. Every operation keeps its new faces
+  /// within the decimation's own estimated error of the input (see
+  /// flip_error_growth) and folds no face beyond max_normal_deviation; seams,
+  /// borders, locks and crease corners are never touched. Quadric
+  /// simplification leaves CAD surfaces with long anisotropic triangles and
+  /// crease vertices spaced by its collapse order, which no vertex placement
+  /// (improve) can turn into well-shaped ones; this redistributes the vertices
+  /// within the same error. With the error target, the face count the
+  /// decimation reached is kept.
+  int remesh_iterations = 0;
   /// Measure the two-sided Hausdorff distance of the result to the input
   /// (surface sampling; costs about as much as the decimation).
   bool measure_error = true;
@@ -151,6 +170,8 @@ struct SimplifyReport {
   /// to the target (also counted in collapses), flat flips between the splits
   /// (not counted in flips).
   std::size_t crease_splits = 0, crease_collapses = 0, crease_flips = 0;
+  /// remesh_iterations: splits, collapses, flips and vertex moves of the remeshing.
+  std::size_t remesh_splits = 0, remesh_collapses = 0, remesh_flips = 0, remesh_moves = 0;
   /// Surface motion allowed to the flips (absolute; 0 when flip_angle is off).
   double flip_bound = 0;
   /// The decimation's own error estimated before the flips (absolute; the
