@@ -202,7 +202,8 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
         "--ratio 0.5 --lock-border --no-lock-border", "--ratio 0.5 --max-normal-deviation 0",
         "--ratio 0.5 --improve --shape round", "--ratio 0.5 --flip-angle 90",
         "--ratio 0.5 --flip-angle -1", "--ratio 0.5 --crease-refine --crease-angle 0",
-        "--ratio 0.5 --remesh -1", "--ratio 0.5 --remesh 1000"}) {
+        "--ratio 0.5 --remesh -1", "--ratio 0.5 --remesh 1000",
+        "--ratio 0.5 --remesh 5 --remesh-error-growth 0"}) {
     CAPTURE(bad);
     r = run_cli("simplify " + q(suzanne) + " " + q(dir / "bad.glb") + " " + bad);
     CHECK(r.code == 1);

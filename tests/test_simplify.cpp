@@ -1,6 +1,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <limits>
 #include <map>
 #include <set>
 
@@ -554,11 +555,35 @@ TEST_CASE("simplify: remeshing over the input vertices evens the triangles, keep
     CHECK(straddle == 0);
     CHECK(wrong_wedge == 0);
   }
+  {
+    // more error to spend (remesh_error_growth) where the bound binds (QEM
+    // triangulates a cylinder with long triangles along its axis): rounder
+    // triangles, the distance within the larger bound
+    const VF cyl = matrices(test::capped_cylinder(0.5, 2.0, 96, 48, 8));
+    SimplifyOptions o{.ratio = 0.1, .min_angle = 15, .max_valence = 8};
+    const SimplifyResult off = simplify(cyl.V, cyl.F, o);
+    o.remesh_iterations = 5;
+    const SimplifyResult one = simplify(cyl.V, cyl.F, o);
+    o.remesh_error_growth = 3;
+    const SimplifyResult three = simplify(cyl.V, cyl.F, o);
+    const double rr1 = triangle_quality(make_trimesh(one.V, one.F)).radius_ratio_mean,
+                 rr3 = triangle_quality(make_trimesh(three.V, three.F)).radius_ratio_mean;
+    MESSAGE("cylinder 0.1, remesh_error_growth 1 -> 3: RR "
+            << rr1 << " -> " << rr3 << ", H " << one.report.hausdorff_relative << " -> "
+            << three.report.hausdorff_relative);
+    CHECK(rr3 >= rr1 + 0.02);  // measured 0.800 -> 0.841
+    CHECK(three.report.hausdorff_relative <= 3.3 * off.report.hausdorff_relative);
+  }
   SimplifyOptions bad;
   bad.remesh_iterations = -1;
   CHECK_THROWS_AS(validate(bad), InvalidArgument);
   bad.remesh_iterations = 101;
   CHECK_THROWS_AS(validate(bad), InvalidArgument);
+  bad = {};
+  for (double g : {0.0, -1.0, std::numeric_limits<double>::infinity()}) {
+    bad.remesh_error_growth = g;
+    CHECK_THROWS_AS(validate(bad), InvalidArgument);
+  }
 }
 
 TEST_CASE("simplify: remeshing keeps creases, crease corners and the crease seams of a CAD part") {

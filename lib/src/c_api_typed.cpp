@@ -121,6 +121,7 @@ const TypedStage& simplify_table() {
                     (Names{"FM_NORMALS_AUTO", "FM_NORMALS_KEEP", "FM_NORMALS_RECOMPUTE"})),
           FM_FIELD(T, normal_angle, number),
           FM_FIELD(T, remesh_iterations, int32),
+          FM_FIELD(T, remesh_error_growth, number),
       }};
   return t;
 }

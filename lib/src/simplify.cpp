@@ -424,6 +424,8 @@ void validate(const SimplifyOptions& o) {
     throw InvalidArgument("simplify: normal_angle must be in [0, 180] degrees");
   if (!(o.seam_quadric_weight >= 0.0 && std::isfinite(o.seam_quadric_weight)))
     throw InvalidArgument("simplify: seam_quadric_weight must be >= 0");
+  if (!(o.remesh_error_growth > 0.0 && std::isfinite(o.remesh_error_growth)))
+    throw InvalidArgument("simplify: remesh_error_growth must be > 0");
   if (o.remesh_iterations < 0 || o.remesh_iterations > 100)
     throw InvalidArgument("simplify: remesh_iterations must be in [0, 100], got " +
                           std::to_string(o.remesh_iterations));
@@ -759,15 +761,16 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
       std::size_t live = 0;
       for (auto f : m.faces()) live += m.status(f).deleted() ? 0 : 1;
       const std::size_t remesh_goal = options.target == SimplifyTarget::error ? live : goal;
-      const detail::RemeshInput in{
-          V, F, has_wedges ? &constraints.corner_wedges : nullptr,
-          state.has_groups ? &constraints.face_groups : nullptr, crease, vertex_faces, movable,
-          *input_tree,
-          // at least flip_tolerance: a decimation at
-          // zero error leaves only rounding to spend
-          std::max(report.decimation_error, options.flip_tolerance * report.diagonal),
-          std::cos(options.crease_angle * M_PI / 180.0), options.crease_aspect,
-          options.max_normal_deviation, options.max_valence};
+      const detail::RemeshInput in{V, F, has_wedges ? &constraints.corner_wedges : nullptr,
+                                   state.has_groups ? &constraints.face_groups : nullptr, crease,
+                                   vertex_faces, movable, *input_tree,
+                                   // at least flip_tolerance: a decimation at
+                                   // zero error leaves only rounding to spend
+                                   std::max(options.remesh_error_growth * report.decimation_error,
+                                            options.flip_tolerance * report.diagonal),
+                                   std::cos(options.crease_angle * M_PI / 180.0),
+                                   options.crease_aspect, options.max_normal_deviation,
+                                   options.max_valence};
       const detail::RemeshStats st = detail::remesh_over_input(
           m, state, in, vh, origin, face_input, remesh_goal, options.remesh_iterations, progress);
       report.remesh_splits = st.splits;

@@ -197,6 +197,9 @@ StageInfo simplify_stage_info() {
            "remesh over the input vertices toward even edges at the same face count "
            "(iterations, 0 = off)",
            0LL, 0.0, 100.0),
+      spec("remesh_error_growth", OptionType::number,
+           "remeshing: multiple of the decimation's own estimated error its faces stay within", 1.0,
+           0.0, std::numeric_limits<double>::infinity(), true),
       spec("normals", OptionType::choice,
            "NORMAL streams: keep (seams), recompute (rebuilt, hard above normal_angle, TANGENT "
            "dropped), auto (recompute flat-shaded input as flat)",
@@ -220,6 +223,7 @@ StageInfo simplify_stage_info() {
     s.crease_angle = number(o, "crease_angle");
     s.crease_aspect = number(o, "crease_aspect");
     s.remesh_iterations = static_cast<int>(integer(o, "remesh_iterations"));
+    s.remesh_error_growth = number(o, "remesh_error_growth");
     const std::string normals = text(o, "normals");
     s.normals = normals == "keep"        ? NormalHandling::keep
                 : normals == "recompute" ? NormalHandling::recompute

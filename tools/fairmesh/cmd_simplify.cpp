@@ -20,7 +20,7 @@ namespace {
 struct SimplifyArgs {
   StageCommand command;  ///< files and the shared options
   std::optional<double> ratio, error, max_normal_deviation, min_angle, flip_angle,
-      flip_error_growth, crease_angle;
+      flip_error_growth, crease_angle, remesh_error_growth;
   std::optional<long long> faces, max_valence, remesh;
   bool lock_border = false, no_lock_border = false, ignore_seams = false, improve = false,
        crease_refine = false;
@@ -55,6 +55,7 @@ int run_simplify(const SimplifyArgs& a, const GlobalFlags& flags) {
   if (a.crease_refine) so["crease_refine"] = true;
   if (a.crease_angle) so["crease_angle"] = *a.crease_angle;
   if (a.remesh) so["remesh_iterations"] = *a.remesh;
+  if (a.remesh_error_growth) so["remesh_error_growth"] = *a.remesh_error_growth;
   // --normals / --normal-angle (ImproveArgs) apply to both stages
   if (a.improve_args.normals) so["normals"] = *a.improve_args.normals;
   if (a.improve_args.normal_angle) so["normal_angle"] = *a.improve_args.normal_angle;
@@ -112,6 +113,9 @@ void add_simplify_command(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--remesh", a->remesh,
                   "Remesh over the input vertices toward even edges at the same face count, "
                   "within the decimation's error: iterations (default 0 = off; CAD meshes: 5)");
+  sub->add_option("--remesh-error-growth", a->remesh_error_growth,
+                  "Multiple of the decimation's own error the remeshing may use (default 1; more "
+                  "trades distance for rounder triangles on curved CAD faces)");
   sub->add_flag("--improve", a->improve,
                 "Improve the triangles afterwards (see `fairmesh improve --help`)");
   a->improve_args.add_to(sub);

@@ -744,6 +744,8 @@ typedef struct fm_simplify_options {
   int32_t remesh_iterations;   /**< remesh over the input vertices toward even edges at the same
                                     face count, within the decimation's error: iterations, in
                                     [0, 100] (0 = off) [0] */
+  double remesh_error_growth;  /**< remeshing: multiple of the decimation's own estimated error
+                                    its faces stay within, > 0 [1] */
 } fm_simplify_options;
 FM_API fm_status fm_simplify_options_init(fm_simplify_options* options, size_t struct_size);
 static inline void fm_simplify_options_default(fm_simplify_options* options) {

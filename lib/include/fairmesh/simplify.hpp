@@ -154,6 +154,13 @@ struct SimplifyOptions {
   /// within the same error. With the error target, the face count the
   /// decimation reached is kept.
   int remesh_iterations = 0;
+  /// How far the remeshing may move the surface: the multiple of the
+  /// decimation's own estimated error (> 0) its faces must stay within, both
+  /// ways. 1 keeps the distance where the decimation left it; more trades
+  /// distance for rounder triangles where the bound binds (curved CAD faces,
+  /// which quadric simplification triangulates anisotropically because that
+  /// approximates them best).
+  double remesh_error_growth = 1.0;
   /// Measure the two-sided Hausdorff distance of the result to the input
   /// (surface sampling; costs about as much as the decimation).
   bool measure_error = true;
