@@ -777,6 +777,12 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
       report.remesh_collapses = st.collapses;
       report.remesh_flips = st.flips;
       report.remesh_moves = st.moves;
+      std::size_t after = 0;
+      for (auto f : m.faces()) after += m.status(f).deleted() ? 0 : 1;
+      if (after + 2 < remesh_goal)
+        report.warnings.push_back("remeshing ended " + std::to_string(remesh_goal - after) +
+                                  " faces under the target (no edge could be split back within "
+                                  "the error bound and the guards)");
       collapses += st.collapses;
       if (need_error) error = estimate_errors();
     }

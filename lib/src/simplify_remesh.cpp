@@ -47,9 +47,22 @@ bool unit_normal(const Point& a, const Point& b, const Point& c, Point& n) {
   return true;
 }
 
-/// Priority module of the remesher's collapses: shortest edge first, only
-/// edges shorter than `short_len` whose collapse makes no edge longer than
-/// `long_len` (Botsch & Kobbelt's rule).
+/// Target edge length of the remeshing at every input vertex; an edge's target
+/// is the mean of its ends' (through origin: the input vertex each TriMesh
+/// vertex stands for).
+struct Sizing {
+  const std::vector<int>* origin = nullptr;
+  std::vector<double> size;
+  [[nodiscard]] double at(TriMesh::VertexHandle a, TriMesh::VertexHandle b) const {
+    return 0.5 * (size[static_cast<std::size_t>((*origin)[static_cast<std::size_t>(a.idx())])] +
+                  size[static_cast<std::size_t>((*origin)[static_cast<std::size_t>(b.idx())])]);
+  }
+};
+
+/// Priority module of the remesher's collapses: shortest edge (relative to
+/// its target) first, only edges shorter than `short_len` times their target
+/// whose collapse makes no edge longer than `long_len` times its target
+/// (Botsch & Kobbelt's rule).
 template <class MeshT>
 class ModEdgeLengthT : public OpenMesh::Decimater::ModBaseT<MeshT> {
  public:
@@ -57,21 +70,24 @@ class ModEdgeLengthT : public OpenMesh::Decimater::ModBaseT<MeshT> {
 
   explicit ModEdgeLengthT(MeshT& mesh) : Base(mesh, false) {}
 
-  void set_lengths(double short_len, double long_len) {
+  void set_lengths(const Sizing* sizing, double short_len, double long_len) {
+    sizing_ = sizing;
     short_ = short_len;
     long_ = long_len;
   }
 
   float collapse_priority(const CollapseInfo& ci) override {
-    const double len = (ci.p1 - ci.p0).norm();
-    if (!(len < short_)) return Base::ILLEGAL_COLLAPSE;
+    const double rel = (ci.p1 - ci.p0).norm() / sizing_->at(ci.v0, ci.v1);
+    if (!(rel < short_)) return Base::ILLEGAL_COLLAPSE;
     const MeshT& m = Base::mesh();
     for (auto w : m.vv_range(ci.v0))
-      if (w != ci.v1 && (m.point(w) - ci.p1).norm() > long_) return Base::ILLEGAL_COLLAPSE;
-    return static_cast<float>(len);
+      if (w != ci.v1 && (m.point(w) - ci.p1).norm() > long_ * sizing_->at(w, ci.v1))
+        return Base::ILLEGAL_COLLAPSE;
+    return static_cast<float>(rel);
   }
 
  private:
+  const Sizing* sizing_ = nullptr;
   double short_ = 0, long_ = 0;
 };
 
@@ -141,14 +157,26 @@ class ModGridErrorT : public OpenMesh::Decimater::ModBaseT<MeshT> {
 
   explicit ModGridErrorT(MeshT& mesh) : Base(mesh, true) {}
 
-  void set_bound(const ClosestPointTree* tree, double bound, Coverage* coverage) {
+  /// short_len, long_len: the priority module's length limits, tested here
+  /// first (the Decimater asks the binary modules before the priority module,
+  /// and this is the expensive test).
+  void set_bound(const ClosestPointTree* tree, double bound, Coverage* coverage,
+                 const Sizing* sizing, double short_len, double long_len) {
     tree_ = tree;
     bound_ = bound;
     coverage_ = coverage;
+    sizing_ = sizing;
+    short_ = short_len;
+    long_ = long_len;
   }
 
   float collapse_priority(const CollapseInfo& ci) override {
+    if (!((ci.p1 - ci.p0).norm() < short_ * sizing_->at(ci.v0, ci.v1)))
+      return Base::ILLEGAL_COLLAPSE;
     const MeshT& m = Base::mesh();
+    for (auto w : m.vv_range(ci.v0))
+      if (w != ci.v1 && (m.point(w) - ci.p1).norm() > long_ * sizing_->at(w, ci.v1))
+        return Base::ILLEGAL_COLLAPSE;
     const Eigen::Vector3d p0 = vec(ci.p0);
     double removed = std::numeric_limits<double>::infinity();
     tris_.clear();
@@ -205,6 +233,8 @@ class ModGridErrorT : public OpenMesh::Decimater::ModBaseT<MeshT> {
   const ClosestPointTree* tree_ = nullptr;
   double bound_ = 0;
   Coverage* coverage_ = nullptr;
+  const Sizing* sizing_ = nullptr;
+  double short_ = std::numeric_limits<double>::infinity(), long_ = short_;
   std::vector<std::array<Eigen::Vector3d, 3>> tris_;
   std::vector<int> from_, faces_;
 };
@@ -225,15 +255,16 @@ class Remesher {
     RemeshStats st;
     const double L = target_length(goal);
     if (!(L > 0)) return st;
+    init_sizing(goal, L);
     init_coverage();
     for (int it = 0; it < iterations; ++it) {
       progress.report("simplify: remeshing", static_cast<double>(it) / (iterations + 1));
       // collapses first, then splits of the longest edges with the faces they
       // freed, so the count never exceeds the goal (measured on fandisk at 5%:
       // splitting every long edge first gave worse shapes and more distance)
-      st.collapses += collapse(0.8 * L, 4.0 / 3.0 * L, goal / 2);
+      st.collapses += collapse(0.8, 4.0 / 3.0, goal / 2);
       const std::size_t live = live_faces();
-      st.splits += split_long(4.0 / 3.0 * L, live < goal ? (goal - live) / 2 : 0);
+      st.splits += split_long(4.0 / 3.0, live < goal ? (goal - live) / 2 : 0);
       st.flips += flip_valence();
       st.moves += move_vertices();
       progress.check();
@@ -273,6 +304,111 @@ class Remesher {
       area += 0.5 * OpenMesh::cross(b - a, c - a).norm();
     }
     return goal > 0 ? std::sqrt(4.0 * area / (std::sqrt(3.0) * static_cast<double>(goal))) : 0.0;
+  }
+
+  // The target edge length at every input vertex: where the input is curved,
+  // the length whose equilateral triangles stay within the error bound (a
+  // triangle of altitude h across a curvature k deviates by h^2 k / 8 from
+  // the surface, h = 0.866 L), elsewhere a common length capped so that the
+  // input's area takes about `goal` such triangles (and all scaled alike when
+  // the bound asks for more). Curvature: 2 |n . d| / |d|^2 over the input
+  // edges d at a vertex (not across creases), averaged twice over the 1-ring
+  // (scans are noisy).
+  void init_sizing(std::size_t goal, double uniform) {
+    sizing_.origin = &origin_;
+    const auto nv = static_cast<std::size_t>(in_.V.rows());
+    sizing_.size.assign(nv, uniform);
+    std::vector<Eigen::Vector3d> normal(nv, Eigen::Vector3d::Zero());
+    std::vector<double> area(nv, 0.0);
+    for (Eigen::Index f = 0; f < in_.F.rows(); ++f) {
+      const Eigen::Vector3d a = in_.V.row(in_.F(f, 0)), b = in_.V.row(in_.F(f, 1)),
+                            c = in_.V.row(in_.F(f, 2));
+      const Eigen::Vector3d n = (b - a).cross(c - a);
+      for (int k = 0; k < 3; ++k) {
+        normal[static_cast<std::size_t>(in_.F(f, k))] += n;
+        area[static_cast<std::size_t>(in_.F(f, k))] += n.norm() / 6.0;
+      }
+    }
+    auto crease_edge = [&](int u, int w) {
+      const auto& c = in_.crease[static_cast<std::size_t>(u)];
+      return std::find(c.begin(), c.end(), w) != c.end();
+    };
+    auto for_neighbours = [&](int u, auto&& fn) {
+      for (int f : in_.vertex_faces[static_cast<std::size_t>(u)])
+        for (int j = 0; j < 3; ++j) {
+          const int w = in_.F(f, j);
+          if (w != u && !crease_edge(u, w)) fn(w);
+        }
+    };
+    std::vector<double> k(nv, 0.0);
+    for (std::size_t u = 0; u < nv; ++u) {
+      if (!(normal[u].norm() > 0) || !in_.crease[u].empty()) continue;
+      const Eigen::Vector3d n = normal[u].normalized();
+      for_neighbours(static_cast<int>(u), [&](int w) {
+        const Eigen::Vector3d d = in_.V.row(w) - in_.V.row(static_cast<Eigen::Index>(u));
+        const double l2 = d.squaredNorm();
+        if (l2 > 0) k[u] = std::max(k[u], 2.0 * std::abs(n.dot(d)) / l2);
+      });
+    }
+    for (int pass = 0; pass < 2; ++pass) {
+      std::vector<double> next(nv, 0.0);
+      for (std::size_t u = 0; u < nv; ++u) {
+        double sum = in_.crease[u].empty() ? k[u] : 0.0;
+        int count = in_.crease[u].empty() ? 1 : 0;
+        for_neighbours(static_cast<int>(u), [&](int w) {
+          if (!in_.crease[static_cast<std::size_t>(w)].empty()) return;
+          sum += k[static_cast<std::size_t>(w)];
+          ++count;
+        });
+        next[u] = count ? sum / count : 0.0;
+      }
+      k.swap(next);
+    }
+    // at most 1 / min_ratio times denser than uniform: where the bound is tiny
+    // (a decimation at zero error, noise) the curvature says little
+    // (measured on fandisk at 20%: 1/2 gives RR 0.838 after improve, 0.7 0.836,
+    // 0.85 0.822 as uniform; the beveled box test loses 0.02 without a limit)
+    constexpr double min_ratio = 0.5;
+    std::vector<double> err_len(nv, std::numeric_limits<double>::infinity());
+    for (std::size_t u = 0; u < nv; ++u)
+      if (k[u] > 0)
+        err_len[u] =
+            std::max(min_ratio * uniform, std::sqrt(8.0 * in_.error_bound / (0.75 * k[u])));
+    // predicted faces with the cap `cap`: the vertex areas over equilateral ones
+    auto faces_for = [&](double cap, double scale) {
+      double n = 0;
+      for (std::size_t u = 0; u < nv; ++u) {
+        const double l = scale * std::min(cap, err_len[u]);
+        n += area[u] / (std::sqrt(3.0) / 4.0 * l * l);
+      }
+      return n;
+    };
+    const double want = static_cast<double>(goal);
+    const double big = 1e3 * uniform;
+    double cap = big, scale = 1.0;
+    if (faces_for(big, 1.0) > want) {
+      scale = std::sqrt(faces_for(big, 1.0) / want);
+    } else {
+      double lo = uniform / 100, hi = big;  // faces_for decreases with the cap
+      for (int it = 0; it < 60; ++it) {
+        const double mid = std::sqrt(lo * hi);
+        (faces_for(mid, 1.0) > want ? lo : hi) = mid;
+      }
+      cap = std::sqrt(lo * hi);
+    }
+    for (std::size_t u = 0; u < nv; ++u) sizing_.size[u] = scale * std::min(cap, err_len[u]);
+    // crease vertices: the mean of their non-crease neighbours (or the cap)
+    for (std::size_t u = 0; u < nv; ++u) {
+      if (in_.crease[u].empty()) continue;
+      double sum = 0;
+      int count = 0;
+      for_neighbours(static_cast<int>(u), [&](int w) {
+        if (!in_.crease[static_cast<std::size_t>(w)].empty()) return;
+        sum += sizing_.size[static_cast<std::size_t>(w)];
+        ++count;
+      });
+      sizing_.size[u] = count ? sum / count : scale * cap;
+    }
   }
 
   void init_coverage() {
@@ -417,22 +553,25 @@ class Remesher {
            in_.error_bound;
   }
 
-  // Splits edges longer than `min_len` (longest first, at most max_splits, an
-  // edge next to a face changed in this round waits for the next round).
+  // Splits edges longer than `min_len` times their target (longest relative to
+  // it first, at most max_splits, an edge next to a face changed in this round
+  // waits for the next round).
   std::size_t split_long(double min_len, std::size_t max_splits) {
     refresh_used();
     struct Candidate {
-      double len;
+      double rel, len;
       TriMesh::EdgeHandle e;
     };
     std::vector<Candidate> cand;
     for (auto e : m_.edges()) {
       if (m_.status(e).deleted() || m_.is_boundary(e) || m_.property(s_.constraint, e)) continue;
       const double len = m_.calc_edge_length(e);
-      if (len > min_len) cand.push_back({len, e});
+      const auto h = m_.halfedge_handle(e, 0);
+      const double rel = len / sizing_.at(m_.from_vertex_handle(h), m_.to_vertex_handle(h));
+      if (rel > min_len) cand.push_back({rel, len, e});
     }
     std::sort(cand.begin(), cand.end(),
-              [](const Candidate& x, const Candidate& y) { return x.len > y.len; });
+              [](const Candidate& x, const Candidate& y) { return x.rel > y.rel; });
     std::vector<char> touched(m_.n_faces(), 0);
     std::vector<int> near;
     std::size_t splits = 0;
@@ -480,6 +619,14 @@ class Remesher {
       if (!faces_ok({pc, p, pb}, n0) || !faces_ok({p, pa, pb}, n0) || !faces_ok({pa, p, pd}, n1) ||
           !faces_ok({p, pc, pd}, n1))
         continue;
+      {
+        // no sliver: the smallest angle stays above the old pair's or 20 degrees
+        const double old_min = std::min(smallest_angle(pc, pa, pb), smallest_angle(pa, pc, pd));
+        const double new_min =
+            std::min(std::min(smallest_angle(pc, p, pb), smallest_angle(p, pa, pb)),
+                     std::min(smallest_angle(pa, p, pd), smallest_angle(p, pc, pd)));
+        if (new_min < std::min(old_min, 20.0 * M_PI / 180.0)) continue;
+      }
       if (!check_cover({f0, f1}, {{vec(pc), vec(p), vec(pb)},
                                   {vec(p), vec(pa), vec(pb)},
                                   {vec(pa), vec(p), vec(pd)},
@@ -552,13 +699,14 @@ class Remesher {
     dec.add(h_wedge);
     dec.module(h_wedge).set_state(&s_);
     dec.add(h_length);
-    dec.module(h_length).set_lengths(short_len, long_len);
+    dec.module(h_length).set_lengths(&sizing_, short_len, long_len);
     dec.add(h_crease);
     dec.module(h_crease).activate(&in_.crease, in_.cos_crease, in_.crease_aspect, nullptr, 0.0);
-    dec.add(h_error);
-    dec.module(h_error).set_bound(&in_.tree, in_.error_bound, &cover_);
     dec.add(h_normal);
     dec.module(h_normal).set_max_normal_deviation(in_.max_normal_deviation);
+    dec.add(h_error);  // the expensive test last
+    dec.module(h_error).set_bound(&in_.tree, in_.error_bound, &cover_, &sizing_, short_len,
+                                  long_len);
     if (!dec.initialize()) return 0;
     return dec.decimate_to_faces(0, floor);
   }
@@ -776,6 +924,7 @@ class Remesher {
   unsigned visit_ = 0;
   std::vector<int> queue_;
   Coverage cover_;
+  Sizing sizing_;
   std::vector<int> pending_, pending_to_;
 };
 
