@@ -120,8 +120,22 @@ std::string fixed(double v, int digits) {
 
 }  // namespace
 
+namespace {
+int run(int argc, char** argv);
+}  // namespace
+
 int main(int argc, char** argv) {
   fairmesh::tools::tune_malloc(argv);
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::cerr << "bench_improve: " << e.what() << "\n";
+    return 1;
+  }
+}
+
+namespace {
+int run(int argc, char** argv) {
   int runs = 3;
   fs::path out = fs::path(FAIRMESH_SOURCE_DIR) / "docs/benchmarks/improve.md";
   // Meshes: a folder with scan/ and cad/ meshes, from --data or FAIRMESH_BENCH_DATA.
@@ -177,6 +191,15 @@ int main(int argc, char** argv) {
         .flip_error_growth = 1,
         .crease_refine = true,
         .remesh_iterations = 5}},
+      {"QEM + guards + error-bounded flips + crease refinement + remeshing with 1.3x the "
+       "decimation's error (remesh_error_growth 1.3)",
+       {.min_angle = 15,
+        .max_valence = 8,
+        .flip_angle = 30,
+        .flip_error_growth = 1,
+        .crease_refine = true,
+        .remesh_iterations = 5,
+        .remesh_error_growth = 1.3}},
   };
   if (!only.empty())  // --config: only the configurations whose name contains one of them
     std::erase_if(configs, [&](const Config& c) {
@@ -323,11 +346,12 @@ int main(int argc, char** argv) {
   md << " (meshes: ";
   for (std::size_t i = 0; i < meshes.size(); ++i) md << (i ? ", " : "") << meshes[i].string();
   md << ").\n\n"
-     << "Each mesh is simplified to 5% and 20% of its faces with `simplify()` (six "
+     << "Each mesh is simplified to 5% and 20% of its faces with `simplify()` (seven "
         "configurations of the simplifier: plain QEM, with its quality guards, with the guards "
         "plus the flat-region edge flips, with the guards plus the error-bounded flips that "
         "also reach curved faces, with those plus the crease refinement `crease_refine`, and "
-        "with those plus the remeshing over the input vertices `remesh_iterations`), "
+        "with those plus the remeshing over the input vertices `remesh_iterations`, "
+        "and the same allowed 1.3x the decimation's error `remesh_error_growth 1.3`), "
         "then `improve()` runs with its defaults and the original mesh "
         "as the "
         "reference. "
@@ -369,3 +393,4 @@ int main(int argc, char** argv) {
   std::cerr << "wrote " << out << "\n";
   return 0;
 }
+}  // namespace
