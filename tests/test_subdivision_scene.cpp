@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cmath>
+#include <filesystem>
 #include <map>
 #include <set>
 
@@ -426,6 +427,89 @@ TEST_CASE("the fit stage: a seamed cube cage fitted to the pipeline's reference 
   CHECK_THROWS_AS(
       registry.create("fit", parse_step("fit:target=/nonexistent/x.glb", registry).options),
       InputError);
+}
+
+TEST_CASE("the fit stage reads target=FILE once: a prepared pipeline runs without the file") {
+  const StageRegistry registry = StageRegistry::builtin();
+  const std::filesystem::path dir = fixtures::temp_dir("fit_target_once");
+  const std::filesystem::path target = dir / "sphere.obj";
+  const std::string target_name = target.string();
+  Scene sphere;
+  sphere.meshes.push_back(fixtures::mesh(fixtures::icosphere(3, 1.2), "sphere"));
+  write_scene(sphere, target);
+  PipelineSpec spec;
+  spec.steps.push_back(parse_step("fit:levels=2,target=" + target.string(), registry));
+  Scene cages;
+  cages.meshes.push_back(one_mesh(gltf_cube(false), "a"));
+  cages.meshes.push_back(one_mesh(gltf_cube(true), "b"));
+
+  // the reference result: run_pipeline over the spec (creates the stage, reads the file)
+  Scene expected = cages;
+  const PipelineReport want = run_pipeline(expected, spec, registry, {.threads = 1});
+
+  // prepare_pipeline reads and parses the target; the run must not open it again
+  const PreparedPipeline prepared = prepare_pipeline(spec, registry);
+  REQUIRE(prepared.stages.size() == 1);
+  CHECK(prepared.stages[0]->name() == "fit");
+  CHECK(!prepared.with_reference);
+  REQUIRE(std::filesystem::remove(target));
+  // ... which a run from the spec would (it creates the stage again)
+  Scene again = cages;
+  CHECK_THROWS_WITH_AS(run_pipeline(again, spec, registry), doctest::Contains(target_name.c_str()),
+                       InputError);
+  CHECK(again.meshes[0].primitives[0].find("POSITION")->values ==
+        cages.meshes[0].primitives[0].find("POSITION")->values);
+  // the prepared stages give the same meshes and report, twice (also concurrently
+  // over two meshes: the loaded target is shared read-only)
+  for (int threads : {1, 2}) {
+    CAPTURE(threads);
+    Scene got = cages;
+    const PipelineReport rep = run_pipeline(got, prepared, {.threads = threads});
+    REQUIRE(got.meshes.size() == 2);
+    REQUIRE(rep.meshes.size() == 2);
+    for (std::size_t m = 0; m < 2; ++m) {
+      CHECK(rep.meshes[m].processed);
+      for (std::size_t p = 0; p < got.meshes[m].primitives.size(); ++p)
+        for (const char* attribute : {"POSITION", "NORMAL"})
+          CHECK(got.meshes[m].primitives[p].find(attribute)->values ==
+                expected.meshes[m].primitives[p].find(attribute)->values);
+      REQUIRE(rep.meshes[m].stages.size() == 1);
+      const StageReport& a = rep.meshes[m].stages[0];
+      const StageReport& b = want.meshes[m].stages[0];
+      CHECK(a.notes == b.notes);
+      CHECK(a.warnings == b.warnings);
+      REQUIRE(a.metrics.size() == b.metrics.size());
+      for (std::size_t i = 0; i < a.metrics.size(); ++i) {
+        CAPTURE(a.metrics[i].first);
+        CHECK(a.metrics[i].first == b.metrics[i].first);
+        if (a.metrics[i].first.find("seconds") == std::string::npos)
+          CHECK(a.metrics[i].second == b.metrics[i].second);
+      }
+    }
+  }
+  const double rms_after = [&] {
+    for (const auto& [name, value] : want.meshes[0].stages[0].metrics)
+      if (name == "rms_after") return value;
+    return -1.0;
+  }();
+  CHECK(rms_after > 0.0);
+  CHECK(rms_after < 0.02 * 1.2);  // a real fit, not a pass-through
+
+  // prepared for a reference the run does not give: the same refusal as check_pipeline
+  PipelineSpec no_target;
+  no_target.steps.push_back(parse_step("fit:levels=2", registry));
+  const PreparedPipeline needs = prepare_pipeline(no_target, registry, {.reference = &sphere});
+  CHECK(needs.with_reference);
+  Scene c = cages;
+  CHECK_THROWS_WITH_AS(run_pipeline(c, needs),
+                       doctest::Contains("stage 1 'fit' needs a reference surface"),
+                       InvalidArgument);
+  Scene reference_scene;
+  reference_scene.meshes = {sphere.meshes[0], sphere.meshes[0]};
+  CHECK_NOTHROW(run_pipeline(c, needs, {.reference = &reference_scene}));
+  // a missing file fails in prepare_pipeline, naming it (before any input is read)
+  CHECK_THROWS_WITH_AS(prepare_pipeline(spec, registry), doctest::Contains(target_name.c_str()),
+                       InputError);
 }
 
 namespace {

@@ -382,36 +382,63 @@ std::string PipelineReport::to_json() const {
 // ------------------------------------------------------------------ runner
 
 namespace {
-std::vector<std::unique_ptr<Stage>> make_stages(const PipelineSpec& spec,
-                                                const StageRegistry& registry,
-                                                const PipelineOptions& options) {
-  std::vector<std::unique_ptr<Stage>> stages;
-  bool reference = options.reference != nullptr;
-  for (std::size_t i = 0; i < spec.steps.size(); ++i) {
-    auto stage = registry.create(spec.steps[i].stage, spec.steps[i].options);
-    if (stage->needs_reference() && !reference)
-      throw InvalidArgument("pipeline: stage " + std::to_string(i + 1) + " '" + stage->name() +
-                            "' needs a reference surface: give it one (e.g. target=FILE) or "
-                            "run it after a stage that changes the connectivity");
-    reference = reference || stage->changes_connectivity();
-    stages.push_back(std::move(stage));
-  }
-  return stages;
+// Stage i needs a reference surface it does not get: the error of check_pipeline().
+[[noreturn]] void no_reference(std::size_t i, const Stage& stage) {
+  throw InvalidArgument("pipeline: stage " + std::to_string(i + 1) + " '" + stage.name() +
+                        "' needs a reference surface: give it one (e.g. target=FILE) or "
+                        "run it after a stage that changes the connectivity");
 }
 }  // namespace
 
+PreparedPipeline prepare_pipeline(const PipelineSpec& spec, const StageRegistry& registry,
+                                  const PipelineOptions& options) {
+  PreparedPipeline prepared;
+  prepared.with_reference = options.reference != nullptr;
+  bool reference = prepared.with_reference;
+  for (std::size_t i = 0; i < spec.steps.size(); ++i) {
+    std::shared_ptr<const Stage> stage =
+        registry.create(spec.steps[i].stage, spec.steps[i].options);
+    if (stage->needs_reference() && !reference) no_reference(i, *stage);
+    reference = reference || stage->changes_connectivity();
+    prepared.stages.push_back(std::move(stage));
+  }
+  return prepared;
+}
+
 void check_pipeline(const PipelineSpec& spec, const StageRegistry& registry,
                     const PipelineOptions& options) {
-  make_stages(spec, registry, options);
+  prepare_pipeline(spec, registry, options);
 }
 
 PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageRegistry& registry,
+                            const PipelineOptions& options, const Progress& progress) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (options.threads < 0)
+    throw InvalidArgument("pipeline: threads must be 0 (all cores) or positive");
+  PipelineReport report =
+      run_pipeline(scene, prepare_pipeline(spec, registry, options), options, progress);
+  // the stages' creation (files they read) counts too
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return report;
+}
+
+PipelineReport run_pipeline(Scene& scene, const PreparedPipeline& pipeline,
                             const PipelineOptions& options, const Progress& progress) {
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   if (options.threads < 0)
     throw InvalidArgument("pipeline: threads must be 0 (all cores) or positive");
-  std::vector<std::unique_ptr<Stage>> stages = make_stages(spec, registry, options);
+  const std::vector<std::shared_ptr<const Stage>>& stages = pipeline.stages;
+  for (std::size_t i = 0; i < stages.size(); ++i)
+    if (!stages[i]) throw InvalidArgument("pipeline: stage " + std::to_string(i + 1) + " is null");
+  if (pipeline.with_reference && !options.reference) {
+    // prepared for a reference the run does not give: check again without it
+    bool reference = false;
+    for (std::size_t i = 0; i < stages.size(); ++i) {
+      if (stages[i]->needs_reference() && !reference) no_reference(i, *stages[i]);
+      reference = reference || stages[i]->changes_connectivity();
+    }
+  }
 
   // Which meshes: all, or those named / indexed by options.meshes.
   const int n = static_cast<int>(scene.meshes.size());

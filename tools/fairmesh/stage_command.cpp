@@ -151,7 +151,9 @@ int run_stage_command(const StageCommand& c, const GlobalFlags& flags) {
   const Scene placeholder;
   po.reference = c.reference.empty() ? nullptr : &placeholder;
   if (c.dry_run) return dry_run(c, registry, po, flags);
-  check_pipeline(c.spec, registry, po);  // cross-option checks of every stage
+  // cross-option checks of every stage; the stages are kept and run below, so
+  // files they read (fit's target) are read once, before the input
+  const PreparedPipeline pipeline = prepare_pipeline(c.spec, registry, po);
   if (!c.report.empty()) {
     const std::filesystem::path dir = std::filesystem::path(c.report).parent_path();
     std::error_code ec;
@@ -173,7 +175,7 @@ int run_stage_command(const StageCommand& c, const GlobalFlags& flags) {
                        std::to_string(scene.meshes.size()));
     po.reference = &*reference;
   }
-  const PipelineReport report = run_pipeline(scene, c.spec, registry, po, hooks);
+  const PipelineReport report = run_pipeline(scene, pipeline, po, hooks);
   display.finish();
   hooks.check();
   int processed = 0;

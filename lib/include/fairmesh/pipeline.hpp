@@ -183,10 +183,32 @@ struct PipelineReport {
 void check_pipeline(const PipelineSpec& spec, const StageRegistry& registry,
                     const PipelineOptions& options = {});
 
+/// The stages of a checked pipeline, created once from their options. Creating a
+/// stage may read files (fit's target=FILE is read and parsed then): check with
+/// prepare_pipeline() before reading the input and run the result, or run one
+/// prepared pipeline over many scenes, and each such file is read once.
+struct PreparedPipeline {
+  std::vector<std::shared_ptr<const Stage>> stages;  ///< in spec order
+  /// Whether it was checked with PipelineOptions::reference set: run_pipeline()
+  /// then refuses options without one when a stage needs it.
+  bool with_reference = false;
+};
+
+/// check_pipeline() that keeps the stages it created (same checks, same errors).
+PreparedPipeline prepare_pipeline(const PipelineSpec& spec, const StageRegistry& registry,
+                                  const PipelineOptions& options = {});
+
 /// Runs `spec` over the scene's meshes. Throws the first stage error (naming the
 /// mesh and stage) and leaves `scene` unchanged in that case; throws Cancelled
 /// when progress.cancel is set.
 PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageRegistry& registry,
+                            const PipelineOptions& options = {}, const Progress& progress = {});
+
+/// Runs prepared stages over the scene's meshes, as run_pipeline() over the spec
+/// they were created from does, without creating them again. The stages are only
+/// read (Stage::run is const), so one PreparedPipeline may run several scenes,
+/// also concurrently.
+PipelineReport run_pipeline(Scene& scene, const PreparedPipeline& pipeline,
                             const PipelineOptions& options = {}, const Progress& progress = {});
 
 /// Accessors for validated options (throw InvalidArgument if missing or mistyped).
