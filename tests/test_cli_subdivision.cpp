@@ -9,6 +9,7 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -368,6 +369,45 @@ TEST_CASE("cli fit: a cube cage fitted to a dense sphere, distance decreasing pe
   CHECK(!fs::exists(dir / "x.obj"));
   CHECK(!fs::exists(dir / "y.obj"));
   CHECK(!fs::exists(dir / "z.obj"));
+}
+
+TEST_CASE("cli fit: a missing or broken TARGET is one error line naming it, exit 2, no output") {
+  const fs::path dir = fixtures::temp_dir("cli_fit_bad_target");
+  const fs::path cage = write_quad_cube(dir, "cage.obj", 1.0);
+  fixtures::write_text(dir / "truncated.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n");
+  fixtures::write_text(dir / "points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n");
+  fixtures::write_text(dir / "flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n");
+  const std::pair<std::string, std::string> cases[] = {
+      {"missing.glb", "no such file"},
+      {"truncated.off", "truncated"},
+      {"points.obj", "has no surface faces to fit to"},
+      {"flat.obj", "zero area"},
+  };
+  for (const auto& [file, problem] : cases) {
+    CAPTURE(file);
+    const fs::path target = dir / file;
+    // the fit command, the stage inline, and --dry-run (which only checks)
+    for (const std::string& command :
+         {"fit " + quote(cage) + " " + quote(target) + " " + quote(dir / "out.obj"),
+          "run --stage fit:target=" + target.string() + " " + quote(cage) + " " +
+              quote(dir / "out.obj"),
+          "run --dry-run --stage fit:target=" + target.string() + " " + quote(cage) + " " +
+              quote(dir / "out.obj")}) {
+      CAPTURE(command);
+      const Run r = run_cli(command);
+      CHECK(r.code == 2);
+      CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+      CHECK(r.err.rfind("fairmesh: error: " + target.string() + ": ", 0) == 0);
+      CHECK(r.err.find(problem) != std::string::npos);
+      CHECK(!fs::exists(dir / "out.obj"));
+    }
+  }
+  // the target is checked before the input is read: a bad target is the error
+  // reported when both are bad
+  const Run r = run_cli("fit " + quote(dir / "no_cage.obj") + " " + quote(dir / "points.obj") +
+                        " " + quote(dir / "out.obj"));
+  CHECK(r.code == 2);
+  CHECK(r.err.find("points.obj: has no surface faces") != std::string::npos);
 }
 
 #endif  // FAIRMESH_CLI
