@@ -451,7 +451,6 @@ TEST_CASE("the fit stage reads target=FILE once: a prepared pipeline runs withou
   const PreparedPipeline prepared = prepare_pipeline(spec, registry);
   REQUIRE(prepared.stages.size() == 1);
   CHECK(prepared.stages[0]->name() == "fit");
-  CHECK(!prepared.with_reference);
   REQUIRE(std::filesystem::remove(target));
   // ... which a run from the spec would (it creates the stage again)
   Scene again = cages;
@@ -499,7 +498,6 @@ TEST_CASE("the fit stage reads target=FILE once: a prepared pipeline runs withou
   PipelineSpec no_target;
   no_target.steps.push_back(parse_step("fit:levels=2", registry));
   const PreparedPipeline needs = prepare_pipeline(no_target, registry, {.reference = &sphere});
-  CHECK(needs.with_reference);
   Scene c = cages;
   CHECK_THROWS_WITH_AS(run_pipeline(c, needs),
                        doctest::Contains("stage 1 'fit' needs a reference surface"),

@@ -393,8 +393,7 @@ namespace {
 PreparedPipeline prepare_pipeline(const PipelineSpec& spec, const StageRegistry& registry,
                                   const PipelineOptions& options) {
   PreparedPipeline prepared;
-  prepared.with_reference = options.reference != nullptr;
-  bool reference = prepared.with_reference;
+  bool reference = options.reference != nullptr;
   for (std::size_t i = 0; i < spec.steps.size(); ++i) {
     std::shared_ptr<const Stage> stage =
         registry.create(spec.steps[i].stage, spec.steps[i].options);
@@ -431,13 +430,11 @@ PipelineReport run_pipeline(Scene& scene, const PreparedPipeline& pipeline,
   const std::vector<std::shared_ptr<const Stage>>& stages = pipeline.stages;
   for (std::size_t i = 0; i < stages.size(); ++i)
     if (!stages[i]) throw InvalidArgument("pipeline: stage " + std::to_string(i + 1) + " is null");
-  if (pipeline.with_reference && !options.reference) {
-    // prepared for a reference the run does not give: check again without it
-    bool reference = false;
-    for (std::size_t i = 0; i < stages.size(); ++i) {
-      if (stages[i]->needs_reference() && !reference) no_reference(i, *stages[i]);
-      reference = reference || stages[i]->changes_connectivity();
-    }
+  // prepared with a reference the run may not give (or put together by hand)
+  bool has_reference = options.reference != nullptr;
+  for (std::size_t i = 0; i < stages.size(); ++i) {
+    if (stages[i]->needs_reference() && !has_reference) no_reference(i, *stages[i]);
+    has_reference = has_reference || stages[i]->changes_connectivity();
   }
 
   // Which meshes: all, or those named / indexed by options.meshes.

@@ -189,9 +189,6 @@ void check_pipeline(const PipelineSpec& spec, const StageRegistry& registry,
 /// prepared pipeline over many scenes, and each such file is read once.
 struct PreparedPipeline {
   std::vector<std::shared_ptr<const Stage>> stages;  ///< in spec order
-  /// Whether it was checked with PipelineOptions::reference set: run_pipeline()
-  /// then refuses options without one when a stage needs it.
-  bool with_reference = false;
 };
 
 /// check_pipeline() that keeps the stages it created (same checks, same errors).
@@ -205,9 +202,11 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
                             const PipelineOptions& options = {}, const Progress& progress = {});
 
 /// Runs prepared stages over the scene's meshes, as run_pipeline() over the spec
-/// they were created from does, without creating them again. The stages are only
-/// read (Stage::run is const), so one PreparedPipeline may run several scenes,
-/// also concurrently.
+/// they were created from does, without creating them again. A stage that needs
+/// a reference surface and gets none from `options` or an earlier stage is
+/// refused as check_pipeline() refuses it (also when it was prepared with one).
+/// The stages are only read (Stage::run is const), so one PreparedPipeline may
+/// run several scenes, also concurrently.
 PipelineReport run_pipeline(Scene& scene, const PreparedPipeline& pipeline,
                             const PipelineOptions& options = {}, const Progress& progress = {});
 
