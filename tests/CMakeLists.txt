@@ -14,6 +14,7 @@ add_executable(fairmesh_tests
   test_cli_denoise.cpp
   test_cli_stage_command.cpp
   test_closest_point.cpp
+  test_decimate_modules.cpp
   test_denoise.cpp
   test_cli_subdivision.cpp
   test_fair_subdivision.cpp

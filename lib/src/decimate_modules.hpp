@@ -9,8 +9,12 @@
 //     seam or boundary curve keep the curve's shape.
 // Both read the shared properties in DecimateState (created by simplify.cpp).
 
+// first: QuadricT.hh uses OpenMesh's vector traits without including them
+#include "fairmesh/mesh.hpp"
+
 #include <OpenMesh/Core/Geometry/QuadricT.hh>
 #include <OpenMesh/Tools/Decimater/ModBaseT.hh>
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -18,9 +22,76 @@
 #include <vector>
 
 #include "fairmesh/closest_point.hpp"
-#include "fairmesh/mesh.hpp"
 
 namespace fairmesh::detail {
+
+/// The mesh the Decimater works on: a TriMesh whose topology tests called for
+/// every collapse candidate (BaseDecimaterT::is_collapse_legal calls
+/// is_collapse_ok, find_halfedge and valence once per outgoing halfedge of each
+/// vertex it re-heaps) are compiled here instead of in the OpenMesh library.
+/// Debian's libOpenMeshCore is built with assertions, and each property access
+/// there compares the property's type name as a freshly built std::string; on a
+/// scan that made these three tests about 45% of the decimation time. The
+/// tests are the same as OpenMesh 9.0's TriConnectivity / PolyConnectivity
+/// ones, with the same answers (checked against them on every candidate in
+/// test_simplify); is_collapse_ok compares the two one-rings directly instead
+/// of marking the vertices' status tags, which nothing else reads.
+class DecimationMesh : public TriMesh {
+ public:
+  /// TriConnectivity::is_collapse_ok: v0v1 and its ends are alive, neither
+  /// triangle next to it has its two other edges on the boundary, vl != vr
+  /// (not both missing), the one-rings of v0 and v1 share no vertex besides vl
+  /// and vr, and an edge between two boundary vertices is a boundary edge.
+  bool is_collapse_ok(HalfedgeHandle v0v1) const {
+    if (status(edge_handle(v0v1)).deleted()) return false;
+    const HalfedgeHandle v1v0 = opposite_halfedge_handle(v0v1);
+    const VertexHandle v0 = to_vertex_handle(v1v0), v1 = to_vertex_handle(v0v1);
+    if (status(v0).deleted() || status(v1).deleted()) return false;
+    VertexHandle vl, vr;
+    if (!is_boundary(v0v1)) {
+      const HalfedgeHandle h1 = next_halfedge_handle(v0v1), h2 = next_halfedge_handle(h1);
+      vl = to_vertex_handle(h1);
+      if (is_boundary(opposite_halfedge_handle(h1)) && is_boundary(opposite_halfedge_handle(h2)))
+        return false;
+    }
+    if (!is_boundary(v1v0)) {
+      const HalfedgeHandle h1 = next_halfedge_handle(v1v0), h2 = next_halfedge_handle(h1);
+      vr = to_vertex_handle(h1);
+      if (is_boundary(opposite_halfedge_handle(h1)) && is_boundary(opposite_halfedge_handle(h2)))
+        return false;
+    }
+    if (vl == vr) return false;
+    // one-ring intersection: a common neighbour other than vl and vr would
+    // make the collapse non-manifold
+    ring_.clear();
+    for (auto w : vv_range(v1)) ring_.push_back(w.idx());
+    for (auto w : vv_range(v0))
+      if (w != vl && w != vr && std::find(ring_.begin(), ring_.end(), w.idx()) != ring_.end())
+        return false;
+    if (is_boundary(v0) && is_boundary(v1) && !is_boundary(v0v1) && !is_boundary(v1v0))
+      return false;
+    return true;
+  }
+
+  /// PolyConnectivity::find_halfedge: the first outgoing halfedge of `from`
+  /// pointing to `to` (invalid when there is none).
+  OpenMesh::SmartHalfedgeHandle find_halfedge(VertexHandle from, VertexHandle to) const {
+    for (auto h : voh_range(from))
+      if (to_vertex_handle(h) == to) return h;
+    return OpenMesh::make_smart(HalfedgeHandle(), this);
+  }
+
+  /// PolyConnectivity::valence: the number of outgoing halfedges.
+  unsigned int valence(VertexHandle v) const {
+    unsigned int n = 0;
+    for ([[maybe_unused]] auto h : voh_range(v)) ++n;
+    return n;
+  }
+  using TriMesh::valence;  // of faces
+
+ private:
+  mutable std::vector<int> ring_;  // is_collapse_ok's scratch: the one-ring of v1
+};
 
 /// Attribute id per face corner, keyed by the corner's vertex (vertices change
 /// under collapses, so the key is rewritten in preprocess_collapse).

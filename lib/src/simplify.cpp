@@ -444,7 +444,8 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
   report.input_faces = static_cast<std::size_t>(nf);
 
   // --- the halfedge mesh; faces OpenMesh rejects are carried along untouched
-  TriMesh m;
+  // (DecimationMesh: a TriMesh with the Decimater's per-candidate topology tests inlined)
+  detail::DecimationMesh m;
   m.reserve(static_cast<std::size_t>(nv), static_cast<std::size_t>(3 * nf),
             static_cast<std::size_t>(nf));
   std::vector<TriMesh::VertexHandle> vh;
@@ -616,18 +617,19 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
   if (mesh_faces > 0) {
     m.request_face_normals();
     m.update_face_normals();
-    OpenMesh::Decimater::DecimaterT<TriMesh> decimater(m);
-    detail::ModWedgeT<TriMesh>::Handle h_wedge;
-    detail::ModSeamQuadricT<TriMesh>::Handle h_quadric;
-    OpenMesh::Decimater::ModNormalFlippingT<TriMesh>::Handle h_normal;
-    OpenMesh::Decimater::ModHausdorffT<TriMesh>::Handle h_hausdorff;
+    OpenMesh::Decimater::DecimaterT<detail::DecimationMesh> decimater(m);
+    detail::ModWedgeT<detail::DecimationMesh>::Handle h_wedge;
+    detail::ModSeamQuadricT<detail::DecimationMesh>::Handle h_quadric;
+    OpenMesh::Decimater::ModNormalFlippingT<detail::DecimationMesh>::Handle h_normal;
+    OpenMesh::Decimater::ModHausdorffT<detail::DecimationMesh>::Handle h_hausdorff;
     decimater.add(h_wedge);
     decimater.module(h_wedge).set_state(&state);
     decimater.add(h_quadric);
     decimater.module(h_quadric).set_state(&state);
     decimater.add(h_normal);
     decimater.module(h_normal).set_max_normal_deviation(options.max_normal_deviation);
-    detail::ModCreaseT<TriMesh>::Handle h_crease;  // crease_refine's second decimation
+    detail::ModCreaseT<detail::DecimationMesh>::Handle
+        h_crease;  // crease_refine's second decimation
     if (refine) decimater.add(h_crease);
     if (options.target == SimplifyTarget::error) {
       decimater.add(h_hausdorff);
