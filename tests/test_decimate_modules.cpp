@@ -4,11 +4,18 @@
 
 #include <doctest/doctest.h>
 
+#include <OpenMesh/Tools/Decimater/DecimaterT.hh>
+#include <OpenMesh/Tools/Decimater/ModHausdorffT.hh>
+#include <OpenMesh/Tools/Decimater/ModNormalFlippingT.hh>
+#include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
+#include <array>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
 #include "decimate_modules.hpp"
 #include "fixtures.hpp"
+#include "lazy_decimater.hpp"
 
 using namespace fairmesh;
 
@@ -86,7 +93,131 @@ TriMesh holey_grid() {
   return test::make_mesh(P, kept);
 }
 
+// Moves every vertex a little along a deterministic pseudo-random direction, so
+// that priorities differ and normal-flip / min-angle guards reject some
+// collapses.
+TriMesh jittered(TriMesh m, double amount) {
+  std::uint64_t state = 12345;
+  auto next = [&] {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(state >> 11) / 9007199254740992.0 - 0.5;
+  };
+  for (auto v : m.vertices()) {
+    const TriMesh::Point d(next(), next(), next());
+    m.set_point(v, m.point(v) + d * amount);
+  }
+  return m;
+}
+
+// Which decimation a run does: simplify's modules (with its guards) or
+// OpenMesh's stock quadric module, a face target or an error target.
+struct Setup {
+  bool ours = true;  // ModWedgeT + ModSeamQuadricT, else ModQuadricT
+  double min_angle_cos = 2.0;
+  int max_valence = 0;
+  bool lock_border = false;
+  double hausdorff = 0;  // > 0: ModHausdorffT with this tolerance and decimate(0)
+  std::size_t faces = 0;
+};
+
+// The live faces after decimating `input`, as vertex triples in face order.
+template <template <class> class Decimater, class Mesh>
+std::vector<std::array<int, 3>> decimated_faces(const TriMesh& input, const Setup& s,
+                                                std::size_t& collapses) {
+  Mesh m;
+  static_cast<TriMesh&>(m) = input;
+  m.request_vertex_status();
+  m.request_edge_status();
+  m.request_face_status();
+  detail::DecimateState state;
+  state.min_angle_cos = s.min_angle_cos;
+  state.max_valence = s.max_valence;
+  m.add_property(state.constraint);
+  m.add_property(state.user_locked);
+  m.add_property(state.degree);
+  for (auto v : m.vertices()) m.property(state.user_locked, v) = s.lock_border && m.is_boundary(v);
+  for (auto e : m.edges()) detail::update_constraint(m, state, e);
+  for (auto v : m.vertices()) detail::update_vertex(m, state, v);
+  m.request_face_normals();
+  m.update_face_normals();
+  {
+    Decimater<Mesh> d(m);
+    typename detail::ModWedgeT<Mesh>::Handle wedge;
+    typename detail::ModSeamQuadricT<Mesh>::Handle seam_quadric;
+    typename OpenMesh::Decimater::ModQuadricT<Mesh>::Handle quadric;
+    typename OpenMesh::Decimater::ModNormalFlippingT<Mesh>::Handle normal;
+    typename OpenMesh::Decimater::ModHausdorffT<Mesh>::Handle hausdorff;
+    if (s.ours) {
+      d.add(wedge);
+      d.module(wedge).set_state(&state);
+      d.add(seam_quadric);
+      d.module(seam_quadric).set_state(&state);
+    } else {
+      d.add(quadric);
+    }
+    d.add(normal);
+    d.module(normal).set_max_normal_deviation(45.0);
+    if (s.hausdorff > 0) {
+      d.add(hausdorff);
+      d.module(hausdorff).set_tolerance(s.hausdorff);
+    }
+    REQUIRE(d.initialize());
+    collapses = s.hausdorff > 0 ? d.decimate(0) : d.decimate_to_faces(0, s.faces);
+  }
+  std::vector<std::array<int, 3>> faces;
+  for (auto f : m.faces()) {
+    std::array<int, 3> t{};
+    int k = 0;
+    for (auto v : m.fv_range(f)) t[static_cast<std::size_t>(k++)] = v.idx();
+    faces.push_back(t);
+  }
+  return faces;
+}
+
+template <class M>
+using OpenMeshDecimater = OpenMesh::Decimater::DecimaterT<M>;
+template <class M>
+using Lazy = detail::LazyDecimaterT<M>;
+
 }  // namespace
+
+TEST_CASE("decimate modules: LazyDecimaterT makes OpenMesh DecimaterT's collapses") {
+  const TriMesh sphere = jittered(test::icosphere(3), 0.02);
+  const TriMesh holes = jittered(holey_grid(), 0.01);
+  const TriMesh torus = jittered(test::torus(2.0, 0.6, 24, 12), 0.03);
+  const TriMesh flat = test::grid(12, 12);  // every priority 0: the first best halfedge wins
+  struct Case {
+    const char* name;
+    const TriMesh* mesh;
+    Setup setup;
+  };
+  const Case cases[] = {
+      {"sphere, ours", &sphere, {.faces = 100}},
+      {"sphere, ours, min angle + valence",
+       &sphere,
+       {.min_angle_cos = std::cos(25.0 * M_PI / 180.0), .max_valence = 7, .faces = 60}},
+      {"sphere, stock quadric", &sphere, {.ours = false, .faces = 80}},
+      {"sphere, hausdorff", &sphere, {.hausdorff = 0.02}},
+      {"holey grid, free borders", &holes, {.faces = 40}},
+      {"holey grid, locked borders, min angle",
+       &holes,
+       {.min_angle_cos = std::cos(20.0 * M_PI / 180.0), .lock_border = true, .faces = 10}},
+      {"holey grid, stock quadric, hausdorff", &holes, {.ours = false, .hausdorff = 0.01}},
+      {"torus, ours, valence", &torus, {.max_valence = 8, .faces = 50}},
+      {"flat grid, ties", &flat, {.faces = 30}},
+      {"flat grid, ties, stock quadric", &flat, {.ours = false, .faces = 30}},
+  };
+  for (const Case& c : cases) {
+    CAPTURE(c.name);
+    std::size_t n_openmesh = 0, n_lazy = 0;
+    const auto a = decimated_faces<OpenMeshDecimater, TriMesh>(*c.mesh, c.setup, n_openmesh);
+    const auto b = decimated_faces<Lazy, detail::DecimationMesh>(*c.mesh, c.setup, n_lazy);
+    CHECK(n_openmesh > 10);  // it decimated
+    CHECK(n_lazy == n_openmesh);
+    CHECK(a.size() < c.mesh->n_faces());
+    CHECK(a == b);
+  }
+}
 
 TEST_CASE("decimate modules: DecimationMesh's topology tests agree with OpenMesh's") {
   struct Case {

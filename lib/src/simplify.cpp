@@ -1,6 +1,5 @@
 #include "fairmesh/simplify.hpp"
 
-#include <OpenMesh/Tools/Decimater/DecimaterT.hh>
 #include <OpenMesh/Tools/Decimater/ModHausdorffT.hh>
 #include <OpenMesh/Tools/Decimater/ModNormalFlippingT.hh>
 #include <OpenMesh/Tools/Decimater/Observer.hh>
@@ -17,6 +16,7 @@
 #include "fairmesh/closest_point.hpp"
 #include "fairmesh/error.hpp"
 #include "fairmesh/metrics.hpp"
+#include "lazy_decimater.hpp"
 #include "openmesh_quiet.hpp"
 
 namespace fairmesh {
@@ -617,7 +617,7 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
   if (mesh_faces > 0) {
     m.request_face_normals();
     m.update_face_normals();
-    OpenMesh::Decimater::DecimaterT<detail::DecimationMesh> decimater(m);
+    detail::LazyDecimaterT<detail::DecimationMesh> decimater(m);
     detail::ModWedgeT<detail::DecimationMesh>::Handle h_wedge;
     detail::ModSeamQuadricT<detail::DecimationMesh>::Handle h_quadric;
     OpenMesh::Decimater::ModNormalFlippingT<detail::DecimationMesh>::Handle h_normal;
