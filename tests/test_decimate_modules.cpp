@@ -116,6 +116,8 @@ struct Setup {
   double min_angle_cos = 2.0;
   int max_valence = 0;
   bool lock_border = false;
+  bool groups = false;   // face groups x < 0 / x >= 0 (seam curves along x = 0)
+  bool wedges = false;   // corner attribute ids differing across x = 0 (a UV seam)
   double hausdorff = 0;  // > 0: ModHausdorffT with this tolerance and decimate(0)
   std::size_t faces = 0;
 };
@@ -123,7 +125,8 @@ struct Setup {
 // The live faces after decimating `input`, as vertex triples in face order.
 template <template <class> class Decimater, class Mesh>
 std::vector<std::array<int, 3>> decimated_faces(const TriMesh& input, const Setup& s,
-                                                std::size_t& collapses) {
+                                                std::size_t& collapses,
+                                                std::size_t* stale_state = nullptr) {
   Mesh m;
   static_cast<TriMesh&>(m) = input;
   m.request_vertex_status();
@@ -135,6 +138,26 @@ std::vector<std::array<int, 3>> decimated_faces(const TriMesh& input, const Setu
   m.add_property(state.constraint);
   m.add_property(state.user_locked);
   m.add_property(state.degree);
+  if (s.groups) {
+    state.has_groups = true;
+    m.add_property(state.group);
+    for (auto f : m.faces()) m.property(state.group, f) = m.calc_face_centroid(f)[0] < 0 ? 0 : 1;
+  }
+  if (s.wedges) {
+    state.has_wedges = true;
+    m.add_property(state.wedges);
+    const int n = static_cast<int>(m.n_vertices());
+    for (auto f : m.faces()) {
+      const int side = m.calc_face_centroid(f)[0] < 0 ? 0 : 1;
+      detail::CornerWedges cw;
+      int k = 0;
+      for (auto v : m.fv_range(f)) {
+        cw.vertex[static_cast<std::size_t>(k)] = v.idx();
+        cw.wedge[static_cast<std::size_t>(k++)] = v.idx() + side * n;
+      }
+      m.property(state.wedges, f) = cw;
+    }
+  }
   for (auto v : m.vertices()) m.property(state.user_locked, v) = s.lock_border && m.is_boundary(v);
   for (auto e : m.edges()) detail::update_constraint(m, state, e);
   for (auto v : m.vertices()) detail::update_vertex(m, state, v);
@@ -163,6 +186,24 @@ std::vector<std::array<int, 3>> decimated_faces(const TriMesh& input, const Setu
     }
     REQUIRE(d.initialize());
     collapses = s.hausdorff > 0 ? d.decimate(0) : d.decimate_to_faces(0, s.faces);
+  }
+  if (stale_state) {
+    // the constraint flags, degrees and locks ModWedgeT kept up to date
+    // incrementally are what a full recomputation gives
+    *stale_state = 0;
+    std::vector<bool> flags;
+    for (auto e : m.edges()) flags.push_back(m.property(state.constraint, e));
+    std::vector<std::pair<int, bool>> vertices;
+    for (auto v : m.vertices())
+      vertices.emplace_back(m.property(state.degree, v), m.status(v).locked());
+    for (auto e : m.edges()) detail::update_constraint(m, state, e);
+    for (auto v : m.vertices()) detail::update_vertex(m, state, v);
+    std::size_t k = 0;
+    for (auto e : m.edges()) *stale_state += flags[k++] != m.property(state.constraint, e) ? 1 : 0;
+    k = 0;
+    for (auto v : m.vertices())
+      *stale_state +=
+          vertices[k++] != std::pair{m.property(state.degree, v), m.status(v).locked()} ? 1 : 0;
   }
   std::vector<std::array<int, 3>> faces;
   for (auto f : m.faces()) {
@@ -205,13 +246,22 @@ TEST_CASE("decimate modules: LazyDecimaterT makes OpenMesh DecimaterT's collapse
       {"holey grid, stock quadric, hausdorff", &holes, {.ours = false, .hausdorff = 0.01}},
       {"torus, ours, valence", &torus, {.max_valence = 8, .faces = 50}},
       {"flat grid, ties", &flat, {.faces = 30}},
+      {"sphere, ours, group seam", &sphere, {.groups = true, .faces = 60}},
+      {"holey grid, group seam, free borders", &holes, {.groups = true, .faces = 30}},
+      {"sphere, UV seam", &sphere, {.wedges = true, .faces = 60}},
+      {"torus, UV seam, min angle",
+       &torus,
+       {.min_angle_cos = std::cos(20.0 * M_PI / 180.0), .wedges = true, .faces = 60}},
+      {"holey grid, UV seam, free borders", &holes, {.wedges = true, .faces = 30}},
       {"flat grid, ties, stock quadric", &flat, {.ours = false, .faces = 30}},
   };
   for (const Case& c : cases) {
     CAPTURE(c.name);
     std::size_t n_openmesh = 0, n_lazy = 0;
     const auto a = decimated_faces<OpenMeshDecimater, TriMesh>(*c.mesh, c.setup, n_openmesh);
-    const auto b = decimated_faces<Lazy, detail::DecimationMesh>(*c.mesh, c.setup, n_lazy);
+    std::size_t stale = 0;
+    const auto b = decimated_faces<Lazy, detail::DecimationMesh>(*c.mesh, c.setup, n_lazy, &stale);
+    CHECK(stale == 0);
     CHECK(n_openmesh > 10);  // it decimated
     CHECK(n_lazy == n_openmesh);
     CHECK(a.size() < c.mesh->n_faces());
