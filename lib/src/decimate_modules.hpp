@@ -30,12 +30,13 @@ namespace fairmesh::detail {
 /// is_collapse_ok, find_halfedge and valence once per outgoing halfedge of each
 /// vertex it re-heaps) are compiled here instead of in the OpenMesh library.
 /// Debian's libOpenMeshCore is built with assertions, and each property access
-/// there compares the property's type name as a freshly built std::string; on a
-/// scan that made these three tests about 45% of the decimation time. The
-/// tests are the same as OpenMesh 9.0's TriConnectivity / PolyConnectivity
-/// ones, with the same answers (checked against them on every candidate in
-/// test_simplify); is_collapse_ok compares the two one-rings directly instead
-/// of marking the vertices' status tags, which nothing else reads.
+/// there compares the property's type name as a freshly built std::string;
+/// that made these three tests more than half of the decimation time
+/// (docs/benchmarks/simplify.md). The tests are the same as OpenMesh 9.0's
+/// TriConnectivity / PolyConnectivity ones, with the same answers (checked
+/// against them on every candidate of random decimations in
+/// test_decimate_modules); is_collapse_ok compares the two one-rings directly
+/// instead of marking the vertices' status tags, which nothing else reads.
 class DecimationMesh : public TriMesh {
  public:
   /// TriConnectivity::is_collapse_ok: v0v1 and its ends are alive, neither
