@@ -54,7 +54,7 @@ struct RemeshStats {
 /// length at the face count `goal` (see SimplifyOptions::remesh_iterations).
 /// origin[v]: the input vertex that TriMesh vertex v stands for (identity at
 /// first; changed by the moves). face_input grows with new faces.
-RemeshStats remesh_over_input(TriMesh& m, DecimateState& s, const RemeshInput& in,
+RemeshStats remesh_over_input(DecimationMesh& m, DecimateState& s, const RemeshInput& in,
                               const std::vector<TriMesh::VertexHandle>& vh,
                               std::vector<int>& origin, std::vector<int>& face_input,
                               std::size_t goal, int iterations, const Progress& progress);

@@ -14,8 +14,9 @@
 // a seam, border, lock or crease corner.
 
 #include "simplify_internal.hpp"
+//
+#include "lazy_decimater.hpp"
 
-#include <OpenMesh/Tools/Decimater/DecimaterT.hh>
 #include <OpenMesh/Tools/Decimater/ModBaseT.hh>
 #include <OpenMesh/Tools/Decimater/ModNormalFlippingT.hh>
 #include <algorithm>
@@ -241,7 +242,7 @@ class ModGridErrorT : public OpenMesh::Decimater::ModBaseT<MeshT> {
 
 class Remesher {
  public:
-  Remesher(TriMesh& m, DecimateState& s, const RemeshInput& in, const std::vector<VH>& vh,
+  Remesher(DecimationMesh& m, DecimateState& s, const RemeshInput& in, const std::vector<VH>& vh,
            std::vector<int>& origin, std::vector<int>& face_input)
       : m_(m),
         s_(s),
@@ -690,12 +691,12 @@ class Remesher {
   // locks, guards: ModWedgeT; folds: ModNormalFlippingT; crease chains and the
   // error bound: ModCreaseT), down to at least `floor` faces.
   std::size_t collapse(double short_len, double long_len, std::size_t floor) {
-    OpenMesh::Decimater::DecimaterT<TriMesh> dec(m_);
-    typename ModWedgeT<TriMesh>::Handle h_wedge;
-    typename ModEdgeLengthT<TriMesh>::Handle h_length;
-    typename ModCreaseT<TriMesh>::Handle h_crease;
-    typename ModGridErrorT<TriMesh>::Handle h_error;
-    OpenMesh::Decimater::ModNormalFlippingT<TriMesh>::Handle h_normal;
+    LazyDecimaterT<DecimationMesh> dec(m_);
+    typename ModWedgeT<DecimationMesh>::Handle h_wedge;
+    typename ModEdgeLengthT<DecimationMesh>::Handle h_length;
+    typename ModCreaseT<DecimationMesh>::Handle h_crease;
+    typename ModGridErrorT<DecimationMesh>::Handle h_error;
+    OpenMesh::Decimater::ModNormalFlippingT<DecimationMesh>::Handle h_normal;
     dec.add(h_wedge);
     dec.module(h_wedge).set_state(&s_);
     dec.add(h_length);
@@ -912,7 +913,7 @@ class Remesher {
     return moves;
   }
 
-  TriMesh& m_;
+  DecimationMesh& m_;
   DecimateState& s_;
   const RemeshInput& in_;
   const std::vector<VH>& vh_;
@@ -930,7 +931,7 @@ class Remesher {
 
 }  // namespace
 
-RemeshStats remesh_over_input(TriMesh& m, DecimateState& s, const RemeshInput& in,
+RemeshStats remesh_over_input(DecimationMesh& m, DecimateState& s, const RemeshInput& in,
                               const std::vector<TriMesh::VertexHandle>& vh,
                               std::vector<int>& origin, std::vector<int>& face_input,
                               std::size_t goal, int iterations, const Progress& progress) {
