@@ -259,6 +259,8 @@ class SimplifyOptions(_Versioned):
         ("crease_aspect", _dbl),
         ("normals", _i32),
         ("normal_angle", _dbl),
+        ("remesh_iterations", _i32),
+        ("remesh_error_growth", _dbl),
     ]
     CHOICES = {"normals": ["auto", "keep", "recompute"]}
     BOOLEANS = ("lock_border", "preserve_seams", "crease_refine")
