@@ -544,12 +544,16 @@ class Remesher {
     }
   }
 
-  // A new face folds no more than the normal deviation allows and stays within
-  // the error bound (grid_error).
-  bool faces_ok(const std::array<Point, 3>& t, const Point& old_normal) const {
+  // A new face is not degenerate and folds no more than the normal deviation
+  // allows against an old face's normal.
+  bool fold_ok(const std::array<Point, 3>& t, const Point& old_normal) const {
     Point n;
     if (!unit_normal(t[0], t[1], t[2], n)) return false;
-    if (OpenMesh::dot(n, old_normal) < cos_dev_) return false;
+    return OpenMesh::dot(n, old_normal) >= cos_dev_;
+  }
+  // A new face stays within the error bound (grid_error; the expensive test,
+  // run after the others).
+  bool grid_ok(const std::array<Point, 3>& t) const {
     return grid_error(in_.tree, vec(t[0]), vec(t[1]), vec(t[2]), in_.error_bound) <=
            in_.error_bound;
   }
@@ -617,8 +621,8 @@ class Remesher {
       if (best < 0) continue;
       const Point p = point(in_.V, best);
       // the new faces (c, p, b), (p, a, b), (a, p, d), (p, c, d)
-      if (!faces_ok({pc, p, pb}, n0) || !faces_ok({p, pa, pb}, n0) || !faces_ok({pa, p, pd}, n1) ||
-          !faces_ok({p, pc, pd}, n1))
+      if (!fold_ok({pc, p, pb}, n0) || !fold_ok({p, pa, pb}, n0) || !fold_ok({pa, p, pd}, n1) ||
+          !fold_ok({p, pc, pd}, n1))
         continue;
       {
         // no sliver: the smallest angle stays above the old pair's or 20 degrees
@@ -628,6 +632,9 @@ class Remesher {
                      std::min(smallest_angle(pa, p, pd), smallest_angle(p, pc, pd)));
         if (new_min < std::min(old_min, 20.0 * M_PI / 180.0)) continue;
       }
+      if (!grid_ok({pc, p, pb}) || !grid_ok({p, pa, pb}) || !grid_ok({pa, p, pd}) ||
+          !grid_ok({p, pc, pd}))
+        continue;
       if (!check_cover({f0, f1}, {{vec(pc), vec(p), vec(pb)},
                                   {vec(p), vec(pa), vec(pb)},
                                   {vec(pa), vec(p), vec(pd)},
@@ -756,12 +763,13 @@ class Remesher {
         Point n0, n1;
         if (!unit_normal(pc, pa, pb, n0) || !unit_normal(pa, pc, pd, n1)) continue;
         // the new faces (a, b, d) and (b, c, d)
-        if (!faces_ok({pa, pb, pd}, n0) || !faces_ok({pa, pb, pd}, n1) ||
-            !faces_ok({pb, pc, pd}, n0) || !faces_ok({pb, pc, pd}, n1))
+        if (!fold_ok({pa, pb, pd}, n0) || !fold_ok({pa, pb, pd}, n1) ||
+            !fold_ok({pb, pc, pd}, n0) || !fold_ok({pb, pc, pd}, n1))
           continue;
         const double old_min = std::min(smallest_angle(pc, pa, pb), smallest_angle(pa, pc, pd));
         const double new_min = std::min(smallest_angle(pa, pb, pd), smallest_angle(pb, pc, pd));
         if (new_min < std::min(old_min, min_keep)) continue;
+        if (!grid_ok({pa, pb, pd}) || !grid_ok({pb, pc, pd})) continue;
         const auto f0 = m_.face_handle(h0), f1 = m_.face_handle(h1);
         if (!check_cover({f0, f1}, {{vec(pa), vec(pb), vec(pd)}, {vec(pb), vec(pc), vec(pd)}}))
           continue;
@@ -860,7 +868,7 @@ class Remesher {
           ++k;
         }
         Point n0;
-        if (!unit_normal(before[0], before[1], before[2], n0) || !faces_ok(after, n0)) {
+        if (!unit_normal(before[0], before[1], before[2], n0) || !fold_ok(after, n0)) {
           ok = false;
           break;
         }
@@ -877,6 +885,16 @@ class Remesher {
         left = std::min(left, closest_point_on_triangle(p, c[0], c[1], c[2]).distance());
       }
       if (left > in_.error_bound) continue;
+      for (auto f : ring) {
+        std::array<Point, 3> after;
+        int k = 0;
+        for (auto w : m_.fv_range(f)) after[k++] = w == v ? x : m_.point(w);
+        if (!grid_ok(after)) {
+          ok = false;
+          break;
+        }
+      }
+      if (!ok) continue;
       {
         std::vector<std::array<Eigen::Vector3d, 3>> tris;
         for (auto f : ring) {
