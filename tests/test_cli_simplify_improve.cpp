@@ -192,6 +192,15 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
   CHECK(metric(m_report, 0, 0, "output_faces") == metric(m0_report, 0, 0, "output_faces"));
   CHECK(metric(m_report, 0, 0, "hausdorff_relative") <=
         1.1 * metric(m0_report, 0, 0, "hausdorff_relative"));
+  // --no-measure: the same mesh, no distance in the report
+  r = run_cli("-q simplify " + q(suzanne) + " " + q(dir / "nm.glb") + " --faces " +
+              std::to_string(n / 4) + " --min-angle 15 --max-valence 8 --no-measure --report " +
+              q(dir / "nm.json"));
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  const auto nm_report = nlohmann::json::parse(fixtures::read_text(dir / "nm.json"));
+  CHECK(metric(nm_report, 0, 0, "hausdorff_relative") == -1);
+  CHECK(metric(nm_report, 0, 0, "output_faces") == metric(m0_report, 0, 0, "output_faces"));
+  CHECK(fixtures::read_text(dir / "nm.glb") == fixtures::read_text(dir / "m0.glb"));
   const Scene m_out = read_scene(dir / "m.glb");
   for (const auto& name : {"NORMAL", "TEXCOORD_0"})
     CHECK(m_out.meshes[0].primitives[0].find(name) != nullptr);

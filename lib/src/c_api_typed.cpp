@@ -122,6 +122,7 @@ const TypedStage& simplify_table() {
           FM_FIELD(T, normal_angle, number),
           FM_FIELD(T, remesh_iterations, int32),
           FM_FIELD(T, remesh_error_growth, number),
+          FM_FIELD(T, measure_error, boolean),
       }};
   return t;
 }

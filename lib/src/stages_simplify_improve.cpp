@@ -200,6 +200,9 @@ StageInfo simplify_stage_info() {
       spec("remesh_error_growth", OptionType::number,
            "remeshing: multiple of the decimation's own estimated error its faces stay within", 1.0,
            0.0, std::numeric_limits<double>::infinity(), true),
+      spec("measure_error", OptionType::boolean,
+           "measure the two-sided Hausdorff distance of the result to the input for the report",
+           true),
       spec("normals", OptionType::choice,
            "NORMAL streams: keep (seams), recompute (rebuilt, hard above normal_angle, TANGENT "
            "dropped), auto (recompute flat-shaded input as flat)",
@@ -224,6 +227,7 @@ StageInfo simplify_stage_info() {
     s.crease_aspect = number(o, "crease_aspect");
     s.remesh_iterations = static_cast<int>(integer(o, "remesh_iterations"));
     s.remesh_error_growth = number(o, "remesh_error_growth");
+    s.measure_error = flag(o, "measure_error");
     const std::string normals = text(o, "normals");
     s.normals = normals == "keep"        ? NormalHandling::keep
                 : normals == "recompute" ? NormalHandling::recompute

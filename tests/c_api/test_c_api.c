@@ -1525,6 +1525,7 @@ static void test_typed_defaults(void) {
   check_default_number("simplify", "normal_angle", s.normal_angle);
   check_default_number("simplify", "remesh_iterations", s.remesh_iterations);
   check_default_number("simplify", "remesh_error_growth", s.remesh_error_growth);
+  check_default_number("simplify", "measure_error", s.measure_error);
   CHECK(g_defaults_checked - before == option_count("simplify"));
   CHECK(s.normals == FM_NORMALS_AUTO && s.normal_angle == 30); /* docs say so */
 

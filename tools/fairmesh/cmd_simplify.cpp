@@ -23,7 +23,7 @@ struct SimplifyArgs {
       flip_error_growth, crease_angle, remesh_error_growth;
   std::optional<long long> faces, max_valence, remesh;
   bool lock_border = false, no_lock_border = false, ignore_seams = false, improve = false,
-       crease_refine = false;
+       crease_refine = false, no_measure = false;
   ImproveArgs improve_args;
 };
 
@@ -56,6 +56,7 @@ int run_simplify(const SimplifyArgs& a, const GlobalFlags& flags) {
   if (a.crease_angle) so["crease_angle"] = *a.crease_angle;
   if (a.remesh) so["remesh_iterations"] = *a.remesh;
   if (a.remesh_error_growth) so["remesh_error_growth"] = *a.remesh_error_growth;
+  if (a.no_measure) so["measure_error"] = false;
   // --normals / --normal-angle (ImproveArgs) apply to both stages
   if (a.improve_args.normals) so["normals"] = *a.improve_args.normals;
   if (a.improve_args.normal_angle) so["normal_angle"] = *a.improve_args.normal_angle;
@@ -116,6 +117,9 @@ void add_simplify_command(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--remesh-error-growth", a->remesh_error_growth,
                   "Multiple of the decimation's own error the remeshing may use (default 1; more "
                   "trades distance for rounder triangles on curved CAD faces)");
+  sub->add_flag("--no-measure", a->no_measure,
+                "Skip measuring the Hausdorff distance to the input (the report then gives -1; "
+                "saves about 40% of the time on large scans)");
   sub->add_flag("--improve", a->improve,
                 "Improve the triangles afterwards (see `fairmesh improve --help`)");
   a->improve_args.add_to(sub);

@@ -8,6 +8,8 @@
 #include <iostream>
 #include <limits>
 #include <optional>
+#include <string>
+#include <string_view>
 
 #include "fairmesh/error.hpp"
 #include "fairmesh/io.hpp"
@@ -110,8 +112,15 @@ std::string stage_summary(const MeshReport& m, const StageReport& s) {
   for (const char* key : keys) {
     const double v = report_metric(s, key);
     if (std::isnan(v)) continue;
+    // distances of -1: not measured (simplify --no-measure)
+    if (v < 0 &&
+        (std::string_view(key) == "hausdorff_relative" || std::string_view(key) == "output_error"))
+      continue;
     char buf[96];
-    std::snprintf(buf, sizeof buf, " %s=%.4g", key, v);
+    if (v == std::floor(v) && std::abs(v) < 1e15)  // counts as integers, not 1.295e+04
+      std::snprintf(buf, sizeof buf, " %s=%.0f", key, v);
+    else
+      std::snprintf(buf, sizeof buf, " %s=%.4g", key, v);
     line += buf;
   }
   char buf[48];

@@ -746,6 +746,8 @@ typedef struct fm_simplify_options {
                                     [0, 100] (0 = off) [0] */
   double remesh_error_growth;  /**< remeshing: multiple of the decimation's own estimated error
                                     its faces stay within, > 0 [1] */
+  int32_t measure_error;       /**< measure the two-sided Hausdorff distance to the input for the
+                                    report (off: -1 there) [1] */
 } fm_simplify_options;
 FM_API fm_status fm_simplify_options_init(fm_simplify_options* options, size_t struct_size);
 static inline void fm_simplify_options_default(fm_simplify_options* options) {

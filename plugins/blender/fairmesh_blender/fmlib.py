@@ -261,9 +261,10 @@ class SimplifyOptions(_Versioned):
         ("normal_angle", _dbl),
         ("remesh_iterations", _i32),
         ("remesh_error_growth", _dbl),
+        ("measure_error", _i32),
     ]
     CHOICES = {"normals": ["auto", "keep", "recompute"]}
-    BOOLEANS = ("lock_border", "preserve_seams", "crease_refine")
+    BOOLEANS = ("lock_border", "preserve_seams", "crease_refine", "measure_error")
 
 
 class ImproveOptions(_Versioned):
