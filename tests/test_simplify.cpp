@@ -345,17 +345,13 @@ Eigen::Vector3d face_normal(const Positions& V, const Triangles& F, Eigen::Index
   return (b - a).cross(c - a).normalized();
 }
 
-}  // namespace
-
-TEST_CASE("simplify: crease refinement keeps creases, corners, the face count and the seams") {
-  // Chamfer strips between sharp creases (45 degrees to both sides), with an
-  // attribute seam along every crease: corners of faces in different planes
-  // carry different wedge ids (vertex * 256 + plane).
-  const VF b = matrices(test::beveled_box(24, Eigen::Vector3d(2.0, 1.0, 0.5), 4.0 / 24));
+// The plane index of every face (faces whose normals agree within 0.999 share
+// one); count: how many planes.
+std::vector<int> face_planes(const VF& m, std::size_t& count) {
   std::vector<Eigen::Vector3d> planes;
-  std::vector<int> plane(static_cast<std::size_t>(b.F.rows()));
-  for (Eigen::Index f = 0; f < b.F.rows(); ++f) {
-    const Eigen::Vector3d n = face_normal(b.V, b.F, f);
+  std::vector<int> plane(static_cast<std::size_t>(m.F.rows()));
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+    const Eigen::Vector3d n = face_normal(m.V, m.F, f);
     int k = 0;
     while (k < static_cast<int>(planes.size()) &&
            planes[static_cast<std::size_t>(k)].dot(n) < 0.999)
@@ -363,7 +359,20 @@ TEST_CASE("simplify: crease refinement keeps creases, corners, the face count an
     if (k == static_cast<int>(planes.size())) planes.push_back(n);
     plane[static_cast<std::size_t>(f)] = k;
   }
-  REQUIRE(planes.size() >= 6 + 12);  // sides, chamfers, the corners' facets
+  count = planes.size();
+  return plane;
+}
+
+}  // namespace
+
+TEST_CASE("simplify: crease refinement keeps creases, corners, the face count and the seams") {
+  // Chamfer strips between sharp creases (45 degrees to both sides), with an
+  // attribute seam along every crease: corners of faces in different planes
+  // carry different wedge ids (vertex * 256 + plane).
+  const VF b = matrices(test::beveled_box(24, Eigen::Vector3d(2.0, 1.0, 0.5), 4.0 / 24));
+  std::size_t plane_count = 0;
+  const std::vector<int> plane = face_planes(b, plane_count);
+  REQUIRE(plane_count >= 6 + 12);  // sides, chamfers, the corners' facets
   SimplifyConstraints c;
   c.corner_wedges.resize(b.F.rows(), 3);
   for (Eigen::Index f = 0; f < b.F.rows(); ++f)
@@ -591,17 +600,8 @@ TEST_CASE("simplify: remeshing over the input vertices evens the triangles, keep
 TEST_CASE("simplify: remeshing keeps creases, crease corners and the crease seams of a CAD part") {
   const VF b = matrices(test::beveled_box(24, Eigen::Vector3d(2.0, 1.0, 0.5), 4.0 / 24));
   // a wedge id per face plane, so every crease is also an attribute seam
-  std::vector<Eigen::Vector3d> planes;
-  std::vector<int> plane(static_cast<std::size_t>(b.F.rows()));
-  for (Eigen::Index f = 0; f < b.F.rows(); ++f) {
-    const Eigen::Vector3d n = face_normal(b.V, b.F, f);
-    int k = 0;
-    while (k < static_cast<int>(planes.size()) &&
-           planes[static_cast<std::size_t>(k)].dot(n) < 0.999)
-      ++k;
-    if (k == static_cast<int>(planes.size())) planes.push_back(n);
-    plane[static_cast<std::size_t>(f)] = k;
-  }
+  std::size_t plane_count = 0;
+  const std::vector<int> plane = face_planes(b, plane_count);
   for (bool seams : {false, true}) {
     SimplifyConstraints c;
     if (seams) {

@@ -79,6 +79,20 @@ double triangle_error(const ClosestPointTree& input, const TriMesh::Point& a,
   return e;
 }
 
+void set_flipped_wedges(TriMesh& m, const DecimateState& s, TriMesh::FaceHandle f,
+                        const std::array<TriMesh::VertexHandle, 4>& vs,
+                        const std::array<int, 4>& wedge) {
+  CornerWedges cw;
+  int k = 0;
+  for (auto v : m.fv_range(f)) {
+    cw.vertex[k] = v.idx();
+    for (int j = 0; j < 4; ++j)
+      if (vs[j] == v) cw.wedge[k] = wedge[j];
+    ++k;
+  }
+  m.property(s.wedges, f) = cw;
+}
+
 }  // namespace detail
 
 namespace {
@@ -187,20 +201,9 @@ std::size_t flip_flat_edges(TriMesh& m, detail::DecimateState& s, double max_ang
         moved[static_cast<std::size_t>(f.idx())] = motion;
         if (!error.empty()) error[static_cast<std::size_t>(f.idx())] = err;
       }
-      if (s.has_wedges) {
-        const std::array<TriMesh::VertexHandle, 4> vs{a, b, c, d};
-        for (auto f : {m.face_handle(h0), m.face_handle(h1)}) {
-          detail::CornerWedges cw;
-          int k = 0;
-          for (auto v : m.fv_range(f)) {
-            cw.vertex[k] = v.idx();
-            for (int j = 0; j < 4; ++j)
-              if (vs[j] == v) cw.wedge[k] = wedge[j];
-            ++k;
-          }
-          m.property(s.wedges, f) = cw;
-        }
-      }
+      if (s.has_wedges)
+        for (auto f : {m.face_handle(h0), m.face_handle(h1)})
+          detail::set_flipped_wedges(m, s, f, {a, b, c, d}, wedge);
       ++flips;
     }
     total += flips;

@@ -2,6 +2,7 @@
 // Private helpers shared by simplify.cpp (decimation, flips, crease refinement)
 // and simplify_remesh.cpp (the remeshing post-pass over the input vertices).
 
+#include <array>
 #include <cstddef>
 #include <vector>
 
@@ -26,6 +27,12 @@ std::vector<int> crease_path(const std::vector<std::vector<int>>& nbrs, const Po
 /// centroid and edge midpoints (its corners are input vertices).
 double triangle_error(const ClosestPointTree& input, const TriMesh::Point& a,
                       const TriMesh::Point& b, const TriMesh::Point& c);
+
+/// After an edge flip: the corners of new face f take the wedges their
+/// vertices had before it (vertex vs[j] had wedge[j]; the flip's quad).
+void set_flipped_wedges(TriMesh& m, const DecimateState& s, TriMesh::FaceHandle f,
+                        const std::array<TriMesh::VertexHandle, 4>& vs,
+                        const std::array<int, 4>& wedge);
 
 /// What the remeshing post-pass (SimplifyOptions::remesh_iterations) needs of
 /// the input besides the decimated TriMesh (whose vertex i is input vertex i

@@ -789,16 +789,7 @@ class Remesher {
         }
         for (auto f : {m_.face_handle(h0), m_.face_handle(h1)}) {
           m_.set_normal(f, m_.calc_face_normal(f));
-          if (!s_.has_wedges) continue;
-          CornerWedges cw;
-          int k = 0;
-          for (auto v : m_.fv_range(f)) {
-            cw.vertex[k] = v.idx();
-            for (int j = 0; j < 4; ++j)
-              if (vs[j] == v) cw.wedge[k] = wedge[j];
-            ++k;
-          }
-          m_.property(s_.wedges, f) = cw;
+          if (s_.has_wedges) set_flipped_wedges(m_, s_, f, vs, wedge);
         }
         ++flips;
       }
