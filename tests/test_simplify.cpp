@@ -363,6 +363,22 @@ std::vector<int> face_planes(const VF& m, std::size_t& count) {
   return plane;
 }
 
+// Corners whose wedge id (vertex * 256 + plane) is not their own input
+// vertex's in the plane of their face's input face.
+int wrong_plane_wedges(const SimplifyResult& r, const std::vector<int>& plane) {
+  int wrong = 0;
+  for (Eigen::Index f = 0; f < r.F.rows(); ++f) {
+    const int src = r.face_origin[static_cast<std::size_t>(f)];
+    for (int k = 0; k < 3; ++k) {
+      const int w = r.corner_wedges(f, k);
+      if (w / 256 != r.vertex_origin[static_cast<std::size_t>(r.F(f, k))] ||
+          w % 256 != plane[static_cast<std::size_t>(src)])
+        ++wrong;
+    }
+  }
+  return wrong;
+}
+
 }  // namespace
 
 TEST_CASE("simplify: crease refinement keeps creases, corners, the face count and the seams") {
@@ -449,19 +465,13 @@ TEST_CASE("simplify: crease refinement keeps creases, corners, the face count an
     CHECK(bad_crease == 0);
     // no folded face, and every corner carries its own vertex's attributes of
     // its face's plane (seams intact)
-    int folded = 0, wrong_wedge = 0;
+    int folded = 0;
     for (Eigen::Index f = 0; f < on.F.rows(); ++f) {
       const int src = on.face_origin[static_cast<std::size_t>(f)];
       if (face_normal(on.V, on.F, f).dot(face_normal(b.V, b.F, src)) < 0.999) ++folded;
-      for (int k = 0; k < 3; ++k) {
-        const int w = on.corner_wedges(f, k);
-        if (w / 256 != on.vertex_origin[static_cast<std::size_t>(on.F(f, k))] ||
-            w % 256 != plane[static_cast<std::size_t>(src)])
-          ++wrong_wedge;
-      }
     }
     CHECK(folded == 0);
-    CHECK(wrong_wedge == 0);
+    CHECK(wrong_plane_wedges(on, plane) == 0);
   }
   SimplifyOptions bad;
   bad.crease_angle = 0;
@@ -657,19 +667,7 @@ TEST_CASE("simplify: remeshing keeps creases, crease corners and the crease seam
         if (planes_at_v >= 3 && kept_on.count(v) == 0) ++lost;
       }
       CHECK(lost == 0);
-      if (seams) {
-        int wrong_wedge = 0;
-        for (Eigen::Index f = 0; f < on.F.rows(); ++f) {
-          const int src = on.face_origin[static_cast<std::size_t>(f)];
-          for (int j = 0; j < 3; ++j) {
-            const int w = on.corner_wedges(f, j);
-            if (w / 256 != on.vertex_origin[static_cast<std::size_t>(on.F(f, j))] ||
-                w % 256 != plane[static_cast<std::size_t>(src)])
-              ++wrong_wedge;
-          }
-        }
-        CHECK(wrong_wedge == 0);
-      }
+      if (seams) CHECK(wrong_plane_wedges(on, plane) == 0);
     }
   }
 }

@@ -93,6 +93,37 @@ void set_flipped_wedges(TriMesh& m, const DecimateState& s, TriMesh::FaceHandle 
   m.property(s.wedges, f) = cw;
 }
 
+int input_wedge_toward(const Positions& V, const Triangles& F, const Triangles& corner_wedges,
+                       const std::vector<int>& faces_of_p, int p, const TriMesh::Point& n) {
+  int wedge = -1;
+  double best = -2;
+  for (int f : faces_of_p) {
+    const Eigen::Vector3d x0 = V.row(F(f, 0)), x1 = V.row(F(f, 1)), x2 = V.row(F(f, 2));
+    Eigen::Vector3d fn = (x1 - x0).cross(x2 - x0);
+    if (!(fn.norm() > 0)) continue;
+    fn.normalize();
+    const double d = fn.dot(Eigen::Vector3d(n[0], n[1], n[2]));
+    if (d > best) {
+      best = d;
+      for (int j = 0; j < 3; ++j)
+        if (F(f, j) == p) wedge = corner_wedges(f, j);
+    }
+  }
+  return wedge;
+}
+
+CornerWedges split_face_wedges(const TriMesh& m, TriMesh::FaceHandle f, TriMesh::VertexHandle vm,
+                               int w_new, const CornerWedges& old) {
+  CornerWedges cw;
+  int j = 0;
+  for (auto v : m.fv_range(f)) {
+    cw.vertex[j] = v.idx();
+    cw.wedge[j] = v == vm ? w_new : old.find(v.idx());
+    ++j;
+  }
+  return cw;
+}
+
 }  // namespace detail
 
 namespace {
@@ -335,23 +366,10 @@ std::size_t split_crease_edges(TriMesh& m, detail::DecimateState& s, const Creas
     if (s.has_wedges) {
       cw_side[0] = m.property(s.wedges, f0);
       cw_side[1] = m.property(s.wedges, f1);
-      for (int side = 0; side < 2; ++side) {
-        const auto n = side == 0 ? nf0 : nf1;
-        double best_dot = -2;
-        for (int f : (*in.vertex_faces)[static_cast<std::size_t>(best)]) {
-          const Eigen::Vector3d x0 = in.V.row(in.F(f, 0)), x1 = in.V.row(in.F(f, 1)),
-                                x2 = in.V.row(in.F(f, 2));
-          Eigen::Vector3d fn = (x1 - x0).cross(x2 - x0);
-          if (!(fn.norm() > 0)) continue;
-          fn.normalize();
-          const double dot = fn.dot(Eigen::Vector3d(n[0], n[1], n[2]));
-          if (dot > best_dot) {
-            best_dot = dot;
-            for (int j = 0; j < 3; ++j)
-              if (in.F(f, j) == best) wedge_side[side] = (*in.corner_wedges)(f, j);
-          }
-        }
-      }
+      for (int side = 0; side < 2; ++side)
+        wedge_side[side] = detail::input_wedge_toward(
+            in.V, in.F, *in.corner_wedges, (*in.vertex_faces)[static_cast<std::size_t>(best)], best,
+            side == 0 ? nf0 : nf1);
     }
     const int group_side[2] = {s.has_groups ? m.property(s.group, f0) : 0,
                                s.has_groups ? m.property(s.group, f1) : 0};
@@ -372,16 +390,9 @@ std::size_t split_crease_edges(TriMesh& m, detail::DecimateState& s, const Creas
       error[fi] = err;
       touched[fi] = 1;
       if (s.has_groups) m.property(s.group, f) = group_side[side];
-      if (s.has_wedges) {
-        detail::CornerWedges cw;
-        int j = 0;
-        for (auto v : m.fv_range(f)) {
-          cw.vertex[j] = v.idx();
-          cw.wedge[j] = v == vm ? wedge_side[side] : cw_side[side].find(v.idx());
-          ++j;
-        }
-        m.property(s.wedges, f) = cw;
-      }
+      if (s.has_wedges)
+        m.property(s.wedges, f) =
+            detail::split_face_wedges(m, f, vm, wedge_side[side], cw_side[side]);
       m.status(f).set_deleted(false);
     }
     for (auto x : m.ve_range(vm)) detail::update_constraint(m, s, x);

@@ -34,6 +34,16 @@ void set_flipped_wedges(TriMesh& m, const DecimateState& s, TriMesh::FaceHandle 
                         const std::array<TriMesh::VertexHandle, 4>& vs,
                         const std::array<int, 4>& wedge);
 
+/// The attribute id of input vertex p on the side of normal n: its corner in
+/// the incident input face (faces_of_p) best aligned with n; -1 if none.
+int input_wedge_toward(const Positions& V, const Triangles& F, const Triangles& corner_wedges,
+                       const std::vector<int>& faces_of_p, int p, const TriMesh::Point& n);
+
+/// The corner wedges of face f made by splitting an edge at vm: vm takes
+/// w_new, the other corners theirs in `old` (the split face on f's side).
+CornerWedges split_face_wedges(const TriMesh& m, TriMesh::FaceHandle f, TriMesh::VertexHandle vm,
+                               int w_new, const CornerWedges& old);
+
 /// What the remeshing post-pass (SimplifyOptions::remesh_iterations) needs of
 /// the input besides the decimated TriMesh (whose vertex i is input vertex i
 /// until it is moved: origin).

@@ -495,22 +495,22 @@ class Remesher {
   // the incident input face best aligned with n (-1 without wedges).
   int wedge_for_side(int p, const Point& n) const {
     if (!in_.corner_wedges) return -1;
-    int wedge = -1;
-    double best = -2;
-    for (int f : in_.vertex_faces[static_cast<std::size_t>(p)]) {
-      const Eigen::Vector3d x0 = in_.V.row(in_.F(f, 0)), x1 = in_.V.row(in_.F(f, 1)),
-                            x2 = in_.V.row(in_.F(f, 2));
-      Eigen::Vector3d fn = (x1 - x0).cross(x2 - x0);
-      if (!(fn.norm() > 0)) continue;
-      fn.normalize();
-      const double d = fn.dot(vec(n));
-      if (d > best) {
-        best = d;
-        for (int j = 0; j < 3; ++j)
-          if (in_.F(f, j) == p) wedge = (*in_.corner_wedges)(f, j);
+    return input_wedge_toward(in_.V, in_.F, *in_.corner_wedges,
+                              in_.vertex_faces[static_cast<std::size_t>(p)], p, n);
+  }
+
+  // The input vertex of `candidates` nearest x and nearer than `limit` (-1: none).
+  int nearest_input(const std::vector<int>& candidates, const Eigen::Vector3d& x,
+                    double limit) const {
+    int best = -1;
+    for (int q : candidates) {
+      const double d = (in_.V.row(q).transpose() - x).norm();
+      if (d < limit) {
+        limit = d;
+        best = q;
       }
     }
-    return wedge;
+    return best;
   }
 
   // Unused movable input vertices of group `group` within `radius` of x that
@@ -609,15 +609,8 @@ class Remesher {
         // the ball around the middle through the edge's ends, entered from a
         candidates_near(origin_[a.idx()], mid, 0.5 * k.len * 1.0001, face_group(f0), near);
       }
-      int best = -1;
-      double best_d = 0.25 * k.len;  // the split point stays near the middle
-      for (int q : near) {
-        const double dq = (in_.V.row(q).transpose() - mid).norm();
-        if (dq < best_d) {
-          best_d = dq;
-          best = q;
-        }
-      }
+      // the split point stays near the middle
+      const int best = nearest_input(near, mid, 0.25 * k.len);
       if (best < 0) continue;
       const Point p = point(in_.V, best);
       // the new faces (c, p, b), (p, a, b), (a, p, d), (p, c, d)
@@ -672,16 +665,8 @@ class Remesher {
         face_input_[fi] = input_side[side];
         touched[fi] = 1;
         if (s_.has_groups) m_.property(s_.group, f) = group_side[side];
-        if (s_.has_wedges) {
-          CornerWedges cw;
-          int j = 0;
-          for (auto v : m_.fv_range(f)) {
-            cw.vertex[j] = v.idx();
-            cw.wedge[j] = v == vm ? wedge_side[side] : cw_side[side].find(v.idx());
-            ++j;
-          }
-          m_.property(s_.wedges, f) = cw;
-        }
+        if (s_.has_wedges)
+          m_.property(s_.wedges, f) = split_face_wedges(m_, f, vm, wedge_side[side], cw_side[side]);
         m_.status(f).set_deleted(false);
         m_.set_normal(f, m_.calc_face_normal(f));
       }
@@ -837,15 +822,7 @@ class Remesher {
       t -= normal * normal.dot(t);
       t += p;
       candidates_near(origin_[v.idx()], t, (p - t).norm() * 1.0001, group, near);
-      int best = -1;
-      double best_d = (p - t).norm();
-      for (int q : near) {
-        const double dq = (in_.V.row(q).transpose() - t).norm();
-        if (dq < best_d) {
-          best_d = dq;
-          best = q;
-        }
-      }
+      const int best = nearest_input(near, t, (p - t).norm());  // nearer than where it is
       if (best < 0) continue;
       const Point x = point(in_.V, best);
       double old_min = M_PI, new_min = M_PI;
