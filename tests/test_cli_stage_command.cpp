@@ -144,6 +144,56 @@ TEST_CASE("cli stage commands: no surface mesh is an input error, nothing writte
   CHECK_FALSE(fs::exists(dir / "x.ply"));
 }
 
+TEST_CASE(
+    "cli stage commands: never overwrite the reference, a fit target or the input by --report") {
+  const fs::path dir = fixtures::temp_dir("cli_stage_overwrite");
+  for (const auto& [file, level] :
+       std::vector<std::pair<std::string, int>>{{"ref.off", 2}, {"in.off", 1}}) {
+    Scene s;
+    s.meshes.push_back(fixtures::mesh(fixtures::icosphere(level), "ball"));
+    write_scene(s, dir / file);
+  }
+  const std::string ref_before = fixtures::read_text(dir / "ref.off");
+  const std::string in_before = fixtures::read_text(dir / "in.off");
+  const std::string in = quote(dir / "in.off"), ref = quote(dir / "ref.off");
+  struct Case {
+    std::string cmd, message;
+  };
+  const std::vector<Case> cases = {
+      {"improve " + in + " " + ref + " --reference " + ref, "ref.off: is the reference"},
+      {"fit " + in + " " + ref + " " + ref, "ref.off: is the file of fit option 'target'"},
+      {"run --stage fit:target=" + quote(dir / "ref.off") + " " + in + " " + ref,
+       "ref.off: is the file of fit option 'target'"},
+      {"improve " + in + " " + quote(dir / "o.off") + " --reference " + ref + " --report " + ref,
+       "ref.off: the report would overwrite the reference"},
+      {"denoise " + in + " " + quote(dir / "o.off") + " --report " + in,
+       "in.off: the report would overwrite the input"},
+      // the same path spelled differently, before the output exists
+      {"denoise " + in + " " + quote(dir / "o.off") + " --report " +
+           quote(dir / "sub" / ".." / "o.off"),
+       "o.off: the report would overwrite the output"},
+      {"denoise --in-place " + in + " " + in + " --report " + in,
+       "in.off: the report would overwrite the input"},
+  };
+  fs::create_directories(dir / "sub");
+  for (const Case& c : cases) {
+    CAPTURE(c.cmd);
+    const Run r = fixtures::run_cli(c.cmd);
+    CHECK(r.code == 4);  // output error
+    CHECK(lines(r.err) == 1);
+    CHECK(contains(r.err, c.message));
+    CHECK_FALSE(fs::exists(dir / "o.off"));
+    CHECK(fixtures::read_text(dir / "ref.off") == ref_before);
+    CHECK(fixtures::read_text(dir / "in.off") == in_before);
+  }
+  // a reference that is not the output is fine
+  const Run r = fixtures::run_cli("-q improve " + in + " " + quote(dir / "o.off") +
+                                  " --reference " + ref + " --report " + quote(dir / "r.json"));
+  CHECK_MESSAGE(r.code == 0, r.err);
+  CHECK(fs::exists(dir / "o.off"));
+  CHECK(fs::exists(dir / "r.json"));
+}
+
 TEST_CASE("cli stage commands: reader warnings on stderr, -q silences them, one summary") {
   const fs::path dir = fixtures::temp_dir("cli_stage_warnings");
   fixtures::write_text(dir / "denoise.json", R"({"stages": [{"stage": "denoise"}]})");

@@ -167,25 +167,35 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
     extra.push_back((a << 32) | b);
   }
   std::sort(extra.begin(), extra.end());
-  // A sharp coarse edge is a crease only if the reference is sharp there too:
-  // its normals at points a quarter of the way into both faces (measured from
-  // the edge) must differ by more than the feature angle. A coarse mesh of a
-  // smooth, bumpy surface has many sharp dihedral angles; its reference has not.
+  // A sharp coarse edge is a crease only if the reference is sharp there too,
+  // right next to the edge: the mean of the reference's unit normals at three
+  // points a tenth of the way into each face (a quarter, half and three quarters
+  // along the edge) must differ between the two sides by more than the feature
+  // angle. A coarse mesh of a smooth, bumpy surface has many sharp dihedral
+  // angles (a finger or an ear spanned by a few faces); on the reference those
+  // are smooth bends, whose normals so close to the edge differ little, and
+  // averaging keeps the reference's own small bumps (a scan's noise) from
+  // passing for one. A real crease's normals jump at the edge.
   auto reference_crease = [&](const detail::Edge& e) {
-    const Eigen::Vector3d a = V.row(e.v[0]).transpose(), b = V.row(e.v[1]).transpose(),
-                          mid = 0.5 * (a + b);
+    const Eigen::Vector3d a = V.row(e.v[0]).transpose(), b = V.row(e.v[1]).transpose();
+    const Positions& RV = reference->positions();
     Eigen::Vector3d nr[2];
     for (int side = 0; side < 2; ++side) {
       const int f = topo.edge_faces[static_cast<std::size_t>(e.faces_begin + side)];
       int opposite = F(f, 0);
       for (int k = 0; k < 3; ++k)
         if (F(f, k) != e.v[0] && F(f, k) != e.v[1]) opposite = F(f, k);
-      const Eigen::Vector3d p = mid + 0.25 * (V.row(opposite).transpose() - mid);
-      const ClosestPoint c = reference->tree().closest(p);
-      if (!c.found()) return true;
-      const auto cv = reference->tree().face_vertices(c.face);
-      const Positions& RV = reference->positions();
-      nr[side] = (RV.row(cv[1]) - RV.row(cv[0])).cross(RV.row(cv[2]) - RV.row(cv[0])).transpose();
+      const Eigen::Vector3d o = V.row(opposite).transpose();
+      nr[side].setZero();
+      for (const double t : {0.25, 0.5, 0.75}) {
+        const Eigen::Vector3d on_edge = a + t * (b - a);
+        const ClosestPoint c = reference->tree().closest(on_edge + 0.1 * (o - on_edge));
+        if (!c.found()) return true;
+        const auto cv = reference->tree().face_vertices(c.face);
+        const Eigen::Vector3d nf =
+            (RV.row(cv[1]) - RV.row(cv[0])).cross(RV.row(cv[2]) - RV.row(cv[0])).transpose();
+        if (nf.norm() > 0) nr[side] += nf.normalized();
+      }
     }
     const double l = nr[0].norm() * nr[1].norm();
     return !(l > 0) || nr[0].dot(nr[1]) < cos_feature * l;

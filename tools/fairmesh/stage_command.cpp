@@ -10,6 +10,9 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <variant>
+#include <vector>
 
 #include "fairmesh/error.hpp"
 #include "fairmesh/io.hpp"
@@ -90,6 +93,39 @@ int dry_run(const StageCommand& c, const StageRegistry& registry, const Pipeline
   return exit_ok;
 }
 
+// Whether two paths name the same file (an existing one, or the same path).
+bool same_file(const std::string& a, const std::string& b) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::exists(a, ec) && fs::exists(b, ec)) return fs::equivalent(a, b, ec);
+  const fs::path ca = fs::weakly_canonical(fs::absolute(a, ec), ec);
+  if (ec) return false;
+  const fs::path cb = fs::weakly_canonical(fs::absolute(b, ec), ec);
+  return !ec && ca.lexically_normal() == cb.lexically_normal();
+}
+
+// Neither the output nor the report may overwrite a file the command reads:
+// the input (the output may with --in-place), the reference, or a file a
+// stage's text option names (fit's target); nor may the report be the output.
+void check_outputs(const StageCommand& c) {
+  check_not_input(c.input, c.output, c.in_place);
+  std::vector<std::pair<std::string, std::string>> read;  // what, path
+  if (!c.reference.empty()) read.emplace_back("the reference", c.reference);
+  for (const auto& step : c.spec.steps)
+    for (const auto& [name, value] : step.options)
+      if (const auto* path = std::get_if<std::string>(&value); path && !path->empty())
+        read.emplace_back("the file of " + step.stage + " option '" + name + "'", *path);
+  for (const auto& [what, path] : read)
+    if (same_file(c.output, path))
+      throw OutputError(c.output + ": is " + what + "; choose another output file");
+  if (c.report.empty()) return;
+  read.emplace_back("the input", c.input);
+  read.emplace_back("the output", c.output);
+  for (const auto& [what, path] : read)
+    if (same_file(c.report, path))
+      throw OutputError(c.report + ": the report would overwrite " + what);
+}
+
 }  // namespace
 
 double report_metric(const StageReport& report, const std::string& name) {
@@ -151,7 +187,7 @@ int run_stage_command(const StageCommand& c, const GlobalFlags& flags) {
   // everything is checked before any work: options, threads, output format, report folder
   if (c.spec.steps.empty()) throw InvalidArgument(c.name + ": no stages to run");
   if (c.threads < 0) throw InvalidArgument("--threads must be 0 (all cores) or positive");
-  check_not_input(c.input, c.output, c.in_place);
+  check_outputs(c);
   format_from_path(c.output);
   PipelineOptions po;
   po.threads = c.threads;
