@@ -134,6 +134,48 @@ TEST_CASE("improve: cube creases and corners stay, face vertices stay on their f
   CHECK(flips(noisy, r.V, c.F) == 0);
 }
 
+TEST_CASE(
+    "improve: with a reference, sharp coarse edges are creases only where the reference is sharp") {
+  // An octahedron on the unit sphere: every dihedral angle is 109.5 degrees
+  // (normals 70.5 degrees apart), but the reference sphere is smooth there. A
+  // tenth of the way into the faces its normals differ by 18 degrees (at a
+  // quarter of the way, 50: the test close to the edge is what tells them apart).
+  VF octa;
+  octa.V.resize(6, 3);
+  octa.V << 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1;
+  octa.F.resize(8, 3);
+  octa.F << 0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4, 2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5;
+  const ImproveOptions o{.feature_angle = 45, .max_error_growth = 0};
+  const ImproveResult alone = improve(octa.V, octa.F, o);
+  CHECK(alone.report.crease_edges == 12);  // without a reference every edge is sharp
+  CHECK(alone.report.pinned == 6);
+  const VF sphere = matrices(test::icosphere(5));
+  const ReferenceSurface smooth(sphere.V, sphere.F);
+  const ImproveResult on_sphere = improve(octa.V, octa.F, o, {}, &smooth);
+  CHECK(on_sphere.report.crease_edges == 0);
+  CHECK(on_sphere.report.pinned == 0);
+
+  // a coarse cube against a dense cube: all 12 x 2 coarse edges of the cube's
+  // edges are creases, its 8 corners pinned
+  const VF coarse = matrices(test::cube(2, 2.0)), dense = matrices(test::cube(16, 2.0));
+  const ReferenceSurface box(dense.V, dense.F);
+  const ImproveResult on_box = improve(coarse.V, coarse.F, {.feature_angle = 45}, {}, &box);
+  CHECK(on_box.report.crease_edges == 12 * 2);
+  CHECK(on_box.report.pinned == 8);
+  // and against the smooth sphere (a rounded box would be the same) none are
+  const VF big = matrices(test::icosphere(5, std::sqrt(3.0)));
+  VF centred = coarse;
+  for (Eigen::Index i = 0; i < centred.V.rows(); ++i) {
+    centred.V.row(i).array() -= 1.0;
+    centred.V.row(i) *= std::sqrt(3.0) / centred.V.row(i).norm();  // onto the sphere
+  }
+  const ReferenceSurface round(big.V, big.F);
+  const ImproveOptions loose{.feature_angle = 30, .max_error_growth = 0};
+  // alone, the 24 edges along the cube's edges and the 24 face diagonals are sharp
+  CHECK(improve(centred.V, centred.F, loose).report.crease_edges == 48);
+  CHECK(improve(centred.V, centred.F, loose, {}, &round).report.crease_edges == 0);
+}
+
 TEST_CASE("improve: borders are pinned, or slide along the border with lock_border off") {
   VF g = matrices(test::grid(16, 16));
   // irregular interior and border spacing: a smooth warp of x and y
