@@ -104,7 +104,10 @@ struct ImproveOptions {
   /// their curve.
   double curve_fidelity = 0.1;
   /// Creases: edges whose faces' normals differ by more than this (degrees)
-  /// are sharp features (0 = no crease detection).
+  /// are sharp features (0 = no crease detection). With a reference, only
+  /// where the reference is sharp too: its mean normals a tenth of the way
+  /// into the edge's two faces must differ by as much (smooth bends of a
+  /// coarse mesh of an organic surface are not creases).
   double feature_angle = 45.0;
   /// Connected crease chains with fewer edges than this are ignored (sharp
   /// dihedral angles of a coarse mesh of a bumpy surface are not features).
