@@ -111,10 +111,18 @@ void check_outputs(const StageCommand& c) {
   check_not_input(c.input, c.output, c.in_place);
   std::vector<std::pair<std::string, std::string>> read;  // what, path
   if (!c.reference.empty()) read.emplace_back("the reference", c.reference);
-  for (const auto& step : c.spec.steps)
-    for (const auto& [name, value] : step.options)
-      if (const auto* path = std::get_if<std::string>(&value); path && !path->empty())
-        read.emplace_back("the file of " + step.stage + " option '" + name + "'", *path);
+  const StageRegistry registry = StageRegistry::builtin();
+  for (const auto& step : c.spec.steps) {
+    const StageInfo* info = registry.find(step.stage);
+    if (!info) continue;
+    for (const OptionSpec& o : info->options) {  // text options name files (choices do not)
+      if (o.type != OptionType::text) continue;
+      const auto it = step.options.find(o.name);
+      if (it == step.options.end()) continue;
+      if (const auto* path = std::get_if<std::string>(&it->second); path && !path->empty())
+        read.emplace_back("the file of " + step.stage + " option '" + o.name + "'", *path);
+    }
+  }
   for (const auto& [what, path] : read)
     if (same_file(c.output, path))
       throw OutputError(c.output + ": is " + what + "; choose another output file");
