@@ -153,6 +153,7 @@ TEST_CASE(
     s.meshes.push_back(fixtures::mesh(fixtures::icosphere(level), "ball"));
     write_scene(s, dir / file);
   }
+  fixtures::write_text(dir / "p.json", R"({"stages": [{"stage": "denoise"}]})");
   const std::string ref_before = fixtures::read_text(dir / "ref.off");
   const std::string in_before = fixtures::read_text(dir / "in.off");
   const std::string in = quote(dir / "in.off"), ref = quote(dir / "ref.off");
@@ -172,6 +173,9 @@ TEST_CASE(
       {"denoise " + in + " " + quote(dir / "o.off") + " --report " +
            quote(dir / "sub" / ".." / "o.off"),
        "o.off: the report would overwrite the output"},
+      {"run " + quote(dir / "p.json") + " " + in + " " + quote(dir / "o.off") + " --report " +
+           quote(dir / "p.json"),
+       "p.json: the report would overwrite the pipeline file"},
       {"denoise --in-place " + in + " " + in + " --report " + in,
        "in.off: the report would overwrite the input"},
   };
@@ -185,6 +189,7 @@ TEST_CASE(
     CHECK_FALSE(fs::exists(dir / "o.off"));
     CHECK(fixtures::read_text(dir / "ref.off") == ref_before);
     CHECK(fixtures::read_text(dir / "in.off") == in_before);
+    CHECK(fixtures::read_text(dir / "p.json") == R"({"stages": [{"stage": "denoise"}]})");
   }
   // a reference that is not the output is fine
   const Run r = fixtures::run_cli("-q improve " + in + " " + quote(dir / "o.off") +

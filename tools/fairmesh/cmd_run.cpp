@@ -25,6 +25,7 @@ int run(const RunArgs& a, const GlobalFlags& flags) {
       throw InvalidArgument("give either a pipeline file or --stage options, not both");
     const std::string& pipeline_file = a.positionals[0];
     c.spec = parse_pipeline(read_text_file(pipeline_file), StageRegistry::builtin(), pipeline_file);
+    c.pipeline_file = pipeline_file;
     c.input = a.positionals[1];
     c.output = a.positionals[2];
   } else if (a.positionals.size() == 2) {

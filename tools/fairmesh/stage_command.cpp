@@ -105,12 +105,14 @@ bool same_file(const std::string& a, const std::string& b) {
 }
 
 // Neither the output nor the report may overwrite a file the command reads:
-// the input (the output may with --in-place), the reference, or a file a
-// stage's text option names (fit's target); nor may the report be the output.
+// the input (the output may with --in-place), the reference, the pipeline
+// file, or a file a stage's text option names (fit's target); nor may the
+// report be the output.
 void check_outputs(const StageCommand& c) {
   check_not_input(c.input, c.output, c.in_place);
   std::vector<std::pair<std::string, std::string>> read;  // what, path
   if (!c.reference.empty()) read.emplace_back("the reference", c.reference);
+  if (!c.pipeline_file.empty()) read.emplace_back("the pipeline file", c.pipeline_file);
   const StageRegistry registry = StageRegistry::builtin();
   for (const auto& step : c.spec.steps) {
     const StageInfo* info = registry.find(step.stage);

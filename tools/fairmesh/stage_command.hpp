@@ -25,6 +25,8 @@ struct StageCommand {
   /// Initial reference meshes (`improve --reference`): mesh i of this file is the
   /// reference of mesh i of the input (the counts must match, else InputError).
   std::string reference;
+  /// The pipeline file `run` read its steps from (empty: none); never overwritten.
+  std::string pipeline_file;
   std::vector<std::string> meshes;  ///< --mesh filters (names or indices)
   int threads = 0;
   std::string report;  ///< JSON report path (empty: none)
