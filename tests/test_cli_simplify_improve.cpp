@@ -205,6 +205,26 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
   for (const auto& name : {"NORMAL", "TEXCOORD_0"})
     CHECK(m_out.meshes[0].primitives[0].find(name) != nullptr);
 
+  // --quality is the explicit setting, byte for byte, and explicit options win
+  const std::string lod = " --faces " + std::to_string(n / 4);
+  const std::string explicit_quality =
+      lod +
+      " --min-angle 15 --max-valence 8 --flip-angle 30 --flip-error-growth 1 "
+      "--crease-refine --remesh 5";
+  for (const auto& [file, args] : std::vector<std::pair<std::string, std::string>>{
+           {"qa.glb", lod + " --quality"},
+           {"qb.glb", explicit_quality},
+           {"qc.glb", lod + " --quality --remesh 0 --min-angle 10"},
+           {"qd.glb", lod + " --min-angle 10 --max-valence 8 --flip-angle 30 "
+                            "--flip-error-growth 1 --crease-refine"}}) {
+    CAPTURE(args);
+    r = run_cli("-q simplify " + q(suzanne) + " " + q(dir / file) + args);
+    REQUIRE_MESSAGE(r.code == 0, r.err);
+  }
+  CHECK(fixtures::read_text(dir / "qa.glb") == fixtures::read_text(dir / "qb.glb"));
+  CHECK(fixtures::read_text(dir / "qc.glb") == fixtures::read_text(dir / "qd.glb"));
+  CHECK(fixtures::read_text(dir / "qa.glb") != fixtures::read_text(dir / "qc.glb"));
+
   // usage errors: exit 1, one line, no output file
   for (const std::string bad :
        {"--ratio 0", "--ratio 1.5", "--ratio -1", "--faces 0", "", "--ratio 0.5 --faces 10",
@@ -212,7 +232,7 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
         "--ratio 0.5 --improve --shape round", "--ratio 0.5 --flip-angle 90",
         "--ratio 0.5 --flip-angle -1", "--ratio 0.5 --crease-refine --crease-angle 0",
         "--ratio 0.5 --remesh -1", "--ratio 0.5 --remesh 1000",
-        "--ratio 0.5 --remesh 5 --remesh-error-growth 0"}) {
+        "--ratio 0.5 --remesh 5 --remesh-error-growth 0", "--ratio 0.5 --quality --remesh -1"}) {
     CAPTURE(bad);
     r = run_cli("simplify " + q(suzanne) + " " + q(dir / "bad.glb") + " " + bad);
     CHECK(r.code == 1);

@@ -1,4 +1,4 @@
-// fairmesh simplify IN OUT (--ratio R | --faces N | --error E) [--improve] ...
+// fairmesh simplify IN OUT (--ratio R | --faces N | --error E) [--quality] [--improve] ...
 //
 // Runs the simplify stage through the stage registry (options validated exactly
 // like pipeline files). `--improve` makes it the pipeline simplify -> improve:
@@ -23,7 +23,7 @@ struct SimplifyArgs {
       flip_error_growth, crease_angle, remesh_error_growth;
   std::optional<long long> faces, max_valence, remesh;
   bool lock_border = false, no_lock_border = false, ignore_seams = false, improve = false,
-       crease_refine = false, no_measure = false;
+       crease_refine = false, no_measure = false, quality = false;
   ImproveArgs improve_args;
 };
 
@@ -57,6 +57,13 @@ int run_simplify(const SimplifyArgs& a, const GlobalFlags& flags) {
   if (a.remesh) so["remesh_iterations"] = *a.remesh;
   if (a.remesh_error_growth) so["remesh_error_growth"] = *a.remesh_error_growth;
   if (a.no_measure) so["measure_error"] = false;
+  // --quality: the documented quality setting for every option not given
+  if (a.quality) {
+    const StageOptions preset = {{"min_angle", 15.0},     {"max_valence", 8LL},
+                                 {"flip_angle", 30.0},    {"flip_error_growth", 1.0},
+                                 {"crease_refine", true}, {"remesh_iterations", 5LL}};
+    for (const auto& [name, value] : preset) so.emplace(name, value);
+  }
   // --normals / --normal-angle (ImproveArgs) apply to both stages
   if (a.improve_args.normals) so["normals"] = *a.improve_args.normals;
   if (a.improve_args.normal_angle) so["normal_angle"] = *a.improve_args.normal_angle;
@@ -78,6 +85,7 @@ void add_simplify_command(CLI::App& app, CommandContext& ctx) {
       "Examples:\n"
       "  fairmesh simplify scan.ply lod1.ply --ratio 0.2\n"
       "  fairmesh simplify asset.glb asset_lod.glb --faces 5000 --improve --report lod.json\n"
+      "  fairmesh simplify part.obj part_lod.obj --ratio 0.05 --quality --improve\n"
       "Seams (UV, normal, material) collapse only along themselves; borders and primitive\n"
       "boundaries are locked unless --no-lock-border. --improve runs `improve` on the result\n"
       "with the input as the reference.");
@@ -120,6 +128,10 @@ void add_simplify_command(CLI::App& app, CommandContext& ctx) {
   sub->add_flag("--no-measure", a->no_measure,
                 "Skip measuring the Hausdorff distance to the input (the report then gives -1; "
                 "saves about 40% of the time on large scans)");
+  sub->add_flag("--quality", a->quality,
+                "Rounder triangles at about the same distance: --min-angle 15 --max-valence 8 "
+                "--flip-angle 30 --flip-error-growth 1 --crease-refine --remesh 5 (options given "
+                "explicitly win); add --improve to finish with improve");
   sub->add_flag("--improve", a->improve,
                 "Improve the triangles afterwards (see `fairmesh improve --help`)");
   a->improve_args.add_to(sub);
