@@ -500,6 +500,19 @@ def test_simplify_improve(fmlib):
     check(len(obj.data.polygons) == 5120 and np.array_equal(positions(obj), V0),
           "one undo restores the input")
 
+    # the quality setting: the remeshing runs, rounder triangles, same face count
+    reset_scene()
+    obj = noisy_sphere()
+    run_op(bpy.ops.fairmesh.simplify_improve, ratio=0.25, quality=True)
+    report = operators.LAST_RESULT["report"]
+    angle_quality = min_angle_mean(obj)
+    print("  simplify+improve, quality: mean smallest angle %.2f (default %.2f), %d remesh moves"
+          % (angle_quality, angle, report["metrics"].get("remesh_moves", -1)))
+    check(report["metrics"].get("remesh_moves", 0) > 0, "quality runs the remeshing")
+    check(abs(len(obj.data.polygons) - 1280) <= 16, "quality: the ratio's face count")
+    check(angle_quality > angle + 1.0, "quality: rounder triangles than the default")
+    check(sphere_error(positions(obj)) < 0.015, "quality: still on the noisy sphere")
+
 
 def sphere_object(name, subdivisions, radius, location, scale):
     bpy.ops.mesh.primitive_ico_sphere_add(subdivisions=subdivisions, radius=radius,

@@ -319,6 +319,13 @@ def _plain(value):
     return float("%.7g" % value) if isinstance(value, float) else value
 
 
+# The simplifier's quality setting, as `fairmesh simplify --quality`
+# (tools/fairmesh/cmd_simplify.cpp): guards, error-bounded flips, crease
+# refinement and remeshing.
+QUALITY = {"min_angle": 15.0, "max_valence": 8, "flip_angle": 30.0, "flip_error_growth": 1.0,
+           "crease_refine": True, "remesh_iterations": 5}
+
+
 class _SimplifyImproveOperator(_Operator):
     """Simplify the mesh (quadric edge collapses), then improve its triangles by one global
     solve bounded against the mesh before simplification: one operation, one undo step"""
@@ -334,6 +341,8 @@ class _SimplifyImproveOperator(_Operator):
             return "empty mesh"
         nf0 = len(obj.data.polygons)
         simplify = {k: _plain(getattr(self, k)) for k in self.simplify_names}
+        if self.quality:
+            simplify.update(QUALITY)
         improve = {k: _plain(getattr(self, k)) for k in self.improve_names}
         report = fmlib.simplify_improve(d.fm, simplify=simplify, improve=improve,
                                         progress=self.progress(context))
@@ -352,6 +361,10 @@ def make_simplify_improve_operator(stages):
                      "repair_rounds")
     annotations = {n: _property(_option(stages, "simplify", n)) for n in simplify_names}
     annotations.update({n: _property(_option(stages, "improve", n)) for n in improve_names})
+    annotations["quality"] = bpy.props.BoolProperty(
+        name="Quality", default=False,
+        description="Rounder triangles at about the same distance: quality guards, "
+        "error-bounded flips, crease refinement and remeshing (fairmesh simplify --quality)")
     return type("FAIRMESH_OT_simplify_improve", (_SimplifyImproveOperator, bpy.types.Operator), {
         "__doc__": _SimplifyImproveOperator.__doc__,
         "__annotations__": annotations,
