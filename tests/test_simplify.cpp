@@ -72,6 +72,28 @@ TEST_CASE("simplify: ratio target on a sphere keeps input vertices, topology and
   }
 }
 
+TEST_CASE("simplify: a mesh far from the origin simplifies as well as at the origin") {
+  // a wavy grid (unit size) moved to 1e6 (world or georeferenced coordinates):
+  // quadric errors in absolute coordinates cancel to noise there
+  const VF g = wavy_grid(40);
+  VF far = g;
+  far.V.rowwise() += Eigen::RowVector3d(1e6, -2e6, 5e5);
+  for (const SimplifyOptions& o :
+       {SimplifyOptions{.ratio = 0.1},
+        SimplifyOptions{.ratio = 0.1, .min_angle = 15, .max_valence = 8, .remesh_iterations = 5}}) {
+    const SimplifyResult near = simplify(g.V, g.F, o), moved = simplify(far.V, far.F, o);
+    MESSAGE("H at the origin " << near.report.hausdorff_relative << ", at 1e6 "
+                               << moved.report.hausdorff_relative);
+    CHECK(moved.report.output_faces == near.report.output_faces);
+    CHECK(moved.report.hausdorff_relative <= 1.1 * near.report.hausdorff_relative);
+    // the result's positions are the input's own rows, bit for bit
+    for (Eigen::Index i = 0; i < moved.V.rows(); ++i)
+      CHECK((moved.V.row(i) - far.V.row(moved.vertex_origin[static_cast<std::size_t>(i)]))
+                .cwiseAbs()
+                .maxCoeff() == 0.0);
+  }
+}
+
 TEST_CASE("simplify: face-count and error targets") {
   const VF s = matrices(test::icosphere(4));
   const SimplifyResult r = simplify(s.V, s.F, {.target = SimplifyTarget::faces, .faces = 300});

@@ -445,10 +445,11 @@ void validate(const SimplifyOptions& o) {
                           std::to_string(o.remesh_iterations));
 }
 
-SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOptions& options,
-                        const SimplifyConstraints& constraints, const Progress& progress) {
+SimplifyResult simplify(const Positions& input_positions, const Triangles& F,
+                        const SimplifyOptions& options, const SimplifyConstraints& constraints,
+                        const Progress& progress) {
   validate(options);
-  const Eigen::Index nv = V.rows(), nf = F.rows();
+  const Eigen::Index nv = input_positions.rows(), nf = F.rows();
   const bool has_wedges = constraints.corner_wedges.rows() > 0;
   if (has_wedges && constraints.corner_wedges.rows() != nf)
     throw InvalidArgument("simplify: corner_wedges has " +
@@ -464,7 +465,18 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
                           std::to_string(nf) + " faces");
   if (nf > 0 && (F.minCoeff() < 0 || F.maxCoeff() >= nv))
     throw InvalidArgument("simplify: a face references a vertex out of range");
-  if (!V.allFinite()) throw InvalidArgument("simplify: positions contain NaN or infinity");
+  if (!input_positions.allFinite())
+    throw InvalidArgument("simplify: positions contain NaN or infinity");
+  // Everything below works in coordinates centred on the bounding box: the
+  // quadric error of a point far from the origin (a part placed at 1e6 in world
+  // or georeferenced coordinates) is a difference of terms ~1e12 and loses all
+  // its precision (fandisk moved by 1e6 simplified to 10% ended 130x as far
+  // from the input). The result's positions are the input's own rows.
+  const Eigen::RowVector3d center =
+      nv > 0 ? Eigen::RowVector3d(0.5 * (input_positions.colwise().minCoeff() +
+                                         input_positions.colwise().maxCoeff()))
+             : Eigen::RowVector3d::Zero();
+  const Positions V = input_positions.rowwise() - center;
 
   const auto t0 = Clock::now();
   SimplifyResult result;
@@ -854,7 +866,7 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
     }
   result.V.resize(count, 3);
   for (int i = 0; i < count; ++i)
-    result.V.row(i) = V.row(result.vertex_origin[static_cast<std::size_t>(i)]);
+    result.V.row(i) = input_positions.row(result.vertex_origin[static_cast<std::size_t>(i)]);
   result.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
   if (has_wedges) result.corner_wedges.resize(static_cast<Eigen::Index>(faces.size()), 3);
   for (std::size_t f = 0; f < faces.size(); ++f)
@@ -867,7 +879,8 @@ SimplifyResult simplify(const Positions& V, const Triangles& F, const SimplifyOp
   report.seconds = seconds_since(t0);
   if (options.measure_error && nf > 0 && !faces.empty()) {
     progress.report("simplify: measuring", 0.0);
-    const TriMesh a = make_trimesh(V, input_faces()), b = make_trimesh(result.V, result.F);
+    const Positions local = result.V.rowwise() - center;  // measured where V is
+    const TriMesh a = make_trimesh(V, input_faces()), b = make_trimesh(local, result.F);
     if (a.n_faces() > 0 && b.n_faces() > 0) {
       // vertices, edge midpoints and centroids on both sides besides the random
       // samples: the largest distances of coarse triangles sit at those points
