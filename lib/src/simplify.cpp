@@ -897,8 +897,8 @@ SimplifyResult simplify(const Positions& input_positions, const Triangles& F,
     report.warnings.push_back(
         "target of " + std::to_string(target_faces) + " faces not reached (" +
         std::to_string(report.output_faces) +
-        " faces left: locked borders, seams or the normal-deviation guard stopped the "
-        "decimation)");
+        " faces left: locked borders, seams, the normal-deviation or quality guards, or "
+        "components too small to collapse (a tetrahedron) stopped the decimation)");
   }
   return result;
 }
