@@ -467,15 +467,21 @@ SimplifyResult simplify(const Positions& input_positions, const Triangles& F,
     throw InvalidArgument("simplify: a face references a vertex out of range");
   if (!input_positions.allFinite())
     throw InvalidArgument("simplify: positions contain NaN or infinity");
-  // Everything below works in coordinates centred on the bounding box: the
-  // quadric error of a point far from the origin (a part placed at 1e6 in world
-  // or georeferenced coordinates) is a difference of terms ~1e12 and loses all
-  // its precision (fandisk moved by 1e6 simplified to 10% ended 130x as far
-  // from the input). The result's positions are the input's own rows.
-  const Eigen::RowVector3d center =
-      nv > 0 ? Eigen::RowVector3d(0.5 * (input_positions.colwise().minCoeff() +
-                                         input_positions.colwise().maxCoeff()))
-             : Eigen::RowVector3d::Zero();
+  // A mesh far from the origin (further than its own size: a part placed at 1e6
+  // in world or georeferenced coordinates) is simplified in coordinates centred
+  // on its bounding box: the quadric error of a point far from the origin is a
+  // difference of terms ~1e12 and loses its precision (fandisk moved by 1e6,
+  // simplified to 10%, ended 130x as far from the input). Meshes near the
+  // origin keep their coordinates, so their results stay exactly as they were
+  // (QEM breaks its many zero-error ties by rounding). The result's positions
+  // are the input's own rows either way.
+  Eigen::RowVector3d center = Eigen::RowVector3d::Zero();
+  if (nv > 0) {
+    const Eigen::RowVector3d lo_all = input_positions.colwise().minCoeff(),
+                             hi_all = input_positions.colwise().maxCoeff();
+    const Eigen::RowVector3d mid = 0.5 * (lo_all + hi_all);
+    if (mid.norm() > (hi_all - lo_all).norm()) center = mid;
+  }
   const Positions V = input_positions.rowwise() - center;
 
   const auto t0 = Clock::now();
