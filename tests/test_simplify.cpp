@@ -33,6 +33,21 @@ VF wavy_grid(int n) {
   return g;
 }
 
+// Corner wedges of a UV seam along x = 0.5: corners on the seam of faces right
+// of it get wedge v + #V, every other corner wedge v.
+Triangles seam_wedges(const VF& g) {
+  const auto nv = static_cast<int>(g.V.rows());
+  Triangles W(g.F.rows(), 3);
+  for (Eigen::Index f = 0; f < g.F.rows(); ++f) {
+    const double cx = (g.V(g.F(f, 0), 0) + g.V(g.F(f, 1), 0) + g.V(g.F(f, 2), 0)) / 3.0;
+    for (int k = 0; k < 3; ++k) {
+      const int v = g.F(f, k);
+      W(f, k) = (g.V(v, 0) == 0.5 && cx > 0.5) ? v + nv : v;
+    }
+  }
+  return W;
+}
+
 long euler_characteristic(const Triangles& F, Eigen::Index vertices) {
   std::set<std::pair<int, int>> edges;
   for (Eigen::Index f = 0; f < F.rows(); ++f)
@@ -172,17 +187,10 @@ TEST_CASE("simplify: attribute seams collapse only along the seam and keep both 
   // (ids v and v + #V), every other corner has wedge v.
   const VF g = wavy_grid(24);
   const auto nv = static_cast<int>(g.V.rows());
-  Triangles W(g.F.rows(), 3);
+  const Triangles W = seam_wedges(g);
   int seam_vertices = 0;
   for (Eigen::Index i = 0; i < g.V.rows(); ++i) seam_vertices += g.V(i, 0) == 0.5 ? 1 : 0;
   REQUIRE(seam_vertices == 25);
-  for (Eigen::Index f = 0; f < g.F.rows(); ++f) {
-    const double cx = (g.V(g.F(f, 0), 0) + g.V(g.F(f, 1), 0) + g.V(g.F(f, 2), 0)) / 3.0;
-    for (int k = 0; k < 3; ++k) {
-      const int v = g.F(f, k);
-      W(f, k) = (g.V(v, 0) == 0.5 && cx > 0.5) ? v + nv : v;
-    }
-  }
   const SimplifyResult r = simplify(g.V, g.F, {.ratio = 0.15}, {.corner_wedges = W});
   CHECK(r.report.seam_edges == 24);
   REQUIRE(r.corner_wedges.rows() == r.F.rows());
@@ -262,14 +270,7 @@ TEST_CASE("simplify: the flat-region flip pass raises angles, keeps the surface 
   // seam nor move the (planar) surface.
   const VF g = matrices(test::grid(24, 24));
   const auto nv = static_cast<int>(g.V.rows());
-  Triangles W(g.F.rows(), 3);
-  for (Eigen::Index f = 0; f < g.F.rows(); ++f) {
-    const double cx = (g.V(g.F(f, 0), 0) + g.V(g.F(f, 1), 0) + g.V(g.F(f, 2), 0)) / 3.0;
-    for (int k = 0; k < 3; ++k) {
-      const int v = g.F(f, k);
-      W(f, k) = (g.V(v, 0) == 0.5 && cx > 0.5) ? v + nv : v;
-    }
-  }
+  const Triangles W = seam_wedges(g);
   const SimplifyOptions plain{.ratio = 0.1, .lock_border = false};
   SimplifyOptions flipping = plain;
   flipping.flip_angle = 1.0;
@@ -529,14 +530,7 @@ TEST_CASE("simplify: remeshing over the input vertices evens the triangles, keep
   // the wavy grid with a UV seam along x = 0.5 (as above) and locked borders
   const VF g = wavy_grid(40);
   const auto nv = static_cast<int>(g.V.rows());
-  Triangles W(g.F.rows(), 3);
-  for (Eigen::Index f = 0; f < g.F.rows(); ++f) {
-    const double cx = (g.V(g.F(f, 0), 0) + g.V(g.F(f, 1), 0) + g.V(g.F(f, 2), 0)) / 3.0;
-    for (int k = 0; k < 3; ++k) {
-      const int v = g.F(f, k);
-      W(f, k) = (g.V(v, 0) == 0.5 && cx > 0.5) ? v + nv : v;
-    }
-  }
+  const Triangles W = seam_wedges(g);
   std::set<int> border;
   for (Eigen::Index i = 0; i < g.V.rows(); ++i) {
     const double x = g.V(i, 0), y = g.V(i, 1);

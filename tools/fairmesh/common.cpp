@@ -85,10 +85,19 @@ void write_text_file(const std::string& path, const std::string& text) {
   }
 }
 
-void check_not_input(const std::string& input, const std::string& output, bool in_place) {
+bool same_file(const std::string& a, const std::string& b) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  if (!in_place && fs::exists(output, ec) && fs::equivalent(input, output, ec))
+  if (fs::exists(a, ec) && fs::exists(b, ec)) return fs::equivalent(a, b, ec);
+  const fs::path ca = fs::weakly_canonical(fs::absolute(a, ec), ec);
+  if (ec) return false;
+  const fs::path cb = fs::weakly_canonical(fs::absolute(b, ec), ec);
+  return !ec && ca.lexically_normal() == cb.lexically_normal();
+}
+
+void check_not_input(const std::string& input, const std::string& output, bool in_place) {
+  std::error_code ec;
+  if (!in_place && std::filesystem::exists(output, ec) && same_file(input, output))
     throw OutputError(output + ": is the input file; pass --in-place to overwrite it");
 }
 

@@ -36,6 +36,9 @@ void write_text_file(const std::string& path, const std::string& text);
 
 /// Throws InvalidArgument when `output` is the same file as `input` and
 /// `in_place` was not given (the input file is never modified by accident).
+/// Whether two paths name the same file: an existing one (also through links),
+/// or, when one does not exist yet, the same normalised absolute path.
+bool same_file(const std::string& a, const std::string& b);
 void check_not_input(const std::string& input, const std::string& output, bool in_place);
 
 }  // namespace fairmesh::cli

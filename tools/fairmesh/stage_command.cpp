@@ -93,17 +93,6 @@ int dry_run(const StageCommand& c, const StageRegistry& registry, const Pipeline
   return exit_ok;
 }
 
-// Whether two paths name the same file (an existing one, or the same path).
-bool same_file(const std::string& a, const std::string& b) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  if (fs::exists(a, ec) && fs::exists(b, ec)) return fs::equivalent(a, b, ec);
-  const fs::path ca = fs::weakly_canonical(fs::absolute(a, ec), ec);
-  if (ec) return false;
-  const fs::path cb = fs::weakly_canonical(fs::absolute(b, ec), ec);
-  return !ec && ca.lexically_normal() == cb.lexically_normal();
-}
-
 // Neither the output nor the report may overwrite a file the command reads:
 // the input (the output may with --in-place), the reference, the pipeline
 // file, or a file a stage's text option names (fit's target); nor may the
