@@ -124,7 +124,7 @@ if(TARGET fairmesh_c)
   foreach(case version mesh_roundtrip polygons mesh_errors fairing pins_multi_solve
           constraint_kinds problem_errors threads stage_registry run_stage
           run_stage_connectivity typed_defaults typed_versioning typed_errors typed_denoise
-          typed_simplify_improve typed_subdivide typed_fit)
+          typed_simplify_improve typed_subdivide typed_fit run_pipeline)
     add_test(NAME c_api.${case} COMMAND test_c_api ${case})
   endforeach()
   # the generic stage runner against the C++ pipeline (links both libraries)

@@ -949,6 +949,62 @@ FM_API fm_status fm_run_stage(fm_mesh* mesh, const char* stage, const char* opti
   });
 }
 
+namespace {
+
+/// A pipeline file's JSON parsed against the registry (built-in and host
+/// stages), with a copy of each step's stage registration (so no lock is held
+/// while the stages run).
+struct ParsedPipeline {
+  std::vector<StageInfo> infos;
+  std::vector<StageOptions> options;
+};
+
+ParsedPipeline parse_c_pipeline(const char* json, const char* fn) {
+  require(json, fn, "pipeline_json");
+  Registry& r = registry();
+  std::shared_lock lock(r.mutex);
+  const PipelineSpec spec = parse_pipeline(json, r.stages, fn);
+  ParsedPipeline p;
+  for (const PipelineStep& step : spec.steps) {
+    p.infos.push_back(*r.stages.find(step.stage));  // parse_pipeline found it
+    p.options.push_back(step.options);
+  }
+  return p;
+}
+
+}  // namespace
+
+FM_API fm_status fm_run_pipeline(fm_mesh* mesh, const char* pipeline_json, const fm_mesh* reference,
+                                 fm_progress_fn progress, void* user_data) {
+  return guard([&] {
+    const char* fn = "fm_run_pipeline";
+    require(mesh, fn, "mesh");
+    const ParsedPipeline p = parse_c_pipeline(pipeline_json, fn);
+    run_stages(*mesh, p.infos, p.options, reference, make_progress(progress, user_data), fn);
+  });
+}
+
+FM_API fm_status fm_check_pipeline(const char* pipeline_json, int32_t with_reference) {
+  return guard([&] {
+    const char* fn = "fm_check_pipeline";
+    const ParsedPipeline p = parse_c_pipeline(pipeline_json, fn);
+    StageRegistry registry;
+    PipelineSpec spec;
+    for (std::size_t i = 0; i < p.infos.size(); ++i) {
+      if (!registry.find(p.infos[i].name)) registry.add(p.infos[i]);
+      spec.steps.push_back({p.infos[i].name, p.options[i]});
+    }
+    const Scene stand_in;  // only whether there is a reference counts here
+    PipelineOptions po;
+    po.reference = with_reference ? &stand_in : nullptr;
+    try {
+      check_pipeline(spec, registry, po);
+    } catch (const InvalidArgument& e) {
+      throw InvalidArgument(std::string(fn) + ": " + e.what());
+    }
+  });
+}
+
 FM_API fm_status fm_mesh_get_stage_report(const fm_mesh* mesh, char* out, size_t capacity,
                                           size_t* length) {
   return guard([&] {

@@ -255,8 +255,9 @@ def install():
     names = {s["name"] for s in stages}
     extra = (("simplify" in names and "improve" in names) + ("fit" in names) - ("fit" in names)
              if typed else 0)
+    extra += 1 if fmlib.has_pipelines() else 0
     check(len(fairmesh_blender._STAGE_OPERATORS) == len(stages) + extra,
-          "one operator per stage (fit typed), plus Simplify + Improve")
+          "one operator per stage (fit typed), plus Simplify + Improve and Run Pipeline")
     if typed and "simplify" in names and "improve" in names:
         check(hasattr(bpy.types, "FAIRMESH_OT_simplify_improve"), "Simplify + Improve operator")
     print("library", fmlib.library_path(), "fairmesh", fmlib.version(), "stages",
@@ -619,8 +620,70 @@ def test_fit_object(fmlib):
         check("needs a target" in str(e), "no target: %s" % e)
 
 
+def test_run_pipeline(fmlib):
+    """Run Pipeline (fm_run_pipeline): a pipeline file's simplify + improve is
+    what Simplify + Improve does; a denoise file keeps connectivity and undoes
+    in one step; a missing or malformed file cancels, naming it, with the mesh
+    unchanged."""
+    if not hasattr(bpy.types, "FAIRMESH_OT_run_pipeline"):
+        print("  SKIP: the library has no fm_run_pipeline")
+        return
+    from fairmesh_blender import operators
+    folder = tempfile.mkdtemp(prefix="fairmesh_pipeline_")
+    files = {
+        "si.json": '{"stages": [{"stage": "simplify", "ratio": 0.25}, {"stage": "improve"}]}',
+        "denoise.json": '{"stages": [{"stage": "denoise", "strength": 0.5}]}',
+        "bad.json": '{"stages": [{"stage": "simplify", "ratio": 2}]}',
+        "broken.json": '{"stages": [',
+    }
+    for name, text in files.items():
+        with open(os.path.join(folder, name), "w") as f:
+            f.write(text)
+
+    reset_scene()
+    obj = noisy_sphere()
+    run_op(bpy.ops.fairmesh.simplify_improve, ratio=0.25)
+    V_combined = positions(obj)
+    reset_scene()
+    obj = noisy_sphere()
+    run_op(bpy.ops.fairmesh.run_pipeline, filepath=os.path.join(folder, "si.json"))
+    report = operators.LAST_RESULT["report"]
+    V = positions(obj)
+    print("  run pipeline si.json: %d faces, report %s" % (len(obj.data.polygons),
+                                                          report.get("stage")))
+    check(report["stage"] == "simplify+improve" and
+          report["notes"].get("reference") == "reference mesh",
+          "both stages, improve against the mesh before simplification")
+    check(V.shape == V_combined.shape and np.abs(V - V_combined).max() < 1e-6,
+          "the same mesh as Simplify + Improve")
+    check(obj.data.validate(verbose=False) is False, "a valid mesh")
+
+    reset_scene()
+    obj = noisy_sphere()
+    V0 = positions(obj)
+    undo_point("run_pipeline")
+    run_op(bpy.ops.fairmesh.run_pipeline, filepath=os.path.join(folder, "denoise.json"))
+    V1 = positions(obj)
+    check(V1.shape == V0.shape and np.abs(V1 - V0).max() > 1e-3, "denoise moved the vertices")
+    check(sphere_error(V1) < sphere_error(V0), "closer to the sphere (%.5f -> %.5f)" % (
+        sphere_error(V0), sphere_error(V1)))
+    obj = undo_to_before("run_pipeline")
+    check(np.array_equal(positions(obj), V0), "one undo restores the input")
+
+    for name, text in (("missing.json", "cannot read the pipeline file"),
+                       ("bad.json", "ratio"), ("broken.json", "invalid JSON")):
+        path = os.path.join(folder, name)
+        try:
+            result = bpy.ops.fairmesh.run_pipeline(filepath=path)
+            check(result == {"CANCELLED"}, "%s cancels" % name)
+        except RuntimeError as e:
+            check(text in str(e) and path in str(e), "%s: the error names the file and %r: %s" %
+                  (name, text, e))
+        check(np.array_equal(positions(obj), V0), "%s: the mesh is unchanged" % name)
+
+
 TESTS = [("fair", test_fair), ("stages", test_stages), ("simplify_improve", test_simplify_improve),
-         ("fit_object", test_fit_object)]
+         ("fit_object", test_fit_object), ("run_pipeline", test_run_pipeline)]
 
 
 def main():

@@ -175,6 +175,23 @@ if fmlib.has_typed():
     r = fmlib.simplify_improve(c, simplify={"faces": 16}, improve={"fidelity": 0.2})
     check(c.info().face_count == 16 and r["stage"] == "simplify+improve",
           "simplify_improve: %d faces" % c.info().face_count)
+    if fmlib.has_pipelines():
+        # a pipeline file's JSON: what simplify_improve does, bit for bit
+        d = fmlib.Mesh(noisy, None, tris)
+        r = fmlib.run_pipeline(d, '{"stages": [{"stage": "simplify", "faces": 16}, '
+                                  '{"stage": "improve", "fidelity": 0.2}]}')
+        check(r["stage"] == "simplify+improve" and len(r.get("stages", [])) == 2 and
+              np.array_equal(d.positions(), c.positions()),
+              "run_pipeline equals simplify_improve")
+        for text, expect in (('{"stages": [{"stage": "sharpen"}]}', "unknown stage 'sharpen'"),
+                             ('{"stages": [{"stage": "fit"}]}', "needs a reference surface"),
+                             ('{"stages": ', "invalid JSON")):
+            try:
+                fmlib.check_pipeline(text)
+                check(False, "check_pipeline raises for %s" % text)
+            except fmlib.FairmeshError as e:
+                check(e.status == "FM_ERROR_INVALID_ARGUMENT" and expect in str(e), str(e))
+        fmlib.check_pipeline('{"stages": [{"stage": "fit"}]}', with_reference=True)
     try:
         fmlib.denoise(a, boundary=5)
         check(False, "a bad enumeration value raises")

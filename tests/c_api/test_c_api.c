@@ -1830,6 +1830,159 @@ static void test_typed_simplify_improve(void) {
 }
 
 /* fm_subdivide: face and vertex counts of loop and catmark refinement. */
+/* Faces of a triangle mesh (3 per face), malloc'ed. */
+static uint32_t* mesh_triangles(const fm_mesh* mesh, size_t* nf) {
+  uint32_t* F;
+  *nf = mesh_faces(mesh);
+  F = (uint32_t*)malloc(*nf * 3 * sizeof(uint32_t));
+  CHECK_OK(fm_mesh_get_faces(mesh, NULL, 0, F, *nf * 3));
+  return F;
+}
+
+/* Same vertex positions (bit for bit) and the same triangles. */
+static int same_mesh(const fm_mesh* a, const fm_mesh* b) {
+  size_t na, nb, fa, fb;
+  double *Va = mesh_positions(a, &na), *Vb = mesh_positions(b, &nb);
+  uint32_t *Fa = mesh_triangles(a, &fa), *Fb = mesh_triangles(b, &fb);
+  int same = na == nb && fa == fb && memcmp(Va, Vb, na * 3 * sizeof(double)) == 0 &&
+             memcmp(Fa, Fb, fa * 3 * sizeof(uint32_t)) == 0;
+  free(Va);
+  free(Vb);
+  free(Fa);
+  free(Fb);
+  return same;
+}
+
+/* fm_run_pipeline runs a pipeline file's JSON: simplify + improve is what
+ * fm_simplify_improve does (improve against the mesh before simplification),
+ * a reference reaches improve alone, host stages take part; a bad pipeline
+ * fails before any work and leaves the mesh as it was; fm_check_pipeline
+ * gives the same verdicts without running. */
+static void test_run_pipeline(void) {
+  trimesh t = icosphere(4); /* 2562 vertices, 5120 faces */
+  fm_mesh *dense = make_mesh(&t, NULL), *a, *b;
+  fm_simplify_options s;
+  fm_improve_options im;
+  double metric = 0, *V;
+  size_t length = 0, nv;
+  char* report;
+  const char* simplify_improve =
+      "{\"stages\": [{\"stage\": \"simplify\", \"ratio\": 0.25}, {\"stage\": \"improve\"}]}";
+
+  register_test_stages();
+
+  /* the two-stage pipeline equals the combined typed call, bit for bit */
+  CHECK_OK(fm_mesh_clone(dense, &a));
+  CHECK_OK(fm_mesh_clone(dense, &b));
+  CHECK_OK(fm_run_pipeline(a, simplify_improve, NULL, NULL, NULL));
+  fm_simplify_options_default(&s);
+  s.ratio = 0.25;
+  fm_improve_options_default(&im);
+  CHECK_OK(fm_simplify_improve(b, &s, &im, NULL, NULL));
+  CHECK(mesh_faces(a) == t.nf / 4);
+  CHECK(same_mesh(a, b));
+  CHECK_OK(fm_mesh_get_stage_metric(a, "output_faces", &metric));
+  CHECK(metric == (double)(t.nf / 4));
+  CHECK_OK(fm_mesh_get_stage_report(a, NULL, 0, &length));
+  report = (char*)malloc(length + 1);
+  CHECK_OK(fm_mesh_get_stage_report(a, report, length + 1, NULL));
+  CHECK(strstr(report, "\"stage\":\"simplify+improve\"") != NULL);
+  CHECK(strstr(report, "\"reference\":\"reference mesh\"") != NULL);
+  CHECK(strstr(report, "\"stages\":[") != NULL);
+  free(report);
+
+  /* improve alone with a reference: what fm_improve with it does; without
+   * one it bounds the error against its own input, a different result */
+  fm_mesh_destroy(b);
+  CHECK_OK(fm_mesh_clone(dense, &b));
+  CHECK_OK(fm_simplify(b, &s, NULL, NULL));
+  fm_mesh_destroy(a);
+  CHECK_OK(fm_mesh_clone(b, &a));
+  CHECK_OK(fm_run_pipeline(a, "{\"stages\": [{\"stage\": \"improve\"}]}", dense, NULL, NULL));
+  {
+    fm_mesh* own;
+    CHECK_OK(fm_mesh_clone(b, &own));
+    CHECK_OK(fm_run_pipeline(own, "{\"stages\": [{\"stage\": \"improve\"}]}", NULL, NULL, NULL));
+    CHECK(!same_mesh(own, a));
+    fm_mesh_destroy(own);
+  }
+  CHECK_OK(fm_improve(b, dense, &im, NULL, NULL));
+  CHECK(same_mesh(a, b));
+  CHECK_OK(fm_mesh_get_stage_metric(a, "displacement_max", &metric));
+  CHECK(metric > 0.0);
+
+  /* a host stage in a pipeline: scales x by 3 after the built-in improve */
+  g_scale_calls = 0;
+  CHECK_OK(fm_run_pipeline(
+      a, "{\"stages\": [{\"stage\": \"test_scale\", \"factor\": 3, \"axis\": \"x\"}]}", NULL, NULL,
+      NULL));
+  CHECK(g_scale_calls == 1);
+  V = mesh_positions(a, &nv);
+  {
+    double *W = mesh_positions(b, &nv), worst = 0;
+    size_t i;
+    for (i = 0; i < nv; ++i) {
+      worst = fmax(worst, fabs(V[3 * i] - 3.0 * W[3 * i]));
+      worst = fmax(worst, fabs(V[3 * i + 1] - W[3 * i + 1]) + fabs(V[3 * i + 2] - W[3 * i + 2]));
+    }
+    CHECK(worst < 1e-12);
+    free(W);
+  }
+  free(V);
+
+  /* bad pipelines: the parser's message, nothing changes, no stage runs */
+  fm_mesh_destroy(a);
+  CHECK_OK(fm_mesh_clone(dense, &a));
+  CHECK_ERROR(fm_run_pipeline(a, "{\"stages\": [", NULL, NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
+              "fm_run_pipeline: invalid JSON");
+  CHECK_ERROR(fm_run_pipeline(a, "{\"stages\": []}", NULL, NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
+              "\"stages\" is empty");
+  CHECK_ERROR(fm_run_pipeline(a, "{\"stages\": [{\"stage\": \"sharpen\"}]}", NULL, NULL, NULL),
+              FM_ERROR_INVALID_ARGUMENT, "unknown stage 'sharpen'");
+  CHECK_ERROR(fm_run_pipeline(a, "{\"stages\": [{\"stage\": \"simplify\", \"ratio\": 1.5}]}", NULL,
+                              NULL, NULL),
+              FM_ERROR_INVALID_ARGUMENT, "ratio");
+  CHECK_ERROR(fm_run_pipeline(a, "{\"stages\": [{\"stage\": \"denoise\", \"strenght\": 1}]}", NULL,
+                              NULL, NULL),
+              FM_ERROR_INVALID_ARGUMENT, "unknown option 'strenght'");
+  g_scale_calls = 0;
+  CHECK_ERROR(
+      fm_run_pipeline(a,
+                      "{\"stages\": [{\"stage\": \"test_scale\"}, {\"stage\": \"simplify\", "
+                      "\"ratio\": 0}]}",
+                      NULL, NULL, NULL),
+      FM_ERROR_INVALID_ARGUMENT, "ratio");
+  CHECK(g_scale_calls == 0); /* checked before the first stage ran */
+  /* a stage error after an earlier stage ran: the mesh is unchanged */
+  CHECK_ERROR(fm_run_pipeline(a,
+                              "{\"stages\": [{\"stage\": \"simplify\", \"ratio\": 0.5}, "
+                              "{\"stage\": \"test_scale\", \"fail\": true}]}",
+                              NULL, NULL, NULL),
+              FM_ERROR_INPUT, "asked to fail");
+  CHECK(same_mesh(a, dense));
+  CHECK_ERROR(fm_run_pipeline(a, NULL, NULL, NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
+              "pipeline_json");
+  CHECK_ERROR(fm_run_pipeline(NULL, simplify_improve, NULL, NULL, NULL), FM_ERROR_INVALID_ARGUMENT,
+              "mesh");
+  CHECK(same_mesh(a, dense));
+
+  /* fm_check_pipeline: the same verdicts, and fit without a target needs a
+   * reference */
+  CHECK_OK(fm_check_pipeline(simplify_improve, 0));
+  CHECK_ERROR(fm_check_pipeline("{\"stages\": [{\"stage\": \"sharpen\"}]}", 0),
+              FM_ERROR_INVALID_ARGUMENT, "fm_check_pipeline: ");
+  CHECK_ERROR(fm_check_pipeline("{\"stages\": [{\"stage\": \"fit\"}]}", 0),
+              FM_ERROR_INVALID_ARGUMENT, "needs a reference surface");
+  CHECK_OK(fm_check_pipeline("{\"stages\": [{\"stage\": \"fit\"}]}", 1));
+  CHECK_OK(fm_check_pipeline("{\"stages\": [{\"stage\": \"simplify\"}, {\"stage\": \"fit\"}]}", 0));
+  CHECK_ERROR(fm_check_pipeline(NULL, 0), FM_ERROR_INVALID_ARGUMENT, "pipeline_json");
+
+  fm_mesh_destroy(a);
+  fm_mesh_destroy(b);
+  fm_mesh_destroy(dense);
+  trimesh_free(&t);
+}
+
 static void test_typed_subdivide(void) {
   trimesh t = icosphere(1); /* 42 vertices, 80 faces */
   fm_mesh* mesh = make_mesh(&t, NULL);
@@ -2141,6 +2294,7 @@ static const test_case g_tests[] = {
     {"typed_simplify_improve", test_typed_simplify_improve},
     {"typed_subdivide", test_typed_subdivide},
     {"typed_fit", test_typed_fit},
+    {"run_pipeline", test_run_pipeline},
 };
 
 int main(int argc, char** argv) {

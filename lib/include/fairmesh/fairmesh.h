@@ -556,6 +556,34 @@ FM_API fm_status fm_stage_option(const char* stage, size_t index, fm_option_spec
 FM_API fm_status fm_run_stage(fm_mesh* mesh, const char* stage, const char* options,
                               fm_progress_fn progress, void* user_data);
 
+/** Runs a pipeline over the mesh: `pipeline_json` is the text of a pipeline
+ *  file as `fairmesh run PIPELINE.json IN OUT` reads it (docs/pipelines.md):
+ *  {"stages": [{"stage": NAME, OPTION: VALUE, ...}, ...]}, built-in and
+ *  registered host stages alike. The stages run in order on one copy of the
+ *  mesh and are committed together: on failure or cancellation the mesh is
+ *  unchanged. As in the CLI, stages that use a reference surface (improve,
+ *  fit without a target file) get the mesh before the last
+ *  connectivity-changing stage; before any, `reference` (may be NULL), e.g.
+ *  the original of an external simplifier (improve alone then projects onto
+ *  it and bounds the error against it, as fm_improve with it). A malformed
+ *  pipeline (invalid JSON, an unknown key, stage or option, a value out of
+ *  range, a stage that needs a reference it cannot get) fails with
+ *  FM_ERROR_INVALID_ARGUMENT and the parser's message, before any work;
+ *  stage errors map as in fm_run_stage. The report
+ *  (fm_mesh_get_stage_report) is one report of the whole pipeline: every
+ *  stage's metrics, notes and warnings, and "stages": [each stage's report]
+ *  (a one-stage pipeline: that stage's report, as fm_run_stage). */
+FM_API fm_status fm_run_pipeline(fm_mesh* mesh, const char* pipeline_json, const fm_mesh* reference,
+                                 fm_progress_fn progress, void* user_data);
+
+/** Checks a pipeline without running it, as `fairmesh run --dry-run` does:
+ *  the JSON, every stage and option, and that every stage that needs a
+ *  reference surface gets one (`with_reference` nonzero: as if
+ *  fm_run_pipeline were given a reference mesh). Stages that read files when
+ *  created (fit's target) read them. FM_OK or the error fm_run_pipeline would
+ *  fail with before any work. */
+FM_API fm_status fm_check_pipeline(const char* pipeline_json, int32_t with_reference);
+
 /** The report of the last successful fm_run_stage on this mesh as JSON:
  *  {"stage": NAME, "seconds": S, "metrics": {NAME: NUMBER, ...}, "notes":
  *  {NAME: TEXT, ...}, "warnings": [TEXT, ...]} ("" before the first run).

@@ -51,6 +51,7 @@ class FairmeshError(RuntimeError):
     def __init__(self, status, message):
         self.status = STATUS_NAMES.get(status, "FM_ERROR_%d" % status)
         self.code = status
+        self.message = message
         super().__init__("%s: %s" % (self.status, message))
 
 
@@ -465,6 +466,9 @@ _TYPED_SIGNATURES = [
     ("fm_simplify_improve", _i32, [_ptr, _ptr, _ptr, PROGRESS_FN, _ptr]),
     ("fm_subdivide", _i32, [_ptr, _ptr, PROGRESS_FN, _ptr]),
     ("fm_fit", _i32, [_ptr, _ptr, _ptr, PROGRESS_FN, _ptr]),
+    # pipelines (libraries since fm_run_pipeline; checked with has_pipelines())
+    ("fm_run_pipeline", _i32, [_ptr, ctypes.c_char_p, _ptr, PROGRESS_FN, _ptr]),
+    ("fm_check_pipeline", _i32, [ctypes.c_char_p, _i32]),
 ]
 
 
@@ -877,6 +881,25 @@ def run_stage(mesh, stage, progress=None, **options):
         raise pr.error
     check(status)
     return stage_report(mesh)
+
+
+def has_pipelines():
+    """True when the library runs pipeline files (fm_run_pipeline)."""
+    return hasattr(library(), "fm_run_pipeline")
+
+
+def check_pipeline(pipeline_json, with_reference=False):
+    """fm_check_pipeline: raises FairmeshError naming what is wrong with the
+    pipeline (JSON text of a `fairmesh run` pipeline file)."""
+    check(library().fm_check_pipeline(pipeline_json.encode(), 1 if with_reference else 0))
+
+
+def run_pipeline(mesh, pipeline_json, reference=None, progress=None):
+    """fm_run_pipeline: runs the stages of a pipeline file's JSON on `mesh`
+    (committed together); `reference` (an fmlib.Mesh or None) is the surface
+    improve/fit use before any connectivity change. Returns the report."""
+    ref = reference.handle if reference is not None else None
+    return _typed_call(library().fm_run_pipeline, mesh, [pipeline_json.encode(), ref], progress)
 
 
 # ------------------------------------------------------------------ optimizer

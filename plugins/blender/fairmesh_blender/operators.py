@@ -465,6 +465,64 @@ def make_fit_operator(stages):
     })
 
 
+class FAIRMESH_OT_run_pipeline(_Operator, bpy.types.Operator):
+    """Run a fairmesh pipeline file (the JSON `fairmesh run PIPELINE.json` reads) on the
+    active mesh: its stages in order, as one operation and one undo step"""
+
+    bl_idname = "fairmesh.run_pipeline"
+    bl_label = "Run Pipeline"
+
+    filepath: bpy.props.StringProperty(
+        name="Pipeline File", subtype="FILE_PATH",
+        description='A pipeline file: {"stages": [{"stage": "denoise", "strength": 0.3}, ...]} '
+                    "(fairmesh stages lists the stages and their options)")
+    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
+    only_selected: _ONLY_SELECTED
+
+    def invoke(self, context, event):
+        if not self.filepath:
+            context.window_manager.fileselect_add(self)
+            return {"RUNNING_MODAL"}
+        return self.execute(context)
+
+    def run(self, context, obj):
+        if not fmlib.has_pipelines():
+            raise OperatorError("this libfairmesh_c (%s) cannot run pipelines" %
+                                fmlib.library_path())
+        if not self.filepath:
+            raise OperatorError("Run Pipeline needs a pipeline file")
+        path = bpy.path.abspath(self.filepath)
+        try:
+            with open(path, "rb") as f:
+                text = f.read().decode("utf-8")
+        except (OSError, UnicodeDecodeError) as e:
+            raise OperatorError("cannot read the pipeline file '%s': %s" % (path, e))
+        try:  # before reading the mesh: a bad file is reported as the file's
+            fmlib.check_pipeline(text)
+        except fmlib.FairmeshError as e:
+            message = e.message
+            if message.startswith("fm_check_pipeline: "):
+                message = message[len("fm_check_pipeline: "):]
+            raise OperatorError("%s: %s" % (path, message))
+        d = bridge.read_mesh(obj, lock_unselected=self.only_selected, face_groups=True)
+        if d.vertex_count == 0:
+            return "empty mesh"
+        before = d.fm.info().connectivity_changes
+        nf0 = len(obj.data.polygons)
+        report = fmlib.run_pipeline(d.fm, text, progress=self.progress(context))
+        LAST_RESULT.clear()
+        LAST_RESULT.update(operator=self.bl_idname, target=path, report=report)
+        if d.fm.info().connectivity_changes != before:
+            bridge.rebuild_mesh(obj, d)
+            text = "%d -> %d faces" % (nf0, len(obj.data.polygons))
+        else:
+            bridge.write_positions(obj, d)
+            bridge.write_uvs(obj, d)
+            moved = float(np.abs(d.fm.positions() - d.positions).max())
+            text = "%d vertices, max move %.4g" % (d.vertex_count, moved)
+        return "%s (%s): %s" % (bpy.path.basename(path), report.get("stage", ""), text)
+
+
 def stage_operators(library_path=None):
     """Operator classes for every stage of the library, plus the typed
     operators when the library has the typed calls (empty when it cannot be
@@ -479,6 +537,8 @@ def stage_operators(library_path=None):
             ops.append(make_simplify_improve_operator(stages))
         if typed and "fit" in names:
             ops.append(make_fit_operator(stages))
+        if fmlib.has_pipelines():
+            ops.append(FAIRMESH_OT_run_pipeline)
         return ops
     except (OSError, fmlib.FairmeshError) as e:
         print("fairmesh: no stage operators:", e)
