@@ -149,6 +149,15 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const auto s_report = nlohmann::json::parse(fixtures::read_text(dir / "s.json"));
   CHECK(metric(s_report, 0, 0, "flips") >= 0);  // the flat-region pass ran and reported
+  // improve's polish ran; --no-polish is the global solve alone
+  CHECK(metric(s_report, 0, 1, "polished_vertices") > 0);
+  r = run_cli("-q simplify " + q(suzanne) + " " + q(dir / "np.glb") + " --faces " +
+              std::to_string(n / 2) + " --flip-angle 1 --improve --no-polish --report " +
+              q(dir / "np.json"));
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  const auto np_report = nlohmann::json::parse(fixtures::read_text(dir / "np.json"));
+  CHECK(metric(np_report, 0, 1, "polished_vertices") == 0);
+  CHECK(fixtures::read_text(dir / "np.glb") != fixtures::read_text(dir / "s.glb"));
   const Scene out = read_scene(dir / "s.glb");
   CHECK(faces(out.meshes[0]) <= n / 2 + 2);
   CHECK(faces(out.meshes[0]) >= n / 2 - 40);
@@ -232,7 +241,9 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
         "--ratio 0.5 --improve --shape round", "--ratio 0.5 --flip-angle 90",
         "--ratio 0.5 --flip-angle -1", "--ratio 0.5 --crease-refine --crease-angle 0",
         "--ratio 0.5 --remesh -1", "--ratio 0.5 --remesh 1000",
-        "--ratio 0.5 --remesh 5 --remesh-error-growth 0", "--ratio 0.5 --quality --remesh -1"}) {
+        "--ratio 0.5 --remesh 5 --remesh-error-growth 0", "--ratio 0.5 --quality --remesh -1",
+        "--ratio 0.5 --improve --polish-angle 0", "--ratio 0.5 --improve --polish-angle 60",
+        "--ratio 0.5 --improve --polish-ratio 1.5"}) {
     CAPTURE(bad);
     r = run_cli("simplify " + q(suzanne) + " " + q(dir / "bad.glb") + " " + bad);
     CHECK(r.code == 1);

@@ -186,7 +186,8 @@ TEST_CASE("improve: borders are pinned, or slide along the border with lock_bord
     warped(i, 1) = y + 0.25 * std::sin(M_PI * y) * std::sin(M_PI * x);
   }
   const ImproveResult locked = improve(warped, g.F, {});
-  const ImproveResult sliding = improve(warped, g.F, {.lock_border = false});
+  // (the border spacing is the solve's: the polish trades it for rounder triangles)
+  const ImproveResult sliding = improve(warped, g.F, {.lock_border = false, .polish = false});
   double locked_move = 0, off_border = 0, corner_move = 0;
   int border_moved = 0;
   for (Eigen::Index i = 0; i < g.V.rows(); ++i) {
@@ -313,6 +314,11 @@ TEST_CASE("improve: bad options and inputs are InvalidArgument") {
   CHECK_THROWS_AS(improve(s.V, s.F, {.max_error_growth = -1}), InvalidArgument);
   CHECK_THROWS_AS(improve(s.V, s.F, {}, {.pinned = std::vector<bool>(2, false)}), InvalidArgument);
   CHECK_THROWS_AS(improve(s.V, s.F, {}, {.curve_edges = {{0, 500}}}), InvalidArgument);
+  CHECK_THROWS_AS(improve(s.V, s.F, {.polish_angle = 0}), InvalidArgument);
+  CHECK_THROWS_AS(improve(s.V, s.F, {.polish_angle = 60}), InvalidArgument);
+  CHECK_THROWS_AS(improve(s.V, s.F, {.polish_ratio = 1.5}), InvalidArgument);
+  CHECK_THROWS_AS(improve(s.V, s.F, {.polish_weight = -1}), InvalidArgument);
+  CHECK_THROWS_AS(improve(s.V, s.F, {.polish_sweeps = -1}), InvalidArgument);
   Triangles bad = s.F;
   bad(1, 2) = -1;
   CHECK_THROWS_AS(improve(s.V, bad, {}), InvalidArgument);
@@ -388,14 +394,14 @@ struct CadRun {
 };
 
 CadRun cad_run(const VF& dense, double ratio, double flip_angle, double flip_error_growth,
-               bool crease_refine = false) {
+               bool crease_refine = false, bool polish = true) {
   SimplifyOptions so{.ratio = ratio, .min_angle = 15, .max_valence = 8, .flip_angle = flip_angle};
   so.flip_error_growth = flip_error_growth;
   so.crease_refine = crease_refine;
   so.crease_angle = 40;  // the beveled box's chamfers meet the sides at 45 degrees
   const SimplifyResult s = simplify(dense.V, dense.F, so);
   const ReferenceSurface reference(dense.V, dense.F);
-  const ImproveResult r = improve(s.V, s.F, {}, {}, &reference);
+  const ImproveResult r = improve(s.V, s.F, {.polish = polish}, {}, &reference);
   const TriMesh original = make_trimesh(dense.V, dense.F);
   const double diagonal = bounding_box_diagonal(original);
   CadRun c;
@@ -461,7 +467,9 @@ TEST_CASE("improve: CAD fixtures with error-bounded flips (box, capped cylinder,
       CHECK(bounded.improved.share_below_30 <= 0.5 * bounded.simplified.share_below_30);
       CHECK(bounded.improved.share_below_30 <= 0.5 * flat.improved.share_below_30);
       CHECK(bounded.improved.radius_ratio_mean >= (ratio < 0.1 ? 0.78 : 0.85));
-      CHECK(flat.improved.radius_ratio_mean < 0.7);  // what the flat flips leave
+      // what the flat flips leave (the solve alone: RR < 0.7; polished 0.71-0.73)
+      CHECK(flat.improved.radius_ratio_mean < bounded.improved.radius_ratio_mean - 0.08);
+      CHECK(cad_run(cylinder, ratio, 1, 0, false, false).improved.radius_ratio_mean < 0.7);
     }
     {
       // narrow flat strips from crease to crease: zero error and no curved
@@ -481,9 +489,16 @@ TEST_CASE("improve: CAD fixtures with error-bounded flips (box, capped cylinder,
       if (ratio < 0.1) {  // measured: <30 0.321 -> 0.155, RR 0.739 -> 0.815
         CHECK(refined.improved.share_below_30 <= 0.6 * bounded.improved.share_below_30);
         CHECK(refined.improved.radius_ratio_mean >= bounded.improved.radius_ratio_mean + 0.05);
-      } else {  // measured: <30 0.475 -> 0.460, RR 0.675 -> 0.693
-        CHECK(refined.improved.share_below_30 <= bounded.improved.share_below_30);
-        CHECK(refined.improved.radius_ratio_mean >= bounded.improved.radius_ratio_mean + 0.01);
+      } else {
+        // the solve alone: the refinement gains 0.02 of RR (measured 0.679 ->
+        // 0.697); polished, both reach 0.788-0.789
+        const CadRun b0 = cad_run(beveled, ratio, 30, 1, false, false),
+                     r0 = cad_run(beveled, ratio, 30, 1, true, false);
+        MESSAGE("beveled box, solve alone: RR " << b0.improved.radius_ratio_mean << " -> "
+                                                << r0.improved.radius_ratio_mean);
+        CHECK(r0.improved.share_below_30 <= b0.improved.share_below_30);
+        CHECK(r0.improved.radius_ratio_mean >= b0.improved.radius_ratio_mean + 0.01);
+        CHECK(refined.improved.radius_ratio_mean >= bounded.improved.radius_ratio_mean - 0.005);
       }
       for (const CadRun* c : {&flat, &bounded}) {
         common(*c);
@@ -493,4 +508,66 @@ TEST_CASE("improve: CAD fixtures with error-bounded flips (box, capped cylinder,
       }
     }
   }
+}
+
+TEST_CASE("improve: the polish rounds the worst triangles within the error bound") {
+  // A capped cylinder decimated with the flat flips only: QEM's anisotropic
+  // strips on the side, which the uniform Laplacian keeps (a stretched
+  // regular grid is its own equilibrium). The polish moves the vertices of
+  // the worst triangles on their own: rounder triangles, the same distance,
+  // no flipped face, rim vertices on their rims.
+  const VF dense = matrices(test::capped_cylinder(0.5, 2.0, 64, 32, 12));
+  SimplifyOptions so{.ratio = 0.2, .min_angle = 15, .max_valence = 8, .flip_angle = 1};
+  const SimplifyResult s = simplify(dense.V, dense.F, so);
+  const ReferenceSurface reference(dense.V, dense.F);
+  const ImproveResult off = improve(s.V, s.F, {.polish = false}, {}, &reference);
+  const ImproveResult none = improve(s.V, s.F, {.polish_sweeps = 0}, {}, &reference);
+  const ImproveResult on = improve(s.V, s.F, {}, {}, &reference);
+  const TriangleQuality q_s = quality(s.V, s.F), q_off = quality(off.V, s.F),
+                        q_on = quality(on.V, s.F);
+  const TriMesh original = make_trimesh(dense.V, dense.F);
+  const DistanceOptions sd{.edge_midpoints = true, .face_centroids = true};
+  const double h_s = surface_distance(original, make_trimesh(s.V, s.F), sd).hausdorff;
+  const double h_on = surface_distance(original, make_trimesh(on.V, s.F), sd).hausdorff;
+  MESSAGE("capped cylinder 20%: <30 "
+          << q_s.share_below_30 << " -> " << q_off.share_below_30 << " (solve) -> "
+          << q_on.share_below_30 << " (polished), RR " << q_s.radius_ratio_mean << " -> "
+          << q_off.radius_ratio_mean << " -> " << q_on.radius_ratio_mean << ", H " << h_s << " -> "
+          << h_on << ", " << on.report.polished_vertices << " polished, " << on.report.polish_undone
+          << " undone");
+  CHECK(off.report.polished_vertices == 0);
+  CHECK(off.V == none.V);  // no sweep is no polish
+  CHECK(on.report.polished_vertices > 20);
+  CHECK(on.report.polish_undone < on.report.polished_vertices);
+  CHECK(q_on.radius_ratio_mean >= q_off.radius_ratio_mean + 0.02);
+  CHECK(q_on.share_below_30 <= 0.8 * q_off.share_below_30);
+  CHECK(q_on.min_angle_mean > q_off.min_angle_mean);
+  CHECK(flips(s.V, on.V, s.F) == 0);
+  // the error bound holds: improve's own two-sided measure and a denser one
+  CHECK(on.report.output_error <= on.report.error_bound * (1 + 1e-12));
+  CHECK(h_on <= 1.1 * h_s);
+  // every vertex is on the cylinder or a cap; rim vertices stay on their rim
+  // plane (curve vertices move along the simplified rim polygon)
+  int rim = 0;
+  for (Eigen::Index i = 0; i < on.V.rows(); ++i) {
+    const Eigen::RowVector3d p = on.V.row(i), p0 = s.V.row(i);
+    const double r = std::hypot(p.x(), p.y()), z = p.z();
+    const bool on_side = std::abs(r - 0.5) < 2 * h_s,
+               on_cap = std::abs(z) < 1e-9 || std::abs(z - 2.0) < 1e-9;
+    CHECK((on_side || on_cap));
+    const bool was_rim = std::abs(std::hypot(p0.x(), p0.y()) - 0.5) < 1e-9 &&
+                         (std::abs(p0.z()) < 1e-9 || std::abs(p0.z() - 2.0) < 1e-9);
+    if (was_rim) {
+      ++rim;
+      CHECK(std::abs(z - p0.z()) < 1e-9);
+    }
+  }
+  CHECK(rim > 8);
+  // without a reference the polish bounds the distance to the input surface
+  const ImproveResult own = improve(s.V, s.F, {.max_deviation = 0.002});
+  CHECK(own.report.polished_vertices > 0);
+  CHECK(own.report.output_error <= own.report.error_bound * (1 + 1e-12));
+  CHECK(quality(own.V, s.F).radius_ratio_mean >
+        quality(improve(s.V, s.F, {.max_deviation = 0.002, .polish = false}).V, s.F)
+            .radius_ratio_mean);
 }

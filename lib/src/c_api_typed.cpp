@@ -153,6 +153,9 @@ const TypedStage& improve_table() {
           FM_CHOICE(T, normals, "normals", (Names{"auto", "keep", "recompute"}),
                     (Names{"FM_NORMALS_AUTO", "FM_NORMALS_KEEP", "FM_NORMALS_RECOMPUTE"})),
           FM_FIELD(T, normal_angle, number),
+          FM_FIELD(T, polish, boolean),
+          FM_FIELD(T, polish_angle, number),
+          FM_FIELD(T, polish_ratio, number),
       }};
   return t;
 }

@@ -36,6 +36,14 @@ double min_angle(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen
   return best;
 }
 
+// Radius ratio 2 r_in / r_circ of a triangle: 1 equilateral, 0 degenerate.
+double radius_ratio(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  const double la = (b - c).norm(), lb = (c - a).norm(), lc = (a - b).norm();
+  const double area2 = (b - a).cross(c - a).norm();  // twice the area
+  const double denominator = (la + lb + lc) * la * lb * lc;
+  return denominator > 0 ? 4.0 * area2 * area2 / denominator : 0.0;
+}
+
 Eigen::Vector3d face_normal(const Positions& V, const Triangles& F, Eigen::Index f) {
   const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
   return (b - a).cross(c - a);
@@ -122,6 +130,10 @@ void validate(const ImproveOptions& o) {
   if (!(o.max_error_growth >= 0 && std::isfinite(o.max_error_growth)))
     bad("max_error_growth must be >= 0");
   if (!(o.max_deviation >= 0 && std::isfinite(o.max_deviation))) bad("max_deviation must be >= 0");
+  if (!(o.polish_angle > 0 && o.polish_angle < 60)) bad("polish_angle must be in (0, 60) degrees");
+  if (!(o.polish_ratio >= 0 && o.polish_ratio <= 1)) bad("polish_ratio must be in [0, 1]");
+  if (!(o.polish_weight >= 0 && std::isfinite(o.polish_weight))) bad("polish_weight must be >= 0");
+  if (o.polish_sweeps < 0) bad("polish_sweeps must be >= 0");
 }
 
 ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptions& options,
@@ -417,6 +429,32 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
   std::vector<int> free_ids;
   for (int i = 0; i < n; ++i)
     if (kind[static_cast<std::size_t>(i)] == Kind::free) free_ids.push_back(i);
+  // The point nearest to p on the input's curve polylines around curve vertex
+  // i (breadth-first over the curve graph, a few segments each way).
+  auto onto_curve = [&](int i, const Eigen::Vector3d& p) {
+    Eigen::Vector3d best = p;
+    double best_d2 = std::numeric_limits<double>::infinity();
+    std::vector<int> frontier{i}, seen{i};
+    for (int depth = 0; depth < 4 && !frontier.empty(); ++depth) {
+      std::vector<int> next;
+      for (int a : frontier)
+        for (int b : curve[static_cast<std::size_t>(a)]) {
+          const Eigen::Vector3d q =
+              closest_on_segment(p, V.row(a).transpose(), V.row(b).transpose());
+          const double d2 = (q - p).squaredNorm();
+          if (d2 < best_d2) {
+            best_d2 = d2;
+            best = q;
+          }
+          if (std::find(seen.begin(), seen.end(), b) == seen.end()) {
+            seen.push_back(b);
+            next.push_back(b);
+          }
+        }
+      frontier = std::move(next);
+    }
+    return best;
+  };
   auto project = [&](Positions& X) {
     const auto tp = Clock::now();
     double worst = 0;
@@ -434,30 +472,9 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
       const auto u = static_cast<std::size_t>(i);
       if (kind[u] != Kind::curve) continue;
       const Eigen::Vector3d p = X.row(i).transpose();
-      Eigen::Vector3d best = p;
-      double best_d2 = std::numeric_limits<double>::infinity();
-      // Breadth-first over the curve graph, a few segments each way.
-      std::vector<int> frontier{i}, seen{i};
-      for (int depth = 0; depth < 4 && !frontier.empty(); ++depth) {
-        std::vector<int> next;
-        for (int a : frontier)
-          for (int b : curve[static_cast<std::size_t>(a)]) {
-            const Eigen::Vector3d q =
-                closest_on_segment(p, V.row(a).transpose(), V.row(b).transpose());
-            const double d2 = (q - p).squaredNorm();
-            if (d2 < best_d2) {
-              best_d2 = d2;
-              best = q;
-            }
-            if (std::find(seen.begin(), seen.end(), b) == seen.end()) {
-              seen.push_back(b);
-              next.push_back(b);
-            }
-          }
-        frontier = std::move(next);
-      }
+      const Eigen::Vector3d best = onto_curve(i, p);
       X.row(i) = best.transpose();
-      worst = std::max(worst, std::sqrt(best_d2));
+      worst = std::max(worst, (best - p).norm());
     }
     report.projection_seconds += seconds_since(tp);
     report.projection_distance_max = worst;
@@ -916,6 +933,235 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
     }
     if (!changed) break;  // nothing left to restore (the input itself is like that)
     bad = bad_faces(X);
+  }
+  // --- polish: the global solve evens the triangles in the mean, but a
+  // stretched regular grid is its own uniform Laplacian's equilibrium and the
+  // least-squares compromise leaves single bad triangles. Every vertex of a
+  // triangle under polish_angle or polish_ratio then moves on its own: free
+  // vertices on the surface, curve vertices along their curve, each to raise
+  // its ring's quality (the sum of the radius ratios, minus polish_weight
+  // times the radians by which angles fall short of polish_angle), by a
+  // pattern search whose candidates are projected; no ring face may flip or
+  // degenerate, and no sample of a ring face may leave the error bound. A
+  // few sweeps, then the two-sided error is measured as above and moves next
+  // to a violation are undone until it holds.
+  if (options.polish && surface && options.polish_sweeps > 0) {
+    const auto tp = Clock::now();
+    const double polish_rad = options.polish_angle * deg;
+    std::vector<std::vector<int>> vertex_faces(static_cast<std::size_t>(n));
+    for (Eigen::Index f = 0; f < F.rows(); ++f)
+      for (int k = 0; k < 3; ++k)
+        vertex_faces[static_cast<std::size_t>(F(f, k))].push_back(static_cast<int>(f));
+    auto corners = [&](const Positions& P, int f, int v, const Eigen::Vector3d& p) {
+      std::array<Eigen::Vector3d, 3> c;
+      for (int k = 0; k < 3; ++k) c[k] = F(f, k) == v ? p : Eigen::Vector3d(P.row(F(f, k)));
+      return c;
+    };
+    // quality of v's ring with v at p; -infinity when a ring face would flip
+    // or degenerate (as bad_faces() judges)
+    constexpr double none = -std::numeric_limits<double>::infinity();
+    auto ring_quality = [&](const Positions& P, int v, const Eigen::Vector3d& p) {
+      double q = 0;
+      for (int f : vertex_faces[static_cast<std::size_t>(v)]) {
+        const auto c = corners(P, f, v, p);
+        const Eigen::Vector3d n1 = (c[1] - c[0]).cross(c[2] - c[0]);
+        const Eigen::Vector3d& n0 = fn[static_cast<std::size_t>(f)];
+        const double l = n0.norm() * n1.norm();
+        if (!(l > 0) || n0.dot(n1) <= cos_flip * l) return none;
+        const double a = min_angle(c[0], c[1], c[2]);
+        if (a < min_angle_rad && a < input_min_angle[static_cast<std::size_t>(f)]) return none;
+        q += radius_ratio(c[0], c[1], c[2]) + options.polish_weight * std::min(0.0, a - polish_rad);
+      }
+      return q;
+    };
+    auto needs_polish = [&](const Positions& P, int v) {
+      for (int f : vertex_faces[static_cast<std::size_t>(v)]) {
+        const auto c = corners(P, f, -1, {});
+        if (min_angle(c[0], c[1], c[2]) < polish_rad ||
+            radius_ratio(c[0], c[1], c[2]) < options.polish_ratio)
+          return true;
+      }
+      return false;
+    };
+    const Positions before = X;
+    // The ring's faces with v at p stay within the bound of the surface (mesh
+    // to surface, sampled as measure() samples: a face whose previous largest
+    // distance plus its corners' displacement stays below the bound is within
+    // it; else its grid, 4x finer where it comes within half the bound). The
+    // other direction is left to the measurement after the sweeps.
+    const double allowed = control ? std::max(report.error_bound, report.output_error) : 0.0;
+    const bool cached =
+        control && cache.valid && cache.face_max.size() == static_cast<std::size_t>(F.rows());
+    auto ring_within = [&](const Positions& P, int v, const Eigen::Vector3d& p) {
+      if (!control) return true;
+      for (int f : vertex_faces[static_cast<std::size_t>(v)]) {
+        const auto c = corners(P, f, v, p);
+        if (cached) {
+          double shift = 0;
+          for (int k = 0; k < 3; ++k)
+            shift = std::max(shift, (c[k] - before.row(F(f, k)).transpose()).norm());
+          if (cache.face_max[static_cast<std::size_t>(f)] + shift < allowed) continue;
+        }
+        double longest = 0;
+        for (int k = 0; k < 3; ++k) longest = std::max(longest, (c[k] - c[(k + 1) % 3]).norm());
+        int g = sample_spacing > 0
+                    ? static_cast<int>(std::clamp(std::ceil(longest / sample_spacing), 2.0,
+                                                  static_cast<double>(max_grid)))
+                    : 2;
+        g += g % 2;
+        for (int pass = 0; pass < 2; ++pass, g = std::min(max_grid, refine_factor * g)) {
+          double worst = 0;
+          for (int i = 0; i <= g; ++i)
+            for (int j = 0; i + j <= g; ++j) {
+              const ClosestPoint h =
+                  surface->tree().closest((i * c[0] + j * c[1] + (g - i - j) * c[2]) / g, allowed);
+              if (!h.found()) return false;
+              worst = std::max(worst, h.distance());
+            }
+          if (worst < 0.5 * allowed) break;
+        }
+      }
+      return true;
+    };
+    std::vector<int> polished;
+    std::vector<bool> is_polished(static_cast<std::size_t>(n), false);
+    for (int sweep = 0; sweep < options.polish_sweeps; ++sweep) {
+      progress.report("improve: polish", static_cast<double>(sweep) / options.polish_sweeps);
+      progress.check();
+      std::size_t moves = 0;
+      for (int v = 0; v < n; ++v) {
+        const auto u = static_cast<std::size_t>(v);
+        const bool on_curve = kind[u] == Kind::curve;
+        if ((kind[u] != Kind::free && !on_curve) || restored[u] || vertex_faces[u].empty() ||
+            !needs_polish(X, v))
+          continue;
+        Eigen::Vector3d p = X.row(v).transpose();
+        double q = ring_quality(X, v, p);
+        if (q == none) continue;
+        // search directions: the tangent plane, or along the curve (the chord
+        // of its two curve neighbours); steps from a quarter of the ring's
+        // mean edge length
+        Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+        double length = 0;
+        for (int f : vertex_faces[u]) {
+          normal += face_normal(X, F, f);
+          for (int k = 0; k < 3; ++k)
+            if (F(f, k) != v) length += 0.5 * (X.row(F(f, k)) - X.row(v)).norm();
+        }
+        length /= static_cast<double>(vertex_faces[u].size());
+        if (!(normal.norm() > 0) || !(length > 0)) continue;
+        normal.normalize();
+        Eigen::Vector3d t1 = normal.unitOrthogonal(), t2 = normal.cross(t1);
+        if (on_curve) {
+          t1 = X.row(curve[u][1]) - X.row(curve[u][0]);
+          if (!(t1.norm() > 0)) continue;
+          t1.normalize();
+        }
+        bool moved = false;
+        double step = 0.25 * length;
+        for (int it = 0; it < 40 && step > 0.01 * length; ++it) {
+          std::array<std::pair<double, Eigen::Vector3d>, 8> cand;
+          std::size_t nc = 0;
+          // candidates ranked in the tangent plane (or along the chord), then
+          // projected best first: the projection moves them by O(step^2)
+          for (int d = 0; d < 8; d += on_curve ? 4 : 1) {
+            const double a = d * M_PI / 4;
+            const Eigen::Vector3d target = p + step * (std::cos(a) * t1 + std::sin(a) * t2);
+            const double cq = ring_quality(X, v, target);
+            if (cq > q + 1e-9) cand[nc++] = {cq, target};
+          }
+          for (std::size_t k = 1; k < nc; ++k)  // best first (insertion sort, at most 8)
+            for (std::size_t j = k; j > 0 && cand[j].first > cand[j - 1].first; --j)
+              std::swap(cand[j], cand[j - 1]);
+          bool took = false;
+          for (std::size_t k = 0; k < nc && !took; ++k) {
+            Eigen::Vector3d at = cand[k].second;
+            if (on_curve) {
+              at = onto_curve(v, at);
+            } else {
+              // p is on the surface, so its closest point is at most `step` away
+              const ClosestPoint c = surface->tree().closest(at, 1.01 * step);
+              if (!c.found()) continue;
+              at = c.point;
+            }
+            const double cq = ring_quality(X, v, at);
+            if (cq > q + 1e-9) {
+              q = cq;
+              p = at;
+              took = moved = true;
+            }
+          }
+          if (!took) step *= 0.5;
+        }
+        if (!moved) continue;
+        // the error bound for the end point, else part of the way there (the
+        // start is within it); one check per vertex and try, not per step
+        const Eigen::Vector3d start = X.row(v).transpose();
+        const double q0 = ring_quality(X, v, start);
+        bool ok = ring_within(X, v, p);
+        for (double t : {0.5, 0.25}) {
+          if (ok) break;
+          Eigen::Vector3d at = start + t * (p - start);
+          if (on_curve) {
+            at = onto_curve(v, at);
+          } else {
+            const ClosestPoint c = surface->tree().closest(at);
+            if (!c.found()) continue;
+            at = c.point;
+          }
+          if (ring_quality(X, v, at) > q0 + 1e-9 && ring_within(X, v, at)) {
+            p = at;
+            ok = true;
+          }
+        }
+        if (!ok) continue;
+        X.row(v) = p.transpose();
+        ++moves;
+        if (!is_polished[u]) {
+          is_polished[u] = true;
+          polished.push_back(v);
+        }
+      }
+      if (moves == 0) break;
+    }
+    report.polished_vertices = polished.size();
+    // undo moves next to error violations and flipped or degenerate faces: the
+    // blamed vertices, else their rings, else all (the state before is valid)
+    std::vector<bool> undone(static_cast<std::size_t>(n), false);
+    auto undo = [&](int v) {
+      const auto u = static_cast<std::size_t>(v);
+      if (!is_polished[u] || undone[u]) return false;
+      X.row(v) = before.row(v);
+      undone[u] = true;
+      ++report.polish_undone;
+      return true;
+    };
+    while (!polished.empty()) {
+      ++report.polish_rounds;
+      std::vector<bool> mark(static_cast<std::size_t>(n), false);
+      const double e = control ? measure(X, allowed, &mark, true) : 0.0;
+      const std::vector<int> now_bad = bad_faces(X);
+      for (int f : now_bad)
+        for (int k = 0; k < 3; ++k) mark[static_cast<std::size_t>(F(f, k))] = true;
+      if (!(e > allowed) && now_bad.size() <= bad.size()) {
+        if (control) report.output_error = e;
+        break;
+      }
+      bool changed = false;
+      for (int v = 0; v < n; ++v)
+        if (mark[static_cast<std::size_t>(v)]) changed = undo(v) || changed;
+      for (Eigen::Index f = 0; f < F.rows() && !changed; ++f)
+        if (mark[static_cast<std::size_t>(F(f, 0))] || mark[static_cast<std::size_t>(F(f, 1))] ||
+            mark[static_cast<std::size_t>(F(f, 2))])
+          for (int k = 0; k < 3; ++k) changed = undo(F(f, k)) || changed;
+      if (!changed) {
+        for (int v : polished) undo(v);
+        if (control) report.output_error = measure(X, allowed, nullptr, true);
+        break;
+      }
+    }
+    bad = bad_faces(X);
+    report.polish_seconds = seconds_since(tp);
   }
   // below half the bound the cached measurement may report an upper bound
   if (control && report.output_error < 0.5 * report.error_bound)

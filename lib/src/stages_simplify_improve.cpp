@@ -112,6 +112,9 @@ class ImproveStage : public Stage {
     r.metric("output_error", s.output_error);
     r.metric("stiffened_vertices", static_cast<double>(s.stiffened_vertices));
     r.metric("restored_vertices", static_cast<double>(s.restored_vertices));
+    r.metric("polished_vertices", static_cast<double>(s.polished_vertices));
+    r.metric("polish_undone", static_cast<double>(s.polish_undone));
+    r.metric("polish_rounds", static_cast<double>(s.polish_rounds));
     r.metric("bad_faces_final", static_cast<double>(s.bad_faces_final));
     r.metric("residual", s.residual);
     r.metric("normals_recomputed", s.normals_recomputed ? 1.0 : 0.0);
@@ -119,6 +122,7 @@ class ImproveStage : public Stage {
     r.metric("error_rounds", static_cast<double>(s.error_rounds));
     r.metric("solve_seconds", s.solve_seconds);
     r.metric("projection_seconds", s.projection_seconds);
+    r.metric("polish_seconds", s.polish_seconds);
     r.note("reference", ctx.reference ? "reference mesh" : "input surface");
     add_warnings(r, s.warnings);
     return r;
@@ -301,6 +305,15 @@ StageInfo improve_stage_info() {
       spec("repair_rounds", OptionType::integer,
            "rounds of raising weights at flips and error violations",
            static_cast<long long>(d.repair_rounds), 0.0, 100.0),
+      spec("polish", OptionType::boolean,
+           "after the solve, vertices of the worst triangles move on their own to round them "
+           "(within the error bound)",
+           d.polish),
+      spec("polish_angle", OptionType::number,
+           "polish triangles with a smallest angle under this (degrees)", d.polish_angle, 0.0, 60.0,
+           true),
+      spec("polish_ratio", OptionType::number,
+           "polish triangles with a radius ratio under this [0, 1]", d.polish_ratio, 0.0, 1.0),
   };
   info.create = [](const StageOptions& o) {
     ImproveOptions s;
@@ -321,6 +334,9 @@ StageInfo improve_stage_info() {
     s.max_error_growth = number(o, "max_error_growth");
     s.max_deviation = number(o, "max_deviation");
     s.repair_rounds = static_cast<int>(integer(o, "repair_rounds"));
+    s.polish = flag(o, "polish");
+    s.polish_angle = number(o, "polish_angle");
+    s.polish_ratio = number(o, "polish_ratio");
     validate(s);
     return std::make_unique<ImproveStage>(s);
   };

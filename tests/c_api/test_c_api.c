@@ -1546,6 +1546,9 @@ static void test_typed_defaults(void) {
   check_default_number("improve", "repair_rounds", im.repair_rounds);
   check_default_choice("improve", "normals", im.normals, snormals, 3);
   check_default_number("improve", "normal_angle", im.normal_angle);
+  check_default_number("improve", "polish", im.polish);
+  check_default_number("improve", "polish_angle", im.polish_angle);
+  check_default_number("improve", "polish_ratio", im.polish_ratio);
   CHECK(g_defaults_checked - before == option_count("improve"));
 
   fm_subdivide_options_default(&sd);

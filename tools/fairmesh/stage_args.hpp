@@ -17,9 +17,9 @@ struct ImproveArgs {
       max_error_growth, max_deviation;
   std::optional<long long> repair_rounds;
   std::optional<std::string> normals;
-  std::optional<double> normal_angle;
+  std::optional<double> normal_angle, polish_angle, polish_ratio;
   std::string shape, projection;
-  bool no_slide = false;
+  bool no_slide = false, no_polish = false;
 
   void add_to(CLI::App* sub) {
     sub->add_option("--fidelity", fidelity,
@@ -49,6 +49,12 @@ struct ImproveArgs {
                     "from the new faces, hard edges above --normal-angle, TANGENT dropped), auto "
                     "(default: recompute flat-shaded input as flat, keep otherwise)")
         ->check(CLI::IsMember({"auto", "keep", "recompute"}));
+    sub->add_flag("--no-polish", no_polish,
+                  "The global solve's positions only: no local polish of the worst triangles");
+    sub->add_option("--polish-angle", polish_angle,
+                    "Polish triangles with a smallest angle under this, degrees (default 30)");
+    sub->add_option("--polish-ratio", polish_ratio,
+                    "Polish triangles with a radius ratio under this, 0..1 (default 0.9)");
     sub->add_option("--normal-angle", normal_angle,
                     "With --normals recompute: edges whose faces differ by more than this get "
                     "separate normals, degrees (default 30; 0 = flat, 180 = smooth)");
@@ -68,6 +74,9 @@ struct ImproveArgs {
     if (no_slide) o["slide_curves"] = false;
     if (normals) o["normals"] = *normals;
     if (normal_angle) o["normal_angle"] = *normal_angle;
+    if (no_polish) o["polish"] = false;
+    if (polish_angle) o["polish_angle"] = *polish_angle;
+    if (polish_ratio) o["polish_ratio"] = *polish_ratio;
     if (lock_border) o["lock_border"] = *lock_border;
     return o;
   }

@@ -820,6 +820,10 @@ typedef struct fm_improve_options {
   int32_t repair_rounds; /**< rounds of raising weights at flips and error violations [12] */
   int32_t normals;       /**< fm_normal_handling [AUTO] */
   double normal_angle;   /**< normals = RECOMPUTE: hard-edge angle, degrees, [0, 180] [30] */
+  /* appended later: older callers pass a smaller struct_size */
+  int32_t polish;      /**< local polish of the worst triangles after the solve [1] */
+  double polish_angle; /**< polish triangles with a smallest angle under this, degrees [30] */
+  double polish_ratio; /**< polish triangles with a radius ratio under this, [0, 1] [0.9] */
 } fm_improve_options;
 FM_API fm_status fm_improve_options_init(fm_improve_options* options, size_t struct_size);
 static inline void fm_improve_options_default(fm_improve_options* options) {

@@ -145,6 +145,19 @@ struct ImproveOptions {
   /// A face is flipped when its normal turns by more than this (degrees) from
   /// the input face's normal.
   double max_normal_change = 90.0;
+  /// Polish after the global solve (needs a projection): every free or curve
+  /// vertex of a triangle whose smallest angle is under polish_angle or whose
+  /// radius ratio is under polish_ratio moves on its own, on the surface or
+  /// along its curve, to raise its ring's quality (the sum of its triangles'
+  /// radius ratios minus polish_weight times the radians by which their
+  /// smallest angles fall short of polish_angle), within the error bound and
+  /// without flipping a face; polish_sweeps passes over the mesh. Off: the
+  /// result of the global solve alone.
+  bool polish = true;
+  double polish_angle = 30.0;  ///< degrees, (0, 60)
+  double polish_ratio = 0.9;   ///< [0, 1]
+  double polish_weight = 0.5;  ///< >= 0
+  int polish_sweeps = 3;       ///< >= 0
   /// A face is degenerate when its smallest angle falls below this (degrees) while
   /// the input face's did not.
   double min_angle = 0.5;
@@ -183,6 +196,10 @@ struct ImproveReport {
   std::size_t bad_faces_initial = 0;
   int repair_rounds = 0;
   std::size_t restored_vertices = 0;
+  /// Vertices the angle polish moved, and those of them set back for the error
+  /// bound or a flipped face.
+  std::size_t polished_vertices = 0, polish_undone = 0;
+  int polish_rounds = 0;  ///< error measurements after the polish sweeps
   std::size_t bad_faces_final = 0;  ///< always 0 unless the input itself had flips
   /// Vertex displacement from the input (absolute): mean and maximum.
   double displacement_mean = 0, displacement_max = 0;
@@ -198,7 +215,7 @@ struct ImproveReport {
   /// Residual of the last solve (see SolveResult::residual).
   double residual = 0;
   PrecomputeReport solver;
-  double solve_seconds = 0, projection_seconds = 0, total_seconds = 0;
+  double solve_seconds = 0, projection_seconds = 0, polish_seconds = 0, total_seconds = 0;
   std::vector<std::string> warnings;
 };
 

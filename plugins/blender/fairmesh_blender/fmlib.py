@@ -286,13 +286,16 @@ class ImproveOptions(_Versioned):
         ("repair_rounds", _i32),
         ("normals", _i32),
         ("normal_angle", _dbl),
+        ("polish", _i32),
+        ("polish_angle", _dbl),
+        ("polish_ratio", _dbl),
     ]
     CHOICES = {
         "shape": ["uniform_normal", "cotangent", "zero"],
         "projection": ["none", "project", "project_and_resolve"],
         "normals": ["auto", "keep", "recompute"],
     }
-    BOOLEANS = ("lock_border", "slide_curves")
+    BOOLEANS = ("lock_border", "slide_curves", "polish")
 
 
 _SCHEMES = ["auto", "loop", "catmark", "bilinear"]
