@@ -226,9 +226,9 @@ int run(int argc, char** argv) {
         SimplifyOptions so = cfg.options;
         so.ratio = ratio;
         so.measure_error = false;
-        std::vector<double> ts, ti;
+        std::vector<double> ts, ti, tn;
         SimplifyResult s;
-        ImproveResult im;
+        ImproveResult im, solve_only;
         for (int k = 0; k < runs; ++k) {
           auto t0 = Clock::now();
           s = simplify(V, F, so);
@@ -236,6 +236,9 @@ int run(int argc, char** argv) {
           t0 = Clock::now();
           im = improve(s.V, s.F, {}, {}, &reference);
           ti.push_back(seconds_since(t0));
+          t0 = Clock::now();
+          solve_only = improve(s.V, s.F, {.polish = false}, {}, &reference);
+          tn.push_back(seconds_since(t0));
         }
         const TriMesh sm = make_trimesh(s.V, s.F), imm = make_trimesh(im.V, s.F);
         Row rs = evaluate(original, sm, sm, diagonal);
@@ -249,10 +252,17 @@ int run(int argc, char** argv) {
         std::ostringstream note;
         note << im.report.stiffened_vertices << " stiffened, " << im.report.restored_vertices
              << " restored, " << im.report.pinned << " pinned, " << im.report.curve_vertices
-             << " on curves";
+             << " on curves, " << im.report.polished_vertices << " polished ("
+             << im.report.polish_undone << " undone)";
         ri.note = note.str();
+        // the global solve alone (improve's polish off), for comparison
+        Row rn = evaluate(original, make_trimesh(solve_only.V, s.F), sm, diagonal);
+        rn.mesh = name, rn.config = cfg.name, rn.ratio = ratio,
+        rn.method = "fairmesh improve, solve only (polish off)", rn.seconds = median(tn);
+        rn.h_ratio = rn.hausdorff / rs.hausdorff;
         rows.push_back(rs);
         rows.push_back(ri);
+        rows.push_back(rn);
 
         // Baselines at the same distance: among their settings, the one with
         // the fewest triangles under 30 degrees whose distance to the original
@@ -354,7 +364,8 @@ int run(int argc, char** argv) {
         "and the same allowed 1.3x the decimation's error `remesh_error_growth 1.3`), "
         "then `improve()` runs with its defaults and the original mesh "
         "as the "
-        "reference. "
+        "reference (the `fairmesh improve` rows: the global solve, then the polish of the "
+        "worst triangles; the `solve only` rows: the same with `polish` off). "
         "`<30`, `<20`: share of triangles with a minimum angle under 30 / 20 degrees; `min angle`: "
         "mean "
         "minimum angle (degrees); `RR`: radius ratio 2 r_in / r_circ (mean, minimum); `H`: "
