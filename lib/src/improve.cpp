@@ -960,6 +960,9 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
     // quality of v's ring with v at p; -infinity when a ring face would flip
     // or degenerate (as bad_faces() judges)
     constexpr double none = -std::numeric_limits<double>::infinity();
+    // the barrier: a sliver costs more than any gain of its neighbours (without
+    // it the sum trades one triangle down to RR 0 on noisy scans)
+    constexpr double barrier = 0.1;
     auto ring_quality = [&](const Positions& P, int v, const Eigen::Vector3d& p) {
       double q = 0;
       for (int f : vertex_faces[static_cast<std::size_t>(v)]) {
@@ -970,7 +973,8 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
         if (!(l > 0) || n0.dot(n1) <= cos_flip * l) return none;
         const double a = min_angle(c[0], c[1], c[2]);
         if (a < min_angle_rad && a < input_min_angle[static_cast<std::size_t>(f)]) return none;
-        q += radius_ratio(c[0], c[1], c[2]) + options.polish_weight * std::min(0.0, a - polish_rad);
+        const double rr = std::max(radius_ratio(c[0], c[1], c[2]), 1e-12);
+        q += rr - barrier / rr + options.polish_weight * std::min(0.0, a - polish_rad);
       }
       return q;
     };

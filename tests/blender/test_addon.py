@@ -514,6 +514,19 @@ def test_simplify_improve(fmlib):
     check(angle_quality > angle + 1.0, "quality: rounder triangles than the default")
     check(sphere_error(positions(obj)) < 0.015, "quality: still on the noisy sphere")
 
+    # Polish off: the global solve alone (no polished vertex), rounder with it
+    result = {}
+    for polish in (True, False):
+        reset_scene()
+        obj = noisy_sphere()
+        run_op(bpy.ops.fairmesh.simplify_improve, ratio=0.25, polish=polish)
+        result[polish] = (min_angle_mean(obj),
+                          operators.LAST_RESULT["report"]["metrics"].get("polished_vertices", -1))
+    print("  simplify+improve: mean smallest angle %.2f polished (%d vertices), %.2f polish off" % (
+        result[True][0], result[True][1], result[False][0]))
+    check(result[False][1] == 0 and result[True][1] > 0, "polish off moves nothing")
+    check(result[True][0] > result[False][0], "the polish rounds the triangles")
+
 
 def sphere_object(name, subdivisions, radius, location, scale):
     bpy.ops.mesh.primitive_ico_sphere_add(subdivisions=subdivisions, radius=radius,

@@ -148,10 +148,10 @@ struct ImproveOptions {
   /// Polish after the global solve (needs a projection): every free or curve
   /// vertex of a triangle whose smallest angle is under polish_angle or whose
   /// radius ratio is under polish_ratio moves on its own, on the surface or
-  /// along its curve, to raise its ring's quality (the sum of its triangles'
-  /// radius ratios minus polish_weight times the radians by which their
-  /// smallest angles fall short of polish_angle), within the error bound and
-  /// without flipping a face; polish_sweeps passes over the mesh. Off: the
+  /// along its curve, to raise its ring's quality (per triangle: its radius
+  /// ratio rr, minus 0.1 / rr, minus polish_weight times the radians by which
+  /// its smallest angle falls short of polish_angle), within the error bound
+  /// and without flipping a face; polish_sweeps passes over the mesh. Off: the
   /// result of the global solve alone.
   bool polish = true;
   double polish_angle = 30.0;  ///< degrees, (0, 60)
