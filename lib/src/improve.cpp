@@ -939,9 +939,10 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
   // least-squares compromise leaves single bad triangles. Every vertex of a
   // triangle under polish_angle or polish_ratio then moves on its own: free
   // vertices on the surface, curve vertices along their curve, each to raise
-  // its ring's quality (the sum of the radius ratios, minus polish_weight
-  // times the radians by which angles fall short of polish_angle), by a
-  // pattern search whose candidates are projected; no ring face may flip or
+  // its ring's quality (per triangle its radius ratio, a barrier against
+  // slivers, minus polish_weight times the radians by which its smallest
+  // angle falls short of polish_angle), by a pattern search whose candidates
+  // are projected; no ring face may flip or
   // degenerate, and no sample of a ring face may leave the error bound. A
   // few sweeps, then the two-sided error is measured as above and moves next
   // to a violation are undone until it holds.
