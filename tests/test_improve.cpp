@@ -537,6 +537,9 @@ TEST_CASE("improve: the polish rounds the worst triangles within the error bound
           << " undone");
   CHECK(off.report.polished_vertices == 0);
   CHECK(off.V == none.V);  // no sweep is no polish
+  // without a projection nothing is moved onto the surface, so no polish either
+  CHECK(improve(s.V, s.F, {.projection = Projection::none}, {}, &reference)
+            .report.polished_vertices == 0);
   CHECK(on.report.polished_vertices > 20);
   CHECK(on.report.polish_undone < on.report.polished_vertices);
   CHECK(q_on.radius_ratio_mean >= q_off.radius_ratio_mean + 0.02);

@@ -946,7 +946,8 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
   // degenerate, and no sample of a ring face may leave the error bound. A
   // few sweeps, then the two-sided error is measured as above and moves next
   // to a violation are undone until it holds.
-  if (options.polish && surface && options.polish_sweeps > 0) {
+  if (options.polish && surface && options.projection != Projection::none &&
+      options.polish_sweeps > 0) {
     const auto tp = Clock::now();
     const double polish_rad = options.polish_angle * deg;
     std::vector<std::vector<int>> vertex_faces(static_cast<std::size_t>(n));
