@@ -136,6 +136,22 @@ TEST_CASE("cli: compare reports distances, volume change and same-connectivity e
   CHECK(jo["volume_change_percent"].get<double>() == doctest::Approx(100.0 * (1.331 - 1.0)));
   CHECK(jo["distance"]["hausdorff"].get<double>() == doctest::Approx(0.1 * std::sqrt(3.0)));
 
+  // the largest distance between coarse meshes sits inside their faces: a
+  // non-planar quad split along one diagonal (A) and the other (B) share all
+  // four vertices, so vertex samples alone (--samples 0) see no distance; the
+  // midpoint of B's diagonal is 1/sqrt(3) from A
+  const fs::path qa = tmp_dir() / "quad_a.off", qb = tmp_dir() / "quad_b.off";
+  const std::string corners = "OFF\n4 2 0\n0 0 0\n1 0 1\n1 1 0\n0 1 1\n";
+  {
+    std::ofstream(qa) << corners << "3 0 1 2\n3 0 2 3\n";
+    std::ofstream(qb) << corners << "3 0 1 3\n3 1 2 3\n";
+  }
+  const Run quads =
+      cli("compare \"" + qa.string() + "\" \"" + qb.string() + "\" --json --samples 0");
+  REQUIRE_MESSAGE(quads.code == 0, quads.err);
+  const double h = nlohmann::json::parse(quads.out)["meshes"][0]["distance"]["hausdorff"];
+  CHECK(h == doctest::Approx(1.0 / std::sqrt(3.0)));
+
   // the table
   const Run table = cli("compare \"" + a.string() + "\" \"" + b.string() + "\"");
   REQUIRE(table.code == 0);

@@ -146,7 +146,15 @@ int run(const CompareArgs& a) {
     const ClosestPointTree tree_a(ma), tree_b(mb);
     const SurfaceDistance d =
         surface_distance(ma, tree_a, mb, tree_b,
-                         {.random_samples = a.samples, .seed = a.seed, .threads = a.threads});
+                         // the maximum also at every edge midpoint and face centroid: a
+                         // coarse mesh's largest distance sits inside its faces, which
+                         // max(10000, #faces) random points alone under-sample (an LOD's
+                         // H then looks smaller than it is)
+                         {.random_samples = a.samples,
+                          .seed = a.seed,
+                          .edge_midpoints = true,
+                          .face_centroids = true,
+                          .threads = a.threads});
     std::optional<double> volume_change;
     if (qa.closed && qb.closed && qa.volume != 0.0)
       volume_change = 100.0 * (qb.volume - qa.volume) / qa.volume;
@@ -242,7 +250,8 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
   sub->footer(
       "Meshes are paired by order (surface meshes only) and compared in their own\n"
       "coordinates (glTF node transforms are not applied). Distances are two-sided,\n"
-      "sampled at vertices plus area-uniform random points (--samples, --seed).\n"
+      "sampled at vertices, edge midpoints, face centroids and area-uniform random\n"
+      "points (--samples, --seed); mean and RMS over the random points.\n"
       "Example: fairmesh compare input.glb denoised.glb --json > report.json");
   sub->add_option("a", args->a, "Reference file A")->required();
   sub->add_option("b", args->b, "File B")->required();
