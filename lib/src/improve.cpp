@@ -518,14 +518,18 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
       sum += (surface->positions().row(a) - surface->positions().row(b)).norm();
     return redges.empty() ? 0.0 : sum / static_cast<double>(redges.size());
   }();
-  auto grid_size = [&](const Positions& P, const Triangles& T, Eigen::Index f, double spacing) {
-    double longest = 0;
-    for (int k = 0; k < 3; ++k)
-      longest = std::max(longest, (P.row(T(f, k)) - P.row(T(f, (k + 1) % 3))).norm());
+  // the even grid of a face whose longest edge is `longest`
+  auto grid_for = [&](double longest, double spacing) {
     int g = spacing > 0 ? static_cast<int>(std::clamp(std::ceil(longest / spacing), 2.0,
                                                       static_cast<double>(max_grid)))
                         : 2;
     return g + g % 2;
+  };
+  auto grid_size = [&](const Positions& P, const Triangles& T, Eigen::Index f, double spacing) {
+    double longest = 0;
+    for (int k = 0; k < 3; ++k)
+      longest = std::max(longest, (P.row(T(f, k)) - P.row(T(f, (k + 1) % 3))).norm());
+    return grid_for(longest, spacing);
   };
   // Samples of face f on its grid g (corners excluded), with the corners each
   // depends on.
@@ -1010,11 +1014,7 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
         }
         double longest = 0;
         for (int k = 0; k < 3; ++k) longest = std::max(longest, (c[k] - c[(k + 1) % 3]).norm());
-        int g = sample_spacing > 0
-                    ? static_cast<int>(std::clamp(std::ceil(longest / sample_spacing), 2.0,
-                                                  static_cast<double>(max_grid)))
-                    : 2;
-        g += g % 2;
+        int g = grid_for(longest, sample_spacing);
         for (int pass = 0; pass < 2; ++pass, g = std::min(max_grid, refine_factor * g)) {
           double worst = 0;
           for (int i = 0; i <= g; ++i)
