@@ -848,18 +848,27 @@ StageOptions validate_stage_options(const StageInfo& info, const StageOptions& g
   return one.validate(info.name, given, std::string(fn) + ": ");
 }
 
+namespace {
+/// The steps as a spec, their registrations added to `registry` (once each).
+PipelineSpec spec_of(const std::vector<StageInfo>& stages, const std::vector<StageOptions>& options,
+                     StageRegistry& registry) {
+  PipelineSpec spec;
+  for (std::size_t i = 0; i < stages.size(); ++i) {
+    if (!registry.find(stages[i].name)) registry.add(stages[i]);
+    spec.steps.push_back({stages[i].name, options[i]});
+  }
+  return spec;
+}
+}  // namespace
+
 void run_stages(fm_mesh& mesh, const std::vector<StageInfo>& stages,
                 const std::vector<StageOptions>& options, const fm_mesh* reference,
                 const Progress& progress, const char* fn) {
   const std::string where = std::string(fn) + ": ";
   StageRegistry registry;
-  PipelineSpec spec;
+  const PipelineSpec spec = spec_of(stages, options, registry);
   std::string names;
-  for (std::size_t i = 0; i < stages.size(); ++i) {
-    if (!registry.find(stages[i].name)) registry.add(stages[i]);
-    spec.steps.push_back({stages[i].name, options[i]});
-    names += (names.empty() ? "" : "+") + stages[i].name;
-  }
+  for (const StageInfo& s : stages) names += (names.empty() ? "" : "+") + s.name;
   if (mesh.face_count() == 0) throw InputError(where + names + ": the mesh has no faces");
   std::vector<PrimitiveLayout> layout;
   Scene scene;
@@ -989,11 +998,7 @@ FM_API fm_status fm_check_pipeline(const char* pipeline_json, int32_t with_refer
     const char* fn = "fm_check_pipeline";
     const ParsedPipeline p = parse_c_pipeline(pipeline_json, fn);
     StageRegistry registry;
-    PipelineSpec spec;
-    for (std::size_t i = 0; i < p.infos.size(); ++i) {
-      if (!registry.find(p.infos[i].name)) registry.add(p.infos[i]);
-      spec.steps.push_back({p.infos[i].name, p.options[i]});
-    }
+    const PipelineSpec spec = spec_of(p.infos, p.options, registry);
     const Scene stand_in;  // only whether there is a reference counts here
     PipelineOptions po;
     po.reference = with_reference ? &stand_in : nullptr;

@@ -1063,6 +1063,18 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
           if (!(t1.norm() > 0)) continue;
           t1.normalize();
         }
+        // candidates onto the surface (at most max_distance away) or the curve
+        auto place = [&](const Eigen::Vector3d& at, double max_distance, Eigen::Vector3d& out) {
+          if (on_curve) {
+            out = onto_curve(v, at);
+            return true;
+          }
+          const ClosestPoint c = surface->tree().closest(at, max_distance);
+          if (c.found()) out = c.point;
+          return c.found();
+        };
+        const Eigen::Vector3d start = p;
+        const double q_start = q;
         bool moved = false;
         double step = 0.25 * length;
         for (int it = 0; it < 40 && step > 0.01 * length; ++it) {
@@ -1081,15 +1093,9 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
               std::swap(cand[j], cand[j - 1]);
           bool took = false;
           for (std::size_t k = 0; k < nc && !took; ++k) {
-            Eigen::Vector3d at = cand[k].second;
-            if (on_curve) {
-              at = onto_curve(v, at);
-            } else {
-              // p is on the surface, so its closest point is at most `step` away
-              const ClosestPoint c = surface->tree().closest(at, 1.01 * step);
-              if (!c.found()) continue;
-              at = c.point;
-            }
+            // p is on the surface, so its closest point is at most `step` away
+            Eigen::Vector3d at;
+            if (!place(cand[k].second, 1.01 * step, at)) continue;
             const double cq = ring_quality(X, v, at);
             if (cq > q + 1e-9) {
               q = cq;
@@ -1102,20 +1108,13 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
         if (!moved) continue;
         // the error bound for the end point, else part of the way there (the
         // start is within it); one check per vertex and try, not per step
-        const Eigen::Vector3d start = X.row(v).transpose();
-        const double q0 = ring_quality(X, v, start);
         bool ok = ring_within(X, v, p);
         for (double t : {0.5, 0.25}) {
           if (ok) break;
-          Eigen::Vector3d at = start + t * (p - start);
-          if (on_curve) {
-            at = onto_curve(v, at);
-          } else {
-            const ClosestPoint c = surface->tree().closest(at);
-            if (!c.found()) continue;
-            at = c.point;
-          }
-          if (ring_quality(X, v, at) > q0 + 1e-9 && ring_within(X, v, at)) {
+          Eigen::Vector3d at;
+          if (!place(start + t * (p - start), std::numeric_limits<double>::infinity(), at))
+            continue;
+          if (ring_quality(X, v, at) > q_start + 1e-9 && ring_within(X, v, at)) {
             p = at;
             ok = true;
           }

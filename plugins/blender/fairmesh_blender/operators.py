@@ -193,6 +193,18 @@ def _property(option):
     return bpy.props.StringProperty(name=name, description=help_, default=default)
 
 
+def _write_back(obj, d, connectivity_before, faces_before):
+    """The stage result of d.fm into obj: rebuilt after a connectivity change,
+    else positions and UVs; returns what changed, as text."""
+    if d.fm.info().connectivity_changes != connectivity_before:
+        bridge.rebuild_mesh(obj, d)
+        return "%d -> %d faces" % (faces_before, len(obj.data.polygons))
+    bridge.write_positions(obj, d)
+    bridge.write_uvs(obj, d)
+    moved = float(np.abs(d.fm.positions() - d.positions).max())
+    return "%d vertices, max move %.4g" % (d.vertex_count, moved)
+
+
 class _StageOperator(_Operator):
     """Runs one registered stage (see make_stage_operator)."""
 
@@ -215,14 +227,7 @@ class _StageOperator(_Operator):
         before = d.fm.info().connectivity_changes
         nf0 = len(obj.data.polygons)
         report = run_stage_typed(d.fm, self.stage, self.stage_options(), self.progress(context))
-        if d.fm.info().connectivity_changes != before:
-            bridge.rebuild_mesh(obj, d)
-            text = "%s: %d -> %d faces" % (self.stage, nf0, len(obj.data.polygons))
-        else:
-            bridge.write_positions(obj, d)
-            bridge.write_uvs(obj, d)
-            moved = float(np.abs(d.fm.positions() - d.positions).max())
-            text = "%s: %d vertices, max move %.4g" % (self.stage, d.vertex_count, moved)
+        text = "%s: %s" % (self.stage, _write_back(obj, d, before, nf0))
         metrics = report.get("metrics", {})
         if metrics:
             text += " (" + ", ".join("%s %.4g" % (k, v) for k, v in list(metrics.items())[:4]
@@ -512,15 +517,8 @@ class FAIRMESH_OT_run_pipeline(_Operator, bpy.types.Operator):
         report = fmlib.run_pipeline(d.fm, text, progress=self.progress(context))
         LAST_RESULT.clear()
         LAST_RESULT.update(operator=self.bl_idname, target=path, report=report)
-        if d.fm.info().connectivity_changes != before:
-            bridge.rebuild_mesh(obj, d)
-            text = "%d -> %d faces" % (nf0, len(obj.data.polygons))
-        else:
-            bridge.write_positions(obj, d)
-            bridge.write_uvs(obj, d)
-            moved = float(np.abs(d.fm.positions() - d.positions).max())
-            text = "%d vertices, max move %.4g" % (d.vertex_count, moved)
-        return "%s (%s): %s" % (bpy.path.basename(path), report.get("stage", ""), text)
+        return "%s (%s): %s" % (bpy.path.basename(path), report.get("stage", ""),
+                                _write_back(obj, d, before, nf0))
 
 
 def stage_operators(library_path=None):
