@@ -13,6 +13,15 @@ option(FAIRMESH_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanit
 option(FAIRMESH_WERROR "Treat compiler warnings as errors" OFF)
 option(FAIRMESH_BUILD_FUZZERS "Build the libFuzzer targets in tests/fuzz (clang only; implies ASan + UBSan)" OFF)
 
+option(FAIRMESH_CCACHE "Compile through ccache when it is installed" ON)
+if(FAIRMESH_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  find_program(FAIRMESH_CCACHE_PROGRAM ccache)
+  if(FAIRMESH_CCACHE_PROGRAM)
+    set(CMAKE_C_COMPILER_LAUNCHER "${FAIRMESH_CCACHE_PROGRAM}")
+    set(CMAKE_CXX_COMPILER_LAUNCHER "${FAIRMESH_CCACHE_PROGRAM}")
+  endif()
+endif()
+
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()

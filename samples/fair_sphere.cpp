@@ -10,8 +10,8 @@
 #include <map>
 #include <random>
 
-#include "fairmesh/constraints.hpp"
-#include "fairmesh/solver.hpp"
+#include "fairmesh/solve/constraints.hpp"
+#include "fairmesh/solve/solver.hpp"
 
 using namespace fairmesh;
 

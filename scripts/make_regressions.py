@@ -2,7 +2,7 @@
 """Writes the hand-made bad-input corpus of tests/data/regressions/.
 
 Every file is small and broken in one documented way (or, for the topology
-cases, valid but awkward). tests/test_regressions.cpp lists each file with the
+cases, valid but awkward). tests/io/test_regressions.cpp lists each file with the
 exit code and message it must produce; the fuzz replay test feeds every file of
 tests/data/regressions/TARGET/ to the fuzz target of that name. Rerun after
 editing: `python3 scripts/make_regressions.py` (deterministic output).

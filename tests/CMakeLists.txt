@@ -5,42 +5,42 @@ add_library(fairmesh_test_main OBJECT test_main.cpp)
 target_link_libraries(fairmesh_test_main PUBLIC doctest::doctest)
 
 add_executable(fairmesh_tests
-  test_baselines.cpp
-  test_cage_fitting.cpp
-  test_cli.cpp
-  test_cli_simplify_improve.cpp
-  test_cli_metrics.cpp
-  test_cli_cancel.cpp
-  test_cli_denoise.cpp
-  test_cli_stage_command.cpp
-  test_closest_point.cpp
-  test_decimate_modules.cpp
-  test_denoise.cpp
-  test_cli_subdivision.cpp
-  test_fair_subdivision.cpp
-  test_gltf_io.cpp
-  test_io_meshfile.cpp
-  test_improve.cpp
-  test_laplacian.cpp
-  test_metrics.cpp
-  test_noise.cpp
-  test_pipeline.cpp
-  test_scene.cpp
-  test_simplify.cpp
-  test_simplify_improve_mesh.cpp
-  test_solver.cpp
-  test_stages_all.cpp
-  test_solver_multigrid.cpp
-  test_subdivision.cpp
-  test_subdivision_scene.cpp
-  test_topology.cpp
-  test_weld.cpp
+  algorithms/test_cage_fitting.cpp
+  algorithms/test_decimate_modules.cpp
+  algorithms/test_denoise.cpp
+  algorithms/test_fair_subdivision.cpp
+  algorithms/test_improve.cpp
+  algorithms/test_simplify.cpp
+  algorithms/test_simplify_improve_mesh.cpp
+  algorithms/test_subdivision.cpp
+  algorithms/test_subdivision_scene.cpp
+  cli/test_cli.cpp
+  cli/test_cli_cancel.cpp
+  cli/test_cli_denoise.cpp
+  cli/test_cli_metrics.cpp
+  cli/test_cli_simplify_improve.cpp
+  cli/test_cli_stage_command.cpp
+  cli/test_cli_subdivision.cpp
+  eval/test_baselines.cpp
+  eval/test_noise.cpp
+  geometry/test_closest_point.cpp
+  geometry/test_metrics.cpp
+  io/test_gltf_io.cpp
+  io/test_io_meshfile.cpp
+  pipeline/test_pipeline.cpp
+  pipeline/test_stages_all.cpp
+  scene/test_scene.cpp
+  scene/test_topology.cpp
+  scene/test_weld.cpp
+  solve/test_laplacian.cpp
+  solve/test_solver.cpp
+  solve/test_solver_multigrid.cpp
 )
 fairmesh_target_options(fairmesh_tests)
 # tinygltf is the independent decoder the glTF tests compare against; OpenSubdiv
-# is what test_subdivision.cpp checks against directly; lib/src gives white-box
+# is what algorithms/test_subdivision.cpp checks against directly; lib/src gives white-box
 # access to detail:: functions (flatten_instances).
-target_link_libraries(fairmesh_tests PRIVATE fairmesh_test_main fairmesh::fairmesh doctest::doctest
+target_link_libraries(fairmesh_tests PRIVATE fairmesh_test_main fairmesh::fairmesh fairmesh::eval doctest::doctest
   TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json OpenSubdiv::osdCPU)
 target_include_directories(fairmesh_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
   ${PROJECT_SOURCE_DIR}/lib/src)
@@ -50,17 +50,17 @@ target_compile_definitions(fairmesh_tests PRIVATE
   FAIRMESH_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp"
   $<$<TARGET_EXISTS:fairmesh_cli>:FAIRMESH_CLI="$<TARGET_FILE:fairmesh_cli>">)
 if(TARGET fairmesh_cli)
-  add_dependencies(fairmesh_tests fairmesh_cli)  # test_cli.cpp runs the binary
+  add_dependencies(fairmesh_tests fairmesh_cli)  # cli/test_cli.cpp runs the binary
 endif()
 doctest_discover_tests(fairmesh_tests)
 
 # The bad-input corpus (tests/data/regressions) through the readers and the CLI,
 # and the fuzz target bodies on the corpus and on deterministic mutations of the
 # seeds: its own binary, so it can be run alone (e.g. under the asan preset).
-add_executable(fairmesh_regression_tests test_regressions.cpp
+add_executable(fairmesh_regression_tests io/test_regressions.cpp
   fuzz/fuzz_targets.cpp)
 fairmesh_target_options(fairmesh_regression_tests)
-target_link_libraries(fairmesh_regression_tests PRIVATE fairmesh_test_main fairmesh::fairmesh
+target_link_libraries(fairmesh_regression_tests PRIVATE fairmesh_test_main fairmesh::fairmesh fairmesh::eval
   doctest::doctest nlohmann_json::nlohmann_json)
 target_include_directories(fairmesh_regression_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
   ${PROJECT_SOURCE_DIR}/lib/src)
@@ -72,6 +72,22 @@ if(TARGET fairmesh_cli)
   add_dependencies(fairmesh_regression_tests fairmesh_cli)
 endif()
 doctest_discover_tests(fairmesh_regression_tests)
+
+# The module layering rule itself (cmake/CheckLayers.cmake; the build runs it on the tree).
+add_test(NAME layers.self_test
+  COMMAND ${CMAKE_COMMAND} -DFAIRMESH_LAYERS_SELF_TEST=ON -P ${PROJECT_SOURCE_DIR}/cmake/CheckLayers.cmake)
+add_test(NAME layers.tree
+  COMMAND ${CMAKE_COMMAND} -DFAIRMESH_LIB_DIR=${PROJECT_SOURCE_DIR}/lib -P ${PROJECT_SOURCE_DIR}/cmake/CheckLayers.cmake)
+
+# Install into a temporary prefix and build the samples as an outside project against it
+# (find_package: static C++ library and shared C API; pkg-config: the C API).
+if(TARGET fairmesh_c AND TARGET fairmesh_cli)
+  add_test(NAME install.consumers
+    COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+            -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_test
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.cmake)
+  set_tests_properties(install.consumers PROPERTIES TIMEOUT 900)
+endif()
 
 # Every glTF fairmesh writes from a valid input must pass the Khronos validator
 # with 0 errors: one test case writes the outputs, this test validates them
@@ -128,10 +144,10 @@ if(TARGET fairmesh_c)
     add_test(NAME c_api.${case} COMMAND test_c_api ${case})
   endforeach()
   # the generic stage runner against the C++ pipeline (links both libraries)
-  add_executable(test_c_api_stages test_c_api_stages.cpp)
+  add_executable(test_c_api_stages c_api/test_c_api_stages.cpp)
   fairmesh_target_options(test_c_api_stages)
   target_link_libraries(test_c_api_stages PRIVATE fairmesh_test_main fairmesh::fairmesh_c
-    fairmesh::fairmesh doctest::doctest)
+    fairmesh::fairmesh fairmesh::eval doctest::doctest)
   target_include_directories(test_c_api_stages PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(test_c_api_stages PRIVATE
     FAIRMESH_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp")

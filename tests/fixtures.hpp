@@ -16,7 +16,7 @@
 #include <utility>
 #include <vector>
 
-#include "fairmesh/mesh.hpp"
+#include "fairmesh/core/mesh.hpp"
 
 namespace fairmesh::test {
 

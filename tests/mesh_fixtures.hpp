@@ -8,7 +8,7 @@
 #include <map>
 #include <utility>
 
-#include "fairmesh/mesh.hpp"
+#include "fairmesh/core/mesh.hpp"
 
 namespace fixtures {
 

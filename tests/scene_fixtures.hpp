@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
-#include "fairmesh/error.hpp"
-#include "fairmesh/io.hpp"
-#include "fairmesh/scene.hpp"
+#include "fairmesh/core/error.hpp"
+#include "fairmesh/io/io.hpp"
+#include "fairmesh/scene/scene.hpp"
 #include "mesh_fixtures.hpp"
 
 namespace fixtures {

@@ -6,7 +6,7 @@
 #include <map>
 #include <tuple>
 
-#include "fairmesh/scene.hpp"
+#include "fairmesh/scene/scene.hpp"
 
 namespace fixtures::uv_torus {
 

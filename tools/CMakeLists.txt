@@ -20,7 +20,7 @@ add_executable(fairmesh_cli
 set_target_properties(fairmesh_cli PROPERTIES OUTPUT_NAME fairmesh)
 fairmesh_target_options(fairmesh_cli)
 target_include_directories(fairmesh_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/fairmesh ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(fairmesh_cli PRIVATE fairmesh::fairmesh CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(fairmesh_cli PRIVATE fairmesh::fairmesh fairmesh::eval CLI11::CLI11 nlohmann_json::nlohmann_json)
 # CLI11 is header-only and slow to compile: share one precompiled header.
 target_precompile_headers(fairmesh_cli PRIVATE <CLI/CLI.hpp>)
 install(TARGETS fairmesh_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

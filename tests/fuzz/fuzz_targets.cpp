@@ -8,12 +8,12 @@
 #include <string_view>
 #include <system_error>
 
-#include "fairmesh/error.hpp"
-#include "fairmesh/io.hpp"
-#include "fairmesh/pipeline.hpp"
-#include "fairmesh/weld.hpp"
-#include "io_internal.hpp"
-#include "meshfile_internal.hpp"
+#include "fairmesh/core/error.hpp"
+#include "fairmesh/io/io.hpp"
+#include "fairmesh/pipeline/pipeline.hpp"
+#include "fairmesh/scene/weld.hpp"
+#include "io/io_internal.hpp"
+#include "io/meshfile/meshfile_internal.hpp"
 
 namespace fs = std::filesystem;
 

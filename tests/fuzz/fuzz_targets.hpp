@@ -17,7 +17,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "fairmesh/scene.hpp"
+#include "fairmesh/scene/scene.hpp"
 
 namespace fairmesh::fuzz {
 

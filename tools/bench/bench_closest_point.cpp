@@ -24,9 +24,9 @@
 #include <string>
 #include <vector>
 
-#include "fairmesh/closest_point.hpp"
-#include "fairmesh/mesh.hpp"
-#include "fairmesh/random.hpp"
+#include "fairmesh/geometry/closest_point.hpp"
+#include "fairmesh/core/mesh.hpp"
+#include "fairmesh/core/random.hpp"
 #include "huge_pages.hpp"
 
 using namespace fairmesh;

@@ -26,12 +26,12 @@
 #include <vector>
 
 #include "bench_common.hpp"
-#include "fairmesh/baselines.hpp"
-#include "fairmesh/denoise.hpp"
-#include "fairmesh/io.hpp"
-#include "fairmesh/metrics.hpp"
-#include "fairmesh/noise.hpp"
-#include "fairmesh/weld.hpp"
+#include "fairmesh/eval/baselines.hpp"
+#include "fairmesh/algorithms/denoise.hpp"
+#include "fairmesh/io/io.hpp"
+#include "fairmesh/geometry/metrics.hpp"
+#include "fairmesh/eval/noise.hpp"
+#include "fairmesh/scene/weld.hpp"
 #include "huge_pages.hpp"
 
 using namespace fairmesh;

@@ -16,9 +16,9 @@
 #include <thread>
 #include <vector>
 
-#include "fairmesh/error.hpp"
-#include "fairmesh/io.hpp"
-#include "fairmesh/version.hpp"
+#include "fairmesh/core/error.hpp"
+#include "fairmesh/io/io.hpp"
+#include "fairmesh/core/version.hpp"
 #include "huge_pages.hpp"
 
 namespace fs = std::filesystem;

@@ -28,11 +28,11 @@
 #include <vector>
 
 #include "bench_common.hpp"
-#include "fairmesh/closest_point.hpp"
-#include "fairmesh/error.hpp"
-#include "fairmesh/improve.hpp"
-#include "fairmesh/metrics.hpp"
-#include "fairmesh/simplify.hpp"
+#include "fairmesh/geometry/closest_point.hpp"
+#include "fairmesh/core/error.hpp"
+#include "fairmesh/algorithms/improve.hpp"
+#include "fairmesh/geometry/metrics.hpp"
+#include "fairmesh/algorithms/simplify.hpp"
 #include "huge_pages.hpp"
 
 using namespace fairmesh;

@@ -18,11 +18,11 @@
 #include <thread>
 #include <vector>
 
-#include "fairmesh/io.hpp"
-#include "fairmesh/mesh.hpp"
-#include "fairmesh/topology.hpp"
-#include "fairmesh/version.hpp"
-#include "fairmesh/weld.hpp"
+#include "fairmesh/io/io.hpp"
+#include "fairmesh/core/mesh.hpp"
+#include "fairmesh/scene/topology.hpp"
+#include "fairmesh/core/version.hpp"
+#include "fairmesh/scene/weld.hpp"
 #include "huge_pages.hpp"
 
 namespace fs = std::filesystem;

@@ -18,9 +18,9 @@
 #include <vector>
 
 #include "bench_common.hpp"
-#include "fairmesh/error.hpp"
-#include "fairmesh/io.hpp"
-#include "fairmesh/pipeline.hpp"
+#include "fairmesh/core/error.hpp"
+#include "fairmesh/io/io.hpp"
+#include "fairmesh/pipeline/pipeline.hpp"
 #include "huge_pages.hpp"
 
 using namespace fairmesh;

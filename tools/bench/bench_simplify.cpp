@@ -29,12 +29,12 @@
 #include <vector>
 
 #include "bench_common.hpp"
-#include "decimate_modules.hpp"
-#include "fairmesh/io.hpp"
-#include "fairmesh/simplify.hpp"
-#include "fairmesh/weld.hpp"
+#include "algorithms/simplify/decimate_modules.hpp"
+#include "fairmesh/io/io.hpp"
+#include "fairmesh/algorithms/simplify.hpp"
+#include "fairmesh/scene/weld.hpp"
 #include "huge_pages.hpp"
-#include "lazy_decimater.hpp"
+#include "algorithms/simplify/lazy_decimater.hpp"
 
 using namespace fairmesh;
 using namespace fairmesh::bench;

@@ -21,11 +21,11 @@
 #include <vector>
 
 #include "bench_common.hpp"
-#include "fairmesh/error.hpp"
-#include "fairmesh/io.hpp"
-#include "fairmesh/laplacian.hpp"
-#include "fairmesh/solver.hpp"
-#include "fairmesh/weld.hpp"
+#include "fairmesh/core/error.hpp"
+#include "fairmesh/io/io.hpp"
+#include "fairmesh/solve/laplacian.hpp"
+#include "fairmesh/solve/solver.hpp"
+#include "fairmesh/scene/weld.hpp"
 #include "huge_pages.hpp"
 
 using namespace fairmesh;

@@ -37,15 +37,15 @@
 #include <Eigen/Dense>
 
 #include "bench_common.hpp"
-#include "fairmesh/baselines_subdivision.hpp"
-#include "fairmesh/cage_fitting.hpp"
-#include "fairmesh/closest_point.hpp"
-#include "fairmesh/fair_subdivision.hpp"
-#include "fairmesh/io.hpp"
-#include "fairmesh/metrics.hpp"
-#include "fairmesh/simplify.hpp"
-#include "fairmesh/subdivision.hpp"
-#include "fairmesh/subdivision_scene.hpp"
+#include "fairmesh/eval/baselines_subdivision.hpp"
+#include "fairmesh/algorithms/cage_fitting.hpp"
+#include "fairmesh/geometry/closest_point.hpp"
+#include "fairmesh/algorithms/fair_subdivision.hpp"
+#include "fairmesh/io/io.hpp"
+#include "fairmesh/geometry/metrics.hpp"
+#include "fairmesh/algorithms/simplify.hpp"
+#include "fairmesh/algorithms/subdivision.hpp"
+#include "fairmesh/algorithms/subdivision_scene.hpp"
 #include "huge_pages.hpp"
 
 using namespace fairmesh;

@@ -14,11 +14,11 @@
 #include <sstream>
 
 #include "commands.hpp"
-#include "fairmesh/closest_point.hpp"
-#include "fairmesh/error.hpp"
-#include "fairmesh/io.hpp"
-#include "fairmesh/metrics.hpp"
-#include "fairmesh/weld.hpp"
+#include "fairmesh/geometry/closest_point.hpp"
+#include "fairmesh/core/error.hpp"
+#include "fairmesh/io/io.hpp"
+#include "fairmesh/geometry/metrics.hpp"
+#include "fairmesh/scene/weld.hpp"
 
 namespace fairmesh::cli {
 

@@ -6,8 +6,8 @@
 #include <filesystem>
 
 #include "commands.hpp"
-#include "fairmesh/error.hpp"
-#include "fairmesh/io.hpp"
+#include "fairmesh/core/error.hpp"
+#include "fairmesh/io/io.hpp"
 
 namespace fairmesh::cli {
 

@@ -7,7 +7,7 @@
 #include <sstream>
 
 #include "commands.hpp"
-#include "fairmesh/error.hpp"
+#include "fairmesh/core/error.hpp"
 #include "stage_command.hpp"
 
 namespace fairmesh::cli {

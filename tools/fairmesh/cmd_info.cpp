@@ -11,9 +11,9 @@
 #include <sstream>
 
 #include "commands.hpp"
-#include "fairmesh/io.hpp"
-#include "fairmesh/topology.hpp"
-#include "fairmesh/weld.hpp"
+#include "fairmesh/io/io.hpp"
+#include "fairmesh/scene/topology.hpp"
+#include "fairmesh/scene/weld.hpp"
 
 namespace fairmesh::cli {
 

@@ -8,10 +8,10 @@
 #include <map>
 
 #include "commands.hpp"
-#include "fairmesh/error.hpp"
-#include "fairmesh/io.hpp"
-#include "fairmesh/noise.hpp"
-#include "fairmesh/weld.hpp"
+#include "fairmesh/core/error.hpp"
+#include "fairmesh/io/io.hpp"
+#include "fairmesh/eval/noise.hpp"
+#include "fairmesh/scene/weld.hpp"
 
 namespace fairmesh::cli {
 

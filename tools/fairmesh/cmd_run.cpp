@@ -4,7 +4,7 @@
 #include <CLI/CLI.hpp>
 
 #include "commands.hpp"
-#include "fairmesh/error.hpp"
+#include "fairmesh/core/error.hpp"
 #include "stage_command.hpp"
 
 namespace fairmesh::cli {

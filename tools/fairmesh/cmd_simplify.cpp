@@ -9,7 +9,7 @@
 #include <optional>
 
 #include "commands.hpp"
-#include "fairmesh/error.hpp"
+#include "fairmesh/core/error.hpp"
 #include "stage_args.hpp"
 #include "stage_command.hpp"
 

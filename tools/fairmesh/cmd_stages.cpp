@@ -7,7 +7,7 @@
 #include <sstream>
 
 #include "commands.hpp"
-#include "fairmesh/pipeline.hpp"
+#include "fairmesh/pipeline/pipeline.hpp"
 
 namespace fairmesh::cli {
 

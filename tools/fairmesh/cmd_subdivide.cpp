@@ -8,8 +8,8 @@
 #include <sstream>
 
 #include "commands.hpp"
-#include "fairmesh/error.hpp"
-#include "fairmesh/io.hpp"
+#include "fairmesh/core/error.hpp"
+#include "fairmesh/io/io.hpp"
 #include "stage_command.hpp"
 
 namespace fairmesh::cli {

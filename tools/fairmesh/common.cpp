@@ -8,7 +8,7 @@
 #include <iostream>
 #include <new>
 
-#include "fairmesh/error.hpp"
+#include "fairmesh/core/error.hpp"
 
 namespace fairmesh::cli {
 

@@ -5,7 +5,7 @@
 #include <iostream>
 
 #include "commands.hpp"
-#include "fairmesh/version.hpp"
+#include "fairmesh/core/version.hpp"
 #include "huge_pages.hpp"
 
 namespace {

@@ -9,7 +9,7 @@
 #include <string>
 #include <string_view>
 
-#include "fairmesh/progress.hpp"
+#include "fairmesh/core/progress.hpp"
 
 namespace fairmesh::cli {
 

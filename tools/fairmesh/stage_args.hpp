@@ -6,8 +6,8 @@
 #include <optional>
 #include <string>
 
-#include "fairmesh/error.hpp"
-#include "fairmesh/pipeline.hpp"
+#include "fairmesh/core/error.hpp"
+#include "fairmesh/pipeline/pipeline.hpp"
 
 namespace fairmesh::cli {
 

@@ -14,8 +14,8 @@
 #include <variant>
 #include <vector>
 
-#include "fairmesh/error.hpp"
-#include "fairmesh/io.hpp"
+#include "fairmesh/core/error.hpp"
+#include "fairmesh/io/io.hpp"
 #include "progress_display.hpp"
 
 namespace fairmesh::cli {

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "common.hpp"
-#include "fairmesh/pipeline.hpp"
+#include "fairmesh/pipeline/pipeline.hpp"
 
 namespace CLI {
 class App;

@@ -1,0 +1,517 @@
+// Linear-algebra backends: CHOLMOD, Eigen's simplicial LDL^T, and a
+// Jacobi-preconditioned block conjugate gradient.
+
+#include <cholmod.h>
+#include <dlfcn.h>
+
+#include <Eigen/SparseCholesky>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "core/counted_override.hpp"
+#include "fairmesh/core/error.hpp"
+#include "core/parallel.hpp"
+#include "solve/solver_internal.hpp"
+
+namespace fairmesh::detail {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// Runs BLAS single-threaded while any factorization of this process is in
+// flight, and restores the host's setting when the last one ends (OpenBLAS's
+// setter is not safe to call while BLAS runs, and factorizations may run
+// concurrently). One BLAS thread keeps results bit-identical for any thread count.
+struct BlasSingleThreaded {
+  using Saved = int;  // the host's BLAS thread count
+  static int apply() {
+    const int n = blas_threads();
+    if (n > 1) set_blas_threads(1);
+    return n;
+  }
+  static void restore(int n) {
+    if (n > 1) set_blas_threads(n);
+  }
+};
+using BlasThreadsGuard = CountedOverride<BlasSingleThreaded>;
+
+// ------------------------------------------------------------------ CHOLMOD
+class CholmodBackend final : public Backend {
+ public:
+  CholmodBackend(const SolverOptions& options, ConstraintSets constraints)
+      : options_(options), constraints_(std::move(constraints)) {
+    cholmod_start(&common_);
+    common_.print = 0;  // errors become exceptions, not stderr noise
+    common_.error_handler = nullptr;
+    common_.supernodal = CHOLMOD_AUTO;
+    switch (options.ordering) {
+      case Ordering::metis:
+        common_.nmethods = 1;
+        common_.method[0].ordering = CHOLMOD_METIS;
+        break;
+      case Ordering::amd:
+        common_.nmethods = 1;
+        common_.method[0].ordering = CHOLMOD_AMD;
+        break;
+      case Ordering::automatic:
+        common_.nmethods = 0;
+        break;
+    }
+    common_.postorder = 1;
+  }
+  ~CholmodBackend() override {
+    if (factor_) cholmod_free_factor(&factor_, &common_);
+    cholmod_finish(&common_);
+  }
+  CholmodBackend(const CholmodBackend&) = delete;
+  CholmodBackend& operator=(const CholmodBackend&) = delete;
+
+  void factor(const SymmetricMatrix& M, const Progress& progress) override {
+    cholmod_sparse A = view(M);
+    auto t0 = Clock::now();
+    if (factor_) cholmod_free_factor(&factor_, &common_);
+    progress.report("analysis", 0.0);
+    {
+      // METIS (through GKlib) keeps its random number generator in global state:
+      // concurrent orderings (meshes solved in parallel by a pipeline) race on it
+      // and may yield different permutations, hence results differing in the
+      // last bits between runs. One analysis at a time keeps every solve
+      // deterministic; the factorization itself runs concurrently.
+      static std::mutex analysis_mutex;
+      std::lock_guard lock(analysis_mutex);
+      std::vector<int> perm;
+      if (options_.ordering == Ordering::metis) {
+        const std::vector<int> constraints = constraints_ ? constraints_() : std::vector<int>{};
+        if (constraints.size() == static_cast<std::size_t>(M.rows())) {
+          perm.resize(constraints.size());
+          if (!cholmod_camd(&A, nullptr, 0, const_cast<int*>(constraints.data()), perm.data(),
+                            &common_))
+            perm.clear();
+        }
+        if (perm.empty()) perm = metis_ordering(M);
+      }
+      if (!perm.empty()) {
+        common_.method[0].ordering = CHOLMOD_GIVEN;
+        factor_ = cholmod_analyze_p(&A, perm.data(), nullptr, 0, &common_);
+        common_.method[0].ordering = CHOLMOD_METIS;
+      } else {
+        factor_ = cholmod_analyze(&A, &common_);
+      }
+    }
+    check("symbolic analysis");
+    stats_.analysis_seconds = seconds_since(t0);
+    progress.report("analysis", 1.0);
+    progress.check();
+    numeric(A, progress);
+  }
+
+  void refactor(const SymmetricMatrix& M, const Progress& progress) override {
+    if (!factor_) return factor(M, progress);
+    cholmod_sparse A = view(M);
+    numeric(A, progress);
+  }
+
+  BackendSolve solve(const Eigen::MatrixXd& B, Eigen::MatrixXd& X, const Progress&) override {
+    cholmod_dense b{};
+    b.nrow = static_cast<std::size_t>(B.rows());
+    b.ncol = static_cast<std::size_t>(B.cols());
+    b.nzmax = b.nrow * b.ncol;
+    b.d = b.nrow;
+    b.x = const_cast<double*>(B.data());
+    b.z = nullptr;
+    b.xtype = CHOLMOD_REAL;
+    b.dtype = CHOLMOD_DOUBLE;
+    cholmod_dense* x = nullptr;
+    {
+      const BlasThreadsGuard blas;  // supernodal solves run on BLAS too
+      x = cholmod_solve(CHOLMOD_A, factor_, &b, &common_);
+    }
+    if (!x) check("solve");
+    X.resize(B.rows(), B.cols());
+    const double* xs = static_cast<const double*>(x->x);
+    for (Eigen::Index c = 0; c < B.cols(); ++c)
+      for (Eigen::Index r = 0; r < B.rows(); ++r)
+        X(r, c) = xs[static_cast<std::size_t>(c) * x->d + static_cast<std::size_t>(r)];
+    cholmod_free_dense(&x, &common_);
+    return {};
+  }
+
+  [[nodiscard]] bool direct() const override { return true; }
+
+ private:
+  static cholmod_sparse view(const SymmetricMatrix& M) {
+    cholmod_sparse A{};
+    A.nrow = static_cast<std::size_t>(M.rows());
+    A.ncol = static_cast<std::size_t>(M.cols());
+    A.nzmax = static_cast<std::size_t>(M.nonZeros());
+    A.p = const_cast<int*>(M.outerIndexPtr());
+    A.i = const_cast<int*>(M.innerIndexPtr());
+    A.x = const_cast<double*>(M.valuePtr());
+    A.nz = nullptr;
+    A.z = nullptr;
+    A.stype = -1;  // use the lower triangle only
+    A.itype = CHOLMOD_INT;
+    A.xtype = CHOLMOD_REAL;
+    A.dtype = CHOLMOD_DOUBLE;
+    A.sorted = 1;
+    A.packed = 1;
+    return A;
+  }
+
+  void numeric(cholmod_sparse& A, const Progress& progress) {
+    auto t0 = Clock::now();
+    progress.report("factorization", 0.0);
+    // BLAS runs single-threaded during the factorization: OpenBLAS rounds
+    // differently for different thread counts (results must not depend on
+    // SolverOptions::threads), concurrent factorizations from pipeline threads
+    // must not oversubscribe, and on 2 cores a second BLAS thread measured no
+    // gain (tools/bench/bench_solver). The host's setting is restored afterwards.
+    const BlasThreadsGuard blas;
+    cholmod_factorize(&A, factor_, &common_);
+    check("factorization");
+    if (common_.status == CHOLMOD_NOT_POSDEF)
+      throw SolverError(
+          "the system is not positive definite (column " + std::to_string(factor_->minor) +
+          "): a part of the mesh is not constrained, or the constraints are degenerate");
+    stats_.factorization_seconds = seconds_since(t0);
+    stats_.supernodal = factor_->is_super != 0;
+    stats_.nnz_factor = static_cast<std::size_t>(common_.lnz);
+    stats_.flops = common_.fl;
+    stats_.memory_bytes = common_.memory_usage;
+    progress.report("factorization", 1.0);
+  }
+
+  void check(const char* what) {
+    if (common_.status == CHOLMOD_OUT_OF_MEMORY)
+      throw SolverError(std::string("CHOLMOD ran out of memory during ") + what +
+                        " (try --solver cg for very large meshes)");
+    if (common_.status < 0)
+      throw SolverError(std::string("CHOLMOD failed during ") + what + " (status " +
+                        std::to_string(common_.status) + ")");
+  }
+
+  SolverOptions options_;
+  ConstraintSets constraints_;  // CAMD constraint sets replacing METIS on M
+  cholmod_common common_{};
+  cholmod_factor* factor_ = nullptr;
+};
+
+// ------------------------------------------------------------------ Eigen LDL^T
+class EigenLdltBackend final : public Backend {
+ public:
+  explicit EigenLdltBackend(const SolverOptions&) {}
+
+  void factor(const SymmetricMatrix& M, const Progress& progress) override {
+    auto t0 = Clock::now();
+    progress.report("analysis", 0.0);
+    ldlt_.analyzePattern(M);
+    stats_.analysis_seconds = seconds_since(t0);
+    progress.check();
+    numeric(M, progress);
+  }
+  void refactor(const SymmetricMatrix& M, const Progress& progress) override {
+    numeric(M, progress);
+  }
+
+  BackendSolve solve(const Eigen::MatrixXd& B, Eigen::MatrixXd& X, const Progress&) override {
+    X = ldlt_.solve(B);
+    if (ldlt_.info() != Eigen::Success) throw SolverError("Eigen LDL^T solve failed");
+    return {};
+  }
+  [[nodiscard]] bool direct() const override { return true; }
+
+ private:
+  void numeric(const SymmetricMatrix& M, const Progress& progress) {
+    auto t0 = Clock::now();
+    progress.report("factorization", 0.0);
+    ldlt_.factorize(M);
+    if (ldlt_.info() != Eigen::Success)
+      throw SolverError("Eigen LDL^T factorization failed (numerical issue)");
+    const auto& D = ldlt_.vectorD();
+    Eigen::Index bad = -1;
+    for (Eigen::Index i = 0; i < D.size(); ++i)
+      if (!(D(i) > 0.0)) {
+        bad = i;
+        break;
+      }
+    if (bad >= 0)
+      throw SolverError(
+          "the system is not positive definite (pivot " + std::to_string(bad) +
+          "): a part of the mesh is not constrained, or the constraints are degenerate");
+    stats_.factorization_seconds = seconds_since(t0);
+    stats_.nnz_factor = static_cast<std::size_t>(ldlt_.matrixL().nestedExpression().nonZeros()) +
+                        static_cast<std::size_t>(M.rows());
+    stats_.memory_bytes = stats_.nnz_factor * (sizeof(double) + sizeof(int));
+    progress.report("factorization", 1.0);
+  }
+
+  Eigen::SimplicialLDLT<SymmetricMatrix, Eigen::Lower, Eigen::AMDOrdering<int>> ldlt_;
+};
+
+// ------------------------------------------------------------------ conjugate gradient
+// Jacobi-preconditioned CG on k right-hand sides at once (one pass over M per
+// iteration for all of them). Vectors are stored interleaved (n by k, row-major)
+// for locality; every reduction goes over fixed chunks of rows in a fixed order,
+// so the iterates are bit-identical for any thread count. Three parallel passes
+// per iteration: M p with p.q, the x/r/z update with r.z and r.r, and p = z + beta p.
+class CgBackend final : public Backend {
+ public:
+  explicit CgBackend(const SolverOptions& options) : options_(options) {}
+
+  void factor(const SymmetricMatrix& M, const Progress& progress) override {
+    refactor(M, progress);
+  }
+  void refactor(const SymmetricMatrix& M, const Progress&) override {
+    M_ = &M;
+    const Eigen::Index n = M.rows();
+    inv_diag_.resize(static_cast<std::size_t>(n));
+    for (Eigen::Index j = 0; j < n; ++j) {
+      const double d = M.coeff(j, j);
+      if (!(d > 0.0))
+        throw SolverError("the system has a zero diagonal at unknown " + std::to_string(j) +
+                          ": a vertex is not constrained");
+      inv_diag_[static_cast<std::size_t>(j)] = 1.0 / d;
+    }
+    stats_.memory_bytes = static_cast<std::size_t>(n) * sizeof(double) * 14;
+  }
+
+  BackendSolve solve(const Eigen::MatrixXd& B, Eigen::MatrixXd& X,
+                     const Progress& progress) override {
+    const int threads = resolve_threads(options_.threads);
+    const std::ptrdiff_t n = B.rows();
+    const int k = static_cast<int>(B.cols());
+    const auto sz = static_cast<std::size_t>(n) * static_cast<std::size_t>(k);
+    std::vector<double> x(sz), r(sz), z(sz), p(sz), q(sz);
+    const bool warm = X.rows() == B.rows() && X.cols() == B.cols();
+    for (std::ptrdiff_t i = 0; i < n; ++i)
+      for (int c = 0; c < k; ++c) x[static_cast<std::size_t>(i * k + c)] = warm ? X(i, c) : 0.0;
+    const std::ptrdiff_t chunks = (n + reduction_chunk - 1) / reduction_chunk;
+    const bool par = n > parallel_threshold;
+    std::vector<double> part(static_cast<std::size_t>(chunks * k * 2));
+    const int* outer = M_->outerIndexPtr();
+    const int* inner = M_->innerIndexPtr();
+    const double* val = M_->valuePtr();
+
+    // sums over chunks, in chunk order, of part[(chunk*k + c)*2 + slot]
+    auto total = [&](int c, int slot) {
+      double s = 0.0;
+      for (std::ptrdiff_t ch = 0; ch < chunks; ++ch)
+        s += part[static_cast<std::size_t>((ch * k + c) * 2 + slot)];
+      return s;
+    };
+    // q = M v, and part slot 0 = v.q per chunk
+    auto multiply = [&](const std::vector<double>& v) {
+#pragma omp parallel for schedule(static) num_threads(threads) if (par)
+      for (std::ptrdiff_t ch = 0; ch < chunks; ++ch) {
+        const std::ptrdiff_t begin = ch * reduction_chunk,
+                             end = std::min(n, (ch + 1) * reduction_chunk);
+        for (std::ptrdiff_t j = begin; j < end; ++j) {
+          double* qj = q.data() + j * k;
+          for (int c = 0; c < k; ++c) qj[c] = 0.0;
+          for (int e = outer[j]; e < outer[j + 1]; ++e) {
+            const double a = val[e];
+            const double* vc = v.data() + static_cast<std::ptrdiff_t>(inner[e]) * k;
+            for (int c = 0; c < k; ++c) qj[c] += a * vc[c];
+          }
+        }
+        for (int c = 0; c < k; ++c) {
+          double acc = 0.0;
+          for (std::ptrdiff_t j = begin; j < end; ++j)
+            acc += v[static_cast<std::size_t>(j * k + c)] * q[static_cast<std::size_t>(j * k + c)];
+          part[static_cast<std::size_t>((ch * k + c) * 2)] = acc;
+        }
+      }
+    };
+
+    // r = b - M x; z = D^-1 r; p = z
+    multiply(x);
+    std::vector<double> bnorm(static_cast<std::size_t>(k), 0.0),
+        rz(static_cast<std::size_t>(k), 0.0), rr(static_cast<std::size_t>(k), 0.0),
+        alpha(static_cast<std::size_t>(k), 0.0), beta(static_cast<std::size_t>(k), 0.0);
+#pragma omp parallel for schedule(static) num_threads(threads) if (par)
+    for (std::ptrdiff_t ch = 0; ch < chunks; ++ch) {
+      const std::ptrdiff_t end = std::min(n, (ch + 1) * reduction_chunk);
+      for (int c = 0; c < k; ++c) {
+        double s_rz = 0.0, s_bb = 0.0;
+        for (std::ptrdiff_t j = ch * reduction_chunk; j < end; ++j) {
+          const auto idx = static_cast<std::size_t>(j * k + c);
+          const double bj = B(j, c);
+          r[idx] = bj - q[idx];
+          z[idx] = inv_diag_[static_cast<std::size_t>(j)] * r[idx];
+          p[idx] = z[idx];
+          s_rz += r[idx] * z[idx];
+          s_bb += bj * bj;
+        }
+        part[static_cast<std::size_t>((ch * k + c) * 2)] = s_rz;
+        part[static_cast<std::size_t>((ch * k + c) * 2 + 1)] = s_bb;
+      }
+    }
+    for (int c = 0; c < k; ++c) {
+      rz[static_cast<std::size_t>(c)] = total(c, 0);
+      bnorm[static_cast<std::size_t>(c)] = std::sqrt(total(c, 1));
+    }
+    // initial residual norms
+    std::vector<char> done(static_cast<std::size_t>(k), 0);
+    for (int c = 0; c < k; ++c) {
+      double s = 0.0;
+      for (std::ptrdiff_t j = 0; j < n; ++j)
+        s += r[static_cast<std::size_t>(j * k + c)] * r[static_cast<std::size_t>(j * k + c)];
+      rr[static_cast<std::size_t>(c)] = s;
+    }
+    auto converged = [&](int c) {
+      const double rn = std::sqrt(rr[static_cast<std::size_t>(c)]);
+      const double bn = bnorm[static_cast<std::size_t>(c)];
+      return bn == 0.0 ? rn == 0.0 : rn <= options_.cg_tolerance * bn;
+    };
+    int active = 0;
+    for (int c = 0; c < k; ++c) active += !(done[static_cast<std::size_t>(c)] = converged(c));
+
+    const double log_target = std::log(std::max(options_.cg_tolerance, 1e-300));
+    int it = 0;
+    while (active > 0 && it < options_.cg_max_iterations) {
+      ++it;
+      multiply(p);
+      for (int c = 0; c < k; ++c) {
+        const auto cs = static_cast<std::size_t>(c);
+        const double pq = total(c, 0);
+        if (done[cs] || !(pq > 0.0)) {
+          if (!done[cs]) {  // breakdown: the direction carries no energy
+            done[cs] = 1;
+            --active;
+          }
+          alpha[cs] = 0.0;
+        } else {
+          alpha[cs] = rz[cs] / pq;
+        }
+      }
+#pragma omp parallel for schedule(static) num_threads(threads) if (par)
+      for (std::ptrdiff_t ch = 0; ch < chunks; ++ch) {
+        const std::ptrdiff_t end = std::min(n, (ch + 1) * reduction_chunk);
+        for (int c = 0; c < k; ++c) {
+          const double a = alpha[static_cast<std::size_t>(c)];
+          double s_rz = 0.0, s_rr = 0.0;
+          if (a != 0.0) {
+            for (std::ptrdiff_t j = ch * reduction_chunk; j < end; ++j) {
+              const auto idx = static_cast<std::size_t>(j * k + c);
+              x[idx] += a * p[idx];
+              r[idx] -= a * q[idx];
+              z[idx] = inv_diag_[static_cast<std::size_t>(j)] * r[idx];
+              s_rz += r[idx] * z[idx];
+              s_rr += r[idx] * r[idx];
+            }
+          }
+          part[static_cast<std::size_t>((ch * k + c) * 2)] = s_rz;
+          part[static_cast<std::size_t>((ch * k + c) * 2 + 1)] = s_rr;
+        }
+      }
+      double worst = 0.0;
+      for (int c = 0; c < k; ++c) {
+        const auto cs = static_cast<std::size_t>(c);
+        beta[cs] = 0.0;
+        if (done[cs]) continue;
+        const double rz_new = total(c, 0);
+        rr[cs] = total(c, 1);
+        if (converged(c)) {
+          done[cs] = 1;
+          --active;
+          alpha[cs] = 0.0;
+          continue;
+        }
+        beta[cs] = rz_new / rz[cs];
+        rz[cs] = rz_new;
+        const double bn = bnorm[cs] > 0 ? bnorm[cs] : 1.0;
+        worst = std::max(worst, std::sqrt(rr[cs]) / bn);
+      }
+      if (active == 0) break;
+#pragma omp parallel for schedule(static) num_threads(threads) if (par)
+      for (std::ptrdiff_t j = 0; j < n; ++j)
+        for (int c = 0; c < k; ++c) {
+          if (done[static_cast<std::size_t>(c)]) continue;
+          const auto idx = static_cast<std::size_t>(j * k + c);
+          p[idx] = z[idx] + beta[static_cast<std::size_t>(c)] * p[idx];
+        }
+      if (it % 8 == 0) {
+        progress.check();
+        if (worst > 0.0)
+          progress.report("conjugate gradient", std::clamp(std::log(worst) / log_target, 0.0, 1.0));
+      }
+    }
+    X.resize(n, k);
+    for (std::ptrdiff_t i = 0; i < n; ++i)
+      for (int c = 0; c < k; ++c) X(i, c) = x[static_cast<std::size_t>(i * k + c)];
+    BackendSolve result;
+    result.iterations = it;
+    result.converged = active == 0;
+    for (int c = 0; c < k; ++c)
+      if (!converged(c)) result.converged = false;
+    return result;
+  }
+  [[nodiscard]] bool direct() const override {
+    return false;
+  }
+
+ private:
+  SolverOptions options_;
+  const SymmetricMatrix* M_ = nullptr;
+  std::vector<double> inv_diag_;
+};
+
+}  // namespace
+
+void symmetric_multiply(const SymmetricMatrix& M, const Eigen::MatrixXd& X, Eigen::MatrixXd& Y,
+                        int threads) {
+  const Eigen::Index n = M.rows(), k = X.cols();
+  Y.resize(n, k);
+  const int* outer = M.outerIndexPtr();
+  const int* inner = M.innerIndexPtr();
+  const double* val = M.valuePtr();
+  // Column j of a symmetric matrix equals row j: y_j = sum_i M_ij x_i.
+#pragma omp parallel for schedule(static) num_threads(threads) if (n > parallel_threshold)
+  for (Eigen::Index j = 0; j < n; ++j) {
+    for (Eigen::Index c = 0; c < k; ++c) {
+      double s = 0.0;
+      const double* x = X.col(c).data();
+      for (int p = outer[j]; p < outer[j + 1]; ++p) s += val[p] * x[inner[p]];
+      Y(j, c) = s;
+    }
+  }
+}
+
+int blas_threads() {
+  using GetThreads = int (*)();
+  static GetThreads fn = [] {
+    void* sym = dlsym(RTLD_DEFAULT, "openblas_get_num_threads");
+    return reinterpret_cast<GetThreads>(sym);
+  }();
+  return fn ? fn() : 0;
+}
+
+bool set_blas_threads(int threads) {
+  using SetThreads = void (*)(int);
+  static SetThreads fn = [] {
+    void* sym = dlsym(RTLD_DEFAULT, "openblas_set_num_threads");
+    return reinterpret_cast<SetThreads>(sym);
+  }();
+  if (!fn) return false;
+  fn(threads);
+  return true;
+}
+
+std::unique_ptr<Backend> make_cholmod_backend(const SolverOptions& o, ConstraintSets constraints) {
+  return std::make_unique<CholmodBackend>(o, std::move(constraints));
+}
+std::unique_ptr<Backend> make_eigen_ldlt_backend(const SolverOptions& o) {
+  return std::make_unique<EigenLdltBackend>(o);
+}
+std::unique_ptr<Backend> make_cg_backend(const SolverOptions& o) {
+  return std::make_unique<CgBackend>(o);
+}
+
+}  // namespace fairmesh::detail

@@ -1,0 +1,147 @@
+#!/usr/bin/env bash
+# Golden-output check: runs every CLI verb and every sample pipeline over the bundled samples and
+# records the SHA-256 of every file written, so that a refactor can prove that it changed no output.
+#
+#   scripts/golden.sh record MANIFEST [FAIRMESH]   write MANIFEST (one "sha256  name" line per output)
+#   scripts/golden.sh check  MANIFEST [FAIRMESH]   run again; exit 1 and list what differs
+#
+# FAIRMESH defaults to build/release/tools/fairmesh. Outputs go to a temporary folder that
+# is removed afterwards (FAIRMESH_GOLDEN_KEEP=DIR keeps them in DIR instead). Only mesh/scene
+# outputs are hashed: reports carry wall-clock timings and are left out on purpose. Every job runs
+# with one thread per stage (--threads 1 where the verb has it, OMP_NUM_THREADS=2 for the solver)
+# so that the outputs do not depend on scheduling.
+#
+# Intended exceptions (outputs that a change is allowed to alter) are listed in the commit that
+# changes them and in EXPECTED_CHANGES below, which `check` reports but does not fail on.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+MODE="${1:-}"
+MANIFEST="${2:-}"
+FM="${3:-$ROOT/build/release/tools/fairmesh}"
+EXPECTED_CHANGES=()
+
+if [[ "$MODE" != record && "$MODE" != check ]] || [[ -z "$MANIFEST" ]]; then
+  sed -n '2,14p' "$0"
+  exit 1
+fi
+[[ -x "$FM" ]] || { echo "golden.sh: $FM is not an executable (build first)" >&2; exit 1; }
+FM="$(cd "$(dirname "$FM")" && pwd)/$(basename "$FM")"
+
+S="$ROOT/samples/data"
+P="$ROOT/samples/pipelines"
+if [[ -n "${FAIRMESH_GOLDEN_KEEP:-}" ]]; then
+  OUT="$FAIRMESH_GOLDEN_KEEP"
+  rm -rf "$OUT"
+  mkdir -p "$OUT"
+else
+  OUT="$(mktemp -d)"
+  trap 'rm -rf "$OUT"' EXIT
+fi
+export OMP_NUM_THREADS=2
+LOG="$OUT/golden.log"
+: >"$LOG"
+failed_jobs=0
+
+# job NAME ARGS...: runs fairmesh ARGS in $OUT; @NAME in ARGS is replaced by $OUT/NAME.
+job() {
+  local name="$1"
+  shift
+  local args=()
+  for a in "$@"; do args+=("${a//@/$OUT/}"); done
+  if ! (cd "$OUT" && "$FM" -q "${args[@]}") >>"$LOG" 2>&1; then
+    echo "golden.sh: job $name failed: fairmesh ${args[*]}" >&2
+    failed_jobs=$((failed_jobs + 1))
+  fi
+}
+
+# ---- info / convert / noise / compare (deterministic text outputs are hashed too)
+info_json() {
+  if (cd "$OUT" && "$FM" -q info "$1" --json) >"$OUT/$2" 2>>"$LOG"; then :; else
+    echo "golden.sh: info $1 failed" >&2
+    failed_jobs=$((failed_jobs + 1))
+  fi
+}
+info_json "$S/gltf/suzanne_blender341.glb" info_suzanne.json
+info_json "$S/meshes/fandisk.off" info_fandisk.json
+info_json "$S/gltf/AnimatedMorphCube-glTF/AnimatedMorphCube.gltf" info_morph.json
+job convert_box_glb convert "$S/gltf/BoxTextured-glTF/BoxTextured.gltf" @box.glb
+job convert_box_embed convert "$S/gltf/BoxTextured-glTF-Binary/BoxTextured.glb" @box_embed.gltf --embed
+job convert_skin convert "$S/gltf/simple_skin/simple_skin.gltf" @skin.glb
+job convert_fandisk_ply convert "$S/meshes/fandisk.off" @fandisk.ply
+job convert_fandisk_ascii convert "$S/meshes/fandisk.off" @fandisk_ascii.ply --ascii
+job convert_fandisk_stl convert "$S/meshes/fandisk.off" @fandisk.stl
+job convert_bunny_off convert "$S/meshes/bunny_npm.obj" @bunny.off
+job convert_suzanne_obj convert "$S/gltf/suzanne_blender341.glb" @suzanne.obj
+job noise_fandisk noise "$S/meshes/fandisk.off" @fandisk_noisy.off --sigma 0.3 --seed 7
+job noise_suzanne noise "$S/gltf/suzanne_blender341.glb" @suzanne_noisy.glb --sigma 0.2
+job noise_border noise "$S/meshes/mesh_with_border.off" @border_noisy.off --sigma 0.2 --keep-boundary
+if (cd "$OUT" && "$FM" -q compare "$S/meshes/fandisk.off" fandisk_noisy.off --json --threads 1 \
+  | sed -E '/"seconds"|_seconds"/d') >"$OUT/compare_fandisk.json" 2>>"$LOG"; then :; else
+  echo "golden.sh: compare failed" >&2
+  failed_jobs=$((failed_jobs + 1))
+fi
+
+# ---- stages through their subcommands
+job denoise_fandisk denoise fandisk_noisy.off @dn_fandisk.off --threads 1
+job denoise_fandisk_cot denoise fandisk_noisy.off @dn_fandisk_cot.off --weights cotangent --threads 1
+job denoise_suzanne denoise suzanne_noisy.glb @dn_suzanne.glb --strength 0.4 --threads 1
+job denoise_border denoise border_noisy.off @dn_border.off --boundary smooth --threads 1
+job simplify_fandisk simplify "$S/meshes/fandisk.off" @sm_fandisk.off --ratio 0.2 --threads 1
+job simplify_fandisk_q simplify "$S/meshes/fandisk.off" @smq_fandisk.off --ratio 0.1 --quality --improve --threads 1
+job simplify_suzanne simplify "$S/gltf/suzanne_blender341.glb" @sm_suzanne.glb --ratio 0.3 --threads 1
+job simplify_box_err simplify "$S/gltf/BoxTextured-glTF/BoxTextured.gltf" @sm_box.gltf --error 0.01 --threads 1
+job simplify_bunny_faces simplify "$S/meshes/bunny_npm.obj" @sm_bunny.obj --faces 800 --threads 1
+job improve_fandisk improve sm_fandisk.off @im_fandisk.off --reference "$S/meshes/fandisk.off" --threads 1
+job improve_suzanne improve sm_suzanne.glb @im_suzanne.glb --reference "$S/gltf/suzanne_blender341.glb" --threads 1
+job improve_nopolish improve sm_fandisk.off @imnp_fandisk.off --reference "$S/meshes/fandisk.off" --no-polish --threads 1
+job subdivide_cube_interp subdivide "$S/meshes/cube_quad.off" @sd_cube.off --levels 2 --mode interpolate --threads 1
+job subdivide_cube_limit subdivide "$S/meshes/cube_quad.off" @sd_cube_limit.obj --levels 2 --mode limit --threads 1
+job subdivide_torus_approx subdivide "$S/meshes/double-torus-example.off" @sd_torus.off --levels 2 --mode approximate --threads 1
+job subdivide_joint_loop subdivide "$S/meshes/joint.off" @sd_joint.ply --levels 1 --mode refined --threads 1
+job subdivide_box subdivide "$S/gltf/BoxTextured-glTF/BoxTextured.gltf" @sd_box.glb --levels 1 --mode interpolate --threads 1
+job fit_cube fit "$S/meshes/cube_quad.off" "$S/meshes/cube-meshed.off" @fit_cube.off --levels 2 --threads 1
+
+# ---- every sample pipeline, on a glTF and a mesh file
+for pipeline in "$P"/*.json; do
+  base="$(basename "$pipeline" .json)"
+  case "$base" in
+  subdivide-fair | full)
+    job "run_${base}_cube" run "$pipeline" "$S/meshes/cube_quad.off" "@run_${base}_cube.off" --threads 1
+    ;;
+  *)
+    job "run_${base}_suzanne" run "$pipeline" "$S/gltf/suzanne_blender341.glb" "@run_${base}_suzanne.glb" --threads 1
+    job "run_${base}_bunny" run "$pipeline" "$S/meshes/bunny_npm.obj" "@run_${base}_bunny.obj" --threads 1
+    ;;
+  esac
+done
+job run_inline run "$S/gltf/AnimatedMorphCube-glTF/AnimatedMorphCube.gltf" @run_inline_morph.gltf \
+  --stage denoise:strength=0.5 --stage improve --threads 1
+job run_skin run "$S/gltf/simple_skin/simple_skin.gltf" @run_skin.gltf --stage denoise --threads 1
+
+# ---- hash everything written (not the log)
+(cd "$OUT" && find . -type f ! -name golden.log ! -name manifest.txt | sed 's|^\./||' | LC_ALL=C sort | xargs sha256sum) \
+  >"$OUT/manifest.txt"
+
+if [[ "$MODE" == record ]]; then
+  cp "$OUT/manifest.txt" "$MANIFEST"
+  echo "golden.sh: recorded $(wc -l <"$MANIFEST") outputs in $MANIFEST ($failed_jobs failed jobs)"
+  [[ $failed_jobs -eq 0 ]] || exit 1
+  exit 0
+fi
+
+status=0
+if ! diff <(cat "$MANIFEST") "$OUT/manifest.txt" >"$OUT/diff.txt"; then
+  while read -r _ name; do
+    expected=0
+    for e in "${EXPECTED_CHANGES[@]+"${EXPECTED_CHANGES[@]}"}"; do [[ "$name" == "$e" ]] && expected=1; done
+    if [[ $expected -eq 1 ]]; then echo "golden.sh: $name changed (expected)"; else
+      echo "golden.sh: $name differs"
+      status=1
+    fi
+  done < <(grep -E '^[<>]' "$OUT/diff.txt" | sed -E 's/^[<>] //' | sort -u -k2,2)
+fi
+[[ $failed_jobs -eq 0 ]] || status=1
+if [[ $status -eq 0 ]]; then
+  echo "golden.sh: $(wc -l <"$OUT/manifest.txt") outputs byte-identical to $MANIFEST"
+fi
+exit $status

@@ -1,0 +1,249 @@
+// The C API's generic stage runner against the C++ pipeline: for every stage
+// fairmesh ships (StageRegistry::builtin()), fm_run_stage on an fm_mesh must
+// give the same result as run_pipeline on the equivalent scene mesh (1e-12),
+// and the C API must list exactly the built-in stages with their options.
+// Links libfairmesh_c (C API, C++ hidden inside) and the C++ library.
+
+#include <doctest/doctest.h>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "fairmesh/algorithms/cage_fitting.hpp"
+#include "fairmesh/algorithms/denoise.hpp"
+#include "fairmesh/fairmesh.h"
+#include "fairmesh/algorithms/improve.hpp"
+#include "fairmesh/pipeline/pipeline.hpp"
+#include "fairmesh/algorithms/simplify.hpp"
+#include "fairmesh/algorithms/subdivision_scene.hpp"
+#include "mesh_fixtures.hpp"
+
+using namespace fairmesh;
+namespace fs = std::filesystem;
+
+namespace {
+
+/// The scene mesh fm_run_stage builds for a plain triangle mesh: one primitive.
+Mesh scene_mesh(const Positions& V, const Triangles& F) {
+  Mesh mesh;
+  mesh.name = "fm_mesh";
+  Primitive p;
+  AttributeStream pos;
+  pos.name = "POSITION";
+  pos.components = 3;
+  for (Eigen::Index v = 0; v < V.rows(); ++v)
+    for (int k = 0; k < 3; ++k) pos.values.push_back(V(v, k));
+  p.attributes.push_back(pos);
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) p.indices.push_back(static_cast<std::uint32_t>(F(f, k)));
+  p.source_primitive = 0;
+  mesh.primitives.push_back(p);
+  return mesh;
+}
+
+}  // namespace
+
+TEST_CASE("c api: the stage listing is the C++ registry") {
+  const StageRegistry registry = StageRegistry::builtin();
+  // host stages registered by other tests would be listed too: this test
+  // binary registers none
+  REQUIRE(fm_stage_count() == registry.stages().size());
+  std::string caps = "optimizer";
+  for (std::size_t i = 0; i < registry.stages().size(); ++i) {
+    const StageInfo& info = registry.stages()[i];
+    caps += "," + info.name;
+    const char* name = nullptr;
+    REQUIRE(fm_stage_name(i, &name) == FM_OK);
+    CHECK(std::string(name) == info.name);
+    fm_stage_info si;
+    fm_stage_info_default(&si);
+    REQUIRE(fm_stage_get_info(name, &si) == FM_OK);
+    CHECK(si.option_count == info.options.size());
+    CHECK(std::string(si.summary) == info.summary);
+    for (std::size_t k = 0; k < info.options.size(); ++k) {
+      fm_option_spec spec;
+      fm_option_spec_default(&spec);
+      REQUIRE(fm_stage_option(name, k, &spec) == FM_OK);
+      CHECK(std::string(spec.name) == info.options[k].name);
+      CHECK(spec.min == info.options[k].min);
+      CHECK(spec.max == info.options[k].max);
+    }
+  }
+  CHECK(std::string(fm_capabilities()) == caps);
+  fm_stage_info si;
+  fm_stage_info_default(&si);
+  CHECK(fm_stage_get_info("no_such_stage", &si) == FM_ERROR_UNSUPPORTED);
+  CHECK(std::string(fm_last_error_message()).find("unknown stage 'no_such_stage'") !=
+        std::string::npos);
+}
+
+TEST_CASE("c api: fm_run_stage equals run_pipeline for every built-in stage") {
+  const StageRegistry registry = StageRegistry::builtin();
+  const auto [V0, F] = fixtures::icosphere(3);
+  const Positions V = fixtures::noisy(V0, 0.01, 7);
+  std::vector<std::uint32_t> idx;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) idx.push_back(static_cast<std::uint32_t>(F(f, k)));
+  int compared = 0;
+  for (const StageInfo& info : registry.stages()) {
+    CAPTURE(info.name);
+    // C++: the pipeline on the scene mesh, defaults
+    Scene scene;
+    scene.meshes.push_back(scene_mesh(V, F));
+    // Stages that need an input besides the mesh get one: fit fits the cage to a
+    // target surface file (the clean sphere, written as OBJ).
+    StageOptions given;
+    std::string c_options;
+    const bool needs_target = std::any_of(info.options.begin(), info.options.end(),
+                                          [](const OptionSpec& o) { return o.name == "target"; });
+    if (needs_target) {
+      const fs::path target =
+          fs::path(FAIRMESH_TEST_TMP_DIR) / ("c_api_target_" + std::to_string(::getpid()) + ".obj");
+      fs::create_directories(target.parent_path());
+      std::ofstream obj(target);
+      obj.precision(17);
+      for (Eigen::Index v = 0; v < V0.rows(); ++v)
+        obj << "v " << V0(v, 0) << ' ' << V0(v, 1) << ' ' << V0(v, 2) << '\n';
+      for (Eigen::Index f = 0; f < F.rows(); ++f)
+        obj << "f " << F(f, 0) + 1 << ' ' << F(f, 1) + 1 << ' ' << F(f, 2) + 1 << '\n';
+      given["target"] = target.string();
+      c_options = "target=" + target.string();
+    }
+    PipelineSpec spec;
+    spec.steps.push_back({info.name, registry.validate(info.name, given)});
+    PipelineOptions po;
+    po.threads = 1;
+    run_pipeline(scene, spec, registry, po);
+    const Primitive& out = scene.meshes[0].primitives.at(0);
+    // C: the same through the C API
+    fm_mesh* mesh = nullptr;
+    std::vector<double> flat(static_cast<std::size_t>(V.rows()) * 3);
+    for (Eigen::Index v = 0; v < V.rows(); ++v)
+      for (int k = 0; k < 3; ++k) flat[static_cast<std::size_t>(3 * v + k)] = V(v, k);
+    REQUIRE(fm_mesh_create(flat.data(), static_cast<std::size_t>(V.rows()), nullptr,
+                           static_cast<std::size_t>(F.rows()), idx.data(), idx.size(),
+                           &mesh) == FM_OK);
+    REQUIRE_MESSAGE(
+        fm_run_stage(mesh, info.name.c_str(), c_options.empty() ? nullptr : c_options.c_str(),
+                     nullptr, nullptr) == FM_OK,
+        fm_last_error_message());
+    fm_mesh_info mi;
+    fm_mesh_info_default(&mi);
+    REQUIRE(fm_mesh_get_info(mesh, &mi) == FM_OK);
+    std::vector<double> got(mi.vertex_count * 3);
+    REQUIRE(fm_mesh_get_positions(mesh, got.data(), mi.vertex_count) == FM_OK);
+    if (mi.connectivity_changes == 0) {
+      const AttributeStream* pos = out.find("POSITION");
+      REQUIRE(pos != nullptr);
+      REQUIRE(pos->values.size() == got.size());
+      double diff = 0;
+      for (std::size_t i = 0; i < got.size(); ++i)
+        diff = std::max(diff, std::abs(got[i] - pos->values[i]));
+      CHECK(diff <= 1e-12);
+    } else {
+      CHECK(mi.face_count == out.face_count());
+    }
+    fm_mesh_destroy(mesh);
+    ++compared;
+  }
+  MESSAGE(compared << " built-in stages compared (C API vs C++ pipeline)");
+  CHECK(compared == static_cast<int>(registry.stages().size()));
+}
+
+// The typed C options structs start from the registered stage defaults (the
+// C test checks that against fm_stage_option); here the same values against
+// the C++ options structs the stage adapters fill, where a member maps to one
+// C++ field that the stage leaves at its C++ default.
+TEST_CASE("c api: typed option defaults are the C++ defaults") {
+  fm_denoise_options d;
+  fm_denoise_options_default(&d);
+  const DenoiseOptions dc;
+  CHECK(d.strength == dc.strength);
+  CHECK(d.lambda == 0.0);  // unset lambda: from strength
+  CHECK(!dc.lambda.has_value());
+  CHECK(d.crease_weight == dc.crease_edge_weight);
+  CHECK(d.feature_angle == dc.feature_detection.feature_angle);
+  CHECK(d.normal_guided_iterations == dc.normal_guided_iterations);
+  CHECK(d.weights == static_cast<int>(dc.weights));
+  CHECK(d.boundary == static_cast<int>(dc.boundary));
+  CHECK((d.features == FM_DENOISE_FEATURES_AUTO) == (dc.features == FeatureMode::automatic));
+  CHECK((d.normal_guided == FM_DENOISE_NORMAL_GUIDED_AUTO) ==
+        (dc.normal_guided == NormalGuidedMode::automatic));
+  CHECK(d.preserve_volume == (dc.preserve_volume ? 1 : 0));
+  CHECK(d.pin_corners == (dc.pin_corners ? 1 : 0));
+  CHECK(d.adaptive_lambda == (dc.adaptive_lambda ? 1 : 0));
+
+  fm_simplify_options s;
+  fm_simplify_options_default(&s);
+  const SimplifyOptions sc;
+  CHECK(s.ratio == sc.ratio);
+  CHECK(s.lock_border == (sc.lock_border ? 1 : 0));
+  CHECK(s.preserve_seams == (sc.preserve_seams ? 1 : 0));
+  CHECK(s.max_normal_deviation == sc.max_normal_deviation);
+  CHECK(s.min_angle == sc.min_angle);
+  CHECK(s.max_valence == sc.max_valence);
+  CHECK(s.flip_angle == sc.flip_angle);
+  CHECK(s.flip_tolerance == sc.flip_tolerance);
+  CHECK(s.flip_error_growth == sc.flip_error_growth);
+  CHECK(s.crease_refine == (sc.crease_refine ? 1 : 0));
+  CHECK(s.crease_angle == sc.crease_angle);
+  CHECK(s.crease_aspect == sc.crease_aspect);
+
+  fm_improve_options i;
+  fm_improve_options_default(&i);
+  const ImproveOptions ic;
+  // the C constants follow the registered choices, not the C++ enum order
+  const ShapeTargets shapes[] = {ShapeTargets::uniform_normal, ShapeTargets::cotangent,
+                                 ShapeTargets::zero};
+  REQUIRE(i.shape >= 0);
+  REQUIRE(i.shape < 3);
+  CHECK(shapes[i.shape] == ic.shape);
+  CHECK(i.fidelity == ic.fidelity);
+  CHECK(i.curve_fidelity == ic.curve_fidelity);
+  CHECK(i.barycenter == ic.barycenter);
+  CHECK(i.density == ic.density);
+  CHECK(i.feature_angle == ic.feature_angle);
+  CHECK(i.lock_border == (ic.lock_border ? 1 : 0));
+  CHECK(i.slide_curves == (ic.slide_curves ? 1 : 0));
+  CHECK(i.projection == static_cast<int>(ic.projection));
+  CHECK(i.max_error_growth == ic.max_error_growth);
+  CHECK(i.max_deviation == ic.max_deviation);
+  CHECK(i.repair_rounds == ic.repair_rounds);
+
+  fm_subdivide_options sd;
+  fm_subdivide_options_default(&sd);
+  const SubdivideMeshOptions sdc;
+  CHECK(sd.levels == sdc.refinement.levels);
+  CHECK(sd.boundary == static_cast<int>(sdc.refinement.boundary));
+  CHECK(sd.fvar == static_cast<int>(sdc.refinement.face_varying));
+  CHECK(sd.crease_method == static_cast<int>(sdc.refinement.crease_method));
+  CHECK(static_cast<std::size_t>(sd.max_faces) == sdc.refinement.max_fine_faces);
+  CHECK(sd.mode == FM_SUBDIVIDE_LIMIT);
+  CHECK(sdc.positions == SubdivisionPositions::limit);
+  CHECK(sd.weights == static_cast<int>(sdc.fair.weights));
+  CHECK(sd.pins == (sdc.fair.hard_pins ? FM_SUBDIVIDE_PINS_HARD : FM_SUBDIVIDE_PINS_SOFT));
+  CHECK(sd.control_weight == sdc.fair.control_weight);
+  CHECK(sd.barycenter_weight == sdc.fair.barycenter_weight);
+  CHECK(sd.reference_weight == sdc.fair.reference_weight);
+  CHECK(sd.weld == (sdc.cage.weld ? 1 : 0));
+  CHECK(sd.triangulate == (sdc.triangulate ? 1 : 0));
+  CHECK(sd.fairness == static_cast<int>(sdc.fair.fairness));
+
+  fm_fit_options f;
+  fm_fit_options_default(&f);
+  const CageFitOptions fc;
+  CHECK(f.smoothness == fc.smoothness);
+  CHECK(f.iterations == fc.iterations);
+  CHECK(f.tolerance == fc.tolerance);
+  CHECK(f.keep_shape == (fc.keep_cage_shape ? 1 : 0));
+  CHECK((f.surface == FM_FIT_SURFACE_LIMIT) == fc.fit_limit);
+  CHECK(f.max_distance == 0.0);  // 0 = no limit (C++: infinity)
+  CHECK(std::isinf(fc.max_distance));
+}

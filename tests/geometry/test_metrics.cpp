@@ -1,0 +1,411 @@
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <numeric>
+
+#include "fairmesh/geometry/closest_point.hpp"
+#include "fairmesh/core/error.hpp"
+#include "fairmesh/geometry/metrics.hpp"
+#include "fixtures.hpp"
+
+using namespace fairmesh;
+using Eigen::Vector3d;
+
+namespace {
+
+Eigen::Matrix3d rotation_z(double degrees) {
+  return Eigen::AngleAxisd(degrees * M_PI / 180.0, Vector3d::UnitZ()).toRotationMatrix();
+}
+
+}  // namespace
+
+TEST_CASE("triangle quality: exact values") {
+  const Vector3d a(0, 0, 0), b(1, 0, 0), c(0.5, std::sqrt(3.0) / 2, 0);
+  CHECK(triangle_min_angle(a, b, c) == doctest::Approx(60.0));
+  CHECK(triangle_max_angle(a, b, c) == doctest::Approx(60.0));
+  CHECK(triangle_radius_ratio(a, b, c) == doctest::Approx(1.0));
+  CHECK(triangle_area(a, b, c) == doctest::Approx(std::sqrt(3.0) / 4));
+
+  // right isosceles: angles 45/45/90, radius ratio 2 (sqrt 2 - 1)
+  const Vector3d r(0, 1, 0);
+  CHECK(triangle_min_angle(a, b, r) == doctest::Approx(45.0));
+  CHECK(triangle_max_angle(a, b, r) == doctest::Approx(90.0));
+  CHECK(triangle_radius_ratio(a, b, r) == doctest::Approx(2.0 * (std::sqrt(2.0) - 1.0)));
+
+  // scale and rigid-motion invariance
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.7, Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  const Vector3d t(1e3, -2e3, 5e2);
+  CHECK(triangle_radius_ratio(1e-4 * R * a + t, 1e-4 * R * b + t, 1e-4 * R * r + t) ==
+        doctest::Approx(2.0 * (std::sqrt(2.0) - 1.0)).epsilon(1e-9));
+  CHECK(triangle_min_angle(1e6 * a, 1e6 * b, 1e6 * r) == doctest::Approx(45.0));
+
+  // degenerate: collinear and repeated corners
+  CHECK(triangle_min_angle(a, b, Vector3d(2, 0, 0)) == doctest::Approx(0.0));
+  CHECK(triangle_max_angle(a, Vector3d(2, 0, 0), b) == doctest::Approx(180.0));
+  CHECK(triangle_radius_ratio(a, b, Vector3d(2, 0, 0)) == doctest::Approx(0.0));
+  CHECK(triangle_min_angle(a, a, b) == 0.0);
+  CHECK(triangle_radius_ratio(a, a, b) == 0.0);
+  // 30-60-90
+  CHECK(triangle_min_angle(a, Vector3d(std::sqrt(3.0), 0, 0), r) == doctest::Approx(30.0));
+}
+
+TEST_CASE("triangle quality summary of a grid and a sphere") {
+  const TriMesh g = test::grid(8, 8);
+  const auto q = triangle_quality(g);
+  CHECK(q.triangles == 128);
+  CHECK(q.degenerate == 0);
+  CHECK(q.min_angle_mean == doctest::Approx(45.0));
+  CHECK(q.min_angle_min == doctest::Approx(45.0));
+  CHECK(q.max_angle_max == doctest::Approx(90.0));
+  CHECK(q.radius_ratio_mean == doctest::Approx(2.0 * (std::sqrt(2.0) - 1.0)));
+  CHECK(q.share_below_20 == 0.0);
+  CHECK(q.share_below_30 == 0.0);
+  REQUIRE(q.min_angle_histogram.size() == 6);
+  CHECK(q.min_angle_histogram[4] == 128);
+  CHECK(std::accumulate(q.min_angle_histogram.begin(), q.min_angle_histogram.end(),
+                        std::size_t{0}) == 128);
+
+  // A 4 x 1 grid stretched to width 4, height 0.25: min angles atan(1/16) = 3.58 degrees.
+  const auto s = triangle_quality(test::grid(1, 1, 4.0, 0.25), {.histogram_bin_degrees = 5.0});
+  CHECK(s.min_angle_min == doctest::Approx(std::atan(1.0 / 16.0) * 180.0 / M_PI));
+  CHECK(s.share_below_20 == 1.0);
+  CHECK(s.min_angle_histogram.size() == 12);
+  CHECK(s.min_angle_histogram[0] == 2);
+
+  // Icosphere triangles are near-equilateral.
+  const auto ico = triangle_quality(test::icosphere(3));
+  CHECK(ico.triangles == 1280);
+  CHECK(ico.min_angle_min > 50.0);
+  CHECK(ico.radius_ratio_min > 0.95);
+  CHECK(ico.min_angle_histogram.back() == 1280);
+
+  // per-face values agree with the summary
+  const auto mins = face_min_angles(g);
+  const auto rrs = face_radius_ratios(g);
+  CHECK(mins.size() == g.n_faces());
+  CHECK(mins[5] == doctest::Approx(45.0));
+  CHECK(rrs[5] == doctest::Approx(2.0 * (std::sqrt(2.0) - 1.0)));
+
+  CHECK_THROWS_AS(triangle_quality(g, {.histogram_bin_degrees = 0.0}), InvalidArgument);
+  const auto empty = triangle_quality(TriMesh{});
+  CHECK(empty.triangles == 0);
+}
+
+TEST_CASE("degenerate faces are counted") {
+  // A fan whose last triangle is collinear (0-area, but a valid OpenMesh face).
+  const TriMesh m = test::make_mesh({{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {2, 0, 0}},
+                                    {{0, 1, 2}, {1, 3, 2}, {0, 3, 1}});
+  const auto q = triangle_quality(m);
+  CHECK(q.triangles == 3);
+  CHECK(q.degenerate == 1);
+  CHECK(q.min_angle_min == doctest::Approx(0.0));
+  CHECK(q.radius_ratio_min == doctest::Approx(0.0));
+  CHECK(q.max_angle_max == doctest::Approx(180.0));
+}
+
+TEST_CASE("measures: unit cube, grid, sphere volume convergence") {
+  for (const int n : {1, 4}) {
+    CAPTURE(n);
+    const auto m = measure(test::cube(n));
+    CHECK(m.closed);
+    CHECK(m.boundary_edges == 0);
+    CHECK(m.faces == static_cast<std::size_t>(12 * n * n));
+    CHECK(m.vertices == static_cast<std::size_t>(6 * n * n + 2));
+    CHECK(m.volume == doctest::Approx(1.0).epsilon(1e-14));
+    CHECK(m.area == doctest::Approx(6.0).epsilon(1e-14));
+    CHECK((m.area_centroid - Vector3d(0.5, 0.5, 0.5)).norm() < 1e-14);
+    CHECK((m.volume_centroid - Vector3d(0.5, 0.5, 0.5)).norm() < 1e-14);
+    CHECK(m.bbox_diagonal == doctest::Approx(std::sqrt(3.0)));
+  }
+  // cube(1): 12 unit edges + 6 face diagonals
+  CHECK(measure(test::cube(1)).mean_edge_length == doctest::Approx((12 + 6 * std::sqrt(2.0)) / 18));
+  CHECK(mean_edge_length(test::cube(1)) == doctest::Approx((12 + 6 * std::sqrt(2.0)) / 18));
+
+  // volume and centroid follow a translation; reversed faces give negative volume
+  const TriMesh moved = test::translated(test::cube(2, 2.0), Vector3d(10, -3, 7));
+  const auto mm = measure(moved);
+  CHECK(mm.volume == doctest::Approx(8.0));
+  CHECK((mm.volume_centroid - Vector3d(11, -2, 8)).norm() < 1e-12);
+  CHECK(measure(test::reversed(moved)).volume == doctest::Approx(-8.0));
+
+  const auto g = measure(test::grid(5, 3, 2.0, 1.0));
+  CHECK_FALSE(g.closed);
+  CHECK(g.boundary_edges == 16);
+  CHECK(g.area == doctest::Approx(2.0));
+  CHECK((g.area_centroid - Vector3d(1.0, 0.5, 0.0)).norm() < 1e-14);
+
+  // inscribed icospheres: volume converges to 4/3 pi r^3 from below, error ~ h^2
+  const double r = 1.5, exact = 4.0 / 3.0 * M_PI * r * r * r;
+  double previous_error = 1.0;
+  for (int s = 1; s <= 5; ++s) {
+    const auto m = measure(test::icosphere(s, r, Vector3d(1, 2, 3)));
+    const double rel = (exact - m.volume) / exact;
+    CAPTURE(s);
+    CHECK(rel > 0.0);
+    CHECK(rel < previous_error / 3.5);  // each 1-to-4 split quarters h^2
+    previous_error = rel;
+    CHECK((m.volume_centroid - Vector3d(1, 2, 3)).norm() < 1e-12);
+  }
+  CHECK(previous_error < 1e-3);
+  CHECK(measure(test::torus(3.0, 1.0, 200, 100)).volume ==
+        doctest::Approx(2 * M_PI * M_PI * 3.0).epsilon(2e-3));
+}
+
+TEST_CASE("same_connectivity and flipped triangles") {
+  const TriMesh g = test::grid(4, 4);
+  CHECK(same_connectivity(g, g));
+  CHECK_FALSE(same_connectivity(g, test::grid(4, 5)));
+  CHECK_FALSE(same_connectivity(g, test::reversed(g)));
+
+  // a rigid rotation flips nothing
+  const auto none = flipped_triangles(g, test::transformed(g, rotation_z(170)));
+  CHECK(none.faces == 32);
+  CHECK(none.flipped == 0);
+
+  // mirroring the plane reverses every face
+  Eigen::Matrix3d mirror = Eigen::Matrix3d::Identity();
+  mirror(0, 0) = -1;
+  CHECK(flipped_triangles(g, test::transformed(g, mirror)).flipped == 32);
+
+  // pushing interior vertex 6 (at (0.5, 0.25)) across its neighbours folds the faces around it
+  TriMesh folded = g;
+  const auto v = folded.vertex_handle(6);
+  folded.set_point(v, folded.point(v) + TriMesh::Point(0.6, 0.0, 0.0));
+  const auto f = flipped_triangles(g, folded);
+  CHECK(f.flipped > 0);
+  CHECK(f.flipped < 6);
+  for (const int face : f.flipped_faces) {
+    bool adjacent = false;
+    for (const auto vh : g.fv_range(g.face_handle(face))) adjacent = adjacent || vh.idx() == 6;
+    CHECK(adjacent);
+  }
+  CHECK_THROWS_AS(flipped_triangles(g, test::grid(3, 3)), InvalidArgument);
+}
+
+TEST_CASE("same-connectivity comparison: identity, translation, rotation") {
+  const TriMesh cube = test::cube(3);
+  const auto same = compare_same_connectivity(cube, cube);
+  CHECK(same.normal_error_mean == 0.0);
+  CHECK(same.normal_error_max == 0.0);
+  CHECK(same.displacement_max == 0.0);
+  CHECK(same.vertex_error == 0.0);
+  CHECK(same.flips.flipped == 0);
+
+  // a grid lifted by d along its normal: every error is exactly d
+  const double d = 0.125;
+  const TriMesh g = test::grid(6, 6);
+  const auto lifted = compare_same_connectivity(g, test::translated(g, Vector3d(0, 0, d)));
+  CHECK(lifted.normal_error_mean == doctest::Approx(0.0));
+  CHECK(lifted.displacement_mean == doctest::Approx(d));
+  CHECK(lifted.displacement_rms == doctest::Approx(d));
+  CHECK(lifted.displacement_max == doctest::Approx(d));
+  CHECK(lifted.vertex_error == doctest::Approx(d));
+  CHECK(lifted.vertex_error_relative == doctest::Approx(d / std::sqrt(2.0)));
+
+  // cube rotated by a about z: the 4 side faces (2/3 of the area) turn by a,
+  // top and bottom by 0, so the area-weighted mean is 2a/3.
+  const double a = 12.0;
+  const auto rot = compare_same_connectivity(cube, test::transformed(cube, rotation_z(a)));
+  CHECK(rot.normal_error_mean == doctest::Approx(2.0 * a / 3.0));
+  CHECK(rot.normal_error_max == doctest::Approx(a));
+  // a corner at distance sqrt(2) from the axis moves by 2 sqrt(2) sin(a/2)
+  CHECK(rot.displacement_max == doctest::Approx(2 * std::sqrt(2.0) * std::sin(a * M_PI / 360.0)));
+  CHECK(rot.faces_compared == cube.n_faces());
+  CHECK_THROWS_AS(compare_same_connectivity(cube, test::cube(2)), InvalidArgument);
+}
+
+TEST_CASE("vertex error E_v against a different connectivity") {
+  // a fine grid lifted by d measured against a coarse one: E_v = d
+  const TriMesh coarse = test::grid(2, 2);
+  const TriMesh fine = test::translated(test::grid(9, 7), Vector3d(0, 0, 0.3));
+  const ClosestPointTree tree(coarse);
+  CHECK(vertex_error(fine, tree) == doctest::Approx(0.3));
+  // area weighting: on a sphere of radius 1.1 against the unit sphere, E_v ~ 0.1
+  const ClosestPointTree unit(test::icosphere(4));
+  CHECK(vertex_error(test::icosphere(2, 1.1), unit) == doctest::Approx(0.1).epsilon(0.01));
+}
+
+TEST_CASE("surface distance: Hausdorff of a translate equals the translation") {
+  const TriMesh cube = test::cube(3);
+  const Vector3d d(0.03, 0.02, 0.01);
+  const TriMesh moved = test::translated(cube, d);
+  const auto r = surface_distance(cube, moved, {.random_samples = 5000, .seed = 3});
+  CHECK(r.hausdorff == doctest::Approx(d.norm()).epsilon(1e-12));
+  CHECK(r.a_to_b.max == doctest::Approx(d.norm()).epsilon(1e-12));
+  CHECK(r.b_to_a.max == doctest::Approx(d.norm()).epsilon(1e-12));
+  CHECK(r.diagonal == doctest::Approx(std::sqrt(3.0)));
+  CHECK(r.hausdorff_relative == doctest::Approx(d.norm() / std::sqrt(3.0)));
+  CHECK(r.mean < r.hausdorff);
+  CHECK(r.mean > 0.0);
+  CHECK(r.a_to_b.samples == 5000 + cube.n_vertices());
+  // the worst point is a corner of A that B does not cover
+  CHECK((r.a_to_b.max_at - Vector3d(0, 0, 0)).norm() < 1e-12);
+
+  // a plane lifted along its normal: every sample is at distance d exactly
+  const TriMesh g = test::grid(5, 5);
+  const auto p = surface_distance(g, test::translated(g, Vector3d(0, 0, 0.2)),
+                                  {.edge_midpoints = true, .face_centroids = true});
+  CHECK(p.hausdorff == doctest::Approx(0.2));
+  CHECK(p.mean == doctest::Approx(0.2));
+  CHECK(p.rms == doctest::Approx(0.2));
+
+  // identical surfaces, different connectivity: 0 up to rounding
+  const auto same = surface_distance(test::grid(3, 3), test::grid(7, 5));
+  CHECK(same.hausdorff < 1e-15);
+
+  // sampling is deterministic for a seed and the thread count does not matter
+  const auto s1 = surface_distance(cube, moved, {.random_samples = 2000, .seed = 9, .threads = 1});
+  const auto s2 = surface_distance(cube, moved, {.random_samples = 2000, .seed = 9, .threads = 2});
+  CHECK(s1.mean == s2.mean);
+  CHECK(s1.rms == s2.rms);
+  CHECK_THROWS_AS(surface_distance(cube, TriMesh{}), InvalidArgument);
+}
+
+TEST_CASE("surface distance: mean distance between concentric spheres") {
+  // Concentric spheres of radius 1 and 1.05: all distances are close to 0.05.
+  const TriMesh a = test::icosphere(4, 1.0), b = test::icosphere(4, 1.05);
+  const auto r = surface_distance(a, b);
+  CHECK(r.mean == doctest::Approx(0.05).epsilon(0.05));
+  CHECK(r.rms == doctest::Approx(0.05).epsilon(0.05));
+  CHECK(r.hausdorff == doctest::Approx(0.05).epsilon(0.05));
+  CHECK(r.a_to_b.samples == a.n_vertices() + std::max<std::size_t>(10000, a.n_faces()));
+}
+
+TEST_CASE("dihedral angles of a cube's edges are 90 degrees") {
+  const TriMesh cube = test::cube(3);
+  std::vector<int> creases, flat;
+  for (const auto eh : cube.edges()) {
+    const auto h = cube.halfedge_handle(eh, 0);
+    const auto n0 = cube.calc_face_normal(cube.face_handle(h));
+    const auto n1 = cube.calc_face_normal(cube.opposite_face_handle(h));
+    ((n0 | n1) < 0.5 ? creases : flat).push_back(eh.idx());
+  }
+  CHECK(creases.size() == 36);  // 12 crease lines of 3 edges
+  for (const double a : dihedral_angles(cube, creases)) CHECK(a == doctest::Approx(90.0));
+  for (const double a : dihedral_angles(cube, flat)) CHECK(a == doctest::Approx(180.0));
+  // reversing the faces turns convex into concave edges
+  const TriMesh inside_out = test::reversed(cube);
+  int concave = 0;
+  for (const auto eh : inside_out.edges()) {
+    const double a = dihedral_angle(inside_out, eh);
+    if (a > 181.0) {
+      CHECK(a == doctest::Approx(270.0));
+      ++concave;
+    } else {
+      CHECK(a == doctest::Approx(180.0));
+    }
+  }
+  CHECK(concave == 36);
+
+  // by vertex pairs; a non-edge throws
+  const std::vector<std::array<int, 2>> pairs = {
+      {cube.from_vertex_handle(cube.halfedge_handle(cube.edge_handle(creases[0]), 0)).idx(),
+       cube.to_vertex_handle(cube.halfedge_handle(cube.edge_handle(creases[0]), 0)).idx()}};
+  CHECK(dihedral_angles(cube, pairs)[0] == doctest::Approx(90.0));
+  const std::vector<std::array<int, 2>> not_edge = {{0, 0}};
+  CHECK_THROWS_AS(dihedral_angles(cube, not_edge), InvalidArgument);
+  const std::vector<int> bad = {-1};
+  CHECK_THROWS_AS(dihedral_angles(cube, bad), InvalidArgument);
+
+  // a regular icosahedron: 138.19 degrees (arccos(-sqrt(5)/3))
+  const TriMesh ico = test::icosphere(0);
+  for (const auto eh : ico.edges())
+    CHECK(dihedral_angle(ico, eh) ==
+          doctest::Approx(std::acos(-std::sqrt(5.0) / 3.0) * 180 / M_PI));
+  // boundary edges have none
+  const TriMesh g = test::grid(2, 2);
+  int boundary = 0;
+  for (const auto eh : g.edges())
+    if (g.is_boundary(eh)) {
+      CHECK(std::isnan(dihedral_angle(g, eh)));
+      ++boundary;
+    }
+  CHECK(boundary == 8);
+}
+
+TEST_CASE("mean curvature of a sphere is 1/r") {
+  for (const double r : {0.5, 2.0, 1000.0}) {
+    CAPTURE(r);
+    const TriMesh s = test::icosphere(4, r, Vector3d(3, -1, 2));
+    const auto H = mean_curvature(s);
+    double worst = 0.0;
+    for (const double h : H) worst = std::max(worst, std::abs(h * r - 1.0));
+    CHECK(worst < 0.01);
+    const auto v = curvature_variation(s, H);
+    CHECK(v.vertices == s.n_vertices());
+    CHECK(v.mean * r == doctest::Approx(1.0).epsilon(1e-3));
+    CHECK(v.std_dev * r < 0.005);
+    // inside-out sphere: negative curvature
+    const auto Hr = mean_curvature(test::reversed(s));
+    CHECK(Hr[0] * r == doctest::Approx(-H[0] * r));
+  }
+  // UV sphere (obtuse triangles near the equator band, skinny ones at the poles)
+  const auto Huv = mean_curvature(test::uv_sphere(40, 80, 2.0));
+  double worst = 0.0;
+  for (const double h : Huv) worst = std::max(worst, std::abs(h * 2.0 - 1.0));
+  CHECK(worst < 0.02);
+
+  // a torus: H = (R + 2 r cos v) / (2 r (R + r cos v)); outer equator (v = 0)
+  const double R = 3.0, rr = 1.0;
+  const TriMesh t = test::torus(R, rr, 240, 80);
+  const auto Ht = mean_curvature(t);
+  CHECK(Ht[0] == doctest::Approx((R + 2 * rr) / (2 * rr * (R + rr))).epsilon(0.01));
+  CHECK(Ht[40] == doctest::Approx((R - 2 * rr) / (2 * rr * (R - rr))).epsilon(0.01));  // v = pi
+
+  // flat grid: 0 inside, NaN on the boundary
+  const TriMesh g = test::grid(4, 4);
+  const auto Hg = mean_curvature(g);
+  int interior = 0;
+  for (const auto vh : g.vertices()) {
+    const double h = Hg[static_cast<std::size_t>(vh.idx())];
+    if (g.is_boundary(vh)) {
+      CHECK(std::isnan(h));
+    } else {
+      CHECK(std::abs(h) < 1e-14);
+      ++interior;
+    }
+  }
+  CHECK(interior == 9);
+  CHECK_THROWS_AS(mean_curvature(g, {.min_angle_degrees = 90.0}), InvalidArgument);
+}
+
+TEST_CASE("mean curvature ignores degenerate triangles") {
+  // An icosphere with one extra vertex on an edge midpoint: splitting the two
+  // faces around that edge creates no degenerate face, but collapsing the new
+  // vertex onto a corner does; H stays finite everywhere.
+  TriMesh s = test::icosphere(3);
+  const auto eh = s.edge_handle(10);
+  const auto h = s.halfedge_handle(eh, 0);
+  const auto a = s.from_vertex_handle(h), b = s.to_vertex_handle(h);
+  const auto vm = s.add_vertex(s.point(a));  // exactly on a: zero-length edge
+  s.split(eh, vm);
+  const auto H = mean_curvature(s);
+  for (const auto vh : s.vertices())
+    if (vh != vm) {
+      CHECK(std::isfinite(H[static_cast<std::size_t>(vh.idx())]));
+    }
+  CHECK(H[static_cast<std::size_t>(b.idx())] == doctest::Approx(1.0).epsilon(0.2));
+  const auto q = triangle_quality(s);
+  CHECK(q.degenerate == 2);
+}
+
+TEST_CASE("curvature variation: cube creases and a fair sphere") {
+  const auto cube = curvature_variation(test::cube(4));
+  CHECK(cube.normal_change_max == doctest::Approx(90.0));
+  CHECK(cube.interior_edges == test::cube(4).n_edges());
+  const auto sphere = curvature_variation(test::icosphere(4));
+  CHECK(sphere.normal_change_max < 5.0);
+  CHECK(sphere.jump_max < 0.02);
+  CHECK(sphere.jump_rms <= sphere.jump_max);
+  CHECK(sphere.gradient_max > 0.0);
+  // a noisier surface varies more
+  TriMesh bumpy = test::icosphere(4);
+  for (const auto vh : bumpy.vertices())
+    if (vh.idx() % 7 == 0) bumpy.set_point(vh, bumpy.point(vh) * 1.01);
+  const auto b = curvature_variation(bumpy);
+  CHECK(b.std_dev > 10 * sphere.std_dev);
+  CHECK(b.jump_mean > 10 * sphere.jump_mean);
+  const std::vector<double> wrong(3, 0.0);
+  CHECK_THROWS_AS(curvature_variation(bumpy, wrong), InvalidArgument);
+}
