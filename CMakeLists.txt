@@ -31,6 +31,7 @@ if(FAIRMESH_BUILD_FUZZERS AND NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     "CMAKE_CXX_COMPILER=clang++, e.g. 'cmake --preset fuzz' (scripts/fuzz.sh does it)")
 endif()
 
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)  # for clang-tidy and scripts/function_sizes.sh
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(GNUInstallDirs)
 include(FairmeshTargetOptions)

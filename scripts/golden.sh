@@ -27,8 +27,6 @@ fi
 [[ -x "$FM" ]] || { echo "golden.sh: $FM is not an executable (build first)" >&2; exit 1; }
 FM="$(cd "$(dirname "$FM")" && pwd)/$(basename "$FM")"
 
-S="$ROOT/samples/data"
-P="$ROOT/samples/pipelines"
 if [[ -n "${FAIRMESH_GOLDEN_KEEP:-}" ]]; then
   OUT="$FAIRMESH_GOLDEN_KEEP"
   rm -rf "$OUT"
@@ -38,6 +36,11 @@ else
   trap 'rm -rf "$OUT"' EXIT
 fi
 export OMP_NUM_THREADS=2
+# Inputs by relative paths (through a link to the samples), so that reports that echo a path
+# are the same in every checkout.
+ln -s "$ROOT/samples" "$OUT/samples"
+S=samples/data
+P=samples/pipelines
 LOG="$OUT/golden.log"
 : >"$LOG"
 failed_jobs=0
@@ -102,7 +105,8 @@ job subdivide_box subdivide "$S/gltf/BoxTextured-glTF/BoxTextured.gltf" @sd_box.
 job fit_cube fit "$S/meshes/cube_quad.off" "$S/meshes/cube-meshed.off" @fit_cube.off --levels 2 --threads 1
 
 # ---- every sample pipeline, on a glTF and a mesh file
-for pipeline in "$P"/*.json; do
+for pipeline in "$OUT/$P"/*.json; do
+  pipeline="$P/$(basename "$pipeline")"
   base="$(basename "$pipeline" .json)"
   case "$base" in
   subdivide-fair | full)
@@ -119,7 +123,7 @@ job run_inline run "$S/gltf/AnimatedMorphCube-glTF/AnimatedMorphCube.gltf" @run_
 job run_skin run "$S/gltf/simple_skin/simple_skin.gltf" @run_skin.gltf --stage denoise --threads 1
 
 # ---- hash everything written (not the log)
-(cd "$OUT" && find . -type f ! -name golden.log ! -name manifest.txt | sed 's|^\./||' | LC_ALL=C sort | xargs sha256sum) \
+(cd "$OUT" && find . -type f ! -name golden.log ! -name manifest.txt ! -path './samples/*' | sed 's|^\./||' | LC_ALL=C sort | xargs sha256sum) \
   >"$OUT/manifest.txt"
 
 if [[ "$MODE" == record ]]; then
