@@ -73,6 +73,12 @@ endif()
 include(CMakePackageConfigHelpers)
 set(FAIRMESH_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/fairmesh")
 install(EXPORT fairmeshTargets NAMESPACE fairmesh:: DESTINATION "${FAIRMESH_CMAKE_DIR}")
+get_target_property(_fairmesh_type fairmesh TYPE)
+if(_fairmesh_type STREQUAL "STATIC_LIBRARY")
+  set(FAIRMESH_PACKAGE_STATIC ON)  # the config then finds the private dependencies too
+else()
+  set(FAIRMESH_PACKAGE_STATIC OFF)
+endif()
 configure_package_config_file(cmake/fairmeshConfig.cmake.in
   "${CMAKE_CURRENT_BINARY_DIR}/fairmeshConfig.cmake"
   INSTALL_DESTINATION "${FAIRMESH_CMAKE_DIR}")
