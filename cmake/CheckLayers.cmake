@@ -16,12 +16,9 @@ cmake_minimum_required(VERSION 3.25)
 
 set(_ranks core 0 geometry 1 solve 2 scene 3 io 4 algorithms 5 pipeline 6 eval 6 c_api 7)
 set(_sealed io solve)
-# Known exceptions still to be removed (issue #20: subdivision reads glTF crease extras and OBJ
-# tags itself; the cage fitter builds its own CHOLMOD backend). Each is "<file>|<include>".
-set(_exceptions
-  "src/algorithms/subdivision/subdivision_scene.cpp|io/gltf/gltf_document.hpp"
-  "src/algorithms/subdivision/subdivision_scene.cpp|io/meshfile/meshfile_internal.hpp"
-  "src/algorithms/subdivision/cage_fitting.cpp|solve/solver_internal.hpp")
+# Known exceptions still to be removed, each "<file>|<include>" (none today; the check fails
+# when a listed one is gone, so the list cannot go stale).
+set(_exceptions "")
 
 function(_rank module out)
   list(FIND _ranks "${module}" i)

@@ -60,7 +60,7 @@ fairmesh_module(scene
           src/scene/wedges.cpp src/scene/weld.cpp
   PACKAGES OpenMP::OpenMP_CXX)
 fairmesh_module(io
-  SOURCES src/io/io.cpp
+  SOURCES src/io/io.cpp src/io/crease_tags.cpp
           src/io/gltf/gltf_accessor.cpp src/io/gltf/gltf_scene.cpp src/io/gltf/gltf_schema.cpp
           src/io/gltf/gltf_write.cpp src/io/gltf/io_gltf.cpp
           src/io/meshfile/io_meshfile.cpp src/io/meshfile/io_obj.cpp src/io/meshfile/io_off.cpp

@@ -22,7 +22,7 @@ if [[ ${#files[@]} -eq 0 ]]; then
 fi
 config="{Checks: '-*,readability-function-size', CheckOptions: [{key: readability-function-size.LineThreshold, value: '$LIMIT'}]}"
 out="$(printf '%s\n' "${files[@]}" | xargs -P "$(nproc)" -n 4 clang-tidy -p "$BUILD" --quiet \
-  --config="$config" 2>/dev/null | grep -A1 "readability-function-size" | grep -E "warning:|note:" || true)"
+  --config="$config" 2>/dev/null | grep -A3 "readability-function-size" | grep -E "warning:|note:" || true)"
 if [[ -z "$out" ]]; then
   echo "function_sizes.sh: no function over $LIMIT lines in ${#files[@]} file(s)"
   exit 0

@@ -76,6 +76,8 @@ doctest_discover_tests(fairmesh_regression_tests)
 # The module layering rule itself (cmake/CheckLayers.cmake; the build runs it on the tree).
 add_test(NAME layers.self_test
   COMMAND ${CMAKE_COMMAND} -DFAIRMESH_LAYERS_SELF_TEST=ON -P ${PROJECT_SOURCE_DIR}/cmake/CheckLayers.cmake)
+add_test(NAME lib.messages_name_no_cli_flags
+  COMMAND ${CMAKE_COMMAND} -DFAIRMESH_LIB_DIR=${PROJECT_SOURCE_DIR}/lib -P ${PROJECT_SOURCE_DIR}/cmake/CheckMessages.cmake)
 add_test(NAME layers.tree
   COMMAND ${CMAKE_COMMAND} -DFAIRMESH_LIB_DIR=${PROJECT_SOURCE_DIR}/lib -P ${PROJECT_SOURCE_DIR}/cmake/CheckLayers.cmake)
 

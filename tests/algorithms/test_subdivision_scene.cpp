@@ -9,10 +9,10 @@
 #include <map>
 #include <set>
 
+#include "fairmesh/algorithms/subdivision_scene.hpp"
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/io/io.hpp"
 #include "fairmesh/pipeline/pipeline.hpp"
-#include "fairmesh/algorithms/subdivision_scene.hpp"
 #include "scene_fixtures.hpp"
 
 using namespace fairmesh;
@@ -541,7 +541,7 @@ TEST_CASE("OBJ t crease / t corner tags become crease tags and are written back"
                                                     "t corner 1/1 7 4\n"
                                                     "t interpolateboundary 1/0 1\n"));
     const Scene s = read_scene(dir / "tags.obj");
-    const CreaseTags tags = crease_tags_from_scene(s, s.meshes[0]);
+    const CreaseTags tags = mesh_crease_tags(s.meshes[0]);
     REQUIRE(tags.edges.size() == 3);
     CHECK(tags.edges[0].a == 0);
     CHECK(tags.edges[0].b == 1);
@@ -570,7 +570,7 @@ TEST_CASE("OBJ t crease / t corner tags become crease tags and are written back"
     CHECK(text.find("t crease 2/1 3 2 0.5\n") != std::string::npos);
     CHECK(text.find("t corner 1/1 7 4\n") != std::string::npos);
     const Scene again = read_scene(dir / "back.obj");
-    CHECK(crease_tags_from_scene(again, again.meshes[0]).edges.size() == 3);
+    CHECK(mesh_crease_tags(again.meshes[0]).edges.size() == 3);
   }
   SUBCASE("two materials and UVs: tags follow the v lines") {
     fixtures::write_text(dir / "uv.obj", cube_obj("t crease 2/1 2 3 inf_is_not_a_number\n", true));
@@ -578,7 +578,7 @@ TEST_CASE("OBJ t crease / t corner tags become crease tags and are written back"
     fixtures::write_text(dir / "uv.obj", cube_obj("t crease 2/1 2 3 10\n", true));
     const Scene s = read_scene(dir / "uv.obj");
     REQUIRE(s.meshes[0].primitives.size() == 2);
-    const CreaseTags tags = crease_tags_from_scene(s, s.meshes[0]);
+    const CreaseTags tags = mesh_crease_tags(s.meshes[0]);
     REQUIRE(tags.edges.size() == 1);
     MeshCage mc = cage_from_mesh(s.meshes[0]);
     apply_crease_tags(mc, tags, tags.source);
@@ -619,7 +619,6 @@ TEST_CASE("OBJ t crease / t corner tags become crease tags and are written back"
     fixtures::write_text(dir / "diag.obj", cube_obj("t crease 2/1 0 3 10\n"));
     const Scene s = read_scene(dir / "diag.obj");
     MeshCage mc = cage_from_mesh(s.meshes[0]);
-    CHECK_THROWS_AS(apply_crease_tags(mc, crease_tags_from_scene(s, s.meshes[0]), "diag.obj"),
-                    InputError);
+    CHECK_THROWS_AS(apply_crease_tags(mc, mesh_crease_tags(s.meshes[0]), "diag.obj"), InputError);
   }
 }

@@ -17,6 +17,8 @@
 #include <sstream>
 
 #include "cli_run.hpp"
+#include "fairmesh/algorithms/subdivision_scene.hpp"
+#include "fairmesh/core/error.hpp"
 #include "fairmesh/io/io.hpp"
 #include "scene_fixtures.hpp"
 
@@ -266,6 +268,35 @@ TEST_CASE("cli subdivide: bad options and inputs exit with one line, no output")
   CHECK(r.err.find("bad.gltf: mesh 'cube'") != std::string::npos);
   CHECK(r.err.find("is not an edge of the cage") != std::string::npos);
   CHECK(!fs::exists(dir / "b.glb"));
+}
+
+TEST_CASE("crease tags are decoded with the file; malformed ones fail only where they are used") {
+  const fs::path dir = fixtures::temp_dir("cli_subdivide_tags");
+  const fs::path in = write_cube_gltf(dir, "tagged.gltf", true);
+  const Scene s = read_scene(in);
+  REQUIRE(s.meshes.size() == 1);
+  CHECK(s.meshes[0].creases_error.empty());
+  REQUIRE(s.meshes[0].creases.edges.size() == 24);  // 12 cube edges, on both seam copies
+  CHECK(s.meshes[0].creases.edges[0].a == 0);
+  CHECK(s.meshes[0].creases.edges[0].b == 1);
+  CHECK(s.meshes[0].creases.edges[0].sharpness == infinitely_sharp);
+  CHECK(s.meshes[0].creases.source.find("tagged.gltf: mesh 'cube'") != std::string::npos);
+  // sharpness that is no number: reading, info and convert still work, subdivide refuses
+  nlohmann::json j = nlohmann::json::parse(fixtures::read_text(in));
+  j["meshes"][0]["extras"]["fairmesh_creases"]["edges"][0][2] = "very";
+  fixtures::write_text(dir / "bad.gltf", j.dump());
+  const Scene bad = read_scene(dir / "bad.gltf");
+  CHECK(bad.meshes[0].creases.empty());
+  CHECK(bad.meshes[0].creases_error.find("bad.gltf: mesh 'cube'") != std::string::npos);
+  CHECK_THROWS_AS((void)mesh_crease_tags(bad.meshes[0]), InputError);
+  Run r = run_cli("convert " + quote(dir / "bad.gltf") + " " + quote(dir / "bad.glb"));
+  CHECK(r.code == 0);
+  r = run_cli("subdivide " + quote(dir / "bad.gltf") + " " + quote(dir / "sub.glb"));
+  CHECK(r.code == 2);
+  CHECK(r.err.find("bad.gltf: mesh 'cube'") != std::string::npos);
+  CHECK(!fs::exists(dir / "sub.glb"));
+  // a mesh built in code has no tags
+  CHECK(mesh_crease_tags(fixtures::seamed_cube()).empty());
 }
 
 TEST_CASE("cli fit: a cube cage fitted to a dense sphere, distance decreasing per step") {

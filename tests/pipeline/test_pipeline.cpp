@@ -260,7 +260,7 @@ TEST_CASE("results are identical for 1 and several threads; filters select meshe
         scene_of(4).meshes[1].primitives[0].find("POSITION")->values);
   CHECK(error_of([&] {
           run_pipeline(some, spec, reg, {.meshes = {"nope"}});
-        }).find("--mesh nope") != std::string::npos);
+        }).find("mesh selection 'nope'") != std::string::npos);
 }
 
 TEST_CASE("a failing stage names mesh and stage and leaves the scene unchanged") {

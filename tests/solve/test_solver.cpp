@@ -435,3 +435,32 @@ TEST_CASE(
   Problem pf = make_problem(m.V, m.F, {}, BoundaryMode::fixed);
   CHECK(pf.pinned.size() == 48);
 }
+
+TEST_CASE("solve_normal_equations: an assembled SPD system by every backend that takes one") {
+  // M = L^T L + I on an icosphere (the shape of a fit step's normal equations), 3 columns
+  const auto m = fixtures::icosphere(2);
+  const Eigen::SparseMatrix<double> L(laplacian(m.V, m.F));
+  Eigen::SparseMatrix<double> I(L.rows(), L.cols());
+  I.setIdentity();
+  const Eigen::SparseMatrix<double> M = Eigen::SparseMatrix<double>(L.transpose() * L) + I;
+  const Eigen::MatrixXd B = fixtures::noisy(m.V, 0.05, 3);
+  const Eigen::MatrixXd expected = Eigen::MatrixXd(M).ldlt().solve(B);
+  for (SolverBackend b : {SolverBackend::automatic, SolverBackend::cholmod,
+                          SolverBackend::eigen_ldlt, SolverBackend::conjugate_gradient}) {
+    CAPTURE(to_string(b));
+    Eigen::MatrixXd X = Eigen::MatrixXd::Zero(B.rows(), B.cols());
+    const PrecomputeReport r =
+        solve_normal_equations(M, B, X, {.backend = b, .cg_tolerance = 1e-12});
+    CHECK((X - expected).cwiseAbs().maxCoeff() < 1e-8);
+    CHECK((M * X - B).norm() / B.norm() < 1e-9);
+    CHECK(r.unknowns == M.rows());
+    CHECK(r.nnz_system == static_cast<std::size_t>(M.nonZeros()));
+    CHECK(r.backend == (b == SolverBackend::automatic ? SolverBackend::cholmod : b));
+    if (b == SolverBackend::cholmod || b == SolverBackend::eigen_ldlt) CHECK(r.nnz_factor > 0);
+  }
+  Eigen::MatrixXd X = Eigen::MatrixXd::Zero(B.rows(), B.cols());
+  CHECK_THROWS_AS(solve_normal_equations(M, B, X, {.backend = SolverBackend::multigrid}),
+                  InvalidArgument);
+  Eigen::MatrixXd wrong = Eigen::MatrixXd::Zero(B.rows() - 1, 3);
+  CHECK_THROWS_AS(solve_normal_equations(M, B, wrong), InvalidArgument);
+}

@@ -63,6 +63,7 @@ Scene read_scene(const fs::path& path, const ReadOptions& options) {
                     : detail::read_mesh_file(path, format, options);
   scene.source_format = format;
   scene.source_path = path.string();
+  detail::decode_crease_tags(scene);
   return scene;
 }
 
@@ -71,8 +72,9 @@ void write_scene(const Scene& scene, const fs::path& path, const WriteOptions& o
   if (!options.allow_overwrite_input && !scene.source_path.empty()) {
     std::error_code ec;
     if (fs::exists(path, ec) && fs::equivalent(path, scene.source_path, ec))
-      throw OutputError(path.string() +
-                        ": refusing to overwrite the input file (use --in-place to allow it)");
+      throw OutputError(
+          path.string() +
+          ": refusing to overwrite the input file (WriteOptions::allow_overwrite_input allows it)");
   }
   if (format == FileFormat::gltf || format == FileFormat::glb) {
     detail::write_gltf(scene, path, format, options);

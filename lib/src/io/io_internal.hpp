@@ -57,4 +57,8 @@ inline void set_faces_or_points(Primitive& prim, std::vector<std::uint32_t>&& in
   }
 }
 
+/// Fills Mesh::creases of every mesh from the source document (glTF mesh.extras, OBJ `t`
+/// lines); malformed tags go to Mesh::creases_error (crease_tags.cpp).
+void decode_crease_tags(Scene& scene);
+
 }  // namespace fairmesh::detail

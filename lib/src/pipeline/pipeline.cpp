@@ -326,7 +326,7 @@ PipelineSpec parse_pipeline(std::string_view text, const StageRegistry& registry
 }
 
 PipelineStep parse_step(std::string_view text, const StageRegistry& registry) {
-  const std::string where = "--stage " + std::string(text) + ": ";
+  const std::string where = "stage step '" + std::string(text) + "': ";
   const auto colon = text.find(':');
   const std::string name(text.substr(0, colon));
   StageOptions given;
@@ -454,7 +454,8 @@ PipelineReport run_pipeline(Scene& scene, const PreparedPipeline& pipeline,
         found = true;
       }
     if (!found)
-      throw InvalidArgument("--mesh " + sel + ": no mesh with that name or index (the scene has " +
+      throw InvalidArgument("mesh selection '" + sel +
+                            "': no mesh with that name or index (the scene has " +
                             std::to_string(n) + " meshes)");
   }
   if (options.reference && options.reference->meshes.size() != scene.meshes.size())
@@ -561,7 +562,7 @@ PipelineReport run_pipeline(Scene& scene, const PreparedPipeline& pipeline,
             if (p.substr(0, own_prefix.size()) == own_prefix) p.remove_prefix(own_prefix.size());
             emit(w, p == stage.name() ? phase : phase + ": " + std::string(p), p, f);
           };
-          const StageContext ctx{&local, reference.get(), stage_threads, log, &scene};
+          const StageContext ctx{&local, reference.get(), stage_threads, log};
           // a connectivity-changing stage's input is the reference of later stages
           std::unique_ptr<Mesh> next_reference;
           if (stage.changes_connectivity()) next_reference = std::make_unique<Mesh>(mesh);

@@ -11,8 +11,8 @@
 #include <numeric>
 #include <string>
 
-#include "fairmesh/core/error.hpp"
 #include "core/parallel.hpp"
+#include "fairmesh/core/error.hpp"
 #include "solve/solver_internal.hpp"
 
 namespace fairmesh {
@@ -861,6 +861,48 @@ SolveResult optimize(const Problem& problem, const Targets& targets, const Solve
   Optimizer opt(problem, options);
   opt.precompute(progress);
   return opt.solve(targets, progress);
+}
+
+PrecomputeReport solve_normal_equations(const Eigen::SparseMatrix<double>& M,
+                                        const Eigen::MatrixXd& B, Eigen::MatrixXd& X,
+                                        const SolverOptions& options, const Progress& progress) {
+  if (M.rows() != M.cols() || B.rows() != M.rows() || X.rows() != M.rows() || X.cols() != B.cols())
+    throw InvalidArgument("normal equations: M is " + std::to_string(M.rows()) + " by " +
+                          std::to_string(M.cols()) + ", B " + std::to_string(B.rows()) + " by " +
+                          std::to_string(B.cols()) + ", X " + std::to_string(X.rows()) + " by " +
+                          std::to_string(X.cols()));
+  std::unique_ptr<detail::Backend> backend;
+  PrecomputeReport report;
+  switch (options.backend) {
+    case SolverBackend::automatic:
+    case SolverBackend::cholmod:
+      backend = detail::make_cholmod_backend(options);
+      report.backend = SolverBackend::cholmod;
+      break;
+    case SolverBackend::eigen_ldlt:
+      backend = detail::make_eigen_ldlt_backend(options);
+      report.backend = SolverBackend::eigen_ldlt;
+      break;
+    case SolverBackend::conjugate_gradient:
+      backend = detail::make_cg_backend(options);
+      report.backend = SolverBackend::conjugate_gradient;
+      break;
+    case SolverBackend::multigrid:
+      throw InvalidArgument(
+          "normal equations: the multigrid backend needs a mesh hierarchy (use an Optimizer)");
+  }
+  backend->factor(M, progress);
+  const detail::BackendSolve s = backend->solve(B, X, progress);
+  report.unknowns = static_cast<int>(M.rows());
+  report.nnz_system = static_cast<std::size_t>(M.nonZeros());
+  report.nnz_factor = backend->stats().nnz_factor;
+  report.factor_flops = backend->stats().flops;
+  report.supernodal = backend->stats().supernodal;
+  report.peak_memory_bytes = backend->stats().memory_bytes;
+  report.analysis_seconds = backend->stats().analysis_seconds;
+  report.factorization_seconds = backend->stats().factorization_seconds;
+  if (!s.warning.empty()) report.warnings.push_back(s.warning);
+  return report;
 }
 
 const char* to_string(SolverBackend backend) {

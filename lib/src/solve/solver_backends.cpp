@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "core/counted_override.hpp"
-#include "fairmesh/core/error.hpp"
 #include "core/parallel.hpp"
+#include "fairmesh/core/error.hpp"
 #include "solve/solver_internal.hpp"
 
 namespace fairmesh::detail {
@@ -190,8 +190,9 @@ class CholmodBackend final : public Backend {
 
   void check(const char* what) {
     if (common_.status == CHOLMOD_OUT_OF_MEMORY)
-      throw SolverError(std::string("CHOLMOD ran out of memory during ") + what +
-                        " (try --solver cg for very large meshes)");
+      throw SolverError(
+          std::string("CHOLMOD ran out of memory during ") + what +
+          " (the conjugate_gradient backend needs far less memory on very large meshes)");
     if (common_.status < 0)
       throw SolverError(std::string("CHOLMOD failed during ") + what + " (status " +
                         std::to_string(common_.status) + ")");

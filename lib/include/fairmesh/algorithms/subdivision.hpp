@@ -23,6 +23,7 @@
 
 #include "fairmesh/core/mesh.hpp"
 #include "fairmesh/core/progress.hpp"
+#include "fairmesh/scene/scene.hpp"  // infinitely_sharp
 
 namespace fairmesh {
 
@@ -73,9 +74,6 @@ enum class QuadSplit {
                       ///< the same pattern everywhere (positions play no part).
   shortest_diagonal,  ///< the shorter diagonal in the output positions.
 };
-
-/// Edge sharpness at or above this value is infinitely sharp (Sdc::Crease::SHARPNESS_INFINITE).
-inline constexpr double infinitely_sharp = 10.0;
 
 /// A semi-sharp or sharp edge crease between two cage vertices (the cage must have
 /// that edge). Sharpness 0 is smooth, 0 < s < 10 semi-sharp (roughly: sharp for s

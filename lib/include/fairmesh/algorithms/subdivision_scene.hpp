@@ -27,8 +27,8 @@
 #include <vector>
 
 #include "fairmesh/algorithms/fair_subdivision.hpp"
-#include "fairmesh/scene/scene.hpp"
 #include "fairmesh/algorithms/subdivision.hpp"
+#include "fairmesh/scene/scene.hpp"
 
 namespace fairmesh {
 
@@ -72,36 +72,11 @@ MeshCage cage_from_mesh(const Mesh& mesh, const CageOptions& options = {});
 Cage cage_from_primitive(const Primitive& primitive, const CageOptions& options = {},
                          const std::string& name = {});
 
-/// Crease tags keyed on primitive-local POSITION indices (see the schema above).
-struct CreaseTags {
-  struct Edge {
-    std::uint32_t primitive = 0;
-    std::uint32_t a = 0, b = 0;
-    double sharpness = infinitely_sharp;
-  };
-  struct Corner {
-    std::uint32_t primitive = 0;
-    std::uint32_t vertex = 0;
-    double sharpness = infinitely_sharp;
-  };
-  std::vector<Edge> edges;
-  std::vector<Corner> corners;
-  /// Where the tags came from, for error messages (e.g. "scene.gltf: mesh 'Cube'").
-  std::string source;
-  [[nodiscard]] bool empty() const { return edges.empty() && corners.empty(); }
-};
-
-/// Parses the JSON text of a glTF mesh.extras object and returns its
-/// "fairmesh_creases" tags (empty when absent). Throws InputError naming `where`
-/// (e.g. "scene.gltf: mesh 'Cube'") for a malformed value.
-CreaseTags parse_crease_extras(std::string_view extras_json, const std::string& where);
-
-/// The crease tags of `mesh`: OBJ `t crease` / `t corner` tags (while the mesh
-/// still has the file's vertices) or the glTF mesh.extras of the scene's source
-/// document (the mesh Mesh::source_mesh names); empty when the scene was not read
-/// from glTF, the mesh was created by processing, or it has no tags. Throws
-/// InputError naming the file and mesh for a malformed value.
-CreaseTags crease_tags_from_scene(const Scene& scene, const Mesh& mesh);
+/// The crease tags read with `mesh` (Mesh::creases: OBJ `t crease` / `t corner` tags or
+/// the glTF mesh.extras "fairmesh_creases" of the mesh, decoded by read_scene()). Throws the
+/// InputError io recorded for malformed tags (Mesh::creases_error: naming the file, mesh and
+/// problem), so that a file with bad tags fails where they are used, not when it is read.
+const CreaseTags& mesh_crease_tags(const Mesh& mesh);
 
 /// Adds the tags to mc.cage (mapped through mc.vertex_map). Throws InputError
 /// naming `where` for indices that do not exist or edges the cage does not have.

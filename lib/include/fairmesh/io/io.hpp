@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <string>
+#include <string_view>
 
 #include "fairmesh/scene/scene.hpp"
 
@@ -43,5 +44,10 @@ Scene read_scene(const std::filesystem::path& path, const ReadOptions& options =
 /// failure). Throws OutputError naming the file.
 void write_scene(const Scene& scene, const std::filesystem::path& path,
                  const WriteOptions& options = {});
+
+/// Parses the JSON text of a glTF mesh.extras object and returns its "fairmesh_creases"
+/// tags (empty when absent); read_scene() uses it for every glTF mesh. Throws InputError
+/// naming `where` (e.g. "scene.gltf: mesh 'Cube'") for a malformed value.
+CreaseTags parse_crease_extras(std::string_view extras_json, const std::string& where);
 
 }  // namespace fairmesh

@@ -70,11 +70,6 @@ struct StageContext {
   int threads = 0;
   /// Log sink (thread-safe); may be empty.
   std::function<void(std::string_view)> log;
-  /// The scene being processed (read-only; null when a stage runs outside a
-  /// pipeline). Stages read format data from its source document through it,
-  /// e.g. `subdivide` reads crease tags from glTF mesh extras. The mesh being
-  /// processed is a copy; Mesh::source_mesh names it in the source document.
-  const Scene* scene = nullptr;
 };
 
 /// One processing stage, configured by its options. run() must be callable

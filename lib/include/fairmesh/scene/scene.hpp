@@ -121,6 +121,32 @@ struct Primitive {
   [[nodiscard]] bool is_triangulated() const;
 };
 
+/// Edge sharpness at or above this value is infinitely sharp (OpenSubdiv's
+/// Sdc::Crease::SHARPNESS_INFINITE).
+inline constexpr double infinitely_sharp = 10.0;
+
+/// Subdivision crease tags of a mesh, keyed on primitive-local POSITION indices: read from the
+/// "fairmesh_creases" object of a glTF mesh's extras or from OBJ `t crease` / `t corner`
+/// lines (docs/subdivision.md gives the schema). They describe the mesh as read; stages
+/// that change the connectivity leave them behind (later stages get a reference instead).
+struct CreaseTags {
+  struct Edge {
+    std::uint32_t primitive = 0;
+    std::uint32_t a = 0, b = 0;
+    double sharpness = infinitely_sharp;
+  };
+  struct Corner {
+    std::uint32_t primitive = 0;
+    std::uint32_t vertex = 0;
+    double sharpness = infinitely_sharp;
+  };
+  std::vector<Edge> edges;
+  std::vector<Corner> corners;
+  /// Where the tags came from, for error messages (e.g. "scene.gltf: mesh 'Cube'").
+  std::string source;
+  [[nodiscard]] bool empty() const { return edges.empty() && corners.empty(); }
+};
+
 struct Mesh {
   std::string name;
   std::vector<Primitive> primitives;
@@ -130,6 +156,12 @@ struct Mesh {
   int source_mesh = -1;
   /// Number of scene nodes that instance this mesh (glTF); 1 for mesh files.
   int instance_count = 1;
+  /// Crease tags read with the mesh (empty: none, or a mesh built in code).
+  CreaseTags creases;
+  /// Malformed crease tags found when reading: the one-line message (naming the file and
+  /// mesh) of the InputError that the stages using creases (subdivide, fit) raise. Empty:
+  /// none. Reading itself succeeds, so convert, info and the other stages still work.
+  std::string creases_error;
 };
 
 /// File formats fairmesh reads and writes.

@@ -17,8 +17,8 @@
 #include <string>
 #include <vector>
 
-#include "fairmesh/solve/constraints.hpp"
 #include "fairmesh/core/progress.hpp"
+#include "fairmesh/solve/constraints.hpp"
 
 namespace fairmesh {
 
@@ -172,6 +172,22 @@ class Optimizer {
 /// One-shot: Optimizer(problem, options).solve(targets).
 SolveResult optimize(const Problem& problem, const Targets& targets,
                      const SolverOptions& options = {}, const Progress& progress = {});
+
+/// Solves M X = B for an already assembled symmetric positive definite M (#unknowns by
+/// #unknowns, both triangles stored) and k right-hand sides B (#unknowns by k), with the
+/// Optimizer's backends: CHOLMOD for `automatic` and `cholmod`, Eigen's LDL^T, or
+/// Jacobi-PCG started from X. For systems whose sparsity pattern changes from one solve to
+/// the next (the two-sided cage fit's normal equations of each closest-point step), where an
+/// Optimizer would rebuild its Problem every time. X is #unknowns by k on return; on entry it
+/// is the initial guess of the iterative backend. Fills the factorization fields of the
+/// report (backend, unknowns, nnz_system, nnz_factor, supernodal, timings). Throws
+/// InvalidArgument for mismatched sizes or the multigrid backend (it needs a hierarchy) and
+/// SolverError when the factorization fails; the caller checks X for finiteness (a
+/// semi-definite M can give non-finite values without a failed factorization).
+PrecomputeReport solve_normal_equations(const Eigen::SparseMatrix<double>& M,
+                                        const Eigen::MatrixXd& B, Eigen::MatrixXd& X,
+                                        const SolverOptions& options = {},
+                                        const Progress& progress = {});
 
 /// Human-readable backend name ("cholmod", "eigen_ldlt", "conjugate_gradient", "multigrid",
 /// "automatic").

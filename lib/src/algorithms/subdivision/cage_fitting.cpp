@@ -11,10 +11,9 @@
 #include <utility>
 
 #include "algorithms/subdivision/cage_fitting_internal.hpp"
-#include "fairmesh/geometry/closest_point.hpp"
 #include "fairmesh/core/error.hpp"
+#include "fairmesh/geometry/closest_point.hpp"
 #include "fairmesh/solve/laplacian.hpp"
-#include "solve/solver_internal.hpp"
 
 namespace fairmesh {
 
@@ -310,18 +309,19 @@ CageFitResult fit_cage(const Cage& cage, const SubdivisionResult& r,
       const ColMatrix N = fixed_normal + ColMatrix(MSc.transpose() * G * MSc);
       Eigen::MatrixXd rhs = u * (Mc.transpose() * targets) + MSc.transpose() * h;
       if (options.keep_cage_shape) rhs += alpha2 * (Lc.transpose() * delta);
-      // CHOLMOD (supernodal with BLAS when it pays: larger cages give dense-ish
-      // factors); a new symbolic analysis per step, the pattern changes
-      const auto backend = detail::make_cholmod_backend(options.solver);
-      backend->factor(N, progress);
+      // CHOLMOD whatever SolverOptions::backend says (supernodal with BLAS when it pays:
+      // larger cages give dense-ish factors); a new symbolic analysis per step, the
+      // pattern changes
+      SolverOptions direct = options.solver;
+      direct.backend = SolverBackend::cholmod;
       Eigen::MatrixXd X = P;
-      backend->solve(rhs, X, progress);
+      const PrecomputeReport step = solve_normal_equations(N, rhs, X, direct, progress);
       if (!X.allFinite())
         throw SolverError(who + ": the two-sided fitting solve gave non-finite positions");
       s.positions = X;
-      res.precompute.backend = SolverBackend::cholmod;
-      res.precompute.nnz_factor = backend->stats().nnz_factor;
-      res.precompute.supernodal = backend->stats().supernodal;
+      res.precompute.backend = step.backend;
+      res.precompute.nnz_factor = step.nnz_factor;
+      res.precompute.supernodal = step.supernodal;
       res.precompute.unknowns = static_cast<int>(ncage);
       res.precompute.rows = static_cast<std::size_t>(nfine) + gram.size() / 9;
       res.precompute.nnz_system = static_cast<std::size_t>(N.nonZeros());

@@ -286,7 +286,7 @@ std::size_t validate(const Cage& cage, const SubdivisionOptions& o) {
     if (o.scheme == SubdivisionScheme::loop && n != 3)
       throw InvalidArgument(who + ": Loop subdivision needs an all-triangle cage, but face " +
                             std::to_string(f) + " has " + std::to_string(n) +
-                            " corners (use --scheme catmark, or triangulate the cage)");
+                            " corners (use the Catmull-Clark scheme, or triangulate the cage)");
     corners += n;
     level1_faces += (o.scheme == SubdivisionScheme::loop) ? 4 : n;
   }

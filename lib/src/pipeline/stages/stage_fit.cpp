@@ -12,9 +12,9 @@
 
 #include "algorithms/subdivision/cage_fitting_internal.hpp"
 #include "fairmesh/algorithms/cage_fitting.hpp"
+#include "fairmesh/algorithms/subdivision_scene.hpp"
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/io/io.hpp"
-#include "fairmesh/algorithms/subdivision_scene.hpp"
 #include "pipeline/stages_internal.hpp"
 
 namespace fairmesh::detail {
@@ -135,8 +135,8 @@ class FitStage : public Stage {
     MeshCage mc = cage_from_mesh(mesh, {.weld = true, .face_varying = false});
     if (!mc.cage.positions.allFinite())
       throw InputError(who + ": the cage has a non-finite vertex position");
-    if (context.scene && !context.reference)
-      if (const CreaseTags tags = crease_tags_from_scene(*context.scene, mesh); !tags.empty())
+    if (!context.reference)
+      if (const CreaseTags& tags = mesh_crease_tags(mesh); !tags.empty())
         apply_crease_tags(mc, tags, tags.source);
     SubdivisionOptions so = s_.refinement;
     if (s_.scheme) {

@@ -35,8 +35,7 @@ class SubdivideStage : public Stage {
     o.fair.solver.threads = context.threads;
     // Crease tags name the source's vertices: only valid while no earlier stage
     // of the pipeline changed the connectivity (then `reference` is set).
-    if (read_creases_ && context.scene && !context.reference)
-      o.creases = crease_tags_from_scene(*context.scene, mesh);
+    if (read_creases_ && !context.reference) o.creases = mesh_crease_tags(mesh);
     static const Progress no_progress;
     const SubdivideMeshReport r =
         subdivide_mesh(mesh, o, context.progress ? *context.progress : no_progress);

@@ -1,0 +1,28 @@
+# Library messages never name command-line flags: the library is used from the CLI, the C API,
+# Python and Blender alike, and "--in-place" means nothing to three of them (the CLI adds its own
+# hints). Fails when a string literal in lib/src holds "--" followed by a letter.
+#   cmake -DFAIRMESH_LIB_DIR=lib -P cmake/CheckMessages.cmake
+cmake_minimum_required(VERSION 3.25)
+if(NOT FAIRMESH_LIB_DIR)
+  message(FATAL_ERROR "CheckMessages.cmake: set FAIRMESH_LIB_DIR to the lib/ folder")
+endif()
+get_filename_component(FAIRMESH_LIB_DIR "${FAIRMESH_LIB_DIR}" ABSOLUTE)
+file(GLOB_RECURSE files "${FAIRMESH_LIB_DIR}/src/*.cpp" "${FAIRMESH_LIB_DIR}/src/*.hpp")
+set(found 0)
+foreach(f IN LISTS files)
+  file(STRINGS "${f}" lines REGEX "\"[^\"]*--[a-z][^\"]*\"")
+  foreach(line IN LISTS lines)
+    string(STRIP "${line}" stripped)
+    if(stripped MATCHES "^//")
+      continue()
+    endif()
+    file(RELATIVE_PATH rel "${FAIRMESH_LIB_DIR}" "${f}")
+    message(SEND_ERROR "lib/${rel}: a message names a command-line flag: ${stripped}")
+    math(EXPR found "${found} + 1")
+  endforeach()
+endforeach()
+if(found GREATER 0)
+  message(FATAL_ERROR "${found} library message(s) name command-line flags")
+endif()
+list(LENGTH files n)
+message(STATUS "no command-line flag in the messages of ${n} files")
