@@ -69,8 +69,9 @@ fairmesh_module(io
 fairmesh_module(algorithms
   SOURCES src/algorithms/denoise/denoise.cpp
           src/algorithms/improve/improve.cpp src/algorithms/improve/improve_mesh.cpp
-          src/algorithms/simplify/simplify.cpp src/algorithms/simplify/simplify_mesh.cpp
-          src/algorithms/simplify/simplify_remesh.cpp
+          src/algorithms/simplify/simplify.cpp src/algorithms/simplify/simplify_crease.cpp
+          src/algorithms/simplify/simplify_mesh.cpp src/algorithms/simplify/simplify_remesh.cpp
+          src/algorithms/simplify/simplify_steps.cpp
           src/algorithms/subdivision/cage_fitting.cpp src/algorithms/subdivision/fair_subdivision.cpp
           src/algorithms/subdivision/subdivision.cpp src/algorithms/subdivision/subdivision_scene.cpp
   PACKAGES OpenMeshTools OpenSubdiv::osdCPU SuiteSparse::CHOLMOD nlohmann_json::nlohmann_json

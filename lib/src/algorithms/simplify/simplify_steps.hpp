@@ -1,0 +1,154 @@
+#pragma once
+// The steps of the low-level simplify() and the state they share. simplify()
+// (simplify.cpp) runs them in this order:
+//
+//   check_inputs     the constraints' sizes, face indices and finite positions
+//   prepare          centre a mesh far from the origin, build the halfedge mesh, the
+//                    modules' shared state (wedges, groups, locks, seams), the face target,
+//                    the input's closest-point tree, crease graph and the vertices the
+//                    remeshing may move
+//   Decimation       the decimater with its modules (quadrics, wedges, normals, creases,
+//                    Hausdorff), initialised
+//   decimate         quadric decimation to the target (or to the error bound)
+//   refine_creases   crease splits, flips and compensating collapses (crease_refine;
+//                    simplify_crease.cpp)
+//   remesh           the remeshing over the input vertices (remesh_iterations)
+//   flip_pass        the final flat-edge flips (flip_angle)
+//   rebuild_output   the result's vertices, faces, wedges and origins, in input order
+//   measure_error    the two-sided distance between the result and the input
+//   check_target     the warning when the face target was not reached
+//
+// Each step reads and writes the SimplifyState; a test can run a prefix of them.
+
+#include <array>
+#include <chrono>
+#include <cstddef>
+#include <optional>
+#include <vector>
+
+#include "fairmesh/core/mesh.hpp"  // before the OpenMesh headers of decimate_modules.hpp
+//
+#include <OpenMesh/Tools/Decimater/ModHausdorffT.hh>
+#include <OpenMesh/Tools/Decimater/ModNormalFlippingT.hh>
+
+#include "algorithms/simplify/decimate_modules.hpp"
+#include "algorithms/simplify/lazy_decimater.hpp"
+#include "fairmesh/algorithms/simplify.hpp"
+#include "fairmesh/core/progress.hpp"
+#include "fairmesh/geometry/closest_point.hpp"
+
+namespace fairmesh::detail {
+
+/// Everything the steps of simplify() share, in the order the steps fill it.
+struct SimplifyState {
+  SimplifyState(const Positions& input_positions, const Triangles& faces,
+                const SimplifyOptions& options, const SimplifyConstraints& constraints,
+                const Progress& progress);
+  SimplifyState(const SimplifyState&) = delete;
+  SimplifyState& operator=(const SimplifyState&) = delete;
+
+  // --- the call's arguments
+  const Positions& input;  ///< the caller's positions (the result's rows are copied from them)
+  const Triangles& F;
+  const SimplifyOptions& options;
+  const SimplifyConstraints& constraints;
+  const Progress& progress;
+  Eigen::Index nv = 0, nf = 0;
+  bool has_wedges = false;  ///< constraints.corner_wedges given
+
+  // --- prepare(): centring
+  /// Subtracted from the input: the bounding box's centre for a mesh further from the
+  /// origin than its own size, else zero.
+  Eigen::RowVector3d center = Eigen::RowVector3d::Zero();
+  Positions V;  ///< input - center: what the mesh is built from and measured in
+  std::chrono::steady_clock::time_point t0;  ///< start of the decimation (SimplifyReport::seconds)
+
+  // --- prepare(): the halfedge mesh; faces OpenMesh rejects are carried along untouched
+  DecimationMesh m;
+  std::vector<TriMesh::VertexHandle> vh;  ///< the TriMesh vertex of every input vertex
+  std::vector<int> face_input;            ///< TriMesh face -> input face
+  std::vector<int> extra_faces;           ///< input faces kept as they are
+  std::vector<bool> used;                 ///< input vertex in a face without repeated corners
+  std::vector<bool> locked;               ///< input vertex of a non-manifold face
+
+  // --- prepare(): the modules' shared state and the target
+  DecimateState state;
+  std::size_t mesh_faces = 0;    ///< faces of the TriMesh before decimation
+  std::size_t target_faces = 0;  ///< SimplifyReport::target_faces
+  std::size_t goal = 0;          ///< the TriMesh's share of target_faces (at least 1)
+
+  // --- prepare(): what the error estimate, the crease refinement and the remeshing need
+  bool need_error = false;  ///< error-bounded flips (flip_angle and flip_error_growth)
+  bool refine = false;      ///< crease_refine on a non-empty mesh
+  bool remesh = false;      ///< remesh_iterations on a non-empty mesh
+  std::optional<Triangles> proper_faces;       ///< input_faces(), once built
+  std::optional<ClosestPointTree> input_tree;  ///< over the input (need_error/refine/remesh)
+  std::vector<std::vector<int>> crease;        ///< input crease graph (refine/remesh)
+  std::vector<std::vector<int>> vertex_faces;  ///< input faces of every vertex
+  std::vector<char> movable;  ///< input vertices the remeshing may insert or move to
+  /// origin[v]: the input vertex TriMesh vertex v stands for (the remeshing moves some).
+  std::vector<int> origin;
+
+  // --- decimate() and after
+  std::vector<double> error;  ///< per face (handle index), when estimated
+  std::size_t collapses = 0;
+
+  SimplifyResult result;
+};
+
+/// The decimater and its modules over SimplifyState::m, added and initialised
+/// (throws ProcessingError when the decimater cannot be initialised). Needs the
+/// face normals requested. Lives from decimate() to the end of remesh().
+struct Decimation {
+  explicit Decimation(SimplifyState& s);
+
+  LazyDecimaterT<DecimationMesh> decimater;
+  ModWedgeT<DecimationMesh>::Handle wedge;
+  ModSeamQuadricT<DecimationMesh>::Handle quadric;
+  OpenMesh::Decimater::ModNormalFlippingT<DecimationMesh>::Handle normal;
+  OpenMesh::Decimater::ModHausdorffT<DecimationMesh>::Handle hausdorff;  ///< error target
+  ModCreaseT<DecimationMesh>::Handle crease;  ///< crease_refine's second decimation
+};
+
+/// Checks the constraints' sizes, the face indices and the positions against each
+/// other; throws InvalidArgument.
+void check_inputs(const Positions& V, const Triangles& F, const SimplifyConstraints& constraints);
+
+/// The centre the mesh is simplified around: the bounding box's centre when it is
+/// further from the origin than the box's diagonal, else zero (see prepare()).
+Eigen::RowVector3d far_center(const Positions& V);
+
+/// prepare(): every step up to the decimation (centre, build_mesh, init_constraints,
+/// set_target, prepare_error_inputs).
+void prepare(SimplifyState& s);
+void centre(SimplifyState& s);
+void build_mesh(SimplifyState& s);
+void init_constraints(SimplifyState& s);
+void set_target(SimplifyState& s);
+void prepare_error_inputs(SimplifyState& s);
+
+/// The input's faces without repeated corners, built on first use.
+const Triangles& input_faces(SimplifyState& s);
+
+/// Every face's distance to the input, estimated from both sides: the input
+/// vertices whose closest point lies on the face, and the face's centroid and
+/// edge midpoints (its corners are input vertices); indexed by face handle.
+std::vector<double> estimate_errors(const SimplifyState& s);
+
+void decimate(SimplifyState& s, Decimation& d);
+void refine_creases(SimplifyState& s, Decimation& d);
+void remesh(SimplifyState& s);
+void flip_pass(SimplifyState& s);
+void rebuild_output(SimplifyState& s);
+void measure_error(SimplifyState& s);
+void check_target(SimplifyState& s);
+
+/// Edge-flip pass (SimplifyOptions::flip_angle): flips interior, non-seam
+/// edges between faces whose normals differ by at most `max_angle` when the
+/// flip raises the smaller of the pair's smallest angles, within `tolerance`
+/// of accumulated surface motion or, with `error` (per face), within
+/// `error_bound`. Returns the flips done. See simplify_steps.cpp.
+std::size_t flip_flat_edges(TriMesh& m, DecimateState& s, double max_angle, double tolerance,
+                            int max_valence, std::vector<double> error, double error_bound);
+
+}  // namespace fairmesh::detail
