@@ -8,10 +8,12 @@ add_executable(fairmesh_tests
   algorithms/test_cage_fitting.cpp
   algorithms/test_decimate_modules.cpp
   algorithms/test_denoise.cpp
+  algorithms/test_denoise_steps.cpp
   algorithms/test_fair_subdivision.cpp
   algorithms/test_improve.cpp
   algorithms/test_simplify.cpp
   algorithms/test_simplify_improve_mesh.cpp
+  algorithms/test_simplify_steps.cpp
   algorithms/test_subdivision.cpp
   algorithms/test_subdivision_scene.cpp
   cli/test_cli.cpp
