@@ -67,7 +67,8 @@ fairmesh_module(io
           src/io/meshfile/io_ply.cpp src/io/meshfile/io_stl.cpp
   PACKAGES TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json ZLIB::ZLIB)
 fairmesh_module(algorithms
-  SOURCES src/algorithms/denoise/denoise.cpp src/algorithms/denoise/denoise_steps.cpp
+  SOURCES src/algorithms/denoise/denoise.cpp src/algorithms/denoise/denoise_mesh.cpp
+          src/algorithms/denoise/denoise_steps.cpp
           src/algorithms/improve/improve.cpp src/algorithms/improve/improve_mesh.cpp
           src/algorithms/simplify/simplify.cpp src/algorithms/simplify/simplify_crease.cpp
           src/algorithms/simplify/simplify_mesh.cpp src/algorithms/simplify/simplify_remesh.cpp
