@@ -4,13 +4,15 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <numeric>
 #include <string>
 
-#include "fairmesh/geometry/closest_point.hpp"
-#include "fairmesh/core/error.hpp"
-#include "fairmesh/solve/laplacian.hpp"
 #include "algorithms/improve/improve_internal.hpp"
+#include "algorithms/improve/improve_steps.hpp"
+#include "fairmesh/core/error.hpp"
+#include "fairmesh/geometry/closest_point.hpp"
+#include "fairmesh/solve/laplacian.hpp"
 
 namespace fairmesh {
 
@@ -501,308 +503,15 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
     }
     return X;
   };
-  // Two-sided sampled distance between (P, F) and the surface; marks the
-  // vertices next to samples farther than `bound`.
-  // Reference samples: its used vertices, edge midpoints and face centroids.
-  // Spacing of the samples on both sides: the reference's mean edge length.
-  // Faces are sampled on even barycentric grids (edge midpoints included) plus
-  // their centroids: a coarse triangle's largest distance can sit anywhere in
-  // it, and so can the reference's (large flat CAD triangles).
-  constexpr int max_grid = 64;  // even
-  constexpr std::size_t max_mesh_samples = 4000000;
-  const double sample_spacing = [&] {
-    if (!surface) return 0.0;
-    const auto redges = unique_edges(surface->triangles());
-    double sum = 0;
-    for (const auto& [a, b] : redges)
-      sum += (surface->positions().row(a) - surface->positions().row(b)).norm();
-    return redges.empty() ? 0.0 : sum / static_cast<double>(redges.size());
-  }();
-  // the even grid of a face whose longest edge is `longest`
-  auto grid_for = [&](double longest, double spacing) {
-    int g = spacing > 0 ? static_cast<int>(std::clamp(std::ceil(longest / spacing), 2.0,
-                                                      static_cast<double>(max_grid)))
-                        : 2;
-    return g + g % 2;
-  };
-  auto grid_size = [&](const Positions& P, const Triangles& T, Eigen::Index f, double spacing) {
-    double longest = 0;
-    for (int k = 0; k < 3; ++k)
-      longest = std::max(longest, (P.row(T(f, k)) - P.row(T(f, (k + 1) % 3))).norm());
-    return grid_for(longest, spacing);
-  };
-  // Samples of face f on its grid g (corners excluded), with the corners each
-  // depends on.
-  auto face_samples = [](const Positions& P, const Triangles& T, Eigen::Index f, int g,
-                         auto&& add) {
-    const Eigen::RowVector3d p0 = P.row(T(f, 0)), p1 = P.row(T(f, 1)), p2 = P.row(T(f, 2));
-    for (int i = 0; i <= g; ++i)
-      for (int j = 0; i + j <= g; ++j) {
-        const int k = g - i - j;
-        if (i == g || j == g || k == g) continue;
-        add((i * p0 + j * p1 + k * p2) / g,
-            std::array<int, 3>{i > 0 ? T(f, 0) : -1, j > 0 ? T(f, 1) : -1, k > 0 ? T(f, 2) : -1});
-      }
-    if (g % 3) add((p0 + p1 + p2) / 3.0, std::array<int, 3>{T(f, 0), T(f, 1), T(f, 2)});
-  };
-  auto samples_per_face = [](int g) {
-    return static_cast<std::size_t>((g + 1) * (g + 2) / 2 - 3 + (g % 3 ? 1 : 0));
-  };
-  // Reference samples: its used vertices and its faces' grids, with the
-  // reference face of each (-1 for vertices) and each face's grid.
-  std::vector<int> reference_grid, reference_sample_face;
-  const Positions reference_samples = [&] {
-    if (!surface) return Positions();
-    const Positions& RV = surface->positions();
-    const Triangles& RF = surface->triangles();
-    std::vector<bool> used(static_cast<std::size_t>(RV.rows()), false);
-    for (Eigen::Index f = 0; f < RF.rows(); ++f)
-      for (int k = 0; k < 3; ++k) used[static_cast<std::size_t>(RF(f, k))] = true;
-    reference_grid.assign(static_cast<std::size_t>(RF.rows()), 2);
-    double spacing = sample_spacing;
-    std::size_t count = 0;
-    for (int attempt = 0; attempt < 8; ++attempt, spacing *= 2) {
-      count = static_cast<std::size_t>(std::count(used.begin(), used.end(), true));
-      for (Eigen::Index f = 0; f < RF.rows(); ++f) {
-        reference_grid[static_cast<std::size_t>(f)] = grid_size(RV, RF, f, spacing);
-        count += samples_per_face(reference_grid[static_cast<std::size_t>(f)]);
-      }
-      if (count <= max_mesh_samples) break;
-    }
-    Positions R(static_cast<Eigen::Index>(count), 3);
-    reference_sample_face.reserve(count);
-    Eigen::Index row = 0;
-    for (Eigen::Index i = 0; i < RV.rows(); ++i)
-      if (used[static_cast<std::size_t>(i)]) {
-        R.row(row++) = RV.row(i);
-        reference_sample_face.push_back(-1);
-      }
-    for (Eigen::Index f = 0; f < RF.rows(); ++f)
-      face_samples(RV, RF, f, reference_grid[static_cast<std::size_t>(f)],
-                   [&](const Eigen::RowVector3d& p, const std::array<int, 3>&) {
-                     R.row(row++) = p;
-                     reference_sample_face.push_back(static_cast<int>(f));
-                   });
-    return R;
-  }();
-  // all_corners: blame every corner of the face nearest to a reference sample
-  // (else only the nearest corner).
-  // The faces (of either side) whose samples come within half of the bound
-  // (or of the worst distance found) are sampled again on a grid 4x finer:
-  // distances this small vary within a face by more than the sample spacing
-  // allows to ignore, so the peaks are searched where they can matter.
-  constexpr int refine_factor = 4;
-  // Between the rounds of the error control most of the mesh moves little, so
-  // a sample whose distance is provably below half the bound is not queried
-  // again: for a reference sample, the point with the same barycentrics on its
-  // previous nearest face (moved) bounds its new distance from above; for a mesh
-  // face on the same grid, its previous largest sampled distance plus the
-  // largest displacement of its corners bounds its samples' (and likewise for a
-  // vertex). Blame and refinement only look at distances from half the bound
-  // up, so they are the exact measurement's; a worst distance below half the
-  // bound may come out as an upper bound (`exact` measures everything).
-  struct MeasureCache {
-    bool valid = false;
-    Positions P;                      // the positions measured last
-    std::vector<int> reference_face;  // per reference sample: its nearest mesh face
-    std::vector<std::array<float, 2>> reference_bary;  // and its first two barycentrics
-    std::vector<double> vertex_distance;  // per vertex: distance to the reference (or a bound)
-    std::vector<int> face_grid;           // per mesh face: its sampling grid at P
-    std::vector<double> face_max;         // its largest sampled distance (or a bound)
-  } cache;
+  // The two-sided sampled distance between (P, F) and the surface
+  // (improve_steps::ErrorMeasure: sample grids, refinement, cache).
+  std::unique_ptr<improve_steps::ErrorMeasure> error;
+  if (surface)
+    error = std::make_unique<improve_steps::ErrorMeasure>(*surface, F, n, options.solver.threads);
   auto measure = [&](const Positions& P, double bound, std::vector<bool>* mark,
                      bool all_corners = false, bool exact = false) {
     const auto tp = Clock::now();
-    double worst = 0;
-    const double skip_below = exact ? 0.0 : 0.5 * bound;
-    const bool use_cache = cache.valid && skip_below > 0;
-    std::vector<double> moved;  // per vertex: displacement since the cached positions
-    if (use_cache) {
-      moved.resize(static_cast<std::size_t>(n));
-      for (int i = 0; i < n; ++i)
-        moved[static_cast<std::size_t>(i)] = (P.row(i) - cache.P.row(i)).norm();
-    }
-    auto hit = [&](double d, std::initializer_list<int> vs) {
-      worst = std::max(worst, d);
-      if (mark && d > bound)
-        for (int v : vs) (*mark)[static_cast<std::size_t>(v)] = true;
-    };
-    const ClosestPointQueryOptions qo{.threads = options.solver.threads};
-    const ClosestPointTree mesh_tree{P, F};
-    const Positions& RV = surface->positions();
-    const Triangles& RF = surface->triangles();
-    // reference -> mesh: the corner nearest to the sample carries the blame
-    auto reference_hit = [&](const ClosestPoint& c) {
-      if (!c.found()) return;
-      int k = 0;
-      c.barycentric.maxCoeff(&k);
-      if (all_corners)
-        hit(c.distance(), {F(c.face, 0), F(c.face, 1), F(c.face, 2)});
-      else
-        hit(c.distance(), {F(c.face, k)});
-    };
-    std::vector<double> reference_face_max(static_cast<std::size_t>(RF.rows()), 0.0);
-    {
-      const auto nr = static_cast<std::size_t>(reference_samples.rows());
-      if (cache.reference_face.size() != nr) {
-        cache.reference_face.assign(nr, -1);
-        cache.reference_bary.assign(nr, {0.0f, 0.0f});
-      }
-      std::vector<double> distance(nr, -1.0);  // -1: nothing found
-      std::vector<Eigen::Index> query;
-      query.reserve(use_cache ? nr / 8 : nr);
-      for (std::size_t k = 0; k < nr; ++k) {
-        const int f = cache.reference_face[k];
-        if (use_cache && f >= 0) {
-          const double b0 = std::max(0.0f, cache.reference_bary[k][0]);
-          const double b1 = std::max(0.0f, cache.reference_bary[k][1]);
-          const double b2 = std::max(0.0, 1.0 - b0 - b1), sum = b0 + b1 + b2;
-          const Eigen::RowVector3d on_face =
-              (b0 * P.row(F(f, 0)) + b1 * P.row(F(f, 1)) + b2 * P.row(F(f, 2))) / sum;
-          const double bound_k =
-              (reference_samples.row(static_cast<Eigen::Index>(k)) - on_face).norm();
-          if (bound_k < skip_below) {
-            distance[k] = bound_k;
-            worst = std::max(worst, bound_k);
-            continue;
-          }
-        }
-        query.push_back(static_cast<Eigen::Index>(k));
-      }
-      Positions Q(static_cast<Eigen::Index>(query.size()), 3);
-      for (std::size_t i = 0; i < query.size(); ++i)
-        Q.row(static_cast<Eigen::Index>(i)) = reference_samples.row(query[i]);
-      const auto to_mesh = mesh_tree.closest_batch(Q, qo);
-      for (std::size_t i = 0; i < to_mesh.size(); ++i) {
-        const auto k = static_cast<std::size_t>(query[i]);
-        const ClosestPoint& c = to_mesh[i];
-        reference_hit(c);
-        if (!c.found()) continue;
-        distance[k] = c.distance();
-        cache.reference_face[k] = c.face;
-        cache.reference_bary[k] = {static_cast<float>(c.barycentric[0]),
-                                   static_cast<float>(c.barycentric[1])};
-      }
-      for (std::size_t k = 0; k < nr; ++k) {
-        const int f = reference_sample_face[k];
-        if (f >= 0 && distance[k] >= 0)
-          reference_face_max[static_cast<std::size_t>(f)] =
-              std::max(reference_face_max[static_cast<std::size_t>(f)], distance[k]);
-      }
-    }
-    // mesh -> reference: the vertices and every face's grid; a grid sample
-    // blames the corners it depends on
-    std::vector<int> grid(static_cast<std::size_t>(F.rows()), 2);
-    std::size_t count = static_cast<std::size_t>(n);
-    double spacing = sample_spacing;
-    for (int attempt = 0; attempt < 8; ++attempt, spacing *= 2) {
-      count = static_cast<std::size_t>(n);
-      for (Eigen::Index f = 0; f < F.rows(); ++f) {
-        grid[static_cast<std::size_t>(f)] = grid_size(P, F, f, spacing);
-        count += samples_per_face(grid[static_cast<std::size_t>(f)]);
-      }
-      if (count <= max_mesh_samples) break;
-    }
-    std::vector<double> mesh_face_max(static_cast<std::size_t>(F.rows()), 0.0);
-    std::vector<double> vertex_distance(static_cast<std::size_t>(n), 0.0);
-    auto mesh_to_reference = [&](const std::vector<Eigen::Index>& faces, const std::vector<int>& g,
-                                 const std::vector<int>& vertices) {
-      std::size_t total = vertices.size();
-      for (std::size_t i = 0; i < faces.size(); ++i) total += samples_per_face(g[i]);
-      Positions S(static_cast<Eigen::Index>(total), 3);
-      std::vector<std::array<int, 3>> blame;  // per sample: corners (-1 = none)
-      std::vector<Eigen::Index> owner;        // per sample: mesh face (-1 = a vertex)
-      blame.reserve(total);
-      owner.reserve(total);
-      Eigen::Index row = 0;
-      for (int i : vertices) {
-        S.row(row++) = P.row(i);
-        blame.push_back({has_face[static_cast<std::size_t>(i)] ? i : -1, -1, -1});
-        owner.push_back(-1);
-      }
-      for (std::size_t i = 0; i < faces.size(); ++i)
-        face_samples(P, F, faces[i], g[i],
-                     [&](const Eigen::RowVector3d& p, const std::array<int, 3>& corners) {
-                       S.row(row++) = p;
-                       blame.push_back(corners);
-                       owner.push_back(faces[i]);
-                     });
-      const auto to_ref = surface->tree().closest_batch(S, qo);
-      for (std::size_t k = 0; k < to_ref.size(); ++k) {
-        const auto& c = to_ref[k];
-        if (!c.found() || (owner[k] < 0 && blame[k][0] < 0)) continue;
-        const double d = c.distance();
-        worst = std::max(worst, d);
-        if (owner[k] >= 0)
-          mesh_face_max[static_cast<std::size_t>(owner[k])] =
-              std::max(mesh_face_max[static_cast<std::size_t>(owner[k])], d);
-        else
-          vertex_distance[static_cast<std::size_t>(blame[k][0])] = d;
-        if (mark && d > bound)
-          for (int v : blame[k])
-            if (v >= 0) (*mark)[static_cast<std::size_t>(v)] = true;
-      }
-    };
-    {
-      std::vector<Eigen::Index> faces;
-      std::vector<int> g, vertices;
-      faces.reserve(static_cast<std::size_t>(F.rows()));
-      for (Eigen::Index f = 0; f < F.rows(); ++f) {
-        const auto u = static_cast<std::size_t>(f);
-        if (use_cache && cache.face_grid[u] == grid[u]) {
-          const double shift = std::max({moved[static_cast<std::size_t>(F(f, 0))],
-                                         moved[static_cast<std::size_t>(F(f, 1))],
-                                         moved[static_cast<std::size_t>(F(f, 2))]});
-          if (cache.face_max[u] + shift < skip_below) {
-            mesh_face_max[u] = cache.face_max[u] + shift;
-            worst = std::max(worst, mesh_face_max[u]);
-            continue;
-          }
-        }
-        faces.push_back(f);
-        g.push_back(grid[u]);
-      }
-      for (int i = 0; i < n; ++i) {
-        const auto u = static_cast<std::size_t>(i);
-        if (!has_face[u]) continue;
-        if (use_cache && cache.vertex_distance[u] + moved[u] < skip_below) {
-          vertex_distance[u] = cache.vertex_distance[u] + moved[u];
-          worst = std::max(worst, vertex_distance[u]);
-          continue;
-        }
-        vertices.push_back(i);
-      }
-      mesh_to_reference(faces, g, vertices);
-    }
-    // refinement where the coarse samples come close to the bound
-    const double threshold = 0.5 * std::max(bound, worst);
-    if (threshold > 0) {
-      std::vector<Eigen::Index> faces;
-      std::vector<int> g;
-      for (Eigen::Index f = 0; f < F.rows(); ++f)
-        if (mesh_face_max[static_cast<std::size_t>(f)] >= threshold) {
-          faces.push_back(f);
-          g.push_back(std::min(max_grid, refine_factor * grid[static_cast<std::size_t>(f)]));
-        }
-      mesh_to_reference(faces, g, {});
-      std::vector<ClosestPoint> hits;
-      Positions R(0, 3);
-      std::vector<Eigen::RowVector3d> pts;
-      for (Eigen::Index f = 0; f < RF.rows(); ++f)
-        if (reference_face_max[static_cast<std::size_t>(f)] >= threshold)
-          face_samples(
-              RV, RF, f,
-              std::min(max_grid, refine_factor * reference_grid[static_cast<std::size_t>(f)]),
-              [&](const Eigen::RowVector3d& p, const std::array<int, 3>&) { pts.push_back(p); });
-      R.resize(static_cast<Eigen::Index>(pts.size()), 3);
-      for (std::size_t k = 0; k < pts.size(); ++k) R.row(static_cast<Eigen::Index>(k)) = pts[k];
-      for (const auto& c : mesh_tree.closest_batch(R, qo)) reference_hit(c);
-    }
-    cache.P = P;
-    cache.face_grid = std::move(grid);
-    cache.face_max = std::move(mesh_face_max);
-    cache.vertex_distance = std::move(vertex_distance);
-    cache.valid = true;
+    const double worst = error->measure(P, bound, mark, all_corners, exact);
     report.projection_seconds += seconds_since(tp);
     return worst;
   };
@@ -1000,8 +709,8 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
     // it; else its grid, 4x finer where it comes within half the bound). The
     // other direction is left to the measurement after the sweeps.
     const double allowed = control ? std::max(report.error_bound, report.output_error) : 0.0;
-    const bool cached =
-        control && cache.valid && cache.face_max.size() == static_cast<std::size_t>(F.rows());
+    const bool cached = control && error->cache().valid &&
+                        error->cache().face_max.size() == static_cast<std::size_t>(F.rows());
     auto ring_within = [&](const Positions& P, int v, const Eigen::Vector3d& p) {
       if (!control) return true;
       for (int f : vertex_faces[static_cast<std::size_t>(v)]) {
@@ -1010,12 +719,13 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
           double shift = 0;
           for (int k = 0; k < 3; ++k)
             shift = std::max(shift, (c[k] - before.row(F(f, k)).transpose()).norm());
-          if (cache.face_max[static_cast<std::size_t>(f)] + shift < allowed) continue;
+          if (error->cache().face_max[static_cast<std::size_t>(f)] + shift < allowed) continue;
         }
         double longest = 0;
         for (int k = 0; k < 3; ++k) longest = std::max(longest, (c[k] - c[(k + 1) % 3]).norm());
-        int g = grid_for(longest, sample_spacing);
-        for (int pass = 0; pass < 2; ++pass, g = std::min(max_grid, refine_factor * g)) {
+        int g = improve_steps::grid_for(longest, error->sample_spacing());
+        for (int pass = 0; pass < 2;
+             ++pass, g = std::min(improve_steps::max_grid, improve_steps::refine_factor * g)) {
           double worst = 0;
           for (int i = 0; i <= g; ++i)
             for (int j = 0; i + j <= g; ++j) {
