@@ -68,8 +68,10 @@ fairmesh_module(io
   PACKAGES TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json ZLIB::ZLIB)
 fairmesh_module(algorithms
   SOURCES src/algorithms/denoise/denoise.cpp
-          src/algorithms/improve/improve.cpp src/algorithms/improve/improve_measure.cpp
-          src/algorithms/improve/improve_mesh.cpp
+          src/algorithms/improve/improve.cpp src/algorithms/improve/improve_classify.cpp
+          src/algorithms/improve/improve_measure.cpp src/algorithms/improve/improve_mesh.cpp
+          src/algorithms/improve/improve_operator.cpp src/algorithms/improve/improve_polish.cpp
+          src/algorithms/improve/improve_project.cpp src/algorithms/improve/improve_repair.cpp
           src/algorithms/simplify/simplify.cpp src/algorithms/simplify/simplify_mesh.cpp
           src/algorithms/simplify/simplify_remesh.cpp
           src/algorithms/subdivision/cage_fitting.cpp src/algorithms/subdivision/fair_subdivision.cpp

@@ -1,21 +1,135 @@
 #pragma once
-// The steps of improve() (fairmesh/algorithms/improve.hpp) that a test can run
-// on their own, each with the state it needs:
+// The steps of improve() (fairmesh/algorithms/improve.hpp), each a function or a type with the
+// state it needs, so that a test can run one on its own. In the order improve() runs them:
 //
+//   classify         (improve_classify.cpp)  borders, creases, corners and pins: Classification
+//   build_operator   (improve_operator.cpp)  fairness rows, their targets, positional rows
+//   ImproveState     (improve_project.cpp)   the run's state; solve, project (onto_curve)
 //   ErrorMeasure     (improve_measure.cpp)   the two-sided sampled distance, grids and cache
+//   FaceChecks       (improve_repair.cpp)    flipped and degenerate faces; the repair rounds
+//                                            and the last-resort restore
+//   polish           (improve_polish.cpp)    the per-vertex quality search after the solve
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstddef>
+#include <memory>
 #include <vector>
 
+#include "algorithms/improve/improve_internal.hpp"
 #include "fairmesh/algorithms/improve.hpp"
 #include "fairmesh/core/mesh.hpp"
+#include "fairmesh/core/progress.hpp"
 #include "fairmesh/geometry/closest_point.hpp"
+#include "fairmesh/solve/constraints.hpp"
+#include "fairmesh/solve/solver.hpp"
 
 namespace fairmesh::improve_steps {
+
+// ---------------------------------------------------------------- small helpers
+
+using Clock = std::chrono::steady_clock;
+inline double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+inline constexpr double deg = M_PI / 180.0;
+
+/// Smallest angle of a triangle, radians (0 for degenerate ones).
+inline double min_angle(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                        const Eigen::Vector3d& c) {
+  const Eigen::Vector3d p[3] = {a, b, c};
+  double best = M_PI;
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector3d u = p[(k + 1) % 3] - p[k], v = p[(k + 2) % 3] - p[k];
+    const double lu = u.norm(), lv = v.norm();
+    if (!(lu > 0) || !(lv > 0)) return 0.0;
+    best = std::min(best, std::atan2(u.cross(v).norm(), u.dot(v)));
+  }
+  return best;
+}
+
+/// Radius ratio 2 r_in / r_circ of a triangle: 1 equilateral, 0 degenerate.
+inline double radius_ratio(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                           const Eigen::Vector3d& c) {
+  const double la = (b - c).norm(), lb = (c - a).norm(), lc = (a - b).norm();
+  const double area2 = (b - a).cross(c - a).norm();  // twice the area
+  const double denominator = (la + lb + lc) * la * lb * lc;
+  return denominator > 0 ? 4.0 * area2 * area2 / denominator : 0.0;
+}
+
+/// (b - a) x (c - a) of face f: twice its area times its unit normal.
+inline Eigen::Vector3d face_normal(const Positions& V, const Triangles& F, Eigen::Index f) {
+  const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+  return (b - a).cross(c - a);
+}
+
+/// Closest point on segment [a, b] to p.
+inline Eigen::Vector3d closest_on_segment(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                          const Eigen::Vector3d& b) {
+  const Eigen::Vector3d d = b - a;
+  const double l2 = d.squaredNorm();
+  if (!(l2 > 0)) return a;
+  const double t = std::clamp((p - a).dot(d) / l2, 0.0, 1.0);
+  return a + t * d;
+}
+
+// ---------------------------------------------------------------- classify
+
+/// How a vertex moves: freely (on the surface), along its curve, or not at all.
+enum class VertexKind : unsigned char { free, curve, pinned };
+
+/// The input's topology and features: which edges are curves (boundaries,
+/// non-manifold edges, creases, given curve edges) and which vertices are free,
+/// slide along a curve or are pinned (curve ends and branchings, corners, user
+/// pins, locked borders, vertices without a face).
+struct Classification {
+  detail::MeshEdges topo;                     ///< the edges of F with their faces
+  std::vector<Eigen::Vector3d> face_normals;  ///< per input face: face_normal() (not unit)
+  std::vector<std::vector<int>> ring;         ///< per vertex: its edge neighbours, in edge order
+  std::vector<std::vector<int>> curve;        ///< per vertex: its neighbours along curve edges
+  std::vector<bool> on_boundary;              ///< per vertex: on an edge with one face
+  std::vector<bool> has_face;                 ///< per vertex: used by a face
+  std::vector<VertexKind> kind;               ///< per vertex
+  std::size_t crease_edges = 0;    ///< sharp edges kept (feature_angle, min_crease_edges)
+  std::size_t pinned = 0;          ///< pinned vertices that have a face
+  std::size_t curve_vertices = 0;  ///< vertices sliding along a curve
+};
+
+/// Classifies edges and vertices of (V, F) per options.feature_angle,
+/// min_crease_edges, corner_angle, lock_border and slide_curves, the given pins
+/// and curve edges; with a reference, a sharp edge is a crease only where the
+/// reference is sharp too. V and F must be valid (improve() checks them).
+Classification classify(const Positions& V, const Triangles& F, const ImproveOptions& options,
+                        const ImproveConstraints& constraints, const ReferenceSurface* reference);
+
+// ---------------------------------------------------------------- build operator
+
+/// The least-squares problem of the global solve.
+struct Operator {
+  /// Fairness rows (free vertices: weighted ring, curve vertices: their two curve
+  /// neighbours; pinned: an unweighted row for the structure), positional rows of
+  /// the moving vertices (the repair rounds raise their weights), barycenter rows.
+  Problem problem;
+  Positions delta;               ///< the fairness rows' targets, #V by 3
+  std::vector<int> constrained;  ///< the vertex of each of problem.vertices, in order
+};
+
+/// Builds the operator of (V, F) with the vertex classes of `features`.
+Operator build_operator(const Positions& V, const Triangles& F, const ImproveOptions& options,
+                        const Classification& features);
+
+// ---------------------------------------------------------------- project
+
+/// The point nearest to p on the curve polylines (`curve`: per vertex its curve
+/// neighbours, positions V) around vertex i: breadth-first over the curve graph,
+/// four segments each way.
+Eigen::Vector3d onto_curve(const Positions& V, const std::vector<std::vector<int>>& curve, int i,
+                           const Eigen::Vector3d& p);
 
 // ---------------------------------------------------------------- error control
 
@@ -142,6 +256,89 @@ class ErrorMeasure {
   std::vector<int> reference_sample_face_;  ///< per surface sample: its face (-1: a vertex)
   Positions reference_samples_;
   Cache cache_;
+};
+
+// ---------------------------------------------------------------- repair
+
+/// Flipped and degenerate faces relative to the input.
+struct FaceChecks {
+  FaceChecks(const Positions& V, const Triangles& F, const std::vector<Eigen::Vector3d>& normals,
+             const ImproveOptions& options);
+  /// Faces of P (with the input's F) whose normal turned by more than
+  /// max_normal_change from the input's, or whose smallest angle fell below
+  /// min_angle while the input face's did not.
+  [[nodiscard]] std::vector<int> bad_faces(const Positions& P) const;
+
+  const Triangles& F;
+  const std::vector<Eigen::Vector3d>& input_normals;  ///< Classification::face_normals
+  double cos_flip = 0, min_angle_rad = 0;
+  std::vector<double> input_min_angle;  ///< per face, radians
+};
+
+// ---------------------------------------------------------------- the run
+
+/// One run of improve() after the operator is built: the inputs, the solver and
+/// its targets, the projection surface, the error measure and the evolving
+/// positions X. Steps in the order improve() calls them: solve_and_project(),
+/// start_error_control(), repair(), restore(), polish(), finish().
+struct ImproveState {
+  ImproveState(const Positions& V, const Triangles& F, const ImproveOptions& options,
+               const ReferenceSurface* reference, const Progress& progress, ImproveReport& report,
+               Classification features, Operator op);
+  ImproveState(const ImproveState&) = delete;
+  ImproveState& operator=(const ImproveState&) = delete;
+
+  /// One solve with the current weights and targets.
+  Positions solve();
+  /// Free vertices onto the surface, curve vertices onto the input's curves.
+  void project(Positions& Y);
+  /// solve(), then the projection of options.projection.
+  Positions solve_and_project();
+  /// ErrorMeasure::measure, timed into report.projection_seconds.
+  double measure(const Positions& P, double bound, std::vector<bool>* mark,
+                 bool all_corners = false, bool exact = false);
+  /// Multiplies the positional weights of the vertices in `raise` by
+  /// repair_factor and refactors; returns how many were raised.
+  std::size_t raise_weights(const std::vector<bool>& raise);
+
+  /// Decides whether the error is controlled and sets the bound (measuring the
+  /// input against the reference when there is one).
+  void start_error_control();
+  /// Rounds of raising weights next to bad faces and error violations and
+  /// solving again (improve_repair.cpp).
+  void repair();
+  /// Sets the vertices still next to a violation or a bad face back to the
+  /// input, growing around violations until the bound holds.
+  void restore();
+  /// The angle polish (improve_polish.cpp).
+  void polish();
+  /// The final measurement, warnings and displacement statistics.
+  void finish();
+
+  const Positions& V;
+  const Triangles& F;
+  const ImproveOptions& options;
+  const ReferenceSurface* reference;
+  const Progress& progress;
+  ImproveReport& report;
+  int n = 0;
+  Classification features;
+  Operator op;
+  Optimizer optimizer;
+  Progress inner;  ///< the solver's progress
+  Targets targets;
+  std::unique_ptr<ReferenceSurface> own_surface;  ///< the input, when there is no reference
+  const ReferenceSurface* surface = nullptr;      ///< the projection surface (or null)
+  std::vector<int> free_ids;                      ///< the free vertices, in order
+  std::unique_ptr<ErrorMeasure> error;            ///< when there is a surface
+  FaceChecks checks;
+  bool control = false;        ///< error control is on (start_error_control)
+  Positions X;                 ///< the current result
+  std::vector<int> bad;        ///< bad faces of X
+  std::vector<bool> restored;  ///< per vertex: set back to the input by restore()
+
+ private:
+  bool restore_marked(const std::vector<bool>& mark);
 };
 
 }  // namespace fairmesh::improve_steps
