@@ -4,7 +4,8 @@
 //
 //   classify         (improve_classify.cpp)  borders, creases, corners and pins: Classification
 //   build_operator   (improve_operator.cpp)  fairness rows, their targets, positional rows
-//   ImproveState     (improve_project.cpp)   the run's state; solve, project (onto_curve)
+//   ImproveState     (improve.cpp)           the run's state, built once the operator is
+//                    (improve_project.cpp)   solve, project (onto_curve)
 //   ErrorMeasure     (improve_measure.cpp)   the two-sided sampled distance, grids and cache
 //   FaceChecks       (improve_repair.cpp)    flipped and degenerate faces; the repair rounds
 //                                            and the last-resort restore
