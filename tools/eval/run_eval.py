@@ -75,6 +75,16 @@ class Call:
     def warnings(self):
         return sum(1 for line in self.stderr.splitlines() if "warning" in line.lower())
 
+    def reported_hausdorff(self, mesh):
+        """The stage's own hausdorff_relative for this mesh (simplify prints
+        it on its summary line), in %, or None."""
+        for line in self.stderr.splitlines():
+            found = re.search(r"hausdorff_relative=([-0-9.eE+]+)", line)
+            if found and f"'{mesh}'" in line:
+                value = float(found.group(1))
+                return 100.0 * value if value >= 0 else None
+        return None
+
     def warnings_for(self, mesh, all_meshes):
         """Warning lines naming this mesh ('NAME'), plus those naming no mesh
         of the file (they concern the whole call)."""
@@ -450,7 +460,10 @@ class Evaluation:
             return []
         rows, names = [], [m.get("name_a") or "" for m in meshes]
         for m in meshes:
-            values = {"index": m["index"], "warnings": call.warnings_for(m.get("name_a") or "", names), "faces_in": m["a"]["faces"], "faces_out": m["b"]["faces"], "h": relative_h(m),
+            name = m.get("name_a") or ""
+            values = {"index": m["index"], "warnings": call.warnings_for(name, names),
+                      "own_h": call.reported_hausdorff(name),
+                      "faces_in": m["a"]["faces"], "faces_out": m["b"]["faces"], "h": relative_h(m),
                       "diag_growth": 100.0 * (m["b"]["bbox_diagonal"] / m["a"]["bbox_diagonal"] - 1.0)
                       if m["a"]["bbox_diagonal"] else None}
             values.update(same_connectivity_values(m, self.mean_edge(asset, m)))
@@ -701,9 +714,12 @@ def num(value, fmt="{:.2f}"):
 
 
 def pct(value):
-    """A percentage: 2 decimals, 3 significant digits below 0.1."""
+    """A percentage: 2 decimals, 3 significant digits below 0.1 (round-off
+    below 1e-6 % shown as 0.00)."""
     if value is None:
         return "—"
+    if abs(value) < 1e-6:
+        return "0.00"
     return f"{value:.3g}" if 0 < abs(value) < 0.1 else f"{value:.2f}"
 
 
@@ -724,15 +740,24 @@ def status(row):
 
 
 def standard_table(rows):
-    lines = ["| mesh | class | faces in → out | folds | H/diag % | normal error ° | max move / mean edge | "
-             "diag growth % | warnings | exit |", "|---|---|---|---|---|---|---|---|---|---|"]
+    own = any(r.values.get("own_h") is not None for r in rows)
+    head = "| mesh | class | faces in → out | folds | H/diag % | " + ("stage's own H % | " if own else "")
+    lines = [head + "normal error ° | max move / mean edge | diag growth % | warnings | exit |",
+             "|---" * (10 + own) + "|"]
     for r in rows:
         v = r.values
         faces = f"{v['faces_in']} → {v['faces_out']}" if "faces_in" in v else "—"
         lines.append(f"| {mesh_label(r)} | {r.asset.cls} | {faces} | {num(v.get('folds'), '{:d}')} | "
-                     f"{pct(v.get('h'))} | {num(v.get('normal_error'))} | {num(v.get('max_move'))} | "
+                     f"{pct(v.get('h'))} | " + (f"{pct(v.get('own_h'))} | " if own else "") +
+                     f"{num(v.get('normal_error'))} | {num(v.get('max_move'))} | "
                      f"{num(v.get('diag_growth'), '{:+.1f}')} | {warnings(r)} | {status(r)} |")
     return lines
+
+
+def uneven_faces(row):
+    """The quality run ended more than 10 % away from plain simplify's face count."""
+    plain, quality = row.values.get("faces_plain"), row.values.get("faces_out")
+    return bool(plain and quality and abs(quality - plain) > 0.1 * plain)
 
 
 def quality_table(rows):
@@ -740,8 +765,9 @@ def quality_table(rows):
              "warnings | exit |", "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         v = r.values
+        mark = " ≠" if uneven_faces(r) else ""
         lines.append(f"| {mesh_label(r)} | {r.asset.cls} | {num(v.get('faces_plain'), '{:d}')} / "
-                     f"{num(v.get('faces_out'), '{:d}')} | {pct(v.get('h_plain'))} | {pct(v.get('h'))} | "
+                     f"{num(v.get('faces_out'), '{:d}')}{mark} | {pct(v.get('h_plain'))} | {pct(v.get('h'))} | "
                      f"{num(v.get('h_ratio'))} | {num(v.get('folds'), '{:d}')} | "
                      f"{warnings(r)} | {status(r)} |")
     return lines
@@ -814,6 +840,10 @@ def summary_lines(rows, max_files=15):
             lines.append(f"  - {mesh_label(r)}: {text}{count}")
         if len(files) > max_files:
             lines.append(f"  - … and {len(files) - max_files} more files (tables below)")
+        uneven = [r for r in considered if uneven_faces(r)]
+        if uneven:
+            lines.append(f"  - note: {len(uneven)} of these rows end more than 10 % away from plain simplify's "
+                         "face count (marked ≠ in the table), so their ratio is not at the same face count")
     return lines
 
 
