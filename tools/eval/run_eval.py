@@ -773,6 +773,11 @@ def quality_table(rows):
     return lines
 
 
+def sweep_end(values):
+    """'*' when the best Taubin is the sweep's last count (more might do better)."""
+    return "*" if values.get("taubin_iters") == max(TAUBIN_SWEEP) else ""
+
+
 def noisy_table(rows):
     lines = ["| mesh | class | faces | folds vs clean: noisy → denoised | normal error ° noisy → denoised | best Taubin (iters) ° | "
              "NE / Taubin | RMS to clean: noise → denoised (ratio) | E_v denoised / Taubin | warnings | exit |",
@@ -782,7 +787,7 @@ def noisy_table(rows):
         lines.append(
             f"| {mesh_label(r)} | {r.asset.cls} | {num(v.get('faces_in'), '{:d}')} | "
             f"{num(v.get('noisy_folds'), '{:d}')} → {num(v.get('folds'), '{:d}')} | {num(v.get('noisy_ne'))} → {num(v.get('normal_error'))} | {num(v.get('taubin_ne'))} "
-            f"({num(v.get('taubin_iters'), '{:d}')}) | {num(v.get('ne_ratio'))} | "
+            f"({num(v.get('taubin_iters'), '{:d}')}{sweep_end(v)}) | {num(v.get('ne_ratio'))} | "
             f"{num(v.get('noisy_rms'), '{:.3g}')} → {num(v.get('den_rms'), '{:.3g}')} ({num(v.get('rms_ratio'))}) | "
             f"{num(v.get('ev_ratio'))} | {warnings(r)} | {status(r)} |")
     return lines
@@ -873,7 +878,8 @@ def write_report(path, rows, cli, command, seconds, missing, version, load):
             "mesh; normal error of the noisy mesh, of `denoise`'s result and of the best Taubin; NE / Taubin = "
             "denoise's normal error over the best Taubin's; RMS to clean = RMS distance of the vertices to their "
             "clean positions, after the noise and after `denoise` (ratio < 1: closer than the noise left them); "
-            "E_v = area-weighted RMS vertex-to-clean-surface distance, denoise's over the best Taubin's.", "",
+            "E_v = area-weighted RMS vertex-to-clean-surface distance, denoise's over the best Taubin's; "
+            f"* = the best Taubin is the sweep's last count ({max(TAUBIN_SWEEP)}), a longer sweep might do better.", "",
             "## Targets broken today", ""]
     out += summary_lines(rows)
     surprises = cli.surprises()
