@@ -76,7 +76,7 @@ fairmesh_module(algorithms
   PACKAGES OpenMeshTools OpenSubdiv::osdCPU SuiteSparse::CHOLMOD nlohmann_json::nlohmann_json
            OpenMP::OpenMP_CXX)
 fairmesh_module(pipeline
-  SOURCES src/pipeline/pipeline.cpp src/pipeline/stages_builtin.cpp
+  SOURCES src/pipeline/option_table.cpp src/pipeline/pipeline.cpp src/pipeline/stages_builtin.cpp
           src/pipeline/stages/stage_denoise.cpp src/pipeline/stages/stage_fit.cpp
           src/pipeline/stages/stage_subdivide.cpp src/pipeline/stages/stages_simplify_improve.cpp
   PACKAGES nlohmann_json::nlohmann_json)

@@ -15,138 +15,15 @@
 #include <thread>
 
 #include "fairmesh/core/error.hpp"
+#include "pipeline/option_table.hpp"
 
 namespace fairmesh {
 
 namespace {
 
 using json = nlohmann::json;
-
-std::string join(const std::vector<std::string>& items) {
-  std::string s;
-  for (const auto& i : items) s += (s.empty() ? "" : ", ") + i;
-  return s;
-}
-
-std::string type_name(OptionType t) {
-  switch (t) {
-    case OptionType::boolean:
-      return "a boolean";
-    case OptionType::integer:
-      return "an integer";
-    case OptionType::number:
-      return "a number";
-    case OptionType::choice:
-      return "one of";
-    case OptionType::text:
-      return "a string";
-  }
-  return "?";
-}
-
-std::string describe(const OptionValue& v) {
-  return std::visit(
-      [](const auto& x) -> std::string {
-        using T = std::decay_t<decltype(x)>;
-        if constexpr (std::is_same_v<T, bool>)
-          return x ? "true" : "false";
-        else if constexpr (std::is_same_v<T, std::string>)
-          return "\"" + x + "\"";
-        else {
-          std::ostringstream o;
-          o << x;
-          return o.str();
-        }
-      },
-      v);
-}
-
-std::string range_text(const OptionSpec& s) {
-  std::ostringstream o;
-  const bool lo = std::isfinite(s.min), hi = std::isfinite(s.max);
-  if (lo && hi)
-    o << (s.min_exclusive ? "(" : "[") << s.min << ", " << s.max << "]";
-  else if (lo)
-    o << (s.min_exclusive ? "> " : ">= ") << s.min;
-  else if (hi)
-    o << "<= " << s.max;
-  return o.str();
-}
-
-// Validates one value against its spec, converting integers to numbers and
-// strings (inline syntax) to the spec's type.
-OptionValue check_value(const OptionSpec& spec, const OptionValue& given,
-                        const std::string& where) {
-  const std::string what = where + "option '" + spec.name + "' ";
-  auto fail_type = [&] {
-    std::string expect = type_name(spec.type);
-    if (spec.type == OptionType::choice) expect += " " + join(spec.choices);
-    throw InvalidArgument(what + "must be " + expect + " (got " + describe(given) + ")");
-  };
-  const std::string* text = std::get_if<std::string>(&given);
-  switch (spec.type) {
-    case OptionType::boolean: {
-      if (const bool* b = std::get_if<bool>(&given)) return *b;
-      if (text) {
-        std::string t = *text;
-        std::transform(t.begin(), t.end(), t.begin(),
-                       [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-        if (t == "true" || t == "1" || t == "yes" || t == "on") return true;
-        if (t == "false" || t == "0" || t == "no" || t == "off") return false;
-      }
-      fail_type();
-      break;
-    }
-    case OptionType::integer: {
-      long long v = 0;
-      if (const long long* i = std::get_if<long long>(&given))
-        v = *i;
-      else if (text) {
-        auto [p, ec] = std::from_chars(text->data(), text->data() + text->size(), v);
-        if (ec != std::errc() || p != text->data() + text->size()) fail_type();
-      } else if (const double* d = std::get_if<double>(&given);
-                 d && std::floor(*d) == *d && std::abs(*d) < 9e15)
-        v = static_cast<long long>(*d);
-      else
-        fail_type();
-      if (static_cast<double>(v) < spec.min || static_cast<double>(v) > spec.max)
-        throw InvalidArgument(what + "must be " + range_text(spec) + " (got " + std::to_string(v) +
-                              ")");
-      return v;
-    }
-    case OptionType::number: {
-      double v = 0;
-      if (const double* d = std::get_if<double>(&given))
-        v = *d;
-      else if (const long long* i = std::get_if<long long>(&given))
-        v = static_cast<double>(*i);
-      else if (text) {
-        char* end = nullptr;
-        v = std::strtod(text->c_str(), &end);
-        if (text->empty() || end != text->c_str() + text->size()) fail_type();
-      } else
-        fail_type();
-      if (!std::isfinite(v) || v < spec.min || v > spec.max ||
-          (spec.min_exclusive && v == spec.min)) {
-        std::ostringstream o;
-        o << v;
-        throw InvalidArgument(what + "must be " + range_text(spec) + " (got " + o.str() + ")");
-      }
-      return v;
-    }
-    case OptionType::choice: {
-      if (!text) fail_type();
-      if (std::find(spec.choices.begin(), spec.choices.end(), *text) == spec.choices.end())
-        fail_type();
-      return *text;
-    }
-    case OptionType::text: {
-      if (!text) fail_type();
-      return *text;
-    }
-  }
-  return given;
-}
+using detail::check_value;
+using detail::join_names;
 
 OptionValue from_json(const json& j, const std::string& where) {
   if (j.is_boolean()) return j.get<bool>();
@@ -218,7 +95,7 @@ StageOptions StageRegistry::validate(std::string_view stage, const StageOptions&
   const StageInfo* info = find(stage);
   if (!info)
     throw InvalidArgument(where + "unknown stage '" + std::string(stage) +
-                          "' (accepted: " + join(names()) + ")");
+                          "' (accepted: " + join_names(names()) + ")");
   const std::string prefix = where + std::string(stage) + ": ";
   StageOptions out;
   for (const auto& [name, value] : given) {
@@ -228,7 +105,7 @@ StageOptions StageRegistry::validate(std::string_view stage, const StageOptions&
       std::vector<std::string> accepted;
       for (const auto& o : info->options) accepted.push_back(o.name);
       throw InvalidArgument(prefix + "unknown option '" + name + "' (accepted: " +
-                            (accepted.empty() ? std::string("none") : join(accepted)) + ")");
+                            (accepted.empty() ? std::string("none") : join_names(accepted)) + ")");
     }
     out[name] = check_value(*it, value, prefix);
   }
@@ -296,8 +173,8 @@ PipelineSpec parse_pipeline(std::string_view text, const StageRegistry& registry
   static const std::vector<std::string> top_keys = {"stages", "name", "description", "comment"};
   for (auto it = doc.begin(); it != doc.end(); ++it)
     if (std::find(top_keys.begin(), top_keys.end(), it.key()) == top_keys.end())
-      throw InvalidArgument(src + "unknown key \"" + it.key() + "\" (accepted: " + join(top_keys) +
-                            ")");
+      throw InvalidArgument(src + "unknown key \"" + it.key() +
+                            "\" (accepted: " + join_names(top_keys) + ")");
   for (const char* k : {"name", "description", "comment"})
     if (doc.contains(k) && !doc[k].is_string())
       throw InvalidArgument(src + "\"" + k + "\" must be a string");
@@ -312,8 +189,8 @@ PipelineSpec parse_pipeline(std::string_view text, const StageRegistry& registry
     if (!s.is_object())
       throw InvalidArgument(where + "must be an object like {\"stage\": \"denoise\"}");
     if (!s.contains("stage") || !s["stage"].is_string())
-      throw InvalidArgument(where + "needs a \"stage\" name (accepted: " + join(registry.names()) +
-                            ")");
+      throw InvalidArgument(
+          where + "needs a \"stage\" name (accepted: " + join_names(registry.names()) + ")");
     const std::string name = s["stage"].get<std::string>();
     StageOptions given;
     for (auto it = s.begin(); it != s.end(); ++it) {
