@@ -2,7 +2,6 @@
 // adapter from validated StageOptions to the stage's library function.
 
 #include "fairmesh/pipeline/pipeline.hpp"
-#include "pipeline/stages/stage_denoise.hpp"
 #include "pipeline/stages_internal.hpp"
 
 namespace fairmesh {

@@ -1,12 +1,13 @@
 // The 'denoise' stage: an adapter from validated StageOptions to
 // fairmesh::denoise(Mesh&) (denoise.hpp).
 
-#include "pipeline/stages/stage_denoise.hpp"
-#include "pipeline/stages_internal.hpp"
-
+#include <memory>
+#include <optional>
 #include <string>
+#include <utility>
 
-#include "fairmesh/core/error.hpp"
+#include "pipeline/stages/stage_choices.hpp"
+#include "pipeline/stages_internal.hpp"
 
 namespace fairmesh::detail {
 
@@ -69,44 +70,74 @@ class DenoiseStage : public Stage {
   DenoiseOptions options_;
 };
 
-template <class E>
-E parse_choice(const std::string& s, std::initializer_list<std::pair<const char*, E>> table) {
-  for (const auto& [name, value] : table)
-    if (s == name) return value;
-  throw InvalidArgument("denoise: unknown choice '" + s + "'");
-}
-
 }  // namespace
 
-DenoiseOptions denoise_options_from(const StageOptions& options) {
-  DenoiseOptions o;
-  o.strength = option_number(options, "strength");
-  if (const double l = option_number(options, "lambda"); l > 0) o.lambda = l;
-  o.mu = option_number(options, "mu");
-  o.crease_edge_weight = option_number(options, "crease_weight");
-  o.features =
-      parse_choice<FeatureMode>(option_string(options, "features"),
-                                {{"auto", FeatureMode::automatic}, {"off", FeatureMode::off}});
-  o.feature_detection.feature_angle = option_number(options, "feature_angle");
-  o.normal_guided = parse_choice<NormalGuidedMode>(option_string(options, "normal_guided"),
-                                                   {{"auto", NormalGuidedMode::automatic},
-                                                    {"on", NormalGuidedMode::on},
-                                                    {"off", NormalGuidedMode::off}});
-  o.normal_guided_iterations =
-      static_cast<int>(option_integer(options, "normal_guided_iterations"));
-  o.boundary = parse_choice<BoundaryMode>(option_string(options, "boundary"),
-                                          {{"fixed", BoundaryMode::fixed},
-                                           {"free", BoundaryMode::free},
-                                           {"smooth", BoundaryMode::smooth}});
-  o.weights = parse_choice<LaplacianWeights>(
-      option_string(options, "weights"), {{"uniform", LaplacianWeights::uniform},
-                                          {"cotangent", LaplacianWeights::cotangent},
-                                          {"inverse_distance", LaplacianWeights::inverse_distance},
-                                          {"mean_value", LaplacianWeights::mean_value}});
-  o.preserve_volume = option_bool(options, "preserve_volume");
-  o.pin_corners = option_bool(options, "pin_corners");
-  o.adaptive_lambda = option_bool(options, "adaptive_lambda");
-  return o;
+const OptionTable<DenoiseOptions>& denoise_option_table() {
+  static const OptionTable<DenoiseOptions> table = [] {
+    OptionTable<DenoiseOptions> t("denoise");
+    t.number("strength", "0 barely smooths, 1 smooths strongly (sets lambda = 10^(-1.3 strength))",
+             [](auto& o) -> auto& { return o.strength; }, {0.0, 1.0});
+    // unset lambda (from strength) is 0 here
+    t.custom(
+        option_spec("lambda", OptionType::number,
+                    "face barycenter weight (smaller = smoother); 0 = from strength", {0.0, 1e6}),
+        [](const DenoiseOptions& o) -> OptionValue { return o.lambda.value_or(0.0); },
+        [](DenoiseOptions& o, const OptionValue& v) {
+          const double l = std::get<double>(v);
+          o.lambda = l > 0 ? std::optional<double>(l) : std::nullopt;
+        });
+    // denoise() reads an unset mu as 1 (DenoiseOptions::mu, DenoiseReport::mu); the stage
+    // always sets it
+    t.custom(
+        option_spec("mu", OptionType::number,
+                    "positional weight of crease vertices (corners get 10 mu unless pinned)",
+                    {0.0, 1e6}),
+        [](const DenoiseOptions& o) -> OptionValue { return o.mu.value_or(1.0); },
+        [](DenoiseOptions& o, const OptionValue& v) { o.mu = std::get<double>(v); });
+    t.number("crease_weight", "edge-midpoint weight along crease edges",
+             [](auto& o) -> auto& { return o.crease_edge_weight; }, {0.0, 1e6});
+    t.choice(
+        "features", "automatic crease/corner detection",
+        [](auto& o) -> auto& { return o.features; },
+        Choices<FeatureMode>{{"auto", FeatureMode::automatic}, {"off", FeatureMode::off}});
+    t.number("feature_angle",
+             "dihedral angle (degrees, between filtered normals) from which an edge is a crease",
+             [](auto& o) -> auto& { return o.feature_detection.feature_angle; },
+             {.min = 0.0, .max = 180.0, .min_exclusive = true});
+    t.choice(
+        "normal_guided", "second, normal-guided pass (auto: when creases were found)",
+        [](auto& o) -> auto& { return o.normal_guided; },
+        Choices<NormalGuidedMode>{{"auto", NormalGuidedMode::automatic},
+                                  {"on", NormalGuidedMode::on},
+                                  {"off", NormalGuidedMode::off}});
+    t.integer("normal_guided_iterations", "re-solves of the normal-guided pass",
+              [](auto& o) -> auto& { return o.normal_guided_iterations; }, {0.0, 100.0});
+    t.choice(
+        "boundary", "boundary vertices: fixed (pinned), free, smooth (as curves)",
+        [](auto& o) -> auto& { return o.boundary; },
+        Choices<BoundaryMode>{{"fixed", BoundaryMode::fixed},
+                              {"free", BoundaryMode::free},
+                              {"smooth", BoundaryMode::smooth}});
+    t.choice(
+        "weights", "Laplacian weights", [](auto& o) -> auto& { return o.weights; },
+        laplacian_weight_choices());
+    t.boolean(
+        "preserve_volume",
+        "closed meshes: restore the input volume by a common normal offset after the solve",
+        [](auto& o) -> auto& { return o.preserve_volume; });
+    t.boolean(
+        "pin_corners",
+        "pin detected corners at their input positions (false: placed by the "
+        "normal-guided pass)",
+        [](auto& o) -> auto& { return o.pin_corners; });
+    t.boolean(
+        "adaptive_lambda",
+        "meshes without creases, lambda not given: lambda from the estimated "
+        "signal-to-noise ratio (Wiener filter), scaled by strength",
+        [](auto& o) -> auto& { return o.adaptive_lambda; });
+    return t;
+  }();
+  return table;
 }
 
 StageInfo denoise_stage_info() {
@@ -115,42 +146,9 @@ StageInfo denoise_stage_info() {
   info.summary =
       "Feature-preserving, non-shrinking smoothing: one global solve (Laplacian fairness + face "
       "barycenter fidelity), creases and corners detected on filtered normals and constrained";
-  info.options = {
-      number_option("strength",
-                    "0 barely smooths, 1 smooths strongly (sets lambda = 10^(-1.3 strength))", 0.7,
-                    0.0, 1.0),
-      number_option("lambda", "face barycenter weight (smaller = smoother); 0 = from strength", 0.0,
-                    0.0, 1e6),
-      number_option("mu", "positional weight of crease vertices (corners get 10 mu unless pinned)",
-                    1.0, 0.0, 1e6),
-      number_option("crease_weight", "edge-midpoint weight along crease edges", 1.0, 0.0, 1e6),
-      choice_option("features", "automatic crease/corner detection", "auto", {"auto", "off"}),
-      number_option("feature_angle",
-                    "dihedral angle (degrees, between filtered normals) from which an edge is a "
-                    "crease",
-                    35.0, 0.0, 180.0, true),
-      choice_option("normal_guided", "second, normal-guided pass (auto: when creases were found)",
-                    "auto", {"auto", "on", "off"}),
-      integer_option("normal_guided_iterations", "re-solves of the normal-guided pass", 10, 0, 100),
-      choice_option("boundary", "boundary vertices: fixed (pinned), free, smooth (as curves)",
-                    "fixed", {"fixed", "free", "smooth"}),
-      choice_option("weights", "Laplacian weights", "uniform",
-                    {"uniform", "cotangent", "inverse_distance", "mean_value"}),
-      bool_option("preserve_volume",
-                  "closed meshes: restore the input volume by a common normal offset after the "
-                  "solve",
-                  true),
-      bool_option("pin_corners",
-                  "pin detected corners at their input positions (false: placed by the "
-                  "normal-guided pass)",
-                  true),
-      bool_option("adaptive_lambda",
-                  "meshes without creases, lambda not given: lambda from the estimated "
-                  "signal-to-noise ratio (Wiener filter), scaled by strength",
-                  true),
-  };
+  info.options = denoise_option_table().specs();
   info.create = [](const StageOptions& options) -> std::unique_ptr<Stage> {
-    return std::make_unique<DenoiseStage>(denoise_options_from(options));
+    return std::make_unique<DenoiseStage>(denoise_option_table().from(options));
   };
   return info;
 }
