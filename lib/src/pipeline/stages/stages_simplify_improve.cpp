@@ -2,53 +2,17 @@
 // a Stage wrapping simplify(Mesh&) / improve(Mesh&). `improve` after `simplify`
 // in a pipeline uses the mesh before simplification as its reference.
 
-#include <limits>
+#include <memory>
 #include <string>
-#include <utility>
 #include <vector>
 
 #include "fairmesh/core/error.hpp"
-#include "fairmesh/algorithms/improve.hpp"
-#include "fairmesh/geometry/metrics.hpp"
-#include "fairmesh/pipeline/pipeline.hpp"
-#include "fairmesh/algorithms/simplify.hpp"
+#include "pipeline/stages/stage_choices.hpp"
 #include "pipeline/stages_internal.hpp"
 
 namespace fairmesh::detail {
 
 namespace {
-
-double number(const StageOptions& o, const char* name) {
-  const auto& v = o.at(name);
-  if (const auto* d = std::get_if<double>(&v)) return *d;
-  if (const auto* i = std::get_if<long long>(&v)) return static_cast<double>(*i);
-  throw InvalidArgument(std::string("option '") + name + "' is not a number");
-}
-bool flag(const StageOptions& o, const char* name) {
-  return std::get<bool>(o.at(name));
-}
-long long integer(const StageOptions& o, const char* name) {
-  return std::get<long long>(o.at(name));
-}
-const std::string& text(const StageOptions& o, const char* name) {
-  return std::get<std::string>(o.at(name));
-}
-
-OptionSpec spec(std::string name, OptionType type, std::string help, OptionValue def,
-                double min = -std::numeric_limits<double>::infinity(),
-                double max = std::numeric_limits<double>::infinity(), bool min_exclusive = false,
-                std::vector<std::string> choices = {}) {
-  OptionSpec o;
-  o.name = std::move(name);
-  o.type = type;
-  o.help = std::move(help);
-  o.default_value = std::move(def);
-  o.min = min;
-  o.max = max;
-  o.min_exclusive = min_exclusive;
-  o.choices = std::move(choices);
-  return o;
-}
 
 void add_warnings(StageReport& r, const std::vector<std::string>& warnings) {
   r.warnings.insert(r.warnings.end(), warnings.begin(), warnings.end());
@@ -132,12 +96,11 @@ class ImproveStage : public Stage {
   ImproveOptions options_;
 };
 
-}  // namespace
-
-SimplifyOptions simplify_options(double ratio, long long faces, double max_error) {
-  SimplifyOptions o;
+// simplify's target: one of ratio, faces (> 0) and max_error (> 0); ratio may stay at its
+// default (or 0) when another is given.
+void set_target(SimplifyOptions& o, double ratio, long long faces, double max_error) {
   const int targets = (faces > 0 ? 1 : 0) + (max_error > 0 ? 1 : 0);
-  if (targets > 1 || (targets == 1 && ratio != 0.5 && ratio != 0.0))
+  if (targets > 1 || (targets == 1 && ratio != SimplifyOptions{}.ratio && ratio != 0.0))
     throw InvalidArgument("simplify: give one target: ratio, faces or max_error");
   if (faces < 0)
     throw InvalidArgument("simplify: faces must be positive, got " + std::to_string(faces));
@@ -151,7 +114,102 @@ SimplifyOptions simplify_options(double ratio, long long faces, double max_error
     o.target = SimplifyTarget::ratio;
     o.ratio = ratio;
   }
-  return o;
+}
+
+// ratio, faces and max_error select SimplifyOptions::target together (set_target() in the
+// table's finish); each reads back as unused (its default, 0) under another target.
+void bind_target(OptionTable<SimplifyOptions>& t) {
+  t.custom(option_spec("ratio", OptionType::number, "share of the faces to keep (0, 1]",
+                       {.min = 0.0, .max = 1.0, .min_exclusive = true}),
+           [](const SimplifyOptions& o) -> OptionValue {
+             return o.target == SimplifyTarget::ratio ? o.ratio : SimplifyOptions{}.ratio;
+           },
+           {});
+  t.custom(option_spec("faces", OptionType::integer,
+                       "target face count instead of a ratio (0 = unused)", {.min = 0.0}),
+           [](const SimplifyOptions& o) -> OptionValue {
+             return o.target == SimplifyTarget::faces ? static_cast<long long>(o.faces) : 0LL;
+           },
+           {});
+  t.custom(option_spec("max_error", OptionType::number,
+                       "collapse while the error stays below this, relative to the bounding-box "
+                       "diagonal (0 = unused)",
+                       {.min = 0.0}),
+           [](const SimplifyOptions& o) -> OptionValue {
+             return o.target == SimplifyTarget::error ? o.max_error : 0.0;
+           },
+           {});
+  t.finish([](SimplifyOptions& o, const StageOptions& v) {
+    set_target(o, option_number(v, "ratio"), option_integer(v, "faces"),
+               option_number(v, "max_error"));
+  });
+}
+
+}  // namespace
+
+const OptionTable<SimplifyOptions>& simplify_option_table() {
+  static const OptionTable<SimplifyOptions> table = [] {
+    OptionTable<SimplifyOptions> t("simplify");
+    bind_target(t);
+    t.boolean(
+        "lock_border", "keep boundaries and borders between primitives",
+        [](auto& o) -> auto& { return o.lock_border; });
+    t.boolean(
+        "preserve_seams", "collapse seam vertices only along their seam",
+        [](auto& o) -> auto& { return o.preserve_seams; });
+    t.number("max_normal_deviation", "largest face-normal change per collapse (degrees)",
+             [](auto& o) -> auto& { return o.max_normal_deviation; },
+             {.min = 0.0, .max = 180.0, .min_exclusive = true});
+    t.number("min_angle", "reject collapses creating smaller angles (degrees, 0 = off)",
+             [](auto& o) -> auto& { return o.min_angle; }, {0.0, 59.0});
+    t.integer("max_valence", "reject collapses raising a valence above this (0 = off)",
+              [](auto& o) -> auto& { return o.max_valence; }, {.min = 0.0});
+    t.number("flip_angle",
+             "flip edges of flat regions (faces within this many degrees) toward larger angles "
+             "(0 = off)",
+             [](auto& o) -> auto& { return o.flip_angle; }, {0.0, 89.0});
+    t.number("flip_tolerance",
+             "largest surface change of the flips, relative to the bounding-box diagonal",
+             [](auto& o) -> auto& { return o.flip_tolerance; }, {.min = 0.0});
+    t.number("flip_error_growth",
+             "also flip while the faces' distance to the input stays within this multiple of the "
+             "decimation's own error (0 = off)",
+             [](auto& o) -> auto& { return o.flip_error_growth; }, {.min = 0.0});
+    t.boolean(
+        "crease_refine",
+        "split crease edges of thin strips at input crease vertices, collapse elsewhere "
+        "back to the target",
+        [](auto& o) -> auto& { return o.crease_refine; });
+    t.number("crease_angle",
+             "dihedral angle above which an input edge is a crease for crease_refine (degrees)",
+             [](auto& o) -> auto& { return o.crease_angle; },
+             {.min = 0.0, .max = 180.0, .min_exclusive = true});
+    t.number("crease_aspect",
+             "crease_refine splits crease edges longer than this times their triangles' height",
+             [](auto& o) -> auto& { return o.crease_aspect; }, {.min = 1.0, .min_exclusive = true});
+    t.integer("remesh_iterations",
+              "remesh over the input vertices toward even edges at the same face count "
+              "(iterations, 0 = off)",
+              [](auto& o) -> auto& { return o.remesh_iterations; }, {0.0, 100.0});
+    t.number("remesh_error_growth",
+             "remeshing: multiple of the decimation's own estimated error its faces stay within",
+             [](auto& o) -> auto& { return o.remesh_error_growth; },
+             {.min = 0.0, .min_exclusive = true});
+    t.boolean(
+        "measure_error",
+        "measure the two-sided Hausdorff distance of the result to the input for the report",
+        [](auto& o) -> auto& { return o.measure_error; });
+    t.choice(
+        "normals",
+        "NORMAL streams: keep (seams), recompute (rebuilt, hard above normal_angle, TANGENT "
+        "dropped), auto (recompute flat-shaded input as flat)",
+        [](auto& o) -> auto& { return o.normals; }, normal_handling_choices());
+    t.number("normal_angle",
+             "normals=recompute: hard-edge angle between face normals (degrees; 0 = flat)",
+             [](auto& o) -> auto& { return o.normal_angle; }, {0.0, 180.0});
+    return t;
+  }();
+  return table;
 }
 
 StageInfo simplify_stage_info() {
@@ -159,184 +217,86 @@ StageInfo simplify_stage_info() {
   info.name = "simplify";
   info.summary =
       "quadric edge-collapse simplification keeping UV/normal/material seams and attributes";
-  info.options = {
-      spec("ratio", OptionType::number, "share of the faces to keep (0, 1]", 0.5, 0.0, 1.0, true),
-      spec("faces", OptionType::integer, "target face count instead of a ratio (0 = unused)", 0LL,
-           0.0),
-      spec("max_error", OptionType::number,
-           "collapse while the error stays below this, relative to the bounding-box diagonal (0 = "
-           "unused)",
-           0.0, 0.0),
-      spec("lock_border", OptionType::boolean, "keep boundaries and borders between primitives",
-           true),
-      spec("preserve_seams", OptionType::boolean, "collapse seam vertices only along their seam",
-           true),
-      spec("max_normal_deviation", OptionType::number,
-           "largest face-normal change per collapse (degrees)", 60.0, 0.0, 180.0, true),
-      spec("min_angle", OptionType::number,
-           "reject collapses creating smaller angles (degrees, 0 = off)", 0.0, 0.0, 59.0),
-      spec("max_valence", OptionType::integer,
-           "reject collapses raising a valence above this (0 = off)", 0LL, 0.0),
-      spec("flip_angle", OptionType::number,
-           "flip edges of flat regions (faces within this many degrees) toward larger angles (0 "
-           "= off)",
-           0.0, 0.0, 89.0),
-      spec("flip_tolerance", OptionType::number,
-           "largest surface change of the flips, relative to the bounding-box diagonal", 1e-6, 0.0),
-      spec("flip_error_growth", OptionType::number,
-           "also flip while the faces' distance to the input stays within this multiple of the "
-           "decimation's own error (0 = off)",
-           0.0, 0.0),
-      spec("crease_refine", OptionType::boolean,
-           "split crease edges of thin strips at input crease vertices, collapse elsewhere back "
-           "to the target",
-           false),
-      spec("crease_angle", OptionType::number,
-           "dihedral angle above which an input edge is a crease for crease_refine (degrees)", 45.0,
-           0.0, 180.0, true),
-      spec("crease_aspect", OptionType::number,
-           "crease_refine splits crease edges longer than this times their triangles' height", 2.0,
-           1.0, std::numeric_limits<double>::infinity(), true),
-      spec("remesh_iterations", OptionType::integer,
-           "remesh over the input vertices toward even edges at the same face count "
-           "(iterations, 0 = off)",
-           0LL, 0.0, 100.0),
-      spec("remesh_error_growth", OptionType::number,
-           "remeshing: multiple of the decimation's own estimated error its faces stay within", 1.0,
-           0.0, std::numeric_limits<double>::infinity(), true),
-      spec("measure_error", OptionType::boolean,
-           "measure the two-sided Hausdorff distance of the result to the input for the report",
-           true),
-      spec("normals", OptionType::choice,
-           "NORMAL streams: keep (seams), recompute (rebuilt, hard above normal_angle, TANGENT "
-           "dropped), auto (recompute flat-shaded input as flat)",
-           std::string("auto"), 0, 0, false, {"auto", "keep", "recompute"}),
-      spec("normal_angle", OptionType::number,
-           "normals=recompute: hard-edge angle between face normals (degrees; 0 = flat)", 30.0, 0.0,
-           180.0),
-  };
+  info.options = simplify_option_table().specs();
   info.create = [](const StageOptions& o) {
-    SimplifyOptions s =
-        simplify_options(number(o, "ratio"), integer(o, "faces"), number(o, "max_error"));
-    s.lock_border = flag(o, "lock_border");
-    s.preserve_seams = flag(o, "preserve_seams");
-    s.max_normal_deviation = number(o, "max_normal_deviation");
-    s.min_angle = number(o, "min_angle");
-    s.max_valence = static_cast<int>(integer(o, "max_valence"));
-    s.flip_angle = number(o, "flip_angle");
-    s.flip_tolerance = number(o, "flip_tolerance");
-    s.flip_error_growth = number(o, "flip_error_growth");
-    s.crease_refine = flag(o, "crease_refine");
-    s.crease_angle = number(o, "crease_angle");
-    s.crease_aspect = number(o, "crease_aspect");
-    s.remesh_iterations = static_cast<int>(integer(o, "remesh_iterations"));
-    s.remesh_error_growth = number(o, "remesh_error_growth");
-    s.measure_error = flag(o, "measure_error");
-    const std::string normals = text(o, "normals");
-    s.normals = normals == "keep"        ? NormalHandling::keep
-                : normals == "recompute" ? NormalHandling::recompute
-                                         : NormalHandling::automatic;
-    s.normal_angle = number(o, "normal_angle");
+    const SimplifyOptions s = simplify_option_table().from(o);
     validate(s);
     return std::make_unique<SimplifyStage>(s);
   };
   return info;
 }
 
-ShapeTargets shape_targets(const std::string& s) {
-  if (s == "uniform_normal") return ShapeTargets::uniform_normal;
-  if (s == "cotangent") return ShapeTargets::cotangent;
-  if (s == "zero") return ShapeTargets::zero;
-  throw InvalidArgument("improve: unknown shape targets '" + s +
-                        "' (uniform_normal, cotangent, zero)");
-}
-
-Projection projection(const std::string& s) {
-  if (s == "none") return Projection::none;
-  if (s == "project") return Projection::project;
-  if (s == "project_and_resolve") return Projection::project_and_resolve;
-  throw InvalidArgument("improve: unknown projection '" + s +
-                        "' (none, project, project_and_resolve)");
+const OptionTable<ImproveOptions>& improve_option_table() {
+  static const OptionTable<ImproveOptions> table = [] {
+    OptionTable<ImproveOptions> t("improve");
+    t.choice(
+        "shape", "Laplacian targets keeping the shape", [](auto& o) -> auto& { return o.shape; },
+        Choices<ShapeTargets>{{"uniform_normal", ShapeTargets::uniform_normal},
+                              {"cotangent", ShapeTargets::cotangent},
+                              {"zero", ShapeTargets::zero}});
+    t.number("fidelity", "weight pulling vertices to their input positions",
+             [](auto& o) -> auto& { return o.fidelity; }, {.min = 0.0});
+    t.number("curve_fidelity", "the same for vertices on creases, seams, borders",
+             [](auto& o) -> auto& { return o.curve_fidelity; },
+             {.min = 0.0, .min_exclusive = true});
+    t.number("barycenter", "weight of face barycenter rows (0 = none)",
+             [](auto& o) -> auto& { return o.barycenter; }, {.min = 0.0});
+    t.number("density", "how much of the input's vertex density to keep [0, 1]",
+             [](auto& o) -> auto& { return o.density; }, {0.0, 1.0});
+    t.number("feature_angle", "crease detection angle (degrees, 0 = none)",
+             [](auto& o) -> auto& { return o.feature_angle; }, {0.0, 180.0});
+    t.boolean(
+        "lock_border", "pin boundaries and primitive borders",
+        [](auto& o) -> auto& { return o.lock_border; });
+    t.boolean(
+        "slide_curves", "creases, seams, borders slide along themselves",
+        [](auto& o) -> auto& { return o.slide_curves; });
+    t.choice(
+        "projection", "projection onto the reference",
+        [](auto& o) -> auto& { return o.projection; },
+        Choices<Projection>{{"none", Projection::none},
+                            {"project", Projection::project},
+                            {"project_and_resolve", Projection::project_and_resolve}});
+    t.number("max_error_growth", "allowed growth of the distance to the reference (0 = no bound)",
+             [](auto& o) -> auto& { return o.max_error_growth; }, {.min = 0.0});
+    t.number("max_deviation",
+             "without reference: allowed distance to the input, relative (0 = none)",
+             [](auto& o) -> auto& { return o.max_deviation; }, {.min = 0.0});
+    t.choice(
+        "normals",
+        "NORMAL streams: keep (seams, re-evaluated), recompute (rebuilt, hard above "
+        "normal_angle, TANGENT dropped), auto (recompute flat-shaded input as flat)",
+        [](auto& o) -> auto& { return o.normals; }, normal_handling_choices());
+    t.number("normal_angle",
+             "normals=recompute: hard-edge angle between face normals (degrees; 0 = flat)",
+             [](auto& o) -> auto& { return o.normal_angle; }, {0.0, 180.0});
+    t.integer("repair_rounds", "rounds of raising weights at flips and error violations",
+              [](auto& o) -> auto& { return o.repair_rounds; }, {0.0, 100.0});
+    t.boolean(
+        "polish",
+        "after the solve, vertices of the worst triangles move on their own to round them "
+        "(within the error bound)",
+        [](auto& o) -> auto& { return o.polish; });
+    t.number("polish_angle", "polish triangles with a smallest angle under this (degrees)",
+             [](auto& o) -> auto& { return o.polish_angle; },
+             {.min = 0.0, .max = 60.0, .min_exclusive = true});
+    t.number("polish_ratio", "polish triangles with a radius ratio under this [0, 1]",
+             [](auto& o) -> auto& { return o.polish_ratio; }, {0.0, 1.0});
+    return t;
+  }();
+  return table;
 }
 
 StageInfo improve_stage_info() {
-  const ImproveOptions d;
   StageInfo info;
   info.name = "improve";
   info.summary =
       "regular triangles by one global uniform-Laplacian solve, same connectivity, error bounded "
       "against the "
       "mesh before simplification";
-  info.options = {
-      spec("shape", OptionType::choice, "Laplacian targets keeping the shape",
-           std::string(d.shape == ShapeTargets::cotangent ? "cotangent"
-                       : d.shape == ShapeTargets::zero    ? "zero"
-                                                          : "uniform_normal"),
-           0, 0, false, {"uniform_normal", "cotangent", "zero"}),
-      spec("fidelity", OptionType::number, "weight pulling vertices to their input positions",
-           d.fidelity, 0.0),
-      spec("curve_fidelity", OptionType::number, "the same for vertices on creases, seams, borders",
-           d.curve_fidelity, 0.0, std::numeric_limits<double>::infinity(), true),
-      spec("barycenter", OptionType::number, "weight of face barycenter rows (0 = none)",
-           d.barycenter, 0.0),
-      spec("density", OptionType::number, "how much of the input's vertex density to keep [0, 1]",
-           d.density, 0.0, 1.0),
-      spec("feature_angle", OptionType::number, "crease detection angle (degrees, 0 = none)",
-           d.feature_angle, 0.0, 180.0),
-      spec("lock_border", OptionType::boolean, "pin boundaries and primitive borders",
-           d.lock_border),
-      spec("slide_curves", OptionType::boolean, "creases, seams, borders slide along themselves",
-           d.slide_curves),
-      spec("projection", OptionType::choice, "projection onto the reference",
-           std::string("project"), 0, 0, false, {"none", "project", "project_and_resolve"}),
-      spec("max_error_growth", OptionType::number,
-           "allowed growth of the distance to the reference (0 = no bound)", d.max_error_growth,
-           0.0),
-      spec("max_deviation", OptionType::number,
-           "without reference: allowed distance to the input, relative (0 = none)", d.max_deviation,
-           0.0),
-      spec("normals", OptionType::choice,
-           "NORMAL streams: keep (seams, re-evaluated), recompute (rebuilt, hard above "
-           "normal_angle, TANGENT dropped), auto (recompute flat-shaded input as flat)",
-           std::string("auto"), 0, 0, false, {"auto", "keep", "recompute"}),
-      spec("normal_angle", OptionType::number,
-           "normals=recompute: hard-edge angle between face normals (degrees; 0 = flat)",
-           d.normal_angle, 0.0, 180.0),
-      spec("repair_rounds", OptionType::integer,
-           "rounds of raising weights at flips and error violations",
-           static_cast<long long>(d.repair_rounds), 0.0, 100.0),
-      spec("polish", OptionType::boolean,
-           "after the solve, vertices of the worst triangles move on their own to round them "
-           "(within the error bound)",
-           d.polish),
-      spec("polish_angle", OptionType::number,
-           "polish triangles with a smallest angle under this (degrees)", d.polish_angle, 0.0, 60.0,
-           true),
-      spec("polish_ratio", OptionType::number,
-           "polish triangles with a radius ratio under this [0, 1]", d.polish_ratio, 0.0, 1.0),
-  };
+  info.options = improve_option_table().specs();
   info.create = [](const StageOptions& o) {
-    ImproveOptions s;
-    s.shape = shape_targets(text(o, "shape"));
-    s.fidelity = number(o, "fidelity");
-    s.curve_fidelity = number(o, "curve_fidelity");
-    s.barycenter = number(o, "barycenter");
-    s.density = number(o, "density");
-    s.feature_angle = number(o, "feature_angle");
-    s.lock_border = flag(o, "lock_border");
-    s.slide_curves = flag(o, "slide_curves");
-    s.projection = projection(text(o, "projection"));
-    const std::string normals = text(o, "normals");
-    s.normals = normals == "keep"        ? NormalHandling::keep
-                : normals == "recompute" ? NormalHandling::recompute
-                                         : NormalHandling::automatic;
-    s.normal_angle = number(o, "normal_angle");
-    s.max_error_growth = number(o, "max_error_growth");
-    s.max_deviation = number(o, "max_deviation");
-    s.repair_rounds = static_cast<int>(integer(o, "repair_rounds"));
-    s.polish = flag(o, "polish");
-    s.polish_angle = number(o, "polish_angle");
-    s.polish_ratio = number(o, "polish_ratio");
+    const ImproveOptions s = improve_option_table().from(o);
     validate(s);
     return std::make_unique<ImproveStage>(s);
   };
