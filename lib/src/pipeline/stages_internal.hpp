@@ -6,8 +6,6 @@
 
 #include <optional>
 #include <string>
-#include <utility>
-#include <vector>
 
 #include "fairmesh/algorithms/cage_fitting.hpp"
 #include "fairmesh/algorithms/denoise.hpp"
@@ -61,60 +59,5 @@ const OptionTable<SubdivideStageOptions>& subdivide_option_table();
 /// subdivision surface fits a target surface (stage_fit.cpp).
 StageInfo fit_stage_info();
 const OptionTable<FitStageOptions>& fit_option_table();
-
-// Spec builders of the adapters not on an option table yet (removed with the last one).
-inline OptionSpec choice_option(std::string name, std::string help, std::string def,
-                                std::vector<std::string> choices) {
-  OptionSpec s;
-  s.name = std::move(name);
-  s.type = OptionType::choice;
-  s.help = std::move(help);
-  s.default_value = std::move(def);
-  s.choices = std::move(choices);
-  return s;
-}
-
-inline OptionSpec number_option(std::string name, std::string help, double def, double min,
-                                double max, bool min_exclusive = false) {
-  OptionSpec s;
-  s.name = std::move(name);
-  s.type = OptionType::number;
-  s.help = std::move(help);
-  s.default_value = def;
-  s.min = min;
-  s.max = max;
-  s.min_exclusive = min_exclusive;
-  return s;
-}
-
-inline OptionSpec integer_option(std::string name, std::string help, long long def, double min,
-                                 double max) {
-  OptionSpec s;
-  s.name = std::move(name);
-  s.type = OptionType::integer;
-  s.help = std::move(help);
-  s.default_value = def;
-  s.min = min;
-  s.max = max;
-  return s;
-}
-
-inline OptionSpec bool_option(std::string name, std::string help, bool def) {
-  OptionSpec s;
-  s.name = std::move(name);
-  s.type = OptionType::boolean;
-  s.help = std::move(help);
-  s.default_value = def;
-  return s;
-}
-
-inline OptionSpec text_option(std::string name, std::string help, std::string def) {
-  OptionSpec s;
-  s.name = std::move(name);
-  s.type = OptionType::text;
-  s.help = std::move(help);
-  s.default_value = std::move(def);
-  return s;
-}
 
 }  // namespace fairmesh::detail

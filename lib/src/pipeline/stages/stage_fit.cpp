@@ -12,9 +12,10 @@
 
 #include "algorithms/subdivision/cage_fitting_internal.hpp"
 #include "fairmesh/algorithms/cage_fitting.hpp"
+#include "fairmesh/algorithms/subdivision_scene.hpp"
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/io/io.hpp"
-#include "fairmesh/algorithms/subdivision_scene.hpp"
+#include "pipeline/stages/stage_choices.hpp"
 #include "pipeline/stages_internal.hpp"
 
 namespace fairmesh::detail {
@@ -98,24 +99,18 @@ std::string join(const std::vector<double>& v) {
 
 class FitStage : public Stage {
  public:
-  struct Settings {
-    std::shared_ptr<const TargetSurface> target;  // null: the pipeline's reference
-    std::optional<SubdivisionScheme> scheme;
-    SubdivisionOptions refinement;
-    CageFitOptions fit;
-    int surface_levels = 1;
-    bool output_surface = false;
-  };
-  explicit FitStage(Settings s) : s_(std::move(s)) {}
+  /// `target`: the surface of s.target, read; null: the pipeline's reference.
+  FitStage(FitStageOptions s, std::shared_ptr<const TargetSurface> target)
+      : s_(std::move(s)), target_(std::move(target)) {}
   [[nodiscard]] std::string name() const override { return "fit"; }
   [[nodiscard]] bool changes_connectivity() const override { return s_.output_surface; }
-  [[nodiscard]] bool needs_reference() const override { return !s_.target; }
+  [[nodiscard]] bool needs_reference() const override { return !target_; }
 
   StageReport run(Mesh& mesh, const StageContext& context) const override {
     static const Progress no_progress;
     const Progress& progress = context.progress ? *context.progress : no_progress;
     const std::string who = mesh_label(mesh);
-    std::shared_ptr<const TargetSurface> target = s_.target;
+    std::shared_ptr<const TargetSurface> target = target_;
     if (!target) {
       if (!context.reference)
         throw InvalidArgument(
@@ -127,7 +122,7 @@ class FitStage : public Stage {
       target = std::move(t);
     }
     if (target->F.rows() == 0) throw InputError(who + ": the fit target has no surface faces");
-    if (!s_.target && !target->V.allFinite())
+    if (!target_ && !target->V.allFinite())
       throw InputError(who +
                        ": the fit target (the mesh before the last connectivity change) "
                        "has a non-finite vertex position");
@@ -219,7 +214,7 @@ class FitStage : public Stage {
     rep.note("target_max_per_step", join(fr.target_max_distance));
     rep.note("objective_per_step", join(fr.objective));
     rep.note("solver", to_string(fr.precompute.backend));
-    rep.warnings = s_.target ? s_.target->warnings : std::vector<std::string>{};
+    rep.warnings = target_ ? target_->warnings : std::vector<std::string>{};
     rep.warnings.insert(rep.warnings.end(), mc.warnings.begin(), mc.warnings.end());
     rep.warnings.insert(rep.warnings.end(), r.warnings.begin(), r.warnings.end());
     rep.warnings.insert(rep.warnings.end(), fr.warnings.begin(), fr.warnings.end());
@@ -237,10 +232,97 @@ class FitStage : public Stage {
   }
 
  private:
-  Settings s_;
+  FitStageOptions s_;
+  std::shared_ptr<const TargetSurface> target_;
 };
 
+// The surface of the target file: every surface mesh of it, in its own coordinates.
+std::shared_ptr<const TargetSurface> read_target(const std::string& path) {
+  const Scene scene = read_scene(path);
+  auto t = std::make_shared<TargetSurface>();
+  for (const Mesh& m : scene.meshes) append_surface(m, *t);
+  t->warnings = scene.warnings;
+  if (t->F.rows() == 0) throw InputError(path + ": has no surface faces to fit to");
+  if (target_area(t->V, t->F) <= 0.0)
+    throw InputError(path + ": the fit target has zero area (degenerate triangles only)");
+  return t;
+}
+
 }  // namespace
+
+const OptionTable<FitStageOptions>& fit_option_table() {
+  static const OptionTable<FitStageOptions> table = [] {
+    OptionTable<FitStageOptions> t("fit");
+    t.text(
+        "target",
+        "mesh file to fit to (its surface meshes, in their own coordinates); empty: the mesh "
+        "before the pipeline's last connectivity-changing stage",
+        [](auto& o) -> auto& { return o.target; });
+    t.integer("levels", "subdivision levels of the fitted surface",
+              [](auto& o) -> auto& { return o.refinement.levels; }, {1.0, 6.0});
+    t.stage_default("levels", 3LL,
+                    "stage default differs from the library default because fit has always "
+                    "fitted level 3 (docs/subdivision.md): its fine surface is matched against "
+                    "a dense target, and level 3 has about 4x the fine vertices of "
+                    "SubdivisionOptions::levels = 2");
+    t.optional_choice(
+        "scheme", "subdivision scheme (auto: loop for all-triangle cages, else catmark)",
+        [](auto& o) -> auto& { return o.scheme; }, "auto", subdivision_scheme_choices());
+    t.choice(
+        "boundary", "boundary interpolation",
+        [](auto& o) -> auto& { return o.refinement.boundary; }, boundary_interpolation_choices());
+    t.choice(
+        "surface", "which surface is fitted: the limit surface or the level-K points",
+        [](auto& o) -> auto& { return o.fit.fit_limit; },
+        Choices<bool>{{"limit", true}, {"refined", false}});
+    t.number("smoothness",
+             "weight of the cage Laplacian rows against the data rows (larger: smoother cage, "
+             "looser fit)",
+             [](auto& o) -> auto& { return o.fit.smoothness; },
+             {.min = 0.0, .max = 1e6, .min_exclusive = true});
+    t.boolean(
+        "keep_shape", "regularise towards the input cage's shape instead of a smooth cage",
+        [](auto& o) -> auto& { return o.fit.keep_cage_shape; });
+    t.integer("iterations", "closest-point / solve alternations (at most)",
+              [](auto& o) -> auto& { return o.fit.iterations; }, {1.0, 1000.0});
+    t.number("tolerance",
+             "stop when the cage moves less than this fraction of the target's diagonal",
+             [](auto& o) -> auto& { return o.fit.tolerance; }, {0.0, 1.0});
+    // no limit (infinity in CageFitOptions) is 0 here
+    t.custom(
+        option_spec("max_distance", OptionType::number,
+                    "ignore closest points farther than this fraction of the target's "
+                    "diagonal (0: no limit)",
+                    {0.0, 10.0}),
+        [](const FitStageOptions& o) -> OptionValue {
+          return std::isinf(o.fit.max_distance) ? 0.0 : o.fit.max_distance;
+        },
+        [](FitStageOptions& o, const OptionValue& v) {
+          const double d = std::get<double>(v);
+          o.fit.max_distance = d > 0.0 ? d : std::numeric_limits<double>::infinity();
+        });
+    t.boolean(
+        "two_sided",
+        "also pull the surface to the target points it does not reach (target -> fit "
+        "rows); false: fit -> target only",
+        [](auto& o) -> auto& { return o.fit.two_sided; });
+    t.number("target_weight",
+             "two-sided: weight of the target -> fit distances against the fit -> target ones "
+             "(1: equal)",
+             [](auto& o) -> auto& { return o.fit.target_weight; },
+             {.min = 0.0, .max = 1e6, .min_exclusive = true});
+    t.integer("surface_levels",
+              "limit fits: the target's points are measured against (and pulled to) the "
+              "triangles of this many levels more than `levels` (finer chords)",
+              [](auto& o) -> auto& { return o.surface_levels; }, {0.0, 3.0});
+    t.choice(
+        "output", "write the fitted cage, or its subdivision surface",
+        [](auto& o) -> auto& { return o.output_surface; },
+        Choices<bool>{{"cage", false}, {"surface", true}});
+    return t;
+  }();
+  return table;
+}
 
 StageInfo fit_stage_info() {
   StageInfo info;
@@ -249,78 +331,15 @@ StageInfo fit_stage_info() {
       "treat each mesh as a subdivision cage and move its vertices so that its subdivision "
       "surface fits a target surface (closest points alternated with one factored "
       "least-squares solve)";
-  info.options = {
-      text_option("target",
-                  "mesh file to fit to (its surface meshes, in their own coordinates); empty: the "
-                  "mesh before the pipeline's last connectivity-changing stage",
-                  ""),
-      integer_option("levels", "subdivision levels of the fitted surface", 3, 1, 6),
-      choice_option("scheme",
-                    "subdivision scheme (auto: loop for all-triangle cages, else catmark)", "auto",
-                    {"auto", "loop", "catmark", "bilinear"}),
-      choice_option("boundary", "boundary interpolation", "edge-and-corner",
-                    {"none", "edge-only", "edge-and-corner"}),
-      choice_option("surface", "which surface is fitted: the limit surface or the level-K points",
-                    "limit", {"limit", "refined"}),
-      number_option("smoothness",
-                    "weight of the cage Laplacian rows against the data rows (larger: smoother "
-                    "cage, looser fit)",
-                    0.05, 0.0, 1e6, true),
-      bool_option("keep_shape",
-                  "regularise towards the input cage's shape instead of a smooth cage", false),
-      integer_option("iterations", "closest-point / solve alternations (at most)", 20, 1, 1000),
-      number_option("tolerance",
-                    "stop when the cage moves less than this fraction of the target's diagonal",
-                    1e-7, 0.0, 1.0),
-      number_option("max_distance",
-                    "ignore closest points farther than this fraction of the target's diagonal "
-                    "(0: no limit)",
-                    0.0, 0.0, 10.0),
-      bool_option("two_sided",
-                  "also pull the surface to the target points it does not reach (target -> fit "
-                  "rows); false: fit -> target only",
-                  true),
-      number_option("target_weight",
-                    "two-sided: weight of the target -> fit distances against the fit -> target "
-                    "ones (1: equal)",
-                    1.0, 0.0, 1e6, true),
-      integer_option("surface_levels",
-                     "limit fits: the target's points are measured against (and pulled to) the "
-                     "triangles of this many levels more than `levels` (finer chords)",
-                     1, 0, 3),
-      choice_option("output", "write the fitted cage, or its subdivision surface", "cage",
-                    {"cage", "surface"}),
-  };
+  info.options = fit_option_table().specs();
   info.create = [](const StageOptions& o) {
-    FitStage::Settings s;
-    const std::string& path = option_string(o, "target");
-    if (!path.empty()) {
-      const Scene scene = read_scene(path);
-      auto t = std::make_shared<TargetSurface>();
-      for (const Mesh& m : scene.meshes) append_surface(m, *t);
-      t->warnings = scene.warnings;
-      if (t->F.rows() == 0) throw InputError(path + ": has no surface faces to fit to");
-      if (target_area(t->V, t->F) <= 0.0)
-        throw InputError(path + ": the fit target has zero area (degenerate triangles only)");
-      s.target = std::move(t);
-    }
-    s.refinement.levels = static_cast<int>(option_integer(o, "levels"));
-    const std::string& scheme = option_string(o, "scheme");
-    if (scheme != "auto") s.scheme = parse_subdivision_scheme(scheme);
-    s.refinement.boundary = parse_boundary_interpolation(option_string(o, "boundary"));
+    FitStageOptions s = fit_option_table().from(o);
+    // fit has no fvar option: the UVs of a written surface (output=surface) interpolate as
+    // corners-plus1
     s.refinement.face_varying = FVarInterpolation::corners_plus1;
-    s.fit.fit_limit = option_string(o, "surface") == "limit";
-    s.fit.smoothness = option_number(o, "smoothness");
-    s.fit.keep_cage_shape = option_bool(o, "keep_shape");
-    s.fit.iterations = static_cast<int>(option_integer(o, "iterations"));
-    s.fit.tolerance = option_number(o, "tolerance");
-    s.fit.two_sided = option_bool(o, "two_sided");
-    s.surface_levels = static_cast<int>(option_integer(o, "surface_levels"));
-    s.fit.target_weight = option_number(o, "target_weight");
-    const double md = option_number(o, "max_distance");
-    s.fit.max_distance = md > 0.0 ? md : std::numeric_limits<double>::infinity();
-    s.output_surface = option_string(o, "output") == "surface";
-    return std::make_unique<FitStage>(std::move(s));
+    std::shared_ptr<const TargetSurface> target =
+        s.target.empty() ? nullptr : read_target(s.target);
+    return std::make_unique<FitStage>(std::move(s), std::move(target));
   };
   return info;
 }

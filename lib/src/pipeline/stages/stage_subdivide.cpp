@@ -1,8 +1,12 @@
 // The "subdivide" pipeline stage: validated options -> subdivide_mesh().
 
+#include <cmath>
 #include <limits>
+#include <memory>
+#include <utility>
 
 #include "fairmesh/algorithms/subdivision_scene.hpp"
+#include "pipeline/stages/stage_choices.hpp"
 #include "pipeline/stages_internal.hpp"
 
 namespace fairmesh::detail {
@@ -107,7 +111,129 @@ class SubdivideStage : public Stage {
   bool read_creases_ = true;
 };
 
+// Subdivide-only choices.
+const Choices<SubdivisionPositions>& position_choices() {
+  static const Choices<SubdivisionPositions> c{{"limit", SubdivisionPositions::limit},
+                                               {"refined", SubdivisionPositions::refined},
+                                               {"interpolate", SubdivisionPositions::interpolate},
+                                               {"approximate", SubdivisionPositions::approximate}};
+  return c;
+}
+const Choices<FVarInterpolation>& fvar_choices() {
+  static const Choices<FVarInterpolation> c{{"none", FVarInterpolation::none},
+                                            {"corners-only", FVarInterpolation::corners_only},
+                                            {"corners-plus1", FVarInterpolation::corners_plus1},
+                                            {"corners-plus2", FVarInterpolation::corners_plus2},
+                                            {"boundaries", FVarInterpolation::boundaries},
+                                            {"all", FVarInterpolation::all}};
+  return c;
+}
+
+// levels .. max_faces: how the cage is refined.
+void bind_refinement(OptionTable<SubdivideStageOptions>& t) {
+  t.integer("levels", "uniform refinement levels (each multiplies the faces by 4)",
+            [](auto& o) -> auto& { return o.mesh.refinement.levels; }, {0.0, 8.0});
+  t.optional_choice(
+      "scheme", "subdivision scheme (auto: loop for all-triangle meshes, catmark otherwise)",
+      [](auto& o) -> auto& { return o.mesh.scheme; }, "auto", subdivision_scheme_choices());
+  t.choice(
+      "mode",
+      "where the fine positions come from: OpenSubdiv's limit or refined surface, or a "
+      "global fair solve through (interpolate) or near (approximate) the cage",
+      [](auto& o) -> auto& { return o.mesh.positions; }, position_choices());
+  t.choice(
+      "boundary", "boundary interpolation",
+      [](auto& o) -> auto& { return o.mesh.refinement.boundary; },
+      boundary_interpolation_choices());
+  t.choice(
+      "fvar", "face-varying (UV) interpolation",
+      [](auto& o) -> auto& { return o.mesh.refinement.face_varying; }, fvar_choices());
+  t.choice(
+      "crease_method", "decay of semi-sharp creases",
+      [](auto& o) -> auto& { return o.mesh.refinement.crease_method; },
+      Choices<CreaseMethod>{{"uniform", CreaseMethod::uniform},
+                            {"chaikin", CreaseMethod::chaikin}});
+  t.custom(
+      option_spec("smooth_triangles", OptionType::boolean,
+                  "catmark: smooth-triangle weights on triangle faces"),
+      [](const SubdivideStageOptions& o) -> OptionValue {
+        return o.mesh.refinement.triangle_subdivision == TriangleSubdivision::smooth;
+      },
+      [](SubdivideStageOptions& o, const OptionValue& v) {
+        o.mesh.refinement.triangle_subdivision =
+            std::get<bool>(v) ? TriangleSubdivision::smooth : TriangleSubdivision::catmark;
+      });
+  t.boolean(
+      "creases", "read crease tags (glTF mesh.extras.fairmesh_creases, OBJ t crease/corner)",
+      [](auto& o) -> auto& { return o.read_creases; });
+  t.boolean(
+      "weld", "merge bit-identical positions into one cage vertex (seams stay closed)",
+      [](auto& o) -> auto& { return o.mesh.cage.weld; });
+  t.integer("max_faces", "refuse refinements beyond this many fine faces per mesh",
+            [](auto& o) -> auto& { return o.mesh.refinement.max_fine_faces; }, {1.0, 1e12});
+}
+
+// weights .. fairness: the global solve of interpolate / approximate.
+void bind_fair_solve(OptionTable<SubdivideStageOptions>& t) {
+  t.choice(
+      "weights", "fairness=position: Laplacian weights",
+      [](auto& o) -> auto& { return o.mesh.fair.weights; }, laplacian_weight_choices());
+  t.choice(
+      "pins", "interpolate: the cage vertices are exact (hard) or weighted (soft) constraints",
+      [](auto& o) -> auto& { return o.mesh.fair.hard_pins; },
+      Choices<bool>{{"hard", true}, {"soft", false}});
+  t.number("control_weight",
+           "weight of soft control-vertex rows (pins=soft: 0 means 10; approximate: extra pull "
+           "towards the cage vertices)",
+           [](auto& o) -> auto& { return o.mesh.fair.control_weight; }, {0.0, 1e6});
+  t.number("barycenter_weight", "approximate: weight of the cage face barycenter rows",
+           [](auto& o) -> auto& { return o.mesh.fair.barycenter_weight; }, {0.0, 1e6});
+  t.number("reference_weight", "interpolate/approximate: pull towards the limit surface (0: none)",
+           [](auto& o) -> auto& { return o.mesh.fair.reference_weight; }, {0.0, 1e6});
+  // off: no sharpness makes a feature line, and the boundary is none either
+  t.custom(
+      option_spec("feature_curves", OptionType::boolean,
+                  "interpolate/approximate: solve sharp creases and the boundary first as "
+                  "curves"),
+      [](const SubdivideStageOptions& o) -> OptionValue {
+        return !std::isinf(o.mesh.fair.feature_sharpness) || o.mesh.fair.boundary_features;
+      },
+      [](SubdivideStageOptions& o, const OptionValue& v) {
+        const FairSubdivisionOptions d;
+        const bool on = std::get<bool>(v);
+        o.mesh.fair.feature_sharpness =
+            on ? d.feature_sharpness : std::numeric_limits<double>::infinity();
+        o.mesh.fair.boundary_features = on && d.boundary_features;
+      });
+  t.boolean(
+      "triangulate", "write triangles (false keeps the fine quads, for OBJ/PLY/OFF)",
+      [](auto& o) -> auto& { return o.mesh.triangulate; });
+  t.choice(
+      "fairness",
+      "interpolate/approximate: what the solve makes fair: the displacement from the limit "
+      "surface (thin plate, cotangent, area-weighted) or the positions (umbrella with "
+      "`weights`)",
+      [](auto& o) -> auto& { return o.mesh.fair.fairness; },
+      Choices<FairnessOperator>{{"displacement", FairnessOperator::displacement},
+                                {"position", FairnessOperator::position}});
+  // soft pins need a weight: 0 (the default) means 10
+  t.finish([](SubdivideStageOptions& o, const StageOptions&) {
+    if (!o.mesh.fair.hard_pins && o.mesh.fair.control_weight == 0.0)
+      o.mesh.fair.control_weight = 10.0;
+  });
+}
+
 }  // namespace
+
+const OptionTable<SubdivideStageOptions>& subdivide_option_table() {
+  static const OptionTable<SubdivideStageOptions> table = [] {
+    OptionTable<SubdivideStageOptions> t("subdivide");
+    bind_refinement(t);
+    bind_fair_solve(t);
+    return t;
+  }();
+  return table;
+}
 
 StageInfo subdivide_stage_info() {
   StageInfo info;
@@ -116,90 +242,10 @@ StageInfo subdivide_stage_info() {
       "refine every mesh as a subdivision cage (OpenSubdiv); positions from the limit or "
       "refined surface, or from a global fair solve through (interpolate) or near "
       "(approximate) the cage";
-  info.options = {
-      integer_option("levels", "uniform refinement levels (each multiplies the faces by 4)", 2, 0,
-                     8),
-      choice_option("scheme",
-                    "subdivision scheme (auto: loop for all-triangle meshes, catmark otherwise)",
-                    "auto", {"auto", "loop", "catmark", "bilinear"}),
-      choice_option("mode",
-                    "where the fine positions come from: OpenSubdiv's limit or refined surface, "
-                    "or a global fair solve through (interpolate) or near (approximate) the cage",
-                    "limit", {"limit", "refined", "interpolate", "approximate"}),
-      choice_option("boundary", "boundary interpolation", "edge-and-corner",
-                    {"none", "edge-only", "edge-and-corner"}),
-      choice_option(
-          "fvar", "face-varying (UV) interpolation", "corners-plus1",
-          {"none", "corners-only", "corners-plus1", "corners-plus2", "boundaries", "all"}),
-      choice_option("crease_method", "decay of semi-sharp creases", "uniform",
-                    {"uniform", "chaikin"}),
-      bool_option("smooth_triangles", "catmark: smooth-triangle weights on triangle faces", false),
-      bool_option("creases",
-                  "read crease tags (glTF mesh.extras.fairmesh_creases, OBJ t crease/corner)",
-                  true),
-      bool_option("weld", "merge bit-identical positions into one cage vertex (seams stay closed)",
-                  true),
-      integer_option("max_faces", "refuse refinements beyond this many fine faces per mesh",
-                     67108864, 1, 1e12),
-      choice_option("weights", "fairness=position: Laplacian weights", "uniform",
-                    {"uniform", "cotangent", "inverse_distance", "mean_value"}),
-      choice_option(
-          "pins", "interpolate: the cage vertices are exact (hard) or weighted (soft) constraints",
-          "hard", {"hard", "soft"}),
-      number_option("control_weight",
-                    "weight of soft control-vertex rows (pins=soft: 0 means 10; approximate: "
-                    "extra pull towards the cage vertices)",
-                    0.0, 0.0, 1e6),
-      number_option("barycenter_weight", "approximate: weight of the cage face barycenter rows",
-                    1.0, 0.0, 1e6),
-      number_option("reference_weight",
-                    "interpolate/approximate: pull towards the limit surface (0: none)", 0.0, 0.0,
-                    1e6),
-      bool_option("feature_curves",
-                  "interpolate/approximate: solve sharp creases and the boundary first as curves",
-                  true),
-      bool_option("triangulate", "write triangles (false keeps the fine quads, for OBJ/PLY/OFF)",
-                  true),
-      choice_option("fairness",
-                    "interpolate/approximate: what the solve makes fair: the displacement from "
-                    "the limit surface (thin plate, cotangent, area-weighted) or the positions "
-                    "(umbrella with `weights`)",
-                    "displacement", {"displacement", "position"}),
-  };
+  info.options = subdivide_option_table().specs();
   info.create = [](const StageOptions& o) {
-    SubdivideMeshOptions s;
-    s.refinement.levels = static_cast<int>(option_integer(o, "levels"));
-    const std::string& scheme = option_string(o, "scheme");
-    if (scheme != "auto") s.scheme = parse_subdivision_scheme(scheme);
-    s.positions = parse_subdivision_positions(option_string(o, "mode"));
-    s.refinement.boundary = parse_boundary_interpolation(option_string(o, "boundary"));
-    s.refinement.face_varying = parse_fvar_interpolation(option_string(o, "fvar"));
-    s.refinement.crease_method = option_string(o, "crease_method") == "chaikin"
-                                     ? CreaseMethod::chaikin
-                                     : CreaseMethod::uniform;
-    const std::string& w = option_string(o, "weights");
-    s.fair.weights = w == "cotangent"          ? LaplacianWeights::cotangent
-                     : w == "inverse_distance" ? LaplacianWeights::inverse_distance
-                     : w == "mean_value"       ? LaplacianWeights::mean_value
-                                               : LaplacianWeights::uniform;
-    s.fair.fairness = option_string(o, "fairness") == "position" ? FairnessOperator::position
-                                                                 : FairnessOperator::displacement;
-    s.fair.barycenter_weight = option_number(o, "barycenter_weight");
-    s.fair.reference_weight = option_number(o, "reference_weight");
-    s.fair.hard_pins = option_string(o, "pins") == "hard";
-    const double cw = option_number(o, "control_weight");
-    s.fair.control_weight = !s.fair.hard_pins && cw == 0.0 ? 10.0 : cw;
-    if (!option_bool(o, "feature_curves")) {
-      s.fair.feature_sharpness = std::numeric_limits<double>::infinity();
-      s.fair.boundary_features = false;
-    }
-    s.refinement.triangle_subdivision = option_bool(o, "smooth_triangles")
-                                            ? TriangleSubdivision::smooth
-                                            : TriangleSubdivision::catmark;
-    s.refinement.max_fine_faces = static_cast<std::size_t>(option_integer(o, "max_faces"));
-    s.cage.weld = option_bool(o, "weld");
-    s.triangulate = option_bool(o, "triangulate");
-    return std::make_unique<SubdivideStage>(std::move(s), option_bool(o, "creases"));
+    SubdivideStageOptions s = subdivide_option_table().from(o);
+    return std::make_unique<SubdivideStage>(std::move(s.mesh), s.read_creases);
   };
   return info;
 }
