@@ -27,6 +27,7 @@ add_executable(fairmesh_tests
   geometry/test_metrics.cpp
   io/test_gltf_io.cpp
   io/test_io_meshfile.cpp
+  pipeline/test_option_tables.cpp
   pipeline/test_pipeline.cpp
   pipeline/test_stages_all.cpp
   scene/test_scene.cpp
@@ -148,7 +149,9 @@ if(TARGET fairmesh_c)
   fairmesh_target_options(test_c_api_stages)
   target_link_libraries(test_c_api_stages PRIVATE fairmesh_test_main fairmesh::fairmesh_c
     fairmesh::fairmesh fairmesh::eval doctest::doctest)
-  target_include_directories(test_c_api_stages PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  # lib/src: the stages' option tables the typed C defaults are checked against
+  target_include_directories(test_c_api_stages PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+    ${PROJECT_SOURCE_DIR}/lib/src)
   target_compile_definitions(test_c_api_stages PRIVATE
     FAIRMESH_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp")
   doctest_discover_tests(test_c_api_stages TEST_PREFIX "c_api_cpp.")

@@ -18,12 +18,13 @@
 
 #include "fairmesh/algorithms/cage_fitting.hpp"
 #include "fairmesh/algorithms/denoise.hpp"
-#include "fairmesh/fairmesh.h"
 #include "fairmesh/algorithms/improve.hpp"
-#include "fairmesh/pipeline/pipeline.hpp"
 #include "fairmesh/algorithms/simplify.hpp"
 #include "fairmesh/algorithms/subdivision_scene.hpp"
+#include "fairmesh/fairmesh.h"
+#include "fairmesh/pipeline/pipeline.hpp"
 #include "mesh_fixtures.hpp"
+#include "pipeline/stages_internal.hpp"
 
 using namespace fairmesh;
 namespace fs = std::filesystem;
@@ -247,3 +248,150 @@ TEST_CASE("c api: typed option defaults are the C++ defaults") {
   CHECK(f.max_distance == 0.0);  // 0 = no limit (C++: infinity)
   CHECK(std::isinf(fc.max_distance));
 }
+
+namespace {
+
+// The table's default of one option (its spec's, stage defaults included).
+template <class Options>
+OptionValue table_default(const detail::OptionTable<Options>& t, const std::string& name) {
+  for (const OptionSpec& s : t.specs())
+    if (s.name == name) return s.default_value;
+  FAIL("stage " << t.stage() << " has no option '" << name << "'");
+  return {};
+}
+
+// The option's choice that C constant `value` stands for (C constants follow the choices).
+template <class Options>
+std::string table_choice(const detail::OptionTable<Options>& t, const std::string& name,
+                         std::int32_t value) {
+  for (const OptionSpec& s : t.specs())
+    if (s.name == name) {
+      REQUIRE(value >= 0);
+      REQUIRE(static_cast<std::size_t>(value) < s.choices.size());
+      return s.choices[static_cast<std::size_t>(value)];
+    }
+  FAIL("stage " << t.stage() << " has no option '" << name << "'");
+  return {};
+}
+
+}  // namespace
+
+// Every member of the typed C options structs (hand-written for ABI stability) starts at the
+// default of the option table of its stage; the one option without a C member is listed.
+#define FM_NUMBER(t, c, m) CHECK(OptionValue(c.m) == table_default(t, #m))
+#define FM_INTEGER(t, c, m) CHECK(OptionValue(static_cast<long long>(c.m)) == table_default(t, #m))
+#define FM_BOOL(t, c, m) CHECK(OptionValue(c.m != 0) == table_default(t, #m))
+#define FM_CHOICE(t, c, m) CHECK(OptionValue(table_choice(t, #m, c.m)) == table_default(t, #m))
+
+TEST_CASE("c api: typed option defaults are the option tables' defaults") {
+  fm_denoise_options d;
+  fm_denoise_options_default(&d);
+  const auto& dt = detail::denoise_option_table();
+  CHECK(dt.specs().size() == 13);
+  FM_NUMBER(dt, d, strength);
+  FM_NUMBER(dt, d, lambda);
+  FM_NUMBER(dt, d, mu);
+  FM_NUMBER(dt, d, crease_weight);
+  FM_CHOICE(dt, d, features);
+  FM_NUMBER(dt, d, feature_angle);
+  FM_CHOICE(dt, d, normal_guided);
+  FM_INTEGER(dt, d, normal_guided_iterations);
+  FM_CHOICE(dt, d, boundary);
+  FM_CHOICE(dt, d, weights);
+  FM_BOOL(dt, d, preserve_volume);
+  FM_BOOL(dt, d, pin_corners);
+  FM_BOOL(dt, d, adaptive_lambda);
+
+  fm_simplify_options s;
+  fm_simplify_options_default(&s);
+  const auto& st = detail::simplify_option_table();
+  CHECK(st.specs().size() == 19);
+  FM_NUMBER(st, s, ratio);
+  FM_INTEGER(st, s, faces);
+  FM_NUMBER(st, s, max_error);
+  FM_BOOL(st, s, lock_border);
+  FM_BOOL(st, s, preserve_seams);
+  FM_NUMBER(st, s, max_normal_deviation);
+  FM_NUMBER(st, s, min_angle);
+  FM_INTEGER(st, s, max_valence);
+  FM_NUMBER(st, s, flip_angle);
+  FM_NUMBER(st, s, flip_tolerance);
+  FM_NUMBER(st, s, flip_error_growth);
+  FM_BOOL(st, s, crease_refine);
+  FM_NUMBER(st, s, crease_angle);
+  FM_NUMBER(st, s, crease_aspect);
+  FM_CHOICE(st, s, normals);
+  FM_NUMBER(st, s, normal_angle);
+  FM_INTEGER(st, s, remesh_iterations);
+  FM_NUMBER(st, s, remesh_error_growth);
+  FM_BOOL(st, s, measure_error);
+
+  fm_improve_options i;
+  fm_improve_options_default(&i);
+  const auto& it = detail::improve_option_table();
+  CHECK(it.specs().size() == 17);
+  FM_CHOICE(it, i, shape);
+  FM_NUMBER(it, i, fidelity);
+  FM_NUMBER(it, i, curve_fidelity);
+  FM_NUMBER(it, i, barycenter);
+  FM_NUMBER(it, i, density);
+  FM_NUMBER(it, i, feature_angle);
+  FM_BOOL(it, i, lock_border);
+  FM_BOOL(it, i, slide_curves);
+  FM_CHOICE(it, i, projection);
+  FM_NUMBER(it, i, max_error_growth);
+  FM_NUMBER(it, i, max_deviation);
+  FM_INTEGER(it, i, repair_rounds);
+  FM_CHOICE(it, i, normals);
+  FM_NUMBER(it, i, normal_angle);
+  FM_BOOL(it, i, polish);
+  FM_NUMBER(it, i, polish_angle);
+  FM_NUMBER(it, i, polish_ratio);
+
+  fm_subdivide_options sd;
+  fm_subdivide_options_default(&sd);
+  const auto& sdt = detail::subdivide_option_table();
+  CHECK(sdt.specs().size() == 18);  // `creases` has no C member
+  FM_INTEGER(sdt, sd, levels);
+  FM_CHOICE(sdt, sd, scheme);
+  FM_CHOICE(sdt, sd, mode);
+  FM_CHOICE(sdt, sd, boundary);
+  FM_CHOICE(sdt, sd, fvar);
+  FM_CHOICE(sdt, sd, crease_method);
+  FM_BOOL(sdt, sd, smooth_triangles);
+  FM_BOOL(sdt, sd, weld);
+  FM_INTEGER(sdt, sd, max_faces);
+  FM_CHOICE(sdt, sd, weights);
+  FM_CHOICE(sdt, sd, pins);
+  FM_NUMBER(sdt, sd, control_weight);
+  FM_NUMBER(sdt, sd, barycenter_weight);
+  FM_NUMBER(sdt, sd, reference_weight);
+  FM_BOOL(sdt, sd, feature_curves);
+  FM_BOOL(sdt, sd, triangulate);
+  FM_CHOICE(sdt, sd, fairness);
+
+  fm_fit_options f;
+  fm_fit_options_default(&f);
+  const auto& ft = detail::fit_option_table();
+  CHECK(ft.specs().size() == 14);
+  CHECK(f.target_file == nullptr);  // NULL: the option's "" (no file)
+  CHECK(table_default(ft, "target") == OptionValue(std::string()));
+  FM_INTEGER(ft, f, levels);  // the stage's own default, 3
+  FM_CHOICE(ft, f, scheme);
+  FM_CHOICE(ft, f, boundary);
+  FM_CHOICE(ft, f, surface);
+  FM_NUMBER(ft, f, smoothness);
+  FM_BOOL(ft, f, keep_shape);
+  FM_INTEGER(ft, f, iterations);
+  FM_NUMBER(ft, f, tolerance);
+  FM_NUMBER(ft, f, max_distance);
+  FM_CHOICE(ft, f, output);
+  FM_BOOL(ft, f, two_sided);
+  FM_NUMBER(ft, f, target_weight);
+  FM_INTEGER(ft, f, surface_levels);
+}
+
+#undef FM_NUMBER
+#undef FM_INTEGER
+#undef FM_BOOL
+#undef FM_CHOICE
