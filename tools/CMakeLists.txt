@@ -16,6 +16,7 @@ add_executable(fairmesh_cli
   fairmesh/common.cpp
   fairmesh/progress_display.cpp
   fairmesh/stage_command.cpp
+  fairmesh/stage_flags.cpp
 )
 set_target_properties(fairmesh_cli PROPERTIES OUTPUT_NAME fairmesh)
 fairmesh_target_options(fairmesh_cli)

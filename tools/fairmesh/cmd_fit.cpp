@@ -4,11 +4,13 @@
 
 #include <CLI/CLI.hpp>
 #include <cmath>
+#include <memory>
 #include <sstream>
 
 #include "commands.hpp"
 #include "fairmesh/core/error.hpp"
 #include "stage_command.hpp"
+#include "stage_flags.hpp"
 
 namespace fairmesh::cli {
 
@@ -17,19 +19,7 @@ namespace {
 struct FitArgs {
   StageCommand command;  ///< CAGE (the input), OUT and the shared options
   std::string target;
-  int levels = 3;
-  std::string scheme = "auto";
-  std::string boundary = "edge-and-corner";
-  std::string surface = "limit";
-  double smoothness = 0.05;
-  bool keep_shape = false;
-  int iterations = 20;
-  double tolerance = 1e-7;
-  double max_distance = 0.0;
-  bool one_sided = false;
-  double target_weight = 1.0;
-  int surface_levels = 1;
-  std::string output = "cage";
+  StageFlags options;  ///< the stage's options (only those given)
 };
 
 std::string number(double v, int precision = 4) {
@@ -51,21 +41,9 @@ int run(const FitArgs& a, const GlobalFlags& flags) {
   if (a.target.empty()) throw InvalidArgument("fit: TARGET must name a mesh file");
   StageCommand c = a.command;
   c.name = "fit";
-  add_step(c, "fit",
-           {{"target", a.target},
-            {"levels", static_cast<long long>(a.levels)},
-            {"scheme", a.scheme},
-            {"boundary", a.boundary},
-            {"surface", a.surface},
-            {"smoothness", a.smoothness},
-            {"keep_shape", a.keep_shape},
-            {"iterations", static_cast<long long>(a.iterations)},
-            {"tolerance", a.tolerance},
-            {"max_distance", a.max_distance},
-            {"two_sided", !a.one_sided},
-            {"target_weight", a.target_weight},
-            {"surface_levels", static_cast<long long>(a.surface_levels)},
-            {"output", a.output}});
+  StageOptions given = a.options.given();
+  given["target"] = a.target;
+  add_step(c, "fit", given);
   c.summary = [](const MeshReport& m, const StageReport& r) {
     const double diag = report_metric(r, "target_diagonal");
     const std::vector<double> rms = split(report_note(r, "rms_per_step"));
@@ -126,41 +104,14 @@ void add_fit_command(CLI::App& app, CommandContext& ctx) {
   sub->add_option("target", a->target, "Dense mesh to fit to")->required();
   sub->add_option("output", a->command.output, "Output file (.gltf/.glb/.obj/.ply/.off/.stl)")
       ->required();
-  sub->add_option("-l,--levels", a->levels, "Subdivision levels of the fitted surface (1..6)")
-      ->capture_default_str();
-  sub->add_option("--scheme", a->scheme,
-                  "auto (loop for triangle cages, else catmark), loop, catmark, bilinear")
-      ->capture_default_str();
-  sub->add_option("--boundary", a->boundary, "none, edge-only or edge-and-corner")
-      ->capture_default_str();
-  sub->add_option("--surface", a->surface, "limit or refined: which surface is fitted")
-      ->capture_default_str();
-  sub->add_option("--smoothness", a->smoothness,
-                  "Cage Laplacian weight (> 0; larger: smoother cage, looser fit)")
-      ->capture_default_str();
-  sub->add_flag("--keep-shape", a->keep_shape,
-                "Regularise towards the input cage's shape, not a smooth cage");
-  sub->add_option("--iterations", a->iterations, "Closest-point / solve alternations (at most)")
-      ->capture_default_str();
-  sub->add_option("--tolerance", a->tolerance,
-                  "Stop when the cage moves less than this fraction of the diagonal")
-      ->capture_default_str();
-  sub->add_option("--max-distance", a->max_distance,
-                  "Ignore closest points farther than this fraction of the diagonal (0: no limit)")
-      ->capture_default_str();
-  sub->add_flag("--one-sided", a->one_sided,
-                "Only pull the fine vertices to the target (no target -> fit rows; one "
-                "factorization)");
-  sub->add_option("--target-weight", a->target_weight,
-                  "Two-sided: weight of the target -> fit distances against fit -> target (> 0)")
-      ->capture_default_str();
-  sub->add_option("--surface-levels", a->surface_levels,
-                  "Limit fits: measure the target against the triangles of this many more "
-                  "levels (0..3; finer chords)")
-      ->capture_default_str();
-  sub->add_option("--write", a->output,
-                  "cage (the fitted cage) or surface (its subdivision surface)")
-      ->capture_default_str();
+  add_stage_flags(sub, stage_specs("fit"), a->options,
+                  {.skip = {"target", "output"}, .short_names = {{"levels", "-l"}}});
+  a->options.alias_flag(sub, "--one-sided", "two_sided", false,
+                        "Only pull the fine vertices to the target (no target -> fit rows; one "
+                        "factorization; the same as --no-two-sided)");
+  a->options.alias_option(sub, "--write", "output", OptionType::choice,
+                          "cage (the fitted cage, the default) or surface (its subdivision "
+                          "surface)");
   add_stage_options(sub, a->command, "Write a JSON report (per mesh: distances per step, timings)",
                     "Allow OUT to be the CAGE file");
   sub->callback([a, &ctx] { ctx.exit_code = guarded([&] { return run(*a, ctx.flags); }); });

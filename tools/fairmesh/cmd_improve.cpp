@@ -5,10 +5,11 @@
 // reference file is the surface mesh i is projected onto and bounded by.
 
 #include <CLI/CLI.hpp>
+#include <memory>
 
 #include "commands.hpp"
-#include "stage_args.hpp"
 #include "stage_command.hpp"
+#include "stage_flags.hpp"
 
 namespace fairmesh::cli {
 
@@ -16,14 +17,13 @@ namespace {
 
 struct ImproveCmdArgs {
   StageCommand command;  ///< files (also --reference) and the shared options
-  bool lock_border = false, no_lock_border = false;
-  ImproveArgs args;
+  StageFlags options;    ///< the stage's options (only those given)
 };
 
 int run_improve(const ImproveCmdArgs& a, const GlobalFlags& flags) {
   StageCommand c = a.command;
   c.name = "improve";
-  add_step(c, "improve", a.args.options(lock_choice(a.lock_border, a.no_lock_border)));
+  add_step(c, "improve", a.options.given());
   return run_stage_command(c, flags);
 }
 
@@ -44,9 +44,9 @@ void add_improve_command(CLI::App& app, CommandContext& ctx) {
   sub->add_option("output", a->command.output, "Output file")->required();
   sub->add_option("--reference", a->command.reference,
                   "The original (dense) mesh to project onto and bound the error by");
-  sub->add_flag("--lock-border", a->lock_border, "Pin borders and primitive boundaries (default)");
-  sub->add_flag("--no-lock-border", a->no_lock_border, "Let borders slide along themselves");
-  a->args.add_to(sub);
+  add_improve_flags(sub, a->options);
+  a->options.alias_flag(sub, "--lock-border", "lock_border", true,
+                        "Pin borders and primitive boundaries (the default)");
   add_stage_options(sub, a->command, "Write a JSON report (per mesh: error, repairs, warnings)");
   sub->callback([a, &ctx] { ctx.exit_code = guarded([&] { return run_improve(*a, ctx.flags); }); });
 }

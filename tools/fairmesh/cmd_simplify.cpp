@@ -6,12 +6,13 @@
 // `fairmesh run` does.
 
 #include <CLI/CLI.hpp>
+#include <memory>
 #include <optional>
 
 #include "commands.hpp"
 #include "fairmesh/core/error.hpp"
-#include "stage_args.hpp"
 #include "stage_command.hpp"
+#include "stage_flags.hpp"
 
 namespace fairmesh::cli {
 
@@ -19,12 +20,12 @@ namespace {
 
 struct SimplifyArgs {
   StageCommand command;  ///< files and the shared options
-  std::optional<double> ratio, error, max_normal_deviation, min_angle, flip_angle,
-      flip_error_growth, crease_angle, remesh_error_growth;
-  std::optional<long long> faces, max_valence, remesh;
-  bool lock_border = false, no_lock_border = false, ignore_seams = false, improve = false,
-       crease_refine = false, no_measure = false, quality = false;
-  ImproveArgs improve_args;
+  /// The target, checked here with the flags' names (the stage checks it again).
+  std::optional<double> ratio, error;
+  std::optional<long long> faces;
+  bool improve = false, quality = false;
+  StageFlags simplify;         ///< the simplify stage's other options (only those given)
+  StageFlags improve_options;  ///< the improve stage's (--normals, --normal-angle for both)
 };
 
 int run_simplify(const SimplifyArgs& a, const GlobalFlags& flags) {
@@ -40,23 +41,11 @@ int run_simplify(const SimplifyArgs& a, const GlobalFlags& flags) {
   if (a.error && !(*a.error > 0))
     throw InvalidArgument("simplify: --error must be a positive relative distance, got " +
                           std::to_string(*a.error));
-  const std::optional<bool> lock = lock_choice(a.lock_border, a.no_lock_border);
-  StageOptions so;
+  StageOptions so = a.simplify.given();
+  StageOptions io = a.improve_options.given();
   if (a.ratio) so["ratio"] = *a.ratio;
   if (a.faces) so["faces"] = *a.faces;
   if (a.error) so["max_error"] = *a.error;
-  if (lock) so["lock_border"] = *lock;
-  if (a.ignore_seams) so["preserve_seams"] = false;
-  if (a.max_normal_deviation) so["max_normal_deviation"] = *a.max_normal_deviation;
-  if (a.min_angle) so["min_angle"] = *a.min_angle;
-  if (a.max_valence) so["max_valence"] = *a.max_valence;
-  if (a.flip_angle) so["flip_angle"] = *a.flip_angle;
-  if (a.flip_error_growth) so["flip_error_growth"] = *a.flip_error_growth;
-  if (a.crease_refine) so["crease_refine"] = true;
-  if (a.crease_angle) so["crease_angle"] = *a.crease_angle;
-  if (a.remesh) so["remesh_iterations"] = *a.remesh;
-  if (a.remesh_error_growth) so["remesh_error_growth"] = *a.remesh_error_growth;
-  if (a.no_measure) so["measure_error"] = false;
   // --quality: the documented quality setting for every option not given
   if (a.quality) {
     const StageOptions preset = {{"min_angle", 15.0},     {"max_valence", 8LL},
@@ -64,14 +53,15 @@ int run_simplify(const SimplifyArgs& a, const GlobalFlags& flags) {
                                  {"crease_refine", true}, {"remesh_iterations", 5LL}};
     for (const auto& [name, value] : preset) so.emplace(name, value);
   }
-  // --normals / --normal-angle (ImproveArgs) apply to both stages
-  if (a.improve_args.normals) so["normals"] = *a.improve_args.normals;
-  if (a.improve_args.normal_angle) so["normal_angle"] = *a.improve_args.normal_angle;
+  // --normals / --normal-angle apply to both stages, --lock-border / --no-lock-border too
+  for (const char* name : {"normals", "normal_angle"})
+    if (const auto it = io.find(name); it != io.end()) so[name] = it->second;
+  if (const auto it = so.find("lock_border"); it != so.end()) io["lock_border"] = it->second;
   StageCommand c = a.command;
   c.name = "simplify";
   add_step(c, "simplify", so);
   // improve gets the mesh before simplification as its reference (pipeline runner)
-  if (a.improve) add_step(c, "improve", a.improve_args.options(lock));
+  if (a.improve) add_step(c, "improve", io);
   return run_stage_command(c, flags);
 }
 
@@ -97,44 +87,28 @@ void add_simplify_command(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--faces", a->faces, "Target face count");
   sub->add_option("--error", a->error,
                   "Maximum geometric error relative to the bounding-box diagonal");
-  sub->add_flag("--lock-border", a->lock_border, "Keep borders and primitive boundaries (default)");
-  sub->add_flag("--no-lock-border", a->no_lock_border, "Simplify borders along themselves");
-  sub->add_flag("--ignore-seams", a->ignore_seams,
-                "Let seam vertices collapse across seams within a primitive");
-  sub->add_option("--max-normal-deviation", a->max_normal_deviation,
-                  "Largest face-normal change per collapse, degrees (default 60)");
-  sub->add_option("--min-angle", a->min_angle,
-                  "Reject collapses creating smaller angles, degrees (default 0)");
-  sub->add_option("--max-valence", a->max_valence,
-                  "Reject collapses raising a valence above this (default 0 = off)");
-  sub->add_option("--flip-angle", a->flip_angle,
-                  "Flip edges of flat regions (faces within this many degrees) toward larger "
-                  "angles (default 0 = off; CAD meshes: 1)");
-  sub->add_option("--flip-error-growth", a->flip_error_growth,
-                  "Also flip edges (not across --flip-angle creases) while the faces stay within "
-                  "this multiple of the decimation's own error (default 0 = off; CAD meshes: 1)");
-  sub->add_flag("--crease-refine", a->crease_refine,
-                "Split crease edges of thin strips between creases (CAD) at input crease "
-                "vertices, collapsing elsewhere back to the target (default off)");
-  sub->add_option("--crease-angle", a->crease_angle,
-                  "Dihedral angle above which an edge is a crease for --crease-refine, degrees "
-                  "(default 45)");
-  sub->add_option("--remesh", a->remesh,
-                  "Remesh over the input vertices toward even edges at the same face count, "
-                  "within the decimation's error: iterations (default 0 = off; CAD meshes: 5)");
-  sub->add_option("--remesh-error-growth", a->remesh_error_growth,
-                  "Multiple of the decimation's own error the remeshing may use (default 1; more "
-                  "trades distance for rounder triangles on curved CAD faces)");
-  sub->add_flag("--no-measure", a->no_measure,
-                "Skip measuring the Hausdorff distance to the input (the report then gives -1; "
-                "saves about 40% of the time on large scans)");
+  // the target (--ratio, --faces, --error) and the options both stages share are set above
+  add_stage_flags(sub, stage_specs("simplify"), a->simplify,
+                  {.skip = {"ratio", "faces", "max_error", "normals", "normal_angle"}});
+  a->simplify.alias_flag(sub, "--lock-border", "lock_border", true,
+                         "Keep borders and primitive boundaries (the default)");
+  a->simplify.alias_flag(sub, "--ignore-seams", "preserve_seams", false,
+                         "Let seam vertices collapse across seams within a primitive (the same "
+                         "as --no-preserve-seams)");
+  a->simplify.alias_option(sub, "--remesh", "remesh_iterations", OptionType::integer,
+                           "Remesh over the input vertices toward even edges at the same face "
+                           "count, within the decimation's error: iterations (default 0 = off; "
+                           "CAD meshes: 5; the same as --remesh-iterations)");
+  a->simplify.alias_flag(sub, "--no-measure", "measure_error", false,
+                         "Skip measuring the Hausdorff distance to the input (the report then "
+                         "gives -1; saves about 40% of the time on large scans)");
   sub->add_flag("--quality", a->quality,
                 "Rounder triangles at about the same distance: --min-angle 15 --max-valence 8 "
                 "--flip-angle 30 --flip-error-growth 1 --crease-refine --remesh 5 (options given "
                 "explicitly win); add --improve to finish with improve");
   sub->add_flag("--improve", a->improve,
                 "Improve the triangles afterwards (see `fairmesh improve --help`)");
-  a->improve_args.add_to(sub);
+  add_improve_flags(sub, a->improve_options, {.skip = {"lock_border"}});
   add_stage_options(sub, a->command,
                     "Write a JSON report (faces, Hausdorff error, timings, warnings)");
   sub->callback(

@@ -5,12 +5,15 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
+#include <memory>
+#include <optional>
 #include <sstream>
 
 #include "commands.hpp"
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/io/io.hpp"
 #include "stage_command.hpp"
+#include "stage_flags.hpp"
 
 namespace fairmesh::cli {
 
@@ -18,25 +21,11 @@ namespace {
 
 struct SubdivideArgs {
   StageCommand command;  ///< files and the shared options
-  int levels = 2;
-  std::string scheme = "auto";
-  std::string mode = "limit";
-  std::string boundary = "edge-and-corner";
-  std::string fvar = "corners-plus1";
-  std::string crease_method = "uniform";
-  bool smooth_triangles = false;
-  std::string weights = "uniform";
-  std::string fairness = "displacement";
-  double barycenter_weight = 1.0;
-  double reference_weight = 0.0;
-  bool soft_pins = false;
-  double control_weight = 0.0;
-  bool no_feature_curves = false;
-  bool no_creases = false;
+  StageFlags options;    ///< the stage's options (only those given)
+  /// --weights also accepts dashes (inverse-distance, mean-value).
+  std::optional<std::string> weights;
   bool triangulate = false;
   bool quads = false;
-  bool no_weld = false;
-  long long max_faces = 67108864;
 };
 
 std::string count(double v) {
@@ -57,32 +46,19 @@ int run(const SubdivideArgs& a, const GlobalFlags& flags) {
                               out_format == FileFormat::stl;
   if (a.quads && triangles_only)
     throw InvalidArgument("--quads: " + a.command.output + " can only hold triangles");
-  std::string weights = a.weights;
-  std::replace(weights.begin(), weights.end(), '-', '_');
+  StageOptions given = a.options.given();
+  if (a.weights) {
+    std::string weights = *a.weights;
+    std::replace(weights.begin(), weights.end(), '-', '_');
+    given["weights"] = weights;
+  }
+  // glTF and STL hold triangles; OBJ/PLY/OFF keep the fine quads unless asked
+  given["triangulate"] = triangles_only || a.triangulate;
 
   StageCommand c = a.command;
   c.name = "subdivide";
-  add_step(c, "subdivide",
-           {{"levels", static_cast<long long>(a.levels)},
-            {"scheme", a.scheme},
-            {"mode", a.mode},
-            {"boundary", a.boundary},
-            {"fvar", a.fvar},
-            {"crease_method", a.crease_method},
-            {"smooth_triangles", a.smooth_triangles},
-            {"creases", !a.no_creases},
-            {"weld", !a.no_weld},
-            {"max_faces", a.max_faces},
-            {"weights", weights},
-            {"fairness", a.fairness},
-            {"pins", std::string(a.soft_pins ? "soft" : "hard")},
-            {"control_weight", a.control_weight},
-            {"barycenter_weight", a.barycenter_weight},
-            {"reference_weight", a.reference_weight},
-            {"feature_curves", !a.no_feature_curves},
-            // glTF and STL hold triangles; OBJ/PLY/OFF keep the fine quads unless asked
-            {"triangulate", triangles_only || a.triangulate}});
-  const std::string mode = a.mode;
+  add_step(c, "subdivide", given);
+  const std::string mode = option_string(c.spec.steps.back().options, "mode");
   c.summary = [mode](const MeshReport& m, const StageReport& r) {
     std::string line =
         "fairmesh: " + (m.name.empty() ? "mesh " + std::to_string(m.mesh) : "'" + m.name + "'") +
@@ -118,52 +94,18 @@ void add_subdivide_command(CLI::App& app, CommandContext& ctx) {
   sub->add_option("input", a->command.input, "Input scene or mesh file")->required();
   sub->add_option("output", a->command.output, "Output file (.gltf/.glb/.obj/.ply/.off/.stl)")
       ->required();
-  sub->add_option("-l,--levels", a->levels, "Uniform refinement levels 0..8 (faces x4 per level)")
-      ->capture_default_str();
-  sub->add_option("--scheme", a->scheme,
-                  "auto (loop for triangle cages, else catmark), loop, catmark, bilinear")
-      ->capture_default_str();
-  sub->add_option("--mode", a->mode, "limit, refined, interpolate or approximate")
-      ->capture_default_str();
-  sub->add_option("--boundary", a->boundary, "none, edge-only or edge-and-corner")
-      ->capture_default_str();
-  sub->add_option(
-         "--fvar", a->fvar,
-         "UV interpolation: none, corners-only, corners-plus1, corners-plus2, boundaries, all")
-      ->capture_default_str();
-  sub->add_option("--crease-method", a->crease_method, "uniform or chaikin")->capture_default_str();
-  sub->add_flag("--smooth-triangles", a->smooth_triangles,
-                "Catmull-Clark: smooth-triangle weights");
+  add_stage_flags(sub, stage_specs("subdivide"), a->options,
+                  {.skip = {"weights", "triangulate"}, .short_names = {{"levels", "-l"}}});
   sub->add_option("--weights", a->weights,
-                  "fairness position: uniform, cotangent, inverse-distance, mean-value")
-      ->capture_default_str();
-  sub->add_option("--fairness", a->fairness,
-                  "interpolate/approximate: displacement (thin-plate displacement of the limit "
-                  "surface) or position (umbrella on the positions, --weights)")
-      ->capture_default_str();
-  sub->add_option("--barycenter-weight", a->barycenter_weight,
-                  "approximate: weight of the face barycenter rows")
-      ->capture_default_str();
-  sub->add_option("--reference-weight", a->reference_weight,
-                  "interpolate/approximate: pull towards the limit surface (0: none)")
-      ->capture_default_str();
-  sub->add_flag("--soft-pins", a->soft_pins,
-                "interpolate: soft control rows instead of exact pins");
-  sub->add_option("--control-weight", a->control_weight,
-                  "weight of the soft control rows (default 10 with --soft-pins)");
-  sub->add_flag(
-      "--no-feature-curves", a->no_feature_curves,
-      "interpolate/approximate: treat creases and the boundary like the rest of the surface");
-  sub->add_flag("--no-creases", a->no_creases,
-                "Ignore crease tags (glTF fairmesh_creases, OBJ t crease/corner)");
+                  "fairness position: Laplacian weights: uniform (default), cotangent, "
+                  "inverse-distance, mean-value (or with underscores)");
+  a->options.alias_flag(sub, "--soft-pins", "pins", std::string("soft"),
+                        "interpolate: soft control rows instead of exact pins (the same as --pins "
+                        "soft; --control-weight 0 then means 10)");
   sub->add_flag("--triangulate", a->triangulate,
                 "OBJ/PLY/OFF: write triangles instead of the fine quads");
   sub->add_flag("--quads", a->quads,
                 "OBJ/PLY/OFF: keep the fine quads (the default for these formats)");
-  sub->add_flag("--no-weld", a->no_weld, "Do not merge identical positions (seams then open up)");
-  sub->add_option("--max-faces", a->max_faces,
-                  "Refuse refinements beyond this many fine faces per mesh")
-      ->capture_default_str();
   add_stage_options(sub, a->command, "Write a JSON report (per mesh: counts, timings, errors)");
   sub->callback([a, &ctx] { ctx.exit_code = guarded([&] { return run(*a, ctx.flags); }); });
 }
