@@ -14,6 +14,7 @@ add_executable(fairmesh_cli
   fairmesh/cmd_stages.cpp
   fairmesh/cmd_subdivide.cpp
   fairmesh/common.cpp
+  fairmesh/heatmap.cpp
   fairmesh/progress_display.cpp
   fairmesh/stage_command.cpp
   fairmesh/stage_flags.cpp

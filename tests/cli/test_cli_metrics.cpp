@@ -13,8 +13,8 @@
 #include <unistd.h>
 
 #include "cli_run.hpp"
-#include "fairmesh/io/io.hpp"
 #include "fairmesh/geometry/metrics.hpp"
+#include "fairmesh/io/io.hpp"
 #include "fairmesh/scene/weld.hpp"
 #include "fixtures.hpp"
 
@@ -157,6 +157,66 @@ TEST_CASE("cli: compare reports distances, volume change and same-connectivity e
   REQUIRE(table.code == 0);
   CHECK(table.out.find("Hausdorff") != std::string::npos);
   CHECK(table.out.find("flipped triangles") != std::string::npos);
+}
+
+TEST_CASE("cli: compare --heatmap colours B by each vertex's distance to A") {
+  const fs::path dir = tmp_dir();
+  const fs::path a = dir / "heat_a.off", b = dir / "heat_b.off", h = dir / "heat.glb";
+  const TriMesh sphere = test::icosphere(2);
+  TriMesh bumped = sphere;
+  // vertex 0 pushed out along its radius by 0.1: inside its normal cone, so its closest
+  // point on the sphere is where it was, at distance 0.1; every other vertex stays
+  const auto v0 = bumped.vertex_handle(0);
+  bumped.set_point(v0, bumped.point(v0) * 1.1);
+  write_off(sphere, a);
+  write_off(bumped, b);
+  const Run r = cli("compare \"" + a.string() + "\" \"" + b.string() + "\" --json --heatmap \"" +
+                    h.string() + "\"");
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  const auto j = nlohmann::json::parse(r.out);
+  REQUIRE(j["heatmap"]["meshes"].size() == 1);
+  const auto& hm = j["heatmap"]["meshes"][0];
+  CHECK(hm["max_distance"].get<double>() == doctest::Approx(0.1).epsilon(1e-9));
+  CHECK(hm["scale"].get<double>() == hm["max_distance"].get<double>());
+  CHECK(hm["vertices"].get<std::size_t>() == sphere.n_vertices());
+  // the written file: B's geometry plus COLOR_0, red at the bumped vertex, blue elsewhere
+  const Scene s = read_scene(h);
+  REQUIRE(s.meshes.size() == 1);
+  const Primitive& p = s.meshes[0].primitives[0];
+  const AttributeStream* c = p.find("COLOR_0");
+  REQUIRE(c != nullptr);
+  REQUIRE(c->count() == p.vertex_count());
+  const AttributeStream* pos = p.find("POSITION");
+  int red = 0, blue = 0;
+  for (std::size_t i = 0; i < c->count(); ++i) {
+    const Eigen::Vector3d x(pos->at(i, 0), pos->at(i, 1), pos->at(i, 2));
+    const Eigen::Vector3d col(c->at(i, 0), c->at(i, 1), c->at(i, 2));
+    if (x.norm() > 1.05) {
+      CHECK((col - Eigen::Vector3d(1, 0, 0)).norm() < 1e-6);
+      ++red;
+    } else {
+      CHECK((col - Eigen::Vector3d(0, 0, 1)).norm() < 1e-6);
+      ++blue;
+    }
+  }
+  CHECK(red == 1);
+  CHECK(blue == static_cast<int>(c->count()) - 1);
+  // a fixed scale: red at 0.4 of the diagonal (2*sqrt(3) for the unit sphere's box), so the
+  // bump reads 0.1 / (0.4 * 2 sqrt 3) = 0.072 of the ramp: between blue and cyan
+  const Run fixed = cli("compare \"" + a.string() + "\" \"" + b.string() +
+                        "\" --json --heatmap-max 0.4 --heatmap \"" + h.string() + "\"");
+  REQUIRE(fixed.code == 0);
+  const auto jf = nlohmann::json::parse(fixed.out)["heatmap"]["meshes"][0];
+  CHECK(jf["scale_relative"].get<double>() == doctest::Approx(0.4));
+  // bad heat map requests: usage errors, nothing written
+  const fs::path obj = dir / "heat.obj";
+  CHECK(cli("compare \"" + a.string() + "\" \"" + b.string() + "\" --heatmap \"" + obj.string() +
+            "\"")
+            .code == 1);
+  CHECK(!fs::exists(obj));
+  CHECK(cli("compare \"" + a.string() + "\" \"" + b.string() + "\" --heatmap-max -1 --heatmap \"" +
+            h.string() + "\"")
+            .code == 1);
 }
 
 TEST_CASE("cli: noise and compare errors map to exit codes") {

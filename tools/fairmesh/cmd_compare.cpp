@@ -14,11 +14,12 @@
 #include <sstream>
 
 #include "commands.hpp"
-#include "fairmesh/geometry/closest_point.hpp"
 #include "fairmesh/core/error.hpp"
-#include "fairmesh/io/io.hpp"
+#include "fairmesh/geometry/closest_point.hpp"
 #include "fairmesh/geometry/metrics.hpp"
+#include "fairmesh/io/io.hpp"
 #include "fairmesh/scene/weld.hpp"
+#include "heatmap.hpp"
 
 namespace fairmesh::cli {
 
@@ -31,6 +32,8 @@ struct CompareArgs {
   std::int64_t samples = -1;
   std::uint64_t seed = 1;
   int threads = 0;
+  std::string heatmap;     ///< write B with a COLOR_0 distance heat map here (glTF/GLB)
+  double heatmap_max = 0;  ///< distance shown as red, relative to A's diagonal (0: the max)
 };
 
 bool has_surface(const Mesh& mesh) {
@@ -124,9 +127,44 @@ void row(std::ostream& os, const std::string& label, const std::string& value) {
   os << buf;
 }
 
+// B coloured by the distance of its vertices to A's surfaces, written to a.heatmap.
+void write_heatmap(const CompareArgs& a, const Scene& sb, const std::vector<Side>& A,
+                   nlohmann::json& report, std::ostream& text) {
+  Scene colored = sb;
+  std::vector<const TriMesh*> surfaces_a;
+  for (const Side& s : A) surfaces_a.push_back(&s.mesh);
+  const auto maps = add_distance_colors(colored, surfaces_a, a.heatmap_max, a.threads);
+  write_scene(colored, a.heatmap);
+  nlohmann::json j = {{"file", a.heatmap}, {"meshes", nlohmann::json::array()}};
+  text << "heat map (COLOR_0 of B, blue = 0 .. red = the scale) written to " << a.heatmap << "\n";
+  for (const auto& m : maps) {
+    const double rel = m.diagonal > 0 ? 1.0 / m.diagonal : 0.0;
+    j["meshes"].push_back({{"name", m.name},
+                           {"vertices", m.vertices},
+                           {"max_distance", m.max},
+                           {"max_distance_relative", m.max * rel},
+                           {"scale", m.scale},
+                           {"scale_relative", m.scale * rel}});
+    text << "  '" << m.name << "': " << m.vertices << " vertices, red = " << fmt("%.6g", m.scale)
+         << fmt(" (%.4f %% of A's diagonal)", 100 * m.scale * rel) << ", largest vertex distance "
+         << fmt("%.4f %%", 100 * m.max * rel) << "\n";
+  }
+  report["heatmap"] = j;
+}
+
 int run(const CompareArgs& a) {
   if (a.samples < -1) throw InvalidArgument("--samples must be -1 (automatic) or >= 0");
   if (a.threads < 0) throw InvalidArgument("--threads must be 0 (all cores) or positive");
+  if (!a.heatmap.empty()) {
+    const FileFormat f = format_from_path(a.heatmap);
+    if (f != FileFormat::gltf && f != FileFormat::glb)
+      throw InvalidArgument("--heatmap " + a.heatmap +
+                            ": the heat map is written as .gltf or .glb");
+    if (same_file(a.heatmap, a.a) || same_file(a.heatmap, a.b))
+      throw InvalidArgument("--heatmap " + a.heatmap + ": may not overwrite an input file");
+  }
+  if (!(a.heatmap_max >= 0) || !std::isfinite(a.heatmap_max))
+    throw InvalidArgument("--heatmap-max must be a finite number >= 0");
   const Scene sa = read_scene(a.a);
   const Scene sb = read_scene(a.b);
   std::vector<Side> A = surfaces(sa, a.a, a.merge);
@@ -234,6 +272,7 @@ int run(const CompareArgs& a) {
       text << "  different connectivity: normal error, displacement and flips not computed\n";
     }
   }
+  if (!a.heatmap.empty()) write_heatmap(a, sb, A, report, text);
   if (a.json)
     std::cout << report.dump(2) << "\n";
   else
@@ -257,6 +296,12 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
   sub->add_option("b", args->b, "File B")->required();
   sub->add_flag("--json", args->json, "Print a JSON report instead of the table");
   sub->add_flag("--merge", args->merge, "Compare all surfaces of each file as one mesh");
+  sub->add_option("--heatmap", args->heatmap,
+                  "Also write B as glTF/GLB with a COLOR_0 per vertex: its distance to A "
+                  "(blue 0 .. red the scale)");
+  sub->add_option("--heatmap-max", args->heatmap_max,
+                  "Distance shown as red, relative to A's bbox diagonal (default 0: each "
+                  "mesh's largest distance)");
   sub->add_option("--samples", args->samples,
                   "Random surface samples per mesh (-1: max(10000, #faces); 0: vertices only)");
   sub->add_option("--seed", args->seed, "Seed of the random samples (default 1)");
