@@ -8,7 +8,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/lib/apt.sh"
 
 PACKAGES=(
-  build-essential cmake ninja-build pkg-config
+  build-essential cmake ninja-build pkg-config ccache
   libeigen3-dev libopenmesh-dev libosd-dev libtinygltf-dev libstb-dev
   libsuitesparse-dev libmetis-dev libopenblas-dev
   doctest-dev libcli11-dev nlohmann-json3-dev libfast-float-dev zlib1g-dev
