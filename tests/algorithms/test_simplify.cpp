@@ -5,9 +5,11 @@
 #include <map>
 #include <set>
 
+#include "fairmesh/algorithms/simplify.hpp"
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/geometry/metrics.hpp"
-#include "fairmesh/algorithms/simplify.hpp"
+#include "fairmesh/io/io.hpp"
+#include "fairmesh/scene/weld.hpp"
 #include "fixtures.hpp"
 
 using namespace fairmesh;
@@ -686,4 +688,32 @@ TEST_CASE("simplify: remeshing keeps creases, crease corners and the crease seam
       if (seams) CHECK(wrong_plane_wedges(on, plane) == 0);
     }
   }
+}
+
+TEST_CASE("simplify: an error target that the measured distance exceeds says so") {
+  auto warned = [](const SimplifyReport& r) {
+    for (const auto& w : r.warnings)
+      if (w.find("error bound not held") != std::string::npos) return true;
+    return false;
+  };
+  // the bundled CAD joint (221 vertices, long slivers): per-collapse bounds on the removed
+  // vertices let the surface between them move by several times the bound
+  const Scene joint = read_scene(std::string(FAIRMESH_SAMPLES_DIR) + "/data/meshes/joint.off");
+  const TriMesh jm = weld(joint.meshes[0]).mesh;
+  const SimplifyResult rj =
+      simplify(positions(jm), triangles(jm), {.target = SimplifyTarget::error, .max_error = 0.01});
+  CHECK(rj.report.hausdorff_relative > 0.01);
+  CHECK(warned(rj.report));
+  // the warning comes exactly when the measured distance is over the bound
+  for (double e : {0.002, 0.01, 0.05}) {
+    CAPTURE(e);
+    const VF s = matrices(test::icosphere(4));
+    const SimplifyResult r = simplify(s.V, s.F, {.target = SimplifyTarget::error, .max_error = e});
+    CHECK(warned(r.report) == (r.report.hausdorff_relative > e));
+  }
+  // not measured: nothing to say
+  const SimplifyResult rn =
+      simplify(positions(jm), triangles(jm),
+               {.target = SimplifyTarget::error, .max_error = 0.01, .measure_error = false});
+  CHECK_FALSE(warned(rn.report));
 }

@@ -8,6 +8,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <optional>
 #include <string>
@@ -508,6 +509,17 @@ void measure_error(SimplifyState& s) {
 
 void check_target(SimplifyState& s) {
   SimplifyReport& report = s.result.report;
+  // The error target bounds each collapse by the removed vertices' distances; the two-sided
+  // distance of the result, measured on surface samples, can be larger: say so.
+  if (s.options.target == SimplifyTarget::error && s.options.measure_error &&
+      report.hausdorff_relative > s.options.max_error) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf,
+                  "error bound not held: measured Hausdorff distance %.3g %% of the diagonal, "
+                  "requested %.3g %%",
+                  100.0 * report.hausdorff_relative, 100.0 * s.options.max_error);
+    report.warnings.push_back(buf);
+  }
   if (s.options.target != SimplifyTarget::error && report.output_faces > s.target_faces) {
     report.target_reached = false;
     report.warnings.push_back(
