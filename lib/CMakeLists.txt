@@ -155,6 +155,8 @@ endif()
 if(FAIRMESH_BUILD_C_API)
   add_library(fairmesh_c SHARED
     src/c_api/c_api.cpp
+    src/c_api/c_api_mesh.cpp
+    src/c_api/c_api_problem.cpp
     src/c_api/c_api_stages.cpp
     src/c_api/c_api_typed.cpp
   )

@@ -16,12 +16,12 @@
 #include <utility>
 #include <vector>
 
-#include "fairmesh/solve/constraints.hpp"
 #include "fairmesh/core/error.hpp"
-#include "fairmesh/fairmesh.h"
 #include "fairmesh/core/mesh.hpp"
-#include "fairmesh/pipeline/pipeline.hpp"
 #include "fairmesh/core/progress.hpp"
+#include "fairmesh/fairmesh.h"
+#include "fairmesh/pipeline/pipeline.hpp"
+#include "fairmesh/solve/constraints.hpp"
 #include "fairmesh/solve/solver.hpp"
 
 /// Per-vertex or per-corner attribute values (#elements by components).
@@ -67,6 +67,11 @@ struct fm_problem {
 };
 
 namespace fairmesh::capi {
+
+/// A count in a message.
+inline std::string str(std::size_t n) {
+  return std::to_string(n);
+}
 
 /// A stage missing from this build (mapped to FM_ERROR_UNSUPPORTED).
 class Unsupported : public Error {
@@ -128,6 +133,12 @@ fm_status guard(F&& body) noexcept {
 template <class T>
 void require(const T* p, const char* function, const char* what) {
   if (p == nullptr) throw InvalidArgument(std::string(function) + ": " + what + " is NULL");
+}
+
+/// The mesh behind a handle; throws InvalidArgument naming `function` for NULL.
+inline const fm_mesh& mesh_ref(const fm_mesh* mesh, const char* function) {
+  require(mesh, function, "mesh");
+  return *mesh;
 }
 
 /// Smallest `size` accepted for a versioned struct: its size in ABI version 1.

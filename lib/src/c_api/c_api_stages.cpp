@@ -29,10 +29,6 @@ using namespace fairmesh::capi;
 
 namespace {
 
-std::string str(std::size_t n) {
-  return std::to_string(n);
-}
-
 // ------------------------------------------------------------------ registry
 
 /// The process-wide registry: the built-in stages plus host stages. Strings
