@@ -1,0 +1,298 @@
+// glTF writer: bufferViews compacted and laid out in one buffer, and the output files
+// (.gltf + .bin, data URIs, or .glb) written atomically; see gltf_write.cpp.
+
+#include "io/gltf/gltf_writer.hpp"
+
+namespace fairmesh::detail::gltf_writer {
+
+void for_each_view_ref(Json& j, const std::function<void(Json&)>& f) {
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      if (it.key() == "extras") continue;
+      if (it.key() == "bufferView" && is_index(it.value())) {
+        f(it.value());
+      } else {
+        for_each_view_ref(it.value(), f);
+      }
+    }
+  } else if (j.is_array()) {
+    for (Json& e : j) for_each_view_ref(e, f);
+  }
+}
+
+bool all_extensions_known(const Json& root) {
+  if (!root.contains("extensionsUsed")) return true;
+  static const char* prefixes[] = {"KHR_materials_", "KHR_texture_", "EXT_texture_"};
+  static const std::set<std::string> names = {
+      "KHR_mesh_quantization", "KHR_lights_punctual",        "KHR_xmp_json_ld",
+      "KHR_animation_pointer", "KHR_draco_mesh_compression", "EXT_mesh_gpu_instancing",
+      "MSFT_texture_dds",      "KHR_node_visibility",        "MSFT_lod",
+      "KHR_materials_variants"};
+  for (const Json& e : root["extensionsUsed"]) {
+    const std::string n = e.get<std::string>();
+    bool known = names.count(n) != 0;
+    for (const char* p : prefixes) known = known || n.rfind(p, 0) == 0;
+    if (!known) return false;
+  }
+  return true;
+}
+
+// Views read only by accessors lose the byte ranges no accessor reads any more
+// (positions rewritten out of a view they shared with normals, say); the
+// accessors' byteOffsets follow. Offsets keep their value modulo 4, so
+// alignment is unchanged. Views referenced by anything else are kept whole.
+void Writer::compact_views(std::vector<ViewData>& layout, const std::vector<std::int64_t>& slot) {
+  if (!json_.contains("accessors")) return;
+  std::vector<char> pinned(old_view_count_, 0);
+  auto pin = [&](Json& v) {
+    const auto k = v.get<std::size_t>();
+    if (k < pinned.size()) pinned[k] = 1;
+  };
+  for (auto it = json_.begin(); it != json_.end(); ++it)
+    if (it.key() != "accessors") for_each_view_ref(it.value(), pin);
+  struct Use {
+    std::size_t start, end;
+    Json* holder;  // the object whose byteOffset locates the range
+  };
+  std::vector<std::vector<Use>> uses(old_view_count_);
+  Json& views = json_["bufferViews"];
+  for (Json& a : json_["accessors"]) {
+    if (a.contains("extensions")) for_each_view_ref(a["extensions"], pin);
+    const std::string type = a["type"].get<std::string>();
+    const auto csize = component_size(static_cast<ComponentType>(a["componentType"].get<int>()));
+    const std::size_t elem = element_size(type_components(type), type.rfind("MAT", 0) == 0, csize);
+    const auto count = static_cast<std::size_t>(a["count"].get<double>());
+    auto use = [&](Json& holder, std::size_t bytes_per, std::size_t n, bool strided) {
+      if (!holder.contains("bufferView")) return;
+      const auto k = holder["bufferView"].get<std::size_t>();
+      if (k >= old_view_count_) return;
+      const auto off = static_cast<std::size_t>(holder.value("byteOffset", 0.0));
+      std::size_t stride = bytes_per;
+      if (strided && views[k].contains("byteStride"))
+        stride = static_cast<std::size_t>(views[k]["byteStride"].get<double>());
+      const std::size_t end = n == 0 ? off : off + stride * (n - 1) + bytes_per;
+      uses[k].push_back({off, end, &holder});
+    };
+    use(a, elem, count, true);
+    if (a.contains("sparse")) {
+      Json& sp = a["sparse"];
+      const auto n = static_cast<std::size_t>(sp["count"].get<double>());
+      const auto isize =
+          component_size(static_cast<ComponentType>(sp["indices"]["componentType"].get<int>()));
+      use(sp["indices"], isize, n, false);
+      use(sp["values"], elem, n, false);
+    }
+  }
+  for (std::size_t k = 0; k < old_view_count_; ++k) {
+    if (pinned[k] || slot[k] < 0 || uses[k].empty()) continue;
+    ViewData& d = layout[static_cast<std::size_t>(slot[k])];
+    std::vector<Use>& u = uses[k];
+    std::sort(u.begin(), u.end(), [](const Use& a, const Use& b) { return a.start < b.start; });
+    std::vector<Segment> segs;
+    for (const Use& x : u) {
+      if (!segs.empty() && x.start <= segs.back().end) {
+        segs.back().end = std::max(segs.back().end, x.end);
+      } else {
+        segs.push_back({x.start, x.end, 0});
+      }
+    }
+    if (segs.size() == 1 && segs[0].start == 0 && segs[0].end >= d.length) continue;
+    std::size_t pos = 0;
+    for (Segment& g : segs) {
+      g.new_start = pos + (g.start % 4 + 4 - pos % 4) % 4;
+      pos = g.new_start + (g.end - g.start);
+    }
+    for (const Use& x : u) {
+      const Segment& g = *std::find_if(segs.begin(), segs.end(), [&](const Segment& s) {
+        return x.start >= s.start && x.start < std::max(s.end, s.start + 1);
+      });
+      const std::size_t moved = x.start - g.start + g.new_start;
+      if (moved != 0 || x.holder->contains("byteOffset")) (*x.holder)["byteOffset"] = moved;
+    }
+    d.segments = std::move(segs);
+    d.length = pos;
+  }
+}
+
+Bytes Writer::layout_buffers() {
+  Json empty_views = Json::array();
+  Json& views = json_.contains("bufferViews") ? json_["bufferViews"] : empty_views;
+  // Which views are still referenced.
+  std::vector<char> used(old_view_count_ + new_views_.size(), 0);
+  for_each_view_ref(json_, [&](Json& v) {
+    const auto k = v.get<std::size_t>();
+    if (k < used.size()) used[k] = 1;
+  });
+  const bool drop_unused = all_extensions_known(json_);
+  std::vector<ViewData> layout;
+  std::vector<std::int64_t> remap(used.size(), -1);
+  for (std::size_t k = 0; k < old_view_count_; ++k) {
+    if (!used[k] && drop_unused) continue;
+    const Json& v = views[k];
+    ViewData d;
+    const auto buffer = v["buffer"].get<std::size_t>();
+    d.source = &src_.buffers[buffer];
+    d.old = true;
+    d.source_buffer = buffer;
+    d.offset = static_cast<std::size_t>(v.value("byteOffset", 0.0));
+    d.length = static_cast<std::size_t>(v["byteLength"].get<double>());
+    // Same offset modulo 4 as before: accessors keep their alignment.
+    d.align_mod = d.offset % 4;
+    d.json = v;
+    remap[k] = static_cast<std::int64_t>(layout.size());
+    layout.push_back(std::move(d));
+  }
+  if (drop_unused) compact_views(layout, remap);
+  for (std::size_t k = 0; k < new_views_.size(); ++k) {
+    remap[old_view_count_ + k] = static_cast<std::int64_t>(layout.size());
+    layout.push_back(std::move(new_views_[k]));
+  }
+  for_each_view_ref(json_, [&](Json& v) {
+    const auto k = v.get<std::size_t>();
+    if (k < remap.size() && remap[k] >= 0) v = remap[k];
+  });
+
+  // Old views keep their relative order in their source buffer (an unchanged
+  // single-buffer document gets its buffer back byte for byte); new views follow.
+  std::vector<std::size_t> order(layout.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  auto rank = [&](std::size_t k) {
+    const ViewData& d = layout[k];
+    return std::make_tuple(d.old ? 0 : 1, d.source_buffer, d.old ? d.offset : k);
+  };
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return rank(a) < rank(b); });
+  std::size_t total = 0;
+  std::vector<std::size_t> at(layout.size(), 0);
+  for (const std::size_t k : order) {
+    total = (total + 3) / 4 * 4 + layout[k].align_mod;
+    at[k] = total;
+    total += layout[k].length;
+  }
+  Bytes buffer(total, 0);
+  for (const std::size_t k : order) {
+    const ViewData& d = layout[k];
+    if (!d.segments.empty()) {
+      for (const Segment& g : d.segments)
+        std::memcpy(buffer.data() + at[k] + g.new_start, d.source->data() + d.offset + g.start,
+                    g.end - g.start);
+      continue;
+    }
+    const std::uint8_t* from = d.source ? d.source->data() + d.offset : d.bytes.data();
+    if (d.length) std::memcpy(buffer.data() + at[k], from, d.length);
+  }
+  Json out_views = Json::array();
+  for (std::size_t k = 0; k < layout.size(); ++k) {
+    Json v = std::move(layout[k].json);
+    v["buffer"] = 0;
+    if (at[k] != 0 || v.contains("byteOffset")) v["byteOffset"] = at[k];
+    v["byteLength"] = layout[k].length;
+    out_views.push_back(std::move(v));
+  }
+  if (out_views.empty()) {
+    json_.erase("bufferViews");
+    json_.erase("buffers");
+    return buffer;
+  }
+  json_["bufferViews"] = std::move(out_views);
+  Json b = Json::object();
+  if (json_.contains("buffers") && !json_["buffers"].empty()) {
+    const Json& old = json_["buffers"][0];
+    if (old.contains("name")) b["name"] = old["name"];
+    if (old.contains("extras")) b["extras"] = old["extras"];
+  }
+  b["byteLength"] = buffer.size();
+  json_["buffers"] = Json::array({std::move(b)});
+  return buffer;
+}
+
+using Span = std::pair<const std::uint8_t*, std::size_t>;
+
+void write_spans(const fs::path& tmp, const std::vector<Span>& spans, const std::string& file) {
+  std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+  if (!out) throw OutputError(file + ": cannot open '" + tmp.string() + "' for writing");
+  for (const auto& [data, size] : spans)
+    out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
+  out.close();
+  if (!out) throw OutputError(file + ": write error (disk full?)");
+}
+
+void Writer::write_files(const Bytes& buffer) {
+  // Every file as a list of byte ranges; the main file comes first and is renamed last.
+  struct File {
+    fs::path path;
+    std::vector<Span> spans;
+  };
+  std::vector<File> files;
+  std::string text;
+  std::array<std::uint32_t, 5> header{};
+  std::array<std::uint32_t, 2> bin_header{};
+  static const std::uint8_t zeros[4] = {0, 0, 0, 0};
+  auto bytes_of = [](const auto& a) {
+    return Span{reinterpret_cast<const std::uint8_t*>(a.data()), a.size() * sizeof(a[0])};
+  };
+  if (format_ == FileFormat::glb) {
+    if (!buffer.empty()) json_["buffers"][0].erase("uri");
+    text = dump_json();
+    while (text.size() % 4 != 0) text += ' ';  // the JSON chunk is padded with spaces
+    const std::size_t bin_padded = (buffer.size() + 3) / 4 * 4;
+    const std::size_t total = 12 + 8 + text.size() + (buffer.empty() ? 0 : 8 + bin_padded);
+    if (total > 0xFFFFFFFFull)
+      throw OutputError(file_ + ": the GLB would be " + std::to_string(total) +
+                        " bytes, more than the format's 4 GiB limit (write .gltf instead)");
+    header = {0x46546C67, 2, static_cast<std::uint32_t>(total),
+              static_cast<std::uint32_t>(text.size()), 0x4E4F534A};
+    File f{path_, {bytes_of(header), bytes_of(text)}};
+    if (!buffer.empty()) {
+      bin_header = {static_cast<std::uint32_t>(bin_padded), 0x004E4942};
+      f.spans.push_back(bytes_of(bin_header));
+      f.spans.push_back(bytes_of(buffer));
+      f.spans.push_back({zeros, bin_padded - buffer.size()});  // BIN is padded with zeros
+    }
+    files.push_back(std::move(f));
+  } else {
+    fs::path bin_path = path_;
+    bin_path.replace_extension(".bin");
+    if (!buffer.empty()) {
+      if (options_.embed_buffers) {
+        json_["buffers"][0]["uri"] =
+            "data:application/octet-stream;base64," + base64_encode(buffer.data(), buffer.size());
+      } else {
+        json_["buffers"][0]["uri"] = percent_encode_path(bin_path.filename().string());
+      }
+    }
+    text = dump_json();
+    if (options_.pretty) text += '\n';
+    files.push_back({path_, {bytes_of(text)}});
+    if (!buffer.empty() && !options_.embed_buffers) files.push_back({bin_path, {bytes_of(buffer)}});
+  }
+  for (const auto& [p, bytes] : extra_files_) files.push_back({p, {bytes_of(*bytes)}});
+
+  // Image copies may go to subfolders of the output folder (never the folder itself).
+  std::error_code ec;
+  const fs::path out_dir = fs::absolute(path_, ec).parent_path();
+  if (!fs::is_directory(out_dir, ec))
+    throw OutputError(file_ + ": output folder '" + out_dir.string() + "' does not exist");
+  for (const auto& [p, bytes] : extra_files_) {
+    fs::create_directories(p.parent_path(), ec);
+    if (ec)
+      throw OutputError(file_ + ": cannot create folder '" + p.parent_path().string() + "' (" +
+                        ec.message() + ")");
+  }
+  // Nested atomic writes: all temporary files are complete before any rename.
+  std::vector<fs::path> tmps(files.size());
+  std::function<void(std::size_t)> level = [&](std::size_t i) {
+    if (i == files.size()) {
+      for (std::size_t k = 0; k < files.size(); ++k)
+        write_spans(tmps[k], files[k].spans, files[k].path.string());
+      return;
+    }
+    write_atomically(files[i].path, [&](const fs::path& tmp) {
+      tmps[i] = tmp;
+      level(i + 1);
+    });
+  };
+  level(0);
+}
+
+}  // namespace fairmesh::detail::gltf_writer
