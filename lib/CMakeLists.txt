@@ -158,6 +158,7 @@ if(FAIRMESH_BUILD_C_API)
     src/c_api/c_api.cpp
     src/c_api/c_api_mesh.cpp
     src/c_api/c_api_problem.cpp
+    src/c_api/c_api_stage_mesh.cpp
     src/c_api/c_api_stages.cpp
     src/c_api/c_api_typed.cpp
   )
