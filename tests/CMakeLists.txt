@@ -17,6 +17,7 @@ add_executable(fairmesh_tests
   algorithms/test_simplify_steps.cpp
   algorithms/test_subdivision.cpp
   algorithms/test_subdivision_scene.cpp
+  algorithms/test_subdivision_steps.cpp
   cli/test_cli.cpp
   cli/test_cli_cancel.cpp
   cli/test_cli_denoise.cpp
