@@ -97,6 +97,78 @@ struct DisjointSets {
 
 // ---------------------------------------------------------------- cage_from_mesh
 
+namespace {
+
+// The face-varying attribute names of the surface primitives, TEXCOORD_* before COLOR_*.
+std::vector<std::string> face_varying_names(const Mesh& mesh) {
+  std::vector<std::string> names;
+  for (const Primitive& prim : mesh.primitives) {
+    if (!prim.is_surface()) continue;
+    for (const auto& a : prim.attributes)
+      if (is_fvar_attribute(a.name) && !a.matrix && a.components >= 1 && a.components <= 4 &&
+          std::find(names.begin(), names.end(), a.name) == names.end())
+        names.push_back(a.name);
+  }
+  std::sort(names.begin(), names.end(), [](const std::string& a, const std::string& b) {
+    const bool ta = a[0] == 'T', tb = b[0] == 'T';  // TEXCOORD before COLOR
+    return ta != tb ? ta : a < b;
+  });
+  return names;
+}
+
+// Face-varying channel `name` of the cage mc built from mesh (absent values where a
+// primitive lacks it), appended with its per-primitive presence.
+void add_face_varying_channel(const Mesh& mesh, const std::string& who, const std::string& name,
+                              MeshCage& mc) {
+  FaceVaryingChannel ch;
+  ch.name = name;
+  int dim = 0;
+  std::vector<std::uint8_t> present(mesh.primitives.size(), 0);
+  for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
+    const AttributeStream* a = mesh.primitives[p].find(name);
+    if (a && mesh.primitives[p].is_surface() && a->count() == mc.vertex_map[p].size()) {
+      dim = std::max(dim, a->components);
+      present[p] = 1;
+    } else if (a && mesh.primitives[p].is_surface()) {
+      throw InputError(who + " primitive " + std::to_string(p) + ": " + name + " has " +
+                       std::to_string(a->count()) + " values for " +
+                       std::to_string(mc.vertex_map[p].size()) + " vertices");
+    }
+  }
+  std::unordered_map<FVarKey, std::uint32_t, FVarKeyHash> ids;
+  std::vector<double> values;
+  ch.indices.assign(mc.cage.face_indices.size(), 0);
+  std::size_t c = 0;
+  for (std::size_t f = 0; f < mc.cage.face_sizes.size(); ++f) {
+    const std::uint32_t p = mc.face_primitive[f];
+    const AttributeStream* a = present[p] ? mesh.primitives[p].find(name) : nullptr;
+    for (std::uint32_t k = 0; k < mc.cage.face_sizes[f]; ++k, ++c) {
+      FVarKey key{mc.cage.face_indices[c], a == nullptr, {0, 0, 0, 0}};
+      std::array<double, 4> v{0.0, 0.0, 0.0, 1.0};
+      if (a) {
+        const std::uint32_t lv = mc.corner_vertex[c];
+        for (int d = 0; d < a->components; ++d) v[static_cast<std::size_t>(d)] = a->at(lv, d);
+        for (int d = 0; d < 4; ++d)
+          key.b[static_cast<std::size_t>(d)] = bits(v[static_cast<std::size_t>(d)]);
+      }
+      auto [it, inserted] = ids.emplace(
+          key, static_cast<std::uint32_t>(values.size() / static_cast<std::size_t>(dim)));
+      if (inserted)
+        for (int d = 0; d < dim; ++d) values.push_back(v[static_cast<std::size_t>(d)]);
+      ch.indices[c] = it->second;
+    }
+  }
+  ch.values =
+      Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+          values.data(), static_cast<Eigen::Index>(values.size() / static_cast<std::size_t>(dim)),
+          dim);
+  if (!ch.values.allFinite()) throw InputError(who + ": " + name + " contains NaN or Inf values");
+  mc.cage.face_varying.push_back(std::move(ch));
+  mc.channel_present.push_back(std::move(present));
+}
+
+}  // namespace
+
 MeshCage cage_from_mesh(const Mesh& mesh, const CageOptions& options) {
   const std::string who = mesh_label(mesh);
   MeshCage mc;
@@ -191,68 +263,9 @@ MeshCage cage_from_mesh(const Mesh& mesh, const CageOptions& options) {
                           " degenerate faces (repeated welded corner) left out of the cage");
 
   // ---- face-varying channels
-  if (options.face_varying) {
-    std::vector<std::string> names;
-    for (const Primitive& prim : mesh.primitives) {
-      if (!prim.is_surface()) continue;
-      for (const auto& a : prim.attributes)
-        if (is_fvar_attribute(a.name) && !a.matrix && a.components >= 1 && a.components <= 4 &&
-            std::find(names.begin(), names.end(), a.name) == names.end())
-          names.push_back(a.name);
-    }
-    std::sort(names.begin(), names.end(), [](const std::string& a, const std::string& b) {
-      const bool ta = a[0] == 'T', tb = b[0] == 'T';  // TEXCOORD before COLOR
-      return ta != tb ? ta : a < b;
-    });
-    for (const std::string& name : names) {
-      FaceVaryingChannel ch;
-      ch.name = name;
-      int dim = 0;
-      std::vector<std::uint8_t> present(mesh.primitives.size(), 0);
-      for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
-        const AttributeStream* a = mesh.primitives[p].find(name);
-        if (a && mesh.primitives[p].is_surface() && a->count() == mc.vertex_map[p].size()) {
-          dim = std::max(dim, a->components);
-          present[p] = 1;
-        } else if (a && mesh.primitives[p].is_surface()) {
-          throw InputError(who + " primitive " + std::to_string(p) + ": " + name + " has " +
-                           std::to_string(a->count()) + " values for " +
-                           std::to_string(mc.vertex_map[p].size()) + " vertices");
-        }
-      }
-      std::unordered_map<FVarKey, std::uint32_t, FVarKeyHash> ids;
-      std::vector<double> values;
-      ch.indices.assign(mc.cage.face_indices.size(), 0);
-      std::size_t c = 0;
-      for (std::size_t f = 0; f < mc.cage.face_sizes.size(); ++f) {
-        const std::uint32_t p = mc.face_primitive[f];
-        const AttributeStream* a = present[p] ? mesh.primitives[p].find(name) : nullptr;
-        for (std::uint32_t k = 0; k < mc.cage.face_sizes[f]; ++k, ++c) {
-          FVarKey key{mc.cage.face_indices[c], a == nullptr, {0, 0, 0, 0}};
-          std::array<double, 4> v{0.0, 0.0, 0.0, 1.0};
-          if (a) {
-            const std::uint32_t lv = mc.corner_vertex[c];
-            for (int d = 0; d < a->components; ++d) v[static_cast<std::size_t>(d)] = a->at(lv, d);
-            for (int d = 0; d < 4; ++d)
-              key.b[static_cast<std::size_t>(d)] = bits(v[static_cast<std::size_t>(d)]);
-          }
-          auto [it, inserted] = ids.emplace(
-              key, static_cast<std::uint32_t>(values.size() / static_cast<std::size_t>(dim)));
-          if (inserted)
-            for (int d = 0; d < dim; ++d) values.push_back(v[static_cast<std::size_t>(d)]);
-          ch.indices[c] = it->second;
-        }
-      }
-      ch.values =
-          Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-              values.data(),
-              static_cast<Eigen::Index>(values.size() / static_cast<std::size_t>(dim)), dim);
-      if (!ch.values.allFinite())
-        throw InputError(who + ": " + name + " contains NaN or Inf values");
-      mc.cage.face_varying.push_back(std::move(ch));
-      mc.channel_present.push_back(std::move(present));
-    }
-  }
+  if (options.face_varying)
+    for (const std::string& name : face_varying_names(mesh))
+      add_face_varying_channel(mesh, who, name, mc);
   return mc;
 }
 
