@@ -353,6 +353,441 @@ int joint_sets(const Primitive& p) {
 
 }  // namespace
 
+namespace {
+
+// The refined mesh refined_mesh() rebuilds the scene primitives from: the fine
+// faces and corners, the normal groups and the vertex-interpolated data.
+struct RefinedState {
+  RefinedState(const SubdivisionResult& res, const Positions& fine, const SparseMatrix& map)
+      : r(res), P(fine), VM(map), nfine(static_cast<Eigen::Index>(res.positions.rows())) {}
+
+  const SubdivisionResult& r;
+  const Positions& P;      // fine positions written out
+  const SparseMatrix& VM;  // #fine by #cage, interpolates the per-vertex data
+  Eigen::Index nfine;
+  bool limit = false;
+
+  std::size_t nf = 0, ncorners = 0;
+  std::vector<std::uint32_t> face_start;   // #nf + 1: first corner per fine face
+  std::vector<std::uint32_t> corner_face;  // per corner: its fine face
+  std::vector<std::uint32_t> tri_start;    // #nf + 1: first triangle per fine face
+  std::vector<std::uint32_t> group_of;     // per corner: its normal group (a corner id)
+  Eigen::MatrixXd group_normal;            // per group representative corner: the normal
+
+  int sets = 0;                       // joint sets (4 influences each)
+  std::vector<Influences> fine_skin;  // per fine vertex
+  std::size_t ntargets = 0;           // morph targets
+  // fine_delta[t][attr] : #fine by 3 (attr 0 POSITION, 1 NORMAL); empty when absent
+  std::vector<std::array<Eigen::MatrixXd, 2>> fine_delta;
+};
+
+constexpr const char* delta_names[2] = {"POSITION", "NORMAL"};
+
+// ---- faces and corners of the fine mesh; triangles grouped by fine face
+// (triangle_corners follow face order)
+void map_corners(RefinedState& s, bool triangulate) {
+  const SubdivisionResult& r = s.r;
+  const std::size_t nf = s.nf = r.face_sizes.size();
+  s.face_start.assign(nf + 1, 0);
+  for (std::size_t f = 0; f < nf; ++f) s.face_start[f + 1] = s.face_start[f] + r.face_sizes[f];
+  s.ncorners = s.face_start[nf];
+  s.corner_face.resize(s.ncorners);
+  for (std::size_t f = 0; f < nf; ++f)
+    for (std::uint32_t c = s.face_start[f]; c < s.face_start[f + 1]; ++c)
+      s.corner_face[c] = static_cast<std::uint32_t>(f);
+  s.tri_start.assign(nf + 1, 0);
+  if (triangulate) {
+    const std::size_t ntris = r.triangle_corners.size() / 3;
+    for (std::size_t t = 0; t < ntris; ++t)
+      ++s.tri_start[s.corner_face[r.triangle_corners[3 * t]] + 1];
+    for (std::size_t f = 0; f < nf; ++f) s.tri_start[f + 1] += s.tri_start[f];
+  }
+}
+
+// Face normals (area weighted, Newell's method: exact for planar polygons).
+Eigen::MatrixXd face_normals(const RefinedState& s) {
+  const SubdivisionResult& r = s.r;
+  Eigen::MatrixXd face_normal(static_cast<Eigen::Index>(s.nf), 3);
+  for (std::size_t f = 0; f < s.nf; ++f) {
+    Eigen::Vector3d n = Eigen::Vector3d::Zero();
+    const std::uint32_t sz = r.face_sizes[f];
+    for (std::uint32_t k = 0; k < sz; ++k) {
+      const Eigen::Vector3d a = s.P.row(r.face_indices[s.face_start[f] + k]).transpose();
+      const Eigen::Vector3d b = s.P.row(r.face_indices[s.face_start[f] + (k + 1) % sz]).transpose();
+      n += a.cross(b);
+    }
+    face_normal.row(static_cast<Eigen::Index>(f)) = 0.5 * n.transpose();
+  }
+  return face_normal;
+}
+
+// Normal groups: the corners around a fine vertex joined across every shared
+// edge but the hard ones (fine edges on infinitely sharp non-boundary cage edges).
+DisjointSets normal_groups(const RefinedState& s, bool split_at_creases) {
+  const SubdivisionResult& r = s.r;
+  std::vector<std::uint64_t> hard;
+  if (split_at_creases)
+    for (std::size_t e = 0; e < r.edges.size(); ++e) {
+      const std::int32_t ce = r.edge_cage_edge[e];
+      if (ce >= 0 && !r.cage_edge_boundary[static_cast<std::size_t>(ce)] &&
+          r.cage_edge_sharpness[static_cast<std::size_t>(ce)] >= infinitely_sharp)
+        hard.push_back(edge_key(r.edges[e][0], r.edges[e][1]));
+    }
+  std::sort(hard.begin(), hard.end());
+  // pair the uses of every edge by sorting (corner at the smaller vertex first)
+  struct EdgeUse {
+    std::uint64_t key;
+    std::uint32_t at_lo, at_hi;
+  };
+  std::vector<EdgeUse> uses;
+  uses.reserve(s.ncorners);
+  for (std::size_t f = 0; f < s.nf; ++f) {
+    const std::uint32_t sz = r.face_sizes[f];
+    for (std::uint32_t k = 0; k < sz; ++k) {
+      const std::uint32_t ca = s.face_start[f] + k, cb = s.face_start[f] + (k + 1) % sz;
+      const std::uint32_t a = r.face_indices[ca], b = r.face_indices[cb];
+      uses.push_back(a < b ? EdgeUse{edge_key(a, b), ca, cb} : EdgeUse{edge_key(a, b), cb, ca});
+    }
+  }
+  std::sort(uses.begin(), uses.end(), [](const EdgeUse& x, const EdgeUse& y) {
+    return x.key != y.key ? x.key < y.key : x.at_lo < y.at_lo;
+  });
+  DisjointSets groups(s.ncorners);
+  for (std::size_t i = 0; i < uses.size();) {
+    std::size_t j = i + 1;
+    while (j < uses.size() && uses[j].key == uses[i].key) ++j;
+    if (j - i > 1 && !std::binary_search(hard.begin(), hard.end(), uses[i].key))
+      for (std::size_t k = i + 1; k < j; ++k) {
+        groups.unite(uses[i].at_lo, uses[k].at_lo);
+        groups.unite(uses[i].at_hi, uses[k].at_hi);
+      }
+    i = j;
+  }
+  return groups;
+}
+
+// ---- face normals and normal groups: group_of and group_normal. A group that
+// spans every corner of its vertex may use the limit normal.
+void rebuild_normals(RefinedState& s, bool split_at_creases) {
+  const SubdivisionResult& r = s.r;
+  const Eigen::MatrixXd face_normal = face_normals(s);
+  DisjointSets groups = normal_groups(s, split_at_creases);
+  const std::size_t ncorners = s.ncorners;
+  std::vector<std::uint32_t> corners_of_vertex(static_cast<std::size_t>(s.nfine), 0);
+  for (std::size_t c = 0; c < ncorners; ++c) ++corners_of_vertex[r.face_indices[c]];
+  std::vector<std::uint32_t> group_size(ncorners, 0);
+  Eigen::MatrixXd& group_normal = s.group_normal;
+  group_normal = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(ncorners), 3);
+  for (std::size_t c = 0; c < ncorners; ++c) {
+    const std::uint32_t g = groups.find(static_cast<std::uint32_t>(c));
+    ++group_size[g];
+    group_normal.row(g) += face_normal.row(s.corner_face[c]);
+  }
+  const bool use_limit_normals = s.limit && r.limit_normals.rows() == s.nfine;
+  for (std::size_t c = 0; c < ncorners; ++c) {
+    if (groups.find(static_cast<std::uint32_t>(c)) != c) continue;
+    const std::uint32_t v = r.face_indices[c];
+    if (use_limit_normals && group_size[c] == corners_of_vertex[v] &&
+        r.limit_normals.row(v).squaredNorm() > 0.0) {
+      group_normal.row(static_cast<Eigen::Index>(c)) = r.limit_normals.row(v);
+    } else {
+      const double len = group_normal.row(static_cast<Eigen::Index>(c)).norm();
+      if (len > 0.0)
+        group_normal.row(static_cast<Eigen::Index>(c)) /= len;
+      else
+        group_normal.row(static_cast<Eigen::Index>(c)) << 0.0, 0.0, 1.0;
+    }
+  }
+  s.group_of.resize(ncorners);
+  for (std::size_t c = 0; c < ncorners; ++c)
+    s.group_of[c] = groups.find(static_cast<std::uint32_t>(c));
+}
+
+// ---- skins: the influences of every cage vertex (its first primitive's),
+// interpolated to the fine vertices, the 4 * sets largest kept and normalised.
+void interpolate_skin(RefinedState& s, const Mesh& source, const MeshCage& mc) {
+  const std::size_t ncage = mc.cage.vertex_count();
+  for (const Primitive& p : source.primitives)
+    if (p.is_surface()) s.sets = std::max(s.sets, joint_sets(p));
+  const int sets = s.sets;
+  if (sets <= 0) return;
+  std::vector<Influences> cage_skin(ncage);
+  std::vector<std::uint8_t> done(ncage, 0);
+  for (std::size_t p = 0; p < source.primitives.size(); ++p) {
+    const Primitive& prim = source.primitives[p];
+    const int ps = prim.is_surface() ? joint_sets(prim) : 0;
+    for (std::size_t v = 0; v < mc.vertex_map[p].size() && ps > 0; ++v) {
+      const std::int64_t cv = mc.vertex_map[p][v];
+      if (cv < 0 || done[static_cast<std::size_t>(cv)]) continue;
+      done[static_cast<std::size_t>(cv)] = 1;
+      for (int j = 0; j < ps; ++j) {
+        const AttributeStream* J = prim.find("JOINTS_" + std::to_string(j));
+        const AttributeStream* W = prim.find("WEIGHTS_" + std::to_string(j));
+        for (int k = 0; k < std::min(J->components, W->components); ++k) {
+          const double w = W->at(v, k);
+          if (w > 0.0)
+            cage_skin[static_cast<std::size_t>(cv)].emplace_back(
+                static_cast<std::uint32_t>(J->at(v, k)), w);
+        }
+      }
+    }
+  }
+  s.fine_skin.resize(static_cast<std::size_t>(s.nfine));
+  std::map<std::uint32_t, double> acc;
+  for (Eigen::Index i = 0; i < s.nfine; ++i) {
+    acc.clear();
+    for (SparseMatrix::InnerIterator it(s.VM, i); it; ++it)
+      for (const auto& [j, w] : cage_skin[static_cast<std::size_t>(it.col())])
+        acc[j] += it.value() * w;
+    Influences inf;
+    for (const auto& [j, w] : acc)
+      if (w > 0.0) inf.emplace_back(j, w);
+    std::sort(inf.begin(), inf.end(), [](const auto& a, const auto& b) {
+      return a.second != b.second ? a.second > b.second : a.first < b.first;
+    });
+    if (inf.size() > static_cast<std::size_t>(4 * sets))
+      inf.resize(static_cast<std::size_t>(4 * sets));
+    double sum = 0.0;
+    for (const auto& x : inf) sum += x.second;
+    for (auto& x : inf) x.second /= sum;
+    s.fine_skin[static_cast<std::size_t>(i)] = std::move(inf);
+  }
+}
+
+// ---- morph targets, per cage vertex, interpolated to the fine vertices. glTF
+// requires every primitive of a mesh to have the same count.
+void interpolate_morph_targets(RefinedState& s, const Mesh& source, const MeshCage& mc) {
+  const std::size_t ncage = mc.cage.vertex_count();
+  for (const Primitive& p : source.primitives)
+    if (p.is_surface()) s.ntargets = std::max(s.ntargets, p.targets.size());
+  s.fine_delta.resize(s.ntargets);
+  for (std::size_t t = 0; t < s.ntargets; ++t) {
+    for (int a = 0; a < 2; ++a) {
+      Eigen::MatrixXd cd = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(ncage), 3);
+      bool any = false;
+      std::vector<std::uint8_t> done(ncage, 0);
+      for (std::size_t p = 0; p < source.primitives.size(); ++p) {
+        const Primitive& prim = source.primitives[p];
+        if (!prim.is_surface() || t >= prim.targets.size()) continue;
+        const AttributeStream* D = prim.targets[t].find(delta_names[a]);
+        if (!D || D->components != 3 || D->count() != mc.vertex_map[p].size()) continue;
+        any = true;
+        for (std::size_t v = 0; v < mc.vertex_map[p].size(); ++v) {
+          const std::int64_t cv = mc.vertex_map[p][v];
+          if (cv < 0 || done[static_cast<std::size_t>(cv)]) continue;
+          done[static_cast<std::size_t>(cv)] = 1;
+          for (int k = 0; k < 3; ++k) cd(cv, k) = D->at(v, k);
+        }
+      }
+      if (any) s.fine_delta[t][static_cast<std::size_t>(a)] = s.VM * cd;
+    }
+  }
+}
+
+AttributeStream make_stream(const std::string& name, int comps, std::size_t nout) {
+  AttributeStream s;
+  s.name = name;
+  s.components = comps;
+  s.component_type = ComponentType::f32;
+  s.values.resize(nout * static_cast<std::size_t>(comps));
+  return s;
+}
+
+// One output primitive: its fine faces, the face-varying channels it carries and
+// its output vertices (a representative fine corner each; corner_id numbers the
+// fine corners).
+struct OutPrimitive {
+  const Primitive& src;
+  const std::vector<std::uint32_t>& faces;
+  std::vector<std::size_t> chans;
+  std::vector<std::uint32_t> out_corner_source;
+};
+
+// Output vertex = (fine vertex, normal group, fvar value per channel): sort the
+// primitive's corners by that key and number the distinct keys.
+void number_output_vertices(const RefinedState& s, OutPrimitive& op,
+                            std::vector<std::uint32_t>& corner_id) {
+  const SubdivisionResult& r = s.r;
+  const std::vector<std::size_t>& chans = op.chans;
+  const std::size_t stride = 2 + chans.size();
+  std::vector<std::uint32_t> corners;
+  for (std::uint32_t f : op.faces)
+    for (std::uint32_t c = s.face_start[f]; c < s.face_start[f + 1]; ++c) corners.push_back(c);
+  std::vector<std::uint32_t> keys(corners.size() * stride);
+  for (std::size_t i = 0; i < corners.size(); ++i) {
+    const std::uint32_t c = corners[i];
+    keys[i * stride] = r.face_indices[c];
+    keys[i * stride + 1] = s.group_of[c];
+    for (std::size_t k = 0; k < chans.size(); ++k)
+      keys[i * stride + 2 + k] = r.face_varying[chans[k]].indices[c];
+  }
+  std::vector<std::uint32_t> order(corners.size());
+  std::iota(order.begin(), order.end(), 0u);
+  auto key_less = [&](std::uint32_t a, std::uint32_t b) {
+    return std::lexicographical_compare(keys.begin() + static_cast<long>(a * stride),
+                                        keys.begin() + static_cast<long>((a + 1) * stride),
+                                        keys.begin() + static_cast<long>(b * stride),
+                                        keys.begin() + static_cast<long>((b + 1) * stride));
+  };
+  std::sort(order.begin(), order.end(), key_less);
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    if (i == 0 || key_less(order[i - 1], order[i]))
+      op.out_corner_source.push_back(corners[order[i]]);
+    corner_id[corners[order[i]]] = static_cast<std::uint32_t>(op.out_corner_source.size() - 1);
+  }
+}
+
+// The primitive's index buffer (triangles or the fine faces) over its output vertices.
+void build_indices(const RefinedState& s, const OutPrimitive& op,
+                   const std::vector<std::uint32_t>& corner_id, bool triangulate, Primitive& prim) {
+  const SubdivisionResult& r = s.r;
+  bool all_tris = true;
+  for (std::uint32_t f : op.faces) {
+    if (triangulate) {
+      for (std::uint32_t t = s.tri_start[f]; t < s.tri_start[f + 1]; ++t)
+        for (int k = 0; k < 3; ++k)
+          prim.indices.push_back(
+              corner_id[r.triangle_corners[3 * t + static_cast<std::uint32_t>(k)]]);
+    } else {
+      prim.face_sizes.push_back(r.face_sizes[f]);
+      all_tris = all_tris && r.face_sizes[f] == 3;
+      for (std::uint32_t c = s.face_start[f]; c < s.face_start[f + 1]; ++c)
+        prim.indices.push_back(corner_id[c]);
+    }
+  }
+  if (all_tris) prim.face_sizes.clear();
+}
+
+// POSITION, NORMAL and the face-varying channels (UVs, colours) of the output vertices.
+void carry_vertex_attributes(const RefinedState& s, const OutPrimitive& op, Primitive& prim) {
+  const SubdivisionResult& r = s.r;
+  const std::size_t nout = op.out_corner_source.size();
+  AttributeStream pos = make_stream("POSITION", 3, nout), nrm = make_stream("NORMAL", 3, nout);
+  for (std::size_t o = 0; o < nout; ++o) {
+    const std::uint32_t c = op.out_corner_source[o];
+    const std::uint32_t v = r.face_indices[c];
+    const std::uint32_t g = s.group_of[c];
+    for (int k = 0; k < 3; ++k) {
+      pos.values[3 * o + static_cast<std::size_t>(k)] = s.P(v, k);
+      nrm.values[3 * o + static_cast<std::size_t>(k)] = s.group_normal(g, k);
+    }
+  }
+  prim.attributes.push_back(std::move(pos));
+  prim.attributes.push_back(std::move(nrm));
+  for (std::size_t ch : op.chans) {
+    const auto& rc = r.face_varying[ch];
+    const Eigen::MatrixXd& vals =
+        (s.limit && rc.limit_values.rows() == rc.values.rows()) ? rc.limit_values : rc.values;
+    const AttributeStream* sa = op.src.find(rc.name);
+    const int comps = sa ? sa->components : static_cast<int>(vals.cols());
+    AttributeStream a = make_stream(rc.name, comps, nout);
+    // Normalised storage (unorm8/16 colours, quantised UVs) is kept: subdivision
+    // weights are convex, so the values stay in range (the writer stores any
+    // value the type cannot hold as float).
+    if (sa && sa->normalized) {
+      a.component_type = sa->component_type;
+      a.normalized = true;
+    }
+    for (std::size_t o = 0; o < nout; ++o) {
+      const std::uint32_t idx = rc.indices[op.out_corner_source[o]];
+      for (int k = 0; k < comps; ++k)
+        a.values[o * static_cast<std::size_t>(comps) + static_cast<std::size_t>(k)] = vals(idx, k);
+    }
+    prim.attributes.push_back(std::move(a));
+  }
+}
+
+// JOINTS_n / WEIGHTS_n for the joint sets the source primitive had.
+void carry_skin(const RefinedState& s, const OutPrimitive& op, Primitive& prim) {
+  const SubdivisionResult& r = s.r;
+  const int ps = joint_sets(op.src);
+  if (ps <= 0) return;
+  const std::size_t nout = op.out_corner_source.size();
+  std::uint32_t max_joint = 0;
+  for (std::size_t o = 0; o < nout; ++o)
+    for (const auto& x : s.fine_skin[r.face_indices[op.out_corner_source[o]]])
+      max_joint = std::max(max_joint, x.first);
+  for (int j = 0; j < ps; ++j) {
+    const AttributeStream* J0 = op.src.find("JOINTS_" + std::to_string(j));
+    AttributeStream J = make_stream("JOINTS_" + std::to_string(j), 4, nout);
+    J.component_type = (J0->component_type == ComponentType::u8 && max_joint < 256)
+                           ? ComponentType::u8
+                           : ComponentType::u16;
+    AttributeStream W = make_stream("WEIGHTS_" + std::to_string(j), 4, nout);
+    for (std::size_t o = 0; o < nout; ++o) {
+      const auto& inf = s.fine_skin[r.face_indices[op.out_corner_source[o]]];
+      // renormalise over the influences this primitive has room for
+      const std::size_t kept = std::min(inf.size(), static_cast<std::size_t>(4 * ps));
+      double sum = 0.0;
+      for (std::size_t i = 0; i < kept; ++i) sum += inf[i].second;
+      for (std::size_t k = 0; k < 4; ++k) {
+        const std::size_t i = static_cast<std::size_t>(j) * 4 + k;
+        J.values[4 * o + k] = i < kept ? inf[i].first : 0.0;
+        W.values[4 * o + k] = i < kept && sum > 0.0 ? inf[i].second / sum : 0.0;
+      }
+    }
+    prim.attributes.push_back(std::move(J));
+    prim.attributes.push_back(std::move(W));
+  }
+}
+
+// The morph targets' POSITION / NORMAL deltas; other target attributes counted as dropped.
+void carry_morph_targets(const RefinedState& s, const OutPrimitive& op, Primitive& prim,
+                         std::map<std::string, int>& dropped) {
+  const SubdivisionResult& r = s.r;
+  const std::size_t nout = op.out_corner_source.size();
+  for (std::size_t t = 0; t < s.ntargets; ++t) {
+    MorphTarget mt;
+    if (t < op.src.targets.size()) mt.name = op.src.targets[t].name;
+    for (int a = 0; a < 2; ++a) {
+      const Eigen::MatrixXd& d = s.fine_delta[t][static_cast<std::size_t>(a)];
+      if (d.rows() == 0) continue;
+      AttributeStream st = make_stream(delta_names[a], 3, nout);
+      for (std::size_t o = 0; o < nout; ++o) {
+        const std::uint32_t v = r.face_indices[op.out_corner_source[o]];
+        for (int k = 0; k < 3; ++k) st.values[3 * o + static_cast<std::size_t>(k)] = d(v, k);
+      }
+      mt.attributes.push_back(std::move(st));
+    }
+    if (t < op.src.targets.size())
+      for (const auto& ta : op.src.targets[t].attributes)
+        if (ta.name != "POSITION" && ta.name != "NORMAL") ++dropped["morph " + ta.name];
+    prim.targets.push_back(std::move(mt));
+  }
+}
+
+// Surface primitive p of the source rebuilt over its fine faces.
+Primitive refined_primitive(const RefinedState& s, const MeshCage& mc, const Primitive& src,
+                            std::size_t p, const std::vector<std::uint32_t>& faces,
+                            bool triangulate, std::vector<std::uint32_t>& corner_id,
+                            std::map<std::string, int>& dropped) {
+  OutPrimitive op{src, faces, {}, {}};
+  // channels this primitive carries
+  for (std::size_t ch = 0; ch < s.r.face_varying.size(); ++ch)
+    if (mc.channel_present[ch][p]) op.chans.push_back(ch);
+  number_output_vertices(s, op, corner_id);
+  Primitive prim;
+  prim.mode = PrimitiveMode::triangles;
+  prim.material = src.material;
+  prim.source_primitive = src.source_primitive;
+  prim.source_indexed = true;
+  build_indices(s, op, corner_id, triangulate, prim);
+  carry_vertex_attributes(s, op, prim);
+  carry_skin(s, op, prim);
+  carry_morph_targets(s, op, prim, dropped);
+  for (const auto& a : src.attributes) {
+    const std::string& n = a.name;
+    if (n == "POSITION" || n == "NORMAL" || n.rfind("JOINTS_", 0) == 0 ||
+        n.rfind("WEIGHTS_", 0) == 0)
+      continue;
+    if (is_fvar_attribute(n) && prim.find(n)) continue;
+    ++dropped[n];
+  }
+  return prim;
+}
+
+}  // namespace
+
 Mesh refined_mesh(const Mesh& source, const MeshCage& mc, const SubdivisionResult& r,
                   const RefinedMeshOptions& options, std::vector<std::string>* warnings) {
   const std::string who = mesh_label(source);
@@ -373,190 +808,20 @@ Mesh refined_mesh(const Mesh& source, const MeshCage& mc, const SubdivisionResul
     throw InvalidArgument(who + ": the cage was built from a different mesh");
   std::vector<std::string> warn;
 
-  // ---- faces and corners of the fine mesh
-  const std::size_t nf = r.face_sizes.size();
-  std::vector<std::uint32_t> face_start(nf + 1, 0);
-  for (std::size_t f = 0; f < nf; ++f) face_start[f + 1] = face_start[f] + r.face_sizes[f];
-  const std::size_t ncorners = face_start[nf];
-  std::vector<std::uint32_t> corner_face(ncorners);
-  for (std::size_t f = 0; f < nf; ++f)
-    for (std::uint32_t c = face_start[f]; c < face_start[f + 1]; ++c)
-      corner_face[c] = static_cast<std::uint32_t>(f);
-
-  // ---- face normals (area weighted) and normal groups
-  Eigen::MatrixXd face_normal(static_cast<Eigen::Index>(nf), 3);
-  for (std::size_t f = 0; f < nf; ++f) {
-    Eigen::Vector3d n = Eigen::Vector3d::Zero();
-    const std::uint32_t s = r.face_sizes[f];
-    for (std::uint32_t k = 0; k < s; ++k) {  // Newell's method: exact for planar polygons
-      const Eigen::Vector3d a = P.row(r.face_indices[face_start[f] + k]).transpose();
-      const Eigen::Vector3d b = P.row(r.face_indices[face_start[f] + (k + 1) % s]).transpose();
-      n += a.cross(b);
-    }
-    face_normal.row(static_cast<Eigen::Index>(f)) = 0.5 * n.transpose();
-  }
-  // hard edges: fine edges on infinitely sharp (non-boundary) cage edges
-  std::vector<std::uint64_t> hard;
-  if (options.split_normals_at_creases)
-    for (std::size_t e = 0; e < r.edges.size(); ++e) {
-      const std::int32_t ce = r.edge_cage_edge[e];
-      if (ce >= 0 && !r.cage_edge_boundary[static_cast<std::size_t>(ce)] &&
-          r.cage_edge_sharpness[static_cast<std::size_t>(ce)] >= infinitely_sharp)
-        hard.push_back(edge_key(r.edges[e][0], r.edges[e][1]));
-    }
-  std::sort(hard.begin(), hard.end());
-  // pair the uses of every edge by sorting (corner at the smaller vertex first)
-  struct EdgeUse {
-    std::uint64_t key;
-    std::uint32_t at_lo, at_hi;
-  };
-  std::vector<EdgeUse> uses;
-  uses.reserve(ncorners);
-  for (std::size_t f = 0; f < nf; ++f) {
-    const std::uint32_t s = r.face_sizes[f];
-    for (std::uint32_t k = 0; k < s; ++k) {
-      const std::uint32_t ca = face_start[f] + k, cb = face_start[f] + (k + 1) % s;
-      const std::uint32_t a = r.face_indices[ca], b = r.face_indices[cb];
-      uses.push_back(a < b ? EdgeUse{edge_key(a, b), ca, cb} : EdgeUse{edge_key(a, b), cb, ca});
-    }
-  }
-  std::sort(uses.begin(), uses.end(), [](const EdgeUse& x, const EdgeUse& y) {
-    return x.key != y.key ? x.key < y.key : x.at_lo < y.at_lo;
-  });
-  DisjointSets groups(ncorners);
-  for (std::size_t i = 0; i < uses.size();) {
-    std::size_t j = i + 1;
-    while (j < uses.size() && uses[j].key == uses[i].key) ++j;
-    if (j - i > 1 && !std::binary_search(hard.begin(), hard.end(), uses[i].key))
-      for (std::size_t k = i + 1; k < j; ++k) {
-        groups.unite(uses[i].at_lo, uses[k].at_lo);
-        groups.unite(uses[i].at_hi, uses[k].at_hi);
-      }
-    i = j;
-  }
-  // group normals; a group that spans every corner of its vertex may use the limit normal
-  std::vector<std::uint32_t> corners_of_vertex(static_cast<std::size_t>(nfine), 0);
-  for (std::size_t c = 0; c < ncorners; ++c) ++corners_of_vertex[r.face_indices[c]];
-  std::vector<std::uint32_t> group_size(ncorners, 0);
-  Eigen::MatrixXd group_normal = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(ncorners), 3);
-  for (std::size_t c = 0; c < ncorners; ++c) {
-    const std::uint32_t g = groups.find(static_cast<std::uint32_t>(c));
-    ++group_size[g];
-    group_normal.row(g) += face_normal.row(corner_face[c]);
-  }
-  const bool use_limit_normals = limit && r.limit_normals.rows() == nfine;
-  for (std::size_t c = 0; c < ncorners; ++c) {
-    if (groups.find(static_cast<std::uint32_t>(c)) != c) continue;
-    const std::uint32_t v = r.face_indices[c];
-    if (use_limit_normals && group_size[c] == corners_of_vertex[v] &&
-        r.limit_normals.row(v).squaredNorm() > 0.0) {
-      group_normal.row(static_cast<Eigen::Index>(c)) = r.limit_normals.row(v);
-    } else {
-      const double len = group_normal.row(static_cast<Eigen::Index>(c)).norm();
-      if (len > 0.0)
-        group_normal.row(static_cast<Eigen::Index>(c)) /= len;
-      else
-        group_normal.row(static_cast<Eigen::Index>(c)) << 0.0, 0.0, 1.0;
-    }
-  }
-
-  // ---- vertex-interpolated data: skins and morph targets, per cage vertex
-  const std::size_t ncage = mc.cage.vertex_count();
-  int sets = 0;
-  for (const Primitive& p : source.primitives)
-    if (p.is_surface()) sets = std::max(sets, joint_sets(p));
-  std::vector<Influences> cage_skin;
-  if (sets > 0) {
-    cage_skin.resize(ncage);
-    std::vector<std::uint8_t> done(ncage, 0);
-    for (std::size_t p = 0; p < source.primitives.size(); ++p) {
-      const Primitive& prim = source.primitives[p];
-      const int ps = prim.is_surface() ? joint_sets(prim) : 0;
-      for (std::size_t v = 0; v < mc.vertex_map[p].size() && ps > 0; ++v) {
-        const std::int64_t cv = mc.vertex_map[p][v];
-        if (cv < 0 || done[static_cast<std::size_t>(cv)]) continue;
-        done[static_cast<std::size_t>(cv)] = 1;
-        for (int s = 0; s < ps; ++s) {
-          const AttributeStream* J = prim.find("JOINTS_" + std::to_string(s));
-          const AttributeStream* W = prim.find("WEIGHTS_" + std::to_string(s));
-          for (int k = 0; k < std::min(J->components, W->components); ++k) {
-            const double w = W->at(v, k);
-            if (w > 0.0)
-              cage_skin[static_cast<std::size_t>(cv)].emplace_back(
-                  static_cast<std::uint32_t>(J->at(v, k)), w);
-          }
-        }
-      }
-    }
-  }
-  std::vector<Influences> fine_skin;
-  if (sets > 0) {
-    fine_skin.resize(static_cast<std::size_t>(nfine));
-    std::map<std::uint32_t, double> acc;
-    for (Eigen::Index i = 0; i < nfine; ++i) {
-      acc.clear();
-      for (SparseMatrix::InnerIterator it(VM, i); it; ++it)
-        for (const auto& [j, w] : cage_skin[static_cast<std::size_t>(it.col())])
-          acc[j] += it.value() * w;
-      Influences inf;
-      for (const auto& [j, w] : acc)
-        if (w > 0.0) inf.emplace_back(j, w);
-      std::sort(inf.begin(), inf.end(), [](const auto& a, const auto& b) {
-        return a.second != b.second ? a.second > b.second : a.first < b.first;
-      });
-      if (inf.size() > static_cast<std::size_t>(4 * sets))
-        inf.resize(static_cast<std::size_t>(4 * sets));
-      double sum = 0.0;
-      for (const auto& x : inf) sum += x.second;
-      for (auto& x : inf) x.second /= sum;
-      fine_skin[static_cast<std::size_t>(i)] = std::move(inf);
-    }
-  }
-  // morph targets: glTF requires every primitive of a mesh to have the same count
-  std::size_t ntargets = 0;
-  for (const Primitive& p : source.primitives)
-    if (p.is_surface()) ntargets = std::max(ntargets, p.targets.size());
-  // fine_delta[t][attr] : #fine by 3 (attr 0 POSITION, 1 NORMAL); empty when absent
-  std::vector<std::array<Eigen::MatrixXd, 2>> fine_delta(ntargets);
-  const char* delta_names[2] = {"POSITION", "NORMAL"};
-  for (std::size_t t = 0; t < ntargets; ++t) {
-    for (int a = 0; a < 2; ++a) {
-      Eigen::MatrixXd cd = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(ncage), 3);
-      bool any = false;
-      std::vector<std::uint8_t> done(ncage, 0);
-      for (std::size_t p = 0; p < source.primitives.size(); ++p) {
-        const Primitive& prim = source.primitives[p];
-        if (!prim.is_surface() || t >= prim.targets.size()) continue;
-        const AttributeStream* D = prim.targets[t].find(delta_names[a]);
-        if (!D || D->components != 3 || D->count() != mc.vertex_map[p].size()) continue;
-        any = true;
-        for (std::size_t v = 0; v < mc.vertex_map[p].size(); ++v) {
-          const std::int64_t cv = mc.vertex_map[p][v];
-          if (cv < 0 || done[static_cast<std::size_t>(cv)]) continue;
-          done[static_cast<std::size_t>(cv)] = 1;
-          for (int k = 0; k < 3; ++k) cd(cv, k) = D->at(v, k);
-        }
-      }
-      if (any) fine_delta[t][static_cast<std::size_t>(a)] = VM * cd;
-    }
-  }
+  RefinedState s(r, P, VM);
+  s.limit = limit;
+  map_corners(s, options.triangulate);
+  rebuild_normals(s, options.split_normals_at_creases);
+  interpolate_skin(s, source, mc);
+  interpolate_morph_targets(s, source, mc);
 
   // ---- fine faces per primitive
   const std::size_t nprims = source.primitives.size();
   std::vector<std::vector<std::uint32_t>> prim_faces(nprims);
-  for (std::size_t f = 0; f < nf; ++f)
+  for (std::size_t f = 0; f < s.nf; ++f)
     prim_faces[mc.face_primitive[r.face_parent[f]]].push_back(static_cast<std::uint32_t>(f));
-  // triangles grouped by fine face (triangle_corners follow face order)
-  std::vector<std::uint32_t> tri_start(nf + 1, 0);
-  if (options.triangulate) {
-    const std::size_t ntris = r.triangle_corners.size() / 3;
-    for (std::size_t t = 0; t < ntris; ++t) ++tri_start[corner_face[r.triangle_corners[3 * t]] + 1];
-    for (std::size_t f = 0; f < nf; ++f) tri_start[f + 1] += tri_start[f];
-  }
 
-  std::vector<std::uint32_t> group_of(ncorners), corner_id(ncorners, 0);
-  for (std::size_t c = 0; c < ncorners; ++c)
-    group_of[c] = groups.find(static_cast<std::uint32_t>(c));
+  std::vector<std::uint32_t> corner_id(s.ncorners, 0);
   std::map<std::string, int> dropped;
   Mesh out;
   out.name = source.name;
@@ -574,159 +839,8 @@ Mesh refined_mesh(const Mesh& source, const MeshCage& mc, const SubdivisionResul
                      ": no faces left after welding; dropped");
       continue;
     }
-    // channels this primitive carries
-    std::vector<std::size_t> chans;
-    for (std::size_t ch = 0; ch < r.face_varying.size(); ++ch)
-      if (mc.channel_present[ch][p]) chans.push_back(ch);
-    // output vertex = (fine vertex, normal group, fvar value per channel): sort
-    // the primitive's corners by that key and number the distinct keys
-    const std::size_t stride = 2 + chans.size();
-    std::vector<std::uint32_t> corners;
-    for (std::uint32_t f : prim_faces[p])
-      for (std::uint32_t c = face_start[f]; c < face_start[f + 1]; ++c) corners.push_back(c);
-    std::vector<std::uint32_t> keys(corners.size() * stride);
-    for (std::size_t i = 0; i < corners.size(); ++i) {
-      const std::uint32_t c = corners[i];
-      keys[i * stride] = r.face_indices[c];
-      keys[i * stride + 1] = group_of[c];
-      for (std::size_t k = 0; k < chans.size(); ++k)
-        keys[i * stride + 2 + k] = r.face_varying[chans[k]].indices[c];
-    }
-    std::vector<std::uint32_t> order(corners.size());
-    std::iota(order.begin(), order.end(), 0u);
-    auto key_less = [&](std::uint32_t a, std::uint32_t b) {
-      return std::lexicographical_compare(keys.begin() + static_cast<long>(a * stride),
-                                          keys.begin() + static_cast<long>((a + 1) * stride),
-                                          keys.begin() + static_cast<long>(b * stride),
-                                          keys.begin() + static_cast<long>((b + 1) * stride));
-    };
-    std::sort(order.begin(), order.end(), key_less);
-    std::vector<std::uint32_t> out_corner_source;  // a representative fine corner per output vertex
-    for (std::size_t i = 0; i < order.size(); ++i) {
-      if (i == 0 || key_less(order[i - 1], order[i]))
-        out_corner_source.push_back(corners[order[i]]);
-      corner_id[corners[order[i]]] = static_cast<std::uint32_t>(out_corner_source.size() - 1);
-    }
-    auto vertex_of_corner = [&](std::uint32_t c) { return corner_id[c]; };
-    Primitive prim;
-    prim.mode = PrimitiveMode::triangles;
-    prim.material = src.material;
-    prim.source_primitive = src.source_primitive;
-    prim.source_indexed = true;
-    bool all_tris = true;
-    for (std::uint32_t f : prim_faces[p]) {
-      if (options.triangulate) {
-        for (std::uint32_t t = tri_start[f]; t < tri_start[f + 1]; ++t)
-          for (int k = 0; k < 3; ++k)
-            prim.indices.push_back(
-                vertex_of_corner(r.triangle_corners[3 * t + static_cast<std::uint32_t>(k)]));
-      } else {
-        prim.face_sizes.push_back(r.face_sizes[f]);
-        all_tris = all_tris && r.face_sizes[f] == 3;
-        for (std::uint32_t c = face_start[f]; c < face_start[f + 1]; ++c)
-          prim.indices.push_back(vertex_of_corner(c));
-      }
-    }
-    if (all_tris) prim.face_sizes.clear();
-    const std::size_t nout = out_corner_source.size();
-    auto make_stream = [&](const std::string& name, int comps) {
-      AttributeStream s;
-      s.name = name;
-      s.components = comps;
-      s.component_type = ComponentType::f32;
-      s.values.resize(nout * static_cast<std::size_t>(comps));
-      return s;
-    };
-    AttributeStream pos = make_stream("POSITION", 3), nrm = make_stream("NORMAL", 3);
-    for (std::size_t o = 0; o < nout; ++o) {
-      const std::uint32_t c = out_corner_source[o];
-      const std::uint32_t v = r.face_indices[c];
-      const std::uint32_t g = group_of[c];
-      for (int k = 0; k < 3; ++k) {
-        pos.values[3 * o + static_cast<std::size_t>(k)] = P(v, k);
-        nrm.values[3 * o + static_cast<std::size_t>(k)] = group_normal(g, k);
-      }
-    }
-    prim.attributes.push_back(std::move(pos));
-    prim.attributes.push_back(std::move(nrm));
-    for (std::size_t ch : chans) {
-      const auto& rc = r.face_varying[ch];
-      const Eigen::MatrixXd& vals =
-          (limit && rc.limit_values.rows() == rc.values.rows()) ? rc.limit_values : rc.values;
-      const AttributeStream* sa = src.find(rc.name);
-      const int comps = sa ? sa->components : static_cast<int>(vals.cols());
-      AttributeStream s = make_stream(rc.name, comps);
-      // Normalised storage (unorm8/16 colours, quantised UVs) is kept: subdivision
-      // weights are convex, so the values stay in range (the writer stores any
-      // value the type cannot hold as float).
-      if (sa && sa->normalized) {
-        s.component_type = sa->component_type;
-        s.normalized = true;
-      }
-      for (std::size_t o = 0; o < nout; ++o) {
-        const std::uint32_t idx = rc.indices[out_corner_source[o]];
-        for (int k = 0; k < comps; ++k)
-          s.values[o * static_cast<std::size_t>(comps) + static_cast<std::size_t>(k)] =
-              vals(idx, k);
-      }
-      prim.attributes.push_back(std::move(s));
-    }
-    const int ps = joint_sets(src);
-    if (ps > 0) {
-      std::uint32_t max_joint = 0;
-      for (std::size_t o = 0; o < nout; ++o)
-        for (const auto& x : fine_skin[r.face_indices[out_corner_source[o]]])
-          max_joint = std::max(max_joint, x.first);
-      for (int s = 0; s < ps; ++s) {
-        const AttributeStream* J0 = src.find("JOINTS_" + std::to_string(s));
-        AttributeStream J = make_stream("JOINTS_" + std::to_string(s), 4);
-        J.component_type = (J0->component_type == ComponentType::u8 && max_joint < 256)
-                               ? ComponentType::u8
-                               : ComponentType::u16;
-        AttributeStream W = make_stream("WEIGHTS_" + std::to_string(s), 4);
-        for (std::size_t o = 0; o < nout; ++o) {
-          const auto& inf = fine_skin[r.face_indices[out_corner_source[o]]];
-          // renormalise over the influences this primitive has room for
-          const std::size_t kept = std::min(inf.size(), static_cast<std::size_t>(4 * ps));
-          double sum = 0.0;
-          for (std::size_t i = 0; i < kept; ++i) sum += inf[i].second;
-          for (std::size_t k = 0; k < 4; ++k) {
-            const std::size_t i = static_cast<std::size_t>(s) * 4 + k;
-            J.values[4 * o + k] = i < kept ? inf[i].first : 0.0;
-            W.values[4 * o + k] = i < kept && sum > 0.0 ? inf[i].second / sum : 0.0;
-          }
-        }
-        prim.attributes.push_back(std::move(J));
-        prim.attributes.push_back(std::move(W));
-      }
-    }
-    for (std::size_t t = 0; t < ntargets; ++t) {
-      MorphTarget mt;
-      if (t < src.targets.size()) mt.name = src.targets[t].name;
-      for (int a = 0; a < 2; ++a) {
-        const Eigen::MatrixXd& d = fine_delta[t][static_cast<std::size_t>(a)];
-        if (d.rows() == 0) continue;
-        AttributeStream s = make_stream(delta_names[a], 3);
-        for (std::size_t o = 0; o < nout; ++o) {
-          const std::uint32_t v = r.face_indices[out_corner_source[o]];
-          for (int k = 0; k < 3; ++k) s.values[3 * o + static_cast<std::size_t>(k)] = d(v, k);
-        }
-        mt.attributes.push_back(std::move(s));
-      }
-      if (t < src.targets.size())
-        for (const auto& ta : src.targets[t].attributes)
-          if (ta.name != "POSITION" && ta.name != "NORMAL") ++dropped["morph " + ta.name];
-      prim.targets.push_back(std::move(mt));
-    }
-    for (const auto& a : src.attributes) {
-      const std::string& n = a.name;
-      if (n == "POSITION" || n == "NORMAL" || n.rfind("JOINTS_", 0) == 0 ||
-          n.rfind("WEIGHTS_", 0) == 0)
-        continue;
-      if (is_fvar_attribute(n) && prim.find(n)) continue;
-      ++dropped[n];
-    }
-    out.primitives.push_back(std::move(prim));
+    out.primitives.push_back(
+        refined_primitive(s, mc, src, p, prim_faces[p], options.triangulate, corner_id, dropped));
   }
   for (const auto& [name, count] : dropped)
     warn.push_back(who + ": attribute " + name + " cannot be refined and was dropped" +
