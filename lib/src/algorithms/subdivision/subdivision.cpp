@@ -409,18 +409,16 @@ SparseMatrix compose(const SparseMatrix& A, const SparseMatrix& B) {
 
 }  // namespace
 
-// ---------------------------------------------------------------- subdivide
+namespace {
 
-SubdivisionResult subdivide(const Cage& cage, const SubdivisionOptions& options,
-                            const Progress& progress) {
-  validate(cage, options);
-  const std::string who = cage_label(cage);
+// ---- descriptor: the cage's faces, creases, corners and face-varying channels
+// handed to OpenSubdiv, refined uniformly to options.levels
+std::unique_ptr<Far::TopologyRefiner> create_refiner(const Cage& cage,
+                                                     const SubdivisionOptions& options,
+                                                     const std::string& who,
+                                                     const OsdMessageScope& osd_messages) {
   const int K = options.levels;
   const int nv = static_cast<int>(cage.vertex_count());
-  OsdMessageScope osd_messages;
-  progress.report("subdivide: topology", 0.0);
-
-  // ---- descriptor
   std::vector<int> verts_per_face(cage.face_sizes.begin(), cage.face_sizes.end());
   std::vector<Far::Index> face_verts(cage.face_indices.begin(), cage.face_indices.end());
   std::vector<Far::Index> crease_pairs;
@@ -473,20 +471,19 @@ SubdivisionResult subdivide(const Cage& cage, const SubdivisionOptions& options,
   uniform.orderVerticesFromFacesFirst = false;  // child vertices of vertices come first
   uniform.fullTopologyInLastLevel = true;       // edges are needed (limit masks, features)
   refiner->RefineUniform(uniform);
-  progress.check();
+  return refiner;
+}
 
-  SubdivisionResult r;
+// ---- cage edges (OpenSubdiv's numbering) and their sharpness; the level sizes
+void record_cage_features(const Far::TopologyRefiner& refiner, int K, int nv,
+                          SubdivisionResult& r) {
   for (int l = 0; l <= K; ++l) {
-    const auto& lv = refiner->GetLevel(l);
+    const auto& lv = refiner.GetLevel(l);
     r.levels.push_back({static_cast<std::size_t>(lv.GetNumVertices()),
                         static_cast<std::size_t>(lv.GetNumEdges()),
                         static_cast<std::size_t>(lv.GetNumFaces())});
   }
-  const auto& coarse = refiner->GetLevel(0);
-  const auto& fine = refiner->GetLevel(K);
-  const int nfine = fine.GetNumVertices();
-
-  // ---- cage edges (OpenSubdiv's numbering) and their sharpness
+  const auto& coarse = refiner.GetLevel(0);
   const int ne0 = coarse.GetNumEdges();
   r.cage_edges.resize(static_cast<std::size_t>(ne0));
   r.cage_edge_sharpness.resize(static_cast<std::size_t>(ne0));
@@ -500,9 +497,22 @@ SubdivisionResult subdivide(const Cage& cage, const SubdivisionOptions& options,
   r.cage_vertex_sharpness.resize(static_cast<std::size_t>(nv));
   for (int v = 0; v < nv; ++v)
     r.cage_vertex_sharpness[static_cast<std::size_t>(v)] = coarse.GetVertexSharpness(v);
+}
 
-  // ---- origins, tracked level by level through the parent -> child maps
-  enum : std::uint8_t { kEdge = 0, kFace = 1 };
+// What a fine edge comes from: a cage edge (kEdge) or the inside of a cage face (kFace).
+enum : std::uint8_t { kEdge = 0, kFace = 1 };
+struct EdgeOrigins {
+  std::vector<std::uint8_t> kind;
+  std::vector<std::uint32_t> index;
+};
+
+// ---- origins, tracked level by level through the parent -> child maps: the
+// fine vertices' (into r) and the fine edges' (returned)
+EdgeOrigins track_origins(const Far::TopologyRefiner& refiner, const Cage& cage,
+                          const SubdivisionOptions& options, SubdivisionResult& r) {
+  const int K = options.levels;
+  const int nv = static_cast<int>(cage.vertex_count());
+  const int ne0 = refiner.GetLevel(0).GetNumEdges();
   std::vector<FineOrigin> v_kind(static_cast<std::size_t>(nv), FineOrigin::cage_vertex);
   std::vector<std::uint32_t> v_index(static_cast<std::size_t>(nv));
   for (int i = 0; i < nv; ++i) v_index[static_cast<std::size_t>(i)] = static_cast<std::uint32_t>(i);
@@ -517,8 +527,8 @@ SubdivisionResult subdivide(const Cage& cage, const SubdivisionOptions& options,
 
   const bool face_vertices = options.scheme != SubdivisionScheme::loop;
   for (int l = 0; l < K; ++l) {
-    const auto& p = refiner->GetLevel(l);
-    const auto& ch = refiner->GetLevel(l + 1);
+    const auto& p = refiner.GetLevel(l);
+    const auto& ch = refiner.GetLevel(l + 1);
     std::vector<FineOrigin> cv_kind(static_cast<std::size_t>(ch.GetNumVertices()),
                                     FineOrigin::cage_face);
     std::vector<std::uint32_t> cv_index(static_cast<std::size_t>(ch.GetNumVertices()), 0);
@@ -574,7 +584,15 @@ SubdivisionResult subdivide(const Cage& cage, const SubdivisionOptions& options,
   r.face_parent = std::move(f_parent);
   r.control_vertices = std::move(control);
 
-  // ---- fine topology
+  return {std::move(e_kind), std::move(e_index)};
+}
+
+// ---- fine topology: faces, edges (with their cage edges), creases, boundary vertices
+void record_fine_topology(const Far::TopologyLevel& fine, const EdgeOrigins& origins,
+                          SubdivisionResult& r) {
+  const int nfine = fine.GetNumVertices();
+  const std::vector<std::uint8_t>& e_kind = origins.kind;
+  const std::vector<std::uint32_t>& e_index = origins.index;
   const int nf = fine.GetNumFaces();
   r.face_sizes.resize(static_cast<std::size_t>(nf));
   r.face_indices.reserve(static_cast<std::size_t>(fine.GetNumFaceVertices()));
@@ -598,16 +616,18 @@ SubdivisionResult subdivide(const Cage& cage, const SubdivisionOptions& options,
   r.boundary_vertices.resize(static_cast<std::size_t>(nfine));
   for (int v = 0; v < nfine; ++v)
     r.boundary_vertices[static_cast<std::size_t>(v)] = fine.IsVertexBoundary(v) ? 1 : 0;
-  progress.report("subdivide: stencils", 0.3);
-  progress.check();
+}
 
-  // ---- stencils: S is #fine by #cage
-  // The product of the per-level refinement matrices R_K ... R_1, each recorded
-  // from PrimvarRefiner's own weights (so creases, corners and boundary rules are
-  // OpenSubdiv's). Far::StencilTableFactory computes the same factorized
-  // stencils, but its StencilBuilder spent 3-4 s on a 5k-quad cage at level 3
-  // (allocation and copying); composing short sparse rows takes a fraction.
-  Far::PrimvarRefinerReal<double> primvar(*refiner);
+// ---- stencils: S is #fine by #cage
+// The product of the per-level refinement matrices R_K ... R_1, each recorded
+// from PrimvarRefiner's own weights (so creases, corners and boundary rules are
+// OpenSubdiv's). Far::StencilTableFactory computes the same factorized
+// stencils, but its StencilBuilder spent 3-4 s on a 5k-quad cage at level 3
+// (allocation and copying); composing short sparse rows takes a fraction.
+void build_stencils(const Far::TopologyRefiner* refiner,
+                    const Far::PrimvarRefinerReal<double>& primvar, int K, int nv,
+                    const std::string& who, const Progress& progress, SubdivisionResult& r) {
+  const int nfine = refiner->GetLevel(K).GetNumVertices();
   r.S.resize(nfine, nv);
   if (K == 0) {
     r.S.setIdentity();
@@ -636,11 +656,15 @@ SubdivisionResult subdivide(const Cage& cage, const SubdivisionOptions& options,
     if (r.S.rows() != nfine || r.S.cols() != nv)
       throw ProcessingError(who + ": OpenSubdiv's refinement weights do not match the fine level");
   }
-  r.positions = r.S * cage.positions;
-  progress.report("subdivide: attributes", 0.6);
-  progress.check();
+}
 
-  // ---- face-varying channels
+// ---- face-varying channels, refined level by level (and their limit values)
+void refine_face_varying(const Far::TopologyRefiner* refiner,
+                         const Far::PrimvarRefinerReal<double>& primvar, const Cage& cage,
+                         const SubdivisionOptions& options, SubdivisionResult& r) {
+  const int K = options.levels;
+  const auto& fine = refiner->GetLevel(K);
+  const int nf = fine.GetNumFaces();
   for (std::size_t c = 0; c < cage.face_varying.size(); ++c) {
     const int channel = static_cast<int>(c);
     RowBuffer src = to_buffer(cage.face_varying[c].values);
@@ -663,80 +687,131 @@ SubdivisionResult subdivide(const Cage& cage, const SubdivisionOptions& options,
       for (Far::Index v : fine.GetFaceFVarValues(f, channel)) out.indices.push_back(to_u32(v));
     r.face_varying.push_back(std::move(out));
   }
+}
 
-  // ---- limit surface at the fine vertices
-  if (options.compute_limit) {
-    if (K == 0 && options.scheme == SubdivisionScheme::catmark &&
-        std::any_of(cage.face_sizes.begin(), cage.face_sizes.end(),
-                    [](std::uint32_t n) { return n != 4; }))
-      throw InvalidArgument(who +
-                            ": Catmull-Clark limit positions of a cage with non-quad faces need "
-                            "at least one level of refinement");
-    std::vector<Eigen::Triplet<double>> triplets;
-    triplets.reserve(static_cast<std::size_t>(nfine) * 9);
-    MaskRows rows{&triplets};
-    primvar.Limit(IndexSources{}, rows);
-    SparseMatrix limit_mask(nfine, nfine);
-    limit_mask.setFromTriplets(triplets.begin(), triplets.end());
-    r.limit_S = compose(limit_mask, r.S);
-    r.limit_positions = r.limit_S * cage.positions;
-
-    RowBuffer fine_pos = to_buffer(r.positions);
-    RowBuffer lim_pos(static_cast<std::size_t>(nfine), 3), du(static_cast<std::size_t>(nfine), 3),
-        dv(static_cast<std::size_t>(nfine), 3);
-    primvar.Limit(fine_pos, lim_pos, du, dv);
-    const Eigen::MatrixXd tu = to_matrix(du), tv = to_matrix(dv);
-    r.limit_normals.resize(nfine, 3);
-    for (int v = 0; v < nfine; ++v) {
-      const Eigen::Vector3d a = tu.row(v).transpose(), b = tv.row(v).transpose();
-      Eigen::Vector3d n = a.cross(b);
-      const double len = n.norm();
-      r.limit_normals.row(v) =
-          len > 0.0 ? Eigen::RowVector3d(n.transpose() / len) : Eigen::RowVector3d::Zero();
-    }
-    // Degenerate tangents (e.g. at some boundary corners): fall back to the
-    // area-weighted normals of the adjacent fine faces in the limit positions.
-    std::vector<int> degenerate;
-    for (int v = 0; v < nfine; ++v)
-      if (r.limit_normals.row(v).squaredNorm() == 0.0) degenerate.push_back(v);
-    if (!degenerate.empty()) {
-      Eigen::MatrixXd acc = Eigen::MatrixXd::Zero(nfine, 3);
-      std::size_t c0 = 0;
-      for (int f = 0; f < nf; ++f) {
-        const std::uint32_t n = r.face_sizes[static_cast<std::size_t>(f)];
-        Eigen::Vector3d fn = Eigen::Vector3d::Zero();
-        const Eigen::Vector3d p0 = r.limit_positions.row(r.face_indices[c0]).transpose();
-        for (std::uint32_t i = 1; i + 1 < n; ++i) {
-          const Eigen::Vector3d a = r.limit_positions.row(r.face_indices[c0 + i]).transpose() - p0;
-          const Eigen::Vector3d b =
-              r.limit_positions.row(r.face_indices[c0 + i + 1]).transpose() - p0;
-          fn += a.cross(b);
-        }
-        for (std::uint32_t i = 0; i < n; ++i) acc.row(r.face_indices[c0 + i]) += fn.transpose();
-        c0 += n;
+// Degenerate tangents (e.g. at some boundary corners): fall back to the
+// area-weighted normals of the adjacent fine faces in the limit positions.
+void fallback_limit_normals(SubdivisionResult& r, int nfine) {
+  const int nf = static_cast<int>(r.face_sizes.size());
+  std::vector<int> degenerate;
+  for (int v = 0; v < nfine; ++v)
+    if (r.limit_normals.row(v).squaredNorm() == 0.0) degenerate.push_back(v);
+  if (!degenerate.empty()) {
+    Eigen::MatrixXd acc = Eigen::MatrixXd::Zero(nfine, 3);
+    std::size_t c0 = 0;
+    for (int f = 0; f < nf; ++f) {
+      const std::uint32_t n = r.face_sizes[static_cast<std::size_t>(f)];
+      Eigen::Vector3d fn = Eigen::Vector3d::Zero();
+      const Eigen::Vector3d p0 = r.limit_positions.row(r.face_indices[c0]).transpose();
+      for (std::uint32_t i = 1; i + 1 < n; ++i) {
+        const Eigen::Vector3d a = r.limit_positions.row(r.face_indices[c0 + i]).transpose() - p0;
+        const Eigen::Vector3d b =
+            r.limit_positions.row(r.face_indices[c0 + i + 1]).transpose() - p0;
+        fn += a.cross(b);
       }
-      for (int v : degenerate) {
-        const double len = acc.row(v).norm();
-        if (len > 0.0) r.limit_normals.row(v) = acc.row(v) / len;
-      }
+      for (std::uint32_t i = 0; i < n; ++i) acc.row(r.face_indices[c0 + i]) += fn.transpose();
+      c0 += n;
     }
-    // Semi-sharp features still present at the last level are treated as sharp by
-    // the limit masks: say so, since the true limit would be smoother there.
-    double max_left = 0.0;
-    for (int e = 0; e < fine.GetNumEdges(); ++e)
-      if (fine.IsEdgeSemiSharp(e))
-        max_left = std::max(max_left, static_cast<double>(fine.GetEdgeSharpness(e)));
-    for (int v = 0; v < nfine; ++v)
-      if (fine.IsVertexSemiSharp(v))
-        max_left = std::max(max_left, static_cast<double>(fine.GetVertexSharpness(v)));
-    if (max_left > 0.0) {
-      std::ostringstream msg;
-      msg << who << ": semi-sharp creases keep sharpness " << max_left << " at level " << K
-          << "; limit positions treat them as sharp there (use at least "
-          << K + static_cast<int>(std::ceil(max_left)) << " levels for the exact limit)";
-      r.warnings.push_back(msg.str());
+    for (int v : degenerate) {
+      const double len = acc.row(v).norm();
+      if (len > 0.0) r.limit_normals.row(v) = acc.row(v) / len;
     }
   }
+}
+
+// Semi-sharp features still present at the last level are treated as sharp by
+// the limit masks: say so, since the true limit would be smoother there.
+void warn_semi_sharp_left(const Far::TopologyLevel& fine, const std::string& who, int K,
+                          SubdivisionResult& r) {
+  const int nfine = fine.GetNumVertices();
+  double max_left = 0.0;
+  for (int e = 0; e < fine.GetNumEdges(); ++e)
+    if (fine.IsEdgeSemiSharp(e))
+      max_left = std::max(max_left, static_cast<double>(fine.GetEdgeSharpness(e)));
+  for (int v = 0; v < nfine; ++v)
+    if (fine.IsVertexSemiSharp(v))
+      max_left = std::max(max_left, static_cast<double>(fine.GetVertexSharpness(v)));
+  if (max_left > 0.0) {
+    std::ostringstream msg;
+    msg << who << ": semi-sharp creases keep sharpness " << max_left << " at level " << K
+        << "; limit positions treat them as sharp there (use at least "
+        << K + static_cast<int>(std::ceil(max_left)) << " levels for the exact limit)";
+    r.warnings.push_back(msg.str());
+  }
+}
+
+// ---- limit surface at the fine vertices: limit stencils, positions and normals
+void compute_limit(const Far::TopologyRefiner* refiner,
+                   const Far::PrimvarRefinerReal<double>& primvar, const Cage& cage,
+                   const SubdivisionOptions& options, const std::string& who,
+                   SubdivisionResult& r) {
+  const int K = options.levels;
+  const auto& fine = refiner->GetLevel(K);
+  const int nfine = fine.GetNumVertices();
+  if (K == 0 && options.scheme == SubdivisionScheme::catmark &&
+      std::any_of(cage.face_sizes.begin(), cage.face_sizes.end(),
+                  [](std::uint32_t n) { return n != 4; }))
+    throw InvalidArgument(who +
+                          ": Catmull-Clark limit positions of a cage with non-quad faces need "
+                          "at least one level of refinement");
+  std::vector<Eigen::Triplet<double>> triplets;
+  triplets.reserve(static_cast<std::size_t>(nfine) * 9);
+  MaskRows rows{&triplets};
+  primvar.Limit(IndexSources{}, rows);
+  SparseMatrix limit_mask(nfine, nfine);
+  limit_mask.setFromTriplets(triplets.begin(), triplets.end());
+  r.limit_S = compose(limit_mask, r.S);
+  r.limit_positions = r.limit_S * cage.positions;
+
+  RowBuffer fine_pos = to_buffer(r.positions);
+  RowBuffer lim_pos(static_cast<std::size_t>(nfine), 3), du(static_cast<std::size_t>(nfine), 3),
+      dv(static_cast<std::size_t>(nfine), 3);
+  primvar.Limit(fine_pos, lim_pos, du, dv);
+  const Eigen::MatrixXd tu = to_matrix(du), tv = to_matrix(dv);
+  r.limit_normals.resize(nfine, 3);
+  for (int v = 0; v < nfine; ++v) {
+    const Eigen::Vector3d a = tu.row(v).transpose(), b = tv.row(v).transpose();
+    Eigen::Vector3d n = a.cross(b);
+    const double len = n.norm();
+    r.limit_normals.row(v) =
+        len > 0.0 ? Eigen::RowVector3d(n.transpose() / len) : Eigen::RowVector3d::Zero();
+  }
+  fallback_limit_normals(r, nfine);
+  warn_semi_sharp_left(fine, who, K, r);
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- subdivide
+
+SubdivisionResult subdivide(const Cage& cage, const SubdivisionOptions& options,
+                            const Progress& progress) {
+  validate(cage, options);
+  const std::string who = cage_label(cage);
+  const int K = options.levels;
+  const int nv = static_cast<int>(cage.vertex_count());
+  OsdMessageScope osd_messages;
+  progress.report("subdivide: topology", 0.0);
+
+  const std::unique_ptr<Far::TopologyRefiner> refiner =
+      create_refiner(cage, options, who, osd_messages);
+  progress.check();
+
+  SubdivisionResult r;
+  record_cage_features(*refiner, K, nv, r);
+  const EdgeOrigins origins = track_origins(*refiner, cage, options, r);
+  record_fine_topology(refiner->GetLevel(K), origins, r);
+  progress.report("subdivide: stencils", 0.3);
+  progress.check();
+
+  Far::PrimvarRefinerReal<double> primvar(*refiner);
+  build_stencils(refiner.get(), primvar, K, nv, who, progress, r);
+  r.positions = r.S * cage.positions;
+  progress.report("subdivide: attributes", 0.6);
+  progress.check();
+
+  refine_face_varying(refiner.get(), primvar, cage, options, r);
+  if (options.compute_limit) compute_limit(refiner.get(), primvar, cage, options, who, r);
 
   // ---- triangles for output
   r.triangles = triangulate_faces(r.face_sizes, r.face_indices,
