@@ -21,6 +21,232 @@ std::string label(const Cage& cage) {
 // Where the target of a pinned surface vertex comes from.
 enum class PinSource : std::uint8_t { cage, curve, reference };
 
+// The options and the refinement, checked before anything is built.
+void check_fair_inputs(const std::string& who, const Cage& cage, const SubdivisionResult& r,
+                       const FairSubdivisionOptions& options) {
+  const auto ncage = static_cast<Eigen::Index>(cage.vertex_count());
+  const auto nfine = static_cast<Eigen::Index>(r.positions.rows());
+  if (r.S.rows() != nfine || r.S.cols() != ncage ||
+      r.control_vertices.size() != cage.vertex_count() ||
+      r.cage_vertex_sharpness.size() != cage.vertex_count())
+    throw InvalidArgument(who + ": the refinement does not belong to this cage");
+  auto check_weight = [&](double w, const char* name) {
+    if (!std::isfinite(w) || w < 0.0)
+      throw InvalidArgument(who + ": " + name + " must be finite and >= 0");
+  };
+  check_weight(options.control_weight, "control weight");
+  check_weight(options.barycenter_weight, "barycenter weight");
+  check_weight(options.reference_weight, "reference weight");
+  if (!(options.feature_sharpness > 0.0))
+    throw InvalidArgument(who + ": feature sharpness must be > 0");
+  const bool interpolate = options.mode == FairSubdivisionMode::interpolate;
+  const bool pins = interpolate && options.hard_pins;
+  if (interpolate && !pins && options.control_weight <= 0.0)
+    throw InvalidArgument(who + ": interpolation with soft pins needs a control weight > 0");
+  if (!interpolate && options.barycenter_weight <= 0.0 && options.control_weight <= 0.0 &&
+      options.reference_weight <= 0.0)
+    throw InvalidArgument(who +
+                          ": approximation needs a barycenter, control or reference weight > 0");
+}
+
+// The fine vertices' cage vertices and feature lines: fine edges on sharp cage
+// edges and on the boundary.
+struct FeatureGraph {
+  const SubdivisionResult& r;
+  const FairSubdivisionOptions& options;
+  std::vector<std::int64_t> cage_of;                    // fine vertex -> cage vertex or -1
+  std::vector<std::vector<std::uint32_t>> feature_nbr;  // fine vertex -> feature neighbours
+  std::vector<std::int64_t> feature_of;                 // fine vertex -> feature index or -1
+
+  // a sharp cage vertex (explicit corner, or a boundary corner with
+  // edge_and_corner) or an end / junction of feature lines is a corner
+  [[nodiscard]] bool is_corner(std::uint32_t v) const {
+    if (feature_nbr[v].size() != 2) return true;
+    const std::int64_t c = cage_of[v];
+    if (c < 0) return false;
+    const double s = r.cage_vertex_sharpness[static_cast<std::size_t>(c)];
+    return s >= options.feature_sharpness || (options.boundary_features && s >= infinitely_sharp);
+  }
+};
+
+// The feature graph of r; features gets the fine vertex of every feature index.
+FeatureGraph feature_graph(const SubdivisionResult& r, const FairSubdivisionOptions& options,
+                           const std::vector<std::uint32_t>& control,
+                           std::vector<std::uint32_t>& features) {
+  const auto nfine = static_cast<Eigen::Index>(r.positions.rows());
+  FeatureGraph g{r, options, {}, {}, {}};
+  g.cage_of.assign(static_cast<std::size_t>(nfine), -1);
+  for (std::size_t i = 0; i < control.size(); ++i)
+    g.cage_of[control[i]] = static_cast<std::int64_t>(i);
+  std::vector<std::vector<std::uint32_t>>& feature_nbr = g.feature_nbr;
+  feature_nbr.resize(static_cast<std::size_t>(nfine));
+  for (std::size_t e = 0; e < r.edges.size(); ++e) {
+    const std::int32_t ce = r.edge_cage_edge[e];
+    if (ce < 0) continue;
+    const auto cei = static_cast<std::size_t>(ce);
+    const bool feature = r.cage_edge_boundary[cei]
+                             ? options.boundary_features
+                             : r.cage_edge_sharpness[cei] >= options.feature_sharpness;
+    if (!feature) continue;
+    feature_nbr[r.edges[e][0]].push_back(r.edges[e][1]);
+    feature_nbr[r.edges[e][1]].push_back(r.edges[e][0]);
+  }
+  g.feature_of.assign(static_cast<std::size_t>(nfine), -1);
+  for (std::size_t v = 0; v < static_cast<std::size_t>(nfine); ++v)
+    if (!feature_nbr[v].empty()) {
+      g.feature_of[v] = static_cast<std::int64_t>(features.size());
+      features.push_back(static_cast<std::uint32_t>(v));
+    }
+  return g;
+}
+
+// The feature curves' system (interpolate): a curve Laplacian over the feature
+// vertices (none at corners), their cage vertices pinned (hard) or pulled (soft).
+struct CurveSystem {
+  Problem problem;
+  std::size_t corners = 0;
+  std::vector<std::int64_t> pin_cage, soft_cage;
+};
+
+CurveSystem curve_system(const FeatureGraph& g, const std::vector<std::uint32_t>& features,
+                         bool pins) {
+  CurveSystem out;
+  Problem& cp = out.problem;
+  const auto nfeat = static_cast<Eigen::Index>(features.size());
+  cp.vertex_count = static_cast<int>(nfeat);
+  cp.laplacian_weights = Eigen::VectorXd::Ones(nfeat);
+  std::vector<Eigen::Triplet<double>> t;
+  for (Eigen::Index k = 0; k < nfeat; ++k) {
+    const std::uint32_t v = features[static_cast<std::size_t>(k)];
+    if (g.is_corner(v)) {
+      ++out.corners;
+      cp.laplacian_weights(k) = 0.0;
+      continue;
+    }
+    t.emplace_back(k, k, 1.0);
+    for (std::uint32_t nb : g.feature_nbr[v]) t.emplace_back(k, g.feature_of[nb], -0.5);
+  }
+  cp.laplacian.resize(nfeat, nfeat);
+  cp.laplacian.setFromTriplets(t.begin(), t.end());
+  for (Eigen::Index k = 0; k < nfeat; ++k) {
+    const std::int64_t c = g.cage_of[features[static_cast<std::size_t>(k)]];
+    if (c < 0) continue;
+    if (pins) {
+      cp.pinned.push_back(static_cast<int>(k));
+      out.pin_cage.push_back(c);
+    } else {
+      cp.vertices.push_back({static_cast<int>(k), g.options.control_weight});
+      out.soft_cage.push_back(c);
+    }
+  }
+  return out;
+}
+
+// Thin-plate energy of the displacement d = x - reference on the fine mesh:
+// sum_i A_i |Delta d|_i^2 with Delta_i ~ (L_i d) / A_i for the row-normalised
+// cotangent Laplacian (signed weights: the Laplace-Beltrami operator, not a
+// convex combination), so row i is weighted by 1 / sqrt(A_i). A_i is the cage
+// area per fine vertex: the size the interpolating surface has there (the
+// limit surface shrinks where the cage bends sharply).
+void displacement_operator(const Cage& cage, const SubdivisionResult& r, const Triangles& F,
+                           SparseMatrix& L, Eigen::VectorXd& row_weight) {
+  const auto nfine = static_cast<Eigen::Index>(r.positions.rows());
+  LaplacianOptions lo;
+  lo.weights = LaplacianWeights::cotangent;
+  lo.clamp_negative = false;
+  L = laplacian(r.positions, F, lo);
+  std::vector<double> cage_area(cage.face_count(), 0.0), fine_faces(cage.face_count(), 0.0);
+  std::size_t c0 = 0;
+  for (std::size_t f = 0; f < cage.face_count(); ++f) {
+    const auto corner = [&](std::uint32_t i) -> Eigen::Vector3d {
+      return cage.positions.row(cage.face_indices[c0 + i]).transpose();
+    };
+    for (std::uint32_t i = 1; i + 1 < cage.face_sizes[f]; ++i)
+      cage_area[f] += 0.5 * (corner(i) - corner(0)).cross(corner(i + 1) - corner(0)).norm();
+    c0 += cage.face_sizes[f];
+  }
+  for (std::uint32_t parent : r.face_parent) fine_faces[parent] += 1.0;
+  Eigen::VectorXd area = Eigen::VectorXd::Zero(nfine);
+  std::size_t k0 = 0;
+  for (std::size_t f = 0; f < r.face_sizes.size(); ++f) {
+    const std::uint32_t parent = r.face_parent[f];
+    const double a = cage_area[parent] / (fine_faces[parent] * r.face_sizes[f]);
+    for (std::uint32_t i = 0; i < r.face_sizes[f]; ++i) area(r.face_indices[k0 + i]) += a;
+    k0 += r.face_sizes[f];
+  }
+  // degenerate cage faces: floor the area so that no weight is infinite (a cage
+  // without any area keeps unit rows)
+  const double mean_area = area.mean();
+  if (mean_area > 0.0)
+    for (Eigen::Index v = 0; v < nfine; ++v)
+      row_weight(v) = 1.0 / std::sqrt(std::max(area(v) / mean_area, 1e-6));
+}
+
+// ---- the surface's fairness operator L and its row weights
+void fairness_operator(const Cage& cage, const SubdivisionResult& r,
+                       const FairSubdivisionOptions& options, bool use_limit, SparseMatrix& L,
+                       Eigen::VectorXd& row_weight) {
+  const auto nfine = static_cast<Eigen::Index>(r.positions.rows());
+  Triangles F(static_cast<Eigen::Index>(r.triangles.size() / 3), 3);
+  for (Eigen::Index t = 0; t < F.rows(); ++t)
+    for (int k = 0; k < 3; ++k)
+      F(t, k) = static_cast<int>(r.triangles[static_cast<std::size_t>(3 * t + k)]);
+  if (options.fairness == FairnessOperator::displacement) {
+    displacement_operator(cage, r, F, L, row_weight);
+  } else if (options.weights == LaplacianWeights::uniform) {
+    std::vector<std::array<int, 2>> edges(r.edges.size());
+    for (std::size_t e = 0; e < r.edges.size(); ++e)
+      edges[e] = {static_cast<int>(r.edges[e][0]), static_cast<int>(r.edges[e][1])};
+    L = uniform_laplacian(static_cast<int>(nfine), edges);
+  } else {
+    LaplacianOptions lo;
+    lo.weights = options.weights;
+    L = laplacian(use_limit ? r.limit_positions : r.positions, F, lo);
+  }
+}
+
+// Per cage face: the mean of the fine vertices inside it (Catmull-Clark level
+// 1: its face point); faces without inner vertices (Loop, level 1) use every
+// fine vertex of their closed region.
+void add_barycenter_rows(const Cage& cage, const SubdivisionResult& r, double weight, Problem& p) {
+  const auto nfine = static_cast<Eigen::Index>(r.positions.rows());
+  std::vector<std::vector<std::uint32_t>> inner(cage.face_count()), region(cage.face_count());
+  for (std::size_t v = 0; v < static_cast<std::size_t>(nfine); ++v)
+    if (r.vertex_origin[v] == FineOrigin::cage_face)
+      inner[r.vertex_origin_index[v]].push_back(static_cast<std::uint32_t>(v));
+  std::size_t k = 0;
+  for (std::size_t f = 0; f < r.face_sizes.size(); ++f) {
+    auto& reg = region[r.face_parent[f]];
+    for (std::uint32_t i = 0; i < r.face_sizes[f]; ++i) reg.push_back(r.face_indices[k + i]);
+    k += r.face_sizes[f];
+  }
+  for (std::size_t f = 0; f < cage.face_count(); ++f) {
+    auto& reg = inner[f].empty() ? region[f] : inner[f];
+    std::sort(reg.begin(), reg.end());
+    reg.erase(std::unique(reg.begin(), reg.end()), reg.end());
+    LinearConstraint row;
+    row.weight = weight;
+    const double a = 1.0 / static_cast<double>(reg.size());
+    for (std::uint32_t v : reg) row.terms.emplace_back(static_cast<int>(v), a);
+    p.rows.push_back(std::move(row));
+  }
+}
+
+// The surface solver's options: the refinement levels are a ready-made multigrid hierarchy.
+SolverOptions surface_solver_options(const SubdivisionResult& r,
+                                     const FairSubdivisionOptions& options) {
+  SolverOptions surface_solver = options.solver;
+  surface_solver.compute_energies = false;  // FairSubdivisionResult reports none
+  if (!surface_solver.hierarchy && !r.level_refinement.empty() &&
+      r.level_refinement.size() == r.level_vertex_child.size()) {
+    auto h = std::make_shared<MultigridHierarchy>();
+    h->prolongation = r.level_refinement;
+    h->vertex_child = r.level_vertex_child;
+    surface_solver.hierarchy = std::move(h);
+  }
+  return surface_solver;
+}
+
 }  // namespace
 
 struct FairSubdivisionSolver::Impl {
@@ -54,160 +280,38 @@ FairSubdivisionSolver::FairSubdivisionSolver(const Cage& cage, const Subdivision
   Impl& m = *impl_;
   m.options = options;
   m.who = label(cage);
-  const std::string& who = m.who;
-  const auto ncage = static_cast<Eigen::Index>(cage.vertex_count());
   const auto nfine = static_cast<Eigen::Index>(r.positions.rows());
-  if (r.S.rows() != nfine || r.S.cols() != ncage ||
-      r.control_vertices.size() != cage.vertex_count() ||
-      r.cage_vertex_sharpness.size() != cage.vertex_count())
-    throw InvalidArgument(who + ": the refinement does not belong to this cage");
-  auto check_weight = [&](double w, const char* name) {
-    if (!std::isfinite(w) || w < 0.0)
-      throw InvalidArgument(who + ": " + name + " must be finite and >= 0");
-  };
-  check_weight(options.control_weight, "control weight");
-  check_weight(options.barycenter_weight, "barycenter weight");
-  check_weight(options.reference_weight, "reference weight");
-  if (!(options.feature_sharpness > 0.0))
-    throw InvalidArgument(who + ": feature sharpness must be > 0");
+  check_fair_inputs(m.who, cage, r, options);
   const bool interpolate = options.mode == FairSubdivisionMode::interpolate;
   const bool pins = interpolate && options.hard_pins;
-  if (interpolate && !pins && options.control_weight <= 0.0)
-    throw InvalidArgument(who + ": interpolation with soft pins needs a control weight > 0");
-  if (!interpolate && options.barycenter_weight <= 0.0 && options.control_weight <= 0.0 &&
-      options.reference_weight <= 0.0)
-    throw InvalidArgument(who +
-                          ": approximation needs a barycenter, control or reference weight > 0");
 
   const bool use_limit = options.limit_reference && r.limit_S.rows() == nfine;
   m.S_ref = use_limit ? r.limit_S : r.S;
   m.control = r.control_vertices;
-  std::vector<std::int64_t> cage_of(static_cast<std::size_t>(nfine), -1);
-  for (std::size_t i = 0; i < m.control.size(); ++i)
-    cage_of[m.control[i]] = static_cast<std::int64_t>(i);
-
-  // ---- feature lines: fine edges on sharp cage edges and on the boundary
-  std::vector<std::vector<std::uint32_t>> feature_nbr(static_cast<std::size_t>(nfine));
-  for (std::size_t e = 0; e < r.edges.size(); ++e) {
-    const std::int32_t ce = r.edge_cage_edge[e];
-    if (ce < 0) continue;
-    const auto cei = static_cast<std::size_t>(ce);
-    const bool feature = r.cage_edge_boundary[cei]
-                             ? options.boundary_features
-                             : r.cage_edge_sharpness[cei] >= options.feature_sharpness;
-    if (!feature) continue;
-    feature_nbr[r.edges[e][0]].push_back(r.edges[e][1]);
-    feature_nbr[r.edges[e][1]].push_back(r.edges[e][0]);
-  }
-  std::vector<std::int64_t> feature_of(static_cast<std::size_t>(nfine), -1);
-  for (std::size_t v = 0; v < static_cast<std::size_t>(nfine); ++v)
-    if (!feature_nbr[v].empty()) {
-      feature_of[v] = static_cast<std::int64_t>(m.features.size());
-      m.features.push_back(static_cast<std::uint32_t>(v));
-    }
-  // a sharp cage vertex (explicit corner, or a boundary corner with
-  // edge_and_corner) or an end / junction of feature lines is a corner
-  auto is_corner = [&](std::uint32_t v) {
-    if (feature_nbr[v].size() != 2) return true;
-    const std::int64_t c = cage_of[v];
-    if (c < 0) return false;
-    const double s = r.cage_vertex_sharpness[static_cast<std::size_t>(c)];
-    return s >= options.feature_sharpness || (options.boundary_features && s >= infinitely_sharp);
-  };
+  const FeatureGraph g = feature_graph(r, options, m.control, m.features);
+  const std::vector<std::int64_t>& cage_of = g.cage_of;
+  const std::vector<std::int64_t>& feature_of = g.feature_of;
 
   // ---- the feature curves' system (interpolate)
-  const auto nfeat = static_cast<Eigen::Index>(m.features.size());
-  if (interpolate && nfeat > 0) {
-    Problem cp;
-    cp.vertex_count = static_cast<int>(nfeat);
-    cp.laplacian_weights = Eigen::VectorXd::Ones(nfeat);
-    std::vector<Eigen::Triplet<double>> t;
-    for (Eigen::Index k = 0; k < nfeat; ++k) {
-      const std::uint32_t v = m.features[static_cast<std::size_t>(k)];
-      if (is_corner(v)) {
-        ++m.feature_corners;
-        cp.laplacian_weights(k) = 0.0;
-        continue;
-      }
-      t.emplace_back(k, k, 1.0);
-      for (std::uint32_t nb : feature_nbr[v]) t.emplace_back(k, feature_of[nb], -0.5);
-    }
-    cp.laplacian.resize(nfeat, nfeat);
-    cp.laplacian.setFromTriplets(t.begin(), t.end());
-    for (Eigen::Index k = 0; k < nfeat; ++k) {
-      const std::int64_t c = cage_of[m.features[static_cast<std::size_t>(k)]];
-      if (c < 0) continue;
-      if (pins) {
-        cp.pinned.push_back(static_cast<int>(k));
-        m.curve_pin_cage.push_back(c);
-      } else {
-        cp.vertices.push_back({static_cast<int>(k), options.control_weight});
-        m.curve_soft_cage.push_back(c);
-      }
-    }
+  if (interpolate && !m.features.empty()) {
+    CurveSystem cs = curve_system(g, m.features, pins);
+    m.feature_corners = cs.corners;
+    m.curve_pin_cage = std::move(cs.pin_cage);
+    m.curve_soft_cage = std::move(cs.soft_cage);
     SolverOptions curve_solver = options.solver;
     curve_solver.hierarchy.reset();  // the curves' unknowns are not the fine mesh
     if (curve_solver.backend == SolverBackend::multigrid)
       curve_solver.backend = SolverBackend::automatic;
-    m.curves = std::make_unique<Optimizer>(std::move(cp), curve_solver);
+    m.curves = std::make_unique<Optimizer>(std::move(cs.problem), curve_solver);
   } else {
-    for (std::uint32_t v : m.features) m.feature_corners += is_corner(v) ? 1 : 0;
+    for (std::uint32_t v : m.features) m.feature_corners += g.is_corner(v) ? 1 : 0;
   }
 
   // ---- the surface's fairness operator
-  Triangles F(static_cast<Eigen::Index>(r.triangles.size() / 3), 3);
-  for (Eigen::Index t = 0; t < F.rows(); ++t)
-    for (int k = 0; k < 3; ++k)
-      F(t, k) = static_cast<int>(r.triangles[static_cast<std::size_t>(3 * t + k)]);
   SparseMatrix L;
   Eigen::VectorXd row_weight = Eigen::VectorXd::Ones(nfine);
   m.displacement = options.fairness == FairnessOperator::displacement;
-  if (m.displacement) {
-    // Thin-plate energy of the displacement d = x - reference on the fine mesh:
-    // sum_i A_i |Delta d|_i^2 with Delta_i ~ (L_i d) / A_i for the row-normalised
-    // cotangent Laplacian (signed weights: the Laplace-Beltrami operator, not a
-    // convex combination), so row i is weighted by 1 / sqrt(A_i). A_i is the cage
-    // area per fine vertex: the size the interpolating surface has there (the
-    // limit surface shrinks where the cage bends sharply).
-    LaplacianOptions lo;
-    lo.weights = LaplacianWeights::cotangent;
-    lo.clamp_negative = false;
-    L = laplacian(r.positions, F, lo);
-    std::vector<double> cage_area(cage.face_count(), 0.0), fine_faces(cage.face_count(), 0.0);
-    std::size_t c0 = 0;
-    for (std::size_t f = 0; f < cage.face_count(); ++f) {
-      const auto corner = [&](std::uint32_t i) -> Eigen::Vector3d {
-        return cage.positions.row(cage.face_indices[c0 + i]).transpose();
-      };
-      for (std::uint32_t i = 1; i + 1 < cage.face_sizes[f]; ++i)
-        cage_area[f] += 0.5 * (corner(i) - corner(0)).cross(corner(i + 1) - corner(0)).norm();
-      c0 += cage.face_sizes[f];
-    }
-    for (std::uint32_t parent : r.face_parent) fine_faces[parent] += 1.0;
-    Eigen::VectorXd area = Eigen::VectorXd::Zero(nfine);
-    std::size_t k0 = 0;
-    for (std::size_t f = 0; f < r.face_sizes.size(); ++f) {
-      const std::uint32_t parent = r.face_parent[f];
-      const double a = cage_area[parent] / (fine_faces[parent] * r.face_sizes[f]);
-      for (std::uint32_t i = 0; i < r.face_sizes[f]; ++i) area(r.face_indices[k0 + i]) += a;
-      k0 += r.face_sizes[f];
-    }
-    // degenerate cage faces: floor the area so that no weight is infinite (a cage
-    // without any area keeps unit rows)
-    const double mean_area = area.mean();
-    if (mean_area > 0.0)
-      for (Eigen::Index v = 0; v < nfine; ++v)
-        row_weight(v) = 1.0 / std::sqrt(std::max(area(v) / mean_area, 1e-6));
-  } else if (options.weights == LaplacianWeights::uniform) {
-    std::vector<std::array<int, 2>> edges(r.edges.size());
-    for (std::size_t e = 0; e < r.edges.size(); ++e)
-      edges[e] = {static_cast<int>(r.edges[e][0]), static_cast<int>(r.edges[e][1])};
-    L = uniform_laplacian(static_cast<int>(nfine), edges);
-  } else {
-    LaplacianOptions lo;
-    lo.weights = options.weights;
-    L = laplacian(use_limit ? r.limit_positions : r.positions, F, lo);
-  }
+  fairness_operator(cage, r, options, use_limit, L, row_weight);
   Problem p;
   p.vertex_count = static_cast<int>(nfine);
   p.laplacian = std::move(L);
@@ -251,42 +355,9 @@ FairSubdivisionSolver::FairSubdivisionSolver(const Cage& cage, const Subdivision
                              cage.face_indices.begin() + static_cast<long>(c + cage.face_sizes[f]));
     c += cage.face_sizes[f];
   }
-  if (!interpolate && options.barycenter_weight > 0.0) {
-    // Per cage face: the mean of the fine vertices inside it (Catmull-Clark level
-    // 1: its face point); faces without inner vertices (Loop, level 1) use every
-    // fine vertex of their closed region.
-    std::vector<std::vector<std::uint32_t>> inner(cage.face_count()), region(cage.face_count());
-    for (std::size_t v = 0; v < static_cast<std::size_t>(nfine); ++v)
-      if (r.vertex_origin[v] == FineOrigin::cage_face)
-        inner[r.vertex_origin_index[v]].push_back(static_cast<std::uint32_t>(v));
-    std::size_t k = 0;
-    for (std::size_t f = 0; f < r.face_sizes.size(); ++f) {
-      auto& reg = region[r.face_parent[f]];
-      for (std::uint32_t i = 0; i < r.face_sizes[f]; ++i) reg.push_back(r.face_indices[k + i]);
-      k += r.face_sizes[f];
-    }
-    for (std::size_t f = 0; f < cage.face_count(); ++f) {
-      auto& reg = inner[f].empty() ? region[f] : inner[f];
-      std::sort(reg.begin(), reg.end());
-      reg.erase(std::unique(reg.begin(), reg.end()), reg.end());
-      LinearConstraint row;
-      row.weight = options.barycenter_weight;
-      const double a = 1.0 / static_cast<double>(reg.size());
-      for (std::uint32_t v : reg) row.terms.emplace_back(static_cast<int>(v), a);
-      p.rows.push_back(std::move(row));
-    }
-  }
-  // The refinement levels are a ready-made multigrid hierarchy.
-  SolverOptions surface_solver = options.solver;
-  surface_solver.compute_energies = false;  // FairSubdivisionResult reports none
-  if (!surface_solver.hierarchy && !r.level_refinement.empty() &&
-      r.level_refinement.size() == r.level_vertex_child.size()) {
-    auto h = std::make_shared<MultigridHierarchy>();
-    h->prolongation = r.level_refinement;
-    h->vertex_child = r.level_vertex_child;
-    surface_solver.hierarchy = std::move(h);
-  }
-  m.surface = std::make_unique<Optimizer>(std::move(p), surface_solver);
+  if (!interpolate && options.barycenter_weight > 0.0)
+    add_barycenter_rows(cage, r, options.barycenter_weight, p);
+  m.surface = std::make_unique<Optimizer>(std::move(p), surface_solver_options(r, options));
 }
 
 FairSubdivisionSolver::~FairSubdivisionSolver() = default;
