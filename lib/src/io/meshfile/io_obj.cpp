@@ -705,18 +705,8 @@ class LineTable {
   std::vector<char> set_;
 };
 
-}  // namespace
-
-Scene read_obj(const std::string& file, const std::string& bytes, const ReadOptions& options) {
-  ObjParser parser(file, options);
-  return parser.parse(bytes);
-}
-
-std::string write_obj(const Scene& scene, const WriterInput& in, const WriteOptions& /*options*/) {
-  const MeshFileSource* doc = mesh_file_source(scene);
-  if (doc && doc->format != FileFormat::obj) doc = nullptr;
-  OutBuffer out;
-  out.data.reserve(in.vertex_count * 40 + in.face_count * 30 + 256);
+/// The comment lines (the source's, or fairmesh's own) and the mtllib lines.
+void write_obj_header(OutBuffer& out, const MeshFileSource* doc) {
   if (doc && !doc->comments.empty()) {
     for (const std::string& c : doc->comments) {
       out.put("# ");
@@ -734,39 +724,48 @@ std::string write_obj(const Scene& scene, const WriterInput& in, const WriteOpti
       out.put(lib);
       out.put('\n');
     }
+}
 
-  // Does the source map describe the parts exactly?
-  bool use_map = doc && !doc->obj_vertices.empty() && scene.meshes.size() == 1;
-  if (use_map)
-    for (const auto& part : in.parts) {
-      const int sp = part.primitive->source_primitive;
-      if (sp < 0 || static_cast<std::size_t>(sp) >= doc->obj_vertices.size() ||
-          doc->obj_vertices[static_cast<std::size_t>(sp)].v.size() !=
-              part.primitive->vertex_count()) {
-        use_map = false;
-        break;
-      }
-    }
+/// Whether the source map describes the parts exactly.
+bool source_map_fits(const Scene& scene, const WriterInput& in, const MeshFileSource* doc) {
+  if (!(doc && !doc->obj_vertices.empty() && scene.meshes.size() == 1)) return false;
+  for (const auto& part : in.parts) {
+    const int sp = part.primitive->source_primitive;
+    if (sp < 0 || static_cast<std::size_t>(sp) >= doc->obj_vertices.size() ||
+        doc->obj_vertices[static_cast<std::size_t>(sp)].v.size() != part.primitive->vertex_count())
+      return false;
+  }
+  return true;
+}
 
-  const bool colors = in.colors;
-  const int ncol = in.color_components;
-  std::vector<PartLines> lines(in.parts.size());
-  LineTable vtab(use_map ? doc->obj_v_count : 0, 3 + 4);
-  LineTable ttab(use_map ? doc->obj_vt_count : 0, 2);
-  LineTable ntab(use_map ? doc->obj_vn_count : 0, 3);
+/// The v, vt and vn lines of the file and, per part, the line of each vertex.
+struct ObjLines {
+  std::vector<PartLines> parts;
+  LineTable v, vt, vn;
+  ObjLines(std::size_t nparts, const MeshFileSource* doc, bool use_map)
+      : parts(nparts),
+        v(use_map ? doc->obj_v_count : 0, 3 + 4),
+        vt(use_map ? doc->obj_vt_count : 0, 2),
+        vn(use_map ? doc->obj_vn_count : 0, 3) {}
+};
+
+/// Lays out the lines: with the source map, every vertex keeps its source line where
+/// its value still fits (unreferenced source vertices keep theirs too).
+ObjLines layout_obj_lines(const WriterInput& in, const MeshFileSource* doc, bool use_map) {
+  ObjLines l(in.parts.size(), doc, use_map);
   if (use_map)
     for (const auto& lv : doc->obj_unreferenced) {
       double v[7] = {lv.position[0], lv.position[1], lv.position[2], lv.color[0],
                      lv.color[1],    lv.color[2],    lv.color[3]};
-      vtab.preset(lv.index, v);
+      l.v.preset(lv.index, v);
     }
   for (std::size_t k = 0; k < in.parts.size(); ++k) {
     const Primitive& prim = *in.parts[k].primitive;
     const AttributeStream* pos = prim.find("POSITION");
     const AttributeStream* uv = prim.find("TEXCOORD_0");
     const AttributeStream* nrm = prim.find("NORMAL");
-    const AttributeStream* col = colors ? prim.find("COLOR_0") : nullptr;
-    PartLines& pl = lines[k];
+    const AttributeStream* col = in.colors ? prim.find("COLOR_0") : nullptr;
+    PartLines& pl = l.parts[k];
     pl.has_vt = uv && uv->components == 2 && prim.mode == PrimitiveMode::triangles;
     pl.has_vn = nrm && nrm->components == 3 && prim.mode == PrimitiveMode::triangles;
     const std::size_t n = prim.vertex_count();
@@ -779,21 +778,24 @@ std::string write_obj(const Scene& scene, const WriterInput& in, const WriteOpti
       double v[7] = {pos->at(i, 0), pos->at(i, 1), pos->at(i, 2), 1, 1, 1, 1};
       if (col)
         for (int c = 0; c < col->components; ++c) v[3 + c] = col->at(i, c);
-      pl.v[i] = vtab.claim(src ? src->v[i] : no_index, v);
+      pl.v[i] = l.v.claim(src ? src->v[i] : no_index, v);
       if (pl.has_vt) {
         const double t[2] = {uv->at(i, 0), 1.0 - uv->at(i, 1)};
-        pl.vt[i] = ttab.claim(src ? src->vt[i] : no_index, t);
+        pl.vt[i] = l.vt.claim(src ? src->vt[i] : no_index, t);
       }
       if (pl.has_vn) {
         const double t[3] = {nrm->at(i, 0), nrm->at(i, 1), nrm->at(i, 2)};
-        pl.vn[i] = ntab.claim(src ? src->vn[i] : no_index, t);
+        pl.vn[i] = l.vn.claim(src ? src->vn[i] : no_index, t);
       }
     }
   }
+  return l;
+}
 
-  const Mesh* last_mesh = nullptr;
-  for (std::size_t i = 0; i < vtab.size(); ++i) {
-    const double* v = vtab.value(i);
+/// The v (with colors), vt and vn lines.
+void write_vertex_lines(OutBuffer& out, const ObjLines& l, bool colors, int ncol) {
+  for (std::size_t i = 0; i < l.v.size(); ++i) {
+    const double* v = l.v.value(i);
     out.put("v ");
     out.num(v[0]);
     out.put(' ');
@@ -807,16 +809,16 @@ std::string write_obj(const Scene& scene, const WriterInput& in, const WriteOpti
       }
     out.put('\n');
   }
-  for (std::size_t i = 0; i < ttab.size(); ++i) {
-    const double* t = ttab.value(i);
+  for (std::size_t i = 0; i < l.vt.size(); ++i) {
+    const double* t = l.vt.value(i);
     out.put("vt ");
     out.num15(t[0]);
     out.put(' ');
     out.num15(t[1]);
     out.put('\n');
   }
-  for (std::size_t i = 0; i < ntab.size(); ++i) {
-    const double* t = ntab.value(i);
+  for (std::size_t i = 0; i < l.vn.size(); ++i) {
+    const double* t = l.vn.value(i);
     out.put("vn ");
     out.num(t[0]);
     out.put(' ');
@@ -825,7 +827,13 @@ std::string write_obj(const Scene& scene, const WriterInput& in, const WriteOpti
     out.num(t[2]);
     out.put('\n');
   }
-  // Faces: per mesh, parts without a material first (OBJ cannot unset a material).
+}
+
+/// Faces: per mesh, parts without a material first (OBJ cannot unset a material);
+/// an o line per named mesh, usemtl where the material changes.
+void write_face_lines(OutBuffer& out, const WriterInput& in, const MeshFileSource* doc,
+                      const std::vector<PartLines>& lines) {
+  const Mesh* last_mesh = nullptr;
   std::vector<std::size_t> order(in.parts.size());
   for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
@@ -867,51 +875,80 @@ std::string write_obj(const Scene& scene, const WriterInput& in, const WriteOpti
       out.put('\n');
     }
   }
+}
 
-  // Subdivision tags, while the vertices are still the file's (v line i is the
-  // line the tag names) and only for edges the written faces still have.
+/// The written edges of the triangle parts as sorted (min v line << 32 | max v line) keys.
+std::vector<std::uint64_t> written_edges(const WriterInput& in,
+                                         const std::vector<PartLines>& lines) {
+  std::vector<std::uint64_t> edges;
+  for (std::size_t k = 0; k < in.parts.size(); ++k) {
+    const Primitive& prim = *in.parts[k].primitive;
+    if (prim.mode != PrimitiveMode::triangles) continue;
+    std::size_t c = 0;
+    for (std::size_t f = 0, nf = prim.face_count(); f < nf; ++f) {
+      const std::uint32_t n = face_size(prim, f);
+      for (std::uint32_t j = 0; j < n; ++j) {
+        std::uint64_t a = lines[k].v[prim.indices[c + j]];
+        std::uint64_t b = lines[k].v[prim.indices[c + (j + 1) % n]];
+        if (a > b) std::swap(a, b);
+        edges.push_back(a << 32 | b);
+      }
+      c += n;
+    }
+  }
+  std::sort(edges.begin(), edges.end());
+  return edges;
+}
+
+/// Subdivision tags, while the vertices are still the file's (v line i is the
+/// line the tag names) and only for edges the written faces still have.
+void write_subdivision_tags(OutBuffer& out, const Scene& scene, const WriterInput& in,
+                            const MeshFileSource* doc, bool use_map, const ObjLines& l) {
   const bool same_vertices =
       use_map || (doc && doc->obj_vertices.empty() && scene.meshes.size() == 1 &&
                   in.parts.size() == 1 && in.parts[0].primitive->source_primitive == 0 &&
                   in.parts[0].primitive->vertex_count() == doc->obj_v_count);
-  if (doc && same_vertices && (!doc->obj_creases.empty() || !doc->obj_corners.empty())) {
-    std::vector<std::uint64_t> edges;
-    for (std::size_t k = 0; k < in.parts.size(); ++k) {
-      const Primitive& prim = *in.parts[k].primitive;
-      if (prim.mode != PrimitiveMode::triangles) continue;
-      std::size_t c = 0;
-      for (std::size_t f = 0, nf = prim.face_count(); f < nf; ++f) {
-        const std::uint32_t n = face_size(prim, f);
-        for (std::uint32_t j = 0; j < n; ++j) {
-          std::uint64_t a = lines[k].v[prim.indices[c + j]];
-          std::uint64_t b = lines[k].v[prim.indices[c + (j + 1) % n]];
-          if (a > b) std::swap(a, b);
-          edges.push_back(a << 32 | b);
-        }
-        c += n;
-      }
-    }
-    std::sort(edges.begin(), edges.end());
-    for (const auto& t : doc->obj_creases) {
-      const std::uint64_t a = std::min(t.a, t.b), b = std::max(t.a, t.b);
-      if (!std::binary_search(edges.begin(), edges.end(), a << 32 | b)) continue;
-      out.put("t crease 2/1 ");
-      out.uint(t.a);
-      out.put(' ');
-      out.uint(t.b);
-      out.put(' ');
-      out.num(t.sharpness);
-      out.put('\n');
-    }
-    for (const auto& t : doc->obj_corners) {
-      if (t.v >= vtab.size()) continue;
-      out.put("t corner 1/1 ");
-      out.uint(t.v);
-      out.put(' ');
-      out.num(t.sharpness);
-      out.put('\n');
-    }
+  if (!(doc && same_vertices && (!doc->obj_creases.empty() || !doc->obj_corners.empty()))) return;
+  const std::vector<std::uint64_t> edges = written_edges(in, l.parts);
+  for (const auto& t : doc->obj_creases) {
+    const std::uint64_t a = std::min(t.a, t.b), b = std::max(t.a, t.b);
+    if (!std::binary_search(edges.begin(), edges.end(), a << 32 | b)) continue;
+    out.put("t crease 2/1 ");
+    out.uint(t.a);
+    out.put(' ');
+    out.uint(t.b);
+    out.put(' ');
+    out.num(t.sharpness);
+    out.put('\n');
   }
+  for (const auto& t : doc->obj_corners) {
+    if (t.v >= l.v.size()) continue;
+    out.put("t corner 1/1 ");
+    out.uint(t.v);
+    out.put(' ');
+    out.num(t.sharpness);
+    out.put('\n');
+  }
+}
+
+}  // namespace
+
+Scene read_obj(const std::string& file, const std::string& bytes, const ReadOptions& options) {
+  ObjParser parser(file, options);
+  return parser.parse(bytes);
+}
+
+std::string write_obj(const Scene& scene, const WriterInput& in, const WriteOptions& /*options*/) {
+  const MeshFileSource* doc = mesh_file_source(scene);
+  if (doc && doc->format != FileFormat::obj) doc = nullptr;
+  OutBuffer out;
+  out.data.reserve(in.vertex_count * 40 + in.face_count * 30 + 256);
+  write_obj_header(out, doc);
+  const bool use_map = source_map_fits(scene, in, doc);
+  const ObjLines lines = layout_obj_lines(in, doc, use_map);
+  write_vertex_lines(out, lines, in.colors, in.color_components);
+  write_face_lines(out, in, doc, lines.parts);
+  write_subdivision_tags(out, scene, in, doc, use_map, lines);
   return std::move(out.data);
 }
 
