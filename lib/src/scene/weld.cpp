@@ -16,8 +16,8 @@
 #include <string>
 #include <unordered_map>
 
-#include "fairmesh/core/error.hpp"
 #include "core/openmesh_quiet.hpp"
+#include "fairmesh/core/error.hpp"
 
 namespace fairmesh {
 
@@ -245,42 +245,113 @@ class FaceAdder {
   std::unordered_map<int, std::vector<int>> copies_;
 };
 
-}  // namespace
+/// Merges positions into welded vertices: exactly equal bit patterns (tolerance 0,
+/// a flat hash table) or the nearest earlier vertex within the tolerance (a uniform
+/// grid of cell size `tolerance`, searched over the 27 neighbouring cells).
+class PositionWelder {
+ public:
+  PositionWelder(const WeldOptions& options, const std::string& label, std::size_t total)
+      : options_(options),
+        label_(label),
+        tol_(options.tolerance > 0.0),
+        exact_(tol_ ? 0 : total),
+        grid_(tol_ ? total : 0),
+        inv_(tol_ ? 1.0 / options.tolerance : 0.0),
+        tol2_(options.tolerance * options.tolerance) {
+    points.reserve(total * 3);
+  }
 
-WeldedMesh weld(const Mesh& mesh, const WeldOptions& options) {
-  if (!(options.tolerance >= 0.0) || !std::isfinite(options.tolerance))
-    throw InvalidArgument("weld: tolerance must be a finite number >= 0");
-  WeldedMesh out;
-  out.options = options;
-  const std::string label = mesh_label(mesh);
-  out.vertex_map.resize(mesh.primitives.size());
+  /// The welded vertex of position x (3 doubles) of the given island.
+  std::uint32_t id_of(const double* x, std::uint64_t island) {
+    const auto next = static_cast<std::uint32_t>(points.size() / 3);
+    return tol_ ? grid_id(x, island, next) : exact_id(x, island, next);
+  }
 
-  std::size_t total = 0;
-  for (const Primitive& p : mesh.primitives)
-    if (processed(p)) total += p.vertex_count();
-  if (total >= static_cast<std::size_t>(std::numeric_limits<int>::max()))
-    throw InputError(label + ": too many vertices to weld");
-
-  // ---- 1. positions
   std::vector<double> points;  // welded positions, 3 per vertex
-  points.reserve(total * 3);
-  const bool tol = options.tolerance > 0.0;
-  IdTable exact(tol ? 0 : total);
-  std::vector<std::uint32_t> island_of;  // per welded vertex, only without across_primitives
-  FlatIndex<3> grid(tol ? total : 0);
-  std::vector<int> cell_next;  // linked lists of welded vertices per grid cell (-1 ends)
-  std::vector<int> cell_head;
-  const double inv = tol ? 1.0 / options.tolerance : 0.0;
-  const double tol2 = options.tolerance * options.tolerance;
-  auto cell_of = [&](const double* x, std::int64_t* c) {
+
+ private:
+  std::uint32_t exact_id(const double* x, std::uint64_t island, std::uint32_t next) {
+    const std::uint64_t b[3] = {bits(x[0]), bits(x[1]), bits(x[2])};
+    const std::uint64_t h = mix(b[0] ^ mix(b[1] ^ mix(b[2] + island)));
+    bool inserted;
+    const std::uint32_t id = exact_.find_or_insert(
+        h, next,
+        [&](std::uint32_t w) {
+          const double* y = &points[static_cast<std::size_t>(w) * 3];
+          return bits(y[0]) == b[0] && bits(y[1]) == b[1] && bits(y[2]) == b[2] &&
+                 (island_of_.empty() || island_of_[w] == island);
+        },
+        inserted);
+    if (inserted) {
+      points.insert(points.end(), x, x + 3);
+      if (!options_.across_primitives) island_of_.push_back(static_cast<std::uint32_t>(island));
+    }
+    return id;
+  }
+
+  void cell_of(const double* x, std::int64_t* c) const {
     for (int k = 0; k < 3; ++k) {
-      const double q = std::floor(x[k] * inv);
+      const double q = std::floor(x[k] * inv_);
       if (!(std::abs(q) < 4.0e18))
-        throw InvalidArgument(label + ": weld tolerance " + std::to_string(options.tolerance) +
+        throw InvalidArgument(label_ + ": weld tolerance " + std::to_string(options_.tolerance) +
                               " is too small for the coordinate range");
       c[k] = static_cast<std::int64_t>(q);
     }
-  };
+  }
+
+  std::uint32_t grid_id(const double* x, std::uint64_t island, std::uint32_t next) {
+    std::int64_t c[3];
+    cell_of(x, c);
+    std::uint32_t id = FlatIndex<3>::empty;
+    double best = tol2_;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          const std::uint32_t cell = grid_.find(
+              {static_cast<std::uint64_t>(c[0] + dx) ^ (island << 48),
+               static_cast<std::uint64_t>(c[1] + dy), static_cast<std::uint64_t>(c[2] + dz)});
+          if (cell == FlatIndex<3>::empty) continue;
+          for (int w = cell_head_[cell]; w >= 0; w = cell_next_[static_cast<std::size_t>(w)]) {
+            const double* y = &points[static_cast<std::size_t>(w) * 3];
+            const double d = (x[0] - y[0]) * (x[0] - y[0]) + (x[1] - y[1]) * (x[1] - y[1]) +
+                             (x[2] - y[2]) * (x[2] - y[2]);
+            if (d <= best) {
+              best = d;
+              id = static_cast<std::uint32_t>(w);
+            }
+          }
+        }
+    if (id == FlatIndex<3>::empty) {
+      id = next;
+      points.insert(points.end(), x, x + 3);
+      bool inserted;
+      const std::uint32_t cell =
+          grid_.get_or_insert({static_cast<std::uint64_t>(c[0]) ^ (island << 48),
+                               static_cast<std::uint64_t>(c[1]), static_cast<std::uint64_t>(c[2])},
+                              static_cast<std::uint32_t>(cell_head_.size()), inserted);
+      if (inserted) cell_head_.push_back(-1);
+      cell_next_.push_back(cell_head_[cell]);
+      cell_head_[cell] = static_cast<int>(id);
+    }
+    return id;
+  }
+
+  const WeldOptions& options_;
+  const std::string& label_;
+  bool tol_;
+  IdTable exact_;
+  std::vector<std::uint32_t> island_of_;  // per welded vertex, only without across_primitives
+  FlatIndex<3> grid_;
+  std::vector<int> cell_next_;  // linked lists of welded vertices per grid cell (-1 ends)
+  std::vector<int> cell_head_;
+  double inv_;
+  double tol2_;
+};
+
+/// Step 1: the welded positions (3 per vertex); fills out.vertex_map and the vertex counts.
+std::vector<double> weld_positions(const Mesh& mesh, const WeldOptions& options,
+                                   const std::string& label, std::size_t total, WeldedMesh& out) {
+  PositionWelder welder(options, label, total);
   for (std::size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
     const Primitive& prim = mesh.primitives[pi];
     const std::size_t nv = prim.vertex_count();
@@ -297,67 +368,16 @@ WeldedMesh weld(const Mesh& mesh, const WeldOptions& options) {
       if (!std::isfinite(x[0]) || !std::isfinite(x[1]) || !std::isfinite(x[2]))
         throw InputError(label + " primitive " + std::to_string(pi) + ": vertex " +
                          std::to_string(v) + " has a non-finite position");
-      const auto next = static_cast<std::uint32_t>(points.size() / 3);
-      std::uint32_t id;
-      if (!tol) {
-        const std::uint64_t b[3] = {bits(x[0]), bits(x[1]), bits(x[2])};
-        const std::uint64_t h = mix(b[0] ^ mix(b[1] ^ mix(b[2] + island)));
-        bool inserted;
-        id = exact.find_or_insert(
-            h, next,
-            [&](std::uint32_t w) {
-              const double* y = &points[static_cast<std::size_t>(w) * 3];
-              return bits(y[0]) == b[0] && bits(y[1]) == b[1] && bits(y[2]) == b[2] &&
-                     (island_of.empty() || island_of[w] == island);
-            },
-            inserted);
-        if (inserted) {
-          points.insert(points.end(), x, x + 3);
-          if (!options.across_primitives) island_of.push_back(static_cast<std::uint32_t>(island));
-        }
-      } else {
-        std::int64_t c[3];
-        cell_of(x, c);
-        id = FlatIndex<3>::empty;
-        double best = tol2;
-        for (int dx = -1; dx <= 1; ++dx)
-          for (int dy = -1; dy <= 1; ++dy)
-            for (int dz = -1; dz <= 1; ++dz) {
-              const std::uint32_t cell = grid.find(
-                  {static_cast<std::uint64_t>(c[0] + dx) ^ (island << 48),
-                   static_cast<std::uint64_t>(c[1] + dy), static_cast<std::uint64_t>(c[2] + dz)});
-              if (cell == FlatIndex<3>::empty) continue;
-              for (int w = cell_head[cell]; w >= 0; w = cell_next[static_cast<std::size_t>(w)]) {
-                const double* y = &points[static_cast<std::size_t>(w) * 3];
-                const double d = (x[0] - y[0]) * (x[0] - y[0]) + (x[1] - y[1]) * (x[1] - y[1]) +
-                                 (x[2] - y[2]) * (x[2] - y[2]);
-                if (d <= best) {
-                  best = d;
-                  id = static_cast<std::uint32_t>(w);
-                }
-              }
-            }
-        if (id == FlatIndex<3>::empty) {
-          id = next;
-          points.insert(points.end(), x, x + 3);
-          bool inserted;
-          const std::uint32_t cell = grid.get_or_insert(
-              {static_cast<std::uint64_t>(c[0]) ^ (island << 48), static_cast<std::uint64_t>(c[1]),
-               static_cast<std::uint64_t>(c[2])},
-              static_cast<std::uint32_t>(cell_head.size()), inserted);
-          if (inserted) cell_head.push_back(-1);
-          cell_next.push_back(cell_head[cell]);
-          cell_head[cell] = static_cast<int>(id);
-        }
-      }
-      map[v] = static_cast<int>(id);
+      map[v] = static_cast<int>(welder.id_of(x, island));
     }
     out.stats.input_vertices += nv;
   }
-  const std::size_t nwelded = points.size() / 3;
-  out.stats.welded_vertices = nwelded;
+  out.stats.welded_vertices = welder.points.size() / 3;
+  return std::move(welder.points);
+}
 
-  // ---- 2. triangles
+/// Step 2: the triangles (polygons fanned), degenerate and duplicate ones dropped.
+std::vector<Tri> collect_triangles(const Mesh& mesh, const std::string& label, WeldedMesh& out) {
   std::vector<Tri> tris;
   std::size_t expected = 0;
   for (const Primitive& p : mesh.primitives)
@@ -420,8 +440,12 @@ WeldedMesh weld(const Mesh& mesh, const WeldOptions& options) {
     if (c != prim.indices.size())
       throw InputError(where + ": face sizes do not add up to the index count");
   }
+  return tris;
+}
 
-  // ---- 3. OpenMesh
+/// Step 3: the OpenMesh TriMesh of the welded vertices and the triangles.
+void build_trimesh(const std::vector<double>& points, std::vector<Tri>& tris, WeldedMesh& out) {
+  const std::size_t nwelded = points.size() / 3;
   TriMesh& tm = out.mesh;
   tm.reserve(nwelded, tris.size() * 3 / 2 + 16, tris.size());
   for (std::size_t v = 0; v < nwelded; ++v)
@@ -439,7 +463,28 @@ WeldedMesh weld(const Mesh& mesh, const WeldOptions& options) {
   }
   for (std::size_t v = 0; v < nwelded; ++v)
     if (tm.is_isolated(TriMesh::VertexHandle(static_cast<int>(v)))) ++out.stats.isolated_vertices;
-  if (tol) out.rest_positions = std::move(points);
+}
+
+}  // namespace
+
+WeldedMesh weld(const Mesh& mesh, const WeldOptions& options) {
+  if (!(options.tolerance >= 0.0) || !std::isfinite(options.tolerance))
+    throw InvalidArgument("weld: tolerance must be a finite number >= 0");
+  WeldedMesh out;
+  out.options = options;
+  const std::string label = mesh_label(mesh);
+  out.vertex_map.resize(mesh.primitives.size());
+
+  std::size_t total = 0;
+  for (const Primitive& p : mesh.primitives)
+    if (processed(p)) total += p.vertex_count();
+  if (total >= static_cast<std::size_t>(std::numeric_limits<int>::max()))
+    throw InputError(label + ": too many vertices to weld");
+
+  std::vector<double> points = weld_positions(mesh, options, label, total, out);
+  std::vector<Tri> tris = collect_triangles(mesh, label, out);
+  build_trimesh(points, tris, out);
+  if (options.tolerance > 0.0) out.rest_positions = std::move(points);
   return out;
 }
 
