@@ -265,6 +265,228 @@ namespace {
                         "' needs a reference surface: give it one (e.g. target=FILE) or "
                         "run it after a stage that changes the connectivity");
 }
+
+using Clock = std::chrono::steady_clock;
+
+/// Checks a prepared pipeline: no null stage, and a reference for every stage that needs
+/// one (prepared with a reference the run may not give, or put together by hand).
+void check_prepared(const std::vector<std::shared_ptr<const Stage>>& stages,
+                    const PipelineOptions& options) {
+  for (std::size_t i = 0; i < stages.size(); ++i)
+    if (!stages[i]) throw InvalidArgument("pipeline: stage " + std::to_string(i + 1) + " is null");
+  bool has_reference = options.reference != nullptr;
+  for (std::size_t i = 0; i < stages.size(); ++i) {
+    if (stages[i]->needs_reference() && !has_reference) no_reference(i, *stages[i]);
+    has_reference = has_reference || stages[i]->changes_connectivity();
+  }
+}
+
+/// Which meshes: all, or those named / indexed by options.meshes (one flag per mesh).
+std::vector<char> select_meshes(const Scene& scene, const PipelineOptions& options) {
+  const int n = static_cast<int>(scene.meshes.size());
+  std::vector<char> selected(static_cast<std::size_t>(n), options.meshes.empty() ? 1 : 0);
+  for (const auto& sel : options.meshes) {
+    bool found = false;
+    int index = -1;
+    auto [p, ec] = std::from_chars(sel.data(), sel.data() + sel.size(), index);
+    if (ec == std::errc() && p == sel.data() + sel.size() && index >= 0 && index < n) {
+      selected[static_cast<std::size_t>(index)] = 1;
+      found = true;
+    }
+    for (int m = 0; m < n; ++m)
+      if (scene.meshes[static_cast<std::size_t>(m)].name == sel) {
+        selected[static_cast<std::size_t>(m)] = 1;
+        found = true;
+      }
+    if (!found)
+      throw InvalidArgument("mesh selection '" + sel +
+                            "': no mesh with that name or index (the scene has " +
+                            std::to_string(n) + " meshes)");
+  }
+  return selected;
+}
+
+/// The selected meshes with a surface, largest first (by face count; ties in mesh
+/// order): with meshes as the unit of parallel work this keeps the last thread from
+/// finishing alone on a big mesh. Results are stored per mesh, so the order does not
+/// affect them. Also names every mesh's report.
+std::vector<int> schedule_meshes(const Scene& scene, const std::vector<char>& selected,
+                                 PipelineReport& report) {
+  const int n = static_cast<int>(scene.meshes.size());
+  std::vector<int> work;
+  report.meshes.resize(static_cast<std::size_t>(n));
+  for (int m = 0; m < n; ++m) {
+    auto& r = report.meshes[static_cast<std::size_t>(m)];
+    r.mesh = m;
+    r.name = scene.meshes[static_cast<std::size_t>(m)].name;
+    const auto& prims = scene.meshes[static_cast<std::size_t>(m)].primitives;
+    const bool has_surface =
+        std::any_of(prims.begin(), prims.end(), [](const Primitive& p) { return p.is_surface(); });
+    if (selected[static_cast<std::size_t>(m)] && has_surface) work.push_back(m);
+  }
+  std::vector<std::size_t> cost(static_cast<std::size_t>(n), 0);
+  for (int m : work)
+    for (const auto& p : scene.meshes[static_cast<std::size_t>(m)].primitives)
+      if (p.is_surface()) cost[static_cast<std::size_t>(m)] += p.face_count();
+  std::stable_sort(work.begin(), work.end(), [&](int a, int b) {
+    return cost[static_cast<std::size_t>(a)] > cost[static_cast<std::size_t>(b)];
+  });
+  return work;
+}
+
+/// One run of the stages over the scheduled meshes: the shared state of the workers.
+class PipelineRun {
+ public:
+  PipelineRun(const Scene& scene, const std::vector<std::shared_ptr<const Stage>>& stages,
+              const PipelineOptions& options, const Progress& progress, std::vector<int> work,
+              PipelineReport& report, int stage_threads)
+      : scene_(scene),
+        stages_(stages),
+        options_(options),
+        progress_(progress),
+        report_(report),
+        stage_threads_(stage_threads),
+        work(std::move(work)),
+        units_(static_cast<double>(this->work.size() * stages.size())),
+        running_(this->work.size()),
+        results(this->work.size()),
+        errors(this->work.size()),
+        failed_stage(this->work.size()) {}
+
+  /// Takes work items until none is left.
+  void worker() {
+    for (;;) {
+      const std::size_t w = next_.fetch_add(1);
+      if (w >= work.size()) return;
+      run_mesh(w);
+    }
+  }
+
+ private:
+  /// Progress of the running (mesh, stage) unit of each work item. Stages report
+  /// a sequence of named phases (topology, assembly, solve, ...), each going from
+  /// 0 to 1, without knowing their share of the stage. Each new phase is given
+  /// half of what remains of the unit, so the unit's fraction grows with every
+  /// report, never reaches 1 before the stage returns, and the overall fraction
+  /// (finished units plus the running ones) never steps back, also with meshes
+  /// in parallel.
+  struct Running {
+    std::string phase;
+    double fraction = 0.0, base = 0.0, span = 0.0;
+  };
+
+  void emit(std::size_t w, const std::string& phase, std::string_view sub, double local) {
+    if (!progress_.on_progress) return;
+    std::lock_guard lock(mutex_);
+    Running& r = running_[w];
+    if (sub != r.phase) {
+      r.phase = sub;
+      r.base = r.fraction;
+      r.span = 0.5 * (1.0 - r.fraction);
+    }
+    r.fraction = std::max(r.fraction, r.base + r.span * std::clamp(local, 0.0, 1.0));
+    double sum = done_units_;
+    for (const Running& u : running_) sum += u.fraction;
+    progress_.report(phase, units_ > 0 ? std::min(1.0, sum / units_) : 1.0);
+  }
+
+  void log(std::string_view line) {
+    if (!options_.log) return;
+    std::lock_guard lock(mutex_);
+    options_.log(line);
+  }
+
+  /// Runs every stage on a copy of work item w's mesh; keeps the result or the error.
+  void run_mesh(std::size_t w) {
+    const int m = work[w];
+    Mesh mesh = scene_.meshes[static_cast<std::size_t>(m)];
+    std::unique_ptr<Mesh> reference;
+    if (options_.reference)
+      reference = std::make_unique<Mesh>(options_.reference->meshes[static_cast<std::size_t>(m)]);
+    const std::string label =
+        "mesh " + std::to_string(m) + (mesh.name.empty() ? "" : " '" + mesh.name + "'");
+    std::size_t s = 0;
+    try {
+      for (; s < stages_.size(); ++s) run_stage(w, *stages_[s], label, mesh, reference);
+      results[w] = std::move(mesh);
+    } catch (...) {
+      errors[w] = std::current_exception();
+      if (s < stages_.size()) failed_stage[w] = stages_[s]->name();
+    }
+  }
+
+  void run_stage(std::size_t w, const Stage& stage, const std::string& label, Mesh& mesh,
+                 std::unique_ptr<Mesh>& reference) {
+    progress_.check();
+    const std::string phase = label + ": " + stage.name();
+    Progress local;
+    local.cancel = progress_.cancel;
+    const std::string own_prefix = stage.name() + ": ";
+    local.on_progress = [&](std::string_view p, double f) {
+      // library phases may carry the stage's name already ("denoise: topology",
+      // "simplify")
+      if (p.substr(0, own_prefix.size()) == own_prefix) p.remove_prefix(own_prefix.size());
+      emit(w, p == stage.name() ? phase : phase + ": " + std::string(p), p, f);
+    };
+    const StageContext ctx{&local, reference.get(), stage_threads_,
+                           [this](std::string_view line) { log(line); }};
+    // a connectivity-changing stage's input is the reference of later stages
+    std::unique_ptr<Mesh> next_reference;
+    if (stage.changes_connectivity()) next_reference = std::make_unique<Mesh>(mesh);
+    const auto ts = Clock::now();
+    StageReport r = stage.run(mesh, ctx);
+    if (next_reference) reference = std::move(next_reference);
+    r.stage = stage.name();
+    r.seconds = std::chrono::duration<double>(Clock::now() - ts).count();
+    {
+      std::lock_guard lock(mutex_);
+      done_units_ += 1.0;
+      running_[w] = {};
+      report_.meshes[static_cast<std::size_t>(work[w])].stages.push_back(std::move(r));
+    }
+    log(phase + " done");
+  }
+
+  const Scene& scene_;
+  const std::vector<std::shared_ptr<const Stage>>& stages_;
+  const PipelineOptions& options_;
+  const Progress& progress_;
+  PipelineReport& report_;
+  const int stage_threads_;
+
+ public:
+  const std::vector<int> work;
+
+ private:
+  std::mutex mutex_;    // guards running_, done_units_, report_ and the log
+  const double units_;  // each (mesh, stage) is one unit of work
+  double done_units_ = 0.0;
+  std::vector<Running> running_;
+  std::atomic<std::size_t> next_{0};
+
+ public:
+  std::vector<Mesh> results;
+  std::vector<std::exception_ptr> errors;
+  std::vector<std::string> failed_stage;
+};
+
+/// Rethrows the error of the lowest-numbered failing mesh, whatever the schedule was.
+void rethrow_first_error(const Scene& scene, const PipelineRun& run) {
+  const std::vector<int>& work = run.work;
+  std::vector<std::size_t> by_mesh(work.size());
+  for (std::size_t w = 0; w < work.size(); ++w) by_mesh[w] = w;
+  std::sort(by_mesh.begin(), by_mesh.end(),
+            [&](std::size_t a, std::size_t b) { return work[a] < work[b]; });
+  for (std::size_t w : by_mesh)
+    if (run.errors[w]) {
+      const int m = work[w];
+      const auto& name = scene.meshes[static_cast<std::size_t>(m)].name;
+      rethrow_with(run.errors[w],
+                   "mesh " + std::to_string(m) + (name.empty() ? "" : " '" + name + "'") +
+                       (run.failed_stage[w].empty() ? "" : ", stage " + run.failed_stage[w]) +
+                       ": ");
+    }
+}
 }  // namespace
 
 PreparedPipeline prepare_pipeline(const PipelineSpec& spec, const StageRegistry& registry,
@@ -300,68 +522,17 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
 
 PipelineReport run_pipeline(Scene& scene, const PreparedPipeline& pipeline,
                             const PipelineOptions& options, const Progress& progress) {
-  using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   if (options.threads < 0)
     throw InvalidArgument("pipeline: threads must be 0 (all cores) or positive");
   const std::vector<std::shared_ptr<const Stage>>& stages = pipeline.stages;
-  for (std::size_t i = 0; i < stages.size(); ++i)
-    if (!stages[i]) throw InvalidArgument("pipeline: stage " + std::to_string(i + 1) + " is null");
-  // prepared with a reference the run may not give (or put together by hand)
-  bool has_reference = options.reference != nullptr;
-  for (std::size_t i = 0; i < stages.size(); ++i) {
-    if (stages[i]->needs_reference() && !has_reference) no_reference(i, *stages[i]);
-    has_reference = has_reference || stages[i]->changes_connectivity();
-  }
-
-  // Which meshes: all, or those named / indexed by options.meshes.
-  const int n = static_cast<int>(scene.meshes.size());
-  std::vector<char> selected(static_cast<std::size_t>(n), options.meshes.empty() ? 1 : 0);
-  for (const auto& sel : options.meshes) {
-    bool found = false;
-    int index = -1;
-    auto [p, ec] = std::from_chars(sel.data(), sel.data() + sel.size(), index);
-    if (ec == std::errc() && p == sel.data() + sel.size() && index >= 0 && index < n) {
-      selected[static_cast<std::size_t>(index)] = 1;
-      found = true;
-    }
-    for (int m = 0; m < n; ++m)
-      if (scene.meshes[static_cast<std::size_t>(m)].name == sel) {
-        selected[static_cast<std::size_t>(m)] = 1;
-        found = true;
-      }
-    if (!found)
-      throw InvalidArgument("mesh selection '" + sel +
-                            "': no mesh with that name or index (the scene has " +
-                            std::to_string(n) + " meshes)");
-  }
+  check_prepared(stages, options);
+  const std::vector<char> selected = select_meshes(scene, options);
   if (options.reference && options.reference->meshes.size() != scene.meshes.size())
     throw InvalidArgument("the reference has " + std::to_string(options.reference->meshes.size()) +
                           " meshes, the scene " + std::to_string(scene.meshes.size()));
-  std::vector<int> work;
   PipelineReport report;
-  report.meshes.resize(static_cast<std::size_t>(n));
-  for (int m = 0; m < n; ++m) {
-    auto& r = report.meshes[static_cast<std::size_t>(m)];
-    r.mesh = m;
-    r.name = scene.meshes[static_cast<std::size_t>(m)].name;
-    const auto& prims = scene.meshes[static_cast<std::size_t>(m)].primitives;
-    const bool has_surface =
-        std::any_of(prims.begin(), prims.end(), [](const Primitive& p) { return p.is_surface(); });
-    if (selected[static_cast<std::size_t>(m)] && has_surface) work.push_back(m);
-  }
-  // Largest meshes first (by face count; ties in mesh order): with meshes as
-  // the unit of parallel work this keeps the last thread from finishing alone on
-  // a big mesh. Results are stored per mesh, so the order does not affect them.
-  {
-    std::vector<std::size_t> cost(static_cast<std::size_t>(n), 0);
-    for (int m : work)
-      for (const auto& p : scene.meshes[static_cast<std::size_t>(m)].primitives)
-        if (p.is_surface()) cost[static_cast<std::size_t>(m)] += p.face_count();
-    std::stable_sort(work.begin(), work.end(), [&](int a, int b) {
-      return cost[static_cast<std::size_t>(a)] > cost[static_cast<std::size_t>(b)];
-    });
-  }
+  std::vector<int> work = schedule_meshes(scene, selected, report);
   const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int threads = std::max(
       1, std::min(options.threads > 0 ? options.threads : hw, static_cast<int>(work.size())));
@@ -373,121 +544,20 @@ PipelineReport run_pipeline(Scene& scene, const PreparedPipeline& pipeline,
                             : threads > 1       ? 1
                                                 : 0;
 
-  // Progress: each (mesh, stage) is one unit of work.
-  std::mutex mutex;
-  const double units = static_cast<double>(work.size() * stages.size());
-  double done_units = 0.0;
-  // Progress of the running (mesh, stage) unit of each work item. Stages report
-  // a sequence of named phases (topology, assembly, solve, ...), each going from
-  // 0 to 1, without knowing their share of the stage. Each new phase is given
-  // half of what remains of the unit, so the unit's fraction grows with every
-  // report, never reaches 1 before the stage returns, and the overall fraction
-  // (finished units plus the running ones) never steps back, also with meshes
-  // in parallel.
-  struct Running {
-    std::string phase;
-    double fraction = 0.0, base = 0.0, span = 0.0;
-  };
-  std::vector<Running> running(work.size());
-  auto emit = [&](std::size_t w, const std::string& phase, std::string_view sub, double local) {
-    if (!progress.on_progress) return;
-    std::lock_guard lock(mutex);
-    Running& r = running[w];
-    if (sub != r.phase) {
-      r.phase = sub;
-      r.base = r.fraction;
-      r.span = 0.5 * (1.0 - r.fraction);
-    }
-    r.fraction = std::max(r.fraction, r.base + r.span * std::clamp(local, 0.0, 1.0));
-    double sum = done_units;
-    for (const Running& u : running) sum += u.fraction;
-    progress.report(phase, units > 0 ? std::min(1.0, sum / units) : 1.0);
-  };
-  auto log = [&](std::string_view line) {
-    if (!options.log) return;
-    std::lock_guard lock(mutex);
-    options.log(line);
-  };
-
-  std::vector<Mesh> results(work.size());
-  std::vector<std::exception_ptr> errors(work.size());
-  std::vector<std::string> failed_stage(work.size());
-  std::atomic<std::size_t> next{0};
-  auto worker = [&] {
-    for (;;) {
-      const std::size_t w = next.fetch_add(1);
-      if (w >= work.size()) return;
-      const int m = work[w];
-      Mesh mesh = scene.meshes[static_cast<std::size_t>(m)];
-      std::unique_ptr<Mesh> reference;
-      if (options.reference)
-        reference = std::make_unique<Mesh>(options.reference->meshes[static_cast<std::size_t>(m)]);
-      const std::string label =
-          "mesh " + std::to_string(m) + (mesh.name.empty() ? "" : " '" + mesh.name + "'");
-      std::size_t s = 0;
-      try {
-        for (; s < stages.size(); ++s) {
-          progress.check();
-          const Stage& stage = *stages[s];
-          const std::string phase = label + ": " + stage.name();
-          Progress local;
-          local.cancel = progress.cancel;
-          const std::string own_prefix = stage.name() + ": ";
-          local.on_progress = [&](std::string_view p, double f) {
-            // library phases may carry the stage's name already ("denoise: topology",
-            // "simplify")
-            if (p.substr(0, own_prefix.size()) == own_prefix) p.remove_prefix(own_prefix.size());
-            emit(w, p == stage.name() ? phase : phase + ": " + std::string(p), p, f);
-          };
-          const StageContext ctx{&local, reference.get(), stage_threads, log};
-          // a connectivity-changing stage's input is the reference of later stages
-          std::unique_ptr<Mesh> next_reference;
-          if (stage.changes_connectivity()) next_reference = std::make_unique<Mesh>(mesh);
-          const auto ts = Clock::now();
-          StageReport r = stage.run(mesh, ctx);
-          if (next_reference) reference = std::move(next_reference);
-          r.stage = stage.name();
-          r.seconds = std::chrono::duration<double>(Clock::now() - ts).count();
-          {
-            std::lock_guard lock(mutex);
-            done_units += 1.0;
-            running[w] = {};
-            report.meshes[static_cast<std::size_t>(m)].stages.push_back(std::move(r));
-          }
-          log(phase + " done");
-        }
-        results[w] = std::move(mesh);
-      } catch (...) {
-        errors[w] = std::current_exception();
-        if (s < stages.size()) failed_stage[w] = stages[s]->name();
-      }
-    }
-  };
+  PipelineRun run(scene, stages, options, progress, std::move(work), report, stage_threads);
   if (threads == 1) {
-    worker();
+    run.worker();
   } else {
     std::vector<std::thread> pool;
-    for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
+    for (int t = 0; t < threads; ++t) pool.emplace_back([&run] { run.worker(); });
     for (auto& t : pool) t.join();
   }
   progress.check();
-  // The error of the lowest-numbered failing mesh, whatever the schedule was.
-  std::vector<std::size_t> by_mesh(work.size());
-  for (std::size_t w = 0; w < work.size(); ++w) by_mesh[w] = w;
-  std::sort(by_mesh.begin(), by_mesh.end(),
-            [&](std::size_t a, std::size_t b) { return work[a] < work[b]; });
-  for (std::size_t w : by_mesh)
-    if (errors[w]) {
-      const int m = work[w];
-      const auto& name = scene.meshes[static_cast<std::size_t>(m)].name;
-      rethrow_with(errors[w],
-                   "mesh " + std::to_string(m) + (name.empty() ? "" : " '" + name + "'") +
-                       (failed_stage[w].empty() ? "" : ", stage " + failed_stage[w]) + ": ");
-    }
+  rethrow_first_error(scene, run);
   // All succeeded: commit the results.
-  for (std::size_t w = 0; w < work.size(); ++w) {
-    scene.meshes[static_cast<std::size_t>(work[w])] = std::move(results[w]);
-    report.meshes[static_cast<std::size_t>(work[w])].processed = true;
+  for (std::size_t w = 0; w < run.work.size(); ++w) {
+    scene.meshes[static_cast<std::size_t>(run.work[w])] = std::move(run.results[w]);
+    report.meshes[static_cast<std::size_t>(run.work[w])].processed = true;
   }
   report.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   if (progress.on_progress) progress.report("done", 1.0);
