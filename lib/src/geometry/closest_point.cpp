@@ -7,8 +7,8 @@
 #include <memory>
 #include <string>
 
-#include "geometry/closest_point_internal.hpp"
 #include "fairmesh/core/error.hpp"
+#include "geometry/closest_point_internal.hpp"
 
 namespace fairmesh {
 
@@ -262,22 +262,21 @@ void range_bounds(const Prim* p, std::size_t n, Box& box, Box& cbox) {
   }
 }
 
-}  // namespace
+/// Corner k of triangle t (t indexes tri_face): its 3 coordinates in xyz.
+struct CornerLookup {
+  const double* xyz;
+  const std::vector<std::int32_t>& tri_face;
+  const std::vector<std::int32_t>& face_vertices;
+  const double* operator()(std::size_t t, int k) const {
+    const auto f = static_cast<std::size_t>(tri_face[t]);
+    return xyz + 3 * static_cast<std::size_t>(face_vertices[3 * f + static_cast<std::size_t>(k)]);
+  }
+};
 
-void ClosestPointTree::build(const ClosestPointTreeOptions& options, const double* xyz) {
-  if (options.max_leaf_size < 1 || options.max_leaf_size > 32)
-    throw InvalidArgument("closest-point tree: max_leaf_size must be in [1, 32], got " +
-                          std::to_string(options.max_leaf_size));
-  const auto leaf = static_cast<std::uint32_t>(options.max_leaf_size);
-  const std::size_t n = tri_face_.size();
-
+/// The build records of the n triangles: bounds, box centre, id.
+std::unique_ptr<Prim[]> make_prims(const CornerLookup& corner, std::size_t n) {
   // Default-initialised (not zeroed): every field is written below.
   std::unique_ptr<Prim[]> prims(new Prim[n]);
-  // Corner k of triangle t (t indexes tri_face_).
-  auto corner = [&](std::size_t t, int k) {
-    const auto f = static_cast<std::size_t>(tri_face_[t]);
-    return xyz + 3 * static_cast<std::size_t>(face_vertices_[3 * f + static_cast<std::size_t>(k)]);
-  };
   for (std::size_t t = 0; t < n; ++t) {
     const double* c0 = corner(t, 0);
     const double* c1 = corner(t, 1);
@@ -290,12 +289,157 @@ void ClosestPointTree::build(const ClosestPointTreeOptions& options, const doubl
     }
     p.id = static_cast<std::uint32_t>(t);
   }
+  return prims;
+}
 
-  struct Task {
-    std::uint32_t node, begin, end;
-    int depth;
-    Box box, cbox;
-  };
+/// A node's range of build records still to be split, with its bounds.
+struct Task {
+  std::uint32_t node, begin, end;
+  int depth;
+  Box box, cbox;
+};
+
+/// The best binned surface-area-heuristic split of a node (axis -1: none usable).
+struct SahSplit {
+  int axis = -1, split = -1;
+  int nb = 0;  // bins in use
+  double scale[3] = {0.0, 0.0, 0.0};
+};
+
+using SahBins = Bin[3][kBins];
+
+/// Binned surface-area heuristic, all three axes in one pass; fills `bins`.
+SahSplit find_sah_split(const Prim* range, std::uint32_t count, const Task& task, SahBins& bins) {
+  const Box& cb = task.cbox;
+  SahSplit s;
+  double best_cost = kInf;
+  // Fewer bins for small nodes: initialising 3 x 16 bins costs more than
+  // binning a handful of triangles.
+  const int nb =
+      static_cast<int>(std::min<std::uint32_t>(kBins, std::max<std::uint32_t>(4, count)));
+  s.nb = nb;
+  if (task.depth >= kMaxSahDepth) return s;
+  for (auto& axis_bins : bins)
+    for (int b = 0; b < nb; ++b) axis_bins[b] = Bin{};
+  for (int a = 0; a < 3; ++a) {
+    const double extent = cb.hi[a] - cb.lo[a];
+    s.scale[a] = extent > 0.0 ? nb / extent : 0.0;
+  }
+  for (std::uint32_t i = 0; i < count; ++i) {
+    const Prim& p = range[i];
+    for (int a = 0; a < 3; ++a) {
+      Bin& b = bins[a][bin_of(p.c[a], cb.lo[a], s.scale[a], nb)];
+      ++b.count;
+      b.box.grow(p.lo, p.hi);
+    }
+  }
+  for (int a = 0; a < 3; ++a) {
+    if (!(s.scale[a] > 0.0)) continue;
+    double right_area[kBins];
+    std::uint32_t right_count[kBins];
+    Box acc;
+    std::uint32_t cnt = 0;
+    for (int b = nb - 1; b > 0; --b) {
+      acc.grow(bins[a][b].box);
+      cnt += bins[a][b].count;
+      right_area[b] = acc.half_area();
+      right_count[b] = cnt;
+    }
+    acc = Box{};
+    cnt = 0;
+    for (int b = 0; b < nb - 1; ++b) {
+      acc.grow(bins[a][b].box);
+      cnt += bins[a][b].count;
+      if (cnt == 0 || right_count[b + 1] == 0) continue;
+      const double cost = acc.half_area() * cnt + right_area[b + 1] * right_count[b + 1];
+      if (cost < best_cost) {
+        best_cost = cost;
+        s.axis = a;
+        s.split = b;
+      }
+    }
+  }
+  return s;
+}
+
+/// Partitions the range by the SAH split: a Hoare partition that also gathers the
+/// children's centroid bounds (the triangle bounds come from the bins).
+void partition_sah(Prim* range, std::uint32_t count, const Task& task, const SahSplit& sah,
+                   const SahBins& bins, Task& left, Task& right) {
+  const int a = sah.axis, split = sah.split, nb = sah.nb;
+  const double lo = task.cbox.lo[a], s = sah.scale[a];
+  auto goes_left = [&](const Prim& p) { return bin_of(p.c[a], lo, s, nb) <= split; };
+  Prim* i = range;
+  Prim* j = range + count;
+  for (;;) {
+    while (i < j && goes_left(*i)) {
+      left.cbox.grow(i->c, i->c);
+      ++i;
+    }
+    while (i < j && !goes_left(*(j - 1))) {
+      --j;
+      right.cbox.grow(j->c, j->c);
+    }
+    if (i >= j) break;
+    --j;
+    std::swap(*i, *j);
+    left.cbox.grow(i->c, i->c);
+    right.cbox.grow(j->c, j->c);
+    ++i;
+  }
+  left.end = right.begin = task.begin + static_cast<std::uint32_t>(i - range);
+  for (int b = 0; b < nb; ++b) (b <= split ? left : right).box.grow(bins[a][b].box);
+}
+
+/// No usable SAH split (coincident centroids, or too deep): median split on the
+/// longest centroid axis; child bounds by one more pass.
+void partition_median(Prim* range, std::uint32_t count, const Task& task, Task& left, Task& right) {
+  const Box& cb = task.cbox;
+  int a = 0;
+  for (int k = 1; k < 3; ++k)
+    if (cb.hi[k] - cb.lo[k] > cb.hi[a] - cb.lo[a]) a = k;
+  const std::uint32_t half = count / 2;
+  std::nth_element(range, range + half, range + count, [&](const Prim& x, const Prim& y) {
+    return x.c[a] < y.c[a] || (x.c[a] == y.c[a] && x.id < y.id);
+  });
+  left.end = right.begin = task.begin + half;
+  range_bounds(range, half, left.box, left.cbox);
+  range_bounds(range + half, count - half, right.box, right.cbox);
+}
+
+/// Triangle corners in leaf order (gathered: sequential writes), their faces and
+/// degeneracy flags.
+void gather_leaf_order(const Prim* prims, std::size_t n, const CornerLookup& corner,
+                       std::vector<double>& tri, std::vector<std::int32_t>& face,
+                       std::vector<std::uint8_t>& degenerate) {
+  tri.clear();
+  tri.reserve(n * 9);
+  face.reserve(n);
+  degenerate.clear();
+  degenerate.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t t = prims[i].id;
+    for (int k = 0; k < 3; ++k) {
+      const double* c = corner(t, k);
+      tri.insert(tri.end(), {c[0], c[1], c[2]});
+    }
+    face.push_back(corner.tri_face[t]);
+    const double* tc = &tri[9 * i];
+    degenerate.push_back(detail::triangle_is_degenerate(tc, tc + 3, tc + 6) ? 1 : 0);
+  }
+}
+
+}  // namespace
+
+void ClosestPointTree::build(const ClosestPointTreeOptions& options, const double* xyz) {
+  if (options.max_leaf_size < 1 || options.max_leaf_size > 32)
+    throw InvalidArgument("closest-point tree: max_leaf_size must be in [1, 32], got " +
+                          std::to_string(options.max_leaf_size));
+  const auto leaf = static_cast<std::uint32_t>(options.max_leaf_size);
+  const std::size_t n = tri_face_.size();
+  const CornerLookup corner{xyz, tri_face_, face_vertices_};
+  std::unique_ptr<Prim[]> prims = make_prims(corner, n);
+
   std::vector<Task> tasks;
   nodes_.clear();
   nodes_.reserve(2 * (n / std::max<std::uint32_t>(1, leaf / 2) + 1));
@@ -306,7 +450,7 @@ void ClosestPointTree::build(const ClosestPointTreeOptions& options, const doubl
     tasks.push_back(root);
   }
   depth_ = 0;
-  Bin bins[3][kBins];  // reset per node, only the bins in use
+  SahBins bins;  // reset per node, only the bins in use
 
   while (!tasks.empty()) {
     const Task task = tasks.back();
@@ -322,101 +466,13 @@ void ClosestPointTree::build(const ClosestPointTreeOptions& options, const doubl
       continue;
     }
     Prim* const range = prims.get() + task.begin;
-    const Box& cb = task.cbox;
-
-    // Binned surface-area heuristic, all three axes in one pass.
-    int best_axis = -1, best_split = -1;
-    double best_cost = kInf;
-    // Fewer bins for small nodes: initialising 3 x 16 bins costs more than
-    // binning a handful of triangles.
-    const int nb =
-        static_cast<int>(std::min<std::uint32_t>(kBins, std::max<std::uint32_t>(4, count)));
-    double scale[3] = {0.0, 0.0, 0.0};
-    if (task.depth < kMaxSahDepth) {
-      for (auto& axis_bins : bins)
-        for (int b = 0; b < nb; ++b) axis_bins[b] = Bin{};
-      for (int a = 0; a < 3; ++a) {
-        const double extent = cb.hi[a] - cb.lo[a];
-        scale[a] = extent > 0.0 ? nb / extent : 0.0;
-      }
-      for (std::uint32_t i = 0; i < count; ++i) {
-        const Prim& p = range[i];
-        for (int a = 0; a < 3; ++a) {
-          Bin& b = bins[a][bin_of(p.c[a], cb.lo[a], scale[a], nb)];
-          ++b.count;
-          b.box.grow(p.lo, p.hi);
-        }
-      }
-      for (int a = 0; a < 3; ++a) {
-        if (!(scale[a] > 0.0)) continue;
-        double right_area[kBins];
-        std::uint32_t right_count[kBins];
-        Box acc;
-        std::uint32_t cnt = 0;
-        for (int b = nb - 1; b > 0; --b) {
-          acc.grow(bins[a][b].box);
-          cnt += bins[a][b].count;
-          right_area[b] = acc.half_area();
-          right_count[b] = cnt;
-        }
-        acc = Box{};
-        cnt = 0;
-        for (int b = 0; b < nb - 1; ++b) {
-          acc.grow(bins[a][b].box);
-          cnt += bins[a][b].count;
-          if (cnt == 0 || right_count[b + 1] == 0) continue;
-          const double cost = acc.half_area() * cnt + right_area[b + 1] * right_count[b + 1];
-          if (cost < best_cost) {
-            best_cost = cost;
-            best_axis = a;
-            best_split = b;
-          }
-        }
-      }
-    }
-
+    const SahSplit sah = find_sah_split(range, count, task, bins);
     Task left{0, task.begin, task.begin, task.depth + 1, {}, {}};
     Task right{0, task.begin, task.end, task.depth + 1, {}, {}};
-    if (best_axis >= 0) {
-      const int a = best_axis, split = best_split;
-      const double lo = cb.lo[a], s = scale[a];
-      // Hoare partition that also gathers the children's centroid bounds (the
-      // triangle bounds come from the bins).
-      auto goes_left = [&](const Prim& p) { return bin_of(p.c[a], lo, s, nb) <= split; };
-      Prim* i = range;
-      Prim* j = range + count;
-      for (;;) {
-        while (i < j && goes_left(*i)) {
-          left.cbox.grow(i->c, i->c);
-          ++i;
-        }
-        while (i < j && !goes_left(*(j - 1))) {
-          --j;
-          right.cbox.grow(j->c, j->c);
-        }
-        if (i >= j) break;
-        --j;
-        std::swap(*i, *j);
-        left.cbox.grow(i->c, i->c);
-        right.cbox.grow(j->c, j->c);
-        ++i;
-      }
-      left.end = right.begin = task.begin + static_cast<std::uint32_t>(i - range);
-      for (int b = 0; b < nb; ++b) (b <= split ? left : right).box.grow(bins[a][b].box);
-    } else {
-      // No usable SAH split (coincident centroids, or too deep): median split on
-      // the longest centroid axis; child bounds by one more pass.
-      int a = 0;
-      for (int k = 1; k < 3; ++k)
-        if (cb.hi[k] - cb.lo[k] > cb.hi[a] - cb.lo[a]) a = k;
-      const std::uint32_t half = count / 2;
-      std::nth_element(range, range + half, range + count, [&](const Prim& x, const Prim& y) {
-        return x.c[a] < y.c[a] || (x.c[a] == y.c[a] && x.id < y.id);
-      });
-      left.end = right.begin = task.begin + half;
-      range_bounds(range, half, left.box, left.cbox);
-      range_bounds(range + half, count - half, right.box, right.cbox);
-    }
+    if (sah.axis >= 0)
+      partition_sah(range, count, task, sah, bins, left, right);
+    else
+      partition_median(range, count, task, left, right);
     const auto first = static_cast<std::uint32_t>(nodes_.size());
     node.first = first;
     node.count = 0;
@@ -428,23 +484,8 @@ void ClosestPointTree::build(const ClosestPointTreeOptions& options, const doubl
     tasks.push_back(left);
   }
 
-  // Triangle corners in leaf order (gathered: sequential writes).
-  tri_.clear();
-  tri_.reserve(n * 9);
   std::vector<std::int32_t> face;
-  face.reserve(n);
-  tri_degenerate_.clear();
-  tri_degenerate_.reserve(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::uint32_t t = prims[i].id;
-    for (int k = 0; k < 3; ++k) {
-      const double* c = corner(t, k);
-      tri_.insert(tri_.end(), {c[0], c[1], c[2]});
-    }
-    face.push_back(tri_face_[t]);
-    const double* tc = &tri_[9 * i];
-    tri_degenerate_.push_back(detail::triangle_is_degenerate(tc, tc + 3, tc + 6) ? 1 : 0);
-  }
+  gather_leaf_order(prims.get(), n, corner, tri_, face, tri_degenerate_);
   prims.reset();
   tri_face_.swap(face);
   nodes_.shrink_to_fit();
