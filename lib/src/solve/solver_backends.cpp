@@ -262,6 +262,148 @@ class EigenLdltBackend final : public Backend {
 // for locality; every reduction goes over fixed chunks of rows in a fixed order,
 // so the iterates are bit-identical for any thread count. Three parallel passes
 // per iteration: M p with p.q, the x/r/z update with r.z and r.r, and p = z + beta p.
+// The state of one conjugate-gradient solve: the interleaved vectors (n by k,
+// row-major) and the per-chunk partial sums, part[(chunk*k + c)*2 + slot].
+struct CgWork {
+  CgWork(const SymmetricMatrix& M, const std::vector<double>& inv_diag, std::ptrdiff_t rows,
+         int columns, int thread_count)
+      : n(rows),
+        k(columns),
+        threads(thread_count),
+        chunks((rows + reduction_chunk - 1) / reduction_chunk),
+        par(rows > parallel_threshold),
+        outer(M.outerIndexPtr()),
+        inner(M.innerIndexPtr()),
+        val(M.valuePtr()),
+        inv_diag(inv_diag) {
+    const auto sz = static_cast<std::size_t>(n) * static_cast<std::size_t>(k);
+    x.resize(sz);
+    r.resize(sz);
+    z.resize(sz);
+    p.resize(sz);
+    q.resize(sz);
+    part.resize(static_cast<std::size_t>(chunks * k * 2));
+  }
+
+  /// The sum over chunks, in chunk order, of part slot `slot` of column c.
+  [[nodiscard]] double total(int c, int slot) const {
+    double s = 0.0;
+    for (std::ptrdiff_t ch = 0; ch < chunks; ++ch)
+      s += part[static_cast<std::size_t>((ch * k + c) * 2 + slot)];
+    return s;
+  }
+
+  /// q = M v, and part slot 0 = v.q per chunk.
+  void multiply(const std::vector<double>& v) {
+    const std::ptrdiff_t rows = n, nchunks = chunks;
+    const int cols = k;
+#pragma omp parallel for schedule(static) num_threads(threads) if (par)
+    for (std::ptrdiff_t ch = 0; ch < nchunks; ++ch) {
+      const std::ptrdiff_t begin = ch * reduction_chunk,
+                           end = std::min(rows, (ch + 1) * reduction_chunk);
+      for (std::ptrdiff_t j = begin; j < end; ++j) {
+        double* qj = q.data() + j * cols;
+        for (int c = 0; c < cols; ++c) qj[c] = 0.0;
+        for (int e = outer[j]; e < outer[j + 1]; ++e) {
+          const double a = val[e];
+          const double* vc = v.data() + static_cast<std::ptrdiff_t>(inner[e]) * cols;
+          for (int c = 0; c < cols; ++c) qj[c] += a * vc[c];
+        }
+      }
+      for (int c = 0; c < cols; ++c) {
+        double acc = 0.0;
+        for (std::ptrdiff_t j = begin; j < end; ++j)
+          acc +=
+              v[static_cast<std::size_t>(j * cols + c)] * q[static_cast<std::size_t>(j * cols + c)];
+        part[static_cast<std::size_t>((ch * cols + c) * 2)] = acc;
+      }
+    }
+  }
+
+  /// After multiply(x): r = b - M x; z = D^-1 r; p = z; part slot 0 = r.z, slot 1 = b.b.
+  void start(const Eigen::MatrixXd& B) {
+    const std::ptrdiff_t rows = n, nchunks = chunks;
+    const int cols = k;
+#pragma omp parallel for schedule(static) num_threads(threads) if (par)
+    for (std::ptrdiff_t ch = 0; ch < nchunks; ++ch) {
+      const std::ptrdiff_t end = std::min(rows, (ch + 1) * reduction_chunk);
+      for (int c = 0; c < cols; ++c) {
+        double s_rz = 0.0, s_bb = 0.0;
+        for (std::ptrdiff_t j = ch * reduction_chunk; j < end; ++j) {
+          const auto idx = static_cast<std::size_t>(j * cols + c);
+          const double bj = B(j, c);
+          r[idx] = bj - q[idx];
+          z[idx] = inv_diag[static_cast<std::size_t>(j)] * r[idx];
+          p[idx] = z[idx];
+          s_rz += r[idx] * z[idx];
+          s_bb += bj * bj;
+        }
+        part[static_cast<std::size_t>((ch * cols + c) * 2)] = s_rz;
+        part[static_cast<std::size_t>((ch * cols + c) * 2 + 1)] = s_bb;
+      }
+    }
+  }
+
+  /// r.r of column c, summed in row order.
+  [[nodiscard]] double residual_squared(int c) const {
+    double s = 0.0;
+    for (std::ptrdiff_t j = 0; j < n; ++j)
+      s += r[static_cast<std::size_t>(j * k + c)] * r[static_cast<std::size_t>(j * k + c)];
+    return s;
+  }
+
+  /// x += alpha p, r -= alpha q, z = D^-1 r (columns with alpha != 0); part slot 0 =
+  /// r.z, slot 1 = r.r.
+  void step(const std::vector<double>& alpha) {
+    const std::ptrdiff_t rows = n, nchunks = chunks;
+    const int cols = k;
+#pragma omp parallel for schedule(static) num_threads(threads) if (par)
+    for (std::ptrdiff_t ch = 0; ch < nchunks; ++ch) {
+      const std::ptrdiff_t end = std::min(rows, (ch + 1) * reduction_chunk);
+      for (int c = 0; c < cols; ++c) {
+        const double a = alpha[static_cast<std::size_t>(c)];
+        double s_rz = 0.0, s_rr = 0.0;
+        if (a != 0.0) {
+          for (std::ptrdiff_t j = ch * reduction_chunk; j < end; ++j) {
+            const auto idx = static_cast<std::size_t>(j * cols + c);
+            x[idx] += a * p[idx];
+            r[idx] -= a * q[idx];
+            z[idx] = inv_diag[static_cast<std::size_t>(j)] * r[idx];
+            s_rz += r[idx] * z[idx];
+            s_rr += r[idx] * r[idx];
+          }
+        }
+        part[static_cast<std::size_t>((ch * cols + c) * 2)] = s_rz;
+        part[static_cast<std::size_t>((ch * cols + c) * 2 + 1)] = s_rr;
+      }
+    }
+  }
+
+  /// p = z + beta p for the columns not done.
+  void new_directions(const std::vector<double>& beta, const std::vector<char>& done) {
+    const std::ptrdiff_t rows = n;
+    const int cols = k;
+#pragma omp parallel for schedule(static) num_threads(threads) if (par)
+    for (std::ptrdiff_t j = 0; j < rows; ++j)
+      for (int c = 0; c < cols; ++c) {
+        if (done[static_cast<std::size_t>(c)]) continue;
+        const auto idx = static_cast<std::size_t>(j * cols + c);
+        p[idx] = z[idx] + beta[static_cast<std::size_t>(c)] * p[idx];
+      }
+  }
+
+  const std::ptrdiff_t n;
+  const int k;
+  const int threads;
+  const std::ptrdiff_t chunks;
+  const bool par;
+  const int* outer;
+  const int* inner;
+  const double* val;
+  const std::vector<double>& inv_diag;
+  std::vector<double> x, r, z, p, q, part;
+};
+
 class CgBackend final : public Backend {
  public:
   explicit CgBackend(const SolverOptions& options) : options_(options) {}
@@ -288,84 +430,24 @@ class CgBackend final : public Backend {
     const int threads = resolve_threads(options_.threads);
     const std::ptrdiff_t n = B.rows();
     const int k = static_cast<int>(B.cols());
-    const auto sz = static_cast<std::size_t>(n) * static_cast<std::size_t>(k);
-    std::vector<double> x(sz), r(sz), z(sz), p(sz), q(sz);
+    CgWork w(*M_, inv_diag_, n, k, threads);
     const bool warm = X.rows() == B.rows() && X.cols() == B.cols();
     for (std::ptrdiff_t i = 0; i < n; ++i)
-      for (int c = 0; c < k; ++c) x[static_cast<std::size_t>(i * k + c)] = warm ? X(i, c) : 0.0;
-    const std::ptrdiff_t chunks = (n + reduction_chunk - 1) / reduction_chunk;
-    const bool par = n > parallel_threshold;
-    std::vector<double> part(static_cast<std::size_t>(chunks * k * 2));
-    const int* outer = M_->outerIndexPtr();
-    const int* inner = M_->innerIndexPtr();
-    const double* val = M_->valuePtr();
-
-    // sums over chunks, in chunk order, of part[(chunk*k + c)*2 + slot]
-    auto total = [&](int c, int slot) {
-      double s = 0.0;
-      for (std::ptrdiff_t ch = 0; ch < chunks; ++ch)
-        s += part[static_cast<std::size_t>((ch * k + c) * 2 + slot)];
-      return s;
-    };
-    // q = M v, and part slot 0 = v.q per chunk
-    auto multiply = [&](const std::vector<double>& v) {
-#pragma omp parallel for schedule(static) num_threads(threads) if (par)
-      for (std::ptrdiff_t ch = 0; ch < chunks; ++ch) {
-        const std::ptrdiff_t begin = ch * reduction_chunk,
-                             end = std::min(n, (ch + 1) * reduction_chunk);
-        for (std::ptrdiff_t j = begin; j < end; ++j) {
-          double* qj = q.data() + j * k;
-          for (int c = 0; c < k; ++c) qj[c] = 0.0;
-          for (int e = outer[j]; e < outer[j + 1]; ++e) {
-            const double a = val[e];
-            const double* vc = v.data() + static_cast<std::ptrdiff_t>(inner[e]) * k;
-            for (int c = 0; c < k; ++c) qj[c] += a * vc[c];
-          }
-        }
-        for (int c = 0; c < k; ++c) {
-          double acc = 0.0;
-          for (std::ptrdiff_t j = begin; j < end; ++j)
-            acc += v[static_cast<std::size_t>(j * k + c)] * q[static_cast<std::size_t>(j * k + c)];
-          part[static_cast<std::size_t>((ch * k + c) * 2)] = acc;
-        }
-      }
-    };
+      for (int c = 0; c < k; ++c) w.x[static_cast<std::size_t>(i * k + c)] = warm ? X(i, c) : 0.0;
 
     // r = b - M x; z = D^-1 r; p = z
-    multiply(x);
+    w.multiply(w.x);
     std::vector<double> bnorm(static_cast<std::size_t>(k), 0.0),
         rz(static_cast<std::size_t>(k), 0.0), rr(static_cast<std::size_t>(k), 0.0),
         alpha(static_cast<std::size_t>(k), 0.0), beta(static_cast<std::size_t>(k), 0.0);
-#pragma omp parallel for schedule(static) num_threads(threads) if (par)
-    for (std::ptrdiff_t ch = 0; ch < chunks; ++ch) {
-      const std::ptrdiff_t end = std::min(n, (ch + 1) * reduction_chunk);
-      for (int c = 0; c < k; ++c) {
-        double s_rz = 0.0, s_bb = 0.0;
-        for (std::ptrdiff_t j = ch * reduction_chunk; j < end; ++j) {
-          const auto idx = static_cast<std::size_t>(j * k + c);
-          const double bj = B(j, c);
-          r[idx] = bj - q[idx];
-          z[idx] = inv_diag_[static_cast<std::size_t>(j)] * r[idx];
-          p[idx] = z[idx];
-          s_rz += r[idx] * z[idx];
-          s_bb += bj * bj;
-        }
-        part[static_cast<std::size_t>((ch * k + c) * 2)] = s_rz;
-        part[static_cast<std::size_t>((ch * k + c) * 2 + 1)] = s_bb;
-      }
-    }
+    w.start(B);
     for (int c = 0; c < k; ++c) {
-      rz[static_cast<std::size_t>(c)] = total(c, 0);
-      bnorm[static_cast<std::size_t>(c)] = std::sqrt(total(c, 1));
+      rz[static_cast<std::size_t>(c)] = w.total(c, 0);
+      bnorm[static_cast<std::size_t>(c)] = std::sqrt(w.total(c, 1));
     }
     // initial residual norms
     std::vector<char> done(static_cast<std::size_t>(k), 0);
-    for (int c = 0; c < k; ++c) {
-      double s = 0.0;
-      for (std::ptrdiff_t j = 0; j < n; ++j)
-        s += r[static_cast<std::size_t>(j * k + c)] * r[static_cast<std::size_t>(j * k + c)];
-      rr[static_cast<std::size_t>(c)] = s;
-    }
+    for (int c = 0; c < k; ++c) rr[static_cast<std::size_t>(c)] = w.residual_squared(c);
     auto converged = [&](int c) {
       const double rn = std::sqrt(rr[static_cast<std::size_t>(c)]);
       const double bn = bnorm[static_cast<std::size_t>(c)];
@@ -378,10 +460,10 @@ class CgBackend final : public Backend {
     int it = 0;
     while (active > 0 && it < options_.cg_max_iterations) {
       ++it;
-      multiply(p);
+      w.multiply(w.p);
       for (int c = 0; c < k; ++c) {
         const auto cs = static_cast<std::size_t>(c);
-        const double pq = total(c, 0);
+        const double pq = w.total(c, 0);
         if (done[cs] || !(pq > 0.0)) {
           if (!done[cs]) {  // breakdown: the direction carries no energy
             done[cs] = 1;
@@ -392,33 +474,14 @@ class CgBackend final : public Backend {
           alpha[cs] = rz[cs] / pq;
         }
       }
-#pragma omp parallel for schedule(static) num_threads(threads) if (par)
-      for (std::ptrdiff_t ch = 0; ch < chunks; ++ch) {
-        const std::ptrdiff_t end = std::min(n, (ch + 1) * reduction_chunk);
-        for (int c = 0; c < k; ++c) {
-          const double a = alpha[static_cast<std::size_t>(c)];
-          double s_rz = 0.0, s_rr = 0.0;
-          if (a != 0.0) {
-            for (std::ptrdiff_t j = ch * reduction_chunk; j < end; ++j) {
-              const auto idx = static_cast<std::size_t>(j * k + c);
-              x[idx] += a * p[idx];
-              r[idx] -= a * q[idx];
-              z[idx] = inv_diag_[static_cast<std::size_t>(j)] * r[idx];
-              s_rz += r[idx] * z[idx];
-              s_rr += r[idx] * r[idx];
-            }
-          }
-          part[static_cast<std::size_t>((ch * k + c) * 2)] = s_rz;
-          part[static_cast<std::size_t>((ch * k + c) * 2 + 1)] = s_rr;
-        }
-      }
+      w.step(alpha);
       double worst = 0.0;
       for (int c = 0; c < k; ++c) {
         const auto cs = static_cast<std::size_t>(c);
         beta[cs] = 0.0;
         if (done[cs]) continue;
-        const double rz_new = total(c, 0);
-        rr[cs] = total(c, 1);
+        const double rz_new = w.total(c, 0);
+        rr[cs] = w.total(c, 1);
         if (converged(c)) {
           done[cs] = 1;
           --active;
@@ -431,13 +494,7 @@ class CgBackend final : public Backend {
         worst = std::max(worst, std::sqrt(rr[cs]) / bn);
       }
       if (active == 0) break;
-#pragma omp parallel for schedule(static) num_threads(threads) if (par)
-      for (std::ptrdiff_t j = 0; j < n; ++j)
-        for (int c = 0; c < k; ++c) {
-          if (done[static_cast<std::size_t>(c)]) continue;
-          const auto idx = static_cast<std::size_t>(j * k + c);
-          p[idx] = z[idx] + beta[static_cast<std::size_t>(c)] * p[idx];
-        }
+      w.new_directions(beta, done);
       if (it % 8 == 0) {
         progress.check();
         if (worst > 0.0)
@@ -446,7 +503,7 @@ class CgBackend final : public Backend {
     }
     X.resize(n, k);
     for (std::ptrdiff_t i = 0; i < n; ++i)
-      for (int c = 0; c < k; ++c) X(i, c) = x[static_cast<std::size_t>(i * k + c)];
+      for (int c = 0; c < k; ++c) X(i, c) = w.x[static_cast<std::size_t>(i * k + c)];
     BackendSolve result;
     result.iterations = it;
     result.converged = active == 0;
@@ -454,9 +511,7 @@ class CgBackend final : public Backend {
       if (!converged(c)) result.converged = false;
     return result;
   }
-  [[nodiscard]] bool direct() const override {
-    return false;
-  }
+  [[nodiscard]] bool direct() const override { return false; }
 
  private:
   SolverOptions options_;
