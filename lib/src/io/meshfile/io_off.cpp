@@ -13,29 +13,38 @@
 
 namespace fairmesh::detail {
 
-Scene read_off(const std::string& file, const std::string& bytes, const ReadOptions& options) {
-  TextTokens tok(file, bytes.data(), bytes.data() + bytes.size(), 1, '#');
+namespace {
+
+/// What the header declares: the optional parts of a vertex line and the counts.
+struct OffHeader {
+  bool st = false, c = false, n = false;
+  std::size_t vertices = 0, faces = 0;
+};
+
+/// Reads the header keyword [ST][C][N]OFF and the counts; checks them against the
+/// limit and the bytes that follow.
+OffHeader read_off_header(TextTokens& tok, const std::string& file, const ReadOptions& options) {
   const std::string_view header = tok.token();
   if (header.empty()) fail(file, "empty file (no OFF header)");
-  bool st = false, c = false, n = false;
+  OffHeader h;
   {
-    std::string_view h = header;
-    if (h.substr(0, 2) == "ST") {
-      st = true;
-      h.remove_prefix(2);
+    std::string_view k = header;
+    if (k.substr(0, 2) == "ST") {
+      h.st = true;
+      k.remove_prefix(2);
     }
-    if (!h.empty() && h[0] == 'C') {
-      c = true;
-      h.remove_prefix(1);
+    if (!k.empty() && k[0] == 'C') {
+      h.c = true;
+      k.remove_prefix(1);
     }
-    if (!h.empty() && h[0] == 'N') {
-      n = true;
-      h.remove_prefix(1);
+    if (!k.empty() && k[0] == 'N') {
+      h.n = true;
+      k.remove_prefix(1);
     }
-    if (!h.empty() && (h[0] == '4' || h[0] == 'n'))
+    if (!k.empty() && (k[0] == '4' || k[0] == 'n'))
       fail_at(file, tok.line(),
               "'" + std::string(header) + "': only 3-dimensional OFF is supported");
-    if (h != "OFF")
+    if (k != "OFF")
       fail_at(file, tok.line(),
               "not an OFF file (the header is '" + std::string(header.substr(0, 32)) + "')");
   }
@@ -59,61 +68,84 @@ Scene read_off(const std::string& file, const std::string& bytes, const ReadOpti
     fail(file, "truncated: the header declares " + std::to_string(nv) + " vertices and " +
                    std::to_string(nf) + " faces but only " + std::to_string(remaining) +
                    " bytes follow");
+  h.vertices = static_cast<std::size_t>(nv);
+  h.faces = static_cast<std::size_t>(nf);
+  return h;
+}
 
-  const auto V = static_cast<std::size_t>(nv);
-  const auto F = static_cast<std::size_t>(nf);
-  std::vector<double> pos(V * 3), nrm(n ? V * 3 : 0), col(c ? V * 4 : 0), uv(st ? V * 2 : 0);
+/// The vertex lines' values; colours as read (NaN where the file gives none).
+struct OffVertices {
+  std::vector<double> pos, nrm, col, uv;
+  int color_components = 3;
+  bool color_bytes = false;  // a colour value above 1: 0..255 integers
+  std::size_t colorless = 0;
+};
+
+OffVertices read_off_vertices(TextTokens& tok, const std::string& file, const OffHeader& h) {
+  const std::size_t V = h.vertices;
+  const bool st = h.st, c = h.c, n = h.n;
+  OffVertices v;
+  v.pos.resize(V * 3);
+  v.nrm.resize(n ? V * 3 : 0);
+  v.col.resize(c ? V * 4 : 0);
+  v.uv.resize(st ? V * 2 : 0);
   // NaN marks a colour value the file does not give (values read are finite).
   const double absent = std::numeric_limits<double>::quiet_NaN();
-  int color_components = 3;
-  bool color_bytes = false;
-  std::size_t colorless = 0;
   for (std::size_t i = 0; i < V; ++i) {
     if (!tok.skip_ws())
       fail(file, "truncated: the header declares " + std::to_string(V) +
                      " vertices but the file ends after " + std::to_string(i));
     for (int k = 0; k < 3; ++k)
-      pos[i * 3 + static_cast<std::size_t>(k)] = tok.number("a vertex coordinate");
+      v.pos[i * 3 + static_cast<std::size_t>(k)] = tok.number("a vertex coordinate");
     if (n)
       for (int k = 0; k < 3; ++k)
-        nrm[i * 3 + static_cast<std::size_t>(k)] = tok.number("a normal component");
-    if (c || st) {
-      double rest[6];
-      int m = 0;
-      while (tok.more_on_line()) {
-        if (m == 6)
-          fail_at(file, tok.line(), "too many values on vertex line " + std::to_string(i));
-        rest[m++] = tok.number("a vertex value");
-      }
-      int cc = m - (st ? 2 : 0);
-      if (cc < 0 || (c && cc != 3 && cc != 4 && cc != 1 && cc != 0) || (!c && cc != 0))
-        fail_at(file, tok.line(), "vertex " + std::to_string(i) + ": unexpected number of values");
-      if (c) {
-        double* out = &col[i * 4];
-        if (cc >= 3) {
-          for (int k = 0; k < cc; ++k) out[k] = rest[k];
-          if (cc == 3) out[3] = absent;  // no alpha: opaque
-          if (cc == 4) color_components = 4;
-          for (int k = 0; k < cc; ++k) color_bytes = color_bytes || rest[k] > 1.0;
-        } else {
-          // no colour, or a colour-map index: white
-          out[0] = out[1] = out[2] = out[3] = absent;
-          ++colorless;
-        }
-      }
-      if (st) {
-        uv[i * 2] = rest[m - 2];
-        uv[i * 2 + 1] = 1.0 - rest[m - 1];
-      }
-    } else {
+        v.nrm[i * 3 + static_cast<std::size_t>(k)] = tok.number("a normal component");
+    if (!(c || st)) {
       tok.skip_line();
+      continue;
+    }
+    double rest[6];
+    int m = 0;
+    while (tok.more_on_line()) {
+      if (m == 6) fail_at(file, tok.line(), "too many values on vertex line " + std::to_string(i));
+      rest[m++] = tok.number("a vertex value");
+    }
+    int cc = m - (st ? 2 : 0);
+    if (cc < 0 || (c && cc != 3 && cc != 4 && cc != 1 && cc != 0) || (!c && cc != 0))
+      fail_at(file, tok.line(), "vertex " + std::to_string(i) + ": unexpected number of values");
+    if (c) {
+      double* out = &v.col[i * 4];
+      if (cc >= 3) {
+        for (int k = 0; k < cc; ++k) out[k] = rest[k];
+        if (cc == 3) out[3] = absent;  // no alpha: opaque
+        if (cc == 4) v.color_components = 4;
+        for (int k = 0; k < cc; ++k) v.color_bytes = v.color_bytes || rest[k] > 1.0;
+      } else {
+        // no colour, or a colour-map index: white
+        out[0] = out[1] = out[2] = out[3] = absent;
+        ++v.colorless;
+      }
+    }
+    if (st) {
+      v.uv[i * 2] = rest[m - 2];
+      v.uv[i * 2 + 1] = 1.0 - rest[m - 1];
     }
   }
+  return v;
+}
+
+/// The face lines: polygons of 3 or more corners (shorter ones counted and skipped).
+struct OffFaces {
   std::vector<std::uint32_t> indices, sizes;
-  indices.reserve(F * 3);
-  sizes.reserve(F);
   bool triangles_only = true;
   std::size_t short_faces = 0;
+};
+
+OffFaces read_off_faces(TextTokens& tok, const std::string& file, const OffHeader& h) {
+  const std::size_t V = h.vertices, F = h.faces;
+  OffFaces r;
+  r.indices.reserve(F * 3);
+  r.sizes.reserve(F);
   for (std::size_t f = 0; f < F; ++f) {
     if (!tok.skip_ws())
       fail(file, "truncated: the header declares " + std::to_string(F) +
@@ -122,24 +154,49 @@ Scene read_off(const std::string& file, const std::string& bytes, const ReadOpti
     if (k < 0 || static_cast<std::uint64_t>(k) > V * 4 + 16)
       fail_at(file, tok.line(),
               "face " + std::to_string(f) + ": invalid corner count " + std::to_string(k));
-    const std::size_t first = indices.size();
+    const std::size_t first = r.indices.size();
     for (std::int64_t j = 0; j < k; ++j) {
       const std::int64_t idx = tok.integer("a vertex index");
       if (idx < 0 || static_cast<std::uint64_t>(idx) >= V)
         fail_at(file, tok.line(),
                 "face " + std::to_string(f) + ": vertex index " + std::to_string(idx) +
                     " out of range (" + std::to_string(V) + " vertices)");
-      indices.push_back(static_cast<std::uint32_t>(idx));
+      r.indices.push_back(static_cast<std::uint32_t>(idx));
     }
     tok.skip_line();  // per-face colour
     if (k < 3) {
-      indices.resize(first);
-      ++short_faces;
+      r.indices.resize(first);
+      ++r.short_faces;
       continue;
     }
-    if (k != 3) triangles_only = false;
-    sizes.push_back(static_cast<std::uint32_t>(k));
+    if (k != 3) r.triangles_only = false;
+    r.sizes.push_back(static_cast<std::uint32_t>(k));
   }
+  return r;
+}
+
+/// COLOR_0 values: 0..255 colours scaled to 0..1, absent values white (opaque).
+std::vector<double> off_colors(const OffVertices& v, std::size_t V) {
+  const int color_components = v.color_components;
+  const double scale = v.color_bytes ? 1.0 / 255.0 : 1.0;
+  std::vector<double> out(V * static_cast<std::size_t>(color_components));
+  for (std::size_t i = 0; i < V; ++i) {
+    const double* in = &v.col[i * 4];
+    for (int k = 0; k < color_components; ++k) {
+      const double x = std::isnan(in[k]) ? 1.0 : in[k] * scale;
+      out[i * static_cast<std::size_t>(color_components) + static_cast<std::size_t>(k)] = x;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+Scene read_off(const std::string& file, const std::string& bytes, const ReadOptions& options) {
+  TextTokens tok(file, bytes.data(), bytes.data() + bytes.size(), 1, '#');
+  const OffHeader h = read_off_header(tok, file, options);
+  OffVertices v = read_off_vertices(tok, file, h);
+  OffFaces faces = read_off_faces(tok, file, h);
   if (tok.skip_ws())
     fail_at(file, tok.line(),
             "more data than the header declares (counts disagree with the content)");
@@ -151,30 +208,22 @@ Scene read_off(const std::string& file, const std::string& bytes, const ReadOpti
   mesh.name = mesh_name_from_path(file);
   mesh.source_mesh = 0;
   Primitive prim;
-  prim.attributes.push_back(make_stream("POSITION", 3, std::move(pos)));
-  if (n) prim.attributes.push_back(make_stream("NORMAL", 3, std::move(nrm)));
-  if (st) prim.attributes.push_back(make_stream("TEXCOORD_0", 2, std::move(uv)));
-  if (c) {
-    const double scale = color_bytes ? 1.0 / 255.0 : 1.0;
-    std::vector<double> out(V * static_cast<std::size_t>(color_components));
-    for (std::size_t i = 0; i < V; ++i) {
-      const double* in = &col[i * 4];
-      for (int k = 0; k < color_components; ++k) {
-        const double v = std::isnan(in[k]) ? 1.0 : in[k] * scale;
-        out[i * static_cast<std::size_t>(color_components) + static_cast<std::size_t>(k)] = v;
-      }
-    }
-    prim.attributes.push_back(make_stream("COLOR_0", color_components, std::move(out)));
-    if (colorless)
-      scene.warnings.push_back(file + ": " + std::to_string(colorless) +
+  prim.attributes.push_back(make_stream("POSITION", 3, std::move(v.pos)));
+  if (h.n) prim.attributes.push_back(make_stream("NORMAL", 3, std::move(v.nrm)));
+  if (h.st) prim.attributes.push_back(make_stream("TEXCOORD_0", 2, std::move(v.uv)));
+  if (h.c) {
+    prim.attributes.push_back(
+        make_stream("COLOR_0", v.color_components, off_colors(v, h.vertices)));
+    if (v.colorless)
+      scene.warnings.push_back(file + ": " + std::to_string(v.colorless) +
                                " vertices without a colour are white");
   }
-  set_faces_or_points(prim, std::move(indices), std::move(sizes), triangles_only);
+  set_faces_or_points(prim, std::move(faces.indices), std::move(faces.sizes), faces.triangles_only);
   prim.source_primitive = 0;
   mesh.primitives.push_back(std::move(prim));
   scene.meshes.push_back(std::move(mesh));
-  if (short_faces)
-    scene.warnings.push_back(file + ": " + std::to_string(short_faces) +
+  if (faces.short_faces)
+    scene.warnings.push_back(file + ": " + std::to_string(faces.short_faces) +
                              " faces with fewer than 3 corners skipped");
   attach_source(scene, std::move(doc));
   return scene;
