@@ -124,7 +124,17 @@ class ObjParser {
     groups_.push_back(Group{.material = material});
     return static_cast<int>(groups_.size() - 1);
   }
+  /// Builds the scene from what was read: the source document (tags checked
+  /// against the vertex count), then one primitive over all v lines where the
+  /// faces allow it, else one per material group.
   Scene build();
+  std::shared_ptr<MeshFileSource> source_document();
+  AttributeStream color_stream(const std::vector<double>& c4) const;
+  void build_single_primitive(Mesh& mesh);
+  void build_group_primitive(const Group& g, Mesh& mesh, MeshFileSource& doc, Scene& scene,
+                             std::vector<char>& referenced);
+  void build_split_primitives(Mesh& mesh, MeshFileSource& doc, Scene& scene);
+  void add_skip_warnings(Scene& scene) const;
 
   const std::string& file_;
   const ReadOptions& options_;
@@ -471,9 +481,7 @@ Scene ObjParser::parse(const std::string& bytes) {
   return build();
 }
 
-Scene ObjParser::build() {
-  if (nv_ == 0) fail(file_, "no vertices");
-  Scene scene;
+std::shared_ptr<MeshFileSource> ObjParser::source_document() {
   auto doc = std::make_shared<MeshFileSource>();
   doc->format = FileFormat::obj;
   doc->comments = std::move(comments_);
@@ -495,123 +503,124 @@ Scene ObjParser::build() {
                   std::to_string(nv_) + " vertices (0-based indices)");
   doc->obj_creases = std::move(creases_);
   doc->obj_corners = std::move(corners_);
+  return doc;
+}
 
-  Mesh mesh;
-  mesh.name = object_names_.size() == 1 && !object_names_[0].empty() ? object_names_[0]
-                                                                     : mesh_name_from_path(file_);
-  mesh.source_mesh = 0;
+AttributeStream ObjParser::color_stream(const std::vector<double>& c4) const {
   const int ncol = col_.empty() ? 0 : color_components_;
-  auto color_stream = [&](const std::vector<double>& c4) {
-    AttributeStream s = make_stream("COLOR_0", ncol, {});
-    const std::size_t n = c4.size() / 4;
-    s.values.reserve(n * static_cast<std::size_t>(ncol));
-    for (std::size_t i = 0; i < n; ++i)
-      for (int k = 0; k < ncol; ++k) s.values.push_back(c4[i * 4 + static_cast<std::size_t>(k)]);
-    return s;
-  };
+  AttributeStream s = make_stream("COLOR_0", ncol, {});
+  const std::size_t n = c4.size() / 4;
+  s.values.reserve(n * static_cast<std::size_t>(ncol));
+  for (std::size_t i = 0; i < n; ++i)
+    for (int k = 0; k < ncol; ++k) s.values.push_back(c4[i * 4 + static_cast<std::size_t>(k)]);
+  return s;
+}
 
-  bool any_vt_vn = false;
-  for (const Group& g : groups_) any_vt_vn = any_vt_vn || g.with_vt > 0 || g.with_vn > 0;
-  std::size_t nonempty = 0;
-  for (const Group& g : groups_) nonempty += g.sizes.empty() ? 0 : 1;
-
-  if (nonempty <= 1 && !any_vt_vn) {
-    // Vertex i is v line i: one primitive over all vertices.
-    Primitive prim;
-    prim.attributes.push_back(make_stream("POSITION", 3, std::move(pos_)));
-    if (ncol) prim.attributes.push_back(color_stream(col_));
-    const Group* g = nullptr;
-    for (const Group& gg : groups_)
-      if (!gg.sizes.empty()) g = &gg;
-    if (g) {
-      prim.indices.reserve(g->corners.size());
-      for (const Corner& c : g->corners) prim.indices.push_back(c.v);
-      if (!g->triangles_only) prim.face_sizes = g->sizes;
-      prim.material = g->material;
-    } else {
-      prim.mode = PrimitiveMode::points;
-      prim.source_indexed = false;
-    }
-    prim.source_primitive = 0;
-    mesh.primitives.push_back(std::move(prim));
+void ObjParser::build_single_primitive(Mesh& mesh) {
+  const int ncol = col_.empty() ? 0 : color_components_;
+  Primitive prim;
+  prim.attributes.push_back(make_stream("POSITION", 3, std::move(pos_)));
+  if (ncol) prim.attributes.push_back(color_stream(col_));
+  const Group* g = nullptr;
+  for (const Group& gg : groups_)
+    if (!gg.sizes.empty()) g = &gg;
+  if (g) {
+    prim.indices.reserve(g->corners.size());
+    for (const Corner& c : g->corners) prim.indices.push_back(c.v);
+    if (!g->triangles_only) prim.face_sizes = g->sizes;
+    prim.material = g->material;
   } else {
-    std::vector<char> referenced(nv_, 0);
-    for (const Group& g : groups_) {
-      if (g.sizes.empty()) continue;
-      const bool uv = g.with_vt == g.corners.size();
-      const bool nrm = g.with_vn == g.corners.size();
-      const std::string pname =
-          "primitive " + std::to_string(mesh.primitives.size()) +
-          (g.material >= 0
-               ? " (material '" + materials_[static_cast<std::size_t>(g.material)] + "')"
-               : "");
-      if (g.with_vt > 0 && !uv)
-        scene.warnings.push_back(
-            file_ + ": " + pname +
-            ": only some corners have texture coordinates; texture coordinates dropped");
-      if (g.with_vn > 0 && !nrm)
-        scene.warnings.push_back(file_ + ": " + pname +
-                                 ": only some corners have normals; normals dropped");
-      MeshFileSource::ObjVertexSource src;
-      Primitive prim;
-      prim.indices.reserve(g.corners.size());
-      CornerMap map(g.corners.size());
-      for (const Corner& c0 : g.corners) {
-        const Corner c{c0.v, uv ? c0.vt : no_index, nrm ? c0.vn : no_index};
-        bool inserted = false;
-        const std::uint32_t id = map.get(c, static_cast<std::uint32_t>(src.v.size()), inserted);
-        if (inserted) {
-          src.v.push_back(c.v);
-          src.vt.push_back(c.vt);
-          src.vn.push_back(c.vn);
-        }
-        prim.indices.push_back(id);
-      }
-      const std::size_t n = src.v.size();
-      std::vector<double> p(n * 3);
-      for (std::size_t i = 0; i < n; ++i) {
-        std::memcpy(&p[i * 3], &pos_[src.v[i] * 3], 3 * sizeof(double));
-        referenced[src.v[i]] = 1;
-      }
-      prim.attributes.push_back(make_stream("POSITION", 3, std::move(p)));
-      if (nrm) {
-        std::vector<double> v(n * 3);
-        for (std::size_t i = 0; i < n; ++i)
-          std::memcpy(&v[i * 3], &nrm_[src.vn[i] * 3], 3 * sizeof(double));
-        prim.attributes.push_back(make_stream("NORMAL", 3, std::move(v)));
-      }
-      if (uv) {
-        std::vector<double> v(n * 2);
-        for (std::size_t i = 0; i < n; ++i) {
-          v[i * 2] = uv_[src.vt[i] * 2];
-          v[i * 2 + 1] = 1.0 - uv_[src.vt[i] * 2 + 1];
-        }
-        prim.attributes.push_back(make_stream("TEXCOORD_0", 2, std::move(v)));
-      }
-      if (ncol) {
-        std::vector<double> c4(n * 4);
-        for (std::size_t i = 0; i < n; ++i)
-          std::memcpy(&c4[i * 4], &col_[src.v[i] * 4], 4 * sizeof(double));
-        prim.attributes.push_back(color_stream(c4));
-      }
-      if (!g.triangles_only) prim.face_sizes = g.sizes;
-      prim.material = g.material;
-      prim.source_primitive = static_cast<int>(mesh.primitives.size());
-      doc->obj_vertices.push_back(std::move(src));
-      mesh.primitives.push_back(std::move(prim));
-    }
-    for (std::size_t i = 0; i < nv_; ++i) {
-      if (referenced[i]) continue;
-      MeshFileSource::ObjLooseVertex lv;
-      lv.index = static_cast<std::uint32_t>(i);
-      lv.position = {pos_[i * 3], pos_[i * 3 + 1], pos_[i * 3 + 2]};
-      if (ncol) lv.color = {col_[i * 4], col_[i * 4 + 1], col_[i * 4 + 2], col_[i * 4 + 3]};
-      doc->obj_unreferenced.push_back(lv);
-    }
-    if (!doc->obj_unreferenced.empty())
-      scene.warnings.push_back(file_ + ": " + std::to_string(doc->obj_unreferenced.size()) +
-                               " vertices are used by no face (kept only when writing OBJ)");
+    prim.mode = PrimitiveMode::points;
+    prim.source_indexed = false;
   }
+  prim.source_primitive = 0;
+  mesh.primitives.push_back(std::move(prim));
+}
+
+void ObjParser::build_group_primitive(const Group& g, Mesh& mesh, MeshFileSource& doc, Scene& scene,
+                                      std::vector<char>& referenced) {
+  const int ncol = col_.empty() ? 0 : color_components_;
+  const bool uv = g.with_vt == g.corners.size();
+  const bool nrm = g.with_vn == g.corners.size();
+  const std::string pname =
+      "primitive " + std::to_string(mesh.primitives.size()) +
+      (g.material >= 0 ? " (material '" + materials_[static_cast<std::size_t>(g.material)] + "')"
+                       : "");
+  if (g.with_vt > 0 && !uv)
+    scene.warnings.push_back(
+        file_ + ": " + pname +
+        ": only some corners have texture coordinates; texture coordinates dropped");
+  if (g.with_vn > 0 && !nrm)
+    scene.warnings.push_back(file_ + ": " + pname +
+                             ": only some corners have normals; normals dropped");
+  MeshFileSource::ObjVertexSource src;
+  Primitive prim;
+  prim.indices.reserve(g.corners.size());
+  CornerMap map(g.corners.size());
+  for (const Corner& c0 : g.corners) {
+    const Corner c{c0.v, uv ? c0.vt : no_index, nrm ? c0.vn : no_index};
+    bool inserted = false;
+    const std::uint32_t id = map.get(c, static_cast<std::uint32_t>(src.v.size()), inserted);
+    if (inserted) {
+      src.v.push_back(c.v);
+      src.vt.push_back(c.vt);
+      src.vn.push_back(c.vn);
+    }
+    prim.indices.push_back(id);
+  }
+  const std::size_t n = src.v.size();
+  std::vector<double> p(n * 3);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::memcpy(&p[i * 3], &pos_[src.v[i] * 3], 3 * sizeof(double));
+    referenced[src.v[i]] = 1;
+  }
+  prim.attributes.push_back(make_stream("POSITION", 3, std::move(p)));
+  if (nrm) {
+    std::vector<double> v(n * 3);
+    for (std::size_t i = 0; i < n; ++i)
+      std::memcpy(&v[i * 3], &nrm_[src.vn[i] * 3], 3 * sizeof(double));
+    prim.attributes.push_back(make_stream("NORMAL", 3, std::move(v)));
+  }
+  if (uv) {
+    std::vector<double> v(n * 2);
+    for (std::size_t i = 0; i < n; ++i) {
+      v[i * 2] = uv_[src.vt[i] * 2];
+      v[i * 2 + 1] = 1.0 - uv_[src.vt[i] * 2 + 1];
+    }
+    prim.attributes.push_back(make_stream("TEXCOORD_0", 2, std::move(v)));
+  }
+  if (ncol) {
+    std::vector<double> c4(n * 4);
+    for (std::size_t i = 0; i < n; ++i)
+      std::memcpy(&c4[i * 4], &col_[src.v[i] * 4], 4 * sizeof(double));
+    prim.attributes.push_back(color_stream(c4));
+  }
+  if (!g.triangles_only) prim.face_sizes = g.sizes;
+  prim.material = g.material;
+  prim.source_primitive = static_cast<int>(mesh.primitives.size());
+  doc.obj_vertices.push_back(std::move(src));
+  mesh.primitives.push_back(std::move(prim));
+}
+
+void ObjParser::build_split_primitives(Mesh& mesh, MeshFileSource& doc, Scene& scene) {
+  const int ncol = col_.empty() ? 0 : color_components_;
+  std::vector<char> referenced(nv_, 0);
+  for (const Group& g : groups_)
+    if (!g.sizes.empty()) build_group_primitive(g, mesh, doc, scene, referenced);
+  for (std::size_t i = 0; i < nv_; ++i) {
+    if (referenced[i]) continue;
+    MeshFileSource::ObjLooseVertex lv;
+    lv.index = static_cast<std::uint32_t>(i);
+    lv.position = {pos_[i * 3], pos_[i * 3 + 1], pos_[i * 3 + 2]};
+    if (ncol) lv.color = {col_[i * 4], col_[i * 4 + 1], col_[i * 4 + 2], col_[i * 4 + 3]};
+    doc.obj_unreferenced.push_back(lv);
+  }
+  if (!doc.obj_unreferenced.empty())
+    scene.warnings.push_back(file_ + ": " + std::to_string(doc.obj_unreferenced.size()) +
+                             " vertices are used by no face (kept only when writing OBJ)");
+}
+
+void ObjParser::add_skip_warnings(Scene& scene) const {
   if (!has_col_.empty() && std::find(has_col_.begin(), has_col_.end(), 0) != has_col_.end())
     scene.warnings.push_back(file_ + ": only some 'v' lines have colours; the others are white");
   if (skipped_lines_)
@@ -629,7 +638,25 @@ Scene ObjParser::build() {
   if (object_names_.size() > 1)
     scene.warnings.push_back(file_ + ": " + std::to_string(object_names_.size()) +
                              " objects ('o') read as one mesh");
+}
 
+Scene ObjParser::build() {
+  if (nv_ == 0) fail(file_, "no vertices");
+  Scene scene;
+  std::shared_ptr<MeshFileSource> doc = source_document();
+  Mesh mesh;
+  mesh.name = object_names_.size() == 1 && !object_names_[0].empty() ? object_names_[0]
+                                                                     : mesh_name_from_path(file_);
+  mesh.source_mesh = 0;
+  bool any_vt_vn = false;
+  for (const Group& g : groups_) any_vt_vn = any_vt_vn || g.with_vt > 0 || g.with_vn > 0;
+  std::size_t nonempty = 0;
+  for (const Group& g : groups_) nonempty += g.sizes.empty() ? 0 : 1;
+  if (nonempty <= 1 && !any_vt_vn)
+    build_single_primitive(mesh);  // vertex i is v line i: one primitive over all vertices
+  else
+    build_split_primitives(mesh, *doc, scene);
+  add_skip_warnings(scene);
   scene.meshes.push_back(std::move(mesh));
   attach_source(scene, std::move(doc));
   return scene;
