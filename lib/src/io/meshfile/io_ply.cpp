@@ -205,6 +205,13 @@ class PlyReader {
 
  private:
   void parse_header();
+  // header lines: format, element, property
+  void header_format(TextTokens& tok, std::size_t line);
+  void header_element(TextTokens& tok, std::size_t line);
+  void header_property(TextTokens& tok, std::size_t line);
+  // after the header: the vertex element's roles (and skipped properties), the other elements
+  void check_vertex_element();
+  void check_other_elements();
   void read_binary();
   void read_ascii();
   void begin_vertices(const Element& e);
@@ -251,6 +258,72 @@ class PlyReader {
   std::vector<std::string> warnings_;
 };
 
+void PlyReader::header_format(TextTokens& tok, std::size_t line) {
+  const std::string_view enc = tok.token();
+  const std::string_view ver = tok.token();
+  if (enc == "ascii")
+    encoding_ = Encoding::ascii;
+  else if (enc == "binary_little_endian")
+    encoding_ = Encoding::le;
+  else if (enc == "binary_big_endian")
+    encoding_ = Encoding::be;
+  else
+    fail_at(file_, line, "unknown PLY format '" + std::string(enc) + "'");
+  if (ver != "1.0" && ver != "1")
+    fail_at(file_, line, "unsupported PLY version '" + std::string(ver) + "'");
+  encoding_name_ = std::string(enc);
+}
+
+void PlyReader::header_element(TextTokens& tok, std::size_t line) {
+  Element e;
+  e.name = std::string(tok.token());
+  if (e.name.empty()) fail_at(file_, line, "element without a name");
+  const std::int64_t n = tok.integer("an element count");
+  if (n < 0) fail_at(file_, line, "negative element count");
+  e.count = static_cast<std::uint64_t>(n);
+  e.line = line;
+  if (e.count > options_.max_elements)
+    fail_at(file_, line,
+            "element '" + e.name + "' claims " + std::to_string(e.count) +
+                " entries, more than the limit of " + std::to_string(options_.max_elements) +
+                " (ReadOptions::max_elements)");
+  if (e.name == "vertex")
+    e.kind = Element::vertex;
+  else if (e.name == "face")
+    e.kind = Element::face;
+  else if (e.name == "tristrips")
+    e.kind = Element::tristrips;
+  for (const Element& o : elements_)
+    if (o.name == e.name) fail_at(file_, line, "element '" + e.name + "' declared twice");
+  elements_.push_back(std::move(e));
+}
+
+void PlyReader::header_property(TextTokens& tok, std::size_t line) {
+  if (elements_.empty()) fail_at(file_, line, "property before any element");
+  Element& e = elements_.back();
+  Prop prop;
+  std::string_view type = tok.token();
+  if (type == "list") {
+    prop.list = true;
+    const std::string_view ct = tok.token();
+    if (!parse_pt(ct, prop.count_type) || !is_integer(prop.count_type))
+      fail_at(file_, line, "invalid list count type '" + std::string(ct) + "'");
+    type = tok.token();
+  }
+  if (!parse_pt(type, prop.type))
+    fail_at(file_, line, "unknown property type '" + std::string(type) + "'");
+  prop.name = std::string(tok.token());
+  if (prop.name.empty()) fail_at(file_, line, "property without a name");
+  if (e.kind == Element::vertex && !prop.list) prop.role = vertex_role(prop.name);
+  if ((e.kind == Element::face || e.kind == Element::tristrips) && prop.list &&
+      (prop.name == "vertex_indices" || prop.name == "vertex_index"))
+    prop.role = r_indices;
+  for (const Prop& o : e.props)
+    if (o.role != r_none && o.role == prop.role)
+      fail_at(file_, line, "duplicate property '" + prop.name + "' in element '" + e.name + "'");
+  e.props.push_back(std::move(prop));
+}
+
 void PlyReader::parse_header() {
   const char* p = bytes_.data();
   const char* end = p + bytes_.size();
@@ -282,66 +355,11 @@ void PlyReader::parse_header() {
     } else if (key == "obj_info") {
       // informational
     } else if (key == "format") {
-      const std::string_view enc = tok.token();
-      const std::string_view ver = tok.token();
-      if (enc == "ascii")
-        encoding_ = Encoding::ascii;
-      else if (enc == "binary_little_endian")
-        encoding_ = Encoding::le;
-      else if (enc == "binary_big_endian")
-        encoding_ = Encoding::be;
-      else
-        fail_at(file_, line, "unknown PLY format '" + std::string(enc) + "'");
-      if (ver != "1.0" && ver != "1")
-        fail_at(file_, line, "unsupported PLY version '" + std::string(ver) + "'");
-      encoding_name_ = std::string(enc);
+      header_format(tok, line);
     } else if (key == "element") {
-      Element e;
-      e.name = std::string(tok.token());
-      if (e.name.empty()) fail_at(file_, line, "element without a name");
-      const std::int64_t n = tok.integer("an element count");
-      if (n < 0) fail_at(file_, line, "negative element count");
-      e.count = static_cast<std::uint64_t>(n);
-      e.line = line;
-      if (e.count > options_.max_elements)
-        fail_at(file_, line,
-                "element '" + e.name + "' claims " + std::to_string(e.count) +
-                    " entries, more than the limit of " + std::to_string(options_.max_elements) +
-                    " (ReadOptions::max_elements)");
-      if (e.name == "vertex")
-        e.kind = Element::vertex;
-      else if (e.name == "face")
-        e.kind = Element::face;
-      else if (e.name == "tristrips")
-        e.kind = Element::tristrips;
-      for (const Element& o : elements_)
-        if (o.name == e.name) fail_at(file_, line, "element '" + e.name + "' declared twice");
-      elements_.push_back(std::move(e));
+      header_element(tok, line);
     } else if (key == "property") {
-      if (elements_.empty()) fail_at(file_, line, "property before any element");
-      Element& e = elements_.back();
-      Prop prop;
-      std::string_view type = tok.token();
-      if (type == "list") {
-        prop.list = true;
-        const std::string_view ct = tok.token();
-        if (!parse_pt(ct, prop.count_type) || !is_integer(prop.count_type))
-          fail_at(file_, line, "invalid list count type '" + std::string(ct) + "'");
-        type = tok.token();
-      }
-      if (!parse_pt(type, prop.type))
-        fail_at(file_, line, "unknown property type '" + std::string(type) + "'");
-      prop.name = std::string(tok.token());
-      if (prop.name.empty()) fail_at(file_, line, "property without a name");
-      if (e.kind == Element::vertex && !prop.list) prop.role = vertex_role(prop.name);
-      if ((e.kind == Element::face || e.kind == Element::tristrips) && prop.list &&
-          (prop.name == "vertex_indices" || prop.name == "vertex_index"))
-        prop.role = r_indices;
-      for (const Prop& o : e.props)
-        if (o.role != r_none && o.role == prop.role)
-          fail_at(file_, line,
-                  "duplicate property '" + prop.name + "' in element '" + e.name + "'");
-      e.props.push_back(std::move(prop));
+      header_property(tok, line);
     } else {
       fail_at(file_, line, "unknown header keyword '" + std::string(key) + "'");
     }
@@ -351,7 +369,11 @@ void PlyReader::parse_header() {
   if (encoding_name_.empty()) fail(file_, "the header has no 'format' line");
   body_ = static_cast<std::size_t>(p - bytes_.data());
   body_line_ = line + 1;
+  check_vertex_element();
+  check_other_elements();
+}
 
+void PlyReader::check_vertex_element() {
   Element* vertex = nullptr;
   for (Element& e : elements_)
     if (e.kind == Element::vertex) vertex = &e;
@@ -385,6 +407,9 @@ void PlyReader::parse_header() {
     for (const std::string& s : skipped) list += (list.empty() ? "" : ", ") + s;
     warnings_.push_back(file_ + ": vertex properties skipped: " + list);
   }
+}
+
+void PlyReader::check_other_elements() {
   for (const Element& e : elements_) {
     if (e.kind == Element::other) {
       warnings_.push_back(file_ + ": element '" + e.name + "' (" + std::to_string(e.count) +
