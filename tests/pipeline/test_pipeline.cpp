@@ -7,6 +7,7 @@
 
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/pipeline/pipeline.hpp"
+#include "pipeline/run_steps.hpp"
 
 using namespace fairmesh;
 
@@ -346,4 +347,37 @@ TEST_CASE("progress never steps back: stages with several phases, meshes in para
     for (std::size_t i = 1; i < seen.size(); ++i) CHECK(seen[i] >= seen[i - 1]);
     CHECK(seen.back() == doctest::Approx(1.0));
   }
+}
+
+TEST_CASE("run steps: meshes are selected by name or index and scheduled largest first") {
+  Scene scene = scene_of(4);
+  // mesh 1: 4 triangles, mesh 2: 2, mesh 3: 4, mesh 0: 2 (ties keep mesh order)
+  for (int m : {1, 3}) {
+    Primitive& p = scene.meshes[static_cast<std::size_t>(m)].primitives[0];
+    p.indices.insert(p.indices.end(), {0, 1, 2, 1, 3, 2});
+  }
+  PipelineOptions options;
+  const std::vector<char> all = detail::select_meshes(scene, options);
+  CHECK(all == std::vector<char>{1, 1, 1, 1});
+  PipelineReport report;
+  const std::vector<int> work = detail::schedule_meshes(scene, all, report);
+  CHECK(work == std::vector<int>{1, 3, 0, 2});
+  REQUIRE(report.meshes.size() == 4);
+  CHECK(report.meshes[2].mesh == 2);
+  CHECK(report.meshes[2].name == "m2");
+
+  options.meshes = {"m2", "0"};
+  const std::vector<char> some = detail::select_meshes(scene, options);
+  CHECK(some == std::vector<char>{1, 0, 1, 0});
+  PipelineReport report2;
+  CHECK(detail::schedule_meshes(scene, some, report2) == std::vector<int>{0, 2});
+  CHECK(report2.meshes.size() == 4);
+
+  // a mesh without a surface is not scheduled
+  scene.meshes[0].primitives[0].mode = PrimitiveMode::points;
+  PipelineReport report3;
+  CHECK(detail::schedule_meshes(scene, some, report3) == std::vector<int>{2});
+
+  options.meshes = {"7"};
+  CHECK_THROWS_AS(detail::select_meshes(scene, options), InvalidArgument);
 }

@@ -16,6 +16,7 @@
 
 #include "fairmesh/core/error.hpp"
 #include "pipeline/option_table.hpp"
+#include "pipeline/run_steps.hpp"
 
 namespace fairmesh {
 
@@ -24,6 +25,8 @@ namespace {
 using json = nlohmann::json;
 using detail::check_value;
 using detail::join_names;
+using detail::schedule_meshes;
+using detail::select_meshes;
 
 OptionValue from_json(const json& j, const std::string& where) {
   if (j.is_boolean()) return j.get<bool>();
@@ -281,7 +284,12 @@ void check_prepared(const std::vector<std::shared_ptr<const Stage>>& stages,
   }
 }
 
-/// Which meshes: all, or those named / indexed by options.meshes (one flag per mesh).
+}  // namespace
+
+}  // namespace fairmesh
+
+namespace fairmesh::detail {
+
 std::vector<char> select_meshes(const Scene& scene, const PipelineOptions& options) {
   const int n = static_cast<int>(scene.meshes.size());
   std::vector<char> selected(static_cast<std::size_t>(n), options.meshes.empty() ? 1 : 0);
@@ -306,10 +314,6 @@ std::vector<char> select_meshes(const Scene& scene, const PipelineOptions& optio
   return selected;
 }
 
-/// The selected meshes with a surface, largest first (by face count; ties in mesh
-/// order): with meshes as the unit of parallel work this keeps the last thread from
-/// finishing alone on a big mesh. Results are stored per mesh, so the order does not
-/// affect them. Also names every mesh's report.
 std::vector<int> schedule_meshes(const Scene& scene, const std::vector<char>& selected,
                                  PipelineReport& report) {
   const int n = static_cast<int>(scene.meshes.size());
@@ -333,6 +337,12 @@ std::vector<int> schedule_meshes(const Scene& scene, const std::vector<char>& se
   });
   return work;
 }
+
+}  // namespace fairmesh::detail
+
+namespace fairmesh {
+
+namespace {
 
 /// One run of the stages over the scheduled meshes: the shared state of the workers.
 class PipelineRun {
