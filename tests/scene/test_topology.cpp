@@ -7,6 +7,7 @@
 #include "fairmesh/io/io.hpp"
 #include "fairmesh/scene/topology.hpp"
 #include "fairmesh/scene/weld.hpp"
+#include "scene/topology_steps.hpp"
 #include "scene_fixtures.hpp"
 
 using namespace fairmesh;
@@ -181,4 +182,23 @@ TEST_CASE("topology: bundled samples") {
   const TopologyReport torus = analyze(read_scene(dir + "double-torus-example.off").meshes[0]);
   CHECK(torus.components[0].genus == 2);
   CHECK(torus.euler_characteristic == -2);
+}
+
+TEST_CASE("topology step: a triangle is degenerate when twice its area <= 1e-12 * longest edge^2") {
+  const double a[3] = {0, 0, 0}, b[3] = {1, 0, 0}, c[3] = {0, 1, 0};
+  CHECK_FALSE(detail::degenerate_triangle(a, b, c));
+  // collinear: zero area
+  const double m[3] = {0.5, 0, 0};
+  CHECK(detail::degenerate_triangle(a, b, m));
+  // a repeated corner
+  CHECK(detail::degenerate_triangle(a, a, c));
+  // a sliver of height h over an edge of length 1: twice the area is h, the longest
+  // edge squared just above 1 — degenerate at h = 1e-13, not at h = 1e-11
+  const double thin[3] = {0.5, 1e-13, 0}, less_thin[3] = {0.5, 1e-11, 0};
+  CHECK(detail::degenerate_triangle(a, b, thin));
+  CHECK_FALSE(detail::degenerate_triangle(a, b, less_thin));
+  // the threshold scales with the size: the same shape 1e6 times larger
+  const double A[3] = {0, 0, 0}, B[3] = {1e6, 0, 0}, T[3] = {5e5, 1e-7, 0}, L[3] = {5e5, 1e-5, 0};
+  CHECK(detail::degenerate_triangle(A, B, T));
+  CHECK_FALSE(detail::degenerate_triangle(A, B, L));
 }

@@ -8,7 +8,26 @@
 #include <cstdint>
 #include <numeric>
 
+#include "scene/topology_steps.hpp"
+
 namespace fairmesh {
+
+namespace detail {
+
+bool degenerate_triangle(const double* a, const double* b, const double* c) {
+  const double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+  const double w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+  const double x[3] = {c[0] - b[0], c[1] - b[1], c[2] - b[2]};
+  const double n[3] = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2],
+                       u[0] * w[1] - u[1] * w[0]};
+  const double area2 = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+  const double l2 =
+      std::max({u[0] * u[0] + u[1] * u[1] + u[2] * u[2], w[0] * w[0] + w[1] * w[1] + w[2] * w[2],
+                x[0] * x[0] + x[1] * x[1] + x[2] * x[2]});
+  return area2 <= 1e-12 * l2;
+}
+
+}  // namespace detail
 
 namespace {
 
@@ -104,23 +123,9 @@ void count_and_bound(const Input& in, TopologyReport& r) {
   }
 }
 
-/// Whether a triangle has (near) zero area: twice its area <= 1e-12 * (longest edge)^2.
-bool degenerate_triangle(const double* a, const double* b, const double* c) {
-  const double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
-  const double w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-  const double x[3] = {c[0] - b[0], c[1] - b[1], c[2] - b[2]};
-  const double n[3] = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2],
-                       u[0] * w[1] - u[1] * w[0]};
-  const double area2 = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-  const double l2 =
-      std::max({u[0] * u[0] + u[1] * u[1] + u[2] * u[2], w[0] * w[0] + w[1] * w[1] + w[2] * w[2],
-                x[0] * x[0] + x[1] * x[1] + x[2] * x[2]});
-  return area2 <= 1e-12 * l2;
-}
-
 void count_degenerate_faces(const Input& in, TopologyReport& r) {
   for (const auto& f : in.faces)
-    if (degenerate_triangle(point_of(in, f[0]), point_of(in, f[1]), point_of(in, f[2])))
+    if (detail::degenerate_triangle(point_of(in, f[0]), point_of(in, f[1]), point_of(in, f[2])))
       ++r.degenerate_faces;
 }
 
