@@ -2,7 +2,8 @@
 """Run the "do no harm" evaluation (issue 21) and write a Markdown report.
 
 For every mesh of the corpus written by ``make_corpus.py`` (and, with
-``--data``, a few real assets of ../shared/data) this runs the fairmesh CLI
+``--data``, a few real assets of the development data set: meshes/cad, meshes/scan
+and gltf/ as named in DATA_ASSETS) this runs the fairmesh CLI
 stages and sample pipelines the issue names, measures each result with
 ``fairmesh compare --json`` per mesh of the scene, compares noisy denoising
 with the best Taubin lambda|mu smoothing of a sweep (implemented here on the
@@ -13,7 +14,7 @@ runner itself does not stop.  Every call has a time limit (``--timeout``).
 
 Usage:
   /usr/bin/python3 tools/eval/run_eval.py --fairmesh BIN --corpus DIR \\
-      [--data /work/shared/data] --out docs/benchmarks/eval.md
+      [--data DATA_DIR] --out docs/benchmarks/eval.md
 
 Needs numpy (Debian's /usr/bin/python3 has it); the corpus generator itself
 is standard library only.
@@ -37,7 +38,7 @@ import numpy as np
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PIPELINES = os.path.join(REPO, "samples", "pipelines")
 
-# Real assets of ../shared/data: (path under --data, class, is a subdivision cage)
+# Real assets of the development data set: (path under --data, class, is a subdivision cage)
 DATA_ASSETS = [
     ("meshes/cad/blade.off", "cad", False),
     ("meshes/cad/joint.off", "cad", False),
@@ -916,7 +917,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--fairmesh", required=True, help="the fairmesh CLI binary")
     parser.add_argument("--corpus", help="folder written by make_corpus.py")
-    parser.add_argument("--data", help="../shared/data (real assets; optional)")
+    parser.add_argument("--data", help="the development data set (real assets; optional)")
     parser.add_argument("--out", required=True, help="Markdown report to write")
     parser.add_argument("--work", default="/tmp/fm-eval-work", help="folder for intermediate files")
     parser.add_argument("--timeout", type=float, default=300.0, help="time limit per CLI call, seconds")
