@@ -24,9 +24,10 @@
 #include <string>
 #include <vector>
 
-#include "fairmesh/geometry/closest_point.hpp"
+#include "bench_common.hpp"
 #include "fairmesh/core/mesh.hpp"
 #include "fairmesh/core/random.hpp"
+#include "fairmesh/geometry/closest_point.hpp"
 #include "huge_pages.hpp"
 
 using namespace fairmesh;
@@ -40,9 +41,8 @@ double cpu_seconds() {
   return static_cast<double>(std::clock()) / CLOCKS_PER_SEC;
 }
 
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using bench::median;
+using bench::seconds_since;
 
 // A bumpy torus: nu * nv vertices, 2 nu nv triangles.
 void bumpy_torus(int nu, int nv, Positions& V, Triangles& F) {
@@ -77,11 +77,6 @@ struct Row {
   int checked = 0, mismatches = 0;
 };
 
-double median_of(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
 void run(const std::string& name, const Positions& V, const Triangles& F, std::vector<Row>& rows) {
   std::vector<double> builds, build_cpu;
   std::unique_ptr<ClosestPointTree> tree;
@@ -92,7 +87,7 @@ void run(const std::string& name, const Positions& V, const Triangles& F, std::v
     builds.push_back(seconds_since(t0));
     build_cpu.push_back(cpu_seconds() - c0);
   }
-  const double build = median_of(builds);
+  const double build = median(builds);
   const auto box = tree->bounds();
   const double diag = box.diagonal().norm();
   Random rng(2024);
@@ -113,7 +108,7 @@ void run(const std::string& name, const Positions& V, const Triangles& F, std::v
     row.mesh = name;
     row.triangles = tree->triangle_count();
     row.build_s = build;
-    row.build_cpu_s = median_of(build_cpu);
+    row.build_cpu_s = median(build_cpu);
     row.nodes = tree->node_count();
     row.depth = tree->depth();
     row.queries = label;

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "core/parallel.hpp"
+#include "core/timing.hpp"
 #include "fairmesh/core/error.hpp"
 #include "solve/solver_internal.hpp"
 
@@ -24,9 +25,7 @@ namespace {
 constexpr int refinement_ordering_min = 20000;
 
 using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using detail::seconds_since;
 
 enum Term { t_laplacian, t_vertex, t_face, t_edge, t_ring, t_rows, t_anchor, t_count };
 

@@ -13,6 +13,7 @@
 
 #include "core/counted_override.hpp"
 #include "core/parallel.hpp"
+#include "core/timing.hpp"
 #include "fairmesh/core/error.hpp"
 #include "solve/solver_internal.hpp"
 
@@ -21,9 +22,6 @@ namespace fairmesh::detail {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 // Runs BLAS single-threaded while any factorization of this process is in
 // flight, and restores the host's setting when the last one ends (OpenBLAS's

@@ -21,8 +21,9 @@
 #include <cmath>
 #include <string>
 
-#include "fairmesh/core/error.hpp"
 #include "core/parallel.hpp"
+#include "core/timing.hpp"
+#include "fairmesh/core/error.hpp"
 #include "solve/solver_internal.hpp"
 
 namespace fairmesh::detail {
@@ -30,9 +31,6 @@ namespace fairmesh::detail {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 // n by k blocks of vectors, row-major (the k right-hand sides of a row together).
 using Block = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;

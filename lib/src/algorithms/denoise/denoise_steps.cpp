@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/parallel.hpp"
+#include "core/timing.hpp"
 #include "fairmesh/core/error.hpp"
 #include "geometry/features_internal.hpp"
 
@@ -93,10 +94,6 @@ SparseMatrix with_curve_rows(const SparseMatrix& L, const std::vector<std::vecto
 }
 
 }  // namespace
-
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 double signed_volume(const Positions& V, const Triangles& F) {
   // Relative to the centroid: less cancellation for meshes far from the origin.

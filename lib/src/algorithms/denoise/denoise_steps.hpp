@@ -20,6 +20,7 @@
 #include <cstddef>
 #include <vector>
 
+#include "core/timing.hpp"
 #include "fairmesh/algorithms/denoise.hpp"
 #include "geometry/mesh_topology.hpp"
 
@@ -64,7 +65,6 @@ struct DenoiseState {
 };
 
 /// Seconds since t0 (steady clock).
-double seconds_since(std::chrono::steady_clock::time_point t0);
 
 /// Throws InvalidArgument unless every shape has V's rows and finite values.
 void check_shapes(const Positions& V, const std::vector<Positions>& shapes);

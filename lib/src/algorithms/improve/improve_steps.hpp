@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "algorithms/improve/improve_internal.hpp"
+#include "core/timing.hpp"
 #include "fairmesh/algorithms/improve.hpp"
 #include "fairmesh/core/mesh.hpp"
 #include "fairmesh/core/progress.hpp"
@@ -34,9 +35,7 @@ namespace fairmesh::improve_steps {
 // ---------------------------------------------------------------- small helpers
 
 using Clock = std::chrono::steady_clock;
-inline double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using detail::seconds_since;
 
 inline constexpr double deg = M_PI / 180.0;
 

@@ -16,6 +16,7 @@
 
 #include "algorithms/simplify/simplify_internal.hpp"
 #include "core/openmesh_quiet.hpp"
+#include "core/timing.hpp"
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/geometry/metrics.hpp"
 
@@ -24,10 +25,6 @@ namespace fairmesh::detail {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 // Reports progress and forwards cancellation to the decimater.
 class ProgressObserver : public OpenMesh::Decimater::Observer {
