@@ -36,12 +36,6 @@ struct CompareArgs {
   double heatmap_max = 0;  ///< distance shown as red, relative to A's diagonal (0: the max)
 };
 
-bool has_surface(const Mesh& mesh) {
-  for (const auto& p : mesh.primitives)
-    if (p.is_surface()) return true;
-  return false;
-}
-
 // Appends `src` to `dst` (vertices and faces; no welding between them).
 void append(TriMesh& dst, const TriMesh& src) {
   std::vector<TriMesh::VertexHandle> map(src.n_vertices());

@@ -9,8 +9,8 @@
 
 #include "commands.hpp"
 #include "fairmesh/core/error.hpp"
-#include "fairmesh/io/io.hpp"
 #include "fairmesh/eval/noise.hpp"
+#include "fairmesh/io/io.hpp"
 #include "fairmesh/scene/weld.hpp"
 
 namespace fairmesh::cli {
@@ -37,9 +37,7 @@ int run(const NoiseArgs& a, const GlobalFlags& flags) {
   std::size_t processed = 0;
   for (std::size_t m = 0; m < scene.meshes.size(); ++m) {
     Mesh& mesh = scene.meshes[m];
-    bool has_surface = false;
-    for (const auto& p : mesh.primitives) has_surface = has_surface || p.is_surface();
-    if (!has_surface) continue;
+    if (!has_surface(mesh)) continue;
     WeldedMesh welded = weld(mesh);
     if (welded.mesh.n_faces() == 0) continue;
     const NoiseResult r = add_noise(

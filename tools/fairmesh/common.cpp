@@ -85,6 +85,12 @@ void write_text_file(const std::string& path, const std::string& text) {
   }
 }
 
+bool has_surface(const Mesh& mesh) {
+  for (const auto& p : mesh.primitives)
+    if (p.is_surface()) return true;
+  return false;
+}
+
 bool same_file(const std::string& a, const std::string& b) {
   namespace fs = std::filesystem;
   std::error_code ec;

@@ -4,6 +4,8 @@
 #include <functional>
 #include <string>
 
+#include "fairmesh/scene/scene.hpp"
+
 namespace fairmesh::cli {
 
 /// Documented exit codes (also in --help and README.md).
@@ -39,6 +41,9 @@ void write_text_file(const std::string& path, const std::string& text);
 /// Whether two paths name the same file: an existing one (also through links),
 /// or, when one does not exist yet, the same normalised absolute path.
 bool same_file(const std::string& a, const std::string& b);
+
+/// True when the mesh has a primitive the stages process (triangles or polygons).
+bool has_surface(const Mesh& mesh);
 void check_not_input(const std::string& input, const std::string& output, bool in_place);
 
 }  // namespace fairmesh::cli

@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <cmath>
 
+#include "common.hpp"
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/geometry/closest_point.hpp"
+#include "fairmesh/geometry/metrics.hpp"
 
 namespace fairmesh::cli {
 
@@ -26,21 +28,6 @@ std::array<double, 3> heat_color(double t) {
 }
 
 namespace {
-
-bool has_surface(const Mesh& mesh) {
-  for (const auto& p : mesh.primitives)
-    if (p.is_surface()) return true;
-  return false;
-}
-
-double diagonal_of(const TriMesh& mesh) {
-  Eigen::AlignedBox3d box;
-  for (const auto vh : mesh.vertices()) {
-    const auto& p = mesh.point(vh);
-    box.extend(Eigen::Vector3d(p[0], p[1], p[2]));
-  }
-  return box.isEmpty() ? 0.0 : box.diagonal().norm();
-}
 
 // Distance of every POSITION of the surface primitives of `mesh` to `tree`, per primitive.
 std::vector<std::vector<double>> vertex_distances(const Mesh& mesh, const ClosestPointTree& tree,
@@ -93,7 +80,7 @@ std::vector<HeatmapMesh> add_distance_colors(Scene& b,
     const auto d = vertex_distances(mesh, tree, threads);
     HeatmapMesh h;
     h.name = mesh.name;
-    h.diagonal = diagonal_of(a);
+    h.diagonal = measure(a).bbox_diagonal;
     for (const auto& v : d) {
       h.vertices += v.size();
       for (double x : v) h.max = std::max(h.max, x);
