@@ -84,20 +84,34 @@ void parse_crease_object(const nlohmann::json& o, const std::string& where, Crea
 
 }  // namespace
 
-CreaseTags parse_crease_extras(std::string_view extras_json, const std::string& where) {
+namespace {
+
+// The "fairmesh_creases" tags of a parsed extras object (empty when absent).
+CreaseTags crease_tags_of_extras(const nlohmann::json& extras, const std::string& where) {
   CreaseTags tags;
   tags.source = where;
-  if (extras_json.empty()) return tags;
-  nlohmann::json j = nlohmann::json::parse(extras_json.begin(), extras_json.end(), nullptr, false);
-  if (j.is_discarded()) throw InputError(where + ": mesh extras are not valid JSON");
-  if (!j.is_object() || !j.contains("fairmesh_creases")) return tags;
-  const auto& c = j["fairmesh_creases"];
+  if (!extras.is_object() || !extras.contains("fairmesh_creases")) return tags;
+  const auto& c = extras["fairmesh_creases"];
   if (c.is_array()) {
     for (const auto& o : c) parse_crease_object(o, where, tags);
   } else {
     parse_crease_object(c, where, tags);
   }
   return tags;
+}
+
+}  // namespace
+
+CreaseTags parse_crease_extras(std::string_view extras_json, const std::string& where) {
+  if (extras_json.empty()) {
+    CreaseTags tags;
+    tags.source = where;
+    return tags;
+  }
+  const nlohmann::json j =
+      nlohmann::json::parse(extras_json.begin(), extras_json.end(), nullptr, false);
+  if (j.is_discarded()) throw InputError(where + ": mesh extras are not valid JSON");
+  return crease_tags_of_extras(j, where);
 }
 
 namespace {
@@ -179,7 +193,7 @@ CreaseTags read_mesh_crease_tags(const Scene& scene, const Mesh& mesh) {
       scene.source_path.empty() ? std::string("scene") : detail::display_name(scene.source_path);
   const std::string name =
       mesh.name.empty() ? "mesh " + std::to_string(mesh.source_mesh) : "mesh '" + mesh.name + "'";
-  return parse_crease_extras(extras->dump(), file + ": " + name);
+  return crease_tags_of_extras(*extras, file + ": " + name);  // no dump and re-parse
 }
 
 }  // namespace
