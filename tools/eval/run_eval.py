@@ -413,8 +413,11 @@ def same_connectivity_values(m, edge):
 class Evaluation:
     """Runs every job over the assets and collects rows."""
 
-    def __init__(self, cli, work, log=print):
+    GROUPS = ("pipelines", "simplify", "denoise", "subdivide")
+
+    def __init__(self, cli, work, log=print, groups=GROUPS):
         self.cli, self.work, self.log = cli, work, log
+        self.groups = set(groups)
         self.rows = []
         self.edges = {}
 
@@ -599,12 +602,16 @@ class Evaluation:
     def run(self, assets):
         for n, asset in enumerate(assets, 1):
             start = time.monotonic()
-            self.pipelines(asset)
-            self.simplify(asset)
-            self.denoise_clean(asset)
-            for sigma in NOISE_SIGMAS:
-                self.denoise_noisy(asset, sigma)
-            self.subdivide(asset)
+            if "pipelines" in self.groups:
+                self.pipelines(asset)
+            if "simplify" in self.groups:
+                self.simplify(asset)
+            if "denoise" in self.groups:
+                self.denoise_clean(asset)
+                for sigma in NOISE_SIGMAS:
+                    self.denoise_noisy(asset, sigma)
+            if "subdivide" in self.groups:
+                self.subdivide(asset)
             self.log(f"[{n}/{len(assets)}] {asset.label}: {time.monotonic() - start:.1f} s")
 
 
@@ -922,6 +929,8 @@ def main(argv=None):
     parser.add_argument("--work", default="/tmp/fm-eval-work", help="folder for intermediate files")
     parser.add_argument("--timeout", type=float, default=300.0, help="time limit per CLI call, seconds")
     parser.add_argument("--only", help="regular expression: only assets whose file name matches")
+    parser.add_argument("--jobs", default=",".join(Evaluation.GROUPS),
+                        help="comma-separated job groups to run (default: all): " + ", ".join(Evaluation.GROUPS))
     args = parser.parse_args(argv)
 
     assets, missing = discover(args.corpus, args.data)
@@ -936,7 +945,13 @@ def main(argv=None):
     command = " ".join(shlex.quote(a) for a in [sys.executable] + sys.argv)
     load = " / ".join(f"{x:.1f}" for x in os.getloadavg())
     start = time.monotonic()
-    evaluation = Evaluation(cli, args.work)
+    groups = [g.strip() for g in args.jobs.split(",") if g.strip()]
+    unknown = [g for g in groups if g not in Evaluation.GROUPS]
+    if unknown:
+        print(f"run_eval: unknown job group(s) {', '.join(unknown)}; known: {', '.join(Evaluation.GROUPS)}",
+              file=sys.stderr)
+        return 1
+    evaluation = Evaluation(cli, args.work, groups=groups)
     evaluation.run(assets)
     seconds = time.monotonic() - start
     write_report(args.out, evaluation.rows, cli, command, seconds, missing, version, load)
