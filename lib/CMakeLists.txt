@@ -62,6 +62,7 @@ fairmesh_module(scene
 fairmesh_module(io
   SOURCES src/io/io.cpp src/io/crease_tags.cpp
           src/io/gltf/gltf_accessor.cpp src/io/gltf/gltf_scene.cpp src/io/gltf/gltf_schema.cpp
+          src/io/gltf/gltf_semantics.cpp
           src/io/gltf/gltf_write.cpp src/io/gltf/gltf_write_buffers.cpp
           src/io/gltf/gltf_write_meshes.cpp src/io/gltf/gltf_write_slots.cpp src/io/gltf/io_gltf.cpp
           src/io/meshfile/io_meshfile.cpp src/io/meshfile/io_obj.cpp src/io/meshfile/io_off.cpp

@@ -16,11 +16,11 @@
 #include <string>
 #include <vector>
 
+#include "fairmesh/algorithms/subdivision_scene.hpp"
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/io/io.hpp"
 #include "fairmesh/pipeline/pipeline.hpp"
 #include "fairmesh/scene/scene.hpp"
-#include "fairmesh/algorithms/subdivision_scene.hpp"
 #include "io/io_internal.hpp"
 #include "scene_fixtures.hpp"
 
@@ -1892,4 +1892,53 @@ TEST_CASE("compat: a mesh with only degenerate triangles is left alone by the su
   CHECK(warned);
   write_scene(s, dir / "out.glb");
   CHECK(read_scene(dir / "out.glb").meshes.size() == 2);
+}
+
+TEST_CASE("broken semantics with readable geometry: passed through, each problem named once") {
+  const fs::path src = samples / "BoxTextured-glTF";
+  const fs::path dir = tmp_dir("broken-semantics");
+  for (const char* f : {"BoxTextured0.bin", "CesiumLogoFlat.png"}) fs::copy_file(src / f, dir / f);
+  json doc = file_json(src / "BoxTextured.gltf");
+  json& attributes = doc["meshes"][0]["primitives"][0]["attributes"];
+  attributes["TEXCOORD_1"] = attributes["TEXCOORD_0"];  // the material samples set 0
+  attributes.erase("TEXCOORD_0");
+  attributes["JOINTS_0"] = attributes["TEXCOORD_1"];  // no WEIGHTS_0
+  doc["meshes"][0]["weights"] = json::array({0.5});   // one weight, no morph target
+  spit(dir / "broken.gltf", doc.dump());
+  const std::string before = slurp(dir / "broken.gltf");
+
+  Scene scene = read_scene(dir / "broken.gltf");
+  REQUIRE(scene.warnings.size() == 3);
+  CHECK(scene.warnings[0] ==
+        (dir / "broken.gltf").string() +
+            ": mesh 0 'Mesh' primitive 0: material 0 'Texture' samples TEXCOORD_0, which "
+            "the primitive does not have; its textures cannot be mapped (kept as it is)");
+  CHECK(scene.warnings[1].find("JOINTS_0 without WEIGHTS_0") != std::string::npos);
+  CHECK(scene.warnings[2].find("1 morph weights for 0 morph targets") != std::string::npos);
+  CHECK(scene.meshes.at(0).primitives.at(0).face_count() == 12);
+
+  // a pipeline runs over it, carries the warnings in its report, and the output
+  // keeps the primitive's attributes and material as they were
+  const auto registry = StageRegistry::builtin();
+  const auto spec = parse_pipeline(R"({"stages": [{"stage": "denoise"}]})", registry, "inline");
+  const PipelineReport report = run_pipeline(scene, spec, registry, {});
+  CHECK(report.warnings == scene.warnings);
+  CHECK(json::parse(report.to_json())["warnings"].size() == 3);
+  write_scene(scene, dir / "out.gltf");
+  const json out = file_json(dir / "out.gltf");
+  const json& prim = out["meshes"][0]["primitives"][0];
+  CHECK(prim["attributes"].contains("TEXCOORD_1"));
+  CHECK_FALSE(prim["attributes"].contains("TEXCOORD_0"));
+  CHECK(prim["material"] == 0);
+  CHECK(out["materials"] == doc["materials"]);
+  CHECK(slurp(dir / "broken.gltf") == before);  // the input is never modified
+}
+
+TEST_CASE("well-formed samples raise no semantic warning") {
+  for (const char* f :
+       {"BoxTextured-glTF/BoxTextured.gltf", "AnimatedMorphCube-glTF/AnimatedMorphCube.gltf",
+        "suzanne_blender341.glb"}) {
+    CAPTURE(f);
+    CHECK(read_scene(samples / f).warnings.empty());
+  }
 }

@@ -255,8 +255,9 @@ std::string PipelineReport::to_json() const {
     meshes_j.push_back(
         {{"mesh", m.mesh}, {"name", m.name}, {"processed", m.processed}, {"stages", stages_j}});
   }
-  return json{{"seconds", seconds}, {"threads", threads}, {"meshes", meshes_j}}.dump(
-      2, ' ', false, json::error_handler_t::replace);
+  return json{
+      {"seconds", seconds}, {"threads", threads}, {"warnings", warnings}, {"meshes", meshes_j}}
+      .dump(2, ' ', false, json::error_handler_t::replace);
 }
 
 // ------------------------------------------------------------------ runner
@@ -542,6 +543,7 @@ PipelineReport run_pipeline(Scene& scene, const PreparedPipeline& pipeline,
     throw InvalidArgument("the reference has " + std::to_string(options.reference->meshes.size()) +
                           " meshes, the scene " + std::to_string(scene.meshes.size()));
   PipelineReport report;
+  report.warnings = scene.warnings;
   std::vector<int> work = schedule_meshes(scene, selected, report);
   const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int threads = std::max(

@@ -166,6 +166,9 @@ struct PipelineReport {
   std::vector<MeshReport> meshes;
   double seconds = 0;
   int threads = 1;
+  /// The scene's own warnings (Scene::warnings: what reading the input found,
+  /// e.g. a material sampling a texture coordinate set its primitive lacks).
+  std::vector<std::string> warnings;
   /// The report as JSON (stable structure, documented in docs/pipelines.md).
   [[nodiscard]] std::string to_json() const;
 };

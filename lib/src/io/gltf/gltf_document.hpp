@@ -79,6 +79,14 @@ std::string display_name(const std::filesystem::path& path);
 /// "<file>: <JSON pointer>: <problem>".
 void check_gltf_schema(const Json& root, const std::string& file);
 
+/// Semantic problems a viewer cannot honour although the geometry is readable
+/// (gltf_semantics.cpp): a material sampling a TEXCOORD_n the primitive lacks,
+/// JOINTS_n without WEIGHTS_n, disagreeing morph target counts, a skin on a
+/// mesh without joints. Appends one warning per problem, "<file>: <where>: ...";
+/// the document is passed through unchanged.
+void check_gltf_semantics(const Json& root, const std::string& file,
+                          std::vector<std::string>& warnings);
+
 // ---------------------------------------------------------------- accessors (gltf_accessor.cpp)
 
 /// Components per element of an accessor type ("VEC3" -> 3, "MAT4" -> 16); 0 if unknown.

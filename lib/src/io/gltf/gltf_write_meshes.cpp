@@ -94,7 +94,15 @@ void Writer::build_meshes() {
     if (prims.empty())
       throw OutputError(file_ + ": " + mesh_what +
                         " has no vertices or faces (a glTF mesh needs a non-empty primitive)");
-    if (!mesh.weights.empty() && mesh.weights.size() != target_count)
+    // A mismatch the source document already had is passed through as it was
+    // (the reader warned about it); a new one is an error.
+    const auto source_weights = [&] {
+      Json w = Json::array();
+      for (const double v : mesh.weights) w.push_back(v);
+      return from_doc && target_count == doc_targets && jmesh.contains("weights") &&
+             jmesh["weights"] == w;
+    };
+    if (!mesh.weights.empty() && mesh.weights.size() != target_count && !source_weights())
       throw OutputError(file_ + ": " + mesh_what + ": " + std::to_string(mesh.weights.size()) +
                         " morph weights for " + std::to_string(target_count) + " morph targets");
     if (from_doc && target_count != doc_targets) check_morph_users(jm, target_count, mesh_what);

@@ -523,6 +523,7 @@ Scene read_gltf_bytes(const std::string& bytes, const fs::path& path, const Read
       if (!known_extension(e.get<std::string>()))
         scene.warnings.push_back(file + ": requires extension " + e.get<std::string>() +
                                  ", which fairmesh does not interpret; it is kept as it is");
+  check_gltf_semantics(doc->json, file, scene.warnings);
 
   load_buffers(*doc, bin, file);
   check_buffer_ranges(*doc, file, options.max_elements);
