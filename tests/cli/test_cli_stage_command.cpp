@@ -262,4 +262,43 @@ TEST_CASE("cli stage commands: reader warnings on stderr, -q silences them, one 
   CHECK_FALSE(fs::exists(dir / "o2.obj"));
 }
 
+TEST_CASE("--dry-run estimates each mesh's output faces and warns on large growth") {
+  const fs::path dir = fixtures::temp_dir("cli_dry_run_growth");
+  // two triangles and an octahedron (8 triangles)
+  fixtures::write_text(dir / "quad.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n");
+  fixtures::write_text(dir / "octa.obj",
+                       "v 1 0 0\nv -1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nv 0 0 -1\n"
+                       "f 1 3 5\nf 3 2 5\nf 2 4 5\nf 4 1 5\nf 3 1 6\nf 2 3 6\nf 4 2 6\nf 1 4 6\n");
+  const auto dry = [&](const std::string& file, const std::string& stages) {
+    return fixtures::run_cli("run --dry-run " + stages + " " + quote(dir / file) + " " +
+                             quote(dir / "out.obj"));
+  };
+  // Loop: x4 per level; simplify: its ratio; denoise: unchanged
+  Run r = dry("quad.obj",
+              "--stage subdivide:levels=2,scheme=loop --stage simplify:ratio=0.5 "
+              "--stage denoise");
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  CHECK(
+      contains(r.out, "mesh 0 'quad': 1 surface primitive(s), 2 faces, estimated output 16 faces"));
+  CHECK(contains(r.out, "total: 2 faces, estimated output 16 faces\n"));
+  CHECK_FALSE(contains(r.err, "warning"));
+  // the automatic scheme may be Catmull-Clark: a range
+  r = dry("quad.obj", "--stage subdivide:levels=1");
+  CHECK(contains(r.out, "estimated output 8-12 faces"));
+  // 8 x 4^8 = 524288 faces: a warning naming the file and the growth; -q silences it
+  r = dry("octa.obj", "--stage subdivide:levels=8,scheme=loop");
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  CHECK(contains(r.out, "estimated output 524288 faces"));
+  CHECK(contains(r.err,
+                 "fairmesh: warning: " + (dir / "octa.obj").string() +
+                     ": the pipeline grows the scene from 8 to up to 524288 faces (x6.55e+04)"));
+  CHECK_FALSE(fs::exists(dir / "out.obj"));
+  r = fixtures::run_cli("-q run --dry-run --stage subdivide:levels=8,scheme=loop " +
+                        quote(dir / "octa.obj") + " " + quote(dir / "out.obj"));
+  CHECK(r.err.empty());
+  // 2 x 4^8 = 131072 faces is under the warning's size
+  r = dry("quad.obj", "--stage subdivide:levels=8,scheme=loop");
+  CHECK_FALSE(contains(r.err, "warning"));
+}
+
 #endif  // FAIRMESH_CLI

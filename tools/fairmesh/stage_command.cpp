@@ -72,12 +72,24 @@ Scene read_reporting(const std::string& path, const std::function<void(std::stri
   return scene;
 }
 
+std::string face_range(const FaceCountEstimate& e) {
+  const auto low = static_cast<long long>(std::llround(e.low)),
+             high = static_cast<long long>(std::llround(e.high));
+  return low == high ? std::to_string(low) : std::to_string(low) + "-" + std::to_string(high);
+}
+
+// Growth that deserves a warning before a run: at least 4x and at least this
+// many faces in the whole scene (memory and time grow with the face count).
+constexpr double large_growth_ratio = 4.0, large_output_faces = 200000.0;
+
 int dry_run(const StageCommand& c, const StageRegistry& registry, const PipelineOptions& po,
             const GlobalFlags& flags) {
-  check_pipeline(c.spec, registry, po);
+  const PreparedPipeline prepared = prepare_pipeline(c.spec, registry, po);
   std::cout << to_json(c.spec) << "\n";
   const Scene scene =
       read_reporting(c.input, [&](std::string_view line) { log_line(flags, std::string(line)); });
+  std::size_t total_in = 0;
+  FaceCountEstimate total{0, 0};
   for (std::size_t m = 0; m < scene.meshes.size(); ++m) {
     const auto& mesh = scene.meshes[m];
     std::size_t surfaces = 0, faces = 0;
@@ -87,9 +99,30 @@ int dry_run(const StageCommand& c, const StageRegistry& registry, const Pipeline
         faces += p.face_count();
       }
     std::cout << "mesh " << m << " '" << mesh.name << "': " << surfaces << " surface primitive(s), "
-              << faces << " faces" << (surfaces ? "" : " (passed through)") << "\n";
+              << faces << " faces";
+    if (surfaces) {
+      const FaceCountEstimate out = estimate_faces(prepared, faces);
+      std::cout << ", estimated output " << face_range(out) << " faces";
+      total_in += faces;
+      total.low += out.low;
+      total.high += out.high;
+    } else {
+      std::cout << " (passed through)";
+    }
+    std::cout << "\n";
   }
   require_surface(scene, c.input, {});
+  std::cout << "total: " << total_in << " faces, estimated output " << face_range(total)
+            << " faces\n";
+  if (total.high >= large_growth_ratio * static_cast<double>(total_in) &&
+      total.high >= large_output_faces) {
+    char ratio[32];
+    std::snprintf(ratio, sizeof ratio, "%.3g", total.high / static_cast<double>(total_in));
+    log_line(flags, "fairmesh: warning: " + c.input + ": the pipeline grows the scene from " +
+                        std::to_string(total_in) + " to up to " +
+                        face_range({total.high, total.high}) + " faces (x" + ratio +
+                        "); time and memory grow with it");
+  }
   return exit_ok;
 }
 

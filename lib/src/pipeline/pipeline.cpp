@@ -531,6 +531,13 @@ PipelineReport run_pipeline(Scene& scene, const PipelineSpec& spec, const StageR
   return report;
 }
 
+FaceCountEstimate estimate_faces(const PreparedPipeline& pipeline, std::size_t faces) {
+  FaceCountEstimate e{static_cast<double>(faces), static_cast<double>(faces)};
+  for (const auto& stage : pipeline.stages)
+    if (stage) e = stage->estimate_faces(e);
+  return e;
+}
+
 PipelineReport run_pipeline(Scene& scene, const PreparedPipeline& pipeline,
                             const PipelineOptions& options, const Progress& progress) {
   const auto t0 = Clock::now();

@@ -74,6 +74,12 @@ struct StageContext {
 
 /// One processing stage, configured by its options. run() must be callable
 /// concurrently on different meshes.
+/// Range of a stage's output face count (triangles) for a given input count,
+/// for plans and dry runs (Stage::estimate_faces).
+struct FaceCountEstimate {
+  double low = 0, high = 0;
+};
+
 class Stage {
  public:
   virtual ~Stage() = default;
@@ -88,6 +94,11 @@ class Stage {
   /// without a target file): the pipeline refuses to start when no earlier
   /// stage changes the connectivity and PipelineOptions::reference is unset.
   [[nodiscard]] virtual bool needs_reference() const { return false; }
+  /// The output's face count for an input of `faces` triangles, before any work
+  /// (dry runs warn on large growth). Default: unchanged (same connectivity).
+  [[nodiscard]] virtual FaceCountEstimate estimate_faces(FaceCountEstimate faces) const {
+    return faces;
+  }
 };
 
 struct StageInfo {
@@ -192,6 +203,10 @@ struct PreparedPipeline {
 /// check_pipeline() that keeps the stages it created (same checks, same errors).
 PreparedPipeline prepare_pipeline(const PipelineSpec& spec, const StageRegistry& registry,
                                   const PipelineOptions& options = {});
+
+/// The output face count of the whole pipeline for an input of `faces`
+/// triangles: every stage's Stage::estimate_faces in turn.
+FaceCountEstimate estimate_faces(const PreparedPipeline& pipeline, std::size_t faces);
 
 /// Runs `spec` over the scene's meshes. Throws the first stage error (naming the
 /// mesh and stage) and leaves `scene` unchanged in that case; throws Cancelled

@@ -19,6 +19,16 @@ class SubdivideStage : public Stage {
       : options_(std::move(options)), read_creases_(read_creases) {}
   [[nodiscard]] std::string name() const override { return "subdivide"; }
   [[nodiscard]] bool changes_connectivity() const override { return true; }
+  /// Each level multiplies the faces by 4 (Loop, or Catmull-Clark on quads made
+  /// of triangle pairs) and by up to 6 at the first Catmull-Clark level on
+  /// triangles (3 quads, 6 triangles each).
+  [[nodiscard]] FaceCountEstimate estimate_faces(FaceCountEstimate faces) const override {
+    const int levels = options_.refinement.levels;
+    if (levels <= 0) return faces;
+    const double growth = std::pow(4.0, levels);
+    const bool loop = options_.scheme == std::optional(SubdivisionScheme::loop);
+    return {faces.low * growth, faces.high * growth * (loop ? 1.0 : 1.5)};
+  }
 
   StageReport run(Mesh& mesh, const StageContext& context) const override {
     if (!has_cage_face(mesh, options_.cage.weld)) {

@@ -23,6 +23,20 @@ class SimplifyStage : public Stage {
   explicit SimplifyStage(SimplifyOptions o) : options_(o) {}
   [[nodiscard]] std::string name() const override { return "simplify"; }
   [[nodiscard]] bool changes_connectivity() const override { return true; }
+  /// The target (ratio or faces); the error target removes an unknown share.
+  [[nodiscard]] FaceCountEstimate estimate_faces(FaceCountEstimate faces) const override {
+    switch (options_.target) {
+      case SimplifyTarget::ratio:
+        return {faces.low * options_.ratio, faces.high * options_.ratio};
+      case SimplifyTarget::faces: {
+        const auto n = static_cast<double>(options_.faces);
+        return {std::min(faces.low, n), std::min(faces.high, n)};
+      }
+      case SimplifyTarget::error:
+        break;
+    }
+    return {std::min(faces.low, 4.0), faces.high};
+  }
   StageReport run(Mesh& mesh, const StageContext& ctx) const override {
     const Progress none;
     const SimplifyReport s = simplify(mesh, options_, ctx.progress ? *ctx.progress : none);
