@@ -5,9 +5,9 @@
 
 #include <cmath>
 
-#include "fairmesh/eval/baselines_subdivision.hpp"
-#include "fairmesh/core/error.hpp"
 #include "fairmesh/algorithms/fair_subdivision.hpp"
+#include "fairmesh/core/error.hpp"
+#include "fairmesh/eval/baselines_subdivision.hpp"
 #include "fairmesh/geometry/metrics.hpp"
 
 using namespace fairmesh;
@@ -161,6 +161,29 @@ TEST_CASE("interpolate keeps planar grids planar and straight boundaries straigh
     if (r.boundary_vertices[static_cast<std::size_t>(v)] &&
         std::abs(r.positions(v, 1) - 0.25) < 1e-9)
       CHECK(f.positions(v, 1) == doctest::Approx(0.25).epsilon(1e-12));
+}
+
+TEST_CASE("interpolate: a two-triangle square keeps its straight sides (boundary corners)") {
+  // The corners shared by both triangles are no sharp vertices for OpenSubdiv;
+  // without boundary_corner_angle the boundary curve through the 4 corners is
+  // faired as one closed curve and bulges outwards (a blob 18 % larger).
+  Cage c;
+  c.name = "ground";
+  c.positions.resize(4, 3);
+  c.positions << 0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0;
+  c.face_sizes = {3, 3};
+  c.face_indices = {0, 1, 2, 0, 2, 3};
+  const auto r = subdivide(c, {.scheme = SubdivisionScheme::loop, .levels = 2});
+  const auto f = fair_subdivision(c, r);
+  CHECK(f.feature_corners == 4);
+  const Eigen::Vector3d lo = f.positions.colwise().minCoeff(),
+                        hi = f.positions.colwise().maxCoeff();
+  CHECK(lo.norm() < 1e-12);
+  CHECK((hi - Eigen::Vector3d(1, 1, 0)).norm() < 1e-12);
+  const auto old = fair_subdivision(c, r, {.boundary_corner_angle = 180.0});
+  CHECK(old.feature_corners == 2);                      // the single-face corners (edge_and_corner)
+  CHECK(old.positions.colwise().maxCoeff()(0) > 1.05);  // the blob
+  CHECK_THROWS_AS(fair_subdivision(c, r, {.boundary_corner_angle = -1.0}), InvalidArgument);
 }
 
 TEST_CASE("interpolate with sharp creases reproduces a cube exactly") {

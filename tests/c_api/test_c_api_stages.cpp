@@ -236,6 +236,7 @@ TEST_CASE("c api: typed option defaults are the C++ defaults") {
   CHECK(sd.weld == (sdc.cage.weld ? 1 : 0));
   CHECK(sd.triangulate == (sdc.triangulate ? 1 : 0));
   CHECK(sd.fairness == static_cast<int>(sdc.fair.fairness));
+  CHECK(sd.boundary_corner_angle == sdc.fair.boundary_corner_angle);
 
   fm_fit_options f;
   fm_fit_options_default(&f);
@@ -351,7 +352,7 @@ TEST_CASE("c api: typed option defaults are the option tables' defaults") {
   fm_subdivide_options sd;
   fm_subdivide_options_default(&sd);
   const auto& sdt = detail::subdivide_option_table();
-  CHECK(sdt.specs().size() == 18);  // `creases` has no C member
+  CHECK(sdt.specs().size() == 19);  // `creases` has no C member
   FM_INTEGER(sdt, sd, levels);
   FM_CHOICE(sdt, sd, scheme);
   FM_CHOICE(sdt, sd, mode);
@@ -369,6 +370,7 @@ TEST_CASE("c api: typed option defaults are the option tables' defaults") {
   FM_BOOL(sdt, sd, feature_curves);
   FM_BOOL(sdt, sd, triangulate);
   FM_CHOICE(sdt, sd, fairness);
+  FM_NUMBER(sdt, sd, boundary_corner_angle);
 
   fm_fit_options f;
   fm_fit_options_default(&f);

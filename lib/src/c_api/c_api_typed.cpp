@@ -194,6 +194,7 @@ const TypedStage& subdivide_table() {
           FM_CHOICE(
               T, fairness, "fairness", (Names{"displacement", "position"}),
               (Names{"FM_SUBDIVIDE_FAIRNESS_DISPLACEMENT", "FM_SUBDIVIDE_FAIRNESS_POSITION"})),
+          FM_FIELD(T, boundary_corner_angle, number),
       }};
   return t;
 }

@@ -323,6 +323,7 @@ class SubdivideOptions(_Versioned):
         ("feature_curves", _i32),
         ("triangulate", _i32),
         ("fairness", _i32),
+        ("boundary_corner_angle", _dbl),
     ]
     CHOICES = {
         "scheme": _SCHEMES,

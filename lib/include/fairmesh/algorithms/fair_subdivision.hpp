@@ -31,9 +31,9 @@
 #include <string>
 #include <vector>
 
+#include "fairmesh/algorithms/subdivision.hpp"
 #include "fairmesh/solve/laplacian.hpp"
 #include "fairmesh/solve/solver.hpp"
-#include "fairmesh/algorithms/subdivision.hpp"
 
 namespace fairmesh {
 
@@ -85,6 +85,12 @@ struct FairSubdivisionOptions {
   /// Boundary edges are feature lines too (otherwise boundary vertices keep
   /// their one-sided surface rows and the boundary shrinks inwards).
   bool boundary_features = true;
+  /// A boundary cage vertex where the boundary turns by more than this
+  /// (degrees, the angle between its two boundary edges' directions) is a corner
+  /// of the boundary curve: the curves on either side are faired separately, so
+  /// a square's sides stay straight instead of bulging into a round blob through
+  /// its corners. 180 = only OpenSubdiv's sharp vertices are corners.
+  double boundary_corner_angle = 60.0;
   SolverOptions solver;
 };
 

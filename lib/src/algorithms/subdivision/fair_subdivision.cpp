@@ -39,6 +39,8 @@ void check_fair_inputs(const std::string& who, const Cage& cage, const Subdivisi
   check_weight(options.reference_weight, "reference weight");
   if (!(options.feature_sharpness > 0.0))
     throw InvalidArgument(who + ": feature sharpness must be > 0");
+  if (!(options.boundary_corner_angle >= 0.0 && options.boundary_corner_angle <= 180.0))
+    throw InvalidArgument(who + ": the boundary corner angle must be in [0, 180] degrees");
   const bool interpolate = options.mode == FairSubdivisionMode::interpolate;
   const bool pins = interpolate && options.hard_pins;
   if (interpolate && !pins && options.control_weight <= 0.0)
@@ -57,6 +59,7 @@ struct FeatureGraph {
   std::vector<std::int64_t> cage_of;                    // fine vertex -> cage vertex or -1
   std::vector<std::vector<std::uint32_t>> feature_nbr;  // fine vertex -> feature neighbours
   std::vector<std::int64_t> feature_of;                 // fine vertex -> feature index or -1
+  std::vector<std::uint8_t> cage_corner;  // cage vertex -> the boundary turns sharply there
 
   // a sharp cage vertex (explicit corner, or a boundary corner with
   // edge_and_corner) or an end / junction of feature lines is a corner
@@ -65,16 +68,47 @@ struct FeatureGraph {
     const std::int64_t c = cage_of[v];
     if (c < 0) return false;
     const double s = r.cage_vertex_sharpness[static_cast<std::size_t>(c)];
-    return s >= options.feature_sharpness || (options.boundary_features && s >= infinitely_sharp);
+    return s >= options.feature_sharpness || (options.boundary_features && s >= infinitely_sharp) ||
+           (options.boundary_features && cage_corner[static_cast<std::size_t>(c)]);
   }
 };
 
+// The cage vertices where the boundary turns by more than
+// options.boundary_corner_angle: exactly two boundary cage edges whose
+// directions differ by more than the angle.
+std::vector<std::uint8_t> boundary_corners(const Cage& cage, const SubdivisionResult& r,
+                                           const FairSubdivisionOptions& options) {
+  std::vector<std::uint8_t> corner(cage.vertex_count(), 0);
+  if (!(options.boundary_corner_angle < 180.0)) return corner;
+  std::vector<std::vector<std::uint32_t>> along(cage.vertex_count());
+  for (std::size_t e = 0; e < r.cage_edges.size(); ++e)
+    if (r.cage_edge_boundary[e]) {
+      const auto [a, b] = r.cage_edges[e];
+      if (a >= along.size() || b >= along.size()) continue;
+      along[a].push_back(b);
+      along[b].push_back(a);
+    }
+  const double cos_limit = std::cos(options.boundary_corner_angle * M_PI / 180.0);
+  for (std::size_t v = 0; v < along.size(); ++v) {
+    if (along[v].size() != 2) continue;
+    const Eigen::Vector3d p = cage.positions.row(static_cast<Eigen::Index>(v)).transpose();
+    const Eigen::Vector3d in =
+        p - cage.positions.row(static_cast<Eigen::Index>(along[v][0])).transpose();
+    const Eigen::Vector3d out =
+        cage.positions.row(static_cast<Eigen::Index>(along[v][1])).transpose() - p;
+    const double n = in.norm() * out.norm();
+    if (n > 0 && in.dot(out) / n < cos_limit) corner[v] = 1;
+  }
+  return corner;
+}
+
 // The feature graph of r; features gets the fine vertex of every feature index.
-FeatureGraph feature_graph(const SubdivisionResult& r, const FairSubdivisionOptions& options,
+FeatureGraph feature_graph(const Cage& cage, const SubdivisionResult& r,
+                           const FairSubdivisionOptions& options,
                            const std::vector<std::uint32_t>& control,
                            std::vector<std::uint32_t>& features) {
   const auto nfine = static_cast<Eigen::Index>(r.positions.rows());
-  FeatureGraph g{r, options, {}, {}, {}};
+  FeatureGraph g{r, options, {}, {}, {}, boundary_corners(cage, r, options)};
   g.cage_of.assign(static_cast<std::size_t>(nfine), -1);
   for (std::size_t i = 0; i < control.size(); ++i)
     g.cage_of[control[i]] = static_cast<std::int64_t>(i);
@@ -288,7 +322,7 @@ FairSubdivisionSolver::FairSubdivisionSolver(const Cage& cage, const Subdivision
   const bool use_limit = options.limit_reference && r.limit_S.rows() == nfine;
   m.S_ref = use_limit ? r.limit_S : r.S;
   m.control = r.control_vertices;
-  const FeatureGraph g = feature_graph(r, options, m.control, m.features);
+  const FeatureGraph g = feature_graph(cage, r, options, m.control, m.features);
   const std::vector<std::int64_t>& cage_of = g.cage_of;
   const std::vector<std::int64_t>& feature_of = g.feature_of;
 

@@ -214,6 +214,10 @@ void bind_fair_solve(OptionTable<SubdivideStageOptions>& t) {
             on ? d.feature_sharpness : std::numeric_limits<double>::infinity();
         o.mesh.fair.boundary_features = on && d.boundary_features;
       });
+  t.number("boundary_corner_angle",
+           "interpolate/approximate: the boundary curve has a corner where it turns by more "
+           "than this (degrees; 180: only sharp cage vertices)",
+           [](auto& o) -> auto& { return o.mesh.fair.boundary_corner_angle; }, {0.0, 180.0});
   t.boolean(
       "triangulate", "write triangles (false keeps the fine quads, for OBJ/PLY/OFF)",
       [](auto& o) -> auto& { return o.mesh.triangulate; });
