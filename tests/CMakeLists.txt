@@ -29,6 +29,7 @@ add_executable(fairmesh_tests
   eval/test_noise.cpp
   geometry/test_closest_point.cpp
   geometry/test_metrics.cpp
+  geometry/test_polygon.cpp
   io/test_gltf_io.cpp
   io/test_io_meshfile.cpp
   pipeline/test_option_tables.cpp

@@ -5,9 +5,9 @@
 #include <limits>
 #include <string>
 
-#include "fairmesh/geometry/closest_point.hpp"
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/core/random.hpp"
+#include "fairmesh/geometry/closest_point.hpp"
 #include "geometry/metrics_internal.hpp"
 
 namespace fairmesh {
@@ -39,9 +39,7 @@ double triangle_area(const Vec& a, const Vec& b, const Vec& c) {
 
 double triangle_min_angle(const Vec& a, const Vec& b, const Vec& c) {
   if (has_zero_edge(a, b, c)) return 0.0;
-  const double m = std::min(
-      {corner_angle(b - a, c - a), corner_angle(c - b, a - b), corner_angle(a - c, b - c)});
-  return std::min(60.0, m * kRadToDeg);
+  return std::min(60.0, detail::triangle_min_angle_rad(a, b, c) * kRadToDeg);
 }
 
 double triangle_max_angle(const Vec& a, const Vec& b, const Vec& c) {
@@ -52,12 +50,7 @@ double triangle_max_angle(const Vec& a, const Vec& b, const Vec& c) {
 }
 
 double triangle_radius_ratio(const Vec& a, const Vec& b, const Vec& c) {
-  const double la = (c - b).norm(), lb = (a - c).norm(), lc = (b - a).norm();
-  if (!(la > 0.0 && lb > 0.0 && lc > 0.0)) return 0.0;
-  // |cross|^2 = 4 A^2, so 16 A^2 = 4 |cross|^2.
-  const double cross = detail::twice_area(a, b, c);
-  const double rr = 4.0 * cross * cross / ((la + lb + lc) * la * lb * lc);
-  return std::clamp(rr, 0.0, 1.0);
+  return std::clamp(detail::triangle_radius_ratio_unclamped(a, b, c), 0.0, 1.0);
 }
 
 TriangleQuality triangle_quality(const TriMesh& mesh, const QualityOptions& options) {

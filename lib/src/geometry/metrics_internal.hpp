@@ -6,6 +6,7 @@
 #include <algorithm>
 
 #include "fairmesh/core/mesh.hpp"
+#include "geometry/polygon.hpp"
 
 namespace fairmesh::detail {
 
@@ -25,16 +26,6 @@ inline bool corners(const TriMesh& mesh, OpenMesh::FaceHandle f, Eigen::Vector3d
     *out[k++] = point(mesh, vh);
   }
   return k == 3;
-}
-
-/// Twice the area of triangle (a, b, c), from the corner opposite the longest
-/// edge (the best-conditioned cross product).
-inline double twice_area(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                         const Eigen::Vector3d& c) {
-  const double la = (c - b).squaredNorm(), lb = (a - c).squaredNorm(), lc = (b - a).squaredNorm();
-  if (la >= lb && la >= lc) return (b - a).cross(c - a).norm();
-  if (lb >= lc) return (c - b).cross(a - b).norm();
-  return (a - c).cross(b - c).norm();
 }
 
 /// 2 * area <= tolerance * (longest edge)^2 (always true for zero-length edges).

@@ -1,0 +1,86 @@
+#pragma once
+// Private: measures of one triangle and of one polygon, shared by every module
+// that needs them (metrics, simplify, improve, subdivision, the glTF writer, the
+// fit stage, the C API): the smallest angle, the radius ratio, the Newell area
+// vector and the fan triangulation of polygon faces.
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace fairmesh::detail {
+
+/// Smallest angle of triangle (a, b, c), radians, each corner's angle as
+/// atan2(|u x v|, u . v); 0 when a corner's cross product is zero or not a
+/// number (a zero-length edge, a flat corner: a degenerate triangle).
+inline double triangle_min_angle_rad(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                     const Eigen::Vector3d& c) {
+  const Eigen::Vector3d p[3] = {a, b, c};
+  double best = M_PI;
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector3d u = p[(k + 1) % 3] - p[k], v = p[(k + 2) % 3] - p[k];
+    const double s = u.cross(v).norm();
+    if (!(s > 0)) return 0.0;
+    best = std::min(best, std::atan2(s, u.dot(v)));
+  }
+  return best;
+}
+
+/// Twice the area of triangle (a, b, c), from the corner opposite the longest
+/// edge (the best-conditioned cross product).
+inline double twice_area(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                         const Eigen::Vector3d& c) {
+  const double la = (c - b).squaredNorm(), lb = (a - c).squaredNorm(), lc = (b - a).squaredNorm();
+  if (la >= lb && la >= lc) return (b - a).cross(c - a).norm();
+  if (lb >= lc) return (c - b).cross(a - b).norm();
+  return (a - c).cross(b - c).norm();
+}
+
+/// Radius ratio 2 r_in / r_circ = 16 A^2 / (perimeter * la * lb * lc) of a
+/// triangle: 1 equilateral, 0 degenerate (and for a zero-length edge). Not
+/// clamped: rounding may give slightly more than 1.
+inline double triangle_radius_ratio_unclamped(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                              const Eigen::Vector3d& c) {
+  const double la = (c - b).norm(), lb = (a - c).norm(), lc = (b - a).norm();
+  const double denominator = (la + lb + lc) * la * lb * lc;
+  const double area2 = twice_area(a, b, c);
+  return denominator > 0 ? 4.0 * area2 * area2 / denominator : 0.0;
+}
+
+/// Newell's area vector of the polygon point(0), ..., point(n - 1): the sum of
+/// point(k) x point(k + 1), twice the area times the unit normal for a planar
+/// polygon, robust for others (zero for fewer than 3 corners).
+template <class PointFn>
+Eigen::Vector3d newell_normal(std::uint32_t n, PointFn&& point) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (std::uint32_t k = 0; k < n; ++k) {
+    const Eigen::Vector3d a = point(k), b = point((k + 1) % n);
+    sum += a.cross(b);
+  }
+  return sum;
+}
+
+/// Fan triangulation of polygon faces stored as face sizes and one flat corner
+/// list: fn(face, c0, c1, c2) for the triangles (first, k, k + 1) of every face,
+/// with corner indices into the flat list (faces with fewer than 3 corners give
+/// none). An empty face_sizes means a triangle list (every face has 3 corners).
+template <class Fn>
+void for_each_fan_triangle(const std::vector<std::uint32_t>& face_sizes, std::size_t corner_count,
+                           Fn&& fn) {
+  if (face_sizes.empty()) {
+    for (std::size_t t = 0; t + 2 < corner_count; t += 3) fn(t / 3, t, t + 1, t + 2);
+    return;
+  }
+  std::size_t at = 0;
+  for (std::size_t f = 0; f < face_sizes.size(); ++f) {
+    const std::uint32_t n = face_sizes[f];
+    for (std::uint32_t k = 1; k + 1 < n; ++k) fn(f, at, at + k, at + k + 1);
+    at += n;
+  }
+}
+
+}  // namespace fairmesh::detail
