@@ -110,10 +110,10 @@ double Polish::ring_quality(const Positions& P, int v, const Eigen::Vector3d& p)
     const Eigen::Vector3d& n0 = s.features.face_normals[static_cast<std::size_t>(f)];
     const double l = n0.norm() * n1.norm();
     if (!(l > 0) || n0.dot(n1) <= checks.cos_flip * l) return none;
-    const double a = min_angle(c[0], c[1], c[2]);
+    const double a = triangle_min_angle_rad(c[0], c[1], c[2]);
     if (a < checks.min_angle_rad && a < checks.input_min_angle[static_cast<std::size_t>(f)])
       return none;
-    const double rr = std::max(radius_ratio(c[0], c[1], c[2]), 1e-12);
+    const double rr = std::max(triangle_radius_ratio_unclamped(c[0], c[1], c[2]), 1e-12);
     q += rr - barrier / rr + s.options.polish_weight * std::min(0.0, a - polish_rad);
   }
   return q;
@@ -122,8 +122,8 @@ double Polish::ring_quality(const Positions& P, int v, const Eigen::Vector3d& p)
 bool Polish::needs_polish(const Positions& P, int v) const {
   for (int f : vertex_faces[static_cast<std::size_t>(v)]) {
     const auto c = corners(P, f, -1, {});
-    if (min_angle(c[0], c[1], c[2]) < polish_rad ||
-        radius_ratio(c[0], c[1], c[2]) < s.options.polish_ratio)
+    if (triangle_min_angle_rad(c[0], c[1], c[2]) < polish_rad ||
+        triangle_radius_ratio_unclamped(c[0], c[1], c[2]) < s.options.polish_ratio)
       return true;
   }
   return false;

@@ -20,7 +20,7 @@ FaceChecks::FaceChecks(const Positions& V, const Triangles& F,
       input_min_angle(static_cast<std::size_t>(F.rows())) {
   for (Eigen::Index f = 0; f < F.rows(); ++f)
     input_min_angle[static_cast<std::size_t>(f)] =
-        min_angle(V.row(F(f, 0)), V.row(F(f, 1)), V.row(F(f, 2)));
+        triangle_min_angle_rad(V.row(F(f, 0)), V.row(F(f, 1)), V.row(F(f, 2)));
 }
 
 std::vector<int> FaceChecks::bad_faces(const Positions& P) const {
@@ -31,7 +31,7 @@ std::vector<int> FaceChecks::bad_faces(const Positions& P) const {
     if (!(n0.norm() > 0)) continue;  // the input face has no orientation
     const Eigen::Vector3d n1 = face_normal(P, F, f);
     const double l = n0.norm() * n1.norm();
-    const double a = min_angle(P.row(F(f, 0)), P.row(F(f, 1)), P.row(F(f, 2)));
+    const double a = triangle_min_angle_rad(P.row(F(f, 0)), P.row(F(f, 1)), P.row(F(f, 2)));
     const bool flipped = !(l > 0) || n0.dot(n1) <= cos_flip * l;
     const bool degenerate = a < min_angle_rad && a < input_min_angle[u];
     if (flipped || degenerate) bad.push_back(static_cast<int>(f));

@@ -29,6 +29,7 @@
 #include "fairmesh/geometry/closest_point.hpp"
 #include "fairmesh/solve/constraints.hpp"
 #include "fairmesh/solve/solver.hpp"
+#include "geometry/polygon.hpp"
 
 namespace fairmesh::improve_steps {
 
@@ -36,31 +37,10 @@ namespace fairmesh::improve_steps {
 
 using Clock = std::chrono::steady_clock;
 using detail::seconds_since;
+using detail::triangle_min_angle_rad;
+using detail::triangle_radius_ratio_unclamped;
 
 inline constexpr double deg = M_PI / 180.0;
-
-/// Smallest angle of a triangle, radians (0 for degenerate ones).
-inline double min_angle(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                        const Eigen::Vector3d& c) {
-  const Eigen::Vector3d p[3] = {a, b, c};
-  double best = M_PI;
-  for (int k = 0; k < 3; ++k) {
-    const Eigen::Vector3d u = p[(k + 1) % 3] - p[k], v = p[(k + 2) % 3] - p[k];
-    const double lu = u.norm(), lv = v.norm();
-    if (!(lu > 0) || !(lv > 0)) return 0.0;
-    best = std::min(best, std::atan2(u.cross(v).norm(), u.dot(v)));
-  }
-  return best;
-}
-
-/// Radius ratio 2 r_in / r_circ of a triangle: 1 equilateral, 0 degenerate.
-inline double radius_ratio(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                           const Eigen::Vector3d& c) {
-  const double la = (b - c).norm(), lb = (c - a).norm(), lc = (a - b).norm();
-  const double area2 = (b - a).cross(c - a).norm();  // twice the area
-  const double denominator = (la + lb + lc) * la * lb * lc;
-  return denominator > 0 ? 4.0 * area2 * area2 / denominator : 0.0;
-}
 
 /// (b - a) x (c - a) of face f: twice its area times its unit normal.
 inline Eigen::Vector3d face_normal(const Positions& V, const Triangles& F, Eigen::Index f) {
