@@ -20,19 +20,6 @@ namespace fairmesh {
 
 namespace detail {
 
-// Smallest angle of triangle (p, q, r), radians (0 for degenerate ones).
-double smallest_angle(const TriMesh::Point& p, const TriMesh::Point& q, const TriMesh::Point& r) {
-  const TriMesh::Point c[3] = {p, q, r};
-  double best = M_PI;
-  for (int k = 0; k < 3; ++k) {
-    const auto u = c[(k + 1) % 3] - c[k], v = c[(k + 2) % 3] - c[k];
-    const double s = OpenMesh::cross(u, v).norm();
-    if (!(s > 0)) return 0.0;
-    best = std::min(best, std::atan2(s, OpenMesh::dot(u, v)));
-  }
-  return best;
-}
-
 // The input vertices strictly between a and c on an input crease chain from a
 // to c (through vertices of crease degree 2 only, at most max_length long), in
 // order from a; empty when there is none.

@@ -9,13 +9,19 @@
 #include "fairmesh/core/mesh.hpp"  // before the OpenMesh headers of decimate_modules.hpp
 //
 #include "algorithms/simplify/decimate_modules.hpp"
-#include "fairmesh/geometry/closest_point.hpp"
 #include "fairmesh/core/progress.hpp"
+#include "fairmesh/geometry/closest_point.hpp"
+#include "geometry/polygon.hpp"
 
 namespace fairmesh::detail {
 
-/// Smallest angle of triangle (p, q, r), radians (0 for degenerate ones).
-double smallest_angle(const TriMesh::Point& p, const TriMesh::Point& q, const TriMesh::Point& r);
+/// Smallest angle of triangle (p, q, r), radians (0 for degenerate ones):
+/// geometry/polygon.hpp's triangle_min_angle_rad() on OpenMesh points.
+inline double smallest_angle(const TriMesh::Point& p, const TriMesh::Point& q,
+                             const TriMesh::Point& r) {
+  auto e = [](const TriMesh::Point& x) { return Eigen::Vector3d(x[0], x[1], x[2]); };
+  return triangle_min_angle_rad(e(p), e(q), e(r));
+}
 
 /// The input vertices strictly between a and c on an input crease chain from a
 /// to c (through vertices of crease degree 2 only, at most max_length long), in
