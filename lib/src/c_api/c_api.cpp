@@ -15,6 +15,7 @@
 #include "c_api/c_api_internal.hpp"
 #include "fairmesh/core/version.hpp"
 #include "fairmesh/solve/laplacian.hpp"
+#include "geometry/polygon.hpp"
 
 using namespace fairmesh;
 using namespace fairmesh::capi;
@@ -118,21 +119,18 @@ Triangles triangulate(const fm_mesh& mesh, std::vector<int>* triangle_face,
   Triangles F(static_cast<Eigen::Index>(count), 3);
   if (triangle_face) triangle_face->assign(count, 0);
   if (triangle_corners) triangle_corners->resize(static_cast<Eigen::Index>(count), 3);
-  std::size_t t = 0, corner = 0;
-  for (std::size_t f = 0; f < mesh.face_count(); ++f) {
-    const std::uint32_t n = mesh.face_sizes[f];
-    for (std::uint32_t k = 1; k + 1 < n; ++k, ++t) {
-      const auto row = static_cast<Eigen::Index>(t);
-      F.row(row) << static_cast<int>(mesh.indices[corner]),
-          static_cast<int>(mesh.indices[corner + k]),
-          static_cast<int>(mesh.indices[corner + k + 1]);
-      if (triangle_face) (*triangle_face)[t] = static_cast<int>(f);
-      if (triangle_corners)
-        triangle_corners->row(row) << static_cast<int>(corner), static_cast<int>(corner + k),
-            static_cast<int>(corner + k + 1);
-    }
-    corner += n;
-  }
+  if (mesh.face_sizes.empty()) return F;  // (an empty list would mean triangles below)
+  std::size_t t = 0;
+  auto emit = [&](std::size_t f, std::size_t c0, std::size_t c1, std::size_t c2) {
+    const auto row = static_cast<Eigen::Index>(t++);
+    F.row(row) << static_cast<int>(mesh.indices[c0]), static_cast<int>(mesh.indices[c1]),
+        static_cast<int>(mesh.indices[c2]);
+    if (triangle_face) (*triangle_face)[static_cast<std::size_t>(row)] = static_cast<int>(f);
+    if (triangle_corners)
+      triangle_corners->row(row) << static_cast<int>(c0), static_cast<int>(c1),
+          static_cast<int>(c2);
+  };
+  detail::for_each_fan_triangle(mesh.face_sizes, mesh.indices.size(), emit);
   return F;
 }
 

@@ -13,6 +13,7 @@
 #include "c_api/c_api_internal.hpp"
 #include "fairmesh/core/version.hpp"
 #include "fairmesh/solve/laplacian.hpp"
+#include "geometry/polygon.hpp"
 
 using namespace fairmesh;
 using namespace fairmesh::capi;
@@ -362,14 +363,10 @@ FM_API fm_status fm_mesh_compute_normals(const fm_mesh* mesh, fm_domain domain, 
     const auto offsets = face_offsets(m);
     std::vector<Eigen::RowVector3d> face_normal(m.face_count(), Eigen::RowVector3d::Zero());
     for (std::size_t f = 0; f < m.face_count(); ++f) {
-      const std::uint32_t n = m.face_sizes[f];
-      Eigen::RowVector3d sum = Eigen::RowVector3d::Zero();
-      for (std::uint32_t k = 0; k < n; ++k) {
-        const Eigen::RowVector3d a = m.V.row(m.indices[offsets[f] + k]);
-        const Eigen::RowVector3d b = m.V.row(m.indices[offsets[f] + (k + 1) % n]);
-        sum += a.cross(b);
-      }
-      face_normal[f] = 0.5 * sum;
+      const Eigen::Vector3d sum = detail::newell_normal(m.face_sizes[f], [&](std::uint32_t k) {
+        return Eigen::Vector3d(m.V.row(m.indices[offsets[f] + k]).transpose());
+      });
+      face_normal[f] = 0.5 * sum.transpose();
     }
     auto unit = [](Eigen::RowVector3d v) {
       const double len = v.norm();

@@ -18,6 +18,7 @@
 #include <unordered_set>
 
 #include "fairmesh/core/error.hpp"
+#include "geometry/polygon.hpp"
 
 namespace fairmesh {
 
@@ -409,13 +410,9 @@ Eigen::MatrixXd face_normals(const RefinedState& s) {
   const SubdivisionResult& r = s.r;
   Eigen::MatrixXd face_normal(static_cast<Eigen::Index>(s.nf), 3);
   for (std::size_t f = 0; f < s.nf; ++f) {
-    Eigen::Vector3d n = Eigen::Vector3d::Zero();
-    const std::uint32_t sz = r.face_sizes[f];
-    for (std::uint32_t k = 0; k < sz; ++k) {
-      const Eigen::Vector3d a = s.P.row(r.face_indices[s.face_start[f] + k]).transpose();
-      const Eigen::Vector3d b = s.P.row(r.face_indices[s.face_start[f] + (k + 1) % sz]).transpose();
-      n += a.cross(b);
-    }
+    const Eigen::Vector3d n = detail::newell_normal(r.face_sizes[f], [&](std::uint32_t k) {
+      return Eigen::Vector3d(s.P.row(r.face_indices[s.face_start[f] + k]).transpose());
+    });
     face_normal.row(static_cast<Eigen::Index>(f)) = 0.5 * n.transpose();
   }
   return face_normal;

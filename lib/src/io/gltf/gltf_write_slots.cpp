@@ -3,6 +3,8 @@
 
 #include "io/gltf/gltf_writer.hpp"
 
+#include "geometry/polygon.hpp"
+
 namespace fairmesh::detail::gltf_writer {
 
 // An index value (JSON integer, or a float with an integral value).
@@ -70,13 +72,9 @@ std::vector<std::uint32_t> triangulate(const Primitive& p) {
       for (std::uint32_t k = 1; k + 1 < n; ++k) out.insert(out.end(), {f[0], f[k], f[k + 1]});
       continue;
     }
-    double normal[3] = {0, 0, 0};  // Newell's method
-    for (std::uint32_t k = 0; k < n; ++k) {
-      const std::uint32_t a = f[k], b = f[(k + 1) % n];
-      normal[0] += (point(a, 1) - point(b, 1)) * (point(a, 2) + point(b, 2));
-      normal[1] += (point(a, 2) - point(b, 2)) * (point(a, 0) + point(b, 0));
-      normal[2] += (point(a, 0) - point(b, 0)) * (point(a, 1) + point(b, 1));
-    }
+    const Eigen::Vector3d normal = detail::newell_normal(n, [&](std::uint32_t k) {
+      return Eigen::Vector3d(point(f[k], 0), point(f[k], 1), point(f[k], 2));
+    });
     int axis = 0;
     for (int k = 1; k < 3; ++k)
       if (std::fabs(normal[k]) > std::fabs(normal[axis])) axis = k;

@@ -15,6 +15,7 @@
 #include "fairmesh/algorithms/subdivision_scene.hpp"
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/io/io.hpp"
+#include "geometry/polygon.hpp"
 #include "pipeline/stages/stage_choices.hpp"
 #include "pipeline/stages_internal.hpp"
 
@@ -49,14 +50,12 @@ void append_surface(const Mesh& mesh, TargetSurface& t) {
   Triangles F(t.F.rows() + static_cast<Eigen::Index>(tris), 3);
   F.topRows(t.F.rows()) = t.F;
   Eigen::Index row = t.F.rows();
-  std::size_t c = 0;
-  for (std::uint32_t n : mc.cage.face_sizes) {
-    for (std::uint32_t k = 1; k + 1 < n; ++k)
-      F.row(row++) << base + static_cast<int>(mc.cage.face_indices[c]),
-          base + static_cast<int>(mc.cage.face_indices[c + k]),
-          base + static_cast<int>(mc.cage.face_indices[c + k + 1]);
-    c += n;
-  }
+  const auto& idx = mc.cage.face_indices;
+  for_each_fan_triangle(mc.cage.face_sizes, idx.size(),
+                        [&](std::size_t, std::size_t a, std::size_t b, std::size_t c) {
+                          F.row(row++) << base + static_cast<int>(idx[a]),
+                              base + static_cast<int>(idx[b]), base + static_cast<int>(idx[c]);
+                        });
   t.V = std::move(V);
   t.F = std::move(F);
 }
@@ -75,10 +74,8 @@ void recompute_normals(Primitive& p) {
   const std::size_t faces = p.face_count();
   for (std::size_t f = 0; f < faces; ++f) {
     const std::uint32_t n = p.face_sizes.empty() ? 3u : p.face_sizes[f];
-    // Newell's method: exact area vector for planar polygons, robust otherwise
-    Eigen::Vector3d a = Eigen::Vector3d::Zero();
-    for (std::uint32_t k = 0; k < n; ++k)
-      a += pos(p.indices[c + k]).cross(pos(p.indices[c + (k + 1) % n]));
+    const Eigen::Vector3d a =
+        detail::newell_normal(n, [&](std::uint32_t k) { return pos(p.indices[c + k]); });
     for (std::uint32_t k = 0; k < n; ++k) acc[p.indices[c + k]] += a;
     c += n;
   }
