@@ -15,6 +15,7 @@
 #include "fairmesh/algorithms/denoise.hpp"
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/scene/weld.hpp"
+#include "geometry/polygon.hpp"
 
 namespace fairmesh {
 
@@ -28,15 +29,10 @@ using detail::seconds_since;
 template <class Fn>
 void for_each_triangle(const Primitive& prim, Fn&& fn) {
   const auto& idx = prim.indices;
-  if (prim.face_sizes.empty()) {
-    for (std::size_t t = 0; t + 2 < idx.size(); t += 3) fn(idx[t], idx[t + 1], idx[t + 2]);
-    return;
-  }
-  std::size_t at = 0;
-  for (std::uint32_t n : prim.face_sizes) {
-    for (std::uint32_t k = 1; k + 1 < n; ++k) fn(idx[at], idx[at + k], idx[at + k + 1]);
-    at += n;
-  }
+  detail::for_each_fan_triangle(prim.face_sizes, idx.size(),
+                                [&](std::size_t, std::size_t a, std::size_t b, std::size_t c) {
+                                  fn(idx[a], idx[b], idx[c]);
+                                });
 }
 
 Eigen::Vector3d stream_vec3(const AttributeStream& s, std::size_t v) {
