@@ -1,5 +1,5 @@
 #pragma once
-// Mesh fixtures generated in code, shared by the test files: icosphere, UV
+// TriMesh fixtures generated in code, shared by the test files: icosphere, UV
 // sphere, cube with subdivided faces (sharp creases), flat grid, torus, capped
 // cylinder, beveled box (narrow chamfer strips between creases), plus
 // conversions between TriMesh and (V, F) matrices. All closed generators give
@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "fairmesh/core/mesh.hpp"
+#include "mesh_fixtures.hpp"
 
 namespace fairmesh::test {
 
@@ -36,6 +37,16 @@ inline TriMesh make_mesh(const Points& V, const Faces& F) {
     if (!fh.is_valid()) throw std::runtime_error("fixtures: OpenMesh rejected a face");
   }
   return m;
+}
+
+/// A TriMesh from a (V, F) fixture of mesh_fixtures.hpp.
+inline TriMesh make_mesh(const fixtures::VF& m) {
+  Points V(static_cast<std::size_t>(m.V.rows()));
+  for (Eigen::Index i = 0; i < m.V.rows(); ++i) V[static_cast<std::size_t>(i)] = m.V.row(i);
+  Faces F(static_cast<std::size_t>(m.F.rows()));
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
+    F[static_cast<std::size_t>(f)] = {m.F(f, 0), m.F(f, 1), m.F(f, 2)};
+  return make_mesh(V, F);
 }
 
 /// #V by 3 positions and #F by 3 faces of a TriMesh (non-deleted faces).
@@ -77,47 +88,11 @@ inline TriMesh reversed(const TriMesh& m) {
 }
 
 /// Icosahedron refined `subdivisions` times by 1-to-4 splits, vertices projected
-/// onto the sphere of `radius` around `center`. 10 * 4^n + 2 vertices.
+/// onto the sphere of `radius` around `center`. 10 * 4^n + 2 vertices. The mesh of
+/// fixtures::icosphere (mesh_fixtures.hpp) as a TriMesh.
 inline TriMesh icosphere(int subdivisions, double radius = 1.0,
                          const Eigen::Vector3d& center = Eigen::Vector3d::Zero()) {
-  const double t = (1.0 + std::sqrt(5.0)) / 2.0;
-  Points V = {{-1, t, 0},  {1, t, 0},  {-1, -t, 0}, {1, -t, 0}, {0, -1, t},  {0, 1, t},
-              {0, -1, -t}, {0, 1, -t}, {t, 0, -1},  {t, 0, 1},  {-t, 0, -1}, {-t, 0, 1}};
-  for (auto& p : V) p.normalize();
-  Faces F = {{0, 11, 5},  {0, 5, 1},  {0, 1, 7},  {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-             {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
-             {3, 8, 9},   {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
-  for (int s = 0; s < subdivisions; ++s) {
-    std::map<std::pair<int, int>, int> mid;
-    auto midpoint = [&](int a, int b) {
-      const auto key = std::minmax(a, b);
-      auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      V.push_back((V[static_cast<std::size_t>(a)] + V[static_cast<std::size_t>(b)]).normalized());
-      const int id = static_cast<int>(V.size()) - 1;
-      mid.emplace(key, id);
-      return id;
-    };
-    Faces G;
-    G.reserve(F.size() * 4);
-    for (const auto& f : F) {
-      const int ab = midpoint(f[0], f[1]), bc = midpoint(f[1], f[2]), ca = midpoint(f[2], f[0]);
-      G.push_back({f[0], ab, ca});
-      G.push_back({f[1], bc, ab});
-      G.push_back({f[2], ca, bc});
-      G.push_back({ab, bc, ca});
-    }
-    F.swap(G);
-  }
-  // Orient outward whatever the table's winding.
-  for (auto& f : F) {
-    const auto& a = V[static_cast<std::size_t>(f[0])];
-    const auto& b = V[static_cast<std::size_t>(f[1])];
-    const auto& c = V[static_cast<std::size_t>(f[2])];
-    if ((b - a).cross(c - a).dot(a + b + c) < 0.0) std::swap(f[1], f[2]);
-  }
-  for (auto& p : V) p = center + radius * p;
-  return make_mesh(V, F);
+  return make_mesh(fixtures::icosphere(subdivisions, radius, center));
 }
 
 /// Latitude-longitude sphere: `rings` latitude bands (>= 2), `segments` meridians
@@ -182,19 +157,10 @@ inline TriMesh cube(int n = 1, double size = 1.0) {
 }
 
 /// Flat grid in the plane z = 0 over [0, width] x [0, height], nx by ny quads
-/// split along one diagonal, faces facing +z. (nx + 1)(ny + 1) vertices.
+/// split along one diagonal, faces facing +z. (nx + 1)(ny + 1) vertices. The mesh
+/// of fixtures::grid (mesh_fixtures.hpp) as a TriMesh.
 inline TriMesh grid(int nx, int ny, double width = 1.0, double height = 1.0) {
-  Points V;
-  for (int j = 0; j <= ny; ++j)
-    for (int i = 0; i <= nx; ++i) V.emplace_back(width * i / nx, height * j / ny, 0.0);
-  auto id = [&](int i, int j) { return j * (nx + 1) + i; };
-  Faces F;
-  for (int j = 0; j < ny; ++j)
-    for (int i = 0; i < nx; ++i) {
-      F.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
-      F.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
-    }
-  return make_mesh(V, F);
+  return make_mesh(fixtures::grid(nx, ny, width, height));
 }
 
 /// Torus around the z axis: major radius R, minor radius r, nu segments around

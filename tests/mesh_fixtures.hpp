@@ -2,6 +2,8 @@
 // Meshes generated in code for the core tests: flat grids, icospheres, cubes,
 // tori, and a seeded noise helper. Header-only, deterministic.
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -17,7 +19,8 @@ struct VF {
   fairmesh::Triangles F;
 };
 
-/// (nx+1) x (ny+1) vertices on [0,sx] x [0,sy] in the z = 0 plane, 2 triangles per cell.
+/// (nx+1) x (ny+1) vertices on [0,sx] x [0,sy] in the z = 0 plane, 2 triangles per cell, facing
+/// +z. The one grid generator: the TriMesh fixture (fairmesh::test::grid) is this mesh too.
 inline VF grid(int nx, int ny, double sx = 1.0, double sy = 1.0) {
   VF m;
   m.V.resize((nx + 1) * (ny + 1), 3);
@@ -34,8 +37,11 @@ inline VF grid(int nx, int ny, double sx = 1.0, double sy = 1.0) {
   return m;
 }
 
-/// Icosphere of radius r with `level` 1-to-4 subdivisions (10*4^level + 2 vertices).
-inline VF icosphere(int level, double r = 1.0) {
+/// Icosphere of radius r around `center` with `level` 1-to-4 subdivisions (10*4^level + 2
+/// vertices), faces counter-clockwise seen from outside. The one icosphere generator: the TriMesh
+/// fixture (fairmesh::test::icosphere, fixtures.hpp) is this mesh too.
+inline VF icosphere(int level, double r = 1.0,
+                    const Eigen::Vector3d& center = Eigen::Vector3d::Zero()) {
   const double t = (1.0 + std::sqrt(5.0)) / 2.0;
   std::vector<Eigen::Vector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0},
                                     {0, -1, t}, {0, 1, t}, {0, -1, -t}, {0, 1, -t},
@@ -64,10 +70,15 @@ inline VF icosphere(int level, double r = 1.0) {
     }
     f = std::move(g);
   }
+  // outward whatever the table's winding (it is outward: a check, no swap happens)
+  for (auto& t : f)
+    if ((v[t[1]] - v[t[0]]).cross(v[t[2]] - v[t[0]]).dot(v[t[0]] + v[t[1]] + v[t[2]]) < 0.0)
+      std::swap(t[1], t[2]);
   VF m;
   m.V.resize(static_cast<Eigen::Index>(v.size()), 3);
   for (std::size_t i = 0; i < v.size(); ++i)
     m.V.row(static_cast<Eigen::Index>(i)) = r * v[i].transpose();
+  if (!center.isZero()) m.V.rowwise() += center.transpose();
   m.F.resize(static_cast<Eigen::Index>(f.size()), 3);
   for (std::size_t i = 0; i < f.size(); ++i)
     m.F.row(static_cast<Eigen::Index>(i)) << f[i][0], f[i][1], f[i][2];
