@@ -5,7 +5,6 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
-#include <sstream>
 #include <variant>
 
 #include "fairmesh/core/error.hpp"
@@ -52,23 +51,6 @@ std::string flag_name(const std::string& option) {
   std::string f = "--" + option;
   std::replace(f.begin(), f.end(), '_', '-');
   return f;
-}
-
-std::string option_value_text(const OptionValue& value) {
-  return std::visit(
-      [](const auto& x) -> std::string {
-        using T = std::decay_t<decltype(x)>;
-        if constexpr (std::is_same_v<T, bool>)
-          return x ? "true" : "false";
-        else if constexpr (std::is_same_v<T, std::string>)
-          return x;
-        else {
-          std::ostringstream o;
-          o << x;
-          return o.str();
-        }
-      },
-      value);
 }
 
 std::string option_range_text(const OptionSpec& s) {

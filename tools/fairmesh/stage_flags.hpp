@@ -84,8 +84,6 @@ const std::vector<OptionSpec>& stage_specs(const std::string& stage);
 /// "--name-with-dashes" of an option name.
 std::string flag_name(const std::string& option);
 
-/// An option value as `fairmesh stages` and the flags' help print it: 0.7, 1e-06, auto, true.
-std::string option_value_text(const OptionValue& value);
 /// The range of a number or integer option, e.g. ">= 0, <= 1" or "> 0" ("" when unbounded).
 std::string option_range_text(const OptionSpec& spec);
 

@@ -29,21 +29,10 @@ std::string type_name(OptionType t) {
   return "?";
 }
 
+// A given value in an error message: option_value_text(), strings quoted.
 std::string describe(const OptionValue& v) {
-  return std::visit(
-      [](const auto& x) -> std::string {
-        using T = std::decay_t<decltype(x)>;
-        if constexpr (std::is_same_v<T, bool>)
-          return x ? "true" : "false";
-        else if constexpr (std::is_same_v<T, std::string>)
-          return "\"" + x + "\"";
-        else {
-          std::ostringstream o;
-          o << x;
-          return o.str();
-        }
-      },
-      v);
+  if (const auto* s = std::get_if<std::string>(&v)) return "\"" + *s + "\"";
+  return option_value_text(v);
 }
 
 std::string range_text(const OptionSpec& s) {
@@ -153,3 +142,24 @@ OptionValue check_value(const OptionSpec& spec, const OptionValue& given,
 }
 
 }  // namespace fairmesh::detail
+
+namespace fairmesh {
+
+std::string option_value_text(const OptionValue& value) {
+  return std::visit(
+      [](const auto& x) -> std::string {
+        using T = std::decay_t<decltype(x)>;
+        if constexpr (std::is_same_v<T, bool>)
+          return x ? "true" : "false";
+        else if constexpr (std::is_same_v<T, std::string>)
+          return x;
+        else {
+          std::ostringstream o;
+          o << x;
+          return o.str();
+        }
+      },
+      value);
+}
+
+}  // namespace fairmesh

@@ -211,4 +211,8 @@ long long option_integer(const StageOptions& options, std::string_view name);
 bool option_bool(const StageOptions& options, std::string_view name);
 const std::string& option_string(const StageOptions& options, std::string_view name);
 
+/// An option value as text, as `fairmesh stages` and the CLI's flag help print it: true, 0.7,
+/// 1e-06 (six significant digits), 8, auto (a string as it is).
+std::string option_value_text(const OptionValue& value);
+
 }  // namespace fairmesh
