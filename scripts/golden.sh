@@ -13,12 +13,19 @@
 #
 # Intended exceptions (outputs that a change is allowed to alter) are listed in the commit that
 # changes them and in EXPECTED_CHANGES below, which `check` reports but does not fail on.
+# Record a new manifest once such a change is merged, and empty the list again.
+#
+#   - `fairmesh subdivide` writes triangles for every output format, as the `subdivide` stage
+#     (`run --stage subdivide`) does; before, OBJ/PLY/OFF outputs kept the fine quads unless
+#     --triangulate (now --quads / --no-triangulate keeps them): sd_cube.off, sd_cube_limit.obj and
+#     sd_torus.off change from quads to triangles (sd_joint.ply, a triangle cage, and
+#     sd_box.glb, glTF, were triangles already).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MODE="${1:-}"
 MANIFEST="${2:-}"
 FM="${3:-$ROOT/build/release/tools/fairmesh}"
-EXPECTED_CHANGES=()
+EXPECTED_CHANGES=(sd_cube.off sd_cube_limit.obj sd_torus.off)
 
 if [[ "$MODE" != record && "$MODE" != check ]] || [[ -z "$MANIFEST" ]]; then
   sed -n '2,14p' "$0"
@@ -134,11 +141,15 @@ if [[ "$MODE" == record ]]; then
 fi
 
 status=0
+changed=0
 if ! diff <(cat "$MANIFEST") "$OUT/manifest.txt" >"$OUT/diff.txt"; then
   while read -r _ name; do
     expected=0
     for e in "${EXPECTED_CHANGES[@]+"${EXPECTED_CHANGES[@]}"}"; do [[ "$name" == "$e" ]] && expected=1; done
-    if [[ $expected -eq 1 ]]; then echo "golden.sh: $name changed (expected)"; else
+    if [[ $expected -eq 1 ]]; then
+      echo "golden.sh: $name changed (expected)"
+      changed=$((changed + 1))
+    else
       echo "golden.sh: $name differs"
       status=1
     fi
@@ -146,6 +157,7 @@ if ! diff <(cat "$MANIFEST") "$OUT/manifest.txt" >"$OUT/diff.txt"; then
 fi
 [[ $failed_jobs -eq 0 ]] || status=1
 if [[ $status -eq 0 ]]; then
-  echo "golden.sh: $(wc -l <"$OUT/manifest.txt") outputs byte-identical to $MANIFEST"
+  echo "golden.sh: $(($(wc -l <"$OUT/manifest.txt") - changed)) outputs byte-identical to $MANIFEST" \
+    "($changed changed as expected)"
 fi
 exit $status

@@ -143,11 +143,11 @@ TEST_CASE("cli subdivide: a textured triangle cage, interpolate passes through t
   CHECK(nearest(L, cube_corner(7)) > 0.05);
 }
 
-TEST_CASE("cli subdivide: a quad cage keeps quads in OBJ and is triangulated for glTF") {
+TEST_CASE("cli subdivide: a quad cage keeps quads in OBJ with --quads, else triangles") {
   const fs::path dir = fixtures::temp_dir("cli_subdivide_quad");
   const fs::path in = write_quad_cube(dir, "cage.obj", 1.0);
   Run r = run_cli("subdivide " + quote(in) + " " + quote(dir / "out.obj") +
-                  " --levels 2 --mode interpolate");
+                  " --levels 2 --mode interpolate --quads");
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const Scene quads = read_scene(dir / "out.obj");
   CHECK(scene_faces(quads) == 6 * 16);
@@ -167,6 +167,22 @@ TEST_CASE("cli subdivide: a quad cage keeps quads in OBJ and is triangulated for
               " --levels 1 --triangulate");
   REQUIRE_MESSAGE(r.code == 0, r.err);
   CHECK(scene_faces(read_scene(dir / "tris.obj")) == 2 * 24);
+  // the default is the stage's (triangulate=true), for OBJ as for glTF; the same
+  // file as `run --stage subdivide`
+  r = run_cli("subdivide " + quote(in) + " " + quote(dir / "default.obj") + " --levels 1");
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  CHECK(scene_faces(read_scene(dir / "default.obj")) == 2 * 24);
+  r = run_cli("run --stage subdivide:levels=1 " + quote(in) + " " + quote(dir / "stage.obj"));
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  CHECK(fixtures::read_text(dir / "default.obj") == fixtures::read_text(dir / "stage.obj"));
+  r = run_cli("subdivide " + quote(in) + " " + quote(dir / "no.obj") +
+              " --levels 1 --no-triangulate");
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  CHECK(scene_faces(read_scene(dir / "no.obj")) == 24);
+  // two flags that disagree: a usage error
+  r = run_cli("subdivide " + quote(in) + " " + quote(dir / "both.obj") + " --triangulate --quads");
+  CHECK(r.code == 1);
+  CHECK(!fs::exists(dir / "both.obj"));
 }
 
 TEST_CASE("cli subdivide: crease extras keep a cube a cube") {

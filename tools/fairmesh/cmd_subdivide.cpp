@@ -24,8 +24,6 @@ struct SubdivideArgs {
   StageFlags options;    ///< the stage's options (only those given)
   /// --weights also accepts dashes (inverse-distance, mean-value).
   std::optional<std::string> weights;
-  bool triangulate = false;
-  bool quads = false;
 };
 
 std::string count(double v) {
@@ -40,21 +38,19 @@ std::string number(double v) {
 }
 
 int run(const SubdivideArgs& a, const GlobalFlags& flags) {
-  if (a.triangulate && a.quads) throw InvalidArgument("give --triangulate or --quads, not both");
-  const FileFormat out_format = format_from_path(a.command.output);
-  const bool triangles_only = out_format == FileFormat::gltf || out_format == FileFormat::glb ||
-                              out_format == FileFormat::stl;
-  if (a.quads && triangles_only)
-    throw InvalidArgument("--quads: " + a.command.output + " can only hold triangles");
   StageOptions given = a.options.given();
+  const FileFormat out_format = format_from_path(a.command.output);
+  const auto triangulate = given.find("triangulate");
+  if (triangulate != given.end() && !std::get<bool>(triangulate->second) &&
+      (out_format == FileFormat::gltf || out_format == FileFormat::glb ||
+       out_format == FileFormat::stl))
+    throw InvalidArgument("--quads (--no-triangulate): " + a.command.output +
+                          " can only hold triangles");
   if (a.weights) {
     std::string weights = *a.weights;
     std::replace(weights.begin(), weights.end(), '-', '_');
     given["weights"] = weights;
   }
-  // glTF and STL hold triangles; OBJ/PLY/OFF keep the fine quads unless asked
-  given["triangulate"] = triangles_only || a.triangulate;
-
   StageCommand c = a.command;
   c.name = "subdivide";
   add_step(c, "subdivide", given);
@@ -95,17 +91,18 @@ void add_subdivide_command(CLI::App& app, CommandContext& ctx) {
   sub->add_option("output", a->command.output, "Output file (.gltf/.glb/.obj/.ply/.off/.stl)")
       ->required();
   add_stage_flags(sub, stage_specs("subdivide"), a->options,
-                  {.skip = {"weights", "triangulate"}, .short_names = {{"levels", "-l"}}});
+                  {.skip = {"weights"}, .short_names = {{"levels", "-l"}}});
   sub->add_option("--weights", a->weights,
                   "fairness position: Laplacian weights: uniform (default), cotangent, "
                   "inverse-distance, mean-value (or with underscores)");
   a->options.alias_flag(sub, "--soft-pins", "pins", std::string("soft"),
                         "interpolate: soft control rows instead of exact pins (the same as --pins "
                         "soft; --control-weight 0 then means 10)");
-  sub->add_flag("--triangulate", a->triangulate,
-                "OBJ/PLY/OFF: write triangles instead of the fine quads");
-  sub->add_flag("--quads", a->quads,
-                "OBJ/PLY/OFF: keep the fine quads (the default for these formats)");
+  a->options.alias_flag(sub, "--quads", "triangulate", false,
+                        "OBJ/PLY/OFF: keep the fine quads (the same as --no-triangulate; glTF "
+                        "and STL hold triangles only)");
+  a->options.alias_flag(sub, "--triangulate", "triangulate", true,
+                        "Write triangles (the default, for every output format)");
   add_stage_options(sub, a->command, "Write a JSON report (per mesh: counts, timings, errors)");
   sub->callback([a, &ctx] { ctx.exit_code = guarded([&] { return run(*a, ctx.flags); }); });
 }

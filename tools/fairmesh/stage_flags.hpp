@@ -3,8 +3,7 @@
 // which come from the stage's option table): one --name-with-dashes per option, its help the
 // spec's help plus the default and the range or choices; booleans as --name when off by
 // default and --no-name when on. Only what the user passes reaches the stage (the registry
-// fills in the rest), so a subcommand's defaults are the stage's (one exception, kept on purpose:
-// `fairmesh subdivide` sets triangulate from the output format). Hand-written aliases (e.g.
+// fills in the rest), so a subcommand's defaults are the stage's. Hand-written aliases (e.g.
 // denoise --free-corners) set an option too; one option given two different values by two flags
 // is a usage error.
 
