@@ -194,6 +194,12 @@ if(TARGET blender_addon)
       COMMAND ${_numpy_python} ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_bindings.py
               $<TARGET_FILE:fairmesh_c> ${PROJECT_SOURCE_DIR}/plugins/blender)
     set_tests_properties(blender.bindings PROPERTIES SKIP_RETURN_CODE 77)
+    # the ctypes structs' member names, offsets and sizes against the C compiler's
+    add_test(NAME blender.ctypes_layout
+      COMMAND ${_numpy_python} ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_ctypes_layout.py
+              ${CMAKE_C_COMPILER} ${PROJECT_SOURCE_DIR}/lib/include
+              ${PROJECT_SOURCE_DIR}/plugins/blender ${CMAKE_CURRENT_BINARY_DIR}/tmp/ctypes_layout)
+    set_tests_properties(blender.ctypes_layout PROPERTIES SKIP_RETURN_CODE 77)
   endif()
   set(_blender_home "${CMAKE_CURRENT_BINARY_DIR}/blender_home")
   add_test(NAME blender.addon

@@ -14,23 +14,10 @@ except ImportError:
     print("SKIP: numpy missing (apt-get install python3-numpy)")
     sys.exit(77)
 
+from bindings_common import check, failures, load_fmlib  # noqa: E402
+
 LIB, PLUGIN = sys.argv[1], sys.argv[2]
-# fmlib.py alone (the package's __init__ needs bpy)
-import importlib.util  # noqa: E402
-
-_spec = importlib.util.spec_from_file_location(
-    "fmlib", os.path.join(PLUGIN, "fairmesh_blender", "fmlib.py"))
-fmlib = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(fmlib)
-
-failures = []
-
-
-def check(cond, what):
-    if not cond:
-        failures.append(what)
-        print("FAILED:", what)
-
+fmlib = load_fmlib(PLUGIN)
 
 fmlib.load(LIB)
 check(fmlib.library().fm_abi_version() == 1, "ABI version 1")
