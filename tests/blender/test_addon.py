@@ -218,6 +218,52 @@ def run_op(op, **kw):
 # ------------------------------------------------------------------ install
 
 
+def check_properties(op, stage, names=None):
+    """The operator's Blender properties of `stage`'s options (all, or `names`)
+    equal the option table as the library lists it (fm_stage_option): type,
+    description, default, hard range (Blender ints are 32-bit; an exclusive
+    minimum is nudged up) and choices."""
+    module, name = op.bl_idname.split(".")
+    props = getattr(getattr(bpy.ops, module), name).get_rna_type().properties
+    for o in stage["options"]:
+        if names is not None and o["name"] not in names:
+            continue
+        what = "%s.%s" % (stage["name"], o["name"])
+        p = props.get(o["name"])
+        check(p is not None, what + ": a property")
+        if p is None:
+            continue
+        check(p.description == o["help"], what + ": description is the option's help")
+        kind, default, lo, hi = o["type"], o["default"], o["min"], o["max"]
+        if kind == "boolean":
+            check(p.type == "BOOLEAN", what + ": a BoolProperty")
+            check(p.default == (default in ("true", "1", "yes", "on")), what + ": default")
+        elif kind == "integer":
+            check(p.type == "INT", what + ": an IntProperty")
+            check(p.default == int(default), what + ": default %s" % default)
+            check(p.hard_min == max(int(lo) if lo != float("-inf") else -2**31, -2**31),
+                  what + ": min")
+            check(p.hard_max == min(int(hi) if hi != float("inf") else 2**31 - 1, 2**31 - 1),
+                  what + ": max")
+        elif kind == "number":
+            check(p.type == "FLOAT", what + ": a FloatProperty")
+            # Blender stores single precision
+            near(p.default, float(default), 1e-6 * max(1.0, abs(float(default))),
+                 what + ": default")
+            if lo != float("-inf"):
+                want = lo + max(1e-6, abs(lo) * 1e-6) if o["min_exclusive"] else lo
+                near(p.hard_min, want, 1e-6 * max(1.0, abs(want)), what + ": min")
+            if hi != float("inf"):
+                near(p.hard_max, hi, 1e-6 * max(1.0, abs(hi)), what + ": max")
+        elif kind == "choice":
+            check(p.type == "ENUM", what + ": an EnumProperty")
+            check([i.identifier for i in p.enum_items] == list(o["choices"]),
+                  what + ": choices %s" % (o["choices"],))
+            check(p.default == default, what + ": default %s" % default)
+        else:
+            check(p.type == "STRING" and p.default == default, what + ": a StringProperty")
+
+
 def install():
     t0 = time.perf_counter()
     bpy.ops.preferences.addon_install(filepath=ZIP, overwrite=True)
@@ -243,6 +289,7 @@ def install():
             if op is not None:
                 check(set(op.fit_names) | {"target"} == {o["name"] for o in s["options"]},
                       "fit: the operator has the stage's options")
+                check_properties(op, s, set(op.fit_names))
                 check("UNDO" in op.bl_options, "fit supports undo")
             continue
         op = getattr(bpy.types, "FAIRMESH_OT_stage_" + s["name"], None)
@@ -251,6 +298,7 @@ def install():
         if op is not None:
             check(set(op.stage_option_names) == {o["name"] for o in s["options"]},
                   "%s: the operator has the stage's options" % s["name"])
+            check_properties(op, s)
             check("UNDO" in op.bl_options, "%s supports undo" % s["name"])
     names = {s["name"] for s in stages}
     extra = (("simplify" in names and "improve" in names) + ("fit" in names) - ("fit" in names)
@@ -260,6 +308,11 @@ def install():
           "one operator per stage (fit typed), plus Simplify + Improve and Run Pipeline")
     if typed and "simplify" in names and "improve" in names:
         check(hasattr(bpy.types, "FAIRMESH_OT_simplify_improve"), "Simplify + Improve operator")
+        op = getattr(bpy.types, "FAIRMESH_OT_simplify_improve", None)
+        if op is not None:
+            by_name = {s["name"]: s for s in stages}
+            check_properties(op, by_name["simplify"], set(op.simplify_names))
+            check_properties(op, by_name["improve"], set(op.improve_names) - {"lock_border"})
     print("library", fmlib.library_path(), "fairmesh", fmlib.version(), "stages",
           fmlib.capabilities())
     check(fmlib.library_path().startswith(installed), "the bundled library is used")
