@@ -3,8 +3,7 @@
 // which come from the stage's option table): one --name-with-dashes per option, its help the
 // spec's help plus the default and the range or choices; booleans as --name when off by
 // default and --no-name when on. Only what the user passes reaches the stage (the registry
-// fills in the rest), so a subcommand's defaults are the stage's (one exception, kept on purpose:
-// `fairmesh subdivide` sets triangulate from the output format). Hand-written aliases (e.g.
+// fills in the rest), so a subcommand's defaults are the stage's. Hand-written aliases (e.g.
 // denoise --free-corners) set an option too; one option given two different values by two flags
 // is a usage error.
 
@@ -84,8 +83,6 @@ const std::vector<OptionSpec>& stage_specs(const std::string& stage);
 /// "--name-with-dashes" of an option name.
 std::string flag_name(const std::string& option);
 
-/// An option value as `fairmesh stages` and the flags' help print it: 0.7, 1e-06, auto, true.
-std::string option_value_text(const OptionValue& value);
 /// The range of a number or integer option, e.g. ">= 0, <= 1" or "> 0" ("" when unbounded).
 std::string option_range_text(const OptionSpec& spec);
 
