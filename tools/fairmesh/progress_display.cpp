@@ -73,8 +73,12 @@ void ProgressDisplay::update(std::string_view phase, double fraction) {
     // 10% of the whole run; sub-phases within a stage print no lines of their own
     std::string prefix(phase);
     if (auto p = prefix.rfind(": "); p != std::string::npos) prefix = prefix.substr(0, p);
+    // and, as a heartbeat, at a change of sub-phase 2 s or more after the last line
     const int decile = static_cast<int>(fraction * 10);
-    if (seen_phases_.insert(prefix).second || decile > last_decile_) {
+    const bool heartbeat = phase != last_phase_ && now - last_line_ >= std::chrono::seconds(2);
+    last_phase_ = std::string(phase);
+    if (seen_phases_.insert(prefix).second || decile > last_decile_ || heartbeat) {
+      last_line_ = now;
       std::fprintf(stderr, "fairmesh: %3d%% %s (%s)\n", static_cast<int>(fraction * 100 + 0.5),
                    std::string(phase).c_str(), clock_text(elapsed).c_str());
       last_decile_ = std::max(last_decile_, decile);

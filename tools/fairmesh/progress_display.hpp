@@ -33,9 +33,10 @@ class ProgressDisplay {
   bool quiet_;
   bool tty_;
   std::mutex mutex_;
-  std::chrono::steady_clock::time_point start_, last_draw_;
+  std::chrono::steady_clock::time_point start_, last_draw_, last_line_;
   std::set<std::string> seen_phases_;  // (mesh, stage) prefixes already logged
   int last_decile_ = -1;
+  std::string last_phase_;  // the phase of the last update (plain lines' heartbeat)
   bool drawn_ = false;
   CancelToken cancel_;
 };

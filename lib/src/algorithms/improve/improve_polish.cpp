@@ -281,11 +281,20 @@ bool Polish::polish_vertex(int v) {
 void Polish::sweeps() {
   const ImproveOptions& options = s.options;
   for (int sweep = 0; sweep < options.polish_sweeps; ++sweep) {
-    s.progress.report("improve: polish", static_cast<double>(sweep) / options.polish_sweeps);
+    // one phase per sweep, its fraction through the vertices: a long polish
+    // shows progress
+    const std::string phase = "improve: polish sweep " + std::to_string(sweep + 1) + "/" +
+                              std::to_string(options.polish_sweeps);
+    s.progress.report(phase, 0.0);
     s.progress.check();
     std::size_t moves = 0;
-    for (int v = 0; v < s.n; ++v)
+    for (int v = 0; v < s.n; ++v) {
       if (polish_vertex(v)) ++moves;
+      if ((v & 4095) == 4095) {
+        s.progress.report(phase, static_cast<double>(v) / s.n);
+        s.progress.check();
+      }
+    }
     if (moves == 0) break;
   }
   s.report.polished_vertices = polished.size();

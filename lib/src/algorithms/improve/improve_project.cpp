@@ -70,6 +70,7 @@ Positions ImproveState::solve() {
 Positions ImproveState::solve_and_project() {
   Positions Y = solve();
   if (options.projection == Projection::none) return Y;
+  progress.report("improve: projection", 0.0);
   project(Y);
   if (options.projection == Projection::project_and_resolve) {
     const std::vector<int>& constrained = op.constrained;

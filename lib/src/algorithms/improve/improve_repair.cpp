@@ -43,6 +43,7 @@ void ImproveState::start_error_control() {
   control = surface && options.projection != Projection::none &&
             (reference ? options.max_error_growth > 0 : options.max_deviation > 0);
   if (!control) return;
+  progress.report("improve: error control", 0.0);
   if (reference) {
     report.input_error = measure(V, 0, nullptr);
     // a floor for inputs that lie exactly on the reference
@@ -73,8 +74,10 @@ void ImproveState::repair() {
     for (int i = 0; i < n; ++i)
       stiff[static_cast<std::size_t>(i)] =
           stiff[static_cast<std::size_t>(i)] || mark[static_cast<std::size_t>(i)];
-    progress.report("improve: repair",
-                    static_cast<double>(round + 1) / (options.repair_rounds + 1));
+    // one phase per round (each re-solves and projects again)
+    progress.report("improve: repair round " + std::to_string(round + 1) + "/" +
+                        std::to_string(options.repair_rounds),
+                    0.0);
     X = solve_and_project();
     bad = checks.bad_faces(X);
     progress.check();
