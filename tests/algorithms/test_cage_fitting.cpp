@@ -8,10 +8,10 @@
 #include <utility>
 
 #include "fairmesh/algorithms/cage_fitting.hpp"
-#include "fairmesh/geometry/closest_point.hpp"
-#include "fairmesh/core/error.hpp"
-#include "fairmesh/geometry/metrics.hpp"
 #include "fairmesh/algorithms/simplify.hpp"
+#include "fairmesh/core/error.hpp"
+#include "fairmesh/geometry/closest_point.hpp"
+#include "fairmesh/geometry/metrics.hpp"
 #include "mesh_fixtures.hpp"
 
 using namespace fairmesh;
@@ -303,8 +303,8 @@ TEST_CASE(
     dense.V.row(i) = r * n.transpose();
   }
   const double diag = (dense.V.colwise().maxCoeff() - dense.V.colwise().minCoeff()).norm();
-  const SimplifyResult s =
-      simplify(dense.V, dense.F, {.target = SimplifyTarget::faces, .faces = 300});
+  const SimplifyResult s = simplify(
+      dense.V, dense.F, {.target = SimplifyTarget::faces, .faces = 300, .max_distance = 0.0});
   REQUIRE(s.F.rows() == 300);
   Cage cage;
   cage.name = "lumpy 300";

@@ -4,11 +4,11 @@
 #include <limits>
 #include <string>
 
-#include "fairmesh/geometry/closest_point.hpp"
-#include "fairmesh/core/error.hpp"
 #include "fairmesh/algorithms/improve.hpp"
-#include "fairmesh/geometry/metrics.hpp"
 #include "fairmesh/algorithms/simplify.hpp"
+#include "fairmesh/core/error.hpp"
+#include "fairmesh/geometry/closest_point.hpp"
+#include "fairmesh/geometry/metrics.hpp"
 #include "fixtures.hpp"
 
 using namespace fairmesh;
@@ -230,7 +230,7 @@ TEST_CASE("improve: no flipped faces even when the unconstrained solve folds") {
   // non-uniform simplified mesh: the raw solve folds some faces, the repair
   // rounds must remove every fold.
   const VF dense = bumpy_sphere(4);
-  const SimplifyResult s = simplify(dense.V, dense.F, {.ratio = 0.04});
+  const SimplifyResult s = simplify(dense.V, dense.F, {.ratio = 0.04, .max_distance = 0.0});
   ImproveOptions o{.shape = ShapeTargets::zero,
                    .fidelity = 1e-3,
                    .curve_fidelity = 1e-3,
@@ -396,6 +396,7 @@ struct CadRun {
 CadRun cad_run(const VF& dense, double ratio, double flip_angle, double flip_error_growth,
                bool crease_refine = false, bool polish = true) {
   SimplifyOptions so{.ratio = ratio, .min_angle = 15, .max_valence = 8, .flip_angle = flip_angle};
+  so.max_distance = 0.0;  // at the face target
   so.flip_error_growth = flip_error_growth;
   so.crease_refine = crease_refine;
   so.crease_angle = 40;  // the beveled box's chamfers meet the sides at 45 degrees

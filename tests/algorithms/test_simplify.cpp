@@ -5,6 +5,7 @@
 #include <map>
 #include <set>
 
+#include "algorithms/simplify/simplify_steps.hpp"
 #include "fairmesh/algorithms/simplify.hpp"
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/geometry/metrics.hpp"
@@ -113,7 +114,8 @@ TEST_CASE("simplify: a mesh far from the origin simplifies as well as at the ori
 
 TEST_CASE("simplify: face-count and error targets") {
   const VF s = matrices(test::icosphere(4));
-  const SimplifyResult r = simplify(s.V, s.F, {.target = SimplifyTarget::faces, .faces = 300});
+  const SimplifyResult r =
+      simplify(s.V, s.F, {.target = SimplifyTarget::faces, .faces = 300, .max_distance = 0.0});
   CHECK(r.report.output_faces <= 300);
   CHECK(r.report.output_faces >= 298);
 
@@ -690,30 +692,37 @@ TEST_CASE("simplify: remeshing keeps creases, crease corners and the crease seam
   }
 }
 
-TEST_CASE("simplify: an error target that the measured distance exceeds says so") {
+TEST_CASE("simplify: an error target is held as measured, the warning stays a safety net") {
   auto warned = [](const SimplifyReport& r) {
     for (const auto& w : r.warnings)
       if (w.find("error bound not held") != std::string::npos) return true;
     return false;
   };
   // the bundled CAD joint (221 vertices, long slivers): per-collapse bounds on the removed
-  // vertices let the surface between them move by several times the bound
+  // vertices let the surface between them move by several times the bound (11.7 % for 1 %);
+  // the search over the face count keeps more faces until the measured distance holds
   const Scene joint = read_scene(std::string(FAIRMESH_SAMPLES_DIR) + "/data/meshes/joint.off");
   const TriMesh jm = weld(joint.meshes[0]).mesh;
   const SimplifyResult rj =
       simplify(positions(jm), triangles(jm), {.target = SimplifyTarget::error, .max_error = 0.01});
-  CHECK(rj.report.hausdorff_relative > 0.01);
-  CHECK(warned(rj.report));
+  MESSAGE("joint: " << rj.report.output_faces << " of " << rj.report.input_faces << " faces, H "
+                    << rj.report.hausdorff_relative << ", attempts " << rj.report.attempts);
+  CHECK(rj.report.hausdorff_relative <= 0.01);
+  CHECK(rj.report.distance_limited);
+  CHECK(rj.report.folds == 0);
+  CHECK(rj.report.output_faces < rj.report.input_faces);
+  CHECK_FALSE(warned(rj.report));
   // the warning comes exactly when the measured distance is over the bound
   for (double e : {0.002, 0.01, 0.05}) {
     CAPTURE(e);
     const VF s = matrices(test::icosphere(4));
     const SimplifyResult r = simplify(s.V, s.F, {.target = SimplifyTarget::error, .max_error = e});
+    CHECK(r.report.hausdorff_relative <= e);
     CHECK(warned(r.report) == (r.report.hausdorff_relative > e));
   }
-  // not measured: nothing to say
-  const SimplifyResult rn =
-      simplify(positions(jm), triangles(jm),
-               {.target = SimplifyTarget::error, .max_error = 0.01, .measure_error = false});
-  CHECK_FALSE(warned(rn.report));
+  // the check itself, on a report over the bound
+  SimplifyReport over;
+  over.hausdorff_relative = 0.02;
+  detail::check_target(over, {.target = SimplifyTarget::error, .max_error = 0.01}, 0);
+  CHECK(warned(over));
 }

@@ -9,11 +9,11 @@
 #include <set>
 #include <tuple>
 
-#include "fairmesh/core/error.hpp"
 #include "fairmesh/algorithms/improve.hpp"
+#include "fairmesh/algorithms/simplify.hpp"
+#include "fairmesh/core/error.hpp"
 #include "fairmesh/geometry/metrics.hpp"
 #include "fairmesh/pipeline/pipeline.hpp"
-#include "fairmesh/algorithms/simplify.hpp"
 #include "fairmesh/scene/weld.hpp"
 #include "scene_fixtures.hpp"
 #include "uv_torus_fixture.hpp"
@@ -72,7 +72,8 @@ TEST_CASE("simplify(Mesh): two primitives with UV seams reach the target without
   const Mesh input = seamed_torus();
   REQUIRE(faces(input) == 2 * kN * kM);
   Mesh mesh = input;
-  const SimplifyReport r = simplify(mesh, {.ratio = 0.2});
+  // no distance cap: the seams are tested at the face target (the cap stops at 528 faces)
+  const SimplifyReport r = simplify(mesh, {.ratio = 0.2, .max_distance = 0.0});
   MESSAGE("faces " << r.input_faces << " -> " << r.output_faces << ", Hausdorff "
                    << r.hausdorff_relative << ", seam edges " << r.seam_edges);
   CHECK(r.input_faces == 2 * kN * kM);
@@ -237,7 +238,8 @@ TEST_CASE("pipeline: simplify then improve on every mesh, improve referenced to 
   const Scene original = scene;
 
   PipelineSpec spec;
-  spec.steps.push_back(parse_step("simplify:ratio=0.2,min_angle=15,max_valence=8", registry));
+  spec.steps.push_back(
+      parse_step("simplify:ratio=0.2,min_angle=15,max_valence=8,max_distance=0", registry));
   spec.steps.push_back(parse_step("improve", registry));
   Scene two_threads = scene;
   const PipelineReport report = run_pipeline(scene, spec, registry, {.threads = 1});
@@ -269,7 +271,7 @@ TEST_CASE("pipeline: simplify then improve on every mesh, improve referenced to 
 
     // the stage's simplification is the library's; improve kept its connectivity
     Mesh direct = original.meshes[m];
-    simplify(direct, {.ratio = 0.2, .min_angle = 15, .max_valence = 8});
+    simplify(direct, {.ratio = 0.2, .max_distance = 0.0, .min_angle = 15, .max_valence = 8});
     const TriMesh s = welded_trimesh(direct);
     const TriMesh dense = welded_trimesh(original.meshes[m]), out = welded_trimesh(scene.meshes[m]);
     REQUIRE(same_connectivity(s, out));
@@ -389,6 +391,7 @@ TEST_CASE(
   const Mesh input = flat_shaded_sphere(3);  // 1280 triangles, 3840 vertices
   SimplifyOptions o;
   o.ratio = 0.25;
+  o.max_distance = 0.0;  // at the face target (the distance cap stops at about 430 faces)
 
   SUBCASE("keep: normal seams lock every vertex, nothing collapses") {
     Mesh m = input;

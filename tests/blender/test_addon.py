@@ -443,7 +443,7 @@ def test_simplify_improve(fmlib):
     reset_scene()
     obj = noisy_sphere()
     add_materials(obj)
-    run_op(bpy.ops.fairmesh.stage_simplify, ratio=0.25)
+    run_op(bpy.ops.fairmesh.stage_simplify, ratio=0.25, max_distance=0.0)
     angle_simplified = min_angle_mean(obj)
     nf_simplified = len(obj.data.polygons)
 
@@ -455,7 +455,8 @@ def test_simplify_improve(fmlib):
     span0 = uv_span(obj)
     undo_point("simplify_improve")
     t0 = time.perf_counter()
-    run_op(bpy.ops.fairmesh.simplify_improve, ratio=0.25)
+    # at the face target: the noise is beyond the default distance cap
+    run_op(bpy.ops.fairmesh.simplify_improve, ratio=0.25, max_distance=0.0)
     from fairmesh_blender import operators
     report = operators.LAST_RESULT["report"]
     check(report["stage"] == "simplify+improve" and report["metrics"]["output_faces"] == 1280 and
@@ -504,7 +505,7 @@ def test_simplify_improve(fmlib):
     # the quality setting: the remeshing runs, rounder triangles, same face count
     reset_scene()
     obj = noisy_sphere()
-    run_op(bpy.ops.fairmesh.simplify_improve, ratio=0.25, quality=True)
+    run_op(bpy.ops.fairmesh.simplify_improve, ratio=0.25, quality=True, max_distance=0.0)
     report = operators.LAST_RESULT["report"]
     angle_quality = min_angle_mean(obj)
     print("  simplify+improve, quality: mean smallest angle %.2f (default %.2f), %d remesh moves"

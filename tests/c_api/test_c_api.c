@@ -1526,8 +1526,10 @@ static void test_typed_defaults(void) {
   check_default_number("simplify", "remesh_iterations", s.remesh_iterations);
   check_default_number("simplify", "remesh_error_growth", s.remesh_error_growth);
   check_default_number("simplify", "measure_error", s.measure_error);
+  check_default_number("simplify", "max_distance", s.max_distance);
   CHECK(g_defaults_checked - before == option_count("simplify"));
   CHECK(s.normals == FM_NORMALS_AUTO && s.normal_angle == 30); /* docs say so */
+  CHECK(s.max_distance == 0.01);                               /* like gltfpack's */
 
   fm_improve_options_default(&im);
   CHECK(im.size == sizeof im);

@@ -196,6 +196,8 @@ TEST_CASE("c api: typed option defaults are the C++ defaults") {
   CHECK(s.crease_refine == (sc.crease_refine ? 1 : 0));
   CHECK(s.crease_angle == sc.crease_angle);
   CHECK(s.crease_aspect == sc.crease_aspect);
+  CHECK(s.max_distance == sc.max_distance);
+  CHECK(s.max_distance == 0.01);
 
   fm_improve_options i;
   fm_improve_options_default(&i);
@@ -305,7 +307,7 @@ TEST_CASE("c api: typed option defaults are the option tables' defaults") {
   fm_simplify_options s;
   fm_simplify_options_default(&s);
   const auto& st = detail::simplify_option_table();
-  CHECK(st.specs().size() == 19);
+  CHECK(st.specs().size() == 20);
   FM_NUMBER(st, s, ratio);
   FM_INTEGER(st, s, faces);
   FM_NUMBER(st, s, max_error);
@@ -325,6 +327,7 @@ TEST_CASE("c api: typed option defaults are the option tables' defaults") {
   FM_INTEGER(st, s, remesh_iterations);
   FM_NUMBER(st, s, remesh_error_growth);
   FM_BOOL(st, s, measure_error);
+  FM_NUMBER(st, s, max_distance);
 
   fm_improve_options i;
   fm_improve_options_default(&i);

@@ -14,9 +14,10 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_run.hpp"
-#include "fairmesh/io/io.hpp"
 #include "fairmesh/geometry/metrics.hpp"
+#include "fairmesh/io/io.hpp"
 #include "fairmesh/scene/weld.hpp"
+#include "fixtures.hpp"
 #include "scene_fixtures.hpp"
 #include "uv_torus_fixture.hpp"
 
@@ -141,17 +142,18 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
   const fs::path suzanne =
       fs::path(FAIRMESH_SAMPLES_DIR) / "data" / "gltf" / "suzanne_blender341.glb";
   const Scene input = read_scene(suzanne);
+  // at the face targets (no distance cap: the cap stops Suzanne at about 860 of 968 faces)
   const std::size_t n = faces(input.meshes[0]);
 
   Run r =
-      run_cli("-q simplify " + q(suzanne) + " " + q(dir / "s.glb") + " --faces " +
+      run_cli("-q simplify " + q(suzanne) + " " + q(dir / "s.glb") + " --max-distance 0 --faces " +
               std::to_string(n / 2) + " --flip-angle 1 --improve --report " + q(dir / "s.json"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const auto s_report = nlohmann::json::parse(fixtures::read_text(dir / "s.json"));
   CHECK(metric(s_report, 0, 0, "flips") >= 0);  // the flat-region pass ran and reported
   // improve's polish ran; --no-polish is the global solve alone
   CHECK(metric(s_report, 0, 1, "polished_vertices") > 0);
-  r = run_cli("-q simplify " + q(suzanne) + " " + q(dir / "np.glb") + " --faces " +
+  r = run_cli("-q simplify " + q(suzanne) + " " + q(dir / "np.glb") + " --max-distance 0 --faces " +
               std::to_string(n / 2) + " --flip-angle 1 --improve --no-polish --report " +
               q(dir / "np.json"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
@@ -166,7 +168,8 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
 
   // the crease refinement on a textured asset with UV and normal seams
   r = run_cli(
-      "-q simplify " + q(suzanne) + " " + q(dir / "c.glb") + " --faces " + std::to_string(n / 4) +
+      "-q simplify " + q(suzanne) + " " + q(dir / "c.glb") + " --max-distance 0 --faces " +
+      std::to_string(n / 4) +
       " --min-angle 15 --max-valence 8 --flip-angle 30 --flip-error-growth 1 --crease-refine "
       "--crease-angle 40 --improve --report " +
       q(dir / "c.json"));
@@ -183,12 +186,12 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
 
   // the remeshing on the same asset: the seams' attributes survive, the face
   // count is the target's, the distance stays near the decimation's
-  r = run_cli("-q simplify " + q(suzanne) + " " + q(dir / "m.glb") + " --faces " +
+  r = run_cli("-q simplify " + q(suzanne) + " " + q(dir / "m.glb") + " --max-distance 0 --faces " +
               std::to_string(n / 4) + " --min-angle 15 --max-valence 8 --remesh 5 --report " +
               q(dir / "m.json"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const auto m_report = nlohmann::json::parse(fixtures::read_text(dir / "m.json"));
-  r = run_cli("-q simplify " + q(suzanne) + " " + q(dir / "m0.glb") + " --faces " +
+  r = run_cli("-q simplify " + q(suzanne) + " " + q(dir / "m0.glb") + " --max-distance 0 --faces " +
               std::to_string(n / 4) + " --min-angle 15 --max-valence 8 --report " +
               q(dir / "m0.json"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
@@ -202,7 +205,7 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
   CHECK(metric(m_report, 0, 0, "hausdorff_relative") <=
         1.1 * metric(m0_report, 0, 0, "hausdorff_relative"));
   // --no-measure: the same mesh, no distance in the report
-  r = run_cli("-q simplify " + q(suzanne) + " " + q(dir / "nm.glb") + " --faces " +
+  r = run_cli("-q simplify " + q(suzanne) + " " + q(dir / "nm.glb") + " --max-distance 0 --faces " +
               std::to_string(n / 4) + " --min-angle 15 --max-valence 8 --no-measure --report " +
               q(dir / "nm.json"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
@@ -215,7 +218,7 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
     CHECK(m_out.meshes[0].primitives[0].find(name) != nullptr);
 
   // --quality is the explicit setting, byte for byte, and explicit options win
-  const std::string lod = " --faces " + std::to_string(n / 4);
+  const std::string lod = " --max-distance 0 --faces " + std::to_string(n / 4);
   const std::string explicit_quality =
       lod +
       " --min-angle 15 --max-valence 8 --flip-angle 30 --flip-error-growth 1 "
@@ -270,6 +273,44 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
   CHECK(r.code == 2);
   CHECK(r.err.find("two.glb") != std::string::npos);
   CHECK(!fs::exists(dir / "bad.glb"));
+}
+
+TEST_CASE("cli: simplify --ratio stops at the distance cap and names the mesh") {
+  const fs::path dir = fixtures::temp_dir("cli_simplify_cap");
+  // a 16-segment cylinder prop (64 triangles): 10 % of it is a needle
+  TriMesh cyl = test::capped_cylinder(1.0, 2.0, 16, 1, 1);
+  fixtures::VF vf;
+  test::to_matrices(cyl, vf.V, vf.F);
+  Scene scene;
+  scene.meshes.push_back(fixtures::mesh(vf, "prop_cylinder_16seg"));
+  write_scene(scene, dir / "prop.glb");
+  Run r = run_cli("simplify " + q(dir / "prop.glb") + " " + q(dir / "out.glb") +
+                  " --ratio 0.1 --report " + q(dir / "r.json"));
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  CHECK(r.err.find("warning: simplify: mesh 'prop_cylinder_16seg': stopped at ") !=
+        std::string::npos);
+  CHECK(r.err.find("instead of 6: the distance cap of 1 % of the diagonal") != std::string::npos);
+  const auto report = nlohmann::json::parse(fixtures::read_text(dir / "r.json"));
+  CHECK(metric(report, 0, 0, "target_reached") == 0);
+  CHECK(metric(report, 0, 0, "distance_limited") == 1);
+  CHECK(metric(report, 0, 0, "folds") == 0);
+  CHECK(metric(report, 0, 0, "hausdorff_relative") <= 0.01);
+  const auto& warnings = report.at("meshes").at(0).at("stages").at(0).at("warnings");
+  REQUIRE(warnings.size() == 1);
+  CHECK(warnings[0].get<std::string>().find("mesh 'prop_cylinder_16seg': stopped at") !=
+        std::string::npos);
+  // the output is what the report says, and within the cap as compare measures it
+  const Scene out = read_scene(dir / "out.glb");
+  CHECK(faces(out.meshes[0]) == static_cast<std::size_t>(metric(report, 0, 0, "output_faces")));
+  const TriMesh simplified = weld(out.meshes[0]).mesh;
+  CHECK(hausdorff(cyl, simplified) <= 0.0125 * bounding_box_diagonal(cyl));
+  // --max-distance 0: no cap, the target is reached
+  r = run_cli("-q simplify " + q(dir / "prop.glb") + " " + q(dir / "nocap.glb") +
+              " --ratio 0.1 --max-distance 0 --report " + q(dir / "n.json"));
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  const auto nocap = nlohmann::json::parse(fixtures::read_text(dir / "n.json"));
+  CHECK(metric(nocap, 0, 0, "target_reached") == 1);
+  CHECK(metric(nocap, 0, 0, "output_faces") <= 8);
 }
 
 #endif  // FAIRMESH_CLI

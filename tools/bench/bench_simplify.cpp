@@ -189,7 +189,8 @@ int main(int argc, char** argv) {
     std::vector<double> t_plain, t_measured;
     double hausdorff = -1;
     for (int r = 0; r < runs; ++r) {
-      SimplifyOptions o{.ratio = ratio};
+      // no distance cap: the cap measures anyway and may redo the decimation
+      SimplifyOptions o{.ratio = ratio, .max_distance = 0.0};
       o.measure_error = false;
       auto t0 = Clock::now();
       const SimplifyResult plain = simplify(in.V, in.F, o);

@@ -776,6 +776,9 @@ typedef struct fm_simplify_options {
                                     its faces stay within, > 0 [1] */
   int32_t measure_error;       /**< measure the two-sided Hausdorff distance to the input for the
                                     report (off: -1 there) [1] */
+  double max_distance;         /**< ratio and faces targets stop at this measured distance to the
+                                    input, relative to the mesh's bounding-box diagonal: more
+                                    faces are kept (0 = no cap) [0.01] */
 } fm_simplify_options;
 FM_API fm_status fm_simplify_options_init(fm_simplify_options* options, size_t struct_size);
 static inline void fm_simplify_options_default(fm_simplify_options* options) {

@@ -123,6 +123,7 @@ const TypedStage& simplify_table() {
           FM_FIELD(T, remesh_iterations, int32),
           FM_FIELD(T, remesh_error_growth, number),
           FM_FIELD(T, measure_error, boolean),
+          FM_FIELD(T, max_distance, number),
       }};
   return t;
 }

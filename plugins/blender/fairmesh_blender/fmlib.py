@@ -263,6 +263,7 @@ class SimplifyOptions(_Versioned):
         ("remesh_iterations", _i32),
         ("remesh_error_growth", _dbl),
         ("measure_error", _i32),
+        ("max_distance", _dbl),
     ]
     CHOICES = {"normals": ["auto", "keep", "recompute"]}
     BOOLEANS = ("lock_border", "preserve_seams", "crease_refine", "measure_error")

@@ -361,7 +361,8 @@ class _SimplifyImproveOperator(_Operator):
 
 
 def make_simplify_improve_operator(stages):
-    simplify_names = ("ratio", "faces", "lock_border", "preserve_seams", "max_normal_deviation")
+    simplify_names = ("ratio", "faces", "max_distance", "lock_border", "preserve_seams",
+                      "max_normal_deviation")
     improve_names = ("fidelity", "density", "feature_angle", "projection", "max_error_growth",
                      "repair_rounds", "polish")
     annotations = {n: _property(_option(stages, "simplify", n)) for n in simplify_names}

@@ -48,6 +48,18 @@ struct SimplifyOptions {
   /// two-sided Hausdorff distance is measured on surface samples and can be
   /// slightly larger.
   double max_error = 0.01;
+  /// Distance cap of the ratio and faces targets, relative to the mesh's own
+  /// bounding-box diagonal (0 = no cap; gltfpack's default is 0.01 too). The
+  /// face count is then a target that stops at the cap: when the finished
+  /// result (decimation and every post-pass) is measured further than this from
+  /// the input (two-sided Hausdorff on vertices, edge midpoints, centroids and
+  /// random samples) or turns faces over (SimplifyReport::folds), it is redone
+  /// with more faces, searching the face count between the target and the
+  /// input's for the smallest one within the cap (a few attempts). The error
+  /// target holds max_error the same way (fewer collapses until the measured
+  /// distance is within it and nothing is folded) and ignores this cap. Both
+  /// measure whatever measure_error says.
+  double max_distance = 0.01;
   /// Lock mesh boundaries and the boundaries between primitives (no vertex on
   /// them is removed). Off: they are simplified like seams (collapses only along
   /// the boundary curve, with boundary-preserving quadrics).
@@ -162,7 +174,9 @@ struct SimplifyOptions {
   /// approximates them best).
   double remesh_error_growth = 1.0;
   /// Measure the two-sided Hausdorff distance of the result to the input
-  /// (surface sampling; costs about as much as the decimation).
+  /// (surface sampling; costs about as much as the decimation). The distance
+  /// cap (max_distance > 0 with the ratio or faces target) and the error
+  /// target measure anyway.
   bool measure_error = true;
 };
 
@@ -170,9 +184,20 @@ struct SimplifyReport {
   std::size_t input_vertices = 0, input_faces = 0;    ///< welded counts before
   std::size_t output_vertices = 0, output_faces = 0;  ///< welded counts after
   std::size_t target_faces = 0;  ///< the face count aimed for (0 for the error target)
-  bool target_reached = true;    ///< false when locks or guards stopped the decimation early
-  std::size_t collapses = 0;     ///< halfedge collapses performed
-  std::size_t flips = 0;         ///< edge flips of the post-pass (flip_angle)
+  bool target_reached = true;    ///< false when locks, guards or the distance cap stopped it early
+  /// The distance cap (max_distance) or the error target's measured bound
+  /// (max_error) made the search keep more faces than the first decimation
+  /// reached.
+  bool distance_limited = false;
+  /// Faces of the result turned over against the input: the input's normal at
+  /// the closest point of most of the face's samples (centroid and the points
+  /// half way to its corners) and the normal of the input face it descends from
+  /// both point against it; -1 when not measured.
+  long long folds = -1;
+  /// Complete simplifications run (1 without a search; see max_distance).
+  std::size_t attempts = 1;
+  std::size_t collapses = 0;  ///< halfedge collapses performed
+  std::size_t flips = 0;      ///< edge flips of the post-pass (flip_angle)
   /// crease_refine: crease edges split, and collapses done afterwards to get back
   /// to the target (also counted in collapses), flat flips between the splits
   /// (not counted in flips).

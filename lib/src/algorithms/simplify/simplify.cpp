@@ -137,6 +137,11 @@ void validate(const SimplifyOptions& o) {
                               std::to_string(o.max_error));
       break;
   }
+  if (!(o.max_distance >= 0.0 && std::isfinite(o.max_distance)))
+    throw InvalidArgument(
+        "simplify: max_distance must be a relative distance >= 0 (0 = no cap), "
+        "got " +
+        std::to_string(o.max_distance));
   if (!(o.max_normal_deviation > 0.0 && o.max_normal_deviation <= 180.0))
     throw InvalidArgument("simplify: max_normal_deviation must be in (0, 180] degrees");
   if (!(o.min_angle >= 0.0 && o.min_angle < 60.0))
@@ -164,29 +169,43 @@ void validate(const SimplifyOptions& o) {
                           std::to_string(o.remesh_iterations));
 }
 
+namespace detail {
+
 // The steps and their state: simplify_steps.hpp.
+SimplifyResult simplify_attempt(const Positions& input_positions, const Triangles& F,
+                                const SimplifyOptions& options,
+                                const SimplifyConstraints& constraints, const Progress& progress,
+                                std::size_t face_floor, bool force_measure,
+                                const InputSurface* surface) {
+  SimplifyState s(input_positions, F, options, constraints, progress);
+  s.face_floor = face_floor;
+  s.force_measure = force_measure;
+  s.surface = surface;
+  prepare(s);
+  if (s.mesh_faces > 0) {
+    s.m.request_face_normals();
+    s.m.update_face_normals();
+    Decimation d(s);
+    decimate(s, d);
+    if (s.refine) refine_creases(s, d);
+    if (s.remesh) remesh(s);
+    s.m.release_face_normals();
+  }
+  s.result.report.collapses = s.collapses;
+  flip_pass(s);
+  rebuild_output(s);
+  measure_error(s);
+  return std::move(s.result);
+}
+
+}  // namespace detail
+
 SimplifyResult simplify(const Positions& input_positions, const Triangles& F,
                         const SimplifyOptions& options, const SimplifyConstraints& constraints,
                         const Progress& progress) {
   validate(options);
   detail::check_inputs(input_positions, F, constraints);
-  detail::SimplifyState s(input_positions, F, options, constraints, progress);
-  detail::prepare(s);
-  if (s.mesh_faces > 0) {
-    s.m.request_face_normals();
-    s.m.update_face_normals();
-    detail::Decimation d(s);
-    detail::decimate(s, d);
-    if (s.refine) detail::refine_creases(s, d);
-    if (s.remesh) detail::remesh(s);
-    s.m.release_face_normals();
-  }
-  s.result.report.collapses = s.collapses;
-  detail::flip_pass(s);
-  detail::rebuild_output(s);
-  detail::measure_error(s);
-  detail::check_target(s);
-  return std::move(s.result);
+  return detail::simplify_held(input_positions, F, options, constraints, progress);
 }
 
 }  // namespace fairmesh

@@ -248,10 +248,13 @@ void set_target(SimplifyState& s) {
         std::max<std::size_t>(1, static_cast<std::size_t>(std::llround(options.ratio * s.nf)));
   else if (options.target == SimplifyTarget::faces)
     target_faces = options.faces;
-  s.target_faces = target_faces;
   s.result.report.target_faces = target_faces;
+  // the search's face count replaces the ratio and faces targets and stops the
+  // error target's decimation too (decimate())
+  const std::size_t aim = s.face_floor > 0 ? s.face_floor : target_faces;
+  s.target_faces = options.target == SimplifyTarget::error ? target_faces : aim;
   const std::size_t extra = s.extra_faces.size();
-  s.goal = target_faces > extra ? target_faces - extra : 1;
+  s.goal = aim > extra ? aim - extra : 1;
 }
 
 const Triangles& input_faces(SimplifyState& s) {
@@ -362,12 +365,12 @@ void decimate(SimplifyState& s, Decimation& d) {
   const SimplifyOptions& options = s.options;
   const Progress& progress = s.progress;
   const std::size_t mesh_faces = s.mesh_faces, goal = s.goal;
-  ProgressObserver observer(progress, options.target == SimplifyTarget::error
+  ProgressObserver observer(progress, options.target == SimplifyTarget::error && s.face_floor == 0
                                           ? mesh_faces / 2
                                           : (mesh_faces > goal ? (mesh_faces - goal) / 2 : 0));
   d.decimater.set_observer(&observer);
   progress.report("simplify", 0.0);
-  if (options.target == SimplifyTarget::error)
+  if (options.target == SimplifyTarget::error && s.face_floor == 0)
     s.collapses = d.decimater.decimate(0);
   else if (goal < mesh_faces)
     s.collapses = d.decimater.decimate_to_faces(0, goal);
@@ -483,47 +486,109 @@ void rebuild_output(SimplifyState& s) {
   report.seconds = seconds_since(s.t0);
 }
 
-// The two-sided distance between the result and the input (measure_error),
-// measured where V is (centred).
+InputSurface::InputSurface(const Positions& V, const Triangles& F)
+    : mesh(make_trimesh(V, F)), tree(mesh) {}
+
+// The two-sided distance between the result and the input (measure_error, or
+// force_measure for the search), measured where V is (centred), and the folds.
 void measure_error(SimplifyState& s) {
   SimplifyResult& result = s.result;
   SimplifyReport& report = result.report;
-  if (!(s.options.measure_error && s.nf > 0 && result.F.rows() > 0)) return;
+  if (!((s.options.measure_error || s.force_measure) && s.nf > 0 && result.F.rows() > 0)) return;
   s.progress.report("simplify: measuring", 0.0);
+  std::optional<InputSurface> own;
+  if (!s.surface) own.emplace(s.V, input_faces(s));
+  const InputSurface& in = s.surface ? *s.surface : *own;
   const Positions local = result.V.rowwise() - s.center;  // measured where V is
-  const TriMesh a = make_trimesh(s.V, input_faces(s)), b = make_trimesh(local, result.F);
-  if (a.n_faces() > 0 && b.n_faces() > 0) {
+  const TriMesh b = make_trimesh(local, result.F);
+  if (in.mesh.n_faces() > 0 && b.n_faces() > 0) {
     // vertices, edge midpoints and centroids on both sides besides the random
     // samples: the largest distances of coarse triangles sit at those points
-    const SurfaceDistance d =
-        surface_distance(a, b, {.edge_midpoints = true, .face_centroids = true});
+    const ClosestPointTree tree_b(b);
+    const SurfaceDistance d = surface_distance(in.mesh, in.tree, b, tree_b,
+                                               {.edge_midpoints = true, .face_centroids = true});
     report.hausdorff = d.hausdorff;
     report.rms = d.rms;
     report.hausdorff_relative = report.diagonal > 0 ? d.hausdorff / report.diagonal : 0.0;
     report.rms_relative = report.diagonal > 0 ? d.rms / report.diagonal : 0.0;
+    report.folds =
+        static_cast<long long>(count_folds(in, s.V, s.F, local, result.F, result.face_origin));
   }
 }
 
+namespace {
+
+Eigen::Vector3d unit_normal(const Positions& V, int a, int b, int c) {
+  const Eigen::Vector3d p = V.row(a).transpose(), q = V.row(b).transpose(),
+                        r = V.row(c).transpose();
+  const Eigen::Vector3d n = (q - p).cross(r - p);
+  const double l = n.norm();
+  return l > 0 ? Eigen::Vector3d(n / l) : Eigen::Vector3d::Zero();
+}
+
+}  // namespace
+
+// A face is folded when it points against the input twice: at most of its
+// four samples (centroid, half way from it to each corner) against the normal
+// of the closest input face, and against the input face it descends from. The
+// second test keeps double-sided input (coincident faces of both orientations,
+// where the closest face is either) and thin sheets from counting.
+std::size_t count_folds(const InputSurface& in, const Positions& input_V, const Triangles& input_F,
+                        const Positions& V, const Triangles& F,
+                        const std::vector<int>& face_origin) {
+  const Eigen::Index nf = F.rows();
+  Positions S(4 * nf, 3);
+  std::vector<Eigen::Vector3d> normal(static_cast<std::size_t>(nf));
+  for (Eigen::Index f = 0; f < nf; ++f) {
+    normal[static_cast<std::size_t>(f)] = unit_normal(V, F(f, 0), F(f, 1), F(f, 2));
+    const Eigen::RowVector3d c = (V.row(F(f, 0)) + V.row(F(f, 1)) + V.row(F(f, 2))) / 3.0;
+    S.row(4 * f) = c;
+    for (int k = 0; k < 3; ++k) S.row(4 * f + 1 + k) = 0.5 * (c + V.row(F(f, k)));
+  }
+  const auto near = in.tree.closest_batch(S);
+  std::size_t folds = 0;
+  for (Eigen::Index f = 0; f < nf; ++f) {
+    const Eigen::Vector3d& n = normal[static_cast<std::size_t>(f)];
+    if (n.isZero()) continue;  // degenerate: no orientation to lose
+    int against = 0;
+    for (int k = 0; k < 4; ++k) {
+      const ClosestPoint& c = near[static_cast<std::size_t>(4 * f + k)];
+      if (!c.found()) continue;
+      const auto fn = in.mesh.calc_face_normal(TriMesh::FaceHandle(c.face));
+      if (n.dot(Eigen::Vector3d(fn[0], fn[1], fn[2])) < 0) ++against;
+    }
+    if (against < 3) continue;
+    const auto o = static_cast<Eigen::Index>(face_origin[static_cast<std::size_t>(f)]);
+    if (n.dot(unit_normal(input_V, input_F(o, 0), input_F(o, 1), input_F(o, 2))) < 0) ++folds;
+  }
+  return folds;
+}
+
 void check_target(SimplifyState& s) {
-  SimplifyReport& report = s.result.report;
-  // The error target bounds each collapse by the removed vertices' distances; the two-sided
-  // distance of the result, measured on surface samples, can be larger: say so.
-  if (s.options.target == SimplifyTarget::error && s.options.measure_error &&
-      report.hausdorff_relative > s.options.max_error) {
+  check_target(s.result.report, s.options, s.target_faces);
+}
+
+// The warnings of the finished result: the error target's bound not held as
+// measured (a safety net: the search holds it), the face target not reached
+// for another reason than the distance cap (whose search says so itself).
+void check_target(SimplifyReport& report, const SimplifyOptions& options,
+                  std::size_t target_faces) {
+  if (options.target == SimplifyTarget::error && report.hausdorff_relative > options.max_error) {
     char buf[160];
     std::snprintf(buf, sizeof buf,
                   "error bound not held: measured Hausdorff distance %.3g %% of the diagonal, "
                   "requested %.3g %%",
-                  100.0 * report.hausdorff_relative, 100.0 * s.options.max_error);
+                  100.0 * report.hausdorff_relative, 100.0 * options.max_error);
     report.warnings.push_back(buf);
   }
-  if (s.options.target != SimplifyTarget::error && report.output_faces > s.target_faces) {
+  if (options.target != SimplifyTarget::error && report.output_faces > target_faces) {
     report.target_reached = false;
-    report.warnings.push_back(
-        "target of " + std::to_string(s.target_faces) + " faces not reached (" +
-        std::to_string(report.output_faces) +
-        " faces left: locked borders, seams, the normal-deviation or quality guards, or "
-        "components too small to collapse (a tetrahedron) stopped the decimation)");
+    if (!report.distance_limited)
+      report.warnings.push_back(
+          "target of " + std::to_string(target_faces) + " faces not reached (" +
+          std::to_string(report.output_faces) +
+          " faces left: locked borders, seams, the normal-deviation or quality guards, or "
+          "components too small to collapse (a tetrahedron) stopped the decimation)");
   }
 }
 

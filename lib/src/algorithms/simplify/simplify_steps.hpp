@@ -15,10 +15,14 @@
 //   remesh           the remeshing over the input vertices (remesh_iterations)
 //   flip_pass        the final flat-edge flips (flip_angle)
 //   rebuild_output   the result's vertices, faces, wedges and origins, in input order
-//   measure_error    the two-sided distance between the result and the input
+//   measure_error    the two-sided distance between the result and the input, and
+//                    the folds (faces turned over against the input)
 //   check_target     the warning when the face target was not reached
 //
 // Each step reads and writes the SimplifyState; a test can run a prefix of them.
+// simplify_attempt() runs them all but check_target; simplify_held()
+// (simplify_cap.cpp) runs attempts until the measured distance holds
+// (SimplifyOptions::max_distance, the error target's max_error).
 
 #include <array>
 #include <chrono>
@@ -39,6 +43,14 @@
 
 namespace fairmesh::detail {
 
+/// The input surface as measure_error() compares results with it (centred like
+/// SimplifyState::V): built once and shared by the attempts of a search.
+struct InputSurface {
+  InputSurface(const Positions& V, const Triangles& F);
+  TriMesh mesh;
+  ClosestPointTree tree;
+};
+
 /// Everything the steps of simplify() share, in the order the steps fill it.
 struct SimplifyState {
   SimplifyState(const Positions& input_positions, const Triangles& faces,
@@ -55,6 +67,14 @@ struct SimplifyState {
   const Progress& progress;
   Eigen::Index nv = 0, nf = 0;
   bool has_wedges = false;  ///< constraints.corner_wedges given
+  /// Set before prepare() by the search (simplify_held): the face count to stop
+  /// at instead of the options' target (ratio, faces), or to stop the error
+  /// target's decimation at as well; 0 = the options' own target.
+  std::size_t face_floor = 0;
+  /// Measure even with measure_error off (the search needs the distance).
+  bool force_measure = false;
+  /// The input surface measure_error() uses (built there when null).
+  const InputSurface* surface = nullptr;
 
   // --- prepare(): centring
   /// Subtracted from the input: the bounding box's centre for a mesh further from the
@@ -142,6 +162,31 @@ void flip_pass(SimplifyState& s);
 void rebuild_output(SimplifyState& s);
 void measure_error(SimplifyState& s);
 void check_target(SimplifyState& s);
+/// check_target() of a finished report (target_faces: the options' own face target).
+void check_target(SimplifyReport& report, const SimplifyOptions& options, std::size_t target_faces);
+
+/// Faces of (V, F) (positions where the input surface is) turned over against
+/// the input surface `in` (whose faces are those of `input_F` over `input_V`):
+/// see SimplifyReport::folds. face_origin: the input face (row of input_F)
+/// every face descends from.
+std::size_t count_folds(const InputSurface& in, const Positions& input_V, const Triangles& input_F,
+                        const Positions& V, const Triangles& F,
+                        const std::vector<int>& face_origin);
+
+/// One complete simplification (every step but check_target), stopped at
+/// face_floor faces when that is not 0 (see SimplifyState::face_floor);
+/// measured against `surface` when given.
+SimplifyResult simplify_attempt(const Positions& V, const Triangles& F,
+                                const SimplifyOptions& options,
+                                const SimplifyConstraints& constraints, const Progress& progress,
+                                std::size_t face_floor, bool force_measure,
+                                const InputSurface* surface);
+
+/// simplify() after the checks: one attempt, or with a distance to hold (the
+/// cap or the error target) a search over the face count (simplify_cap.cpp),
+/// then check_target.
+SimplifyResult simplify_held(const Positions& V, const Triangles& F, const SimplifyOptions& options,
+                             const SimplifyConstraints& constraints, const Progress& progress);
 
 /// Edge-flip pass (SimplifyOptions::flip_angle): flips interior, non-seam
 /// edges between faces whose normals differ by at most `max_angle` when the

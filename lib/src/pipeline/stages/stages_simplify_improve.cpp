@@ -47,6 +47,9 @@ class SimplifyStage : public Stage {
     r.metric("hausdorff_relative", s.hausdorff_relative);
     r.metric("rms_relative", s.rms_relative);
     r.metric("target_reached", s.target_reached ? 1.0 : 0.0);
+    r.metric("distance_limited", s.distance_limited ? 1.0 : 0.0);
+    r.metric("folds", static_cast<double>(s.folds));
+    r.metric("attempts", static_cast<double>(s.attempts));
     r.metric("decimation_seconds", s.seconds);
     add_warnings(r, s.warnings);
     return r;
@@ -139,6 +142,10 @@ void bind_target(OptionTable<SimplifyOptions>& t) {
              return o.target == SimplifyTarget::error ? o.max_error : 0.0;
            },
            {});
+  t.number("max_distance",
+           "ratio and faces targets stop at this measured distance to the input, relative to "
+           "the mesh's bounding-box diagonal (more faces are kept; 0 = no cap)",
+           [](auto& o) -> auto& { return o.max_distance; }, {.min = 0.0});
   t.finish([](SimplifyOptions& o, const StageOptions& v) {
     set_target(o, option_number(v, "ratio"), option_integer(v, "faces"),
                option_number(v, "max_error"));
