@@ -30,9 +30,14 @@ namespace {
 /// face count included.
 constexpr int max_attempts = 8;
 /// The search stops once the bracket is this narrow (relative to its upper end).
-constexpr double bracket_tolerance = 0.05;
+constexpr double bracket_tolerance = 0.1;
 /// The interpolation aims this far under the bound (the distance is noisy).
 constexpr double aim_under = 0.85;
+/// Furthest first step from the first result toward the input (share of the
+/// bracket in log scale): without a measured upper end the power law is a
+/// guess, and CAD distances fall steeply (measured on 2CylinderEngine at 10 %:
+/// the smallest count within 1 % lies at 0.34-0.43 of the bracket).
+constexpr double first_step = 0.4;
 
 struct Measured {
   std::size_t faces = 0;  ///< requested (bad side) or reached (good side)
@@ -45,8 +50,9 @@ bool holds(const SimplifyReport& r, double bound) {
 }
 
 // The next face count strictly inside (lo, hi): the power law d = C n^-p
-// through both ends (p = 1 when hi is the unmeasured input), aimed under the
-// bound, kept away from the ends by 15 % of the bracket in log scale.
+// through both ends (p = 1 and at most first_step when hi is the unmeasured
+// input), aimed under the bound, kept away from the ends by 15 % of the
+// bracket in log scale.
 std::size_t next_faces(const Measured& lo, const Measured& hi, double bound) {
   const double l = std::max<double>(1.0, static_cast<double>(lo.faces));
   const double h = static_cast<double>(hi.faces);
@@ -58,7 +64,7 @@ std::size_t next_faces(const Measured& lo, const Measured& hi, double bound) {
       p = std::log(lo.distance / hi.distance) / span;
     if (std::isfinite(p) && p > 0) t = std::log(lo.distance / (aim_under * bound)) / p / span;
   }
-  t = std::clamp(std::isfinite(t) ? t : 0.5, 0.15, 0.85);
+  t = std::clamp(std::isfinite(t) ? t : 0.5, 0.15, hi.distance > 0 ? 0.85 : first_step);
   const auto n = static_cast<std::size_t>(std::llround(l * std::exp(t * span)));
   return std::clamp<std::size_t>(n, lo.faces + 1, hi.faces > 0 ? hi.faces - 1 : 0);
 }
