@@ -187,3 +187,21 @@ TEST_CASE("simplify cap: bad max_distance is InvalidArgument") {
   CHECK_THROWS_AS(simplify(s.V, s.F, {.max_distance = -0.1}), InvalidArgument);
   CHECK_THROWS_AS(simplify(s.V, s.F, {.max_distance = std::nan("")}), InvalidArgument);
 }
+
+TEST_CASE("simplify cap: the fold guard keeps a rough surface unfolded at the first attempt") {
+  // a rough sphere (noise along the radius) decimated to 10 %: quadric collapses
+  // turn faces over in the rough parts unless the guard checks every surviving
+  // face against its input normal
+  VF s = matrices(test::icosphere(4));
+  for (Eigen::Index i = 0; i < s.V.rows(); ++i)
+    s.V.row(i) *= 1.0 + 0.15 * std::sin(1e4 * std::sin(12.9898 * static_cast<double>(i)));
+  const SimplifyResult plain = simplify(s.V, s.F, {.ratio = 0.1, .max_distance = 0.0});
+  const SimplifyResult guarded = simplify(s.V, s.F, {.ratio = 0.1, .max_distance = 1.0});
+  MESSAGE("folds without the guard " << plain.report.folds << ", with it " << guarded.report.folds
+                                     << " (" << guarded.report.output_faces << " faces, H "
+                                     << guarded.report.hausdorff_relative << ")");
+  CHECK(plain.report.folds > 0);  // measured: 2
+  CHECK(guarded.report.folds == 0);
+  CHECK(guarded.report.attempts == 1);
+  CHECK(guarded.report.target_reached);
+}

@@ -58,7 +58,10 @@ struct SimplifyOptions {
   /// input's for the smallest one within the cap (a few attempts). The error
   /// target holds max_error the same way (fewer collapses until the measured
   /// distance is within it and nothing is folded) and ignores this cap. Both
-  /// measure whatever measure_error says.
+  /// measure whatever measure_error says, and both guard every collapse
+  /// against turning a surviving face against the normal it had in the input
+  /// (so folds rarely cost faces: a 52k-face scan at 10 % folded 3 faces
+  /// without the guard, which made the search keep 5x the faces).
   double max_distance = 0.01;
   /// Lock mesh boundaries and the boundaries between primitives (no vertex on
   /// them is removed). Off: they are simplified like seams (collapses only along

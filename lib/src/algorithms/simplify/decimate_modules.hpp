@@ -127,6 +127,9 @@ struct DecimateState {
   double min_angle_cos = 2.0;  // cos of the min-angle guard (> 1: off)
   int max_valence = 0;         // valence guard (0: off)
   double seam_weight = 1.0;
+  // Fold guard (empty: off): the unit normal every face handle had in the
+  // input; a collapse may not turn a face against it.
+  std::vector<TriMesh::Normal> origin_normal;
 };
 
 inline int wedge_of(const TriMesh& mesh, const DecimateState& s, OpenMesh::FaceHandle f,
@@ -182,6 +185,7 @@ class ModWedgeT : public OpenMesh::Decimater::ModBaseT<MeshT> {
       return Base::ILLEGAL_COLLAPSE;
     if (s.max_valence > 0 && !valence_ok(ci)) return Base::ILLEGAL_COLLAPSE;
     if (s.min_angle_cos <= 1.0 && !angle_ok(ci)) return Base::ILLEGAL_COLLAPSE;
+    if (!s.origin_normal.empty() && !origin_ok(ci)) return Base::ILLEGAL_COLLAPSE;
     return Base::LEGAL_COLLAPSE;
   }
 
@@ -263,6 +267,22 @@ class ModWedgeT : public OpenMesh::Decimater::ModBaseT<MeshT> {
       if (f != ci.fl && f != ci.fr) cos_after = std::max(cos_after, max_cos(q));
     }
     return cos_after <= state_->min_angle_cos || cos_after <= cos_before;
+  }
+  // Fold guard: no face that stays (an input face's handle) may point against
+  // the normal that face had in the input.
+  bool origin_ok(const CollapseInfo& ci) {
+    const MeshT& m = Base::mesh();
+    const auto& normals = state_->origin_normal;
+    for (auto f : m.vf_range(ci.v0)) {
+      if (f == ci.fl || f == ci.fr) continue;
+      const auto i = static_cast<std::size_t>(f.idx());
+      if (i >= normals.size()) continue;  // made after the decimation started
+      std::array<typename MeshT::Point, 3> q;
+      int k = 0;
+      for (auto v : m.fv_range(f)) q[k++] = v == ci.v0 ? ci.p1 : m.point(v);
+      if (OpenMesh::dot(OpenMesh::cross(q[1] - q[0], q[2] - q[0]), normals[i]) < 0) return false;
+    }
+    return true;
   }
   // Cosine of the smallest angle of a triangle (1 for degenerate ones).
   static double max_cos(const std::array<typename MeshT::Point, 3>& p) {

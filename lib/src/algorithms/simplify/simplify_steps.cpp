@@ -230,6 +230,16 @@ void init_constraints(SimplifyState& s) {
     if (options.lock_border && m.is_boundary(v)) l = true;
     m.property(state.user_locked, v) = l;
   }
+  // the fold guard where the distance is held (the cap, the error target):
+  // folds would make the search keep many more faces (a scan at 10 %: 5x)
+  if (options.max_distance > 0 || options.target == SimplifyTarget::error) {
+    state.origin_normal.resize(m.n_faces());
+    for (auto f : m.faces()) {
+      auto n = m.calc_face_normal(f);
+      const double l = n.norm();
+      state.origin_normal[static_cast<std::size_t>(f.idx())] = l > 0 ? n / l : n;
+    }
+  }
   for (auto e : m.edges()) update_constraint(m, state, e);
   for (auto v : m.vertices()) update_vertex(m, state, v);
   for (auto e : m.edges())
