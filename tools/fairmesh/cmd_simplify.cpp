@@ -101,7 +101,8 @@ void add_simplify_command(CLI::App& app, CommandContext& ctx) {
                            "CAD meshes: 5; the same as --remesh-iterations)");
   a->simplify.alias_flag(sub, "--no-measure", "measure_error", false,
                          "Skip measuring the Hausdorff distance to the input (the report then "
-                         "gives -1; saves about 40% of the time on large scans)");
+                         "gives -1; saves about 40% of the time on large scans); the distance "
+                         "cap and --error measure anyway, so give --max-distance 0 with it");
   sub->add_flag("--quality", a->quality,
                 "Rounder triangles at about the same distance: --min-angle 15 --max-valence 8 "
                 "--flip-angle 30 --flip-error-growth 1 --crease-refine --remesh 5 (options given "
