@@ -498,10 +498,13 @@ class Evaluation:
     def simplify(self, asset):
         self.stage("simplify --ratio 0.1", asset, lambda i, o: ("simplify", i, o, "--ratio", 0.1), "simplify-r0.1")
         self.stage("simplify --error 0.01", asset, lambda i, o: ("simplify", i, o, "--error", 0.01), "simplify-e0.01")
+        # the quality comparison is at the same face count: both without the distance cap
         _, plain = self.stage("simplify --ratio 0.05", asset,
-                              lambda i, o: ("simplify", i, o, "--ratio", 0.05), "simplify-r0.05")
+                              lambda i, o: ("simplify", i, o, "--ratio", 0.05, "--max-distance", 0),
+                              "simplify-r0.05")
         _, quality = self.stage("simplify --ratio 0.05 --quality --improve", asset,
-                                lambda i, o: ("simplify", i, o, "--ratio", 0.05, "--quality", "--improve"),
+                                lambda i, o: ("simplify", i, o, "--ratio", 0.05, "--max-distance", 0,
+                                              "--quality", "--improve"),
                                 "simplify-r0.05-quality-improve")
         by_mesh = {r.values["index"]: r for r in plain}
         for row in quality:
