@@ -69,7 +69,7 @@ fairmesh_module(io
   PACKAGES TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json ZLIB::ZLIB)
 fairmesh_module(algorithms
   SOURCES src/algorithms/denoise/denoise.cpp src/algorithms/denoise/denoise_mesh.cpp
-          src/algorithms/denoise/denoise_steps.cpp
+          src/algorithms/denoise/denoise_steps.cpp src/algorithms/guard/guard.cpp
           src/algorithms/improve/improve.cpp src/algorithms/improve/improve_classify.cpp
           src/algorithms/improve/improve_measure.cpp src/algorithms/improve/improve_mesh.cpp
           src/algorithms/improve/improve_operator.cpp src/algorithms/improve/improve_polish.cpp

@@ -118,6 +118,17 @@ struct DenoiseOptions {
   /// mean edge length; the solve alone already changes volume little.
   bool preserve_volume = true;
 
+  /// Distance budget ("do no harm"): no vertex moves further than noise_budget
+  /// times the robust noise estimate (DenoiseReport::noise_sigma_robust, ~0 on
+  /// a clean mesh, so a clean input comes back unchanged); vertices beyond it
+  /// are blended back toward their input positions (guard.hpp). 0 = no budget.
+  /// The default 3 keeps 99.7 % of Gaussian noise along the normals movable.
+  double noise_budget = 3.0;
+  /// Fold guard: no triangle turns over relative to the input (faces degenerate
+  /// in the input excepted); the vertices of folded faces are blended back
+  /// toward their input positions until none is left (guard.hpp).
+  bool fold_guard = true;
+
   /// Solver settings. Denoising defaults the conjugate-gradient tolerance
   /// (used by the automatic backend above 200k unknowns) to 1e-6 instead of
   /// SolverOptions' 1e-10: on the Stanford dragon (sigma 0.2) the positions then
@@ -155,6 +166,20 @@ struct DenoiseReport {
   /// negative amount to the product of neighbouring umbrellas, the smooth
   /// surface adds s^2 to both. Interior vertices only; 0 when not estimated.
   double noise_sigma = 0, signal_umbrella = 0;
+  /// Robust noise estimate along the normals (mesh units) from the edges'
+  /// bending residuals, creases and curvature excluded: about 0 on a clean
+  /// mesh. Sets the distance budget (DenoiseOptions::noise_budget).
+  double noise_sigma_robust = 0;
+  /// The guard (guard.hpp): the displacement budget used (mesh units; 0 with
+  /// `budget` false when off), the faces the unguarded solve folded and those
+  /// folded after the guard (0 with fold_guard), and the vertices pulled back
+  /// by the budget, by the fold guard, by either.
+  bool budget = false;
+  double displacement_budget = 0;
+  std::size_t folds_unguarded = 0, folds = 0;
+  std::size_t budget_limited = 0, fold_limited = 0, limited_vertices = 0;
+  /// Largest vertex displacement of the unguarded solve (mesh units).
+  double max_displacement_unguarded = 0;
   std::size_t crease_edges = 0, crease_vertices = 0, corners = 0;
   std::size_t boundary_vertices = 0;
   std::size_t pinned_vertices = 0;

@@ -35,6 +35,8 @@ void validate(const Positions& V, const Triangles& F, const DenoiseOptions& o) {
     throw InvalidArgument("denoise: normal_guided_iterations must be >= 0");
   if (!finite_positive(o.normal_guided_lambda))
     throw InvalidArgument("denoise: normal_guided_lambda must be positive");
+  if (!(o.noise_budget >= 0.0 && std::isfinite(o.noise_budget)))
+    throw InvalidArgument("denoise: noise_budget must be >= 0");
   if (!V.allFinite()) throw InvalidArgument("denoise: positions contain NaN or Inf");
   const auto n = V.rows();
   for (Eigen::Index f = 0; f < F.rows(); ++f)

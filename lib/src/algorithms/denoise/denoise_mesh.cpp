@@ -353,6 +353,8 @@ DenoiseReport denoise(Mesh& mesh, const DenoiseOptions& options, const Progress&
   DenoiseReport rep = std::move(r.report);
   rep.morph_target_normals = target_normals;
   rep.mesh = mesh.name;
+  // every warning names the mesh
+  for (auto& w : rep.warnings) w = where + ": " + w;
   rep.morph_targets = static_cast<int>(morph.shapes.size());
   rep.seconds.attributes = seconds_since(t_attr);
   rep.seconds.total = seconds_since(t_total);

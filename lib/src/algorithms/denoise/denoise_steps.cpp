@@ -6,12 +6,15 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "core/parallel.hpp"
 #include "core/timing.hpp"
+#include "fairmesh/algorithms/guard.hpp"
 #include "fairmesh/core/error.hpp"
 #include "geometry/features_internal.hpp"
 
@@ -169,6 +172,92 @@ NoiseEstimate estimate_noise(const Positions& V, const Triangles& F, const Topol
   return {std::sqrt(sigma2), std::sqrt(s2)};
 }
 
+namespace {
+
+/// Median of v (reordered in place); 0 for an empty v.
+double median_of(std::vector<double>& v) {
+  if (v.empty()) return 0.0;
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+/// Signed bending residual of interior edge e (two faces): the distance of one
+/// opposite vertex from the plane of the other face (the face with the larger
+/// height over the edge, so the extrapolation is well conditioned), divided by
+/// sqrt(1 + a^2 + b^2 + c^2), (a, b, c) the barycentric coordinates of the
+/// vertex's projection in that face: white noise of sigma along the normals
+/// gives residuals of standard deviation sigma. nullopt for degenerate faces.
+std::optional<double> bending_residual(const Positions& V, const Triangles& F, const Topology& topo,
+                                       std::size_t e) {
+  const auto& ed = topo.edges[e];
+  const int f0 = topo.edge_faces[static_cast<std::size_t>(topo.edge_face_begin[e])];
+  const int f1 = topo.edge_faces[static_cast<std::size_t>(topo.edge_face_begin[e]) + 1];
+  auto opposite = [&](int f) {
+    for (int k = 0; k < 3; ++k)
+      if (F(f, k) != ed[0] && F(f, k) != ed[1]) return F(f, k);
+    return -1;
+  };
+  int k = opposite(f0), l = opposite(f1);
+  if (k < 0 || l < 0 || k == l) return std::nullopt;
+  const Eigen::RowVector3d xi = V.row(ed[0]), xj = V.row(ed[1]);
+  const Eigen::RowVector3d u = xj - xi;
+  const double len2 = u.squaredNorm();
+  if (!(len2 > 0.0)) return std::nullopt;
+  auto height = [&](int v) { return (V.row(v) - xi - u * ((V.row(v) - xi).dot(u) / len2)).norm(); };
+  if (height(l) > height(k)) std::swap(k, l);
+  const Eigen::RowVector3d xk = V.row(k), xl = V.row(l);
+  const Eigen::RowVector3d nrm = u.cross(xk - xi);
+  const double area2 = nrm.norm();
+  if (!(area2 > 1e-12 * len2)) return std::nullopt;
+  const Eigen::RowVector3d n = nrm / area2;
+  const Eigen::RowVector3d p = xl - n * n.dot(xl - xi);  // projection of l
+  // barycentric coordinates of p in (i, j, k)
+  const double c = n.dot(u.cross(p - xi)) / area2;
+  const double b = n.dot((p - xi).cross(xk - xi)) / area2;
+  const double a = 1.0 - b - c;
+  return n.dot(xl - xi) / std::sqrt(1.0 + a * a + b * b + c * c);
+}
+
+}  // namespace
+
+/// Robust noise estimate from the bending residuals of the interior edges
+/// (bending_residual): a clean surface has residual 0 on flat regions (and
+/// coplanar triangle pairs of strips and fans) and one sign per convex or
+/// concave region, creases give outliers, noise a symmetric spread of sigma.
+/// Start: the smaller of the 25th percentile of |r| / 0.3186 (the half-normal's
+/// quantile; robust to up to 75 % crease edges) and 1.4826 times the median
+/// absolute deviation around the median (0 on uniformly curved meshes); then
+/// three rounds of the MAD over the residuals within 3 sigma of their median.
+double estimate_noise_robust(const Positions& V, const Triangles& F, const Topology& topo) {
+  std::vector<double> r;
+  r.reserve(topo.edges.size());
+  for (std::size_t e = 0; e < topo.edges.size(); ++e)
+    if (topo.edge_face_count(static_cast<int>(e)) == 2)
+      if (const auto x = bending_residual(V, F, topo, e)) r.push_back(*x);
+  if (r.size() < 4) return 0.0;
+  std::vector<double> w(r.size());
+  for (std::size_t i = 0; i < r.size(); ++i) w[i] = std::abs(r[i]);
+  const auto q = w.begin() + static_cast<std::ptrdiff_t>(w.size() / 4);
+  std::nth_element(w.begin(), q, w.end());
+  const double quartile = *q / 0.3186;
+  w = r;
+  double m = median_of(w);
+  for (std::size_t i = 0; i < r.size(); ++i) w[i] = std::abs(r[i] - m);
+  double sigma = std::min(quartile, 1.4826 * median_of(w));
+  for (int round = 0; round < 3 && sigma > 0.0; ++round) {
+    std::vector<double> kept;
+    for (double x : r)
+      if (std::abs(x - m) <= 3.0 * sigma) kept.push_back(x);
+    if (kept.size() < 4) break;
+    w = kept;
+    m = median_of(w);
+    for (std::size_t i = 0; i < kept.size(); ++i) w[i] = std::abs(kept[i] - m);
+    sigma = 1.4826 * median_of(w);
+  }
+  return sigma;
+}
+
 DenoiseState::DenoiseState(const Positions& V_, const Triangles& F_, const DenoiseOptions& o_,
                            const Progress& progress_, const std::vector<Positions>& shapes_)
     : V(V_), F(F_), o(o_), progress(progress_), shapes(shapes_), t_total(Clock::now()) {
@@ -269,6 +358,7 @@ void choose_lambda(DenoiseState& s) {
   const auto [sigma, signal] = estimate_noise(s.V, s.F, s.topo, s.on_boundary);
   rep.noise_sigma = sigma;
   rep.signal_umbrella = signal;
+  rep.noise_sigma_robust = estimate_noise_robust(s.V, s.F, s.topo);
   if (o.adaptive_lambda && !o.lambda && s.feat.crease_edges.empty()) {
     // lambda proportional to the signal-to-noise ratio, the Wiener filter's
     // form under white curvature (DenoiseOptions::adaptive_lambda)
@@ -523,6 +613,64 @@ void normal_guided_pass(DenoiseState& s) {
   rep.seconds.normal_guided = seconds_since(t_iter);
 }
 
+namespace {
+
+std::string fixed(double x, int digits = 3) {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, x);
+  return buf;
+}
+
+}  // namespace
+
+/// The noise level of the distance budget: the robust estimate, raised toward
+/// the method-of-moments one by at most 4x. The robust estimate is about 0 on
+/// clean meshes but low on noisy sliver tessellations (0.06 edge lengths at
+/// noise of 0.2 and 0.4 on CAD fans: a noisy sliver's plane is itself noise);
+/// the moments' is right on noisy meshes but reads creases and curvature of
+/// clean ones as noise.
+double budget_sigma(const DenoiseReport& rep) {
+  return std::max(rep.noise_sigma_robust, std::min(rep.noise_sigma, 4.0 * rep.noise_sigma_robust));
+}
+
+void guard_result(DenoiseState& s) {
+  const DenoiseOptions& o = s.o;
+  DenoiseResult& out = s.out;
+  DenoiseReport& rep = out.report;
+  GuardOptions g;
+  g.folds = o.fold_guard;
+  rep.budget = o.noise_budget > 0.0;
+  if (rep.budget) {
+    rep.displacement_budget = o.noise_budget * budget_sigma(rep);
+    g.max_displacement = rep.displacement_budget;
+  }
+  std::vector<std::pair<const Positions*, Positions*>> shapes;
+  for (std::size_t k = 0; k < out.shapes.size(); ++k)
+    shapes.emplace_back(&s.shapes[k], &out.shapes[k]);
+  const GuardReport gr = guard_positions(s.V, out.positions, s.F, g, shapes);
+  rep.folds_unguarded = gr.folded_before;
+  rep.folds = gr.folded_after;
+  rep.budget_limited = gr.budget_limited;
+  rep.fold_limited = gr.fold_limited;
+  rep.limited_vertices = gr.limited;
+  rep.max_displacement_unguarded = gr.max_displacement_before;
+  if (gr.limited == 0) return;
+  const double e = rep.mean_edge_length > 0 ? rep.mean_edge_length : 1.0;
+  std::string w = "do-no-harm guard limited " + std::to_string(gr.limited) + " of " +
+                  std::to_string(s.n) + " vertices (largest move " +
+                  fixed(gr.max_displacement_after / e) + " instead of " +
+                  fixed(gr.max_displacement_before / e) + " mean edge lengths)";
+  if (gr.budget_limited)
+    w += "; distance budget " + fixed(o.noise_budget) + " x estimated noise " +
+         fixed(budget_sigma(rep) / e) + " = " + fixed(rep.displacement_budget / e) +
+         " mean edge lengths: " + std::to_string(gr.budget_limited) + " vertices" +
+         (budget_sigma(rep) <= 1e-9 * e ? " (the input looks noise-free)" : "");
+  if (gr.fold_limited)
+    w += "; fold guard: " + std::to_string(gr.fold_limited) + " vertices, the solve folded " +
+         std::to_string(gr.folded_before) + " triangles";
+  rep.warnings.push_back(std::move(w));
+}
+
 // The solved positions into the result; closed meshes get their volume back
 // (preserve_volume: a common offset along the normals of the non-pinned
 // vertices, each shape to its own input volume); the displacement measures.
@@ -544,6 +692,7 @@ void write_back(DenoiseState& s) {
     for (std::size_t k = 0; k < out.shapes.size(); ++k)
       restore_volume(out.shapes[k], F, movable, signed_volume(s.shapes[k], F));
   }
+  guard_result(s);
   if (rep.closed) rep.volume_after = signed_volume(out.positions, F);
   double sum = 0.0;
   for (int v = 0; v < n; ++v) {

@@ -91,6 +91,17 @@ struct NoiseEstimate {
 NoiseEstimate estimate_noise(const Positions& V, const Triangles& F, const Topology& topo,
                              const std::vector<char>& on_boundary);
 
+/// Robust estimate of the noise along the normals (standard deviation, mesh
+/// units) from the edges' bending residuals; about 0 on clean meshes whatever
+/// their creases, slivers and curvature. See estimate_noise_robust in
+/// denoise_steps.cpp.
+double estimate_noise_robust(const Positions& V, const Triangles& F, const Topology& topo);
+
+/// The distance budget and the fold guard (guard.hpp) on the base result
+/// (and with the same blend factors on the shapes): DenoiseOptions::noise_budget,
+/// fold_guard; fills the report's guard fields and its warning.
+void guard_result(DenoiseState& s);
+
 /// Signed volume of a closed mesh (relative to the centroid).
 double signed_volume(const Positions& V, const Triangles& F);
 

@@ -34,6 +34,16 @@ class DenoiseStage : public Stage {
                r.mean_edge_length > 0 ? r.noise_sigma / r.mean_edge_length : 0.0);
     out.metric("signal_umbrella_edge_lengths",
                r.mean_edge_length > 0 ? r.signal_umbrella / r.mean_edge_length : 0.0);
+    out.metric("noise_estimate_robust_edge_lengths",
+               r.mean_edge_length > 0 ? r.noise_sigma_robust / r.mean_edge_length : 0.0);
+    out.metric("displacement_budget_edge_lengths", r.budget && r.mean_edge_length > 0
+                                                       ? r.displacement_budget / r.mean_edge_length
+                                                       : -1.0);
+    out.metric("folds", static_cast<double>(r.folds));
+    out.metric("folds_unguarded", static_cast<double>(r.folds_unguarded));
+    out.metric("limited_vertices", static_cast<double>(r.limited_vertices));
+    out.metric("budget_limited_vertices", static_cast<double>(r.budget_limited));
+    out.metric("fold_limited_vertices", static_cast<double>(r.fold_limited));
     out.metric("mu", r.mu);
     out.metric("crease_edges", static_cast<double>(r.crease_edges));
     out.metric("corners", static_cast<double>(r.corners));
@@ -50,6 +60,7 @@ class DenoiseStage : public Stage {
     const double e = r.mean_edge_length > 0 ? r.mean_edge_length : 1.0;
     out.metric("mean_displacement_edge_lengths", r.mean_displacement / e);
     out.metric("max_displacement_edge_lengths", r.max_displacement / e);
+    out.metric("max_displacement_unguarded_edge_lengths", r.max_displacement_unguarded / e);
     out.metric("residual", r.residual);
     out.metric("morph_targets", r.morph_targets);
     out.metric("morph_target_normals", r.morph_target_normals);
@@ -135,6 +146,14 @@ const OptionTable<DenoiseOptions>& denoise_option_table() {
         "meshes without creases, lambda not given: lambda from the estimated "
         "signal-to-noise ratio (Wiener filter), scaled by strength",
         [](auto& o) -> auto& { return o.adaptive_lambda; });
+    t.number("noise_budget",
+             "distance budget: no vertex moves further than this many times the robustly "
+             "estimated noise (a clean input comes back unchanged; 0 = no budget)",
+             [](auto& o) -> auto& { return o.noise_budget; }, {0.0, 1e6});
+    t.boolean(
+        "fold_guard",
+        "no triangle turns over: vertices of folded faces are blended back toward the input",
+        [](auto& o) -> auto& { return o.fold_guard; });
     return t;
   }();
   return table;
