@@ -10,6 +10,7 @@ add_executable(fairmesh_tests
   algorithms/test_denoise.cpp
   algorithms/test_denoise_steps.cpp
   algorithms/test_fair_subdivision.cpp
+  algorithms/test_guard.cpp
   algorithms/test_improve.cpp
   algorithms/test_improve_steps.cpp
   algorithms/test_simplify.cpp

@@ -1501,6 +1501,9 @@ static void test_typed_defaults(void) {
   check_default_number("denoise", "preserve_volume", d.preserve_volume);
   check_default_number("denoise", "pin_corners", d.pin_corners);
   check_default_number("denoise", "adaptive_lambda", d.adaptive_lambda);
+  check_default_number("denoise", "noise_budget", d.noise_budget);
+  check_default_number("denoise", "fold_guard", d.fold_guard);
+  check_default_number("denoise", "normal_displacement", d.normal_displacement);
   CHECK(g_defaults_checked - before == option_count("denoise"));
   CHECK(d.strength == 0.7 && d.boundary == FM_DENOISE_BOUNDARY_FIXED); /* docs say so */
 

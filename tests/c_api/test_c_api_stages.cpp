@@ -180,6 +180,9 @@ TEST_CASE("c api: typed option defaults are the C++ defaults") {
   CHECK(d.preserve_volume == (dc.preserve_volume ? 1 : 0));
   CHECK(d.pin_corners == (dc.pin_corners ? 1 : 0));
   CHECK(d.adaptive_lambda == (dc.adaptive_lambda ? 1 : 0));
+  CHECK(d.noise_budget == dc.noise_budget);
+  CHECK(d.fold_guard == (dc.fold_guard ? 1 : 0));
+  CHECK(d.normal_displacement == (dc.normal_displacement ? 1 : 0));
 
   fm_simplify_options s;
   fm_simplify_options_default(&s);
@@ -287,7 +290,7 @@ TEST_CASE("c api: typed option defaults are the option tables' defaults") {
   fm_denoise_options d;
   fm_denoise_options_default(&d);
   const auto& dt = detail::denoise_option_table();
-  CHECK(dt.specs().size() == 13);
+  CHECK(dt.specs().size() == 16);
   FM_NUMBER(dt, d, strength);
   FM_NUMBER(dt, d, lambda);
   FM_NUMBER(dt, d, mu);
@@ -301,6 +304,9 @@ TEST_CASE("c api: typed option defaults are the option tables' defaults") {
   FM_BOOL(dt, d, preserve_volume);
   FM_BOOL(dt, d, pin_corners);
   FM_BOOL(dt, d, adaptive_lambda);
+  FM_NUMBER(dt, d, noise_budget);
+  FM_BOOL(dt, d, fold_guard);
+  FM_BOOL(dt, d, normal_displacement);
 
   fm_simplify_options s;
   fm_simplify_options_default(&s);

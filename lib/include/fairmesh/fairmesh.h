@@ -722,6 +722,12 @@ typedef struct fm_denoise_options {
   int32_t pin_corners;              /**< pin detected corners [1] */
   int32_t adaptive_lambda;          /**< meshes without creases, lambda not given: lambda from
                                          the noise level estimated from the mesh [1] */
+  /* appended later: older callers pass a smaller struct_size */
+  double noise_budget;         /**< no vertex moves further than this many times the estimated
+                                    noise (clean input: unchanged); 0 = no budget [3] */
+  int32_t fold_guard;          /**< no triangle turns over against the input [1] */
+  int32_t normal_displacement; /**< vertices move along their normal only (creases: across
+                                    the crease) [1] */
 } fm_denoise_options;
 FM_API fm_status fm_denoise_options_init(fm_denoise_options* options, size_t struct_size);
 static inline void fm_denoise_options_default(fm_denoise_options* options) {

@@ -92,6 +92,9 @@ const TypedStage& denoise_table() {
           FM_FIELD(T, preserve_volume, boolean),
           FM_FIELD(T, pin_corners, boolean),
           FM_FIELD(T, adaptive_lambda, boolean),
+          FM_FIELD(T, noise_budget, number),
+          FM_FIELD(T, fold_guard, boolean),
+          FM_FIELD(T, normal_displacement, boolean),
       }};
   return t;
 }

@@ -230,6 +230,9 @@ class DenoiseOptions(_Versioned):
         ("preserve_volume", _i32),
         ("pin_corners", _i32),
         ("adaptive_lambda", _i32),
+        ("noise_budget", _dbl),
+        ("fold_guard", _i32),
+        ("normal_displacement", _i32),
     ]
     CHOICES = {
         "features": ["auto", "off"],
@@ -237,7 +240,8 @@ class DenoiseOptions(_Versioned):
         "boundary": ["fixed", "free", "smooth"],
         "weights": ["uniform", "cotangent", "inverse_distance", "mean_value"],
     }
-    BOOLEANS = ("preserve_volume", "pin_corners", "adaptive_lambda")
+    BOOLEANS = ("preserve_volume", "pin_corners", "adaptive_lambda", "fold_guard",
+                "normal_displacement")
 
 
 class SimplifyOptions(_Versioned):

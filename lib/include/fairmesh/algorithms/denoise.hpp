@@ -21,12 +21,12 @@
 #include <string>
 #include <vector>
 
-#include "fairmesh/solve/constraints.hpp"
-#include "fairmesh/geometry/features.hpp"
-#include "fairmesh/solve/laplacian.hpp"
 #include "fairmesh/core/mesh.hpp"
 #include "fairmesh/core/progress.hpp"
+#include "fairmesh/geometry/features.hpp"
 #include "fairmesh/scene/scene.hpp"
+#include "fairmesh/solve/constraints.hpp"
+#include "fairmesh/solve/laplacian.hpp"
 #include "fairmesh/solve/solver.hpp"
 
 namespace fairmesh {
@@ -118,10 +118,19 @@ struct DenoiseOptions {
   /// mean edge length; the solve alone already changes volume little.
   bool preserve_volume = true;
 
+  /// Vertices move only along their normal (of the solved positions), crease
+  /// vertices only across their crease: the tangential part of the solve's
+  /// displacement (the uniform Laplacian's slide on irregular meshes, which
+  /// takes vertices away from their true places and makes textures swim) is
+  /// removed before the guard. Corners, pinned and boundary vertices keep
+  /// theirs. On the eval corpus (noise 0.2 mean edges) the vertices' RMS
+  /// distance to their clean places drops by 10-50 % (tools/eval).
+  bool normal_displacement = true;
+
   /// Distance budget ("do no harm"): no vertex moves further than noise_budget
-  /// times the robust noise estimate (DenoiseReport::noise_sigma_robust, ~0 on
-  /// a clean mesh, so a clean input comes back unchanged); vertices beyond it
-  /// are blended back toward their input positions (guard.hpp). 0 = no budget.
+  /// times the estimated noise (DenoiseReport::budget_sigma: about 0 on a clean
+  /// mesh, so a clean input comes back unchanged); vertices beyond it are
+  /// blended back toward their input positions (guard.hpp). 0 = no budget.
   /// The default 3 keeps 99.7 % of Gaussian noise along the normals movable.
   double noise_budget = 3.0;
   /// Fold guard: no triangle turns over relative to the input (faces degenerate
@@ -170,6 +179,10 @@ struct DenoiseReport {
   /// bending residuals, creases and curvature excluded: about 0 on a clean
   /// mesh. Sets the distance budget (DenoiseOptions::noise_budget).
   double noise_sigma_robust = 0;
+  /// The noise level of the distance budget: noise_sigma_robust, raised toward
+  /// noise_sigma by at most 4x (the robust estimate is low on noisy sliver
+  /// tessellations, the moments' reads creases of clean meshes as noise).
+  double budget_sigma = 0;
   /// The guard (guard.hpp): the displacement budget used (mesh units; 0 with
   /// `budget` false when off), the faces the unguarded solve folded and those
   /// folded after the guard (0 with fold_guard), and the vertices pulled back

@@ -199,8 +199,13 @@ struct ImproveReport {
   /// Vertices the angle polish moved, and those of them set back for the error
   /// bound or a flipped face.
   std::size_t polished_vertices = 0, polish_undone = 0;
-  int polish_rounds = 0;  ///< error measurements after the polish sweeps
+  int polish_rounds = 0;            ///< error measurements after the polish sweeps
   std::size_t bad_faces_final = 0;  ///< always 0 unless the input itself had flips
+  /// The final fold guard (guard.hpp, after repair and polish): triangles
+  /// turned over against the input before it and after it (0), and the
+  /// vertices it blended back toward their input positions (normally 0: the
+  /// repair rounds already restore the vertices of flipped faces).
+  std::size_t folds_unguarded = 0, folds = 0, guard_limited = 0;
   /// Vertex displacement from the input (absolute): mean and maximum.
   double displacement_mean = 0, displacement_max = 0;
   /// Distance of the moved vertices to the projection surface after the last

@@ -633,6 +633,45 @@ double budget_sigma(const DenoiseReport& rep) {
   return std::max(rep.noise_sigma_robust, std::min(rep.noise_sigma, 4.0 * rep.noise_sigma_robust));
 }
 
+/// Removes the tangential part of every moved vertex's displacement: free
+/// vertices keep the component along their normal (area-weighted, of the
+/// solved positions), crease vertices with a curve row the component across
+/// their crease (the solved crease's direction removed); corners, pinned and
+/// boundary vertices keep theirs. Noise along the normals needs no tangential
+/// motion; the uniform Laplacian's tangential slide on irregular meshes is
+/// error (vertices drift from their true places, textures swim).
+void remove_tangential_drift(DenoiseState& s) {
+  const Triangles& F = s.F;
+  auto project = [&](const Positions& V0, Positions& X) {
+    Positions N = Positions::Zero(X.rows(), 3);
+    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+      const Eigen::RowVector3d n =
+          (X.row(F(f, 1)) - X.row(F(f, 0))).cross(X.row(F(f, 2)) - X.row(F(f, 0)));
+      for (int k = 0; k < 3; ++k) N.row(F(f, k)) += n;
+    }
+    for (int v = 0; v < s.n; ++v) {
+      const auto i = static_cast<std::size_t>(v);
+      if (s.is_corner[i] || s.on_boundary[i] || !s.used[i]) continue;
+      const Eigen::RowVector3d d = X.row(v) - V0.row(v);
+      const auto& c = s.curve[i];
+      if (s.is_crease[i]) {
+        if (c.size() != 2) continue;
+        Eigen::RowVector3d t = X.row(c[0]) - X.row(c[1]);
+        if (!(t.norm() > 0.0)) continue;
+        t.normalize();
+        X.row(v) = V0.row(v) + d - t * t.dot(d);
+        continue;
+      }
+      const double len = N.row(v).norm();
+      if (!(len > 0.0)) continue;
+      const Eigen::RowVector3d n = N.row(v) / len;
+      X.row(v) = V0.row(v) + n * n.dot(d);
+    }
+  };
+  project(s.V, s.out.positions);
+  for (std::size_t k = 0; k < s.out.shapes.size(); ++k) project(s.shapes[k], s.out.shapes[k]);
+}
+
 void guard_result(DenoiseState& s) {
   const DenoiseOptions& o = s.o;
   DenoiseResult& out = s.out;
@@ -640,8 +679,9 @@ void guard_result(DenoiseState& s) {
   GuardOptions g;
   g.folds = o.fold_guard;
   rep.budget = o.noise_budget > 0.0;
+  rep.budget_sigma = budget_sigma(rep);
   if (rep.budget) {
-    rep.displacement_budget = o.noise_budget * budget_sigma(rep);
+    rep.displacement_budget = o.noise_budget * rep.budget_sigma;
     g.max_displacement = rep.displacement_budget;
   }
   std::vector<std::pair<const Positions*, Positions*>> shapes;
@@ -692,6 +732,7 @@ void write_back(DenoiseState& s) {
     for (std::size_t k = 0; k < out.shapes.size(); ++k)
       restore_volume(out.shapes[k], F, movable, signed_volume(s.shapes[k], F));
   }
+  if (s.o.normal_displacement) remove_tangential_drift(s);
   guard_result(s);
   if (rep.closed) rep.volume_after = signed_volume(out.positions, F);
   double sum = 0.0;

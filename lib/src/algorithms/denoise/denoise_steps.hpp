@@ -11,8 +11,9 @@
 //                       factor once and solve every shape
 //   normal_guided_pass  filtered normals, the edge/face problem, re-solves toward the
 //                       normals' planes (when on)
-//   write_back          the solved positions into the result, preserve_volume, the
-//                       displacement measures
+//   write_back          the solved positions into the result, preserve_volume,
+//                       remove_tangential_drift (normal_displacement), guard_result
+//                       (distance budget, fold guard), the displacement measures
 //
 // Each step reads and writes the DenoiseState; a test can run a prefix of them.
 
@@ -96,6 +97,10 @@ NoiseEstimate estimate_noise(const Positions& V, const Triangles& F, const Topol
 /// their creases, slivers and curvature. See estimate_noise_robust in
 /// denoise_steps.cpp.
 double estimate_noise_robust(const Positions& V, const Triangles& F, const Topology& topo);
+
+/// DenoiseOptions::normal_displacement: the tangential part of the moved
+/// vertices' displacements removed (the base and every shape).
+void remove_tangential_drift(DenoiseState& s);
 
 /// The distance budget and the fold guard (guard.hpp) on the base result
 /// (and with the same blend factors on the shapes): DenoiseOptions::noise_budget,

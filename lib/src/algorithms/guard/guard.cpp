@@ -101,13 +101,14 @@ GuardReport guard_positions(const Positions& V, Positions& X, const Triangles& F
   GuardReport r;
   r.t.assign(n, 1.0);
   const Positions S = X;  // the solved positions
-  std::vector<char> budget(n, 0), fold(n, 0), restored(n, 0);
+  std::vector<char> budget(n, 0), fold(n, 0), restored(n, 0), moved(n, 0);
   std::vector<int> halvings(n, 0), all(n);
   for (std::size_t v = 0; v < n; ++v) {
     all[v] = static_cast<int>(v);
     const double d =
         (S.row(static_cast<Eigen::Index>(v)) - V.row(static_cast<Eigen::Index>(v))).norm();
     r.max_displacement_before = std::max(r.max_displacement_before, d);
+    moved[v] = d > 0.0;
     const double b = o.vertex_budget.empty() ? o.max_displacement : o.vertex_budget[v];
     if (d > b) {
       r.t[v] = b > 0.0 ? b / d : 0.0;
@@ -136,16 +137,21 @@ GuardReport guard_positions(const Positions& V, Positions& X, const Triangles& F
       for (int f : bad)
         for (int k = 0; k < 3; ++k) {
           const auto v = static_cast<std::size_t>(F(f, k));
-          if (fold[v] == 2) continue;  // already changed this round
+          // already changed this round, or not moved (pulling it back changes nothing)
+          if (fold[v] == 2 || r.t[v] == 0.0 || moved[v] == 0) continue;
           fold[v] = 2;
           touched.push_back(static_cast<int>(v));
-          if (++halvings[v] > o.max_halvings || r.t[v] == 0.0) {
+          if (++halvings[v] > o.max_halvings) {
             r.t[v] = 0.0;
             restored[v] = 1;
           } else {
             r.t[v] *= 0.5;
           }
         }
+      if (touched.empty()) {  // cannot happen: a face of input positions is not folded
+        r.folded_after = bad.size();
+        break;
+      }
       for (int v : touched) fold[static_cast<std::size_t>(v)] = 1;
       blend(V, S, X, r.t, touched);
     }

@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "algorithms/improve/improve_steps.hpp"
+#include "fairmesh/algorithms/guard.hpp"
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/geometry/closest_point.hpp"
 
@@ -112,6 +113,27 @@ void check_arguments(const Positions& V, const Triangles& F,
 
 }  // namespace improve_steps
 
+namespace {
+
+// The fold guard (guard.hpp) after repair and polish: a safety net, normally
+// idle (the repair rounds restore the vertices of flipped faces).
+void final_guard(const Positions& V, const Triangles& F, const ImproveOptions& options,
+                 ImproveResult& result) {
+  GuardOptions g;
+  g.max_normal_change = options.max_normal_change;
+  const GuardReport gr = guard_positions(V, result.V, F, g);
+  ImproveReport& report = result.report;
+  report.folds_unguarded = gr.folded_before;
+  report.folds = gr.folded_after;
+  report.guard_limited = gr.limited;
+  if (gr.limited)
+    report.warnings.push_back("fold guard: " + std::to_string(gr.limited) +
+                              " vertices blended back toward their input positions (" +
+                              std::to_string(gr.folded_before) + " triangles turned over)");
+}
+
+}  // namespace
+
 ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptions& options,
                       const ImproveConstraints& constraints, const ReferenceSurface* reference,
                       const Progress& progress) {
@@ -150,6 +172,7 @@ ImproveResult improve(const Positions& V, const Triangles& F, const ImproveOptio
   s.polish();
   s.finish();
   result.V = std::move(s.X);
+  final_guard(V, F, options, result);
   report.total_seconds = seconds_since(t0);
   progress.report("improve", 1.0);
   return result;

@@ -36,6 +36,8 @@ class DenoiseStage : public Stage {
                r.mean_edge_length > 0 ? r.signal_umbrella / r.mean_edge_length : 0.0);
     out.metric("noise_estimate_robust_edge_lengths",
                r.mean_edge_length > 0 ? r.noise_sigma_robust / r.mean_edge_length : 0.0);
+    out.metric("budget_noise_edge_lengths",
+               r.mean_edge_length > 0 ? r.budget_sigma / r.mean_edge_length : 0.0);
     out.metric("displacement_budget_edge_lengths", r.budget && r.mean_edge_length > 0
                                                        ? r.displacement_budget / r.mean_edge_length
                                                        : -1.0);
@@ -150,6 +152,10 @@ const OptionTable<DenoiseOptions>& denoise_option_table() {
              "distance budget: no vertex moves further than this many times the robustly "
              "estimated noise (a clean input comes back unchanged; 0 = no budget)",
              [](auto& o) -> auto& { return o.noise_budget; }, {0.0, 1e6});
+    t.boolean(
+        "normal_displacement",
+        "vertices move along their normal only (crease vertices across their crease)",
+        [](auto& o) -> auto& { return o.normal_displacement; });
     t.boolean(
         "fold_guard",
         "no triangle turns over: vertices of folded faces are blended back toward the input",

@@ -80,6 +80,9 @@ class ImproveStage : public Stage {
     r.metric("polish_undone", static_cast<double>(s.polish_undone));
     r.metric("polish_rounds", static_cast<double>(s.polish_rounds));
     r.metric("bad_faces_final", static_cast<double>(s.bad_faces_final));
+    r.metric("folds", static_cast<double>(s.folds));
+    r.metric("folds_unguarded", static_cast<double>(s.folds_unguarded));
+    r.metric("guard_limited_vertices", static_cast<double>(s.guard_limited));
     r.metric("residual", s.residual);
     r.metric("normals_recomputed", s.normals_recomputed ? 1.0 : 0.0);
     r.metric("repair_rounds", static_cast<double>(s.repair_rounds));
