@@ -76,8 +76,13 @@ void validate(const Positions& V, const Positions& X, const Triangles& F, const 
 /// Sets the rows of `vertices` to V + t (S - V).
 void blend(const Positions& V, const Positions& S, Positions& X, const std::vector<double>& t,
            const std::vector<int>& vertices) {
-  for (int v : vertices)
-    X.row(v) = V.row(v) + t[static_cast<std::size_t>(v)] * (S.row(v) - V.row(v));
+  for (int v : vertices) {
+    const double tv = t[static_cast<std::size_t>(v)];
+    // t = 1 and t = 0 exactly (V + (S - V) is not S in floating point)
+    X.row(v) = tv == 1.0   ? Eigen::RowVector3d(S.row(v))
+               : tv == 0.0 ? Eigen::RowVector3d(V.row(v))
+                           : Eigen::RowVector3d(V.row(v) + tv * (S.row(v) - V.row(v)));
+  }
 }
 
 }  // namespace
