@@ -118,13 +118,14 @@ struct DenoiseOptions {
   /// mean edge length; the solve alone already changes volume little.
   bool preserve_volume = true;
 
-  /// Vertices move only along their normal (of the solved positions), crease
-  /// vertices only across their crease: the tangential part of the solve's
+  /// Vertices move along their normal (of the solved positions), crease
+  /// vertices across their crease: the tangential part of the solve's
   /// displacement (the uniform Laplacian's slide on irregular meshes, which
   /// takes vertices away from their true places and makes textures swim) is
-  /// removed before the guard. Corners, pinned and boundary vertices keep
-  /// theirs. On the eval corpus (noise 0.2 mean edges) the vertices' RMS
-  /// distance to their clean places drops by 10-50 % (tools/eval).
+  /// limited to the noise level (DenoiseReport::budget_sigma) before the
+  /// guard. Corners, pinned and boundary vertices keep theirs. On the eval
+  /// corpus (noise 0.2/0.4 mean edges) the vertices' RMS distance to their
+  /// clean places drops by up to 50 % (tools/eval).
   bool normal_displacement = true;
 
   /// Distance budget ("do no harm"): no vertex moves further than noise_budget

@@ -633,15 +633,28 @@ double budget_sigma(const DenoiseReport& rep) {
   return std::max(rep.noise_sigma_robust, std::min(rep.noise_sigma, 4.0 * rep.noise_sigma_robust));
 }
 
-/// Removes the tangential part of every moved vertex's displacement: free
-/// vertices keep the component along their normal (area-weighted, of the
-/// solved positions), crease vertices with a curve row the component across
-/// their crease (the solved crease's direction removed); corners, pinned and
-/// boundary vertices keep theirs. Noise along the normals needs no tangential
+/// Limits the tangential part of every moved vertex's displacement to the
+/// noise level: free vertices keep the component along their normal
+/// (area-weighted, of the solved positions), crease vertices with a curve row
+/// the component across their crease (the solved crease's direction), plus at
+/// most budget_sigma of the rest; corners, pinned and boundary vertices keep
+/// theirs. Noise along the normals needs no tangential
 /// motion; the uniform Laplacian's tangential slide on irregular meshes is
 /// error (vertices drift from their true places, textures swim).
 void remove_tangential_drift(DenoiseState& s) {
   const Triangles& F = s.F;
+  const DenoiseReport& rep = s.out.report;
+  // tangential motion up to the noise level (budget_sigma) stays: slivers
+  // need it to turn their normals back (blade.off at noise 0.4: normal error
+  // 20.8 deg with none kept, 15.4 with 1 sigma, 15.0 with 2 sigma, while the
+  // RMS to the clean vertices of the eval's small CAD parts and props grows
+  // by 10-40 % from 0 to 2 sigma); beyond it, it is drift
+  const double keep =
+      std::max(rep.noise_sigma_robust, std::min(rep.noise_sigma, 4.0 * rep.noise_sigma_robust));
+  auto limit = [keep](const Eigen::RowVector3d& t) -> Eigen::RowVector3d {
+    const double len = t.norm();
+    return len > keep ? Eigen::RowVector3d(t * (keep / len)) : t;
+  };
   auto project = [&](const Positions& V0, Positions& X) {
     Positions N = Positions::Zero(X.rows(), 3);
     for (Eigen::Index f = 0; f < F.rows(); ++f) {
@@ -659,13 +672,13 @@ void remove_tangential_drift(DenoiseState& s) {
         Eigen::RowVector3d t = X.row(c[0]) - X.row(c[1]);
         if (!(t.norm() > 0.0)) continue;
         t.normalize();
-        X.row(v) = V0.row(v) + d - t * t.dot(d);
+        X.row(v) = V0.row(v) + d - t * t.dot(d) + limit(t * t.dot(d));
         continue;
       }
       const double len = N.row(v).norm();
       if (!(len > 0.0)) continue;
       const Eigen::RowVector3d n = N.row(v) / len;
-      X.row(v) = V0.row(v) + n * n.dot(d);
+      X.row(v) = V0.row(v) + n * n.dot(d) + limit(d - n * n.dot(d));
     }
   };
   project(s.V, s.out.positions);
