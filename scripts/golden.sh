@@ -18,7 +18,11 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MODE="${1:-}"
 MANIFEST="${2:-}"
 FM="${3:-$ROOT/build/release/tools/fairmesh}"
-EXPECTED_CHANGES=()
+# issue 21 (do-no-harm guard of denoise: normal displacement, distance budget, fold guard):
+# every output that went through a denoise stage
+EXPECTED_CHANGES=(dn_border.off dn_fandisk.off dn_fandisk_cot.off dn_suzanne.glb run_cleanup_bunny.obj
+  run_cleanup_suzanne.glb run_denoise_bunny.obj run_denoise_suzanne.glb run_full_cube.off
+  run_inline_morph.bin run_inline_morph.gltf)
 
 if [[ "$MODE" != record && "$MODE" != check ]] || [[ -z "$MANIFEST" ]]; then
   sed -n '2,14p' "$0"
