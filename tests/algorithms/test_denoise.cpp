@@ -141,7 +141,7 @@ TEST_CASE("denoise: noisy cube keeps its creases and corners") {
   CHECK(true_corners >= 7);  // measured: 7 of 8 (one corner's crease ends are noisy)
   CHECK(r.report.corners <= 40);
   CHECK(r.report.crease_edges >= 12 * 12 * 9 / 10);
-  // measured 9.9 (9.6 without DenoiseOptions::normal_displacement: this
+  // measured 10.2 (9.6 without DenoiseOptions::normal_displacement: this
   // noise is isotropic, its tangential part at crease-adjacent vertices stays)
   CHECK(dev < 10.5);
   CHECK(dev < dev_noisy / 2.0);
@@ -157,7 +157,7 @@ TEST_CASE("denoise: noisy cube keeps its creases and corners") {
   double dev_off = 0;
   for (double x : d_off) dev_off += std::abs(x - 90.0) / static_cast<double>(d_off.size());
   MESSAGE("cube without features: crease |d-90| mean " << dev_off);
-  CHECK(dev_off > 2.5 * dev);  // measured 28.9 against 9.9
+  CHECK(dev_off > 2.5 * dev);  // measured 26.7 against 10.2
 }
 
 TEST_CASE("denoise: strength orders smoothing; user-given features; lambda mapping") {

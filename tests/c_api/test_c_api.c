@@ -1504,6 +1504,7 @@ static void test_typed_defaults(void) {
   check_default_number("denoise", "noise_budget", d.noise_budget);
   check_default_number("denoise", "fold_guard", d.fold_guard);
   check_default_number("denoise", "normal_displacement", d.normal_displacement);
+  check_default_number("denoise", "tangential_limit", d.tangential_limit);
   CHECK(g_defaults_checked - before == option_count("denoise"));
   CHECK(d.strength == 0.7 && d.boundary == FM_DENOISE_BOUNDARY_FIXED); /* docs say so */
 

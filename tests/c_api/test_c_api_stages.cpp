@@ -183,6 +183,7 @@ TEST_CASE("c api: typed option defaults are the C++ defaults") {
   CHECK(d.noise_budget == dc.noise_budget);
   CHECK(d.fold_guard == (dc.fold_guard ? 1 : 0));
   CHECK(d.normal_displacement == (dc.normal_displacement ? 1 : 0));
+  CHECK(d.tangential_limit == dc.tangential_limit);
 
   fm_simplify_options s;
   fm_simplify_options_default(&s);
@@ -290,7 +291,7 @@ TEST_CASE("c api: typed option defaults are the option tables' defaults") {
   fm_denoise_options d;
   fm_denoise_options_default(&d);
   const auto& dt = detail::denoise_option_table();
-  CHECK(dt.specs().size() == 16);
+  CHECK(dt.specs().size() == 17);
   FM_NUMBER(dt, d, strength);
   FM_NUMBER(dt, d, lambda);
   FM_NUMBER(dt, d, mu);
@@ -307,6 +308,7 @@ TEST_CASE("c api: typed option defaults are the option tables' defaults") {
   FM_NUMBER(dt, d, noise_budget);
   FM_BOOL(dt, d, fold_guard);
   FM_BOOL(dt, d, normal_displacement);
+  FM_NUMBER(dt, d, tangential_limit);
 
   fm_simplify_options s;
   fm_simplify_options_default(&s);

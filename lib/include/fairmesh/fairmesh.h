@@ -728,6 +728,8 @@ typedef struct fm_denoise_options {
   int32_t fold_guard;          /**< no triangle turns over against the input [1] */
   int32_t normal_displacement; /**< vertices move along their normal only (creases: across
                                     the crease) [1] */
+  double tangential_limit;     /**< normal_displacement: tangential motion kept, in estimated
+                                    noise levels [0] */
 } fm_denoise_options;
 FM_API fm_status fm_denoise_options_init(fm_denoise_options* options, size_t struct_size);
 static inline void fm_denoise_options_default(fm_denoise_options* options) {

@@ -95,6 +95,7 @@ const TypedStage& denoise_table() {
           FM_FIELD(T, noise_budget, number),
           FM_FIELD(T, fold_guard, boolean),
           FM_FIELD(T, normal_displacement, boolean),
+          FM_FIELD(T, tangential_limit, number),
       }};
   return t;
 }

@@ -233,6 +233,7 @@ class DenoiseOptions(_Versioned):
         ("noise_budget", _dbl),
         ("fold_guard", _i32),
         ("normal_displacement", _i32),
+        ("tangential_limit", _dbl),
     ]
     CHOICES = {
         "features": ["auto", "off"],

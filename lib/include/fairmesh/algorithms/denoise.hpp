@@ -122,11 +122,17 @@ struct DenoiseOptions {
   /// vertices across their crease: the tangential part of the solve's
   /// displacement (the uniform Laplacian's slide on irregular meshes, which
   /// takes vertices away from their true places and makes textures swim) is
-  /// limited to the noise level (DenoiseReport::budget_sigma) before the
-  /// guard. Corners, pinned and boundary vertices keep theirs. On the eval
+  /// removed (beyond tangential_limit times DenoiseReport::budget_sigma)
+  /// before the guard. Corners, pinned and boundary vertices keep theirs. On the eval
   /// corpus (noise 0.2/0.4 mean edges) the vertices' RMS distance to their
   /// clean places drops by up to 50 % (tools/eval).
   bool normal_displacement = true;
+  /// normal_displacement: tangential motion kept, in units of budget_sigma
+  /// (0: none). Slivers need some to turn their normals back: blade.off (all
+  /// triangles under 30 deg) at noise 0.4 has normal error 20.8 deg with 0,
+  /// 15.4 with 1; over the eval corpus 1 raises the median RMS distance to
+  /// the clean vertices from 0.94 to 1.06 of the noise's.
+  double tangential_limit = 0.0;
 
   /// Distance budget ("do no harm"): no vertex moves further than noise_budget
   /// times the estimated noise (DenoiseReport::budget_sigma: about 0 on a clean

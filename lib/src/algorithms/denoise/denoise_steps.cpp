@@ -637,19 +637,17 @@ double budget_sigma(const DenoiseReport& rep) {
 /// noise level: free vertices keep the component along their normal
 /// (area-weighted, of the solved positions), crease vertices with a curve row
 /// the component across their crease (the solved crease's direction), plus at
-/// most budget_sigma of the rest; corners, pinned and boundary vertices keep
+/// most tangential_limit times budget_sigma of the rest; corners, pinned and boundary vertices keep
 /// theirs. Noise along the normals needs no tangential
 /// motion; the uniform Laplacian's tangential slide on irregular meshes is
 /// error (vertices drift from their true places, textures swim).
 void remove_tangential_drift(DenoiseState& s) {
   const Triangles& F = s.F;
   const DenoiseReport& rep = s.out.report;
-  // tangential motion up to the noise level (budget_sigma) stays: slivers
-  // need it to turn their normals back (blade.off at noise 0.4: normal error
-  // 20.8 deg with none kept, 15.4 with 1 sigma, 15.0 with 2 sigma, while the
-  // RMS to the clean vertices of the eval's small CAD parts and props grows
-  // by 10-40 % from 0 to 2 sigma); beyond it, it is drift
+  // tangential motion up to tangential_limit noise levels (budget_sigma)
+  // stays (DenoiseOptions::tangential_limit); beyond it, it is drift
   const double keep =
+      s.o.tangential_limit *
       std::max(rep.noise_sigma_robust, std::min(rep.noise_sigma, 4.0 * rep.noise_sigma_robust));
   auto limit = [keep](const Eigen::RowVector3d& t) -> Eigen::RowVector3d {
     const double len = t.norm();
