@@ -157,7 +157,7 @@ const OptionTable<DenoiseOptions>& denoise_option_table() {
         "vertices move along their normal only (crease vertices across their crease)",
         [](auto& o) -> auto& { return o.normal_displacement; });
     t.number("tangential_limit",
-             "normal_displacement: tangential motion kept, in estimated noise levels (0 = none)",
+             "tangential motion kept by normal_displacement, in estimated noise levels (0 = none)",
              [](auto& o) -> auto& { return o.tangential_limit; }, {0.0, 1e6});
     t.boolean(
         "fold_guard",
