@@ -20,12 +20,21 @@
 #     --triangulate (now --quads / --no-triangulate keeps them): sd_cube.off, sd_cube_limit.obj and
 #     sd_torus.off change from quads to triangles (sd_joint.ply, a triangle cage, and
 #     sd_box.glb, glTF, were triangles already).
+#   - issue 21, denoise's do-no-harm guard (displacement along the normals, a distance budget
+#     from the robust noise estimate, the fold guard): every output that went through a denoise
+#     stage: dn_border.off dn_fandisk.off dn_fandisk_cot.off dn_suzanne.glb run_cleanup_bunny.obj
+#     run_cleanup_suzanne.glb run_denoise_bunny.obj run_denoise_suzanne.glb run_full_cube.off
+#     run_inline_morph.bin run_inline_morph.gltf.
+#   - issue 21, simplify's distance cap (1 % of each mesh's diagonal by default): where it binds,
+#     more faces are kept: sm_suzanne.glb, im_suzanne.glb (improve of it), sm_bunny.obj,
+#     run_full_cube.off, run_simplify-improve_bunny.obj, run_simplify-improve_suzanne.glb.
+#   All three are merged; the manifest was recorded again after them and the list is empty.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MODE="${1:-}"
 MANIFEST="${2:-}"
 FM="${3:-$ROOT/build/release/tools/fairmesh}"
-EXPECTED_CHANGES=(sd_cube.off sd_cube_limit.obj sd_torus.off)
+EXPECTED_CHANGES=()
 
 if [[ "$MODE" != record && "$MODE" != check ]] || [[ -z "$MANIFEST" ]]; then
   sed -n '2,14p' "$0"

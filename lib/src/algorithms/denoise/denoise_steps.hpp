@@ -11,8 +11,9 @@
 //                       factor once and solve every shape
 //   normal_guided_pass  filtered normals, the edge/face problem, re-solves toward the
 //                       normals' planes (when on)
-//   write_back          the solved positions into the result, preserve_volume, the
-//                       displacement measures
+//   write_back          the solved positions into the result, preserve_volume,
+//                       remove_tangential_drift (normal_displacement), guard_result
+//                       (distance budget, fold guard), the displacement measures
 //
 // Each step reads and writes the DenoiseState; a test can run a prefix of them.
 
@@ -90,6 +91,21 @@ struct NoiseEstimate {
 };
 NoiseEstimate estimate_noise(const Positions& V, const Triangles& F, const Topology& topo,
                              const std::vector<char>& on_boundary);
+
+/// Robust estimate of the noise along the normals (standard deviation, mesh
+/// units) from the edges' bending residuals; about 0 on clean meshes whatever
+/// their creases, slivers and curvature. See estimate_noise_robust in
+/// denoise_steps.cpp.
+double estimate_noise_robust(const Positions& V, const Triangles& F, const Topology& topo);
+
+/// DenoiseOptions::normal_displacement: the tangential part of the moved
+/// vertices' displacements removed (the base and every shape).
+void remove_tangential_drift(DenoiseState& s);
+
+/// The distance budget and the fold guard (guard.hpp) on the base result
+/// (and with the same blend factors on the shapes): DenoiseOptions::noise_budget,
+/// fold_guard; fills the report's guard fields and its warning.
+void guard_result(DenoiseState& s);
 
 /// Signed volume of a closed mesh (relative to the centroid).
 double signed_volume(const Positions& V, const Triangles& F);
