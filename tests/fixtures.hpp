@@ -55,6 +55,14 @@ inline void to_matrices(const TriMesh& m, Positions& V, Triangles& F) {
   F = triangles(m);
 }
 
+/// The same as one value.
+using fixtures::VF;
+inline VF matrices(const TriMesh& m) {
+  VF r;
+  to_matrices(m, r.V, r.F);
+  return r;
+}
+
 /// Applies x -> A x + t to every vertex.
 inline TriMesh transformed(TriMesh m, const Eigen::Matrix3d& A,
                            const Eigen::Vector3d& t = Eigen::Vector3d::Zero()) {

@@ -15,16 +15,8 @@ using namespace fairmesh;
 
 namespace {
 
-struct VF {
-  Positions V;
-  Triangles F;
-};
-
-VF matrices(const TriMesh& m) {
-  VF r;
-  test::to_matrices(m, r.V, r.F);
-  return r;
-}
+using test::matrices;
+using test::VF;
 
 TriangleQuality quality(const Positions& V, const Triangles& F) {
   return triangle_quality(make_trimesh(V, F));

@@ -17,16 +17,8 @@ using namespace fairmesh;
 
 namespace {
 
-struct VF {
-  Positions V;
-  Triangles F;
-};
-
-VF matrices(const TriMesh& m) {
-  VF r;
-  test::to_matrices(m, r.V, r.F);
-  return r;
-}
+using test::matrices;
+using test::VF;
 
 // A wavy height field over [0,1]^2 (n x n quads), so that quadric errors differ.
 VF wavy_grid(int n) {

@@ -18,16 +18,8 @@ using namespace fairmesh;
 
 namespace {
 
-struct VF {
-  Positions V;
-  Triangles F;
-};
-
-VF matrices(const TriMesh& m) {
-  VF r;
-  test::to_matrices(m, r.V, r.F);
-  return r;
-}
+using test::matrices;
+using test::VF;
 
 // The two-sided distance as `fairmesh compare` samples it, relative to the
 // input's diagonal, with another random stream than simplify's own measure.
