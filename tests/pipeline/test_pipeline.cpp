@@ -67,6 +67,22 @@ class Phases : public Stage {
   }
 };
 
+// A setup phase and a first solve, then four steps "round k/4" (0, 0.5, 1 each) with a repeated
+// solver phase between them, as improve's repair rounds report.
+class Steps : public Stage {
+ public:
+  std::string name() const override { return "steps"; }
+  StageReport run(Mesh&, const StageContext& ctx) const override {
+    ctx.progress->report("setup", 1.0);
+    ctx.progress->report("factorization", 1.0);  // the first solve
+    for (int k = 1; k <= 4; ++k) {
+      for (double f : {0.0, 0.5, 1.0}) ctx.progress->report("round " + std::to_string(k) + "/4", f);
+      ctx.progress->report("factorization", 1.0);
+    }
+    return {};
+  }
+};
+
 class Fail : public Stage {
  public:
   std::string name() const override { return "fail"; }
@@ -136,6 +152,7 @@ StageRegistry test_registry() {
            }});
   reg.add({"drop_face", "", {}, [](const StageOptions&) { return std::make_unique<DropFace>(); }});
   reg.add({"phases", "", {}, [](const StageOptions&) { return std::make_unique<Phases>(); }});
+  reg.add({"steps", "", {}, [](const StageOptions&) { return std::make_unique<Steps>(); }});
   reg.add({"check_reference", "", {}, [](const StageOptions&) {
              return std::make_unique<CheckReference>();
            }});
@@ -318,6 +335,32 @@ TEST_CASE("non-triangle meshes pass through, progress reaches 1") {
   CHECK(!r.meshes[1].processed);
   CHECK(s.meshes[1].primitives[0].find("POSITION")->values[3] == 11.0);  // untouched
   CHECK(last == doctest::Approx(1.0));
+}
+
+TEST_CASE("progress: phases named 'NAME k/n' share one span evenly, repeated phases keep it") {
+  const auto reg = test_registry();
+  const auto spec = parse_pipeline(R"({"stages": [{"stage": "steps"}]})", reg, "x");
+  Scene s = scene_of(1);
+  std::vector<std::pair<std::string, double>> seen;
+  Progress p;
+  p.on_progress = [&](std::string_view phase, double f) {
+    if (phase.rfind("mesh 0 'm0': steps: ", 0) == 0) seen.emplace_back(phase, f);
+  };
+  run_pipeline(s, spec, reg, {}, p);
+  // setup takes half of the unit, the solve half of the rest, the rounds half of
+  // what is left then: 0.75 + 0.125 * (k - 1 + f) / 4
+  REQUIRE(seen.size() == 2 + 4 * 4);
+  CHECK(seen[0].second == doctest::Approx(0.5));
+  CHECK(seen[1].second == doctest::Approx(0.75));
+  for (int k = 1; k <= 4; ++k) {
+    const std::size_t at = 2 + 4 * static_cast<std::size_t>(k - 1);
+    CHECK(seen[at].first == "mesh 0 'm0': steps: round " + std::to_string(k) + "/4");
+    CHECK(seen[at].second == doctest::Approx(0.75 + 0.125 * (k - 1) / 4.0));
+    CHECK(seen[at + 1].second == doctest::Approx(0.75 + 0.125 * (k - 0.5) / 4.0));
+    CHECK(seen[at + 2].second == doctest::Approx(0.75 + 0.125 * k / 4.0));
+    // the solver phase between rounds neither advances nor steps back
+    CHECK(seen[at + 3].second == doctest::Approx(seen[at + 2].second));
+  }
 }
 
 TEST_CASE("progress never steps back: stages with several phases, meshes in parallel") {

@@ -11,6 +11,7 @@
 #include <exception>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -376,26 +377,47 @@ class PipelineRun {
  private:
   /// Progress of the running (mesh, stage) unit of each work item. Stages report
   /// a sequence of named phases (topology, assembly, solve, ...), each going from
-  /// 0 to 1, without knowing their share of the stage. Each new phase is given
-  /// half of what remains of the unit, so the unit's fraction grows with every
-  /// report, never reaches 1 before the stage returns, and the overall fraction
-  /// (finished units plus the running ones) never steps back, also with meshes
-  /// in parallel.
+  /// 0 to 1, without knowing their share of the stage. Each phase seen for the
+  /// first time is given half of what remains of the unit (a phase reported
+  /// again, as the solver's between repair rounds, keeps the span it had), so
+  /// the unit's fraction grows with every report, never reaches 1 before the
+  /// stage returns, and the overall fraction (finished units plus the running
+  /// ones) never steps back, also with meshes in parallel. Phases named
+  /// "NAME k/n" are step k of n of one phase NAME: their span is shared evenly
+  /// (improve's repair rounds and polish sweeps advance the bar step by step).
   struct Running {
     std::string phase;
+    std::set<std::string, std::less<>> seen;
     double fraction = 0.0, base = 0.0, span = 0.0;
   };
+
+  /// "NAME k/n" -> NAME and (k - 1 + local) / n; other phases as they are.
+  static std::pair<std::string_view, double> step_of(std::string_view sub, double local) {
+    const auto space = sub.rfind(' '), slash = sub.rfind('/');
+    if (space == std::string_view::npos || slash == std::string_view::npos || slash < space)
+      return {sub, local};
+    int k = 0, n = 0;
+    const char* first = sub.data() + space + 1;
+    const auto [kp, ke] = std::from_chars(first, sub.data() + slash, k);
+    const auto [np, ne] = std::from_chars(sub.data() + slash + 1, sub.data() + sub.size(), n);
+    if (ke != std::errc() || ne != std::errc() || kp != sub.data() + slash ||
+        np != sub.data() + sub.size() || k < 1 || n < 1 || k > n)
+      return {sub, local};
+    return {sub.substr(0, space), (k - 1 + std::clamp(local, 0.0, 1.0)) / n};
+  }
 
   void emit(std::size_t w, const std::string& phase, std::string_view sub, double local) {
     if (!progress_.on_progress) return;
     std::lock_guard lock(mutex_);
     Running& r = running_[w];
-    if (sub != r.phase) {
-      r.phase = sub;
+    const auto [name, within] = step_of(sub, local);
+    if (name != r.phase && r.seen.insert(std::string(name)).second) {
+      r.phase = std::string(name);
       r.base = r.fraction;
       r.span = 0.5 * (1.0 - r.fraction);
     }
-    r.fraction = std::max(r.fraction, r.base + r.span * std::clamp(local, 0.0, 1.0));
+    if (name == r.phase)
+      r.fraction = std::max(r.fraction, r.base + r.span * std::clamp(within, 0.0, 1.0));
     double sum = done_units_;
     for (const Running& u : running_) sum += u.fraction;
     progress_.report(phase, units_ > 0 ? std::min(1.0, sum / units_) : 1.0);
