@@ -28,7 +28,8 @@
 #   - issue 21, simplify's distance cap (1 % of each mesh's diagonal by default): where it binds,
 #     more faces are kept: sm_suzanne.glb, im_suzanne.glb (improve of it), sm_bunny.obj,
 #     run_full_cube.off, run_simplify-improve_bunny.obj, run_simplify-improve_suzanne.glb.
-#   All three are merged; the manifest was recorded again after them and the list is empty.
+#   - `compare --json` writes `flipped_input_folds` beside `flipped_triangles`: compare_fandisk.json.
+#   All are merged; the manifest was recorded again after them and the list is empty.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MODE="${1:-}"

@@ -180,6 +180,13 @@ TEST_CASE("same_connectivity and flipped triangles") {
     for (const auto vh : g.fv_range(g.face_handle(face))) adjacent = adjacent || vh.idx() == 6;
     CHECK(adjacent);
   }
+  // folds the change made are not input folds; turning the folded mesh back flips
+  // the same faces, all of them folded against their neighbours in that reference
+  CHECK(f.flipped_input_folds == 0);
+  CHECK(none.flipped_input_folds == 0);
+  const auto back = flipped_triangles(folded, g);
+  CHECK(back.flipped == f.flipped);
+  CHECK(back.flipped_input_folds == back.flipped);
   CHECK_THROWS_AS(flipped_triangles(g, test::grid(3, 3)), InvalidArgument);
 }
 

@@ -225,6 +225,7 @@ int run(const CompareArgs& a) {
                            {"vertex_error", sc->vertex_error},
                            {"vertex_error_relative", sc->vertex_error_relative},
                            {"flipped_triangles", sc->flips.flipped},
+                           {"flipped_input_folds", sc->flips.flipped_input_folds},
                            {"collapsed_triangles", sc->flips.collapsed}};
     report["meshes"].push_back(j);
 
@@ -261,7 +262,12 @@ int run(const CompareArgs& a) {
               fmt("%.6g", sc->displacement_max));
       row(text, "  vertex error E_v",
           fmt("%.6g", sc->vertex_error) + fmt("  (%.4f %%)", 100 * sc->vertex_error_relative));
-      row(text, "  flipped triangles", std::to_string(sc->flips.flipped));
+      row(text, "  flipped triangles",
+          std::to_string(sc->flips.flipped) +
+              (sc->flips.flipped_input_folds
+                   ? " (" + std::to_string(sc->flips.flipped_input_folds) +
+                         " of them folded against their neighbours in A already)"
+                   : std::string()));
     } else {
       text << "  different connectivity: normal error, displacement and flips not computed\n";
     }

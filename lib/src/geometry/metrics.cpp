@@ -173,6 +173,21 @@ FlipResult flipped_triangles(const TriMesh& reference, const TriMesh& mesh,
       r.flipped_faces.push_back(fh.idx());
     }
   }
+  if (r.flipped == 0) return r;
+  const std::vector<char> input_folds = detail::folded_against_neighbours(
+      reference.n_vertices(), reference.n_faces(),
+      [&](std::size_t f) {
+        Vec a, b, c;
+        if (!corners(reference, TriMesh::FaceHandle(static_cast<int>(f)), a, b, c))
+          return Vec(Vec::Zero());
+        return Vec((b - a).cross(c - a));
+      },
+      [&](std::size_t f, int k) {
+        auto it = reference.cfv_begin(TriMesh::FaceHandle(static_cast<int>(f)));
+        for (int j = 0; j < k; ++j) ++it;
+        return it->idx();
+      });
+  for (int f : r.flipped_faces) r.flipped_input_folds += input_folds[static_cast<std::size_t>(f)];
   return r;
 }
 

@@ -83,4 +83,27 @@ void for_each_fan_triangle(const std::vector<std::uint32_t>& face_sizes, std::si
   }
 }
 
+/// Faces folded against their neighbourhood: per face f, the sum of the
+/// doubled-area normals of the faces at its corners (f itself excluded) points
+/// against f's own. A noisy scan or a broken export has such faces; a stage
+/// that turns them back is not at fault (the guard exempts them, compare counts
+/// them apart). `normal(f)` gives face f's doubled-area normal, `corner(f, k)`
+/// its k-th vertex (0 <= vertex < vertex_count).
+template <class NormalFn, class CornerFn>
+std::vector<char> folded_against_neighbours(std::size_t vertex_count, std::size_t face_count,
+                                            NormalFn&& normal, CornerFn&& corner) {
+  std::vector<Eigen::Vector3d> fn(face_count), vn(vertex_count, Eigen::Vector3d::Zero());
+  for (std::size_t f = 0; f < face_count; ++f) {
+    fn[f] = normal(f);
+    for (int k = 0; k < 3; ++k) vn[static_cast<std::size_t>(corner(f, k))] += fn[f];
+  }
+  std::vector<char> folded(face_count, 0);
+  for (std::size_t f = 0; f < face_count; ++f) {
+    Eigen::Vector3d m = -3.0 * fn[f];
+    for (int k = 0; k < 3; ++k) m += vn[static_cast<std::size_t>(corner(f, k))];
+    folded[f] = m.dot(fn[f]) < 0.0;
+  }
+  return folded;
+}
+
 }  // namespace fairmesh::detail

@@ -91,6 +91,10 @@ struct FlipResult {
   /// orientation is undefined; not counted as flipped).
   std::size_t collapsed = 0;
   std::vector<int> flipped_faces;  ///< face indices of the flipped faces
+  /// Of the flipped faces, those already folded against their neighbourhood in
+  /// the reference (a noisy scan's or a broken export's folds, which a stage may
+  /// turn back): flipped - flipped_input_folds were turned over by the change.
+  std::size_t flipped_input_folds = 0;
 };
 
 /// Flipped triangles of `mesh` relative to `reference` (same connectivity): a

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "fairmesh/core/error.hpp"
+#include "geometry/polygon.hpp"
 
 namespace fairmesh {
 
@@ -33,18 +34,15 @@ FaceNormal face_normal(const Positions& P, const Triangles& F, Eigen::Index f, d
 /// excluded, points against theirs) when `exempt_folds`. Degenerate faces are
 /// skipped by folded() itself.
 std::vector<char> exempt_faces(const Positions& V, const Triangles& F, bool exempt_folds) {
-  std::vector<char> exempt(static_cast<std::size_t>(F.rows()), 0);
-  if (!exempt_folds) return exempt;
-  Positions N = Positions::Zero(V.rows(), 3), FN(F.rows(), 3);
-  for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    FN.row(f) = (V.row(F(f, 1)) - V.row(F(f, 0))).cross(V.row(F(f, 2)) - V.row(F(f, 0)));
-    for (int k = 0; k < 3; ++k) N.row(F(f, k)) += FN.row(f);
-  }
-  for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    const Eigen::RowVector3d m = N.row(F(f, 0)) + N.row(F(f, 1)) + N.row(F(f, 2)) - 3.0 * FN.row(f);
-    exempt[static_cast<std::size_t>(f)] = m.dot(FN.row(f)) < 0.0;
-  }
-  return exempt;
+  if (!exempt_folds) return std::vector<char>(static_cast<std::size_t>(F.rows()), 0);
+  return detail::folded_against_neighbours(
+      static_cast<std::size_t>(V.rows()), static_cast<std::size_t>(F.rows()),
+      [&](std::size_t f) {
+        const auto i = static_cast<Eigen::Index>(f);
+        return Eigen::Vector3d(
+            (V.row(F(i, 1)) - V.row(F(i, 0))).cross(V.row(F(i, 2)) - V.row(F(i, 0))).transpose());
+      },
+      [&](std::size_t f, int k) { return F(static_cast<Eigen::Index>(f), k); });
 }
 
 /// Face f folded from V to X: its normal turned by more than the angle whose
