@@ -2,7 +2,7 @@
 // Private: measures of one triangle and of one polygon, shared by every module
 // that needs them (metrics, simplify, improve, subdivision, the glTF writer, the
 // fit stage, the C API): the smallest angle, the radius ratio, the Newell area
-// vector and the fan triangulation of polygon faces.
+// vector, the triangulation of polygon faces and the key of an undirected edge.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 namespace fairmesh::detail {
@@ -64,13 +65,15 @@ Eigen::Vector3d newell_normal(std::uint32_t n, PointFn&& point) {
   return sum;
 }
 
-/// Fan triangulation of polygon faces stored as face sizes and one flat corner
-/// list: fn(face, c0, c1, c2) for the triangles (first, k, k + 1) of every face,
-/// with corner indices into the flat list (faces with fewer than 3 corners give
-/// none). An empty face_sizes means a triangle list (every face has 3 corners).
-template <class Fn>
-void for_each_fan_triangle(const std::vector<std::uint32_t>& face_sizes, std::size_t corner_count,
-                           Fn&& fn) {
+/// The one polygon triangulation of the library, for faces stored as face sizes
+/// and one flat corner list: fn(face, c0, c1, c2) for the triangles of every
+/// face, with corner indices into the flat list. A face of n corners gives the
+/// fan (first, k, k + 1); a quad for which split13(first corner) is true is cut
+/// along its other diagonal instead, (0, 1, 3) and (1, 2, 3). Faces with fewer
+/// than 3 corners give none; an empty face_sizes means a triangle list.
+template <class SplitFn, class Fn>
+void for_each_polygon_triangle(const std::vector<std::uint32_t>& face_sizes,
+                               std::size_t corner_count, SplitFn&& split13, Fn&& fn) {
   if (face_sizes.empty()) {
     for (std::size_t t = 0; t + 2 < corner_count; t += 3) fn(t / 3, t, t + 1, t + 2);
     return;
@@ -78,9 +81,30 @@ void for_each_fan_triangle(const std::vector<std::uint32_t>& face_sizes, std::si
   std::size_t at = 0;
   for (std::size_t f = 0; f < face_sizes.size(); ++f) {
     const std::uint32_t n = face_sizes[f];
-    for (std::uint32_t k = 1; k + 1 < n; ++k) fn(f, at, at + k, at + k + 1);
+    if (n == 4 && split13(at)) {
+      fn(f, at, at + 1, at + 3);
+      fn(f, at + 1, at + 2, at + 3);
+    } else {
+      for (std::uint32_t k = 1; k + 1 < n; ++k) fn(f, at, at + k, at + k + 1);
+    }
     at += n;
   }
+}
+
+/// Fan triangulation (first, k, k + 1) of every face: for_each_polygon_triangle
+/// with every quad cut along its first diagonal.
+template <class Fn>
+void for_each_fan_triangle(const std::vector<std::uint32_t>& face_sizes, std::size_t corner_count,
+                           Fn&& fn) {
+  for_each_polygon_triangle(
+      face_sizes, corner_count, [](std::size_t) { return false; }, std::forward<Fn>(fn));
+}
+
+/// Key of the undirected edge (a, b) for hashing and sorting: the smaller
+/// vertex index in the high 32 bits.
+inline std::uint64_t edge_key(std::uint32_t a, std::uint32_t b) {
+  if (a > b) std::swap(a, b);
+  return (std::uint64_t{a} << 32) | b;
 }
 
 /// Faces folded against their neighbourhood: per face f, the sum of the

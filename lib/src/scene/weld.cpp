@@ -18,6 +18,7 @@
 
 #include "core/openmesh_quiet.hpp"
 #include "fairmesh/core/error.hpp"
+#include "geometry/polygon.hpp"
 
 namespace fairmesh {
 
@@ -377,6 +378,55 @@ std::vector<double> weld_positions(const Mesh& mesh, const WeldOptions& options,
 }
 
 /// Step 2: the triangles (polygons fanned), degenerate and duplicate ones dropped.
+/// Checks one primitive's faces (corner counts, index range, sizes adding up to
+/// the index count) and counts them in the weld statistics.
+void check_faces(const Primitive& prim, std::size_t nv, const std::string& where,
+                 WeldStats& stats) {
+  if (prim.face_sizes.empty() && prim.indices.size() % 3 != 0)
+    throw InputError(where + ": index count " + std::to_string(prim.indices.size()) +
+                     " is not a multiple of 3");
+  const std::size_t nf = prim.face_count();
+  std::size_t c = 0;
+  for (std::size_t f = 0; f < nf; ++f) {
+    const std::uint32_t s = prim.face_sizes.empty() ? 3u : prim.face_sizes[f];
+    if (s < 3)
+      throw InputError(where + ": face " + std::to_string(f) + " has fewer than 3 corners");
+    if (c + s > prim.indices.size())
+      throw InputError(where + ": face sizes exceed the index count");
+    for (std::uint32_t j = 0; j < s; ++j)
+      if (prim.indices[c + j] >= nv)
+        throw InputError(where + ": face " + std::to_string(f) + ": index " +
+                         std::to_string(prim.indices[c + j]) + " out of range (" +
+                         std::to_string(nv) + " vertices)");
+    if (s > 3) ++stats.triangulated_polygons;
+    ++stats.input_faces;
+    c += s;
+  }
+  if (c != prim.indices.size())
+    throw InputError(where + ": face sizes do not add up to the index count");
+}
+
+/// Appends triangle t unless it is degenerate (two corners welded together) or
+/// a duplicate of one already kept (the same three welded vertices).
+void keep_triangle(const Tri& t, std::vector<Tri>& tris, IdTable& seen, WeldStats& stats) {
+  if (t.v[0] == t.v[1] || t.v[1] == t.v[2] || t.v[0] == t.v[2]) {
+    ++stats.degenerate_faces;
+    return;
+  }
+  const std::array<int, 3> key = sorted(t.v);
+  bool inserted;
+  seen.find_or_insert(
+      mix((static_cast<std::uint64_t>(key[0]) << 32 ^ static_cast<std::uint64_t>(key[1])) +
+          mix(static_cast<std::uint64_t>(key[2]))),
+      static_cast<std::uint32_t>(tris.size()),
+      [&](std::uint32_t o) { return sorted(tris[o].v) == key; }, inserted);
+  if (!inserted) {
+    ++stats.duplicate_faces;
+    return;
+  }
+  tris.push_back(t);
+}
+
 std::vector<Tri> collect_triangles(const Mesh& mesh, const std::string& label, WeldedMesh& out) {
   std::vector<Tri> tris;
   std::size_t expected = 0;
@@ -388,57 +438,22 @@ std::vector<Tri> collect_triangles(const Mesh& mesh, const std::string& label, W
     const Primitive& prim = mesh.primitives[pi];
     if (!processed(prim)) continue;
     const std::vector<int>& map = out.vertex_map[pi];
-    const std::size_t nv = map.size();
-    const std::string where = label + " primitive " + std::to_string(pi);
-    if (prim.face_sizes.empty() && prim.indices.size() % 3 != 0)
-      throw InputError(where + ": index count " + std::to_string(prim.indices.size()) +
-                       " is not a multiple of 3");
-    const std::size_t nf = prim.face_count();
-    std::size_t c = 0;
-    for (std::size_t f = 0; f < nf; ++f) {
-      const std::uint32_t s = prim.face_sizes.empty() ? 3u : prim.face_sizes[f];
-      if (s < 3)
-        throw InputError(where + ": face " + std::to_string(f) + " has fewer than 3 corners");
-      if (c + s > prim.indices.size())
-        throw InputError(where + ": face sizes exceed the index count");
-      for (std::uint32_t j = 0; j < s; ++j)
-        if (prim.indices[c + j] >= nv)
-          throw InputError(where + ": face " + std::to_string(f) + ": index " +
-                           std::to_string(prim.indices[c + j]) + " out of range (" +
-                           std::to_string(nv) + " vertices)");
-      if (s > 3) ++out.stats.triangulated_polygons;
-      ++out.stats.input_faces;
-      for (std::uint32_t j = 1; j + 1 < s; ++j) {
-        Tri t;
-        const std::uint32_t lc[3] = {prim.indices[c], prim.indices[c + j], prim.indices[c + j + 1]};
-        for (int k = 0; k < 3; ++k) {
-          t.v[k] = map[lc[k]];
-          t.src.corner[k] = lc[k];
-        }
-        t.src.primitive = static_cast<std::uint32_t>(pi);
-        t.src.face = static_cast<std::uint32_t>(f);
-        t.src.fan = j - 1;
-        if (t.v[0] == t.v[1] || t.v[1] == t.v[2] || t.v[0] == t.v[2]) {
-          ++out.stats.degenerate_faces;
-          continue;
-        }
-        const std::array<int, 3> key = sorted(t.v);
-        bool inserted;
-        seen.find_or_insert(
-            mix((static_cast<std::uint64_t>(key[0]) << 32 ^ static_cast<std::uint64_t>(key[1])) +
-                mix(static_cast<std::uint64_t>(key[2]))),
-            static_cast<std::uint32_t>(tris.size()),
-            [&](std::uint32_t o) { return sorted(tris[o].v) == key; }, inserted);
-        if (!inserted) {
-          ++out.stats.duplicate_faces;
-          continue;
-        }
-        tris.push_back(t);
-      }
-      c += s;
-    }
-    if (c != prim.indices.size())
-      throw InputError(where + ": face sizes do not add up to the index count");
+    check_faces(prim, map.size(), label + " primitive " + std::to_string(pi), out.stats);
+    // polygons are fan-triangulated (corners first, k, k + 1), as everywhere
+    detail::for_each_fan_triangle(
+        prim.face_sizes, prim.indices.size(),
+        [&](std::size_t f, std::size_t c0, std::size_t c1, std::size_t c2) {
+          Tri t;
+          const std::size_t lc[3] = {c0, c1, c2};
+          for (int k = 0; k < 3; ++k) {
+            t.src.corner[k] = prim.indices[lc[k]];
+            t.v[k] = map[t.src.corner[k]];
+          }
+          t.src.primitive = static_cast<std::uint32_t>(pi);
+          t.src.face = static_cast<std::uint32_t>(f);
+          t.src.fan = static_cast<std::uint32_t>(c1 - c0 - 1);
+          keep_triangle(t, tris, seen, out.stats);
+        });
   }
   return tris;
 }

@@ -18,6 +18,7 @@
 #include <unordered_set>
 
 #include "fairmesh/core/error.hpp"
+#include "geometry/polygon.hpp"
 
 namespace fairmesh {
 
@@ -257,11 +258,6 @@ std::string cage_label(const Cage& cage) {
   return cage.name.empty() ? std::string("cage") : "cage '" + cage.name + "'";
 }
 
-std::uint64_t edge_key(std::uint32_t a, std::uint32_t b) {
-  if (a > b) std::swap(a, b);
-  return (std::uint64_t{a} << 32) | b;
-}
-
 // ---------------------------------------------------------------- validation
 
 // Checks every precondition OpenSubdiv would otherwise handle by printing or
@@ -308,7 +304,7 @@ std::size_t validate(const Cage& cage, const SubdivisionOptions& o) {
         if (cage.face_indices[c + j] == a)
           throw InvalidArgument(who + ": face " + std::to_string(f) + " repeats vertex " +
                                 std::to_string(a));
-      edges.insert(edge_key(a, cage.face_indices[c + (i + 1) % n]));
+      edges.insert(detail::edge_key(a, cage.face_indices[c + (i + 1) % n]));
     }
     c += n;
   }
@@ -323,7 +319,7 @@ std::size_t validate(const Cage& cage, const SubdivisionOptions& o) {
                              std::to_string(e.v1) + ")";
     if (e.v0 >= nv || e.v1 >= nv)
       throw InvalidArgument(who + ": " + what + " refers to a missing vertex");
-    if (!edges.count(edge_key(e.v0, e.v1)))
+    if (!edges.count(detail::edge_key(e.v0, e.v1)))
       throw InvalidArgument(who + ": " + what + " is not an edge of the cage");
     check_sharpness(e.sharpness, what);
   }
@@ -836,32 +832,20 @@ std::vector<std::uint32_t> triangulate_faces(const std::vector<std::uint32_t>& f
     corners->clear();
     corners->reserve(total);
   }
-  auto emit = [&](std::size_t base, std::uint32_t a, std::uint32_t b, std::uint32_t c) {
-    for (std::uint32_t k : {a, b, c}) {
-      tris.push_back(face_indices[base + k]);
-      if (corners) corners->push_back(static_cast<std::uint32_t>(base + k));
-    }
+  const bool shortest = rule == QuadSplit::shortest_diagonal && positions.rows() > 0;
+  auto split13 = [&](std::size_t c) {
+    if (!shortest) return false;
+    auto p = [&](std::size_t k) { return positions.row(face_indices[c + k]); };
+    return (p(1) - p(3)).squaredNorm() < (p(0) - p(2)).squaredNorm();
   };
-  std::size_t c = 0;
-  for (std::uint32_t n : face_sizes) {
-    if (n == 4) {
-      bool split13 = false;
-      if (rule == QuadSplit::shortest_diagonal && positions.rows() > 0) {
-        auto p = [&](std::uint32_t k) { return positions.row(face_indices[c + k]); };
-        split13 = (p(1) - p(3)).squaredNorm() < (p(0) - p(2)).squaredNorm();
-      }
-      if (split13) {
-        emit(c, 0, 1, 3);
-        emit(c, 1, 2, 3);
-      } else {
-        emit(c, 0, 1, 2);
-        emit(c, 0, 2, 3);
-      }
-    } else {
-      for (std::uint32_t i = 1; i + 1 < n; ++i) emit(c, 0, i, i + 1);
-    }
-    c += n;
-  }
+  detail::for_each_polygon_triangle(
+      face_sizes, face_indices.size(), split13,
+      [&](std::size_t, std::size_t c0, std::size_t c1, std::size_t c2) {
+        for (std::size_t c : {c0, c1, c2}) {
+          tris.push_back(face_indices[c]);
+          if (corners) corners->push_back(static_cast<std::uint32_t>(c));
+        }
+      });
   return tris;
 }
 

@@ -71,11 +71,6 @@ bool is_fvar_attribute(const std::string& name) {
   return name.rfind("TEXCOORD_", 0) == 0 || name.rfind("COLOR_", 0) == 0;
 }
 
-std::uint64_t edge_key(std::uint32_t a, std::uint32_t b) {
-  if (a > b) std::swap(a, b);
-  return (std::uint64_t{a} << 32) | b;
-}
-
 // Union-find over face corners (normal groups).
 struct DisjointSets {
   std::vector<std::uint32_t> parent;
@@ -304,22 +299,23 @@ void apply_crease_tags(MeshCage& mc, const CreaseTags& tags, const std::string& 
   std::size_t c = 0;
   for (std::uint32_t n : mc.cage.face_sizes) {
     for (std::uint32_t k = 0; k < n; ++k)
-      edges.insert(edge_key(mc.cage.face_indices[c + k], mc.cage.face_indices[c + (k + 1) % n]));
+      edges.insert(
+          detail::edge_key(mc.cage.face_indices[c + k], mc.cage.face_indices[c + (k + 1) % n]));
     c += n;
   }
   // Merge with existing tags: one entry per edge / vertex, the largest sharpness wins.
   std::map<std::uint64_t, double> edge_sharpness;
   for (const auto& e : mc.cage.creases) {
-    double& s = edge_sharpness[edge_key(e.v0, e.v1)];
+    double& s = edge_sharpness[detail::edge_key(e.v0, e.v1)];
     s = std::max(s, e.sharpness);
   }
   for (const auto& e : tags.edges) {
     const std::uint32_t a = map_vertex(e.primitive, e.a), b = map_vertex(e.primitive, e.b);
-    if (a == b || !edges.count(edge_key(a, b)))
+    if (a == b || !edges.count(detail::edge_key(a, b)))
       throw InputError(where + ": fairmesh_creases edge [" + std::to_string(e.a) + ", " +
                        std::to_string(e.b) + "] of primitive " + std::to_string(e.primitive) +
                        " is not an edge of the cage");
-    double& s = edge_sharpness[edge_key(a, b)];
+    double& s = edge_sharpness[detail::edge_key(a, b)];
     s = std::max(s, e.sharpness);
   }
   mc.cage.creases.clear();
@@ -428,7 +424,7 @@ DisjointSets normal_groups(const RefinedState& s, bool split_at_creases) {
       const std::int32_t ce = r.edge_cage_edge[e];
       if (ce >= 0 && !r.cage_edge_boundary[static_cast<std::size_t>(ce)] &&
           r.cage_edge_sharpness[static_cast<std::size_t>(ce)] >= infinitely_sharp)
-        hard.push_back(edge_key(r.edges[e][0], r.edges[e][1]));
+        hard.push_back(detail::edge_key(r.edges[e][0], r.edges[e][1]));
     }
   std::sort(hard.begin(), hard.end());
   // pair the uses of every edge by sorting (corner at the smaller vertex first)
@@ -443,7 +439,8 @@ DisjointSets normal_groups(const RefinedState& s, bool split_at_creases) {
     for (std::uint32_t k = 0; k < sz; ++k) {
       const std::uint32_t ca = s.face_start[f] + k, cb = s.face_start[f] + (k + 1) % sz;
       const std::uint32_t a = r.face_indices[ca], b = r.face_indices[cb];
-      uses.push_back(a < b ? EdgeUse{edge_key(a, b), ca, cb} : EdgeUse{edge_key(a, b), cb, ca});
+      uses.push_back(a < b ? EdgeUse{detail::edge_key(a, b), ca, cb}
+                           : EdgeUse{detail::edge_key(a, b), cb, ca});
     }
   }
   std::sort(uses.begin(), uses.end(), [](const EdgeUse& x, const EdgeUse& y) {

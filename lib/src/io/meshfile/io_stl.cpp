@@ -10,6 +10,7 @@
 #include <cstring>
 #include <memory>
 
+#include "geometry/polygon.hpp"
 #include "io/meshfile/meshfile_internal.hpp"
 
 namespace fairmesh::detail {
@@ -145,9 +146,14 @@ Scene read_ascii(const std::string& file, const std::string& bytes, const ReadOp
       // A polygon facet: fan-triangulate it.
       std::vector<double> poly(pos.begin() + static_cast<std::ptrdiff_t>(first), pos.end());
       pos.resize(first);
-      for (int j = 1; j + 1 < corners; ++j)
-        for (int idx : {0, j, j + 1})
-          pos.insert(pos.end(), poly.begin() + idx * 3, poly.begin() + idx * 3 + 3);
+      const std::vector<std::uint32_t> sizes{static_cast<std::uint32_t>(corners)};
+      detail::for_each_fan_triangle(
+          sizes, sizes[0], [&](std::size_t, std::size_t a, std::size_t b, std::size_t c) {
+            for (std::size_t k : {a, b, c}) {
+              const auto at = poly.begin() + static_cast<std::ptrdiff_t>(k * 3);
+              pos.insert(pos.end(), at, at + 3);
+            }
+          });
     }
     ++facets;
     if (facets > options.max_elements)
