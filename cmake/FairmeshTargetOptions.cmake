@@ -18,6 +18,9 @@ function(fairmesh_target_options target)
       target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link,address,undefined
         -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
       target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+    elseif(FAIRMESH_TSAN)
+      target_compile_options(${target} PRIVATE -fsanitize=thread -fno-omit-frame-pointer)
+      target_link_options(${target} PRIVATE -fsanitize=thread)
     elseif(FAIRMESH_SANITIZE)
       target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer
         -fno-sanitize-recover=undefined)

@@ -5,4 +5,5 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PRESET="${1:-release}"
 JOBS="${FAIRMESH_JOBS:-$(nproc)}"
 cmake --preset "$PRESET" -S "$ROOT" >/dev/null
-cmake --build "$ROOT/build/$PRESET" -j "$JOBS"
+# the build preset names the targets (tsan: only those of the concurrency tests)
+cd "$ROOT" && cmake --build --preset "$PRESET" -j "$JOBS"

@@ -142,6 +142,9 @@ if(TARGET fairmesh_c)
     if(FAIRMESH_SANITIZE)
       target_compile_options(test_c_api PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer)
       target_link_options(test_c_api PRIVATE -fsanitize=address,undefined)
+    elseif(FAIRMESH_TSAN)
+      target_compile_options(test_c_api PRIVATE -fsanitize=thread -fno-omit-frame-pointer)
+      target_link_options(test_c_api PRIVATE -fsanitize=thread)
     endif()
   endif()
   find_library(FAIRMESH_LIBM m)
@@ -210,4 +213,31 @@ if(TARGET blender_addon)
     SKIP_RETURN_CODE 77
     TIMEOUT 900
     ENVIRONMENT "BLENDER_USER_SCRIPTS=${_blender_home}/scripts;BLENDER_USER_CONFIG=${_blender_home}/config;BLENDER_USER_DATAFILES=${_blender_home}/datafiles")
+endif()
+
+# ---------------------------------------------------------------- Python module
+# pytest (python3-pytest) over tests/python, one CTest test per file, with the module from
+# the build tree (python/CMakeLists.txt); the CLI is what the results are compared with.
+if(TARGET fairmesh_python)
+  execute_process(COMMAND "${Python3_EXECUTABLE}" -c "import pytest, scipy"
+    RESULT_VARIABLE _pytest_rc OUTPUT_QUIET ERROR_QUIET)
+  if(NOT _pytest_rc EQUAL 0)
+    message(STATUS "Python module tests: skipped (${Python3_EXECUTABLE} lacks pytest or scipy; "
+                   "Debian: python3-pytest python3-scipy)")
+  else()
+    # ThreadSanitizer must be loaded before the interpreter starts
+    set(_python_preload "")
+    if(FAIRMESH_TSAN)
+      execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libtsan.so
+        OUTPUT_VARIABLE _libtsan OUTPUT_STRIP_TRAILING_WHITESPACE)
+      set(_python_preload "LD_PRELOAD=${_libtsan};")
+    endif()
+    foreach(_case stages core scene metrics threads install)
+      add_test(NAME python.${_case}
+        COMMAND "${Python3_EXECUTABLE}" -m pytest -q -p no:cacheprovider
+                "${CMAKE_CURRENT_SOURCE_DIR}/python/test_${_case}.py")
+      set_tests_properties(python.${_case} PROPERTIES ENVIRONMENT
+        "${_python_preload}PYTHONPATH=${FAIRMESH_PYTHON_DIR};FAIRMESH_SOURCE_DIR=${PROJECT_SOURCE_DIR};FAIRMESH_BUILD_DIR=${PROJECT_BINARY_DIR};CMAKE_COMMAND=${CMAKE_COMMAND};$<$<TARGET_EXISTS:fairmesh_cli>:FAIRMESH_CLI=$<TARGET_FILE:fairmesh_cli>>")
+    endforeach()
+  endif()
 endif()
