@@ -25,13 +25,14 @@ Mesh mesh_from_arrays(std::vector<double> points, Faces faces, std::string name)
   return mesh;
 }
 
-Scene scene_from_arrays(const py::handle& V, const py::handle& F, const std::string& what) {
+Scene scene_from_arrays(const py::handle& V, const py::handle& F, const std::string& what,
+                        const std::string& name) {
   const std::string v_what = what + " positions", f_what = what + " faces";
   std::vector<double> points = read_points(V, v_what.c_str());
   Faces faces = read_faces(F, points.size() / 3, f_what.c_str());
   if (faces.sizes.empty()) throw InvalidArgument(what + ": the mesh has no faces");
   Scene scene;
-  scene.meshes.push_back(mesh_from_arrays(std::move(points), std::move(faces), what));
+  scene.meshes.push_back(mesh_from_arrays(std::move(points), std::move(faces), name));
   return scene;
 }
 

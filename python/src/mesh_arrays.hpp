@@ -20,8 +20,10 @@ struct SurfaceArrays {
 
 /// A mesh of one primitive with a POSITION stream and these faces.
 Mesh mesh_from_arrays(std::vector<double> points, Faces faces, std::string name);
-/// A scene of one such mesh, from an (n, 3) array and faces (checked; `what` names them).
-Scene scene_from_arrays(const py::handle& V, const py::handle& F, const std::string& what);
+/// A scene of one such mesh named `name`, from an (n, 3) array and faces (checked; `what`
+/// names them in messages).
+Scene scene_from_arrays(const py::handle& V, const py::handle& F, const std::string& what,
+                        const std::string& name = "mesh");
 /// The mesh's surface primitives (triangles or polygons) as one vertex and face list.
 SurfaceArrays surface_arrays(const Mesh& mesh);
 

@@ -149,7 +149,7 @@ void bind_scene_class(py::module_& m) {
       .def_static(
           "from_arrays",
           [](const py::handle& V, const py::handle& F, const std::string& name) {
-            Scene s = scene_from_arrays(V, F, name);
+            Scene s = scene_from_arrays(V, F, "Scene.from_arrays", name);
             return std::make_shared<SceneHandle>(std::move(s));
           },
           py::arg("V"), py::arg("F"), py::arg("name") = "mesh",

@@ -28,10 +28,12 @@ def main(src, dst, strength=0.7):
     mesh.positions = D
     fairmesh.write(scene, dst)
     m = fairmesh.compare((V, F), (D, F))["meshes"][0]
-    print(f"{dst}: moved {100 * m['connectivity']['displacement_max_relative']:.3f} % of the "
-          f"diagonal at most, volume change {m['volume_change_percent'] or 0:+.3f} %, "
-          f"{m['connectivity']['flipped_triangles']} flipped triangles, "
-          f"{report['seconds']:.2f} s")
+    c = m["connectivity"]
+    volume = m["volume_change_percent"]
+    print(f"{dst}: moved {100 * c['displacement_max_relative']:.3f} % of the diagonal at most, "
+          f"volume change {'n/a (open)' if volume is None else f'{volume:+.3f} %'}, "
+          f"{c['flipped_triangles']} flipped triangles ({c['flipped_input_folds']} of them "
+          f"folded in the input already), {report['seconds']:.2f} s")
 
 
 if __name__ == "__main__":

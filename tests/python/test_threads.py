@@ -1,5 +1,7 @@
 """Progress, cancellation, the GIL and several threads at once."""
+import _thread
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -61,6 +63,41 @@ def test_an_exception_in_the_callback_propagates():
     assert np.array_equal(scene.meshes[0].positions, before)  # unchanged
     with pytest.raises(TypeError):
         fairmesh.denoise(V, F, progress=42)
+
+
+def test_ctrl_c_stops_the_call():
+    V, F = mesh()
+    full = []
+    fairmesh.denoise(V, F, progress=lambda p, f: full.append(p))
+    after = []
+
+    def ctrl_c_once(phase, fraction):
+        if after:
+            after.append(phase)
+        else:
+            after.append(phase)
+            _thread.interrupt_main()  # as a Ctrl-C arriving while the library works
+
+    with pytest.raises(KeyboardInterrupt):
+        fairmesh.denoise(V, F, progress=ctrl_c_once)
+    # the callback raises it on return, which cancels the work: no report after it
+    assert len(after) == 1 and len(full) > 3
+
+
+def test_ctrl_c_without_a_callback():
+    V, F = icosphere(5)
+    V = noisy(V, 0.005)
+    start = time.perf_counter()
+    fairmesh.denoise(V, F)
+    full = time.perf_counter() - start
+    timer = threading.Timer(0.1 * full, _thread.interrupt_main)  # Ctrl-C a tenth of the way in
+    start = time.perf_counter()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        fairmesh.denoise(V, F)
+    stopped = time.perf_counter() - start
+    timer.join()
+    assert stopped < 0.7 * full  # the library's next progress report saw the signal
 
 
 def test_two_threads_give_the_serial_result():
