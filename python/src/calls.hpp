@@ -14,6 +14,8 @@
 
 #include <optional>
 #include <string_view>
+#include <type_traits>
+#include <utility>
 
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/core/progress.hpp"
@@ -41,17 +43,22 @@ class PythonProgress {
   std::optional<py::error_already_set> error_;
 };
 
-/// Runs body(progress) with the GIL released; see the file comment for cancellation.
+/// Runs body(progress) with the GIL released and returns its result (a value); see the file
+/// comment for cancellation. A Python error seen after the last check (the work finished) is
+/// raised all the same: a KeyboardInterrupt is never lost.
 template <class Body>
 auto released(const py::object& callback, Body&& body) {
   PythonProgress bridge(callback);
+  std::optional<std::decay_t<decltype(body(bridge.progress()))>> result;
   try {
     py::gil_scoped_release release;
-    return body(bridge.progress());
+    result.emplace(body(bridge.progress()));
   } catch (const Cancelled&) {
     bridge.rethrow_python_error();
     throw;
   }
+  bridge.rethrow_python_error();
+  return std::move(*result);
 }
 
 }  // namespace fairmesh::python

@@ -61,6 +61,12 @@ def test_an_exception_in_the_callback_propagates():
     with pytest.raises(RuntimeError, match="callback broke"):
         fairmesh.run({"stages": [{"stage": "denoise"}]}, scene, progress=broken)
     assert np.array_equal(scene.meshes[0].positions, before)  # unchanged
+    def fail_at_the_end(phase, fraction):
+        if phase == "done":  # the last report, after the last check of the library
+            raise ValueError("late")
+
+    with pytest.raises(ValueError, match="late"):
+        fairmesh.denoise(V, F, progress=fail_at_the_end)
     with pytest.raises(TypeError):
         fairmesh.denoise(V, F, progress=42)
 
