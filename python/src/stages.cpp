@@ -112,8 +112,9 @@ py::object improve(const py::handle& V, const py::handle& F, const py::kwargs& k
   py::dict options(kwargs);
   const py::object ref = take(options, "reference");
   if (ref.is_none()) return run_on_arrays("improve", V, F, options, nullptr, false);
-  const auto pair = ref.cast<py::tuple>();
-  if (pair.size() != 2) throw InvalidArgument("improve: reference must be a tuple (V0, F0)");
+  if (!(py::isinstance<py::tuple>(ref) || py::isinstance<py::list>(ref)) || py::len(ref) != 2)
+    throw InvalidArgument("improve: reference must be a tuple (V0, F0)");
+  const auto pair = py::reinterpret_borrow<py::sequence>(ref);
   const Scene reference = scene_from_arrays(pair[0], pair[1], "improve reference");
   return run_on_arrays("improve", V, F, options, &reference, false);
 }

@@ -123,6 +123,8 @@ def test_improve_with_a_reference(tmp_path, cli):
     cli("improve", tmp_path / "s.obj", tmp_path / "out.obj", "--reference", tmp_path / "ref.obj")
     expected, _ = read_arrays(tmp_path / "out.obj")
     assert np.array_equal(I, expected)
+    with pytest.raises(ValueError, match=r"reference must be a tuple \(V0, F0\)"):
+        fairmesh.improve(S, G, reference=V)
 
 
 def test_subdivide_a_quad_cage(tmp_path, cli):
