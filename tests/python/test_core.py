@@ -103,3 +103,21 @@ def test_optimizer_errors():
         opt.precompute()  # no constraint holds the component
     with pytest.raises(ValueError, match="boundary must be one of"):
         fairmesh.Optimizer(V, F, boundary="sticky")
+
+
+def test_names_match_the_stage_tables():
+    # the core's weight and boundary names are the stages' choices (checked, not redeclared)
+    V, F = grid(2)
+    specs = fairmesh.stages()["denoise"]
+    for w in specs["weights"]["choices"]:
+        assert len(fairmesh.laplacian(V, F, weights=w)[0]) > 0
+    with pytest.raises(ValueError) as e:
+        fairmesh.laplacian(V, F, weights="bogus")
+    assert str(e.value) == ("weights must be one of " + ", ".join(specs["weights"]["choices"]) +
+                            ' (got "bogus")')
+    for b in specs["boundary"]["choices"]:
+        fairmesh.Optimizer(V, F, boundary=b)
+    with pytest.raises(ValueError) as e:
+        fairmesh.Optimizer(V, F, boundary="bogus")
+    listed = str(e.value).split("one of ")[1].split(" (got")[0].split(", ")
+    assert sorted(listed) == sorted(specs["boundary"]["choices"])
