@@ -123,7 +123,8 @@ void bind_mesh(py::module_& m) {
           "The mesh's name.")
       .def_property("positions", &mesh_positions, &set_mesh_positions,
                     "Positions of the surface primitives' vertices, concatenated: (n, 3) float64 "
-                    "(a copy). Assigning an (n, 3) array sets them.")
+                    "(a copy). Assigning an (n, 3) array sets them (normals and every other "
+                    "attribute stay as they are: stages run with fairmesh.run rebuild them).")
       .def_property_readonly("triangles", &mesh_faces,
                              "Faces of the surface primitives over `positions`: (m, 3) int32 "
                              "for triangles ((m, k) or a list of arrays for polygons).")

@@ -3,9 +3,9 @@
 
     PYTHONPATH=build/release/python python3 samples/python/denoise_scan.py scan.ply out.ply [strength]
 
-Reads any file fairmesh reads (its first mesh), denoises it on numpy arrays with a progress
-line, writes the result (positions replaced, everything else kept) and prints the numbers of
-`fairmesh compare`.
+Reads any file fairmesh reads, denoises its first mesh with a progress line (the denoise
+stage on the scene, so normals are rebuilt and every other attribute is kept), writes the
+result and prints how far it moved, from `fairmesh compare`'s numbers.
 """
 import sys
 
@@ -21,19 +21,20 @@ def main(src, dst, strength=0.7):
     mesh = scene.meshes[0]
     V, F = mesh.positions, mesh.triangles
     print(f"{src}: {len(V)} vertices, {len(F)} triangles")
-    D, report = fairmesh.denoise(V, F, strength=strength, progress=progress, return_report=True)
+    pipeline = {"stages": [{"stage": "denoise", "strength": strength}]}
+    report = fairmesh.run(pipeline, scene, progress=progress, meshes=["0"])
     print(file=sys.stderr)
-    for warning in report["warnings"]:
+    stage = report["meshes"][0]["stages"][0]
+    for warning in stage["warnings"]:
         print("warning:", warning)
-    mesh.positions = D
     fairmesh.write(scene, dst)
-    m = fairmesh.compare((V, F), (D, F))["meshes"][0]
+    m = fairmesh.compare((V, F), (mesh.positions, F))["meshes"][0]
     c = m["connectivity"]
     volume = m["volume_change_percent"]
     print(f"{dst}: moved {100 * c['displacement_max_relative']:.3f} % of the diagonal at most, "
           f"volume change {'n/a (open)' if volume is None else f'{volume:+.3f} %'}, "
           f"{c['flipped_triangles']} flipped triangles ({c['flipped_input_folds']} of them "
-          f"folded in the input already), {report['seconds']:.2f} s")
+          f"folded in the input already), {stage['seconds']:.2f} s")
 
 
 if __name__ == "__main__":
