@@ -91,19 +91,23 @@ def test_ctrl_c_stops_the_call():
 
 
 def test_ctrl_c_without_a_callback():
-    V, F = icosphere(5)
-    V = noisy(V, 0.005)
+    V, F = icosphere(4)
+    pipeline = {"stages": [{"stage": "denoise"}] * 4}
     start = time.perf_counter()
-    fairmesh.denoise(V, F)
+    fairmesh.run(pipeline, fairmesh.Scene.from_arrays(noisy(V, 0.01), F))
     full = time.perf_counter() - start
-    timer = threading.Timer(0.1 * full, _thread.interrupt_main)  # Ctrl-C a tenth of the way in
+    scene = fairmesh.Scene.from_arrays(noisy(V, 0.01), F)
+    before = scene.meshes[0].positions
+    timer = threading.Timer(0.05 * full, _thread.interrupt_main)  # Ctrl-C in the first stage
     start = time.perf_counter()
     timer.start()
     with pytest.raises(KeyboardInterrupt):
-        fairmesh.denoise(V, F)
+        fairmesh.run(pipeline, scene)
     stopped = time.perf_counter() - start
     timer.join()
-    assert stopped < 0.7 * full  # the library's next progress report saw the signal
+    # the next progress report (at the latest the second stage's first) saw the signal
+    assert stopped < 0.6 * full
+    assert np.array_equal(scene.meshes[0].positions, before)
 
 
 def test_two_threads_give_the_serial_result():
