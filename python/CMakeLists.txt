@@ -4,6 +4,12 @@
 #
 # The interpreter: Python3_EXECUTABLE, by default Debian's /usr/bin/python3 when it exists
 # (python3-numpy installs there; a pyenv or venv python3 earlier on PATH may lack numpy).
+if(FAIRMESH_SANITIZE OR FAIRMESH_BUILD_FUZZERS)
+  # an ASan-instrumented module needs the sanitizer runtime preloaded into the interpreter;
+  # the tsan preset does that for ThreadSanitizer (tests/CMakeLists.txt), ASan is not wired up
+  message(STATUS "fairmesh Python module: skipped in AddressSanitizer and fuzzer builds")
+  return()
+endif()
 if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
   set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python interpreter of the fairmesh module")
 endif()
