@@ -211,3 +211,10 @@ if(TARGET blender_addon)
     TIMEOUT 900
     ENVIRONMENT "BLENDER_USER_SCRIPTS=${_blender_home}/scripts;BLENDER_USER_CONFIG=${_blender_home}/config;BLENDER_USER_DATAFILES=${_blender_home}/datafiles")
 endif()
+
+# ---------------------------------------------------------------- fairmesh-mpi
+# The distributed solve against the single-process results, under mpirun -np
+# 1/2/4 (tests/mpi; built with FAIRMESH_WITH_PETSC).
+if(TARGET fairmesh_mpi AND TARGET fairmesh_cli)
+  add_subdirectory(mpi)
+endif()

@@ -1,0 +1,43 @@
+# fairmesh-mpi against the single-process results (docs/scale-out.md): each
+# case generates a ~50k-vertex mesh (tests/mpi/mpi_testtool.cpp), runs the
+# reference and `mpirun -np NP --oversubscribe fairmesh-mpi`, and requires every
+# vertex within 1e-7 of the bounding-box diagonal. CI runs as root: Open MPI
+# needs OMPI_ALLOW_RUN_AS_ROOT for that.
+add_executable(mpi_testtool mpi_testtool.cpp)
+fairmesh_target_options(mpi_testtool)
+target_include_directories(mpi_testtool PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(mpi_testtool PRIVATE fairmesh::fairmesh)
+
+set(_mpi_env "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
+set(_mpi_flags "--oversubscribe;--bind-to;none")
+set(_work ${CMAKE_CURRENT_BINARY_DIR}/../tmp/mpi)
+
+# name, NP, VERB, flags...
+function(fairmesh_mpi_case name np verb)
+  string(REPLACE ";" "\\;" _flags "${ARGN}")
+  string(REPLACE ";" "\\;" _mflags "${_mpi_flags}")
+  add_test(NAME mpi.${name}.np${np}
+    COMMAND ${CMAKE_COMMAND} -DMPIEXEC=${MPIEXEC_EXECUTABLE} "-DMPIFLAGS=${_mflags}" -DNP=${np}
+      -DFAIRMESH=$<TARGET_FILE:fairmesh_cli> -DFAIRMESH_MPI=$<TARGET_FILE:fairmesh_mpi>
+      -DTOOL=$<TARGET_FILE:mpi_testtool> -DWORK=${_work}/${name}.np${np} -DVERB=${verb}
+      -DGRID=223 -DTOL=1e-7 "-DFLAGS=${_flags}"
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/run_mpi_case.cmake)
+  set_tests_properties(mpi.${name}.np${np} PROPERTIES ENVIRONMENT "${_mpi_env}" TIMEOUT 120
+    PROCESSORS ${np})
+endfunction()
+
+foreach(np 1 2 4)
+  fairmesh_mpi_case(denoise_uniform ${np} denoise --weights uniform)
+  fairmesh_mpi_case(denoise_cotangent ${np} denoise --weights cotangent)
+endforeach()
+fairmesh_mpi_case(denoise_smooth_border 2 denoise --boundary smooth --no-pin-corners --mu 2)
+fairmesh_mpi_case(fair_rows 4 fair --lambda 0.3 --mu 0.2 --ring 0.5)
+fairmesh_mpi_case(fair_cotangent_free 2 fair --weights cotangent --boundary free --lambda 0.5)
+fairmesh_mpi_case(denoise_gamg 2 denoise --weights cotangent --pc gamg)
+
+string(REPLACE ";" "\\;" _mflags "${_mpi_flags}")
+add_test(NAME mpi.errors.np2
+  COMMAND ${CMAKE_COMMAND} -DMPIEXEC=${MPIEXEC_EXECUTABLE} "-DMPIFLAGS=${_mflags}" -DNP=2
+    -DFAIRMESH_MPI=$<TARGET_FILE:fairmesh_mpi> -DTOOL=$<TARGET_FILE:mpi_testtool>
+    -DWORK=${_work}/errors -P ${CMAKE_CURRENT_SOURCE_DIR}/run_mpi_errors.cmake)
+set_tests_properties(mpi.errors.np2 PROPERTIES ENVIRONMENT "${_mpi_env}" TIMEOUT 300 PROCESSORS 2)

@@ -1,0 +1,126 @@
+// Helper of the fairmesh-mpi tests (tests/mpi/CMakeLists.txt):
+//
+//   mpi_testtool mesh OUT.off N       a noisy (N+1)^2-vertex height field with a
+//                                     ridge crease, a fold crease meeting it in a
+//                                     corner, and an open border
+//   mpi_testtool fair IN OUT [--weights W] [--boundary B] [--lambda L] [--mu M] [--ring R]
+//                                     the single-process reference of
+//                                     `fairmesh-mpi fair`: make_problem +
+//                                     face/vertex/one-ring rows, solved by CHOLMOD
+//   mpi_testtool compare A B TOL      max vertex distance / bounding-box diagonal of
+//                                     A; exit 1 when above TOL or the meshes differ
+//                                     in size
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "fairmesh/io/io.hpp"
+#include "fairmesh/scene/weld.hpp"
+#include "fairmesh/solve/constraints.hpp"
+#include "fairmesh/solve/solver.hpp"
+#include "mesh_fixtures.hpp"
+
+namespace {
+
+using namespace fairmesh;
+
+int write_mesh(const std::string& path, int n) {
+  fixtures::VF m = fixtures::grid(n, n);
+  for (Eigen::Index i = 0; i < m.V.rows(); ++i) {
+    const double x = m.V(i, 0), y = m.V(i, 1);
+    // ridge along x = 0.5, fold along y = 0.7 on one side (a corner where they meet)
+    m.V(i, 2) = -0.5 * std::abs(x - 0.5) + (x < 0.5 ? 0.8 * std::max(0.0, y - 0.7) : 0.0);
+  }
+  m.V = fixtures::noisy(m.V, 0.1 / n, 25);
+  FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) return 2;
+  std::fprintf(f, "OFF\n%d %d 0\n", static_cast<int>(m.V.rows()), static_cast<int>(m.F.rows()));
+  for (Eigen::Index i = 0; i < m.V.rows(); ++i)
+    std::fprintf(f, "%.17g %.17g %.17g\n", m.V(i, 0), m.V(i, 1), m.V(i, 2));
+  for (Eigen::Index i = 0; i < m.F.rows(); ++i)
+    std::fprintf(f, "3 %d %d %d\n", m.F(i, 0), m.F(i, 1), m.F(i, 2));
+  return std::fclose(f) == 0 ? 0 : 2;
+}
+
+std::string flag_value(const std::vector<std::string>& a, const std::string& flag,
+                       const std::string& fallback) {
+  for (std::size_t i = 0; i + 1 < a.size(); ++i)
+    if (a[i] == flag) return a[i + 1];
+  return fallback;
+}
+
+int reference_fair(const std::vector<std::string>& a) {
+  Scene scene = read_scene(a[0]);
+  Mesh& mesh = scene.meshes.at(0);
+  WeldedMesh welded = weld(mesh);
+  const Positions V = positions(welded.mesh);
+  const Triangles F = triangles(welded.mesh);
+  LaplacianOptions lo;
+  const std::string w = flag_value(a, "--weights", "uniform");
+  lo.weights = w == "cotangent" ? LaplacianWeights::cotangent : LaplacianWeights::uniform;
+  const std::string b = flag_value(a, "--boundary", "fixed");
+  const BoundaryMode mode = b == "free"     ? BoundaryMode::free
+                            : b == "smooth" ? BoundaryMode::smooth
+                                            : BoundaryMode::fixed;
+  Problem p = make_problem(V, F, lo, mode);
+  add_face_constraints(p, F, std::stod(flag_value(a, "--lambda", "0.5")));
+  const double mu = std::stod(flag_value(a, "--mu", "0"));
+  if (mu > 0)
+    for (int v = 0; v < p.vertex_count; ++v) p.vertices.push_back({v, mu});
+  const double rho = std::stod(flag_value(a, "--ring", "0"));
+  if (rho > 0)
+    for (int v = 0; v < p.vertex_count; ++v) p.rings.push_back({v, rho});
+  SolverOptions so;
+  so.backend = SolverBackend::cholmod;
+  const SolveResult r = optimize(p, {.reference = V}, so);
+  set_positions(welded.mesh, r.positions);
+  unweld_positions(welded, mesh);
+  write_scene(scene, a[1]);
+  return 0;
+}
+
+Positions all_positions(const Scene& s) {
+  std::vector<double> v;
+  for (const auto& m : s.meshes)
+    for (const auto& p : m.primitives)
+      if (const AttributeStream* a = p.find("POSITION"))
+        v.insert(v.end(), a->values.begin(), a->values.end());
+  Positions X(static_cast<Eigen::Index>(v.size() / 3), 3);
+  for (Eigen::Index i = 0; i < X.rows(); ++i)
+    for (int k = 0; k < 3; ++k) X(i, k) = v[static_cast<std::size_t>(3 * i + k)];
+  return X;
+}
+
+int compare(const std::string& pa, const std::string& pb, double tol) {
+  const Positions A = all_positions(read_scene(pa)), B = all_positions(read_scene(pb));
+  if (A.rows() != B.rows() || A.rows() == 0) {
+    std::cout << "vertex counts differ: " << A.rows() << " and " << B.rows() << "\n";
+    return 1;
+  }
+  const double diag = (A.colwise().maxCoeff() - A.colwise().minCoeff()).norm();
+  const double d = (A - B).rowwise().norm().maxCoeff() / diag;
+  const double moved = (A - B).rowwise().norm().mean() / diag;
+  std::cout << "max vertex distance / bbox diagonal = " << d << " (mean " << moved << ", tolerance "
+            << tol << ", " << A.rows() << " vertices)\n";
+  return d <= tol ? 0 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::vector<std::string> a(argv + 1, argv + argc);
+  try {
+    if (a.size() == 3 && a[0] == "mesh") return write_mesh(a[1], std::stoi(a[2]));
+    if (a.size() >= 3 && a[0] == "fair") return reference_fair({a.begin() + 1, a.end()});
+    if (a.size() == 4 && a[0] == "compare") return compare(a[1], a[2], std::stod(a[3]));
+  } catch (const std::exception& e) {
+    std::cerr << "mpi_testtool: " << e.what() << "\n";
+    return 2;
+  }
+  std::cerr << "usage: mpi_testtool mesh OUT N | fair IN OUT [flags] | compare A B TOL\n";
+  return 1;
+}

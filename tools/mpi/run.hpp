@@ -1,0 +1,51 @@
+#pragma once
+// The steps of one fairmesh-mpi run, in order (main.cpp wraps each in
+// collective(), so that a failure on any rank ends every rank with one code):
+//
+//   read_input        rank 0: the scene (read_scene), or a generated grid
+//   prepare_mesh      rank 0: weld one mesh, detect its features (the library's
+//                     weld() and detect_features(), as `fairmesh denoise` does)
+//   distribute_mesh   partition + scatter (local_mesh.hpp)
+//   build_local_rows  each rank its rows (local_rows.hpp)
+//   solve_distributed PETSc CG (distributed_solve.hpp)
+//   gather_positions  rank 0: the solved positions back into the mesh
+//   write_output      rank 0: write_scene (temporary file + rename)
+
+#include <string>
+#include <vector>
+
+#include "distributed_solve.hpp"
+#include "fairmesh/scene/scene.hpp"
+#include "fairmesh/scene/weld.hpp"
+#include "local_mesh.hpp"
+#include "options.hpp"
+
+namespace fairmesh::mpi {
+
+/// What rank 0 holds between the steps, and the run's measures.
+struct RunState {
+  Command command;
+  Scene scene;                      ///< rank 0
+  int mesh_count = 0;               ///< meshes to process (all ranks)
+  WeldedMesh welded;                ///< rank 0: the current mesh
+  GlobalMesh global;                ///< rank 0: the current mesh as arrays + features
+  std::vector<int> distributed_of;  ///< rank 0: welded vertex -> distributed index
+  LocalMesh local;
+  LocalRows rows;
+  Positions solved;  ///< this rank's owned positions
+  PartitionReport partition;
+  SolveReport solve;
+  std::vector<std::string> warnings;  ///< rank 0
+  int vertices = 0, faces = 0;        ///< of the current mesh (all ranks)
+  double total_seconds = 0;
+};
+
+void read_input(const Session& s, RunState& st);
+/// Returns false (on every rank) when mesh `index` has no triangles (skipped).
+bool prepare_mesh(const Session& s, RunState& st, int index);
+void gather_positions(const Session& s, RunState& st, int index);
+void write_output(const Session& s, RunState& st);
+/// Rank 0: the JSON report (Command::report) and the log lines.
+void report_run(const Session& s, RunState& st);
+
+}  // namespace fairmesh::mpi
