@@ -9,18 +9,27 @@ target_include_directories(mpi_testtool PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(mpi_testtool PRIVATE fairmesh::fairmesh)
 
 set(_mpi_env "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
-set(_mpi_flags "--oversubscribe;--bind-to;none")
+# lists reach the scripts comma-separated
+set(_mpi_flags "--oversubscribe,--bind-to,none")
 set(_work ${CMAKE_CURRENT_BINARY_DIR}/../tmp/mpi)
 
-# name, NP, VERB, flags...
+# name, NP, VERB, flags of both programs... [MPI_ONLY flags of fairmesh-mpi only...]
 function(fairmesh_mpi_case name np verb)
-  string(REPLACE ";" "\\;" _flags "${ARGN}")
-  string(REPLACE ";" "\\;" _mflags "${_mpi_flags}")
+  set(_both "${ARGN}")
+  set(_only "")
+  list(FIND _both MPI_ONLY _at)
+  if(_at GREATER -1)
+    list(SUBLIST _both ${_at} -1 _only)
+    list(POP_FRONT _only)
+    list(SUBLIST _both 0 ${_at} _both)
+  endif()
+  string(REPLACE ";" "," _flags "${_both}")
+  string(REPLACE ";" "," _oflags "${_only}")
   add_test(NAME mpi.${name}.np${np}
-    COMMAND ${CMAKE_COMMAND} -DMPIEXEC=${MPIEXEC_EXECUTABLE} "-DMPIFLAGS=${_mflags}" -DNP=${np}
+    COMMAND ${CMAKE_COMMAND} -DMPIEXEC=${MPIEXEC_EXECUTABLE} "-DMPIFLAGS=${_mpi_flags}" -DNP=${np}
       -DFAIRMESH=$<TARGET_FILE:fairmesh_cli> -DFAIRMESH_MPI=$<TARGET_FILE:fairmesh_mpi>
       -DTOOL=$<TARGET_FILE:mpi_testtool> -DWORK=${_work}/${name}.np${np} -DVERB=${verb}
-      -DGRID=223 -DTOL=1e-7 "-DFLAGS=${_flags}"
+      -DGRID=223 -DTOL=1e-7 "-DFLAGS=${_flags}" "-DMPI_ONLY=${_oflags}"
       -P ${CMAKE_CURRENT_SOURCE_DIR}/run_mpi_case.cmake)
   set_tests_properties(mpi.${name}.np${np} PROPERTIES ENVIRONMENT "${_mpi_env}" TIMEOUT 120
     PROCESSORS ${np})
@@ -33,11 +42,10 @@ endforeach()
 fairmesh_mpi_case(denoise_smooth_border 2 denoise --boundary smooth --no-pin-corners --mu 2)
 fairmesh_mpi_case(fair_rows 4 fair --lambda 0.3 --mu 0.2 --ring 0.5)
 fairmesh_mpi_case(fair_cotangent_free 2 fair --weights cotangent --boundary free --lambda 0.5)
-fairmesh_mpi_case(denoise_gamg 2 denoise --weights cotangent --pc gamg)
+fairmesh_mpi_case(denoise_gamg 2 denoise --weights cotangent MPI_ONLY --pc gamg)
 
-string(REPLACE ";" "\\;" _mflags "${_mpi_flags}")
 add_test(NAME mpi.errors.np2
-  COMMAND ${CMAKE_COMMAND} -DMPIEXEC=${MPIEXEC_EXECUTABLE} "-DMPIFLAGS=${_mflags}" -DNP=2
+  COMMAND ${CMAKE_COMMAND} -DMPIEXEC=${MPIEXEC_EXECUTABLE} "-DMPIFLAGS=${_mpi_flags}" -DNP=2
     -DFAIRMESH_MPI=$<TARGET_FILE:fairmesh_mpi> -DTOOL=$<TARGET_FILE:mpi_testtool>
     -DWORK=${_work}/errors -P ${CMAKE_CURRENT_SOURCE_DIR}/run_mpi_errors.cmake)
 set_tests_properties(mpi.errors.np2 PROPERTIES ENVIRONMENT "${_mpi_env}" TIMEOUT 300 PROCESSORS 2)

@@ -5,7 +5,10 @@
 #   3. MPIEXEC -np NP fairmesh-mpi VERB with the same FLAGS
 #   4. TOOL compare: every vertex within TOL of the bounding-box diagonal
 # Variables: MPIEXEC, MPIFLAGS (;-list), NP, FAIRMESH, FAIRMESH_MPI, TOOL, WORK,
-# VERB, GRID, TOL, FLAGS (;-list).
+# VERB, GRID, TOL, FLAGS, MPI_ONLY (fairmesh-mpi only); lists comma-separated.
+string(REPLACE "," ";" MPIFLAGS "${MPIFLAGS}")
+string(REPLACE "," ";" FLAGS "${FLAGS}")
+string(REPLACE "," ";" MPI_ONLY "${MPI_ONLY}")
 file(REMOVE_RECURSE "${WORK}")
 file(MAKE_DIRECTORY "${WORK}")
 function(run what)
@@ -24,7 +27,7 @@ else()
   run("reference fair" "${TOOL}" fair "${WORK}/in.off" "${WORK}/ref.off" ${FLAGS})
 endif()
 run("fairmesh-mpi" "${MPIEXEC}" ${MPIFLAGS} -np ${NP} "${FAIRMESH_MPI}" ${VERB}
-  "${WORK}/in.off" "${WORK}/mpi.off" --report "${WORK}/report.json" ${FLAGS})
+  "${WORK}/in.off" "${WORK}/mpi.off" --report "${WORK}/report.json" ${FLAGS} ${MPI_ONLY})
 run("compare" "${TOOL}" compare "${WORK}/ref.off" "${WORK}/mpi.off" ${TOL})
 file(READ "${WORK}/report.json" report)
 string(JSON ranks GET "${report}" ranks)

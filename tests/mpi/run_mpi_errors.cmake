@@ -2,6 +2,9 @@
 # CLI's code (docs/robustness.md), exactly one error line (from rank 0), no
 # output file, and no hang when a single rank fails (FAIRMESH_MPI_FAIL).
 # Variables: MPIEXEC, MPIFLAGS, NP, FAIRMESH_MPI, TOOL, WORK.
+string(REPLACE "," ";" MPIFLAGS "${MPIFLAGS}")
+string(REPLACE "," ";" FLAGS "${FLAGS}")
+string(REPLACE "," ";" MPI_ONLY "${MPI_ONLY}")
 file(REMOVE_RECURSE "${WORK}")
 file(MAKE_DIRECTORY "${WORK}")
 execute_process(COMMAND "${TOOL}" mesh "${WORK}/in.off" 20 RESULT_VARIABLE rc)

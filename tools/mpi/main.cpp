@@ -16,23 +16,23 @@ namespace {
 using namespace fairmesh::mpi;
 
 void run_mesh(const Session& s, RunState& st, int index) {
-  bool has_faces = false;
-  collective(s, "prepare", [&] { has_faces = prepare_mesh(s, st, index); });
-  if (!has_faces) return;
-  collective(s, "distribute", [&] {
+  collective(s, "prepare", [&] { prepare_mesh(s, st, index); });
+  share_counts(s, st);
+  if (st.faces == 0) return;
+  communicating(s, "distribute", [&] {
     st.local = distribute_mesh(s, st.global, st.command.solve.partitioner, st.distributed_of,
                                st.partition);
   });
   if (s.root()) st.global = GlobalMesh{};  // the ranks hold the mesh now
   collective(s, "rows", [&] { st.rows = build_local_rows(st.local, st.command.problem); });
-  collective(s, "solve", [&] {
+  communicating(s, "solve", [&] {
     st.solve = SolveReport{};
     st.solved = solve_distributed(s, st.local, st.rows, st.command.solve, st.solve);
   });
   if (s.root() && !st.solve.converged)
     st.warnings.push_back("CG did not reach --rtol within --max-iterations (relative residual " +
                           std::to_string(st.solve.residual[0]) + ")");
-  collective(s, "gather", [&] { gather_positions(s, st, index); });
+  communicating(s, "gather", [&] { gather_positions(s, st, index); });
 }
 
 int run(const Session& s, const std::vector<std::string>& args) {
@@ -40,10 +40,11 @@ int run(const Session& s, const std::vector<std::string>& args) {
   RunState st;
   collective(s, "parse", [&] { st.command = parse_command(args); });
   collective(s, "read", [&] { read_input(s, st); });
+  share_counts(s, st);
   for (int m = 0; m < st.mesh_count; ++m) run_mesh(s, st, m);
   collective(s, "write", [&] { write_output(s, st); });
   st.total_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  collective(s, "report", [&] { report_run(s, st); });
+  communicating(s, "report", [&] { report_run(s, st); });
   return exit_ok;
 }
 

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <iostream>
 #include <new>
 #include <string>
 #include <vector>
@@ -101,6 +102,22 @@ void collective(const Session& session, const char* what, const std::function<vo
   if (session.rank() == reporter) std::copy(message.begin(), message.end(), text.begin());
   MPI_Bcast(text.data(), length, MPI_CHAR, reporter, session.comm());
   throw RankFailure(worst, std::string(text.begin(), text.end()));
+}
+
+void communicating(const Session& session, const char* what, const std::function<void()>& step) {
+  int code = exit_ok;
+  std::string message;
+  try {
+    injected_fault(session.rank(), what);
+    step();
+  } catch (...) {
+    code = classify(std::current_exception(), message);
+    if (code == exit_ok) code = exit_processing;
+  }
+  if (code == exit_ok) return;
+  std::cerr << "fairmesh-mpi: error: rank " << session.rank() << ": " << what << ": " << message
+            << std::endl;
+  MPI_Abort(session.comm(), code);
 }
 
 void check_petsc(PetscErrorCode code, const char* what) {

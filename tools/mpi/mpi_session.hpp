@@ -57,8 +57,17 @@ class Session {
 
 /// Runs `step` on this rank, then agrees with every rank on the outcome: returns
 /// when it succeeded everywhere, throws RankFailure (same code and message on
-/// every rank) otherwise. `what` names the step for internal errors.
+/// every rank) otherwise. `step` must not communicate (a rank that failed
+/// before a collective call would leave the others waiting in it): steps that
+/// communicate run under communicating() instead. `what` names the step.
 void collective(const Session& session, const char* what, const std::function<void()>& step);
+
+/// Runs a step that communicates inside (partitioning, the solve, the
+/// gather). Its preconditions are checked by the collective() steps before it,
+/// so a failure here is unexpected (out of memory, a PETSc error): the failing
+/// rank prints its one message and ends the job with MPI_Abort and the CLI's
+/// exit code, so that no rank waits forever in a collective call.
+void communicating(const Session& session, const char* what, const std::function<void()>& step);
 
 /// Throws ProcessingError naming `what` when a PETSc call returned an error.
 void check_petsc(PetscErrorCode code, const char* what);

@@ -49,7 +49,8 @@ const std::vector<PlainOption>& plain_options() {
 
 /// The options of `fair` (no stage of its own: declared here, once).
 std::vector<OptionSpec> fair_specs() {
-  const StageInfo* d = StageRegistry::builtin().find("denoise");
+  const StageRegistry registry = StageRegistry::builtin();
+  const StageInfo* d = registry.find("denoise");
   std::vector<OptionSpec> specs;
   for (const auto& s : d->options)
     if (s.name == "weights" || s.name == "boundary") specs.push_back(s);

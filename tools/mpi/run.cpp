@@ -60,47 +60,47 @@ void detect(const ProblemSettings& o, GlobalMesh& g) {
 
 void read_input(const Session& s, RunState& st) {
   const Command& c = st.command;
-  if (s.root()) {
-    if (c.grid_rows > 0) {
-      if (c.output != "-")
-        throw InvalidArgument(c.input + ": a generated grid can only be solved (OUT must be -)");
-      st.mesh_count = 1;
-    } else {
-      if (c.output != "-") format_from_path(c.output);  // unknown extension: usage error first
-      st.scene = read_scene(c.input);
-      st.mesh_count = static_cast<int>(st.scene.meshes.size());
-      for (const auto& w : st.scene.warnings) st.warnings.push_back(w);
-    }
+  if (!s.root()) return;
+  if (c.grid_rows > 0) {
+    if (c.output != "-")
+      throw InvalidArgument(c.input + ": a generated grid can only be solved (OUT must be -)");
+    st.mesh_count = 1;
+    return;
   }
-  MPI_Bcast(&st.mesh_count, 1, MPI_INT, 0, s.comm());
+  if (c.output != "-") format_from_path(c.output);  // unknown extension: usage error first
+  st.scene = read_scene(c.input);
+  st.mesh_count = static_cast<int>(st.scene.meshes.size());
+  for (const auto& w : st.scene.warnings) st.warnings.push_back(w);
 }
 
-bool prepare_mesh(const Session& s, RunState& st, int index) {
-  int faces = 0;
-  if (s.root()) {
-    const Command& c = st.command;
-    if (c.grid_rows > 0) {
-      make_grid(c.grid_rows, c.grid_cols, st.global);
-    } else {
-      Mesh& mesh = st.scene.meshes[static_cast<std::size_t>(index)];
-      const std::string where = c.input + ": mesh '" + mesh.name + "'";
-      try {
-        st.welded = weld(mesh);
-      } catch (const Error& e) {
-        throw InputError(where + ": " + e.what());
-      }
-      st.global.V = positions(st.welded.mesh);
-      st.global.F = triangles(st.welded.mesh);
-      if (st.global.F.rows() == 0) st.warnings.push_back(where + ": no triangles, left as it is");
+void prepare_mesh(const Session& s, RunState& st, int index) {
+  if (!s.root()) return;
+  const Command& c = st.command;
+  if (c.grid_rows > 0) {
+    make_grid(c.grid_rows, c.grid_cols, st.global);
+  } else {
+    Mesh& mesh = st.scene.meshes[static_cast<std::size_t>(index)];
+    const std::string where = c.input + ": mesh '" + mesh.name + "'";
+    try {
+      st.welded = weld(mesh);
+    } catch (const Error& e) {
+      throw InputError(where + ": " + e.what());
     }
-    if (st.global.F.rows() > 0) detect(st.command.problem, st.global);
-    faces = static_cast<int>(st.global.F.rows());
-    st.vertices = static_cast<int>(st.global.V.rows());
+    st.global.V = positions(st.welded.mesh);
+    st.global.F = triangles(st.welded.mesh);
+    if (st.global.F.rows() == 0) st.warnings.push_back(where + ": no triangles, left as it is");
   }
-  MPI_Bcast(&faces, 1, MPI_INT, 0, s.comm());
-  MPI_Bcast(&st.vertices, 1, MPI_INT, 0, s.comm());
-  st.faces = faces;
-  return faces > 0;
+  if (st.global.F.rows() > 0) detect(st.command.problem, st.global);
+  st.faces = static_cast<int>(st.global.F.rows());
+  st.vertices = static_cast<int>(st.global.V.rows());
+}
+
+void share_counts(const Session& s, RunState& st) {
+  int counts[3] = {st.mesh_count, st.vertices, st.faces};
+  MPI_Bcast(counts, 3, MPI_INT, 0, s.comm());
+  st.mesh_count = counts[0];
+  st.vertices = counts[1];
+  st.faces = counts[2];
 }
 
 void gather_positions(const Session& s, RunState& st, int index) {

@@ -40,9 +40,12 @@ struct RunState {
   double total_seconds = 0;
 };
 
+/// Rank 0 only (no communication); then share_counts() tells every rank.
 void read_input(const Session& s, RunState& st);
-/// Returns false (on every rank) when mesh `index` has no triangles (skipped).
-bool prepare_mesh(const Session& s, RunState& st, int index);
+/// Rank 0 only: welds mesh `index` and detects its features.
+void prepare_mesh(const Session& s, RunState& st, int index);
+/// Broadcasts rank 0's mesh count, or the current mesh's vertex and face counts.
+void share_counts(const Session& s, RunState& st);
 void gather_positions(const Session& s, RunState& st, int index);
 void write_output(const Session& s, RunState& st);
 /// Rank 0: the JSON report (Command::report) and the log lines.
