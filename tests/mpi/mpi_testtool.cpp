@@ -7,6 +7,12 @@
 //                                     the single-process reference of
 //                                     `fairmesh-mpi fair`: make_problem +
 //                                     face/vertex/one-ring rows, solved by CHOLMOD
+//   mpi_testtool denoise IN OUT [--weights W]
+//                                     the library's denoise() (Mesh level, as
+//                                     `fairmesh denoise`) with the steps after the
+//                                     solve off and a direct (CHOLMOD) solve: the
+//                                     exact reference for meshes above the CLI's
+//                                     direct-solve limit (the Stanford dragon)
 //   mpi_testtool compare A B TOL      max vertex distance / bounding-box diagonal of
 //                                     A; exit 1 when above TOL or the meshes differ
 //                                     in size
@@ -18,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "fairmesh/algorithms/denoise.hpp"
 #include "fairmesh/io/io.hpp"
 #include "fairmesh/scene/weld.hpp"
 #include "fairmesh/solve/constraints.hpp"
@@ -33,9 +40,9 @@ int write_mesh(const std::string& path, int n) {
   for (Eigen::Index i = 0; i < m.V.rows(); ++i) {
     const double x = m.V(i, 0), y = m.V(i, 1);
     // ridge along x = 0.5, fold along y = 0.7 on one side (a corner where they meet)
-    m.V(i, 2) = -0.5 * std::abs(x - 0.5) + (x < 0.5 ? 0.8 * std::max(0.0, y - 0.7) : 0.0);
+    m.V(i, 2) = -std::abs(x - 0.5) + (x < 0.5 ? 1.5 * std::max(0.0, y - 0.7) : 0.0);
   }
-  m.V = fixtures::noisy(m.V, 0.1 / n, 25);
+  m.V = fixtures::noisy(m.V, 0.05 / n, 25);
   FILE* f = std::fopen(path.c_str(), "w");
   if (!f) return 2;
   std::fprintf(f, "OFF\n%d %d 0\n", static_cast<int>(m.V.rows()), static_cast<int>(m.F.rows()));
@@ -83,6 +90,23 @@ int reference_fair(const std::vector<std::string>& a) {
   return 0;
 }
 
+int reference_denoise(const std::vector<std::string>& a) {
+  Scene scene = read_scene(a[0]);
+  DenoiseOptions o;
+  o.weights = flag_value(a, "--weights", "uniform") == "cotangent" ? LaplacianWeights::cotangent
+                                                                   : LaplacianWeights::uniform;
+  o.normal_guided = NormalGuidedMode::off;
+  o.preserve_volume = false;
+  o.adaptive_lambda = false;
+  o.noise_budget = 0.0;
+  o.normal_displacement = false;
+  o.fold_guard = false;
+  o.solver.backend = SolverBackend::cholmod;
+  for (Mesh& m : scene.meshes) denoise(m, o);
+  write_scene(scene, a[1]);
+  return 0;
+}
+
 Positions all_positions(const Scene& s) {
   std::vector<double> v;
   for (const auto& m : s.meshes)
@@ -116,11 +140,13 @@ int main(int argc, char** argv) {
   try {
     if (a.size() == 3 && a[0] == "mesh") return write_mesh(a[1], std::stoi(a[2]));
     if (a.size() >= 3 && a[0] == "fair") return reference_fair({a.begin() + 1, a.end()});
+    if (a.size() >= 3 && a[0] == "denoise") return reference_denoise({a.begin() + 1, a.end()});
     if (a.size() == 4 && a[0] == "compare") return compare(a[1], a[2], std::stod(a[3]));
   } catch (const std::exception& e) {
     std::cerr << "mpi_testtool: " << e.what() << "\n";
     return 2;
   }
-  std::cerr << "usage: mpi_testtool mesh OUT N | fair IN OUT [flags] | compare A B TOL\n";
+  std::cerr << "usage: mpi_testtool mesh OUT N | fair IN OUT [flags] | denoise IN OUT [flags] | "
+               "compare A B TOL\n";
   return 1;
 }

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# The scale-out simulation of docs/scale-out.md: fairmesh-mpi fair on generated
+# grids (1M / 4M / 16M vertices) on N = 1, 2, 4 ranks (oversubscribed on this
+# machine's 2 cores), a fixed number of CG iterations each, then the table and
+# the extrapolation to 100M vertices on 32 ranks (scale_out_table.py) into
+# docs/benchmarks/scale-out.md. Usage:
+#   tools/mpi/bench/bench_scale_out.sh [BUILD_DIR]
+# FAIRMESH_SCALE_SIDES (default "1000 2000 4000"), FAIRMESH_SCALE_RANKS
+# ("1 2 4"), FAIRMESH_SCALE_REPEAT (3: runs per configuration, the median is
+# quoted), FAIRMESH_SCALE_ITERATIONS (20).
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/../../.." && pwd)"
+BUILD="${1:-$ROOT/build/release}"
+BIN="$BUILD/tools/mpi/fairmesh-mpi"
+SIDES="${FAIRMESH_SCALE_SIDES:-1000 2000 4000}"
+RANKS="${FAIRMESH_SCALE_RANKS:-1 2 4}"
+REPEAT="${FAIRMESH_SCALE_REPEAT:-3}"
+ITER="${FAIRMESH_SCALE_ITERATIONS:-20}"
+OUT="$BUILD/scale-out"
+mkdir -p "$OUT"
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1
+for side in $SIDES; do
+  for np in $RANKS; do
+    for rep in $(seq 1 "$REPEAT"); do
+      echo "bench_scale_out: grid ${side}x${side}, $np ranks, run $rep" >&2
+      mpirun --oversubscribe --bind-to none -np "$np" "$BIN" fair "grid:${side}x${side}" - \
+        --lambda 0.3 --fixed-iterations "$ITER" -q --report "$OUT/grid${side}_np${np}_r${rep}.json"
+    done
+  done
+done
+# one solve to the default tolerance per size: the iteration count does not grow with n
+for side in $SIDES; do
+  mpirun --oversubscribe --bind-to none -np 2 "$BIN" fair "grid:${side}x${side}" - --lambda 0.3 -q \
+    --report "$OUT/grid${side}_converged.json"
+done
+/usr/bin/python3 "$ROOT/tools/mpi/bench/scale_out_table.py" "$OUT" > "$ROOT/docs/benchmarks/scale-out.md"
+echo "bench_scale_out: wrote docs/benchmarks/scale-out.md" >&2
