@@ -13,8 +13,11 @@ set(_mpi_env "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_
 set(_mpi_flags "--oversubscribe,--bind-to,none")
 set(_work ${CMAKE_CURRENT_BINARY_DIR}/../tmp/mpi)
 
-# name, NP, VERB, flags of both programs... [MPI_ONLY flags of fairmesh-mpi only...]
-function(fairmesh_mpi_case name np verb)
+# A case: the reference (mesh + single-process result, a CTest fixture), then
+# fairmesh-mpi on each NP against it.
+# name, VERB, NPS (comma list), SHAPE (ridge|smooth), flags of both programs...
+# [MPI_ONLY flags of fairmesh-mpi only...]
+function(fairmesh_mpi_case name verb nps shape)
   set(_both "${ARGN}")
   set(_only "")
   list(FIND _both MPI_ONLY _at)
@@ -25,24 +28,30 @@ function(fairmesh_mpi_case name np verb)
   endif()
   string(REPLACE ";" "," _flags "${_both}")
   string(REPLACE ";" "," _oflags "${_only}")
-  add_test(NAME mpi.${name}.np${np}
-    COMMAND ${CMAKE_COMMAND} -DMPIEXEC=${MPIEXEC_EXECUTABLE} "-DMPIFLAGS=${_mpi_flags}" -DNP=${np}
-      -DFAIRMESH=$<TARGET_FILE:fairmesh_cli> -DFAIRMESH_MPI=$<TARGET_FILE:fairmesh_mpi>
-      -DTOOL=$<TARGET_FILE:mpi_testtool> -DWORK=${_work}/${name}.np${np} -DVERB=${verb}
-      -DGRID=223 -DTOL=1e-7 "-DFLAGS=${_flags}" "-DMPI_ONLY=${_oflags}"
-      -P ${CMAKE_CURRENT_SOURCE_DIR}/run_mpi_case.cmake)
-  set_tests_properties(mpi.${name}.np${np} PROPERTIES ENVIRONMENT "${_mpi_env}" TIMEOUT 120
-    PROCESSORS ${np})
+  set(_args -DMPIEXEC=${MPIEXEC_EXECUTABLE} "-DMPIFLAGS=${_mpi_flags}"
+    -DFAIRMESH=$<TARGET_FILE:fairmesh_cli> -DFAIRMESH_MPI=$<TARGET_FILE:fairmesh_mpi>
+    -DTOOL=$<TARGET_FILE:mpi_testtool> -DREF=${_work}/${name} -DVERB=${verb}
+    -DGRID=223 -DSHAPE=${shape} -DTOL=1e-7 "-DFLAGS=${_flags}" "-DMPI_ONLY=${_oflags}")
+  add_test(NAME mpi.${name}.reference
+    COMMAND ${CMAKE_COMMAND} ${_args} -DMODE=reference -P ${CMAKE_CURRENT_SOURCE_DIR}/run_mpi_case.cmake)
+  set_tests_properties(mpi.${name}.reference PROPERTIES FIXTURES_SETUP mpi_${name} TIMEOUT 120)
+  string(REPLACE "," ";" nps "${nps}")
+  foreach(np IN LISTS nps)
+    add_test(NAME mpi.${name}.np${np}
+      COMMAND ${CMAKE_COMMAND} ${_args} -DMODE=solve -DNP=${np} -DWORK=${_work}/${name}.np${np}
+        -P ${CMAKE_CURRENT_SOURCE_DIR}/run_mpi_case.cmake)
+    set_tests_properties(mpi.${name}.np${np} PROPERTIES ENVIRONMENT "${_mpi_env}" TIMEOUT 120
+      PROCESSORS ${np} FIXTURES_REQUIRED mpi_${name})
+  endforeach()
 endfunction()
 
-foreach(np 1 2 4)
-  fairmesh_mpi_case(denoise_uniform ${np} denoise --weights uniform)
-  fairmesh_mpi_case(denoise_cotangent ${np} denoise --weights cotangent)
-endforeach()
-fairmesh_mpi_case(denoise_smooth_border 2 denoise --boundary smooth --no-pin-corners --mu 2)
-fairmesh_mpi_case(fair_rows 4 fair --lambda 0.3 --mu 0.2 --ring 0.5)
-fairmesh_mpi_case(fair_cotangent_free 2 fair --weights cotangent --boundary free --lambda 0.5)
-fairmesh_mpi_case(denoise_gamg 2 denoise --weights cotangent MPI_ONLY --pc gamg)
+fairmesh_mpi_case(denoise_uniform denoise "1,2,4" ridge --weights uniform)
+fairmesh_mpi_case(denoise_cotangent denoise "1,2,4" ridge --weights cotangent)
+fairmesh_mpi_case(denoise_smooth_border denoise 2 ridge --boundary smooth --no-pin-corners --mu 2)
+fairmesh_mpi_case(denoise_gamg denoise 2 ridge --weights cotangent MPI_ONLY --pc gamg)
+fairmesh_mpi_case(denoise_adaptive denoise "1,4" smooth --strength 0.5)
+fairmesh_mpi_case(fair_rows fair 4 ridge --lambda 0.3 --mu 0.2 --ring 0.5)
+fairmesh_mpi_case(fair_cotangent_free fair 2 smooth --weights cotangent --boundary free --lambda 0.5)
 
 add_test(NAME mpi.errors.np2
   COMMAND ${CMAKE_COMMAND} -DMPIEXEC=${MPIEXEC_EXECUTABLE} "-DMPIFLAGS=${_mpi_flags}" -DNP=2

@@ -1,8 +1,9 @@
 // Helper of the fairmesh-mpi tests (tests/mpi/CMakeLists.txt):
 //
-//   mpi_testtool mesh OUT.off N       a noisy (N+1)^2-vertex height field with a
-//                                     ridge crease, a fold crease meeting it in a
-//                                     corner, and an open border
+//   mpi_testtool mesh OUT.off N ridge|smooth
+//                                     a noisy (N+1)^2-vertex height field with an
+//                                     open border: ridge has a crease, a fold crease
+//                                     meeting it in a corner; smooth has none
 //   mpi_testtool fair IN OUT [--weights W] [--boundary B] [--lambda L] [--mu M] [--ring R]
 //                                     the single-process reference of
 //                                     `fairmesh-mpi fair`: make_problem +
@@ -35,14 +36,17 @@ namespace {
 
 using namespace fairmesh;
 
-int write_mesh(const std::string& path, int n) {
+int write_mesh(const std::string& path, int n, const std::string& shape) {
   fixtures::VF m = fixtures::grid(n, n);
+  const bool ridge = shape == "ridge";
   for (Eigen::Index i = 0; i < m.V.rows(); ++i) {
     const double x = m.V(i, 0), y = m.V(i, 1);
-    // ridge along x = 0.5, fold along y = 0.7 on one side (a corner where they meet)
-    m.V(i, 2) = -std::abs(x - 0.5) + (x < 0.5 ? 1.5 * std::max(0.0, y - 0.7) : 0.0);
+    // ridge: a crease along x = 0.5, a fold along y = 0.7 on one side (a corner
+    // where they meet); smooth: a bump without creases
+    m.V(i, 2) = ridge ? -std::abs(x - 0.5) + (x < 0.5 ? 1.5 * std::max(0.0, y - 0.7) : 0.0)
+                      : 0.2 * std::sin(3.0 * x) * std::cos(2.0 * y);
   }
-  m.V = fixtures::noisy(m.V, 0.05 / n, 25);
+  m.V = fixtures::noisy(m.V, (ridge ? 0.05 : 0.2) / n, 25);
   FILE* f = std::fopen(path.c_str(), "w");
   if (!f) return 2;
   std::fprintf(f, "OFF\n%d %d 0\n", static_cast<int>(m.V.rows()), static_cast<int>(m.F.rows()));
@@ -138,7 +142,7 @@ int compare(const std::string& pa, const std::string& pb, double tol) {
 int main(int argc, char** argv) {
   const std::vector<std::string> a(argv + 1, argv + argc);
   try {
-    if (a.size() == 3 && a[0] == "mesh") return write_mesh(a[1], std::stoi(a[2]));
+    if (a.size() == 4 && a[0] == "mesh") return write_mesh(a[1], std::stoi(a[2]), a[3]);
     if (a.size() >= 3 && a[0] == "fair") return reference_fair({a.begin() + 1, a.end()});
     if (a.size() >= 3 && a[0] == "denoise") return reference_denoise({a.begin() + 1, a.end()});
     if (a.size() == 4 && a[0] == "compare") return compare(a[1], a[2], std::stod(a[3]));
@@ -146,7 +150,8 @@ int main(int argc, char** argv) {
     std::cerr << "mpi_testtool: " << e.what() << "\n";
     return 2;
   }
-  std::cerr << "usage: mpi_testtool mesh OUT N | fair IN OUT [flags] | denoise IN OUT [flags] | "
+  std::cerr << "usage: mpi_testtool mesh OUT N ridge|smooth | fair IN OUT [flags] | denoise IN OUT "
+               "[flags] | "
                "compare A B TOL\n";
   return 1;
 }

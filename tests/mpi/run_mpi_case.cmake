@@ -1,16 +1,16 @@
-# One fairmesh-mpi equality case (tests/mpi/CMakeLists.txt):
-#   1. TOOL writes the test mesh (N = GRID cells per side) to WORK/in.off
-#   2. the single-process reference: `fairmesh denoise` with the steps after the
-#      solve off (VERB denoise), or TOOL's library solve (VERB fair)
+# One fairmesh-mpi equality case (tests/mpi/CMakeLists.txt).
+# MODE reference (a fixture shared by the NP cases):
+#   1. TOOL writes the test mesh (GRID cells per side) to REF/in.off
+#   2. the single-process reference REF/ref.off: `fairmesh denoise` with the
+#      steps after the solve off (VERB denoise), or TOOL's library solve (fair)
+# otherwise:
 #   3. MPIEXEC -np NP fairmesh-mpi VERB with the same FLAGS
 #   4. TOOL compare: every vertex within TOL of the bounding-box diagonal
-# Variables: MPIEXEC, MPIFLAGS (;-list), NP, FAIRMESH, FAIRMESH_MPI, TOOL, WORK,
-# VERB, GRID, TOL, FLAGS, MPI_ONLY (fairmesh-mpi only); lists comma-separated.
+# Variables: MODE, MPIEXEC, MPIFLAGS, NP, FAIRMESH, FAIRMESH_MPI, TOOL, REF, WORK,
+# VERB, GRID, SHAPE (ridge|smooth), TOL, FLAGS, MPI_ONLY (fairmesh-mpi only); lists comma-separated.
 string(REPLACE "," ";" MPIFLAGS "${MPIFLAGS}")
 string(REPLACE "," ";" FLAGS "${FLAGS}")
 string(REPLACE "," ";" MPI_ONLY "${MPI_ONLY}")
-file(REMOVE_RECURSE "${WORK}")
-file(MAKE_DIRECTORY "${WORK}")
 function(run what)
   execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
   if(NOT rc EQUAL 0)
@@ -18,19 +18,48 @@ function(run what)
   endif()
   message(STATUS "${what}: ${out}")
 endfunction()
-run("mesh" "${TOOL}" mesh "${WORK}/in.off" ${GRID})
-if(VERB STREQUAL "denoise")
-  run("fairmesh denoise" "${FAIRMESH}" -q denoise "${WORK}/in.off" "${WORK}/ref.off"
-    --normal-guided off --no-preserve-volume --no-adaptive-lambda --noise-budget 0
-    --no-normal-displacement --no-fold-guard ${FLAGS})
-else()
-  run("reference fair" "${TOOL}" fair "${WORK}/in.off" "${WORK}/ref.off" ${FLAGS})
+if(MODE STREQUAL "reference")
+  file(REMOVE_RECURSE "${REF}")
+  file(MAKE_DIRECTORY "${REF}")
+  run("mesh" "${TOOL}" mesh "${REF}/in.off" ${GRID} ${SHAPE})
+  if(VERB STREQUAL "denoise")
+    run("fairmesh denoise" "${FAIRMESH}" -q denoise "${REF}/in.off" "${REF}/ref.off"
+      --normal-guided off --no-preserve-volume --noise-budget 0 --no-normal-displacement
+      --no-fold-guard ${FLAGS})
+  else()
+    run("reference fair" "${TOOL}" fair "${REF}/in.off" "${REF}/ref.off" ${FLAGS})
+  endif()
+  return()
 endif()
+file(REMOVE_RECURSE "${WORK}")
+file(MAKE_DIRECTORY "${WORK}")
 run("fairmesh-mpi" "${MPIEXEC}" ${MPIFLAGS} -np ${NP} "${FAIRMESH_MPI}" ${VERB}
-  "${WORK}/in.off" "${WORK}/mpi.off" --report "${WORK}/report.json" ${FLAGS} ${MPI_ONLY})
-run("compare" "${TOOL}" compare "${WORK}/ref.off" "${WORK}/mpi.off" ${TOL})
+  "${REF}/in.off" "${WORK}/mpi.off" --report "${WORK}/report.json" ${FLAGS} ${MPI_ONLY})
+run("compare" "${TOOL}" compare "${REF}/ref.off" "${WORK}/mpi.off" ${TOL})
 file(READ "${WORK}/report.json" report)
 string(JSON ranks GET "${report}" ranks)
 if(NOT ranks EQUAL NP)
   message(FATAL_ERROR "report says ${ranks} ranks, expected ${NP}")
+endif()
+# the mesh exercises creases, a corner, a border and pins (not silently lost)
+foreach(key boundary_vertices pinned_vertices)
+  string(JSON value GET "${report}" ${key})
+  if(NOT value GREATER 0 AND NOT (key STREQUAL "pinned_vertices" AND FLAGS MATCHES "free|smooth"))
+    message(FATAL_ERROR "report: ${key} = ${value}, expected > 0")
+  endif()
+endforeach()
+if(VERB STREQUAL "denoise" AND SHAPE STREQUAL "smooth")
+  string(JSON sigma GET "${report}" noise_sigma)
+  string(JSON lambda GET "${report}" lambda)
+  if(NOT sigma GREATER 0)
+    message(FATAL_ERROR "report: noise_sigma ${sigma}: the adaptive lambda did not run")
+  endif()
+  message(STATUS "adaptive lambda ${lambda} from noise sigma ${sigma}")
+elseif(VERB STREQUAL "denoise")
+  string(JSON creases GET "${report}" crease_vertices)
+  string(JSON corners GET "${report}" corners)
+  if(NOT creases GREATER 100 OR NOT corners GREATER 0)
+    message(FATAL_ERROR "report: ${creases} crease vertices and ${corners} corners, expected creases and a corner")
+  endif()
+  message(STATUS "${creases} crease vertices, ${corners} corners")
 endif()

@@ -7,7 +7,7 @@ string(REPLACE "," ";" FLAGS "${FLAGS}")
 string(REPLACE "," ";" MPI_ONLY "${MPI_ONLY}")
 file(REMOVE_RECURSE "${WORK}")
 file(MAKE_DIRECTORY "${WORK}")
-execute_process(COMMAND "${TOOL}" mesh "${WORK}/in.off" 20 RESULT_VARIABLE rc)
+execute_process(COMMAND "${TOOL}" mesh "${WORK}/in.off" 20 ridge RESULT_VARIABLE rc)
 file(WRITE "${WORK}/broken.off" "OFF\n3 1 0\n0 0 0\n1 0 0\n")
 function(expect code what)
   execute_process(COMMAND "${MPIEXEC}" ${MPIFLAGS} -np ${NP} "${FAIRMESH_MPI}" ${ARGN}

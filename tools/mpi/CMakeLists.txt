@@ -8,6 +8,7 @@ add_executable(fairmesh_mpi
   options.cpp
   local_mesh.cpp
   local_rows.cpp
+  noise_estimate.cpp
   distributed_solve.cpp
   run.cpp
 )

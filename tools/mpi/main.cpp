@@ -24,7 +24,8 @@ void run_mesh(const Session& s, RunState& st, int index) {
                                st.partition);
   });
   if (s.root()) st.global = GlobalMesh{};  // the ranks hold the mesh now
-  collective(s, "rows", [&] { st.rows = build_local_rows(st.local, st.command.problem); });
+  communicating(s, "noise", [&] { choose_settings(s, st); });
+  collective(s, "rows", [&] { st.rows = build_local_rows(st.local, st.settings); });
   communicating(s, "solve", [&] {
     st.solve = SolveReport{};
     st.solved = solve_distributed(s, st.local, st.rows, st.command.solve, st.solve);

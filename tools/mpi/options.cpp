@@ -15,9 +15,9 @@ namespace fairmesh::mpi {
 
 namespace {
 
-/// Denoise options whose steps run after the global solve (or choose lambda
-/// from a global noise estimate): fairmesh-mpi's value for each (the plain
-/// solve), and whether a given value keeps the step off.
+/// Denoise options whose steps run after the global solve: fairmesh-mpi's
+/// value for each (the plain solve), and whether a given value keeps the step
+/// off.
 struct PlainOption {
   const char* name;
   OptionValue plain;
@@ -39,11 +39,14 @@ bool any_value(const OptionValue&) {
 
 const std::vector<PlainOption>& plain_options() {
   static const std::vector<PlainOption> list = {
-      {"normal_guided", std::string("off"), is_off}, {"preserve_volume", false, is_false},
-      {"adaptive_lambda", false, is_false},          {"noise_budget", 0.0, is_zero},
-      {"normal_displacement", false, is_false},      {"fold_guard", false, is_false},
-      {"tangential_limit", 0.0, any_value},          {"normal_guided_iterations", 10LL, any_value},
-  };
+      {"normal_guided", std::string("off"), is_off},
+      {"preserve_volume", false, is_false},
+      {"noise_budget", 0.0, is_zero},
+      {"normal_displacement", false, is_false},
+      {"fold_guard", false, is_false},
+      {"tangential_limit", 0.0, any_value},
+      {"normal_guided_iterations", 10LL, any_value},
+  };  // one per line
   return list;
 }
 
@@ -188,7 +191,10 @@ ProblemSettings denoise_settings(const StageOptions& o) {
   ProblemSettings p;
   p.verb = Verb::denoise;
   const double lambda = option_number(o, "lambda");
-  p.lambda = lambda > 0 ? lambda : lambda_for_strength(option_number(o, "strength"));
+  p.strength = option_number(o, "strength");
+  p.lambda_given = lambda > 0;
+  p.lambda = lambda > 0 ? lambda : lambda_for_strength(p.strength);
+  p.adaptive_lambda = option_bool(o, "adaptive_lambda");
   p.mu = option_number(o, "mu");
   p.crease_edge_weight = option_number(o, "crease_weight");
   p.detect_features = option_string(o, "features") == "auto";

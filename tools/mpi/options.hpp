@@ -6,11 +6,11 @@
 //
 // The denoise flags are derived from the denoise stage's OptionSpecs (the same
 // option table as `fairmesh denoise`: --name-with-dashes VALUE, booleans as
-// --name / --no-name). The distributed path reproduces the stage's global
-// solve; the steps after it (normal-guided pass, volume correction, normal
-// displacement, distance budget, fold guard) and the adaptive lambda are not
-// distributed, so fairmesh-mpi defaults them to off and refuses a value that
-// turns one on (docs/scale-out.md).
+// --name / --no-name), with its defaults. The distributed path reproduces the
+// stage's global solve (and its adaptive lambda); the steps after it
+// (normal-guided pass, volume correction, normal displacement, distance budget,
+// fold guard) are not distributed, so fairmesh-mpi defaults them to off and
+// refuses a value that turns one on (docs/scale-out.md).
 
 #include <string>
 #include <vector>
@@ -31,8 +31,15 @@ struct ProblemSettings {
   BoundaryMode boundary = BoundaryMode::fixed;
   /// BoundaryMode::smooth: positional weight of boundary vertices.
   double boundary_weight = 1.0;
-  /// Face barycenter weight.
+  /// Face barycenter weight (denoise: from --lambda or --strength; replaced by
+  /// the adaptive lambda when that applies).
   double lambda = 0.5;
+  /// denoise: --strength, and whether --lambda was given.
+  double strength = 0.7;
+  bool lambda_given = false;
+  /// denoise: lambda from the distributed noise estimate on meshes without
+  /// creases (DenoiseOptions::adaptive_lambda; noise_estimate.hpp).
+  bool adaptive_lambda = false;
   /// denoise: positional weight of crease vertices (corners 10 mu unless
   /// pinned); fair: positional weight of every vertex (0 = none).
   double mu = 1.0;

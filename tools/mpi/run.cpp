@@ -103,6 +103,15 @@ void share_counts(const Session& s, RunState& st) {
   st.faces = counts[2];
 }
 
+void choose_settings(const Session& s, RunState& st) {
+  st.settings = st.command.problem;
+  const ProblemSettings& p = st.settings;
+  if (p.verb != Verb::denoise || !p.adaptive_lambda || p.lambda_given || st.local.any_creases)
+    return;
+  st.noise = estimate_noise_distributed(s, st.local);
+  st.settings.lambda = adaptive_lambda(st.noise, p.strength, st.vertices);
+}
+
 void gather_positions(const Session& s, RunState& st, int index) {
   std::vector<double> mine(static_cast<std::size_t>(3 * st.local.owned()));
   for (int v = 0; v < st.local.owned(); ++v)
@@ -158,6 +167,9 @@ void report_run(const Session& s, RunState& st) {
   j["vertices"] = st.vertices;
   j["faces"] = st.faces;
   j["rows"] = r.rows;
+  j["lambda"] = st.settings.lambda;
+  j["noise_sigma"] = st.noise.sigma;
+  j["signal_umbrella"] = st.noise.signal;
   j["boundary_vertices"] = sums[0];
   j["crease_vertices"] = sums[1];
   j["corners"] = sums[2];

@@ -18,6 +18,7 @@
 #include "fairmesh/scene/scene.hpp"
 #include "fairmesh/scene/weld.hpp"
 #include "local_mesh.hpp"
+#include "noise_estimate.hpp"
 #include "options.hpp"
 
 namespace fairmesh::mpi {
@@ -31,6 +32,8 @@ struct RunState {
   GlobalMesh global;                ///< rank 0: the current mesh as arrays + features
   std::vector<int> distributed_of;  ///< rank 0: welded vertex -> distributed index
   LocalMesh local;
+  ProblemSettings settings;  ///< the current mesh's (adaptive lambda applied)
+  NoiseEstimate noise;       ///< denoise with the adaptive lambda
   LocalRows rows;
   Positions solved;  ///< this rank's owned positions
   PartitionReport partition;
@@ -46,6 +49,9 @@ void read_input(const Session& s, RunState& st);
 void prepare_mesh(const Session& s, RunState& st, int index);
 /// Broadcasts rank 0's mesh count, or the current mesh's vertex and face counts.
 void share_counts(const Session& s, RunState& st);
+/// The mesh's problem settings: the command's, with denoise's adaptive lambda
+/// (collective: the distributed noise estimate) when it applies.
+void choose_settings(const Session& s, RunState& st);
 void gather_positions(const Session& s, RunState& st, int index);
 void write_output(const Session& s, RunState& st);
 /// Rank 0: the JSON report (Command::report) and the log lines.
