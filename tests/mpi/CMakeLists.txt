@@ -50,7 +50,8 @@ fairmesh_mpi_case(denoise_cotangent denoise "1,2,4" ridge --weights cotangent)
 fairmesh_mpi_case(denoise_smooth_border denoise 2 ridge --boundary smooth --no-pin-corners --mu 2)
 fairmesh_mpi_case(denoise_gamg denoise 2 ridge --weights cotangent MPI_ONLY --pc gamg)
 fairmesh_mpi_case(denoise_adaptive denoise "1,4" smooth --strength 0.5)
-fairmesh_mpi_case(fair_rows fair 4 ridge --lambda 0.3 --mu 0.2 --ring 0.5)
+fairmesh_mpi_case(denoise_matrix_free denoise 2 ridge --weights cotangent MPI_ONLY --matrix-free)
+fairmesh_mpi_case(fair_rows fair 4 ridge --lambda 0.3 --mu 0.2 --ring 0.5 MPI_ONLY --matrix-free)
 fairmesh_mpi_case(fair_cotangent_free fair 2 smooth --weights cotangent --boundary free --lambda 0.5)
 
 add_test(NAME mpi.errors.np2

@@ -212,6 +212,13 @@ void LocalRows::add(const std::vector<std::pair<int, double>>& terms,
   targets.insert(targets.end(), t.begin(), t.end());
 }
 
+void LocalRows::release_rows() {
+  std::vector<int>().swap(outer);
+  std::vector<int>().swap(cols);
+  std::vector<double>().swap(values);
+  std::vector<double>().swap(targets);
+}
+
 LocalRows build_local_rows(const LocalMesh& mesh, const ProblemSettings& settings) {
   Builder b{mesh, settings, classify(mesh), {}, {}, {}, {}};
   build_laplacian(b);

@@ -42,6 +42,8 @@ struct LocalRows {
   int uniform_fallback_rows = 0;
 
   [[nodiscard]] int rows() const { return static_cast<int>(outer.size()) - 1; }
+  /// Frees the rows and targets (keeps the pins and the counts).
+  void release_rows();
   /// Appends row sum_k coef_k x_{col_k} with target t.
   void add(const std::vector<std::pair<int, double>>& terms, const std::array<double, 3>& t);
 };

@@ -138,6 +138,8 @@ bool parse_tool_flag(const std::vector<std::string>& args, std::size_t& i, Comma
     if (v != "jacobi" && v != "gamg")
       throw InvalidArgument("--pc: '" + v + "' is not one of jacobi, gamg");
     c.solve.pc = v == "gamg" ? Preconditioner::gamg : Preconditioner::jacobi;
+  } else if (a == "--matrix-free") {
+    c.solve.matrix_free = true;
   } else if (a == "--rtol") {
     c.solve.rtol = parse_number(a, value());
     if (!(c.solve.rtol > 0.0 && c.solve.rtol < 1.0)) throw InvalidArgument("--rtol: not in (0, 1)");
@@ -266,6 +268,8 @@ Command parse_command(const std::vector<std::string>& args) {
   c.output = positional[1];
   if (c.input.rfind("grid:", 0) == 0) parse_grid(c.input, c);
   c.problem = denoise ? denoise_settings(denoise_options(given)) : fair_settings(given);
+  if (c.solve.matrix_free && c.solve.pc == Preconditioner::gamg)
+    throw InvalidArgument("--matrix-free: GAMG needs the assembled A^T A (use --pc jacobi)");
   return c;
 }
 
@@ -291,6 +295,7 @@ std::string usage() {
   list(fair_specs());
   o << "\nsolver:\n"
        "  --pc jacobi|gamg       CG preconditioner (default jacobi)\n"
+       "  --matrix-free          A^T A applied as A^T (A p) (MATSHELL), not assembled\n"
        "  --rtol X               CG: residual reduction (default 1e-10)\n"
        "  --max-iterations N     CG iteration limit (default 20000)\n"
        "  --fixed-iterations N   benchmarks: exactly N CG iterations per coordinate\n"

@@ -59,6 +59,9 @@ enum class Preconditioner { jacobi, gamg };
 /// How the distributed system is solved (defines only the accuracy).
 struct SolveSettings {
   Preconditioner pc = Preconditioner::jacobi;
+  /// Matrix-free normal operator (MATSHELL over A) instead of assembling
+  /// A^T A: less memory, two products with A per iteration; Jacobi only.
+  bool matrix_free = false;
   /// CG stops at ||r|| <= rtol ||r0|| (unpreconditioned residual of the
   /// displacement system, r0 = the residual of the input positions).
   double rtol = 1e-10;

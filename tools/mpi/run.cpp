@@ -178,6 +178,7 @@ void report_run(const Session& s, RunState& st) {
   j["partitioner"] = st.partition.partitioner;
   j["edge_cut"] = st.partition.edge_cut;
   j["preconditioner"] = r.preconditioner;
+  j["operator"] = r.operator_kind;
   j["iterations"] = r.iterations;
   j["relative_residual"] = r.residual;
   j["converged"] = r.converged;

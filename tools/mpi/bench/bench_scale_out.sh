@@ -7,7 +7,8 @@
 #   tools/mpi/bench/bench_scale_out.sh [BUILD_DIR]
 # FAIRMESH_SCALE_SIDES (default "1000 2000 4000"), FAIRMESH_SCALE_RANKS
 # ("1 2 4"), FAIRMESH_SCALE_REPEAT (3: runs per configuration, the median is
-# quoted), FAIRMESH_SCALE_ITERATIONS (20).
+# quoted), FAIRMESH_SCALE_ITERATIONS (20), FAIRMESH_SCALE_OPERATORS ("assembled
+# shell": A^T A assembled, or the matrix-free --matrix-free).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/../../.." && pwd)"
 BUILD="${1:-$ROOT/build/release}"
@@ -16,15 +17,21 @@ SIDES="${FAIRMESH_SCALE_SIDES:-1000 2000 4000}"
 RANKS="${FAIRMESH_SCALE_RANKS:-1 2 4}"
 REPEAT="${FAIRMESH_SCALE_REPEAT:-3}"
 ITER="${FAIRMESH_SCALE_ITERATIONS:-20}"
+OPERATORS="${FAIRMESH_SCALE_OPERATORS:-assembled shell}"
 OUT="$BUILD/scale-out"
 mkdir -p "$OUT"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1
-for side in $SIDES; do
-  for np in $RANKS; do
-    for rep in $(seq 1 "$REPEAT"); do
-      echo "bench_scale_out: grid ${side}x${side}, $np ranks, run $rep" >&2
-      mpirun --oversubscribe --bind-to none -np "$np" "$BIN" fair "grid:${side}x${side}" - \
-        --lambda 0.3 --fixed-iterations "$ITER" -q --report "$OUT/grid${side}_np${np}_r${rep}.json"
+for op in $OPERATORS; do
+  flag=""
+  [[ "$op" == shell ]] && flag="--matrix-free"
+  for side in $SIDES; do
+    for np in $RANKS; do
+      for rep in $(seq 1 "$REPEAT"); do
+        echo "bench_scale_out: grid ${side}x${side}, $np ranks, $op, run $rep" >&2
+        mpirun --oversubscribe --bind-to none -np "$np" "$BIN" fair "grid:${side}x${side}" - \
+          --lambda 0.3 --fixed-iterations "$ITER" $flag -q \
+          --report "$OUT/grid${side}_np${np}_${op}_r${rep}.json"
+      done
     done
   done
 done

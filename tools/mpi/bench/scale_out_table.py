@@ -11,13 +11,13 @@ import sys
 
 
 def load(folder):
+    """{(operator, side, ranks): [report, ...]} from gridSIDE_npN_OPERATOR_rK.json."""
     runs = {}
     for path in glob.glob(os.path.join(folder, "grid*_np*_r*.json")):
-        name = os.path.basename(path)
-        side = int(name[4:name.index("_np")])
-        np_ = int(name[name.index("_np") + 3:name.index("_r")])
+        name = os.path.basename(path)[:-5]
+        side, np_, op, _ = name[4:].split("_")
         with open(path) as f:
-            runs.setdefault((side, np_), []).append(json.load(f))
+            runs.setdefault((op, int(side), int(np_[2:])), []).append(json.load(f))
     return runs
 
 
@@ -30,75 +30,94 @@ def fit(xs, ys):
     return my - b * mx, b
 
 
-def main():
-    folder = sys.argv[1]
-    runs = load(folder)
+def rows_of(runs):
     mib = 1024.0 * 1024.0
-    rows, mem_pts, ghost_pts, time_pts = [], [], [], []
-    for (side, np_), reps in sorted(runs.items()):
+    rows, pts = [], {"mem": {}, "ghost": {}, "time": {}}
+    for (op, side, np_), reps in sorted(runs.items()):
         r0 = reps[0]
         per_it = statistics.median(r["seconds"]["per_iteration"] for r in reps)
         ranks = r0["per_rank"]
         root_rss = statistics.median(r["per_rank"][0]["peak_rss_bytes"] for r in reps) / mib
-        other = [p for p in ranks[1:]]
-        worker_rss = max((p["peak_rss_bytes"] for p in other), default=0) / mib
-        ghosts = max(p["ghost_columns"] for p in ranks)
-        owned = max(p["owned"] for p in ranks)
-        rows.append((r0["vertices"], np_, len(reps), owned, max(p["ghosts"] for p in ranks), ghosts,
-                     per_it * 1e3, root_rss, worker_rss, r0["seconds"]["assembly"] +
-                     r0["seconds"]["normal_equations"]))
-        for p in other:
-            mem_pts.append((p["owned"], p["peak_rss_bytes"] / mib))
+        worker_rss = max((p["peak_rss_bytes"] for p in ranks[1:]), default=0) / mib
+        rows.append((op, r0["vertices"], np_, len(reps), max(p["owned"] for p in ranks),
+                     max(p["ghosts"] for p in ranks), max(p["ghost_columns"] for p in ranks),
+                     per_it * 1e3, root_rss, worker_rss,
+                     r0["seconds"]["assembly"] + r0["seconds"]["normal_equations"]))
+        for p in ranks[1:]:
+            pts["mem"].setdefault(op, []).append((p["owned"], p["peak_rss_bytes"] / mib))
         if np_ > 1:
             for p in ranks:
-                ghost_pts.append((p["owned"] ** 0.5, p["ghost_columns"]))
+                pts["ghost"].setdefault(op, []).append((p["owned"] ** 0.5, p["ghost_columns"]))
         if np_ == 1:
-            time_pts.append((r0["vertices"], per_it))
+            pts["time"].setdefault(op, []).append((r0["vertices"], per_it))
+    return rows, pts
+
+
+def print_table(rows):
+    print("| operator | vertices | ranks | runs | owned (max) | ghost ring (max) | ghost columns "
+          "(max) | ms / iteration | rank 0 peak MiB | other ranks peak MiB (max) | "
+          "assembly + normal operator s |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for r in rows:
+        print(f"| {r[0]} | {r[1]:,} | {r[2]} | {r[3]} | {r[4]:,} | {r[5]:,} | {r[6]:,} | "
+              f"{r[7]:.1f} | {r[8]:.0f} | {r[9]:.0f} | {r[10]:.1f} |")
+
+
+def print_converged(folder):
+    conv = sorted(glob.glob(os.path.join(folder, "grid*_converged.json")))
+    if not conv:
+        return
+    print("\nIterations to the default tolerance (rtol 1e-10, Jacobi, 2 ranks):\n")
+    print("| vertices | iterations x / y / z |")
+    print("|---:|---|")
+    for path in conv:
+        with open(path) as f:
+            j = json.load(f)
+        print(f"| {j['vertices']:,} | {' / '.join(str(i) for i in j['iterations'])} |")
+
+
+def print_model(pts):
+    owned = 100e6 / 32
+    print("\n## Extrapolation to 100M vertices on 32 ranks\n")
+    print(f"Each of 32 ranks owns {owned / 1e6:.3g}M vertices.\n")
+    for op, mem in sorted(pts["mem"].items()):
+        a, b = fit([p[0] for p in mem], [p[1] for p in mem])
+        print(f"- {op}: memory of a rank (least-squares fit over the non-root ranks): {a:.0f} MiB "
+              f"+ {b * 1024 * 1024:.0f} bytes per owned vertex -> {(a + b * owned) / 1024:.1f} GiB "
+              "per rank")
+    for op, gh in sorted(pts["ghost"].items()):
+        c = sum(g / s for s, g in gh) / len(gh)
+        g = c * owned ** 0.5
+        exchanges = 2 if op == "shell" else 1
+        print(f"- {op}: ghost columns {c:.1f} sqrt(owned) (measured mean) -> {g:,.0f} values, "
+              f"{exchanges} exchange(s) per CG iteration: {exchanges * 8 * g / 1024:.0f} KiB per "
+              "rank per iteration, plus two 8-byte allreductions")
+    for op, tp in sorted(pts["time"].items()):
+        n, t = max(tp)
+        rate = t / n
+        print(f"- {op}: time per CG iteration on one core at the largest measured size: "
+              f"{rate * 1e9:.0f} ns per vertex -> {rate * owned * 1e3:.0f} ms per iteration per "
+              "rank, if each rank has a core and its memory bandwidth (a shared, loaded 2-core "
+              "machine: an upper bound)")
+
+
+def main():
+    folder = sys.argv[1]
+    rows, pts = rows_of(load(folder))
     cpu = subprocess.run(["sh", "-c", "grep -m1 'model name' /proc/cpuinfo | cut -d: -f2"],
                          capture_output=True, text=True).stdout.strip()
     print("# Scale-out benchmark: fairmesh-mpi on generated grids\n")
     print("Generated by `tools/mpi/bench/bench_scale_out.sh` (see docs/scale-out.md for the model).")
     print(f"Machine: {cpu}, 2 cores shared with other jobs (noisy); N = 4 is oversubscribed.")
-    print("`fairmesh-mpi fair grid:SxS - --lambda 0.3 --fixed-iterations 20` (Jacobi-CG, uniform")
-    print("Laplacian + face rows, fixed border); time per CG iteration = solve time / iterations")
-    print("(median of the runs), memory = peak RSS. Rank 0 also holds the whole mesh (read and")
-    print("scatter), so the memory of the distributed solve is the other ranks' column.\n")
-    print("| vertices | ranks | runs | owned (max) | ghost ring (max) | ghost columns of N (max) "
-          "| ms / iteration | rank 0 peak MiB | other ranks peak MiB (max) | assembly + A^T A s |")
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for r in rows:
-        print(f"| {r[0]:,} | {r[1]} | {r[2]} | {r[3]:,} | {r[4]:,} | {r[5]:,} | {r[6]:.1f} | "
-              f"{r[7]:.0f} | {r[8]:.0f} | {r[9]:.1f} |")
-    conv = sorted(glob.glob(os.path.join(folder, "grid*_converged.json")))
-    if conv:
-        print("\nIterations to the default tolerance (rtol 1e-10, Jacobi, 2 ranks):\n")
-        print("| vertices | iterations x / y / z |")
-        print("|---:|---|")
-        for path in conv:
-            with open(path) as f:
-                j = json.load(f)
-            print(f"| {j['vertices']:,} | {' / '.join(str(i) for i in j['iterations'])} |")
-    print("\n## Extrapolation to 100M vertices on 32 ranks\n")
-    owned = 100e6 / 32
-    if mem_pts:
-        a, b = fit([p[0] for p in mem_pts], [p[1] for p in mem_pts])
-        print(f"- memory of a rank (fit over the non-root ranks): {a:.0f} MiB + "
-              f"{b * 1024 * 1024:.0f} bytes per owned vertex -> {a + b * owned:.0f} MiB at "
-              f"{owned / 1e6:.3g}M owned vertices")
-    if ghost_pts:
-        c = sum(g / s for s, g in ghost_pts) / len(ghost_pts)
-        g = c * owned ** 0.5
-        print(f"- ghost columns of N: {c:.1f} sqrt(owned) (measured mean) -> {g:,.0f} values "
-              f"received per product, {8 * g / 1024:.0f} KiB per CG iteration per rank, plus two "
-              "8-byte allreductions")
-    if time_pts:
-        a, b = fit([p[0] for p in time_pts], [p[1] for p in time_pts])
-        t = a + b * owned
-        print(f"- time per CG iteration on one core: {a * 1e3:.2f} ms + {b * 1e9:.1f} ns per "
-              f"vertex -> {t * 1e3:.0f} ms per iteration per rank at {owned / 1e6:.3g}M owned "
-              "vertices, if each rank has a core and its memory bandwidth")
-    print("\nThe communication per iteration is small against the computation (see "
-          "docs/scale-out.md for the arithmetic and its assumptions).")
+    print("`fairmesh-mpi fair grid:SxS - --lambda 0.3 --fixed-iterations 20 [--matrix-free]`")
+    print("(Jacobi-CG, uniform Laplacian + face rows, fixed border); operator `assembled` = A^T A")
+    print("by MatTransposeMatMult, `shell` = matrix-free A^T (A p). Time per CG iteration = solve")
+    print("time / iterations (median of the runs), memory = peak RSS. Rank 0 also holds the whole")
+    print("mesh while it distributes it (read and scatter), so the memory of the distributed solve")
+    print("is the other ranks' column.\n")
+    print_table(rows)
+    print_converged(folder)
+    print_model(pts)
 
 
 if __name__ == "__main__":
