@@ -8,7 +8,7 @@
 //                                     the single-process reference of
 //                                     `fairmesh-mpi fair`: make_problem +
 //                                     face/vertex/one-ring rows, solved by CHOLMOD
-//   mpi_testtool denoise IN OUT [--weights W]
+//   mpi_testtool denoise IN OUT [--weights W] [--no-adaptive-lambda]
 //                                     the library's denoise() (Mesh level, as
 //                                     `fairmesh denoise`) with the steps after the
 //                                     solve off and a direct (CHOLMOD) solve: the
@@ -18,6 +18,7 @@
 //                                     A; exit 1 when above TOL or the meshes differ
 //                                     in size
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -101,7 +102,7 @@ int reference_denoise(const std::vector<std::string>& a) {
                                                                    : LaplacianWeights::uniform;
   o.normal_guided = NormalGuidedMode::off;
   o.preserve_volume = false;
-  o.adaptive_lambda = false;
+  o.adaptive_lambda = std::find(a.begin(), a.end(), "--no-adaptive-lambda") == a.end();
   o.noise_budget = 0.0;
   o.normal_displacement = false;
   o.fold_guard = false;

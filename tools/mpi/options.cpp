@@ -244,6 +244,26 @@ void parse_grid(const std::string& in, Command& c) {
   c.grid_cols = k;
 }
 
+/// One help entry per option of `specs` (the post-solve options left out).
+void list_specs(std::ostringstream& o, const std::vector<OptionSpec>& specs) {
+  for (const auto& s : specs) {
+    const bool plain = std::any_of(plain_options().begin(), plain_options().end(),
+                                   [&s](const PlainOption& p) { return s.name == p.name; });
+    if (plain) continue;
+    std::string flag = "--" + dashed(s.name);
+    if (s.type == OptionType::boolean) flag = "--[no-]" + dashed(s.name);
+    if (s.type == OptionType::choice) {
+      std::string c;
+      for (const auto& x : s.choices) c += (c.empty() ? "" : "|") + x;
+      flag += " " + c;
+    } else if (s.type != OptionType::boolean) {
+      flag += " X";
+    }
+    o << "  " << flag << "\n      " << s.help << " (default " << option_value_text(s.default_value)
+      << ")\n";
+  }
+}
+
 }  // namespace
 
 Command parse_command(const std::vector<std::string>& args) {
@@ -281,18 +301,9 @@ std::string usage() {
        "IN: PLY/OBJ/OFF/STL/glTF (read by rank 0), or grid:ROWSxCOLS (generated). OUT: written\n"
        "by rank 0 (temporary file + rename), or - for none.\n\n"
        "denoise options (the denoise stage's; the steps after the solve stay off):\n";
-  auto list = [&o](const std::vector<OptionSpec>& specs) {
-    for (const auto& s : specs) {
-      const bool plain = std::any_of(plain_options().begin(), plain_options().end(),
-                                     [&s](const PlainOption& p) { return s.name == p.name; });
-      if (plain) continue;
-      o << "  --" << dashed(s.name) << (s.type == OptionType::boolean ? "" : " VALUE") << "  "
-        << s.help << " (default " << option_value_text(s.default_value) << ")\n";
-    }
-  };
-  list(denoise_specs());
+  list_specs(o, denoise_specs());
   o << "\nfair options (Laplacian + face, vertex and one-ring rows; METHOD.md §2):\n";
-  list(fair_specs());
+  list_specs(o, fair_specs());
   o << "\nsolver:\n"
        "  --pc jacobi|gamg       CG preconditioner (default jacobi)\n"
        "  --matrix-free          A^T A applied as A^T (A p) (MATSHELL), not assembled\n"

@@ -5,7 +5,8 @@
 # the extrapolation to 100M vertices on 32 ranks (scale_out_table.py) into
 # docs/benchmarks/scale-out.md. Usage:
 #   tools/mpi/bench/bench_scale_out.sh [BUILD_DIR]
-# FAIRMESH_SCALE_SIDES (default "1000 2000 4000"), FAIRMESH_SCALE_RANKS
+# FAIRMESH_SCALE_SIDES (default "1000 2000 4000"), FAIRMESH_SCALE_CONVERGED_SIDES (the
+# sides solved to the tolerance once, default the same), FAIRMESH_SCALE_RANKS
 # ("1 2 4"), FAIRMESH_SCALE_REPEAT (3: runs per configuration, the median is
 # quoted), FAIRMESH_SCALE_ITERATIONS (20), FAIRMESH_SCALE_OPERATORS ("assembled
 # shell": A^T A assembled, or the matrix-free --matrix-free).
@@ -36,9 +37,27 @@ for op in $OPERATORS; do
   done
 done
 # one solve to the default tolerance per size: the iteration count does not grow with n
-for side in $SIDES; do
+for side in ${FAIRMESH_SCALE_CONVERGED_SIDES:-$SIDES}; do
   mpirun --oversubscribe --bind-to none -np 2 "$BIN" fair "grid:${side}x${side}" - --lambda 0.3 -q \
     --report "$OUT/grid${side}_converged.json"
 done
+# the Stanford dragon (FAIRMESH_SCALE_DRAGON=path to dragon_vrip.ply.gz, see
+# /work/shared/data/README.md): fairmesh-mpi -np 2 against the library's denoise with a direct
+# solve and against `fairmesh denoise` (CG at 1e-6 above 200k vertices), peak memory per rank
+if [[ -n "${FAIRMESH_SCALE_DRAGON:-}" ]]; then
+  plain=(--normal-guided off --no-preserve-volume --noise-budget 0 --no-normal-displacement
+         --no-fold-guard)
+  echo "bench_scale_out: dragon" >&2
+  /usr/bin/time -f "%e %M" -o "$OUT/dragon_cli.time" "$BUILD/tools/fairmesh" -q denoise \
+    "$FAIRMESH_SCALE_DRAGON" "$OUT/dragon_cli.ply" "${plain[@]}"
+  /usr/bin/time -f "%e %M" -o "$OUT/dragon_direct.time" "$BUILD/tests/mpi/mpi_testtool" denoise \
+    "$FAIRMESH_SCALE_DRAGON" "$OUT/dragon_direct.ply"
+  mpirun --oversubscribe --bind-to none -np 2 "$BIN" denoise "$FAIRMESH_SCALE_DRAGON" \
+    "$OUT/dragon_mpi.ply" -q --report "$OUT/dragon_np2.json"
+  { "$BUILD/tests/mpi/mpi_testtool" compare "$OUT/dragon_direct.ply" "$OUT/dragon_mpi.ply" 1e-7 || true
+    "$BUILD/tests/mpi/mpi_testtool" compare "$OUT/dragon_cli.ply" "$OUT/dragon_mpi.ply" 1e-7 || true
+    "$BUILD/tests/mpi/mpi_testtool" compare "$OUT/dragon_direct.ply" "$OUT/dragon_cli.ply" 1e-7 || true
+  } > "$OUT/dragon_compare.txt"
+fi
 /usr/bin/python3 "$ROOT/tools/mpi/bench/scale_out_table.py" "$OUT" > "$ROOT/docs/benchmarks/scale-out.md"
 echo "bench_scale_out: wrote docs/benchmarks/scale-out.md" >&2

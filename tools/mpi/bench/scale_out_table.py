@@ -101,6 +101,40 @@ def print_model(pts):
               "machine: an upper bound)")
 
 
+def print_dragon(folder):
+    path = os.path.join(folder, "dragon_np2.json")
+    if not os.path.exists(path):
+        return
+    with open(path) as f:
+        j = json.load(f)
+    print("\n## The Stanford dragon, `mpirun -np 2 fairmesh-mpi denoise`\n")
+    print(f"{j['vertices']:,} welded vertices, {j['faces']:,} faces, lambda {j['lambda']:.4g} "
+          f"(adaptive: noise sigma {j['noise_sigma']:.3g}), CG+{j['preconditioner']} "
+          f"iterations {' / '.join(str(i) for i in j['iterations'])}, "
+          f"{j['seconds']['total']:.1f} s wall on the shared machine.\n")
+    print("| rank | owned | ghost ring | ghost columns of N | peak RSS MiB |")
+    print("|---:|---:|---:|---:|---:|")
+    for i, p in enumerate(j["per_rank"]):
+        print(f"| {i} | {p['owned']:,} | {p['ghosts']:,} | {p['ghost_columns']:,} | "
+              f"{p['peak_rss_bytes'] / 1048576:.0f} |")
+    for name, label in (("dragon_cli.time", "`fairmesh denoise` (one process)"),
+                        ("dragon_direct.time", "library denoise, CHOLMOD (the exact reference)")):
+        t = os.path.join(folder, name)
+        if os.path.exists(t):
+            sec, kb = open(t).read().split()[-2:]
+            print(f"\n{label}: {float(sec):.1f} s, peak RSS {int(kb) / 1024:.0f} MiB.", end="")
+    print()
+    cmp_path = os.path.join(folder, "dragon_compare.txt")
+    if os.path.exists(cmp_path):
+        lines = open(cmp_path).read().strip().splitlines()
+        labels = ["fairmesh-mpi vs direct", "fairmesh-mpi vs `fairmesh denoise`",
+                  "`fairmesh denoise` vs direct"]
+        print("\n| comparison | result |")
+        print("|---|---|")
+        for label, line in zip(labels, lines):
+            print(f"| {label} | {line} |")
+
+
 def main():
     folder = sys.argv[1]
     rows, pts = rows_of(load(folder))
@@ -118,6 +152,7 @@ def main():
     print_table(rows)
     print_converged(folder)
     print_model(pts)
+    print_dragon(folder)
 
 
 if __name__ == "__main__":
