@@ -8,7 +8,9 @@ fairmesh_target_options(mpi_testtool)
 target_include_directories(mpi_testtool PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(mpi_testtool PRIVATE fairmesh::fairmesh)
 
-set(_mpi_env "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
+# yield_when_idle: waiting ranks give the core back (CI and this machine share 2 cores; busy
+# polling made 2-rank runs 3x slower than 4-rank ones)
+set(_mpi_env "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1;OMPI_MCA_mpi_yield_when_idle=1")
 # lists reach the scripts comma-separated
 set(_mpi_flags "--oversubscribe,--bind-to,none")
 set(_work ${CMAKE_CURRENT_BINARY_DIR}/../tmp/mpi)

@@ -44,7 +44,7 @@ int write_mesh(const std::string& path, int n, const std::string& shape) {
     const double x = m.V(i, 0), y = m.V(i, 1);
     // ridge: a crease along x = 0.5, a fold along y = 0.7 on one side (a corner
     // where they meet); smooth: a bump without creases
-    m.V(i, 2) = ridge ? -std::abs(x - 0.5) + (x < 0.5 ? 1.5 * std::max(0.0, y - 0.7) : 0.0)
+    m.V(i, 2) = ridge ? -std::abs(x - 0.5) + (x < 0.5 ? 2.0 * std::max(0.0, y - 0.7) : 0.0)
                       : 0.2 * std::sin(3.0 * x) * std::cos(2.0 * y);
   }
   m.V = fixtures::noisy(m.V, (ridge ? 0.05 : 0.2) / n, 25);

@@ -21,7 +21,8 @@ ITER="${FAIRMESH_SCALE_ITERATIONS:-20}"
 OPERATORS="${FAIRMESH_SCALE_OPERATORS:-assembled shell}"
 OUT="$BUILD/scale-out"
 mkdir -p "$OUT"
-export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1
+# yield_when_idle: a waiting rank gives its core back (shared or oversubscribed cores)
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1 OMPI_MCA_mpi_yield_when_idle=1
 for op in $OPERATORS; do
   flag=""
   [[ "$op" == shell ]] && flag="--matrix-free"
