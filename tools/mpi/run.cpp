@@ -2,6 +2,7 @@
 
 #include "run.hpp"
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <fstream>
@@ -145,43 +146,51 @@ void write_output(const Session& s, RunState& st) {
   write_scene(st.scene, st.command.output);
 }
 
-void report_run(const Session& s, RunState& st) {
-  const SolveReport& r = st.solve;
-  const double rss = peak_rss_bytes();
-  struct RankRow {
-    int owned, ghosts, faces, ghost_columns;
-    double rss;
-  } mine{st.local.owned(), st.local.ghosts(), static_cast<int>(st.local.F.rows()), r.ghost_columns,
-         rss};
-  // owned-vertex counts summed over the ranks: boundary, crease, corner, pinned
-  int counts[4] = {st.rows.boundary_vertices, st.rows.crease_vertices, st.rows.corners,
-                   static_cast<int>(st.rows.pinned.size())};
-  int sums[4] = {0, 0, 0, 0};
-  MPI_Reduce(counts, sums, 4, MPI_INT, MPI_SUM, 0, s.comm());
-  std::vector<RankRow> all(static_cast<std::size_t>(s.size()));
+namespace {
+
+/// What every rank contributes to the report.
+struct RankRow {
+  int owned, ghosts, faces, ghost_columns;
+  double rss;
+};
+
+/// Sums of the owned-vertex counts (boundary, crease, corner, pinned) and every
+/// rank's row, on rank 0.
+void gather_rank_rows(const Session& s, const RunState& st, std::array<int, 4>& sums,
+                      std::vector<RankRow>& all) {
+  const RankRow mine{st.local.owned(), st.local.ghosts(), static_cast<int>(st.local.F.rows()),
+                     st.solve.ghost_columns, peak_rss_bytes()};
+  const std::array<int, 4> counts = {st.rows.boundary_vertices, st.rows.crease_vertices,
+                                     st.rows.corners, static_cast<int>(st.rows.pinned.size())};
+  MPI_Reduce(counts.data(), sums.data(), 4, MPI_INT, MPI_SUM, 0, s.comm());
+  all.resize(static_cast<std::size_t>(s.size()));
   MPI_Gather(&mine, sizeof(RankRow), MPI_BYTE, all.data(), sizeof(RankRow), MPI_BYTE, 0, s.comm());
-  if (!s.root()) return;
+}
+
+nlohmann::json report_json(const Session& s, const RunState& st, const std::array<int, 4>& sums,
+                           const std::vector<RankRow>& all) {
+  const SolveReport& r = st.solve;
   const int its = r.iterations[0] + r.iterations[1] + r.iterations[2];
-  nlohmann::json j;
-  j["ranks"] = s.size();
-  j["vertices"] = st.vertices;
-  j["faces"] = st.faces;
-  j["rows"] = r.rows;
-  j["lambda"] = st.settings.lambda;
-  j["noise_sigma"] = st.noise.sigma;
-  j["signal_umbrella"] = st.noise.signal;
-  j["boundary_vertices"] = sums[0];
-  j["crease_vertices"] = sums[1];
-  j["corners"] = sums[2];
-  j["pinned_vertices"] = sums[3];
-  j["normal_nonzeros"] = r.normal_nonzeros;
-  j["partitioner"] = st.partition.partitioner;
-  j["edge_cut"] = st.partition.edge_cut;
-  j["preconditioner"] = r.preconditioner;
-  j["operator"] = r.operator_kind;
-  j["iterations"] = r.iterations;
-  j["relative_residual"] = r.residual;
-  j["converged"] = r.converged;
+  nlohmann::json j = {{"ranks", s.size()},
+                      {"vertices", st.vertices},
+                      {"faces", st.faces},
+                      {"rows", r.rows},
+                      {"lambda", st.settings.lambda},
+                      {"noise_sigma", st.noise.sigma},
+                      {"signal_umbrella", st.noise.signal},
+                      {"boundary_vertices", sums[0]},
+                      {"crease_vertices", sums[1]},
+                      {"corners", sums[2]},
+                      {"pinned_vertices", sums[3]},
+                      {"normal_nonzeros", r.normal_nonzeros},
+                      {"partitioner", st.partition.partitioner},
+                      {"edge_cut", st.partition.edge_cut},
+                      {"preconditioner", r.preconditioner},
+                      {"operator", r.operator_kind},
+                      {"iterations", r.iterations},
+                      {"relative_residual", r.residual},
+                      {"converged", r.converged},
+                      {"warnings", st.warnings}};
   j["seconds"] = {{"assembly", r.assembly_seconds},
                   {"normal_equations", r.normal_seconds},
                   {"preconditioner_setup", r.setup_seconds},
@@ -194,13 +203,23 @@ void report_run(const Session& s, RunState& st) {
                              {"faces", a.faces},
                              {"ghost_columns", a.ghost_columns},
                              {"peak_rss_bytes", a.rss}});
-  j["warnings"] = st.warnings;
+  return j;
+}
+
+}  // namespace
+
+void report_run(const Session& s, RunState& st) {
+  std::array<int, 4> sums{};
+  std::vector<RankRow> all;
+  gather_rank_rows(s, st, sums, all);
+  if (!s.root()) return;
   if (!st.command.report.empty()) {
     std::ofstream f(st.command.report);
-    f << j.dump(2) << "\n";
+    f << report_json(s, st, sums, all).dump(2) << "\n";
     if (!f) throw OutputError(st.command.report + ": cannot write the report");
   }
   if (st.command.quiet) return;
+  const SolveReport& r = st.solve;
   for (const auto& w : st.warnings) std::cerr << "fairmesh-mpi: warning: " << w << "\n";
   std::cerr << "fairmesh-mpi: " << st.vertices << " vertices on " << s.size() << " ranks ("
             << st.partition.partitioner << "), CG+" << r.preconditioner << " iterations "
