@@ -14,6 +14,8 @@ PACKAGES=(
   doctest-dev libcli11-dev nlohmann-json3-dev libfast-float-dev zlib1g-dev
   # the Python module (python/) and its pytest tests (tests/python)
   python3-dev pybind11-dev python3-numpy python3-scipy python3-pytest
+  # fairmesh-mpi, the distributed solve (docs/scale-out.md)
+  petsc-dev openmpi-bin libopenmpi-dev
 )
 # Blender (headless) and numpy run the Blender add-on tests (tests/blender). On
 # Debian 12 this is ~124 packages / 79 MB download, ~4.5 minutes of apt on 2

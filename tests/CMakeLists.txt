@@ -241,3 +241,10 @@ if(TARGET fairmesh_python)
     endforeach()
   endif()
 endif()
+
+# ---------------------------------------------------------------- fairmesh-mpi
+# The distributed solve against the single-process results, under mpirun -np
+# 1/2/4 (tests/mpi; built with FAIRMESH_WITH_PETSC).
+if(TARGET fairmesh_mpi AND TARGET fairmesh_cli)
+  add_subdirectory(mpi)
+endif()
