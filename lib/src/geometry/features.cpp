@@ -11,10 +11,10 @@
 #include <numeric>
 #include <string>
 
+#include "core/parallel.hpp"
 #include "fairmesh/core/error.hpp"
 #include "geometry/features_internal.hpp"
 #include "geometry/mesh_topology.hpp"
-#include "core/parallel.hpp"
 
 namespace fairmesh {
 
@@ -75,10 +75,36 @@ struct FilterContext {
   std::vector<int> adj;               // 3 per face: face across each edge, -1 if none/non-manifold
   std::vector<Vec3> N0;               // unit face normals of the input (zero if degenerate)
   std::vector<double> area;
+  /// Guided filter only, per ring entry q of patch p (face a = ring[q]): bit k
+  /// set when the face o across a's edge k is in the same ring and o > a, i.e.
+  /// when that edge is one of the patch's inner edges, counted once. Found
+  /// once here instead of by a search in every iteration.
+  std::vector<unsigned char> inner;
 };
 
+/// FilterContext::inner of every patch.
+void mark_inner_edges(FilterContext& c) {
+  c.inner.assign(c.ring.size(), 0);
+  const int* ring = c.ring.data();
+#pragma omp parallel for schedule(static) if (c.faces > detail::parallel_threshold)
+  for (int p = 0; p < c.faces; ++p) {
+    const int b = c.ring_begin[static_cast<std::size_t>(p)],
+              e = c.ring_begin[static_cast<std::size_t>(p) + 1];
+    for (int q = b; q < e; ++q) {
+      const int a = ring[q];
+      unsigned char bits = 0;
+      for (int k = 0; k < 3; ++k) {
+        const int o = c.adj[3 * static_cast<std::size_t>(a) + static_cast<std::size_t>(k)];
+        if (o > a && std::binary_search(ring + b, ring + e, o)) bits |= 1u << k;
+      }
+      c.inner[static_cast<std::size_t>(q)] = bits;
+    }
+  }
+}
+
 FilterContext make_context(const Positions& V, const Triangles& F, const detail::Topology& topo,
-                           double sigma_spatial) {
+                           const NormalFilterOptions& options) {
+  const double sigma_spatial = options.sigma_spatial;
   FilterContext c;
   const int nf = static_cast<int>(F.rows());
   c.faces = nf;
@@ -130,6 +156,7 @@ FilterContext make_context(const Positions& V, const Triangles& F, const detail:
       c.spatial[static_cast<std::size_t>(q)] =
           c.area[j] * fast_exp(-(C[static_cast<std::size_t>(i)] - C[j]).squaredNorm() * inv);
     }
+  if (options.method == NormalFilterMethod::guided && options.iterations > 0) mark_inner_edges(c);
   return c;
 }
 
@@ -165,10 +192,12 @@ void guidance_normals(const FilterContext& c, const std::vector<Vec3>& N, std::v
     D = std::sqrt(D);
     double phi_max = 0.0, phi_sum = 0.0;
     for (int q = b; q < e; ++q) {
+      const unsigned bits = c.inner[static_cast<std::size_t>(q)];
+      if (!bits) continue;
       const int a = ring[q];
       for (int k = 0; k < 3; ++k) {
+        if (!(bits & (1u << k))) continue;  // not an inner edge, or counted from its other face
         const int o = c.adj[3 * static_cast<std::size_t>(a) + static_cast<std::size_t>(k)];
-        if (o <= a || !std::binary_search(ring + b, ring + e, o)) continue;  // each inner edge once
         const double phi = (N[static_cast<std::size_t>(a)] - N[static_cast<std::size_t>(o)]).norm();
         phi_max = std::max(phi_max, phi);
         phi_sum += phi;
@@ -244,7 +273,7 @@ Positions filter_face_normals(const Positions& V, const Triangles& F,
   const int n = static_cast<int>(V.rows());
   check_faces(n, F, "filter_face_normals");
   const detail::Topology topo = detail::build_topology(n, F);
-  const FilterContext c = make_context(V, F, topo, options.sigma_spatial);
+  const FilterContext c = make_context(V, F, topo, options);
   return to_positions(run_filter(c, options));
 }
 
@@ -445,7 +474,7 @@ std::vector<Vec3> filter_with_test(const Positions& V, const Triangles& F,
                                    const std::vector<signed char>& sign,
                                    const FeatureOptions& options, double& ratio, int& iterations,
                                    bool& stopped) {
-  const FilterContext c = make_context(V, F, topo, options.normal_filter.sigma_spatial);
+  const FilterContext c = make_context(V, F, topo, options.normal_filter);
   const double strong = options.feature_angle * deg;
   const int half = options.normal_filter.iterations / 2;
   stopped = false;
