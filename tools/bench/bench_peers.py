@@ -59,9 +59,13 @@ def parse_args():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--fairmesh", default="build/release/tools/fairmesh")
     p.add_argument("--baseline", help="a second fairmesh binary (before/after in the same run)")
+    p.add_argument("--baseline-jobs", default="denoise,simplify,simplify-quality,improve,full",
+                   help="the jobs that run the baseline too (comma-separated)")
     p.add_argument("--data", default="/work/shared/data")
     p.add_argument("--work", default="/tmp/fairmesh-bench-peers", help="inputs and outputs")
     p.add_argument("--runs", type=int, default=3)
+    p.add_argument("--heavy-runs", type=int,
+                   help="runs of the slow jobs (simplify, improve, full; default --runs)")
     p.add_argument("--out", default="docs/benchmarks/peers.md")
     p.add_argument("--jobs", default="denoise,simplify,simplify-quality,improve,full",
                    help="comma-separated: denoise, simplify, simplify-quality, improve, full")
@@ -177,11 +181,11 @@ class Contestant:
         return max(self.rss)
 
 
-def fairmesh_contestants(args, tag, sub, out_ext):
-    """This build (and the baseline) running `sub(binary, out)`."""
+def fairmesh_contestants(args, job, tag, sub, out_ext):
+    """This build (and the baseline, for the --baseline-jobs) running `sub(out)`."""
     work = args.work_path
     bins = [("fairmesh", args.fairmesh)]
-    if args.baseline:
+    if args.baseline and job in args.baseline_jobs.split(","):
         bins.append(("fairmesh (baseline)", args.baseline))
     out = []
     for i, (name, binary) in enumerate(bins):
@@ -191,8 +195,9 @@ def fairmesh_contestants(args, tag, sub, out_ext):
 
 
 def run_job(args, job):
-    """Alternates the contestants, args.runs rounds."""
-    for r in range(args.runs):
+    """Alternates the contestants, args.runs rounds (args.heavy_runs for heavy jobs)."""
+    runs = args.heavy_runs if job.get("heavy") and args.heavy_runs else args.runs
+    for r in range(runs):
         for c in job["contestants"]:
             s, m = timed(c.cmd, args.work_path)
             c.seconds.append(s)
@@ -222,7 +227,7 @@ def denoise_jobs(args, inputs):
     for size in args.sizes.split(","):
         src = inputs.noisy(size)
         ml_out = args.work_path / f"out-denoise-{size}-meshlab.ply"
-        cs = fairmesh_contestants(args, f"denoise-{size}", lambda o, s=src: ["denoise", s, o],
+        cs = fairmesh_contestants(args, "denoise", f"denoise-{size}", lambda o, s=src: ["denoise", s, o],
                                   ".ply")
         cs.append(Contestant("MeshLab Taubin 10",
                              ["xvfb-run", "-a", "meshlabserver", "-i", src, "-o", ml_out, "-s", mlx],
@@ -244,11 +249,11 @@ def simplify_jobs(args, inputs, quality_too):
     for label, extra, target in variants:
         tag = "simplify" + ("-q" if extra else "")
         cs = fairmesh_contestants(
-            args, tag, lambda o, e=extra: ["simplify", glb, o, "--ratio", "0.05"] + e, ".glb")
+            args, "simplify-quality" if extra else "simplify", tag, lambda o, e=extra: ["simplify", glb, o, "--ratio", "0.05"] + e, ".glb")
         gp_out = args.work_path / f"out-{tag}-gltfpack.glb"
         cs.append(Contestant("gltfpack -si 0.05 -noq",
                              ["gltfpack", "-i", glb, "-o", gp_out, "-si", "0.05", "-noq"], gp_out))
-        jobs.append({"name": label, "input": glb, "vertices": nv, "quality": True,
+        jobs.append({"name": label, "input": glb, "vertices": nv, "quality": True, "heavy": True,
                      "what": f"{label} dragon.glb to 5 %", "target_ratio": target,
                      "contestants": cs})
     return jobs
@@ -258,19 +263,21 @@ def solo_jobs(args, inputs, names):
     jobs = []
     if "improve" in names:
         src = inputs.improve_150k()
-        cs = fairmesh_contestants(args, "improve", lambda o: ["improve", src, o], ".ply")
+        cs = fairmesh_contestants(args, "improve", "improve", lambda o: ["improve", src, o], ".ply")
         jobs.append({"name": "improve 150k faces", "input": src,
                      "vertices": vertex_count(args.fairmesh, src),
                      "what": f"improve {src.name} (150k faces)", "target_seconds": 3.0,
+                     "heavy": True,
                      "contestants": cs})
     if "full" in names:
         src = inputs.character()
         pipeline = Path(__file__).resolve().parents[2] / "samples" / "pipelines" / "full.json"
-        cs = fairmesh_contestants(args, "full", lambda o: ["run", pipeline, src, o], ".ply")
+        cs = fairmesh_contestants(args, "full", "full", lambda o: ["run", pipeline, src, o], ".ply")
         jobs.append({"name": "run full.json", "input": src,
                      "vertices": vertex_count(args.fairmesh, src),
                      "what": f"run full.json on {src.name} (20k triangles)",
-                     "target_seconds": 10.0, "target_mb": 500, "contestants": cs})
+                     "target_seconds": 10.0, "target_mb": 500, "heavy": True,
+                     "contestants": cs})
     return jobs
 
 
@@ -327,6 +334,8 @@ def job_rows(args, job):
         dev = deviation(args.fairmesh, base.out, fm.out)
         row += [f"{base.median_s():.3f}", f"{base.median_s() / fm.median_s():.2f}×",
                 f"{base.peak() / 2**20:.0f}", f"{dev:.1e}"]
+    elif args.baseline:
+        row += ["", "", "", ""]
     row.append(verdict(job, fm, peer))
     return row
 
@@ -354,7 +363,8 @@ def write_report(args, jobs, load_start, load_end, started):
         "(the machine is shared: compare ratios within the table, which were measured "
         "in the same run, contestants alternating).",
         "",
-        f"Whole processes, read to write; times are medians of {args.runs} runs (wall clock, "
+        f"Whole processes, read to write; times are medians of {args.runs} runs "
+        f"({args.heavy_runs or args.runs} for simplify, improve and full.json; wall clock, "
         "seconds), memory is the largest peak resident set size of the runs "
         "(`/usr/bin/time -v`; for MeshLab the largest process of `xvfb-run`, i.e. "
         "meshlabserver). Ratios are fairmesh / peer (below 1: fairmesh is faster or leaner).",
