@@ -8,9 +8,10 @@
 #include <cstring>
 #include <limits>
 
-#include "fairmesh/eval/baselines.hpp"
 #include "fairmesh/algorithms/denoise.hpp"
 #include "fairmesh/core/error.hpp"
+#include "fairmesh/eval/baselines.hpp"
+#include "fairmesh/geometry/features.hpp"
 #include "fairmesh/pipeline/pipeline.hpp"
 #include "mesh_fixtures.hpp"
 #include "scene_fixtures.hpp"
@@ -108,6 +109,27 @@ TEST_CASE(
                                         << "%");
   CHECK(vol_lap < -0.01);
   CHECK(std::abs(r.report.volume_change()) < std::abs(vol_lap) / 4.0);
+}
+
+TEST_CASE("features: above 96k faces the organic test runs on samples, and a CAD cube passes it") {
+  // 12 * 90^2 = 97200 faces: just above the size from which the organic test
+  // samples 24 patches of up to 2000 faces instead of filtering every face.
+  const fixtures::VF cube = fixtures::cube(90);
+  REQUIRE(cube.F.rows() == 97200);
+  const double e = mean_edge(cube.V, cube.F);
+  const Features clean = detect_features(cube.V, cube.F);
+  CHECK_FALSE(clean.organic);
+  CHECK_FALSE(clean.organic_test_sampled);
+  CHECK(clean.filter_iterations == FeatureOptions{}.normal_filter.iterations);
+  CHECK(clean.crease_edges.size() == 12 * 90);  // every cube edge, nothing else
+  CHECK(clean.corners.size() == 8);
+  // Noise of 0.6 edge lengths turns the cube's flat faces rough everywhere:
+  // the sampled patches read it as organic and no face is filtered.
+  const Features rough = detect_features(fixtures::noisy(cube.V, 0.6 * e, 3), cube.F);
+  CHECK(rough.organic);
+  CHECK(rough.organic_test_sampled);
+  CHECK(rough.filtered_normals.rows() == 0);
+  CHECK(rough.crease_edges.empty());
 }
 
 TEST_CASE("denoise: noisy cube keeps its creases and corners") {

@@ -105,8 +105,8 @@ struct Features {
   double intermediate_ratio = 0.0;
   /// True when the surface was judged organic: then no features are reported.
   bool organic = false;
-  /// The organic test ran on sampled patches only (meshes above 200k faces:
-  /// 48 breadth-first patches of 2000 faces), so no normals were filtered.
+  /// The organic test ran on sampled patches only (meshes above 96k faces:
+  /// 24 breadth-first patches of up to 2000 faces), so no normals were filtered.
   bool organic_test_sampled = false;
 };
 
