@@ -30,12 +30,14 @@
 #     run_full_cube.off, run_simplify-improve_bunny.obj, run_simplify-improve_suzanne.glb.
 #   - `compare --json` writes `flipped_input_folds` beside `flipped_triangles`: compare_fandisk.json.
 #   All are merged; the manifest was recorded again after them and the list is empty.
+#   - issue 26, the HTML reports: `compare --json` gains per mesh "histograms" (the distributions
+#     the HTML draws) and "warnings": compare_fandisk.json. Every other value is unchanged.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MODE="${1:-}"
 MANIFEST="${2:-}"
 FM="${3:-$ROOT/build/release/tools/fairmesh}"
-EXPECTED_CHANGES=()
+EXPECTED_CHANGES=(compare_fandisk.json)
 
 if [[ "$MODE" != record && "$MODE" != check ]] || [[ -z "$MANIFEST" ]]; then
   sed -n '2,14p' "$0"

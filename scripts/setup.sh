@@ -21,6 +21,13 @@ PACKAGES=(
 if [[ "${FAIRMESH_NO_BLENDER:-0}" != 1 ]]; then
   PACKAGES+=(blender python3-numpy)
 fi
+# Chromium (headless) opens the HTML reports in the test report.html_chromium
+# (docs/report.md); FAIRMESH_NO_CHROMIUM=1 skips it, and the test then reports
+# "skipped". scripts/make_pictures.sh (the README's pictures, not a test) also
+# needs gltfpack (Debian package gltfpack), which is not installed here.
+if [[ "${FAIRMESH_NO_CHROMIUM:-0}" != 1 ]]; then
+  PACKAGES+=(chromium)
+fi
 # Node.js and npm run the glTF validator. A machine may already have Node.js from
 # another source (e.g. nodesource, whose nodejs package conflicts with Debian's
 # npm): only ask for Debian's packages when the commands are missing.

@@ -130,6 +130,22 @@ if(TARGET fairmesh_cli)
     SKIP_REGULAR_EXPRESSION "SKIP: ")
 endif()
 
+# The HTML reports (compare --html, run --report-html) in headless Chromium: renders
+# without console errors, the screenshot is not blank, the SVG histograms hold the counts
+# compare --json reports (skipped when Debian's chromium is not installed).
+if(TARGET fairmesh_cli)
+  find_package(Python3 COMPONENTS Interpreter)
+  find_program(FAIRMESH_CHROMIUM chromium)
+  if(Python3_Interpreter_FOUND)
+    add_test(NAME report.html_chromium
+      COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/report/test_html_report.py
+              $<TARGET_FILE:fairmesh_cli> ${PROJECT_SOURCE_DIR}/samples
+              ${CMAKE_CURRENT_BINARY_DIR}/tmp/html_report
+              $<$<BOOL:${FAIRMESH_CHROMIUM}>:${FAIRMESH_CHROMIUM}>)
+    set_tests_properties(report.html_chromium PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+  endif()
+endif()
+
 # ---------------------------------------------------------------- C API
 # Tests of libfairmesh_c written in C99 (strict: -std=c99 -pedantic), one CTest
 # test per case of tests/c_api/test_c_api.c.

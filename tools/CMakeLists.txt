@@ -15,9 +15,12 @@ add_executable(fairmesh_cli
   fairmesh/cmd_subdivide.cpp
   fairmesh/common.cpp
   fairmesh/heatmap.cpp
+  fairmesh/mesh_comparison.cpp
   fairmesh/progress_display.cpp
+  fairmesh/report_html.cpp
   fairmesh/stage_command.cpp
   fairmesh/stage_flags.cpp
+  fairmesh/svg_chart.cpp
 )
 set_target_properties(fairmesh_cli PROPERTIES OUTPUT_NAME fairmesh)
 fairmesh_target_options(fairmesh_cli)

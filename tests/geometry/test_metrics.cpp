@@ -1,10 +1,13 @@
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
+#include <vector>
 
-#include "fairmesh/geometry/closest_point.hpp"
 #include "fairmesh/core/error.hpp"
+#include "fairmesh/geometry/closest_point.hpp"
 #include "fairmesh/geometry/metrics.hpp"
 #include "fixtures.hpp"
 
@@ -415,4 +418,76 @@ TEST_CASE("curvature variation: cube creases and a fair sphere") {
   CHECK(b.jump_mean > 10 * sphere.jump_mean);
   const std::vector<double> wrong(3, 0.0);
   CHECK_THROWS_AS(curvature_variation(bumpy, wrong), InvalidArgument);
+}
+
+TEST_CASE("histogram: bins, ends, out-of-range and NaN values") {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const std::vector<double> v = {0.0, 0.49, 0.5, 0.99, 1.0, -0.1, 1.5, nan, 0.25};
+  const Histogram h = histogram(v, 0.0, 1.0, 4);
+  CHECK(h.counts == std::vector<std::size_t>{2, 1, 1, 2});  // 1.0 falls in the last bin
+  CHECK(h.below == 1);
+  CHECK(h.above == 1);
+  CHECK(h.skipped == 1);
+  CHECK(h.binned() == 6);
+  CHECK(h.binned() + h.below + h.above + h.skipped == v.size());
+  CHECK_THROWS_AS(histogram(v, 1.0, 1.0, 4), InvalidArgument);
+  CHECK_THROWS_AS(histogram(v, 0.0, 1.0, 0), InvalidArgument);
+  // the per-face angles of a sphere: every face binned once
+  const TriMesh s = test::icosphere(2);
+  const Histogram a = histogram(face_min_angles(s), 0, 60, 30);
+  CHECK(a.binned() == s.n_faces());
+  CHECK(a.counts.size() == 30);
+}
+
+TEST_CASE("distance samples: the distribution behind one_sided_distance") {
+  const TriMesh cube = test::cube(3);
+  const TriMesh moved = test::translated(cube, Vector3d(0.03, 0.02, 0.01));
+  const ClosestPointTree tree(moved);
+  const DistanceOptions o{.random_samples = 3000, .seed = 4, .edge_midpoints = true};
+  const DistanceSamples s = distance_samples(cube, tree, o, 0);
+  CHECK(s.deterministic == cube.n_vertices() + cube.n_edges());
+  CHECK(s.size() == s.deterministic + 3000);
+  CHECK(s.points.size() == 3 * s.size());
+  const std::vector<double> d = s.averaged_distances();
+  REQUIRE(d.size() == 3000);
+  // the summary of the samples is exactly what one_sided_distance reports
+  const OneSidedDistance r = one_sided_distance(cube, tree, o, 0);
+  const OneSidedDistance from_samples = one_sided_distance(s);
+  CHECK(from_samples.max == r.max);
+  CHECK(from_samples.mean == r.mean);
+  CHECK(from_samples.rms == r.rms);
+  CHECK(std::accumulate(d.begin(), d.end(), 0.0) / 3000.0 == doctest::Approx(r.mean));
+  // and both sides combine as surface_distance does
+  const ClosestPointTree tree_a(cube);
+  const SurfaceDistance two = surface_distance(
+      one_sided_distance(s), one_sided_distance(distance_samples(moved, tree_a, o, 1)),
+      bounding_box_diagonal(cube));
+  const SurfaceDistance ref = surface_distance(cube, moved, o);
+  CHECK(two.hausdorff == ref.hausdorff);
+  CHECK(two.rms == ref.rms);
+  CHECK(two.mean_relative == ref.mean_relative);
+  // without random samples the averages run over the deterministic ones
+  const DistanceSamples v = distance_samples(cube, tree, {.random_samples = 0});
+  CHECK(v.averaged_distances().size() == cube.n_vertices());
+}
+
+TEST_CASE("face normal errors: the distribution behind the normal error") {
+  const TriMesh cube = test::cube(3);
+  const double a = 12.0;
+  const TriMesh rotated = test::transformed(cube, rotation_z(a));
+  const std::vector<double> e = face_normal_errors(cube, rotated);
+  REQUIRE(e.size() == cube.n_faces());
+  std::size_t turned = 0, still = 0;
+  for (const double x : e) {
+    if (std::abs(x - a) < 1e-9) ++turned;
+    if (std::abs(x) < 1e-9) ++still;
+  }
+  CHECK(turned == 2 * cube.n_faces() / 3);      // the four sides turn by a
+  CHECK(still == cube.n_faces() / 3);           // top and bottom keep their normal
+  const Histogram h = histogram(e, 0, 25, 10);  // 12 degrees mid-bin 4
+  CHECK(h.counts[4] == turned);
+  CHECK(h.counts[0] == still);
+  CHECK(*std::max_element(e.begin(), e.end()) ==
+        doctest::Approx(compare_same_connectivity(cube, rotated).normal_error_max));
+  CHECK_THROWS_AS(face_normal_errors(cube, test::cube(2)), InvalidArgument);
 }

@@ -3,23 +3,23 @@
 // to A's bounding-box diagonal), volume change, triangle quality of each. When
 // the welded meshes have identical connectivity also: normal error, vertex
 // displacement, E_v and flipped triangles. The --json structure is documented
-// in docs/metrics.md.
+// in docs/metrics.md; --html writes the same as a page with histograms (docs/report.md).
 
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
-#include <optional>
 #include <sstream>
 
 #include "commands.hpp"
 #include "fairmesh/core/error.hpp"
-#include "fairmesh/geometry/closest_point.hpp"
 #include "fairmesh/geometry/metrics.hpp"
 #include "fairmesh/io/io.hpp"
 #include "fairmesh/scene/weld.hpp"
 #include "heatmap.hpp"
+#include "mesh_comparison.hpp"
+#include "report_html.hpp"
 
 namespace fairmesh::cli {
 
@@ -34,6 +34,7 @@ struct CompareArgs {
   int threads = 0;
   std::string heatmap;     ///< write B with a COLOR_0 distance heat map here (glTF/GLB)
   double heatmap_max = 0;  ///< distance shown as red, relative to A's diagonal (0: the max)
+  std::string html;        ///< write the HTML report here (empty: none)
 };
 
 // Appends `src` to `dst` (vertices and faces; no welding between them).
@@ -71,42 +72,10 @@ std::vector<Side> surfaces(const Scene& scene, const std::string& path, bool mer
   return out;
 }
 
-nlohmann::json measures_json(const MeshMeasures& m, const TriangleQuality& q) {
-  return {{"vertices", m.vertices},
-          {"faces", m.faces},
-          {"closed", m.closed},
-          {"area", m.area},
-          {"volume", m.closed ? nlohmann::json(m.volume) : nlohmann::json(nullptr)},
-          {"bbox_min", {m.bbox_min.x(), m.bbox_min.y(), m.bbox_min.z()}},
-          {"bbox_max", {m.bbox_max.x(), m.bbox_max.y(), m.bbox_max.z()}},
-          {"bbox_diagonal", m.bbox_diagonal},
-          {"mean_edge_length", m.mean_edge_length},
-          {"quality",
-           {{"triangles", q.triangles},
-            {"degenerate", q.degenerate},
-            {"min_angle_mean_deg", q.min_angle_mean},
-            {"min_angle_min_deg", q.min_angle_min},
-            {"max_angle_max_deg", q.max_angle_max},
-            {"radius_ratio_mean", q.radius_ratio_mean},
-            {"radius_ratio_min", q.radius_ratio_min},
-            {"share_min_angle_below_20", q.share_below_20},
-            {"share_min_angle_below_30", q.share_below_30},
-            {"histogram_bin_deg", q.histogram_bin_degrees},
-            {"min_angle_histogram", q.min_angle_histogram}}}};
-}
-
-nlohmann::json one_sided_json(const OneSidedDistance& d) {
-  return {{"samples", d.samples}, {"max", d.max}, {"mean", d.mean}, {"rms", d.rms}};
-}
-
 std::string fmt(const char* f, double x) {
   char buf[64];
   std::snprintf(buf, sizeof buf, f, x);
   return buf;
-}
-
-std::string pct(double share) {
-  return fmt("%.2f %%", 100.0 * share);
 }
 
 void row(std::ostream& os, const std::string& label, const std::string& a, const std::string& b) {
@@ -146,7 +115,21 @@ void write_heatmap(const CompareArgs& a, const Scene& sb, const std::vector<Side
   report["heatmap"] = j;
 }
 
-int run(const CompareArgs& a) {
+void print_pair(std::ostream& text, const MeshPair& p) {
+  text << "mesh " << p.index << ": '" << p.name_a << "' vs '" << p.name_b << "'\n";
+  row(text, "", "A", "B");
+  for (const SummaryRow& r : summary_rows(p)) {
+    if (r.kind == SummaryRow::Kind::heading)
+      text << "  " << r.label << "\n";
+    else if (r.kind == SummaryRow::Kind::one_value)
+      row(text, r.label, r.a);
+    else
+      row(text, r.label, r.a, r.b);
+  }
+}
+
+// Everything checked before any work: options and output files.
+void check_args(const CompareArgs& a) {
   if (a.samples < -1) throw InvalidArgument("--samples must be -1 (automatic) or >= 0");
   if (a.threads < 0) throw InvalidArgument("--threads must be 0 (all cores) or positive");
   if (!a.heatmap.empty()) {
@@ -159,6 +142,26 @@ int run(const CompareArgs& a) {
   }
   if (!(a.heatmap_max >= 0) || !std::isfinite(a.heatmap_max))
     throw InvalidArgument("--heatmap-max must be a finite number >= 0");
+  if (!a.html.empty()) {
+    if (same_file(a.html, a.a) || same_file(a.html, a.b) ||
+        (!a.heatmap.empty() && same_file(a.html, a.heatmap)))
+      throw InvalidArgument("--html " + a.html + ": may not overwrite an input or the heat map");
+    check_output_folder(a.html);
+  }
+}
+
+void write_html(const CompareArgs& a, const std::vector<MeshPair>& pairs) {
+  HtmlReport r;
+  r.title = "fairmesh compare";
+  r.facts = {{"A", a.a}, {"B", a.b}};
+  if (a.merge) r.facts.emplace_back("meshes", "all surfaces of each file merged (--merge)");
+  if (!a.heatmap.empty()) r.facts.emplace_back("heat map", a.heatmap);
+  r.meshes = pairs;
+  write_text_file(a.html, report_html(r));
+}
+
+int run(const CompareArgs& a) {
+  check_args(a);
   const Scene sa = read_scene(a.a);
   const Scene sb = read_scene(a.b);
   std::vector<Side> A = surfaces(sa, a.a, a.merge);
@@ -170,109 +173,19 @@ int run(const CompareArgs& a) {
 
   nlohmann::json report = {{"a", a.a}, {"b", a.b}, {"meshes", nlohmann::json::array()}};
   std::ostringstream text;
+  std::vector<MeshPair> pairs;
+  const PairOptions options{.samples = a.samples, .seed = a.seed, .threads = a.threads};
   for (std::size_t i = 0; i < A.size(); ++i) {
-    const TriMesh& ma = A[i].mesh;
-    const TriMesh& mb = B[i].mesh;
-    const MeshMeasures qa = measure(ma), qb = measure(mb);
-    const TriangleQuality ta = triangle_quality(ma), tb = triangle_quality(mb);
-    const ClosestPointTree tree_a(ma), tree_b(mb);
-    const SurfaceDistance d =
-        surface_distance(ma, tree_a, mb, tree_b,
-                         // the maximum also at every edge midpoint and face centroid: a
-                         // coarse mesh's largest distance sits inside its faces, which
-                         // max(10000, #faces) random points alone under-sample (an LOD's
-                         // H then looks smaller than it is)
-                         {.random_samples = a.samples,
-                          .seed = a.seed,
-                          .edge_midpoints = true,
-                          .face_centroids = true,
-                          .threads = a.threads});
-    std::optional<double> volume_change;
-    if (qa.closed && qb.closed && qa.volume != 0.0)
-      volume_change = 100.0 * (qb.volume - qa.volume) / qa.volume;
-    const bool same = same_connectivity(ma, mb);
-    std::optional<SameConnectivityComparison> sc;
-    if (same) sc = compare_same_connectivity(ma, mb, {.threads = a.threads});
-
-    nlohmann::json j = {
-        {"index", i},
-        {"name_a", A[i].name},
-        {"name_b", B[i].name},
-        {"a", measures_json(qa, ta)},
-        {"b", measures_json(qb, tb)},
-        {"volume_change_percent", volume_change ? nlohmann::json(*volume_change) : nullptr},
-        {"distance",
-         {{"diagonal", d.diagonal},
-          {"hausdorff", d.hausdorff},
-          {"hausdorff_relative", d.hausdorff_relative},
-          {"mean", d.mean},
-          {"mean_relative", d.mean_relative},
-          {"rms", d.rms},
-          {"rms_relative", d.rms_relative},
-          {"a_to_b", one_sided_json(d.a_to_b)},
-          {"b_to_a", one_sided_json(d.b_to_a)}}},
-        {"same_connectivity", same},
-        {"connectivity", nullptr}};
-    if (sc)
-      j["connectivity"] = {{"normal_error_mean_deg", sc->normal_error_mean},
-                           {"normal_error_max_deg", sc->normal_error_max},
-                           {"displacement_mean", sc->displacement_mean},
-                           {"displacement_rms", sc->displacement_rms},
-                           {"displacement_max", sc->displacement_max},
-                           {"displacement_mean_relative", sc->displacement_mean_relative},
-                           {"displacement_rms_relative", sc->displacement_rms_relative},
-                           {"displacement_max_relative", sc->displacement_max_relative},
-                           {"vertex_error", sc->vertex_error},
-                           {"vertex_error_relative", sc->vertex_error_relative},
-                           {"flipped_triangles", sc->flips.flipped},
-                           {"flipped_input_folds", sc->flips.flipped_input_folds},
-                           {"collapsed_triangles", sc->flips.collapsed}};
-    report["meshes"].push_back(j);
-
-    text << "mesh " << i << ": '" << A[i].name << "' vs '" << B[i].name << "'\n";
-    row(text, "", "A", "B");
-    row(text, "vertices / faces", std::to_string(qa.vertices) + " / " + std::to_string(qa.faces),
-        std::to_string(qb.vertices) + " / " + std::to_string(qb.faces));
-    row(text, "closed", qa.closed ? "yes" : "no", qb.closed ? "yes" : "no");
-    row(text, "area", fmt("%.6g", qa.area), fmt("%.6g", qb.area));
-    row(text, "volume", qa.closed ? fmt("%.6g", qa.volume) : "n/a (open)",
-        qb.closed ? fmt("%.6g", qb.volume) : "n/a (open)");
-    row(text, "bbox diagonal", fmt("%.6g", qa.bbox_diagonal), fmt("%.6g", qb.bbox_diagonal));
-    row(text, "min angle mean / min (deg)",
-        fmt("%.2f", ta.min_angle_mean) + " / " + fmt("%.2f", ta.min_angle_min),
-        fmt("%.2f", tb.min_angle_mean) + " / " + fmt("%.2f", tb.min_angle_min));
-    row(text, "radius ratio mean / min",
-        fmt("%.3f", ta.radius_ratio_mean) + " / " + fmt("%.3f", ta.radius_ratio_min),
-        fmt("%.3f", tb.radius_ratio_mean) + " / " + fmt("%.3f", tb.radius_ratio_min));
-    row(text, "min angle < 20 / < 30 deg", pct(ta.share_below_20) + " / " + pct(ta.share_below_30),
-        pct(tb.share_below_20) + " / " + pct(tb.share_below_30));
-    row(text, "degenerate triangles", std::to_string(ta.degenerate), std::to_string(tb.degenerate));
-    row(text, "volume change", volume_change ? fmt("%+.4f %%", *volume_change) : "n/a (open mesh)");
-    text << "  distance (relative to A's bbox diagonal " << fmt("%.6g", d.diagonal) << "):\n";
-    row(text, "  Hausdorff",
-        fmt("%.6g", d.hausdorff) + fmt("  (%.4f %%)", 100 * d.hausdorff_relative));
-    row(text, "  mean", fmt("%.6g", d.mean) + fmt("  (%.4f %%)", 100 * d.mean_relative));
-    row(text, "  RMS", fmt("%.6g", d.rms) + fmt("  (%.4f %%)", 100 * d.rms_relative));
-    if (sc) {
-      text << "  same connectivity:\n";
-      row(text, "  normal error mean / max",
-          fmt("%.3f", sc->normal_error_mean) + " / " + fmt("%.3f deg", sc->normal_error_max));
-      row(text, "  displacement mean / RMS / max",
-          fmt("%.6g", sc->displacement_mean) + " / " + fmt("%.6g", sc->displacement_rms) + " / " +
-              fmt("%.6g", sc->displacement_max));
-      row(text, "  vertex error E_v",
-          fmt("%.6g", sc->vertex_error) + fmt("  (%.4f %%)", 100 * sc->vertex_error_relative));
-      row(text, "  flipped triangles",
-          std::to_string(sc->flips.flipped) +
-              (sc->flips.flipped_input_folds
-                   ? " (" + std::to_string(sc->flips.flipped_input_folds) +
-                         " of them folded against their neighbours in A already)"
-                   : std::string()));
-    } else {
-      text << "  different connectivity: normal error, displacement and flips not computed\n";
-    }
+    pairs.push_back(compare_pair(i, A[i].name, A[i].mesh, B[i].name, B[i].mesh, options));
+    report["meshes"].push_back(to_json(pairs.back()));
+    print_pair(text, pairs.back());
   }
   if (!a.heatmap.empty()) write_heatmap(a, sb, A, report, text);
+  if (!a.html.empty()) {
+    write_html(a, pairs);
+    text << "HTML report written to " << a.html << "\n";
+    report["html"] = a.html;
+  }
   if (a.json)
     std::cout << report.dump(2) << "\n";
   else
@@ -302,6 +215,8 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--heatmap-max", args->heatmap_max,
                   "Distance shown as red, relative to A's bbox diagonal (default 0: each "
                   "mesh's largest distance)");
+  sub->add_option("--html", args->html,
+                  "Also write a self-contained HTML report (numbers, histograms, warnings) here");
   sub->add_option("--samples", args->samples,
                   "Random surface samples per mesh (-1: max(10000, #faces); 0: vertices only)");
   sub->add_option("--seed", args->seed, "Seed of the random samples (default 1)");

@@ -59,6 +59,13 @@ std::string read_text_file(const std::string& path) {
   return text;
 }
 
+void check_output_folder(const std::string& path) {
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  std::error_code ec;
+  if (!dir.empty() && !std::filesystem::is_directory(dir, ec))
+    throw OutputError(path + ": output folder '" + dir.string() + "' does not exist");
+}
+
 void write_text_file(const std::string& path, const std::string& text) {
   namespace fs = std::filesystem;
   const fs::path target(path);

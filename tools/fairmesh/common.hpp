@@ -36,6 +36,10 @@ std::string read_text_file(const std::string& path);
 /// Writes a text file (e.g. a JSON report) atomically; throws OutputError.
 void write_text_file(const std::string& path, const std::string& text);
 
+/// Throws OutputError naming `path` when the folder it would be written to does not
+/// exist (checked before any work, so that a long run does not fail at its end).
+void check_output_folder(const std::string& path);
+
 /// Throws InvalidArgument when `output` is the same file as `input` and
 /// `in_place` was not given (the input file is never modified by accident).
 /// Whether two paths name the same file: an existing one (also through links),

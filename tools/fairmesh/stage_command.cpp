@@ -17,6 +17,7 @@
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/io/io.hpp"
 #include "progress_display.hpp"
+#include "report_html.hpp"
 
 namespace fairmesh::cli {
 
@@ -150,12 +151,30 @@ void check_outputs(const StageCommand& c) {
   for (const auto& [what, path] : read)
     if (same_file(c.output, path))
       throw OutputError(c.output + ": is " + what + "; choose another output file");
-  if (c.report.empty()) return;
   read.emplace_back("the input", c.input);
   read.emplace_back("the output", c.output);
-  for (const auto& [what, path] : read)
-    if (same_file(c.report, path))
+  for (const auto& [what, path] : read) {
+    if (!c.report.empty() && same_file(c.report, path))
       throw OutputError(c.report + ": the report would overwrite " + what);
+    if (!c.report_html.empty() && same_file(c.report_html, path))
+      throw OutputError(c.report_html + ": the HTML report would overwrite " + what);
+  }
+  if (!c.report.empty() && !c.report_html.empty() && same_file(c.report, c.report_html))
+    throw OutputError(c.report_html + ": the HTML report would overwrite the JSON report");
+}
+
+// The HTML report of the run: the input (as read, before the stages) against the
+// output, with the run's warnings and timings.
+void write_report_html(const StageCommand& c, const Scene& input, const Scene& output,
+                       const PipelineReport& report) {
+  HtmlReport r = pipeline_html_report(input, output, report, {.threads = c.threads});
+  r.title = "fairmesh " + c.name;
+  r.facts = {{"input", c.input}, {"output", c.output}, {"pipeline", to_json(c.spec)}};
+  char seconds[48];
+  std::snprintf(seconds, sizeof seconds, "%.3g s with %d thread(s)", report.seconds,
+                report.threads);
+  r.facts.emplace_back("time", seconds);
+  write_text_file(c.report_html, report_html(r));
 }
 
 }  // namespace
@@ -203,6 +222,9 @@ void add_stage_options(CLI::App* sub, StageCommand& c, const std::string& report
       ->allow_extra_args(false);
   sub->add_option("--threads", c.threads, "Meshes processed in parallel (0 = all cores)");
   sub->add_option("--report", c.report, report_help);
+  sub->add_option("--report-html", c.report_html,
+                  "Write a self-contained HTML report: input vs output (numbers, histograms), "
+                  "warnings, stage timings");
   sub->add_flag("--in-place", c.in_place, in_place_help);
 }
 
@@ -231,12 +253,8 @@ int run_stage_command(const StageCommand& c, const GlobalFlags& flags) {
   // cross-option checks of every stage; the stages are kept and run below, so
   // files they read (fit's target) are read once, before the input
   const PreparedPipeline pipeline = prepare_pipeline(c.spec, registry, po);
-  if (!c.report.empty()) {
-    const std::filesystem::path dir = std::filesystem::path(c.report).parent_path();
-    std::error_code ec;
-    if (!dir.empty() && !std::filesystem::is_directory(dir, ec))
-      throw OutputError(c.report + ": output folder '" + dir.string() + "' does not exist");
-  }
+  if (!c.report.empty()) check_output_folder(c.report);
+  if (!c.report_html.empty()) check_output_folder(c.report_html);
 
   ProgressDisplay display(flags.quiet);
   Progress hooks = display.hooks();
@@ -252,6 +270,8 @@ int run_stage_command(const StageCommand& c, const GlobalFlags& flags) {
                        std::to_string(scene.meshes.size()));
     po.reference = &*reference;
   }
+  std::optional<Scene> input;  // the scene before the stages, for the HTML report
+  if (!c.report_html.empty()) input = scene;
   const PipelineReport report = run_pipeline(scene, pipeline, po, hooks);
   display.finish();
   hooks.check();
@@ -267,6 +287,7 @@ int run_stage_command(const StageCommand& c, const GlobalFlags& flags) {
   }
   write_scene(scene, c.output, {.allow_overwrite_input = c.in_place});
   if (!c.report.empty()) write_text_file(c.report, report.to_json() + "\n");
+  if (input) write_report_html(c, *input, scene, report);
   char seconds[32];
   std::snprintf(seconds, sizeof seconds, "%.3g", report.seconds);
   display.log("fairmesh: " + c.name + ": " + std::to_string(processed) + " mesh(es) in " + seconds +

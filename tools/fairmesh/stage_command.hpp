@@ -29,7 +29,8 @@ struct StageCommand {
   std::string pipeline_file;
   std::vector<std::string> meshes;  ///< --mesh filters (names or indices)
   int threads = 0;
-  std::string report;  ///< JSON report path (empty: none)
+  std::string report;       ///< JSON report path (empty: none)
+  std::string report_html;  ///< HTML report path, input vs output (empty: none)
   bool in_place = false;
   /// Print the resolved pipeline and the meshes it would process; write nothing.
   bool dry_run = false;
@@ -39,7 +40,7 @@ struct StageCommand {
 
 /// Declares on `sub` the options every stage command shares, stored in `c`:
 /// --mesh (one name or index per occurrence, repeatable), --threads, --report
-/// (described by `report_help`) and --in-place (by `in_place_help`).
+/// (described by `report_help`), --report-html and --in-place (by `in_place_help`).
 void add_stage_options(CLI::App* sub, StageCommand& c, const std::string& report_help,
                        const std::string& in_place_help = "Allow OUT to be the input file");
 

@@ -117,6 +117,37 @@ std::vector<double> face_radius_ratios(const TriMesh& mesh) {
   return out;
 }
 
+// ------------------------------------------------------------------ distributions
+
+std::size_t Histogram::binned() const {
+  std::size_t n = 0;
+  for (const std::size_t c : counts) n += c;
+  return n;
+}
+
+Histogram histogram(std::span<const double> values, double lo, double hi, std::size_t bins) {
+  if (bins < 1 || !std::isfinite(lo) || !std::isfinite(hi) || !(lo < hi))
+    throw InvalidArgument("histogram: need bins >= 1 and finite lo < hi (got " +
+                          std::to_string(bins) + " bins over [" + std::to_string(lo) + ", " +
+                          std::to_string(hi) + "])");
+  Histogram h;
+  h.lo = lo;
+  h.hi = hi;
+  h.counts.assign(bins, 0);
+  const double scale = static_cast<double>(bins) / (hi - lo);
+  for (const double v : values) {
+    if (std::isnan(v))
+      ++h.skipped;
+    else if (v < lo)
+      ++h.below;
+    else if (v > hi)
+      ++h.above;
+    else
+      ++h.counts[std::min(bins - 1, static_cast<std::size_t>((v - lo) * scale))];
+  }
+  return h;
+}
+
 // ------------------------------------------------------------------ connectivity, flips
 
 bool same_connectivity(const TriMesh& a, const TriMesh& b) {
@@ -286,6 +317,24 @@ double vertex_error(const TriMesh& mesh, const ClosestPointTree& reference, int 
   return std::sqrt(num / den);
 }
 
+std::vector<double> face_normal_errors(const TriMesh& reference, const TriMesh& mesh,
+                                       double degenerate_tolerance) {
+  if (!same_connectivity(reference, mesh))
+    throw InvalidArgument("normal errors: the meshes do not have the same connectivity");
+  std::vector<double> out(reference.n_faces(), kNaN);
+  for (const auto fh : reference.faces()) {
+    Vec a0, b0, c0, a1, b1, c1;
+    if (!corners(reference, fh, a0, b0, c0) || !corners(mesh, fh, a1, b1, c1)) continue;
+    if (detail::is_degenerate(a0, b0, c0, degenerate_tolerance) ||
+        detail::is_degenerate(a1, b1, c1, degenerate_tolerance))
+      continue;
+    const Vec n0 = (b0 - a0).cross(c0 - a0);
+    const Vec n1 = (b1 - a1).cross(c1 - a1);
+    out[static_cast<std::size_t>(fh.idx())] = corner_angle(n0, n1) * kRadToDeg;
+  }
+  return out;
+}
+
 SameConnectivityComparison compare_same_connectivity(const TriMesh& reference, const TriMesh& mesh,
                                                      const ComparisonOptions& options) {
   if (!same_connectivity(reference, mesh))
@@ -312,17 +361,14 @@ SameConnectivityComparison compare_same_connectivity(const TriMesh& reference, c
   }
 
   // Normal error, weighted by reference areas.
+  const std::vector<double> errors =
+      face_normal_errors(reference, mesh, options.degenerate_tolerance);
   double wsum = 0.0, esum = 0.0;
   for (const auto fh : reference.faces()) {
-    Vec a0, b0, c0, a1, b1, c1;
-    if (!corners(reference, fh, a0, b0, c0) || !corners(mesh, fh, a1, b1, c1)) continue;
-    if (detail::is_degenerate(a0, b0, c0, options.degenerate_tolerance) ||
-        detail::is_degenerate(a1, b1, c1, options.degenerate_tolerance))
-      continue;
-    const Vec n0 = (b0 - a0).cross(c0 - a0);
-    const Vec n1 = (b1 - a1).cross(c1 - a1);
-    const double angle = corner_angle(n0, n1) * kRadToDeg;
-    const double w = 0.5 * n0.norm();
+    const double angle = errors[static_cast<std::size_t>(fh.idx())];
+    Vec a0, b0, c0;
+    if (std::isnan(angle) || !corners(reference, fh, a0, b0, c0)) continue;
+    const double w = 0.5 * (b0 - a0).cross(c0 - a0).norm();
     esum += w * angle;
     wsum += w;
     r.normal_error_max = std::max(r.normal_error_max, angle);
@@ -351,74 +397,110 @@ SameConnectivityComparison compare_same_connectivity(const TriMesh& reference, c
 
 // ------------------------------------------------------------------ surface distance
 
-OneSidedDistance one_sided_distance(const TriMesh& from, const ClosestPointTree& to,
-                                    const DistanceOptions& options, std::uint64_t stream) {
-  if (options.random_samples < -1)
-    throw InvalidArgument("surface distance: random_samples must be >= -1");
+namespace {
+
+// The deterministic samples of `from` (face centroids, vertices, edge midpoints, as
+// asked), and its faces' corners and prefix sums of their areas for random sampling.
+struct SamplingFrame {
   std::vector<double> pts;
   std::vector<double> cumulative;  // face areas, prefix sums
   std::vector<Vec> faces;          // 3 corners per face
+};
+
+SamplingFrame deterministic_samples(const TriMesh& from, const DistanceOptions& options) {
+  SamplingFrame s;
   for (const auto fh : from.faces()) {
     Vec a, b, c;
     if (!corners(from, fh, a, b, c)) continue;
-    faces.insert(faces.end(), {a, b, c});
-    cumulative.push_back((cumulative.empty() ? 0.0 : cumulative.back()) + triangle_area(a, b, c));
+    s.faces.insert(s.faces.end(), {a, b, c});
+    s.cumulative.push_back((s.cumulative.empty() ? 0.0 : s.cumulative.back()) +
+                           triangle_area(a, b, c));
     if (options.face_centroids) {
       const Vec g = (a + b + c) / 3.0;
-      pts.insert(pts.end(), {g.x(), g.y(), g.z()});
+      s.pts.insert(s.pts.end(), {g.x(), g.y(), g.z()});
     }
   }
-  if (faces.empty()) throw InvalidArgument("surface distance: a mesh has no faces");
+  if (s.faces.empty()) throw InvalidArgument("surface distance: a mesh has no faces");
   if (options.vertices)
     for (const auto vh : from.vertices()) {
       if (from.is_isolated(vh)) continue;
       const auto& p = from.point(vh);
-      pts.insert(pts.end(), {p[0], p[1], p[2]});
+      s.pts.insert(s.pts.end(), {p[0], p[1], p[2]});
     }
   if (options.edge_midpoints)
     for (const auto eh : from.edges()) {
       const auto h = from.halfedge_handle(eh, 0);
       const Vec m =
           0.5 * (point(from, from.from_vertex_handle(h)) + point(from, from.to_vertex_handle(h)));
-      pts.insert(pts.end(), {m.x(), m.y(), m.z()});
+      s.pts.insert(s.pts.end(), {m.x(), m.y(), m.z()});
     }
-  const std::size_t deterministic = pts.size() / 3;
+  return s;
+}
+
+// Appends `random` area-uniform samples of the frame's faces to its points.
+void add_random_samples(SamplingFrame& s, std::size_t random, std::uint64_t seed,
+                        std::uint64_t stream) {
+  const double total = s.cumulative.back();
+  Random rng(seed, stream);
+  s.pts.reserve(s.pts.size() + 3 * random);
+  for (std::size_t i = 0; i < random; ++i) {
+    const double u = rng.uniform() * total;
+    auto it = std::upper_bound(s.cumulative.begin(), s.cumulative.end(), u);
+    if (it == s.cumulative.end()) --it;
+    const Vec* t = &s.faces[3 * static_cast<std::size_t>(it - s.cumulative.begin())];
+    const Vec &a = t[0], &b = t[1], &c = t[2];
+    const double r1 = std::sqrt(rng.uniform()), r2 = rng.uniform();
+    const Vec p = (1.0 - r1) * a + (r1 * (1.0 - r2)) * b + (r1 * r2) * c;
+    s.pts.insert(s.pts.end(), {p.x(), p.y(), p.z()});
+  }
+}
+
+}  // namespace
+
+std::vector<double> DistanceSamples::averaged_distances() const {
+  const std::size_t begin = deterministic < size() ? deterministic : 0;
+  std::vector<double> out;
+  out.reserve(size() - begin);
+  for (std::size_t i = begin; i < size(); ++i) out.push_back(std::sqrt(squared_distances[i]));
+  return out;
+}
+
+DistanceSamples distance_samples(const TriMesh& from, const ClosestPointTree& to,
+                                 const DistanceOptions& options, std::uint64_t stream) {
+  if (options.random_samples < -1)
+    throw InvalidArgument("surface distance: random_samples must be >= -1");
+  SamplingFrame frame = deterministic_samples(from, options);
+  DistanceSamples r;
+  r.deterministic = frame.pts.size() / 3;
   std::size_t random = 0;
   if (options.random_samples < 0)
-    random = std::max<std::size_t>(10000, cumulative.size());
+    random = std::max<std::size_t>(10000, frame.cumulative.size());
   else
     random = static_cast<std::size_t>(options.random_samples);
-  const double total = cumulative.back();
-  if (!(total > 0.0)) random = 0;  // all faces degenerate: nothing to sample by area
-  if (random > 0) {
-    Random rng(options.seed, stream);
-    pts.reserve(pts.size() + 3 * random);
-    for (std::size_t i = 0; i < random; ++i) {
-      const double u = rng.uniform() * total;
-      auto it = std::upper_bound(cumulative.begin(), cumulative.end(), u);
-      if (it == cumulative.end()) --it;
-      const Vec* t = &faces[3 * static_cast<std::size_t>(it - cumulative.begin())];
-      const Vec &a = t[0], &b = t[1], &c = t[2];
-      const double r1 = std::sqrt(rng.uniform()), r2 = rng.uniform();
-      const Vec p = (1.0 - r1) * a + (r1 * (1.0 - r2)) * b + (r1 * r2) * c;
-      pts.insert(pts.end(), {p.x(), p.y(), p.z()});
-    }
-  }
-  const std::size_t count = pts.size() / 3;
+  if (!(frame.cumulative.back() > 0.0)) random = 0;  // all faces degenerate: nothing to sample
+  if (random > 0) add_random_samples(frame, random, options.seed, stream);
+  const std::size_t count = frame.pts.size() / 3;
   std::vector<ClosestPoint> cp(count);
-  to.closest_batch(pts.data(), count, cp.data(), {.threads = options.threads});
+  to.closest_batch(frame.pts.data(), count, cp.data(), {.threads = options.threads});
+  r.points = std::move(frame.pts);
+  r.squared_distances.resize(count);
+  for (std::size_t i = 0; i < count; ++i) r.squared_distances[i] = cp[i].squared_distance;
+  return r;
+}
 
+OneSidedDistance one_sided_distance(const DistanceSamples& s) {
   OneSidedDistance r;
+  const std::size_t count = s.size();
   r.samples = count;
   double sum = 0.0, sum2 = 0.0;
   std::size_t mean_count = 0;
-  const std::size_t mean_begin = random > 0 ? deterministic : 0;
+  const std::size_t mean_begin = s.deterministic < count ? s.deterministic : 0;
   double max2 = -1.0;
   for (std::size_t i = 0; i < count; ++i) {
-    const double d2 = cp[i].squared_distance;
+    const double d2 = s.squared_distances[i];
     if (d2 > max2) {
       max2 = d2;
-      r.max_at = Vec(pts[3 * i], pts[3 * i + 1], pts[3 * i + 2]);
+      r.max_at = Vec(s.points[3 * i], s.points[3 * i + 1], s.points[3 * i + 2]);
     }
     if (i >= mean_begin) {
       sum += std::sqrt(d2);
@@ -434,21 +516,32 @@ OneSidedDistance one_sided_distance(const TriMesh& from, const ClosestPointTree&
   return r;
 }
 
-SurfaceDistance surface_distance(const TriMesh& a, const ClosestPointTree& tree_a, const TriMesh& b,
-                                 const ClosestPointTree& tree_b, const DistanceOptions& options) {
+OneSidedDistance one_sided_distance(const TriMesh& from, const ClosestPointTree& to,
+                                    const DistanceOptions& options, std::uint64_t stream) {
+  return one_sided_distance(distance_samples(from, to, options, stream));
+}
+
+SurfaceDistance surface_distance(const OneSidedDistance& a_to_b, const OneSidedDistance& b_to_a,
+                                 double diagonal) {
   SurfaceDistance r;
-  r.a_to_b = one_sided_distance(a, tree_b, options, 0);
-  r.b_to_a = one_sided_distance(b, tree_a, options, 1);
+  r.a_to_b = a_to_b;
+  r.b_to_a = b_to_a;
   r.hausdorff = std::max(r.a_to_b.max, r.b_to_a.max);
   r.mean = 0.5 * (r.a_to_b.mean + r.b_to_a.mean);
   r.rms = std::sqrt(0.5 * (r.a_to_b.rms * r.a_to_b.rms + r.b_to_a.rms * r.b_to_a.rms));
-  r.diagonal = bounding_box_diagonal(a);
+  r.diagonal = diagonal;
   if (r.diagonal > 0.0) {
     r.hausdorff_relative = r.hausdorff / r.diagonal;
     r.mean_relative = r.mean / r.diagonal;
     r.rms_relative = r.rms / r.diagonal;
   }
   return r;
+}
+
+SurfaceDistance surface_distance(const TriMesh& a, const ClosestPointTree& tree_a, const TriMesh& b,
+                                 const ClosestPointTree& tree_b, const DistanceOptions& options) {
+  return surface_distance(one_sided_distance(a, tree_b, options, 0),
+                          one_sided_distance(b, tree_a, options, 1), bounding_box_diagonal(a));
 }
 
 SurfaceDistance surface_distance(const TriMesh& a, const TriMesh& b,

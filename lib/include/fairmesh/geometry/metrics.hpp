@@ -73,6 +73,27 @@ TriangleQuality triangle_quality(const TriMesh& mesh, const QualityOptions& opti
 std::vector<double> face_min_angles(const TriMesh& mesh);
 std::vector<double> face_radius_ratios(const TriMesh& mesh);
 
+// ------------------------------------------------------------------ distributions
+
+/// Counts of values in equal-width bins: the distributions behind the means and
+/// extremes below (per-face angles, per-sample distances, per-face normal errors).
+struct Histogram {
+  double lo = 0.0;  ///< lower end of the first bin
+  double hi = 1.0;  ///< upper end of the last bin
+  /// counts[i]: values in [lo + i w, lo + (i + 1) w), w = (hi - lo) / counts.size();
+  /// the last bin also holds hi itself.
+  std::vector<std::size_t> counts;
+  std::size_t below = 0;    ///< finite values < lo
+  std::size_t above = 0;    ///< values > hi (including +inf)
+  std::size_t skipped = 0;  ///< NaN values (skipped elements of per-element arrays)
+  /// Values counted in a bin (the sum of counts).
+  std::size_t binned() const;
+};
+
+/// Histogram of `values` over [lo, hi] in `bins` equal bins. Throws InvalidArgument
+/// unless bins >= 1 and lo < hi are finite.
+Histogram histogram(std::span<const double> values, double lo, double hi, std::size_t bins);
+
 // ------------------------------------------------------------------ connectivity, flips
 
 /// True when both meshes have the same vertex and face counts, the same deleted
@@ -175,6 +196,14 @@ struct SameConnectivityComparison {
 SameConnectivityComparison compare_same_connectivity(const TriMesh& reference, const TriMesh& mesh,
                                                      const ComparisonOptions& options = {});
 
+/// Per face of `reference`: the angle between its normal and the normal of the same
+/// face of `mesh` (same connectivity), degrees in [0, 180]; NaN for faces degenerate
+/// (per `degenerate_tolerance`) in either mesh. The distribution behind
+/// SameConnectivityComparison::normal_error_mean and _max. Throws InvalidArgument when
+/// the connectivities differ.
+std::vector<double> face_normal_errors(const TriMesh& reference, const TriMesh& mesh,
+                                       double degenerate_tolerance = 1e-12);
+
 /// Area-weighted vertex error E_v (Sun, Rosin, Martin, Langbein 2007, "Fast and
 /// effective feature-preserving mesh denoising"), absolute:
 ///   E_v = sqrt( sum_i A_i d(x_i, T)^2 / sum_i A_i ),
@@ -227,6 +256,31 @@ struct SurfaceDistance {
   double mean_relative = 0.0;
   double rms_relative = 0.0;
 };
+
+/// Every sample of one side with its distance: the distribution that
+/// OneSidedDistance summarises (histograms of it in `fairmesh compare --html`).
+struct DistanceSamples {
+  std::vector<double> points;             ///< x, y, z per sample
+  std::vector<double> squared_distances;  ///< per sample, as the closest-point queries return them
+  /// The first `deterministic` samples are the vertices, edge midpoints and face
+  /// centroids asked for; the rest are the area-uniform random samples.
+  std::size_t deterministic = 0;
+  std::size_t size() const { return squared_distances.size(); }
+  /// The distances (absolute) the mean and RMS average over: the random samples,
+  /// or all samples when there are none.
+  std::vector<double> averaged_distances() const;
+};
+
+/// The samples of `from` (chosen by `options`, random stream `stream`) measured
+/// against the surface in `to`. Throws InvalidArgument if `from` has no faces.
+DistanceSamples distance_samples(const TriMesh& from, const ClosestPointTree& to,
+                                 const DistanceOptions& options = {}, std::uint64_t stream = 0);
+/// The summary of the samples: max over all, mean and RMS over averaged_distances().
+OneSidedDistance one_sided_distance(const DistanceSamples& samples);
+/// Both sides combined: Hausdorff, mean, RMS, and the relative values over
+/// `diagonal` (A's bounding-box diagonal).
+SurfaceDistance surface_distance(const OneSidedDistance& a_to_b, const OneSidedDistance& b_to_a,
+                                 double diagonal);
 
 /// Two-sided distance between any two triangle meshes (no common connectivity
 /// needed). Throws InvalidArgument if either has no faces.
