@@ -81,7 +81,7 @@ fit() {
 report() {
   [[ -f fandisk_denoised.off ]] || denoise
   run fairmesh compare fandisk_noisy.off fandisk_denoised.off --html fandisk_report.html
-  run chromium --headless --no-sandbox --disable-gpu --hide-scrollbars --window-size=1100,1250 \
+  run chromium --headless --no-sandbox --disable-gpu --hide-scrollbars --window-size=1240,1330 --force-device-scale-factor=0.75 \
     --screenshot="$IMAGES/report_compare.png" "file://$WORK/fandisk_report.html" 2>/dev/null
 }
 

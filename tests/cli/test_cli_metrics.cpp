@@ -236,4 +236,52 @@ TEST_CASE("cli: noise and compare errors map to exit codes") {
   CHECK(r.err.find("missing.off") != std::string::npos);
 }
 
+TEST_CASE("cli: compare --html and --report-html: the histograms, and refused outputs") {
+  const fs::path a = tmp_dir() / "hcube.off", b = tmp_dir() / "hcube_moved.off";
+  const TriMesh cube = test::cube(3);
+  write_off(cube, a);
+  write_off(test::translated(cube, Eigen::Vector3d(0.03, 0.0, 0.04)), b);
+  const fs::path page = tmp_dir() / "page.html";
+  fs::remove(page);
+  const Run r = cli("compare \"" + a.string() + "\" \"" + b.string() + "\" --json --html \"" +
+                    page.string() + "\"");
+  REQUIRE_MESSAGE(r.code == 0, r.err);
+  const auto m = nlohmann::json::parse(r.out)["meshes"][0];
+  // every triangle of the cube grid has a smallest angle of 45 degrees: bin [44, 46)
+  const auto counts = m["histograms"]["min_angle_deg"]["a"]["counts"];
+  REQUIRE(counts.size() == 30);
+  CHECK(counts[22].get<std::size_t>() == cube.n_faces());
+  CHECK(m["histograms"]["normal_error_deg"]["faces"]["counts"][0].get<std::size_t>() ==
+        cube.n_faces());  // a translation turns no normal
+  // the distances' range: the Hausdorff distance rounded up to 1, 2 or 5 times a power of ten
+  const double hi = m["histograms"]["distance"]["a_to_b"]["hi"];
+  const double hausdorff = m["distance"]["hausdorff"];
+  CHECK(hi >= hausdorff);
+  CHECK(hi <= 2.5 * hausdorff);
+  CHECK(m["warnings"].empty());
+  const std::string html = slurp(page);
+  CHECK(html.find("data-distribution=\"min_angle_deg\" data-mesh=\"0\"") != std::string::npos);
+  CHECK(html.find("data-count=\"" + std::to_string(cube.n_faces()) + "\"") != std::string::npos);
+  CHECK(html.find("No warnings.") != std::string::npos);
+  CHECK(html.find("<script") == std::string::npos);
+
+  // refused before any work: into a missing folder (exit 4), over an input (exit 1)
+  const fs::path nowhere = tmp_dir() / "no_such_dir" / "page.html";
+  CHECK(cli("compare \"" + a.string() + "\" \"" + b.string() + "\" --html \"" + nowhere.string() +
+            "\"")
+            .code == 4);
+  CHECK(cli("compare \"" + a.string() + "\" \"" + b.string() + "\" --html \"" + a.string() + "\"")
+            .code == 1);
+  const fs::path out = tmp_dir() / "hcube_out.off";
+  fs::remove(out);
+  CHECK(cli("run --stage denoise \"" + a.string() + "\" \"" + out.string() + "\" --report-html \"" +
+            nowhere.string() + "\"")
+            .code == 4);
+  CHECK(cli("run --stage denoise \"" + a.string() + "\" \"" + out.string() + "\" --report-html \"" +
+            a.string() + "\"")
+            .code == 4);
+  CHECK_FALSE(fs::exists(out));
+  CHECK(welded(a).n_faces() == cube.n_faces());  // the input is untouched
+}
+
 #endif  // FAIRMESH_CLI
