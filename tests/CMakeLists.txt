@@ -143,6 +143,12 @@ if(TARGET fairmesh_cli)
               ${CMAKE_CURRENT_BINARY_DIR}/tmp/html_report
               $<$<BOOL:${FAIRMESH_CHROMIUM}>:${FAIRMESH_CHROMIUM}>)
     set_tests_properties(report.html_chromium PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+    # scripts/render.sh (the README's pictures) on a tiny mesh, two Blender runs of a few seconds
+    add_test(NAME report.render_blender
+      COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/report/test_render.py
+              $<TARGET_FILE:fairmesh_cli> ${PROJECT_SOURCE_DIR}
+              ${CMAKE_CURRENT_BINARY_DIR}/tmp/render)
+    set_tests_properties(report.render_blender PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
   endif()
 endif()
 
