@@ -98,6 +98,14 @@ std::string legend_entry(const ChartSeries& s, double y) {
          text_at(left + 18, y, "start", note);
 }
 
+// Width of the label column: about 7 units per character of the longest label at
+// font size 12 (labels are mesh names and stage names, so widths vary a lot).
+double label_width(const std::vector<ChartBar>& bars) {
+  std::size_t chars = 0;
+  for (const auto& b : bars) chars = std::max(chars, b.label.size());
+  return std::clamp(7.0 * static_cast<double>(chars) + 12.0, 80.0, 600.0);
+}
+
 }  // namespace
 
 std::string escape_xml(std::string_view text) {
@@ -146,7 +154,8 @@ std::string histogram_svg(const std::string& axis, const std::vector<ChartSeries
 }
 
 std::string timing_bars_svg(const std::vector<ChartBar>& bars) {
-  constexpr double label_w = 260, bar_h = 18, gap = 6, bar_w = 300;
+  constexpr double bar_h = 18, gap = 6, bar_w = 300;
+  const double label_w = label_width(bars);
   double longest = 0;
   for (const auto& b : bars) longest = std::max(longest, b.seconds);
   const double h = top + static_cast<double>(bars.size()) * (bar_h + gap) + top;
