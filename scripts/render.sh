@@ -63,7 +63,10 @@ for i in "${!ARGS[@]}"; do
 done
 # Blender writes OUT itself; render into the temporary folder and move, so that a failed render
 # leaves no partial picture
-if ! blender -b --factory-startup --python-exit-code 2 --python "$ROOT/scripts/render_blender.py" \
+# Blender takes its Python from the first python3 on PATH: put Blender's own folder first (on
+# Debian /usr/bin, with the python3 that has numpy), not a pyenv or venv python3
+BLENDER_DIR="$(dirname "$(command -v blender)")"
+if ! PATH="$BLENDER_DIR:$PATH" blender -b --factory-startup --python-exit-code 2 --python "$ROOT/scripts/render_blender.py" \
      -- "$IN_FILE" "$TMP/render.png" "${ARGS[@]}" >"$TMP/blender.log" 2>&1 || [[ ! -s "$TMP/render.png" ]]; then
   tail -20 "$TMP/blender.log" >&2
   echo "render.sh: $IN: Blender could not render it" >&2

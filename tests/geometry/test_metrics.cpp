@@ -424,7 +424,8 @@ TEST_CASE("histogram: bins, ends, out-of-range and NaN values") {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const std::vector<double> v = {0.0, 0.49, 0.5, 0.99, 1.0, -0.1, 1.5, nan, 0.25};
   const Histogram h = histogram(v, 0.0, 1.0, 4);
-  CHECK(h.counts == std::vector<std::size_t>{2, 1, 1, 2});  // 1.0 falls in the last bin
+  // bins of 0.25: 0 | 0.25, 0.49 | 0.5 | 0.99 and 1.0 (hi falls in the last bin)
+  CHECK(h.counts == std::vector<std::size_t>{1, 2, 1, 2});
   CHECK(h.below == 1);
   CHECK(h.above == 1);
   CHECK(h.skipped == 1);

@@ -23,7 +23,7 @@ double nice_ceil(double x) {
   if (!(x > 0) || !std::isfinite(x)) return 1.0;
   const double p = std::pow(10.0, std::floor(std::log10(x)));
   for (const double m : {1.0, 2.0, 5.0, 10.0})
-    if (m * p >= x * (1 - 1e-12)) return m * p;
+    if (m * p >= x) return m * p;
   return 10 * p;
 }
 
