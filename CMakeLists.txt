@@ -47,6 +47,10 @@ find_package(METIS REQUIRED MODULE)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)  # gzip-compressed mesh files (.ply.gz, ...)
+# glTF geometry compression: KHR_draco_mesh_compression (Debian libdraco-dev 1.5) and
+# EXT_meshopt_compression (Debian libmeshoptimizer-dev 0.18).
+find_package(draco 1.5 REQUIRED CONFIG)
+find_package(meshoptimizer 0.18 REQUIRED CONFIG)
 
 if(FAIRMESH_BUILD_TESTS)
   enable_testing()

@@ -61,13 +61,15 @@ fairmesh_module(scene
   PACKAGES OpenMP::OpenMP_CXX)
 fairmesh_module(io
   SOURCES src/io/io.cpp src/io/crease_tags.cpp
-          src/io/gltf/gltf_accessor.cpp src/io/gltf/gltf_scene.cpp src/io/gltf/gltf_schema.cpp
+          src/io/gltf/gltf_accessor.cpp src/io/gltf/gltf_draco.cpp src/io/gltf/gltf_meshopt.cpp
+          src/io/gltf/gltf_scene.cpp src/io/gltf/gltf_schema.cpp
           src/io/gltf/gltf_semantics.cpp
           src/io/gltf/gltf_write.cpp src/io/gltf/gltf_write_buffers.cpp
           src/io/gltf/gltf_write_meshes.cpp src/io/gltf/gltf_write_slots.cpp src/io/gltf/io_gltf.cpp
           src/io/meshfile/io_meshfile.cpp src/io/meshfile/io_obj.cpp src/io/meshfile/io_off.cpp
           src/io/meshfile/io_ply.cpp src/io/meshfile/io_stl.cpp
-  PACKAGES TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json ZLIB::ZLIB)
+  PACKAGES TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json ZLIB::ZLIB draco::draco
+           meshoptimizer::meshoptimizer)
 fairmesh_module(algorithms
   SOURCES src/algorithms/denoise/denoise.cpp src/algorithms/denoise/denoise_mesh.cpp
           src/algorithms/denoise/denoise_steps.cpp src/algorithms/guard/guard.cpp
@@ -115,7 +117,8 @@ target_link_libraries(fairmesh
   PUBLIC Eigen3::Eigen OpenMeshCore
   PRIVATE OpenMeshTools TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
           OpenSubdiv::osdCPU SuiteSparse::CHOLMOD METIS::METIS
-          OpenMP::OpenMP_CXX Threads::Threads ZLIB::ZLIB ${CMAKE_DL_LIBS})
+          OpenMP::OpenMP_CXX Threads::Threads ZLIB::ZLIB draco::draco meshoptimizer::meshoptimizer
+          ${CMAKE_DL_LIBS})
 # OpenMesh's headers trigger -Wextra noise; treat them as system headers.
 get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
 if(_om_inc)

@@ -12,6 +12,7 @@ PACKAGES=(
   libeigen3-dev libopenmesh-dev libosd-dev libtinygltf-dev libstb-dev
   libsuitesparse-dev libmetis-dev libopenblas-dev
   doctest-dev libcli11-dev nlohmann-json3-dev libfast-float-dev zlib1g-dev
+  libdraco-dev draco libmeshoptimizer-dev gltfpack
 )
 # Blender (headless) and numpy run the Blender add-on tests (tests/blender). On
 # Debian 12 this is ~124 packages / 79 MB download, ~4.5 minutes of apt on 2

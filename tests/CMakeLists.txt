@@ -32,6 +32,7 @@ add_executable(fairmesh_tests
   geometry/test_closest_point.cpp
   geometry/test_metrics.cpp
   geometry/test_polygon.cpp
+  io/test_gltf_compression.cpp
   io/test_gltf_io.cpp
   io/test_io_meshfile.cpp
   pipeline/test_option_tables.cpp
@@ -49,10 +50,21 @@ fairmesh_target_options(fairmesh_tests)
 # is what algorithms/test_subdivision.cpp checks against directly; lib/src gives white-box
 # access to detail:: functions (flatten_instances).
 target_link_libraries(fairmesh_tests PRIVATE fairmesh_test_main fairmesh::fairmesh fairmesh::eval doctest::doctest
-  TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json OpenSubdiv::osdCPU)
+  TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json OpenSubdiv::osdCPU draco::draco
+  meshoptimizer::meshoptimizer)
 target_include_directories(fairmesh_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
   ${PROJECT_SOURCE_DIR}/lib/src)
+# Debian's compression tools make and read back the compressed glTF test files
+# (test_gltf_compression.cpp): packages gltfpack and draco (scripts/setup.sh).
+find_program(FAIRMESH_GLTFPACK gltfpack REQUIRED)
+find_program(FAIRMESH_DRACO_TRANSCODER draco_transcoder REQUIRED)
+find_program(FAIRMESH_DRACO_ENCODER draco_encoder REQUIRED)
+find_program(FAIRMESH_DRACO_DECODER draco_decoder REQUIRED)
 target_compile_definitions(fairmesh_tests PRIVATE
+  FAIRMESH_GLTFPACK="${FAIRMESH_GLTFPACK}"
+  FAIRMESH_DRACO_TRANSCODER="${FAIRMESH_DRACO_TRANSCODER}"
+  FAIRMESH_DRACO_ENCODER="${FAIRMESH_DRACO_ENCODER}"
+  FAIRMESH_DRACO_DECODER="${FAIRMESH_DRACO_DECODER}"
   FAIRMESH_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   FAIRMESH_SAMPLES_DIR="${PROJECT_SOURCE_DIR}/samples"
   FAIRMESH_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp"

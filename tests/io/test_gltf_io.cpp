@@ -23,6 +23,7 @@
 #include "fairmesh/scene/scene.hpp"
 #include "io/io_internal.hpp"
 #include "scene_fixtures.hpp"
+#include "uv_torus_fixture.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -956,15 +957,26 @@ TEST_CASE("broken containers and documents give InputError, never a crash") {
     j["meshes"][0]["primitives"][0]["extensions"] = {
         {"KHR_draco_mesh_compression", {{"bufferView", 0}, {"attributes", {{"POSITION", 0}}}}}};
     j["accessors"][2].erase("bufferView");
-    expect("draco.gltf", j.dump(), {"KHR_draco_mesh_compression", "/meshes/0/primitives/0"});
+    // (The view holds positions, not a Draco stream.)
+    expect("draco.gltf", j.dump(),
+           {"KHR_draco_mesh_compression", "/meshes/0/primitives/0", "corrupt Draco stream"});
     j["extensionsRequired"] = {"KHR_draco_mesh_compression"};
-    expect("draco_required.gltf", j.dump(), {"requires KHR_draco_mesh_compression"});
+    expect("draco_required.gltf", j.dump(), {"corrupt Draco stream"});
   }
   {
+    // A meshopt view whose compressed range lies outside its buffer.
     json j = json::parse(gltf);
     j["extensionsUsed"] = {"EXT_meshopt_compression"};
     j["extensionsRequired"] = {"EXT_meshopt_compression"};
-    expect("meshopt.gltf", j.dump(), {"EXT_meshopt_compression"});
+    j["bufferViews"][0]["extensions"] = {
+        {"EXT_meshopt_compression",
+         {{"buffer", 0},
+          {"byteOffset", 4},
+          {"byteLength", 1000000},
+          {"byteStride", 4},
+          {"count", j["bufferViews"][0]["byteLength"].get<int>() / 4},
+          {"mode", "ATTRIBUTES"}}}};
+    expect("meshopt.gltf", j.dump(), {"EXT_meshopt_compression", "out of range"});
   }
   {
     std::string deep = R"({"asset": {"version": "2.0"}, "extras": )";
@@ -1000,9 +1012,11 @@ TEST_CASE("a Draco primitive with uncompressed fallback is read from the fallbac
   json j = file_json(dir / "same.gltf");
   CHECK(j["meshes"][0]["primitives"][0]["extensions"].contains("KHR_draco_mesh_compression"));
   CHECK(j["bufferViews"].size() == b.j["bufferViews"].size());
-  // Changed: the stale compressed copy and its declaration are dropped.
+  // Changed, written uncompressed: the stale compressed copy and its declaration are
+  // dropped. (With the default --compress keep it would be re-encoded: see
+  // test_gltf_compression.cpp.)
   s.meshes[0].primitives[0].find("POSITION")->values[0] = 0.5;
-  write_scene(s, dir / "changed.gltf");
+  write_scene(s, dir / "changed.gltf", {.compression = WriteCompression::none});
   j = file_json(dir / "changed.gltf");
   CHECK_FALSE(j["meshes"][0]["primitives"][0].contains("extensions"));
   CHECK_FALSE(j.contains("extensionsUsed"));
@@ -1360,6 +1374,39 @@ TEST_CASE("glTF outputs for the Khronos validator") {
         for (double& v : p.find("POSITION")->values) v = v * 1.5 + 0.125;
     write_scene(moved, out(stem + "-moved.glb"));
     write_scene(moved, out(stem + "-moved.gltf"));
+    // Materials, textures, animations, skins and morph targets beside compressed geometry.
+    write_scene(scene, out(stem + "-draco.glb"),
+                WriteOptions{.compression = WriteCompression::draco});
+    write_scene(moved, out(stem + "-meshopt.glb"),
+                WriteOptions{.compression = WriteCompression::meshopt});
+  }
+  {
+    // Compressed inputs through every stage (default --compress keep: the outputs are
+    // compressed again), and converted to the other compression or none.
+    Scene t;
+    t.meshes.push_back(fixtures::seamed_torus(16, 8));
+    t.meshes[0].source_mesh = -1;
+    write_scene(t, in / "draco.glb", WriteOptions{.compression = WriteCompression::draco});
+    write_scene(t, in / "meshopt.glb", WriteOptions{.compression = WriteCompression::meshopt});
+    const StageRegistry& reg = StageRegistry::builtin();
+    for (const char* kind : {"draco", "meshopt"}) {
+      const Scene src = read_scene(in / (std::string(kind) + ".glb"));
+      write_scene(src, out(std::string(kind) + "-none.gltf"),
+                  WriteOptions{.compression = WriteCompression::none});
+      write_scene(
+          src, out(std::string(kind) + "-swapped.glb"),
+          WriteOptions{.compression = kind == std::string("draco") ? WriteCompression::meshopt
+                                                                   : WriteCompression::draco});
+      for (const std::string& stage : reg.names()) {
+        Scene s = src;
+        const std::string step = stage == "simplify" ? R"(, "ratio": 0.5)" : "";
+        run_pipeline(s,
+                     parse_pipeline(R"({"stages": [{"stage": ")" + stage + "\"" + step + "}]}", reg,
+                                    "inline"),
+                     reg);
+        write_scene(s, out(std::string(kind) + "-" + stage + ".glb"));
+      }
+    }
   }
   {
     Builder b = strip_document();
@@ -1417,7 +1464,7 @@ TEST_CASE("glTF outputs for the Khronos validator") {
   std::size_t files = 0;
   for (const auto& e : fs::recursive_directory_iterator(dir))
     files += e.path().extension() == ".gltf" || e.path().extension() == ".glb";
-  CHECK(files == 6 * 5 + 2 + 3 + 2 + 1 + 3);
+  CHECK(files == 6 * 7 + 2 + 3 + 2 + 1 + 3 + 2 * (2 + StageRegistry::builtin().names().size()));
 }
 
 TEST_CASE("EXT_mesh_gpu_instancing: each instance is a mesh instance") {
@@ -1501,7 +1548,7 @@ TEST_CASE("bytes no accessor reads any more are dropped from shared views") {
   CHECK(back.meshes[0].primitives[0].find("POSITION")->values[0] == 1.0);
 }
 
-TEST_CASE("EXT_meshopt_compression with fallback data: read and written uncompressed") {
+TEST_CASE("EXT_meshopt_compression with fallback data: read from the fallback, written as asked") {
   const fs::path dir = tmp_dir("meshopt_fallback");
   Builder b = square_document();
   b.j["extensionsUsed"] = {"EXT_meshopt_compression"};
@@ -1519,7 +1566,7 @@ TEST_CASE("EXT_meshopt_compression with fallback data: read and written uncompre
   const Scene s = read_scene(dir / "m.gltf");
   CHECK(s.meshes[0].primitives[0].find("POSITION")->values ==
         std::vector<double>{0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0});
-  write_scene(s, dir / "out.glb");
+  write_scene(s, dir / "out.glb", {.compression = WriteCompression::none});
   const json o = file_json(dir / "out.glb");
   CHECK_FALSE(o.contains("extensionsUsed"));
   for (const json& v : o["bufferViews"]) CHECK_FALSE(v.contains("extensions"));

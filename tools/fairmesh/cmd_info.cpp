@@ -59,6 +59,18 @@ const char* mode_name(PrimitiveMode m) {
   return "unknown";
 }
 
+const char* compression_name(GeometryCompression c) {
+  switch (c) {
+    case GeometryCompression::none:
+      return "none";
+    case GeometryCompression::draco:
+      return "draco";
+    case GeometryCompression::meshopt:
+      return "meshopt";
+  }
+  return "none";
+}
+
 const char* component_type_name(ComponentType t) {
   switch (t) {
     case ComponentType::i8:
@@ -122,7 +134,8 @@ MeshReport analyze_mesh(const Mesh& mesh, double tolerance) {
   return r;
 }
 
-Json mesh_json(const Mesh& mesh, std::size_t index, const MeshReport& r) {
+Json mesh_json(const Scene& scene, std::size_t index, const MeshReport& r) {
+  const Mesh& mesh = scene.meshes[index];
   Json m;
   m["index"] = index;
   m["name"] = mesh.name;
@@ -141,6 +154,7 @@ Json mesh_json(const Mesh& mesh, std::size_t index, const MeshReport& r) {
     j["max_face_size"] = max_face;
     j["indexed"] = p.source_indexed;
     j["material"] = number_or_null(p.material);
+    j["compression"] = compression_name(source_compression(scene, index, i));
     Json attrs = Json::array();
     for (const AttributeStream& a : p.attributes) attrs.push_back(attribute_json(a));
     j["attributes"] = attrs;
@@ -238,6 +252,9 @@ void print_text(std::ostream& o, const Scene& scene, const std::vector<MeshRepor
       }
       if (!p.source_indexed) o << ", not indexed";
       if (p.material >= 0) o << ", material " << p.material;
+      if (const GeometryCompression c = source_compression(scene, mi, pi);
+          c != GeometryCompression::none)
+        o << ", " << compression_name(c) << "-compressed";
       o << "\n    attributes:";
       for (std::size_t a = 0; a < p.attributes.size(); ++a) {
         const AttributeStream& s = p.attributes[a];
@@ -338,7 +355,7 @@ void add_info_command(CLI::App& app, CommandContext& ctx) {
         j["warnings"] = scene.warnings;
         Json meshes = Json::array();
         for (std::size_t i = 0; i < scene.meshes.size(); ++i)
-          meshes.push_back(mesh_json(scene.meshes[i], i, reports[i]));
+          meshes.push_back(mesh_json(scene, i, reports[i]));
         j["meshes"] = meshes;
         // names and warnings quote file bytes, which need not be UTF-8
         std::cout << j.dump(2, ' ', false, Json::error_handler_t::replace) << "\n";

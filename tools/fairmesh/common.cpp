@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
+
 #include <exception>
 #include <filesystem>
 #include <fstream>
@@ -105,6 +107,19 @@ void check_not_input(const std::string& input, const std::string& output, bool i
   std::error_code ec;
   if (!in_place && std::filesystem::exists(output, ec) && same_file(input, output))
     throw OutputError(output + ": is the input file; pass --in-place to overwrite it");
+}
+
+void add_compress_option(CLI::App* sub, WriteCompression& value) {
+  static const std::map<std::string, WriteCompression> modes = {
+      {"keep", WriteCompression::keep},
+      {"none", WriteCompression::none},
+      {"draco", WriteCompression::draco},
+      {"meshopt", WriteCompression::meshopt}};
+  sub->add_option("--compress", value,
+                  "glTF geometry compression: keep (what the input had), none, draco "
+                  "(KHR_draco_mesh_compression) or meshopt (EXT_meshopt_compression)")
+      ->transform(CLI::CheckedTransformer(modes, CLI::ignore_case))
+      ->default_str("keep");
 }
 
 }  // namespace fairmesh::cli

@@ -4,7 +4,12 @@
 #include <functional>
 #include <string>
 
+#include "fairmesh/io/io.hpp"
 #include "fairmesh/scene/scene.hpp"
+
+namespace CLI {
+class App;
+}
 
 namespace fairmesh::cli {
 
@@ -45,5 +50,8 @@ bool same_file(const std::string& a, const std::string& b);
 /// True when the mesh has a primitive the stages process (triangles or polygons).
 bool has_surface(const Mesh& mesh);
 void check_not_input(const std::string& input, const std::string& output, bool in_place);
+
+/// Declares --compress keep|none|draco|meshopt (WriteOptions::compression) on `sub`.
+void add_compress_option(CLI::App* sub, WriteCompression& value);
 
 }  // namespace fairmesh::cli

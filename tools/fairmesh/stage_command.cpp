@@ -204,6 +204,7 @@ void add_stage_options(CLI::App* sub, StageCommand& c, const std::string& report
   sub->add_option("--threads", c.threads, "Meshes processed in parallel (0 = all cores)");
   sub->add_option("--report", c.report, report_help);
   sub->add_flag("--in-place", c.in_place, in_place_help);
+  add_compress_option(sub, c.compress);
 }
 
 void add_step(StageCommand& c, const std::string& stage, const StageOptions& given,
@@ -265,7 +266,7 @@ int run_stage_command(const StageCommand& c, const GlobalFlags& flags) {
       for (const auto& w : s.warnings) display.log("fairmesh: warning: " + w);
     }
   }
-  write_scene(scene, c.output, {.allow_overwrite_input = c.in_place});
+  write_scene(scene, c.output, {.allow_overwrite_input = c.in_place, .compression = c.compress});
   if (!c.report.empty()) write_text_file(c.report, report.to_json() + "\n");
   char seconds[32];
   std::snprintf(seconds, sizeof seconds, "%.3g", report.seconds);

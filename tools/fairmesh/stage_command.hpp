@@ -31,6 +31,7 @@ struct StageCommand {
   int threads = 0;
   std::string report;  ///< JSON report path (empty: none)
   bool in_place = false;
+  WriteCompression compress = WriteCompression::keep;  ///< --compress
   /// Print the resolved pipeline and the meshes it would process; write nothing.
   bool dry_run = false;
   /// The summary line(s) of one processed mesh after one stage (empty: stage_summary).

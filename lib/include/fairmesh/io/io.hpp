@@ -22,6 +22,30 @@ struct ReadOptions {
   std::size_t max_decoded_bytes = std::size_t{8} << 30;
 };
 
+/// How a glTF primitive's geometry was stored in its file.
+enum class GeometryCompression {
+  none,     ///< plain accessors (possibly quantised, KHR_mesh_quantization)
+  draco,    ///< KHR_draco_mesh_compression (decoded on reading)
+  meshopt,  ///< EXT_meshopt_compression buffer views (decoded on reading)
+};
+
+/// Compression of primitive `prim` of mesh `mesh` in the file the scene was read
+/// from; `none` for mesh files, scenes built in code and primitives created by
+/// processing (Primitive::source_primitive < 0).
+GeometryCompression source_compression(const Scene& scene, std::size_t mesh, std::size_t prim);
+
+/// Geometry compression of written glTF files.
+enum class WriteCompression {
+  /// What came in: a primitive read Draco-compressed is written Draco-compressed, one
+  /// read from meshopt-compressed views is written with meshopt; compressed data no
+  /// stage changed is copied byte for byte. Scenes without a compressed source are
+  /// written uncompressed.
+  keep,
+  none,     ///< uncompressed accessors
+  draco,    ///< KHR_draco_mesh_compression for every triangle primitive
+  meshopt,  ///< EXT_meshopt_compression for every vertex and index buffer view
+};
+
 struct WriteOptions {
   /// glTF: write buffers as data URIs inside the .gltf instead of a .bin beside it.
   bool embed_buffers = false;
@@ -31,6 +55,8 @@ struct WriteOptions {
   bool binary = true;
   /// Allow the output path to be the input path of the scene.
   bool allow_overwrite_input = false;
+  /// glTF: geometry compression (docs/gltf.md, "Compression").
+  WriteCompression compression = WriteCompression::keep;
 };
 
 /// Format from a file name's extension (case-insensitive); throws InvalidArgument

@@ -183,6 +183,16 @@ void check_buffer_ranges(const SourceDocument& doc, const std::string& file,
   u64 largest_stored = 1;
   for (const Json& a : *accessors)
     if (a.contains("bufferView")) largest_stored = std::max(largest_stored, get_u64(a, "count"));
+  // Accessors of Draco-compressed primitives describe the decoded stream (whose
+  // counts decode_draco checks against the stream).
+  std::vector<char> draco_accessor(accessors->size(), 0);
+  if (const auto meshes = root.find("meshes"); meshes != root.end())
+    for (const Json& m : *meshes)
+      for (const Json& p : m["primitives"]) {
+        if (!has_draco(p)) continue;
+        for (const auto& [k, v] : p["attributes"].items()) draco_accessor[v.get<std::size_t>()] = 1;
+        if (p.contains("indices")) draco_accessor[p["indices"].get<std::size_t>()] = 1;
+      }
   for (std::size_t i = 0; i < accessors->size(); ++i) {
     const Json& a = (*accessors)[i];
     const std::string where = ptr("accessors", i);
@@ -227,7 +237,7 @@ void check_buffer_ranges(const SourceDocument& doc, const std::string& file,
     } else {
       if (a.contains("byteOffset") && get_u64(a, "byteOffset") != 0)
         fail(file, where + "/byteOffset", "byteOffset is set but bufferView is not");
-      if (count > largest_stored)
+      if (count > largest_stored && !draco_accessor[i])
         fail(file, where + "/count",
              "count " + std::to_string(count) +
                  " without a bufferView exceeds every stored "

@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "fairmesh/io/io.hpp"
 #include "fairmesh/scene/scene.hpp"
 
 namespace fairmesh {
@@ -56,6 +57,9 @@ struct SourceDocument {
   std::vector<Bytes> buffers;
   /// By image index (bufferView images have has_uri == false).
   std::vector<SourceImage> images;
+  /// By bufferView index: true for EXT_meshopt_compression views, whose data the
+  /// reader decoded into `buffers` (at the view's own buffer and range).
+  std::vector<bool> meshopt_views;
 };
 
 namespace detail {
@@ -160,6 +164,86 @@ Matrix4 identity_matrix();
 /// (strips/fans converted, indices generated), including morph targets.
 Primitive decode_primitive(const SourceDocument& doc, std::size_t mesh, std::size_t primitive,
                            const std::string& file);
+
+// ---------------------------------------------------------------- compression
+
+/// "mesh 2 'Body'" for the mesh (or "bufferView 7" when no mesh) that reads view `view`;
+/// compression errors name it.
+std::string view_owner(const Json& root, std::size_t view);
+
+/// True for a buffer that only stands for meshopt-decoded data
+/// (EXT_meshopt_compression "fallback": true); it may have no uri.
+bool is_meshopt_fallback(const Json& buffer);
+
+/// Decodes every EXT_meshopt_compression bufferView (all modes and filters) into
+/// its own buffer's range and marks it in doc.meshopt_views. Throws InputError
+/// naming the mesh for a range outside its buffer, a malformed extension or a
+/// stream that does not decode (gltf_meshopt.cpp).
+void decode_meshopt_views(SourceDocument& doc, const std::string& file);
+
+enum class MeshoptMode { attributes, triangles, indices };
+
+/// One view's data compressed with meshopt (encoder defaults of gltfpack: vertex
+/// codec version 0, index codec version 1, no filter); `extension` holds every
+/// property of EXT_meshopt_compression except buffer and byteOffset.
+struct MeshoptStream {
+  Bytes bytes;
+  Json extension;
+};
+/// Compresses `length` bytes of elements of `stride` bytes (ATTRIBUTES: a multiple
+/// of 4 up to 256; TRIANGLES / INDICES: 2 or 4). Empty optional if the data does not fit the mode.
+std::optional<MeshoptStream> encode_meshopt(const std::uint8_t* data, std::size_t length,
+                                            std::size_t stride, MeshoptMode mode);
+
+/// True if an accessor of the primitive reads an EXT_meshopt_compression view.
+bool uses_meshopt(const SourceDocument& doc, const Json& prim);
+/// The compression of a primitive of the document (Draco, else meshopt, else none).
+GeometryCompression primitive_compression(const SourceDocument& doc, const Json& prim);
+
+/// True if the primitive carries KHR_draco_mesh_compression.
+bool has_draco(const Json& prim);
+
+/// A Draco stream decoded: the attributes the extension maps (in the formats their
+/// accessors declare, normalised integers as normalised values) and the triangle corners.
+struct DracoGeometry {
+  std::vector<std::pair<std::string, DecodedAccessor>> attributes;
+  std::vector<std::uint32_t> indices;
+};
+/// Decodes the primitive's KHR_draco_mesh_compression stream (gltf_draco.cpp).
+/// Throws InputError "<file>: <where>: ..." for a corrupt stream, an attribute
+/// missing from it, or counts that disagree with the accessors.
+DracoGeometry decode_draco(const SourceDocument& doc, const Json& prim, const std::string& file,
+                           const std::string& where);
+
+/// Quantisation bits of each attribute of the primitive's Draco stream, by
+/// semantic (only attributes the stream quantised).
+std::map<std::string, int> draco_quantization_bits(const SourceDocument& doc, const Json& prim);
+
+/// Quantisation bits used when the source stream gives none (draco_encoder's
+/// defaults): POSITION 11, NORMAL/TANGENT 8, TEXCOORD_n 10, COLOR_n 8, others 8.
+int default_draco_bits(const std::string& semantic);
+
+/// One attribute to Draco-encode (values in decoded form, count * components).
+struct DracoInput {
+  std::string semantic;
+  int components = 3;
+  bool integer = false;  ///< JOINTS_n: stored as unsigned integers, never quantised
+  const std::vector<double>* values = nullptr;
+  int quantization_bits = 0;  ///< float attributes; 0: not quantised
+};
+/// A Draco stream, verified by decoding it: the unique id of each input attribute,
+/// the decoded point and corner counts and the decoded POSITION bounds.
+struct DracoOutput {
+  Bytes bytes;
+  std::vector<int> ids;
+  std::size_t points = 0, corners = 0;
+  std::vector<double> position_min, position_max;
+};
+/// Encodes a triangle primitive (edgebreaker, compression level 7). Throws
+/// OutputError naming `what` if Draco refuses it.
+DracoOutput encode_draco(const std::vector<DracoInput>& attributes,
+                         const std::vector<std::uint32_t>& triangles, std::size_t vertices,
+                         const std::string& what);
 
 /// glTF byte representation of a Scene built in code: a minimal document.
 Json minimal_document();

@@ -46,9 +46,11 @@ namespace gltf_writer {
 void Writer::run() {
   old_view_count_ = json_.contains("bufferViews") ? json_["bufferViews"].size() : 0;
   map_meshes();
+  plan_compression();
   collect_slots();
   resolve_accessors();
   build_meshes();
+  encode_draco_primitives();
   update_extensions();
   embed_or_copy_images();
   const Bytes buffer = layout_buffers();

@@ -24,10 +24,10 @@ bool all_extensions_known(const Json& root) {
   if (!root.contains("extensionsUsed")) return true;
   static const char* prefixes[] = {"KHR_materials_", "KHR_texture_", "EXT_texture_"};
   static const std::set<std::string> names = {
-      "KHR_mesh_quantization", "KHR_lights_punctual",        "KHR_xmp_json_ld",
-      "KHR_animation_pointer", "KHR_draco_mesh_compression", "EXT_mesh_gpu_instancing",
-      "MSFT_texture_dds",      "KHR_node_visibility",        "MSFT_lod",
-      "KHR_materials_variants"};
+      "KHR_mesh_quantization",  "KHR_lights_punctual",        "KHR_xmp_json_ld",
+      "KHR_animation_pointer",  "KHR_draco_mesh_compression", "EXT_mesh_gpu_instancing",
+      "MSFT_texture_dds",       "KHR_node_visibility",        "MSFT_lod",
+      "KHR_materials_variants", "EXT_meshopt_compression"};
   for (const Json& e : root["extensionsUsed"]) {
     const std::string n = e.get<std::string>();
     bool known = names.count(n) != 0;
@@ -85,6 +85,7 @@ void Writer::compact_views(std::vector<ViewData>& layout, const std::vector<std:
   }
   for (std::size_t k = 0; k < old_view_count_; ++k) {
     if (pinned[k] || slot[k] < 0 || uses[k].empty()) continue;
+    if (layout[static_cast<std::size_t>(slot[k])].fallback) continue;  // compressed as it was
     ViewData& d = layout[static_cast<std::size_t>(slot[k])];
     std::vector<Use>& u = uses[k];
     std::sort(u.begin(), u.end(), [](const Use& a, const Use& b) { return a.start < b.start; });
@@ -139,6 +140,7 @@ Bytes Writer::layout_buffers() {
     // Same offset modulo 4 as before: accessors keep their alignment.
     d.align_mod = d.offset % 4;
     d.json = v;
+    keep_meshopt_view(d, k);
     remap[k] = static_cast<std::int64_t>(layout.size());
     layout.push_back(std::move(d));
   }
@@ -151,6 +153,7 @@ Bytes Writer::layout_buffers() {
     const auto k = v.get<std::size_t>();
     if (k < remap.size() && remap[k] >= 0) v = remap[k];
   });
+  settle_meshopt(layout);
 
   // Old views keep their relative order in their source buffer (an unchanged
   // single-buffer document gets its buffer back byte for byte); new views follow.
@@ -162,9 +165,20 @@ Bytes Writer::layout_buffers() {
   };
   std::stable_sort(order.begin(), order.end(),
                    [&](std::size_t a, std::size_t b) { return rank(a) < rank(b); });
-  std::size_t total = 0;
+  // Compressed views: their data is addressed in the fallback buffer, their
+  // compressed bytes are stored in buffer 0.
+  std::size_t total = 0, fallback_total = 0;
   std::vector<std::size_t> at(layout.size(), 0);
   for (const std::size_t k : order) {
+    if (layout[k].fallback) {
+      fallback_total = (fallback_total + 3) / 4 * 4 + layout[k].align_mod;
+      at[k] = fallback_total;
+      fallback_total += layout[k].length;
+      total = (total + 3) / 4 * 4;
+      layout[k].meshopt_ext["byteOffset"] = total;
+      total += layout[k].packed_length;
+      continue;
+    }
     total = (total + 3) / 4 * 4 + layout[k].align_mod;
     at[k] = total;
     total += layout[k].length;
@@ -172,6 +186,12 @@ Bytes Writer::layout_buffers() {
   Bytes buffer(total, 0);
   for (const std::size_t k : order) {
     const ViewData& d = layout[k];
+    if (d.fallback) {
+      const std::uint8_t* from = d.packed_source ? d.packed_source : d.packed.data();
+      std::memcpy(buffer.data() + d.meshopt_ext["byteOffset"].get<std::size_t>(), from,
+                  d.packed_length);
+      continue;
+    }
     if (!d.segments.empty()) {
       for (const Segment& g : d.segments)
         std::memcpy(buffer.data() + at[k] + g.new_start, d.source->data() + d.offset + g.start,
@@ -184,10 +204,25 @@ Bytes Writer::layout_buffers() {
   Json out_views = Json::array();
   for (std::size_t k = 0; k < layout.size(); ++k) {
     Json v = std::move(layout[k].json);
-    v["buffer"] = 0;
+    v["buffer"] = layout[k].fallback ? 1 : 0;
     if (at[k] != 0 || v.contains("byteOffset")) v["byteOffset"] = at[k];
     v["byteLength"] = layout[k].length;
+    if (layout[k].fallback) {
+      if (!v.contains("extensions") || !v["extensions"].is_object())
+        v["extensions"] = Json::object();
+      layout[k].meshopt_ext["buffer"] = 0;
+      v["extensions"]["EXT_meshopt_compression"] = std::move(layout[k].meshopt_ext);
+    }
     out_views.push_back(std::move(v));
+  }
+  const bool meshopt =
+      std::any_of(layout.begin(), layout.end(), [](const ViewData& d) { return d.fallback; });
+  if (meshopt) {
+    add_string(json_, "extensionsUsed", "EXT_meshopt_compression");
+    add_string(json_, "extensionsRequired", "EXT_meshopt_compression");
+  } else {
+    erase_string(json_, "extensionsUsed", "EXT_meshopt_compression");
+    erase_string(json_, "extensionsRequired", "EXT_meshopt_compression");
   }
   if (out_views.empty()) {
     json_.erase("bufferViews");
@@ -203,7 +238,85 @@ Bytes Writer::layout_buffers() {
   }
   b["byteLength"] = buffer.size();
   json_["buffers"] = Json::array({std::move(b)});
+  if (meshopt) {
+    Json fallback = {{"byteLength", fallback_total}};
+    fallback["extensions"]["EXT_meshopt_compression"] = {{"fallback", true}};
+    json_["buffers"].push_back(std::move(fallback));
+  }
   return buffer;
+}
+
+// A source view that was meshopt-compressed: written compressed, its compressed
+// bytes copied as they are, when meshopt is kept; else decompressed.
+void Writer::keep_meshopt_view(ViewData& d, std::size_t view) {
+  if (view >= src_.meshopt_views.size() || !src_.meshopt_views[view]) return;
+  Json& exts = d.json["extensions"];
+  const Json ext = exts["EXT_meshopt_compression"];
+  exts.erase("EXT_meshopt_compression");
+  if (exts.empty()) d.json.erase("extensions");
+  if (options_.compression != WriteCompression::keep &&
+      options_.compression != WriteCompression::meshopt)
+    return;
+  d.fallback = true;
+  d.packed_source = src_.buffers[ext["buffer"].get<std::size_t>()].data() +
+                    static_cast<std::size_t>(ext.value("byteOffset", 0.0));
+  d.packed_length = static_cast<std::size_t>(ext["byteLength"].get<double>());
+  d.meshopt_ext = ext;
+}
+
+namespace {
+
+// The codec for an uncompressed source view (--compress meshopt): ATTRIBUTES for
+// vertex data with a stride that is a multiple of 4, INDICES for index data of 2 or
+// 4 bytes; nullopt when the view holds neither in a form meshopt encodes.
+std::optional<std::pair<MeshoptMode, std::size_t>> source_view_codec(const Json& root,
+                                                                     const Json& view,
+                                                                     std::size_t index) {
+  const int target = view.value("target", 0);
+  if (view.contains("byteStride"))
+    return std::make_pair(MeshoptMode::attributes,
+                          static_cast<std::size_t>(view["byteStride"].get<double>()));
+  std::size_t element = 0;
+  for (const Json& a : root.value("accessors", Json::array())) {
+    if (!a.contains("bufferView") || a["bufferView"].get<std::size_t>() != index) continue;
+    const std::string type = a["type"].get<std::string>();
+    const auto csize = component_size(static_cast<ComponentType>(a["componentType"].get<int>()));
+    const std::size_t e = element_size(type_components(type), type.rfind("MAT", 0) == 0, csize);
+    if (element != 0 && e != element) return std::nullopt;
+    element = e;
+  }
+  if (element == 0) return std::nullopt;
+  if (target == target_element_array_buffer) return std::make_pair(MeshoptMode::indices, element);
+  if (target == target_array_buffer) return std::make_pair(MeshoptMode::attributes, element);
+  return std::nullopt;
+}
+
+}  // namespace
+
+// Compresses the views to be written with meshopt: new views of primitives written
+// with meshopt, and with --compress meshopt also the source's uncompressed vertex
+// and index views. A view meshopt cannot encode stays uncompressed.
+void Writer::settle_meshopt(std::vector<ViewData>& layout) {
+  const bool all = options_.compression == WriteCompression::meshopt;
+  for (std::size_t k = 0; k < layout.size(); ++k) {
+    ViewData& d = layout[k];
+    if (d.fallback || !d.segments.empty()) continue;
+    std::optional<MeshoptStream> stream;
+    const std::uint8_t* data = d.source ? d.source->data() + d.offset : d.bytes.data();
+    if (d.meshopt) {
+      stream = encode_meshopt(data, d.length, d.stride, d.mode);
+    } else if (all && d.old) {
+      // Index views of the source may serve any primitive mode: INDICES keeps the order.
+      // json_ already refers to views by their index in `layout`.
+      if (const auto codec = source_view_codec(json_, d.json, k))
+        stream = encode_meshopt(data, d.length, codec->second, codec->first);
+    }
+    if (!stream) continue;
+    d.fallback = true;
+    d.packed = std::move(stream->bytes);
+    d.packed_length = d.packed.size();
+    d.meshopt_ext = std::move(stream->extension);
+  }
 }
 
 using Span = std::pair<const std::uint8_t*, std::size_t>;

@@ -185,26 +185,145 @@ void add_string(Json& root, const char* key, const std::string& value) {
   root[key].push_back(value);
 }
 
+std::vector<int> accessor_references(const Json& root) {
+  std::vector<int> refs(root.contains("accessors") ? root["accessors"].size() : 0, 0);
+  auto ref = [&](const Json& v) {
+    if (is_index(v) && v.get<std::size_t>() < refs.size()) ++refs[v.get<std::size_t>()];
+  };
+  if (root.contains("meshes"))
+    for (const Json& m : root["meshes"])
+      for (const Json& prim : m["primitives"]) {
+        for (const auto& [k, v] : prim["attributes"].items()) ref(v);
+        if (prim.contains("indices")) ref(prim["indices"]);
+        if (prim.contains("targets"))
+          for (const Json& t : prim["targets"])
+            for (const auto& [k, v] : t.items()) ref(v);
+      }
+  if (root.contains("animations"))
+    for (const Json& a : root["animations"])
+      for (const Json& s : a["samplers"]) ref(s["input"]), ref(s["output"]);
+  if (root.contains("skins"))
+    for (const Json& s : root["skins"])
+      if (s.contains("inverseBindMatrices")) ref(s["inverseBindMatrices"]);
+  if (root.contains("nodes"))
+    for (const Json& n : root["nodes"])
+      if (n.contains("extensions") && n["extensions"].contains("EXT_mesh_gpu_instancing")) {
+        const Json& inst = n["extensions"]["EXT_mesh_gpu_instancing"];
+        if (inst.is_object() && inst.contains("attributes") && inst["attributes"].is_object())
+          for (const auto& [k, v] : inst["attributes"].items()) ref(v);
+      }
+  return refs;
+}
+
+// Every primitive to be written with Draco whose source stream cannot be copied:
+// encoded from the scene, its accessors turned into descriptions of the stream.
+void Writer::encode_draco_primitives() {
+  std::vector<int> refs = accessor_references(json_);
+  for (std::size_t i = 0; i < scene_.meshes.size(); ++i) {
+    std::size_t written = 0;
+    for (std::size_t p = 0; p < scene_.meshes[i].primitives.size(); ++p) {
+      if (skipped_[i][p]) continue;
+      Json& jp = json_["meshes"][static_cast<std::size_t>(json_mesh_[i])]["primitives"][written++];
+      if (compression_[i][p] == GeometryCompression::draco && !draco_kept_[i][p])
+        encode_draco_primitive(i, p, jp, refs);
+    }
+  }
+}
+
+void Writer::encode_draco_primitive(std::size_t i, std::size_t p, Json& jp,
+                                    std::vector<int>& refs) {
+  const Primitive& prim = scene_.meshes[i].primitives[p];
+  std::map<std::string, int> bits;
+  if (const int sp = prim_source_[i][p]; sp >= 0) {
+    const Json& source = src_.json["meshes"][static_cast<std::size_t>(json_mesh_[i])]["primitives"]
+                                  [static_cast<std::size_t>(sp)];
+    if (has_draco(source)) bits = draco_quantization_bits(src_, source);
+  }
+  std::vector<DracoInput> inputs;
+  for (const AttributeStream& s : prim.attributes) {
+    DracoInput in;
+    in.semantic = valid_semantic(s.name) ? s.name : "_" + s.name;
+    in.components = s.components;
+    in.integer = numbered(in.semantic, "JOINTS_");
+    in.values = &s.values;
+    const auto b = bits.find(in.semantic);
+    in.quantization_bits = b != bits.end() ? b->second : default_draco_bits(in.semantic);
+    inputs.push_back(std::move(in));
+  }
+  const std::vector<std::uint32_t> tri = prim.face_sizes.empty() ? prim.indices : triangulate(prim);
+  const std::size_t vertices = prim.attributes.empty() ? 0 : prim.attributes[0].count();
+  const DracoOutput out = encode_draco(inputs, tri, vertices, file_ + ": " + where(scene_, i, p));
+
+  Json& accessors = json_["accessors"];
+  // An accessor only this primitive reads is rewritten in place, else a new one is added.
+  auto describe = [&](Json& ref, Json a) {
+    if (is_index(ref) && refs[ref.get<std::size_t>()] == 1) {
+      Json& old = accessors[ref.get<std::size_t>()];
+      if (old.contains("name")) a["name"] = old["name"];
+      old = std::move(a);
+      return;
+    }
+    if (is_index(ref)) --refs[ref.get<std::size_t>()];
+    accessors.push_back(std::move(a));
+    refs.push_back(1);
+    ref = accessors.size() - 1;
+  };
+  ViewData view;
+  view.bytes = out.bytes;
+  view.length = view.bytes.size();
+  view.json = Json::object();
+  view.json["buffer"] = 0;
+  view.json["byteLength"] = view.length;
+  Json ext = {{"bufferView", add_view(std::move(view))}, {"attributes", Json::object()}};
+  for (std::size_t k = 0; k < inputs.size(); ++k) {
+    const DracoInput& in = inputs[k];
+    ext["attributes"][in.semantic] = out.ids[k];
+    Json a = {{"componentType", in.integer ? 5123 : 5126},
+              {"count", out.points},
+              {"type", type_name(in.components, false)}};
+    if (in.semantic == "POSITION" && !out.position_min.empty()) {
+      a["min"] = out.position_min;
+      a["max"] = out.position_max;
+    }
+    describe(jp["attributes"][in.semantic], std::move(a));
+  }
+  Json indices = {{"componentType", out.points <= 65535 ? 5123 : 5125},
+                  {"count", out.corners},
+                  {"type", "SCALAR"}};
+  if (!jp.contains("indices")) jp["indices"] = Json();
+  describe(jp["indices"], std::move(indices));
+  jp.erase("mode");
+  if (!jp.contains("extensions") || !jp["extensions"].is_object())
+    jp["extensions"] = Json::object();
+  jp["extensions"]["KHR_draco_mesh_compression"] = std::move(ext);
+}
+
 void Writer::update_extensions() {
-  // Draco: declared only while some primitive still carries it.
-  bool draco = false;
+  // Draco: declared while some primitive carries it, required while one of them has
+  // no uncompressed fallback.
+  bool draco = false, draco_required = false;
+  const Json no_accessors = Json::array();
+  const Json& accessors = json_.contains("accessors") ? json_["accessors"] : no_accessors;
+  auto no_data = [&](const Json& index) {
+    return !accessors[index.get<std::size_t>()].contains("bufferView");
+  };
   if (json_.contains("meshes"))
     for (const Json& m : json_["meshes"])
-      for (const Json& p : m["primitives"])
-        draco = draco || (p.contains("extensions") && p["extensions"].is_object() &&
-                          p["extensions"].contains("KHR_draco_mesh_compression"));
+      for (const Json& p : m["primitives"]) {
+        if (!has_draco(p)) continue;
+        draco = true;
+        for (const auto& [k, v] : p["attributes"].items())
+          draco_required = draco_required || no_data(v);
+        if (p.contains("indices")) draco_required = draco_required || no_data(p["indices"]);
+      }
   if (!draco) {
     erase_string(json_, "extensionsUsed", "KHR_draco_mesh_compression");
     erase_string(json_, "extensionsRequired", "KHR_draco_mesh_compression");
+  } else {
+    add_string(json_, "extensionsUsed", "KHR_draco_mesh_compression");
+    if (draco_required) add_string(json_, "extensionsRequired", "KHR_draco_mesh_compression");
   }
-  // meshopt: the fallback (uncompressed) data is what we read and write.
-  if (json_.contains("bufferViews"))
-    for (Json& v : json_["bufferViews"])
-      if (v.contains("extensions") && v["extensions"].is_object()) {
-        v["extensions"].erase("EXT_meshopt_compression");
-        if (v["extensions"].empty()) v.erase("extensions");
-      }
-  erase_string(json_, "extensionsUsed", "EXT_meshopt_compression");
+  // EXT_meshopt_compression is settled with the buffer layout (settle_meshopt).
   // Quantised attributes need KHR_mesh_quantization.
   for (const Slot& s : slots_)
     if (!s.unchanged && needs_quantization_extension(s.data)) {

@@ -254,6 +254,58 @@ void Writer::map_meshes() {
   }
 }
 
+bool same_geometry(const Primitive& p, const Primitive& o) {
+  if (p.attributes.size() != o.attributes.size() || p.targets.size() != o.targets.size())
+    return false;
+  for (const AttributeStream& s : p.attributes)
+    if (!same_stream(s, o.find(s.name))) return false;
+  for (std::size_t t = 0; t < p.targets.size(); ++t) {
+    if (p.targets[t].attributes.size() != o.targets[t].attributes.size()) return false;
+    for (const AttributeStream& s : p.targets[t].attributes)
+      if (!same_stream(s, o.targets[t].find(s.name))) return false;
+  }
+  return true;
+}
+
+// The compression each primitive is written with: what it came with (keep) or the
+// one asked for. Draco holds triangle lists; a primitive with morph targets is not
+// Draco-encoded either (the encoder reorders vertices, the targets are stored
+// uncompressed in the original order).
+void Writer::plan_compression() {
+  compression_.resize(scene_.meshes.size());
+  draco_kept_.resize(scene_.meshes.size());
+  for (std::size_t i = 0; i < scene_.meshes.size(); ++i) {
+    const Mesh& mesh = scene_.meshes[i];
+    compression_[i].assign(mesh.primitives.size(), GeometryCompression::none);
+    draco_kept_[i].assign(mesh.primitives.size(), false);
+    for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
+      const Primitive& prim = mesh.primitives[p];
+      GeometryCompression c = GeometryCompression::none;
+      if (const int sp = prim_source_[i][p]; sp >= 0 && src_.json.contains("meshes")) {
+        const Json& prims =
+            src_.json["meshes"][static_cast<std::size_t>(json_mesh_[i])]["primitives"];
+        c = primitive_compression(src_, prims[static_cast<std::size_t>(sp)]);
+      }
+      switch (options_.compression) {
+        case WriteCompression::keep:
+          break;
+        case WriteCompression::none:
+          c = GeometryCompression::none;
+          break;
+        case WriteCompression::draco:
+          c = GeometryCompression::draco;
+          break;
+        case WriteCompression::meshopt:
+          c = GeometryCompression::meshopt;
+          break;
+      }
+      if (c == GeometryCompression::draco && (!prim.is_surface() || !prim.targets.empty()))
+        c = GeometryCompression::none;
+      compression_[i][p] = c;
+    }
+  }
+}
+
 void Writer::collect_slots() {
   for (std::size_t i = 0; i < scene_.meshes.size(); ++i) {
     const Mesh& mesh = scene_.meshes[i];
@@ -270,8 +322,18 @@ void Writer::collect_slots() {
       }
       const std::size_t vertices = prim.attributes.empty() ? 0 : prim.attributes[0].count();
       // Topology: kept as it is (mode and indices untouched) when unchanged.
-      const bool kept = orig && prim.face_sizes.empty() && prim.mode == orig->mode &&
-                        prim.indices == orig->indices;
+      bool kept = orig && prim.face_sizes.empty() && prim.mode == orig->mode &&
+                  prim.indices == orig->indices;
+      // A source Draco stream is copied only when it is written as Draco and nothing
+      // changed; otherwise every stream of the primitive is written anew.
+      const bool draco_source = oj && has_draco(*oj);
+      if (draco_source) {
+        draco_kept_[i][p] =
+            compression_[i][p] == GeometryCompression::draco && kept && same_geometry(prim, *orig);
+        kept = kept && draco_kept_[i][p];
+      }
+      const bool rewrite = draco_source && !draco_kept_[i][p];
+      const bool meshopt = compression_[i][p] == GeometryCompression::meshopt;
       topology_kept_[i][p] = kept;
       std::vector<std::uint32_t> tri;
       if (!kept) tri = prim.is_surface() ? triangulate(prim) : prim.indices;
@@ -296,10 +358,11 @@ void Writer::collect_slots() {
         slot.name = name;
         slot.data = stream_payload(s, false);
         slot.data.semantic = name;
+        slot.meshopt = meshopt;
         if (oj)
           if (const auto it = (*oj)["attributes"].find(name); it != (*oj)["attributes"].end()) {
             slot.original = it->get<int>();
-            slot.unchanged = same_stream(s, orig->find(name));
+            slot.unchanged = !rewrite && same_stream(s, orig->find(name));
           }
         slots_.push_back(std::move(slot));
       }
@@ -322,6 +385,7 @@ void Writer::collect_slots() {
           slot.data.type = index_type(*values);
           slot.data.values = values.get();
           slot.data.owned = std::move(values);
+          slot.meshopt = meshopt;
           if (oj && oj->contains("indices")) slot.original = (*oj)["indices"].get<int>();
           slots_.push_back(std::move(slot));
         }
@@ -346,13 +410,14 @@ void Writer::collect_slots() {
           slot.name = name;
           slot.data = stream_payload(s, true);
           slot.data.semantic = name;
+          slot.meshopt = meshopt;
           if (otargets && t < otargets->size()) {
             const Json& map = (*otargets)[t];
             if (const auto it = map.find(name); it != map.end()) {
               slot.original = it->get<int>();
               const AttributeStream* d =
                   t < orig->targets.size() ? orig->targets[t].find(name) : nullptr;
-              slot.unchanged = same_stream(s, d);
+              slot.unchanged = !rewrite && same_stream(s, d);
             }
           }
           slots_.push_back(std::move(slot));
@@ -421,7 +486,8 @@ void Writer::resolve_accessors() {
   if (!json_.contains("accessors")) json_["accessors"] = Json::array();
   Json& accessors = json_["accessors"];
 
-  auto store = [&](const Payload& p, Json* existing) -> int {
+  auto store = [&](const Slot& slot, Json* existing) -> int {
+    const Payload& p = slot.data;
     const std::size_t csize = component_size(p.type);
     const std::size_t element = element_size(p.components, p.matrix, csize);
     const bool vertex = !p.indices;
@@ -446,6 +512,12 @@ void Writer::resolve_accessors() {
     view.json["byteLength"] = view.length;
     if (stride) view.json["byteStride"] = stride;
     view.json["target"] = p.indices ? target_element_array_buffer : target_array_buffer;
+    view.meshopt = slot.meshopt;
+    view.stride = stride ? stride : element;
+    const bool surface = scene_.meshes[slot.mesh].primitives[slot.prim].is_surface();
+    view.mode = !p.indices ? MeshoptMode::attributes
+                : surface  ? MeshoptMode::triangles
+                           : MeshoptMode::indices;
     const std::size_t view_index = add_view(std::move(view));
     const bool bounds = p.semantic == "POSITION" || (existing && existing->contains("min"));
     Json a = existing ? *existing : Json::object();
@@ -500,16 +572,16 @@ void Writer::resolve_accessors() {
     }
     std::size_t first_new = 0;
     if (fixed_refs[static_cast<std::size_t>(acc)] == 0 && classes.size() == 1) {
-      store(slots_[classes[0].front()].data, &accessors[static_cast<std::size_t>(acc)]);
+      store(slots_[classes[0].front()], &accessors[static_cast<std::size_t>(acc)]);
       for (const std::size_t k : classes[0]) slots_[k].accessor = acc;
       first_new = 1;
     }
     for (std::size_t c = first_new; c < classes.size(); ++c) {
-      const int index = store(slots_[classes[c].front()].data, nullptr);
+      const int index = store(slots_[classes[c].front()], nullptr);
       for (const std::size_t k : classes[c]) slots_[k].accessor = index;
     }
   }
-  for (const std::size_t k : fresh) slots_[k].accessor = store(slots_[k].data, nullptr);
+  for (const std::size_t k : fresh) slots_[k].accessor = store(slots_[k], nullptr);
   if (accessors.empty()) json_.erase("accessors");
 }
 

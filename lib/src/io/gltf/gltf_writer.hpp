@@ -61,7 +61,8 @@ struct Slot {
   Payload data;
   int original = -1;  // accessor the source primitive used for this slot
   bool unchanged = false;
-  int accessor = -1;  // final accessor index
+  bool meshopt = false;  // its view is written with EXT_meshopt_compression
+  int accessor = -1;     // final accessor index
 };
 
 // An index value (JSON integer, or a float with an integral value).
@@ -108,7 +109,29 @@ struct ViewData {
   std::vector<Segment> segments;  // compacted source view: the ranges kept
   std::size_t source_buffer = 0;
   Json json;
+  // EXT_meshopt_compression. A new view to compress (`meshopt`, with its codec
+  // mode and element stride), and a view written compressed (`fallback`): its
+  // data is only addressed in the fallback buffer (buffer 1, no bytes) while
+  // `packed` (or the source's compressed range) is stored in buffer 0.
+  bool meshopt = false;
+  MeshoptMode mode = MeshoptMode::attributes;
+  std::size_t stride = 0;
+  bool fallback = false;
+  Bytes packed;
+  const std::uint8_t* packed_source = nullptr;
+  std::size_t packed_length = 0;
+  Json meshopt_ext;
 };
+
+/// Removes / adds `value` in the string array root[key] (removed when it empties).
+void erase_string(Json& root, const char* key, const std::string& value);
+void add_string(Json& root, const char* key, const std::string& value);
+
+/// Primitive `p` equals `o` stream for stream (attributes and morph targets).
+bool same_geometry(const Primitive& p, const Primitive& o);
+
+/// How often each accessor is referenced by meshes, animations, skins and GPU instancing.
+std::vector<int> accessor_references(const Json& root);
 
 class Writer {
  public:
@@ -145,7 +168,9 @@ class Writer {
   std::vector<bool> rewritten_;                // JSON mesh rewritten from the Scene
   std::vector<std::vector<int>> prim_source_;  // [scene mesh][prim] -> source primitive or -1
   std::vector<std::vector<bool>> topology_kept_;
-  std::vector<std::vector<bool>> skipped_;  // empty primitives, not written
+  std::vector<std::vector<bool>> skipped_;                     // empty primitives, not written
+  std::vector<std::vector<GeometryCompression>> compression_;  // written compression
+  std::vector<std::vector<bool>> draco_kept_;  // source Draco stream written as it was
   std::vector<ViewData> new_views_;
   std::size_t old_view_count_ = 0;
   std::vector<std::pair<fs::path, const Bytes*>> extra_files_;
@@ -164,11 +189,16 @@ class Writer {
   }
 
   void map_meshes();
+  void plan_compression();
   void collect_slots();
   void resolve_accessors();
   void build_meshes();
   void check_morph_users(std::size_t jm, std::size_t count, const std::string& what) const;
+  void encode_draco_primitives();
+  void encode_draco_primitive(std::size_t mesh, std::size_t prim, Json& jp, std::vector<int>& refs);
   void update_extensions();
+  void settle_meshopt(std::vector<ViewData>& layout);
+  void keep_meshopt_view(ViewData& d, std::size_t view);
   void embed_or_copy_images();
   Bytes layout_buffers();
   void compact_views(std::vector<ViewData>& layout, const std::vector<std::int64_t>& slot);

@@ -154,65 +154,8 @@ bool known_extension(const std::string& name) {
   return names.count(name) != 0;
 }
 
-bool contains_string(const Json& root, const char* key, const std::string& value) {
-  const auto it = root.find(key);
-  if (it == root.end()) return false;
-  for (const Json& v : *it)
-    if (v.is_string() && v.get<std::string>() == value) return true;
-  return false;
-}
-
 std::string mesh_pointer(std::size_t mesh, std::size_t prim) {
   return "/meshes/" + std::to_string(mesh) + "/primitives/" + std::to_string(prim);
-}
-
-// Geometry compression we cannot decode: fail clearly unless an uncompressed
-// fallback is present (then the fallback is read, and the writer drops the
-// compressed copy wherever it rewrites the data).
-void check_compression(const Json& root, const std::string& file) {
-  if (contains_string(root, "extensionsRequired", "KHR_draco_mesh_compression"))
-    throw InputError(file +
-                     ": requires KHR_draco_mesh_compression (Draco-compressed geometry), "
-                     "which fairmesh cannot decode");
-  if (contains_string(root, "extensionsRequired", "EXT_meshopt_compression"))
-    throw InputError(file +
-                     ": requires EXT_meshopt_compression (meshopt-compressed buffer views), "
-                     "which fairmesh cannot decode");
-  const Json empty = Json::array();
-  const Json& accessors = root.contains("accessors") ? root["accessors"] : empty;
-  auto has_data = [&](const Json& index) {
-    const Json& a = accessors[index.get<std::size_t>()];
-    return a.contains("bufferView") || a.contains("sparse");
-  };
-  if (const auto meshes = root.find("meshes"); meshes != root.end()) {
-    for (std::size_t m = 0; m < meshes->size(); ++m) {
-      const Json& prims = (*meshes)[m]["primitives"];
-      for (std::size_t p = 0; p < prims.size(); ++p) {
-        const Json& prim = prims[p];
-        const auto ext = prim.find("extensions");
-        if (ext == prim.end() || !ext->contains("KHR_draco_mesh_compression")) continue;
-        bool fallback = !prim.contains("indices") || has_data(prim["indices"]);
-        for (const auto& [name, index] : prim["attributes"].items())
-          fallback = fallback && has_data(index);
-        if (!fallback)
-          throw InputError(file + ": " + mesh_pointer(m, p) +
-                           ": geometry is compressed with KHR_draco_mesh_compression and has no "
-                           "uncompressed fallback; fairmesh cannot decode Draco");
-      }
-    }
-  }
-  if (const auto views = root.find("bufferViews"); views != root.end()) {
-    for (std::size_t v = 0; v < views->size(); ++v) {
-      const Json& view = (*views)[v];
-      const auto ext = view.find("extensions");
-      if (ext == view.end() || !ext->contains("EXT_meshopt_compression")) continue;
-      const Json& buffer = root["buffers"][view["buffer"].get<std::size_t>()];
-      if (!buffer.contains("uri"))
-        throw InputError(file + ": /bufferViews/" + std::to_string(v) +
-                         ": compressed with EXT_meshopt_compression and its fallback buffer holds "
-                         "no data; fairmesh cannot decode meshopt");
-    }
-  }
 }
 
 Bytes to_bytes(std::string_view s) {
@@ -222,13 +165,22 @@ Bytes to_bytes(std::string_view s) {
 // Loads every buffer: the GLB BIN chunk, data URIs (tinygltf's decoder) or
 // external files next to the document.
 void load_buffers(SourceDocument& doc, const std::optional<std::string_view>& bin,
-                  const std::string& file) {
+                  const std::string& file, std::size_t max_bytes) {
   const auto buffers = doc.json.find("buffers");
   if (buffers == doc.json.end()) return;
   for (std::size_t i = 0; i < buffers->size(); ++i) {
     const Json& b = (*buffers)[i];
     const std::string where = "/buffers/" + std::to_string(i);
     const auto length = static_cast<std::size_t>(b["byteLength"].get<double>());
+    if (!b.contains("uri") && is_meshopt_fallback(b)) {
+      // Filled by decode_meshopt_views; bounded like any decoded data.
+      if (length > max_bytes)
+        throw InputError(file + ": " + where + ": meshopt fallback buffer of " +
+                         std::to_string(length) + " bytes exceeds the limit of " +
+                         std::to_string(max_bytes) + " (ReadOptions::max_decoded_bytes)");
+      doc.buffers.emplace_back(length, 0);
+      continue;
+    }
     if (!b.contains("uri")) {
       if (doc.format != FileFormat::glb || i != 0)
         throw InputError(file + ": " + where +
@@ -381,6 +333,31 @@ void check_decoded_size(const Json& root, const std::string& file, std::size_t m
                      "decoded once per primitive)");
 }
 
+// True when every accessor of a Draco primitive also holds the data uncompressed:
+// then the fallback is read (lossless, and no stream to trust).
+bool has_draco_fallback(const Json& root, const Json& prim) {
+  const Json& accessors = root["accessors"];
+  auto has_data = [&](const Json& index) {
+    const Json& a = accessors[index.get<std::size_t>()];
+    return a.contains("bufferView") || a.contains("sparse");
+  };
+  bool fallback = !prim.contains("indices") || has_data(prim["indices"]);
+  for (const auto& [name, index] : prim["attributes"].items())
+    fallback = fallback && has_data(index);
+  return fallback;
+}
+
+// An attribute from the primitive's Draco stream when the stream holds it, else from
+// its accessor.
+DecodedAccessor draco_or_accessor(const SourceDocument& doc, std::optional<DracoGeometry>& draco,
+                                  const std::string& name, const Json& accessor,
+                                  const std::string& file) {
+  if (draco)
+    for (auto& [semantic, values] : draco->attributes)
+      if (semantic == name) return std::move(values);
+  return decode_accessor(doc, accessor.get<std::size_t>(), file);
+}
+
 }  // namespace
 
 Primitive decode_primitive(const SourceDocument& doc, std::size_t mesh, std::size_t index,
@@ -401,9 +378,14 @@ Primitive decode_primitive(const SourceDocument& doc, std::size_t mesh, std::siz
         doc.json["accessors"][pos->get<std::size_t>()]["count"].get<double>());
     have_count = true;
   }
+  std::optional<DracoGeometry> draco;
+  if (has_draco(prim) && !has_draco_fallback(doc.json, prim)) {
+    const std::string name = jmesh.value("name", std::string());
+    draco = decode_draco(doc, prim, file, where + (name.empty() ? "" : " (mesh '" + name + "')"));
+  }
   for (const auto& [name, acc] : attributes.items()) {
     const std::string aw = where + "/attributes/" + name;
-    DecodedAccessor d = decode_accessor(doc, acc.get<std::size_t>(), file);
+    DecodedAccessor d = draco_or_accessor(doc, draco, name, acc, file);
     if (!have_count) {
       vertices = d.count();
       have_count = true;
@@ -423,7 +405,16 @@ Primitive decode_primitive(const SourceDocument& doc, std::size_t mesh, std::siz
 
   std::vector<std::uint32_t> seq;
   out.source_indexed = prim.contains("indices");
-  if (out.source_indexed) {
+  if (draco && !draco->indices.empty()) {
+    // Draco streams always decode to a triangle list (strips included).
+    out.indices = std::move(draco->indices);
+    out.mode = PrimitiveMode::triangles;
+    for (const std::uint32_t v : out.indices)
+      if (v >= vertices)
+        throw InputError(file + ": " + where + " (KHR_draco_mesh_compression): index " +
+                         std::to_string(v) + " is out of range (" + std::to_string(vertices) +
+                         " vertices)");
+  } else if (out.source_indexed) {
     const std::string iw = where + "/indices";
     const DecodedAccessor d = decode_accessor(doc, prim["indices"].get<std::size_t>(), file);
     if (d.components != 1 || d.normalized ||
@@ -446,24 +437,25 @@ Primitive decode_primitive(const SourceDocument& doc, std::size_t mesh, std::siz
     std::iota(v.begin(), v.end(), 0u);
     return v;
   };
-  switch (out.mode) {
-    case PrimitiveMode::triangles:
-      out.indices = out.source_indexed ? std::move(seq) : generated();
-      if (out.indices.size() % 3 != 0)
-        throw InputError(file + ": " + where + ": TRIANGLES primitive with " +
-                         std::to_string(out.indices.size()) + " " +
-                         (out.source_indexed ? "indices" : "vertices") + " (not a multiple of 3)");
-      break;
-    case PrimitiveMode::triangle_strip:
-    case PrimitiveMode::triangle_fan:
-      out.indices = triangulate_strip(out.source_indexed ? seq : generated(),
-                                      out.mode == PrimitiveMode::triangle_fan);
-      out.mode = PrimitiveMode::triangles;
-      break;
-    default:  // points and lines pass through with their own indices
-      out.indices = std::move(seq);
-      break;
-  }
+  if (!draco || out.indices.empty()) switch (out.mode) {
+      case PrimitiveMode::triangles:
+        out.indices = out.source_indexed ? std::move(seq) : generated();
+        if (out.indices.size() % 3 != 0)
+          throw InputError(file + ": " + where + ": TRIANGLES primitive with " +
+                           std::to_string(out.indices.size()) + " " +
+                           (out.source_indexed ? "indices" : "vertices") +
+                           " (not a multiple of 3)");
+        break;
+      case PrimitiveMode::triangle_strip:
+      case PrimitiveMode::triangle_fan:
+        out.indices = triangulate_strip(out.source_indexed ? seq : generated(),
+                                        out.mode == PrimitiveMode::triangle_fan);
+        out.mode = PrimitiveMode::triangles;
+        break;
+      default:  // points and lines pass through with their own indices
+        out.indices = std::move(seq);
+        break;
+    }
 
   if (const auto targets = prim.find("targets"); targets != prim.end()) {
     const Json* names = nullptr;
@@ -488,6 +480,24 @@ Primitive decode_primitive(const SourceDocument& doc, std::size_t mesh, std::siz
     }
   }
   return out;
+}
+
+// True if an accessor of the primitive reads an EXT_meshopt_compression view.
+bool uses_meshopt(const SourceDocument& doc, const Json& prim) {
+  if (doc.meshopt_views.empty()) return false;
+  const Json& accessors = doc.json["accessors"];
+  auto compressed = [&](const Json& index) {
+    const Json& a = accessors[index.get<std::size_t>()];
+    return a.contains("bufferView") && doc.meshopt_views[a["bufferView"].get<std::size_t>()];
+  };
+  for (const auto& [name, index] : prim["attributes"].items())
+    if (compressed(index)) return true;
+  return prim.contains("indices") && compressed(prim["indices"]);
+}
+
+GeometryCompression primitive_compression(const SourceDocument& doc, const Json& prim) {
+  if (has_draco(prim)) return GeometryCompression::draco;
+  return uses_meshopt(doc, prim) ? GeometryCompression::meshopt : GeometryCompression::none;
 }
 
 Scene read_gltf(const fs::path& path, const ReadOptions& options) {
@@ -515,7 +525,6 @@ Scene read_gltf_bytes(const std::string& bytes, const fs::path& path, const Read
     doc->json = parse_json(bytes, file);
   }
   check_gltf_schema(doc->json, file);
-  check_compression(doc->json, file);
 
   Scene scene;
   if (const auto req = doc->json.find("extensionsRequired"); req != doc->json.end())
@@ -525,8 +534,9 @@ Scene read_gltf_bytes(const std::string& bytes, const fs::path& path, const Read
                                  ", which fairmesh does not interpret; it is kept as it is");
   check_gltf_semantics(doc->json, file, scene.warnings);
 
-  load_buffers(*doc, bin, file);
+  load_buffers(*doc, bin, file, options.max_decoded_bytes);
   check_buffer_ranges(*doc, file, options.max_elements);
+  decode_meshopt_views(*doc, file);
   load_images(*doc, scene, file);
 
   check_decoded_size(doc->json, file, options.max_decoded_bytes);
@@ -558,4 +568,19 @@ Scene read_gltf_bytes(const std::string& bytes, const fs::path& path, const Read
 }
 
 }  // namespace detail
+
+GeometryCompression source_compression(const Scene& scene, std::size_t mesh, std::size_t prim) {
+  const SourceDocument* doc = detail::gltf_document(scene);
+  if (!doc || mesh >= scene.meshes.size() || prim >= scene.meshes[mesh].primitives.size())
+    return GeometryCompression::none;
+  const int m = scene.meshes[mesh].source_mesh;
+  const int p = scene.meshes[mesh].primitives[prim].source_primitive;
+  const auto meshes = doc->json.find("meshes");
+  if (m < 0 || p < 0 || meshes == doc->json.end() || static_cast<std::size_t>(m) >= meshes->size())
+    return GeometryCompression::none;
+  const Json& prims = (*meshes)[static_cast<std::size_t>(m)]["primitives"];
+  if (static_cast<std::size_t>(p) >= prims.size()) return GeometryCompression::none;
+  return detail::primitive_compression(*doc, prims[static_cast<std::size_t>(p)]);
+}
+
 }  // namespace fairmesh
