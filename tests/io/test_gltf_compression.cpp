@@ -2,11 +2,13 @@
 // read (files made by the library's own writer, and by Debian's gltfpack -c / -cc,
 // draco_transcoder and draco_encoder, run at test time on meshes generated here),
 // written back as they came (`keep`: untouched streams byte for byte, changed ones
-// re-encoded) or as asked (none / draco / meshopt), read back by draco_decoder and
-// gltfpack; corrupt streams are input errors naming the mesh.
+// re-encoded) or as asked (none / draco / meshopt), read back by draco_decoder,
+// draco_transcoder and meshoptimizer's decoders (gltfpack refuses compressed input);
+// corrupt streams are input errors naming the mesh.
 
 #include <doctest/doctest.h>
 #include <draco/compression/decode.h>
+#include <meshoptimizer.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -93,7 +95,7 @@ std::string meshopt_bytes(const Glb& g, std::size_t v) {
 
 Scene torus_scene() {
   Scene s;
-  s.meshes.push_back(fixtures::seamed_torus(24, 12));
+  s.meshes.push_back(fixtures::uv_torus::seamed_torus(24, 12));
   s.meshes[0].source_mesh = -1;
   return s;
 }
@@ -219,7 +221,7 @@ TEST_CASE("compression: meshopt written by the library is lossless") {
       raw += v["byteLength"].get<std::size_t>();
       packed += v["extensions"]["EXT_meshopt_compression"]["byteLength"].get<std::size_t>();
     }
-  CHECK(compressed == 6);  // POSITION, NORMAL, TEXCOORD_0 and indices of 2 primitives
+  CHECK(compressed == 8);  // POSITION, NORMAL, TEXCOORD_0 and indices of 2 primitives
   CHECK(packed < raw);
   const Scene back = read_scene(dir / "t.glb");
   for (std::size_t p = 0; p < 2; ++p) {
@@ -407,7 +409,8 @@ TEST_CASE("compression: a draco_encoder stream wrapped in glTF is read") {
   CHECK(draco_position_bits(dir / "wrapped.glb", 0, 0) == 12);
 }
 
-TEST_CASE("compression: outputs are read back by draco_decoder and gltfpack") {
+TEST_CASE(
+    "compression: outputs are read back by draco_decoder, draco_transcoder and meshoptimizer") {
   const fs::path dir = dir_for("tools_out");
   const Scene src = torus_scene();
   write_scene(src, dir / "d.glb", {.compression = WriteCompression::draco});
@@ -423,14 +426,34 @@ TEST_CASE("compression: outputs are read back by draco_decoder and gltfpack") {
     const Scene o = read_scene(obj);
     CHECK(face_total(o) == src.meshes[0].primitives[p].face_count());
   }
-  // gltfpack decodes meshopt input (and re-packs it).
+  // draco_transcoder reads the Draco glTF as a whole (and writes it again).
+  REQUIRE(run(std::string(FAIRMESH_DRACO_TRANSCODER) + " -i " + fixtures::quote(dir / "d.glb") +
+              " -o " + fixtures::quote(dir / "transcoded.glb")) == 0);
+  CHECK(face_total(read_scene(dir / "transcoded.glb")) == face_total(src));
+  // gltfpack refuses any meshopt-compressed input ("already compressed"), so the
+  // meshopt views are decoded here with meshoptimizer's own decoders, apart from
+  // the reader: the POSITION floats come back exactly.
   write_scene(src, dir / "m.glb", {.compression = WriteCompression::meshopt});
-  REQUIRE(run(std::string(FAIRMESH_GLTFPACK) + " -i " + fixtures::quote(dir / "m.glb") + " -o " +
-              fixtures::quote(dir / "repacked.glb") + " -noq") == 0);
-  const Scene r = read_scene(dir / "repacked.glb");
-  CHECK(face_total(r) == face_total(src));
-  const std::vector<double> want = world_positions(src);
-  CHECK(hausdorff(world_positions(r), want) <= 1e-6 * extent(want));
+  const Glb m = read_glb(dir / "m.glb");
+  for (std::size_t p = 0; p < 2; ++p) {
+    const std::size_t a = m.j["meshes"][0]["primitives"][p]["attributes"]["POSITION"];
+    const std::size_t v = m.j["accessors"][a]["bufferView"];
+    const json& ext = m.j["bufferViews"][v]["extensions"]["EXT_meshopt_compression"];
+    REQUIRE(ext["mode"] == "ATTRIBUTES");
+    const std::string packed = meshopt_bytes(m, v);
+    const std::size_t count = ext["count"], stride = ext["byteStride"];
+    std::vector<float> out(count * stride / 4);
+    REQUIRE(meshopt_decodeVertexBuffer(out.data(), count, stride,
+                                       reinterpret_cast<const unsigned char*>(packed.data()),
+                                       packed.size()) == 0);
+    const auto& want = src.meshes[0].primitives[p].find("POSITION")->values;
+    REQUIRE(count == want.size() / 3);
+    std::size_t equal = 0;
+    for (std::size_t i = 0; i < count; ++i)
+      for (std::size_t k = 0; k < 3; ++k)
+        equal += out[i * stride / 4 + k] == static_cast<float>(want[i * 3 + k]);
+    CHECK(equal == want.size());
+  }
 }
 
 TEST_CASE("compression: corrupt streams are input errors naming the mesh") {

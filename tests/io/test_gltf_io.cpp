@@ -1384,7 +1384,7 @@ TEST_CASE("glTF outputs for the Khronos validator") {
     // Compressed inputs through every stage (default --compress keep: the outputs are
     // compressed again), and converted to the other compression or none.
     Scene t;
-    t.meshes.push_back(fixtures::seamed_torus(16, 8));
+    t.meshes.push_back(fixtures::uv_torus::seamed_torus(16, 8));
     t.meshes[0].source_mesh = -1;
     write_scene(t, in / "draco.glb", WriteOptions{.compression = WriteCompression::draco});
     write_scene(t, in / "meshopt.glb", WriteOptions{.compression = WriteCompression::meshopt});
@@ -1399,10 +1399,15 @@ TEST_CASE("glTF outputs for the Khronos validator") {
                                                                    : WriteCompression::draco});
       for (const std::string& stage : reg.names()) {
         Scene s = src;
-        const std::string step = stage == "simplify" ? R"(, "ratio": 0.5)" : "";
+        const std::string step = stage == "simplify" ? R"(, "ratio": 0.5)"
+                                 : stage == "fit"    ? R"(, "levels": 1, "iterations": 2)"
+                                                     : "";
+        // fit needs a reference: the surface before a connectivity change.
+        const std::string before = stage == "fit" ? R"({"stage": "simplify"}, )" : "";
         run_pipeline(s,
-                     parse_pipeline(R"({"stages": [{"stage": ")" + stage + "\"" + step + "}]}", reg,
-                                    "inline"),
+                     parse_pipeline(R"({"stages": [)" + before + R"({"stage": ")" + stage + "\"" +
+                                        step + "}]}",
+                                    reg, "inline"),
                      reg);
         write_scene(s, out(std::string(kind) + "-" + stage + ".glb"));
       }

@@ -146,6 +146,8 @@ Bytes Writer::layout_buffers() {
   }
   if (drop_unused) compact_views(layout, remap);
   for (std::size_t k = 0; k < new_views_.size(); ++k) {
+    // A view written for an accessor that then became a Draco description.
+    if (!used[old_view_count_ + k] && drop_unused) continue;
     remap[old_view_count_ + k] = static_cast<std::int64_t>(layout.size());
     layout.push_back(std::move(new_views_[k]));
   }
@@ -161,6 +163,8 @@ Bytes Writer::layout_buffers() {
   std::iota(order.begin(), order.end(), std::size_t{0});
   auto rank = [&](std::size_t k) {
     const ViewData& d = layout[k];
+    // A compressed source view is placed by its compressed bytes.
+    if (d.old && d.packed_source) return std::make_tuple(0, d.packed_buffer, d.packed_offset);
     return std::make_tuple(d.old ? 0 : 1, d.source_buffer, d.old ? d.offset : k);
   };
   std::stable_sort(order.begin(), order.end(),
@@ -258,8 +262,9 @@ void Writer::keep_meshopt_view(ViewData& d, std::size_t view) {
       options_.compression != WriteCompression::meshopt)
     return;
   d.fallback = true;
-  d.packed_source = src_.buffers[ext["buffer"].get<std::size_t>()].data() +
-                    static_cast<std::size_t>(ext.value("byteOffset", 0.0));
+  d.packed_buffer = ext["buffer"].get<std::size_t>();
+  d.packed_offset = static_cast<std::size_t>(ext.value("byteOffset", 0.0));
+  d.packed_source = src_.buffers[d.packed_buffer].data() + d.packed_offset;
   d.packed_length = static_cast<std::size_t>(ext["byteLength"].get<double>());
   d.meshopt_ext = ext;
 }

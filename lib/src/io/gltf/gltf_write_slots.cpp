@@ -386,6 +386,8 @@ void Writer::collect_slots() {
           slot.data.values = values.get();
           slot.data.owned = std::move(values);
           slot.meshopt = meshopt;
+          // meshopt's index codecs take 2- or 4-byte indices.
+          if (meshopt && slot.data.type == ComponentType::u8) slot.data.type = ComponentType::u16;
           if (oj && oj->contains("indices")) slot.original = (*oj)["indices"].get<int>();
           slots_.push_back(std::move(slot));
         }

@@ -120,6 +120,7 @@ struct ViewData {
   Bytes packed;
   const std::uint8_t* packed_source = nullptr;
   std::size_t packed_length = 0;
+  std::size_t packed_buffer = 0, packed_offset = 0;  // where the source kept `packed_source`
   Json meshopt_ext;
 };
 
