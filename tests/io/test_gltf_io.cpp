@@ -957,6 +957,7 @@ TEST_CASE("broken containers and documents give InputError, never a crash") {
     j["meshes"][0]["primitives"][0]["extensions"] = {
         {"KHR_draco_mesh_compression", {{"bufferView", 0}, {"attributes", {{"POSITION", 0}}}}}};
     j["accessors"][2].erase("bufferView");
+    j["accessors"][2].erase("byteOffset");
     // (The view holds positions, not a Draco stream.)
     expect("draco.gltf", j.dump(),
            {"KHR_draco_mesh_compression", "/meshes/0/primitives/0", "corrupt Draco stream"});

@@ -419,7 +419,7 @@ void Writer::collect_slots() {
               slot.original = it->get<int>();
               const AttributeStream* d =
                   t < orig->targets.size() ? orig->targets[t].find(name) : nullptr;
-              slot.unchanged = !rewrite && same_stream(s, d);
+              slot.unchanged = same_stream(s, d);  // Draco leaves targets uncompressed
             }
           }
           slots_.push_back(std::move(slot));
