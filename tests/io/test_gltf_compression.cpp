@@ -528,3 +528,32 @@ TEST_CASE("compression: the CLI shows it (info), keeps it (stages) and converts 
   CHECK(r.code != 0);
   CHECK_FALSE(fs::exists(dir / "x.glb"));
 }
+
+TEST_CASE("compression: gltfpack -cc filters (OCTAHEDRAL, QUATERNION) on morph targets and skins") {
+  const fs::path dir = dir_for("filters");
+  const fs::path samples = fs::path(FAIRMESH_SAMPLES_DIR) / "data" / "gltf";
+  for (const char* name :
+       {"AnimatedMorphCube-glTF/AnimatedMorphCube.gltf", "simple_skin/simple_skin.gltf"}) {
+    CAPTURE(name);
+    const Scene src = read_scene(samples / name);
+    const fs::path packed = dir / (fs::path(name).stem().string() + ".glb");
+    REQUIRE(run(std::string(FAIRMESH_GLTFPACK) + " -i " + fixtures::quote(samples / name) + " -o " +
+                fixtures::quote(packed) + " -cc") == 0);
+    const Scene s = read_scene(packed);
+    CHECK(source_compression(s, 0, 0) == GeometryCompression::meshopt);
+    const Primitive& a = src.meshes[0].primitives[0];
+    const Primitive& b = s.meshes[0].primitives[0];
+    CHECK(b.targets.size() == a.targets.size());
+    CHECK(b.face_count() == a.face_count());
+    CHECK((b.find("JOINTS_0") != nullptr) == (a.find("JOINTS_0") != nullptr));
+    const std::vector<double> want = world_positions(src);
+    CHECK(hausdorff(world_positions(s), want) <= step(want, 14) * std::sqrt(3.0));
+    // The animation data (QUATERNION-filtered rotations) is passed through compressed.
+    write_scene(s, dir / "back.glb");
+    const Glb in = read_glb(packed), out = read_glb(dir / "back.glb");
+    REQUIRE(out.j["bufferViews"].size() == in.j["bufferViews"].size());
+    for (std::size_t v = 0; v < in.j["bufferViews"].size(); ++v)
+      if (in.j["bufferViews"][v].contains("extensions"))
+        CHECK(meshopt_bytes(out, v) == meshopt_bytes(in, v));
+  }
+}
