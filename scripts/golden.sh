@@ -32,12 +32,15 @@
 #   All are merged; the manifest was recorded again after them and the list is empty.
 #   - issue 26, the HTML reports: `compare --json` gains per mesh "histograms" (the distributions
 #     the HTML draws) and "warnings": compare_fandisk.json. Every other value is unchanged.
+#   - issue 23, glTF compression: `info --json` gives every primitive a "compression" field
+#     ("none" for all the samples; an addition, info_version stays 1): info_fandisk.json,
+#     info_morph.json, info_suzanne.json. Every mesh/scene output is unchanged.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MODE="${1:-}"
 MANIFEST="${2:-}"
 FM="${3:-$ROOT/build/release/tools/fairmesh}"
-EXPECTED_CHANGES=(compare_fandisk.json)
+EXPECTED_CHANGES=(compare_fandisk.json info_fandisk.json info_morph.json info_suzanne.json)
 
 if [[ "$MODE" != record && "$MODE" != check ]] || [[ -z "$MANIFEST" ]]; then
   sed -n '2,14p' "$0"

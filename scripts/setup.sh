@@ -16,6 +16,7 @@ PACKAGES=(
   python3-dev pybind11-dev python3-numpy python3-scipy python3-pytest
   # fairmesh-mpi, the distributed solve (docs/scale-out.md)
   petsc-dev openmpi-bin libopenmpi-dev
+  libdraco-dev draco libmeshoptimizer-dev gltfpack
 )
 # Blender (headless) and numpy run the Blender add-on tests (tests/blender). On
 # Debian 12 this is ~124 packages / 79 MB download, ~4.5 minutes of apt on 2

@@ -32,6 +32,7 @@ struct StageCommand {
   std::string report;       ///< JSON report path (empty: none)
   std::string report_html;  ///< HTML report path, input vs output (empty: none)
   bool in_place = false;
+  WriteCompression compress = WriteCompression::keep;  ///< --compress
   /// Print the resolved pipeline and the meshes it would process; write nothing.
   bool dry_run = false;
   /// The summary line(s) of one processed mesh after one stage (empty: stage_summary).
