@@ -56,6 +56,12 @@ fairmesh_mpi_case(denoise_matrix_free denoise 2 ridge --weights cotangent MPI_ON
 fairmesh_mpi_case(fair_rows fair 4 ridge --lambda 0.3 --mu 0.2 --ring 0.5 MPI_ONLY --matrix-free)
 fairmesh_mpi_case(fair_cotangent_free fair 2 smooth --weights cotangent --boundary free --lambda 0.5)
 
+add_test(NAME mpi.ply_ranges.np2
+  COMMAND ${CMAKE_COMMAND} -DMPIEXEC=${MPIEXEC_EXECUTABLE} "-DMPIFLAGS=${_mpi_flags}" -DNP=2
+    -DFAIRMESH_MPI=$<TARGET_FILE:fairmesh_mpi> -DTOOL=$<TARGET_FILE:mpi_testtool>
+    -DWORK=${_work}/ply_ranges -P ${CMAKE_CURRENT_SOURCE_DIR}/run_mpi_ply.cmake)
+set_tests_properties(mpi.ply_ranges.np2 PROPERTIES ENVIRONMENT "${_mpi_env}" TIMEOUT 120 PROCESSORS 2)
+
 add_test(NAME mpi.errors.np2
   COMMAND ${CMAKE_COMMAND} -DMPIEXEC=${MPIEXEC_EXECUTABLE} "-DMPIFLAGS=${_mpi_flags}" -DNP=2
     -DFAIRMESH_MPI=$<TARGET_FILE:fairmesh_mpi> -DTOOL=$<TARGET_FILE:mpi_testtool>

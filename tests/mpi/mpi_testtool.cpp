@@ -4,6 +4,11 @@
 //                                     a noisy (N+1)^2-vertex height field with an
 //                                     open border: ridge has a crease, a fold crease
 //                                     meeting it in a corner; smooth has none
+//   mpi_testtool ply OUT.ply N ridge|smooth [CUT]
+//                                     the same mesh as binary little-endian PLY:
+//                                     double x y z, a float `quality` (skipped by
+//                                     the reader), uchar+int triangles; CUT bytes
+//                                     cut off the end (a truncated file)
 //   mpi_testtool fair IN OUT [--weights W] [--boundary B] [--lambda L] [--mu M] [--ring R]
 //                                     the single-process reference of
 //                                     `fairmesh-mpi fair`: make_problem +
@@ -20,6 +25,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
@@ -37,7 +43,7 @@ namespace {
 
 using namespace fairmesh;
 
-int write_mesh(const std::string& path, int n, const std::string& shape) {
+fixtures::VF test_mesh(int n, const std::string& shape) {
   fixtures::VF m = fixtures::grid(n, n);
   const bool ridge = shape == "ridge";
   for (Eigen::Index i = 0; i < m.V.rows(); ++i) {
@@ -48,6 +54,11 @@ int write_mesh(const std::string& path, int n, const std::string& shape) {
                       : 0.2 * std::sin(3.0 * x) * std::cos(2.0 * y);
   }
   m.V = fixtures::noisy(m.V, (ridge ? 0.05 : 0.2) / n, 25);
+  return m;
+}
+
+int write_mesh(const std::string& path, int n, const std::string& shape) {
+  const fixtures::VF m = test_mesh(n, shape);
   FILE* f = std::fopen(path.c_str(), "w");
   if (!f) return 2;
   std::fprintf(f, "OFF\n%d %d 0\n", static_cast<int>(m.V.rows()), static_cast<int>(m.F.rows()));
@@ -56,6 +67,30 @@ int write_mesh(const std::string& path, int n, const std::string& shape) {
   for (Eigen::Index i = 0; i < m.F.rows(); ++i)
     std::fprintf(f, "3 %d %d %d\n", m.F(i, 0), m.F(i, 1), m.F(i, 2));
   return std::fclose(f) == 0 ? 0 : 2;
+}
+
+int write_ply(const std::string& path, int n, const std::string& shape, long cut) {
+  const fixtures::VF m = test_mesh(n, shape);
+  std::string out = "ply\nformat binary_little_endian 1.0\ncomment mpi_testtool\nelement vertex " +
+                    std::to_string(m.V.rows()) +
+                    "\nproperty double x\nproperty double y\nproperty double z\n"
+                    "property float quality\nelement face " +
+                    std::to_string(m.F.rows()) +
+                    "\nproperty list uchar int vertex_indices\nend_header\n";
+  auto put = [&out](const auto& v) { out.append(reinterpret_cast<const char*>(&v), sizeof(v)); };
+  for (Eigen::Index i = 0; i < m.V.rows(); ++i) {
+    for (int k = 0; k < 3; ++k) put(static_cast<double>(m.V(i, k)));
+    put(static_cast<float>(i % 7));
+  }
+  for (Eigen::Index i = 0; i < m.F.rows(); ++i) {
+    put(static_cast<unsigned char>(3));
+    for (int k = 0; k < 3; ++k) put(static_cast<std::int32_t>(m.F(i, k)));
+  }
+  out.resize(out.size() - static_cast<std::size_t>(cut));
+  FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) return 2;
+  const bool ok = std::fwrite(out.data(), 1, out.size(), f) == out.size();
+  return std::fclose(f) == 0 && ok ? 0 : 2;
 }
 
 std::string flag_value(const std::vector<std::string>& a, const std::string& flag,
@@ -144,6 +179,8 @@ int main(int argc, char** argv) {
   const std::vector<std::string> a(argv + 1, argv + argc);
   try {
     if (a.size() == 4 && a[0] == "mesh") return write_mesh(a[1], std::stoi(a[2]), a[3]);
+    if ((a.size() == 4 || a.size() == 5) && a[0] == "ply")
+      return write_ply(a[1], std::stoi(a[2]), a[3], a.size() == 5 ? std::stol(a[4]) : 0);
     if (a.size() >= 3 && a[0] == "fair") return reference_fair({a.begin() + 1, a.end()});
     if (a.size() >= 3 && a[0] == "denoise") return reference_denoise({a.begin() + 1, a.end()});
     if (a.size() == 4 && a[0] == "compare") return compare(a[1], a[2], std::stod(a[3]));
@@ -151,7 +188,8 @@ int main(int argc, char** argv) {
     std::cerr << "mpi_testtool: " << e.what() << "\n";
     return 2;
   }
-  std::cerr << "usage: mpi_testtool mesh OUT N ridge|smooth | fair IN OUT [flags] | denoise IN OUT "
+  std::cerr << "usage: mpi_testtool mesh OUT N ridge|smooth | ply OUT N ridge|smooth [CUT] | fair "
+               "IN OUT [flags] | denoise IN OUT "
                "[flags] | "
                "compare A B TOL\n";
   return 1;

@@ -9,6 +9,7 @@ add_executable(fairmesh_mpi
   local_mesh.cpp
   local_rows.cpp
   noise_estimate.cpp
+  ply_ranges.cpp
   distributed_solve.cpp
   run.cpp
 )

@@ -40,6 +40,9 @@ int run(const Session& s, const std::vector<std::string>& args) {
   const auto t0 = std::chrono::steady_clock::now();
   RunState st;
   collective(s, "parse", [&] { st.command = parse_command(args); });
+  collective(s, "layout", [&] { read_layout(s, st); });
+  share_ply_layout(s, st.ply);
+  if (st.ply.usable != 0) read_ranges(s, st);
   collective(s, "read", [&] { read_input(s, st); });
   share_counts(s, st);
   for (int m = 0; m < st.mesh_count; ++m) run_mesh(s, st, m);

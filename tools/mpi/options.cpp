@@ -138,6 +138,8 @@ bool parse_tool_flag(const std::vector<std::string>& args, std::size_t& i, Comma
     if (v != "jacobi" && v != "gamg")
       throw InvalidArgument("--pc: '" + v + "' is not one of jacobi, gamg");
     c.solve.pc = v == "gamg" ? Preconditioner::gamg : Preconditioner::jacobi;
+  } else if (a == "--root-read") {
+    c.root_read = true;
   } else if (a == "--matrix-free") {
     c.solve.matrix_free = true;
   } else if (a == "--rtol") {
@@ -298,8 +300,9 @@ std::string usage() {
   o << "fairmesh-mpi: the global solve of fairmesh distributed over MPI ranks (PETSc)\n\n"
        "  mpirun -np N fairmesh-mpi denoise IN OUT [options]\n"
        "  mpirun -np N fairmesh-mpi fair IN OUT [options]\n\n"
-       "IN: PLY/OBJ/OFF/STL/glTF (read by rank 0), or grid:ROWSxCOLS (generated). OUT: written\n"
-       "by rank 0 (temporary file + rename), or - for none.\n\n"
+       "IN: PLY/OBJ/OFF/STL/glTF (read by rank 0; binary triangle PLY: each rank reads its\n"
+       "byte range), or grid:ROWSxCOLS (generated). OUT: written by rank 0 (temporary file +\n"
+       "rename), or - for none.\n\n"
        "denoise options (the denoise stage's; the steps after the solve stay off):\n";
   list_specs(o, denoise_specs());
   o << "\nfair options (Laplacian + face, vertex and one-ring rows; METHOD.md §2):\n";
@@ -312,6 +315,7 @@ std::string usage() {
        "  --fixed-iterations N   benchmarks: exactly N CG iterations per coordinate\n"
        "  --partitioner NAME     ptscotch (default when available) or current\n"
        "  --report FILE          JSON report of sizes, ghosts, iterations, time, memory\n"
+       "  --root-read            binary PLY too: rank 0 reads the whole file\n"
        "  -q, --quiet            no log output\n\n"
        "Exit codes: 0 ok, 1 usage, 2 input error, 3 processing error, 4 output error.\n";
   return o.str();

@@ -82,6 +82,9 @@ struct Command {
   /// IN = "grid:ROWSxCOLS": a generated grid of that many vertices.
   int grid_rows = 0, grid_cols = 0;
   bool quiet = false;
+  /// Binary PLY: rank 0 reads the whole file (read_scene) instead of every rank
+  /// reading its byte range (ply_ranges.hpp).
+  bool root_read = false;
 };
 
 /// Parses argv (without the program name). Throws InvalidArgument naming the

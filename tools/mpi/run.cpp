@@ -59,6 +59,32 @@ void detect(const ProblemSettings& o, GlobalMesh& g) {
 
 }  // namespace
 
+void read_layout(const Session& s, RunState& st) {
+  const Command& c = st.command;
+  if (!s.root() || c.grid_rows > 0 || c.root_read) return;
+  if (c.output != "-") format_from_path(c.output);  // unknown extension: usage error first
+  st.ply = read_ply_layout(c.input, st.ply_header);
+}
+
+void read_ranges(const Session& s, RunState& st) {
+  PlyBlock block;
+  collective(s, "read", [&] {
+    block = read_ply_block(s, st.command.input, st.ply);
+    st.read_bytes = static_cast<double>(block.positions.size() / 3 * st.ply.vertex_stride +
+                                        block.indices.size() / 3 * 13);
+  });
+  bool triangles = false;
+  communicating(s, "gather rows", [&] { triangles = gather_ply_blocks(s, st.ply, block); });
+  if (!triangles) {
+    st.ply.usable = 0;
+    return;
+  }
+  collective(s, "read", [&] {
+    if (s.root())
+      st.scene = make_ply_scene(st.command.input, st.ply_header, st.ply, std::move(block));
+  });
+}
+
 void read_input(const Session& s, RunState& st) {
   const Command& c = st.command;
   if (!s.root()) return;
@@ -69,7 +95,7 @@ void read_input(const Session& s, RunState& st) {
     return;
   }
   if (c.output != "-") format_from_path(c.output);  // unknown extension: usage error first
-  st.scene = read_scene(c.input);
+  if (st.ply.usable == 0) st.scene = read_scene(c.input);
   st.mesh_count = static_cast<int>(st.scene.meshes.size());
   for (const auto& w : st.scene.warnings) st.warnings.push_back(w);
 }
@@ -151,15 +177,15 @@ namespace {
 /// What every rank contributes to the report.
 struct RankRow {
   int owned, ghosts, faces, ghost_columns;
-  double rss;
+  double rss, read_bytes;
 };
 
 /// Sums of the owned-vertex counts (boundary, crease, corner, pinned) and every
 /// rank's row, on rank 0.
 void gather_rank_rows(const Session& s, const RunState& st, std::array<int, 4>& sums,
                       std::vector<RankRow>& all) {
-  const RankRow mine{st.local.owned(), st.local.ghosts(), static_cast<int>(st.local.F.rows()),
-                     st.solve.ghost_columns, peak_rss_bytes()};
+  const RankRow mine{st.local.owned(),       st.local.ghosts(), static_cast<int>(st.local.F.rows()),
+                     st.solve.ghost_columns, peak_rss_bytes(),  st.read_bytes};
   const std::array<int, 4> counts = {st.rows.boundary_vertices, st.rows.crease_vertices,
                                      st.rows.corners, static_cast<int>(st.rows.pinned.size())};
   MPI_Reduce(counts.data(), sums.data(), 4, MPI_INT, MPI_SUM, 0, s.comm());
@@ -183,6 +209,7 @@ nlohmann::json report_json(const Session& s, const RunState& st, const std::arra
                       {"corners", sums[2]},
                       {"pinned_vertices", sums[3]},
                       {"normal_nonzeros", r.normal_nonzeros},
+                      {"input_read", st.ply.usable != 0 ? "byte_ranges" : "rank0"},
                       {"partitioner", st.partition.partitioner},
                       {"edge_cut", st.partition.edge_cut},
                       {"preconditioner", r.preconditioner},
@@ -202,7 +229,8 @@ nlohmann::json report_json(const Session& s, const RunState& st, const std::arra
                              {"ghosts", a.ghosts},
                              {"faces", a.faces},
                              {"ghost_columns", a.ghost_columns},
-                             {"peak_rss_bytes", a.rss}});
+                             {"peak_rss_bytes", a.rss},
+                             {"input_bytes_read", static_cast<std::int64_t>(a.read_bytes)}});
   return j;
 }
 
