@@ -44,6 +44,7 @@ int run(const Session& s, const std::vector<std::string>& args) {
   share_ply_layout(s, st.ply);
   if (st.ply.usable != 0) read_ranges(s, st);
   collective(s, "read", [&] { read_input(s, st); });
+  st.read_rss = peak_rss_bytes();
   share_counts(s, st);
   for (int m = 0; m < st.mesh_count; ++m) run_mesh(s, st, m);
   collective(s, "write", [&] { write_output(s, st); });

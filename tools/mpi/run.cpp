@@ -177,15 +177,20 @@ namespace {
 /// What every rank contributes to the report.
 struct RankRow {
   int owned, ghosts, faces, ghost_columns;
-  double rss, read_bytes;
+  double rss, read_bytes, read_rss;
 };
 
 /// Sums of the owned-vertex counts (boundary, crease, corner, pinned) and every
 /// rank's row, on rank 0.
 void gather_rank_rows(const Session& s, const RunState& st, std::array<int, 4>& sums,
                       std::vector<RankRow>& all) {
-  const RankRow mine{st.local.owned(),       st.local.ghosts(), static_cast<int>(st.local.F.rows()),
-                     st.solve.ghost_columns, peak_rss_bytes(),  st.read_bytes};
+  const RankRow mine{st.local.owned(),
+                     st.local.ghosts(),
+                     static_cast<int>(st.local.F.rows()),
+                     st.solve.ghost_columns,
+                     peak_rss_bytes(),
+                     st.read_bytes,
+                     st.read_rss};
   const std::array<int, 4> counts = {st.rows.boundary_vertices, st.rows.crease_vertices,
                                      st.rows.corners, static_cast<int>(st.rows.pinned.size())};
   MPI_Reduce(counts.data(), sums.data(), 4, MPI_INT, MPI_SUM, 0, s.comm());
@@ -230,6 +235,7 @@ nlohmann::json report_json(const Session& s, const RunState& st, const std::arra
                              {"faces", a.faces},
                              {"ghost_columns", a.ghost_columns},
                              {"peak_rss_bytes", a.rss},
+                             {"peak_rss_after_read_bytes", a.read_rss},
                              {"input_bytes_read", static_cast<std::int64_t>(a.read_bytes)}});
   return j;
 }

@@ -46,6 +46,7 @@ struct RunState {
   std::vector<std::string> warnings;  ///< rank 0
   int vertices = 0, faces = 0;        ///< of the current mesh (all ranks)
   double read_bytes = 0;              ///< bytes of the input this rank read by range
+  double read_rss = 0;                ///< peak resident bytes once the input was read
   double total_seconds = 0;
 };
 
