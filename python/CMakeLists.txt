@@ -27,7 +27,9 @@ endif()
 
 pybind11_add_module(fairmesh_python MODULE NO_EXTRAS  # no LTO, no strip: a plain build
   src/module.cpp src/arrays.cpp src/mesh_arrays.cpp src/calls.cpp src/errors.cpp src/options.cpp
-  src/stages.cpp src/core.cpp src/scene.cpp src/metrics.cpp)
+  src/stages.cpp src/core.cpp src/scene.cpp src/metrics.cpp
+  # compare()'s JSON is the CLI's: the one unit that measures a pair and names its numbers
+  ${PROJECT_SOURCE_DIR}/tools/fairmesh/mesh_comparison.cpp)
 fairmesh_target_options(fairmesh_python)
 # The module is named `fairmesh` (the library target already is); it and its stub
 # fairmesh.pyi sit in build/<preset>/python, the directory to put on PYTHONPATH.
@@ -35,7 +37,7 @@ set(FAIRMESH_PYTHON_DIR "${CMAKE_CURRENT_BINARY_DIR}" CACHE INTERNAL "")
 set_target_properties(fairmesh_python PROPERTIES
   OUTPUT_NAME fairmesh
   LIBRARY_OUTPUT_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
-target_include_directories(fairmesh_python PRIVATE src)
+target_include_directories(fairmesh_python PRIVATE src ${PROJECT_SOURCE_DIR}/tools/fairmesh)
 target_link_libraries(fairmesh_python PRIVATE fairmesh::fairmesh nlohmann_json::nlohmann_json Python3::NumPy)
 add_custom_command(TARGET fairmesh_python POST_BUILD
   COMMAND ${CMAKE_COMMAND} -E copy_if_different "${CMAKE_CURRENT_SOURCE_DIR}/fairmesh.pyi"

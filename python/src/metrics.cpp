@@ -11,11 +11,9 @@
 
 #include "bindings.hpp"
 #include "fairmesh/core/error.hpp"
-#include "fairmesh/geometry/closest_point.hpp"
-#include "fairmesh/geometry/metrics.hpp"
 #include "fairmesh/io/io.hpp"
-#include "fairmesh/scene/weld.hpp"
 #include "mesh_arrays.hpp"
+#include "mesh_comparison.hpp"
 #include "scene_handle.hpp"
 
 namespace fairmesh::python {
@@ -52,143 +50,20 @@ Side side(const py::handle& x, const char* what) {
   throw InvalidArgument(std::string(what) + " must be a path, a fairmesh.Scene or a tuple (V, F)");
 }
 
-bool has_surface(const Mesh& mesh) {
-  for (const auto& p : mesh.primitives)
-    if (p.is_surface()) return true;
-  return false;
-}
-
-void append(TriMesh& dst, const TriMesh& src) {
-  std::vector<TriMesh::VertexHandle> map(src.n_vertices());
-  for (const auto vh : src.vertices())
-    map[static_cast<std::size_t>(vh.idx())] = dst.add_vertex(src.point(vh));
-  for (const auto fh : src.faces()) {
-    std::vector<TriMesh::VertexHandle> f;
-    for (const auto vh : src.fv_range(fh)) f.push_back(map[static_cast<std::size_t>(vh.idx())]);
-    dst.add_face(f);
-  }
-}
-
-struct Surface {
-  std::string name;
-  TriMesh mesh;
-};
-
-/// The welded surfaces compared (one per mesh with a surface, or all merged), as the CLI.
-std::vector<Surface> surfaces(const Scene& scene, const std::string& what, bool merge) {
-  std::vector<Surface> out;
-  for (const auto& mesh : scene.meshes) {
-    if (!has_surface(mesh)) continue;
-    WeldedMesh w = weld(mesh);
-    if (merge) {
-      if (out.empty()) out.push_back({"(all meshes)", TriMesh{}});
-      append(out.front().mesh, w.mesh);
-    } else {
-      out.push_back({mesh.name, std::move(w.mesh)});
-    }
-  }
-  if (out.empty()) throw InputError(what + ": no triangle surface to compare");
-  return out;
-}
-
-json measures_json(const MeshMeasures& m, const TriangleQuality& q) {
-  return {{"vertices", m.vertices},
-          {"faces", m.faces},
-          {"closed", m.closed},
-          {"area", m.area},
-          {"volume", m.closed ? json(m.volume) : json(nullptr)},
-          {"bbox_min", {m.bbox_min.x(), m.bbox_min.y(), m.bbox_min.z()}},
-          {"bbox_max", {m.bbox_max.x(), m.bbox_max.y(), m.bbox_max.z()}},
-          {"bbox_diagonal", m.bbox_diagonal},
-          {"mean_edge_length", m.mean_edge_length},
-          {"quality",
-           {{"triangles", q.triangles},
-            {"degenerate", q.degenerate},
-            {"min_angle_mean_deg", q.min_angle_mean},
-            {"min_angle_min_deg", q.min_angle_min},
-            {"max_angle_max_deg", q.max_angle_max},
-            {"radius_ratio_mean", q.radius_ratio_mean},
-            {"radius_ratio_min", q.radius_ratio_min},
-            {"share_min_angle_below_20", q.share_below_20},
-            {"share_min_angle_below_30", q.share_below_30},
-            {"histogram_bin_deg", q.histogram_bin_degrees},
-            {"min_angle_histogram", q.min_angle_histogram}}}};
-}
-
-json one_sided_json(const OneSidedDistance& d) {
-  return {{"samples", d.samples}, {"max", d.max}, {"mean", d.mean}, {"rms", d.rms}};
-}
-
-json distance_json(const SurfaceDistance& d) {
-  return {{"diagonal", d.diagonal},
-          {"hausdorff", d.hausdorff},
-          {"hausdorff_relative", d.hausdorff_relative},
-          {"mean", d.mean},
-          {"mean_relative", d.mean_relative},
-          {"rms", d.rms},
-          {"rms_relative", d.rms_relative},
-          {"a_to_b", one_sided_json(d.a_to_b)},
-          {"b_to_a", one_sided_json(d.b_to_a)}};
-}
-
-json connectivity_json(const SameConnectivityComparison& sc) {
-  return {{"normal_error_mean_deg", sc.normal_error_mean},
-          {"normal_error_max_deg", sc.normal_error_max},
-          {"displacement_mean", sc.displacement_mean},
-          {"displacement_rms", sc.displacement_rms},
-          {"displacement_max", sc.displacement_max},
-          {"displacement_mean_relative", sc.displacement_mean_relative},
-          {"displacement_rms_relative", sc.displacement_rms_relative},
-          {"displacement_max_relative", sc.displacement_max_relative},
-          {"vertex_error", sc.vertex_error},
-          {"vertex_error_relative", sc.vertex_error_relative},
-          {"flipped_triangles", sc.flips.flipped},
-          {"flipped_input_folds", sc.flips.flipped_input_folds},
-          {"collapsed_triangles", sc.flips.collapsed}};
-}
-
-/// One pair of surfaces, as one entry of the CLI's "meshes".
-json compare_pair(std::size_t index, const Surface& a, const Surface& b, const CompareOptions& o) {
-  const MeshMeasures qa = measure(a.mesh), qb = measure(b.mesh);
-  const ClosestPointTree tree_a(a.mesh), tree_b(b.mesh);
-  // the maximum also at edge midpoints and face centroids, as the CLI samples it
-  const SurfaceDistance d = surface_distance(a.mesh, tree_a, b.mesh, tree_b,
-                                             {.random_samples = o.samples,
-                                              .seed = o.seed,
-                                              .edge_midpoints = true,
-                                              .face_centroids = true,
-                                              .threads = o.threads});
-  std::optional<double> volume_change;
-  if (qa.closed && qb.closed && qa.volume != 0.0)
-    volume_change = 100.0 * (qb.volume - qa.volume) / qa.volume;
-  const bool same = same_connectivity(a.mesh, b.mesh);
-  json j = {{"index", index},
-            {"name_a", a.name},
-            {"name_b", b.name},
-            {"a", measures_json(qa, triangle_quality(a.mesh))},
-            {"b", measures_json(qb, triangle_quality(b.mesh))},
-            {"volume_change_percent", volume_change ? json(*volume_change) : nullptr},
-            {"distance", distance_json(d)},
-            {"same_connectivity", same},
-            {"connectivity", nullptr}};
-  if (same)
-    j["connectivity"] =
-        connectivity_json(compare_same_connectivity(a.mesh, b.mesh, {.threads = o.threads}));
-  return j;
-}
-
 json compare_scenes(const Side& a, const Side& b, const CompareOptions& o) {
   const std::string name_a = a.label.is_null() ? "A" : a.label.get<std::string>();
   const std::string name_b = b.label.is_null() ? "B" : b.label.get<std::string>();
-  const std::vector<Surface> A = surfaces(a.scene, name_a, o.merge);
-  const std::vector<Surface> B = surfaces(b.scene, name_b, o.merge);
+  const std::vector<cli::ComparedSurface> A = cli::comparison_surfaces(a.scene, name_a, o.merge);
+  const std::vector<cli::ComparedSurface> B = cli::comparison_surfaces(b.scene, name_b, o.merge);
   if (A.size() != B.size())
     throw InputError(name_a + " has " + std::to_string(A.size()) + " surface mesh(es), " + name_b +
                      " has " + std::to_string(B.size()) +
                      ": they cannot be paired (merge=True compares all surfaces at once)");
   json report = {{"a", a.label}, {"b", b.label}, {"meshes", json::array()}};
+  const cli::PairOptions options{.samples = o.samples, .seed = o.seed, .threads = o.threads};
   for (std::size_t i = 0; i < A.size(); ++i)
-    report["meshes"].push_back(compare_pair(i, A[i], B[i], o));
+    report["meshes"].push_back(
+        cli::to_json(cli::compare_pair(i, A[i].name, A[i].mesh, B[i].name, B[i].mesh, options)));
   return report;
 }
 

@@ -16,7 +16,6 @@
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/geometry/metrics.hpp"
 #include "fairmesh/io/io.hpp"
-#include "fairmesh/scene/weld.hpp"
 #include "heatmap.hpp"
 #include "mesh_comparison.hpp"
 #include "report_html.hpp"
@@ -37,41 +36,6 @@ struct CompareArgs {
   std::string html;        ///< write the HTML report here (empty: none)
 };
 
-// Appends `src` to `dst` (vertices and faces; no welding between them).
-void append(TriMesh& dst, const TriMesh& src) {
-  std::vector<TriMesh::VertexHandle> map(src.n_vertices());
-  for (const auto vh : src.vertices())
-    map[static_cast<std::size_t>(vh.idx())] = dst.add_vertex(src.point(vh));
-  for (const auto fh : src.faces()) {
-    std::vector<TriMesh::VertexHandle> f;
-    for (const auto vh : src.fv_range(fh)) f.push_back(map[static_cast<std::size_t>(vh.idx())]);
-    dst.add_face(f);
-  }
-}
-
-struct Side {
-  std::string name;
-  TriMesh mesh;
-};
-
-// The meshes to compare from one scene: one per mesh with a surface, or all of
-// them merged into one.
-std::vector<Side> surfaces(const Scene& scene, const std::string& path, bool merge) {
-  std::vector<Side> out;
-  for (const auto& mesh : scene.meshes) {
-    if (!has_surface(mesh)) continue;
-    WeldedMesh w = weld(mesh);
-    if (merge) {
-      if (out.empty()) out.push_back({"(all meshes)", TriMesh{}});
-      append(out.front().mesh, w.mesh);
-    } else {
-      out.push_back({mesh.name, std::move(w.mesh)});
-    }
-  }
-  if (out.empty()) throw InputError(path + ": no triangle surface to compare");
-  return out;
-}
-
 std::string fmt(const char* f, double x) {
   char buf[64];
   std::snprintf(buf, sizeof buf, f, x);
@@ -91,11 +55,11 @@ void row(std::ostream& os, const std::string& label, const std::string& value) {
 }
 
 // B coloured by the distance of its vertices to A's surfaces, written to a.heatmap.
-void write_heatmap(const CompareArgs& a, const Scene& sb, const std::vector<Side>& A,
+void write_heatmap(const CompareArgs& a, const Scene& sb, const std::vector<ComparedSurface>& A,
                    nlohmann::json& report, std::ostream& text) {
   Scene colored = sb;
   std::vector<const TriMesh*> surfaces_a;
-  for (const Side& s : A) surfaces_a.push_back(&s.mesh);
+  for (const ComparedSurface& s : A) surfaces_a.push_back(&s.mesh);
   const auto maps = add_distance_colors(colored, surfaces_a, a.heatmap_max, a.threads);
   write_scene(colored, a.heatmap);
   nlohmann::json j = {{"file", a.heatmap}, {"meshes", nlohmann::json::array()}};
@@ -164,8 +128,8 @@ int run(const CompareArgs& a) {
   check_args(a);
   const Scene sa = read_scene(a.a);
   const Scene sb = read_scene(a.b);
-  std::vector<Side> A = surfaces(sa, a.a, a.merge);
-  std::vector<Side> B = surfaces(sb, a.b, a.merge);
+  std::vector<ComparedSurface> A = comparison_surfaces(sa, a.a, a.merge);
+  std::vector<ComparedSurface> B = comparison_surfaces(sb, a.b, a.merge);
   if (A.size() != B.size())
     throw InputError(a.a + " has " + std::to_string(A.size()) + " surface mesh(es), " + a.b +
                      " has " + std::to_string(B.size()) +

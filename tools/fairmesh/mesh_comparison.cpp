@@ -5,9 +5,49 @@
 #include <cstdio>
 #include <numeric>
 
+#include "fairmesh/core/error.hpp"
 #include "fairmesh/geometry/closest_point.hpp"
+#include "fairmesh/scene/weld.hpp"
 
 namespace fairmesh::cli {
+
+namespace {
+
+// Appends `src` to `dst` (vertices and faces; no welding between them).
+void append(TriMesh& dst, const TriMesh& src) {
+  std::vector<TriMesh::VertexHandle> map(src.n_vertices());
+  for (const auto vh : src.vertices())
+    map[static_cast<std::size_t>(vh.idx())] = dst.add_vertex(src.point(vh));
+  for (const auto fh : src.faces()) {
+    std::vector<TriMesh::VertexHandle> f;
+    for (const auto vh : src.fv_range(fh)) f.push_back(map[static_cast<std::size_t>(vh.idx())]);
+    dst.add_face(f);
+  }
+}
+
+bool any_surface(const Mesh& mesh) {
+  return std::any_of(mesh.primitives.begin(), mesh.primitives.end(),
+                     [](const Primitive& p) { return p.is_surface(); });
+}
+
+}  // namespace
+
+std::vector<ComparedSurface> comparison_surfaces(const Scene& scene, const std::string& label,
+                                                 bool merge) {
+  std::vector<ComparedSurface> out;
+  for (const auto& mesh : scene.meshes) {
+    if (!any_surface(mesh)) continue;
+    WeldedMesh w = weld(mesh);
+    if (merge) {
+      if (out.empty()) out.push_back({"(all meshes)", TriMesh{}});
+      append(out.front().mesh, w.mesh);
+    } else {
+      out.push_back({mesh.name, std::move(w.mesh)});
+    }
+  }
+  if (out.empty()) throw InputError(label + ": no triangle surface to compare");
+  return out;
+}
 
 namespace {
 

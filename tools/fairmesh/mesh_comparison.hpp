@@ -13,6 +13,7 @@
 
 #include "fairmesh/core/mesh.hpp"
 #include "fairmesh/geometry/metrics.hpp"
+#include "fairmesh/scene/scene.hpp"
 
 namespace fairmesh::cli {
 
@@ -31,6 +32,19 @@ struct Distribution {
   std::string axis;   ///< x-axis label with its unit
   std::vector<std::pair<std::string, Histogram>> series;
 };
+
+/// One side of a comparison: a welded surface mesh of a scene and its name.
+struct ComparedSurface {
+  std::string name;
+  TriMesh mesh;
+};
+
+/// The meshes to compare from one scene: one per mesh with a surface (welded), or
+/// all of them merged into one ("(all meshes)"). InputError naming `label` when the
+/// scene has no triangle surface. Shared by `fairmesh compare` and the Python
+/// module's compare(), which gives the same JSON (to_json below).
+std::vector<ComparedSurface> comparison_surfaces(const Scene& scene, const std::string& label,
+                                                 bool merge);
 
 /// Mesh `index` of A against mesh `index` of B.
 struct MeshPair {
