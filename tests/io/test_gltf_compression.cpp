@@ -557,3 +557,190 @@ TEST_CASE("compression: gltfpack -cc filters (OCTAHEDRAL, QUATERNION) on morph t
         CHECK(meshopt_bytes(out, v) == meshopt_bytes(in, v));
   }
 }
+
+namespace {
+
+// The source vertex nearest to each vertex of `decoded` (positions of the torus are
+// far apart compared with the quantisation step, so the match is unambiguous).
+std::vector<std::size_t> nearest_source(const std::vector<double>& decoded,
+                                        const std::vector<double>& source) {
+  std::vector<std::size_t> map(decoded.size() / 3);
+  for (std::size_t j = 0; j < map.size(); ++j) {
+    double best = INFINITY;
+    for (std::size_t i = 0; i < source.size() / 3; ++i) {
+      double d = 0;
+      for (std::size_t k = 0; k < 3; ++k)
+        d += (decoded[3 * j + k] - source[3 * i + k]) * (decoded[3 * j + k] - source[3 * i + k]);
+      if (d < best) best = d, map[j] = i;
+    }
+  }
+  return map;
+}
+
+// A morph delta that differs for every source vertex: pairing a target with the
+// wrong vertex shows.
+std::vector<double> morph_deltas(std::size_t vertices) {
+  std::vector<double> d(vertices * 3);
+  for (std::size_t i = 0; i < vertices; ++i) {
+    d[3 * i] = 0.001 * static_cast<double>(i);
+    d[3 * i + 1] = -0.5 + 0.25 * std::sin(static_cast<double>(i));
+    d[3 * i + 2] = 0.125;
+  }
+  return d;
+}
+
+// Largest difference between the deltas read for each vertex and the source's
+// deltas of the vertex it matches by position.
+double target_error(const Primitive& read, const std::vector<double>& source_positions,
+                    const std::vector<double>& source_deltas) {
+  REQUIRE(read.targets.size() == 1);
+  const auto& got = read.targets[0].find("POSITION")->values;
+  const auto map = nearest_source(read.find("POSITION")->values, source_positions);
+  REQUIRE(got.size() == map.size() * 3);
+  double worst = 0;
+  for (std::size_t j = 0; j < map.size(); ++j)
+    for (std::size_t k = 0; k < 3; ++k)
+      worst = std::max(worst, std::abs(got[3 * j + k] - source_deltas[3 * map[j] + k]));
+  return worst;
+}
+
+}  // namespace
+
+// KHR_draco_mesh_compression: morph target accessors stay uncompressed, in the
+// order of the decoded vertices (which Draco reorders). The file is made like a
+// conforming encoder would: the library's Draco stream, then a target accessor
+// whose deltas are the source's, permuted to the decoded order.
+TEST_CASE("compression: a Draco primitive's morph targets pair with the decoded vertices") {
+  const fs::path dir = dir_for("draco_morph");
+  Scene src;
+  src.meshes.push_back(fixtures::mesh(fixtures::torus(16, 8)));
+  write_scene(src, dir / "plain.glb", {.compression = WriteCompression::draco});
+  const auto& p0 = src.meshes[0].primitives[0].find("POSITION")->values;
+  const std::vector<double> deltas = morph_deltas(p0.size() / 3);
+
+  // Decoded order of the stream, and the source vertex of each decoded one.
+  const auto decoded =
+      read_scene(dir / "plain.glb").meshes[0].primitives[0].find("POSITION")->values;
+  const auto map = nearest_source(decoded, p0);
+  std::size_t moved = 0;
+  for (std::size_t j = 0; j < map.size(); ++j) moved += map[j] != j;
+  REQUIRE(moved > map.size() / 2);  // Draco did reorder: a wrong pairing would show
+
+  Glb g = read_glb(dir / "plain.glb");
+  std::vector<float> permuted(decoded.size());
+  json lo = {INFINITY, INFINITY, INFINITY}, hi = {-INFINITY, -INFINITY, -INFINITY};
+  for (std::size_t j = 0; j < map.size(); ++j)
+    for (std::size_t k = 0; k < 3; ++k) {
+      permuted[3 * j + k] = static_cast<float>(deltas[3 * map[j] + k]);
+      lo[k] = std::min(lo[k].get<double>(), static_cast<double>(permuted[3 * j + k]));
+      hi[k] = std::max(hi[k].get<double>(), static_cast<double>(permuted[3 * j + k]));
+    }
+  while (g.bin.size() % 4) g.bin += '\0';
+  const std::size_t offset = g.bin.size();
+  g.bin.append(reinterpret_cast<const char*>(permuted.data()), permuted.size() * sizeof(float));
+  g.j["buffers"][0]["byteLength"] = g.bin.size();
+  g.j["bufferViews"].push_back(
+      {{"buffer", 0}, {"byteOffset", offset}, {"byteLength", permuted.size() * sizeof(float)}});
+  g.j["accessors"].push_back({{"bufferView", g.j["bufferViews"].size() - 1},
+                              {"componentType", 5126},
+                              {"count", map.size()},
+                              {"type", "VEC3"},
+                              {"min", lo},
+                              {"max", hi}});
+  g.j["meshes"][0]["primitives"][0]["targets"] = {{{"POSITION", g.j["accessors"].size() - 1}}};
+  g.j["meshes"][0]["weights"] = {0.0};
+  write_glb(dir / "morph.glb", g);
+
+  Scene s = read_scene(dir / "morph.glb");
+  CHECK(source_compression(s, 0, 0) == GeometryCompression::draco);
+  CHECK(target_error(s.meshes[0].primitives[0], p0, deltas) <= 1e-6);  // float storage
+  // Written back untouched: the stream is copied and the targets keep their order.
+  write_scene(s, dir / "kept.glb");
+  const Glb kept = read_glb(dir / "kept.glb");
+  const json& ext = kept.j["meshes"][0]["primitives"][0]["extensions"];
+  REQUIRE(ext.contains("KHR_draco_mesh_compression"));
+  CHECK(view_bytes(kept, ext["KHR_draco_mesh_compression"]["bufferView"]) ==
+        view_bytes(g, g.j["meshes"][0]["primitives"][0]["extensions"]["KHR_draco_mesh_compression"]
+                         ["bufferView"]));
+  CHECK(target_error(read_scene(dir / "kept.glb").meshes[0].primitives[0], p0, deltas) <= 1e-6);
+  // Changed: written uncompressed (the writer does not Draco-encode morph primitives),
+  // each vertex with its own delta.
+  s.meshes[0].primitives[0].find("POSITION")->values[0] += 1e-3;
+  write_scene(s, dir / "changed.glb");
+  const Glb changed = read_glb(dir / "changed.glb");
+  CHECK_FALSE(changed.j["meshes"][0]["primitives"][0]
+                  .value("extensions", json::object())
+                  .contains("KHR_draco_mesh_compression"));
+  CHECK(target_error(read_scene(dir / "changed.glb").meshes[0].primitives[0], p0, deltas) <= 1e-6);
+}
+
+// EXT_meshopt_compression's EXPONENTIAL filter (gltfpack uses it with -vpf): the
+// POSITION view of a plain file replaced by meshopt_encodeFilterExp (15-bit
+// mantissas, one exponent per vertex) + meshopt_encodeVertexBuffer, the original
+// view moved to a fallback buffer without data.
+TEST_CASE("compression: meshopt EXPONENTIAL-filtered positions decode within the mantissa step") {
+  const fs::path dir = dir_for("meshopt_exp");
+  Scene src;
+  src.meshes.push_back(fixtures::mesh(fixtures::torus(16, 8)));
+  write_scene(src, dir / "plain.glb", {.compression = WriteCompression::none});
+  Glb g = read_glb(dir / "plain.glb");
+  const std::size_t a = g.j["meshes"][0]["primitives"][0]["attributes"]["POSITION"];
+  const std::size_t v = g.j["accessors"][a]["bufferView"];
+  const std::size_t count = g.j["accessors"][a]["count"];
+  REQUIRE(g.j["accessors"][a].value("byteOffset", 0u) == 0);
+  REQUIRE(g.j["bufferViews"][v].value("byteStride", 12u) == 12);
+  const std::string raw = view_bytes(g, v);
+  REQUIRE(raw.size() == count * 12);
+  std::vector<float> floats(count * 3);
+  std::memcpy(floats.data(), raw.data(), raw.size());
+
+  constexpr int bits = 15;
+  std::vector<std::uint32_t> filtered(count * 3);
+  meshopt_encodeFilterExp(filtered.data(), count, 12, bits, floats.data());
+  std::vector<unsigned char> packed(meshopt_encodeVertexBufferBound(count, 12));
+  packed.resize(
+      meshopt_encodeVertexBuffer(packed.data(), packed.size(), filtered.data(), count, 12));
+  REQUIRE(!packed.empty());
+  while (g.bin.size() % 4) g.bin += '\0';
+  const std::size_t offset = g.bin.size();
+  g.bin.append(reinterpret_cast<const char*>(packed.data()), packed.size());
+  g.j["buffers"][0]["byteLength"] = g.bin.size();
+  g.j["buffers"].push_back({{"byteLength", count * 12},
+                            {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}});
+  json& view = g.j["bufferViews"][v];
+  view = {{"buffer", 1},
+          {"byteLength", count * 12},
+          {"byteStride", 12},
+          {"extensions",
+           {{"EXT_meshopt_compression",
+             {{"buffer", 0},
+              {"byteOffset", offset},
+              {"byteLength", packed.size()},
+              {"byteStride", 12},
+              {"count", count},
+              {"mode", "ATTRIBUTES"},
+              {"filter", "EXPONENTIAL"}}}}}};
+  g.j["extensionsUsed"] = {"EXT_meshopt_compression"};
+  g.j["extensionsRequired"] = {"EXT_meshopt_compression"};
+  write_glb(dir / "exp.glb", g);
+
+  const Scene s = read_scene(dir / "exp.glb");
+  CHECK(source_compression(s, 0, 0) == GeometryCompression::meshopt);
+  const auto& got = s.meshes[0].primitives[0].find("POSITION")->values;
+  REQUIRE(got.size() == floats.size());
+  std::size_t within = 0, exact = 0;
+  for (std::size_t i = 0; i < count; ++i) {
+    // The shared exponent is the largest component's: half a mantissa step of it.
+    const double largest = std::max(
+        {std::abs(floats[3 * i]), std::abs(floats[3 * i + 1]), std::abs(floats[3 * i + 2])});
+    const double tolerance = largest * std::ldexp(1.0, -(bits - 1));
+    for (std::size_t k = 0; k < 3; ++k) {
+      const double d = std::abs(got[3 * i + k] - floats[3 * i + k]);
+      within += d <= tolerance;
+      exact += d == 0;
+    }
+  }
+  CHECK(within == got.size());
+  CHECK(exact < got.size());  // filtered, not the raw floats
+  CHECK(face_total(s) == face_total(src));
+}

@@ -191,6 +191,7 @@ class Writer {
 
   void map_meshes();
   void plan_compression();
+  bool draco_stream_unchanged(std::size_t mesh, std::size_t prim);
   void collect_slots();
   void resolve_accessors();
   void build_meshes();
