@@ -5,6 +5,118 @@
 
 namespace fairmesh::detail::gltf_writer {
 
+namespace {
+
+Json weights_json(const Mesh& mesh) {
+  Json w = Json::array();
+  for (const double v : mesh.weights) w.push_back(v);
+  return w;
+}
+
+/// The mesh's name, morph weights and target names (mesh.extras.targetNames) on its
+/// JSON, each left as the document had it when unchanged.
+void set_mesh_fields(const Mesh& mesh, bool from_doc, std::size_t target_count, Json& jmesh) {
+  if (!mesh.name.empty()) {
+    jmesh["name"] = mesh.name;
+  } else {
+    jmesh.erase("name");
+  }
+  if (!mesh.weights.empty()) {
+    const Json w = weights_json(mesh);
+    if (!from_doc || !jmesh.contains("weights") || jmesh["weights"] != w) jmesh["weights"] = w;
+  } else {
+    jmesh.erase("weights");
+  }
+  std::vector<std::string> names(target_count);
+  bool any_name = false;
+  for (const Primitive& prim : mesh.primitives)
+    for (std::size_t t = 0; t < prim.targets.size(); ++t)
+      if (names[t].empty() && !prim.targets[t].name.empty()) {
+        names[t] = prim.targets[t].name;
+        any_name = true;
+      }
+  if (!any_name) return;
+  if (!jmesh.contains("extras")) jmesh["extras"] = Json::object();
+  if (!jmesh["extras"].is_object()) return;
+  Json list = Json::array();
+  for (const std::string& n : names) list.push_back(n);
+  if (!jmesh["extras"].contains("targetNames") || jmesh["extras"]["targetNames"] != list)
+    jmesh["extras"]["targetNames"] = std::move(list);
+}
+
+}  // namespace
+
+void Writer::check_target_counts(std::size_t i, const std::string& mesh_what) const {
+  const Mesh& mesh = scene_.meshes[i];
+  std::ptrdiff_t first_written = -1;
+  for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
+    if (skipped_[i][p]) continue;
+    const Primitive& prim = mesh.primitives[p];
+    if (first_written < 0) {
+      first_written = static_cast<std::ptrdiff_t>(p);
+    } else if (const Primitive& f = mesh.primitives[static_cast<std::size_t>(first_written)];
+               f.targets.size() != prim.targets.size()) {
+      throw OutputError(file_ + ": " + mesh_what + ": primitive " + std::to_string(p) + " has " +
+                        std::to_string(prim.targets.size()) + " morph targets but primitive " +
+                        std::to_string(first_written) + " has " + std::to_string(f.targets.size()) +
+                        " (glTF needs the same number in every primitive of a mesh)");
+    }
+  }
+}
+
+Json Writer::primitive_json(std::size_t i, std::size_t p, const Json& jmesh,
+                            const std::vector<const Slot*>& slots,
+                            std::size_t material_count) const {
+  const Primitive& prim = scene_.meshes[i].primitives[p];
+  const int sp = prim_source_[i][p];
+  Json jp = sp >= 0 ? jmesh.at("primitives").at(static_cast<std::size_t>(sp)) : Json::object();
+  const Json original = jp;
+  Json attributes = Json::object();
+  Json targets = Json::array();
+  for (std::size_t t = 0; t < prim.targets.size(); ++t) targets.push_back(Json::object());
+  bool all_kept = topology_kept_[i][p];
+  bool indices_written = false;
+  for (const Slot* s : slots) {
+    all_kept = all_kept && s->unchanged;
+    switch (s->kind) {
+      case Slot::Kind::attribute:
+        attributes[s->name] = s->accessor;
+        break;
+      case Slot::Kind::target:
+        targets[static_cast<std::size_t>(s->target)][s->name] = s->accessor;
+        break;
+      case Slot::Kind::indices:
+        jp["indices"] = s->accessor;
+        indices_written = true;
+        break;
+    }
+  }
+  jp["attributes"] = std::move(attributes);
+  if (!topology_kept_[i][p]) {
+    if (!indices_written) jp.erase("indices");
+    const int mode = prim.is_surface() ? 4 : static_cast<int>(prim.mode);
+    if (mode != 4 || jp.contains("mode")) jp["mode"] = mode;
+  }
+  if (prim.targets.empty()) {
+    jp.erase("targets");
+  } else {
+    jp["targets"] = std::move(targets);
+  }
+  if (prim.material >= 0 && static_cast<std::size_t>(prim.material) < material_count) {
+    jp["material"] = prim.material;
+  } else {
+    jp.erase("material");
+  }
+  // Compressed copies would be stale once anything changed.
+  if (!all_kept || original.value("attributes", Json::object()) != jp["attributes"]) {
+    if (jp.contains("extensions") && jp["extensions"].is_object()) {
+      jp["extensions"].erase("KHR_draco_mesh_compression");
+      if (jp["extensions"].empty()) jp.erase("extensions");
+    }
+  }
+  return jp;
+}
+
 void Writer::build_meshes() {
   if (!json_.contains("meshes") && !scene_.meshes.empty()) json_["meshes"] = Json::array();
   // Slots by (mesh, prim), in order.
@@ -18,8 +130,6 @@ void Writer::build_meshes() {
     const auto jm = static_cast<std::size_t>(json_mesh_[i]);
     const bool from_doc = jm < json_["meshes"].size();
     Json jmesh = from_doc ? json_["meshes"][jm] : Json::object();
-    Json prims = Json::array();
-    std::size_t target_count = 0;
     const std::string mesh_what =
         "mesh " + std::to_string(i) + (mesh.name.empty() ? "" : " '" + mesh.name + "'");
     // glTF: every primitive of a mesh has the same number of morph targets, and
@@ -28,115 +138,27 @@ void Writer::build_meshes() {
         from_doc && !jmesh["primitives"].empty() && jmesh["primitives"][0].contains("targets")
             ? jmesh["primitives"][0]["targets"].size()
             : 0;
-    std::ptrdiff_t first_written = -1;
+    check_target_counts(i, mesh_what);
+    Json prims = Json::array();
+    std::size_t target_count = 0;
     for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
       if (skipped_[i][p]) continue;
-      const Primitive& prim = mesh.primitives[p];
-      if (first_written < 0) {
-        first_written = static_cast<std::ptrdiff_t>(p);
-      } else if (const Primitive& f = mesh.primitives[static_cast<std::size_t>(first_written)];
-                 f.targets.size() != prim.targets.size()) {
-        throw OutputError(file_ + ": " + mesh_what + ": primitive " + std::to_string(p) + " has " +
-                          std::to_string(prim.targets.size()) + " morph targets but primitive " +
-                          std::to_string(first_written) + " has " +
-                          std::to_string(f.targets.size()) +
-                          " (glTF needs the same number in every primitive of a mesh)");
-      }
-      const int sp = prim_source_[i][p];
-      Json jp = sp >= 0 ? jmesh["primitives"][static_cast<std::size_t>(sp)] : Json::object();
-      const Json original = jp;
-      Json attributes = Json::object();
-      Json targets = Json::array();
-      for (std::size_t t = 0; t < prim.targets.size(); ++t) targets.push_back(Json::object());
-      bool all_kept = topology_kept_[i][p];
-      bool indices_written = false;
-      for (const Slot* s : by_prim[{i, p}]) {
-        all_kept = all_kept && s->unchanged;
-        switch (s->kind) {
-          case Slot::Kind::attribute:
-            attributes[s->name] = s->accessor;
-            break;
-          case Slot::Kind::target:
-            targets[static_cast<std::size_t>(s->target)][s->name] = s->accessor;
-            break;
-          case Slot::Kind::indices:
-            jp["indices"] = s->accessor;
-            indices_written = true;
-            break;
-        }
-      }
-      jp["attributes"] = std::move(attributes);
-      if (!topology_kept_[i][p]) {
-        if (!indices_written) jp.erase("indices");
-        const int mode = prim.is_surface() ? 4 : static_cast<int>(prim.mode);
-        if (mode != 4 || jp.contains("mode")) jp["mode"] = mode;
-      }
-      if (prim.targets.empty()) {
-        jp.erase("targets");
-      } else {
-        jp["targets"] = std::move(targets);
-      }
-      target_count = std::max(target_count, prim.targets.size());
-      if (prim.material >= 0 && static_cast<std::size_t>(prim.material) < material_count) {
-        jp["material"] = prim.material;
-      } else {
-        jp.erase("material");
-      }
-      // Compressed copies would be stale once anything changed.
-      if (!all_kept || original.value("attributes", Json::object()) != jp["attributes"]) {
-        if (jp.contains("extensions") && jp["extensions"].is_object()) {
-          jp["extensions"].erase("KHR_draco_mesh_compression");
-          if (jp["extensions"].empty()) jp.erase("extensions");
-        }
-      }
-      prims.push_back(std::move(jp));
+      prims.push_back(primitive_json(i, p, jmesh, by_prim[{i, p}], material_count));
+      target_count = std::max(target_count, mesh.primitives[p].targets.size());
     }
     if (prims.empty())
       throw OutputError(file_ + ": " + mesh_what +
                         " has no vertices or faces (a glTF mesh needs a non-empty primitive)");
     // A mismatch the source document already had is passed through as it was
     // (the reader warned about it); a new one is an error.
-    const auto source_weights = [&] {
-      Json w = Json::array();
-      for (const double v : mesh.weights) w.push_back(v);
-      return from_doc && target_count == doc_targets && jmesh.contains("weights") &&
-             jmesh["weights"] == w;
-    };
-    if (!mesh.weights.empty() && mesh.weights.size() != target_count && !source_weights())
+    const bool source_weights = from_doc && target_count == doc_targets &&
+                                jmesh.contains("weights") && jmesh["weights"] == weights_json(mesh);
+    if (!mesh.weights.empty() && mesh.weights.size() != target_count && !source_weights)
       throw OutputError(file_ + ": " + mesh_what + ": " + std::to_string(mesh.weights.size()) +
                         " morph weights for " + std::to_string(target_count) + " morph targets");
     if (from_doc && target_count != doc_targets) check_morph_users(jm, target_count, mesh_what);
     jmesh["primitives"] = std::move(prims);
-    if (!mesh.name.empty()) {
-      jmesh["name"] = mesh.name;
-    } else {
-      jmesh.erase("name");
-    }
-    if (!mesh.weights.empty()) {
-      Json w = Json::array();
-      for (const double v : mesh.weights) w.push_back(v);
-      if (!from_doc || !jmesh.contains("weights") || jmesh["weights"] != w) jmesh["weights"] = w;
-    } else {
-      jmesh.erase("weights");
-    }
-    // Target names live in mesh.extras.targetNames.
-    std::vector<std::string> names(target_count);
-    bool any_name = false;
-    for (const Primitive& prim : mesh.primitives)
-      for (std::size_t t = 0; t < prim.targets.size(); ++t)
-        if (names[t].empty() && !prim.targets[t].name.empty()) {
-          names[t] = prim.targets[t].name;
-          any_name = true;
-        }
-    if (any_name) {
-      if (!jmesh.contains("extras")) jmesh["extras"] = Json::object();
-      if (jmesh["extras"].is_object()) {
-        Json list = Json::array();
-        for (const std::string& n : names) list.push_back(n);
-        if (!jmesh["extras"].contains("targetNames") || jmesh["extras"]["targetNames"] != list)
-          jmesh["extras"]["targetNames"] = std::move(list);
-      }
-    }
+    set_mesh_fields(mesh, from_doc, target_count, jmesh);
     if (from_doc) {
       json_["meshes"][jm] = std::move(jmesh);
     } else {
@@ -144,24 +166,27 @@ void Writer::build_meshes() {
       new_meshes.push_back(json_["meshes"].size() - 1);
     }
   }
-  // New meshes are placed by new root nodes of the default scene.
-  if (!new_meshes.empty()) {
-    if (!json_.contains("nodes")) json_["nodes"] = Json::array();
-    if (!json_.contains("scenes") || json_["scenes"].empty()) {
-      json_["scenes"] = Json::array({Json::object()});
-      json_["scene"] = 0;
-    }
-    const std::size_t s = json_.contains("scene") ? json_["scene"].get<std::size_t>() : 0;
-    Json& scene = json_["scenes"][s];
-    if (!scene.contains("nodes")) scene["nodes"] = Json::array();
-    for (const std::size_t m : new_meshes) {
-      Json node = Json::object();
-      const Json& jm = json_["meshes"][m];
-      if (jm.contains("name")) node["name"] = jm["name"];
-      node["mesh"] = m;
-      json_["nodes"].push_back(std::move(node));
-      scene["nodes"].push_back(json_["nodes"].size() - 1);
-    }
+  place_new_meshes(new_meshes);
+}
+
+// New meshes are placed by new root nodes of the default scene.
+void Writer::place_new_meshes(const std::vector<std::size_t>& new_meshes) {
+  if (new_meshes.empty()) return;
+  if (!json_.contains("nodes")) json_["nodes"] = Json::array();
+  if (!json_.contains("scenes") || json_["scenes"].empty()) {
+    json_["scenes"] = Json::array({Json::object()});
+    json_["scene"] = 0;
+  }
+  const std::size_t s = json_.contains("scene") ? json_["scene"].get<std::size_t>() : 0;
+  Json& scene = json_["scenes"][s];
+  if (!scene.contains("nodes")) scene["nodes"] = Json::array();
+  for (const std::size_t m : new_meshes) {
+    Json node = Json::object();
+    const Json& jm = json_["meshes"][m];
+    if (jm.contains("name")) node["name"] = jm["name"];
+    node["mesh"] = m;
+    json_["nodes"].push_back(std::move(node));
+    scene["nodes"].push_back(json_["nodes"].size() - 1);
   }
 }
 

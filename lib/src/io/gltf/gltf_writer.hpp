@@ -195,6 +195,12 @@ class Writer {
   void collect_slots();
   void resolve_accessors();
   void build_meshes();
+  // build_meshes' steps: one primitive's JSON from its slots, the same count of morph
+  // targets in every primitive of a mesh, and root nodes for meshes new to the document.
+  Json primitive_json(std::size_t i, std::size_t p, const Json& jmesh,
+                      const std::vector<const Slot*>& slots, std::size_t material_count) const;
+  void check_target_counts(std::size_t i, const std::string& mesh_what) const;
+  void place_new_meshes(const std::vector<std::size_t>& new_meshes);
   void check_morph_users(std::size_t jm, std::size_t count, const std::string& what) const;
   void encode_draco_primitives();
   void encode_draco_primitive(std::size_t mesh, std::size_t prim, Json& jp, std::vector<int>& refs);
