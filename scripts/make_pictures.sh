@@ -5,13 +5,18 @@
 #   scripts/make_pictures.sh [NAME...]    NAME: denoise heatmap simplify subdivide fit report
 #                                         (default: all)
 #
-# FAIRMESH_DATA: the data folder (default /work/shared/data: meshes/cad, meshes/scan, ...);
+# FAIRMESH_DATA (required): the data folder holding meshes/cad (fandisk), meshes/scan (bunny,
+# ChineseDragon), ... - the meshes are not in the repository;
 # FAIRMESH: the binary (default build/release/tools/fairmesh). Needs blender (scripts/render.sh),
 # gltfpack for the simplify row and chromium for the report screenshot. Intermediate files go to
 # a temporary folder (FAIRMESH_PICTURES_KEEP=DIR keeps them in DIR).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-DATA="${FAIRMESH_DATA:-/work/shared/data}"
+DATA="${FAIRMESH_DATA:-}"
+if [[ -z "$DATA" || ! -d "$DATA" ]]; then
+  echo "make_pictures.sh: set FAIRMESH_DATA to the data folder (meshes/cad, meshes/scan, ...)" >&2
+  exit 1
+fi
 FM="${FAIRMESH:-$ROOT/build/release/tools/fairmesh}"
 IMAGES="$ROOT/docs/images"
 mkdir -p "$IMAGES"

@@ -24,7 +24,7 @@ speed-up and the largest deviation of its outputs from this build's
 
 Example:
   tools/bench/bench_peers.py --fairmesh build/release/tools/fairmesh \\
-      --data /work/shared/data --runs 3 --out docs/benchmarks/peers.md
+      --data DATA_DIR --runs 3 --out docs/benchmarks/peers.md
 """
 
 import argparse
@@ -61,7 +61,8 @@ def parse_args():
     p.add_argument("--baseline", help="a second fairmesh binary (before/after in the same run)")
     p.add_argument("--baseline-jobs", default="denoise,simplify,simplify-quality,improve,full",
                    help="the jobs that run the baseline too (comma-separated)")
-    p.add_argument("--data", default="/work/shared/data")
+    p.add_argument("--data", required=True,
+                   help="the data folder with meshes/scan (bunny, dragon, ...); not in the repository")
     p.add_argument("--work", default="/tmp/fairmesh-bench-peers", help="inputs and outputs")
     p.add_argument("--runs", type=int, default=3)
     p.add_argument("--heavy-runs", type=int,

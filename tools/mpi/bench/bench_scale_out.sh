@@ -42,8 +42,8 @@ for side in ${FAIRMESH_SCALE_CONVERGED_SIDES:-$SIDES}; do
   mpirun --oversubscribe --bind-to none -np 2 "$BIN" fair "grid:${side}x${side}" - --lambda 0.3 -q \
     --report "$OUT/grid${side}_converged.json"
 done
-# the Stanford dragon (FAIRMESH_SCALE_DRAGON=path to dragon_vrip.ply.gz, see
-# /work/shared/data/README.md): fairmesh-mpi -np 2 against the library's denoise with a direct
+# the Stanford dragon (FAIRMESH_SCALE_DRAGON=path to dragon_vrip.ply.gz, from the Stanford 3D
+# Scanning Repository): fairmesh-mpi -np 2 against the library's denoise with a direct
 # solve and against `fairmesh denoise` (CG at 1e-6 above 200k vertices), peak memory per rank
 if [[ -n "${FAIRMESH_SCALE_DRAGON:-}" ]]; then
   plain=(--normal-guided off --no-preserve-volume --noise-budget 0 --no-normal-displacement
