@@ -29,18 +29,18 @@
 #     more faces are kept: sm_suzanne.glb, im_suzanne.glb (improve of it), sm_bunny.obj,
 #     run_full_cube.off, run_simplify-improve_bunny.obj, run_simplify-improve_suzanne.glb.
 #   - `compare --json` writes `flipped_input_folds` beside `flipped_triangles`: compare_fandisk.json.
-#   All are merged; the manifest was recorded again after them and the list is empty.
 #   - issue 26, the HTML reports: `compare --json` gains per mesh "histograms" (the distributions
 #     the HTML draws) and "warnings": compare_fandisk.json. Every other value is unchanged.
 #   - issue 23, glTF compression: `info --json` gives every primitive a "compression" field
 #     ("none" for all the samples; an addition, info_version stays 1): info_fandisk.json,
 #     info_morph.json, info_suzanne.json. Every mesh/scene output is unchanged.
+#   All are merged; the manifest was recorded again after them and the list is empty.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MODE="${1:-}"
 MANIFEST="${2:-}"
 FM="${3:-$ROOT/build/release/tools/fairmesh}"
-EXPECTED_CHANGES=(compare_fandisk.json info_fandisk.json info_morph.json info_suzanne.json)
+EXPECTED_CHANGES=()
 
 if [[ "$MODE" != record && "$MODE" != check ]] || [[ -z "$MANIFEST" ]]; then
   sed -n '2,14p' "$0"
