@@ -1,8 +1,7 @@
 #pragma once
-// Scene-model fixtures generated in code (namespace fixtures; TriMesh ones are in
-// fixtures.hpp): fairmesh::Mesh / Primitive builders on
-// top of mesh_fixtures.hpp (grids, icospheres, cubes), plus tori, disks, a
-// UV-seamed cube, and temporary-file helpers. Header-only, deterministic.
+// Scene-model fixtures (namespace fixtures, on top of the mesh generators of fixtures.hpp):
+// fairmesh::Mesh / Primitive builders, a disk, a UV-seamed cube, and temporary-file helpers.
+// Header-only, deterministic.
 
 #include <cmath>
 #include <cstdint>
@@ -15,7 +14,7 @@
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/io/io.hpp"
 #include "fairmesh/scene/scene.hpp"
-#include "mesh_fixtures.hpp"
+#include "fixtures.hpp"
 
 namespace fixtures {
 
@@ -64,29 +63,6 @@ inline fairmesh::Mesh raw_mesh(std::vector<double> positions, std::vector<std::u
   p.indices = std::move(indices);
   out.primitives.push_back(std::move(p));
   return out;
-}
-
-/// Torus with major radius R, minor radius r, n x m quads split into triangles
-/// (closed, genus 1).
-inline VF torus(int n, int m, double R = 2.0, double r = 0.5) {
-  VF t;
-  t.V.resize(n * m, 3);
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < m; ++j) {
-      const double u = 2 * M_PI * i / n, v = 2 * M_PI * j / m;
-      t.V.row(i * m + j) << (R + r * std::cos(v)) * std::cos(u),
-          (R + r * std::cos(v)) * std::sin(u), r * std::sin(v);
-    }
-  t.F.resize(2 * n * m, 3);
-  int f = 0;
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < m; ++j) {
-      const int a = i * m + j, b = ((i + 1) % n) * m + j, c = ((i + 1) % n) * m + (j + 1) % m,
-                d = i * m + (j + 1) % m;
-      t.F.row(f++) << a, b, c;
-      t.F.row(f++) << a, c, d;
-    }
-  return t;
 }
 
 /// Flat disk of radius 1: a centre vertex and `rings` rings of `segments`

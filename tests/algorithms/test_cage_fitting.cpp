@@ -12,7 +12,7 @@
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/geometry/closest_point.hpp"
 #include "fairmesh/geometry/metrics.hpp"
-#include "mesh_fixtures.hpp"
+#include "fixtures.hpp"
 
 using namespace fairmesh;
 

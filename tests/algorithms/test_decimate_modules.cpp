@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "algorithms/simplify/decimate_modules.hpp"
-#include "fixtures.hpp"
 #include "algorithms/simplify/lazy_decimater.hpp"
+#include "fixtures.hpp"
 
 using namespace fairmesh;
 
@@ -82,15 +82,13 @@ Agreement decimate_and_compare(const TriMesh& input, std::size_t min_faces, std:
 // A grid with holes punched in (a boundary with corners, one-triangle bridges
 // between holes and strips whose triangles have two boundary edges).
 TriMesh holey_grid() {
-  Positions V;
-  Triangles F;
-  test::to_matrices(test::grid(12, 12), V, F);
-  test::Points P;
+  const auto [V, F] = fixtures::grid(12, 12);
+  fixtures::Points P;
   for (Eigen::Index i = 0; i < V.rows(); ++i) P.emplace_back(V.row(i).transpose());
-  test::Faces kept;
+  fixtures::Faces kept;
   for (Eigen::Index f = 0; f < F.rows(); ++f)
     if (f % 7 != 3 && f % 11 != 5) kept.push_back({F(f, 0), F(f, 1), F(f, 2)});
-  return test::make_mesh(P, kept);
+  return fixtures::make_mesh(P, kept);
 }
 
 // Moves every vertex a little along a deterministic pseudo-random direction, so
@@ -223,10 +221,11 @@ using Lazy = detail::LazyDecimaterT<M>;
 }  // namespace
 
 TEST_CASE("decimate modules: LazyDecimaterT makes OpenMesh DecimaterT's collapses") {
-  const TriMesh sphere = jittered(test::icosphere(3), 0.02);
+  const TriMesh sphere = jittered(fixtures::icosphere(3).mesh(), 0.02);
   const TriMesh holes = jittered(holey_grid(), 0.01);
-  const TriMesh torus = jittered(test::torus(2.0, 0.6, 24, 12), 0.03);
-  const TriMesh flat = test::grid(12, 12);  // every priority 0: the first best halfedge wins
+  const TriMesh torus = jittered(fixtures::torus(2.0, 0.6, 24, 12).mesh(), 0.03);
+  const TriMesh flat =
+      fixtures::grid(12, 12).mesh();  // every priority 0: the first best halfedge wins
   struct Case {
     const char* name;
     const TriMesh* mesh;
@@ -276,10 +275,10 @@ TEST_CASE("decimate modules: DecimationMesh's topology tests agree with OpenMesh
     std::size_t min_faces;
   };
   const Case cases[] = {
-      {"icosphere", test::icosphere(2), 4},  // closed, down to a tetrahedron
-      {"torus", test::torus(2.0, 0.7, 12, 8), 8},
-      {"cube", test::cube(2), 4},
-      {"grid", test::grid(8, 8), 2},
+      {"icosphere", fixtures::icosphere(2).mesh(), 4},  // closed, down to a tetrahedron
+      {"torus", fixtures::torus(2.0, 0.7, 12, 8).mesh(), 8},
+      {"cube", fixtures::corner_cube(2).mesh(), 4},
+      {"grid", fixtures::grid(8, 8).mesh(), 2},
       {"holey grid", holey_grid(), 2},
   };
   Agreement total;

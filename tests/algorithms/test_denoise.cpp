@@ -14,7 +14,7 @@
 #include "fairmesh/eval/baselines.hpp"
 #include "fairmesh/geometry/features.hpp"
 #include "fairmesh/pipeline/pipeline.hpp"
-#include "mesh_fixtures.hpp"
+#include "fixtures.hpp"
 #include "scene_fixtures.hpp"
 
 using namespace fairmesh;

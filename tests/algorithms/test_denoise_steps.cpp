@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "algorithms/denoise/denoise_steps.hpp"
-#include "mesh_fixtures.hpp"
+#include "fixtures.hpp"
 
 using namespace fairmesh;
 

@@ -12,7 +12,7 @@
 #include "fairmesh/algorithms/denoise.hpp"
 #include "fairmesh/algorithms/guard.hpp"
 #include "fairmesh/eval/noise.hpp"
-#include "mesh_fixtures.hpp"
+#include "fixtures.hpp"
 
 using namespace fairmesh;
 

@@ -15,8 +15,8 @@ using namespace fairmesh;
 
 namespace {
 
-using test::matrices;
-using test::VF;
+using fixtures::matrices;
+using fixtures::VF;
 
 TriangleQuality quality(const Positions& V, const Triangles& F) {
   return triangle_quality(make_trimesh(V, F));
@@ -29,7 +29,7 @@ std::size_t flips(const Positions& before, const Positions& after, const Triangl
 // A bumpy closed surface: a sphere with a smooth radial bump field, so that a
 // quadric simplification gives irregular triangles of varying size.
 VF bumpy_sphere(int level) {
-  VF s = matrices(test::icosphere(level));
+  VF s = fixtures::icosphere(level);
   for (Eigen::Index i = 0; i < s.V.rows(); ++i) {
     const Eigen::Vector3d p = s.V.row(i).transpose();
     const double r =
@@ -95,7 +95,7 @@ TEST_CASE("improve: a simplified surface gets regular triangles within the simpl
 
 TEST_CASE("improve: cube creases and corners stay, face vertices stay on their faces") {
   const double h = 1.0;
-  const TriMesh cube = test::cube(8, 2 * h);  // [0, 2]^3
+  const TriMesh cube = fixtures::corner_cube(8, 2 * h).mesh();  // [0, 2]^3
   VF c = matrices(cube);
   for (Eigen::Index i = 0; i < c.V.rows(); ++i) c.V.row(i).array() -= h;  // [-1, 1]^3
   const Positions noisy = jitter_on_cube(c.V, h, 0.06);
@@ -141,7 +141,7 @@ TEST_CASE(
   const ImproveResult alone = improve(octa.V, octa.F, o);
   CHECK(alone.report.crease_edges == 12);  // without a reference every edge is sharp
   CHECK(alone.report.pinned == 6);
-  const VF sphere = matrices(test::icosphere(5));
+  const VF sphere = fixtures::icosphere(5);
   const ReferenceSurface smooth(sphere.V, sphere.F);
   const ImproveResult on_sphere = improve(octa.V, octa.F, o, {}, &smooth);
   CHECK(on_sphere.report.crease_edges == 0);
@@ -149,13 +149,13 @@ TEST_CASE(
 
   // a coarse cube against a dense cube: all 12 x 2 coarse edges of the cube's
   // edges are creases, its 8 corners pinned
-  const VF coarse = matrices(test::cube(2, 2.0)), dense = matrices(test::cube(16, 2.0));
+  const VF coarse = fixtures::corner_cube(2, 2.0), dense = fixtures::corner_cube(16, 2.0);
   const ReferenceSurface box(dense.V, dense.F);
   const ImproveResult on_box = improve(coarse.V, coarse.F, {.feature_angle = 45}, {}, &box);
   CHECK(on_box.report.crease_edges == 12 * 2);
   CHECK(on_box.report.pinned == 8);
   // and against the smooth sphere (a rounded box would be the same) none are
-  const VF big = matrices(test::icosphere(5, std::sqrt(3.0)));
+  const VF big = fixtures::icosphere(5, std::sqrt(3.0));
   VF centred = coarse;
   for (Eigen::Index i = 0; i < centred.V.rows(); ++i) {
     centred.V.row(i).array() -= 1.0;
@@ -169,7 +169,7 @@ TEST_CASE(
 }
 
 TEST_CASE("improve: borders are pinned, or slide along the border with lock_border off") {
-  VF g = matrices(test::grid(16, 16));
+  VF g = fixtures::grid(16, 16);
   // irregular interior and border spacing: a smooth warp of x and y
   Positions warped = g.V;
   for (Eigen::Index i = 0; i < g.V.rows(); ++i) {
@@ -282,7 +282,7 @@ TEST_CASE("improve: the second solve with projected targets (project_and_resolve
 }
 
 TEST_CASE("improve: pinned vertices and extra curve edges") {
-  VF g = matrices(test::grid(10, 10));
+  VF g = fixtures::grid(10, 10);
   Positions W = g.V;
   for (Eigen::Index i = 0; i < W.rows(); ++i) W(i, 0) = std::pow(g.V(i, 0), 1.6);
   std::vector<bool> pinned(static_cast<std::size_t>(W.rows()), false);
@@ -297,7 +297,7 @@ TEST_CASE("improve: pinned vertices and extra curve edges") {
 }
 
 TEST_CASE("improve: bad options and inputs are InvalidArgument") {
-  const VF s = matrices(test::icosphere(1));
+  const VF s = fixtures::icosphere(1);
   CHECK_THROWS_AS(improve(s.V, s.F, {.fidelity = 0, .barycenter = 0}), InvalidArgument);
   CHECK_THROWS_AS(improve(s.V, s.F, {.fidelity = -1}), InvalidArgument);
   CHECK_THROWS_AS(improve(s.V, s.F, {.density = 2}), InvalidArgument);
@@ -321,7 +321,7 @@ TEST_CASE("improve: a simplified CAD-like box keeps creases and corners, halves 
   // The box [0, 2] x [0, 1] x [0, 0.5] (flat faces, 12 sharp creases, 8
   // corners), simplified with the quality guards and the flat-region flips.
   Eigen::Matrix3d S = Eigen::Vector3d(2.0, 1.0, 0.5).asDiagonal();
-  const VF dense = matrices(test::transformed(test::cube(12), S));
+  const VF dense = fixtures::transformed(fixtures::corner_cube(12), S);
   const SimplifyResult s = simplify(
       dense.V, dense.F, {.ratio = 0.2, .min_angle = 15, .max_valence = 8, .flip_angle = 1});
   CHECK(s.report.flips > 0);
@@ -424,10 +424,10 @@ TEST_CASE("improve: CAD fixtures with error-bounded flips (box, capped cylinder,
   // share under 30 degrees halved, a high mean radius ratio, no flipped face,
   // the two-sided distance at most 10% above the simplifier's own.
   const Eigen::Matrix3d S = Eigen::Vector3d(2.0, 1.0, 0.5).asDiagonal();
-  const VF box = matrices(test::transformed(test::cube(12), S));
-  const VF cylinder = matrices(test::capped_cylinder(0.5, 2.0, 64, 32, 12));
+  const VF box = fixtures::transformed(fixtures::corner_cube(12), S);
+  const VF cylinder = fixtures::capped_cylinder(0.5, 2.0, 64, 32, 12);
   // chamfer strips 0.24 wide between sharp creases, sides 1 to 4 long
-  const VF beveled = matrices(test::beveled_box(24, Eigen::Vector3d(2.0, 1.0, 0.5), 4.0 / 24));
+  const VF beveled = fixtures::beveled_box(24, Eigen::Vector3d(2.0, 1.0, 0.5), 4.0 / 24);
   for (double ratio : {0.05, 0.2}) {
     CAPTURE(ratio);
     auto common = [](const CadRun& c) {
@@ -509,7 +509,7 @@ TEST_CASE("improve: the polish rounds the worst triangles within the error bound
   // regular grid is its own equilibrium). The polish moves the vertices of
   // the worst triangles on their own: rounder triangles, the same distance,
   // no flipped face, rim vertices on their rims.
-  const VF dense = matrices(test::capped_cylinder(0.5, 2.0, 64, 32, 12));
+  const VF dense = fixtures::capped_cylinder(0.5, 2.0, 64, 32, 12);
   SimplifyOptions so{.ratio = 0.2, .min_angle = 15, .max_valence = 8, .flip_angle = 1};
   const SimplifyResult s = simplify(dense.V, dense.F, so);
   const ReferenceSurface reference(dense.V, dense.F);

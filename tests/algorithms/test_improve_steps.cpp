@@ -10,7 +10,7 @@
 
 #include "algorithms/improve/improve_steps.hpp"
 #include "fairmesh/algorithms/improve.hpp"
-#include "mesh_fixtures.hpp"
+#include "fixtures.hpp"
 
 using namespace fairmesh;
 using namespace fairmesh::improve_steps;

@@ -17,12 +17,12 @@ using namespace fairmesh;
 
 namespace {
 
-using test::matrices;
-using test::VF;
+using fixtures::matrices;
+using fixtures::VF;
 
 // A wavy height field over [0,1]^2 (n x n quads), so that quadric errors differ.
 VF wavy_grid(int n) {
-  VF g = matrices(test::grid(n, n));
+  VF g = fixtures::grid(n, n);
   for (Eigen::Index i = 0; i < g.V.rows(); ++i)
     g.V(i, 2) = 0.05 * std::sin(6.0 * g.V(i, 0)) * std::cos(5.0 * g.V(i, 1));
   return g;
@@ -57,7 +57,7 @@ long euler_characteristic(const Triangles& F, Eigen::Index vertices) {
 }  // namespace
 
 TEST_CASE("simplify: ratio target on a sphere keeps input vertices, topology and a small error") {
-  const VF s = matrices(test::icosphere(4));  // 5120 faces
+  const VF s = fixtures::icosphere(4);  // 5120 faces
   const SimplifyResult r = simplify(s.V, s.F, {.ratio = 0.1});
   CHECK(r.report.input_faces == 5120);
   CHECK(r.report.target_faces == 512);
@@ -105,7 +105,7 @@ TEST_CASE("simplify: a mesh far from the origin simplifies as well as at the ori
 }
 
 TEST_CASE("simplify: face-count and error targets") {
-  const VF s = matrices(test::icosphere(4));
+  const VF s = fixtures::icosphere(4);
   const SimplifyResult r =
       simplify(s.V, s.F, {.target = SimplifyTarget::faces, .faces = 300, .max_distance = 0.0});
   CHECK(r.report.output_faces <= 300);
@@ -168,7 +168,7 @@ TEST_CASE("simplify: locked borders stay, free borders stay on the boundary curv
 }
 
 TEST_CASE("simplify: user-locked vertices survive") {
-  const VF s = matrices(test::icosphere(3));
+  const VF s = fixtures::icosphere(3);
   std::vector<bool> locked(static_cast<std::size_t>(s.V.rows()), false);
   for (int v = 0; v < s.V.rows(); v += 7) locked[static_cast<std::size_t>(v)] = true;
   const SimplifyResult r = simplify(s.V, s.F, {.ratio = 0.05}, {.locked = locked});
@@ -214,7 +214,7 @@ TEST_CASE("simplify: attribute seams collapse only along the seam and keep both 
 }
 
 TEST_CASE("simplify: non-manifold faces are kept and their vertices locked") {
-  VF s = matrices(test::icosphere(2));
+  VF s = fixtures::icosphere(2);
   // a fin: a third face on the edge (F(0,0), F(0,1))
   const auto extra = static_cast<int>(s.V.rows());
   s.V.conservativeResize(extra + 1, 3);
@@ -230,7 +230,7 @@ TEST_CASE("simplify: non-manifold faces are kept and their vertices locked") {
 }
 
 TEST_CASE("simplify: bad options and inputs are InvalidArgument") {
-  const VF s = matrices(test::icosphere(1));
+  const VF s = fixtures::icosphere(1);
   CHECK_THROWS_AS(simplify(s.V, s.F, {.ratio = 0.0}), InvalidArgument);
   CHECK_THROWS_AS(simplify(s.V, s.F, {.ratio = 1.5}), InvalidArgument);
   CHECK_THROWS_AS(simplify(s.V, s.F, {.ratio = -0.2}), InvalidArgument);
@@ -254,7 +254,7 @@ TEST_CASE("simplify: bad options and inputs are InvalidArgument") {
 }
 
 TEST_CASE("simplify: cancellation") {
-  const VF s = matrices(test::icosphere(4));
+  const VF s = fixtures::icosphere(4);
   Progress progress;
   progress.cancel.cancel();
   CHECK_THROWS_AS(simplify(s.V, s.F, {.ratio = 0.1}, {}, progress), Cancelled);
@@ -264,7 +264,7 @@ TEST_CASE("simplify: the flat-region flip pass raises angles, keeps the surface 
   // A flat grid with a UV seam along x = 0.5 (wedges as in the seam test): QEM
   // leaves long thin triangles on the flat parts; the flips may not cross the
   // seam nor move the (planar) surface.
-  const VF g = matrices(test::grid(24, 24));
+  const VF g = fixtures::grid(24, 24);
   const auto nv = static_cast<int>(g.V.rows());
   const Triangles W = seam_wedges(g);
   const SimplifyOptions plain{.ratio = 0.1, .lock_border = false};
@@ -404,7 +404,7 @@ TEST_CASE("simplify: crease refinement keeps creases, corners, the face count an
   // Chamfer strips between sharp creases (45 degrees to both sides), with an
   // attribute seam along every crease: corners of faces in different planes
   // carry different wedge ids (vertex * 256 + plane).
-  const VF b = matrices(test::beveled_box(24, Eigen::Vector3d(2.0, 1.0, 0.5), 4.0 / 24));
+  const VF b = fixtures::beveled_box(24, Eigen::Vector3d(2.0, 1.0, 0.5), 4.0 / 24);
   std::size_t plane_count = 0;
   const std::vector<int> plane = face_planes(b, plane_count);
   REQUIRE(plane_count >= 6 + 12);  // sides, chamfers, the corners' facets
@@ -590,7 +590,7 @@ TEST_CASE("simplify: remeshing over the input vertices evens the triangles, keep
     // more error to spend (remesh_error_growth) on a cylinder (QEM
     // triangulates it with long triangles along its axis): rounder triangles
     // than the decimation's, the distance within the larger bound
-    const VF cyl = matrices(test::capped_cylinder(0.5, 2.0, 96, 48, 8));
+    const VF cyl = fixtures::capped_cylinder(0.5, 2.0, 96, 48, 8);
     SimplifyOptions o{.ratio = 0.1, .min_angle = 15, .max_valence = 8};
     const SimplifyResult off = simplify(cyl.V, cyl.F, o);
     o.remesh_iterations = 5;
@@ -620,7 +620,7 @@ TEST_CASE("simplify: remeshing over the input vertices evens the triangles, keep
 }
 
 TEST_CASE("simplify: remeshing keeps creases, crease corners and the crease seams of a CAD part") {
-  const VF b = matrices(test::beveled_box(24, Eigen::Vector3d(2.0, 1.0, 0.5), 4.0 / 24));
+  const VF b = fixtures::beveled_box(24, Eigen::Vector3d(2.0, 1.0, 0.5), 4.0 / 24);
   // a wedge id per face plane, so every crease is also an attribute seam
   std::size_t plane_count = 0;
   const std::vector<int> plane = face_planes(b, plane_count);
@@ -707,7 +707,7 @@ TEST_CASE("simplify: an error target is held as measured, the warning stays a sa
   // the warning comes exactly when the measured distance is over the bound
   for (double e : {0.002, 0.01, 0.05}) {
     CAPTURE(e);
-    const VF s = matrices(test::icosphere(4));
+    const VF s = fixtures::icosphere(4);
     const SimplifyResult r = simplify(s.V, s.F, {.target = SimplifyTarget::error, .max_error = e});
     CHECK(r.report.hausdorff_relative <= e);
     CHECK(warned(r.report) == (r.report.hausdorff_relative > e));

@@ -18,8 +18,8 @@ using namespace fairmesh;
 
 namespace {
 
-using test::matrices;
-using test::VF;
+using fixtures::matrices;
+using fixtures::VF;
 
 // The two-sided distance as `fairmesh compare` samples it, relative to the
 // input's diagonal, with another random stream than simplify's own measure.
@@ -40,7 +40,7 @@ std::size_t count_containing(const SimplifyReport& r, const std::string& text) {
 
 TEST_CASE("simplify cap: a 16-segment cylinder at 10 % stops at the cap and says so") {
   // 64 faces: 32 on the side, two 16-triangle centre fans
-  const VF cyl = matrices(test::capped_cylinder(1.0, 2.0, 16, 1, 1));
+  const VF cyl = fixtures::capped_cylinder(1.0, 2.0, 16, 1, 1);
   REQUIRE(cyl.F.rows() == 64);
   const SimplifyResult r = simplify(cyl.V, cyl.F, {.ratio = 0.1});
   const SimplifyReport& rep = r.report;
@@ -76,7 +76,7 @@ TEST_CASE("simplify cap: a 16-segment cylinder at 10 % stops at the cap and says
 }
 
 TEST_CASE("simplify cap: a 12-triangle box keeps its shape") {
-  const VF box = matrices(test::cube(1));
+  const VF box = fixtures::corner_cube(1);
   REQUIRE(box.F.rows() == 12);
   for (const SimplifyOptions& o : {SimplifyOptions{.ratio = 0.1},
                                    SimplifyOptions{.target = SimplifyTarget::faces, .faces = 4}}) {
@@ -91,7 +91,7 @@ TEST_CASE("simplify cap: a 12-triangle box keeps its shape") {
 }
 
 TEST_CASE("simplify cap: smooth meshes where the cap does not bind are simplified as before") {
-  const VF s = matrices(test::icosphere(4));  // 5120 faces
+  const VF s = fixtures::icosphere(4);  // 5120 faces
   const SimplifyResult capped = simplify(s.V, s.F, {.ratio = 0.1});
   const SimplifyResult plain = simplify(s.V, s.F, {.ratio = 0.1, .max_distance = 0.0});
   CHECK(capped.report.attempts == 1);
@@ -128,7 +128,7 @@ TEST_CASE("simplify cap: smooth meshes where the cap does not bind are simplifie
 TEST_CASE("simplify cap: the error target holds its bound as measured on CAD slivers") {
   // a 64-segment cylinder in one ring (long side slivers) with centre fans,
   // as CAD exporters write it
-  const VF cyl = matrices(test::capped_cylinder(1.0, 4.0, 64, 1, 1));
+  const VF cyl = fixtures::capped_cylinder(1.0, 4.0, 64, 1, 1);
   for (double e : {0.002, 0.01, 0.03}) {
     CAPTURE(e);
     const SimplifyResult r =
@@ -150,7 +150,7 @@ TEST_CASE("simplify cap: the error target holds its bound as measured on CAD sli
 }
 
 TEST_CASE("simplify cap: folds are counted against the input surface") {
-  const VF s = matrices(test::icosphere(2));
+  const VF s = fixtures::icosphere(2);
   const Positions& V = s.V;
   const detail::InputSurface in(V, s.F);
   std::vector<int> origin(static_cast<std::size_t>(s.F.rows()));
@@ -175,7 +175,7 @@ TEST_CASE("simplify cap: folds are counted against the input surface") {
 }
 
 TEST_CASE("simplify cap: bad max_distance is InvalidArgument") {
-  const VF s = matrices(test::icosphere(1));
+  const VF s = fixtures::icosphere(1);
   CHECK_THROWS_AS(simplify(s.V, s.F, {.max_distance = -0.1}), InvalidArgument);
   CHECK_THROWS_AS(simplify(s.V, s.F, {.max_distance = std::nan("")}), InvalidArgument);
 }
@@ -184,7 +184,7 @@ TEST_CASE("simplify cap: the fold guard keeps a rough surface unfolded at the fi
   // a rough sphere (noise along the radius) decimated to 10 %: quadric collapses
   // turn faces over in the rough parts unless the guard checks every surviving
   // face against its input normal
-  VF s = matrices(test::icosphere(4));
+  VF s = fixtures::icosphere(4);
   for (Eigen::Index i = 0; i < s.V.rows(); ++i)
     s.V.row(i) *= 1.0 + 0.15 * std::sin(1e4 * std::sin(12.9898 * static_cast<double>(i)));
   const SimplifyResult plain = simplify(s.V, s.F, {.ratio = 0.1, .max_distance = 0.0});

@@ -8,7 +8,7 @@
 #include <cmath>
 
 #include "algorithms/simplify/simplify_steps.hpp"
-#include "mesh_fixtures.hpp"
+#include "fixtures.hpp"
 
 using namespace fairmesh;
 

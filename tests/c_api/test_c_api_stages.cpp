@@ -23,7 +23,7 @@
 #include "fairmesh/algorithms/subdivision_scene.hpp"
 #include "fairmesh/fairmesh.h"
 #include "fairmesh/pipeline/pipeline.hpp"
-#include "mesh_fixtures.hpp"
+#include "fixtures.hpp"
 #include "pipeline/stages_internal.hpp"
 
 using namespace fairmesh;

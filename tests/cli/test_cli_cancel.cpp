@@ -16,7 +16,7 @@
 #include <string>
 #include <thread>
 
-#include "mesh_fixtures.hpp"
+#include "fixtures.hpp"
 
 extern char** environ;
 namespace fs = std::filesystem;

@@ -13,7 +13,7 @@
 
 #include "cli_run.hpp"
 #include "fairmesh/io/io.hpp"
-#include "mesh_fixtures.hpp"
+#include "fixtures.hpp"
 #include "scene_fixtures.hpp"
 
 using namespace fairmesh;

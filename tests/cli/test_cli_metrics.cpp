@@ -68,7 +68,7 @@ TriMesh welded(const fs::path& p) {
 
 TEST_CASE("cli: noise is reproducible and keeps the connectivity") {
   const fs::path in = tmp_dir() / "sphere.off";
-  write_off(test::icosphere(3), in);
+  write_off(fixtures::icosphere(3).mesh(), in);
   const fs::path a = tmp_dir() / "noisy_a.off", b = tmp_dir() / "noisy_b.off",
                  c = tmp_dir() / "noisy_c.off";
   const Run ra =
@@ -101,10 +101,10 @@ TEST_CASE("cli: noise is reproducible and keeps the connectivity") {
 TEST_CASE("cli: compare reports distances, volume change and same-connectivity errors") {
   const fs::path a = tmp_dir() / "cube.off", b = tmp_dir() / "cube_moved.off",
                  c = tmp_dir() / "cube_coarse.off";
-  const TriMesh cube = test::cube(3);
+  const TriMesh cube = fixtures::corner_cube(3).mesh();
   write_off(cube, a);
-  write_off(test::translated(cube, Eigen::Vector3d(0.03, 0.0, 0.04)), b);
-  write_off(test::cube(1, 1.1), c);
+  write_off(fixtures::translated(cube, Eigen::Vector3d(0.03, 0.0, 0.04)), b);
+  write_off(fixtures::corner_cube(1, 1.1).mesh(), c);
 
   const Run same = cli("compare \"" + a.string() + "\" \"" + a.string() + "\" --json");
   REQUIRE(same.code == 0);
@@ -162,7 +162,7 @@ TEST_CASE("cli: compare reports distances, volume change and same-connectivity e
 TEST_CASE("cli: compare --heatmap colours B by each vertex's distance to A") {
   const fs::path dir = tmp_dir();
   const fs::path a = dir / "heat_a.off", b = dir / "heat_b.off", h = dir / "heat.glb";
-  const TriMesh sphere = test::icosphere(2);
+  const TriMesh sphere = fixtures::icosphere(2).mesh();
   TriMesh bumped = sphere;
   // vertex 0 pushed out along its radius by 0.1: inside its normal cone, so its closest
   // point on the sphere is where it was, at distance 0.1; every other vertex stays
@@ -221,7 +221,7 @@ TEST_CASE("cli: compare --heatmap colours B by each vertex's distance to A") {
 
 TEST_CASE("cli: noise and compare errors map to exit codes") {
   const fs::path a = tmp_dir() / "grid.off";
-  write_off(test::grid(3, 3), a);
+  write_off(fixtures::grid(3, 3).mesh(), a);
   const fs::path out = tmp_dir() / "never_written.off";
   fs::remove(out);
   CHECK(cli("noise \"" + a.string() + "\" \"" + out.string() + "\" --sigma -1").code == 1);
@@ -238,9 +238,9 @@ TEST_CASE("cli: noise and compare errors map to exit codes") {
 
 TEST_CASE("cli: compare --html and --report-html: the histograms, and refused outputs") {
   const fs::path a = tmp_dir() / "hcube.off", b = tmp_dir() / "hcube_moved.off";
-  const TriMesh cube = test::cube(3);
+  const TriMesh cube = fixtures::corner_cube(3).mesh();
   write_off(cube, a);
-  write_off(test::translated(cube, Eigen::Vector3d(0.03, 0.0, 0.04)), b);
+  write_off(fixtures::translated(cube, Eigen::Vector3d(0.03, 0.0, 0.04)), b);
   const fs::path page = tmp_dir() / "page.html";
   fs::remove(page);
   const Run r = cli("compare \"" + a.string() + "\" \"" + b.string() + "\" --json --html \"" +

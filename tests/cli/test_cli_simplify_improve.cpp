@@ -278,9 +278,9 @@ TEST_CASE("cli: simplify/improve on a Blender export, and usage errors") {
 TEST_CASE("cli: simplify --ratio stops at the distance cap and names the mesh") {
   const fs::path dir = fixtures::temp_dir("cli_simplify_cap");
   // a 16-segment cylinder prop (64 triangles): 10 % of it is a needle
-  TriMesh cyl = test::capped_cylinder(1.0, 2.0, 16, 1, 1);
+  TriMesh cyl = fixtures::capped_cylinder(1.0, 2.0, 16, 1, 1).mesh();
   fixtures::VF vf;
-  test::to_matrices(cyl, vf.V, vf.F);
+  fixtures::to_matrices(cyl, vf.V, vf.F);
   Scene scene;
   scene.meshes.push_back(fixtures::mesh(vf, "prop_cylinder_16seg"));
   write_scene(scene, dir / "prop.glb");

@@ -2,17 +2,17 @@
 
 #include <cmath>
 
-#include "fairmesh/eval/baselines.hpp"
-#include "fairmesh/geometry/closest_point.hpp"
 #include "fairmesh/core/error.hpp"
-#include "fairmesh/geometry/metrics.hpp"
+#include "fairmesh/eval/baselines.hpp"
 #include "fairmesh/eval/noise.hpp"
+#include "fairmesh/geometry/closest_point.hpp"
+#include "fairmesh/geometry/metrics.hpp"
 #include "fixtures.hpp"
 
 using namespace fairmesh;
 
 TEST_CASE("Taubin reduces the noise of a sphere and keeps its volume; Laplacian shrinks it") {
-  const TriMesh clean = test::icosphere(4);  // 2562 vertices, unit radius
+  const TriMesh clean = fixtures::icosphere(4).mesh();  // 2562 vertices, unit radius
   TriMesh noisy = clean;
   add_noise(noisy, {.sigma = 0.2, .seed = 7});
   const ClosestPointTree tree(clean);
@@ -45,7 +45,7 @@ TEST_CASE("Taubin reduces the noise of a sphere and keeps its volume; Laplacian 
 }
 
 TEST_CASE("smoothing keeps a plane and fixes the boundary") {
-  const TriMesh g = test::grid(6, 6);
+  const TriMesh g = fixtures::grid(6, 6).mesh();
   TriMesh m = g;
   // lift the interior: Laplacian smoothing with fixed borders pulls it back to z = 0
   for (const auto vh : m.vertices())
@@ -67,7 +67,7 @@ TEST_CASE("smoothing keeps a plane and fixes the boundary") {
   CHECK(std::abs(b.point(b.vertex_handle(3))[1]) < 0.01);
 
   // thread count does not change the result
-  TriMesh t1 = test::icosphere(3), t2 = t1;
+  TriMesh t1 = fixtures::icosphere(3).mesh(), t2 = t1;
   add_noise(t1, {.sigma = 0.3, .seed = 1});
   add_noise(t2, {.sigma = 0.3, .seed = 1});
   taubin_smooth(t1, {.threads = 1});
@@ -78,7 +78,7 @@ TEST_CASE("smoothing keeps a plane and fixes the boundary") {
 }
 
 TEST_CASE("smoothing: bad options and cancellation") {
-  TriMesh m = test::icosphere(2);
+  TriMesh m = fixtures::icosphere(2).mesh();
   CHECK_THROWS_AS(taubin_smooth(m, {.mu = 0.2}), InvalidArgument);
   CHECK_THROWS_AS(taubin_smooth(m, {.lambda = 0.5, .mu = -0.4}), InvalidArgument);
   CHECK_THROWS_AS(laplacian_smooth(m, {.lambda = 0.0}), InvalidArgument);

@@ -4,9 +4,9 @@
 #include <cstdint>
 
 #include "fairmesh/core/error.hpp"
-#include "fairmesh/geometry/metrics.hpp"
-#include "fairmesh/eval/noise.hpp"
 #include "fairmesh/core/random.hpp"
+#include "fairmesh/eval/noise.hpp"
+#include "fairmesh/geometry/metrics.hpp"
 #include "fixtures.hpp"
 
 using namespace fairmesh;
@@ -71,7 +71,7 @@ TEST_CASE("reproducible_log agrees with std::log") {
 }
 
 TEST_CASE("noise: same seed same output, different seeds differ") {
-  const TriMesh clean = test::icosphere(3);
+  const TriMesh clean = fixtures::icosphere(3).mesh();
   TriMesh a = clean, b = clean, c = clean;
   add_noise(a, {.sigma = 0.2, .seed = 5});
   add_noise(b, {.sigma = 0.2, .seed = 5});
@@ -90,7 +90,7 @@ TEST_CASE("noise: same seed same output, different seeds differ") {
 }
 
 TEST_CASE("noise: measured sigma matches") {
-  const TriMesh clean = test::icosphere(5);  // 10242 vertices
+  const TriMesh clean = fixtures::icosphere(5).mesh();  // 10242 vertices
   const double h = mean_edge_length(clean);
 
   SUBCASE("normal mode, relative sigma") {
@@ -138,7 +138,7 @@ TEST_CASE("noise: measured sigma matches") {
 }
 
 TEST_CASE("noise: boundary handling and bad options") {
-  const TriMesh g = test::grid(10, 10);
+  const TriMesh g = fixtures::grid(10, 10).mesh();
   TriMesh m = g;
   const auto r = add_noise(m, {.sigma = 0.5, .seed = 2, .displace_boundary = false});
   CHECK(r.skipped == 40);

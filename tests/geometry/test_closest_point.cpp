@@ -3,9 +3,9 @@
 #include <cstring>
 #include <limits>
 
-#include "fairmesh/geometry/closest_point.hpp"
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/core/random.hpp"
+#include "fairmesh/geometry/closest_point.hpp"
 #include "fixtures.hpp"
 
 using namespace fairmesh;
@@ -123,17 +123,18 @@ TEST_CASE("closest_point_on_triangle: optimal against dense sampling of random t
 
 TEST_CASE("ClosestPointTree equals brute force on random queries") {
   std::vector<std::pair<const char*, TriMesh>> meshes;
-  meshes.emplace_back("icosphere", test::icosphere(3, 2.0));
-  meshes.emplace_back("cube", test::cube(5));
-  meshes.emplace_back("torus", test::torus(3.0, 1.0, 24, 12));
-  meshes.emplace_back("grid", test::grid(17, 9, 3.0, 1.0));
-  meshes.emplace_back("uv sphere far from origin",
-                      test::translated(test::uv_sphere(12, 20), Vector3d(1e5, -2e5, 3e5)));
+  meshes.emplace_back("icosphere", fixtures::icosphere(3, 2.0).mesh());
+  meshes.emplace_back("cube", fixtures::corner_cube(5).mesh());
+  meshes.emplace_back("torus", fixtures::torus(3.0, 1.0, 24, 12).mesh());
+  meshes.emplace_back("grid", fixtures::grid(17, 9, 3.0, 1.0).mesh());
+  meshes.emplace_back(
+      "uv sphere far from origin",
+      fixtures::translated(fixtures::uv_sphere(12, 20), Vector3d(1e5, -2e5, 3e5)).mesh());
   for (const auto& [name, mesh] : meshes) {
     CAPTURE(name);
     Positions V;
     Triangles F;
-    test::to_matrices(mesh, V, F);
+    fixtures::to_matrices(mesh, V, F);
     for (const int leaf : {1, 4, 13}) {
       const ClosestPointTree tree(V, F, {.max_leaf_size = leaf});
       CHECK(tree.triangle_count() == static_cast<std::size_t>(F.rows()));
@@ -202,7 +203,7 @@ TEST_CASE("ClosestPointTree on a soup with degenerate and coincident triangles")
 }
 
 TEST_CASE("ClosestPointTree batched queries: identical for any thread count") {
-  const TriMesh mesh = test::torus(2.0, 0.7, 64, 32);
+  const TriMesh mesh = fixtures::torus(2.0, 0.7, 64, 32).mesh();
   const ClosestPointTree tree(mesh);
   Random rng(9);
   Positions P(20000, 3);
@@ -233,7 +234,7 @@ TEST_CASE("ClosestPointTree batched queries: identical for any thread count") {
 }
 
 TEST_CASE("ClosestPointTree: bounded search, TriMesh faces and deleted faces") {
-  TriMesh mesh = test::grid(4, 4);  // [0,1]^2, z = 0
+  TriMesh mesh = fixtures::grid(4, 4).mesh();  // [0,1]^2, z = 0
   const ClosestPointTree full(mesh);
   CHECK(full.face_index_count() == mesh.n_faces());
   const auto far = full.closest(Vector3d(0.5, 0.5, 2.0), 1.0);

@@ -54,7 +54,7 @@ TEST_CASE("triangle quality: exact values") {
 }
 
 TEST_CASE("triangle quality summary of a grid and a sphere") {
-  const TriMesh g = test::grid(8, 8);
+  const TriMesh g = fixtures::grid(8, 8).mesh();
   const auto q = triangle_quality(g);
   CHECK(q.triangles == 128);
   CHECK(q.degenerate == 0);
@@ -70,14 +70,15 @@ TEST_CASE("triangle quality summary of a grid and a sphere") {
                         std::size_t{0}) == 128);
 
   // A 4 x 1 grid stretched to width 4, height 0.25: min angles atan(1/16) = 3.58 degrees.
-  const auto s = triangle_quality(test::grid(1, 1, 4.0, 0.25), {.histogram_bin_degrees = 5.0});
+  const auto s =
+      triangle_quality(fixtures::grid(1, 1, 4.0, 0.25).mesh(), {.histogram_bin_degrees = 5.0});
   CHECK(s.min_angle_min == doctest::Approx(std::atan(1.0 / 16.0) * 180.0 / M_PI));
   CHECK(s.share_below_20 == 1.0);
   CHECK(s.min_angle_histogram.size() == 12);
   CHECK(s.min_angle_histogram[0] == 2);
 
   // Icosphere triangles are near-equilateral.
-  const auto ico = triangle_quality(test::icosphere(3));
+  const auto ico = triangle_quality(fixtures::icosphere(3).mesh());
   CHECK(ico.triangles == 1280);
   CHECK(ico.min_angle_min > 50.0);
   CHECK(ico.radius_ratio_min > 0.95);
@@ -97,8 +98,8 @@ TEST_CASE("triangle quality summary of a grid and a sphere") {
 
 TEST_CASE("degenerate faces are counted") {
   // A fan whose last triangle is collinear (0-area, but a valid OpenMesh face).
-  const TriMesh m = test::make_mesh({{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {2, 0, 0}},
-                                    {{0, 1, 2}, {1, 3, 2}, {0, 3, 1}});
+  const TriMesh m = fixtures::make_mesh({{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {2, 0, 0}},
+                                        {{0, 1, 2}, {1, 3, 2}, {0, 3, 1}});
   const auto q = triangle_quality(m);
   CHECK(q.triangles == 3);
   CHECK(q.degenerate == 1);
@@ -110,7 +111,7 @@ TEST_CASE("degenerate faces are counted") {
 TEST_CASE("measures: unit cube, grid, sphere volume convergence") {
   for (const int n : {1, 4}) {
     CAPTURE(n);
-    const auto m = measure(test::cube(n));
+    const auto m = measure(fixtures::corner_cube(n).mesh());
     CHECK(m.closed);
     CHECK(m.boundary_edges == 0);
     CHECK(m.faces == static_cast<std::size_t>(12 * n * n));
@@ -122,17 +123,20 @@ TEST_CASE("measures: unit cube, grid, sphere volume convergence") {
     CHECK(m.bbox_diagonal == doctest::Approx(std::sqrt(3.0)));
   }
   // cube(1): 12 unit edges + 6 face diagonals
-  CHECK(measure(test::cube(1)).mean_edge_length == doctest::Approx((12 + 6 * std::sqrt(2.0)) / 18));
-  CHECK(mean_edge_length(test::cube(1)) == doctest::Approx((12 + 6 * std::sqrt(2.0)) / 18));
+  CHECK(measure(fixtures::corner_cube(1).mesh()).mean_edge_length ==
+        doctest::Approx((12 + 6 * std::sqrt(2.0)) / 18));
+  CHECK(mean_edge_length(fixtures::corner_cube(1).mesh()) ==
+        doctest::Approx((12 + 6 * std::sqrt(2.0)) / 18));
 
   // volume and centroid follow a translation; reversed faces give negative volume
-  const TriMesh moved = test::translated(test::cube(2, 2.0), Vector3d(10, -3, 7));
+  const TriMesh moved =
+      fixtures::translated(fixtures::corner_cube(2, 2.0), Vector3d(10, -3, 7)).mesh();
   const auto mm = measure(moved);
   CHECK(mm.volume == doctest::Approx(8.0));
   CHECK((mm.volume_centroid - Vector3d(11, -2, 8)).norm() < 1e-12);
-  CHECK(measure(test::reversed(moved)).volume == doctest::Approx(-8.0));
+  CHECK(measure(fixtures::reversed(moved)).volume == doctest::Approx(-8.0));
 
-  const auto g = measure(test::grid(5, 3, 2.0, 1.0));
+  const auto g = measure(fixtures::grid(5, 3, 2.0, 1.0).mesh());
   CHECK_FALSE(g.closed);
   CHECK(g.boundary_edges == 16);
   CHECK(g.area == doctest::Approx(2.0));
@@ -142,7 +146,7 @@ TEST_CASE("measures: unit cube, grid, sphere volume convergence") {
   const double r = 1.5, exact = 4.0 / 3.0 * M_PI * r * r * r;
   double previous_error = 1.0;
   for (int s = 1; s <= 5; ++s) {
-    const auto m = measure(test::icosphere(s, r, Vector3d(1, 2, 3)));
+    const auto m = measure(fixtures::icosphere(s, r, Vector3d(1, 2, 3)).mesh());
     const double rel = (exact - m.volume) / exact;
     CAPTURE(s);
     CHECK(rel > 0.0);
@@ -151,25 +155,25 @@ TEST_CASE("measures: unit cube, grid, sphere volume convergence") {
     CHECK((m.volume_centroid - Vector3d(1, 2, 3)).norm() < 1e-12);
   }
   CHECK(previous_error < 1e-3);
-  CHECK(measure(test::torus(3.0, 1.0, 200, 100)).volume ==
+  CHECK(measure(fixtures::torus(3.0, 1.0, 200, 100).mesh()).volume ==
         doctest::Approx(2 * M_PI * M_PI * 3.0).epsilon(2e-3));
 }
 
 TEST_CASE("same_connectivity and flipped triangles") {
-  const TriMesh g = test::grid(4, 4);
+  const TriMesh g = fixtures::grid(4, 4).mesh();
   CHECK(same_connectivity(g, g));
-  CHECK_FALSE(same_connectivity(g, test::grid(4, 5)));
-  CHECK_FALSE(same_connectivity(g, test::reversed(g)));
+  CHECK_FALSE(same_connectivity(g, fixtures::grid(4, 5).mesh()));
+  CHECK_FALSE(same_connectivity(g, fixtures::reversed(g)));
 
   // a rigid rotation flips nothing
-  const auto none = flipped_triangles(g, test::transformed(g, rotation_z(170)));
+  const auto none = flipped_triangles(g, fixtures::transformed(g, rotation_z(170)));
   CHECK(none.faces == 32);
   CHECK(none.flipped == 0);
 
   // mirroring the plane reverses every face
   Eigen::Matrix3d mirror = Eigen::Matrix3d::Identity();
   mirror(0, 0) = -1;
-  CHECK(flipped_triangles(g, test::transformed(g, mirror)).flipped == 32);
+  CHECK(flipped_triangles(g, fixtures::transformed(g, mirror)).flipped == 32);
 
   // pushing interior vertex 6 (at (0.5, 0.25)) across its neighbours folds the faces around it
   TriMesh folded = g;
@@ -190,11 +194,11 @@ TEST_CASE("same_connectivity and flipped triangles") {
   const auto back = flipped_triangles(folded, g);
   CHECK(back.flipped == f.flipped);
   CHECK(back.flipped_input_folds == back.flipped);
-  CHECK_THROWS_AS(flipped_triangles(g, test::grid(3, 3)), InvalidArgument);
+  CHECK_THROWS_AS(flipped_triangles(g, fixtures::grid(3, 3).mesh()), InvalidArgument);
 }
 
 TEST_CASE("same-connectivity comparison: identity, translation, rotation") {
-  const TriMesh cube = test::cube(3);
+  const TriMesh cube = fixtures::corner_cube(3).mesh();
   const auto same = compare_same_connectivity(cube, cube);
   CHECK(same.normal_error_mean == 0.0);
   CHECK(same.normal_error_max == 0.0);
@@ -204,8 +208,8 @@ TEST_CASE("same-connectivity comparison: identity, translation, rotation") {
 
   // a grid lifted by d along its normal: every error is exactly d
   const double d = 0.125;
-  const TriMesh g = test::grid(6, 6);
-  const auto lifted = compare_same_connectivity(g, test::translated(g, Vector3d(0, 0, d)));
+  const TriMesh g = fixtures::grid(6, 6).mesh();
+  const auto lifted = compare_same_connectivity(g, fixtures::translated(g, Vector3d(0, 0, d)));
   CHECK(lifted.normal_error_mean == doctest::Approx(0.0));
   CHECK(lifted.displacement_mean == doctest::Approx(d));
   CHECK(lifted.displacement_rms == doctest::Approx(d));
@@ -216,30 +220,32 @@ TEST_CASE("same-connectivity comparison: identity, translation, rotation") {
   // cube rotated by a about z: the 4 side faces (2/3 of the area) turn by a,
   // top and bottom by 0, so the area-weighted mean is 2a/3.
   const double a = 12.0;
-  const auto rot = compare_same_connectivity(cube, test::transformed(cube, rotation_z(a)));
+  const auto rot = compare_same_connectivity(cube, fixtures::transformed(cube, rotation_z(a)));
   CHECK(rot.normal_error_mean == doctest::Approx(2.0 * a / 3.0));
   CHECK(rot.normal_error_max == doctest::Approx(a));
   // a corner at distance sqrt(2) from the axis moves by 2 sqrt(2) sin(a/2)
   CHECK(rot.displacement_max == doctest::Approx(2 * std::sqrt(2.0) * std::sin(a * M_PI / 360.0)));
   CHECK(rot.faces_compared == cube.n_faces());
-  CHECK_THROWS_AS(compare_same_connectivity(cube, test::cube(2)), InvalidArgument);
+  CHECK_THROWS_AS(compare_same_connectivity(cube, fixtures::corner_cube(2).mesh()),
+                  InvalidArgument);
 }
 
 TEST_CASE("vertex error E_v against a different connectivity") {
   // a fine grid lifted by d measured against a coarse one: E_v = d
-  const TriMesh coarse = test::grid(2, 2);
-  const TriMesh fine = test::translated(test::grid(9, 7), Vector3d(0, 0, 0.3));
+  const TriMesh coarse = fixtures::grid(2, 2).mesh();
+  const TriMesh fine = fixtures::translated(fixtures::grid(9, 7), Vector3d(0, 0, 0.3)).mesh();
   const ClosestPointTree tree(coarse);
   CHECK(vertex_error(fine, tree) == doctest::Approx(0.3));
   // area weighting: on a sphere of radius 1.1 against the unit sphere, E_v ~ 0.1
-  const ClosestPointTree unit(test::icosphere(4));
-  CHECK(vertex_error(test::icosphere(2, 1.1), unit) == doctest::Approx(0.1).epsilon(0.01));
+  const ClosestPointTree unit(fixtures::icosphere(4).mesh());
+  CHECK(vertex_error(fixtures::icosphere(2, 1.1).mesh(), unit) ==
+        doctest::Approx(0.1).epsilon(0.01));
 }
 
 TEST_CASE("surface distance: Hausdorff of a translate equals the translation") {
-  const TriMesh cube = test::cube(3);
+  const TriMesh cube = fixtures::corner_cube(3).mesh();
   const Vector3d d(0.03, 0.02, 0.01);
-  const TriMesh moved = test::translated(cube, d);
+  const TriMesh moved = fixtures::translated(cube, d);
   const auto r = surface_distance(cube, moved, {.random_samples = 5000, .seed = 3});
   CHECK(r.hausdorff == doctest::Approx(d.norm()).epsilon(1e-12));
   CHECK(r.a_to_b.max == doctest::Approx(d.norm()).epsilon(1e-12));
@@ -253,15 +259,15 @@ TEST_CASE("surface distance: Hausdorff of a translate equals the translation") {
   CHECK((r.a_to_b.max_at - Vector3d(0, 0, 0)).norm() < 1e-12);
 
   // a plane lifted along its normal: every sample is at distance d exactly
-  const TriMesh g = test::grid(5, 5);
-  const auto p = surface_distance(g, test::translated(g, Vector3d(0, 0, 0.2)),
+  const TriMesh g = fixtures::grid(5, 5).mesh();
+  const auto p = surface_distance(g, fixtures::translated(g, Vector3d(0, 0, 0.2)),
                                   {.edge_midpoints = true, .face_centroids = true});
   CHECK(p.hausdorff == doctest::Approx(0.2));
   CHECK(p.mean == doctest::Approx(0.2));
   CHECK(p.rms == doctest::Approx(0.2));
 
   // identical surfaces, different connectivity: 0 up to rounding
-  const auto same = surface_distance(test::grid(3, 3), test::grid(7, 5));
+  const auto same = surface_distance(fixtures::grid(3, 3).mesh(), fixtures::grid(7, 5).mesh());
   CHECK(same.hausdorff < 1e-15);
 
   // sampling is deterministic for a seed and the thread count does not matter
@@ -274,7 +280,7 @@ TEST_CASE("surface distance: Hausdorff of a translate equals the translation") {
 
 TEST_CASE("surface distance: mean distance between concentric spheres") {
   // Concentric spheres of radius 1 and 1.05: all distances are close to 0.05.
-  const TriMesh a = test::icosphere(4, 1.0), b = test::icosphere(4, 1.05);
+  const TriMesh a = fixtures::icosphere(4, 1.0).mesh(), b = fixtures::icosphere(4, 1.05).mesh();
   const auto r = surface_distance(a, b);
   CHECK(r.mean == doctest::Approx(0.05).epsilon(0.05));
   CHECK(r.rms == doctest::Approx(0.05).epsilon(0.05));
@@ -283,7 +289,7 @@ TEST_CASE("surface distance: mean distance between concentric spheres") {
 }
 
 TEST_CASE("dihedral angles of a cube's edges are 90 degrees") {
-  const TriMesh cube = test::cube(3);
+  const TriMesh cube = fixtures::corner_cube(3).mesh();
   std::vector<int> creases, flat;
   for (const auto eh : cube.edges()) {
     const auto h = cube.halfedge_handle(eh, 0);
@@ -295,7 +301,7 @@ TEST_CASE("dihedral angles of a cube's edges are 90 degrees") {
   for (const double a : dihedral_angles(cube, creases)) CHECK(a == doctest::Approx(90.0));
   for (const double a : dihedral_angles(cube, flat)) CHECK(a == doctest::Approx(180.0));
   // reversing the faces turns convex into concave edges
-  const TriMesh inside_out = test::reversed(cube);
+  const TriMesh inside_out = fixtures::reversed(cube);
   int concave = 0;
   for (const auto eh : inside_out.edges()) {
     const double a = dihedral_angle(inside_out, eh);
@@ -319,12 +325,12 @@ TEST_CASE("dihedral angles of a cube's edges are 90 degrees") {
   CHECK_THROWS_AS(dihedral_angles(cube, bad), InvalidArgument);
 
   // a regular icosahedron: 138.19 degrees (arccos(-sqrt(5)/3))
-  const TriMesh ico = test::icosphere(0);
+  const TriMesh ico = fixtures::icosphere(0).mesh();
   for (const auto eh : ico.edges())
     CHECK(dihedral_angle(ico, eh) ==
           doctest::Approx(std::acos(-std::sqrt(5.0) / 3.0) * 180 / M_PI));
   // boundary edges have none
-  const TriMesh g = test::grid(2, 2);
+  const TriMesh g = fixtures::grid(2, 2).mesh();
   int boundary = 0;
   for (const auto eh : g.edges())
     if (g.is_boundary(eh)) {
@@ -337,7 +343,7 @@ TEST_CASE("dihedral angles of a cube's edges are 90 degrees") {
 TEST_CASE("mean curvature of a sphere is 1/r") {
   for (const double r : {0.5, 2.0, 1000.0}) {
     CAPTURE(r);
-    const TriMesh s = test::icosphere(4, r, Vector3d(3, -1, 2));
+    const TriMesh s = fixtures::icosphere(4, r, Vector3d(3, -1, 2)).mesh();
     const auto H = mean_curvature(s);
     double worst = 0.0;
     for (const double h : H) worst = std::max(worst, std::abs(h * r - 1.0));
@@ -347,24 +353,24 @@ TEST_CASE("mean curvature of a sphere is 1/r") {
     CHECK(v.mean * r == doctest::Approx(1.0).epsilon(1e-3));
     CHECK(v.std_dev * r < 0.005);
     // inside-out sphere: negative curvature
-    const auto Hr = mean_curvature(test::reversed(s));
+    const auto Hr = mean_curvature(fixtures::reversed(s));
     CHECK(Hr[0] * r == doctest::Approx(-H[0] * r));
   }
   // UV sphere (obtuse triangles near the equator band, skinny ones at the poles)
-  const auto Huv = mean_curvature(test::uv_sphere(40, 80, 2.0));
+  const auto Huv = mean_curvature(fixtures::uv_sphere(40, 80, 2.0).mesh());
   double worst = 0.0;
   for (const double h : Huv) worst = std::max(worst, std::abs(h * 2.0 - 1.0));
   CHECK(worst < 0.02);
 
   // a torus: H = (R + 2 r cos v) / (2 r (R + r cos v)); outer equator (v = 0)
   const double R = 3.0, rr = 1.0;
-  const TriMesh t = test::torus(R, rr, 240, 80);
+  const TriMesh t = fixtures::torus(R, rr, 240, 80).mesh();
   const auto Ht = mean_curvature(t);
   CHECK(Ht[0] == doctest::Approx((R + 2 * rr) / (2 * rr * (R + rr))).epsilon(0.01));
   CHECK(Ht[40] == doctest::Approx((R - 2 * rr) / (2 * rr * (R - rr))).epsilon(0.01));  // v = pi
 
   // flat grid: 0 inside, NaN on the boundary
-  const TriMesh g = test::grid(4, 4);
+  const TriMesh g = fixtures::grid(4, 4).mesh();
   const auto Hg = mean_curvature(g);
   int interior = 0;
   for (const auto vh : g.vertices()) {
@@ -384,7 +390,7 @@ TEST_CASE("mean curvature ignores degenerate triangles") {
   // An icosphere with one extra vertex on an edge midpoint: splitting the two
   // faces around that edge creates no degenerate face, but collapsing the new
   // vertex onto a corner does; H stays finite everywhere.
-  TriMesh s = test::icosphere(3);
+  TriMesh s = fixtures::icosphere(3).mesh();
   const auto eh = s.edge_handle(10);
   const auto h = s.halfedge_handle(eh, 0);
   const auto a = s.from_vertex_handle(h), b = s.to_vertex_handle(h);
@@ -401,16 +407,16 @@ TEST_CASE("mean curvature ignores degenerate triangles") {
 }
 
 TEST_CASE("curvature variation: cube creases and a fair sphere") {
-  const auto cube = curvature_variation(test::cube(4));
+  const auto cube = curvature_variation(fixtures::corner_cube(4).mesh());
   CHECK(cube.normal_change_max == doctest::Approx(90.0));
-  CHECK(cube.interior_edges == test::cube(4).n_edges());
-  const auto sphere = curvature_variation(test::icosphere(4));
+  CHECK(cube.interior_edges == fixtures::corner_cube(4).mesh().n_edges());
+  const auto sphere = curvature_variation(fixtures::icosphere(4).mesh());
   CHECK(sphere.normal_change_max < 5.0);
   CHECK(sphere.jump_max < 0.02);
   CHECK(sphere.jump_rms <= sphere.jump_max);
   CHECK(sphere.gradient_max > 0.0);
   // a noisier surface varies more
-  TriMesh bumpy = test::icosphere(4);
+  TriMesh bumpy = fixtures::icosphere(4).mesh();
   for (const auto vh : bumpy.vertices())
     if (vh.idx() % 7 == 0) bumpy.set_point(vh, bumpy.point(vh) * 1.01);
   const auto b = curvature_variation(bumpy);
@@ -434,15 +440,15 @@ TEST_CASE("histogram: bins, ends, out-of-range and NaN values") {
   CHECK_THROWS_AS(histogram(v, 1.0, 1.0, 4), InvalidArgument);
   CHECK_THROWS_AS(histogram(v, 0.0, 1.0, 0), InvalidArgument);
   // the per-face angles of a sphere: every face binned once
-  const TriMesh s = test::icosphere(2);
+  const TriMesh s = fixtures::icosphere(2).mesh();
   const Histogram a = histogram(face_min_angles(s), 0, 60, 30);
   CHECK(a.binned() == s.n_faces());
   CHECK(a.counts.size() == 30);
 }
 
 TEST_CASE("distance samples: the distribution behind one_sided_distance") {
-  const TriMesh cube = test::cube(3);
-  const TriMesh moved = test::translated(cube, Vector3d(0.03, 0.02, 0.01));
+  const TriMesh cube = fixtures::corner_cube(3).mesh();
+  const TriMesh moved = fixtures::translated(cube, Vector3d(0.03, 0.02, 0.01));
   const ClosestPointTree tree(moved);
   const DistanceOptions o{.random_samples = 3000, .seed = 4, .edge_midpoints = true};
   const DistanceSamples s = distance_samples(cube, tree, o, 0);
@@ -473,9 +479,9 @@ TEST_CASE("distance samples: the distribution behind one_sided_distance") {
 }
 
 TEST_CASE("face normal errors: the distribution behind the normal error") {
-  const TriMesh cube = test::cube(3);
+  const TriMesh cube = fixtures::corner_cube(3).mesh();
   const double a = 12.0;
-  const TriMesh rotated = test::transformed(cube, rotation_z(a));
+  const TriMesh rotated = fixtures::transformed(cube, rotation_z(a));
   const std::vector<double> e = face_normal_errors(cube, rotated);
   REQUIRE(e.size() == cube.n_faces());
   std::size_t turned = 0, still = 0;
@@ -490,5 +496,5 @@ TEST_CASE("face normal errors: the distribution behind the normal error") {
   CHECK(h.counts[0] == still);
   CHECK(*std::max_element(e.begin(), e.end()) ==
         doctest::Approx(compare_same_connectivity(cube, rotated).normal_error_max));
-  CHECK_THROWS_AS(face_normal_errors(cube, test::cube(2)), InvalidArgument);
+  CHECK_THROWS_AS(face_normal_errors(cube, fixtures::corner_cube(2).mesh()), InvalidArgument);
 }

@@ -363,7 +363,7 @@ TEST_CASE("compression: a draco_encoder stream wrapped in glTF is read") {
   const fs::path dir = dir_for("draco_encoder");
   // A torus without seams: OBJ positions only, then draco_encoder's .drc.
   Scene src;
-  src.meshes.push_back(fixtures::mesh(fixtures::torus(16, 8)));
+  src.meshes.push_back(fixtures::mesh(fixtures::torus(2.0, 0.5, 16, 8)));
   write_scene(src, dir / "t.obj");
   REQUIRE(run(std::string(FAIRMESH_DRACO_ENCODER) + " -i " + fixtures::quote(dir / "t.obj") +
               " -o " + fixtures::quote(dir / "t.drc") + " -qp 12") == 0);
@@ -613,7 +613,7 @@ double target_error(const Primitive& read, const std::vector<double>& source_pos
 TEST_CASE("compression: a Draco primitive's morph targets pair with the decoded vertices") {
   const fs::path dir = dir_for("draco_morph");
   Scene src;
-  src.meshes.push_back(fixtures::mesh(fixtures::torus(16, 8)));
+  src.meshes.push_back(fixtures::mesh(fixtures::torus(2.0, 0.5, 16, 8)));
   write_scene(src, dir / "plain.glb", {.compression = WriteCompression::draco});
   const auto& p0 = src.meshes[0].primitives[0].find("POSITION")->values;
   const std::vector<double> deltas = morph_deltas(p0.size() / 3);
@@ -681,7 +681,7 @@ TEST_CASE("compression: a Draco primitive's morph targets pair with the decoded 
 TEST_CASE("compression: meshopt EXPONENTIAL-filtered positions decode within the mantissa step") {
   const fs::path dir = dir_for("meshopt_exp");
   Scene src;
-  src.meshes.push_back(fixtures::mesh(fixtures::torus(16, 8)));
+  src.meshes.push_back(fixtures::mesh(fixtures::torus(2.0, 0.5, 16, 8)));
   write_scene(src, dir / "plain.glb", {.compression = WriteCompression::none});
   Glb g = read_glb(dir / "plain.glb");
   const std::size_t a = g.j["meshes"][0]["primitives"][0]["attributes"]["POSITION"];

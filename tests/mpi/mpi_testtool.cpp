@@ -37,7 +37,7 @@
 #include "fairmesh/scene/weld.hpp"
 #include "fairmesh/solve/constraints.hpp"
 #include "fairmesh/solve/solver.hpp"
-#include "mesh_fixtures.hpp"
+#include "fixtures.hpp"
 
 namespace {
 

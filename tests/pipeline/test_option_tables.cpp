@@ -16,7 +16,7 @@
 
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/pipeline/pipeline.hpp"
-#include "mesh_fixtures.hpp"
+#include "fixtures.hpp"
 #include "pipeline/option_table.hpp"
 #include "pipeline/stages_internal.hpp"
 

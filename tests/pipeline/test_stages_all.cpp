@@ -18,7 +18,7 @@
 #include "fairmesh/pipeline/pipeline.hpp"
 #include "fairmesh/scene/topology.hpp"
 #include "fairmesh/scene/weld.hpp"
-#include "mesh_fixtures.hpp"
+#include "fixtures.hpp"
 
 using namespace fairmesh;
 namespace fs = std::filesystem;

@@ -61,7 +61,7 @@ TEST_CASE("topology: closed sphere has genus 0") {
 }
 
 TEST_CASE("topology: torus has genus 1") {
-  const TopologyReport t = analyze(fixtures::mesh(fixtures::torus(24, 12)));
+  const TopologyReport t = analyze(fixtures::mesh(fixtures::torus(2.0, 0.5, 24, 12)));
   CHECK(t.euler_characteristic == 0);
   REQUIRE(t.components.size() == 1);
   CHECK(t.components[0].closed);
@@ -126,7 +126,7 @@ TEST_CASE("topology: boundary loops around pinch vertices follow the face fans")
 
 TEST_CASE("topology: two components are counted separately") {
   const fixtures::VF both =
-      concat(fixtures::icosphere(2), translated(fixtures::torus(16, 8), 10.0));
+      concat(fixtures::icosphere(2), translated(fixtures::torus(2.0, 0.5, 16, 8), 10.0));
   const TopologyReport t = analyze(fixtures::mesh(both));
   REQUIRE(t.components.size() == 2);
   CHECK(t.components[0].genus == 0);

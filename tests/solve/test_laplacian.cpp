@@ -4,7 +4,7 @@
 
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/solve/laplacian.hpp"
-#include "mesh_fixtures.hpp"
+#include "fixtures.hpp"
 
 using namespace fairmesh;
 

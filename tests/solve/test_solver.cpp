@@ -6,7 +6,7 @@
 #include "fairmesh/core/error.hpp"
 #include "fairmesh/solve/laplacian.hpp"
 #include "fairmesh/solve/solver.hpp"
-#include "mesh_fixtures.hpp"
+#include "fixtures.hpp"
 
 using namespace fairmesh;
 

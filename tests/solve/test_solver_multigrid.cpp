@@ -6,9 +6,9 @@
 #include <cmath>
 #include <vector>
 
-#include "fairmesh/core/error.hpp"
 #include "fairmesh/algorithms/fair_subdivision.hpp"
 #include "fairmesh/algorithms/subdivision.hpp"
+#include "fairmesh/core/error.hpp"
 #include "fixtures.hpp"
 
 using namespace fairmesh;
@@ -18,7 +18,7 @@ namespace {
 // A bumpy triangle cage: an icosphere (2 subdivisions, 162 vertices) with
 // radially displaced vertices.
 Cage bumpy_triangle_cage() {
-  const TriMesh m = test::icosphere(2);
+  const TriMesh m = fixtures::icosphere(2).mesh();
   Cage c;
   c.name = "bumpy icosphere";
   c.positions.resize(static_cast<Eigen::Index>(m.n_vertices()), 3);
