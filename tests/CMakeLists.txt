@@ -40,6 +40,7 @@ add_executable(fairmesh_tests
   pipeline/test_stages_all.cpp
   scene/test_scene.cpp
   scene/test_topology.cpp
+  scene/test_vertex_normals.cpp
   scene/test_weld.cpp
   solve/test_laplacian.cpp
   solve/test_solver.cpp

@@ -9,6 +9,8 @@
 #include <numeric>
 #include <unordered_map>
 
+#include "geometry/polygon.hpp"
+
 namespace fairmesh::detail {
 
 namespace {
@@ -215,6 +217,211 @@ void rebuild_normals(Mesh& mesh, const TakenNormals& taken, double angle_deg) {
   for (std::size_t p = 0; p < mesh.primitives.size() && p < taken.header.size(); ++p)
     if (taken.header[p])
       rebuild_normals(mesh.primitives[p], *taken.header[p], angle_deg, taken.target_had_normal[p]);
+}
+
+// ---- normals rebuilt per smoothing group of the input normals (denoise, fit) ----
+
+NormalGroups normal_groups(const Mesh& mesh, const VertexId& vertex_id) {
+  NormalGroups out;
+  out.group.resize(mesh.primitives.size());
+  // welded vertex -> list of (group id, representative input normal)
+  std::unordered_map<std::int64_t, std::vector<std::pair<int, Eigen::Vector3d>>> by_vertex;
+  for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
+    const Primitive& prim = mesh.primitives[p];
+    const AttributeStream* nrm = prim.find("NORMAL");
+    if (!prim.is_surface() || !nrm || nrm->components != 3 || nrm->count() < prim.vertex_count())
+      continue;
+    out.group[p].assign(prim.vertex_count(), -1);
+    for (std::size_t v = 0; v < prim.vertex_count(); ++v) {
+      const std::int64_t w = vertex_id(p, v);
+      if (w < 0) continue;
+      const Eigen::Vector3d n0 = corner_position(*nrm, v);
+      auto& list = by_vertex[w];
+      int g = -1;
+      for (const auto& [id, rep] : list)
+        if ((rep - n0).squaredNorm() <= 1e-10 * std::max(1.0, rep.squaredNorm())) {
+          g = id;
+          break;
+        }
+      if (g < 0) {
+        g = static_cast<int>(out.count++);
+        list.emplace_back(g, n0);
+      }
+      out.group[p][v] = g;
+    }
+  }
+  return out;
+}
+
+namespace {
+
+/// Area-weighted normal sums per group: every face adds its vector area (a triangle's cross
+/// product, a polygon's Newell vector) to the groups of its corners; `position(p, v)` gives
+/// the position of vertex v of primitive p.
+template <class PositionFn>
+std::vector<Eigen::Vector3d> group_normal_sums(const Mesh& mesh, const NormalGroups& groups,
+                                               PositionFn&& position) {
+  std::vector<Eigen::Vector3d> sum(groups.count, Eigen::Vector3d::Zero());
+  for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
+    const auto& group = groups.group[p];
+    if (group.empty()) continue;
+    const Primitive& prim = mesh.primitives[p];
+    const auto& idx = prim.indices;
+    std::size_t c = 0;
+    for (std::size_t f = 0; f < prim.face_count(); ++f) {
+      const std::uint32_t n = prim.face_sizes.empty() ? 3u : prim.face_sizes[f];
+      const std::size_t first = c;
+      c += n;
+      if (n < 3 || c > idx.size()) continue;
+      bool inside = true;
+      for (std::size_t k = first; k < c; ++k) inside = inside && idx[k] < group.size();
+      if (!inside) continue;
+      auto at = [&](std::uint32_t k) { return position(p, idx[first + k]); };
+      const Eigen::Vector3d a = n == 3 ? Eigen::Vector3d((at(1) - at(0)).cross(at(2) - at(0)))
+                                       : newell_normal(n, at);  // twice the area
+      for (std::size_t k = first; k < c; ++k)
+        if (group[idx[k]] >= 0) sum[static_cast<std::size_t>(group[idx[k]])] += a;
+    }
+  }
+  return sum;
+}
+
+/// Unit normal of a group sum, or nullopt when it is degenerate.
+std::optional<Eigen::Vector3d> unit(const Eigen::Vector3d& s) {
+  const double len = s.norm();
+  if (!(len > 0.0) || !std::isfinite(len)) return std::nullopt;
+  return Eigen::Vector3d(s / len);
+}
+
+/// A tangent rotated by the rotation taking normal n0 to n1, re-orthogonalised
+/// against n1 and normalised; nullopt when it degenerates.
+std::optional<Eigen::Vector3d> rotate_tangent(Eigen::Vector3d t, const Eigen::Vector3d& n0,
+                                              const Eigen::Vector3d& n1) {
+  if (n0.norm() > 0.0) t = Eigen::Quaterniond::FromTwoVectors(n0.normalized(), n1) * t;
+  t -= n1 * n1.dot(t);
+  if (!(t.norm() > 1e-12)) return std::nullopt;
+  return Eigen::Vector3d(t.normalized());
+}
+
+/// Recomputes NORMAL (and adjusts TANGENT) of every processed primitive from
+/// its current positions, per smoothing group (normal_groups, computed from the
+/// input normals before this call).
+void rebuild_group_normals(Mesh& mesh, const NormalGroups& groups) {
+  if (groups.count == 0) return;
+  const std::vector<Eigen::Vector3d> sum =
+      group_normal_sums(mesh, groups, [&](std::size_t p, std::uint32_t v) {
+        return corner_position(*mesh.primitives[p].find("POSITION"), v);
+      });
+  for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
+    if (groups.group[p].empty()) continue;
+    Primitive& prim = mesh.primitives[p];
+    AttributeStream* nrm = prim.find("NORMAL");
+    AttributeStream* tan = prim.find("TANGENT");
+    if (tan && (tan->components < 3 || tan->count() != nrm->count())) tan = nullptr;
+    for (std::size_t v = 0; v < groups.group[p].size(); ++v) {
+      if (groups.group[p][v] < 0) continue;
+      const auto n1 = unit(sum[static_cast<std::size_t>(groups.group[p][v])]);
+      if (!n1) continue;  // keep the input normal
+      const Eigen::Vector3d n0 = corner_position(*nrm, v);
+      for (int k = 0; k < 3; ++k) nrm->values[3 * v + static_cast<std::size_t>(k)] = (*n1)[k];
+      if (!tan) continue;
+      // handedness w untouched
+      const auto tc = static_cast<std::size_t>(tan->components);
+      if (const auto t = rotate_tangent(corner_position(*tan, v), n0, *n1))
+        for (int k = 0; k < 3; ++k) tan->values[tc * v + static_cast<std::size_t>(k)] = (*t)[k];
+    }
+  }
+}
+
+/// Morph targets with POSITION and NORMAL displacements: the target's normals
+/// are recomputed from its displaced (denoised) positions, base POSITION +
+/// target POSITION, with the base's smoothing groups, and stored as deltas to
+/// the new base normals; TANGENT deltas are rotated like the base tangents
+/// (the target's input tangent, base + delta, rotated by its normal change).
+/// `base_in` holds the input NORMAL and TANGENT values of each primitive.
+/// Targets without POSITION displacements (normal-only morphs) and targets
+/// without NORMAL deltas are left as they are. Returns the number of targets
+/// whose normals were updated.
+int rebuild_target_normals(Mesh& mesh, const NormalGroups& groups,
+                           const std::vector<std::array<std::vector<double>, 2>>& base_in) {
+  if (groups.count == 0) return 0;
+  std::size_t target_count = 0;
+  for (const Primitive& prim : mesh.primitives)
+    target_count = std::max(target_count, prim.targets.size());
+  auto usable = [&](const Primitive& prim, std::size_t t, const char* name) {
+    const AttributeStream* s = t < prim.targets.size() ? prim.targets[t].find(name) : nullptr;
+    return s && s->components == 3 && s->count() >= prim.vertex_count() ? s : nullptr;
+  };
+  int updated = 0;
+  for (std::size_t t = 0; t < target_count; ++t) {
+    bool moves = false, has_normals = false;
+    for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
+      if (groups.group[p].empty()) continue;
+      moves = moves || usable(mesh.primitives[p], t, "POSITION");
+      has_normals = has_normals || usable(mesh.primitives[p], t, "NORMAL");
+    }
+    if (!moves || !has_normals) continue;
+    const std::vector<Eigen::Vector3d> sum =
+        group_normal_sums(mesh, groups, [&](std::size_t p, std::uint32_t v) {
+          const Primitive& prim = mesh.primitives[p];
+          Eigen::Vector3d x = corner_position(*prim.find("POSITION"), v);
+          if (const AttributeStream* d = usable(prim, t, "POSITION")) x += corner_position(*d, v);
+          return x;
+        });
+    for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
+      if (groups.group[p].empty()) continue;
+      Primitive& prim = mesh.primitives[p];
+      AttributeStream* dn = prim.targets.size() > t ? prim.targets[t].find("NORMAL") : nullptr;
+      if (!dn || !usable(prim, t, "NORMAL")) continue;
+      AttributeStream* dt = prim.targets[t].find("TANGENT");
+      const AttributeStream* nrm = prim.find("NORMAL");
+      const AttributeStream* tan = prim.find("TANGENT");
+      const auto& [n_in, t_in] = base_in[p];
+      const bool tangents = dt && usable(prim, t, "TANGENT") && tan && tan->components >= 3 &&
+                            tan->count() == nrm->count() && t_in.size() == tan->values.size();
+      const auto tc = tangents ? static_cast<std::size_t>(tan->components) : 0;
+      for (std::size_t v = 0; v < groups.group[p].size(); ++v) {
+        if (groups.group[p][v] < 0) continue;
+        const auto n1 = unit(sum[static_cast<std::size_t>(groups.group[p][v])]);
+        if (!n1) continue;  // keep the input delta
+        const Eigen::Vector3d base = corner_position(*nrm, v);
+        const Eigen::Vector3d n0 = Eigen::Vector3d(n_in[3 * v], n_in[3 * v + 1], n_in[3 * v + 2]) +
+                                   corner_position(*dn, v);
+        for (int k = 0; k < 3; ++k)
+          dn->values[3 * v + static_cast<std::size_t>(k)] = (*n1)[k] - base[k];
+        if (!tangents) continue;
+        const Eigen::Vector3d t0 =
+            Eigen::Vector3d(t_in[tc * v], t_in[tc * v + 1], t_in[tc * v + 2]) +
+            corner_position(*dt, v);
+        if (const auto t1 = rotate_tangent(t0, n0, *n1)) {
+          const Eigen::Vector3d tb = corner_position(*tan, v);
+          for (int k = 0; k < 3; ++k)
+            dt->values[3 * v + static_cast<std::size_t>(k)] = (*t1)[k] - tb[k];
+        }
+      }
+    }
+    ++updated;
+  }
+  return updated;
+}
+
+}  // namespace
+
+NormalGroups normal_groups(const Mesh& mesh, const WeldedMesh& welded) {
+  return normal_groups(mesh, [&welded](std::size_t p, std::size_t v) -> std::int64_t {
+    if (p >= welded.vertex_map.size() || v >= welded.vertex_map[p].size()) return -1;
+    return welded.vertex_map[p][v];
+  });
+}
+
+int rebuild_normals_per_group(Mesh& mesh, const NormalGroups& groups) {
+  std::vector<std::array<std::vector<double>, 2>> base_in(mesh.primitives.size());
+  for (std::size_t p = 0; p < mesh.primitives.size(); ++p)
+    for (int k = 0; k < 2; ++k)
+      if (const AttributeStream* a = mesh.primitives[p].find(k == 0 ? "NORMAL" : "TANGENT"))
+        base_in[p][static_cast<std::size_t>(k)] = a->values;
+  rebuild_group_normals(mesh, groups);
+  return rebuild_target_normals(mesh, groups, base_in);
 }
 
 }  // namespace fairmesh::detail

@@ -1,9 +1,14 @@
 #pragma once
-// NORMAL streams rebuilt from the faces (private; shared by the mesh-level
-// simplify and improve when SimplifyOptions/ImproveOptions::normals asks for
-// it): flat-shading detection, taking the normal streams out of a primitive
-// before its seams are analysed, and rebuilding them afterwards.
+// NORMAL streams rebuilt from the faces (private), the library's one place for it:
+// - with a hard-edge angle (the mesh-level simplify and improve when
+//   SimplifyOptions/ImproveOptions::normals asks for it): flat-shading detection, taking the
+//   normal streams out of a primitive before its seams are analysed, rebuilding them afterwards;
+// - per smoothing group of the input normals (denoise and fit, whose connectivity stays):
+//   normal_groups() + rebuild_normals_per_group().
+// Subdivision's limit normals are evaluated by OpenSubdiv, not rebuilt here.
 
+#include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -51,5 +56,25 @@ std::optional<double> take_normals_for(Mesh& mesh, const WeldedMesh& welded,
 
 /// rebuild_normals() for every primitive that take_normals() took a NORMAL from.
 void rebuild_normals(Mesh& mesh, const TakenNormals& taken, double angle_deg);
+
+/// Smoothing groups of the input NORMALs: corners that share a welded vertex and had the same
+/// input normal form one group (across primitives), so smooth seams (UV seams, primitive
+/// borders) stay smooth and the input's hard edges stay hard. group[p][v] is -1 where
+/// primitive p has no usable NORMAL or the vertex no welded vertex.
+struct NormalGroups {
+  std::vector<std::vector<int>> group;
+  std::size_t count = 0;
+};
+
+/// vertex_id(p, v): the welded vertex of vertex v of primitive p, < 0 for none.
+using VertexId = std::function<std::int64_t(std::size_t, std::size_t)>;
+NormalGroups normal_groups(const Mesh& mesh, const VertexId& vertex_id);
+NormalGroups normal_groups(const Mesh& mesh, const WeldedMesh& welded);
+
+/// NORMAL (and TANGENT, rotated with it; handedness kept) of the base and of the morph targets
+/// rebuilt from the current positions, area-weighted per group (normal_groups() of the input
+/// normals, taken before this call). A degenerate group keeps its input normal. Returns the
+/// number of morph targets whose normals were updated.
+int rebuild_normals_per_group(Mesh& mesh, const NormalGroups& groups);
 
 }  // namespace fairmesh::detail

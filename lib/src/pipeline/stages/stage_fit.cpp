@@ -18,6 +18,7 @@
 #include "geometry/polygon.hpp"
 #include "pipeline/stages/stage_choices.hpp"
 #include "pipeline/stages_internal.hpp"
+#include "scene/vertex_normals.hpp"
 
 namespace fairmesh::detail {
 
@@ -58,33 +59,6 @@ void append_surface(const Mesh& mesh, TargetSurface& t) {
                         });
   t.V = std::move(V);
   t.F = std::move(F);
-}
-
-// Area-weighted vertex normals of one primitive from its (new) positions.
-void recompute_normals(Primitive& p) {
-  AttributeStream* normal = p.find("NORMAL");
-  const AttributeStream* position = p.find("POSITION");
-  if (!normal || !position || normal->components != 3) return;
-  const std::size_t nv = position->count();
-  std::vector<Eigen::Vector3d> acc(nv, Eigen::Vector3d::Zero());
-  auto pos = [&](std::uint32_t v) {
-    return Eigen::Vector3d(position->at(v, 0), position->at(v, 1), position->at(v, 2));
-  };
-  std::size_t c = 0;
-  const std::size_t faces = p.face_count();
-  for (std::size_t f = 0; f < faces; ++f) {
-    const std::uint32_t n = p.face_sizes.empty() ? 3u : p.face_sizes[f];
-    const Eigen::Vector3d a =
-        detail::newell_normal(n, [&](std::uint32_t k) { return pos(p.indices[c + k]); });
-    for (std::uint32_t k = 0; k < n; ++k) acc[p.indices[c + k]] += a;
-    c += n;
-  }
-  for (std::size_t v = 0; v < nv; ++v) {
-    const double len = acc[v].norm();
-    if (len <= 0.0) continue;  // unused or degenerate: keep the old normal
-    for (int k = 0; k < 3; ++k)
-      normal->values[v * 3 + static_cast<std::size_t>(k)] = acc[v][k] / len;
-  }
 }
 
 std::string join(const std::vector<double>& v) {
@@ -165,8 +139,13 @@ class FitStage : public Stage {
         for (int k = 0; k < 3; ++k)
           pos->values[v * 3 + static_cast<std::size_t>(k)] = fr.cage_positions(cv, k);
       }
-      recompute_normals(prim);
     }
+    // normals (and tangents, morph-target normals) from the fitted positions, per smoothing
+    // group of the input normals: the input's hard edges stay hard, its UV seams smooth
+    detail::rebuild_normals_per_group(
+        mesh, detail::normal_groups(mesh, [&mc](std::size_t p, std::size_t v) -> std::int64_t {
+          return p < mc.vertex_map.size() && v < mc.vertex_map[p].size() ? mc.vertex_map[p][v] : -1;
+        }));
 
     const double diag = (target->V.colwise().maxCoeff() - target->V.colwise().minCoeff()).norm();
     StageReport rep;
