@@ -212,9 +212,8 @@ TEST_CASE("denoise: strength orders smoothing; user-given features; lambda mappi
   // A user-given corner is pinned exactly; a user crease edge is reported.
   DenoiseOptions user;
   user.features = FeatureMode::off;
-  user.corners = {5};
-  user.crease_edges = {{clean.F(0, 0), clean.F(0, 1)}};
-  const DenoiseResult r = denoise(noisy, clean.F, user);
+  const DenoiseConstraints given{.crease_edges = {{clean.F(0, 0), clean.F(0, 1)}}, .corners = {5}};
+  const DenoiseResult r = denoise(noisy, clean.F, user, given);
   CHECK(r.positions.row(5) == noisy.row(5));
   CHECK(r.report.crease_edges == 1);
   CHECK(r.report.corners == 1);
@@ -263,10 +262,12 @@ TEST_CASE("denoise: bad input throws InvalidArgument") {
   o = {};
   o.feature_detection.feature_angle = 200.0;
   CHECK_THROWS_AS(denoise(m.V, m.F, o), InvalidArgument);
-  o = {};
-  o.corners = {static_cast<int>(m.V.rows())};
-  CHECK_THROWS_AS(denoise(m.V, m.F, o), InvalidArgument);
-  CHECK_THROWS_AS(denoise(m.V, m.F, {}, {}, {Positions(Positions::Zero(3, 3))}), InvalidArgument);
+  CHECK_THROWS_AS(denoise(m.V, m.F, {}, {.corners = {static_cast<int>(m.V.rows())}}),
+                  InvalidArgument);
+  CHECK_THROWS_AS(denoise(m.V, m.F, {}, {.crease_edges = {{0, static_cast<int>(m.V.rows())}}}),
+                  InvalidArgument);
+  CHECK_THROWS_AS(denoise(m.V, m.F, {}, {}, {}, {Positions(Positions::Zero(3, 3))}),
+                  InvalidArgument);
 }
 
 TEST_CASE("denoise(Mesh): two primitives stay crack-free, UVs untouched, morph offsets kept") {

@@ -16,10 +16,11 @@ TEST_CASE("denoise steps: the noise estimate is sigma on a noisy plane and 0 on 
   const int cells = 60;
   const fixtures::VF plane = fixtures::grid(cells, cells);  // edge length 1/60
   const DenoiseOptions options;
+  const DenoiseConstraints given;
   const Progress progress;
   const std::vector<Positions> shapes;
 
-  detail::DenoiseState clean(plane.V, plane.F, options, progress, shapes);
+  detail::DenoiseState clean(plane.V, plane.F, options, given, progress, shapes);
   detail::analyse_topology(clean);
   CHECK(clean.out.report.boundary_vertices == 4 * cells);
   CHECK_FALSE(clean.out.report.closed);
@@ -34,7 +35,7 @@ TEST_CASE("denoise steps: the noise estimate is sigma on a noisy plane and 0 on 
   Positions noisy = plane.V;
   fixtures::Normal gauss(17);
   for (Eigen::Index i = 0; i < noisy.rows(); ++i) noisy(i, 2) += sigma * gauss();
-  detail::DenoiseState s(noisy, plane.F, options, progress, shapes);
+  detail::DenoiseState s(noisy, plane.F, options, given, progress, shapes);
   detail::analyse_topology(s);
   const detail::NoiseEstimate est = detail::estimate_noise(noisy, plane.F, s.topo, s.on_boundary);
   MESSAGE("estimate " << est.sigma / sigma << " x sigma, signal " << est.signal / sigma
@@ -53,9 +54,10 @@ TEST_CASE("denoise steps: pass 1's problem pins a fixed boundary and weights the
   DenoiseOptions options;
   options.features = FeatureMode::off;
   options.lambda = 0.25;
+  const DenoiseConstraints given;
   const Progress progress;
   const std::vector<Positions> shapes;
-  detail::DenoiseState s(plane.V, plane.F, options, progress, shapes);
+  detail::DenoiseState s(plane.V, plane.F, options, given, progress, shapes);
   detail::analyse_topology(s);
   detail::find_features(s);
   CHECK(s.feat.crease_edges.empty());

@@ -40,7 +40,7 @@ namespace fairmesh {
 /// Automatic feature detection.
 enum class FeatureMode {
   automatic,  ///< detect creases and corners (user-given features are added)
-  off,        ///< only user-given features (DenoiseOptions::crease_edges / corners)
+  off,        ///< only user-given features (DenoiseConstraints)
 };
 
 /// The second, normal-guided pass.
@@ -89,10 +89,6 @@ struct DenoiseOptions {
   /// Detection parameters (feature_angle in degrees, chain clean-up, normal
   /// filter). The CLI's --feature-angle sets feature_detection.feature_angle.
   FeatureOptions feature_detection;
-  /// User-given crease edges (vertex index pairs of the welded mesh / of V).
-  std::vector<std::array<int, 2>> crease_edges;
-  /// User-given corner vertices (pinned).
-  std::vector<int> corners;
   /// Pin detected corners at their (noisy) input positions (default: they
   /// never drift further than the noise). Off: they get a positional row of
   /// weight 10 * mu in pass 1 and are placed by the normal-guided pass where
@@ -167,6 +163,16 @@ struct DenoiseTimings {
   double normal_guided = 0;  ///< pass 2 target updates and solves (without assembly/factor)
   double attributes = 0;     ///< Mesh-level: normals, tangents, unweld
   double total = 0;
+};
+
+/// Extra constraints of the low-level denoise() (vertex indices of V), like
+/// SimplifyConstraints and ImproveConstraints.
+struct DenoiseConstraints {
+  /// Crease edges (vertex pairs that are edges of F) added to the detected ones
+  /// (FeatureMode::off: the only ones).
+  std::vector<std::array<int, 2>> crease_edges;
+  /// Corner vertices: always pinned (DenoiseOptions::pin_corners is for detected ones).
+  std::vector<int> corners;
 };
 
 struct DenoiseReport {
@@ -248,7 +254,8 @@ struct DenoiseResult {
 /// options or indices, NaN/Inf positions or an empty mesh, ProcessingError/SolverError when the
 /// solve fails, Cancelled through `progress`.
 DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptions& options = {},
-                      const Progress& progress = {}, const std::vector<Positions>& shapes = {});
+                      const DenoiseConstraints& constraints = {}, const Progress& progress = {},
+                      const std::vector<Positions>& shapes = {});
 
 /// Mesh-level denoising: welds the triangle primitives (weld.hpp), denoises,
 /// writes the positions back into every primitive, recomputes NORMAL keeping
@@ -257,7 +264,6 @@ DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptio
 /// the denoised displaced positions (same smoothing groups as the base; TANGENT
 /// deltas rotated like the base tangents; targets without POSITION or without
 /// NORMAL deltas are left as they are), leaves every other stream untouched.
-/// Feature indices in `options` refer to the welded mesh and are ignored here.
 /// A mesh without triangles is left as it is (a warning in the report).
 DenoiseReport denoise(Mesh& mesh, const DenoiseOptions& options = {},
                       const Progress& progress = {});

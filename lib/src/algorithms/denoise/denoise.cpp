@@ -59,10 +59,11 @@ double lambda_for_strength(double strength) {
 
 // The steps and their state: denoise_steps.hpp.
 DenoiseResult denoise(const Positions& V, const Triangles& F, const DenoiseOptions& o,
-                      const Progress& progress, const std::vector<Positions>& shapes) {
+                      const DenoiseConstraints& constraints, const Progress& progress,
+                      const std::vector<Positions>& shapes) {
   validate(V, F, o);
   detail::check_shapes(V, shapes);
-  detail::DenoiseState s(V, F, o, progress, shapes);
+  detail::DenoiseState s(V, F, o, constraints, progress, shapes);
   detail::analyse_topology(s);
   detail::find_features(s);
   detail::solve_pass1(s);

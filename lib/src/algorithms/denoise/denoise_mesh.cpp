@@ -64,7 +64,7 @@ DenoiseResult denoise_welded(const std::string& where, const Positions& V, const
                              const DenoiseOptions& o, const Progress& progress,
                              const std::vector<Positions>& shapes) {
   try {
-    return denoise(V, F, o, progress, shapes);
+    return denoise(V, F, o, {}, progress, shapes);
   } catch (const Cancelled&) {
     throw;
   } catch (const InvalidArgument& e) {
@@ -105,9 +105,7 @@ void write_morph_displacements(Mesh& mesh, const WeldedMesh& welded, const Posit
 DenoiseReport denoise(Mesh& mesh, const DenoiseOptions& options, const Progress& progress) {
   const auto t_total = Clock::now();
   const std::string where = "mesh '" + mesh.name + "'";
-  DenoiseOptions o = options;
-  o.crease_edges.clear();
-  o.corners.clear();
+  const DenoiseOptions& o = options;
   WeldedMesh welded;
   try {
     welded = weld(mesh);

@@ -259,8 +259,15 @@ double estimate_noise_robust(const Positions& V, const Triangles& F, const Topol
 }
 
 DenoiseState::DenoiseState(const Positions& V_, const Triangles& F_, const DenoiseOptions& o_,
-                           const Progress& progress_, const std::vector<Positions>& shapes_)
-    : V(V_), F(F_), o(o_), progress(progress_), shapes(shapes_), t_total(Clock::now()) {
+                           const DenoiseConstraints& c_, const Progress& progress_,
+                           const std::vector<Positions>& shapes_)
+    : V(V_),
+      F(F_),
+      o(o_),
+      constraints(c_),
+      progress(progress_),
+      shapes(shapes_),
+      t_total(Clock::now()) {
   DenoiseReport& rep = out.report;
   n = static_cast<int>(V.rows());
   rep.vertices = n;
@@ -326,8 +333,9 @@ void find_features(DenoiseState& s) {
   if (o.features == FeatureMode::automatic) {
     feat = detect_features(s.V, s.F, s.topo, o.feature_detection);
   }
-  if (!o.crease_edges.empty() || !o.corners.empty()) {
-    Features user = make_features(n, o.crease_edges, o.corners);
+  const DenoiseConstraints& c = s.constraints;
+  if (!c.crease_edges.empty() || !c.corners.empty()) {
+    Features user = make_features(n, c.crease_edges, c.corners);
     std::vector<std::array<int, 2>> edges = feat.crease_edges;
     edges.insert(edges.end(), user.crease_edges.begin(), user.crease_edges.end());
     std::vector<int> corners = feat.corners;
@@ -384,7 +392,7 @@ void classify_vertices(DenoiseState& s) {
   s.is_crease.assign(static_cast<std::size_t>(n), 0);
   for (int v : feat.corners) s.is_corner[static_cast<std::size_t>(v)] = 1;
   s.user_corner.assign(static_cast<std::size_t>(n), 0);
-  for (int v : s.o.corners) s.user_corner[static_cast<std::size_t>(v)] = 1;
+  for (int v : s.constraints.corners) s.user_corner[static_cast<std::size_t>(v)] = 1;
   for (int v : feat.crease_vertices) s.is_crease[static_cast<std::size_t>(v)] = 1;
   s.curve.assign(static_cast<std::size_t>(n), {});
   for (const auto& e : feat.crease_edges) {

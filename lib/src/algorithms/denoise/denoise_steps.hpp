@@ -30,7 +30,8 @@ namespace fairmesh::detail {
 /// Everything the steps of denoise() share, in the order the steps fill it.
 struct DenoiseState {
   DenoiseState(const Positions& V, const Triangles& F, const DenoiseOptions& options,
-               const Progress& progress, const std::vector<Positions>& shapes);
+               const DenoiseConstraints& constraints, const Progress& progress,
+               const std::vector<Positions>& shapes);
   DenoiseState(const DenoiseState&) = delete;
   DenoiseState& operator=(const DenoiseState&) = delete;
 
@@ -38,6 +39,7 @@ struct DenoiseState {
   const Positions& V;
   const Triangles& F;
   const DenoiseOptions& o;
+  const DenoiseConstraints& constraints;
   const Progress& progress;
   const std::vector<Positions>& shapes;
   int n = 0;  ///< vertices
@@ -57,7 +59,7 @@ struct DenoiseState {
 
   // --- classify_vertices()
   std::vector<char> is_corner, is_crease;
-  std::vector<char> user_corner;        ///< DenoiseOptions::corners
+  std::vector<char> user_corner;        ///< DenoiseConstraints::corners
   std::vector<std::vector<int>> curve;  ///< curve-row neighbours of crease-chain vertices
 
   // --- build_problem(), solve_pass1()
