@@ -251,7 +251,11 @@ SparseMatrix uniform_laplacian(int vertex_count, const std::vector<std::array<in
   return L;
 }
 
-std::vector<std::array<int, 2>> unique_edges(const Triangles& F) {
+namespace {
+
+// Every face side as a (smaller, larger) vertex pair, sorted, repeats kept (an
+// edge of two faces appears twice); sides of repeated corners are left out.
+std::vector<std::array<int, 2>> sorted_face_sides(const Triangles& F) {
   std::vector<std::array<int, 2>> e;
   e.reserve(static_cast<std::size_t>(3 * F.rows()));
   for (Eigen::Index f = 0; f < F.rows(); ++f)
@@ -261,20 +265,19 @@ std::vector<std::array<int, 2>> unique_edges(const Triangles& F) {
       if (a != b) e.push_back({a, b});
     }
   std::sort(e.begin(), e.end());
+  return e;
+}
+
+}  // namespace
+
+std::vector<std::array<int, 2>> unique_edges(const Triangles& F) {
+  std::vector<std::array<int, 2>> e = sorted_face_sides(F);
   e.erase(std::unique(e.begin(), e.end()), e.end());
   return e;
 }
 
 std::vector<bool> boundary_vertex_mask(int vertex_count, const Triangles& F) {
-  std::vector<std::array<int, 2>> e;
-  e.reserve(static_cast<std::size_t>(3 * F.rows()));
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    for (int k = 0; k < 3; ++k) {
-      int a = F(f, k), b = F(f, (k + 1) % 3);
-      if (a > b) std::swap(a, b);
-      if (a != b) e.push_back({a, b});
-    }
-  std::sort(e.begin(), e.end());
+  const std::vector<std::array<int, 2>> e = sorted_face_sides(F);
   std::vector<bool> mask(static_cast<std::size_t>(vertex_count), false);
   for (std::size_t i = 0; i < e.size();) {
     std::size_t j = i;
