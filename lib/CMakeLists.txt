@@ -80,6 +80,7 @@ fairmesh_module(algorithms
           src/algorithms/simplify/simplify.cpp src/algorithms/simplify/simplify_crease.cpp
           src/algorithms/simplify/simplify_mesh.cpp src/algorithms/simplify/simplify_remesh.cpp
           src/algorithms/simplify/simplify_steps.cpp src/algorithms/simplify/simplify_cap.cpp
+          src/algorithms/simplify/flat_decimater.cpp src/algorithms/simplify/simplify_flat.cpp
           src/algorithms/subdivision/cage_fitting.cpp src/algorithms/subdivision/fair_subdivision.cpp
           src/algorithms/subdivision/subdivision.cpp src/algorithms/subdivision/subdivision_scene.cpp
   PACKAGES OpenMeshTools OpenSubdiv::osdCPU SuiteSparse::CHOLMOD nlohmann_json::nlohmann_json

@@ -15,6 +15,7 @@ add_executable(fairmesh_tests
   algorithms/test_improve_steps.cpp
   algorithms/test_simplify.cpp
   algorithms/test_simplify_cap.cpp
+  algorithms/test_simplify_flat.cpp
   algorithms/test_simplify_improve_mesh.cpp
   algorithms/test_simplify_steps.cpp
   algorithms/test_subdivision.cpp

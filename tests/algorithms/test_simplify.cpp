@@ -270,7 +270,10 @@ TEST_CASE("simplify: the flat-region flip pass raises angles, keeps the surface 
   const SimplifyOptions plain{.ratio = 0.1, .lock_border = false};
   SimplifyOptions flipping = plain;
   flipping.flip_angle = 1.0;
-  const SimplifyResult a = simplify(g.V, g.F, plain, {.corner_wedges = W});
+  // the flips run on the OpenMesh path's result: a is decimated there too
+  // (plain options would take the flat-array fast path)
+  const SimplifyResult a = detail::simplify_held(g.V, g.F, plain, {.corner_wedges = W}, Progress{},
+                                                 detail::Decimator::openmesh);
   const SimplifyResult b = simplify(g.V, g.F, flipping, {.corner_wedges = W});
   CHECK(a.report.flips == 0);
   CHECK(b.report.flips > 0);

@@ -163,11 +163,16 @@ SimplifyResult simplify_attempt(const Positions& input_positions, const Triangle
                                 const SimplifyOptions& options,
                                 const SimplifyConstraints& constraints, const Progress& progress,
                                 std::size_t face_floor, bool force_measure,
-                                const InputSurface* surface) {
+                                const InputSurface* surface, Decimator decimator) {
   SimplifyState s(input_positions, F, options, constraints, progress);
   s.face_floor = face_floor;
   s.force_measure = force_measure;
   s.surface = surface;
+  if (decimator == Decimator::automatic && fast_path_supported(options)) {
+    flat_decimate(s);
+    measure_error(s);
+    return std::move(s.result);
+  }
   prepare(s);
   if (s.mesh_faces > 0) {
     s.m.request_face_normals();

@@ -106,17 +106,19 @@ Progress attempt_progress(const Progress& progress, int attempt) {
 }  // namespace
 
 SimplifyResult simplify_held(const Positions& V, const Triangles& F, const SimplifyOptions& options,
-                             const SimplifyConstraints& constraints, const Progress& progress) {
+                             const SimplifyConstraints& constraints, const Progress& progress,
+                             Decimator decimator) {
   const bool error_target = options.target == SimplifyTarget::error;
   const double bound = error_target ? options.max_error : options.max_distance;
   const bool hold = error_target || options.max_distance > 0;
   if (!hold) {
-    SimplifyResult r = simplify_attempt(V, F, options, constraints, progress, 0, false, nullptr);
+    SimplifyResult r =
+        simplify_attempt(V, F, options, constraints, progress, 0, false, nullptr, decimator);
     check_target(r.report, options, r.report.target_faces);
     return r;
   }
   // the input surface every attempt is measured against, centred like the steps' V
-  const Positions centred = V.rowwise() - far_center(V);
+  Positions centred = V.rowwise() - far_center(V);
   Triangles proper(F.rows(), 3);
   Eigen::Index rows = 0;
   for (Eigen::Index f = 0; f < F.rows(); ++f)
@@ -124,10 +126,11 @@ SimplifyResult simplify_held(const Positions& V, const Triangles& F, const Simpl
       proper.row(rows++) = F.row(f);
   proper.conservativeResize(rows, 3);
   std::optional<InputSurface> surface;
-  if (rows > 0) surface.emplace(centred, proper);
+  if (rows > 0) surface.emplace(std::move(centred), std::move(proper));
   const InputSurface* in = surface ? &*surface : nullptr;
 
-  SimplifyResult first = simplify_attempt(V, F, options, constraints, progress, 0, true, in);
+  SimplifyResult first =
+      simplify_attempt(V, F, options, constraints, progress, 0, true, in, decimator);
   if (first.report.hausdorff_relative < 0 || holds(first.report, bound)) {
     check_target(first.report, options, first.report.target_faces);
     return first;
@@ -141,8 +144,8 @@ SimplifyResult simplify_held(const Positions& V, const Triangles& F, const Simpl
          static_cast<double>(hi.faces - lo.faces) > bracket_tolerance * hi.faces) {
     const std::size_t n = next_faces(lo, hi, bound);
     ++attempts;
-    SimplifyResult r = simplify_attempt(V, F, options, constraints,
-                                        attempt_progress(progress, attempts), n, true, in);
+    SimplifyResult r = simplify_attempt(
+        V, F, options, constraints, attempt_progress(progress, attempts), n, true, in, decimator);
     const SimplifyReport& rr = r.report;
     seconds += rr.seconds;
     if (holds(rr, bound)) {
@@ -155,7 +158,7 @@ SimplifyResult simplify_held(const Positions& V, const Triangles& F, const Simpl
   if (!best) {  // nothing measured within the bound: the input as it is
     ++attempts;
     best = simplify_attempt(V, F, options, constraints, attempt_progress(progress, attempts),
-                            static_cast<std::size_t>(F.rows()), true, in);
+                            static_cast<std::size_t>(F.rows()), true, in, decimator);
     seconds += best->report.seconds;
   }
   SimplifyResult result = std::move(*best);

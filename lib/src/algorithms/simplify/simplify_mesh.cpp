@@ -5,8 +5,8 @@
 #include <optional>
 #include <string>
 
-#include "fairmesh/core/error.hpp"
 #include "fairmesh/algorithms/simplify.hpp"
+#include "fairmesh/core/error.hpp"
 #include "fairmesh/scene/weld.hpp"
 #include "scene/vertex_normals.hpp"
 #include "scene/wedges.hpp"
@@ -58,6 +58,9 @@ SimplifyReport simplify(Mesh& mesh, const SimplifyOptions& options, const Progre
     for (std::size_t v = 0; v < border.size(); ++v)
       if (border[v]) constraints.locked[v] = true;
   }
+  // the welded halfedge mesh is not needed past this point (the maps are):
+  // freed before the decimation, whose peak it would add to
+  welded.mesh = TriMesh();
   const SimplifyResult r = simplify(V, F, options, constraints, progress);
 
   // --- faces per primitive, over canonical primitive-local vertices

@@ -179,11 +179,18 @@ void build_mesh(SimplifyState& s) {
     report.warnings.push_back(std::to_string(s.extra_faces.size()) +
                               " non-manifold faces kept unsimplified (their vertices locked)");
 
+  s.mesh_faces = m.n_faces();
+  measure_input(s);
+}
+
+// The used input vertices and their bounding box's diagonal.
+void measure_input(SimplifyState& s) {
+  SimplifyReport& report = s.result.report;
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-  for (Eigen::Index i = 0; i < nv; ++i)
+  for (Eigen::Index i = 0; i < s.nv; ++i)
     if (s.used[static_cast<std::size_t>(i)]) {
-      lo = lo.cwiseMin(V.row(i).transpose());
-      hi = hi.cwiseMax(V.row(i).transpose());
+      lo = lo.cwiseMin(s.V.row(i).transpose());
+      hi = hi.cwiseMax(s.V.row(i).transpose());
     }
   for (bool u : s.used) report.input_vertices += u ? 1 : 0;
   report.diagonal = report.input_vertices ? (hi - lo).norm() : 0.0;
@@ -251,7 +258,6 @@ void init_constraints(SimplifyState& s) {
 // The face target (0 for the error target) and the TriMesh's share of it.
 void set_target(SimplifyState& s) {
   const SimplifyOptions& options = s.options;
-  s.mesh_faces = s.m.n_faces();
   std::size_t target_faces = 0;
   if (options.target == SimplifyTarget::ratio)
     target_faces =
@@ -442,14 +448,8 @@ void flip_pass(SimplifyState& s) {
 // The output over the kept vertices, in input order; non-manifold faces kept
 // as they were are appended.
 void rebuild_output(SimplifyState& s) {
-  const Eigen::Index nv = s.nv;
-  const Triangles& F = s.F;
   const DecimationMesh& m = s.m;
-  SimplifyResult& result = s.result;
-  SimplifyReport& report = result.report;
-  std::vector<int> new_index(static_cast<std::size_t>(nv), -1);
-  std::vector<std::array<int, 3>> faces;
-  std::vector<std::array<int, 3>> wedges;
+  OutputFaces out;
   for (auto f : m.faces()) {
     if (m.status(f).deleted()) continue;
     std::array<int, 3> tri{};
@@ -460,10 +460,20 @@ void rebuild_output(SimplifyState& s) {
       if (s.has_wedges) w[k] = wedge_of(m, s.state, f, v);
       ++k;
     }
-    faces.push_back(tri);
-    wedges.push_back(w);
-    result.face_origin.push_back(s.face_input[static_cast<std::size_t>(f.idx())]);
+    out.faces.push_back(tri);
+    out.wedges.push_back(w);
+    s.result.face_origin.push_back(s.face_input[static_cast<std::size_t>(f.idx())]);
   }
+  assemble_output(s, out);
+}
+
+void assemble_output(SimplifyState& s, OutputFaces& out) {
+  const Eigen::Index nv = s.nv;
+  const Triangles& F = s.F;
+  SimplifyResult& result = s.result;
+  SimplifyReport& report = result.report;
+  std::vector<std::array<int, 3>>& faces = out.faces;
+  std::vector<std::array<int, 3>>& wedges = out.wedges;
   for (int f : s.extra_faces) {
     faces.push_back({F(f, 0), F(f, 1), F(f, 2)});
     if (s.has_wedges)
@@ -473,6 +483,7 @@ void rebuild_output(SimplifyState& s) {
       wedges.push_back({-1, -1, -1});
     result.face_origin.push_back(f);
   }
+  std::vector<int> new_index(static_cast<std::size_t>(nv), -1);
   for (const auto& tri : faces)
     for (int v : tri) new_index[static_cast<std::size_t>(v)] = 0;
   int count = 0;
@@ -496,8 +507,15 @@ void rebuild_output(SimplifyState& s) {
   report.seconds = seconds_since(s.t0);
 }
 
-InputSurface::InputSurface(const Positions& V, const Triangles& F)
-    : mesh(make_trimesh(V, F)), tree(mesh) {}
+const TriMesh& InputSurface::mesh() const {
+  if (!mesh_) mesh_.emplace(make_trimesh(V_, F_));
+  return *mesh_;
+}
+
+const ClosestPointTree& InputSurface::tree() const {
+  if (!tree_) tree_.emplace(mesh());  // face indices as the mesh's (count_folds reads both)
+  return *tree_;
+}
 
 // The two-sided distance between the result and the input (measure_error, or
 // force_measure for the search), measured where V is (centred), and the folds.
@@ -511,11 +529,11 @@ void measure_error(SimplifyState& s) {
   const InputSurface& in = s.surface ? *s.surface : *own;
   const Positions local = result.V.rowwise() - s.center;  // measured where V is
   const TriMesh b = make_trimesh(local, result.F);
-  if (in.mesh.n_faces() > 0 && b.n_faces() > 0) {
+  if (in.mesh().n_faces() > 0 && b.n_faces() > 0) {
     // vertices, edge midpoints and centroids on both sides besides the random
     // samples: the largest distances of coarse triangles sit at those points
     const ClosestPointTree tree_b(b);
-    const SurfaceDistance d = surface_distance(in.mesh, in.tree, b, tree_b,
+    const SurfaceDistance d = surface_distance(in.mesh(), in.tree(), b, tree_b,
                                                {.edge_midpoints = true, .face_centroids = true});
     report.hausdorff = d.hausdorff;
     report.rms = d.rms;
@@ -555,7 +573,7 @@ std::size_t count_folds(const InputSurface& in, const Positions& input_V, const 
     S.row(4 * f) = c;
     for (int k = 0; k < 3; ++k) S.row(4 * f + 1 + k) = 0.5 * (c + V.row(F(f, k)));
   }
-  const auto near = in.tree.closest_batch(S);
+  const auto near = in.tree().closest_batch(S);
   std::size_t folds = 0;
   for (Eigen::Index f = 0; f < nf; ++f) {
     const Eigen::Vector3d& n = normal[static_cast<std::size_t>(f)];
@@ -564,7 +582,7 @@ std::size_t count_folds(const InputSurface& in, const Positions& input_V, const 
     for (int k = 0; k < 4; ++k) {
       const ClosestPoint& c = near[static_cast<std::size_t>(4 * f + k)];
       if (!c.found()) continue;
-      const auto fn = in.mesh.calc_face_normal(TriMesh::FaceHandle(c.face));
+      const auto fn = in.mesh().calc_face_normal(TriMesh::FaceHandle(c.face));
       if (n.dot(Eigen::Vector3d(fn[0], fn[1], fn[2])) < 0) ++against;
     }
     if (against < 3) continue;

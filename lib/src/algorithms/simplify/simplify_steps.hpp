@@ -28,6 +28,7 @@
 #include <chrono>
 #include <cstddef>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include "fairmesh/core/mesh.hpp"  // before the OpenMesh headers of decimate_modules.hpp
@@ -44,12 +45,24 @@
 namespace fairmesh::detail {
 
 /// The input surface as measure_error() compares results with it (centred like
-/// SimplifyState::V): built once and shared by the attempts of a search.
-struct InputSurface {
-  InputSurface(const Positions& V, const Triangles& F);
-  TriMesh mesh;
-  ClosestPointTree tree;
+/// SimplifyState::V): shared by the attempts of a search, its mesh and tree
+/// built on first use (after the first decimation, whose memory is free then).
+class InputSurface {
+ public:
+  InputSurface(Positions V, Triangles F) : V_(std::move(V)), F_(std::move(F)) {}
+  [[nodiscard]] const TriMesh& mesh() const;
+  [[nodiscard]] const ClosestPointTree& tree() const;
+
+ private:
+  Positions V_;
+  Triangles F_;
+  mutable std::optional<TriMesh> mesh_;
+  mutable std::optional<ClosestPointTree> tree_;
 };
+
+/// Which decimater simplify_attempt() runs: the flat-array one when
+/// fast_path_supported() (automatic), or OpenMesh's always.
+enum class Decimator { automatic, openmesh };
 
 /// Everything the steps of simplify() share, in the order the steps fill it.
 struct SimplifyState {
@@ -143,6 +156,8 @@ Eigen::RowVector3d far_center(const Positions& V);
 void prepare(SimplifyState& s);
 void centre(SimplifyState& s);
 void build_mesh(SimplifyState& s);
+/// The used input vertices and the diagonal over them (SimplifyState::used set).
+void measure_input(SimplifyState& s);
 void init_constraints(SimplifyState& s);
 void set_target(SimplifyState& s);
 void prepare_error_inputs(SimplifyState& s);
@@ -160,6 +175,24 @@ void refine_creases(SimplifyState& s, Decimation& d);
 void remesh(SimplifyState& s);
 void flip_pass(SimplifyState& s);
 void rebuild_output(SimplifyState& s);
+
+/// The decimated faces over input vertices with their corner wedges (-1
+/// without); SimplifyResult::face_origin holds their input faces.
+struct OutputFaces {
+  std::vector<std::array<int, 3>> faces, wedges;
+};
+/// rebuild_output's second half: appends the extra faces, keeps the used
+/// vertices in input order and fills the result and its counts.
+void assemble_output(SimplifyState& s, OutputFaces& out);
+
+/// Whether the flat-array decimater (flat_decimate) does what the options ask:
+/// the ratio and faces targets without min_angle, max_valence, flip_angle,
+/// crease_refine and remesh_iterations (the defaults).
+bool fast_path_supported(const SimplifyOptions& options);
+/// The fast path's steps from centre() to the output (simplify_flat.cpp):
+/// the flat-array decimater with the OpenMesh path's rules, then
+/// assemble_output; measure_error follows as on the OpenMesh path.
+void flat_decimate(SimplifyState& s);
 void measure_error(SimplifyState& s);
 void check_target(SimplifyState& s);
 /// check_target() of a finished report (target_faces: the options' own face target).
@@ -180,13 +213,15 @@ SimplifyResult simplify_attempt(const Positions& V, const Triangles& F,
                                 const SimplifyOptions& options,
                                 const SimplifyConstraints& constraints, const Progress& progress,
                                 std::size_t face_floor, bool force_measure,
-                                const InputSurface* surface);
+                                const InputSurface* surface,
+                                Decimator decimator = Decimator::automatic);
 
 /// simplify() after the checks: one attempt, or with a distance to hold (the
 /// cap or the error target) a search over the face count (simplify_cap.cpp),
 /// then check_target.
 SimplifyResult simplify_held(const Positions& V, const Triangles& F, const SimplifyOptions& options,
-                             const SimplifyConstraints& constraints, const Progress& progress);
+                             const SimplifyConstraints& constraints, const Progress& progress,
+                             Decimator decimator = Decimator::automatic);
 
 /// Edge-flip pass (SimplifyOptions::flip_angle): flips interior, non-seam
 /// edges between faces whose normals differ by at most `max_angle` when the
