@@ -614,8 +614,33 @@ void ClosestPointTree::closest_batch(const double* points, std::size_t count, Cl
   const double max_d2 = checked_max_d2(options.max_distance);
   const int threads = thread_count(options.threads);
   const auto n = static_cast<std::int64_t>(count);
+  if (!options.coherent) {
 #pragma omp parallel for schedule(dynamic, 256) num_threads(threads) if (n > 2048)
-  for (std::int64_t i = 0; i < n; ++i) query_one(points + 3 * i, max_d2, out[i]);
+    for (std::int64_t i = 0; i < n; ++i) query_one(points + 3 * i, max_d2, out[i]);
+    return;
+  }
+  constexpr std::int64_t block = 256;
+  const std::int64_t blocks = (n + block - 1) / block;
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads) if (n > 2048)
+  for (std::int64_t b = 0; b < blocks; ++b) {
+    const std::int64_t end = std::min(n, (b + 1) * block);
+    for (std::int64_t i = b * block; i < end; ++i) {
+      const double* p = points + 3 * i;
+      double bound = max_d2;
+      if (i > b * block && out[i - 1].found()) {
+        // the triangle inequality, with room for rounding: the closest point
+        // lies within it, so the search finds the same one
+        const double* q = p - 3;
+        const double step =
+            std::sqrt((p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) +
+                      (p[2] - q[2]) * (p[2] - q[2]));
+        const double r = (std::sqrt(out[i - 1].squared_distance) + step) * (1.0 + 1e-9) + 1e-300;
+        bound = std::min(max_d2, r * r);
+      }
+      query_one(p, bound, out[i]);
+      if (!out[i].found() && bound < max_d2) query_one(p, max_d2, out[i]);
+    }
+  }
 }
 
 std::array<int, 3> ClosestPointTree::face_vertices(int face) const {

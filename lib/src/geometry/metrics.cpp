@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <string>
 
@@ -437,6 +438,46 @@ SamplingFrame deterministic_samples(const TriMesh& from, const DistanceOptions& 
   return s;
 }
 
+// The same samples of the surface (V, F): faces in row order (those with
+// repeated corners skipped), the vertices they use, their distinct edges.
+SamplingFrame deterministic_samples(const Positions& V, const Triangles& F,
+                                    const DistanceOptions& options) {
+  SamplingFrame s;
+  std::vector<char> used(static_cast<std::size_t>(V.rows()), 0);
+  std::vector<std::uint64_t> edges;
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const int i[3] = {F(f, 0), F(f, 1), F(f, 2)};
+    if (i[0] == i[1] || i[1] == i[2] || i[0] == i[2]) continue;
+    const Vec a = V.row(i[0]).transpose(), b = V.row(i[1]).transpose(), c = V.row(i[2]).transpose();
+    s.faces.insert(s.faces.end(), {a, b, c});
+    s.cumulative.push_back((s.cumulative.empty() ? 0.0 : s.cumulative.back()) +
+                           triangle_area(a, b, c));
+    if (options.face_centroids) {
+      const Vec g = (a + b + c) / 3.0;
+      s.pts.insert(s.pts.end(), {g.x(), g.y(), g.z()});
+    }
+    for (int k = 0; k < 3; ++k) {
+      used[static_cast<std::size_t>(i[k])] = 1;
+      const auto lo = static_cast<std::uint64_t>(std::min(i[k], i[(k + 1) % 3]));
+      const auto hi = static_cast<std::uint64_t>(std::max(i[k], i[(k + 1) % 3]));
+      if (options.edge_midpoints) edges.push_back(lo << 32 | hi);
+    }
+  }
+  if (s.faces.empty()) throw InvalidArgument("surface distance: a mesh has no faces");
+  if (options.vertices)
+    for (Eigen::Index v = 0; v < V.rows(); ++v)
+      if (used[static_cast<std::size_t>(v)]) s.pts.insert(s.pts.end(), {V(v, 0), V(v, 1), V(v, 2)});
+  std::sort(edges.begin(), edges.end());
+  edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+  for (const std::uint64_t e : edges) {
+    const auto a = static_cast<Eigen::Index>(e >> 32),
+               b = static_cast<Eigen::Index>(e & 0xffffffffu);
+    const Vec m = 0.5 * (V.row(a) + V.row(b)).transpose();
+    s.pts.insert(s.pts.end(), {m.x(), m.y(), m.z()});
+  }
+  return s;
+}
+
 // Appends `random` area-uniform samples of the frame's faces to its points.
 void add_random_samples(SamplingFrame& s, std::size_t random, std::uint64_t seed,
                         std::uint64_t stream) {
@@ -516,9 +557,79 @@ OneSidedDistance one_sided_distance(const DistanceSamples& s) {
   return r;
 }
 
+namespace {
+
+// The random samples one_sided_distance() adds to the frame's.
+std::size_t random_count(const SamplingFrame& frame, const DistanceOptions& options) {
+  if (options.random_samples < -1)
+    throw InvalidArgument("surface distance: random_samples must be >= -1");
+  std::size_t random = options.random_samples < 0
+                           ? std::max<std::size_t>(10000, frame.cumulative.size())
+                           : static_cast<std::size_t>(options.random_samples);
+  return frame.cumulative.back() > 0.0 ? random : 0;  // all faces degenerate: nothing to sample
+}
+
+// one_sided_distance(DistanceSamples) of the frame's samples, queried in
+// chunks (no per-sample results kept: the dragon's 3.5M samples held 300 MB
+// of them), summed in the same order, so the numbers are the same.
+OneSidedDistance summarise(SamplingFrame& frame, const ClosestPointTree& to,
+                           const DistanceOptions& options, std::uint64_t stream) {
+  const std::size_t deterministic = frame.pts.size() / 3;
+  const std::size_t random = random_count(frame, options);
+  if (random > 0) add_random_samples(frame, random, options.seed, stream);
+  frame.faces = {};
+  frame.cumulative = {};
+  const std::size_t count = frame.pts.size() / 3;
+  const std::size_t mean_begin = deterministic < count ? deterministic : 0;
+  OneSidedDistance r;
+  r.samples = count;
+  double sum = 0.0, sum2 = 0.0, max2 = -1.0;
+  constexpr std::size_t chunk = 1 << 16;
+  std::vector<ClosestPoint> cp(std::min(chunk, count));
+  for (std::size_t begin = 0; begin < count; begin += chunk) {
+    const std::size_t n = std::min(chunk, count - begin);
+    // samples in mesh order (the random ones last): coherent queries
+    to.closest_batch(frame.pts.data() + 3 * begin, n, cp.data(),
+                     {.threads = options.threads, .coherent = true});
+    for (std::size_t j = 0; j < n; ++j) {
+      const std::size_t i = begin + j;
+      const double d2 = cp[j].squared_distance;
+      if (d2 > max2) {
+        max2 = d2;
+        r.max_at = Vec(frame.pts[3 * i], frame.pts[3 * i + 1], frame.pts[3 * i + 2]);
+      }
+      if (i >= mean_begin) {
+        sum += std::sqrt(d2);
+        sum2 += d2;
+      }
+    }
+  }
+  r.max = count > 0 ? std::sqrt(std::max(0.0, max2)) : 0.0;
+  const std::size_t mean_count = count - mean_begin;
+  if (mean_count > 0) {
+    r.mean = sum / static_cast<double>(mean_count);
+    r.rms = std::sqrt(sum2 / static_cast<double>(mean_count));
+  }
+  return r;
+}
+
+}  // namespace
+
 OneSidedDistance one_sided_distance(const TriMesh& from, const ClosestPointTree& to,
                                     const DistanceOptions& options, std::uint64_t stream) {
-  return one_sided_distance(distance_samples(from, to, options, stream));
+  if (options.random_samples < -1)
+    throw InvalidArgument("surface distance: random_samples must be >= -1");
+  SamplingFrame frame = deterministic_samples(from, options);
+  return summarise(frame, to, options, stream);
+}
+
+OneSidedDistance one_sided_distance(const Positions& V, const Triangles& F,
+                                    const ClosestPointTree& to, const DistanceOptions& options,
+                                    std::uint64_t stream) {
+  if (options.random_samples < -1)
+    throw InvalidArgument("surface distance: random_samples must be >= -1");
+  SamplingFrame frame = deterministic_samples(V, F, options);
+  return summarise(frame, to, options, stream);
 }
 
 SurfaceDistance surface_distance(const OneSidedDistance& a_to_b, const OneSidedDistance& b_to_a,

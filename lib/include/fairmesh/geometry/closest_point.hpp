@@ -58,6 +58,11 @@ struct ClosestPointQueryOptions {
   /// Only surface points within this absolute distance are searched for; queries
   /// farther away return face -1. A finite bound makes far queries cheap.
   double max_distance = std::numeric_limits<double>::infinity();
+  /// The points come in an order where consecutive ones lie near each other
+  /// (samples in mesh order): within blocks of 256, each query starts from the
+  /// bound its predecessor gives (that one's distance plus the step between
+  /// them), which prunes most of the search. The answers are the same.
+  bool coherent = false;
 };
 
 /// Closest point on triangle (a, b, c) to p, with barycentric weights of

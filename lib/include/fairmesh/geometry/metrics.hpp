@@ -294,6 +294,13 @@ SurfaceDistance surface_distance(const TriMesh& a, const ClosestPointTree& tree_
 /// stream of options.seed.
 OneSidedDistance one_sided_distance(const TriMesh& from, const ClosestPointTree& to,
                                     const DistanceOptions& options = {}, std::uint64_t stream = 0);
+/// The same samples of the surface (V, F) without a TriMesh: faces in row
+/// order (those with repeated corners skipped), the vertices they use, their
+/// distinct edges (the maximum is the same as over a TriMesh of them; a face
+/// OpenMesh would reject is sampled too). Throws InvalidArgument if no face is left.
+OneSidedDistance one_sided_distance(const Positions& V, const Triangles& F,
+                                    const ClosestPointTree& to, const DistanceOptions& options = {},
+                                    std::uint64_t stream = 0);
 
 // ------------------------------------------------------------------ dihedral angles
 

@@ -507,13 +507,8 @@ void assemble_output(SimplifyState& s, OutputFaces& out) {
   report.seconds = seconds_since(s.t0);
 }
 
-const TriMesh& InputSurface::mesh() const {
-  if (!mesh_) mesh_.emplace(make_trimesh(V_, F_));
-  return *mesh_;
-}
-
 const ClosestPointTree& InputSurface::tree() const {
-  if (!tree_) tree_.emplace(mesh());  // face indices as the mesh's (count_folds reads both)
+  if (!tree_) tree_.emplace(V_, F_);
   return *tree_;
 }
 
@@ -527,21 +522,22 @@ void measure_error(SimplifyState& s) {
   std::optional<InputSurface> own;
   if (!s.surface) own.emplace(s.V, input_faces(s));
   const InputSurface& in = s.surface ? *s.surface : *own;
+  if (in.F().rows() == 0) return;
   const Positions local = result.V.rowwise() - s.center;  // measured where V is
-  const TriMesh b = make_trimesh(local, result.F);
-  if (in.mesh().n_faces() > 0 && b.n_faces() > 0) {
-    // vertices, edge midpoints and centroids on both sides besides the random
-    // samples: the largest distances of coarse triangles sit at those points
-    const ClosestPointTree tree_b(b);
-    const SurfaceDistance d = surface_distance(in.mesh(), in.tree(), b, tree_b,
-                                               {.edge_midpoints = true, .face_centroids = true});
-    report.hausdorff = d.hausdorff;
-    report.rms = d.rms;
-    report.hausdorff_relative = report.diagonal > 0 ? d.hausdorff / report.diagonal : 0.0;
-    report.rms_relative = report.diagonal > 0 ? d.rms / report.diagonal : 0.0;
-    report.folds =
-        static_cast<long long>(count_folds(in, s.V, s.F, local, result.F, result.face_origin));
-  }
+  // vertices, edge midpoints and centroids on both sides besides the random
+  // samples: the largest distances of coarse triangles sit at those points;
+  // sampled from the arrays (no halfedge meshes of either side)
+  const DistanceOptions sampling{.edge_midpoints = true, .face_centroids = true};
+  const ClosestPointTree tree_b(local, result.F);
+  const SurfaceDistance d = surface_distance(
+      one_sided_distance(in.V(), in.F(), tree_b, sampling, 0),
+      one_sided_distance(local, result.F, in.tree(), sampling, 1), report.diagonal);
+  report.hausdorff = d.hausdorff;
+  report.rms = d.rms;
+  report.hausdorff_relative = report.diagonal > 0 ? d.hausdorff / report.diagonal : 0.0;
+  report.rms_relative = report.diagonal > 0 ? d.rms / report.diagonal : 0.0;
+  report.folds =
+      static_cast<long long>(count_folds(in, s.V, s.F, local, result.F, result.face_origin));
 }
 
 namespace {
@@ -582,8 +578,8 @@ std::size_t count_folds(const InputSurface& in, const Positions& input_V, const 
     for (int k = 0; k < 4; ++k) {
       const ClosestPoint& c = near[static_cast<std::size_t>(4 * f + k)];
       if (!c.found()) continue;
-      const auto fn = in.mesh().calc_face_normal(TriMesh::FaceHandle(c.face));
-      if (n.dot(Eigen::Vector3d(fn[0], fn[1], fn[2])) < 0) ++against;
+      const Triangles& iF = in.F();
+      if (n.dot(unit_normal(in.V(), iF(c.face, 0), iF(c.face, 1), iF(c.face, 2))) < 0) ++against;
     }
     if (against < 3) continue;
     const auto o = static_cast<Eigen::Index>(face_origin[static_cast<std::size_t>(f)]);

@@ -45,18 +45,19 @@
 namespace fairmesh::detail {
 
 /// The input surface as measure_error() compares results with it (centred like
-/// SimplifyState::V): shared by the attempts of a search, its mesh and tree
-/// built on first use (after the first decimation, whose memory is free then).
+/// SimplifyState::V, faces without repeated corners): shared by the attempts
+/// of a search, its tree (face indices: rows of F) built on first use, after
+/// the first decimation, whose memory is free then.
 class InputSurface {
  public:
   InputSurface(Positions V, Triangles F) : V_(std::move(V)), F_(std::move(F)) {}
-  [[nodiscard]] const TriMesh& mesh() const;
+  [[nodiscard]] const Positions& V() const { return V_; }
+  [[nodiscard]] const Triangles& F() const { return F_; }
   [[nodiscard]] const ClosestPointTree& tree() const;
 
  private:
   Positions V_;
   Triangles F_;
-  mutable std::optional<TriMesh> mesh_;
   mutable std::optional<ClosestPointTree> tree_;
 };
 
