@@ -14,7 +14,7 @@
 #include "algorithms/simplify/simplify_steps.hpp"
 #include "fairmesh/algorithms/simplify.hpp"
 #include "fairmesh/geometry/metrics.hpp"
-#include "mesh_fixtures.hpp"
+#include "fixtures.hpp"
 
 using namespace fairmesh;
 
