@@ -35,12 +35,22 @@
 #     ("none" for all the samples; an addition, info_version stays 1): info_fandisk.json,
 #     info_morph.json, info_suzanne.json. Every mesh/scene output is unchanged.
 #   All are merged; the manifest was recorded again after them and the list is empty.
+#   - issue 22, simplify's flat-array quadric decimater (the fast path of the default options;
+#     same collapse rules as the OpenMesh path, different order among equal costs and float
+#     heap keys): the simplified meshes and what is built on them differ, at equal quality
+#     (two-sided Hausdorff to the input, share of triangles under 30 degrees, old -> new):
+#     sm_fandisk.off 0.017 % -> 0.022 %, 66.0 % -> 65.3 %; sm_suzanne.glb 0.563 % both, 51.9 %
+#     both; sm_bunny.obj 0.673 % both, 37.2 % -> 37.3 %; im_fandisk.off 53.6 % -> 53.2 %;
+#     im_suzanne.glb 38.8 % -> 39.0 %; run_simplify-improve_bunny.obj 1258 -> 1348 faces (the
+#     distance cap binds elsewhere), 0.668 % -> 0.672 %, 6.2 % -> 4.4 %; imnp_fandisk.off,
+#     run_simplify-improve_suzanne.glb likewise.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MODE="${1:-}"
 MANIFEST="${2:-}"
 FM="${3:-$ROOT/build/release/tools/fairmesh}"
-EXPECTED_CHANGES=()
+EXPECTED_CHANGES=(sm_fandisk.off sm_suzanne.glb sm_bunny.obj im_fandisk.off im_suzanne.glb
+  imnp_fandisk.off run_simplify-improve_bunny.obj run_simplify-improve_suzanne.glb)
 
 if [[ "$MODE" != record && "$MODE" != check ]] || [[ -z "$MANIFEST" ]]; then
   sed -n '2,14p' "$0"

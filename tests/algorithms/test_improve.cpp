@@ -222,7 +222,8 @@ TEST_CASE("improve: no flipped faces even when the unconstrained solve folds") {
   // non-uniform simplified mesh: the raw solve folds some faces, the repair
   // rounds must remove every fold.
   const VF dense = bumpy_sphere(4);
-  const SimplifyResult s = simplify(dense.V, dense.F, {.ratio = 0.04, .max_distance = 0.0});
+  // (2 % of 5120 faces: the raw solve folds 3 faces of the flat-array decimater's result)
+  const SimplifyResult s = simplify(dense.V, dense.F, {.ratio = 0.02, .max_distance = 0.0});
   ImproveOptions o{.shape = ShapeTargets::zero,
                    .fidelity = 1e-3,
                    .curve_fidelity = 1e-3,
