@@ -93,6 +93,9 @@ std::string meshopt_bytes(const Glb& g, std::size_t v) {
   return g.bin.substr(ext.value("byteOffset", 0u), ext["byteLength"].get<std::size_t>());
 }
 
+// No meshopt filter: the streams keep their values.
+constexpr MeshoptFilterBits lossless{0, 0, 0};
+
 Scene torus_scene() {
   Scene s;
   s.meshes.push_back(fixtures::uv_torus::seamed_torus(24, 12));
@@ -100,15 +103,20 @@ Scene torus_scene() {
   return s;
 }
 
-// All world-space vertices of a scene (node transforms, dequantisation included).
-std::vector<double> world_positions(const Scene& s) {
+// One stream of every vertex of a scene in world space (node transforms,
+// dequantisation included; normals renormalised).
+std::vector<double> world_stream(const Scene& s, const char* name) {
   const Scene flat = detail::flatten_instances(s);
   std::vector<double> out;
   for (const Primitive& p : flat.meshes[0].primitives) {
-    const auto& v = p.find("POSITION")->values;
+    const auto& v = p.find(name)->values;
     out.insert(out.end(), v.begin(), v.end());
   }
   return out;
+}
+
+std::vector<double> world_positions(const Scene& s) {
+  return world_stream(s, "POSITION");
 }
 
 std::size_t face_total(const Scene& s) {
@@ -205,10 +213,11 @@ TEST_CASE("compression: Draco written by the library decodes within the quantisa
   }
 }
 
-TEST_CASE("compression: meshopt written by the library is lossless") {
+TEST_CASE("compression: meshopt written by the library without filters is lossless") {
   const fs::path dir = dir_for("meshopt_own");
   const Scene src = torus_scene();
-  write_scene(src, dir / "t.glb", {.compression = WriteCompression::meshopt});
+  write_scene(src, dir / "t.glb",
+              {.compression = WriteCompression::meshopt, .meshopt_filters = lossless});
   const Glb g = read_glb(dir / "t.glb");
   CHECK(contains(g.j["extensionsRequired"], "EXT_meshopt_compression"));
   REQUIRE(g.j["buffers"].size() == 2);
@@ -251,7 +260,8 @@ TEST_CASE("compression: meshopt written by the library is lossless") {
 TEST_CASE("compression: keep copies untouched streams and re-encodes changed ones") {
   const fs::path dir = dir_for("keep");
   write_scene(torus_scene(), dir / "d.glb", {.compression = WriteCompression::draco});
-  write_scene(torus_scene(), dir / "m.glb", {.compression = WriteCompression::meshopt});
+  write_scene(torus_scene(), dir / "m.glb",
+              {.compression = WriteCompression::meshopt, .meshopt_filters = lossless});
   SUBCASE("Draco") {
     Scene s = read_scene(dir / "d.glb");
     write_scene(s, dir / "same.glb");
@@ -433,7 +443,8 @@ TEST_CASE(
   // gltfpack refuses any meshopt-compressed input ("already compressed"), so the
   // meshopt views are decoded here with meshoptimizer's own decoders, apart from
   // the reader: the POSITION floats come back exactly.
-  write_scene(src, dir / "m.glb", {.compression = WriteCompression::meshopt});
+  write_scene(src, dir / "m.glb",
+              {.compression = WriteCompression::meshopt, .meshopt_filters = lossless});
   const Glb m = read_glb(dir / "m.glb");
   for (std::size_t p = 0; p < 2; ++p) {
     const std::size_t a = m.j["meshes"][0]["primitives"][p]["attributes"]["POSITION"];
@@ -743,4 +754,367 @@ TEST_CASE("compression: meshopt EXPONENTIAL-filtered positions decode within the
   CHECK(within == got.size());
   CHECK(exact < got.size());  // filtered, not the raw floats
   CHECK(face_total(s) == face_total(src));
+}
+
+namespace {
+
+// The torus with a TANGENT per vertex (along the tube's direction of travel, the
+// handedness alternating so that keeping w shows).
+Scene torus_with_tangents() {
+  Scene s = torus_scene();
+  for (Primitive& p : s.meshes[0].primitives) {
+    const auto& x = p.find("POSITION")->values;
+    AttributeStream t{.name = "TANGENT", .components = 4};
+    for (std::size_t i = 0; i < x.size() / 3; ++i) {
+      const double a = std::atan2(x[3 * i + 1], x[3 * i]);
+      t.values.insert(t.values.end(), {-std::sin(a), std::cos(a), 0.0, i % 2 ? 1.0 : -1.0});
+    }
+    p.attributes.push_back(std::move(t));
+  }
+  return s;
+}
+
+// Largest per-component extent of a stream (the bound of the EXPONENTIAL filter).
+double stream_extent(const AttributeStream& s) {
+  double worst = 0;
+  const auto n = static_cast<std::size_t>(s.components);
+  for (std::size_t c = 0; c < n; ++c) {
+    double lo = INFINITY, hi = -INFINITY;
+    for (std::size_t i = c; i < s.values.size(); i += n) {
+      lo = std::min(lo, s.values[i]);
+      hi = std::max(hi, s.values[i]);
+    }
+    worst = std::max(worst, hi - lo);
+  }
+  return worst;
+}
+
+// Largest |a - float32(b)| of two streams of the same layout.
+double max_difference(const AttributeStream& a, const AttributeStream& b) {
+  REQUIRE(a.values.size() == b.values.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < a.values.size(); ++i)
+    worst = std::max(worst, std::abs(a.values[i] - static_cast<float>(b.values[i])));
+  return worst;
+}
+
+// Largest angle (degrees) between the xyz directions of two streams.
+double max_angle(const AttributeStream& a, const AttributeStream& b) {
+  REQUIRE(a.values.size() == b.values.size());
+  const auto n = static_cast<std::size_t>(a.components);
+  double worst = 0;
+  for (std::size_t i = 0; i < a.values.size(); i += n) {
+    const double* u = &a.values[i];
+    const double* v = &b.values[i];
+    const double dot = u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+    const double lu = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+    const double lv = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    worst = std::max(worst, std::acos(std::min(1.0, dot / (lu * lv))) * 180 / M_PI);
+  }
+  return worst;
+}
+
+const json& accessor_of(const Glb& g, std::size_t prim, const char* name) {
+  return g
+      .j["accessors"][g.j["meshes"][0]["primitives"][prim]["attributes"][name].get<std::size_t>()];
+}
+
+std::string filter_of(const Glb& g, std::size_t prim, const char* name) {
+  const json& view =
+      g.j["bufferViews"][accessor_of(g, prim, name)["bufferView"].get<std::size_t>()];
+  if (!view.contains("extensions")) return "uncompressed";
+  return view["extensions"]["EXT_meshopt_compression"].value("filter", "NONE");
+}
+
+// The view of attribute `name` decoded with meshoptimizer's own decoders (codec, then
+// the filter the extension names), apart from the reader.
+std::vector<unsigned char> decode_view(const Glb& g, std::size_t prim, const char* name) {
+  const std::size_t v = accessor_of(g, prim, name)["bufferView"];
+  const json& ext = g.j["bufferViews"][v]["extensions"]["EXT_meshopt_compression"];
+  const std::string packed = meshopt_bytes(g, v);
+  const std::size_t count = ext["count"], stride = ext["byteStride"];
+  std::vector<unsigned char> out(count * stride);
+  REQUIRE(meshopt_decodeVertexBuffer(out.data(), count, stride,
+                                     reinterpret_cast<const unsigned char*>(packed.data()),
+                                     packed.size()) == 0);
+  const std::string filter = ext.value("filter", "NONE");
+  if (filter == "EXPONENTIAL") meshopt_decodeFilterExp(out.data(), count, stride);
+  if (filter == "OCTAHEDRAL") meshopt_decodeFilterOct(out.data(), count, stride);
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("compression: meshopt filters (gltfpack's bits by default) stay within their bounds") {
+  const fs::path dir = dir_for("meshopt_filters");
+  const Scene src = torus_with_tangents();
+  write_scene(src, dir / "lossless.glb",
+              {.compression = WriteCompression::meshopt, .meshopt_filters = lossless});
+  write_scene(src, dir / "t.glb", {.compression = WriteCompression::meshopt});
+  const Glb g = read_glb(dir / "t.glb");
+  for (const char* e : {"EXT_meshopt_compression", "KHR_mesh_quantization"}) {
+    CHECK(contains(g.j["extensionsUsed"], e));
+    CHECK(contains(g.j["extensionsRequired"], e));
+  }
+  const Scene back = read_scene(dir / "t.glb");
+  const MeshoptFilterBits bits;  // 14 / 8 / 12
+  for (std::size_t p = 0; p < 2; ++p) {
+    CAPTURE(p);
+    CHECK(filter_of(g, p, "POSITION") == "EXPONENTIAL");
+    CHECK(filter_of(g, p, "TEXCOORD_0") == "EXPONENTIAL");
+    CHECK(filter_of(g, p, "NORMAL") == "OCTAHEDRAL");
+    CHECK(filter_of(g, p, "TANGENT") == "OCTAHEDRAL");
+    CHECK(accessor_of(g, p, "POSITION")["componentType"] == 5126);  // positions stay float
+    for (const char* name : {"NORMAL", "TANGENT"}) {
+      CHECK(accessor_of(g, p, name)["componentType"] == 5120);
+      CHECK(accessor_of(g, p, name)["normalized"] == true);
+    }
+    const Primitive& a = src.meshes[0].primitives[p];
+    const Primitive& b = back.meshes[0].primitives[p];
+    const AttributeStream& pa = *a.find("POSITION");
+    const AttributeStream& pb = *b.find("POSITION");
+    // Every coordinate within the extent / 2^(bits + 1), and really quantised.
+    const double position_bound = stream_extent(pa) * std::ldexp(1.0, -(bits.position + 1));
+    CHECK(max_difference(pb, pa) <= position_bound);
+    CHECK(max_difference(pb, pa) > position_bound / 64);
+    const double uv_bound =
+        stream_extent(*a.find("TEXCOORD_0")) * std::ldexp(1.0, -(bits.texcoord + 1));
+    CHECK(max_difference(*b.find("TEXCOORD_0"), *a.find("TEXCOORD_0")) <= uv_bound);
+    // 8-bit octahedral directions: within 1.25 degrees (1.19 measured over 200 000
+    // random directions); the tangents' handedness exactly.
+    CHECK(max_angle(*b.find("NORMAL"), *a.find("NORMAL")) <= 1.25);
+    CHECK(max_angle(*b.find("TANGENT"), *a.find("TANGENT")) <= 1.25);
+    const auto& ta = a.find("TANGENT")->values;
+    const auto& tb = b.find("TANGENT")->values;
+    for (std::size_t i = 3; i < ta.size(); i += 4) CHECK(tb[i] == ta[i]);
+    // POSITION bounds are those of the decoded data.
+    const json& acc = accessor_of(g, p, "POSITION");
+    for (std::size_t c = 0; c < 3; ++c) {
+      double lo = INFINITY, hi = -INFINITY;
+      for (std::size_t i = c; i < pb.values.size(); i += 3) {
+        lo = std::min(lo, pb.values[i]);
+        hi = std::max(hi, pb.values[i]);
+      }
+      CHECK(acc["min"][c].get<double>() == lo);
+      CHECK(acc["max"][c].get<double>() == hi);
+    }
+    // meshoptimizer's own decoders (codec + filter) give what the reader gave.
+    const std::vector<unsigned char> raw = decode_view(g, p, "POSITION");
+    REQUIRE(raw.size() == pb.values.size() * 4);
+    std::vector<float> f(pb.values.size());
+    std::memcpy(f.data(), raw.data(), raw.size());
+    for (std::size_t i = 0; i < f.size(); ++i) CHECK(f[i] == pb.values[i]);
+    const std::vector<unsigned char> n = decode_view(g, p, "NORMAL");
+    const auto& nb = b.find("NORMAL")->values;
+    REQUIRE(n.size() == nb.size() / 3 * 4);
+    for (std::size_t i = 0; i < nb.size(); ++i)
+      CHECK(nb[i] == std::max(static_cast<std::int8_t>(n[i / 3 * 4 + i % 3]) / 127.0, -1.0));
+  }
+  // Smaller than lossless meshopt by a good margin.
+  const auto filtered_size = fs::file_size(dir / "t.glb");
+  CHECK(filtered_size * 3 < fs::file_size(dir / "lossless.glb") * 2);
+  // The lossless file has no filter and no quantisation.
+  const Glb l = read_glb(dir / "lossless.glb");
+  CHECK(filter_of(l, 0, "POSITION") == "NONE");
+  CHECK_FALSE(contains(l.j["extensionsUsed"], "KHR_mesh_quantization"));
+  // More bits: smaller errors; normals above 8 bits are int16.
+  write_scene(src, dir / "fine.glb",
+              {.compression = WriteCompression::meshopt, .meshopt_filters = {20, 12, 16}});
+  const Glb fine = read_glb(dir / "fine.glb");
+  CHECK(accessor_of(fine, 0, "NORMAL")["componentType"] == 5122);
+  const Scene fb = read_scene(dir / "fine.glb");
+  const AttributeStream& pa = *src.meshes[0].primitives[0].find("POSITION");
+  CHECK(max_difference(*fb.meshes[0].primitives[0].find("POSITION"), pa) <=
+        stream_extent(pa) * std::ldexp(1.0, -21));
+  CHECK(max_angle(*fb.meshes[0].primitives[0].find("NORMAL"),
+                  *src.meshes[0].primitives[0].find("NORMAL")) <= 0.07);
+  CHECK(fs::file_size(dir / "fine.glb") > filtered_size);
+  // keep: a changed primitive is filtered again as it came, the other keeps its bytes;
+  // a lossless source stays lossless.
+  for (const char* name : {"t.glb", "lossless.glb"}) {
+    CAPTURE(name);
+    Scene s = read_scene(dir / name);
+    s.meshes[0].primitives[1].find("POSITION")->values[0] += 0.25;
+    write_scene(s, dir / "changed.glb");
+    const Glb in = read_glb(dir / name), out = read_glb(dir / "changed.glb");
+    const std::size_t v0 = accessor_of(out, 0, "NORMAL")["bufferView"];
+    CHECK(meshopt_bytes(out, v0) ==
+          meshopt_bytes(in, accessor_of(in, 0, "NORMAL")["bufferView"].get<std::size_t>()));
+    for (const char* attribute : {"POSITION", "NORMAL", "TANGENT", "TEXCOORD_0"})
+      CHECK(filter_of(out, 1, attribute) == filter_of(in, 1, attribute));
+    const double moved =
+        read_scene(dir / "changed.glb").meshes[0].primitives[1].find("POSITION")->values[0];
+    CHECK(std::abs(moved - s.meshes[0].primitives[1].find("POSITION")->values[0]) <=
+          stream_extent(*s.meshes[0].primitives[1].find("POSITION")) *
+              std::ldexp(1.0, -(bits.position + 1)));
+  }
+  // Bits out of range: InvalidArgument, nothing written.
+  CHECK_THROWS_AS(
+      write_scene(src, dir / "bad.glb",
+                  {.compression = WriteCompression::meshopt, .meshopt_filters = {.position = 25}}),
+      InvalidArgument);
+  CHECK_FALSE(fs::exists(dir / "bad.glb"));
+}
+
+TEST_CASE("compression: fairmesh compare shows the filtered positions within the bound") {
+  const fs::path dir = dir_for("meshopt_compare");
+  write_scene(torus_scene(), dir / "t.glb");
+  fixtures::CliRun r =
+      fixtures::run_cli("convert --compress meshopt " + fixtures::quote(dir / "t.glb") + " " +
+                        fixtures::quote(dir / "m.glb"));
+  REQUIRE(r.code == 0);
+  r = fixtures::run_cli("compare --json " + fixtures::quote(dir / "t.glb") + " " +
+                        fixtures::quote(dir / "m.glb"));
+  REQUIRE(r.code == 0);
+  const json report = json::parse(r.out);
+  // Each primitive's own extent bounds its coordinates' error: the torus's (both
+  // primitives span it) times sqrt(3) for a point's distance.
+  const double bound =
+      extent(world_positions(torus_scene())) * std::ldexp(1.0, -15) * std::sqrt(3.0);
+  const json& mesh = report["meshes"][0];
+  CAPTURE(mesh.dump());
+  CHECK(mesh["distance"]["hausdorff"].get<double>() <= bound);
+  CHECK(mesh["distance"]["hausdorff"].get<double>() > 0);
+  // Out-of-range bits are a usage error before anything is read.
+  r = fixtures::run_cli("convert --compress meshopt --meshopt-normal-bits 1 " +
+                        fixtures::quote(dir / "t.glb") + " " + fixtures::quote(dir / "x.glb"));
+  CHECK(r.code != 0);
+  CHECK(r.err.find("normal") != std::string::npos);
+  CHECK_FALSE(fs::exists(dir / "x.glb"));
+}
+
+TEST_CASE("compression: gltfpack's KHR_mesh_quantization files (plain and -cc) are read") {
+  const fs::path dir = dir_for("quantized_in");
+  const Scene src = torus_scene();
+  write_scene(src, dir / "t.glb");
+  const std::vector<double> want = world_positions(src);
+  for (const char* flag : {"", "-cc"}) {
+    CAPTURE(flag);
+    const fs::path packed = dir / (std::string("q") + flag + ".glb");
+    REQUIRE(run(std::string(FAIRMESH_GLTFPACK) + " -i " + fixtures::quote(dir / "t.glb") + " -o " +
+                fixtures::quote(packed) + " " + flag) == 0);
+    const Glb g = read_glb(packed);
+    CHECK(contains(g.j["extensionsRequired"], "KHR_mesh_quantization"));
+    CHECK(contains(g.j["extensionsRequired"], "EXT_meshopt_compression") ==
+          (std::string(flag) == "-cc"));
+    // gltfpack's encoding: 14-bit integer positions with a dequantising node transform,
+    // int8 normals (OCTAHEDRAL-filtered with -cc).
+    const json& prim = g.j["meshes"][0]["primitives"][0];
+    CHECK(g.j["accessors"][prim["attributes"]["POSITION"].get<std::size_t>()]["componentType"] ==
+          5123);
+    CHECK(g.j["accessors"][prim["attributes"]["NORMAL"].get<std::size_t>()]["componentType"] ==
+          5120);
+    const Scene s = read_scene(packed);
+    CHECK(face_total(s) == face_total(src));
+    const std::vector<double> got = world_positions(s);
+    CHECK(hausdorff(got, want) <= step(want, 14) * std::sqrt(3.0));
+    // Normals within the int8 step, each compared with its source vertex's.
+    const auto map = nearest_source(got, want);
+    const std::vector<double> source_normals = world_stream(src, "NORMAL");
+    AttributeStream a{.name = "NORMAL", .components = 3}, b{.name = "NORMAL", .components = 3};
+    a.values = world_stream(s, "NORMAL");
+    for (const std::size_t i : map)
+      b.values.insert(b.values.end(), source_normals.begin() + 3 * static_cast<std::ptrdiff_t>(i),
+                      source_normals.begin() + 3 * static_cast<std::ptrdiff_t>(i) + 3);
+    CHECK(max_angle(a, b) <= 1.25);
+    // Written again with our own filters: integer positions stay as they are, the int8
+    // normals are OCTAHEDRAL-filtered; the geometry survives within the same bounds.
+    write_scene(s, dir / "again.glb", {.compression = WriteCompression::meshopt});
+    const Glb again = read_glb(dir / "again.glb");
+    CHECK(filter_of(again, 0, "POSITION") == "NONE");
+    CHECK(accessor_of(again, 0, "POSITION")["componentType"] == 5123);
+    CHECK(filter_of(again, 0, "NORMAL") == "OCTAHEDRAL");
+    const Scene s2 = read_scene(dir / "again.glb");
+    CHECK(world_positions(s2) == got);
+    AttributeStream c{.name = "NORMAL", .components = 3};
+    c.values = world_stream(s2, "NORMAL");
+    CHECK(max_angle(c, a) <= 1.25);
+  }
+}
+
+TEST_CASE("compression: gltfpack -cc QUATERNION-filtered rotations decode to unit quaternions") {
+  const fs::path dir = dir_for("quaternion");
+  const fs::path samples = fs::path(FAIRMESH_SAMPLES_DIR) / "data" / "gltf";
+  const fs::path packed = dir / "skin.glb";
+  REQUIRE(run(std::string(FAIRMESH_GLTFPACK) + " -i " +
+              fixtures::quote(samples / "simple_skin" / "simple_skin.gltf") + " -o " +
+              fixtures::quote(packed) + " -cc") == 0);
+  const Scene s = read_scene(packed);
+  const auto* doc = detail::gltf_document(s);
+  REQUIRE(doc);
+  std::size_t checked = 0;
+  for (const auto& anim : doc->json["animations"])
+    for (const auto& channel : anim["channels"]) {
+      if (channel["target"]["path"] != "rotation") continue;
+      const std::size_t out = anim["samplers"][channel["sampler"].get<std::size_t>()]["output"];
+      const std::size_t view = doc->json["accessors"][out]["bufferView"];
+      REQUIRE(doc->json["bufferViews"][view]["extensions"]["EXT_meshopt_compression"]["filter"] ==
+              "QUATERNION");
+      const detail::DecodedAccessor q = detail::decode_accessor(*doc, out, packed.string());
+      REQUIRE(q.components == 4);
+      for (std::size_t i = 0; i < q.values.size(); i += 4) {
+        const double length =
+            std::sqrt(q.values[i] * q.values[i] + q.values[i + 1] * q.values[i + 1] +
+                      q.values[i + 2] * q.values[i + 2] + q.values[i + 3] * q.values[i + 3]);
+        CHECK(std::abs(length - 1) <= 1e-3);  // 12-bit components, int16 storage
+        ++checked;
+      }
+    }
+  CHECK(checked > 0);
+}
+
+TEST_CASE("compression: KTX2 (KHR_texture_basisu) textures pass through unchanged") {
+  const fs::path dir = dir_for("ktx2");
+  write_scene(torus_scene(), dir / "t.glb");
+  Glb g = read_glb(dir / "t.glb");
+  // Not a real KTX2 texture past its identifier: fairmesh never decodes images.
+  std::string ktx2 = "\xABKTX 20\xBB\r\n\x1A\n";
+  for (int i = 0; i < 61; ++i) ktx2 += static_cast<char>(i * 7);
+  while (g.bin.size() % 4) g.bin += '\0';
+  const std::size_t offset = g.bin.size();
+  g.bin += ktx2;
+  g.j["buffers"][0]["byteLength"] = g.bin.size();
+  g.j["bufferViews"].push_back(
+      {{"buffer", 0}, {"byteOffset", offset}, {"byteLength", ktx2.size()}});
+  g.j["images"] = {{{"bufferView", g.j["bufferViews"].size() - 1}, {"mimeType", "image/ktx2"}}};
+  g.j["textures"] = {{{"extensions", {{"KHR_texture_basisu", {{"source", 0}}}}}}};
+  g.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}}};
+  for (json& p : g.j["meshes"][0]["primitives"]) p["material"] = 0;
+  g.j["extensionsUsed"] = {"KHR_texture_basisu"};
+  g.j["extensionsRequired"] = {"KHR_texture_basisu"};
+  write_glb(dir / "ktx2.glb", g);
+  // A .gltf beside its .ktx2 file as well.
+  fs::create_directories(dir / "gltf");
+  fs::create_directories(dir / "out");
+  spit(dir / "gltf" / "tex.ktx2", ktx2);
+  write_scene(read_scene(dir / "t.glb"), dir / "gltf" / "t.gltf");
+  json plain = json::parse(slurp(dir / "gltf" / "t.gltf"));
+  for (const char* key : {"textures", "materials", "extensionsUsed", "extensionsRequired"})
+    plain[key] = g.j[key];
+  plain["images"] = {{{"uri", "tex.ktx2"}, {"mimeType", "image/ktx2"}}};
+  for (json& p : plain["meshes"][0]["primitives"]) p["material"] = 0;
+  spit(dir / "gltf" / "ktx2.gltf", plain.dump());
+
+  auto check_output = [&](const json& j) {
+    CHECK(contains(j["extensionsUsed"], "KHR_texture_basisu"));
+    CHECK(contains(j["extensionsRequired"], "KHR_texture_basisu"));
+    CHECK(j["textures"] == g.j["textures"]);
+    CHECK(j["images"][0]["mimeType"] == "image/ktx2");
+  };
+  for (const char* args : {"convert --compress meshopt", "simplify --ratio 0.5 --compress draco",
+                           "convert --compress none"}) {
+    CAPTURE(args);
+    fixtures::CliRun r =
+        fixtures::run_cli(std::string(args) + " " + fixtures::quote(dir / "ktx2.glb") + " " +
+                          fixtures::quote(dir / "out.glb"));
+    REQUIRE(r.code == 0);
+    const Glb out = read_glb(dir / "out.glb");
+    check_output(out.j);
+    CHECK(view_bytes(out, out.j["images"][0]["bufferView"].get<std::size_t>()) == ktx2);
+    r = fixtures::run_cli(std::string(args) + " " + fixtures::quote(dir / "gltf" / "ktx2.gltf") +
+                          " " + fixtures::quote(dir / "out" / "out.gltf"));
+    REQUIRE(r.code == 0);
+    check_output(json::parse(slurp(dir / "out" / "out.gltf")));
+    CHECK(slurp(dir / "out" / "tex.ktx2") == ktx2);
+  }
 }

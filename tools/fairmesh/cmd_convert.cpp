@@ -18,6 +18,7 @@ void add_convert_command(CLI::App& app, CommandContext& ctx) {
     bool in_place = false;
     bool embed = false;
     WriteCompression compress = WriteCompression::keep;
+    MeshoptFilterBits meshopt_bits;
   };
   auto args = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand(
@@ -29,7 +30,7 @@ void add_convert_command(CLI::App& app, CommandContext& ctx) {
   sub->add_flag("--ascii", args->ascii, "Write PLY and STL as ASCII (default binary)");
   sub->add_flag("--in-place", args->in_place, "Allow the output to be the input file");
   sub->add_flag("--embed", args->embed, "glTF: embed buffers as data URIs instead of a .bin file");
-  add_compress_option(sub, args->compress);
+  add_compress_option(sub, args->compress, args->meshopt_bits);
   sub->callback([args, &ctx] {
     ctx.exit_code = guarded([&] {
       namespace fs = std::filesystem;
@@ -46,7 +47,8 @@ void add_convert_command(CLI::App& app, CommandContext& ctx) {
                   {.embed_buffers = args->embed,
                    .binary = !args->ascii,
                    .allow_overwrite_input = args->in_place,
-                   .compression = args->compress});
+                   .compression = args->compress,
+                   .meshopt_filters = args->meshopt_bits});
       std::size_t vertices = 0, faces = 0;
       for (const Mesh& m : scene.meshes)
         for (const Primitive& p : m.primitives) {

@@ -116,7 +116,32 @@ void check_not_input(const std::string& input, const std::string& output, bool i
     throw OutputError(output + ": is the input file; pass --in-place to overwrite it");
 }
 
-void add_compress_option(CLI::App* sub, WriteCompression& value) {
+namespace {
+
+// --meshopt-NAME-bits: the default and the range are MeshoptFilterBits' (checked by
+// check_meshopt_filters, so that they are declared once).
+void add_filter_bits(CLI::App* sub, const char* name, int& value, int MeshoptFilterBits::*field,
+                     const std::string& help) {
+  const auto check = [field](const std::string& text) -> std::string {
+    MeshoptFilterBits bits;
+    try {
+      bits.*field = std::stoi(text);
+      check_meshopt_filters(bits);
+    } catch (const InvalidArgument& e) {
+      return e.what();
+    } catch (const std::exception&) {
+      return "not an integer: " + text;
+    }
+    return {};
+  };
+  sub->add_option(std::string("--meshopt-") + name + "-bits", value, help)
+      ->check(CLI::Validator(check, "BITS"))
+      ->default_val(MeshoptFilterBits{}.*field);
+}
+
+}  // namespace
+
+void add_compress_option(CLI::App* sub, WriteCompression& value, MeshoptFilterBits& bits) {
   static const std::map<std::string, WriteCompression> modes = {
       {"keep", WriteCompression::keep},
       {"none", WriteCompression::none},
@@ -127,6 +152,15 @@ void add_compress_option(CLI::App* sub, WriteCompression& value) {
                   "(KHR_draco_mesh_compression) or meshopt (EXT_meshopt_compression)")
       ->transform(CLI::CheckedTransformer(modes, CLI::ignore_case))
       ->default_str("keep");
+  add_filter_bits(sub, "position", bits.position, &MeshoptFilterBits::position,
+                  "meshopt: POSITION EXPONENTIAL filter, error at most the bounding box "
+                  "extent / 2^(BITS+1); 0 = lossless");
+  add_filter_bits(sub, "normal", bits.normal, &MeshoptFilterBits::normal,
+                  "meshopt: NORMAL/TANGENT OCTAHEDRAL filter bits (int8 up to 8, else int16); "
+                  "0 = lossless");
+  add_filter_bits(sub, "texcoord", bits.texcoord, &MeshoptFilterBits::texcoord,
+                  "meshopt: TEXCOORD_n EXPONENTIAL filter, error at most the UV extent / "
+                  "2^(BITS+1); 0 = lossless");
 }
 
 }  // namespace fairmesh::cli

@@ -55,7 +55,8 @@ bool same_file(const std::string& a, const std::string& b);
 bool has_surface(const Mesh& mesh);
 void check_not_input(const std::string& input, const std::string& output, bool in_place);
 
-/// Declares --compress keep|none|draco|meshopt (WriteOptions::compression) on `sub`.
-void add_compress_option(CLI::App* sub, WriteCompression& value);
+/// Declares --compress keep|none|draco|meshopt (WriteOptions::compression) and
+/// --meshopt-{position,normal,texcoord}-bits (WriteOptions::meshopt_filters) on `sub`.
+void add_compress_option(CLI::App* sub, WriteCompression& value, MeshoptFilterBits& bits);
 
 }  // namespace fairmesh::cli

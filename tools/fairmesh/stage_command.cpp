@@ -226,7 +226,7 @@ void add_stage_options(CLI::App* sub, StageCommand& c, const std::string& report
                   "Write a self-contained HTML report: input vs output (numbers, histograms), "
                   "warnings, stage timings");
   sub->add_flag("--in-place", c.in_place, in_place_help);
-  add_compress_option(sub, c.compress);
+  add_compress_option(sub, c.compress, c.meshopt_bits);
 }
 
 void add_step(StageCommand& c, const std::string& stage, const StageOptions& given,
@@ -286,7 +286,10 @@ int run_stage_command(const StageCommand& c, const GlobalFlags& flags) {
       for (const auto& w : s.warnings) display.log("fairmesh: warning: " + w);
     }
   }
-  write_scene(scene, c.output, {.allow_overwrite_input = c.in_place, .compression = c.compress});
+  write_scene(scene, c.output,
+              {.allow_overwrite_input = c.in_place,
+               .compression = c.compress,
+               .meshopt_filters = c.meshopt_bits});
   if (!c.report.empty()) write_text_file(c.report, report.to_json() + "\n");
   if (input) write_report_html(c, *input, scene, report);
   char seconds[32];

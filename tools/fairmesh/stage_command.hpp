@@ -33,6 +33,7 @@ struct StageCommand {
   std::string report_html;  ///< HTML report path, input vs output (empty: none)
   bool in_place = false;
   WriteCompression compress = WriteCompression::keep;  ///< --compress
+  MeshoptFilterBits meshopt_bits;                      ///< --meshopt-*-bits
   /// Print the resolved pipeline and the meshes it would process; write nothing.
   bool dry_run = false;
   /// The summary line(s) of one processed mesh after one stage (empty: stage_summary).

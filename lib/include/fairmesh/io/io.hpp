@@ -46,6 +46,30 @@ enum class WriteCompression {
   meshopt,  ///< EXT_meshopt_compression for every vertex and index buffer view
 };
 
+/// Lossy EXT_meshopt_compression vertex filters, applied to the vertex streams a glTF is
+/// meshopt-encoded with (WriteCompression::meshopt: every such stream; keep: the streams a
+/// stage changed in primitives that came meshopt-compressed). Morph targets, colours,
+/// weights and streams already stored as integers (e.g. gltfpack's positions) are never
+/// filtered. 0 turns a filter off: that stream is stored as it is (lossless). The bounds
+/// are those of docs/gltf.md, "Compression"; check_meshopt_filters() gives the ranges.
+struct MeshoptFilterBits {
+  /// POSITION (float accessors stay float, node transforms are unchanged), EXPONENTIAL
+  /// filter: the mantissa is chosen per primitive so that every coordinate moves by at
+  /// most the bounding box's largest extent / 2^(bits + 1), gltfpack's -vp bound (or by
+  /// float32's own step of the largest coordinate, when that is coarser). 0, 1..24.
+  int position = 14;
+  /// NORMAL and TANGENT, OCTAHEDRAL filter: `bits` per octahedral coordinate, stored as
+  /// normalised int8 (bits <= 8) or int16 (KHR_mesh_quantization); tangent handedness
+  /// kept exactly. 0, 2..16.
+  int normal = 8;
+  /// TEXCOORD_n (float), EXPONENTIAL filter: every coordinate moves by at most the UV
+  /// set's largest extent / 2^(bits + 1), gltfpack's -vt bound. 0, 1..24.
+  int texcoord = 12;
+};
+
+/// Throws InvalidArgument naming the field for bits out of range.
+void check_meshopt_filters(const MeshoptFilterBits& bits);
+
 struct WriteOptions {
   /// glTF: write buffers as data URIs inside the .gltf instead of a .bin beside it.
   bool embed_buffers = false;
@@ -57,6 +81,8 @@ struct WriteOptions {
   bool allow_overwrite_input = false;
   /// glTF: geometry compression (docs/gltf.md, "Compression").
   WriteCompression compression = WriteCompression::keep;
+  /// glTF: lossy filters of the meshopt-encoded vertex streams (0 bits: off).
+  MeshoptFilterBits meshopt_filters;
 };
 
 /// Format from a file name's extension (case-insensitive); throws InvalidArgument

@@ -195,6 +195,35 @@ struct MeshoptStream {
 std::optional<MeshoptStream> encode_meshopt(const std::uint8_t* data, std::size_t length,
                                             std::size_t stride, MeshoptMode mode);
 
+/// EXT_meshopt_compression vertex filters the writer applies.
+enum class MeshoptFilter { none, octahedral, exponential };
+/// The extension's name of a filter ("NONE", "OCTAHEDRAL", "EXPONENTIAL").
+const char* meshopt_filter_name(MeshoptFilter filter);
+
+/// A vertex stream in a filter's encoded form: `bytes` (count elements of `stride`
+/// bytes) is what the vertex codec compresses, `decoded` (count * components) what a
+/// reader gets back from it, stored as `type` / `normalized`.
+struct FilteredStream {
+  MeshoptFilter filter = MeshoptFilter::none;
+  Bytes bytes;
+  std::size_t stride = 0;
+  std::vector<double> decoded;
+  ComponentType type = ComponentType::f32;
+  bool normalized = false;
+  double max_error = 0;  ///< largest |decoded - float32(value)| of a coordinate
+};
+/// EXPONENTIAL filter of float data (components 1..4) with the mantissa bits chosen so
+/// that every coordinate moves by at most the largest per-component extent / 2^(bits+1)
+/// (or 2^(e-23) for the largest coordinate's exponent e, when that is coarser; checked
+/// after encoding). Empty when the values have no extent or are not finite floats.
+std::optional<FilteredStream> exponential_filter(const std::vector<double>& values, int components,
+                                                 int bits);
+/// OCTAHEDRAL filter of directions (3 components: normals; 4: tangents, w in [-1, 1]
+/// kept) with `bits` (2..16) per octahedral coordinate: int8 storage up to 8 bits, int16
+/// above, normalised. Empty when a vector is not finite or far from unit length.
+std::optional<FilteredStream> octahedral_filter(const std::vector<double>& values, int components,
+                                                int bits);
+
 /// True if an accessor of the primitive reads an EXT_meshopt_compression view.
 bool uses_meshopt(const SourceDocument& doc, const Json& prim);
 /// The compression of a primitive of the document (Draco, else meshopt, else none).

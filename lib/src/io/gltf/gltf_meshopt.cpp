@@ -4,6 +4,9 @@
 
 #include <meshoptimizer.h>
 
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
 #include <cstring>
 #include <set>
 
@@ -228,4 +231,160 @@ std::optional<MeshoptStream> encode_meshopt(const std::uint8_t* data, std::size_
   return out;
 }
 
+const char* meshopt_filter_name(MeshoptFilter filter) {
+  switch (filter) {
+    case MeshoptFilter::octahedral:
+      return "OCTAHEDRAL";
+    case MeshoptFilter::exponential:
+      return "EXPONENTIAL";
+    case MeshoptFilter::none:
+      break;
+  }
+  return "NONE";
+}
+
+namespace {
+
+// The values as float32, or empty when one is not a finite float.
+std::vector<float> finite_floats(const std::vector<double>& values) {
+  std::vector<float> f(values.size());
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (!(std::fabs(values[i]) <= FLT_MAX)) return {};
+    f[i] = static_cast<float>(values[i]);
+  }
+  return f;
+}
+
+// Largest per-component extent (max - min), and per component the largest binary
+// exponent e (|x| < 2^e; -126 for a component that is all zeros).
+std::pair<double, std::vector<int>> extent_and_exponents(const std::vector<float>& f,
+                                                         int components) {
+  const auto n = static_cast<std::size_t>(components);
+  double extent = 0;
+  std::vector<int> exponents(n, -126);
+  for (std::size_t c = 0; c < n; ++c) {
+    double lo = INFINITY, hi = -INFINITY;
+    for (std::size_t i = c; i < f.size(); i += n) {
+      lo = std::min(lo, static_cast<double>(f[i]));
+      hi = std::max(hi, static_cast<double>(f[i]));
+      int e = 0;
+      std::frexp(f[i], &e);
+      if (f[i] != 0) exponents[c] = std::max(exponents[c], e);
+    }
+    extent = std::max(extent, hi - lo);
+  }
+  return {extent, exponents};
+}
+
+}  // namespace
+
+std::optional<FilteredStream> exponential_filter(const std::vector<double>& values, int components,
+                                                 int bits) {
+  if (components < 1 || components > 4 || bits < 1 || values.empty()) return std::nullopt;
+  const std::vector<float> f = finite_floats(values);
+  if (f.empty()) return std::nullopt;
+  const auto [extent, exponents] = extent_and_exponents(f, components);
+  if (!(extent > 0)) return std::nullopt;
+  // The filter decodes each 32-bit word as M * 2^E (E the top byte, M the low 24 bits,
+  // both signed) whatever exponent the encoder chose. One exponent per component for the
+  // whole stream (meshoptimizer 0.18's encoder takes one per vertex, which changes from
+  // vertex to vertex and compresses badly) puts the values on a uniform grid of step
+  // 2^step <= extent / 2^bits (frexp: extent >= 2^(x - 1)), half a step within the bound;
+  // coarser only where |M| would not fit in 23 bits (the float's own precision).
+  int x = 0;
+  std::frexp(extent, &x);
+  const int step = x - 1 - bits;
+  const auto n = static_cast<std::size_t>(components);
+  std::vector<int> exponent(n);
+  int largest = -126;
+  for (std::size_t c = 0; c < n; ++c) {
+    // -126..127: SIMD decoders build 2^E as a normal float.
+    exponent[c] = std::clamp(std::max(step, exponents[c] - 22), -126, 127);
+    largest = std::max(largest, exponents[c]);
+  }
+  const double bound = std::max(std::ldexp(extent, -(bits + 1)), std::ldexp(1.0, largest - 23));
+  const std::size_t count = f.size() / n, stride = 4 * n;
+  FilteredStream out;
+  out.filter = MeshoptFilter::exponential;
+  out.stride = stride;
+  out.bytes.resize(count * stride);
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    const int e = exponent[i % n];
+    const auto m = static_cast<std::int32_t>(std::nearbyint(std::ldexp(f[i], -e)));
+    const std::uint32_t word =
+        (static_cast<std::uint32_t>(e & 0xFF) << 24) | (static_cast<std::uint32_t>(m) & 0xFFFFFFu);
+    std::memcpy(out.bytes.data() + 4 * i, &word, 4);
+  }
+  std::vector<float> back(f.size());
+  std::memcpy(back.data(), out.bytes.data(), out.bytes.size());
+  meshopt_decodeFilterExp(back.data(), count, stride);
+  out.decoded.assign(back.begin(), back.end());
+  for (std::size_t i = 0; i < f.size(); ++i)
+    out.max_error = std::max(out.max_error, std::fabs(out.decoded[i] - static_cast<double>(f[i])));
+  if (!(out.max_error <= bound)) return std::nullopt;  // never expected: stored as it is
+  return out;
+}
+
+std::optional<FilteredStream> octahedral_filter(const std::vector<double>& values, int components,
+                                                int bits) {
+  if ((components != 3 && components != 4) || bits < 2 || bits > 16 || values.empty())
+    return std::nullopt;
+  const auto n = static_cast<std::size_t>(components);
+  const std::size_t count = values.size() / n;
+  // The filter's input: four floats per vector, (x, y, z) unit length, w kept.
+  std::vector<float> in(count * 4, 0.0f);
+  for (std::size_t i = 0; i < count; ++i) {
+    const double* v = values.data() + i * n;
+    const double length = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    if (!(std::fabs(length - 1) <= 0.1)) return std::nullopt;
+    for (std::size_t c = 0; c < 3; ++c) in[4 * i + c] = static_cast<float>(v[c] / length);
+    if (n == 4) {
+      if (!(std::fabs(v[3]) <= 1)) return std::nullopt;
+      in[4 * i + 3] = static_cast<float>(v[3]);
+    }
+  }
+  FilteredStream out;
+  out.filter = MeshoptFilter::octahedral;
+  const bool wide = bits > 8;
+  out.stride = wide ? 8 : 4;
+  out.type = wide ? ComponentType::i16 : ComponentType::i8;
+  out.normalized = true;
+  out.bytes.resize(count * out.stride);
+  meshopt_encodeFilterOct(out.bytes.data(), count, out.stride, bits, in.data());
+  Bytes back = out.bytes;
+  meshopt_decodeFilterOct(back.data(), count, out.stride);
+  // Dequantised as glTF's normalised integers are (max(c / 127, -1), max(c / 32767, -1)).
+  out.decoded.resize(count * n);
+  for (std::size_t i = 0; i < count; ++i)
+    for (std::size_t c = 0; c < n; ++c) {
+      double q = 0;
+      if (wide) {
+        std::int16_t k = 0;
+        std::memcpy(&k, back.data() + i * 8 + 2 * c, 2);
+        q = std::max(k / 32767.0, -1.0);
+      } else {
+        q = std::max(static_cast<std::int8_t>(back[i * 4 + c]) / 127.0, -1.0);
+      }
+      out.decoded[i * n + c] = q;
+      out.max_error = std::max(out.max_error, std::fabs(q - static_cast<double>(in[4 * i + c])));
+    }
+  return out;
+}
+
 }  // namespace fairmesh::detail
+
+namespace fairmesh {
+
+void check_meshopt_filters(const MeshoptFilterBits& bits) {
+  auto check = [](int value, int lo, int hi, const char* name) {
+    if (value != 0 && (value < lo || value > hi))
+      throw InvalidArgument(std::string("meshopt filter bits: ") + name + " is " +
+                            std::to_string(value) + ", expected 0 (off) or " + std::to_string(lo) +
+                            ".." + std::to_string(hi));
+  };
+  check(bits.position, 1, 24, "position");
+  check(bits.normal, 2, 16, "normal");
+  check(bits.texcoord, 1, 24, "texcoord");
+}
+
+}  // namespace fairmesh

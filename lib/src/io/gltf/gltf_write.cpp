@@ -48,6 +48,7 @@ void Writer::run() {
   map_meshes();
   plan_compression();
   collect_slots();
+  apply_meshopt_filters();
   resolve_accessors();
   build_meshes();
   encode_draco_primitives();
@@ -61,6 +62,7 @@ void Writer::run() {
 
 void write_gltf(const Scene& scene, const fs::path& path, FileFormat format,
                 const WriteOptions& options) {
+  check_meshopt_filters(options.meshopt_filters);
   if (const SourceDocument* doc = gltf_document(scene)) {
     gltf_writer::Writer(scene, *doc, path, format, options).run();
     return;

@@ -97,7 +97,13 @@ void Writer::compact_views(std::vector<ViewData>& layout, const std::vector<std:
         segs.push_back({x.start, x.end, 0});
       }
     }
-    if (segs.size() == 1 && segs[0].start == 0 && segs[0].end >= d.length) continue;
+    // Read whole but for the last element's padding: kept whole with --compress meshopt,
+    // which encodes whole views of elements only.
+    const std::size_t padding =
+        options_.compression == WriteCompression::meshopt && views[k].contains("byteStride")
+            ? static_cast<std::size_t>(views[k]["byteStride"].get<double>()) - 1
+            : 0;
+    if (segs.size() == 1 && segs[0].start == 0 && segs[0].end + padding >= d.length) continue;
     std::size_t pos = 0;
     for (Segment& g : segs) {
       g.new_start = pos + (g.start % 4 + 4 - pos % 4) % 4;
@@ -271,27 +277,53 @@ void Writer::keep_meshopt_view(ViewData& d, std::size_t view) {
 
 namespace {
 
+// Accessors that only serve as the indices of TRIANGLES primitives.
+std::vector<char> triangle_list_indices(const Json& root) {
+  std::vector<char> mark(root.value("accessors", Json::array()).size(), 0);  // 1 yes, 2 no
+  for (const Json& mesh : root.value("meshes", Json::array()))
+    for (const Json& prim : mesh.value("primitives", Json::array())) {
+      if (!prim.contains("indices") || !is_index(prim["indices"])) continue;
+      const auto a = prim["indices"].get<std::size_t>();
+      if (a >= mark.size()) continue;
+      const bool triangles = prim.value("mode", 4) == 4;
+      mark[a] = triangles && mark[a] != 2 ? 1 : 2;
+    }
+  for (char& m : mark) m = m == 1;
+  return mark;
+}
+
 // The codec for an uncompressed source view (--compress meshopt): ATTRIBUTES for
-// vertex data with a stride that is a multiple of 4, INDICES for index data of 2 or
-// 4 bytes; nullopt when the view holds neither in a form meshopt encodes.
-std::optional<std::pair<MeshoptMode, std::size_t>> source_view_codec(const Json& root,
-                                                                     const Json& view,
-                                                                     std::size_t index) {
+// vertex data with a stride that is a multiple of 4, TRIANGLES for index data of 2 or 4
+// bytes that only holds whole triangles of TRIANGLES primitives (the codec may rotate a
+// triangle's corners, winding kept), else INDICES (order kept); nullopt when the view
+// holds neither in a form meshopt encodes.
+std::optional<std::pair<MeshoptMode, std::size_t>> source_view_codec(
+    const Json& root, const Json& view, std::size_t index, const std::vector<char>& triangles) {
   const int target = view.value("target", 0);
   if (view.contains("byteStride"))
     return std::make_pair(MeshoptMode::attributes,
                           static_cast<std::size_t>(view["byteStride"].get<double>()));
   std::size_t element = 0;
-  for (const Json& a : root.value("accessors", Json::array())) {
+  bool whole_triangles = true;
+  const Json& accessors = root.value("accessors", Json::array());
+  for (std::size_t k = 0; k < accessors.size(); ++k) {
+    const Json& a = accessors[k];
     if (!a.contains("bufferView") || a["bufferView"].get<std::size_t>() != index) continue;
     const std::string type = a["type"].get<std::string>();
     const auto csize = component_size(static_cast<ComponentType>(a["componentType"].get<int>()));
     const std::size_t e = element_size(type_components(type), type.rfind("MAT", 0) == 0, csize);
     if (element != 0 && e != element) return std::nullopt;
     element = e;
+    whole_triangles = whole_triangles && triangles[k] &&
+                      static_cast<std::size_t>(a.value("byteOffset", 0.0)) % (3 * e) == 0 &&
+                      static_cast<std::size_t>(a["count"].get<double>()) % 3 == 0;
   }
   if (element == 0) return std::nullopt;
-  if (target == target_element_array_buffer) return std::make_pair(MeshoptMode::indices, element);
+  const auto length = static_cast<std::size_t>(view["byteLength"].get<double>());
+  if (target == target_element_array_buffer)
+    return std::make_pair(whole_triangles && length % (3 * element) == 0 ? MeshoptMode::triangles
+                                                                         : MeshoptMode::indices,
+                          element);
   if (target == target_array_buffer) return std::make_pair(MeshoptMode::attributes, element);
   return std::nullopt;
 }
@@ -303,6 +335,7 @@ std::optional<std::pair<MeshoptMode, std::size_t>> source_view_codec(const Json&
 // and index views. A view meshopt cannot encode stays uncompressed.
 void Writer::settle_meshopt(std::vector<ViewData>& layout) {
   const bool all = options_.compression == WriteCompression::meshopt;
+  const std::vector<char> triangles = all ? triangle_list_indices(json_) : std::vector<char>();
   for (std::size_t k = 0; k < layout.size(); ++k) {
     ViewData& d = layout[k];
     if (d.fallback || !d.segments.empty()) continue;
@@ -310,10 +343,16 @@ void Writer::settle_meshopt(std::vector<ViewData>& layout) {
     const std::uint8_t* data = d.source ? d.source->data() + d.offset : d.bytes.data();
     if (d.meshopt) {
       stream = encode_meshopt(data, d.length, d.stride, d.mode);
+      if (d.filter != MeshoptFilter::none) {
+        // The bytes are only meaningful through the filter: they cannot stay raw.
+        if (!stream)
+          throw OutputError(file_ + ": bufferView " + std::to_string(k) + ": the " +
+                            meshopt_filter_name(d.filter) + "-filtered data does not encode");
+        stream->extension["filter"] = meshopt_filter_name(d.filter);
+      }
     } else if (all && d.old) {
-      // Index views of the source may serve any primitive mode: INDICES keeps the order.
       // json_ already refers to views by their index in `layout`.
-      if (const auto codec = source_view_codec(json_, d.json, k))
+      if (const auto codec = source_view_codec(json_, d.json, k, triangles))
         stream = encode_meshopt(data, d.length, codec->second, codec->first);
     }
     if (!stream) continue;

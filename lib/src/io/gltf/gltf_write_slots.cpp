@@ -376,7 +376,7 @@ void Writer::collect_slots() {
         if (oj)
           if (const auto it = (*oj)["attributes"].find(name); it != (*oj)["attributes"].end()) {
             slot.original = it->get<int>();
-            slot.unchanged = !rewrite && same_stream(s, orig->find(name));
+            slot.unchanged = !rewrite && same_stream(s, orig->find(name)) && !refilter(slot);
           }
         slots_.push_back(std::move(slot));
       }
@@ -444,6 +444,73 @@ void Writer::collect_slots() {
   for (Slot& s : slots_) {
     if (!s.unchanged) settle_payload(s.data, file_, where(scene_, s.mesh, s.prim));
     if (s.unchanged) s.accessor = s.original;
+  }
+}
+
+MeshoptFilter filter_kind(const Payload& p, const MeshoptFilterBits& bits) {
+  if (p.indices || p.target || p.matrix) return MeshoptFilter::none;
+  const bool f32 = p.type == ComponentType::f32;
+  if (p.semantic == "POSITION" && f32 && bits.position > 0) return MeshoptFilter::exponential;
+  if (numbered(p.semantic, "TEXCOORD_") && f32 && bits.texcoord > 0)
+    return MeshoptFilter::exponential;
+  const bool direction =
+      f32 || (p.normalized && (p.type == ComponentType::i8 || p.type == ComponentType::i16));
+  if ((p.semantic == "NORMAL" || p.semantic == "TANGENT") && direction && bits.normal > 0)
+    return MeshoptFilter::octahedral;
+  return MeshoptFilter::none;
+}
+
+// --compress meshopt: an unchanged stream that is stored uncompressed in the source and
+// gets a filter is written anew (filtered) instead of keeping its accessor.
+bool Writer::refilter(const Slot& slot) const {
+  if (options_.compression != WriteCompression::meshopt || slot.original < 0 ||
+      filter_kind(slot.data, options_.meshopt_filters) == MeshoptFilter::none)
+    return false;
+  const Json& a = src_.json["accessors"][static_cast<std::size_t>(slot.original)];
+  if (!a.contains("bufferView")) return true;
+  const auto view = a["bufferView"].get<std::size_t>();
+  return view >= src_.meshopt_views.size() || !src_.meshopt_views[view];
+}
+
+// The filter named by the EXT_meshopt_compression view of the slot's source accessor.
+MeshoptFilter Writer::source_filter(const Slot& slot) const {
+  if (slot.original < 0 || !src_.json.contains("accessors")) return MeshoptFilter::none;
+  const Json& a = src_.json["accessors"][static_cast<std::size_t>(slot.original)];
+  if (!a.contains("bufferView")) return MeshoptFilter::none;
+  const Json& view = src_.json["bufferViews"][a["bufferView"].get<std::size_t>()];
+  const auto ext = view.find("extensions");
+  if (ext == view.end() || !ext->contains("EXT_meshopt_compression")) return MeshoptFilter::none;
+  const std::string name = (*ext)["EXT_meshopt_compression"].value("filter", "NONE");
+  return name == "OCTAHEDRAL"    ? MeshoptFilter::octahedral
+         : name == "EXPONENTIAL" ? MeshoptFilter::exponential
+                                 : MeshoptFilter::none;
+}
+
+// The vertex streams written with meshopt get their filter (options_.meshopt_filters;
+// with keep only where the source view had the same filter): from here on their values
+// are the ones a reader decodes (bounds, shared accessors). A stream the filter cannot
+// take (e.g. a zero normal) is stored as it is.
+void Writer::apply_meshopt_filters() {
+  const MeshoptFilterBits& bits = options_.meshopt_filters;
+  const bool keep = options_.compression == WriteCompression::keep;
+  for (Slot& s : slots_) {
+    if (!s.meshopt || s.unchanged) continue;
+    const MeshoptFilter kind = filter_kind(s.data, bits);
+    if (keep && kind != source_filter(s)) continue;
+    std::optional<FilteredStream> f;
+    if (kind == MeshoptFilter::exponential)
+      f = exponential_filter(*s.data.values, s.data.components,
+                             s.data.semantic == "POSITION" ? bits.position : bits.texcoord);
+    if (kind == MeshoptFilter::octahedral)
+      f = octahedral_filter(*s.data.values, s.data.components, bits.normal);
+    if (!f) continue;
+    auto values = std::make_shared<std::vector<double>>(std::move(f->decoded));
+    s.data.values = values.get();
+    s.data.owned = std::move(values);
+    s.data.type = f->type;
+    s.data.normalized = f->normalized;
+    s.data.filter = f->filter;
+    s.data.filtered = std::make_shared<const Bytes>(std::move(f->bytes));
   }
 }
 
@@ -521,7 +588,15 @@ void Writer::resolve_accessors() {
               std::to_string(i / static_cast<std::size_t>(std::max(p.components, 1))) +
               " is not a finite 32-bit float");
     ViewData view;
-    view.bytes = encode_values(*p.values, p.components, p.matrix, p.type, p.normalized, stride);
+    if (p.filtered) {
+      view.bytes = *p.filtered;
+      view.filter = p.filter;
+      if (view.bytes.size() != p.count() * (stride ? stride : element))
+        throw OutputError(file_ + ": " + p.semantic + ": the " + meshopt_filter_name(p.filter) +
+                          " filter's elements do not match the accessor's layout");
+    } else {
+      view.bytes = encode_values(*p.values, p.components, p.matrix, p.type, p.normalized, stride);
+    }
     view.length = view.bytes.size();
     view.json = Json::object();
     view.json["buffer"] = 0;

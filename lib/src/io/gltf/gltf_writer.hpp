@@ -42,13 +42,17 @@ struct Payload {
   bool normalized = false;
   std::shared_ptr<const std::vector<double>> owned;
   const std::vector<double>* values = nullptr;
+  // An EXT_meshopt_compression filter: `values` are then what a reader decodes and
+  // `filtered` the filter's encoded elements, which the view stores.
+  MeshoptFilter filter = MeshoptFilter::none;
+  std::shared_ptr<const Bytes> filtered;
 
   [[nodiscard]] std::size_t count() const {
     return values->size() / static_cast<std::size_t>(components);
   }
   [[nodiscard]] bool same(const Payload& o) const {
     return components == o.components && matrix == o.matrix && type == o.type &&
-           normalized == o.normalized && bits_equal(*values, *o.values);
+           normalized == o.normalized && filter == o.filter && bits_equal(*values, *o.values);
   }
 };
 
@@ -88,6 +92,10 @@ bool float_allowed(const Payload& p);
 
 bool needs_quantization_extension(const Payload& p);
 
+/// The filter a vertex payload gets when it is meshopt-encoded with `bits` (none for
+/// indices, morph targets, other semantics, integer positions and UVs, or 0 bits).
+MeshoptFilter filter_kind(const Payload& p, const MeshoptFilterBits& bits);
+
 std::string where(const Scene& scene, std::size_t mesh, std::size_t prim);
 
 // Checks a payload and settles the component type it is stored with.
@@ -115,6 +123,7 @@ struct ViewData {
   // `packed` (or the source's compressed range) is stored in buffer 0.
   bool meshopt = false;
   MeshoptMode mode = MeshoptMode::attributes;
+  MeshoptFilter filter = MeshoptFilter::none;  // `bytes` are the filter's encoded elements
   std::size_t stride = 0;
   bool fallback = false;
   Bytes packed;
@@ -193,6 +202,9 @@ class Writer {
   void plan_compression();
   bool draco_stream_unchanged(std::size_t mesh, std::size_t prim);
   void collect_slots();
+  bool refilter(const Slot& slot) const;
+  MeshoptFilter source_filter(const Slot& slot) const;
+  void apply_meshopt_filters();
   void resolve_accessors();
   void build_meshes();
   // build_meshes' steps: one primitive's JSON from its slots, the same count of morph
