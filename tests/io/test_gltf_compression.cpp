@@ -10,6 +10,8 @@
 #include <draco/compression/decode.h>
 #include <meshoptimizer.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -91,6 +93,19 @@ std::string view_bytes(const Glb& g, std::size_t v) {
 std::string meshopt_bytes(const Glb& g, std::size_t v) {
   const json& ext = g.j["bufferViews"][v]["extensions"]["EXT_meshopt_compression"];
   return g.bin.substr(ext.value("byteOffset", 0u), ext["byteLength"].get<std::size_t>());
+}
+
+// The triangles of an index list, each rotated to start at its smallest corner
+// (winding kept), sorted.
+std::vector<std::array<std::uint32_t, 3>> triangle_set(const std::vector<std::uint32_t>& indices) {
+  std::vector<std::array<std::uint32_t, 3>> out;
+  for (std::size_t f = 0; f + 2 < indices.size(); f += 3) {
+    std::array<std::uint32_t, 3> t = {indices[f], indices[f + 1], indices[f + 2]};
+    std::rotate(t.begin(), std::min_element(t.begin(), t.end()), t.end());
+    out.push_back(t);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 // No meshopt filter: the streams keep their values.
@@ -244,16 +259,9 @@ TEST_CASE("compression: meshopt written by the library without filters is lossle
       for (std::size_t k = 0; k < s.values.size(); ++k)
         CHECK(t->values[k] == static_cast<double>(static_cast<float>(s.values[k])));
     }
-    // The triangle codec may rotate a triangle's corners (winding kept).
-    REQUIRE(b.indices.size() == a.indices.size());
-    for (std::size_t f = 0; f < a.indices.size(); f += 3) {
-      bool same = false;
-      for (int r = 0; r < 3; ++r)
-        same = same || (b.indices[f] == a.indices[f + r] &&
-                        b.indices[f + 1] == a.indices[f + (r + 1) % 3] &&
-                        b.indices[f + 2] == a.indices[f + (r + 2) % 3]);
-      CHECK(same);
-    }
+    // The same triangles with the same windings; the writer may put them in vertex-cache
+    // order and the codec may rotate a triangle's corners.
+    CHECK(triangle_set(b.indices) == triangle_set(a.indices));
   }
 }
 
@@ -1117,4 +1125,38 @@ TEST_CASE("compression: KTX2 (KHR_texture_basisu) textures pass through unchange
     check_output(json::parse(slurp(dir / "out" / "out.gltf")));
     CHECK(slurp(dir / "out" / "tex.ktx2") == ktx2);
   }
+}
+
+TEST_CASE("compression: meshopt TRIANGLES put shuffled triangles in vertex-cache order") {
+  // A torus whose triangles are in a scrambled order: cache order encodes much smaller;
+  // the decoded list holds the same triangles with the same windings.
+  const Mesh m = fixtures::mesh(fixtures::torus(48, 24));
+  std::vector<std::uint32_t> tri = m.primitives[0].indices;
+  const std::size_t faces = tri.size() / 3;
+  for (std::size_t f = 0; f < faces; ++f) {
+    const std::size_t g = (f * 7919) % faces;  // 7919 is prime: a permutation of the faces
+    for (std::size_t k = 0; k < 3; ++k) std::swap(tri[3 * f + k], tri[3 * g + k]);
+  }
+  const auto* bytes = reinterpret_cast<const std::uint8_t*>(tri.data());
+  const auto plain =
+      detail::encode_meshopt(bytes, tri.size() * 4, 4, detail::MeshoptMode::triangles);
+  const auto ordered = detail::encode_meshopt(bytes, tri.size() * 4, 4,
+                                              detail::MeshoptMode::triangles, {{0, tri.size()}});
+  REQUIRE(plain);
+  REQUIRE(ordered);
+  CHECK(ordered->bytes.size() * 3 < plain->bytes.size() * 2);
+  std::vector<std::uint32_t> back(tri.size());
+  REQUIRE(meshopt_decodeIndexBuffer(back.data(), back.size(), 4, ordered->bytes.data(),
+                                    ordered->bytes.size()) == 0);
+  CHECK(back != tri);
+  CHECK(triangle_set(back) == triangle_set(tri));
+  // Already in a good order: kept when reordering would not encode smaller.
+  const auto& good = m.primitives[0].indices;
+  const auto kept =
+      detail::encode_meshopt(reinterpret_cast<const std::uint8_t*>(good.data()), good.size() * 4, 4,
+                             detail::MeshoptMode::triangles, {{0, good.size()}});
+  const auto unordered = detail::encode_meshopt(reinterpret_cast<const std::uint8_t*>(good.data()),
+                                                good.size() * 4, 4, detail::MeshoptMode::triangles);
+  REQUIRE(kept);
+  CHECK(kept->bytes.size() <= unordered->bytes.size());
 }

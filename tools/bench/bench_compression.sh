@@ -7,9 +7,8 @@
 #
 # FAIRMESH defaults to build/release/tools/fairmesh. The data folder must hold
 # gltf/2CylinderEngine-glTF-Binary/2CylinderEngine.glb and meshes/scan/dragon_vrip.ply.gz.
-# Error: `fairmesh compare --json SOURCE OUTPUT`, the Hausdorff distance relative to the bounding
-# box diagonal (gltfpack's files are compared in world space: its dequantising node transforms are
-# applied by compare). Sizes only: nothing here is timed.
+# Error: the Hausdorff distance of source and output relative to the bounding-box diagonal, both
+# flattened to world space. Sizes only: nothing here is timed.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 FM="${1:-$ROOT/build/release/tools/fairmesh}"
@@ -29,11 +28,15 @@ cp "$ROOT/samples/data/gltf/suzanne_blender341.glb" "$OUT/suzanne.glb"
 cp "$DATA/gltf/2CylinderEngine-glTF-Binary/2CylinderEngine.glb" "$OUT/engine.glb"
 "$FM" -q convert "$DATA/meshes/scan/dragon_vrip.ply.gz" "$OUT/dragon.glb"
 
-error() {  # relative Hausdorff distance, SOURCE vs OUTPUT, over all meshes
-  "$FM" -q compare --json "$1" "$2" | /usr/bin/python3 -c '
+# Relative Hausdorff distance SOURCE vs OUTPUT: both flattened to OBJ (world space, node
+# transforms baked in, gltfpack's dequantising transforms included; every coordinate
+# written exactly), one mesh each, measured by `fairmesh compare --json`.
+error() {
+  "$FM" -q convert "$1" "$OUT/a.obj"
+  "$FM" -q convert "$2" "$OUT/b.obj"
+  "$FM" -q compare --json "$OUT/a.obj" "$OUT/b.obj" | /usr/bin/python3 -c '
 import json, sys
-r = json.load(sys.stdin)
-print("%.2e" % max(m["distance"]["hausdorff_relative"] for m in r["meshes"]))'
+print("%.2e" % json.load(sys.stdin)["meshes"][0]["distance"]["hausdorff_relative"])'
 }
 
 TABLE="$OUT/table.md"
@@ -55,9 +58,10 @@ done
 {
   echo "# glTF compression: sizes and position errors"
   echo
-  echo "Written by \`tools/bench/bench_compression.sh\` (fairmesh $("$FM" --version 2>/dev/null | head -1 | awk '{print $NF}'), $(gltfpack -v 2>&1 | head -1), Debian 12)."
-  echo "Error: Hausdorff distance source vs output relative to the bounding-box diagonal"
-  echo "(\`fairmesh compare --json\`); file sizes in bytes, fairmesh's JSON pretty-printed."
+  echo "Written by \`tools/bench/bench_compression.sh\` ($("$FM" --version 2>/dev/null | head -1 | cut -d' ' -f1-2), $(gltfpack -v 2>&1 | head -1), Debian 12)."
+  echo "Error: Hausdorff distance of source and output (both flattened to world space, as OBJ)"
+  echo "relative to the bounding-box diagonal (\`fairmesh compare --json\`); sizes in bytes,"
+  echo "fairmesh's JSON pretty-printed."
   echo "gltfpack also drops unused UV sets, merges meshes and resamples animations; fairmesh"
   echo "keeps the document as it is."
   echo

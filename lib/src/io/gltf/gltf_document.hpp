@@ -191,9 +191,15 @@ struct MeshoptStream {
   Json extension;
 };
 /// Compresses `length` bytes of elements of `stride` bytes (ATTRIBUTES: a multiple
-/// of 4 up to 256; TRIANGLES / INDICES: 2 or 4). Empty optional if the data does not fit the mode.
+/// of 4 up to 256; TRIANGLES / INDICES: 2 or 4). Empty optional if the data does not fit
+/// the mode. TRIANGLES: the triangles of each of the `reorder` ranges (first index and
+/// index count, disjoint, multiples of 3) are put in vertex-cache order
+/// (meshopt_optimizeVertexCache, as gltfpack does; the same triangles and windings)
+/// when that encodes smaller.
+using IndexRanges = std::vector<std::pair<std::size_t, std::size_t>>;
 std::optional<MeshoptStream> encode_meshopt(const std::uint8_t* data, std::size_t length,
-                                            std::size_t stride, MeshoptMode mode);
+                                            std::size_t stride, MeshoptMode mode,
+                                            const IndexRanges& reorder = {});
 
 /// EXT_meshopt_compression vertex filters the writer applies.
 enum class MeshoptFilter { none, octahedral, exponential };

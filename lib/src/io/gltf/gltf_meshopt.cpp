@@ -183,8 +183,35 @@ void decode_meshopt_views(SourceDocument& doc, const std::string& file) {
   }
 }
 
+namespace {
+
+Bytes encode_triangles(const std::vector<unsigned int>& indices) {
+  std::size_t vertices = 0;
+  for (const unsigned int i : indices) vertices = std::max<std::size_t>(vertices, i + 1);
+  Bytes out(meshopt_encodeIndexBufferBound(indices.size(), vertices));
+  out.resize(meshopt_encodeIndexBuffer(out.data(), out.size(), indices.data(), indices.size()));
+  return out;
+}
+
+// The triangles of each range in vertex-cache order (meshopt_optimizeVertexCache).
+std::vector<unsigned int> cache_ordered(std::vector<unsigned int> indices,
+                                        const IndexRanges& ranges) {
+  std::size_t vertices = 0;
+  for (const unsigned int i : indices) vertices = std::max<std::size_t>(vertices, i + 1);
+  for (const auto& [first, n] : ranges) {
+    if (first > indices.size() || n > indices.size() - first || n % 3 != 0) continue;
+    std::vector<unsigned int> ordered(n);
+    meshopt_optimizeVertexCache(ordered.data(), indices.data() + first, n, vertices);
+    std::copy(ordered.begin(), ordered.end(), indices.begin() + static_cast<std::ptrdiff_t>(first));
+  }
+  return indices;
+}
+
+}  // namespace
+
 std::optional<MeshoptStream> encode_meshopt(const std::uint8_t* data, std::size_t length,
-                                            std::size_t stride, MeshoptMode mode) {
+                                            std::size_t stride, MeshoptMode mode,
+                                            const IndexRanges& reorder) {
   const bool attributes = mode == MeshoptMode::attributes;
   if (stride == 0 || length == 0 || length % stride != 0) return std::nullopt;
   if (attributes && (stride % 4 != 0 || stride > 256)) return std::nullopt;
@@ -209,11 +236,12 @@ std::optional<MeshoptStream> encode_meshopt(const std::uint8_t* data, std::size_
     }
     meshopt_encodeIndexVersion(1);
     if (mode == MeshoptMode::triangles) {
-      std::size_t vertices = 0;
-      for (const unsigned int i : indices) vertices = std::max<std::size_t>(vertices, i + 1);
-      out.bytes.resize(meshopt_encodeIndexBufferBound(count, vertices));
-      out.bytes.resize(
-          meshopt_encodeIndexBuffer(out.bytes.data(), out.bytes.size(), indices.data(), count));
+      out.bytes = encode_triangles(indices);
+      // Cache order helps most meshes (scans); one already in a good order keeps it.
+      if (!reorder.empty()) {
+        Bytes ordered = encode_triangles(cache_ordered(indices, reorder));
+        if (ordered.size() < out.bytes.size()) out.bytes = std::move(ordered);
+      }
     } else {
       out.bytes.resize(meshopt_encodeIndexSequenceBound(count, 0xFFFFFFFFu));
       out.bytes.resize(

@@ -297,13 +297,20 @@ std::vector<char> triangle_list_indices(const Json& root) {
 // bytes that only holds whole triangles of TRIANGLES primitives (the codec may rotate a
 // triangle's corners, winding kept), else INDICES (order kept); nullopt when the view
 // holds neither in a form meshopt encodes.
-std::optional<std::pair<MeshoptMode, std::size_t>> source_view_codec(
-    const Json& root, const Json& view, std::size_t index, const std::vector<char>& triangles) {
+struct Codec {
+  MeshoptMode mode = MeshoptMode::attributes;
+  std::size_t stride = 0;
+  IndexRanges reorder;  // TRIANGLES: the accessors' ranges, each may be put in cache order
+};
+
+std::optional<Codec> source_view_codec(const Json& root, const Json& view, std::size_t index,
+                                       const std::vector<char>& triangles) {
   const int target = view.value("target", 0);
   if (view.contains("byteStride"))
-    return std::make_pair(MeshoptMode::attributes,
-                          static_cast<std::size_t>(view["byteStride"].get<double>()));
+    return Codec{MeshoptMode::attributes,
+                 static_cast<std::size_t>(view["byteStride"].get<double>())};
   std::size_t element = 0;
+  IndexRanges ranges;
   bool whole_triangles = true;
   const Json& accessors = root.value("accessors", Json::array());
   for (std::size_t k = 0; k < accessors.size(); ++k) {
@@ -314,17 +321,27 @@ std::optional<std::pair<MeshoptMode, std::size_t>> source_view_codec(
     const std::size_t e = element_size(type_components(type), type.rfind("MAT", 0) == 0, csize);
     if (element != 0 && e != element) return std::nullopt;
     element = e;
+    ranges.emplace_back(static_cast<std::size_t>(a.value("byteOffset", 0.0)) / e,
+                        static_cast<std::size_t>(a["count"].get<double>()));
     whole_triangles = whole_triangles && triangles[k] &&
                       static_cast<std::size_t>(a.value("byteOffset", 0.0)) % (3 * e) == 0 &&
                       static_cast<std::size_t>(a["count"].get<double>()) % 3 == 0;
   }
   if (element == 0) return std::nullopt;
   const auto length = static_cast<std::size_t>(view["byteLength"].get<double>());
-  if (target == target_element_array_buffer)
-    return std::make_pair(whole_triangles && length % (3 * element) == 0 ? MeshoptMode::triangles
-                                                                         : MeshoptMode::indices,
-                          element);
-  if (target == target_array_buffer) return std::make_pair(MeshoptMode::attributes, element);
+  if (target == target_element_array_buffer) {
+    if (!whole_triangles || length % (3 * element) != 0)
+      return Codec{MeshoptMode::indices, element};
+    // Accessors that overlap (one range read by two) keep their order.
+    std::sort(ranges.begin(), ranges.end());
+    for (std::size_t r = 1; r < ranges.size(); ++r)
+      if (ranges[r].first < ranges[r - 1].first + ranges[r - 1].second) {
+        ranges.clear();
+        break;
+      }
+    return Codec{MeshoptMode::triangles, element, ranges};
+  }
+  if (target == target_array_buffer) return Codec{MeshoptMode::attributes, element};
   return std::nullopt;
 }
 
@@ -342,7 +359,8 @@ void Writer::settle_meshopt(std::vector<ViewData>& layout) {
     std::optional<MeshoptStream> stream;
     const std::uint8_t* data = d.source ? d.source->data() + d.offset : d.bytes.data();
     if (d.meshopt) {
-      stream = encode_meshopt(data, d.length, d.stride, d.mode);
+      // A new view holds one accessor.
+      stream = encode_meshopt(data, d.length, d.stride, d.mode, {{0, d.length / d.stride}});
       if (d.filter != MeshoptFilter::none) {
         // The bytes are only meaningful through the filter: they cannot stay raw.
         if (!stream)
@@ -353,7 +371,7 @@ void Writer::settle_meshopt(std::vector<ViewData>& layout) {
     } else if (all && d.old) {
       // json_ already refers to views by their index in `layout`.
       if (const auto codec = source_view_codec(json_, d.json, k, triangles))
-        stream = encode_meshopt(data, d.length, codec->second, codec->first);
+        stream = encode_meshopt(data, d.length, codec->stride, codec->mode, codec->reorder);
     }
     if (!stream) continue;
     d.fallback = true;
