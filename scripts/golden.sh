@@ -35,6 +35,10 @@
 #     ("none" for all the samples; an addition, info_version stays 1): info_fandisk.json,
 #     info_morph.json, info_suzanne.json. Every mesh/scene output is unchanged.
 #   All are merged; the manifest was recorded again after them and the list is empty.
+#   - issue 23, meshopt filters: `--compress meshopt` now quantises by default (EXPONENTIAL
+#     positions and UVs, OCTAHEDRAL normals; --meshopt-*-bits 0 keeps the values exactly) and
+#     puts triangles in vertex-cache order. No job here writes meshopt, so no manifest entry
+#     changes (EXPECTED_CHANGES stays empty).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MODE="${1:-}"
