@@ -514,6 +514,88 @@ void Writer::apply_meshopt_filters() {
   }
 }
 
+// Writes a changed slot's data into a new view and its accessor: over `existing`
+// (returns -1) or appended to the accessors (returns its index).
+int Writer::store_accessor(const Slot& slot, Json* existing) {
+  Json& accessors = json_["accessors"];
+  const Payload& p = slot.data;
+  const std::size_t csize = component_size(p.type);
+  const std::size_t element = element_size(p.components, p.matrix, csize);
+  const bool vertex = !p.indices;
+  // Vertex attribute elements start on 4-byte boundaries.
+  const std::size_t stride = vertex && element % 4 != 0 ? (element + 3) / 4 * 4 : 0;
+  // A stage (or a mesh-file input) may hold values no 32-bit float can store:
+  // refuse them rather than write Inf and bounds that are not numbers.
+  if (p.type == ComponentType::f32)
+    for (std::size_t i = 0; i < p.values->size(); ++i)
+      if (!(std::fabs((*p.values)[i]) <= std::numeric_limits<float>::max()))
+        throw OutputError(file_ + ": " + (p.indices ? std::string("indices") : p.semantic) +
+                          (p.target ? " (morph target)" : "") + ": value " +
+                          std::to_string((*p.values)[i]) + " at element " +
+                          std::to_string(i / static_cast<std::size_t>(std::max(p.components, 1))) +
+                          " is not a finite 32-bit float");
+  ViewData view;
+  if (p.filtered) {
+    view.bytes = *p.filtered;
+    view.filter = p.filter;
+    if (view.bytes.size() != p.count() * (stride ? stride : element))
+      throw OutputError(file_ + ": " + p.semantic + ": the " + meshopt_filter_name(p.filter) +
+                        " filter's elements do not match the accessor's layout");
+  } else {
+    view.bytes = encode_values(*p.values, p.components, p.matrix, p.type, p.normalized, stride);
+  }
+  view.length = view.bytes.size();
+  view.json = Json::object();
+  view.json["buffer"] = 0;
+  view.json["byteLength"] = view.length;
+  if (stride) view.json["byteStride"] = stride;
+  view.json["target"] = p.indices ? target_element_array_buffer : target_array_buffer;
+  view.meshopt = slot.meshopt;
+  view.stride = stride ? stride : element;
+  const bool surface = scene_.meshes[slot.mesh].primitives[slot.prim].is_surface();
+  view.mode = !p.indices ? MeshoptMode::attributes
+              : surface  ? MeshoptMode::triangles
+                         : MeshoptMode::indices;
+  const std::size_t view_index = add_view(std::move(view));
+  const bool bounds = p.semantic == "POSITION" || (existing && existing->contains("min"));
+  Json a = existing ? *existing : Json::object();
+  a.erase("byteOffset");
+  a.erase("sparse");
+  a["bufferView"] = view_index;
+  a["componentType"] = static_cast<int>(p.type);
+  if (p.normalized) {
+    a["normalized"] = true;
+  } else {
+    a.erase("normalized");
+  }
+  a["count"] = p.count();
+  a["type"] = type_name(p.components, p.matrix);
+  a.erase("min");
+  a.erase("max");
+  if (bounds && p.count() > 0) {
+    std::vector<double> lo, hi;
+    raw_bounds(*p.values, p.components, p.type, p.normalized, lo, hi);
+    Json jlo = Json::array(), jhi = Json::array();
+    for (std::size_t c = 0; c < lo.size(); ++c) {
+      if (p.type == ComponentType::f32) {
+        jlo.push_back(lo[c]);
+        jhi.push_back(hi[c]);
+      } else {
+        jlo.push_back(static_cast<std::int64_t>(lo[c]));
+        jhi.push_back(static_cast<std::int64_t>(hi[c]));
+      }
+    }
+    a["min"] = std::move(jlo);
+    a["max"] = std::move(jhi);
+  }
+  if (existing) {
+    *existing = std::move(a);
+    return -1;
+  }
+  accessors.push_back(std::move(a));
+  return static_cast<int>(accessors.size() - 1);
+}
+
 // Decides, for every changed slot, whether its accessor is overwritten in place
 // or a new one is appended, and writes the accessors' data into new views.
 void Writer::resolve_accessors() {
@@ -569,86 +651,6 @@ void Writer::resolve_accessors() {
   if (!json_.contains("accessors")) json_["accessors"] = Json::array();
   Json& accessors = json_["accessors"];
 
-  auto store = [&](const Slot& slot, Json* existing) -> int {
-    const Payload& p = slot.data;
-    const std::size_t csize = component_size(p.type);
-    const std::size_t element = element_size(p.components, p.matrix, csize);
-    const bool vertex = !p.indices;
-    // Vertex attribute elements start on 4-byte boundaries.
-    const std::size_t stride = vertex && element % 4 != 0 ? (element + 3) / 4 * 4 : 0;
-    // A stage (or a mesh-file input) may hold values no 32-bit float can store:
-    // refuse them rather than write Inf and bounds that are not numbers.
-    if (p.type == ComponentType::f32)
-      for (std::size_t i = 0; i < p.values->size(); ++i)
-        if (!(std::fabs((*p.values)[i]) <= std::numeric_limits<float>::max()))
-          throw OutputError(
-              file_ + ": " + (p.indices ? std::string("indices") : p.semantic) +
-              (p.target ? " (morph target)" : "") + ": value " + std::to_string((*p.values)[i]) +
-              " at element " +
-              std::to_string(i / static_cast<std::size_t>(std::max(p.components, 1))) +
-              " is not a finite 32-bit float");
-    ViewData view;
-    if (p.filtered) {
-      view.bytes = *p.filtered;
-      view.filter = p.filter;
-      if (view.bytes.size() != p.count() * (stride ? stride : element))
-        throw OutputError(file_ + ": " + p.semantic + ": the " + meshopt_filter_name(p.filter) +
-                          " filter's elements do not match the accessor's layout");
-    } else {
-      view.bytes = encode_values(*p.values, p.components, p.matrix, p.type, p.normalized, stride);
-    }
-    view.length = view.bytes.size();
-    view.json = Json::object();
-    view.json["buffer"] = 0;
-    view.json["byteLength"] = view.length;
-    if (stride) view.json["byteStride"] = stride;
-    view.json["target"] = p.indices ? target_element_array_buffer : target_array_buffer;
-    view.meshopt = slot.meshopt;
-    view.stride = stride ? stride : element;
-    const bool surface = scene_.meshes[slot.mesh].primitives[slot.prim].is_surface();
-    view.mode = !p.indices ? MeshoptMode::attributes
-                : surface  ? MeshoptMode::triangles
-                           : MeshoptMode::indices;
-    const std::size_t view_index = add_view(std::move(view));
-    const bool bounds = p.semantic == "POSITION" || (existing && existing->contains("min"));
-    Json a = existing ? *existing : Json::object();
-    a.erase("byteOffset");
-    a.erase("sparse");
-    a["bufferView"] = view_index;
-    a["componentType"] = static_cast<int>(p.type);
-    if (p.normalized) {
-      a["normalized"] = true;
-    } else {
-      a.erase("normalized");
-    }
-    a["count"] = p.count();
-    a["type"] = type_name(p.components, p.matrix);
-    a.erase("min");
-    a.erase("max");
-    if (bounds && p.count() > 0) {
-      std::vector<double> lo, hi;
-      raw_bounds(*p.values, p.components, p.type, p.normalized, lo, hi);
-      Json jlo = Json::array(), jhi = Json::array();
-      for (std::size_t c = 0; c < lo.size(); ++c) {
-        if (p.type == ComponentType::f32) {
-          jlo.push_back(lo[c]);
-          jhi.push_back(hi[c]);
-        } else {
-          jlo.push_back(static_cast<std::int64_t>(lo[c]));
-          jhi.push_back(static_cast<std::int64_t>(hi[c]));
-        }
-      }
-      a["min"] = std::move(jlo);
-      a["max"] = std::move(jhi);
-    }
-    if (existing) {
-      *existing = std::move(a);
-      return -1;
-    }
-    accessors.push_back(std::move(a));
-    return static_cast<int>(accessors.size() - 1);
-  };
-
   for (auto& [acc, members] : by_original) {
     std::vector<std::vector<std::size_t>> classes;
     for (const std::size_t k : members) {
@@ -663,16 +665,16 @@ void Writer::resolve_accessors() {
     }
     std::size_t first_new = 0;
     if (fixed_refs[static_cast<std::size_t>(acc)] == 0 && classes.size() == 1) {
-      store(slots_[classes[0].front()], &accessors[static_cast<std::size_t>(acc)]);
+      store_accessor(slots_[classes[0].front()], &accessors[static_cast<std::size_t>(acc)]);
       for (const std::size_t k : classes[0]) slots_[k].accessor = acc;
       first_new = 1;
     }
     for (std::size_t c = first_new; c < classes.size(); ++c) {
-      const int index = store(slots_[classes[c].front()], nullptr);
+      const int index = store_accessor(slots_[classes[c].front()], nullptr);
       for (const std::size_t k : classes[c]) slots_[k].accessor = index;
     }
   }
-  for (const std::size_t k : fresh) slots_[k].accessor = store(slots_[k], nullptr);
+  for (const std::size_t k : fresh) slots_[k].accessor = store_accessor(slots_[k], nullptr);
   if (accessors.empty()) json_.erase("accessors");
 }
 

@@ -206,6 +206,7 @@ class Writer {
   MeshoptFilter source_filter(const Slot& slot) const;
   void apply_meshopt_filters();
   void resolve_accessors();
+  int store_accessor(const Slot& slot, Json* existing);
   void build_meshes();
   // build_meshes' steps: one primitive's JSON from its slots, the same count of morph
   // targets in every primitive of a mesh, and root nodes for meshes new to the document.
