@@ -44,6 +44,10 @@
 #     im_suzanne.glb 38.8 % -> 39.0 %; run_simplify-improve_bunny.obj 1258 -> 1348 faces (the
 #     distance cap binds elsewhere), 0.668 % -> 0.672 %, 6.2 % -> 4.4 %; imnp_fandisk.off,
 #     run_simplify-improve_suzanne.glb likewise.
+#   - issue 23, meshopt filters: `--compress meshopt` now quantises by default (EXPONENTIAL
+#     positions and UVs, OCTAHEDRAL normals; --meshopt-*-bits 0 keeps the values exactly) and
+#     puts triangles in vertex-cache order. No job here writes meshopt, so no manifest entry
+#     changes for it.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MODE="${1:-}"

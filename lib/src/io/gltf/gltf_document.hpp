@@ -191,9 +191,44 @@ struct MeshoptStream {
   Json extension;
 };
 /// Compresses `length` bytes of elements of `stride` bytes (ATTRIBUTES: a multiple
-/// of 4 up to 256; TRIANGLES / INDICES: 2 or 4). Empty optional if the data does not fit the mode.
+/// of 4 up to 256; TRIANGLES / INDICES: 2 or 4). Empty optional if the data does not fit
+/// the mode. TRIANGLES: the triangles of each of the `reorder` ranges (first index and
+/// index count, disjoint, multiples of 3) are put in vertex-cache order
+/// (meshopt_optimizeVertexCache, as gltfpack does; the same triangles and windings)
+/// when that encodes smaller.
+using IndexRanges = std::vector<std::pair<std::size_t, std::size_t>>;
 std::optional<MeshoptStream> encode_meshopt(const std::uint8_t* data, std::size_t length,
-                                            std::size_t stride, MeshoptMode mode);
+                                            std::size_t stride, MeshoptMode mode,
+                                            const IndexRanges& reorder = {});
+
+/// EXT_meshopt_compression vertex filters the writer applies.
+enum class MeshoptFilter { none, octahedral, exponential };
+/// The extension's name of a filter ("NONE", "OCTAHEDRAL", "EXPONENTIAL").
+const char* meshopt_filter_name(MeshoptFilter filter);
+
+/// A vertex stream in a filter's encoded form: `bytes` (count elements of `stride`
+/// bytes) is what the vertex codec compresses, `decoded` (count * components) what a
+/// reader gets back from it, stored as `type` / `normalized`.
+struct FilteredStream {
+  MeshoptFilter filter = MeshoptFilter::none;
+  Bytes bytes;
+  std::size_t stride = 0;
+  std::vector<double> decoded;
+  ComponentType type = ComponentType::f32;
+  bool normalized = false;
+  double max_error = 0;  ///< largest |decoded - float32(value)| of a coordinate
+};
+/// EXPONENTIAL filter of float data (components 1..4) with the mantissa bits chosen so
+/// that every coordinate moves by at most the largest per-component extent / 2^(bits+1)
+/// (or 2^(e-23) for the largest coordinate's exponent e, when that is coarser; checked
+/// after encoding). Empty when the values have no extent or are not finite floats.
+std::optional<FilteredStream> exponential_filter(const std::vector<double>& values, int components,
+                                                 int bits);
+/// OCTAHEDRAL filter of directions (3 components: normals; 4: tangents, w in [-1, 1]
+/// kept) with `bits` (2..16) per octahedral coordinate: int8 storage up to 8 bits, int16
+/// above, normalised. Empty when a vector is not finite or far from unit length.
+std::optional<FilteredStream> octahedral_filter(const std::vector<double>& values, int components,
+                                                int bits);
 
 /// True if an accessor of the primitive reads an EXT_meshopt_compression view.
 bool uses_meshopt(const SourceDocument& doc, const Json& prim);
