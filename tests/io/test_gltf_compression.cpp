@@ -1130,7 +1130,7 @@ TEST_CASE("compression: KTX2 (KHR_texture_basisu) textures pass through unchange
 TEST_CASE("compression: meshopt TRIANGLES put shuffled triangles in vertex-cache order") {
   // A torus whose triangles are in a scrambled order: cache order encodes much smaller;
   // the decoded list holds the same triangles with the same windings.
-  const Mesh m = fixtures::mesh(fixtures::torus(48, 24));
+  const Mesh m = fixtures::mesh(fixtures::torus(2.0, 0.5, 48, 24));
   std::vector<std::uint32_t> tri = m.primitives[0].indices;
   const std::size_t faces = tri.size() / 3;
   for (std::size_t f = 0; f < faces; ++f) {
