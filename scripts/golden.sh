@@ -35,12 +35,21 @@
 #     ("none" for all the samples; an addition, info_version stays 1): info_fandisk.json,
 #     info_morph.json, info_suzanne.json. Every mesh/scene output is unchanged.
 #   All are merged; the manifest was recorded again after them and the list is empty.
+#   - issue 22, denoise orders its direct solves by AMD instead of METIS (faster analysis; the
+#     factor differs, so the solution differs by rounding): the text outputs of a denoise stage
+#     change in the last one or two of 17 digits, Hausdorff distance to the old output at most
+#     2.8e-13 in mesh units (dn_border.off; dn_fandisk.off, dn_fandisk_cot.off,
+#     run_cleanup_bunny.obj, run_denoise_bunny.obj, run_denoise_suzanne.glb, run_full_cube.off:
+#     3.6e-16 to 1.3e-14);
+#     run_cleanup_suzanne.glb, where simplify runs after denoise: one vertex moves by 3.6e-5 of the
+#     diagonal (mean displacement 1.5e-7 of it, same faces).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MODE="${1:-}"
 MANIFEST="${2:-}"
 FM="${3:-$ROOT/build/release/tools/fairmesh}"
-EXPECTED_CHANGES=()
+EXPECTED_CHANGES=(dn_border.off dn_fandisk.off dn_fandisk_cot.off run_cleanup_bunny.obj
+  run_cleanup_suzanne.glb run_denoise_bunny.obj run_denoise_suzanne.glb run_full_cube.off)
 
 if [[ "$MODE" != record && "$MODE" != check ]] || [[ -z "$MANIFEST" ]]; then
   sed -n '2,14p' "$0"

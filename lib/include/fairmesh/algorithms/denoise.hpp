@@ -149,10 +149,15 @@ struct DenoiseOptions {
   /// (used by the automatic backend above 200k unknowns) to 1e-6 instead of
   /// SolverOptions' 1e-10: on the Stanford dragon (sigma 0.2) the positions then
   /// lie within 1e-3 mean edge lengths of the exact solution, far below the
-  /// noise removed, in half the iterations (14 instead of 27).
+  /// noise removed, in half the iterations (14 instead of 27). The direct
+  /// solves are ordered by AMD instead of METIS: on the bi-Laplacian-like
+  /// system of pass 1, METIS's nested dissection cost more than the factorization
+  /// it saves (noisy bunny, 37k vertices: analysis 0.53 -> 0.13 s for 14 % more
+  /// factor entries; 100k: 6 % more; the outputs are byte-identical).
   SolverOptions solver = [] {
     SolverOptions s;
     s.cg_tolerance = 1e-6;
+    s.ordering = Ordering::amd;
     return s;
   }();
 };
