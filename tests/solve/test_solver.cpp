@@ -261,6 +261,123 @@ TEST_CASE(
   }
 }
 
+TEST_CASE("conjugate gradient runs on A^T (A p) without forming A^T A, and agrees with CHOLMOD") {
+  // denoise's pass 1: uniform Laplacian rows, face barycenter rows (lambda
+  // 0.12), two pins; 10242 unknowns
+  const auto m = fixtures::icosphere(5);
+  Problem p = fairing_problem(m, 0.12);
+  p.pinned = {0, 5000};
+  const Positions X0 = fixtures::noisy(m.V, 0.01, 4);
+  const double diag = bbox_diagonal(m.V);
+  Optimizer direct(p, {.backend = SolverBackend::cholmod});
+  const PrecomputeReport& dr = direct.precompute();
+  CHECK(dr.nnz_system > 18 * static_cast<std::size_t>(dr.unknowns));  // two-ring pattern
+  const Positions exact = direct.solve({.reference = X0}).positions;
+  for (double tol : {1e-6, 1e-10}) {
+    CAPTURE(tol);
+    Optimizer cg(p, {.backend = SolverBackend::conjugate_gradient, .cg_tolerance = tol});
+    const PrecomputeReport& cr = cg.precompute();
+    CHECK(cr.backend == SolverBackend::conjugate_gradient);
+    CHECK(cr.nnz_system == 0);  // never formed
+    CHECK(cr.nnz_a == dr.nnz_a);
+    const SolveResult r = cg.solve({.reference = X0});
+    // the reported residual is |A^T A x - A^T b| / |A^T b| computed matrix-free
+    CHECK(r.converged);
+    CHECK(r.residual <= tol);
+    CHECK(r.residual > 0.0);
+    CHECK(r.iterations > 1);
+    const double dev = (r.positions - exact).rowwise().norm().maxCoeff() / diag;
+    MESSAGE("tolerance " << tol << ": " << r.iterations << " iterations, deviation " << dev
+                         << " of the diagonal");
+    CHECK(dev < (tol < 1e-8 ? 1e-9 : 1e-5));  // measured 2.6e-11, 2.3e-7
+    CHECK((r.positions.row(5000) - X0.row(5000)).norm() == 0.0);
+  }
+  // new weights: the matrix-free operator follows the rebuilt rows
+  Optimizer cg(p, {.backend = SolverBackend::conjugate_gradient, .cg_tolerance = 1e-11});
+  cg.precompute();
+  Problem q = fairing_problem(m, 0.3);
+  q.pinned = p.pinned;
+  cg.update_weights(q);
+  const SolveResult updated = cg.solve({.reference = X0});
+  const Positions fresh =
+      optimize(q, {.reference = X0}, {.backend = SolverBackend::cholmod}).positions;
+  CHECK((updated.positions - fresh).rowwise().norm().maxCoeff() < 1e-9 * diag);
+  // and so does the Jacobi preconditioner (the diagonal of the new A_F^T A_F):
+  // the same iterates as a CG built for the new weights
+  Optimizer cg_new(q, {.backend = SolverBackend::conjugate_gradient, .cg_tolerance = 1e-11});
+  const SolveResult direct_new = cg_new.solve({.reference = X0});
+  CHECK(updated.iterations == direct_new.iterations);
+  CHECK(updated.positions == direct_new.positions);
+}
+
+TEST_CASE("matrix-free CG: pins, every term, repeated columns and anchored components") {
+  // every row kind (pinned columns are skipped in A_F, a linear row names
+  // vertex 1 twice, so the diagonal of A_F^T A_F sums before squaring), and a
+  // second sphere that only weak anchor rows hold
+  const auto a = fixtures::icosphere(2);
+  const auto n = a.V.rows();
+  fixtures::VF m;
+  m.V.resize(2 * n, 3);
+  m.V << a.V, (a.V.rowwise() + Eigen::RowVector3d(3, 0, 0));
+  m.F.resize(2 * a.F.rows(), 3);
+  m.F << a.F, (a.F.array() + static_cast<int>(n)).matrix();
+  Problem p;
+  p.vertex_count = static_cast<int>(m.V.rows());
+  p.laplacian = laplacian(m.V, m.F, {.weights = LaplacianWeights::cotangent});
+  add_face_constraints(p, a.F, 0.4);
+  p.vertices.push_back({5, 3.0});
+  p.edges.push_back({{0, 11}, 2.0});
+  p.rings.push_back({20, 1.5});
+  p.rows.push_back(
+      {{{1, 0.5}, {2, -0.25}, {1, 0.75}, {7, 1.0}}, 2.0, Eigen::RowVector3d(0.1, 0.2, 0.3), false});
+  p.pinned = {7, 8};
+  p.free_components = FreeComponents::anchor;
+  Targets t{.reference = fixtures::noisy(m.V, 0.05, 3)};
+  t.laplacian_targets = Positions::Constant(m.V.rows(), 3, 0.01);
+  Optimizer direct(p, {.backend = SolverBackend::cholmod});
+  CHECK(direct.precompute().anchored_components == 1);
+  const SolveResult exact = direct.solve(t);
+  Optimizer cg(p, {.backend = SolverBackend::conjugate_gradient,
+                   .cg_tolerance = 1e-13,
+                   .cg_max_iterations = 20000});
+  const PrecomputeReport& cr = cg.precompute();
+  CHECK(cr.nnz_system == 0);
+  CHECK(cr.anchored_components == 1);
+  const SolveResult r = cg.solve(t);
+  CHECK(r.converged);
+  // the residual reported for both comes from the same product, formed or not
+  CHECK(exact.residual < 1e-10);
+  CHECK(r.residual <= 1e-13);
+  // the first sphere (well posed) to rounding; the anchored one only as well
+  // as its weak anchor rows condition it
+  const double dev = (r.positions - exact.positions).topRows(n).cwiseAbs().maxCoeff();
+  const double dev_anchored = (r.positions - exact.positions).bottomRows(n).cwiseAbs().maxCoeff();
+  MESSAGE(r.iterations << " iterations, deviation " << dev << ", anchored sphere " << dev_anchored);
+  CHECK(dev < 1e-9);
+  CHECK(dev_anchored < 1e-6);
+  CHECK(r.energy_after.total() == doctest::Approx(exact.energy_after.total()).epsilon(1e-9));
+  for (int v : p.pinned) CHECK(r.positions.row(v) == t.reference.row(v));
+}
+
+TEST_CASE("automatic: above auto_direct_limit CG is chosen and runs matrix-free") {
+  const auto m = fixtures::icosphere(4);  // 2562 unknowns
+  const Problem p = fairing_problem(m, 0.3);
+  const Positions X0 = fixtures::noisy(m.V, 0.01, 9);
+  Optimizer a(p, {.auto_direct_limit = 1000, .cg_tolerance = 1e-12});
+  const PrecomputeReport& ar = a.precompute();
+  REQUIRE(ar.backend == SolverBackend::conjugate_gradient);
+  CHECK(ar.nnz_system == 0);
+  const SolveResult r = a.solve({.reference = X0});
+  const SolveResult exact = optimize(p, {.reference = X0}, {.backend = SolverBackend::cholmod});
+  CHECK(r.converged);
+  CHECK((r.positions - exact.positions).cwiseAbs().maxCoeff() < 1e-9);
+  // below the limit: CHOLMOD on the assembled normal matrix
+  Optimizer d(p, {.auto_direct_limit = 5000});
+  const PrecomputeReport& dr = d.precompute();
+  CHECK(dr.backend == SolverBackend::cholmod);
+  CHECK(dr.nnz_system > 0);
+}
+
 TEST_CASE("the METIS ordering (fairmesh's call, 1 refinement pass) equals the other orderings") {
   // a pinned cotangent bi-Laplacian, the pattern of subdivision interpolation
   const auto m = fixtures::icosphere(5);  // 10242 vertices

@@ -152,7 +152,8 @@ struct Optimizer::Impl {
   std::vector<int> at_row;
   std::vector<double> at_val;
 
-  detail::SymmetricMatrix M;
+  detail::SymmetricMatrix M;  ///< empty (never formed) when matrix_free
+  bool matrix_free = false;   ///< conjugate gradient on A_F^T (A_F p)
   std::unique_ptr<detail::Backend> backend;
   PrecomputeReport report;
   bool ready = false;
@@ -161,6 +162,22 @@ struct Optimizer::Impl {
   void check_components();
   void build_transpose();
   void assemble_normal_matrix();
+  [[nodiscard]] detail::NormalOperator normal_operator() const {
+    return {static_cast<std::ptrdiff_t>(vertex_of.size()),
+            &a_outer,
+            &a_free,
+            &a_val,
+            &at_outer,
+            &at_row,
+            &at_val};
+  }
+  /// Y = M X, through A_F and its transpose when M is not formed.
+  void multiply_normal(const Eigen::MatrixXd& X, Eigen::MatrixXd& Y) const {
+    if (matrix_free)
+      detail::normal_multiply(normal_operator(), X, Y, threads);
+    else
+      detail::symmetric_multiply(M, X, Y, threads);
+  }
   void compute_rhs(const Targets& t, Eigen::MatrixXd& b_rows, Positions& pins) const;
   Energies energies(const Eigen::MatrixXd& b_rows, const Positions& X) const;
 };
@@ -590,14 +607,16 @@ const PrecomputeReport& Optimizer::precompute(const Progress& progress) {
   s.check_components();
   progress.check();
   s.build_transpose();
-  s.assemble_normal_matrix();
   s.report.unknowns = static_cast<int>(s.vertex_of.size());
   s.report.rows = s.a_outer.size() - 1;
   s.report.nnz_a = s.a_col.size();
-  s.report.nnz_system = static_cast<std::size_t>(s.M.nonZeros());
-  s.report.assembly_seconds = seconds_since(t0);
-  progress.report("assembly", 1.0);
-  progress.check();
+  // M is assembled after the backend choice: conjugate gradient runs on
+  // A_F^T (A_F p) and never forms it.
+  bool assembled = false;
+  auto assemble = [&s, &assembled] {
+    if (!assembled) s.assemble_normal_matrix();
+    assembled = true;
+  };
 
   // Backend choice.
   SolverBackend chosen = s.options.backend;
@@ -610,7 +629,7 @@ const PrecomputeReport& Optimizer::precompute(const Progress& progress) {
     // gives way to CHOLMOD after its setup and 5-12 iterations, so the direct
     // solve goes first (when it is in the direct range).
     if (s.report.unknowns <= s.options.auto_direct_limit &&
-        strong_coupling_share(s.M) > s.options.auto_multigrid_max_strong)
+        (assemble(), strong_coupling_share(s.M)) > s.options.auto_multigrid_max_strong)
       chosen = SolverBackend::cholmod;
   }
   if (chosen == SolverBackend::automatic) {
@@ -643,12 +662,22 @@ const PrecomputeReport& Optimizer::precompute(const Progress& progress) {
       return detail::refinement_constraints(h->prolongation.back(), free_of, {*outer, *unknown});
     };
   };
+  s.matrix_free = chosen == SolverBackend::conjugate_gradient;
+  if (s.matrix_free)
+    s.M = detail::SymmetricMatrix(s.report.unknowns, s.report.unknowns);
+  else
+    assemble();
+  s.report.nnz_system = static_cast<std::size_t>(s.M.nonZeros());
+  s.report.assembly_seconds = seconds_since(t0);
+  progress.report("assembly", 1.0);
+  progress.check();
+  const detail::NormalOperator op = s.normal_operator();
   switch (chosen) {
     case SolverBackend::eigen_ldlt:
       s.backend = detail::make_eigen_ldlt_backend(s.options);
       break;
     case SolverBackend::conjugate_gradient:
-      s.backend = detail::make_cg_backend(s.options);
+      s.backend = detail::make_cg_backend(s.options, &op);
       break;
     case SolverBackend::multigrid:
       if (!s.options.hierarchy)
@@ -714,7 +743,7 @@ const PrecomputeReport& Optimizer::update_weights(const Problem& problem,
   s.build_rows();
   s.check_components();
   s.build_transpose();
-  s.assemble_normal_matrix();
+  if (!s.matrix_free) s.assemble_normal_matrix();
   s.report.assembly_seconds = seconds_since(t0);
   s.report.nnz_a = s.a_col.size();
   s.report.rows = s.a_outer.size() - 1;
@@ -799,7 +828,7 @@ std::vector<SolveResult> Optimizer::solve(const std::vector<Targets>& targets,
       // Up to two steps of iterative refinement if rounding left a visible residual.
       for (int step = 0; step < 2; ++step) {
         Eigen::MatrixXd MX;
-        detail::symmetric_multiply(s.M, X, MX, s.threads);
+        s.multiply_normal(X, MX);
         Eigen::MatrixXd Rm = B - MX;
         const double rn = Rm.colwise().norm().maxCoeff();
         const double bn = std::max(B.colwise().norm().maxCoeff(), 1e-300);
@@ -814,7 +843,7 @@ std::vector<SolveResult> Optimizer::solve(const std::vector<Targets>& targets,
   const double solve_seconds = seconds_since(t_solve);
 
   Eigen::MatrixXd MX;
-  if (nf > 0) detail::symmetric_multiply(s.M, X, MX, s.threads);
+  if (nf > 0) s.multiply_normal(X, MX);
   std::vector<SolveResult> results(sets);
   for (std::size_t t = 0; t < sets; ++t) {
     SolveResult& res = results[t];

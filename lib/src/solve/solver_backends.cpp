@@ -263,9 +263,10 @@ class EigenLdltBackend final : public Backend {
 // The state of one conjugate-gradient solve: the interleaved vectors (n by k,
 // row-major) and the per-chunk partial sums, part[(chunk*k + c)*2 + slot].
 struct CgWork {
-  CgWork(const SymmetricMatrix& M, const std::vector<double>& inv_diag, std::ptrdiff_t rows,
-         int columns, int thread_count)
-      : n(rows),
+  CgWork(const SymmetricMatrix& M, const NormalOperator* A, const std::vector<double>& inv_diag,
+         std::ptrdiff_t rows, int columns, int thread_count)
+      : op(A),
+        n(rows),
         k(columns),
         threads(thread_count),
         chunks((rows + reduction_chunk - 1) / reduction_chunk),
@@ -280,6 +281,7 @@ struct CgWork {
     z.resize(sz);
     p.resize(sz);
     q.resize(sz);
+    if (op) t.resize((op->a_outer->size() - 1) * static_cast<std::size_t>(k));
     part.resize(static_cast<std::size_t>(chunks * k * 2));
   }
 
@@ -291,10 +293,31 @@ struct CgWork {
     return s;
   }
 
-  /// q = M v, and part slot 0 = v.q per chunk.
+  /// t = A_F v (matrix-free only).
+  void multiply_rows(const std::vector<double>& v) {
+    const auto m = static_cast<std::ptrdiff_t>(op->a_outer->size() - 1);
+    const std::size_t* a_outer = op->a_outer->data();
+    const int* a_free = op->a_free->data();
+    const double* a_val = op->a_val->data();
+    const int cols = k;
+#pragma omp parallel for schedule(static) num_threads(threads) if (par)
+    for (std::ptrdiff_t r = 0; r < m; ++r) {
+      double* tr = t.data() + r * cols;
+      for (int c = 0; c < cols; ++c) tr[c] = 0.0;
+      for (std::size_t e = a_outer[r]; e < a_outer[r + 1]; ++e) {
+        if (a_free[e] < 0) continue;
+        const double a = a_val[e];
+        const double* vc = v.data() + static_cast<std::ptrdiff_t>(a_free[e]) * cols;
+        for (int c = 0; c < cols; ++c) tr[c] += a * vc[c];
+      }
+    }
+  }
+
+  /// q = M v (or A_F^T (A_F v)), and part slot 0 = v.q per chunk.
   void multiply(const std::vector<double>& v) {
     const std::ptrdiff_t rows = n, nchunks = chunks;
     const int cols = k;
+    if (op) multiply_rows(v);
 #pragma omp parallel for schedule(static) num_threads(threads) if (par)
     for (std::ptrdiff_t ch = 0; ch < nchunks; ++ch) {
       const std::ptrdiff_t begin = ch * reduction_chunk,
@@ -302,6 +325,15 @@ struct CgWork {
       for (std::ptrdiff_t j = begin; j < end; ++j) {
         double* qj = q.data() + j * cols;
         for (int c = 0; c < cols; ++c) qj[c] = 0.0;
+        if (op) {
+          const std::size_t* at_outer = op->at_outer->data();
+          for (std::size_t e = at_outer[j]; e < at_outer[j + 1]; ++e) {
+            const double a = (*op->at_val)[e];
+            const double* tc = t.data() + static_cast<std::ptrdiff_t>((*op->at_row)[e]) * cols;
+            for (int c = 0; c < cols; ++c) qj[c] += a * tc[c];
+          }
+          continue;
+        }
         for (int e = outer[j]; e < outer[j + 1]; ++e) {
           const double a = val[e];
           const double* vc = v.data() + static_cast<std::ptrdiff_t>(inner[e]) * cols;
@@ -390,6 +422,7 @@ struct CgWork {
       }
   }
 
+  const NormalOperator* op;  // matrix-free: M = A_F^T A_F never formed
   const std::ptrdiff_t n;
   const int k;
   const int threads;
@@ -399,28 +432,33 @@ struct CgWork {
   const int* inner;
   const double* val;
   const std::vector<double>& inv_diag;
-  std::vector<double> x, r, z, p, q, part;
+  std::vector<double> x, r, z, p, q, t, part;  // t: A_F v, matrix-free only
 };
 
 class CgBackend final : public Backend {
  public:
-  explicit CgBackend(const SolverOptions& options) : options_(options) {}
+  CgBackend(const SolverOptions& options, const NormalOperator* matrix_free) : options_(options) {
+    if (matrix_free) op_ = *matrix_free;
+  }
 
   void factor(const SymmetricMatrix& M, const Progress& progress) override {
     refactor(M, progress);
   }
   void refactor(const SymmetricMatrix& M, const Progress&) override {
     M_ = &M;
-    const Eigen::Index n = M.rows();
+    const bool free = op_.a_outer != nullptr;
+    const std::vector<double> diag = free ? normal_diagonal(op_) : std::vector<double>{};
+    const Eigen::Index n = free ? op_.unknowns : M.rows();
     inv_diag_.resize(static_cast<std::size_t>(n));
     for (Eigen::Index j = 0; j < n; ++j) {
-      const double d = M.coeff(j, j);
+      const double d = free ? diag[static_cast<std::size_t>(j)] : M.coeff(j, j);
       if (!(d > 0.0))
         throw SolverError("the system has a zero diagonal at unknown " + std::to_string(j) +
                           ": a vertex is not constrained");
       inv_diag_[static_cast<std::size_t>(j)] = 1.0 / d;
     }
     stats_.memory_bytes = static_cast<std::size_t>(n) * sizeof(double) * 14;
+    if (free) stats_.memory_bytes += (op_.a_outer->size() - 1) * 3 * sizeof(double);
   }
 
   BackendSolve solve(const Eigen::MatrixXd& B, Eigen::MatrixXd& X,
@@ -428,7 +466,7 @@ class CgBackend final : public Backend {
     const int threads = resolve_threads(options_.threads);
     const std::ptrdiff_t n = B.rows();
     const int k = static_cast<int>(B.cols());
-    CgWork w(*M_, inv_diag_, n, k, threads);
+    CgWork w(*M_, op_.a_outer ? &op_ : nullptr, inv_diag_, n, k, threads);
     const bool warm = X.rows() == B.rows() && X.cols() == B.cols();
     for (std::ptrdiff_t i = 0; i < n; ++i)
       for (int c = 0; c < k; ++c) w.x[static_cast<std::size_t>(i * k + c)] = warm ? X(i, c) : 0.0;
@@ -514,6 +552,7 @@ class CgBackend final : public Backend {
  private:
   SolverOptions options_;
   const SymmetricMatrix* M_ = nullptr;
+  NormalOperator op_;  // set: matrix-free
   std::vector<double> inv_diag_;
 };
 
@@ -536,6 +575,48 @@ void symmetric_multiply(const SymmetricMatrix& M, const Eigen::MatrixXd& X, Eige
       Y(j, c) = s;
     }
   }
+}
+
+void normal_multiply(const NormalOperator& A, const Eigen::MatrixXd& X, Eigen::MatrixXd& Y,
+                     int threads) {
+  const auto m = static_cast<Eigen::Index>(A.a_outer->size() - 1);
+  const Eigen::Index k = X.cols();
+  Eigen::MatrixXd T(m, k);
+#pragma omp parallel for schedule(static) num_threads(threads) if (m > parallel_threshold)
+  for (Eigen::Index r = 0; r < m; ++r)
+    for (Eigen::Index c = 0; c < k; ++c) {
+      double s = 0.0;
+      for (std::size_t e = (*A.a_outer)[static_cast<std::size_t>(r)];
+           e < (*A.a_outer)[static_cast<std::size_t>(r) + 1]; ++e)
+        if ((*A.a_free)[e] >= 0) s += (*A.a_val)[e] * X((*A.a_free)[e], c);
+      T(r, c) = s;
+    }
+  const Eigen::Index n = A.unknowns;
+  Y.resize(n, k);
+#pragma omp parallel for schedule(static) num_threads(threads) if (n > parallel_threshold)
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index c = 0; c < k; ++c) {
+      double s = 0.0;
+      for (std::size_t e = (*A.at_outer)[static_cast<std::size_t>(j)];
+           e < (*A.at_outer)[static_cast<std::size_t>(j) + 1]; ++e)
+        s += (*A.at_val)[e] * T((*A.at_row)[e], c);
+      Y(j, c) = s;
+    }
+}
+
+std::vector<double> normal_diagonal(const NormalOperator& A) {
+  std::vector<double> d(static_cast<std::size_t>(A.unknowns), 0.0);
+  for (std::size_t j = 0; j < d.size(); ++j) {
+    // A_F^T is in row order: entries of one row in this column are adjacent
+    const std::size_t end = (*A.at_outer)[j + 1];
+    for (std::size_t e = (*A.at_outer)[j]; e < end;) {
+      double a = 0.0;
+      const int row = (*A.at_row)[e];
+      for (; e < end && (*A.at_row)[e] == row; ++e) a += (*A.at_val)[e];
+      d[j] += a * a;
+    }
+  }
+  return d;
 }
 
 int blas_threads() {
@@ -564,8 +645,9 @@ std::unique_ptr<Backend> make_cholmod_backend(const SolverOptions& o, Constraint
 std::unique_ptr<Backend> make_eigen_ldlt_backend(const SolverOptions& o) {
   return std::make_unique<EigenLdltBackend>(o);
 }
-std::unique_ptr<Backend> make_cg_backend(const SolverOptions& o) {
-  return std::make_unique<CgBackend>(o);
+std::unique_ptr<Backend> make_cg_backend(const SolverOptions& o,
+                                         const NormalOperator* matrix_free) {
+  return std::make_unique<CgBackend>(o, matrix_free);
 }
 
 }  // namespace fairmesh::detail

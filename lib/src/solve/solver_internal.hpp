@@ -60,7 +60,28 @@ using ConstraintSets = std::function<std::vector<int>()>;
 std::unique_ptr<Backend> make_cholmod_backend(const SolverOptions& options,
                                               ConstraintSets constraints = {});
 std::unique_ptr<Backend> make_eigen_ldlt_backend(const SolverOptions& options);
-std::unique_ptr<Backend> make_cg_backend(const SolverOptions& options);
+/// A_F (CSR over the rows, -1 for a pinned column) and A_F^T (CSR over the
+/// unknowns), for products with M = A_F^T A_F without forming it. The vectors
+/// are the Optimizer's and must outlive the operator.
+struct NormalOperator {
+  std::ptrdiff_t unknowns = 0;
+  const std::vector<std::size_t>* a_outer = nullptr;
+  const std::vector<int>* a_free = nullptr;
+  const std::vector<double>* a_val = nullptr;
+  const std::vector<std::size_t>* at_outer = nullptr;
+  const std::vector<int>* at_row = nullptr;
+  const std::vector<double>* at_val = nullptr;
+};
+/// Y = A_F^T (A_F X) (parallel over the rows, then over the unknowns; deterministic).
+void normal_multiply(const NormalOperator& A, const Eigen::MatrixXd& X, Eigen::MatrixXd& Y,
+                     int threads);
+/// The diagonal of A_F^T A_F (entries of one row in the same column summed first).
+std::vector<double> normal_diagonal(const NormalOperator& A);
+
+/// With `matrix_free` set, the CG runs on A_F^T (A_F p) and ignores M's values
+/// (factor() and refactor() may get an empty M).
+std::unique_ptr<Backend> make_cg_backend(const SolverOptions& options,
+                                         const NormalOperator* matrix_free = nullptr);
 /// Multigrid-preconditioned CG; prolongations in unknown space, finest first
 /// (prolongations[0] is #unknowns by #unknowns of the next coarser level).
 /// direct_constraints: the ordering of the CHOLMOD fallback, in the
