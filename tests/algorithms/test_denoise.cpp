@@ -15,6 +15,7 @@
 #include "fairmesh/geometry/features.hpp"
 #include "fairmesh/pipeline/pipeline.hpp"
 #include "fixtures.hpp"
+#include "geometry/features_internal.hpp"
 #include "scene_fixtures.hpp"
 
 using namespace fairmesh;
@@ -145,6 +146,82 @@ TEST_CASE("features: above 96k faces the organic test runs on samples, and a CAD
   CHECK(rough.organic_test_sampled);
   CHECK(rough.filtered_normals.rows() == 0);
   CHECK(rough.crease_edges.empty());
+}
+
+TEST_CASE("features: from 24k faces the organic test samples half the mesh, CAD cubes pass it") {
+  // 12 * 50^2 = 30000 faces: 24 patches of 30000 / 48 = 625 faces; below 96k
+  // faces only a sample that is clearly organic half-way (ratio above twice
+  // the limit) decides, anything else is left to the full test.
+  const fixtures::VF cube = fixtures::cube(50);
+  REQUIRE(cube.F.rows() == 30000);
+  const double e = mean_edge(cube.V, cube.F);
+  for (double sigma : {0.0, 0.1}) {
+    const Features f = detect_features(fixtures::noisy(cube.V, sigma * e, 5), cube.F);
+    CAPTURE(sigma);
+    CHECK_FALSE(f.organic);
+    CHECK_FALSE(f.organic_test_sampled);
+    CHECK(f.filter_iterations == FeatureOptions{}.normal_filter.iterations);
+    CHECK(f.corners.size() >= 8);
+    CHECK(f.crease_edges.size() >= 12 * 50 - 12);
+    CHECK(f.crease_edges.size() <= 12 * 50 + 24);
+  }
+  const Features rough = detect_features(fixtures::noisy(cube.V, 0.6 * e, 3), cube.F);
+  CHECK(rough.organic);
+  CHECK(rough.organic_test_sampled);
+  CHECK(rough.intermediate_ratio > 2 * FeatureOptions{}.max_intermediate_ratio);
+  CHECK(rough.filtered_normals.rows() == 0);
+  // below 24k faces (12 * 44^2 = 23232) the full mesh is filtered
+  const fixtures::VF small = fixtures::cube(44);
+  const Features s = detect_features(fixtures::noisy(small.V, 0.6 * e, 3), small.F);
+  CHECK_FALSE(s.organic_test_sampled);
+}
+
+TEST_CASE("features: on mid-size meshes the sampled organic test decides as the full test") {
+  // the sampled test (24k-96k faces: half the mesh, half the iterations) against
+  // the full test on the same mesh (detail::detect_features without the sample)
+  auto compare = [](const Positions& V, const Triangles& F) {
+    const detail::Topology topo = detail::build_topology(static_cast<int>(V.rows()), F);
+    const Features sampled = detail::detect_features(V, F, topo, {});
+    const Features full = detail::detect_features(V, F, topo, {}, false);
+    MESSAGE(F.rows() << " faces: sampled " << sampled.organic << " (sample decided "
+                     << sampled.organic_test_sampled << ", ratio " << sampled.intermediate_ratio
+                     << "), full " << full.organic << " (ratio " << full.intermediate_ratio << ", "
+                     << full.filter_iterations << " iterations)");
+    CHECK_FALSE(full.organic_test_sampled);
+    CHECK(sampled.organic == full.organic);
+    if (!sampled.organic_test_sampled) {  // left to the full test: the same result
+      CHECK(sampled.intermediate_ratio == full.intermediate_ratio);
+      CHECK(sampled.crease_edges == full.crease_edges);
+      CHECK(sampled.corners == full.corners);
+    }
+    return sampled;
+  };
+  // CAD: a cube of 30000 faces, clean and noisy (not organic), and rough (organic)
+  const fixtures::VF cube = fixtures::cube(50);
+  const double e = mean_edge(cube.V, cube.F);
+  for (double sigma : {0.0, 0.1, 0.3}) {
+    CAPTURE(sigma);
+    const Features f = compare(fixtures::noisy(cube.V, sigma * e, 5), cube.F);
+    CHECK_FALSE(f.organic);
+    CHECK(f.corners.size() >= 8);
+  }
+  CHECK(compare(fixtures::noisy(cube.V, 0.6 * e, 3), cube.F).organic_test_sampled);
+  // a bumpy sphere of 81920 faces: with noise of 0.2 edge lengths no edge is
+  // bent or sharp after filtering (ratio 0, not organic); with 0.4 and 0.6 it
+  // is organic, and the sample decides it
+  fixtures::VF ball = fixtures::icosphere(6);
+  for (Eigen::Index i = 0; i < ball.V.rows(); ++i) {
+    const Eigen::RowVector3d q = ball.V.row(i);
+    ball.V.row(i) *= 1.0 + 0.05 * std::sin(7 * q.x()) * std::sin(7 * q.y()) * std::sin(7 * q.z());
+  }
+  const double eb = mean_edge(ball.V, ball.F);
+  CHECK_FALSE(compare(fixtures::noisy(ball.V, 0.2 * eb, 8), ball.F).organic);
+  for (double sigma : {0.4, 0.6}) {
+    CAPTURE(sigma);
+    const Features f = compare(fixtures::noisy(ball.V, sigma * eb, 8), ball.F);
+    CHECK(f.organic);
+    CHECK(f.organic_test_sampled);
+  }
 }
 
 TEST_CASE("denoise: noisy cube keeps its creases and corners") {

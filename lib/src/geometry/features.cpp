@@ -552,12 +552,43 @@ double sampled_ratio(const Positions& V, const Triangles& F, const detail::Topol
   return ratio;
 }
 
+/// The organic test on sampled patches (features_internal.hpp): true (and
+/// `out` marked organic) when the sample decides that the mesh is organic.
+/// From organic_sample_min_faces on, the sample's final ratio decides as the
+/// full test would; below it (patches of fewer faces, the sample half the
+/// mesh), only the half-way early exit does (ratio above twice the limit
+/// after half the iterations): a sample not clearly organic leaves the
+/// decision to the full test, so CAD meshes pay a quarter of a filter more
+/// instead of a half.
+bool sampled_test_organic(const Positions& V, const Triangles& F, const detail::Topology& topo,
+                          const FeatureOptions& options, Features& out) {
+  const int patch_faces = detail::organic_sample_patch_faces(F.rows());
+  if (!options.filter_normals || !(options.max_intermediate_ratio > 0) || patch_faces == 0)
+    return false;
+  const bool mid = F.rows() <= detail::organic_sample_min_faces;
+  FeatureOptions sample = options;
+  double limit = options.max_intermediate_ratio;
+  if (mid) {
+    if (options.normal_filter.iterations / 2 < 4) return false;  // no half-way exit
+    sample.normal_filter.iterations = options.normal_filter.iterations / 2;
+    sample.max_intermediate_ratio = 0.0;  // no early exit inside the half filter
+    limit *= 2.0;
+  }
+  const double ratio =
+      sampled_ratio(V, F, topo, sample, detail::organic_sample_regions, patch_faces);
+  if (!(ratio > limit)) return false;
+  out.intermediate_ratio = ratio;
+  out.organic = true;
+  out.organic_test_sampled = true;
+  return true;
+}
+
 }  // namespace
 
 namespace detail {
 
 Features detect_features(const Positions& V, const Triangles& F, const Topology& topo,
-                         const FeatureOptions& options) {
+                         const FeatureOptions& options, bool sampled_test) {
   check_feature_options(options);
   const int n = static_cast<int>(V.rows());
   Features out;
@@ -565,16 +596,7 @@ Features detect_features(const Positions& V, const Triangles& F, const Topology&
   const double weak = options.feature_angle * options.weak_ratio * deg;
   // Big meshes: the organic test on sampled patches first, so that organic
   // scans do not pay for filtering every face.
-  if (options.filter_normals && options.max_intermediate_ratio > 0 &&
-      F.rows() > organic_sample_min_faces) {
-    out.intermediate_ratio =
-        sampled_ratio(V, F, topo, options, organic_sample_regions, organic_sample_region_faces);
-    if (out.intermediate_ratio > options.max_intermediate_ratio) {
-      out.organic = true;
-      out.organic_test_sampled = true;
-      return out;
-    }
-  }
+  if (sampled_test && sampled_test_organic(V, F, topo, options, out)) return out;
   const std::vector<signed char> sign = edge_orientation(topo, F);
   std::vector<double> angle;
   if (options.filter_normals) {

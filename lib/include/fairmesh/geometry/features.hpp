@@ -106,7 +106,9 @@ struct Features {
   /// True when the surface was judged organic: then no features are reported.
   bool organic = false;
   /// The organic test ran on sampled patches only (meshes above 96k faces:
-  /// 24 breadth-first patches of up to 2000 faces), so no normals were filtered.
+  /// 24 breadth-first patches of up to 2000 faces; from 24k faces: patches of
+  /// half the mesh in all, whose ratio after half the filter iterations was
+  /// above twice the limit), so no normals were filtered.
   bool organic_test_sampled = false;
 };
 
