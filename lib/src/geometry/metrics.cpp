@@ -529,32 +529,52 @@ DistanceSamples distance_samples(const TriMesh& from, const ClosestPointTree& to
   return r;
 }
 
+namespace {
+
+// Max (and where), mean and RMS of one-sided distances fed sample by sample in
+// sample order; samples before `mean_begin` (the deterministic ones, when
+// random ones follow) count for the max only.
+class DistanceSummary {
+ public:
+  DistanceSummary(std::size_t count, std::size_t mean_begin)
+      : count_(count), mean_begin_(mean_begin) {}
+  void add(std::size_t i, double d2, const double* point) {
+    if (d2 > max2_) {
+      max2_ = d2;
+      max_at_ = Vec(point[0], point[1], point[2]);
+    }
+    if (i >= mean_begin_) {
+      sum_ += std::sqrt(d2);
+      sum2_ += d2;
+    }
+  }
+  [[nodiscard]] OneSidedDistance result() const {
+    OneSidedDistance r;
+    r.samples = count_;
+    r.max_at = max_at_;
+    r.max = count_ > 0 ? std::sqrt(std::max(0.0, max2_)) : 0.0;
+    const std::size_t mean_count = count_ - mean_begin_;
+    if (mean_count > 0) {
+      r.mean = sum_ / static_cast<double>(mean_count);
+      r.rms = std::sqrt(sum2_ / static_cast<double>(mean_count));
+    }
+    return r;
+  }
+
+ private:
+  std::size_t count_, mean_begin_;
+  double sum_ = 0.0, sum2_ = 0.0, max2_ = -1.0;
+  Vec max_at_ = Vec::Zero();
+};
+
+}  // namespace
+
 OneSidedDistance one_sided_distance(const DistanceSamples& s) {
-  OneSidedDistance r;
   const std::size_t count = s.size();
-  r.samples = count;
-  double sum = 0.0, sum2 = 0.0;
-  std::size_t mean_count = 0;
-  const std::size_t mean_begin = s.deterministic < count ? s.deterministic : 0;
-  double max2 = -1.0;
-  for (std::size_t i = 0; i < count; ++i) {
-    const double d2 = s.squared_distances[i];
-    if (d2 > max2) {
-      max2 = d2;
-      r.max_at = Vec(s.points[3 * i], s.points[3 * i + 1], s.points[3 * i + 2]);
-    }
-    if (i >= mean_begin) {
-      sum += std::sqrt(d2);
-      sum2 += d2;
-      ++mean_count;
-    }
-  }
-  r.max = count > 0 ? std::sqrt(std::max(0.0, max2)) : 0.0;
-  if (mean_count > 0) {
-    r.mean = sum / static_cast<double>(mean_count);
-    r.rms = std::sqrt(sum2 / static_cast<double>(mean_count));
-  }
-  return r;
+  DistanceSummary summary(count, s.deterministic < count ? s.deterministic : 0);
+  for (std::size_t i = 0; i < count; ++i)
+    summary.add(i, s.squared_distances[i], s.points.data() + 3 * i);
+  return summary.result();
 }
 
 namespace {
@@ -580,10 +600,7 @@ OneSidedDistance summarise(SamplingFrame& frame, const ClosestPointTree& to,
   frame.faces = {};
   frame.cumulative = {};
   const std::size_t count = frame.pts.size() / 3;
-  const std::size_t mean_begin = deterministic < count ? deterministic : 0;
-  OneSidedDistance r;
-  r.samples = count;
-  double sum = 0.0, sum2 = 0.0, max2 = -1.0;
+  DistanceSummary summary(count, deterministic < count ? deterministic : 0);
   constexpr std::size_t chunk = 1 << 16;
   std::vector<ClosestPoint> cp(std::min(chunk, count));
   for (std::size_t begin = 0; begin < count; begin += chunk) {
@@ -591,26 +608,10 @@ OneSidedDistance summarise(SamplingFrame& frame, const ClosestPointTree& to,
     // samples in mesh order (the random ones last): coherent queries
     to.closest_batch(frame.pts.data() + 3 * begin, n, cp.data(),
                      {.threads = options.threads, .coherent = true});
-    for (std::size_t j = 0; j < n; ++j) {
-      const std::size_t i = begin + j;
-      const double d2 = cp[j].squared_distance;
-      if (d2 > max2) {
-        max2 = d2;
-        r.max_at = Vec(frame.pts[3 * i], frame.pts[3 * i + 1], frame.pts[3 * i + 2]);
-      }
-      if (i >= mean_begin) {
-        sum += std::sqrt(d2);
-        sum2 += d2;
-      }
-    }
+    for (std::size_t j = 0; j < n; ++j)
+      summary.add(begin + j, cp[j].squared_distance, frame.pts.data() + 3 * (begin + j));
   }
-  r.max = count > 0 ? std::sqrt(std::max(0.0, max2)) : 0.0;
-  const std::size_t mean_count = count - mean_begin;
-  if (mean_count > 0) {
-    r.mean = sum / static_cast<double>(mean_count);
-    r.rms = std::sqrt(sum2 / static_cast<double>(mean_count));
-  }
-  return r;
+  return summary.result();
 }
 
 }  // namespace
