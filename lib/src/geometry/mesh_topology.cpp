@@ -15,6 +15,33 @@ int Topology::find_edge(int a, int b) const {
   return static_cast<int>(it - edges.begin());
 }
 
+VertexFaces build_vertex_faces(int vertex_count, const Triangles& F) {
+  VertexFaces vf;
+  const auto nf = static_cast<std::size_t>(F.rows());
+  vf.begin.assign(static_cast<std::size_t>(vertex_count) + 1, 0);
+  for (std::size_t f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int v = F(static_cast<Eigen::Index>(f), k);
+      // a face with a repeated corner is listed once per distinct vertex
+      bool repeated = false;
+      for (int q = 0; q < k; ++q) repeated |= F(static_cast<Eigen::Index>(f), q) == v;
+      if (!repeated) ++vf.begin[static_cast<std::size_t>(v) + 1];
+    }
+  std::partial_sum(vf.begin.begin(), vf.begin.end(), vf.begin.begin());
+  vf.faces.resize(static_cast<std::size_t>(vf.begin.back()));
+  std::vector<int> fill(vf.begin.begin(), vf.begin.end() - 1);
+  for (std::size_t f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int v = F(static_cast<Eigen::Index>(f), k);
+      bool repeated = false;
+      for (int q = 0; q < k; ++q) repeated |= F(static_cast<Eigen::Index>(f), q) == v;
+      if (!repeated)
+        vf.faces[static_cast<std::size_t>(fill[static_cast<std::size_t>(v)]++)] =
+            static_cast<int>(f);
+    }
+  return vf;
+}
+
 Topology build_topology(int vertex_count, const Triangles& F) {
   Topology t;
   t.vertex_count = vertex_count;
@@ -81,28 +108,9 @@ Topology build_topology(int vertex_count, const Triangles& F) {
   }
   t.edge_face_begin.push_back(static_cast<int>(t.edge_faces.size()));
 
-  t.vertex_face_begin.assign(static_cast<std::size_t>(vertex_count) + 1, 0);
-  for (std::size_t f = 0; f < nf; ++f)
-    for (int k = 0; k < 3; ++k) {
-      const int v = F(static_cast<Eigen::Index>(f), k);
-      // a face with a repeated corner is listed once per distinct vertex
-      bool repeated = false;
-      for (int q = 0; q < k; ++q) repeated |= F(static_cast<Eigen::Index>(f), q) == v;
-      if (!repeated) ++t.vertex_face_begin[static_cast<std::size_t>(v) + 1];
-    }
-  std::partial_sum(t.vertex_face_begin.begin(), t.vertex_face_begin.end(),
-                   t.vertex_face_begin.begin());
-  t.vertex_faces.resize(static_cast<std::size_t>(t.vertex_face_begin.back()));
-  std::vector<int> fill(t.vertex_face_begin.begin(), t.vertex_face_begin.end() - 1);
-  for (std::size_t f = 0; f < nf; ++f)
-    for (int k = 0; k < 3; ++k) {
-      const int v = F(static_cast<Eigen::Index>(f), k);
-      bool repeated = false;
-      for (int q = 0; q < k; ++q) repeated |= F(static_cast<Eigen::Index>(f), q) == v;
-      if (!repeated)
-        t.vertex_faces[static_cast<std::size_t>(fill[static_cast<std::size_t>(v)]++)] =
-            static_cast<int>(f);
-    }
+  VertexFaces vf = build_vertex_faces(vertex_count, F);
+  t.vertex_face_begin = std::move(vf.begin);
+  t.vertex_faces = std::move(vf.faces);
   return t;
 }
 

@@ -4,11 +4,27 @@
 // holds non-manifold input.
 
 #include <array>
+#include <span>
 #include <vector>
 
 #include "fairmesh/core/mesh.hpp"
 
 namespace fairmesh::detail {
+
+/// The faces around every vertex as CSR, in face order; a face with a repeated
+/// corner is listed once per distinct vertex.
+struct VertexFaces {
+  std::vector<int> begin;  ///< vertex_count + 1 offsets into `faces`
+  std::vector<int> faces;
+
+  [[nodiscard]] std::span<const int> operator[](std::size_t v) const {
+    return {faces.data() + begin[v], faces.data() + begin[v + 1]};
+  }
+  [[nodiscard]] std::size_t vertex_count() const { return begin.empty() ? 0 : begin.size() - 1; }
+};
+
+/// Builds the vertex -> faces lists; F must reference vertices in [0, vertex_count).
+VertexFaces build_vertex_faces(int vertex_count, const Triangles& F);
 
 struct Topology {
   int vertex_count = 0;

@@ -17,6 +17,7 @@
 #include <utility>
 
 #include "algorithms/improve/improve_steps.hpp"
+#include "geometry/mesh_topology.hpp"
 
 namespace fairmesh::improve_steps {
 
@@ -63,7 +64,7 @@ class Polish {
 
   ImproveState& s;
   const double polish_rad;
-  std::vector<std::vector<int>> vertex_faces;
+  detail::VertexFaces vertex_faces;
   Positions before;     // X before the sweeps
   double allowed = 0;   // the error bound of the polish
   bool cached = false;  // the measure's cache covers X's faces
@@ -74,11 +75,8 @@ class Polish {
 Polish::Polish(ImproveState& state)
     : s(state),
       polish_rad(state.options.polish_angle * deg),
-      vertex_faces(static_cast<std::size_t>(state.n)) {
+      vertex_faces(detail::build_vertex_faces(static_cast<int>(state.n), state.F)) {
   const Triangles& F = s.F;
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    for (int k = 0; k < 3; ++k)
-      vertex_faces[static_cast<std::size_t>(F(f, k))].push_back(static_cast<int>(f));
   before = s.X;
   // The ring's faces with v at p stay within the bound of the surface (mesh
   // to surface, sampled as measure() samples: a face whose previous largest

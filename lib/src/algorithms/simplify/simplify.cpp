@@ -77,7 +77,7 @@ void set_flipped_wedges(TriMesh& m, const DecimateState& s, TriMesh::FaceHandle 
 }
 
 int input_wedge_toward(const Positions& V, const Triangles& F, const Triangles& corner_wedges,
-                       const std::vector<int>& faces_of_p, int p, const TriMesh::Point& n) {
+                       std::span<const int> faces_of_p, int p, const TriMesh::Point& n) {
   int wedge = -1;
   double best = -2;
   for (int f : faces_of_p) {

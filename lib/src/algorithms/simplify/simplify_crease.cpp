@@ -17,11 +17,11 @@ namespace {
 struct CreaseInput {
   const Positions& V;
   const Triangles& F;
-  const Triangles* corner_wedges;                     // null without wedges
-  const std::vector<std::vector<int>>& crease;        // crease_graph()
-  const std::vector<std::vector<int>>* vertex_faces;  // input faces of every vertex (wedges only)
-  const ClosestPointTree& tree;                       // over the input
-  double error_bound;                                 // per new face
+  const Triangles* corner_wedges;               // null without wedges
+  const std::vector<std::vector<int>>& crease;  // crease_graph()
+  const VertexFaces* vertex_faces;              // input faces of every vertex (wedges only)
+  const ClosestPointTree& tree;                 // over the input
+  double error_bound;                           // per new face
 };
 
 // One round of crease splits (SimplifyOptions::crease_refine): every crease

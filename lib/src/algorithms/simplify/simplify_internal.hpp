@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstddef>
+#include <span>
 #include <vector>
 
 #include "fairmesh/core/mesh.hpp"  // before the OpenMesh headers of decimate_modules.hpp
@@ -11,6 +12,7 @@
 #include "algorithms/simplify/decimate_modules.hpp"
 #include "fairmesh/core/progress.hpp"
 #include "fairmesh/geometry/closest_point.hpp"
+#include "geometry/mesh_topology.hpp"
 #include "geometry/polygon.hpp"
 
 namespace fairmesh::detail {
@@ -43,7 +45,7 @@ void set_flipped_wedges(TriMesh& m, const DecimateState& s, TriMesh::FaceHandle 
 /// The attribute id of input vertex p on the side of normal n: its corner in
 /// the incident input face (faces_of_p) best aligned with n; -1 if none.
 int input_wedge_toward(const Positions& V, const Triangles& F, const Triangles& corner_wedges,
-                       const std::vector<int>& faces_of_p, int p, const TriMesh::Point& n);
+                       std::span<const int> faces_of_p, int p, const TriMesh::Point& n);
 
 /// The corner wedges of face f made by splitting an edge at vm: vm takes
 /// w_new, the other corners theirs in `old` (the split face on f's side).
@@ -56,10 +58,10 @@ CornerWedges split_face_wedges(const TriMesh& m, TriMesh::FaceHandle f, TriMesh:
 struct RemeshInput {
   const Positions& V;
   const Triangles& F;
-  const Triangles* corner_wedges;                     // null without wedges
-  const std::vector<int>* face_groups;                // null without groups
-  const std::vector<std::vector<int>>& crease;        // input crease graph
-  const std::vector<std::vector<int>>& vertex_faces;  // input faces of every vertex
+  const Triangles* corner_wedges;               // null without wedges
+  const std::vector<int>* face_groups;          // null without groups
+  const std::vector<std::vector<int>>& crease;  // input crease graph
+  const VertexFaces& vertex_faces;              // input faces of every vertex
   const std::vector<char>& movable;  // input vertices a free vertex may move to / be split at
   const ClosestPointTree& tree;      // over the input
   double error_bound;                // estimated distance of every new face to the input

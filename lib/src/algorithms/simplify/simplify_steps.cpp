@@ -300,10 +300,7 @@ void prepare_error_inputs(SimplifyState& s) {
   if (s.refine || s.remesh) {
     s.crease = crease_graph(s.m, options.crease_angle);
     if (s.has_wedges || s.remesh) {
-      s.vertex_faces.resize(static_cast<std::size_t>(s.nv));
-      for (Eigen::Index f = 0; f < s.nf; ++f)
-        for (int k = 0; k < 3; ++k)
-          s.vertex_faces[static_cast<std::size_t>(s.F(f, k))].push_back(static_cast<int>(f));
+      s.vertex_faces = build_vertex_faces(s.nv, s.F);
     }
     if (s.remesh) {
       // unconstrained (one wedge, one group), unlocked, off borders and creases

@@ -41,6 +41,7 @@
 #include "fairmesh/algorithms/simplify.hpp"
 #include "fairmesh/core/progress.hpp"
 #include "fairmesh/geometry/closest_point.hpp"
+#include "geometry/mesh_topology.hpp"
 
 namespace fairmesh::detail {
 
@@ -118,7 +119,7 @@ struct SimplifyState {
   std::optional<Triangles> proper_faces;       ///< input_faces(), once built
   std::optional<ClosestPointTree> input_tree;  ///< over the input (need_error/refine/remesh)
   std::vector<std::vector<int>> crease;        ///< input crease graph (refine/remesh)
-  std::vector<std::vector<int>> vertex_faces;  ///< input faces of every vertex
+  VertexFaces vertex_faces;                    ///< input faces of every vertex
   std::vector<char> movable;  ///< input vertices the remeshing may insert or move to
   /// origin[v]: the input vertex TriMesh vertex v stands for (the remeshing moves some).
   std::vector<int> origin;
