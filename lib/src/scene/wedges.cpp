@@ -149,4 +149,22 @@ std::vector<bool> split_vertices(const WeldedMesh& welded) {
   return out;
 }
 
+std::optional<SeamedMesh> seamed_mesh(Mesh& mesh, NormalHandling normals, double normal_angle,
+                                      bool lock_border) {
+  SeamedMesh s;
+  s.welded = weld(mesh);
+  if (s.welded.mesh.n_faces() == 0) return std::nullopt;
+  s.normal_angle = take_normals_for(mesh, s.welded, normals, normal_angle, s.taken);
+  s.wedges = build_wedges(mesh, s.welded);
+  s.V = positions(s.welded.mesh);
+  s.F = triangles(s.welded.mesh);
+  s.held = split_vertices(s.welded);
+  if (lock_border) {
+    const std::vector<bool> border = primitive_border_vertices(s.welded, s.wedges);
+    for (std::size_t v = 0; v < border.size(); ++v)
+      if (border[v]) s.held[v] = true;
+  }
+  return s;
+}
+
 }  // namespace fairmesh::detail

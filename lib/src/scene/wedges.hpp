@@ -10,11 +10,13 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "fairmesh/core/mesh.hpp"
 #include "fairmesh/scene/scene.hpp"
 #include "fairmesh/scene/weld.hpp"
+#include "scene/vertex_normals.hpp"
 
 namespace fairmesh::detail {
 
@@ -49,5 +51,25 @@ std::vector<bool> primitive_border_vertices(const WeldedMesh& welded, const Wedg
 /// Vertices created by non-manifold splitting and the vertices they were split
 /// from (they must move together or not at all).
 std::vector<bool> split_vertices(const WeldedMesh& welded);
+
+/// The shared prologue of the stages that change connectivity or slide vertices along seams
+/// (simplify, improve): the welded mesh, its normals taken out where they are to be rebuilt
+/// (take_normals_for(), before the wedges, so that normal discontinuities are no seams), the
+/// wedges, the welded positions and faces, and the vertices that must stay where they are.
+struct SeamedMesh {
+  WeldedMesh welded;
+  TakenNormals taken;
+  std::optional<double> normal_angle;  ///< take_normals_for(): the angle to rebuild with
+  WedgeMap wedges;
+  Positions V;
+  Triangles F;
+  /// split_vertices(), and primitive_border_vertices() when the borders are locked
+  std::vector<bool> held;
+};
+
+/// Welds `mesh` and fills a SeamedMesh; nullopt (and `mesh` unchanged) when it has no
+/// triangles.
+std::optional<SeamedMesh> seamed_mesh(Mesh& mesh, NormalHandling normals, double normal_angle,
+                                      bool lock_border);
 
 }  // namespace fairmesh::detail

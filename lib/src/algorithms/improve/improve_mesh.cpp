@@ -9,9 +9,9 @@
 #include <string>
 #include <string_view>
 
-#include "fairmesh/geometry/closest_point.hpp"
-#include "fairmesh/core/error.hpp"
 #include "fairmesh/algorithms/improve.hpp"
+#include "fairmesh/core/error.hpp"
+#include "fairmesh/geometry/closest_point.hpp"
 #include "fairmesh/scene/weld.hpp"
 #include "scene/vertex_normals.hpp"
 #include "scene/wedges.hpp"
@@ -94,29 +94,23 @@ ImproveReport improve(Mesh& mesh, const ImproveOptions& options, const Mesh* ref
                       const Progress& progress) {
   validate(options);
   const std::string who = "improve: mesh '" + mesh.name + "'";
-  WeldedMesh welded = weld(mesh);
-  if (welded.mesh.n_faces() == 0) {
+  std::optional<detail::SeamedMesh> seamed =
+      detail::seamed_mesh(mesh, options.normals, options.normal_angle, options.lock_border);
+  if (!seamed) {
     ImproveReport empty;
     empty.warnings.push_back(who + " has no triangles");
     return empty;
   }
-  // normals to rebuild afterwards: taken out before the wedges are built, so
-  // normal discontinuities are no seams
-  detail::TakenNormals taken;
-  const std::optional<double> normal_angle =
-      detail::take_normals_for(mesh, welded, options.normals, options.normal_angle, taken);
-  const detail::WedgeMap wm = detail::build_wedges(mesh, welded);
-  const Positions V = positions(welded.mesh);
-  const Triangles F = triangles(welded.mesh);
+  WeldedMesh& welded = seamed->welded;
+  const detail::WedgeMap& wm = seamed->wedges;
+  const std::optional<double> normal_angle = seamed->normal_angle;
+  const detail::TakenNormals& taken = seamed->taken;
+  const Positions& V = seamed->V;
+  const Triangles& F = seamed->F;
 
   ImproveConstraints constraints;
   constraints.curve_edges = detail::seam_edges(welded, wm);
-  constraints.pinned = detail::split_vertices(welded);
-  if (options.lock_border) {
-    const std::vector<bool> border = detail::primitive_border_vertices(welded, wm);
-    for (std::size_t v = 0; v < border.size(); ++v)
-      if (border[v]) constraints.pinned[v] = true;
-  }
+  constraints.pinned = std::move(seamed->held);
   std::unique_ptr<ReferenceSurface> surface;
   if (reference) {
     const WeldedMesh wr = weld(*reference);

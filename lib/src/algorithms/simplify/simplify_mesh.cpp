@@ -34,30 +34,24 @@ void select(AttributeStream& s, const std::vector<int>& used) {
 SimplifyReport simplify(Mesh& mesh, const SimplifyOptions& options, const Progress& progress) {
   validate(options);
   const std::string who = "simplify: mesh '" + mesh.name + "'";
-  WeldedMesh welded = weld(mesh);
+  std::optional<detail::SeamedMesh> seamed =
+      detail::seamed_mesh(mesh, options.normals, options.normal_angle, options.lock_border);
   SimplifyReport empty;
-  if (welded.mesh.n_faces() == 0) {
+  if (!seamed) {
     empty.warnings.push_back(who + " has no triangles");
     return empty;
   }
-  // normals to rebuild afterwards: taken out before the wedges are built, so
-  // normal discontinuities are no seams
-  detail::TakenNormals taken;
-  const std::optional<double> normal_angle =
-      detail::take_normals_for(mesh, welded, options.normals, options.normal_angle, taken);
-  const detail::WedgeMap wedges = detail::build_wedges(mesh, welded);
-  const Positions V = positions(welded.mesh);
-  const Triangles F = triangles(welded.mesh);
+  WeldedMesh& welded = seamed->welded;
+  const detail::WedgeMap& wedges = seamed->wedges;
+  const std::optional<double> normal_angle = seamed->normal_angle;
+  const detail::TakenNormals& taken = seamed->taken;
+  const Positions& V = seamed->V;
+  const Triangles& F = seamed->F;
 
   SimplifyConstraints constraints;
   constraints.corner_wedges = wedges.corner_wedges;
   constraints.face_groups = wedges.face_primitive;
-  constraints.locked = detail::split_vertices(welded);
-  if (options.lock_border) {
-    const std::vector<bool> border = detail::primitive_border_vertices(welded, wedges);
-    for (std::size_t v = 0; v < border.size(); ++v)
-      if (border[v]) constraints.locked[v] = true;
-  }
+  constraints.locked = std::move(seamed->held);
   // the welded halfedge mesh is not needed past this point (the maps are):
   // freed before the decimation, whose peak it would add to
   welded.mesh = TriMesh();
