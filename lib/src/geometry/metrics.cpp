@@ -98,24 +98,30 @@ TriangleQuality triangle_quality(const TriMesh& mesh, const QualityOptions& opti
   return q;
 }
 
-std::vector<double> face_min_angles(const TriMesh& mesh) {
+namespace {
+
+// measure(a, b, c) of every triangle, NaN for faces that are not triangles.
+template <class Measure>
+std::vector<double> per_face(const TriMesh& mesh, Measure measure) {
   std::vector<double> out(mesh.n_faces(), kNaN);
   for (const auto fh : mesh.faces()) {
     Vec a, b, c;
-    if (corners(mesh, fh, a, b, c))
-      out[static_cast<std::size_t>(fh.idx())] = triangle_min_angle(a, b, c);
+    if (corners(mesh, fh, a, b, c)) out[static_cast<std::size_t>(fh.idx())] = measure(a, b, c);
   }
   return out;
 }
 
+}  // namespace
+
+std::vector<double> face_min_angles(const TriMesh& mesh) {
+  return per_face(
+      mesh, [](const Vec& a, const Vec& b, const Vec& c) { return triangle_min_angle(a, b, c); });
+}
+
 std::vector<double> face_radius_ratios(const TriMesh& mesh) {
-  std::vector<double> out(mesh.n_faces(), kNaN);
-  for (const auto fh : mesh.faces()) {
-    Vec a, b, c;
-    if (corners(mesh, fh, a, b, c))
-      out[static_cast<std::size_t>(fh.idx())] = triangle_radius_ratio(a, b, c);
-  }
-  return out;
+  return per_face(mesh, [](const Vec& a, const Vec& b, const Vec& c) {
+    return triangle_radius_ratio(a, b, c);
+  });
 }
 
 // ------------------------------------------------------------------ distributions
