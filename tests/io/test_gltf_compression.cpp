@@ -682,15 +682,28 @@ TEST_CASE("compression: a Draco primitive's morph targets pair with the decoded 
         view_bytes(g, g.j["meshes"][0]["primitives"][0]["extensions"]["KHR_draco_mesh_compression"]
                          ["bufferView"]));
   CHECK(target_error(read_scene(dir / "kept.glb").meshes[0].primitives[0], p0, deltas) <= 1e-6);
-  // Changed: written uncompressed (the writer does not Draco-encode morph primitives),
-  // each vertex with its own delta.
+  // Changed: re-encoded as Draco with the sequential method, which keeps the vertex
+  // order the uncompressed target accessor follows: each vertex keeps its own delta.
   s.meshes[0].primitives[0].find("POSITION")->values[0] += 1e-3;
   write_scene(s, dir / "changed.glb");
   const Glb changed = read_glb(dir / "changed.glb");
-  CHECK_FALSE(changed.j["meshes"][0]["primitives"][0]
-                  .value("extensions", json::object())
-                  .contains("KHR_draco_mesh_compression"));
-  CHECK(target_error(read_scene(dir / "changed.glb").meshes[0].primitives[0], p0, deltas) <= 1e-6);
+  const json& cp = changed.j["meshes"][0]["primitives"][0];
+  REQUIRE(cp.value("extensions", json::object()).contains("KHR_draco_mesh_compression"));
+  CHECK_FALSE(changed.j["accessors"][cp["attributes"]["POSITION"].get<std::size_t>()].contains(
+      "bufferView"));  // the positions are in the stream
+  CHECK(changed.j["accessors"][cp["targets"][0]["POSITION"].get<std::size_t>()].contains(
+      "bufferView"));  // the target is not
+  const Scene back = read_scene(dir / "changed.glb");
+  CHECK(source_compression(back, 0, 0) == GeometryCompression::draco);
+  CHECK(target_error(back.meshes[0].primitives[0], p0, deltas) <= 1e-6);
+  // the decoded vertices are the written ones, in their order (within the 11-bit step)
+  const auto& written = s.meshes[0].primitives[0].find("POSITION")->values;
+  const auto& decoded_back = back.meshes[0].primitives[0].find("POSITION")->values;
+  REQUIRE(decoded_back.size() == written.size());
+  double worst = 0;
+  for (std::size_t k = 0; k < written.size(); ++k)
+    worst = std::max(worst, std::abs(decoded_back[k] - written[k]));
+  CHECK(worst < 5.0 / 2047);  // torus extent 5, 11 bits
 }
 
 // EXT_meshopt_compression's EXPONENTIAL filter (gltfpack uses it with -vpf): the

@@ -273,12 +273,17 @@ struct DracoOutput {
   std::vector<int> ids;
   std::size_t points = 0, corners = 0;
   std::vector<double> position_min, position_max;
+  /// keep_order: every decoded point is its input vertex (POSITION within one
+  /// quantisation step), so uncompressed morph-target accessors still pair with it
+  bool order_kept = true;
 };
-/// Encodes a triangle primitive (edgebreaker, compression level 7). Throws
-/// OutputError naming `what` if Draco refuses it.
+/// Encodes a triangle primitive (compression level 7; edgebreaker, or with
+/// `keep_order` the sequential method, which keeps the vertex order, for a primitive
+/// whose morph targets stay uncompressed beside the stream). Throws OutputError naming
+/// `what` if Draco refuses it.
 DracoOutput encode_draco(const std::vector<DracoInput>& attributes,
                          const std::vector<std::uint32_t>& triangles, std::size_t vertices,
-                         const std::string& what);
+                         const std::string& what, bool keep_order = false);
 
 /// glTF byte representation of a Scene built in code: a minimal document.
 Json minimal_document();

@@ -128,7 +128,36 @@ int add_attribute(draco::Mesh& mesh, const DracoInput& in, std::size_t vertices)
 }
 
 // Decodes an encoded stream again: the counts and bounds the accessors declare.
-void verify(DracoOutput& out, const std::string& what) {
+// Every decoded point i has input vertex i's position within one quantisation step.
+bool same_order(const draco::PointAttribute& pos, const draco::Mesh& mesh, const DracoInput& in,
+                std::size_t vertices) {
+  if (mesh.num_points() != vertices || in.values->size() < 3 * vertices) return false;
+  double extent = 0;
+  for (int k = 0; k < 3; ++k) {
+    double lo = INFINITY, hi = -INFINITY;
+    for (std::size_t i = 0; i < vertices; ++i) {
+      lo = std::min(lo, (*in.values)[3 * i + static_cast<std::size_t>(k)]);
+      hi = std::max(hi, (*in.values)[3 * i + static_cast<std::size_t>(k)]);
+    }
+    if (vertices > 0) extent = std::max(extent, hi - lo);
+  }
+  const int bits = in.quantization_bits > 0 ? in.quantization_bits : 24;
+  const double step = extent / static_cast<double>((1 << std::min(bits, 30)) - 1);
+  const double tolerance = 1.01 * step + 1e-6 * extent + 1e-30;
+  float v[3];
+  for (std::uint32_t i = 0; i < vertices; ++i) {
+    pos.ConvertValue<float>(pos.mapped_index(draco::PointIndex(i)), 3, v);
+    for (std::size_t k = 0; k < 3; ++k)
+      if (!(std::abs(static_cast<double>(v[k]) - (*in.values)[3 * i + k]) <= tolerance))
+        return false;
+  }
+  return true;
+}
+
+// Decodes the stream written. With `order_of` (the input POSITION), also checks that
+// every decoded point is its input vertex, within one quantisation step.
+void verify(DracoOutput& out, const std::string& what, const DracoInput* order_of,
+            std::size_t vertices) {
   draco::DecoderBuffer buffer;
   buffer.Init(reinterpret_cast<const char*>(out.bytes.data()), out.bytes.size());
   draco::Decoder decoder;
@@ -140,7 +169,11 @@ void verify(DracoOutput& out, const std::string& what) {
   out.points = mesh->num_points();
   out.corners = static_cast<std::size_t>(mesh->num_faces()) * 3;
   const draco::PointAttribute* pos = mesh->GetNamedAttribute(draco::GeometryAttribute::POSITION);
-  if (!pos) return;
+  if (!pos) {
+    out.order_kept = !order_of;
+    return;
+  }
+  if (order_of) out.order_kept = same_order(*pos, *mesh, *order_of, vertices);
   out.position_min.assign(3, INFINITY);
   out.position_max.assign(3, -INFINITY);
   float v[3];
@@ -241,7 +274,7 @@ int default_draco_bits(const std::string& semantic) {
 
 DracoOutput encode_draco(const std::vector<DracoInput>& attributes,
                          const std::vector<std::uint32_t>& triangles, std::size_t vertices,
-                         const std::string& what) {
+                         const std::string& what, bool keep_order) {
   draco::Mesh mesh;
   mesh.set_num_points(static_cast<std::uint32_t>(vertices));
   mesh.SetNumFaces(triangles.size() / 3);
@@ -260,14 +293,18 @@ DracoOutput encode_draco(const std::vector<DracoInput>& attributes,
     if (!attributes[k].integer && attributes[k].quantization_bits > 0)
       encoder.SetAttributeQuantization(att_ids[k], attributes[k].quantization_bits);
   encoder.SetSpeedOptions(3, 3);  // compression level 7, draco_encoder's default
-  encoder.SetEncodingMethod(draco::MESH_EDGEBREAKER_ENCODING);
+  encoder.SetEncodingMethod(keep_order ? draco::MESH_SEQUENTIAL_ENCODING
+                                       : draco::MESH_EDGEBREAKER_ENCODING);
   draco::EncoderBuffer buffer;
   const draco::Status status = encoder.EncodeToBuffer(&buffer);
   if (!status.ok())
     throw OutputError(what + ": Draco cannot encode the primitive (" + status.error_msg_string() +
                       ")");
   out.bytes.assign(buffer.data(), buffer.data() + buffer.size());
-  verify(out, what);
+  const DracoInput* position = nullptr;
+  for (const DracoInput& in : attributes)
+    if (in.semantic == "POSITION" && in.components == 3) position = &in;
+  verify(out, what, keep_order ? position : nullptr, vertices);
   return out;
 }
 

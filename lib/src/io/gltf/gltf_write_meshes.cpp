@@ -277,7 +277,13 @@ void Writer::encode_draco_primitive(std::size_t i, std::size_t p, Json& jp,
   }
   const std::vector<std::uint32_t> tri = prim.face_sizes.empty() ? prim.indices : triangulate(prim);
   const std::size_t vertices = prim.attributes.empty() ? 0 : prim.attributes[0].count();
-  const DracoOutput out = encode_draco(inputs, tri, vertices, file_ + ": " + where(scene_, i, p));
+  // Morph targets stay uncompressed beside the stream, in the vertex order: the sequential
+  // method keeps it; should the decoded order differ all the same, the primitive is left
+  // uncompressed.
+  const bool morph = !prim.targets.empty();
+  const DracoOutput out =
+      encode_draco(inputs, tri, vertices, file_ + ": " + where(scene_, i, p), morph);
+  if (!out.order_kept) return;
 
   Json& accessors = json_["accessors"];
   // An accessor only this primitive reads is rewritten in place, else a new one is added.

@@ -267,23 +267,10 @@ bool same_geometry(const Primitive& p, const Primitive& o) {
   return true;
 }
 
-// Primitive `prim` of mesh `mesh` came Draco-compressed and neither its topology nor
-// any of its streams (morph targets included) changed: its stream can be copied.
-bool Writer::draco_stream_unchanged(std::size_t mesh, std::size_t prim) {
-  const int sp = prim_source_[mesh][prim];
-  if (sp < 0 || !src_.json.contains("meshes")) return false;
-  const auto jm = static_cast<std::size_t>(json_mesh_[mesh]);
-  if (!has_draco(src_.json["meshes"][jm]["primitives"][static_cast<std::size_t>(sp)])) return false;
-  const Primitive& p = scene_.meshes[mesh].primitives[prim];
-  const Primitive& o = original(jm, static_cast<std::size_t>(sp));
-  return p.face_sizes.empty() && p.mode == o.mode && p.indices == o.indices && same_geometry(p, o);
-}
-
 // The compression each primitive is written with: what it came with (keep) or the
-// one asked for. Draco holds triangle lists; a primitive with morph targets is not
-// Draco-encoded either (the encoder reorders vertices, the targets are stored
-// uncompressed in the decoded order), but an unchanged source stream with targets
-// is copied (its targets are already in its decoded order).
+// one asked for. Draco holds triangle lists; a primitive with morph targets is
+// encoded with the sequential method, which keeps the vertex order that its
+// uncompressed target accessors follow (encode_draco_primitive).
 void Writer::plan_compression() {
   compression_.resize(scene_.meshes.size());
   draco_kept_.resize(scene_.meshes.size());
@@ -312,9 +299,7 @@ void Writer::plan_compression() {
           c = GeometryCompression::meshopt;
           break;
       }
-      if (c == GeometryCompression::draco &&
-          (!prim.is_surface() || (!prim.targets.empty() && !draco_stream_unchanged(i, p))))
-        c = GeometryCompression::none;
+      if (c == GeometryCompression::draco && !prim.is_surface()) c = GeometryCompression::none;
       compression_[i][p] = c;
     }
   }

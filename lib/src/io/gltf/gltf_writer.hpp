@@ -200,7 +200,6 @@ class Writer {
 
   void map_meshes();
   void plan_compression();
-  bool draco_stream_unchanged(std::size_t mesh, std::size_t prim);
   void collect_slots();
   bool refilter(const Slot& slot) const;
   MeshoptFilter source_filter(const Slot& slot) const;
