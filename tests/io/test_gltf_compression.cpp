@@ -704,6 +704,12 @@ TEST_CASE("compression: a Draco primitive's morph targets pair with the decoded 
   for (std::size_t k = 0; k < written.size(); ++k)
     worst = std::max(worst, std::abs(decoded_back[k] - written[k]));
   CHECK(worst < 5.0 / 2047);  // torus extent 5, 11 bits
+  // Debian's draco_decoder reads the sequential stream too
+  const fs::path drc = dir / "changed.drc", obj = dir / "changed.obj";
+  spit(drc, view_bytes(changed, cp["extensions"]["KHR_draco_mesh_compression"]["bufferView"]));
+  REQUIRE(run(std::string(FAIRMESH_DRACO_DECODER) + " -i " + fixtures::quote(drc) + " -o " +
+              fixtures::quote(obj)) == 0);
+  CHECK(face_total(read_scene(obj)) == s.meshes[0].primitives[0].face_count());
 }
 
 // EXT_meshopt_compression's EXPONENTIAL filter (gltfpack uses it with -vpf): the
