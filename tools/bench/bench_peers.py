@@ -1,8 +1,9 @@
 #!/usr/bin/python3
 """fairmesh against the tools users would pick instead, side by side.
 
-Runs every job's contestants alternately (A B A B ..., or A B C A B C with
---baseline), whole processes from read to write, each under /usr/bin/time -v
+Runs every job's contestants alternately, each round starting with the next one
+(A B, B A, A B ..., or A B C, B C A, C A B with --baseline: whichever runs first
+after another process's exit does not always get the same one), whole processes from read to write, each under /usr/bin/time -v
 for the wall clock and the peak resident memory, and writes a Markdown table
 (docs/benchmarks/peers.md by default) with medians, ratios, bytes per vertex,
 the machine and its load.
@@ -196,10 +197,12 @@ def fairmesh_contestants(args, job, tag, sub, out_ext):
 
 
 def run_job(args, job):
-    """Alternates the contestants, args.runs rounds (args.heavy_runs for heavy jobs)."""
+    """Alternates the contestants, args.runs rounds (args.heavy_runs for heavy jobs), round r
+    starting with contestant r (mod their number)."""
     runs = args.heavy_runs if job.get("heavy") and args.heavy_runs else args.runs
+    cs = job["contestants"]
     for r in range(runs):
-        for c in job["contestants"]:
+        for c in cs[r % len(cs):] + cs[:r % len(cs)]:
             s, m = timed(c.cmd, args.work_path)
             c.seconds.append(s)
             c.rss.append(m)
@@ -362,7 +365,7 @@ def write_report(args, jobs, load_start, load_end, started):
         "",
         f"Machine: {machine()}; load average {load_start} at the start, {load_end} at the end "
         "(the machine is shared: compare ratios within the table, which were measured "
-        "in the same run, contestants alternating).",
+        "in the same run, contestants alternating, each round starting with the next one).",
         "",
         f"Whole processes, read to write; times are medians of {args.runs} runs "
         f"({args.heavy_runs or args.runs} for simplify, improve and full.json; wall clock, "
