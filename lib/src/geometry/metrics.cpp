@@ -412,6 +412,16 @@ struct SamplingFrame {
   std::vector<double> pts;
   std::vector<double> cumulative;  // face areas, prefix sums
   std::vector<Vec> faces;          // 3 corners per face
+
+  /// A face to sample (random samples by area), and its centroid as a sample.
+  void add_face(const Vec& a, const Vec& b, const Vec& c, bool centroid) {
+    faces.insert(faces.end(), {a, b, c});
+    cumulative.push_back((cumulative.empty() ? 0.0 : cumulative.back()) + triangle_area(a, b, c));
+    if (centroid) {
+      const Vec g = (a + b + c) / 3.0;
+      pts.insert(pts.end(), {g.x(), g.y(), g.z()});
+    }
+  }
 };
 
 SamplingFrame deterministic_samples(const TriMesh& from, const DistanceOptions& options) {
@@ -419,13 +429,7 @@ SamplingFrame deterministic_samples(const TriMesh& from, const DistanceOptions& 
   for (const auto fh : from.faces()) {
     Vec a, b, c;
     if (!corners(from, fh, a, b, c)) continue;
-    s.faces.insert(s.faces.end(), {a, b, c});
-    s.cumulative.push_back((s.cumulative.empty() ? 0.0 : s.cumulative.back()) +
-                           triangle_area(a, b, c));
-    if (options.face_centroids) {
-      const Vec g = (a + b + c) / 3.0;
-      s.pts.insert(s.pts.end(), {g.x(), g.y(), g.z()});
-    }
+    s.add_face(a, b, c, options.face_centroids);
   }
   if (s.faces.empty()) throw InvalidArgument("surface distance: a mesh has no faces");
   if (options.vertices)
@@ -455,13 +459,7 @@ SamplingFrame deterministic_samples(const Positions& V, const Triangles& F,
     const int i[3] = {F(f, 0), F(f, 1), F(f, 2)};
     if (i[0] == i[1] || i[1] == i[2] || i[0] == i[2]) continue;
     const Vec a = V.row(i[0]).transpose(), b = V.row(i[1]).transpose(), c = V.row(i[2]).transpose();
-    s.faces.insert(s.faces.end(), {a, b, c});
-    s.cumulative.push_back((s.cumulative.empty() ? 0.0 : s.cumulative.back()) +
-                           triangle_area(a, b, c));
-    if (options.face_centroids) {
-      const Vec g = (a + b + c) / 3.0;
-      s.pts.insert(s.pts.end(), {g.x(), g.y(), g.z()});
-    }
+    s.add_face(a, b, c, options.face_centroids);
     for (int k = 0; k < 3; ++k) {
       used[static_cast<std::size_t>(i[k])] = 1;
       const auto lo = static_cast<std::uint64_t>(std::min(i[k], i[(k + 1) % 3]));
