@@ -56,15 +56,13 @@
 #     3.6e-16 to 1.3e-14);
 #     run_cleanup_suzanne.glb, where simplify runs after denoise: one vertex moves by 3.6e-5 of the
 #     diagonal (mean displacement 1.5e-7 of it, same faces).
+#   These are merged too; the manifest was recorded again after them and the list is empty.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MODE="${1:-}"
 MANIFEST="${2:-}"
 FM="${3:-$ROOT/build/release/tools/fairmesh}"
-EXPECTED_CHANGES=(sm_fandisk.off sm_suzanne.glb sm_bunny.obj im_fandisk.off im_suzanne.glb
-  imnp_fandisk.off run_simplify-improve_bunny.obj run_simplify-improve_suzanne.glb
-  dn_border.off dn_fandisk.off dn_fandisk_cot.off run_cleanup_bunny.obj
-  run_cleanup_suzanne.glb run_denoise_bunny.obj run_denoise_suzanne.glb run_full_cube.off)
+EXPECTED_CHANGES=()
 
 if [[ "$MODE" != record && "$MODE" != check ]] || [[ -z "$MANIFEST" ]]; then
   sed -n '2,14p' "$0"
