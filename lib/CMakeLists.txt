@@ -49,7 +49,7 @@ fairmesh_module(core
   PACKAGES OpenSubdiv::osdCPU SuiteSparse::CHOLMOD OpenMP::OpenMP_CXX)
 fairmesh_module(geometry
   SOURCES src/geometry/closest_point.cpp src/geometry/features.cpp src/geometry/mesh_topology.cpp
-          src/geometry/metrics.cpp
+          src/geometry/metrics.cpp src/geometry/surface_distance.cpp
   PACKAGES OpenMP::OpenMP_CXX)
 fairmesh_module(solve
   SOURCES src/solve/constraints.cpp src/solve/laplacian.cpp src/solve/solver.cpp

@@ -478,6 +478,40 @@ TEST_CASE("distance samples: the distribution behind one_sided_distance") {
   CHECK(v.averaged_distances().size() == cube.n_vertices());
 }
 
+TEST_CASE("one_sided_distance: the bounded samples change no number") {
+  // A fine sphere against a coarse one: most centroids and edge midpoints lie
+  // within their vertices' distance bound and are not queried; a coarse sphere
+  // against a fine one: the maximum lies at a centroid, far from the vertices.
+  // Either way the summary equals the one of every sample queried.
+  const auto fine = fixtures::icosphere(4), coarse = fixtures::icosphere(1);
+  const TriMesh fine_mesh = fine.mesh(),
+                coarse_mesh = fixtures::translated(coarse, Vector3d(0.01, 0.0, 0.02)).mesh();
+  const ClosestPointTree fine_tree(fine_mesh), coarse_tree(coarse_mesh);
+  const DistanceOptions o{
+      .random_samples = 2000, .seed = 7, .edge_midpoints = true, .face_centroids = true};
+  for (const auto& [from, to] :
+       {std::pair{&fine_mesh, &coarse_tree}, std::pair{&coarse_mesh, &fine_tree}}) {
+    const OneSidedDistance all = one_sided_distance(distance_samples(*from, *to, o, 0));
+    const OneSidedDistance r = one_sided_distance(*from, *to, o, 0);
+    CHECK(r.max == all.max);
+    CHECK(r.max_at == all.max_at);
+    CHECK(r.mean == all.mean);
+    CHECK(r.rms == all.rms);
+    CHECK(r.samples == all.samples);
+    // the same samples from arrays
+    Positions V;
+    Triangles F;
+    fixtures::to_matrices(*from, V, F);
+    const OneSidedDistance m = one_sided_distance(V, F, *to, o, 0);
+    CHECK(m.max == all.max);
+    CHECK(m.rms == all.rms);
+  }
+  // fine to coarse: the largest distance is that of the coarse chords' sag
+  const OneSidedDistance sag = one_sided_distance(fine_mesh, coarse_tree, o, 0);
+  CHECK(sag.max > 0.05);
+  CHECK(sag.max < 0.3);
+}
+
 TEST_CASE("face normal errors: the distribution behind the normal error") {
   const TriMesh cube = fixtures::corner_cube(3).mesh();
   const double a = 12.0;

@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 #include <iostream>
 
+#include "blas_threads.hpp"
 #include "commands.hpp"
 #include "fairmesh/core/version.hpp"
 #include "huge_pages.hpp"
@@ -17,6 +18,7 @@ constexpr const char* exit_codes_help =
 }  // namespace
 
 int main(int argc, char** argv) {
+  fairmesh::tools::single_blas_thread();  // before tune_malloc re-executes
   fairmesh::tools::tune_malloc(argv);
   using namespace fairmesh::cli;
   CLI::App app{"fairmesh: non-iterative global mesh optimization for glTF and mesh files"};
