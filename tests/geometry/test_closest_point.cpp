@@ -233,6 +233,30 @@ TEST_CASE("ClosestPointTree batched queries: identical for any thread count") {
   for (const auto& r : raw) CHECK(r.squared_distance == 0.0);
 }
 
+TEST_CASE("ClosestPointTree: the parallel build gives the serial build's tree") {
+  // 81920 triangles: above the size from which subtrees are built in parallel
+  const TriMesh mesh = fixtures::icosphere(6).mesh();
+  const ClosestPointTree serial(mesh, {.threads = 1});
+  Random rng(3);
+  Positions P(5000, 3);
+  for (Eigen::Index i = 0; i < P.rows(); ++i)
+    P.row(i) = random_point(rng, serial.bounds(), 0.2).transpose();
+  const auto r1 = serial.closest_batch(P, {.threads = 1});
+  for (const int threads : {2, 3}) {
+    const ClosestPointTree parallel(mesh, {.threads = threads});
+    CHECK(parallel.node_count() == serial.node_count());
+    CHECK(parallel.depth() == serial.depth());
+    const auto rn = parallel.closest_batch(P, {.threads = 1});
+    bool identical = true;
+    for (std::size_t i = 0; i < r1.size(); ++i)
+      identical = identical && rn[i].face == r1[i].face &&
+                  rn[i].squared_distance == r1[i].squared_distance &&
+                  rn[i].barycentric == r1[i].barycentric;
+    CHECK(identical);
+  }
+  CHECK_THROWS_AS(ClosestPointTree(mesh, {.threads = -1}), InvalidArgument);
+}
+
 TEST_CASE("ClosestPointTree: bounded search, TriMesh faces and deleted faces") {
   TriMesh mesh = fixtures::grid(4, 4).mesh();  // [0,1]^2, z = 0
   const ClosestPointTree full(mesh);

@@ -431,6 +431,79 @@ void gather_leaf_order(const Prim* prims, std::size_t n, const CornerLookup& cor
 
 }  // namespace
 
+namespace {
+
+/// Makes `task`'s node of `nodes` a leaf or splits it, pushing its children's
+/// tasks (their nodes appended as a pair). A node's split depends only on its
+/// own range and bounds, so the tree's shape does not depend on the order in
+/// which nodes are expanded, nor on which vector holds them.
+template <class Node>
+void expand(const Task& task, Prim* prims, std::uint32_t leaf, std::vector<Node>& nodes,
+            std::vector<Task>& tasks, SahBins& bins, int& depth) {
+  Node& node = nodes[task.node];
+  std::copy(task.box.lo, task.box.lo + 3, node.lo);
+  std::copy(task.box.hi, task.box.hi + 3, node.hi);
+  const std::uint32_t count = task.end - task.begin;
+  if (count <= leaf) {
+    node.first = task.begin;
+    node.count = count;
+    depth = std::max(depth, task.depth);
+    return;
+  }
+  Prim* const range = prims + task.begin;
+  const SahSplit sah = find_sah_split(range, count, task, bins);
+  Task left{0, task.begin, task.begin, task.depth + 1, {}, {}};
+  Task right{0, task.begin, task.end, task.depth + 1, {}, {}};
+  if (sah.axis >= 0)
+    partition_sah(range, count, task, sah, bins, left, right);
+  else
+    partition_median(range, count, task, left, right);
+  const auto first = static_cast<std::uint32_t>(nodes.size());
+  node.first = first;
+  node.count = 0;
+  left.node = first;
+  right.node = first + 1;
+  nodes.push_back({});  // invalidates `node`
+  nodes.push_back({});
+  tasks.push_back(right);
+  tasks.push_back(left);
+}
+
+/// Builds the subtree of `root` depth first into `nodes` (root at root.node).
+template <class Node>
+void build_subtree(const Task& root, Prim* prims, std::uint32_t leaf, std::vector<Node>& nodes,
+                   int& depth) {
+  std::vector<Task> tasks{root};
+  SahBins bins;  // reset per node, only the bins in use
+  while (!tasks.empty()) {
+    const Task task = tasks.back();
+    tasks.pop_back();
+    expand(task, prims, leaf, nodes, tasks, bins, depth);
+  }
+}
+
+/// Appends a subtree built on its own (its root at local[0]) to `nodes`, the
+/// root taking node `at`: child indices move with it, leaves keep their ranges.
+template <class Node>
+void splice_subtree(const std::vector<Node>& local, std::uint32_t at, std::vector<Node>& nodes) {
+  const auto shift = static_cast<std::uint32_t>(nodes.size()) - 1;
+  auto moved = [shift](Node x) {
+    if (x.count == 0) x.first += shift;
+    return x;
+  };
+  nodes[at] = moved(local[0]);
+  for (std::size_t j = 1; j < local.size(); ++j) nodes.push_back(moved(local[j]));
+}
+
+/// Trees of at least this many triangles build their subtrees in parallel.
+constexpr std::size_t kParallelBuildMin = 1 << 16;
+
+}  // namespace
+
+// The nodes near the root are expanded one by one (largest range first) until
+// there are a few subtrees per thread; those are built in parallel, each into
+// a vector of its own, and spliced in. The shape, and so every query's answer,
+// is that of the serial build (expand()); only the numbering of nodes differs.
 void ClosestPointTree::build(const ClosestPointTreeOptions& options, const double* xyz) {
   if (options.max_leaf_size < 1 || options.max_leaf_size > 32)
     throw InvalidArgument("closest-point tree: max_leaf_size must be in [1, 32], got " +
@@ -440,48 +513,48 @@ void ClosestPointTree::build(const ClosestPointTreeOptions& options, const doubl
   const CornerLookup corner{xyz, tri_face_, face_vertices_};
   std::unique_ptr<Prim[]> prims = make_prims(corner, n);
 
-  std::vector<Task> tasks;
   nodes_.clear();
   nodes_.reserve(2 * (n / std::max<std::uint32_t>(1, leaf / 2) + 1));
   nodes_.push_back({});
-  {
-    Task root{0, 0, static_cast<std::uint32_t>(n), 0, {}, {}};
-    range_bounds(prims.get(), n, root.box, root.cbox);
-    tasks.push_back(root);
-  }
+  Task root{0, 0, static_cast<std::uint32_t>(n), 0, {}, {}};
+  range_bounds(prims.get(), n, root.box, root.cbox);
   depth_ = 0;
-  SahBins bins;  // reset per node, only the bins in use
-
-  while (!tasks.empty()) {
-    const Task task = tasks.back();
-    tasks.pop_back();
-    Node& node = nodes_[task.node];
-    std::copy(task.box.lo, task.box.lo + 3, node.lo);
-    std::copy(task.box.hi, task.box.hi + 3, node.hi);
-    const std::uint32_t count = task.end - task.begin;
-    if (count <= leaf) {
-      node.first = task.begin;
-      node.count = count;
-      depth_ = std::max(depth_, task.depth);
-      continue;
+  if (options.threads < 0)
+    throw InvalidArgument("closest-point tree: threads must be >= 0, got " +
+                          std::to_string(options.threads));
+  const int threads = n < kParallelBuildMin ? 1
+                      : options.threads > 0 ? options.threads
+                                            : omp_get_max_threads();
+  if (threads <= 1) {
+    build_subtree(root, prims.get(), leaf, nodes_, depth_);
+  } else {
+    std::vector<Task> frontier{root};
+    SahBins bins;
+    while (frontier.size() < 4 * static_cast<std::size_t>(threads)) {
+      const auto largest = std::max_element(
+          frontier.begin(), frontier.end(),
+          [](const Task& a, const Task& b) { return a.end - a.begin < b.end - b.begin; });
+      if (largest->end - largest->begin <= kParallelBuildMin / 16) break;
+      const Task task = *largest;
+      frontier.erase(largest);
+      expand(task, prims.get(), leaf, nodes_, frontier, bins, depth_);
     }
-    Prim* const range = prims.get() + task.begin;
-    const SahSplit sah = find_sah_split(range, count, task, bins);
-    Task left{0, task.begin, task.begin, task.depth + 1, {}, {}};
-    Task right{0, task.begin, task.end, task.depth + 1, {}, {}};
-    if (sah.axis >= 0)
-      partition_sah(range, count, task, sah, bins, left, right);
-    else
-      partition_median(range, count, task, left, right);
-    const auto first = static_cast<std::uint32_t>(nodes_.size());
-    node.first = first;
-    node.count = 0;
-    left.node = first;
-    right.node = first + 1;
-    nodes_.push_back({});  // invalidates `node`
-    nodes_.push_back({});
-    tasks.push_back(right);
-    tasks.push_back(left);
+    std::vector<std::vector<Node>> local(frontier.size());
+    std::vector<int> depths(frontier.size(), 0);
+    const auto parts = static_cast<std::int64_t>(frontier.size());
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+    for (std::int64_t i = 0; i < parts; ++i) {
+      Task t = frontier[static_cast<std::size_t>(i)];
+      t.node = 0;
+      auto& nodes = local[static_cast<std::size_t>(i)];
+      nodes.push_back({});
+      build_subtree(t, prims.get(), leaf, nodes, depths[static_cast<std::size_t>(i)]);
+    }
+    for (std::size_t i = 0; i < frontier.size(); ++i) {
+      splice_subtree(local[i], frontier[i].node, nodes_);
+      local[i] = {};
+      depth_ = std::max(depth_, depths[i]);
+    }
   }
 
   std::vector<std::int32_t> face;

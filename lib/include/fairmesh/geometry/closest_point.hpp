@@ -48,6 +48,10 @@ struct ClosestPointTreeOptions {
   /// Maximum number of triangles in a leaf (1..32). Small leaves: faster
   /// queries, more memory and a slightly slower build.
   int max_leaf_size = 4;
+  /// OpenMP threads of the build (0 = the OpenMP default), used from 65536
+  /// triangles on: the subtrees below the first splits are built in parallel.
+  /// The tree, and so every answer, is the same for any count.
+  int threads = 0;
 };
 
 /// Options of batched queries.
