@@ -57,12 +57,16 @@
 #     run_cleanup_suzanne.glb, where simplify runs after denoise: one vertex moves by 3.6e-5 of the
 #     diagonal (mean displacement 1.5e-7 of it, same faces).
 #   These are merged too; the manifest was recorded again after them and the list is empty.
+#   - issue 21, subdivide keeps the input's hard edges (split normals, faces at more than
+#     hard_edge_angle = 30 degrees) as sharp creases: sd_box.glb (BoxTextured, flat-shaded,
+#     interpolate level 1) keeps its 12 edges sharp, diagonal growth 48.4 % -> 0 %; with
+#     --hard-edge-angle 180 the output is byte-identical to before.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MODE="${1:-}"
 MANIFEST="${2:-}"
 FM="${3:-$ROOT/build/release/tools/fairmesh}"
-EXPECTED_CHANGES=()
+EXPECTED_CHANGES=(sd_box.glb)
 
 if [[ "$MODE" != record && "$MODE" != check ]] || [[ -z "$MANIFEST" ]]; then
   sed -n '2,14p' "$0"

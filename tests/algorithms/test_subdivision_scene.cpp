@@ -622,3 +622,91 @@ TEST_CASE("OBJ t crease / t corner tags become crease tags and are written back"
     CHECK_THROWS_AS(apply_crease_tags(mc, mesh_crease_tags(s.meshes[0]), "diag.obj"), InputError);
   }
 }
+
+namespace {
+
+// The bounding-box diagonal of a mesh's surface POSITIONs.
+double surface_diagonal(const Mesh& m) {
+  Eigen::AlignedBox3d box;
+  for (const Primitive& p : m.primitives) {
+    const AttributeStream* pos = p.find("POSITION");
+    for (std::size_t v = 0; v < pos->count(); ++v)
+      box.extend(Eigen::Vector3d(pos->at(v, 0), pos->at(v, 1), pos->at(v, 2)));
+  }
+  return box.diagonal().norm();
+}
+
+// A flat-shaded icosphere: three vertices of its own per face, the face normal.
+Mesh flat_icosphere(int level) {
+  const auto s = fixtures::icosphere(level);
+  Primitive p;
+  AttributeStream pos{.name = "POSITION", .components = 3};
+  AttributeStream nrm{.name = "NORMAL", .components = 3};
+  for (Eigen::Index f = 0; f < s.F.rows(); ++f) {
+    const Eigen::Vector3d a = s.V.row(s.F(f, 0)), b = s.V.row(s.F(f, 1)), c = s.V.row(s.F(f, 2));
+    const Eigen::Vector3d n = (b - a).cross(c - a).normalized();
+    for (const Eigen::Vector3d& q : {a, b, c}) {
+      pos.values.insert(pos.values.end(), {q.x(), q.y(), q.z()});
+      nrm.values.insert(nrm.values.end(), {n.x(), n.y(), n.z()});
+      p.indices.push_back(static_cast<std::uint32_t>(p.indices.size()));
+    }
+  }
+  p.attributes = {pos, nrm};
+  Mesh m;
+  m.name = "ico";
+  m.primitives.push_back(std::move(p));
+  return m;
+}
+
+}  // namespace
+
+TEST_CASE("subdivide_mesh: the input's hard edges stay sharp creases") {
+  SubdivideMeshOptions o;
+  o.positions = SubdivisionPositions::interpolate;
+  o.refinement.levels = 2;
+  // a flat-shaded cube: its 12 edges have split normals at 90 degrees
+  Mesh flat = fixtures::seamed_cube();
+  const double cage = surface_diagonal(flat);
+  const SubdivideMeshReport r = subdivide_mesh(flat, o);
+  CHECK(r.hard_edge_creases == 12);
+  CHECK(r.crease_edges == 12);
+  CHECK(surface_diagonal(flat) == doctest::Approx(cage).epsilon(1e-9));
+  CHECK(r.diagonal_growth == doctest::Approx(0.0).epsilon(1e-9));
+  CHECK(r.warnings.empty());
+
+  // hard_edge_angle 180: none; the cube rounds off outwards, and says so
+  Mesh off = fixtures::seamed_cube();
+  o.hard_edge_angle = 180.0;
+  const SubdivideMeshReport r0 = subdivide_mesh(off, o);
+  CHECK(r0.hard_edge_creases == 0);
+  CHECK(r0.diagonal_growth > 0.05);
+  CHECK(surface_diagonal(off) > 1.05 * cage);
+  bool warned = false;
+  for (const auto& w : r0.warnings) warned = warned || w.find("larger") != std::string::npos;
+  CHECK(warned);
+
+  // smooth normals (the cube's corners' directions): no hard edge
+  Mesh smooth = fixtures::seamed_cube();
+  {
+    Primitive& p = smooth.primitives[0];
+    AttributeStream* pos = p.find("POSITION");
+    AttributeStream* nrm = p.find("NORMAL");
+    for (std::size_t v = 0; v < pos->count(); ++v) {
+      const Eigen::Vector3d n = (Eigen::Vector3d(pos->at(v, 0), pos->at(v, 1), pos->at(v, 2)) -
+                                 Eigen::Vector3d::Constant(0.5))
+                                    .normalized();
+      for (int k = 0; k < 3; ++k) nrm->values[3 * v + static_cast<std::size_t>(k)] = n[k];
+    }
+  }
+  o.hard_edge_angle = 30.0;
+  CHECK(subdivide_mesh(smooth, o).hard_edge_creases == 0);
+
+  // a flat-shaded icosphere: split normals everywhere, but its faces meet at
+  // about 20 degrees: below 30 they round off, above 10 they are creases
+  Mesh ico = flat_icosphere(1);
+  MeshCage mc = cage_from_mesh(ico);
+  CHECK(add_hard_edge_creases(mc, ico, 30.0) == 0);
+  CHECK(add_hard_edge_creases(mc, ico, 10.0) == 120);  // all its edges
+  CHECK(mc.cage.creases.size() == 120);
+  CHECK(add_hard_edge_creases(mc, ico, 10.0) == 0);  // tagged edges are not added twice
+}

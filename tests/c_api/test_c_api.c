@@ -1578,6 +1578,7 @@ static void test_typed_defaults(void) {
   check_default_number("subdivide", "triangulate", sd.triangulate);
   check_default_choice("subdivide", "fairness", sd.fairness, fairness, 2);
   check_default_number("subdivide", "boundary_corner_angle", sd.boundary_corner_angle);
+  check_default_number("subdivide", "hard_edge_angle", sd.hard_edge_angle);
   CHECK(g_defaults_checked - before + 1 == option_count("subdivide")); /* + creases */
 
   fm_fit_options_default(&f);

@@ -243,6 +243,7 @@ TEST_CASE("c api: typed option defaults are the C++ defaults") {
   CHECK(sd.triangulate == (sdc.triangulate ? 1 : 0));
   CHECK(sd.fairness == static_cast<int>(sdc.fair.fairness));
   CHECK(sd.boundary_corner_angle == sdc.fair.boundary_corner_angle);
+  CHECK(sd.hard_edge_angle == sdc.hard_edge_angle);
 
   fm_fit_options f;
   fm_fit_options_default(&f);
@@ -363,7 +364,7 @@ TEST_CASE("c api: typed option defaults are the option tables' defaults") {
   fm_subdivide_options sd;
   fm_subdivide_options_default(&sd);
   const auto& sdt = detail::subdivide_option_table();
-  CHECK(sdt.specs().size() == 19);  // `creases` has no C member
+  CHECK(sdt.specs().size() == 20);  // `creases` has no C member
   FM_INTEGER(sdt, sd, levels);
   FM_CHOICE(sdt, sd, scheme);
   FM_CHOICE(sdt, sd, mode);
@@ -382,6 +383,7 @@ TEST_CASE("c api: typed option defaults are the option tables' defaults") {
   FM_BOOL(sdt, sd, triangulate);
   FM_CHOICE(sdt, sd, fairness);
   FM_NUMBER(sdt, sd, boundary_corner_angle);
+  FM_NUMBER(sdt, sd, hard_edge_angle);
 
   fm_fit_options f;
   fm_fit_options_default(&f);

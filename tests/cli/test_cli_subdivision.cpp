@@ -196,10 +196,16 @@ TEST_CASE("cli subdivide: crease extras keep a cube a cube") {
     REQUIRE_MESSAGE(r.code == 0, r.err);
     CHECK(r.err.find("12 crease edges") != std::string::npos);
     CHECK(off_cube(scene_positions(read_scene(out))) < 1e-9);
-    // ignoring the tags rounds the cube off
-    const fs::path soft = dir / (mode + "_soft.glb");
-    r = run_cli("subdivide " + quote(in) + " " + quote(soft) + " --levels 2 --no-creases --mode " +
+    // without the tags the cube's flat-shaded normals keep its edges hard
+    const fs::path hard = dir / (mode + "_hard.glb");
+    r = run_cli("subdivide " + quote(in) + " " + quote(hard) + " --levels 2 --no-creases --mode " +
                 mode);
+    REQUIRE_MESSAGE(r.code == 0, r.err);
+    CHECK(off_cube(scene_positions(read_scene(hard))) < 1e-9);
+    // ignoring both rounds the cube off
+    const fs::path soft = dir / (mode + "_soft.glb");
+    r = run_cli("subdivide " + quote(in) + " " + quote(soft) +
+                " --levels 2 --no-creases --hard-edge-angle 180 --mode " + mode);
     REQUIRE_MESSAGE(r.code == 0, r.err);
     CHECK(off_cube(scene_positions(read_scene(soft))) > 0.01);
   }

@@ -934,6 +934,8 @@ typedef struct fm_subdivide_options {
   int32_t fairness;         /**< interpolate/approximate: fm_subdivide_fairness [DISPLACEMENT] */
   double boundary_corner_angle; /**< interpolate/approximate: the boundary curve has a corner
                                      where it turns by more than this, degrees [60] */
+  double hard_edge_angle;       /**< edges with split input normals whose faces meet at more
+                                     than this become sharp creases, degrees; 180: none [30] */
 } fm_subdivide_options;
 FM_API fm_status fm_subdivide_options_init(fm_subdivide_options* options, size_t struct_size);
 static inline void fm_subdivide_options_default(fm_subdivide_options* options) {

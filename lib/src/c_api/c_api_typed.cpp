@@ -200,6 +200,7 @@ const TypedStage& subdivide_table() {
               T, fairness, "fairness", (Names{"displacement", "position"}),
               (Names{"FM_SUBDIVIDE_FAIRNESS_DISPLACEMENT", "FM_SUBDIVIDE_FAIRNESS_POSITION"})),
           FM_FIELD(T, boundary_corner_angle, number),
+          FM_FIELD(T, hard_edge_angle, number),
       }};
   return t;
 }

@@ -330,6 +330,7 @@ class SubdivideOptions(_Versioned):
         ("triangulate", _i32),
         ("fairness", _i32),
         ("boundary_corner_angle", _dbl),
+        ("hard_edge_angle", _dbl),
     ]
     CHOICES = {
         "scheme": _SCHEMES,

@@ -82,6 +82,14 @@ const CreaseTags& mesh_crease_tags(const Mesh& mesh);
 /// naming `where` for indices that do not exist or edges the cage does not have.
 void apply_crease_tags(MeshCage& mc, const CreaseTags& tags, const std::string& where);
 
+/// The input's hard edges as infinitely sharp creases of mc.cage: the cage edges
+/// of two faces whose NORMALs at a shared end differ (split normals: flat
+/// shading, hard edges, smoothing-group borders) and whose faces meet at more
+/// than `angle_deg` degrees (so a flat-shaded sphere's or cylinder's facets
+/// still round off, a box's edges stay sharp). Tagged edges keep their
+/// sharpness. Returns the number of creases added; 0 for angle_deg >= 180.
+std::size_t add_hard_edge_creases(MeshCage& mc, const Mesh& mesh, double angle_deg);
+
 /// Which positions and normals go into the refined mesh.
 struct RefinedMeshOptions {
   /// Use the limit positions, normals and face-varying values (needs
@@ -133,6 +141,12 @@ struct SubdivideMeshOptions {
   CageOptions cage;
   /// Creases keyed on primitive-local POSITION indices (e.g. from glTF extras).
   CreaseTags creases;
+  /// Edges where the input's normals are split and the faces meet at more than
+  /// this angle (degrees) become infinitely sharp creases (add_hard_edge_creases;
+  /// 180: none). A hard edge is the asset's own statement that the edge is sharp:
+  /// without it a flat-shaded box subdivides into a ball (interpolate: 48 %
+  /// larger than the box). 30 degrees is Blender's auto-smooth default.
+  double hard_edge_angle = 30.0;
   /// Output triangles (glTF) or keep the fine polygons (mesh files).
   bool triangulate = true;
 };
@@ -140,8 +154,11 @@ struct SubdivideMeshOptions {
 struct SubdivideMeshReport {
   SubdivisionScheme scheme = SubdivisionScheme::catmark;
   std::size_t cage_vertices = 0, cage_faces = 0, fine_vertices = 0, fine_faces = 0;
-  std::size_t output_vertices = 0;  ///< after splitting at UV / normal seams
-  std::size_t crease_edges = 0;     ///< cage edges with sharpness > 0 (without the boundary)
+  std::size_t output_vertices = 0;    ///< after splitting at UV / normal seams
+  std::size_t crease_edges = 0;       ///< cage edges with sharpness > 0 (without the boundary)
+  std::size_t hard_edge_creases = 0;  ///< of them, added from the input's hard edges
+  /// Bounding-box diagonal of the output over the cage's, minus 1 (a warning above 5 %).
+  double diagonal_growth = 0.0;
   std::vector<SubdivisionLevelCounts> levels;
   /// interpolate / approximate only
   std::optional<FairSubdivisionResult> fair;

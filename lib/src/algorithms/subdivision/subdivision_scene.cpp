@@ -8,6 +8,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <map>
@@ -333,6 +334,75 @@ void apply_crease_tags(MeshCage& mc, const CreaseTags& tags, const std::string& 
   }
   mc.cage.corners.clear();
   for (const auto& [v, s] : corner_sharpness) mc.cage.corners.push_back({v, s});
+}
+
+namespace {
+
+// One face's side of a cage edge: its corner normals at the edge's two ends
+// (lower cage vertex first) and the face's normal.
+struct EdgeSide {
+  Eigen::Vector3d at_lo, at_hi, face;
+};
+
+Eigen::Vector3d stream_vector(const AttributeStream& s, std::uint32_t v) {
+  return {s.at(v, 0), s.at(v, 1), s.at(v, 2)};
+}
+
+}  // namespace
+
+std::size_t add_hard_edge_creases(MeshCage& mc, const Mesh& mesh, double angle_deg) {
+  if (!(angle_deg < 180.0)) return 0;
+  const Cage& cage = mc.cage;
+  const double split_cos = std::cos(M_PI / 180.0);  // normals 1 degree apart are split
+  const double dihedral_cos = std::cos(angle_deg * M_PI / 180.0);
+  // per edge: the first face's side, and whether it is hard (-1: not a
+  // two-face edge with normals on both sides)
+  std::unordered_map<std::uint64_t, std::pair<EdgeSide, int>> edges;
+  std::size_t c = 0;
+  for (std::size_t f = 0; f < cage.face_sizes.size(); ++f) {
+    const std::uint32_t n = cage.face_sizes[f];
+    const Primitive& prim = mesh.primitives[mc.face_primitive[f]];
+    const AttributeStream* normal = prim.find("NORMAL");
+    Eigen::Vector3d fn = Eigen::Vector3d::Zero();  // Newell normal of the cage face
+    for (std::uint32_t k = 0; k < n; ++k)
+      fn += Eigen::Vector3d(cage.positions.row(cage.face_indices[c + k]))
+                .cross(Eigen::Vector3d(cage.positions.row(cage.face_indices[c + (k + 1) % n])));
+    for (std::uint32_t k = 0; k < n; ++k) {
+      const std::uint32_t a = cage.face_indices[c + k], b = cage.face_indices[c + (k + 1) % n];
+      const bool usable = normal && normal->components == 3 && fn.norm() > 0;
+      EdgeSide side;
+      if (usable) {
+        const Eigen::Vector3d na = stream_vector(*normal, mc.corner_vertex[c + k]),
+                              nb = stream_vector(*normal, mc.corner_vertex[c + (k + 1) % n]);
+        side = {a < b ? na : nb, a < b ? nb : na, fn.normalized()};
+      }
+      auto [it, first] = edges.try_emplace(detail::edge_key(a, b), side, usable ? 0 : -1);
+      if (first) continue;
+      int& state = it->second.second;
+      if (state != 0 || !usable) {  // a third face, or normals missing on a side
+        state = -1;
+        continue;
+      }
+      const EdgeSide& o = it->second.first;
+      auto differ = [split_cos](const Eigen::Vector3d& p, const Eigen::Vector3d& q) {
+        const double l = p.norm() * q.norm();
+        return !(l > 0) || p.dot(q) < split_cos * l;
+      };
+      const bool split = differ(o.at_lo, side.at_lo) || differ(o.at_hi, side.at_hi);
+      state = split && o.face.dot(side.face) < dihedral_cos ? 1 : 2;
+    }
+    c += n;
+  }
+  std::unordered_set<std::uint64_t> tagged;
+  for (const auto& e : cage.creases) tagged.insert(detail::edge_key(e.v0, e.v1));
+  std::vector<std::uint64_t> hard;
+  for (const auto& [key, entry] : edges)
+    if (entry.second == 1 && !tagged.count(key)) hard.push_back(key);
+  std::sort(hard.begin(), hard.end());  // a deterministic order
+  for (const std::uint64_t key : hard)
+    mc.cage.creases.push_back({static_cast<std::uint32_t>(key >> 32),
+                               static_cast<std::uint32_t>(key & 0xffffffffu), infinitely_sharp});
+  return hard.size();
 }
 
 // ---------------------------------------------------------------- refined_mesh
@@ -845,6 +915,38 @@ Mesh refined_mesh(const Mesh& source, const MeshCage& mc, const SubdivisionResul
 
 // ---------------------------------------------------------------- subdivide_mesh
 
+namespace {
+
+// A warning when the subdivided surface's bounding box is more than 5 % larger
+// (diagonal) than the cage's: smooth cage edges at large angles round off
+// outwards (interpolate) -- the growth, and how to keep such edges sharp.
+void warn_growth(const Cage& cage, const Mesh& out, const std::string& who,
+                 SubdivideMeshReport& rep) {
+  Eigen::AlignedBox3d in, fine;
+  for (Eigen::Index v = 0; v < cage.positions.rows(); ++v)
+    in.extend(Eigen::Vector3d(cage.positions.row(v).transpose()));
+  for (const Primitive& p : out.primitives) {
+    const AttributeStream* pos = p.is_surface() ? p.find("POSITION") : nullptr;
+    if (!pos || pos->components != 3) continue;
+    for (std::size_t v = 0; v < pos->count(); ++v)
+      fine.extend(Eigen::Vector3d(pos->at(v, 0), pos->at(v, 1), pos->at(v, 2)));
+  }
+  const double d0 = in.isEmpty() ? 0.0 : in.diagonal().norm();
+  if (fine.isEmpty() || !(d0 > 0)) return;
+  rep.diagonal_growth = fine.diagonal().norm() / d0 - 1.0;
+  if (rep.diagonal_growth > 0.05) {
+    char growth[32];
+    std::snprintf(growth, sizeof growth, "%.1f %%", 100.0 * rep.diagonal_growth);
+    rep.warnings.push_back(
+        who + ": the subdivided surface's bounding box is " + growth +
+        " larger (diagonal) than the cage's: smooth cage edges at large angles round off "
+        "outwards; hard edges in the input's normals (hard_edge_angle) or crease tags keep "
+        "edges sharp");
+  }
+}
+
+}  // namespace
+
 SubdivideMeshReport subdivide_mesh(Mesh& mesh, const SubdivideMeshOptions& options,
                                    const Progress& progress) {
   using clock = std::chrono::steady_clock;
@@ -855,6 +957,7 @@ SubdivideMeshReport subdivide_mesh(Mesh& mesh, const SubdivideMeshOptions& optio
   if (!options.creases.empty())
     apply_crease_tags(mc, options.creases,
                       options.creases.source.empty() ? who : options.creases.source);
+  rep.hard_edge_creases = add_hard_edge_creases(mc, mesh, options.hard_edge_angle);
   rep.warnings = mc.warnings;
   SubdivisionOptions so = options.refinement;
   if (options.scheme) {
@@ -906,6 +1009,7 @@ SubdivideMeshReport subdivide_mesh(Mesh& mesh, const SubdivideMeshOptions& optio
   rep.rebuild_seconds = std::chrono::duration<double>(clock::now() - t2).count();
   for (const Primitive& p : out.primitives)
     if (p.is_surface()) rep.output_vertices += p.vertex_count();
+  warn_growth(mc.cage, out, who, rep);
   mesh = std::move(out);
   return rep;
 }

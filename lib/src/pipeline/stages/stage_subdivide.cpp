@@ -61,6 +61,8 @@ class SubdivideStage : public Stage {
     rep.metric("cage_vertices", static_cast<double>(r.cage_vertices));
     rep.metric("cage_faces", static_cast<double>(r.cage_faces));
     rep.metric("crease_edges", static_cast<double>(r.crease_edges));
+    rep.metric("hard_edge_creases", static_cast<double>(r.hard_edge_creases));
+    rep.metric("diagonal_growth_percent", 100.0 * r.diagonal_growth);
     rep.metric("fine_vertices", static_cast<double>(r.fine_vertices));
     rep.metric("fine_faces", static_cast<double>(r.fine_faces));
     rep.metric("output_vertices", static_cast<double>(r.output_vertices));
@@ -175,6 +177,10 @@ void bind_refinement(OptionTable<SubdivideStageOptions>& t) {
   t.boolean(
       "creases", "read crease tags (glTF mesh.extras.fairmesh_creases, OBJ t crease/corner)",
       [](auto& o) -> auto& { return o.read_creases; });
+  t.number("hard_edge_angle",
+           "edges where the input's normals are split and the faces meet at more than this "
+           "angle become sharp creases (degrees; 180: none)",
+           [](auto& o) -> auto& { return o.mesh.hard_edge_angle; }, {0.0, 180.0});
   t.boolean(
       "weld", "merge bit-identical positions into one cage vertex (seams stay closed)",
       [](auto& o) -> auto& { return o.mesh.cage.weld; });
