@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <utility>
 #include <vector>
 
@@ -21,13 +22,23 @@ namespace fairmesh::detail {
 inline double triangle_min_angle_rad(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                                      const Eigen::Vector3d& c) {
   const Eigen::Vector3d p[3] = {a, b, c};
-  double best = M_PI;
+  double sine[3], cosine[3];  // |u x v| and u . v at each corner
   for (int k = 0; k < 3; ++k) {
     const Eigen::Vector3d u = p[(k + 1) % 3] - p[k], v = p[(k + 2) % 3] - p[k];
-    const double s = u.cross(v).norm();
-    if (!(s > 0)) return 0.0;
-    best = std::min(best, std::atan2(s, u.dot(v)));
+    sine[k] = u.cross(v).norm();
+    if (!(sine[k] > 0)) return 0.0;
+    cosine[k] = u.dot(v);
   }
+  // atan2(s, d) falls as the cotangent d / s rises: only the corners whose
+  // cotangent is within far more than rounding of the largest one can be the
+  // smallest angle, so atan2 runs once or twice instead of three times and the
+  // minimum is the same value
+  double cot = -std::numeric_limits<double>::infinity();
+  for (int k = 0; k < 3; ++k) cot = std::max(cot, cosine[k] / sine[k]);
+  const double near = cot - 1e-9 * (1.0 + std::abs(cot));
+  double best = M_PI;
+  for (int k = 0; k < 3; ++k)
+    if (cosine[k] / sine[k] >= near) best = std::min(best, std::atan2(sine[k], cosine[k]));
   return best;
 }
 
