@@ -61,12 +61,16 @@
 #     hard_edge_angle = 30 degrees) as sharp creases: sd_box.glb (BoxTextured, flat-shaded,
 #     interpolate level 1) keeps its 12 edges sharp, diagonal growth 48.4 % -> 0 %; with
 #     --hard-edge-angle 180 the output is byte-identical to before.
+#   - issue 21, samples/pipelines/denoise.json sets max_move 0.01 (no vertex moves further than
+#     1 % of its mesh's bounding-box diagonal): run_denoise_suzanne.glb, Hausdorff to the input
+#     1.363 % -> 0.99999 %, mean normal error 7.01 -> 6.88 degrees, 8 of 507 vertices limited;
+#     run_denoise_bunny.obj and run_denoise_cube.off are unchanged (the cap does not bind).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MODE="${1:-}"
 MANIFEST="${2:-}"
 FM="${3:-$ROOT/build/release/tools/fairmesh}"
-EXPECTED_CHANGES=(sd_box.glb)
+EXPECTED_CHANGES=(sd_box.glb run_denoise_suzanne.glb)
 
 if [[ "$MODE" != record && "$MODE" != check ]] || [[ -z "$MANIFEST" ]]; then
   sed -n '2,14p' "$0"

@@ -11,6 +11,7 @@
 #include "algorithms/denoise/denoise_steps.hpp"
 #include "fairmesh/algorithms/denoise.hpp"
 #include "fairmesh/algorithms/guard.hpp"
+#include "fairmesh/core/error.hpp"
 #include "fairmesh/eval/noise.hpp"
 #include "fixtures.hpp"
 
@@ -186,4 +187,45 @@ TEST_CASE("denoise: robust noise estimate is ~0 on clean meshes and right on noi
   const fixtures::VF c = cad_cylinder(48);
   topo = detail::build_topology(static_cast<int>(c.V.rows()), c.F);
   CHECK(detail::estimate_noise_robust(c.V, c.F, topo) < 1e-9 * mean_edge(c.V, c.F));
+}
+
+TEST_CASE("denoise: max_move holds a budget relative to the mesh's diagonal") {
+  // a noisy sphere (radius 1, diagonal 2 sqrt 3): the noise budget alone lets
+  // vertices move by about the noise; max_move caps them at a share of the diagonal
+  const fixtures::VF clean = fixtures::icosphere(3);
+  Eigen::Index nv = clean.V.rows();
+  double e = 0.0;
+  for (Eigen::Index f = 0; f < clean.F.rows(); ++f)
+    e += (clean.V.row(clean.F(f, 0)) - clean.V.row(clean.F(f, 1))).norm();
+  e /= static_cast<double>(clean.F.rows());
+  const Positions noisy = fixtures::noisy(clean.V, 0.3 * e, 4);
+  const double diagonal = (noisy.colwise().maxCoeff() - noisy.colwise().minCoeff()).norm();
+  auto largest_move = [&](const DenoiseResult& r) {
+    double m = 0.0;
+    for (Eigen::Index v = 0; v < nv; ++v)
+      m = std::max(m, (r.positions.row(v) - noisy.row(v)).norm());
+    return m;
+  };
+  const DenoiseResult free_run = denoise(noisy, clean.F);
+  CHECK_FALSE(free_run.report.diagonal_budget);
+  const double cap = 0.25 * largest_move(free_run) / diagonal;  // a quarter of what it moved
+  DenoiseOptions o;
+  o.max_move = cap;
+  const DenoiseResult held = denoise(noisy, clean.F, o);
+  CHECK(held.report.diagonal_budget);
+  CHECK(held.report.displacement_budget == doctest::Approx(cap * diagonal).epsilon(1e-5));
+  CHECK(held.report.displacement_budget < cap * diagonal);
+  CHECK(largest_move(held) <= cap * diagonal * (1.0 + 1e-9));
+  CHECK(held.report.budget_limited > 0);
+  bool named = false;
+  for (const auto& w : held.report.warnings)
+    named = named || w.find("max_move") != std::string::npos;
+  CHECK(named);
+  // a loose max_move changes nothing: the noise budget is the tighter one
+  o.max_move = 0.5;
+  const DenoiseResult loose = denoise(noisy, clean.F, o);
+  CHECK_FALSE(loose.report.diagonal_budget);
+  CHECK(loose.positions == free_run.positions);
+  o.max_move = -1.0;
+  CHECK_THROWS_AS(denoise(noisy, clean.F, o), InvalidArgument);
 }

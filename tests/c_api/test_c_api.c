@@ -1502,6 +1502,7 @@ static void test_typed_defaults(void) {
   check_default_number("denoise", "pin_corners", d.pin_corners);
   check_default_number("denoise", "adaptive_lambda", d.adaptive_lambda);
   check_default_number("denoise", "noise_budget", d.noise_budget);
+  check_default_number("denoise", "max_move", d.max_move);
   check_default_number("denoise", "fold_guard", d.fold_guard);
   check_default_number("denoise", "normal_displacement", d.normal_displacement);
   check_default_number("denoise", "tangential_limit", d.tangential_limit);

@@ -181,6 +181,7 @@ TEST_CASE("c api: typed option defaults are the C++ defaults") {
   CHECK(d.pin_corners == (dc.pin_corners ? 1 : 0));
   CHECK(d.adaptive_lambda == (dc.adaptive_lambda ? 1 : 0));
   CHECK(d.noise_budget == dc.noise_budget);
+  CHECK(d.max_move == dc.max_move);
   CHECK(d.fold_guard == (dc.fold_guard ? 1 : 0));
   CHECK(d.normal_displacement == (dc.normal_displacement ? 1 : 0));
   CHECK(d.tangential_limit == dc.tangential_limit);
@@ -295,7 +296,7 @@ TEST_CASE("c api: typed option defaults are the option tables' defaults") {
   fm_denoise_options d;
   fm_denoise_options_default(&d);
   const auto& dt = detail::denoise_option_table();
-  CHECK(dt.specs().size() == 17);
+  CHECK(dt.specs().size() == 18);
   FM_NUMBER(dt, d, strength);
   FM_NUMBER(dt, d, lambda);
   FM_NUMBER(dt, d, mu);
@@ -310,6 +311,7 @@ TEST_CASE("c api: typed option defaults are the option tables' defaults") {
   FM_BOOL(dt, d, pin_corners);
   FM_BOOL(dt, d, adaptive_lambda);
   FM_NUMBER(dt, d, noise_budget);
+  FM_NUMBER(dt, d, max_move);
   FM_BOOL(dt, d, fold_guard);
   FM_BOOL(dt, d, normal_displacement);
   FM_NUMBER(dt, d, tangential_limit);

@@ -106,8 +106,10 @@ Eigen::RowVector3d cube_corner(int i) {
 TEST_CASE("cli subdivide: a textured triangle cage, interpolate passes through the cage") {
   const fs::path dir = fixtures::temp_dir("cli_subdivide_tri");
   const fs::path in = write_cube_gltf(dir, "cube.gltf", false);
+  // the fixture is flat-shaded: --hard-edge-angle 180 lets its edges round off
   Run r = run_cli("subdivide " + quote(in) + " " + quote(dir / "fair.glb") +
-                  " --levels 2 --mode interpolate --report " + quote(dir / "report.json"));
+                  " --levels 2 --mode interpolate --hard-edge-angle 180 --report " +
+                  quote(dir / "report.json"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
   CHECK(r.err.find("loop interpolate, 12 -> 192 faces") != std::string::npos);
   const Scene out = read_scene(dir / "fair.glb");
@@ -129,15 +131,16 @@ TEST_CASE("cli subdivide: a textured triangle cage, interpolate passes through t
   CHECK(metrics["fine_faces"].get<double>() == 192.0);
 
   // the same stage through `fairmesh run` writes the same positions
-  r = run_cli("run --stage subdivide:levels=2,mode=interpolate " + quote(in) + " " +
-              quote(dir / "run.glb"));
+  r = run_cli("run --stage subdivide:levels=2,mode=interpolate,hard_edge_angle=180 " + quote(in) +
+              " " + quote(dir / "run.glb"));
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const Positions Q = scene_positions(read_scene(dir / "run.glb"));
   REQUIRE(Q.rows() == P.rows());
   CHECK((Q - P).cwiseAbs().maxCoeff() == 0.0);
 
   // limit mode does not pass through the corners (Loop shrinks the cube)
-  r = run_cli("subdivide " + quote(in) + " " + quote(dir / "limit.glb") + " --levels 2");
+  r = run_cli("subdivide " + quote(in) + " " + quote(dir / "limit.glb") +
+              " --levels 2 --hard-edge-angle 180");
   REQUIRE_MESSAGE(r.code == 0, r.err);
   const Positions L = scene_positions(read_scene(dir / "limit.glb"));
   CHECK(nearest(L, cube_corner(7)) > 0.05);

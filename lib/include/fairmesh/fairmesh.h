@@ -730,6 +730,8 @@ typedef struct fm_denoise_options {
                                     the crease) [1] */
   double tangential_limit;     /**< normal_displacement: tangential motion kept, in estimated
                                     noise levels [0] */
+  double max_move;             /**< no vertex moves further than this share of the mesh's
+                                    bounding-box diagonal; 0 = none [0] */
 } fm_denoise_options;
 FM_API fm_status fm_denoise_options_init(fm_denoise_options* options, size_t struct_size);
 static inline void fm_denoise_options_default(fm_denoise_options* options) {

@@ -96,6 +96,7 @@ const TypedStage& denoise_table() {
           FM_FIELD(T, fold_guard, boolean),
           FM_FIELD(T, normal_displacement, boolean),
           FM_FIELD(T, tangential_limit, number),
+          FM_FIELD(T, max_move, number),
       }};
   return t;
 }

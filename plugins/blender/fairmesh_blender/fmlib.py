@@ -234,6 +234,7 @@ class DenoiseOptions(_Versioned):
         ("fold_guard", _i32),
         ("normal_displacement", _i32),
         ("tangential_limit", _dbl),
+        ("max_move", _dbl),
     ]
     CHOICES = {
         "features": ["auto", "off"],

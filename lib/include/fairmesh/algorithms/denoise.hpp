@@ -136,6 +136,12 @@ struct DenoiseOptions {
   /// blended back toward their input positions (guard.hpp). 0 = no budget.
   /// The default 3 keeps 99.7 % of Gaussian noise along the normals movable.
   double noise_budget = 3.0;
+  /// A second distance budget, relative to the mesh's own bounding-box
+  /// diagonal: no vertex moves further than max_move times it (0 = none). The
+  /// noise budget alone lets a clean low-poly organic mesh, whose coarse
+  /// curvature reads as noise, move by 1.4 % of its diagonal (Suzanne, 968
+  /// faces); the sample denoise pipeline sets 0.01. The tighter of the two holds.
+  double max_move = 0.0;
   /// Fold guard: no triangle turns over relative to the input (faces degenerate
   /// in the input excepted); the vertices of folded faces are blended back
   /// toward their input positions until none is left (guard.hpp).
@@ -207,6 +213,8 @@ struct DenoiseReport {
   /// by the budget, by the fold guard, by either.
   bool budget = false;
   double displacement_budget = 0;
+  /// The budget came from DenoiseOptions::max_move (tighter than the noise's).
+  bool diagonal_budget = false;
   std::size_t folds_unguarded = 0, folds = 0;
   std::size_t budget_limited = 0, fold_limited = 0, limited_vertices = 0;
   /// Largest vertex displacement of the unguarded solve (mesh units).

@@ -37,6 +37,8 @@ void validate(const Positions& V, const Triangles& F, const DenoiseOptions& o) {
     throw InvalidArgument("denoise: normal_guided_lambda must be positive");
   if (!(o.noise_budget >= 0.0 && std::isfinite(o.noise_budget)))
     throw InvalidArgument("denoise: noise_budget must be >= 0");
+  if (!(o.max_move >= 0.0 && std::isfinite(o.max_move)))
+    throw InvalidArgument("denoise: max_move must be >= 0");
   if (!(o.tangential_limit >= 0.0 && std::isfinite(o.tangential_limit)))
     throw InvalidArgument("denoise: tangential_limit must be >= 0");
   if (!V.allFinite()) throw InvalidArgument("denoise: positions contain NaN or Inf");

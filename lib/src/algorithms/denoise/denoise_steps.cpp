@@ -697,10 +697,18 @@ void guard_result(DenoiseState& s) {
   DenoiseReport& rep = out.report;
   GuardOptions g;
   g.folds = o.fold_guard;
-  rep.budget = o.noise_budget > 0.0;
+  rep.budget = o.noise_budget > 0.0 || o.max_move > 0.0;
   rep.budget_sigma = budget_sigma(rep);
+  const double noise_bound = o.noise_budget > 0.0 ? o.noise_budget * rep.budget_sigma : INFINITY;
+  // max_move: a millionth inside, so that the rounding of float32 outputs
+  // (glTF) still measures within it
+  const double diagonal_bound =
+      o.max_move > 0.0 && s.V.rows() > 0
+          ? (1.0 - 1e-6) * o.max_move * (s.V.colwise().maxCoeff() - s.V.colwise().minCoeff()).norm()
+          : INFINITY;
+  rep.diagonal_budget = diagonal_bound < noise_bound;
   if (rep.budget) {
-    rep.displacement_budget = o.noise_budget * rep.budget_sigma;
+    rep.displacement_budget = std::min(noise_bound, diagonal_bound);
     g.max_displacement = rep.displacement_budget;
   }
   std::vector<std::pair<const Positions*, Positions*>> shapes;
@@ -719,7 +727,13 @@ void guard_result(DenoiseState& s) {
                   std::to_string(s.n) + " vertices (largest move " +
                   fixed(gr.max_displacement_after / e) + " instead of " +
                   fixed(gr.max_displacement_before / e) + " mean edge lengths)";
-  if (gr.budget_limited)
+  if (gr.budget_limited && rep.diagonal_budget)
+    w += "; distance budget max_move " + fixed(100.0 * o.max_move) +
+         " % of the diagonal = " + fixed(rep.displacement_budget / e) + " mean edge lengths (" +
+         fixed(o.noise_budget) + " x estimated noise " + fixed(budget_sigma(rep) / e) +
+         " would allow " + fixed(o.noise_budget * budget_sigma(rep) / e) +
+         "): " + std::to_string(gr.budget_limited) + " vertices";
+  else if (gr.budget_limited)
     w += "; distance budget " + fixed(o.noise_budget) + " x estimated noise " +
          fixed(budget_sigma(rep) / e) + " = " + fixed(rep.displacement_budget / e) +
          " mean edge lengths: " + std::to_string(gr.budget_limited) + " vertices" +

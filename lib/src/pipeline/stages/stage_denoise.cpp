@@ -41,6 +41,7 @@ class DenoiseStage : public Stage {
     out.metric("displacement_budget_edge_lengths", r.budget && r.mean_edge_length > 0
                                                        ? r.displacement_budget / r.mean_edge_length
                                                        : -1.0);
+    out.metric("budget_from_max_move", r.diagonal_budget ? 1.0 : 0.0);
     out.metric("folds", static_cast<double>(r.folds));
     out.metric("folds_unguarded", static_cast<double>(r.folds_unguarded));
     out.metric("limited_vertices", static_cast<double>(r.limited_vertices));
@@ -152,6 +153,10 @@ const OptionTable<DenoiseOptions>& denoise_option_table() {
              "distance budget: no vertex moves further than this many times the robustly "
              "estimated noise (a clean input comes back unchanged; 0 = no budget)",
              [](auto& o) -> auto& { return o.noise_budget; }, {0.0, 1e6});
+    t.number("max_move",
+             "distance budget relative to the mesh's bounding-box diagonal: no vertex moves "
+             "further than this share of it (0 = none; the tighter budget holds)",
+             [](auto& o) -> auto& { return o.max_move; }, {0.0, 1.0});
     t.boolean(
         "normal_displacement",
         "vertices move along their normal only (crease vertices across their crease)",
