@@ -200,6 +200,9 @@ class FitStage : public Stage {
       sm.scheme = so.scheme;
       sm.refinement = s_.refinement;
       sm.positions = s_.fit.fit_limit ? SubdivisionPositions::limit : SubdivisionPositions::refined;
+      // the surface the fit solved for: no creases from the cage's normals (a
+      // cage's shading says nothing about the target's edges)
+      sm.hard_edge_angle = 180.0;
       const SubdivideMeshReport sr = subdivide_mesh(mesh, sm, progress);
       rep.metric("output_vertices", static_cast<double>(sr.output_vertices));
       rep.warnings.insert(rep.warnings.end(), sr.warnings.begin(), sr.warnings.end());
