@@ -23,7 +23,6 @@
 
 namespace fairmesh {
 
-using detail::corners;
 using detail::point;
 using Vec = Eigen::Vector3d;
 
@@ -162,10 +161,12 @@ SamplingFrame deterministic_samples(const TriMesh& from, const DistanceOptions& 
   SamplingFrame s;
   s.reset(from.n_vertices());
   for (const auto fh : from.faces()) {
-    Vec a, b, c;
-    int idx[3];
-    if (!corners(from, fh, a, b, c, idx)) continue;
-    s.add_face(idx);
+    int idx[3], k = 0;
+    for (const auto vh : from.fv_range(fh)) {
+      if (k < 3) idx[k] = vh.idx();
+      ++k;
+    }
+    if (k == 3) s.add_face(idx);  // triangles only
   }
   for (const auto vh : from.vertices())
     if (!from.is_isolated(vh)) s.use_vertex(static_cast<std::size_t>(vh.idx()));

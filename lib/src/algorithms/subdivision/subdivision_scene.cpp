@@ -367,9 +367,9 @@ std::size_t add_hard_edge_creases(MeshCage& mc, const Mesh& mesh, double angle_d
     for (std::uint32_t k = 0; k < n; ++k)
       fn += Eigen::Vector3d(cage.positions.row(cage.face_indices[c + k]))
                 .cross(Eigen::Vector3d(cage.positions.row(cage.face_indices[c + (k + 1) % n])));
+    const bool usable = normal && normal->components == 3 && fn.norm() > 0;
     for (std::uint32_t k = 0; k < n; ++k) {
       const std::uint32_t a = cage.face_indices[c + k], b = cage.face_indices[c + (k + 1) % n];
-      const bool usable = normal && normal->components == 3 && fn.norm() > 0;
       EdgeSide side;
       if (usable) {
         const Eigen::Vector3d na = stream_vector(*normal, mc.corner_vertex[c + k]),
@@ -929,7 +929,7 @@ void warn_growth(const Cage& cage, const Mesh& out, const std::string& who,
     const AttributeStream* pos = p.is_surface() ? p.find("POSITION") : nullptr;
     if (!pos || pos->components != 3) continue;
     for (std::size_t v = 0; v < pos->count(); ++v)
-      fine.extend(Eigen::Vector3d(pos->at(v, 0), pos->at(v, 1), pos->at(v, 2)));
+      fine.extend(stream_vector(*pos, static_cast<std::uint32_t>(v)));
   }
   const double d0 = in.isEmpty() ? 0.0 : in.diagonal().norm();
   if (fine.isEmpty() || !(d0 > 0)) return;
