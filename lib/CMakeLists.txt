@@ -65,7 +65,8 @@ fairmesh_module(io
           src/io/gltf/gltf_scene.cpp src/io/gltf/gltf_schema.cpp
           src/io/gltf/gltf_semantics.cpp
           src/io/gltf/gltf_write.cpp src/io/gltf/gltf_write_buffers.cpp
-          src/io/gltf/gltf_write_meshes.cpp src/io/gltf/gltf_write_slots.cpp src/io/gltf/io_gltf.cpp
+          src/io/gltf/gltf_write_meshes.cpp src/io/gltf/gltf_write_quantize.cpp
+          src/io/gltf/gltf_write_slots.cpp src/io/gltf/io_gltf.cpp
           src/io/meshfile/io_meshfile.cpp src/io/meshfile/io_obj.cpp src/io/meshfile/io_off.cpp
           src/io/meshfile/io_ply.cpp src/io/meshfile/io_stl.cpp
   PACKAGES TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json ZLIB::ZLIB draco::draco

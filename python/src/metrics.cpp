@@ -54,12 +54,15 @@ json compare_scenes(const Side& a, const Side& b, const CompareOptions& o) {
   const std::string name_a = a.label.is_null() ? "A" : a.label.get<std::string>();
   const std::string name_b = b.label.is_null() ? "B" : b.label.get<std::string>();
   const std::vector<cli::ComparedSurface> A = cli::comparison_surfaces(a.scene, name_a, o.merge);
-  const std::vector<cli::ComparedSurface> B = cli::comparison_surfaces(b.scene, name_b, o.merge);
+  std::vector<std::size_t> moved;
+  const Scene aligned = cli::in_frames_of(a.scene, b.scene, &moved);
+  const std::vector<cli::ComparedSurface> B = cli::comparison_surfaces(aligned, name_b, o.merge);
   if (A.size() != B.size())
     throw InputError(name_a + " has " + std::to_string(A.size()) + " surface mesh(es), " + name_b +
                      " has " + std::to_string(B.size()) +
                      ": they cannot be paired (merge=True compares all surfaces at once)");
   json report = {{"a", a.label}, {"b", b.label}, {"meshes", json::array()}};
+  if (!moved.empty()) report["b_meshes_in_a_frames"] = moved;
   const cli::PairOptions options{.samples = o.samples, .seed = o.seed, .threads = o.threads};
   for (std::size_t i = 0; i < A.size(); ++i)
     report["meshes"].push_back(

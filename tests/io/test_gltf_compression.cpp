@@ -877,14 +877,17 @@ TEST_CASE("compression: meshopt filters (gltfpack's bits by default) stay within
   const Scene src = torus_with_tangents();
   write_scene(src, dir / "lossless.glb",
               {.compression = WriteCompression::meshopt, .meshopt_filters = lossless});
-  write_scene(src, dir / "t.glb", {.compression = WriteCompression::meshopt});
+  // Float positions (-vpf): the EXPONENTIAL filter; integer positions have a test below.
+  const MeshoptFilterBits float_positions{.float_positions = true};
+  write_scene(src, dir / "t.glb",
+              {.compression = WriteCompression::meshopt, .meshopt_filters = float_positions});
   const Glb g = read_glb(dir / "t.glb");
   for (const char* e : {"EXT_meshopt_compression", "KHR_mesh_quantization"}) {
     CHECK(contains(g.j["extensionsUsed"], e));
     CHECK(contains(g.j["extensionsRequired"], e));
   }
   const Scene back = read_scene(dir / "t.glb");
-  const MeshoptFilterBits bits;  // 14 / 8 / 12
+  const MeshoptFilterBits bits;  // 14 / 8 / 12, integer positions
   for (std::size_t p = 0; p < 2; ++p) {
     CAPTURE(p);
     CHECK(filter_of(g, p, "POSITION") == "EXPONENTIAL");
@@ -994,20 +997,186 @@ TEST_CASE("compression: fairmesh compare shows the filtered positions within the
                         fixtures::quote(dir / "m.glb"));
   REQUIRE(r.code == 0);
   const json report = json::parse(r.out);
-  // Each primitive's own extent bounds its coordinates' error: the torus's (both
-  // primitives span it) times sqrt(3) for a point's distance.
-  const double bound =
-      extent(world_positions(torus_scene())) * std::ldexp(1.0, -15) * std::sqrt(3.0);
+  // Integer positions under a dequantising node: B is compared in A's frame, each
+  // coordinate within half a step of the mesh's extent / (2^14 - 1), sqrt(3) of it for a
+  // point's distance.
+  CHECK(report["b_meshes_in_a_frames"] == json::array({0}));
+  const double bound = extent(world_positions(torus_scene())) / 16383 / 2 * std::sqrt(3.0);
   const json& mesh = report["meshes"][0];
   CAPTURE(mesh.dump());
   CHECK(mesh["distance"]["hausdorff"].get<double>() <= bound);
   CHECK(mesh["distance"]["hausdorff"].get<double>() > 0);
+  // Files placed alike are compared as they are (nothing carried over).
+  r = fixtures::run_cli("compare --json " + fixtures::quote(dir / "m.glb") + " " +
+                        fixtures::quote(dir / "m.glb"));
+  REQUIRE(r.code == 0);
+  CHECK_FALSE(json::parse(r.out).contains("b_meshes_in_a_frames"));
+  CHECK(json::parse(r.out)["meshes"][0]["distance"]["hausdorff_relative"].get<double>() < 1e-12);
+  // The heat map: distances measured in A's frame, B's own positions written.
+  r = fixtures::run_cli("compare --json " + fixtures::quote(dir / "t.glb") + " " +
+                        fixtures::quote(dir / "m.glb") + " --heatmap " +
+                        fixtures::quote(dir / "h.glb"));
+  REQUIRE(r.code == 0);
+  CHECK(json::parse(r.out)["heatmap"]["meshes"][0]["max_distance"].get<double>() <= bound);
+  const Scene heat = read_scene(dir / "h.glb"), packed = read_scene(dir / "m.glb");
+  for (std::size_t p = 0; p < packed.meshes[0].primitives.size(); ++p) {
+    CHECK(heat.meshes[0].primitives[p].find("POSITION")->values ==
+          packed.meshes[0].primitives[p].find("POSITION")->values);
+    CHECK(heat.meshes[0].primitives[p].find("COLOR_0") != nullptr);
+  }
   // Out-of-range bits are a usage error before anything is read.
   r = fixtures::run_cli("convert --compress meshopt --meshopt-normal-bits 1 " +
                         fixtures::quote(dir / "t.glb") + " " + fixtures::quote(dir / "x.glb"));
   CHECK(r.code != 0);
   CHECK(r.err.find("normal") != std::string::npos);
   CHECK_FALSE(fs::exists(dir / "x.glb"));
+}
+
+namespace {
+
+// The world positions of a scene's meshes, and the positions of `s`'s mesh 0 primitive 0
+// morph target 0 (in its mesh's frame).
+const std::vector<double>& target_positions(const Scene& s) {
+  return s.meshes[0].primitives[0].targets.at(0).find("POSITION")->values;
+}
+
+const json& node_with_mesh(const Glb& g, std::size_t mesh) {
+  for (const json& n : g.j["nodes"])
+    if (n.contains("mesh") && n["mesh"] == mesh) return n;
+  FAIL("no node places mesh " << mesh);
+  return g.j;
+}
+
+}  // namespace
+
+// gltfpack's default (-vp 14): positions as unsigned 16-bit integers on a grid of 2^14 - 1
+// steps over the mesh's largest extent, the dequantisation on the node that places it.
+TEST_CASE("compression: meshopt integer positions decode under their node within half a step") {
+  const fs::path dir = dir_for("meshopt_integer");
+  const Scene src = torus_with_tangents();
+  write_scene(src, dir / "t.glb", {.compression = WriteCompression::meshopt});
+  const Glb g = read_glb(dir / "t.glb");
+  CHECK(contains(g.j["extensionsRequired"], "KHR_mesh_quantization"));
+  const std::vector<double> want = world_positions(src);
+  const double half_step = extent(want) / 16383 / 2;
+  // One grid for the mesh (both primitives): it starts at 0 on every axis and its
+  // largest extent ends on the last step.
+  std::array<double, 3> lo = {INFINITY, INFINITY, INFINITY};
+  double hi = 0;
+  for (std::size_t p = 0; p < 2; ++p) {
+    CAPTURE(p);
+    const json& a = accessor_of(g, p, "POSITION");
+    CHECK(a["componentType"] == 5123);
+    CHECK_FALSE(a.contains("normalized"));
+    CHECK(filter_of(g, p, "POSITION") == "NONE");
+    for (std::size_t k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], a["min"][k].get<double>());
+      hi = std::max(hi, a["max"][k].get<double>());
+    }
+  }
+  CHECK(lo == std::array<double, 3>{0, 0, 0});
+  CHECK(hi == 16383);
+  // A mesh new to the document: its own root node carries the transform.
+  REQUIRE(g.j["nodes"].size() == 1);
+  const json& node = g.j["nodes"][0];
+  REQUIRE(node.contains("translation"));
+  REQUIRE(node.contains("scale"));
+  const double scale = node["scale"][0];
+  CHECK(scale >= extent(want) / 16383);
+  CHECK(scale < extent(want) / 16383 * (1 + 1e-6));
+  // Every vertex back in place, in order, within half a step per coordinate, and
+  // really quantised.
+  const std::vector<double> got = world_positions(read_scene(dir / "t.glb"));
+  REQUIRE(got.size() == want.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < got.size(); ++i) worst = std::max(worst, std::abs(got[i] - want[i]));
+  CHECK(worst <= half_step * (1 + 1e-6));
+  CHECK(worst > half_step / 64);
+  // Smaller than the EXPONENTIAL floats of the same bits.
+  write_scene(
+      src, dir / "f.glb",
+      {.compression = WriteCompression::meshopt, .meshopt_filters = {.float_positions = true}});
+  CHECK(view_bytes(g, accessor_of(g, 0, "POSITION")["bufferView"]).size() <
+        view_bytes(read_glb(dir / "f.glb"),
+                   accessor_of(read_glb(dir / "f.glb"), 0, "POSITION")["bufferView"])
+            .size());
+  // Written again (a stage changed it, keep): the integers stay on the grid of their
+  // node, which is not quantised a second time.
+  Scene s = read_scene(dir / "t.glb");
+  s.meshes[0].primitives[0].find("POSITION")->values[0] += 100.4;
+  write_scene(s, dir / "again.glb");
+  const Glb again = read_glb(dir / "again.glb");
+  CHECK(again.j["nodes"] == g.j["nodes"]);
+  CHECK(accessor_of(again, 0, "POSITION")["componentType"] == 5123);
+  CHECK(read_scene(dir / "again.glb").meshes[0].primitives[0].find("POSITION")->values[0] ==
+        std::nearbyint(s.meshes[0].primitives[0].find("POSITION")->values[0]));
+}
+
+// A mesh of the document: the node that placed it keeps its transform, children and
+// animations, and hands the mesh, its morph weights and their animation to a new child
+// that carries the dequantisation. Morph displacements are in grid steps. A skinned mesh
+// (its node transform is not applied) keeps float positions.
+TEST_CASE("compression: meshopt integer positions of a document's meshes: nodes, morphs, skins") {
+  const fs::path dir = dir_for("meshopt_integer_nodes");
+  const fs::path samples = fs::path(FAIRMESH_SAMPLES_DIR) / "data" / "gltf";
+  const fs::path cube = samples / "AnimatedMorphCube-glTF/AnimatedMorphCube.gltf";
+  const Scene src = read_scene(cube);
+  write_scene(src, dir / "cube.glb", {.compression = WriteCompression::meshopt});
+  const json in = json::parse(slurp(cube));
+  const Glb g = read_glb(dir / "cube.glb");
+  REQUIRE(g.j["nodes"].size() == in["nodes"].size() + 1);
+  const std::size_t child = in["nodes"].size();
+  for (std::size_t n = 0; n < in["nodes"].size(); ++n) {
+    if (!in["nodes"][n].contains("mesh")) {
+      CHECK(g.j["nodes"][n] == in["nodes"][n]);
+      continue;
+    }
+    json parent = in["nodes"][n];
+    parent.erase("mesh");
+    parent.erase("weights");
+    parent["children"].push_back(child);
+    CHECK(g.j["nodes"][n] == parent);  // its own transform and name unchanged
+  }
+  const json& c = g.j["nodes"][child];
+  CHECK(c["mesh"] == 0);
+  for (const json& a : g.j["animations"])
+    for (const json& ch : a["channels"])
+      if (ch["target"]["path"] == "weights") CHECK(ch["target"]["node"] == child);
+  CHECK(accessor_of(g, 0, "POSITION")["componentType"] == 5123);
+  const Scene back = read_scene(dir / "cube.glb");
+  const std::vector<double> want = world_positions(src), got = world_positions(back);
+  REQUIRE(got.size() == want.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < got.size(); ++i) worst = std::max(worst, std::abs(got[i] - want[i]));
+  // Half a step of the mesh's extent, in world units (the parent's scale applied).
+  CHECK(worst <= extent(want) / 16383 / 2 * (1 + 1e-6));
+  // The morph displacements: grid steps, which the child's scale turns back into
+  // the source's, within half a step.
+  const double scale = c["scale"][0];
+  const std::vector<double>& d0 = target_positions(src);
+  const std::vector<double>& d1 = target_positions(back);
+  REQUIRE(d1.size() == d0.size());
+  double local_extent = 0;
+  for (std::size_t k = 0; k < 3; ++k) {
+    double lo = INFINITY, hi = -INFINITY;
+    const auto& x = src.meshes[0].primitives[0].find("POSITION")->values;
+    for (std::size_t i = k; i < x.size(); i += 3) lo = std::min(lo, x[i]), hi = std::max(hi, x[i]);
+    local_extent = std::max(local_extent, hi - lo);
+  }
+  double delta_worst = 0;
+  for (std::size_t i = 0; i < d0.size(); ++i)
+    delta_worst = std::max(delta_worst, std::abs(d1[i] * scale - d0[i]));
+  CHECK(delta_worst <= local_extent / 16383 / 2 * (1 + 1e-6));
+  CHECK(delta_worst > 0);
+
+  // Skinned: floats with the EXPONENTIAL filter, the nodes as they were.
+  const fs::path skin = samples / "simple_skin/simple_skin.gltf";
+  write_scene(read_scene(skin), dir / "skin.glb", {.compression = WriteCompression::meshopt});
+  const Glb sk = read_glb(dir / "skin.glb");
+  CHECK(sk.j["nodes"] == json::parse(slurp(skin))["nodes"]);
+  CHECK(accessor_of(sk, 0, "POSITION")["componentType"] == 5126);
+  CHECK(filter_of(sk, 0, "POSITION") == "EXPONENTIAL");
+  CHECK(node_with_mesh(sk, 0).contains("skin"));
 }
 
 TEST_CASE("compression: gltfpack's KHR_mesh_quantization files (plain and -cc) are read") {

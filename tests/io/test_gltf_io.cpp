@@ -1384,6 +1384,9 @@ TEST_CASE("glTF outputs for the Khronos validator") {
     write_scene(moved, out(stem + "-meshopt-fine.glb"),
                 WriteOptions{.compression = WriteCompression::meshopt,
                              .meshopt_filters = {.position = 20, .normal = 12, .texcoord = 16}});
+    write_scene(moved, out(stem + "-meshopt-float.glb"),
+                WriteOptions{.compression = WriteCompression::meshopt,
+                             .meshopt_filters = {.float_positions = true}});
     write_scene(moved, out(stem + "-meshopt-lossless.glb"),
                 WriteOptions{.compression = WriteCompression::meshopt,
                              .meshopt_filters = {.position = 0, .normal = 0, .texcoord = 0}});
@@ -1477,7 +1480,7 @@ TEST_CASE("glTF outputs for the Khronos validator") {
   std::size_t files = 0;
   for (const auto& e : fs::recursive_directory_iterator(dir))
     files += e.path().extension() == ".gltf" || e.path().extension() == ".glb";
-  CHECK(files == 6 * 9 + 2 + 3 + 2 + 1 + 3 + 2 * (2 + StageRegistry::builtin().names().size()));
+  CHECK(files == 6 * 10 + 2 + 3 + 2 + 1 + 3 + 2 * (2 + StageRegistry::builtin().names().size()));
 }
 
 TEST_CASE("EXT_mesh_gpu_instancing: each instance is a mesh instance") {

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# glTF compression sizes and position errors: fairmesh's --compress meshopt (lossless and with
-# the default EXPONENTIAL/OCTAHEDRAL filters) and --compress draco against Debian's gltfpack -cc,
+# glTF compression sizes and position errors: fairmesh's --compress meshopt (lossless, the
+# default integer positions and OCTAHEDRAL normals, float EXPONENTIAL positions) and --compress draco against Debian's gltfpack -cc,
 # for the bundled Suzanne and larger assets of the data folder. Writes docs/benchmarks/compression.md.
 #
 #   FAIRMESH_DATA=/path/to/data tools/bench/bench_compression.sh [FAIRMESH]
@@ -41,18 +41,19 @@ print("%.2e" % json.load(sys.stdin)["meshes"][0]["distance"]["hausdorff_relative
 
 TABLE="$OUT/table.md"
 {
-  echo "| file | source | meshopt, lossless (0/0/0 bits) | meshopt, default filters (14/8/12) | draco | gltfpack -cc |"
-  echo "|---|---|---|---|---|---|"
+  echo "| file | source | meshopt, lossless (0/0/0 bits) | meshopt, default (14/8/12, integer positions) | meshopt, float positions (--meshopt-float-positions) | draco | gltfpack -cc |"
+  echo "|---|---|---|---|---|---|---|"
 } >"$TABLE"
 for name in suzanne engine dragon; do
   src="$OUT/$name.glb"
   "$FM" -q convert --compress meshopt --meshopt-position-bits 0 --meshopt-normal-bits 0 \
     --meshopt-texcoord-bits 0 "$src" "$OUT/$name-lossless.glb"
   "$FM" -q convert --compress meshopt "$src" "$OUT/$name-meshopt.glb"
+  "$FM" -q convert --compress meshopt --meshopt-float-positions "$src" "$OUT/$name-float.glb"
   "$FM" -q convert --compress draco "$src" "$OUT/$name-draco.glb"
   gltfpack -i "$src" -o "$OUT/$name-gltfpack.glb" -cc >/dev/null
   cell() { echo "$(stat -c %s "$1") B, error $(error "$src" "$1")"; }
-  echo "| $name | $(stat -c %s "$src") B | $(cell "$OUT/$name-lossless.glb") | $(cell "$OUT/$name-meshopt.glb") | $(cell "$OUT/$name-draco.glb") | $(cell "$OUT/$name-gltfpack.glb") |" >>"$TABLE"
+  echo "| $name | $(stat -c %s "$src") B | $(cell "$OUT/$name-lossless.glb") | $(cell "$OUT/$name-meshopt.glb") | $(cell "$OUT/$name-float.glb") | $(cell "$OUT/$name-draco.glb") | $(cell "$OUT/$name-gltfpack.glb") |" >>"$TABLE"
 done
 
 {

@@ -54,13 +54,24 @@ void row(std::ostream& os, const std::string& label, const std::string& value) {
   os << buf;
 }
 
-// B coloured by the distance of its vertices to A's surfaces, written to a.heatmap.
-void write_heatmap(const CompareArgs& a, const Scene& sb, const std::vector<ComparedSurface>& A,
-                   nlohmann::json& report, std::ostream& text) {
-  Scene colored = sb;
+// B coloured by the distance of its vertices to A's surfaces, written to a.heatmap: the
+// distances measured in A's frames (`aligned`), the positions written as B has them.
+void write_heatmap(const CompareArgs& a, const Scene& sb, const Scene& aligned,
+                   const std::vector<ComparedSurface>& A, nlohmann::json& report,
+                   std::ostream& text) {
+  Scene colored = aligned;
   std::vector<const TriMesh*> surfaces_a;
   for (const ComparedSurface& s : A) surfaces_a.push_back(&s.mesh);
   const auto maps = add_distance_colors(colored, surfaces_a, a.heatmap_max, a.threads);
+  for (std::size_t m = 0; m < colored.meshes.size(); ++m)
+    for (std::size_t p = 0; p < colored.meshes[m].primitives.size(); ++p) {
+      Primitive& out = colored.meshes[m].primitives[p];
+      const Primitive& in = sb.meshes[m].primitives[p];
+      if (AttributeStream* pos = out.find("POSITION")) pos->values = in.find("POSITION")->values;
+      for (std::size_t t = 0; t < out.targets.size(); ++t)
+        if (AttributeStream* d = out.targets[t].find("POSITION"))
+          d->values = in.targets[t].find("POSITION")->values;
+    }
   write_scene(colored, a.heatmap);
   nlohmann::json j = {{"file", a.heatmap}, {"meshes", nlohmann::json::array()}};
   text << "heat map (COLOR_0 of B, blue = 0 .. red = the scale) written to " << a.heatmap << "\n";
@@ -128,8 +139,10 @@ int run(const CompareArgs& a) {
   check_args(a);
   const Scene sa = read_scene(a.a);
   const Scene sb = read_scene(a.b);
+  std::vector<std::size_t> moved;
+  const Scene aligned = in_frames_of(sa, sb, &moved);
   std::vector<ComparedSurface> A = comparison_surfaces(sa, a.a, a.merge);
-  std::vector<ComparedSurface> B = comparison_surfaces(sb, a.b, a.merge);
+  std::vector<ComparedSurface> B = comparison_surfaces(aligned, a.b, a.merge);
   if (A.size() != B.size())
     throw InputError(a.a + " has " + std::to_string(A.size()) + " surface mesh(es), " + a.b +
                      " has " + std::to_string(B.size()) +
@@ -137,6 +150,11 @@ int run(const CompareArgs& a) {
 
   nlohmann::json report = {{"a", a.a}, {"b", a.b}, {"meshes", nlohmann::json::array()}};
   std::ostringstream text;
+  if (!moved.empty()) {
+    report["b_meshes_in_a_frames"] = moved;
+    text << "B's node transforms differ from A's: " << moved.size()
+         << " mesh(es) of B compared in A's frames\n";
+  }
   std::vector<MeshPair> pairs;
   const PairOptions options{.samples = a.samples, .seed = a.seed, .threads = a.threads};
   for (std::size_t i = 0; i < A.size(); ++i) {
@@ -144,7 +162,7 @@ int run(const CompareArgs& a) {
     report["meshes"].push_back(to_json(pairs.back()));
     print_pair(text, pairs.back());
   }
-  if (!a.heatmap.empty()) write_heatmap(a, sb, A, report, text);
+  if (!a.heatmap.empty()) write_heatmap(a, sb, aligned, A, report, text);
   if (!a.html.empty()) {
     write_html(a, pairs);
     text << "HTML report written to " << a.html << "\n";
@@ -164,8 +182,9 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
   auto* sub =
       app.add_subcommand("compare", "Compare two meshes: distances, volume, quality, errors");
   sub->footer(
-      "Meshes are paired by order (surface meshes only) and compared in their own\n"
-      "coordinates (glTF node transforms are not applied). Distances are two-sided,\n"
+      "Meshes are paired by order (surface meshes only) and compared in A's mesh\n"
+      "coordinates: where a mesh's node transform differs in B (e.g. integer positions\n"
+      "under a dequantising node), B is carried into A's frame. Distances are two-sided,\n"
       "sampled at vertices, edge midpoints, face centroids and area-uniform random\n"
       "points (--samples, --seed); mean and RMS over the random points.\n"
       "Example: fairmesh compare input.glb denoised.glb --json > report.json");

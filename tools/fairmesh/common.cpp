@@ -153,14 +153,17 @@ void add_compress_option(CLI::App* sub, WriteCompression& value, MeshoptFilterBi
       ->transform(CLI::CheckedTransformer(modes, CLI::ignore_case))
       ->default_str("keep");
   add_filter_bits(sub, "position", bits.position, &MeshoptFilterBits::position,
-                  "meshopt: POSITION EXPONENTIAL filter, error at most the bounding box "
-                  "extent / 2^(BITS+1); 0 = lossless");
+                  "meshopt: POSITION bits, error at most half a step of the mesh's extent / "
+                  "(2^BITS-1) (integers) or extent / 2^(BITS+1) (floats); 0 = lossless floats");
   add_filter_bits(sub, "normal", bits.normal, &MeshoptFilterBits::normal,
                   "meshopt: NORMAL/TANGENT OCTAHEDRAL filter bits (int8 up to 8, else int16); "
                   "0 = lossless");
   add_filter_bits(sub, "texcoord", bits.texcoord, &MeshoptFilterBits::texcoord,
                   "meshopt: TEXCOORD_n EXPONENTIAL filter, error at most the UV extent / "
                   "2^(BITS+1); 0 = lossless");
+  sub->add_flag("--meshopt-float-positions", bits.float_positions,
+                "meshopt: POSITION as EXPONENTIAL-filtered floats (gltfpack's -vpf) instead of "
+                "16-bit integers with a dequantising child node per mesh node");
 }
 
 }  // namespace fairmesh::cli

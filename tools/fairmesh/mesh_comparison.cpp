@@ -1,5 +1,6 @@
 #include "mesh_comparison.hpp"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -46,6 +47,59 @@ std::vector<ComparedSurface> comparison_surfaces(const Scene& scene, const std::
     }
   }
   if (out.empty()) throw InputError(label + ": no triangle surface to compare");
+  return out;
+}
+
+namespace {
+
+// The world transform of the first unskinned instance of each mesh (identity for none:
+// a skinned mesh's node transform does not place it).
+std::vector<Eigen::Matrix4d> first_frames(const Scene& s) {
+  std::vector<Eigen::Matrix4d> out(s.meshes.size(), Eigen::Matrix4d::Identity());
+  std::vector<bool> seen(s.meshes.size(), false);
+  for (const MeshInstance& inst : mesh_instances(s)) {
+    if (inst.mesh >= s.meshes.size() || seen[inst.mesh]) continue;
+    seen[inst.mesh] = true;
+    if (inst.skin < 0) out[inst.mesh] = Eigen::Map<const Eigen::Matrix4d>(inst.world.data());
+  }
+  return out;
+}
+
+std::vector<std::size_t> surface_meshes(const Scene& s) {
+  std::vector<std::size_t> out;
+  for (std::size_t i = 0; i < s.meshes.size(); ++i)
+    if (any_surface(s.meshes[i])) out.push_back(i);
+  return out;
+}
+
+// x <- M x for points (w = 1) or displacements (w = 0), xyz triples.
+void transform_stream(std::vector<double>& v, const Eigen::Matrix4d& m, double w) {
+  for (std::size_t i = 0; i + 2 < v.size(); i += 3) {
+    const Eigen::Vector4d x = m * Eigen::Vector4d(v[i], v[i + 1], v[i + 2], w);
+    for (std::size_t k = 0; k < 3; ++k) v[i + k] = x[static_cast<Eigen::Index>(k)];
+  }
+}
+
+}  // namespace
+
+Scene in_frames_of(const Scene& a, const Scene& b, std::vector<std::size_t>* moved) {
+  Scene out = b;
+  const std::vector<std::size_t> sa = surface_meshes(a), sb = surface_meshes(b);
+  const std::vector<Eigen::Matrix4d> fa = first_frames(a), fb = first_frames(b);
+  for (std::size_t k = 0; k < std::min(sa.size(), sb.size()); ++k) {
+    const Eigen::Matrix4d& wa = fa[sa[k]];
+    const Eigen::Matrix4d& wb = fb[sb[k]];
+    if (wa == wb) continue;
+    const Eigen::FullPivLU<Eigen::Matrix4d> lu(wa);
+    if (!lu.isInvertible()) continue;  // a zero scale: nothing can be carried into it
+    const Eigen::Matrix4d m = lu.inverse() * wb;
+    for (Primitive& p : out.meshes[sb[k]].primitives) {
+      if (AttributeStream* pos = p.find("POSITION")) transform_stream(pos->values, m, 1.0);
+      for (MorphTarget& t : p.targets)
+        if (AttributeStream* d = t.find("POSITION")) transform_stream(d->values, m, 0.0);
+    }
+    if (moved) moved->push_back(sb[k]);
+  }
   return out;
 }
 

@@ -46,6 +46,15 @@ struct ComparedSurface {
 std::vector<ComparedSurface> comparison_surfaces(const Scene& scene, const std::string& label,
                                                  bool merge);
 
+/// B with the positions of its surface meshes carried into A's mesh frames, so that files
+/// whose nodes place the same mesh differently (gltfpack's or fairmesh's integer positions
+/// under a dequantising node, a re-parented export) compare as they are seen. The k-th
+/// surface mesh of each is paired; where the world transforms of their first unskinned
+/// instances differ, B's positions (and morph target positions) are mapped by
+/// inverse(world of A) * world of B. `moved` (if given) receives the indices (in
+/// Scene::meshes of B) of the meshes that were mapped.
+Scene in_frames_of(const Scene& a, const Scene& b, std::vector<std::size_t>* moved = nullptr);
+
 /// Mesh `index` of A against mesh `index` of B.
 struct MeshPair {
   std::size_t index = 0;

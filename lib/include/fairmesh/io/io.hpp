@@ -53,10 +53,12 @@ enum class WriteCompression {
 /// filtered. 0 turns a filter off: that stream is stored as it is (lossless). The bounds
 /// are those of docs/gltf.md, "Compression"; check_meshopt_filters() gives the ranges.
 struct MeshoptFilterBits {
-  /// POSITION (float accessors stay float, node transforms are unchanged), EXPONENTIAL
-  /// filter: the mantissa is chosen per primitive so that every coordinate moves by at
-  /// most the bounding box's largest extent / 2^(bits + 1), gltfpack's -vp bound (or by
-  /// float32's own step of the largest coordinate, when that is coarser). 0, 1..24.
+  /// POSITION bits, gltfpack's -vp. As integers (the default, see float_positions, up to
+  /// 16 bits): every coordinate moves by at most half a step, the mesh's largest extent /
+  /// (2^bits - 1) / 2. As floats, EXPONENTIAL filter: the mantissa is chosen per primitive
+  /// so that every coordinate moves by at most the bounding box's largest extent /
+  /// 2^(bits + 1) (or by float32's own step of the largest coordinate, when that is
+  /// coarser). 0 (lossless floats), 1..24.
   int position = 14;
   /// NORMAL and TANGENT, OCTAHEDRAL filter: `bits` per octahedral coordinate, stored as
   /// normalised int8 (bits <= 8) or int16 (KHR_mesh_quantization); tangent handedness
@@ -65,6 +67,13 @@ struct MeshoptFilterBits {
   /// TEXCOORD_n (float), EXPONENTIAL filter: every coordinate moves by at most the UV
   /// set's largest extent / 2^(bits + 1), gltfpack's -vt bound. 0, 1..24.
   int texcoord = 12;
+  /// POSITION as floats with the EXPONENTIAL filter (gltfpack's -vpf) instead of
+  /// gltfpack's default: unsigned 16-bit integers on a grid of 2^position - 1 steps over
+  /// the mesh's largest extent, with the dequantisation (translation + uniform scale) on a
+  /// child node that takes over the mesh from each node placing it. Meshes whose nodes
+  /// cannot take a transform (skinned, GPU-instanced, placed by no node) and bits above 16
+  /// always get floats.
+  bool float_positions = false;
 };
 
 /// Throws InvalidArgument naming the field for bits out of range.

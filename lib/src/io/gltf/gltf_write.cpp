@@ -48,9 +48,11 @@ void Writer::run() {
   map_meshes();
   plan_compression();
   collect_slots();
+  quantize_positions();
   apply_meshopt_filters();
   resolve_accessors();
   build_meshes();
+  place_dequantization();
   encode_draco_primitives();
   update_extensions();
   embed_or_copy_images();

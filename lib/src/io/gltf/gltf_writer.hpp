@@ -143,6 +143,16 @@ bool same_geometry(const Primitive& p, const Primitive& o);
 /// How often each accessor is referenced by meshes, animations, skins and GPU instancing.
 std::vector<int> accessor_references(const Json& root);
 
+/// How a reader turns a mesh's integer positions back into its coordinates:
+/// offset + scale * q (a node transform).
+struct Dequantization {
+  std::array<double, 3> offset{};
+  double scale = 1;
+};
+
+/// The grid of `bits` bits over the largest extent of the positions of a mesh.
+Dequantization dequantization_of(const std::vector<Slot*>& positions, int bits);
+
 class Writer {
  public:
   Writer(const Scene& scene, const SourceDocument& src, const fs::path& path, FileFormat format,
@@ -184,6 +194,8 @@ class Writer {
   std::vector<ViewData> new_views_;
   std::size_t old_view_count_ = 0;
   std::vector<std::pair<fs::path, const Bytes*>> extra_files_;
+  std::size_t doc_nodes_ = 0;                              // nodes before new ones were added
+  std::map<std::size_t, Dequantization> dequantizations_;  // JSON mesh -> its node transform
 
   const Primitive& original(std::size_t json_mesh, std::size_t prim) {
     const auto key = std::make_pair(json_mesh, prim);
@@ -204,6 +216,9 @@ class Writer {
   bool refilter(const Slot& slot) const;
   MeshoptFilter source_filter(const Slot& slot) const;
   void apply_meshopt_filters();
+  bool can_take_dequantization(std::size_t mesh, const std::vector<Slot*>& positions) const;
+  void quantize_positions();
+  void place_dequantization();
   void resolve_accessors();
   int store_accessor(const Slot& slot, Json* existing);
   void build_meshes();
