@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 #include "geometry/polygon.hpp"
@@ -31,6 +32,43 @@ TEST_CASE("polygon: twice the area and the radius ratio") {
   CHECK(triangle_radius_ratio_unclamped(a, b, r) == doctest::Approx(2 * (std::sqrt(2.0) - 1)));
   CHECK(triangle_radius_ratio_unclamped(a, a, b) == 0.0);
   CHECK(triangle_radius_ratio_unclamped(a, b, Vector3d(2, 0, 0)) == 0.0);
+}
+
+// triangle_shape gives the two measures' values bit for bit, and with a floor it gives
+// the floor exactly for triangles clearly wider than it at every corner: the improve
+// polish's comparisons with thresholds at or below the floor are unchanged.
+TEST_CASE("polygon: triangle_shape equals the smallest angle and the radius ratio") {
+  std::uint64_t state = 12345;
+  auto uniform = [&] {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(state >> 11) * 0x1.0p-53;
+  };
+  const double floor = 30.0 * M_PI / 180, cot_floor = std::cos(floor) / std::sin(floor);
+  int floored = 0, exact = 0;
+  for (int i = 0; i < 20000; ++i) {
+    Vector3d p[3];
+    for (auto& x : p) x = Vector3d(uniform(), uniform(), 0.1 * uniform());
+    if (i % 100 == 0) p[2] = p[0] + 0.5 * (p[1] - p[0]);  // collinear
+    if (i % 101 == 0) p[2] = p[1];                        // a zero-length edge
+    const double angle = triangle_min_angle_rad(p[0], p[1], p[2]);
+    const double ratio = triangle_radius_ratio_unclamped(p[0], p[1], p[2]);
+    const TriangleShape plain = triangle_shape(p[0], p[1], p[2]);
+    CHECK(plain.min_angle == angle);
+    CHECK(plain.radius_ratio == ratio);
+    const TriangleShape f = triangle_shape(p[0], p[1], p[2], floor, cot_floor);
+    CHECK(f.radius_ratio == ratio);
+    if (f.min_angle == angle) {
+      ++exact;
+    } else {
+      ++floored;
+      CHECK(f.min_angle == floor);
+      CHECK(angle > floor);
+    }
+    CHECK((f.min_angle < floor) == (angle < floor));
+    CHECK(std::min(0.0, f.min_angle - floor) == std::min(0.0, angle - floor));
+  }
+  CHECK(floored > 1000);  // the shortcut is taken
+  CHECK(exact > 1000);
 }
 
 TEST_CASE("polygon: Newell area vector") {

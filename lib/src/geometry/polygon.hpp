@@ -42,6 +42,55 @@ inline double triangle_min_angle_rad(const Eigen::Vector3d& a, const Eigen::Vect
   return best;
 }
 
+/// The smallest angle and the radius ratio of one triangle at once, with the same
+/// values as triangle_min_angle_rad() and triangle_radius_ratio_unclamped() (the
+/// same operations on the same operands), for loops that need both. With a `floor`
+/// (radians, cot_floor = 1 / tan(floor)), an angle clearly wider than the floor at
+/// every corner (cotangents below cot_floor by far more than rounding) skips atan2
+/// and gives min_angle = floor: a caller that only compares the smallest angle
+/// with thresholds at or below the floor, or uses min(0, angle - floor), gets the
+/// same answers.
+struct TriangleShape {
+  double min_angle = 0;     ///< radians; 0 for a degenerate triangle
+  double radius_ratio = 0;  ///< unclamped
+};
+
+inline TriangleShape triangle_shape(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                    const Eigen::Vector3d& c, double floor = 0.0,
+                                    double cot_floor = std::numeric_limits<double>::infinity()) {
+  const Eigen::Vector3d p[3] = {a, b, c};
+  double sine[3], cosine[3];
+  bool degenerate = false;
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector3d u = p[(k + 1) % 3] - p[k], v = p[(k + 2) % 3] - p[k];
+    sine[k] = u.cross(v).norm();
+    if (!(sine[k] > 0)) degenerate = true;
+    cosine[k] = u.dot(v);
+  }
+  TriangleShape out;
+  // the radius ratio as triangle_radius_ratio_unclamped: twice the area from the
+  // corner opposite the longest edge, which is sine[k] of that corner
+  const Eigen::Vector3d ea = c - b, eb = a - c, ec = b - a;
+  const double sa = ea.squaredNorm(), sb = eb.squaredNorm(), sc = ec.squaredNorm();
+  const double area2 = sa >= sb && sa >= sc ? sine[0] : sb >= sc ? sine[1] : sine[2];
+  const double la = ea.norm(), lb = eb.norm(), lc = ec.norm();
+  const double denominator = (la + lb + lc) * la * lb * lc;
+  out.radius_ratio = denominator > 0 ? 4.0 * area2 * area2 / denominator : 0.0;
+  if (degenerate) return out;
+  double cot = -std::numeric_limits<double>::infinity();
+  for (int k = 0; k < 3; ++k) cot = std::max(cot, cosine[k] / sine[k]);
+  if (cot < cot_floor - 1e-9 * (1.0 + std::abs(cot_floor))) {
+    out.min_angle = floor;
+    return out;
+  }
+  const double near = cot - 1e-9 * (1.0 + std::abs(cot));
+  double best = M_PI;
+  for (int k = 0; k < 3; ++k)
+    if (cosine[k] / sine[k] >= near) best = std::min(best, std::atan2(sine[k], cosine[k]));
+  out.min_angle = best;
+  return out;
+}
+
 /// Twice the area of triangle (a, b, c), from the corner opposite the longest
 /// edge (the best-conditioned cross product).
 inline double twice_area(const Eigen::Vector3d& a, const Eigen::Vector3d& b,

@@ -64,6 +64,9 @@ class Polish {
 
   ImproveState& s;
   const double polish_rad;
+  // Every comparison of a smallest angle here is with polish_rad or the fold check's
+  // min_angle_rad: angles clearly above both need no atan2 (detail::triangle_shape).
+  const double angle_floor, cot_floor;
   detail::VertexFaces vertex_faces;
   Positions before;     // X before the sweeps
   double allowed = 0;   // the error bound of the polish
@@ -75,6 +78,8 @@ class Polish {
 Polish::Polish(ImproveState& state)
     : s(state),
       polish_rad(state.options.polish_angle * deg),
+      angle_floor(std::max(polish_rad, state.checks.min_angle_rad)),
+      cot_floor(std::cos(angle_floor) / std::sin(angle_floor)),
       vertex_faces(detail::build_vertex_faces(static_cast<int>(state.n), state.F)) {
   const Triangles& F = s.F;
   before = s.X;
@@ -108,10 +113,13 @@ double Polish::ring_quality(const Positions& P, int v, const Eigen::Vector3d& p)
     const Eigen::Vector3d& n0 = s.features.face_normals[static_cast<std::size_t>(f)];
     const double l = n0.norm() * n1.norm();
     if (!(l > 0) || n0.dot(n1) <= checks.cos_flip * l) return none;
-    const double a = triangle_min_angle_rad(c[0], c[1], c[2]);
+    // the smallest angle only matters below angle_floor (see the constructor)
+    const detail::TriangleShape shape =
+        detail::triangle_shape(c[0], c[1], c[2], angle_floor, cot_floor);
+    const double a = shape.min_angle;
     if (a < checks.min_angle_rad && a < checks.input_min_angle[static_cast<std::size_t>(f)])
       return none;
-    const double rr = std::max(triangle_radius_ratio_unclamped(c[0], c[1], c[2]), 1e-12);
+    const double rr = std::max(shape.radius_ratio, 1e-12);
     q += rr - barrier / rr + s.options.polish_weight * std::min(0.0, a - polish_rad);
   }
   return q;
@@ -120,9 +128,9 @@ double Polish::ring_quality(const Positions& P, int v, const Eigen::Vector3d& p)
 bool Polish::needs_polish(const Positions& P, int v) const {
   for (int f : vertex_faces[static_cast<std::size_t>(v)]) {
     const auto c = corners(P, f, -1, {});
-    if (triangle_min_angle_rad(c[0], c[1], c[2]) < polish_rad ||
-        triangle_radius_ratio_unclamped(c[0], c[1], c[2]) < s.options.polish_ratio)
-      return true;
+    const detail::TriangleShape shape =
+        detail::triangle_shape(c[0], c[1], c[2], angle_floor, cot_floor);
+    if (shape.min_angle < polish_rad || shape.radius_ratio < s.options.polish_ratio) return true;
   }
   return false;
 }
