@@ -65,12 +65,19 @@
 #     1 % of its mesh's bounding-box diagonal): run_denoise_suzanne.glb, Hausdorff to the input
 #     1.363 % -> 0.99999 %, mean normal error 7.01 -> 6.88 degrees, 8 of 507 vertices limited;
 #     run_denoise_bunny.obj and run_denoise_cube.off are unchanged (the cap does not bind).
+#   - issue 23, a .glb's JSON chunk is written compact (WriteOptions::pretty now applies to
+#     .gltf only): box.glb dn_suzanne.glb im_suzanne.glb run_cleanup_suzanne.glb
+#     run_denoise_suzanne.glb run_simplify-improve_suzanne.glb sd_box.glb skin.glb sm_suzanne.glb
+#     suzanne_noisy.glb; checked: each one's parsed JSON equals the old one's and its BIN chunk is
+#     byte-identical (Suzanne 25 668 -> 24 824 bytes).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MODE="${1:-}"
 MANIFEST="${2:-}"
 FM="${3:-$ROOT/build/release/tools/fairmesh}"
-EXPECTED_CHANGES=()
+EXPECTED_CHANGES=(box.glb dn_suzanne.glb im_suzanne.glb run_cleanup_suzanne.glb
+  run_denoise_suzanne.glb run_simplify-improve_suzanne.glb sd_box.glb skin.glb sm_suzanne.glb
+  suzanne_noisy.glb)
 
 if [[ "$MODE" != record && "$MODE" != check ]] || [[ -z "$MANIFEST" ]]; then
   sed -n '2,14p' "$0"

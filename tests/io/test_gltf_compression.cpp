@@ -1034,10 +1034,17 @@ TEST_CASE("compression: fairmesh compare shows the filtered positions within the
 
 namespace {
 
-// The world positions of a scene's meshes, and the positions of `s`'s mesh 0 primitive 0
-// morph target 0 (in its mesh's frame).
+// The POSITION displacements of mesh 0 primitive 0's first morph target (mesh frame).
 const std::vector<double>& target_positions(const Scene& s) {
   return s.meshes[0].primitives[0].targets.at(0).find("POSITION")->values;
+}
+
+// Largest |a[i] - b[i]| of two arrays of the same size.
+double largest_gap(const std::vector<double>& a, const std::vector<double>& b) {
+  REQUIRE(a.size() == b.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) worst = std::max(worst, std::abs(a[i] - b[i]));
+  return worst;
 }
 
 const json& node_with_mesh(const Glb& g, std::size_t mesh) {
@@ -1086,10 +1093,7 @@ TEST_CASE("compression: meshopt integer positions decode under their node within
   CHECK(scale < extent(want) / 16383 * (1 + 1e-6));
   // Every vertex back in place, in order, within half a step per coordinate, and
   // really quantised.
-  const std::vector<double> got = world_positions(read_scene(dir / "t.glb"));
-  REQUIRE(got.size() == want.size());
-  double worst = 0;
-  for (std::size_t i = 0; i < got.size(); ++i) worst = std::max(worst, std::abs(got[i] - want[i]));
+  const double worst = largest_gap(world_positions(read_scene(dir / "t.glb")), want);
   CHECK(worst <= half_step * (1 + 1e-6));
   CHECK(worst > half_step / 64);
   // Smaller than the EXPONENTIAL floats of the same bits.
@@ -1144,12 +1148,9 @@ TEST_CASE("compression: meshopt integer positions of a document's meshes: nodes,
       if (ch["target"]["path"] == "weights") CHECK(ch["target"]["node"] == child);
   CHECK(accessor_of(g, 0, "POSITION")["componentType"] == 5123);
   const Scene back = read_scene(dir / "cube.glb");
-  const std::vector<double> want = world_positions(src), got = world_positions(back);
-  REQUIRE(got.size() == want.size());
-  double worst = 0;
-  for (std::size_t i = 0; i < got.size(); ++i) worst = std::max(worst, std::abs(got[i] - want[i]));
+  const std::vector<double> want = world_positions(src);
   // Half a step of the mesh's extent, in world units (the parent's scale applied).
-  CHECK(worst <= extent(want) / 16383 / 2 * (1 + 1e-6));
+  CHECK(largest_gap(world_positions(back), want) <= extent(want) / 16383 / 2 * (1 + 1e-6));
   // The morph displacements: grid steps, which the child's scale turns back into
   // the source's, within half a step.
   const double scale = c["scale"][0];

@@ -62,7 +62,7 @@ done
   echo "Written by \`tools/bench/bench_compression.sh\` ($("$FM" --version 2>/dev/null | head -1 | cut -d' ' -f1-2), $(gltfpack -v 2>&1 | head -1), Debian 12)."
   echo "Error: Hausdorff distance of source and output (both flattened to world space, as OBJ)"
   echo "relative to the bounding-box diagonal (\`fairmesh compare --json\`); sizes in bytes,"
-  echo "fairmesh's JSON pretty-printed."
+  echo "GLB JSON chunks compact (fairmesh since 0.1.0 after issue 23, gltfpack)."
   echo "gltfpack also drops unused UV sets, merges meshes and resamples animations; fairmesh"
   echo "keeps the document as it is."
   echo

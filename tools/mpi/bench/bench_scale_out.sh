@@ -9,7 +9,9 @@
 # sides solved to the tolerance once, default the same), FAIRMESH_SCALE_RANKS
 # ("1 2 4"), FAIRMESH_SCALE_REPEAT (3: runs per configuration, the median is
 # quoted), FAIRMESH_SCALE_ITERATIONS (20), FAIRMESH_SCALE_OPERATORS ("assembled
-# shell": A^T A assembled, or the matrix-free --matrix-free).
+# shell": A^T A assembled, or the matrix-free --matrix-free), FAIRMESH_SCALE_SKIP
+# (configurations left out as OPERATOR:SIDE:RANKS, e.g. "assembled:4000:2" where the
+# machine's memory does not hold them; the table says which were not run).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/../../.." && pwd)"
 BUILD="${1:-$ROOT/build/release}"
@@ -21,6 +23,7 @@ ITER="${FAIRMESH_SCALE_ITERATIONS:-20}"
 OPERATORS="${FAIRMESH_SCALE_OPERATORS:-assembled shell}"
 OUT="$BUILD/scale-out"
 mkdir -p "$OUT"
+rm -f "$OUT/skipped.txt"
 # yield_when_idle: a waiting rank gives its core back (shared or oversubscribed cores)
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1 OMPI_MCA_mpi_yield_when_idle=1
 for op in $OPERATORS; do
@@ -28,6 +31,11 @@ for op in $OPERATORS; do
   [[ "$op" == shell ]] && flag="--matrix-free"
   for side in $SIDES; do
     for np in $RANKS; do
+      if [[ " ${FAIRMESH_SCALE_SKIP:-} " == *" $op:$side:$np "* ]]; then
+        echo "bench_scale_out: grid ${side}x${side}, $np ranks, $op: skipped (FAIRMESH_SCALE_SKIP)" >&2
+        echo "$op $side $np" >> "$OUT/skipped.txt"
+        continue
+      fi
       for rep in $(seq 1 "$REPEAT"); do
         echo "bench_scale_out: grid ${side}x${side}, $np ranks, $op, run $rep" >&2
         mpirun --oversubscribe --bind-to none -np "$np" "$BIN" fair "grid:${side}x${side}" - \

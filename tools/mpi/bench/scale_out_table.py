@@ -153,6 +153,15 @@ def main():
     print("58 and 214 ms); memory and ghost sizes are exact. Open MPI ran with")
     print("OMPI_MCA_mpi_yield_when_idle=1.\n")
     print_table(rows)
+    skipped = os.path.join(folder, "skipped.txt")
+    if os.path.exists(skipped):
+        with open(skipped) as f:
+            left = [line.split() for line in f if line.strip()]
+        if left:
+            print("\nNot run (FAIRMESH_SCALE_SKIP: the machine's 23 GiB do not hold them, from the "
+                  "memory per vertex of the smaller sizes): " +
+                  ", ".join(f"{op} {int(side) ** 2:,} vertices on {np_} ranks"
+                            for op, side, np_ in left) + ".")
     print_converged(folder)
     print_model(pts)
     print_dragon(folder)

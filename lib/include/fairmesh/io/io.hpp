@@ -82,7 +82,7 @@ void check_meshopt_filters(const MeshoptFilterBits& bits);
 struct WriteOptions {
   /// glTF: write buffers as data URIs inside the .gltf instead of a .bin beside it.
   bool embed_buffers = false;
-  /// glTF: pretty-print the JSON.
+  /// .gltf: pretty-print the JSON (a .glb's JSON chunk is always compact).
   bool pretty = true;
   /// Mesh files: write binary PLY/STL (ASCII otherwise).
   bool binary = true;

@@ -177,9 +177,11 @@ class Writer {
   Json json_;
 
   // Names from mesh files (OBJ `o`/`usemtl`, PLY comments) may be Latin-1 or
-  // other non-UTF-8 bytes: replaced by U+FFFD, glTF JSON must be UTF-8.
+  // other non-UTF-8 bytes: replaced by U+FFFD, glTF JSON must be UTF-8. A .glb's JSON
+  // chunk is compact (nobody reads it as text; Blender and gltfpack write it so).
   std::string dump_json() const {
-    return json_.dump(options_.pretty ? 2 : -1, ' ', false, Json::error_handler_t::replace);
+    const bool pretty = options_.pretty && format_ != FileFormat::glb;
+    return json_.dump(pretty ? 2 : -1, ' ', false, Json::error_handler_t::replace);
   }
 
   std::vector<Slot> slots_;
