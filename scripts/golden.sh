@@ -70,6 +70,8 @@
 #     run_denoise_suzanne.glb run_simplify-improve_suzanne.glb sd_box.glb skin.glb sm_suzanne.glb
 #     suzanne_noisy.glb; checked: each one's parsed JSON equals the old one's and its BIN chunk is
 #     byte-identical (Suzanne 25 668 -> 24 824 bytes).
+#   - issue 23, `info --json` gives meshes placed by a node transform a "world_bounding_box":
+#     info_morph.json (AnimatedMorphCube's node rotates and scales it by 100) gains that key only.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MODE="${1:-}"
@@ -77,7 +79,7 @@ MANIFEST="${2:-}"
 FM="${3:-$ROOT/build/release/tools/fairmesh}"
 EXPECTED_CHANGES=(box.glb dn_suzanne.glb im_suzanne.glb run_cleanup_suzanne.glb
   run_denoise_suzanne.glb run_simplify-improve_suzanne.glb sd_box.glb skin.glb sm_suzanne.glb
-  suzanne_noisy.glb)
+  suzanne_noisy.glb info_morph.json)
 
 if [[ "$MODE" != record && "$MODE" != check ]] || [[ -z "$MANIFEST" ]]; then
   sed -n '2,14p' "$0"

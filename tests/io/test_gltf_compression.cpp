@@ -542,6 +542,23 @@ TEST_CASE("compression: the CLI shows it (info), keeps it (stages) and converts 
                         fixtures::quote(dir / "m.gltf"));
   REQUIRE(r.code == 0);
   CHECK(source_compression(read_scene(dir / "m.gltf"), 0, 1) == GeometryCompression::meshopt);
+  // Integer positions: info gives the mesh-local box in grid steps and, from the node that
+  // dequantises them, the world box, within half a step of the source's (which has none:
+  // no transform places it).
+  r = fixtures::run_cli("info --json " + fixtures::quote(dir / "m.gltf"));
+  REQUIRE(r.code == 0);
+  const json welded = json::parse(r.out)["meshes"][0]["welded"];
+  CHECK(welded["bounding_box"]["max"][0].get<double>() > 1000);
+  REQUIRE(welded.contains("world_bounding_box"));
+  r = fixtures::run_cli("info --json " + fixtures::quote(dir / "d.glb"));
+  const json source = json::parse(r.out)["meshes"][0]["welded"];
+  CHECK_FALSE(source.contains("world_bounding_box"));
+  const double half_step = extent(world_positions(torus_scene())) / 16383 / 2;
+  for (const char* end : {"min", "max"})
+    for (std::size_t k = 0; k < 3; ++k)
+      CHECK(std::abs(welded["world_bounding_box"][end][k].get<double>() -
+                     source["bounding_box"][end][k].get<double>()) <=
+            half_step * 1.01);  // m.gltf holds d.glb's decoded positions on the grid
   r = fixtures::run_cli("convert --compress zstd " + fixtures::quote(dir / "d.glb") + " " +
                         fixtures::quote(dir / "x.glb"));
   CHECK(r.code != 0);

@@ -4,10 +4,13 @@
 // docs/cli-info-convert.md and versioned by "info_version".
 
 #include <CLI/CLI.hpp>
+#include <array>
 #include <cstdio>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include "commands.hpp"
@@ -121,7 +124,44 @@ struct MeshReport {
   bool has_surface = false;
   WeldStats stats;
   TopologyReport topo;
+  /// The bounding box in world space of the mesh's first unskinned instance, when
+  /// that instance's transform is not the identity (node transforms, e.g. the
+  /// dequantisation of integer positions).
+  std::optional<std::array<std::array<double, 3>, 2>> world_box;
 };
+
+// The world bounding box of every instance's first unskinned placement whose transform
+// is not the identity, by Scene mesh.
+std::vector<std::optional<std::array<std::array<double, 3>, 2>>> world_boxes(const Scene& scene) {
+  std::vector<std::optional<std::array<std::array<double, 3>, 2>>> out(scene.meshes.size());
+  std::vector<bool> seen(scene.meshes.size(), false);
+  const std::array<double, 16> identity = MeshInstance{}.world;
+  for (const MeshInstance& inst : mesh_instances(scene)) {
+    if (inst.mesh >= scene.meshes.size() || seen[inst.mesh] || inst.skin >= 0) continue;
+    seen[inst.mesh] = true;
+    if (inst.world == identity) continue;
+    const auto& w = inst.world;  // column-major
+    std::array<std::array<double, 3>, 2> box{};
+    box[0].fill(std::numeric_limits<double>::infinity());
+    box[1].fill(-std::numeric_limits<double>::infinity());
+    bool any = false;
+    for (const Primitive& p : scene.meshes[inst.mesh].primitives) {
+      const AttributeStream* pos = p.find("POSITION");
+      if (!p.is_surface() || !pos) continue;
+      for (std::size_t i = 0; i + 2 < pos->values.size(); i += 3) {
+        const double* x = &pos->values[i];
+        for (std::size_t r = 0; r < 3; ++r) {
+          const double y = w[r] * x[0] + w[4 + r] * x[1] + w[8 + r] * x[2] + w[12 + r];
+          box[0][r] = std::min(box[0][r], y);
+          box[1][r] = std::max(box[1][r], y);
+        }
+        any = true;
+      }
+    }
+    if (any) out[inst.mesh] = box;
+  }
+  return out;
+}
 
 MeshReport analyze_mesh(const Mesh& mesh, double tolerance) {
   MeshReport r;
@@ -198,6 +238,8 @@ Json mesh_json(const Scene& scene, std::size_t index, const MeshReport& r) {
   w["euler_characteristic"] = t.euler_characteristic;
   w["genus"] = t.components.size() == 1 ? number_or_null(t.components[0].genus) : Json(nullptr);
   w["bounding_box"] = {{"min", t.bbox_min}, {"max", t.bbox_max}};
+  if (r.world_box)
+    w["world_bounding_box"] = {{"min", (*r.world_box)[0]}, {"max", (*r.world_box)[1]}};
   w["mean_edge_length"] = t.mean_edge_length;
   Json comps = Json::array();
   for (const ComponentTopology& c : t.components)
@@ -318,6 +360,11 @@ void print_text(std::ostream& o, const Scene& scene, const std::vector<MeshRepor
       << vec({t.bbox_max[0] - t.bbox_min[0], t.bbox_max[1] - t.bbox_min[1],
               t.bbox_max[2] - t.bbox_min[2]})
       << "\n";
+    if (r.world_box) {
+      const auto& [lo, hi] = *r.world_box;
+      o << "    world bounding box (first instance, node transforms applied): " << vec(lo) << " .. "
+        << vec(hi) << ", size " << vec({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]}) << "\n";
+    }
     o << "    mean edge length: " << fmt(t.mean_edge_length) << "\n";
   }
 }
@@ -347,6 +394,8 @@ void add_info_command(CLI::App& app, CommandContext& ctx) {
       const Scene scene = read_scene(args->input);
       std::vector<MeshReport> reports;
       for (const Mesh& m : scene.meshes) reports.push_back(analyze_mesh(m, args->tolerance));
+      const auto boxes = world_boxes(scene);
+      for (std::size_t i = 0; i < reports.size(); ++i) reports[i].world_box = boxes[i];
       if (args->json) {
         Json j;
         j["info_version"] = 1;
