@@ -17,6 +17,7 @@
 #include "fairmesh/io/io.hpp"
 #include "fairmesh/scene/topology.hpp"
 #include "fairmesh/scene/weld.hpp"
+#include "mesh_comparison.hpp"
 
 namespace fairmesh::cli {
 
@@ -130,22 +131,19 @@ struct MeshReport {
   std::optional<std::array<std::array<double, 3>, 2>> world_box;
 };
 
-// The world bounding box of every instance's first unskinned placement whose transform
-// is not the identity, by Scene mesh.
+// The world bounding box of each mesh at its first unskinned placement, where that
+// placement's transform is not the identity, by Scene mesh.
 std::vector<std::optional<std::array<std::array<double, 3>, 2>>> world_boxes(const Scene& scene) {
   std::vector<std::optional<std::array<std::array<double, 3>, 2>>> out(scene.meshes.size());
-  std::vector<bool> seen(scene.meshes.size(), false);
-  const std::array<double, 16> identity = MeshInstance{}.world;
-  for (const MeshInstance& inst : mesh_instances(scene)) {
-    if (inst.mesh >= scene.meshes.size() || seen[inst.mesh] || inst.skin >= 0) continue;
-    seen[inst.mesh] = true;
-    if (inst.world == identity) continue;
-    const auto& w = inst.world;  // column-major
+  const std::vector<std::optional<std::array<double, 16>>> placed = first_placements(scene);
+  for (std::size_t m = 0; m < scene.meshes.size(); ++m) {
+    if (!placed[m] || *placed[m] == MeshInstance{}.world) continue;
+    const std::array<double, 16>& w = *placed[m];  // column-major
     std::array<std::array<double, 3>, 2> box{};
     box[0].fill(std::numeric_limits<double>::infinity());
     box[1].fill(-std::numeric_limits<double>::infinity());
     bool any = false;
-    for (const Primitive& p : scene.meshes[inst.mesh].primitives) {
+    for (const Primitive& p : scene.meshes[m].primitives) {
       const AttributeStream* pos = p.find("POSITION");
       if (!p.is_surface() || !pos) continue;
       for (std::size_t i = 0; i + 2 < pos->values.size(); i += 3) {
@@ -158,7 +156,7 @@ std::vector<std::optional<std::array<std::array<double, 3>, 2>>> world_boxes(con
         any = true;
       }
     }
-    if (any) out[inst.mesh] = box;
+    if (any) out[m] = box;
   }
   return out;
 }

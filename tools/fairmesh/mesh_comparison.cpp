@@ -52,16 +52,12 @@ std::vector<ComparedSurface> comparison_surfaces(const Scene& scene, const std::
 
 namespace {
 
-// The world transform of the first unskinned instance of each mesh (identity for none:
-// a skinned mesh's node transform does not place it).
+// first_placements() as matrices, the identity where a mesh has none.
 std::vector<Eigen::Matrix4d> first_frames(const Scene& s) {
-  std::vector<Eigen::Matrix4d> out(s.meshes.size(), Eigen::Matrix4d::Identity());
-  std::vector<bool> seen(s.meshes.size(), false);
-  for (const MeshInstance& inst : mesh_instances(s)) {
-    if (inst.mesh >= s.meshes.size() || seen[inst.mesh]) continue;
-    seen[inst.mesh] = true;
-    if (inst.skin < 0) out[inst.mesh] = Eigen::Map<const Eigen::Matrix4d>(inst.world.data());
-  }
+  std::vector<Eigen::Matrix4d> out;
+  for (const auto& w : first_placements(s))
+    out.push_back(w ? Eigen::Matrix4d(Eigen::Map<const Eigen::Matrix4d>(w->data()))
+                    : Eigen::Matrix4d::Identity());
   return out;
 }
 
@@ -81,6 +77,17 @@ void transform_stream(std::vector<double>& v, const Eigen::Matrix4d& m, double w
 }
 
 }  // namespace
+
+std::vector<std::optional<std::array<double, 16>>> first_placements(const Scene& scene) {
+  std::vector<std::optional<std::array<double, 16>>> out(scene.meshes.size());
+  std::vector<bool> seen(scene.meshes.size(), false);
+  for (const MeshInstance& inst : mesh_instances(scene)) {
+    if (inst.mesh >= scene.meshes.size() || seen[inst.mesh]) continue;
+    seen[inst.mesh] = true;
+    if (inst.skin < 0) out[inst.mesh] = inst.world;
+  }
+  return out;
+}
 
 Scene in_frames_of(const Scene& a, const Scene& b, std::vector<std::size_t>* moved) {
   Scene out = b;

@@ -4,6 +4,7 @@
 // show. The figures come from geometry/metrics; this unit only gathers them, bins
 // their distributions and names them.
 
+#include <array>
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -45,6 +46,11 @@ struct ComparedSurface {
 /// module's compare(), which gives the same JSON (to_json below).
 std::vector<ComparedSurface> comparison_surfaces(const Scene& scene, const std::string& label,
                                                  bool merge);
+
+/// The world transform (4 by 4, column-major) of each mesh's first unskinned instance
+/// in the default scene, by Scene mesh; nullopt for a mesh without one (no instance, or
+/// skinned: its node transform does not place it). `compare` and `info` use it.
+std::vector<std::optional<std::array<double, 16>>> first_placements(const Scene& scene);
 
 /// B with the positions of its surface meshes carried into A's mesh frames, so that files
 /// whose nodes place the same mesh differently (gltfpack's or fairmesh's integer positions
