@@ -16,6 +16,26 @@
 
 namespace fairmesh::detail {
 
+/// The smallest of three corner angles given as |u x v| (all > 0) and u . v per
+/// corner. atan2(s, d) falls as the cotangent d / s rises: only the corners whose
+/// cotangent is within far more than rounding of the largest one can be the
+/// smallest angle, so atan2 runs once or twice instead of three times and the
+/// minimum is the same value. With a floor (cot_floor = 1 / tan(floor)): when
+/// every cotangent is below cot_floor by far more than rounding, every angle is
+/// clearly wider than the floor and `floor` is returned without atan2.
+inline double smallest_corner_angle(const double (&sine)[3], const double (&cosine)[3],
+                                    double floor = 0.0,
+                                    double cot_floor = std::numeric_limits<double>::infinity()) {
+  double cot = -std::numeric_limits<double>::infinity();
+  for (int k = 0; k < 3; ++k) cot = std::max(cot, cosine[k] / sine[k]);
+  if (cot < cot_floor - 1e-9 * (1.0 + std::abs(cot_floor))) return floor;
+  const double near = cot - 1e-9 * (1.0 + std::abs(cot));
+  double best = M_PI;
+  for (int k = 0; k < 3; ++k)
+    if (cosine[k] / sine[k] >= near) best = std::min(best, std::atan2(sine[k], cosine[k]));
+  return best;
+}
+
 /// Smallest angle of triangle (a, b, c), radians, each corner's angle as
 /// atan2(|u x v|, u . v); 0 when a corner's cross product is zero or not a
 /// number (a zero-length edge, a flat corner: a degenerate triangle).
@@ -29,17 +49,7 @@ inline double triangle_min_angle_rad(const Eigen::Vector3d& a, const Eigen::Vect
     if (!(sine[k] > 0)) return 0.0;
     cosine[k] = u.dot(v);
   }
-  // atan2(s, d) falls as the cotangent d / s rises: only the corners whose
-  // cotangent is within far more than rounding of the largest one can be the
-  // smallest angle, so atan2 runs once or twice instead of three times and the
-  // minimum is the same value
-  double cot = -std::numeric_limits<double>::infinity();
-  for (int k = 0; k < 3; ++k) cot = std::max(cot, cosine[k] / sine[k]);
-  const double near = cot - 1e-9 * (1.0 + std::abs(cot));
-  double best = M_PI;
-  for (int k = 0; k < 3; ++k)
-    if (cosine[k] / sine[k] >= near) best = std::min(best, std::atan2(sine[k], cosine[k]));
-  return best;
+  return smallest_corner_angle(sine, cosine);
 }
 
 /// The smallest angle and the radius ratio of one triangle at once, with the same
@@ -76,18 +86,7 @@ inline TriangleShape triangle_shape(const Eigen::Vector3d& a, const Eigen::Vecto
   const double la = ea.norm(), lb = eb.norm(), lc = ec.norm();
   const double denominator = (la + lb + lc) * la * lb * lc;
   out.radius_ratio = denominator > 0 ? 4.0 * area2 * area2 / denominator : 0.0;
-  if (degenerate) return out;
-  double cot = -std::numeric_limits<double>::infinity();
-  for (int k = 0; k < 3; ++k) cot = std::max(cot, cosine[k] / sine[k]);
-  if (cot < cot_floor - 1e-9 * (1.0 + std::abs(cot_floor))) {
-    out.min_angle = floor;
-    return out;
-  }
-  const double near = cot - 1e-9 * (1.0 + std::abs(cot));
-  double best = M_PI;
-  for (int k = 0; k < 3; ++k)
-    if (cosine[k] / sine[k] >= near) best = std::min(best, std::atan2(sine[k], cosine[k]));
-  out.min_angle = best;
+  if (!degenerate) out.min_angle = smallest_corner_angle(sine, cosine, floor, cot_floor);
   return out;
 }
 
